@@ -1,0 +1,222 @@
+"""A simulation case: one robot at one pose, its cables, a TMD, an excitation,
+the settling criterion and the solver settings.
+
+A :class:`Case` is immutable; derive variants with :meth:`Case.replace`,
+:meth:`Case.at_pose` and :meth:`Case.with_tmd`.  ``Case.paper()`` is the paper's
+case with the documented choices for what the paper leaves out (see
+``docs/parameters.md``); :func:`cdpr_tmd.config.load_case` builds one from TOML.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cables import CableSet
+from .errors import ConfigError
+from .geometry import PlanarCDPR
+from .params import (
+    MODEL_KINDS,
+    PAPER_DAMPING_LAW,
+    PAPER_STIFFNESS_LAW,
+    TMD,
+    Excitation,
+    LinearLaw,
+    Settling,
+    Solver,
+    check_range,
+)
+
+#: Air damping b_r (N s/m) of the built-in case; see docs/parameters.md for how it was chosen.
+DEFAULT_AIR_DAMPING = 0.048
+#: Impulse (N s) of the built-in case; see docs/parameters.md.
+DEFAULT_IMPULSE = 1.0
+#: TMD damping b_a (N s/m) of the built-in case; see docs/parameters.md.
+DEFAULT_TMD_DAMPING = 0.25
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything one simulation needs.
+
+    Parameters
+    ----------
+    robot : PlanarCDPR
+        Frame and platform anchor points.
+    platform_mass : float
+        m_e, kg, > 0.
+    pretension : float or tuple of float
+        pt per cable, N, >= 0 (a scalar applies to every cable).
+    air_damping : float
+        b_r, N s/m, >= 0 (eq. 11).
+    x, y : float
+        Platform pose, m, frame centre at the origin.
+    stiffness, damping : LinearLaw
+        k(l0) in N/m and b(l0) in N s/m (eqs. 1-2).
+    tmd : TMD
+    excitation : Excitation
+    settling : Settling
+    solver : Solver
+    model : {"nonlinear", "linear"}
+        Eqs. (17)-(18), or their linearisation (15)-(16) about z = 0.
+    """
+
+    robot: PlanarCDPR = field(default_factory=PlanarCDPR.paper)
+    platform_mass: float = 1.0
+    pretension: float | tuple[float, ...] = 50.0
+    air_damping: float = DEFAULT_AIR_DAMPING
+    x: float = 0.0
+    y: float = 0.0
+    stiffness: LinearLaw = PAPER_STIFFNESS_LAW
+    damping: LinearLaw = PAPER_DAMPING_LAW
+    tmd: TMD = field(default_factory=lambda: TMD(0.057, 22.6, DEFAULT_TMD_DAMPING, True))
+    excitation: Excitation = field(default_factory=lambda: Excitation("impulse", DEFAULT_IMPULSE))
+    settling: Settling = field(default_factory=Settling)
+    solver: Solver = field(default_factory=Solver)
+    model: str = "nonlinear"
+
+    def __post_init__(self) -> None:
+        check_range("robot.platform_mass", self.platform_mass, 0.0, lo_open=True, unit="kg")
+        check_range("robot.air_damping", self.air_damping, 0.0, unit="N s/m")
+        if self.model not in MODEL_KINDS:
+            raise ConfigError("model.kind", f"must be one of {MODEL_KINDS}, got {self.model!r}")
+        n = self.robot.n_cables
+        pt = self.pretension
+        if np.ndim(pt) == 0:
+            pts = (check_range("robot.pretension", pt, 0.0, unit="N"),) * n
+        else:
+            if len(pt) != n:
+                raise ConfigError(
+                    "robot.pretension", f"needs one value per cable ({n}), got {len(pt)}"
+                )
+            pts = tuple(check_range("robot.pretension", v, 0.0, unit="N") for v in pt)
+        object.__setattr__(self, "pretension", pts)
+        cables = self.cables()  # checks the pose and the laws at this pose
+        bad_k = np.nonzero(cables.stiffness < 0)[0]
+        if bad_k.size:
+            i = int(bad_k[0])
+            raise ConfigError(
+                "cable.stiffness",
+                f"law gives {cables.stiffness[i]:g} N/m < 0 for cable {i + 1} "
+                f"(length {cables.rest_lengths[i]:.4g} m); stiffness must be >= 0",
+            )
+        bad_b = np.nonzero(cables.damping < 0)[0]
+        if bad_b.size:
+            i = int(bad_b[0])
+            raise ConfigError(
+                "cable.damping",
+                f"law gives {cables.damping[i]:g} N s/m < 0 for cable {i + 1} "
+                f"(length {cables.rest_lengths[i]:.4g} m); damping must be >= 0",
+            )
+        if self.model == "linear":
+            if cables.linear_stiffness() <= 0.0:
+                raise ConfigError(
+                    "robot.pretension",
+                    "the linear model's stiffness sum(pt/l0) is zero: pretension must be > 0",
+                )
+        elif np.all(cables.pretension == 0.0) and np.all(cables.stiffness == 0.0):
+            raise ConfigError(
+                "robot.pretension",
+                "zero pretension with zero cable stiffness gives no restoring force; "
+                "set robot.pretension > 0 or cable.stiffness > 0",
+            )
+
+    # -- derived quantities -------------------------------------------------------
+    def rest_lengths(self) -> np.ndarray:
+        """Cable rest lengths l0 at the pose (m), shape (n_cables,)."""
+        return self.robot.rest_lengths(self.x, self.y)
+
+    def cables(self) -> CableSet:
+        """The cables at this pose: lengths, stiffnesses, dampings, pretensions."""
+        l0 = self.rest_lengths()
+        return CableSet(
+            rest_lengths=l0,
+            stiffness=np.asarray(self.stiffness(l0), dtype=float),
+            damping=np.asarray(self.damping(l0), dtype=float),
+            pretension=np.asarray(self.pretension, dtype=float),
+        )
+
+    def natural_frequency(self) -> float:
+        """Small-amplitude angular frequency of the platform alone, rad/s:
+        ``sqrt(sum(pt_i / l0_i) / m_e)``."""
+        return float(np.sqrt(self.cables().linear_stiffness() / self.platform_mass))
+
+    @property
+    def mass_ratio(self) -> float:
+        """m_a / m_e (0 without a TMD)."""
+        return self.tmd.mass / self.platform_mass if self.tmd.enabled else 0.0
+
+    # -- variants -----------------------------------------------------------------
+    def replace(self, **changes) -> Case:
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def at_pose(self, x: float, y: float) -> Case:
+        """The same case with the platform at ``(x, y)`` (m)."""
+        return self.replace(x=x, y=y)
+
+    def with_tmd(
+        self,
+        mass: float | None = None,
+        stiffness: float | None = None,
+        damping: float | None = None,
+        enabled: bool = True,
+    ) -> Case:
+        """The same case with TMD values changed (None keeps the current value)."""
+        t = self.tmd
+        return self.replace(
+            tmd=TMD(
+                t.mass if mass is None else mass,
+                t.stiffness if stiffness is None else stiffness,
+                t.damping if damping is None else damping,
+                enabled,
+            )
+        )
+
+    def without_tmd(self) -> Case:
+        """The same case with no TMD (eq. 12)."""
+        return self.replace(tmd=dataclasses.replace(self.tmd, enabled=False))
+
+    @classmethod
+    def paper(cls) -> Case:
+        """The paper's case (Section III, Table I geometry) with our documented choices."""
+        return cls()
+
+    def describe(self) -> dict:
+        """The resolved parameters as a JSON-ready dict (SI units)."""
+        c = self.cables()
+        return {
+            "robot": {
+                "platform_mass": self.platform_mass,
+                "air_damping": self.air_damping,
+                "frame_anchors": [list(p) for p in self.robot.frame_anchors],
+                "platform_anchors": [list(p) for p in self.robot.platform_anchors],
+                "pretension": list(self.pretension),
+            },
+            "pose": {"x": self.x, "y": self.y},
+            "cable": {
+                "stiffness_law": {
+                    "slope": self.stiffness.slope,
+                    "intercept": self.stiffness.intercept,
+                    "name": self.stiffness.describe(),
+                },
+                "damping_law": {
+                    "slope": self.damping.slope,
+                    "intercept": self.damping.intercept,
+                    "name": self.damping.describe(),
+                },
+            },
+            "rest_lengths": c.rest_lengths.tolist(),
+            "cable_stiffness": c.stiffness.tolist(),
+            "cable_damping": c.damping.tolist(),
+            "linear_stiffness": c.linear_stiffness(),
+            "natural_frequency": self.natural_frequency(),
+            "tmd": dataclasses.asdict(self.tmd),
+            "mass_ratio": self.mass_ratio,
+            "excitation": dataclasses.asdict(self.excitation),
+            "settling": dataclasses.asdict(self.settling),
+            "solver": dataclasses.asdict(self.solver),
+            "model": self.model,
+        }

@@ -1,0 +1,111 @@
+"""Out-of-plane equations of motion (eqs. 12-18), compiled with numba.
+
+State vector ``y = [z1, v1, z2, v2]``: platform displacement (m) and velocity (m/s),
+TMD mass displacement (m) and velocity (m/s).  Without a TMD, ``z2`` and ``v2``
+stay zero and the model is eq. (12).
+
+Two models share the state and the parameter layout:
+
+``MODEL_NONLINEAR`` (eqs. 7, 10, 13, 14, 17, 18)
+    ``m_e z1'' = f(t) - F_rz(z1) - F_bz(z1, z1') - b_r z1' - k_a (z1 - z2) - b_a (z1' - z2')``
+    ``m_a z2'' = k_a (z1 - z2) + b_a (z1' - z2')``
+``MODEL_LINEAR`` (eqs. 15-16)
+    the same with ``F_rz + F_bz`` replaced by its linearisation at z1 = 0,
+    ``k_e z1`` with ``k_e = sum(pt_i / l0_i)`` (the linearised cable damping is zero).
+
+Parameters travel as a float vector ``p`` (layout ``P_*`` below) and four per-cable
+arrays, so that batches are plain arrays that numba kernels (and Dask workers) take.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .cables import damper_force_z, potential_energy, spring_force_z
+
+MODEL_NONLINEAR = 0
+MODEL_LINEAR = 1
+
+FORCE_NONE = 0  # impulse: initial velocity only
+FORCE_HALF_SINE = 1
+FORCE_RECTANGULAR = 2
+
+# Layout of the parameter vector p.
+P_ME = 0  # platform mass m_e, kg
+P_BR = 1  # air damping b_r, N s/m
+P_MA = 2  # TMD mass m_a, kg
+P_KA = 3  # TMD stiffness k_a, N/m
+P_BA = 4  # TMD damping b_a, N s/m
+P_TMD = 5  # 1.0 if the TMD is present
+P_MODEL = 6  # MODEL_NONLINEAR or MODEL_LINEAR
+P_KLIN = 7  # linearised structure stiffness k_e = sum(pt / l0), N/m
+P_FKIND = 8  # FORCE_*
+P_FAMP = 9  # pulse peak force, N
+P_FDUR = 10  # pulse duration, s
+N_PARAMS = 11
+
+N_STATE = 4
+
+
+@njit(cache=True)
+def external_force(t, p, pulse_on):
+    """Applied force f(t) on the platform (N); zero once ``pulse_on`` is False."""
+    if not pulse_on:
+        return 0.0
+    kind = int(p[P_FKIND])
+    if kind == FORCE_HALF_SINE:
+        return p[P_FAMP] * np.sin(np.pi * t / p[P_FDUR])
+    if kind == FORCE_RECTANGULAR:
+        return p[P_FAMP]
+    return 0.0
+
+
+@njit(cache=True)
+def structure_force(z, v, p, l0, k, b, pt):
+    """Restoring plus dissipative force of the cables on the platform, F_rz + F_bz (N)."""
+    if int(p[P_MODEL]) == MODEL_LINEAR:
+        return p[P_KLIN] * z
+    f = 0.0
+    for i in range(l0.shape[0]):
+        f += spring_force_z(z, l0[i], k[i], pt[i]) + damper_force_z(z, v, l0[i], b[i])
+    return f
+
+
+@njit(cache=True)
+def rhs(t, y, p, l0, k, b, pt, pulse_on, dy):
+    """Write dy/dt of state ``y`` (shape (4,)) at time ``t`` (s) into ``dy``."""
+    z1 = y[0]
+    v1 = y[1]
+    f = structure_force(z1, v1, p, l0, k, b, pt) + p[P_BR] * v1
+    if p[P_TMD] != 0.0:
+        ft = p[P_KA] * (z1 - y[2]) + p[P_BA] * (v1 - y[3])
+        f += ft
+        dy[2] = y[3]
+        dy[3] = ft / p[P_MA]
+    else:
+        dy[2] = 0.0
+        dy[3] = 0.0
+    dy[0] = v1
+    dy[1] = (external_force(t, p, pulse_on) - f) / p[P_ME]
+
+
+@njit(cache=True)
+def structure_potential(z, p, l0, k, pt):
+    """Elastic energy (J) of the cables at platform displacement z (m)."""
+    if int(p[P_MODEL]) == MODEL_LINEAR:
+        return 0.5 * p[P_KLIN] * z * z
+    e = 0.0
+    for i in range(l0.shape[0]):
+        e += potential_energy(z, l0[i], k[i], pt[i])
+    return e
+
+
+@njit(cache=True)
+def total_energy(y, p, l0, k, pt):
+    """Total mechanical energy (J): kinetic energies, cable and TMD spring energies."""
+    e = 0.5 * p[P_ME] * y[1] * y[1] + structure_potential(y[0], p, l0, k, pt)
+    if p[P_TMD] != 0.0:
+        d = y[0] - y[2]
+        e += 0.5 * p[P_MA] * y[3] * y[3] + 0.5 * p[P_KA] * d * d
+    return e

@@ -1,0 +1,141 @@
+"""Settling time: the band, the per-step tracker on dense output, and an analysis of
+sampled responses.
+
+Definition (see ``docs/settling.md``): with band ``e`` (``band * peak|z1|`` or an
+absolute value in metres), the settling time is
+``T_s = inf { T : |z1(t)| <= e for all t >= T }``, i.e. the time at which |z1|
+re-enters the band for the last time.  It is located on the integrator's dense
+output, not on a sampling grid.
+
+The tracker works step by step.  Within a step it finds the largest |z1| (at an
+end or at an interior zero of dz1/dt of the interpolant).  If that exceeds the
+band and the step ends inside the band, the re-entry time is the root of
+``|z1| - e`` between the maximum and the step end; if the step ends outside,
+the response is marked "outside".  When the running peak grows (relative band),
+the response is outside the band at that moment, so every earlier re-entry is
+irrelevant; re-entries found later use the grown band.  This assumes at most one
+extremum of z1 per step, which holds at the tolerances in use (tens of steps per
+oscillation period).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .integrate import dense_slope, dense_value
+
+_ROOT_ITER = 60
+
+
+@njit(cache=True)
+def _bisect_slope(Q, x_lo, x_hi, j):
+    """Root of the interpolant's slope of component j in [x_lo, x_hi] (sign change)."""
+    s_lo = dense_slope(Q, x_lo, j)
+    for _ in range(_ROOT_ITER):
+        xm = 0.5 * (x_lo + x_hi)
+        sm = dense_slope(Q, xm, j)
+        if (sm > 0.0) == (s_lo > 0.0):
+            x_lo = xm
+            s_lo = sm
+        else:
+            x_hi = xm
+        if x_hi - x_lo < 1e-15:
+            break
+    return 0.5 * (x_lo + x_hi)
+
+
+@njit(cache=True)
+def step_max_abs(y_old, Q, h, j):
+    """Largest |y_j| over the step and where it occurs, as ``(value, x in [0, 1])``."""
+    a0 = abs(y_old[j])
+    a1 = abs(dense_value(y_old, Q, h, 1.0, j))
+    best = a0
+    xbest = 0.0
+    if a1 > best:
+        best = a1
+        xbest = 1.0
+    s0 = dense_slope(Q, 0.0, j)
+    s1 = dense_slope(Q, 1.0, j)
+    if (s0 > 0.0 and s1 < 0.0) or (s0 < 0.0 and s1 > 0.0):
+        xm = _bisect_slope(Q, 0.0, 1.0, j)
+        am = abs(dense_value(y_old, Q, h, xm, j))
+        if am > best:
+            best = am
+            xbest = xm
+    return best, xbest
+
+
+@njit(cache=True)
+def reentry(y_old, Q, h, j, band, x_lo):
+    """x in [x_lo, 1] where |y_j| falls to ``band`` (|y_j(x_lo)| > band >= |y_j(1)|)."""
+    x_hi = 1.0
+    for _ in range(_ROOT_ITER):
+        xm = 0.5 * (x_lo + x_hi)
+        if abs(dense_value(y_old, Q, h, xm, j)) > band:
+            x_lo = xm
+        else:
+            x_hi = xm
+        if x_hi - x_lo < 1e-15:
+            break
+    return x_hi
+
+
+@dataclass(frozen=True)
+class SettlingInfo:
+    """Settling of a sampled response (python-control's ``step_info`` in spirit).
+
+    Attributes
+    ----------
+    settling_time : float
+        s, NaN if the samples end outside the band.
+    settled : bool
+        True if the last sample is inside the band.
+    peak : float
+        Largest |z| sample, m.
+    band : float
+        Band half-width used, m.
+    """
+
+    settling_time: float
+    settled: bool
+    peak: float
+    band: float
+
+
+def settling_info(t, z, band: float = 0.02, mode: str = "relative") -> SettlingInfo:
+    """Settling time of a sampled response, re-entry located by linear interpolation.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s, increasing.
+    z : array_like, shape (n,)
+        Displacement samples, m.
+    band : float
+        Fraction of the peak |z| (``mode="relative"``) or metres (``"absolute"``).
+    mode : {"relative", "absolute"}
+
+    Notes
+    -----
+    A sampled response can miss excursions between samples; the simulation
+    engine uses the dense output instead.  This function is for measured data
+    and for cross-checks against other integrators.
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.abs(np.asarray(z, dtype=float))
+    if t.shape != a.shape or t.ndim != 1 or t.size < 2:
+        raise ValueError("t and z must be 1-D arrays of the same length >= 2")
+    peak = float(a.max())
+    e = band * peak if mode == "relative" else float(band)
+    outside = np.nonzero(a > e)[0]
+    if outside.size == 0:
+        return SettlingInfo(float(t[0]), True, peak, e)
+    i = int(outside[-1])
+    if i == a.size - 1:
+        return SettlingInfo(float("nan"), False, peak, e)
+    # Linear interpolation of the re-entry between samples i and i+1.
+    frac = (a[i] - e) / (a[i] - a[i + 1])
+    return SettlingInfo(float(t[i] + frac * (t[i + 1] - t[i])), True, peak, e)
