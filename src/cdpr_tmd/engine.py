@@ -252,7 +252,11 @@ def _simulate_batch(Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE
 
 
 _MODEL_CODES = {"nonlinear": MODEL_NONLINEAR, "linear": MODEL_LINEAR}
-_FORCE_CODES = {"impulse": FORCE_NONE, "half_sine": FORCE_HALF_SINE, "rectangular": FORCE_RECTANGULAR}
+_FORCE_CODES = {
+    "impulse": FORCE_NONE,
+    "half_sine": FORCE_HALF_SINE,
+    "rectangular": FORCE_RECTANGULAR,
+}
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,9 @@ class PackedBatch:
 
     def take(self, index) -> PackedBatch:
         """The sub-batch ``index`` (a slice or an integer index array)."""
-        return PackedBatch(*(np.ascontiguousarray(getattr(self, f)[index]) for f in _PACKED_FIELDS))
+        return PackedBatch(
+            *(np.ascontiguousarray(getattr(self, f)[index]) for f in _PACKED_FIELDS)
+        )
 
 
 _PACKED_FIELDS = tuple(PackedBatch.__dataclass_fields__)

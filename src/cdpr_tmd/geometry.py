@@ -78,7 +78,9 @@ class PlanarCDPR:
                 f"needs one point per frame anchor ({len(fa)}), got {len(pa)}",
             )
         if len(_convex_hull(np.array(fa))) < 3:
-            raise ConfigError("robot.frame_anchors", "must span an area (at least 3 non-collinear points)")
+            raise ConfigError(
+                "robot.frame_anchors", "must span an area (at least 3 non-collinear points)"
+            )
         object.__setattr__(self, "frame_anchors", fa)
         object.__setattr__(self, "platform_anchors", pa)
 
@@ -104,10 +106,12 @@ class PlanarCDPR:
             a, b = hull[i], hull[(i + 1) % len(hull)]
             c = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
             if np.any(c < -tol):
+                x0, x1, y0, y1 = self.reach()
                 raise PoseError(
-                    "pose",
-                    f"platform at (x={x:g} m, y={y:g} m) leaves the frame "
-                    "(a platform attachment point lies outside the frame anchors' hull)",
+                    "pose.x/pose.y",
+                    f"platform at (x={x:g} m, y={y:g} m) leaves the frame (a platform "
+                    "attachment point lies outside the frame anchors' hull); the platform "
+                    f"centre must stay within x in [{x0:g}, {x1:g}] m, y in [{y0:g}, {y1:g}] m",
                 )
 
     def rest_lengths(self, x: float, y: float) -> np.ndarray:
@@ -136,7 +140,7 @@ class PlanarCDPR:
         if np.any(lengths < MIN_CABLE_LENGTH):
             i = int(np.argmin(lengths))
             raise PoseError(
-                "pose",
+                "pose.x/pose.y",
                 f"cable {i + 1} length reaches zero at (x={x:g} m, y={y:g} m) "
                 f"(length {lengths[i]:.3g} m < {MIN_CABLE_LENGTH:g} m)",
             )

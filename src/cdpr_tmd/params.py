@@ -40,9 +40,8 @@ def check_range(
     Returns the value as ``float``; the error message states the allowed range.
     """
     v = check_finite(key, value)
-    bad = (
-        (lo is not None and (v <= lo if lo_open else v < lo))
-        or (hi is not None and (v >= hi if hi_open else v > hi))
+    bad = (lo is not None and (v <= lo if lo_open else v < lo)) or (
+        hi is not None and (v >= hi if hi_open else v > hi)
     )
     if bad:
         left = "(" if lo_open else "["
@@ -165,7 +164,9 @@ class Excitation:
 
     def __post_init__(self) -> None:
         if self.kind not in EXCITATION_KINDS:
-            raise ConfigError("excitation.kind", f"must be one of {EXCITATION_KINDS}, got {self.kind!r}")
+            raise ConfigError(
+                "excitation.kind", f"must be one of {EXCITATION_KINDS}, got {self.kind!r}"
+            )
         if self.kind == "impulse":
             check_range("excitation.impulse", self.impulse, 0.0, lo_open=True, unit="N s")
         else:
@@ -196,7 +197,9 @@ class Settling:
 
     def __post_init__(self) -> None:
         if self.mode not in SETTLING_MODES:
-            raise ConfigError("settling.mode", f"must be one of {SETTLING_MODES}, got {self.mode!r}")
+            raise ConfigError(
+                "settling.mode", f"must be one of {SETTLING_MODES}, got {self.mode!r}"
+            )
         if self.mode == "relative":
             check_range("settling.band", self.band, 0.0, 1.0, lo_open=True, hi_open=True)
         else:

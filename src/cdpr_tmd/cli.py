@@ -1,0 +1,127 @@
+"""Command line: ``cdpr-tmd COMMAND [CONFIG] [--set KEY=VALUE ...] ...``.
+
+Thin: parse arguments, load the configuration, call the library, write outputs.
+Any :class:`~cdpr_tmd.errors.CdprTmdError` (bad input, bad results file) is
+printed as one line on stderr with exit status 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import CdprTmdError
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", default=None, help="TOML file (default: the paper's case)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration key, e.g. --set tmd.mass=0.06 (repeatable)",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cdpr-tmd",
+        description="Tuned mass dampers for out-of-plane vibration of planar cable robots.",
+    )
+    parser.add_argument("--version", action="version", version=f"cdpr-tmd {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="free response of one case and its settling time")
+    _common(p)
+    p.add_argument("--no-tmd", action="store_true", help="simulate without the TMD")
+    p.add_argument("--plot", metavar="FILE", help="draw z1 (and z2) with the band (PNG/SVG/PDF)")
+    p.add_argument("--csv", metavar="FILE", help="write the sampled response t, z1, v1, z2, v2")
+    p.add_argument("--samples", type=int, default=4001, help="samples for --plot/--csv")
+
+    from .studies import cli as study_cli  # the study commands register themselves
+
+    study_cli.add_commands(sub, _common)
+    return parser
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .config import load_case
+    from .engine import simulate
+    from .fileio import atomic_write_text
+
+    case = load_case(args.config, args.overrides)
+    if args.no_tmd:
+        case = case.without_tmd()
+    if args.samples < 2:
+        raise CdprTmdError("--samples: must be >= 2")
+    want_traj = bool(args.plot or args.csv)
+    result, traj = simulate(case, trajectory=want_traj, n_samples=args.samples)
+    if traj is not None and args.csv:
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s"])
+        for row in zip(traj.t, traj.z1, traj.v1, traj.z2, traj.v2):
+            w.writerow([f"{v:.12g}" for v in row])
+        atomic_write_text(args.csv, buf.getvalue())
+    if traj is not None and args.plot:
+        from .plots import plot_response
+
+        plot_response(
+            traj.t,
+            traj.z1,
+            [args.plot],
+            z2=traj.z2 if case.tmd.enabled else None,
+            band=result.band,
+            settling_time=result.settling_time if result.settled else None,
+            title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
+        )
+    summary = result.to_dict()
+    summary["parameters"] = case.describe()
+    summary.update(
+        {k: summary["parameters"][k] for k in ("rest_lengths", "cable_stiffness", "cable_damping")}
+    )
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        ts = f"{result.settling_time:.4f} s" if result.settled else "not settled"
+        print(f"status        : {summary['status']}")
+        print(f"settling time : {ts}")
+        print(f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)")
+        print(f"t_end         : {result.t_end:.4f} s, {result.n_steps} steps")
+        tmd = case.tmd
+        print(
+            "TMD           : "
+            + (f"m_a={tmd.mass} kg, k_a={tmd.stiffness} N/m, b_a={tmd.damping} N s/m"
+               if tmd.enabled else "none")
+        )  # fmt: skip
+    return 0 if not result.failed else 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "simulate":
+            return _simulate(args)
+        from .studies import cli as study_cli
+
+        return study_cli.run(args)
+    except CdprTmdError as exc:
+        print(f"cdpr-tmd: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cdpr-tmd: interrupted; finished work is kept, rerun to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,112 @@
+"""The linear 2-DOF structure + TMD model of eqs. (15)-(16), and Den Hartog's tuning.
+
+Structure: mass m_e, stiffness k_e, damping b_e; TMD: m_a, k_a, b_a.  For a
+cable robot, the linearisation of eqs. (17)-(18) about z = 0 gives
+``k_e = sum(pt_i / l0_i)`` and ``b_e = b_r`` (the cable damping term is quadratic
+in z and vanishes), see :func:`linear_parameters`.
+
+State ``[x1, v1, x2, v2]``; ``x' = A x + [0, f/m_e, 0, 0]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .case import Case
+
+
+@dataclass(frozen=True)
+class LinearTMDSystem:
+    """Parameters of eqs. (15)-(16), SI units (kg, N/m, N s/m).
+
+    ``m_a = 0`` means no TMD (then k_a and b_a are ignored).
+    """
+
+    m_e: float
+    k_e: float
+    b_e: float
+    m_a: float = 0.0
+    k_a: float = 0.0
+    b_a: float = 0.0
+
+    @property
+    def has_tmd(self) -> bool:
+        return self.m_a > 0.0
+
+    def state_matrix(self) -> np.ndarray:
+        """A (4, 4) such that ``d/dt [x1, v1, x2, v2] = A @ state`` (free response)."""
+        me, ke, be, ma, ka, ba = self.m_e, self.k_e, self.b_e, self.m_a, self.k_a, self.b_a
+        A = np.zeros((4, 4))
+        A[0, 1] = 1.0
+        if self.has_tmd:
+            A[1] = [-(ke + ka) / me, -(be + ba) / me, ka / me, ba / me]
+            A[2, 3] = 1.0
+            A[3] = [ka / ma, ba / ma, -ka / ma, -ba / ma]
+        else:
+            A[1] = [-ke / me, -be / me, 0.0, 0.0]
+        return A
+
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of the free system (1/s), two (no TMD) or four, sorted by decay rate."""
+        A = self.state_matrix()
+        lam = np.linalg.eigvals(A if self.has_tmd else A[:2, :2])
+        return lam[np.argsort(-lam.real)]
+
+    def slowest_decay_rate(self) -> float:
+        """Smallest ``-Re(lambda)`` (1/s): the envelope ``exp(-rate t)`` of the late response."""
+        return float(-np.max(self.eigenvalues().real))
+
+    def impulse_response(self, t: np.ndarray, impulse: float) -> np.ndarray:
+        """Exact free response to an impulse (N s) on the structure: shape (len(t), 4)."""
+        A = self.state_matrix()
+        x0 = np.array([0.0, impulse / self.m_e, 0.0, 0.0])
+        return np.array([expm(A * ti) @ x0 for ti in np.asarray(t, dtype=float)])
+
+    def receptance(self, omega: np.ndarray) -> np.ndarray:
+        """|X1 / F| (m/N) of the structure under harmonic force at omega (rad/s)."""
+        w = np.asarray(omega, dtype=float)
+        me, ke, be = self.m_e, self.k_e, self.b_e
+        zs = ke - me * w**2 + 1j * w * be
+        if self.has_tmd:
+            za = self.k_a + 1j * w * self.b_a
+            zs = zs + za * (-self.m_a * w**2) / (za - self.m_a * w**2)
+        return np.abs(1.0 / zs)
+
+
+def linear_parameters(case: Case) -> LinearTMDSystem:
+    """Linearise a case about z = 0: ``k_e = sum(pt/l0)``, ``b_e = b_r``."""
+    cables = case.cables()
+    t = case.tmd
+    return LinearTMDSystem(
+        m_e=case.platform_mass,
+        k_e=cables.linear_stiffness(),
+        b_e=case.air_damping,
+        m_a=t.mass if t.enabled else 0.0,
+        k_a=t.stiffness if t.enabled else 0.0,
+        b_a=t.damping if t.enabled else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class DenHartogTuning:
+    """Den Hartog's classical optimum for an undamped primary (harmonic force)."""
+
+    mass_ratio: float
+    frequency_ratio: float  # omega_a / omega_e = 1 / (1 + mu)
+    damping_ratio: float  # sqrt(3 mu / (8 (1 + mu)^3))
+    stiffness: float  # k_a, N/m
+    damping: float  # b_a, N s/m
+
+
+def den_hartog(m_e: float, k_e: float, m_a: float) -> DenHartogTuning:
+    """Den Hartog's TMD tuning for structure (m_e, k_e) and TMD mass m_a (kg)."""
+    if m_e <= 0 or k_e <= 0 or m_a <= 0:
+        raise ValueError("den_hartog needs m_e > 0 kg, k_e > 0 N/m and m_a > 0 kg")
+    mu = m_a / m_e
+    f = 1.0 / (1.0 + mu)
+    zeta = float(np.sqrt(3.0 * mu / (8.0 * (1.0 + mu) ** 3)))
+    w_a = f * np.sqrt(k_e / m_e)
+    return DenHartogTuning(mu, f, zeta, m_a * w_a**2, 2.0 * zeta * m_a * w_a)
