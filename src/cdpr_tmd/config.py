@@ -31,7 +31,8 @@ Keys (SI units):
 ``solver.atol``            (0, 1], m and m/s
 ``solver.max_steps``       integer >= 10
 ``model.kind``             "nonlinear" or "linear"
-``sweep.*``                TMD grid: mass_min/max/step (kg), stiffness_min/max/step (N/m)
+``sweep.*``                TMD grid: mass_min/max/step (kg), stiffness_min/max/step (N/m);
+                           extended_stiffness_max (N/m): reproduce's second grid
 ``workspace.*``            pose grid: x_min/x_max/y_min/y_max (m), nx, ny
 =========================  ==========================================================
 """
@@ -95,6 +96,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "stiffness_min": NUMBER,
         "stiffness_max": NUMBER,
         "stiffness_step": NUMBER,
+        "extended_stiffness_max": NUMBER,
     },
     "workspace": {
         "x_min": NUMBER,

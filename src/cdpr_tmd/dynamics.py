@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .cables import damper_force_z, potential_energy, spring_force_z
+from .cables import potential_energy
 
 MODEL_NONLINEAR = 0
 MODEL_LINEAR = 1
@@ -48,7 +48,7 @@ N_PARAMS = 11
 N_STATE = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def external_force(t, p, pulse_on):
     """Applied force f(t) on the platform (N); zero once ``pulse_on`` is False."""
     if not pulse_on:
@@ -61,18 +61,30 @@ def external_force(t, p, pulse_on):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def structure_force(z, v, p, l0, k, b, pt):
     """Restoring plus dissipative force of the cables on the platform, F_rz + F_bz (N)."""
     if int(p[P_MODEL]) == MODEL_LINEAR:
         return p[P_KLIN] * z
+    return cable_force(z, v, l0, k, b, pt)
+
+
+@njit(cache=True, inline="always", fastmath={"reassoc", "contract"})
+def cable_force(z, v, l0, k, b, pt):
+    """Sum over cables of eqs. (7) and (10), fused so that each cable costs one square
+    root and two divisions (same values as :func:`~cdpr_tmd.cables.spring_force_z`
+    plus :func:`~cdpr_tmd.cables.damper_force_z`, to rounding)."""
+    z2 = z * z
     f = 0.0
     for i in range(l0.shape[0]):
-        f += spring_force_z(z, l0[i], k[i], pt[i]) + damper_force_z(z, v, l0[i], b[i])
+        L = np.sqrt(l0[i] * l0[i] + z2)
+        inv_l = 1.0 / L
+        s = z2 / (L + l0[i])
+        f += (k[i] * s + pt[i]) * z * inv_l + b[i] * z2 * inv_l * inv_l * v
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rhs(t, y, p, l0, k, b, pt, pulse_on, dy):
     """Write dy/dt of state ``y`` (shape (4,)) at time ``t`` (s) into ``dy``."""
     z1 = y[0]
@@ -90,7 +102,7 @@ def rhs(t, y, p, l0, k, b, pt, pulse_on, dy):
     dy[1] = (external_force(t, p, pulse_on) - f) / p[P_ME]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def structure_potential(z, p, l0, k, pt):
     """Elastic energy (J) of the cables at platform displacement z (m)."""
     if int(p[P_MODEL]) == MODEL_LINEAR:
@@ -101,7 +113,7 @@ def structure_potential(z, p, l0, k, pt):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def total_energy(y, p, l0, k, pt):
     """Total mechanical energy (J): kinetic energies, cable and TMD spring energies."""
     e = 0.5 * p[P_ME] * y[1] * y[1] + structure_potential(y[0], p, l0, k, pt)

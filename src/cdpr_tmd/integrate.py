@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dynamics import rhs
+from .dynamics import N_STATE, rhs
 
 C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 A = np.array(
@@ -63,7 +63,7 @@ def dp5_step(t, y, f0, h, p, l0, k, b, pt, pulse_on, K, ytmp, y_new, err):
     Fills ``K`` (shape (7, n): the stages, ``K[6] = f(t + h, y_new)``), ``y_new``
     (5th-order solution) and ``err`` (embedded error estimate, state units).
     """
-    n = y.shape[0]
+    n = N_STATE  # a compile-time constant: loops unroll
     for j in range(n):
         K[0, j] = f0[j]
     for s in range(1, 6):
@@ -86,10 +86,10 @@ def dp5_step(t, y, f0, h, p, l0, k, b, pt, pulse_on, K, ytmp, y_new, err):
         err[j] = h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def error_norm(err, y, y_new, rtol, atol):
     """RMS of the error scaled by ``atol + rtol * max(|y|, |y_new|)``."""
-    n = y.shape[0]
+    n = N_STATE
     acc = 0.0
     for j in range(n):
         sc = atol + rtol * max(abs(y[j]), abs(y_new[j]))
@@ -101,7 +101,7 @@ def error_norm(err, y, y_new, rtol, atol):
 @njit(cache=True)
 def dense_coefficients(K, Q):
     """Interpolant coefficients ``Q = K.T @ P`` (shape (n, 4)) of the last step."""
-    n = Q.shape[0]
+    n = N_STATE
     for j in range(n):
         for q in range(4):
             acc = 0.0
@@ -110,13 +110,13 @@ def dense_coefficients(K, Q):
             Q[j, q] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dense_value(y_old, Q, h, x, j):
     """Component ``j`` of the interpolant at ``t_old + x h`` (``0 <= x <= 1``)."""
     return y_old[j] + h * x * (Q[j, 0] + x * (Q[j, 1] + x * (Q[j, 2] + x * Q[j, 3])))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dense_slope(Q, x, j):
     """Time derivative of component ``j`` of the interpolant at ``t_old + x h``."""
     return Q[j, 0] + x * (2.0 * Q[j, 1] + x * (3.0 * Q[j, 2] + x * 4.0 * Q[j, 3]))

@@ -221,8 +221,8 @@ class Solver:
     """
 
     t_max: float = 1000.0
-    rtol: float = 1e-8
-    atol: float = 1e-11
+    rtol: float = 1e-7
+    atol: float = 1e-10
     max_steps: int = 20_000_000
 
     def __post_init__(self) -> None:

@@ -1,13 +1,115 @@
-"""Study sub-commands of the CLI (sweep, workspace, figures, reproduce, plot)."""
+"""Study sub-commands of the CLI: sweep, workspace, figures, reproduce, plot.
+
+Each takes the same CONFIG and ``--set`` options as ``simulate``, ``--out DIR``
+for the files it writes and ``--json`` for its summary on stdout.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+
+from ..config import load_config
+from ..errors import ConfigError
+
+
+def _out(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default {default})")
 
 
 def add_commands(sub, common) -> None:
     """Register the study sub-commands on the CLI's sub-parser collection."""
+    p = sub.add_parser("sweep", help="settling time over a TMD mass x stiffness grid (Fig. 8/10)")
+    common(p)
+    _out(p, "results/sweep")
+    p.add_argument("--extended", action="store_true",
+                   help="extend the stiffness axis to sweep.extended_stiffness_max")  # fmt: skip
+
+    p = sub.add_parser("workspace", help="settling-time maps without/with the TMD (Figs. 13-15)")
+    common(p)
+    _out(p, "results/workspace")
+
+    p = sub.add_parser("figures", help="model figures (Figs. 6-7) and free responses (11-12)")
+    common(p)
+    _out(p, "results/figures")
+
+    p = sub.add_parser("reproduce", help="the whole paper study and its report")
+    common(p)
+    _out(p, "results")
+
+    p = sub.add_parser("plot", help="redraw the figures of a results file without simulating")
+    p.add_argument("file", help="a .nc results file written by a study")
+    p.add_argument("--out", default=None, metavar="DIR", help="folder for the figures (default: the file's)")
+    p.add_argument("--json", action="store_true", help="print the written paths as JSON")
+
+
+def _clean(obj):
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def _emit(args, summary: dict, lines: list[str]) -> None:
+    if args.json:
+        print(json.dumps(_clean(summary), allow_nan=False))
+    else:
+        print("\n".join(lines))
+
+
+def _fmt(v, unit: str = "", nd: int = 5) -> str:
+    return "n/a" if v is None else f"{v:.{nd}g}{unit}"
 
 
 def run(args: argparse.Namespace) -> int:
-    raise NotImplementedError(args.command)
+    from .paper import figures_study, plot_file, reproduce, sweep_study, workspace_study
+
+    if args.command == "plot":
+        paths = plot_file(args.file, args.out)
+        _emit(args, {"figures": paths}, paths)
+        return 0
+    cfg = load_config(args.config, args.overrides)
+    if not str(args.out).strip():
+        raise ConfigError("--out", "must be a folder path")
+    if args.command == "sweep":
+        s = sweep_study(cfg, args.out, extended=args.extended, quiet=args.quiet)
+        _emit(args, s, [
+            f"sweep: {s['n_simulations']} simulations ({s['n_computed']} computed) "
+            f"in {s['elapsed_s']:.2f} s -> {s['file']}",
+            f"no TMD        : {_fmt(s['no_tmd_settling_time'], ' s')}",
+            f"optimum       : m_a = {_fmt(s['optimum_mass'], ' kg')}, "
+            f"k_a = {_fmt(s['optimum_stiffness'], ' N/m')}",
+            f"settling time : {_fmt(s['optimum_settling_time'], ' s')}",
+            f"reduction     : {_fmt(s['reduction_percent'], ' %')}, mass ratio "
+            f"{_fmt(s['mass_ratio'])}",
+        ])  # fmt: skip
+    elif args.command == "workspace":
+        s = workspace_study(cfg, args.out, quiet=args.quiet)
+        _emit(args, s, [
+            f"workspace: {s['n_simulations']} simulations ({s['n_computed']} computed) "
+            f"in {s['elapsed_s']:.2f} s -> {s['file']}",
+            f"reduction: centre {_fmt(s['reduction_centre_percent'], ' %')}, "
+            f"min {_fmt(s['reduction_min_percent'], ' %')} at {s['reduction_min_at']}, "
+            f"mean {_fmt(s['reduction_mean_percent'], ' %')}",
+            f"corner mean {_fmt(s['reduction_mean_corner_percent'], ' %')}, "
+            f"elsewhere {_fmt(s['reduction_mean_rest_percent'], ' %')}",
+        ])  # fmt: skip
+    elif args.command == "figures":
+        s = figures_study(cfg, args.out)
+        _emit(args, s, s["files"] + s["figures"])
+    elif args.command == "reproduce":
+        s = reproduce(cfg, args.out, quiet=args.quiet)
+        sw = s["sweep"]
+        _emit(args, s, [
+            f"reproduce: done in {s['elapsed_s']:.1f} s -> {s['report'][0]}, {s['report'][1]}",
+            f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper 162.66 s); optimum "
+            f"m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a {_fmt(sw['optimum_stiffness'], ' N/m')}: "
+            f"{_fmt(sw['optimum_settling_time'], ' s')} (paper 0.057 kg, 22.6 N/m: 5.699 s)",
+        ])  # fmt: skip
+    else:  # pragma: no cover - argparse guarantees one of the above
+        raise ConfigError("command", f"unknown command {args.command}")
+    return 0

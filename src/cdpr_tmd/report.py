@@ -1,0 +1,228 @@
+"""The reproduction report: ``report.md`` and a self-contained ``report.html``.
+
+Built from the summary that :func:`cdpr_tmd.studies.paper.reproduce` returns and
+the figures it wrote; no simulation happens here.  Both files come from the same
+list of blocks (headings, paragraphs, tables, images).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+from .fileio import atomic_write_text, confined
+from .studies.paper import (
+    PAPER_MASS_RATIO,
+    PAPER_NO_TMD,
+    PAPER_OPT_MASS,
+    PAPER_OPT_SETTLING,
+    PAPER_OPT_STIFFNESS,
+    PAPER_REDUCTION,
+)
+
+
+def _fmt(v, nd: int = 4) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, str):
+        return v
+    return f"{v:.{nd}g}"
+
+
+def _diff(ours, paper) -> str:
+    if ours is None or paper is None or isinstance(ours, str) or isinstance(paper, str):
+        return "n/a"
+    d = ours - paper
+    rel = f" ({100 * d / paper:+.1f} %)" if paper else ""
+    return f"{d:+.4g}{rel}"
+
+
+def comparison_rows(summary: dict) -> list[list[str]]:
+    """The first table: each number the paper reports beside ours."""
+    sw = summary["sweep"]
+    st = sw["stated_grid"]
+    pt = summary["paper_tmd_at_centre"]
+    ws = summary["workspace"]
+    t0 = sw["no_tmd_settling_time"]
+    red_paper_tmd = None
+    if pt["settling_time"] is not None and t0:
+        red_paper_tmd = 100 * (1 - pt["settling_time"] / t0)
+    rows = [
+        ("Settling time without TMD, centre (s)", PAPER_NO_TMD, t0),
+        ("Optimum m_a, stated grid k_a <= 15 N/m (kg)", PAPER_OPT_MASS, st["optimum_mass"]),
+        ("Optimum k_a, stated grid (N/m)", PAPER_OPT_STIFFNESS, st["optimum_stiffness"]),
+        ("Settling time at optimum, stated grid (s)", PAPER_OPT_SETTLING, st["optimum_settling_time"]),
+        ("Reduction at optimum, stated grid (%)", PAPER_REDUCTION, st["reduction_percent"]),
+        ("Optimum m_a, grid extended to k_a <= "
+         f"{sw['grid_stiffnesses'][1]:g} N/m (kg)", PAPER_OPT_MASS, sw["optimum_mass"]),
+        ("Optimum k_a, extended grid (N/m)", PAPER_OPT_STIFFNESS, sw["optimum_stiffness"]),
+        ("Settling time at optimum, extended grid (s)", PAPER_OPT_SETTLING, sw["optimum_settling_time"]),
+        ("Reduction at optimum, extended grid (%)", PAPER_REDUCTION, sw["reduction_percent"]),
+        ("Mass ratio m_a / m_e at optimum, extended grid", PAPER_MASS_RATIO, sw["mass_ratio"]),
+        ("Settling time with the paper's TMD (0.057 kg, 22.6 N/m) (s)", PAPER_OPT_SETTLING,
+         pt["settling_time"]),
+        ("Reduction with the paper's TMD (%)", PAPER_REDUCTION, red_paper_tmd),
+    ]  # fmt: skip
+    out = [[name, _fmt(p), _fmt(o), _diff(o, p)] for name, p, o in rows]
+    corner, rest = ws["reduction_mean_corner_percent"], ws["reduction_mean_rest_percent"]
+    homog = "n/a"
+    if corner is not None and rest is not None:
+        homog = (
+            f"mean {rest:.2f} % (std {ws['reduction_std_rest_percent']:.2f}) away from the corner, "
+            f"{corner:.2f} % in the corner; minimum {ws['reduction_min_percent']:.2f} % at "
+            f"{ws['reduction_min_at']}"
+        )
+    out.append(["Workspace reduction", "homogeneous except the corners", homog, "see text"])
+    return out
+
+
+def choices_rows(summary: dict) -> list[list[str]]:
+    """What the paper leaves out, and the value used here."""
+    p = summary["parameters"]
+    ws = summary["workspace"]
+    return [
+        ["air damping b_r", f"{p['robot']['air_damping']:g} N s/m",
+         "calibrated to the paper's 162.66 s (stated, not hidden): a lightly damped linear "
+         "oscillator leaves a 2 % envelope band after 2 m_e ln(50) / b_r = 7.824 s / b_r "
+         "(m_e = 1 kg), so b_r = 7.824 / 162.66 = 0.048 N s/m; the cable damping, "
+         "quadratic in z, adds little (docs/parameters.md)"],
+        ["TMD damping b_a", f"{p['tmd']['damping']:g} N s/m",
+         "close to Den Hartog's optimum 0.257 N s/m for m_a = 0.057 kg at the centre"],
+        ["impulse J", f"{p['excitation']['impulse']:g} N s",
+         "initial platform velocity 1 m/s, peak |z1| ~ 5 cm, so the geometric nonlinearity "
+         "(Figs. 6-7) is exercised"],
+        ["settling band", f"{100 * p['settling']['band']:g} % of the peak |z1|"
+         if p["settling"]["mode"] == "relative" else f"{p['settling']['band']:g} m",
+         "the common 2 % criterion; settling time = last re-entry into the band"],
+        ["cable laws", "two-point laws of Section III",
+         "Table I's constants disagree with them (ERRATA); see the Table I rows below"],
+        ["workspace extent", f"x in {ws['extent']['x']} m, y in {ws['extent']['y']} m",
+         "not reported; stops short of 0.3915 m where the longest cable's stiffness law "
+         "turns negative (and of 0.45 m where a cable length reaches zero)"],
+        ["solver", f"Dormand-Prince 5(4), rtol {p['solver']['rtol']:g}, atol "
+         f"{p['solver']['atol']:g}", "settling times converged to < 1e-3 s (docs/numerics.md)"],
+        ["in-plane balance", "equal pretension in every cable at every pose",
+         "the paper's model; the in-plane statics of the pretension are not solved"],
+    ]  # fmt: skip
+
+
+ERRATA_HANDLING = [
+    "Eq. (2) `b = c4 l + c4` is read as `b_cn = c3 l_on + c4`.",
+    "Eqs. (8) and (10) `dz/dx` are read as the velocity `dz/dt`.",
+    "Eq. (8) `l_n` becomes `l_on` through (9): damper force `b z^2 / (l_on^2 + z^2) dz/dt`.",
+    "Eq. (14) 'spring force (10)' is the damper force (10).",
+    "Eq. (18) is completed with `= 0`.",
+    "Eq. (3) with (5)-(6): `sin(atan(z / l_on)) = z / L_n`; cable potential "
+    "`k (L - l0)^2 / 2 + pt (L - l0)`.",
+    "Table I vs the two-point laws: the two-point laws are the default; Table I's constants are "
+    "the preset `table_I` (`--set cable.stiffness=table_I --set cable.damping=table_I`).",
+    "The stated k_a range 1..15 N/m does not contain the reported optimum 22.6 N/m: the sweep "
+    "runs the stated grid extended on the same 0.4 N/m step, and the table reports the optimum "
+    "on the stated grid and on the extended grid separately.",
+    "The mass grid (0.05 kg + 3 g steps) does not contain 0.057 kg: the paper's TMD "
+    "(0.057 kg, 22.6 N/m) is also simulated directly.",
+    "Fig. 10's caption says 'stiffness and damping'; the sweep is over mass and stiffness.",
+    "'pt 50 N' is the pretension of each cable.",
+]
+
+
+def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
+    sw = summary["sweep"]
+    ws = summary["workspace"]
+    b: list[tuple] = [
+        ("h1", "cdpr-tmd: reproduction of 'On the Use of Tuned Mass Dampers for Reducing the "
+               "Nonlinear Vibrations of Planar Parallel Cable Robots'"),  # fmt: skip
+        ("p", "Every number below was computed by this run, from the parameters stated in "
+              "the paper and the documented choices for what it leaves out. The paper's "
+              "numbers depend on four unreported parameters (b_r, b_a, the impulse, the "
+              "settling band), so agreement is not expected beyond what those choices fix; "
+              "the differences are reported, not tuned away."),  # fmt: skip
+        ("h2", "Paper vs. this run"),
+        ("table", ["Quantity", "Paper", "Ours", "Ours - paper"], comparison_rows(summary)),
+        ("p", f"Sweep at the centre with b_a = {sw['tmd_damping']:g} N s/m: "
+              f"{sw['n_simulations']} simulations; workspace: {ws['n_simulations']} "
+              f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine."),
+    ]
+    if "table_I" in summary:
+        t = summary["table_I"]
+        b.append(("p", "With Table I's constant cable laws instead (12840 N/m, 0.7148 N s/m): "
+                       f"settling time without TMD {_fmt(t['no_tmd'])} s, with our optimum TMD "
+                       f"{_fmt(t['tmd'])} s."))  # fmt: skip
+    b += [
+        ("h2", "Parameters the paper does not report"),
+        ("table", ["Parameter", "Value used", "Why"], choices_rows(summary)),
+        ("h2", "How the paper's inconsistencies were handled (ERRATA.md)"),
+        ("ul", ERRATA_HANDLING),
+        ("h2", "Figures"),
+    ]
+    for f in summary.get("figure_files", []):
+        p = Path(f)
+        if p.suffix == ".png" and p.exists():
+            b.append(("img", p, p.stem.replace("_", " ")))
+    return b
+
+
+def _md(blocks) -> str:
+    out = []
+    for blk in blocks:
+        kind = blk[0]
+        if kind == "h1":
+            out.append(f"# {blk[1]}\n")
+        elif kind == "h2":
+            out.append(f"## {blk[1]}\n")
+        elif kind == "p":
+            out.append(blk[1] + "\n")
+        elif kind == "ul":
+            out.append("\n".join(f"- {x}" for x in blk[1]) + "\n")
+        elif kind == "table":
+            head, rows = blk[1], blk[2]
+            lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows]
+            out.append("\n".join(lines) + "\n")
+        elif kind == "img":
+            out.append(f"![{blk[2]}]({blk[1].name})\n")
+    return "\n".join(out)
+
+
+def _html(blocks) -> str:
+    e = html.escape
+    body = []
+    for blk in blocks:
+        kind = blk[0]
+        if kind in ("h1", "h2"):
+            body.append(f"<{kind}>{e(blk[1])}</{kind}>")
+        elif kind == "p":
+            body.append(f"<p>{e(blk[1])}</p>")
+        elif kind == "ul":
+            body.append("<ul>" + "".join(f"<li>{e(x)}</li>" for x in blk[1]) + "</ul>")
+        elif kind == "table":
+            head = "".join(f"<th>{e(h)}</th>" for h in blk[1])
+            rows = "".join(
+                "<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>" for r in blk[2]
+            )
+            body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+        elif kind == "img":
+            data = base64.b64encode(blk[1].read_bytes()).decode("ascii")
+            body.append(
+                f'<figure><img alt="{e(blk[2])}" src="data:image/png;base64,{data}">'
+                f"<figcaption>{e(blk[2])}</figcaption></figure>"
+            )
+    style = (
+        "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
+        "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:.3em .6em}"
+        "img{max-width:100%}figure{margin:1em 0}"
+    )
+    return (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>cdpr-tmd report</title>"
+        f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n"
+    )
+
+
+def write_report(summary: dict, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``report.md`` and ``report.html`` into ``out_dir``; return their paths."""
+    out_dir = Path(out_dir)
+    blocks = _blocks(summary, out_dir)
+    md = atomic_write_text(confined(out_dir, "report.md"), _md(blocks))
+    ht = atomic_write_text(confined(out_dir, "report.html"), _html(blocks))
+    return md, ht

@@ -1,0 +1,244 @@
+"""Study drivers behind the CLI: sweep, workspace, figures, and the whole paper study.
+
+Each driver takes a resolved configuration (``cdpr_tmd.config.load_config``) and
+an output folder, writes its results files (atomically, resumable through
+checkpoints in ``<out>/.checkpoints``) and figures, and returns a JSON-ready
+summary.  A finished results file made from the same inputs is reused as is.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..case import Case
+from ..config import case_from_config, config_to_toml
+from ..engine import simulate
+from ..fileio import confined
+from ..plots import figures_for
+from .grid import sweep_axes, workspace_axes
+from .responses import model_curves, run_responses
+from .runner import clear_checkpoints
+from .store import open_results, reusable, write_dataset
+from .sweep import run_sweep, sweep_key, sweep_optimum
+from .workspace import run_workspace, workspace_key, workspace_summary
+
+#: Numbers the paper reports (Section IV).
+PAPER_NO_TMD = 162.66  # s, centre, Fig. 11
+PAPER_OPT_MASS = 0.057  # kg
+PAPER_OPT_STIFFNESS = 22.6  # N/m
+PAPER_OPT_SETTLING = 5.699  # s (5.69 s in the text of Fig. 12)
+PAPER_REDUCTION = 96.51  # %
+PAPER_MASS_RATIO = 0.057
+
+
+@contextmanager
+def progress_bar(total: int, desc: str, quiet: bool):
+    """A tqdm bar on stderr; silent when quiet or when stderr is not a terminal."""
+    from tqdm import tqdm
+
+    disable = quiet or not sys.stderr.isatty()
+    bar = tqdm(total=total, desc=desc, unit="sim", disable=disable, file=sys.stderr, smoothing=0.1)
+    try:
+        yield bar.update
+    finally:
+        bar.close()
+
+
+def _checkpoints(out_dir: Path) -> Path:
+    return confined(out_dir, ".checkpoints")
+
+
+def sweep_study(
+    cfg: dict,
+    out_dir: str | Path,
+    *,
+    extended: bool = False,
+    quiet: bool = False,
+    figures: bool = True,
+    on_chunk_done: Callable[[int], None] | None = None,
+    executor=None,
+) -> dict:
+    """Run (or reuse) the TMD sweep at the configured pose; write ``sweep.nc`` and figures."""
+    out_dir = Path(out_dir)
+    case = case_from_config(cfg)
+    masses, stiff = sweep_axes(cfg, extended=extended)
+    toml = config_to_toml(cfg)
+    path = confined(out_dir, "sweep.nc")
+    key = sweep_key(case, masses, stiff, toml)
+    t0 = time.perf_counter()
+    ds = reusable(path, key)
+    stats = None
+    if ds is None:
+        with progress_bar(1 + masses.size * stiff.size, "sweep", quiet) as update:
+            ds, stats = run_sweep(
+                case, masses, stiff, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
+                progress=update, on_chunk_done=on_chunk_done, executor=executor,
+            )  # fmt: skip
+        write_dataset(ds, path)
+        clear_checkpoints(_checkpoints(out_dir), key)
+    elapsed = time.perf_counter() - t0
+    summary = {
+        "file": str(path),
+        "pose": [case.x, case.y],
+        "tmd_damping": case.tmd.damping,
+        "n_simulations": 1 + masses.size * stiff.size,
+        "n_computed": 0 if stats is None else stats.n_computed,
+        "n_reused": 1 + masses.size * stiff.size if stats is None else stats.n_reused,
+        "elapsed_s": elapsed,
+        **sweep_optimum(ds),
+    }
+    if extended:
+        summary["stated_grid"] = sweep_optimum(ds, stiffness_max=cfg["sweep"]["stiffness_max"])
+    if figures:
+        summary["figures"] = [str(p) for p in figures_for(ds, out_dir)]
+    return summary
+
+
+def workspace_study(
+    cfg: dict,
+    out_dir: str | Path,
+    *,
+    tmd: tuple[float, float] | None = None,
+    quiet: bool = False,
+    figures: bool = True,
+    on_chunk_done: Callable[[int], None] | None = None,
+    executor=None,
+) -> dict:
+    """Run (or reuse) the workspace maps; write ``workspace.nc`` and Figs. 13-15.
+
+    ``tmd=(m_a, k_a)`` overrides the configured TMD mass and stiffness.
+    """
+    out_dir = Path(out_dir)
+    case = case_from_config(cfg)
+    case = case.with_tmd(*(tmd if tmd is not None else (None, None)))
+    xs, ys = workspace_axes(cfg)
+    for x in (xs[0], xs[-1]):
+        for y in (ys[0], ys[-1]):
+            case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
+    toml = config_to_toml(cfg)
+    path = confined(out_dir, "workspace.nc")
+    key = workspace_key(case, xs, ys, toml)
+    t0 = time.perf_counter()
+    ds = reusable(path, key)
+    stats = None
+    if ds is None:
+        with progress_bar(2 * xs.size * ys.size, "workspace", quiet) as update:
+            ds, stats = run_workspace(
+                case, xs, ys, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
+                progress=update, on_chunk_done=on_chunk_done, executor=executor,
+            )  # fmt: skip
+        write_dataset(ds, path)
+        clear_checkpoints(_checkpoints(out_dir), key)
+    summary = {
+        "file": str(path),
+        "tmd": {"mass": case.tmd.mass, "stiffness": case.tmd.stiffness, "damping": case.tmd.damping},
+        "extent": {"x": [float(xs[0]), float(xs[-1])], "y": [float(ys[0]), float(ys[-1])]},
+        "n_simulations": 2 * xs.size * ys.size,
+        "n_computed": 0 if stats is None else stats.n_computed,
+        "elapsed_s": time.perf_counter() - t0,
+        **workspace_summary(ds),
+    }
+    if figures:
+        summary["figures"] = [str(p) for p in figures_for(ds, out_dir)]
+    return summary
+
+
+def figures_study(
+    cfg: dict, out_dir: str | Path, *, tmd: tuple[float, float] | None = None, extra: dict | None = None
+) -> dict:
+    """Model curves (Figs. 6-7) and free responses (Figs. 11-12); files and figures."""
+    out_dir = Path(out_dir)
+    case = case_from_config(cfg)
+    if tmd is not None:
+        case = case.with_tmd(*tmd)
+    toml = config_to_toml(cfg)
+    curves = model_curves(case, config_toml=toml, created=_now())
+    cases: dict[str, Case] = {"no_tmd": case.without_tmd(), "tmd": case.with_tmd()}
+    cases.update(extra or {})
+    resp = run_responses(cases, config_toml=toml, created=_now())
+    p1 = write_dataset(curves, confined(out_dir, "model_curves.nc"))
+    p2 = write_dataset(resp, confined(out_dir, "responses.nc"))
+    figs = figures_for(curves, out_dir) + figures_for(resp, out_dir)
+    return {
+        "files": [str(p1), str(p2)],
+        "responses": {
+            label: {
+                "settling_time": _num(resp[f"settling_time_{label}"]),
+                "peak": _num(resp[f"peak_{label}"]),
+                "tmd_mass": resp.attrs[f"{label}_tmd_mass"] if resp.attrs[f"{label}_tmd_enabled"] else None,
+                "tmd_stiffness": resp.attrs[f"{label}_tmd_stiffness"]
+                if resp.attrs[f"{label}_tmd_enabled"]
+                else None,
+            }
+            for label in cases
+        },
+        "figures": [str(p) for p in figs],
+    }
+
+
+def _num(v) -> float | None:
+    f = float(v)
+    return None if f != f else f
+
+
+def _now() -> str:
+    from datetime import datetime, timezone
+
+    return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
+
+
+def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=None) -> dict:
+    """The whole paper study: centre sweep (stated and extended grid), time responses,
+    workspace maps with the sweep's optimum, model figures, and the report."""
+    from ..report import write_report
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    sweep = sweep_study(cfg, out_dir, extended=True, quiet=quiet, executor=executor)
+    opt = (sweep["optimum_mass"], sweep["optimum_stiffness"])
+    if opt[0] is None:
+        opt = (cfg["tmd"]["mass"], cfg["tmd"]["stiffness"])
+    case = case_from_config(cfg)
+    paper_tmd = case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS)
+    res_paper_tmd, _ = simulate(paper_tmd)
+    t_ws = time.perf_counter()
+    ws = workspace_study(cfg, out_dir, tmd=opt, quiet=quiet, executor=executor)
+    ws["elapsed_s"] = time.perf_counter() - t_ws
+    figs = figures_study(cfg, out_dir, tmd=opt, extra={"paper_tmd": paper_tmd})
+    t1_cfg = {**cfg, "cable": {"stiffness": "table_I", "damping": "table_I"}}
+    t1_case = case_from_config(t1_cfg).with_tmd(*opt)
+    t1_no, _ = simulate(t1_case.without_tmd())
+    t1_tmd, _ = simulate(t1_case)
+    summary = {
+        "out_dir": str(out_dir),
+        "sweep": sweep,
+        "paper_tmd_at_centre": {
+            "mass": PAPER_OPT_MASS,
+            "stiffness": PAPER_OPT_STIFFNESS,
+            "settling_time": res_paper_tmd.settling_time if res_paper_tmd.settled else None,
+        },
+        "workspace": ws,
+        "figures": figs,
+        "parameters": case.describe(),
+        "table_I": {
+            "no_tmd": t1_no.settling_time if t1_no.settled else None,
+            "tmd": t1_tmd.settling_time if t1_tmd.settled else None,
+        },
+    }
+    summary["figure_files"] = sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
+    summary["elapsed_s"] = time.perf_counter() - t_start
+    md, html = write_report(summary, out_dir)
+    summary["report"] = [str(md), str(html)]
+    return summary
+
+
+def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[str]:
+    """Redraw the figures of a results file without simulating."""
+    ds = open_results(path)
+    out = Path(out_dir) if out_dir is not None else Path(path).resolve().parent
+    return [str(p) for p in figures_for(ds, out)]

@@ -1,0 +1,159 @@
+"""The TMD sweep of Fig. 8: settling time over a grid of TMD mass and stiffness."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import xarray as xr
+
+from ..case import Case
+from ..engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_NAMES
+from .runner import RunStats, run_cases, study_key
+from .store import provenance
+
+STATUS_ATTRS = {
+    "flag_values": list(STATUS_NAMES),
+    "flag_meanings": " ".join(s.replace(" ", "_").replace(":", "") for s in STATUS_NAMES.values()),
+}
+
+
+def sweep_key(case: Case, masses: np.ndarray, stiffnesses: np.ndarray, config_toml: str) -> str:
+    return study_key("sweep", config_toml, repr(case), masses, stiffnesses)
+
+
+def run_sweep(
+    case: Case,
+    masses: np.ndarray,
+    stiffnesses: np.ndarray,
+    *,
+    config_toml: str = "",
+    checkpoint_dir=None,
+    progress: Callable[[int], None] | None = None,
+    executor=None,
+    chunk_size: int = 128,
+    on_chunk_done: Callable[[int], None] | None = None,
+) -> tuple[xr.Dataset, RunStats]:
+    """Settling time over the (m_a, k_a) grid at the case's pose, and without TMD.
+
+    Parameters
+    ----------
+    case : Case
+        Pose, cables, excitation, settling and solver settings; its TMD damping
+        ``case.tmd.damping`` (b_a, N s/m) is used at every grid point.
+    masses : ndarray, shape (n_m,)
+        TMD masses m_a, kg.
+    stiffnesses : ndarray, shape (n_k,)
+        TMD stiffnesses k_a, N/m.
+    config_toml : str
+        The resolved configuration, stored as provenance and part of the study key.
+
+    Returns
+    -------
+    ds : xarray.Dataset
+        ``settling_time`` (tmd_mass, tmd_stiffness) in s (NaN where not settled),
+        ``status``, ``peak`` (m), ``t_end`` (s), and the scalars
+        ``settling_time_no_tmd``, ``status_no_tmd``, ``peak_no_tmd``.
+    stats : RunStats
+    """
+    masses = np.asarray(masses, dtype=float)
+    stiffnesses = np.asarray(stiffnesses, dtype=float)
+    key = sweep_key(case, masses, stiffnesses, config_toml)
+    cases = [case.without_tmd()]
+    cases += [case.with_tmd(mass=m, stiffness=k) for m in masses for k in stiffnesses]
+    raw, stats = run_cases(
+        cases,
+        key=key,
+        checkpoint_dir=checkpoint_dir,
+        chunk_size=chunk_size,
+        progress=progress,
+        executor=executor,
+        on_chunk_done=on_chunk_done,
+    )
+    shape = (masses.size, stiffnesses.size)
+    grid = raw[1:]
+    dims = ("tmd_mass", "tmd_stiffness")
+    ds = xr.Dataset(
+        {
+            "settling_time": (
+                dims,
+                grid[:, O_SETTLING].reshape(shape),
+                {"units": "s", "long_name": "settling time with TMD (NaN: not settled)"},
+            ),
+            "status": (dims, grid[:, O_STATUS].astype(np.int32).reshape(shape), STATUS_ATTRS),
+            "peak": (dims, grid[:, O_PEAK].reshape(shape), {"units": "m", "long_name": "peak |z1|"}),
+            "t_end": (dims, grid[:, O_T_END].reshape(shape), {"units": "s"}),
+            "settling_time_no_tmd": (
+                (),
+                raw[0, O_SETTLING],
+                {"units": "s", "long_name": "settling time without TMD"},
+            ),
+            "status_no_tmd": ((), np.int32(raw[0, O_STATUS]), STATUS_ATTRS),
+            "peak_no_tmd": ((), raw[0, O_PEAK], {"units": "m"}),
+        },
+        coords={
+            "tmd_mass": ("tmd_mass", masses, {"units": "kg", "long_name": "TMD mass m_a"}),
+            "tmd_stiffness": (
+                "tmd_stiffness",
+                stiffnesses,
+                {"units": "N/m", "long_name": "TMD stiffness k_a"},
+            ),
+        },
+        attrs={
+            **provenance("sweep", key, config_toml, stats.created),
+            "pose_x": case.x,
+            "pose_y": case.y,
+            "tmd_damping": case.tmd.damping,
+            "platform_mass": case.platform_mass,
+        },
+    )
+    return ds, stats
+
+
+def sweep_optimum(
+    ds: xr.Dataset, *, stiffness_max: float | None = None, mass_max: float | None = None
+) -> dict:
+    """The grid point of least settling time (optionally on a sub-grid).
+
+    Returns a dict with ``optimum_mass`` (kg), ``optimum_stiffness`` (N/m),
+    ``optimum_settling_time`` (s), ``no_tmd_settling_time`` (s),
+    ``reduction_percent``, ``mass_ratio`` and grid facts.  Points that did not
+    settle are never the optimum.
+    """
+    sub = ds
+    if stiffness_max is not None:
+        sub = sub.sel(tmd_stiffness=sub.tmd_stiffness <= stiffness_max + 1e-9)
+    if mass_max is not None:
+        sub = sub.sel(tmd_mass=sub.tmd_mass <= mass_max + 1e-9)
+    ts = sub["settling_time"].values
+    t0 = float(ds["settling_time_no_tmd"].values)
+    out = {
+        "no_tmd_settling_time": None if math.isnan(t0) else t0,
+        "grid_masses": [float(sub.tmd_mass.min()), float(sub.tmd_mass.max()), int(sub.tmd_mass.size)],
+        "grid_stiffnesses": [
+            float(sub.tmd_stiffness.min()),
+            float(sub.tmd_stiffness.max()),
+            int(sub.tmd_stiffness.size),
+        ],
+        "n_not_settled": int(np.count_nonzero(np.isnan(ts))),
+    }
+    if np.all(np.isnan(ts)):
+        out.update(optimum_mass=None, optimum_stiffness=None, optimum_settling_time=None,
+                   reduction_percent=None, mass_ratio=None)  # fmt: skip
+        return out
+    i, j = np.unravel_index(np.nanargmin(ts), ts.shape)
+    m = float(sub.tmd_mass.values[i])
+    k = float(sub.tmd_stiffness.values[j])
+    t = float(ts[i, j])
+    out.update(
+        optimum_mass=m,
+        optimum_stiffness=k,
+        optimum_settling_time=t,
+        reduction_percent=None if math.isnan(t0) else 100.0 * (1.0 - t / t0),
+        mass_ratio=m / float(ds.attrs["platform_mass"]),
+        on_grid_edge=bool(
+            i in (0, ts.shape[0] - 1) or j in (0, ts.shape[1] - 1)
+        ),
+    )
+    return out
