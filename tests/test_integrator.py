@@ -210,15 +210,15 @@ def test_settling_times_agree_with_scipy_dop853():
 # --------------------------------------------------------------------------------------
 def test_fixed_step_convergence_order_is_five():
     """Linear model with the paper TMD (4 states, two modes), integrated to t = 5 s
-    (~13 periods) with n equal DP5 steps, against the matrix exponential.  n = 500 to
-    2828 (omega h ~ 0.2 to 0.04) is in the asymptotic range (below n ~ 400 the observed
-    order overshoots because of error cancellation between the modes) and the errors
-    (~3e-9 to 3e-11) are far above round-off (~1e-14)."""
+    (~13 periods) with n equal DP5 steps, against the matrix exponential.  n = 707 to
+    4000 (omega h ~ 0.15 to 0.03) is in the asymptotic range (at t = 2 s and n < 400
+    the observed order overshoots to 6-7 because of error cancellation between the
+    modes) and the errors (~5e-7 to ~1e-11) are far above round-off (~1e-14)."""
     case = Case.paper().replace(model="linear")
     b = pack([case])
     t1 = 5.0
     exact = linear_parameters(case).impulse_response([t1], case.excitation.impulse)[0]
-    ns = np.array([500, 707, 1000, 1414, 2000, 2828])
+    ns = np.array([707, 1000, 1414, 2000, 2828, 4000])
     errs = []
     for n in ns:
         y = solve_fixed(b.y0[0], 0.0, t1, int(n), b.params[0], b.rest_lengths[0],

@@ -15,6 +15,9 @@ Two models share the state and the parameter layout:
 
 Parameters travel as a float vector ``p`` (layout ``P_*`` below) and four per-cable
 arrays, so that batches are plain arrays that numba kernels (and Dask workers) take.
+Inside a kernel they are unpacked once into a *model tuple* (:func:`model_tuple`)
+and the state is a 4-tuple of floats, so that a whole Dormand-Prince step stays in
+registers (about 5x faster than arrays).
 """
 
 from __future__ import annotations
@@ -49,24 +52,31 @@ N_STATE = 4
 
 
 @njit(cache=True, inline="always")
-def external_force(t, p, pulse_on):
-    """Applied force f(t) on the platform (N); zero once ``pulse_on`` is False."""
-    if not pulse_on:
-        return 0.0
-    kind = int(p[P_FKIND])
-    if kind == FORCE_HALF_SINE:
-        return p[P_FAMP] * np.sin(np.pi * t / p[P_FDUR])
-    if kind == FORCE_RECTANGULAR:
-        return p[P_FAMP]
-    return 0.0
+def model_tuple(p, l0, k, b, pt):
+    """Unpack a parameter vector and the cable arrays into the tuple :func:`rhs` takes."""
+    return (
+        p[P_ME], p[P_BR], p[P_MA], p[P_KA], p[P_BA], p[P_TMD] != 0.0,
+        int(p[P_MODEL]), p[P_KLIN], int(p[P_FKIND]), p[P_FAMP], p[P_FDUR],
+        l0, k, b, pt,
+    )  # fmt: skip
+
+
+# Indices into the model tuple.
+M_ME, M_BR, M_MA, M_KA, M_BA, M_TMD, M_MODEL, M_KLIN, M_FKIND, M_FAMP, M_FDUR = range(11)
+M_L0, M_K, M_B, M_PT = 11, 12, 13, 14
 
 
 @njit(cache=True, inline="always")
-def structure_force(z, v, p, l0, k, b, pt):
-    """Restoring plus dissipative force of the cables on the platform, F_rz + F_bz (N)."""
-    if int(p[P_MODEL]) == MODEL_LINEAR:
-        return p[P_KLIN] * z
-    return cable_force(z, v, l0, k, b, pt)
+def external_force(t, m, pulse_on):
+    """Applied force f(t) on the platform (N); zero once ``pulse_on`` is False."""
+    if not pulse_on:
+        return 0.0
+    kind = m[M_FKIND]
+    if kind == FORCE_HALF_SINE:
+        return m[M_FAMP] * np.sin(np.pi * t / m[M_FDUR])
+    if kind == FORCE_RECTANGULAR:
+        return m[M_FAMP]
+    return 0.0
 
 
 @njit(cache=True, inline="always", fastmath={"reassoc", "contract"})
@@ -85,28 +95,31 @@ def cable_force(z, v, l0, k, b, pt):
 
 
 @njit(cache=True, inline="always")
-def rhs(t, y, p, l0, k, b, pt, pulse_on, dy):
-    """Write dy/dt of state ``y`` (shape (4,)) at time ``t`` (s) into ``dy``."""
-    z1 = y[0]
-    v1 = y[1]
-    f = structure_force(z1, v1, p, l0, k, b, pt) + p[P_BR] * v1
-    if p[P_TMD] != 0.0:
-        ft = p[P_KA] * (z1 - y[2]) + p[P_BA] * (v1 - y[3])
-        f += ft
-        dy[2] = y[3]
-        dy[3] = ft / p[P_MA]
-    else:
-        dy[2] = 0.0
-        dy[3] = 0.0
-    dy[0] = v1
-    dy[1] = (external_force(t, p, pulse_on) - f) / p[P_ME]
+def structure_force(z, v, m):
+    """Restoring plus dissipative force of the cables on the platform, F_rz + F_bz (N)."""
+    if m[M_MODEL] == MODEL_LINEAR:
+        return m[M_KLIN] * z
+    return cable_force(z, v, m[M_L0], m[M_K], m[M_B], m[M_PT])
 
 
 @njit(cache=True, inline="always")
-def structure_potential(z, p, l0, k, pt):
+def rhs(t, y, m, pulse_on):
+    """d/dt of the state ``y = (z1, v1, z2, v2)`` at time ``t`` (s), as a 4-tuple."""
+    z1, v1, z2, v2 = y
+    f = structure_force(z1, v1, m) + m[M_BR] * v1
+    fe = external_force(t, m, pulse_on)
+    if m[M_TMD]:
+        ft = m[M_KA] * (z1 - z2) + m[M_BA] * (v1 - v2)
+        return (v1, (fe - f - ft) / m[M_ME], v2, ft / m[M_MA])
+    return (v1, (fe - f) / m[M_ME], 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def structure_potential(z, m):
     """Elastic energy (J) of the cables at platform displacement z (m)."""
-    if int(p[P_MODEL]) == MODEL_LINEAR:
-        return 0.5 * p[P_KLIN] * z * z
+    if m[M_MODEL] == MODEL_LINEAR:
+        return 0.5 * m[M_KLIN] * z * z
+    l0, k, pt = m[M_L0], m[M_K], m[M_PT]
     e = 0.0
     for i in range(l0.shape[0]):
         e += potential_energy(z, l0[i], k[i], pt[i])
@@ -114,10 +127,10 @@ def structure_potential(z, p, l0, k, pt):
 
 
 @njit(cache=True, inline="always")
-def total_energy(y, p, l0, k, pt):
+def total_energy(y, m):
     """Total mechanical energy (J): kinetic energies, cable and TMD spring energies."""
-    e = 0.5 * p[P_ME] * y[1] * y[1] + structure_potential(y[0], p, l0, k, pt)
-    if p[P_TMD] != 0.0:
+    e = 0.5 * m[M_ME] * y[1] * y[1] + structure_potential(y[0], m)
+    if m[M_TMD]:
         d = y[0] - y[2]
-        e += 0.5 * p[P_MA] * y[3] * y[3] + 0.5 * p[P_KA] * d * d
+        e += 0.5 * m[M_MA] * y[3] * y[3] + 0.5 * m[M_KA] * d * d
     return e

@@ -43,6 +43,7 @@ from .dynamics import (
     P_ME,
     P_MODEL,
     P_TMD,
+    model_tuple,
     rhs,
     structure_potential,
     total_energy,
@@ -52,7 +53,7 @@ from .integrate import (
     MAX_FACTOR,
     MIN_FACTOR,
     SAFETY,
-    dense_coefficients,
+    dense_row,
     dense_value,
     dp5_step,
     error_norm,
@@ -104,38 +105,32 @@ def _simulate(
     ``t_eval`` (increasing, may be empty) are times at which the dense output is
     written into ``y_eval`` (shape (len(t_eval), 4)); samples after the stop are NaN.
     """
-    n = y0.shape[0]
-    y = y0.copy()
-    f = np.empty(n)
-    K = np.empty((7, n))
-    Q = np.empty((n, 4))
-    ytmp = np.empty(n)
-    y_new = np.empty(n)
-    err = np.empty(n)
+    m = model_tuple(p, l0, k, b, pt)
     for i in range(y_eval.shape[0]):
-        for j in range(n):
+        for j in range(4):
             y_eval[i, j] = np.nan
+    y = (y0[0], y0[1], y0[2], y0[3])
 
     force_end = p[P_FDUR] if int(p[P_FKIND]) != FORCE_NONE else 0.0
     pulse_on = force_end > 0.0
     t = 0.0
-    rhs(t, y, p, l0, k, b, pt, pulse_on, f)
+    f = rhs(t, y, m, pulse_on)
     nfev = 1
     t_target = force_end if pulse_on else t_max
-    h = initial_step(t, y, f, t_target, p, l0, k, b, pt, pulse_on, rtol, atol, ytmp, K[1])
+    h = initial_step(t, y, f, t_target, m, pulse_on, rtol, atol)
     nfev += 1
 
     peak = abs(y[0])
     t_peak = 0.0
     band = band_value if band_mode == BAND_ABSOLUTE else band_value * peak
-    u_band = structure_potential(band, p, l0, k, pt)
+    u_band = structure_potential(band, m)
     outside = abs(y[0]) > band
     t_settle = 0.0
-    e0 = total_energy(y, p, l0, k, pt)
+    e0 = total_energy(y, m)
 
     i_eval = 0
     while i_eval < t_eval.shape[0] and t_eval[i_eval] <= 0.0:
-        for j in range(n):
+        for j in range(4):
             y_eval[i_eval, j] = y[j]
         i_eval += 1
 
@@ -155,7 +150,7 @@ def _simulate(
         if h <= 10.0 * 2.220446049250313e-16 * max(1.0, abs(t)):
             status = 3  # FAILED_STEP_SIZE
             break
-        dp5_step(t, y, f, h, p, l0, k, b, pt, pulse_on, K, ytmp, y_new, err)
+        y_new, err, K = dp5_step(t, y, f, h, m, pulse_on)
         nfev += 6
         en = error_norm(err, y, y_new, rtol, atol)
         if not np.isfinite(en):
@@ -173,36 +168,41 @@ def _simulate(
         # Accepted step [t, t_new].
         n_steps += 1
         t_new = t_target if hit else t + h
-        dense_coefficients(K, Q)
-        while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
-            x = (t_eval[i_eval] - t) / h
-            for j in range(n):
-                y_eval[i_eval, j] = dense_value(y, Q, h, x, j)
-            i_eval += 1
+        q0 = dense_row(K, 0)
+        if i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
+            q1 = dense_row(K, 1)
+            q2 = dense_row(K, 2)
+            q3 = dense_row(K, 3)
+            while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
+                x = (t_eval[i_eval] - t) / h
+                y_eval[i_eval, 0] = dense_value(y[0], q0, h, x)
+                y_eval[i_eval, 1] = dense_value(y[1], q1, h, x)
+                y_eval[i_eval, 2] = dense_value(y[2], q2, h, x)
+                y_eval[i_eval, 3] = dense_value(y[3], q3, h, x)
+                i_eval += 1
 
-        m, xm = step_max_abs(y, Q, h, 0)
-        if m > peak:
-            peak = m
+        mx, xm = step_max_abs(y[0], y_new[0], q0, h)
+        if mx > peak:
+            peak = mx
             t_peak = t + xm * h
             if band_mode != BAND_ABSOLUTE:
                 band = band_value * peak
-                u_band = structure_potential(band, p, l0, k, pt)
-        if m > band:
+                u_band = structure_potential(band, m)
+        if mx > band:
             if abs(y_new[0]) <= band:
-                t_settle = t + reentry(y, Q, h, 0, band, xm) * h
+                t_settle = t + reentry(y[0], q0, h, band, xm) * h
                 outside = False
             else:
                 outside = True
 
-        for j in range(n):
-            y[j] = y_new[j]
-            f[j] = K[6, j]
+        y = y_new
+        f = K[6]
         t = t_new
         if hit and pulse_on:
             pulse_on = False
-            rhs(t, y, p, l0, k, b, pt, pulse_on, f)
+            f = rhs(t, y, m, pulse_on)
             nfev += 1
-            e0 = total_energy(y, p, l0, k, pt)
+            e0 = total_energy(y, m)
 
         if en == 0.0:
             factor = MAX_FACTOR
@@ -214,7 +214,7 @@ def _simulate(
         h *= factor
 
         if not pulse_on and not outside:
-            if total_energy(y, p, l0, k, pt) < u_band:
+            if total_energy(y, m) < u_band:
                 if stop_early or t >= t_max:
                     status = 0  # SETTLED
                     break
@@ -222,7 +222,7 @@ def _simulate(
             status = 1  # NOT_SETTLED
             break
 
-    for j in range(n):
+    for j in range(4):
         if not np.isfinite(y[j]):
             status = 2  # FAILED_NONFINITE
     out[O_STATUS] = status
@@ -234,7 +234,7 @@ def _simulate(
     out[O_REJECTED] = n_rej
     out[O_FEV] = nfev
     out[O_E0] = e0
-    out[O_E_END] = total_energy(y, p, l0, k, pt)
+    out[O_E_END] = total_energy(y, m)
     out[O_T_PEAK] = t_peak
     out[O_LAST_REENTRY] = np.nan if outside else t_settle
 

@@ -10,6 +10,10 @@ Step-size control (as SciPy's): the error is the RMS over components of
 ``err_i / (atol + rtol * max(|y_i|, |y_new_i|))``; a step is accepted when it is
 <= 1; the next step is ``h * clip(0.9 * err^(-1/5), 0.2, 10)`` (no growth right
 after a rejection).
+
+The state is a 4-tuple of floats (see :mod:`cdpr_tmd.dynamics`); all arithmetic of a
+step stays in registers.  A model with another number of states needs its own
+``_axpy``-style helpers (the only place the width appears).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dynamics import N_STATE, rhs
+from .dynamics import model_tuple, rhs
 
 C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 A = np.array(
@@ -55,98 +59,110 @@ SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 
+# Scalar copies of the tableau (tuple and array indexing with constants folds away).
+A21 = A[1, 0]
+A31, A32 = A[2, 0], A[2, 1]
+A41, A42, A43 = A[3, 0], A[3, 1], A[3, 2]
+A51, A52, A53, A54 = A[4, 0], A[4, 1], A[4, 2], A[4, 3]
+A61, A62, A63, A64, A65 = A[5, 0], A[5, 1], A[5, 2], A[5, 3], A[5, 4]
+B1, B3, B4, B5, B6 = B[0], B[2], B[3], B[4], B[5]
+E1, E3, E4, E5, E6, E7 = E[0], E[2], E[3], E[4], E[5], E[6]
+C2, C3, C4, C5 = C[1], C[2], C[3], C[4]
 
-@njit(cache=True)
-def dp5_step(t, y, f0, h, p, l0, k, b, pt, pulse_on, K, ytmp, y_new, err):
+
+@njit(cache=True, inline="always")
+def _axpy(y, h, c, k):
+    """y + h c k for 4-tuples."""
+    hc = h * c
+    return (y[0] + hc * k[0], y[1] + hc * k[1], y[2] + hc * k[2], y[3] + hc * k[3])
+
+
+@njit(cache=True, inline="always")
+def dp5_step(t, y, f0, h, m, pulse_on):
     """One Dormand-Prince step of size ``h`` from ``(t, y)`` with ``f0 = f(t, y)``.
 
-    Fills ``K`` (shape (7, n): the stages, ``K[6] = f(t + h, y_new)``), ``y_new``
-    (5th-order solution) and ``err`` (embedded error estimate, state units).
+    Returns ``(y_new, err, K)``: the 5th-order solution, the embedded error
+    estimate (state units) and the seven stages ``K`` (``K[6] = f(t + h, y_new)``,
+    the FSAL stage), all 4-tuples.
     """
-    n = N_STATE  # a compile-time constant: loops unroll
-    for j in range(n):
-        K[0, j] = f0[j]
-    for s in range(1, 6):
-        for j in range(n):
-            acc = 0.0
-            for m in range(s):
-                acc += A[s, m] * K[m, j]
-            ytmp[j] = y[j] + h * acc
-        rhs(t + C[s] * h, ytmp, p, l0, k, b, pt, pulse_on, K[s])
-    for j in range(n):
-        acc = 0.0
-        for m in range(6):
-            acc += B[m] * K[m, j]
-        y_new[j] = y[j] + h * acc
-    rhs(t + h, y_new, p, l0, k, b, pt, pulse_on, K[6])
-    for j in range(n):
-        acc = 0.0
-        for m in range(7):
-            acc += E[m] * K[m, j]
-        err[j] = h * acc
+    k1 = f0
+    k2 = rhs(t + C2 * h, _axpy(y, h, A21, k1), m, pulse_on)
+    y3 = _axpy(_axpy(y, h, A31, k1), h, A32, k2)
+    k3 = rhs(t + C3 * h, y3, m, pulse_on)
+    y4 = _axpy(_axpy(_axpy(y, h, A41, k1), h, A42, k2), h, A43, k3)
+    k4 = rhs(t + C4 * h, y4, m, pulse_on)
+    y5 = _axpy(_axpy(_axpy(_axpy(y, h, A51, k1), h, A52, k2), h, A53, k3), h, A54, k4)
+    k5 = rhs(t + C5 * h, y5, m, pulse_on)
+    y6 = _axpy(_axpy(_axpy(_axpy(_axpy(y, h, A61, k1), h, A62, k2), h, A63, k3), h, A64, k4),
+               h, A65, k5)  # fmt: skip
+    k6 = rhs(t + h, y6, m, pulse_on)
+    y_new = _axpy(_axpy(_axpy(_axpy(_axpy(y, h, B1, k1), h, B3, k3), h, B4, k4), h, B5, k5),
+                  h, B6, k6)  # fmt: skip
+    k7 = rhs(t + h, y_new, m, pulse_on)
+    z = (0.0, 0.0, 0.0, 0.0)
+    err = _axpy(_axpy(_axpy(_axpy(_axpy(_axpy(z, h, E1, k1), h, E3, k3), h, E4, k4), h, E5, k5),
+                      h, E6, k6), h, E7, k7)  # fmt: skip
+    return y_new, err, (k1, k2, k3, k4, k5, k6, k7)
 
 
 @njit(cache=True, inline="always")
 def error_norm(err, y, y_new, rtol, atol):
     """RMS of the error scaled by ``atol + rtol * max(|y|, |y_new|)``."""
-    n = N_STATE
     acc = 0.0
-    for j in range(n):
-        sc = atol + rtol * max(abs(y[j]), abs(y_new[j]))
-        r = err[j] / sc
+    for j in range(4):
+        r = err[j] / (atol + rtol * max(abs(y[j]), abs(y_new[j])))
         acc += r * r
-    return np.sqrt(acc / n)
-
-
-@njit(cache=True)
-def dense_coefficients(K, Q):
-    """Interpolant coefficients ``Q = K.T @ P`` (shape (n, 4)) of the last step."""
-    n = N_STATE
-    for j in range(n):
-        for q in range(4):
-            acc = 0.0
-            for m in range(7):
-                acc += K[m, j] * P[m, q]
-            Q[j, q] = acc
+    return np.sqrt(0.25 * acc)
 
 
 @njit(cache=True, inline="always")
-def dense_value(y_old, Q, h, x, j):
-    """Component ``j`` of the interpolant at ``t_old + x h`` (``0 <= x <= 1``)."""
-    return y_old[j] + h * x * (Q[j, 0] + x * (Q[j, 1] + x * (Q[j, 2] + x * Q[j, 3])))
+def dense_row(K, j):
+    """Interpolant coefficients of component ``j``: ``(K.T @ P)[j]``, a 4-tuple."""
+    # P's second row is zero: the second stage does not enter the interpolant.
+    k1, k3, k4, k5, k6, k7 = K[0][j], K[2][j], K[3][j], K[4][j], K[5][j], K[6][j]
+    return (
+        k1 * P[0, 0],
+        k1 * P[0, 1] + k3 * P[2, 1] + k4 * P[3, 1] + k5 * P[4, 1] + k6 * P[5, 1] + k7 * P[6, 1],
+        k1 * P[0, 2] + k3 * P[2, 2] + k4 * P[3, 2] + k5 * P[4, 2] + k6 * P[5, 2] + k7 * P[6, 2],
+        k1 * P[0, 3] + k3 * P[2, 3] + k4 * P[3, 3] + k5 * P[4, 3] + k6 * P[5, 3] + k7 * P[6, 3],
+    )
 
 
 @njit(cache=True, inline="always")
-def dense_slope(Q, x, j):
-    """Time derivative of component ``j`` of the interpolant at ``t_old + x h``."""
-    return Q[j, 0] + x * (2.0 * Q[j, 1] + x * (3.0 * Q[j, 2] + x * 4.0 * Q[j, 3]))
+def dense_value(y_old_j, q, h, x):
+    """Interpolated value at ``t_old + x h`` (``0 <= x <= 1``) of a component whose
+    step started at ``y_old_j`` and whose coefficients are ``q = dense_row(K, j)``."""
+    return y_old_j + h * x * (q[0] + x * (q[1] + x * (q[2] + x * q[3])))
 
 
-@njit(cache=True)
-def initial_step(t, y, f0, t_end, p, l0, k, b, pt, pulse_on, rtol, atol, ytmp, f1):
+@njit(cache=True, inline="always")
+def dense_slope(q, x):
+    """Time derivative of the interpolant with coefficients ``q`` at ``t_old + x h``."""
+    return q[0] + x * (2.0 * q[1] + x * (3.0 * q[2] + x * 4.0 * q[3]))
+
+
+@njit(cache=True, inline="always")
+def initial_step(t, y, f0, t_end, m, pulse_on, rtol, atol):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as ``scipy.integrate``)."""
-    n = y.shape[0]
     d0 = 0.0
     d1 = 0.0
-    for j in range(n):
+    for j in range(4):
         sc = atol + abs(y[j]) * rtol
         d0 += (y[j] / sc) ** 2
         d1 += (f0[j] / sc) ** 2
-    d0 = np.sqrt(d0 / n)
-    d1 = np.sqrt(d1 / n)
+    d0 = np.sqrt(d0 / 4)
+    d1 = np.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    for j in range(n):
-        ytmp[j] = y[j] + h0 * f0[j]
-    rhs(t + h0, ytmp, p, l0, k, b, pt, pulse_on, f1)
+    f1 = rhs(t + h0, _axpy(y, h0, 1.0, f0), m, pulse_on)
     d2 = 0.0
-    for j in range(n):
+    for j in range(4):
         sc = atol + abs(y[j]) * rtol
         d2 += ((f1[j] - f0[j]) / sc) ** 2
-    d2 = np.sqrt(d2 / n) / h0
+    d2 = np.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -158,22 +174,16 @@ def initial_step(t, y, f0, t_end, p, l0, k, b, pt, pulse_on, rtol, atol, ytmp, f
 def solve_fixed(y0, t0, t1, n_steps, p, l0, k, b, pt):
     """Integrate with ``n_steps`` equal Dormand-Prince steps (no error control).
 
-    Used to measure the convergence order.  Returns the state at ``t1``, shape (n,).
+    Used to measure the convergence order.  ``y0`` shape (4,); parameters as packed
+    by :func:`cdpr_tmd.engine.pack`.  Returns the state at ``t1``, shape (4,).
     """
-    n = y0.shape[0]
-    y = y0.copy()
-    f = np.empty(n)
-    K = np.empty((7, n))
-    ytmp = np.empty(n)
-    y_new = np.empty(n)
-    err = np.empty(n)
+    m = model_tuple(p, l0, k, b, pt)
+    y = (y0[0], y0[1], y0[2], y0[3])
     h = (t1 - t0) / n_steps
     t = t0
-    rhs(t, y, p, l0, k, b, pt, False, f)
+    f = rhs(t, y, m, False)
     for _ in range(n_steps):
-        dp5_step(t, y, f, h, p, l0, k, b, pt, False, K, ytmp, y_new, err)
+        y, err, K = dp5_step(t, y, f, h, m, False)
+        f = K[6]
         t += h
-        for j in range(n):
-            y[j] = y_new[j]
-            f[j] = K[6, j]
-    return y
+    return np.array([y[0], y[1], y[2], y[3]])

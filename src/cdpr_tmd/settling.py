@@ -30,13 +30,13 @@ from .integrate import dense_slope, dense_value
 _ROOT_ITER = 60
 
 
-@njit(cache=True)
-def _bisect_slope(Q, x_lo, x_hi, j):
-    """Root of the interpolant's slope of component j in [x_lo, x_hi] (sign change)."""
-    s_lo = dense_slope(Q, x_lo, j)
+@njit(cache=True, inline="always")
+def _bisect_slope(q, x_lo, x_hi):
+    """Root of the interpolant's slope in [x_lo, x_hi] (a sign change is bracketed)."""
+    s_lo = dense_slope(q, x_lo)
     for _ in range(_ROOT_ITER):
         xm = 0.5 * (x_lo + x_hi)
-        sm = dense_slope(Q, xm, j)
+        sm = dense_slope(q, xm)
         if (sm > 0.0) == (s_lo > 0.0):
             x_lo = xm
             s_lo = sm
@@ -47,34 +47,37 @@ def _bisect_slope(Q, x_lo, x_hi, j):
     return 0.5 * (x_lo + x_hi)
 
 
-@njit(cache=True)
-def step_max_abs(y_old, Q, h, j):
-    """Largest |y_j| over the step and where it occurs, as ``(value, x in [0, 1])``."""
-    a0 = abs(y_old[j])
-    a1 = abs(dense_value(y_old, Q, h, 1.0, j))
+@njit(cache=True, inline="always")
+def step_max_abs(y_old_j, y_new_j, q, h):
+    """Largest |y_j| over the step and where it occurs, as ``(value, x in [0, 1])``.
+
+    ``q`` are the component's interpolant coefficients (:func:`dense_row`).
+    """
+    a0 = abs(y_old_j)
+    a1 = abs(y_new_j)
     best = a0
     xbest = 0.0
     if a1 > best:
         best = a1
         xbest = 1.0
-    s0 = dense_slope(Q, 0.0, j)
-    s1 = dense_slope(Q, 1.0, j)
+    s0 = dense_slope(q, 0.0)
+    s1 = dense_slope(q, 1.0)
     if (s0 > 0.0 and s1 < 0.0) or (s0 < 0.0 and s1 > 0.0):
-        xm = _bisect_slope(Q, 0.0, 1.0, j)
-        am = abs(dense_value(y_old, Q, h, xm, j))
+        xm = _bisect_slope(q, 0.0, 1.0)
+        am = abs(dense_value(y_old_j, q, h, xm))
         if am > best:
             best = am
             xbest = xm
     return best, xbest
 
 
-@njit(cache=True)
-def reentry(y_old, Q, h, j, band, x_lo):
+@njit(cache=True, inline="always")
+def reentry(y_old_j, q, h, band, x_lo):
     """x in [x_lo, 1] where |y_j| falls to ``band`` (|y_j(x_lo)| > band >= |y_j(1)|)."""
     x_hi = 1.0
     for _ in range(_ROOT_ITER):
         xm = 0.5 * (x_lo + x_hi)
-        if abs(dense_value(y_old, Q, h, xm, j)) > band:
+        if abs(dense_value(y_old_j, q, h, xm)) > band:
             x_lo = xm
         else:
             x_hi = xm

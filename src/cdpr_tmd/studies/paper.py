@@ -61,6 +61,7 @@ def sweep_study(
     figures: bool = True,
     on_chunk_done: Callable[[int], None] | None = None,
     executor=None,
+    chunk_size: int = 128,
 ) -> dict:
     """Run (or reuse) the TMD sweep at the configured pose; write ``sweep.nc`` and figures."""
     out_dir = Path(out_dir)
@@ -77,6 +78,7 @@ def sweep_study(
             ds, stats = run_sweep(
                 case, masses, stiff, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
                 progress=update, on_chunk_done=on_chunk_done, executor=executor,
+                chunk_size=chunk_size,
             )  # fmt: skip
         write_dataset(ds, path)
         clear_checkpoints(_checkpoints(out_dir), key)
@@ -107,6 +109,7 @@ def workspace_study(
     figures: bool = True,
     on_chunk_done: Callable[[int], None] | None = None,
     executor=None,
+    chunk_size: int = 128,
 ) -> dict:
     """Run (or reuse) the workspace maps; write ``workspace.nc`` and Figs. 13-15.
 
@@ -130,6 +133,7 @@ def workspace_study(
             ds, stats = run_workspace(
                 case, xs, ys, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
                 progress=update, on_chunk_done=on_chunk_done, executor=executor,
+                chunk_size=chunk_size,
             )  # fmt: skip
         write_dataset(ds, path)
         clear_checkpoints(_checkpoints(out_dir), key)

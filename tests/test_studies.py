@@ -1,0 +1,255 @@
+"""Studies: sweep and workspace against one-by-one simulation, symmetry, resume,
+atomic writes, path confinement, results-file checks, report and figures."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from cdpr_tmd.case import Case
+from cdpr_tmd.cli import main
+from cdpr_tmd.config import load_config
+from cdpr_tmd.engine import simulate
+from cdpr_tmd.errors import ConfigError, ResultsFileError
+from cdpr_tmd.fileio import atomic_write, confined
+from cdpr_tmd.studies.paper import sweep_study, workspace_study
+from cdpr_tmd.studies.store import open_results, write_dataset
+from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
+from cdpr_tmd.studies.workspace import mirror_quadrant, run_workspace
+
+SMALL_SWEEP = [
+    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
+    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
+]  # fmt: skip
+SMALL_WS = [
+    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
+    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
+]  # fmt: skip
+
+
+def test_small_sweep_matches_one_by_one_simulation():
+    case = Case()
+    masses = np.array([0.05, 0.08])
+    stiff = np.array([12.0, 18.0, 24.0])
+    ds, stats = run_sweep(case, masses, stiff)
+    assert stats.n_computed == 1 + masses.size * stiff.size
+    for i, m in enumerate(masses):
+        for j, k in enumerate(stiff):
+            r, _ = simulate(case.with_tmd(mass=m, stiffness=k))
+            assert ds.settling_time.values[i, j] == r.settling_time
+    r0, _ = simulate(case.without_tmd())
+    assert float(ds.settling_time_no_tmd) == r0.settling_time
+    opt = sweep_optimum(ds)
+    assert opt["optimum_settling_time"] == np.nanmin(ds.settling_time.values)
+    i, j = np.unravel_index(np.nanargmin(ds.settling_time.values), ds.settling_time.shape)
+    assert (opt["optimum_mass"], opt["optimum_stiffness"]) == (masses[i], stiff[j])
+    assert opt["reduction_percent"] == pytest.approx(
+        100 * (1 - opt["optimum_settling_time"] / r0.settling_time)
+    )
+    # Restricting the grid never gives a better optimum than the full grid.
+    sub = sweep_optimum(ds, stiffness_max=18.0)
+    assert sub["optimum_settling_time"] >= opt["optimum_settling_time"]
+    assert sub["grid_stiffnesses"][1] == 18.0
+
+
+def test_small_workspace_matches_simulation_and_is_symmetric():
+    case = Case().with_tmd(mass=0.06, stiffness=17.8)
+    xs = np.array([-0.25, 0.0, 0.25])
+    ys = np.array([-0.2, 0.0, 0.2])
+    ds, _ = run_workspace(case, xs, ys)
+    t_no = ds.settling_time_no_tmd.values
+    t_tm = ds.settling_time_tmd.values
+    for iy, y in enumerate(ys):
+        for ix, x in enumerate(xs):
+            r, _ = simulate(case.at_pose(x, y))
+            assert t_tm[iy, ix] == r.settling_time
+    for t in (t_no, t_tm):
+        np.testing.assert_allclose(t, t[:, ::-1], rtol=1e-9)  # x -> -x
+        np.testing.assert_allclose(t, t[::-1, :], rtol=1e-9)  # y -> -y
+    red = ds.reduction_percent.values
+    np.testing.assert_allclose(red, 100 * (1 - t_tm / t_no))
+    # The reduction at the centre is larger than at the far corner (Fig. 15).
+    assert red[1, 1] > red[0, 2]
+
+
+def test_mirror_quadrant_equals_direct_full_grid():
+    case = Case().with_tmd(mass=0.06, stiffness=17.8)
+    q, _ = run_workspace(case, np.array([0.0, 0.2]), np.array([-0.2, 0.0]))
+    full, _ = run_workspace(case, np.array([-0.2, 0.0, 0.2]), np.array([-0.2, 0.0, 0.2]))
+    m = mirror_quadrant(q)
+    np.testing.assert_array_equal(m.x.values, full.x.values)
+    np.testing.assert_array_equal(m.y.values, full.y.values)
+    np.testing.assert_allclose(m.settling_time_tmd.values, full.settling_time_tmd.values, rtol=1e-9)
+
+
+class Interrupt(Exception):
+    pass
+
+
+def _strip(ds: xr.Dataset) -> xr.Dataset:
+    ds = ds.copy()
+    ds.attrs.pop("created")
+    return ds
+
+
+def test_resume_after_interrupt_gives_identical_file_and_counts(tmp_path):
+    cfg = load_config(overrides=SMALL_SWEEP)  # 1 + 3 x 4 = 13 simulations
+    calls = []
+
+    def stop_after_two(i):
+        calls.append(i)
+        if len(calls) == 2:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        sweep_study(cfg, tmp_path / "a", chunk_size=4, on_chunk_done=stop_after_two, figures=False)
+    assert not (tmp_path / "a" / "sweep.nc").exists()  # no partial results file
+    s = sweep_study(cfg, tmp_path / "a", chunk_size=4, figures=False)
+    assert s["n_reused"] == 8 and s["n_computed"] == 13 - 8
+    ref = sweep_study(cfg, tmp_path / "b", chunk_size=4, figures=False)
+    assert ref["n_computed"] == 13
+    a = open_results(tmp_path / "a" / "sweep.nc")
+    b = open_results(tmp_path / "b" / "sweep.nc")
+    xr.testing.assert_identical(_strip(a), _strip(b))
+    # Checkpoints are cleared once the file is written; a rerun reuses the file.
+    assert not any((tmp_path / "a" / ".checkpoints").iterdir())
+    again = sweep_study(cfg, tmp_path / "a", chunk_size=4, figures=False)
+    assert again["n_computed"] == 0
+    # A different configuration never reuses stale results.
+    cfg2 = load_config(overrides=[*SMALL_SWEEP, "tmd.damping=0.3"])
+    other = sweep_study(cfg2, tmp_path / "a", chunk_size=4, figures=False)
+    assert other["n_computed"] == 13
+    assert open_results(tmp_path / "a" / "sweep.nc").attrs["tmd_damping"] == 0.3
+
+
+def test_killed_cli_study_resumes(tmp_path):
+    """A real SIGKILL midway through `cdpr-tmd workspace`, then a rerun."""
+    out = tmp_path / "ws"
+    args = [sys.executable, "-m", "cdpr_tmd.cli", "workspace", "--out", str(out), "--quiet",
+            "--json", "--set", "workspace.nx=16", "--set", "workspace.ny=16"]  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    ckpt = out / ".checkpoints"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if ckpt.exists() and any(ckpt.glob("*/chunk_*.npy")):
+            break
+        time.sleep(0.01)
+    killed = proc.poll() is None
+    if killed:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    if not killed:
+        pytest.skip("the study finished before it could be killed")
+    assert not (out / "workspace.nc").exists()
+    done = proc.returncode
+    assert done == -signal.SIGKILL
+    res = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    assert summary["n_simulations"] == 512
+    assert 0 < summary["n_computed"] <= 512 - 128
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path):
+    target = tmp_path / "f.txt"
+    target.write_text("old")
+
+    def bad(p: Path):
+        p.write_text("partial")
+        raise RuntimeError("crash while writing")
+
+    with pytest.raises(RuntimeError):
+        atomic_write(target, bad)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+
+
+def test_output_paths_are_confined(tmp_path):
+    with pytest.raises(ConfigError, match="outside the output folder"):
+        confined(tmp_path, "../escape.nc")
+    with pytest.raises(ConfigError):
+        confined(tmp_path, "/etc/passwd")
+    out = tmp_path / "out"
+    out.mkdir()
+    outside = tmp_path / "elsewhere.nc"
+    (out / "sweep.nc").symlink_to(outside)
+    rc = main(["sweep", "--out", str(out), "--quiet", *sum((["--set", s] for s in SMALL_SWEEP), [])])
+    assert rc == 2
+    assert not outside.exists()
+
+
+def test_corrupted_and_foreign_files_give_clear_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.nc"
+    bad.write_bytes(b"\x89HDF\r\n\x1a\n" + os.urandom(200))
+    with pytest.raises(ResultsFileError, match="not a readable"):
+        open_results(bad)
+    foreign = tmp_path / "foreign.nc"
+    xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(foreign, engine="h5netcdf")
+    with pytest.raises(ResultsFileError, match="not a cdpr-tmd results file"):
+        open_results(foreign)
+    assert main(["plot", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "not a readable" in err and "Traceback" not in err
+    assert main(["plot", str(tmp_path / "missing.nc")]) == 2
+
+
+def test_results_file_is_self_describing(tmp_path):
+    cfg = load_config(overrides=SMALL_WS)
+    workspace_study(cfg, tmp_path, figures=False)
+    ds = open_results(tmp_path / "workspace.nc", study="workspace")
+    assert ds.settling_time_tmd.dims == ("y", "x")
+    assert ds.settling_time_tmd.attrs["units"] == "s"
+    assert ds.x.attrs["units"] == "m"
+    for key in ("config_toml", "package_version", "git_revision", "created", "study_key"):
+        assert ds.attrs[key]
+    assert "[tmd]" in ds.attrs["config_toml"]
+    with pytest.raises(ResultsFileError, match="expected sweep"):
+        open_results(tmp_path / "workspace.nc", study="sweep")
+
+
+def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
+    sets = sum((["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS, "sweep.extended_stiffness_max=26"]), [])
+    rc = main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", *sets])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    md = (tmp_path / "report.md").read_text()
+    html = (tmp_path / "report.html").read_text()
+    for paper_number in ("162.7", "5.699", "96.51", "0.057", "22.6"):
+        assert paper_number in md
+    ours = summary["sweep"]["no_tmd_settling_time"]
+    assert f"{ours:.4g}" in md
+    assert f"{summary['sweep']['optimum_settling_time']:.4g}" in md
+    assert "data:image/png;base64," in html
+    assert "homogeneous except the corners" in md
+    # The extended grid holds 22.6 N/m; the stated one stops at its own maximum.
+    assert summary["sweep"]["grid_stiffnesses"][1] == 26.0
+    assert summary["sweep"]["stated_grid"]["grid_stiffnesses"][1] == 22.0
+    names = {p.name for p in tmp_path.iterdir()}
+    for stem in ("fig06_spring_force", "fig07_damper_force", "fig10_sweep_surface",
+                 "fig10_sweep_heatmap", "fig11_response_no_tmd", "fig12_response_tmd",
+                 "fig13_workspace_no_tmd", "fig14_workspace_tmd", "fig15_workspace_reduction"):  # fmt: skip
+        assert f"{stem}.png" in names and f"{stem}.svg" in names
+        png = (tmp_path / f"{stem}.png").read_bytes()
+        assert png.startswith(b"\x89PNG") and len(png) > 5000
+    # `plot FILE` redraws from the file alone.
+    (tmp_path / "fig10_sweep_heatmap.png").unlink()
+    assert main(["plot", str(tmp_path / "sweep.nc")]) == 0
+    assert (tmp_path / "fig10_sweep_heatmap.png").stat().st_size > 5000
+
+
+def test_study_bad_input_exit_2(capsys):
+    assert main(["sweep", "--set", "sweep.mass_step=0", "--quiet"]) == 2
+    assert "sweep.mass_step" in capsys.readouterr().err
+    assert main(["workspace", "--set", "workspace.x_max=0.6", "--quiet"]) == 2
+    assert "pose" in capsys.readouterr().err
+    assert main(["sweep", "--set", "sweep.mass_min=0", "--quiet"]) == 2
+    assert "sweep.mass_min" in capsys.readouterr().err
