@@ -248,7 +248,9 @@ def test_cable_set_sums_cables():
         pretension=np.array([10.0, 50.0, 80.0]),
     )
     z, v = 0.04, -0.3
-    f = sum(spring_force_z(z, cs.rest_lengths[i], cs.stiffness[i], cs.pretension[i]) for i in range(3))
+    f = sum(
+        spring_force_z(z, cs.rest_lengths[i], cs.stiffness[i], cs.pretension[i]) for i in range(3)
+    )
     d = sum(damper_force_z(z, v, cs.rest_lengths[i], cs.damping[i]) for i in range(3))
     assert float(cs.spring_force(z)) == pytest.approx(f, rel=1e-15)
     assert float(cs.damper_force(z, v)) == pytest.approx(d, rel=1e-15)

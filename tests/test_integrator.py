@@ -172,7 +172,9 @@ def comparison_cases() -> list[Case]:
     cases.append(base.replace(excitation=Excitation("half_sine", peak_force=20.0, duration=0.05)))
     cases.append(
         base.without_tmd()
-        .replace(air_damping=0.6, excitation=Excitation("rectangular", peak_force=5.0, duration=0.2))
+        .replace(
+            air_damping=0.6, excitation=Excitation("rectangular", peak_force=5.0, duration=0.2)
+        )
         .at_pose(0.3, -0.05)
     )
     return cases

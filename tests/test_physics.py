@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import brentq
 
 from cdpr_tmd import Case, Excitation, LinearLaw, Solver, simulate, simulate_batch
-from cdpr_tmd.dynamics import rhs, total_energy
+from cdpr_tmd.dynamics import model_tuple, rhs, total_energy
 from cdpr_tmd.engine import pack
 from cdpr_tmd.linear import LinearTMDSystem, den_hartog, linear_parameters
 
@@ -82,15 +82,16 @@ def test_rhs_matches_paper_equations(model, tmd):
     base = Case.paper().at_pose(0.2, -0.3).replace(model=model, air_damping=0.11)
     case = base if tmd else base.without_tmd()
     b = pack([case])
-    dy = np.empty(4)
+    m = model_tuple(b.params[0], b.rest_lengths[0], b.stiffness[0], b.damping[0],
+                    b.pretension[0])  # fmt: skip
     for _ in range(30):
         y = rng.normal(size=4) * [0.05, 1.0, 0.08, 1.5]
         if not tmd:
             y[2:] = 0.0
-        rhs(0.0, y, b.params[0], b.rest_lengths[0], b.stiffness[0], b.damping[0],
-            b.pretension[0], False, dy)  # fmt: skip
+        state = tuple(float(v) for v in y)
+        dy = np.array(rhs(0.0, state, m, False))
         np.testing.assert_allclose(dy, paper_accel(case, y), rtol=1e-12, atol=1e-12)
-        e = total_energy(y, b.params[0], b.rest_lengths[0], b.stiffness[0], b.pretension[0])
+        e = total_energy(state, m)
         assert e == pytest.approx(float(paper_energy(case, *y)), rel=1e-12)
 
 
@@ -124,7 +125,9 @@ def test_small_amplitude_frequency(pose):
     assert tc.size >= n_periods - 1
     measured = np.polyfit(np.arange(tc.size), tc, 1)[0]
     rel = measured / period - 1.0
-    print(f"\nsmall-amplitude period at {pose}: {measured:.12f} s vs {period:.12f} s, rel {rel:.2e}")
+    print(
+        f"\nsmall-amplitude period at {pose}: {measured:.12f} s vs {period:.12f} s, rel {rel:.2e}"
+    )
     assert abs(rel) < 1e-4
     # Linear amplitude v0 / omega as a second check of the stiffness.
     assert np.max(np.abs(traj.z1)) == pytest.approx(1e-4 / omega, rel=1e-4)
@@ -231,7 +234,9 @@ def test_eigenvalues_match_simulated_decay():
     late = tp > 8.0
     assert late.sum() > 40
     rate = -np.polyfit(tp[late], lp_[late], 1)[0]
-    print(f"\nslowest decay rate: fit {rate:.8f} 1/s, eigenvalue {lp.slowest_decay_rate():.8f} 1/s")
+    print(
+        f"\nslowest decay rate: fit {rate:.8f} 1/s, eigenvalue {lp.slowest_decay_rate():.8f} 1/s"
+    )
     assert rate == pytest.approx(lp.slowest_decay_rate(), rel=1e-3)
     assert math.pi / np.mean(np.diff(tp[late])) == pytest.approx(abs(slow.imag), rel=1e-3)
 
@@ -261,8 +266,11 @@ def test_den_hartog_fixed_points_have_equal_height():
         assert idx.size == 2
         heights = []
         for j in idx:
-            wc = brentq(lambda x: float(s1.receptance(x) - s2.receptance(x)), w[j], w[j + 1],
-                        xtol=1e-13)  # fmt: skip
+
+            def gap(x, s1=s1, s2=s2):
+                return float(s1.receptance(x) - s2.receptance(x))
+
+            wc = brentq(gap, w[j], w[j + 1], xtol=1e-13)
             heights.append(float(s1.receptance(wc)))
         np.testing.assert_allclose(np.array(heights) * ke, math.sqrt(1 + 2 / mu), rtol=1e-7)
 
@@ -296,7 +304,10 @@ def test_den_hartog_equal_peaks(mu):
     w = np.linspace(0.4, 1.6, 240001) * math.sqrt(ke / me)
     peaks = _receptance_peaks(sys, w)
     assert peaks.size == 2
-    print(f"\nDen Hartog mu={mu}: peaks * k_e = {peaks * ke}, fixed points {math.sqrt(1 + 2 / mu):.5f}")
+    print(
+        f"\nDen Hartog mu={mu}: peaks * k_e = {peaks * ke}, "
+        f"fixed points {math.sqrt(1 + 2 / mu):.5f}"
+    )
     assert peaks[0] == pytest.approx(peaks[1], rel=0.03)
     np.testing.assert_allclose(peaks * ke, math.sqrt(1 + 2 / mu), rtol=0.03)
 

@@ -179,8 +179,10 @@ def test_trajectory_pass_does_not_change_the_result():
 # 10. Status of runs that do not settle
 # --------------------------------------------------------------------------------------
 def _undamped():
-    return Case.paper().without_tmd().replace(
-        air_damping=0.0, damping=LinearLaw.constant(0.0), solver=Solver(t_max=20.0)
+    return (
+        Case.paper()
+        .without_tmd()
+        .replace(air_damping=0.0, damping=LinearLaw.constant(0.0), solver=Solver(t_max=20.0))
     )
 
 

@@ -148,7 +148,8 @@ def plot_sweep(ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10
     fig = plt.figure(figsize=(7, 5))
     ax = fig.add_subplot(projection="3d")
     K, M = np.meshgrid(k, m)
-    ax.plot_surface(K, M, np.where(np.isfinite(ts), ts, np.nan), cmap="viridis", linewidth=0)
+    ax.plot_surface(K, M, np.where(np.isfinite(ts), ts, np.nan), cmap="viridis", linewidth=0,
+                    rasterized=True)
     ax.set_xlabel("$k_a$ (N/m)")
     ax.set_ylabel("$m_a$ (kg)")
     ax.set_zlabel("settling time (s)")
@@ -157,7 +158,7 @@ def plot_sweep(ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10
     written += save(fig, _paths(out_dir, f"{stem}_surface", formats))
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    pc = ax.pcolormesh(k, m, ts, shading="nearest", cmap="viridis",
+    pc = ax.pcolormesh(k, m, ts, shading="nearest", cmap="viridis", rasterized=True,
                        norm=matplotlib.colors.LogNorm())  # fmt: skip
     fig.colorbar(pc, ax=ax, label="settling time (s)")
     if opt["optimum_mass"] is not None:
@@ -190,7 +191,8 @@ def plot_workspace(ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = F
     written = []
     for var, stem, title, cmap in specs:
         fig, ax = plt.subplots(figsize=(5.5, 4.5))
-        pc = ax.pcolormesh(ds.x.values, ds.y.values, ds[var].values, shading="nearest", cmap=cmap)
+        pc = ax.pcolormesh(ds.x.values, ds.y.values, ds[var].values, shading="nearest", cmap=cmap,
+                           rasterized=True)
         fig.colorbar(pc, ax=ax)
         ax.set_aspect("equal")
         ax.set_xlabel("platform $x$ (m)")
