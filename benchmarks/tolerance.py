@@ -21,7 +21,14 @@ from cdpr_tmd.case import Case
 from cdpr_tmd.engine import simulate_batch
 from cdpr_tmd.params import Solver
 
-TOLERANCES = [(1e-11, 1e-14), (1e-9, 1e-12), (1e-8, 1e-11), (1e-7, 1e-10), (1e-6, 1e-9), (1e-5, 1e-8)]
+TOLERANCES = [
+    (1e-11, 1e-14),
+    (1e-9, 1e-12),
+    (1e-8, 1e-11),
+    (1e-7, 1e-10),
+    (1e-6, 1e-9),
+    (1e-5, 1e-8),
+]
 
 
 def cases() -> list[Case]:
@@ -51,7 +58,11 @@ def main() -> None:
         rows.append({"rtol": rtol, "atol": atol, "max_abs_diff_s": float(np.max(np.abs(ts - ref))),
                      "rhs_evaluations": int(r.n_fev.sum()), "wall_s": dt})  # fmt: skip
     if args.json:
-        print(json.dumps({"n_cases": len(cs), "rows": rows, "reference_settling_times": ref.tolist()}))
+        print(
+            json.dumps(
+                {"n_cases": len(cs), "rows": rows, "reference_settling_times": ref.tolist()}
+            )
+        )
         return
     print(f"{len(cs)} cases; reference = rtol {TOLERANCES[0][0]:g}, atol {TOLERANCES[0][1]:g}")
     print(f"{'rtol':>8} {'atol':>8} {'max |dT_s| (s)':>16} {'RHS evals':>12} {'wall (s)':>9}")

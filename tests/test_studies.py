@@ -22,7 +22,7 @@ from cdpr_tmd.engine import simulate
 from cdpr_tmd.errors import ConfigError, ResultsFileError
 from cdpr_tmd.fileio import atomic_write, confined
 from cdpr_tmd.studies.paper import sweep_study, workspace_study
-from cdpr_tmd.studies.store import open_results, write_dataset
+from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
 from cdpr_tmd.studies.workspace import mirror_quadrant, run_workspace
 
@@ -88,7 +88,9 @@ def test_mirror_quadrant_equals_direct_full_grid():
     m = mirror_quadrant(q)
     np.testing.assert_array_equal(m.x.values, full.x.values)
     np.testing.assert_array_equal(m.y.values, full.y.values)
-    np.testing.assert_allclose(m.settling_time_tmd.values, full.settling_time_tmd.values, rtol=1e-9)
+    np.testing.assert_allclose(
+        m.settling_time_tmd.values, full.settling_time_tmd.values, rtol=1e-9
+    )
 
 
 class Interrupt(Exception):
@@ -182,7 +184,9 @@ def test_output_paths_are_confined(tmp_path):
     out.mkdir()
     outside = tmp_path / "elsewhere.nc"
     (out / "sweep.nc").symlink_to(outside)
-    rc = main(["sweep", "--out", str(out), "--quiet", *sum((["--set", s] for s in SMALL_SWEEP), [])])
+    rc = main(
+        ["sweep", "--out", str(out), "--quiet", *sum((["--set", s] for s in SMALL_SWEEP), [])]
+    )
     assert rc == 2
     assert not outside.exists()
 
@@ -217,7 +221,9 @@ def test_results_file_is_self_describing(tmp_path):
 
 
 def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
-    sets = sum((["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS, "sweep.extended_stiffness_max=26"]), [])
+    sets = sum(
+        (["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS, "sweep.extended_stiffness_max=26"]), []
+    )
     rc = main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", *sets])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)

@@ -69,7 +69,7 @@ def _simulate(args: argparse.Namespace) -> int:
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s"])
-        for row in zip(traj.t, traj.z1, traj.v1, traj.z2, traj.v2):
+        for row in zip(traj.t, traj.z1, traj.v1, traj.z2, traj.v2, strict=True):
             w.writerow([f"{v:.12g}" for v in row])
         atomic_write_text(args.csv, buf.getvalue())
     if traj is not None and args.plot:

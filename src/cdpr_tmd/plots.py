@@ -136,7 +136,9 @@ def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
     return written
 
 
-def plot_sweep(ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10_sweep") -> list[Path]:
+def plot_sweep(
+    ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10_sweep"
+) -> list[Path]:
     """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum."""
     from .studies.sweep import sweep_optimum
 
@@ -148,8 +150,9 @@ def plot_sweep(ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10
     fig = plt.figure(figsize=(7, 5))
     ax = fig.add_subplot(projection="3d")
     K, M = np.meshgrid(k, m)
-    ax.plot_surface(K, M, np.where(np.isfinite(ts), ts, np.nan), cmap="viridis", linewidth=0,
-                    rasterized=True)
+    ax.plot_surface(
+        K, M, np.where(np.isfinite(ts), ts, np.nan), cmap="viridis", linewidth=0, rasterized=True
+    )
     ax.set_xlabel("$k_a$ (N/m)")
     ax.set_ylabel("$m_a$ (kg)")
     ax.set_zlabel("settling time (s)")
@@ -175,7 +178,9 @@ def plot_sweep(ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10
     return written
 
 
-def plot_workspace(ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = False) -> list[Path]:
+def plot_workspace(
+    ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = False
+) -> list[Path]:
     """Figs. 13-15: settling time without and with the TMD, and the reduction (%)."""
     from .studies.workspace import mirror_quadrant
 
@@ -191,8 +196,9 @@ def plot_workspace(ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = F
     written = []
     for var, stem, title, cmap in specs:
         fig, ax = plt.subplots(figsize=(5.5, 4.5))
-        pc = ax.pcolormesh(ds.x.values, ds.y.values, ds[var].values, shading="nearest", cmap=cmap,
-                           rasterized=True)
+        pc = ax.pcolormesh(
+            ds.x.values, ds.y.values, ds[var].values, shading="nearest", cmap=cmap, rasterized=True
+        )
         fig.colorbar(pc, ax=ax)
         ax.set_aspect("equal")
         ax.set_xlabel("platform $x$ (m)")

@@ -131,18 +131,27 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
     sw = summary["sweep"]
     ws = summary["workspace"]
     b: list[tuple] = [
-        ("h1", "cdpr-tmd: reproduction of 'On the Use of Tuned Mass Dampers for Reducing the "
-               "Nonlinear Vibrations of Planar Parallel Cable Robots'"),  # fmt: skip
-        ("p", "Every number below was computed by this run, from the parameters stated in "
-              "the paper and the documented choices for what it leaves out. The paper's "
-              "numbers depend on four unreported parameters (b_r, b_a, the impulse, the "
-              "settling band), so agreement is not expected beyond what those choices fix; "
-              "the differences are reported, not tuned away."),  # fmt: skip
+        (
+            "h1",
+            "cdpr-tmd: reproduction of 'On the Use of Tuned Mass Dampers for Reducing the "
+            "Nonlinear Vibrations of Planar Parallel Cable Robots'",
+        ),  # fmt: skip
+        (
+            "p",
+            "Every number below was computed by this run, from the parameters stated in "
+            "the paper and the documented choices for what it leaves out. The paper's "
+            "numbers depend on four unreported parameters (b_r, b_a, the impulse, the "
+            "settling band), so agreement is not expected beyond what those choices fix; "
+            "the differences are reported, not tuned away.",
+        ),  # fmt: skip
         ("h2", "Paper vs. this run"),
         ("table", ["Quantity", "Paper", "Ours", "Ours - paper"], comparison_rows(summary)),
-        ("p", f"Sweep at the centre with b_a = {sw['tmd_damping']:g} N s/m: "
-              f"{sw['n_simulations']} simulations; workspace: {ws['n_simulations']} "
-              f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine."),
+        (
+            "p",
+            f"Sweep at the centre with b_a = {sw['tmd_damping']:g} N s/m: "
+            f"{sw['n_simulations']} simulations; workspace: {ws['n_simulations']} "
+            f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine.",
+        ),
     ]
     if "table_I" in summary:
         t = summary["table_I"]
@@ -178,7 +187,9 @@ def _md(blocks) -> str:
         elif kind == "table":
             head, rows = blk[1], blk[2]
             lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-            lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows]
+            lines += [
+                "| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows
+            ]
             out.append("\n".join(lines) + "\n")
         elif kind == "img":
             out.append(f"![{blk[2]}]({blk[1].name})\n")

@@ -15,7 +15,9 @@ from ..errors import ConfigError
 
 
 def _out(p: argparse.ArgumentParser, default: str) -> None:
-    p.add_argument("--out", default=default, metavar="DIR", help=f"output folder (default {default})")
+    p.add_argument(
+        "--out", default=default, metavar="DIR", help=f"output folder (default {default})"
+    )
 
 
 def add_commands(sub, common) -> None:
@@ -40,7 +42,9 @@ def add_commands(sub, common) -> None:
 
     p = sub.add_parser("plot", help="redraw the figures of a results file without simulating")
     p.add_argument("file", help="a .nc results file written by a study")
-    p.add_argument("--out", default=None, metavar="DIR", help="folder for the figures (default: the file's)")
+    p.add_argument(
+        "--out", default=None, metavar="DIR", help="folder for the figures (default: the file's)"
+    )
     p.add_argument("--json", action="store_true", help="print the written paths as JSON")
 
 

@@ -139,7 +139,11 @@ def workspace_study(
         clear_checkpoints(_checkpoints(out_dir), key)
     summary = {
         "file": str(path),
-        "tmd": {"mass": case.tmd.mass, "stiffness": case.tmd.stiffness, "damping": case.tmd.damping},
+        "tmd": {
+            "mass": case.tmd.mass,
+            "stiffness": case.tmd.stiffness,
+            "damping": case.tmd.damping,
+        },
         "extent": {"x": [float(xs[0]), float(xs[-1])], "y": [float(ys[0]), float(ys[-1])]},
         "n_simulations": 2 * xs.size * ys.size,
         "n_computed": 0 if stats is None else stats.n_computed,
@@ -152,7 +156,11 @@ def workspace_study(
 
 
 def figures_study(
-    cfg: dict, out_dir: str | Path, *, tmd: tuple[float, float] | None = None, extra: dict | None = None
+    cfg: dict,
+    out_dir: str | Path,
+    *,
+    tmd: tuple[float, float] | None = None,
+    extra: dict | None = None,
 ) -> dict:
     """Model curves (Figs. 6-7) and free responses (Figs. 11-12); files and figures."""
     out_dir = Path(out_dir)
@@ -173,7 +181,9 @@ def figures_study(
             label: {
                 "settling_time": _num(resp[f"settling_time_{label}"]),
                 "peak": _num(resp[f"peak_{label}"]),
-                "tmd_mass": resp.attrs[f"{label}_tmd_mass"] if resp.attrs[f"{label}_tmd_enabled"] else None,
+                "tmd_mass": resp.attrs[f"{label}_tmd_mass"]
+                if resp.attrs[f"{label}_tmd_enabled"]
+                else None,
                 "tmd_stiffness": resp.attrs[f"{label}_tmd_stiffness"]
                 if resp.attrs[f"{label}_tmd_enabled"]
                 else None,

@@ -26,7 +26,11 @@ def run_responses(
     for label, case in cases.items():
         res, traj = simulate(case, trajectory=True, n_samples=n_samples)
         dim = f"time_{label}"
-        data[f"z1_{label}"] = ((dim,), traj.z1, {"units": "m", "long_name": f"platform z1 ({label})"})
+        data[f"z1_{label}"] = (
+            (dim,),
+            traj.z1,
+            {"units": "m", "long_name": f"platform z1 ({label})"},
+        )
         data[f"z2_{label}"] = ((dim,), traj.z2, {"units": "m", "long_name": f"TMD z2 ({label})"})
         data[f"settling_time_{label}"] = ((), res.settling_time, {"units": "s"})
         data[f"band_{label}"] = ((), res.band, {"units": "m"})
@@ -74,8 +78,16 @@ def model_curves(
     key = study_key("model_curves", config_toml, l0, pt, b, ks, vs, z)
     return xr.Dataset(
         {
-            "spring_force": (("stiffness", "z"), fs, {"units": "N", "long_name": "spring force along z, eq. (7)"}),
-            "damper_force": (("velocity", "z"), fd, {"units": "N", "long_name": "damper force along z, eq. (10)"}),
+            "spring_force": (
+                ("stiffness", "z"),
+                fs,
+                {"units": "N", "long_name": "spring force along z, eq. (7)"},
+            ),
+            "damper_force": (
+                ("velocity", "z"),
+                fd,
+                {"units": "N", "long_name": "damper force along z, eq. (10)"},
+            ),
         },
         coords={
             "z": ("z", z, {"units": "m"}),

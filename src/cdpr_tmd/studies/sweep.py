@@ -82,7 +82,11 @@ def run_sweep(
                 {"units": "s", "long_name": "settling time with TMD (NaN: not settled)"},
             ),
             "status": (dims, grid[:, O_STATUS].astype(np.int32).reshape(shape), STATUS_ATTRS),
-            "peak": (dims, grid[:, O_PEAK].reshape(shape), {"units": "m", "long_name": "peak |z1|"}),
+            "peak": (
+                dims,
+                grid[:, O_PEAK].reshape(shape),
+                {"units": "m", "long_name": "peak |z1|"},
+            ),
             "t_end": (dims, grid[:, O_T_END].reshape(shape), {"units": "s"}),
             "settling_time_no_tmd": (
                 (),
@@ -130,7 +134,11 @@ def sweep_optimum(
     t0 = float(ds["settling_time_no_tmd"].values)
     out = {
         "no_tmd_settling_time": None if math.isnan(t0) else t0,
-        "grid_masses": [float(sub.tmd_mass.min()), float(sub.tmd_mass.max()), int(sub.tmd_mass.size)],
+        "grid_masses": [
+            float(sub.tmd_mass.min()),
+            float(sub.tmd_mass.max()),
+            int(sub.tmd_mass.size),
+        ],
         "grid_stiffnesses": [
             float(sub.tmd_stiffness.min()),
             float(sub.tmd_stiffness.max()),
@@ -152,8 +160,6 @@ def sweep_optimum(
         optimum_settling_time=t,
         reduction_percent=None if math.isnan(t0) else 100.0 * (1.0 - t / t0),
         mass_ratio=m / float(ds.attrs["platform_mass"]),
-        on_grid_edge=bool(
-            i in (0, ts.shape[0] - 1) or j in (0, ts.shape[1] - 1)
-        ),
+        on_grid_edge=bool(i in (0, ts.shape[0] - 1) or j in (0, ts.shape[1] - 1)),
     )
     return out

@@ -75,8 +75,16 @@ def run_workspace(
     dims = ("y", "x")
     ds = xr.Dataset(
         {
-            "settling_time_no_tmd": (dims, t_no, {"units": "s", "long_name": "settling time without TMD"}),
-            "settling_time_tmd": (dims, t_tm, {"units": "s", "long_name": "settling time with TMD"}),
+            "settling_time_no_tmd": (
+                dims,
+                t_no,
+                {"units": "s", "long_name": "settling time without TMD"},
+            ),
+            "settling_time_tmd": (
+                dims,
+                t_tm,
+                {"units": "s", "long_name": "settling time with TMD"},
+            ),
             "reduction_percent": (
                 dims,
                 red,
@@ -109,7 +117,9 @@ def mirror_quadrant(ds: xr.Dataset) -> xr.Dataset:
     """
     x = ds.x.values
     y = ds.y.values
-    if not (np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and np.all(x >= 0) and np.all(y <= 0)):
+    if not (
+        np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and np.all(x >= 0) and np.all(y <= 0)
+    ):
         raise ValueError("mirror_quadrant needs a quadrant-IV grid with x[0] = 0 and y[-1] = 0")
     left = ds.isel(x=slice(None, 0, -1)).assign_coords(x=-x[:0:-1])
     full_x = xr.concat([left, ds], dim="x")
