@@ -275,22 +275,14 @@ def test_den_hartog_fixed_points_have_equal_height():
         np.testing.assert_allclose(np.array(heights) * ke, math.sqrt(1 + 2 / mu), rtol=1e-7)
 
 
-SRC_DEN_HARTOG_BUG = (
-    "src bug: linear.den_hartog returns b_a = 2 zeta m_a omega_a with "
-    "zeta = sqrt(3 mu / (8 (1 + mu)^3)); Den Hartog's zeta is relative to "
-    "c_c = 2 m_a omega_e (equivalently sqrt(3 mu / (8 (1 + mu))) relative to omega_a), "
-    "so the damping is too small by 1 / (1 + mu) and the two peaks become unequal"
-)
-
-
 @pytest.mark.parametrize(
     "mu",
     [
         0.01,
         0.057,
         0.1,
-        pytest.param(0.2, marks=pytest.mark.xfail(strict=True, reason=SRC_DEN_HARTOG_BUG)),
-        pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason=SRC_DEN_HARTOG_BUG)),
+        0.2,
+        0.5,
     ],
 )
 def test_den_hartog_equal_peaks(mu):

@@ -132,8 +132,9 @@ def test_settling_info_hand_examples():
     z = np.array([0.0, 1.0, -0.5, 0.01, 0.0])
     info = settling_info(t, z, band=0.02)
     assert info.peak == 1.0 and info.band == pytest.approx(0.02)
-    # Last outside sample at t = 2 (|z| = 0.5), next 0.01: re-entry at 2 + 0.48 / 0.49.
-    assert info.settling_time == pytest.approx(2.0 + 0.48 / 0.49, rel=1e-15)
+    # Last outside sample at t = 2 (z = -0.5), next z = +0.01: the signed response is
+    # interpolated, so it falls through -0.02 at 2 + 0.48 / 0.51.
+    assert info.settling_time == pytest.approx(2.0 + 0.48 / 0.51, rel=1e-15)
     assert info.settled
     # Absolute band of 0.6 m: last outside sample is t = 1 (1.0 > 0.6 >= 0.5); |z| falls
     # linearly from 1.0 to 0.5 over [1, 2] (no sign change), so it crosses 0.6 at 1.8.

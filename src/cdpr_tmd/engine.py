@@ -116,7 +116,7 @@ def _simulate(
     t = 0.0
     f = rhs(t, y, m, pulse_on)
     nfev = 1
-    t_target = force_end if pulse_on else t_max
+    t_target = min(force_end, t_max) if pulse_on else t_max
     h = initial_step(t, y, f, t_target, m, pulse_on, rtol, atol)
     nfev += 1
 
@@ -142,7 +142,7 @@ def _simulate(
         if n_steps + n_rej >= max_steps:
             status = 4  # FAILED_MAX_STEPS
             break
-        t_target = force_end if pulse_on else t_max
+        t_target = min(force_end, t_max) if pulse_on else t_max
         hit = False
         if h >= t_target - t:
             h = t_target - t
@@ -198,7 +198,7 @@ def _simulate(
         y = y_new
         f = K[6]
         t = t_new
-        if hit and pulse_on:
+        if hit and pulse_on and t >= force_end:
             pulse_on = False
             f = rhs(t, y, m, pulse_on)
             nfev += 1

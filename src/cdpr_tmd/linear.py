@@ -96,7 +96,7 @@ class DenHartogTuning:
 
     mass_ratio: float
     frequency_ratio: float  # omega_a / omega_e = 1 / (1 + mu)
-    damping_ratio: float  # sqrt(3 mu / (8 (1 + mu)^3))
+    damping_ratio: float  # b_a / (2 m_a w_e) = sqrt(3 mu / (8 (1 + mu)^3))
     stiffness: float  # k_a, N/m
     damping: float  # b_a, N s/m
 
@@ -108,5 +108,7 @@ def den_hartog(m_e: float, k_e: float, m_a: float) -> DenHartogTuning:
     mu = m_a / m_e
     f = 1.0 / (1.0 + mu)
     zeta = float(np.sqrt(3.0 * mu / (8.0 * (1.0 + mu) ** 3)))
-    w_a = f * np.sqrt(k_e / m_e)
-    return DenHartogTuning(mu, f, zeta, m_a * w_a**2, 2.0 * zeta * m_a * w_a)
+    w_e = np.sqrt(k_e / m_e)
+    w_a = f * w_e
+    # Den Hartog's damping ratio is relative to c_c = 2 m_a w_e (the structure's frequency).
+    return DenHartogTuning(mu, f, zeta, float(m_a * w_a**2), float(2.0 * zeta * m_a * w_e))

@@ -88,7 +88,8 @@ def choices_rows(summary: dict) -> list[list[str]]:
          "(m_e = 1 kg), so b_r = 7.824 / 162.66 = 0.048 N s/m; the cable damping, "
          "quadratic in z, adds little (docs/parameters.md)"],
         ["TMD damping b_a", f"{p['tmd']['damping']:g} N s/m",
-         "close to Den Hartog's optimum 0.257 N s/m for m_a = 0.057 kg at the centre"],
+         "of the order of Den Hartog's optimum, 0.272 N s/m for m_a = 0.057 kg at the "
+         "linearised centre pose; fixed over the sweep, as in the paper"],
         ["impulse J", f"{p['excitation']['impulse']:g} N s",
          "initial platform velocity 1 m/s, peak |z1| ~ 5 cm, so the geometric nonlinearity "
          "(Figs. 6-7) is exercised"],

@@ -139,6 +139,9 @@ def settling_info(t, z, band: float = 0.02, mode: str = "relative") -> SettlingI
     i = int(outside[-1])
     if i == a.size - 1:
         return SettlingInfo(float("nan"), False, peak, e)
-    # Linear interpolation of the re-entry between samples i and i+1.
-    frac = (a[i] - e) / (a[i] - a[i + 1])
+    # Linear interpolation of the re-entry between samples i and i+1, on the signed
+    # response (z may change sign between them): where sign(z_i) z falls to e.
+    zs = np.asarray(z, dtype=float)
+    s = 1.0 if zs[i] > 0 else -1.0
+    frac = (s * zs[i] - e) / (s * zs[i] - s * zs[i + 1])
     return SettlingInfo(float(t[i] + frac * (t[i + 1] - t[i])), True, peak, e)
