@@ -94,22 +94,18 @@ class Case:
             pts = tuple(check_range("robot.pretension", v, 0.0, unit="N") for v in pt)
         object.__setattr__(self, "pretension", pts)
         cables = self.cables()  # checks the pose and the laws at this pose
-        bad_k = np.nonzero(cables.stiffness < 0)[0]
-        if bad_k.size:
-            i = int(bad_k[0])
-            raise ConfigError(
-                "cable.stiffness",
-                f"law gives {cables.stiffness[i]:g} N/m < 0 for cable {i + 1} "
-                f"(length {cables.rest_lengths[i]:.4g} m); stiffness must be >= 0",
-            )
-        bad_b = np.nonzero(cables.damping < 0)[0]
-        if bad_b.size:
-            i = int(bad_b[0])
-            raise ConfigError(
-                "cable.damping",
-                f"law gives {cables.damping[i]:g} N s/m < 0 for cable {i + 1} "
-                f"(length {cables.rest_lengths[i]:.4g} m); damping must be >= 0",
-            )
+        for key, values, unit in (
+            ("cable.stiffness", cables.stiffness, "N/m"),
+            ("cable.damping", cables.damping, "N s/m"),
+        ):
+            bad = np.nonzero(values < 0)[0]
+            if bad.size:
+                i = int(bad[0])
+                raise ConfigError(
+                    key,
+                    f"law gives {values[i]:g} {unit} < 0 for cable {i + 1} (length "
+                    f"{cables.rest_lengths[i]:.4g} m); the value must be >= 0 at every cable",
+                )
         if self.model == "linear":
             if cables.linear_stiffness() <= 0.0:
                 raise ConfigError(

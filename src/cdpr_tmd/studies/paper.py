@@ -52,6 +52,22 @@ def _checkpoints(out_dir: Path) -> Path:
     return confined(out_dir, ".checkpoints")
 
 
+def _run_or_reuse(out_dir: Path, name: str, key: str, total: int, quiet: bool, run):
+    """The finished ``<name>.nc`` if made from the same inputs, else ``run(...)`` with a
+    progress bar and checkpoints, written atomically; returns ``(ds, stats, path)``
+    (``stats`` is None when the file was reused)."""
+    path = confined(out_dir, f"{name}.nc")
+    ds = reusable(path, key)
+    if ds is not None:
+        return ds, None, path
+    ckpt = _checkpoints(out_dir)
+    with progress_bar(total, name, quiet) as update:
+        ds, stats = run(checkpoint_dir=ckpt, progress=update)
+    write_dataset(ds, path)
+    clear_checkpoints(ckpt, key)
+    return ds, stats, path
+
+
 def sweep_study(
     cfg: dict,
     out_dir: str | Path,
@@ -68,20 +84,13 @@ def sweep_study(
     case = case_from_config(cfg)
     masses, stiff = sweep_axes(cfg, extended=extended)
     toml = config_to_toml(cfg)
-    path = confined(out_dir, "sweep.nc")
     key = sweep_key(case, masses, stiff, toml)
     t0 = time.perf_counter()
-    ds = reusable(path, key)
-    stats = None
-    if ds is None:
-        with progress_bar(1 + masses.size * stiff.size, "sweep", quiet) as update:
-            ds, stats = run_sweep(
-                case, masses, stiff, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
-                progress=update, on_chunk_done=on_chunk_done, executor=executor,
-                chunk_size=chunk_size,
-            )  # fmt: skip
-        write_dataset(ds, path)
-        clear_checkpoints(_checkpoints(out_dir), key)
+    ds, stats, path = _run_or_reuse(
+        out_dir, "sweep", key, 1 + masses.size * stiff.size, quiet,
+        lambda **kw: run_sweep(case, masses, stiff, config_toml=toml, on_chunk_done=on_chunk_done,
+                               executor=executor, chunk_size=chunk_size, **kw),
+    )  # fmt: skip
     elapsed = time.perf_counter() - t0
     summary = {
         "file": str(path),
@@ -123,20 +132,13 @@ def workspace_study(
         for y in (ys[0], ys[-1]):
             case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
     toml = config_to_toml(cfg)
-    path = confined(out_dir, "workspace.nc")
     key = workspace_key(case, xs, ys, toml)
     t0 = time.perf_counter()
-    ds = reusable(path, key)
-    stats = None
-    if ds is None:
-        with progress_bar(2 * xs.size * ys.size, "workspace", quiet) as update:
-            ds, stats = run_workspace(
-                case, xs, ys, config_toml=toml, checkpoint_dir=_checkpoints(out_dir),
-                progress=update, on_chunk_done=on_chunk_done, executor=executor,
-                chunk_size=chunk_size,
-            )  # fmt: skip
-        write_dataset(ds, path)
-        clear_checkpoints(_checkpoints(out_dir), key)
+    ds, stats, path = _run_or_reuse(
+        out_dir, "workspace", key, 2 * xs.size * ys.size, quiet,
+        lambda **kw: run_workspace(case, xs, ys, config_toml=toml, on_chunk_done=on_chunk_done,
+                                   executor=executor, chunk_size=chunk_size, **kw),
+    )  # fmt: skip
     summary = {
         "file": str(path),
         "tmd": {
