@@ -259,3 +259,20 @@ def test_study_bad_input_exit_2(capsys):
     assert "pose" in capsys.readouterr().err
     assert main(["sweep", "--set", "sweep.mass_min=0", "--quiet"]) == 2
     assert "sweep.mass_min" in capsys.readouterr().err
+
+
+def test_executor_chunks_give_the_same_results():
+    """Chunks submitted to an executor (the hook a Dask client plugs into) give the
+    same array as the local run."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from cdpr_tmd.studies.runner import run_cases, study_key
+
+    base = Case()
+    cases = [base.with_tmd(mass=m, stiffness=k) for m in (0.05, 0.07) for k in (12, 16, 20)]
+    cases.append(base.without_tmd())
+    local, _ = run_cases(cases, key=study_key("t"), chunk_size=3)
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        remote, stats = run_cases(cases, key=study_key("t"), chunk_size=3, executor=ex)
+    np.testing.assert_array_equal(local, remote)
+    assert stats.n_computed == len(cases)
