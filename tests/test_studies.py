@@ -272,7 +272,9 @@ def test_executor_chunks_give_the_same_results():
     cases = [base.with_tmd(mass=m, stiffness=k) for m in (0.05, 0.07) for k in (12, 16, 20)]
     cases.append(base.without_tmd())
     local, _ = run_cases(cases, key=study_key("t"), chunk_size=3)
-    with ThreadPoolExecutor(max_workers=2) as ex:
+    # One worker thread: numba's parallel kernels must not be entered from two Python
+    # threads at once under every threading layer; Dask workers are processes.
+    with ThreadPoolExecutor(max_workers=1) as ex:
         remote, stats = run_cases(cases, key=study_key("t"), chunk_size=3, executor=ex)
     np.testing.assert_array_equal(local, remote)
     assert stats.n_computed == len(cases)

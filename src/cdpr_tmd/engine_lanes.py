@@ -146,14 +146,13 @@ _EPS = 2.220446049250313e-16
 
 
 @njit(cache=True, inline="always")
-def _lane_rhs(tag, S, cab, nc, r_in, r_out):
+def _lane_rhs(W, S, cab, nc, r_in, r_out):
     """f(t, y) for every lane: rows ``r_in..r_in+3`` of ``S`` in, ``r_out..`` out.
 
     The applied force is taken from row ``R_FE``.  The operations per lane are those
     of :func:`cdpr_tmd.dynamics.rhs` in the same order; the model and TMD branches
     become selects, so the loops have no branches.
     """
-    W = len(tag)
     i_z = r_in * W
     i_v = (r_in + 1) * W
     i_a = R_ACC * W
@@ -198,10 +197,9 @@ def _lane_rhs(tag, S, cab, nc, r_in, r_out):
 
 
 @njit(cache=True, inline="always")
-def _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, c):
+def _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, c):
     """Applied force at ``t + c h`` in every lane (row ``R_FE``), as
     :func:`cdpr_tmd.dynamics.external_force`; zero in lanes whose pulse is over."""
-    W = len(tag)
     for w in range(W):
         fe = 0.0
         if PULSE[w]:
@@ -215,41 +213,40 @@ def _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, c):
 
 
 @njit(cache=True, inline="always")
-def _lane_step(tag, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE):
+def _lane_step(W, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE):
     """One trial Dormand-Prince step in every lane (:func:`cdpr_tmd.integrate.dp5_step`
     and :func:`~cdpr_tmd.integrate.error_norm`, lane-wise): fills the stages
     ``R_K2..R_K7``, ``R_YN`` and the error norm ``R_EN``."""
-    W = len(tag)
     # Stage 2
     if pulse:
-        _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, C2)
+        _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, C2)
     for j in range(4):
         for w in range(W):
             h = S[R_H * W + w]
             S[(R_YS + j) * W + w] = S[(R_Y + j) * W + w] + (h * A21) * S[(R_K1 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YS, R_K2)
+    _lane_rhs(W, S, cab, nc, R_YS, R_K2)
     # Stage 3
     if pulse:
-        _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, C3)
+        _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, C3)
     for j in range(4):
         for w in range(W):
             h = S[R_H * W + w]
             u = S[(R_Y + j) * W + w] + (h * A31) * S[(R_K1 + j) * W + w]
             S[(R_YS + j) * W + w] = u + (h * A32) * S[(R_K2 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YS, R_K3)
+    _lane_rhs(W, S, cab, nc, R_YS, R_K3)
     # Stage 4
     if pulse:
-        _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, C4)
+        _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, C4)
     for j in range(4):
         for w in range(W):
             h = S[R_H * W + w]
             u = S[(R_Y + j) * W + w] + (h * A41) * S[(R_K1 + j) * W + w]
             u = u + (h * A42) * S[(R_K2 + j) * W + w]
             S[(R_YS + j) * W + w] = u + (h * A43) * S[(R_K3 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YS, R_K4)
+    _lane_rhs(W, S, cab, nc, R_YS, R_K4)
     # Stage 5
     if pulse:
-        _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, C5)
+        _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, C5)
     for j in range(4):
         for w in range(W):
             h = S[R_H * W + w]
@@ -257,10 +254,10 @@ def _lane_step(tag, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE):
             u = u + (h * A52) * S[(R_K2 + j) * W + w]
             u = u + (h * A53) * S[(R_K3 + j) * W + w]
             S[(R_YS + j) * W + w] = u + (h * A54) * S[(R_K4 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YS, R_K5)
+    _lane_rhs(W, S, cab, nc, R_YS, R_K5)
     # Stage 6, at t + h
     if pulse:
-        _lane_forces(tag, S, T, FAMP, FDUR, FKIND, PULSE, 1.0)
+        _lane_forces(W, S, T, FAMP, FDUR, FKIND, PULSE, 1.0)
     for j in range(4):
         for w in range(W):
             h = S[R_H * W + w]
@@ -269,7 +266,7 @@ def _lane_step(tag, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE):
             u = u + (h * A63) * S[(R_K3 + j) * W + w]
             u = u + (h * A64) * S[(R_K4 + j) * W + w]
             S[(R_YS + j) * W + w] = u + (h * A65) * S[(R_K5 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YS, R_K6)
+    _lane_rhs(W, S, cab, nc, R_YS, R_K6)
     # y_new and the FSAL stage (same applied force, t + h)
     for j in range(4):
         for w in range(W):
@@ -279,7 +276,7 @@ def _lane_step(tag, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE):
             u = u + (h * B4) * S[(R_K4 + j) * W + w]
             u = u + (h * B5) * S[(R_K5 + j) * W + w]
             S[(R_YN + j) * W + w] = u + (h * B6) * S[(R_K6 + j) * W + w]
-    _lane_rhs(tag, S, cab, nc, R_YN, R_K7)
+    _lane_rhs(W, S, cab, nc, R_YN, R_K7)
     # Error estimate and its norm
     for j in range(4):
         for w in range(W):
@@ -315,10 +312,9 @@ def _model(i, P, L0, K, B, PT):
 
 @njit(cache=True, error_model="numpy")
 def _run_block(
-    tag, lo, hi, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE, BAND, OUT,
+    W, lo, hi, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE, BAND, OUT,
 ):  # fmt: skip
-    """Simulations ``lo..hi-1`` of a packed batch on ``len(tag)`` lanes; rows of OUT."""
-    W = len(tag)
+    """Simulations ``lo..hi-1`` of a packed batch on ``len(W)`` lanes; rows of OUT."""
     nc = L0.shape[1]
     cab = N_ROWS * W
     S = np.zeros((N_ROWS + 4 * nc) * W)
@@ -455,7 +451,7 @@ def _run_block(
         fe_dirty = pulse
 
         # -- The trial step in all lanes.
-        _lane_step(tag, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE)
+        _lane_step(W, S, cab, nc, pulse, T, FAMP, FDUR, FKIND, PULSE)
 
         # -- After the step, lane by lane: accept or reject, settling, stop.
         for w in range(W):
@@ -575,14 +571,14 @@ def _finish(w, W, S, i, P, L0, K, B, PT, T, N_STEPS, N_REJ, NFEV, PEAK, T_PEAK, 
 
 @njit(cache=True, parallel=True)
 def _lanes_batch(
-    tag, block, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE, BAND, OUT,
+    W, block, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE, BAND, OUT,
 ):  # fmt: skip
     n = Y0.shape[0]
     n_blocks = (n + block - 1) // block
     for ib in prange(n_blocks):
         lo = ib * block
         hi = min(n, lo + block)
-        _run_block(tag, lo, hi, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS,
+        _run_block(W, lo, hi, Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS,
                    BAND_MODE, BAND, OUT)  # fmt: skip
 
 
@@ -622,10 +618,10 @@ def run_packed_lanes(batch: PackedBatch, lanes: int = 4, block: int | None = Non
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")
     out = np.empty((len(batch), N_OUT))
-    tag = (0,) * lanes
+    W = (0,) * lanes
     with numba.parallel_chunksize(1):
         _lanes_batch(
-            tag, int(block), batch.y0, batch.params, batch.rest_lengths, batch.stiffness,
+            int(lanes), int(block), batch.y0, batch.params, batch.rest_lengths, batch.stiffness,
             batch.damping, batch.pretension, batch.t_max, batch.rtol, batch.atol,
             batch.max_steps, batch.band_mode, batch.band, out,
         )  # fmt: skip

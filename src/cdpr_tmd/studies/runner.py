@@ -92,7 +92,9 @@ def run_cases(
     progress : callable, optional
         ``progress(n)`` after n more simulations are done (also for reused ones).
     executor : optional
-        Object with ``submit(fn, *args) -> future``; chunks are submitted to it.
+        Object with ``submit(fn, *args) -> future``; chunks are submitted to it (a
+        ``dask.distributed.Client``, a process pool, or a thread pool with one worker:
+        numba's parallel kernels must not be entered from two threads at once).
     on_chunk_done : callable, optional
         ``on_chunk_done(chunk_index)`` after each chunk is saved (used by tests to
         interrupt a run).
