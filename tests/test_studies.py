@@ -278,3 +278,26 @@ def test_executor_chunks_give_the_same_results():
         remote, stats = run_cases(cases, key=study_key("t"), chunk_size=3, executor=ex)
     np.testing.assert_array_equal(local, remote)
     assert stats.n_computed == len(cases)
+
+
+def test_sweep_workspace_figures_commands_json(tmp_path, capsys):
+    sets = sum((["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS]), [])
+    assert main(["sweep", "--out", str(tmp_path / "s"), "--json", "--quiet", *sets]) == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("optimum_mass", "optimum_stiffness", "optimum_settling_time",
+                "no_tmd_settling_time", "reduction_percent", "mass_ratio"):  # fmt: skip
+        assert s[key] is not None
+    assert s["mass_ratio"] == pytest.approx(s["optimum_mass"] / 1.0)
+    assert (tmp_path / "s" / "fig10_sweep_surface.png").stat().st_size > 5000
+    assert main(["workspace", "--out", str(tmp_path / "w"), "--json", "--quiet", *sets]) == 0
+    w = json.loads(capsys.readouterr().out)
+    assert w["n_simulations"] == 18 and w["tmd"]["stiffness"] == 22.6
+    assert w["reduction_min_at"][0] in (0.0, 0.15, 0.3)
+    assert w["reduction_min_percent"] <= w["reduction_mean_percent"] <= w["reduction_max_percent"]
+    assert main(["figures", "--out", str(tmp_path / "f"), "--json"]) == 0
+    f = json.loads(capsys.readouterr().out)
+    assert f["responses"]["no_tmd"]["tmd_mass"] is None
+    assert f["responses"]["tmd"]["settling_time"] < f["responses"]["no_tmd"]["settling_time"]
+    for stem in ("fig06_spring_force", "fig07_damper_force", "fig11_response_no_tmd",
+                 "fig12_response_tmd"):  # fmt: skip
+        assert (tmp_path / "f" / f"{stem}.png").stat().st_size > 5000
