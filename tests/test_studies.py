@@ -229,11 +229,11 @@ def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     md = (tmp_path / "report.md").read_text()
     html = (tmp_path / "report.html").read_text()
-    for paper_number in ("162.7", "5.699", "96.51", "0.057", "22.6"):
+    for paper_number in ("162.66", "5.699", "96.51", "0.057", "22.6"):
         assert paper_number in md
     ours = summary["sweep"]["no_tmd_settling_time"]
-    assert f"{ours:.4g}" in md
-    assert f"{summary['sweep']['optimum_settling_time']:.4g}" in md
+    assert f"{ours:.5g}" in md
+    assert f"{summary['sweep']['optimum_settling_time']:.5g}" in md
     assert "data:image/png;base64," in html
     assert "homogeneous except the corners" in md
     # The extended grid holds 22.6 N/m; the stated one stops at its own maximum.

@@ -64,7 +64,8 @@ def comparison_rows(summary: dict) -> list[list[str]]:
          pt["settling_time"]),
         ("Reduction with the paper's TMD (%)", PAPER_REDUCTION, red_paper_tmd),
     ]  # fmt: skip
-    out = [[name, _fmt(p), _fmt(o), _diff(o, p)] for name, p, o in rows]
+    # The paper's numbers exactly as printed; ours to 5 significant digits.
+    out = [[name, f"{p:g}", _fmt(o, 5), _diff(o, p)] for name, p, o in rows]
     corner, rest = ws["reduction_mean_corner_percent"], ws["reduction_mean_rest_percent"]
     homog = "n/a"
     if corner is not None and rest is not None:
