@@ -348,14 +348,31 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
     return PackedBatch(y0, prm, l0, kk, bb, pt, t_max, rtol, atol, max_steps, band_mode, band)
 
 
-def run_packed(batch: PackedBatch) -> np.ndarray:
+#: Simulations each thread advances in lock-step by default (:mod:`cdpr_tmd.engine_lanes`).
+DEFAULT_LANES = 4
+
+
+def run_packed(batch: PackedBatch, lanes: int = DEFAULT_LANES) -> np.ndarray:
     """Run a packed batch in one compiled call over all numba threads.
+
+    Parameters
+    ----------
+    batch : PackedBatch
+    lanes : int
+        ``1``: one simulation at a time per thread (:func:`_simulate`).  ``> 1``: that
+        many simulations per thread in SIMD lock-step
+        (:func:`cdpr_tmd.engine_lanes.run_packed_lanes`), bit-identical results and
+        about 1.5x faster; each width is compiled once (about 20 s) and cached.
 
     Returns
     -------
     ndarray, shape (n, N_OUT)
         One row per simulation, columns ``O_*``.
     """
+    if lanes != 1:
+        from .engine_lanes import run_packed_lanes
+
+        return run_packed_lanes(batch, lanes)
     out = np.empty((len(batch), N_OUT))
     # Simulations differ in length by orders of magnitude: hand them to threads one
     # at a time (dynamic scheduling) instead of in equal static blocks.
@@ -504,6 +521,7 @@ def simulate_batch(
     *,
     chunk_size: int = 256,
     progress: Callable[[int], None] | None = None,
+    lanes: int = DEFAULT_LANES,
 ) -> BatchResult:
     """Simulate many cases, compiled and in parallel over all cores.
 
@@ -514,6 +532,8 @@ def simulate_batch(
         Simulations per compiled call; ``progress`` is called after each chunk.
     progress : callable, optional
         ``progress(n_done_in_this_chunk)``, e.g. ``tqdm.update``.
+    lanes : int
+        See :func:`run_packed`.
 
     Returns
     -------
@@ -526,7 +546,7 @@ def simulate_batch(
     out = np.empty((n, N_OUT))
     for lo in range(0, n, chunk_size):
         hi = min(n, lo + chunk_size)
-        out[lo:hi] = run_packed(batch.take(slice(lo, hi)))
+        out[lo:hi] = run_packed(batch.take(slice(lo, hi)), lanes)
         if progress is not None:
             progress(hi - lo)
     return BatchResult(out)
