@@ -10,7 +10,7 @@ What it does:
    case: quadrant-IV poses, TMD mass 0.05..0.15 kg, stiffness 1..25 N/m, 10 % without
    a TMD) and packs it once (packing is not timed).
 2. Warms every kernel up (JIT compile or numba cache load) on a 5-case batch.
-3. Times ``engine.run_packed`` and ``engine_lanes.run_packed_lanes(batch, W)`` for
+3. Times ``engine.run_packed(batch, lanes=1)`` (the scalar driver) and ``engine_lanes.run_packed_lanes(batch, W)`` for
    each W, R times each, on all numba threads and on one thread.  The kernels take
    turns within each round, so that load from other processes on the machine is
    spread over all of them; the best time of each is kept, and the worst is printed
@@ -88,7 +88,8 @@ def main(argv=None) -> int:
     cases, info = build_cases(args.n, args.seed, args.no_tmd_fraction)
     batch = pack(cases)
 
-    kernels = {"run_packed": run_packed}
+    # The scalar driver, one simulation at a time per thread (run_packed's lanes=1).
+    kernels = {"run_packed": lambda b: run_packed(b, lanes=1)}
     for w in args.lanes:
         kernels[f"lanes W={w}"] = lambda b, w=w: run_packed_lanes(b, lanes=w)
 
@@ -99,7 +100,7 @@ def main(argv=None) -> int:
     say(f"  warm-up (compile or cache load of {len(kernels)} kernels): "
         f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
 
-    ref = run_packed(batch)
+    ref = run_packed(batch, lanes=1)
     steps = float(np.sum(ref[:, O_STEPS] + ref[:, O_REJECTED]))
     say(f"  batch: {info['n_without_tmd']} without TMD; {int(steps)} trial steps "
         f"({int(ref[:, O_REJECTED].sum())} rejected)")  # fmt: skip

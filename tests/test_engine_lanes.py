@@ -96,7 +96,7 @@ def batch():
 
 @pytest.fixture(scope="module")
 def reference(batch):
-    return run_packed(batch)
+    return run_packed(batch, lanes=1)  # the scalar driver
 
 
 def assert_same(out, ref):
