@@ -301,3 +301,35 @@ def test_sweep_workspace_figures_commands_json(tmp_path, capsys):
     for stem in ("fig06_spring_force", "fig07_damper_force", "fig11_response_no_tmd",
                  "fig12_response_tmd"):  # fmt: skip
         assert (tmp_path / "f" / f"{stem}.png").stat().st_size > 5000
+
+
+def test_progress_bar_quiet_off_a_terminal(tmp_path, capsys):
+    """Without --quiet, a study prints no progress bar when stderr is not a terminal."""
+    sets = sum((["--set", s] for s in SMALL_SWEEP), [])
+    assert main(["sweep", "--out", str(tmp_path), *sets]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert "optimum" in captured.out
+
+
+def test_progress_bar_counts_on_a_terminal(monkeypatch):
+    """On a terminal the bar is shown and counts simulations."""
+    import io
+
+    from cdpr_tmd.studies import paper
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    fake = Tty()
+    monkeypatch.setattr(paper.sys, "stderr", fake)
+    with paper.progress_bar(10, "sweep", quiet=False) as update:
+        update(4)
+        update(6)
+    assert "10/10" in fake.getvalue() and "sweep" in fake.getvalue()
+    quiet = Tty()
+    monkeypatch.setattr(paper.sys, "stderr", quiet)
+    with paper.progress_bar(10, "sweep", quiet=True) as update:
+        update(10)
+    assert quiet.getvalue() == ""
