@@ -235,3 +235,19 @@ def test_simulate_plot_and_csv(tmp_path, capsys):
 def test_samples_must_be_at_least_two(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "--samples", "1", "--csv", str(tmp_path / "x.csv"))
     assert rc == 2 and "--samples" in err
+
+
+def test_output_path_problems_are_one_line_errors(tmp_path, capsys):
+    from cdpr_tmd.cli import main as cli_main
+
+    assert cli_main(["simulate", "--csv", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "folder" in err and "Traceback" not in err
+    assert cli_main(["simulate", "--plot", str(tmp_path / "z.xyz")]) == 2
+    assert "--plot" in capsys.readouterr().err
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert cli_main(["sweep", "--out", str(afile), "--quiet"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert cli_main(["simulate", "--set", "excitation.impulse=1e200"]) == 2
+    assert "excitation.impulse" in capsys.readouterr().err

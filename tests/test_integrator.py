@@ -272,3 +272,19 @@ def test_default_tolerances_are_converged(tmd):
     assert r_def.peak == pytest.approx(r_tight.peak, rel=1e-6)
     # Tighter tolerance means more steps (the tolerance is actually used).
     assert r_tight.n_steps > 2 * r_brief.n_steps
+
+
+@pytest.mark.parametrize("impulse", [1e-6, 1e-3, 10.0])
+@pytest.mark.parametrize("tmd", [False, True])
+def test_default_tolerances_hold_for_any_impulse_size(impulse, tmd):
+    """solver.atol scales with the excitation: the default tolerances give settling
+    times within 1e-3 s of a tight run whatever the impulse (1e-6 to 10 N s)."""
+    from cdpr_tmd.params import Excitation, Solver
+
+    case = Case.paper().replace(excitation=Excitation("impulse", impulse))
+    if not tmd:
+        case = case.without_tmd()
+    r, _ = simulate(case)
+    tight, _ = simulate(case.replace(solver=Solver(rtol=1e-11, atol=1e-14)))
+    assert r.settled and tight.settled
+    assert abs(r.settling_time - tight.settling_time) < 1e-3

@@ -333,3 +333,41 @@ def test_progress_bar_counts_on_a_terminal(monkeypatch):
     with paper.progress_bar(10, "sweep", quiet=True) as update:
         update(10)
     assert quiet.getvalue() == ""
+
+
+def test_asymmetric_robot_is_not_mirrored(tmp_path):
+    case = Case(pretension=(50.0, 60.0, 50.0, 50.0)).with_tmd(mass=0.06, stiffness=17.8)
+    ds, _ = run_workspace(case, np.array([0.0, 0.2]), np.array([-0.2, 0.0]))
+    assert ds.attrs["mirror_symmetric"] == 0
+    with pytest.raises(ValueError, match="symmetric"):
+        mirror_quadrant(ds)
+    from cdpr_tmd.plots import figures_for
+
+    names = {p.name for p in figures_for(ds, tmp_path, ("png",))}
+    assert "fig15_workspace_reduction.png" in names
+    assert not any("_full" in n for n in names)
+
+
+def test_study_keys_separate_grids_that_concatenate_alike():
+    from cdpr_tmd.studies.runner import study_key
+
+    a = study_key("w", "", np.array([-0.1, 0.0]), np.array([0.05]))
+    b = study_key("w", "", np.array([-0.1]), np.array([0.0, 0.05]))
+    assert a != b
+    assert study_key("w", 1) != study_key("w", "1")
+
+
+def test_written_files_are_not_private(tmp_path):
+    from cdpr_tmd.fileio import atomic_write_text
+
+    p = atomic_write_text(tmp_path / "r.md", "x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (p.stat().st_mode & 0o777) == (0o666 & ~mask)
+
+
+def test_bad_grids_are_refused_when_the_configuration_loads(capsys):
+    assert main(["simulate", "--set", "workspace.nx=0"]) == 2
+    assert "workspace.nx" in capsys.readouterr().err
+    assert main(["reproduce", "--set", "sweep.stiffness_step=-1", "--quiet"]) == 2
+    assert "sweep.stiffness_step" in capsys.readouterr().err

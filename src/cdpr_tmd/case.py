@@ -78,7 +78,7 @@ class Case:
     model: str = "nonlinear"
 
     def __post_init__(self) -> None:
-        check_range("robot.platform_mass", self.platform_mass, 0.0, lo_open=True, unit="kg")
+        check_range("robot.platform_mass", self.platform_mass, 1e-6, 1e6, unit="kg")
         check_range("robot.air_damping", self.air_damping, 0.0, unit="N s/m")
         if self.model not in MODEL_KINDS:
             raise ConfigError("model.kind", f"must be one of {MODEL_KINDS}, got {self.model!r}")

@@ -61,8 +61,12 @@ def _simulate(args: argparse.Namespace) -> int:
     case = load_case(args.config, args.overrides)
     if args.no_tmd:
         case = case.without_tmd()
-    if args.samples < 2:
-        raise CdprTmdError("--samples: must be >= 2")
+    if args.samples < 2 or args.samples > 10_000_000:
+        raise CdprTmdError(f"--samples: must be in [2, 10000000], got {args.samples}")
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot, "--plot")
     want_traj = bool(args.plot or args.csv)
     result, traj = simulate(case, trajectory=want_traj, n_samples=args.samples)
     if traj is not None and args.csv:
@@ -117,6 +121,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return study_cli.run(args)
     except CdprTmdError as exc:
         print(f"cdpr-tmd: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output path that is a folder, a file where a folder is due...
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"cdpr-tmd: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("cdpr-tmd: interrupted; finished work is kept, rerun to resume", file=sys.stderr)

@@ -28,7 +28,7 @@ Keys (SI units):
 ``settling.band``          fraction in (0, 1), or metres > 0
 ``solver.t_max``           s, > 0
 ``solver.rtol``            [1e-14, 0.1]
-``solver.atol``            (0, 1], m and m/s
+``solver.atol``            (0, 1], m and m/s per m/s of reference velocity J / m_e
 ``solver.max_steps``       integer >= 10
 ``model.kind``             "nonlinear" or "linear"
 ``sweep.*``                TMD grid: mass_min/max/step (kg), stiffness_min/max/step (N/m);
@@ -54,6 +54,7 @@ except ModuleNotFoundError:  # Python < 3.11
 from .case import Case
 from .errors import ConfigError
 from .geometry import PlanarCDPR
+from .grids import sweep_axes, workspace_axes
 from .params import (
     DAMPING_PRESETS,
     STIFFNESS_PRESETS,
@@ -259,6 +260,9 @@ def load_config(
         validate_tree({section: {key: value}})
         cfg = merge(cfg, {section: {key: value}})
     validate_tree(cfg)
+    # The study grids are part of the configuration: refuse bad ones before any work.
+    sweep_axes(cfg, extended=True)
+    workspace_axes(cfg)
     return cfg
 
 

@@ -79,11 +79,12 @@ def external_force(t, m, pulse_on):
     return 0.0
 
 
-@njit(cache=True, inline="always", fastmath={"reassoc", "contract"})
+@njit(cache=True, inline="always")
 def cable_force(z, v, l0, k, b, pt):
     """Sum over cables of eqs. (7) and (10), fused so that each cable costs one square
     root and two divisions (same values as :func:`~cdpr_tmd.cables.spring_force_z`
-    plus :func:`~cdpr_tmd.cables.damper_force_z`, to rounding)."""
+    plus :func:`~cdpr_tmd.cables.damper_force_z`, to rounding).  Strict IEEE arithmetic:
+    ``engine_lanes`` repeats these operations and matches them bit for bit."""
     z2 = z * z
     f = 0.0
     for i in range(l0.shape[0]):

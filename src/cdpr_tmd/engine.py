@@ -95,7 +95,7 @@ O_LAST_REENTRY = 11  # last re-entry into the band seen, s (NaN if outside at th
 N_OUT = 12
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _simulate(
     y0, p, l0, k, b, pt, t_max, rtol, atol, max_steps, band_mode, band_value,
     stop_early, t_eval, y_eval, out,
@@ -294,6 +294,25 @@ class PackedBatch:
 _PACKED_FIELDS = tuple(PackedBatch.__dataclass_fields__)
 
 
+def reference_velocity(case: Case) -> float:
+    """The velocity scale (m/s) of a case's response: the platform velocity its
+    excitation's impulse gives, ``J / m_e`` (for a pulse, the pulse's impulse:
+    ``2 F T / pi`` for a half sine, ``F T`` for a rectangle, over ``m_e``).
+
+    ``solver.atol`` is the absolute tolerance for a reference velocity of 1 m/s; the
+    engine multiplies it by this scale, so that the accuracy of a settling time (a
+    fraction of the response) does not depend on the size of the excitation.
+    """
+    ex = case.excitation
+    if ex.kind == "impulse":
+        j = ex.impulse
+    elif ex.kind == "half_sine":
+        j = 2.0 * ex.peak_force * ex.duration / math.pi
+    else:
+        j = ex.peak_force * ex.duration
+    return j / case.platform_mass
+
+
 def pack(cases: Sequence[Case]) -> PackedBatch:
     """Pack cases into arrays for the compiled kernels.
 
@@ -341,7 +360,7 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         prm[i, P_FDUR] = ex.duration
         t_max[i] = c.solver.t_max
         rtol[i] = c.solver.rtol
-        atol[i] = c.solver.atol
+        atol[i] = c.solver.atol * reference_velocity(c)
         max_steps[i] = c.solver.max_steps
         band_mode[i] = BAND_ABSOLUTE if c.settling.mode == "absolute" else BAND_RELATIVE
         band[i] = c.settling.band

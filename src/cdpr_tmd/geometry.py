@@ -146,6 +146,23 @@ class PlanarCDPR:
             )
         return lengths
 
+    def mirror_symmetric(self, pretension) -> bool:
+        """True if the robot maps onto itself under x -> -x and under y -> -y, cables
+        (anchor pairs with their pretension, N, one per cable) included.  Then the
+        settling time at (+-x, +-y) equals the one at (x, y)."""
+        pt = np.broadcast_to(np.asarray(pretension, dtype=float), (self.n_cables,))
+        rows = np.column_stack([np.array(self.frame_anchors), np.array(self.platform_anchors), pt])
+
+        def canon(a):
+            return sorted(map(tuple, np.round(a, 12).tolist()))
+
+        ref = canon(rows)
+        for sx, sy in ((-1.0, 1.0), (1.0, -1.0)):
+            m = rows * np.array([sx, sy, sx, sy, 1.0])
+            if canon(m) != ref:
+                return False
+        return True
+
     def reach(self) -> tuple[float, float, float, float]:
         """Bounding box (x_min, x_max, y_min, y_max) of poses keeping the platform in the frame."""
         fa = np.array(self.frame_anchors)

@@ -168,10 +168,10 @@ class Excitation:
                 "excitation.kind", f"must be one of {EXCITATION_KINDS}, got {self.kind!r}"
             )
         if self.kind == "impulse":
-            check_range("excitation.impulse", self.impulse, 0.0, lo_open=True, unit="N s")
+            check_range("excitation.impulse", self.impulse, 0.0, 1e3, lo_open=True, unit="N s")
         else:
-            check_range("excitation.peak_force", self.peak_force, 0.0, lo_open=True, unit="N")
-            check_range("excitation.duration", self.duration, 0.0, lo_open=True, unit="s")
+            check_range("excitation.peak_force", self.peak_force, 0.0, 1e6, lo_open=True, unit="N")
+            check_range("excitation.duration", self.duration, 0.0, 1e4, lo_open=True, unit="s")
 
     @property
     def force_end(self) -> float:
@@ -215,7 +215,10 @@ class Solver:
     t_max : float
         Longest simulated time, s.  A response not settled by then is reported as such.
     rtol, atol : float
-        Relative and absolute local error tolerances (atol in the state's units, m and m/s).
+        Relative and absolute local error tolerances.  ``atol`` is in the state's units
+        (m and m/s) for a response whose reference velocity (the excitation's impulse
+        over the platform mass) is 1 m/s; the engine scales it with that velocity
+        (:func:`cdpr_tmd.engine.reference_velocity`).
     max_steps : int
         Cap on accepted + rejected steps per simulation; reaching it is a failure.
     """

@@ -16,7 +16,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .errors import ConfigError  # noqa: E402
 from .fileio import atomic_write  # noqa: E402
+
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def check_figure_path(path: str | Path, key: str) -> Path:
+    """Refuse a figure path whose suffix is not PNG, SVG or PDF."""
+    p = Path(path)
+    if p.suffix.lower() not in FIGURE_SUFFIXES:
+        raise ConfigError(key, f"figure file must end in one of {FIGURE_SUFFIXES}, got {p.name!r}")
+    return p
 
 
 def save(fig, paths: Sequence[str | Path]) -> list[Path]:
@@ -217,7 +228,8 @@ def figures_for(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
     if study == "workspace":
         out = plot_workspace(ds, out_dir, formats)
         x, y = ds.x.values, ds.y.values
-        if np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and x.size > 1 and y.size > 1:
+        quadrant = np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and x.size > 1 and y.size > 1
+        if quadrant and ds.attrs.get("mirror_symmetric", 0):
             out += plot_workspace(ds, out_dir, formats, full=True)
         return out
     if study == "responses":

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 
 from ..config import load_config
 from ..errors import ConfigError
@@ -79,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides)
     if not str(args.out).strip():
         raise ConfigError("--out", "must be a folder path")
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise ConfigError("--out", f"{args.out} is a file, not a folder")
     if args.command == "sweep":
         s = sweep_study(cfg, args.out, extended=args.extended, quiet=args.quiet)
         _emit(args, s, [

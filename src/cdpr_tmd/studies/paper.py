@@ -18,8 +18,8 @@ from ..case import Case
 from ..config import case_from_config, config_to_toml
 from ..engine import simulate
 from ..fileio import confined
+from ..grids import sweep_axes, workspace_axes
 from ..plots import figures_for
-from .grid import sweep_axes, workspace_axes
 from .responses import model_curves, run_responses
 from .runner import clear_checkpoints
 from .store import open_results, reusable, write_dataset

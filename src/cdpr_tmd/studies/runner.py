@@ -32,19 +32,40 @@ from ..case import Case
 from ..engine import N_OUT, pack, run_packed
 from ..fileio import atomic_write, atomic_write_text
 
-#: Bumped whenever the engine's results for the same inputs could change.
+#: Bumped whenever the meaning of stored results changes.
 ENGINE_FORMAT = 1
+
+#: Source files whose content determines a simulation's numbers.
+_ENGINE_SOURCES = ("cables.py", "case.py", "dynamics.py", "engine.py", "engine_lanes.py",
+                   "geometry.py", "integrate.py", "params.py", "settling.py")  # fmt: skip
+
+
+def _engine_fingerprint() -> str:
+    """Hash of the engine's source files: a code change never reuses old results."""
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for name in _ENGINE_SOURCES:
+        h.update(name.encode())
+        h.update((root / name).read_bytes())
+    return h.hexdigest()
+
+
+ENGINE_FINGERPRINT = _engine_fingerprint()
 
 
 def study_key(*parts) -> str:
-    """A short, stable hash of the given strings / arrays / numbers."""
+    """A short, stable hash of the given strings / arrays / numbers (arrays with their
+    shape, so that two grids can never share a key), the package version and the
+    engine's source."""
     h = hashlib.sha256()
-    h.update(f"cdpr-tmd {__version__} engine {ENGINE_FORMAT}".encode())
+    h.update(f"cdpr-tmd {__version__} format {ENGINE_FORMAT} {ENGINE_FINGERPRINT}".encode())
     for p in parts:
         if isinstance(p, np.ndarray):
-            h.update(np.ascontiguousarray(p, dtype=float).tobytes())
+            a = np.ascontiguousarray(p, dtype=float)
+            h.update(f"array{a.shape}".encode())
+            h.update(a.tobytes())
         else:
-            h.update(repr(p).encode())
+            h.update(f"{type(p).__name__}:{p!r}".encode())
         h.update(b"\x00")
     return h.hexdigest()[:20]
 

@@ -104,6 +104,7 @@ def run_workspace(
             "tmd_mass": case.tmd.mass,
             "tmd_stiffness": case.tmd.stiffness,
             "tmd_damping": case.tmd.damping,
+            "mirror_symmetric": int(case.robot.mirror_symmetric(case.pretension)),
         },
     )
     return ds, stats
@@ -112,9 +113,12 @@ def run_workspace(
 def mirror_quadrant(ds: xr.Dataset) -> xr.Dataset:
     """The full workspace from a quadrant-IV map (x >= 0, y <= 0) by symmetry.
 
-    The paper's robot is symmetric under x -> -x and y -> -y, so the value at
-    (+-x, +-y) equals the value at (x, y).  Requires ``x[0] == 0`` and ``y[-1] == 0``.
+    Valid for a robot symmetric under x -> -x and y -> -y, as the paper's (attribute
+    ``mirror_symmetric``): the value at (+-x, +-y) equals the value at (x, y).
+    Requires ``x[0] == 0`` and ``y[-1] == 0``.
     """
+    if not ds.attrs.get("mirror_symmetric", 0):
+        raise ValueError("mirror_quadrant needs a robot symmetric under x -> -x and y -> -y")
     x = ds.x.values
     y = ds.y.values
     if not (
