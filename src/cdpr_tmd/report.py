@@ -79,33 +79,65 @@ def comparison_rows(summary: dict) -> list[list[str]]:
 
 
 def choices_rows(summary: dict) -> list[list[str]]:
-    """What the paper leaves out, and the value used here."""
+    """What the paper leaves out, the value this run used, and why.
+
+    The reasons are those of the built-in choices (``docs/parameters.md``); where this
+    run's configuration differs from the built-in value, the row says so instead.
+    """
+    from .config import default_config
+
     p = summary["parameters"]
     ws = summary["workspace"]
-    return [
-        ["air damping b_r", f"{p['robot']['air_damping']:g} N s/m",
+    d = default_config()
+    band = p["settling"]
+    cable_default = p["cable"]["stiffness_law"]["name"].startswith("two-point (0.05 m, 30000)")
+    rows = [
+        ("air damping b_r", f"{p['robot']['air_damping']:g} N s/m",
+         p["robot"]["air_damping"] == d["robot"]["air_damping"],
          "calibrated to the paper's 162.66 s (stated, not hidden): a lightly damped linear "
          "oscillator leaves a 2 % envelope band after 2 m_e ln(50) / b_r = 7.824 s / b_r "
          "(m_e = 1 kg), so b_r = 7.824 / 162.66 = 0.048 N s/m; the cable damping, "
-         "quadratic in z, adds little (docs/parameters.md)"],
-        ["TMD damping b_a", f"{p['tmd']['damping']:g} N s/m",
+         "quadratic in z, adds little (docs/parameters.md)", f"{d['robot']['air_damping']:g} N s/m"),
+        ("TMD damping b_a", f"{p['tmd']['damping']:g} N s/m",
+         p["tmd"]["damping"] == d["tmd"]["damping"],
          "of the order of Den Hartog's optimum, 0.272 N s/m for m_a = 0.057 kg at the "
-         "linearised centre pose; fixed over the sweep, as in the paper"],
-        ["impulse J", f"{p['excitation']['impulse']:g} N s",
-         "initial platform velocity 1 m/s, peak |z1| ~ 5 cm, so the geometric nonlinearity "
-         "(Figs. 6-7) is exercised"],
-        ["settling band", f"{100 * p['settling']['band']:g} % of the peak |z1|"
-         if p["settling"]["mode"] == "relative" else f"{p['settling']['band']:g} m",
-         "the common 2 % criterion; settling time = last re-entry into the band"],
-        ["cable laws", "two-point laws of Section III",
-         "Table I's constants disagree with them (ERRATA); see the Table I rows below"],
-        ["workspace extent", f"x in {ws['extent']['x']} m, y in {ws['extent']['y']} m",
+         "linearised centre pose; fixed over the sweep, as in the paper",
+         f"{d['tmd']['damping']:g} N s/m"),
+        ("excitation", f"{p['excitation']['kind']}, J = {p['excitation']['impulse']:g} N s"
+         if p["excitation"]["kind"] == "impulse" else
+         f"{p['excitation']['kind']}, {p['excitation']['peak_force']:g} N for "
+         f"{p['excitation']['duration']:g} s",
+         p["excitation"]["kind"] == "impulse"
+         and p["excitation"]["impulse"] == d["excitation"]["impulse"],
+         "impulse of 1 N s: initial platform velocity 1 m/s, peak |z1| ~ 5 cm, so the "
+         "geometric nonlinearity (Figs. 6-7) is exercised", "impulse 1 N s"),
+        ("settling band", f"{100 * band['band']:g} % of the peak |z1|"
+         if band["mode"] == "relative" else f"{band['band']:g} m",
+         band["mode"] == d["settling"]["mode"] and band["band"] == d["settling"]["band"],
+         "the common 2 % criterion; settling time = last re-entry into the band",
+         "2 % of the peak"),
+        ("cable laws", p["cable"]["stiffness_law"]["name"] + "; " + p["cable"]["damping_law"]["name"],
+         cable_default,
+         "the two-point laws of Section III; Table I's constants disagree with them (ERRATA), "
+         "see the Table I sentence above", "the two-point laws"),
+        ("workspace extent", f"x in {ws['extent']['x']} m, y in {ws['extent']['y']} m",
+         ws["extent"]["x"] == [d["workspace"]["x_min"], d["workspace"]["x_max"]]
+         and ws["extent"]["y"] == [d["workspace"]["y_min"], d["workspace"]["y_max"]],
          "not reported; stops short of 0.3915 m where the longest cable's stiffness law "
-         "turns negative (and of 0.45 m where a cable length reaches zero)"],
-        ["solver", f"Dormand-Prince 5(4), rtol {p['solver']['rtol']:g}, atol "
-         f"{p['solver']['atol']:g}", "settling times converged to < 1e-3 s (docs/numerics.md)"],
-        ["in-plane balance", "equal pretension in every cable at every pose",
-         "the paper's model; the in-plane statics of the pretension are not solved"],
+         "turns negative (and of 0.45 m where a cable length reaches zero)",
+         f"x in [{d['workspace']['x_min']:g}, {d['workspace']['x_max']:g}] m"),
+        ("solver", f"Dormand-Prince 5(4), rtol {p['solver']['rtol']:g}, atol "
+         f"{p['solver']['atol']:g}",
+         p["solver"]["rtol"] == d["solver"]["rtol"] and p["solver"]["atol"] == d["solver"]["atol"],
+         "settling times within 1e-4 s of rtol 1e-11 at the paper's case (docs/numerics.md)",
+         f"rtol {d['solver']['rtol']:g}, atol {d['solver']['atol']:g}"),
+        ("in-plane balance", "equal pretension in every cable at every pose", True,
+         "the paper's model; the in-plane statics of the pretension are not solved", ""),
+    ]  # fmt: skip
+    return [
+        [name, value, why if is_default else f"set in this run's configuration "
+         f"(built-in choice: {default}; see docs/parameters.md)"]
+        for name, value, is_default, why, default in rows
     ]  # fmt: skip
 
 
