@@ -23,6 +23,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from ._util import nan_to_none
 from .case import Case
 from .dynamics import (
     FORCE_HALF_SINE,
@@ -477,10 +478,7 @@ class SimulationResult:
     def to_dict(self) -> dict:
         """JSON-ready dict (NaN becomes None)."""
 
-        def clean(v):
-            return None if isinstance(v, float) and math.isnan(v) else v
-
-        d = {k: clean(getattr(self, k)) for k in self.__dataclass_fields__}
+        d = nan_to_none({k: getattr(self, k) for k in self.__dataclass_fields__})
         d["settled"] = self.settled
         d["status"] = STATUS_NAMES.get(self.status, str(self.status))
         d["status_code"] = self.status

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 
+from .._util import nan_to_none
 from ..config import load_config
 from ..errors import ConfigError
 
@@ -49,19 +49,9 @@ def add_commands(sub, common) -> None:
     p.add_argument("--json", action="store_true", help="print the written paths as JSON")
 
 
-def _clean(obj):
-    if isinstance(obj, float) and math.isnan(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def _emit(args, summary: dict, lines: list[str]) -> None:
     if args.json:
-        print(json.dumps(_clean(summary), allow_nan=False))
+        print(json.dumps(nan_to_none(summary), allow_nan=False))
     else:
         print("\n".join(lines))
 

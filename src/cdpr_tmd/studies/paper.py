@@ -14,6 +14,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
+from .._util import utc_now
 from ..case import Case
 from ..config import case_from_config, config_to_toml
 from ..engine import simulate
@@ -149,6 +150,7 @@ def workspace_study(
         "extent": {"x": [float(xs[0]), float(xs[-1])], "y": [float(ys[0]), float(ys[-1])]},
         "n_simulations": 2 * xs.size * ys.size,
         "n_computed": 0 if stats is None else stats.n_computed,
+        "n_reused": 2 * xs.size * ys.size if stats is None else stats.n_reused,
         "elapsed_s": time.perf_counter() - t0,
         **workspace_summary(ds),
     }
@@ -170,10 +172,10 @@ def figures_study(
     if tmd is not None:
         case = case.with_tmd(*tmd)
     toml = config_to_toml(cfg)
-    curves = model_curves(case, config_toml=toml, created=_now())
+    curves = model_curves(case, config_toml=toml, created=utc_now())
     cases: dict[str, Case] = {"no_tmd": case.without_tmd(), "tmd": case.with_tmd()}
     cases.update(extra or {})
-    resp = run_responses(cases, config_toml=toml, created=_now())
+    resp = run_responses(cases, config_toml=toml, created=utc_now())
     p1 = write_dataset(curves, confined(out_dir, "model_curves.nc"))
     p2 = write_dataset(resp, confined(out_dir, "responses.nc"))
     figs = figures_for(curves, out_dir) + figures_for(resp, out_dir)
@@ -199,12 +201,6 @@ def figures_study(
 def _num(v) -> float | None:
     f = float(v)
     return None if f != f else f
-
-
-def _now() -> str:
-    from datetime import datetime, timezone
-
-    return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
 
 
 def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=None) -> dict:

@@ -22,12 +22,12 @@ import json
 import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
+from .._util import utc_now
 from ..case import Case
 from ..engine import N_OUT, pack, run_packed
 from ..fileio import atomic_write, atomic_write_text
@@ -131,7 +131,7 @@ def run_cases(
     n_chunks = (n + chunk_size - 1) // chunk_size
     raw = np.full((n, N_OUT), np.nan)
     done = np.zeros(n_chunks, dtype=bool)
-    created = datetime.now(timezone.utc).replace(microsecond=0).isoformat()
+    created = utc_now()
     folder = None
     if checkpoint_dir is not None:
         folder = Path(checkpoint_dir) / key

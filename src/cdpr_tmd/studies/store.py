@@ -5,7 +5,9 @@ Every file carries the attributes ``cdpr_tmd_format`` (``FORMAT``), ``study``
 ``study_key`` (hash of the inputs), ``config_toml`` (the full resolved
 configuration), ``package_version``, ``git_revision`` (where known) and
 ``created`` (UTC, ISO 8601; the time the study was first started, kept across
-resumes).  Files are written atomically.
+resumes).  Files are written atomically.  A resumed study's file equals an
+uninterrupted run's in every variable, coordinate and attribute except ``created``
+(and ``git_revision`` if the code changed in between, which also changes the study key).
 """
 
 from __future__ import annotations

@@ -1,0 +1,23 @@
+"""Small helpers shared by the engine, the studies and the CLI."""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime, timezone
+
+
+def nan_to_none(obj):
+    """``obj`` with every float NaN (in nested dicts, lists, tuples) replaced by None, for
+    strict JSON."""
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [nan_to_none(v) for v in obj]
+    return obj
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601, to the second."""
+    return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
