@@ -1,7 +1,7 @@
 """Convergence of settling times in the solver tolerances (docs/numerics.md).
 
 Runs a fixed set of cases (centre and corner poses, with and without TMDs of several
-tunings) at decreasing tolerances and prints, for each, the largest settling-time
+tunings, impulses from 1e-5 to 10 N s) at decreasing tolerances and prints, for each, the largest settling-time
 difference from the tightest run, the right-hand-side evaluations and the wall time.
 
 Usage::
@@ -19,7 +19,7 @@ import numpy as np
 
 from cdpr_tmd.case import Case
 from cdpr_tmd.engine import simulate_batch
-from cdpr_tmd.params import Solver
+from cdpr_tmd.params import Excitation, Solver
 
 TOLERANCES = [
     (1e-11, 1e-14),
@@ -36,6 +36,10 @@ def cases() -> list[Case]:
     out = [base.with_tmd(mass=m, stiffness=k) for m in (0.05, 0.08, 0.12) for k in (5, 15, 22.6)]
     out += [base.without_tmd(), base.without_tmd().at_pose(0.3, -0.3)]
     out += [base.at_pose(0.375, -0.375), base.without_tmd().at_pose(0.375, -0.375)]
+    # Small and large impulses: atol scales with the excitation (engine.reference_velocity).
+    for j in (1e-5, 10.0):
+        c = base.replace(excitation=Excitation("impulse", j))
+        out += [c, c.without_tmd()]
     return out
 
 
