@@ -236,6 +236,7 @@ def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     assert f"{summary['sweep']['optimum_settling_time']:.5g}" in md
     assert "data:image/png;base64," in html
     assert "homogeneous except the corners" in md
+    assert "Den Hartog" in md and "Why the optima differ" in md
     # The extended grid holds 22.6 N/m; the stated one stops at its own maximum.
     assert summary["sweep"]["grid_stiffnesses"][1] == 26.0
     assert summary["sweep"]["stated_grid"]["grid_stiffnesses"][1] == 22.0

@@ -161,6 +161,36 @@ ERRATA_HANDLING = [
 ]
 
 
+def _why_different(summary: dict) -> str:
+    """A paragraph relating both optima to the linearised platform and Den Hartog."""
+    import math
+
+    from .linear import den_hartog
+
+    p = summary["parameters"]
+    me, ke = p["robot"]["platform_mass"], p["linear_stiffness"]
+    w = math.sqrt(ke / me)
+    dh_paper = den_hartog(me, ke, PAPER_OPT_MASS)
+    text = (
+        f"Why the optima differ: at the sweep pose the platform's linearised frequency is "
+        f"{w:.2f} rad/s ({w / (2 * math.pi):.2f} Hz; k_e = sum(pt/l0) = {ke:.1f} N/m). "
+        f"Den Hartog's tuning for m_a = {PAPER_OPT_MASS} kg is k_a = {dh_paper.stiffness:.1f} N/m; "
+        f"the paper's 22.6 N/m tunes the TMD "
+        f"{100 * (math.sqrt(PAPER_OPT_STIFFNESS / PAPER_OPT_MASS) / w - 1):.0f} % above the "
+        "platform's frequency."
+    )
+    m, k = summary["sweep"]["optimum_mass"], summary["sweep"]["optimum_stiffness"]
+    if m is not None:
+        dh = den_hartog(me, ke, m)
+        text += (
+            f" Our optimum, {m:.3g} kg and {k:.3g} N/m, sits "
+            f"{100 * (k / dh.stiffness - 1):+.0f} % from Den Hartog's {dh.stiffness:.1f} N/m "
+            "for that mass. The paper's optimum depends on its unreported b_a, impulse and "
+            "settling band; with ours it is detuned."
+        )
+    return text
+
+
 def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
     sw = summary["sweep"]
     ws = summary["workspace"]
@@ -187,6 +217,7 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
             f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine.",
         ),
     ]
+    b.append(("p", _why_different(summary)))
     if "table_I" in summary:
         t = summary["table_I"]
         b.append(("p", "With Table I's constant cable laws instead (12840 N/m, 0.7148 N s/m): "
