@@ -22,7 +22,7 @@ from ..fileio import confined
 from ..grids import sweep_axes, workspace_axes
 from ..plots import figures_for
 from .responses import model_curves, run_responses
-from .runner import clear_checkpoints
+from .runner import RunStats, clear_checkpoints
 from .store import open_results, reusable, write_dataset
 from .sweep import run_sweep, sweep_key, sweep_optimum
 from .workspace import run_workspace, workspace_key, workspace_summary
@@ -56,11 +56,11 @@ def _checkpoints(out_dir: Path) -> Path:
 def _run_or_reuse(out_dir: Path, name: str, key: str, total: int, quiet: bool, run):
     """The finished ``<name>.nc`` if made from the same inputs, else ``run(...)`` with a
     progress bar and checkpoints, written atomically; returns ``(ds, stats, path)``
-    (``stats`` is None when the file was reused)."""
+    (a reused file counts all ``total`` simulations as reused)."""
     path = confined(out_dir, f"{name}.nc")
     ds = reusable(path, key)
     if ds is not None:
-        return ds, None, path
+        return ds, RunStats(total, 0, total, ds.attrs["created"]), path
     ckpt = _checkpoints(out_dir)
     with progress_bar(total, name, quiet) as update:
         ds, stats = run(checkpoint_dir=ckpt, progress=update)
@@ -97,9 +97,9 @@ def sweep_study(
         "file": str(path),
         "pose": [case.x, case.y],
         "tmd_damping": case.tmd.damping,
-        "n_simulations": 1 + masses.size * stiff.size,
-        "n_computed": 0 if stats is None else stats.n_computed,
-        "n_reused": 1 + masses.size * stiff.size if stats is None else stats.n_reused,
+        "n_simulations": stats.n_total,
+        "n_computed": stats.n_computed,
+        "n_reused": stats.n_reused,
         "elapsed_s": elapsed,
         **sweep_optimum(ds),
     }
@@ -148,9 +148,9 @@ def workspace_study(
             "damping": case.tmd.damping,
         },
         "extent": {"x": [float(xs[0]), float(xs[-1])], "y": [float(ys[0]), float(ys[-1])]},
-        "n_simulations": 2 * xs.size * ys.size,
-        "n_computed": 0 if stats is None else stats.n_computed,
-        "n_reused": 2 * xs.size * ys.size if stats is None else stats.n_reused,
+        "n_simulations": stats.n_total,
+        "n_computed": stats.n_computed,
+        "n_reused": stats.n_reused,
         "elapsed_s": time.perf_counter() - t0,
         **workspace_summary(ds),
     }
@@ -218,9 +218,7 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
     case = case_from_config(cfg)
     paper_tmd = case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS)
     res_paper_tmd, _ = simulate(paper_tmd)
-    t_ws = time.perf_counter()
     ws = workspace_study(cfg, out_dir, tmd=opt, quiet=quiet, executor=executor)
-    ws["elapsed_s"] = time.perf_counter() - t_ws
     figs = figures_study(cfg, out_dir, tmd=opt, extra={"paper_tmd": paper_tmd})
     t1_cfg = {**cfg, "cable": {"stiffness": "table_I", "damping": "table_I"}}
     t1_case = case_from_config(t1_cfg).with_tmd(*opt)
