@@ -89,8 +89,8 @@ def build_cases(n, seed, no_tmd_fraction):
     """
     import numpy as np
 
-    from cdpr_tmd.case import Case
     from cdpr_tmd.errors import ConfigError
+    from cdpr_tmd.model.case import Case
 
     rng = np.random.default_rng(seed)
     base = Case()
@@ -277,7 +277,7 @@ def main(argv=None) -> int:
     import numba
     import numpy as np
 
-    from cdpr_tmd.engine import SETTLED, pack, simulate_batch
+    from cdpr_tmd.numerics.engine import SETTLED, pack, simulate_batch
 
     t_import = time.perf_counter() - t_import
 

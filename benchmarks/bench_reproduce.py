@@ -31,8 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_engine import run_scipy  # noqa: E402
 
 from cdpr_tmd.config import case_from_config, load_config  # noqa: E402
-from cdpr_tmd.engine import simulate_batch  # noqa: E402
-from cdpr_tmd.grids import sweep_axes, workspace_axes  # noqa: E402
+from cdpr_tmd.config.grids import sweep_axes, workspace_axes  # noqa: E402
+from cdpr_tmd.numerics.engine import simulate_batch  # noqa: E402
 
 
 def time_reproduce(repeat: int) -> tuple[float, float, dict]:

@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from cdpr_tmd.case import Case
-from cdpr_tmd.engine import simulate_batch
-from cdpr_tmd.params import Excitation, Solver
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.params import Excitation, Solver
+from cdpr_tmd.numerics.engine import simulate_batch
 
 TOLERANCES = [
     (1e-11, 1e-14),

@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from cdpr_tmd import Case, ConfigError, load_case, load_config, simulate
-from cdpr_tmd.cli import main
+from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import config_to_toml, default_config
 
 try:
@@ -133,7 +133,7 @@ def test_bad_config_files(tmp_path, capsys):
 
 def test_subprocess_bad_value_exit_2_without_traceback():
     proc = subprocess.run(
-        [sys.executable, "-m", "cdpr_tmd.cli", "simulate", "--set", "tmd.mass=-1"],
+        [sys.executable, "-m", "cdpr_tmd", "simulate", "--set", "tmd.mass=-1"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -238,7 +238,7 @@ def test_samples_must_be_at_least_two(tmp_path, capsys):
 
 
 def test_output_path_problems_are_one_line_errors(tmp_path, capsys):
-    from cdpr_tmd.cli import main as cli_main
+    from cdpr_tmd.cli.main import main as cli_main
 
     assert cli_main(["simulate", "--csv", str(tmp_path)]) == 2
     err = capsys.readouterr().err

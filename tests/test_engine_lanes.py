@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from cdpr_tmd import Case, Excitation, LinearLaw, Settling, Solver
-from cdpr_tmd.engine import (
+from cdpr_tmd.numerics.engine import (
     FAILED_MAX_STEPS,
     NOT_SETTLED,
     O_FEV,
@@ -27,7 +27,7 @@ from cdpr_tmd.engine import (
     pack,
     run_packed,
 )
-from cdpr_tmd.engine_lanes import run_packed_lanes
+from cdpr_tmd.numerics.engine_lanes import run_packed_lanes
 
 LANES = 4
 INTEGER_COLUMNS = [O_STATUS, O_STEPS, O_REJECTED, O_FEV]

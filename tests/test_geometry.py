@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cdpr_tmd import Case, ConfigError, LinearLaw, PlanarCDPR, PoseError, load_case
-from cdpr_tmd.cables import (
+from cdpr_tmd.model.cables import (
     CableSet,
     damper_force_z,
     potential_energy,

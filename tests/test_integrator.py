@@ -17,9 +17,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cdpr_tmd import Case, Excitation, LinearLaw, Solver, simulate, simulate_batch
-from cdpr_tmd.engine import pack
-from cdpr_tmd.integrate import solve_fixed
-from cdpr_tmd.linear import linear_parameters
+from cdpr_tmd.model.linear import linear_parameters
+from cdpr_tmd.numerics.dopri5 import solve_fixed
+from cdpr_tmd.numerics.engine import pack
 
 
 # --------------------------------------------------------------------------------------
@@ -279,7 +279,7 @@ def test_default_tolerances_are_converged(tmd):
 def test_default_tolerances_hold_for_any_impulse_size(impulse, tmd):
     """solver.atol scales with the excitation: the default tolerances give settling
     times within 1e-3 s of a tight run whatever the impulse (1e-6 to 10 N s)."""
-    from cdpr_tmd.params import Excitation, Solver
+    from cdpr_tmd.model.params import Excitation, Solver
 
     case = Case.paper().replace(excitation=Excitation("impulse", impulse))
     if not tmd:

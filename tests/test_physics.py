@@ -16,9 +16,9 @@ import pytest
 from scipy.optimize import brentq
 
 from cdpr_tmd import Case, Excitation, LinearLaw, Solver, simulate, simulate_batch
-from cdpr_tmd.dynamics import model_tuple, rhs, total_energy
-from cdpr_tmd.engine import pack
-from cdpr_tmd.linear import LinearTMDSystem, den_hartog, linear_parameters
+from cdpr_tmd.model.dynamics import model_tuple, rhs, total_energy
+from cdpr_tmd.model.linear import LinearTMDSystem, den_hartog, linear_parameters
+from cdpr_tmd.numerics.engine import pack
 
 NO_CABLE_DAMPING = LinearLaw.constant(0.0)
 

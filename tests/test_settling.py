@@ -12,8 +12,8 @@ import pytest
 from scipy.optimize import brentq
 
 from cdpr_tmd import Case, Excitation, LinearLaw, Settling, Solver, simulate, simulate_batch
-from cdpr_tmd.engine import FAILED_MAX_STEPS, NOT_SETTLED, SETTLED
-from cdpr_tmd.settling import settling_info
+from cdpr_tmd.numerics.engine import FAILED_MAX_STEPS, NOT_SETTLED, SETTLED
+from cdpr_tmd.numerics.settling import settling_info
 
 
 # --------------------------------------------------------------------------------------

@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from cdpr_tmd.case import Case
-from cdpr_tmd.cli import main
+from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
-from cdpr_tmd.engine import simulate
 from cdpr_tmd.errors import ConfigError, ResultsFileError
 from cdpr_tmd.fileio import atomic_write, confined
-from cdpr_tmd.studies.paper import sweep_study, workspace_study
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
 from cdpr_tmd.studies.workspace import mirror_quadrant, run_workspace
+from cdpr_tmd.workflows.paper import sweep_study, workspace_study
 
 SMALL_SWEEP = [
     "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
@@ -136,7 +136,7 @@ def test_resume_after_interrupt_gives_identical_file_and_counts(tmp_path):
 def test_killed_cli_study_resumes(tmp_path):
     """A real SIGKILL midway through `cdpr-tmd workspace`, then a rerun."""
     out = tmp_path / "ws"
-    args = [sys.executable, "-m", "cdpr_tmd.cli", "workspace", "--out", str(out), "--quiet",
+    args = [sys.executable, "-m", "cdpr_tmd", "workspace", "--out", str(out), "--quiet",
             "--json", "--set", "workspace.nx=16", "--set", "workspace.ny=16"]  # fmt: skip
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     ckpt = out / ".checkpoints"
@@ -317,7 +317,7 @@ def test_progress_bar_counts_on_a_terminal(monkeypatch):
     """On a terminal the bar is shown and counts simulations."""
     import io
 
-    from cdpr_tmd.studies import paper
+    from cdpr_tmd.workflows import paper
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -342,7 +342,7 @@ def test_asymmetric_robot_is_not_mirrored(tmp_path):
     assert ds.attrs["mirror_symmetric"] == 0
     with pytest.raises(ValueError, match="symmetric"):
         mirror_quadrant(ds)
-    from cdpr_tmd.plots import figures_for
+    from cdpr_tmd.output.plots import figures_for
 
     names = {p.name for p in figures_for(ds, tmp_path, ("png",))}
     assert "fig15_workspace_reduction.png" in names

@@ -14,12 +14,18 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .case import Case  # noqa: E402
-from .config import load_case, load_config  # noqa: E402
-from .engine import BatchResult, SimulationResult, Trajectory, simulate, simulate_batch  # noqa: E402
-from .errors import CdprTmdError, ConfigError, PoseError, ResultsFileError  # noqa: E402
-from .geometry import PlanarCDPR  # noqa: E402
-from .params import TMD, Excitation, LinearLaw, Settling, Solver  # noqa: E402
+from cdpr_tmd.config import load_case, load_config  # noqa: E402
+from cdpr_tmd.errors import CdprTmdError, ConfigError, PoseError, ResultsFileError  # noqa: E402
+from cdpr_tmd.model.case import Case  # noqa: E402
+from cdpr_tmd.model.geometry import PlanarCDPR  # noqa: E402
+from cdpr_tmd.model.params import TMD, Excitation, LinearLaw, Settling, Solver  # noqa: E402
+from cdpr_tmd.numerics.engine import (  # noqa: E402
+    BatchResult,
+    SimulationResult,
+    Trajectory,
+    simulate,
+    simulate_batch,
+)
 
 __all__ = [
     "BatchResult",

@@ -8,7 +8,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from .errors import ConfigError
+from cdpr_tmd.errors import ConfigError
 
 
 def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ..case import Case
-from ..engine import simulate
-from .runner import study_key
-from .store import provenance
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import simulate
+from cdpr_tmd.studies.runner import study_key
+from cdpr_tmd.studies.store import provenance
 
 
 def run_responses(
@@ -66,7 +66,7 @@ def model_curves(
     damping from the law at l0).  ``spring_force`` (stiffness, z) in N for each
     cable stiffness (N/m); ``damper_force`` (velocity, z) in N for each velocity (m/s).
     """
-    from ..cables import damper_force_z, spring_force_z
+    from cdpr_tmd.model.cables import damper_force_z, spring_force_z
 
     c = case.cables()
     l0, pt, b = float(c.rest_lengths[0]), float(c.pretension[0]), float(c.damping[0])

@@ -26,27 +26,26 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from .._util import utc_now
-from ..case import Case
-from ..engine import N_OUT, pack, run_packed
-from ..fileio import atomic_write, atomic_write_text
+from cdpr_tmd import __version__
+from cdpr_tmd._util import utc_now
+from cdpr_tmd.fileio import atomic_write, atomic_write_text
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import N_OUT, pack, run_packed
 
 #: Bumped whenever the meaning of stored results changes.
 ENGINE_FORMAT = 1
 
-#: Source files whose content determines a simulation's numbers.
-_ENGINE_SOURCES = ("cables.py", "case.py", "dynamics.py", "engine.py", "engine_lanes.py",
-                   "geometry.py", "integrate.py", "params.py", "settling.py")  # fmt: skip
-
 
 def _engine_fingerprint() -> str:
-    """Hash of the engine's source files: a code change never reuses old results."""
+    """Hash of every source file of the model and the numerics (``model/`` and
+    ``numerics/``, recursively, generated kernels included): any change to the physics
+    or the engine never reuses old results."""
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
-    for name in _ENGINE_SOURCES:
-        h.update(name.encode())
-        h.update((root / name).read_bytes())
+    for folder in ("model", "numerics"):
+        for f in sorted((root / folder).rglob("*.py")):
+            h.update(f.relative_to(root).as_posix().encode())
+            h.update(f.read_bytes())
     return h.hexdigest()
 
 

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import xarray as xr
 
-from .. import __version__
-from ..errors import ResultsFileError
-from ..fileio import atomic_write
+from cdpr_tmd import __version__
+from cdpr_tmd.errors import ResultsFileError
+from cdpr_tmd.fileio import atomic_write
 
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = ("sweep", "workspace", "responses", "model_curves")

@@ -8,10 +8,10 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
-from ..case import Case
-from ..engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_NAMES
-from .runner import RunStats, run_cases, study_key
-from .store import provenance
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_NAMES
+from cdpr_tmd.studies.runner import RunStats, run_cases, study_key
+from cdpr_tmd.studies.store import provenance
 
 STATUS_ATTRS = {
     "flag_values": list(STATUS_NAMES),

@@ -8,11 +8,11 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
-from ..case import Case
-from ..engine import O_PEAK, O_SETTLING, O_STATUS
-from .runner import RunStats, run_cases, study_key
-from .store import provenance
-from .sweep import STATUS_ATTRS
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS
+from cdpr_tmd.studies.runner import RunStats, run_cases, study_key
+from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
 
 def workspace_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:

@@ -51,11 +51,11 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .case import Case
-from .errors import ConfigError
-from .geometry import PlanarCDPR
-from .grids import sweep_axes, workspace_axes
-from .params import (
+from cdpr_tmd.config.grids import sweep_axes, workspace_axes
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.geometry import PlanarCDPR
+from cdpr_tmd.model.params import (
     DAMPING_PRESETS,
     STIFFNESS_PRESETS,
     TMD,

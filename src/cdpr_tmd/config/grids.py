@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from .errors import ConfigError
-from .params import check_range
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.params import check_range
 
 
 def axis(name: str, lo: float, hi: float, step: float, unit: str) -> np.ndarray:

@@ -14,8 +14,8 @@ import json
 import sys
 from collections.abc import Sequence
 
-from . import __version__
-from .errors import CdprTmdError
+from cdpr_tmd import __version__
+from cdpr_tmd.errors import CdprTmdError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -47,16 +47,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="FILE", help="write the sampled response t, z1, v1, z2, v2")
     p.add_argument("--samples", type=int, default=4001, help="samples for --plot/--csv")
 
-    from .studies import cli as study_cli  # the study commands register themselves
+    from cdpr_tmd.cli import studies as study_cli  # the study commands register themselves
 
     study_cli.add_commands(sub, _common)
     return parser
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .config import load_case
-    from .engine import simulate
-    from .fileio import atomic_write_text
+    from cdpr_tmd.config import load_case
+    from cdpr_tmd.fileio import atomic_write_text
+    from cdpr_tmd.numerics.engine import simulate
 
     case = load_case(args.config, args.overrides)
     if args.no_tmd:
@@ -64,7 +64,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.samples < 2 or args.samples > 10_000_000:
         raise CdprTmdError(f"--samples: must be in [2, 10000000], got {args.samples}")
     if args.plot:
-        from .plots import check_figure_path
+        from cdpr_tmd.output.plots import check_figure_path
 
         check_figure_path(args.plot, "--plot")
     want_traj = bool(args.plot or args.csv)
@@ -77,7 +77,7 @@ def _simulate(args: argparse.Namespace) -> int:
             w.writerow([f"{v:.12g}" for v in row])
         atomic_write_text(args.csv, buf.getvalue())
     if traj is not None and args.plot:
-        from .plots import plot_response
+        from cdpr_tmd.output.plots import plot_response
 
         plot_response(
             traj.t,
@@ -116,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
-        from .studies import cli as study_cli
+        from cdpr_tmd.cli import studies as study_cli
 
         return study_cli.run(args)
     except CdprTmdError as exc:

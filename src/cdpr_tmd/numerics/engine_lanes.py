@@ -53,8 +53,8 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .cables import potential_energy
-from .dynamics import (
+from cdpr_tmd.model.cables import potential_energy
+from cdpr_tmd.model.dynamics import (
     FORCE_HALF_SINE,
     FORCE_NONE,
     FORCE_RECTANGULAR,
@@ -74,25 +74,7 @@ from .dynamics import (
     rhs,
     structure_potential,
 )
-from .engine import (
-    _PACKED_FIELDS,
-    BAND_ABSOLUTE,
-    N_OUT,
-    O_BAND,
-    O_E0,
-    O_E_END,
-    O_FEV,
-    O_LAST_REENTRY,
-    O_PEAK,
-    O_REJECTED,
-    O_SETTLING,
-    O_STATUS,
-    O_STEPS,
-    O_T_END,
-    O_T_PEAK,
-    PackedBatch,
-)
-from .integrate import (
+from cdpr_tmd.numerics.dopri5 import (
     A21,
     A31,
     A32,
@@ -130,7 +112,25 @@ from .integrate import (
     dense_row,
     initial_step,
 )
-from .settling import reentry, step_max_abs
+from cdpr_tmd.numerics.engine import (
+    _PACKED_FIELDS,
+    BAND_ABSOLUTE,
+    N_OUT,
+    O_BAND,
+    O_E0,
+    O_E_END,
+    O_FEV,
+    O_LAST_REENTRY,
+    O_PEAK,
+    O_REJECTED,
+    O_SETTLING,
+    O_STATUS,
+    O_STEPS,
+    O_T_END,
+    O_T_PEAK,
+    PackedBatch,
+)
+from cdpr_tmd.numerics.settling import reentry, step_max_abs
 
 #: Lane widths :func:`run_packed_lanes` accepts (each is a separately compiled kernel).
 LANE_WIDTHS = (1, 2, 4, 8, 16)

@@ -10,9 +10,9 @@ import argparse
 import json
 import os
 
-from .._util import nan_to_none
-from ..config import load_config
-from ..errors import ConfigError
+from cdpr_tmd._util import nan_to_none
+from cdpr_tmd.config import load_config
+from cdpr_tmd.errors import ConfigError
 
 
 def _out(p: argparse.ArgumentParser, default: str) -> None:
@@ -61,7 +61,13 @@ def _fmt(v, unit: str = "", nd: int = 5) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .paper import figures_study, plot_file, reproduce, sweep_study, workspace_study
+    from cdpr_tmd.workflows.paper import (
+        figures_study,
+        plot_file,
+        reproduce,
+        sweep_study,
+        workspace_study,
+    )
 
     if args.command == "plot":
         paths = plot_file(args.file, args.out)

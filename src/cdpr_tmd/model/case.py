@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cables import CableSet
-from .errors import ConfigError
-from .geometry import PlanarCDPR
-from .params import (
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.cables import CableSet
+from cdpr_tmd.model.geometry import PlanarCDPR
+from cdpr_tmd.model.params import (
     MODEL_KINDS,
     PAPER_DAMPING_LAW,
     PAPER_STIFFNESS_LAW,

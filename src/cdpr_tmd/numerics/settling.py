@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .integrate import dense_slope, dense_value
+from cdpr_tmd.numerics.dopri5 import dense_slope, dense_value
 
 _ROOT_ITER = 60
 

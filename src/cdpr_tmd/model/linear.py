@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from .case import Case
+from cdpr_tmd.model.case import Case
 
 
 @dataclass(frozen=True)

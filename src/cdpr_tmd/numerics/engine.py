@@ -23,9 +23,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ._util import nan_to_none
-from .case import Case
-from .dynamics import (
+from cdpr_tmd._util import nan_to_none
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.dynamics import (
     FORCE_HALF_SINE,
     FORCE_NONE,
     FORCE_RECTANGULAR,
@@ -49,7 +49,7 @@ from .dynamics import (
     structure_potential,
     total_energy,
 )
-from .integrate import (
+from cdpr_tmd.numerics.dopri5 import (
     ERROR_ORDER,
     MAX_FACTOR,
     MIN_FACTOR,
@@ -60,7 +60,7 @@ from .integrate import (
     error_norm,
     initial_step,
 )
-from .settling import reentry, step_max_abs
+from cdpr_tmd.numerics.settling import reentry, step_max_abs
 
 # Result status codes.
 SETTLED = 0
@@ -390,7 +390,7 @@ def run_packed(batch: PackedBatch, lanes: int = DEFAULT_LANES) -> np.ndarray:
         One row per simulation, columns ``O_*``.
     """
     if lanes != 1:
-        from .engine_lanes import run_packed_lanes
+        from cdpr_tmd.numerics.engine_lanes import run_packed_lanes
 
         return run_packed_lanes(batch, lanes)
     out = np.empty((len(batch), N_OUT))

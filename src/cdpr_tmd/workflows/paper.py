@@ -14,26 +14,26 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
-from .._util import utc_now
-from ..case import Case
-from ..config import case_from_config, config_to_toml
-from ..engine import simulate
-from ..fileio import confined
-from ..grids import sweep_axes, workspace_axes
-from ..plots import figures_for
-from .responses import model_curves, run_responses
-from .runner import RunStats, clear_checkpoints
-from .store import open_results, reusable, write_dataset
-from .sweep import run_sweep, sweep_key, sweep_optimum
-from .workspace import run_workspace, workspace_key, workspace_summary
-
-#: Numbers the paper reports (Section IV).
-PAPER_NO_TMD = 162.66  # s, centre, Fig. 11
-PAPER_OPT_MASS = 0.057  # kg
-PAPER_OPT_STIFFNESS = 22.6  # N/m
-PAPER_OPT_SETTLING = 5.699  # s (5.69 s in the text of Fig. 12)
-PAPER_REDUCTION = 96.51  # %
-PAPER_MASS_RATIO = 0.057
+from cdpr_tmd._util import utc_now
+from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.config.grids import sweep_axes, workspace_axes
+from cdpr_tmd.fileio import confined
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import simulate
+from cdpr_tmd.output.plots import figures_for
+from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
+    PAPER_MASS_RATIO,
+    PAPER_NO_TMD,
+    PAPER_OPT_MASS,
+    PAPER_OPT_SETTLING,
+    PAPER_OPT_STIFFNESS,
+    PAPER_REDUCTION,
+)
+from cdpr_tmd.studies.responses import model_curves, run_responses
+from cdpr_tmd.studies.runner import RunStats, clear_checkpoints
+from cdpr_tmd.studies.store import open_results, reusable, write_dataset
+from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
+from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
 
 
 @contextmanager
@@ -206,7 +206,7 @@ def _num(v) -> float | None:
 def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=None) -> dict:
     """The whole paper study: centre sweep (stated and extended grid), time responses,
     workspace maps with the sweep's optimum, model figures, and the report."""
-    from ..report import write_report
+    from cdpr_tmd.output.report import write_report
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -11,8 +11,8 @@ import base64
 import html
 from pathlib import Path
 
-from .fileio import atomic_write_text, confined
-from .studies.paper import (
+from cdpr_tmd.fileio import atomic_write_text, confined
+from cdpr_tmd.reference import (
     PAPER_MASS_RATIO,
     PAPER_NO_TMD,
     PAPER_OPT_MASS,
@@ -84,7 +84,7 @@ def choices_rows(summary: dict) -> list[list[str]]:
     The reasons are those of the built-in choices (``docs/parameters.md``); where this
     run's configuration differs from the built-in value, the row says so instead.
     """
-    from .config import default_config
+    from cdpr_tmd.config import default_config
 
     p = summary["parameters"]
     ws = summary["workspace"]
@@ -165,7 +165,7 @@ def _why_different(summary: dict) -> str:
     """A paragraph relating both optima to the linearised platform and Den Hartog."""
     import math
 
-    from .linear import den_hartog
+    from cdpr_tmd.model.linear import den_hartog
 
     p = summary["parameters"]
     me, ke = p["robot"]["platform_mass"], p["linear_stiffness"]

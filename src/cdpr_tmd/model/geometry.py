@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError, PoseError
-from .params import check_finite
+from cdpr_tmd.errors import ConfigError, PoseError
+from cdpr_tmd.model.params import check_finite
 
 #: Smallest cable length (m) accepted at a pose; shorter means "length reaches zero".
 MIN_CABLE_LENGTH = 1e-6

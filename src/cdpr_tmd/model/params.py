@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
+from cdpr_tmd.errors import ConfigError
 
 
 def check_finite(key: str, value: float) -> float:

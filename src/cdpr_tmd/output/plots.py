@@ -16,8 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .errors import ConfigError  # noqa: E402
-from .fileio import atomic_write  # noqa: E402
+from cdpr_tmd.errors import ConfigError  # noqa: E402
+from cdpr_tmd.fileio import atomic_write  # noqa: E402
 
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -151,7 +151,7 @@ def plot_sweep(
     ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10_sweep"
 ) -> list[Path]:
     """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum."""
-    from .studies.sweep import sweep_optimum
+    from cdpr_tmd.studies.sweep import sweep_optimum
 
     m = ds.tmd_mass.values
     k = ds.tmd_stiffness.values
@@ -193,7 +193,7 @@ def plot_workspace(
     ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = False
 ) -> list[Path]:
     """Figs. 13-15: settling time without and with the TMD, and the reduction (%)."""
-    from .studies.workspace import mirror_quadrant
+    from cdpr_tmd.studies.workspace import mirror_quadrant
 
     if full:
         ds = mirror_quadrant(ds)

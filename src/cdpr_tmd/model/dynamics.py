@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .cables import potential_energy
+from cdpr_tmd.model.cables import potential_energy
 
 MODEL_NONLINEAR = 0
 MODEL_LINEAR = 1
