@@ -93,6 +93,14 @@ def _simulate(args: argparse.Namespace) -> int:
     summary.update(
         {k: summary["parameters"][k] for k in ("rest_lengths", "cable_stiffness", "cable_damping")}
     )
+    from cdpr_tmd.model.validity import validity_warnings
+
+    stroke = None
+    if traj is not None and case.tmd.enabled:
+        import numpy as np
+
+        stroke = float(np.max(np.abs(traj.z2 - traj.z1), initial=0.0))
+    summary["warnings"] = validity_warnings(case, result.peak, stroke)
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:
@@ -107,6 +115,8 @@ def _simulate(args: argparse.Namespace) -> int:
             + (f"m_a={tmd.mass} kg, k_a={tmd.stiffness} N/m, b_a={tmd.damping} N s/m"
                if tmd.enabled else "none")
         )  # fmt: skip
+        for w in summary["warnings"]:
+            print(f"cdpr-tmd: warning: {w}", file=sys.stderr)
     return 0 if not result.failed else 1
 
 

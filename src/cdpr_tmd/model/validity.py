@@ -1,0 +1,149 @@
+"""The model's domain: whether a computed response is one the model can describe.
+
+The out-of-plane model (eqs. 17-18) is exact in its geometry (cable length
+``L = sqrt(l0^2 + z^2)``) but assumes straight, massless cables without transverse
+vibration, a platform held at its in-plane pose, and a TMD that is a point mass on
+a linear spring of unlimited stroke.  These hold while the out-of-plane motion is
+small compared with the robot: see ``docs/model_domain.md`` for the argument and
+the thresholds below.
+
+Everything here is a pure function of numbers (a :class:`~cdpr_tmd.model.case.Case`
+and a peak displacement, m); nothing is simulated.  The thresholds are module
+constants so that callers and tests can cite them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cdpr_tmd.model.case import Case
+
+#: Largest peak |z1| as a fraction of the shortest cable rest length at the pose.
+#: At z = 0.5 l0 the cable leaves the working plane at atan(0.5) = 26.6 degrees, its
+#: in-plane direction cosine l0 / L has dropped by 11 % (the in-plane force change the
+#: model neglects) and its strain from the out-of-plane motion alone is 12 %.
+PEAK_FRACTION_OF_REST_LENGTH = 0.5
+
+#: Largest TMD stroke max |z2 - z1| as a fraction of the frame's smallest span (the
+#: smaller side of the frame anchors' bounding box, 1 m for the paper's robot).
+STROKE_FRACTION_OF_FRAME = 0.5
+
+#: For ``model.kind = "linear"``: largest relative difference, at the peak, between the
+#: nonlinear restoring force (eq. 7 summed over the cables) and its linearisation
+#: ``sum(pt / l0) z`` (eq. 15).  Beyond it the linear model describes another response.
+LINEAR_FORCE_DEVIATION = 0.1
+
+
+def shortest_rest_length(case: Case) -> float:
+    """The shortest cable rest length l0 at the case's pose, m."""
+    return float(np.min(case.rest_lengths()))
+
+
+def frame_span(case: Case) -> float:
+    """The smaller side of the bounding box of the frame anchors, m."""
+    fa = np.asarray(case.robot.frame_anchors, dtype=float)
+    return float(np.min(fa.max(axis=0) - fa.min(axis=0)))
+
+
+def peak_limit(case: Case) -> float:
+    """Largest peak |z1| inside the model's domain at the case's pose, m:
+    ``PEAK_FRACTION_OF_REST_LENGTH * shortest_rest_length(case)``."""
+    return PEAK_FRACTION_OF_REST_LENGTH * shortest_rest_length(case)
+
+
+def stroke_limit(case: Case) -> float:
+    """Largest TMD stroke |z2 - z1| inside the model's domain, m:
+    ``STROKE_FRACTION_OF_FRAME * frame_span(case)``."""
+    return STROKE_FRACTION_OF_FRAME * frame_span(case)
+
+
+def linear_force_deviation(case: Case, z: float) -> float:
+    """Relative difference between the nonlinear cable restoring force at ``z`` (m) and
+    its linearisation ``sum(pt / l0) z``: ``|F(z) - F_lin(z)| / |F_lin(z)|``.
+
+    Returns 0 for ``z = 0`` and ``inf`` for a non-finite ``z``.
+    """
+    z = abs(float(z))
+    if not math.isfinite(z):
+        return math.inf
+    if z == 0.0:
+        return 0.0
+    c = case.cables()
+    l0, k, pt = c.rest_lengths, c.stiffness, c.pretension
+    length = np.sqrt(l0 * l0 + z * z)
+    nonlinear = float(np.sum((k * (z * z / (length + l0)) + pt) * z / length))  # eq. (7)
+    linear = float(np.sum(pt / l0)) * z  # eq. (15)
+    if linear == 0.0:
+        return math.inf
+    return abs(nonlinear - linear) / linear
+
+
+def validity_warnings(case: Case, peak: float, stroke: float | None = None) -> list[str]:
+    """Warnings, one sentence each, for a response that leaves the model's domain.
+
+    Parameters
+    ----------
+    case : Case
+        The simulated case (pose, robot, cables, TMD, model kind).
+    peak : float
+        Largest |z1| of the response, m.  A non-finite peak gives a warning.
+    stroke : float, optional
+        Largest TMD stroke |z2 - z1|, m, when known (it needs the trajectory).
+
+    Returns
+    -------
+    list of str
+        Empty when the response stays inside the domain of ``docs/model_domain.md``.
+    """
+    out: list[str] = []
+    peak = float(peak)
+    l0 = shortest_rest_length(case)
+    span = frame_span(case)
+    if not math.isfinite(peak):
+        out.append(
+            f"peak |z1| is {peak}: the response left the model's domain (docs/model_domain.md)"
+        )
+        return out
+    limit = PEAK_FRACTION_OF_REST_LENGTH * l0
+    if peak > limit:
+        beyond_frame = f", {peak / span:.3g} x the frame span {span:.4g} m" if peak > span else ""
+        out.append(
+            f"peak |z1| = {peak:.4g} m is {peak / l0:.3g} x the shortest cable rest length "
+            f"{l0:.4g} m{beyond_frame}; the model (straight massless cables, in-plane pose "
+            f"held) holds up to {PEAK_FRACTION_OF_REST_LENGTH:g} x (docs/model_domain.md)"
+        )
+    if stroke is not None and case.tmd.enabled:
+        stroke = float(stroke)
+        s_limit = STROKE_FRACTION_OF_FRAME * span
+        if not math.isfinite(stroke) or stroke > s_limit:
+            out.append(
+                f"TMD stroke max |z2 - z1| = {stroke:.4g} m exceeds "
+                f"{STROKE_FRACTION_OF_FRAME:g} x the frame span ({s_limit:.4g} m); the TMD is "
+                "modelled as a linear spring of unlimited stroke (docs/model_domain.md)"
+            )
+    if case.model == "linear":
+        dev = linear_force_deviation(case, peak)
+        if dev > LINEAR_FORCE_DEVIATION:
+            out.append(
+                f"linear model: at the peak {peak:.4g} m the nonlinear cable force differs from "
+                f"its linearisation by {100 * dev:.3g} % (> {100 * LINEAR_FORCE_DEVIATION:g} %); "
+                "the linear model does not describe this response (docs/model_domain.md)"
+            )
+    return out
+
+
+def peak_limits_over_poses(case: Case, xs, ys) -> np.ndarray:
+    """:func:`peak_limit` at every pose of a grid, m, shape ``(len(ys), len(xs))``."""
+    return np.array(
+        [[peak_limit(case.at_pose(float(x), float(y))) for x in xs] for y in ys], dtype=float
+    )
+
+
+def count_outside(peaks, limits) -> int:
+    """How many peaks (m) exceed their limits (m, broadcast); a non-finite peak counts
+    as outside, a NaN one (no result) does not."""
+    p = np.asarray(peaks, dtype=float)
+    lim = np.broadcast_to(np.asarray(limits, dtype=float), p.shape)
+    return int(np.count_nonzero(~np.isnan(p) & ~(p <= lim)))
