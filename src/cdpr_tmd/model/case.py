@@ -18,15 +18,15 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.cables import CableSet
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
-    MODEL_KINDS,
     PAPER_DAMPING_LAW,
     PAPER_STIFFNESS_LAW,
+    PARAMETERS,
     TMD,
     Excitation,
     LinearLaw,
     Settling,
     Solver,
-    check_range,
+    check_choice,
 )
 
 #: Air damping b_r (N s/m) of the built-in case; see docs/parameters.md for how it was chosen.
@@ -36,25 +36,51 @@ DEFAULT_IMPULSE = 1.0
 #: TMD damping b_a (N s/m) of the built-in case; see docs/parameters.md.
 DEFAULT_TMD_DAMPING = 0.25
 
+#: The configuration key (or section) each non-scalar field of a Case comes from.
+_FIELD_KEYS = {
+    "robot": "robot.frame_anchors",
+    "stiffness": "cable.stiffness",
+    "damping": "cable.damping",
+    "tmd": "tmd",
+    "excitation": "excitation",
+    "settling": "settling",
+    "solver": "solver",
+}
+
+#: Units (SI) of the derived quantities :meth:`Case.describe` reports.
+_DERIVED_UNITS = {
+    "rest_lengths": "m",
+    "cable_stiffness": PARAMETERS["cable.stiffness"].unit,
+    "cable_damping": PARAMETERS["cable.damping"].unit,
+    "linear_stiffness": "N/m",
+    "natural_frequency": "rad/s",
+    "mass_ratio": "",
+}
+
 
 @dataclass(frozen=True)
 class Case:
     """Everything one simulation needs.
+
+    Every value is checked on construction against its declared range
+    (:data:`~cdpr_tmd.model.params.PARAMETERS`, listed in ``docs/parameters.md``); a bad
+    one raises :class:`~cdpr_tmd.errors.ConfigError` naming its configuration key.
 
     Parameters
     ----------
     robot : PlanarCDPR
         Frame and platform anchor points.
     platform_mass : float
-        m_e, kg, > 0.
+        m_e, kg, in [1e-6, 1e4].
     pretension : float or tuple of float
-        pt per cable, N, >= 0 (a scalar applies to every cable).
+        pt per cable, N, in [0, 1e6] (a scalar applies to every cable).
     air_damping : float
-        b_r, N s/m, >= 0 (eq. 11).
+        b_r, N s/m, in [0, 1e6] (eq. 11).
     x, y : float
-        Platform pose, m, frame centre at the origin.
+        Platform pose, m, frame centre at the origin (the platform must stay in the frame).
     stiffness, damping : LinearLaw
-        k(l0) in N/m and b(l0) in N s/m (eqs. 1-2).
+        k(l0) in N/m and b(l0) in N s/m (eqs. 1-2); their values at the pose's rest
+        lengths must lie in [0, 1e9] N/m and [0, 1e6] N s/m.
     tmd : TMD
     excitation : Excitation
     settling : Settling
@@ -78,34 +104,48 @@ class Case:
     model: str = "nonlinear"
 
     def __post_init__(self) -> None:
-        check_range("robot.platform_mass", self.platform_mass, 1e-6, 1e6, unit="kg")
-        check_range("robot.air_damping", self.air_damping, 0.0, unit="N s/m")
-        if self.model not in MODEL_KINDS:
-            raise ConfigError("model.kind", f"must be one of {MODEL_KINDS}, got {self.model!r}")
+        P = PARAMETERS
+        P["robot.platform_mass"].check(self.platform_mass)
+        P["robot.air_damping"].check(self.air_damping)
+        check_choice("model.kind", self.model)
+        for name, cls in (
+            ("robot", PlanarCDPR),
+            ("stiffness", LinearLaw),
+            ("damping", LinearLaw),
+            ("tmd", TMD),
+            ("excitation", Excitation),
+            ("settling", Settling),
+            ("solver", Solver),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(
+                    _FIELD_KEYS[name], f"must be a {cls.__name__}, got {getattr(self, name)!r}"
+                )
         n = self.robot.n_cables
         pt = self.pretension
         if np.ndim(pt) == 0:
-            pts = (check_range("robot.pretension", pt, 0.0, unit="N"),) * n
+            pts = (P["robot.pretension"].check(pt),) * n
         else:
             if len(pt) != n:
                 raise ConfigError(
                     "robot.pretension", f"needs one value per cable ({n}), got {len(pt)}"
                 )
-            pts = tuple(check_range("robot.pretension", v, 0.0, unit="N") for v in pt)
+            pts = tuple(P["robot.pretension"].check(v) for v in pt)
         object.__setattr__(self, "pretension", pts)
-        cables = self.cables()  # checks the pose and the laws at this pose
-        for key, values, unit in (
-            ("cable.stiffness", cables.stiffness, "N/m"),
-            ("cable.damping", cables.damping, "N s/m"),
+        cables = self.cables()  # checks the pose
+        for key, values in (
+            ("cable.stiffness", cables.stiffness),
+            ("cable.damping", cables.damping),
         ):
-            bad = np.nonzero(values < 0)[0]
-            if bad.size:
-                i = int(bad[0])
-                raise ConfigError(
-                    key,
-                    f"law gives {values[i]:g} {unit} < 0 for cable {i + 1} (length "
-                    f"{cables.rest_lengths[i]:.4g} m); the value must be >= 0 at every cable",
-                )
+            decl = P[key]
+            for i, v in enumerate(values.tolist()):
+                if decl.out_of_range(v):
+                    raise ConfigError(
+                        key,
+                        f"law gives {v:g} {decl.unit} for cable {i + 1} (length "
+                        f"{cables.rest_lengths[i]:.4g} m); the value must be in "
+                        f"{decl.range_text()} at every cable",
+                    )
         if self.model == "linear":
             if cables.linear_stiffness() <= 0.0:
                 raise ConfigError(
@@ -181,8 +221,19 @@ class Case:
         return cls()
 
     def describe(self) -> dict:
-        """The resolved parameters as a JSON-ready dict (SI units)."""
+        """The resolved parameters as a JSON-ready dict (SI units).
+
+        Sections follow the configuration (``robot``, ``pose``, ``tmd``, ...); the cable
+        laws are reported as ``cable.stiffness_law`` / ``cable.damping_law`` (slope,
+        intercept, name) and the values at the cables alongside.  ``units`` maps every
+        reported configuration key (``"tmd.mass"``) and derived quantity
+        (``"natural_frequency"``) to its unit, taken from the key declarations
+        (:data:`~cdpr_tmd.model.params.PARAMETERS`); ``""`` is dimensionless.
+        """
         c = self.cables()
+        units = {k.path: k.unit for k in PARAMETERS.values()}
+        units["settling.band"] = "m" if self.settling.mode == "absolute" else ""
+        units.update(_DERIVED_UNITS)
         return {
             "robot": {
                 "platform_mass": self.platform_mass,
@@ -215,4 +266,5 @@ class Case:
             "settling": dataclasses.asdict(self.settling),
             "solver": dataclasses.asdict(self.solver),
             "model": self.model,
+            "units": units,
         }

@@ -13,21 +13,30 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_tmd.errors import ConfigError, PoseError
-from cdpr_tmd.model.params import check_finite
+from cdpr_tmd.model.params import PARAMETERS
 
 #: Smallest cable length (m) accepted at a pose; shorter means "length reaches zero".
 MIN_CABLE_LENGTH = 1e-6
 
 
 def _as_points(key: str, pts) -> tuple[tuple[float, float], ...]:
+    """``pts`` as a tuple of ``(x, y)`` floats, each coordinate in the key's declared range."""
     try:
         arr = np.asarray(pts, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ConfigError(key, f"must be a list of [x, y] points in metres ({exc})") from None
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 1:
         raise ConfigError(key, f"must be a list of [x, y] points in metres, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(key, "every coordinate must be a finite number")
+    decl = PARAMETERS[key]
+    for i, point in enumerate(arr.tolist()):
+        for v in point:
+            if decl.out_of_range(v):
+                raise ConfigError(
+                    key,
+                    f"every coordinate must be in {decl.range_text()}, got {v!r} (point {i + 1})",
+                )
     return tuple((float(a), float(b)) for a, b in arr)
 
 
@@ -81,6 +90,15 @@ class PlanarCDPR:
             raise ConfigError(
                 "robot.frame_anchors", "must span an area (at least 3 non-collinear points)"
             )
+        f, p = np.array(fa), np.array(pa)
+        f_size, p_size = np.ptp(f, axis=0), np.ptp(p, axis=0)
+        if np.any(p_size > f_size):
+            raise ConfigError(
+                "robot.platform_anchors",
+                f"the platform ({p_size[0]:g} m x {p_size[1]:g} m) does not fit in the frame "
+                f"({f_size[0]:g} m x {f_size[1]:g} m): no pose keeps every attachment point "
+                "inside the frame anchors' hull",
+            )
         object.__setattr__(self, "frame_anchors", fa)
         object.__setattr__(self, "platform_anchors", pa)
 
@@ -132,8 +150,8 @@ class PlanarCDPR:
         PoseError
             If the platform leaves the frame or a cable length reaches zero.
         """
-        x = check_finite("pose.x", x)
-        y = check_finite("pose.y", y)
+        x = PARAMETERS["pose.x"].check(x)
+        y = PARAMETERS["pose.y"].check(y)
         self._check_pose(x, y)
         d = np.array(self.frame_anchors) - (np.array(self.platform_anchors) + np.array([x, y]))
         lengths = np.hypot(d[:, 0], d[:, 1])

@@ -1,25 +1,270 @@
-"""Frozen parameter objects: cable laws, TMD, excitation, settling criterion, solver.
+"""Frozen parameter objects: cable laws, TMD, excitation, settling criterion, solver,
+and the declaration of every physical configuration key.
 
 All quantities are SI: metres, kilograms, seconds, newtons.  Each object checks
 its own values on construction and raises :class:`~cdpr_tmd.errors.ConfigError`
-naming the configuration key of the offending value.
+naming the configuration key of the offending value and its allowed range.
+
+Every physical parameter is declared once, as a :class:`Key` in
+:data:`PARAMETER_KEYS` (type, unit, allowed range, one-line doc).  The objects here
+and in :mod:`cdpr_tmd.model.case` / :mod:`cdpr_tmd.model.geometry` check their values
+against those declarations, and :mod:`cdpr_tmd.config.keys` builds the TOML schema,
+the key tables of the docs and the comments of ``paper.toml`` from the same entries
+(plus the study-grid keys, which only the configuration knows).  The table lives in
+``model`` because ``model`` may not import ``config``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from cdpr_tmd.errors import ConfigError
+
+# -- key declarations ---------------------------------------------------------------
+NUMBER = "number"
+INTEGER = "integer"
+BOOL = "bool"
+STRING = "string"
+POINTS = "points"
+NUMBER_OR_LIST = "number or list"
+LAW = "law"
+#: The value kinds a :class:`Key` may have (the values of ``cdpr_tmd.config.SCHEMA``).
+KINDS = (NUMBER, INTEGER, BOOL, STRING, POINTS, NUMBER_OR_LIST, LAW)
+
+#: Largest |slope| (per metre) and |intercept| a cable law may have; with lengths up to a
+#: few km (anchors within 1 km) every value stays finite, so the per-cable range check
+#: (``cable.stiffness`` / ``cable.damping``) is what decides.
+LAW_COEFFICIENT_MAX = 1e15
+#: Largest length (m) of a point of a two-point cable law.
+LAW_LENGTH_MAX = 1e4
+
+
+def fmt_number(x: float) -> str:
+    """A short, exact-enough text for a range bound: ``1e-6``, ``0.1``, ``2000``, ``1e9``."""
+    x = float(x)
+    if x == int(x) and abs(x) < 1e5:
+        return str(int(x))
+    s = f"{x:g}"
+    if "e" in s:
+        mant, exp = s.split("e")
+        s = f"{mant}e{int(exp)}"
+    return s
+
+
+def interval_text(
+    lo: float | None,
+    hi: float | None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+    *,
+    integer: bool = False,
+) -> str:
+    """An interval as text, e.g. ``"(0, 1e4] kg"``; None bounds are infinite."""
+    fmt = (lambda v: str(int(v))) if integer else fmt_number
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    lo_s = "-inf" if lo is None else fmt(lo)
+    hi_s = "inf" if hi is None else fmt(hi)
+    return f"{left}{lo_s}, {hi_s}{right}" + (f" {unit}" if unit else "")
+
+
+def outside(
+    v: float, lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False
+) -> bool:
+    """True if ``v`` lies outside the interval (None bounds are infinite)."""
+    return (lo is not None and (v <= lo if lo_open else v < lo)) or (
+        hi is not None and (v >= hi if hi_open else v > hi)
+    )
+
+
+@dataclass(frozen=True)
+class Key:
+    """The declaration of one configuration key: ``section.name``.
+
+    Parameters
+    ----------
+    section, name : str
+        The TOML table and key, e.g. ``"tmd"`` and ``"mass"``.
+    kind : str
+        One of :data:`KINDS`.  For :data:`POINTS`, :data:`NUMBER_OR_LIST` and
+        :data:`LAW`, ``lo``/``hi`` bound each coordinate, each element, and the law's
+        value at every cable respectively.
+    unit : str
+        SI unit of the value (``""`` for dimensionless values, flags and names).
+    lo, hi : float or None
+        Allowed range (None: unbounded on that side).
+    lo_open, hi_open : bool
+        Whether the bound itself is excluded.
+    doc : str
+        What the key is, one short line (symbols as in the paper, e.g. ``m_a``).
+    choices : tuple of str
+        For :data:`STRING` keys, the accepted names.
+    zero_ok : str
+        When set, 0 is also accepted under this condition (e.g. ``"when tmd.enabled =
+        false"``); the objects check the condition, the configuration tree accepts 0.
+    """
+
+    section: str
+    name: str
+    kind: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    doc: str = ""
+    choices: tuple[str, ...] = ()
+    zero_ok: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"{self.path}: unknown kind {self.kind!r}")
+
+    @property
+    def path(self) -> str:
+        """The dotted key, e.g. ``"tmd.mass"``."""
+        return f"{self.section}.{self.name}"
+
+    def range_text(self) -> str:
+        """The allowed interval with its unit, e.g. ``"[1e-6, 1e4] kg"`` ("" if unbounded)."""
+        if self.lo is None and self.hi is None:
+            return ""
+        return interval_text(
+            self.lo, self.hi, self.lo_open, self.hi_open, self.unit, integer=self.kind == INTEGER
+        )
+
+    def allowed(self) -> str:
+        """What the key accepts, in words (used in messages, docs and ``paper.toml``)."""
+        rng = self.range_text()
+        zero = f" (or 0 {self.zero_ok})" if self.zero_ok else ""
+        if self.kind == NUMBER:
+            return f"in {rng}{zero}"
+        if self.kind == INTEGER:
+            return f"integer in {rng}"
+        if self.kind == BOOL:
+            return "true or false"
+        if self.kind == STRING:
+            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+        if self.kind == NUMBER_OR_LIST:
+            return f"in {rng}; one number for every cable or a list with one per cable"
+        if self.kind == POINTS:
+            return f"a list of [x, y] points, each coordinate in {rng}"
+        # LAW
+        return (
+            f"value in {rng} at every cable; a number, a preset name or a table "
+            "{points = [[l1, v1], [l2, v2]]} or {slope = ..., intercept = ...}"
+        )
+
+    def comment(self) -> str:
+        """The comment ``paper.toml`` carries on this key's line: ``doc: allowed``."""
+        return f"{self.doc}: {self.allowed()}"
+
+    def out_of_range(self, v: float) -> bool:
+        """True if the finite number ``v`` lies outside the declared interval."""
+        return outside(v, self.lo, self.hi, self.lo_open, self.hi_open)
+
+    def check(self, value, *, allow_zero: bool = False, what: str = ""):
+        """Return ``value`` (``float``, or ``int`` for integer keys) if it is allowed.
+
+        Parameters
+        ----------
+        value : number
+            The value to check.
+        allow_zero : bool
+            Accept 0 as well (the key's ``zero_ok`` condition holds).
+        what : str
+            Optional context for the message, e.g. ``" for cable 2 (length 0.9 m)"``.
+
+        Raises
+        ------
+        ConfigError
+            Naming :attr:`path` and the allowed range.
+        """
+        if self.kind == INTEGER:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ConfigError(
+                    self.path, f"must be an integer, got {type(value).__name__} {value!r}"
+                )
+            v = int(value)
+            if self.out_of_range(v):
+                raise ConfigError(self.path, f"must be an integer in {self.range_text()}, got {v}")
+            return v
+        v = check_finite(self.path, value)
+        if allow_zero and v == 0.0:
+            return v
+        if self.out_of_range(v):
+            zero = f" (or 0 {self.zero_ok})" if self.zero_ok else ""
+            raise ConfigError(self.path, f"must be in {self.range_text()}{zero}{what}, got {v!r}")
+        return v
+
+
+def _k(section: str, name: str, kind: str, unit: str = "", lo=None, hi=None, **kw) -> Key:
+    return Key(section, name, kind, unit, lo, hi, **kw)
+
+
+MODEL_KINDS = ("nonlinear", "linear")
+EXCITATION_KINDS = ("impulse", "half_sine", "rectangular")
+SETTLING_MODES = ("relative", "absolute")
+
+#: Every physical parameter of a case, in ``paper.toml`` order (ranges reasoned in
+#: ``docs/parameters.md``).
+PARAMETER_KEYS: tuple[Key, ...] = (
+    _k("robot", "platform_mass", NUMBER, "kg", 1e-6, 1e4, doc="platform mass m_e"),
+    _k("robot", "pretension", NUMBER_OR_LIST, "N", 0.0, 1e6, doc="cable pretension pt"),
+    _k("robot", "air_damping", NUMBER, "N s/m", 0.0, 1e6, doc="air damping b_r (eq. 11)"),
+    _k("robot", "frame_anchors", POINTS, "m", -1e3, 1e3,
+       doc="cable exit points A_i on the frame, frame centre at the origin"),
+    _k("robot", "platform_anchors", POINTS, "m", -1e3, 1e3,
+       doc="cable attachment points B_i, relative to the platform centre"),
+    _k("pose", "x", NUMBER, "m", -1e3, 1e3, doc="platform centre x"),
+    _k("pose", "y", NUMBER, "m", -1e3, 1e3, doc="platform centre y"),
+    _k("cable", "stiffness", LAW, "N/m", 0.0, 1e9, doc="cable stiffness k(l0) (eq. 1)"),
+    _k("cable", "damping", LAW, "N s/m", 0.0, 1e6, doc="cable damping b(l0) (eq. 2, corrected)"),
+    _k("tmd", "enabled", BOOL, doc="TMD present (false: eq. 12, one degree of freedom)"),
+    _k("tmd", "mass", NUMBER, "kg", 1e-6, 1e4, doc="TMD mass m_a",
+       zero_ok="when tmd.enabled = false"),
+    _k("tmd", "stiffness", NUMBER, "N/m", 0.0, 1e8, doc="TMD stiffness k_a"),
+    _k("tmd", "damping", NUMBER, "N s/m", 0.0, 1e6, doc="TMD damping b_a"),
+    _k("excitation", "kind", STRING, doc="excitation", choices=EXCITATION_KINDS),
+    _k("excitation", "impulse", NUMBER, "N s", 1e-9, 1e4,
+       doc="impulse J at t = 0 (initial velocity J / m_e)", zero_ok="for the pulse kinds"),
+    _k("excitation", "peak_force", NUMBER, "N", 1e-9, 1e6, doc="pulse peak force",
+       zero_ok='for kind "impulse"'),
+    _k("excitation", "duration", NUMBER, "s", 1e-6, 1e4, doc="pulse duration",
+       zero_ok='for kind "impulse"'),
+    _k("settling", "mode", STRING, doc="settling band: relative (a fraction of the peak |z1|) "
+       "or absolute (m)", choices=SETTLING_MODES),
+    _k("settling", "band", NUMBER, "", 0.0, 1e3, lo_open=True,
+       doc="settling band: a fraction of the peak |z1|, < 1, in relative mode; m in absolute "
+       "mode"),
+    _k("solver", "t_max", NUMBER, "s", 0.0, 1e7, lo_open=True, doc="longest simulated time"),
+    _k("solver", "rtol", NUMBER, "", 1e-14, 0.1, doc="relative error tolerance"),
+    _k("solver", "atol", NUMBER, "", 0.0, 1.0, lo_open=True,
+       doc="absolute error tolerance, m and m/s at a reference velocity J / m_e of 1 m/s "
+       "(scaled with it)"),
+    _k("solver", "max_steps", INTEGER, "", 10, 1_000_000_000,
+       doc="accepted + rejected steps per simulation before it fails"),
+    _k("model", "kind", STRING, doc="equations: nonlinear (eqs. 17-18) or linear (eqs. 15-16)",
+       choices=MODEL_KINDS),
+)  # fmt: skip
+
+#: :data:`PARAMETER_KEYS` by dotted key.
+PARAMETERS: dict[str, Key] = {k.path: k for k in PARAMETER_KEYS}
 
 
 def check_finite(key: str, value: float) -> float:
     """Return ``float(value)`` or raise if it is not a finite real number."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ConfigError(key, f"must be a number, got {type(value).__name__} {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ConfigError(key, f"must be a finite number, got an integer of {len(str(value))} "
+                          "digits") from None  # fmt: skip
     if not math.isfinite(v):
         raise ConfigError(key, f"must be a finite number, got {v!r}")
     return v
@@ -40,16 +285,9 @@ def check_range(
     Returns the value as ``float``; the error message states the allowed range.
     """
     v = check_finite(key, value)
-    bad = (lo is not None and (v <= lo if lo_open else v < lo)) or (
-        hi is not None and (v >= hi if hi_open else v > hi)
-    )
-    if bad:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open or hi is None else "]"
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
-        u = f" {unit}" if unit else ""
-        raise ConfigError(key, f"must be in {left}{lo_s}, {hi_s}{right}{u}, got {v!r}")
+    if outside(v, lo, hi, lo_open, hi_open):
+        rng = interval_text(lo, hi, lo_open, hi_open, unit)
+        raise ConfigError(key, f"must be in {rng}, got {v!r}")
     return v
 
 
@@ -63,32 +301,73 @@ class LinearLaw:
     Parameters
     ----------
     slope : float
-        Change of the property per metre of rest length (N/m per m, or N s/m per m).
+        Change of the property per metre of rest length (N/m per m, or N s/m per m),
+        finite, ``|slope| <= LAW_COEFFICIENT_MAX``.
     intercept : float
-        Value extrapolated to zero length (N/m, or N s/m).
+        Value extrapolated to zero length (N/m, or N s/m), finite, likewise bounded.
     name : str
         Label used in reports (e.g. ``"two-point (0.05 m, 30000) - (1 m, 5000)"``).
+    key : str
+        Configuration key named in errors (``"cable.stiffness"`` or ``"cable.damping"``);
+        not part of the law's identity (ignored by ``==``).  The values at the cables
+        are range-checked by :class:`~cdpr_tmd.model.case.Case`, which knows the pose.
     """
 
     slope: float
     intercept: float
     name: str = ""
+    key: str = field(default="cable law", compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for part in ("slope", "intercept"):
+            v = check_range(
+                f"{self.key}.{part}",
+                getattr(self, part),
+                -LAW_COEFFICIENT_MAX,
+                LAW_COEFFICIENT_MAX,
+            )
+            object.__setattr__(self, part, v)
 
     @classmethod
-    def constant(cls, value: float, name: str = "") -> LinearLaw:
+    def constant(cls, value: float, name: str = "", key: str = "cable law") -> LinearLaw:
         """A length-independent law."""
-        return cls(0.0, float(value), name or f"constant {value:g}")
+        v = check_finite(key, value)
+        return cls(0.0, v, name or f"constant {v:g}", key=key)
 
     @classmethod
     def from_points(
-        cls, p1: tuple[float, float], p2: tuple[float, float], key: str = "law"
+        cls, p1: tuple[float, float], p2: tuple[float, float], key: str = "cable law"
     ) -> LinearLaw:
-        """The line through two points ``(length m, value)``, as the paper defines c1..c4."""
+        """The line through two points ``(length m, value)``, as the paper defines c1..c4.
+
+        Lengths must lie in [0, ``LAW_LENGTH_MAX``] m and differ; values are finite with
+        ``|value| <= LAW_COEFFICIENT_MAX``.
+        """
         (l1, v1), (l2, v2) = p1, p2
+        l1, l2 = (check_range(f"{key}.points", v, 0.0, LAW_LENGTH_MAX, unit="m") for v in (l1, l2))
+        v1, v2 = (
+            check_range(f"{key}.points", v, -LAW_COEFFICIENT_MAX, LAW_COEFFICIENT_MAX)
+            for v in (v1, v2)
+        )
         if l1 == l2:
             raise ConfigError(key, f"the two points need different lengths, got {l1} and {l2}")
         slope = (v2 - v1) / (l2 - l1)
-        return cls(slope, v1 - slope * l1, f"two-point ({l1:g} m, {v1:g}) - ({l2:g} m, {v2:g})")
+        if (
+            not abs(slope) <= LAW_COEFFICIENT_MAX
+            or not abs(v1 - slope * l1) <= LAW_COEFFICIENT_MAX
+        ):
+            raise ConfigError(
+                key,
+                f"the line through ({l1:g} m, {v1:g}) and ({l2:g} m, {v2:g}) has slope "
+                f"{slope:g} per m; slope and intercept must be within "
+                f"+-{fmt_number(LAW_COEFFICIENT_MAX)} (are the lengths too close?)",
+            )
+        return cls(
+            slope,
+            v1 - slope * l1,
+            f"two-point ({l1:g} m, {v1:g}) - ({l2:g} m, {v2:g})",
+            key=key,
+        )
 
     def __call__(self, length: np.ndarray | float) -> np.ndarray:
         """Evaluate the law at rest length(s) ``length`` (m); returns an array."""
@@ -99,16 +378,24 @@ class LinearLaw:
 
 
 #: Paper, Section III: stiffness through (0.05 m, 30000 N/m) and (1 m, 5000 N/m).
-PAPER_STIFFNESS_LAW = LinearLaw.from_points((0.05, 30000.0), (1.0, 5000.0))
+PAPER_STIFFNESS_LAW = LinearLaw.from_points((0.05, 30000.0), (1.0, 5000.0), "cable.stiffness")
 #: Paper, Section III: damping through (0.05 m, 0.2 N s/m) and (1 m, 1 N s/m).
-PAPER_DAMPING_LAW = LinearLaw.from_points((0.05, 0.2), (1.0, 1.0))
+PAPER_DAMPING_LAW = LinearLaw.from_points((0.05, 0.2), (1.0, 1.0), "cable.damping")
 #: Paper, Table I constants (disagree with the two-point laws, see ERRATA).
-TABLE_I_STIFFNESS = LinearLaw.constant(12840.0, "Table I constant 12840 N/m")
-TABLE_I_DAMPING = LinearLaw.constant(0.7148, "Table I constant 0.7148 N s/m")
+TABLE_I_STIFFNESS = LinearLaw.constant(12840.0, "Table I constant 12840 N/m", "cable.stiffness")
+TABLE_I_DAMPING = LinearLaw.constant(0.7148, "Table I constant 0.7148 N s/m", "cable.damping")
 
 #: Named presets accepted by ``cable.stiffness`` / ``cable.damping`` as a string.
 STIFFNESS_PRESETS = {"paper_two_point": PAPER_STIFFNESS_LAW, "table_I": TABLE_I_STIFFNESS}
 DAMPING_PRESETS = {"paper_two_point": PAPER_DAMPING_LAW, "table_I": TABLE_I_DAMPING}
+
+
+def check_choice(key: str, value: str) -> str:
+    """Return ``value`` if it is one of the declared choices of the string key ``key``."""
+    k = PARAMETERS[key]
+    if not isinstance(value, str) or value not in k.choices:
+        raise ConfigError(key, f"must be {k.allowed()}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -118,11 +405,11 @@ class TMD:
     Parameters
     ----------
     mass : float
-        m_a, kg, > 0 when enabled.
+        m_a, kg, in [1e-6, 1e4] (0 is allowed when disabled).
     stiffness : float
-        k_a, N/m, >= 0.
+        k_a, N/m, in [0, 1e8].
     damping : float
-        b_a, N s/m, >= 0.
+        b_a, N s/m, in [0, 1e6].
     enabled : bool
         When False the model has a single degree of freedom (eq. 12).
     """
@@ -133,17 +420,11 @@ class TMD:
     enabled: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
+        if not isinstance(self.enabled, (bool, np.bool_)):
             raise ConfigError("tmd.enabled", f"must be true or false, got {self.enabled!r}")
-        if self.enabled:
-            check_range("tmd.mass", self.mass, 0.0, lo_open=True, unit="kg")
-        else:
-            check_range("tmd.mass", self.mass, 0.0, unit="kg")
-        check_range("tmd.stiffness", self.stiffness, 0.0, unit="N/m")
-        check_range("tmd.damping", self.damping, 0.0, unit="N s/m")
-
-
-EXCITATION_KINDS = ("impulse", "half_sine", "rectangular")
+        PARAMETERS["tmd.mass"].check(self.mass, allow_zero=not self.enabled)
+        PARAMETERS["tmd.stiffness"].check(self.stiffness)
+        PARAMETERS["tmd.damping"].check(self.damping)
 
 
 @dataclass(frozen=True)
@@ -154,7 +435,8 @@ class Excitation:
     platform velocity ``impulse / platform_mass``.  ``kind="half_sine"``: a force
     ``peak_force * sin(pi t / duration)`` for ``0 <= t <= duration``.
     ``kind="rectangular"``: a constant force ``peak_force`` for ``0 <= t <= duration``.
-    The pulse kinds start from rest.
+    The pulse kinds start from rest.  Every value is checked against its declared range
+    (:data:`PARAMETERS`); the values the kind does not use may also be 0.
     """
 
     kind: str = "impulse"
@@ -163,15 +445,11 @@ class Excitation:
     duration: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in EXCITATION_KINDS:
-            raise ConfigError(
-                "excitation.kind", f"must be one of {EXCITATION_KINDS}, got {self.kind!r}"
-            )
-        if self.kind == "impulse":
-            check_range("excitation.impulse", self.impulse, 0.0, 1e3, lo_open=True, unit="N s")
-        else:
-            check_range("excitation.peak_force", self.peak_force, 0.0, 1e6, lo_open=True, unit="N")
-            check_range("excitation.duration", self.duration, 0.0, 1e4, lo_open=True, unit="s")
+        check_choice("excitation.kind", self.kind)
+        pulse = self.kind != "impulse"
+        PARAMETERS["excitation.impulse"].check(self.impulse, allow_zero=pulse)
+        PARAMETERS["excitation.peak_force"].check(self.peak_force, allow_zero=not pulse)
+        PARAMETERS["excitation.duration"].check(self.duration, allow_zero=not pulse)
 
     @property
     def force_end(self) -> float:
@@ -179,16 +457,13 @@ class Excitation:
         return 0.0 if self.kind == "impulse" else float(self.duration)
 
 
-SETTLING_MODES = ("relative", "absolute")
-
-
 @dataclass(frozen=True)
 class Settling:
     """Settling criterion.
 
     ``mode="relative"``: the band is ``band`` times the peak |z1| (``band`` in (0, 1)).
-    ``mode="absolute"``: the band is ``band`` metres.  The settling time is the
-    earliest time after which |z1| stays within the band for ever (see
+    ``mode="absolute"``: the band is ``band`` metres, in (0, 1e3].  The settling time is
+    the earliest time after which |z1| stays within the band for ever (see
     ``docs/settling.md``).
     """
 
@@ -196,14 +471,21 @@ class Settling:
     band: float = 0.02
 
     def __post_init__(self) -> None:
-        if self.mode not in SETTLING_MODES:
-            raise ConfigError(
-                "settling.mode", f"must be one of {SETTLING_MODES}, got {self.mode!r}"
-            )
+        check_choice("settling.mode", self.mode)
+        key = PARAMETERS["settling.band"]
         if self.mode == "relative":
-            check_range("settling.band", self.band, 0.0, 1.0, lo_open=True, hi_open=True)
+            v = check_finite(key.path, self.band)
+            if not 0.0 < v < 1.0:
+                raise ConfigError(
+                    key.path,
+                    f"must be in (0, 1) in relative mode (a fraction of the peak |z1|), got {v!r}",
+                )
         else:
-            check_range("settling.band", self.band, 0.0, lo_open=True, unit="m")
+            v = check_finite(key.path, self.band)
+            if key.out_of_range(v):
+                raise ConfigError(
+                    key.path, f"must be in {key.range_text()} m in absolute mode, got {v!r}"
+                )
 
 
 @dataclass(frozen=True)
@@ -213,14 +495,17 @@ class Solver:
     Parameters
     ----------
     t_max : float
-        Longest simulated time, s.  A response not settled by then is reported as such.
+        Longest simulated time, s, in (0, 1e7].  A response not settled by then is
+        reported as such.
     rtol, atol : float
-        Relative and absolute local error tolerances.  ``atol`` is in the state's units
-        (m and m/s) for a response whose reference velocity (the excitation's impulse
-        over the platform mass) is 1 m/s; the engine scales it with that velocity
-        (:func:`cdpr_tmd.engine.reference_velocity`).
+        Relative and absolute local error tolerances, rtol in [1e-14, 0.1], atol in
+        (0, 1].  ``atol`` is in the state's units (m and m/s) for a response whose
+        reference velocity (the excitation's impulse over the platform mass) is 1 m/s;
+        the engine scales it with that velocity
+        (:func:`cdpr_tmd.numerics.engine.reference_velocity`).
     max_steps : int
-        Cap on accepted + rejected steps per simulation; reaching it is a failure.
+        Cap on accepted + rejected steps per simulation, in [10, 1e9]; reaching it is a
+        failure.
     """
 
     t_max: float = 1000.0
@@ -229,13 +514,5 @@ class Solver:
     max_steps: int = 20_000_000
 
     def __post_init__(self) -> None:
-        check_range("solver.t_max", self.t_max, 0.0, 1e7, lo_open=True, unit="s")
-        check_range("solver.rtol", self.rtol, 1e-14, 0.1)
-        check_range("solver.atol", self.atol, 0.0, 1.0, lo_open=True)
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)):
-            raise ConfigError("solver.max_steps", f"must be an integer, got {self.max_steps!r}")
-        if self.max_steps < 10:
-            raise ConfigError("solver.max_steps", f"must be >= 10, got {self.max_steps}")
-
-
-MODEL_KINDS = ("nonlinear", "linear")
+        for name in ("t_max", "rtol", "atol", "max_steps"):
+            PARAMETERS[f"solver.{name}"].check(getattr(self, name))
