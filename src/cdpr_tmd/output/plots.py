@@ -3,11 +3,21 @@
 Uses matplotlib's Agg backend (no screen needed).  Every function writes the
 figure atomically to each path given (PNG, SVG or PDF by suffix) and returns the
 paths.
+
+Every figure draws what the results hold.  Grid points that did not settle by
+``t_max`` or whose simulation failed are drawn hatched in their own colour with a
+legend entry ("not settled", "failed", with their counts); a map with no settled
+point at all still shows the grid with that marking and says so in the axes.
+Colour scales are built from the finite values only (a log scale only when they
+are all positive; a single or constant value gets a small range around it).  A
+figure that cannot be drawn at all raises :class:`FigureError` with a one-line
+reason, which the command line reports with exit status 2.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -15,11 +25,26 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.colors import LogNorm, Normalize  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
-from cdpr_tmd.errors import ConfigError  # noqa: E402
+from cdpr_tmd.errors import CdprTmdError, ConfigError  # noqa: E402
 from cdpr_tmd.fileio import atomic_write  # noqa: E402
 
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+#: How unsettled and failed grid points are drawn: (legend label, face colour, hatch).
+NOT_SETTLED_STYLE = ("not settled", "0.80", "///")
+FAILED_STYLE = ("failed", "tab:red", "xx")
+NO_VALUE_STYLE = ("no value", "white", "..")
+
+# Result status codes of SimulationResult (0 settled, 1 not settled by t_max, >= 2 failed).
+_SETTLED, _NOT_SETTLED = 0, 1
+
+
+class FigureError(CdprTmdError):
+    """A figure cannot be drawn from the results given (the message says why)."""
 
 
 def check_figure_path(path: str | Path, key: str) -> Path:
@@ -33,12 +58,168 @@ def check_figure_path(path: str | Path, key: str) -> Path:
 def save(fig, paths: Sequence[str | Path]) -> list[Path]:
     """Save ``fig`` to each path atomically and close it."""
     written = []
-    for p in paths:
-        p = Path(p)
-        fmt = p.suffix.lstrip(".") or "png"
-        written.append(atomic_write(p, lambda tmp, f=fmt: fig.savefig(tmp, format=f, dpi=130)))
-    plt.close(fig)
+    try:
+        for p in paths:
+            p = Path(p)
+            fmt = p.suffix.lstrip(".") or "png"
+            written.append(atomic_write(p, lambda tmp, f=fmt: fig.savefig(tmp, format=f, dpi=130)))
+    finally:
+        plt.close(fig)
     return written
+
+
+@contextmanager
+def _drawing(name: str) -> Iterator[None]:
+    """Turn a failure while drawing figure ``name`` into a one-line :class:`FigureError`.
+
+    A missing dataset variable or attribute (``KeyError``) and matplotlib's own
+    refusals (``ValueError``, ``TypeError``) are reported as such; errors of the
+    file system and of cdpr-tmd itself pass through unchanged.
+    """
+    try:
+        yield
+    except CdprTmdError:
+        raise
+    except KeyError as exc:
+        plt.close("all")
+        raise FigureError(f"cannot draw {name}: the results lack {exc}") from exc
+    except (ValueError, TypeError, IndexError) as exc:
+        plt.close("all")
+        reason = str(exc).splitlines()[0] if str(exc) else repr(exc)
+        raise FigureError(f"cannot draw {name}: {reason}") from exc
+
+
+# --- helpers for data with holes -------------------------------------------------------
+
+
+def _finite_or_nan(a) -> np.ndarray:
+    """``a`` as a float array with every non-finite value replaced by NaN."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
+def color_norm(values, *, log: bool = False) -> Normalize | None:
+    """A colour normalisation for the finite ``values``, or None if there are none.
+
+    ``log=True`` gives a :class:`~matplotlib.colors.LogNorm` when every finite value is
+    positive and a linear one otherwise.  A single or constant value gets a range
+    around it (a factor of 2 on a log scale, +-10 % or +-1 on a linear one).
+    """
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    if log and lo > 0.0:
+        if hi <= lo:
+            lo, hi = lo / 2.0, hi * 2.0
+        return LogNorm(vmin=lo, vmax=hi)
+    if hi <= lo:
+        d = 0.1 * abs(lo) or 1.0
+        lo, hi = lo - d, hi + d
+    return Normalize(vmin=lo, vmax=hi)
+
+
+def cell_edges(centres) -> np.ndarray:
+    """Edges of the cells around grid ``centres`` (midpoints; a single centre gets a
+    cell of width 10 % of its magnitude, or 1 at zero)."""
+    c = np.asarray(centres, dtype=float)
+    if c.size == 1:
+        h = 0.05 * abs(c[0]) or 0.5
+        return np.array([c[0] - h, c[0] + h])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
+def status_masks(values, *statuses) -> dict[str, np.ndarray]:
+    """Boolean masks ``not settled``, ``failed`` and ``no value`` over a grid.
+
+    Parameters
+    ----------
+    values : ndarray
+        The plotted quantity (NaN where there is none).
+    *statuses : ndarray
+        Status codes of the simulations behind each point (0 settled, 1 not settled by
+        t_max, >= 2 failed); a point is failed if any of them failed, else not settled
+        if any did not settle.  Without statuses, a non-finite value is "not settled".
+
+    Returns
+    -------
+    dict
+        The three masks (disjoint), each of the shape of ``values``.
+    """
+    v = np.asarray(values, dtype=float)
+    if statuses:
+        st = [np.broadcast_to(np.asarray(s), v.shape) for s in statuses]
+        failed = np.zeros(v.shape, dtype=bool)
+        not_settled = np.zeros(v.shape, dtype=bool)
+        for s in st:
+            failed |= (s != _SETTLED) & (s != _NOT_SETTLED)
+            not_settled |= s == _NOT_SETTLED
+        not_settled &= ~failed
+    else:
+        failed = np.zeros(v.shape, dtype=bool)
+        not_settled = ~np.isfinite(v)
+    no_value = ~np.isfinite(v) & ~failed & ~not_settled
+    return {
+        NOT_SETTLED_STYLE[0]: not_settled,
+        FAILED_STYLE[0]: failed,
+        NO_VALUE_STYLE[0]: no_value,
+    }
+
+
+def _mark_cells(ax, xe, ye, masks: dict[str, np.ndarray]) -> list[Patch]:
+    """Hatch the cells of each mask; return the legend handles (with counts)."""
+    handles = []
+    for label, face, hatch in (NOT_SETTLED_STYLE, FAILED_STYLE, NO_VALUE_STYLE):
+        mask = masks.get(label)
+        if mask is None or not mask.any():
+            continue
+        iy, ix = np.nonzero(mask)
+        rects = [
+            Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j])
+            for j, i in zip(iy, ix, strict=True)
+        ]
+        ax.add_collection(
+            PatchCollection(rects, facecolor=face, edgecolor="0.3", hatch=hatch, linewidth=0.3)
+        )
+        handles.append(
+            Patch(facecolor=face, edgecolor="0.3", hatch=hatch, label=f"{label} ({mask.sum()})")
+        )
+    return handles
+
+
+def _grid_map(
+    fig, ax, x, y, values, masks, *, cmap: str, log: bool = False, label: str = "", empty: str = ""
+) -> list[Patch]:
+    """A colour map of ``values`` (shape (len(y), len(x))) over cell edges, the masked
+    cells hatched, a colour bar when there is a finite value, else the ``empty`` note."""
+    xe, ye = cell_edges(x), cell_edges(y)
+    v = _finite_or_nan(values)
+    norm = color_norm(v, log=log)
+    if norm is not None:
+        pc = ax.pcolormesh(xe, ye, np.ma.masked_invalid(v), cmap=cmap, norm=norm, rasterized=True)
+        fig.colorbar(pc, ax=ax, label=label)
+    else:
+        ax.text(0.5, 0.5, empty or "no finite value", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, wrap=True,
+                bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.5"})  # fmt: skip
+    handles = _mark_cells(ax, xe, ye, masks)
+    ax.update_datalim([(xe.min(), ye.min()), (xe.max(), ye.max())])
+    ax.autoscale_view()
+    return handles
+
+
+def _t_end_note(ds, var: str = "t_end") -> str:
+    """``" (simulations stopped by t = ... s; raise solver.t_max)"`` if known."""
+    if var in ds.variables:
+        t = _finite_or_nan(ds[var].values)
+        if np.isfinite(t).any():
+            return f" (simulations stopped by t = {np.nanmax(t):.3g} s; raise solver.t_max)"
+    return " (raise solver.t_max)"
+
+
+# --- single responses ------------------------------------------------------------------
 
 
 def plot_response(
@@ -50,6 +231,7 @@ def plot_response(
     band: float | None = None,
     settling_time: float | None = None,
     title: str = "Free response of the platform",
+    note: str | None = None,
 ) -> list[Path]:
     """Figs. 11-12: z1 (and the TMD's z2) against time, settling band and time marked.
 
@@ -59,28 +241,47 @@ def plot_response(
     z1 : ndarray, shape (n,), m
     z2 : ndarray, shape (n,), m, optional
     band : float, m, optional
+        Half-width of the settling band (not drawn if not finite).
     settling_time : float, s, optional
+        Marked if finite.
+    title : str
+    note : str, optional
+        A status to show in the legend, e.g. ``"not settled by t_max"``.
+
+    Non-finite samples are left out of the lines; a response with none left says so.
     """
-    fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(t, z1 * 1e3, lw=0.8, label="platform $z_1$")
-    if z2 is not None:
-        ax.plot(t, z2 * 1e3, lw=0.6, alpha=0.7, label="TMD mass $z_2$")
-    if band is not None:
-        ax.axhspan(-band * 1e3, band * 1e3, color="tab:green", alpha=0.2, label="settling band")
-    if settling_time is not None and np.isfinite(settling_time):
-        ax.axvline(settling_time, color="k", ls="--", lw=0.8)
-        ax.annotate(
-            f"$t_s$ = {settling_time:.3f} s",
-            (settling_time, 0),
-            xytext=(5, 10),
-            textcoords="offset points",
-        )
-    ax.set_xlabel("time $t$ (s)")
-    ax.set_ylabel("displacement (mm)")
-    ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
+    with _drawing(Path(paths[0]).name if paths else "response"):
+        t = _finite_or_nan(t)
+        y1 = _finite_or_nan(z1) * 1e3
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(t, y1, lw=0.8, label="platform $z_1$")
+        finite = bool((np.isfinite(t) & np.isfinite(y1)).any())
+        if z2 is not None:
+            y2 = _finite_or_nan(z2) * 1e3
+            ax.plot(t, y2, lw=0.6, alpha=0.7, label="TMD mass $z_2$")
+            finite = finite or bool((np.isfinite(t) & np.isfinite(y2)).any())
+        if band is not None and np.isfinite(band):
+            ax.axhspan(-band * 1e3, band * 1e3, color="tab:green", alpha=0.2,
+                       label="settling band")  # fmt: skip
+        if settling_time is not None and np.isfinite(settling_time):
+            ax.axvline(settling_time, color="k", ls="--", lw=0.8)
+            ax.annotate(
+                f"$t_s$ = {settling_time:.3f} s",
+                (settling_time, 0),
+                xytext=(5, 10),
+                textcoords="offset points",
+            )
+        if note:
+            ax.plot([], [], " ", label=note)
+        if not finite:
+            ax.text(0.5, 0.5, "no finite samples in this response", transform=ax.transAxes,
+                    ha="center", va="center")  # fmt: skip
+        ax.set_xlabel("time $t$ (s)")
+        ax.set_ylabel("displacement (mm)")
+        ax.set_title(title)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
     return save(fig, paths)
 
 
@@ -93,34 +294,52 @@ def _paths(out_dir: str | Path, stem: str, formats: Sequence[str] = FORMATS) -> 
     return [Path(out_dir) / f"{stem}.{f}" for f in formats]
 
 
+def _legend_if_any(ax, **kw) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(**kw)
+
+
 def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Figs. 6 and 7 from a ``model_curves`` dataset."""
-    z = ds.z.values
+    z = _finite_or_nan(ds.z.values)
     written = []
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for k, f in zip(ds.stiffness.values, ds.spring_force.values, strict=True):
-        ax.plot(z, f, label=f"$k_c$ = {k:g} N/m")
-    ax.set_xlabel("platform displacement $z$ (m)")
-    ax.set_ylabel("spring force along $z$ (N)")
-    ax.set_title(
-        f"Fig. 6: one cable, $l_0$ = {ds.attrs['rest_length']:.4f} m, "
-        f"pretension {ds.attrs['pretension']:g} N"
-    )
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
+    with _drawing("fig06_spring_force"):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for k, f in zip(ds.stiffness.values, ds.spring_force.values, strict=True):
+            ax.plot(z, _finite_or_nan(f), label=f"$k_c$ = {k:g} N/m")
+        ax.set_xlabel("platform displacement $z$ (m)")
+        ax.set_ylabel("spring force along $z$ (N)")
+        ax.set_title(
+            f"Fig. 6: one cable, $l_0$ = {ds.attrs['rest_length']:.4f} m, "
+            f"pretension {ds.attrs['pretension']:g} N"
+        )
+        _legend_if_any(ax, fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
     written += save(fig, _paths(out_dir, "fig06_spring_force", formats))
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for v, f in zip(ds.velocity.values, ds.damper_force.values, strict=True):
-        ax.plot(z, f, label=f"$dz/dt$ = {v:g} m/s")
-    ax.set_xlabel("platform displacement $z$ (m)")
-    ax.set_ylabel("damper force along $z$ (N)")
-    ax.set_title(f"Fig. 7: one cable, $b_c$ = {ds.attrs['cable_damping']:.4f} N s/m")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
+    with _drawing("fig07_damper_force"):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for v, f in zip(ds.velocity.values, ds.damper_force.values, strict=True):
+            ax.plot(z, _finite_or_nan(f), label=f"$dz/dt$ = {v:g} m/s")
+        ax.set_xlabel("platform displacement $z$ (m)")
+        ax.set_ylabel("damper force along $z$ (N)")
+        ax.set_title(f"Fig. 7: one cable, $b_c$ = {ds.attrs['cable_damping']:.4f} N s/m")
+        _legend_if_any(ax, fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
     written += save(fig, _paths(out_dir, "fig07_damper_force", formats))
     return written
+
+
+def _status_note(ds, label: str) -> str | None:
+    var = f"status_{label}"
+    if var not in ds.variables:
+        return None
+    s = int(ds[var].values)
+    if s == _SETTLED:
+        return None
+    return "not settled by t_max" if s == _NOT_SETTLED else f"failed (status {s})"
 
 
 def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
@@ -128,21 +347,28 @@ def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
     written = []
     names = {"no_tmd": "fig11_response_no_tmd", "tmd": "fig12_response_tmd"}
     for label in ds.attrs["labels"].split():
-        has_tmd = bool(ds.attrs.get(f"{label}_tmd_enabled", 1))
-        ts = float(ds[f"settling_time_{label}"])
-        title = "Free response without TMD" if not has_tmd else (
-            f"Free response with TMD: $m_a$ = {ds.attrs[f'{label}_tmd_mass']:.4g} kg, "
-            f"$k_a$ = {ds.attrs[f'{label}_tmd_stiffness']:.4g} N/m, "
-            f"$b_a$ = {ds.attrs[f'{label}_tmd_damping']:.4g} N s/m"
-        )  # fmt: skip
+        stem = names.get(label, f"response_{label}")
+        with _drawing(stem):
+            has_tmd = bool(ds.attrs.get(f"{label}_tmd_enabled", 1))
+            ts = float(ds[f"settling_time_{label}"])
+            title = "Free response without TMD" if not has_tmd else (
+                f"Free response with TMD: $m_a$ = {ds.attrs[f'{label}_tmd_mass']:.4g} kg, "
+                f"$k_a$ = {ds.attrs[f'{label}_tmd_stiffness']:.4g} N/m, "
+                f"$b_a$ = {ds.attrs[f'{label}_tmd_damping']:.4g} N s/m"
+            )  # fmt: skip
+            t = ds[f"time_{label}"].values
+            z1 = ds[f"z1_{label}"].values
+            z2 = ds[f"z2_{label}"].values if has_tmd else None
+            band = float(ds[f"band_{label}"])
         written += plot_response(
-            ds[f"time_{label}"].values,
-            ds[f"z1_{label}"].values,
-            _paths(out_dir, names.get(label, f"response_{label}"), formats),
-            z2=ds[f"z2_{label}"].values if has_tmd else None,
-            band=float(ds[f"band_{label}"]),
+            t,
+            z1,
+            _paths(out_dir, stem, formats),
+            z2=z2,
+            band=band,
             settling_time=ts if np.isfinite(ts) else None,
             title=title,
+            note=_status_note(ds, label),
         )
     return written
 
@@ -150,41 +376,75 @@ def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
 def plot_sweep(
     ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10_sweep"
 ) -> list[Path]:
-    """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum."""
+    """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum.
+
+    Points that did not settle (or failed) are marked on both: crosses on the floor of
+    the surface plot, hatched cells on the heat map.
+    """
     from cdpr_tmd.studies.sweep import sweep_optimum
 
-    m = ds.tmd_mass.values
-    k = ds.tmd_stiffness.values
-    ts = ds.settling_time.values
-    opt = sweep_optimum(ds)
     written = []
-    fig = plt.figure(figsize=(7, 5))
-    ax = fig.add_subplot(projection="3d")
-    K, M = np.meshgrid(k, m)
-    ax.plot_surface(
-        K, M, np.where(np.isfinite(ts), ts, np.nan), cmap="viridis", linewidth=0, rasterized=True
-    )
-    ax.set_xlabel("$k_a$ (N/m)")
-    ax.set_ylabel("$m_a$ (kg)")
-    ax.set_zlabel("settling time (s)")
-    ax.set_title("Fig. 10: settling time over the TMD sweep")
-    fig.tight_layout()
+    with _drawing(f"{stem}_surface"):
+        m = np.asarray(ds.tmd_mass.values, dtype=float)
+        k = np.asarray(ds.tmd_stiffness.values, dtype=float)
+        ts = _finite_or_nan(ds.settling_time.values)
+        statuses = (ds["status"].values,) if "status" in ds.variables else ()
+        masks = status_masks(ts, *statuses)
+        opt = sweep_optimum(ds)
+        n_bad = sum(int(v.sum()) for v in masks.values())
+        empty = "no grid point settled" + _t_end_note(ds)
+
+        fig = plt.figure(figsize=(7, 5))
+        ax = fig.add_subplot(projection="3d")
+        K, M = np.meshgrid(k, m)
+        norm = color_norm(ts)
+        floor = 0.0 if norm is None else float(norm.vmin)
+        if norm is not None:
+            if ts.shape[0] > 1 and ts.shape[1] > 1 and np.isfinite(ts).sum() > 1:
+                ax.plot_surface(K, M, ts, cmap="viridis", norm=norm, linewidth=0,
+                                rasterized=True)  # fmt: skip
+                if not np.isfinite(ts).all():  # points without a full cell around them
+                    f = np.isfinite(ts)
+                    ax.scatter(K[f], M[f], ts[f], c=ts[f], cmap="viridis", norm=norm, s=8,
+                               depthshade=False)  # fmt: skip
+            else:  # a line or a single point of a grid: the points themselves
+                ax.scatter(K, M, ts, c=ts, cmap="viridis", norm=norm, depthshade=False)
+        else:
+            ax.text2D(0.5, 0.92, empty, transform=ax.transAxes, ha="center", va="center", fontsize=8,
+                      bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.5"})  # fmt: skip
+            ax.set_zlim(0.0, 1.0)
+        for label, face, _ in (NOT_SETTLED_STYLE, FAILED_STYLE, NO_VALUE_STYLE):
+            mask = masks[label]
+            if mask.any():
+                color = "0.45" if face in ("0.80", "white") else face
+                ax.scatter(K[mask], M[mask], np.full(mask.sum(), floor), marker="x", color=color,
+                           depthshade=False, label=f"{label} ({mask.sum()})")  # fmt: skip
+        ax.set_xlabel("$k_a$ (N/m)")
+        ax.set_ylabel("$m_a$ (kg)")
+        ax.set_zlabel("settling time (s)")
+        ax.set_title("Fig. 10: settling time over the TMD sweep")
+        if n_bad:
+            ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
     written += save(fig, _paths(out_dir, f"{stem}_surface", formats))
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    pc = ax.pcolormesh(k, m, ts, shading="nearest", cmap="viridis", rasterized=True,
-                       norm=matplotlib.colors.LogNorm())  # fmt: skip
-    fig.colorbar(pc, ax=ax, label="settling time (s)")
-    if opt["optimum_mass"] is not None:
-        ax.plot(opt["optimum_stiffness"], opt["optimum_mass"], "r*", ms=12,
-                label=f"optimum {opt['optimum_mass']:.3f} kg, {opt['optimum_stiffness']:.1f} N/m: "
-                f"{opt['optimum_settling_time']:.3f} s")  # fmt: skip
-    ax.plot(22.6, 0.057, "wx", ms=9, mew=2, label="paper's optimum 0.057 kg, 22.6 N/m")
-    ax.set_xlabel("$k_a$ (N/m)")
-    ax.set_ylabel("$m_a$ (kg)")
-    ax.set_title(f"Settling time, $b_a$ = {ds.attrs['tmd_damping']:g} N s/m")
-    ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    with _drawing(f"{stem}_heatmap"):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        handles = _grid_map(fig, ax, k, m, ts, masks, cmap="viridis", log=True,
+                            label="settling time (s)", empty=empty)  # fmt: skip
+        if opt["optimum_mass"] is not None:
+            ax.plot(opt["optimum_stiffness"], opt["optimum_mass"], "r*", ms=12,
+                    label=f"optimum {opt['optimum_mass']:.3f} kg, "
+                    f"{opt['optimum_stiffness']:.1f} N/m: "
+                    f"{opt['optimum_settling_time']:.3f} s")  # fmt: skip
+        ax.plot(22.6, 0.057, "wx", ms=9, mew=2, mec="k" if norm is None else "w",
+                label="paper's optimum 0.057 kg, 22.6 N/m")  # fmt: skip
+        ax.set_xlabel("$k_a$ (N/m)")
+        ax.set_ylabel("$m_a$ (kg)")
+        ax.set_title(f"Settling time, $b_a$ = {ds.attrs['tmd_damping']:g} N s/m")
+        lines, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=lines + handles, fontsize=7, loc="upper right")
+        fig.tight_layout()
     written += save(fig, _paths(out_dir, f"{stem}_heatmap", formats))
     return written
 
@@ -192,30 +452,44 @@ def plot_sweep(
 def plot_workspace(
     ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = False
 ) -> list[Path]:
-    """Figs. 13-15: settling time without and with the TMD, and the reduction (%)."""
+    """Figs. 13-15: settling time without and with the TMD, and the reduction (%).
+
+    Poses that did not settle (or failed) are hatched; the reduction is marked where
+    either simulation did not settle.
+    """
     from cdpr_tmd.studies.workspace import mirror_quadrant
 
     if full:
         ds = mirror_quadrant(ds)
     suffix = "_full" if full else ""
     where = "whole workspace (mirrored)" if full else "quadrant IV"
+    has = ds.variables
+    st_no = (ds["status_no_tmd"].values,) if "status_no_tmd" in has else ()
+    st_tm = (ds["status_tmd"].values,) if "status_tmd" in has else ()
     specs = [
-        ("settling_time_no_tmd", "fig13_workspace_no_tmd", "Fig. 13: settling time without TMD (s)", "magma"),
-        ("settling_time_tmd", "fig14_workspace_tmd", "Fig. 14: settling time with TMD (s)", "magma"),
-        ("reduction_percent", "fig15_workspace_reduction", "Fig. 15: reduction of settling time (%)", "viridis"),
+        ("settling_time_no_tmd", st_no, "fig13_workspace_no_tmd",
+         "Fig. 13: settling time without TMD (s)", "magma", "no pose settled without the TMD"),
+        ("settling_time_tmd", st_tm, "fig14_workspace_tmd",
+         "Fig. 14: settling time with TMD (s)", "magma", "no pose settled with the TMD"),
+        ("reduction_percent", st_no + st_tm, "fig15_workspace_reduction",
+         "Fig. 15: reduction of settling time (%)", "viridis",
+         "no pose settled both without and with the TMD: no reduction to show"),
     ]  # fmt: skip
     written = []
-    for var, stem, title, cmap in specs:
-        fig, ax = plt.subplots(figsize=(5.5, 4.5))
-        pc = ax.pcolormesh(
-            ds.x.values, ds.y.values, ds[var].values, shading="nearest", cmap=cmap, rasterized=True
-        )
-        fig.colorbar(pc, ax=ax)
-        ax.set_aspect("equal")
-        ax.set_xlabel("platform $x$ (m)")
-        ax.set_ylabel("platform $y$ (m)")
-        ax.set_title(f"{title}\n{where}", fontsize=10)
-        fig.tight_layout()
+    for var, statuses, stem, title, cmap, empty in specs:
+        with _drawing(stem + suffix):
+            values = _finite_or_nan(ds[var].values)
+            masks = status_masks(values, *statuses)
+            fig, ax = plt.subplots(figsize=(5.5, 4.5))
+            handles = _grid_map(fig, ax, ds.x.values, ds.y.values, values, masks, cmap=cmap,
+                                empty=empty + " (raise solver.t_max)")  # fmt: skip
+            ax.set_aspect("equal")
+            ax.set_xlabel("platform $x$ (m)")
+            ax.set_ylabel("platform $y$ (m)")
+            ax.set_title(f"{title}\n{where}", fontsize=10)
+            if handles:
+                fig.legend(handles=handles, fontsize=7, loc="lower left")
+            fig.tight_layout()
         written += save(fig, _paths(out_dir, stem + suffix, formats))
     return written
 
@@ -236,4 +510,4 @@ def figures_for(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
         return plot_responses(ds, out_dir, formats)
     if study == "model_curves":
         return plot_model_curves(ds, out_dir, formats)
-    raise ValueError(f"no figures for study {study!r}")
+    raise FigureError(f"no figures for study {study!r}")
