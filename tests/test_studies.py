@@ -98,8 +98,10 @@ class Interrupt(Exception):
 
 
 def _strip(ds: xr.Dataset) -> xr.Dataset:
+    """Without the start time and the checksum that covers it."""
     ds = ds.copy()
     ds.attrs.pop("created")
+    ds.attrs.pop("content_sha256")
     return ds
 
 

@@ -1,26 +1,91 @@
-"""Safe file output: atomic writes and confinement of outputs to a chosen folder."""
+"""Safe file output: atomic writes, confinement of outputs to a chosen folder, and the
+clean-up of temporary files a killed run left behind."""
 
 from __future__ import annotations
 
 import errno
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 from cdpr_tmd.errors import ConfigError
 
+#: Temporary files of :func:`atomic_write` are ``.<name>.<pid>.<random>.partial``.
+PARTIAL_SUFFIX = ".partial"
+_PARTIAL_RE = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]+\.partial$")
 
-def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
+
+class OutputPathError(ConfigError, OSError):
+    """An output file cannot be written (its folder is a file, is read-only, the disk is
+    full...).  The message names the file the caller asked for (and the option, if
+    given), never the temporary file; it is an :class:`OSError` too, for callers that
+    catch those."""
+
+
+def _reason(path: Path, exc: OSError) -> str:
+    """What went wrong writing ``path``, in the user's terms."""
+    for anc in path.parents:
+        if anc.exists() or anc.is_symlink():
+            if not anc.is_dir():
+                return f"{anc} is a file, not a folder"
+            break
+    if isinstance(exc, PermissionError):
+        return f"permission denied (is the folder {path.parent} writable?)"
+    if exc.errno == errno.ENOSPC:
+        return "no space left on the device"
+    if exc.errno == errno.EROFS:
+        return "the file system is read-only"
+    return exc.strerror or type(exc).__name__
+
+
+def output_error(path: str | Path, exc: OSError, key: str | None = None) -> OutputPathError:
+    """An :class:`OutputPathError` for a failed write of ``path`` (the path the caller
+    gave), naming ``key`` (e.g. ``"--csv"``) if given, else the path itself."""
+    path = Path(path)
+    why = _reason(path, exc)
+    if key is None:
+        return OutputPathError(str(path), f"cannot write this file: {why}")
+    return OutputPathError(key, f"cannot write {path}: {why}")
+
+
+def atomic_write(
+    path: str | Path, writer: Callable[[Path], None], *, key: str | None = None
+) -> Path:
     """Write a file atomically: ``writer(tmp_path)`` fills a temporary file in the same
     folder, which then replaces ``path`` in one ``os.replace``.  A crash leaves the old
-    file or none, never a partial one.
+    file or none, never a partial one (a hidden ``.partial`` file a kill leaves behind
+    is removed by :func:`remove_stale_partials`).
+
+    Parameters
+    ----------
+    path : path
+        The file to write.
+    writer : callable
+        ``writer(tmp_path)`` writes the content to ``tmp_path``.
+    key : str, optional
+        The option or setting the path came from (e.g. ``"--csv"``), named in errors.
+
+    Raises
+    ------
+    OutputPathError
+        If the file cannot be written (an :class:`OSError` anywhere on the way); the
+        message names ``path`` and ``key``, never the temporary file.
     """
     path = Path(path)
-    if path.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "is a folder, not a file", str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        if path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, "is a folder, not a file", str(path))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.name}.{os.getpid()}.", suffix=PARTIAL_SUFFIX, dir=path.parent
+        )
+    except IsADirectoryError:
+        err = OutputPathError(key or str(path), f"{path} is a folder, not a file")
+        raise err from None
+    except OSError as exc:
+        raise output_error(path, exc, key) from exc
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -30,9 +95,34 @@ def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
         with open(tmp_path, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp_path, path)
+    except OSError as exc:
+        tmp_path.unlink(missing_ok=True)
+        if isinstance(exc, OutputPathError):
+            raise
+        raise output_error(path, exc, key) from exc
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+    return path
+
+
+def make_folder(path: str | Path, *, key: str | None = None) -> Path:
+    """Create the folder ``path`` (and its parents) if missing.
+
+    Raises
+    ------
+    OutputPathError
+        If it cannot be created (a parent is a file, no permission...); the message
+        names ``path`` as given (and ``key``, e.g. ``"--out"``, if given).
+    """
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        why = f"{path} is a file, not a folder" if path.is_file() else _reason(path, exc)
+        if key is None:
+            raise OutputPathError(str(path), f"cannot create this folder: {why}") from exc
+        raise OutputPathError(key, f"cannot create the folder {path}: {why}") from exc
     return path
 
 
@@ -42,14 +132,51 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Atomically write UTF-8 text."""
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+def atomic_write_text(path: str | Path, text: str, *, key: str | None = None) -> Path:
+    """Atomically write UTF-8 text (``key``: see :func:`atomic_write`)."""
+    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"), key=key)
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Atomically write bytes."""
-    return atomic_write(path, lambda p: p.write_bytes(data))
+def atomic_write_bytes(path: str | Path, data: bytes, *, key: str | None = None) -> Path:
+    """Atomically write bytes (``key``: see :func:`atomic_write`)."""
+    return atomic_write(path, lambda p: p.write_bytes(data), key=key)
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. EPERM: the process exists but is not ours
+        return True
+    return True
+
+
+def remove_stale_partials(folder: str | Path) -> list[Path]:
+    """Remove the hidden ``.partial`` files of :func:`atomic_write` in ``folder`` (not
+    recursively) whose writing process is gone (killed); a file of a live process on
+    this machine is kept.  Returns the removed paths; a missing folder removes none."""
+    folder = Path(folder)
+    removed: list[Path] = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return removed
+    for p in entries:
+        if not (p.name.startswith(".") and p.name.endswith(PARTIAL_SUFFIX)):
+            continue
+        m = _PARTIAL_RE.match(p.name)
+        if m is not None and _pid_alive(int(m["pid"])):
+            continue
+        try:
+            if p.is_file() or p.is_symlink():
+                p.unlink()
+                removed.append(p)
+        except OSError:
+            pass
+    return removed
 
 
 def confined(out_dir: str | Path, name: str | Path, key: str = "--out") -> Path:

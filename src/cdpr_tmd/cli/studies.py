@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
+from pathlib import Path
 
 from cdpr_tmd._util import nan_to_none
 from cdpr_tmd.config import load_config
@@ -56,6 +56,25 @@ def _emit(args, summary: dict, lines: list[str]) -> None:
         print("\n".join(lines))
 
 
+def check_out(out: str, key: str = "--out") -> Path:
+    """Refuse an output folder that is empty, is a file, or lies under a file (then it
+    cannot be created); the message names ``key`` and the path as typed.  Creates
+    nothing (a study creates the folder once its input is known to be good)."""
+    if not str(out).strip():
+        raise ConfigError(key, "must be a folder path")
+    p = Path(out)
+    for anc in (p, *p.parents):
+        if anc.exists() or anc.is_symlink():
+            if anc.is_dir():
+                break
+            if anc == p:
+                raise ConfigError(key, f"{out} is a file, not a folder")
+            raise ConfigError(
+                key, f"cannot create the folder {out}: {anc} is a file, not a folder"
+            )
+    return p
+
+
 def _fmt(v, unit: str = "", nd: int = 5) -> str:
     return "n/a" if v is None else f"{v:.{nd}g}{unit}"
 
@@ -70,14 +89,13 @@ def run(args: argparse.Namespace) -> int:
     )
 
     if args.command == "plot":
+        if args.out is not None:
+            check_out(args.out)
         paths = plot_file(args.file, args.out)
         _emit(args, {"figures": paths}, paths)
         return 0
     cfg = load_config(args.config, args.overrides)
-    if not str(args.out).strip():
-        raise ConfigError("--out", "must be a folder path")
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise ConfigError("--out", f"{args.out} is a file, not a folder")
+    check_out(args.out)
     if args.command == "sweep":
         s = sweep_study(cfg, args.out, extended=args.extended, quiet=args.quiet)
         _emit(args, s, [

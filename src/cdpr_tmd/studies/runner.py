@@ -1,18 +1,22 @@
 """Chunked, checkpointed, resumable execution of many simulations.
 
-A study is a list of cases identified by a *study key* (a hash of everything that
-determines its results).  The cases are packed once and cut into chunks of
-``chunk_size``; each finished chunk is written atomically to
-``<checkpoint_dir>/<key>/chunk_NNNNN.npy``.  Rerunning with the same key loads
+A study is a sequence of cases identified by a *study key* (a hash of everything that
+determines its results), usually given lazily (a :class:`CaseSource`: its length and
+the cases of ``[lo, hi)`` on demand).  The cases are cut into chunks of
+``chunk_size``, each built and packed only when it runs; each finished chunk is
+written atomically to ``<checkpoint_dir>/<key>/chunk_NNNNN.<sha256>.npy``, named by
+the SHA-256 of its content, key and position, which is verified when it is reused.  Rerunning with the same key loads
 the finished chunks and computes only the missing ones; a different key (another
 configuration, grid or package version) never sees them.  The result is the
 same array whichever chunks were computed when, because each simulation is
 computed independently and deterministically.
 
-Chunks are plain arrays (:class:`~cdpr_tmd.engine.PackedBatch`), so an
+Chunks are plain arrays (:class:`~cdpr_tmd.numerics.engine.PackedBatch`), so an
 ``executor`` with a ``submit(fn, *args)`` method returning futures (a
 ``concurrent.futures`` executor, or a ``dask.distributed.Client``) can run them
-elsewhere; by default they run here, compiled, over all cores.
+elsewhere (a bounded number at a time); by default they run here, compiled, over
+all cores.  Leftovers of a killed run (hidden ``.partial`` files, study folders
+without a manifest) are removed when a run starts.
 """
 
 from __future__ import annotations
@@ -20,15 +24,17 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from cdpr_tmd import __version__
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.fileio import atomic_write, atomic_write_text
+from cdpr_tmd.fileio import atomic_write, atomic_write_text, remove_stale_partials
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import N_OUT, pack, run_packed
 
@@ -71,12 +77,85 @@ def study_key(*parts) -> str:
 
 @dataclass(frozen=True)
 class RunStats:
-    """How a run went: simulations in total, computed now, reused from checkpoints."""
+    """How a run went: simulations in total, computed now, reused from checkpoints,
+    and checkpoint chunks found corrupted (and so recomputed)."""
 
     n_total: int
     n_computed: int
     n_reused: int
     created: str
+    n_rejected_chunks: int = 0
+
+
+@runtime_checkable
+class CaseSource(Protocol):
+    """A lazy sequence of cases: its length, and the cases of ``[lo, hi)`` on demand.
+
+    :func:`run_cases` builds (and packs) one chunk of cases at a time from it, so the
+    memory a study needs does not grow with its number of cases (only the results do,
+    ``N_OUT`` floats each).
+    """
+
+    def __len__(self) -> int: ...
+
+    def build(self, lo: int, hi: int) -> Sequence[Case]:
+        """The cases of indices ``lo <= i < hi``."""
+        ...
+
+
+class IndexedCases:
+    """A :class:`CaseSource` of ``n`` cases given by ``case_at(i)`` for ``0 <= i < n``.
+
+    Parameters
+    ----------
+    n : int
+        Number of cases.
+    case_at : callable
+        ``case_at(i) -> Case``; called only for the indices of the chunks being run.
+    """
+
+    def __init__(self, n: int, case_at: Callable[[int], Case]) -> None:
+        if n < 0:
+            raise ValueError(f"the number of cases must be >= 0, got {n}")
+        self._n = int(n)
+        self._case_at = case_at
+
+    def __len__(self) -> int:
+        return self._n
+
+    def build(self, lo: int, hi: int) -> list[Case]:
+        if not 0 <= lo <= hi <= self._n:
+            raise IndexError(f"cases [{lo}, {hi}) out of range for {self._n} cases")
+        return [self._case_at(i) for i in range(lo, hi)]
+
+    def __getitem__(self, i: int) -> Case:
+        if not -self._n <= i < self._n:
+            raise IndexError(i)
+        return self._case_at(i % self._n if self._n else i)
+
+
+class _ListCases:
+    """A :class:`CaseSource` over an existing sequence of cases."""
+
+    def __init__(self, cases: Sequence[Case]) -> None:
+        self._cases = cases
+
+    def __len__(self) -> int:
+        return len(self._cases)
+
+    def build(self, lo: int, hi: int) -> Sequence[Case]:
+        return self._cases[lo:hi]
+
+
+def as_case_source(cases: Sequence[Case] | CaseSource) -> CaseSource:
+    """``cases`` itself if it is a :class:`CaseSource`, else a source over the sequence."""
+    if isinstance(cases, CaseSource):
+        return cases
+    return _ListCases(cases)
+
+
+#: Checkpoint format: chunk files carry the SHA-256 of their content in their name.
+CHECKPOINT_FORMAT = 2
 
 
 def _save_npy(path: Path, arr: np.ndarray) -> None:
@@ -84,12 +163,64 @@ def _save_npy(path: Path, arr: np.ndarray) -> None:
         np.save(fh, arr, allow_pickle=False)
 
 
-def _chunk_path(folder: Path, i: int) -> Path:
-    return folder / f"chunk_{i:05d}.npy"
+def _chunk_digest(key: str, i: int, lo: int, hi: int, arr: np.ndarray) -> str:
+    """SHA-256 of a chunk's results, bound to its study key and position."""
+    a = np.ascontiguousarray(arr)
+    h = hashlib.sha256(f"{key} chunk {i} [{lo}, {hi}) {a.dtype.str} {a.shape}".encode())
+    h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _chunk_path(folder: Path, i: int, digest: str) -> Path:
+    return folder / f"chunk_{i:05d}.{digest}.npy"
+
+
+def _load_chunk(folder: Path, key: str, i: int, lo: int, hi: int) -> np.ndarray | None:
+    """The verified results of chunk ``i``, or None (missing, unreadable, of the wrong
+    shape or not matching its checksum: then the chunk is recomputed)."""
+    for p in sorted(folder.glob(f"chunk_{i:05d}.*.npy")):
+        digest = p.name[len(f"chunk_{i:05d}.") : -len(".npy")]
+        try:
+            arr = np.load(p, allow_pickle=False)
+        except (OSError, ValueError, EOFError):
+            continue
+        if (
+            isinstance(arr, np.ndarray)
+            and arr.shape == (hi - lo, N_OUT)
+            and arr.dtype == np.float64
+            and _chunk_digest(key, i, lo, hi, arr) == digest
+        ):
+            return arr
+    return None
+
+
+def _has_chunk_file(folder: Path, i: int) -> bool:
+    return any(folder.glob(f"chunk_{i:05d}.*.npy"))
+
+
+def clean_checkpoint_leftovers(checkpoint_dir: str | Path | None) -> list[Path]:
+    """Remove what a killed run leaves in ``checkpoint_dir``: hidden ``.partial`` files
+    (of dead processes) in it and in its study folders, and study folders without a
+    manifest (a run killed before writing it).  Returns the removed paths."""
+    if checkpoint_dir is None:
+        return []
+    root = Path(checkpoint_dir)
+    removed = remove_stale_partials(root)
+    try:
+        folders = [f for f in root.iterdir() if f.is_dir() and not f.is_symlink()]
+    except OSError:
+        return removed
+    for f in folders:
+        if not (f / "manifest.json").exists():
+            shutil.rmtree(f, ignore_errors=True)
+            removed.append(f)
+        else:
+            removed += remove_stale_partials(f)
+    return removed
 
 
 def run_cases(
-    cases: Sequence[Case],
+    cases: Sequence[Case] | CaseSource,
     *,
     key: str,
     checkpoint_dir: str | Path | None = None,
@@ -97,16 +228,21 @@ def run_cases(
     progress: Callable[[int], None] | None = None,
     executor=None,
     on_chunk_done: Callable[[int], None] | None = None,
+    max_pending: int = 4,
 ) -> tuple[np.ndarray, RunStats]:
-    """Run ``cases`` in checkpointed chunks.
+    """Run ``cases`` in checkpointed chunks, building and packing one chunk at a time.
 
     Parameters
     ----------
-    cases : sequence of Case
+    cases : sequence of Case or CaseSource
+        The cases; a :class:`CaseSource` (e.g. :class:`IndexedCases`) is asked only for
+        the chunks that run, so the cases are never all in memory at once.
     key : str
         Study key (see :func:`study_key`); names the checkpoint folder.
     checkpoint_dir : path, optional
-        Where chunk files live; None disables checkpointing.
+        Where chunk files live; None disables checkpointing.  Each chunk file carries
+        the SHA-256 of its results (and of the key and its position) in its name; a
+        chunk that fails the check is recomputed.
     chunk_size : int
         Simulations per chunk (and per compiled call).
     progress : callable, optional
@@ -118,6 +254,9 @@ def run_cases(
     on_chunk_done : callable, optional
         ``on_chunk_done(chunk_index)`` after each chunk is saved (used by tests to
         interrupt a run).
+    max_pending : int
+        With an executor: at most this many chunks are submitted and not yet collected
+        (bounds the packed chunks in memory; raise it to keep many workers busy).
 
     Returns
     -------
@@ -126,53 +265,70 @@ def run_cases(
     """
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
-    n = len(cases)
+    if max_pending < 1:
+        raise ValueError(f"max_pending must be >= 1, got {max_pending}")
+    source = as_case_source(cases)
+    n = len(source)
     n_chunks = (n + chunk_size - 1) // chunk_size
     raw = np.full((n, N_OUT), np.nan)
     done = np.zeros(n_chunks, dtype=bool)
+    n_rejected = 0
     created = utc_now()
     folder = None
+
+    def bounds(i: int) -> tuple[int, int]:
+        return i * chunk_size, min(n, (i + 1) * chunk_size)
+
     if checkpoint_dir is not None:
+        clean_checkpoint_leftovers(checkpoint_dir)
         folder = Path(checkpoint_dir) / key
         manifest = folder / "manifest.json"
-        meta = {"key": key, "n": n, "chunk_size": chunk_size}
+        meta = {"key": key, "n": n, "chunk_size": chunk_size, "format": CHECKPOINT_FORMAT}
         old = None
         if manifest.exists():
             try:
                 old = json.loads(manifest.read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 old = None
-        if old is not None and all(old.get(k) == v for k, v in meta.items()):
+        if isinstance(old, dict) and all(old.get(k) == v for k, v in meta.items()):
             created = old.get("created", created)
             for i in range(n_chunks):
-                p = _chunk_path(folder, i)
-                if not p.exists():
+                if not _has_chunk_file(folder, i):
                     continue
-                lo, hi = i * chunk_size, min(n, (i + 1) * chunk_size)
-                try:
-                    arr = np.load(p, allow_pickle=False)
-                except (OSError, ValueError):
-                    continue  # unreadable chunk: recompute it
-                if arr.shape == (hi - lo, N_OUT):
-                    raw[lo:hi] = arr
-                    done[i] = True
+                lo, hi = bounds(i)
+                arr = _load_chunk(folder, key, i, lo, hi)
+                if arr is None:
+                    n_rejected += 1  # corrupted or unreadable: recompute it
+                    for p in folder.glob(f"chunk_{i:05d}.*.npy"):
+                        p.unlink(missing_ok=True)
+                    continue
+                raw[lo:hi] = arr
+                done[i] = True
         else:
             if folder.exists():
                 shutil.rmtree(folder)
             folder.mkdir(parents=True, exist_ok=True)
             atomic_write_text(manifest, json.dumps({**meta, "created": created}))
 
-    n_reused = int(sum(min(n, (i + 1) * chunk_size) - i * chunk_size for i in np.nonzero(done)[0]))
+    n_reused = int(sum(bounds(i)[1] - bounds(i)[0] for i in np.nonzero(done)[0]))
     if progress is not None and n_reused:
         progress(n_reused)
     todo = [i for i in range(n_chunks) if not done[i]]
-    packed = pack(cases) if todo else None
+
+    def packed(i: int):
+        lo, hi = bounds(i)
+        return pack(source.build(lo, hi))
 
     def finish(i: int, arr: np.ndarray) -> None:
-        lo, hi = i * chunk_size, min(n, (i + 1) * chunk_size)
+        lo, hi = bounds(i)
+        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        if arr.shape != (hi - lo, N_OUT):
+            raise ValueError(f"chunk {i}: got results of shape {arr.shape}, expected "
+                             f"{(hi - lo, N_OUT)}")  # fmt: skip
         raw[lo:hi] = arr
         if folder is not None:
-            atomic_write(_chunk_path(folder, i), lambda p: _save_npy(p, arr))
+            path = _chunk_path(folder, i, _chunk_digest(key, i, lo, hi, arr))
+            atomic_write(path, lambda p: _save_npy(p, arr))
         if progress is not None:
             progress(hi - lo)
         if on_chunk_done is not None:
@@ -180,17 +336,19 @@ def run_cases(
 
     if executor is None:
         for i in todo:
-            lo, hi = i * chunk_size, min(n, (i + 1) * chunk_size)
-            finish(i, run_packed(packed.take(slice(lo, hi))))
+            finish(i, run_packed(packed(i)))
     else:
-        futures = {}
+        pending: deque = deque()
         for i in todo:
-            lo, hi = i * chunk_size, min(n, (i + 1) * chunk_size)
-            futures[i] = executor.submit(run_packed, packed.take(slice(lo, hi)))
-        for i in todo:
-            finish(i, np.asarray(futures[i].result()))
+            if len(pending) >= max_pending:
+                j, fut = pending.popleft()
+                finish(j, np.asarray(fut.result()))
+            pending.append((i, executor.submit(run_packed, packed(i))))
+        while pending:
+            j, fut = pending.popleft()
+            finish(j, np.asarray(fut.result()))
     n_computed = n - n_reused
-    return raw, RunStats(n, n_computed, n_reused, created)
+    return raw, RunStats(n, n_computed, n_reused, created, n_rejected)
 
 
 def clear_checkpoints(checkpoint_dir: str | Path | None, key: str) -> None:

@@ -7,14 +7,25 @@ configuration), ``package_version``, ``git_revision`` (where known) and
 ``created`` (UTC, ISO 8601; the time the study was first started, kept across
 resumes).  Files are written atomically.  A resumed study's file equals an
 uninterrupted run's in every variable, coordinate and attribute except ``created``
-(and ``git_revision`` if the code changed in between, which also changes the study key).
+(and ``git_revision`` if the code changed in between, which also changes the study key),
+and ``content_sha256``, which covers them.
+
+Integrity: ``content_sha256`` is a SHA-256 over every variable (name, dimensions,
+dtype, shape, raw bytes, attributes) in sorted order and every file attribute but
+itself (:func:`content_sha256`), computed on the written file as a reader decodes
+it.  :func:`open_results` verifies it and the variables and attributes each study
+needs, so a file whose bytes were flipped, or whose variables or attributes were
+removed or edited, is a :class:`~cdpr_tmd.errors.ResultsFileError`, never reused.
 """
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
 from pathlib import Path
 
+import h5netcdf
+import numpy as np
 import xarray as xr
 
 from cdpr_tmd import __version__
@@ -24,6 +35,53 @@ from cdpr_tmd.fileio import atomic_write
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = ("sweep", "workspace", "responses", "model_curves")
 ENGINE = "h5netcdf"
+#: The file attribute holding the content checksum.
+CHECKSUM_ATTR = "content_sha256"
+_PROVENANCE = (
+    "cdpr_tmd_format", "study", "study_key", "config_toml", "package_version",
+    "git_revision", "created", "units",
+)  # fmt: skip
+
+_WORKSPACE_MAPS = (
+    "settling_time_no_tmd", "settling_time_tmd", "reduction_percent",
+    "status_no_tmd", "status_tmd", "peak_no_tmd", "peak_tmd",
+)  # fmt: skip
+#: What each study's file must hold: variables with their dimensions, and attributes.
+_SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
+    "sweep": (
+        {
+            "settling_time": ("tmd_mass", "tmd_stiffness"),
+            "status": ("tmd_mass", "tmd_stiffness"),
+            "peak": ("tmd_mass", "tmd_stiffness"),
+            "t_end": ("tmd_mass", "tmd_stiffness"),
+            "settling_time_no_tmd": (),
+            "status_no_tmd": (),
+            "peak_no_tmd": (),
+            "tmd_mass": ("tmd_mass",),
+            "tmd_stiffness": ("tmd_stiffness",),
+        },
+        ("pose_x", "pose_y", "tmd_damping", "platform_mass"),
+    ),
+    "workspace": (
+        {
+            **dict.fromkeys(_WORKSPACE_MAPS, ("y", "x")),
+            "x": ("x",),
+            "y": ("y",),
+        },
+        ("tmd_mass", "tmd_stiffness", "tmd_damping", "mirror_symmetric"),
+    ),
+    "responses": ({}, ("labels",)),
+    "model_curves": (
+        {
+            "spring_force": ("stiffness", "z"),
+            "damper_force": ("velocity", "z"),
+            "z": ("z",),
+            "stiffness": ("stiffness",),
+            "velocity": ("velocity",),
+        },
+        ("rest_length", "pretension", "cable_damping"),
+    ),
+}
 
 
 def git_revision() -> str:
@@ -73,9 +131,100 @@ def provenance(study: str, key: str, config_toml: str, created: str) -> dict[str
     }
 
 
-def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write ``ds`` to NetCDF-4 at ``path`` atomically."""
-    return atomic_write(path, lambda p: ds.to_netcdf(p, engine=ENGINE))
+def _field(h, data: bytes) -> None:
+    h.update(len(data).to_bytes(8, "little"))
+    h.update(data)
+
+
+def _value_bytes(v) -> bytes:
+    """An attribute value as bytes: its type, dtype and shape included."""
+    if isinstance(v, str):
+        return b"str:" + v.encode("utf-8")
+    if isinstance(v, bytes):
+        return b"bytes:" + v
+    a = np.asarray(v)
+    if a.dtype.kind == "O":
+        return b"repr:" + repr(v).encode("utf-8")
+    a = np.ascontiguousarray(a)
+    return f"array:{a.dtype.str}{a.shape}:".encode() + a.tobytes()
+
+
+def content_sha256(ds: xr.Dataset) -> str:
+    """SHA-256 (hex) of a dataset's content: every variable (coordinates included) by
+    sorted name with its dimensions, dtype, shape, raw bytes (NaNs in one canonical
+    form) and attributes, then every file attribute but ``content_sha256`` and the
+    library-internal ones (``_NCProperties``)."""
+    h = hashlib.sha256(b"cdpr-tmd content 1")
+    for name in sorted(map(str, ds.variables)):
+        var = ds.variables[name]
+        a = np.asarray(var.values)
+        if a.dtype.kind == "f":
+            a = np.where(np.isnan(a), np.nan, a).astype(var.dtype)
+        elif a.dtype.kind == "O":
+            a = np.asarray([repr(x) for x in a.ravel()], dtype=str).reshape(a.shape)
+        a = np.ascontiguousarray(a)
+        _field(h, f"variable {name} {tuple(var.dims)} {a.dtype.str} {a.shape}".encode())
+        _field(h, a.tobytes())
+        for k in sorted(map(str, var.attrs)):
+            _field(h, f"variable attribute {name}.{k}".encode())
+            _field(h, _value_bytes(var.attrs[k]))
+    for k in sorted(map(str, ds.attrs)):
+        if k == CHECKSUM_ATTR or k.startswith("_"):
+            continue
+        _field(h, f"attribute {k}".encode())
+        _field(h, _value_bytes(ds.attrs[k]))
+    return h.hexdigest()
+
+
+def write_dataset(ds: xr.Dataset, path: str | Path, *, key: str | None = None) -> Path:
+    """Write ``ds`` to NetCDF-4 at ``path`` atomically, with its content checksum.
+
+    The checksum (attribute ``content_sha256``, see :func:`content_sha256`) is computed
+    on the temporary file as written and decoded, then stored in it, before the file
+    replaces ``path``.  ``key`` names the option the path came from in errors
+    (:func:`~cdpr_tmd.fileio.atomic_write`).
+    """
+
+    def writer(p: Path) -> None:
+        ds.to_netcdf(p, engine=ENGINE)
+        with xr.open_dataset(p, engine=ENGINE) as back:
+            digest = content_sha256(back.load())
+        with h5netcdf.File(p, "a") as f:
+            f.attrs[CHECKSUM_ATTR] = digest
+
+    return atomic_write(path, writer, key=key)
+
+
+def _check_schema(p: Path, ds: xr.Dataset) -> None:
+    study = ds.attrs["study"]
+    variables, attrs = _SCHEMA[study]
+    missing = [a for a in (*_PROVENANCE, *attrs) if a not in ds.attrs]
+    if study == "responses" and "labels" in ds.attrs:
+        labels = str(ds.attrs["labels"]).split()
+        if not labels:
+            raise ResultsFileError(f"{p}: responses file has no labels")
+        variables = dict(variables)
+        for lab in labels:
+            t = f"time_{lab}"
+            variables.update({t: (t,), f"z1_{lab}": (t,), f"z2_{lab}": (t,)})
+            variables.update(
+                {f"{v}_{lab}": () for v in ("settling_time", "band", "peak", "status")}
+            )
+            missing += [
+                f"{lab}_tmd_{a}"
+                for a in ("enabled", "mass", "stiffness", "damping")
+                if f"{lab}_tmd_{a}" not in ds.attrs
+            ]
+    if missing:
+        raise ResultsFileError(f"{p}: {study} file lacks the attribute(s) {', '.join(missing)}")
+    for name, dims in variables.items():
+        if name not in ds.variables:
+            raise ResultsFileError(f"{p}: {study} file lacks the variable {name!r}")
+        if tuple(ds.variables[name].dims) != dims:
+            raise ResultsFileError(
+                f"{p}: variable {name!r} has dimensions {tuple(ds.variables[name].dims)}, "
+                f"expected {dims}"
+            )
 
 
 def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
@@ -104,16 +253,51 @@ def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
         raise ResultsFileError(f"{p}: unknown study {ds.attrs.get('study')!r}")
     if study is not None and ds.attrs["study"] != study:
         raise ResultsFileError(f"{p}: holds a {ds.attrs['study']} study, expected {study}")
+    stored = ds.attrs.get(CHECKSUM_ATTR)
+    if not isinstance(stored, str) or not stored:
+        raise ResultsFileError(
+            f"{p}: has no content checksum (attribute {CHECKSUM_ATTR}); it was edited or "
+            "written by an older cdpr-tmd"
+        )
+    if content_sha256(ds) != stored:
+        raise ResultsFileError(
+            f"{p}: content does not match its checksum ({CHECKSUM_ATTR}); the file is "
+            "corrupted or was edited"
+        )
+    _check_schema(p, ds)
     return ds
 
 
-def reusable(path: str | Path, key: str) -> xr.Dataset | None:
-    """The finished results at ``path`` if they were made from the same inputs (key)."""
+def check_existing(
+    path: str | Path, key: str, study: str | None = None
+) -> tuple[xr.Dataset | None, str | None]:
+    """Whether the file at ``path`` holds finished results made from the same inputs.
+
+    Returns
+    -------
+    ds : xarray.Dataset or None
+        The verified results if they can be reused, else None.
+    note : str or None
+        Why a file that exists is not reused (corrupted, foreign, another study, or
+        made from a different configuration: its study key differs); None if there is
+        no file or it is reused.
+    """
     p = Path(path)
-    if not p.is_file():
-        return None
+    if not p.exists() and not p.is_symlink():
+        return None, None
     try:
-        ds = open_results(p)
-    except ResultsFileError:
-        return None
-    return ds if ds.attrs.get("study_key") == key else None
+        ds = open_results(p, study)
+    except ResultsFileError as exc:
+        return None, f"{exc}; computing it anew"
+    old = ds.attrs.get("study_key")
+    if old != key:
+        return None, (
+            f"{p} holds results of a different configuration (study key {old}, now {key}); "
+            "replacing it"
+        )
+    return ds, None
+
+
+def reusable(path: str | Path, key: str) -> xr.Dataset | None:
+    """The finished, verified results at ``path`` if made from the same inputs (key)."""
+    return check_existing(path, key)[0]

@@ -10,7 +10,7 @@ import xarray as xr
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_NAMES
-from cdpr_tmd.studies.runner import RunStats, run_cases, study_key
+from cdpr_tmd.studies.runner import IndexedCases, RunStats, run_cases, study_key
 from cdpr_tmd.studies.store import provenance
 
 STATUS_ATTRS = {
@@ -21,6 +21,24 @@ STATUS_ATTRS = {
 
 def sweep_key(case: Case, masses: np.ndarray, stiffnesses: np.ndarray, config_toml: str) -> str:
     return study_key("sweep", config_toml, repr(case), masses, stiffnesses)
+
+
+def sweep_cases(case: Case, masses: np.ndarray, stiffnesses: np.ndarray) -> IndexedCases:
+    """The sweep's cases, lazily: index 0 is ``case`` without TMD, index
+    ``1 + i * n_k + j`` is ``case`` with the TMD (``masses[i]`` kg, ``stiffnesses[j]``
+    N/m).  Creating it builds no case; :func:`run_cases` builds them a chunk at a time.
+    """
+    masses = np.asarray(masses, dtype=float)
+    stiffnesses = np.asarray(stiffnesses, dtype=float)
+    n_k = stiffnesses.size
+
+    def case_at(idx: int) -> Case:
+        if idx == 0:
+            return case.without_tmd()
+        i, j = divmod(idx - 1, n_k)
+        return case.with_tmd(mass=masses[i], stiffness=stiffnesses[j])
+
+    return IndexedCases(1 + masses.size * n_k, case_at)
 
 
 def run_sweep(
@@ -60,10 +78,8 @@ def run_sweep(
     masses = np.asarray(masses, dtype=float)
     stiffnesses = np.asarray(stiffnesses, dtype=float)
     key = sweep_key(case, masses, stiffnesses, config_toml)
-    cases = [case.without_tmd()]
-    cases += [case.with_tmd(mass=m, stiffness=k) for m in masses for k in stiffnesses]
     raw, stats = run_cases(
-        cases,
+        sweep_cases(case, masses, stiffnesses),
         key=key,
         checkpoint_dir=checkpoint_dir,
         chunk_size=chunk_size,

@@ -10,13 +10,31 @@ import xarray as xr
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS
-from cdpr_tmd.studies.runner import RunStats, run_cases, study_key
+from cdpr_tmd.studies.runner import IndexedCases, RunStats, run_cases, study_key
 from cdpr_tmd.studies.store import provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
 
 def workspace_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:
     return study_key("workspace", config_toml, repr(case), xs, ys)
+
+
+def workspace_cases(case: Case, xs: np.ndarray, ys: np.ndarray) -> IndexedCases:
+    """The workspace's cases, lazily: for pose index ``p = iy * nx + ix`` (x = ``xs[ix]``,
+    y = ``ys[iy]``, m), index ``p`` is ``case`` without TMD there and index ``n + p``
+    (n = nx ny) with ``case.tmd``.  Creating it builds no case.
+    """
+    xs = np.asarray(xs, dtype=float)
+    ys = np.asarray(ys, dtype=float)
+    n = xs.size * ys.size
+    no_tmd = case.without_tmd()
+
+    def case_at(idx: int) -> Case:
+        with_tmd, p = divmod(idx, n)
+        iy, ix = divmod(p, xs.size)
+        return (case if with_tmd else no_tmd).at_pose(xs[ix], ys[iy])
+
+    return IndexedCases(2 * n, case_at)
 
 
 def run_workspace(
@@ -54,11 +72,8 @@ def run_workspace(
     if not case.tmd.enabled:
         case = case.with_tmd()
     key = workspace_key(case, xs, ys, config_toml)
-    poses = [(x, y) for y in ys for x in xs]
-    cases = [case.without_tmd().at_pose(x, y) for x, y in poses]
-    cases += [case.at_pose(x, y) for x, y in poses]
     raw, stats = run_cases(
-        cases,
+        workspace_cases(case, xs, ys),
         key=key,
         checkpoint_dir=checkpoint_dir,
         chunk_size=chunk_size,
@@ -66,7 +81,7 @@ def run_workspace(
         executor=executor,
         on_chunk_done=on_chunk_done,
     )
-    n = len(poses)
+    n = xs.size * ys.size
     shape = (ys.size, xs.size)
     no, tm = raw[:n], raw[n:]
     t_no = no[:, O_SETTLING].reshape(shape)

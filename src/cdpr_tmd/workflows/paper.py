@@ -3,7 +3,10 @@
 Each driver takes a resolved configuration (``cdpr_tmd.config.load_config``) and
 an output folder, writes its results files (atomically, resumable through
 checkpoints in ``<out>/.checkpoints``) and figures, and returns a JSON-ready
-summary.  A finished results file made from the same inputs is reused as is.
+summary.  A finished results file made from the same inputs is reused as is, once its
+content checksum is verified; a corrupted one, or one made from a different
+configuration, is recomputed and replaced, saying so on stderr.  Hidden ``.partial``
+files and checkpoint folders a killed run left behind are removed when a study starts.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from pathlib import Path
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import sweep_axes, workspace_axes
-from cdpr_tmd.fileio import confined
+from cdpr_tmd.fileio import confined, make_folder, remove_stale_partials
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.plots import figures_for
@@ -30,8 +33,8 @@ from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_REDUCTION,
 )
 from cdpr_tmd.studies.responses import model_curves, run_responses
-from cdpr_tmd.studies.runner import RunStats, clear_checkpoints
-from cdpr_tmd.studies.store import open_results, reusable, write_dataset
+from cdpr_tmd.studies.runner import RunStats, clean_checkpoint_leftovers, clear_checkpoints
+from cdpr_tmd.studies.store import check_existing, open_results, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
 from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
 
@@ -53,17 +56,41 @@ def _checkpoints(out_dir: Path) -> Path:
     return confined(out_dir, ".checkpoints")
 
 
+def note(message: str) -> None:
+    """Tell the user something on stderr (not silenced by ``quiet``: it is about their
+    files, not progress)."""
+    print(f"cdpr-tmd: {message}", file=sys.stderr)
+
+
+def _clean_leftovers(out_dir: Path) -> None:
+    """Remove hidden ``.partial`` files and manifest-less checkpoint folders that a
+    killed run left in ``out_dir``."""
+    remove_stale_partials(out_dir)
+    clean_checkpoint_leftovers(_checkpoints(out_dir))
+
+
 def _run_or_reuse(out_dir: Path, name: str, key: str, total: int, quiet: bool, run):
-    """The finished ``<name>.nc`` if made from the same inputs, else ``run(...)`` with a
-    progress bar and checkpoints, written atomically; returns ``(ds, stats, path)``
-    (a reused file counts all ``total`` simulations as reused)."""
+    """The finished ``<name>.nc`` if made from the same inputs and intact, else
+    ``run(...)`` with a progress bar and checkpoints, written atomically; returns
+    ``(ds, stats, path)`` (a reused file counts all ``total`` simulations as reused).
+    Why an existing file is not reused (corrupted, of a different configuration), and
+    checkpoint chunks found corrupted, are said on stderr."""
     path = confined(out_dir, f"{name}.nc")
-    ds = reusable(path, key)
+    _clean_leftovers(out_dir)
+    ds, why = check_existing(path, key, study=name)
     if ds is not None:
         return ds, RunStats(total, 0, total, ds.attrs["created"]), path
+    if why is not None:
+        note(why)
+    make_folder(out_dir)
     ckpt = _checkpoints(out_dir)
     with progress_bar(total, name, quiet) as update:
         ds, stats = run(checkpoint_dir=ckpt, progress=update)
+    if stats.n_rejected_chunks:
+        note(
+            f"{stats.n_rejected_chunks} checkpoint chunk(s) of {name} in {ckpt} failed "
+            "verification (corrupted) and were recomputed"
+        )
     write_dataset(ds, path)
     clear_checkpoints(ckpt, key)
     return ds, stats, path
@@ -172,6 +199,8 @@ def figures_study(
     if tmd is not None:
         case = case.with_tmd(*tmd)
     toml = config_to_toml(cfg)
+    make_folder(out_dir)
+    remove_stale_partials(out_dir)
     curves = model_curves(case, config_toml=toml, created=utc_now())
     cases: dict[str, Case] = {"no_tmd": case.without_tmd(), "tmd": case.with_tmd()}
     cases.update(extra or {})
@@ -209,7 +238,7 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
     from cdpr_tmd.output.report import write_report
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     t_start = time.perf_counter()
     sweep = sweep_study(cfg, out_dir, extended=True, quiet=quiet, executor=executor)
     opt = (sweep["optimum_mass"], sweep["optimum_stiffness"])
@@ -248,7 +277,14 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
 
 
 def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[str]:
-    """Redraw the figures of a results file without simulating."""
+    """Redraw the figures of a results file without simulating.
+
+    Raises
+    ------
+    ResultsFileError
+        If the file is missing, not a cdpr-tmd results file, lacks what its study needs,
+        or its content does not match its checksum (corrupted or edited).
+    """
     ds = open_results(path)
     out = Path(out_dir) if out_dir is not None else Path(path).resolve().parent
     return [str(p) for p in figures_for(ds, out)]
