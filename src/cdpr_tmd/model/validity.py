@@ -136,9 +136,24 @@ def validity_warnings(case: Case, peak: float, stroke: float | None = None) -> l
 
 def peak_limits_over_poses(case: Case, xs, ys) -> np.ndarray:
     """:func:`peak_limit` at every pose of a grid, m, shape ``(len(ys), len(xs))``."""
-    return np.array(
-        [[peak_limit(case.at_pose(float(x), float(y))) for x in xs] for y in ys], dtype=float
-    )
+    robot = case.robot
+    return PEAK_FRACTION_OF_REST_LENGTH * np.array(
+        [[float(np.min(robot.rest_lengths(float(x), float(y)))) for x in xs] for y in ys],
+        dtype=float,
+    ).reshape(len(ys), len(xs))
+
+
+def outside_domain_warning(n_outside: int, n_total: int, what: str) -> list[str]:
+    """The one-line study warning for ``n_outside`` of ``n_total`` simulations whose
+    peak leaves the domain (empty when none does); ``what`` names them, e.g.
+    ``"sweep simulations"``."""
+    if n_outside <= 0:
+        return []
+    return [
+        f"{n_outside} of {n_total} {what} have a peak |z1| above "
+        f"{PEAK_FRACTION_OF_REST_LENGTH:g} x the shortest cable rest length at their pose: "
+        "outside the model's domain (docs/model_domain.md)"
+    ]
 
 
 def count_outside(peaks, limits) -> int:

@@ -11,7 +11,17 @@ import base64
 import html
 from pathlib import Path
 
+import numpy as np
+
 from cdpr_tmd.fileio import atomic_write_text, confined
+from cdpr_tmd.model.validity import (
+    PEAK_FRACTION_OF_REST_LENGTH,
+    count_outside,
+    outside_domain_warning,
+    peak_limit,
+    peak_limits_over_poses,
+    validity_warnings,
+)
 from cdpr_tmd.reference import (
     PAPER_MASS_RATIO,
     PAPER_NO_TMD,
@@ -161,6 +171,93 @@ ERRATA_HANDLING = [
 ]
 
 
+def domain_summary(ds, case) -> dict:
+    """How many simulations of a sweep or workspace dataset leave the model's domain.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``sweep`` results dataset (``peak`` over the grid and ``peak_no_tmd``, m, at
+        ``case``'s pose) or a ``workspace`` one (``peak_no_tmd`` and ``peak_tmd``, m,
+        over ``x``, ``y``).
+    case : Case
+        The study's case (its robot gives the rest lengths at each pose).
+
+    Returns
+    -------
+    dict
+        ``n_outside_domain`` (count of simulations whose peak exceeds
+        :data:`~cdpr_tmd.model.validity.PEAK_FRACTION_OF_REST_LENGTH` times the
+        shortest rest length at their pose) and ``warnings`` (a list, empty if none).
+    """
+    study = ds.attrs.get("study")
+    if study == "sweep":
+        limit = peak_limit(case)
+        peaks = [ds["peak"].values, ds["peak_no_tmd"].values]
+        n = sum(count_outside(p, limit) for p in peaks)
+        total = int(ds["peak"].size) + 1
+        what = "sweep simulations"
+    elif study == "workspace":
+        limits = peak_limits_over_poses(case, ds.x.values, ds.y.values)
+        peaks = [ds["peak_no_tmd"].values, ds["peak_tmd"].values]
+        n = sum(count_outside(p, limits) for p in peaks)
+        total = 2 * int(ds["peak_tmd"].size)
+        what = "workspace simulations"
+    else:
+        raise ValueError(f"domain_summary needs a sweep or workspace dataset, got {study!r}")
+    return {"n_outside_domain": n, "warnings": outside_domain_warning(n, total, what)}
+
+
+def response_warnings(ds, cases: dict) -> dict[str, list[str]]:
+    """:func:`~cdpr_tmd.model.validity.validity_warnings` for each labelled response of a
+    ``responses`` dataset (peak |z1| and TMD stroke max |z2 - z1| from its samples)."""
+    out = {}
+    for label, case in cases.items():
+        stroke = None
+        if case.tmd.enabled:
+            d = np.abs(ds[f"z2_{label}"].values - ds[f"z1_{label}"].values)
+            stroke = float(np.max(d, initial=0.0))
+        out[label] = validity_warnings(case, float(ds[f"peak_{label}"].values), stroke)
+    return out
+
+
+RESPONSE_NAMES = {
+    "no_tmd": "response without TMD",
+    "tmd": "response with the TMD",
+    "paper_tmd": "response with the paper's TMD",
+}
+
+
+def collect_warnings(summary: dict) -> list[str]:
+    """Every model-domain warning of a ``reproduce`` summary, one line each: the
+    centre responses', then the sweep's and the workspace's counts."""
+    out = []
+    responses = summary.get("figures", {}).get("warnings", {}) or {}
+    for label, ws in responses.items():
+        out += [f"{RESPONSE_NAMES.get(label, label)} at the centre: {w}" for w in ws]
+    for part in ("sweep", "workspace"):
+        out += list((summary.get(part) or {}).get("warnings", []) or [])
+    return out
+
+
+def _domain_block(summary: dict) -> tuple:
+    warnings = collect_warnings(summary)
+    counts = [
+        f"{name}: {summary[part]['n_outside_domain']} of {summary[part]['n_simulations']}"
+        for part, name in (("sweep", "sweep"), ("workspace", "workspace"))
+        if isinstance(summary.get(part), dict) and "n_outside_domain" in summary[part]
+    ]
+    where = f" (simulations outside it: {'; '.join(counts)})" if counts else ""
+    if not warnings:
+        return (
+            "p",
+            "Every response of this run stays inside the model's domain (docs/model_domain.md):"
+            f" peak |z1| at most {PEAK_FRACTION_OF_REST_LENGTH:g} x the shortest cable rest "
+            f"length at its pose, TMD stroke within half the frame{where}.",
+        )
+    return ("ul", [f"Warning: {w}" for w in warnings])
+
+
 def _why_different(summary: dict) -> str:
     """A paragraph relating both optima to the linearised platform and Den Hartog."""
     import math
@@ -224,6 +321,8 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
                        f"settling time without TMD {_fmt(t['no_tmd'])} s, with our optimum TMD "
                        f"{_fmt(t['tmd'])} s."))  # fmt: skip
     b += [
+        ("h2", "Model domain"),
+        _domain_block(summary),
         ("h2", "Parameters the paper does not report"),
         ("table", ["Parameter", "Value used", "Why"], choices_rows(summary)),
         ("h2", "How the paper's inconsistencies were handled (ERRATA.md)"),

@@ -24,6 +24,7 @@ from cdpr_tmd.fileio import confined, make_folder, remove_stale_partials
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.plots import figures_for
+from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
     PAPER_NO_TMD,
@@ -129,6 +130,7 @@ def sweep_study(
         "n_reused": stats.n_reused,
         "elapsed_s": elapsed,
         **sweep_optimum(ds),
+        **domain_summary(ds, case),
     }
     if extended:
         summary["stated_grid"] = sweep_optimum(ds, stiffness_max=cfg["sweep"]["stiffness_max"])
@@ -180,6 +182,7 @@ def workspace_study(
         "n_reused": stats.n_reused,
         "elapsed_s": time.perf_counter() - t0,
         **workspace_summary(ds),
+        **domain_summary(ds, case),
     }
     if figures:
         summary["figures"] = [str(p) for p in figures_for(ds, out_dir)]
@@ -223,6 +226,7 @@ def figures_study(
             }
             for label in cases
         },
+        "warnings": response_warnings(resp, cases),
         "figures": [str(p) for p in figs],
     }
 
@@ -271,6 +275,7 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
     }
     summary["figure_files"] = sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
     summary["elapsed_s"] = time.perf_counter() - t_start
+    summary["warnings"] = collect_warnings(summary)
     md, html = write_report(summary, out_dir)
     summary["report"] = [str(md), str(html)]
     return summary
