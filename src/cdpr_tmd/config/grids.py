@@ -1,4 +1,5 @@
-"""Study grids built from ``[sweep]`` and ``[workspace]`` configuration keys."""
+"""Study grids built from ``[sweep]`` and ``[workspace]`` configuration keys, and the
+``[limits]`` check on their size."""
 
 from __future__ import annotations
 
@@ -6,26 +7,50 @@ import math
 
 import numpy as np
 
+from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.model.params import check_range
+
+#: Most points one grid axis may have.
+MAX_AXIS_POINTS = 100_000
 
 
-def axis(name: str, lo: float, hi: float, step: float, unit: str) -> np.ndarray:
-    """Values ``lo, lo + step, ...`` up to ``hi`` (included when on the grid).
+def axis_size(name: str, lo: float, hi: float, step: float) -> int:
+    """Number of values of :func:`axis` (checked, without building the axis).
 
-    ``name`` is the configuration prefix, e.g. ``"sweep.mass"`` (keys ``_min``,
-    ``_max``, ``_step``).  Values are rounded to 12 decimals so that, e.g.,
-    22.6 N/m is exactly representable as the same float on every grid that holds it.
+    ``name`` is the configuration prefix, e.g. ``"sweep.mass"``; the bounds and the step
+    are checked against the declarations of ``name_min``, ``name_max``, ``name_step``
+    (except ``hi``, which may come from ``sweep.extended_stiffness_max``).
     """
-    lo = check_range(f"{name}_min", lo, unit=unit)
-    hi = check_range(f"{name}_max", hi, unit=unit)
-    step = check_range(f"{name}_step", step, 0.0, lo_open=True, unit=unit)
+    lo = KEYS[f"{name}_min"].check(lo)
+    hi = KEYS[f"{name}_max"].check(hi)
+    step = KEYS[f"{name}_step"].check(step)
     if hi < lo:
         raise ConfigError(f"{name}_max", f"must be >= {name}_min ({lo:g}), got {hi:g}")
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-    if n > 100_000:
-        raise ConfigError(f"{name}_step", f"gives {n} grid points; at most 100000 allowed")
-    return np.round(lo + step * np.arange(n), 12)
+    if n > MAX_AXIS_POINTS:
+        raise ConfigError(
+            f"{name}_step", f"gives {n} grid points; at most {MAX_AXIS_POINTS} allowed"
+        )
+    return n
+
+
+def axis(name: str, lo: float, hi: float, step: float, unit: str = "") -> np.ndarray:
+    """Values ``lo, lo + step, ...`` up to ``hi`` (included when on the grid).
+
+    ``name`` is the configuration prefix, e.g. ``"sweep.mass"`` (keys ``_min``,
+    ``_max``, ``_step``, whose declared ranges and units apply; ``unit`` is kept for
+    compatibility and ignored).  Values are rounded to 12 decimals so that, e.g.,
+    22.6 N/m is exactly representable as the same float on every grid that holds it.
+    """
+    n = axis_size(name, lo, hi, step)
+    return np.round(float(lo) + float(step) * np.arange(n), 12)
+
+
+def _stiffness_max(s: dict, extended: bool) -> float:
+    k_max = s["stiffness_max"]
+    if extended:
+        k_max = max(k_max, s.get("extended_stiffness_max", k_max))
+    return k_max
 
 
 def sweep_axes(cfg: dict, *, extended: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -36,15 +61,9 @@ def sweep_axes(cfg: dict, *, extended: bool = False) -> tuple[np.ndarray, np.nda
     second grid, which contains the paper's reported k_a = 22.6 N/m).
     """
     s = cfg["sweep"]
-    masses = axis("sweep.mass", s["mass_min"], s["mass_max"], s["mass_step"], "kg")
-    if masses[0] <= 0:
-        raise ConfigError("sweep.mass_min", f"must be > 0 kg, got {masses[0]:g}")
-    k_max = s["stiffness_max"]
-    if extended:
-        k_max = max(k_max, s.get("extended_stiffness_max", k_max))
-    stiff = axis("sweep.stiffness", s["stiffness_min"], k_max, s["stiffness_step"], "N/m")
-    if stiff[0] < 0:
-        raise ConfigError("sweep.stiffness_min", f"must be >= 0 N/m, got {stiff[0]:g}")
+    masses = axis("sweep.mass", s["mass_min"], s["mass_max"], s["mass_step"])
+    k_max = _stiffness_max(s, extended)
+    stiff = axis("sweep.stiffness", s["stiffness_min"], k_max, s["stiffness_step"])
     return masses, stiff
 
 
@@ -53,14 +72,66 @@ def workspace_axes(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
     w = cfg["workspace"]
     out = []
     for a in ("x", "y"):
-        lo = check_range(f"workspace.{a}_min", w[f"{a}_min"], unit="m")
-        hi = check_range(f"workspace.{a}_max", w[f"{a}_max"], unit="m")
-        n = w[f"n{a}"]
-        if not isinstance(n, int) or n < 1 or n > 2000:
-            raise ConfigError(f"workspace.n{a}", f"must be an integer in [1, 2000], got {n!r}")
+        lo = KEYS[f"workspace.{a}_min"].check(w[f"{a}_min"])
+        hi = KEYS[f"workspace.{a}_max"].check(w[f"{a}_max"])
+        n = KEYS[f"workspace.n{a}"].check(w[f"n{a}"])
         if hi < lo:
             raise ConfigError(f"workspace.{a}_max", f"must be >= workspace.{a}_min ({lo:g})")
         if n == 1 and hi != lo:
             raise ConfigError(f"workspace.n{a}", "must be >= 2 when the extent is not a point")
         out.append(np.round(np.linspace(lo, hi, n), 12))
     return out[0], out[1]
+
+
+def _grid_counts(cfg: dict) -> tuple[int, int, int, int]:
+    """Sweep masses, sweep stiffnesses (extended grid), workspace nx, ny."""
+    s, w = cfg["sweep"], cfg["workspace"]
+    n_m = axis_size("sweep.mass", s["mass_min"], s["mass_max"], s["mass_step"])
+    n_k = axis_size(
+        "sweep.stiffness", s["stiffness_min"], _stiffness_max(s, True), s["stiffness_step"]
+    )
+    return n_m, n_k, KEYS["workspace.nx"].check(w["nx"]), KEYS["workspace.ny"].check(w["ny"])
+
+
+def study_sizes(cfg: dict) -> dict[str, int]:
+    """Simulations each study of ``cfg`` needs: ``{"sweep": ..., "workspace": ...}``.
+
+    The sweep counts its extended grid (masses x stiffnesses up to
+    ``max(stiffness_max, extended_stiffness_max)``, a superset of the stated one); the
+    workspace counts ``nx * ny`` poses twice (with and without the TMD).
+    """
+    n_m, n_k, nx, ny = _grid_counts(cfg)
+    return {"sweep": n_m * n_k, "workspace": 2 * nx * ny}
+
+
+def check_limits(cfg: dict) -> None:
+    """Refuse study grids with more simulations than ``limits.max_simulations``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the grid keys, the total and the limit (raise it with
+        ``--set limits.max_simulations=N`` or in a ``[limits]`` table).
+    """
+    limit = KEYS["limits.max_simulations"].check(
+        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
+    )
+    sizes = study_sizes(cfg)
+    n_m, n_k, nx, ny = _grid_counts(cfg)
+    hint = (
+        f"at most limits.max_simulations = {limit} are allowed (raise it with "
+        "--set limits.max_simulations=N or in [limits])"
+    )
+    if sizes["sweep"] > limit:
+        raise ConfigError(
+            "sweep.mass_step/sweep.stiffness_step",
+            f"the sweep grid has {n_m} masses x {n_k} stiffnesses (extended to "
+            f"max(sweep.stiffness_max, sweep.extended_stiffness_max)) = {sizes['sweep']} "
+            f"simulations; {hint}",
+        )
+    if sizes["workspace"] > limit:
+        raise ConfigError(
+            "workspace.nx/workspace.ny",
+            f"the workspace grid has {nx} x {ny} poses x 2 (with and without TMD) = "
+            f"{sizes['workspace']} simulations; {hint}",
+        )

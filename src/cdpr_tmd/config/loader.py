@@ -2,46 +2,23 @@
 
 The built-in default is ``data/paper.toml`` (the paper's case with our documented
 choices).  A user file is merged over it, then ``--set KEY=VALUE`` overrides.
-Every key is checked: unknown keys, wrong types, NaN and out-of-range values raise
-:class:`~cdpr_tmd.errors.ConfigError` naming the key.
-
-Keys (SI units):
-
-=========================  ==========================================================
-``robot.platform_mass``    m_e, kg, > 0
-``robot.pretension``       pt per cable, N, >= 0 (number, or list with one per cable)
-``robot.air_damping``      b_r, N s/m, >= 0
-``robot.frame_anchors``    [[x, y], ...], m, frame centre at the origin
-``robot.platform_anchors`` [[x, y], ...], m, relative to the platform centre
-``pose.x``, ``pose.y``     platform centre, m
-``cable.stiffness``        k(l0), N/m: number, preset, {points=[[l,v],[l,v]]} or {slope, intercept}
-``cable.damping``          b(l0), N s/m: likewise
-``tmd.enabled``            true / false
-``tmd.mass``               m_a, kg, > 0 when enabled
-``tmd.stiffness``          k_a, N/m, >= 0
-``tmd.damping``            b_a, N s/m, >= 0
-``excitation.kind``        "impulse", "half_sine", "rectangular"
-``excitation.impulse``     J, N s, > 0
-``excitation.peak_force``  N, > 0 for pulses
-``excitation.duration``    s, > 0 for pulses
-``settling.mode``          "relative" (fraction of peak) or "absolute" (m)
-``settling.band``          fraction in (0, 1), or metres > 0
-``solver.t_max``           s, > 0
-``solver.rtol``            [1e-14, 0.1]
-``solver.atol``            (0, 1], m and m/s per m/s of reference velocity J / m_e
-``solver.max_steps``       integer >= 10
-``model.kind``             "nonlinear" or "linear"
-``sweep.*``                TMD grid: mass_min/max/step (kg), stiffness_min/max/step (N/m);
-                           extended_stiffness_max (N/m): reproduce's second grid
-``workspace.*``            pose grid: x_min/x_max/y_min/y_max (m), nx, ny
-=========================  ==========================================================
+Every key is checked against its declaration in :data:`cdpr_tmd.config.keys.KEYS`:
+unknown keys, wrong types, NaN and out-of-range values raise
+:class:`~cdpr_tmd.errors.ConfigError` naming the key and the allowed range; so do a
+file that is not UTF-8 text, larger than :data:`~cdpr_tmd.config.keys.MAX_CONFIG_BYTES`
+or nested deeper than :data:`~cdpr_tmd.config.keys.MAX_NESTING`, a ``--set`` value with
+trailing text, and study grids with more simulations than ``limits.max_simulations``.
+The key table is in the docstring of :mod:`cdpr_tmd.config` and in
+``docs/parameters.md``.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Iterable
+import re
+import sys
+from collections.abc import Callable, Iterable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -51,63 +28,79 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
-from cdpr_tmd.config.grids import sweep_axes, workspace_axes
+from cdpr_tmd.config.grids import check_limits, sweep_axes, workspace_axes
+from cdpr_tmd.config.keys import (
+    KEYS,
+    MAX_CONFIG_BYTES,
+    MAX_NESTING,
+    MAX_OVERRIDE_CHARS,
+    SCHEMA,
+)
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
+    BOOL,
     DAMPING_PRESETS,
+    INTEGER,
+    LAW,
+    NUMBER,
+    NUMBER_OR_LIST,
+    POINTS,
     STIFFNESS_PRESETS,
+    STRING,
     TMD,
     Excitation,
+    Key,
     LinearLaw,
     Settling,
     Solver,
-    check_finite,
 )
 
-NUMBER = "number"
-INTEGER = "integer"
-BOOL = "bool"
-STRING = "string"
-POINTS = "points"
-NUMBER_OR_LIST = "number or list"
-LAW = "law"
+__all__ = [
+    "SCHEMA",
+    "case_from_config",
+    "config_to_toml",
+    "default_config",
+    "load_case",
+    "load_config",
+    "merge",
+    "override_warnings",
+    "parse_override",
+    "read_config_file",
+    "validate_tree",
+]
 
-#: Every accepted key and its type.
-SCHEMA: dict[str, dict[str, str]] = {
-    "robot": {
-        "platform_mass": NUMBER,
-        "pretension": NUMBER_OR_LIST,
-        "air_damping": NUMBER,
-        "frame_anchors": POINTS,
-        "platform_anchors": POINTS,
-    },
-    "pose": {"x": NUMBER, "y": NUMBER},
-    "cable": {"stiffness": LAW, "damping": LAW},
-    "tmd": {"enabled": BOOL, "mass": NUMBER, "stiffness": NUMBER, "damping": NUMBER},
-    "excitation": {"kind": STRING, "impulse": NUMBER, "peak_force": NUMBER, "duration": NUMBER},
-    "settling": {"mode": STRING, "band": NUMBER},
-    "solver": {"t_max": NUMBER, "rtol": NUMBER, "atol": NUMBER, "max_steps": INTEGER},
-    "model": {"kind": STRING},
-    "sweep": {
-        "mass_min": NUMBER,
-        "mass_max": NUMBER,
-        "mass_step": NUMBER,
-        "stiffness_min": NUMBER,
-        "stiffness_max": NUMBER,
-        "stiffness_step": NUMBER,
-        "extended_stiffness_max": NUMBER,
-    },
-    "workspace": {
-        "x_min": NUMBER,
-        "x_max": NUMBER,
-        "y_min": NUMBER,
-        "y_max": NUMBER,
-        "nx": INTEGER,
-        "ny": INTEGER,
-    },
-}
+
+def _loads(text: str, what: str, key: str) -> dict:
+    """``tomllib.loads`` with every failure a :class:`ConfigError` naming ``key``."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(key, f"{what} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(
+            key, f"{what} is nested too deeply (at most {MAX_NESTING} levels of tables and lists)"
+        ) from None
+    check_nesting(key, doc)
+    return doc
+
+
+def check_nesting(key: str, obj: Any, limit: int = MAX_NESTING) -> None:
+    """Refuse tables and lists nested deeper than ``limit`` levels (the root is level 1).
+
+    Iterative, so it cannot itself overflow the stack.
+    """
+    stack = [(obj, 1)]
+    while stack:
+        v, depth = stack.pop()
+        if isinstance(v, (dict, list)):
+            if depth > limit:
+                raise ConfigError(
+                    key, f"is nested too deeply (at most {limit} levels of tables and lists)"
+                )
+            children = v.values() if isinstance(v, dict) else v
+            stack.extend((c, depth + 1) for c in children)
 
 
 def default_config() -> dict[str, dict[str, Any]]:
@@ -116,33 +109,69 @@ def default_config() -> dict[str, dict[str, Any]]:
     return tomllib.loads(text)
 
 
+def read_config_file(path: str | Path) -> dict:
+    """Read and parse a TOML configuration file (not yet validated).
+
+    Raises
+    ------
+    ConfigError
+        Key ``CONFIG``: the file cannot be read, is larger than ``MAX_CONFIG_BYTES``
+        (1 MiB), is not UTF-8 text, is not valid TOML, or is nested deeper than
+        ``MAX_NESTING``.
+    """
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            data = fh.read(MAX_CONFIG_BYTES + 1)  # bounded even for /dev/zero or a pipe
+    except OSError as exc:
+        raise ConfigError("CONFIG", f"cannot read {p}: {exc.strerror or exc}") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            "CONFIG",
+            f"{p} is larger than {MAX_CONFIG_BYTES} bytes (1 MiB), the limit for a "
+            "configuration file",
+        )
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            "CONFIG",
+            f"{p} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+        ) from None
+    return _loads(text, str(p), "CONFIG")
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _check_type(key: str, kind: str, v: Any) -> None:
+def _check_value(k: Key, v: Any) -> None:
+    """Check type and range of the value ``v`` of the declared key ``k``."""
+    key, kind = k.path, k.kind
+
     def fail(what: str) -> None:
         raise ConfigError(key, f"must be {what}, got {type(v).__name__} {v!r}")
 
     if kind == NUMBER:
         if not _is_number(v):
             fail("a number")
-        check_finite(key, v)
+        k.check(v, allow_zero=bool(k.zero_ok))  # the objects check the zero condition
     elif kind == INTEGER:
-        if not isinstance(v, int) or isinstance(v, bool):
-            fail("an integer")
+        k.check(v)
     elif kind == BOOL:
         if not isinstance(v, bool):
             fail("true or false")
     elif kind == STRING:
         if not isinstance(v, str):
             fail("a string")
+        if k.choices and v not in k.choices:
+            raise ConfigError(key, f"must be {k.allowed()}, got {v!r}")
     elif kind == NUMBER_OR_LIST:
         if _is_number(v):
-            check_finite(key, v)
+            k.check(v)
         elif isinstance(v, list) and v and all(_is_number(x) for x in v):
             for x in v:
-                check_finite(key, x)
+                k.check(x)
         else:
             fail("a number or a non-empty list of numbers")
     elif kind == POINTS:
@@ -152,45 +181,57 @@ def _check_type(key: str, kind: str, v: Any) -> None:
             and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in v)
         ):
             fail("a list of [x, y] pairs of numbers")
+        for i, p in enumerate(v):
+            for x in p:
+                k.check(x, what=f" for every coordinate (point {i + 1})")
     elif kind == LAW:
-        if _is_number(v):
-            check_finite(key, v)
-        elif isinstance(v, str):
-            presets = STIFFNESS_PRESETS if key.endswith("stiffness") else DAMPING_PRESETS
-            if v not in presets:
-                raise ConfigError(key, f"unknown preset {v!r}; presets: {sorted(presets)}")
-        elif isinstance(v, dict):
-            keys = set(v)
-            if keys == {"points"}:
-                pts = v["points"]
-                ok = (
-                    isinstance(pts, list)
-                    and len(pts) == 2
-                    and all(isinstance(p, list) and len(p) == 2 for p in pts)
-                    and all(_is_number(x) for p in pts for x in p)
-                )
-                if not ok:
-                    raise ConfigError(key, "points must be [[l1, v1], [l2, v2]] (m, value)")
-                for p in pts:
-                    for x in p:
-                        check_finite(key, x)
-            elif keys == {"slope", "intercept"}:
-                for name in ("slope", "intercept"):
-                    if not _is_number(v[name]):
-                        raise ConfigError(f"{key}.{name}", f"must be a number, got {v[name]!r}")
-                    check_finite(f"{key}.{name}", v[name])
-            else:
-                raise ConfigError(
-                    key,
-                    "a table must be {points = [[l1, v1], [l2, v2]]} or "
-                    f"{{slope = ..., intercept = ...}}, got keys {sorted(keys)}",
-                )
+        _check_law(k, v)
+    else:  # pragma: no cover - KEYS only holds the kinds above
+        raise AssertionError(kind)
+
+
+def _check_law(k: Key, v: Any) -> None:
+    key = k.path
+    if _is_number(v):
+        k.check(v)  # a constant law: its value is the value at every cable
+    elif isinstance(v, str):
+        presets = STIFFNESS_PRESETS if key.endswith("stiffness") else DAMPING_PRESETS
+        if v not in presets:
+            raise ConfigError(key, f"unknown preset {v!r}; presets: {sorted(presets)}")
+    elif isinstance(v, dict):
+        keys = set(v)
+        if keys == {"points"}:
+            pts = v["points"]
+            ok = (
+                isinstance(pts, list)
+                and len(pts) == 2
+                and all(isinstance(p, list) and len(p) == 2 for p in pts)
+                and all(_is_number(x) for p in pts for x in p)
+            )
+            if not ok:
+                raise ConfigError(key, "points must be [[l1, v1], [l2, v2]] (m, value)")
+        elif keys == {"slope", "intercept"}:
+            for name in ("slope", "intercept"):
+                if not _is_number(v[name]):
+                    raise ConfigError(f"{key}.{name}", f"must be a number, got {v[name]!r}")
         else:
-            fail("a number, a preset name or a table")
+            raise ConfigError(
+                key,
+                "a table must be {points = [[l1, v1], [l2, v2]]} or "
+                f"{{slope = ..., intercept = ...}}, got keys {sorted(keys)}",
+            )
+        _law(key, v, {})  # finite, bounded coefficients (the pose's values: in Case)
+    else:
+        raise ConfigError(key, f"must be a number, a preset name or a table, got {v!r}")
 
 
 def validate_tree(cfg: dict) -> None:
-    """Check section and key names and value types (ranges are checked by the objects)."""
+    """Check section and key names, value types and the declared ranges.
+
+    Conditions between keys (the pose inside the frame, the cable laws' values at the
+    pose, ``tmd.mass > 0`` when enabled, the grids) are checked when the objects are
+    built (:func:`case_from_config`) and by :func:`load_config`.
+    """
     if not isinstance(cfg, dict):
         raise ConfigError("<root>", "configuration must be a table")
     for section, body in cfg.items():
@@ -204,7 +245,7 @@ def validate_tree(cfg: dict) -> None:
                 raise ConfigError(
                     full, f"unknown key; known keys in [{section}]: {sorted(SCHEMA[section])}"
                 )
-            _check_type(full, SCHEMA[section][key], v)
+            _check_value(KEYS[full], v)
 
 
 def merge(base: dict, over: dict) -> dict:
@@ -218,51 +259,127 @@ def merge(base: dict, over: dict) -> dict:
     return out
 
 
+#: A ``--set`` value that is not TOML is taken as a string only if it is one such word.
+_BARE_WORD = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+def _override_value(key: str, raw: str) -> Any:
+    """The value of ``--set KEY=RAW``: TOML, read strictly, or a single bare word."""
+    if any(ord(c) < 32 or ord(c) == 127 for c in raw):
+        raise ConfigError(key, "the --set value contains a line break or control character")
+    try:
+        value = _loads(f"v = {raw}", "the --set value", key)["v"]
+        # Text after a value (a comment, or anything TOML ignores) would swallow the "]".
+        _loads(f"v = [{raw}]", "the --set value", key)
+    except ConfigError as exc:
+        if "nested too deeply" in exc.message:
+            raise
+        if _BARE_WORD.fullmatch(raw):
+            return raw
+        raise ConfigError(
+            key,
+            f"cannot read the --set value {raw!r}: it must be one TOML value (0.06, true, "
+            '"text", [1, 2], {slope = 1, intercept = 2}) or a single word, with nothing '
+            "after it",
+        ) from None
+    return value
+
+
 def parse_override(item: str) -> tuple[str, str, Any]:
-    """Parse ``"section.key=value"``; the value is read as TOML, else as a bare string."""
-    if "=" not in item:
-        raise ConfigError(item, "--set needs KEY=VALUE, e.g. --set tmd.mass=0.06")
-    key, raw = item.split("=", 1)
+    """Parse ``"section.key=value"``.
+
+    The value is read as one TOML value (number, boolean, string, list, inline table)
+    with nothing after it; text that is not TOML is accepted as a string only if it is
+    a single word (letters, digits, ``_ . + -``), e.g. ``table_I``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key: no ``=``, a key not of the form ``section.name``, an empty value,
+        trailing text, a value longer than ``MAX_OVERRIDE_CHARS`` or nested deeper than
+        ``MAX_NESTING``.
+    """
+    if not isinstance(item, str):
+        raise ConfigError("--set", f"must be a string KEY=VALUE, got {item!r}")
+    key, eq, raw = item.partition("=")
     key = key.strip()
+    if len(item) > MAX_OVERRIDE_CHARS:
+        raise ConfigError(
+            key[:60] if eq else "--set",
+            f"the --set argument is {len(item)} characters long; at most "
+            f"{MAX_OVERRIDE_CHARS} are allowed (use a CONFIG file)",
+        )
+    if not eq:
+        raise ConfigError(item, "--set needs KEY=VALUE, e.g. --set tmd.mass=0.06")
     parts = key.split(".")
     if len(parts) != 2 or not all(parts):
         raise ConfigError(key, "keys are section.name, e.g. tmd.mass")
     raw = raw.strip()
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return parts[0], parts[1], value
+    if not raw:
+        raise ConfigError(key, "--set needs a value after '=', e.g. --set tmd.mass=0.06")
+    return parts[0], parts[1], _override_value(key, raw)
+
+
+def override_warnings(overrides: Iterable[str]) -> list[str]:
+    """One warning per ``--set`` key given more than once (the last value wins).
+
+    Only well-formed items are considered; :func:`parse_override` reports the others.
+    """
+    seen: dict[str, list[str]] = {}
+    for item in overrides:
+        key = item.partition("=")[0].strip() if isinstance(item, str) else ""
+        if "=" in str(item) and key:
+            seen.setdefault(key, []).append(item)
+    return [
+        f"--set {key} is given {len(items)} times; the last one ({items[-1].strip()}) is used"
+        for key, items in seen.items()
+        if len(items) > 1
+    ]
+
+
+def _print_warning(message: str) -> None:
+    print(f"cdpr-tmd: warning: {message}", file=sys.stderr)
 
 
 def load_config(
-    path: str | Path | None = None, overrides: Iterable[str] = ()
+    path: str | Path | None = None,
+    overrides: Iterable[str] = (),
+    *,
+    warn: Callable[[str], None] | None = _print_warning,
 ) -> dict[str, dict[str, Any]]:
     """Built-in defaults, merged with the TOML file ``path`` and ``--set`` overrides.
 
-    Returns the resolved nested dict after checking every key and type.
+    Returns the resolved nested dict after checking every key, type and range, the study
+    grids and ``limits.max_simulations``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A TOML file; its keys replace the built-in ones.
+    overrides : iterable of str
+        ``"section.key=value"`` items, applied in order after the file.
+    warn : callable, optional
+        Receives one line per ``--set`` key given twice (default: printed on stderr as
+        ``cdpr-tmd: warning: ...``; None: silent).
     """
+    overrides = list(overrides)
     cfg = default_config()
     if path is not None:
-        p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError("CONFIG", f"cannot read {p}: {exc.strerror or exc}") from None
-        try:
-            user = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("CONFIG", f"{p} is not valid TOML: {exc}") from None
+        user = read_config_file(path)
         validate_tree(user)
         cfg = merge(cfg, user)
     for item in overrides:
         section, key, value = parse_override(item)
         validate_tree({section: {key: value}})
         cfg = merge(cfg, {section: {key: value}})
+    if warn is not None:
+        for message in override_warnings(overrides):
+            warn(message)
     validate_tree(cfg)
     # The study grids are part of the configuration: refuse bad ones before any work.
     sweep_axes(cfg, extended=True)
     workspace_axes(cfg)
+    check_limits(cfg)
     return cfg
 
 
@@ -273,8 +390,8 @@ def _law(key: str, v: Any, presets: dict[str, LinearLaw]) -> LinearLaw:
         if "points" in v:
             (p1, p2) = v["points"]
             return LinearLaw.from_points(tuple(p1), tuple(p2), key=key)
-        return LinearLaw(float(v["slope"]), float(v["intercept"]))
-    return LinearLaw.constant(float(v))
+        return LinearLaw(v["slope"], v["intercept"], key=key)
+    return LinearLaw.constant(v, key=key)
 
 
 def case_from_config(cfg: dict) -> Case:
