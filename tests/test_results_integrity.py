@@ -444,6 +444,9 @@ def test_leftovers_of_a_killed_run_are_cleaned(tmp_path):
     orphan = ck / "0123456789abcdef0123"  # killed before its manifest was written
     orphan.mkdir(parents=True)
     (orphan / "chunk_00000.x.npy").write_bytes(b"junk")
+    half_made = ck / f".0123456789abcdef0124.{dead}.x1y2z3ab.partial"  # killed mid-creation
+    half_made.mkdir()
+    (half_made / "manifest.json").write_text("{}")
     other = ck / "fedcba9876543210fedc"  # another configuration's resumable run
     other.mkdir()
     (other / "manifest.json").write_text("{}")
@@ -454,7 +457,7 @@ def test_leftovers_of_a_killed_run_are_cleaned(tmp_path):
     sweep_study(load_config(overrides=SMALL_SWEEP), out, figures=False)
     assert not any(p.exists() for p in stale)
     assert live.exists()
-    assert not orphan.exists() and not inner.exists()
+    assert not orphan.exists() and not inner.exists() and not half_made.exists()
     assert (other / "manifest.json").exists() and (other / "chunk_00001.ab.npy").exists()
     assert (out / "sweep.nc").is_file()
     assert sorted(p.name for p in out.iterdir() if p.name.endswith(".partial")) == [live.name]

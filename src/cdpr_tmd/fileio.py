@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +16,13 @@ from cdpr_tmd.errors import ConfigError
 #: Temporary files of :func:`atomic_write` are ``.<name>.<pid>.<random>.partial``.
 PARTIAL_SUFFIX = ".partial"
 _PARTIAL_RE = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]+\.partial$")
+
+
+def partial_prefix(name: str) -> str:
+    """The name prefix of this process's temporary stand-ins for ``name``: with the
+    suffix ``.partial``, :func:`remove_stale_partials` knows them (and whether their
+    process is still alive)."""
+    return f".{name}.{os.getpid()}."
 
 
 class OutputPathError(ConfigError, OSError):
@@ -79,7 +87,7 @@ def atomic_write(
             raise IsADirectoryError(errno.EISDIR, "is a folder, not a file", str(path))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(
-            prefix=f".{path.name}.{os.getpid()}.", suffix=PARTIAL_SUFFIX, dir=path.parent
+            prefix=partial_prefix(path.name), suffix=PARTIAL_SUFFIX, dir=path.parent
         )
     except IsADirectoryError:
         err = OutputPathError(key or str(path), f"{path} is a folder, not a file")
@@ -155,9 +163,10 @@ def _pid_alive(pid: int) -> bool:
 
 
 def remove_stale_partials(folder: str | Path) -> list[Path]:
-    """Remove the hidden ``.partial`` files of :func:`atomic_write` in ``folder`` (not
-    recursively) whose writing process is gone (killed); a file of a live process on
-    this machine is kept.  Returns the removed paths; a missing folder removes none."""
+    """Remove the hidden ``.partial`` files (and folders) of :func:`atomic_write` and
+    :func:`partial_prefix` in ``folder`` (not recursively) whose process is gone
+    (killed); those of a live process on this machine are kept.  Returns the removed
+    paths; a missing folder removes none."""
     folder = Path(folder)
     removed: list[Path] = []
     try:
@@ -171,9 +180,11 @@ def remove_stale_partials(folder: str | Path) -> list[Path]:
         if m is not None and _pid_alive(int(m["pid"])):
             continue
         try:
-            if p.is_file() or p.is_symlink():
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
                 p.unlink()
-                removed.append(p)
+            removed.append(p)
         except OSError:
             pass
     return removed

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
+import tempfile
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -34,7 +36,7 @@ import numpy as np
 
 from cdpr_tmd import __version__
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.fileio import atomic_write, atomic_write_text, remove_stale_partials
+from cdpr_tmd.fileio import atomic_write, atomic_write_text, partial_prefix, remove_stale_partials
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import N_OUT, pack, run_packed
 
@@ -200,14 +202,19 @@ def _has_chunk_file(folder: Path, i: int) -> bool:
 
 def clean_checkpoint_leftovers(checkpoint_dir: str | Path | None) -> list[Path]:
     """Remove what a killed run leaves in ``checkpoint_dir``: hidden ``.partial`` files
-    (of dead processes) in it and in its study folders, and study folders without a
-    manifest (a run killed before writing it).  Returns the removed paths."""
+    and folders (of dead processes) in it and in its study folders, and study folders
+    without a manifest (left by older versions, which wrote the manifest after
+    creating the folder).  Returns the removed paths."""
     if checkpoint_dir is None:
         return []
     root = Path(checkpoint_dir)
     removed = remove_stale_partials(root)
     try:
-        folders = [f for f in root.iterdir() if f.is_dir() and not f.is_symlink()]
+        folders = [
+            f
+            for f in root.iterdir()
+            if f.is_dir() and not f.is_symlink() and not f.name.startswith(".")
+        ]
     except OSError:
         return removed
     for f in folders:
@@ -217,6 +224,23 @@ def clean_checkpoint_leftovers(checkpoint_dir: str | Path | None) -> list[Path]:
         else:
             removed += remove_stale_partials(f)
     return removed
+
+
+def _create_study_folder(folder: Path, manifest: str) -> None:
+    """Create ``folder`` with its manifest in one step: filled under a hidden
+    ``.partial`` name, then renamed, so that no manifest-less study folder (which
+    :func:`clean_checkpoint_leftovers` removes) is ever seen by a concurrent run."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(
+        tempfile.mkdtemp(prefix=partial_prefix(folder.name), suffix=".partial", dir=folder.parent)
+    )
+    try:
+        atomic_write_text(tmp / "manifest.json", manifest)
+        os.rename(tmp, folder)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not (folder / "manifest.json").exists():  # not a concurrent run of the same study
+            raise
 
 
 def run_cases(
@@ -307,8 +331,7 @@ def run_cases(
         else:
             if folder.exists():
                 shutil.rmtree(folder)
-            folder.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(manifest, json.dumps({**meta, "created": created}))
+            _create_study_folder(folder, json.dumps({**meta, "created": created}))
 
     n_reused = int(sum(bounds(i)[1] - bounds(i)[0] for i in np.nonzero(done)[0]))
     if progress is not None and n_reused:
