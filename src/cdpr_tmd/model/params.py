@@ -43,15 +43,15 @@ LAW_LENGTH_MAX = 1e4
 
 
 def fmt_number(x: float) -> str:
-    """A short, exact-enough text for a range bound: ``1e-6``, ``0.1``, ``2000``, ``1e9``."""
+    """A short text for a range bound: ``0``, ``0.1``, ``2000``, ``1e4``, ``1e-6``."""
     x = float(x)
-    if x == int(x) and abs(x) < 1e5:
+    if x == int(x) and abs(x) < 1e4:
         return str(int(x))
-    s = f"{x:g}"
-    if "e" in s:
-        mant, exp = s.split("e")
-        s = f"{mant}e{int(exp)}"
-    return s
+    if 1e-3 <= abs(x) < 1e4:
+        return f"{x:g}"
+    mant, exp = f"{x:.12e}".split("e")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"{mant}e{int(exp)}"
 
 
 def interval_text(
