@@ -302,11 +302,11 @@ def _legend_if_any(ax, **kw) -> None:
 
 def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Figs. 6 and 7 from a ``model_curves`` dataset."""
-    z = _finite_or_nan(ds.z.values)
     written = []
     with _drawing("fig06_spring_force"):
+        z = _finite_or_nan(ds["z"].values)
         fig, ax = plt.subplots(figsize=(6, 4))
-        for k, f in zip(ds.stiffness.values, ds.spring_force.values, strict=True):
+        for k, f in zip(ds["stiffness"].values, ds["spring_force"].values, strict=True):
             ax.plot(z, _finite_or_nan(f), label=f"$k_c$ = {k:g} N/m")
         ax.set_xlabel("platform displacement $z$ (m)")
         ax.set_ylabel("spring force along $z$ (N)")
@@ -320,7 +320,7 @@ def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Pat
     written += save(fig, _paths(out_dir, "fig06_spring_force", formats))
     with _drawing("fig07_damper_force"):
         fig, ax = plt.subplots(figsize=(6, 4))
-        for v, f in zip(ds.velocity.values, ds.damper_force.values, strict=True):
+        for v, f in zip(ds["velocity"].values, ds["damper_force"].values, strict=True):
             ax.plot(z, _finite_or_nan(f), label=f"$dz/dt$ = {v:g} m/s")
         ax.set_xlabel("platform displacement $z$ (m)")
         ax.set_ylabel("damper force along $z$ (N)")
@@ -385,9 +385,9 @@ def plot_sweep(
 
     written = []
     with _drawing(f"{stem}_surface"):
-        m = np.asarray(ds.tmd_mass.values, dtype=float)
-        k = np.asarray(ds.tmd_stiffness.values, dtype=float)
-        ts = _finite_or_nan(ds.settling_time.values)
+        m = np.asarray(ds["tmd_mass"].values, dtype=float)
+        k = np.asarray(ds["tmd_stiffness"].values, dtype=float)
+        ts = _finite_or_nan(ds["settling_time"].values)
         statuses = (ds["status"].values,) if "status" in ds.variables else ()
         masks = status_masks(ts, *statuses)
         opt = sweep_optimum(ds)
@@ -408,7 +408,8 @@ def plot_sweep(
                     ax.scatter(K[f], M[f], ts[f], c=ts[f], cmap="viridis", norm=norm, s=8,
                                depthshade=False)  # fmt: skip
             else:  # a line or a single point of a grid: the points themselves
-                ax.scatter(K, M, ts, c=ts, cmap="viridis", norm=norm, depthshade=False)
+                f = np.isfinite(ts)
+                ax.scatter(K[f], M[f], ts[f], c=ts[f], cmap="viridis", norm=norm, depthshade=False)
         else:
             ax.text2D(0.5, 0.92, empty, transform=ax.transAxes, ha="center", va="center", fontsize=8,
                       bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.5"})  # fmt: skip
@@ -437,7 +438,12 @@ def plot_sweep(
                     label=f"optimum {opt['optimum_mass']:.3f} kg, "
                     f"{opt['optimum_stiffness']:.1f} N/m: "
                     f"{opt['optimum_settling_time']:.3f} s")  # fmt: skip
-        ax.plot(22.6, 0.057, "wx", ms=9, mew=2, mec="k" if norm is None else "w",
+        # white on the colour map, black where it falls on no coloured cell
+        ke, me = cell_edges(k), cell_edges(m)
+        on_map = (
+            norm is not None and ke.min() <= 22.6 <= ke.max() and me.min() <= 0.057 <= me.max()
+        )
+        ax.plot(22.6, 0.057, "x", ms=9, mew=2, color="w" if on_map else "k",
                 label="paper's optimum 0.057 kg, 22.6 N/m")  # fmt: skip
         ax.set_xlabel("$k_a$ (N/m)")
         ax.set_ylabel("$m_a$ (kg)")
@@ -481,7 +487,7 @@ def plot_workspace(
             values = _finite_or_nan(ds[var].values)
             masks = status_masks(values, *statuses)
             fig, ax = plt.subplots(figsize=(5.5, 4.5))
-            handles = _grid_map(fig, ax, ds.x.values, ds.y.values, values, masks, cmap=cmap,
+            handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, values, masks, cmap=cmap,
                                 empty=empty + " (raise solver.t_max)")  # fmt: skip
             ax.set_aspect("equal")
             ax.set_xlabel("platform $x$ (m)")
@@ -501,7 +507,7 @@ def figures_for(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
         return plot_sweep(ds, out_dir, formats)
     if study == "workspace":
         out = plot_workspace(ds, out_dir, formats)
-        x, y = ds.x.values, ds.y.values
+        x, y = ds["x"].values, ds["y"].values
         quadrant = np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and x.size > 1 and y.size > 1
         if quadrant and ds.attrs.get("mirror_symmetric", 0):
             out += plot_workspace(ds, out_dir, formats, full=True)
