@@ -1,6 +1,6 @@
 """The reproduction report: ``report.md`` and a self-contained ``report.html``.
 
-Built from the summary that :func:`cdpr_tmd.studies.paper.reproduce` returns and
+Built from the summary that :func:`cdpr_tmd.workflows.paper.reproduce` returns and
 the figures it wrote; no simulation happens here.  Both files come from the same
 list of blocks (headings, paragraphs, tables, images).
 """
