@@ -23,6 +23,7 @@ from cdpr_tmd.errors import ConfigError, ResultsFileError
 from cdpr_tmd.fileio import OutputPathError, atomic_write, atomic_write_text
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.studies import runner
+from cdpr_tmd.studies import sweep as sweep_mod
 from cdpr_tmd.studies.responses import run_responses
 from cdpr_tmd.studies.runner import IndexedCases, run_cases, study_key
 from cdpr_tmd.studies.store import content_sha256, open_results, write_dataset
@@ -414,6 +415,24 @@ def test_unwritable_folder_names_the_final_path_never_the_partial(tmp_path, monk
     assert [p.name for p in tmp_path.iterdir()] == []  # no temporary file left
     rc = main(["simulate", "--csv", str(target), "--samples", "20"])
     assert rc == 2
+
+
+def test_unwritable_out_folder_is_named_before_any_work(tmp_path, monkeypatch, capsys):
+    """``--out`` into a read-only folder (simulated) names that folder, not a checkpoint
+    folder or a temporary file, and nothing runs."""
+    out = tmp_path / "ro"
+    out.mkdir()
+
+    def denied(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(out / ".x.1.abc.partial"))
+
+    monkeypatch.setattr(fileio.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(sweep_mod, "run_cases", lambda *a, **k: pytest.fail("ran a study"))
+    assert main(["sweep", "--out", str(out), "--quiet", *SETS]) == 2
+    err = capsys.readouterr().err
+    assert f"{out}: cannot write into this folder: permission denied" in err
+    assert ".partial" not in err and ".checkpoints" not in err
+    assert list(out.iterdir()) == []
 
 
 def test_atomic_write_onto_a_folder(tmp_path):

@@ -134,6 +134,31 @@ def make_folder(path: str | Path, *, key: str | None = None) -> Path:
     return path
 
 
+def writable_folder(path: str | Path, *, key: str | None = None) -> Path:
+    """Create the folder ``path`` if missing (:func:`make_folder`) and check that files
+    can be created in it, by creating and removing a hidden ``.partial`` file.
+
+    Raises
+    ------
+    OutputPathError
+        If the folder cannot be created or written into; the message names ``path``
+        as given (and ``key`` if given), not the probe file.
+    """
+    path = make_folder(path, key=key)
+    try:
+        fd, probe = tempfile.mkstemp(
+            prefix=partial_prefix("write-probe"), suffix=PARTIAL_SUFFIX, dir=path
+        )
+    except OSError as exc:
+        why = _reason(path / "x", exc)
+        if key is None:
+            raise OutputPathError(str(path), f"cannot write into this folder: {why}") from exc
+        raise OutputPathError(key, f"cannot write into the folder {path}: {why}") from exc
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -20,7 +20,7 @@ from pathlib import Path
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import sweep_axes, workspace_axes
-from cdpr_tmd.fileio import confined, make_folder, remove_stale_partials
+from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.plots import figures_for
@@ -83,7 +83,7 @@ def _run_or_reuse(out_dir: Path, name: str, key: str, total: int, quiet: bool, r
         return ds, RunStats(total, 0, total, ds.attrs["created"]), path
     if why is not None:
         note(why)
-    make_folder(out_dir)
+    writable_folder(out_dir)
     ckpt = _checkpoints(out_dir)
     with progress_bar(total, name, quiet) as update:
         ds, stats = run(checkpoint_dir=ckpt, progress=update)
@@ -202,7 +202,7 @@ def figures_study(
     if tmd is not None:
         case = case.with_tmd(*tmd)
     toml = config_to_toml(cfg)
-    make_folder(out_dir)
+    writable_folder(out_dir)
     remove_stale_partials(out_dir)
     curves = model_curves(case, config_toml=toml, created=utc_now())
     cases: dict[str, Case] = {"no_tmd": case.without_tmd(), "tmd": case.with_tmd()}
@@ -242,7 +242,7 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
     from cdpr_tmd.output.report import write_report
 
     out_dir = Path(out_dir)
-    make_folder(out_dir)
+    writable_folder(out_dir)
     t_start = time.perf_counter()
     sweep = sweep_study(cfg, out_dir, extended=True, quiet=quiet, executor=executor)
     opt = (sweep["optimum_mass"], sweep["optimum_stiffness"])
