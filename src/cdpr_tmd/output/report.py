@@ -253,7 +253,8 @@ def _domain_block(summary: dict) -> tuple:
             "p",
             "Every response of this run stays inside the model's domain (docs/model_domain.md):"
             f" peak |z1| at most {PEAK_FRACTION_OF_REST_LENGTH:g} x the shortest cable rest "
-            f"length at its pose, TMD stroke within half the frame{where}.",
+            f"length at its pose, and the centre responses' TMD stroke within half the "
+            f"frame{where}.",
         )
     return ("ul", [f"Warning: {w}" for w in warnings])
 
