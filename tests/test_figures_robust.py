@@ -46,14 +46,14 @@ def legends(monkeypatch):
     seen: dict[str, list[str]] = {}
     original = plots.save
 
-    def spy(fig, paths):
+    def spy(fig, paths, **kwargs):
         texts = []
         for leg in list(fig.legends) + [ax.get_legend() for ax in fig.axes]:
             if leg is not None:
                 texts += [t.get_text() for t in leg.get_texts()]
         for p in paths:
             seen[p.stem if hasattr(p, "stem") else str(p)] = texts
-        return original(fig, paths)
+        return original(fig, paths, **kwargs)
 
     monkeypatch.setattr(plots, "save", spy)
     return seen

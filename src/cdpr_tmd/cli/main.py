@@ -1,8 +1,19 @@
 """Command line: ``cdpr-tmd COMMAND [CONFIG] [--set KEY=VALUE ...] ...``.
 
 Thin: parse arguments, load the configuration, call the library, write outputs.
-Any :class:`~cdpr_tmd.errors.CdprTmdError` (bad input, bad results file) is
-printed as one line on stderr with exit status 2 and no traceback.
+
+Exit status:
+
+- 0: done (``simulate``: the simulation settled or ran to ``solver.t_max``);
+- 1: a simulation failed (non-finite state, step size underflow or
+  ``solver.max_steps`` reached);
+- 2: bad input (configuration, option, output path or results file): any
+  :class:`~cdpr_tmd.errors.CdprTmdError` or :class:`OSError` is printed as one line
+  on stderr, without a traceback;
+- 130: interrupted (Ctrl-C); finished work is kept;
+- 141 (128 + SIGPIPE): standard output was closed before the output was written
+  (e.g. ``cdpr-tmd simulate --json | head -c 1`` whose reader exits first); nothing is
+  printed on stderr.
 """
 
 from __future__ import annotations
@@ -11,6 +22,7 @@ import argparse
 import csv
 import io
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -75,11 +87,11 @@ def _simulate(args: argparse.Namespace) -> int:
         w.writerow(["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s"])
         for row in zip(traj.t, traj.z1, traj.v1, traj.z2, traj.v2, strict=True):
             w.writerow([f"{v:.12g}" for v in row])
-        atomic_write_text(args.csv, buf.getvalue())
+        atomic_write_text(args.csv, buf.getvalue(), key="--csv")
     if traj is not None and args.plot:
         from cdpr_tmd.output.plots import plot_response
 
-        plot_response(
+        plot_response(  # an unsettled (or failed) response says so in the legend
             traj.t,
             traj.z1,
             [args.plot],
@@ -87,6 +99,8 @@ def _simulate(args: argparse.Namespace) -> int:
             band=result.band,
             settling_time=result.settling_time if result.settled else None,
             title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
+            note=None if result.settled else result.to_dict()["status"],
+            key="--plot",
         )
     summary = result.to_dict()
     summary["parameters"] = case.describe()
@@ -99,7 +113,9 @@ def _simulate(args: argparse.Namespace) -> int:
     if traj is not None and case.tmd.enabled:
         import numpy as np
 
-        stroke = float(np.max(np.abs(traj.z2 - traj.z1), initial=0.0))
+        # Samples after a failed run's last step are NaN (not computed): leave them out.
+        d = np.abs(traj.z2 - traj.z1)
+        stroke = float(np.max(d[~np.isnan(d)], initial=0.0))
     summary["warnings"] = validity_warnings(case, result.peak, stroke)
     if args.json:
         print(json.dumps(summary, allow_nan=False))
@@ -120,15 +136,44 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if not result.failed else 1
 
 
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head -1`
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.command == "simulate":
+        return _simulate(args)
+    from cdpr_tmd.cli import studies as study_cli
+
+    return study_cli.run(args)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush of a closed
+    pipe neither fails nor prints "Exception ignored ... BrokenPipeError"."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # no real file descriptor behind stdout
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the module docstring).
+
+    A reader that closes standard output early (``| head``) is not an error: the
+    ``BrokenPipeError`` is swallowed, nothing is printed and the status is 141
+    (128 + SIGPIPE), as for a program killed by SIGPIPE.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command == "simulate":
-            return _simulate(args)
-        from cdpr_tmd.cli import studies as study_cli
-
-        return study_cli.run(args)
+        rc = _run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return rc
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except CdprTmdError as exc:
         print(f"cdpr-tmd: error: {exc}", file=sys.stderr)
         return 2

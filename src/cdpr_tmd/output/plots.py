@@ -55,14 +55,17 @@ def check_figure_path(path: str | Path, key: str) -> Path:
     return p
 
 
-def save(fig, paths: Sequence[str | Path]) -> list[Path]:
-    """Save ``fig`` to each path atomically and close it."""
+def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Path]:
+    """Save ``fig`` to each path atomically and close it (``key``, e.g. ``"--plot"``,
+    is the option the paths came from, named if one cannot be written)."""
     written = []
     try:
         for p in paths:
             p = Path(p)
             fmt = p.suffix.lstrip(".") or "png"
-            written.append(atomic_write(p, lambda tmp, f=fmt: fig.savefig(tmp, format=f, dpi=130)))
+            written.append(
+                atomic_write(p, lambda tmp, f=fmt: fig.savefig(tmp, format=f, dpi=130), key=key)
+            )
     finally:
         plt.close(fig)
     return written
@@ -232,6 +235,7 @@ def plot_response(
     settling_time: float | None = None,
     title: str = "Free response of the platform",
     note: str | None = None,
+    key: str | None = None,
 ) -> list[Path]:
     """Figs. 11-12: z1 (and the TMD's z2) against time, settling band and time marked.
 
@@ -247,6 +251,9 @@ def plot_response(
     title : str
     note : str, optional
         A status to show in the legend, e.g. ``"not settled by t_max"``.
+    key : str, optional
+        The option the paths came from (e.g. ``"--plot"``), named if one cannot be
+        written.
 
     Non-finite samples are left out of the lines; a response with none left says so.
     """
@@ -282,7 +289,7 @@ def plot_response(
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-    return save(fig, paths)
+    return save(fig, paths, key=key)
 
 
 # --- study figures: functions of results datasets ------------------------------------
