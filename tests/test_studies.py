@@ -61,6 +61,24 @@ def test_small_sweep_matches_one_by_one_simulation():
     assert sub["grid_stiffnesses"][1] == 18.0
 
 
+def test_extended_sweep_entirely_beyond_the_stated_grid(tmp_path, capsys):
+    """--extended with every stiffness above sweep.stiffness_max: the stated sub-grid
+    is empty, so it has no optimum (not a traceback)."""
+    rc = main([
+        "sweep", "--extended", "--json", "--quiet", "--out", str(tmp_path),
+        "--set", "sweep.mass_max=0.056", "--set", "sweep.stiffness_min=24",
+        "--set", "sweep.stiffness_max=15", "--set", "sweep.extended_stiffness_max=24.8",
+    ])  # fmt: skip
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    s = json.loads(out)
+    assert s["grid_stiffnesses"] == [24.0, 24.8, 3]
+    assert s["optimum_stiffness"] is not None
+    st = s["stated_grid"]
+    assert st["grid_stiffnesses"] == [None, None, 0]
+    assert st["optimum_mass"] is None and st["optimum_settling_time"] is None
+
+
 def test_small_workspace_matches_simulation_and_is_symmetric():
     case = Case().with_tmd(mass=0.06, stiffness=17.8)
     xs = np.array([-0.25, 0.0, 0.25])

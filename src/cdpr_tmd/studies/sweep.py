@@ -131,6 +131,13 @@ def run_sweep(
     return ds, stats
 
 
+def _axis_facts(values: np.ndarray) -> list:
+    """``[min, max, size]`` of a grid axis (``[None, None, 0]`` when it is empty)."""
+    if values.size == 0:
+        return [None, None, 0]
+    return [float(values.min()), float(values.max()), int(values.size)]
+
+
 def sweep_optimum(
     ds: xr.Dataset, *, stiffness_max: float | None = None, mass_max: float | None = None
 ) -> dict:
@@ -139,7 +146,9 @@ def sweep_optimum(
     Returns a dict with ``optimum_mass`` (kg), ``optimum_stiffness`` (N/m),
     ``optimum_settling_time`` (s), ``no_tmd_settling_time`` (s),
     ``reduction_percent``, ``mass_ratio`` and grid facts.  Points that did not
-    settle are never the optimum.
+    settle are never the optimum.  A sub-grid with no point (e.g. an extended sweep
+    whose stiffnesses all exceed ``stiffness_max``) has no optimum: its values are
+    ``None`` and its sizes 0.
     """
     sub = ds
     if stiffness_max is not None:
@@ -150,19 +159,11 @@ def sweep_optimum(
     t0 = float(ds["settling_time_no_tmd"].values)
     out = {
         "no_tmd_settling_time": None if math.isnan(t0) else t0,
-        "grid_masses": [
-            float(sub.tmd_mass.min()),
-            float(sub.tmd_mass.max()),
-            int(sub.tmd_mass.size),
-        ],
-        "grid_stiffnesses": [
-            float(sub.tmd_stiffness.min()),
-            float(sub.tmd_stiffness.max()),
-            int(sub.tmd_stiffness.size),
-        ],
+        "grid_masses": _axis_facts(sub.tmd_mass.values),
+        "grid_stiffnesses": _axis_facts(sub.tmd_stiffness.values),
         "n_not_settled": int(np.count_nonzero(np.isnan(ts))),
     }
-    if np.all(np.isnan(ts)):
+    if ts.size == 0 or np.all(np.isnan(ts)):
         out.update(optimum_mass=None, optimum_stiffness=None, optimum_settling_time=None,
                    reduction_percent=None, mass_ratio=None)  # fmt: skip
         return out
