@@ -70,9 +70,9 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     import numba
     import numpy as np
+    from cdpr_tmd.numerics.engine_lanes import LANE_WIDTHS, run_packed_lanes
 
     from cdpr_tmd.numerics.engine import O_REJECTED, O_STATUS, O_STEPS, pack, run_packed
-    from cdpr_tmd.numerics.engine_lanes import LANE_WIDTHS, run_packed_lanes
 
     for w in args.lanes:
         if w not in LANE_WIDTHS:

@@ -1,375 +1,84 @@
-"""Simulation engine: the adaptive driver with settling and early stop, the
-compiled batch over all cores, and the Python API (:func:`simulate`,
-:func:`simulate_batch`).
+"""The simulation engine's Python API: :func:`simulate`, :func:`simulate_batch`,
+:func:`run_packed`, and the results.
 
-Layers: a :class:`~cdpr_tmd.case.Case` is *packed* into plain arrays
-(:class:`PackedBatch`); :func:`run_packed` runs any slice of such a batch in one
-compiled, parallel call (a chunk that a Dask worker can run as well); results come
-back as arrays wrapped in :class:`BatchResult` / :class:`SimulationResult`.
+Layers: a :class:`~cdpr_tmd.model.case.Case` is *packed* into plain arrays
+(:func:`~cdpr_tmd.numerics.packing.pack`); :func:`run_packed` runs any slice of such a
+batch in one compiled, parallel call of the model's generated kernel
+(:mod:`cdpr_tmd.numerics.codegen`; a chunk that a Dask worker can run as well);
+results come back as arrays wrapped in :class:`BatchResult` / :class:`SimulationResult`.
+One simulation, with or without a sampled trajectory, is the same kernel at one lane.
 
-Early stop (``docs/settling.md``): once the applied force has ended, the total
-mechanical energy E never increases, and the cable potential U(z1) <= E grows
-with |z1|; so when E < U(band) the platform can never leave the band again and
-the integration stops.
+Early stop (``docs/settling.md``): for a passive model, once the applied force has
+ended the total mechanical energy E never increases, and the energy needed to reach
+the band edge grows with the displacement; so when E < U(band) the platform can never
+leave the band again and the integration stops.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba import njit, prange
 
 from cdpr_tmd._util import nan_to_none
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.model.dynamics import (
-    FORCE_HALF_SINE,
-    FORCE_NONE,
-    FORCE_RECTANGULAR,
-    MODEL_LINEAR,
-    MODEL_NONLINEAR,
-    N_PARAMS,
-    N_STATE,
-    P_BA,
-    P_BR,
-    P_FAMP,
-    P_FDUR,
-    P_FKIND,
-    P_KA,
-    P_KLIN,
-    P_MA,
-    P_ME,
-    P_MODEL,
-    P_TMD,
-    model_tuple,
-    rhs,
-    structure_potential,
-    total_energy,
+from cdpr_tmd.model.systems import get_system
+from cdpr_tmd.numerics.codegen import LANE_WIDTHS, kernel_module
+from cdpr_tmd.numerics.packing import PackedBatch, pack, reference_velocity
+from cdpr_tmd.numerics.status import (
+    N_OUT,
+    O_BAND,
+    O_E0,
+    O_E_END,
+    O_FEV,
+    O_LAST_REENTRY,
+    O_PEAK,
+    O_REJECTED,
+    O_SETTLING,
+    O_STATUS,
+    O_STEPS,
+    O_T_END,
+    O_T_PEAK,
+    STATUS_NAMES,
+    Status,
 )
-from cdpr_tmd.numerics.dopri5 import (
-    ERROR_ORDER,
-    MAX_FACTOR,
-    MIN_FACTOR,
-    SAFETY,
-    dense_row,
-    dense_value,
-    dp5_step,
-    error_norm,
-    initial_step,
-)
-from cdpr_tmd.numerics.settling import reentry, step_max_abs
 
-# Result status codes.
-SETTLED = 0
-NOT_SETTLED = 1
-FAILED_NONFINITE = 2
-FAILED_STEP_SIZE = 3
-FAILED_MAX_STEPS = 4
+__all__ = [
+    "BatchResult", "DEFAULT_LANES", "LANE_WIDTHS", "N_OUT", "PackedBatch", "SimulationResult",
+    "Status", "STATUS_NAMES", "Trajectory", "pack", "reference_velocity", "run_packed",
+    "simulate", "simulate_batch",
+]  # fmt: skip
 
-STATUS_NAMES = {
-    SETTLED: "settled",
-    NOT_SETTLED: "not settled by t_max",
-    FAILED_NONFINITE: "failed: non-finite state",
-    FAILED_STEP_SIZE: "failed: step size underflow",
-    FAILED_MAX_STEPS: "failed: solver.max_steps reached",
-}
+# Status codes by name (aliases of :class:`Status`).
+SETTLED = Status.SETTLED
+NOT_SETTLED = Status.NOT_SETTLED
+FAILED_NONFINITE = Status.FAILED_NONFINITE
+FAILED_STEP_SIZE = Status.FAILED_STEP_SIZE
+FAILED_MAX_STEPS = Status.FAILED_MAX_STEPS
 
-BAND_RELATIVE = 0
-BAND_ABSOLUTE = 1
-
-# Layout of one row of the output array.
-O_STATUS = 0
-O_SETTLING = 1  # settling time, s (NaN unless settled)
-O_PEAK = 2  # largest |z1|, m
-O_BAND = 3  # band half-width, m
-O_T_END = 4  # time the integration stopped, s
-O_STEPS = 5  # accepted steps
-O_REJECTED = 6  # rejected steps
-O_FEV = 7  # right-hand-side evaluations
-O_E0 = 8  # initial (post-impulse) energy, J (for pulses: energy when the pulse ends)
-O_E_END = 9  # energy at t_end, J
-O_T_PEAK = 10  # time of the peak, s
-O_LAST_REENTRY = 11  # last re-entry into the band seen, s (NaN if outside at the end)
-N_OUT = 12
-
-
-@njit(cache=True, error_model="numpy")
-def _simulate(
-    y0, p, l0, k, b, pt, t_max, rtol, atol, max_steps, band_mode, band_value,
-    stop_early, t_eval, y_eval, out,
-):  # fmt: skip
-    """Integrate one case with settling tracking; fill ``out`` (length N_OUT).
-
-    ``t_eval`` (increasing, may be empty) are times at which the dense output is
-    written into ``y_eval`` (shape (len(t_eval), 4)); samples after the stop are NaN.
-    """
-    m = model_tuple(p, l0, k, b, pt)
-    for i in range(y_eval.shape[0]):
-        for j in range(4):
-            y_eval[i, j] = np.nan
-    y = (y0[0], y0[1], y0[2], y0[3])
-
-    force_end = p[P_FDUR] if int(p[P_FKIND]) != FORCE_NONE else 0.0
-    pulse_on = force_end > 0.0
-    t = 0.0
-    f = rhs(t, y, m, pulse_on)
-    nfev = 1
-    t_target = min(force_end, t_max) if pulse_on else t_max
-    h = initial_step(t, y, f, t_target, m, pulse_on, rtol, atol)
-    nfev += 1
-
-    peak = abs(y[0])
-    t_peak = 0.0
-    band = band_value if band_mode == BAND_ABSOLUTE else band_value * peak
-    u_band = structure_potential(band, m)
-    outside = abs(y[0]) > band
-    t_settle = 0.0
-    e0 = total_energy(y, m)
-
-    i_eval = 0
-    while i_eval < t_eval.shape[0] and t_eval[i_eval] <= 0.0:
-        for j in range(4):
-            y_eval[i_eval, j] = y[j]
-        i_eval += 1
-
-    status = -1
-    n_steps = 0
-    n_rej = 0
-    rejected_last = False
-    while True:
-        if n_steps + n_rej >= max_steps:
-            status = 4  # FAILED_MAX_STEPS
-            break
-        t_target = min(force_end, t_max) if pulse_on else t_max
-        hit = False
-        if h >= t_target - t:
-            h = t_target - t
-            hit = True
-        if h <= 10.0 * 2.220446049250313e-16 * max(1.0, abs(t)):
-            status = 3  # FAILED_STEP_SIZE
-            break
-        y_new, err, K = dp5_step(t, y, f, h, m, pulse_on)
-        nfev += 6
-        en = error_norm(err, y, y_new, rtol, atol)
-        if not np.isfinite(en):
-            # A blow-up inside the step: retry much smaller; fails by step underflow.
-            h *= MIN_FACTOR
-            n_rej += 1
-            rejected_last = True
-            continue
-        if en > 1.0:
-            h *= max(MIN_FACTOR, SAFETY * en ** (-1.0 / (ERROR_ORDER + 1)))
-            n_rej += 1
-            rejected_last = True
-            continue
-
-        # Accepted step [t, t_new].
-        n_steps += 1
-        t_new = t_target if hit else t + h
-        q0 = dense_row(K, 0)
-        if i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
-            q1 = dense_row(K, 1)
-            q2 = dense_row(K, 2)
-            q3 = dense_row(K, 3)
-            while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
-                x = (t_eval[i_eval] - t) / h
-                y_eval[i_eval, 0] = dense_value(y[0], q0, h, x)
-                y_eval[i_eval, 1] = dense_value(y[1], q1, h, x)
-                y_eval[i_eval, 2] = dense_value(y[2], q2, h, x)
-                y_eval[i_eval, 3] = dense_value(y[3], q3, h, x)
-                i_eval += 1
-
-        mx, xm = step_max_abs(y[0], y_new[0], q0, h)
-        if mx > peak:
-            peak = mx
-            t_peak = t + xm * h
-            if band_mode != BAND_ABSOLUTE:
-                band = band_value * peak
-                u_band = structure_potential(band, m)
-        if mx > band:
-            if abs(y_new[0]) <= band:
-                t_settle = t + reentry(y[0], q0, h, band, xm) * h
-                outside = False
-            else:
-                outside = True
-
-        y = y_new
-        f = K[6]
-        t = t_new
-        if hit and pulse_on and t >= force_end:
-            pulse_on = False
-            f = rhs(t, y, m, pulse_on)
-            nfev += 1
-            e0 = total_energy(y, m)
-
-        if en == 0.0:
-            factor = MAX_FACTOR
-        else:
-            factor = min(MAX_FACTOR, SAFETY * en ** (-1.0 / (ERROR_ORDER + 1)))
-        if rejected_last:
-            factor = min(1.0, factor)
-        rejected_last = False
-        h *= factor
-
-        if not pulse_on and not outside:
-            if total_energy(y, m) < u_band:
-                if stop_early or t >= t_max:
-                    status = 0  # SETTLED
-                    break
-        if t >= t_max:
-            status = 1  # NOT_SETTLED
-            break
-
-    for j in range(4):
-        if not np.isfinite(y[j]):
-            status = 2  # FAILED_NONFINITE
-    out[O_STATUS] = status
-    out[O_SETTLING] = t_settle if status == 0 else np.nan
-    out[O_PEAK] = peak
-    out[O_BAND] = band
-    out[O_T_END] = t
-    out[O_STEPS] = n_steps
-    out[O_REJECTED] = n_rej
-    out[O_FEV] = nfev
-    out[O_E0] = e0
-    out[O_E_END] = total_energy(y, m)
-    out[O_T_PEAK] = t_peak
-    out[O_LAST_REENTRY] = np.nan if outside else t_settle
-
-
-@njit(cache=True, parallel=True)
-def _simulate_batch(Y0, P, L0, K, B, PT, T_MAX, RTOL, ATOL, MAX_STEPS, BAND_MODE, BAND, OUT):
-    t_eval = np.empty(0)
-    n = Y0.shape[0]
-    for i in prange(n):
-        y_eval = np.empty((0, Y0.shape[1]))
-        _simulate(
-            Y0[i], P[i], L0[i], K[i], B[i], PT[i], T_MAX[i], RTOL[i], ATOL[i], MAX_STEPS[i],
-            BAND_MODE[i], BAND[i], True, t_eval, y_eval, OUT[i],
-        )  # fmt: skip
-
-
-_MODEL_CODES = {"nonlinear": MODEL_NONLINEAR, "linear": MODEL_LINEAR}
-_FORCE_CODES = {
-    "impulse": FORCE_NONE,
-    "half_sine": FORCE_HALF_SINE,
-    "rectangular": FORCE_RECTANGULAR,
-}
-
-
-@dataclass(frozen=True)
-class PackedBatch:
-    """A batch of cases as plain arrays (leading dimension: simulation).
-
-    All cases of a batch have the same number of cables.  Slicing with
-    :meth:`take` gives a smaller batch, so a study can be cut into chunks that run
-    anywhere (a thread, a process, a Dask worker) with :func:`run_packed`.
-    """
-
-    y0: np.ndarray  # (n, 4)
-    params: np.ndarray  # (n, N_PARAMS)
-    rest_lengths: np.ndarray  # (n, c) m
-    stiffness: np.ndarray  # (n, c) N/m
-    damping: np.ndarray  # (n, c) N s/m
-    pretension: np.ndarray  # (n, c) N
-    t_max: np.ndarray  # (n,) s
-    rtol: np.ndarray  # (n,)
-    atol: np.ndarray  # (n,)
-    max_steps: np.ndarray  # (n,) int64
-    band_mode: np.ndarray  # (n,) int64
-    band: np.ndarray  # (n,)
-
-    def __len__(self) -> int:
-        return int(self.y0.shape[0])
-
-    def take(self, index) -> PackedBatch:
-        """The sub-batch ``index`` (a slice or an integer index array)."""
-        return PackedBatch(
-            *(np.ascontiguousarray(getattr(self, f)[index]) for f in _PACKED_FIELDS)
-        )
-
-
-_PACKED_FIELDS = tuple(PackedBatch.__dataclass_fields__)
-
-
-def reference_velocity(case: Case) -> float:
-    """The velocity scale (m/s) of a case's response: the platform velocity its
-    excitation's impulse gives, ``J / m_e`` (for a pulse, the pulse's impulse:
-    ``2 F T / pi`` for a half sine, ``F T`` for a rectangle, over ``m_e``).
-
-    ``solver.atol`` is the absolute tolerance for a reference velocity of 1 m/s; the
-    engine multiplies it by this scale, so that the accuracy of a settling time (a
-    fraction of the response) does not depend on the size of the excitation.
-    """
-    ex = case.excitation
-    if ex.kind == "impulse":
-        j = ex.impulse
-    elif ex.kind == "half_sine":
-        j = 2.0 * ex.peak_force * ex.duration / math.pi
-    else:
-        j = ex.peak_force * ex.duration
-    return j / case.platform_mass
-
-
-def pack(cases: Sequence[Case]) -> PackedBatch:
-    """Pack cases into arrays for the compiled kernels.
-
-    Raises
-    ------
-    ValueError
-        If the cases do not all have the same number of cables.
-    """
-    cases = list(cases)
-    n = len(cases)
-    if n == 0:
-        raise ValueError("pack needs at least one case")
-    nc = cases[0].robot.n_cables
-    y0 = np.zeros((n, N_STATE))
-    prm = np.zeros((n, N_PARAMS))
-    l0 = np.empty((n, nc))
-    kk = np.empty((n, nc))
-    bb = np.empty((n, nc))
-    pt = np.empty((n, nc))
-    t_max = np.empty(n)
-    rtol = np.empty(n)
-    atol = np.empty(n)
-    max_steps = np.empty(n, dtype=np.int64)
-    band_mode = np.empty(n, dtype=np.int64)
-    band = np.empty(n)
-    for i, c in enumerate(cases):
-        if c.robot.n_cables != nc:
-            raise ValueError("all cases of a batch must have the same number of cables")
-        cs = c.cables()
-        l0[i], kk[i], bb[i], pt[i] = cs.rest_lengths, cs.stiffness, cs.damping, cs.pretension
-        ex = c.excitation
-        if ex.kind == "impulse":
-            y0[i, 1] = ex.impulse / c.platform_mass
-        prm[i, P_ME] = c.platform_mass
-        prm[i, P_BR] = c.air_damping
-        if c.tmd.enabled:
-            prm[i, P_TMD] = 1.0
-            prm[i, P_MA] = c.tmd.mass
-            prm[i, P_KA] = c.tmd.stiffness
-            prm[i, P_BA] = c.tmd.damping
-        prm[i, P_MODEL] = _MODEL_CODES[c.model]
-        prm[i, P_KLIN] = cs.linear_stiffness()
-        prm[i, P_FKIND] = _FORCE_CODES[ex.kind]
-        prm[i, P_FAMP] = ex.peak_force
-        prm[i, P_FDUR] = ex.duration
-        t_max[i] = c.solver.t_max
-        rtol[i] = c.solver.rtol
-        atol[i] = c.solver.atol * reference_velocity(c)
-        max_steps[i] = c.solver.max_steps
-        band_mode[i] = BAND_ABSOLUTE if c.settling.mode == "absolute" else BAND_RELATIVE
-        band[i] = c.settling.band
-    return PackedBatch(y0, prm, l0, kk, bb, pt, t_max, rtol, atol, max_steps, band_mode, band)
-
-
-#: Simulations each thread advances in lock-step by default (:mod:`cdpr_tmd.engine_lanes`).
+#: Simulations each thread advances together by default.
 DEFAULT_LANES = 4
+
+_NO_T = np.empty(0)
+
+
+def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -> tuple:
+    if lanes not in LANE_WIDTHS:
+        raise ValueError(f"lanes must be one of {LANE_WIDTHS}, got {lanes!r}")
+    n = len(batch)
+    system = get_system(batch.kind)
+    out = np.empty((n, N_OUT))
+    y_eval = np.full((n, t_eval.size, system.n_states), np.nan)
+    if n == 0:
+        return out, y_eval
+    kern = getattr(kernel_module(batch.kind), f"run_{lanes}")
+    n_workers = max(1, min(numba.get_num_threads(), -(-n // lanes)))
+    arrays = [np.ascontiguousarray(a) for a in batch.arrays()]
+    with numba.parallel_chunksize(1):
+        kern(n_workers, stop_early, *arrays, t_eval, y_eval, out)
+    return out, y_eval
 
 
 def run_packed(batch: PackedBatch, lanes: int = DEFAULT_LANES) -> np.ndarray:
@@ -379,30 +88,15 @@ def run_packed(batch: PackedBatch, lanes: int = DEFAULT_LANES) -> np.ndarray:
     ----------
     batch : PackedBatch
     lanes : int
-        ``1``: one simulation at a time per thread (:func:`_simulate`).  ``> 1``: that
-        many simulations per thread in SIMD lock-step
-        (:func:`cdpr_tmd.engine_lanes.run_packed_lanes`), bit-identical results and
-        about 1.5x faster; each width is compiled once (about 20 s) and cached.
+        Simulations each thread advances together, one of :data:`LANE_WIDTHS`; the
+        results are identical for every width (only the speed differs).
 
     Returns
     -------
     ndarray, shape (n, N_OUT)
-        One row per simulation, columns ``O_*``.
+        One row per simulation, columns ``O_*`` (:mod:`cdpr_tmd.numerics.status`).
     """
-    if lanes != 1:
-        from cdpr_tmd.numerics.engine_lanes import run_packed_lanes
-
-        return run_packed_lanes(batch, lanes)
-    out = np.empty((len(batch), N_OUT))
-    # Simulations differ in length by orders of magnitude: hand them to threads one
-    # at a time (dynamic scheduling) instead of in equal static blocks.
-    with numba.parallel_chunksize(1):
-        _simulate_batch(
-            batch.y0, batch.params, batch.rest_lengths, batch.stiffness, batch.damping,
-            batch.pretension, batch.t_max, batch.rtol, batch.atol, batch.max_steps,
-            batch.band_mode, batch.band, out,
-        )  # fmt: skip
-    return out
+    return _run(batch, lanes, True, _NO_T)[0]
 
 
 @dataclass(frozen=True)
@@ -487,13 +181,22 @@ class SimulationResult:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A sampled response. Arrays of shape (n,): t (s), z1, z2 (m), v1, v2 (m/s)."""
+    """A sampled response: times ``t`` (s, shape (n,)) and states ``y`` (shape
+    (n, n_states), SI units, NaN after the integration stopped).
+
+    Each state is also an attribute by its model's name, e.g. ``traj.z1`` (m),
+    ``traj.v1`` (m/s), ``traj.z2``, ``traj.v2`` for the out-of-plane models.
+    """
 
     t: np.ndarray
-    z1: np.ndarray
-    v1: np.ndarray
-    z2: np.ndarray
-    v2: np.ndarray
+    y: np.ndarray
+    names: tuple[str, ...]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        names = self.__dict__.get("names", ())
+        if name in names:
+            return self.__dict__["y"][:, names.index(name)]
+        raise AttributeError(name)
 
 
 @dataclass(frozen=True)
@@ -536,7 +239,7 @@ class BatchResult:
 def simulate_batch(
     cases: Sequence[Case] | PackedBatch,
     *,
-    chunk_size: int = 256,
+    chunk_size: int = 4096,
     progress: Callable[[int], None] | None = None,
     lanes: int = DEFAULT_LANES,
 ) -> BatchResult:
@@ -556,14 +259,32 @@ def simulate_batch(
     -------
     BatchResult
     """
-    batch = cases if isinstance(cases, PackedBatch) else pack(cases)
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    if not isinstance(cases, PackedBatch):
+        cases = list(cases)
+        kinds = sorted({c.model for c in cases})
+        if len(kinds) > 1:
+            # One kernel per model: run each model's cases, put results back in order.
+            out = np.empty((len(cases), N_OUT))
+            done = 0
+            for kind in kinds:
+                idx = [i for i, c in enumerate(cases) if c.model == kind]
+                sub = simulate_batch([cases[i] for i in idx], chunk_size=chunk_size, lanes=lanes)
+                out[idx] = sub.raw
+                done += len(idx)
+                if progress is not None:
+                    progress(len(idx))
+            return BatchResult(out)
+        if not cases:
+            return BatchResult(np.empty((0, N_OUT)))
+    batch = cases if isinstance(cases, PackedBatch) else pack(cases)
     n = len(batch)
     out = np.empty((n, N_OUT))
     for lo in range(0, n, chunk_size):
         hi = min(n, lo + chunk_size)
-        out[lo:hi] = run_packed(batch.take(slice(lo, hi)), lanes)
+        part = batch if (lo == 0 and hi == n) else batch.take(slice(lo, hi))
+        out[lo:hi] = run_packed(part, lanes)
         if progress is not None:
             progress(hi - lo)
     return BatchResult(out)
@@ -598,16 +319,8 @@ def simulate(
         steps (so the settling time is identical).
     """
     batch = pack([case])
-    out = np.empty(N_OUT)
-    empty_t = np.empty(0)
-    empty_y = np.empty((0, N_STATE))
-    args = (
-        batch.y0[0], batch.params[0], batch.rest_lengths[0], batch.stiffness[0],
-        batch.damping[0], batch.pretension[0],
-    )  # fmt: skip
-    ctl = (batch.rtol[0], batch.atol[0], batch.max_steps[0], batch.band_mode[0], batch.band[0])
-    _simulate(*args, batch.t_max[0], *ctl, True, empty_t, empty_y, out)
-    result = SimulationResult.from_row(out)
+    out, _ = _run(batch, 1, True, _NO_T)
+    result = SimulationResult.from_row(out[0])
     if not trajectory and t_eval is None:
         return result, None
     if t_eval is None:
@@ -617,9 +330,16 @@ def simulate(
     t_eval = np.ascontiguousarray(t_eval, dtype=float)
     if t_eval.ndim != 1 or np.any(np.diff(t_eval) < 0) or (t_eval.size and t_eval[0] < 0):
         raise ValueError("t_eval must be a 1-D increasing array of times >= 0 s")
-    y_eval = np.empty((t_eval.size, N_STATE))
-    out2 = np.empty(N_OUT)
     t_stop = float(t_eval[-1]) if t_eval.size else result.t_end
-    _simulate(*args, max(t_stop, 1e-12), *ctl, False, t_eval, y_eval, out2)
-    traj = Trajectory(t_eval, y_eval[:, 0], y_eval[:, 1], y_eval[:, 2], y_eval[:, 3])
+    long = PackedBatch(
+        batch.kind,
+        *(
+            np.array([max(t_stop, 1e-12)]) if f == "t_max" else getattr(batch, f)
+            for f in ("y0", "params", "table", "force_kind", "force_amp", "force_dur", "t_max",
+                      "rtol", "atol", "max_steps", "band_mode", "band")
+        ),
+    )  # fmt: skip
+    _, y_eval = _run(long, 1, False, t_eval)
+    ys = y_eval[0]
+    traj = Trajectory(t_eval, ys, get_system(batch.kind).states)
     return result, traj

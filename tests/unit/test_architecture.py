@@ -19,9 +19,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
-ROOT = Path(__file__).resolve().parents[1] / "src" / "cdpr_tmd"
+ROOT = Path(__file__).resolve().parents[2] / "src" / "cdpr_tmd"
 
 LAYERS = {
     "errors": 0, "_util": 0, "fileio": 0, "reference": 0, "__init__": 7, "__main__": 7,
@@ -79,7 +77,6 @@ def test_layers_import_downwards_only():
     assert not bad, "imports against the layer order:\n" + "\n".join(bad)
 
 
-@pytest.mark.xfail(strict=True, reason="engine <-> engine_lanes until the one-kernel engine lands")
 def test_no_import_cycles_between_modules():
     g = _graph()
     known = set(g)

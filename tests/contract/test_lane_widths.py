@@ -1,12 +1,7 @@
-"""The lock-step ("lanes") batch engine against the scalar batch engine.
-
-Truth: :func:`cdpr_tmd.engine.run_packed`.  Each lane takes the same steps with the
-same arithmetic, so status, step counts and evaluations must be equal and every
-number equal to rounding (in practice bit for bit).  One lane width (4) is compiled
-here: each width is a separate kernel that takes about 20 s to compile the first time
-(then it is loaded from numba's cache); ``benchmarks/bench_lanes.py`` runs 2, 4 and 8
-on a 600-case batch and checks them against ``run_packed`` as well.
-"""
+"""One kernel at every lane width: each simulation's results are bit-identical
+whether a thread advances 1, 2, 4 or 8 simulations together, on one thread or two,
+in any order, and with fewer simulations than lanes (``numpy.array_equal`` on every
+output column, NaNs included)."""
 
 from __future__ import annotations
 
@@ -17,25 +12,20 @@ import pytest
 from cdpr_tmd import Case, Excitation, LinearLaw, Settling, Solver
 from cdpr_tmd.numerics.engine import (
     FAILED_MAX_STEPS,
+    LANE_WIDTHS,
     NOT_SETTLED,
-    O_FEV,
-    O_REJECTED,
-    O_SETTLING,
-    O_STATUS,
-    O_STEPS,
     SETTLED,
     pack,
     run_packed,
 )
-from cdpr_tmd.numerics.engine_lanes import run_packed_lanes
+from cdpr_tmd.numerics.status import O_STATUS
 
 LANES = 4
-INTEGER_COLUMNS = [O_STATUS, O_STEPS, O_REJECTED, O_FEV]
 
 
 def varied_cases() -> list[Case]:
     """Poses over the workspace, TMD on and off, TMD masses and stiffnesses, the
-    linear model, an absolute band, Table I laws, unequal pretensions, half-sine and
+    an absolute band, Table I laws, unequal pretensions, half-sine and
     rectangular pulses (one longer than t_max), an undamped case that never settles
     and a case that runs into max_steps."""
     rng = np.random.default_rng(7)
@@ -54,8 +44,6 @@ def varied_cases() -> list[Case]:
         cases.append(
             c.at_pose(x, y).replace(excitation=Excitation("impulse", rng.uniform(0.2, 2)))
         )
-    cases.append(base.replace(model="linear").at_pose(0.1, -0.2))
-    cases.append(base.without_tmd().replace(model="linear", air_damping=0.9))
     cases.append(base.replace(settling=Settling("absolute", 1e-3)).at_pose(-0.2, 0.15))
     table = dict(stiffness=LinearLaw.constant(12840.0), damping=LinearLaw.constant(0.7148))
     cases.append(base.replace(**table))
@@ -96,16 +84,12 @@ def batch():
 
 @pytest.fixture(scope="module")
 def reference(batch):
-    return run_packed(batch, lanes=1)  # the scalar driver
+    return run_packed(batch, lanes=1)
 
 
 def assert_same(out, ref):
     assert out.shape == ref.shape
-    np.testing.assert_array_equal(out[:, INTEGER_COLUMNS], ref[:, INTEGER_COLUMNS])
-    settled = ref[:, O_STATUS] == SETTLED
-    np.testing.assert_allclose(out[settled, O_SETTLING], ref[settled, O_SETTLING], rtol=1e-12)
-    assert np.all(np.isnan(out[~settled, O_SETTLING]))
-    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=0.0, equal_nan=True)
+    assert np.array_equal(out, ref, equal_nan=True)
 
 
 def test_batch_covers_the_cases(reference):
@@ -115,33 +99,45 @@ def test_batch_covers_the_cases(reference):
     assert np.sum(status == FAILED_MAX_STEPS) == 1
 
 
-def test_lanes_match_run_packed(batch, reference):
-    out = run_packed_lanes(batch, lanes=LANES)
-    assert_same(out, reference)
-    # Same operations in the same order: bit-identical in practice.
-    assert np.array_equal(out, reference, equal_nan=True)
+@pytest.mark.parametrize("lanes", [w for w in LANE_WIDTHS if w != 1])
+def test_every_width_is_bit_identical(batch, reference, lanes):
+    assert_same(run_packed(batch, lanes=lanes), reference)
 
 
-def test_lanes_match_on_one_thread_and_in_another_order(batch, reference):
+def test_one_thread_and_another_order(batch, reference):
     n_threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        out = run_packed_lanes(batch, lanes=LANES)
+        out = run_packed(batch, lanes=LANES)
     finally:
         numba.set_num_threads(n_threads)
     assert_same(out, reference)
     # Lane assignment and neighbours must not matter: a reversed, shuffled batch.
     order = np.random.default_rng(3).permutation(len(batch))[::-1]
-    out2 = run_packed_lanes(batch.take(order), lanes=LANES)
-    assert_same(out2, reference[order])
+    assert_same(run_packed(batch.take(order), lanes=LANES), reference[order])
 
 
 @pytest.mark.parametrize("n", [1, 2, LANES + 1])
 def test_fewer_simulations_than_lanes_and_threads(batch, reference, n):
-    out = run_packed_lanes(batch.take(slice(0, n)), lanes=LANES)
-    assert_same(out, reference[:n])
+    assert_same(run_packed(batch.take(slice(0, n)), lanes=LANES), reference[:n])
 
 
 def test_rejects_unknown_width(batch):
     with pytest.raises(ValueError, match="lanes"):
-        run_packed_lanes(batch, lanes=3)
+        run_packed(batch, lanes=3)
+
+
+def test_batches_are_one_model():
+    with pytest.raises(ValueError, match="model.kind"):
+        pack([Case.paper(), Case.paper().replace(model="linear")])
+
+
+def test_simulate_batch_groups_models(batch):
+    """A list of cases of several models runs each model's kernel; the results come
+    back in the caller's order."""
+    from cdpr_tmd import simulate_batch
+
+    cases = [Case.paper(), Case.paper().replace(model="linear"), Case.paper().at_pose(0.1, 0.2)]
+    mixed = simulate_batch(cases)
+    one_by_one = [simulate_batch([c]).raw[0] for c in cases]
+    assert np.array_equal(mixed.raw, np.array(one_by_one), equal_nan=True)

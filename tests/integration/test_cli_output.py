@@ -15,7 +15,7 @@ import pytest
 
 from cdpr_tmd.cli.main import EXIT_BROKEN_PIPE, main
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 
 def _env() -> dict:

@@ -158,7 +158,7 @@ def test_killed_cli_study_resumes(tmp_path):
     out = tmp_path / "ws"
     args = [sys.executable, "-m", "cdpr_tmd", "workspace", "--out", str(out), "--quiet",
             "--json", "--set", "workspace.nx=16", "--set", "workspace.ny=16"]  # fmt: skip
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = out / ".checkpoints"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:

@@ -28,7 +28,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAPER_TOML = resources.files("cdpr_tmd").joinpath("data/paper.toml").read_text(encoding="utf-8")
 
 

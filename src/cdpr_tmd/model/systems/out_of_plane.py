@@ -1,0 +1,254 @@
+"""The paper's model: out-of-plane (z) motion of the platform on geometrically
+nonlinear cables, with an optional linear TMD (eqs. 7, 10, 12-18 with ERRATA's
+corrections).
+
+State ``(z1, v1, z2, v2)``: platform displacement (m) and velocity (m/s), TMD mass
+displacement (m) and velocity (m/s)::
+
+    m_e z1'' = f(t) - F_rz(z1) - F_bz(z1, z1') - b_r z1' - k_a (z1 - z2) - b_a (z1' - z2')
+    m_a z2'' = k_a (z1 - z2) + b_a (z1' - z2')
+
+with, per cable of rest length l0, stiffness k, damping b and pretension pt,
+``L = sqrt(l0^2 + z^2)``, spring force ``(k (L - l0) + pt) z / L`` (eq. 7) and damper
+force ``b z^2 / L^2 z'`` (eq. 10).  Without a TMD, z2 and v2 stay zero (eq. 12).
+
+Cables with the same rest length contribute ``(k s + pt) z / L + b z^2 / L^2 z'`` with
+the same ``L``: the terms are linear in (k, b, pt), so :func:`pack` merges such cables
+into one (exact algebra; at the centre of a symmetric robot the four cables are one
+term).  The table row of a simulation is ``[l0 (c), k (c), b (c), pt (c)]`` for its
+``c`` merged cables, padded to the batch's widest row.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from cdpr_tmd.model.systems.spec import Packed, Param, System
+
+PARAMS = (
+    Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
+    Param("b_r", "N s/m", 0.0, 1e12, "air damping on the platform"),
+    Param("tmd", "-", 0.0, 1.0, "1 with a TMD, 0 without"),
+    Param("m_a", "kg", 1e-12, 1e9, "TMD mass (1 without a TMD, unused)"),
+    Param("k_a", "N/m", 0.0, 1e12, "TMD stiffness"),
+    Param("b_a", "N s/m", 0.0, 1e12, "TMD damping"),
+    Param("n_cables", "-", 0.0, 1e6, "merged cables in the table row"),
+    Param("k_lin", "N/m", 0.0, 1e15, "linearised cable stiffness sum(pt / l0) at z = 0"),
+    Param("inv_m_e", "1/kg", 1e-9, 1e9, "1 / m_e (derived: multiplications, not divisions)"),
+    Param("inv_m_a", "1/kg", 1e-9, 1e12, "1 / m_a (derived; 1 without a TMD)"),
+)
+ME, BR, TMD, MA, KA, BA, NC, KLIN, INV_ME, INV_MA = range(len(PARAMS))
+STATES = ("z1", "v1", "z2", "v2")
+UNITS = ("m", "m/s", "m", "m/s")
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def cable_force(z, v, tab, i, nc):
+    """Sum of eqs. (7) and (10) over the merged cables of table row ``i`` (N)."""
+    stride = tab.shape[1] // 4
+    z2 = z * z
+    f = 0.0
+    for c in range(nc):
+        l0 = tab[i, c]
+        L = np.sqrt(l0 * l0 + z2)
+        lp = L + l0
+        # One division for both 1/L and 1/(L + l0): r = 1 / (L (L + l0)).
+        r = 1.0 / (L * lp)
+        inv_l = r * lp
+        s = z2 * (r * L)  # L - l0 = z^2 / (L + l0), without cancellation
+        f += (tab[i, stride + c] * s + tab[i, 3 * stride + c]) * z * inv_l + tab[
+            i, 2 * stride + c
+        ] * z2 * inv_l * inv_l * v
+    return f
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def cable_potential(z, tab, i, nc):
+    """Elastic energy of the cables at displacement ``z`` (J):
+    ``sum k s^2 / 2 + pt s`` with the stretch ``s = L - l0``."""
+    stride = tab.shape[1] // 4
+    z2 = z * z
+    e = 0.0
+    for c in range(nc):
+        l0 = tab[i, c]
+        s = z2 / (np.sqrt(l0 * l0 + z2) + l0)
+        e += 0.5 * tab[i, stride + c] * s * s + tab[i, 3 * stride + c] * s
+    return e
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def tmd_rhs(z1, v1, z2, v2, f, p, fe):
+    """The state derivative given the platform's structure force ``f`` (N)."""
+    if p[TMD] != 0.0:
+        ft = p[KA] * (z1 - z2) + p[BA] * (v1 - v2)
+        return (v1, (fe - f - ft) * p[INV_ME], v2, ft * p[INV_MA])
+    return (v1, (fe - f) * p[INV_ME], 0.0, 0.0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def tmd_energy(y, p):
+    """Kinetic energy of the platform and the TMD plus the TMD spring's energy (J)."""
+    e = 0.5 * p[ME] * y[1] * y[1]
+    if p[TMD] != 0.0:
+        d = y[0] - y[2]
+        e += 0.5 * p[MA] * y[3] * y[3] + 0.5 * p[KA] * d * d
+    return e
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rhs(t, y, p, fe, tab, i):
+    z1, v1, z2, v2 = y
+    f = cable_force(z1, v1, tab, i, int(p[NC])) + p[BR] * v1
+    return tmd_rhs(z1, v1, z2, v2, f, p, fe)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def energy(y, p, tab, i):
+    return tmd_energy(y, p) + cable_potential(y[0], tab, i, int(p[NC]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def band_energy(e, p, tab, i):
+    # The cable potential grows with |z1| and every other term is >= 0.
+    return cable_potential(e, tab, i, int(p[NC]))
+
+
+def merged_cables(case) -> tuple[np.ndarray, ...]:
+    """The case's cables with equal rest lengths merged: ``(l0, k, b, pt)`` arrays."""
+    cs = case.cables()
+    l0 = np.asarray(cs.rest_lengths, dtype=float)
+    uniq, inv = np.unique(l0, return_inverse=True)
+    k = np.zeros(uniq.size)
+    b = np.zeros(uniq.size)
+    pt = np.zeros(uniq.size)
+    np.add.at(k, inv, cs.stiffness)
+    np.add.at(b, inv, cs.damping)
+    np.add.at(pt, inv, cs.pretension)
+    return uniq, k, b, pt
+
+
+def pack_params(case, nc: int, k_lin: float) -> tuple[float, ...]:
+    """The parameter vector of a case (order of :data:`PARAMS`)."""
+    t = case.tmd
+    on = bool(t.enabled)
+    return (
+        float(case.platform_mass),
+        float(case.air_damping),
+        1.0 if on else 0.0,
+        float(t.mass) if on else 1.0,
+        float(t.stiffness) if on else 0.0,
+        float(t.damping) if on else 0.0,
+        float(nc),
+        float(k_lin),
+        1.0 / float(case.platform_mass),
+        1.0 / float(t.mass) if on else 1.0,
+    )
+
+
+def initial_state(case) -> tuple[float, ...]:
+    """At rest, except an impulse J gives the platform the velocity J / m_e."""
+    ex = case.excitation
+    v0 = ex.impulse / case.platform_mass if ex.kind == "impulse" else 0.0
+    return (0.0, v0, 0.0, 0.0)
+
+
+_ROW_CACHE: dict = {}
+
+
+def _cable_row(case) -> tuple[np.ndarray, int, float]:
+    """``(table row, merged cable count, k_lin)`` of a case, computed once per
+    distinct robot, pose, cable laws and pretension (a TMD sweep has one)."""
+    key = (case.robot, case.x, case.y, case.stiffness, case.damping, case.pretension)
+    hit = _ROW_CACHE.get(key)
+    if hit is None:
+        l0, k, b, pt = merged_cables(case)
+        row = np.concatenate([l0, k, b, pt])
+        row.setflags(write=False)
+        hit = (row, int(l0.size), float(case.cables().linear_stiffness()))
+        if len(_ROW_CACHE) >= 4096:
+            _ROW_CACHE.clear()
+        _ROW_CACHE[key] = hit
+    return hit
+
+
+def pack(case) -> Packed:
+    """The case's initial state, parameter vector and table row (merged cables)."""
+    row, nc, k_lin = _cable_row(case)
+    return Packed(initial_state(case), pack_params(case, nc, k_lin), row)
+
+
+def pad_table(rows: list[np.ndarray]) -> np.ndarray:
+    """Rows ``[l0, k, b, pt]`` of different cable counts as one array (n, 4 c_max);
+    padding cables have l0 = 1 m and zero k, b, pt (and are never visited)."""
+    c_max = max(1, max(r.size // 4 for r in rows))
+    out = np.zeros((len(rows), 4 * c_max))
+    out[:, :c_max] = 1.0
+    for j, r in enumerate(rows):
+        c = r.size // 4
+        for q in range(4):
+            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
+    return out
+
+
+def _tmd_numpy(case, y, f_struct, fe):
+    z1, v1, z2, v2 = y
+    me = case.platform_mass
+    if case.tmd.enabled:
+        ft = case.tmd.stiffness * (z1 - z2) + case.tmd.damping * (v1 - v2)
+        return np.array([v1, (fe - f_struct - ft) / me, v2, ft / case.tmd.mass])
+    return np.array([v1, (fe - f_struct) / me, 0.0, 0.0])
+
+
+def rhs_numpy(case):
+    """An independent NumPy right-hand side, written as the paper writes it: eq. (7)
+    with ``sin(atan(z / l0))`` and eq. (10), one term per cable (no merging)."""
+    cs = case.cables()
+    l0, kc, bc, pt = cs.rest_lengths, cs.stiffness, cs.damping, cs.pretension
+
+    def f(t, y, fe=0.0):
+        z, v = y[0], y[1]
+        L = np.sqrt(l0**2 + z**2)
+        spring = (kc * (L - l0) + pt) * np.sin(np.arctan(z / l0))
+        damper = bc * (z**2 / (l0**2 + z**2)) * v
+        return _tmd_numpy(case, y, spring.sum() + damper.sum() + case.air_damping * v, fe)
+
+    return f
+
+
+def _tmd_energy_numpy(case, y):
+    e = 0.5 * case.platform_mass * y[1] ** 2
+    if case.tmd.enabled:
+        e += 0.5 * case.tmd.mass * y[3] ** 2 + 0.5 * case.tmd.stiffness * (y[0] - y[2]) ** 2
+    return e
+
+
+def energy_numpy(case):
+    """Total energy in NumPy: kinetic, TMD spring, ``k (L - l0)^2 / 2 + pt (L - l0)``."""
+    cs = case.cables()
+    l0, kc, pt = cs.rest_lengths, cs.stiffness, cs.pretension
+
+    def e(y):
+        d = np.sqrt(l0**2 + y[0] ** 2) - l0
+        return _tmd_energy_numpy(case, y) + float(np.sum(0.5 * kc * d**2 + pt * d))
+
+    return e
+
+
+SYSTEM = System(
+    kind="nonlinear",
+    doc=__doc__.split("\n\n")[0],
+    states=STATES,
+    state_units=UNITS,
+    params=PARAMS,
+    watched=0,
+    passive=True,
+    rhs=rhs,
+    energy=energy,
+    band_energy=band_energy,
+    pack=pack,
+    pad_table=pad_table,
+    rhs_numpy=rhs_numpy,
+    energy_numpy=energy_numpy,
+    module=__name__,
+)
