@@ -164,7 +164,7 @@ def _check_value(k: Key, v: Any) -> None:
     elif kind == STRING:
         if not isinstance(v, str):
             fail("a string")
-        if k.choices and v not in k.choices:
+        if k.choices and v not in k.options():
             raise ConfigError(key, f"must be {k.allowed()}, got {v!r}")
     elif kind == NUMBER_OR_LIST:
         if _is_number(v):

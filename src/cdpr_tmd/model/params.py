@@ -17,6 +17,7 @@ the key tables of the docs and the comments of ``paper.toml`` from the same entr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,8 +102,9 @@ class Key:
         Whether the bound itself is excluded.
     doc : str
         What the key is, one short line (symbols as in the paper, e.g. ``m_a``).
-    choices : tuple of str
-        For :data:`STRING` keys, the accepted names.
+    choices : tuple of str, or a callable returning one
+        For :data:`STRING` keys, the accepted names (a callable for a list that grows,
+        such as ``model.kind``: every registered model); see :meth:`options`.
     zero_ok : str
         When set, 0 is also accepted under this condition (e.g. ``"when tmd.enabled =
         false"``); the objects check the condition, the configuration tree accepts 0.
@@ -117,8 +119,12 @@ class Key:
     lo_open: bool = False
     hi_open: bool = False
     doc: str = ""
-    choices: tuple[str, ...] = ()
+    choices: tuple[str, ...] | Callable[[], tuple[str, ...]] = ()
     zero_ok: str = ""
+
+    def options(self) -> tuple[str, ...]:
+        """The accepted names of a :data:`STRING` key, as of now."""
+        return tuple(self.choices()) if callable(self.choices) else tuple(self.choices)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -148,7 +154,7 @@ class Key:
         if self.kind == BOOL:
             return "true or false"
         if self.kind == STRING:
-            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+            return "one of " + ", ".join(f'"{c}"' for c in self.options())
         if self.kind == NUMBER_OR_LIST:
             return f"in {rng}; one number for every cable or a list with one per cable"
         if self.kind == POINTS:
@@ -206,7 +212,15 @@ def _k(section: str, name: str, kind: str, unit: str = "", lo=None, hi=None, **k
     return Key(section, name, kind, unit, lo, hi, **kw)
 
 
-MODEL_KINDS = ("nonlinear", "linear")
+def model_kinds() -> tuple[str, ...]:
+    """Every registered model (:mod:`cdpr_tmd.model.systems`): adding a model file adds
+    its ``model.kind`` here."""
+    from cdpr_tmd.model.systems import systems
+
+    return tuple(systems())
+
+
+MODEL_KINDS = ("nonlinear", "linear")  # the built-in ones; model_kinds() is the live list
 EXCITATION_KINDS = ("impulse", "half_sine", "rectangular")
 SETTLING_MODES = ("relative", "absolute")
 
@@ -249,7 +263,7 @@ PARAMETER_KEYS: tuple[Key, ...] = (
     _k("solver", "max_steps", INTEGER, "", 10, 1_000_000_000,
        doc="accepted + rejected steps per simulation before it fails"),
     _k("model", "kind", STRING, doc="equations: nonlinear (eqs. 17-18) or linear (eqs. 15-16)",
-       choices=MODEL_KINDS),
+       choices=model_kinds),
 )  # fmt: skip
 
 #: :data:`PARAMETER_KEYS` by dotted key.
@@ -393,7 +407,7 @@ DAMPING_PRESETS = {"paper_two_point": PAPER_DAMPING_LAW, "table_I": TABLE_I_DAMP
 def check_choice(key: str, value: str) -> str:
     """Return ``value`` if it is one of the declared choices of the string key ``key``."""
     k = PARAMETERS[key]
-    if not isinstance(value, str) or value not in k.choices:
+    if not isinstance(value, str) or value not in k.options():
         raise ConfigError(key, f"must be {k.allowed()}, got {value!r}")
     return value
 

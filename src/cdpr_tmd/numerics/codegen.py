@@ -18,10 +18,10 @@ The generated module is kept in the tree (``numerics/generated/<kind>.py``) so t
 numba's on-disk cache works and a new process does not recompile; its header holds
 the SHA-256 of the model's source, and ``tests/unit/test_codegen.py`` checks that
 regenerating gives the same file.  A model with no up-to-date module in the tree
-(a new one, before ``python -m cdpr_tmd.numerics.codegen`` is run) gets its module
+(a new one, before ``python -m cdpr_tmd.numerics`` is run) gets its module
 generated into the user cache folder at first use.
 
-Run ``python -m cdpr_tmd.numerics.codegen`` to regenerate every built-in kernel.
+Run ``python -m cdpr_tmd.numerics`` to regenerate every built-in kernel.
 """
 
 from __future__ import annotations

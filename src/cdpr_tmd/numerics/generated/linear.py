@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "78aa7b625854ac158add4046872a5b98887818ad50389c0d8c4e33065d143a7f"
+SOURCE_SHA256 = "5fa191b55e1e6e47fa82a4efa472fdedc131ad4f2f8859c29acb9d09e8f52869"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "5f945b2eb67b4d52ee19694b1d13b7536e74f5ac72fc612b6f07c0f8d9618f73"
+SOURCE_SHA256 = "6cce9b987240355b11c205f238914095db31328e74709feb36125d5165586694"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 
