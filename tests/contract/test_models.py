@@ -253,11 +253,11 @@ def test_every_lane_width_is_bit_identical(kind, lanes):
 def test_kernel_module_in_the_tree_is_current(kind):
     mod = kernel_module(kind)
     assert mod.SOURCE_SHA256 == source_hash(SYSTEMS[kind]), (
-        f"numerics/generated/ is stale for {kind!r}: run python -m cdpr_tmd.numerics.codegen"
+        f"numerics/generated/ is stale for {kind!r}: run python -m cdpr_tmd.numerics"
     )
     assert mod.__name__.startswith("cdpr_tmd.numerics.generated."), (
         f"{kind!r} runs a kernel generated into the user cache ({mod.__file__}), not the one "
-        "in the tree: run python -m cdpr_tmd.numerics.codegen"
+        "in the tree: run python -m cdpr_tmd.numerics"
     )
     assert tuple(mod.LANE_WIDTHS) == tuple(LANE_WIDTHS)
     assert mod.N_STATES == SYSTEMS[kind].n_states

@@ -30,7 +30,10 @@ BUILT_IN = {
     for kind, s in sorted(systems().items())
     if Path(importlib.import_module(s.module).__file__).resolve().parent == SYSTEMS_DIR
 }
-REGENERATE = "run `python -m cdpr_tmd.numerics.codegen` to regenerate the kernels"
+REGENERATE = (
+    "run `python -m cdpr_tmd.numerics` (or `python -m cdpr_tmd.numerics.codegen`) to regenerate "
+    "the kernels"
+)
 
 
 def test_the_built_in_models_are_found():
