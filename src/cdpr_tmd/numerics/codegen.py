@@ -180,7 +180,9 @@ def generate(system: System) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ERROR_ORDER,")
     w("    MAX_FACTOR, MIN_FACTOR, ORDER, SAFETY, dense_value,")
     w(")")
-    w("from cdpr_tmd.numerics.kernel_support import applied_force, fetch_add, prepare, raw")
+    w("from cdpr_tmd.numerics.kernel_support import (")
+    w("    accept_factor, applied_force, fetch_add, prepare, raw, reject_factor,")
+    w(")")
     w("from cdpr_tmd.numerics.settling import reentry, step_max_abs")
     w("from cdpr_tmd.numerics.status import BAND_ABSOLUTE, FORCE_NONE, Status")
     w("")
@@ -319,10 +321,7 @@ def generate(system: System) -> str:
     w("    status = -1")
     w("    I[w, I_NFEV] += 6")
     w("    if not (en <= 1.0):")
-    w("        if en > 1.0 and en < np.inf:")
-    w("            h *= max(MIN_FACTOR, SAFETY * en ** (-0.5 / (ERROR_ORDER + 1)))")
-    w("        else:")
-    w("            h *= MIN_FACTOR  # a blow-up inside the step (or NaN): retry much smaller")
+    w("        h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)")
     w("        nrej += 1")
     w("        I[w, I_REJLAST] = 1")
     w("    else:")
@@ -369,10 +368,7 @@ def generate(system: System) -> str:
     for j in range(ns):
         w(f"        S[w, S_Y + {j}] = yn[{j}]")
         w(f"        S[w, S_F + {j}] = fn[{j}]")
-    w("        if en == 0.0:")
-    w("            factor = MAX_FACTOR")
-    w("        else:")
-    w("            factor = min(MAX_FACTOR, SAFETY * en ** (-0.5 / (ERROR_ORDER + 1)))")
+    w("        factor = accept_factor(en)")
     w("        if I[w, I_REJLAST] != 0:")
     w("            factor = min(1.0, factor)")
     w("        I[w, I_REJLAST] = 0")
@@ -455,47 +451,72 @@ def generate(system: System) -> str:
                     w(line, 2)
         ksl = lambda l: [""] + [f"f_{l}"] + [f"k{s}_{l}" for s in range(2, 8)]  # noqa: E731
         for l in lanes:
-            # The common step (accepted, strictly inside the stretch, pulse over,
-            # outside the band before and after, no new peak, no extremum inside, no
-            # sampling) is written out here; any other goes to _advance, which does
-            # exactly the same for such a step (so the result does not depend on the
-            # path).
+            # The common steps are written out here: a rejection, and an accepted step
+            # strictly inside the stretch, pulse over, no sampling, no new peak, no
+            # extremum inside, and either outside the band before and after or inside
+            # it throughout.  Any other step goes to _advance, which does exactly the
+            # same for these (so a result does not depend on the path it took).
+            ind = "            "
             w(f"        if I[r_{l}, I_LIVE] != 0:")
-            w(f"            q_{l} = {_dense_row(wj, ksl(l))}")
-            w(f"            s0_{l} = q_{l}[0]")
-            w(f"            s1_{l} = q_{l}[0] + 2.0 * q_{l}[1] + 3.0 * q_{l}[2] + 4.0 * q_{l}[3]")
-            w(f"            a1_{l} = abs(yn_{l}[{wj}])")
+            w(f"{ind}if not (en_{l} <= 1.0):")
+            w(f"{ind}    I[r_{l}, I_NFEV] += 6")
+            w(f"{ind}    h_{l} *= reject_factor(en_{l})")
+            w(f"{ind}    I[r_{l}, I_NREJ] += 1")
+            w(f"{ind}    I[r_{l}, I_REJLAST] = 1")
             w(
-                f"            if (en_{l} <= 1.0 and I[r_{l}, I_HIT] == 0 and not on_{l} and I[r_{l}, I_OUTSIDE] != 0"
-                f" and n_ev == 0 and not ((s0_{l} > 0.0 and s1_{l} < 0.0) or (s0_{l} < 0.0 and s1_{l} > 0.0))"
-                f" and abs(y_{l}[{wj}]) <= S[r_{l}, S_PEAK] and a1_{l} <= S[r_{l}, S_PEAK] and a1_{l} > S[r_{l}, S_BAND]):"
+                f"{ind}    h_{l}, hit_{l}, status_{l} = prepare(t_{l}, h_{l}, I[r_{l}, I_NST], I[r_{l}, I_NREJ], I[r_{l}, I_MAXS], on_{l}, S[r_{l}, S_FEND], S[r_{l}, S_TMAX])"
             )
-            w(f"                t_{l} = t_{l} + h_{l}")
-            w(f"                S[r_{l}, S_T] = t_{l}")
+            w(f"{ind}    S[r_{l}, S_H] = h_{l}")
+            w(f"{ind}    I[r_{l}, I_HIT] = 1 if hit_{l} else 0")
+            w(f"{ind}    I[r_{l}, I_STATUS] = status_{l}")
+            w(f"{ind}    continue_{l} = False")
+            w(f"{ind}else:")
+            w(f"{ind}    q_{l} = {_dense_row(wj, ksl(l))}")
+            w(f"{ind}    s0_{l} = q_{l}[0]")
+            w(f"{ind}    s1_{l} = q_{l}[0] + 2.0 * q_{l}[1] + 3.0 * q_{l}[2] + 4.0 * q_{l}[3]")
+            w(f"{ind}    a0_{l} = abs(y_{l}[{wj}])")
+            w(f"{ind}    a1_{l} = abs(yn_{l}[{wj}])")
+            w(f"{ind}    band_{l} = S[r_{l}, S_BAND]")
+            w(f"{ind}    out_{l} = I[r_{l}, I_OUTSIDE]")
+            w(
+                f"{ind}    continue_{l} = (I[r_{l}, I_HIT] == 0 and not on_{l} and n_ev == 0"
+                f" and not ((s0_{l} > 0.0 and s1_{l} < 0.0) or (s0_{l} < 0.0 and s1_{l} > 0.0))"
+                f" and a0_{l} <= S[r_{l}, S_PEAK] and a1_{l} <= S[r_{l}, S_PEAK]"
+                f" and ((out_{l} != 0 and a1_{l} > band_{l}) or (out_{l} == 0 and a0_{l} <= band_{l} and a1_{l} <= band_{l})))"
+            )
+            w(f"{ind}    if not continue_{l}:")
+            w(
+                f"{ind}        _advance(r_{l}, S, I, yn_{l}, f_{l}, k2_{l}, k3_{l}, k4_{l}, k5_{l}, k6_{l}, k7_{l}, en_{l}, STOP, TAB, TEV, YEV)"
+            )
+            w(f"{ind}if continue_{l}:")
+            w(f"{ind}    t_{l} = t_{l} + h_{l}")
+            w(f"{ind}    S[r_{l}, S_T] = t_{l}")
             for j in range(ns):
-                w(f"                S[r_{l}, S_Y + {j}] = yn_{l}[{j}]")
-                w(f"                S[r_{l}, S_F + {j}] = k7_{l}[{j}]")
-            w(f"                if en_{l} == 0.0:")
-            w(f"                    factor_{l} = MAX_FACTOR")
-            w("                else:")
+                w(f"{ind}    S[r_{l}, S_Y + {j}] = yn_{l}[{j}]")
+                w(f"{ind}    S[r_{l}, S_F + {j}] = k7_{l}[{j}]")
+            w(f"{ind}    factor_{l} = accept_factor(en_{l})")
+            w(f"{ind}    if I[r_{l}, I_REJLAST] != 0:")
+            w(f"{ind}        factor_{l} = min(1.0, factor_{l})")
+            w(f"{ind}    I[r_{l}, I_REJLAST] = 0")
+            w(f"{ind}    I[r_{l}, I_NST] += 1")
+            w(f"{ind}    I[r_{l}, I_NFEV] += 6")
+            w(f"{ind}    status_{l} = -1")
+            if system.passive:
+                w(f"{ind}    if out_{l} == 0 and (STOP or t_{l} >= S[r_{l}, S_TMAX]):")
+                w(f"{ind}        if _energy(yn_{l}, p_{l}, TAB, i_{l}) < S[r_{l}, S_UBAND]:")
+                w(f"{ind}            status_{l} = Status.SETTLED.value")
+            else:
+                w(f"{ind}    if out_{l} == 0 and t_{l} >= S[r_{l}, S_TMAX]:")
+                w(f"{ind}        status_{l} = Status.SETTLED.value")
+            w(f"{ind}    if status_{l} < 0 and t_{l} >= S[r_{l}, S_TMAX]:")
+            w(f"{ind}        status_{l} = Status.NOT_SETTLED.value")
+            w(f"{ind}    if status_{l} < 0:")
             w(
-                f"                    factor_{l} = min(MAX_FACTOR, SAFETY * en_{l} ** (-0.5 / (ERROR_ORDER + 1)))"
+                f"{ind}        h_{l}, hit_{l}, status_{l} = prepare(t_{l}, h_{l} * factor_{l}, I[r_{l}, I_NST], I[r_{l}, I_NREJ], I[r_{l}, I_MAXS], False, S[r_{l}, S_FEND], S[r_{l}, S_TMAX])"
             )
-            w(f"                if I[r_{l}, I_REJLAST] != 0:")
-            w(f"                    factor_{l} = min(1.0, factor_{l})")
-            w(f"                I[r_{l}, I_REJLAST] = 0")
-            w(f"                I[r_{l}, I_NST] += 1")
-            w(f"                I[r_{l}, I_NFEV] += 6")
-            w(
-                f"                h_{l}, hit_{l}, status_{l} = prepare(t_{l}, h_{l} * factor_{l}, I[r_{l}, I_NST], I[r_{l}, I_NREJ], I[r_{l}, I_MAXS], False, S[r_{l}, S_FEND], S[r_{l}, S_TMAX])"
-            )
-            w(f"                S[r_{l}, S_H] = h_{l}")
-            w(f"                I[r_{l}, I_HIT] = 1 if hit_{l} else 0")
-            w(f"                I[r_{l}, I_STATUS] = status_{l}")
-            w("            else:")
-            w(
-                f"                _advance(r_{l}, S, I, yn_{l}, f_{l}, k2_{l}, k3_{l}, k4_{l}, k5_{l}, k6_{l}, k7_{l}, en_{l}, STOP, TAB, TEV, YEV)"
-            )
+            w(f"{ind}        S[r_{l}, S_H] = h_{l}")
+            w(f"{ind}        I[r_{l}, I_HIT] = 1 if hit_{l} else 0")
+            w(f"{ind}    I[r_{l}, I_STATUS] = status_{l}")
 
     for W in LANE_WIDTHS:
         G = min(W, max(GROUPS))

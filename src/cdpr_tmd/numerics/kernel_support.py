@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from cdpr_tmd.numerics.dopri5 import MAX_FACTOR, MIN_FACTOR, SAFETY
 from cdpr_tmd.numerics.status import FORCE_HALF_SINE, FORCE_RECTANGULAR, Status
 
 EPS = 2.220446049250313e-16
@@ -80,3 +82,76 @@ def raw(a):
     reference counting (numba increments and decrements an array's count, atomically,
     each time an inlined function binds it); ``a`` must outlive the view."""
     return numba.carray(_data_ptr(a), a.shape)
+
+
+@intrinsic
+def _f64_bits(typingctx, x):
+    """The IEEE-754 bits of a float64 as an int64 (a register move, no call)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], llvm_ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _bits_f64(typingctx, b):
+    """The float64 whose IEEE-754 bits are the int64 ``b``."""
+    if b != types.int64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], llvm_ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+# x^(-1/10) for x = m 2^e: m^(-1/10) by a polynomial in (m - 1.5) on [1, 2) (least
+# squares, max relative error ~1e-9), 2^(-e/10) = 2^q 2^(-r/10) from a table.
+_M = np.linspace(1.0, 2.0, 4001)
+_POLY = tuple(
+    float(c) for c in np.polynomial.polynomial.polyfit(_M - 1.5, _M**-0.1, 9)
+)  # fmt: skip
+_P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9 = _POLY
+_TWO_POW = np.array([2.0 ** (-r / 10.0) for r in range(10)])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def inv_tenth_root(x):
+    """``x ** -0.1`` for finite ``x >= 1e-300``, without a library call (a call in the
+    stepper's straight-line code makes every live register spill); relative error
+    below 1e-8 (``tests/unit/test_kernel_support.py``)."""
+    b = _f64_bits(x)
+    e = ((b >> 52) & 0x7FF) - 1023
+    m = _bits_f64((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
+    u = m - 1.5
+    pm = _P0 + u * (
+        _P1
+        + u
+        * (_P2 + u * (_P3 + u * (_P4 + u * (_P5 + u * (_P6 + u * (_P7 + u * (_P8 + u * _P9)))))))
+    )
+    r = e % 10  # floor modulo: e = 10 q + r, 0 <= r < 10
+    q = (e - r) // 10
+    return pm * _TWO_POW[r] * _bits_f64((1023 - q) << 52)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def accept_factor(en2):
+    """Step-size factor after an accepted step with squared error norm ``en2`` (the
+    error norm squared, so that no square root is needed; SciPy's factor is
+    ``SAFETY * err^(-1/5)``):
+    ``min(MAX_FACTOR, SAFETY * en2 ** -0.1)`` (``MAX_FACTOR`` for ``en2 == 0``)."""
+    if en2 <= 3.0e-11:  # 0.9 * en2^-0.1 >= 10 there
+        return MAX_FACTOR
+    return min(MAX_FACTOR, SAFETY * inv_tenth_root(en2))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def reject_factor(en2):
+    """Step-size factor after a rejected step: ``max(MIN_FACTOR, SAFETY * en2 ** -0.1)``
+    for finite ``en2 > 1``, ``MIN_FACTOR`` otherwise (a blow-up or NaN)."""
+    if en2 > 1.0 and en2 < 1.0e7:  # 0.9 * en2^-0.1 < 0.2 from 3.4e6 on
+        return max(MIN_FACTOR, SAFETY * inv_tenth_root(en2))
+    return MIN_FACTOR

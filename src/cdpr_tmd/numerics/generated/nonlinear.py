@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "6cce9b987240355b11c205f238914095db31328e74709feb36125d5165586694"
+SOURCE_SHA256 = "21195b1053676f9d982b1638c0d9c58c4e609505e7afd95b82594c1e0c6905c8"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 
@@ -16,7 +16,9 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ERROR_ORDER,
     MAX_FACTOR, MIN_FACTOR, ORDER, SAFETY, dense_value,
 )
-from cdpr_tmd.numerics.kernel_support import applied_force, fetch_add, prepare, raw
+from cdpr_tmd.numerics.kernel_support import (
+    accept_factor, applied_force, fetch_add, prepare, raw, reject_factor,
+)
 from cdpr_tmd.numerics.settling import reentry, step_max_abs
 from cdpr_tmd.numerics.status import BAND_ABSOLUTE, FORCE_NONE, Status
 
@@ -204,10 +206,7 @@ def _advance(w, S, I, yn, f, k2, k3, k4, k5, k6, k7, en, stop_early, TAB, TEV, Y
     status = -1
     I[w, I_NFEV] += 6
     if not (en <= 1.0):
-        if en > 1.0 and en < np.inf:
-            h *= max(MIN_FACTOR, SAFETY * en ** (-0.5 / (ERROR_ORDER + 1)))
-        else:
-            h *= MIN_FACTOR  # a blow-up inside the step (or NaN): retry much smaller
+        h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
         nrej += 1
         I[w, I_REJLAST] = 1
     else:
@@ -263,10 +262,7 @@ def _advance(w, S, I, yn, f, k2, k3, k4, k5, k6, k7, en, stop_early, TAB, TEV, Y
         S[w, S_F + 2] = fn[2]
         S[w, S_Y + 3] = yn[3]
         S[w, S_F + 3] = fn[3]
-        if en == 0.0:
-            factor = MAX_FACTOR
-        else:
-            factor = min(MAX_FACTOR, SAFETY * en ** (-0.5 / (ERROR_ORDER + 1)))
+        factor = accept_factor(en)
         if I[w, I_REJLAST] != 0:
             factor = min(1.0, factor)
         I[w, I_REJLAST] = 0
@@ -343,11 +339,28 @@ def _group_1(off, STOP, n_ev, S, I, TAB, TEV, YEV):
         k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
         en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
         if I[r_0, I_LIVE] != 0:
-            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-            s0_0 = q_0[0]
-            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-            a1_0 = abs(yn_0[0])
-            if (en_0 <= 1.0 and I[r_0, I_HIT] == 0 and not on_0 and I[r_0, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and abs(y_0[0]) <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and a1_0 > S[r_0, S_BAND]):
+            if not (en_0 <= 1.0):
+                I[r_0, I_NFEV] += 6
+                h_0 *= reject_factor(en_0)
+                I[r_0, I_NREJ] += 1
+                I[r_0, I_REJLAST] = 1
+                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+                S[r_0, S_H] = h_0
+                I[r_0, I_HIT] = 1 if hit_0 else 0
+                I[r_0, I_STATUS] = status_0
+                continue_0 = False
+            else:
+                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+                s0_0 = q_0[0]
+                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+                a0_0 = abs(y_0[0])
+                a1_0 = abs(yn_0[0])
+                band_0 = S[r_0, S_BAND]
+                out_0 = I[r_0, I_OUTSIDE]
+                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+                if not continue_0:
+                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+            if continue_0:
                 t_0 = t_0 + h_0
                 S[r_0, S_T] = t_0
                 S[r_0, S_Y + 0] = yn_0[0]
@@ -358,21 +371,23 @@ def _group_1(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_0, S_F + 2] = k7_0[2]
                 S[r_0, S_Y + 3] = yn_0[3]
                 S[r_0, S_F + 3] = k7_0[3]
-                if en_0 == 0.0:
-                    factor_0 = MAX_FACTOR
-                else:
-                    factor_0 = min(MAX_FACTOR, SAFETY * en_0 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_0 = accept_factor(en_0)
                 if I[r_0, I_REJLAST] != 0:
                     factor_0 = min(1.0, factor_0)
                 I[r_0, I_REJLAST] = 0
                 I[r_0, I_NST] += 1
                 I[r_0, I_NFEV] += 6
-                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                S[r_0, S_H] = h_0
-                I[r_0, I_HIT] = 1 if hit_0 else 0
+                status_0 = -1
+                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                        status_0 = Status.SETTLED.value
+                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                    status_0 = Status.NOT_SETTLED.value
+                if status_0 < 0:
+                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
+                    S[r_0, S_H] = h_0
+                    I[r_0, I_HIT] = 1 if hit_0 else 0
                 I[r_0, I_STATUS] = status_0
-            else:
-                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
 
 @njit(cache=True, error_model="numpy")
 def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
@@ -422,11 +437,28 @@ def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
         en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
         en_1 = ((((h_1 * (E1 * f_1[0] + E3 * k3_1[0] + E4 * k4_1[0] + E5 * k5_1[0] + E6 * k6_1[0] + E7 * k7_1[0])) / (atol_1 + rtol_1 * max(abs(y_1[0]), abs(yn_1[0])))) ** 2) + (((h_1 * (E1 * f_1[1] + E3 * k3_1[1] + E4 * k4_1[1] + E5 * k5_1[1] + E6 * k6_1[1] + E7 * k7_1[1])) / (atol_1 + rtol_1 * max(abs(y_1[1]), abs(yn_1[1])))) ** 2) + (((h_1 * (E1 * f_1[2] + E3 * k3_1[2] + E4 * k4_1[2] + E5 * k5_1[2] + E6 * k6_1[2] + E7 * k7_1[2])) / (atol_1 + rtol_1 * max(abs(y_1[2]), abs(yn_1[2])))) ** 2) + (((h_1 * (E1 * f_1[3] + E3 * k3_1[3] + E4 * k4_1[3] + E5 * k5_1[3] + E6 * k6_1[3] + E7 * k7_1[3])) / (atol_1 + rtol_1 * max(abs(y_1[3]), abs(yn_1[3])))) ** 2)) / 4.0
         if I[r_0, I_LIVE] != 0:
-            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-            s0_0 = q_0[0]
-            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-            a1_0 = abs(yn_0[0])
-            if (en_0 <= 1.0 and I[r_0, I_HIT] == 0 and not on_0 and I[r_0, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and abs(y_0[0]) <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and a1_0 > S[r_0, S_BAND]):
+            if not (en_0 <= 1.0):
+                I[r_0, I_NFEV] += 6
+                h_0 *= reject_factor(en_0)
+                I[r_0, I_NREJ] += 1
+                I[r_0, I_REJLAST] = 1
+                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+                S[r_0, S_H] = h_0
+                I[r_0, I_HIT] = 1 if hit_0 else 0
+                I[r_0, I_STATUS] = status_0
+                continue_0 = False
+            else:
+                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+                s0_0 = q_0[0]
+                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+                a0_0 = abs(y_0[0])
+                a1_0 = abs(yn_0[0])
+                band_0 = S[r_0, S_BAND]
+                out_0 = I[r_0, I_OUTSIDE]
+                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+                if not continue_0:
+                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+            if continue_0:
                 t_0 = t_0 + h_0
                 S[r_0, S_T] = t_0
                 S[r_0, S_Y + 0] = yn_0[0]
@@ -437,27 +469,46 @@ def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_0, S_F + 2] = k7_0[2]
                 S[r_0, S_Y + 3] = yn_0[3]
                 S[r_0, S_F + 3] = k7_0[3]
-                if en_0 == 0.0:
-                    factor_0 = MAX_FACTOR
-                else:
-                    factor_0 = min(MAX_FACTOR, SAFETY * en_0 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_0 = accept_factor(en_0)
                 if I[r_0, I_REJLAST] != 0:
                     factor_0 = min(1.0, factor_0)
                 I[r_0, I_REJLAST] = 0
                 I[r_0, I_NST] += 1
                 I[r_0, I_NFEV] += 6
-                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                S[r_0, S_H] = h_0
-                I[r_0, I_HIT] = 1 if hit_0 else 0
+                status_0 = -1
+                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                        status_0 = Status.SETTLED.value
+                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                    status_0 = Status.NOT_SETTLED.value
+                if status_0 < 0:
+                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
+                    S[r_0, S_H] = h_0
+                    I[r_0, I_HIT] = 1 if hit_0 else 0
                 I[r_0, I_STATUS] = status_0
-            else:
-                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
         if I[r_1, I_LIVE] != 0:
-            q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
-            s0_1 = q_1[0]
-            s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
-            a1_1 = abs(yn_1[0])
-            if (en_1 <= 1.0 and I[r_1, I_HIT] == 0 and not on_1 and I[r_1, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and abs(y_1[0]) <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and a1_1 > S[r_1, S_BAND]):
+            if not (en_1 <= 1.0):
+                I[r_1, I_NFEV] += 6
+                h_1 *= reject_factor(en_1)
+                I[r_1, I_NREJ] += 1
+                I[r_1, I_REJLAST] = 1
+                h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+                S[r_1, S_H] = h_1
+                I[r_1, I_HIT] = 1 if hit_1 else 0
+                I[r_1, I_STATUS] = status_1
+                continue_1 = False
+            else:
+                q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
+                s0_1 = q_1[0]
+                s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
+                a0_1 = abs(y_1[0])
+                a1_1 = abs(yn_1[0])
+                band_1 = S[r_1, S_BAND]
+                out_1 = I[r_1, I_OUTSIDE]
+                continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
+                if not continue_1:
+                    _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
+            if continue_1:
                 t_1 = t_1 + h_1
                 S[r_1, S_T] = t_1
                 S[r_1, S_Y + 0] = yn_1[0]
@@ -468,21 +519,23 @@ def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_1, S_F + 2] = k7_1[2]
                 S[r_1, S_Y + 3] = yn_1[3]
                 S[r_1, S_F + 3] = k7_1[3]
-                if en_1 == 0.0:
-                    factor_1 = MAX_FACTOR
-                else:
-                    factor_1 = min(MAX_FACTOR, SAFETY * en_1 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_1 = accept_factor(en_1)
                 if I[r_1, I_REJLAST] != 0:
                     factor_1 = min(1.0, factor_1)
                 I[r_1, I_REJLAST] = 0
                 I[r_1, I_NST] += 1
                 I[r_1, I_NFEV] += 6
-                h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
-                S[r_1, S_H] = h_1
-                I[r_1, I_HIT] = 1 if hit_1 else 0
+                status_1 = -1
+                if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
+                    if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
+                        status_1 = Status.SETTLED.value
+                if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
+                    status_1 = Status.NOT_SETTLED.value
+                if status_1 < 0:
+                    h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
+                    S[r_1, S_H] = h_1
+                    I[r_1, I_HIT] = 1 if hit_1 else 0
                 I[r_1, I_STATUS] = status_1
-            else:
-                _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
 
 @njit(cache=True, error_model="numpy")
 def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
@@ -574,11 +627,28 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
         en_2 = ((((h_2 * (E1 * f_2[0] + E3 * k3_2[0] + E4 * k4_2[0] + E5 * k5_2[0] + E6 * k6_2[0] + E7 * k7_2[0])) / (atol_2 + rtol_2 * max(abs(y_2[0]), abs(yn_2[0])))) ** 2) + (((h_2 * (E1 * f_2[1] + E3 * k3_2[1] + E4 * k4_2[1] + E5 * k5_2[1] + E6 * k6_2[1] + E7 * k7_2[1])) / (atol_2 + rtol_2 * max(abs(y_2[1]), abs(yn_2[1])))) ** 2) + (((h_2 * (E1 * f_2[2] + E3 * k3_2[2] + E4 * k4_2[2] + E5 * k5_2[2] + E6 * k6_2[2] + E7 * k7_2[2])) / (atol_2 + rtol_2 * max(abs(y_2[2]), abs(yn_2[2])))) ** 2) + (((h_2 * (E1 * f_2[3] + E3 * k3_2[3] + E4 * k4_2[3] + E5 * k5_2[3] + E6 * k6_2[3] + E7 * k7_2[3])) / (atol_2 + rtol_2 * max(abs(y_2[3]), abs(yn_2[3])))) ** 2)) / 4.0
         en_3 = ((((h_3 * (E1 * f_3[0] + E3 * k3_3[0] + E4 * k4_3[0] + E5 * k5_3[0] + E6 * k6_3[0] + E7 * k7_3[0])) / (atol_3 + rtol_3 * max(abs(y_3[0]), abs(yn_3[0])))) ** 2) + (((h_3 * (E1 * f_3[1] + E3 * k3_3[1] + E4 * k4_3[1] + E5 * k5_3[1] + E6 * k6_3[1] + E7 * k7_3[1])) / (atol_3 + rtol_3 * max(abs(y_3[1]), abs(yn_3[1])))) ** 2) + (((h_3 * (E1 * f_3[2] + E3 * k3_3[2] + E4 * k4_3[2] + E5 * k5_3[2] + E6 * k6_3[2] + E7 * k7_3[2])) / (atol_3 + rtol_3 * max(abs(y_3[2]), abs(yn_3[2])))) ** 2) + (((h_3 * (E1 * f_3[3] + E3 * k3_3[3] + E4 * k4_3[3] + E5 * k5_3[3] + E6 * k6_3[3] + E7 * k7_3[3])) / (atol_3 + rtol_3 * max(abs(y_3[3]), abs(yn_3[3])))) ** 2)) / 4.0
         if I[r_0, I_LIVE] != 0:
-            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-            s0_0 = q_0[0]
-            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-            a1_0 = abs(yn_0[0])
-            if (en_0 <= 1.0 and I[r_0, I_HIT] == 0 and not on_0 and I[r_0, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and abs(y_0[0]) <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and a1_0 > S[r_0, S_BAND]):
+            if not (en_0 <= 1.0):
+                I[r_0, I_NFEV] += 6
+                h_0 *= reject_factor(en_0)
+                I[r_0, I_NREJ] += 1
+                I[r_0, I_REJLAST] = 1
+                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+                S[r_0, S_H] = h_0
+                I[r_0, I_HIT] = 1 if hit_0 else 0
+                I[r_0, I_STATUS] = status_0
+                continue_0 = False
+            else:
+                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+                s0_0 = q_0[0]
+                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+                a0_0 = abs(y_0[0])
+                a1_0 = abs(yn_0[0])
+                band_0 = S[r_0, S_BAND]
+                out_0 = I[r_0, I_OUTSIDE]
+                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+                if not continue_0:
+                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+            if continue_0:
                 t_0 = t_0 + h_0
                 S[r_0, S_T] = t_0
                 S[r_0, S_Y + 0] = yn_0[0]
@@ -589,27 +659,46 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_0, S_F + 2] = k7_0[2]
                 S[r_0, S_Y + 3] = yn_0[3]
                 S[r_0, S_F + 3] = k7_0[3]
-                if en_0 == 0.0:
-                    factor_0 = MAX_FACTOR
-                else:
-                    factor_0 = min(MAX_FACTOR, SAFETY * en_0 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_0 = accept_factor(en_0)
                 if I[r_0, I_REJLAST] != 0:
                     factor_0 = min(1.0, factor_0)
                 I[r_0, I_REJLAST] = 0
                 I[r_0, I_NST] += 1
                 I[r_0, I_NFEV] += 6
-                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                S[r_0, S_H] = h_0
-                I[r_0, I_HIT] = 1 if hit_0 else 0
+                status_0 = -1
+                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                        status_0 = Status.SETTLED.value
+                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                    status_0 = Status.NOT_SETTLED.value
+                if status_0 < 0:
+                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
+                    S[r_0, S_H] = h_0
+                    I[r_0, I_HIT] = 1 if hit_0 else 0
                 I[r_0, I_STATUS] = status_0
-            else:
-                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
         if I[r_1, I_LIVE] != 0:
-            q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
-            s0_1 = q_1[0]
-            s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
-            a1_1 = abs(yn_1[0])
-            if (en_1 <= 1.0 and I[r_1, I_HIT] == 0 and not on_1 and I[r_1, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and abs(y_1[0]) <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and a1_1 > S[r_1, S_BAND]):
+            if not (en_1 <= 1.0):
+                I[r_1, I_NFEV] += 6
+                h_1 *= reject_factor(en_1)
+                I[r_1, I_NREJ] += 1
+                I[r_1, I_REJLAST] = 1
+                h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+                S[r_1, S_H] = h_1
+                I[r_1, I_HIT] = 1 if hit_1 else 0
+                I[r_1, I_STATUS] = status_1
+                continue_1 = False
+            else:
+                q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
+                s0_1 = q_1[0]
+                s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
+                a0_1 = abs(y_1[0])
+                a1_1 = abs(yn_1[0])
+                band_1 = S[r_1, S_BAND]
+                out_1 = I[r_1, I_OUTSIDE]
+                continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
+                if not continue_1:
+                    _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
+            if continue_1:
                 t_1 = t_1 + h_1
                 S[r_1, S_T] = t_1
                 S[r_1, S_Y + 0] = yn_1[0]
@@ -620,27 +709,46 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_1, S_F + 2] = k7_1[2]
                 S[r_1, S_Y + 3] = yn_1[3]
                 S[r_1, S_F + 3] = k7_1[3]
-                if en_1 == 0.0:
-                    factor_1 = MAX_FACTOR
-                else:
-                    factor_1 = min(MAX_FACTOR, SAFETY * en_1 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_1 = accept_factor(en_1)
                 if I[r_1, I_REJLAST] != 0:
                     factor_1 = min(1.0, factor_1)
                 I[r_1, I_REJLAST] = 0
                 I[r_1, I_NST] += 1
                 I[r_1, I_NFEV] += 6
-                h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
-                S[r_1, S_H] = h_1
-                I[r_1, I_HIT] = 1 if hit_1 else 0
+                status_1 = -1
+                if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
+                    if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
+                        status_1 = Status.SETTLED.value
+                if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
+                    status_1 = Status.NOT_SETTLED.value
+                if status_1 < 0:
+                    h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
+                    S[r_1, S_H] = h_1
+                    I[r_1, I_HIT] = 1 if hit_1 else 0
                 I[r_1, I_STATUS] = status_1
-            else:
-                _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
         if I[r_2, I_LIVE] != 0:
-            q_2 = (1.0 * f_2[0], -2.8535800653862835 * f_2[0] + 4.023133379230305 * k3_2[0] + -3.7324019615885042 * k4_2[0] + 2.5548038301849423 * k5_2[0] + -1.3744241142186024 * k6_2[0] + 1.3824689317781436 * k7_2[0], 3.0717434641059005 * f_2[0] + -6.249321565289 * k3_2[0] + 10.068970589843675 * k4_2[0] + -6.399112377351017 * k5_2[0] + 3.272657752246729 * k6_2[0] + -3.764937863556287 * k7_2[0], -1.1270175653862835 * f_2[0] + 2.675424484351598 * k3_2[0] + -5.685526961588504 * k4_2[0] + 3.5219323679207912 * k5_2[0] + -1.7672812570757455 * k6_2[0] + 2.382468931778144 * k7_2[0])
-            s0_2 = q_2[0]
-            s1_2 = q_2[0] + 2.0 * q_2[1] + 3.0 * q_2[2] + 4.0 * q_2[3]
-            a1_2 = abs(yn_2[0])
-            if (en_2 <= 1.0 and I[r_2, I_HIT] == 0 and not on_2 and I[r_2, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_2 > 0.0 and s1_2 < 0.0) or (s0_2 < 0.0 and s1_2 > 0.0)) and abs(y_2[0]) <= S[r_2, S_PEAK] and a1_2 <= S[r_2, S_PEAK] and a1_2 > S[r_2, S_BAND]):
+            if not (en_2 <= 1.0):
+                I[r_2, I_NFEV] += 6
+                h_2 *= reject_factor(en_2)
+                I[r_2, I_NREJ] += 1
+                I[r_2, I_REJLAST] = 1
+                h_2, hit_2, status_2 = prepare(t_2, h_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], on_2, S[r_2, S_FEND], S[r_2, S_TMAX])
+                S[r_2, S_H] = h_2
+                I[r_2, I_HIT] = 1 if hit_2 else 0
+                I[r_2, I_STATUS] = status_2
+                continue_2 = False
+            else:
+                q_2 = (1.0 * f_2[0], -2.8535800653862835 * f_2[0] + 4.023133379230305 * k3_2[0] + -3.7324019615885042 * k4_2[0] + 2.5548038301849423 * k5_2[0] + -1.3744241142186024 * k6_2[0] + 1.3824689317781436 * k7_2[0], 3.0717434641059005 * f_2[0] + -6.249321565289 * k3_2[0] + 10.068970589843675 * k4_2[0] + -6.399112377351017 * k5_2[0] + 3.272657752246729 * k6_2[0] + -3.764937863556287 * k7_2[0], -1.1270175653862835 * f_2[0] + 2.675424484351598 * k3_2[0] + -5.685526961588504 * k4_2[0] + 3.5219323679207912 * k5_2[0] + -1.7672812570757455 * k6_2[0] + 2.382468931778144 * k7_2[0])
+                s0_2 = q_2[0]
+                s1_2 = q_2[0] + 2.0 * q_2[1] + 3.0 * q_2[2] + 4.0 * q_2[3]
+                a0_2 = abs(y_2[0])
+                a1_2 = abs(yn_2[0])
+                band_2 = S[r_2, S_BAND]
+                out_2 = I[r_2, I_OUTSIDE]
+                continue_2 = (I[r_2, I_HIT] == 0 and not on_2 and n_ev == 0 and not ((s0_2 > 0.0 and s1_2 < 0.0) or (s0_2 < 0.0 and s1_2 > 0.0)) and a0_2 <= S[r_2, S_PEAK] and a1_2 <= S[r_2, S_PEAK] and ((out_2 != 0 and a1_2 > band_2) or (out_2 == 0 and a0_2 <= band_2 and a1_2 <= band_2)))
+                if not continue_2:
+                    _advance(r_2, S, I, yn_2, f_2, k2_2, k3_2, k4_2, k5_2, k6_2, k7_2, en_2, STOP, TAB, TEV, YEV)
+            if continue_2:
                 t_2 = t_2 + h_2
                 S[r_2, S_T] = t_2
                 S[r_2, S_Y + 0] = yn_2[0]
@@ -651,27 +759,46 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_2, S_F + 2] = k7_2[2]
                 S[r_2, S_Y + 3] = yn_2[3]
                 S[r_2, S_F + 3] = k7_2[3]
-                if en_2 == 0.0:
-                    factor_2 = MAX_FACTOR
-                else:
-                    factor_2 = min(MAX_FACTOR, SAFETY * en_2 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_2 = accept_factor(en_2)
                 if I[r_2, I_REJLAST] != 0:
                     factor_2 = min(1.0, factor_2)
                 I[r_2, I_REJLAST] = 0
                 I[r_2, I_NST] += 1
                 I[r_2, I_NFEV] += 6
-                h_2, hit_2, status_2 = prepare(t_2, h_2 * factor_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], False, S[r_2, S_FEND], S[r_2, S_TMAX])
-                S[r_2, S_H] = h_2
-                I[r_2, I_HIT] = 1 if hit_2 else 0
+                status_2 = -1
+                if out_2 == 0 and (STOP or t_2 >= S[r_2, S_TMAX]):
+                    if _energy(yn_2, p_2, TAB, i_2) < S[r_2, S_UBAND]:
+                        status_2 = Status.SETTLED.value
+                if status_2 < 0 and t_2 >= S[r_2, S_TMAX]:
+                    status_2 = Status.NOT_SETTLED.value
+                if status_2 < 0:
+                    h_2, hit_2, status_2 = prepare(t_2, h_2 * factor_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], False, S[r_2, S_FEND], S[r_2, S_TMAX])
+                    S[r_2, S_H] = h_2
+                    I[r_2, I_HIT] = 1 if hit_2 else 0
                 I[r_2, I_STATUS] = status_2
-            else:
-                _advance(r_2, S, I, yn_2, f_2, k2_2, k3_2, k4_2, k5_2, k6_2, k7_2, en_2, STOP, TAB, TEV, YEV)
         if I[r_3, I_LIVE] != 0:
-            q_3 = (1.0 * f_3[0], -2.8535800653862835 * f_3[0] + 4.023133379230305 * k3_3[0] + -3.7324019615885042 * k4_3[0] + 2.5548038301849423 * k5_3[0] + -1.3744241142186024 * k6_3[0] + 1.3824689317781436 * k7_3[0], 3.0717434641059005 * f_3[0] + -6.249321565289 * k3_3[0] + 10.068970589843675 * k4_3[0] + -6.399112377351017 * k5_3[0] + 3.272657752246729 * k6_3[0] + -3.764937863556287 * k7_3[0], -1.1270175653862835 * f_3[0] + 2.675424484351598 * k3_3[0] + -5.685526961588504 * k4_3[0] + 3.5219323679207912 * k5_3[0] + -1.7672812570757455 * k6_3[0] + 2.382468931778144 * k7_3[0])
-            s0_3 = q_3[0]
-            s1_3 = q_3[0] + 2.0 * q_3[1] + 3.0 * q_3[2] + 4.0 * q_3[3]
-            a1_3 = abs(yn_3[0])
-            if (en_3 <= 1.0 and I[r_3, I_HIT] == 0 and not on_3 and I[r_3, I_OUTSIDE] != 0 and n_ev == 0 and not ((s0_3 > 0.0 and s1_3 < 0.0) or (s0_3 < 0.0 and s1_3 > 0.0)) and abs(y_3[0]) <= S[r_3, S_PEAK] and a1_3 <= S[r_3, S_PEAK] and a1_3 > S[r_3, S_BAND]):
+            if not (en_3 <= 1.0):
+                I[r_3, I_NFEV] += 6
+                h_3 *= reject_factor(en_3)
+                I[r_3, I_NREJ] += 1
+                I[r_3, I_REJLAST] = 1
+                h_3, hit_3, status_3 = prepare(t_3, h_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], on_3, S[r_3, S_FEND], S[r_3, S_TMAX])
+                S[r_3, S_H] = h_3
+                I[r_3, I_HIT] = 1 if hit_3 else 0
+                I[r_3, I_STATUS] = status_3
+                continue_3 = False
+            else:
+                q_3 = (1.0 * f_3[0], -2.8535800653862835 * f_3[0] + 4.023133379230305 * k3_3[0] + -3.7324019615885042 * k4_3[0] + 2.5548038301849423 * k5_3[0] + -1.3744241142186024 * k6_3[0] + 1.3824689317781436 * k7_3[0], 3.0717434641059005 * f_3[0] + -6.249321565289 * k3_3[0] + 10.068970589843675 * k4_3[0] + -6.399112377351017 * k5_3[0] + 3.272657752246729 * k6_3[0] + -3.764937863556287 * k7_3[0], -1.1270175653862835 * f_3[0] + 2.675424484351598 * k3_3[0] + -5.685526961588504 * k4_3[0] + 3.5219323679207912 * k5_3[0] + -1.7672812570757455 * k6_3[0] + 2.382468931778144 * k7_3[0])
+                s0_3 = q_3[0]
+                s1_3 = q_3[0] + 2.0 * q_3[1] + 3.0 * q_3[2] + 4.0 * q_3[3]
+                a0_3 = abs(y_3[0])
+                a1_3 = abs(yn_3[0])
+                band_3 = S[r_3, S_BAND]
+                out_3 = I[r_3, I_OUTSIDE]
+                continue_3 = (I[r_3, I_HIT] == 0 and not on_3 and n_ev == 0 and not ((s0_3 > 0.0 and s1_3 < 0.0) or (s0_3 < 0.0 and s1_3 > 0.0)) and a0_3 <= S[r_3, S_PEAK] and a1_3 <= S[r_3, S_PEAK] and ((out_3 != 0 and a1_3 > band_3) or (out_3 == 0 and a0_3 <= band_3 and a1_3 <= band_3)))
+                if not continue_3:
+                    _advance(r_3, S, I, yn_3, f_3, k2_3, k3_3, k4_3, k5_3, k6_3, k7_3, en_3, STOP, TAB, TEV, YEV)
+            if continue_3:
                 t_3 = t_3 + h_3
                 S[r_3, S_T] = t_3
                 S[r_3, S_Y + 0] = yn_3[0]
@@ -682,21 +809,23 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
                 S[r_3, S_F + 2] = k7_3[2]
                 S[r_3, S_Y + 3] = yn_3[3]
                 S[r_3, S_F + 3] = k7_3[3]
-                if en_3 == 0.0:
-                    factor_3 = MAX_FACTOR
-                else:
-                    factor_3 = min(MAX_FACTOR, SAFETY * en_3 ** (-0.5 / (ERROR_ORDER + 1)))
+                factor_3 = accept_factor(en_3)
                 if I[r_3, I_REJLAST] != 0:
                     factor_3 = min(1.0, factor_3)
                 I[r_3, I_REJLAST] = 0
                 I[r_3, I_NST] += 1
                 I[r_3, I_NFEV] += 6
-                h_3, hit_3, status_3 = prepare(t_3, h_3 * factor_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], False, S[r_3, S_FEND], S[r_3, S_TMAX])
-                S[r_3, S_H] = h_3
-                I[r_3, I_HIT] = 1 if hit_3 else 0
+                status_3 = -1
+                if out_3 == 0 and (STOP or t_3 >= S[r_3, S_TMAX]):
+                    if _energy(yn_3, p_3, TAB, i_3) < S[r_3, S_UBAND]:
+                        status_3 = Status.SETTLED.value
+                if status_3 < 0 and t_3 >= S[r_3, S_TMAX]:
+                    status_3 = Status.NOT_SETTLED.value
+                if status_3 < 0:
+                    h_3, hit_3, status_3 = prepare(t_3, h_3 * factor_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], False, S[r_3, S_FEND], S[r_3, S_TMAX])
+                    S[r_3, S_H] = h_3
+                    I[r_3, I_HIT] = 1 if hit_3 else 0
                 I[r_3, I_STATUS] = status_3
-            else:
-                _advance(r_3, S, I, yn_3, f_3, k2_3, k3_3, k4_3, k5_3, k6_3, k7_3, en_3, STOP, TAB, TEV, YEV)
 
 @njit(cache=True, error_model="numpy")
 def _worker_1(CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT):
