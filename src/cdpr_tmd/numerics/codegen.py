@@ -68,10 +68,23 @@ LANE = (
 )  # fmt: skip
 
 
+#: Modules whose compiled code the generated kernels inline.  numba's cache keys a
+#: function on its own file only, so their source is hashed into each generated file:
+#: editing one of them changes the generated files (after regeneration, which the
+#: tests enforce) and so invalidates the cached kernels.
+KERNEL_DEPENDENCIES = (
+    "cdpr_tmd.numerics.dopri5",
+    "cdpr_tmd.numerics.kernel_support",
+    "cdpr_tmd.numerics.settling",
+    "cdpr_tmd.numerics.status",
+)
+
+
 def source_hash(system: System) -> str:
-    """SHA-256 of the source of the model's modules and of this generator."""
+    """SHA-256 of the source of the model's modules, of the numerics the kernels
+    inline (:data:`KERNEL_DEPENDENCIES`) and of this generator."""
     h = hashlib.sha256()
-    for name in (system.module, *system.sources):
+    for name in (system.module, *system.sources, *KERNEL_DEPENDENCIES):
         mod = importlib.import_module(name)
         h.update(name.encode())
         h.update(Path(mod.__file__).read_bytes())

@@ -92,10 +92,11 @@ class System:
         ``pad_table(rows: list[ndarray]) -> ndarray (n, nt)``: the rows of a batch as
         one 2-D array (rows may differ in length, e.g. in the number of cables).
     rhs_numpy : callable
-        ``rhs_numpy(t, y, params, fe, table_row) -> ndarray``: the same right-hand side
-        written independently in NumPy, for the contract tests against SciPy.
+        ``rhs_numpy(case) -> f`` with ``f(t, y, fe=0.0) -> ndarray``: the same
+        right-hand side written independently in NumPy from the case (no packing, no
+        merging), for the contract tests against SciPy.
     energy_numpy : callable
-        ``energy_numpy(y, params, table_row) -> float``.
+        ``energy_numpy(case) -> E`` with ``E(y) -> float`` (J), likewise.
     module : str
         The module that defines it (its source is hashed into generated kernels).
     """

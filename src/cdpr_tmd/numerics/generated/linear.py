@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "6330574ca9deda7dde1c1e7248a4838a550097b874f7799ea0dd9c771bf669ef"
+SOURCE_SHA256 = "d9218d171ed6f88871150344fd50630afe10775c32d54a086f5f297d26c6b31e"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 

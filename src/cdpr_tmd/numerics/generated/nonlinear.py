@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "21195b1053676f9d982b1638c0d9c58c4e609505e7afd95b82594c1e0c6905c8"
+SOURCE_SHA256 = "e6ab2a4c831de69f8e18bfccdff95844e2baf9d640da8b428dc846132c81748e"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 
