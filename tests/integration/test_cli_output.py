@@ -65,13 +65,18 @@ def test_unsettled_simulation_exits_0_and_its_plot_is_marked(tmp_path, capsys, m
     import cdpr_tmd.output.plots as plots
 
     seen = {}
-    real = plots.plot_response
+    real, real_save = plots.plot_response, plots.save
 
     def spy(*args, **kwargs):
         seen.update(kwargs)
         return real(*args, **kwargs)
 
+    def save_spy(fig, paths, **kwargs):
+        seen["key"] = kwargs.get("key")
+        return real_save(fig, paths, **kwargs)
+
     monkeypatch.setattr(plots, "plot_response", spy)
+    monkeypatch.setattr(plots, "save", save_spy)
     png = tmp_path / "z.png"
     rc = main(["simulate", "--set", "solver.t_max=1", "--plot", str(png)])
     out, _ = capsys.readouterr()

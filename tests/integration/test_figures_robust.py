@@ -23,6 +23,8 @@ from cdpr_tmd.output.plots import (
     color_norm,
     figures_for,
     plot_response,
+    save,
+    save_figures,
     status_masks,
 )
 
@@ -171,7 +173,7 @@ SWEEP_CASES = {
 @pytest.mark.parametrize("name", list(SWEEP_CASES))
 def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
     ts = SWEEP_CASES[name]
-    paths = figures_for(_sweep_ds(ts), tmp_path)
+    paths = save_figures(figures_for(_sweep_ds(ts)), tmp_path)
     _written_ok(paths)
     assert {p.stem for p in paths} == {"fig10_sweep_surface", "fig10_sweep_heatmap"}
     n_bad = int(np.count_nonzero(~np.isfinite(ts)))
@@ -183,7 +185,7 @@ def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
 def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
     ts = np.array([[3.0, np.nan, np.nan], [4.0, 5.0, np.nan]])
     status = np.array([[0, 1, 2], [0, 0, 3]])
-    figures_for(_sweep_ds(ts, status), tmp_path, ("png",))
+    save_figures(figures_for(_sweep_ds(ts, status)), tmp_path, ("png",))
     heat = legends["fig10_sweep_heatmap"]
     assert "not settled (1)" in heat and "failed (2)" in heat
     assert any(t.startswith("optimum 0.050 kg") for t in heat)
@@ -191,7 +193,7 @@ def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
 
 def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legends):
     ds = _sweep_ds(np.array([[np.nan, 2.0], [3.0, np.nan]])).drop_vars("status")
-    _written_ok(figures_for(ds, tmp_path, ("png",)))
+    _written_ok(save_figures(figures_for(ds), tmp_path, ("png",)))
     assert "not settled (2)" in legends["fig10_sweep_heatmap"]
 
 
@@ -213,7 +215,7 @@ def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legend
 )
 def test_workspace_figures_draw_with_holes(tmp_path, legends, t_no, t_tm):
     ds = _workspace_ds(t_no, t_tm)
-    paths = figures_for(ds, tmp_path)
+    paths = save_figures(figures_for(ds), tmp_path)
     _written_ok(paths)
     stems = {p.stem for p in paths}
     for stem in ("fig13_workspace_no_tmd", "fig14_workspace_tmd", "fig15_workspace_reduction"):
@@ -230,7 +232,7 @@ def test_workspace_figures_draw_with_holes(tmp_path, legends, t_no, t_tm):
 
 def test_workspace_single_pose(tmp_path):
     ds = _workspace_ds(np.array([[np.nan]]), np.array([[3.0]]))
-    paths = figures_for(ds, tmp_path, ("png",))
+    paths = save_figures(figures_for(ds), tmp_path, ("png",))
     _written_ok(paths)
     assert not any("_full" in p.stem for p in paths)  # one pose: nothing to mirror
 
@@ -265,7 +267,7 @@ def _responses_ds(z1, status=1) -> xr.Dataset:
     ],
 )
 def test_responses_draw_unsettled_and_non_finite(tmp_path, legends, z1, status, note):
-    paths = figures_for(_responses_ds(z1, status), tmp_path)
+    paths = save_figures(figures_for(_responses_ds(z1, status)), tmp_path)
     _written_ok(paths)
     if note:
         assert note in legends["fig12_response_tmd"]
@@ -273,14 +275,16 @@ def test_responses_draw_unsettled_and_non_finite(tmp_path, legends, z1, status, 
 
 def test_plot_response_with_nan_band_and_empty_arrays(tmp_path):
     _written_ok(
-        plot_response(np.array([]), np.array([]), [tmp_path / "empty.png"], band=float("nan"))
+        save(
+            plot_response(np.array([]), np.array([]), band=float("nan")), [tmp_path / "empty.png"]
+        )
     )
     _written_ok(
-        plot_response(
-            np.array([0.0, 1.0]),
-            np.array([np.nan, np.nan]),
+        save(
+            plot_response(
+                np.array([0.0, 1.0]), np.array([np.nan, np.nan]), settling_time=float("nan")
+            ),
             [tmp_path / "nan.svg"],
-            settling_time=float("nan"),
         )
     )
 
@@ -296,7 +300,39 @@ def test_model_curves_with_nan_values_and_no_curves(tmp_path):
         attrs={"study": "model_curves", "rest_length": 0.6364, "pretension": 50.0,
                "cable_damping": 0.6},
     )  # fmt: skip
-    _written_ok(figures_for(ds, tmp_path, ("png",)))
+    _written_ok(save_figures(figures_for(ds), tmp_path, ("png",)))
+
+
+# --- drawing writes nothing; the caller saves ----------------------------------------------
+
+
+def test_drawing_functions_return_figures_and_write_no_file(tmp_path, monkeypatch):
+    """figures_for and plot_response only draw: no file appears (not even in the working
+    folder), the figures come back by file stem; save_figures writes each in each format
+    and closes them."""
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    monkeypatch.chdir(tmp_path)
+    ws = _workspace_ds(np.full((3, 3), 160.0), np.full((3, 3), 4.0))
+    figs = {}
+    for ds in (_sweep_ds(np.array([[3.0, 4.0], [5.0, np.nan]])), ws, _responses_ds([0.0, 0.01])):
+        figs.update(figures_for(ds))
+    single = plot_response(np.array([0.0, 1.0]), np.array([0.0, 0.01]), band=0.001)
+    assert list(tmp_path.iterdir()) == []
+    assert isinstance(single, Figure)
+    plt.close(single)
+    stems = {"fig10_sweep_surface", "fig10_sweep_heatmap", "fig12_response_tmd"}
+    stems |= {f"{s}{f}" for s in ("fig13_workspace_no_tmd", "fig14_workspace_tmd",
+              "fig15_workspace_reduction") for f in ("", "_full")}  # fmt: skip
+    assert set(figs) == stems
+    assert all(isinstance(f, Figure) for f in figs.values())
+    out = tmp_path / "figs"
+    paths = save_figures(figs, out)
+    assert paths == [out / f"{s}.{ext}" for s in figs for ext in ("png", "svg")]
+    _written_ok(paths)
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in paths)
+    assert not any(plt.fignum_exists(f.number) for f in figs.values())
 
 
 # --- what cannot be drawn is a one-line error ---------------------------------------------
@@ -304,10 +340,10 @@ def test_model_curves_with_nan_values_and_no_curves(tmp_path):
 
 def test_unknown_study_and_missing_variable_are_figure_errors(tmp_path):
     with pytest.raises(FigureError, match="no figures for study"):
-        figures_for(xr.Dataset(attrs={"study": "nope"}), tmp_path)
+        figures_for(xr.Dataset(attrs={"study": "nope"}))
     ds = _sweep_ds(np.ones((2, 2))).drop_vars("settling_time")
     with pytest.raises(CdprTmdError, match="cannot draw fig10_sweep_surface.*settling_time"):
-        figures_for(ds, tmp_path)
+        figures_for(ds)
     assert issubclass(FigureError, CdprTmdError)
 
 

@@ -362,9 +362,9 @@ def test_asymmetric_robot_is_not_mirrored(tmp_path):
     assert ds.attrs["mirror_symmetric"] == 0
     with pytest.raises(ValueError, match="symmetric"):
         mirror_quadrant(ds)
-    from cdpr_tmd.output.plots import figures_for
+    from cdpr_tmd.output.plots import figures_for, save_figures
 
-    names = {p.name for p in figures_for(ds, tmp_path, ("png",))}
+    names = {p.name for p in save_figures(figures_for(ds), tmp_path, ("png",))}
     assert "fig15_workspace_reduction.png" in names
     assert not any("_full" in n for n in names)
 

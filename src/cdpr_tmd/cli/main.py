@@ -89,19 +89,21 @@ def _simulate(args: argparse.Namespace) -> int:
             w.writerow([f"{v:.12g}" for v in row])
         atomic_write_text(args.csv, buf.getvalue(), key="--csv")
     if traj is not None and args.plot:
-        from cdpr_tmd.output.plots import plot_response
+        from pathlib import Path
 
-        plot_response(  # an unsettled (or failed) response says so in the legend
+        from cdpr_tmd.output.plots import plot_response, save
+
+        fig = plot_response(  # an unsettled (or failed) response says so in the legend
             traj.t,
             traj.z1,
-            [args.plot],
             z2=traj.z2 if case.tmd.enabled else None,
             band=result.band,
             settling_time=result.settling_time if result.settled else None,
             title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
             note=None if result.settled else result.to_dict()["status"],
-            key="--plot",
+            name=Path(args.plot).name,
         )
+        save(fig, [args.plot], key="--plot")
     summary = result.to_dict()
     summary["parameters"] = case.describe()
     summary.update(

@@ -1,8 +1,13 @@
 """Figures. Plots are functions of results (arrays, datasets); no simulation here.
 
-Uses matplotlib's Agg backend (no screen needed).  Every function writes the
-figure atomically to each path given (PNG, SVG or PDF by suffix) and returns the
-paths.
+Uses matplotlib's Agg backend (no screen needed).  The drawing functions write no
+file: :func:`plot_response` returns a :class:`~matplotlib.figure.Figure`, and the
+study figures (:func:`plot_sweep`, :func:`plot_workspace`, :func:`plot_responses`,
+:func:`plot_model_curves`, :func:`figures_for`) return a ``dict`` mapping each file
+stem (e.g. ``"fig10_sweep_surface"``) to its figure.  The caller saves them:
+:func:`save` writes one figure atomically to each path given (PNG, SVG or PDF by
+suffix), :func:`save_figures` writes a dict of figures into a folder in each format;
+both close the figures and return the paths written.
 
 Every figure draws what the results hold.  Grid points that did not settle by
 ``t_max`` or whose simulation failed are drawn hatched in their own colour with a
@@ -27,6 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from cdpr_tmd.errors import CdprTmdError, ConfigError  # noqa: E402
@@ -68,6 +74,24 @@ def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Pa
             )
     finally:
         plt.close(fig)
+    return written
+
+
+def save_figures(
+    figs: dict[str, Figure], out_dir: str | Path, formats: Sequence[str] | None = None
+) -> list[Path]:
+    """Save each figure of ``figs`` (file stem -> figure) as ``<out_dir>/<stem>.<format>``
+    in each of ``formats`` (default PNG and SVG), atomically; close every figure (also
+    those not reached when a write fails) and return the paths written, figure by
+    figure in the order of ``figs``."""
+    formats = FORMATS if formats is None else formats
+    written: list[Path] = []
+    try:
+        for stem, fig in figs.items():
+            written += save(fig, _paths(out_dir, stem, formats))
+    finally:
+        for fig in figs.values():
+            plt.close(fig)
     return written
 
 
@@ -228,16 +252,17 @@ def _t_end_note(ds, var: str = "t_end") -> str:
 def plot_response(
     t: np.ndarray,
     z1: np.ndarray,
-    paths: Sequence[str | Path],
     *,
     z2: np.ndarray | None = None,
     band: float | None = None,
     settling_time: float | None = None,
     title: str = "Free response of the platform",
     note: str | None = None,
-    key: str | None = None,
-) -> list[Path]:
+    name: str = "response",
+) -> Figure:
     """Figs. 11-12: z1 (and the TMD's z2) against time, settling band and time marked.
+
+    Returns the figure (unsaved: pass it to :func:`save`).
 
     Parameters
     ----------
@@ -251,13 +276,13 @@ def plot_response(
     title : str
     note : str, optional
         A status to show in the legend, e.g. ``"not settled by t_max"``.
-    key : str, optional
-        The option the paths came from (e.g. ``"--plot"``), named if one cannot be
-        written.
+    name : str
+        What the figure is called in the error if it cannot be drawn (e.g. the file
+        name it is meant for).
 
     Non-finite samples are left out of the lines; a response with none left says so.
     """
-    with _drawing(Path(paths[0]).name if paths else "response"):
+    with _drawing(name):
         t = _finite_or_nan(t)
         y1 = _finite_or_nan(z1) * 1e3
         fig, ax = plt.subplots(figsize=(8, 4))
@@ -289,7 +314,7 @@ def plot_response(
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-    return save(fig, paths, key=key)
+    return fig
 
 
 # --- study figures: functions of results datasets ------------------------------------
@@ -307,9 +332,9 @@ def _legend_if_any(ax, **kw) -> None:
         ax.legend(**kw)
 
 
-def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Figs. 6 and 7 from a ``model_curves`` dataset."""
-    written = []
+def plot_model_curves(ds) -> dict[str, Figure]:
+    """Figs. 6 and 7 from a ``model_curves`` dataset (file stem -> figure, unsaved)."""
+    figs: dict[str, Figure] = {}
     with _drawing("fig06_spring_force"):
         z = _finite_or_nan(ds["z"].values)
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -324,7 +349,7 @@ def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Pat
         _legend_if_any(ax, fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-    written += save(fig, _paths(out_dir, "fig06_spring_force", formats))
+    figs["fig06_spring_force"] = fig
     with _drawing("fig07_damper_force"):
         fig, ax = plt.subplots(figsize=(6, 4))
         for v, f in zip(ds["velocity"].values, ds["damper_force"].values, strict=True):
@@ -335,8 +360,8 @@ def plot_model_curves(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Pat
         _legend_if_any(ax, fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-    written += save(fig, _paths(out_dir, "fig07_damper_force", formats))
-    return written
+    figs["fig07_damper_force"] = fig
+    return figs
 
 
 def _status_note(ds, label: str) -> str | None:
@@ -349,9 +374,10 @@ def _status_note(ds, label: str) -> str | None:
     return "not settled by t_max" if s == _NOT_SETTLED else f"failed (status {s})"
 
 
-def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Figs. 11-12 (one figure per labelled response) from a ``responses`` dataset."""
-    written = []
+def plot_responses(ds) -> dict[str, Figure]:
+    """Figs. 11-12 (one figure per labelled response) from a ``responses`` dataset
+    (file stem -> figure, unsaved)."""
+    figs: dict[str, Figure] = {}
     names = {"no_tmd": "fig11_response_no_tmd", "tmd": "fig12_response_tmd"}
     for label in ds.attrs["labels"].split():
         stem = names.get(label, f"response_{label}")
@@ -367,30 +393,29 @@ def plot_responses(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
             z1 = ds[f"z1_{label}"].values
             z2 = ds[f"z2_{label}"].values if has_tmd else None
             band = float(ds[f"band_{label}"])
-        written += plot_response(
+        figs[stem] = plot_response(
             t,
             z1,
-            _paths(out_dir, stem, formats),
             z2=z2,
             band=band,
             settling_time=ts if np.isfinite(ts) else None,
             title=title,
             note=_status_note(ds, label),
+            name=f"{stem}.png",
         )
-    return written
+    return figs
 
 
-def plot_sweep(
-    ds, out_dir, formats: Sequence[str] = FORMATS, stem: str = "fig10_sweep"
-) -> list[Path]:
-    """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum.
+def plot_sweep(ds, stem: str = "fig10_sweep") -> dict[str, Figure]:
+    """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum
+    (``<stem>_surface`` and ``<stem>_heatmap`` -> figure, unsaved).
 
     Points that did not settle (or failed) are marked on both: crosses on the floor of
     the surface plot, hatched cells on the heat map.
     """
     from cdpr_tmd.studies.sweep import sweep_optimum
 
-    written = []
+    figs: dict[str, Figure] = {}
     with _drawing(f"{stem}_surface"):
         m = np.asarray(ds["tmd_mass"].values, dtype=float)
         k = np.asarray(ds["tmd_stiffness"].values, dtype=float)
@@ -434,7 +459,7 @@ def plot_sweep(
         if n_bad:
             ax.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
-    written += save(fig, _paths(out_dir, f"{stem}_surface", formats))
+    figs[f"{stem}_surface"] = fig
 
     with _drawing(f"{stem}_heatmap"):
         fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -458,14 +483,13 @@ def plot_sweep(
         lines, _ = ax.get_legend_handles_labels()
         ax.legend(handles=lines + handles, fontsize=7, loc="upper right")
         fig.tight_layout()
-    written += save(fig, _paths(out_dir, f"{stem}_heatmap", formats))
-    return written
+    figs[f"{stem}_heatmap"] = fig
+    return figs
 
 
-def plot_workspace(
-    ds, out_dir, formats: Sequence[str] = FORMATS, full: bool = False
-) -> list[Path]:
-    """Figs. 13-15: settling time without and with the TMD, and the reduction (%).
+def plot_workspace(ds, full: bool = False) -> dict[str, Figure]:
+    """Figs. 13-15: settling time without and with the TMD, and the reduction (%)
+    (file stem -> figure, unsaved; the stems end in ``_full`` when ``full``).
 
     Poses that did not settle (or failed) are hatched; the reduction is marked where
     either simulation did not settle.
@@ -488,7 +512,7 @@ def plot_workspace(
          "Fig. 15: reduction of settling time (%)", "viridis",
          "no pose settled both without and with the TMD: no reduction to show"),
     ]  # fmt: skip
-    written = []
+    figs: dict[str, Figure] = {}
     for var, statuses, stem, title, cmap, empty in specs:
         with _drawing(stem + suffix):
             values = _finite_or_nan(ds[var].values)
@@ -503,24 +527,34 @@ def plot_workspace(
             if handles:
                 fig.legend(handles=handles, fontsize=7, loc="lower left")
             fig.tight_layout()
-        written += save(fig, _paths(out_dir, stem + suffix, formats))
-    return written
+        figs[stem + suffix] = fig
+    return figs
 
 
-def figures_for(ds, out_dir, formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Every figure a results dataset supports, by its ``study`` attribute."""
+def figures_for(ds) -> dict[str, Figure]:
+    """Every figure a results dataset supports, by its ``study`` attribute (file stem ->
+    figure, unsaved: pass them to :func:`save_figures`)."""
     study = ds.attrs.get("study")
     if study == "sweep":
-        return plot_sweep(ds, out_dir, formats)
+        return plot_sweep(ds)
     if study == "workspace":
-        out = plot_workspace(ds, out_dir, formats)
+        out = plot_workspace(ds)
         x, y = ds["x"].values, ds["y"].values
         quadrant = np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and x.size > 1 and y.size > 1
         if quadrant and ds.attrs.get("mirror_symmetric", 0):
-            out += plot_workspace(ds, out_dir, formats, full=True)
+            try:
+                out.update(plot_workspace(ds, full=True))
+            except BaseException:
+                _close(out)
+                raise
         return out
     if study == "responses":
-        return plot_responses(ds, out_dir, formats)
+        return plot_responses(ds)
     if study == "model_curves":
-        return plot_model_curves(ds, out_dir, formats)
+        return plot_model_curves(ds)
     raise FigureError(f"no figures for study {study!r}")
+
+
+def _close(figs: dict[str, Figure]) -> None:
+    for fig in figs.values():
+        plt.close(fig)

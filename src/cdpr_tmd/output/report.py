@@ -1,7 +1,9 @@
 """The reproduction report: ``report.md`` and a self-contained ``report.html``.
 
 Built from the summary that :func:`cdpr_tmd.workflows.paper.reproduce` returns and
-the figures it wrote; no simulation happens here.  Both files come from the same
+the figures it wrote; no simulation and no analysis happen here (the linearised
+platform and Den Hartog's tunings come in ``summary["linear_analysis"]``), the report
+only formats.  Both files come from the same
 list of blocks (headings, paragraphs, tables, images).
 """
 
@@ -55,9 +57,7 @@ def comparison_rows(summary: dict) -> list[list[str]]:
     pt = summary["paper_tmd_at_centre"]
     ws = summary["workspace"]
     t0 = sw["no_tmd_settling_time"]
-    red_paper_tmd = None
-    if pt["settling_time"] is not None and t0:
-        red_paper_tmd = 100 * (1 - pt["settling_time"] / t0)
+    red_paper_tmd = pt.get("reduction_percent")
     rows = [
         ("Settling time without TMD, centre (s)", PAPER_NO_TMD, t0),
         ("Optimum m_a, stated grid k_a <= 15 N/m (kg)", PAPER_OPT_MASS, st["optimum_mass"]),
@@ -259,30 +259,28 @@ def _domain_block(summary: dict) -> tuple:
     return ("ul", [f"Warning: {w}" for w in warnings])
 
 
-def _why_different(summary: dict) -> str:
-    """A paragraph relating both optima to the linearised platform and Den Hartog."""
-    import math
-
-    from cdpr_tmd.model.linear import den_hartog
-
-    p = summary["parameters"]
-    me, ke = p["robot"]["platform_mass"], p["linear_stiffness"]
-    w = math.sqrt(ke / me)
-    dh_paper = den_hartog(me, ke, PAPER_OPT_MASS)
+def _why_different(summary: dict) -> str | None:
+    """A paragraph relating both optima to the linearised platform and Den Hartog, from
+    ``summary["linear_analysis"]`` (None without it)."""
+    la = summary.get("linear_analysis")
+    if not la:
+        return None
+    paper = la["paper_tmd"]
     text = (
         f"Why the optima differ: at the sweep pose the platform's linearised frequency is "
-        f"{w:.2f} rad/s ({w / (2 * math.pi):.2f} Hz; k_e = sum(pt/l0) = {ke:.1f} N/m). "
-        f"Den Hartog's tuning for m_a = {PAPER_OPT_MASS} kg is k_a = {dh_paper.stiffness:.1f} N/m; "
-        f"the paper's 22.6 N/m tunes the TMD "
-        f"{100 * (math.sqrt(PAPER_OPT_STIFFNESS / PAPER_OPT_MASS) / w - 1):.0f} % above the "
+        f"{la['frequency_rad_s']:.2f} rad/s ({la['frequency_hz']:.2f} Hz; k_e = sum(pt/l0) = "
+        f"{la['linear_stiffness']:.1f} N/m). "
+        f"Den Hartog's tuning for m_a = {paper['mass']} kg is k_a = "
+        f"{paper['den_hartog_stiffness']:.1f} N/m; the paper's {paper['stiffness']:g} N/m tunes "
+        f"the TMD {paper['frequency_above_platform_percent']:.0f} % above the "
         "platform's frequency."
     )
-    m, k = summary["sweep"]["optimum_mass"], summary["sweep"]["optimum_stiffness"]
-    if m is not None:
-        dh = den_hartog(me, ke, m)
+    ours = la.get("optimum_tmd")
+    if ours is not None:
         text += (
-            f" Our optimum, {m:.3g} kg and {k:.3g} N/m, sits "
-            f"{100 * (k / dh.stiffness - 1):+.0f} % from Den Hartog's {dh.stiffness:.1f} N/m "
+            f" Our optimum, {ours['mass']:.3g} kg and {ours['stiffness']:.3g} N/m, sits "
+            f"{ours['stiffness_from_den_hartog_percent']:+.0f} % from Den Hartog's "
+            f"{ours['den_hartog_stiffness']:.1f} N/m "
             "for that mass. The paper's optimum depends on its unreported b_a, impulse and "
             "settling band; with ours it is detuned."
         )
@@ -315,7 +313,9 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
             f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine.",
         ),
     ]
-    b.append(("p", _why_different(summary)))
+    why = _why_different(summary)
+    if why is not None:
+        b.append(("p", why))
     if "table_I" in summary:
         t = summary["table_I"]
         b.append(("p", "With Table I's constant cable laws instead (12840 N/m, 0.7148 N s/m): "

@@ -23,7 +23,7 @@ from cdpr_tmd.config.grids import sweep_axes, workspace_axes
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.plots import figures_for
+from cdpr_tmd.output.plots import figures_for, save_figures
 from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
@@ -135,7 +135,7 @@ def sweep_study(
     if extended:
         summary["stated_grid"] = sweep_optimum(ds, stiffness_max=cfg["sweep"]["stiffness_max"])
     if figures:
-        summary["figures"] = [str(p) for p in figures_for(ds, out_dir)]
+        summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
     return summary
 
 
@@ -185,7 +185,7 @@ def workspace_study(
         **domain_summary(ds, case),
     }
     if figures:
-        summary["figures"] = [str(p) for p in figures_for(ds, out_dir)]
+        summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
     return summary
 
 
@@ -210,7 +210,7 @@ def figures_study(
     resp = run_responses(cases, config_toml=toml, created=utc_now())
     p1 = write_dataset(curves, confined(out_dir, "model_curves.nc"))
     p2 = write_dataset(resp, confined(out_dir, "responses.nc"))
-    figs = figures_for(curves, out_dir) + figures_for(resp, out_dir)
+    figs = save_figures(figures_for(curves), out_dir) + save_figures(figures_for(resp), out_dir)
     return {
         "files": [str(p1), str(p2)],
         "responses": {
@@ -229,6 +229,59 @@ def figures_study(
         "warnings": response_warnings(resp, cases),
         "figures": [str(p) for p in figs],
     }
+
+
+def linear_analysis(case: Case, optimum: tuple[float | None, float | None]) -> dict:
+    """The linearised platform at ``case``'s pose and Den Hartog's tunings for the
+    paper's TMD mass and for ``optimum = (m_a, k_a)`` (the sweep's; ``(None, None)`` if
+    it has none), JSON-ready, for the report.
+
+    Returns
+    -------
+    dict
+        ``platform_mass`` (kg), ``linear_stiffness`` (k_e = sum(pt/l0), N/m),
+        ``frequency_rad_s`` and ``frequency_hz`` (sqrt(k_e / m_e)); ``paper_tmd`` with
+        the paper's ``mass`` and ``stiffness``, Den Hartog's ``den_hartog_stiffness``
+        and ``den_hartog_damping`` for that mass and
+        ``frequency_above_platform_percent`` (how far sqrt(k_a / m_a) lies above the
+        platform's frequency); ``optimum_tmd`` (None without an optimum) with ``mass``,
+        ``stiffness``, ``den_hartog_stiffness``, ``den_hartog_damping`` and
+        ``stiffness_from_den_hartog_percent`` (100 (k_a / k_DH - 1)).
+    """
+    import math
+
+    from cdpr_tmd.model.linear import den_hartog
+
+    p = case.describe()
+    me, ke = p["robot"]["platform_mass"], p["linear_stiffness"]
+    w = math.sqrt(ke / me)
+    dh_paper = den_hartog(me, ke, PAPER_OPT_MASS)
+    out = {
+        "platform_mass": me,
+        "linear_stiffness": ke,
+        "frequency_rad_s": w,
+        "frequency_hz": w / (2 * math.pi),
+        "paper_tmd": {
+            "mass": PAPER_OPT_MASS,
+            "stiffness": PAPER_OPT_STIFFNESS,
+            "den_hartog_stiffness": dh_paper.stiffness,
+            "den_hartog_damping": dh_paper.damping,
+            "frequency_above_platform_percent": 100
+            * (math.sqrt(PAPER_OPT_STIFFNESS / PAPER_OPT_MASS) / w - 1),
+        },
+        "optimum_tmd": None,
+    }
+    m, k = optimum
+    if m is not None:
+        dh = den_hartog(me, ke, m)
+        out["optimum_tmd"] = {
+            "mass": m,
+            "stiffness": k,
+            "den_hartog_stiffness": dh.stiffness,
+            "den_hartog_damping": dh.damping,
+            "stiffness_from_den_hartog_percent": 100 * (k / dh.stiffness - 1),
+        }
+    return out
 
 
 def _num(v) -> float | None:
@@ -257,17 +310,25 @@ def reproduce(cfg: dict, out_dir: str | Path, *, quiet: bool = False, executor=N
     t1_case = case_from_config(t1_cfg).with_tmd(*opt)
     t1_no, _ = simulate(t1_case.without_tmd())
     t1_tmd, _ = simulate(t1_case)
+    ts_paper_tmd = res_paper_tmd.settling_time if res_paper_tmd.settled else None
+    t0 = sweep["no_tmd_settling_time"]
     summary = {
         "out_dir": str(out_dir),
         "sweep": sweep,
         "paper_tmd_at_centre": {
             "mass": PAPER_OPT_MASS,
             "stiffness": PAPER_OPT_STIFFNESS,
-            "settling_time": res_paper_tmd.settling_time if res_paper_tmd.settled else None,
+            "settling_time": ts_paper_tmd,
+            "reduction_percent": 100 * (1 - ts_paper_tmd / t0)
+            if ts_paper_tmd is not None and t0
+            else None,
         },
         "workspace": ws,
         "figures": figs,
         "parameters": case.describe(),
+        "linear_analysis": linear_analysis(
+            case, (sweep["optimum_mass"], sweep["optimum_stiffness"])
+        ),
         "table_I": {
             "no_tmd": t1_no.settling_time if t1_no.settled else None,
             "tmd": t1_tmd.settling_time if t1_tmd.settled else None,
@@ -292,4 +353,4 @@ def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[str]:
     """
     ds = open_results(path)
     out = Path(out_dir) if out_dir is not None else Path(path).resolve().parent
-    return [str(p) for p in figures_for(ds, out)]
+    return [str(p) for p in save_figures(figures_for(ds), out)]
