@@ -11,7 +11,7 @@ class Status(IntEnum):
 
     RUNNING = -1  #: inside the kernel only: not finished yet
     SETTLED = 0  #: inside the band for good (certified, ``docs/settling.md``)
-    NOT_SETTLED = 1  #: t_max reached outside the band, or without the certificate
+    NOT_SETTLED = 1  #: t_max reached outside the band (or, passive model, before the certificate)
     FAILED_NONFINITE = 2  #: the state became NaN or infinite
     FAILED_STEP_SIZE = 3  #: the step size underflowed (or became NaN)
     FAILED_MAX_STEPS = 4  #: solver.max_steps trial steps were taken
