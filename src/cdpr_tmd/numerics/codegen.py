@@ -36,8 +36,6 @@ from pathlib import Path
 from cdpr_tmd.model.systems import System, get_system, systems
 from cdpr_tmd.numerics.dopri5 import P as DP_P
 
-ADVANCE_INLINE = os.environ.get("CDPR_ADV_INLINE", "")
-
 #: Lane widths each generated module provides.
 LANE_WIDTHS = (1, 2, 4, 8)
 #: Lanes whose stages are interleaved in one compiled group; 8 lanes are two groups
@@ -59,13 +57,6 @@ _B = (("B1", 1), ("B3", 3), ("B4", 4), ("B5", 5), ("B6", 6))
 _E = (("E1", 1), ("E3", 3), ("E4", 4), ("E5", 5), ("E6", 6), ("E7", 7))
 # Interpolant: q_r = sum_s P[s, r] k_s (rows of P; the second stage's row is zero).
 _P_STAGES = (1, 3, 4, 5, 6, 7)
-
-#: The per-lane variables, in the order of the lane tuple.
-LANE = (
-    "i", "t", "h", "hit", "y", "f", "on", "fend", "fk", "fa", "fd", "p", "tmax", "rtol",
-    "atol", "maxs", "bmode", "bval", "peak", "tpeak", "band", "uband", "outside",
-    "tsettle", "e0", "nst", "nrej", "nfev", "rejlast", "iev", "status",
-)  # fmt: skip
 
 
 #: Modules whose compiled code the generated kernels inline.  numba's cache keys a
@@ -95,11 +86,6 @@ def source_hash(system: System) -> str:
 def _tup(items) -> str:
     items = list(items)
     return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
-
-
-def _lane_names(w: int | None) -> str:
-    sfx = "" if w is None else f"_{w}"
-    return ", ".join(f"{v}{sfx}" for v in LANE)
 
 
 class _Writer:

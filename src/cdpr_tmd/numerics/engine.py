@@ -16,6 +16,7 @@ leave the band again and the integration stops.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -267,12 +268,10 @@ def simulate_batch(
         if len(kinds) > 1:
             # One kernel per model: run each model's cases, put results back in order.
             out = np.empty((len(cases), N_OUT))
-            done = 0
             for kind in kinds:
                 idx = [i for i, c in enumerate(cases) if c.model == kind]
                 sub = simulate_batch([cases[i] for i in idx], chunk_size=chunk_size, lanes=lanes)
                 out[idx] = sub.raw
-                done += len(idx)
                 if progress is not None:
                     progress(len(idx))
             return BatchResult(out)
@@ -331,14 +330,7 @@ def simulate(
     if t_eval.ndim != 1 or np.any(np.diff(t_eval) < 0) or (t_eval.size and t_eval[0] < 0):
         raise ValueError("t_eval must be a 1-D increasing array of times >= 0 s")
     t_stop = float(t_eval[-1]) if t_eval.size else result.t_end
-    long = PackedBatch(
-        batch.kind,
-        *(
-            np.array([max(t_stop, 1e-12)]) if f == "t_max" else getattr(batch, f)
-            for f in ("y0", "params", "table", "force_kind", "force_amp", "force_dur", "t_max",
-                      "rtol", "atol", "max_steps", "band_mode", "band")
-        ),
-    )  # fmt: skip
+    long = dataclasses.replace(batch, t_max=np.array([max(t_stop, 1e-12)]))
     _, y_eval = _run(long, 1, False, t_eval)
     ys = y_eval[0]
     traj = Trajectory(t_eval, ys, get_system(batch.kind).states)

@@ -114,9 +114,9 @@ def band_energy(e, p, tab, i):
     return cable_potential(e, tab, i, int(p[NC]))
 
 
-def merged_cables(case) -> tuple[np.ndarray, ...]:
-    """The case's cables with equal rest lengths merged: ``(l0, k, b, pt)`` arrays."""
-    cs = case.cables()
+def merged_cables(cs) -> tuple[np.ndarray, ...]:
+    """A :class:`~cdpr_tmd.model.cables.CableSet` with equal rest lengths merged:
+    ``(l0, k, b, pt)`` arrays."""
     l0 = np.asarray(cs.rest_lengths, dtype=float)
     uniq, inv = np.unique(l0, return_inverse=True)
     k = np.zeros(uniq.size)
@@ -162,10 +162,11 @@ def _cable_row(case) -> tuple[np.ndarray, int, float]:
     key = (case.robot, case.x, case.y, case.stiffness, case.damping, case.pretension)
     hit = _ROW_CACHE.get(key)
     if hit is None:
-        l0, k, b, pt = merged_cables(case)
+        cs = case.cables()
+        l0, k, b, pt = merged_cables(cs)
         row = np.concatenate([l0, k, b, pt])
         row.setflags(write=False)
-        hit = (row, int(l0.size), float(case.cables().linear_stiffness()))
+        hit = (row, int(l0.size), float(cs.linear_stiffness()))
         if len(_ROW_CACHE) >= 4096:
             _ROW_CACHE.clear()
         _ROW_CACHE[key] = hit

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "08d6c3d36a9a5e4a51fdd77d143bae194f1dd6d7d374b2087a8d91116f808d71"
+SOURCE_SHA256 = "d1ae3e7a152d78b9a590b2e916059883e91065705f8bfbd1e7b5d03db6acc33d"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "fa687fbdf73bef30f8d73a69c733ec2d99a356c8215291d974cdfe80a3e88717"
+SOURCE_SHA256 = "dbdfc00eabff0f6a66f4858c75a8e99aea2d86f0dc120d7feda401595a0ed30d"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 
