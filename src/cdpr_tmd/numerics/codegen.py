@@ -429,7 +429,9 @@ def generate(system: System) -> str:
         w('    lane accepts or rejects it."""')
         for l in lanes:
             w(f"    r_{l} = off + {l}")
-        w("    if True:")
+        # The body below is written at the worker loop's depth (two levels, as the
+        # stage code is) and moved out one level once written.
+        body = len(w.lines)
         for l in lanes:
             w(f"        i_{l} = I[r_{l}, I_ROW]")
             w(f"        t_{l} = S[r_{l}, S_T]")
@@ -516,6 +518,7 @@ def generate(system: System) -> str:
             w(f"{ind}        S[r_{l}, S_H] = h_{l}")
             w(f"{ind}        I[r_{l}, I_HIT] = 1 if hit_{l} else 0")
             w(f"{ind}    I[r_{l}, I_STATUS] = status_{l}")
+        w.lines[body:] = [line[4:] if line.startswith("    ") else line for line in w.lines[body:]]
 
     for W in LANE_WIDTHS:
         G = min(W, max(GROUPS))

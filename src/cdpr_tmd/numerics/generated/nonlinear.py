@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True.
 """
 
-SOURCE_SHA256 = "dbdfc00eabff0f6a66f4858c75a8e99aea2d86f0dc120d7feda401595a0ed30d"
+SOURCE_SHA256 = "ba54c042178f559e3b0fb852b9251d11dcab6fdfa9875f8b543d81578c9c7eb2"
 LANE_WIDTHS = (1, 2, 4, 8)
 N_STATES = 4
 
@@ -317,77 +317,76 @@ def _group_1(off, STOP, n_ev, S, I, TAB, TEV, YEV):
     """One trial step of lanes off..off+0 (stages interleaved), then each
     lane accepts or rejects it."""
     r_0 = off + 0
-    if True:
-        i_0 = I[r_0, I_ROW]
-        t_0 = S[r_0, S_T]
-        h_0 = S[r_0, S_H]
-        y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
-        f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
-        p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
-        fk_0 = I[r_0, I_FK]
-        fa_0 = S[r_0, S_FA]
-        fd_0 = S[r_0, S_FD]
-        on_0 = I[r_0, I_ON] != 0
-        rtol_0 = S[r_0, S_RTOL]
-        atol_0 = S[r_0, S_ATOL]
-        k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
-        k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
-        if I[r_0, I_LIVE] != 0:
-            if not (en_0 <= 1.0):
-                I[r_0, I_NFEV] += 6
-                h_0 *= reject_factor(en_0)
-                I[r_0, I_NREJ] += 1
-                I[r_0, I_REJLAST] = 1
-                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+    i_0 = I[r_0, I_ROW]
+    t_0 = S[r_0, S_T]
+    h_0 = S[r_0, S_H]
+    y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
+    f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
+    p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
+    fk_0 = I[r_0, I_FK]
+    fa_0 = S[r_0, S_FA]
+    fd_0 = S[r_0, S_FD]
+    on_0 = I[r_0, I_ON] != 0
+    rtol_0 = S[r_0, S_RTOL]
+    atol_0 = S[r_0, S_ATOL]
+    k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
+    k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
+    if I[r_0, I_LIVE] != 0:
+        if not (en_0 <= 1.0):
+            I[r_0, I_NFEV] += 6
+            h_0 *= reject_factor(en_0)
+            I[r_0, I_NREJ] += 1
+            I[r_0, I_REJLAST] = 1
+            h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+            S[r_0, S_H] = h_0
+            I[r_0, I_HIT] = 1 if hit_0 else 0
+            I[r_0, I_STATUS] = status_0
+            continue_0 = False
+        else:
+            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+            s0_0 = q_0[0]
+            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+            a0_0 = abs(y_0[0])
+            a1_0 = abs(yn_0[0])
+            band_0 = S[r_0, S_BAND]
+            out_0 = I[r_0, I_OUTSIDE]
+            continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+            if not continue_0:
+                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+        if continue_0:
+            t_0 = t_0 + h_0
+            S[r_0, S_T] = t_0
+            S[r_0, S_Y + 0] = yn_0[0]
+            S[r_0, S_F + 0] = k7_0[0]
+            S[r_0, S_Y + 1] = yn_0[1]
+            S[r_0, S_F + 1] = k7_0[1]
+            S[r_0, S_Y + 2] = yn_0[2]
+            S[r_0, S_F + 2] = k7_0[2]
+            S[r_0, S_Y + 3] = yn_0[3]
+            S[r_0, S_F + 3] = k7_0[3]
+            factor_0 = accept_factor(en_0)
+            if I[r_0, I_REJLAST] != 0:
+                factor_0 = min(1.0, factor_0)
+            I[r_0, I_REJLAST] = 0
+            I[r_0, I_NST] += 1
+            I[r_0, I_NFEV] += 6
+            status_0 = -1
+            if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                    status_0 = Status.SETTLED.value
+            if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                status_0 = Status.NOT_SETTLED.value
+            if status_0 < 0:
+                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
                 S[r_0, S_H] = h_0
                 I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
-                continue_0 = False
-            else:
-                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-                s0_0 = q_0[0]
-                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-                a0_0 = abs(y_0[0])
-                a1_0 = abs(yn_0[0])
-                band_0 = S[r_0, S_BAND]
-                out_0 = I[r_0, I_OUTSIDE]
-                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
-                if not continue_0:
-                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
-            if continue_0:
-                t_0 = t_0 + h_0
-                S[r_0, S_T] = t_0
-                S[r_0, S_Y + 0] = yn_0[0]
-                S[r_0, S_F + 0] = k7_0[0]
-                S[r_0, S_Y + 1] = yn_0[1]
-                S[r_0, S_F + 1] = k7_0[1]
-                S[r_0, S_Y + 2] = yn_0[2]
-                S[r_0, S_F + 2] = k7_0[2]
-                S[r_0, S_Y + 3] = yn_0[3]
-                S[r_0, S_F + 3] = k7_0[3]
-                factor_0 = accept_factor(en_0)
-                if I[r_0, I_REJLAST] != 0:
-                    factor_0 = min(1.0, factor_0)
-                I[r_0, I_REJLAST] = 0
-                I[r_0, I_NST] += 1
-                I[r_0, I_NFEV] += 6
-                status_0 = -1
-                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
-                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
-                        status_0 = Status.SETTLED.value
-                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
-                    status_0 = Status.NOT_SETTLED.value
-                if status_0 < 0:
-                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                    S[r_0, S_H] = h_0
-                    I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
+            I[r_0, I_STATUS] = status_0
 
 @njit(cache=True, error_model="numpy")
 def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
@@ -395,147 +394,146 @@ def _group_2(off, STOP, n_ev, S, I, TAB, TEV, YEV):
     lane accepts or rejects it."""
     r_0 = off + 0
     r_1 = off + 1
-    if True:
-        i_0 = I[r_0, I_ROW]
-        t_0 = S[r_0, S_T]
-        h_0 = S[r_0, S_H]
-        y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
-        f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
-        p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
-        fk_0 = I[r_0, I_FK]
-        fa_0 = S[r_0, S_FA]
-        fd_0 = S[r_0, S_FD]
-        on_0 = I[r_0, I_ON] != 0
-        rtol_0 = S[r_0, S_RTOL]
-        atol_0 = S[r_0, S_ATOL]
-        i_1 = I[r_1, I_ROW]
-        t_1 = S[r_1, S_T]
-        h_1 = S[r_1, S_H]
-        y_1 = (S[r_1, S_Y + 0], S[r_1, S_Y + 1], S[r_1, S_Y + 2], S[r_1, S_Y + 3])
-        f_1 = (S[r_1, S_F + 0], S[r_1, S_F + 1], S[r_1, S_F + 2], S[r_1, S_F + 3])
-        p_1 = (S[r_1, S_P + 0], S[r_1, S_P + 1], S[r_1, S_P + 2], S[r_1, S_P + 3], S[r_1, S_P + 4], S[r_1, S_P + 5], S[r_1, S_P + 6], S[r_1, S_P + 7], S[r_1, S_P + 8], S[r_1, S_P + 9])
-        fk_1 = I[r_1, I_FK]
-        fa_1 = S[r_1, S_FA]
-        fd_1 = S[r_1, S_FD]
-        on_1 = I[r_1, I_ON] != 0
-        rtol_1 = S[r_1, S_RTOL]
-        atol_1 = S[r_1, S_ATOL]
-        k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k2_1 = _rhs(t_1 + C2 * h_1, (y_1[0] + h_1 * (A21 * f_1[0]), y_1[1] + h_1 * (A21 * f_1[1]), y_1[2] + h_1 * (A21 * f_1[2]), y_1[3] + h_1 * (A21 * f_1[3])), p_1, applied_force(t_1 + C2 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k3_1 = _rhs(t_1 + C3 * h_1, (y_1[0] + h_1 * (A31 * f_1[0] + A32 * k2_1[0]), y_1[1] + h_1 * (A31 * f_1[1] + A32 * k2_1[1]), y_1[2] + h_1 * (A31 * f_1[2] + A32 * k2_1[2]), y_1[3] + h_1 * (A31 * f_1[3] + A32 * k2_1[3])), p_1, applied_force(t_1 + C3 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k4_1 = _rhs(t_1 + C4 * h_1, (y_1[0] + h_1 * (A41 * f_1[0] + A42 * k2_1[0] + A43 * k3_1[0]), y_1[1] + h_1 * (A41 * f_1[1] + A42 * k2_1[1] + A43 * k3_1[1]), y_1[2] + h_1 * (A41 * f_1[2] + A42 * k2_1[2] + A43 * k3_1[2]), y_1[3] + h_1 * (A41 * f_1[3] + A42 * k2_1[3] + A43 * k3_1[3])), p_1, applied_force(t_1 + C4 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k5_1 = _rhs(t_1 + C5 * h_1, (y_1[0] + h_1 * (A51 * f_1[0] + A52 * k2_1[0] + A53 * k3_1[0] + A54 * k4_1[0]), y_1[1] + h_1 * (A51 * f_1[1] + A52 * k2_1[1] + A53 * k3_1[1] + A54 * k4_1[1]), y_1[2] + h_1 * (A51 * f_1[2] + A52 * k2_1[2] + A53 * k3_1[2] + A54 * k4_1[2]), y_1[3] + h_1 * (A51 * f_1[3] + A52 * k2_1[3] + A53 * k3_1[3] + A54 * k4_1[3])), p_1, applied_force(t_1 + C5 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k6_1 = _rhs(t_1 + h_1, (y_1[0] + h_1 * (A61 * f_1[0] + A62 * k2_1[0] + A63 * k3_1[0] + A64 * k4_1[0] + A65 * k5_1[0]), y_1[1] + h_1 * (A61 * f_1[1] + A62 * k2_1[1] + A63 * k3_1[1] + A64 * k4_1[1] + A65 * k5_1[1]), y_1[2] + h_1 * (A61 * f_1[2] + A62 * k2_1[2] + A63 * k3_1[2] + A64 * k4_1[2] + A65 * k5_1[2]), y_1[3] + h_1 * (A61 * f_1[3] + A62 * k2_1[3] + A63 * k3_1[3] + A64 * k4_1[3] + A65 * k5_1[3])), p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
-        k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        yn_1 = (y_1[0] + h_1 * (B1 * f_1[0] + B3 * k3_1[0] + B4 * k4_1[0] + B5 * k5_1[0] + B6 * k6_1[0]), y_1[1] + h_1 * (B1 * f_1[1] + B3 * k3_1[1] + B4 * k4_1[1] + B5 * k5_1[1] + B6 * k6_1[1]), y_1[2] + h_1 * (B1 * f_1[2] + B3 * k3_1[2] + B4 * k4_1[2] + B5 * k5_1[2] + B6 * k6_1[2]), y_1[3] + h_1 * (B1 * f_1[3] + B3 * k3_1[3] + B4 * k4_1[3] + B5 * k5_1[3] + B6 * k6_1[3]))
-        k7_1 = _rhs(t_1 + h_1, yn_1, p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
-        en_1 = ((((h_1 * (E1 * f_1[0] + E3 * k3_1[0] + E4 * k4_1[0] + E5 * k5_1[0] + E6 * k6_1[0] + E7 * k7_1[0])) / (atol_1 + rtol_1 * max(abs(y_1[0]), abs(yn_1[0])))) ** 2) + (((h_1 * (E1 * f_1[1] + E3 * k3_1[1] + E4 * k4_1[1] + E5 * k5_1[1] + E6 * k6_1[1] + E7 * k7_1[1])) / (atol_1 + rtol_1 * max(abs(y_1[1]), abs(yn_1[1])))) ** 2) + (((h_1 * (E1 * f_1[2] + E3 * k3_1[2] + E4 * k4_1[2] + E5 * k5_1[2] + E6 * k6_1[2] + E7 * k7_1[2])) / (atol_1 + rtol_1 * max(abs(y_1[2]), abs(yn_1[2])))) ** 2) + (((h_1 * (E1 * f_1[3] + E3 * k3_1[3] + E4 * k4_1[3] + E5 * k5_1[3] + E6 * k6_1[3] + E7 * k7_1[3])) / (atol_1 + rtol_1 * max(abs(y_1[3]), abs(yn_1[3])))) ** 2)) / 4.0
-        if I[r_0, I_LIVE] != 0:
-            if not (en_0 <= 1.0):
-                I[r_0, I_NFEV] += 6
-                h_0 *= reject_factor(en_0)
-                I[r_0, I_NREJ] += 1
-                I[r_0, I_REJLAST] = 1
-                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+    i_0 = I[r_0, I_ROW]
+    t_0 = S[r_0, S_T]
+    h_0 = S[r_0, S_H]
+    y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
+    f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
+    p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
+    fk_0 = I[r_0, I_FK]
+    fa_0 = S[r_0, S_FA]
+    fd_0 = S[r_0, S_FD]
+    on_0 = I[r_0, I_ON] != 0
+    rtol_0 = S[r_0, S_RTOL]
+    atol_0 = S[r_0, S_ATOL]
+    i_1 = I[r_1, I_ROW]
+    t_1 = S[r_1, S_T]
+    h_1 = S[r_1, S_H]
+    y_1 = (S[r_1, S_Y + 0], S[r_1, S_Y + 1], S[r_1, S_Y + 2], S[r_1, S_Y + 3])
+    f_1 = (S[r_1, S_F + 0], S[r_1, S_F + 1], S[r_1, S_F + 2], S[r_1, S_F + 3])
+    p_1 = (S[r_1, S_P + 0], S[r_1, S_P + 1], S[r_1, S_P + 2], S[r_1, S_P + 3], S[r_1, S_P + 4], S[r_1, S_P + 5], S[r_1, S_P + 6], S[r_1, S_P + 7], S[r_1, S_P + 8], S[r_1, S_P + 9])
+    fk_1 = I[r_1, I_FK]
+    fa_1 = S[r_1, S_FA]
+    fd_1 = S[r_1, S_FD]
+    on_1 = I[r_1, I_ON] != 0
+    rtol_1 = S[r_1, S_RTOL]
+    atol_1 = S[r_1, S_ATOL]
+    k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k2_1 = _rhs(t_1 + C2 * h_1, (y_1[0] + h_1 * (A21 * f_1[0]), y_1[1] + h_1 * (A21 * f_1[1]), y_1[2] + h_1 * (A21 * f_1[2]), y_1[3] + h_1 * (A21 * f_1[3])), p_1, applied_force(t_1 + C2 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k3_1 = _rhs(t_1 + C3 * h_1, (y_1[0] + h_1 * (A31 * f_1[0] + A32 * k2_1[0]), y_1[1] + h_1 * (A31 * f_1[1] + A32 * k2_1[1]), y_1[2] + h_1 * (A31 * f_1[2] + A32 * k2_1[2]), y_1[3] + h_1 * (A31 * f_1[3] + A32 * k2_1[3])), p_1, applied_force(t_1 + C3 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k4_1 = _rhs(t_1 + C4 * h_1, (y_1[0] + h_1 * (A41 * f_1[0] + A42 * k2_1[0] + A43 * k3_1[0]), y_1[1] + h_1 * (A41 * f_1[1] + A42 * k2_1[1] + A43 * k3_1[1]), y_1[2] + h_1 * (A41 * f_1[2] + A42 * k2_1[2] + A43 * k3_1[2]), y_1[3] + h_1 * (A41 * f_1[3] + A42 * k2_1[3] + A43 * k3_1[3])), p_1, applied_force(t_1 + C4 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k5_1 = _rhs(t_1 + C5 * h_1, (y_1[0] + h_1 * (A51 * f_1[0] + A52 * k2_1[0] + A53 * k3_1[0] + A54 * k4_1[0]), y_1[1] + h_1 * (A51 * f_1[1] + A52 * k2_1[1] + A53 * k3_1[1] + A54 * k4_1[1]), y_1[2] + h_1 * (A51 * f_1[2] + A52 * k2_1[2] + A53 * k3_1[2] + A54 * k4_1[2]), y_1[3] + h_1 * (A51 * f_1[3] + A52 * k2_1[3] + A53 * k3_1[3] + A54 * k4_1[3])), p_1, applied_force(t_1 + C5 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k6_1 = _rhs(t_1 + h_1, (y_1[0] + h_1 * (A61 * f_1[0] + A62 * k2_1[0] + A63 * k3_1[0] + A64 * k4_1[0] + A65 * k5_1[0]), y_1[1] + h_1 * (A61 * f_1[1] + A62 * k2_1[1] + A63 * k3_1[1] + A64 * k4_1[1] + A65 * k5_1[1]), y_1[2] + h_1 * (A61 * f_1[2] + A62 * k2_1[2] + A63 * k3_1[2] + A64 * k4_1[2] + A65 * k5_1[2]), y_1[3] + h_1 * (A61 * f_1[3] + A62 * k2_1[3] + A63 * k3_1[3] + A64 * k4_1[3] + A65 * k5_1[3])), p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
+    k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    yn_1 = (y_1[0] + h_1 * (B1 * f_1[0] + B3 * k3_1[0] + B4 * k4_1[0] + B5 * k5_1[0] + B6 * k6_1[0]), y_1[1] + h_1 * (B1 * f_1[1] + B3 * k3_1[1] + B4 * k4_1[1] + B5 * k5_1[1] + B6 * k6_1[1]), y_1[2] + h_1 * (B1 * f_1[2] + B3 * k3_1[2] + B4 * k4_1[2] + B5 * k5_1[2] + B6 * k6_1[2]), y_1[3] + h_1 * (B1 * f_1[3] + B3 * k3_1[3] + B4 * k4_1[3] + B5 * k5_1[3] + B6 * k6_1[3]))
+    k7_1 = _rhs(t_1 + h_1, yn_1, p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
+    en_1 = ((((h_1 * (E1 * f_1[0] + E3 * k3_1[0] + E4 * k4_1[0] + E5 * k5_1[0] + E6 * k6_1[0] + E7 * k7_1[0])) / (atol_1 + rtol_1 * max(abs(y_1[0]), abs(yn_1[0])))) ** 2) + (((h_1 * (E1 * f_1[1] + E3 * k3_1[1] + E4 * k4_1[1] + E5 * k5_1[1] + E6 * k6_1[1] + E7 * k7_1[1])) / (atol_1 + rtol_1 * max(abs(y_1[1]), abs(yn_1[1])))) ** 2) + (((h_1 * (E1 * f_1[2] + E3 * k3_1[2] + E4 * k4_1[2] + E5 * k5_1[2] + E6 * k6_1[2] + E7 * k7_1[2])) / (atol_1 + rtol_1 * max(abs(y_1[2]), abs(yn_1[2])))) ** 2) + (((h_1 * (E1 * f_1[3] + E3 * k3_1[3] + E4 * k4_1[3] + E5 * k5_1[3] + E6 * k6_1[3] + E7 * k7_1[3])) / (atol_1 + rtol_1 * max(abs(y_1[3]), abs(yn_1[3])))) ** 2)) / 4.0
+    if I[r_0, I_LIVE] != 0:
+        if not (en_0 <= 1.0):
+            I[r_0, I_NFEV] += 6
+            h_0 *= reject_factor(en_0)
+            I[r_0, I_NREJ] += 1
+            I[r_0, I_REJLAST] = 1
+            h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+            S[r_0, S_H] = h_0
+            I[r_0, I_HIT] = 1 if hit_0 else 0
+            I[r_0, I_STATUS] = status_0
+            continue_0 = False
+        else:
+            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+            s0_0 = q_0[0]
+            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+            a0_0 = abs(y_0[0])
+            a1_0 = abs(yn_0[0])
+            band_0 = S[r_0, S_BAND]
+            out_0 = I[r_0, I_OUTSIDE]
+            continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+            if not continue_0:
+                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+        if continue_0:
+            t_0 = t_0 + h_0
+            S[r_0, S_T] = t_0
+            S[r_0, S_Y + 0] = yn_0[0]
+            S[r_0, S_F + 0] = k7_0[0]
+            S[r_0, S_Y + 1] = yn_0[1]
+            S[r_0, S_F + 1] = k7_0[1]
+            S[r_0, S_Y + 2] = yn_0[2]
+            S[r_0, S_F + 2] = k7_0[2]
+            S[r_0, S_Y + 3] = yn_0[3]
+            S[r_0, S_F + 3] = k7_0[3]
+            factor_0 = accept_factor(en_0)
+            if I[r_0, I_REJLAST] != 0:
+                factor_0 = min(1.0, factor_0)
+            I[r_0, I_REJLAST] = 0
+            I[r_0, I_NST] += 1
+            I[r_0, I_NFEV] += 6
+            status_0 = -1
+            if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                    status_0 = Status.SETTLED.value
+            if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                status_0 = Status.NOT_SETTLED.value
+            if status_0 < 0:
+                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
                 S[r_0, S_H] = h_0
                 I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
-                continue_0 = False
-            else:
-                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-                s0_0 = q_0[0]
-                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-                a0_0 = abs(y_0[0])
-                a1_0 = abs(yn_0[0])
-                band_0 = S[r_0, S_BAND]
-                out_0 = I[r_0, I_OUTSIDE]
-                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
-                if not continue_0:
-                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
-            if continue_0:
-                t_0 = t_0 + h_0
-                S[r_0, S_T] = t_0
-                S[r_0, S_Y + 0] = yn_0[0]
-                S[r_0, S_F + 0] = k7_0[0]
-                S[r_0, S_Y + 1] = yn_0[1]
-                S[r_0, S_F + 1] = k7_0[1]
-                S[r_0, S_Y + 2] = yn_0[2]
-                S[r_0, S_F + 2] = k7_0[2]
-                S[r_0, S_Y + 3] = yn_0[3]
-                S[r_0, S_F + 3] = k7_0[3]
-                factor_0 = accept_factor(en_0)
-                if I[r_0, I_REJLAST] != 0:
-                    factor_0 = min(1.0, factor_0)
-                I[r_0, I_REJLAST] = 0
-                I[r_0, I_NST] += 1
-                I[r_0, I_NFEV] += 6
-                status_0 = -1
-                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
-                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
-                        status_0 = Status.SETTLED.value
-                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
-                    status_0 = Status.NOT_SETTLED.value
-                if status_0 < 0:
-                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                    S[r_0, S_H] = h_0
-                    I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
-        if I[r_1, I_LIVE] != 0:
-            if not (en_1 <= 1.0):
-                I[r_1, I_NFEV] += 6
-                h_1 *= reject_factor(en_1)
-                I[r_1, I_NREJ] += 1
-                I[r_1, I_REJLAST] = 1
-                h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+            I[r_0, I_STATUS] = status_0
+    if I[r_1, I_LIVE] != 0:
+        if not (en_1 <= 1.0):
+            I[r_1, I_NFEV] += 6
+            h_1 *= reject_factor(en_1)
+            I[r_1, I_NREJ] += 1
+            I[r_1, I_REJLAST] = 1
+            h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+            S[r_1, S_H] = h_1
+            I[r_1, I_HIT] = 1 if hit_1 else 0
+            I[r_1, I_STATUS] = status_1
+            continue_1 = False
+        else:
+            q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
+            s0_1 = q_1[0]
+            s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
+            a0_1 = abs(y_1[0])
+            a1_1 = abs(yn_1[0])
+            band_1 = S[r_1, S_BAND]
+            out_1 = I[r_1, I_OUTSIDE]
+            continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
+            if not continue_1:
+                _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
+        if continue_1:
+            t_1 = t_1 + h_1
+            S[r_1, S_T] = t_1
+            S[r_1, S_Y + 0] = yn_1[0]
+            S[r_1, S_F + 0] = k7_1[0]
+            S[r_1, S_Y + 1] = yn_1[1]
+            S[r_1, S_F + 1] = k7_1[1]
+            S[r_1, S_Y + 2] = yn_1[2]
+            S[r_1, S_F + 2] = k7_1[2]
+            S[r_1, S_Y + 3] = yn_1[3]
+            S[r_1, S_F + 3] = k7_1[3]
+            factor_1 = accept_factor(en_1)
+            if I[r_1, I_REJLAST] != 0:
+                factor_1 = min(1.0, factor_1)
+            I[r_1, I_REJLAST] = 0
+            I[r_1, I_NST] += 1
+            I[r_1, I_NFEV] += 6
+            status_1 = -1
+            if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
+                if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
+                    status_1 = Status.SETTLED.value
+            if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
+                status_1 = Status.NOT_SETTLED.value
+            if status_1 < 0:
+                h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
                 S[r_1, S_H] = h_1
                 I[r_1, I_HIT] = 1 if hit_1 else 0
-                I[r_1, I_STATUS] = status_1
-                continue_1 = False
-            else:
-                q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
-                s0_1 = q_1[0]
-                s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
-                a0_1 = abs(y_1[0])
-                a1_1 = abs(yn_1[0])
-                band_1 = S[r_1, S_BAND]
-                out_1 = I[r_1, I_OUTSIDE]
-                continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
-                if not continue_1:
-                    _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
-            if continue_1:
-                t_1 = t_1 + h_1
-                S[r_1, S_T] = t_1
-                S[r_1, S_Y + 0] = yn_1[0]
-                S[r_1, S_F + 0] = k7_1[0]
-                S[r_1, S_Y + 1] = yn_1[1]
-                S[r_1, S_F + 1] = k7_1[1]
-                S[r_1, S_Y + 2] = yn_1[2]
-                S[r_1, S_F + 2] = k7_1[2]
-                S[r_1, S_Y + 3] = yn_1[3]
-                S[r_1, S_F + 3] = k7_1[3]
-                factor_1 = accept_factor(en_1)
-                if I[r_1, I_REJLAST] != 0:
-                    factor_1 = min(1.0, factor_1)
-                I[r_1, I_REJLAST] = 0
-                I[r_1, I_NST] += 1
-                I[r_1, I_NFEV] += 6
-                status_1 = -1
-                if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
-                    if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
-                        status_1 = Status.SETTLED.value
-                if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
-                    status_1 = Status.NOT_SETTLED.value
-                if status_1 < 0:
-                    h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
-                    S[r_1, S_H] = h_1
-                    I[r_1, I_HIT] = 1 if hit_1 else 0
-                I[r_1, I_STATUS] = status_1
+            I[r_1, I_STATUS] = status_1
 
 @njit(cache=True, error_model="numpy")
 def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
@@ -545,287 +543,286 @@ def _group_4(off, STOP, n_ev, S, I, TAB, TEV, YEV):
     r_1 = off + 1
     r_2 = off + 2
     r_3 = off + 3
-    if True:
-        i_0 = I[r_0, I_ROW]
-        t_0 = S[r_0, S_T]
-        h_0 = S[r_0, S_H]
-        y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
-        f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
-        p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
-        fk_0 = I[r_0, I_FK]
-        fa_0 = S[r_0, S_FA]
-        fd_0 = S[r_0, S_FD]
-        on_0 = I[r_0, I_ON] != 0
-        rtol_0 = S[r_0, S_RTOL]
-        atol_0 = S[r_0, S_ATOL]
-        i_1 = I[r_1, I_ROW]
-        t_1 = S[r_1, S_T]
-        h_1 = S[r_1, S_H]
-        y_1 = (S[r_1, S_Y + 0], S[r_1, S_Y + 1], S[r_1, S_Y + 2], S[r_1, S_Y + 3])
-        f_1 = (S[r_1, S_F + 0], S[r_1, S_F + 1], S[r_1, S_F + 2], S[r_1, S_F + 3])
-        p_1 = (S[r_1, S_P + 0], S[r_1, S_P + 1], S[r_1, S_P + 2], S[r_1, S_P + 3], S[r_1, S_P + 4], S[r_1, S_P + 5], S[r_1, S_P + 6], S[r_1, S_P + 7], S[r_1, S_P + 8], S[r_1, S_P + 9])
-        fk_1 = I[r_1, I_FK]
-        fa_1 = S[r_1, S_FA]
-        fd_1 = S[r_1, S_FD]
-        on_1 = I[r_1, I_ON] != 0
-        rtol_1 = S[r_1, S_RTOL]
-        atol_1 = S[r_1, S_ATOL]
-        i_2 = I[r_2, I_ROW]
-        t_2 = S[r_2, S_T]
-        h_2 = S[r_2, S_H]
-        y_2 = (S[r_2, S_Y + 0], S[r_2, S_Y + 1], S[r_2, S_Y + 2], S[r_2, S_Y + 3])
-        f_2 = (S[r_2, S_F + 0], S[r_2, S_F + 1], S[r_2, S_F + 2], S[r_2, S_F + 3])
-        p_2 = (S[r_2, S_P + 0], S[r_2, S_P + 1], S[r_2, S_P + 2], S[r_2, S_P + 3], S[r_2, S_P + 4], S[r_2, S_P + 5], S[r_2, S_P + 6], S[r_2, S_P + 7], S[r_2, S_P + 8], S[r_2, S_P + 9])
-        fk_2 = I[r_2, I_FK]
-        fa_2 = S[r_2, S_FA]
-        fd_2 = S[r_2, S_FD]
-        on_2 = I[r_2, I_ON] != 0
-        rtol_2 = S[r_2, S_RTOL]
-        atol_2 = S[r_2, S_ATOL]
-        i_3 = I[r_3, I_ROW]
-        t_3 = S[r_3, S_T]
-        h_3 = S[r_3, S_H]
-        y_3 = (S[r_3, S_Y + 0], S[r_3, S_Y + 1], S[r_3, S_Y + 2], S[r_3, S_Y + 3])
-        f_3 = (S[r_3, S_F + 0], S[r_3, S_F + 1], S[r_3, S_F + 2], S[r_3, S_F + 3])
-        p_3 = (S[r_3, S_P + 0], S[r_3, S_P + 1], S[r_3, S_P + 2], S[r_3, S_P + 3], S[r_3, S_P + 4], S[r_3, S_P + 5], S[r_3, S_P + 6], S[r_3, S_P + 7], S[r_3, S_P + 8], S[r_3, S_P + 9])
-        fk_3 = I[r_3, I_FK]
-        fa_3 = S[r_3, S_FA]
-        fd_3 = S[r_3, S_FD]
-        on_3 = I[r_3, I_ON] != 0
-        rtol_3 = S[r_3, S_RTOL]
-        atol_3 = S[r_3, S_ATOL]
-        k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k2_1 = _rhs(t_1 + C2 * h_1, (y_1[0] + h_1 * (A21 * f_1[0]), y_1[1] + h_1 * (A21 * f_1[1]), y_1[2] + h_1 * (A21 * f_1[2]), y_1[3] + h_1 * (A21 * f_1[3])), p_1, applied_force(t_1 + C2 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k2_2 = _rhs(t_2 + C2 * h_2, (y_2[0] + h_2 * (A21 * f_2[0]), y_2[1] + h_2 * (A21 * f_2[1]), y_2[2] + h_2 * (A21 * f_2[2]), y_2[3] + h_2 * (A21 * f_2[3])), p_2, applied_force(t_2 + C2 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        k2_3 = _rhs(t_3 + C2 * h_3, (y_3[0] + h_3 * (A21 * f_3[0]), y_3[1] + h_3 * (A21 * f_3[1]), y_3[2] + h_3 * (A21 * f_3[2]), y_3[3] + h_3 * (A21 * f_3[3])), p_3, applied_force(t_3 + C2 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k3_1 = _rhs(t_1 + C3 * h_1, (y_1[0] + h_1 * (A31 * f_1[0] + A32 * k2_1[0]), y_1[1] + h_1 * (A31 * f_1[1] + A32 * k2_1[1]), y_1[2] + h_1 * (A31 * f_1[2] + A32 * k2_1[2]), y_1[3] + h_1 * (A31 * f_1[3] + A32 * k2_1[3])), p_1, applied_force(t_1 + C3 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k3_2 = _rhs(t_2 + C3 * h_2, (y_2[0] + h_2 * (A31 * f_2[0] + A32 * k2_2[0]), y_2[1] + h_2 * (A31 * f_2[1] + A32 * k2_2[1]), y_2[2] + h_2 * (A31 * f_2[2] + A32 * k2_2[2]), y_2[3] + h_2 * (A31 * f_2[3] + A32 * k2_2[3])), p_2, applied_force(t_2 + C3 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        k3_3 = _rhs(t_3 + C3 * h_3, (y_3[0] + h_3 * (A31 * f_3[0] + A32 * k2_3[0]), y_3[1] + h_3 * (A31 * f_3[1] + A32 * k2_3[1]), y_3[2] + h_3 * (A31 * f_3[2] + A32 * k2_3[2]), y_3[3] + h_3 * (A31 * f_3[3] + A32 * k2_3[3])), p_3, applied_force(t_3 + C3 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k4_1 = _rhs(t_1 + C4 * h_1, (y_1[0] + h_1 * (A41 * f_1[0] + A42 * k2_1[0] + A43 * k3_1[0]), y_1[1] + h_1 * (A41 * f_1[1] + A42 * k2_1[1] + A43 * k3_1[1]), y_1[2] + h_1 * (A41 * f_1[2] + A42 * k2_1[2] + A43 * k3_1[2]), y_1[3] + h_1 * (A41 * f_1[3] + A42 * k2_1[3] + A43 * k3_1[3])), p_1, applied_force(t_1 + C4 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k4_2 = _rhs(t_2 + C4 * h_2, (y_2[0] + h_2 * (A41 * f_2[0] + A42 * k2_2[0] + A43 * k3_2[0]), y_2[1] + h_2 * (A41 * f_2[1] + A42 * k2_2[1] + A43 * k3_2[1]), y_2[2] + h_2 * (A41 * f_2[2] + A42 * k2_2[2] + A43 * k3_2[2]), y_2[3] + h_2 * (A41 * f_2[3] + A42 * k2_2[3] + A43 * k3_2[3])), p_2, applied_force(t_2 + C4 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        k4_3 = _rhs(t_3 + C4 * h_3, (y_3[0] + h_3 * (A41 * f_3[0] + A42 * k2_3[0] + A43 * k3_3[0]), y_3[1] + h_3 * (A41 * f_3[1] + A42 * k2_3[1] + A43 * k3_3[1]), y_3[2] + h_3 * (A41 * f_3[2] + A42 * k2_3[2] + A43 * k3_3[2]), y_3[3] + h_3 * (A41 * f_3[3] + A42 * k2_3[3] + A43 * k3_3[3])), p_3, applied_force(t_3 + C4 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k5_1 = _rhs(t_1 + C5 * h_1, (y_1[0] + h_1 * (A51 * f_1[0] + A52 * k2_1[0] + A53 * k3_1[0] + A54 * k4_1[0]), y_1[1] + h_1 * (A51 * f_1[1] + A52 * k2_1[1] + A53 * k3_1[1] + A54 * k4_1[1]), y_1[2] + h_1 * (A51 * f_1[2] + A52 * k2_1[2] + A53 * k3_1[2] + A54 * k4_1[2]), y_1[3] + h_1 * (A51 * f_1[3] + A52 * k2_1[3] + A53 * k3_1[3] + A54 * k4_1[3])), p_1, applied_force(t_1 + C5 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k5_2 = _rhs(t_2 + C5 * h_2, (y_2[0] + h_2 * (A51 * f_2[0] + A52 * k2_2[0] + A53 * k3_2[0] + A54 * k4_2[0]), y_2[1] + h_2 * (A51 * f_2[1] + A52 * k2_2[1] + A53 * k3_2[1] + A54 * k4_2[1]), y_2[2] + h_2 * (A51 * f_2[2] + A52 * k2_2[2] + A53 * k3_2[2] + A54 * k4_2[2]), y_2[3] + h_2 * (A51 * f_2[3] + A52 * k2_2[3] + A53 * k3_2[3] + A54 * k4_2[3])), p_2, applied_force(t_2 + C5 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        k5_3 = _rhs(t_3 + C5 * h_3, (y_3[0] + h_3 * (A51 * f_3[0] + A52 * k2_3[0] + A53 * k3_3[0] + A54 * k4_3[0]), y_3[1] + h_3 * (A51 * f_3[1] + A52 * k2_3[1] + A53 * k3_3[1] + A54 * k4_3[1]), y_3[2] + h_3 * (A51 * f_3[2] + A52 * k2_3[2] + A53 * k3_3[2] + A54 * k4_3[2]), y_3[3] + h_3 * (A51 * f_3[3] + A52 * k2_3[3] + A53 * k3_3[3] + A54 * k4_3[3])), p_3, applied_force(t_3 + C5 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        k6_1 = _rhs(t_1 + h_1, (y_1[0] + h_1 * (A61 * f_1[0] + A62 * k2_1[0] + A63 * k3_1[0] + A64 * k4_1[0] + A65 * k5_1[0]), y_1[1] + h_1 * (A61 * f_1[1] + A62 * k2_1[1] + A63 * k3_1[1] + A64 * k4_1[1] + A65 * k5_1[1]), y_1[2] + h_1 * (A61 * f_1[2] + A62 * k2_1[2] + A63 * k3_1[2] + A64 * k4_1[2] + A65 * k5_1[2]), y_1[3] + h_1 * (A61 * f_1[3] + A62 * k2_1[3] + A63 * k3_1[3] + A64 * k4_1[3] + A65 * k5_1[3])), p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        k6_2 = _rhs(t_2 + h_2, (y_2[0] + h_2 * (A61 * f_2[0] + A62 * k2_2[0] + A63 * k3_2[0] + A64 * k4_2[0] + A65 * k5_2[0]), y_2[1] + h_2 * (A61 * f_2[1] + A62 * k2_2[1] + A63 * k3_2[1] + A64 * k4_2[1] + A65 * k5_2[1]), y_2[2] + h_2 * (A61 * f_2[2] + A62 * k2_2[2] + A63 * k3_2[2] + A64 * k4_2[2] + A65 * k5_2[2]), y_2[3] + h_2 * (A61 * f_2[3] + A62 * k2_2[3] + A63 * k3_2[3] + A64 * k4_2[3] + A65 * k5_2[3])), p_2, applied_force(t_2 + h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        k6_3 = _rhs(t_3 + h_3, (y_3[0] + h_3 * (A61 * f_3[0] + A62 * k2_3[0] + A63 * k3_3[0] + A64 * k4_3[0] + A65 * k5_3[0]), y_3[1] + h_3 * (A61 * f_3[1] + A62 * k2_3[1] + A63 * k3_3[1] + A64 * k4_3[1] + A65 * k5_3[1]), y_3[2] + h_3 * (A61 * f_3[2] + A62 * k2_3[2] + A63 * k3_3[2] + A64 * k4_3[2] + A65 * k5_3[2]), y_3[3] + h_3 * (A61 * f_3[3] + A62 * k2_3[3] + A63 * k3_3[3] + A64 * k4_3[3] + A65 * k5_3[3])), p_3, applied_force(t_3 + h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
-        k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
-        yn_1 = (y_1[0] + h_1 * (B1 * f_1[0] + B3 * k3_1[0] + B4 * k4_1[0] + B5 * k5_1[0] + B6 * k6_1[0]), y_1[1] + h_1 * (B1 * f_1[1] + B3 * k3_1[1] + B4 * k4_1[1] + B5 * k5_1[1] + B6 * k6_1[1]), y_1[2] + h_1 * (B1 * f_1[2] + B3 * k3_1[2] + B4 * k4_1[2] + B5 * k5_1[2] + B6 * k6_1[2]), y_1[3] + h_1 * (B1 * f_1[3] + B3 * k3_1[3] + B4 * k4_1[3] + B5 * k5_1[3] + B6 * k6_1[3]))
-        k7_1 = _rhs(t_1 + h_1, yn_1, p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
-        yn_2 = (y_2[0] + h_2 * (B1 * f_2[0] + B3 * k3_2[0] + B4 * k4_2[0] + B5 * k5_2[0] + B6 * k6_2[0]), y_2[1] + h_2 * (B1 * f_2[1] + B3 * k3_2[1] + B4 * k4_2[1] + B5 * k5_2[1] + B6 * k6_2[1]), y_2[2] + h_2 * (B1 * f_2[2] + B3 * k3_2[2] + B4 * k4_2[2] + B5 * k5_2[2] + B6 * k6_2[2]), y_2[3] + h_2 * (B1 * f_2[3] + B3 * k3_2[3] + B4 * k4_2[3] + B5 * k5_2[3] + B6 * k6_2[3]))
-        k7_2 = _rhs(t_2 + h_2, yn_2, p_2, applied_force(t_2 + h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
-        yn_3 = (y_3[0] + h_3 * (B1 * f_3[0] + B3 * k3_3[0] + B4 * k4_3[0] + B5 * k5_3[0] + B6 * k6_3[0]), y_3[1] + h_3 * (B1 * f_3[1] + B3 * k3_3[1] + B4 * k4_3[1] + B5 * k5_3[1] + B6 * k6_3[1]), y_3[2] + h_3 * (B1 * f_3[2] + B3 * k3_3[2] + B4 * k4_3[2] + B5 * k5_3[2] + B6 * k6_3[2]), y_3[3] + h_3 * (B1 * f_3[3] + B3 * k3_3[3] + B4 * k4_3[3] + B5 * k5_3[3] + B6 * k6_3[3]))
-        k7_3 = _rhs(t_3 + h_3, yn_3, p_3, applied_force(t_3 + h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
-        en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
-        en_1 = ((((h_1 * (E1 * f_1[0] + E3 * k3_1[0] + E4 * k4_1[0] + E5 * k5_1[0] + E6 * k6_1[0] + E7 * k7_1[0])) / (atol_1 + rtol_1 * max(abs(y_1[0]), abs(yn_1[0])))) ** 2) + (((h_1 * (E1 * f_1[1] + E3 * k3_1[1] + E4 * k4_1[1] + E5 * k5_1[1] + E6 * k6_1[1] + E7 * k7_1[1])) / (atol_1 + rtol_1 * max(abs(y_1[1]), abs(yn_1[1])))) ** 2) + (((h_1 * (E1 * f_1[2] + E3 * k3_1[2] + E4 * k4_1[2] + E5 * k5_1[2] + E6 * k6_1[2] + E7 * k7_1[2])) / (atol_1 + rtol_1 * max(abs(y_1[2]), abs(yn_1[2])))) ** 2) + (((h_1 * (E1 * f_1[3] + E3 * k3_1[3] + E4 * k4_1[3] + E5 * k5_1[3] + E6 * k6_1[3] + E7 * k7_1[3])) / (atol_1 + rtol_1 * max(abs(y_1[3]), abs(yn_1[3])))) ** 2)) / 4.0
-        en_2 = ((((h_2 * (E1 * f_2[0] + E3 * k3_2[0] + E4 * k4_2[0] + E5 * k5_2[0] + E6 * k6_2[0] + E7 * k7_2[0])) / (atol_2 + rtol_2 * max(abs(y_2[0]), abs(yn_2[0])))) ** 2) + (((h_2 * (E1 * f_2[1] + E3 * k3_2[1] + E4 * k4_2[1] + E5 * k5_2[1] + E6 * k6_2[1] + E7 * k7_2[1])) / (atol_2 + rtol_2 * max(abs(y_2[1]), abs(yn_2[1])))) ** 2) + (((h_2 * (E1 * f_2[2] + E3 * k3_2[2] + E4 * k4_2[2] + E5 * k5_2[2] + E6 * k6_2[2] + E7 * k7_2[2])) / (atol_2 + rtol_2 * max(abs(y_2[2]), abs(yn_2[2])))) ** 2) + (((h_2 * (E1 * f_2[3] + E3 * k3_2[3] + E4 * k4_2[3] + E5 * k5_2[3] + E6 * k6_2[3] + E7 * k7_2[3])) / (atol_2 + rtol_2 * max(abs(y_2[3]), abs(yn_2[3])))) ** 2)) / 4.0
-        en_3 = ((((h_3 * (E1 * f_3[0] + E3 * k3_3[0] + E4 * k4_3[0] + E5 * k5_3[0] + E6 * k6_3[0] + E7 * k7_3[0])) / (atol_3 + rtol_3 * max(abs(y_3[0]), abs(yn_3[0])))) ** 2) + (((h_3 * (E1 * f_3[1] + E3 * k3_3[1] + E4 * k4_3[1] + E5 * k5_3[1] + E6 * k6_3[1] + E7 * k7_3[1])) / (atol_3 + rtol_3 * max(abs(y_3[1]), abs(yn_3[1])))) ** 2) + (((h_3 * (E1 * f_3[2] + E3 * k3_3[2] + E4 * k4_3[2] + E5 * k5_3[2] + E6 * k6_3[2] + E7 * k7_3[2])) / (atol_3 + rtol_3 * max(abs(y_3[2]), abs(yn_3[2])))) ** 2) + (((h_3 * (E1 * f_3[3] + E3 * k3_3[3] + E4 * k4_3[3] + E5 * k5_3[3] + E6 * k6_3[3] + E7 * k7_3[3])) / (atol_3 + rtol_3 * max(abs(y_3[3]), abs(yn_3[3])))) ** 2)) / 4.0
-        if I[r_0, I_LIVE] != 0:
-            if not (en_0 <= 1.0):
-                I[r_0, I_NFEV] += 6
-                h_0 *= reject_factor(en_0)
-                I[r_0, I_NREJ] += 1
-                I[r_0, I_REJLAST] = 1
-                h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+    i_0 = I[r_0, I_ROW]
+    t_0 = S[r_0, S_T]
+    h_0 = S[r_0, S_H]
+    y_0 = (S[r_0, S_Y + 0], S[r_0, S_Y + 1], S[r_0, S_Y + 2], S[r_0, S_Y + 3])
+    f_0 = (S[r_0, S_F + 0], S[r_0, S_F + 1], S[r_0, S_F + 2], S[r_0, S_F + 3])
+    p_0 = (S[r_0, S_P + 0], S[r_0, S_P + 1], S[r_0, S_P + 2], S[r_0, S_P + 3], S[r_0, S_P + 4], S[r_0, S_P + 5], S[r_0, S_P + 6], S[r_0, S_P + 7], S[r_0, S_P + 8], S[r_0, S_P + 9])
+    fk_0 = I[r_0, I_FK]
+    fa_0 = S[r_0, S_FA]
+    fd_0 = S[r_0, S_FD]
+    on_0 = I[r_0, I_ON] != 0
+    rtol_0 = S[r_0, S_RTOL]
+    atol_0 = S[r_0, S_ATOL]
+    i_1 = I[r_1, I_ROW]
+    t_1 = S[r_1, S_T]
+    h_1 = S[r_1, S_H]
+    y_1 = (S[r_1, S_Y + 0], S[r_1, S_Y + 1], S[r_1, S_Y + 2], S[r_1, S_Y + 3])
+    f_1 = (S[r_1, S_F + 0], S[r_1, S_F + 1], S[r_1, S_F + 2], S[r_1, S_F + 3])
+    p_1 = (S[r_1, S_P + 0], S[r_1, S_P + 1], S[r_1, S_P + 2], S[r_1, S_P + 3], S[r_1, S_P + 4], S[r_1, S_P + 5], S[r_1, S_P + 6], S[r_1, S_P + 7], S[r_1, S_P + 8], S[r_1, S_P + 9])
+    fk_1 = I[r_1, I_FK]
+    fa_1 = S[r_1, S_FA]
+    fd_1 = S[r_1, S_FD]
+    on_1 = I[r_1, I_ON] != 0
+    rtol_1 = S[r_1, S_RTOL]
+    atol_1 = S[r_1, S_ATOL]
+    i_2 = I[r_2, I_ROW]
+    t_2 = S[r_2, S_T]
+    h_2 = S[r_2, S_H]
+    y_2 = (S[r_2, S_Y + 0], S[r_2, S_Y + 1], S[r_2, S_Y + 2], S[r_2, S_Y + 3])
+    f_2 = (S[r_2, S_F + 0], S[r_2, S_F + 1], S[r_2, S_F + 2], S[r_2, S_F + 3])
+    p_2 = (S[r_2, S_P + 0], S[r_2, S_P + 1], S[r_2, S_P + 2], S[r_2, S_P + 3], S[r_2, S_P + 4], S[r_2, S_P + 5], S[r_2, S_P + 6], S[r_2, S_P + 7], S[r_2, S_P + 8], S[r_2, S_P + 9])
+    fk_2 = I[r_2, I_FK]
+    fa_2 = S[r_2, S_FA]
+    fd_2 = S[r_2, S_FD]
+    on_2 = I[r_2, I_ON] != 0
+    rtol_2 = S[r_2, S_RTOL]
+    atol_2 = S[r_2, S_ATOL]
+    i_3 = I[r_3, I_ROW]
+    t_3 = S[r_3, S_T]
+    h_3 = S[r_3, S_H]
+    y_3 = (S[r_3, S_Y + 0], S[r_3, S_Y + 1], S[r_3, S_Y + 2], S[r_3, S_Y + 3])
+    f_3 = (S[r_3, S_F + 0], S[r_3, S_F + 1], S[r_3, S_F + 2], S[r_3, S_F + 3])
+    p_3 = (S[r_3, S_P + 0], S[r_3, S_P + 1], S[r_3, S_P + 2], S[r_3, S_P + 3], S[r_3, S_P + 4], S[r_3, S_P + 5], S[r_3, S_P + 6], S[r_3, S_P + 7], S[r_3, S_P + 8], S[r_3, S_P + 9])
+    fk_3 = I[r_3, I_FK]
+    fa_3 = S[r_3, S_FA]
+    fd_3 = S[r_3, S_FD]
+    on_3 = I[r_3, I_ON] != 0
+    rtol_3 = S[r_3, S_RTOL]
+    atol_3 = S[r_3, S_ATOL]
+    k2_0 = _rhs(t_0 + C2 * h_0, (y_0[0] + h_0 * (A21 * f_0[0]), y_0[1] + h_0 * (A21 * f_0[1]), y_0[2] + h_0 * (A21 * f_0[2]), y_0[3] + h_0 * (A21 * f_0[3])), p_0, applied_force(t_0 + C2 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k2_1 = _rhs(t_1 + C2 * h_1, (y_1[0] + h_1 * (A21 * f_1[0]), y_1[1] + h_1 * (A21 * f_1[1]), y_1[2] + h_1 * (A21 * f_1[2]), y_1[3] + h_1 * (A21 * f_1[3])), p_1, applied_force(t_1 + C2 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k2_2 = _rhs(t_2 + C2 * h_2, (y_2[0] + h_2 * (A21 * f_2[0]), y_2[1] + h_2 * (A21 * f_2[1]), y_2[2] + h_2 * (A21 * f_2[2]), y_2[3] + h_2 * (A21 * f_2[3])), p_2, applied_force(t_2 + C2 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    k2_3 = _rhs(t_3 + C2 * h_3, (y_3[0] + h_3 * (A21 * f_3[0]), y_3[1] + h_3 * (A21 * f_3[1]), y_3[2] + h_3 * (A21 * f_3[2]), y_3[3] + h_3 * (A21 * f_3[3])), p_3, applied_force(t_3 + C2 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    k3_0 = _rhs(t_0 + C3 * h_0, (y_0[0] + h_0 * (A31 * f_0[0] + A32 * k2_0[0]), y_0[1] + h_0 * (A31 * f_0[1] + A32 * k2_0[1]), y_0[2] + h_0 * (A31 * f_0[2] + A32 * k2_0[2]), y_0[3] + h_0 * (A31 * f_0[3] + A32 * k2_0[3])), p_0, applied_force(t_0 + C3 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k3_1 = _rhs(t_1 + C3 * h_1, (y_1[0] + h_1 * (A31 * f_1[0] + A32 * k2_1[0]), y_1[1] + h_1 * (A31 * f_1[1] + A32 * k2_1[1]), y_1[2] + h_1 * (A31 * f_1[2] + A32 * k2_1[2]), y_1[3] + h_1 * (A31 * f_1[3] + A32 * k2_1[3])), p_1, applied_force(t_1 + C3 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k3_2 = _rhs(t_2 + C3 * h_2, (y_2[0] + h_2 * (A31 * f_2[0] + A32 * k2_2[0]), y_2[1] + h_2 * (A31 * f_2[1] + A32 * k2_2[1]), y_2[2] + h_2 * (A31 * f_2[2] + A32 * k2_2[2]), y_2[3] + h_2 * (A31 * f_2[3] + A32 * k2_2[3])), p_2, applied_force(t_2 + C3 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    k3_3 = _rhs(t_3 + C3 * h_3, (y_3[0] + h_3 * (A31 * f_3[0] + A32 * k2_3[0]), y_3[1] + h_3 * (A31 * f_3[1] + A32 * k2_3[1]), y_3[2] + h_3 * (A31 * f_3[2] + A32 * k2_3[2]), y_3[3] + h_3 * (A31 * f_3[3] + A32 * k2_3[3])), p_3, applied_force(t_3 + C3 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    k4_0 = _rhs(t_0 + C4 * h_0, (y_0[0] + h_0 * (A41 * f_0[0] + A42 * k2_0[0] + A43 * k3_0[0]), y_0[1] + h_0 * (A41 * f_0[1] + A42 * k2_0[1] + A43 * k3_0[1]), y_0[2] + h_0 * (A41 * f_0[2] + A42 * k2_0[2] + A43 * k3_0[2]), y_0[3] + h_0 * (A41 * f_0[3] + A42 * k2_0[3] + A43 * k3_0[3])), p_0, applied_force(t_0 + C4 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k4_1 = _rhs(t_1 + C4 * h_1, (y_1[0] + h_1 * (A41 * f_1[0] + A42 * k2_1[0] + A43 * k3_1[0]), y_1[1] + h_1 * (A41 * f_1[1] + A42 * k2_1[1] + A43 * k3_1[1]), y_1[2] + h_1 * (A41 * f_1[2] + A42 * k2_1[2] + A43 * k3_1[2]), y_1[3] + h_1 * (A41 * f_1[3] + A42 * k2_1[3] + A43 * k3_1[3])), p_1, applied_force(t_1 + C4 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k4_2 = _rhs(t_2 + C4 * h_2, (y_2[0] + h_2 * (A41 * f_2[0] + A42 * k2_2[0] + A43 * k3_2[0]), y_2[1] + h_2 * (A41 * f_2[1] + A42 * k2_2[1] + A43 * k3_2[1]), y_2[2] + h_2 * (A41 * f_2[2] + A42 * k2_2[2] + A43 * k3_2[2]), y_2[3] + h_2 * (A41 * f_2[3] + A42 * k2_2[3] + A43 * k3_2[3])), p_2, applied_force(t_2 + C4 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    k4_3 = _rhs(t_3 + C4 * h_3, (y_3[0] + h_3 * (A41 * f_3[0] + A42 * k2_3[0] + A43 * k3_3[0]), y_3[1] + h_3 * (A41 * f_3[1] + A42 * k2_3[1] + A43 * k3_3[1]), y_3[2] + h_3 * (A41 * f_3[2] + A42 * k2_3[2] + A43 * k3_3[2]), y_3[3] + h_3 * (A41 * f_3[3] + A42 * k2_3[3] + A43 * k3_3[3])), p_3, applied_force(t_3 + C4 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    k5_0 = _rhs(t_0 + C5 * h_0, (y_0[0] + h_0 * (A51 * f_0[0] + A52 * k2_0[0] + A53 * k3_0[0] + A54 * k4_0[0]), y_0[1] + h_0 * (A51 * f_0[1] + A52 * k2_0[1] + A53 * k3_0[1] + A54 * k4_0[1]), y_0[2] + h_0 * (A51 * f_0[2] + A52 * k2_0[2] + A53 * k3_0[2] + A54 * k4_0[2]), y_0[3] + h_0 * (A51 * f_0[3] + A52 * k2_0[3] + A53 * k3_0[3] + A54 * k4_0[3])), p_0, applied_force(t_0 + C5 * h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k5_1 = _rhs(t_1 + C5 * h_1, (y_1[0] + h_1 * (A51 * f_1[0] + A52 * k2_1[0] + A53 * k3_1[0] + A54 * k4_1[0]), y_1[1] + h_1 * (A51 * f_1[1] + A52 * k2_1[1] + A53 * k3_1[1] + A54 * k4_1[1]), y_1[2] + h_1 * (A51 * f_1[2] + A52 * k2_1[2] + A53 * k3_1[2] + A54 * k4_1[2]), y_1[3] + h_1 * (A51 * f_1[3] + A52 * k2_1[3] + A53 * k3_1[3] + A54 * k4_1[3])), p_1, applied_force(t_1 + C5 * h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k5_2 = _rhs(t_2 + C5 * h_2, (y_2[0] + h_2 * (A51 * f_2[0] + A52 * k2_2[0] + A53 * k3_2[0] + A54 * k4_2[0]), y_2[1] + h_2 * (A51 * f_2[1] + A52 * k2_2[1] + A53 * k3_2[1] + A54 * k4_2[1]), y_2[2] + h_2 * (A51 * f_2[2] + A52 * k2_2[2] + A53 * k3_2[2] + A54 * k4_2[2]), y_2[3] + h_2 * (A51 * f_2[3] + A52 * k2_2[3] + A53 * k3_2[3] + A54 * k4_2[3])), p_2, applied_force(t_2 + C5 * h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    k5_3 = _rhs(t_3 + C5 * h_3, (y_3[0] + h_3 * (A51 * f_3[0] + A52 * k2_3[0] + A53 * k3_3[0] + A54 * k4_3[0]), y_3[1] + h_3 * (A51 * f_3[1] + A52 * k2_3[1] + A53 * k3_3[1] + A54 * k4_3[1]), y_3[2] + h_3 * (A51 * f_3[2] + A52 * k2_3[2] + A53 * k3_3[2] + A54 * k4_3[2]), y_3[3] + h_3 * (A51 * f_3[3] + A52 * k2_3[3] + A53 * k3_3[3] + A54 * k4_3[3])), p_3, applied_force(t_3 + C5 * h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    k6_0 = _rhs(t_0 + h_0, (y_0[0] + h_0 * (A61 * f_0[0] + A62 * k2_0[0] + A63 * k3_0[0] + A64 * k4_0[0] + A65 * k5_0[0]), y_0[1] + h_0 * (A61 * f_0[1] + A62 * k2_0[1] + A63 * k3_0[1] + A64 * k4_0[1] + A65 * k5_0[1]), y_0[2] + h_0 * (A61 * f_0[2] + A62 * k2_0[2] + A63 * k3_0[2] + A64 * k4_0[2] + A65 * k5_0[2]), y_0[3] + h_0 * (A61 * f_0[3] + A62 * k2_0[3] + A63 * k3_0[3] + A64 * k4_0[3] + A65 * k5_0[3])), p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    k6_1 = _rhs(t_1 + h_1, (y_1[0] + h_1 * (A61 * f_1[0] + A62 * k2_1[0] + A63 * k3_1[0] + A64 * k4_1[0] + A65 * k5_1[0]), y_1[1] + h_1 * (A61 * f_1[1] + A62 * k2_1[1] + A63 * k3_1[1] + A64 * k4_1[1] + A65 * k5_1[1]), y_1[2] + h_1 * (A61 * f_1[2] + A62 * k2_1[2] + A63 * k3_1[2] + A64 * k4_1[2] + A65 * k5_1[2]), y_1[3] + h_1 * (A61 * f_1[3] + A62 * k2_1[3] + A63 * k3_1[3] + A64 * k4_1[3] + A65 * k5_1[3])), p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    k6_2 = _rhs(t_2 + h_2, (y_2[0] + h_2 * (A61 * f_2[0] + A62 * k2_2[0] + A63 * k3_2[0] + A64 * k4_2[0] + A65 * k5_2[0]), y_2[1] + h_2 * (A61 * f_2[1] + A62 * k2_2[1] + A63 * k3_2[1] + A64 * k4_2[1] + A65 * k5_2[1]), y_2[2] + h_2 * (A61 * f_2[2] + A62 * k2_2[2] + A63 * k3_2[2] + A64 * k4_2[2] + A65 * k5_2[2]), y_2[3] + h_2 * (A61 * f_2[3] + A62 * k2_2[3] + A63 * k3_2[3] + A64 * k4_2[3] + A65 * k5_2[3])), p_2, applied_force(t_2 + h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    k6_3 = _rhs(t_3 + h_3, (y_3[0] + h_3 * (A61 * f_3[0] + A62 * k2_3[0] + A63 * k3_3[0] + A64 * k4_3[0] + A65 * k5_3[0]), y_3[1] + h_3 * (A61 * f_3[1] + A62 * k2_3[1] + A63 * k3_3[1] + A64 * k4_3[1] + A65 * k5_3[1]), y_3[2] + h_3 * (A61 * f_3[2] + A62 * k2_3[2] + A63 * k3_3[2] + A64 * k4_3[2] + A65 * k5_3[2]), y_3[3] + h_3 * (A61 * f_3[3] + A62 * k2_3[3] + A63 * k3_3[3] + A64 * k4_3[3] + A65 * k5_3[3])), p_3, applied_force(t_3 + h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    yn_0 = (y_0[0] + h_0 * (B1 * f_0[0] + B3 * k3_0[0] + B4 * k4_0[0] + B5 * k5_0[0] + B6 * k6_0[0]), y_0[1] + h_0 * (B1 * f_0[1] + B3 * k3_0[1] + B4 * k4_0[1] + B5 * k5_0[1] + B6 * k6_0[1]), y_0[2] + h_0 * (B1 * f_0[2] + B3 * k3_0[2] + B4 * k4_0[2] + B5 * k5_0[2] + B6 * k6_0[2]), y_0[3] + h_0 * (B1 * f_0[3] + B3 * k3_0[3] + B4 * k4_0[3] + B5 * k5_0[3] + B6 * k6_0[3]))
+    k7_0 = _rhs(t_0 + h_0, yn_0, p_0, applied_force(t_0 + h_0, fk_0, fa_0, fd_0, on_0), TAB, i_0)
+    yn_1 = (y_1[0] + h_1 * (B1 * f_1[0] + B3 * k3_1[0] + B4 * k4_1[0] + B5 * k5_1[0] + B6 * k6_1[0]), y_1[1] + h_1 * (B1 * f_1[1] + B3 * k3_1[1] + B4 * k4_1[1] + B5 * k5_1[1] + B6 * k6_1[1]), y_1[2] + h_1 * (B1 * f_1[2] + B3 * k3_1[2] + B4 * k4_1[2] + B5 * k5_1[2] + B6 * k6_1[2]), y_1[3] + h_1 * (B1 * f_1[3] + B3 * k3_1[3] + B4 * k4_1[3] + B5 * k5_1[3] + B6 * k6_1[3]))
+    k7_1 = _rhs(t_1 + h_1, yn_1, p_1, applied_force(t_1 + h_1, fk_1, fa_1, fd_1, on_1), TAB, i_1)
+    yn_2 = (y_2[0] + h_2 * (B1 * f_2[0] + B3 * k3_2[0] + B4 * k4_2[0] + B5 * k5_2[0] + B6 * k6_2[0]), y_2[1] + h_2 * (B1 * f_2[1] + B3 * k3_2[1] + B4 * k4_2[1] + B5 * k5_2[1] + B6 * k6_2[1]), y_2[2] + h_2 * (B1 * f_2[2] + B3 * k3_2[2] + B4 * k4_2[2] + B5 * k5_2[2] + B6 * k6_2[2]), y_2[3] + h_2 * (B1 * f_2[3] + B3 * k3_2[3] + B4 * k4_2[3] + B5 * k5_2[3] + B6 * k6_2[3]))
+    k7_2 = _rhs(t_2 + h_2, yn_2, p_2, applied_force(t_2 + h_2, fk_2, fa_2, fd_2, on_2), TAB, i_2)
+    yn_3 = (y_3[0] + h_3 * (B1 * f_3[0] + B3 * k3_3[0] + B4 * k4_3[0] + B5 * k5_3[0] + B6 * k6_3[0]), y_3[1] + h_3 * (B1 * f_3[1] + B3 * k3_3[1] + B4 * k4_3[1] + B5 * k5_3[1] + B6 * k6_3[1]), y_3[2] + h_3 * (B1 * f_3[2] + B3 * k3_3[2] + B4 * k4_3[2] + B5 * k5_3[2] + B6 * k6_3[2]), y_3[3] + h_3 * (B1 * f_3[3] + B3 * k3_3[3] + B4 * k4_3[3] + B5 * k5_3[3] + B6 * k6_3[3]))
+    k7_3 = _rhs(t_3 + h_3, yn_3, p_3, applied_force(t_3 + h_3, fk_3, fa_3, fd_3, on_3), TAB, i_3)
+    en_0 = ((((h_0 * (E1 * f_0[0] + E3 * k3_0[0] + E4 * k4_0[0] + E5 * k5_0[0] + E6 * k6_0[0] + E7 * k7_0[0])) / (atol_0 + rtol_0 * max(abs(y_0[0]), abs(yn_0[0])))) ** 2) + (((h_0 * (E1 * f_0[1] + E3 * k3_0[1] + E4 * k4_0[1] + E5 * k5_0[1] + E6 * k6_0[1] + E7 * k7_0[1])) / (atol_0 + rtol_0 * max(abs(y_0[1]), abs(yn_0[1])))) ** 2) + (((h_0 * (E1 * f_0[2] + E3 * k3_0[2] + E4 * k4_0[2] + E5 * k5_0[2] + E6 * k6_0[2] + E7 * k7_0[2])) / (atol_0 + rtol_0 * max(abs(y_0[2]), abs(yn_0[2])))) ** 2) + (((h_0 * (E1 * f_0[3] + E3 * k3_0[3] + E4 * k4_0[3] + E5 * k5_0[3] + E6 * k6_0[3] + E7 * k7_0[3])) / (atol_0 + rtol_0 * max(abs(y_0[3]), abs(yn_0[3])))) ** 2)) / 4.0
+    en_1 = ((((h_1 * (E1 * f_1[0] + E3 * k3_1[0] + E4 * k4_1[0] + E5 * k5_1[0] + E6 * k6_1[0] + E7 * k7_1[0])) / (atol_1 + rtol_1 * max(abs(y_1[0]), abs(yn_1[0])))) ** 2) + (((h_1 * (E1 * f_1[1] + E3 * k3_1[1] + E4 * k4_1[1] + E5 * k5_1[1] + E6 * k6_1[1] + E7 * k7_1[1])) / (atol_1 + rtol_1 * max(abs(y_1[1]), abs(yn_1[1])))) ** 2) + (((h_1 * (E1 * f_1[2] + E3 * k3_1[2] + E4 * k4_1[2] + E5 * k5_1[2] + E6 * k6_1[2] + E7 * k7_1[2])) / (atol_1 + rtol_1 * max(abs(y_1[2]), abs(yn_1[2])))) ** 2) + (((h_1 * (E1 * f_1[3] + E3 * k3_1[3] + E4 * k4_1[3] + E5 * k5_1[3] + E6 * k6_1[3] + E7 * k7_1[3])) / (atol_1 + rtol_1 * max(abs(y_1[3]), abs(yn_1[3])))) ** 2)) / 4.0
+    en_2 = ((((h_2 * (E1 * f_2[0] + E3 * k3_2[0] + E4 * k4_2[0] + E5 * k5_2[0] + E6 * k6_2[0] + E7 * k7_2[0])) / (atol_2 + rtol_2 * max(abs(y_2[0]), abs(yn_2[0])))) ** 2) + (((h_2 * (E1 * f_2[1] + E3 * k3_2[1] + E4 * k4_2[1] + E5 * k5_2[1] + E6 * k6_2[1] + E7 * k7_2[1])) / (atol_2 + rtol_2 * max(abs(y_2[1]), abs(yn_2[1])))) ** 2) + (((h_2 * (E1 * f_2[2] + E3 * k3_2[2] + E4 * k4_2[2] + E5 * k5_2[2] + E6 * k6_2[2] + E7 * k7_2[2])) / (atol_2 + rtol_2 * max(abs(y_2[2]), abs(yn_2[2])))) ** 2) + (((h_2 * (E1 * f_2[3] + E3 * k3_2[3] + E4 * k4_2[3] + E5 * k5_2[3] + E6 * k6_2[3] + E7 * k7_2[3])) / (atol_2 + rtol_2 * max(abs(y_2[3]), abs(yn_2[3])))) ** 2)) / 4.0
+    en_3 = ((((h_3 * (E1 * f_3[0] + E3 * k3_3[0] + E4 * k4_3[0] + E5 * k5_3[0] + E6 * k6_3[0] + E7 * k7_3[0])) / (atol_3 + rtol_3 * max(abs(y_3[0]), abs(yn_3[0])))) ** 2) + (((h_3 * (E1 * f_3[1] + E3 * k3_3[1] + E4 * k4_3[1] + E5 * k5_3[1] + E6 * k6_3[1] + E7 * k7_3[1])) / (atol_3 + rtol_3 * max(abs(y_3[1]), abs(yn_3[1])))) ** 2) + (((h_3 * (E1 * f_3[2] + E3 * k3_3[2] + E4 * k4_3[2] + E5 * k5_3[2] + E6 * k6_3[2] + E7 * k7_3[2])) / (atol_3 + rtol_3 * max(abs(y_3[2]), abs(yn_3[2])))) ** 2) + (((h_3 * (E1 * f_3[3] + E3 * k3_3[3] + E4 * k4_3[3] + E5 * k5_3[3] + E6 * k6_3[3] + E7 * k7_3[3])) / (atol_3 + rtol_3 * max(abs(y_3[3]), abs(yn_3[3])))) ** 2)) / 4.0
+    if I[r_0, I_LIVE] != 0:
+        if not (en_0 <= 1.0):
+            I[r_0, I_NFEV] += 6
+            h_0 *= reject_factor(en_0)
+            I[r_0, I_NREJ] += 1
+            I[r_0, I_REJLAST] = 1
+            h_0, hit_0, status_0 = prepare(t_0, h_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], on_0, S[r_0, S_FEND], S[r_0, S_TMAX])
+            S[r_0, S_H] = h_0
+            I[r_0, I_HIT] = 1 if hit_0 else 0
+            I[r_0, I_STATUS] = status_0
+            continue_0 = False
+        else:
+            q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
+            s0_0 = q_0[0]
+            s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
+            a0_0 = abs(y_0[0])
+            a1_0 = abs(yn_0[0])
+            band_0 = S[r_0, S_BAND]
+            out_0 = I[r_0, I_OUTSIDE]
+            continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
+            if not continue_0:
+                _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
+        if continue_0:
+            t_0 = t_0 + h_0
+            S[r_0, S_T] = t_0
+            S[r_0, S_Y + 0] = yn_0[0]
+            S[r_0, S_F + 0] = k7_0[0]
+            S[r_0, S_Y + 1] = yn_0[1]
+            S[r_0, S_F + 1] = k7_0[1]
+            S[r_0, S_Y + 2] = yn_0[2]
+            S[r_0, S_F + 2] = k7_0[2]
+            S[r_0, S_Y + 3] = yn_0[3]
+            S[r_0, S_F + 3] = k7_0[3]
+            factor_0 = accept_factor(en_0)
+            if I[r_0, I_REJLAST] != 0:
+                factor_0 = min(1.0, factor_0)
+            I[r_0, I_REJLAST] = 0
+            I[r_0, I_NST] += 1
+            I[r_0, I_NFEV] += 6
+            status_0 = -1
+            if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
+                if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
+                    status_0 = Status.SETTLED.value
+            if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
+                status_0 = Status.NOT_SETTLED.value
+            if status_0 < 0:
+                h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
                 S[r_0, S_H] = h_0
                 I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
-                continue_0 = False
-            else:
-                q_0 = (1.0 * f_0[0], -2.8535800653862835 * f_0[0] + 4.023133379230305 * k3_0[0] + -3.7324019615885042 * k4_0[0] + 2.5548038301849423 * k5_0[0] + -1.3744241142186024 * k6_0[0] + 1.3824689317781436 * k7_0[0], 3.0717434641059005 * f_0[0] + -6.249321565289 * k3_0[0] + 10.068970589843675 * k4_0[0] + -6.399112377351017 * k5_0[0] + 3.272657752246729 * k6_0[0] + -3.764937863556287 * k7_0[0], -1.1270175653862835 * f_0[0] + 2.675424484351598 * k3_0[0] + -5.685526961588504 * k4_0[0] + 3.5219323679207912 * k5_0[0] + -1.7672812570757455 * k6_0[0] + 2.382468931778144 * k7_0[0])
-                s0_0 = q_0[0]
-                s1_0 = q_0[0] + 2.0 * q_0[1] + 3.0 * q_0[2] + 4.0 * q_0[3]
-                a0_0 = abs(y_0[0])
-                a1_0 = abs(yn_0[0])
-                band_0 = S[r_0, S_BAND]
-                out_0 = I[r_0, I_OUTSIDE]
-                continue_0 = (I[r_0, I_HIT] == 0 and not on_0 and n_ev == 0 and not ((s0_0 > 0.0 and s1_0 < 0.0) or (s0_0 < 0.0 and s1_0 > 0.0)) and a0_0 <= S[r_0, S_PEAK] and a1_0 <= S[r_0, S_PEAK] and ((out_0 != 0 and a1_0 > band_0) or (out_0 == 0 and a0_0 <= band_0 and a1_0 <= band_0)))
-                if not continue_0:
-                    _advance(r_0, S, I, yn_0, f_0, k2_0, k3_0, k4_0, k5_0, k6_0, k7_0, en_0, STOP, TAB, TEV, YEV)
-            if continue_0:
-                t_0 = t_0 + h_0
-                S[r_0, S_T] = t_0
-                S[r_0, S_Y + 0] = yn_0[0]
-                S[r_0, S_F + 0] = k7_0[0]
-                S[r_0, S_Y + 1] = yn_0[1]
-                S[r_0, S_F + 1] = k7_0[1]
-                S[r_0, S_Y + 2] = yn_0[2]
-                S[r_0, S_F + 2] = k7_0[2]
-                S[r_0, S_Y + 3] = yn_0[3]
-                S[r_0, S_F + 3] = k7_0[3]
-                factor_0 = accept_factor(en_0)
-                if I[r_0, I_REJLAST] != 0:
-                    factor_0 = min(1.0, factor_0)
-                I[r_0, I_REJLAST] = 0
-                I[r_0, I_NST] += 1
-                I[r_0, I_NFEV] += 6
-                status_0 = -1
-                if out_0 == 0 and (STOP or t_0 >= S[r_0, S_TMAX]):
-                    if _energy(yn_0, p_0, TAB, i_0) < S[r_0, S_UBAND]:
-                        status_0 = Status.SETTLED.value
-                if status_0 < 0 and t_0 >= S[r_0, S_TMAX]:
-                    status_0 = Status.NOT_SETTLED.value
-                if status_0 < 0:
-                    h_0, hit_0, status_0 = prepare(t_0, h_0 * factor_0, I[r_0, I_NST], I[r_0, I_NREJ], I[r_0, I_MAXS], False, S[r_0, S_FEND], S[r_0, S_TMAX])
-                    S[r_0, S_H] = h_0
-                    I[r_0, I_HIT] = 1 if hit_0 else 0
-                I[r_0, I_STATUS] = status_0
-        if I[r_1, I_LIVE] != 0:
-            if not (en_1 <= 1.0):
-                I[r_1, I_NFEV] += 6
-                h_1 *= reject_factor(en_1)
-                I[r_1, I_NREJ] += 1
-                I[r_1, I_REJLAST] = 1
-                h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+            I[r_0, I_STATUS] = status_0
+    if I[r_1, I_LIVE] != 0:
+        if not (en_1 <= 1.0):
+            I[r_1, I_NFEV] += 6
+            h_1 *= reject_factor(en_1)
+            I[r_1, I_NREJ] += 1
+            I[r_1, I_REJLAST] = 1
+            h_1, hit_1, status_1 = prepare(t_1, h_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], on_1, S[r_1, S_FEND], S[r_1, S_TMAX])
+            S[r_1, S_H] = h_1
+            I[r_1, I_HIT] = 1 if hit_1 else 0
+            I[r_1, I_STATUS] = status_1
+            continue_1 = False
+        else:
+            q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
+            s0_1 = q_1[0]
+            s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
+            a0_1 = abs(y_1[0])
+            a1_1 = abs(yn_1[0])
+            band_1 = S[r_1, S_BAND]
+            out_1 = I[r_1, I_OUTSIDE]
+            continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
+            if not continue_1:
+                _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
+        if continue_1:
+            t_1 = t_1 + h_1
+            S[r_1, S_T] = t_1
+            S[r_1, S_Y + 0] = yn_1[0]
+            S[r_1, S_F + 0] = k7_1[0]
+            S[r_1, S_Y + 1] = yn_1[1]
+            S[r_1, S_F + 1] = k7_1[1]
+            S[r_1, S_Y + 2] = yn_1[2]
+            S[r_1, S_F + 2] = k7_1[2]
+            S[r_1, S_Y + 3] = yn_1[3]
+            S[r_1, S_F + 3] = k7_1[3]
+            factor_1 = accept_factor(en_1)
+            if I[r_1, I_REJLAST] != 0:
+                factor_1 = min(1.0, factor_1)
+            I[r_1, I_REJLAST] = 0
+            I[r_1, I_NST] += 1
+            I[r_1, I_NFEV] += 6
+            status_1 = -1
+            if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
+                if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
+                    status_1 = Status.SETTLED.value
+            if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
+                status_1 = Status.NOT_SETTLED.value
+            if status_1 < 0:
+                h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
                 S[r_1, S_H] = h_1
                 I[r_1, I_HIT] = 1 if hit_1 else 0
-                I[r_1, I_STATUS] = status_1
-                continue_1 = False
-            else:
-                q_1 = (1.0 * f_1[0], -2.8535800653862835 * f_1[0] + 4.023133379230305 * k3_1[0] + -3.7324019615885042 * k4_1[0] + 2.5548038301849423 * k5_1[0] + -1.3744241142186024 * k6_1[0] + 1.3824689317781436 * k7_1[0], 3.0717434641059005 * f_1[0] + -6.249321565289 * k3_1[0] + 10.068970589843675 * k4_1[0] + -6.399112377351017 * k5_1[0] + 3.272657752246729 * k6_1[0] + -3.764937863556287 * k7_1[0], -1.1270175653862835 * f_1[0] + 2.675424484351598 * k3_1[0] + -5.685526961588504 * k4_1[0] + 3.5219323679207912 * k5_1[0] + -1.7672812570757455 * k6_1[0] + 2.382468931778144 * k7_1[0])
-                s0_1 = q_1[0]
-                s1_1 = q_1[0] + 2.0 * q_1[1] + 3.0 * q_1[2] + 4.0 * q_1[3]
-                a0_1 = abs(y_1[0])
-                a1_1 = abs(yn_1[0])
-                band_1 = S[r_1, S_BAND]
-                out_1 = I[r_1, I_OUTSIDE]
-                continue_1 = (I[r_1, I_HIT] == 0 and not on_1 and n_ev == 0 and not ((s0_1 > 0.0 and s1_1 < 0.0) or (s0_1 < 0.0 and s1_1 > 0.0)) and a0_1 <= S[r_1, S_PEAK] and a1_1 <= S[r_1, S_PEAK] and ((out_1 != 0 and a1_1 > band_1) or (out_1 == 0 and a0_1 <= band_1 and a1_1 <= band_1)))
-                if not continue_1:
-                    _advance(r_1, S, I, yn_1, f_1, k2_1, k3_1, k4_1, k5_1, k6_1, k7_1, en_1, STOP, TAB, TEV, YEV)
-            if continue_1:
-                t_1 = t_1 + h_1
-                S[r_1, S_T] = t_1
-                S[r_1, S_Y + 0] = yn_1[0]
-                S[r_1, S_F + 0] = k7_1[0]
-                S[r_1, S_Y + 1] = yn_1[1]
-                S[r_1, S_F + 1] = k7_1[1]
-                S[r_1, S_Y + 2] = yn_1[2]
-                S[r_1, S_F + 2] = k7_1[2]
-                S[r_1, S_Y + 3] = yn_1[3]
-                S[r_1, S_F + 3] = k7_1[3]
-                factor_1 = accept_factor(en_1)
-                if I[r_1, I_REJLAST] != 0:
-                    factor_1 = min(1.0, factor_1)
-                I[r_1, I_REJLAST] = 0
-                I[r_1, I_NST] += 1
-                I[r_1, I_NFEV] += 6
-                status_1 = -1
-                if out_1 == 0 and (STOP or t_1 >= S[r_1, S_TMAX]):
-                    if _energy(yn_1, p_1, TAB, i_1) < S[r_1, S_UBAND]:
-                        status_1 = Status.SETTLED.value
-                if status_1 < 0 and t_1 >= S[r_1, S_TMAX]:
-                    status_1 = Status.NOT_SETTLED.value
-                if status_1 < 0:
-                    h_1, hit_1, status_1 = prepare(t_1, h_1 * factor_1, I[r_1, I_NST], I[r_1, I_NREJ], I[r_1, I_MAXS], False, S[r_1, S_FEND], S[r_1, S_TMAX])
-                    S[r_1, S_H] = h_1
-                    I[r_1, I_HIT] = 1 if hit_1 else 0
-                I[r_1, I_STATUS] = status_1
-        if I[r_2, I_LIVE] != 0:
-            if not (en_2 <= 1.0):
-                I[r_2, I_NFEV] += 6
-                h_2 *= reject_factor(en_2)
-                I[r_2, I_NREJ] += 1
-                I[r_2, I_REJLAST] = 1
-                h_2, hit_2, status_2 = prepare(t_2, h_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], on_2, S[r_2, S_FEND], S[r_2, S_TMAX])
+            I[r_1, I_STATUS] = status_1
+    if I[r_2, I_LIVE] != 0:
+        if not (en_2 <= 1.0):
+            I[r_2, I_NFEV] += 6
+            h_2 *= reject_factor(en_2)
+            I[r_2, I_NREJ] += 1
+            I[r_2, I_REJLAST] = 1
+            h_2, hit_2, status_2 = prepare(t_2, h_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], on_2, S[r_2, S_FEND], S[r_2, S_TMAX])
+            S[r_2, S_H] = h_2
+            I[r_2, I_HIT] = 1 if hit_2 else 0
+            I[r_2, I_STATUS] = status_2
+            continue_2 = False
+        else:
+            q_2 = (1.0 * f_2[0], -2.8535800653862835 * f_2[0] + 4.023133379230305 * k3_2[0] + -3.7324019615885042 * k4_2[0] + 2.5548038301849423 * k5_2[0] + -1.3744241142186024 * k6_2[0] + 1.3824689317781436 * k7_2[0], 3.0717434641059005 * f_2[0] + -6.249321565289 * k3_2[0] + 10.068970589843675 * k4_2[0] + -6.399112377351017 * k5_2[0] + 3.272657752246729 * k6_2[0] + -3.764937863556287 * k7_2[0], -1.1270175653862835 * f_2[0] + 2.675424484351598 * k3_2[0] + -5.685526961588504 * k4_2[0] + 3.5219323679207912 * k5_2[0] + -1.7672812570757455 * k6_2[0] + 2.382468931778144 * k7_2[0])
+            s0_2 = q_2[0]
+            s1_2 = q_2[0] + 2.0 * q_2[1] + 3.0 * q_2[2] + 4.0 * q_2[3]
+            a0_2 = abs(y_2[0])
+            a1_2 = abs(yn_2[0])
+            band_2 = S[r_2, S_BAND]
+            out_2 = I[r_2, I_OUTSIDE]
+            continue_2 = (I[r_2, I_HIT] == 0 and not on_2 and n_ev == 0 and not ((s0_2 > 0.0 and s1_2 < 0.0) or (s0_2 < 0.0 and s1_2 > 0.0)) and a0_2 <= S[r_2, S_PEAK] and a1_2 <= S[r_2, S_PEAK] and ((out_2 != 0 and a1_2 > band_2) or (out_2 == 0 and a0_2 <= band_2 and a1_2 <= band_2)))
+            if not continue_2:
+                _advance(r_2, S, I, yn_2, f_2, k2_2, k3_2, k4_2, k5_2, k6_2, k7_2, en_2, STOP, TAB, TEV, YEV)
+        if continue_2:
+            t_2 = t_2 + h_2
+            S[r_2, S_T] = t_2
+            S[r_2, S_Y + 0] = yn_2[0]
+            S[r_2, S_F + 0] = k7_2[0]
+            S[r_2, S_Y + 1] = yn_2[1]
+            S[r_2, S_F + 1] = k7_2[1]
+            S[r_2, S_Y + 2] = yn_2[2]
+            S[r_2, S_F + 2] = k7_2[2]
+            S[r_2, S_Y + 3] = yn_2[3]
+            S[r_2, S_F + 3] = k7_2[3]
+            factor_2 = accept_factor(en_2)
+            if I[r_2, I_REJLAST] != 0:
+                factor_2 = min(1.0, factor_2)
+            I[r_2, I_REJLAST] = 0
+            I[r_2, I_NST] += 1
+            I[r_2, I_NFEV] += 6
+            status_2 = -1
+            if out_2 == 0 and (STOP or t_2 >= S[r_2, S_TMAX]):
+                if _energy(yn_2, p_2, TAB, i_2) < S[r_2, S_UBAND]:
+                    status_2 = Status.SETTLED.value
+            if status_2 < 0 and t_2 >= S[r_2, S_TMAX]:
+                status_2 = Status.NOT_SETTLED.value
+            if status_2 < 0:
+                h_2, hit_2, status_2 = prepare(t_2, h_2 * factor_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], False, S[r_2, S_FEND], S[r_2, S_TMAX])
                 S[r_2, S_H] = h_2
                 I[r_2, I_HIT] = 1 if hit_2 else 0
-                I[r_2, I_STATUS] = status_2
-                continue_2 = False
-            else:
-                q_2 = (1.0 * f_2[0], -2.8535800653862835 * f_2[0] + 4.023133379230305 * k3_2[0] + -3.7324019615885042 * k4_2[0] + 2.5548038301849423 * k5_2[0] + -1.3744241142186024 * k6_2[0] + 1.3824689317781436 * k7_2[0], 3.0717434641059005 * f_2[0] + -6.249321565289 * k3_2[0] + 10.068970589843675 * k4_2[0] + -6.399112377351017 * k5_2[0] + 3.272657752246729 * k6_2[0] + -3.764937863556287 * k7_2[0], -1.1270175653862835 * f_2[0] + 2.675424484351598 * k3_2[0] + -5.685526961588504 * k4_2[0] + 3.5219323679207912 * k5_2[0] + -1.7672812570757455 * k6_2[0] + 2.382468931778144 * k7_2[0])
-                s0_2 = q_2[0]
-                s1_2 = q_2[0] + 2.0 * q_2[1] + 3.0 * q_2[2] + 4.0 * q_2[3]
-                a0_2 = abs(y_2[0])
-                a1_2 = abs(yn_2[0])
-                band_2 = S[r_2, S_BAND]
-                out_2 = I[r_2, I_OUTSIDE]
-                continue_2 = (I[r_2, I_HIT] == 0 and not on_2 and n_ev == 0 and not ((s0_2 > 0.0 and s1_2 < 0.0) or (s0_2 < 0.0 and s1_2 > 0.0)) and a0_2 <= S[r_2, S_PEAK] and a1_2 <= S[r_2, S_PEAK] and ((out_2 != 0 and a1_2 > band_2) or (out_2 == 0 and a0_2 <= band_2 and a1_2 <= band_2)))
-                if not continue_2:
-                    _advance(r_2, S, I, yn_2, f_2, k2_2, k3_2, k4_2, k5_2, k6_2, k7_2, en_2, STOP, TAB, TEV, YEV)
-            if continue_2:
-                t_2 = t_2 + h_2
-                S[r_2, S_T] = t_2
-                S[r_2, S_Y + 0] = yn_2[0]
-                S[r_2, S_F + 0] = k7_2[0]
-                S[r_2, S_Y + 1] = yn_2[1]
-                S[r_2, S_F + 1] = k7_2[1]
-                S[r_2, S_Y + 2] = yn_2[2]
-                S[r_2, S_F + 2] = k7_2[2]
-                S[r_2, S_Y + 3] = yn_2[3]
-                S[r_2, S_F + 3] = k7_2[3]
-                factor_2 = accept_factor(en_2)
-                if I[r_2, I_REJLAST] != 0:
-                    factor_2 = min(1.0, factor_2)
-                I[r_2, I_REJLAST] = 0
-                I[r_2, I_NST] += 1
-                I[r_2, I_NFEV] += 6
-                status_2 = -1
-                if out_2 == 0 and (STOP or t_2 >= S[r_2, S_TMAX]):
-                    if _energy(yn_2, p_2, TAB, i_2) < S[r_2, S_UBAND]:
-                        status_2 = Status.SETTLED.value
-                if status_2 < 0 and t_2 >= S[r_2, S_TMAX]:
-                    status_2 = Status.NOT_SETTLED.value
-                if status_2 < 0:
-                    h_2, hit_2, status_2 = prepare(t_2, h_2 * factor_2, I[r_2, I_NST], I[r_2, I_NREJ], I[r_2, I_MAXS], False, S[r_2, S_FEND], S[r_2, S_TMAX])
-                    S[r_2, S_H] = h_2
-                    I[r_2, I_HIT] = 1 if hit_2 else 0
-                I[r_2, I_STATUS] = status_2
-        if I[r_3, I_LIVE] != 0:
-            if not (en_3 <= 1.0):
-                I[r_3, I_NFEV] += 6
-                h_3 *= reject_factor(en_3)
-                I[r_3, I_NREJ] += 1
-                I[r_3, I_REJLAST] = 1
-                h_3, hit_3, status_3 = prepare(t_3, h_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], on_3, S[r_3, S_FEND], S[r_3, S_TMAX])
+            I[r_2, I_STATUS] = status_2
+    if I[r_3, I_LIVE] != 0:
+        if not (en_3 <= 1.0):
+            I[r_3, I_NFEV] += 6
+            h_3 *= reject_factor(en_3)
+            I[r_3, I_NREJ] += 1
+            I[r_3, I_REJLAST] = 1
+            h_3, hit_3, status_3 = prepare(t_3, h_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], on_3, S[r_3, S_FEND], S[r_3, S_TMAX])
+            S[r_3, S_H] = h_3
+            I[r_3, I_HIT] = 1 if hit_3 else 0
+            I[r_3, I_STATUS] = status_3
+            continue_3 = False
+        else:
+            q_3 = (1.0 * f_3[0], -2.8535800653862835 * f_3[0] + 4.023133379230305 * k3_3[0] + -3.7324019615885042 * k4_3[0] + 2.5548038301849423 * k5_3[0] + -1.3744241142186024 * k6_3[0] + 1.3824689317781436 * k7_3[0], 3.0717434641059005 * f_3[0] + -6.249321565289 * k3_3[0] + 10.068970589843675 * k4_3[0] + -6.399112377351017 * k5_3[0] + 3.272657752246729 * k6_3[0] + -3.764937863556287 * k7_3[0], -1.1270175653862835 * f_3[0] + 2.675424484351598 * k3_3[0] + -5.685526961588504 * k4_3[0] + 3.5219323679207912 * k5_3[0] + -1.7672812570757455 * k6_3[0] + 2.382468931778144 * k7_3[0])
+            s0_3 = q_3[0]
+            s1_3 = q_3[0] + 2.0 * q_3[1] + 3.0 * q_3[2] + 4.0 * q_3[3]
+            a0_3 = abs(y_3[0])
+            a1_3 = abs(yn_3[0])
+            band_3 = S[r_3, S_BAND]
+            out_3 = I[r_3, I_OUTSIDE]
+            continue_3 = (I[r_3, I_HIT] == 0 and not on_3 and n_ev == 0 and not ((s0_3 > 0.0 and s1_3 < 0.0) or (s0_3 < 0.0 and s1_3 > 0.0)) and a0_3 <= S[r_3, S_PEAK] and a1_3 <= S[r_3, S_PEAK] and ((out_3 != 0 and a1_3 > band_3) or (out_3 == 0 and a0_3 <= band_3 and a1_3 <= band_3)))
+            if not continue_3:
+                _advance(r_3, S, I, yn_3, f_3, k2_3, k3_3, k4_3, k5_3, k6_3, k7_3, en_3, STOP, TAB, TEV, YEV)
+        if continue_3:
+            t_3 = t_3 + h_3
+            S[r_3, S_T] = t_3
+            S[r_3, S_Y + 0] = yn_3[0]
+            S[r_3, S_F + 0] = k7_3[0]
+            S[r_3, S_Y + 1] = yn_3[1]
+            S[r_3, S_F + 1] = k7_3[1]
+            S[r_3, S_Y + 2] = yn_3[2]
+            S[r_3, S_F + 2] = k7_3[2]
+            S[r_3, S_Y + 3] = yn_3[3]
+            S[r_3, S_F + 3] = k7_3[3]
+            factor_3 = accept_factor(en_3)
+            if I[r_3, I_REJLAST] != 0:
+                factor_3 = min(1.0, factor_3)
+            I[r_3, I_REJLAST] = 0
+            I[r_3, I_NST] += 1
+            I[r_3, I_NFEV] += 6
+            status_3 = -1
+            if out_3 == 0 and (STOP or t_3 >= S[r_3, S_TMAX]):
+                if _energy(yn_3, p_3, TAB, i_3) < S[r_3, S_UBAND]:
+                    status_3 = Status.SETTLED.value
+            if status_3 < 0 and t_3 >= S[r_3, S_TMAX]:
+                status_3 = Status.NOT_SETTLED.value
+            if status_3 < 0:
+                h_3, hit_3, status_3 = prepare(t_3, h_3 * factor_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], False, S[r_3, S_FEND], S[r_3, S_TMAX])
                 S[r_3, S_H] = h_3
                 I[r_3, I_HIT] = 1 if hit_3 else 0
-                I[r_3, I_STATUS] = status_3
-                continue_3 = False
-            else:
-                q_3 = (1.0 * f_3[0], -2.8535800653862835 * f_3[0] + 4.023133379230305 * k3_3[0] + -3.7324019615885042 * k4_3[0] + 2.5548038301849423 * k5_3[0] + -1.3744241142186024 * k6_3[0] + 1.3824689317781436 * k7_3[0], 3.0717434641059005 * f_3[0] + -6.249321565289 * k3_3[0] + 10.068970589843675 * k4_3[0] + -6.399112377351017 * k5_3[0] + 3.272657752246729 * k6_3[0] + -3.764937863556287 * k7_3[0], -1.1270175653862835 * f_3[0] + 2.675424484351598 * k3_3[0] + -5.685526961588504 * k4_3[0] + 3.5219323679207912 * k5_3[0] + -1.7672812570757455 * k6_3[0] + 2.382468931778144 * k7_3[0])
-                s0_3 = q_3[0]
-                s1_3 = q_3[0] + 2.0 * q_3[1] + 3.0 * q_3[2] + 4.0 * q_3[3]
-                a0_3 = abs(y_3[0])
-                a1_3 = abs(yn_3[0])
-                band_3 = S[r_3, S_BAND]
-                out_3 = I[r_3, I_OUTSIDE]
-                continue_3 = (I[r_3, I_HIT] == 0 and not on_3 and n_ev == 0 and not ((s0_3 > 0.0 and s1_3 < 0.0) or (s0_3 < 0.0 and s1_3 > 0.0)) and a0_3 <= S[r_3, S_PEAK] and a1_3 <= S[r_3, S_PEAK] and ((out_3 != 0 and a1_3 > band_3) or (out_3 == 0 and a0_3 <= band_3 and a1_3 <= band_3)))
-                if not continue_3:
-                    _advance(r_3, S, I, yn_3, f_3, k2_3, k3_3, k4_3, k5_3, k6_3, k7_3, en_3, STOP, TAB, TEV, YEV)
-            if continue_3:
-                t_3 = t_3 + h_3
-                S[r_3, S_T] = t_3
-                S[r_3, S_Y + 0] = yn_3[0]
-                S[r_3, S_F + 0] = k7_3[0]
-                S[r_3, S_Y + 1] = yn_3[1]
-                S[r_3, S_F + 1] = k7_3[1]
-                S[r_3, S_Y + 2] = yn_3[2]
-                S[r_3, S_F + 2] = k7_3[2]
-                S[r_3, S_Y + 3] = yn_3[3]
-                S[r_3, S_F + 3] = k7_3[3]
-                factor_3 = accept_factor(en_3)
-                if I[r_3, I_REJLAST] != 0:
-                    factor_3 = min(1.0, factor_3)
-                I[r_3, I_REJLAST] = 0
-                I[r_3, I_NST] += 1
-                I[r_3, I_NFEV] += 6
-                status_3 = -1
-                if out_3 == 0 and (STOP or t_3 >= S[r_3, S_TMAX]):
-                    if _energy(yn_3, p_3, TAB, i_3) < S[r_3, S_UBAND]:
-                        status_3 = Status.SETTLED.value
-                if status_3 < 0 and t_3 >= S[r_3, S_TMAX]:
-                    status_3 = Status.NOT_SETTLED.value
-                if status_3 < 0:
-                    h_3, hit_3, status_3 = prepare(t_3, h_3 * factor_3, I[r_3, I_NST], I[r_3, I_NREJ], I[r_3, I_MAXS], False, S[r_3, S_FEND], S[r_3, S_TMAX])
-                    S[r_3, S_H] = h_3
-                    I[r_3, I_HIT] = 1 if hit_3 else 0
-                I[r_3, I_STATUS] = status_3
+            I[r_3, I_STATUS] = status_3
 
 @njit(cache=True, error_model="numpy")
 def _worker_1(CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT):
