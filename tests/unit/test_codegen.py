@@ -81,7 +81,7 @@ def test_generated_source_compiles_and_provides_every_width(kind):
         "LANE_WIDTHS": tuple(LANE_WIDTHS),
         "N_STATES": s.n_states,
     }
-    assert f"from {s.module} import SYSTEM" in src
+    assert f"from {s.module} import {s.attr}" in src
 
 
 def test_write_generated_writes_the_generated_text(tmp_path):

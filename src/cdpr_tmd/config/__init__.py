@@ -23,6 +23,7 @@ from cdpr_tmd.config.loader import (
     override_warnings,
     parse_override,
     read_config_file,
+    tmd_tables,
     validate_tree,
 )
 
@@ -40,5 +41,6 @@ __all__ = [
     "override_warnings",
     "parse_override",
     "read_config_file",
+    "tmd_tables",
     "validate_tree",
 ]

@@ -45,7 +45,7 @@ from cdpr_tmd.config.keys import (
     SCHEMA,
 )
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
     BOOL,
@@ -77,6 +77,7 @@ __all__ = [
     "merge",
     "override_warnings",
     "parse_override",
+    "tmd_tables",
     "read_config_file",
     "validate_tree",
 ]
@@ -256,25 +257,91 @@ def validate_tree(cfg: dict) -> None:
     for section, body in cfg.items():
         if section not in SCHEMA:
             raise ConfigError(section, f"unknown section; known sections: {sorted(SCHEMA)}")
+        if section == "tmd" and isinstance(body, list):
+            _check_tmd_array(body)
+            continue
         if not isinstance(body, dict):
             raise ConfigError(section, "must be a table of keys")
-        for key, v in body.items():
-            full = f"{section}.{key}"
-            if key not in SCHEMA[section]:
-                raise ConfigError(
-                    full, f"unknown key; known keys in [{section}]: {sorted(SCHEMA[section])}"
-                )
-            _check_value(KEYS[full], v)
+        _check_section(section, body)
+
+
+def _check_section(section: str, body: dict, label: str | None = None) -> None:
+    """Check the keys of one section's table; errors name ``label.key`` (``tmd[2].mass``)."""
+    label = label or section
+    for key, v in body.items():
+        if key not in SCHEMA[section]:
+            raise ConfigError(
+                f"{label}.{key}",
+                f"unknown key; known keys in [{section}]: {sorted(SCHEMA[section])}",
+            )
+        try:
+            _check_value(KEYS[f"{section}.{key}"], v)
+        except ConfigError as exc:
+            if label == section:
+                raise
+            raise ConfigError(f"{label}.{key}", exc.message) from None
+
+
+def _check_tmd_array(body: list) -> None:
+    """``[[tmd]]``: 1 to :data:`~cdpr_tmd.model.case.MAX_TMDS` tables of ``[tmd]`` keys."""
+    if not 1 <= len(body) <= MAX_TMDS:
+        raise ConfigError(
+            "tmd", f"[[tmd]] must have 1 to {MAX_TMDS} entries (TMDs), got {len(body)}"
+        )
+    for j, entry in enumerate(body, start=1):
+        if not isinstance(entry, dict):
+            raise ConfigError(f"tmd[{j}]", "must be a table of [tmd] keys")
+        _check_section("tmd", entry, f"tmd[{j}]")
+
+
+def tmd_tables(cfg: dict) -> list[dict]:
+    """The resolved configuration's TMD tables: ``[cfg["tmd"]]`` for one ``[tmd]``,
+    every entry for a ``[[tmd]]`` array (each with every key, the defaults filled in)."""
+    t = cfg["tmd"]
+    return list(t) if isinstance(t, list) else [t]
 
 
 def merge(base: dict, over: dict) -> dict:
-    """Section-wise merge of ``over`` into a copy of ``base``."""
+    """Section-wise merge of ``over`` into a copy of ``base``.
+
+    A ``[[tmd]]`` array in ``over`` replaces the TMDs of ``base``; each of its entries
+    is the built-in ``[tmd]`` (the first TMD of ``base``) with the entry's keys over it.
+    """
     out = copy.deepcopy(base)
     for section, body in over.items():
-        if isinstance(body, dict) and isinstance(out.get(section), dict):
+        if section == "tmd" and isinstance(body, list):
+            template = tmd_tables(out)[0] if "tmd" in out else {}
+            out["tmd"] = [{**copy.deepcopy(template), **copy.deepcopy(e)} for e in body]
+        elif isinstance(body, dict) and isinstance(out.get(section), dict):
             out[section].update(copy.deepcopy(body))
         else:
             out[section] = copy.deepcopy(body)
+    return out
+
+
+def _merge_tmd_override(cfg: dict, index: int, key: str, value: Any) -> dict:
+    """``--set tmd.<index>.<key>=value``: set one key of TMD ``index`` (1-based); the
+    index may be one past the last TMD, which adds a TMD (the first one's values with
+    this key changed)."""
+    label = f"tmd.{index}.{key}"
+    tables = tmd_tables(cfg)
+    if not 1 <= index <= len(tables) + 1:
+        raise ConfigError(
+            label, f"the configuration has {len(tables)} TMD(s): the index must be 1 to "
+            f"{len(tables) + 1} (one more adds a TMD)",
+        )  # fmt: skip
+    if key not in SCHEMA["tmd"]:
+        raise ConfigError(label, f"unknown key; known keys in [tmd]: {sorted(SCHEMA['tmd'])}")
+    try:
+        _check_value(KEYS[f"tmd.{key}"], value)
+    except ConfigError as exc:
+        raise ConfigError(label, exc.message) from None
+    tables = copy.deepcopy(tables)
+    if index == len(tables) + 1:
+        tables.append(copy.deepcopy(tables[0]))
+    tables[index - 1][key] = value
+    out = copy.deepcopy(cfg)
+    out["tmd"] = tables if len(tables) > 1 else tables[0]
     return out
 
 
@@ -305,7 +372,8 @@ def _override_value(key: str, raw: str) -> Any:
 
 
 def parse_override(item: str) -> tuple[str, str, Any]:
-    """Parse ``"section.key=value"``.
+    """Parse ``"section.key=value"`` (or ``"tmd.N.key=value"``: key of TMD N, 1-based,
+    returned as key ``"N.key"``).
 
     The value is read as one TOML value (number, boolean, string, list, inline table)
     with nothing after it; text that is not TOML is accepted as a string only if it is
@@ -331,12 +399,16 @@ def parse_override(item: str) -> tuple[str, str, Any]:
     if not eq:
         raise ConfigError(item, "--set needs KEY=VALUE, e.g. --set tmd.mass=0.06")
     parts = key.split(".")
-    if len(parts) != 2 or not all(parts):
-        raise ConfigError(key, "keys are section.name, e.g. tmd.mass")
+    indexed = len(parts) == 3 and parts[0] == "tmd" and parts[1].isdigit()
+    if not (len(parts) == 2 or indexed) or not all(parts):
+        raise ConfigError(
+            key, "keys are section.name, e.g. tmd.mass (or tmd.N.name for TMD N of [[tmd]])"
+        )
     raw = raw.strip()
     if not raw:
         raise ConfigError(key, "--set needs a value after '=', e.g. --set tmd.mass=0.06")
-    return parts[0], parts[1], _override_value(key, raw)
+    name = f"{parts[1]}.{parts[2]}" if indexed else parts[1]
+    return parts[0], name, _override_value(key, raw)
 
 
 def override_warnings(overrides: Iterable[str]) -> list[str]:
@@ -389,6 +461,16 @@ def load_config(
         cfg = merge(cfg, user)
     for item in overrides:
         section, key, value = parse_override(item)
+        if section == "tmd" and "." in key:
+            index, name = key.split(".")
+            cfg = _merge_tmd_override(cfg, int(index), name, value)
+            continue
+        if section == "tmd" and isinstance(cfg.get("tmd"), list):
+            raise ConfigError(
+                f"tmd.{key}",
+                f"the configuration has {len(cfg['tmd'])} TMDs ([[tmd]]): say which, e.g. "
+                f"--set tmd.1.{key}=...",
+            )
         validate_tree({section: {key: value}})
         cfg = merge(cfg, {section: {key: value}})
     if warn is not None:
@@ -417,10 +499,36 @@ def _law(key: str, v: Any, presets: dict[str, LinearLaw]) -> LinearLaw:
     return LinearLaw.constant(v, key=key)
 
 
+def _tmd_from_table(t: dict, label: str) -> TMD:
+    try:
+        return TMD(
+            t["mass"],
+            t["stiffness"],
+            t["damping"],
+            t["enabled"],
+            **{n: t[n] for n in ("kind", *EM_FIELDS) if n in t},
+        )
+    except ConfigError as exc:
+        if label == "tmd":
+            raise
+        raise ConfigError(exc.key.replace("tmd.", f"{label}.", 1), exc.message) from None
+
+
+def _tmds_from_tables(tables: list[dict]) -> list[TMD]:
+    """The TMDs of the resolved tables; with several, the disabled ones are left out
+    (all disabled: no TMD, the first one kept disabled)."""
+    if len(tables) == 1:
+        return [_tmd_from_table(tables[0], "tmd")]
+    tmds = [_tmd_from_table(t, f"tmd[{j}]") for j, t in enumerate(tables, start=1)]
+    on = [t for t in tmds if t.enabled]
+    return on or tmds[:1]
+
+
 def case_from_config(cfg: dict) -> Case:
     """Build the :class:`~cdpr_tmd.case.Case` a resolved configuration describes."""
-    r, c, t, e = cfg["robot"], cfg["cable"], cfg["tmd"], cfg["excitation"]
+    r, c, e = cfg["robot"], cfg["cable"], cfg["excitation"]
     s, so = cfg["settling"], cfg["solver"]
+    tmds = _tmds_from_tables(tmd_tables(cfg))
     pt = r["pretension"]
     return Case(
         robot=PlanarCDPR(
@@ -433,13 +541,8 @@ def case_from_config(cfg: dict) -> Case:
         y=cfg["pose"]["y"],
         stiffness=_law("cable.stiffness", c["stiffness"], STIFFNESS_PRESETS),
         damping=_law("cable.damping", c["damping"], DAMPING_PRESETS),
-        tmd=TMD(
-            t["mass"],
-            t["stiffness"],
-            t["damping"],
-            t["enabled"],
-            **{n: t[n] for n in ("kind", *EM_FIELDS) if n in t},
-        ),  # fmt: skip
+        tmd=tmds[0],
+        extra_tmds=tuple(tmds[1:]),
         excitation=Excitation(e["kind"], e["impulse"], e["peak_force"], e["duration"]),
         settling=Settling(s["mode"], s["band"]),
         solver=Solver(so["t_max"], so["rtol"], so["atol"], so["max_steps"]),
@@ -457,10 +560,11 @@ def config_to_toml(cfg: dict) -> str:
     """Serialise a resolved configuration back to TOML text (for provenance)."""
     lines: list[str] = []
     for section, body in cfg.items():
-        lines.append(f"[{section}]")
-        for key, v in body.items():
-            lines.append(f"{key} = {_toml_value(v)}")
-        lines.append("")
+        for table in body if isinstance(body, list) else [body]:
+            lines.append(f"[[{section}]]" if isinstance(body, list) else f"[{section}]")
+            for key, v in table.items():
+                lines.append(f"{key} = {_toml_value(v)}")
+            lines.append("")
     return "\n".join(lines)
 
 

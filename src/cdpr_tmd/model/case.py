@@ -42,6 +42,11 @@ DEFAULT_TENSION_MIN = 5.0
 #: ``model.kind`` -> the model that runs it with an electromagnetic TMD
 #: (:attr:`Case.system_kind`); a model not listed has no electromagnetic variant.
 EM_SYSTEM_KINDS = {"nonlinear": "nonlinear_em", "nonlinear_em": "nonlinear_em"}
+#: Most TMDs one case may carry (``[[tmd]]``); the models with several TMDs are
+#: ``nonlinear_<n>tmd`` for n = 2 .. MAX_TMDS (``docs/several_tmds.md``).
+MAX_TMDS = 3
+#: The models that run several TMDs, by capacity (:attr:`Case.system_kind`).
+MULTI_TMD_KINDS = {n: f"nonlinear_{n}tmd" for n in range(2, MAX_TMDS + 1)}
 
 #: The configuration key (or section) each non-scalar field of a Case comes from.
 _FIELD_KEYS = {
@@ -102,6 +107,11 @@ class Case:
         Smallest cable tension (N, in [0, 1e6]) of the in-plane static equilibrium the
         ``translational_3dof`` model solves at the pose
         (:func:`cdpr_tmd.model.tensions.equilibrium_tensions`); unused by the others.
+    extra_tmds : tuple of TMD
+        The second, third, ... TMDs on the platform (``[[tmd]]`` in the configuration;
+        ``docs/several_tmds.md``): each enabled and mechanical, ``tmd`` enabled, at most
+        :data:`MAX_TMDS` in all, with ``model = "nonlinear"`` (or a
+        ``"nonlinear_<n>tmd"`` of enough capacity).  :attr:`tmds` lists them all.
     """
 
     robot: PlanarCDPR = field(default_factory=PlanarCDPR.paper)
@@ -118,6 +128,7 @@ class Case:
     solver: Solver = field(default_factory=Solver)
     model: str = "nonlinear"
     tension_min: float = DEFAULT_TENSION_MIN
+    extra_tmds: tuple[TMD, ...] = ()
 
     def __post_init__(self) -> None:
         P = PARAMETERS
@@ -163,6 +174,7 @@ class Case:
                         f"{cables.rest_lengths[i]:.4g} m); the value must be in "
                         f"{decl.range_text()} at every cable",
                     )
+        self._check_tmds()
         if self.tmd.electromagnetic and self.model not in EM_SYSTEM_KINDS:
             raise ConfigError(
                 "tmd.kind",
@@ -189,14 +201,61 @@ class Case:
                 "set robot.pretension > 0 or cable.stiffness > 0",
             )
 
+    def _check_tmds(self) -> None:
+        """The conditions on :attr:`extra_tmds` (each named by its ``[[tmd]]`` entry)."""
+        extra = self.extra_tmds
+        if not isinstance(extra, tuple):
+            object.__setattr__(self, "extra_tmds", extra := tuple(extra))
+        if not extra:
+            return
+        for j, t in enumerate(extra, start=2):
+            if not isinstance(t, TMD):
+                raise ConfigError(f"tmd[{j}]", f"must be a TMD, got {t!r}")
+            if not t.enabled:
+                raise ConfigError(f"tmd[{j}].enabled", "a second or later TMD must be enabled")
+            if t.kind != "mechanical":
+                raise ConfigError(
+                    f"tmd[{j}].kind",
+                    'several TMDs must each be "mechanical" (the models with several TMDs '
+                    "have no coil current or energy accounts; docs/several_tmds.md)",
+                )
+        n = 1 + len(extra)
+        if n > MAX_TMDS:
+            raise ConfigError("tmd", f"at most {MAX_TMDS} TMDs ([[tmd]] entries), got {n}")
+        if not self.tmd.enabled:
+            raise ConfigError("tmd[1].enabled", "with several TMDs the first must be enabled")
+        if self.tmd.kind != "mechanical":
+            raise ConfigError("tmd[1].kind", 'several TMDs must each be "mechanical"')
+        if self.model != "nonlinear" and self.model not in MULTI_TMD_KINDS.values():
+            raise ConfigError(
+                "model.kind",
+                f'{n} TMDs need model.kind = "nonlinear" (the paper\'s cable model, run by '
+                f'"{MULTI_TMD_KINDS[n]}"), got "{self.model}"',
+            )
+        cap = tmd_capacity(self.model)
+        if cap is not None and cap < n:
+            raise ConfigError(
+                "model.kind", f'"{self.model}" carries at most {cap} TMDs, the case has {n}'
+            )
+
     # -- derived quantities -------------------------------------------------------
+    @property
+    def tmds(self) -> tuple[TMD, ...]:
+        """Every enabled TMD on the platform, in ``[[tmd]]`` order (empty without one)."""
+        if not self.tmd.enabled:
+            return ()
+        return (self.tmd, *self.extra_tmds)
+
     @property
     def system_kind(self) -> str:
         """The registered model (:mod:`cdpr_tmd.model.systems`) that simulates this case:
         ``model`` itself, except that an enabled electromagnetic TMD selects the
-        model's electromagnetic variant (:data:`EM_SYSTEM_KINDS`)."""
+        model's electromagnetic variant (:data:`EM_SYSTEM_KINDS`) and several TMDs
+        select ``"nonlinear_<n>tmd"`` (:data:`MULTI_TMD_KINDS`)."""
         if self.tmd.electromagnetic:
             return EM_SYSTEM_KINDS[self.model]
+        if self.extra_tmds and self.model == "nonlinear":
+            return MULTI_TMD_KINDS[len(self.tmds)]
         return self.model
 
     def rest_lengths(self) -> np.ndarray:
@@ -220,8 +279,8 @@ class Case:
 
     @property
     def mass_ratio(self) -> float:
-        """m_a / m_e (0 without a TMD)."""
-        return self.tmd.mass / self.platform_mass if self.tmd.enabled else 0.0
+        """Total TMD mass over m_e, ``sum(m_a) / m_e`` (0 without a TMD)."""
+        return sum(t.mass for t in self.tmds) / self.platform_mass
 
     # -- variants -----------------------------------------------------------------
     def replace(self, **changes) -> Case:
@@ -253,17 +312,26 @@ class Case:
         )
 
     def without_tmd(self) -> Case:
-        """The same case with no TMD (eq. 12)."""
-        return self.replace(tmd=dataclasses.replace(self.tmd, enabled=False))
+        """The same case with no TMD (eq. 12; the extra TMDs go too)."""
+        return self.replace(tmd=dataclasses.replace(self.tmd, enabled=False), extra_tmds=())
+
+    def with_tmds(self, tmds) -> Case:
+        """The same case with the TMDs ``tmds`` (a sequence of
+        :class:`~cdpr_tmd.model.params.TMD`, first one as :attr:`tmd`; empty: no TMD)."""
+        tmds = tuple(tmds)
+        if not tmds:
+            return self.without_tmd()
+        return self.replace(tmd=tmds[0], extra_tmds=tmds[1:])
 
     @classmethod
     def paper(cls) -> Case:
         """The paper's case (Section III, Table I geometry) with our documented choices."""
         return cls()
 
-    def _tmd_dict(self) -> dict:
-        d = dataclasses.asdict(self.tmd)
-        if self.tmd.kind == "mechanical":  # the paper's TMD: its four values only
+    @staticmethod
+    def _tmd_dict(t: TMD) -> dict:
+        d = dataclasses.asdict(t)
+        if t.kind == "mechanical":  # the paper's TMD: its four values only
             for name in ("kind", *EM_FIELDS):
                 d.pop(name)
         return d
@@ -275,7 +343,8 @@ class Case:
         laws are reported as ``cable.stiffness_law`` / ``cable.damping_law`` (slope,
         intercept, name) and the values at the cables alongside; ``tmd`` holds the
         electromagnetic fields (``kind``, ``force_constant``, ...) only for an
-        electromagnetic TMD.  ``units`` maps every
+        electromagnetic TMD; with several TMDs (:attr:`extra_tmds`), ``tmd`` is the
+        first and ``tmds`` lists every one.  ``units`` maps every
         reported configuration key (``"tmd.mass"``) and derived quantity
         (``"natural_frequency"``) to its unit, taken from the key declarations
         (:data:`~cdpr_tmd.model.params.PARAMETERS`); ``""`` is dimensionless.
@@ -310,7 +379,8 @@ class Case:
             "cable_damping": c.damping.tolist(),
             "linear_stiffness": c.linear_stiffness(),
             "natural_frequency": self.natural_frequency(),
-            "tmd": self._tmd_dict(),
+            "tmd": self._tmd_dict(self.tmd),
+            **({"tmds": [self._tmd_dict(t) for t in self.tmds]} if self.extra_tmds else {}),
             "mass_ratio": self.mass_ratio,
             "excitation": dataclasses.asdict(self.excitation),
             "settling": dataclasses.asdict(self.settling),
@@ -318,3 +388,12 @@ class Case:
             "model": self.model,
             "units": units,
         }
+
+
+def tmd_capacity(kind: str) -> int | None:
+    """How many TMDs the model ``kind`` carries when it is one of the several-TMD models
+    (:data:`MULTI_TMD_KINDS`); None for any other model."""
+    for n, k in MULTI_TMD_KINDS.items():
+        if k == kind:
+            return n
+    return None

@@ -287,7 +287,8 @@ PARAMETER_KEYS: tuple[Key, ...] = (
     _k("model", "kind", STRING, doc="equations: nonlinear (eqs. 17-18), linear (eqs. 15-16) or "
        "translational_3dof (x, y, z platform, docs/platform_3dof.md); nonlinear_em is nonlinear "
        "with the electromagnetic TMD's states and energy accounts (chosen by tmd.kind = "
-       "electromagnetic)", choices=model_kinds),
+       "electromagnetic), nonlinear_<n>tmd with n TMD slots (chosen by [[tmd]])",
+       choices=model_kinds),
     _k("tension", "minimum", NUMBER, "N", 0.0, 1e6,
        doc="translational_3dof: smallest cable tension of the in-plane static equilibrium "
        "(closed-form distribution around robot.pretension)"),

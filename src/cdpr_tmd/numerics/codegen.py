@@ -80,9 +80,11 @@ KERNEL_DEPENDENCIES = (
 
 
 def source_hash(system: System) -> str:
-    """SHA-256 of the source of the model's modules, of the numerics the kernels
-    inline (:data:`KERNEL_DEPENDENCIES`) and of this generator."""
+    """SHA-256 of the model's kind, states and parameters, of the source of its
+    modules, of the numerics the kernels inline (:data:`KERNEL_DEPENDENCIES`) and of
+    this generator (a module declaring several models gives each its own hash)."""
     h = hashlib.sha256()
+    h.update(repr((system.kind, system.attr, system.states, system.params)).encode())
     for name in (system.module, *system.sources, *KERNEL_DEPENDENCIES):
         mod = importlib.import_module(name)
         h.update(name.encode())
@@ -711,7 +713,10 @@ def generate(system: System) -> str:
     w("import numpy as np")
     w("from numba import njit, prange")
     w("")
-    w(f"from {system.module} import SYSTEM")
+    w(
+        f"from {system.module} import {system.attr}"
+        + (" as SYSTEM" if system.attr != "SYSTEM" else "")
+    )
     w("from cdpr_tmd.numerics.dopri5 import (")
     w("    A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,")
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,")

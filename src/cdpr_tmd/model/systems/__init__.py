@@ -1,6 +1,7 @@
 """The registry of models: every module in this folder that defines ``SYSTEM`` (a
-:class:`~cdpr_tmd.model.systems.spec.System`) is registered under ``SYSTEM.kind``,
-the ``model.kind`` configuration value that selects it."""
+:class:`~cdpr_tmd.model.systems.spec.System`), or a tuple ``SYSTEMS`` of them, is
+registered under each ``System.kind``, the ``model.kind`` configuration value that
+selects it."""
 
 from __future__ import annotations
 
@@ -18,8 +19,12 @@ def _discover() -> dict[str, System]:
             if info.name == "spec" or info.name.startswith("_"):
                 continue
             mod = importlib.import_module(f"{__name__}.{info.name}")
-            system = getattr(mod, "SYSTEM", None)
-            if isinstance(system, System):
+            declared = getattr(mod, "SYSTEMS", None) or (getattr(mod, "SYSTEM", None),)
+            for system in declared:
+                if not isinstance(system, System):
+                    continue
+                if getattr(mod, system.attr, None) is not system:
+                    raise RuntimeError(f"{mod.__name__}.{system.attr} is not {system.kind!r}")
                 if system.kind in _REGISTRY:
                     raise RuntimeError(f"two systems declare model.kind {system.kind!r}")
                 _REGISTRY[system.kind] = system

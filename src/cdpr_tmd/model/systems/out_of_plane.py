@@ -149,7 +149,7 @@ def initial_state(case) -> tuple[float, ...]:
 _ROW_CACHE: dict = {}
 
 
-def _cable_row(case) -> tuple[np.ndarray, int, float]:
+def cable_row(case) -> tuple[np.ndarray, int, float]:
     """``(table row, merged cable count, k_lin)`` of a case, computed once per
     distinct robot, pose, cable laws and pretension (a TMD sweep has one)."""
     key = (case.robot, case.x, case.y, case.stiffness, case.damping, case.pretension)
@@ -168,7 +168,7 @@ def _cable_row(case) -> tuple[np.ndarray, int, float]:
 
 def pack(case) -> Packed:
     """The case's initial state, parameter vector and table row (merged cables)."""
-    row, nc, k_lin = _cable_row(case)
+    row, nc, k_lin = cable_row(case)
     return Packed(initial_state(case), pack_params(case, k_lin), row)
 
 
@@ -195,18 +195,40 @@ def _tmd_numpy(case, y, f_struct, fe):
     return np.array([v1, (fe - f_struct) / me, 0.0, 0.0])
 
 
-def rhs_numpy(case):
-    """An independent NumPy right-hand side, written as the paper writes it: eq. (7)
-    with ``sin(atan(z / l0))`` and eq. (10), one term per cable (no merging)."""
+def structure_force_numpy(case):
+    """The platform's structure force ``F(z, v)`` (N) in NumPy, written as the paper
+    writes it: eq. (7) with ``sin(atan(z / l0))``, eq. (10) and the air damping ``b_r v``,
+    one term per cable (no merging)."""
     cs = case.cables()
     l0, kc, bc, pt = cs.rest_lengths, cs.stiffness, cs.damping, cs.pretension
 
-    def f(t, y, fe=0.0):
-        z, v = y[0], y[1]
+    def f(z, v):
         L = np.sqrt(l0**2 + z**2)
         spring = (kc * (L - l0) + pt) * np.sin(np.arctan(z / l0))
         damper = bc * (z**2 / (l0**2 + z**2)) * v
-        return _tmd_numpy(case, y, spring.sum() + damper.sum() + case.air_damping * v, fe)
+        return spring.sum() + damper.sum() + case.air_damping * v
+
+    return f
+
+
+def cable_energy_numpy(case):
+    """The cables' elastic energy ``sum(k (L - l0)^2 / 2 + pt (L - l0))`` (J) at ``z``."""
+    cs = case.cables()
+    l0, kc, pt = cs.rest_lengths, cs.stiffness, cs.pretension
+
+    def e(z):
+        d = np.sqrt(l0**2 + z**2) - l0
+        return float(np.sum(0.5 * kc * d**2 + pt * d))
+
+    return e
+
+
+def rhs_numpy(case):
+    """An independent NumPy right-hand side (:func:`structure_force_numpy`)."""
+    force = structure_force_numpy(case)
+
+    def f(t, y, fe=0.0):
+        return _tmd_numpy(case, y, force(y[0], y[1]), fe)
 
     return f
 
@@ -220,12 +242,10 @@ def _tmd_energy_numpy(case, y):
 
 def energy_numpy(case):
     """Total energy in NumPy: kinetic, TMD spring, ``k (L - l0)^2 / 2 + pt (L - l0)``."""
-    cs = case.cables()
-    l0, kc, pt = cs.rest_lengths, cs.stiffness, cs.pretension
+    cables = cable_energy_numpy(case)
 
     def e(y):
-        d = np.sqrt(l0**2 + y[0] ** 2) - l0
-        return _tmd_energy_numpy(case, y) + float(np.sum(0.5 * kc * d**2 + pt * d))
+        return _tmd_energy_numpy(case, y) + cables(y[0])
 
     return e
 

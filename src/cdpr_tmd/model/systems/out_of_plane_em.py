@@ -142,7 +142,7 @@ def initial_state(case) -> tuple[float, ...]:
 
 def pack(case) -> Packed:
     """The case's initial state, parameter vector and table row (merged cables)."""
-    row, _, k_lin = nl._cable_row(case)
+    row, _, k_lin = nl.cable_row(case)
     return Packed(initial_state(case), pack_params(case, k_lin), row)
 
 

@@ -6,7 +6,8 @@ The numerics never know which model they run: the kernel generator
 (:mod:`cdpr_tmd.numerics.codegen`) reads a :class:`System` and writes the
 state-width-specific driver code; the packer (:mod:`cdpr_tmd.numerics.packing`)
 calls :attr:`System.pack`.  Adding a model is one new module in this folder that
-defines a module-level ``SYSTEM`` (see ``docs/architecture.md``).
+defines a module-level ``SYSTEM`` (see ``docs/architecture.md``), or a family of
+models, ``SYSTEMS``, each held in the module attribute its :attr:`System.attr` names.
 
 The compiled functions' signatures (numba ``njit(inline="always")``; they are inlined
 into the generated kernel's lane loop, so they must not branch on data in ways LLVM
@@ -122,6 +123,9 @@ class System:
         ``energy_numpy(case) -> E`` with ``E(y) -> float`` (J), likewise.
     module : str
         The module that defines it (its source is hashed into generated kernels).
+    attr : str
+        The module attribute that holds it (``"SYSTEM"``; a module declaring several
+        systems lists them in ``SYSTEMS`` and names each, e.g. ``"SYSTEM_2TMD"``).
     """
 
     kind: str
@@ -140,6 +144,7 @@ class System:
     energy_numpy: Callable
     module: str
     sources: tuple[str, ...] = field(default=())
+    attr: str = "SYSTEM"
     table_fields: tuple[str, ...] = field(default=())
     table_pad: tuple[float, ...] = field(default=())
     n_sums: int = 1

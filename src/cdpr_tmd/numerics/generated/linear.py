@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields (none).
 """
 
-SOURCE_SHA256 = "4a2035b7e61cd4c8b753248b126dca4d5a859fcc967add1a9f2578d54c2ee3ba"
+SOURCE_SHA256 = "0b1c60868c2f6bab7cf4269d952bf802aa90008143002e2d3cba6a8b8ac8db55"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "d15b11868f3631541e120eff4be4a02d86c4b11336c696e53564ce927ea93ba2"
+SOURCE_SHA256 = "68964f639f8e030141e7ee508251b663ca29bbbf3f32b0ce87d26cafb52fb69e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "18433ef91569abbe4af309977aa93641b50b0b76bbfd07872f687e0ed08ffd6c"
+SOURCE_SHA256 = "0ed9417391848e590fb54fd368b76c2e71dfd90929e12ef5543557eba36eabb7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
