@@ -1,5 +1,5 @@
 """Study sub-commands of the CLI: sweep, workspace, figures, reproduce, linear,
-pretension, calibrate, amplitude, optimize, electromagnetic, platform3dof, plot.
+pretension, calibrate, amplitude, optimize, electromagnetic, platform3dof, tmds, plot.
 
 Each takes the same CONFIG and ``--set`` options as ``simulate``, ``--out DIR``
 for the files it writes and ``--json`` for its summary on stdout.
@@ -170,6 +170,14 @@ def add_commands(sub, common) -> None:
     )
     common(p)
     _out(p, "results/platform3dof")
+
+    p = sub.add_parser(
+        "tmds",
+        help="one TMD against two of the same total mass (Den Hartog at two poses, and "
+        "workspace-robust), over the workspace grid",
+    )
+    common(p)
+    _out(p, "results/tmds")
 
     p = sub.add_parser("plot", help="redraw the figures of a results file without simulating")
     p.add_argument("file", help="a .nc results file written by a study")
@@ -345,6 +353,22 @@ def _amplitude(args: argparse.Namespace) -> int:
     return 0
 
 
+def _values(v) -> str:
+    """One value, or one per TMD joined by ``+``, to 4 significant digits."""
+    return " + ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
+
+
+def _design_set(t: dict) -> str:
+    """The ``--set`` options that give a design (repr: the values round-trip, so
+    ``simulate`` with them reproduces the result); ``tmd.N.key`` for several TMDs."""
+    names = ("mass", "stiffness", "damping")
+    if not isinstance(t["mass"], list):
+        return " ".join(f"--set tmd.{n}={t[n]!r}" for n in names)
+    return " ".join(
+        f"--set tmd.{j}.{n}={t[n][j - 1]!r}" for j in range(1, len(t["mass"]) + 1) for n in names
+    )
+
+
 def _optimize(args: argparse.Namespace) -> int:
     from cdpr_tmd.workflows.optimize import optimize_study
 
@@ -352,20 +376,18 @@ def _optimize(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_out(args.out)
     s = optimize_study(cfg, args.out, pareto=args.pareto, quiet=args.quiet)
-    t = s["tmd"]
     lines = [
         f"optimize: objective {s['objective']} ({s['metric']} time), {s['n_simulations']} "
         f"simulations in {s['elapsed_s']:.2f} s",
-        # repr: the printed values round-trip, so simulate --set reproduces the result.
-        f"optimum       : --set tmd.mass={t['mass']!r} --set tmd.stiffness={t['stiffness']!r} "
-        f"--set tmd.damping={t['damping']!r}",
+        f"optimum       : {_design_set(s['tmd'])}",
         f"settling time : {_fmt(s['settling_time'], ' s')} at the configured pose "
         f"(objective {_fmt(s['objective_value'], ' s')}); stroke {_fmt(s['stroke'], ' m')}"
         + ("" if s["stroke_ok"] else " (above optimize.max_stroke)"),
     ]
     for name, c in s["comparison"].items():
-        lines.append(f"  {name:13s} m_a {c['mass']:.4g} kg, k_a {c['stiffness']:.4g} N/m, "
-                     f"b_a {c['damping']:.4g} N s/m: {_fmt(c['settling_time'], ' s', 4)}")  # fmt: skip
+        lines.append(f"  {name:13s} m_a {_values(c['mass'])} kg, k_a {_values(c['stiffness'])} "
+                     f"N/m, b_a {_values(c['damping'])} N s/m: "
+                     f"{_fmt(c['settling_time'], ' s', 4)}")  # fmt: skip
     if "robust" in s:
         for name, d in s["robust"]["designs"].items():
             lines.append(
@@ -400,6 +422,25 @@ def _platform3dof(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tmds(args: argparse.Namespace) -> int:
+    from cdpr_tmd.workflows.several_tmds import several_tmds_study
+
+    cfg = load_config(args.config, args.overrides)
+    check_out(args.out)
+    s = several_tmds_study(cfg, args.out, quiet=args.quiet)
+    lines = [
+        f"tmds: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
+        f"{s['elapsed_s']:.2f} s -> {s['file']}, {s['report']}",
+        f"  no TMD: worst {_fmt(s['no_tmd']['worst'], ' s', 4)}, mean "
+        f"{_fmt(s['no_tmd']['mean'], ' s', 4)}",
+    ]
+    for name, d in s["designs"].items():
+        lines.append(f"  {name}: worst {_fmt(d['worst'], ' s', 4)}, mean "
+                     f"{_fmt(d['mean'], ' s', 4)} over the workspace")  # fmt: skip
+    _emit(args, s, lines)
+    return 0
+
+
 def _eig_text(pairs: list) -> str:
     return ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in pairs)
 
@@ -427,6 +468,8 @@ def run(args: argparse.Namespace) -> int:
         return _electromagnetic(args)
     if args.command == "platform3dof":
         return _platform3dof(args)
+    if args.command == "tmds":
+        return _tmds(args)
     if args.command == "plot":
         if args.out is not None:
             check_out(args.out)

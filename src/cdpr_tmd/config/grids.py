@@ -314,19 +314,27 @@ def optimize_poses(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
 def search_size(cfg: dict, n_poses: int) -> int:
     """Simulations of one optimize search over ``n_poses`` poses: the initial population
     and ``generations`` generations of ``popsize x free parameters`` candidates, then
-    ``polish_rounds`` grids of ``polish_points ^ free parameters``, each at every pose
+    ``polish_rounds`` grids of ``polish_points ^ free parameters`` per TMD
+    (``optimize.tmd_count``; one TMD's free values at a time), each at every pose
     (one simulation when nothing is free), plus the exact-stroke check of the
     ``candidates`` best points (one trajectory per pose)."""
-    o = cfg["optimize"]
     lo, hi = optimize_bounds(cfg)
-    n_free = int(np.count_nonzero(hi > lo))
+    n_tmds = KEYS["optimize.tmd_count"].check(cfg["optimize"]["tmd_count"])
+    return n_poses * _search_evaluations(cfg, n_tmds, int(np.count_nonzero(hi > lo)))
+
+
+def _search_evaluations(cfg: dict, n_tmds: int, n_block: int) -> int:
+    """Designs one search evaluates at each pose (the ``[optimize]`` budget) with
+    ``n_tmds`` TMDs of ``n_block`` free values each, plus its exact-stroke checks."""
+    o = cfg["optimize"]
+    n_free = n_tmds * n_block
     pop = KEYS["optimize.popsize"].check(o["popsize"]) * n_free
     gens = KEYS["optimize.generations"].check(o["generations"])
     pts = KEYS["optimize.polish_points"].check(o["polish_points"])
     rounds = KEYS["optimize.polish_rounds"].check(o["polish_rounds"])
     cand = KEYS["optimize.candidates"].check(o["candidates"])
-    evals = pop * (gens + 1) + rounds * pts**n_free if n_free else 1
-    return n_poses * (evals + cand)
+    evals = pop * (gens + 1) + rounds * n_tmds * pts**n_block if n_free else 1
+    return evals + cand
 
 
 def optimize_study_size(cfg: dict) -> dict[str, int]:
@@ -579,5 +587,36 @@ def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
             + (f", Pareto front {parts['pareto']}" if pareto else "")
             + f"); at most limits.max_simulations = {limit} are allowed (raise it with "
             "--set limits.max_simulations=N or in [limits])",
+        )
+    return n
+
+
+def several_tmds_study_size(cfg: dict) -> int:
+    """Simulations of ``cdpr-tmd tmds`` (an upper bound): the two robust searches over
+    the ``[optimize]`` pose grid (one TMD, two TMDs; their masses fixed, so 2 and 4 free
+    values when both intervals are open) and the four designs and no TMD over the
+    ``[workspace]`` grid."""
+    nx, ny = (a.size for a in optimize_poses(cfg))
+    lo, hi = optimize_bounds(cfg)
+    n_block = int(np.count_nonzero(hi[1:] > lo[1:]))
+    n = sum(nx * ny * _search_evaluations(cfg, k, n_block) for k in (1, 2))
+    _, _, wx, wy = _grid_counts(cfg)
+    return n + 5 * wx * wy
+
+
+def check_several_tmds_limit(cfg: dict) -> int:
+    """Refuse a ``tmds`` study of more simulations than ``limits.max_simulations``
+    (checked when it runs, as :func:`check_platform3dof_limit`).  Returns the count."""
+    limit = KEYS["limits.max_simulations"].check(
+        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
+    )
+    n = several_tmds_study_size(cfg)
+    if n > limit:
+        raise ConfigError(
+            "optimize.popsize/optimize.generations",
+            f"the tmds study has up to {n} simulations (two robust searches over the "
+            "[optimize] pose grid and five maps over the [workspace] grid); at most "
+            f"limits.max_simulations = {limit} are allowed (raise it with --set "
+            "limits.max_simulations=N or in [limits])",
         )
     return n

@@ -182,6 +182,9 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize: largest TMD mass ratio m_a / m_e"),
     _k("optimize", "max_stroke", NUMBER, "m", 0.0, 1e3, lo_open=True,
        doc="optimize: largest TMD stroke max abs(z2 - z1) of the response"),
+    _k("optimize", "tmd_count", INTEGER, "", 1, 3,
+       doc="optimize: TMDs per design, each searched in the mass, stiffness and damping "
+       "intervals, their total mass capped by max_mass_ratio (docs/several_tmds.md)"),
     _k("optimize", "seed", INTEGER, "", 0, 2**32 - 1,
        doc="optimize: random seed (the same seed gives the same result)"),
     _k("optimize", "popsize", INTEGER, "", 4, 1000,
@@ -206,6 +209,8 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize --pareto: NSGA-II population"),
     _k("optimize", "pareto_generations", INTEGER, "", 1, 100000,
        doc="optimize --pareto: NSGA-II generations after the initial population"),
+    _k("several_tmds", "total_mass", NUMBER, "kg", 1e-6, 1e4,
+       doc="tmds study: total TMD mass M of every design (one TMD of M, two of M / 2)"),
     _k("electromagnetic", "load_resistance_min", NUMBER, "ohm", 0.0, 1e9, lo_open=True,
        doc="electromagnetic study: smallest load resistance R_l of the log grid"),
     _k("electromagnetic", "load_resistance_max", NUMBER, "ohm", 0.0, 1e9, lo_open=True,

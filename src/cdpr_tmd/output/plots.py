@@ -660,6 +660,47 @@ def plot_pretension(ds) -> dict[str, Figure]:
     return figs
 
 
+#: Short labels of the ``tmds`` study's designs (figure titles).
+SEVERAL_TMDS_LABELS = {
+    "one_den_hartog": "one TMD, Den Hartog",
+    "two_den_hartog": "two TMDs, Den Hartog at pose and corner",
+    "one_robust": "one TMD, workspace-robust",
+    "two_robust": "two TMDs, workspace-robust",
+}
+
+
+def plot_several_tmds(ds) -> dict[str, Figure]:
+    """The ``tmds`` study (``several_tmds`` -> figure, unsaved): each design's settling
+    time over the workspace grid (each its own logarithmic colour scale), the cells that did
+    not settle hatched, the Den Hartog tuning poses marked."""
+    figs: dict[str, Figure] = {}
+    designs = [str(v) for v in ds["design"].values]
+    with _drawing("several_tmds"):
+        ws = _finite_or_nan(ds["settling_time"].values)
+        fig, axes = plt.subplots(1, len(designs), figsize=(4.6 * len(designs), 4.3))
+        axes = np.atleast_1d(axes)
+        for d, ax in enumerate(axes):
+            masks = {NOT_SETTLED_STYLE[0]: ~np.isfinite(ws[d])}
+            handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
+                                cmap="viridis", log=True, label="settling time (s)")  # fmt: skip
+            ax.plot([ds.attrs["pose_x"], ds.attrs["corner_x"]],
+                    [ds.attrs["pose_y"], ds.attrs["corner_y"]], "r+", ms=10,
+                    label="Den Hartog tuning poses")  # fmt: skip
+            ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=6,
+                      loc="lower left")  # fmt: skip
+            worst = np.nanmax(ws[d]) if np.isfinite(ws[d]).any() else np.nan
+            ax.set_title(f"{SEVERAL_TMDS_LABELS.get(designs[d], designs[d])}\n"
+                         f"worst {worst:.3g} s, mean {np.nanmean(ws[d]):.3g} s", fontsize=9)  # fmt: skip
+            ax.set_aspect("equal")
+            ax.set_xlabel("platform $x$ (m)")
+            ax.set_ylabel("platform $y$ (m)")
+        fig.suptitle(f"Total TMD mass {ds.attrs['total_mass']:g} kg in every design",
+                     fontsize=10)  # fmt: skip
+        fig.tight_layout()
+    figs["several_tmds"] = fig
+    return figs
+
+
 def plot_calibration(ds) -> dict[str, Figure]:
     """The calibration's figures from a ``calibration`` dataset:
     ``calibration_profile`` (the best objective at each fixed impulse J, and the other
@@ -1077,6 +1118,8 @@ def figures_for(ds) -> dict[str, Figure]:
         return plot_linear(ds)
     if study == "pretension":
         return plot_pretension(ds)
+    if study == "several_tmds":
+        return plot_several_tmds(ds)
     if study == "calibration":
         return plot_calibration(ds)
     if study == "measured_fit":

@@ -39,6 +39,8 @@ def _fmt(v, nd: int = 4) -> str:
         return "n/a"
     if isinstance(v, str):
         return v
+    if isinstance(v, list):  # one value per TMD of a several-TMD design
+        return " + ".join(_fmt(x, nd) for x in v)
     return f"{v:.{nd}g}"
 
 
@@ -384,7 +386,14 @@ def _optimize_head(opt: dict) -> list[tuple]:
         f"of the compiled engine, then a grid polish (docs/optimize.md); objective "
         f"'{opt['objective']}' of the {opt['metric']} time over {opt['n_objective_poses']} "
         f"pose(s), mass ratio <= {opt['max_mass_ratio']:g}, stroke <= {opt['max_stroke']:g} m, "
-        f"seed {opt['seed']}; {opt['n_evaluations']} TMDs evaluated, {opt['n_simulations']} "
+        f"seed {opt['seed']}"
+        + (
+            f", {opt['tmd_count']} TMDs per design (their total mass capped; values joined "
+            "by + are each TMD's)"
+            if opt.get("tmd_count", 1) > 1
+            else ""
+        )
+        + f"; {opt['n_evaluations']} TMDs evaluated, {opt['n_simulations']} "
         f"simulations. Optimum: m_a = {t['mass']!r} kg, k_a = {t['stiffness']!r} N/m, "
         f"b_a = {t['damping']!r} N s/m (exact values, for `cdpr-tmd simulate --set`): "
         f"settling time {_opt(opt['settling_time'])} s at the configured pose, stroke "
@@ -401,7 +410,8 @@ def robust_rows(rob: dict) -> list[list[str]]:
     for n, d in rob["designs"].items():
         t = d["tmd"]
         rows.append([
-            DESIGN_NAMES.get(n, n), f"{t['mass']:.4g}, {t['stiffness']:.4g}, {t['damping']:.3g}",
+            DESIGN_NAMES.get(n, n),
+            f"{_fmt(t['mass'])}, {_fmt(t['stiffness'])}, {_fmt(t['damping'], 3)}",
             _opt(d["at_pose"]), _opt(d["at_corner"]),
             "not settled somewhere" if d["workspace_worst"] is None else
             f"{d['workspace_worst']:.4g} at ({d['workspace_worst_at'][0]:g}, "
@@ -897,6 +907,59 @@ def platform3dof_markdown(summary: dict) -> str:
                 f"{_fmt(c1['3dof'])} s / {_fmt(c1['1dof'])} s with it.",
             )
         )
+    for f in summary.get("figures", []):
+        p = Path(f)
+        if p.suffix == ".png":
+            blocks.append(("img", p, p.stem.replace("_", " ")))
+    return _md(blocks)
+
+
+#: Labels of the ``tmds`` study's designs.
+SEVERAL_TMDS_NAMES = {
+    "one_den_hartog": "one TMD (M), Den Hartog at the pose",
+    "two_den_hartog": "two TMDs (M/2 each), Den Hartog at the pose and at the corner",
+    "one_robust": "one TMD (M), workspace-robust",
+    "two_robust": "two TMDs (M/2 each), workspace-robust",
+}
+
+
+def several_tmds_blocks(summary: dict) -> list[tuple]:
+    """The ``tmds`` study's section (``docs/several_tmds.md``) from
+    :func:`cdpr_tmd.workflows.several_tmds.several_tmds_study`'s summary."""
+    nx, ny = summary["grid"]
+    px, py = summary["pose"]
+    cx, cy = summary["corner"]
+    blocks: list[tuple] = [
+        ("p", f"Total TMD mass M = {summary['total_mass']:g} kg in every design; settling "
+              f"times over the [workspace] grid ({nx} x {ny} poses); the Den Hartog tunings "
+              f"are at the configured pose ({px:g}, {py:g}) m and at the corner ({cx:g}, "
+              f"{cy:g}) m; the robust designs minimise the worst settling time over the "
+              f"{summary['n_objective_poses']} poses of the [optimize] grid, masses fixed. "
+              f"{summary['n_simulations']} simulations."),
+    ]  # fmt: skip
+    head = ["design", "TMDs: m_a (kg), k_a (N/m), b_a (N s/m)", "at the pose (s)",
+            "at the corner (s)", "worst (s), where", "mean (s)", "mean reduction (%)"]  # fmt: skip
+    rows = []
+
+    def row(name, tmds, d):
+        worst = ("not settled somewhere" if d["worst"] is None else
+                 f"{_fmt(d['worst'])} at ({d['worst_at'][0]:g}, {d['worst_at'][1]:g})")  # fmt: skip
+        return [name, tmds, _opt(d["at_pose"]), _opt(d["at_corner"]), worst, _opt(d["mean"]),
+                _fmt(d.get("mean_reduction_percent"), 3)]  # fmt: skip
+
+    rows.append(row("no TMD", "-", summary["no_tmd"]))
+    for n, d in summary["designs"].items():
+        tm = "; ".join(f"{_fmt(t['mass'])}, {_fmt(t['stiffness'])}, {_fmt(t['damping'], 3)}"
+                       for t in d["tmds"])  # fmt: skip
+        rows.append(row(SEVERAL_TMDS_NAMES.get(n, n), tm, d))
+    blocks.append(("table", head, rows))
+    return blocks
+
+
+def several_tmds_markdown(summary: dict) -> str:
+    """``several_tmds.md``: the section of :func:`several_tmds_blocks` with its figure."""
+    blocks = [("h1", "cdpr-tmd: one TMD against two of the same total mass")]
+    blocks += several_tmds_blocks(summary)
     for f in summary.get("figures", []):
         p = Path(f)
         if p.suffix == ".png":

@@ -10,11 +10,17 @@ bound on the mass.  The stroke constraint uses a cheap proxy during the search (
 linear model's exact impulse response, :func:`linear_stroke`) and is checked exactly at
 the end on sampled trajectories of the best distinct points (:func:`exact_stroke`).
 
+Several TMDs (``Problem.n_tmds``, ``docs/several_tmds.md``): a design is then the
+(m_a, k_a, b_a) of each TMD in turn, ``3 n`` values, each TMD searched in the same
+box, the total mass capped (``Problem.max_total_mass``, a penalty like the stroke's),
+and the polish grids one TMD at a time.
+
 Everything is seeded (``seed``): the same inputs give the same result, bit for bit.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,7 +30,7 @@ from scipy.optimize import differential_evolution
 
 from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
-from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.numerics.engine import simulate, simulate_batch
 
@@ -59,7 +65,12 @@ class Problem:
     lo, hi : ndarray, shape (3,)
         Search box of (m_a kg, k_a N/m, b_a N s/m), all > 0; ``lo == hi`` fixes one.
     max_stroke : float
-        Largest allowed TMD stroke max |z2 - z1| at any of the poses, m.
+        Largest allowed TMD stroke max |z2 - z1| at any of the poses, m (every TMD's).
+    n_tmds : int
+        TMDs per design (1 to :data:`~cdpr_tmd.model.case.MAX_TMDS`), each searched in
+        the box ``[lo, hi]``.
+    max_total_mass : float
+        Largest total TMD mass of a design, kg (a penalty; ``inf``: none).
     """
 
     case: Case
@@ -69,6 +80,8 @@ class Problem:
     lo: np.ndarray
     hi: np.ndarray
     max_stroke: float
+    n_tmds: int = 1
+    max_total_mass: float = math.inf
 
     def __post_init__(self) -> None:
         if self.objective not in OPTIMIZE_OBJECTIVES:
@@ -80,13 +93,28 @@ class Problem:
         lo, hi = np.asarray(self.lo, float), np.asarray(self.hi, float)
         if lo.shape != (3,) or hi.shape != (3,) or np.any(lo <= 0) or np.any(hi < lo):
             raise ValueError("lo and hi must be 3 values with 0 < lo <= hi")
+        if not 1 <= int(self.n_tmds) <= MAX_TMDS:
+            raise ValueError(f"n_tmds must be 1 to {MAX_TMDS}, got {self.n_tmds!r}")
+        if not self.max_total_mass > 0.0:
+            raise ValueError("max_total_mass must be > 0 kg")
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
 
     @property
+    def lower(self) -> np.ndarray:
+        """The design's low ends, shape (3 n_tmds,): ``lo`` for each TMD."""
+        return np.tile(self.lo, self.n_tmds)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """The design's high ends, shape (3 n_tmds,)."""
+        return np.tile(self.hi, self.n_tmds)
+
+    @property
     def free(self) -> np.ndarray:
-        """Which of (mass, stiffness, damping) are searched (bool, shape (3,))."""
-        return self.hi > self.lo
+        """Which design values are searched (bool, shape (3 n_tmds,)): (mass, stiffness,
+        damping) of each TMD in turn."""
+        return self.upper > self.lower
 
     @property
     def penalty(self) -> float:
@@ -94,11 +122,28 @@ class Problem:
         return float(self.case.solver.t_max)
 
 
-def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
-    """The stroke proxy: max |z2 - z1| of the linear model (eqs. 15-16 at ``case``'s
-    pose) after the configured excitation's impulse, m, for many TMDs at once.
+def design_case(case: Case, design) -> Case:
+    """``case`` with the TMDs of one design: ``(m_a kg, k_a N/m, b_a N s/m)`` per TMD,
+    ``3 k`` values; a TMD whose mass is NaN is left out (a design with fewer TMDs in a
+    wider table).  One TMD replaces ``case.tmd``'s values (its other fields kept);
+    several replace every TMD (each a copy of ``case.tmd`` with the values changed)."""
+    d = np.asarray(design, dtype=float).reshape(-1, 3)
+    d = d[np.isfinite(d[:, 0])]
+    if d.shape[0] == 1:
+        return case.with_tmd(*map(float, d[0]))
+    base = dataclasses.replace(case.tmd, enabled=True)
+    return case.with_tmds(
+        [dataclasses.replace(base, mass=float(m), stiffness=float(k), damping=float(b))
+         for m, k, b in d]
+    )  # fmt: skip
 
-    Exact for the linear model (eigen-decomposition of its 4 x 4 state matrix), sampled
+
+def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
+    """The stroke proxy: max |z_j - z1| over the TMDs j of the linear model (eqs.
+    15-16 at ``case``'s pose, one TMD per (m, k, b) triple) after the configured
+    excitation's impulse, m, for many designs at once.
+
+    Exact for the linear model (eigen-decomposition of its state matrix), sampled
     at :data:`LINEAR_STROKE_SAMPLES` times over :data:`LINEAR_STROKE_PERIODS` periods of
     the platform alone.  A pulse excitation is replaced by an impulse of its integral.
     The nonlinear model's stroke differs from it by up to about 25 % (docs/optimize.md);
@@ -107,8 +152,8 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     case : Case
-    tmd : ndarray, shape (n, 3)
-        (m_a kg, k_a N/m, b_a N s/m) per TMD.
+    tmd : ndarray, shape (n, 3 k)
+        (m_a kg, k_a N/m, b_a N s/m) per TMD, k TMDs per design (a NaN mass: no TMD).
 
     Returns
     -------
@@ -116,7 +161,7 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
         m.
     """
     tmd = np.atleast_2d(np.asarray(tmd, dtype=float))
-    lp = linear_parameters(case)
+    lp = linear_parameters(case.with_tmds(case.tmds[:1]))
     e = case.excitation
     if e.kind == "impulse":
         j = e.impulse
@@ -124,33 +169,45 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
         j = 2.0 * e.peak_force * e.duration / math.pi
     else:
         j = e.peak_force * e.duration
-    ma, ka, ba = tmd[:, 0], tmd[:, 1], tmd[:, 2]
+    trip = tmd.reshape(tmd.shape[0], -1, 3)
+    on = np.isfinite(trip[:, :, 0])  # (n, k): the TMDs present
+    ma = np.where(on, trip[:, :, 0], 1.0)  # an absent TMD: an inert slot
+    ka = np.where(on, trip[:, :, 1], 0.0)
+    ba = np.where(on, trip[:, :, 2], 0.0)
     me, ke, be = lp.m_e, lp.k_e, lp.b_e
-    n = tmd.shape[0]
-    a = np.zeros((n, 4, 4))
+    n, k = on.shape
+    ns = 2 + 2 * k
+    a = np.zeros((n, ns, ns))
     a[:, 0, 1] = 1.0
-    a[:, 1, 0] = -(ke + ka) / me
-    a[:, 1, 1] = -(be + ba) / me
-    a[:, 1, 2] = ka / me
-    a[:, 1, 3] = ba / me
-    a[:, 2, 3] = 1.0
-    a[:, 3, 0] = ka / ma
-    a[:, 3, 1] = ba / ma
-    a[:, 3, 2] = -ka / ma
-    a[:, 3, 3] = -ba / ma
+    a[:, 1, 0] = -(ke + ka.sum(axis=1)) / me
+    a[:, 1, 1] = -(be + ba.sum(axis=1)) / me
+    for q in range(k):
+        z, v = 2 + 2 * q, 3 + 2 * q
+        a[:, 1, z] = ka[:, q] / me
+        a[:, 1, v] = ba[:, q] / me
+        a[:, z, v] = 1.0
+        a[:, v, 0] = ka[:, q] / ma[:, q]
+        a[:, v, 1] = ba[:, q] / ma[:, q]
+        a[:, v, z] = -ka[:, q] / ma[:, q]
+        a[:, v, v] = -ba[:, q] / ma[:, q]
     lam, vec = np.linalg.eig(a)
-    x0 = np.zeros((n, 4, 1), dtype=complex)
+    x0 = np.zeros((n, ns, 1), dtype=complex)
     x0[:, 1, 0] = j / me
     c = np.linalg.solve(vec, x0)[..., 0]
-    rel = (vec[:, 2, :] - vec[:, 0, :]) * c  # (n, 4)
     t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
                     LINEAR_STROKE_SAMPLES)  # fmt: skip
-    z = np.einsum("nk,nkt->nt", rel, np.exp(lam[:, :, None] * t[None, None, :])).real
-    return np.abs(z).max(axis=1)
+    modes = np.exp(lam[:, :, None] * t[None, None, :])
+    out = np.zeros(n)
+    for q in range(k):
+        rel = (vec[:, 2 + 2 * q, :] - vec[:, 0, :]) * c  # (n, ns)
+        z = np.einsum("nk,nkt->nt", rel, modes).real
+        out = np.maximum(out, np.where(on[:, q], np.abs(z).max(axis=1), 0.0))
+    return out
 
 
 def exact_stroke(case: Case) -> float:
-    """The TMD stroke max |z2 - z1| of ``case``'s response in its own model, m.
+    """The TMD stroke max |z_j - z1| of ``case``'s response in its own model, m (the
+    largest over its TMDs j).
 
     The maximum over a sampled trajectory (:func:`~cdpr_tmd.numerics.engine.simulate`
     with ``t_eval``) on ``[0, max(1 s, 1.25 x settling time)]`` (``t_end`` when not
@@ -165,7 +222,11 @@ def exact_stroke(case: Case) -> float:
     horizon = max(1.0, 1.25 * ref)
     n = min(STROKE_MAX_SAMPLES, int(math.ceil(horizon / STROKE_SAMPLE_DT)) + 1)
     _, traj = simulate(case, t_eval=np.linspace(0.0, horizon, n))
-    d = np.abs(traj.z2 - traj.z1)
+    if len(case.tmds) == 1:
+        d = np.abs(traj.z2 - traj.z1)
+    else:  # nonlinear_<n>tmd: z2, z3, ... are the TMDs'
+        d = np.max([np.abs(getattr(traj, f"z{j + 2}") - traj.z1) for j in range(len(case.tmds))],
+                   axis=0)  # fmt: skip
     d = d[np.isfinite(d)]
     return float(d.max()) if d.size else math.nan
 
@@ -191,8 +252,8 @@ class Evaluation:
 
     Attributes
     ----------
-    tmd : ndarray, shape (n, 3)
-        (m_a kg, k_a N/m, b_a N s/m).
+    tmd : ndarray, shape (n, 3 k)
+        (m_a kg, k_a N/m, b_a N s/m) of each of the k TMDs of a design.
     settling_time, certified_time : ndarray, shape (n, n_poses)
         s; NaN where not settled.
     objective : ndarray, shape (n,)
@@ -208,12 +269,22 @@ class Evaluation:
     objective: np.ndarray
     stroke_proxy: np.ndarray
 
-    def penalised(self, max_stroke: float, penalty: float) -> np.ndarray:
+    @property
+    def total_mass(self) -> np.ndarray:
+        """Each design's total TMD mass, kg, shape (n,)."""
+        return np.nansum(self.tmd.reshape(self.tmd.shape[0], -1, 3)[:, :, 0], axis=1)
+
+    def penalised(
+        self, max_stroke: float, penalty: float, max_total_mass: float = math.inf
+    ) -> np.ndarray:
         """The objective, with a proxy stroke above ``max_stroke`` (m) replaced by
         ``penalty x (1 + excess / max_stroke)`` (s): worse than every feasible point and
-        decreasing towards the constraint."""
-        excess = np.maximum(self.stroke_proxy - max_stroke, 0.0)
-        return np.where(excess > 0.0, penalty * (1.0 + excess / max_stroke), self.objective)
+        decreasing towards the constraint; likewise a total mass above
+        ``max_total_mass`` (kg), its relative excess added."""
+        excess = np.maximum(self.stroke_proxy - max_stroke, 0.0) / max_stroke
+        if math.isfinite(max_total_mass):
+            excess = excess + np.maximum(self.total_mass - max_total_mass, 0.0) / max_total_mass
+        return np.where(excess > 0.0, penalty * (1.0 + excess), self.objective)
 
 
 class Evaluator:
@@ -227,15 +298,11 @@ class Evaluator:
         self.n_simulations = 0
 
     def __call__(self, tmd: np.ndarray) -> Evaluation:
-        """Evaluate ``tmd`` (n, 3) at every pose: ``n x n_poses`` simulations, one batch."""
+        """Evaluate ``tmd`` (n, 3 k) at every pose: ``n x n_poses`` simulations, one batch."""
         p = self.problem
         tmd = np.atleast_2d(np.asarray(tmd, dtype=float))
         n, n_p = tmd.shape[0], len(self.cases)
-        cases = [
-            c.with_tmd(mass=float(m), stiffness=float(k), damping=float(b))
-            for m, k, b in tmd
-            for c in self.cases
-        ]
+        cases = [design_case(c, t) for t in tmd for c in self.cases]
         res = simulate_batch(cases)
         self.n_simulations += len(cases)
         if self.progress is not None:
@@ -249,9 +316,10 @@ class Evaluator:
 
 
 def _to_tmd(problem: Problem, u: np.ndarray) -> np.ndarray:
-    """Points ``u`` (n, n_free) in log space to TMDs (n, 3), fixed values inserted."""
+    """Points ``u`` (n, n_free) in log space to designs (n, 3 n_tmds), fixed values
+    inserted."""
     u = np.atleast_2d(u)
-    out = np.tile(problem.lo, (u.shape[0], 1))
+    out = np.tile(problem.lower, (u.shape[0], 1))
     out[:, problem.free] = np.exp(u)
     return out
 
@@ -262,8 +330,8 @@ class OptimizeResult:
 
     Attributes
     ----------
-    tmd : ndarray, shape (3,)
-        The optimum (m_a kg, k_a N/m, b_a N s/m).
+    tmd : ndarray, shape (3 n_tmds,)
+        The optimum (m_a kg, k_a N/m, b_a N s/m), each TMD in turn.
     objective : float
         Its objective value, s.
     stroke : float
@@ -326,7 +394,8 @@ def optimize_tmd(
     2. ``polish_rounds`` grids of ``polish_points`` values per free parameter, evenly
        spaced in ``ln`` over ``best x/ (1 + polish_span)`` in the first round (clipped
        to the box), each later round spanning one step of the previous grid on each
-       side of the best point so far; each grid is one batch.
+       side of the best point so far; each grid is one batch.  With several TMDs,
+       each round polishes one TMD's free values after the other.
     3. The ``candidates`` best distinct points of everything evaluated get their exact
        stroke (:func:`exact_stroke`, at every pose); the optimum is the best of them
        within ``max_stroke``.
@@ -365,7 +434,7 @@ def optimize_tmd(
 
     def run(tmd: np.ndarray, phase: str) -> np.ndarray:
         e = ev(tmd)
-        f = e.penalised(problem.max_stroke, problem.penalty)
+        f = e.penalised(problem.max_stroke, problem.penalty, problem.max_total_mass)
         seen_tmd.append(e.tmd)
         seen_obj.append(f)
         seen_proxy.append(e.stroke_proxy)
@@ -375,9 +444,9 @@ def optimize_tmd(
         return f
 
     if n_free == 0:
-        run(problem.lo[None, :], "evolution")
+        run(problem.lower[None, :], "evolution")
     else:
-        lo_u, hi_u = np.log(problem.lo[free]), np.log(problem.hi[free])
+        lo_u, hi_u = np.log(problem.lower[free]), np.log(problem.upper[free])
         differential_evolution(
             lambda u: run(_to_tmd(problem, u.T), "evolution"),
             list(zip(lo_u, hi_u, strict=True)),
@@ -395,16 +464,22 @@ def optimize_tmd(
         centre = np.log(all_tmd[int(np.argmin(all_f)), free])
         best_f = float(all_f.min())
         half = np.full(n_free, math.log1p(polish_span))
+        # The free values of each TMD (one block for one TMD).
+        owner = np.repeat(np.arange(problem.n_tmds), 3)[free]
+        blocks = [np.flatnonzero(owner == q) for q in range(problem.n_tmds)]
+        blocks = [b for b in blocks if b.size]
         for _ in range(polish_rounds):
             lo = np.maximum(centre - half, lo_u)
             hi = np.minimum(centre + half, hi_u)
-            axes = [np.linspace(a, b, polish_points) for a, b in zip(lo, hi, strict=True)]
-            grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
-            tmd = _to_tmd(problem, grid)
-            f = run(tmd, "polish")
-            j = int(np.argmin(f))
-            if f[j] < best_f:
-                best_f, centre = float(f[j]), grid[j]
+            for blk in blocks:
+                axes = [np.linspace(lo[i], hi[i], polish_points) for i in blk]
+                sub = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+                grid = np.tile(centre, (sub.shape[0], 1))
+                grid[:, blk] = sub
+                f = run(_to_tmd(problem, grid), "polish")
+                j = int(np.argmin(f))
+                if f[j] < best_f:
+                    best_f, centre = float(f[j]), grid[j]
             half = (hi - lo) / (polish_points - 1)
     all_tmd = np.vstack(seen_tmd)
     all_f = np.concatenate(seen_obj)
@@ -417,7 +492,7 @@ def optimize_tmd(
         if not any(np.array_equal(all_tmd[i], all_tmd[j]) for j in picked):
             picked.append(int(i))
     cand = all_tmd[picked]
-    strokes = np.array([max(exact_stroke(c.with_tmd(*map(float, t))) for c in ev.cases)
+    strokes = np.array([max(exact_stroke(design_case(c, t)) for c in ev.cases)
                         for t in cand])  # fmt: skip
     n_traj = len(picked) * len(ev.cases)
     if progress is not None:
@@ -457,13 +532,13 @@ def evaluate_designs(
         ``stroke`` (m), ``n_simulations``.
     """
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
-    at_pose = Problem(problem.case, ((problem.case.x, problem.case.y),), "pose", problem.metric,
-                      problem.lo, problem.hi, problem.max_stroke)  # fmt: skip
+    at_pose = dataclasses.replace(problem, poses=((problem.case.x, problem.case.y),),
+                                  objective="pose")  # fmt: skip
     ev_pose = Evaluator(at_pose, progress)
     ev_obj = Evaluator(problem, progress)
     e0 = ev_pose(tmds)
     e1 = ev_obj(tmds)
-    strokes = np.array([exact_stroke(problem.case.with_tmd(*map(float, t))) for t in tmds])
+    strokes = np.array([exact_stroke(design_case(problem.case, t)) for t in tmds])
     if progress is not None:
         progress(len(tmds))
     return {
@@ -482,11 +557,12 @@ def workspace_times(
     ys: np.ndarray,
     progress: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Settling and certified times of each TMD (n, 3) at every pose of the grid, one
-    batch: two arrays of shape (n, ny, nx), s (NaN where not settled)."""
+    """Settling and certified times of each design (n, 3 k; :func:`design_case`) at
+    every pose of the grid, one batch: two arrays of shape (n, ny, nx), s (NaN where
+    not settled)."""
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     poses = [case.at_pose(float(x), float(y)) for y in ys for x in xs]
-    cases = [c.with_tmd(*map(float, t)) for t in tmds for c in poses]
+    cases = [design_case(c, t) for t in tmds for c in poses]
     res = simulate_batch(cases)
     if progress is not None:
         progress(len(cases))
@@ -500,8 +576,9 @@ def detuning(
     factors: Sequence[float] = DETUNING_FACTORS,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Each TMD of ``tmds`` (n, 3) with its mass and stiffness off by every pair of
-    relative errors of ``factors`` (the damping as designed), evaluated at the
+    """Each design of ``tmds`` (n, 3 k) with its masses and stiffnesses off by every
+    pair of relative errors of ``factors`` (every TMD of a design off alike; the
+    damping as designed), evaluated at the
     configured pose and over ``problem``'s poses, one batch.
 
     Returns
@@ -513,10 +590,12 @@ def detuning(
     """
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     f = np.asarray(factors, dtype=float)
-    pert = np.array([[t[0] * (1 + a), t[1] * (1 + b), t[2]] for t in tmds for a in f for b in f])
+    scale = np.array([[1 + a, 1 + b, 1.0] for a in f for b in f])  # (n_f^2, 3)
+    pert = np.concatenate(
+        [(t.reshape(-1, 3)[None] * scale[:, None]).reshape(len(scale), -1) for t in tmds]
+    )
     poses = ((problem.case.x, problem.case.y), *problem.poses)
-    both = Problem(problem.case, poses, "pose", problem.metric, problem.lo, problem.hi,
-                   problem.max_stroke)  # fmt: skip
+    both = dataclasses.replace(problem, poses=poses, objective="pose")
     ev = Evaluator(both, progress)
     e = ev(pert)
     metric = e.settling_time if problem.metric == "settling" else e.certified_time
@@ -527,6 +606,11 @@ def detuning(
         "objective": aggregate(grid, problem.objective).reshape(shape),
         "n_simulations": ev.n_simulations,
     }
+
+
+def _one_tmd(problem: Problem, what: str) -> None:
+    if problem.n_tmds != 1:
+        raise ValueError(f"{what} takes designs of one TMD, the problem has {problem.n_tmds}")
 
 
 def _monotone_front(mass: np.ndarray, objective: np.ndarray, rtol: float = 1e-6) -> np.ndarray:
@@ -582,6 +666,7 @@ def pareto_front(
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.optimize import minimize
 
+    _one_tmd(problem, "the Pareto front")
     free = problem.free
     if not free[0]:
         raise ValueError("the Pareto front against the mass ratio needs a free mass")
@@ -641,6 +726,7 @@ __all__ = [
     "OptimizeResult",
     "Problem",
     "aggregate",
+    "design_case",
     "detuning",
     "evaluate_designs",
     "exact_stroke",

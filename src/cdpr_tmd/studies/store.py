@@ -37,7 +37,7 @@ from cdpr_tmd.fileio import atomic_write
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = (
     "sweep", "workspace", "responses", "model_curves", "linear", "pretension", "calibration", "amplitude",
-    "measured_fit", "optimize", "electromagnetic", "platform3dof",
+    "measured_fit", "optimize", "electromagnetic", "platform3dof", "several_tmds",
 )  # fmt: skip
 ENGINE = "h5netcdf"
 #: The file attribute holding the content checksum.
@@ -162,6 +162,17 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
             "standard_error": ("parameter",),
         },
         ("rms_residual", "n_evaluations"),
+    ),
+    "several_tmds": (
+        {
+            "design_tmd": ("design", "parameter"),
+            "design_objective": ("design",),
+            "settling_time": ("design", "y", "x"),
+            "certified_time": ("design", "y", "x"),
+            "settling_time_no_tmd": ("y", "x"),
+            "reduction_percent": ("design", "y", "x"),
+        },
+        ("total_mass", "pose_x", "pose_y", "corner_x", "corner_y", "metric", "n_simulations"),
     ),
     # The robust study's and the Pareto front's variables are optional (run on demand).
     "optimize": (

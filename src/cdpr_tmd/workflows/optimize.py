@@ -36,6 +36,7 @@ from cdpr_tmd.reference import PAPER_OPT_MASS, PAPER_OPT_STIFFNESS
 from cdpr_tmd.studies.optimize import (
     OptimizeResult,
     Problem,
+    design_case,
     detuning,
     evaluate_designs,
     optimize_tmd,
@@ -75,7 +76,11 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
         poses = tuple((float(x), float(y)) for y in ys for x in xs)
     for x, y in poses:
         case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
-    return Problem(case, poses, objective, o["metric"], lo, hi, float(o["max_stroke"]))
+    n = int(o.get("tmd_count", 1))
+    # One TMD: the mass-ratio cap is the box's mass bound; several: their total mass.
+    cap = float(o["max_mass_ratio"]) * case.platform_mass if n > 1 else math.inf
+    return Problem(case, poses, objective, o["metric"], lo, hi, float(o["max_stroke"]),
+                   n_tmds=n, max_total_mass=cap)  # fmt: skip
 
 
 def _search(cfg: dict, problem: Problem, update) -> OptimizeResult:
@@ -98,22 +103,48 @@ def compared_designs(case: Case, optimum: np.ndarray, sweep: dict) -> dict[str, 
     N/m, b_a N s/m) each.  The paper's TMD (0.057 kg, 22.6 N/m) and the sweep optimum
     (``sweep``: :func:`~cdpr_tmd.studies.sweep.sweep_optimum`'s dict) take the
     configured damping; the closed forms are those for the optimum's mass at ``case``'s
-    linearised pose.  A sweep without optimum is left out."""
+    linearised pose.  A sweep without optimum is left out.
+
+    An optimum of several TMDs (``3 k`` values) is compared with single TMDs: theirs
+    are padded with NaN to ``3 k`` (:func:`~cdpr_tmd.studies.optimize.design_case`
+    leaves such TMDs out), the closed forms for one TMD of the optimum's total mass."""
     b = case.tmd.damping
-    out = {
-        "optimum": np.asarray(optimum, dtype=float),
-        "paper_tmd": np.array([PAPER_OPT_MASS, PAPER_OPT_STIFFNESS, b]),
-    }
+    optimum = np.asarray(optimum, dtype=float)
+    pad = np.full(optimum.size - 3, np.nan)
+    total = float(np.nansum(optimum.reshape(-1, 3)[:, 0]))
+
+    def one(m, k, c):
+        return np.concatenate([[m, k, c], pad])
+
+    out = {"optimum": optimum, "paper_tmd": one(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS, b)}
     if sweep.get("optimum_mass") is not None:
-        out["sweep_optimum"] = np.array([sweep["optimum_mass"], sweep["optimum_stiffness"], b])
-    lp = linear_parameters(case)
-    for name, t in closed_form_tunings(lp.m_e, lp.k_e, float(optimum[0])).items():
-        out[name] = np.array([optimum[0], t.stiffness, t.damping])
+        out["sweep_optimum"] = one(sweep["optimum_mass"], sweep["optimum_stiffness"], b)
+    lp = linear_parameters(case.with_tmds(case.tmds[:1]))
+    for name, t in closed_form_tunings(lp.m_e, lp.k_e, total).items():
+        out[name] = one(total, t.stiffness, t.damping)
     return out
 
 
 def _tmd_dict(t: np.ndarray) -> dict:
-    return {name: float(v) for name, v in zip(OPTIMIZE_PARAMETERS, t, strict=True)}
+    """A design's values by parameter name: floats for one TMD, lists (one value per
+    TMD present) for several."""
+    d = np.asarray(t, dtype=float).reshape(-1, 3)
+    d = d[np.isfinite(d[:, 0])]
+    if d.shape[0] == 1:
+        return {name: float(v) for name, v in zip(OPTIMIZE_PARAMETERS, d[0], strict=True)}
+    return {name: [float(v) for v in d[:, i]] for i, name in enumerate(OPTIMIZE_PARAMETERS)}
+
+
+def _total_mass(t: np.ndarray) -> float:
+    return float(np.nansum(np.asarray(t, dtype=float).reshape(-1, 3)[:, 0]))
+
+
+def parameter_labels(n_tmds: int) -> list[str]:
+    """The ``parameter`` coordinate of an optimize dataset: ``mass``, ``stiffness``,
+    ``damping`` for one TMD; ``mass_1``, ``stiffness_1``, ... for several."""
+    if n_tmds == 1:
+        return list(OPTIMIZE_PARAMETERS)
+    return [f"{p}_{j}" for j in range(1, n_tmds + 1) for p in OPTIMIZE_PARAMETERS]
 
 
 def run_optimize(
@@ -165,11 +196,11 @@ def run_optimize(
     names = list(designs)
     ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress)
     n_sim += ev["n_simulations"]
-    at_pose, _ = simulate(case.with_tmd(*map(float, result.tmd)))
+    at_pose, _ = simulate(design_case(case, result.tmd))
     data = {
         "tmd": ("parameter", result.tmd, {"units": "kg, N/m, N s/m", "long_name": "optimum TMD"}),
-        "lower_bound": ("parameter", problem.lo, {"long_name": "search box, low end"}),
-        "upper_bound": ("parameter", problem.hi, {"long_name": "search box, high end (mass capped by max_mass_ratio)"}),
+        "lower_bound": ("parameter", problem.lower, {"long_name": "search box, low end"}),
+        "upper_bound": ("parameter", problem.upper, {"long_name": "search box, high end (mass capped by max_mass_ratio)"}),
         "history": ("batch", result.history, {"units": "s", "long_name": "best penalised objective after each batch"}),
         "history_phase": ("batch", result.history_phase),
         "candidate_tmd": (("candidate", "parameter"), result.candidates),
@@ -184,7 +215,7 @@ def run_optimize(
         "compared_objective": ("compared", ev["objective"], {"units": "s"}),
         "compared_stroke": ("compared", ev["stroke"], {"units": "m", "long_name": "exact stroke at the configured pose"}),
     }  # fmt: skip
-    coords = {"parameter": list(OPTIMIZE_PARAMETERS), "compared": names}
+    coords = {"parameter": parameter_labels(problem.n_tmds), "compared": names}
     attrs = {
         "objective": problem.objective,
         "metric": problem.metric,
@@ -199,6 +230,7 @@ def run_optimize(
         "max_mass_ratio": float(cfg["optimize"]["max_mass_ratio"]),
         "max_stroke": problem.max_stroke,
         "seed": int(cfg["optimize"]["seed"]),
+        "tmd_count": problem.n_tmds,
         "n_evaluations": result.n_evaluations,
         "robust": int(robust),
         "pareto": int(pareto),
@@ -281,7 +313,8 @@ def summary_from_dataset(ds: xr.Dataset) -> dict:
         "certified_time": _num(a["certified_time"]),
         "stroke": _num(a["stroke"]),
         "stroke_ok": bool(a["stroke_ok"]),
-        "mass_ratio": float(tmd[0]) / m_e,
+        "mass_ratio": _total_mass(tmd) / m_e,
+        "tmd_count": int(a.get("tmd_count", 1)),
         "max_mass_ratio": float(a["max_mass_ratio"]),
         "max_stroke": float(a["max_stroke"]),
         "pose": [float(a["pose_x"]), float(a["pose_y"])],
@@ -291,8 +324,8 @@ def summary_from_dataset(ds: xr.Dataset) -> dict:
             n: [float(lo), float(hi)]
             for n, lo, hi in zip(
                 OPTIMIZE_PARAMETERS,
-                ds["lower_bound"].values,
-                ds["upper_bound"].values,
+                ds["lower_bound"].values[:3],
+                ds["upper_bound"].values[:3],
                 strict=True,
             )
         },  # fmt: skip
@@ -304,7 +337,7 @@ def summary_from_dataset(ds: xr.Dataset) -> dict:
         t = ds["compared_tmd"].values[i]
         out["comparison"][str(name)] = {
             **_tmd_dict(t),
-            "mass_ratio": float(t[0]) / m_e,
+            "mass_ratio": _total_mass(t) / m_e,
             "settling_time": _num(ds["compared_settling_time"].values[i]),
             "certified_time": _num(ds["compared_certified_time"].values[i]),
             "objective": _num(ds["compared_objective"].values[i]),
@@ -394,7 +427,13 @@ def optimize_study(
 
     t0 = time.perf_counter()
     robust = out_dir is not None
-    problem_from_config(cfg)  # refuse a bad problem before any work
+    problem = problem_from_config(cfg)  # refuse a bad problem before any work
+    if pareto and problem.n_tmds > 1:
+        raise ConfigError(
+            "optimize.tmd_count",
+            f"--pareto takes designs of one TMD, got optimize.tmd_count = {problem.n_tmds} "
+            "(docs/several_tmds.md)",
+        )
     if pareto and not (optimize_bounds(cfg)[1][0] > optimize_bounds(cfg)[0][0]):
         raise ConfigError(
             "optimize.mass", "--pareto needs a mass interval [lo, hi], not one value"

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "68964f639f8e030141e7ee508251b663ca29bbbf3f32b0ce87d26cafb52fb69e"
+SOURCE_SHA256 = "9fc83a96f104a63f87535eec74cb717103d4d90b2e9ff28ee6de33d4f5d97d7c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

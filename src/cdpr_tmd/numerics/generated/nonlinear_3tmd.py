@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "3c331681ab49b06a71c3bc755c82ff2d281942555d9467ff1c153c5ec3b5f74f"
+SOURCE_SHA256 = "2f613d0f26585126ac92b95ddb671b75666df1261f7138f8b95fd27c068979a8"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

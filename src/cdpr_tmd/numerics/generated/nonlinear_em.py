@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "bb23b1ff4796b2c51d08134128dd07148f2c36eb8e2bacf0c3c9cd08445ad461"
+SOURCE_SHA256 = "98a0233ef94a2a8e2cab194aaafda49e127950ccdc7a022b8bb0b932d485d4f8"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -1,0 +1,101 @@
+"""``cdpr-tmd tmds``: one TMD against two of the same total mass, Den Hartog-tuned and
+workspace-robust, over the ``[workspace]`` grid (``docs/several_tmds.md``); results
+file, figure and a short Markdown report."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from cdpr_tmd._util import utc_now
+from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.config.grids import (
+    check_several_tmds_limit,
+    optimize_bounds,
+    optimize_poses,
+    workspace_axes,
+)
+from cdpr_tmd.config.keys import KEYS
+from cdpr_tmd.fileio import atomic_write_text, confined
+from cdpr_tmd.output.plots import figures_for, save_figures
+from cdpr_tmd.output.report import several_tmds_markdown
+from cdpr_tmd.studies.several_tmds import (
+    design_summary,
+    run_several_tmds_study,
+    several_tmds_key,
+)
+from cdpr_tmd.workflows.common import reuse_or_run
+
+#: The ``[optimize]`` keys the robust searches take (``optimize_tmd`` keywords).
+BUDGET_KEYS = ("popsize", "generations", "seed", "polish_points", "polish_rounds",
+               "polish_span", "candidates")  # fmt: skip
+
+
+def several_tmds_settings(cfg: dict) -> dict:
+    """The study's keyword arguments (:func:`run_several_tmds_study`) from the
+    ``[optimize]`` keys: pose grid, stiffness and damping intervals, stroke limit,
+    metric and search budget."""
+    o = cfg["optimize"]
+    case = case_from_config(cfg)
+    xs, ys = optimize_poses(cfg)
+    poses = tuple((float(x), float(y)) for y in ys for x in xs)
+    for x, y in poses:
+        case.at_pose(x, y)  # refuses a pose grid that leaves the workspace
+    lo, hi = optimize_bounds(cfg)
+    return {
+        "poses": poses,
+        "stiffness": (float(lo[1]), float(hi[1])),
+        "damping": (float(lo[2]), float(hi[2])),
+        "max_stroke": float(o["max_stroke"]),
+        "metric": str(o["metric"]),
+        "budget": {k: o[k] for k in BUDGET_KEYS},
+    }
+
+
+def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
+    """Run (or reuse) the study of ``cfg`` into ``<out_dir>/several_tmds.nc`` with its
+    figure and ``several_tmds.md``.
+
+    Returns
+    -------
+    dict
+        ``file``, ``figures``, ``report``, ``n_simulations``, ``n_computed``,
+        ``elapsed_s``, ``total_mass`` (kg), ``pose`` and ``corner`` (m), ``grid``
+        (nx, ny) and :func:`~cdpr_tmd.studies.several_tmds.design_summary`'s
+        ``designs`` and ``no_tmd``.
+    """
+    total = check_several_tmds_limit(cfg)
+    case = case_from_config(cfg)
+    mass = KEYS["several_tmds.total_mass"].check(cfg["several_tmds"]["total_mass"])
+    xs, ys = workspace_axes(cfg)
+    settings = several_tmds_settings(cfg)
+    out_dir = Path(out_dir)
+    toml = config_to_toml(cfg)
+    key = several_tmds_key(case, mass, xs, ys, settings, toml)
+    path = confined(out_dir, "several_tmds.nc")
+    t0 = time.perf_counter()
+    ds, computed = reuse_or_run(
+        path, key, "several_tmds", total, quiet,
+        lambda update: run_several_tmds_study(case, mass, xs, ys, key=key, config_toml=toml,
+                                              created=utc_now(), progress=update, **settings),
+    )  # fmt: skip
+    summary = {
+        "file": str(path),
+        "n_simulations": int(ds.attrs["n_simulations"]),
+        "n_computed": computed,
+        "elapsed_s": time.perf_counter() - t0,
+        "total_mass": float(ds.attrs["total_mass"]),
+        "pose": [float(ds.attrs["pose_x"]), float(ds.attrs["pose_y"])],
+        "corner": [float(ds.attrs["corner_x"]), float(ds.attrs["corner_y"])],
+        "grid": [int(xs.size), int(ys.size)],
+        "n_objective_poses": len(settings["poses"]),
+        **design_summary(ds),
+    }
+    summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
+    md = confined(out_dir, "several_tmds.md")
+    atomic_write_text(md, several_tmds_markdown(summary))
+    summary["report"] = str(md)
+    return summary
+
+
+__all__ = ["several_tmds_settings", "several_tmds_study"]
