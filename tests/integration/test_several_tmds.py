@@ -200,3 +200,68 @@ def test_cli_simulate_with_two_tmds_and_a_bad_entry(tmp_path):
     bad = subprocess.run([*run, "--set", "tmd.2.mass=-1"], capture_output=True, text=True)
     assert bad.returncode == 2
     assert "tmd.2.mass" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_linear_tmds_with_one_tmd_is_the_two_dof_system():
+    from cdpr_tmd.model.linear import linear_parameters, linear_tmds
+
+    case = Case.paper().at_pose(0.1, -0.2)
+    assert np.array_equal(linear_tmds(case).state_matrix(), linear_parameters(case).state_matrix())
+    assert linear_tmds(case.without_tmd()).state_matrix().shape == (2, 2)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_small_impulse_response_is_the_linear_closed_form(n):
+    """At a small impulse the nonlinear cables are their linearisation: the engine's
+    response with n different TMDs is the matrix exponential of the linear model."""
+    from cdpr_tmd import Excitation
+    from cdpr_tmd.model.linear import linear_tmds
+
+    j = 1e-4
+    case = tight(Case.paper().at_pose(0.2, -0.1), 4.0).with_tmds(different_tmds()[:n])
+    case = case.replace(excitation=Excitation("impulse", j))
+    t = np.linspace(0.0, 4.0, 401)
+    _, traj = simulate(case, t_eval=t)
+    exact = linear_tmds(case).impulse_response(t, j)
+    for q in range(exact.shape[1]):
+        scale = float(np.max(np.abs(exact[:, q])))
+        err = float(np.max(np.abs(traj.y[:, q] - exact[:, q])))
+        assert err <= 1e-7 * scale, f"state {q}: {err / scale:.3g} of its max"
+
+
+def test_the_one_tmd_linear_analysis_refuses_several(capsys):
+    from cdpr_tmd.cli.main import main
+    from cdpr_tmd.model.linear import linear_parameters
+
+    with pytest.raises(ConfigError, match="^tmd: "):
+        linear_parameters(Case.paper().with_tmds(different_tmds()[:2]))
+    assert main(["linear", "--set", "tmd.2.mass=0.02"]) == 2
+    assert "tmd: " in capsys.readouterr().err
+
+
+def test_a_study_chunk_may_mix_models():
+    """A study's chunk holds its no-TMD case beside TMD cases that run on another model
+    (several TMDs, an electromagnetic TMD): each runs on its own kernel, in order."""
+    from cdpr_tmd.numerics.engine import SplitBatch, pack_by_model, run_batch_rows
+    from cdpr_tmd.numerics.status import O_SETTLING
+    from cdpr_tmd.studies.runner import run_cases
+
+    base = Case.paper()
+    em = base.replace(tmd=dataclasses.replace(base.tmd, kind="electromagnetic", damping=0.005))
+    cases = [base.without_tmd(), base.with_tmds(different_tmds()[:2]), em, base]
+    batch = pack_by_model(cases)
+    assert isinstance(batch, SplitBatch) and len(batch.parts) == 3
+    rows = run_batch_rows(batch)
+    one = [simulate(c)[0].settling_time for c in cases]
+    assert rows[:, O_SETTLING].tolist() == one
+    raw, stats = run_cases(cases, key="mixed", chunk_size=3)
+    assert np.array_equal(raw, rows) and stats.n_computed == 4
+
+
+def test_sweep_cli_with_two_tmds_and_with_an_electromagnetic_tmd(tmp_path):
+    for extra in (["--set", "tmd.2.mass=0.02"], ["--set", "tmd.kind=electromagnetic"]):
+        run = [sys.executable, "-m", "cdpr_tmd", "sweep", "--quiet", "--json", "--out",
+               str(tmp_path / extra[1].split("=")[0]), "--set", "sweep.mass_step=0.02",
+               "--set", "sweep.stiffness_step=4", *extra]  # fmt: skip
+        done = subprocess.run(run, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr

@@ -109,8 +109,15 @@ def linear_parameters(case: Case) -> LinearTMDSystem:
     ------
     ConfigError
         Key ``tmd.inductance`` or ``tmd.friction`` if an electromagnetic TMD has one
-        (the linear system has no current state and no friction).
+        (the linear system has no current state and no friction); key ``tmd`` for a
+        case with several TMDs (:func:`linear_tmds` takes them).
     """
+    if case.extra_tmds:
+        raise ConfigError(
+            "tmd",
+            f"this linear analysis takes one TMD, the case has {len(case.tmds)} ([[tmd]]); "
+            "cdpr_tmd.model.linear.linear_tmds gives the eigenvalues with every TMD",
+        )
     cables = case.cables()
     t = case.tmd
     if t.electromagnetic:
@@ -128,6 +135,77 @@ def linear_parameters(case: Case) -> LinearTMDSystem:
         m_a=t.mass if t.enabled else 0.0,
         k_a=t.stiffness if t.enabled else 0.0,
         b_a=t.equivalent_damping if t.enabled else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class LinearTMDs:
+    """The linearised platform (m_e kg, k_e N/m, b_e N s/m) with any number of TMDs
+    ``tmds``, each ``(m_a kg, k_a N/m, b_a N s/m)`` (``docs/several_tmds.md``).
+
+    State ``[x1, v1, x2, v2, x3, v3, ...]``: the platform, then each TMD.
+    """
+
+    m_e: float
+    k_e: float
+    b_e: float
+    tmds: tuple[tuple[float, float, float], ...] = ()
+
+    def state_matrix(self) -> np.ndarray:
+        """A (2 + 2 n, 2 + 2 n): ``d/dt state = A @ state`` (free response)."""
+        n = len(self.tmds)
+        A = np.zeros((2 + 2 * n, 2 + 2 * n))
+        A[0, 1] = 1.0
+        A[1, 0] = -(self.k_e + sum(k for _, k, _ in self.tmds)) / self.m_e
+        A[1, 1] = -(self.b_e + sum(b for _, _, b in self.tmds)) / self.m_e
+        for j, (m, k, b) in enumerate(self.tmds):
+            z, v = 2 + 2 * j, 3 + 2 * j
+            A[1, z], A[1, v] = k / self.m_e, b / self.m_e
+            A[z, v] = 1.0
+            A[v] = 0.0
+            A[v, 0], A[v, 1], A[v, z], A[v, v] = k / m, b / m, -k / m, -b / m
+        return A
+
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of the free system (1/s), 2 + 2 n, sorted by decay rate."""
+        lam = np.linalg.eigvals(self.state_matrix())
+        return lam[np.argsort(-lam.real)]
+
+    def damping_ratios(self) -> np.ndarray:
+        """Modal damping ratios ``-Re(lambda) / |lambda|``, in the order of
+        :meth:`eigenvalues`."""
+        lam = self.eigenvalues()
+        return -lam.real / np.abs(lam)
+
+    def slowest_decay_rate(self) -> float:
+        """Smallest ``-Re(lambda)`` (1/s)."""
+        return float(-np.max(self.eigenvalues().real))
+
+    def impulse_response(self, t: np.ndarray, impulse: float) -> np.ndarray:
+        """Exact free response to an impulse (N s) on the platform: (len(t), 2 + 2 n)."""
+        A = self.state_matrix()
+        x0 = np.zeros(A.shape[0])
+        x0[1] = impulse / self.m_e
+        return np.array([expm(A * ti) @ x0 for ti in np.asarray(t, dtype=float)])
+
+
+def linear_tmds(case: Case) -> LinearTMDs:
+    """Linearise a case about z = 0 (``k_e = sum(pt/l0)``, ``b_e = b_r``) with every
+    mechanical TMD of :attr:`~cdpr_tmd.model.case.Case.tmds` (none: the platform alone).
+
+    Raises
+    ------
+    ConfigError
+        Key ``tmd.kind`` for an electromagnetic TMD (:func:`linear_parameters` takes
+        one, as its equivalent viscous damper).
+    """
+    if case.tmd.electromagnetic:
+        raise ConfigError("tmd.kind", "linear_tmds takes mechanical TMDs; see linear_parameters")
+    return LinearTMDs(
+        m_e=case.platform_mass,
+        k_e=case.cables().linear_stiffness(),
+        b_e=case.air_damping,
+        tmds=tuple((t.mass, t.stiffness, t.damping) for t in case.tmds),
     )
 
 

@@ -48,6 +48,9 @@ from cdpr_tmd.numerics.status import (
 )
 
 __all__ = [
+    "SplitBatch",
+    "pack_by_model",
+    "run_batch_rows",
     "BatchResult", "DEFAULT_LANES", "LANE_WIDTHS", "MAX_LANES", "N_OUT", "PackedBatch", "SimulationResult",
     "Status", "STATUS_NAMES", "Trajectory", "pack", "reference_velocity", "run_packed",
     "simulate", "simulate_batch", "solve_fixed", "table_variant",
@@ -140,6 +143,42 @@ def run_packed(batch: PackedBatch, lanes: int = DEFAULT_LANES, *, final_state: b
     """
     out, _, y_end = _run(batch, lanes, True, _NO_T)
     return (out, y_end) if final_state else out
+
+
+@dataclass(frozen=True)
+class SplitBatch:
+    """Cases of several models (``Case.system_kind``) packed one model at a time:
+    ``parts`` holds, per model, the cases' positions in the batch (int array) and their
+    :class:`PackedBatch`; ``n`` cases in all."""
+
+    n: int
+    parts: tuple[tuple[np.ndarray, PackedBatch], ...]
+
+
+def pack_by_model(cases: Sequence[Case]) -> PackedBatch | SplitBatch:
+    """:func:`pack` for cases of one model; a :class:`SplitBatch` when they run on
+    several (e.g. a study's no-TMD case beside its several-TMD or electromagnetic
+    cases)."""
+    cases = list(cases)
+    kinds = sorted({c.system_kind for c in cases})
+    if len(kinds) <= 1:
+        return pack(cases)
+    parts = []
+    for kind in kinds:
+        idx = np.array([i for i, c in enumerate(cases) if c.system_kind == kind], dtype=np.intp)
+        parts.append((idx, pack([cases[i] for i in idx])))
+    return SplitBatch(len(cases), tuple(parts))
+
+
+def run_batch_rows(batch: PackedBatch | SplitBatch, lanes: int = DEFAULT_LANES) -> np.ndarray:
+    """:func:`run_packed` for either kind of batch: one row per case, in the batch's
+    order, shape (n, N_OUT) (one compiled call per model)."""
+    if isinstance(batch, PackedBatch):
+        return run_packed(batch, lanes)
+    out = np.empty((batch.n, N_OUT))
+    for idx, part in batch.parts:
+        out[idx] = run_packed(part, lanes)
+    return out
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ A study is cut into chunks by the runner as usual; each chunk is a
 :class:`~cdpr_tmd.numerics.packing.PackedBatch` (plain NumPy arrays).  What is sent to
 a worker is that batch, the engine fingerprint of this client
 (:data:`~cdpr_tmd.studies.runner.ENGINE_FINGERPRINT`) and a *reference* to
-:func:`run_on_worker` and :func:`~cdpr_tmd.numerics.engine.run_packed` (pickled by
+:func:`run_on_worker` and :func:`~cdpr_tmd.numerics.engine.run_batch_rows` (pickled by
 name): the workers need only the same version of the installed package, no code
 travels.  A worker whose package differs (another fingerprint) refuses the chunk,
 because its results would not be those of the study key.  The engine is
@@ -158,7 +158,7 @@ def tls_security(ca_file: str | None, cert: str | None, key: str | None) -> Any:
 
 
 def run_on_worker(fn: Callable, fingerprint: str, *args) -> Any:
-    """The task a worker runs: ``fn(*args)`` (``run_packed(batch)`` for a chunk) with
+    """The task a worker runs: ``fn(*args)`` (``run_batch_rows(batch)`` for a chunk) with
     the worker's engine, one task at a time per worker process.
 
     Raises
@@ -241,7 +241,7 @@ class DaskExecutor:
 
     def submit(self, fn: Callable, *args) -> DaskFuture:
         """Run ``fn(*args)`` on a worker (``fn`` must be importable there: a function of
-        the installed package, e.g. ``run_packed``)."""
+        the installed package, e.g. ``run_batch_rows``)."""
         fut = self.client.submit(
             run_on_worker, fn, ENGINE_FINGERPRINT, *args, pure=False, retries=self.retries
         )

@@ -38,7 +38,13 @@ from cdpr_tmd import __version__
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.fileio import atomic_write, atomic_write_text, partial_prefix, remove_stale_partials
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.numerics.engine import N_OUT, BatchResult, pack, run_packed, simulate_batch
+from cdpr_tmd.numerics.engine import (
+    N_OUT,
+    BatchResult,
+    pack_by_model,
+    run_batch_rows,
+    simulate_batch,
+)
 
 #: Bumped whenever the meaning of stored results changes.
 ENGINE_FORMAT = 1
@@ -355,7 +361,7 @@ def run_cases(
 
     def packed(i: int):
         lo, hi = bounds(i)
-        return pack(source.build(lo, hi))
+        return pack_by_model(source.build(lo, hi))
 
     def finish(i: int, arr: np.ndarray) -> None:
         lo, hi = bounds(i)
@@ -374,7 +380,7 @@ def run_cases(
 
     if executor is None:
         for i in todo:
-            finish(i, run_packed(packed(i)))
+            finish(i, run_batch_rows(packed(i)))
     else:
         if max_pending is None:
             max_pending = int(getattr(executor, "max_pending", DEFAULT_MAX_PENDING))
@@ -392,7 +398,7 @@ def run_cases(
 
         for i in todo:
             collect(block=len(pending) >= max_pending)
-            pending.append((i, executor.submit(run_packed, packed(i))))
+            pending.append((i, executor.submit(run_batch_rows, packed(i))))
         while pending:
             collect(block=True)
     n_computed = n - n_reused
