@@ -274,6 +274,15 @@ def test_the_study_finds_an_interior_optimum(tmp_path, capsys):
         assert 0.0 < c["harvested_fraction"] < 1.0
     assert friction["best_harvested_energy"] < no_friction["best_harvested_energy"]
     assert (tmp_path / "electromagnetic.nc").is_file()
+    # its own Markdown report, like the other studies beyond the paper
+    md = (tmp_path / "electromagnetic.md").read_text(encoding="utf-8")
+    assert s["report"] == str(tmp_path / "electromagnetic.md")
+    assert md.startswith("# cdpr-tmd: the electromagnetic TMD study")
+    assert (
+        f"| {no_friction['optimum_settling_time']:.4g} | {friction['optimum_settling_time']:.4g} |"
+        in md
+    )
+    assert "](em_settling_time.png)" in md and "docs/electromagnetic.md" in md
     assert {p.name for p in tmp_path.glob("em_*.png")} == {
         "em_settling_time.png", "em_harvested_energy.png"}  # fmt: skip
     # a rerun reuses the file; plot redraws it

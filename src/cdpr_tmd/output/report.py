@@ -42,6 +42,17 @@ def _fmt(v, nd: int = 4) -> str:
     return f"{v:.{nd}g}"
 
 
+def figure_blocks(files) -> list[tuple]:
+    """An image block for each PNG of ``files`` that exists (caption: its stem); the
+    Markdown links it by name (it sits beside the report), the HTML embeds it."""
+    out = []
+    for f in files or []:
+        p = Path(f)
+        if p.suffix == ".png" and p.exists():
+            out.append(("img", p, p.stem.replace("_", " ")))
+    return out
+
+
 def _diff(ours, paper) -> str:
     if ours is None or paper is None or isinstance(ours, str) or isinstance(paper, str):
         return "n/a"
@@ -465,11 +476,7 @@ def optimize_blocks(opt: dict, figures: list[str] | None = None) -> list[tuple]:
              pareto_rows(opt["pareto"])),
         ]  # fmt: skip
     b.append(("h2", "Figures"))
-    for f in figures or []:
-        p = Path(f)
-        if p.suffix == ".png" and p.exists():
-            b.append(("img", p, p.stem.replace("_", " ")))
-    return b
+    return b + figure_blocks(figures)
 
 
 def write_optimize_report(summary: dict, out_dir: str | Path) -> tuple[Path, Path]:
@@ -548,11 +555,10 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
         ("h2", "How the paper's inconsistencies were handled (ERRATA.md)"),
         ("ul", ERRATA_HANDLING),
         ("h2", "Figures"),
+        *figure_blocks(summary.get("figure_files")),
     ]
-    for f in summary.get("figure_files", []):
-        p = Path(f)
-        if p.suffix == ".png" and p.exists():
-            b.append(("img", p, p.stem.replace("_", " ")))
+    if "beyond" in summary:
+        b += beyond_blocks(summary["beyond"])
     return b
 
 
@@ -564,6 +570,8 @@ def _md(blocks) -> str:
             out.append(f"# {blk[1]}\n")
         elif kind == "h2":
             out.append(f"## {blk[1]}\n")
+        elif kind == "h3":
+            out.append(f"### {blk[1]}\n")
         elif kind == "p":
             out.append(blk[1] + "\n")
         elif kind == "ul":
@@ -585,7 +593,7 @@ def _html(blocks) -> str:
     body = []
     for blk in blocks:
         kind = blk[0]
-        if kind in ("h1", "h2"):
+        if kind in ("h1", "h2", "h3"):
             body.append(f"<{kind}>{e(blk[1])}</{kind}>")
         elif kind == "p":
             body.append(f"<p>{e(blk[1])}</p>")
@@ -670,17 +678,7 @@ def pretension_blocks(summary: dict) -> list[tuple]:
             f"{_fmt(best_opt['pretension'])} N)."
         )
         b.append(("p", text))
-    return b
-
-
-def pretension_markdown(summary: dict) -> str:
-    """``pretension.md``: the section of :func:`pretension_blocks` with its figure."""
-    blocks = [("h1", "cdpr-tmd: cable pretension study"), *pretension_blocks(summary)]
-    for f in summary.get("figures", []):
-        p = Path(f)
-        if p.suffix == ".png":
-            blocks.append(("img", p, p.stem.replace("_", " ")))
-    return _md(blocks)
+    return b + [_docs_pointer("pretension"), *figure_blocks(summary.get("figures"))]
 
 
 # -- calibration and amplitude (formatting only: the numbers come from workflows) --------
@@ -849,12 +847,13 @@ def preset_blocks(preset: dict) -> list[tuple]:
     ]
 
 
-def platform3dof_markdown(summary: dict) -> str:
-    """``platform3dof.md``: the 3-DOF study's numbers (from
-    :func:`cdpr_tmd.workflows.platform3dof.platform3dof_study`'s summary) and figures."""
+def platform3dof_blocks(summary: dict) -> list[tuple]:
+    """The 3-DOF study's section (``cdpr-tmd platform3dof``; ``docs/platform_3dof.md``):
+    its numbers (from :func:`cdpr_tmd.workflows.platform3dof.platform3dof_study`'s
+    summary) and figures."""
     st = summary["stats"]
     blocks: list[tuple] = [
-        ("h1", "cdpr-tmd: the 3-DOF translational platform against the 1-DOF model"),
+        ("h2", "The 3-DOF translational platform against the 1-DOF model"),
         (
             "p",
             f"Pose grid x in [{summary['x'][0]:g}, {summary['x'][1]:g}] m, y in "
@@ -897,8 +896,102 @@ def platform3dof_markdown(summary: dict) -> str:
                 f"{_fmt(c1['3dof'])} s / {_fmt(c1['1dof'])} s with it.",
             )
         )
-    for f in summary.get("figures", []):
-        p = Path(f)
-        if p.suffix == ".png":
-            blocks.append(("img", p, p.stem.replace("_", " ")))
-    return _md(blocks)
+    return blocks + [_docs_pointer("platform3dof"), *figure_blocks(summary.get("figures"))]
+
+
+def electromagnetic_blocks(summary: dict) -> list[tuple]:
+    """The electromagnetic TMD study's section (``cdpr-tmd electromagnetic``;
+    ``docs/electromagnetic.md``) from
+    :func:`cdpr_tmd.workflows.electromagnetic.electromagnetic_study`'s summary."""
+    t = summary["tmd"]
+    lo, hi = summary["load_resistance_range"]
+    curves = summary["curves"]
+    text = (
+        f"The configured TMD made electromagnetic: m_a {t['mass']:g} kg, k_a "
+        f"{_fmt(t['stiffness'])} N/m (tuning {t['tuning']}), parasitic damping "
+        f"{t['parasitic_damping']:g} N s/m, coil K {t['force_constant']:g} N/A, R_c "
+        f"{t['coil_resistance']:g} ohm, L {t['inductance']:g} H; the load resistance R_l "
+        f"over {summary['n_load_resistances']} log-spaced values from {lo:g} to {hi:g} ohm, "
+        f"without and with Coulomb friction. No TMD: {_fmt(summary['settling_time_no_tmd'])} "
+        f"s. Den Hartog's damping {_fmt(summary['den_hartog_damping'])} N s/m is R_l = "
+        f"{_fmt(summary['den_hartog_load_resistance'])} ohm. Harvested: the energy "
+        f"dissipated in R_l over the response. {summary['n_simulations']} simulations."
+    )
+    edge = {True: " (edge)", False: ""}
+    rows = [
+        ("settling-optimal R_l (ohm)",
+         lambda c: _fmt(c["optimum_load_resistance"]) + edge[bool(c.get("optimum_at_edge"))]),
+        ("its settling time (s)", lambda c: _fmt(c["optimum_settling_time"])),
+        ("its reduction against no TMD (%)", lambda c: _fmt(c.get("reduction_percent"))),
+        ("coil damping K^2 / (R_c + R_l) there (N s/m)",
+         lambda c: _fmt(c.get("optimum_coil_damping"))),
+        ("harvested there (J)", lambda c: _fmt(c.get("harvested_energy"))),
+        ("harvested there / initial energy", lambda c: _fmt(c.get("harvested_fraction"))),
+        ("harvest-optimal R_l (ohm)", lambda c: _fmt(c["best_harvest_load_resistance"])),
+        ("its harvest (J)", lambda c: _fmt(c["best_harvested_energy"])),
+        ("its settling time (s)", lambda c: _fmt(c["settling_time_at_best_harvest"])),
+        ("settling time at Den Hartog's R_l (s)", lambda c: _fmt(c["settling_time_den_hartog"])),
+        ("harvest at Den Hartog's R_l (J)", lambda c: _fmt(c["harvested_energy_den_hartog"])),
+        ("R_l values not settled", lambda c: str(c["n_not_settled"])),
+        ("largest energy-balance residual / initial energy",
+         lambda c: _e(c["max_balance_residual"])),
+    ]  # fmt: skip
+    head = ["quantity", *(f"friction {c['friction']:g} N" for c in curves)]
+    return [
+        ("h2", "Electromagnetic TMD: settling time and harvested energy against the load"),
+        ("p", text),
+        ("table", head, [[name, *(cell(c) for c in curves)] for name, cell in rows]),
+        _docs_pointer("electromagnetic"),
+        *figure_blocks(summary.get("figures")),
+    ]
+
+
+#: The studies beyond the paper, in the report's order: their command, docs page, the
+#: title of their own Markdown file and the one writer of their section.
+BEYOND_STUDIES = {
+    "electromagnetic": ("docs/electromagnetic.md", "cdpr-tmd: the electromagnetic TMD study",
+                        electromagnetic_blocks),
+    "platform3dof": ("docs/platform_3dof.md",
+                     "cdpr-tmd: the 3-DOF translational platform against the 1-DOF model",
+                     platform3dof_blocks),
+    "pretension": ("docs/pretension.md", "cdpr-tmd: cable pretension study", pretension_blocks),
+}  # fmt: skip
+
+
+def _docs_pointer(study: str) -> tuple:
+    return (
+        "p",
+        f"Method and the measured results on the built-in configuration: "
+        f"{BEYOND_STUDIES[study][0]}. Alone: `cdpr-tmd {study} --out DIR` (writes "
+        f"{study}.nc, its figures and {study}.md).",
+    )
+
+
+def study_markdown(study: str, summary: dict) -> str:
+    """``<study>.md`` of a study beyond the paper: its title and the section that the
+    reproduce report carries too (``electromagnetic``, ``platform3dof``, ``pretension``)."""
+    _, title, blocks = BEYOND_STUDIES[study]
+    return _md([("h1", title), *blocks(summary)])
+
+
+def beyond_blocks(beyond: dict | None) -> list[tuple]:
+    """The report's section "Models beyond the paper": one subsection per study of
+    ``beyond`` (study -> its workflow's summary), or, for ``None``
+    (``reproduce --paper-only``), one line saying they were skipped."""
+    out: list[tuple] = [("h2", "Models beyond the paper")]
+    if beyond is None:
+        runs = ", ".join(f"`cdpr-tmd {s} --out DIR` ({d[0]})" for s, d in BEYOND_STUDIES.items())
+        return out + [("p", f"Skipped (`reproduce --paper-only`); each runs alone: {runs}.")]
+    out += [
+        ("p", "Studies the paper does not make, each also a command of its own that writes "
+              "the same section to its own Markdown file beside its results file. A results "
+              "file already in the output folder from the same inputs is reused."),
+        ("table", ["Study", "Results file", "Simulations", "Computed by this run", "Time (s)"],
+         [[s, Path(r["file"]).name, str(r["n_simulations"]), str(r["n_computed"]),
+           f"{r['elapsed_s']:.1f}"] for s, r in beyond.items()]),
+    ]  # fmt: skip
+    demote = {"h1": "h2", "h2": "h3"}
+    for study, summary in beyond.items():
+        for blk in BEYOND_STUDIES[study][2](summary):
+            out.append((demote.get(blk[0], blk[0]), *blk[1:]))
+    return out

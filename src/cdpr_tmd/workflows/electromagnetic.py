@@ -1,5 +1,6 @@
 """``cdpr-tmd electromagnetic``: the electromagnetic TMD study end to end (the R_l grid
-without and with friction, its results file and figures; ``docs/electromagnetic.md``)."""
+without and with friction, its results file, figures and a short Markdown report;
+``docs/electromagnetic.md``)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import em_load_resistances
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.fileio import confined
+from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import figures_for, save_figures
+from cdpr_tmd.output.report import study_markdown
 from cdpr_tmd.studies.electromagnetic import em_key, em_optimum, run_em_study
 from cdpr_tmd.workflows.common import reuse_or_run
 
@@ -39,13 +41,16 @@ def electromagnetic_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False
     """Run (or reuse) the electromagnetic study and draw its figures.
 
     Writes ``<out_dir>/electromagnetic.nc`` atomically (reused when made from the same
-    inputs and intact) and the figures ``em_settling_time`` and ``em_harvested_energy``.
+    inputs and intact), the figures ``em_settling_time`` and ``em_harvested_energy``
+    and ``electromagnetic.md``.
 
     Returns
     -------
     dict
         :func:`~cdpr_tmd.studies.electromagnetic.em_optimum` of the results, with
-        ``file``, ``figures``, ``n_simulations``, ``n_computed``, ``elapsed_s`` and
+        ``file``, ``figures``, ``report``, ``n_simulations``, ``n_computed``,
+        ``elapsed_s``, ``load_resistance_range`` (first and last R_l, ohm),
+        ``n_load_resistances`` and
         ``tmd`` (the study's TMD: ``mass`` kg, ``stiffness`` N/m,
         ``parasitic_damping`` N s/m, ``force_constant`` N/A, ``coil_resistance`` ohm,
         ``inductance`` H, ``friction_velocity`` m/s, ``tuning``).
@@ -72,6 +77,8 @@ def electromagnetic_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False
             "n_simulations": int(a["n_simulations"]),
             "n_computed": computed,
             "elapsed_s": time.perf_counter() - t0,
+            "load_resistance_range": [float(rl[0]), float(rl[-1])],
+            "n_load_resistances": int(rl.size),
             "tmd": {
                 "mass": float(a["tmd_mass"]),
                 "stiffness": float(a["tmd_stiffness"]),
@@ -85,4 +92,7 @@ def electromagnetic_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False
         }
     )
     out["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
+    md = confined(out_dir, "electromagnetic.md")
+    atomic_write_text(md, study_markdown("electromagnetic", out))
+    out["report"] = str(md)
     return out

@@ -18,13 +18,22 @@ from cdpr_tmd.config.grids import (
 )
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import platform3dof_markdown
+from cdpr_tmd.output.report import study_markdown
 from cdpr_tmd.studies.platform3dof import (
     platform3dof_key,
     platform3dof_summary,
     run_platform3dof_study,
 )
 from cdpr_tmd.workflows.common import reuse_or_run
+
+
+def platform3dof_inputs(cfg: dict) -> tuple:
+    """The study's case, pose axes (m) and ``(window, n_samples)`` from ``cfg``, checked
+    before any work (the study's size against ``limits.max_simulations``)."""
+    check_platform3dof_limit(cfg)
+    case = case_from_config(cfg)
+    xs, ys = workspace_axes(cfg)
+    return case, xs, ys, platform3dof_sampling(cfg)
 
 
 def platform3dof_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
@@ -38,10 +47,7 @@ def platform3dof_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         ``elapsed_s``, ``x``, ``y`` (grid extents, m), ``n_poses``, ``window`` (s) and
         ``stats`` (:func:`~cdpr_tmd.studies.platform3dof.platform3dof_summary`).
     """
-    check_platform3dof_limit(cfg)
-    case = case_from_config(cfg)
-    xs, ys = workspace_axes(cfg)
-    window, n_samples = platform3dof_sampling(cfg)
+    case, xs, ys, (window, n_samples) = platform3dof_inputs(cfg)
     out_dir = Path(out_dir)
     toml = config_to_toml(cfg)
     key = platform3dof_key(case, xs, ys, (window, n_samples), toml)
@@ -66,9 +72,9 @@ def platform3dof_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
     }
     summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
     md = confined(out_dir, "platform3dof.md")
-    atomic_write_text(md, platform3dof_markdown(summary))
+    atomic_write_text(md, study_markdown("platform3dof", summary))
     summary["report"] = str(md)
     return summary
 
 
-__all__ = ["platform3dof_study"]
+__all__ = ["platform3dof_inputs", "platform3dof_study"]

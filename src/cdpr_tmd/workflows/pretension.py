@@ -14,7 +14,7 @@ from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import pretension_search, pretension_study_size, pretension_values
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import pretension_markdown
+from cdpr_tmd.output.report import study_markdown
 from cdpr_tmd.studies.pretension import pretension_key, run_pretension_study
 from cdpr_tmd.workflows.common import reuse_or_run
 
@@ -46,6 +46,17 @@ def pretension_rows(ds) -> list[dict]:
     return rows
 
 
+def pretension_inputs(cfg: dict) -> tuple:
+    """The study's case, pretensions (N) and ``(search_points, search_rounds)`` from
+    ``cfg``, checked before any work (a pretension the model cannot take is refused)."""
+    case = case_from_config(cfg)
+    values = pretension_values(cfg)
+    search = pretension_search(cfg)
+    for v in (values[0], values[-1]):
+        case.replace(pretension=float(v))
+    return case, values, search
+
+
 def pretension_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
     """Run (or reuse) the pretension study of ``cfg`` into ``<out_dir>/pretension.nc``
     with its figure and ``pretension.md``.
@@ -57,11 +68,7 @@ def pretension_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> 
         ``elapsed_s``, ``pose`` (m), ``tmd_mass`` (kg) and ``rows``
         (:func:`pretension_rows`).
     """
-    case = case_from_config(cfg)
-    values = pretension_values(cfg)
-    points, rounds = pretension_search(cfg)
-    for v in (values[0], values[-1]):
-        case.replace(pretension=float(v))  # refuses a pretension the model cannot take
+    case, values, (points, rounds) = pretension_inputs(cfg)
     out_dir = Path(out_dir)
     toml = config_to_toml(cfg)
     key = pretension_key(case, values, (points, rounds), toml)
@@ -85,7 +92,7 @@ def pretension_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> 
     }
     summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
     md = confined(out_dir, "pretension.md")
-    atomic_write_text(md, pretension_markdown(summary))
+    atomic_write_text(md, study_markdown("pretension", summary))
     summary["report"] = str(md)
     return summary
 
@@ -100,4 +107,4 @@ def best_rows(rows: list[dict]) -> dict:
     return out
 
 
-__all__ = ["best_rows", "pretension_rows", "pretension_study"]
+__all__ = ["best_rows", "pretension_inputs", "pretension_rows", "pretension_study"]
