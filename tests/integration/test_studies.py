@@ -244,11 +244,20 @@ def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     sets = sum(
         (["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS, "sweep.extended_stiffness_max=26"]), []
     )
-    rc = main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", *sets])
+    rc = main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", "--paper-only", *sets])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     md = (tmp_path / "report.md").read_text()
     html = (tmp_path / "report.html").read_text()
+    # --paper-only: the studies beyond the paper are skipped, and the report says how to
+    # run each (tests/integration/test_reproduce_beyond.py runs them).
+    assert summary["beyond"] is None
+    beyond = md[md.index("## Models beyond the paper") :]
+    assert beyond.count("\n") <= 3 and "Skipped (`reproduce --paper-only`)" in beyond
+    for study in ("electromagnetic", "platform3dof", "pretension"):
+        assert f"`cdpr-tmd {study} --out DIR`" in beyond
+        assert not (tmp_path / f"{study}.nc").exists()
+        assert not (tmp_path / f"{study}.md").exists()
     for paper_number in ("162.66", "5.699", "96.51", "0.057", "22.6"):
         assert paper_number in md
     ours = summary["sweep"]["no_tmd_settling_time"]

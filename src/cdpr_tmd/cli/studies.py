@@ -98,10 +98,19 @@ def add_commands(sub, common) -> None:
     _out(p, "results/figures")
     _cluster(p)
 
-    p = sub.add_parser("reproduce", help="the whole paper study and its report")
+    p = sub.add_parser(
+        "reproduce",
+        help="the whole paper study, then the electromagnetic, 3-DOF and pretension "
+        "studies, and the report",
+    )
     common(p)
     _out(p, "results")
     _cluster(p)
+    p.add_argument(
+        "--paper-only", action="store_true",
+        help="only the paper's study: skip the electromagnetic, platform3dof and pretension "
+        "studies (the report says how to run each)",
+    )  # fmt: skip
 
     p = sub.add_parser(
         "linear",
@@ -205,6 +214,12 @@ def check_out(out: str, key: str = "--out") -> Path:
     return p
 
 
+def _done(name: str, s: dict) -> str:
+    """The first line of a study that wrote a results file and its Markdown report."""
+    return (f"{name}: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
+            f"{s['elapsed_s']:.2f} s -> {s['file']}, {s['report']}")  # fmt: skip
+
+
 def _fmt(v, unit: str = "", nd: int = 5) -> str:
     return "n/a" if v is None else f"{v:.{nd}g}{unit}"
 
@@ -246,10 +261,7 @@ def _pretension(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     s = pretension_study(cfg, args.out, quiet=args.quiet)
-    lines = [
-        f"pretension: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
-        f"{s['elapsed_s']:.2f} s -> {s['file']}, {s['report']}"
-    ]
+    lines = [_done("pretension", s)]
     for r in s["rows"]:
         lines.append(
             f"  {r['pretension']:8.4g} N: no TMD {_fmt(r['settling_time_no_tmd'], ' s', 4)}, "
@@ -270,8 +282,7 @@ def _electromagnetic(args: argparse.Namespace) -> int:
     s = electromagnetic_study(cfg, args.out, quiet=args.quiet)
     t = s["tmd"]
     lines = [
-        f"electromagnetic: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
-        f"{s['elapsed_s']:.2f} s -> {s['file']}",
+        _done("electromagnetic", s),
         f"TMD m_a {t['mass']:g} kg, k_a {t['stiffness']:.5g} N/m ({t['tuning']}), parasitic "
         f"b_a {t['parasitic_damping']:g} N s/m, K {t['force_constant']:g} N/A, R_c "
         f"{t['coil_resistance']:g} ohm, L {t['inductance']:g} H; no TMD "
@@ -383,10 +394,7 @@ def _platform3dof(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     s = platform3dof_study(cfg, args.out, quiet=args.quiet)
-    lines = [
-        f"platform3dof: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
-        f"{s['elapsed_s']:.2f} s -> {s['file']}, {s['report']}"
-    ]
+    lines = [_done("platform3dof", s)]
     for tl, name in (("no_tmd", "no TMD"), ("tmd", "with TMD")):
         st = s["stats"][tl]
         parts = []
@@ -464,13 +472,14 @@ def run(args: argparse.Namespace) -> int:
         s = figures_study(cfg, args.out, **cluster)
         _emit(args, s, s["files"] + s["figures"])
     elif args.command == "reproduce":
-        s = reproduce(cfg, args.out, quiet=args.quiet, **cluster)
+        s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
         sw = s["sweep"]
         _emit(args, s, [
             f"reproduce: done in {s['elapsed_s']:.1f} s -> {s['report'][0]}, {s['report'][1]}",
             f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper 162.66 s); optimum "
             f"m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a {_fmt(sw['optimum_stiffness'], ' N/m')}: "
             f"{_fmt(sw['optimum_settling_time'], ' s')} (paper 0.057 kg, 22.6 N/m: 5.699 s)",
+            *(_done(name, b) for name, b in (s["beyond"] or {}).items()),
         ])  # fmt: skip
     else:  # pragma: no cover - argparse guarantees one of the above
         raise ConfigError("command", f"unknown command {args.command}")

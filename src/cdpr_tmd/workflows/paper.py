@@ -42,6 +42,7 @@ from cdpr_tmd.studies.runner import (
 from cdpr_tmd.studies.store import check_existing, open_results, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
 from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
+from cdpr_tmd.workflows.beyond import beyond_studies, check_beyond
 from cdpr_tmd.workflows.calibration import amplitude_study, preset_residuals
 from cdpr_tmd.workflows.common import note, progress_bar  # noqa: F401  (re-exported)
 from cdpr_tmd.workflows.linear import tunings_comparison
@@ -332,6 +333,7 @@ def reproduce(
     out_dir: str | Path,
     *,
     quiet: bool = False,
+    paper_only: bool = False,
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     scheduler: str | None = None,
@@ -346,19 +348,29 @@ def reproduce(
     optimum of (m_a, k_a, b_a) at the configured pose against the paper's TMD, the sweep
     optimum and the closed forms (:func:`~cdpr_tmd.workflows.optimize.reproduce_section`),
     and the report (which points to ``cdpr-tmd calibrate``, not run here: docs/calibration.md).
+    Then, unless ``paper_only``, the studies beyond the paper
+    (:func:`~cdpr_tmd.workflows.beyond.beyond_studies`: the electromagnetic TMD, the 3-DOF
+    platform, the pretension study, each with its results file, figures and Markdown
+    file in ``out_dir``) for the report's section "Models beyond the paper"
+    (``summary["beyond"]``, None when skipped); their inputs are checked first.
 
     ``executor`` / ``scheduler`` (one connection for the whole study), ``security``,
     ``scheduler_timeout`` and ``chunk_size`` as in :func:`sweep_study`: the sweep, the
     workspace maps, the time responses and the linear tunings run there; the amplitude
-    and optimisation sections (a few thousand simulations) run here.
+    and optimisation sections (a few thousand simulations) and the studies beyond the
+    paper run here.
     """
     out_dir = Path(out_dir)
+    if not paper_only:
+        check_beyond(cfg)
     writable_folder(out_dir)
     with study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex:
-        return _reproduce(cfg, out_dir, quiet=quiet, executor=ex, chunk_size=chunk_size)
+        return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
+                          chunk_size=chunk_size)  # fmt: skip
 
 
-def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, executor, chunk_size: int) -> dict:
+def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, executor,
+               chunk_size: int) -> dict:  # fmt: skip
     from cdpr_tmd.output.report import write_report
 
     t_start = time.perf_counter()
@@ -413,6 +425,7 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, executor, chunk_size: i
         sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
         + amplitude.get("figures", [])
     )  # fmt: skip
+    summary["beyond"] = None if paper_only else beyond_studies(cfg, out_dir, quiet=quiet)
     summary["elapsed_s"] = time.perf_counter() - t_start
     summary["warnings"] = collect_warnings(summary)
     md, html = write_report(summary, out_dir)

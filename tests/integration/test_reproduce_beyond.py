@@ -1,0 +1,162 @@
+"""``reproduce`` runs the studies beyond the paper (electromagnetic TMD, 3-DOF platform,
+pretension) into its folder on reduced grids: the report's section "Models beyond the
+paper" carries their numbers as their results files hold them, and the same section
+as their own Markdown files; a second run reuses their files; bad input to them stops
+reproduce before any work (``--paper-only`` is in test_studies.py's reproduce test)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import pytest
+
+from cdpr_tmd.cli.main import main
+from cdpr_tmd.studies.electromagnetic import em_optimum
+from cdpr_tmd.studies.platform3dof import platform3dof_summary
+from cdpr_tmd.studies.store import open_results
+from cdpr_tmd.workflows.pretension import pretension_rows
+
+#: The paper's part as in test_studies.py, the amplitude and optimiser sections shrunk,
+#: and the three studies on the grids their own tests use.
+SMALL = [
+    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
+    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
+    "sweep.extended_stiffness_max=26",
+    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
+    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
+    "amplitude.n_impulses=3", "amplitude.backbone_points=4", "amplitude.backbone_periods=4",
+    "amplitude.stiffness_min=14", "amplitude.stiffness_max=22", "amplitude.stiffness_step=1",
+    "amplitude.n_dampings=2",
+    "optimize.popsize=4", "optimize.generations=2", "optimize.polish_rounds=1",
+    "optimize.polish_points=3", "optimize.candidates=3",
+    "electromagnetic.n_load_resistances=5",
+    "pretension.min=20", "pretension.max=200", "pretension.n=3",
+    "pretension.search_points=3", "pretension.search_rounds=2",
+    "platform3dof.n_samples=1501",
+]  # fmt: skip
+STUDIES = ("electromagnetic", "platform3dof", "pretension")
+HEADINGS = {
+    "electromagnetic": "### Electromagnetic TMD: settling time and harvested energy",
+    "platform3dof": "### The 3-DOF translational platform against the 1-DOF model",
+    "pretension": "### Cable pretension against a TMD",
+}
+
+
+def _sets(items: list[str]) -> list[str]:
+    return sum((["--set", s] for s in items), [])
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """The output folder of the first reproduce."""
+    return tmp_path_factory.mktemp("reproduce")
+
+
+@pytest.fixture(scope="module")
+def first(run):
+    """The first reproduce into ``run``: its summary, report texts and study-file mtimes."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
+    return {
+        "summary": json.loads(buf.getvalue()),
+        "md": (run / "report.md").read_text(encoding="utf-8"),
+        "html": (run / "report.html").read_text(encoding="utf-8"),
+        "mtimes": {s: (run / f"{s}.nc").stat().st_mtime_ns for s in STUDIES},
+    }
+
+
+def _section(md: str, study: str) -> str:
+    """The report's subsection of ``study`` (to the next heading of its level or up)."""
+    start = md.index(HEADINGS[study])
+    ends = [i for i in (md.find("\n### ", start + 1), md.find("\n## ", start + 1)) if i > 0]
+    return md[start : min(ends) if ends else len(md)]
+
+
+def test_the_report_has_one_subsection_per_study(run, first):
+    md, html, s = first["md"], first["html"], first["summary"]
+    assert md.count("## Models beyond the paper") == 1
+    assert md.index("## Models beyond the paper") > md.index("## Figures")
+    assert set(s["beyond"]) == set(STUDIES)
+    for study, doc in (("electromagnetic", "docs/electromagnetic.md"),
+                       ("platform3dof", "docs/platform_3dof.md"),
+                       ("pretension", "docs/pretension.md")):  # fmt: skip
+        sec = _section(md, study)
+        assert doc in sec
+        assert s["beyond"][study]["n_computed"] == s["beyond"][study]["n_simulations"] > 0
+        # its figures, linked by name beside the report and embedded in the HTML
+        pngs = [f for f in s["beyond"][study]["figures"] if f.endswith(".png")]
+        assert pngs
+        for f in pngs:
+            name = f.rsplit("/", 1)[-1]
+            assert f"]({name})" in sec
+            assert (run / name).is_file()
+    assert "Electromagnetic TMD: settling time and harvested energy" in html
+    figures = s["figure_files"] + sum((b["figures"] for b in s["beyond"].values()), [])
+    assert html.count("data:image/png;base64,") == sum(f.endswith(".png") for f in figures)
+
+
+def test_the_numbers_are_those_of_the_results_files(run, first):
+    md = first["md"]
+    # Electromagnetic: the optima per friction.
+    em = em_optimum(open_results(run / "electromagnetic.nc", "electromagnetic"))
+    sec = _section(md, "electromagnetic")
+    assert f"No TMD: {em['settling_time_no_tmd']:.4g} s" in sec
+    assert f"R_l = {em['den_hartog_load_resistance']:.4g} ohm" in sec
+    for c in em["curves"]:
+        for key in ("optimum_settling_time", "best_harvested_energy", "settling_time_den_hartog",
+                    "harvested_energy", "optimum_load_resistance"):  # fmt: skip
+            assert f"| {c[key]:.4g} " in sec, key
+    assert em["curves"] == first["summary"]["beyond"]["electromagnetic"]["curves"]
+    # 3-DOF: the largest in-plane motion and settling-time difference, without / with.
+    st = platform3dof_summary(open_results(run / "platform3dof.nc", "platform3dof"))
+    sec = _section(md, "platform3dof")
+    for tl in ("no_tmd", "tmd"):
+        for var in ("inplane_x", "difference", "difference_inplane"):
+            r = st[tl][var]
+            assert f"{r['value']:.4g} " in sec and f"mean {r['mean']:.4g}" in sec, (tl, var)
+    # Pretension: every row's settling times and the re-optimised TMD.
+    rows = pretension_rows(open_results(run / "pretension.nc", "pretension"))
+    sec = _section(md, "pretension")
+    for r in rows:
+        cells = [r["pretension"], r["settling_time_no_tmd"], r["settling_time_tmd"],
+                 r["optimum_stiffness"], r["peak_tension_no_tmd"]]  # fmt: skip
+        line = next(li for li in sec.splitlines() if li.startswith(f"| {r['pretension']:.4g} |"))
+        for v in cells:
+            assert f"| {v:.4g} |" in line, (r["pretension"], v)
+
+
+def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
+    for study in STUDIES:
+        own = (run / f"{study}.md").read_text(encoding="utf-8")
+        assert own.startswith("# cdpr-tmd: ")
+        title, blank, body = own.split("\n", 2)  # the report nests the section one level
+        assert blank == "" and body.startswith("## ")
+        assert ("#" + body).strip() == _section(first["md"], study).strip(), study
+
+
+def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
+    assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    for study in STUDIES:
+        assert s["beyond"][study]["n_computed"] == 0
+        assert (run / f"{study}.nc").stat().st_mtime_ns == first["mtimes"][study]
+    md = (run / "report.md").read_text(encoding="utf-8")
+    assert "| electromagnetic | electromagnetic.nc | 13 | 0 |" in md
+    # The numbers are unchanged.
+    for study in STUDIES:
+        assert _section(md, study) == _section(first["md"], study)
+
+
+def test_bad_input_to_a_study_stops_reproduce_before_any_work(tmp_path, capsys):
+    # 400 x 400 poses: the workspace maps' 320000 simulations are allowed, the 3-DOF
+    # study's 8 per pose are above limits.max_simulations; refused before the sweep runs.
+    out = tmp_path / "r"
+    rc = main(["reproduce", "--out", str(out), "--quiet",
+               *_sets(["workspace.nx=400", "workspace.ny=400"])])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2 and "workspace.nx/workspace.ny" in err and "3-DOF" in err
+    assert "Traceback" not in err
+    assert not out.exists()
