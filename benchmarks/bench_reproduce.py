@@ -1,10 +1,12 @@
-"""Benchmark: the whole ``cdpr-tmd reproduce`` and a SciPy loop estimate for the same study.
+"""Benchmark: the paper's study (``cdpr-tmd reproduce --paper-only``) and a SciPy loop
+estimate for the same study.
 
 Usage::
 
     python benchmarks/bench_reproduce.py [--quick] [--repeat R] [--scipy-subset M] [--json]
 
-1. Runs ``python -m cdpr_tmd reproduce --quiet --json --out DIR`` once to warm numba's
+1. Runs ``python -m cdpr_tmd reproduce --paper-only --quiet --json --out DIR`` (the
+   studies beyond the paper have benchmarks of their own to be) once to warm numba's
    cache, then R more times into fresh temporary folders (nothing reused), and reports
    the best wall time of the command and the study's own ``elapsed_s``.
 2. Rebuilds the study's simulations (the centre sweep on the extended grid, and the
@@ -43,7 +45,7 @@ QUICK_SETS = ["sweep.mass_step=0.02", "sweep.stiffness_step=2", "workspace.nx=5"
 
 
 def time_reproduce(repeat: int, sets: list[str]) -> tuple[float, float, dict, float]:
-    cmd = [sys.executable, "-m", "cdpr_tmd", "reproduce", "--quiet", "--json"]
+    cmd = [sys.executable, "-m", "cdpr_tmd", "reproduce", "--paper-only", "--quiet", "--json"]
     for s in sets:
         cmd += ["--set", s]
     best_wall, best_study, summary, first = float("inf"), float("inf"), {}, 0.0

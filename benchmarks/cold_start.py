@@ -4,7 +4,8 @@ Usage::
 
     python benchmarks/cold_start.py [--quick] [--warm-runs R] [--json]
 
-Runs ``python -m cdpr_tmd reproduce --out TMP --quiet`` (``--quick``:
+Runs ``python -m cdpr_tmd reproduce --paper-only --out TMP --quiet`` (the paper's
+study; ``--quick``:
 ``python -m cdpr_tmd simulate --json``, the nonlinear kernel only) in a subprocess with
 ``NUMBA_CACHE_DIR`` pointing at a new, empty temporary folder, so numba finds no cache
 and compiles everything; then runs the same command R times (default 1) with the same,
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
         cmd = [sys.executable, "-m", "cdpr_tmd", "simulate", "--json"]
         what = "simulate --json"
     else:
-        what = "reproduce --quiet"
+        what = "reproduce --paper-only --quiet"
     try:
         src_cache0 = numba_files(PKG)
         src0 = source_stamp()
@@ -84,7 +85,8 @@ def main(argv=None) -> int:
             if args.quick:
                 return cmd
             d = out / f"run{i}"
-            return [sys.executable, "-m", "cdpr_tmd", "reproduce", "--out", str(d), "--quiet"]
+            return [sys.executable, "-m", "cdpr_tmd", "reproduce", "--paper-only", "--out", str(d),
+                    "--quiet"]  # fmt: skip
 
         cold, _ = run(command(0), env)
         after_cold = numba_files(cache)
