@@ -61,6 +61,13 @@ def inplane_peaks(case: Case, window: float, n_samples: int) -> tuple[float, flo
     )
 
 
+def three_dof_case(case: Case) -> Case:
+    """``case`` with its TMD enabled, on the 3-DOF model (a ConfigError if that model
+    cannot take it, e.g. an electromagnetic TMD)."""
+    with_tmd = case if case.tmd.enabled else case.with_tmd()
+    return with_tmd.replace(model=KIND)
+
+
 def run_platform3dof_study(
     case: Case,
     xs: np.ndarray,
@@ -101,8 +108,7 @@ def run_platform3dof_study(
     """
     xs = np.asarray(xs, dtype=float)
     ys = np.asarray(ys, dtype=float)
-    with_tmd = case if case.tmd.enabled else case.with_tmd()
-    three = with_tmd.replace(model=KIND)
+    three = three_dof_case(case)
     poses = [(float(x), float(y)) for y in ys for x in xs]  # p = iy * nx + ix
     n = len(poses)
     shape = (ys.size, xs.size)
@@ -169,9 +175,9 @@ def run_platform3dof_study(
         },
         attrs={
             **provenance("platform3dof", key, config_toml, created),
-            "tmd_mass": with_tmd.tmd.mass,
-            "tmd_stiffness": with_tmd.tmd.stiffness,
-            "tmd_damping": with_tmd.tmd.damping,
+            "tmd_mass": three.tmd.mass,
+            "tmd_stiffness": three.tmd.stiffness,
+            "tmd_damping": three.tmd.damping,
             "tension_minimum": case.tension_min,
             "window": float(window),
             "n_samples": int(n_samples),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.workflows.electromagnetic import electromagnetic_study, em_settings
 from cdpr_tmd.workflows.platform3dof import platform3dof_inputs, platform3dof_study
 from cdpr_tmd.workflows.pretension import pretension_inputs, pretension_study
@@ -23,10 +24,15 @@ STUDIES = {
 
 
 def check_beyond(cfg: dict) -> None:
-    """Check the inputs of every study beyond the paper (a ConfigError naming the key),
-    so that ``reproduce`` refuses them before the paper's study runs."""
-    for check, _ in STUDIES.values():
-        check(cfg)
+    """Check the inputs of every study beyond the paper, so that ``reproduce`` refuses
+    them before the paper's study runs: a ConfigError naming the key, and that
+    ``--paper-only`` skips the study."""
+    for name, (check, _) in STUDIES.items():
+        try:
+            check(cfg)
+        except ConfigError as exc:
+            raise ConfigError(exc.key, f"{exc.message} (in the {name} study that reproduce "
+                              "runs after the paper's; --paper-only skips it)") from None  # fmt: skip
 
 
 def beyond_studies(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:

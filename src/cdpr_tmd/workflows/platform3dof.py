@@ -23,15 +23,18 @@ from cdpr_tmd.studies.platform3dof import (
     platform3dof_key,
     platform3dof_summary,
     run_platform3dof_study,
+    three_dof_case,
 )
 from cdpr_tmd.workflows.common import reuse_or_run
 
 
 def platform3dof_inputs(cfg: dict) -> tuple:
     """The study's case, pose axes (m) and ``(window, n_samples)`` from ``cfg``, checked
-    before any work (the study's size against ``limits.max_simulations``)."""
+    before any work (the study's size against ``limits.max_simulations``, a TMD the
+    3-DOF model cannot take)."""
     check_platform3dof_limit(cfg)
     case = case_from_config(cfg)
+    three_dof_case(case)
     xs, ys = workspace_axes(cfg)
     return case, xs, ys, platform3dof_sampling(cfg)
 
