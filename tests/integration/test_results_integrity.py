@@ -302,7 +302,7 @@ def test_runner_builds_and_packs_one_chunk_at_a_time(monkeypatch):
     built = []
     packed_sizes = []
     built_before_first_pack = []
-    real_pack = runner.pack
+    real_pack = runner.pack_by_model
 
     def counting_pack(cases):
         cases = list(cases)
@@ -311,7 +311,7 @@ def test_runner_builds_and_packs_one_chunk_at_a_time(monkeypatch):
         packed_sizes.append(len(cases))
         return real_pack(cases)
 
-    monkeypatch.setattr(runner, "pack", counting_pack)
+    monkeypatch.setattr(runner, "pack_by_model", counting_pack)
     base = Case()
     grid = [(m, k) for m in (0.05, 0.08, 0.11) for k in (10.0, 14.0, 18.0, 22.0)]
 
@@ -324,7 +324,7 @@ def test_runner_builds_and_packs_one_chunk_at_a_time(monkeypatch):
     assert built_before_first_pack == [4]  # nothing else was built before running
     assert packed_sizes == [4, 4, 4, 1] and sorted(built) == list(range(13))
     eager = [base.without_tmd()] + [base.with_tmd(*g) for g in grid]
-    monkeypatch.setattr(runner, "pack", real_pack)
+    monkeypatch.setattr(runner, "pack_by_model", real_pack)
     ref, _ = run_cases(eager, key=study_key("lazy"), chunk_size=13)
     np.testing.assert_array_equal(lazy, ref)  # chunking and laziness change nothing
     ds, _ = run_sweep(base, np.array([0.05, 0.08, 0.11]), np.array([10.0, 14, 18, 22]),

@@ -114,3 +114,12 @@ def test_study_limit():
     cfg = load_config(overrides=["limits.max_simulations=20000"])
     with pytest.raises(ConfigError, match="the tmds study"):
         several_tmds_study(cfg, "unused", quiet=True)
+
+
+def test_study_where_nothing_settles(tmp_path):
+    cfg = load_config(overrides=[*SMALL, "solver.t_max=0.5"])
+    s = several_tmds_study(cfg, tmp_path, quiet=True)
+    for d in (*s["designs"].values(), s["no_tmd"]):
+        assert d["worst"] is None and d["mean"] is None and d["not_settled"] == 9
+    assert s["designs"]["one_robust"]["mean_reduction_percent"] is None
+    assert "not settled somewhere" in Path(s["report"]).read_text()

@@ -237,7 +237,10 @@ def test_default_studies_count_nothing_outside(tmp_path, capsys):
 def test_reproduce_report_flags_a_response_outside_the_domain(tmp_path, capsys):
     """An impulse of 20 N s drives the centre peak past half the shortest cable."""
     sets = _sets([*SMALL_SWEEP, *SMALL_WS, "excitation.impulse=20", "solver.t_max=20"])
-    assert main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", *sets]) == 0
+    assert (
+        main(["reproduce", "--out", str(tmp_path), "--json", "--quiet", "--paper-only", *sets])
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert summary["sweep"]["n_outside_domain"] == summary["sweep"]["n_simulations"]
     assert summary["workspace"]["n_outside_domain"] > 0

@@ -688,9 +688,10 @@ def plot_several_tmds(ds) -> dict[str, Figure]:
                     label="Den Hartog tuning poses")  # fmt: skip
             ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=6,
                       loc="lower left")  # fmt: skip
-            worst = np.nanmax(ws[d]) if np.isfinite(ws[d]).any() else np.nan
+            fin = np.isfinite(ws[d]).any()
+            worst, mean = (np.nanmax(ws[d]), np.nanmean(ws[d])) if fin else (np.nan, np.nan)
             ax.set_title(f"{SEVERAL_TMDS_LABELS.get(designs[d], designs[d])}\n"
-                         f"worst {worst:.3g} s, mean {np.nanmean(ws[d]):.3g} s", fontsize=9)  # fmt: skip
+                         f"worst {worst:.3g} s, mean {mean:.3g} s", fontsize=9)  # fmt: skip
             ax.set_aspect("equal")
             ax.set_xlabel("platform $x$ (m)")
             ax.set_ylabel("platform $y$ (m)")

@@ -187,7 +187,9 @@ def design_summary(ds: xr.Dataset) -> dict:
             "not_settled": bad,
         }
         if red is not None:
-            out["mean_reduction_percent"] = num(np.nanmean(red)) if bad < ts.size else None
+            out["mean_reduction_percent"] = (
+                num(np.nanmean(red)) if np.isfinite(red).any() else None
+            )
         return out
 
     designs = {}

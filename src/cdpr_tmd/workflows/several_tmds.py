@@ -1,6 +1,6 @@
 """``cdpr-tmd tmds``: one TMD against two of the same total mass, Den Hartog-tuned and
 workspace-robust, over the ``[workspace]`` grid (``docs/several_tmds.md``); results
-file, figure and a short Markdown report."""
+file, figure and ``tmds.md`` (the section the reproduce report carries too)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ from cdpr_tmd.config.grids import (
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import several_tmds_markdown
+from cdpr_tmd.output.report import study_markdown
+from cdpr_tmd.studies.optimize import design_case
 from cdpr_tmd.studies.several_tmds import (
     design_summary,
     run_several_tmds_study,
@@ -52,9 +53,22 @@ def several_tmds_settings(cfg: dict) -> dict:
     }
 
 
+def several_tmds_inputs(cfg: dict) -> tuple:
+    """The study's inputs, checked before any work: ``(simulations, case, total mass
+    kg, xs, ys, settings)``; a ConfigError names the key (the simulation limit, the
+    mass, the grids, the ``[optimize]`` intervals) or the TMD the designs cannot take."""
+    total = check_several_tmds_limit(cfg)
+    case = case_from_config(cfg)
+    mass = KEYS["several_tmds.total_mass"].check(cfg["several_tmds"]["total_mass"])
+    xs, ys = workspace_axes(cfg)
+    settings = several_tmds_settings(cfg)
+    design_case(case, [mass / 2, 1.0, 0.1, mass / 2, 1.0, 0.1])  # the model takes two TMDs
+    return total, case, mass, xs, ys, settings
+
+
 def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
-    """Run (or reuse) the study of ``cfg`` into ``<out_dir>/several_tmds.nc`` with its
-    figure and ``several_tmds.md``.
+    """Run (or reuse) the study of ``cfg`` into ``<out_dir>/tmds.nc`` with its figure
+    and ``tmds.md``.
 
     Returns
     -------
@@ -64,15 +78,11 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         (nx, ny) and :func:`~cdpr_tmd.studies.several_tmds.design_summary`'s
         ``designs`` and ``no_tmd``.
     """
-    total = check_several_tmds_limit(cfg)
-    case = case_from_config(cfg)
-    mass = KEYS["several_tmds.total_mass"].check(cfg["several_tmds"]["total_mass"])
-    xs, ys = workspace_axes(cfg)
-    settings = several_tmds_settings(cfg)
+    total, case, mass, xs, ys, settings = several_tmds_inputs(cfg)
     out_dir = Path(out_dir)
     toml = config_to_toml(cfg)
     key = several_tmds_key(case, mass, xs, ys, settings, toml)
-    path = confined(out_dir, "several_tmds.nc")
+    path = confined(out_dir, "tmds.nc")
     t0 = time.perf_counter()
     ds, computed = reuse_or_run(
         path, key, "several_tmds", total, quiet,
@@ -92,10 +102,10 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         **design_summary(ds),
     }
     summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    md = confined(out_dir, "several_tmds.md")
-    atomic_write_text(md, several_tmds_markdown(summary))
+    md = confined(out_dir, "tmds.md")
+    atomic_write_text(md, study_markdown("tmds", summary))
     summary["report"] = str(md)
     return summary
 
 
-__all__ = ["several_tmds_settings", "several_tmds_study"]
+__all__ = ["several_tmds_inputs", "several_tmds_settings", "several_tmds_study"]
