@@ -237,6 +237,9 @@ def test_the_one_tmd_linear_analysis_refuses_several(capsys):
         linear_parameters(Case.paper().with_tmds(different_tmds()[:2]))
     assert main(["linear", "--set", "tmd.2.mass=0.02"]) == 2
     assert "tmd: " in capsys.readouterr().err
+    assert main(["reproduce", "--out", "unused", "--set", "tmd.2.mass=0.02"]) == 2
+    err = capsys.readouterr().err
+    assert "tmd: reproduce is the paper's study of one TMD" in err and "Traceback" not in err
 
 
 def test_a_study_chunk_may_mix_models():

@@ -50,7 +50,7 @@ def not_applicable(cfg: dict) -> dict[str, str]:
     if several:
         out["pretension"] = "its TMD re-optimisation at each pretension takes one TMD"
     if em:
-        out["tmds"] = "several TMDs must each be mechanical (tmd.kind = electromagnetic)"
+        out["tmds"] = "several TMDs must each be mechanical, and tmd.kind is electromagnetic"
     elif case.model != "nonlinear":
         out["tmds"] = f'several TMDs need model.kind = "nonlinear", not "{case.model}"'
     return out

@@ -16,8 +16,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
 from cdpr_tmd.config.grids import sweep_axes, workspace_axes
+from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
@@ -350,9 +351,11 @@ def reproduce(
     and the report (which points to ``cdpr-tmd calibrate``, not run here: docs/calibration.md).
     Then, unless ``paper_only``, the studies beyond the paper
     (:func:`~cdpr_tmd.workflows.beyond.beyond_studies`: the electromagnetic TMD, the 3-DOF
-    platform, the pretension study, each with its results file, figures and Markdown
-    file in ``out_dir``) for the report's section "Models beyond the paper"
-    (``summary["beyond"]``, None when skipped); their inputs are checked first.
+    platform, the pretension study, one TMD against two, each with its results file,
+    figures and Markdown file in ``out_dir``) for the report's section "Models beyond
+    the paper" (``summary["beyond"]``, None when skipped); their inputs are checked
+    first.  A configuration of several TMDs (``[[tmd]]``) is refused (ConfigError
+    naming ``tmd``): the paper's study has one.
 
     ``executor`` / ``scheduler`` (one connection for the whole study), ``security``,
     ``scheduler_timeout`` and ``chunk_size`` as in :func:`sweep_study`: the sweep, the
@@ -361,6 +364,14 @@ def reproduce(
     paper run here.
     """
     out_dir = Path(out_dir)
+    n_tmds = len(tmd_tables(cfg))
+    if n_tmds > 1:
+        raise ConfigError(
+            "tmd",
+            f"reproduce is the paper's study of one TMD, the configuration has {n_tmds} "
+            "([[tmd]]); several TMDs run in simulate, sweep (TMD 1 varied), workspace, "
+            "optimize (optimize.tmd_count) and tmds (docs/several_tmds.md)",
+        )
     if not paper_only:
         check_beyond(cfg)
     writable_folder(out_dir)
