@@ -160,15 +160,26 @@ def test_killed_cli_study_resumes(tmp_path):
             "--json", "--set", "workspace.nx=16", "--set", "workspace.ny=16"]  # fmt: skip
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = out / ".checkpoints"
-    deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None:
-        if ckpt.exists() and any(ckpt.glob("*/chunk_*.npy")):
-            break
-        time.sleep(0.01)
-    killed = proc.poll() is None
-    if killed:
-        os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+
+    def a_chunk_is_written() -> bool:
+        try:
+            return ckpt.exists() and any(ckpt.glob("*/chunk_*.npy"))
+        except FileNotFoundError:  # a folder renamed into place while it was listed
+            return False
+
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and proc.poll() is None:
+            if a_chunk_is_written():
+                break
+            time.sleep(0.01)
+        killed = proc.poll() is None
+        if killed:
+            os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
     if not killed:
         pytest.skip("the study finished before it could be killed")
     assert not (out / "workspace.nc").exists()
