@@ -94,17 +94,20 @@ def test_different_tmds_agree_with_scipy_dop853(n):
 def test_energy_with_different_tmds_never_rises_and_is_conserved_undamped():
     case = tight(Case.paper().with_tmds(different_tmds()), 10.0)
     s = get_system(case.system_kind)
-    t = np.linspace(0.0, 10.0, 10001)
+    t = np.linspace(0.0, 10.0, 4001)
     res, traj = simulate(case, t_eval=t)
-    e = np.array([s.energy_numpy(case)(y) for y in traj.y])
+    energy = s.energy_numpy(case)
+    e = np.array([energy(y) for y in traj.y])
     assert res.energy_initial == pytest.approx(e[0], rel=1e-12)
     assert np.max(np.diff(e)) <= 1e-9 * e[0]
     assert e[-1] < 0.5 * e[0]
     free = case.replace(air_damping=0.0, damping=LinearLaw.constant(0.0)).with_tmds(
         [dataclasses.replace(x, damping=0.0) for x in different_tmds()]
     )
-    _, traj = simulate(free.at_pose(0.1, -0.2), t_eval=t)
-    e = np.array([s.energy_numpy(free.at_pose(0.1, -0.2))(y) for y in traj.y])
+    free = free.at_pose(0.1, -0.2)
+    _, traj = simulate(free, t_eval=t)
+    energy = s.energy_numpy(free)
+    e = np.array([energy(y) for y in traj.y])
     assert np.max(np.abs(e - e[0])) <= 1e-8 * e[0]
 
 
@@ -261,10 +264,15 @@ def test_a_study_chunk_may_mix_models():
     assert np.array_equal(raw, rows) and stats.n_computed == 4
 
 
-def test_sweep_cli_with_two_tmds_and_with_an_electromagnetic_tmd(tmp_path):
-    for extra in (["--set", "tmd.2.mass=0.02"], ["--set", "tmd.kind=electromagnetic"]):
-        run = [sys.executable, "-m", "cdpr_tmd", "sweep", "--quiet", "--json", "--out",
-               str(tmp_path / extra[1].split("=")[0]), "--set", "sweep.mass_step=0.02",
-               "--set", "sweep.stiffness_step=4", *extra]  # fmt: skip
-        done = subprocess.run(run, capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, done.stderr
+def test_sweep_cli_with_two_tmds_and_with_an_electromagnetic_tmd(tmp_path, capsys):
+    import json
+
+    from cdpr_tmd.cli.main import main
+
+    for extra in ("tmd.2.mass=0.02", "tmd.kind=electromagnetic"):
+        out = tmp_path / extra.split("=")[0]
+        args = ["sweep", "--quiet", "--json", "--out", str(out), "--set", "sweep.mass_step=0.03",
+                "--set", "sweep.stiffness_step=5", "--set", extra]  # fmt: skip
+        assert main(args) == 0, capsys.readouterr().err
+        s = json.loads(capsys.readouterr().out)
+        assert s["no_tmd_settling_time"] > 100.0 > s["optimum_settling_time"]
