@@ -18,6 +18,12 @@ def nan_to_none(obj):
     return obj
 
 
+def finite_or_none(v) -> float | None:
+    """``float(v)``, or None when it is NaN or infinite (for JSON-ready summaries)."""
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
 def utc_now() -> str:
     """The current UTC time, ISO 8601, to the second."""
     return datetime.now(timezone.utc).replace(microsecond=0).isoformat()

@@ -123,3 +123,18 @@ def test_study_where_nothing_settles(tmp_path):
         assert d["worst"] is None and d["mean"] is None and d["not_settled"] == 9
     assert s["designs"]["one_robust"]["mean_reduction_percent"] is None
     assert "not settled somewhere" in Path(s["report"]).read_text()
+
+
+def test_map_statistics_and_farthest_corner():
+    from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
+
+    xs, ys = np.array([0.0, 0.1, 0.2]), np.array([-0.2, 0.0])
+    assert farthest_corner(xs, ys, 0.0, 0.0) == (0.2, -0.2)
+    ts = np.array([[1.0, 5.0, 2.0], [3.0, 4.0, 9.0]])
+    st = map_statistics(ts, xs, ys, (0.0, 0.0), (0.2, -0.2))
+    assert st == {"worst": 9.0, "worst_at": [0.2, 0.0], "mean": pytest.approx(4.0),
+                  "at_pose": 3.0, "at_corner": 2.0, "not_settled": 0}  # fmt: skip
+    ts[0, 1] = np.nan
+    st = map_statistics(ts, xs, ys, (0.1, -0.2), (0.2, -0.2))
+    assert st["worst"] is None and st["worst_at"] == [0.2, 0.0] and st["not_settled"] == 1
+    assert st["at_pose"] is None and st["mean"] == pytest.approx(19.0 / 5)

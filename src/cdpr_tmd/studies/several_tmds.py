@@ -26,23 +26,19 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
+from cdpr_tmd._util import finite_or_none
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import den_hartog, linear_parameters
 from cdpr_tmd.numerics.engine import simulate_batch
 from cdpr_tmd.studies.optimize import Problem, optimize_tmd, workspace_times
 from cdpr_tmd.studies.runner import study_key
 from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
 
 DESIGNS = ("one_den_hartog", "two_den_hartog", "one_robust", "two_robust")
 #: The values of a design: (m_a kg, k_a N/m, b_a N s/m) of TMD 1, then of TMD 2 (NaN
 #: for a design of one TMD).
 PARAMETERS = tuple(f"{p}_{j}" for j in (1, 2) for p in ("mass", "stiffness", "damping"))
-
-
-def farthest_corner(case: Case, xs: np.ndarray, ys: np.ndarray) -> tuple[float, float]:
-    """The corner of the grid ``xs`` x ``ys`` (m) farthest from ``case``'s pose, m."""
-    corners = [(float(x), float(y)) for x in (xs[0], xs[-1]) for y in (ys[0], ys[-1])]
-    return max(corners, key=lambda c: (c[0] - case.x) ** 2 + (c[1] - case.y) ** 2)
 
 
 def den_hartog_at(case: Case, mass: float) -> np.ndarray:
@@ -104,7 +100,7 @@ def run_several_tmds_study(
         ``progress(n)`` after each batch of ``n`` simulations.
     """
     budget = dict(budget or {})
-    corner = farthest_corner(case, xs, ys)
+    corner = farthest_corner(xs, ys, case.x, case.y)
     half = 0.5 * total_mass
     nan3 = np.full(3, np.nan)
     designs = {
@@ -164,46 +160,29 @@ def run_several_tmds_study(
 
 def design_summary(ds: xr.Dataset) -> dict:
     """Per design: its TMDs, and over the workspace grid its worst (and where), mean,
-    configured-pose and corner settling time and the mean reduction; JSON-ready (NaN:
-    None).  With ``no_tmd`` the same for no TMD."""
+    configured-pose and corner settling time
+    (:func:`~cdpr_tmd.studies.workspace.map_statistics`) and the mean reduction;
+    JSON-ready (NaN: None).  With ``no_tmd`` the same for no TMD."""
     xs, ys = ds["x"].values, ds["y"].values
-
-    def at(v, x, y):
-        return v[int(np.argmin(np.abs(ys - y))), int(np.argmin(np.abs(xs - x)))]
-
-    def num(v):
-        v = float(v)
-        return v if np.isfinite(v) else None
-
-    def stats(ts, red=None):
-        bad = int(np.count_nonzero(~np.isfinite(ts)))
-        iy, ix = np.unravel_index(np.nanargmax(ts), ts.shape) if bad < ts.size else (0, 0)
-        out = {
-            "worst": None if bad else num(ts[iy, ix]),
-            "worst_at": [float(xs[ix]), float(ys[iy])],
-            "mean": num(np.nanmean(ts)) if bad < ts.size else None,
-            "at_pose": num(at(ts, ds.attrs["pose_x"], ds.attrs["pose_y"])),
-            "at_corner": num(at(ts, ds.attrs["corner_x"], ds.attrs["corner_y"])),
-            "not_settled": bad,
-        }
-        if red is not None:
-            out["mean_reduction_percent"] = (
-                num(np.nanmean(red)) if np.isfinite(red).any() else None
-            )
-        return out
-
+    pose = (ds.attrs["pose_x"], ds.attrs["pose_y"])
+    corner = (ds.attrs["corner_x"], ds.attrs["corner_y"])
     designs = {}
     for d, name in enumerate(ds["design"].values.tolist()):
         t = ds["design_tmd"].values[d].reshape(-1, 3)
         t = t[np.isfinite(t[:, 0])]
+        red = ds["reduction_percent"].values[d]
         designs[str(name)] = {
             "tmds": [
                 {"mass": float(m), "stiffness": float(k), "damping": float(b)} for m, k, b in t
             ],  # fmt: skip
-            "search_objective": num(ds["design_objective"].values[d]),
-            **stats(ds["settling_time"].values[d], ds["reduction_percent"].values[d]),
+            "search_objective": finite_or_none(ds["design_objective"].values[d]),
+            **map_statistics(ds["settling_time"].values[d], xs, ys, pose, corner),
+            "mean_reduction_percent": (
+                finite_or_none(np.nanmean(red)) if np.isfinite(red).any() else None
+            ),
         }
-    return {"designs": designs, "no_tmd": stats(ds["settling_time_no_tmd"].values)}
+    no_tmd = map_statistics(ds["settling_time_no_tmd"].values, xs, ys, pose, corner)
+    return {"designs": designs, "no_tmd": no_tmd}
 
 
 __all__ = [
@@ -211,7 +190,6 @@ __all__ = [
     "PARAMETERS",
     "den_hartog_at",
     "design_summary",
-    "farthest_corner",
     "run_several_tmds_study",
     "several_tmds_key",
 ]

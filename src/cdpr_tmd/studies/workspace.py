@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
+from cdpr_tmd._util import finite_or_none
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS
 from cdpr_tmd.studies.runner import (
@@ -150,6 +151,36 @@ def mirror_quadrant(ds: xr.Dataset) -> xr.Dataset:
     full_x = xr.concat([left, ds], dim="x")
     top = full_x.isel(y=slice(-2, None, -1)).assign_coords(y=-y[-2::-1])
     return xr.concat([full_x, top], dim="y")
+
+
+def farthest_corner(xs: np.ndarray, ys: np.ndarray, x: float, y: float) -> tuple[float, float]:
+    """The corner of the grid ``xs`` x ``ys`` (m) farthest from the pose ``(x, y)``, m."""
+    corners = [(float(a), float(b)) for a in (xs[0], xs[-1]) for b in (ys[0], ys[-1])]
+    return max(corners, key=lambda c: (c[0] - x) ** 2 + (c[1] - y) ** 2)
+
+
+def map_statistics(ts: np.ndarray, xs: np.ndarray, ys: np.ndarray, pose, corner) -> dict:
+    """Statistics of a settling-time map ``ts`` (s, shape (len(ys), len(xs)), NaN where
+    not settled), JSON-ready: ``worst`` (None if any pose did not settle) and
+    ``worst_at`` (m), ``mean`` (over the settled poses; None if none), the values at the
+    grid poses nearest ``pose`` and ``corner`` (``at_pose``, ``at_corner``; None where
+    not settled) and ``not_settled`` (count)."""
+    bad = int(np.count_nonzero(~np.isfinite(ts)))
+    iy, ix = np.unravel_index(np.nanargmax(ts), ts.shape) if bad < ts.size else (0, 0)
+
+    def at(p):
+        return finite_or_none(
+            ts[int(np.argmin(np.abs(ys - p[1]))), int(np.argmin(np.abs(xs - p[0])))]
+        )
+
+    return {
+        "worst": None if bad else finite_or_none(ts[iy, ix]),
+        "worst_at": [float(xs[ix]), float(ys[iy])],
+        "mean": finite_or_none(np.nanmean(ts)) if bad < ts.size else None,
+        "at_pose": at(pose),
+        "at_corner": at(corner),
+        "not_settled": bad,
+    }
 
 
 def workspace_summary(ds: xr.Dataset) -> dict:

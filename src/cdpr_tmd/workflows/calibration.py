@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import copy
 import itertools
-import math
 import time
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
@@ -52,11 +52,6 @@ from cdpr_tmd.studies.measured import (
 )
 from cdpr_tmd.studies.store import provenance, write_dataset
 from cdpr_tmd.workflows.common import reuse_or_run
-
-
-def _num(v) -> float | None:
-    f = float(v)
-    return f if math.isfinite(f) else None
 
 
 def calibration_inputs(cfg: dict):

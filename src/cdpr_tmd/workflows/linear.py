@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import linear_mass_ratios, linear_search, workspace_axes
@@ -45,11 +46,6 @@ CRITERION_FIELDS = {
 
 def _pairs(lam: np.ndarray) -> list[list[float]]:
     return [[float(z.real), float(z.imag)] for z in lam]
-
-
-def _num(v: float) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def _tuning_dict(t: Tuning, structure: LinearTMDSystem) -> dict:

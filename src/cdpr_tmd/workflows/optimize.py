@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
@@ -46,6 +47,7 @@ from cdpr_tmd.studies.optimize import (
 from cdpr_tmd.studies.runner import study_key
 from cdpr_tmd.studies.store import check_existing, provenance, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
+from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
 from cdpr_tmd.workflows.common import note, progress_bar
 
 #: The compared designs, in order (``comparison`` of the summary).
@@ -55,11 +57,6 @@ DESIGNS = ("pose_optimal", "workspace_robust")
 #: Detuning levels of the report's table, percent (every mass and stiffness error
 #: within +/- the level, of :data:`~cdpr_tmd.config.grids.DETUNING_FACTORS`).
 DETUNING_LEVELS = (0.0, 5.0, 10.0)
-
-
-def _num(v) -> float | None:
-    f = float(v)
-    return f if math.isfinite(f) else None
 
 
 def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
@@ -365,16 +362,11 @@ def robust_summary(ds: xr.Dataset) -> dict:
     :data:`DETUNING_LEVELS`)."""
     xs, ys = ds["x"].values, ds["y"].values
     px, py = float(ds.attrs["pose_x"]), float(ds.attrs["pose_y"])
-    corners = [(x, y) for x in (xs[0], xs[-1]) for y in (ys[0], ys[-1])]
-    cx, cy = max(corners, key=lambda c: (c[0] - px) ** 2 + (c[1] - py) ** 2)
-    ix_c, iy_c = int(np.argmin(np.abs(xs - cx))), int(np.argmin(np.abs(ys - cy)))
-    ix_p, iy_p = int(np.argmin(np.abs(xs - px))), int(np.argmin(np.abs(ys - py)))
+    cx, cy = farthest_corner(xs, ys, px, py)
     err = ds["mass_error"].values
     designs = {}
     for d, name in enumerate(ds["design"].values.tolist()):
-        ts = ds["workspace_settling_time"].values[d]
-        n_bad = int(np.count_nonzero(~np.isfinite(ts)))
-        iy, ix = np.unravel_index(np.nanargmax(ts), ts.shape) if n_bad < ts.size else (0, 0)
+        st = map_statistics(ds["workspace_settling_time"].values[d], xs, ys, (px, py), (cx, cy))
         rows = []
         pt, wt = ds["detuning_pose_time"].values[d], ds["detuning_worst"].values[d]
         i0 = int(np.argmin(np.abs(err)))
@@ -391,12 +383,12 @@ def robust_summary(ds: xr.Dataset) -> dict:
         designs[str(name)] = {
             "tmd": _tmd_dict(ds["design_tmd"].values[d]),
             "own_objective": _num(ds["design_objective"].values[d]),
-            "workspace_worst": None if n_bad else _num(ts[iy, ix]),
-            "workspace_worst_at": [float(xs[ix]), float(ys[iy])],
-            "workspace_mean": _num(np.nanmean(ts)) if n_bad < ts.size else None,
-            "workspace_not_settled": n_bad,
-            "at_pose": _num(ts[iy_p, ix_p]),
-            "at_corner": _num(ts[iy_c, ix_c]),
+            "workspace_worst": st["worst"],
+            "workspace_worst_at": st["worst_at"],
+            "workspace_mean": st["mean"],
+            "workspace_not_settled": st["not_settled"],
+            "at_pose": st["at_pose"],
+            "at_corner": st["at_corner"],
             "detuning": rows,
         }
     return {"corner": [float(cx), float(cy)], "designs": designs,

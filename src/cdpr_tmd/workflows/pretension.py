@@ -9,6 +9,7 @@ import math
 import time
 from pathlib import Path
 
+from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import pretension_search, pretension_study_size, pretension_values
@@ -17,11 +18,6 @@ from cdpr_tmd.output.plots import figures_for, save_figures
 from cdpr_tmd.output.report import study_markdown
 from cdpr_tmd.studies.pretension import pretension_key, run_pretension_study
 from cdpr_tmd.workflows.common import reuse_or_run
-
-
-def _num(v) -> float | None:
-    f = float(v)
-    return None if not math.isfinite(f) else f
 
 
 def pretension_rows(ds) -> list[dict]:
