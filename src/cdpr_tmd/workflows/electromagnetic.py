@@ -12,11 +12,9 @@ from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import em_load_resistances
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.fileio import atomic_write_text, confined
-from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import study_markdown
+from cdpr_tmd.fileio import confined
 from cdpr_tmd.studies.electromagnetic import em_key, em_optimum, run_em_study
-from cdpr_tmd.workflows.common import reuse_or_run
+from cdpr_tmd.workflows.common import reuse_or_run, study_summary
 
 
 def em_settings(cfg: dict) -> dict:
@@ -69,30 +67,20 @@ def electromagnetic_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False
                                     parasitic_damping=s["parasitic_damping"], tuning=s["tuning"],
                                     config_toml=toml, created=utc_now(), progress=update),
     )  # fmt: skip
-    out = em_optimum(ds)
     a = ds.attrs
-    out.update(
-        {
-            "file": str(path),
-            "n_simulations": int(a["n_simulations"]),
-            "n_computed": computed,
-            "elapsed_s": time.perf_counter() - t0,
-            "load_resistance_range": [float(rl[0]), float(rl[-1])],
-            "n_load_resistances": int(rl.size),
-            "tmd": {
-                "mass": float(a["tmd_mass"]),
-                "stiffness": float(a["tmd_stiffness"]),
-                "parasitic_damping": float(a["tmd_parasitic_damping"]),
-                "force_constant": float(a["force_constant"]),
-                "coil_resistance": float(a["coil_resistance"]),
-                "inductance": float(a["inductance"]),
-                "friction_velocity": float(a["friction_velocity"]),
-                "tuning": str(a["tuning"]),
-            },
-        }
-    )
-    out["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    md = confined(out_dir, "electromagnetic.md")
-    atomic_write_text(md, study_markdown("electromagnetic", out))
-    out["report"] = str(md)
-    return out
+    fields = {
+        **em_optimum(ds),
+        "load_resistance_range": [float(rl[0]), float(rl[-1])],
+        "n_load_resistances": int(rl.size),
+        "tmd": {
+            "mass": float(a["tmd_mass"]),
+            "stiffness": float(a["tmd_stiffness"]),
+            "parasitic_damping": float(a["tmd_parasitic_damping"]),
+            "force_constant": float(a["force_constant"]),
+            "coil_resistance": float(a["coil_resistance"]),
+            "inductance": float(a["inductance"]),
+            "friction_velocity": float(a["friction_velocity"]),
+            "tuning": str(a["tuning"]),
+        },
+    }
+    return study_summary("electromagnetic", ds, path, computed, t0, fields)

@@ -16,16 +16,14 @@ from cdpr_tmd.config.grids import (
     platform3dof_study_size,
     workspace_axes,
 )
-from cdpr_tmd.fileio import atomic_write_text, confined
-from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import study_markdown
+from cdpr_tmd.fileio import confined
 from cdpr_tmd.studies.platform3dof import (
     platform3dof_key,
     platform3dof_summary,
     run_platform3dof_study,
     three_dof_case,
 )
-from cdpr_tmd.workflows.common import reuse_or_run
+from cdpr_tmd.workflows.common import reuse_or_run, study_summary
 
 
 def platform3dof_inputs(cfg: dict) -> tuple:
@@ -62,22 +60,14 @@ def platform3dof_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
                                               config_toml=toml, created=utc_now(),
                                               progress=update),
     )  # fmt: skip
-    summary = {
-        "file": str(path),
-        "n_simulations": int(ds.attrs["n_simulations"]),
-        "n_computed": computed,
-        "elapsed_s": time.perf_counter() - t0,
+    fields = {
         "x": [float(xs[0]), float(xs[-1])],
         "y": [float(ys[0]), float(ys[-1])],
         "n_poses": int(xs.size * ys.size),
         "window": window,
         "stats": platform3dof_summary(ds),
     }
-    summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    md = confined(out_dir, "platform3dof.md")
-    atomic_write_text(md, study_markdown("platform3dof", summary))
-    summary["report"] = str(md)
-    return summary
+    return study_summary("platform3dof", ds, path, computed, t0, fields)
 
 
 __all__ = ["platform3dof_inputs", "platform3dof_study"]

@@ -13,11 +13,9 @@ from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import pretension_search, pretension_study_size, pretension_values
-from cdpr_tmd.fileio import atomic_write_text, confined
-from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import study_markdown
+from cdpr_tmd.fileio import confined
 from cdpr_tmd.studies.pretension import pretension_key, run_pretension_study
-from cdpr_tmd.workflows.common import reuse_or_run
+from cdpr_tmd.workflows.common import reuse_or_run, study_summary
 
 
 def pretension_rows(ds) -> list[dict]:
@@ -77,20 +75,8 @@ def pretension_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> 
                                             progress=update),
     )  # fmt: skip
     rows = pretension_rows(ds)
-    summary = {
-        "file": str(path),
-        "n_simulations": int(ds.attrs["n_simulations"]),
-        "n_computed": computed,
-        "elapsed_s": time.perf_counter() - t0,
-        "pose": [case.x, case.y],
-        "tmd_mass": case.tmd.mass,
-        "rows": rows,
-    }
-    summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    md = confined(out_dir, "pretension.md")
-    atomic_write_text(md, study_markdown("pretension", summary))
-    summary["report"] = str(md)
-    return summary
+    fields = {"pose": [case.x, case.y], "tmd_mass": case.tmd.mass, "rows": rows}
+    return study_summary("pretension", ds, path, computed, t0, fields)
 
 
 def best_rows(rows: list[dict]) -> dict:

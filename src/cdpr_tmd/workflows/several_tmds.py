@@ -16,16 +16,14 @@ from cdpr_tmd.config.grids import (
     workspace_axes,
 )
 from cdpr_tmd.config.keys import KEYS
-from cdpr_tmd.fileio import atomic_write_text, confined
-from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import study_markdown
+from cdpr_tmd.fileio import confined
 from cdpr_tmd.studies.optimize import design_case
 from cdpr_tmd.studies.several_tmds import (
     design_summary,
     run_several_tmds_study,
     several_tmds_key,
 )
-from cdpr_tmd.workflows.common import reuse_or_run
+from cdpr_tmd.workflows.common import reuse_or_run, study_summary
 
 #: The ``[optimize]`` keys the robust searches take (``optimize_tmd`` keywords).
 BUDGET_KEYS = ("popsize", "generations", "seed", "polish_points", "polish_rounds",
@@ -89,11 +87,7 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         lambda update: run_several_tmds_study(case, mass, xs, ys, key=key, config_toml=toml,
                                               created=utc_now(), progress=update, **settings),
     )  # fmt: skip
-    summary = {
-        "file": str(path),
-        "n_simulations": int(ds.attrs["n_simulations"]),
-        "n_computed": computed,
-        "elapsed_s": time.perf_counter() - t0,
+    fields = {
         "total_mass": float(ds.attrs["total_mass"]),
         "pose": [float(ds.attrs["pose_x"]), float(ds.attrs["pose_y"])],
         "corner": [float(ds.attrs["corner_x"]), float(ds.attrs["corner_y"])],
@@ -101,11 +95,7 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         "n_objective_poses": len(settings["poses"]),
         **design_summary(ds),
     }
-    summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    md = confined(out_dir, "tmds.md")
-    atomic_write_text(md, study_markdown("tmds", summary))
-    summary["report"] = str(md)
-    return summary
+    return study_summary("tmds", ds, path, computed, t0, fields)
 
 
 __all__ = ["several_tmds_inputs", "several_tmds_settings", "several_tmds_study"]
