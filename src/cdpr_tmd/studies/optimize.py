@@ -31,7 +31,7 @@ from scipy.optimize import differential_evolution
 from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
-from cdpr_tmd.model.linear import linear_parameters
+from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
 from cdpr_tmd.numerics.engine import simulate, simulate_batch
 
 #: Largest sampling interval of the trajectories :func:`exact_stroke` samples, s (the
@@ -143,7 +143,8 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     15-16 at ``case``'s pose, one TMD per (m, k, b) triple) after the configured
     excitation's impulse, m, for many designs at once.
 
-    Exact for the linear model (eigen-decomposition of its state matrix), sampled
+    Exact for the linear model (eigen-decomposition of its state matrix,
+    :meth:`~cdpr_tmd.model.linear.LinearTMDs.state_matrix`), sampled
     at :data:`LINEAR_STROKE_SAMPLES` times over :data:`LINEAR_STROKE_PERIODS` periods of
     the platform alone.  A pulse excitation is replaced by an impulse of its integral.
     The nonlinear model's stroke differs from it by up to about 25 % (docs/optimize.md);
@@ -174,25 +175,15 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     ma = np.where(on, trip[:, :, 0], 1.0)  # an absent TMD: an inert slot
     ka = np.where(on, trip[:, :, 1], 0.0)
     ba = np.where(on, trip[:, :, 2], 0.0)
-    me, ke, be = lp.m_e, lp.k_e, lp.b_e
     n, k = on.shape
     ns = 2 + 2 * k
-    a = np.zeros((n, ns, ns))
-    a[:, 0, 1] = 1.0
-    a[:, 1, 0] = -(ke + ka.sum(axis=1)) / me
-    a[:, 1, 1] = -(be + ba.sum(axis=1)) / me
-    for q in range(k):
-        z, v = 2 + 2 * q, 3 + 2 * q
-        a[:, 1, z] = ka[:, q] / me
-        a[:, 1, v] = ba[:, q] / me
-        a[:, z, v] = 1.0
-        a[:, v, 0] = ka[:, q] / ma[:, q]
-        a[:, v, 1] = ba[:, q] / ma[:, q]
-        a[:, v, z] = -ka[:, q] / ma[:, q]
-        a[:, v, v] = -ba[:, q] / ma[:, q]
+    a = np.stack([
+        LinearTMDs(lp.m_e, lp.k_e, lp.b_e, tuple(zip(ma[i], ka[i], ba[i], strict=True)))
+        .state_matrix() for i in range(n)
+    ]) if n else np.zeros((0, ns, ns))  # fmt: skip
     lam, vec = np.linalg.eig(a)
     x0 = np.zeros((n, ns, 1), dtype=complex)
-    x0[:, 1, 0] = j / me
+    x0[:, 1, 0] = j / lp.m_e
     c = np.linalg.solve(vec, x0)[..., 0]
     t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
                     LINEAR_STROKE_SAMPLES)  # fmt: skip
