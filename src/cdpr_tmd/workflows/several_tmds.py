@@ -30,12 +30,12 @@ BUDGET_KEYS = ("popsize", "generations", "seed", "polish_points", "polish_rounds
                "polish_span", "candidates")  # fmt: skip
 
 
-def several_tmds_settings(cfg: dict) -> dict:
+def several_tmds_settings(cfg: dict, case=None) -> dict:
     """The study's keyword arguments (:func:`run_several_tmds_study`) from the
     ``[optimize]`` keys: pose grid, stiffness and damping intervals, stroke limit,
-    metric and search budget."""
+    metric and search budget (``case``: ``cfg``'s, if already built)."""
     o = cfg["optimize"]
-    case = case_from_config(cfg)
+    case = case_from_config(cfg) if case is None else case
     xs, ys = optimize_poses(cfg)
     poses = tuple((float(x), float(y)) for y in ys for x in xs)
     for x, y in poses:
@@ -59,7 +59,7 @@ def several_tmds_inputs(cfg: dict) -> tuple:
     case = case_from_config(cfg)
     mass = KEYS["several_tmds.total_mass"].check(cfg["several_tmds"]["total_mass"])
     xs, ys = workspace_axes(cfg)
-    settings = several_tmds_settings(cfg)
+    settings = several_tmds_settings(cfg, case)
     design_case(case, [mass / 2, 1.0, 0.1, mass / 2, 1.0, 0.1])  # the model takes two TMDs
     return total, case, mass, xs, ys, settings
 

@@ -25,7 +25,6 @@ import numpy as np
 from numba import njit
 from numba.cpython.unsafe.tuple import tuple_setitem
 
-from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import MULTI_TMD_KINDS
 from cdpr_tmd.model.systems import out_of_plane as nl
 from cdpr_tmd.model.systems.spec import Packed, Param, System
@@ -86,13 +85,9 @@ def _params(n: int) -> tuple[Param, ...]:
 
 
 def _slots(case, n: int) -> list[tuple[float, float, float, float]]:
-    tmds = case.tmds
-    if len(tmds) > n:
-        raise ConfigError(
-            "model.kind", f'"{MULTI_TMD_KINDS[n]}" carries at most {n} TMDs, got {len(tmds)}'
-        )
-    full = [(float(t.mass), float(t.stiffness), float(t.damping)) for t in tmds]
-    full += [(1.0, 0.0, 0.0)] * (n - len(tmds))
+    """``(m, k, b, 1 / m)`` of each of the n slots (Case has checked that its TMDs fit)."""
+    full = [(float(t.mass), float(t.stiffness), float(t.damping)) for t in case.tmds]
+    full += [(1.0, 0.0, 0.0)] * (n - len(full))
     return [(m, k, b, 1.0 / m) for m, k, b in full]
 
 
