@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
-from cdpr_tmd.studies.store import open_results
 
 SMALL = ["amplitude.n_impulses=3", "amplitude.backbone_points=4", "amplitude.backbone_periods=4",
          "amplitude.stiffness_min=14", "amplitude.stiffness_max=22", "amplitude.stiffness_step=1",

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cdpr_tmd import Case
+from cdpr_tmd.catalog import RunContext, open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.studies.platform3dof import platform3dof_summary, run_platform3dof_study
-from cdpr_tmd.studies.store import open_results
-from cdpr_tmd.workflows.platform3dof import platform3dof_study
+from cdpr_tmd.workflows.driver import run_study
 
 SMALL = ["workspace.nx=3", "workspace.ny=3", "platform3dof.n_samples=1501"]
 
@@ -64,7 +65,7 @@ def test_off_centre_the_platform_moves_in_plane_and_settles_differently(mirrored
 
 def test_study_writes_a_labelled_file_and_reuses_it(tmp_path):
     cfg = load_config(overrides=SMALL)
-    s = platform3dof_study(cfg, tmp_path, quiet=True)
+    s = run_study("platform3dof", cfg, RunContext(Path(tmp_path), quiet=True))
     assert s["n_computed"] == 8 * 9
     ds = open_results(s["file"], "platform3dof")
     assert ds["settling_time_3dof_tmd"].attrs["units"] == "s"
@@ -75,7 +76,7 @@ def test_study_writes_a_labelled_file_and_reuses_it(tmp_path):
         "platform3dof_inplane.png",
     }
     assert platform3dof_summary(ds) == s["stats"]
-    again = platform3dof_study(cfg, tmp_path, quiet=True)
+    again = run_study("platform3dof", cfg, RunContext(Path(tmp_path), quiet=True))
     assert again["n_computed"] == 0
 
 
@@ -104,5 +105,5 @@ def test_cli_json_and_bad_keys(tmp_path, capsys):
 def test_study_limit_names_the_grid_keys():
     cfg = load_config(overrides=["workspace.nx=400", "workspace.ny=400"])
     with pytest.raises(ConfigError) as info:
-        platform3dof_study(cfg, "unused", quiet=True)
+        run_study("platform3dof", cfg, RunContext(Path("unused"), quiet=True))
     assert info.value.key == "workspace.nx/workspace.ny"

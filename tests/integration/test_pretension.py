@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
+from cdpr_tmd.catalog import RunContext
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
-from cdpr_tmd.workflows.pretension import pretension_study
+from cdpr_tmd.workflows.driver import run_study
 
 SMALL = [
     "pretension.min=20", "pretension.max=200", "pretension.n=3",
@@ -24,7 +26,7 @@ SMALL = [
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("pretension")
     cfg = load_config(None, SMALL)
-    return cfg, out, pretension_study(cfg, out, quiet=True)
+    return cfg, out, run_study("pretension", cfg, RunContext(Path(out), quiet=True))
 
 
 def test_files_and_counts(study):

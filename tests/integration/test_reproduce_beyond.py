@@ -12,11 +12,11 @@ import json
 
 import pytest
 
+from cdpr_tmd.catalog import open_results
+from cdpr_tmd.catalog.pretension import rows as pretension_rows
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.studies.electromagnetic import em_optimum
 from cdpr_tmd.studies.platform3dof import platform3dof_summary
-from cdpr_tmd.studies.store import open_results
-from cdpr_tmd.workflows.pretension import pretension_rows
 
 #: The paper's part as in test_studies.py, the amplitude and optimiser sections shrunk,
 #: and the three studies on the grids their own tests use.
@@ -133,7 +133,7 @@ def test_the_numbers_are_those_of_the_results_files(run, first):
 def test_the_several_tmds_numbers_are_those_of_its_file(run, first):
     from cdpr_tmd.studies.several_tmds import design_summary
 
-    d = design_summary(open_results(run / "tmds.nc", "several_tmds"))
+    d = design_summary(open_results(run / "tmds.nc", "tmds"))
     assert d["designs"] == first["summary"]["beyond"]["tmds"]["designs"]
     sec = _section(first["md"], "tmds")
     for name, r in d["designs"].items():
@@ -178,9 +178,8 @@ def test_bad_input_to_a_study_stops_reproduce_before_any_work(tmp_path, capsys):
 
 def test_a_study_that_does_not_apply_is_skipped_and_said_why():
     from cdpr_tmd.config import load_config
-    from cdpr_tmd.output.report import _md, beyond_blocks
-    from cdpr_tmd.workflows.beyond import STUDIES as RUN
-    from cdpr_tmd.workflows.beyond import check_beyond, not_applicable
+    from cdpr_tmd.output.report import markdown
+    from cdpr_tmd.workflows.beyond import beyond, beyond_blocks, check_beyond, not_applicable
 
     assert not_applicable(load_config()) == {}
     em = not_applicable(load_config(overrides=["tmd.kind=electromagnetic"]))
@@ -188,7 +187,7 @@ def test_a_study_that_does_not_apply_is_skipped_and_said_why():
     two = not_applicable(load_config(overrides=["tmd.2.mass=0.02"]))
     assert set(two) == {"electromagnetic", "platform3dof", "pretension"}
     check_beyond(load_config(overrides=["tmd.2.mass=0.02"]))  # the skipped ones unchecked
-    md = _md(beyond_blocks({name: {"skipped": why} for name, why in two.items()}))
+    md = markdown(beyond_blocks({name: {"skipped": why} for name, why in two.items()}))
     for name, why in two.items():
         assert f"`cdpr-tmd {name}`: skipped" in md and why in md
-    assert set(RUN) == set(STUDIES)
+    assert set(beyond()) == set(STUDIES)

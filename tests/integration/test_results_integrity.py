@@ -30,15 +30,8 @@ from cdpr_tmd.studies.store import content_sha256, open_results, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_cases
 from cdpr_tmd.studies.workspace import workspace_cases
 from cdpr_tmd.workflows.paper import sweep_study
+from small_grids import SMALL_SWEEP
 
-SMALL_SWEEP = [
-    "sweep.mass_min=0.05",
-    "sweep.mass_max=0.11",
-    "sweep.mass_step=0.03",
-    "sweep.stiffness_min=10",
-    "sweep.stiffness_max=22",
-    "sweep.stiffness_step=4",
-]  # fmt: skip  (1 + 3 x 4 = 13 simulations)
 SETS = sum((["--set", s] for s in SMALL_SWEEP), [])
 
 

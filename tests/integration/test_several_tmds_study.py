@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from cdpr_tmd import Case
+from cdpr_tmd.catalog import RunContext, open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.config.grids import several_tmds_study_size
@@ -18,8 +19,7 @@ from cdpr_tmd.model.linear import den_hartog, linear_parameters
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.studies.optimize import Problem, design_case, linear_stroke, optimize_tmd
 from cdpr_tmd.studies.several_tmds import design_summary
-from cdpr_tmd.studies.store import open_results
-from cdpr_tmd.workflows.several_tmds import several_tmds_study
+from cdpr_tmd.workflows.driver import run_study
 
 SMALL = ["workspace.nx=3", "workspace.ny=3", "optimize.nx=2", "optimize.ny=2",
          "optimize.popsize=4", "optimize.generations=2", "optimize.polish_rounds=1",
@@ -30,13 +30,13 @@ SMALL = ["workspace.nx=3", "workspace.ny=3", "optimize.nx=2", "optimize.ny=2",
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("tmds")
     cfg = load_config(overrides=SMALL)
-    return cfg, out, several_tmds_study(cfg, out, quiet=True)
+    return cfg, out, run_study("tmds", cfg, RunContext(Path(out), quiet=True))
 
 
 def test_study_file_designs_and_reuse(study):
     cfg, out, s = study
     assert 0 < s["n_computed"] <= several_tmds_study_size(cfg)
-    ds = open_results(s["file"], "several_tmds")
+    ds = open_results(s["file"], "tmds")
     assert ds["settling_time"].attrs["units"] == "s"
     assert design_summary(ds)["designs"] == s["designs"]
     d = s["designs"]
@@ -59,7 +59,7 @@ def test_study_file_designs_and_reuse(study):
     assert np.all(ds["reduction_percent"].values > 50.0)
     assert any(p.endswith("several_tmds.png") for p in s["figures"])
     assert "two TMDs" in Path(s["report"]).read_text()
-    again = several_tmds_study(cfg, out, quiet=True)
+    again = run_study("tmds", cfg, RunContext(Path(out), quiet=True))
     assert again["n_computed"] == 0 and again["designs"] == s["designs"]
 
 
@@ -104,7 +104,7 @@ def test_optimize_with_two_tmds_cli(tmp_path, capsys):
 
 
 def test_bad_keys_exit_2(tmp_path, capsys):
-    for bad, key in (("several_tmds.total_mass=0", "several_tmds.total_mass"),
+    for bad, key in (("tmds.total_mass=0", "tmds.total_mass"),
                      ("optimize.tmd_count=4", "optimize.tmd_count")):  # fmt: skip
         assert main(["tmds", "--out", str(tmp_path / "x"), "--quiet", "--set", bad]) == 2
         assert key in capsys.readouterr().err
@@ -113,12 +113,12 @@ def test_bad_keys_exit_2(tmp_path, capsys):
 def test_study_limit():
     cfg = load_config(overrides=["limits.max_simulations=20000"])
     with pytest.raises(ConfigError, match="the tmds study"):
-        several_tmds_study(cfg, "unused", quiet=True)
+        run_study("tmds", cfg, RunContext(Path("unused"), quiet=True))
 
 
 def test_study_where_nothing_settles(tmp_path):
     cfg = load_config(overrides=[*SMALL, "solver.t_max=0.5"])
-    s = several_tmds_study(cfg, tmp_path, quiet=True)
+    s = run_study("tmds", cfg, RunContext(Path(tmp_path), quiet=True))
     for d in (*s["designs"].values(), s["no_tmd"]):
         assert d["worst"] is None and d["mean"] is None and d["not_settled"] == 9
     assert s["designs"]["one_robust"]["mean_reduction_percent"] is None

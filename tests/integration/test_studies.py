@@ -25,15 +25,7 @@ from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
 from cdpr_tmd.studies.workspace import mirror_quadrant, run_workspace
 from cdpr_tmd.workflows.paper import sweep_study, workspace_study
-
-SMALL_SWEEP = [
-    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
-    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
-]  # fmt: skip
-SMALL_WS = [
-    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
-    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
-]  # fmt: skip
+from small_grids import SMALL_SWEEP, SMALL_WS
 
 
 def test_small_sweep_matches_one_by_one_simulation():

@@ -8,8 +8,9 @@ Layer order, lowest first (a module may import its own layer or lower ones):
    imports the other)
 3. ``studies`` (runner, store, sweep, workspace, responses)
 4. ``output`` (plots, report)
-5. ``workflows`` (the paper's study end to end)
-6. ``cli``
+5. ``catalog`` (the study declarations and their registry)
+6. ``workflows`` (the generic study driver, the paper's study end to end)
+7. ``cli``
 
 The physics (``model``, ``numerics``) never imports matplotlib.
 """
@@ -22,9 +23,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2] / "src" / "cdpr_tmd"
 
 LAYERS = {
-    "errors": 0, "_util": 0, "fileio": 0, "reference": 0, "__init__": 7, "__main__": 7,
-    "model": 1, "numerics": 2, "config": 2, "studies": 3, "output": 4, "workflows": 5,
-    "cli": 6,
+    "errors": 0, "_util": 0, "fileio": 0, "reference": 0, "__init__": 8, "__main__": 8,
+    "model": 1, "numerics": 2, "config": 2, "studies": 3, "output": 4, "catalog": 5,
+    "workflows": 6, "cli": 7,
 }  # fmt: skip
 SIBLINGS_APART = {("numerics", "config"), ("config", "numerics")}
 

@@ -34,15 +34,8 @@ from cdpr_tmd.model.validity import (
 )
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
+from small_grids import SMALL_SWEEP, SMALL_WS
 
-SMALL_SWEEP = [
-    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
-    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
-]  # fmt: skip
-SMALL_WS = [
-    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
-    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
-]  # fmt: skip
 EXTREME = ["robot.platform_mass=1e-6", "excitation.impulse=1000"]
 
 

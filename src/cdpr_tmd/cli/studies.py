@@ -1,5 +1,6 @@
 """Study sub-commands of the CLI: sweep, workspace, figures, reproduce, linear,
-pretension, calibrate, amplitude, optimize, electromagnetic, platform3dof, tmds, plot.
+calibrate, amplitude, optimize, plot, and one command per declared study
+(:mod:`cdpr_tmd.catalog`: electromagnetic, platform3dof, pretension, tmds, ...).
 
 Each takes the same CONFIG and ``--set`` options as ``simulate``, ``--out DIR``
 for the files it writes and ``--json`` for its summary on stdout.
@@ -12,8 +13,10 @@ import json
 from pathlib import Path
 
 from cdpr_tmd._util import nan_to_none
+from cdpr_tmd.catalog import Cluster, RunContext, studies
 from cdpr_tmd.config import load_config
 from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.output.text import fmt
 from cdpr_tmd.studies.distributed import DEFAULT_TIMEOUT
 from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE
 
@@ -98,18 +101,17 @@ def add_commands(sub, common) -> None:
     _out(p, "results/figures")
     _cluster(p)
 
+    names = ", ".join(n for n, st in studies().items() if st.in_reproduce)
     p = sub.add_parser(
-        "reproduce",
-        help="the whole paper study, then the electromagnetic, 3-DOF and pretension "
-        "studies, and the report",
+        "reproduce", help=f"the whole paper study, then the studies {names}, and the report"
     )
     common(p)
     _out(p, "results")
     _cluster(p)
     p.add_argument(
         "--paper-only", action="store_true",
-        help="only the paper's study: skip the electromagnetic, platform3dof and pretension "
-        "studies (the report says how to run each)",
+        help=f"only the paper's study: skip the studies {names} (the report says how to run "
+        "each)",
     )  # fmt: skip
 
     p = sub.add_parser(
@@ -126,14 +128,6 @@ def add_commands(sub, common) -> None:
     _cluster(p)
 
     p = sub.add_parser(
-        "pretension",
-        help="settling time against the cable pretension, without a TMD, with the "
-        "configured TMD and with the TMD re-optimised at each pretension",
-    )
-    common(p)
-    _out(p, "results/pretension")
-
-    p = sub.add_parser(
         "calibrate",
         help="fit the unreported parameters (b_r, b_a, impulse, band) to the paper's numbers, "
         "or with --measured to a measured free response",
@@ -144,12 +138,6 @@ def add_commands(sub, common) -> None:
         "--measured", default=None, metavar="FILE.csv",
         help="fit b_r, the pretension and the TMD to a measured response (columns t_s, z1_m)",
     )  # fmt: skip
-
-    p = sub.add_parser(
-        "amplitude", help="backbone curve and the optimum TMD against the impulse size"
-    )
-    common(p)
-    _out(p, "results/amplitude")
 
     p = sub.add_parser(
         "optimize",
@@ -164,29 +152,13 @@ def add_commands(sub, common) -> None:
     p.add_argument("--pareto", action="store_true",
                    help="also the Pareto front of the objective against the mass ratio (NSGA-II)")  # fmt: skip
 
-    p = sub.add_parser(
-        "electromagnetic",
-        help="electromagnetic TMD: settling time and harvested energy against the load "
-        "resistance, without and with friction",
-    )
-    common(p)
-    _out(p, "results/electromagnetic")
-
-    p = sub.add_parser(
-        "platform3dof",
-        help="over the workspace grid, the 3-DOF platform (x, y, z) against the 1-DOF "
-        "model: in-plane motion and settling-time differences, without and with the TMD",
-    )
-    common(p)
-    _out(p, "results/platform3dof")
-
-    p = sub.add_parser(
-        "tmds",
-        help="one TMD against two of the same total mass (Den Hartog at two poses, and "
-        "workspace-robust), over the workspace grid",
-    )
-    common(p)
-    _out(p, "results/tmds")
+    for name, study in studies().items():  # the declared studies (cdpr_tmd.catalog)
+        p = sub.add_parser(name, help=study.help)
+        common(p)
+        _out(p, f"results/{name}")
+        _cluster(p)
+        for opt in study.options:
+            p.add_argument(*opt.flags, dest=opt.dest, **opt.kwargs)
 
     p = sub.add_parser("plot", help="redraw the figures of a results file without simulating")
     p.add_argument("file", help="a .nc results file written by a study")
@@ -231,8 +203,7 @@ def _done(name: str, s: dict) -> str:
             f"{s['elapsed_s']:.2f} s -> {s['file']}, {s['report']}")  # fmt: skip
 
 
-def _fmt(v, unit: str = "", nd: int = 5) -> str:
-    return "n/a" if v is None else f"{v:.{nd}g}{unit}"
+_fmt = fmt
 
 
 def _linear(args: argparse.Namespace) -> int:
@@ -266,55 +237,6 @@ def _linear(args: argparse.Namespace) -> int:
     return 0
 
 
-def _pretension(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.pretension import pretension_study
-
-    cfg = load_config(args.config, args.overrides)
-    check_out(args.out)
-    s = pretension_study(cfg, args.out, quiet=args.quiet)
-    lines = [_done("pretension", s)]
-    for r in s["rows"]:
-        lines.append(
-            f"  {r['pretension']:8.4g} N: no TMD {_fmt(r['settling_time_no_tmd'], ' s', 4)}, "
-            f"configured TMD {_fmt(r['settling_time_tmd'], ' s', 4)}, re-optimised "
-            f"{_fmt(r['settling_time_optimum'], ' s', 4)} (k_a {_fmt(r['optimum_stiffness'], '', 4)}"
-            f" N/m, b_a {_fmt(r['optimum_damping'], '', 4)} N s/m); peak tension "
-            f"{_fmt(r['peak_tension_no_tmd'], ' N', 4)}"
-        )
-    _emit(args, s, lines)
-    return 0
-
-
-def _electromagnetic(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.electromagnetic import electromagnetic_study
-
-    cfg = load_config(args.config, args.overrides)
-    check_out(args.out)
-    s = electromagnetic_study(cfg, args.out, quiet=args.quiet)
-    t = s["tmd"]
-    lines = [
-        _done("electromagnetic", s),
-        f"TMD m_a {t['mass']:g} kg, k_a {t['stiffness']:.5g} N/m ({t['tuning']}), parasitic "
-        f"b_a {t['parasitic_damping']:g} N s/m, K {t['force_constant']:g} N/A, R_c "
-        f"{t['coil_resistance']:g} ohm, L {t['inductance']:g} H; no TMD "
-        f"{_fmt(s['settling_time_no_tmd'], ' s')}",
-        f"Den Hartog b_a {s['den_hartog_damping']:.5g} N s/m: R_l "
-        f"{_fmt(s['den_hartog_load_resistance'], ' ohm')}",
-    ]
-    for c in s["curves"]:
-        lines.append(
-            f"  friction {c['friction']:g} N: settling optimum R_l "
-            f"{_fmt(c['optimum_load_resistance'], ' ohm')} "
-            f"({_fmt(c['optimum_settling_time'], ' s', 4)}, harvest "
-            f"{_fmt(c.get('harvested_energy'), ' J', 4)}); largest harvest "
-            f"{_fmt(c['best_harvested_energy'], ' J', 4)} at R_l "
-            f"{_fmt(c['best_harvest_load_resistance'], ' ohm')}; at the Den Hartog R_l "
-            f"{_fmt(c['settling_time_den_hartog'], ' s', 4)}"
-        )
-    _emit(args, s, lines)
-    return 0
-
-
 def _calibrate(args: argparse.Namespace) -> int:
     from cdpr_tmd.workflows.calibration import calibrate_study, measured_fit_study
 
@@ -344,25 +266,6 @@ def _calibrate(args: argparse.Namespace) -> int:
         ("every target met" if s["meets_every_target"] else "NOT every target met")
         + f" within {100 * s['tolerance']:g} % -> {s['report']}, {s['calibrated_toml']}"
     )
-    _emit(args, s, lines)
-    return 0
-
-
-def _amplitude(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.calibration import amplitude_study
-
-    cfg = load_config(args.config, args.overrides)
-    check_out(args.out)
-    s = amplitude_study(cfg, args.out, quiet=args.quiet)
-    lines = [f"amplitude: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
-             f"{s['elapsed_s']:.1f} s -> {s['file']}"]  # fmt: skip
-    for b in s["backbone"][:: max(1, len(s["backbone"]) // 8)]:
-        lines.append(f"  amplitude {b['amplitude'] * 1e3:9.4g} mm: {_fmt(b['frequency'])} rad/s")
-    for o in s["optimum"]:
-        lines.append(f"  J {o['impulse']:8.4g} N s: optimum k_a {_fmt(o['optimum_stiffness'])} "
-                     f"N/m (joint {_fmt(o['joint_stiffness'])} N/m, "
-                     f"{_fmt(o['joint_damping'])} N s/m)")  # fmt: skip
-    lines.append(s["paragraph"])
     _emit(args, s, lines)
     return 0
 
@@ -413,41 +316,24 @@ def _optimize(args: argparse.Namespace) -> int:
     return 0
 
 
-def _platform3dof(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.platform3dof import platform3dof_study
+def run_context(args: argparse.Namespace) -> RunContext:
+    """The run context of a study command: ``--out``, ``--quiet`` and the cluster
+    options (checked: a ConfigError names the option)."""
+    c = cluster_options(args)
+    cluster = Cluster(scheduler=c["scheduler"], security=c["security"],
+                      timeout=c["scheduler_timeout"], chunk_size=c["chunk_size"])  # fmt: skip
+    return RunContext(out_dir=check_out(args.out), quiet=args.quiet, cluster=cluster)
+
+
+def _declared(study, args: argparse.Namespace) -> int:
+    """A declared study's command: load the configuration, run, print."""
+    from cdpr_tmd.workflows.driver import run_study
 
     cfg = load_config(args.config, args.overrides)
-    check_out(args.out)
-    s = platform3dof_study(cfg, args.out, quiet=args.quiet)
-    lines = [_done("platform3dof", s)]
-    for tl, name in (("no_tmd", "no TMD"), ("tmd", "with TMD")):
-        st = s["stats"][tl]
-        parts = []
-        for var, label, unit in (("inplane_x", "max |x1|", " m"), ("inplane_y", "max |y1|", " m"),
-                                 ("difference", "max |T_3dof - T_1dof|", " s")):  # fmt: skip
-            r = st[var]
-            at = "" if r["at"] is None else f" at ({r['at'][0]:g}, {r['at'][1]:g})"
-            parts.append(f"{label} {_fmt(r['max_abs'], unit, 4)}{at}")
-        lines.append(f"  {name}: " + ", ".join(parts))
-    _emit(args, s, lines)
-    return 0
-
-
-def _tmds(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.several_tmds import several_tmds_study
-
-    cfg = load_config(args.config, args.overrides)
-    check_out(args.out)
-    s = several_tmds_study(cfg, args.out, quiet=args.quiet)
-    lines = [
-        _done("tmds", s),
-        f"  no TMD: worst {_fmt(s['no_tmd']['worst'], ' s', 4)}, mean "
-        f"{_fmt(s['no_tmd']['mean'], ' s', 4)}",
-    ]
-    for name, d in s["designs"].items():
-        lines.append(f"  {name}: worst {_fmt(d['worst'], ' s', 4)}, mean "
-                     f"{_fmt(d['mean'], ' s', 4)} over the workspace")  # fmt: skip
-    _emit(args, s, lines)
+    ctx = run_context(args)
+    options = {o.dest: getattr(args, o.dest) for o in study.options}
+    s = run_study(study, cfg, ctx, options=options)
+    _emit(args, s, [_done(study.name, s), *study.lines(s)])
     return 0
 
 
@@ -464,22 +350,15 @@ def run(args: argparse.Namespace) -> int:
         workspace_study,
     )
 
+    declared = studies()
+    if args.command in declared:
+        return _declared(declared[args.command], args)
     if args.command == "linear":
         return _linear(args)
-    if args.command == "pretension":
-        return _pretension(args)
     if args.command == "calibrate":
         return _calibrate(args)
-    if args.command == "amplitude":
-        return _amplitude(args)
     if args.command == "optimize":
         return _optimize(args)
-    if args.command == "electromagnetic":
-        return _electromagnetic(args)
-    if args.command == "platform3dof":
-        return _platform3dof(args)
-    if args.command == "tmds":
-        return _tmds(args)
     if args.command == "plot":
         if args.out is not None:
             check_out(args.out)

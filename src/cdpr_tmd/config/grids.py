@@ -407,28 +407,11 @@ def platform3dof_study_size(cfg: dict) -> int:
     """Simulations of the 3-DOF study: ``PLATFORM3DOF_PER_POSE`` per pose of the
     ``[workspace]`` grid.
 
-    Checked by the study itself (:func:`check_platform3dof_limit`), not at load: the
+    Checked when the study runs (its declaration's size), not at load: the
     grid is the workspace study's, which a larger count must not refuse.
     """
     _, _, nx, ny = _grid_counts(cfg)
     return PLATFORM3DOF_PER_POSE * nx * ny
-
-
-def check_platform3dof_limit(cfg: dict) -> None:
-    """Refuse a 3-DOF study of more simulations than ``limits.max_simulations``
-    (:class:`ConfigError` naming the grid keys)."""
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
-    n = platform3dof_study_size(cfg)
-    if n > limit:
-        _, _, nx, ny = _grid_counts(cfg)
-        raise ConfigError(
-            "workspace.nx/workspace.ny",
-            f"the 3-DOF study has {nx} x {ny} poses x {PLATFORM3DOF_PER_POSE} = {n} "
-            f"simulations; at most limits.max_simulations = {limit} are allowed (raise it "
-            "with --set limits.max_simulations=N or in [limits])",
-        )
 
 
 def _grid_counts(cfg: dict) -> tuple[int, int, int, int]:
@@ -541,24 +524,6 @@ def check_calibrate_limits(cfg: dict) -> int:
     return n
 
 
-def check_amplitude_limits(cfg: dict) -> int:
-    """Refuse an amplitude study of more simulations than ``limits.max_simulations``
-    (:func:`amplitude_study_size`); checked when it runs (``amplitude``, ``reproduce``),
-    as :func:`check_calibrate_limits`.  Returns the count."""
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
-    n = amplitude_study_size(cfg)
-    if n > limit:
-        raise ConfigError(
-            "amplitude.n_impulses/amplitude.stiffness_step",
-            f"the amplitude study has {n} simulations (backbone_points + n_impulses x (1 + "
-            f"stiffnesses x (n_dampings + 1))); at most limits.max_simulations = {limit} are "
-            "allowed (raise it with --set limits.max_simulations=N or in [limits])",
-        )
-    return n
-
-
 def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
     """Refuse an optimize run of more simulations than ``limits.max_simulations``: the
     parts of :func:`optimize_study_size` it runs (search and comparison always, the
@@ -602,21 +567,3 @@ def several_tmds_study_size(cfg: dict) -> int:
     n = sum(nx * ny * _search_evaluations(cfg, k, n_block) for k in (1, 2))
     _, _, wx, wy = _grid_counts(cfg)
     return n + 5 * wx * wy
-
-
-def check_several_tmds_limit(cfg: dict) -> int:
-    """Refuse a ``tmds`` study of more simulations than ``limits.max_simulations``
-    (checked when it runs, as :func:`check_platform3dof_limit`).  Returns the count."""
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
-    n = several_tmds_study_size(cfg)
-    if n > limit:
-        raise ConfigError(
-            "optimize.popsize/optimize.generations",
-            f"the tmds study has up to {n} simulations (two robust searches over the "
-            "[optimize] pose grid and five maps over the [workspace] grid); at most "
-            f"limits.max_simulations = {limit} are allowed (raise it with --set "
-            "limits.max_simulations=N or in [limits])",
-        )
-    return n

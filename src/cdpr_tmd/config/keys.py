@@ -209,7 +209,7 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize --pareto: NSGA-II population"),
     _k("optimize", "pareto_generations", INTEGER, "", 1, 100000,
        doc="optimize --pareto: NSGA-II generations after the initial population"),
-    _k("several_tmds", "total_mass", NUMBER, "kg", 1e-6, 1e4,
+    _k("tmds", "total_mass", NUMBER, "kg", 1e-6, 1e4,
        doc="tmds study: total TMD mass M of every design (one TMD of M, two of M / 2)"),
     _k("electromagnetic", "load_resistance_min", NUMBER, "ohm", 0.0, 1e9, lo_open=True,
        doc="electromagnetic study: smallest load resistance R_l of the log grid"),

@@ -245,6 +245,10 @@ def _check_law(k: Key, v: Any) -> None:
         raise ConfigError(key, f"must be a number, a preset name or a table, got {v!r}")
 
 
+#: Sections renamed: old name -> new (refused with a message that says so).
+RENAMED_SECTIONS = {"several_tmds": "tmds"}
+
+
 def validate_tree(cfg: dict) -> None:
     """Check section and key names, value types and the declared ranges.
 
@@ -255,6 +259,9 @@ def validate_tree(cfg: dict) -> None:
     if not isinstance(cfg, dict):
         raise ConfigError("<root>", "configuration must be a table")
     for section, body in cfg.items():
+        if section in RENAMED_SECTIONS:
+            raise ConfigError(section, f"renamed to [{RENAMED_SECTIONS[section]}] (the study's "
+                              "one name; its keys are unchanged)")  # fmt: skip
         if section not in SCHEMA:
             raise ConfigError(section, f"unknown section; known sections: {sorted(SCHEMA)}")
         if section == "tmd" and isinstance(body, list):

@@ -1095,8 +1095,10 @@ def plot_platform3dof(ds) -> dict[str, Figure]:
 
 
 def figures_for(ds) -> dict[str, Figure]:
-    """Every figure a results dataset supports, by its ``study`` attribute (file stem ->
-    figure, unsaved: pass them to :func:`save_figures`)."""
+    """Every figure a results dataset of the studies not yet declared in
+    :mod:`cdpr_tmd.catalog` supports, by its ``study`` attribute (file stem -> figure,
+    unsaved: pass them to :func:`save_figures`); a declared study's are its
+    ``Study.figures`` (:func:`cdpr_tmd.workflows.paper.figures_of`)."""
     study = ds.attrs.get("study")
     if study == "sweep":
         return plot_sweep(ds)
@@ -1117,10 +1119,6 @@ def figures_for(ds) -> dict[str, Figure]:
         return plot_model_curves(ds)
     if study == "linear":
         return plot_linear(ds)
-    if study == "pretension":
-        return plot_pretension(ds)
-    if study == "several_tmds":
-        return plot_several_tmds(ds)
     if study == "calibration":
         return plot_calibration(ds)
     if study == "measured_fit":
@@ -1129,10 +1127,6 @@ def figures_for(ds) -> dict[str, Figure]:
         return plot_amplitude(ds)
     if study == "optimize":
         return plot_optimize(ds)
-    if study == "electromagnetic":
-        return plot_electromagnetic(ds)
-    if study == "platform3dof":
-        return plot_platform3dof(ds)
     raise FigureError(f"no figures for study {study!r}")
 
 

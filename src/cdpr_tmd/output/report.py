@@ -567,9 +567,14 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
         ("h2", "Figures"),
         *figure_blocks(summary.get("figure_files")),
     ]
-    if "beyond" in summary:
-        b += beyond_blocks(summary["beyond"])
+    b += summary.get("beyond_blocks", [])
     return b
+
+
+def markdown(blocks) -> str:
+    """Markdown of report blocks (``("h1", text)``, ``("p", text)``, ``("table", head,
+    rows)``, ``("ul", items)``, ``("img", path)``, ...)."""
+    return _md(blocks)
 
 
 def _md(blocks) -> str:
@@ -688,7 +693,7 @@ def pretension_blocks(summary: dict) -> list[tuple]:
             f"{_fmt(best_opt['pretension'])} N)."
         )
         b.append(("p", text))
-    return b + [_docs_pointer("pretension"), *figure_blocks(summary.get("figures"))]
+    return b
 
 
 # -- calibration and amplitude (formatting only: the numbers come from workflows) --------
@@ -779,7 +784,7 @@ def calibration_markdown(s: dict) -> str:
 
 def amplitude_paragraph(s: dict) -> str:
     """The report's paragraph on the amplitude dependence, from
-    :func:`cdpr_tmd.workflows.calibration.amplitude_summary` (formats only)."""
+    :func:`cdpr_tmd.catalog.amplitude.amplitude_summary` (formats only)."""
     bb = s["backbone"]
     w0 = s["linear_frequency"]
     small, large = bb[0], bb[-1]
@@ -906,7 +911,7 @@ def platform3dof_blocks(summary: dict) -> list[tuple]:
                 f"{_fmt(c1['3dof'])} s / {_fmt(c1['1dof'])} s with it.",
             )
         )
-    return blocks + [_docs_pointer("platform3dof"), *figure_blocks(summary.get("figures"))]
+    return blocks
 
 
 def electromagnetic_blocks(summary: dict) -> list[tuple]:
@@ -951,8 +956,6 @@ def electromagnetic_blocks(summary: dict) -> list[tuple]:
         ("h2", "Electromagnetic TMD: settling time and harvested energy against the load"),
         ("p", text),
         ("table", head, [[name, *(cell(c) for c in curves)] for name, cell in rows]),
-        _docs_pointer("electromagnetic"),
-        *figure_blocks(summary.get("figures")),
     ]
 
 
@@ -997,63 +1000,4 @@ def several_tmds_blocks(summary: dict) -> list[tuple]:
         ("h2", "Several TMDs: one TMD against two of the same total mass, over the workspace"),
         ("p", text),
         ("table", head, rows),
-        _docs_pointer("tmds"),
-        *figure_blocks(summary.get("figures")),
     ]
-
-
-#: The studies beyond the paper, in the report's order: their command, docs page, the
-#: title of their own Markdown file and the one writer of their section.
-BEYOND_STUDIES = {
-    "electromagnetic": ("docs/electromagnetic.md", "cdpr-tmd: the electromagnetic TMD study",
-                        electromagnetic_blocks),
-    "platform3dof": ("docs/platform_3dof.md",
-                     "cdpr-tmd: the 3-DOF translational platform against the 1-DOF model",
-                     platform3dof_blocks),
-    "pretension": ("docs/pretension.md", "cdpr-tmd: cable pretension study", pretension_blocks),
-    "tmds": ("docs/several_tmds.md", "cdpr-tmd: one TMD against two of the same total mass",
-             several_tmds_blocks),
-}  # fmt: skip
-
-
-def _docs_pointer(study: str) -> tuple:
-    return (
-        "p",
-        f"Method and the measured results on the built-in configuration: "
-        f"{BEYOND_STUDIES[study][0]}. Alone: `cdpr-tmd {study} --out DIR` (writes "
-        f"{study}.nc, its figures and {study}.md).",
-    )
-
-
-def study_markdown(study: str, summary: dict) -> str:
-    """``<study>.md`` of a study beyond the paper: its title and the section that the
-    reproduce report carries too (``electromagnetic``, ``platform3dof``, ``pretension``)."""
-    _, title, blocks = BEYOND_STUDIES[study]
-    return _md([("h1", title), *blocks(summary)])
-
-
-def beyond_blocks(beyond: dict | None) -> list[tuple]:
-    """The report's section "Models beyond the paper": one subsection per study of
-    ``beyond`` (study -> its workflow's summary), or, for ``None``
-    (``reproduce --paper-only``), one line saying they were skipped."""
-    out: list[tuple] = [("h2", "Models beyond the paper")]
-    if beyond is None:
-        runs = ", ".join(f"`cdpr-tmd {s} --out DIR` ({d[0]})" for s, d in BEYOND_STUDIES.items())
-        return out + [("p", f"Skipped (`reproduce --paper-only`); each runs alone: {runs}.")]
-    out += [
-        ("p", "Studies the paper does not make, each also a command of its own that writes "
-              "the same section to its own Markdown file beside its results file. A results "
-              "file already in the output folder from the same inputs is reused."),
-        ("table", ["Study", "Results file", "Simulations", "Computed by this run", "Time (s)"],
-         [[s, Path(r["file"]).name, str(r["n_simulations"]), str(r["n_computed"]),
-           f"{r['elapsed_s']:.1f}"] for s, r in beyond.items() if "skipped" not in r]),
-    ]  # fmt: skip
-    demote = {"h1": "h2", "h2": "h3"}
-    for study, summary in beyond.items():
-        if "skipped" in summary:
-            out.append(("p", f"`cdpr-tmd {study}`: skipped, it does not apply to this "
-                             f"configuration: {summary['skipped']}."))  # fmt: skip
-            continue
-        for blk in BEYOND_STUDIES[study][2](summary):
-            out.append((demote.get(blk[0], blk[0]), *blk[1:]))
-    return out

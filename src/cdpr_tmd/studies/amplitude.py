@@ -25,10 +25,22 @@ import xarray as xr
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import den_hartog
 from cdpr_tmd.model.params import Excitation, LinearLaw
-from cdpr_tmd.numerics.engine import simulate, simulate_batch
+from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.reference import PAPER_OPT_STIFFNESS
-from cdpr_tmd.studies.runner import study_key
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.store import Schema, provenance
+
+#: What an amplitude results file holds (checked on every open).
+SCHEMA = Schema(
+    {
+        "backbone_amplitude": ("backbone",),
+        "backbone_frequency": ("backbone",),
+        "impulse": ("impulse",),
+        "optimum_stiffness": ("impulse",),
+        "settling_time": ("impulse", "tmd_damping", "tmd_stiffness"),
+    },
+    ("linear_frequency", "platform_mass", "tmd_mass", "den_hartog_stiffness"),
+)
 
 #: Samples per linear period of the backbone trajectories.
 SAMPLES_PER_PERIOD = 400
@@ -118,7 +130,7 @@ def backbone(
 
 def optimum_against_impulse(
     case: Case, impulses: Sequence[float], stiffness: np.ndarray, dampings: np.ndarray,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, backend: Backend = LOCAL,
 ) -> dict:  # fmt: skip
     """Settling time over (b_a, k_a) at ``case``'s TMD mass, for each impulse.
 
@@ -132,6 +144,8 @@ def optimum_against_impulse(
         k_a grid, N/m.
     dampings : ndarray
         b_a grid, N s/m; the configured ``tmd.damping`` is put first.
+    backend : Backend
+        Where each impulse's batch runs (:class:`~cdpr_tmd.studies.runner.Backend`).
 
     Returns
     -------
@@ -152,7 +166,7 @@ def optimum_against_impulse(
     for i, j in enumerate(impulses):
         c = case.replace(excitation=Excitation("impulse", float(j)))
         cases = [c.without_tmd()] + [c.with_tmd(stiffness=kk, damping=bb) for bb in b for kk in k]
-        res = simulate_batch(cases)
+        res = backend(cases)
         n += len(cases)
         if progress is not None:
             progress(len(cases))
@@ -201,7 +215,7 @@ def amplitude_key(case: Case, axes: dict, config_toml: str) -> str:
 
 def run_amplitude_study(
     case: Case, axes: dict, *, config_toml: str = "", created: str = "",
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, backend: Backend = LOCAL,
 ) -> xr.Dataset:  # fmt: skip
     """The backbone curve and the optimum TMD against the impulse, as one results
     dataset (study ``"amplitude"``); ``axes`` from
@@ -226,7 +240,7 @@ def run_amplitude_study(
     amp, freq = backbone(case, axes["backbone_impulses"], axes["periods"], progress)
     hb = harmonic_balance_frequency(case, amp)
     opt = optimum_against_impulse(case, axes["impulses"], axes["stiffness"], axes["damping"],
-                                  progress)  # fmt: skip
+                                  progress, backend)  # fmt: skip
     me = case.platform_mass
     ma = case.tmd.mass
     k1, k3 = cubic_stiffness(case)

@@ -24,11 +24,52 @@ from cdpr_tmd.model.electromagnetic import ACCOUNT_KEYS
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.systems.out_of_plane_em import ACCOUNTS
 from cdpr_tmd.model.tunings import closed_form_tunings
-from cdpr_tmd.numerics.engine import SETTLED, simulate_batch
+from cdpr_tmd.numerics.engine import SETTLED
 from cdpr_tmd.numerics.status import O_E0, O_E_END
-from cdpr_tmd.studies.runner import study_key
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
+
+#: What a electromagnetic results file holds (checked on every open).
+SCHEMA = Schema(
+    {
+        **dict.fromkeys(
+            (
+                "settling_time",
+                "certified_time",
+                "status",
+                "peak",
+                "t_end",
+                "energy_initial",
+                "energy_final",
+                "harvested_energy",
+                "coil_loss",
+                "friction_loss",
+                "other_loss",
+                "balance_residual",
+            ),
+            ("friction", "load_resistance"),
+        ),
+        "coil_damping": ("load_resistance",),
+        "settling_time_den_hartog": ("friction",),
+        "harvested_energy_den_hartog": ("friction",),
+        "settling_time_no_tmd": (),
+        "status_no_tmd": (),
+        "friction": ("friction",),
+        "load_resistance": ("load_resistance",),
+    },
+    (
+        "pose_x",
+        "pose_y",
+        "tmd_mass",
+        "tmd_stiffness",
+        "force_constant",
+        "coil_resistance",
+        "den_hartog_damping",
+        "den_hartog_stiffness",
+        "den_hartog_load_resistance",
+    ),
+)  # fmt: skip
 
 #: The energy accounts written per simulation (:data:`ACCOUNT_KEYS`), with their long names.
 ACCOUNT_NAMES = dict(
@@ -104,6 +145,7 @@ def run_em_study(
     config_toml: str = "",
     created: str = "",
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
     """Settling time and energy accounts of an electromagnetic TMD over a grid of load
     resistances, without and with friction (study ``"electromagnetic"``).
@@ -153,7 +195,7 @@ def run_em_study(
     if math.isfinite(r_dh):
         cases += [em_cases(em, [r_dh], f)[0] for f in frictions]
     cases.append(em.without_tmd())
-    res = simulate_batch(cases, progress=progress)
+    res = backend(cases, progress=progress)
     shape = (frictions.size, rl.size)
     fs = res.final_state
     e0 = res.raw[:, O_E0]

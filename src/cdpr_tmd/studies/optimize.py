@@ -32,7 +32,8 @@ from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
-from cdpr_tmd.numerics.engine import simulate, simulate_batch
+from cdpr_tmd.numerics.engine import simulate
+from cdpr_tmd.studies.runner import LOCAL, Backend
 
 #: Largest sampling interval of the trajectories :func:`exact_stroke` samples, s (the
 #: sampled maximum of a sinusoid of angular frequency w then lies within
@@ -282,9 +283,15 @@ class Evaluator:
     """Evaluates populations of TMDs over a :class:`Problem`'s poses, one batch call per
     population, counting the simulations."""
 
-    def __init__(self, problem: Problem, progress: Callable[[int], None] | None = None):
+    def __init__(
+        self,
+        problem: Problem,
+        progress: Callable[[int], None] | None = None,
+        backend: Backend = LOCAL,
+    ):
         self.problem = problem
         self.progress = progress
+        self.backend = backend
         self.cases = [problem.case.at_pose(float(x), float(y)) for x, y in problem.poses]
         self.n_simulations = 0
 
@@ -294,7 +301,7 @@ class Evaluator:
         tmd = np.atleast_2d(np.asarray(tmd, dtype=float))
         n, n_p = tmd.shape[0], len(self.cases)
         cases = [design_case(c, t) for t in tmd for c in self.cases]
-        res = simulate_batch(cases)
+        res = self.backend(cases)
         self.n_simulations += len(cases)
         if self.progress is not None:
             self.progress(len(cases))
@@ -371,6 +378,7 @@ def optimize_tmd(
     polish_span: float = 0.1,
     candidates: int = 8,
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> OptimizeResult:
     """The TMD that minimises ``problem``'s objective: differential evolution, then a
     grid polish, then the exact stroke check.
@@ -408,12 +416,15 @@ def optimize_tmd(
         How many points get the exact stroke check.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    backend : Backend
+        Where each population's batch runs (:class:`~cdpr_tmd.studies.runner.Backend`:
+        here, or in chunks on an executor; the same results).
 
     Returns
     -------
     OptimizeResult
     """
-    ev = Evaluator(problem, progress)
+    ev = Evaluator(problem, progress, backend)
     free = problem.free
     n_free = int(free.sum())
     seen_tmd: list[np.ndarray] = []
@@ -510,6 +521,7 @@ def evaluate_designs(
     problem: Problem,
     tmds: np.ndarray,
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> dict[str, np.ndarray]:
     """Each TMD of ``tmds`` (n, 3) evaluated the same way: settling and certified time at
     the configured pose, the objective over the problem's poses (with the same metric),
@@ -525,8 +537,8 @@ def evaluate_designs(
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     at_pose = dataclasses.replace(problem, poses=((problem.case.x, problem.case.y),),
                                   objective="pose")  # fmt: skip
-    ev_pose = Evaluator(at_pose, progress)
-    ev_obj = Evaluator(problem, progress)
+    ev_pose = Evaluator(at_pose, progress, backend)
+    ev_obj = Evaluator(problem, progress, backend)
     e0 = ev_pose(tmds)
     e1 = ev_obj(tmds)
     strokes = np.array([exact_stroke(design_case(problem.case, t)) for t in tmds])
@@ -547,6 +559,7 @@ def workspace_times(
     xs: np.ndarray,
     ys: np.ndarray,
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Settling and certified times of each design (n, 3 k; :func:`design_case`) at
     every pose of the grid, one batch: two arrays of shape (n, ny, nx), s (NaN where
@@ -554,7 +567,7 @@ def workspace_times(
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     poses = [case.at_pose(float(x), float(y)) for y in ys for x in xs]
     cases = [design_case(c, t) for t in tmds for c in poses]
-    res = simulate_batch(cases)
+    res = backend(cases)
     if progress is not None:
         progress(len(cases))
     shape = (tmds.shape[0], len(ys), len(xs))

@@ -28,10 +28,51 @@ import xarray as xr
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.tensions import equilibrium_tensions
-from cdpr_tmd.numerics.engine import O_PEAK, O_STATUS, simulate, simulate_batch
-from cdpr_tmd.studies.runner import study_key
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.numerics.engine import O_PEAK, O_STATUS, simulate
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
+
+#: What a platform3dof results file holds (checked on every open).
+SCHEMA = Schema(
+    {
+        **dict.fromkeys(
+            [
+                f"{v}_{tl}"
+                for tl in ("no_tmd", "tmd")
+                for v in (
+                    "settling_time_3dof",
+                    "settling_time_1dof",
+                    "settling_time_1dof_eq",
+                    "status_3dof",
+                    "status_1dof",
+                    "status_1dof_eq",
+                    "difference",
+                    "difference_tension",
+                    "difference_inplane",
+                    "inplane_x",
+                    "inplane_y",
+                    "inplane_ratio",
+                    "peak_3dof",
+                )
+            ]
+            + ["tension_min", "tension_max"],
+            ("y", "x"),
+        ),
+        "x": ("x",),
+        "y": ("y",),
+    },
+    (
+        "tmd_mass",
+        "tmd_stiffness",
+        "tmd_damping",
+        "tension_minimum",
+        "window",
+        "n_samples",
+        "mirror_symmetric",
+        "n_simulations",
+    ),
+)  # fmt: skip
 
 KIND = "translational_3dof"
 #: The three models of the study: variable suffix -> long name.
@@ -78,6 +119,7 @@ def run_platform3dof_study(
     config_toml: str = "",
     created: str = "",
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
     """The 3-DOF study over the pose grid ``xs`` x ``ys`` (study ``"platform3dof"``).
 
@@ -92,6 +134,9 @@ def run_platform3dof_study(
         Sampling window of the in-plane motion, s.
     n_samples : int
         Samples over the window.
+    backend : Backend
+        Where the settling-time batches run (:class:`~cdpr_tmd.studies.runner.Backend`;
+        the sampled in-plane responses, one per pose, run here).
 
     Returns
     -------
@@ -122,7 +167,7 @@ def run_platform3dof_study(
     data: dict = {}
     dims = ("y", "x")
     for label, cases in (("3dof", c3), ("1dof", c1), ("1dof_eq", ceq)):
-        batch = simulate_batch([f(c) for _, f in settings for c in cases])
+        batch = backend([f(c) for _, f in settings for c in cases])
         if progress is not None:
             progress(2 * n)
         for j, (tl, _) in enumerate(settings):

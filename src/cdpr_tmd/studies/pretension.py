@@ -24,11 +24,36 @@ import xarray as xr
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.tunings import closed_form_tunings
-from cdpr_tmd.numerics.engine import simulate_batch
 from cdpr_tmd.studies.linear import search_box, tuning_search
-from cdpr_tmd.studies.runner import study_key
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
+
+#: What a pretension results file holds (checked on every open).
+SCHEMA = Schema(
+    {
+        **dict.fromkeys(
+            (
+                "settling_time_no_tmd",
+                "settling_time_tmd",
+                "settling_time_optimum",
+                "status_no_tmd",
+                "status_tmd",
+                "status_optimum",
+                "optimum_stiffness",
+                "optimum_damping",
+                "optimum_at_edge",
+                "natural_frequency",
+                "static_tension_sum",
+                "peak_tension_no_tmd",
+                "peak_tension_optimum",
+                "pretension",
+            ),
+            ("pretension",),
+        ),  # fmt: skip
+    },
+    ("pose_x", "pose_y", "tmd_mass", "tmd_stiffness", "tmd_damping", "n_simulations"),
+)  # fmt: skip
 
 
 def pretension_key(case: Case, values: np.ndarray, search: tuple[int, int], config_toml: str):
@@ -54,6 +79,7 @@ def run_pretension_study(
     config_toml: str = "",
     created: str = "",
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
     """The pretension study at ``case``'s pose (study ``"pretension"``).
 
@@ -79,7 +105,7 @@ def run_pretension_study(
     """
     pts = np.asarray(values, dtype=float)
     cases = [case.replace(pretension=float(p)) for p in pts]
-    base = simulate_batch([c.without_tmd() for c in cases] + list(cases))
+    base = backend([c.without_tmd() for c in cases] + list(cases))
     n = pts.size
     m_a = case.tmd.mass
     boxes, known = [], []
@@ -92,9 +118,18 @@ def run_pretension_study(
     # One search per pretension (each case differs in its cables, not only its TMD).
     opt = []
     for c, box in zip(cases, boxes, strict=True):
-        res, _ = tuning_search(c, [m_a], [box], points=points, rounds=rounds, progress=progress)
+        res, _ = tuning_search(
+            c,
+            [m_a],
+            [box],
+            points=points,
+            rounds=rounds,
+            progress=progress,
+            executor=backend.executor,
+            chunk_size=backend.chunk_size,
+        )
         opt.append(res[0])
-    best = simulate_batch(
+    best = backend(
         [
             c.with_tmd(mass=m_a, stiffness=o.stiffness, damping=o.damping)
             if np.isfinite(o.settling_time)

@@ -419,6 +419,33 @@ def run_batch(
     return BatchResult(raw)
 
 
+@dataclass(frozen=True)
+class Backend:
+    """Where a study's batches of simulations run: here (``executor`` None, compiled
+    over every core) or in chunks of ``chunk_size`` submitted to ``executor`` (e.g. a
+    Dask one, :mod:`cdpr_tmd.studies.distributed`); the results are bit-identical.
+
+    A study takes one as ``backend`` and calls ``backend(cases, progress=...)``
+    wherever it would call :func:`~cdpr_tmd.numerics.engine.simulate_batch`, so the
+    cluster options of every study command reach all of its simulations.
+    """
+
+    executor: object | None = None
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+
+    def __call__(
+        self, cases: Sequence[Case], progress: Callable[[int], None] | None = None
+    ) -> BatchResult:
+        """Simulate ``cases`` (:func:`run_batch`); ``progress(n)`` after each chunk."""
+        return run_batch(
+            cases, executor=self.executor, chunk_size=self.chunk_size, progress=progress
+        )
+
+
+#: Run here, compiled over every core.
+LOCAL = Backend()
+
+
 def clear_checkpoints(checkpoint_dir: str | Path | None, key: str) -> None:
     """Remove a study's checkpoint folder once its final file is written."""
     if checkpoint_dir is None:

@@ -29,11 +29,23 @@ import xarray as xr
 from cdpr_tmd._util import finite_or_none
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import den_hartog, linear_parameters
-from cdpr_tmd.numerics.engine import simulate_batch
 from cdpr_tmd.studies.optimize import Problem, optimize_tmd, workspace_times
-from cdpr_tmd.studies.runner import study_key
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
+
+#: What a tmds results file holds (checked on every open).
+SCHEMA = Schema(
+    {
+        "design_tmd": ("design", "parameter"),
+        "design_objective": ("design",),
+        "settling_time": ("design", "y", "x"),
+        "certified_time": ("design", "y", "x"),
+        "settling_time_no_tmd": ("y", "x"),
+        "reduction_percent": ("design", "y", "x"),
+    },
+    ("total_mass", "pose_x", "pose_y", "corner_x", "corner_y", "metric", "n_simulations"),
+)  # fmt: skip
 
 DESIGNS = ("one_den_hartog", "two_den_hartog", "one_robust", "two_robust")
 #: The values of a design: (m_a kg, k_a N/m, b_a N s/m) of TMD 1, then of TMD 2 (NaN
@@ -51,7 +63,7 @@ def den_hartog_at(case: Case, mass: float) -> np.ndarray:
 def several_tmds_key(case: Case, total_mass: float, xs, ys, settings: dict, toml: str) -> str:
     """The study key: the configuration, the case, the mass, the grid and the search
     settings (the keyword arguments of :func:`run_several_tmds_study`)."""
-    return study_key("several_tmds", toml, repr(case), float(total_mass), np.asarray(xs),
+    return study_key("tmds", toml, repr(case), float(total_mass), np.asarray(xs),
                      np.asarray(ys), repr(sorted(settings.items())))  # fmt: skip
 
 
@@ -71,8 +83,9 @@ def run_several_tmds_study(
     config_toml: str = "",
     created: str = "",
     progress: Callable[[int], None] | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
-    """The study (``"several_tmds"``): the four designs of the module docstring and
+    """The study (``"tmds"``): the four designs of the module docstring and
     their settling times over the workspace grid ``xs`` x ``ys`` (m).
 
     Parameters
@@ -98,6 +111,8 @@ def run_several_tmds_study(
         The study key (:func:`several_tmds_key`) written into the dataset.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    backend : Backend
+        Where the simulations run (:class:`~cdpr_tmd.studies.runner.Backend`).
     """
     budget = dict(budget or {})
     corner = farthest_corner(xs, ys, case.x, case.y)
@@ -115,13 +130,13 @@ def run_several_tmds_study(
         lo = np.array([m, stiffness[0], damping[0]])
         hi = np.array([m, stiffness[1], damping[1]])
         problem = Problem(case, poses, "worst", metric, lo, hi, max_stroke, n_tmds=n)
-        r = optimize_tmd(problem, progress=progress, **budget)
+        r = optimize_tmd(problem, progress=progress, backend=backend, **budget)
         n_sim += r.n_simulations
         designs[name] = r.tmd if n == 2 else np.concatenate([r.tmd, nan3])
         objective[name] = r.objective
     table = np.array([designs[d] for d in DESIGNS])
-    ws_t, ws_c = workspace_times(case, table, xs, ys, progress)
-    none = simulate_batch([case.without_tmd().at_pose(float(x), float(y)) for y in ys for x in xs])
+    ws_t, ws_c = workspace_times(case, table, xs, ys, progress, backend=backend)
+    none = backend([case.without_tmd().at_pose(float(x), float(y)) for y in ys for x in xs])
     if progress is not None:
         progress(xs.size * ys.size)
     n_sim += ws_t.size + xs.size * ys.size
@@ -146,7 +161,7 @@ def run_several_tmds_study(
         "y": ("y", np.asarray(ys, dtype=float), {"units": "m"}),
     }
     attrs = {
-        **provenance("several_tmds", key, config_toml, created),
+        **provenance("tmds", key, config_toml, created),
         "total_mass": float(total_mass),
         "pose_x": case.x,
         "pose_y": case.y,

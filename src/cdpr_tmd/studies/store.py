@@ -1,9 +1,8 @@
 """Results files: self-describing NetCDF-4 (h5netcdf) datasets with provenance.
 
-Every file carries the attributes ``cdpr_tmd_format`` (``FORMAT``), ``study``
-(``"sweep"``, ``"workspace"``, ``"responses"``, ``"model_curves"``,
-``"linear"``, ``"pretension"``, ``"calibration"``, ``"amplitude"``,
-``"measured_fit"``, ``"optimize"`` or ``"electromagnetic"``),
+Every file carries the attributes ``cdpr_tmd_format`` (``FORMAT``), ``study`` (the
+study's name: a study declared in :mod:`cdpr_tmd.catalog`, whose declaration gives its
+:class:`Schema`, or one of the studies in :data:`STUDIES` below),
 ``study_key`` (hash of the inputs), ``config_toml`` (the full resolved
 configuration), ``package_version``, ``git_revision`` (where known) and
 ``created`` (UTC, ISO 8601; the time the study was first started, kept across
@@ -24,6 +23,8 @@ from __future__ import annotations
 
 import hashlib
 import subprocess
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5netcdf
@@ -35,9 +36,11 @@ from cdpr_tmd.errors import ResultsFileError
 from cdpr_tmd.fileio import atomic_write
 
 FORMAT = "cdpr-tmd-results/1"
+#: The studies whose schemas this module still holds (the others are declared in
+#: :mod:`cdpr_tmd.catalog`, each with its :class:`Schema`).
 STUDIES = (
-    "sweep", "workspace", "responses", "model_curves", "linear", "pretension", "calibration", "amplitude",
-    "measured_fit", "optimize", "electromagnetic", "platform3dof", "several_tmds",
+    "sweep", "workspace", "responses", "model_curves", "linear", "calibration",
+    "measured_fit", "optimize",
 )  # fmt: skip
 ENGINE = "h5netcdf"
 #: The file attribute holding the content checksum.
@@ -46,6 +49,30 @@ _PROVENANCE = (
     "cdpr_tmd_format", "study", "study_key", "config_toml", "package_version",
     "git_revision", "created", "units",
 )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Schema:
+    """What a study's results file must hold (checked when it is opened).
+
+    Attributes
+    ----------
+    variables : mapping of str to tuple of str
+        Variable (coordinates included) -> its dimensions.
+    attrs : tuple of str
+        File attributes beyond the provenance every file carries.
+    extra : callable, optional
+        ``extra(ds) -> (variables, attrs)``: more of both that depend on the file
+        (e.g. one set of variables per labelled response).
+    """
+
+    variables: Mapping[str, tuple[str, ...]]
+    attrs: tuple[str, ...] = ()
+    extra: Callable[[xr.Dataset], tuple[dict, list]] | None = None
+
+
+#: ``schema_for(study) -> Schema or None``: how a caller says which schemas it knows.
+SchemaLookup = Callable[[str], "Schema | None"]
 
 _WORKSPACE_MAPS = (
     "settling_time_no_tmd", "settling_time_tmd", "reduction_percent",
@@ -104,30 +131,6 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
         },
         ("pose_x", "pose_y", "platform_mass", "linear_stiffness", "natural_frequency"),
     ),
-    "pretension": (
-        {
-            **dict.fromkeys(
-                (
-                    "settling_time_no_tmd",
-                    "settling_time_tmd",
-                    "settling_time_optimum",
-                    "status_no_tmd",
-                    "status_tmd",
-                    "status_optimum",
-                    "optimum_stiffness",
-                    "optimum_damping",
-                    "optimum_at_edge",
-                    "natural_frequency",
-                    "static_tension_sum",
-                    "peak_tension_no_tmd",
-                    "peak_tension_optimum",
-                    "pretension",
-                ),
-                ("pretension",),
-            ),  # fmt: skip
-        },
-        ("pose_x", "pose_y", "tmd_mass", "tmd_stiffness", "tmd_damping", "n_simulations"),
-    ),
     "calibration": (
         {
             "fitted": ("variant", "parameter"),
@@ -143,16 +146,6 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
         },
         ("best_variant", "cable_law", "band_mode", "n_simulations", "tolerance", "seed"),
     ),
-    "amplitude": (
-        {
-            "backbone_amplitude": ("backbone",),
-            "backbone_frequency": ("backbone",),
-            "impulse": ("impulse",),
-            "optimum_stiffness": ("impulse",),
-            "settling_time": ("impulse", "tmd_damping", "tmd_stiffness"),
-        },
-        ("linear_frequency", "platform_mass", "tmd_mass", "den_hartog_stiffness"),
-    ),
     "measured_fit": (
         {
             "time": ("time",),
@@ -162,17 +155,6 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
             "standard_error": ("parameter",),
         },
         ("rms_residual", "n_evaluations"),
-    ),
-    "several_tmds": (
-        {
-            "design_tmd": ("design", "parameter"),
-            "design_objective": ("design",),
-            "settling_time": ("design", "y", "x"),
-            "certified_time": ("design", "y", "x"),
-            "settling_time_no_tmd": ("y", "x"),
-            "reduction_percent": ("design", "y", "x"),
-        },
-        ("total_mass", "pose_x", "pose_y", "corner_x", "corner_y", "metric", "n_simulations"),
     ),
     # The robust study's and the Pareto front's variables are optional (run on demand).
     "optimize": (
@@ -206,84 +188,6 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
             "max_stroke",
             "seed",
             "n_evaluations",
-            "n_simulations",
-        ),
-    ),
-    "electromagnetic": (
-        {
-            **dict.fromkeys(
-                (
-                    "settling_time",
-                    "certified_time",
-                    "status",
-                    "peak",
-                    "t_end",
-                    "energy_initial",
-                    "energy_final",
-                    "harvested_energy",
-                    "coil_loss",
-                    "friction_loss",
-                    "other_loss",
-                    "balance_residual",
-                ),
-                ("friction", "load_resistance"),
-            ),
-            "coil_damping": ("load_resistance",),
-            "settling_time_den_hartog": ("friction",),
-            "harvested_energy_den_hartog": ("friction",),
-            "settling_time_no_tmd": (),
-            "status_no_tmd": (),
-            "friction": ("friction",),
-            "load_resistance": ("load_resistance",),
-        },
-        (
-            "pose_x",
-            "pose_y",
-            "tmd_mass",
-            "tmd_stiffness",
-            "force_constant",
-            "coil_resistance",
-            "den_hartog_damping",
-            "den_hartog_stiffness",
-            "den_hartog_load_resistance",
-        ),
-    ),  # fmt: skip
-    "platform3dof": (
-        {
-            **dict.fromkeys(
-                [
-                    f"{v}_{tl}"
-                    for tl in ("no_tmd", "tmd")
-                    for v in (
-                        "settling_time_3dof",
-                        "settling_time_1dof",
-                        "settling_time_1dof_eq",
-                        "status_3dof",
-                        "status_1dof",
-                        "status_1dof_eq",
-                        "difference",
-                        "difference_tension",
-                        "difference_inplane",
-                        "inplane_x",
-                        "inplane_y",
-                        "inplane_ratio",
-                        "peak_3dof",
-                    )
-                ]
-                + ["tension_min", "tension_max"],
-                ("y", "x"),
-            ),
-            "x": ("x",),
-            "y": ("y",),
-        },
-        (
-            "tmd_mass",
-            "tmd_stiffness",
-            "tmd_damping",
-            "tension_minimum",
-            "window",
-            "n_samples",
-            "mirror_symmetric",
             "n_simulations",
         ),
     ),
@@ -322,9 +226,10 @@ def git_revision() -> str:
 
 
 def provenance(study: str, key: str, config_toml: str, created: str) -> dict[str, str]:
-    """The provenance attributes every results file carries."""
-    if study not in STUDIES:
-        raise ValueError(f"unknown study {study!r}")
+    """The provenance attributes every results file carries (``study``: the study's
+    name, an identifier)."""
+    if not isinstance(study, str) or not study.isidentifier():
+        raise ValueError(f"a study name must be an identifier, got {study!r}")
     return {
         "cdpr_tmd_format": FORMAT,
         "study": study,
@@ -401,9 +306,22 @@ def write_dataset(ds: xr.Dataset, path: str | Path, *, key: str | None = None) -
     return atomic_write(path, writer, key=key)
 
 
-def _check_schema(p: Path, ds: xr.Dataset) -> None:
-    study = ds.attrs["study"]
+def legacy_schema(study: str) -> Schema | None:
+    """The schema of a study not yet declared in :mod:`cdpr_tmd.catalog` (the paper's
+    and the fitting studies), or None."""
+    if study not in _SCHEMA:
+        return None
     variables, attrs = _SCHEMA[study]
+    return Schema(variables, attrs)
+
+
+def _check_schema(p: Path, ds: xr.Dataset, schema: Schema) -> None:
+    study = ds.attrs["study"]
+    variables, attrs = dict(schema.variables), tuple(schema.attrs)
+    if schema.extra is not None:
+        more_vars, more_attrs = schema.extra(ds)
+        variables.update(more_vars)
+        attrs += tuple(more_attrs)
     missing = [a for a in (*_PROVENANCE, *attrs) if a not in ds.attrs]
     if study == "responses" and "labels" in ds.attrs:
         labels = str(ds.attrs["labels"]).split()
@@ -433,8 +351,14 @@ def _check_schema(p: Path, ds: xr.Dataset) -> None:
             )
 
 
-def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
+def open_results(
+    path: str | Path, study: str | None = None, *, schema_for: SchemaLookup | None = None
+) -> xr.Dataset:
     """Open (and load) a cdpr-tmd results file, checking that it is one.
+
+    ``schema_for(study)`` gives the schema of the file's study (default: the studies
+    this module knows, :func:`legacy_schema`; :func:`cdpr_tmd.catalog.schema_for` knows
+    every declared study too).
 
     Raises
     ------
@@ -455,8 +379,12 @@ def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
             f"{p}: not a cdpr-tmd results file (attribute cdpr_tmd_format is "
             f"{ds.attrs.get('cdpr_tmd_format')!r}, expected {FORMAT!r})"
         )
-    if ds.attrs.get("study") not in STUDIES:
-        raise ResultsFileError(f"{p}: unknown study {ds.attrs.get('study')!r}")
+    schema = (schema_for or legacy_schema)(str(ds.attrs.get("study")))
+    if schema is None:
+        raise ResultsFileError(
+            f"{p}: unknown study {ds.attrs.get('study')!r} (a study declared in "
+            "cdpr_tmd.catalog opens with cdpr_tmd.catalog.open_results)"
+        )
     if study is not None and ds.attrs["study"] != study:
         raise ResultsFileError(f"{p}: holds a {ds.attrs['study']} study, expected {study}")
     stored = ds.attrs.get(CHECKSUM_ATTR)
@@ -470,12 +398,16 @@ def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
             f"{p}: content does not match its checksum ({CHECKSUM_ATTR}); the file is "
             "corrupted or was edited"
         )
-    _check_schema(p, ds)
+    _check_schema(p, ds, schema)
     return ds
 
 
 def check_existing(
-    path: str | Path, key: str, study: str | None = None
+    path: str | Path,
+    key: str,
+    study: str | None = None,
+    *,
+    schema_for: SchemaLookup | None = None,
 ) -> tuple[xr.Dataset | None, str | None]:
     """Whether the file at ``path`` holds finished results made from the same inputs.
 
@@ -492,7 +424,7 @@ def check_existing(
     if not p.exists() and not p.is_symlink():
         return None, None
     try:
-        ds = open_results(p, study)
+        ds = open_results(p, study, schema_for=schema_for)
     except ResultsFileError as exc:
         return None, f"{exc}; computing it anew"
     old = ds.attrs.get("study_key")

@@ -1,13 +1,12 @@
 """The studies beyond the paper that ``reproduce`` runs after the paper's (unless
-``--paper-only``): the electromagnetic TMD, the 3-DOF platform, the pretension study and
-one TMD against two, each exactly as its own command runs it (``cdpr-tmd
-electromagnetic / platform3dof / pretension / tmds``: results file reused when made from
-the same inputs, progress bar, figures and its own Markdown file), into the report's
-output folder; the report's section "Models beyond the paper" is made of the same blocks
-as their Markdown files.
+``--paper-only``): every declared study with ``in_reproduce`` (:mod:`cdpr_tmd.catalog`),
+each exactly as its own command runs it (:func:`~cdpr_tmd.workflows.driver.run_study`:
+results file reused when made from the same inputs, progress bar, figures and its own
+Markdown file), into the report's output folder; the report's section "Models beyond
+the paper" is made of the same sections as their Markdown files.
 
-Decision: a study that does not apply to the configuration (:func:`not_applicable`:
-e.g. the 3-DOF model with an electromagnetic TMD, or the pretension study's one-TMD
+Decision: a study that does not apply to the configuration (its ``applies``: e.g. the
+3-DOF model with an electromagnetic TMD, or the pretension study's one-TMD
 re-optimisation with several TMDs) is skipped, and the report says why; a bad value
 in an applicable study's keys is refused before the paper's study runs.
 """
@@ -16,70 +15,72 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cdpr_tmd.config import case_from_config
+from cdpr_tmd.catalog import studies
+from cdpr_tmd.catalog.spec import RunContext, Study
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.model.case import EM_SYSTEM_KINDS
-from cdpr_tmd.workflows.electromagnetic import electromagnetic_study, em_settings
-from cdpr_tmd.workflows.platform3dof import platform3dof_inputs, platform3dof_study
-from cdpr_tmd.workflows.pretension import pretension_inputs, pretension_study
-from cdpr_tmd.workflows.several_tmds import several_tmds_inputs, several_tmds_study
-
-#: Study name -> (checks its inputs, runs it), in the report's order.
-STUDIES = {
-    "electromagnetic": (em_settings, electromagnetic_study),
-    "platform3dof": (platform3dof_inputs, platform3dof_study),
-    "pretension": (pretension_inputs, pretension_study),
-    "tmds": (several_tmds_inputs, several_tmds_study),
-}
+from cdpr_tmd.workflows.driver import not_applicable, prepare, resolve, run_study, section
 
 
-def not_applicable(cfg: dict) -> dict[str, str]:
-    """Study name -> why it does not apply to ``cfg``'s case, for the studies that do
-    not (the others are absent)."""
-    case = case_from_config(cfg)
-    several = len(case.tmds) > 1
-    em = case.tmd.electromagnetic
-    out = {}
-    if several:
-        out["electromagnetic"] = ("it makes the configured TMD electromagnetic, and "
-                                  "several TMDs must each be mechanical")  # fmt: skip
-    elif case.model not in EM_SYSTEM_KINDS:
-        out["electromagnetic"] = f'model.kind = "{case.model}" has no electromagnetic variant'
-    if em or several:
-        out["platform3dof"] = "the 3-DOF model takes one mechanical TMD"
-    if several:
-        out["pretension"] = "its TMD re-optimisation at each pretension takes one TMD"
-    if em:
-        out["tmds"] = "several TMDs must each be mechanical, and tmd.kind is electromagnetic"
-    elif case.model != "nonlinear":
-        out["tmds"] = f'several TMDs need model.kind = "nonlinear", not "{case.model}"'
-    return out
+def beyond(cfg=None) -> dict[str, Study]:
+    """The studies ``reproduce`` runs after the paper's, in name order."""
+    return {n: s for n, s in studies().items() if s.in_reproduce}
 
 
-def check_beyond(cfg: dict) -> None:
+def check_beyond(cfg) -> None:
     """Check the inputs of every study beyond the paper that applies, so that
     ``reproduce`` refuses them before the paper's study runs: a ConfigError naming the
     key, and that ``--paper-only`` skips the study."""
-    skip = not_applicable(cfg)
-    for name, (check, _) in STUDIES.items():
+    r = resolve(cfg)
+    skip = not_applicable(r)
+    for name, study in beyond().items():
         if name in skip:
             continue
         try:
-            check(cfg)
+            prepare(study, r)
         except ConfigError as exc:
             raise ConfigError(exc.key, f"{exc.message} (in the {name} study that reproduce "
                               "runs after the paper's; --paper-only skips it)") from None  # fmt: skip
 
 
-def beyond_studies(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
-    """Run (or reuse) each study beyond the paper that applies into ``out_dir``; returns
-    study name -> its workflow's summary (each with ``n_computed`` 0 when its file was
-    reused), or ``{"skipped": why}`` for a study that does not apply."""
-    skip = not_applicable(cfg)
+def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False) -> dict:
+    """Run (or reuse) each study beyond the paper that applies into ``out_dir`` (or the
+    context's folder and cluster); returns study name -> its summary (``n_computed`` 0
+    when its file was reused), or ``{"skipped": why}`` for a study that does not apply."""
+    ctx = out_dir if isinstance(out_dir, RunContext) else RunContext(Path(out_dir), quiet)
+    r = resolve(cfg)
+    skip = not_applicable(r)
     return {
-        name: {"skipped": skip[name]} if name in skip else run(cfg, out_dir, quiet=quiet)
-        for name, (_, run) in STUDIES.items()
+        name: {"skipped": skip[name]} if name in skip else run_study(study, r, ctx)
+        for name, study in beyond().items()
     }
 
 
-__all__ = ["STUDIES", "beyond_studies", "check_beyond", "not_applicable"]
+def beyond_blocks(results: dict | None) -> list[tuple]:
+    """The report's section "Models beyond the paper": one subsection per study of
+    ``results`` (study -> its summary), or, for ``None`` (``reproduce --paper-only``),
+    one line saying they were skipped."""
+    out: list[tuple] = [("h2", "Models beyond the paper")]
+    if results is None:
+        runs = ", ".join(f"`cdpr-tmd {n} --out DIR` ({s.docs})" for n, s in beyond().items())
+        return out + [("p", f"Skipped (`reproduce --paper-only`); each runs alone: {runs}.")]
+    out += [
+        ("p", "Studies the paper does not make, each also a command of its own that writes "
+              "the same section to its own Markdown file beside its results file. A results "
+              "file already in the output folder from the same inputs is reused."),
+        ("table", ["Study", "Results file", "Simulations", "Computed by this run", "Time (s)"],
+         [[s, Path(r["file"]).name, str(r["n_simulations"]), str(r["n_computed"]),
+           f"{r['elapsed_s']:.1f}"] for s, r in results.items() if "skipped" not in r]),
+    ]  # fmt: skip
+    demote = {"h1": "h2", "h2": "h3"}
+    reg = studies()
+    for name, summary in results.items():
+        if "skipped" in summary:
+            out.append(("p", f"`cdpr-tmd {name}`: skipped, it does not apply to this "
+                             f"configuration: {summary['skipped']}."))  # fmt: skip
+            continue
+        for blk in section(reg[name], summary):
+            out.append((demote.get(blk[0], blk[0]), *blk[1:]))
+    return out
+
+
+__all__ = ["beyond", "beyond_blocks", "beyond_studies", "check_beyond", "not_applicable"]

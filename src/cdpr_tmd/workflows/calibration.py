@@ -21,17 +21,13 @@ from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
-    amplitude_axes,
-    amplitude_study_size,
     calibrate_settings,
     calibrate_study_size,
-    check_amplitude_limits,
     check_calibrate_limits,
 )
 from cdpr_tmd.fileio import atomic_write_text, confined, writable_folder
 from cdpr_tmd.output.plots import figures_for, save_figures
-from cdpr_tmd.output.report import amplitude_paragraph, calibration_markdown
-from cdpr_tmd.studies.amplitude import amplitude_key, run_amplitude_study
+from cdpr_tmd.output.report import calibration_markdown
 from cdpr_tmd.studies.calibration import (
     PARAMETERS,
     TARGETS,
@@ -277,72 +273,6 @@ def measured_fit_study(
         summary["calibrated_toml"] = str(p)
         summary["figures"] = [str(f) for f in save_figures(figures_for(ds), out)]
     return summary
-
-
-# -- amplitude ---------------------------------------------------------------------------
-def amplitude_summary(ds: xr.Dataset) -> dict:
-    """JSON-ready summary of an amplitude dataset (see :func:`amplitude_study`)."""
-    a = ds.attrs
-    return {
-        "linear_frequency": float(a["linear_frequency"]),
-        "cubic_stiffness": float(a["cubic_stiffness"]),
-        "backbone": [
-            {"impulse": float(j), "amplitude": float(x), "frequency": _num(w),
-             "harmonic_balance": _num(h)}
-            for j, x, w, h in zip(ds["backbone_impulse"].values, ds["backbone_amplitude"].values,
-                                  ds["backbone_frequency"].values,
-                                  ds["harmonic_balance_frequency"].values, strict=True)
-        ],
-        "optimum": [
-            {"impulse": float(j), "no_tmd_peak": _num(p), "optimum_stiffness": _num(k),
-             "joint_stiffness": _num(kj), "joint_damping": _num(bj),
-             "den_hartog_at_peak": _num(d)}
-            for j, p, k, kj, bj, d in zip(ds["impulse"].values, ds["no_tmd_peak"].values,
-                                          ds["optimum_stiffness"].values,
-                                          ds["joint_stiffness"].values,
-                                          ds["joint_damping"].values,
-                                          ds["den_hartog_at_peak"].values, strict=True)
-        ],
-        "tmd_mass": float(a["tmd_mass"]),
-        "configured_tmd_damping": float(a["configured_tmd_damping"]),
-        "den_hartog_stiffness": float(a["den_hartog_stiffness"]),
-        "paper_stiffness": float(a["paper_stiffness"]),
-        "paper_stiffness_frequency": float(a["paper_stiffness_frequency"]),
-        "paper_stiffness_amplitude": _num(a["paper_stiffness_amplitude"]),
-        "paper_stiffness_impulse": _num(a["paper_stiffness_impulse"]),
-        "n_simulations": int(a["n_simulations"]),
-    }  # fmt: skip
-
-
-def amplitude_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
-    """``cdpr-tmd amplitude``: the backbone curve and the optimum TMD against the impulse;
-    writes ``<out_dir>/amplitude.nc`` (reused when made from the same inputs and intact)
-    and the figure ``amplitude``.
-
-    Returns
-    -------
-    dict
-        :func:`amplitude_summary` with ``paragraph`` (the report's text), ``file``,
-        ``figures``, ``n_computed`` and ``elapsed_s``.
-    """
-    check_amplitude_limits(cfg)
-    out_dir = Path(out_dir)
-    case = case_from_config(cfg)
-    axes = amplitude_axes(cfg)
-    toml = config_to_toml(cfg)
-    key = amplitude_key(case, axes, toml)
-    t0 = time.perf_counter()
-    path = confined(out_dir, "amplitude.nc")
-    ds, computed = reuse_or_run(
-        path, key, "amplitude", amplitude_study_size(cfg), quiet,
-        lambda update: run_amplitude_study(case, axes, config_toml=toml, created=utc_now(),
-                                           progress=update),
-    )  # fmt: skip
-    s = amplitude_summary(ds)
-    s["paragraph"] = amplitude_paragraph(s)
-    s.update(file=str(path), n_computed=computed, elapsed_s=time.perf_counter() - t0)
-    s["figures"] = [str(f) for f in save_figures(figures_for(ds), out_dir)]
-    return s
 
 
 def preset_residuals(executor=None) -> dict:

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from cdpr_tmd._util import utc_now
+from cdpr_tmd.catalog import Cluster, RunContext, schema_for, studies
 from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
 from cdpr_tmd.config.grids import sweep_axes, workspace_axes
 from cdpr_tmd.errors import ConfigError
@@ -43,9 +44,10 @@ from cdpr_tmd.studies.runner import (
 from cdpr_tmd.studies.store import check_existing, open_results, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
 from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
-from cdpr_tmd.workflows.beyond import beyond_studies, check_beyond
-from cdpr_tmd.workflows.calibration import amplitude_study, preset_residuals
+from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond
+from cdpr_tmd.workflows.calibration import preset_residuals
 from cdpr_tmd.workflows.common import note, progress_bar  # noqa: F401  (re-exported)
+from cdpr_tmd.workflows.driver import run_study
 from cdpr_tmd.workflows.linear import tunings_comparison
 from cdpr_tmd.workflows.optimize import reproduce_section
 
@@ -345,7 +347,7 @@ def reproduce(
     workspace maps with the sweep's optimum, model figures, the classic linear tunings
     against the time-domain optimum at the configured TMD mass
     (:func:`~cdpr_tmd.workflows.linear.tunings_comparison`), the amplitude dependence
-    (:func:`~cdpr_tmd.workflows.calibration.amplitude_study`: ``amplitude.nc``), the global
+    (the declared study ``amplitude``: ``amplitude.nc``), the global
     optimum of (m_a, k_a, b_a) at the configured pose against the paper's TMD, the sweep
     optimum and the closed forms (:func:`~cdpr_tmd.workflows.optimize.reproduce_section`),
     and the report (which points to ``cdpr-tmd calibrate``, not run here: docs/calibration.md).
@@ -359,9 +361,9 @@ def reproduce(
 
     ``executor`` / ``scheduler`` (one connection for the whole study), ``security``,
     ``scheduler_timeout`` and ``chunk_size`` as in :func:`sweep_study`: the sweep, the
-    workspace maps, the time responses and the linear tunings run there; the amplitude
-    and optimisation sections (a few thousand simulations) and the studies beyond the
-    paper run here.
+    workspace maps, the time responses, the linear tunings, the amplitude section and
+    the studies beyond the paper run there; the optimisation section (a few thousand
+    simulations) runs here.
     """
     out_dir = Path(out_dir)
     n_tmds = len(tmd_tables(cfg))
@@ -401,7 +403,8 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     t1_no, _ = simulate(t1_case.without_tmd())
     t1_tmd, _ = simulate(t1_case)
     tunings = tunings_comparison(cfg, case, executor=executor, chunk_size=chunk_size)
-    amplitude = amplitude_study(cfg, out_dir, quiet=quiet)
+    ctx = RunContext(Path(out_dir), quiet, Cluster(executor=executor, chunk_size=chunk_size))
+    amplitude = run_study("amplitude", cfg, ctx)
     preset = preset_residuals()
     optimum = reproduce_section(cfg, sweep)
     ts_paper_tmd = res_paper_tmd.settling_time if res_paper_tmd.settled else None
@@ -436,10 +439,12 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
         + amplitude.get("figures", [])
     )  # fmt: skip
-    summary["beyond"] = None if paper_only else beyond_studies(cfg, out_dir, quiet=quiet)
+    summary["beyond"] = None if paper_only else beyond_studies(cfg, ctx)
+    summary["beyond_blocks"] = beyond_blocks(summary["beyond"])
     summary["elapsed_s"] = time.perf_counter() - t_start
     summary["warnings"] = collect_warnings(summary)
     md, html = write_report(summary, out_dir)
+    del summary["beyond_blocks"]  # (the report's; the summary keeps the numbers)
     summary["report"] = [str(md), str(html)]
     return summary
 
@@ -453,6 +458,14 @@ def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[str]:
         If the file is missing, not a cdpr-tmd results file, lacks what its study needs,
         or its content does not match its checksum (corrupted or edited).
     """
-    ds = open_results(path)
+    ds = open_results(path, schema_for=schema_for)
     out = Path(out_dir) if out_dir is not None else Path(path).resolve().parent
-    return [str(p) for p in save_figures(figures_for(ds), out)]
+    return [str(p) for p in save_figures(figures_of(ds), out)]
+
+
+def figures_of(ds) -> dict:
+    """Every figure of a results dataset: its declared study's (``Study.figures``), or
+    :func:`~cdpr_tmd.output.plots.figures_for` for the studies not yet declared."""
+    name = str(ds.attrs.get("study"))
+    declared = studies()
+    return declared[name].figures(ds) if name in declared else figures_for(ds)

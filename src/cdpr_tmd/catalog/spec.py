@@ -1,0 +1,228 @@
+"""What a study declares, once: :class:`Study` (as :class:`~cdpr_tmd.model.systems.spec.System`
+is for a model), and what it is given to run: :class:`Resolved` (the configuration,
+resolved once) and :class:`RunContext` (where it writes, where its simulations run).
+
+A study module in :mod:`cdpr_tmd.catalog` defines ``STUDY = Study(...)``; the registry
+(:mod:`cdpr_tmd.catalog`) finds it, and the CLI command, ``reproduce``'s section, the
+results file's schema, ``cdpr-tmd plot``, the report section and the simulation limit
+all come from it (the generic driver is :func:`cdpr_tmd.workflows.driver.run_study`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Generic, TypeVar
+
+from cdpr_tmd.model.case import Case
+from cdpr_tmd.studies.distributed import DEFAULT_TIMEOUT, study_executor
+from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE, Backend
+from cdpr_tmd.studies.store import Schema
+
+S = TypeVar("S")
+
+#: ``progress(n)``: n more simulations done.
+Progress = Callable[[int], None]
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A configuration resolved once, for every study of a run.
+
+    Attributes
+    ----------
+    raw : mapping
+        The validated configuration tree (``load_config``), read only by a study's
+        ``settings``.
+    case : Case
+        The configured case (:func:`~cdpr_tmd.config.case_from_config`).
+    toml : str
+        The configuration as TOML (:func:`~cdpr_tmd.config.config_to_toml`), stored in
+        every results file's provenance.
+    options : mapping
+        The values of the study's command-line :class:`Option` s, by ``dest``.
+    """
+
+    raw: Mapping[str, Any]
+    case: Case
+    toml: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """Where the simulations of a run go: here (no ``scheduler``, no ``executor``) or
+    to a Dask scheduler (``docs/scaling.md``).
+
+    Attributes
+    ----------
+    scheduler : str, optional
+        ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or ``"local"`` (a LocalCluster).
+    security : optional
+        TLS settings for a ``tls://`` scheduler (:func:`~cdpr_tmd.studies.distributed.tls_security`).
+    timeout : float
+        Bounded wait for the scheduler and its first worker, s.
+    chunk_size : int
+        Simulations per chunk (checkpoint, compiled call, task).
+    executor : optional
+        An executor already made (Python API: anything with ``submit``), instead of
+        ``scheduler``.
+    """
+
+    scheduler: str | None = None
+    security: Any = None
+    timeout: float = DEFAULT_TIMEOUT
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    executor: Any = None
+
+    def kwargs(self) -> dict:
+        """The keyword arguments of the studies not yet declared here
+        (``executor``, ``scheduler``, ``security``, ``scheduler_timeout``,
+        ``chunk_size``)."""
+        return {
+            "executor": self.executor,
+            "scheduler": self.scheduler,
+            "security": self.security,
+            "scheduler_timeout": self.timeout,
+            "chunk_size": self.chunk_size,
+        }
+
+    @contextmanager
+    def backend(self) -> Iterator[Backend]:
+        """An :class:`~cdpr_tmd.studies.runner.Backend` for the block: connected to
+        the scheduler (once) if there is one."""
+        with study_executor(
+            self.executor, self.scheduler, security=self.security, timeout=self.timeout
+        ) as ex:
+            yield Backend(executor=ex, chunk_size=self.chunk_size)
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """What every study is run with, instead of loose keyword arguments.
+
+    Attributes
+    ----------
+    out_dir : Path
+        The folder of the results file, figures and Markdown file.
+    quiet : bool
+        No progress bar (it is also off when stderr is not a terminal).
+    cluster : Cluster
+        Where the simulations run.
+    reuse : bool
+        Reuse a results file made from the same inputs (False: compute anew).
+    """
+
+    out_dir: Path
+    quiet: bool = False
+    cluster: Cluster = field(default_factory=Cluster)
+    reuse: bool = True
+
+
+def _always(case: Case) -> None:
+    return None
+
+
+@dataclass(frozen=True)
+class Option:
+    """An option of a study's command beyond CONFIG, ``--set``, ``--out``, ``--json``
+    and the cluster options: its ``flags``, ``dest`` and further ``argparse`` keywords;
+    its value reaches ``settings`` as ``Resolved.options[dest]``."""
+
+    flags: tuple[str, ...]
+    dest: str
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Study(Generic[S]):
+    """One study, declared once.
+
+    Attributes
+    ----------
+    name : str
+        The study's one name: its CLI command, results file ``<name>.nc``, Markdown file
+        ``<name>.md``, the results file's ``study`` attribute and its report section.
+    title : str
+        The title of ``<name>.md``.
+    help : str
+        The CLI command's one-line help.
+    docs : str
+        Its documentation page (``docs/....md``).
+    settings : callable
+        ``settings(resolved) -> S``: the study's frozen, typed settings from the
+        configuration, every value checked (a ConfigError names the key), before any
+        work.
+    size : callable
+        ``size(settings) -> int``: simulations the study runs (at most), checked against
+        ``limits.max_simulations``.
+    size_keys : str
+        The keys that set its size, named when the limit refuses it.
+    key : callable
+        ``key(settings) -> str``: the study key (a hash of every input of its results;
+        a results file with the same key is reused).
+    compute : callable
+        ``compute(settings, backend, progress) -> xarray.Dataset``: the results file's
+        content (with provenance); every simulation through ``backend``
+        (:class:`~cdpr_tmd.studies.runner.Backend`).
+    summarise : callable
+        ``summarise(settings, ds) -> dict``: the JSON-ready numbers of the results.
+    schema : Schema
+        What its results file holds (checked on every open).
+    figures : callable
+        ``figures(ds) -> {stem: matplotlib Figure}`` (unsaved).
+    report : callable
+        ``report(summary) -> blocks``: its report section (``("h2", title)``, ``("p",
+        text)``, ``("table", head, rows)``, ...), in ``<name>.md`` and in
+        ``reproduce``'s report.
+    lines : callable
+        ``lines(summary) -> list of str``: what its command prints (without ``--json``).
+    applies : callable
+        ``applies(case) -> (key, reason) or None``: why the study does not apply to a
+        configured case (``reproduce`` skips it, saying why; its command refuses it
+        naming the key).
+    in_reproduce : bool
+        ``reproduce`` runs it after the paper's study (unless ``--paper-only``).
+    options : tuple of Option
+        Extra command-line options.
+    tiny : tuple of str
+        ``--set`` overrides that make its smallest meaningful run (seconds): what the
+        contract test over every study (``tests/contract/test_studies.py``) runs.
+    """
+
+    name: str
+    title: str
+    help: str
+    docs: str
+    settings: Callable[[Resolved], S]
+    size: Callable[[S], int]
+    size_keys: str
+    key: Callable[[S], str]
+    compute: Callable[[S, Backend, Progress], Any]
+    summarise: Callable[[S, Any], dict]
+    schema: Schema
+    figures: Callable[[Any], dict]
+    report: Callable[[dict], list[tuple]]
+    lines: Callable[[dict], list[str]]
+    applies: Callable[[Case], tuple[str, str] | None] = _always
+    in_reproduce: bool = True
+    options: tuple[Option, ...] = ()
+    tiny: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier():
+            raise ValueError(f"a study name must be an identifier, got {self.name!r}")
+
+    @property
+    def file_name(self) -> str:
+        """Its results file's name, ``<name>.nc``."""
+        return f"{self.name}.nc"
+
+    def results_path(self, out_dir: str | Path) -> Path:
+        """``<out_dir>/<name>.nc``."""
+        return Path(out_dir) / self.file_name
+
+
+__all__ = ["Cluster", "Option", "Progress", "Resolved", "RunContext", "Schema", "Study"]

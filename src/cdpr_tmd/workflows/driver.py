@@ -1,0 +1,164 @@
+"""The one driver of every declared study (:mod:`cdpr_tmd.catalog`): resolve the
+configuration once, check the study applies and its size, reuse its results file or
+compute it (on the context's cluster), summarise, draw its figures and write its
+Markdown file.  It never knows which study it runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from cdpr_tmd.catalog import get_study, schema_for, studies
+from cdpr_tmd.catalog.spec import Resolved, RunContext, Study
+from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.fileio import atomic_write_text, confined
+from cdpr_tmd.output.plots import save_figures
+from cdpr_tmd.output.report import figure_blocks, markdown
+from cdpr_tmd.workflows.common import reuse_or_run
+
+
+def resolve(
+    cfg: Mapping[str, Any] | Resolved, options: Mapping[str, Any] | None = None
+) -> Resolved:
+    """The configuration ``cfg`` (``load_config``'s tree) resolved once: its case and
+    TOML text, and the command's ``options`` (a :class:`Resolved` is returned as is,
+    with ``options`` if given)."""
+    if isinstance(cfg, Resolved):
+        return cfg if options is None else dataclasses.replace(cfg, options=dict(options))
+    return Resolved(raw=cfg, case=case_from_config(dict(cfg)), toml=config_to_toml(dict(cfg)),
+                    options=dict(options or {}))  # fmt: skip
+
+
+def check_size(study: Study, n: int, raw: Mapping[str, Any]) -> None:
+    """Refuse a study of more than ``limits.max_simulations`` simulations, naming the
+    keys that set its size."""
+    limit = KEYS["limits.max_simulations"].check(
+        raw.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
+    )
+    if n > limit:
+        raise ConfigError(
+            study.size_keys,
+            f"the {study.name} study has up to {n} simulations; at most "
+            f"limits.max_simulations = {limit} are allowed (raise it with --set "
+            "limits.max_simulations=N or in [limits])",
+        )
+
+
+def prepare(study: Study, cfg, options: Mapping[str, Any] | None = None) -> tuple[Resolved, Any]:
+    """Everything checked before any work: the study applies to the configured case
+    (else a ConfigError naming the key), its settings and its size."""
+    r = resolve(cfg, options)
+    why = study.applies(r.case)
+    if why is not None:
+        raise ConfigError(why[0], f"the {study.name} study does not apply: {why[1]}")
+    s = study.settings(r)
+    check_size(study, study.size(s), r.raw)
+    return r, s
+
+
+def docs_pointer(study: Study) -> tuple:
+    """The paragraph that sends a reader to the study's page and command."""
+    return (
+        "p",
+        f"Method and the measured results on the built-in configuration: {study.docs}. "
+        f"Alone: `cdpr-tmd {study.name} --out DIR` (writes {study.file_name}, its figures "
+        f"and {study.name}.md).",
+    )
+
+
+def section(study: Study, summary: dict) -> list[tuple]:
+    """The study's report section: its own blocks, the docs pointer and its figures."""
+    return [
+        *study.report(summary),
+        docs_pointer(study),
+        *figure_blocks(summary.get("figures")),
+    ]
+
+
+def study_markdown(study: Study | str, summary: dict) -> str:
+    """``<name>.md``: the study's title and the section the reproduce report carries."""
+    study = get_study(study) if isinstance(study, str) else study
+    return markdown([("h1", study.title), *section(study, summary)])
+
+
+def run_study(
+    study: Study | str, cfg, ctx: RunContext | str | Path, *,
+    options: Mapping[str, Any] | None = None,
+) -> dict:  # fmt: skip
+    """Run (or reuse) ``study`` on configuration ``cfg`` into ``ctx.out_dir``.
+
+    Parameters
+    ----------
+    study : Study or str
+        A declared study or its name.
+    cfg : dict or Resolved
+        ``load_config``'s tree, or a configuration already resolved.
+    ctx : RunContext, or a folder
+        Output folder, progress, cluster (a folder alone: here, with a progress bar).
+    options : mapping, optional
+        The values of the study's command-line options (``Study.options``), by dest.
+
+    Returns
+    -------
+    dict
+        ``file``, ``n_simulations``, ``n_computed`` (0 when the file was reused),
+        ``elapsed_s``, the study's own summary (``Study.summarise``), ``figures`` and
+        ``report`` (the ``<name>.md`` path).
+    """
+    study = get_study(study) if isinstance(study, str) else study
+    if not isinstance(ctx, RunContext):
+        ctx = RunContext(out_dir=Path(ctx))
+    t0 = time.perf_counter()
+    r, s = prepare(study, cfg, options)
+    path = confined(Path(ctx.out_dir), study.file_name)
+    key = study.key(s)
+
+    def compute(progress):
+        with ctx.cluster.backend() as backend:  # connect only when computing
+            return study.compute(s, backend, progress)
+
+    ds, computed = reuse_or_run(path, key, study.name, study.size(s), ctx.quiet, compute,
+                                schema_for=schema_for, reuse=ctx.reuse)  # fmt: skip
+    summary = {
+        "file": str(path),
+        "n_simulations": int(ds.attrs["n_simulations"]),
+        "n_computed": computed,
+        "elapsed_s": time.perf_counter() - t0,
+        **study.summarise(s, ds),
+    }
+    summary["figures"] = [str(p) for p in save_figures(study.figures(ds), path.parent)]
+    md = confined(path.parent, f"{study.name}.md")
+    atomic_write_text(md, study_markdown(study, summary))
+    summary["report"] = str(md)
+    return summary
+
+
+def not_applicable(cfg, *, in_reproduce: bool = True) -> dict[str, str]:
+    """Study name -> why it does not apply to ``cfg``'s case, for the (reproduce's)
+    studies that do not; the others are absent."""
+    case = resolve(cfg).case
+    out = {}
+    for name, study in studies().items():
+        if in_reproduce and not study.in_reproduce:
+            continue
+        why = study.applies(case)
+        if why is not None:
+            out[name] = why[1]
+    return out
+
+
+__all__ = [
+    "check_size",
+    "docs_pointer",
+    "not_applicable",
+    "prepare",
+    "resolve",
+    "run_study",
+    "section",
+    "study_markdown",
+]

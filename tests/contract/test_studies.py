@@ -1,0 +1,94 @@
+"""The contract every declared study (:mod:`cdpr_tmd.catalog`) keeps, run over each on
+its declared tiny grid (``Study.tiny``), from the command line: it runs and writes
+``<name>.nc`` that verifies against its schema, a second run reuses it (0 simulations
+computed), ``plot`` redraws its figures from the file alone, ``--json`` is valid JSON
+with the driver's fields, its report section renders (in ``<name>.md``), and a bad key
+of its ``[<name>]`` table is refused with exit status 2 naming the key.
+
+Runs one tiny study each (seconds; the first compiles the models' kernels).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from cdpr_tmd.catalog import get_study, open_results, studies
+from cdpr_tmd.cli.main import main
+from cdpr_tmd.config.keys import KEYS
+from cdpr_tmd.output.report import markdown
+from cdpr_tmd.workflows.driver import section
+
+NAMES = sorted(studies())
+
+
+def _run(capsys, name: str, out: Path, *extra: str) -> tuple[int, dict]:
+    study = get_study(name)
+    sets = [a for s in study.tiny for a in ("--set", s)]
+    code = main([name, "--out", str(out), "--quiet", "--json", *sets, *extra])
+    captured = capsys.readouterr()
+    return code, (json.loads(captured.out) if code == 0 else {"err": captured.err})
+
+
+def test_the_registry_finds_the_studies():
+    assert {"electromagnetic", "platform3dof", "pretension", "tmds"} <= set(NAMES)
+    for name in NAMES:
+        s = get_study(name)
+        assert s.name == name and s.file_name == f"{name}.nc"
+        assert Path(__file__).resolve().parents[2].joinpath(s.docs).is_file(), s.docs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_study_contract(name, tmp_path, capsys):
+    study = get_study(name)
+    out = tmp_path / "run"
+    code, s = _run(capsys, name, out)
+    assert code == 0, s
+    assert s["file"] == str(out / study.file_name)
+    assert 0 < s["n_computed"] == s["n_simulations"]
+    assert s["elapsed_s"] >= 0 and s["report"] == str(out / f"{name}.md")
+    ds = open_results(s["file"], name)  # checksum, provenance and the declared schema
+    assert ds.attrs["study"] == name
+    for var, dims in study.schema.variables.items():
+        assert tuple(ds[var].dims) == dims
+    # reused: the same numbers, nothing computed
+    code, again = _run(capsys, name, out)
+    assert code == 0 and again["n_computed"] == 0
+    assert {k: v for k, v in again.items() if k not in ("n_computed", "elapsed_s")} == {
+        k: v for k, v in s.items() if k not in ("n_computed", "elapsed_s")
+    }
+    # the figures again, from the file alone
+    redrawn = tmp_path / "plot"
+    assert main(["plot", s["file"], "--out", str(redrawn), "--json"]) == 0
+    paths = json.loads(capsys.readouterr().out)["figures"]
+    assert paths and {Path(p).name for p in paths} == {Path(p).name for p in s["figures"]}
+    assert all(Path(p).stat().st_size > 0 for p in paths)
+    # the report section, in <name>.md and renderable on its own
+    md = Path(s["report"]).read_text(encoding="utf-8")
+    assert md.startswith(f"# {study.title}") and study.docs in md
+    assert markdown(section(study, s)).strip() in md
+
+
+def _out_of_range(name: str) -> tuple[str, str] | None:
+    """A ``--set`` value above the range of the first bounded numeric key of
+    ``[name]``, and the key."""
+    for k, key in KEYS.items():
+        if k.startswith(f"{name}.") and getattr(key, "hi", None) is not None:
+            hi = key.hi
+            if isinstance(hi, (int, float)) and math.isfinite(hi):
+                return f"{k}={hi * 10 + 1:g}", k
+    return None
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_study_refuses_a_bad_key_naming_it(name, tmp_path, capsys):
+    bad = _out_of_range(name)
+    if bad is None:
+        pytest.skip(f"[{name}] has no bounded numeric key")
+    code, s = _run(capsys, name, tmp_path / "x", "--set", bad[0])
+    assert code == 2 and bad[1] in s["err"] and "Traceback" not in s["err"]
+    assert not (tmp_path / "x").exists()
