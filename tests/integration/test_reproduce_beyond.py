@@ -170,7 +170,7 @@ def test_bad_input_to_a_study_stops_reproduce_before_any_work(tmp_path, capsys):
     rc = main(["reproduce", "--out", str(out), "--quiet",
                *_sets(["workspace.nx=400", "workspace.ny=400"])])  # fmt: skip
     err = capsys.readouterr().err
-    assert rc == 2 and "workspace.nx/workspace.ny" in err and "3-DOF" in err
+    assert rc == 2 and "workspace.nx/workspace.ny" in err and "platform3dof study" in err
     assert "--paper-only skips it" in err
     assert "Traceback" not in err
     assert not out.exists()
