@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import os
 import socket
+import subprocess
 import sys
+import threading
 import time
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -179,6 +182,111 @@ def test_an_unreachable_scheduler_is_exit_2_within_the_bound(tmp_path, capsys):
     assert not (tmp_path / "sweep.nc").exists()
 
 
+@contextmanager
+def _listener(reply: bytes | None):
+    """A plain TCP listener on loopback, in a thread, that accepts every connection
+    and then never writes (``reply`` None) or writes ``reply`` (garbage to Dask); its
+    address ``tcp://127.0.0.1:PORT``."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(16)
+    srv.settimeout(0.1)
+    stop = threading.Event()
+    held: list[socket.socket] = []
+
+    def serve() -> None:
+        while not stop.is_set():
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                continue
+            held.append(conn)  # kept open: the peer sees no hang-up
+            if reply is not None:
+                with suppress(OSError):
+                    conn.sendall(reply)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join(5)
+        for c in held:
+            c.close()
+        srv.close()
+
+
+def test_a_listener_that_never_answers_is_exit_2_within_the_bound(tmp_path, capsys):
+    """It accepts the connection and never writes: the Dask handshake that follows is
+    bounded by --scheduler-timeout too (it hung for ever before)."""
+    with _listener(None) as address:
+        done: dict = {}
+
+        def run() -> None:
+            done["rc"] = main(["sweep", *sum((["--set", o] for o in TINY_SWEEP), []),
+                               "--out", str(tmp_path), "--quiet", "--scheduler", address,
+                               "--scheduler-timeout", "2"])  # fmt: skip
+
+        t0 = time.monotonic()
+        thread = threading.Thread(target=run, daemon=True)  # the old code never returns
+        thread.start()
+        thread.join(2 + 30)
+        elapsed = time.monotonic() - t0
+    assert not thread.is_alive(), "still connecting 30 s after --scheduler-timeout 2"
+    err = capsys.readouterr().err
+    assert done["rc"] == 2 and elapsed < 2 + 8
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert address in err and "--scheduler" in err and "2 s" in err
+    assert not (tmp_path / "sweep.nc").exists()
+
+
+#: A reply no Dask peer sends: an HTTP response, repeated.
+GARBAGE = b"HTTP/1.1 200 OK\r\nContent-Length: 5\r\n\r\nhello" * 64
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["silent", "garbage", "tls", "userinfo"])
+def test_a_failed_connection_leaves_nothing_behind(kind, tmp_path):
+    """A failed connection (a listener that never answers or answers garbage, tls://
+    without certificates, an address with user:password@) in a process of its own: one
+    error line, no ``Client.__del__`` traceback when the process ends, and the process
+    exits soon after the error (it lingered 6-10 s closing a half-made client)."""
+    with _listener(GARBAGE if kind == "garbage" else None) as address:
+        port = urlsplit(address).port
+        address = {
+            "tls": f"tls://127.0.0.1:{port}",
+            "userinfo": f"tcp://bob:s3cret@127.0.0.1:{port}",
+        }.get(kind, address)
+        env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2] / "src")}
+        env.pop("DASK_DISTRIBUTED__COMM__TLS__CA_FILE", None)
+        t0 = time.monotonic()
+        with subprocess.Popen(
+            [sys.executable, "-m", "cdpr_tmd", "sweep", "--out", str(tmp_path), "--quiet",
+             "--scheduler", address, "--scheduler-timeout", "2"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+        ) as proc:  # fmt: skip
+            killer = threading.Timer(90, proc.kill)  # the old code hung for ever
+            killer.start()
+            try:
+                first = proc.stderr.readline()  # the error line
+                t_error = time.monotonic()
+                rest = proc.stderr.read()
+                rc = proc.wait(timeout=120)
+            finally:
+                killer.cancel()
+        t_exit = time.monotonic()
+    err = first + rest
+    assert rc == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "--scheduler" in err and "s3cret" not in err
+    # From the error line to the end of the process: interpreter shutdown only (about
+    # 2 s on a loaded 2-core machine); a generous bound.
+    assert t_exit - t_error < 5, f"lingered {t_exit - t_error:.1f} s after: {first}"
+    if kind in ("silent", "garbage"):
+        assert t_error - t0 < 2 + 60  # start-up (imports) plus the bound
+
+
 def test_a_scheduler_without_workers_is_exit_2_within_the_bound(tmp_path, capsys):
     with distributed.LocalCluster(
         n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None,
@@ -309,6 +417,9 @@ def test_dask_missing_is_a_one_line_exit_2(tmp_path, capsys, monkeypatch):
         (["--scheduler", "localhost:8786"], "--scheduler"),  # no scheme
         (["--scheduler", "http://127.0.0.1:8786"], "--scheduler"),
         (["--scheduler", "tcp://127.0.0.1"], "--scheduler"),  # no port
+        (["--scheduler", "tcp://bob:s3cret@127.0.0.1:8786"], "tcp://HOST:PORT"),
+        (["--scheduler", "tcp://bob@127.0.0.1:8786"], "tls://HOST:PORT"),
+        (["--scheduler", "tls://127.0.0.1:8786"], "--tls-ca-file"),  # no certificates
         (["--chunk-size", "0"], "--chunk-size"),
         (["--scheduler", "local", "--scheduler-timeout", "0"], "--scheduler-timeout"),
         (["--scheduler", "tcp://127.0.0.1:1", "--tls-ca-file", "x"], "--tls"),
@@ -321,6 +432,7 @@ def test_bad_cluster_options_are_exit_2(args, named, tmp_path, capsys):
     assert main(["sweep", "--out", str(tmp_path), "--quiet", *args]) == 2
     err = capsys.readouterr().err
     assert named in err and len(err.strip().splitlines()) == 1
+    assert "s3cret" not in err  # a password is never echoed
     assert time.monotonic() - t0 < 5  # refused before any connection attempt
 
 

@@ -34,9 +34,11 @@ without it installed is a one-line :class:`~cdpr_tmd.errors.CdprTmdError`.
 
 from __future__ import annotations
 
+import asyncio
 import ipaddress
 import os
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -60,6 +62,8 @@ MAX_TIMEOUT = 3600.0
 DEFAULT_RETRIES = 3
 #: Address schemes accepted for a scheduler.
 SCHEMES = ("tcp", "tls")
+#: The address forms :func:`check_address` accepts, for messages.
+ALLOWED_FORMS = "give 'local', tcp://HOST:PORT or tls://HOST:PORT"
 
 INSTALL_HINT = "pip install -e '.[dask]'"
 
@@ -76,9 +80,11 @@ class ClusterError(CdprTmdError):
 
 def check_address(address: str, *, key: str = "--scheduler") -> str:
     """``address`` if it is :data:`LOCAL` or a ``tcp://HOST:PORT`` / ``tls://HOST:PORT``
-    scheduler address, else a :class:`~cdpr_tmd.errors.ConfigError` naming ``key``."""
+    scheduler address, else a :class:`~cdpr_tmd.errors.ConfigError` naming ``key`` and
+    the allowed forms (an address with ``user:password@`` is refused without echoing
+    the password)."""
     if not isinstance(address, str) or not address.strip():
-        raise ConfigError(key, "must be 'local' or a scheduler address tcp://HOST:PORT")
+        raise ConfigError(key, f"is empty: {ALLOWED_FORMS}")
     address = address.strip()
     if address == LOCAL:
         return address
@@ -87,11 +93,14 @@ def check_address(address: str, *, key: str = "--scheduler") -> str:
         port = parts.port
     except ValueError as exc:
         raise ConfigError(key, f"{address} is not a scheduler address ({exc})") from None
-    if parts.scheme not in SCHEMES or not parts.hostname or port is None:
+    if "@" in parts.netloc:  # user:password@host: not part of a Dask address
         raise ConfigError(
             key,
-            f"{address} is not 'local' or a scheduler address tcp://HOST:PORT or tls://HOST:PORT",
+            f"{parts.scheme}://...@{parts.netloc.rpartition('@')[2]} holds a user name or "
+            f"password, which a Dask address has none of: {ALLOWED_FORMS}",
         )
+    if parts.scheme not in SCHEMES or not parts.hostname or port is None:
+        raise ConfigError(key, f"{address} is not a scheduler address: {ALLOWED_FORMS}")
     if parts.path not in ("", "/") or parts.query or parts.fragment:
         raise ConfigError(key, f"{address}: a scheduler address has no path or query")
     return address
@@ -155,6 +164,12 @@ def tls_security(ca_file: str | None, cert: str | None, key: str | None) -> Any:
     return Security(
         tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True
     )
+
+
+def _tls_configured() -> bool:
+    """Whether Dask's own configuration gives this client TLS certificates."""
+    sec = _security_or_config(None)
+    return bool(sec.tls_ca_file or sec.tls_client_cert)
 
 
 def run_on_worker(fn: Callable, fingerprint: str, *args) -> Any:
@@ -306,30 +321,161 @@ def local_cluster(
     return cluster
 
 
-def connect(address: str, *, timeout: float = DEFAULT_TIMEOUT, security=None):
-    """A :class:`distributed.Client` of the scheduler at ``address`` with at least one
-    worker, within ``timeout`` seconds (for each).
+#: Interval between two asks of the scheduler for its workers, s.
+_POLL = 0.2
+#: Least time given to the client's own connection after the probe, s.
+_MIN_CLIENT_TIMEOUT = 1.0
+
+
+def _security_or_config(security) -> Any:
+    """``security``, or Dask's configured :class:`~distributed.security.Security`."""
+    if security is not None:
+        return security
+    from distributed.security import Security
+
+    return Security()
+
+
+async def _probe_async(address: str, deadline: float, security) -> dict:
+    """Connect to ``address``, ask the scheduler who it is until it has a worker or
+    ``deadline`` (``time.monotonic()``) passes; the last identity reply."""
+    from distributed.comm import connect as comm_connect
+
+    def left() -> float:
+        return max(deadline - time.monotonic(), 0.01)
+
+    args = security.get_connection_args("client")
+    # distributed's own connect bounds the TCP connection but not the handshake that
+    # follows (a listener that accepts and never writes hangs it): bound both.
+    comm = await asyncio.wait_for(comm_connect(address, timeout=left(), **args), left())
+    try:
+        while True:
+            await asyncio.wait_for(comm.write({"op": "identity"}), left())
+            reply = await asyncio.wait_for(comm.read(), left())
+            if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+                raise _NotAScheduler(f"it answered as {type(reply).__name__} {reply!r:.60}")
+            if reply.get("n_workers") or time.monotonic() + _POLL >= deadline:
+                return reply
+            await asyncio.sleep(_POLL)
+    finally:
+        comm.abort()
+
+
+class _NotAScheduler(Exception):
+    """The peer speaks Dask's protocol but is not a scheduler."""
+
+
+def _run_in_own_loop(coro_fn: Callable[[], Any], bound: float) -> Any:
+    """``asyncio.run(coro_fn())`` in a helper thread (so that it works also when the
+    caller runs an event loop), waited for at most ``bound`` seconds; the result, or
+    the exception raised (a :class:`TimeoutError` if still running after ``bound``)."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = asyncio.run(coro_fn())
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, name="cdpr-tmd-dask-probe", daemon=True)
+    thread.start()
+    thread.join(bound)
+    if thread.is_alive():  # pragma: no cover - the coroutine bounds itself
+        raise TimeoutError(f"no answer within {bound:g} s")
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def probe_scheduler(address: str, *, timeout: float = DEFAULT_TIMEOUT, security=None) -> dict:
+    """Ask the scheduler at ``address`` who it is, waiting at most ``timeout`` seconds
+    in all (TCP connection, Dask handshake and the wait for its first worker), on an
+    event loop of its own that is closed before returning: nothing of a failed attempt
+    is left open.
+
+    Returns
+    -------
+    dict
+        The scheduler's ``identity`` (``n_workers``, ``total_threads``, ...).
 
     Raises
     ------
     ClusterError
-        One line naming the address: not reachable (or not a Dask scheduler) within
-        ``timeout``, or no worker joined within ``timeout``.
+        One line naming ``--scheduler`` and the address: nothing listens there, it
+        accepts the connection but does not answer (within ``timeout``), it answers
+        something that is not a Dask scheduler, or it has no worker after ``timeout``.
     """
     distributed = _require_distributed()
+    security = _security_or_config(security)
+    deadline = time.monotonic() + timeout
+    where = f"--scheduler: the Dask scheduler at {address}"
     try:
-        client = distributed.Client(
-            address, timeout=timeout, security=security, set_as_default=False
+        reply = _run_in_own_loop(
+            lambda: _probe_async(address, deadline, security), timeout + _MIN_CLIENT_TIMEOUT
         )
-    except Exception as exc:  # refused, timed out, TLS refused, not a Dask scheduler...
+    except (TimeoutError, asyncio.TimeoutError, distributed.comm.CommClosedError):
+        # A listener that accepts the connection and never answers (or hangs up).
+        raise ClusterError(f"{where} gave no answer within {timeout:g} s") from None
+    except OSError as exc:  # refused, no route, unknown host: retried until timeout
+        raise ClusterError(
+            f"{where} is not reachable within {timeout:g} s ({_first_line(exc)})"
+        ) from None
+    except Exception as exc:  # garbage on the wire, a TLS mismatch, another Dask server
+        raise ClusterError(
+            f"{where} did not answer as a Dask scheduler ({type(exc).__name__}: "
+            f"{_first_line(exc)[:120]})"
+        ) from None
+    if not reply.get("n_workers"):
+        raise ClusterError(f"{where} has no worker after {timeout:g} s")
+    return reply
+
+
+def _close_quietly(client) -> None:
+    """Close ``client`` (of a failed connection) at once, without raising."""
+    try:
+        client.close(timeout=_MIN_CLIENT_TIMEOUT)
+    except Exception:  # noqa: BLE001 - best effort on a failure path
+        pass
+
+
+def connect(address: str, *, timeout: float = DEFAULT_TIMEOUT, security=None):
+    """A :class:`distributed.Client` of the scheduler at ``address`` with at least one
+    worker, within about ``timeout`` seconds in all (:func:`probe_scheduler` first,
+    then the client, given what is left of ``timeout`` but at least 1 s).
+
+    A failed attempt closes what it opened (client, connections, event loop) before
+    raising: no error from a half-made client when it is collected later, and the
+    process does not linger.
+
+    Raises
+    ------
+    ClusterError
+        One line naming ``--scheduler`` and the address (see :func:`probe_scheduler`).
+    """
+    distributed = _require_distributed()
+    deadline = time.monotonic() + timeout
+    probe_scheduler(address, timeout=timeout, security=security)
+    left = max(deadline - time.monotonic(), _MIN_CLIENT_TIMEOUT)
+    made: list = []
+
+    class _Client(distributed.Client):  # keeps hold of a client whose start fails
+        def start(self, **kwargs):
+            made.append(self)
+            return super().start(**kwargs)
+
+    try:
+        client = _Client(address, timeout=left, security=security, set_as_default=False)
+    except Exception as exc:  # the scheduler went away between the probe and now...
+        for c in made:
+            _close_quietly(c)
         raise ClusterError(
             f"--scheduler: cannot connect to the Dask scheduler at {address} within "
             f"{timeout:g} s ({_first_line(exc)})"
         ) from None
     try:
-        client.wait_for_workers(1, timeout=timeout)
-    except (TimeoutError, OSError) as exc:
-        client.close()
+        client.wait_for_workers(1, timeout=max(deadline - time.monotonic(), _MIN_CLIENT_TIMEOUT))
+    except Exception as exc:
+        _close_quietly(client)
         raise ClusterError(
             f"--scheduler: the Dask scheduler at {address} has no worker after {timeout:g} s "
             f"({_first_line(exc)})"
@@ -374,6 +520,12 @@ def dask_executor(
     if security is not None and not address.startswith("tls://"):
         raise ConfigError("--scheduler", f"TLS settings need a tls:// address, not {address}")
     _require_distributed()
+    if address.startswith("tls://") and security is None and not _tls_configured():
+        raise ConfigError(
+            "--scheduler",
+            f"{address} is a TLS address but no certificates are given: pass --tls-ca-file, "
+            "--tls-cert and --tls-key (or set Dask's distributed.comm.tls configuration)",
+        )
     cluster = None
     if address == LOCAL:
         cluster = local_cluster(n_workers, threads_per_worker)
