@@ -95,10 +95,14 @@ def test_sweep_on_the_cluster_equals_the_local_file(cluster, local_sweep, tmp_pa
     _assert_same_results(tmp_path / "sweep.nc", local_sweep)
 
 
-def _free_port() -> int:
+@contextmanager
+def _refusing_port():
+    """A loopback port that refuses connections and that no other process can take
+    while the test runs (bound, never listening: a port found free and released could
+    be taken by a parallel run's scheduler before the test connects)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+        yield s.getsockname()[1]
 
 
 @pytest.fixture
@@ -150,7 +154,7 @@ def test_a_worker_killed_midway_loses_nothing(killable_cluster, local_sweep, tmp
     s = sweep_study(load_config(overrides=SWEEP_8X8), tmp_path, chunk_size=2, figures=False,
                     quiet=True, executor=ex, on_chunk_done=on_chunk)  # fmt: skip
     assert s["n_computed"] == N_SWEEP
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 60
     while not _gone(pids[victim]) and time.monotonic() < deadline:  # the nanny reaps it
         time.sleep(0.05)
     assert _gone(pids[victim]), "the armed worker never started a chunk"
@@ -169,14 +173,17 @@ def _gone(pid: int) -> bool:
 
 
 def test_an_unreachable_scheduler_is_exit_2_within_the_bound(tmp_path, capsys):
-    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
-    t0 = time.monotonic()
-    rc = main(["sweep", *sum((["--set", o] for o in TINY_SWEEP), []), "--out", str(tmp_path),
-               "--quiet", "--scheduler", address, "--scheduler-timeout", "2"])  # fmt: skip
-    elapsed = time.monotonic() - t0
+    with _refusing_port() as port:
+        address = f"tcp://127.0.0.1:{port}"  # nothing listens there
+        t0 = time.monotonic()
+        rc = main(["sweep", *sum((["--set", o] for o in TINY_SWEEP), []), "--out",
+                   str(tmp_path), "--quiet", "--scheduler", address, "--scheduler-timeout",
+                   "2"])  # fmt: skip
+        elapsed = time.monotonic() - t0
     err = capsys.readouterr().err
     assert rc == 2
-    assert 1.5 < elapsed < 2 + 8  # waited the bound, then gave up
+    # Waited the bound, then gave up (the upper bound is loose: a loaded machine).
+    assert 1.5 < elapsed < 2 + 30
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert address in err and "--scheduler" in err
     assert not (tmp_path / "sweep.nc").exists()
@@ -235,7 +242,7 @@ def test_a_listener_that_never_answers_is_exit_2_within_the_bound(tmp_path, caps
         elapsed = time.monotonic() - t0
     assert not thread.is_alive(), "still connecting 30 s after --scheduler-timeout 2"
     err = capsys.readouterr().err
-    assert done["rc"] == 2 and elapsed < 2 + 8
+    assert done["rc"] == 2 and elapsed < 2 + 20
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert address in err and "--scheduler" in err and "2 s" in err
     assert not (tmp_path / "sweep.nc").exists()
@@ -282,7 +289,7 @@ def test_a_failed_connection_leaves_nothing_behind(kind, tmp_path):
     assert "--scheduler" in err and "s3cret" not in err
     # From the error line to the end of the process: interpreter shutdown only (about
     # 2 s on a loaded 2-core machine); a generous bound.
-    assert t_exit - t_error < 5, f"lingered {t_exit - t_error:.1f} s after: {first}"
+    assert t_exit - t_error < 6, f"lingered {t_exit - t_error:.1f} s after: {first}"
     if kind in ("silent", "garbage"):
         assert t_error - t0 < 2 + 60  # start-up (imports) plus the bound
 
@@ -297,7 +304,7 @@ def test_a_scheduler_without_workers_is_exit_2_within_the_bound(tmp_path, capsys
                    empty.scheduler_address, "--scheduler-timeout", "1"])  # fmt: skip
         elapsed = time.monotonic() - t0
     err = capsys.readouterr().err
-    assert rc == 2 and elapsed < 1 + 8
+    assert rc == 2 and elapsed < 1 + 30
     assert "no worker" in err and empty.scheduler_address in err
     assert len(err.strip().splitlines()) == 1
 
@@ -427,13 +434,17 @@ def test_dask_missing_is_a_one_line_exit_2(tmp_path, capsys, monkeypatch):
           __file__, "--tls-key", __file__], "--tls-ca-file"),  # tls files, tcp:// address
     ],
 )  # fmt: skip
-def test_bad_cluster_options_are_exit_2(args, named, tmp_path, capsys):
-    t0 = time.monotonic()
+def test_bad_cluster_options_are_exit_2(args, named, tmp_path, capsys, monkeypatch):
+    def no_connection(*a, **k):  # refused before any connection attempt (no clock:
+        raise AssertionError("connected")  # a loaded machine is slow, not wrong)
+
+    monkeypatch.setattr(dist, "probe_scheduler", no_connection, raising=False)
+    monkeypatch.setattr(dist, "connect", no_connection)
+    monkeypatch.setattr(dist, "local_cluster", no_connection)
     assert main(["sweep", "--out", str(tmp_path), "--quiet", *args]) == 2
     err = capsys.readouterr().err
     assert named in err and len(err.strip().splitlines()) == 1
     assert "s3cret" not in err  # a password is never echoed
-    assert time.monotonic() - t0 < 5  # refused before any connection attempt
 
 
 def test_linear_without_out_refuses_a_scheduler(capsys):

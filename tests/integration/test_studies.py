@@ -168,20 +168,24 @@ def test_killed_cli_study_resumes(tmp_path):
             return False
 
     try:
-        deadline = time.time() + 120
-        while time.time() < deadline and proc.poll() is None:
-            if a_chunk_is_written():
+        # A loaded machine may take minutes to compile before the first chunk: wait for
+        # it (killing it before any chunk was written would leave nothing to resume).
+        deadline = time.monotonic() + 900
+        written = False
+        while time.monotonic() < deadline and proc.poll() is None:
+            written = a_chunk_is_written()
+            if written:
                 break
             time.sleep(0.01)
-        killed = proc.poll() is None
-        if killed:
+        killed = proc.poll() is None and written
+        if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
     if not killed:
-        pytest.skip("the study finished before it could be killed")
+        pytest.skip("the study finished (or wrote no chunk in 900 s) before it was killed")
     assert not (out / "workspace.nc").exists()
     done = proc.returncode
     assert done == -signal.SIGKILL

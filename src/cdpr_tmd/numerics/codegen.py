@@ -32,12 +32,20 @@ Run ``python -m cdpr_tmd.numerics`` to regenerate every built-in kernel.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import os
 import sys
+import tempfile
+import threading
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: numba's own atomic writes only
+    fcntl = None
 
 from cdpr_tmd.model.systems import System, get_system, systems
 from cdpr_tmd.numerics.dopri5 import P as DP_P
@@ -795,9 +803,7 @@ def write_generated(system: System, folder: Path = GENERATED_DIR) -> Path:
     text = generate(system)
     if path.exists() and path.read_text(encoding="utf-8") == text:
         return path
-    tmp = path.with_suffix(".py.partial")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    _write_atomic(path, text)
     return path
 
 
@@ -806,36 +812,123 @@ def _user_cache_dir() -> Path:
     return Path(base) / "cdpr_tmd" / "kernels"
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file of a unique name in the same
+    folder, renamed over it: a reader (another process or thread) sees the old file or
+    the whole new one, never a part, and two writers never share a temporary file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 _LOADED: dict[str, object] = {}
+_LOAD_LOCK = threading.Lock()
+
+
+def cached_module_path(system: System, want: str | None = None) -> Path:
+    """The kernel module of ``system`` in the user cache folder (``XDG_CACHE_HOME`` or
+    ``~/.cache``, then ``cdpr_tmd/kernels``), written there if it is missing or is not
+    exactly what :func:`generate` writes (a file cut short, or edited): the file is
+    named by the model's source hash, so a stale one is never imported."""
+    want = want or source_hash(system)
+    folder = _user_cache_dir()
+    path = folder / f"{module_name(system)}_{want[:16]}.py"
+    text = generate(system)
+    try:
+        current = path.read_text(encoding="utf-8") if path.is_file() else None
+    except (OSError, UnicodeDecodeError):
+        current = None
+    if current != text:
+        folder.mkdir(parents=True, exist_ok=True)
+        _write_atomic(path, text)
+    return path
 
 
 def kernel_module(kind: str):
     """The imported kernel module of ``model.kind``: the one in the tree if its
-    source hash is current, else one generated into the user cache folder."""
-    if kind in _LOADED:
-        return _LOADED[kind]
-    system = get_system(kind)
-    want = source_hash(system)
-    name = module_name(system)
-    mod = None
-    try:
-        mod = importlib.import_module(f"cdpr_tmd.numerics.generated.{name}")
-    except ImportError:
-        mod = None
-    if mod is None or getattr(mod, "SOURCE_SHA256", None) != want:
-        folder = _user_cache_dir()
-        path = folder / f"{name}_{want[:16]}.py"
-        if not path.exists():
+    source hash is current, else one generated into the user cache folder
+    (:func:`cached_module_path`).  Safe to call from several threads and processes
+    at once."""
+    mod = _LOADED.get(kind)
+    if mod is not None:
+        return mod
+    with _LOAD_LOCK:  # one import per process, whichever thread asks first
+        if kind in _LOADED:
+            return _LOADED[kind]
+        system = get_system(kind)
+        want = source_hash(system)
+        name = module_name(system)
+        try:
+            mod = importlib.import_module(f"cdpr_tmd.numerics.generated.{name}")
+        except ImportError:
+            mod = None
+        if mod is None or getattr(mod, "SOURCE_SHA256", None) != want:
+            path = cached_module_path(system, want)
+            spec = importlib.util.spec_from_file_location(
+                f"cdpr_tmd_kernel_{name}_{want[:16]}", path
+            )
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = mod
+            spec.loader.exec_module(mod)
+        _LOADED[kind] = mod
+        return mod
+
+
+def _lock_file(dispatcher) -> Path | None:
+    """Where the processes of this machine take turns compiling ``dispatcher``'s
+    module: beside numba's cache of it (``__pycache__`` next to the source), else in
+    the user cache folder; None if neither can be written."""
+    source = Path(dispatcher.py_func.__code__.co_filename)
+    tag = hashlib.sha256(str(source.resolve()).encode()).hexdigest()[:16]
+    for folder in (source.parent / "__pycache__", _user_cache_dir().parent / "locks"):
+        try:
             folder.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.partial")
-            tmp.write_text(generate(system), encoding="utf-8")
-            os.replace(tmp, path)
-        spec = importlib.util.spec_from_file_location(f"cdpr_tmd_kernel_{name}_{want[:16]}", path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = mod
-        spec.loader.exec_module(mod)
-    _LOADED[kind] = mod
-    return mod
+            path = folder / f"{source.stem}.{tag}.cdpr_tmd.lock"
+            path.touch(exist_ok=True)
+            return path
+        except OSError:
+            continue
+    return None
+
+
+@contextlib.contextmanager
+def _machine_lock(path: Path | None):
+    """An exclusive lock on ``path`` among the processes of this machine (``flock``;
+    nothing where it does not exist, or with no path)."""
+    if path is None or fcntl is None:
+        yield
+        return
+    with open(path, "a+b") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def ensure_compiled(dispatcher, args: tuple) -> None:
+    """Compile ``dispatcher`` (a generated kernel) for ``args``, or load it from numba's
+    on-disk cache, one process of this machine at a time.
+
+    numba writes each cache file atomically, but its index and data files are two
+    files: two processes compiling the same function at once (two Dask workers, two
+    test runs on first use) can leave an index that names the other's data, which a
+    third process then loads.  Taking turns (a ``flock`` beside the cache) closes that
+    window; once compiled in this process, nothing is locked.
+    """
+    import numba
+
+    sig = tuple(numba.typeof(a) for a in args)
+    if sig in dispatcher.overloads:
+        return
+    with _machine_lock(_lock_file(dispatcher)):
+        dispatcher.compile(sig)
 
 
 def main() -> int:

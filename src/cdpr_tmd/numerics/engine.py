@@ -26,7 +26,13 @@ import numpy as np
 from cdpr_tmd._util import nan_to_none
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.systems import get_system
-from cdpr_tmd.numerics.codegen import LANE_WIDTHS, MAX_LANES, kernel_module, table_variants
+from cdpr_tmd.numerics.codegen import (
+    LANE_WIDTHS,
+    MAX_LANES,
+    ensure_compiled,
+    kernel_module,
+    table_variants,
+)
 from cdpr_tmd.numerics.packing import PackedBatch, pack, reference_velocity
 from cdpr_tmd.numerics.status import (
     N_OUT,
@@ -102,9 +108,11 @@ def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -
     threads = numba.get_num_threads()
     lanes = min(int(lanes), -(-n // threads))
     n_workers = max(1, min(threads, -(-n // lanes)))
-    arrays = [np.ascontiguousarray(a) for a in batch.arrays()]
+    args = (n_workers, int(lanes), stop_early,
+            *[np.ascontiguousarray(a) for a in batch.arrays()], t_eval, y_eval, out, y_end)  # fmt: skip
+    ensure_compiled(kern, args)  # one process of the machine at a time on first use
     with numba.parallel_chunksize(1):
-        kern(n_workers, int(lanes), stop_early, *arrays, t_eval, y_eval, out, y_end)
+        kern(*args)
     return out, y_eval, y_end
 
 

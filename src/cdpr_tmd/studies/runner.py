@@ -364,12 +364,17 @@ def run_cases(
         return pack_by_model(source.build(lo, hi))
 
     def finish(i: int, arr: np.ndarray) -> None:
+        # Placed by the chunk's index, whatever the order in which chunks arrive (or
+        # the worker that ran them); a chunk that arrives again is not counted twice.
+        if done[i]:
+            return
         lo, hi = bounds(i)
         arr = np.ascontiguousarray(arr, dtype=np.float64)
         if arr.shape != (hi - lo, N_OUT):
             raise ValueError(f"chunk {i}: got results of shape {arr.shape}, expected "
                              f"{(hi - lo, N_OUT)}")  # fmt: skip
         raw[lo:hi] = arr
+        done[i] = True
         if folder is not None:
             path = _chunk_path(folder, i, _chunk_digest(key, i, lo, hi, arr))
             atomic_write(path, lambda p: _save_npy(p, arr))
@@ -401,6 +406,9 @@ def run_cases(
             pending.append((i, executor.submit(run_batch_rows, packed(i))))
         while pending:
             collect(block=True)
+    missing = np.flatnonzero(~done)
+    if missing.size:  # pragma: no cover - every chunk is submitted and collected
+        raise RuntimeError(f"chunks {missing[:5].tolist()} of {n_chunks} never finished")
     n_computed = n - n_reused
     return raw, RunStats(n, n_computed, n_reused, created, n_rejected)
 

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields (none).
 """
 
-SOURCE_SHA256 = "0da2193d9174dc56cbdde19b0c74821c21aba6a891d593526affbb1206d90aae"
+SOURCE_SHA256 = "88d49835293137757242d858c1b8dedd6231bc9689473127ae469ce8c2ce5456"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

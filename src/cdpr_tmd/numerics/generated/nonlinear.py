@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "9fc83a96f104a63f87535eec74cb717103d4d90b2e9ff28ee6de33d4f5d97d7c"
+SOURCE_SHA256 = "5e02531122ef0fe810f3a3c674c6b747bbaa0b8471030ea1a190a61d80f9f44b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

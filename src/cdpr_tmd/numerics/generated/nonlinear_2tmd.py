@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "ea74664e45e2bacb318e166ea663a0c2eb88070fd84a66c892ff84052fd2625b"
+SOURCE_SHA256 = "114cfc8fb2371d47672d6816e3cfcc2e745a2a33f3bfb96dc7638d7cbc262e71"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6bb6821998a4f4569ace3e58b1acf5201843ac30c82843c4810f293902b232c4"
+SOURCE_SHA256 = "840818238de08a914dbf9c33085f8fe6933c5d56990ed3388187df56d0da517b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

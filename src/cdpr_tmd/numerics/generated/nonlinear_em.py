@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "98a0233ef94a2a8e2cab194aaafda49e127950ccdc7a022b8bb0b932d485d4f8"
+SOURCE_SHA256 = "b30d40cb27eabd1aa4519ead2d56d0297f54277e4de05bca649879301efdafb7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

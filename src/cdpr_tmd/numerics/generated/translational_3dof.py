@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "79b421fd3ff99dd8859cc96254a490320bdcacc4a302b1bdde732eacf7343063"
+SOURCE_SHA256 = "2df949523c495eacf9cdadd2c46911bd5fa956c926a17c2a018c32ed9a6e5555"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
