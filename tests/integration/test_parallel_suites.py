@@ -7,6 +7,7 @@ inside the tests)."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -41,7 +42,7 @@ def test_two_suites_of_the_risky_tests_at_once(tmp_path):
                "PYTHONPATH": str(ROOT / "src")}  # fmt: skip
         log = open(tmp_path / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
         procs.append((name, log, subprocess.Popen(
-            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+            [sys.executable, "-m", "pytest", "-p", "no:cacheprovider",  # -q from addopts
              "--basetemp", str(tmp_path / f"basetemp_{name}"), *RISKY],
             cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
         )))  # fmt: skip
@@ -56,4 +57,6 @@ def test_two_suites_of_the_risky_tests_at_once(tmp_path):
     logs = {name: (tmp_path / f"{name}.log").read_text(encoding="utf-8") for name in codes}
     for name, rc in codes.items():
         assert rc == 0, f"suite {name} failed:\n{logs[name][-4000:]}"
-        assert " passed" in logs[name] and "failed" not in logs[name]
+        passed = re.search(r"(\d+) passed", logs[name])
+        assert passed and int(passed.group(1)) >= len(RISKY), logs[name][-2000:]
+        assert "failed" not in logs[name] and " error" not in logs[name]
