@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from cdpr_tmd._util import nan_to_none
@@ -326,12 +327,21 @@ def _calibrate(args: argparse.Namespace) -> int:
                  f"simulations, rms residual {s['rms_residual']:.4g} m"]  # fmt: skip
         for e in s["estimates"]:
             lines.append(
-                f"  {e['key']:20s} {e['value']:.6g} {e['unit']} +- {e['standard_error']:.2g} "
-                f"(95 %: {e['ci95'][0]:.6g} .. {e['ci95'][1]:.6g})"
+                f"  {e['key']:20s} {e['value']:.6g} {e['unit']} +- "
+                f"{_fmt(e['standard_error'], '', 2)} (95 %: {_fmt(e['ci95'][0], '', 6)} .. "
+                f"{_fmt(e['ci95'][1], '', 6)})"
             )
-        lines.append(f"-> {s['file']}, {s['calibrated_toml']}")
+        if s["identifiable"]:
+            lines.append(f"-> {s['file']}, {s['calibrated_toml']}")
+            _emit(args, s, lines)
+            return 0
+        lines.append(f"-> {s['file']} (no calibrated.toml: the fit is not identifiable)")
         _emit(args, s, lines)
-        return 0
+        old = Path(args.out) / "calibrated.toml"
+        kept = f"; the {old} there is from an earlier run" if old.exists() else ""
+        print(f"cdpr-tmd: the fit is not identifiable ({'; '.join(s['problems'])}); no "
+              f"calibrated.toml written{kept}", file=sys.stderr)  # fmt: skip
+        return 1
     s = calibrate_study(cfg, args.out, quiet=args.quiet)
     lines = [f"calibrate: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
              f"{s['elapsed_s']:.1f} s; best variant {s['variant']}"]  # fmt: skip

@@ -11,21 +11,31 @@ Jacobian by finite differences.  At the optimum the covariance of the ln-paramet
 ``s^2 (J^T J)^-1`` with ``s^2 = RSS / (n - p)``; the 95 % confidence interval of a
 parameter ``p`` is ``exp(ln p +- 1.96 sigma_ln)`` and its standard error ``p sigma_ln``
 (the delta method).
+
+Before any simulation, :func:`check_measured` refuses a signal the model cannot be
+fitted to (samples past ``solver.t_max``, a zero or constant signal, a peak beyond the
+model's domain).  After the fit, :func:`identifiability_problems` says whether the data
+determine the parameters (a full-rank, well-conditioned Jacobian, finite intervals
+inside the allowed ranges, no estimate at a search bound); a fit that is not
+identifiable is reported as such and its preset is not written.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from cdpr_tmd.errors import CdprTmdError
+from cdpr_tmd.errors import CdprTmdError, ConfigError
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.model.params import TMD, Excitation
+from cdpr_tmd.model.params import PARAMETERS, Excitation
+from cdpr_tmd.model.validity import peak_limit
 from cdpr_tmd.numerics.engine import simulate
 
 #: Header names accepted for the two columns (case-insensitive).
@@ -52,6 +62,16 @@ UNITS = {
 }
 #: z-score of a two-sided 95 % interval.
 Z95 = 1.959963984540054
+#: The fit searches each parameter within this factor of its starting value (and within
+#: its key's range): ``[start / LOG_SPAN, start x LOG_SPAN]``.
+LOG_SPAN = 1e6
+#: Largest condition number of the Jacobian (in ln of the parameters) of an
+#: identifiable fit: beyond it ``J^T J`` (condition number squared) is singular to
+#: within rounding of the finite-difference Jacobian.
+MAX_CONDITION = 1e7
+#: Largest standard error of ``ln p`` of an identifiable parameter (1: the standard
+#: error equals the estimate, the 95 % interval spans a factor of 50).
+MAX_SIGMA_LN = 1.0
 
 
 class MeasuredFileError(CdprTmdError):
@@ -140,6 +160,12 @@ class MeasuredFit:
         Simulations run (residual and Jacobian evaluations).
     correlation : ndarray
         Correlation matrix of the estimates (ln-parameters).
+    condition_number : float
+        Of the Jacobian of the residuals in ln of the parameters at the optimum
+        (``inf``: singular).
+    problems : tuple of str
+        Why the fit is not identifiable (:func:`identifiability_problems`); empty when
+        it is.
     """
 
     names: tuple[str, ...]
@@ -152,22 +178,151 @@ class MeasuredFit:
     rms_residual: float
     n_evaluations: int
     correlation: np.ndarray
+    condition_number: float = math.nan
+    problems: tuple[str, ...] = ()
+
+    @property
+    def identifiable(self) -> bool:
+        """True when the data determine every fitted parameter (no :attr:`problems`)."""
+        return not self.problems
+
+
+def check_measured(case: Case, t: np.ndarray, z1: np.ndarray, source: str = "") -> None:
+    """Refuse, before any simulation, a measured response the model cannot be fitted to.
+
+    Parameters
+    ----------
+    case : Case
+        The configured case (its ``solver.t_max``, s, and pose).
+    t, z1 : ndarray, shape (n,)
+        Times (s) and displacements (m), as :func:`read_measured_csv` returns them.
+    source : str
+        The file, named in the messages.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``solver.t_max`` if the samples reach past it (the model is simulated
+        up to ``t_max`` only).
+    MeasuredFileError
+        Naming the file: z1 zero or constant at every sample (no free response), or a
+        peak |z1| beyond the model's domain
+        (:func:`~cdpr_tmd.model.validity.peak_limit`, ``docs/model_domain.md``).
+    """
+    where = f"{source}: " if source else ""
+    t_max = float(case.solver.t_max)
+    if float(t[-1]) > t_max:
+        raise ConfigError(
+            "solver.t_max",
+            f"{where}the samples reach {float(t[-1]):g} s, past solver.t_max = {t_max:g} s "
+            f"(the longest simulated time): set solver.t_max >= {float(t[-1]):g} or trim the file",
+        )
+    if not np.any(z1):
+        raise MeasuredFileError(f"{where}z1 is 0 at every sample: there is no motion to fit")
+    if np.all(z1 == z1[0]):
+        raise MeasuredFileError(
+            f"{where}z1 is {float(z1[0]):g} m at every sample: a constant signal is not "
+            "a free response (it has no motion to fit)"
+        )
+    peak, lim = float(np.max(np.abs(z1))), peak_limit(case)
+    if peak > lim:
+        raise MeasuredFileError(
+            f"{where}peak |z1| = {peak:g} m is beyond the model's domain (at most "
+            f"{lim:g} m at this pose: half the shortest cable rest length, "
+            "docs/model_domain.md); is the column in metres?"
+        )
+
+
+def identifiability_problems(
+    names: Sequence[str],
+    x: np.ndarray,
+    sigma_ln: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    condition_number: float,
+) -> tuple[str, ...]:
+    """Why a least-squares fit in ln of its parameters does not determine them.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The fitted parameters (keys of :data:`MEASURED_KEYS`).
+    x, sigma_ln : ndarray, shape (p,)
+        The estimates and their standard errors, in ln of the SI values.
+    lower, upper : ndarray, shape (p,)
+        The search bounds, in ln of the SI values.
+    condition_number : float
+        Of the Jacobian at the optimum.
+
+    Returns
+    -------
+    tuple of str
+        One sentence per problem: a singular or ill-conditioned Jacobian (above
+        :data:`MAX_CONDITION`), a parameter at a search bound, one whose standard
+        error in ln is not finite or above :data:`MAX_SIGMA_LN`, or whose 95 %
+        interval leaves the range its configuration key allows.  Empty: identifiable.
+    """
+    out = []
+    if not condition_number <= MAX_CONDITION:
+        what = "singular" if not math.isfinite(condition_number) else (
+            f"ill-conditioned (condition number {condition_number:.3g} > {MAX_CONDITION:g})"
+        )  # fmt: skip
+        out.append(f"the Jacobian is {what}: the data do not tell the parameters apart")
+    for i, n in enumerate(names):
+        key = MEASURED_KEYS[n]
+        if min(x[i] - lower[i], upper[i] - x[i]) <= 1e-6:
+            out.append(f"{key} ended at a search bound ({math.exp(x[i]):.4g} {UNITS[n]})")
+            continue
+        if not math.isfinite(sigma_ln[i]) or sigma_ln[i] > MAX_SIGMA_LN:
+            out.append(f"{key} is not determined (standard error {_rel(sigma_ln[i])} of its "
+                       f"value)")  # fmt: skip
+            continue
+        k = PARAMETERS[key]
+        lo, hi = x[i] - Z95 * sigma_ln[i], x[i] + Z95 * sigma_ln[i]
+        if (k.lo is not None and lo < _ln(k.lo)) or (k.hi is not None and hi > _ln(k.hi)):
+            out.append(f"{key}: its 95 % interval leaves the allowed range {k.range_text()}")
+    return tuple(out)
+
+
+def _ln(v: float) -> float:
+    return math.log(v) if v > 0 else -math.inf
+
+
+def _rel(sigma_ln: float) -> str:
+    """The relative standard error ``sigma_ln`` (delta method) in words."""
+    if not math.isfinite(sigma_ln):
+        return "infinite"
+    return f"{100 * sigma_ln:.3g} %" if sigma_ln <= 1e4 else "above 1e6 %"
 
 
 def _with(case: Case, names: tuple[str, ...], values: np.ndarray) -> Case:
     v = dict(zip(names, (float(x) for x in values), strict=True))
     t = case.tmd
+    tmd = t if not t.enabled else dataclasses.replace(
+        t,
+        mass=v.get("tmd_mass", t.mass),
+        stiffness=v.get("tmd_stiffness", t.stiffness),
+        damping=v.get("tmd_damping", t.damping),
+    )  # fmt: skip
     return case.replace(
         air_damping=v.get("air_damping", case.air_damping),
         pretension=v.get("pretension", case.pretension),
-        tmd=TMD(
-            v.get("tmd_mass", t.mass),
-            v.get("tmd_stiffness", t.stiffness),
-            v.get("tmd_damping", t.damping),
-            True,
-        ),  # fmt: skip
+        tmd=tmd,
         excitation=Excitation("impulse", v.get("impulse", case.excitation.impulse)),
     )
+
+
+def _search_bounds(names: Sequence[str], start: dict) -> tuple[np.ndarray, np.ndarray]:
+    """ln of the search box: within :data:`LOG_SPAN` of each start value and inside the
+    range its configuration key allows."""
+    lo, hi = [], []
+    for n in names:
+        k = PARAMETERS[MEASURED_KEYS[n]]
+        a = start[n] / LOG_SPAN if k.lo is None else max(k.lo, start[n] / LOG_SPAN)
+        b = start[n] * LOG_SPAN if k.hi is None else min(k.hi, start[n] * LOG_SPAN)
+        lo.append(math.log(a))
+        hi.append(math.log(b))
+    return np.array(lo), np.array(hi)
 
 
 def fit_measured(
@@ -185,81 +340,108 @@ def fit_measured(
     ----------
     case : Case
         The starting point (its values of the fitted parameters) and everything kept
-        fixed (geometry, cable laws, platform mass, solver); must have a TMD and an
-        impulse excitation.
-    t, z1 : ndarray
-        Measured times (s, increasing) and displacements (m).
+        fixed (geometry, cable laws, platform mass, solver).  Without a TMD
+        (``tmd.enabled = false``) the platform alone is fitted: b_r, the pretension
+        (and J).  A pulse excitation is replaced by an impulse.
+    t, z1 : ndarray, shape (n,)
+        Measured times (s, increasing, at most ``solver.t_max``) and displacements (m),
+        checked by :func:`check_measured`.
     fit_tmd_mass, fit_impulse : bool
-        Also fit m_a and J.
+        Also fit m_a (with a TMD) and J.
     max_evaluations : int
-        Most residual evaluations of the optimiser.
+        Most simulations of the search, about (residual evaluations and the
+        finite-difference Jacobian's, ``1 + p`` per iteration for ``p`` parameters);
+        a search that stops at this budget is not identifiable.
 
     Returns
     -------
     MeasuredFit
+        With :attr:`MeasuredFit.problems` saying whether the fit is identifiable.
+
+    Raises
+    ------
+    ConfigError, MeasuredFileError
+        From :func:`check_measured`.
     """
-    names = ["air_damping", "pretension", "tmd_stiffness", "tmd_damping"]
-    if fit_tmd_mass:
-        names.append("tmd_mass")
+    t = np.asarray(t, dtype=float)
+    z1 = np.asarray(z1, dtype=float)
+    check_measured(case, t, z1)
+    base = case
+    if base.excitation.kind != "impulse":
+        base = base.replace(excitation=Excitation("impulse", 1.0))
+    names = ["air_damping", "pretension"]
+    if base.tmd.enabled:
+        names += ["tmd_stiffness", "tmd_damping"] + (["tmd_mass"] if fit_tmd_mass else [])
     if fit_impulse:
         names.append("impulse")
     names_t = tuple(names)
-    base = case.with_tmd(enabled=True)
-    if base.excitation.kind != "impulse":
-        base = base.replace(excitation=Excitation("impulse", 1.0))
-    pt0 = float(np.mean(base.pretension))
     start = {
         "air_damping": max(base.air_damping, 1e-4),
-        "pretension": pt0,
+        "pretension": max(float(np.mean(base.pretension)), 1e-3),
         "tmd_stiffness": max(base.tmd.stiffness, 1e-3),
         "tmd_damping": max(base.tmd.damping, 1e-4),
         "tmd_mass": base.tmd.mass,
         "impulse": base.excitation.impulse,
     }
-    x0 = np.log([start[n] for n in names_t])
-    t = np.asarray(t, dtype=float)
-    z1 = np.asarray(z1, dtype=float)
+    lower, upper = _search_bounds(names_t, start)
+    x0 = np.clip(np.log([start[n] for n in names_t]), lower, upper)
+    # Only the samples are needed: simulate up to the last one, not to solver.t_max.
+    short = base.replace(solver=dataclasses.replace(base.solver, t_max=float(t[-1])))
     n_eval = 0
 
     def model(x: np.ndarray) -> np.ndarray:
         nonlocal n_eval
         n_eval += 1
-        c = _with(base, names_t, np.exp(x))
+        c = _with(short, names_t, np.exp(np.clip(x, lower, upper)))
         _, traj = simulate(c, t_eval=t)
         z = traj.z1
         return np.where(np.isfinite(z), z, 1e3)
 
-    scale = max(float(np.max(np.abs(z1))), 1e-12)
+    scale = float(np.max(np.abs(z1)))
 
     def resid(x: np.ndarray) -> np.ndarray:
         return (model(x) - z1) / scale
 
-    sol = least_squares(resid, x0, method="trf", x_scale=1.0, diff_step=1e-6,
-                        max_nfev=max_evaluations, xtol=1e-10, ftol=1e-12, gtol=1e-12)  # fmt: skip
+    p = len(names_t)
+    sol = least_squares(resid, x0, bounds=(lower, upper), method="trf", x_scale=1.0,
+                        diff_step=1e-6, max_nfev=max(2, max_evaluations // (p + 1)), xtol=1e-10, ftol=1e-12,
+                        gtol=1e-12)  # fmt: skip
     jac = sol.jac * scale
     r = sol.fun * scale
-    n, p = t.size, len(names_t)
+    n = t.size
     s2 = float(r @ r) / max(n - p, 1)
+    sv = np.linalg.svd(jac, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     try:
         cov = s2 * np.linalg.inv(jac.T @ jac)
     except np.linalg.LinAlgError:
         cov = np.full((p, p), np.nan)
-    sig = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    d = np.diag(cov)
+    sig = np.where(d >= 0, np.sqrt(np.abs(d)), np.nan)
     est = np.exp(sol.x)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         corr = cov / np.outer(sig, sig)
+        ci_low, ci_high = np.exp(sol.x - Z95 * sig), np.exp(sol.x + Z95 * sig)
+        se = est * sig
     fitted = _with(base, names_t, est)
-    _, traj = simulate(fitted, t_eval=t)
+    _, traj = simulate(_with(short, names_t, est), t_eval=t)
     n_eval += 1
     return MeasuredFit(
         names=names_t,
         estimate=est,
-        standard_error=est * sig,
-        ci_low=np.exp(sol.x - Z95 * sig),
-        ci_high=np.exp(sol.x + Z95 * sig),
+        standard_error=se,
+        ci_low=ci_low,
+        ci_high=ci_high,
         case=fitted,
         z1_fitted=traj.z1,
         rms_residual=float(math.sqrt(float(r @ r) / n)),
         n_evaluations=n_eval,
         correlation=corr,
+        condition_number=cond,
+        problems=(
+            (f"the search did not converge within {n_eval} simulations",)
+            if sol.status == 0
+            else ()
+        )
+        + identifiability_problems(names_t, sol.x, sig, lower, upper, cond),
     )

@@ -311,7 +311,9 @@ def _to_tmd(problem: Problem, u: np.ndarray) -> np.ndarray:
     inserted."""
     u = np.atleast_2d(u)
     out = np.tile(problem.lower, (u.shape[0], 1))
-    out[:, problem.free] = np.exp(u)
+    free = problem.free
+    # exp(ln(v)) may miss v by an ulp: clipped, a bound stays inside the box.
+    out[:, free] = np.clip(np.exp(u), problem.lower[free], problem.upper[free])
     return out
 
 

@@ -47,6 +47,7 @@ from cdpr_tmd.studies.calibration import (
 from cdpr_tmd.studies.measured import (
     MEASURED_KEYS,
     UNITS,
+    check_measured,
     fit_measured,
     read_measured_csv,
 )
@@ -201,7 +202,9 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> d
 def measured_dataset(
     fit, t: np.ndarray, z1: np.ndarray, source: str, config_toml: str
 ) -> xr.Dataset:
-    """The fit of a measured response as a results dataset (study ``"measured_fit"``)."""
+    """The fit of a measured response as a results dataset (study ``"measured_fit"``);
+    its attributes say whether the fit is identifiable (``identifiable``, 0 or 1, and
+    ``problems``, one per line)."""
     names = np.array(fit.names, dtype=str)
     return xr.Dataset(
         {
@@ -224,6 +227,9 @@ def measured_dataset(
             "source": source,
             "rms_residual": fit.rms_residual,
             "n_evaluations": fit.n_evaluations,
+            "condition_number": fit.condition_number,
+            "identifiable": int(fit.identifiable),
+            "problems": "\n".join(fit.problems),
         },
     )  # fmt: skip
 
@@ -233,24 +239,34 @@ def measured_fit_study(
 ) -> dict:
     """``cdpr-tmd calibrate --measured FILE.csv``: least-squares fit of b_r, the
     pretension, k_a, b_a (and m_a, J with ``calibrate.fit_tmd_mass`` /
-    ``calibrate.fit_impulse``) to a measured free response.
+    ``calibrate.fit_impulse``) to a measured free response; without a TMD
+    (``tmd.enabled = false``), of b_r, the pretension (and J).
+
+    A signal the model cannot be fitted to is refused before any simulation
+    (:func:`~cdpr_tmd.studies.measured.check_measured`).  A fit that is not
+    identifiable (:func:`~cdpr_tmd.studies.measured.identifiability_problems`) still
+    writes ``measured_fit.nc`` and its figure (the diagnosis), but no
+    ``calibrated.toml``.
 
     Returns
     -------
     dict
         ``parameters`` {configuration key: estimate}, ``estimates`` [{``name``,
-        ``key``, ``unit``, ``value``, ``standard_error``, ``ci95``}], ``rms_residual``
-        (m), ``n_simulations``, ``samples``; with ``out_dir`` also ``file``
-        (``measured_fit.nc``), ``calibrated_toml`` and ``figures``.
+        ``key``, ``unit``, ``value``, ``standard_error``, ``ci95``}] (None where not
+        finite), ``rms_residual`` (m), ``condition_number``, ``identifiable``,
+        ``problems`` (why not), ``n_simulations``, ``samples``; with ``out_dir`` also
+        ``file`` (``measured_fit.nc``), ``figures`` and, if identifiable,
+        ``calibrated_toml``.
     """
     t, z1 = read_measured_csv(csv_path)
     case = case_from_config(cfg)
+    check_measured(case, t, z1, str(csv_path))
     c = cfg["calibrate"]
     if out_dir is not None:
         writable_folder(Path(out_dir))
     fit = fit_measured(case, t, z1, fit_tmd_mass=c["fit_tmd_mass"], fit_impulse=c["fit_impulse"])
     params = {MEASURED_KEYS[n]: float(v) for n, v in zip(fit.names, fit.estimate, strict=True)}
-    params["tmd.enabled"] = True
+    params["tmd.enabled"] = bool(case.tmd.enabled)
     params["excitation.kind"] = "impulse"
     summary: dict = {
         "source": str(csv_path),
@@ -258,11 +274,14 @@ def measured_fit_study(
         "parameters": params,
         "estimates": [
             {"name": n, "key": MEASURED_KEYS[n], "unit": UNITS[n], "value": float(v),
-             "standard_error": float(s), "ci95": [float(lo), float(hi)]}
+             "standard_error": _num(s), "ci95": [_num(lo), _num(hi)]}
             for n, v, s, lo, hi in zip(fit.names, fit.estimate, fit.standard_error, fit.ci_low,
                                        fit.ci_high, strict=True)
         ],
         "rms_residual": fit.rms_residual,
+        "condition_number": _num(fit.condition_number),
+        "identifiable": fit.identifiable,
+        "problems": list(fit.problems),
         "n_simulations": fit.n_evaluations,
     }  # fmt: skip
     if out_dir is not None:
@@ -270,11 +289,12 @@ def measured_fit_study(
         toml = config_to_toml(cfg)
         ds = measured_dataset(fit, t, z1, str(csv_path), toml)
         summary["file"] = str(write_dataset(ds, confined(out, "measured_fit.nc")))
-        head = (f"# Fitted by `cdpr-tmd calibrate --measured {csv_path}` "
-                f"(rms residual {fit.rms_residual:.3e} m).\n\n")  # fmt: skip
-        p = atomic_write_text(confined(out, "calibrated.toml"),
-                              head + config_to_toml(_config_with(cfg, params)))  # fmt: skip
-        summary["calibrated_toml"] = str(p)
+        if fit.identifiable:
+            head = (f"# Fitted by `cdpr-tmd calibrate --measured {csv_path}` "
+                    f"(rms residual {fit.rms_residual:.3e} m).\n\n")  # fmt: skip
+            p = atomic_write_text(confined(out, "calibrated.toml"),
+                                  head + config_to_toml(_config_with(cfg, params)))  # fmt: skip
+            summary["calibrated_toml"] = str(p)
         summary["figures"] = [str(f) for f in save_figures(figures_for(ds), out)]
     return summary
 
