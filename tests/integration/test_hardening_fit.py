@@ -168,3 +168,123 @@ def test_designs_at_a_bound_stay_inside_the_box():
     pb = Problem(Case.paper(), ((0.0, 0.0),), "pose", "settling", lo, hi, 0.1)
     got = _to_tmd(pb, np.log(np.vstack([lo, hi])))
     assert np.all((got >= lo) & (got <= hi)) and got[0, 0] == 1e-5
+
+
+# -- interrupted searches resume -------------------------------------------------------------
+CAL_SMALL = [
+    "calibrate.cable_laws=paper_two_point", "calibrate.band_modes=relative",
+    "calibrate.global_samples=24", "calibrate.population=6", "calibrate.generations=2",
+    "calibrate.refine_samples=4", "calibrate.profile_points=2", "calibrate.profile_samples=6",
+    "calibrate.profile_generations=1",
+]  # fmt: skip
+OPT_SMALL = [
+    "optimize.mass=[0.05, 0.06]", "optimize.stiffness=[10.0, 30.0]",
+    "optimize.damping=[0.1, 1.0]", "optimize.popsize=4", "optimize.generations=3",
+    "optimize.polish_points=3", "optimize.polish_rounds=1", "optimize.candidates=2",
+    "workspace.nx=3", "workspace.ny=3", "optimize.nx=2", "optimize.ny=2",
+    "sweep.mass_step=0.02", "sweep.stiffness_step=4.0",
+]  # fmt: skip
+
+
+def _stop_after(k: int):
+    def hook(i: int) -> None:
+        if i == k:
+            raise KeyboardInterrupt
+
+    return hook
+
+
+def _counting(monkeypatch, module) -> list:
+    calls = []
+    real = module.simulate_batch
+
+    def counted(cases, **kw):
+        calls.append(len(cases))
+        return real(cases, **kw)
+
+    monkeypatch.setattr(module, "simulate_batch", counted)
+    return calls
+
+
+def _assert_same_file(a, b):
+    da, db = open_results(a), open_results(b)
+    assert set(da.variables) == set(db.variables)
+    for v in da.variables:
+        np.testing.assert_array_equal(da[v].values, db[v].values, err_msg=v)
+    skip = {"created", "content_sha256"}
+    assert {k: v for k, v in da.attrs.items() if k not in skip} == {
+        k: v for k, v in db.attrs.items() if k not in skip
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("study", ["calibrate", "optimize"])
+def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, study):
+    from cdpr_tmd.config import load_config
+    from cdpr_tmd.studies import calibration, optimize
+    from cdpr_tmd.workflows.calibration import calibrate_study
+    from cdpr_tmd.workflows.optimize import optimize_study
+
+    if study == "calibrate":
+        cfg, module, name = load_config(overrides=CAL_SMALL), calibration, "calibration.nc"
+
+        def run(out, hook=None):
+            return calibrate_study(cfg, out, quiet=True, on_batch=hook)
+    else:
+        cfg, module, name = load_config(overrides=OPT_SMALL), optimize, "optimize.nc"
+
+        def run(out, hook=None):
+            return optimize_study(cfg, out, quiet=True, on_batch=hook)
+
+    calls = _counting(monkeypatch, module)
+    run(tmp_path / "a")
+    n_full = len(calls)
+    k = 3  # interrupted after its 4th batch (inside the differential evolution)
+    assert n_full > k + 2
+    calls.clear()
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "b", _stop_after(k))
+    assert len(calls) == k + 1
+    saved = list((tmp_path / "b" / ".checkpoints").glob("*/batch_*.npy"))
+    assert len(saved) == k + 1
+    calls.clear()
+    run(tmp_path / "b")
+    assert len(calls) == n_full - (k + 1)  # the saved batches are not simulated again
+    _assert_same_file(tmp_path / "a" / name, tmp_path / "b" / name)
+    assert not list((tmp_path / "b" / ".checkpoints").glob("*/batch_*.npy"))  # cleared
+
+
+def test_a_search_log_of_another_key_or_other_points_computes_afresh(tmp_path):
+    from cdpr_tmd.studies.searchlog import SearchLog
+
+    x = np.array([[1.0, 2.0]])
+    log = SearchLog(tmp_path, "key-a")
+    assert np.all(log(x, lambda: np.array([[5.0]])) == 5.0)
+    again = SearchLog(tmp_path, "key-a")
+    assert np.all(again(x, lambda: np.array([[6.0]])) == 5.0) and again.n_reused == 1
+    other = SearchLog(tmp_path, "key-b")
+    assert np.all(other(x, lambda: np.array([[7.0]])) == 7.0) and other.n_reused == 0
+    moved = SearchLog(tmp_path, "key-a")
+    assert np.all(moved(x + 1.0, lambda: np.array([[8.0]])) == 8.0)
+    assert again.created == log.created
+    for f in (tmp_path / "key-a").glob("batch_*.npy"):  # a corrupted file is recomputed
+        f.write_bytes(b"garbage")
+    fresh = SearchLog(tmp_path, "key-a")
+    assert np.all(fresh(x, lambda: np.array([[9.0]])) == 9.0) and fresh.n_reused == 0
+
+
+@pytest.mark.parametrize(
+    "argv, target",
+    [(["optimize"], "cdpr_tmd.workflows.optimize.optimize_study"),
+     (["calibrate", "--measured", "x.csv"], "cdpr_tmd.workflows.calibration.measured_fit_study")],
+)  # fmt: skip
+def test_an_interrupt_that_keeps_nothing_says_a_rerun_starts_afresh(
+    tmp_path, monkeypatch, capsys, argv, target
+):
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(target, interrupted)
+    assert main([*argv, *(["--out", str(tmp_path)] if argv[0] == "calibrate" else [])]) == 130
+    err = capsys.readouterr().err
+    assert "rerun starts afresh" in err and "resume" not in err

@@ -316,13 +316,22 @@ def _electromagnetic(args: argparse.Namespace) -> int:
     return 0
 
 
+def _interrupted(why: str) -> int:
+    """Say truthfully that an interrupted command keeps nothing; exit status 130."""
+    print(f"cdpr-tmd: interrupted; {why}: a rerun starts afresh", file=sys.stderr)
+    return 130
+
+
 def _calibrate(args: argparse.Namespace) -> int:
     from cdpr_tmd.workflows.calibration import calibrate_study, measured_fit_study
 
     cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     if args.measured is not None:
-        s = measured_fit_study(cfg, args.measured, args.out, quiet=args.quiet)
+        try:
+            s = measured_fit_study(cfg, args.measured, args.out, quiet=args.quiet)
+        except KeyboardInterrupt:
+            return _interrupted("calibrate --measured checkpoints nothing (a fit of seconds)")
         lines = [f"fit of {s['source']}: {s['samples']} samples, {s['n_simulations']} "
                  f"simulations, rms residual {s['rms_residual']:.4g} m"]  # fmt: skip
         for e in s["estimates"]:
@@ -399,7 +408,12 @@ def _optimize(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides)
     if args.out is not None:
         check_out(args.out)
-    s = optimize_study(cfg, args.out, pareto=args.pareto, quiet=args.quiet)
+    try:
+        s = optimize_study(cfg, args.out, pareto=args.pareto, quiet=args.quiet)
+    except KeyboardInterrupt:
+        if args.out is not None:
+            raise  # every finished batch is checkpointed in --out: a rerun resumes
+        return _interrupted("optimize without --out checkpoints nothing")
     lines = [
         f"optimize: objective {s['objective']} ({s['metric']} time), {s['n_simulations']} "
         f"simulations in {s['elapsed_s']:.2f} s",

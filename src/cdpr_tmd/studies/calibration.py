@@ -46,7 +46,7 @@ from cdpr_tmd.model.params import (
     Excitation,
     Settling,
 )
-from cdpr_tmd.numerics.engine import simulate_batch
+from cdpr_tmd.numerics.engine import BatchResult, simulate_batch
 from cdpr_tmd.reference import (
     PAPER_NO_TMD,
     PAPER_OPT_MASS,
@@ -55,6 +55,7 @@ from cdpr_tmd.reference import (
     PAPER_REDUCTION,
 )
 from cdpr_tmd.studies.runner import study_key
+from cdpr_tmd.studies.searchlog import SearchLog, no_log
 from cdpr_tmd.studies.store import provenance
 
 #: The continuous unknowns, in the order of a parameter vector.
@@ -274,11 +275,19 @@ class Evaluator:
         The case with the variant applied.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    log : SearchLog, optional
+        Checkpoints each batch (a rerun takes the saved ones: it resumes).
     """
 
-    def __init__(self, base: Case, progress: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self,
+        base: Case,
+        progress: Callable[[int], None] | None = None,
+        log: SearchLog | None = None,
+    ) -> None:
         self.base = base
         self.progress = progress
+        self.log = log if log is not None else no_log()
         self.x: list[np.ndarray] = []
         self.values: list[np.ndarray] = []
         self.n_simulations = 0
@@ -288,12 +297,12 @@ class Evaluator:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         if x.shape[0] == 0:
             return np.empty(0)
-        cases = point_cases(self.base, x)
-        res = simulate_batch(cases)
-        self.n_simulations += len(cases)
+        raw = self.log(x, lambda: simulate_batch(point_cases(self.base, x)).raw)
+        n = x.shape[0] * SIMS_PER_POINT
+        self.n_simulations += n
         if self.progress is not None:
-            self.progress(len(cases))
-        v = model_values(res.settling_time)
+            self.progress(n)
+        v = model_values(BatchResult(raw).settling_time)
         self.x.append(x.copy())
         self.values.append(v)
         return objective(v)
@@ -323,12 +332,12 @@ def _refine_box(centre: np.ndarray, span: float, box: np.ndarray) -> np.ndarray:
 
 def fit_variant(
     base: Case, box: np.ndarray, budget: Budget, seed: int,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, log: SearchLog | None = None,
 ) -> tuple[np.ndarray, Evaluator]:  # fmt: skip
     """Global search (Sobol, then differential evolution), then refinement, for one
     variant.  Returns the best vector (ln-space, shape (4,)) and the evaluator (every
-    point evaluated)."""
-    ev = Evaluator(base, progress)
+    point evaluated); ``log`` checkpoints every batch."""
+    ev = Evaluator(base, progress, log)
     xs = sobol(budget.global_samples, box, seed)
     f = ev(xs)
     best_x, best_f = (xs[int(np.argmin(f))], float(f.min())) if f.size else (box.mean(1), np.inf)
@@ -365,7 +374,7 @@ def fit_variant(
 
 def profile_over_impulse(
     base: Case, box: np.ndarray, impulses: np.ndarray, budget: Budget, seed: int,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, log: SearchLog | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
     """The best fit at each fixed impulse (the other three unknowns free).
 
@@ -383,7 +392,7 @@ def profile_over_impulse(
         Its model values (:func:`model_values`).
     n_simulations : int
     """
-    ev = Evaluator(base, progress)
+    ev = Evaluator(base, progress, log)
     rng = np.random.default_rng(seed + 300)
     n_j = impulses.size
     free = [0, 1, 3]
@@ -475,6 +484,7 @@ def run_calibration(
     config_toml: str = "",
     created: str = "",
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> xr.Dataset:
     """Fit every variant, profile the best one over J, and collect the results.
 
@@ -489,6 +499,9 @@ def run_calibration(
         for a given seed).
     tolerance : float
         Relative tolerance of the near-fit set (:func:`near_fits`), e.g. 0.01.
+    log : SearchLog, optional
+        Checkpoints every batch: a rerun after an interruption resumes where it
+        stopped, bit-identical.
 
     Returns
     -------
@@ -511,7 +524,7 @@ def run_calibration(
     for i, v in enumerate(vs):
         b = v.apply(base)
         box = bounds.log_box(v.band_mode)
-        x, ev = fit_variant(b, box, budget, seed, progress)
+        x, ev = fit_variant(b, box, budget, seed, progress, log)
         n_sim += ev.n_simulations
         ax, av = ev.all()
         f = objective(av)
@@ -535,7 +548,7 @@ def run_calibration(
         else np.empty(0)
     )  # fmt: skip
     if impulses.size:
-        px, pv, n_p = profile_over_impulse(bbase, box, impulses, budget, seed, progress)
+        px, pv, n_p = profile_over_impulse(bbase, box, impulses, budget, seed, progress, log)
         n_sim += n_p
     else:
         px, pv = np.empty((0, 4)), np.empty((0, 4))

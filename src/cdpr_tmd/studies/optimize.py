@@ -32,7 +32,8 @@ from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
-from cdpr_tmd.numerics.engine import simulate, simulate_batch
+from cdpr_tmd.numerics.engine import BatchResult, simulate, simulate_batch
+from cdpr_tmd.studies.searchlog import SearchLog, no_log
 
 #: Largest sampling interval of the trajectories :func:`exact_stroke` samples, s (the
 #: sampled maximum of a sinusoid of angular frequency w then lies within
@@ -280,11 +281,18 @@ class Evaluation:
 
 class Evaluator:
     """Evaluates populations of TMDs over a :class:`Problem`'s poses, one batch call per
-    population, counting the simulations."""
+    population, counting the simulations; with a :class:`~cdpr_tmd.studies.searchlog.
+    SearchLog`, each batch is checkpointed (and a rerun takes the saved ones)."""
 
-    def __init__(self, problem: Problem, progress: Callable[[int], None] | None = None):
+    def __init__(
+        self,
+        problem: Problem,
+        progress: Callable[[int], None] | None = None,
+        log: SearchLog | None = None,
+    ):
         self.problem = problem
         self.progress = progress
+        self.log = log if log is not None else no_log()
         self.cases = [problem.case.at_pose(float(x), float(y)) for x, y in problem.poses]
         self.n_simulations = 0
 
@@ -293,11 +301,11 @@ class Evaluator:
         p = self.problem
         tmd = np.atleast_2d(np.asarray(tmd, dtype=float))
         n, n_p = tmd.shape[0], len(self.cases)
-        cases = [design_case(c, t) for t in tmd for c in self.cases]
-        res = simulate_batch(cases)
-        self.n_simulations += len(cases)
+        res = BatchResult(self.log(tmd, lambda: simulate_batch(
+            [design_case(c, t) for t in tmd for c in self.cases]).raw))  # fmt: skip
+        self.n_simulations += n * n_p
         if self.progress is not None:
-            self.progress(len(cases))
+            self.progress(n * n_p)
         ts = res.settling_time.reshape(n, n_p)
         tc = res.certified_time.reshape(n, n_p)
         metric = ts if p.metric == "settling" else tc
@@ -373,6 +381,7 @@ def optimize_tmd(
     polish_span: float = 0.1,
     candidates: int = 8,
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> OptimizeResult:
     """The TMD that minimises ``problem``'s objective: differential evolution, then a
     grid polish, then the exact stroke check.
@@ -410,12 +419,15 @@ def optimize_tmd(
         How many points get the exact stroke check.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    log : SearchLog, optional
+        Checkpoints every batch (the initial population, each generation, each polish
+        grid): a rerun after an interruption resumes, bit-identical.
 
     Returns
     -------
     OptimizeResult
     """
-    ev = Evaluator(problem, progress)
+    ev = Evaluator(problem, progress, log)
     free = problem.free
     n_free = int(free.sum())
     seen_tmd: list[np.ndarray] = []
@@ -512,6 +524,7 @@ def evaluate_designs(
     problem: Problem,
     tmds: np.ndarray,
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> dict[str, np.ndarray]:
     """Each TMD of ``tmds`` (n, 3) evaluated the same way: settling and certified time at
     the configured pose, the objective over the problem's poses (with the same metric),
@@ -527,8 +540,8 @@ def evaluate_designs(
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     at_pose = dataclasses.replace(problem, poses=((problem.case.x, problem.case.y),),
                                   objective="pose")  # fmt: skip
-    ev_pose = Evaluator(at_pose, progress)
-    ev_obj = Evaluator(problem, progress)
+    ev_pose = Evaluator(at_pose, progress, log)
+    ev_obj = Evaluator(problem, progress, log)
     e0 = ev_pose(tmds)
     e1 = ev_obj(tmds)
     strokes = np.array([exact_stroke(design_case(problem.case, t)) for t in tmds])
@@ -549,16 +562,18 @@ def workspace_times(
     xs: np.ndarray,
     ys: np.ndarray,
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Settling and certified times of each design (n, 3 k; :func:`design_case`) at
     every pose of the grid, one batch: two arrays of shape (n, ny, nx), s (NaN where
     not settled)."""
     tmds = np.atleast_2d(np.asarray(tmds, dtype=float))
     poses = [case.at_pose(float(x), float(y)) for y in ys for x in xs]
-    cases = [design_case(c, t) for t in tmds for c in poses]
-    res = simulate_batch(cases)
+    log = log if log is not None else no_log()
+    res = BatchResult(log(tmds, lambda: simulate_batch(
+        [design_case(c, t) for t in tmds for c in poses]).raw))  # fmt: skip
     if progress is not None:
-        progress(len(cases))
+        progress(len(tmds) * len(poses))
     shape = (tmds.shape[0], len(ys), len(xs))
     return res.settling_time.reshape(shape), res.certified_time.reshape(shape)
 
@@ -568,6 +583,7 @@ def detuning(
     tmds: np.ndarray,
     factors: Sequence[float] = DETUNING_FACTORS,
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> dict[str, np.ndarray]:
     """Each design of ``tmds`` (n, 3 k) with its masses and stiffnesses off by every
     pair of relative errors of ``factors`` (every TMD of a design off alike; the
@@ -589,7 +605,7 @@ def detuning(
     )
     poses = ((problem.case.x, problem.case.y), *problem.poses)
     both = dataclasses.replace(problem, poses=poses, objective="pose")
-    ev = Evaluator(both, progress)
+    ev = Evaluator(both, progress, log)
     e = ev(pert)
     metric = e.settling_time if problem.metric == "settling" else e.certified_time
     shape = (tmds.shape[0], f.size, f.size)
@@ -634,6 +650,7 @@ def pareto_front(
     seed: int = 1,
     start: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
+    log: SearchLog | None = None,
 ) -> dict[str, np.ndarray]:
     """The front of the objective against the mass ratio, by pymoo's NSGA-II.
 
@@ -663,7 +680,7 @@ def pareto_front(
     free = problem.free
     if not free[0]:
         raise ValueError("the Pareto front against the mass ratio needs a free mass")
-    ev = Evaluator(problem, progress)
+    ev = Evaluator(problem, progress, log)
     m_e = problem.case.platform_mass
 
     class _TMDProblem(PymooProblem):

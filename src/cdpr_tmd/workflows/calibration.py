@@ -51,6 +51,7 @@ from cdpr_tmd.studies.measured import (
     fit_measured,
     read_measured_csv,
 )
+from cdpr_tmd.studies.searchlog import SearchLog
 from cdpr_tmd.studies.store import provenance, write_dataset
 from cdpr_tmd.workflows.common import reuse_or_run
 
@@ -154,12 +155,16 @@ def calibrated_toml(cfg: dict, summary: dict) -> str:
     return "\n".join(head) + "\n\n" + config_to_toml(_config_with(cfg, summary["parameters"]))
 
 
-def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
+def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_batch=None) -> dict:
     """``cdpr-tmd calibrate``: fit the unreported parameters to the paper's numbers.
 
     Writes ``<out_dir>/calibration.nc`` (reused when made from the same inputs and
     intact), ``calibrated.toml``, ``calibration.md`` and the figures
-    (``calibration_profile``, ``calibration_landscape``).
+    (``calibration_profile``, ``calibration_landscape``).  Every batch is
+    checkpointed in ``<out_dir>/.checkpoints``
+    (:class:`~cdpr_tmd.studies.searchlog.SearchLog`, keyed by the inputs): an
+    interrupted run resumes and gives the same file as an uninterrupted one.
+    ``on_batch(i)`` is called after each batch (tests interrupt a run with it).
 
     Returns
     -------
@@ -179,13 +184,18 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> d
     toml = config_to_toml(cfg)
     key = calibration_key(base, vs, bounds, budget, seed, tol, toml)
     t0 = time.perf_counter()
-    ds, computed = reuse_or_run(
-        confined(out_dir, "calibration.nc"), key, "calibration", calibrate_study_size(cfg),
-        quiet,
-        lambda update: run_calibration(base, vs, bounds=bounds, budget=budget, seed=seed,
-                                       tolerance=tol, config_toml=toml, created=utc_now(),
-                                       progress=update),
-    )  # fmt: skip
+    logs = []
+
+    def run(update):
+        logs.append(SearchLog(confined(out_dir, ".checkpoints"), key, on_batch))
+        return run_calibration(base, vs, bounds=bounds, budget=budget, seed=seed,
+                               tolerance=tol, config_toml=toml, created=logs[0].created,
+                               progress=update, log=logs[0])  # fmt: skip
+
+    ds, computed = reuse_or_run(confined(out_dir, "calibration.nc"), key, "calibration",
+                                calibrate_study_size(cfg), quiet, run)  # fmt: skip
+    for log in logs:
+        log.clear()
     summary = calibration_summary(ds)
     summary["n_computed"] = computed
     summary["elapsed_s"] = time.perf_counter() - t0

@@ -46,7 +46,8 @@ from cdpr_tmd.studies.optimize import (
     pareto_front,
     workspace_times,
 )
-from cdpr_tmd.studies.runner import study_key
+from cdpr_tmd.studies.runner import clear_checkpoints, study_key
+from cdpr_tmd.studies.searchlog import SearchLog
 from cdpr_tmd.studies.store import check_existing, provenance, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
 from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
@@ -107,18 +108,20 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
                    n_tmds=n, max_total_mass=cap)  # fmt: skip
 
 
-def _search(cfg: dict, problem: Problem, update) -> OptimizeResult:
+def _search(cfg: dict, problem: Problem, update, log: SearchLog | None = None) -> OptimizeResult:
     o = cfg["optimize"]
     return optimize_tmd(
         problem, popsize=o["popsize"], generations=o["generations"], seed=o["seed"],
         polish_points=o["polish_points"], polish_rounds=o["polish_rounds"],
-        polish_span=o["polish_span"], candidates=o["candidates"], progress=update,
+        polish_span=o["polish_span"], candidates=o["candidates"], progress=update, log=log,
     )  # fmt: skip
 
 
-def _sweep_optimum(cfg: dict, case: Case, update) -> tuple[dict, int]:
+def _sweep_optimum(cfg: dict, case: Case, update, checkpoint_dir=None) -> tuple[dict, int]:
     masses, stiff = sweep_axes(cfg, extended=True)
-    ds, stats = run_sweep(case, masses, stiff, config_toml=config_to_toml(cfg), progress=update)
+    ds, stats = run_sweep(case, masses, stiff, config_toml=config_to_toml(cfg), progress=update,
+                          checkpoint_dir=checkpoint_dir)  # fmt: skip
+    clear_checkpoints(checkpoint_dir, str(ds.attrs["study_key"]))
     return sweep_optimum(ds), stats.n_total
 
 
@@ -179,6 +182,7 @@ def run_optimize(
     sweep: dict | None = None,
     objective: str | None = None,
     progress=None,
+    log: SearchLog | None = None,
 ) -> xr.Dataset:
     """Run the optimisation the ``[optimize]`` keys describe, as one results dataset
     (study ``"optimize"``, not written).
@@ -201,6 +205,10 @@ def run_optimize(
         Overrides ``optimize.objective``.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    log : SearchLog, optional
+        Checkpoints every batch of every search and evaluation (and the sweep's
+        chunks, in the same folder): a rerun resumes and gives the same dataset
+        (``created`` included: the log's).
 
     Returns
     -------
@@ -210,15 +218,15 @@ def run_optimize(
     problem = problem_from_config(cfg, objective)
     case = problem.case
     toml = config_to_toml(cfg)
-    created = utc_now()
-    result = _search(cfg, problem, progress)
+    created = utc_now() if log is None else log.created
+    result = _search(cfg, problem, progress, log)
     n_sim = result.n_simulations
     if sweep is None:
-        sweep, n = _sweep_optimum(cfg, case, progress)
+        sweep, n = _sweep_optimum(cfg, case, progress, None if log is None else log.checkpoint_dir)
         n_sim += n
     designs = compared_designs(case, result.tmd, sweep)
     names = list(designs)
-    ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress)
+    ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress, log)
     n_sim += ev["n_simulations"]
     at_pose, _ = simulate(design_case(case, result.tmd))
     data = {
@@ -264,16 +272,16 @@ def run_optimize(
         tmds = []
         for obj in ("pose", "worst"):  # the order of DESIGNS
             if obj not in found:
-                r = _search(cfg, problem_from_config(cfg, obj), progress)
+                r = _search(cfg, problem_from_config(cfg, obj), progress, log)
                 n_sim += r.n_simulations
                 found[obj] = r
             tmds.append(found[obj].tmd)
         tmds = np.array(tmds)
         xs, ys = workspace_axes(cfg)
-        ws_t, ws_c = workspace_times(case, tmds, xs, ys, progress)
+        ws_t, ws_c = workspace_times(case, tmds, xs, ys, progress, log)
         n_sim += ws_t.size
         worst = problem_from_config(cfg, "worst")
-        det = detuning(worst, tmds, DETUNING_FACTORS, progress)
+        det = detuning(worst, tmds, DETUNING_FACTORS, progress, log)
         n_sim += det["n_simulations"]
         dims3 = ("design", "y", "x")
         dimd = ("design", "mass_error", "stiffness_error")
@@ -296,7 +304,7 @@ def run_optimize(
         o = cfg["optimize"]
         front = pareto_front(problem, population=o["pareto_population"],
                              generations=o["pareto_generations"], seed=o["seed"], start=result.tmd,
-                             progress=progress)  # fmt: skip
+                             progress=progress, log=log)  # fmt: skip
         n_sim += front["n_simulations"]
         data.update({
             "front_tmd": (("front", "parameter"), front["tmd"]),
@@ -428,11 +436,18 @@ def optimize_study(
     *,
     pareto: bool = False,
     quiet: bool = False,
+    on_batch=None,
 ) -> dict:
     """``cdpr-tmd optimize``: the optimum and its comparison; with ``out_dir``, also the
     robust study, ``<out_dir>/optimize.nc`` (reused when made from the same inputs and
     intact), the figures and ``optimize.md`` / ``optimize.html``; with ``pareto``, the
     front (and its figure with ``out_dir``).
+
+    With ``out_dir``, every batch is checkpointed in ``<out_dir>/.checkpoints``
+    (:class:`~cdpr_tmd.studies.searchlog.SearchLog`, keyed by the inputs): an
+    interrupted run resumes where it stopped and gives the same file as an
+    uninterrupted one.  Without it nothing is kept.  ``on_batch(i)`` is called after
+    each checkpointed batch (tests interrupt a run with it).
 
     Returns
     -------
@@ -472,11 +487,14 @@ def optimize_study(
             writable_folder(out_dir)
     computed = 0
     if ds is None:
+        ckpt = None if out_dir is None else confined(out_dir, ".checkpoints")
+        log = SearchLog(ckpt, optimize_key(cfg, robust=True, pareto=pareto), on_batch)
         with progress_bar(total, "optimize", quiet) as update:
-            ds = run_optimize(cfg, robust=robust, pareto=pareto, progress=update)
+            ds = run_optimize(cfg, robust=robust, pareto=pareto, progress=update, log=log)
         computed = int(ds.attrs["n_simulations"])
         if path is not None:
             write_dataset(ds, path)
+        log.clear()
     summary = summary_from_dataset(ds)
     summary["n_computed"] = computed
     if out_dir is not None:
