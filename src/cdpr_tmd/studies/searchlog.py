@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.fileio import atomic_write
+from cdpr_tmd.fileio import OutputPathError, atomic_write
 from cdpr_tmd.studies.runner import (
     _create_study_folder,
     _save_npy,
@@ -128,7 +128,14 @@ class SearchLog:
             self.n_computed += 1
             if self.folder is not None:
                 name = f"batch_{i:05d}.{head[:32]}.{_digest(head.encode(), _array_bytes(out))}.npy"
-                atomic_write(self.folder / name, lambda p: _save_npy(p, out))
+                try:
+                    atomic_write(self.folder / name, lambda p: _save_npy(p, out))
+                except OutputPathError:
+                    if (self.folder / "manifest.json").exists():
+                        raise
+                    # A concurrent run of the same search finished and removed the
+                    # folder: go on without checkpoints.
+                    self.folder = None
         else:
             self.n_reused += 1
         if self.on_batch is not None:
