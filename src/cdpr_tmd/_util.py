@@ -27,3 +27,29 @@ def finite_or_none(v) -> float | None:
 def utc_now() -> str:
     """The current UTC time, ISO 8601, to the second."""
     return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
+
+
+#: Longest value echoed whole in an error message (:func:`shown`).
+SHOWN_CHARS = 60
+
+
+def shown(value) -> str:
+    """``repr(value)`` for an error message, shortened when long: an integer of more
+    than :data:`SHOWN_CHARS` digits is ``"an integer of N digits"``, another long repr
+    its first characters and its length.  Never fails (an integer too long for ``str``
+    included)."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            text = repr(value)
+        except ValueError:  # more digits than Python converts to text
+            return f"an integer of more than {SHOWN_CHARS} digits"
+        if len(text) <= SHOWN_CHARS:
+            return text
+        return f"an integer of {len(text.lstrip('-'))} digits"
+    try:
+        text = repr(value)
+    except ValueError:  # a list holding such an integer
+        return f"a {type(value).__name__} holding an integer too long to print"
+    if len(text) <= SHOWN_CHARS:
+        return text
+    return f"{text[:SHOWN_CHARS]}... ({len(text)} characters)"

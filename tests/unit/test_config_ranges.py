@@ -316,7 +316,8 @@ def test_endless_config_is_refused_without_reading_it_all():
 
     if not os.path.exists("/dev/zero"):
         pytest.skip("no /dev/zero")
-    with pytest.raises(ConfigError, match="larger than"):
+    # Not opened at all: a device is not a regular file (nor is a FIFO, which would block).
+    with pytest.raises(ConfigError, match="is a character device, not a regular file"):
         load_config("/dev/zero")
 
 

@@ -11,6 +11,8 @@ Exit status:
   :class:`~cdpr_tmd.errors.CdprTmdError` or :class:`OSError` is printed as one line
   on stderr, without a traceback;
 - 130: interrupted (Ctrl-C); finished work is kept;
+- 2 also when started with standard output closed (``>&-``): the error is said on
+  stderr (if open) and nothing is run;
 - 141 (128 + SIGPIPE): standard output was closed before the output was written
   (e.g. ``cdpr-tmd simulate --json | head -c 1`` whose reader exits first); nothing is
   printed on stderr.
@@ -58,7 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", help="draw z1 (and z2) with the band (PNG/SVG/PDF)")
     p.add_argument("--csv", metavar="FILE",
                    help="write the sampled response t, z1, v1, z2, v2 (and the coil current i "
-                   "of an electromagnetic TMD)")  # fmt: skip
+                   "of an electromagnetic TMD); '-' or /dev/stdout: to stdout, and the "
+                   "summary to stderr")  # fmt: skip
     p.add_argument("--samples", type=int, default=4001, help="samples for --plot/--csv")
 
     from cdpr_tmd.cli import studies as study_cli  # the study commands register themselves
@@ -69,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _simulate(args: argparse.Namespace) -> int:
     from cdpr_tmd.config import load_case
-    from cdpr_tmd.fileio import atomic_write_text
+    from cdpr_tmd.fileio import atomic_write_text, check_output_file, names_stdout
     from cdpr_tmd.numerics.engine import simulate
 
     case = load_case(args.config, args.overrides)
@@ -77,13 +80,18 @@ def _simulate(args: argparse.Namespace) -> int:
         case = case.without_tmd()
     if args.samples < 2 or args.samples > 10_000_000:
         raise CdprTmdError(f"--samples: must be in [2, 10000000], got {args.samples}")
-    if args.plot:
+    if args.csv is not None:
+        check_output_file(args.csv, "--csv")
+    if args.plot is not None:
         from cdpr_tmd.output.plots import check_figure_path
 
+        check_output_file(args.plot, "--plot")
         check_figure_path(args.plot, "--plot")
-    want_traj = bool(args.plot or args.csv)
+    # The CSV on stdout (--csv -): the summary goes to stderr, so stdout holds only the CSV.
+    out = sys.stderr if names_stdout(args.csv) else sys.stdout
+    want_traj = args.plot is not None or args.csv is not None
     result, traj = simulate(case, trajectory=want_traj, n_samples=args.samples)
-    if traj is not None and args.csv:
+    if traj is not None and args.csv is not None:
         buf = io.StringIO()
         w = csv.writer(buf)
         header = ["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s"]
@@ -97,7 +105,7 @@ def _simulate(args: argparse.Namespace) -> int:
         for row in zip(*cols, strict=True):
             w.writerow([f"{v:.12g}" for v in row])
         atomic_write_text(args.csv, buf.getvalue(), key="--csv")
-    if traj is not None and args.plot:
+    if traj is not None and args.plot is not None:
         from pathlib import Path
 
         from cdpr_tmd.output.plots import plot_response, save
@@ -136,30 +144,36 @@ def _simulate(args: argparse.Namespace) -> int:
             energy_accounts(result.energy_initial, result.energy_final, result.final_state)
         )
     if args.json:
-        print(json.dumps(summary, allow_nan=False))
+        print(json.dumps(summary, allow_nan=False), file=out)
     else:
         ts = f"{result.settling_time:.4f} s" if result.settled else "not settled"
-        print(f"status        : {summary['status']}")
-        print(f"settling time : {ts}")
-        print(f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)")
-        print(f"t_end         : {result.t_end:.4f} s, {result.n_steps} steps")
+        print(f"status        : {summary['status']}", file=out)
+        print(f"settling time : {ts}", file=out)
+        print(
+            f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)",
+            file=out,
+        )
+        print(f"t_end         : {result.t_end:.4f} s, {result.n_steps} steps", file=out)
         tmd = case.tmd
         print(
             "TMD           : "
             + (f"m_a={tmd.mass} kg, k_a={tmd.stiffness} N/m, b_a={tmd.damping} N s/m"
-               if tmd.enabled else "none")
+               if tmd.enabled else "none"),
+            file=out,
         )  # fmt: skip
         if tmd.electromagnetic:
             print(
                 f"coil          : K={tmd.force_constant} N/A, R_c={tmd.coil_resistance} ohm, "
                 f"R_l={tmd.load_resistance} ohm, L={tmd.inductance} H, "
-                f"friction {tmd.friction} N (K^2/(R_c+R_l) = {tmd.coil_damping:.5g} N s/m)"
+                f"friction {tmd.friction} N (K^2/(R_c+R_l) = {tmd.coil_damping:.5g} N s/m)",
+                file=out,
             )
         if "harvested_energy" in summary:
             print(
                 f"energy        : harvested {summary['harvested_energy']:.6g} J, coil "
                 f"{summary['coil_loss']:.6g} J, friction {summary['friction_loss']:.6g} J of "
-                f"{result.energy_initial:.6g} J"
+                f"{result.energy_initial:.6g} J",
+                file=out,
             )
         for w in summary["warnings"]:
             print(f"cdpr-tmd: warning: {w}", file=sys.stderr)
@@ -197,6 +211,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    if sys.stdout is None:  # started with stdout closed (`cdpr-tmd simulate >&-`)
+        if sys.stderr is not None:
+            print(
+                "cdpr-tmd: error: standard output is closed; run with it open (e.g. "
+                ">/dev/null to discard the summary)",
+                file=sys.stderr,
+            )
+        return 2
     try:
         rc = _run(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit

@@ -5,6 +5,7 @@ configuration keys, and the ``[limits]`` check on their size."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -13,6 +14,43 @@ from cdpr_tmd.errors import ConfigError
 
 #: Most points one grid axis may have.
 MAX_AXIS_POINTS = 100_000
+
+
+#: Bytes one simulation of a study holds in memory at once (an estimate, a lower
+#: bound): the runner's table of its 13 float64 outputs (104 B), the results variables
+#: copied out of it (about 28 B), and headroom for checksumming and writing them.
+BYTES_PER_SIMULATION = 256
+
+
+def memory_bytes() -> int | None:
+    """This machine's physical memory, bytes (None if the system does not say)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(keys: str, what: str, n: int) -> None:
+    """Refuse a study of ``n`` simulations whose results would not fit in this
+    machine's physical memory (``n x`` :data:`BYTES_PER_SIMULATION` bytes), before any
+    of it is allocated, instead of a ``MemoryError`` midway.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``keys`` (the grid keys that set ``n``), ``what`` (the study's count, as
+        ``"the sweep grid (99999 masses x 99999 stiffnesses)"``), the bytes needed
+        and the memory there is.
+    """
+    mem = memory_bytes()
+    need = n * BYTES_PER_SIMULATION
+    if mem is not None and need > mem:
+        raise ConfigError(
+            keys,
+            f"{what}: {n} simulations, whose results need about {need / 1e9:.3g} GB of "
+            f"memory ({BYTES_PER_SIMULATION} bytes each), more than this machine's "
+            f"{mem / 1e9:.3g} GB: use a coarser grid",
+        )
 
 
 def axis_size(name: str, lo: float, hi: float, step: float) -> int:
@@ -429,6 +467,7 @@ def check_platform3dof_limit(cfg: dict) -> None:
             f"simulations; at most limits.max_simulations = {limit} are allowed (raise it "
             "with --set limits.max_simulations=N or in [limits])",
         )
+    check_memory("workspace.nx/workspace.ny", "the 3-DOF study", n)
 
 
 def _grid_counts(cfg: dict) -> tuple[int, int, int, int]:
@@ -464,13 +503,14 @@ def study_sizes(cfg: dict) -> dict[str, int]:
 
 
 def check_limits(cfg: dict) -> None:
-    """Refuse study grids with more simulations than ``limits.max_simulations``.
+    """Refuse study grids with more simulations than ``limits.max_simulations``, or
+    whose results would not fit in memory (:func:`check_memory`).
 
     Raises
     ------
     ConfigError
         Naming the grid keys, the total and the limit (raise it with
-        ``--set limits.max_simulations=N`` or in a ``[limits]`` table).
+        ``--set limits.max_simulations=N`` or in a ``[limits]`` table), or the memory.
     """
     limit = KEYS["limits.max_simulations"].check(
         cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
@@ -488,24 +528,46 @@ def check_limits(cfg: dict) -> None:
             f"max(sweep.stiffness_max, sweep.extended_stiffness_max)) = {sizes['sweep']} "
             f"simulations; {hint}",
         )
+    check_memory(
+        "sweep.mass_step/sweep.stiffness_step",
+        f"the sweep grid ({n_m} masses x {n_k} stiffnesses)",
+        sizes["sweep"],
+    )
     if sizes["workspace"] > limit:
         raise ConfigError(
             "workspace.nx/workspace.ny",
             f"the workspace grid has {nx} x {ny} poses x 2 (with and without TMD) = "
             f"{sizes['workspace']} simulations; {hint}",
         )
+    check_memory(
+        "workspace.nx/workspace.ny",
+        f"the workspace grid ({nx} x {ny} poses x 2, with and without TMD)",
+        sizes["workspace"],
+    )
     if sizes["linear"] > limit:
         raise ConfigError(
             "linear.n_mass_ratios/linear.search_points",
             f"the linear study has {linear_mass_ratios(cfg).size} mass ratios x (3 closed forms "
             f"+ search_rounds x search_points^2) + 1 = {sizes['linear']} simulations; {hint}",
         )
+    check_memory(
+        "linear.n_mass_ratios/linear.search_points",
+        f"the linear study ({linear_mass_ratios(cfg).size} mass ratios x (3 closed forms "
+        "+ search_rounds x search_points^2) + 1)",
+        sizes["linear"],
+    )
     if sizes["pretension"] > limit:
         raise ConfigError(
             "pretension.n/pretension.search_points",
             f"the pretension study has {pretension_values(cfg).size} pretensions x (3 + "
             f"search_rounds x search_points^2) = {sizes['pretension']} simulations; {hint}",
         )
+    check_memory(
+        "pretension.n/pretension.search_points",
+        f"the pretension study ({pretension_values(cfg).size} pretensions x (3 + "
+        "search_rounds x search_points^2))",
+        sizes["pretension"],
+    )
     n_em = em_study_size(cfg) if "electromagnetic" in cfg else 0  # (not in study_sizes)
     if n_em > limit:
         raise ConfigError(
@@ -513,6 +575,7 @@ def check_limits(cfg: dict) -> None:
             f"the electromagnetic study has 2 x {em_load_resistances(cfg).size} load "
             f"resistances + 3 = {n_em} simulations; {hint}",
         )
+    check_memory("electromagnetic.n_load_resistances", "the study", n_em)
 
 
 def check_calibrate_limits(cfg: dict) -> int:
@@ -538,6 +601,7 @@ def check_calibrate_limits(cfg: dict) -> int:
             f"profile); at most limits.max_simulations = {limit} are allowed (raise it with "
             "--set limits.max_simulations=N or in [limits])",
         )
+    check_memory("calibrate.global_samples/calibrate.generations", "the study", n)
     return n
 
 
@@ -556,6 +620,7 @@ def check_amplitude_limits(cfg: dict) -> int:
             f"stiffnesses x (n_dampings + 1))); at most limits.max_simulations = {limit} are "
             "allowed (raise it with --set limits.max_simulations=N or in [limits])",
         )
+    check_memory("amplitude.n_impulses/amplitude.stiffness_step", "the study", n)
     return n
 
 
@@ -588,6 +653,7 @@ def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
             + f"); at most limits.max_simulations = {limit} are allowed (raise it with "
             "--set limits.max_simulations=N or in [limits])",
         )
+    check_memory("optimize.popsize/optimize.generations", "the study", n)
     return n
 
 
@@ -619,4 +685,5 @@ def check_several_tmds_limit(cfg: dict) -> int:
             f"limits.max_simulations = {limit} are allowed (raise it with --set "
             "limits.max_simulations=N or in [limits])",
         )
+    check_memory("optimize.popsize/optimize.generations", "the study", n)
     return n

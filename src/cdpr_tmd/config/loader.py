@@ -28,6 +28,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
+from cdpr_tmd._util import shown
 from cdpr_tmd.config.grids import (
     amplitude_axes,
     calibrate_settings,
@@ -45,6 +46,7 @@ from cdpr_tmd.config.keys import (
     SCHEMA,
 )
 from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.fileio import InputFileError, read_regular_file
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
@@ -93,8 +95,19 @@ def _loads(text: str, what: str, key: str) -> dict:
         raise ConfigError(
             key, f"{what} is nested too deeply (at most {MAX_NESTING} levels of tables and lists)"
         ) from None
+    except ValueError:  # int("1" * 5000): Python's limit on the digits of an integer
+        raise ConfigError(
+            key, f"{what} holds an integer of more than {_max_int_digits()} digits, far "
+            "outside every key's range",
+        ) from None  # fmt: skip
     check_nesting(key, doc)
     return doc
+
+
+def _max_int_digits() -> int:
+    """Python's limit on the digits of an integer read from text (4300 by default)."""
+    get = getattr(sys, "get_int_max_str_digits", None)
+    return get() if get is not None and get() > 0 else 4300
 
 
 def check_nesting(key: str, obj: Any, limit: int = MAX_NESTING) -> None:
@@ -126,22 +139,17 @@ def read_config_file(path: str | Path) -> dict:
     Raises
     ------
     ConfigError
-        Key ``CONFIG``: the file cannot be read, is larger than ``MAX_CONFIG_BYTES``
-        (1 MiB), is not UTF-8 text, is not valid TOML, or is nested deeper than
-        ``MAX_NESTING``.
+        Key ``CONFIG``: the file is missing, is not a regular file (a directory, a
+        FIFO, a device such as ``/dev/zero``, a socket, a dangling symlink: the message
+        says which; it is never opened, so a FIFO with no writer cannot block), cannot
+        be read, is larger than ``MAX_CONFIG_BYTES`` (1 MiB), is not UTF-8 text, is not
+        valid TOML, or is nested deeper than ``MAX_NESTING``.
     """
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            data = fh.read(MAX_CONFIG_BYTES + 1)  # bounded even for /dev/zero or a pipe
-    except OSError as exc:
-        raise ConfigError("CONFIG", f"cannot read {p}: {exc.strerror or exc}") from None
-    if len(data) > MAX_CONFIG_BYTES:
-        raise ConfigError(
-            "CONFIG",
-            f"{p} is larger than {MAX_CONFIG_BYTES} bytes (1 MiB), the limit for a "
-            "configuration file",
-        )
+    try:  # a regular file only (never waits on a FIFO), at most MAX_CONFIG_BYTES
+        data = read_regular_file(path, MAX_CONFIG_BYTES)
+    except InputFileError as exc:
+        raise ConfigError("CONFIG", f"{str(path)!r} {exc}") from None
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -161,7 +169,7 @@ def _check_value(k: Key, v: Any) -> None:
     key, kind = k.path, k.kind
 
     def fail(what: str) -> None:
-        raise ConfigError(key, f"must be {what}, got {type(v).__name__} {v!r}")
+        raise ConfigError(key, f"must be {what}, got {type(v).__name__} {shown(v)}")
 
     if kind == NUMBER:
         if not _is_number(v):
@@ -358,7 +366,7 @@ def _override_value(key: str, raw: str) -> Any:
         # Text after a value (a comment, or anything TOML ignores) would swallow the "]".
         _loads(f"v = [{raw}]", "the --set value", key)
     except ConfigError as exc:
-        if "nested too deeply" in exc.message:
+        if "nested too deeply" in exc.message or "digits" in exc.message:
             raise
         if _BARE_WORD.fullmatch(raw):
             return raw
@@ -399,10 +407,16 @@ def parse_override(item: str) -> tuple[str, str, Any]:
     if not eq:
         raise ConfigError(item, "--set needs KEY=VALUE, e.g. --set tmd.mass=0.06")
     parts = key.split(".")
-    indexed = len(parts) == 3 and parts[0] == "tmd" and parts[1].isdigit()
+    # ASCII digits only: "²".isdigit() is True but int("²") fails.
+    indexed = len(parts) == 3 and parts[0] == "tmd" and re.fullmatch("[0-9]+", parts[1])
     if not (len(parts) == 2 or indexed) or not all(parts):
         raise ConfigError(
             key, "keys are section.name, e.g. tmd.mass (or tmd.N.name for TMD N of [[tmd]])"
+        )
+    if indexed and len(parts[1]) > 6:  # int() of thousands of digits fails
+        raise ConfigError(
+            f"tmd.N.{parts[2]}",
+            f"the TMD index N ({len(parts[1])} digits) must be 1 to {MAX_TMDS}",
         )
     raw = raw.strip()
     if not raw:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cdpr_tmd._util import shown
 from cdpr_tmd.errors import ConfigError
 
 # -- key declarations ---------------------------------------------------------------
@@ -198,11 +199,13 @@ class Key:
         if self.kind == INTEGER:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise ConfigError(
-                    self.path, f"must be an integer, got {type(value).__name__} {value!r}"
+                    self.path, f"must be an integer, got {type(value).__name__} {shown(value)}"
                 )
             v = int(value)
             if self.out_of_range(v):
-                raise ConfigError(self.path, f"must be an integer in {self.range_text()}, got {v}")
+                raise ConfigError(
+                    self.path, f"must be an integer in {self.range_text()}, got {shown(v)}"
+                )
             return v
         v = check_finite(self.path, value)
         if allow_zero and v == 0.0:
@@ -301,7 +304,7 @@ PARAMETERS: dict[str, Key] = {k.path: k for k in PARAMETER_KEYS}
 def check_finite(key: str, value: float) -> float:
     """Return ``float(value)`` or raise if it is not a finite real number."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(key, f"must be a number, got {type(value).__name__} {value!r}")
+        raise ConfigError(key, f"must be a number, got {type(value).__name__} {shown(value)}")
     try:
         v = float(value)
     except OverflowError:

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from cdpr_tmd.errors import CdprTmdError
+from cdpr_tmd.fileio import InputFileError, read_regular_file
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import TMD, Excitation
 from cdpr_tmd.numerics.engine import simulate
@@ -70,18 +71,19 @@ def read_measured_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     MeasuredFileError
-        Naming the file and the problem: missing, unreadable, no header or a missing
+        Naming the file and the problem: missing, not a regular file (a directory, a
+        FIFO, a device, a dangling symlink: said which), larger than
+        :data:`MAX_CSV_BYTES`, unreadable, no header or a missing
         column, a non-number, NaN or infinity, non-monotonic or negative time, fewer
         than 10 rows.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise MeasuredFileError(f"{path}: no such file")
-    if p.stat().st_size > MAX_CSV_BYTES:
-        raise MeasuredFileError(f"{path}: larger than {MAX_CSV_BYTES >> 20} MiB")
+    try:  # a regular file only: a FIFO, a device or a directory is refused, never read
+        data = read_regular_file(path, MAX_CSV_BYTES)
+    except InputFileError as exc:
+        raise MeasuredFileError(f"--measured: {str(path)!r} {exc}") from None
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
         raise MeasuredFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
     rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
     if not rows:

@@ -32,7 +32,7 @@ import xarray as xr
 
 from cdpr_tmd import __version__
 from cdpr_tmd.errors import ResultsFileError
-from cdpr_tmd.fileio import atomic_write
+from cdpr_tmd.fileio import atomic_write, input_file_problem
 
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = (
@@ -443,8 +443,9 @@ def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
         another study than ``study``.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ResultsFileError(f"{p}: no such results file")
+    problem = input_file_problem(p)  # stat only: a FIFO or a device is never opened
+    if problem is not None:
+        raise ResultsFileError(f"{str(path)!r} {problem}: not a results file")
     try:
         with xr.open_dataset(p, engine=ENGINE) as ds:
             ds = ds.load()
