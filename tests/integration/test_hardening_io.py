@@ -26,7 +26,7 @@ from cdpr_tmd import fileio
 from cdpr_tmd.cli.main import build_parser, main
 from cdpr_tmd.config import grids, load_config
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.fileio import OutputPathError, atomic_write_text, read_regular_file
+from cdpr_tmd.fileio import OutputPathError, atomic_write_text
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 FAST = ["--samples", "20", "--set", "solver.t_max=1"]
@@ -63,8 +63,11 @@ def _bounded(fn, timeout: float, fifo: Path | None = None):
     t.start()
     t.join(timeout)
     if t.is_alive():
-        if fifo is not None:  # a reader blocked in open(): give it a writer, then EOF
-            os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        if fifo is not None:  # a reader blocked in open(): feed it bad TOML, so it stops
+            fd = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+            os.write(fd, b"= not toml\n")
+            os.close(fd)
+            t.join(timeout)
         pytest.fail(f"still running after {timeout} s (blocked)")
     if "error" in box:
         raise box["error"]
@@ -295,9 +298,9 @@ def test_every_command_refuses_a_fifo_config_without_blocking(tmp_path, capsys, 
 def test_read_regular_file_bounds_a_regular_file(tmp_path):
     p = tmp_path / "x"
     p.write_bytes(b"a" * 11)
-    assert read_regular_file(p, 11) == b"a" * 11
+    assert fileio.read_regular_file(p, 11) == b"a" * 11
     with pytest.raises(fileio.InputFileError, match="larger than 10 bytes"):
-        read_regular_file(p, 10)
+        fileio.read_regular_file(p, 10)
 
 
 def test_input_file_problem_follows_symlinks(tmp_path):
@@ -323,7 +326,9 @@ def test_config_file_with_an_integer_of_5000_digits(tmp_path, capsys):
     _one_error_line(capsys, "CONFIG: ", "digits")
 
 
-@pytest.mark.parametrize("value", ["1" * 5000, "[" + "1" * 5000 + "]", "1" * 4000])
+@pytest.mark.parametrize(
+    "value", ["1" * 5000, "[" + "1" * 5000 + "]", "1" * 4000], ids=["5000", "[5000]", "4000"]
+)
 def test_set_with_an_integer_of_thousands_of_digits(capsys, value):
     assert main(["linear", "--set", f"tmd.mass={value}"]) == 2
     line = _one_error_line(capsys, "tmd.mass: ", "digits")
@@ -331,7 +336,9 @@ def test_set_with_an_integer_of_thousands_of_digits(capsys, value):
 
 
 @pytest.mark.parametrize(
-    "key", ["tmd.².mass", "tmd.١.mass", "tmd." + "1" * 5000 + ".mass", "tmd.1" + "0" * 9 + ".mass"]
+    "key",
+    ["tmd.².mass", "tmd.١.mass", "tmd." + "1" * 5000 + ".mass", "tmd.1" + "0" * 9 + ".mass"],
+    ids=["superscript-2", "arabic-indic-1", "5000-digits", "1e9"],
 )
 def test_set_with_a_tmd_index_that_is_not_a_small_ascii_number(capsys, key):
     with pytest.raises(ConfigError) as info:
