@@ -238,6 +238,29 @@ def check_output_file(path: str | Path, key: str) -> Path:
     return p
 
 
+def check_regular_or_absent(path: str | Path, key: str | None = None) -> None:
+    """Refuse, before a study computes it, a results file path that exists (through
+    symlinks) and is not a regular file: a directory, a FIFO, a device, a socket.  A
+    study's results file is read back and reused, so it must be a regular file; it is
+    left as it is.
+
+    Raises
+    ------
+    OutputPathError
+        Naming ``key`` (or the path) and what the path is.
+    """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return
+    if not stat.S_ISREG(st.st_mode):
+        raise OutputPathError(
+            key or str(path),
+            f"{path} is a {file_kind(st.st_mode)}, not a regular file: a results file "
+            "must be one (it is left as it is)",
+        )
+
+
 def names_stdout(path: str | Path | None) -> bool:
     """Whether :func:`atomic_write` would write ``path`` to standard output (``-``,
     ``/dev/stdout``, or the same file as stdout)."""

@@ -413,3 +413,20 @@ def test_empty_paths_are_refused_for_every_option(tmp_path, capsys, monkeypatch,
     assert main([*argv, "--quiet"] if argv[0] != "plot" else argv) == 2
     _one_error_line(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory"])
+def test_a_results_file_that_is_not_a_regular_file_is_refused_before_the_study(
+    tmp_path, capsys, monkeypatch, kind
+):
+    from cdpr_tmd.studies import sweep as sweep_mod
+
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / "sweep.nc"
+    os.mkfifo(target) if kind == "fifo" else target.mkdir()
+    monkeypatch.setattr(sweep_mod, "run_cases", lambda *a, **k: pytest.fail("ran the study"))
+    argv = ["sweep", "--quiet", "--out", str(out), "--set", "sweep.mass_step=0.05"]
+    assert _bounded(lambda: main([*argv, "--set", "sweep.stiffness_step=7"]), 60) == 2
+    _one_error_line(capsys, str(target), "not a regular file", "left as it is")
+    assert stat.S_ISFIFO(os.lstat(target).st_mode) if kind == "fifo" else target.is_dir()

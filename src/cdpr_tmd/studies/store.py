@@ -32,7 +32,7 @@ import xarray as xr
 
 from cdpr_tmd import __version__
 from cdpr_tmd.errors import ResultsFileError
-from cdpr_tmd.fileio import atomic_write, input_file_problem
+from cdpr_tmd.fileio import atomic_write, check_regular_or_absent, input_file_problem
 
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = (
@@ -488,10 +488,17 @@ def check_existing(
         Why a file that exists is not reused (corrupted, foreign, another study, or
         made from a different configuration: its study key differs); None if there is
         no file or it is reused.
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` exists and is not a regular file (a FIFO, a folder, a device): a
+        study must not compute results it cannot write there.
     """
     p = Path(path)
     if not p.exists() and not p.is_symlink():
         return None, None
+    check_regular_or_absent(p)  # a FIFO or a folder: refused before the study runs
     try:
         ds = open_results(p, study)
     except ResultsFileError as exc:
