@@ -262,16 +262,22 @@ def check_regular_or_absent(path: str | Path, key: str | None = None) -> None:
 
 
 def names_stdout(path: str | Path | None) -> bool:
-    """Whether :func:`atomic_write` would write ``path`` to standard output (``-``,
-    ``/dev/stdout``, or the same file as stdout)."""
+    """Whether :func:`atomic_write` would write ``path`` to standard output as a data
+    stream: ``-``, or ``/dev/stdout`` (or another name of the same file) when stdout is
+    a pipe or a file.  False when stdout is a terminal or ``/dev/null`` (a character
+    device: nothing is gained by moving other output off it)."""
     if path is None or str(path) == "":
         return False
     p = Path(path)
+    if str(p) == "-":
+        return True
     try:
-        st = None if str(p) == "-" else os.stat(p)
+        st = os.stat(p)
     except OSError:
         return False
-    return str(p) == "-" or (sys.stdout is not None and _std_stream(p, st) is sys.stdout)
+    if stat.S_ISCHR(st.st_mode) or sys.stdout is None:
+        return False
+    return _std_stream(p, st) is sys.stdout
 
 
 def _std_stream(path: Path, st: os.stat_result | None):
