@@ -5,7 +5,9 @@ once, saying what it is; ordinary-looking input that used to end in a traceback 
 integers, a non-ASCII digit in ``--set``, a grid that cannot fit in memory, a closed
 stdout, an empty output path) exits 2 with one line.
 
-Each test here fails on the code before the fix (see the commit message).
+Every test here fails on the code before the fix (eb508f3) except these guards of what
+was already right: ``--set tmd.mass=`` a 4000-digit integer, ``--set tmd.1000000000.mass``,
+and the empty CONFIG / ``--measured`` / ``plot`` FILE / ``--out`` paths.
 """
 
 from __future__ import annotations
