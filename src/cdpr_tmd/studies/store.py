@@ -32,7 +32,7 @@ import xarray as xr
 
 from cdpr_tmd import __version__
 from cdpr_tmd.errors import ResultsFileError
-from cdpr_tmd.fileio import atomic_write
+from cdpr_tmd.fileio import atomic_write, check_regular_or_absent, input_file_problem
 
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = (
@@ -443,8 +443,9 @@ def open_results(path: str | Path, study: str | None = None) -> xr.Dataset:
         another study than ``study``.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ResultsFileError(f"{p}: no such results file")
+    problem = input_file_problem(p)  # stat only: a FIFO or a device is never opened
+    if problem is not None:
+        raise ResultsFileError(f"{str(path)!r} {problem}: not a results file")
     try:
         with xr.open_dataset(p, engine=ENGINE) as ds:
             ds = ds.load()
@@ -487,10 +488,17 @@ def check_existing(
         Why a file that exists is not reused (corrupted, foreign, another study, or
         made from a different configuration: its study key differs); None if there is
         no file or it is reused.
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` exists and is not a regular file (a FIFO, a folder, a device): a
+        study must not compute results it cannot write there.
     """
     p = Path(path)
     if not p.exists() and not p.is_symlink():
         return None, None
+    check_regular_or_absent(p)  # a FIFO or a folder: refused before the study runs
     try:
         ds = open_results(p, study)
     except ResultsFileError as exc:
