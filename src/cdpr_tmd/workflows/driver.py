@@ -14,6 +14,7 @@ from typing import Any
 from cdpr_tmd.catalog import get_study, schema_for, studies
 from cdpr_tmd.catalog.spec import Resolved, RunContext, Study
 from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.config.grids import check_memory
 from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import atomic_write_text, confined
@@ -35,8 +36,8 @@ def resolve(
 
 
 def check_size(study: Study, n: int, raw: Mapping[str, Any]) -> None:
-    """Refuse a study of more than ``limits.max_simulations`` simulations, naming the
-    keys that set its size."""
+    """Refuse a study of more than ``limits.max_simulations`` simulations, or whose
+    results would not fit in this machine's memory, naming the keys that set its size."""
     limit = KEYS["limits.max_simulations"].check(
         raw.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
     )
@@ -47,6 +48,7 @@ def check_size(study: Study, n: int, raw: Mapping[str, Any]) -> None:
             f"limits.max_simulations = {limit} are allowed (raise it with --set "
             "limits.max_simulations=N or in [limits])",
         )
+    check_memory(study.size_keys, f"the {study.name} study", n)
 
 
 def prepare(study: Study, cfg, options: Mapping[str, Any] | None = None) -> tuple[Resolved, Any]:
