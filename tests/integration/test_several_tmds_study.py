@@ -105,7 +105,9 @@ def test_optimize_with_two_tmds_cli(tmp_path, capsys):
 
 def test_bad_keys_exit_2(tmp_path, capsys):
     for bad, key in (("tmds.total_mass=0", "tmds.total_mass"),
-                     ("optimize.tmd_count=4", "optimize.tmd_count")):  # fmt: skip
+                     ("optimize.tmd_count=4", "optimize.tmd_count"),
+                     # a box the model cannot take, refused for tmds as for optimize
+                     ("optimize.mass=[1e-300, 0.05]", "optimize.mass")):  # fmt: skip
         assert main(["tmds", "--out", str(tmp_path / "x"), "--quiet", "--set", bad]) == 2
         assert key in capsys.readouterr().err
 

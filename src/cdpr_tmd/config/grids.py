@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 import numpy as np
 
 from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
 from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.params import PARAMETERS, interval_text
 
 #: Most points one grid axis may have.
 MAX_AXIS_POINTS = 100_000
@@ -307,7 +309,8 @@ def optimize_bounds(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ConfigError
-        Naming ``optimize.mass`` when its lower end exceeds the mass-ratio cap.
+        Naming ``optimize.mass`` when its lower end exceeds the mass-ratio cap, or the
+        key of a bound that is not a TMD the model takes (:func:`check_design_box`).
     """
     o = cfg["optimize"]
     lo, hi = np.empty(3), np.empty(3)
@@ -328,7 +331,31 @@ def optimize_bounds(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
             f"= {cap:g} kg",
         )
     hi[0] = min(hi[0], cap)
+    check_design_box(lo, hi)
     return lo, hi
+
+
+def check_design_box(lo: np.ndarray, hi: np.ndarray) -> None:
+    """Refuse a search box whose designs are not TMDs the model takes: every bound of
+    (m_a kg, k_a N/m, b_a N s/m), shape (3,) each, must lie in the range of
+    ``tmd.mass`` / ``tmd.stiffness`` / ``tmd.damping`` (e.g. m_a >= 1e-6 kg) and be a
+    normal positive float (the search runs in ln of each value).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``optimize.mass`` (``.stiffness``, ``.damping``) and the allowed range.
+    """
+    for i, name in enumerate(OPTIMIZE_PARAMETERS):
+        k = PARAMETERS[f"tmd.{name}"]
+        for end, v in (("lower", float(lo[i])), ("upper", float(hi[i]))):
+            if k.out_of_range(v) or v < sys.float_info.min:
+                rng = k.range_text() if k.lo else interval_text(0.0, k.hi, True, False, k.unit)
+                raise ConfigError(
+                    f"optimize.{name}",
+                    f"its {end} end {v:g} {k.unit} is not a TMD {name} the model takes "
+                    f"(tmd.{name}): the search box must lie in {rng}",
+                )
 
 
 def optimize_poses(cfg: dict) -> tuple[np.ndarray, np.ndarray]:

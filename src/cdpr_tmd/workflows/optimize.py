@@ -9,7 +9,6 @@ results file ``optimize.nc``, its figures and the report ``optimize.md``; with
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -32,7 +31,6 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
-from cdpr_tmd.model.params import PARAMETERS, interval_text
 from cdpr_tmd.model.tunings import closed_form_tunings
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.reference import PAPER_OPT_MASS, PAPER_OPT_STIFFNESS
@@ -62,29 +60,6 @@ DESIGNS = ("pose_optimal", "workspace_robust")
 DETUNING_LEVELS = (0.0, 5.0, 10.0)
 
 
-def check_design_box(lo: np.ndarray, hi: np.ndarray) -> None:
-    """Refuse a search box whose designs are not TMDs the model takes: every bound of
-    (m_a kg, k_a N/m, b_a N s/m), shape (3,) each, must lie in the range of
-    ``tmd.mass`` / ``tmd.stiffness`` / ``tmd.damping`` (e.g. m_a >= 1e-6 kg) and be a
-    normal positive float (the search runs in ln of each value).
-
-    Raises
-    ------
-    ConfigError
-        Naming ``optimize.mass`` (``.stiffness``, ``.damping``) and the allowed range.
-    """
-    for i, name in enumerate(OPTIMIZE_PARAMETERS):
-        k = PARAMETERS[f"tmd.{name}"]
-        for end, v in (("lower", float(lo[i])), ("upper", float(hi[i]))):
-            if k.out_of_range(v) or v < sys.float_info.min:
-                rng = k.range_text() if k.lo else interval_text(0.0, k.hi, True, False, k.unit)
-                raise ConfigError(
-                    f"optimize.{name}",
-                    f"its {end} end {v:g} {k.unit} is not a TMD {name} the model takes "
-                    f"(tmd.{name}): the search box must lie in {rng}",
-                )
-
-
 def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
     """The :class:`~cdpr_tmd.studies.optimize.Problem` of the ``[optimize]`` keys
     (``objective`` overrides ``optimize.objective``); a box the model cannot take is
@@ -93,7 +68,6 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
     case = case_from_config(cfg)
     objective = o["objective"] if objective is None else objective
     lo, hi = optimize_bounds(cfg)
-    check_design_box(lo, hi)
     if objective == "pose":
         poses = ((case.x, case.y),)
     else:
