@@ -98,18 +98,16 @@ def add_commands(sub, common) -> None:
     _out(p, "results/figures")
     _cluster(p)
 
-    p = sub.add_parser(
-        "reproduce",
-        help="the whole paper study, then the electromagnetic, 3-DOF and pretension "
-        "studies, and the report",
-    )
+    what = ("the whole paper study, then the studies beyond it (electromagnetic, "
+            "platform3dof, pretension, tmds), and the report")  # fmt: skip
+    p = sub.add_parser("reproduce", help=what, description=what[0].upper() + what[1:] + ".")
     common(p)
     _out(p, "results")
     _cluster(p)
     p.add_argument(
         "--paper-only", action="store_true",
-        help="only the paper's study: skip the electromagnetic, platform3dof and pretension "
-        "studies (the report says how to run each)",
+        help="only the paper's study: skip the electromagnetic, platform3dof, pretension "
+        "and tmds studies, and do not check their keys (the report says how to run each)",
     )  # fmt: skip
 
     p = sub.add_parser(
@@ -486,7 +484,12 @@ def run(args: argparse.Namespace) -> int:
         paths = plot_file(args.file, args.out)
         _emit(args, {"figures": paths}, paths)
         return 0
-    cfg = load_config(args.config, args.overrides)
+    if args.command == "reproduce":
+        from cdpr_tmd.workflows.beyond import reproduce_config
+
+        cfg = reproduce_config(args.config, args.overrides, paper_only=args.paper_only)
+    else:
+        cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     cluster = cluster_options(args)
     if args.command == "sweep":

@@ -235,6 +235,8 @@ def amplitude_axes(cfg: dict) -> dict:
         )
     d_lo, d_hi = _ordered(cfg, "amplitude", "damping")
     n_d = KEYS["amplitude.n_dampings"].check(a["n_dampings"])
+    if n_d == 1 and d_hi != d_lo:
+        raise ConfigError("amplitude.n_dampings", "must be >= 2 when damping_min < damping_max")
     return {
         "impulses": np.geomspace(j_lo, j_hi, n_j),
         "backbone_impulses": np.geomspace(b_lo, j_hi, n_bb),

@@ -72,14 +72,15 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("workspace", "x_max", NUMBER, "m", -1e3, 1e3, doc="pose grid: largest x"),
     _k("workspace", "y_min", NUMBER, "m", -1e3, 1e3, doc="pose grid: smallest y"),
     _k("workspace", "y_max", NUMBER, "m", -1e3, 1e3, doc="pose grid: largest y"),
-    _k("workspace", "nx", INTEGER, "", 1, 2000, doc="pose grid: number of x values (ends included)"),
-    _k("workspace", "ny", INTEGER, "", 1, 2000, doc="pose grid: number of y values (ends included)"),
+    _k("workspace", "nx", INTEGER, "", 1, 2000, doc="pose grid: number of x values (ends included; 1 only when x_min = x_max)"),
+    _k("workspace", "ny", INTEGER, "", 1, 2000, doc="pose grid: number of y values (ends included; 1 only when y_min = y_max)"),
     _k("linear", "mass_ratio_min", NUMBER, "", 1e-4, 1.0,
        doc="linear: smallest TMD mass ratio m_a / m_e of the mass-ratio study"),
     _k("linear", "mass_ratio_max", NUMBER, "", 1e-4, 1.0,
        doc="linear: largest TMD mass ratio m_a / m_e of the mass-ratio study"),
     _k("linear", "n_mass_ratios", INTEGER, "", 1, 200,
-       doc="linear: number of mass ratios (evenly spaced, ends included)"),
+       doc="linear: number of mass ratios (evenly spaced, ends included; 1 only when "
+       "mass_ratio_min = mass_ratio_max)"),
     _k("linear", "search_points", INTEGER, "", 2, 101,
        doc="linear: points per axis of each (k_a, b_a) grid of the time-domain optimum search"),
     _k("linear", "search_rounds", INTEGER, "", 1, 20,
@@ -89,7 +90,8 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("pretension", "max", NUMBER, "N", 0.0, 1e6, lo_open=True,
        doc="pretension study: largest cable pretension (every cable)"),
     _k("pretension", "n", INTEGER, "", 1, 200,
-       doc="pretension study: number of pretensions (evenly spaced, ends included)"),
+       doc="pretension study: number of pretensions (evenly spaced, ends included; 1 only "
+       "when min = max)"),
     _k("pretension", "search_points", INTEGER, "", 2, 101,
        doc="pretension study: points per axis of each (k_a, b_a) grid of the re-optimised TMD"),
     _k("pretension", "search_rounds", INTEGER, "", 1, 20,
@@ -146,7 +148,8 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("amplitude", "impulse_max", NUMBER, "N s", 1e-9, 1e4,
        doc="amplitude: largest impulse J (optimum-TMD study and backbone)"),
     _k("amplitude", "n_impulses", INTEGER, "", 1, 1000,
-       doc="amplitude: impulse values of the optimum-TMD study (log-spaced, ends included)"),
+       doc="amplitude: impulse values of the optimum-TMD study (log-spaced, ends included; 1 "
+       "only when impulse_min = impulse_max)"),
     _k("amplitude", "backbone_impulse_min", NUMBER, "N s", 1e-9, 1e4,
        doc="amplitude: smallest impulse of the backbone curve"),
     _k("amplitude", "backbone_points", INTEGER, "", 2, 1000,
@@ -164,8 +167,8 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("amplitude", "damping_max", NUMBER, "N s/m", 0.0, 1e6, lo_open=True,
        doc="amplitude: highest TMD damping b_a of the grid"),
     _k("amplitude", "n_dampings", INTEGER, "", 1, 1000,
-       doc="amplitude: TMD damping values of the grid (log-spaced; the configured "
-       "tmd.damping is added)"),
+       doc="amplitude: TMD damping values of the grid (log-spaced, ends included; 1 only when "
+       "damping_min = damping_max; the configured tmd.damping is added)"),
     _k("optimize", "mass", BOUNDS, "kg", 0.0, 1e4, lo_open=True,
        doc="optimize: TMD mass m_a search interval"),
     _k("optimize", "stiffness", BOUNDS, "N/m", 0.0, 1e8, lo_open=True,
@@ -199,10 +202,10 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize: half-width of the first polishing grid, a fraction of each value"),
     _k("optimize", "nx", INTEGER, "", 1, 200,
        doc="optimize: pose grid for mean/worst/p90, number of x values over the workspace "
-       "extent (ends included)"),
+       "extent (ends included; 1 only when workspace.x_min = workspace.x_max)"),
     _k("optimize", "ny", INTEGER, "", 1, 200,
        doc="optimize: pose grid for mean/worst/p90, number of y values over the workspace "
-       "extent (ends included)"),
+       "extent (ends included; 1 only when workspace.y_min = workspace.y_max)"),
     _k("optimize", "candidates", INTEGER, "", 1, 1000,
        doc="optimize: best distinct points whose exact stroke is checked at the end"),
     _k("optimize", "pareto_population", INTEGER, "", 4, 100000,
@@ -216,7 +219,8 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("electromagnetic", "load_resistance_max", NUMBER, "ohm", 0.0, 1e9, lo_open=True,
        doc="electromagnetic study: largest load resistance R_l of the log grid"),
     _k("electromagnetic", "n_load_resistances", INTEGER, "", 1, 10_000,
-       doc="electromagnetic study: number of load resistances (log-spaced, ends included)"),
+       doc="electromagnetic study: number of load resistances (log-spaced, ends included; 1 "
+       "only when load_resistance_min = load_resistance_max)"),
     _k("electromagnetic", "friction", NUMBER, "N", 0.0, 1e4, lo_open=True,
        doc="electromagnetic study: Coulomb friction F_c of the curves with friction"),
     _k("electromagnetic", "parasitic_damping", NUMBER, "N s/m", 0.0, 1e6,

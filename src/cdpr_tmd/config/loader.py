@@ -18,7 +18,7 @@ import copy
 import math
 import re
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Collection, Iterable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -437,6 +437,7 @@ def load_config(
     overrides: Iterable[str] = (),
     *,
     warn: Callable[[str], None] | None = _print_warning,
+    ignore: Collection[str] = (),
 ) -> dict[str, dict[str, Any]]:
     """Built-in defaults, merged with the TOML file ``path`` and ``--set`` overrides.
 
@@ -452,15 +453,23 @@ def load_config(
     warn : callable, optional
         Receives one line per ``--set`` key given twice (default: printed on stderr as
         ``cdpr-tmd: warning: ...``; None: silent).
+    ignore : collection of str
+        Sections whose keys in the file and in ``--set`` are neither read nor checked:
+        they keep their built-in values (``reproduce --paper-only`` ignores the sections
+        of the studies it skips).
     """
     overrides = list(overrides)
     cfg = default_config()
     if path is not None:
         user = read_config_file(path)
+        if ignore and isinstance(user, dict):
+            user = {s: b for s, b in user.items() if s not in ignore}
         validate_tree(user)
         cfg = merge(cfg, user)
     for item in overrides:
         section, key, value = parse_override(item)
+        if section in ignore:
+            continue
         if section == "tmd" and "." in key:
             index, name = key.split(".")
             cfg = _merge_tmd_override(cfg, int(index), name, value)

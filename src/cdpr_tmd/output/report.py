@@ -514,6 +514,43 @@ def _reproduce_optimize_blocks(opt: dict) -> list[tuple]:
     return out
 
 
+def timing_sentence(summary: dict) -> str:
+    """The report's wall time of the whole study, saying how much of it numba spent
+    compiling kernels that were not in its cache (``summary["compile_s"]``, s)."""
+    text = f"Whole study: {summary['elapsed_s']:.1f} s on this machine"
+    c = summary.get("compile_s")
+    if c is None:
+        return text + "."
+    if c >= 0.05:
+        return (text + f", including {c:.1f} s of compiling the numba kernels (their first "
+                "use on this machine; a run with them cached skips that).")  # fmt: skip
+    return text + " (the numba kernels loaded from their cache: no compilation)."
+
+
+def other_configuration_blocks(summary: dict) -> list[tuple]:
+    """The results files of another configuration found in the output folder
+    (``summary["other_configuration"]``, from
+    :func:`~cdpr_tmd.workflows.paper.other_configuration_files`), with the files made
+    from them: none of them is part of this report, and none was removed."""
+    others = summary.get("other_configuration") or []
+    if not others:
+        return []
+    items = [
+        f"`{o['file']}` ({o['study']} study, configuration {o['config_hash']})"
+        + (": also " + ", ".join(f"`{c}`" for c in o["companions"]) if o["companions"] else "")
+        for o in others
+    ]
+    return [
+        ("h2", "Files of another configuration in this folder"),
+        ("p", "These files were made from another configuration than this run's "
+              f"(configuration {summary.get('config_hash', 'n/a')}: the hash of the "
+              "config_toml that each results file carries): nothing in this report comes "
+              "from them, and they were left in place (a new output folder holds one "
+              "configuration only)."),
+        ("ul", items),
+    ]  # fmt: skip
+
+
 def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
     sw = summary["sweep"]
     ws = summary["workspace"]
@@ -537,9 +574,10 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
             "p",
             f"Sweep at the centre with b_a = {sw['tmd_damping']:g} N s/m: "
             f"{sw['n_simulations']} simulations; workspace: {ws['n_simulations']} "
-            f"simulations. Whole study: {summary['elapsed_s']:.1f} s on this machine.",
+            f"simulations. {timing_sentence(summary)}",
         ),
     ]
+    b[2:2] = other_configuration_blocks(summary)  # before "Paper vs. this run"
     why = _why_different(summary)
     if why is not None:
         b.append(("p", why))

@@ -14,11 +14,13 @@ in an applicable study's keys is refused before the paper's study runs.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
-from cdpr_tmd.config import case_from_config
+from cdpr_tmd.config import case_from_config, load_config
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import EM_SYSTEM_KINDS
+from cdpr_tmd.workflows.common import note
 from cdpr_tmd.workflows.electromagnetic import electromagnetic_study, em_settings
 from cdpr_tmd.workflows.platform3dof import platform3dof_inputs, platform3dof_study
 from cdpr_tmd.workflows.pretension import pretension_inputs, pretension_study
@@ -31,6 +33,47 @@ STUDIES = {
     "pretension": (pretension_inputs, pretension_study),
     "tmds": (several_tmds_inputs, several_tmds_study),
 }
+
+#: Configuration section -> the study beyond the paper that alone reads it.
+SECTIONS = {
+    "electromagnetic": "electromagnetic",
+    "platform3dof": "platform3dof",
+    "pretension": "pretension",
+    "several_tmds": "tmds",
+}
+
+
+def _hint(study: str) -> str:
+    return f"in the {study} study that reproduce runs after the paper's; --paper-only skips it"
+
+
+def reproduce_config(
+    path: str | Path | None, overrides: Iterable[str] = (), *, paper_only: bool = False
+) -> dict:
+    """:func:`~cdpr_tmd.config.load_config` for ``reproduce``.
+
+    A bad key of a study beyond the paper (a section of :data:`SECTIONS`) is a
+    ConfigError naming the key and saying that ``--paper-only`` skips that study; with
+    ``paper_only``, those sections are not checked: when one of them holds a bad value,
+    they are not read at all (their built-in values stay, said on stderr), since the
+    paper's study does not use them.
+    """
+    overrides = list(overrides)
+    try:
+        return load_config(path, overrides)
+    except ConfigError as exc:
+        study = SECTIONS.get(str(exc.key).split(".")[0].split("[")[0])
+        if study is None:
+            raise
+        if not paper_only:
+            raise ConfigError(exc.key, f"{exc.message} ({_hint(study)})") from None
+    cfg = load_config(path, overrides, ignore=SECTIONS)
+    note(
+        "reproduce --paper-only: the keys of ["
+        + "], [".join(SECTIONS)
+        + "] are not read (the studies it skips; one holds a bad value)"
+    )
+    return cfg
 
 
 def not_applicable(cfg: dict) -> dict[str, str]:
@@ -67,8 +110,7 @@ def check_beyond(cfg: dict) -> None:
         try:
             check(cfg)
         except ConfigError as exc:
-            raise ConfigError(exc.key, f"{exc.message} (in the {name} study that reproduce "
-                              "runs after the paper's; --paper-only skips it)") from None  # fmt: skip
+            raise ConfigError(exc.key, f"{exc.message} ({_hint(name)})") from None
 
 
 def beyond_studies(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
@@ -82,4 +124,11 @@ def beyond_studies(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> di
     }
 
 
-__all__ = ["STUDIES", "beyond_studies", "check_beyond", "not_applicable"]
+__all__ = [
+    "SECTIONS",
+    "STUDIES",
+    "beyond_studies",
+    "check_beyond",
+    "not_applicable",
+    "reproduce_config",
+]

@@ -11,8 +11,10 @@ files and checkpoint folders a killed run left behind are removed when a study s
 
 from __future__ import annotations
 
+import hashlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from cdpr_tmd._util import utc_now
@@ -22,7 +24,7 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.plots import figures_for, save_figures
+from cdpr_tmd.output.plots import FORMATS, figures_for, save_figures
 from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
@@ -40,7 +42,7 @@ from cdpr_tmd.studies.runner import (
     clean_checkpoint_leftovers,
     clear_checkpoints,
 )
-from cdpr_tmd.studies.store import check_existing, open_results, write_dataset
+from cdpr_tmd.studies.store import ENGINE, FORMAT, check_existing, open_results, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
 from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
 from cdpr_tmd.workflows.beyond import beyond_studies, check_beyond
@@ -375,13 +377,93 @@ def reproduce(
     if not paper_only:
         check_beyond(cfg)
     writable_folder(out_dir)
-    with study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex:
+    with (
+        compile_timer() as compiling,
+        study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex,
+    ):
         return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
-                          chunk_size=chunk_size)  # fmt: skip
+                          chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+
+
+@contextmanager
+def compile_timer() -> Iterator[Callable[[], float]]:
+    """Measure the time numba spends compiling in this process (kernels not found in
+    its on-disk cache) while the context is open: yields a function returning the
+    seconds of compilation so far (nested compilations counted once)."""
+    from numba.core import event
+
+    listener = event.TimingListener()
+    with event.install_listener("numba:compile", listener):
+        yield lambda: listener.duration if listener.done else 0.0
+
+
+def config_hash(config_toml: str) -> str:
+    """A short hash (12 hex digits of SHA-256) of a resolved configuration's TOML text
+    (``config_toml``, as results files carry it in their provenance)."""
+    return hashlib.sha256(config_toml.encode("utf-8")).hexdigest()[:12]
+
+
+def _results_attrs(path: Path) -> dict | None:
+    """The file attributes of the cdpr-tmd results file ``path`` (read lazily, no
+    data), or None if it is not one (or cannot be read)."""
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path, engine=ENGINE) as ds:
+            attrs = dict(ds.attrs)
+    except Exception:  # noqa: BLE001 - h5py/xarray raise many kinds for a foreign file
+        return None
+    if attrs.get("cdpr_tmd_format") != FORMAT or not isinstance(attrs.get("config_toml"), str):
+        return None
+    return attrs
+
+
+def _figure_files(path: Path, out_dir: Path) -> list[str]:
+    """The figure files in ``out_dir`` that the results file ``path`` gives (the stems
+    :func:`~cdpr_tmd.output.plots.figures_for` draws, in each saved format); none if
+    the file cannot be read or drawn."""
+    import matplotlib.pyplot as plt
+
+    try:
+        figs = figures_for(open_results(path))
+    except Exception:  # noqa: BLE001 - a file we cannot draw has no figures of ours
+        return []
+    for fig in figs.values():
+        plt.close(fig)
+    return [f"{stem}.{fmt}" for stem in figs for fmt in FORMATS
+            if (out_dir / f"{stem}.{fmt}").is_file()]  # fmt: skip
+
+
+def other_configuration_files(out_dir: str | Path, config_toml: str) -> list[dict]:
+    """The results files in ``out_dir`` made from another configuration than
+    ``config_toml`` (their provenance's ``config_toml`` differs), each with the files
+    drawn or written from it: a study's Markdown file (``<stem>.md``) and its figures.
+
+    Returns
+    -------
+    list of dict
+        ``file`` (name), ``study``, ``config_hash`` (:func:`config_hash` of its
+        configuration) and ``companions`` (names of its Markdown file and figures in
+        ``out_dir``), sorted by file name.  Nothing is moved or removed.
+    """
+    out_dir = Path(out_dir)
+    found = []
+    for path in sorted(out_dir.glob("*.nc")):
+        attrs = _results_attrs(path)
+        if attrs is None or attrs["config_toml"] == config_toml:
+            continue
+        md = [f"{path.stem}.md"] if (out_dir / f"{path.stem}.md").is_file() else []
+        found.append({
+            "file": path.name,
+            "study": str(attrs.get("study")),
+            "config_hash": config_hash(attrs["config_toml"]),
+            "companions": md + _figure_files(path, out_dir),
+        })  # fmt: skip
+    return found
 
 
 def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, executor,
-               chunk_size: int) -> dict:  # fmt: skip
+               chunk_size: int, compiling: Callable[[], float]) -> dict:  # fmt: skip
     from cdpr_tmd.output.report import write_report
 
     t_start = time.perf_counter()
@@ -438,6 +520,15 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     )  # fmt: skip
     summary["beyond"] = None if paper_only else beyond_studies(cfg, out_dir, quiet=quiet)
     summary["elapsed_s"] = time.perf_counter() - t_start
+    summary["compile_s"] = compiling()
+    toml = config_to_toml(cfg)
+    summary["config_hash"] = config_hash(toml)
+    summary["other_configuration"] = others = other_configuration_files(out_dir, toml)
+    for o in others:
+        note(f"{out_dir / o['file']} ({o['study']} study) and its "
+             f"{len(o['companions'])} file(s) are of another configuration (config hash "
+             f"{o['config_hash']}, this run's {summary['config_hash']}): not in this "
+             "report, left in place")  # fmt: skip
     summary["warnings"] = collect_warnings(summary)
     md, html = write_report(summary, out_dir)
     summary["report"] = [str(md), str(html)]

@@ -1,0 +1,160 @@
+"""Issue 15, classes 7 and 11: ``reproduce`` and its study keys, a folder holding files of
+another configuration, the report's timing, the README's example files."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import pytest
+from test_reproduce_beyond import SMALL, _sets
+
+from cdpr_tmd.cli.main import main
+from cdpr_tmd.config import load_config
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.workflows.beyond import SECTIONS, STUDIES, reproduce_config
+
+
+def _help(argv: list[str]) -> str:
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), pytest.raises(SystemExit):
+        main(argv)
+    return " ".join(buf.getvalue().split())  # argparse wraps lines
+
+
+def test_reproduce_help_names_every_study_beyond_the_paper():
+    text = _help(["reproduce", "--help"])
+    for study in STUDIES:
+        assert study in text, study
+    assert "tmds" in _help(["--help"])
+
+
+@pytest.mark.parametrize(
+    ("item", "study"),
+    [("pretension.n=0", "pretension"), ("electromagnetic.n_load_resistances=0", "electromagnetic"),
+     ("platform3dof.n_samples=1", "platform3dof"), ("several_tmds.total_mass=-1", "tmds")],
+)  # fmt: skip
+def test_a_bad_key_of_a_study_beyond_the_paper_says_paper_only_skips_it(tmp_path, capsys,
+                                                                       item, study):  # fmt: skip
+    out = tmp_path / "r"
+    assert main(["reproduce", "--out", str(out), "--quiet", "--set", item]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert item.split("=")[0] in err and "must be" in err
+    assert f"in the {study} study" in err and "--paper-only skips it" in err
+    assert not out.exists()
+
+
+def test_a_bad_key_in_the_file_gets_the_hint_too(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text("[several_tmds]\ntotal_mass = -1.0\n", encoding="utf-8")
+    with pytest.raises(ConfigError) as exc:
+        reproduce_config(f, [])
+    assert exc.value.key == "several_tmds.total_mass" and "--paper-only" in str(exc.value)
+
+
+def test_paper_only_does_not_check_the_studies_it_skips(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text("[pretension]\nn = 0\n[tmd]\nmass = 0.06\n", encoding="utf-8")
+    cfg = reproduce_config(f, ["electromagnetic.n_load_resistances=-3"], paper_only=True)
+    assert cfg["tmd"]["mass"] == 0.06  # the paper's keys are read
+    assert cfg["pretension"] == load_config()["pretension"]  # built-in values
+    assert "not read" in capsys.readouterr().err
+    # Valid keys of the skipped studies are kept (the results files' keys do not change).
+    assert reproduce_config(None, ["pretension.n=5"], paper_only=True) == load_config(
+        None, ["pretension.n=5"]
+    )
+    # A bad key of the paper's study is still refused.
+    with pytest.raises(ConfigError, match="tmd.mass"):
+        reproduce_config(None, ["tmd.mass=-1", "pretension.n=0"], paper_only=True)
+    assert set(SECTIONS.values()) == set(STUDIES)
+
+
+def test_the_report_says_when_its_time_includes_compilation():
+    from cdpr_tmd.output.report import timing_sentence
+
+    assert "including 12.5 s of compiling" in timing_sentence(
+        {"elapsed_s": 30.0, "compile_s": 12.5}
+    )
+    assert "no compilation" in timing_sentence({"elapsed_s": 30.0, "compile_s": 0.0})
+
+
+def test_compile_timer_measures_a_compilation():
+    import numba
+
+    from cdpr_tmd.workflows.paper import compile_timer
+
+    @numba.njit(cache=False)
+    def f(x):
+        return x + 1
+
+    with compile_timer() as compiling:
+        assert compiling() == 0.0
+        f(1.0)
+        assert compiling() > 0.0
+        t = compiling()
+        f(2.0)  # already compiled: no more time
+        assert compiling() == t
+
+
+@pytest.mark.slow
+def test_paper_only_into_a_folder_of_another_configuration(tmp_path, capsys):
+    """A folder with a study's files of another configuration (as after ``reproduce
+    calibrated.toml``), then ``reproduce --paper-only`` into it: the report lists those
+    files, takes nothing from them, and they are left untouched; a bad key of a skipped
+    study is not checked."""
+    out = tmp_path / "r"
+    em = ["electromagnetic.n_load_resistances=3", "tmd.damping=0.3"]
+    assert main(["electromagnetic", "--out", str(out), "--quiet", *_sets(SMALL + em)]) == 0
+    theirs = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"electromagnetic.nc", "electromagnetic.md", "em_settling_time.png"} <= set(theirs)
+    capsys.readouterr()
+    argv = ["reproduce", "--paper-only", "--out", str(out), "--quiet", "--json"]
+    assert main([*argv, *_sets(SMALL + ["pretension.n=0"])]) == 0
+    cap = capsys.readouterr()
+    s = json.loads(cap.out)
+    assert "electromagnetic.nc" in cap.err and "another configuration" in cap.err
+    for name, data in theirs.items():  # nothing of theirs replaced or removed
+        assert (out / name).read_bytes() == data, name
+    (other,) = s["other_configuration"]  # only that study's file, not this run's own
+    assert other["file"] == "electromagnetic.nc" and other["study"] == "electromagnetic"
+    assert other["config_hash"] != s["config_hash"]
+    assert set(other["companions"]) == set(theirs) - {"electromagnetic.nc"}
+    md = (out / "report.md").read_text(encoding="utf-8")
+    sec = md[md.index("## Files of another configuration") : md.index("## Paper vs. this run")]
+    for name in theirs:
+        assert f"`{name}`" in sec, name
+    assert s["config_hash"] in sec and other["config_hash"] in sec
+    assert "### Electromagnetic TMD" not in md  # nothing of theirs in the report
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "Files of another configuration" in html
+    assert "Whole study:" in md and ("compiling" in md or "no compilation" in md)
+
+
+#: Grid size key -> (its extent's smallest and largest key, two values for them).
+GRID_SIZES = {
+    "workspace.nx": ("workspace.x_min", "workspace.x_max", 0.0, 0.3),
+    "workspace.ny": ("workspace.y_min", "workspace.y_max", -0.3, 0.0),
+    "optimize.nx": ("workspace.x_min", "workspace.x_max", 0.0, 0.3),
+    "linear.n_mass_ratios": ("linear.mass_ratio_min", "linear.mass_ratio_max", 0.02, 0.1),
+    "pretension.n": ("pretension.min", "pretension.max", 20.0, 200.0),
+    "amplitude.n_impulses": ("amplitude.impulse_min", "amplitude.impulse_max", 0.5, 2.0),
+    "amplitude.n_dampings": ("amplitude.damping_min", "amplitude.damping_max", 0.1, 1.0),
+    "electromagnetic.n_load_resistances": (
+        "electromagnetic.load_resistance_min", "electromagnetic.load_resistance_max", 1.0, 9.0),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("key", sorted(GRID_SIZES))
+def test_a_grid_size_of_one_is_allowed_only_with_min_equal_to_max(key):
+    """The key table documents it (docs/parameters.md, paper.toml) and the loader checks it."""
+    from cdpr_tmd.config.keys import KEYS
+    from cdpr_tmd.config.loader import load_config
+
+    lo_key, hi_key, lo, hi = GRID_SIZES[key]
+    assert KEYS[key].lo == 1 and "1 only when" in KEYS[key].doc
+    with pytest.raises(ConfigError) as exc:
+        load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={hi}"])
+    assert exc.value.key == key and "must be >= 2" in exc.value.message
+    load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={lo}"])  # a point: allowed
