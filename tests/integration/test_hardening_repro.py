@@ -7,7 +7,9 @@ import contextlib
 import io
 import json
 
+import numpy as np
 import pytest
+import xarray as xr
 from test_reproduce_beyond import SMALL, _sets
 
 from cdpr_tmd.cli.main import main
@@ -158,3 +160,113 @@ def test_a_grid_size_of_one_is_allowed_only_with_min_equal_to_max(key):
         load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={hi}"])
     assert exc.value.key == key and "must be >= 2" in exc.value.message
     load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={lo}"])  # a point: allowed
+
+
+# --- figures ----------------------------------------------------------------------------
+
+
+def _colorbar_labels(fig) -> list[list[str]]:
+    """Each colour bar's tick labels (major and minor, the drawn ones), after drawing."""
+    fig.canvas.draw()
+    out = []
+    for ax in fig.axes:
+        cb = getattr(ax, "_colorbar", None)
+        if cb is not None:
+            axis = ax.yaxis if cb.orientation == "vertical" else ax.xaxis
+            lo, hi = cb.vmin, cb.vmax
+            out.append([t.get_text() for t in axis.get_ticklabels(which="both")
+                        if t.get_text() and lo <= t.get_position()[1] <= hi])  # fmt: skip
+    return out
+
+
+def _close(figs):
+    import matplotlib.pyplot as plt
+
+    for f in figs.values():
+        plt.close(f)
+
+
+def test_log_colour_bars_label_their_ticks_as_plain_numbers():
+    import re
+
+    from test_figures_robust import _sweep_ds
+
+    from cdpr_tmd.output.plots import figures_for
+
+    ts = np.array([[5.0, 6.0, 8.0, 12.0], [14.0, 18.0, 22.0, 30.0], [9.0, 7.0, 6.5, 25.0]])
+    figs = figures_for(_sweep_ds(ts))
+    try:
+        (labels,) = _colorbar_labels(figs["fig10_sweep_heatmap"])
+    finally:
+        _close(figs)
+    assert labels and all(re.fullmatch(r"\d+(\.\d+)?", s) for s in labels), labels
+    assert {"6", "10", "20"} <= set(labels), labels
+
+
+def _several_tmds_ds(ts) -> xr.Dataset:
+    ts = np.asarray(ts, dtype=float)
+    designs = ["one_den_hartog", "two_den_hartog", "one_robust", "two_robust"]
+    return xr.Dataset(
+        {"settling_time": (("design", "y", "x"), ts)},
+        coords={"design": designs[: ts.shape[0]], "x": np.linspace(0.0, 0.3, ts.shape[2]),
+                "y": np.linspace(-0.3, 0.0, ts.shape[1])},
+        attrs={"study": "several_tmds", "pose_x": 0.0, "pose_y": 0.0, "corner_x": 0.3,
+               "corner_y": -0.3, "total_mass": 0.057},
+    )  # fmt: skip
+
+
+def test_the_several_tmds_figure_shares_one_colour_scale_and_legends_only_where_they_apply():
+    from cdpr_tmd.output.plots import plot_several_tmds
+
+    rng = np.random.default_rng(3)
+    ts = np.stack([rng.uniform(a, b, (3, 3)) for a, b in ((4, 12), (3, 6), (3, 5), (2.5, 4))])
+    ts[3, 0, 0] = np.nan  # one unsettled cell in the last panel
+    figs = plot_several_tmds(_several_tmds_ds(ts))
+    fig = figs["several_tmds"]
+    try:
+        fig.canvas.draw()
+        panels = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is None]
+        bars = [ax._colorbar for ax in fig.axes if getattr(ax, "_colorbar", None) is not None]
+        assert len(panels) == 4 and len(bars) == 1  # one colour bar for every panel
+        (bar,) = bars
+        assert bar.vmin == pytest.approx(np.nanmin(ts)) and bar.vmax == pytest.approx(
+            np.nanmax(ts)
+        )
+        for ax in panels:  # every map on that one scale
+            (mesh,) = ax.collections[:1]
+            assert (mesh.norm.vmin, mesh.norm.vmax) == pytest.approx(
+                (bar.vmin, bar.vmax), rel=1e-12
+            )
+        texts = [[t.get_text() for t in ax.get_legend().get_texts()] if ax.get_legend() else []
+                 for ax in panels]  # fmt: skip
+    finally:
+        _close(figs)
+    assert texts[0] == ["Den Hartog tuning pose"]
+    assert texts[1] == ["Den Hartog tuning poses"]
+    assert texts[2] == []  # a robust design: no tuning pose, nothing hatched, no legend
+    assert texts[3] == ["not settled (1)"]
+
+
+def test_the_electromagnetic_legends_give_their_units():
+    from cdpr_tmd.output.plots import plot_electromagnetic
+
+    rl = np.geomspace(1.0, 100.0, 5)
+    ts = np.array([[9.0, 5.0, 4.0, 6.0, 8.0], [10.0, 6.0, 5.0, 7.0, 9.0]])
+    ds = xr.Dataset(
+        {"settling_time": (("friction", "load_resistance"), ts),
+         "status": (("friction", "load_resistance"), np.zeros(ts.shape, dtype=np.int32)),
+         "harvested_energy": (("friction", "load_resistance"), ts * 1e-3),
+         "settling_time_no_tmd": ((), 160.0)},
+        coords={"friction": [0.0, 0.01], "load_resistance": rl},
+        attrs={"study": "electromagnetic", "den_hartog_load_resistance": 10.0},
+    )  # fmt: skip
+    figs = plot_electromagnetic(ds)
+    try:
+        texts = {k: [t.get_text() for t in f.axes[0].get_legend().get_texts()]
+                 for k, f in figs.items()}  # fmt: skip
+    finally:
+        _close(figs)
+    optima = [t for t in texts["em_harvested_energy"] if t.startswith("optimum")]
+    assert len(optima) == 2 and all(t.endswith(" J") for t in optima), optima
+    optima = [t for t in texts["em_settling_time"] if t.startswith("optimum")]
+    assert len(optima) == 2 and all(t.endswith(" s") for t in optima), optima

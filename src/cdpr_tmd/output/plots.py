@@ -30,6 +30,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib import ticker  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -147,6 +149,24 @@ def color_norm(values, *, log: bool = False) -> Normalize | None:
     return Normalize(vmin=lo, vmax=hi)
 
 
+class PlainLogFormatter(ticker.LogFormatter):
+    """Tick labels of a logarithmic axis as plain numbers (``20``, ``6``, ``0.01``), not
+    ``2x10^1``; which ticks are labelled is matplotlib's usual choice for a log axis."""
+
+    def _num_to_string(self, x, vmin, vmax):  # noqa: ARG002 - matplotlib's signature
+        return f"{x:.6g}"
+
+
+def colorbar(fig, mappable, **kw):
+    """``fig.colorbar(mappable, **kw)``; on a logarithmic scale its ticks (major and
+    minor) are labelled as plain numbers (:class:`PlainLogFormatter`)."""
+    cb = fig.colorbar(mappable, **kw)
+    if isinstance(mappable.norm, LogNorm):
+        cb.formatter = PlainLogFormatter(labelOnlyBase=False)
+        cb.minorformatter = PlainLogFormatter(labelOnlyBase=False)
+    return cb
+
+
 def cell_edges(centres) -> np.ndarray:
     """Edges of the cells around grid ``centres`` (midpoints; a single centre gets a
     cell of width 10 % of its magnitude, or 1 at zero)."""
@@ -217,16 +237,30 @@ def _mark_cells(ax, xe, ye, masks: dict[str, np.ndarray]) -> list[Patch]:
 
 
 def _grid_map(
-    fig, ax, x, y, values, masks, *, cmap: str, log: bool = False, label: str = "", empty: str = ""
+    fig,
+    ax,
+    x,
+    y,
+    values,
+    masks,
+    *,
+    cmap: str,
+    log: bool = False,
+    label: str = "",
+    empty: str = "",
+    norm: Normalize | None = None,
 ) -> list[Patch]:
     """A colour map of ``values`` (shape (len(y), len(x))) over cell edges, the masked
-    cells hatched, a colour bar when there is a finite value, else the ``empty`` note."""
+    cells hatched, a colour bar when there is a finite value, else the ``empty`` note.
+    With ``norm`` (a scale shared by several maps), that scale and no colour bar."""
     xe, ye = cell_edges(x), cell_edges(y)
     v = _finite_or_nan(values)
-    norm = color_norm(v, log=log)
-    if norm is not None:
+    own = norm is None
+    norm = color_norm(v, log=log) if own else norm
+    if norm is not None and np.isfinite(v).any():
         pc = ax.pcolormesh(xe, ye, np.ma.masked_invalid(v), cmap=cmap, norm=norm, rasterized=True)
-        fig.colorbar(pc, ax=ax, label=label)
+        if own:
+            colorbar(fig, pc, ax=ax, label=label)
     else:
         ax.text(0.5, 0.5, empty or "no finite value", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9, wrap=True,
@@ -669,25 +703,36 @@ SEVERAL_TMDS_LABELS = {
 }
 
 
+#: Design -> the poses (attribute name prefixes) its Den Hartog tuning was made at.
+TUNING_POSES = {"one_den_hartog": ("pose",), "two_den_hartog": ("pose", "corner")}
+
+
 def plot_several_tmds(ds) -> dict[str, Figure]:
     """The ``tmds`` study (``several_tmds`` -> figure, unsaved): each design's settling
-    time over the workspace grid (each its own logarithmic colour scale), the cells that did
-    not settle hatched, the Den Hartog tuning poses marked."""
+    time over the workspace grid on one logarithmic colour scale shared by every panel
+    (one colour bar), the cells that did not settle hatched, the Den Hartog tuning poses
+    marked on the Den Hartog designs; a panel has a legend only when it has something
+    to explain (hatched cells or tuning poses)."""
     figs: dict[str, Figure] = {}
     designs = [str(v) for v in ds["design"].values]
     with _drawing("several_tmds"):
         ws = _finite_or_nan(ds["settling_time"].values)
-        fig, axes = plt.subplots(1, len(designs), figsize=(4.6 * len(designs), 4.3))
+        norm = color_norm(ws, log=True)
+        fig, axes = plt.subplots(1, len(designs), figsize=(4.6 * len(designs) + 1.0, 4.3),
+                                 layout="constrained")  # fmt: skip
         axes = np.atleast_1d(axes)
         for d, ax in enumerate(axes):
             masks = {NOT_SETTLED_STYLE[0]: ~np.isfinite(ws[d])}
             handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
-                                cmap="viridis", log=True, label="settling time (s)")  # fmt: skip
-            ax.plot([ds.attrs["pose_x"], ds.attrs["corner_x"]],
-                    [ds.attrs["pose_y"], ds.attrs["corner_y"]], "r+", ms=10,
-                    label="Den Hartog tuning poses")  # fmt: skip
-            ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=6,
-                      loc="lower left")  # fmt: skip
+                                cmap="viridis", log=True, norm=norm,
+                                empty="not settled anywhere")  # fmt: skip
+            poses = TUNING_POSES.get(designs[d], ())
+            if poses:
+                ax.plot([ds.attrs[f"{p}_x"] for p in poses], [ds.attrs[f"{p}_y"] for p in poses],
+                        "r+", ms=10, label="Den Hartog tuning pose" + "s" * (len(poses) > 1))  # fmt: skip
+            handles += ax.get_legend_handles_labels()[0]
+            if handles:
+                ax.legend(handles=handles, fontsize=6, loc="lower left")
             fin = np.isfinite(ws[d]).any()
             worst, mean = (np.nanmax(ws[d]), np.nanmean(ws[d])) if fin else (np.nan, np.nan)
             ax.set_title(f"{SEVERAL_TMDS_LABELS.get(designs[d], designs[d])}\n"
@@ -695,9 +740,11 @@ def plot_several_tmds(ds) -> dict[str, Figure]:
             ax.set_aspect("equal")
             ax.set_xlabel("platform $x$ (m)")
             ax.set_ylabel("platform $y$ (m)")
+        if norm is not None:
+            colorbar(fig, ScalarMappable(norm=norm, cmap="viridis"), ax=axes,
+                     label="settling time (s), one scale for every panel")  # fmt: skip
         fig.suptitle(f"Total TMD mass {ds.attrs['total_mass']:g} kg in every design",
                      fontsize=10)  # fmt: skip
-        fig.tight_layout()
     figs["several_tmds"] = fig
     return figs
 
@@ -759,7 +806,7 @@ def plot_calibration(ds) -> dict[str, Figure]:
             ax.set_xlabel("impulse J (N s)")
             ax.set_ylabel(name.replace("_", " ") + " (SI)")
             ax.grid(alpha=0.3, which="both")
-        fig.colorbar(sc, ax=axes, label="objective")
+        colorbar(fig, sc, ax=axes, label="objective")
         fig.suptitle(f"Every evaluated point ({ds.attrs['best_variant']}, {int(mine.sum())} "
                      "points; best on top)", fontsize=10)  # fmt: skip
     figs["calibration_landscape"] = fig
@@ -969,10 +1016,10 @@ def plot_electromagnetic(ds) -> dict[str, Figure]:
     fr = np.asarray(ds["friction"].values, dtype=float)
     r_dh = float(ds.attrs.get("den_hartog_load_resistance", np.nan))
     colours = ("tab:blue", "tab:orange", "tab:green", "tab:red")
-    for stem, var, ylab, best, title in (
-        ("em_settling_time", "settling_time", "settling time (s)", np.nanargmin,
+    for stem, var, ylab, unit, best, title in (
+        ("em_settling_time", "settling_time", "settling time (s)", "s", np.nanargmin,
          "Settling time of the electromagnetic TMD"),
-        ("em_harvested_energy", "harvested_energy", "harvested energy per impulse (J)",
+        ("em_harvested_energy", "harvested_energy", "harvested energy per impulse (J)", "J",
          np.nanargmax, "Energy harvested in the load resistance"),
     ):  # fmt: skip
         with _drawing(stem):
@@ -989,7 +1036,7 @@ def plot_electromagnetic(ds) -> dict[str, Figure]:
                 if np.isfinite(v).any():
                     i = int(best(v))
                     ax.plot(rl[i], v[i], "o", ms=11, mfc="none", color=c,
-                            label=f"optimum: $R_l$ = {rl[i]:.3g} $\\Omega$, {v[i]:.3g}")  # fmt: skip
+                            label=f"optimum: $R_l$ = {rl[i]:.3g} $\\Omega$, {v[i]:.3g} {unit}")  # fmt: skip
             if np.isfinite(r_dh):
                 ax.axvline(r_dh, color="0.4", ls="--", lw=1.0,
                            label=f"Den Hartog damping: $R_l$ = {r_dh:.3g} $\\Omega$")  # fmt: skip
