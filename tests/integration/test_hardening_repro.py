@@ -6,6 +6,9 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
+import shlex
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,7 +190,6 @@ def _close(figs):
 
 
 def test_log_colour_bars_label_their_ticks_as_plain_numbers():
-    import re
 
     from test_figures_robust import _sweep_ds
 
@@ -270,3 +272,88 @@ def test_the_electromagnetic_legends_give_their_units():
     assert len(optima) == 2 and all(t.endswith(" J") for t in optima), optima
     optima = [t for t in texts["em_settling_time"] if t.startswith("optimum")]
     assert len(optima) == 2 and all(t.endswith(" s") for t in optima), optima
+
+
+# --- the README's example files ---------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[2]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def _readme_commands_using_examples() -> list[list[str]]:
+    """The README's ``cdpr-tmd ...`` command lines that name a file of ``examples/``,
+    split as a shell would (the trailing comment dropped)."""
+    out = []
+    for line in README.splitlines():
+        if line.startswith("cdpr-tmd ") and "examples/" in line:
+            out.append(shlex.split(line, comments=True))
+    return out
+
+
+def test_the_readme_names_only_example_files_that_exist():
+    names = set(re.findall(r"examples/[\w.]+", README))
+    assert {"examples/my_case.toml", "examples/laser.csv", "examples/make_laser_csv.py"} <= names
+    for name in names:
+        assert (ROOT / name).is_file(), name
+    assert "my_case.toml" not in README.replace("examples/my_case.toml", "")
+    assert "laser.csv" not in README.replace("examples/laser.csv", "")
+    assert "synthetic" in README[README.index("examples/laser.csv") - 400 :].lower()[:1200]
+
+
+def test_the_shipped_laser_csv_is_synthetic_and_what_its_script_makes():
+    import importlib.util
+
+    from cdpr_tmd.studies.measured import read_measured_csv
+
+    spec = importlib.util.spec_from_file_location(
+        "make_laser_csv", ROOT / "examples" / "make_laser_csv.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    shipped = (ROOT / "examples" / "laser.csv").read_text(encoding="utf-8")
+    assert shipped.startswith("# SYNTHETIC DATA, NOT A MEASUREMENT")
+    fresh = mod.laser_csv_text()
+    assert fresh.splitlines()[:6] == shipped.splitlines()[:6]  # the same header comment
+    t, z = read_measured_csv(ROOT / "examples" / "laser.csv")
+    f = io.StringIO(fresh.split("t_s,z1_m\n", 1)[1])
+    again = np.loadtxt(f, delimiter=",")
+    assert t.size == mod.N_SAMPLES and np.array_equal(again[:, 0], t)
+    assert np.allclose(again[:, 1], z, rtol=0.0, atol=1e-9)  # m, the noise is 5e-4
+
+
+@pytest.mark.slow
+def test_the_readme_commands_using_the_example_files_run(tmp_path, monkeypatch, capsys):
+    from cdpr_tmd.config import load_case
+
+    monkeypatch.chdir(ROOT)
+    commands = _readme_commands_using_examples()
+    assert {c[1] for c in commands} >= {"simulate", "calibrate"}, commands
+    for argv in commands:
+        argv = argv[1:]
+        if "--out" in argv:  # into the test's folder, not the checkout
+            i = argv.index("--out")
+            argv[i + 1] = str(tmp_path / argv[i + 1])
+        assert main([*argv, "--json"]) == 0, argv
+        s = json.loads(capsys.readouterr().out)
+        if argv[0] == "calibrate":  # the fit finds the synthetic response's parameters
+            est = {e["name"]: e for e in s["estimates"]}
+            lo, hi = est["tmd_stiffness"]["ci95"]
+            assert lo <= 19.0 <= hi
+    case = load_case("examples/my_case.toml", ["tmd.mass=0.06"])  # the README's API line
+    assert (case.x, case.y, case.tmd.stiffness) == (0.2, -0.1, 17.8)
+    assert 'load_case("examples/my_case.toml", ["tmd.mass=0.06"])' in README
+
+
+def test_the_readme_says_exactly_which_commands_take_the_scaling_out_options():
+    text = " ".join(README.split())
+    m = re.search(r"Only ((?:`\w+`, )+`\w+` and `\w+`) take the scaling-out options", text)
+    takes = set(re.findall(r"`(\w+)`", m.group(1)))
+    m = re.search(r"; ((?:`\w+`, )+`\w+` and `\w+`) refuse them", text)
+    refuse = set(re.findall(r"`(\w+)`", m.group(1)))
+    from cdpr_tmd.cli.main import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices
+    has = {name for name, p in sub.items()
+           if any("--scheduler" in a.option_strings for a in p._actions)}  # fmt: skip
+    assert takes == has
+    assert refuse == set(sub) - has - {"plot"}  # plot takes only --out and --json

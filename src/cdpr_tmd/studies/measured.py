@@ -61,6 +61,7 @@ class MeasuredFileError(CdprTmdError):
 def read_measured_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a measured response: a CSV with a header naming a time column (s; one of
     :data:`TIME_COLUMNS`) and a displacement column (m; one of :data:`Z1_COLUMNS`).
+    Lines starting with ``#`` (before or after the header) are comments and skipped.
 
     Returns
     -------
@@ -83,7 +84,8 @@ def read_measured_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         text = p.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise MeasuredFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
+    lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]  # comments
+    rows = [r for r in csv.reader(lines) if r and any(c.strip() for c in r)]
     if not rows:
         raise MeasuredFileError(f"{path}: empty file (expected a header with time and z1)")
     head = [c.strip().lower() for c in rows[0]]
