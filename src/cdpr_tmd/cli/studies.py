@@ -520,10 +520,15 @@ def run(args: argparse.Namespace) -> int:
         s = figures_study(cfg, args.out, **cluster)
         _emit(args, s, s["files"] + s["figures"])
     elif args.command == "reproduce":
+        from cdpr_tmd.output.report import COMPILE_NOTED_S
+
         s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
         sw = s["sweep"]
         _emit(args, s, [
-            f"reproduce: done in {s['elapsed_s']:.1f} s -> {s['report'][0]}, {s['report'][1]}",
+            f"reproduce: done in {s['elapsed_s']:.1f} s"
+            + (f" ({s['compile_s']:.1f} s of it compiling numba kernels)"
+               if s["compile_s"] >= COMPILE_NOTED_S else "")
+            + f" -> {s['report'][0]}, {s['report'][1]}",
             f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper 162.66 s); optimum "
             f"m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a {_fmt(sw['optimum_stiffness'], ' N/m')}: "
             f"{_fmt(sw['optimum_settling_time'], ' s')} (paper 0.057 kg, 22.6 N/m: 5.699 s)",

@@ -514,6 +514,10 @@ def _reproduce_optimize_blocks(opt: dict) -> list[tuple]:
     return out
 
 
+#: Seconds of numba compilation from which the report's (and the CLI's) timing names it.
+COMPILE_NOTED_S = 0.05
+
+
 def timing_sentence(summary: dict) -> str:
     """The report's wall time of the whole study, saying how much of it numba spent
     compiling kernels that were not in its cache (``summary["compile_s"]``, s)."""
@@ -521,7 +525,7 @@ def timing_sentence(summary: dict) -> str:
     c = summary.get("compile_s")
     if c is None:
         return text + "."
-    if c >= 0.05:
+    if c >= COMPILE_NOTED_S:
         return (text + f", including {c:.1f} s of compiling the numba kernels (their first "
                 "use on this machine; a run with them cached skips that).")  # fmt: skip
     return text + " (the numba kernels loaded from their cache: no compilation)."

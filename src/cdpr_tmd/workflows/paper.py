@@ -359,6 +359,13 @@ def reproduce(
     first.  A configuration of several TMDs (``[[tmd]]``) is refused (ConfigError
     naming ``tmd``): the paper's study has one.
 
+    The summary also has ``elapsed_s`` (s, wall) and ``compile_s`` (s of it numba spent
+    compiling kernels not in its cache, :func:`compile_timer`), ``config_hash``
+    (:func:`config_hash` of this configuration) and ``other_configuration``: the results
+    files already in ``out_dir`` made from another configuration, with their Markdown
+    files and figures (:func:`other_configuration_files`); the report lists them, takes
+    nothing from them, and they are left in place.
+
     ``executor`` / ``scheduler`` (one connection for the whole study), ``security``,
     ``scheduler_timeout`` and ``chunk_size`` as in :func:`sweep_study`: the sweep, the
     workspace maps, the time responses and the linear tunings run there; the amplitude
