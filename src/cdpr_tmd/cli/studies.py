@@ -103,16 +103,15 @@ def add_commands(sub, common) -> None:
     _cluster(p)
 
     names = ", ".join(n for n, st in studies().items() if st.in_reproduce)
-    p = sub.add_parser(
-        "reproduce", help=f"the whole paper study, then the studies {names}, and the report"
-    )
+    what = f"the whole paper study, then the studies beyond it ({names}), and the report"
+    p = sub.add_parser("reproduce", help=what, description=what[0].upper() + what[1:] + ".")
     common(p)
     _out(p, "results")
     _cluster(p)
     p.add_argument(
         "--paper-only", action="store_true",
-        help=f"only the paper's study: skip the studies {names} (the report says how to run "
-        "each)",
+        help=f"only the paper's study: skip the studies {names}, and do not check their keys "
+        "(the report says how to run each)",
     )  # fmt: skip
 
     p = sub.add_parser(
@@ -389,7 +388,12 @@ def run(args: argparse.Namespace) -> int:
         paths = plot_file(args.file, args.out)
         _emit(args, {"figures": paths}, paths)
         return 0
-    cfg = load_config(args.config, args.overrides)
+    if args.command == "reproduce":
+        from cdpr_tmd.workflows.beyond import reproduce_config
+
+        cfg = reproduce_config(args.config, args.overrides, paper_only=args.paper_only)
+    else:
+        cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     cluster = cluster_options(args)
     if args.command == "sweep":
@@ -420,10 +424,15 @@ def run(args: argparse.Namespace) -> int:
         s = figures_study(cfg, args.out, **cluster)
         _emit(args, s, s["files"] + s["figures"])
     elif args.command == "reproduce":
+        from cdpr_tmd.output.report import COMPILE_NOTED_S
+
         s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
         sw = s["sweep"]
         _emit(args, s, [
-            f"reproduce: done in {s['elapsed_s']:.1f} s -> {s['report'][0]}, {s['report'][1]}",
+            f"reproduce: done in {s['elapsed_s']:.1f} s"
+            + (f" ({s['compile_s']:.1f} s of it compiling numba kernels)"
+               if s["compile_s"] >= COMPILE_NOTED_S else "")
+            + f" -> {s['report'][0]}, {s['report'][1]}",
             f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper 162.66 s); optimum "
             f"m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a {_fmt(sw['optimum_stiffness'], ' N/m')}: "
             f"{_fmt(sw['optimum_settling_time'], ' s')} (paper 0.057 kg, 22.6 N/m: 5.699 s)",

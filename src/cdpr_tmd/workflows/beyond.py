@@ -13,17 +13,61 @@ in an applicable study's keys is refused before the paper's study runs.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 from cdpr_tmd.catalog import studies
 from cdpr_tmd.catalog.spec import RunContext, Study
+from cdpr_tmd.config import load_config
+from cdpr_tmd.config.keys import SCHEMA
 from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.workflows.common import note
 from cdpr_tmd.workflows.driver import not_applicable, prepare, resolve, run_study, section
 
 
 def beyond(cfg=None) -> dict[str, Study]:
     """The studies ``reproduce`` runs after the paper's, in name order."""
     return {n: s for n, s in studies().items() if s.in_reproduce}
+
+
+def sections() -> tuple[str, ...]:
+    """The configuration sections that only the studies beyond the paper read: each
+    such study's ``[<name>]`` table."""
+    return tuple(n for n in beyond() if n in SCHEMA)
+
+
+def _hint(study: str) -> str:
+    return f"in the {study} study that reproduce runs after the paper's; --paper-only skips it"
+
+
+def reproduce_config(
+    path: str | Path | None, overrides: Iterable[str] = (), *, paper_only: bool = False
+) -> dict:
+    """:func:`~cdpr_tmd.config.load_config` for ``reproduce``.
+
+    A bad key of a study beyond the paper (a section of :func:`sections`) is a
+    ConfigError naming the key and saying that ``--paper-only`` skips that study; with
+    ``paper_only``, those sections are not checked: when one of them holds a bad value,
+    they are not read at all (their built-in values stay, said on stderr), since the
+    paper's study does not use them.
+    """
+    overrides = list(overrides)
+    own = sections()
+    try:
+        return load_config(path, overrides)
+    except ConfigError as exc:
+        study = str(exc.key).split(".")[0].split("[")[0]
+        if study not in own:
+            raise
+        if not paper_only:
+            raise ConfigError(exc.key, f"{exc.message} ({_hint(study)})") from None
+    cfg = load_config(path, overrides, ignore=own)
+    note(
+        "reproduce --paper-only: the keys of ["
+        + "], [".join(own)
+        + "] are not read (the studies it skips; one holds a bad value)"
+    )
+    return cfg
 
 
 def check_beyond(cfg) -> None:
@@ -38,8 +82,7 @@ def check_beyond(cfg) -> None:
         try:
             prepare(study, r)
         except ConfigError as exc:
-            raise ConfigError(exc.key, f"{exc.message} (in the {name} study that reproduce "
-                              "runs after the paper's; --paper-only skips it)") from None  # fmt: skip
+            raise ConfigError(exc.key, f"{exc.message} ({_hint(name)})") from None
 
 
 def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False) -> dict:
@@ -83,4 +126,12 @@ def beyond_blocks(results: dict | None) -> list[tuple]:
     return out
 
 
-__all__ = ["beyond", "beyond_blocks", "beyond_studies", "check_beyond", "not_applicable"]
+__all__ = [
+    "beyond",
+    "beyond_blocks",
+    "beyond_studies",
+    "check_beyond",
+    "not_applicable",
+    "reproduce_config",
+    "sections",
+]
