@@ -163,6 +163,23 @@ def test_absolute_band():
     assert big.settled and big.settling_time == 0.0
 
 
+@pytest.mark.parametrize("model", ["nonlinear", "linear"])
+def test_peak_is_the_true_maximum_whatever_the_absolute_band(model):
+    """Issue 15, class 5: a band above every displacement (1000 m) settles at t = 0 and
+    is certified at once, but the early stop must not end before the peak: the reported
+    peak (and its time) is the one a tight band finds, not the first step's 0.2 mm."""
+    case = Case.paper().replace(model=model)
+    tight, _ = simulate(case.replace(settling=Settling("absolute", 1e-3)))
+    for band in (1.0, 1000.0):
+        big, traj = simulate(case.replace(settling=Settling("absolute", band)),
+                             t_eval=np.linspace(0.0, 0.5, 20001))  # fmt: skip
+        assert big.settled and big.settling_time == 0.0 and big.certified_time == 0.0
+        assert big.peak == pytest.approx(tight.peak, rel=1e-6)
+        assert big.t_peak == pytest.approx(tight.t_peak, rel=1e-4)
+        assert big.peak >= np.max(np.abs(traj.z1)) * (1 - 1e-9)
+    assert tight.peak > 0.04  # 49 mm at 1 N s
+
+
 def test_trajectory_pass_does_not_change_the_result():
     case = Case.paper()
     r1, _ = simulate(case)

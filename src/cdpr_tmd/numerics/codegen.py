@@ -52,6 +52,12 @@ TABLE_VARIANTS = (1, 4, 8, 16)
 
 GENERATED_DIR = Path(__file__).resolve().parent / "generated"
 
+#: S_UPEAK at load: the band energy of the initial peak while an absolute band lies above
+#: it (the early stop then also waits until the peak is final), else inf (no wait).
+_UPEAK_LOAD = (
+    "_lane_band_energy{sfx}(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf"
+)
+
 # Dormand-Prince 5(4): stage c_i, a_ij (nonzero), b_i, error e_i (as in
 # cdpr_tmd.numerics.dopri5, referenced by name in the generated code).
 _STAGES = (
@@ -311,7 +317,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
         w(f"    {lay.at(lay.FE + s_)} = 0.0")
     for name, val in (("FEND", "fend"), ("FA", "fa"), ("FD", "fd"), ("TMAX", "tmax"),
                       ("BVAL", "bval"), ("PEAK", "peak"), ("TPEAK", "0.0"), ("BAND", "band"),
-                      ("UBAND", f"_lane_band_energy{sfx}(V, w, band)"), ("RH", "0.0"), ("TCERT", "np.nan"),
+                      ("UBAND", f"_lane_band_energy{sfx}(V, w, band)"), ("UPEAK", _UPEAK_LOAD.format(sfx=sfx)), ("RH", "0.0"), ("TCERT", "np.nan"),
                       ("E0", f"_lane_energy{sfx}(V, w, y)")):  # fmt: skip
         w(f"    S[w, S_{name}] = {val}")
     for name, val in (("ROW", "i"), ("FK", "fk"), ("MAXS", "MAXS[i]"), ("BMODE", "BMODE[i]"),
@@ -432,6 +438,10 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("        band = S[w, S_BVAL] * mx")
     w("        S[w, S_BAND] = band")
     w(f"        S[w, S_UBAND] = _lane_band_energy{sfx}(V, w, band)")
+    w("    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK")
+    w(f"        S[w, S_UPEAK] = _lane_band_energy{sfx}(V, w, mx)")
+    w("    else:")
+    w("        S[w, S_UPEAK] = np.inf")
     w("")
     w("")
     w('@njit(cache=True, error_model="numpy")')
@@ -617,11 +627,20 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("h *= factor", ind)
     w("status = -1", ind)
     if system.passive:
+        # Below the band energy the response never leaves the band: certified (at the
+        # first step end below it; without the early stop: unknown).  The early stop
+        # also waits until the energy is below S_UPEAK (the peak's band energy while an
+        # absolute band lies above the peak, else inf): until then the peak may grow.
         w("if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):", ind)
-        w(f"    if _lane_energy{sfx}(V, w, {yn_w}) < S[w, S_UBAND]:", ind)
-        w("        status = Status.SETTLED.value", ind)
-        w("        if STOP:  # the first step end below it (without the early stop: unknown)", ind)
-        w(f"            _certify{sfx}(w, V, S, t_old, h_step)", ind)
+        w(f"    e_new = _lane_energy{sfx}(V, w, {yn_w})", ind)
+        w("    if e_new < S[w, S_UBAND]:", ind)
+        w("        if not STOP:", ind)
+        w("            status = Status.SETTLED.value", ind)
+        w("        else:", ind)
+        w("            if S[w, S_TCERT] != S[w, S_TCERT]:", ind)
+        w(f"                _certify{sfx}(w, V, S, t_old, h_step)", ind)
+        w("            if e_new < S[w, S_UPEAK] or t >= tmax:", ind)
+        w("                status = Status.SETTLED.value", ind)
     else:
         w("# Not passive: no certified early stop; settled if inside at t_max.", ind)
         w("if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:", ind)
@@ -736,7 +755,7 @@ def generate(system: System) -> str:
         w("_entry_force = SYSTEM.entry_force")
     if system.entry_energy is not None:
         w("_entry_energy = SYSTEM.entry_energy")
-    fl = ["FEND", "FA", "FD", "TMAX", "BVAL", "PEAK", "TPEAK", "BAND", "UBAND", "E0",
+    fl = ["FEND", "FA", "FD", "TMAX", "BVAL", "PEAK", "TPEAK", "BAND", "UBAND", "UPEAK", "E0",
           "RT", "RH", "RY", "RYN", "RQ0", "RQ1", "RQ2", "RQ3", "RBAND", "TCERT"]  # fmt: skip
     il = ["ROW", "FK", "MAXS", "BMODE", "NST", "NREJ", "NFEV", "REJLAST", "IEV", "STATUS",
           "ON", "HIT", "OUTSIDE", "LIVE"]  # fmt: skip

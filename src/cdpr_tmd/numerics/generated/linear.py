@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields (none).
 """
 
-SOURCE_SHA256 = "0da2193d9174dc56cbdde19b0c74821c21aba6a891d593526affbb1206d90aae"
+SOURCE_SHA256 = "08c624470c508ad1ad0ceaae9d7ea8f0aa27476fcfadc9ed1424256cce934192"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -39,18 +39,19 @@ S_PEAK = 5
 S_TPEAK = 6
 S_BAND = 7
 S_UBAND = 8
-S_E0 = 9
-S_RT = 10
-S_RH = 11
-S_RY = 12
-S_RYN = 13
-S_RQ0 = 14
-S_RQ1 = 15
-S_RQ2 = 16
-S_RQ3 = 17
-S_RBAND = 18
-S_TCERT = 19
-N_SF = 20
+S_UPEAK = 9
+S_E0 = 10
+S_RT = 11
+S_RH = 12
+S_RY = 13
+S_RYN = 14
+S_RQ0 = 15
+S_RQ1 = 16
+S_RQ2 = 17
+S_RQ3 = 18
+S_RBAND = 19
+S_TCERT = 20
+N_SF = 21
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -211,6 +212,7 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c0(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c0(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c0(V, w, y)
@@ -349,6 +351,10 @@ def _new_peak_c0(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c0(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c0(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -540,10 +546,15 @@ def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c0(V, w, (V[432 + w], V[448 + w], V[464 + w], V[480 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c0(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c0(V, w, (V[432 + w], V[448 + w], V[464 + w], V[480 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c0(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[432 + w]
             V[128 + w] = V[816 + w]
             V[80 + w] = V[448 + w]

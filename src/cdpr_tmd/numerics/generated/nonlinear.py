@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "9fc83a96f104a63f87535eec74cb717103d4d90b2e9ff28ee6de33d4f5d97d7c"
+SOURCE_SHA256 = "98481962974c8894ca1e113be3748f022aa38893db7d2c8d340a2ae1c1074f2c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -41,18 +41,19 @@ S_PEAK = 5
 S_TPEAK = 6
 S_BAND = 7
 S_UBAND = 8
-S_E0 = 9
-S_RT = 10
-S_RH = 11
-S_RY = 12
-S_RYN = 13
-S_RQ0 = 14
-S_RQ1 = 15
-S_RQ2 = 16
-S_RQ3 = 17
-S_RBAND = 18
-S_TCERT = 19
-N_SF = 20
+S_UPEAK = 9
+S_E0 = 10
+S_RT = 11
+S_RH = 12
+S_RY = 13
+S_RYN = 14
+S_RQ0 = 15
+S_RQ1 = 16
+S_RQ2 = 17
+S_RQ3 = 18
+S_RBAND = 19
+S_TCERT = 20
+N_SF = 21
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -229,6 +230,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c1(V, w, y)
@@ -374,6 +376,10 @@ def _new_peak_c1(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -565,10 +571,15 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c1(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c1(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[496 + w]
             V[128 + w] = V[880 + w]
             V[80 + w] = V[512 + w]
@@ -787,6 +798,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c4(V, w, y)
@@ -953,6 +965,10 @@ def _new_peak_c4(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -1144,10 +1160,15 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c4(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c4(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[688 + w]
             V[128 + w] = V[1072 + w]
             V[80 + w] = V[704 + w]
@@ -1370,6 +1391,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c8(V, w, y)
@@ -1564,6 +1586,10 @@ def _new_peak_c8(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -1755,10 +1781,15 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c8(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c8(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[944 + w]
             V[128 + w] = V[1328 + w]
             V[80 + w] = V[960 + w]
@@ -1989,6 +2020,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c16(V, w, y)
@@ -2239,6 +2271,10 @@ def _new_peak_c16(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2430,10 +2466,15 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c16(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c16(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1456 + w]
             V[128 + w] = V[1840 + w]
             V[80 + w] = V[1472 + w]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6bb6821998a4f4569ace3e58b1acf5201843ac30c82843c4810f293902b232c4"
+SOURCE_SHA256 = "0f75d63f4786ea0f06dc944d500bf80c2218eadd91b2d3cd4d62e8c58360450f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -41,18 +41,19 @@ S_PEAK = 5
 S_TPEAK = 6
 S_BAND = 7
 S_UBAND = 8
-S_E0 = 9
-S_RT = 10
-S_RH = 11
-S_RY = 12
-S_RYN = 13
-S_RQ0 = 14
-S_RQ1 = 15
-S_RQ2 = 16
-S_RQ3 = 17
-S_RBAND = 18
-S_TCERT = 19
-N_SF = 20
+S_UPEAK = 9
+S_E0 = 10
+S_RT = 11
+S_RH = 12
+S_RY = 13
+S_RYN = 14
+S_RQ0 = 15
+S_RQ1 = 16
+S_RQ2 = 17
+S_RQ3 = 18
+S_RBAND = 19
+S_TCERT = 20
+N_SF = 21
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -267,6 +268,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c1(V, w, y)
@@ -448,6 +450,10 @@ def _new_peak_c1(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -659,10 +665,15 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c1(V, w, (V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w], V[800 + w], V[816 + w], V[832 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c1(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c1(V, w, (V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w], V[800 + w], V[816 + w], V[832 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c1(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[720 + w]
             V[192 + w] = V[1488 + w]
             V[80 + w] = V[736 + w]
@@ -949,6 +960,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c4(V, w, y)
@@ -1151,6 +1163,10 @@ def _new_peak_c4(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -1362,10 +1378,15 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c4(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c4(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[912 + w]
             V[192 + w] = V[1680 + w]
             V[80 + w] = V[928 + w]
@@ -1656,6 +1677,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c8(V, w, y)
@@ -1886,6 +1908,10 @@ def _new_peak_c8(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2097,10 +2123,15 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c8(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c8(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1168 + w]
             V[192 + w] = V[1936 + w]
             V[80 + w] = V[1184 + w]
@@ -2399,6 +2430,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c16(V, w, y)
@@ -2685,6 +2717,10 @@ def _new_peak_c16(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2896,10 +2932,15 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c16(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c16(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1680 + w]
             V[192 + w] = V[2448 + w]
             V[80 + w] = V[1696 + w]

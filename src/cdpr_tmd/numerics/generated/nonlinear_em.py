@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "98a0233ef94a2a8e2cab194aaafda49e127950ccdc7a022b8bb0b932d485d4f8"
+SOURCE_SHA256 = "d98e23a2038aa0c1e99b75ee00937ce550f7390c6d7734535a22fdb7ae688422"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -41,18 +41,19 @@ S_PEAK = 5
 S_TPEAK = 6
 S_BAND = 7
 S_UBAND = 8
-S_E0 = 9
-S_RT = 10
-S_RH = 11
-S_RY = 12
-S_RYN = 13
-S_RQ0 = 14
-S_RQ1 = 15
-S_RQ2 = 16
-S_RQ3 = 17
-S_RBAND = 18
-S_TCERT = 19
-N_SF = 20
+S_UPEAK = 9
+S_E0 = 10
+S_RT = 11
+S_RH = 12
+S_RY = 13
+S_RYN = 14
+S_RQ0 = 15
+S_RQ1 = 16
+S_RQ2 = 17
+S_RQ3 = 18
+S_RBAND = 19
+S_TCERT = 20
+N_SF = 21
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -278,6 +279,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c1(V, w, y)
@@ -468,6 +470,10 @@ def _new_peak_c1(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -684,10 +690,15 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c1(V, w, (V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w], V[880 + w], V[896 + w], V[912 + w], V[928 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c1(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c1(V, w, (V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w], V[880 + w], V[896 + w], V[912 + w], V[928 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c1(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[800 + w]
             V[208 + w] = V[1664 + w]
             V[80 + w] = V[816 + w]
@@ -994,6 +1005,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c4(V, w, y)
@@ -1205,6 +1217,10 @@ def _new_peak_c4(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -1421,10 +1437,15 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c4(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c4(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[992 + w]
             V[208 + w] = V[1856 + w]
             V[80 + w] = V[1008 + w]
@@ -1735,6 +1756,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c8(V, w, y)
@@ -1974,6 +1996,10 @@ def _new_peak_c8(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2190,10 +2216,15 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c8(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c8(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1248 + w]
             V[208 + w] = V[2112 + w]
             V[80 + w] = V[1264 + w]
@@ -2512,6 +2543,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c16(V, w, y)
@@ -2807,6 +2839,10 @@ def _new_peak_c16(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -3023,10 +3059,15 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c16(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c16(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1760 + w]
             V[208 + w] = V[2624 + w]
             V[80 + w] = V[1776 + w]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "79b421fd3ff99dd8859cc96254a490320bdcacc4a302b1bdde732eacf7343063"
+SOURCE_SHA256 = "870a8f60e3a310156c4992eaa5826e09b26478cdcb133f6bd8a9879a617f02a1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -41,18 +41,19 @@ S_PEAK = 5
 S_TPEAK = 6
 S_BAND = 7
 S_UBAND = 8
-S_E0 = 9
-S_RT = 10
-S_RH = 11
-S_RY = 12
-S_RYN = 13
-S_RQ0 = 14
-S_RQ1 = 15
-S_RQ2 = 16
-S_RQ3 = 17
-S_RBAND = 18
-S_TCERT = 19
-N_SF = 20
+S_UPEAK = 9
+S_E0 = 10
+S_RT = 11
+S_RH = 12
+S_RY = 13
+S_RYN = 14
+S_RQ0 = 15
+S_RQ1 = 16
+S_RQ2 = 17
+S_RQ3 = 18
+S_RBAND = 19
+S_TCERT = 20
+N_SF = 21
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -264,6 +265,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c1(V, w, y)
@@ -445,6 +447,10 @@ def _new_peak_c1(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -656,10 +662,15 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c1(V, w, (V[672 + w], V[688 + w], V[704 + w], V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c1(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c1(V, w, (V[672 + w], V[688 + w], V[704 + w], V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c1(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[672 + w]
             V[192 + w] = V[1440 + w]
             V[80 + w] = V[688 + w]
@@ -940,6 +951,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c4(V, w, y)
@@ -1142,6 +1154,10 @@ def _new_peak_c4(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -1353,10 +1369,15 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c4(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c4(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[960 + w]
             V[192 + w] = V[1728 + w]
             V[80 + w] = V[976 + w]
@@ -1641,6 +1662,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c8(V, w, y)
@@ -1871,6 +1893,10 @@ def _new_peak_c8(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2082,10 +2108,15 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c8(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c8(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[1344 + w]
             V[192 + w] = V[2112 + w]
             V[80 + w] = V[1360 + w]
@@ -2378,6 +2409,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_TPEAK] = 0.0
     S[w, S_BAND] = band
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
     S[w, S_RH] = 0.0
     S[w, S_TCERT] = np.nan
     S[w, S_E0] = _lane_energy_c16(V, w, y)
@@ -2664,6 +2696,10 @@ def _new_peak_c16(w, V, S, I, mx, t_peak):
         band = S[w, S_BVAL] * mx
         S[w, S_BAND] = band
         S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
+    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, mx)
+    else:
+        S[w, S_UPEAK] = np.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -2875,10 +2911,15 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             h *= factor
             status = -1
             if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                if _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w])) < S[w, S_UBAND]:
-                    status = Status.SETTLED.value
-                    if STOP:  # the first step end below it (without the early stop: unknown)
-                        _certify_c16(w, V, S, t_old, h_step)
+                e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                if e_new < S[w, S_UBAND]:
+                    if not STOP:
+                        status = Status.SETTLED.value
+                    else:
+                        if S[w, S_TCERT] != S[w, S_TCERT]:
+                            _certify_c16(w, V, S, t_old, h_step)
+                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                            status = Status.SETTLED.value
             V[64 + w] = V[2112 + w]
             V[192 + w] = V[2880 + w]
             V[80 + w] = V[2128 + w]
