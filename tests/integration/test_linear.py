@@ -13,7 +13,7 @@ import pytest
 from cdpr_tmd import Case
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.model.linear import linear_parameters
-from cdpr_tmd.model.tunings import closed_form_tunings, optimal_tuning
+from cdpr_tmd.model.tunings import closed_form_tunings, optimal_tuning, refined_max_decay_tuning
 from cdpr_tmd.numerics.engine import simulate, simulate_batch
 from cdpr_tmd.studies.linear import (
     TUNINGS,
@@ -58,11 +58,12 @@ def test_linear_json_schema(capsys):
     for pairs, ratios in ((no, zr["without_tmd"]), (wi, zr["with_tmd"])):
         for (re, im), z in zip(pairs, ratios, strict=True):
             assert z == pytest.approx(-re / math.hypot(re, im), rel=1e-12)
-    assert set(d["tunings"]) == {"den_hartog", "h2", "max_decay"}
+    assert set(d["tunings"]) == {"den_hartog", "h2", "max_decay", "max_decay_refined"}
     expect = closed_form_tunings(lp.m_e, lp.k_e, case.tmd.mass)
-    for name, t in d["tunings"].items():
-        assert t["stiffness"] == pytest.approx(expect[name].stiffness, rel=1e-14)
-        assert t["damping"] == pytest.approx(expect[name].damping, rel=1e-14)
+    for name, t in expect.items():
+        assert d["tunings"][name]["stiffness"] == pytest.approx(t.stiffness, rel=1e-14)
+        assert d["tunings"][name]["damping"] == pytest.approx(t.damping, rel=1e-14)
+    assert d["tunings_unavailable"] is None and d["warnings"] == []
     # The numerical optima are for this b_e = b_r > 0.
     opt = optimal_tuning(lp, "h2")
     assert d["numerical_optima"]["h2"]["stiffness"] == pytest.approx(opt.stiffness, rel=1e-9)
@@ -75,6 +76,59 @@ def test_linear_text_output_and_pose_override(capsys):
     assert "pose (0.2, -0.1) m" in out and "den_hartog" in out and "max_decay" in out
     k = Case.paper().at_pose(0.2, -0.1).cables().linear_stiffness()
     assert f"k_e = {k:.5g} N/m" in out
+
+
+def test_max_decay_is_refined_for_the_air_damping_beside_the_closed_form(capsys):
+    """Issue 15, class 8: the closed form is exact for an undamped primary only; with
+    b_e = b_r the refined tuning decays about 3 % faster (2.081 against 2.019 1/s at the
+    centre), and both are printed and in the JSON."""
+    assert main(["linear", "--json"]) == 0
+    t = json.loads(capsys.readouterr().out)["tunings"]
+    closed, ref = t["max_decay"], t["max_decay_refined"]
+    assert ref["criterion"] == closed["criterion"] == "max_decay"
+    assert ref["slowest_decay_rate"] > 1.025 * closed["slowest_decay_rate"]
+    lp = linear_parameters(Case.paper())
+    assert ref["slowest_decay_rate"] >= optimal_tuning(lp, "max_decay").value * (1 - 1e-7)
+    assert main(["linear"]) == 0
+    out = capsys.readouterr().out
+    for row in (closed, ref):
+        assert f"slowest decay rate {row['slowest_decay_rate']:.5g} 1/s" in out
+    assert "max_decay_refined" in out
+
+
+def test_zero_pretension_reports_what_exists_and_says_no_tuning(capsys):
+    """Issue 15, class 3: robot.pretension = 0 (allowed) leaves k_e = 0: no natural
+    frequency, no tuning; the eigenvalues still exist (a rigid-body mode at 0)."""
+    rc = main(["linear", "--json", "--set", "robot.pretension=0"])
+    out, err = capsys.readouterr()
+    assert rc == 0 and "Traceback" not in err and "Warning" not in err
+    d = json.loads(out)
+    assert d["linear_stiffness"] == 0.0 and d["natural_frequency"]["rad_s"] == 0.0
+    assert d["tunings"] == {} and d["numerical_optima"] == {}
+    assert "robot.pretension" in d["tunings_unavailable"]
+    assert d["eigenvalues"]["without_tmd"][0] == [0.0, 0.0]
+    assert d["eigenvalues"]["with_tmd"][0] == [0.0, 0.0]
+    assert d["damping_ratios"]["with_tmd"][0] is None
+    assert d["damping_ratios"]["without_tmd"][1] == pytest.approx(1.0)  # -b_r / m_e, real
+    assert main(["linear", "--set", "robot.pretension=0"]) == 0
+    assert "no tuning" in capsys.readouterr().out
+
+
+def test_zero_pretension_with_out_is_exit_2_naming_the_key(tmp_path, capsys):
+    rc = main(["linear", "--out", str(tmp_path / "o"), "--set", "robot.pretension=0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "robot.pretension" in err and not (tmp_path / "o").exists()
+
+
+def test_a_heavy_tmd_gets_one_mass_ratio_warning(capsys):
+    """Issue 15, class 5: a 10 t TMD on a 1 kg platform is outside the tunings' range."""
+    assert main(["linear", "--json", "--set", "tmd.mass=1e4"]) == 0
+    out, err = capsys.readouterr()
+    (w,) = json.loads(out)["warnings"]
+    assert "tmd.mass" in w and "1e+04" in w
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("cdpr-tmd: warning: tmd.mass")
 
 
 @pytest.mark.parametrize(
@@ -114,7 +168,7 @@ def test_linear_out_writes_the_results_file_and_figures(tmp_path, capsys):
     assert main(argv) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["file"] == str(out / "linear.nc")
-    assert d["n_simulations"] == d["n_computed"] == study_size(2, 3, 2) == 1 + 2 * (3 + 18)
+    assert d["n_simulations"] == d["n_computed"] == study_size(2, 3, 2) == 1 + 2 * (4 + 18)
     ds = open_results(out / "linear.nc", "linear")  # verified: checksum, schema
     assert ds.attrs["search_points"] == 3 and ds.attrs["search_rounds"] == 2
     assert ds["natural_frequency"].shape == (3, 3)
@@ -179,6 +233,7 @@ def test_mass_ratio_study_closed_forms_are_simulated_as_given():
     s = mass_ratio_study(case, [0.05], points=3, rounds=1)
     lp = linear_parameters(case)
     cf = closed_form_tunings(lp.m_e, lp.k_e, 0.05)
+    cf = {**cf, "max_decay_refined": refined_max_decay_tuning(lp.with_tmd(0.05, 0.0, 0.0))}
     for j, (name, t) in enumerate(cf.items()):
         assert TUNINGS[j] == name
         assert s["stiffness"][0, j] == t.stiffness and s["damping"][0, j] == t.damping

@@ -280,9 +280,9 @@ def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     # The classic linear tunings against the time-domain optimum at the configured mass.
     lt = summary["linear_tunings"]
     assert "## Classic linear tunings vs the time-domain optimum" in md
-    assert set(lt["tunings"]) == {"den_hartog", "h2", "max_decay"}
+    assert set(lt["tunings"]) == {"den_hartog", "h2", "max_decay", "max_decay_refined"}
     rows = lt["time_domain"]["tunings"]
-    for name in ("den_hartog", "h2", "max_decay"):
+    for name in ("den_hartog", "h2", "max_decay", "max_decay_refined"):
         assert f"{rows[name]['stiffness']:.5g}" in md
     opt = rows["time_domain_optimum"]["settling_time"]
     assert opt <= min(rows[n]["settling_time"] for n in ("den_hartog", "h2", "max_decay"))

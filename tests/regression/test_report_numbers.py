@@ -115,7 +115,8 @@ def test_workspace_reductions(study):
 
 def test_classic_tunings_against_the_time_domain_optimum():
     # README: at m_a = 0.057 kg, Den Hartog 16.03 N/m, 0.272 N s/m: 3.021 s; H2 3.456 s;
-    # maximum decay 0.444 N s/m: 2.865 s; time-domain optimum 17.25 N/m, 0.347 N s/m: 1.636 s
+    # maximum decay 0.444 N s/m: 2.865 s (refined for b_r: 0.446 N s/m, 2.869 s);
+    # time-domain optimum 17.25 N/m, 0.347 N s/m: 1.636 s
     from cdpr_tmd.workflows.linear import tunings_comparison
 
     lt = tunings_comparison(load_config())
@@ -129,4 +130,12 @@ def test_classic_tunings_against_the_time_domain_optimum():
     opt = rows["time_domain_optimum"]
     assert (fmt(opt["stiffness"], ".2f"), fmt(opt["damping"], ".3f")) == ("17.25", "0.347")
     assert fmt(opt["settling_time"], ".3f") == "1.636"
-    assert lt["n_simulations"] == 247 and lt["best_closed_form"] == "max_decay"
+    # The maximum-decay tuning refined for b_e = b_r (issue 15, class 8): it decays 3 %
+    # faster (2.081 against 2.019 1/s) and settles 3 ms later in the nonlinear model; it
+    # is one more simulation (247 before) and not a closed form (best_closed_form).
+    ref = rows["max_decay_refined"]
+    assert (fmt(ref["stiffness"], ".2f"), fmt(ref["damping"], ".3f")) == ("16.02", "0.446")
+    assert fmt(ref["slowest_decay_rate"], ".3f") == "2.081"
+    assert fmt(rows["max_decay"]["slowest_decay_rate"], ".3f") == "2.019"
+    assert fmt(ref["settling_time"], ".3f") == "2.869"
+    assert lt["n_simulations"] == 248 and lt["best_closed_form"] == "max_decay"

@@ -235,7 +235,8 @@ def test_the_limit_counts_the_workspace_twice():
     assert study_sizes(load_config(overrides=["workspace.nx=700", "workspace.ny=700"])) == {
         "sweep": 34 * 61,  # the extended grid: 1..25 N/m
         "workspace": 2 * 700 * 700,
-        "linear": 1 + 8 * (3 + 3 * 9 * 9),  # the built-in [linear] section
+        "linear": 1
+        + 8 * (4 + 3 * 9 * 9),  # the built-in [linear] section (3 closed forms + refined)
         "pretension": 12 * (3 + 3 * 7 * 7),  # the built-in [pretension] section
         # The built-in [calibrate]: 4 variants x (1024 + 32 x 31 + 5 x 32) points and the
         # profile 16 x (128 + 32 x 15 + 5 x 32), 10 simulations per point.
@@ -262,7 +263,7 @@ def test_the_limit_counts_the_linear_study():
     with pytest.raises(ConfigError) as info:
         load_config(overrides=items)
     assert info.value.key == "linear.n_mass_ratios/linear.search_points"
-    assert str(1 + 200 * (3 + 20 * 101 * 101)) in info.value.message
+    assert str(1 + 200 * (4 + 20 * 101 * 101)) in info.value.message
 
 
 def test_linear_mass_ratio_range_is_checked():

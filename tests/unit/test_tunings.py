@@ -26,6 +26,7 @@ from cdpr_tmd.model.tunings import (
     nishihara_asami_tuning,
     optimal_tuning,
     peak_receptance,
+    refined_max_decay_tuning,
     tuning_from_ratios,
 )
 
@@ -240,3 +241,62 @@ def test_bad_input_is_refused():
         optimal_tuning(_structure(), "h3")
     with pytest.raises(ValueError, match="criterion"):
         criterion_value(_structure(), "h3")
+
+
+# --- the maximum-decay tuning refined for a damped primary --------------------------------
+
+
+def _grid_max_decay(system: LinearTMDSystem, f0: float, z0: float, span: float, n: int):
+    """Brute force: the largest slowest decay rate on an n x n grid of (f, zeta_a) within
+    ``+- span`` (relative) of (f0, z0), and where (the state matrices of eqs. 15-16 built
+    here, their eigenvalues in one stacked call)."""
+    me, ke, be, ma = system.m_e, system.k_e, system.b_e, system.m_a
+    w_e = math.sqrt(ke / me)
+    ff, zz = np.meshgrid(np.linspace(f0 * (1 - span), f0 * (1 + span), n),
+                         np.linspace(z0 * (1 - span), z0 * (1 + span), n))  # fmt: skip
+    ka = ma * (ff.ravel() * w_e) ** 2
+    ba = 2 * zz.ravel() * ma * ff.ravel() * w_e
+    a = np.zeros((ka.size, 4, 4))
+    a[:, 0, 1] = a[:, 2, 3] = 1.0
+    a[:, 1, 0], a[:, 1, 1] = -(ke + ka) / me, -(be + ba) / me
+    a[:, 1, 2], a[:, 1, 3] = ka / me, ba / me
+    a[:, 3, 0], a[:, 3, 1], a[:, 3, 2], a[:, 3, 3] = ka / ma, ba / ma, -ka / ma, -ba / ma
+    rate = -np.linalg.eigvals(a).real.max(axis=1)
+    j = int(np.argmax(rate))
+    return float(rate[j]), float(ff.ravel()[j]), float(zz.ravel()[j])
+
+
+@pytest.mark.slow
+def test_refined_max_decay_is_the_brute_force_maximum():
+    """With the primary damped (b_e = 0.048 N s/m, the paper's b_r) the closed form is
+    not the maximum of min(-Re lambda); the refinement is, against a grid search refined
+    twice around its own best point (no use of the refinement's answer).  The maximum
+    is a sharp ridge (coalescing eigenvalues), so the grids approach it from below."""
+    s = _structure(b_e=0.048, mu=0.057)
+    closed = max_decay_tuning(M_E, K_E, 0.057)
+    ref = refined_max_decay_tuning(s)
+    rate_closed = closed.applied_to(s).slowest_decay_rate()
+    r, f, z = _grid_max_decay(s, closed.frequency_ratio, closed.damping_ratio, 0.05, 201)
+    for span in (1e-3, 5e-5):  # about two steps of the previous grid
+        r, f, z = _grid_max_decay(s, f, z, span, 101)
+    assert ref.criterion == "max_decay" and ref.name == "max_decay_refined"
+    assert ref.value == pytest.approx(ref.applied_to(s).slowest_decay_rate(), rel=1e-12)
+    assert r <= ref.value * (1 + 1e-7)  # no grid point is better (double root: sqrt(eps))
+    assert r >= ref.value * (1 - 3e-3)  # and the grids get close to it
+    assert ref.frequency_ratio == pytest.approx(f, rel=3e-4)
+    assert ref.damping_ratio == pytest.approx(z, rel=3e-3)
+    assert r > rate_closed * 1.02  # the grid beats the closed form: 3 % at b_r
+    assert ref.value > rate_closed * 1.03
+
+
+def test_refined_max_decay_is_the_closed_form_without_primary_damping():
+    """At b_e = 0 the refinement is the closed form, and it tends to it as b_e -> 0 (the
+    coalescence equation's root, not a special case, at b_e = 1e-9)."""
+    for mu in MASS_RATIOS:
+        closed = max_decay_tuning(M_E, K_E, mu)
+        at0 = refined_max_decay_tuning(_structure(0.0, mu))
+        assert (at0.frequency_ratio, at0.damping_ratio) == (closed.frequency_ratio,
+                                                             closed.damping_ratio)  # fmt: skip
+        near = refined_max_decay_tuning(_structure(1e-9, mu))
+        assert near.frequency_ratio == pytest.approx(closed.frequency_ratio, rel=1e-7)
+        assert near.damping_ratio == pytest.approx(closed.damping_ratio, rel=1e-6)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from cdpr_tmd._util import nan_to_none
@@ -251,10 +252,16 @@ def _linear(args: argparse.Namespace) -> int:
         f"b_a {s['tmd']['damping']:g} N s/m): " + _eig_text(s["eigenvalues"]["with_tmd"]),
         f"tunings for m_a = {s['tmd']['mass']:g} kg (mass ratio {s['mass_ratio']:.4g}):",
     ]
+    for w in s["warnings"]:
+        print(f"cdpr-tmd: warning: {w}", file=sys.stderr)
+    if s["tunings_unavailable"] is not None:
+        lines.append("  " + s["tunings_unavailable"])
     for name, t in s["tunings"].items():
+        decay = (f", slowest decay rate {t['slowest_decay_rate']:.5g} 1/s"
+                 if t["criterion"] == "max_decay" else "")  # fmt: skip
         lines.append(
-            f"  {name:11s} k_a = {t['stiffness']:.5g} N/m, b_a = {t['damping']:.5g} N s/m "
-            f"(f = {t['frequency_ratio']:.5g}, zeta_a = {t['damping_ratio']:.5g})"
+            f"  {name:17s} k_a = {t['stiffness']:.5g} N/m, b_a = {t['damping']:.5g} N s/m "
+            f"(f = {t['frequency_ratio']:.5g}, zeta_a = {t['damping_ratio']:.5g}{decay})"
         )
     if "file" in s:
         lines.append(f"linear: {s['n_simulations']} simulations ({s['n_computed']} computed) in "

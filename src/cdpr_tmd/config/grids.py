@@ -109,15 +109,16 @@ def linear_search(cfg: dict) -> tuple[int, int]:
     )
 
 
-#: Closed-form tunings the linear study simulates at each mass ratio.
-N_CLOSED_FORMS = 3
+#: Tunings the linear study simulates at each mass ratio before its search: the three
+#: closed forms and the refined maximum-decay tuning (``studies.linear.FORMULAS``).
+N_FORMULAS = 4
 
 
 def linear_study_size(cfg: dict) -> int:
-    """Simulations of the linear study: 1 (no TMD) + mass ratios x (the closed forms +
-    search_rounds x search_points^2)."""
+    """Simulations of the linear study: 1 (no TMD) + mass ratios x (the closed forms and
+    the refined maximum-decay tuning + search_rounds x search_points^2)."""
     points, rounds = linear_search(cfg)
-    return 1 + linear_mass_ratios(cfg).size * (N_CLOSED_FORMS + rounds * points * points)
+    return 1 + linear_mass_ratios(cfg).size * (N_FORMULAS + rounds * points * points)
 
 
 def pretension_values(cfg: dict) -> np.ndarray:

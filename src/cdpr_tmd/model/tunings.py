@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.polynomial import polynomial as P
 from scipy.linalg import solve_continuous_lyapunov
-from scipy.optimize import minimize
+from scipy.optimize import brentq, minimize
 
 from cdpr_tmd.model.linear import LinearTMDSystem
 
@@ -284,6 +284,76 @@ def nishihara_asami_tuning(m_e: float, k_e: float, m_a: float) -> Tuning:
     zeta = 0.25 * math.sqrt((8.0 + 9.0 * mu - 4.0 * r) / (1.0 + mu))
     return tuning_from_ratios(m_e, k_e, m_a, f, zeta, name="nishihara_asami",
                               criterion="h_infinity")  # fmt: skip
+
+
+def refined_max_decay_tuning(system: LinearTMDSystem) -> Tuning:
+    """The maximum-decay tuning refined for ``system``'s damped primary (``b_e >= 0``).
+
+    :func:`max_decay_tuning` is exact for ``b_e = 0`` only.  With ``w_e = 1``,
+    ``zeta_e = b_e / (2 m_e w_e)``, the characteristic polynomial of eqs. (15)-(16) is
+    ``s^4 + 2 (zeta_a f (1 + mu) + zeta_e) s^3 + (1 + (1 + mu) f^2 + 4 zeta_e zeta_a f)
+    s^2 + 2 f (zeta_a + zeta_e f) s + f^2``; equating it to a double pair ``(s^2 + 2 a s +
+    r^2)^2`` gives ``r^2 = f``, ``a = (zeta_a + zeta_e f) / 2``,
+    ``zeta_a = zeta_e (1 - f) / (1 - (1 + mu) f)`` and one equation in ``f`` alone
+    (``2 f + 4 a^2 = 1 + (1 + mu) f^2 + 4 zeta_e zeta_a f``), solved numerically (Brent)
+    on ``0 < f < 1 / (1 + mu)``.  Its limit for ``zeta_e -> 0`` is the closed form
+    (which this returns for ``b_e = 0``).  The coalescence is then checked against a
+    Nelder-Mead search of ``min(-Re lambda)`` started there (:func:`optimal_tuning`),
+    and the better of the two is returned; without a coalescence (an over-damped
+    primary) the search alone.  ``tests/unit/test_tunings.py`` compares it with a brute
+    force grid of the slowest decay rate (``docs/linear.md``).
+
+    Parameters
+    ----------
+    system : LinearTMDSystem
+        The structure (``m_e`` kg, ``k_e`` N/m, ``b_e`` N s/m) and the TMD mass ``m_a``
+        (kg); its ``k_a`` and ``b_a`` are ignored.
+
+    Returns
+    -------
+    Tuning
+        ``name = "max_decay_refined"``, ``criterion = "max_decay"``, ``value`` the
+        slowest decay rate at the tuning (1/s); ``k_a`` in N/m, ``b_a`` in N s/m.
+    """
+    me, ke, be, ma = system.m_e, system.k_e, system.b_e, system.m_a
+    _check(me, ke, ma, "refined_max_decay_tuning")
+    closed = max_decay_tuning(me, ke, ma)
+    name = "max_decay_refined"
+
+    def tuned(f: float, z: float) -> Tuning:
+        t = tuning_from_ratios(me, ke, ma, f, z, name=name, criterion="max_decay")
+        return Tuning(**{**asdict(t), "value": t.applied_to(system).slowest_decay_rate()})
+
+    if be == 0.0:
+        return tuned(closed.frequency_ratio, closed.damping_ratio)
+    mu = ma / me
+    ze = be / (2.0 * math.sqrt(ke * me))
+
+    def zeta(f: float) -> float:
+        return ze * (1.0 - f) / (1.0 - (1.0 + mu) * f)
+
+    def g(f: float) -> float:
+        z = zeta(f)
+        return 2.0 * f + (z + ze * f) ** 2 - 1.0 - (1.0 + mu) * f * f - 4.0 * ze * z * f
+
+    f_hi = closed.frequency_ratio * (1.0 - 1e-12)
+    grid = np.linspace(1e-6, f_hi, 401)
+    vals = [g(float(f)) for f in grid]
+    best: Tuning | None = None
+    for lo, hi, vlo, vhi in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
+        if vlo == 0.0 or (vlo < 0.0) != (vhi < 0.0):
+            f = brentq(g, float(lo), float(hi), xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            a = 0.5 * (zeta(f) + ze * f)
+            if a * a < f:  # a complex double pair: its decay rate is a (w_e = 1)
+                cand = tuned(f, zeta(f))
+                if best is None or cand.value > best.value:
+                    best = cand
+    search = optimal_tuning(system, "max_decay", start=best or closed)
+    # A double eigenvalue is computed to about sqrt(eps): the search "gains" that much
+    # by rounding alone, so the coalescence stands unless it is beaten by more.
+    if best is not None and search.value <= best.value * (1.0 + 1e-6):
+        return best
+    return Tuning(**{**asdict(search), "name": name})
 
 
 #: The closed forms by name: ``(m_e, k_e, m_a) -> Tuning``.

@@ -36,6 +36,28 @@ STROKE_FRACTION_OF_FRAME = 0.5
 LINEAR_FORCE_DEVIATION = 0.1
 
 
+#: The TMD mass ratios ``m_a / m_e`` the tuning methods are meant for: a TMD light
+#: against the platform.  The closed forms are checked up to 0.15 (``docs/linear.md``),
+#: the optimiser's cap ``optimize.max_mass_ratio`` is 0.06 by default; outside this
+#: range a classic tuning and the robust search's box (which does not scale with the
+#: mass) can both be far from any useful design.
+TMD_MASS_RATIO_RANGE = (1e-3, 0.2)
+
+
+def mass_ratio_warning(key: str, mass: float, platform_mass: float) -> str | None:
+    """One line if the TMD mass ``mass`` (kg, of configuration key ``key``) is outside
+    :data:`TMD_MASS_RATIO_RANGE` for a platform of ``platform_mass`` (kg), else None."""
+    mu = mass / platform_mass
+    lo, hi = TMD_MASS_RATIO_RANGE
+    if lo <= mu <= hi:
+        return None
+    return (
+        f"{key} = {mass:g} kg is a mass ratio m_a / m_e = {mu:.3g}, outside "
+        f"{lo:g}-{hi:g} where the TMD tunings and the robust search are meant to work "
+        "(docs/model_domain.md); their designs may be poor"
+    )
+
+
 def shortest_rest_length(case: Case) -> float:
     """The shortest cable rest length l0 at the case's pose, m."""
     return float(np.min(case.rest_lengths()))

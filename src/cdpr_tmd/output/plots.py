@@ -536,6 +536,7 @@ TUNING_STYLES = {
     "den_hartog": ("Den Hartog (H-infinity)", "tab:blue", "-", "o"),
     "h2": ("H2 (impulse)", "tab:orange", "--", "s"),
     "max_decay": ("maximum decay rate", "tab:green", "-.", "^"),
+    "max_decay_refined": ("maximum decay rate, refined for b_e", "tab:olive", (0, (1, 1)), "v"),
     "time_domain_optimum": ("time-domain optimum", "k", ":", "*"),
 }
 

@@ -304,6 +304,7 @@ TUNING_NAMES = {
     "den_hartog": "Den Hartog (H-infinity, harmonic force)",
     "h2": "H2 (impulse / white-noise force)",
     "max_decay": "maximum slowest decay rate (coalescing eigenvalues)",
+    "max_decay_refined": "maximum slowest decay rate, refined for the platform's damping",
     "time_domain_optimum": "time-domain optimum (shortest settling time)",
 }
 
@@ -334,7 +335,8 @@ def _tunings_blocks(lt: dict) -> list[tuple]:
         f"natural frequency {w['rad_s']:.3f} rad/s ({w['hz']:.3f} Hz) and damping ratio "
         f"{zeta_e:.2e} (b_e = b_r). For the configured TMD mass m_a = {td['mass']:g} kg "
         f"(mu = {td['mass_ratio']:.4g}) the classic closed forms, exact for an undamped "
-        f"primary, give the tunings below (f = w_a / w_e, zeta_a = b_a / (2 m_a w_a)); "
+        f"primary, give the tunings below (f = w_a / w_e, zeta_a = b_a / (2 m_a w_a)), with "
+        f"the maximum-decay tuning also refined for this b_e (its eigenvalues coalesce); "
         f"each is simulated in the {lt['model']} model, beside the time-domain optimum found "
         f"by a grid search over (k_a, b_a) ({lt['search_rounds']} rounds of "
         f"{lt['search_points']} x {lt['search_points']}, {lt['n_simulations']} simulations)."

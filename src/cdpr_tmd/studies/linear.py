@@ -5,7 +5,8 @@ The frequency map needs no simulation (``k_e = sum(pt / l0)`` at each pose).  Th
 mass-ratio study simulates the configured case (``case.model``: the nonlinear eqs.
 17-18 by default) through :func:`cdpr_tmd.numerics.engine.simulate_batch` (or in chunks
 on an executor, :func:`~cdpr_tmd.studies.runner.run_batch`): for each
-mass ratio, each closed form of :data:`~cdpr_tmd.model.tunings.CLOSED_FORMS`, and a grid
+mass ratio, each closed form of :data:`~cdpr_tmd.model.tunings.CLOSED_FORMS`, the
+maximum-decay tuning refined for the primary's damping, and a grid
 search for the ``(k_a, b_a)`` of shortest settling time (:func:`tuning_search`).
 """
 
@@ -20,13 +21,15 @@ import xarray as xr
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
-from cdpr_tmd.model.tunings import CLOSED_FORMS, closed_form_tunings
+from cdpr_tmd.model.tunings import CLOSED_FORMS, closed_form_tunings, refined_max_decay_tuning
 from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE, run_batch, study_key
 from cdpr_tmd.studies.store import provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
-#: The tunings of the mass-ratio study, in order: the closed forms, then the optimum.
-TUNINGS = (*CLOSED_FORMS, "time_domain_optimum")
+#: The tunings of the mass-ratio study, in order: the closed forms, the maximum-decay
+#: tuning refined for the configured primary damping, then the time-domain optimum.
+FORMULAS = (*CLOSED_FORMS, "max_decay_refined")
+TUNINGS = (*FORMULAS, "time_domain_optimum")
 #: The coarse search box around the closed forms: stiffness from the smallest closed-form
 #: k_a / STIFFNESS_SPAN to the largest x STIFFNESS_SPAN, damping likewise with DAMPING_SPAN.
 STIFFNESS_SPAN = 1.5
@@ -214,8 +217,8 @@ def linear_key(
 
 def study_size(n_mass_ratios: int, points: int, rounds: int) -> int:
     """Simulations of :func:`run_linear_study`: one without TMD, and per mass ratio the
-    closed forms and ``rounds`` grids of ``points^2``."""
-    return 1 + n_mass_ratios * (len(CLOSED_FORMS) + rounds * points * points)
+    tunings of :data:`FORMULAS` and ``rounds`` grids of ``points^2``."""
+    return 1 + n_mass_ratios * (len(FORMULAS) + rounds * points * points)
 
 
 def mass_ratio_study(
@@ -228,10 +231,12 @@ def mass_ratio_study(
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
 ) -> dict:
-    """Closed-form tunings against the time-domain optimum, at each mass ratio.
+    """Closed-form tunings (and the refined maximum-decay tuning) against the
+    time-domain optimum, at each mass ratio.
 
-    The time-domain optimum is the best of :func:`tuning_search` and the closed forms
-    themselves (so it is never slower than a closed form).
+    The time-domain optimum is the best of :func:`tuning_search` (over a box around the
+    closed forms) and the tunings of :data:`FORMULAS` themselves (so it is never slower
+    than any of them).
 
     Parameters
     ----------
@@ -259,8 +264,12 @@ def mass_ratio_study(
     lp = linear_parameters(case)
     mus = np.asarray(mass_ratios, dtype=float)
     masses = mus * lp.m_e
-    cfs = [closed_form_tunings(lp.m_e, lp.k_e, float(m)) for m in masses]
-    n_cf = len(CLOSED_FORMS)
+    closed = [closed_form_tunings(lp.m_e, lp.k_e, float(m)) for m in masses]
+    cfs = [
+        {**cf, "max_decay_refined": refined_max_decay_tuning(lp.with_tmd(float(m), 0.0, 0.0))}
+        for m, cf in zip(masses, closed, strict=True)
+    ]
+    n_cf = len(FORMULAS)
     cases = [case.without_tmd()] + [
         case.with_tmd(mass=float(m), stiffness=t.stiffness, damping=t.damping)
         for m, cf in zip(masses, cfs, strict=True)
@@ -273,7 +282,7 @@ def mass_ratio_study(
         for i, cf in enumerate(cfs)
     ]
     found, n_search = tuning_search(
-        case, masses, [search_box(cf) for cf in cfs], points=points, rounds=rounds,
+        case, masses, [search_box(cf) for cf in closed], points=points, rounds=rounds,
         known=known, progress=progress, executor=executor, chunk_size=chunk_size,
     )  # fmt: skip
     shape = (mus.size, len(TUNINGS))

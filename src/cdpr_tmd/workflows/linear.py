@@ -22,12 +22,15 @@ from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import LinearTMDSystem, linear_parameters
 from cdpr_tmd.model.tunings import (
     CLOSED_FORM_OF,
+    CLOSED_FORMS,
     CRITERIA,
     Tuning,
     closed_form_tunings,
     criterion_value,
     optimal_tuning,
+    refined_max_decay_tuning,
 )
+from cdpr_tmd.model.validity import mass_ratio_warning
 from cdpr_tmd.output.plots import figures_for, save_figures
 from cdpr_tmd.studies.distributed import DEFAULT_TIMEOUT, study_executor
 from cdpr_tmd.studies.linear import TUNINGS, linear_key, mass_ratio_study, run_linear_study
@@ -61,6 +64,30 @@ def _tuning_dict(t: Tuning, structure: LinearTMDSystem) -> dict:
     return d
 
 
+#: Why no tuning exists on a platform without linear stiffness (zero pretension).
+NO_STIFFNESS = (
+    "no tuning: k_e = sum(pt/l0) = 0 N/m (robot.pretension = 0), so the platform has no "
+    "out-of-plane natural frequency for a TMD to be tuned to (Den Hartog, H2 and maximum "
+    "decay all scale with sqrt(k_e / m_e))"
+)
+
+
+def _eigenvalues(system: LinearTMDSystem) -> np.ndarray:
+    """``system.eigenvalues()`` (1/s) with those below 1e-10 of the largest in modulus,
+    rounding errors of a zero eigenvalue (the rigid-body mode when k_e = 0), set to 0."""
+    lam = system.eigenvalues()
+    mag = np.abs(lam)
+    return np.where(mag <= 1e-10 * mag.max(), 0.0, lam)
+
+
+def _damping_ratios(system: LinearTMDSystem) -> list[float | None]:
+    """``-Re(lambda) / |lambda|`` per eigenvalue; None for a zero eigenvalue (a rigid-body
+    mode, k_e = 0), which has none."""
+    lam = _eigenvalues(system)
+    mag = np.abs(lam)
+    return [None if m == 0.0 else float(-z.real / m) for z, m in zip(lam, mag, strict=True)]
+
+
 def linear_summary(case: Case) -> dict:
     """The linearised platform at ``case``'s pose (no simulation), JSON-ready, SI.
 
@@ -79,7 +106,14 @@ def linear_summary(case: Case) -> dict:
         the three criteria at that tuning with this ``b_e``: ``peak_receptance`` m/N,
         ``impulse_h2`` m^2 s, ``slowest_decay_rate`` 1/s); ``numerical_optima``
         {``h_infinity``, ``h2``, ``max_decay``}: the same fields for the numerical
-        optimum of each criterion with this ``b_e``.
+        optimum of each criterion with this ``b_e``; ``tunings`` also holds
+        ``max_decay_refined``: the maximum-decay tuning refined for this ``b_e``
+        (:func:`~cdpr_tmd.model.tunings.refined_max_decay_tuning`), beside the
+        closed form ``max_decay`` (exact for ``b_e = 0`` only).  ``tunings_unavailable``:
+        None, or why no tuning exists (zero pretension: ``k_e = 0``, no natural frequency;
+        ``tunings`` and ``numerical_optima`` are then empty, and a damping ratio of a
+        zero eigenvalue is None).  ``warnings``: a list of lines, one if the TMD's mass
+        ratio is outside :data:`~cdpr_tmd.model.validity.TMD_MASS_RATIO_RANGE`.
 
     Raises
     ------
@@ -93,8 +127,14 @@ def linear_summary(case: Case) -> dict:
     with_tmd = structure.with_tmd(t.mass, t.stiffness, t.damping)
     w = structure.natural_frequency()
     me, ke = structure.m_e, structure.k_e
-    closed = closed_form_tunings(me, ke, t.mass)
-    optima = {c: optimal_tuning(with_tmd, c, start=closed[CLOSED_FORM_OF[c]]) for c in CRITERIA}
+    tunings: dict[str, Tuning] = {}
+    optima: dict[str, Tuning] = {}
+    if ke > 0.0:
+        tunings = dict(closed_form_tunings(me, ke, t.mass))
+        tunings["max_decay_refined"] = refined_max_decay_tuning(with_tmd)
+        starts = {**{c: tunings[CLOSED_FORM_OF[c]] for c in CRITERIA},
+                  "max_decay": tunings["max_decay_refined"]}  # fmt: skip
+        optima = {c: optimal_tuning(with_tmd, c, start=starts[c]) for c in CRITERIA}
     return {
         "pose": [case.x, case.y],
         "model": case.model,
@@ -105,15 +145,17 @@ def linear_summary(case: Case) -> dict:
         "tmd": {"mass": t.mass, "stiffness": t.stiffness, "damping": t.damping},
         "mass_ratio": t.mass / me,
         "eigenvalues": {
-            "without_tmd": _pairs(structure.eigenvalues()),
-            "with_tmd": _pairs(with_tmd.eigenvalues()),
+            "without_tmd": _pairs(_eigenvalues(structure)),
+            "with_tmd": _pairs(_eigenvalues(with_tmd)),
         },
         "damping_ratios": {
-            "without_tmd": structure.damping_ratios().tolist(),
-            "with_tmd": with_tmd.damping_ratios().tolist(),
+            "without_tmd": _damping_ratios(structure),
+            "with_tmd": _damping_ratios(with_tmd),
         },
-        "tunings": {name: _tuning_dict(tu, structure) for name, tu in closed.items()},
+        "tunings": {name: _tuning_dict(tu, structure) for name, tu in tunings.items()},
         "numerical_optima": {c: _tuning_dict(o, structure) for c, o in optima.items()},
+        "tunings_unavailable": None if ke > 0.0 else NO_STIFFNESS,
+        "warnings": [w for w in (mass_ratio_warning("tmd.mass", t.mass, me),) if w],
     }
 
 
@@ -145,14 +187,15 @@ def mass_ratio_rows(study: dict) -> list[dict]:
 
 def tunings_comparison(
     cfg: dict, case: Case | None = None, *, executor=None, chunk_size: int = DEFAULT_CHUNK_SIZE
-) -> dict:
+) -> dict | None:
     """The report's comparison: :func:`linear_summary` and the mass-ratio study at the
-    configured TMD's mass ratio only (``1 + 3 + search_rounds x search_points^2``
-    simulations: 247 with the built-in keys).
+    configured TMD's mass ratio only (``1 + 4 + search_rounds x search_points^2``
+    simulations: 248 with the built-in keys).
 
     Returns
     -------
-    dict
+    dict or None
+        None if no tuning exists (``k_e = 0``: zero pretension); otherwise
         ``linear_summary(case)`` with ``time_domain`` (one row of
         :func:`mass_ratio_rows`; each tuning also has its ``frequency_ratio``,
         ``damping_ratio`` and linear ``slowest_decay_rate`` (1/s) with this ``b_e``),
@@ -164,6 +207,8 @@ def tunings_comparison(
     """
     case = case_from_config(cfg) if case is None else case
     out = linear_summary(case)
+    if out["tunings_unavailable"] is not None:
+        return None
     points, rounds = linear_search(cfg)
     study = mass_ratio_study(case, [out["mass_ratio"]], points=points, rounds=rounds,
                              executor=executor, chunk_size=chunk_size)  # fmt: skip
@@ -179,7 +224,7 @@ def tunings_comparison(
             structure.with_tmd(m_a, k, b).slowest_decay_rate() if ok else None
         )
     settled = {n: t["settling_time"] for n, t in row["tunings"].items()
-               if n != "time_domain_optimum" and t["settling_time"] is not None}  # fmt: skip
+               if n in CLOSED_FORMS and t["settling_time"] is not None}  # fmt: skip
     best = min(settled, key=settled.get) if settled else None
     t_opt = row["tunings"]["time_domain_optimum"]["settling_time"]
     out["time_domain"] = row
@@ -238,6 +283,12 @@ def linear_study(
         if scheduler is not None:
             raise ConfigError("--scheduler", "linear simulates only with --out DIR")
         return summary
+    if summary["tunings_unavailable"] is not None:
+        raise ConfigError(
+            "robot.pretension",
+            "must be > 0 N for the mass-ratio study of linear --out (its tunings need "
+            "k_e = sum(pt/l0) > 0; without --out the linear analysis reports what exists)",
+        )
     out_dir = Path(out_dir)
     xs, ys = workspace_axes(cfg)
     for x in (xs[0], xs[-1]):
