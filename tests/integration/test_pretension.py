@@ -81,3 +81,16 @@ def test_bad_input_exits_2_naming_the_key(tmp_path, capsys, bad, key):
     assert main(["pretension", *sets, "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert key in err and "Traceback" not in err
+
+
+def test_reoptimised_tmd_is_never_slower_than_the_configured_one():
+    """Issue 15, class 5: at 1 uN the platform is nearly free (k_e ~ 1e-5 N/m), the box
+    around the closed forms misses every useful design, and the configured TMD settled
+    sooner than the "re-optimised" one.  The configured TMD is now a candidate."""
+    from cdpr_tmd import Case
+    from cdpr_tmd.studies.pretension import run_pretension_study
+
+    ds = run_pretension_study(Case.paper(), [1e-6, 60.0], points=3, rounds=2)
+    t_cfg, t_opt = ds["settling_time_tmd"].values, ds["settling_time_optimum"].values
+    assert np.isfinite(t_cfg[0])
+    assert np.all(t_opt <= t_cfg * (1 + 1e-12))

@@ -6,7 +6,8 @@ pose: the settling time without a TMD; with the configured TMD (its k_a and b_a 
 so detuned as the platform stiffens with ``pt``); and with the TMD of the configured
 mass re-optimised for that pretension (k_a and b_a by the grid refinement of
 :func:`cdpr_tmd.studies.linear.tuning_search`, in a box around the closed-form tunings
-of the linearised platform at that pretension).  What it costs: the static tension
+of the linearised platform at that pretension, with the configured TMD as a candidate:
+the re-optimised TMD is never slower than the configured one).  What it costs: the static tension
 each cable's actuator holds (``pt``; their sum) and the largest dynamic tension of the
 response, ``pt + k (L(z_peak) - l0)`` for the most stretched cable at the peak
 displacement (the damper's contribution is zero at the peak, where z1' = 0).
@@ -82,17 +83,21 @@ def run_pretension_study(
     base = simulate_batch([c.without_tmd() for c in cases] + list(cases))
     n = pts.size
     m_a = case.tmd.mass
-    boxes, known = [], []
+    boxes = []
     for c in cases:
         lp = linear_parameters(c)
         boxes.append(search_box(closed_form_tunings(lp.m_e, lp.k_e, m_a)))
-        known.append([])
+    # The configured TMD competes (its settling time is known): the re-optimised TMD is
+    # never slower than the configured one, even where the box misses it.
+    ts_cfg = base.settling_time[n:]
+    known = [[(case.tmd.stiffness, case.tmd.damping, float(t))] for t in ts_cfg]
     if progress is not None:
         progress(2 * n)
     # One search per pretension (each case differs in its cables, not only its TMD).
     opt = []
-    for c, box in zip(cases, boxes, strict=True):
-        res, _ = tuning_search(c, [m_a], [box], points=points, rounds=rounds, progress=progress)
+    for c, box, kn in zip(cases, boxes, known, strict=True):
+        res, _ = tuning_search(c, [m_a], [box], points=points, rounds=rounds, known=[kn],
+                               progress=progress)  # fmt: skip
         opt.append(res[0])
     best = simulate_batch(
         [
