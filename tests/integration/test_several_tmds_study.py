@@ -17,7 +17,7 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.linear import den_hartog, linear_parameters
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.studies.optimize import Problem, design_case, linear_stroke, optimize_tmd
-from cdpr_tmd.studies.several_tmds import design_summary
+from cdpr_tmd.studies.several_tmds import den_hartog_at, design_summary
 from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.workflows.several_tmds import several_tmds_study
 
@@ -74,6 +74,32 @@ def test_robust_two_tmds_not_worse_than_its_own_search_start():
     assert r.tmd.shape == (6,)
     worst = max(simulate(design_case(case.at_pose(*q), r.tmd))[0].settling_time for q in poses)
     assert worst == pytest.approx(r.objective, rel=1e-12)
+
+
+def test_robust_search_is_never_worse_than_a_seed_outside_its_box():
+    """Issue 15, class 5: the robust box does not scale with the TMD's mass, so it can
+    miss Den Hartog's design entirely; given as a seed, that design competes (and the
+    polish may start from it), so the search returns nothing worse."""
+    case = Case.paper()
+    poses = ((0.0, 0.0), (0.2, -0.2))
+    dh = den_hartog_at(case, 0.057)
+    lo = np.array([0.057, 1.0, 0.01])
+    hi = np.array([0.057, 2.0, 0.02])  # far below Den Hartog's 16 N/m, 0.27 N s/m
+    p = Problem(case, poses, "worst", "settling", lo, hi, 0.5)
+    worst_dh = max(simulate(design_case(case.at_pose(*q), dh))[0].settling_time for q in poses)
+    r = optimize_tmd(p, popsize=4, generations=1, polish_points=3, polish_rounds=1,
+                     candidates=2, seeds=dh[None, :])  # fmt: skip
+    assert r.objective <= worst_dh * (1 + 1e-12)
+    worst = max(simulate(design_case(case.at_pose(*q), r.tmd))[0].settling_time for q in poses)
+    assert worst == pytest.approx(r.objective, rel=1e-12)
+
+
+def test_heavy_total_mass_warns_once_naming_the_key():
+    from cdpr_tmd.workflows.several_tmds import mass_warnings
+
+    (w,) = mass_warnings(Case.paper(), 1e4)
+    assert "several_tmds.total_mass" in w and "1e+04" in w
+    assert mass_warnings(Case.paper(), 0.057) == []
 
 
 def test_linear_stroke_of_split_tmds_equals_one_tmds():

@@ -595,12 +595,12 @@ def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
 def several_tmds_study_size(cfg: dict) -> int:
     """Simulations of ``cdpr-tmd tmds`` (an upper bound): the two robust searches over
     the ``[optimize]`` pose grid (one TMD, two TMDs; their masses fixed, so 2 and 4 free
-    values when both intervals are open) and the four designs and no TMD over the
-    ``[workspace]`` grid."""
+    values when both intervals are open), each with its Den Hartog seed, and the four
+    designs and no TMD over the ``[workspace]`` grid."""
     nx, ny = (a.size for a in optimize_poses(cfg))
     lo, hi = optimize_bounds(cfg)
     n_block = int(np.count_nonzero(hi[1:] > lo[1:]))
-    n = sum(nx * ny * _search_evaluations(cfg, k, n_block) for k in (1, 2))
+    n = sum(nx * ny * (1 + _search_evaluations(cfg, k, n_block)) for k in (1, 2))
     _, _, wx, wy = _grid_counts(cfg)
     return n + 5 * wx * wy
 

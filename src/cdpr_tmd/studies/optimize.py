@@ -371,9 +371,16 @@ def optimize_tmd(
     polish_span: float = 0.1,
     candidates: int = 8,
     progress: Callable[[int], None] | None = None,
+    seeds: np.ndarray | None = None,
 ) -> OptimizeResult:
     """The TMD that minimises ``problem``'s objective: differential evolution, then a
     grid polish, then the exact stroke check.
+
+    0. ``seeds`` (designs such as closed-form tunings) are evaluated first, as one
+       batch: they compete with everything the search finds, and the polish may start
+       from one of them, inside or outside the box (the polish grids then span the box
+       widened to hold it), so the result is never worse than the best seed (stroke
+       permitting: step 3 still prefers a candidate within ``max_stroke``).
 
     1. :func:`scipy.optimize.differential_evolution` (``best1bin``, Latin-hypercube
        start, ``vectorized=True``, deferred updating, ``tol = 0`` so it runs every
@@ -408,6 +415,9 @@ def optimize_tmd(
         How many points get the exact stroke check.
     progress : callable, optional
         ``progress(n)`` after each batch of ``n`` simulations.
+    seeds : ndarray, shape (k, 3 n_tmds), optional
+        Designs (m_a kg, k_a N/m, b_a N s/m per TMD) evaluated as candidates; their
+        fixed values (``lo == hi``) must be the problem's.
 
     Returns
     -------
@@ -434,6 +444,9 @@ def optimize_tmd(
         phases.append(phase)
         return f
 
+    if seeds is not None:
+        seeds = np.atleast_2d(np.asarray(seeds, dtype=float))
+        run(seeds, "evolution")
     if n_free == 0:
         run(problem.lower[None, :], "evolution")
     else:
@@ -455,6 +468,8 @@ def optimize_tmd(
         centre = np.log(all_tmd[int(np.argmin(all_f)), free])
         best_f = float(all_f.min())
         half = np.full(n_free, math.log1p(polish_span))
+        # The polish may start from a seed outside the box: the box widens to hold it.
+        lo_u, hi_u = np.minimum(lo_u, centre), np.maximum(hi_u, centre)
         # The free values of each TMD (one block for one TMD).
         owner = np.repeat(np.arange(problem.n_tmds), 3)[free]
         blocks = [np.flatnonzero(owner == q) for q in range(problem.n_tmds)]

@@ -11,10 +11,12 @@ Four designs, each of total TMD mass ``M``:
     tuned to different parts of the workspace.
 ``one_robust``
     One TMD of mass M whose stiffness and damping minimise the worst settling time
-    over the ``[optimize]`` pose grid (:func:`~cdpr_tmd.studies.optimize.optimize_tmd`).
+    over the ``[optimize]`` pose grid (:func:`~cdpr_tmd.studies.optimize.optimize_tmd`),
+    with ``one_den_hartog`` as a candidate (so never worse than it over that grid, even
+    when the ``[optimize]`` box, which does not scale with M, misses it).
 ``two_robust``
     Two TMDs of mass M / 2 each, their four stiffnesses and dampings found the same way
-    with the same budget per free value.
+    with the same budget per free value (``two_den_hartog`` a candidate).
 
 Each design, and no TMD, is then simulated at every pose of the ``[workspace]`` grid.
 """
@@ -111,11 +113,13 @@ def run_several_tmds_study(
     }
     n_sim = 0
     objective = {}
-    for name, n, m in (("one_robust", 1, total_mass), ("two_robust", 2, half)):
+    for name, n, m, dh in (("one_robust", 1, total_mass, designs["one_den_hartog"][:3]),
+                           ("two_robust", 2, half, designs["two_den_hartog"])):  # fmt: skip
         lo = np.array([m, stiffness[0], damping[0]])
         hi = np.array([m, stiffness[1], damping[1]])
         problem = Problem(case, poses, "worst", metric, lo, hi, max_stroke, n_tmds=n)
-        r = optimize_tmd(problem, progress=progress, **budget)
+        # The Den Hartog design of as many TMDs competes: never worse than it.
+        r = optimize_tmd(problem, progress=progress, seeds=dh[None, :], **budget)
         n_sim += r.n_simulations
         designs[name] = r.tmd if n == 2 else np.concatenate([r.tmd, nan3])
         objective[name] = r.objective

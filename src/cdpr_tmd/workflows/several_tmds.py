@@ -17,13 +17,14 @@ from cdpr_tmd.config.grids import (
 )
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.fileio import confined
+from cdpr_tmd.model.validity import mass_ratio_warning
 from cdpr_tmd.studies.optimize import design_case
 from cdpr_tmd.studies.several_tmds import (
     design_summary,
     run_several_tmds_study,
     several_tmds_key,
 )
-from cdpr_tmd.workflows.common import reuse_or_run, study_summary
+from cdpr_tmd.workflows.common import note, reuse_or_run, study_summary
 
 #: The ``[optimize]`` keys the robust searches take (``optimize_tmd`` keywords).
 BUDGET_KEYS = ("popsize", "generations", "seed", "polish_points", "polish_rounds",
@@ -64,6 +65,13 @@ def several_tmds_inputs(cfg: dict) -> tuple:
     return total, case, mass, xs, ys, settings
 
 
+def mass_warnings(case, total_mass: float) -> list[str]:
+    """One line if the total TMD mass (kg) is a mass ratio outside
+    :data:`~cdpr_tmd.model.validity.TMD_MASS_RATIO_RANGE` for ``case``'s platform."""
+    w = mass_ratio_warning("several_tmds.total_mass", total_mass, case.platform_mass)
+    return [w] if w else []
+
+
 def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -> dict:
     """Run (or reuse) the study of ``cfg`` into ``<out_dir>/tmds.nc`` with its figure
     and ``tmds.md``.
@@ -74,9 +82,13 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         ``file``, ``figures``, ``report``, ``n_simulations``, ``n_computed``,
         ``elapsed_s``, ``total_mass`` (kg), ``pose`` and ``corner`` (m), ``grid``
         (nx, ny) and :func:`~cdpr_tmd.studies.several_tmds.design_summary`'s
-        ``designs`` and ``no_tmd``.
+        ``designs`` and ``no_tmd``; ``warnings`` (a list of lines: a total mass outside
+        the tunings' mass-ratio range, also printed on stderr).
     """
     total, case, mass, xs, ys, settings = several_tmds_inputs(cfg)
+    warnings = mass_warnings(case, mass)
+    for w in warnings:
+        note(f"warning: {w}")
     out_dir = Path(out_dir)
     toml = config_to_toml(cfg)
     key = several_tmds_key(case, mass, xs, ys, settings, toml)
@@ -93,6 +105,7 @@ def several_tmds_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False) -
         "corner": [float(ds.attrs["corner_x"]), float(ds.attrs["corner_y"])],
         "grid": [int(xs.size), int(ys.size)],
         "n_objective_poses": len(settings["poses"]),
+        "warnings": warnings,
         **design_summary(ds),
     }
     return study_summary("tmds", ds, path, computed, t0, fields)
