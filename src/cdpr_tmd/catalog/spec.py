@@ -187,6 +187,10 @@ class Study(Generic[S]):
         ``reproduce`` runs it after the paper's study (unless ``--paper-only``).
     options : tuple of Option
         Extra command-line options.
+    warnings : callable
+        ``warnings(settings) -> list of str``: inputs that are allowed but outside where
+        the study's methods are meant to work (printed on stderr, and in the summary's
+        ``warnings``).
     tiny : tuple of str
         ``--set`` overrides that make its smallest meaningful run (seconds): what the
         contract test over every study (``tests/contract/test_studies.py``) runs.
@@ -209,6 +213,7 @@ class Study(Generic[S]):
     applies: Callable[[Case], tuple[str, str] | None] = _always
     in_reproduce: bool = True
     options: tuple[Option, ...] = ()
+    warnings: Callable[[S], list[str]] = lambda s: []
     tiny: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:

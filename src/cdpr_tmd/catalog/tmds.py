@@ -19,6 +19,7 @@ from cdpr_tmd.config.grids import (
 )
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.validity import mass_ratio_warning
 from cdpr_tmd.output.plots import plot_several_tmds
 from cdpr_tmd.output.report import several_tmds_blocks
 from cdpr_tmd.output.text import fmt
@@ -107,6 +108,13 @@ def summarise(s: TMDsSettings, ds) -> dict:
     }
 
 
+def mass_warnings(case: Case, total_mass: float) -> list[str]:
+    """One line if the total TMD mass (kg) is a mass ratio outside
+    :data:`~cdpr_tmd.model.validity.TMD_MASS_RATIO_RANGE` for ``case``'s platform."""
+    w = mass_ratio_warning("tmds.total_mass", total_mass, case.platform_mass)
+    return [w] if w else []
+
+
 def lines(s: dict) -> list[str]:
     out = [f"  no TMD: worst {fmt(s['no_tmd']['worst'], ' s', 4)}, mean "
            f"{fmt(s['no_tmd']['mean'], ' s', 4)}"]  # fmt: skip
@@ -141,6 +149,7 @@ STUDY = Study(
     report=several_tmds_blocks,
     lines=lines,
     applies=applies,
+    warnings=lambda s: mass_warnings(s.case, s.total_mass),
     tiny=(
         "workspace.nx=2",
         "workspace.ny=2",

@@ -20,7 +20,7 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import save_figures
 from cdpr_tmd.output.report import figure_blocks, markdown
-from cdpr_tmd.workflows.common import reuse_or_run
+from cdpr_tmd.workflows.common import note, reuse_or_run
 
 
 def resolve(
@@ -109,14 +109,18 @@ def run_study(
     -------
     dict
         ``file``, ``n_simulations``, ``n_computed`` (0 when the file was reused),
-        ``elapsed_s``, the study's own summary (``Study.summarise``), ``figures`` and
-        ``report`` (the ``<name>.md`` path).
+        ``elapsed_s``, the study's own summary (``Study.summarise``), ``warnings``
+        (``Study.warnings``, also printed on stderr), ``figures`` and ``report`` (the
+        ``<name>.md`` path).
     """
     study = get_study(study) if isinstance(study, str) else study
     if not isinstance(ctx, RunContext):
         ctx = RunContext(out_dir=Path(ctx))
     t0 = time.perf_counter()
     r, s = prepare(study, cfg, options)
+    warnings = list(study.warnings(s))
+    for w in warnings:
+        note(f"warning: {w}")
     path = confined(Path(ctx.out_dir), study.file_name)
     key = study.key(s)
 
@@ -132,6 +136,7 @@ def run_study(
         "n_computed": computed,
         "elapsed_s": time.perf_counter() - t0,
         **study.summarise(s, ds),
+        "warnings": warnings,
     }
     summary["figures"] = [str(p) for p in save_figures(study.figures(ds), path.parent)]
     md = confined(path.parent, f"{study.name}.md")
