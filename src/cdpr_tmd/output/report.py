@@ -692,7 +692,7 @@ def write_report(summary: dict, out_dir: str | Path) -> tuple[Path, Path]:
 
 def pretension_blocks(summary: dict) -> list[tuple]:
     """The pretension study's section (``cdpr-tmd pretension``; ``docs/pretension.md``)
-    from :func:`cdpr_tmd.workflows.pretension.pretension_study`'s summary."""
+    from the pretension study's summary (:mod:`cdpr_tmd.catalog.pretension`)."""
     rows = summary["rows"]
     x, y = summary["pose"]
     head = ["pretension (N)", "f (Hz)", "T_s no TMD (s)", "T_s configured TMD (s)",
@@ -908,7 +908,7 @@ def preset_blocks(preset: dict) -> list[tuple]:
 
 def platform3dof_blocks(summary: dict) -> list[tuple]:
     """The 3-DOF study's section (``cdpr-tmd platform3dof``; ``docs/platform_3dof.md``):
-    its numbers (from :func:`cdpr_tmd.workflows.platform3dof.platform3dof_study`'s
+    its numbers (from the platform3dof study's (:mod:`cdpr_tmd.catalog.platform3dof`)
     summary) and figures."""
     st = summary["stats"]
     blocks: list[tuple] = [
@@ -961,7 +961,7 @@ def platform3dof_blocks(summary: dict) -> list[tuple]:
 def electromagnetic_blocks(summary: dict) -> list[tuple]:
     """The electromagnetic TMD study's section (``cdpr-tmd electromagnetic``;
     ``docs/electromagnetic.md``) from
-    :func:`cdpr_tmd.workflows.electromagnetic.electromagnetic_study`'s summary."""
+    the electromagnetic study's summary (:mod:`cdpr_tmd.catalog.electromagnetic`)."""
     t = summary["tmd"]
     lo, hi = summary["load_resistance_range"]
     curves = summary["curves"]
@@ -1014,7 +1014,7 @@ SEVERAL_TMDS_NAMES = {
 
 def several_tmds_blocks(summary: dict) -> list[tuple]:
     """The ``tmds`` study's section (``cdpr-tmd tmds``; ``docs/several_tmds.md``) from
-    :func:`cdpr_tmd.workflows.several_tmds.several_tmds_study`'s summary."""
+    the tmds study's summary (:mod:`cdpr_tmd.catalog.tmds`)."""
     nx, ny = summary["grid"]
     px, py = summary["pose"]
     cx, cy = summary["corner"]
