@@ -125,6 +125,6 @@ STUDY = Study(
         "amplitude.stiffness_min=16",
         "amplitude.stiffness_max=20",
         "amplitude.stiffness_step=2",
-        "amplitude.n_dampings=1",
+        "amplitude.n_dampings=2",
     ),
 )

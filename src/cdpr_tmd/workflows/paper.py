@@ -429,12 +429,12 @@ def _results_attrs(path: Path) -> dict | None:
 
 def _figure_files(path: Path, out_dir: Path) -> list[str]:
     """The figure files in ``out_dir`` that the results file ``path`` gives (the stems
-    :func:`~cdpr_tmd.output.plots.figures_for` draws, in each saved format); none if
+    :func:`figures_of` draws, in each saved format); none if
     the file cannot be read or drawn."""
     import matplotlib.pyplot as plt
 
     try:
-        figs = figures_for(open_results(path))
+        figs = figures_of(open_results(path, schema_for=schema_for))
     except Exception:  # noqa: BLE001 - a file we cannot draw has no figures of ours
         return []
     for fig in figs.values():
