@@ -4,7 +4,8 @@ Quick use::
 
     from cdpr_tmd import Case, simulate, simulate_batch
     case = Case.paper()                      # the paper's case (documented choices)
-    result, traj = simulate(case, trajectory=True)
+    result = simulate(case, trajectory=True)
+    traj = result.trajectory
     result.settling_time, traj.t, traj.z1
     batch = simulate_batch([case.at_pose(x, -x) for x in (0.0, 0.1, 0.2)])
     batch.settling_time

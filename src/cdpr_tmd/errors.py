@@ -29,6 +29,12 @@ class ConfigError(CdprTmdError, ValueError):
         super().__init__(f"{key}: {message}")
 
 
+class ConfigTypeError(ConfigError, TypeError):
+    """A value or an argument of the wrong type (e.g. ``simulate("paper")``): a
+    :class:`ConfigError` naming it and what is allowed, and also a :class:`TypeError`.
+    """
+
+
 class PoseError(ConfigError):
     """The platform pose is outside the workspace (platform leaves the frame or a
     cable length reaches zero)."""

@@ -123,7 +123,7 @@ def test_trajectory_agrees_with_scipy_dop853(kind, label):
     case = tight(SCIPY_CASES[label](Case.paper().replace(model=kind)), T_SCIPY)
     assert case.excitation.kind == "impulse"  # no applied force after t = 0
     t = np.linspace(0.0, T_SCIPY, 601)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     assert traj.y.shape == (t.size, s.n_states)
     assert np.all(np.isfinite(traj.y))
     for j, name in enumerate(s.states):
@@ -154,7 +154,8 @@ def test_trajectory_agrees_with_scipy_dop853(kind, label):
 
 def energies(case: Case, t: np.ndarray) -> tuple[np.ndarray, object]:
     s = SYSTEMS[case.model]
-    result, traj = simulate(case, t_eval=t)
+    result = simulate(case, t_eval=t)
+    traj = result.trajectory
     assert np.all(np.isfinite(traj.y)), "the trajectory stopped early"
     e = s.energy_numpy(case)
     return np.array([e(y) for y in traj.y]), result
@@ -192,7 +193,7 @@ def test_energy_is_conserved_without_damping(kind, tmd):
     case = tight(case.at_pose(0.1, -0.2), 20.0)
     t = np.linspace(0.0, 20.0, 4001)
     e, result = energies(case, t)
-    assert result.status != SETTLED
+    assert result.status_code != SETTLED and result.status != "SETTLED"
     drift = float(np.max(np.abs(e - e[0])) / e[0])
     assert drift <= 1e-7, f"{kind}: undamped energy drifts by {drift:.3g} E0 over 20 s"
 

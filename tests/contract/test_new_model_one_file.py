@@ -69,8 +69,10 @@ def test_a_new_model_file_is_a_new_model(new_model):
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
 
     t = np.linspace(0.0, 5.0, 501)
-    res_new, traj_new = simulate(case, t_eval=t)
-    res_lin, traj_lin = simulate(lin, t_eval=t)
+    res_new = simulate(case, t_eval=t)
+    traj_new = res_new.trajectory
+    res_lin = simulate(lin, t_eval=t)
+    traj_lin = res_lin.trajectory
     assert res_new.settled
     fields = [f for f in res_lin.__dataclass_fields__ if f not in ("message", "final_state")]
     assert np.array_equal(

@@ -136,7 +136,7 @@ TRUTH = {"air_damping": 0.06, "pretension": 45.0, "tmd_stiffness": 19.0, "tmd_da
 def _synthetic(tmp_path, noise=5e-4, seed=0):
     truth = Case.paper().replace(air_damping=0.06, pretension=45.0).with_tmd(0.057, 19.0, 0.3)
     t = np.linspace(0.0, 4.0, 801)
-    _, tr = simulate(truth, t_eval=t)
+    tr = simulate(truth, t_eval=t).trajectory
     z = tr.z1 + np.random.default_rng(seed).normal(0.0, noise, t.size)
     p = tmp_path / "laser.csv"
     p.write_text("t_s,z1_m\n" + "".join(f"{a:.12g},{b:.12g}\n" for a, b in zip(t, z, strict=True)))

@@ -43,9 +43,9 @@ def test_certified_time_bounds_the_settling_time_and_ends_the_run():
 def test_energy_at_the_certified_time_is_the_band_energy(case):
     """At T_c the energy (NumPy, from the sampled state) equals the potential of the
     cables at |z1| = band: slightly more just before, less just after."""
-    res, _ = simulate(case)
+    res = simulate(case)
     tc = res.certified_time
-    _, traj = simulate(case, t_eval=np.array([tc - 1e-3, tc, tc + 1e-3]))
+    traj = simulate(case, t_eval=np.array([tc - 1e-3, tc, tc + 1e-3])).trajectory
     energy = get_system(case.model).energy_numpy(case)
     e = np.array([energy(traj.y[k]) for k in range(3)])
     cs = case.cables()
@@ -67,7 +67,7 @@ def test_certified_time_is_continuous_where_the_settling_time_jumps():
 
 
 def test_no_certified_time_without_settling():
-    res, _ = simulate(Case.paper().replace(solver=Solver(t_max=2.0)))
+    res = simulate(Case.paper().replace(solver=Solver(t_max=2.0)))
     assert not res.settled
     assert np.isnan(res.certified_time)
 
@@ -76,7 +76,7 @@ def test_final_state_is_the_state_at_t_end():
     """``final_state`` is the state where the integration stopped: its energy is
     ``energy_final``; a trajectory sampled at t_end ends there too."""
     case = Case.paper().at_pose(0.1, -0.2)
-    res, _ = simulate(case)
+    res = simulate(case)
     assert len(res.final_state) == 4
     energy = get_system(case.model).energy_numpy(case)
     assert energy(np.array(res.final_state)) == pytest.approx(res.energy_final, rel=1e-12)

@@ -45,7 +45,8 @@ def test_failed_simulation_exits_1_and_still_reports(capsys):
     out, err = capsys.readouterr()
     assert rc == 1
     d = json.loads(out)
-    assert d["status"] == "failed: solver.max_steps reached"
+    assert d["status"] == "FAILED_MAX_STEPS"
+    assert d["message"] == "failed: solver.max_steps reached"
     assert d["settling_time"] is None
     assert isinstance(d["warnings"], list)
 

@@ -162,7 +162,7 @@ def test_toml_file_and_override_precedence(tmp_path, capsys):
     assert d["parameters"]["tmd"]["mass"] == 0.07  # --set wins over the file
     assert d["parameters"]["tmd"]["stiffness"] == 20.0
     assert d["parameters"]["pose"] == {"x": 0.1, "y": -0.2}
-    expect, _ = simulate(case.with_tmd(mass=0.07))
+    expect = simulate(case.with_tmd(mass=0.07))
     assert d["settling_time"] == pytest.approx(expect.settling_time, rel=1e-12)
 
 
@@ -181,8 +181,8 @@ def test_simulate_json(capsys):
     for key in ("settling_time", "settled", "peak", "t_end", "status", "rest_lengths",
                 "cable_stiffness", "cable_damping"):  # fmt: skip
         assert key in d, key
-    assert d["settled"] is True and d["status"] == "settled"
-    ref, _ = simulate(Case.paper())
+    assert d["settled"] is True and d["status"] == "SETTLED" and d["message"] == "settled"
+    ref = simulate(Case.paper())
     assert d["settling_time"] == pytest.approx(ref.settling_time, rel=1e-12)
     assert d["peak"] == pytest.approx(ref.peak, rel=1e-12)
     assert d["t_end"] >= d["settling_time"]
@@ -211,7 +211,7 @@ def test_simulate_text_and_no_tmd(capsys):
     rc, out, _ = run_cli(capsys, "--no-tmd")
     assert rc == 0
     assert "settling time" in out and "TMD           : none" in out
-    ref, _ = simulate(Case.paper().without_tmd())
+    ref = simulate(Case.paper().without_tmd())
     assert f"{ref.settling_time:.4f} s" in out
 
 
@@ -228,7 +228,7 @@ def test_simulate_plot_and_csv(tmp_path, capsys):
     values = [[float(v) for v in r] for r in rows[1:]]
     assert values[0][:2] == [0.0, 0.0] and values[0][2] == pytest.approx(1.0)  # v0 = J / m_e
     assert all(math.isfinite(v) for r in values for v in r)
-    ref, _ = simulate(Case.paper())
+    ref = simulate(Case.paper())
     assert values[-1][0] == pytest.approx(1.25 * ref.settling_time, rel=1e-9)
 
 

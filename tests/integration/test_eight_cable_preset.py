@@ -32,8 +32,8 @@ def test_the_preset_is_an_eight_cable_robot_with_den_hartog_em_tmd():
 
 def test_the_em_tmd_settles_the_platform_and_its_energy_balance_closes():
     case = load_case(PRESET)
-    with_tmd, _ = simulate(case)
-    without, _ = simulate(case.without_tmd())
+    with_tmd = simulate(case)
+    without = simulate(case.without_tmd())
     assert with_tmd.settled and without.settled
     assert with_tmd.settling_time < 0.05 * without.settling_time
     acc = energy_accounts(with_tmd.energy_initial, with_tmd.energy_final, with_tmd.final_state)

@@ -116,14 +116,14 @@ def test_the_linear_analysis_takes_the_equivalent_damper():
 def test_no_inductance_equals_the_mechanical_tmd(pose):
     case = em_case(load_resistance=7.5).at_pose(*pose)
     mech = mechanical_twin(case)
-    r_em, _ = simulate(case)
-    r_me, _ = simulate(mech)
-    assert r_em.status == r_me.status == SETTLED
+    r_em = simulate(case)
+    r_me = simulate(mech)
+    assert r_em.status_code == r_me.status_code == SETTLED
     assert r_em.settling_time == pytest.approx(r_me.settling_time, rel=1e-6)
     assert r_em.peak == pytest.approx(r_me.peak, rel=1e-9)
     t = np.linspace(0.0, 1.2 * r_me.settling_time, 1201)
-    _, a = simulate(case, t_eval=t)
-    _, b = simulate(mech, t_eval=t)
+    a = simulate(case, t_eval=t).trajectory
+    b = simulate(mech, t_eval=t).trajectory
     for name in ("z1", "v1", "z2", "v2"):
         x, y = getattr(a, name), getattr(b, name)
         err = np.max(np.abs(x - y)) / np.max(np.abs(y))
@@ -134,8 +134,8 @@ def test_no_inductance_equals_the_mechanical_tmd(pose):
 def test_the_em_model_with_a_mechanical_tmd_is_the_paper_model():
     """model.kind = "nonlinear_em" with a mechanical TMD: the coil is off."""
     case = Case.paper().replace(solver=TIGHT)
-    r_em, _ = simulate(case.replace(model="nonlinear_em"))
-    r_nl, _ = simulate(case)
+    r_em = simulate(case.replace(model="nonlinear_em"))
+    r_nl = simulate(case)
     assert r_em.settling_time == pytest.approx(r_nl.settling_time, rel=1e-6)
     acc = energy_accounts(r_em.energy_initial, r_em.energy_final, r_em.final_state)
     assert acc["harvested_energy"] == acc["coil_loss"] == acc["friction_loss"] == 0.0
@@ -155,8 +155,8 @@ BALANCE_CASES = {
 @pytest.mark.parametrize("label", list(BALANCE_CASES))
 def test_the_energy_balance_closes(label):
     case = em_case(**BALANCE_CASES[label]).at_pose(0.1, -0.05)
-    r, _ = simulate(case)
-    assert r.status == SETTLED
+    r = simulate(case)
+    assert r.status_code == SETTLED
     acc = energy_accounts(r.energy_initial, r.energy_final, r.final_state)
     assert acc["harvested_energy"] > 0.05 * r.energy_initial
     assert acc["coil_loss"] == pytest.approx(
@@ -170,7 +170,7 @@ def test_the_energy_balance_closes(label):
 def test_energy_never_increases(label):
     case = em_case(**BALANCE_CASES[label])
     t = np.linspace(0.0, 6.0, 12001)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     e = np.array([EM.energy_numpy(case)(y) for y in traj.y])
     assert np.max(np.diff(e)) <= 1e-9 * e[0]
     assert e[-1] < 0.1 * e[0]
@@ -188,7 +188,7 @@ def test_the_engine_agrees_with_scipy_with_inductance_and_friction():
     case = em_case(inductance=5e-3, friction=0.02, friction_velocity=1e-2).at_pose(-0.1, 0.2)
     T = 2.0
     t = np.linspace(0.0, T, 401)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     f = EM.rhs_numpy(case)
     ref = solve_ivp(lambda tt, y: f(tt, y), (0.0, T), np.asarray(EM.pack(case).y0),
                     method="DOP853", rtol=1e-13, atol=1e-15, t_eval=t)  # fmt: skip
@@ -202,12 +202,12 @@ def test_the_engine_agrees_with_scipy_with_inductance_and_friction():
 
 def test_the_response_tends_to_the_algebraic_current_as_the_inductance_vanishes():
     t = np.linspace(0.0, 3.0, 601)
-    _, ref = simulate(em_case(), t_eval=t)
+    ref = simulate(em_case(), t_eval=t).trajectory
     scale = np.max(np.abs(ref.z1))
     errs = []
     for ind in (1e-2, 1e-3, 1e-4):
         case = em_case(inductance=ind)
-        _, traj = simulate(case, t_eval=t)
+        traj = simulate(case, t_eval=t).trajectory
         errs.append(np.max(np.abs(traj.z1 - ref.z1)) / scale)
         cur = coil_current(case, traj.y)
         cur0 = coil_current(em_case(), ref.y)

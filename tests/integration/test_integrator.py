@@ -255,9 +255,9 @@ def test_default_tolerances_are_converged(tmd):
     default = case.solver
     tight = Solver(t_max=default.t_max, rtol=1e-11, atol=1e-14)
     brief = Solver(t_max=default.t_max, rtol=1e-8, atol=1e-11)
-    r_def, _ = simulate(case)
-    r_brief, _ = simulate(case.replace(solver=brief))
-    r_tight, _ = simulate(case.replace(solver=tight))
+    r_def = simulate(case)
+    r_brief = simulate(case.replace(solver=brief))
+    r_tight = simulate(case.replace(solver=tight))
     assert r_def.settled and r_brief.settled and r_tight.settled
     print(
         f"\n{'TMD' if tmd else 'no TMD'}: T_s = {r_def.settling_time:.9f} s (defaults rtol "
@@ -281,7 +281,7 @@ def test_default_tolerances_hold_for_any_impulse_size(impulse, tmd):
     case = Case.paper().replace(excitation=Excitation("impulse", impulse))
     if not tmd:
         case = case.without_tmd()
-    r, _ = simulate(case)
-    tight, _ = simulate(case.replace(solver=Solver(rtol=1e-11, atol=1e-14)))
+    r = simulate(case)
+    tight = simulate(case.replace(solver=Solver(rtol=1e-11, atol=1e-14)))
     assert r.settled and tight.settled
     assert abs(r.settling_time - tight.settling_time) < 1e-3

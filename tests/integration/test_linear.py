@@ -170,7 +170,7 @@ def test_tuning_search_finds_the_best_grid_point_and_refines():
     assert (one.stiffness, one.damping) == pytest.approx((ks[i // 4], bs[i % 4]), rel=1e-12)
     (two,), n2 = tuning_search(case, [m], [box], points=4, rounds=2)
     assert n2 == 32 and two.settling_time <= one.settling_time
-    r, _ = simulate(case.with_tmd(mass=m, stiffness=two.stiffness, damping=two.damping))
+    r = simulate(case.with_tmd(mass=m, stiffness=two.stiffness, damping=two.damping))
     assert r.settling_time == pytest.approx(two.settling_time, rel=1e-12)
 
 
@@ -182,7 +182,7 @@ def test_mass_ratio_study_closed_forms_are_simulated_as_given():
     for j, (name, t) in enumerate(cf.items()):
         assert TUNINGS[j] == name
         assert s["stiffness"][0, j] == t.stiffness and s["damping"][0, j] == t.damping
-        r, _ = simulate(case.with_tmd(mass=0.05, stiffness=t.stiffness, damping=t.damping))
+        r = simulate(case.with_tmd(mass=0.05, stiffness=t.stiffness, damping=t.damping))
         assert s["settling_time"][0, j] == pytest.approx(r.settling_time, rel=1e-12)
     assert s["n_simulations"] == study_size(1, 3, 1)
 

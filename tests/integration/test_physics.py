@@ -119,8 +119,11 @@ def test_small_amplitude_frequency(pose):
     period = 2 * math.pi / omega
     n_periods = 120
     t = np.linspace(0.0, n_periods * period, n_periods * 200 + 1)
-    result, traj = simulate(case, t_eval=t)
-    assert result.status == 1  # never settles without damping
+    result = simulate(case, t_eval=t)
+    traj = result.trajectory
+    assert (
+        result.status == "NOT_SETTLED" and result.status_code == 1
+    )  # never settles without damping
     tc = upward_zero_crossings(t, traj.z1)
     assert tc.size >= n_periods - 1
     measured = np.polyfit(np.arange(tc.size), tc, 1)[0]
@@ -144,7 +147,8 @@ def test_energy_conserved_without_damping():
     assert case.tmd.enabled and case.tmd.damping == 0.0
     period = 2 * math.pi / case.natural_frequency()
     t = np.linspace(0.0, 100 * period, 20001)
-    result, traj = simulate(case, t_eval=t)
+    result = simulate(case, t_eval=t)
+    traj = result.trajectory
     e = energies(case, traj)
     e0 = case.excitation.impulse**2 / (2 * case.platform_mass)  # 0.5 J after the impulse
     assert e[0] == pytest.approx(e0, rel=1e-15)
@@ -173,7 +177,8 @@ def test_energy_never_increases_with_damping(variant):
         case = case.replace(air_damping=0.0, damping=NO_CABLE_DAMPING)
     case = case.replace(solver=Solver(t_max=30.0, rtol=1e-11, atol=1e-14))
     t = np.linspace(0.0, 20.0, 40001)
-    result, traj = simulate(case, t_eval=t)
+    result = simulate(case, t_eval=t)
+    traj = result.trajectory
     e = energies(case, traj)
     e0 = e[0]
     assert np.max(np.diff(e)) <= 1e-12 * e0
@@ -190,7 +195,7 @@ def test_linear_model_simulation_matches_matrix_exponential(tmd):
     if not tmd:
         case = case.without_tmd()
     t = np.linspace(0.0, 5.0, 501)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     exact = linear_parameters(case).impulse_response(t, case.excitation.impulse)
     scale = np.max(np.abs(exact[:, 0]))
     np.testing.assert_allclose(traj.z1, exact[:, 0], rtol=0, atol=1e-7 * scale)
@@ -224,7 +229,7 @@ def test_eigenvalues_match_simulated_decay():
     assert rates.max() / rates.min() > 3  # well-separated modes (precondition)
     slow = lam[np.argmin(rates)]
     t = np.linspace(0.0, 20.0, 200001)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     a = np.abs(traj.z1)
     i = np.nonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:]))[0] + 1
     la, lb, lc = np.log(a[i - 1]), np.log(a[i]), np.log(a[i + 1])
@@ -333,5 +338,5 @@ def test_workspace_symmetry_of_settling_time():
     # Distinct poses are not trivially equal (the test can fail).
     assert np.unique(np.round(ts[:, 0], 6)).size == ts.shape[0]
     # The single-case API gives the batch's numbers.
-    one, _ = simulate(cases[7])
+    one = simulate(cases[7])
     assert one.settling_time == pytest.approx(res.settling_time[7], rel=1e-12)

@@ -24,14 +24,14 @@ def test_reduces_to_the_1dof_model_at_the_centre(tmd):
     c3 = c3 if tmd else c3.without_tmd()
     c1 = c3.replace(model="nonlinear")
     assert np.array_equal(equilibrium_tensions(c3).tensions, np.asarray(c1.pretension))
-    (r3, _), (r1, _) = simulate(c3), simulate(c1)
+    r3, r1 = simulate(c3), simulate(c1)
     assert r3.settled and r1.settled
     # Measured: 2e-10 s (TMD) and 5e-9 s (no TMD, 164 s) at these tolerances.
     assert abs(r3.settling_time - r1.settling_time) <= 1e-7 * r1.settling_time
     assert r3.peak == pytest.approx(r1.peak, rel=1e-9)
     t = np.linspace(0.0, min(20.0, r1.settling_time), 2001)
-    _, tr3 = simulate(c3, t_eval=t)
-    _, tr1 = simulate(c1, t_eval=t)
+    tr3 = simulate(c3, t_eval=t).trajectory
+    tr1 = simulate(c1, t_eval=t).trajectory
     scale = np.max(np.abs(tr1.z1))
     # Two solvers' global errors (different step sequences: the error norm has more
     # states); measured 5e-8 of the peak over 20 s without a TMD.
@@ -43,7 +43,7 @@ def test_reduces_to_the_1dof_model_at_the_centre(tmd):
 
 def test_off_centre_impulse_moves_the_platform_in_plane():
     c = BASE.at_pose(0.2, -0.15)
-    _, tr = simulate(c, t_eval=np.linspace(0.0, 2.0, 2001))
+    tr = simulate(c, t_eval=np.linspace(0.0, 2.0, 2001)).trajectory
     peak_z = np.max(np.abs(tr.z1))
     inplane = max(np.max(np.abs(tr.x1)), np.max(np.abs(tr.y1)))
     assert 1e-7 < inplane < 0.05 * peak_z
@@ -101,7 +101,7 @@ def test_energy_never_increases_off_centre():
         solver=Solver(t_max=10.0, rtol=1e-11, atol=1e-13, max_steps=10_000_000)
     )
     t = np.linspace(0.0, 10.0, 20001)
-    _, tr = simulate(case, t_eval=t)
+    tr = simulate(case, t_eval=t).trajectory
     e = SYS.energy_numpy(case)
     en = np.array([e(y) for y in tr.y])
     assert np.max(np.diff(en)) <= 1e-9 * en[0]

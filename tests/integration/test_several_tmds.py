@@ -43,8 +43,10 @@ def test_identical_tmds_splitting_one_give_its_response(n, pose):
     assert many.system_kind == f"nonlinear_{n}tmd"
     assert many.mass_ratio == pytest.approx(one.mass_ratio, rel=1e-15)
     t = np.linspace(0.0, 12.0, 2401)
-    r1, a = simulate(one, t_eval=t)
-    rn, b = simulate(many, t_eval=t)
+    r1 = simulate(one, t_eval=t)
+    a = r1.trajectory
+    rn = simulate(many, t_eval=t)
+    b = rn.trajectory
     for name in ("z1", "v1"):
         scale = float(np.max(np.abs(getattr(a, name))))
         err = float(np.max(np.abs(getattr(a, name) - getattr(b, name))))
@@ -60,11 +62,11 @@ def test_identical_tmds_splitting_one_give_its_response(n, pose):
 def test_one_tmd_on_a_two_slot_model_is_the_paper_model():
     one = tight(Case.paper(), 12.0)
     slot = one.replace(model="nonlinear_2tmd")
-    r1, _ = simulate(one)
-    r2, _ = simulate(slot)
+    r1 = simulate(one)
+    r2 = simulate(slot)
     assert r2.settling_time == pytest.approx(r1.settling_time, abs=1e-8)
-    r0, _ = simulate(one.without_tmd().replace(solver=Solver(t_max=400.0, **TIGHT)))
-    r3, _ = simulate(slot.without_tmd().replace(solver=Solver(t_max=400.0, **TIGHT)))
+    r0 = simulate(one.without_tmd().replace(solver=Solver(t_max=400.0, **TIGHT)))
+    r3 = simulate(slot.without_tmd().replace(solver=Solver(t_max=400.0, **TIGHT)))
     assert r3.settling_time == pytest.approx(r0.settling_time, abs=1e-7)
 
 
@@ -77,7 +79,7 @@ def test_different_tmds_agree_with_scipy_dop853(n):
     case = tight(Case.paper().at_pose(-0.1, 0.25).with_tmds(different_tmds()[:n]), 3.0)
     s = get_system(case.system_kind)
     t = np.linspace(0.0, 3.0, 601)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     f = s.rhs_numpy(case)
     ref = solve_ivp(
         lambda tt, y: f(tt, y), (0.0, 3.0), np.asarray(s.pack(case).y0), method="DOP853",
@@ -95,7 +97,8 @@ def test_energy_with_different_tmds_never_rises_and_is_conserved_undamped():
     case = tight(Case.paper().with_tmds(different_tmds()), 10.0)
     s = get_system(case.system_kind)
     t = np.linspace(0.0, 10.0, 4001)
-    res, traj = simulate(case, t_eval=t)
+    res = simulate(case, t_eval=t)
+    traj = res.trajectory
     energy = s.energy_numpy(case)
     e = np.array([energy(y) for y in traj.y])
     assert res.energy_initial == pytest.approx(e[0], rel=1e-12)
@@ -105,7 +108,7 @@ def test_energy_with_different_tmds_never_rises_and_is_conserved_undamped():
         [dataclasses.replace(x, damping=0.0) for x in different_tmds()]
     )
     free = free.at_pose(0.1, -0.2)
-    _, traj = simulate(free, t_eval=t)
+    traj = simulate(free, t_eval=t).trajectory
     energy = s.energy_numpy(free)
     e = np.array([energy(y) for y in traj.y])
     assert np.max(np.abs(e - e[0])) <= 1e-8 * e[0]
@@ -224,7 +227,7 @@ def test_small_impulse_response_is_the_linear_closed_form(n):
     case = tight(Case.paper().at_pose(0.2, -0.1), 4.0).with_tmds(different_tmds()[:n])
     case = case.replace(excitation=Excitation("impulse", j))
     t = np.linspace(0.0, 4.0, 401)
-    _, traj = simulate(case, t_eval=t)
+    traj = simulate(case, t_eval=t).trajectory
     exact = linear_tmds(case).impulse_response(t, j)
     for q in range(exact.shape[1]):
         scale = float(np.max(np.abs(exact[:, q])))
@@ -258,7 +261,7 @@ def test_a_study_chunk_may_mix_models():
     batch = pack_by_model(cases)
     assert isinstance(batch, SplitBatch) and len(batch.parts) == 3
     rows = run_batch_rows(batch)
-    one = [simulate(c)[0].settling_time for c in cases]
+    one = [simulate(c).settling_time for c in cases]
     assert rows[:, O_SETTLING].tolist() == one
     raw, stats = run_cases(cases, key="mixed", chunk_size=3)
     assert np.array_equal(raw, rows) and stats.n_computed == 4

@@ -53,7 +53,7 @@ def test_study_file_designs_and_reuse(study):
     i = 3
     tm = ds["design_tmd"].values[i]
     x, y = float(ds["x"].values[-1]), float(ds["y"].values[0])
-    r, _ = simulate(design_case(Case.paper().at_pose(x, y), tm))
+    r = simulate(design_case(Case.paper().at_pose(x, y), tm))
     assert ds["settling_time"].values[i, 0, -1] == r.settling_time
     # Every TMD design settles far sooner than no TMD.
     assert np.all(ds["reduction_percent"].values > 50.0)
@@ -72,7 +72,7 @@ def test_robust_two_tmds_not_worse_than_its_own_search_start():
     p = Problem(case, poses, "worst", "settling", lo, hi, 0.5, n_tmds=2)
     r = optimize_tmd(p, popsize=4, generations=2, polish_points=3, polish_rounds=1, candidates=2)
     assert r.tmd.shape == (6,)
-    worst = max(simulate(design_case(case.at_pose(*q), r.tmd))[0].settling_time for q in poses)
+    worst = max(simulate(design_case(case.at_pose(*q), r.tmd)).settling_time for q in poses)
     assert worst == pytest.approx(r.objective, rel=1e-12)
 
 

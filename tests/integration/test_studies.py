@@ -44,9 +44,9 @@ def test_small_sweep_matches_one_by_one_simulation():
     assert stats.n_computed == 1 + masses.size * stiff.size
     for i, m in enumerate(masses):
         for j, k in enumerate(stiff):
-            r, _ = simulate(case.with_tmd(mass=m, stiffness=k))
+            r = simulate(case.with_tmd(mass=m, stiffness=k))
             assert ds.settling_time.values[i, j] == r.settling_time
-    r0, _ = simulate(case.without_tmd())
+    r0 = simulate(case.without_tmd())
     assert float(ds.settling_time_no_tmd) == r0.settling_time
     opt = sweep_optimum(ds)
     assert opt["optimum_settling_time"] == np.nanmin(ds.settling_time.values)
@@ -88,7 +88,7 @@ def test_small_workspace_matches_simulation_and_is_symmetric():
     t_tm = ds.settling_time_tmd.values
     for iy, y in enumerate(ys):
         for ix, x in enumerate(xs):
-            r, _ = simulate(case.at_pose(x, y))
+            r = simulate(case.at_pose(x, y))
             assert t_tm[iy, ix] == r.settling_time
     for t in (t_no, t_tm):
         np.testing.assert_allclose(t, t[:, ::-1], rtol=1e-9)  # x -> -x

@@ -32,7 +32,7 @@ def study() -> dict:
     ds, _ = run_sweep(case, masses, stiff)
     extended = sweep_optimum(ds)
     stated = sweep_optimum(ds, stiffness_max=cfg["sweep"]["stiffness_max"])
-    paper_tmd, _ = simulate(case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS))
+    paper_tmd = simulate(case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS))
     xs, ys = workspace_axes(cfg)
     ws, _ = run_workspace(
         case.with_tmd(extended["optimum_mass"], extended["optimum_stiffness"]), xs, ys

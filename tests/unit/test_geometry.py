@@ -127,7 +127,7 @@ def test_eight_cable_layout_from_config(tmp_path):
 
     from cdpr_tmd import simulate
 
-    result, _ = simulate(case)
+    result = simulate(case)
     assert result.settled
     assert 0.0 < result.settling_time < result.t_end
     assert result.energy_initial == pytest.approx(0.5, rel=1e-14)  # J^2 / (2 m_e)

@@ -85,8 +85,8 @@ def test_linear_oscillator_settling_time_within_envelope_bounds(air_damping):
     osc = Oscillator(case)
     a = osc.analysis()
     assert a["margin"] > 5e-3  # well-conditioned: the last extremum is clearly outside
-    result, _ = simulate(case)
-    assert result.status == SETTLED
+    result = simulate(case)
+    assert result.status_code == SETTLED and result.status == "SETTLED"
     assert result.peak == pytest.approx(a["peak"], rel=1e-6)
     assert result.band == pytest.approx(a["band"], rel=1e-6)
     ts = result.settling_time
@@ -113,14 +113,16 @@ def test_settling_info_on_sampled_oscillator_matches_closed_form():
     assert info.band == pytest.approx(0.02 * info.peak, rel=1e-15)
     assert info.settling_time == pytest.approx(a["ts"], abs=0.1 * dt)
     # And on the engine's sampled trajectory of the same case.
-    result, traj = simulate(case, t_eval=t)
+    result = simulate(case, t_eval=t)
+    traj = result.trajectory
     info2 = settling_info(traj.t, traj.z1)
     assert info2.settling_time == pytest.approx(result.settling_time, abs=0.1 * dt)
 
 
 def test_settling_info_agrees_with_engine_on_nonlinear_case():
     case = Case.paper()
-    result, traj = simulate(case, t_eval=np.arange(0.0, 12.0, 5e-4))
+    result = simulate(case, t_eval=np.arange(0.0, 12.0, 5e-4))
+    traj = result.trajectory
     info = settling_info(traj.t, traj.z1)
     assert info.settled
     assert info.peak == pytest.approx(result.peak, rel=1e-4)
@@ -154,19 +156,21 @@ def test_settling_info_hand_examples():
 
 def test_absolute_band():
     case = Case.paper().replace(settling=Settling("absolute", 1e-3))
-    result, traj = simulate(case, t_eval=np.arange(0.0, 12.0, 5e-4))
+    result = simulate(case, t_eval=np.arange(0.0, 12.0, 5e-4))
+    traj = result.trajectory
     assert result.band == 1e-3
     info = settling_info(traj.t, traj.z1, band=1e-3, mode="absolute")
     assert info.settling_time == pytest.approx(result.settling_time, abs=5e-4)
     # A band larger than any displacement: settled at t = 0.
-    big, _ = simulate(case.replace(settling=Settling("absolute", 1.0)))
+    big = simulate(case.replace(settling=Settling("absolute", 1.0)))
     assert big.settled and big.settling_time == 0.0
 
 
 def test_trajectory_pass_does_not_change_the_result():
     case = Case.paper()
-    r1, _ = simulate(case)
-    r2, traj = simulate(case, trajectory=True)
+    r1 = simulate(case)
+    r2 = simulate(case, trajectory=True)
+    traj = r2.trajectory
     assert r1 == r2
     # Inside the band from the settling time to the end of the default horizon.
     after = traj.t >= r1.settling_time + 1e-9
@@ -188,8 +192,8 @@ def _undamped():
 
 
 def test_undamped_case_is_not_settled():
-    result, _ = simulate(_undamped())
-    assert result.status == NOT_SETTLED == 1
+    result = simulate(_undamped())
+    assert result.status_code == NOT_SETTLED == 1
     assert not result.settled and not result.failed
     assert math.isnan(result.settling_time)
     assert result.t_end == pytest.approx(20.0, rel=1e-15)
@@ -202,7 +206,7 @@ def test_undamped_case_is_not_settled():
     d = result.to_dict()
     assert d["settling_time"] is None
     assert d["settled"] is False and d["status_code"] == 1
-    assert "not settled" in d["status"]
+    assert d["status"] == result.status == "NOT_SETTLED" and "not settled" in d["message"]
     json.dumps(d, allow_nan=False)  # no NaN left anywhere
     for k, v in d.items():
         assert not (isinstance(v, float) and math.isnan(v)), k
@@ -216,8 +220,8 @@ def test_batch_reports_the_same_status():
 
 
 def test_max_steps_reached_is_a_failure():
-    result, _ = simulate(Case.paper().replace(solver=Solver(max_steps=10)))
-    assert result.status == FAILED_MAX_STEPS == 4
+    result = simulate(Case.paper().replace(solver=Solver(max_steps=10)))
+    assert result.status_code == FAILED_MAX_STEPS == 4
     assert result.failed and not result.settled
     assert math.isnan(result.settling_time)
     assert result.n_steps + result.n_rejected == 10
@@ -229,7 +233,8 @@ def test_max_steps_reached_is_a_failure():
 
 def test_pulse_excitation_settles_and_reports_energy_after_pulse():
     ex = Excitation("rectangular", peak_force=5.0, duration=0.2)
-    result, traj = simulate(Case.paper().replace(excitation=ex), t_eval=np.array([0.0, 0.2]))
+    result = simulate(Case.paper().replace(excitation=ex), t_eval=np.array([0.0, 0.2]))
+    traj = result.trajectory
     assert result.settled
     assert traj.z1[0] == 0.0 and traj.v1[0] == 0.0  # pulses start from rest
     assert result.energy_initial > 0

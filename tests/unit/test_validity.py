@@ -109,7 +109,7 @@ def test_linear_model_flagged_where_its_force_departs():
     assert linear_force_deviation(lin, 1e-4) < 1e-3
     assert validity_warnings(lin, 1e-3) == []
     # the built-in impulse (peak about 5 cm) is far outside the linearisation
-    res, _ = simulate(lin)
+    res = simulate(lin)
     assert linear_force_deviation(lin, res.peak) > LINEAR_FORCE_DEVIATION
     assert any("linear model" in w for w in validity_warnings(lin, res.peak))
     # the nonlinear model is not checked against its linearisation
@@ -132,7 +132,8 @@ def test_default_case_has_an_empty_warnings_list(capsys):
     assert out["warnings"] == []
     assert main(["simulate", "--json", "--no-tmd"]) == 0
     assert json.loads(capsys.readouterr().out)["warnings"] == []
-    res, traj = simulate(Case.paper(), trajectory=True)
+    res = simulate(Case.paper(), trajectory=True)
+    traj = res.trajectory
     stroke = float(np.max(np.abs(traj.z2 - traj.z1)))
     assert validity_warnings(Case.paper(), res.peak, stroke) == []
 
@@ -155,7 +156,7 @@ def test_tiny_platform_huge_impulse_is_flagged_in_the_json(capsys, tmp_path):
 
 def test_tiny_platform_huge_impulse_through_the_api():
     case = _extreme_case()
-    res, _ = simulate(case)
+    res = simulate(case)
     assert res.peak > 10 * peak_limit(case)
     w = validity_warnings(case, res.peak)
     assert w and "frame span" in w[0]

@@ -82,7 +82,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
         check_figure_path(args.plot, "--plot")
     want_traj = bool(args.plot or args.csv)
-    result, traj = simulate(case, trajectory=want_traj, n_samples=args.samples)
+    result = simulate(case, trajectory=want_traj, n_samples=args.samples)
+    traj = result.trajectory
     if traj is not None and args.csv:
         buf = io.StringIO()
         w = csv.writer(buf)
@@ -109,7 +110,7 @@ def _simulate(args: argparse.Namespace) -> int:
             band=result.band,
             settling_time=result.settling_time if result.settled else None,
             title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
-            note=None if result.settled else result.to_dict()["status"],
+            note=None if result.settled else result.message,
             name=Path(args.plot).name,
         )
         save(fig, [args.plot], key="--plot")
@@ -139,7 +140,7 @@ def _simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary, allow_nan=False))
     else:
         ts = f"{result.settling_time:.4f} s" if result.settled else "not settled"
-        print(f"status        : {summary['status']}")
+        print(f"status        : {result.message}")
         print(f"settling time : {ts}")
         print(f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)")
         print(f"t_end         : {result.t_end:.4f} s, {result.n_steps} steps")

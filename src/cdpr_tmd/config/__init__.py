@@ -15,6 +15,7 @@ from cdpr_tmd.config.keys import KEYS, key_table_text
 from cdpr_tmd.config.loader import (
     SCHEMA,
     case_from_config,
+    config_from_case,
     config_to_toml,
     default_config,
     load_case,
@@ -33,6 +34,7 @@ __all__ = [
     "KEYS",
     "SCHEMA",
     "case_from_config",
+    "config_from_case",
     "config_to_toml",
     "default_config",
     "load_case",

@@ -9,10 +9,30 @@ import math
 import numpy as np
 
 from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
-from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.errors import ConfigError, ConfigTypeError
 
 #: Most points one grid axis may have.
 MAX_AXIS_POINTS = 100_000
+
+
+def grid_values(name: str, values: object, what: str) -> np.ndarray:
+    """A study grid given as an array (the Python API's ``run_sweep(case, masses,
+    stiffnesses)``, ...), checked: a float array of shape (n,), n >= 1, every value
+    finite.  Else a ConfigError naming the argument ``name``; ``what`` says what the
+    values are, with their unit (e.g. ``"TMD masses, kg"``)."""
+    allowed = f"a non-empty 1-D array of finite {what}"
+    try:
+        v = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigTypeError(name, f"must be {allowed}, got {values!r:.80}") from None
+    if v.ndim != 1:
+        raise ConfigError(name, f"must be {allowed}, got an array of shape {v.shape}")
+    if v.size == 0:
+        raise ConfigError(name, f"must be {allowed}, got an empty grid")
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise ConfigError(name, f"must be {allowed}; {name}[{bad[0]}] is {v[bad[0]]}")
+    return v
 
 
 def axis_size(name: str, lo: float, hi: float, step: float) -> int:

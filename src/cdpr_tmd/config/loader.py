@@ -15,7 +15,9 @@ The key table is in the docstring of :mod:`cdpr_tmd.config` and in
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
+import os
 import re
 import sys
 from collections.abc import Callable, Iterable
@@ -44,7 +46,7 @@ from cdpr_tmd.config.keys import (
     MAX_OVERRIDE_CHARS,
     SCHEMA,
 )
-from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.errors import ConfigError, ConfigTypeError
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
@@ -70,6 +72,7 @@ from cdpr_tmd.model.params import (
 __all__ = [
     "SCHEMA",
     "case_from_config",
+    "config_from_case",
     "config_to_toml",
     "default_config",
     "load_case",
@@ -432,6 +435,41 @@ def _print_warning(message: str) -> None:
     print(f"cdpr-tmd: warning: {message}", file=sys.stderr)
 
 
+def _path_and_overrides(path: object, overrides: object) -> tuple[Path | None, list[str]]:
+    """The arguments of :func:`load_config` checked: ``(path or None, override
+    items)``; a ConfigError naming ``path`` or ``overrides`` otherwise."""
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    elif isinstance(overrides, (bytes, dict)) or not hasattr(overrides, "__iter__"):
+        raise ConfigTypeError(
+            "overrides",
+            f"must be a list of 'section.key=value' strings (as --set), got {overrides!r}",
+        )
+    overrides = list(overrides)
+    if isinstance(path, (list, tuple)):  # load_case(["tmd.mass=0.06"]): the --set items
+        if overrides:
+            raise ConfigError(
+                "path",
+                "is a list (taken as --set items) and overrides are given too: pass a "
+                "file path (or None) and the items as overrides=[...]",
+            )
+        path, overrides = None, list(path)
+    elif path is not None and not isinstance(path, (str, os.PathLike)):
+        raise ConfigTypeError(
+            "path",
+            f"must be a configuration file path (str or Path), a list of "
+            f"'section.key=value' strings, or None, got {type(path).__name__} {path!r}",
+        )
+    for i, item in enumerate(overrides):
+        if not isinstance(item, str):
+            raise ConfigTypeError(
+                "overrides",
+                f"must hold only 'section.key=value' strings (as --set); item {i} is "
+                f"{type(item).__name__} {item!r}",
+            )
+    return (None if path is None else Path(path)), overrides
+
+
 def load_config(
     path: str | Path | None = None,
     overrides: Iterable[str] = (),
@@ -446,14 +484,17 @@ def load_config(
     Parameters
     ----------
     path : str or Path, optional
-        A TOML file; its keys replace the built-in ones.
-    overrides : iterable of str
-        ``"section.key=value"`` items, applied in order after the file.
+        A TOML file; its keys replace the built-in ones.  A list (or tuple) of strings
+        here is taken as ``overrides`` (``load_config(["tmd.mass=0.06"])``: the
+        built-in case with that ``--set``).
+    overrides : iterable of str, or str
+        ``"section.key=value"`` items (as ``--set``), applied in order after the file;
+        one string is one item.
     warn : callable, optional
         Receives one line per ``--set`` key given twice (default: printed on stderr as
         ``cdpr-tmd: warning: ...``; None: silent).
     """
-    overrides = list(overrides)
+    path, overrides = _path_and_overrides(path, overrides)
     cfg = default_config()
     if path is not None:
         user = read_config_file(path)
@@ -551,9 +592,86 @@ def case_from_config(cfg: dict) -> Case:
     )
 
 
-def load_case(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Case:
-    """``case_from_config(load_config(path, overrides))``."""
+def load_case(
+    path: str | Path | Iterable[str] | None = None, overrides: Iterable[str] | str = ()
+) -> Case:
+    """The case of a configuration: ``case_from_config(load_config(path, overrides))``.
+
+    Parameters
+    ----------
+    path : str or Path, or list of str, optional
+        A TOML configuration file (None: the built-in ``paper.toml``).  A list of
+        ``"section.key=value"`` strings is taken as the overrides:
+        ``load_case(["tmd.mass=0.06"])`` is ``load_case(None, ["tmd.mass=0.06"])``.
+    overrides : iterable of str, or str
+        ``--set`` items, applied in order after the file; one string is one item.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    ConfigError
+        A bad key or value (naming the key and the allowed range), or a bad argument
+        (naming ``path`` or ``overrides``; a wrong type is a
+        :class:`~cdpr_tmd.errors.ConfigTypeError`, also a TypeError).
+    """
     return case_from_config(load_config(path, overrides))
+
+
+def _law_config(law: LinearLaw, presets: dict[str, LinearLaw]) -> str | dict[str, float]:
+    for name, preset in presets.items():
+        if preset == law:
+            return name
+    return {"slope": float(law.slope), "intercept": float(law.intercept)}
+
+
+def _tmd_config(t: TMD) -> dict[str, Any]:
+    return {f.name: getattr(t, f.name) for f in dataclasses.fields(t) if f.compare}
+
+
+def config_from_case(case: Case) -> dict[str, Any]:
+    """The configuration sections that describe ``case`` (the inverse of
+    :func:`case_from_config`): ``robot``, ``pose``, ``cable``, ``tmd`` (a ``[[tmd]]``
+    list for several TMDs), ``excitation``, ``settling``, ``solver``, ``model`` and
+    ``tension``, SI units.  ``load_config`` of its TOML (:func:`config_to_toml`)
+    gives back the same case (a cable law as a preset name when it is one, else as
+    ``{slope, intercept}``).
+
+    Parameters
+    ----------
+    case : Case
+
+    Returns
+    -------
+    dict
+        Section name to table (or list of tables for ``tmd``).
+    """
+    if not isinstance(case, Case):
+        raise ConfigTypeError("case", f"must be a Case, got {type(case).__name__}")
+    pt = case.pretension
+    tmds = [_tmd_config(t) for t in case.tmds] if case.extra_tmds else _tmd_config(case.tmd)
+    return {
+        "robot": {
+            "platform_mass": float(case.platform_mass),
+            "pretension": [float(p) for p in pt] if isinstance(pt, (tuple, list)) else float(pt),
+            "air_damping": float(case.air_damping),
+            "frame_anchors": [[float(c) for c in p] for p in case.robot.frame_anchors],
+            "platform_anchors": [[float(c) for c in p] for p in case.robot.platform_anchors],
+        },
+        "pose": {"x": float(case.x), "y": float(case.y)},
+        "cable": {
+            "stiffness": _law_config(case.stiffness, STIFFNESS_PRESETS),
+            "damping": _law_config(case.damping, DAMPING_PRESETS),
+        },
+        "tmd": tmds,
+        "excitation": dataclasses.asdict(case.excitation),
+        "settling": dataclasses.asdict(case.settling),
+        "solver": dataclasses.asdict(case.solver),
+        "model": {"kind": case.model},
+        "tension": {"minimum": float(case.tension_min)},
+    }
 
 
 def config_to_toml(cfg: dict) -> str:

@@ -17,13 +17,16 @@ leave the band again and the integration stops.
 from __future__ import annotations
 
 import dataclasses
+import math
+import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
 from cdpr_tmd._util import nan_to_none
+from cdpr_tmd.errors import ConfigError, ConfigTypeError
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.numerics.codegen import LANE_WIDTHS, MAX_LANES, kernel_module, table_variants
@@ -43,6 +46,7 @@ from cdpr_tmd.numerics.status import (
     O_T_CERTIFIED,
     O_T_END,
     O_T_PEAK,
+    STATUS_ATTRS,
     STATUS_NAMES,
     Status,
 )
@@ -69,6 +73,36 @@ DEFAULT_LANES = 8
 
 _NO_T = np.empty(0)
 
+#: Most samples a sampled response may have (``n_samples``, ``t_eval``; as the CLI's
+#: ``--samples``).
+MAX_SAMPLES = 10_000_000
+
+
+def _type_name(v: object) -> str:
+    return f"{type(v).__name__} {v!r}" if len(repr(v)) <= 60 else type(v).__name__
+
+
+def _check_int(name: str, v: object, lo: int, hi: int) -> int:
+    """``v`` as an int if it is an integer (not a bool) in [lo, hi]; else a ConfigError
+    (ConfigTypeError for a non-integer) naming the argument ``name``."""
+    allowed = f"an integer in [{lo}, {hi}]"
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise ConfigTypeError(name, f"must be {allowed}, got {_type_name(v)}")
+    if not lo <= v <= hi:
+        raise ConfigError(name, f"must be {allowed}, got {v}")
+    return int(v)
+
+
+def _check_case(v: object, name: str) -> Case:
+    if not isinstance(v, Case):
+        hint = (
+            " (a configuration file or preset: load_case(path); the paper's case: Case.paper())"
+            if isinstance(v, str)
+            else ""
+        )
+        raise ConfigTypeError(name, f"must be a Case, got {_type_name(v)}{hint}")
+    return v
+
 
 def table_variant(kind: str, table: np.ndarray) -> int:
     """The kernel variant (table entries per row) that runs a batch's ``table``: the
@@ -88,8 +122,7 @@ def table_variant(kind: str, table: np.ndarray) -> int:
 
 
 def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -> tuple:
-    if not (isinstance(lanes, (int, np.integer)) and 1 <= lanes <= MAX_LANES):
-        raise ValueError(f"lanes must be an integer in [1, {MAX_LANES}], got {lanes!r}")
+    lanes = _check_int("lanes", lanes, 1, MAX_LANES)
     n = len(batch)
     system = get_system(batch.kind)
     out = np.empty((n, N_OUT))
@@ -183,14 +216,19 @@ def run_batch_rows(batch: PackedBatch | SplitBatch, lanes: int = DEFAULT_LANES) 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Outcome of one simulation.
+    """Outcome of one simulation (what :func:`simulate` returns).
 
     Attributes
     ----------
-    status : int
-        ``SETTLED`` (0), ``NOT_SETTLED`` (1) or a failure code (2-4).
+    status : str
+        The :class:`~cdpr_tmd.numerics.status.Status` name: ``"SETTLED"``,
+        ``"NOT_SETTLED"`` or a failure (``"FAILED_NONFINITE"``, ``"FAILED_STEP_SIZE"``,
+        ``"FAILED_MAX_STEPS"``); ``to_dict()["status"]`` is the same string.
+    status_code : Status
+        The same status as the enum (an int: 0 settled, 1 not settled, 2-4 failed; the
+        code a results file's ``status`` variable stores).
     message : str
-        Human-readable status.
+        Human-readable status (e.g. ``"not settled by t_max"``).
     settling_time : float
         s; NaN unless ``settled``.
     peak : float
@@ -208,17 +246,29 @@ class SimulationResult:
     last_reentry : float
         Last re-entry into the band before t_end, s (NaN if outside at t_end); a lower
         bound of the settling time when not settled.
-    final_state : tuple of float
-        The state at ``t_end`` (SI units, the model's state order; ``()`` if unknown).
     certified_time : float
         When the energy fell below the energy needed to reach the band edge, s: from
         then on the watched state provably stays in the band, so it is an upper bound
         of the settling time, and unlike the settling time (which jumps by half periods
         as parameters move) continuous in the parameters.  NaN unless settled, for a
         model that is not passive, and in a run without the early stop.
+    final_state : tuple of float
+        The state at ``t_end`` (SI units, the model's state order; ``()`` if unknown).
+    trajectory : Trajectory or None
+        The sampled response, when :func:`simulate` was asked for one
+        (``trajectory=True`` or ``t_eval``); None otherwise.  Not part of
+        :meth:`to_dict` or of equality.
+
+    Notes
+    -----
+    Deprecated: unpacking the result as the pair ``(result, trajectory)`` that
+    :func:`simulate` used to return (``result, traj = simulate(case)``, or
+    ``simulate(case)[0]``) still works in this release but raises a
+    :class:`DeprecationWarning`; use ``result`` and ``result.trajectory``.
     """
 
-    status: int
+    status: str
+    status_code: Status
     message: str
     settling_time: float
     peak: float
@@ -233,44 +283,65 @@ class SimulationResult:
     last_reentry: float
     certified_time: float
     final_state: tuple[float, ...] = ()
+    trajectory: Trajectory | None = field(default=None, compare=False, repr=False)
 
     @property
     def settled(self) -> bool:
-        return self.status == SETTLED
+        return self.status_code == SETTLED
 
     @property
     def failed(self) -> bool:
-        return self.status >= FAILED_NONFINITE
+        return self.status_code >= FAILED_NONFINITE
 
     @classmethod
-    def from_row(cls, row: np.ndarray, final_state=()) -> SimulationResult:
-        s = int(row[O_STATUS])
+    def from_row(
+        cls, row: np.ndarray, final_state=(), trajectory: Trajectory | None = None
+    ) -> SimulationResult:
+        """The result of one row of a result array (columns ``O_*``), with the state at
+        ``t_end`` (shape (n_states,), NaN padding dropped) and an optional trajectory."""
+        code = Status(int(row[O_STATUS]))
+        values = {
+            name: (int if name in _INT_VARIABLES else float)(row[col])
+            for name, col, _, _ in _BATCH_VARIABLES
+            if name != "status"
+        }
         return cls(
-            status=s,
-            message=STATUS_NAMES.get(s, f"unknown status {s}"),
-            settling_time=float(row[O_SETTLING]),
-            peak=float(row[O_PEAK]),
-            band=float(row[O_BAND]),
-            t_end=float(row[O_T_END]),
-            t_peak=float(row[O_T_PEAK]),
-            n_steps=int(row[O_STEPS]),
-            n_rejected=int(row[O_REJECTED]),
-            n_fev=int(row[O_FEV]),
-            energy_initial=float(row[O_E0]),
-            energy_final=float(row[O_E_END]),
-            last_reentry=float(row[O_LAST_REENTRY]),
-            certified_time=float(row[O_T_CERTIFIED]),
+            status=code.name,
+            status_code=code,
+            message=STATUS_NAMES[code],
+            **values,
             final_state=tuple(float(v) for v in final_state if v == v),
+            trajectory=trajectory,
         )
 
     def to_dict(self) -> dict:
-        """JSON-ready dict (NaN becomes None)."""
+        """JSON-ready dict of every attribute but the trajectory (NaN becomes None), and
+        ``settled``: ``status`` is the status name (as :attr:`status`), ``status_code``
+        its int code."""
 
-        d = nan_to_none({k: getattr(self, k) for k in self.__dataclass_fields__})
+        names = [f.name for f in dataclasses.fields(self) if f.name != "trajectory"]
+        d = nan_to_none({k: getattr(self, k) for k in names})
+        d["status_code"] = int(self.status_code)
         d["settled"] = self.settled
-        d["status"] = STATUS_NAMES.get(self.status, str(self.status))
-        d["status_code"] = self.status
         return d
+
+    def _legacy_pair(self) -> tuple[SimulationResult, Trajectory | None]:
+        warnings.warn(
+            "simulate() now returns one SimulationResult: use `result = simulate(...)` and "
+            "`result.trajectory` instead of `result, traj = simulate(...)` (the pair "
+            "will be removed in the next release)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        return self, self.trajectory
+
+    def __iter__(self):
+        """Deprecated: ``result, traj = simulate(...)``, see the class notes."""
+        return iter(self._legacy_pair())
+
+    def __getitem__(self, i: int):
+        """Deprecated: ``simulate(...)[0]`` / ``[1]``, see the class notes."""
+        return self._legacy_pair()[i]
 
 
 @dataclass(frozen=True)
@@ -293,16 +364,48 @@ class Trajectory:
         raise AttributeError(name)
 
 
+#: The per-simulation variables of :meth:`BatchResult.to_xarray` /
+#: :meth:`~BatchResult.to_dataframe`: name (as in the results files), output column, unit
+#: and description.
+_BATCH_VARIABLES = (
+    ("settling_time", O_SETTLING, "s", "settling time (NaN: not settled)"),
+    ("status", O_STATUS, "", "status code (flag_values / flag_meanings)"),
+    ("peak", O_PEAK, "m", "peak |z1| (the watched state)"),
+    ("band", O_BAND, "m", "settling band half-width"),
+    ("t_end", O_T_END, "s", "time the integration stopped"),
+    ("t_peak", O_T_PEAK, "s", "time of the peak"),
+    ("last_reentry", O_LAST_REENTRY, "s", "last re-entry into the band (NaN: outside at t_end)"),
+    ("certified_time", O_T_CERTIFIED, "s", "certified settling time"),
+    ("energy_initial", O_E0, "J", "energy after the impulse (pulses: at the pulse end)"),
+    ("energy_final", O_E_END, "J", "energy at t_end"),
+    ("n_steps", O_STEPS, "1", "accepted steps"),
+    ("n_rejected", O_REJECTED, "1", "rejected steps"),
+    ("n_fev", O_FEV, "1", "right-hand-side evaluations"),
+)
+_INT_VARIABLES = {
+    "status": np.int32,
+    "n_steps": np.int64,
+    "n_rejected": np.int64,
+    "n_fev": np.int64,
+}
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Outcomes of a batch, as arrays of shape (n,).
 
     ``raw`` holds the result rows (columns ``O_*``); ``final_state`` the state at
     ``t_end``, shape (n, n_states) (padded with NaN to the widest model of a batch of
-    several models; None if not computed)."""
+    several models; None if not computed); ``states`` and ``state_units`` name its
+    columns and their SI units (empty when unknown, e.g. for a batch of several models).
+    ``batch[i]`` is simulation ``i``'s :class:`SimulationResult`; :attr:`status` is the
+    array of status codes (``Status(code).name`` is the name ``batch[i].status`` gives).
+    """
 
     raw: np.ndarray  # (n, N_OUT)
     final_state: np.ndarray | None = None
+    states: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
 
     @property
     def settling_time(self) -> np.ndarray:
@@ -310,6 +413,8 @@ class BatchResult:
 
     @property
     def status(self) -> np.ndarray:
+        """Status codes, int64 array of shape (n,) (:class:`~cdpr_tmd.numerics.status.Status`
+        values)."""
         return self.raw[:, O_STATUS].astype(np.int64)
 
     @property
@@ -340,6 +445,118 @@ class BatchResult:
         fs = () if self.final_state is None else self.final_state[i]
         return SimulationResult.from_row(self.raw[i], fs)
 
+    def _columns(self) -> list[tuple[str, np.ndarray, str, str]]:
+        """(name, values of shape (n,), unit, description) of every per-simulation
+        variable, the final state's components last (``final_<state>``)."""
+        cols = []
+        for name, col, unit, doc in _BATCH_VARIABLES:
+            v = self.raw[:, col]
+            cols.append((name, v.astype(_INT_VARIABLES.get(name, float)), unit, doc))
+        return cols
+
+    def _final_state_names(self) -> tuple[list[str], list[str]]:
+        width = 0 if self.final_state is None else self.final_state.shape[1]
+        if len(self.states) == width:
+            return list(self.states), list(self.state_units)
+        return [f"state_{j}" for j in range(width)], [""] * width
+
+    def to_xarray(self, dim: str = "case"):
+        """The results as an :class:`xarray.Dataset` along dimension ``dim`` (one entry
+        per simulation, in the batch's order, coordinate 0 .. n - 1).
+
+        Variables (named as in the results files, SI units in each variable's
+        ``units`` attribute): ``settling_time`` (s, NaN where not settled), ``status``
+        (int32 codes, with ``flag_values`` / ``flag_meanings``), ``peak`` (m),
+        ``band`` (m), ``t_end``, ``t_peak``, ``last_reentry``, ``certified_time`` (s),
+        ``energy_initial``, ``energy_final`` (J), ``n_steps``, ``n_rejected``,
+        ``n_fev``; and, when computed, ``final_state`` (dim, ``state``), with the state
+        names as the ``state`` coordinate and their units in ``state_units``.
+
+        Parameters
+        ----------
+        dim : str
+            Name of the simulation dimension.
+
+        Returns
+        -------
+        xarray.Dataset
+        """
+        import xarray as xr
+
+        if not isinstance(dim, str) or not dim or dim == "state":
+            raise ConfigError("dim", f"must be a non-empty name other than 'state', got {dim!r}")
+        data = {}
+        for name, v, unit, doc in self._columns():
+            attrs = dict(STATUS_ATTRS) if name == "status" else {"units": unit}
+            data[name] = ((dim,), v, {**attrs, "long_name": doc})
+        coords = {dim: (dim, np.arange(len(self)))}
+        if self.final_state is not None:
+            names, units = self._final_state_names()
+            data["final_state"] = (
+                (dim, "state"),
+                np.asarray(self.final_state, dtype=float),
+                {"long_name": "state at t_end (SI units, see state_units)",
+                 "state_units": " ".join(u or "-" for u in units)},
+            )  # fmt: skip
+            coords["state"] = ("state", names)
+        return xr.Dataset(data, coords=coords, attrs={"units": "SI (m, kg, s, N)"})
+
+    def to_dataframe(self):
+        """The results as a :class:`pandas.DataFrame`, one row per simulation (needs
+        pandas, an optional dependency).
+
+        Columns as the variables of :meth:`to_xarray`, the final state as one column per
+        component (``final_z1``, ...; ``final_state_<j>`` when the names are unknown);
+        ``df.attrs["units"]`` maps every column to its SI unit.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Shape (n, 13 + n_states).
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (:meth:`to_xarray` needs only xarray).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError(
+                "BatchResult.to_dataframe needs pandas (pip install pandas); "
+                "to_xarray() needs only xarray"
+            ) from None
+        cols = {name: v for name, v, _, _ in self._columns()}
+        units = {name: unit for name, _, unit, _ in self._columns()}
+        if self.final_state is not None:
+            names, state_units = self._final_state_names()
+            for j, (n, u) in enumerate(zip(names, state_units, strict=True)):
+                cols[f"final_{n}"] = np.asarray(self.final_state[:, j], dtype=float)
+                units[f"final_{n}"] = u
+        df = pd.DataFrame(cols)
+        df.index.name = "case"
+        df.attrs["units"] = units
+        return df
+
+
+def _check_cases(cases: object) -> list[Case]:
+    """``cases`` as a list of Case, or a ConfigError naming ``cases``."""
+    if isinstance(cases, Case):
+        raise ConfigTypeError(
+            "cases", "must be a sequence of Case, got one Case (use simulate(case), or [case])"
+        )
+    if isinstance(cases, (str, bytes, dict)) or not hasattr(cases, "__iter__"):
+        raise ConfigTypeError(
+            "cases", f"must be a sequence of Case or a PackedBatch, got {_type_name(cases)}"
+        )
+    cases = list(cases)
+    for i, c in enumerate(cases):
+        if not isinstance(c, Case):
+            raise ConfigTypeError(
+                "cases", f"must hold only Case objects; item {i} is a {_type_name(c)}"
+            )
+    return cases
+
 
 def simulate_batch(
     cases: Sequence[Case] | PackedBatch,
@@ -353,8 +570,10 @@ def simulate_batch(
     Parameters
     ----------
     cases : sequence of Case, or PackedBatch
+        The cases (of any registered models: each model's cases run in one compiled
+        call); an empty sequence gives an empty result.
     chunk_size : int
-        Simulations per compiled call; ``progress`` is called after each chunk.
+        Simulations per compiled call, >= 1; ``progress`` is called after each chunk.
     progress : callable, optional
         ``progress(n_done_in_this_chunk)``, e.g. ``tqdm.update``.
     lanes : int
@@ -363,11 +582,22 @@ def simulate_batch(
     Returns
     -------
     BatchResult
+        One entry per case, in order (:meth:`BatchResult.to_xarray`,
+        :meth:`~BatchResult.to_dataframe`).
+
+    Raises
+    ------
+    ConfigError
+        ``chunk_size`` or ``lanes`` out of range, or ``cases`` not a sequence of Case
+        (a :class:`~cdpr_tmd.errors.ConfigTypeError`, also a TypeError), each naming
+        the argument.
     """
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    chunk_size = _check_int("chunk_size", chunk_size, 1, 2**62)
+    lanes = _check_int("lanes", lanes, 1, MAX_LANES)
+    if progress is not None and not callable(progress):
+        raise ConfigTypeError("progress", f"must be callable or None, got {_type_name(progress)}")
     if not isinstance(cases, PackedBatch):
-        cases = list(cases)
+        cases = _check_cases(cases)
         kinds = sorted({c.system_kind for c in cases})
         if len(kinds) > 1:
             # One kernel per model: run each model's cases, put results back in order.
@@ -385,16 +615,47 @@ def simulate_batch(
         if not cases:
             return BatchResult(np.empty((0, N_OUT)), np.empty((0, 0)))
     batch = cases if isinstance(cases, PackedBatch) else pack(cases)
+    system = get_system(batch.kind)
     n = len(batch)
     out = np.empty((n, N_OUT))
-    y_end = np.empty((n, get_system(batch.kind).n_states))
+    y_end = np.empty((n, system.n_states))
     for lo in range(0, n, chunk_size):
         hi = min(n, lo + chunk_size)
         part = batch if (lo == 0 and hi == n) else batch.take(slice(lo, hi))
         out[lo:hi], y_end[lo:hi] = run_packed(part, lanes, final_state=True)
         if progress is not None:
             progress(hi - lo)
-    return BatchResult(out, y_end)
+    return BatchResult(out, y_end, tuple(system.states), tuple(system.state_units))
+
+
+def _check_t_eval(t_eval: object) -> np.ndarray:
+    """``t_eval`` as a contiguous float array, or a ConfigError naming ``t_eval``."""
+    allowed = (
+        f"a 1-D array of at most {MAX_SAMPLES} finite sample times >= 0 s in increasing order"
+    )
+    try:
+        t = np.array(t_eval, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigTypeError("t_eval", f"must be {allowed}, got {_type_name(t_eval)}") from None
+    if t.ndim != 1:
+        raise ConfigError("t_eval", f"must be {allowed}, got an array of shape {t.shape}")
+    if t.size > MAX_SAMPLES:
+        raise ConfigError("t_eval", f"must be {allowed}, got {t.size} times")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ConfigError("t_eval", f"must be {allowed}; t_eval[{bad[0]}] is {t[bad[0]]}")
+    if t.size and t.min() < 0:
+        i = int(np.argmin(t))
+        raise ConfigError("t_eval", f"must be {allowed}; t_eval[{i}] is {t[i]:g} s")
+    down = np.flatnonzero(np.diff(t) < 0)
+    if down.size:
+        i = int(down[0])
+        raise ConfigError(
+            "t_eval",
+            f"must be {allowed}; t_eval[{i + 1}] = {t[i + 1]:g} s comes after "
+            f"t_eval[{i}] = {t[i]:g} s (sort it, e.g. np.sort(t_eval))",
+        )
+    return np.ascontiguousarray(t)
 
 
 def simulate(
@@ -404,42 +665,73 @@ def simulate(
     t_eval: np.ndarray | None = None,
     n_samples: int = 4001,
     horizon: float | None = None,
-) -> tuple[SimulationResult, Trajectory | None]:
+) -> SimulationResult:
     """Simulate one case.
 
     Parameters
     ----------
     case : Case
+        The case (:meth:`Case.paper() <cdpr_tmd.model.case.Case.paper>`, or
+        :func:`~cdpr_tmd.config.load_case` for a configuration file).
     trajectory : bool
-        Also return the sampled response.
+        Also sample the response (``result.trajectory``).
     t_eval : array_like, optional
-        Sample times (s, increasing, >= 0).  Default: ``n_samples`` points on
-        ``[0, horizon]``.
+        Sample times, shape (n,), s: finite, >= 0, in increasing order, at most
+        :data:`MAX_SAMPLES`; giving them implies ``trajectory``.  Default:
+        ``n_samples`` points on ``[0, horizon]``.
+    n_samples : int
+        Samples of the default grid, in [2, :data:`MAX_SAMPLES`].
     horizon : float, optional
-        End of the default sampling grid, s.  Default: 1.25 x the settling time
-        (or ``t_end`` when not settled), at least 1 s.
+        End of the default sampling grid, s, finite and > 0.  Default: 1.25 x the
+        settling time (or ``t_end`` when not settled), at least 1 s.
 
     Returns
     -------
-    (SimulationResult, Trajectory or None)
-        The trajectory is computed in a second pass without early stop, on the same
-        steps (so the settling time is identical).
+    SimulationResult
+        Its :attr:`~SimulationResult.trajectory` is the sampled response
+        (:class:`Trajectory`, times shape (n,) s, states shape (n, n_states)) when
+        asked for, else None.  The trajectory is computed in a second pass without the
+        early stop, on the same steps (so the settling time is identical).
+
+    Raises
+    ------
+    ConfigError
+        A bad argument, naming it and what is allowed: ``case`` not a Case, ``t_eval``
+        not finite / negative / unsorted / not 1-D, ``n_samples`` or ``horizon`` out of
+        range (a :class:`~cdpr_tmd.errors.ConfigTypeError`, also a TypeError, for a
+        wrong type).
+
+    Notes
+    -----
+    Until the previous release this returned the pair ``(result, trajectory)``;
+    unpacking the result that way still works, with a :class:`DeprecationWarning`.
     """
+    case = _check_case(case, "case")
+    if not isinstance(trajectory, (bool, np.bool_)):
+        raise ConfigTypeError("trajectory", f"must be True or False, got {_type_name(trajectory)}")
+    n_samples = _check_int("n_samples", n_samples, 2, MAX_SAMPLES)
+    if horizon is not None:
+        ok = isinstance(horizon, (int, float, np.integer, np.floating)) and not isinstance(
+            horizon, bool
+        )
+        if not ok:
+            raise ConfigTypeError(
+                "horizon", f"must be a number of seconds > 0, got {_type_name(horizon)}"
+            )
+        if not (math.isfinite(horizon) and horizon > 0):
+            raise ConfigError("horizon", f"must be a finite time > 0 s, got {horizon}")
+    if t_eval is not None:
+        t_eval = _check_t_eval(t_eval)
     batch = pack([case])
     out, _, y_end = _run(batch, 1, True, _NO_T)
-    result = SimulationResult.from_row(out[0], y_end[0])
     if not trajectory and t_eval is None:
-        return result, None
+        return SimulationResult.from_row(out[0], y_end[0])
     if t_eval is None:
-        ref = result.settling_time if result.settled else result.t_end
+        ref = float(out[0, O_SETTLING]) if out[0, O_STATUS] == SETTLED else float(out[0, O_T_END])
         horizon = float(horizon) if horizon is not None else max(1.0, 1.25 * ref)
         t_eval = np.linspace(0.0, horizon, n_samples)
-    t_eval = np.ascontiguousarray(t_eval, dtype=float)
-    if t_eval.ndim != 1 or np.any(np.diff(t_eval) < 0) or (t_eval.size and t_eval[0] < 0):
-        raise ValueError("t_eval must be a 1-D increasing array of times >= 0 s")
-    t_stop = float(t_eval[-1]) if t_eval.size else result.t_end
+    t_stop = float(t_eval[-1]) if t_eval.size else float(out[0, O_T_END])
     long = dataclasses.replace(batch, t_max=np.array([max(t_stop, 1e-12)]))
     _, y_eval, _ = _run(long, 1, False, t_eval)
-    ys = y_eval[0]
-    traj = Trajectory(t_eval, ys, get_system(batch.kind).states)
-    return result, traj
+    traj = Trajectory(t_eval, y_eval[0], get_system(batch.kind).states)
+    return SimulationResult.from_row(out[0], y_end[0], traj)

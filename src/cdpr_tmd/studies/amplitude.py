@@ -108,7 +108,7 @@ def backbone(
             excitation=Excitation("impulse", float(j)),
             solver=dataclasses.replace(base.solver, t_max=horizon),
         )
-        _, traj = simulate(c, t_eval=t)
+        traj = simulate(c, t_eval=t).trajectory
         amp.append(float(np.nanmax(np.abs(traj.z1))))
         freq.append(free_frequency(t, traj.z1))
         if progress is not None:

@@ -225,7 +225,7 @@ def fit_measured(
         nonlocal n_eval
         n_eval += 1
         c = _with(base, names_t, np.exp(x))
-        _, traj = simulate(c, t_eval=t)
+        traj = simulate(c, t_eval=t).trajectory
         z = traj.z1
         return np.where(np.isfinite(z), z, 1e3)
 
@@ -249,7 +249,7 @@ def fit_measured(
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sig, sig)
     fitted = _with(base, names_t, est)
-    _, traj = simulate(fitted, t_eval=t)
+    traj = simulate(fitted, t_eval=t).trajectory
     n_eval += 1
     return MeasuredFit(
         names=names_t,

@@ -208,11 +208,11 @@ def exact_stroke(case: Case) -> float:
     """
     if not case.tmd.enabled:
         return math.nan
-    res, _ = simulate(case)
+    res = simulate(case)
     ref = res.settling_time if res.settled else res.t_end
     horizon = max(1.0, 1.25 * ref)
     n = min(STROKE_MAX_SAMPLES, int(math.ceil(horizon / STROKE_SAMPLE_DT)) + 1)
-    _, traj = simulate(case, t_eval=np.linspace(0.0, horizon, n))
+    traj = simulate(case, t_eval=np.linspace(0.0, horizon, n)).trajectory
     if len(case.tmds) == 1:
         d = np.abs(traj.z2 - traj.z1)
     else:  # nonlinear_<n>tmd: z2, z3, ... are the TMDs'

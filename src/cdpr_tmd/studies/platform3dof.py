@@ -53,7 +53,7 @@ def inplane_peaks(case: Case, window: float, n_samples: int) -> tuple[float, flo
     """``(max |x1|, max |y1|, max |z1|)`` (m) of ``case``'s 3-DOF response sampled at
     ``n_samples`` times over ``[0, window]`` (s)."""
     short = case.replace(solver=dataclasses.replace(case.solver, t_max=float(window)))
-    _, traj = simulate(short, t_eval=np.linspace(0.0, float(window), int(n_samples)))
+    traj = simulate(short, t_eval=np.linspace(0.0, float(window), int(n_samples))).trajectory
     return (
         float(np.max(np.abs(traj.x1))),
         float(np.max(np.abs(traj.y1))),

@@ -6,14 +6,14 @@ import numpy as np
 import xarray as xr
 
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.numerics.engine import SimulationResult, Trajectory, simulate
+from cdpr_tmd.numerics.engine import SimulationResult, simulate
 from cdpr_tmd.studies.runner import study_key
 from cdpr_tmd.studies.store import provenance
 
 
-def response(case: Case, n_samples: int) -> tuple[SimulationResult, Trajectory]:
-    """One free response sampled at ``n_samples`` times (the task a Dask worker runs
-    for :func:`run_responses`)."""
+def response(case: Case, n_samples: int) -> SimulationResult:
+    """One free response sampled at ``n_samples`` times (``.trajectory``; the task a Dask
+    worker runs for :func:`run_responses`)."""
     return simulate(case, trajectory=True, n_samples=n_samples)
 
 
@@ -40,7 +40,8 @@ def run_responses(
     data = {}
     attrs = {}
     for label, case in cases.items():
-        res, traj = results[label]
+        res = results[label]
+        traj = res.trajectory
         dim = f"time_{label}"
         data[f"z1_{label}"] = (
             (dim,),
@@ -51,7 +52,7 @@ def run_responses(
         data[f"settling_time_{label}"] = ((), res.settling_time, {"units": "s"})
         data[f"band_{label}"] = ((), res.band, {"units": "m"})
         data[f"peak_{label}"] = ((), res.peak, {"units": "m"})
-        data[f"status_{label}"] = ((), np.int32(res.status))
+        data[f"status_{label}"] = ((), np.int32(res.status_code))
         data[dim] = ((dim,), traj.t, {"units": "s"})
         attrs[f"{label}_tmd_enabled"] = int(case.tmd.enabled)
         attrs[f"{label}_tmd_mass"] = case.tmd.mass

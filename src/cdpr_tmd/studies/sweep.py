@@ -8,8 +8,11 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
+from cdpr_tmd.config.grids import grid_values
+from cdpr_tmd.config.loader import config_from_case, config_to_toml
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_NAMES
+from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END
+from cdpr_tmd.numerics.status import STATUS_ATTRS
 from cdpr_tmd.studies.runner import (
     DEFAULT_CHUNK_SIZE,
     IndexedCases,
@@ -19,10 +22,13 @@ from cdpr_tmd.studies.runner import (
 )
 from cdpr_tmd.studies.store import provenance
 
-STATUS_ATTRS = {
-    "flag_values": list(STATUS_NAMES),
-    "flag_meanings": " ".join(s.replace(" ", "_").replace(":", "") for s in STATUS_NAMES.values()),
-}
+__all__ = ["STATUS_ATTRS", "case_toml", "run_sweep", "sweep_cases", "sweep_key", "sweep_optimum"]
+
+
+def case_toml(case: Case) -> str:
+    """The configuration (TOML) of ``case``: what a results file made from the Python
+    API, without a configuration file, records as its ``config_toml``."""
+    return config_to_toml(config_from_case(case))
 
 
 def sweep_key(case: Case, masses: np.ndarray, stiffnesses: np.ndarray, config_toml: str) -> str:
@@ -71,7 +77,10 @@ def run_sweep(
     stiffnesses : ndarray, shape (n_k,)
         TMD stiffnesses k_a, N/m.
     config_toml : str
-        The resolved configuration, stored as provenance and part of the study key.
+        The resolved configuration, stored as provenance (the ``config_toml``
+        attribute) and part of the study key.  Default (empty): the case's own
+        configuration, ``config_to_toml(config_from_case(case))``
+        (:func:`~cdpr_tmd.config.loader.config_from_case`).
 
     Returns
     -------
@@ -80,9 +89,15 @@ def run_sweep(
         ``status``, ``peak`` (m), ``t_end`` (s), and the scalars
         ``settling_time_no_tmd``, ``status_no_tmd``, ``peak_no_tmd``.
     stats : RunStats
+
+    Raises
+    ------
+    ConfigError
+        ``masses`` or ``stiffnesses`` empty, not 1-D or not finite (naming it).
     """
-    masses = np.asarray(masses, dtype=float)
-    stiffnesses = np.asarray(stiffnesses, dtype=float)
+    masses = grid_values("masses", masses, "TMD masses, kg")
+    stiffnesses = grid_values("stiffnesses", stiffnesses, "TMD stiffnesses, N/m")
+    config_toml = config_toml or case_toml(case)
     key = sweep_key(case, masses, stiffnesses, config_toml)
     raw, stats = run_cases(
         sweep_cases(case, masses, stiffnesses),

@@ -9,6 +9,7 @@ import numpy as np
 import xarray as xr
 
 from cdpr_tmd._util import finite_or_none
+from cdpr_tmd.config.grids import grid_values
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS
 from cdpr_tmd.studies.runner import (
@@ -19,7 +20,7 @@ from cdpr_tmd.studies.runner import (
     study_key,
 )
 from cdpr_tmd.studies.store import provenance
-from cdpr_tmd.studies.sweep import STATUS_ATTRS
+from cdpr_tmd.studies.sweep import STATUS_ATTRS, case_toml
 
 
 def workspace_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:
@@ -66,6 +67,10 @@ def run_workspace(
         Platform x, m.
     ys : ndarray, shape (ny,)
         Platform y, m.
+    config_toml : str
+        The resolved configuration, stored as provenance (the ``config_toml``
+        attribute) and part of the study key.  Default (empty): the case's own
+        configuration (:func:`~cdpr_tmd.studies.sweep.case_toml`).
 
     Returns
     -------
@@ -73,11 +78,17 @@ def run_workspace(
         ``settling_time_no_tmd``, ``settling_time_tmd`` (y, x) in s,
         ``reduction_percent`` (y, x) = 100 (1 - tmd / no_tmd), statuses and peaks.
     stats : RunStats
+
+    Raises
+    ------
+    ConfigError
+        ``xs`` or ``ys`` empty, not 1-D or not finite (naming it).
     """
-    xs = np.asarray(xs, dtype=float)
-    ys = np.asarray(ys, dtype=float)
+    xs = grid_values("xs", xs, "platform x, m")
+    ys = grid_values("ys", ys, "platform y, m")
     if not case.tmd.enabled:
         case = case.with_tmd()
+    config_toml = config_toml or case_toml(case)
     key = workspace_key(case, xs, ys, config_toml)
     raw, stats = run_cases(
         workspace_cases(case, xs, ys),

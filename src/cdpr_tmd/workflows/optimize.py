@@ -193,7 +193,7 @@ def run_optimize(
     names = list(designs)
     ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress)
     n_sim += ev["n_simulations"]
-    at_pose, _ = simulate(design_case(case, result.tmd))
+    at_pose = simulate(design_case(case, result.tmd))
     data = {
         "tmd": ("parameter", result.tmd, {"units": "kg, N/m, N s/m", "long_name": "optimum TMD"}),
         "lower_bound": ("parameter", problem.lower, {"long_name": "search box, low end"}),

@@ -392,14 +392,14 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         opt = (cfg["tmd"]["mass"], cfg["tmd"]["stiffness"])
     case = case_from_config(cfg)
     paper_tmd = case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS)
-    res_paper_tmd, _ = simulate(paper_tmd)
+    res_paper_tmd = simulate(paper_tmd)
     ws = workspace_study(cfg, out_dir, tmd=opt, quiet=quiet, executor=executor,
                          chunk_size=chunk_size)  # fmt: skip
     figs = figures_study(cfg, out_dir, tmd=opt, extra={"paper_tmd": paper_tmd}, executor=executor)
     t1_cfg = {**cfg, "cable": {"stiffness": "table_I", "damping": "table_I"}}
     t1_case = case_from_config(t1_cfg).with_tmd(*opt)
-    t1_no, _ = simulate(t1_case.without_tmd())
-    t1_tmd, _ = simulate(t1_case)
+    t1_no = simulate(t1_case.without_tmd())
+    t1_tmd = simulate(t1_case)
     tunings = tunings_comparison(cfg, case, executor=executor, chunk_size=chunk_size)
     amplitude = amplitude_study(cfg, out_dir, quiet=quiet)
     preset = preset_residuals()
