@@ -16,7 +16,13 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from cdpr_tmd.config import load_case, load_config  # noqa: E402
-from cdpr_tmd.errors import CdprTmdError, ConfigError, PoseError, ResultsFileError  # noqa: E402
+from cdpr_tmd.errors import (  # noqa: E402
+    CdprTmdError,
+    ConfigError,
+    ConfigTypeError,
+    PoseError,
+    ResultsFileError,
+)
 from cdpr_tmd.model.case import Case  # noqa: E402
 from cdpr_tmd.model.geometry import PlanarCDPR  # noqa: E402
 from cdpr_tmd.model.params import TMD, Excitation, LinearLaw, Settling, Solver  # noqa: E402
@@ -33,6 +39,7 @@ __all__ = [
     "Case",
     "CdprTmdError",
     "ConfigError",
+    "ConfigTypeError",
     "Excitation",
     "LinearLaw",
     "PlanarCDPR",

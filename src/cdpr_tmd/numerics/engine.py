@@ -28,6 +28,7 @@ import numpy as np
 from cdpr_tmd._util import nan_to_none
 from cdpr_tmd.errors import ConfigError, ConfigTypeError
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.params import PARAMETERS
 from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.numerics.codegen import LANE_WIDTHS, MAX_LANES, kernel_module, table_variants
 from cdpr_tmd.numerics.packing import PackedBatch, pack, reference_velocity
@@ -76,19 +77,22 @@ _NO_T = np.empty(0)
 #: Most samples a sampled response may have (``n_samples``, ``t_eval``; as the CLI's
 #: ``--samples``).
 MAX_SAMPLES = 10_000_000
+#: Latest sample time, s: the largest ``solver.t_max`` (the sampling pass runs to it).
+MAX_SAMPLE_TIME = float(PARAMETERS["solver.t_max"].hi)
 
 
 def _type_name(v: object) -> str:
     return f"{type(v).__name__} {v!r}" if len(repr(v)) <= 60 else type(v).__name__
 
 
-def _check_int(name: str, v: object, lo: int, hi: int) -> int:
-    """``v`` as an int if it is an integer (not a bool) in [lo, hi]; else a ConfigError
-    (ConfigTypeError for a non-integer) naming the argument ``name``."""
-    allowed = f"an integer in [{lo}, {hi}]"
+def _check_int(name: str, v: object, lo: int, hi: int | None = None) -> int:
+    """``v`` as an int if it is an integer (not a bool) in [lo, hi] (hi None: no upper
+    bound); else a ConfigError (ConfigTypeError for a non-integer) naming the argument
+    ``name``."""
+    allowed = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
         raise ConfigTypeError(name, f"must be {allowed}, got {_type_name(v)}")
-    if not lo <= v <= hi:
+    if v < lo or (hi is not None and v > hi):
         raise ConfigError(name, f"must be {allowed}, got {v}")
     return int(v)
 
@@ -592,7 +596,7 @@ def simulate_batch(
         (a :class:`~cdpr_tmd.errors.ConfigTypeError`, also a TypeError), each naming
         the argument.
     """
-    chunk_size = _check_int("chunk_size", chunk_size, 1, 2**62)
+    chunk_size = _check_int("chunk_size", chunk_size, 1)
     lanes = _check_int("lanes", lanes, 1, MAX_LANES)
     if progress is not None and not callable(progress):
         raise ConfigTypeError("progress", f"must be callable or None, got {_type_name(progress)}")
@@ -631,7 +635,8 @@ def simulate_batch(
 def _check_t_eval(t_eval: object) -> np.ndarray:
     """``t_eval`` as a contiguous float array, or a ConfigError naming ``t_eval``."""
     allowed = (
-        f"a 1-D array of at most {MAX_SAMPLES} finite sample times >= 0 s in increasing order"
+        f"a 1-D array of at most {MAX_SAMPLES} sample times in [0, {MAX_SAMPLE_TIME:g}] s, "
+        "in increasing order"
     )
     try:
         t = np.array(t_eval, dtype=float)
@@ -644,8 +649,9 @@ def _check_t_eval(t_eval: object) -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         raise ConfigError("t_eval", f"must be {allowed}; t_eval[{bad[0]}] is {t[bad[0]]}")
-    if t.size and t.min() < 0:
-        i = int(np.argmin(t))
+    out = np.flatnonzero((t < 0) | (t > MAX_SAMPLE_TIME))
+    if out.size:
+        i = int(out[0])
         raise ConfigError("t_eval", f"must be {allowed}; t_eval[{i}] is {t[i]:g} s")
     down = np.flatnonzero(np.diff(t) < 0)
     if down.size:
@@ -676,13 +682,14 @@ def simulate(
     trajectory : bool
         Also sample the response (``result.trajectory``).
     t_eval : array_like, optional
-        Sample times, shape (n,), s: finite, >= 0, in increasing order, at most
-        :data:`MAX_SAMPLES`; giving them implies ``trajectory``.  Default:
+        Sample times, shape (n,), s: in [0, :data:`MAX_SAMPLE_TIME`] (1e7 s, the
+        largest ``solver.t_max``), in increasing order, at most :data:`MAX_SAMPLES`;
+        giving them implies ``trajectory``.  Default:
         ``n_samples`` points on ``[0, horizon]``.
     n_samples : int
         Samples of the default grid, in [2, :data:`MAX_SAMPLES`].
     horizon : float, optional
-        End of the default sampling grid, s, finite and > 0.  Default: 1.25 x the
+        End of the default sampling grid, s, in (0, :data:`MAX_SAMPLE_TIME`].  Default: 1.25 x the
         settling time (or ``t_end`` when not settled), at least 1 s.
 
     Returns
@@ -714,12 +721,11 @@ def simulate(
         ok = isinstance(horizon, (int, float, np.integer, np.floating)) and not isinstance(
             horizon, bool
         )
+        allowed = f"a time in (0, {MAX_SAMPLE_TIME:g}] s"
         if not ok:
-            raise ConfigTypeError(
-                "horizon", f"must be a number of seconds > 0, got {_type_name(horizon)}"
-            )
-        if not (math.isfinite(horizon) and horizon > 0):
-            raise ConfigError("horizon", f"must be a finite time > 0 s, got {horizon}")
+            raise ConfigTypeError("horizon", f"must be {allowed}, got {_type_name(horizon)}")
+        if not (math.isfinite(horizon) and 0 < horizon <= MAX_SAMPLE_TIME):
+            raise ConfigError("horizon", f"must be {allowed}, got {horizon}")
     if t_eval is not None:
         t_eval = _check_t_eval(t_eval)
     batch = pack([case])

@@ -45,7 +45,8 @@ NOT_SETTLED_STYLE = ("not settled", "0.80", "///")
 FAILED_STYLE = ("failed", "tab:red", "xx")
 NO_VALUE_STYLE = ("no value", "white", "..")
 
-# Result status codes of SimulationResult (0 settled, 1 not settled by t_max, >= 2 failed).
+# Result status codes (SimulationResult.status_code, a results file's status: 0 settled, 1 not
+# settled by t_max, >= 2 failed).
 _SETTLED, _NOT_SETTLED = 0, 1
 
 
