@@ -148,8 +148,8 @@ def test_simulate_refuses_what_is_not_a_case(case):
 @pytest.mark.parametrize(
     ("cases", "kwargs", "key", "match"),
     [
-        ([1, 2], {}, "cases", "item 0 is a int 1"),
-        ([Case.paper(), "paper"], {}, "cases", "item 1 is a str 'paper'"),
+        ([1, 2], {}, "cases", "item 0 is not a Case: int 1"),
+        ([Case.paper(), "paper"], {}, "cases", "item 1 is not a Case: str 'paper'"),
         ("paper", {}, "cases", "sequence of Case"),
         (Case.paper(), {}, "cases", r"one Case \(use simulate"),
         (7, {}, "cases", "sequence of Case"),

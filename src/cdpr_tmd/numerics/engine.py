@@ -557,7 +557,7 @@ def _check_cases(cases: object) -> list[Case]:
     for i, c in enumerate(cases):
         if not isinstance(c, Case):
             raise ConfigTypeError(
-                "cases", f"must hold only Case objects; item {i} is a {_type_name(c)}"
+                "cases", f"must hold only Case objects; item {i} is not a Case: {_type_name(c)}"
             )
     return cases
 
