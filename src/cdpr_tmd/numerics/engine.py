@@ -47,7 +47,6 @@ from cdpr_tmd.numerics.status import (
     O_T_CERTIFIED,
     O_T_END,
     O_T_PEAK,
-    STATUS_ATTRS,
     STATUS_NAMES,
     Status,
 )
@@ -57,7 +56,7 @@ __all__ = [
     "pack_by_model",
     "run_batch_rows",
     "BatchResult", "DEFAULT_LANES", "LANE_WIDTHS", "MAX_LANES", "N_OUT", "PackedBatch", "SimulationResult",
-    "Status", "STATUS_NAMES", "Trajectory", "pack", "reference_velocity", "run_packed",
+    "Status", "STATUS_ATTRS", "STATUS_NAMES", "Trajectory", "pack", "reference_velocity", "run_packed",
     "simulate", "simulate_batch", "solve_fixed", "table_variant",
 ]  # fmt: skip
 
@@ -67,6 +66,14 @@ NOT_SETTLED = Status.NOT_SETTLED
 FAILED_NONFINITE = Status.FAILED_NONFINITE
 FAILED_STEP_SIZE = Status.FAILED_STEP_SIZE
 FAILED_MAX_STEPS = Status.FAILED_MAX_STEPS
+
+#: The attributes of a status variable in a results file or dataset (CF flags: the
+#: codes and their meanings).  Kept here, not in :mod:`~cdpr_tmd.numerics.status`,
+#: whose source is hashed into the generated kernels.
+STATUS_ATTRS = {
+    "flag_values": list(STATUS_NAMES),
+    "flag_meanings": " ".join(s.replace(" ", "_").replace(":", "") for s in STATUS_NAMES.values()),
+}
 
 #: Simulations each thread advances together by default (fewer when the batch is
 #: smaller than lanes x threads, so that every thread gets a share).

@@ -30,13 +30,6 @@ STATUS_NAMES = {
     Status.FAILED_MAX_STEPS: "failed: solver.max_steps reached",
 }
 
-#: The attributes of a status variable in a results file or dataset (CF flags: the
-#: codes and their meanings).
-STATUS_ATTRS = {
-    "flag_values": list(STATUS_NAMES),
-    "flag_meanings": " ".join(s.replace(" ", "_").replace(":", "") for s in STATUS_NAMES.values()),
-}
-
 # Layout of one row of the output array.
 O_STATUS = 0  #: Status
 O_SETTLING = 1  #: settling time, s (NaN unless settled)

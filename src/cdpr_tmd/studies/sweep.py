@@ -11,8 +11,7 @@ import xarray as xr
 from cdpr_tmd.config.grids import grid_values
 from cdpr_tmd.config.loader import config_from_case, config_to_toml
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END
-from cdpr_tmd.numerics.status import STATUS_ATTRS
+from cdpr_tmd.numerics.engine import O_PEAK, O_SETTLING, O_STATUS, O_T_END, STATUS_ATTRS
 from cdpr_tmd.studies.runner import (
     DEFAULT_CHUNK_SIZE,
     IndexedCases,
