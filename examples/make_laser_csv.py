@@ -33,8 +33,7 @@ def laser_csv_text() -> str:
     case = Case.paper().replace(air_damping=TRUTH["air_damping"], pretension=TRUTH["pretension"])
     case = case.with_tmd(TRUTH["tmd_mass"], TRUTH["tmd_stiffness"], TRUTH["tmd_damping"])
     t = np.linspace(0.0, T_END, N_SAMPLES)
-    res = simulate(case, t_eval=t)
-    traj = res[1] if isinstance(res, tuple) else res.trajectory  # (result, trajectory) or a result
+    traj = simulate(case, t_eval=t).trajectory
     z1 = traj.z1 + np.random.default_rng(SEED).normal(0.0, NOISE, t.size)
     head = [
         "# SYNTHETIC DATA, NOT A MEASUREMENT: made by examples/make_laser_csv.py from a",

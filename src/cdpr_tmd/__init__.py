@@ -4,7 +4,8 @@ Quick use::
 
     from cdpr_tmd import Case, simulate, simulate_batch
     case = Case.paper()                      # the paper's case (documented choices)
-    result, traj = simulate(case, trajectory=True)
+    result = simulate(case, trajectory=True)
+    traj = result.trajectory
     result.settling_time, traj.t, traj.z1
     batch = simulate_batch([case.at_pose(x, -x) for x in (0.0, 0.1, 0.2)])
     batch.settling_time
@@ -15,7 +16,13 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from cdpr_tmd.config import load_case, load_config  # noqa: E402
-from cdpr_tmd.errors import CdprTmdError, ConfigError, PoseError, ResultsFileError  # noqa: E402
+from cdpr_tmd.errors import (  # noqa: E402
+    CdprTmdError,
+    ConfigError,
+    ConfigTypeError,
+    PoseError,
+    ResultsFileError,
+)
 from cdpr_tmd.model.case import Case  # noqa: E402
 from cdpr_tmd.model.geometry import PlanarCDPR  # noqa: E402
 from cdpr_tmd.model.params import TMD, Excitation, LinearLaw, Settling, Solver  # noqa: E402
@@ -32,6 +39,7 @@ __all__ = [
     "Case",
     "CdprTmdError",
     "ConfigError",
+    "ConfigTypeError",
     "Excitation",
     "LinearLaw",
     "PlanarCDPR",

@@ -37,7 +37,7 @@ def _write(path, t, z):
 
 def _response(case: Case, t_end: float = 4.0, n: int = 801, noise: float = 5e-4, seed: int = 0):
     t = np.linspace(0.0, t_end, n)
-    _, tr = simulate(case, t_eval=t)
+    tr = simulate(case, t_eval=t).trajectory
     return t, tr.z1 + np.random.default_rng(seed).normal(0.0, noise, t.size)
 
 

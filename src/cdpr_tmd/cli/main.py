@@ -90,7 +90,8 @@ def _simulate(args: argparse.Namespace) -> int:
     # The CSV on stdout (--csv -): the summary goes to stderr, so stdout holds only the CSV.
     out = sys.stderr if names_stdout(args.csv) else sys.stdout
     want_traj = args.plot is not None or args.csv is not None
-    result, traj = simulate(case, trajectory=want_traj, n_samples=args.samples)
+    result = simulate(case, trajectory=want_traj, n_samples=args.samples)
+    traj = result.trajectory
     if traj is not None and args.csv is not None:
         buf = io.StringIO()
         w = csv.writer(buf)
@@ -117,7 +118,7 @@ def _simulate(args: argparse.Namespace) -> int:
             band=result.band,
             settling_time=result.settling_time if result.settled else None,
             title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
-            note=None if result.settled else result.to_dict()["status"],
+            note=None if result.settled else result.message,
             name=Path(args.plot).name,
         )
         save(fig, [args.plot], key="--plot")
@@ -147,7 +148,7 @@ def _simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary, allow_nan=False), file=out)
     else:
         ts = f"{result.settling_time:.4f} s" if result.settled else "not settled"
-        print(f"status        : {summary['status']}", file=out)
+        print(f"status        : {result.message}", file=out)
         print(f"settling time : {ts}", file=out)
         print(
             f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)",

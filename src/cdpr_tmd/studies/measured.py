@@ -397,7 +397,7 @@ def fit_measured(
         nonlocal n_eval
         n_eval += 1
         c = _with(short, names_t, np.exp(np.clip(x, lower, upper)))
-        _, traj = simulate(c, t_eval=t)
+        traj = simulate(c, t_eval=t).trajectory
         z = traj.z1
         return np.where(np.isfinite(z), z, 1e3)
 
@@ -428,7 +428,7 @@ def fit_measured(
         ci_low, ci_high = np.exp(sol.x - Z95 * sig), np.exp(sol.x + Z95 * sig)
         se = est * sig
     fitted = _with(base, names_t, est)
-    _, traj = simulate(_with(short, names_t, est), t_eval=t)
+    traj = simulate(_with(short, names_t, est), t_eval=t).trajectory
     n_eval += 1
     return MeasuredFit(
         names=names_t,
