@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
-from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.errors import ConfigError, ConfigTypeError
 from cdpr_tmd.model.params import PARAMETERS, interval_text
 
 #: Most points one grid axis may have.
@@ -53,6 +53,26 @@ def check_memory(keys: str, what: str, n: int) -> None:
             f"memory ({BYTES_PER_SIMULATION} bytes each), more than this machine's "
             f"{mem / 1e9:.3g} GB: use a coarser grid",
         )
+
+
+def grid_values(name: str, values: object, what: str) -> np.ndarray:
+    """A study grid given as an array (the Python API's ``run_sweep(case, masses,
+    stiffnesses)``, ...), checked: a float array of shape (n,), n >= 1, every value
+    finite.  Else a ConfigError naming the argument ``name``; ``what`` says what the
+    values are, with their unit (e.g. ``"TMD masses, kg"``)."""
+    allowed = f"a non-empty 1-D array of finite {what}"
+    try:
+        v = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigTypeError(name, f"must be {allowed}, got {values!r:.80}") from None
+    if v.ndim != 1:
+        raise ConfigError(name, f"must be {allowed}, got an array of shape {v.shape}")
+    if v.size == 0:
+        raise ConfigError(name, f"must be {allowed}, got an empty grid")
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise ConfigError(name, f"must be {allowed}; {name}[{bad[0]}] is {v[bad[0]]}")
+    return v
 
 
 def axis_size(name: str, lo: float, hi: float, step: float) -> int:
