@@ -218,7 +218,7 @@ def _several_tmds_ds(ts) -> xr.Dataset:
 
 
 def test_the_several_tmds_figure_shares_one_colour_scale_and_legends_only_where_they_apply():
-    from cdpr_tmd.output.plots import plot_several_tmds
+    from cdpr_tmd.catalog.tmds import figures as plot_several_tmds
 
     rng = np.random.default_rng(3)
     ts = np.stack([rng.uniform(a, b, (3, 3)) for a, b in ((4, 12), (3, 6), (3, 5), (2.5, 4))])
@@ -250,7 +250,7 @@ def test_the_several_tmds_figure_shares_one_colour_scale_and_legends_only_where_
 
 
 def test_the_electromagnetic_legends_give_their_units():
-    from cdpr_tmd.output.plots import plot_electromagnetic
+    from cdpr_tmd.catalog.electromagnetic import figures as plot_electromagnetic
 
     rl = np.geomspace(1.0, 100.0, 5)
     ts = np.array([[9.0, 5.0, 4.0, 6.0, 8.0], [10.0, 6.0, 5.0, 7.0, 9.0]])

@@ -8,15 +8,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import xarray as xr
+from matplotlib.figure import Figure
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
 from cdpr_tmd.config.grids import amplitude_axes, amplitude_study_size
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.output.plots import plot_amplitude
-from cdpr_tmd.output.report import amplitude_blocks, amplitude_paragraph
+from cdpr_tmd.output.plots import (  # pyplot with the Agg backend set
+    drawing,
+    plt,
+)
 from cdpr_tmd.output.text import fmt
 from cdpr_tmd.studies.amplitude import SCHEMA, amplitude_key, run_amplitude_study
 
@@ -102,6 +106,96 @@ def lines(s: dict) -> list[str]:
     return out
 
 
+# -- figures and report section ----------------------------------------
+def figures(ds) -> dict[str, Figure]:
+    """``amplitude``: the backbone curve (free-oscillation frequency against amplitude,
+    with the linear frequency and the harmonic-balance estimate) and the optimum TMD
+    stiffness against the impulse (with Den Hartog's and the paper's)."""
+    with drawing("amplitude"):
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+        ax = axes[0]
+        a = ds["backbone_amplitude"].values * 1e3
+        ax.plot(
+            a,
+            ds["backbone_frequency"].values,
+            "o-",
+            ms=4,
+            label="nonlinear model (zero crossings)",
+        )
+        ax.plot(a, ds["harmonic_balance_frequency"].values, "--", label="harmonic balance (cubic)")
+        ax.axhline(ds.attrs["linear_frequency"], color="k", lw=1,
+                   label=f"linear sqrt(k_e/m_e) = {ds.attrs['linear_frequency']:.3f} rad/s")  # fmt: skip
+        ax.axhline(ds.attrs["paper_stiffness_frequency"], color="tab:red", ls=":",
+                   label="platform frequency Den Hartog tunes to 22.6 N/m")  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_xlabel("amplitude max |z1| (mm)")
+        ax.set_ylabel("free-oscillation frequency (rad/s)")
+        ax.set_title("Backbone curve (no TMD, no damping)", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+        ax = axes[1]
+        j = ds["impulse"].values
+        ax.plot(j, ds["optimum_stiffness"].values, "o-",
+                label=f"optimum k_a at b_a = {ds.attrs['configured_tmd_damping']:g} N s/m")  # fmt: skip
+        ax.plot(j, ds["joint_stiffness"].values, "s--", label="optimum over (k_a, b_a)")
+        ax.axhline(ds.attrs["den_hartog_stiffness"], color="k", lw=1,
+                   label=f"Den Hartog (linear) {ds.attrs['den_hartog_stiffness']:.2f} N/m")  # fmt: skip
+        ax.axhline(ds.attrs["paper_stiffness"], color="tab:red", ls=":", label="paper 22.6 N/m")
+        ax.set_xscale("log")
+        ax.set_xlabel("impulse J (N s)")
+        ax.set_ylabel("TMD stiffness k_a (N/m)")
+        ax.set_title(f"Optimum TMD at m_a = {ds.attrs['tmd_mass']:g} kg", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+    return {"amplitude": fig}
+
+
+def amplitude_paragraph(s: dict) -> str:
+    """The report's paragraph on the amplitude dependence, from
+    :func:`cdpr_tmd.catalog.amplitude.amplitude_summary` (formats only)."""
+    bb = s["backbone"]
+    w0 = s["linear_frequency"]
+    small, large = bb[0], bb[-1]
+    opt = [o for o in s["optimum"] if o["optimum_stiffness"] is not None]
+    a_need = s["paper_stiffness_amplitude"]
+    j_need = s["paper_stiffness_impulse"]
+    text = (
+        f"The cables harden with the amplitude: the platform's free oscillation (no TMD, no "
+        f"damping) runs at {small['frequency']:.6g} rad/s at {small['amplitude'] * 1e3:.3g} mm, "
+        f"the linear sqrt(k_e/m_e) = {w0:.6g} rad/s, and at {large['frequency']:.4g} rad/s at "
+        f"{large['amplitude'] * 1e3:.3g} mm (cubic coefficient k3 = {s['cubic_stiffness']:.4g} "
+        f"N/m^3). Den Hartog's tuning for m_a = {s['tmd_mass']:g} kg on the linear platform is "
+        f"{s['den_hartog_stiffness']:.2f} N/m; it would be the paper's {s['paper_stiffness']:g} "
+        f"N/m on a platform at {s['paper_stiffness_frequency']:.3f} rad/s "
+        f"({100 * (s['paper_stiffness_frequency'] / w0 - 1):.1f} % above the linear frequency), "
+        "which the backbone reaches at an amplitude of "
+        + (f"{a_need * 1e3:.1f} mm." if a_need is not None else "more than the largest simulated.")
+    )
+    if opt:
+        ks = [o["optimum_stiffness"] for o in opt]
+        text += (
+            f" The time-domain optimum k_a at b_a = {s['configured_tmd_damping']:g} N s/m goes "
+            f"from {ks[0]:.1f} N/m at J = {opt[0]['impulse']:.3g} N s to a largest "
+            f"{max(ks):.1f} N/m (J = {opt[int(np.argmax(ks))]['impulse']:.3g} N s) and "
+            f"{ks[-1]:.1f} N/m at J = {opt[-1]['impulse']:.3g} N s"
+            + (f"; it reaches 22.6 N/m at J = {j_need:.3g} N s." if j_need is not None
+               else "; it never reaches 22.6 N/m in this range.")
+            + " With a band relative to the peak the settling time is decided at the end of "
+            "the decay, at a few per cent of the peak, where the platform is nearly linear: "
+            "the optimum stays near Den Hartog's tuning however large the impulse. The "
+            "paper's 22.6 N/m needs the decay to end at a large amplitude (a wide band, or "
+            "an absolute band with a large impulse: docs/calibration.md)."
+        )  # fmt: skip
+    return text
+
+
+def report(s: dict) -> list[tuple]:
+    """The report's section on the amplitude dependence (``cdpr-tmd amplitude``)."""
+    return [("h2", "Amplitude dependence: backbone curve and optimum TMD against the impulse"),
+            ("p", s["paragraph"])]  # fmt: skip
+
+
 STUDY = Study(
     name="amplitude",
     title="cdpr-tmd: backbone curve and optimum TMD against the impulse",
@@ -114,8 +208,8 @@ STUDY = Study(
     compute=compute,
     summarise=summarise,
     schema=SCHEMA,
-    figures=plot_amplitude,
-    report=amplitude_blocks,
+    figures=figures,
+    report=report,
     lines=lines,
     in_reproduce=False,
     tiny=(

@@ -7,13 +7,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
 from cdpr_tmd.config.grids import platform3dof_sampling, platform3dof_study_size, workspace_axes
 from cdpr_tmd.model.case import Case
-from cdpr_tmd.output.plots import plot_platform3dof
-from cdpr_tmd.output.report import platform3dof_blocks
+from cdpr_tmd.output.plots import (  # pyplot, Agg backend
+    drawing,
+    finite_or_nan,
+    grid_map,
+    plt,
+    status_masks,
+)
+from cdpr_tmd.output.report import fmt_num
 from cdpr_tmd.output.text import fmt
 from cdpr_tmd.studies.platform3dof import (
     SCHEMA,
@@ -91,6 +98,140 @@ def applies(case: Case) -> tuple[str, str] | None:
     return None
 
 
+# -- figures and report section ----------------------------------------
+def figures(ds) -> dict[str, Figure]:
+    """The 3-DOF study (``platform3dof_difference`` and ``platform3dof_inplane`` ->
+    figure, unsaved): over the pose grid, the settling-time difference 3-DOF - 1-DOF
+    without and with the TMD (and its two shares: the equilibrium tensions and the
+    in-plane motion), and the largest in-plane displacement of the response.  Poses
+    where either model did not settle are hatched."""
+    x, y = ds["x"].values, ds["y"].values
+    figs: dict[str, Figure] = {}
+    rows = (
+        ("difference", "3-DOF - 1-DOF"),
+        ("difference_tension", "tension share:\n1-DOF at equilibrium tensions - 1-DOF"),
+        ("difference_inplane", "in-plane share:\n3-DOF - 1-DOF at equilibrium tensions"),
+    )
+    with drawing("platform3dof_difference"):
+        fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), squeeze=False)
+        for i, (tl, tname) in enumerate((("no_tmd", "no TMD"), ("tmd", "with TMD"))):
+            st3 = ds[f"status_3dof_{tl}"].values
+            st1 = ds[f"status_1dof_{tl}"].values
+            ste = ds[f"status_1dof_eq_{tl}"].values
+            statuses = {
+                "difference": (st3, st1),
+                "difference_tension": (ste, st1),
+                "difference_inplane": (st3, ste),
+            }
+            for j, (var, title) in enumerate(rows):
+                ax = axes[i, j]
+                values = finite_or_nan(ds[f"{var}_{tl}"].values)
+                masks = status_masks(values, *statuses[var])
+                lim = np.nanmax(np.abs(values)) if np.isfinite(values).any() else 0.0
+                handles = grid_map(
+                    fig,
+                    ax,
+                    x,
+                    y,
+                    values,
+                    masks,
+                    cmap="RdBu_r",
+                    label="settling time difference (s)",
+                    empty="no pose settled in both models",
+                )
+                if lim > 0:  # a diverging map centred on 0
+                    for coll in ax.collections:
+                        if type(coll).__name__ == "QuadMesh":
+                            coll.set_clim(-lim, lim)
+                ax.set_aspect("equal")
+                ax.set_xlabel("platform $x$ (m)")
+                ax.set_ylabel("platform $y$ (m)")
+                ax.set_title(f"{title}\n({tname})", fontsize=9)
+                if handles:
+                    ax.legend(handles=handles, fontsize=6, loc="lower left")
+        fig.suptitle("Settling time of z1: 3-DOF platform against the 1-DOF model", fontsize=11)
+        fig.tight_layout()
+    figs["platform3dof_difference"] = fig
+    with drawing("platform3dof_inplane"):
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), squeeze=False)
+        for j, (tl, tname) in enumerate((("no_tmd", "no TMD"), ("tmd", "with TMD"))):
+            ax = axes[0, j]
+            values = finite_or_nan(
+                np.maximum(ds[f"inplane_x_{tl}"].values, ds[f"inplane_y_{tl}"].values)
+            )
+            handles = grid_map(
+                fig,
+                ax,
+                x,
+                y,
+                values,
+                {},
+                cmap="viridis",
+                label="largest in-plane displacement (m)",
+            )
+            ax.set_aspect("equal")
+            ax.set_xlabel("platform $x$ (m)")
+            ax.set_ylabel("platform $y$ (m)")
+            ax.set_title(
+                f"max(|x1|, |y1|) over the first {ds.attrs['window']:g} s\n({tname})", fontsize=9
+            )
+        fig.tight_layout()
+    figs["platform3dof_inplane"] = fig
+    return figs  # fmt: skip
+
+
+def report(summary: dict) -> list[tuple]:
+    """The 3-DOF study's section (``cdpr-tmd platform3dof``; ``docs/platform_3dof.md``):
+    its numbers (from the platform3dof study's (:mod:`cdpr_tmd.catalog.platform3dof`)
+    summary) and figures."""
+    st = summary["stats"]
+    blocks: list[tuple] = [
+        ("h2", "The 3-DOF translational platform against the 1-DOF model"),
+        (
+            "p",
+            f"Pose grid x in [{summary['x'][0]:g}, {summary['x'][1]:g}] m, y in "
+            f"[{summary['y'][0]:g}, {summary['y'][1]:g}] m ({summary['n_poses']} poses); "
+            f"{summary['n_simulations']} simulations. Differences are 3-DOF - 1-DOF settling "
+            "times of z1 (s); the tension share is the 1-DOF model at the 3-DOF equilibrium "
+            "tensions - the 1-DOF model at equal pretension, the in-plane share the rest. "
+            f"In-plane motion: largest |x1|, |y1| over the first {summary['window']:g} s.",
+        ),
+    ]
+    head = ["quantity", "no TMD", "with TMD"]
+    rows = []
+    for var, name, unit in (
+        ("inplane_x", "largest |x1|", "m"),
+        ("inplane_y", "largest |y1|", "m"),
+        ("inplane_ratio", "largest in-plane / largest |z1|", ""),
+        ("difference", "settling-time difference 3-DOF - 1-DOF", "s"),
+        ("difference_tension", "tension share", "s"),
+        ("difference_inplane", "in-plane share", "s"),
+    ):
+        cells = []
+        for tl in ("no_tmd", "tmd"):
+            r = st[tl][var]
+            if r["max_abs"] is None:
+                cells.append("n/a")
+                continue
+            cells.append(
+                f"{fmt_num(r['value'])} {unit} at ({r['at'][0]:g}, {r['at'][1]:g}) m; "
+                f"mean {fmt_num(r['mean'])} {unit}"
+            )
+        rows.append([name, *cells])
+    blocks.append(("table", head, rows))
+    if "centre" in st["tmd"]:
+        c0, c1 = st["no_tmd"]["centre"], st["tmd"]["centre"]
+        blocks.append(
+            (
+                "p",
+                "At the centre: 3-DOF "
+                f"{fmt_num(c0['3dof'])} s / 1-DOF {fmt_num(c0['1dof'])} s without the TMD, "
+                f"{fmt_num(c1['3dof'])} s / {fmt_num(c1['1dof'])} s with it.",
+            )
+        )
+    return blocks
+
+
 STUDY = Study(
     name="platform3dof",
     title="cdpr-tmd: the 3-DOF translational platform against the 1-DOF model",
@@ -104,8 +245,8 @@ STUDY = Study(
     compute=compute,
     summarise=summarise,
     schema=SCHEMA,
-    figures=plot_platform3dof,
-    report=platform3dof_blocks,
+    figures=figures,
+    report=report,
     lines=lines,
     applies=applies,
     tiny=("workspace.nx=2", "workspace.ny=2", "platform3dof.n_samples=501"),

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from matplotlib.cm import ScalarMappable
+from matplotlib.figure import Figure
 
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
@@ -20,8 +22,16 @@ from cdpr_tmd.config.grids import (
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.validity import mass_ratio_warning
-from cdpr_tmd.output.plots import plot_several_tmds
-from cdpr_tmd.output.report import several_tmds_blocks
+from cdpr_tmd.output.plots import (  # pyplot with the Agg backend set
+    NOT_SETTLED_STYLE,
+    color_norm,
+    colorbar,
+    drawing,
+    finite_or_nan,
+    grid_map,
+    plt,
+)
+from cdpr_tmd.output.report import fmt_num, fmt_opt
 from cdpr_tmd.output.text import fmt
 from cdpr_tmd.studies.optimize import design_case
 from cdpr_tmd.studies.several_tmds import (
@@ -132,6 +142,106 @@ def applies(case: Case) -> tuple[str, str] | None:
     return None
 
 
+# -- figures and report section ----------------------------------------
+#: Short labels of the ``tmds`` study's designs (figure titles).
+SEVERAL_TMDS_LABELS = {
+    "one_den_hartog": "one TMD, Den Hartog",
+    "two_den_hartog": "two TMDs, Den Hartog at pose and corner",
+    "one_robust": "one TMD, workspace-robust",
+    "two_robust": "two TMDs, workspace-robust",
+}
+
+
+#: Design -> the poses (attribute name prefixes) its Den Hartog tuning was made at.
+TUNING_POSES = {"one_den_hartog": ("pose",), "two_den_hartog": ("pose", "corner")}
+
+
+def figures(ds) -> dict[str, Figure]:
+    """The ``tmds`` study (``several_tmds`` -> figure, unsaved): each design's settling
+    time over the workspace grid on one logarithmic colour scale shared by every panel
+    (one colour bar), the cells that did not settle hatched, the Den Hartog tuning poses
+    marked on the Den Hartog designs; a panel has a legend only when it has something
+    to explain (hatched cells or tuning poses)."""
+    figs: dict[str, Figure] = {}
+    designs = [str(v) for v in ds["design"].values]
+    with drawing("several_tmds"):
+        ws = finite_or_nan(ds["settling_time"].values)
+        norm = color_norm(ws, log=True)
+        fig, axes = plt.subplots(1, len(designs), figsize=(4.6 * len(designs) + 1.0, 4.3),
+                                 layout="constrained")  # fmt: skip
+        axes = np.atleast_1d(axes)
+        for d, ax in enumerate(axes):
+            masks = {NOT_SETTLED_STYLE[0]: ~np.isfinite(ws[d])}
+            handles = grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
+                                cmap="viridis", log=True, norm=norm,
+                                empty="not settled anywhere")  # fmt: skip
+            poses = TUNING_POSES.get(designs[d], ())
+            if poses:
+                ax.plot([ds.attrs[f"{p}_x"] for p in poses], [ds.attrs[f"{p}_y"] for p in poses],
+                        "r+", ms=10, label="Den Hartog tuning pose" + "s" * (len(poses) > 1))  # fmt: skip
+            handles += ax.get_legend_handles_labels()[0]
+            if handles:
+                ax.legend(handles=handles, fontsize=6, loc="lower left")
+            fin = np.isfinite(ws[d]).any()
+            worst, mean = (np.nanmax(ws[d]), np.nanmean(ws[d])) if fin else (np.nan, np.nan)
+            ax.set_title(f"{SEVERAL_TMDS_LABELS.get(designs[d], designs[d])}\n"
+                         f"worst {worst:.3g} s, mean {mean:.3g} s", fontsize=9)  # fmt: skip
+            ax.set_aspect("equal")
+            ax.set_xlabel("platform $x$ (m)")
+            ax.set_ylabel("platform $y$ (m)")
+        if norm is not None:
+            colorbar(fig, ScalarMappable(norm=norm, cmap="viridis"), ax=axes,
+                     label="settling time (s), one scale for every panel")  # fmt: skip
+        fig.suptitle(f"Total TMD mass {ds.attrs['total_mass']:g} kg in every design",
+                     fontsize=10)  # fmt: skip
+    figs["several_tmds"] = fig
+    return figs
+
+
+#: Labels of the ``tmds`` study's designs.
+SEVERAL_TMDS_NAMES = {
+    "one_den_hartog": "one TMD (M), Den Hartog at the pose",
+    "two_den_hartog": "two TMDs (M/2 each), Den Hartog at the pose and at the corner",
+    "one_robust": "one TMD (M), workspace-robust",
+    "two_robust": "two TMDs (M/2 each), workspace-robust",
+}
+
+
+def report(summary: dict) -> list[tuple]:
+    """The ``tmds`` study's section (``cdpr-tmd tmds``; ``docs/several_tmds.md``) from
+    the tmds study's summary (:mod:`cdpr_tmd.catalog.tmds`)."""
+    nx, ny = summary["grid"]
+    px, py = summary["pose"]
+    cx, cy = summary["corner"]
+    text = (
+        f"Total TMD mass M = {summary['total_mass']:g} kg in every design; settling times "
+        f"over the [workspace] grid ({nx} x {ny} poses); the Den Hartog tunings are at the "
+        f"configured pose ({px:g}, {py:g}) m and at the corner ({cx:g}, {cy:g}) m; the "
+        f"robust designs minimise the worst settling time over the "
+        f"{summary['n_objective_poses']} poses of the [optimize] grid, masses fixed. "
+        f"{summary['n_simulations']} simulations."
+    )
+    head = ["design", "TMDs: m_a (kg), k_a (N/m), b_a (N s/m)", "at the pose (s)",
+            "at the corner (s)", "worst (s), where", "mean (s)", "mean reduction (%)"]  # fmt: skip
+
+    def row(name, tmds, d):
+        worst = ("not settled somewhere" if d["worst"] is None else
+                 f"{fmt_num(d['worst'])} at ({d['worst_at'][0]:g}, {d['worst_at'][1]:g})")  # fmt: skip
+        return [name, tmds, fmt_opt(d["at_pose"]), fmt_opt(d["at_corner"]), worst, fmt_opt(d["mean"]),
+                fmt_num(d.get("mean_reduction_percent"), 3)]  # fmt: skip
+
+    rows = [row("no TMD", "-", summary["no_tmd"])]
+    for n, d in summary["designs"].items():
+        tm = "; ".join(f"{fmt_num(t['mass'])}, {fmt_num(t['stiffness'])}, {fmt_num(t['damping'], 3)}"
+                       for t in d["tmds"])  # fmt: skip
+        rows.append(row(SEVERAL_TMDS_NAMES.get(n, n), tm, d))
+    return [
+        ("h2", "Several TMDs: one TMD against two of the same total mass, over the workspace"),
+        ("p", text),
+        ("table", head, rows),
+    ]
+
+
 STUDY = Study(
     name="tmds",
     title="cdpr-tmd: one TMD against two of the same total mass",
@@ -145,8 +255,8 @@ STUDY = Study(
     compute=compute,
     summarise=summarise,
     schema=SCHEMA,
-    figures=plot_several_tmds,
-    report=several_tmds_blocks,
+    figures=figures,
+    report=report,
     lines=lines,
     applies=applies,
     warnings=lambda s: mass_warnings(s.case, s.total_mass),

@@ -31,7 +31,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import ticker  # noqa: E402
-from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -99,7 +98,7 @@ def save_figures(
 
 
 @contextmanager
-def _drawing(name: str) -> Iterator[None]:
+def drawing(name: str) -> Iterator[None]:
     """Turn a failure while drawing figure ``name`` into a one-line :class:`FigureError`.
 
     A missing dataset variable or attribute (``KeyError``) and matplotlib's own
@@ -122,7 +121,7 @@ def _drawing(name: str) -> Iterator[None]:
 # --- helpers for data with holes -------------------------------------------------------
 
 
-def _finite_or_nan(a) -> np.ndarray:
+def finite_or_nan(a) -> np.ndarray:
     """``a`` as a float array with every non-finite value replaced by NaN."""
     a = np.asarray(a, dtype=float)
     return np.where(np.isfinite(a), a, np.nan)
@@ -237,7 +236,7 @@ def _mark_cells(ax, xe, ye, masks: dict[str, np.ndarray]) -> list[Patch]:
     return handles
 
 
-def _grid_map(
+def grid_map(
     fig,
     ax,
     x,
@@ -255,7 +254,7 @@ def _grid_map(
     cells hatched, a colour bar when there is a finite value, else the ``empty`` note.
     With ``norm`` (a scale shared by several maps), that scale and no colour bar."""
     xe, ye = cell_edges(x), cell_edges(y)
-    v = _finite_or_nan(values)
+    v = finite_or_nan(values)
     own = norm is None
     norm = color_norm(v, log=log) if own else norm
     if norm is not None and np.isfinite(v).any():
@@ -275,7 +274,7 @@ def _grid_map(
 def _t_end_note(ds, var: str = "t_end") -> str:
     """``" (simulations stopped by t = ... s; raise solver.t_max)"`` if known."""
     if var in ds.variables:
-        t = _finite_or_nan(ds[var].values)
+        t = finite_or_nan(ds[var].values)
         if np.isfinite(t).any():
             return f" (simulations stopped by t = {np.nanmax(t):.3g} s; raise solver.t_max)"
     return " (raise solver.t_max)"
@@ -317,14 +316,14 @@ def plot_response(
 
     Non-finite samples are left out of the lines; a response with none left says so.
     """
-    with _drawing(name):
-        t = _finite_or_nan(t)
-        y1 = _finite_or_nan(z1) * 1e3
+    with drawing(name):
+        t = finite_or_nan(t)
+        y1 = finite_or_nan(z1) * 1e3
         fig, ax = plt.subplots(figsize=(8, 4))
         ax.plot(t, y1, lw=0.8, label="platform $z_1$")
         finite = bool((np.isfinite(t) & np.isfinite(y1)).any())
         if z2 is not None:
-            y2 = _finite_or_nan(z2) * 1e3
+            y2 = finite_or_nan(z2) * 1e3
             ax.plot(t, y2, lw=0.6, alpha=0.7, label="TMD mass $z_2$")
             finite = finite or bool((np.isfinite(t) & np.isfinite(y2)).any())
         if band is not None and np.isfinite(band):
@@ -370,11 +369,11 @@ def _legend_if_any(ax, **kw) -> None:
 def plot_model_curves(ds) -> dict[str, Figure]:
     """Figs. 6 and 7 from a ``model_curves`` dataset (file stem -> figure, unsaved)."""
     figs: dict[str, Figure] = {}
-    with _drawing("fig06_spring_force"):
-        z = _finite_or_nan(ds["z"].values)
+    with drawing("fig06_spring_force"):
+        z = finite_or_nan(ds["z"].values)
         fig, ax = plt.subplots(figsize=(6, 4))
         for k, f in zip(ds["stiffness"].values, ds["spring_force"].values, strict=True):
-            ax.plot(z, _finite_or_nan(f), label=f"$k_c$ = {k:g} N/m")
+            ax.plot(z, finite_or_nan(f), label=f"$k_c$ = {k:g} N/m")
         ax.set_xlabel("platform displacement $z$ (m)")
         ax.set_ylabel("spring force along $z$ (N)")
         ax.set_title(
@@ -385,10 +384,10 @@ def plot_model_curves(ds) -> dict[str, Figure]:
         ax.grid(alpha=0.3)
         fig.tight_layout()
     figs["fig06_spring_force"] = fig
-    with _drawing("fig07_damper_force"):
+    with drawing("fig07_damper_force"):
         fig, ax = plt.subplots(figsize=(6, 4))
         for v, f in zip(ds["velocity"].values, ds["damper_force"].values, strict=True):
-            ax.plot(z, _finite_or_nan(f), label=f"$dz/dt$ = {v:g} m/s")
+            ax.plot(z, finite_or_nan(f), label=f"$dz/dt$ = {v:g} m/s")
         ax.set_xlabel("platform displacement $z$ (m)")
         ax.set_ylabel("damper force along $z$ (N)")
         ax.set_title(f"Fig. 7: one cable, $b_c$ = {ds.attrs['cable_damping']:.4f} N s/m")
@@ -416,7 +415,7 @@ def plot_responses(ds) -> dict[str, Figure]:
     names = {"no_tmd": "fig11_response_no_tmd", "tmd": "fig12_response_tmd"}
     for label in ds.attrs["labels"].split():
         stem = names.get(label, f"response_{label}")
-        with _drawing(stem):
+        with drawing(stem):
             has_tmd = bool(ds.attrs.get(f"{label}_tmd_enabled", 1))
             ts = float(ds[f"settling_time_{label}"])
             title = "Free response without TMD" if not has_tmd else (
@@ -451,10 +450,10 @@ def plot_sweep(ds, stem: str = "fig10_sweep") -> dict[str, Figure]:
     from cdpr_tmd.studies.sweep import sweep_optimum
 
     figs: dict[str, Figure] = {}
-    with _drawing(f"{stem}_surface"):
+    with drawing(f"{stem}_surface"):
         m = np.asarray(ds["tmd_mass"].values, dtype=float)
         k = np.asarray(ds["tmd_stiffness"].values, dtype=float)
-        ts = _finite_or_nan(ds["settling_time"].values)
+        ts = finite_or_nan(ds["settling_time"].values)
         statuses = (ds["status"].values,) if "status" in ds.variables else ()
         masks = status_masks(ts, *statuses)
         opt = sweep_optimum(ds)
@@ -496,9 +495,9 @@ def plot_sweep(ds, stem: str = "fig10_sweep") -> dict[str, Figure]:
         fig.tight_layout()
     figs[f"{stem}_surface"] = fig
 
-    with _drawing(f"{stem}_heatmap"):
+    with drawing(f"{stem}_heatmap"):
         fig, ax = plt.subplots(figsize=(7, 4.5))
-        handles = _grid_map(fig, ax, k, m, ts, masks, cmap="viridis", log=True,
+        handles = grid_map(fig, ax, k, m, ts, masks, cmap="viridis", log=True,
                             label="settling time (s)", empty=empty)  # fmt: skip
         if opt["optimum_mass"] is not None:
             ax.plot(opt["optimum_stiffness"], opt["optimum_mass"], "r*", ms=12,
@@ -549,11 +548,11 @@ def plot_workspace(ds, full: bool = False) -> dict[str, Figure]:
     ]  # fmt: skip
     figs: dict[str, Figure] = {}
     for var, statuses, stem, title, cmap, empty in specs:
-        with _drawing(stem + suffix):
-            values = _finite_or_nan(ds[var].values)
+        with drawing(stem + suffix):
+            values = finite_or_nan(ds[var].values)
             masks = status_masks(values, *statuses)
             fig, ax = plt.subplots(figsize=(5.5, 4.5))
-            handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, values, masks, cmap=cmap,
+            handles = grid_map(fig, ax, ds["x"].values, ds["y"].values, values, masks, cmap=cmap,
                                 empty=empty + " (raise solver.t_max)")  # fmt: skip
             ax.set_aspect("equal")
             ax.set_xlabel("platform $x$ (m)")
@@ -586,10 +585,10 @@ def plot_linear(ds) -> dict[str, Figure]:
     its legend; a time-domain optimum on the edge of its search box is drawn hollow.
     """
     figs: dict[str, Figure] = {}
-    with _drawing("linear_frequency_map"):
-        hz = _finite_or_nan(ds["natural_frequency"].values) / (2 * np.pi)
+    with drawing("linear_frequency_map"):
+        hz = finite_or_nan(ds["natural_frequency"].values) / (2 * np.pi)
         fig, ax = plt.subplots(figsize=(5.5, 4.5))
-        _grid_map(fig, ax, ds["x"].values, ds["y"].values, hz, {}, cmap="cividis",
+        grid_map(fig, ax, ds["x"].values, ds["y"].values, hz, {}, cmap="cividis",
                   label="natural frequency (Hz)", empty="no finite frequency")  # fmt: skip
         ax.plot(ds.attrs["pose_x"], ds.attrs["pose_y"], "r+", ms=10, mew=2,
                 label=f"configured pose: {ds.attrs['natural_frequency'] / (2 * np.pi):.3f} Hz")  # fmt: skip
@@ -604,16 +603,16 @@ def plot_linear(ds) -> dict[str, Figure]:
         fig.tight_layout()
     figs["linear_frequency_map"] = fig
 
-    with _drawing("linear_mass_ratio"):
+    with drawing("linear_mass_ratio"):
         mu = np.asarray(ds["mass_ratio"].values, dtype=float)
         names = [str(n) for n in ds["tuning"].values]
         edge = np.asarray(ds["at_edge"].values, dtype=bool)
         fig, axes = plt.subplots(1, 3, figsize=(13, 4))
         for j, name in enumerate(names):
             label, colour, ls, marker = TUNING_STYLES.get(name, (name, None, "-", "."))
-            k = _finite_or_nan(ds["tmd_stiffness"].values[:, j])
-            b = _finite_or_nan(ds["tmd_damping"].values[:, j])
-            ts = _finite_or_nan(ds["settling_time"].values[:, j])
+            k = finite_or_nan(ds["tmd_stiffness"].values[:, j])
+            b = finite_or_nan(ds["tmd_damping"].values[:, j])
+            ts = finite_or_nan(ds["settling_time"].values[:, j])
             optimum = name == "time_domain_optimum"
             n_bad = int((~np.isfinite(ts)).sum())
             lab_t = label + (f" ({n_bad} not settled)" if n_bad else "")
@@ -630,7 +629,7 @@ def plot_linear(ds) -> dict[str, Figure]:
             ax.set_xlabel(r"mass ratio $\mu = m_a / m_e$")
             ax.set_ylabel(ylab)
             ax.grid(alpha=0.3)
-        if np.isfinite(_finite_or_nan(ds["settling_time"].values)).any():
+        if np.isfinite(finite_or_nan(ds["settling_time"].values)).any():
             axes[2].set_yscale("log")
         axes[0].legend(fontsize=7)
         axes[2].legend(fontsize=7)
@@ -652,105 +651,6 @@ def plot_linear(ds) -> dict[str, Figure]:
     return figs
 
 
-def plot_pretension(ds) -> dict[str, Figure]:
-    """The pretension study (``pretension`` -> figure, unsaved): settling time against
-    the cable pretension without a TMD, with the configured TMD and with the TMD
-    re-optimised at each pretension (left); what it costs, the actuators' static load
-    and the largest cable tension of the response (right)."""
-    figs: dict[str, Figure] = {}
-    with _drawing("pretension"):
-        pt = np.asarray(ds["pretension"].values, dtype=float)
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-        for var, label, style in (
-            ("settling_time_no_tmd", "no TMD", "k-o"),
-            ("settling_time_tmd", "configured TMD (k_a, b_a fixed)", "C0-s"),
-            ("settling_time_optimum", "TMD re-optimised at each pretension", "C3-^"),
-        ):
-            ts = _finite_or_nan(ds[var].values)
-            n_bad = int((~np.isfinite(ts)).sum())
-            ax.plot(pt, ts, style, ms=4, lw=1,
-                    label=label + (f" ({n_bad} not settled)" if n_bad else ""))  # fmt: skip
-        if np.isfinite(_finite_or_nan(ds["settling_time_no_tmd"].values)).any():
-            ax.set_yscale("log")
-        ax.set_xlabel("cable pretension (N)")
-        ax.set_ylabel("settling time (s)")
-        ax.set_title(
-            f"Settling time at ({ds.attrs['pose_x']:g}, {ds.attrs['pose_y']:g}) m, "
-            f"TMD mass {ds.attrs['tmd_mass']:g} kg",
-            fontsize=10,
-        )
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-        ax2.plot(pt, ds["static_tension_sum"].values, "k-", label="sum of static tensions")
-        ax2.plot(pt, ds["peak_tension_no_tmd"].values, "k--o", ms=3,
-                 label="largest cable tension, no TMD")  # fmt: skip
-        ax2.plot(pt, ds["peak_tension_optimum"].values, "C3--^", ms=3,
-                 label="largest cable tension, re-optimised TMD")  # fmt: skip
-        ax2.set_xlabel("cable pretension (N)")
-        ax2.set_ylabel("force (N)")
-        ax2.set_title("What it costs the actuators", fontsize=10)
-        ax2.grid(alpha=0.3)
-        ax2.legend(fontsize=7)
-        fig.tight_layout()
-    figs["pretension"] = fig
-    return figs
-
-
-#: Short labels of the ``tmds`` study's designs (figure titles).
-SEVERAL_TMDS_LABELS = {
-    "one_den_hartog": "one TMD, Den Hartog",
-    "two_den_hartog": "two TMDs, Den Hartog at pose and corner",
-    "one_robust": "one TMD, workspace-robust",
-    "two_robust": "two TMDs, workspace-robust",
-}
-
-
-#: Design -> the poses (attribute name prefixes) its Den Hartog tuning was made at.
-TUNING_POSES = {"one_den_hartog": ("pose",), "two_den_hartog": ("pose", "corner")}
-
-
-def plot_several_tmds(ds) -> dict[str, Figure]:
-    """The ``tmds`` study (``several_tmds`` -> figure, unsaved): each design's settling
-    time over the workspace grid on one logarithmic colour scale shared by every panel
-    (one colour bar), the cells that did not settle hatched, the Den Hartog tuning poses
-    marked on the Den Hartog designs; a panel has a legend only when it has something
-    to explain (hatched cells or tuning poses)."""
-    figs: dict[str, Figure] = {}
-    designs = [str(v) for v in ds["design"].values]
-    with _drawing("several_tmds"):
-        ws = _finite_or_nan(ds["settling_time"].values)
-        norm = color_norm(ws, log=True)
-        fig, axes = plt.subplots(1, len(designs), figsize=(4.6 * len(designs) + 1.0, 4.3),
-                                 layout="constrained")  # fmt: skip
-        axes = np.atleast_1d(axes)
-        for d, ax in enumerate(axes):
-            masks = {NOT_SETTLED_STYLE[0]: ~np.isfinite(ws[d])}
-            handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
-                                cmap="viridis", log=True, norm=norm,
-                                empty="not settled anywhere")  # fmt: skip
-            poses = TUNING_POSES.get(designs[d], ())
-            if poses:
-                ax.plot([ds.attrs[f"{p}_x"] for p in poses], [ds.attrs[f"{p}_y"] for p in poses],
-                        "r+", ms=10, label="Den Hartog tuning pose" + "s" * (len(poses) > 1))  # fmt: skip
-            handles += ax.get_legend_handles_labels()[0]
-            if handles:
-                ax.legend(handles=handles, fontsize=6, loc="lower left")
-            fin = np.isfinite(ws[d]).any()
-            worst, mean = (np.nanmax(ws[d]), np.nanmean(ws[d])) if fin else (np.nan, np.nan)
-            ax.set_title(f"{SEVERAL_TMDS_LABELS.get(designs[d], designs[d])}\n"
-                         f"worst {worst:.3g} s, mean {mean:.3g} s", fontsize=9)  # fmt: skip
-            ax.set_aspect("equal")
-            ax.set_xlabel("platform $x$ (m)")
-            ax.set_ylabel("platform $y$ (m)")
-        if norm is not None:
-            colorbar(fig, ScalarMappable(norm=norm, cmap="viridis"), ax=axes,
-                     label="settling time (s), one scale for every panel")  # fmt: skip
-        fig.suptitle(f"Total TMD mass {ds.attrs['total_mass']:g} kg in every design",
-                     fontsize=10)  # fmt: skip
-    figs["several_tmds"] = fig
-    return figs
-
-
 def plot_calibration(ds) -> dict[str, Figure]:
     """The calibration's figures from a ``calibration`` dataset:
     ``calibration_profile`` (the best objective at each fixed impulse J, and the other
@@ -761,10 +661,10 @@ def plot_calibration(ds) -> dict[str, Figure]:
     i_best = int(np.nanargmin(ds["objective"].values))
     best = ds["fitted"].values[i_best]
     tol = float(ds.attrs["tolerance"])
-    with _drawing("calibration_profile"):
+    with drawing("calibration_profile"):
         fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
         j = np.asarray(ds["profile_impulse"].values, dtype=float)
-        f = _finite_or_nan(ds["profile_objective"].values)
+        f = finite_or_nan(ds["profile_objective"].values)
         ax = axes[0]
         if j.size:
             ax.plot(j, f, "o-", color="tab:blue", label="best objective at fixed J")
@@ -791,7 +691,7 @@ def plot_calibration(ds) -> dict[str, Figure]:
         ax.legend(fontsize=8)
         fig.tight_layout()
     figs["calibration_profile"] = fig
-    with _drawing("calibration_landscape"):
+    with drawing("calibration_landscape"):
         mine = ds["sample_variant"].values == i_best
         x = np.asarray(ds["sample_x"].values, dtype=float)[mine]
         f = np.asarray(ds["sample_objective"].values, dtype=float)[mine]
@@ -817,7 +717,7 @@ def plot_calibration(ds) -> dict[str, Figure]:
 
 def plot_measured(ds) -> dict[str, Figure]:
     """``measured_fit``: the measured z1 and the fitted model, and the residual."""
-    with _drawing("measured_fit"):
+    with drawing("measured_fit"):
         t = ds["time"].values
         fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
         axes[0].plot(t, ds["z1_measured"].values * 1e3, ".", ms=2, color="0.4", label="measured")
@@ -833,50 +733,6 @@ def plot_measured(ds) -> dict[str, Figure]:
             ax.grid(alpha=0.3)
         fig.tight_layout()
     return {"measured_fit": fig}
-
-
-def plot_amplitude(ds) -> dict[str, Figure]:
-    """``amplitude``: the backbone curve (free-oscillation frequency against amplitude,
-    with the linear frequency and the harmonic-balance estimate) and the optimum TMD
-    stiffness against the impulse (with Den Hartog's and the paper's)."""
-    with _drawing("amplitude"):
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-        ax = axes[0]
-        a = ds["backbone_amplitude"].values * 1e3
-        ax.plot(
-            a,
-            ds["backbone_frequency"].values,
-            "o-",
-            ms=4,
-            label="nonlinear model (zero crossings)",
-        )
-        ax.plot(a, ds["harmonic_balance_frequency"].values, "--", label="harmonic balance (cubic)")
-        ax.axhline(ds.attrs["linear_frequency"], color="k", lw=1,
-                   label=f"linear sqrt(k_e/m_e) = {ds.attrs['linear_frequency']:.3f} rad/s")  # fmt: skip
-        ax.axhline(ds.attrs["paper_stiffness_frequency"], color="tab:red", ls=":",
-                   label="platform frequency Den Hartog tunes to 22.6 N/m")  # fmt: skip
-        ax.set_xscale("log")
-        ax.set_xlabel("amplitude max |z1| (mm)")
-        ax.set_ylabel("free-oscillation frequency (rad/s)")
-        ax.set_title("Backbone curve (no TMD, no damping)", fontsize=10)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-        ax = axes[1]
-        j = ds["impulse"].values
-        ax.plot(j, ds["optimum_stiffness"].values, "o-",
-                label=f"optimum k_a at b_a = {ds.attrs['configured_tmd_damping']:g} N s/m")  # fmt: skip
-        ax.plot(j, ds["joint_stiffness"].values, "s--", label="optimum over (k_a, b_a)")
-        ax.axhline(ds.attrs["den_hartog_stiffness"], color="k", lw=1,
-                   label=f"Den Hartog (linear) {ds.attrs['den_hartog_stiffness']:.2f} N/m")  # fmt: skip
-        ax.axhline(ds.attrs["paper_stiffness"], color="tab:red", ls=":", label="paper 22.6 N/m")
-        ax.set_xscale("log")
-        ax.set_xlabel("impulse J (N s)")
-        ax.set_ylabel("TMD stiffness k_a (N/m)")
-        ax.set_title(f"Optimum TMD at m_a = {ds.attrs['tmd_mass']:g} kg", fontsize=10)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-    return {"amplitude": fig}
 
 
 #: Labels of the optimize study's compared designs and robust designs.
@@ -905,8 +761,8 @@ def plot_optimize(ds) -> dict[str, Figure]:
     """
     figs: dict[str, Figure] = {}
     metric = ds.attrs.get("metric", "settling")
-    with _drawing("optimize_convergence"):
-        h = _finite_or_nan(ds["history"].values)
+    with drawing("optimize_convergence"):
+        h = finite_or_nan(ds["history"].values)
         phase = np.asarray(ds["history_phase"].values).astype(str)
         fig, ax = plt.subplots(figsize=(6, 4))
         n = np.arange(h.size)
@@ -924,10 +780,10 @@ def plot_optimize(ds) -> dict[str, Figure]:
         fig.tight_layout()
     figs["optimize_convergence"] = fig
 
-    with _drawing("optimize_comparison"):
+    with drawing("optimize_comparison"):
         names = [str(v) for v in ds["compared"].values]
-        ts = _finite_or_nan(ds["compared_settling_time"].values)
-        tc = _finite_or_nan(ds["compared_certified_time"].values)
+        ts = finite_or_nan(ds["compared_settling_time"].values)
+        tc = finite_or_nan(ds["compared_certified_time"].values)
         fig, ax = plt.subplots(figsize=(7, 4))
         y = np.arange(len(names))
         ax.barh(y - 0.2, np.nan_to_num(ts), 0.4, label="settling time")
@@ -946,13 +802,13 @@ def plot_optimize(ds) -> dict[str, Figure]:
 
     if "design_tmd" in ds:
         designs = [str(v) for v in ds["design"].values]
-        with _drawing("optimize_workspace"):
-            ws = _finite_or_nan(ds["workspace_settling_time"].values)
+        with drawing("optimize_workspace"):
+            ws = finite_or_nan(ds["workspace_settling_time"].values)
             fig, axes = plt.subplots(1, len(designs), figsize=(5 * len(designs), 4.3))
             axes = np.atleast_1d(axes)
             for d, ax in enumerate(axes):
                 masks = {"not settled": ~np.isfinite(ws[d])}
-                handles = _grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
+                handles = grid_map(fig, ax, ds["x"].values, ds["y"].values, ws[d], masks,
                                     cmap="viridis", log=True, label="settling time (s)")  # fmt: skip
                 if handles:
                     ax.legend(handles=handles, fontsize=7, loc="lower left")
@@ -965,13 +821,13 @@ def plot_optimize(ds) -> dict[str, Figure]:
             fig.tight_layout()
         figs["optimize_workspace"] = fig
 
-        with _drawing("optimize_detuning"):
+        with drawing("optimize_detuning"):
             err = 100 * np.asarray(ds["mass_error"].values, dtype=float)
-            det = _finite_or_nan(ds["detuning_worst"].values)
+            det = finite_or_nan(ds["detuning_worst"].values)
             fig, axes = plt.subplots(1, len(designs), figsize=(5 * len(designs), 4.3))
             axes = np.atleast_1d(axes)
             for d, ax in enumerate(axes):
-                _grid_map(fig, ax, err, err, det[d], {}, cmap="magma_r", log=True,
+                grid_map(fig, ax, err, err, det[d], {}, cmap="magma_r", log=True,
                           label="worst over the pose grid (s)")  # fmt: skip
                 ax.set_xlabel("stiffness error (%)")
                 ax.set_ylabel("mass error (%)")
@@ -982,10 +838,10 @@ def plot_optimize(ds) -> dict[str, Figure]:
         figs["optimize_detuning"] = fig
 
     if "front_tmd" in ds:
-        with _drawing("optimize_pareto"):
-            mu = _finite_or_nan(ds["front_mass_ratio"].values)
-            f = _finite_or_nan(ds["front_objective"].values)
-            st = _finite_or_nan(ds["front_stroke"].values)
+        with drawing("optimize_pareto"):
+            mu = finite_or_nan(ds["front_mass_ratio"].values)
+            f = finite_or_nan(ds["front_objective"].values)
+            st = finite_or_nan(ds["front_stroke"].values)
             fig, ax = plt.subplots(figsize=(6, 4.3))
             if mu.size:
                 sc = ax.scatter(mu, f, c=st, cmap="viridis", s=22, zorder=3)
@@ -1002,145 +858,6 @@ def plot_optimize(ds) -> dict[str, Figure]:
             fig.tight_layout()
         figs["optimize_pareto"] = fig
     return figs
-
-
-def plot_electromagnetic(ds) -> dict[str, Figure]:
-    """The electromagnetic study's figures from its dataset (unsaved):
-    ``em_settling_time`` and ``em_harvested_energy`` against the load resistance R_l
-    (log axis), one curve without and one with friction, with Den Hartog's R_l marked.
-
-    Points that did not settle are left out of the settling-time curve and counted in
-    its legend; the optimum of each curve (shortest settling time, largest harvest) is
-    circled.
-    """
-    figs: dict[str, Figure] = {}
-    rl = np.asarray(ds["load_resistance"].values, dtype=float)
-    fr = np.asarray(ds["friction"].values, dtype=float)
-    r_dh = float(ds.attrs.get("den_hartog_load_resistance", np.nan))
-    colours = ("tab:blue", "tab:orange", "tab:green", "tab:red")
-    for stem, var, ylab, unit, best, title in (
-        ("em_settling_time", "settling_time", "settling time (s)", "s", np.nanargmin,
-         "Settling time of the electromagnetic TMD"),
-        ("em_harvested_energy", "harvested_energy", "harvested energy per impulse (J)", "J",
-         np.nanargmax, "Energy harvested in the load resistance"),
-    ):  # fmt: skip
-        with _drawing(stem):
-            fig, ax = plt.subplots(figsize=(6.5, 4.5))
-            for j, f in enumerate(fr):
-                v = _finite_or_nan(ds[var].values[j])
-                if var == "settling_time":
-                    v = np.where(ds["status"].values[j] == _SETTLED, v, np.nan)
-                n_bad = int((~np.isfinite(v)).sum())
-                label = "no friction" if f == 0.0 else f"friction $F_c$ = {f:g} N"
-                label += f" ({n_bad} not settled)" if n_bad and var == "settling_time" else ""
-                c = colours[j % len(colours)]
-                ax.plot(rl, v, ".-", color=c, lw=1.0, label=label)
-                if np.isfinite(v).any():
-                    i = int(best(v))
-                    ax.plot(rl[i], v[i], "o", ms=11, mfc="none", color=c,
-                            label=f"optimum: $R_l$ = {rl[i]:.3g} $\\Omega$, {v[i]:.3g} {unit}")  # fmt: skip
-            if np.isfinite(r_dh):
-                ax.axvline(r_dh, color="0.4", ls="--", lw=1.0,
-                           label=f"Den Hartog damping: $R_l$ = {r_dh:.3g} $\\Omega$")  # fmt: skip
-            if var == "settling_time":
-                t0 = float(ds["settling_time_no_tmd"].values)
-                if np.isfinite(t0):
-                    ax.set_title(f"{title} (no TMD: {t0:.1f} s)", fontsize=10)
-                else:
-                    ax.set_title(f"{title} (no TMD: not settled)", fontsize=10)
-                if np.isfinite(_finite_or_nan(ds[var].values)).any():
-                    ax.set_yscale("log")
-            else:
-                ax.set_title(title, fontsize=10)
-            ax.set_xscale("log")
-            ax.set_xlabel(r"load resistance $R_l$ ($\Omega$)")
-            ax.set_ylabel(ylab)
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7)
-            fig.tight_layout()
-        figs[stem] = fig
-    return figs
-
-
-def plot_platform3dof(ds) -> dict[str, Figure]:
-    """The 3-DOF study (``platform3dof_difference`` and ``platform3dof_inplane`` ->
-    figure, unsaved): over the pose grid, the settling-time difference 3-DOF - 1-DOF
-    without and with the TMD (and its two shares: the equilibrium tensions and the
-    in-plane motion), and the largest in-plane displacement of the response.  Poses
-    where either model did not settle are hatched."""
-    x, y = ds["x"].values, ds["y"].values
-    figs: dict[str, Figure] = {}
-    rows = (
-        ("difference", "3-DOF - 1-DOF"),
-        ("difference_tension", "tension share:\n1-DOF at equilibrium tensions - 1-DOF"),
-        ("difference_inplane", "in-plane share:\n3-DOF - 1-DOF at equilibrium tensions"),
-    )
-    with _drawing("platform3dof_difference"):
-        fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), squeeze=False)
-        for i, (tl, tname) in enumerate((("no_tmd", "no TMD"), ("tmd", "with TMD"))):
-            st3 = ds[f"status_3dof_{tl}"].values
-            st1 = ds[f"status_1dof_{tl}"].values
-            ste = ds[f"status_1dof_eq_{tl}"].values
-            statuses = {
-                "difference": (st3, st1),
-                "difference_tension": (ste, st1),
-                "difference_inplane": (st3, ste),
-            }
-            for j, (var, title) in enumerate(rows):
-                ax = axes[i, j]
-                values = _finite_or_nan(ds[f"{var}_{tl}"].values)
-                masks = status_masks(values, *statuses[var])
-                lim = np.nanmax(np.abs(values)) if np.isfinite(values).any() else 0.0
-                handles = _grid_map(
-                    fig,
-                    ax,
-                    x,
-                    y,
-                    values,
-                    masks,
-                    cmap="RdBu_r",
-                    label="settling time difference (s)",
-                    empty="no pose settled in both models",
-                )
-                if lim > 0:  # a diverging map centred on 0
-                    for coll in ax.collections:
-                        if type(coll).__name__ == "QuadMesh":
-                            coll.set_clim(-lim, lim)
-                ax.set_aspect("equal")
-                ax.set_xlabel("platform $x$ (m)")
-                ax.set_ylabel("platform $y$ (m)")
-                ax.set_title(f"{title}\n({tname})", fontsize=9)
-                if handles:
-                    ax.legend(handles=handles, fontsize=6, loc="lower left")
-        fig.suptitle("Settling time of z1: 3-DOF platform against the 1-DOF model", fontsize=11)
-        fig.tight_layout()
-    figs["platform3dof_difference"] = fig
-    with _drawing("platform3dof_inplane"):
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), squeeze=False)
-        for j, (tl, tname) in enumerate((("no_tmd", "no TMD"), ("tmd", "with TMD"))):
-            ax = axes[0, j]
-            values = _finite_or_nan(
-                np.maximum(ds[f"inplane_x_{tl}"].values, ds[f"inplane_y_{tl}"].values)
-            )
-            handles = _grid_map(
-                fig,
-                ax,
-                x,
-                y,
-                values,
-                {},
-                cmap="viridis",
-                label="largest in-plane displacement (m)",
-            )
-            ax.set_aspect("equal")
-            ax.set_xlabel("platform $x$ (m)")
-            ax.set_ylabel("platform $y$ (m)")
-            ax.set_title(
-                f"max(|x1|, |y1|) over the first {ds.attrs['window']:g} s\n({tname})", fontsize=9
-            )
-        fig.tight_layout()
-    figs["platform3dof_inplane"] = fig
-    return figs  # fmt: skip
 
 
 def figures_for(ds) -> dict[str, Figure]:
@@ -1172,8 +889,6 @@ def figures_for(ds) -> dict[str, Figure]:
         return plot_calibration(ds)
     if study == "measured_fit":
         return plot_measured(ds)
-    if study == "amplitude":
-        return plot_amplitude(ds)
     if study == "optimize":
         return plot_optimize(ds)
     raise FigureError(f"no figures for study {study!r}")

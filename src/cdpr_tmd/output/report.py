@@ -34,13 +34,13 @@ from cdpr_tmd.reference import (
 )
 
 
-def _fmt(v, nd: int = 4) -> str:
+def fmt_num(v, nd: int = 4) -> str:
     if v is None:
         return "n/a"
     if isinstance(v, str):
         return v
     if isinstance(v, list):  # one value per TMD of a several-TMD design
-        return " + ".join(_fmt(x, nd) for x in v)
+        return " + ".join(fmt_num(x, nd) for x in v)
     return f"{v:.{nd}g}"
 
 
@@ -88,7 +88,7 @@ def comparison_rows(summary: dict) -> list[list[str]]:
         ("Reduction with the paper's TMD (%)", PAPER_REDUCTION, red_paper_tmd),
     ]  # fmt: skip
     # The paper's numbers exactly as printed; ours to 5 significant digits.
-    out = [[name, f"{p:g}", _fmt(o, 5), _diff(o, p)] for name, p, o in rows]
+    out = [[name, f"{p:g}", fmt_num(o, 5), _diff(o, p)] for name, p, o in rows]
     corner, rest = ws["reduction_mean_corner_percent"], ws["reduction_mean_rest_percent"]
     homog = "n/a"
     if corner is not None and rest is not None:
@@ -317,9 +317,9 @@ def tunings_rows(lt: dict) -> list[list[str]]:
     for name, t in lt["time_domain"]["tunings"].items():
         ts = t["settling_time"]
         rows.append([
-            TUNING_NAMES.get(name, name), _fmt(t["stiffness"], 5), _fmt(t["damping"], 4),
-            _fmt(t["frequency_ratio"], 4), _fmt(t["damping_ratio"], 4),
-            _fmt(t["slowest_decay_rate"], 4), "not settled" if ts is None else _fmt(ts, 4),
+            TUNING_NAMES.get(name, name), fmt_num(t["stiffness"], 5), fmt_num(t["damping"], 4),
+            fmt_num(t["frequency_ratio"], 4), fmt_num(t["damping_ratio"], 4),
+            fmt_num(t["slowest_decay_rate"], 4), "not settled" if ts is None else fmt_num(ts, 4),
         ])  # fmt: skip
     return rows
 
@@ -374,17 +374,17 @@ DESIGN_NAMES = {
 }
 
 
-def _opt(v, nd: int = 4) -> str:
-    return "not settled" if v is None else _fmt(v, nd)
+def fmt_opt(v, nd: int = 4) -> str:
+    return "not settled" if v is None else fmt_num(v, nd)
 
 
 def optimize_comparison_rows(opt: dict) -> list[list[str]]:
     """The comparison table of an optimize summary: each design's m_a, k_a, b_a, mass
     ratio, settling and certified time at the configured pose, objective, stroke."""
     return [
-        [COMPARED_NAMES.get(n, n), _fmt(c["mass"], 4), _fmt(c["stiffness"], 5),
-         _fmt(c["damping"], 4), _fmt(c["mass_ratio"], 4), _opt(c["settling_time"]),
-         _opt(c["certified_time"]), _opt(c["objective"]), _fmt(c["stroke"], 3)]
+        [COMPARED_NAMES.get(n, n), fmt_num(c["mass"], 4), fmt_num(c["stiffness"], 5),
+         fmt_num(c["damping"], 4), fmt_num(c["mass_ratio"], 4), fmt_opt(c["settling_time"]),
+         fmt_opt(c["certified_time"]), fmt_opt(c["objective"]), fmt_num(c["stroke"], 3)]
         for n, c in opt["comparison"].items()
     ]  # fmt: skip
 
@@ -409,8 +409,8 @@ def _optimize_head(opt: dict) -> list[tuple]:
         + f"; {opt['n_evaluations']} TMDs evaluated, {opt['n_simulations']} "
         f"simulations. Optimum: m_a = {t['mass']!r} kg, k_a = {t['stiffness']!r} N/m, "
         f"b_a = {t['damping']!r} N s/m (exact values, for `cdpr-tmd simulate --set`): "
-        f"settling time {_opt(opt['settling_time'])} s at the configured pose, stroke "
-        f"{_fmt(opt['stroke'], 3)} m"
+        f"settling time {fmt_opt(opt['settling_time'])} s at the configured pose, stroke "
+        f"{fmt_num(opt['stroke'], 3)} m"
         + ("" if opt["stroke_ok"] else " (ABOVE the limit: no checked candidate met it)")
         + "."
     )
@@ -424,12 +424,12 @@ def robust_rows(rob: dict) -> list[list[str]]:
         t = d["tmd"]
         rows.append([
             DESIGN_NAMES.get(n, n),
-            f"{_fmt(t['mass'])}, {_fmt(t['stiffness'])}, {_fmt(t['damping'], 3)}",
-            _opt(d["at_pose"]), _opt(d["at_corner"]),
+            f"{fmt_num(t['mass'])}, {fmt_num(t['stiffness'])}, {fmt_num(t['damping'], 3)}",
+            fmt_opt(d["at_pose"]), fmt_opt(d["at_corner"]),
             "not settled somewhere" if d["workspace_worst"] is None else
             f"{d['workspace_worst']:.4g} at ({d['workspace_worst_at'][0]:g}, "
             f"{d['workspace_worst_at'][1]:g})",
-            _opt(d["workspace_mean"]),
+            fmt_opt(d["workspace_mean"]),
         ])  # fmt: skip
     return rows
 
@@ -443,8 +443,8 @@ def detuning_rows(rob: dict) -> list[list[str]]:
             lvl = "as designed" if r["error_percent"] == 0 else f"+/- {r['error_percent']:g} %"
             rows.append([
                 DESIGN_NAMES.get(n, n), lvl,
-                _opt(r["pose_time_worst"]), _fmt(r["pose_time_increase_percent"], 3),
-                _opt(r["grid_worst"]), _fmt(r["grid_worst_increase_percent"], 3),
+                fmt_opt(r["pose_time_worst"]), fmt_num(r["pose_time_increase_percent"], 3),
+                fmt_opt(r["grid_worst"]), fmt_num(r["grid_worst_increase_percent"], 3),
             ])  # fmt: skip
     return rows
 
@@ -470,8 +470,8 @@ def _robust_blocks(rob: dict) -> list[tuple]:
 
 def pareto_rows(front: list[dict]) -> list[list[str]]:
     """The Pareto front: one row per point, by mass ratio."""
-    return [[_fmt(p["mass_ratio"], 4), _fmt(p["stiffness"], 4), _fmt(p["damping"], 4),
-             _opt(p["objective"]), _fmt(p["stroke"], 3)] for p in front]  # fmt: skip
+    return [[fmt_num(p["mass_ratio"], 4), fmt_num(p["stiffness"], 4), fmt_num(p["damping"], 4),
+             fmt_opt(p["objective"]), fmt_num(p["stroke"], 3)] for p in front]  # fmt: skip
 
 
 def optimize_blocks(opt: dict, figures: list[str] | None = None) -> list[tuple]:
@@ -590,12 +590,11 @@ def _blocks(summary: dict, out_dir: Path) -> list[tuple]:
     if "table_I" in summary:
         t = summary["table_I"]
         b.append(("p", "With Table I's constant cable laws instead (12840 N/m, 0.7148 N s/m): "
-                       f"settling time without TMD {_fmt(t['no_tmd'])} s, with our optimum TMD "
-                       f"{_fmt(t['tmd'])} s."))  # fmt: skip
+                       f"settling time without TMD {fmt_num(t['no_tmd'])} s, with our optimum TMD "
+                       f"{fmt_num(t['tmd'])} s."))  # fmt: skip
     if summary.get("linear_tunings"):
         b += _tunings_blocks(summary["linear_tunings"])
-    if summary.get("amplitude"):
-        b += amplitude_blocks(summary["amplitude"])
+    b += summary.get("amplitude_blocks", [])  # the amplitude study's section
     b.append(calibration_pointer())
     if summary.get("calibrated_preset"):
         b += preset_blocks(summary["calibrated_preset"])
@@ -690,56 +689,6 @@ def write_report(summary: dict, out_dir: str | Path) -> tuple[Path, Path]:
     return md, ht
 
 
-def pretension_blocks(summary: dict) -> list[tuple]:
-    """The pretension study's section (``cdpr-tmd pretension``; ``docs/pretension.md``)
-    from the pretension study's summary (:mod:`cdpr_tmd.catalog.pretension`)."""
-    rows = summary["rows"]
-    x, y = summary["pose"]
-    head = ["pretension (N)", "f (Hz)", "T_s no TMD (s)", "T_s configured TMD (s)",
-            "T_s re-optimised TMD (s)", "k_a (N/m)", "b_a (N s/m)", "static sum (N)",
-            "peak tension, no TMD (N)", "peak tension, TMD (N)"]  # fmt: skip
-    table = [
-        [
-            _fmt(r["pretension"]), _fmt(r["natural_frequency_hz"]),
-            _fmt(r["settling_time_no_tmd"]), _fmt(r["settling_time_tmd"]),
-            _fmt(r["settling_time_optimum"]) + (" (edge)" if r["optimum_at_edge"] else ""),
-            _fmt(r["optimum_stiffness"]), _fmt(r["optimum_damping"]),
-            _fmt(r["static_tension_sum"]), _fmt(r["peak_tension_no_tmd"]),
-            _fmt(r["peak_tension_optimum"]),
-        ]
-        for r in rows
-    ]  # fmt: skip
-    b: list[tuple] = [
-        ("h2", "Cable pretension against a TMD"),
-        (
-            "p",
-            f"At ({x:g}, {y:g}) m, every cable at the same pretension; TMD mass "
-            f"{summary['tmd_mass']:g} kg. 'Configured TMD' keeps the configured k_a and b_a "
-            "(detuned as the platform stiffens); 're-optimised' searches k_a and b_a again at "
-            "each pretension (grid refinement around the closed-form tunings; '(edge)': the "
-            "best point lies on the coarse box's edge). Peak tension: the largest cable "
-            "tension of the free response, at its peak displacement. "
-            f"{summary['n_simulations']} simulations.",
-        ),  # fmt: skip
-        ("table", head, table),
-    ]
-    ok_no = [r for r in rows if r["settling_time_no_tmd"] is not None]
-    ok_opt = [r for r in rows if r["settling_time_optimum"] is not None]
-    if ok_no and ok_opt:
-        lo, hi = rows[0], rows[-1]
-        best_opt = min(ok_opt, key=lambda r: r["settling_time_optimum"])
-        text = (
-            f"From {_fmt(lo['pretension'])} to {_fmt(hi['pretension'])} N the settling time "
-            f"without a TMD goes from {_fmt(lo['settling_time_no_tmd'])} to "
-            f"{_fmt(hi['settling_time_no_tmd'])} s; with the re-optimised TMD from "
-            f"{_fmt(lo['settling_time_optimum'])} to {_fmt(hi['settling_time_optimum'])} s "
-            f"(shortest {_fmt(best_opt['settling_time_optimum'])} s at "
-            f"{_fmt(best_opt['pretension'])} N)."
-        )
-        b.append(("p", text))
-    return b
-
-
 # -- calibration and amplitude (formatting only: the numbers come from workflows) --------
 TARGET_NAMES = {
     "settling_time_no_tmd": "Settling time without TMD, centre (s)",
@@ -750,7 +699,7 @@ TARGET_NAMES = {
 }
 
 
-def _e(v) -> str:
+def fmt_exp(v) -> str:
     return "n/a" if v is None else f"{v:+.2e}"
 
 
@@ -775,7 +724,7 @@ def calibration_markdown(s: dict) -> str:
               "|---|---|---|---|"]  # fmt: skip
     for t in s["targets"]:
         lines.append(f"| {TARGET_NAMES.get(t['name'], t['name'])} | {t['paper']:g} | "
-                     f"{t['model']:.6g} | {_e(t['relative_error'])} |")  # fmt: skip
+                     f"{t['model']:.6g} | {fmt_exp(t['relative_error'])} |")  # fmt: skip
     verdict = (
         f"Every fitted target is met within {100 * tol:g} %."
         if s["meets_every_target"]
@@ -789,8 +738,8 @@ def calibration_markdown(s: dict) -> str:
         lines.append(
             f"| {v['variant']} | {p['air_damping']:.4g} | {p['tmd_damping']:.4g} | "
             f"{p['impulse']:.4g} | {p['band']:.4g} | {v['objective']:.2e} | "
-            f"{_e(r['settling_time_no_tmd'])}, {_e(r['settling_time_tmd'])}, "
-            f"{_e(r['best_neighbour_ratio'])} | {v['n_near']} |"
+            f"{fmt_exp(r['settling_time_no_tmd'])}, {fmt_exp(r['settling_time_tmd'])}, "
+            f"{fmt_exp(r['best_neighbour_ratio'])} | {v['n_near']} |"
         )
     lines += ["", "Ranges of the points within tolerance, per variant (how unique the fit "
               "is inside the variant's basin):", ""]  # fmt: skip
@@ -808,8 +757,8 @@ def calibration_markdown(s: dict) -> str:
             p, r = row["parameters"], row["relative_error"]
             lines.append(
                 f"| {row['impulse']:.4g} | {p['air_damping']:.4g} | {p['tmd_damping']:.4g} | "
-                f"{p['band']:.4g} | {row['objective']:.2e} | {_e(r['settling_time_no_tmd'])}, "
-                f"{_e(r['settling_time_tmd'])}, {_e(r['best_neighbour_ratio'])} | "
+                f"{p['band']:.4g} | {row['objective']:.2e} | {fmt_exp(r['settling_time_no_tmd'])}, "
+                f"{fmt_exp(r['settling_time_tmd'])}, {fmt_exp(r['best_neighbour_ratio'])} | "
                 f"{'yes' if row['near_fit'] else 'no'} |"
             )
     lines += ["", "## Which targets can be met together", "",
@@ -817,58 +766,13 @@ def calibration_markdown(s: dict) -> str:
               "variant, for each subset of the fitted targets:", "",
               "| Targets | best worst-case relative error |", "|---|---|"]  # fmt: skip
     for a in s["joint_attainability"]:
-        lines.append(f"| {', '.join(a['targets'])} | {_e(a['best_worst_relative_error'])} |")
+        lines.append(f"| {', '.join(a['targets'])} | {fmt_exp(a['best_worst_relative_error'])} |")
     lines += ["", "## Figures", ""]
     for f in s.get("figures", []):
         if f.endswith(".png"):
             name = Path(f).name
             lines.append(f"![{Path(f).stem}]({name})")
     return "\n".join(lines) + "\n"
-
-
-def amplitude_paragraph(s: dict) -> str:
-    """The report's paragraph on the amplitude dependence, from
-    :func:`cdpr_tmd.catalog.amplitude.amplitude_summary` (formats only)."""
-    bb = s["backbone"]
-    w0 = s["linear_frequency"]
-    small, large = bb[0], bb[-1]
-    opt = [o for o in s["optimum"] if o["optimum_stiffness"] is not None]
-    a_need = s["paper_stiffness_amplitude"]
-    j_need = s["paper_stiffness_impulse"]
-    text = (
-        f"The cables harden with the amplitude: the platform's free oscillation (no TMD, no "
-        f"damping) runs at {small['frequency']:.6g} rad/s at {small['amplitude'] * 1e3:.3g} mm, "
-        f"the linear sqrt(k_e/m_e) = {w0:.6g} rad/s, and at {large['frequency']:.4g} rad/s at "
-        f"{large['amplitude'] * 1e3:.3g} mm (cubic coefficient k3 = {s['cubic_stiffness']:.4g} "
-        f"N/m^3). Den Hartog's tuning for m_a = {s['tmd_mass']:g} kg on the linear platform is "
-        f"{s['den_hartog_stiffness']:.2f} N/m; it would be the paper's {s['paper_stiffness']:g} "
-        f"N/m on a platform at {s['paper_stiffness_frequency']:.3f} rad/s "
-        f"({100 * (s['paper_stiffness_frequency'] / w0 - 1):.1f} % above the linear frequency), "
-        "which the backbone reaches at an amplitude of "
-        + (f"{a_need * 1e3:.1f} mm." if a_need is not None else "more than the largest simulated.")
-    )
-    if opt:
-        ks = [o["optimum_stiffness"] for o in opt]
-        text += (
-            f" The time-domain optimum k_a at b_a = {s['configured_tmd_damping']:g} N s/m goes "
-            f"from {ks[0]:.1f} N/m at J = {opt[0]['impulse']:.3g} N s to a largest "
-            f"{max(ks):.1f} N/m (J = {opt[int(np.argmax(ks))]['impulse']:.3g} N s) and "
-            f"{ks[-1]:.1f} N/m at J = {opt[-1]['impulse']:.3g} N s"
-            + (f"; it reaches 22.6 N/m at J = {j_need:.3g} N s." if j_need is not None
-               else "; it never reaches 22.6 N/m in this range.")
-            + " With a band relative to the peak the settling time is decided at the end of "
-            "the decay, at a few per cent of the peak, where the platform is nearly linear: "
-            "the optimum stays near Den Hartog's tuning however large the impulse. The "
-            "paper's 22.6 N/m needs the decay to end at a large amplitude (a wide band, or "
-            "an absolute band with a large impulse: docs/calibration.md)."
-        )  # fmt: skip
-    return text
-
-
-def amplitude_blocks(s: dict) -> list[tuple]:
-    """The report's section on the amplitude dependence (``cdpr-tmd amplitude``)."""
-    return [("h2", "Amplitude dependence: backbone curve and optimum TMD against the impulse"),
-            ("p", s["paragraph"])]  # fmt: skip
 
 
 def calibration_pointer() -> tuple:
@@ -891,8 +795,8 @@ def preset_blocks(preset: dict) -> list[tuple]:
     this run (``summary["calibrated_preset"]``)."""
     p = preset["parameters"]
     rows = [
-        [TARGET_NAMES.get(t["name"], t["name"]), _fmt(t["paper"], 6), _fmt(t["model"], 6),
-         _e(t["relative_error"])]
+        [TARGET_NAMES.get(t["name"], t["name"]), fmt_num(t["paper"], 6), fmt_num(t["model"], 6),
+         fmt_exp(t["relative_error"])]
         for t in preset["targets"]
     ]  # fmt: skip
     return [
@@ -903,145 +807,4 @@ def preset_blocks(preset: dict) -> list[tuple]:
             f"{p['band']:.5g}, {p['cable_law']} cables), re-simulated by this run:",
         ),  # fmt: skip
         ("table", ["Target", "Paper", "Model", "Relative error"], rows),
-    ]
-
-
-def platform3dof_blocks(summary: dict) -> list[tuple]:
-    """The 3-DOF study's section (``cdpr-tmd platform3dof``; ``docs/platform_3dof.md``):
-    its numbers (from the platform3dof study's (:mod:`cdpr_tmd.catalog.platform3dof`)
-    summary) and figures."""
-    st = summary["stats"]
-    blocks: list[tuple] = [
-        ("h2", "The 3-DOF translational platform against the 1-DOF model"),
-        (
-            "p",
-            f"Pose grid x in [{summary['x'][0]:g}, {summary['x'][1]:g}] m, y in "
-            f"[{summary['y'][0]:g}, {summary['y'][1]:g}] m ({summary['n_poses']} poses); "
-            f"{summary['n_simulations']} simulations. Differences are 3-DOF - 1-DOF settling "
-            "times of z1 (s); the tension share is the 1-DOF model at the 3-DOF equilibrium "
-            "tensions - the 1-DOF model at equal pretension, the in-plane share the rest. "
-            f"In-plane motion: largest |x1|, |y1| over the first {summary['window']:g} s.",
-        ),
-    ]
-    head = ["quantity", "no TMD", "with TMD"]
-    rows = []
-    for var, name, unit in (
-        ("inplane_x", "largest |x1|", "m"),
-        ("inplane_y", "largest |y1|", "m"),
-        ("inplane_ratio", "largest in-plane / largest |z1|", ""),
-        ("difference", "settling-time difference 3-DOF - 1-DOF", "s"),
-        ("difference_tension", "tension share", "s"),
-        ("difference_inplane", "in-plane share", "s"),
-    ):
-        cells = []
-        for tl in ("no_tmd", "tmd"):
-            r = st[tl][var]
-            if r["max_abs"] is None:
-                cells.append("n/a")
-                continue
-            cells.append(
-                f"{_fmt(r['value'])} {unit} at ({r['at'][0]:g}, {r['at'][1]:g}) m; "
-                f"mean {_fmt(r['mean'])} {unit}"
-            )
-        rows.append([name, *cells])
-    blocks.append(("table", head, rows))
-    if "centre" in st["tmd"]:
-        c0, c1 = st["no_tmd"]["centre"], st["tmd"]["centre"]
-        blocks.append(
-            (
-                "p",
-                "At the centre: 3-DOF "
-                f"{_fmt(c0['3dof'])} s / 1-DOF {_fmt(c0['1dof'])} s without the TMD, "
-                f"{_fmt(c1['3dof'])} s / {_fmt(c1['1dof'])} s with it.",
-            )
-        )
-    return blocks
-
-
-def electromagnetic_blocks(summary: dict) -> list[tuple]:
-    """The electromagnetic TMD study's section (``cdpr-tmd electromagnetic``;
-    ``docs/electromagnetic.md``) from
-    the electromagnetic study's summary (:mod:`cdpr_tmd.catalog.electromagnetic`)."""
-    t = summary["tmd"]
-    lo, hi = summary["load_resistance_range"]
-    curves = summary["curves"]
-    text = (
-        f"The configured TMD made electromagnetic: m_a {t['mass']:g} kg, k_a "
-        f"{_fmt(t['stiffness'])} N/m (tuning {t['tuning']}), parasitic damping "
-        f"{t['parasitic_damping']:g} N s/m, coil K {t['force_constant']:g} N/A, R_c "
-        f"{t['coil_resistance']:g} ohm, L {t['inductance']:g} H; the load resistance R_l "
-        f"over {summary['n_load_resistances']} log-spaced values from {lo:g} to {hi:g} ohm, "
-        f"without and with Coulomb friction. No TMD: {_fmt(summary['settling_time_no_tmd'])} "
-        f"s. Den Hartog's damping {_fmt(summary['den_hartog_damping'])} N s/m is R_l = "
-        f"{_fmt(summary['den_hartog_load_resistance'])} ohm. Harvested: the energy "
-        f"dissipated in R_l over the response. {summary['n_simulations']} simulations."
-    )
-    edge = {True: " (edge)", False: ""}
-    rows = [
-        ("settling-optimal R_l (ohm)",
-         lambda c: _fmt(c["optimum_load_resistance"]) + edge[bool(c.get("optimum_at_edge"))]),
-        ("its settling time (s)", lambda c: _fmt(c["optimum_settling_time"])),
-        ("its reduction against no TMD (%)", lambda c: _fmt(c.get("reduction_percent"))),
-        ("coil damping K^2 / (R_c + R_l) there (N s/m)",
-         lambda c: _fmt(c.get("optimum_coil_damping"))),
-        ("harvested there (J)", lambda c: _fmt(c.get("harvested_energy"))),
-        ("harvested there / initial energy", lambda c: _fmt(c.get("harvested_fraction"))),
-        ("harvest-optimal R_l (ohm)", lambda c: _fmt(c["best_harvest_load_resistance"])),
-        ("its harvest (J)", lambda c: _fmt(c["best_harvested_energy"])),
-        ("its settling time (s)", lambda c: _fmt(c["settling_time_at_best_harvest"])),
-        ("settling time at Den Hartog's R_l (s)", lambda c: _fmt(c["settling_time_den_hartog"])),
-        ("harvest at Den Hartog's R_l (J)", lambda c: _fmt(c["harvested_energy_den_hartog"])),
-        ("R_l values not settled", lambda c: str(c["n_not_settled"])),
-        ("largest energy-balance residual / initial energy",
-         lambda c: _e(c["max_balance_residual"])),
-    ]  # fmt: skip
-    head = ["quantity", *(f"friction {c['friction']:g} N" for c in curves)]
-    return [
-        ("h2", "Electromagnetic TMD: settling time and harvested energy against the load"),
-        ("p", text),
-        ("table", head, [[name, *(cell(c) for c in curves)] for name, cell in rows]),
-    ]
-
-
-#: Labels of the ``tmds`` study's designs.
-SEVERAL_TMDS_NAMES = {
-    "one_den_hartog": "one TMD (M), Den Hartog at the pose",
-    "two_den_hartog": "two TMDs (M/2 each), Den Hartog at the pose and at the corner",
-    "one_robust": "one TMD (M), workspace-robust",
-    "two_robust": "two TMDs (M/2 each), workspace-robust",
-}
-
-
-def several_tmds_blocks(summary: dict) -> list[tuple]:
-    """The ``tmds`` study's section (``cdpr-tmd tmds``; ``docs/several_tmds.md``) from
-    the tmds study's summary (:mod:`cdpr_tmd.catalog.tmds`)."""
-    nx, ny = summary["grid"]
-    px, py = summary["pose"]
-    cx, cy = summary["corner"]
-    text = (
-        f"Total TMD mass M = {summary['total_mass']:g} kg in every design; settling times "
-        f"over the [workspace] grid ({nx} x {ny} poses); the Den Hartog tunings are at the "
-        f"configured pose ({px:g}, {py:g}) m and at the corner ({cx:g}, {cy:g}) m; the "
-        f"robust designs minimise the worst settling time over the "
-        f"{summary['n_objective_poses']} poses of the [optimize] grid, masses fixed. "
-        f"{summary['n_simulations']} simulations."
-    )
-    head = ["design", "TMDs: m_a (kg), k_a (N/m), b_a (N s/m)", "at the pose (s)",
-            "at the corner (s)", "worst (s), where", "mean (s)", "mean reduction (%)"]  # fmt: skip
-
-    def row(name, tmds, d):
-        worst = ("not settled somewhere" if d["worst"] is None else
-                 f"{_fmt(d['worst'])} at ({d['worst_at'][0]:g}, {d['worst_at'][1]:g})")  # fmt: skip
-        return [name, tmds, _opt(d["at_pose"]), _opt(d["at_corner"]), worst, _opt(d["mean"]),
-                _fmt(d.get("mean_reduction_percent"), 3)]  # fmt: skip
-
-    rows = [row("no TMD", "-", summary["no_tmd"])]
-    for n, d in summary["designs"].items():
-        tm = "; ".join(f"{_fmt(t['mass'])}, {_fmt(t['stiffness'])}, {_fmt(t['damping'], 3)}"
-                       for t in d["tmds"])  # fmt: skip
-        rows.append(row(SEVERAL_TMDS_NAMES.get(n, n), tm, d))
-    return [
-        ("h2", "Several TMDs: one TMD against two of the same total mass, over the workspace"),
-        ("p", text),
-        ("table", head, rows),
     ]

@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.catalog import Cluster, RunContext, schema_for, studies
+from cdpr_tmd.catalog import Cluster, RunContext, get_study, schema_for, studies
 from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
 from cdpr_tmd.config.grids import sweep_axes, workspace_axes
 from cdpr_tmd.errors import ConfigError
@@ -494,6 +494,7 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     tunings = tunings_comparison(cfg, case, executor=executor, chunk_size=chunk_size)
     ctx = RunContext(Path(out_dir), quiet, Cluster(executor=executor, chunk_size=chunk_size))
     amplitude = run_study("amplitude", cfg, ctx)
+    amplitude_blocks = get_study("amplitude").report(amplitude)
     preset = preset_residuals()
     optimum = reproduce_section(cfg, sweep)
     ts_paper_tmd = res_paper_tmd.settling_time if res_paper_tmd.settled else None
@@ -517,6 +518,7 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         ),
         "linear_tunings": tunings,
         "amplitude": amplitude,
+        "amplitude_blocks": amplitude_blocks,
         "calibrated_preset": preset,
         "optimize": optimum,
         "table_I": {
@@ -542,7 +544,7 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
              "report, left in place")  # fmt: skip
     summary["warnings"] = collect_warnings(summary)
     md, html = write_report(summary, out_dir)
-    del summary["beyond_blocks"]  # (the report's; the summary keeps the numbers)
+    del summary["beyond_blocks"], summary["amplitude_blocks"]  # (the report's blocks)
     summary["report"] = [str(md), str(html)]
     return summary
 
