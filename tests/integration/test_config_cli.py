@@ -215,6 +215,30 @@ def test_simulate_text_and_no_tmd(capsys):
     assert f"{ref.settling_time:.4f} s" in out
 
 
+@pytest.mark.parametrize(
+    ("sets", "columns"),
+    [(["model.kind=translational_3dof"],
+      ["z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s", "x1_m", "vx1_m_per_s", "y1_m", "vy1_m_per_s"]),
+     (["tmd.2.mass=0.02", "tmd.2.stiffness=8", "tmd.2.damping=0.1"],
+      ["z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s", "z3_m", "v3_m_per_s"])],
+    ids=["3dof", "two_tmds"],
+)  # fmt: skip
+def test_simulate_csv_writes_every_state_the_model_declares(tmp_path, capsys, sets, columns):
+    """Issue 16: the header was a fixed four states (x, y of the 3-DOF model and the
+    second TMD's z3, v3 were left out)."""
+    from cdpr_tmd.config import load_case
+    from cdpr_tmd.model.systems import get_system
+
+    table = tmp_path / "r.csv"
+    argv = ["--csv", str(table), "--samples", "11", *(a for x in sets for a in ("--set", x))]
+    rc, _, _ = run_cli(capsys, *argv)
+    assert rc == 0
+    rows = list(csv.reader(table.read_text(encoding="utf-8").splitlines()))
+    system = get_system(load_case(list(sets)).system_kind)
+    assert rows[0][1:] == columns and len(columns) == len(system.states)
+    assert rows[0][0] == "t_s" and len(rows) == 12 and all(len(r) == len(rows[0]) for r in rows)
+
+
 def test_simulate_plot_and_csv(tmp_path, capsys):
     png = tmp_path / "response.png"
     table = tmp_path / "response.csv"

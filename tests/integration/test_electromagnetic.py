@@ -253,8 +253,9 @@ def test_simulate_csv_has_the_current(tmp_path):
     rc = main(["simulate", "--quiet", "--csv", str(p), "--samples", "50", "--set",
                "tmd.kind=electromagnetic", "--set", "tmd.inductance=1e-3"])  # fmt: skip
     assert rc == 0
-    head = p.read_text().splitlines()[0]
-    assert head.endswith(",i_A")
+    head = p.read_text().splitlines()[0].split(",")
+    assert head == ["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s", "i_A", "e_harvested_J",
+                    "e_coil_J", "e_friction_J", "e_other_J"]  # fmt: skip
 
 
 def test_the_study_finds_an_interior_optimum(tmp_path, capsys):

@@ -193,7 +193,7 @@ class Study(Generic[S]):
         ``warnings``).
     tiny : tuple of str
         ``--set`` overrides that make its smallest meaningful run (seconds): what the
-        contract test over every study (``tests/contract/test_studies.py``) runs.
+        contract test over every study (``tests/contract/test_study_contract.py``) runs.
     """
 
     name: str

@@ -46,6 +46,26 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+def csv_columns(case, traj) -> tuple[list[str], list]:
+    """The header and columns of ``simulate --csv``: the time (``t_s``) and every state
+    the case's model declares, named ``<state>_<unit>`` (``z1_m``, ``v1_m_per_s``, the
+    3-DOF model's ``x1_m``, a third TMD's ``z4_m``, the electromagnetic model's ``i_A``
+    and energy accounts ``e_harvested_J``, ...).  The electromagnetic model's current is
+    the coil current (:func:`~cdpr_tmd.model.electromagnetic.coil_current`: the state
+    with an inductance, ``K (v1 - v2) / (R_c + R_l)`` without one)."""
+    from cdpr_tmd.model.systems import get_system
+
+    system = get_system(case.system_kind)
+    header = ["t_s"] + [f"{n}_{u.replace('/', '_per_').replace(' ', '_')}"
+                        for n, u in zip(system.states, system.state_units, strict=True)]  # fmt: skip
+    cols = [traj.t] + [traj.y[:, j] for j in range(len(system.states))]
+    if case.tmd.electromagnetic and "i" in system.states:
+        from cdpr_tmd.model.electromagnetic import coil_current
+
+        cols[1 + system.states.index("i")] = coil_current(case, traj.y)
+    return header, cols
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cdpr-tmd",
@@ -95,13 +115,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if traj is not None and args.csv is not None:
         buf = io.StringIO()
         w = csv.writer(buf)
-        header = ["t_s", "z1_m", "v1_m_per_s", "z2_m", "v2_m_per_s"]
-        cols = [traj.t, traj.z1, traj.v1, traj.z2, traj.v2]
-        if case.system_kind == "nonlinear_em":
-            from cdpr_tmd.model.electromagnetic import coil_current
-
-            header.append("i_A")
-            cols.append(coil_current(case, traj.y))
+        header, cols = csv_columns(case, traj)
         w.writerow(header)
         for row in zip(*cols, strict=True):
             w.writerow([f"{v:.12g}" for v in row])
