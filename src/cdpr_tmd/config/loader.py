@@ -499,6 +499,11 @@ def _law(key: str, v: Any, presets: dict[str, LinearLaw]) -> LinearLaw:
     return LinearLaw.constant(v, key=key)
 
 
+def _as_tuple(v: Any) -> Any:
+    """A TOML list as a tuple (the objects are frozen); anything else unchanged."""
+    return tuple(v) if isinstance(v, list) else v
+
+
 def _tmd_from_table(t: dict, label: str) -> TMD:
     try:
         return TMD(
@@ -507,6 +512,7 @@ def _tmd_from_table(t: dict, label: str) -> TMD:
             t["damping"],
             t["enabled"],
             **{n: t[n] for n in ("kind", *EM_FIELDS) if n in t},
+            **({"position": _as_tuple(t["position"])} if "position" in t else {}),
         )
     except ConfigError as exc:
         if label == "tmd":
@@ -548,6 +554,8 @@ def case_from_config(cfg: dict) -> Case:
         solver=Solver(so["t_max"], so["rtol"], so["atol"], so["max_steps"]),
         model=cfg["model"]["kind"],
         tension_min=cfg["tension"]["minimum"],
+        inertia=_as_tuple(r["inertia"]),
+        rotational_damping=r["rotational_damping"],
     )
 
 

@@ -28,6 +28,7 @@ from cdpr_tmd.model.params import (
     Settling,
     Solver,
     check_choice,
+    check_finite,
 )
 
 #: Air damping b_r (N s/m) of the built-in case; see docs/parameters.md for how it was chosen.
@@ -47,6 +48,13 @@ EM_SYSTEM_KINDS = {"nonlinear": "nonlinear_em", "nonlinear_em": "nonlinear_em"}
 MAX_TMDS = 3
 #: The models that run several TMDs, by capacity (:attr:`Case.system_kind`).
 MULTI_TMD_KINDS = {n: f"nonlinear_{n}tmd" for n in range(2, MAX_TMDS + 1)}
+#: The rigid-body platform model (``docs/rigid_body.md``): it alone takes a TMD off the
+#: platform centre (``tmd.position``) and carries up to :data:`MAX_TMDS` TMDs itself.
+RIGID_BODY_KIND = "rigid_body"
+#: Relative tolerance of the in-plane moment balance the rigid-body model needs at the
+#: pose (the moment about z of the equilibrium tensions, relative to the largest
+#: tension times the platform's size).
+MOMENT_TOL = 1e-9
 
 #: The configuration key (or section) each non-scalar field of a Case comes from.
 _FIELD_KEYS = {
@@ -111,7 +119,16 @@ class Case:
         The second, third, ... TMDs on the platform (``[[tmd]]`` in the configuration;
         ``docs/several_tmds.md``): each enabled and mechanical, ``tmd`` enabled, at most
         :data:`MAX_TMDS` in all, with ``model = "nonlinear"`` (or a
-        ``"nonlinear_<n>tmd"`` of enough capacity).  :attr:`tmds` lists them all.
+        ``"nonlinear_<n>tmd"`` of enough capacity) or ``"rigid_body"``.  :attr:`tmds`
+        lists them all.
+    inertia : float or (float, float, float)
+        ``robot.inertia``: the platform's principal moments of inertia about its centre
+        ``(I_x, I_y, I_z)``, kg m^2, each > 0 and each at most the sum of the other two
+        (a real body); 0 (default) for the thin uniform plate spanned by the platform
+        anchors (:attr:`platform_inertia`).  Used by ``"rigid_body"`` only.
+    rotational_damping : float
+        ``robot.rotational_damping`` c_r, N m s/rad, in [0, 1e6]: the air's torque
+        ``-c_r omega`` on the rotating platform (``"rigid_body"`` only).
     """
 
     robot: PlanarCDPR = field(default_factory=PlanarCDPR.paper)
@@ -129,11 +146,14 @@ class Case:
     model: str = "nonlinear"
     tension_min: float = DEFAULT_TENSION_MIN
     extra_tmds: tuple[TMD, ...] = ()
+    inertia: float | tuple[float, float, float] = 0.0
+    rotational_damping: float = 0.0
 
     def __post_init__(self) -> None:
         P = PARAMETERS
         P["robot.platform_mass"].check(self.platform_mass)
         P["robot.air_damping"].check(self.air_damping)
+        P["robot.rotational_damping"].check(self.rotational_damping)
         object.__setattr__(self, "tension_min", P["tension.minimum"].check(self.tension_min))
         check_choice("model.kind", self.model)
         for name, cls in (
@@ -175,6 +195,7 @@ class Case:
                         f"{decl.range_text()} at every cable",
                     )
         self._check_tmds()
+        self._check_rigid_body()
         if self.tmd.electromagnetic and self.model not in EM_SYSTEM_KINDS:
             raise ConfigError(
                 "tmd.kind",
@@ -190,10 +211,12 @@ class Case:
                     "robot.pretension",
                     "the linear model's stiffness sum(pt/l0) is zero: pretension must be > 0",
                 )
-        elif self.model == "translational_3dof":
+        elif self.model in ("translational_3dof", RIGID_BODY_KIND):
             from cdpr_tmd.model.tensions import equilibrium_tensions
 
-            equilibrium_tensions(self)  # raises naming tension.minimum and the pose
+            dist = equilibrium_tensions(self)  # raises naming tension.minimum and the pose
+            if self.model == RIGID_BODY_KIND:
+                self._check_moment_balance(dist)
         elif np.all(cables.pretension == 0.0) and np.all(cables.stiffness == 0.0):
             raise ConfigError(
                 "robot.pretension",
@@ -226,11 +249,12 @@ class Case:
             raise ConfigError("tmd[1].enabled", "with several TMDs the first must be enabled")
         if self.tmd.kind != "mechanical":
             raise ConfigError("tmd[1].kind", 'several TMDs must each be "mechanical"')
-        if self.model != "nonlinear" and self.model not in MULTI_TMD_KINDS.values():
+        multi = ("nonlinear", RIGID_BODY_KIND, *MULTI_TMD_KINDS.values())
+        if self.model not in multi:
             raise ConfigError(
                 "model.kind",
                 f'{n} TMDs need model.kind = "nonlinear" (the paper\'s cable model, run by '
-                f'"{MULTI_TMD_KINDS[n]}"), got "{self.model}"',
+                f'"{MULTI_TMD_KINDS[n]}") or "{RIGID_BODY_KIND}", got "{self.model}"',
             )
         cap = tmd_capacity(self.model)
         if cap is not None and cap < n:
@@ -238,7 +262,95 @@ class Case:
                 "model.kind", f'"{self.model}" carries at most {cap} TMDs, the case has {n}'
             )
 
+    def _check_rigid_body(self) -> None:
+        """``robot.inertia`` (a real body) and each TMD's ``tmd.position`` (on the
+        platform for the rigid-body model, the centre for the point models)."""
+        I = self.inertia
+        if np.ndim(I) == 0:
+            if check_finite("robot.inertia", I) != 0.0:
+                raise ConfigError(
+                    "robot.inertia",
+                    f"must be 0 (the thin uniform plate) or a list [I_x, I_y, I_z] (kg m^2), "
+                    f"got {I!r}",
+                )
+            object.__setattr__(self, "inertia", 0.0)
+        else:
+            if len(I) != 3:
+                raise ConfigError(
+                    "robot.inertia", f"must be a list [I_x, I_y, I_z] (kg m^2), got {I!r}"
+                )
+            vals = tuple(PARAMETERS["robot.inertia"].check(v) for v in I)
+            if min(vals) <= 0.0:
+                raise ConfigError(
+                    "robot.inertia",
+                    f"every moment of inertia must be > 0 kg m^2, got {list(vals)}",
+                )
+            for j, name in enumerate(("I_x", "I_y", "I_z")):
+                others = sum(vals) - vals[j]
+                if vals[j] > others * (1.0 + 1e-12):
+                    raise ConfigError(
+                        "robot.inertia",
+                        f"{name} = {vals[j]:g} kg m^2 exceeds the sum of the other two "
+                        f"({others:g} kg m^2): no body has these principal moments (each "
+                        "must be at most the sum of the other two)",
+                    )
+            object.__setattr__(self, "inertia", vals)
+        many = len(self.tmds) > 1
+        for j, t in enumerate(self.tmds, start=1):
+            if t.position == (0.0, 0.0):
+                continue
+            key = f"tmd[{j}].position" if many else "tmd.position"
+            if self.model != RIGID_BODY_KIND:
+                raise ConfigError(
+                    key,
+                    f'must be the centre [0, 0] with model.kind = "{self.model}" (a point '
+                    f'platform); a TMD off the centre needs model.kind = "{RIGID_BODY_KIND}", '
+                    f"got {list(t.position)}",
+                )
+            if not self.robot.on_platform(t.position):
+                ax, ay = self.robot.platform_size()
+                raise ConfigError(
+                    key,
+                    f"{list(t.position)} m lies outside the platform (the hull of "
+                    f"robot.platform_anchors, {ax:g} m x {ay:g} m)",
+                )
+        if self.model == RIGID_BODY_KIND and np.any(self.platform_inertia <= 0.0):
+            raise ConfigError(
+                "robot.inertia",
+                "the platform anchors span no area, so the thin-plate default has a zero "
+                "moment of inertia: give robot.inertia = [I_x, I_y, I_z]",
+            )
+
+    def _check_moment_balance(self, dist) -> None:
+        """The rigid-body model needs the equilibrium tensions (a force balance) to
+        balance the moment about z too; robots whose platform is a scaled copy of the
+        frame (the built-in one) do at every pose."""
+        b = np.array(self.robot.platform_anchors)
+        u = dist.directions
+        moment = float(np.sum(dist.tensions * (b[:, 0] * u[:, 1] - b[:, 1] * u[:, 0])))
+        scale = float(np.max(np.abs(dist.tensions))) * max(max(self.robot.platform_size()), 1e-9)
+        if abs(moment) > MOMENT_TOL * scale:
+            raise ConfigError(
+                "robot.platform_anchors",
+                f"at (x={self.x:g} m, y={self.y:g} m) the equilibrium tensions (a force "
+                f"balance, docs/platform_3dof.md) leave a moment of {moment:.3g} N m about z "
+                f'on the platform: model.kind = "{RIGID_BODY_KIND}" needs a pose where they '
+                "balance it (docs/rigid_body.md)",
+            )
+
     # -- derived quantities -------------------------------------------------------
+    @property
+    def platform_inertia(self) -> np.ndarray:
+        """``(I_x, I_y, I_z)``, kg m^2: :attr:`inertia`, or for 0 the thin uniform plate
+        of mass m_e filling the bounding box ``a_x x a_y`` of the platform anchors,
+        ``(m a_y^2 / 12, m a_x^2 / 12, m (a_x^2 + a_y^2) / 12)`` (an assumption: the
+        paper gives no inertia; docs/rigid_body.md)."""
+        if np.ndim(self.inertia) == 1:
+            return np.array(self.inertia, dtype=float)
+        ax, ay = self.robot.platform_size()
+        m = self.platform_mass
+        return np.array([m * ay * ay / 12.0, m * ax * ax / 12.0, m * (ax * ax + ay * ay) / 12.0])
+
     @property
     def tmds(self) -> tuple[TMD, ...]:
         """Every enabled TMD on the platform, in ``[[tmd]]`` order (empty without one)."""
@@ -263,18 +375,32 @@ class Case:
         return self.robot.rest_lengths(self.x, self.y)
 
     def cables(self) -> CableSet:
-        """The cables at this pose: lengths, stiffnesses, dampings, pretensions."""
+        """The cables at this pose: lengths, stiffnesses, dampings and the tensions the
+        model runs with: the pretensions, or for the models that solve the in-plane
+        equilibrium (``translational_3dof``, ``rigid_body``) its tensions
+        (:func:`~cdpr_tmd.model.tensions.equilibrium_tensions`)."""
         l0 = self.rest_lengths()
+        pretension = np.asarray(self.pretension, dtype=float)
+        if self.model in ("translational_3dof", RIGID_BODY_KIND):
+            from cdpr_tmd.model.tensions import equilibrium_tensions
+
+            pretension = equilibrium_tensions(self).tensions
         return CableSet(
             rest_lengths=l0,
             stiffness=np.asarray(self.stiffness(l0), dtype=float),
             damping=np.asarray(self.damping(l0), dtype=float),
-            pretension=np.asarray(self.pretension, dtype=float),
+            pretension=pretension,
         )
 
     def natural_frequency(self) -> float:
         """Small-amplitude angular frequency of the platform alone, rad/s:
-        ``sqrt(sum(pt_i / l0_i) / m_e)``."""
+        ``sqrt(sum(T_i / l0_i) / m_e)`` with the tensions of :meth:`cables`; for the
+        ``rigid_body`` model its lowest out-of-plane mode
+        (:func:`~cdpr_tmd.model.rigid_platform.out_of_plane_modes`)."""
+        if self.model == RIGID_BODY_KIND:
+            from cdpr_tmd.model.rigid_platform import out_of_plane_modes
+
+            return out_of_plane_modes(self)[0]["frequency_rad_s"]
         return float(np.sqrt(self.cables().linear_stiffness() / self.platform_mass))
 
     @property
@@ -331,6 +457,9 @@ class Case:
     @staticmethod
     def _tmd_dict(t: TMD) -> dict:
         d = dataclasses.asdict(t)
+        d["position"] = list(t.position)
+        if t.position == (0.0, 0.0):
+            d.pop("position")
         if t.kind == "mechanical":  # the paper's TMD: its four values only
             for name in ("kind", *EM_FIELDS):
                 d.pop(name)
@@ -360,6 +489,14 @@ class Case:
                 "frame_anchors": [list(p) for p in self.robot.frame_anchors],
                 "platform_anchors": [list(p) for p in self.robot.platform_anchors],
                 "pretension": list(self.pretension),
+                **(
+                    {
+                        "inertia": self.platform_inertia.tolist(),
+                        "rotational_damping": self.rotational_damping,
+                    }
+                    if self.model == RIGID_BODY_KIND
+                    else {}
+                ),
             },
             "pose": {"x": self.x, "y": self.y},
             "cable": {

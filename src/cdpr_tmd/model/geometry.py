@@ -181,6 +181,24 @@ class PlanarCDPR:
                 return False
         return True
 
+    def on_platform(self, point: tuple[float, float], tol: float = 1e-12) -> bool:
+        """True if ``point`` (m, relative to the platform centre) lies inside or on the
+        convex hull of the platform attachment points (the platform's outline)."""
+        hull = _convex_hull(np.array(self.platform_anchors))
+        px, py = float(point[0]), float(point[1])
+        if len(hull) < 3:  # a segment or a point: only its own points
+            return bool(np.any(np.hypot(hull[:, 0] - px, hull[:, 1] - py) <= tol))
+        for i in range(len(hull)):
+            a, b = hull[i], hull[(i + 1) % len(hull)]
+            if (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0]) < -tol:
+                return False
+        return True
+
+    def platform_size(self) -> tuple[float, float]:
+        """Sides (m) of the bounding box of the platform attachment points, along x and y."""
+        pa = np.array(self.platform_anchors)
+        return float(np.ptp(pa[:, 0])), float(np.ptp(pa[:, 1]))
+
     def reach(self) -> tuple[float, float, float, float]:
         """Bounding box (x_min, x_max, y_min, y_max) of poses keeping the platform in the frame."""
         fa = np.array(self.frame_anchors)

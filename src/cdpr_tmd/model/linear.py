@@ -99,7 +99,12 @@ class LinearTMDSystem:
 
 
 def linear_parameters(case: Case) -> LinearTMDSystem:
-    """Linearise a case about z = 0: ``k_e = sum(pt/l0)``, ``b_e = b_r``.
+    """Linearise a case about z = 0: ``k_e = sum(T_i/l0_i)`` (the tensions the model
+    runs with, :meth:`~cdpr_tmd.model.case.Case.cables`: the pretensions, or the
+    in-plane equilibrium's for ``translational_3dof``), ``b_e = b_r``; for
+    ``rigid_body``, the lowest out-of-plane mode as the TMD's point sees it
+    (:func:`~cdpr_tmd.model.rigid_platform.modal_structure`: modal mass, stiffness and
+    damping).
 
     An electromagnetic TMD is its equivalent viscous damper ``b_a + K^2 / (R_c + R_l)``
     (:attr:`~cdpr_tmd.model.params.TMD.equivalent_damping`), exact only without
@@ -128,10 +133,15 @@ def linear_parameters(case: Case) -> LinearTMDSystem:
                     "must be 0 for the linear analysis of an electromagnetic TMD (taken as "
                     "its equivalent viscous damper b_a + K^2 / (R_c + R_l))",
                 )
+    m_e, k_e, b_e = case.platform_mass, cables.linear_stiffness(), case.air_damping
+    if case.model == "rigid_body":
+        from cdpr_tmd.model.rigid_platform import modal_structure
+
+        m_e, k_e, b_e = modal_structure(case)
     return LinearTMDSystem(
-        m_e=case.platform_mass,
-        k_e=cables.linear_stiffness(),
-        b_e=case.air_damping,
+        m_e=m_e,
+        k_e=k_e,
+        b_e=b_e,
         m_a=t.mass if t.enabled else 0.0,
         k_a=t.stiffness if t.enabled else 0.0,
         b_a=t.equivalent_damping if t.enabled else 0.0,

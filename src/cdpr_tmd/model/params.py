@@ -124,6 +124,7 @@ class Key:
     doc: str = ""
     choices: tuple[str, ...] | Callable[[], tuple[str, ...]] = ()
     zero_ok: str = ""
+    list_doc: str = ""
 
     def options(self) -> tuple[str, ...]:
         """The accepted names of a :data:`STRING` key, as of now."""
@@ -159,7 +160,8 @@ class Key:
         if self.kind == STRING:
             return "one of " + ", ".join(f'"{c}"' for c in self.options())
         if self.kind == NUMBER_OR_LIST:
-            return f"in {rng}; one number for every cable or a list with one per cable"
+            per = self.list_doc or "one number for every cable or a list with one per cable"
+            return f"in {rng}; {per}"
         if self.kind == POINTS:
             return f"a list of [x, y] points, each coordinate in {rng}"
         if self.kind == BOUNDS:
@@ -236,6 +238,13 @@ PARAMETER_KEYS: tuple[Key, ...] = (
     _k("robot", "platform_mass", NUMBER, "kg", 1e-6, 1e4, doc="platform mass m_e"),
     _k("robot", "pretension", NUMBER_OR_LIST, "N", 0.0, 1e6, doc="cable pretension pt"),
     _k("robot", "air_damping", NUMBER, "N s/m", 0.0, 1e6, doc="air damping b_r (eq. 11)"),
+    _k("robot", "rotational_damping", NUMBER, "N m s/rad", 0.0, 1e6,
+       doc="rigid_body: air damping of the platform's rotation c_r (torque -c_r omega)"),
+    _k("robot", "inertia", NUMBER_OR_LIST, "kg m^2", 0.0, 1e6,
+       doc="rigid_body: platform principal moments of inertia about its centre",
+       list_doc="0 for the thin uniform plate spanned by robot.platform_anchors "
+       "(docs/rigid_body.md), or [I_x, I_y, I_z], each > 0, each at most the sum of the "
+       "other two"),
     _k("robot", "frame_anchors", POINTS, "m", -1e3, 1e3,
        doc="cable exit points A_i on the frame, frame centre at the origin"),
     _k("robot", "platform_anchors", POINTS, "m", -1e3, 1e3,
@@ -250,6 +259,10 @@ PARAMETER_KEYS: tuple[Key, ...] = (
     _k("tmd", "stiffness", NUMBER, "N/m", 0.0, 1e8, doc="TMD stiffness k_a"),
     _k("tmd", "damping", NUMBER, "N s/m", 0.0, 1e6,
        doc="TMD damping b_a (the parasitic mechanical damping of an electromagnetic TMD)"),
+    _k("tmd", "position", NUMBER_OR_LIST, "m", -1e3, 1e3,
+       doc="rigid_body: where the TMD acts on the platform, relative to its centre",
+       list_doc="[x, y] inside the platform (the hull of robot.platform_anchors); other "
+       "models take only the centre [0, 0]"),
     _k("tmd", "kind", STRING, doc="TMD damper: mechanical (viscous b_a) or electromagnetic (a "
        "coil in a magnet's field, docs/electromagnetic.md)", choices=TMD_KINDS),
     _k("tmd", "force_constant", NUMBER, "N/A", 0.0, 1e4,
@@ -285,7 +298,8 @@ PARAMETER_KEYS: tuple[Key, ...] = (
     _k("solver", "max_steps", INTEGER, "", 10, 1_000_000_000,
        doc="accepted + rejected steps per simulation before it fails"),
     _k("model", "kind", STRING, doc="equations: nonlinear (eqs. 17-18), linear (eqs. 15-16) or "
-       "translational_3dof (x, y, z platform, docs/platform_3dof.md); nonlinear_em is nonlinear "
+       "translational_3dof (x, y, z platform, docs/platform_3dof.md), rigid_body (6-DOF "
+       "platform, docs/rigid_body.md); nonlinear_em is nonlinear "
        "with the electromagnetic TMD's states and energy accounts (chosen by tmd.kind = "
        "electromagnetic), nonlinear_<n>tmd with n TMD slots (chosen by [[tmd]])",
        choices=model_kinds),
@@ -470,6 +484,11 @@ class TMD:
     friction_velocity : float
         v_eps, m/s, in [1e-9, 1e3]: the friction force is the regularised
         ``F_c v / sqrt(v^2 + v_eps^2)`` of the relative velocity ``v``.
+    position : (float, float)
+        Where the TMD acts on the platform, m, relative to the platform centre in the
+        platform's frame (``tmd.position``, default the centre).  Only the
+        ``rigid_body`` model takes another point (:class:`~cdpr_tmd.model.case.Case`
+        checks that it lies on the platform).
 
     The electromagnetic values are checked whatever the kind (they have defaults) but
     used only when ``kind = "electromagnetic"``; a mechanical TMD is exactly the paper's.
@@ -486,10 +505,16 @@ class TMD:
     inductance: float = 0.0
     friction: float = 0.0
     friction_velocity: float = 1e-5
+    position: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, (bool, np.bool_)):
             raise ConfigError("tmd.enabled", f"must be true or false, got {self.enabled!r}")
+        pos = self.position
+        if np.ndim(pos) != 1 or len(pos) != 2:
+            raise ConfigError("tmd.position", f"must be a list [x, y] (m), got {pos!r}")
+        pos = tuple(PARAMETERS["tmd.position"].check(v) for v in pos)
+        object.__setattr__(self, "position", pos)
         PARAMETERS["tmd.mass"].check(self.mass, allow_zero=not self.enabled)
         PARAMETERS["tmd.stiffness"].check(self.stiffness)
         PARAMETERS["tmd.damping"].check(self.damping)

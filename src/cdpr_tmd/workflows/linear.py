@@ -18,8 +18,9 @@ from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import linear_mass_ratios, linear_search, workspace_axes
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
-from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.case import RIGID_BODY_KIND, Case
 from cdpr_tmd.model.linear import LinearTMDSystem, linear_parameters
+from cdpr_tmd.model.rigid_platform import out_of_plane_modes
 from cdpr_tmd.model.tunings import (
     CLOSED_FORM_OF,
     CRITERIA,
@@ -79,7 +80,13 @@ def linear_summary(case: Case) -> dict:
         the three criteria at that tuning with this ``b_e``: ``peak_receptance`` m/N,
         ``impulse_h2`` m^2 s, ``slowest_decay_rate`` 1/s); ``numerical_optima``
         {``h_infinity``, ``h2``, ``max_decay``}: the same fields for the numerical
-        optimum of each criterion with this ``b_e``.
+        optimum of each criterion with this ``b_e``.  The structure is the model's
+        (:func:`~cdpr_tmd.model.linear.linear_parameters`): with ``model.kind =
+        "translational_3dof"`` its equilibrium tensions; with ``"rigid_body"`` the
+        lowest out-of-plane mode at the TMD's point (``platform_mass`` is then its
+        modal mass, kg), and ``out_of_plane_modes`` lists every out-of-plane mode of
+        the platform alone (:func:`~cdpr_tmd.model.rigid_platform.out_of_plane_modes`:
+        ``frequency_rad_s``, ``heave`` m, ``roll``, ``pitch`` rad), lowest first.
 
     Raises
     ------
@@ -114,6 +121,11 @@ def linear_summary(case: Case) -> dict:
         },
         "tunings": {name: _tuning_dict(tu, structure) for name, tu in closed.items()},
         "numerical_optima": {c: _tuning_dict(o, structure) for c, o in optima.items()},
+        **(
+            {"out_of_plane_modes": out_of_plane_modes(case)}
+            if case.model == RIGID_BODY_KIND
+            else {}
+        ),
     }
 
 
