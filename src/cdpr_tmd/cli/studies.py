@@ -1,5 +1,6 @@
 """Study sub-commands of the CLI: sweep, workspace, figures, reproduce, linear,
-pretension, calibrate, amplitude, optimize, electromagnetic, platform3dof, tmds, plot.
+pretension, calibrate, amplitude, optimize, electromagnetic, platform3dof, tmds, rigidbody,
+plot.
 
 Each takes the same CONFIG and ``--set`` options as ``simulate``, ``--out DIR``
 for the files it writes and ``--json`` for its summary on stdout.
@@ -187,6 +188,15 @@ def add_commands(sub, common) -> None:
     )
     common(p)
     _out(p, "results/tmds")
+
+    p = sub.add_parser(
+        "rigidbody",
+        help="over the workspace grid, the platform as a rigid body against the 1-DOF model: "
+        "lowest out-of-plane frequency, settling times without and with the TMD, its "
+        "placement and the assumed inertia",
+    )
+    common(p)
+    _out(p, "results/rigidbody")
 
     p = sub.add_parser("plot", help="redraw the figures of a results file without simulating")
     p.add_argument("file", help="a .nc results file written by a study")
@@ -451,6 +461,22 @@ def _tmds(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rigidbody(args: argparse.Namespace) -> int:
+    from cdpr_tmd.workflows.rigid_body import rigid_body_study
+
+    cfg = load_config(args.config, args.overrides)
+    check_out(args.out)
+    s = rigid_body_study(cfg, args.out, quiet=args.quiet)
+    lines = [_done("rigidbody", s)]
+    for name, r in s["stats"]["settling_time"].items():
+        lines.append(
+            f"  {name}: worst {_fmt(r['worst'], ' s', 4)}, mean {_fmt(r['mean'], ' s', 4)}"
+        )
+    lines.append(f"  best placement: {s['stats']['best_placement']}")
+    _emit(args, s, lines)
+    return 0
+
+
 def _eig_text(pairs: list) -> str:
     return ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in pairs)
 
@@ -480,6 +506,8 @@ def run(args: argparse.Namespace) -> int:
         return _platform3dof(args)
     if args.command == "tmds":
         return _tmds(args)
+    if args.command == "rigidbody":
+        return _rigidbody(args)
     if args.command == "plot":
         if args.out is not None:
             check_out(args.out)

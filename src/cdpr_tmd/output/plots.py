@@ -1094,6 +1094,46 @@ def plot_platform3dof(ds) -> dict[str, Figure]:
     return figs  # fmt: skip
 
 
+def plot_rigidbody(ds) -> dict[str, Figure]:
+    """The rigid-body study (``rigidbody_maps`` -> figure, unsaved): over the pose grid,
+    the lowest out-of-plane frequency of the rigid platform and its ratio to the 3-DOF
+    model's, and the settling time of z1 without the TMD and with each placement.
+    Unsettled poses are hatched."""
+    x, y = ds["x"].values, ds["y"].values
+    panels = (
+        ("frequency_rigid_x1", None, "lowest out-of-plane mode,\nrigid body (rad/s)", "viridis"),
+        ("ratio", None, "rigid body / 3-DOF frequency", "viridis"),
+        ("settling_time_rigid_no_tmd", "status_rigid_no_tmd", "settling time, no TMD (s)",
+         "magma"),
+        ("settling_time_rigid_centre", "status_rigid_centre", "settling time,\nTMD at the centre (s)",
+         "magma"),
+        ("settling_time_rigid_offset", "status_rigid_offset",
+         "settling time,\nTMD at the +x edge (s)", "magma"),
+        ("settling_time_rigid_two", "status_rigid_two", "settling time,\ntwo TMDs at the x edges (s)",
+         "magma"),
+    )  # fmt: skip
+    with _drawing("rigidbody_maps"):
+        fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), squeeze=False)
+        for ax, (var, status, title, cmap) in zip(axes.flat, panels, strict=True):
+            if var == "ratio":
+                values = ds["frequency_rigid_x1"].values / ds["frequency_3dof"].values
+            else:
+                values = ds[var].values
+            values = _finite_or_nan(values)
+            masks = status_masks(values, ds[status].values) if status else status_masks(values)
+            handles = _grid_map(fig, ax, x, y, values, masks, cmap=cmap, label=title.replace("\n", " "),
+                                empty="no pose settled")  # fmt: skip
+            ax.set_aspect("equal")
+            ax.set_xlabel("platform $x$ (m)")
+            ax.set_ylabel("platform $y$ (m)")
+            ax.set_title(title, fontsize=9)
+            if handles:
+                ax.legend(handles=handles, fontsize=6, loc="lower left")
+        fig.suptitle("The platform as a rigid body (the paper's TMD)", fontsize=11)
+        fig.tight_layout()
+    return {"rigidbody_maps": fig}
+
+
 def figures_for(ds) -> dict[str, Figure]:
     """Every figure a results dataset supports, by its ``study`` attribute (file stem ->
     figure, unsaved: pass them to :func:`save_figures`)."""
@@ -1133,6 +1173,8 @@ def figures_for(ds) -> dict[str, Figure]:
         return plot_electromagnetic(ds)
     if study == "platform3dof":
         return plot_platform3dof(ds)
+    if study == "rigidbody":
+        return plot_rigidbody(ds)
     raise FigureError(f"no figures for study {study!r}")
 
 

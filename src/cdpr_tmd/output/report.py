@@ -1002,6 +1002,45 @@ def several_tmds_blocks(summary: dict) -> list[tuple]:
     ]
 
 
+def rigidbody_blocks(summary: dict) -> list[tuple]:
+    """The rigid-body study's section (``cdpr-tmd rigidbody``; ``docs/rigid_body.md``):
+    its numbers (from :func:`cdpr_tmd.workflows.rigid_body.rigid_body_study`'s summary)
+    and figure."""
+    st = summary["stats"]
+    ts, fr = st["settling_time"], st["frequency"]
+    blocks: list[tuple] = [
+        ("h2", "The platform as a rigid body against the 1-DOF model"),
+        (
+            "p",
+            f"Pose grid x in [{summary['x'][0]:g}, {summary['x'][1]:g}] m, y in "
+            f"[{summary['y'][0]:g}, {summary['y'][1]:g}] m ({summary['n_poses']} poses); "
+            f"{summary['n_simulations']} simulations. Settling times of z1 (s): worst over "
+            "the grid (n/a if a pose did not settle), mean over the settled poses, at the "
+            "centre and at the farthest corner. Where the rigid body's nearly undamped tilt "
+            "keeps the energy above the band energy up to solver.t_max, the time is the "
+            "last re-entry into the band before t_max (not certified; hatched in the "
+            "figure).",
+        ),
+    ]
+    rows = []
+    for name, r in ts.items():
+        rows.append([name, _fmt(r["worst"]), _fmt(r["mean"]), _fmt(r["at_pose"]),
+                     _fmt(r["at_corner"]), str(r["not_settled"])])  # fmt: skip
+    blocks.append(("table", ["model / TMD", "worst", "mean", "centre", "corner", "not settled"],
+                   rows))  # fmt: skip
+    blocks.append(
+        ("table", ["lowest out-of-plane frequency (rad/s)", "min", "max", "mean"],
+         [[n, _fmt(r["min"]), _fmt(r["max"]), _fmt(r["mean"])] for n, r in fr.items()])
+    )  # fmt: skip
+    ratio = st.get("ratio_rigid_over_1dof_tmd")
+    text = f"Best placement (smallest worst settling time): {st['best_placement'] or 'n/a'}."
+    if ratio:
+        text += (f" Settling time with the TMD at the centre, rigid body / 1-DOF model: "
+                 f"{_fmt(ratio['min'])} to {_fmt(ratio['max'])} over the grid.")  # fmt: skip
+    blocks.append(("p", text))
+    return blocks + [_docs_pointer("rigidbody"), *figure_blocks(summary.get("figures"))]
+
+
 #: The studies beyond the paper, in the report's order: their command, docs page, the
 #: title of their own Markdown file and the one writer of their section.
 BEYOND_STUDIES = {
@@ -1013,6 +1052,8 @@ BEYOND_STUDIES = {
     "pretension": ("docs/pretension.md", "cdpr-tmd: cable pretension study", pretension_blocks),
     "tmds": ("docs/several_tmds.md", "cdpr-tmd: one TMD against two of the same total mass",
              several_tmds_blocks),
+    "rigidbody": ("docs/rigid_body.md", "cdpr-tmd: the platform as a rigid body",
+                  rigidbody_blocks),
 }  # fmt: skip
 
 

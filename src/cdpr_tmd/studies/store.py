@@ -37,7 +37,7 @@ from cdpr_tmd.fileio import atomic_write
 FORMAT = "cdpr-tmd-results/1"
 STUDIES = (
     "sweep", "workspace", "responses", "model_curves", "linear", "pretension", "calibration", "amplitude",
-    "measured_fit", "optimize", "electromagnetic", "platform3dof", "several_tmds",
+    "measured_fit", "optimize", "electromagnetic", "platform3dof", "several_tmds", "rigidbody",
 )  # fmt: skip
 ENGINE = "h5netcdf"
 #: The file attribute holding the content checksum.
@@ -286,6 +286,40 @@ _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
             "mirror_symmetric",
             "n_simulations",
         ),
+    ),
+    "rigidbody": (
+        {
+            **dict.fromkeys(
+                [f"frequency_{m}" for m in ("rigid_third", "rigid_x1", "rigid_x3", "3dof", "1dof")]
+                + [
+                    f"{v}_{run}"
+                    for v in ("settling_time", "status")
+                    for run in (
+                        "rigid_no_tmd",
+                        "rigid_centre",
+                        "rigid_offset",
+                        "rigid_two",
+                        "rigid_centre_third",
+                        "rigid_centre_x3",
+                        "1dof_no_tmd",
+                        "1dof_tmd",
+                    )  # fmt: skip
+                ],
+                ("y", "x"),
+            ),
+            "x": ("x",),
+            "y": ("y",),
+        },
+        (
+            "tmd_mass",
+            "tmd_stiffness",
+            "tmd_damping",
+            "inertia_x",
+            "inertia_y",
+            "inertia_z",
+            "rotational_damping",
+            "n_simulations",
+        ),  # fmt: skip
     ),
 }
 

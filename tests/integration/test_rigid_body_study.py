@@ -1,0 +1,72 @@
+"""The rigid-body study (``cdpr-tmd rigidbody``, ``docs/rigid_body.md``) on a reduced
+grid: its results file, figure and report, their reuse, and what its numbers must
+satisfy whatever they are."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from cdpr_tmd.config import load_config
+from cdpr_tmd.workflows.rigid_body import rigid_body_study
+
+GRID = ["workspace.nx=2", "workspace.ny=2", "workspace.x_min=0", "workspace.x_max=0.3",
+        "workspace.y_min=-0.3", "workspace.y_max=0", "solver.t_max=40"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_study_files_numbers_and_reuse(tmp_path):
+    cfg = load_config(None, GRID)
+    s = rigid_body_study(cfg, tmp_path, quiet=True)
+    assert s["n_simulations"] == 8 * 4 and s["n_computed"] == 32
+    assert (tmp_path / "rigidbody.nc").is_file() and (tmp_path / "rigidbody.md").is_file()
+    assert any(f.endswith("rigidbody_maps.png") for f in s["figures"])
+    assert "rigid body" in (tmp_path / "rigidbody.md").read_text()
+    with xr.open_dataset(tmp_path / "rigidbody.nc") as ds:
+        x, y = list(ds["x"].values), list(ds["y"].values)
+        c = (y.index(0.0), x.index(0.0))
+        o = (y.index(-0.3), x.index(0.3))
+        f = {k: ds[f"frequency_rigid_{k}"].values for k in ("third", "x1", "x3")}
+        # At the centre heave does not couple to tilt: every inertia, the 1-DOF frequency.
+        for k in f:
+            assert f[k][c] == pytest.approx(ds["frequency_1dof"].values[c], rel=1e-6)
+        # A larger mass matrix lowers every eigenvalue (Rayleigh).
+        assert f["x3"][o] < f["x1"][o] < f["third"][o]
+        assert f["x1"][o] < ds["frequency_3dof"].values[o]
+        # At the centre two half TMDs at opposite edges act as the one at the centre,
+        # and the rigid body as the 1-DOF model.
+        tc = ds["settling_time_rigid_centre"].values[c]
+        assert np.isfinite(tc)
+        assert ds["settling_time_rigid_two"].values[c] == pytest.approx(tc, abs=1e-5)
+        assert ds["settling_time_1dof_tmd"].values[c] == pytest.approx(tc, abs=1e-5)
+        # Off the centre, an edge TMD is not the centre one.
+        assert ds["settling_time_rigid_offset"].values[o] != pytest.approx(
+            ds["settling_time_rigid_centre"].values[o], abs=1e-3
+        )
+    again = rigid_body_study(cfg, tmp_path, quiet=True)
+    assert again["n_computed"] == 0
+    assert again["stats"] == s["stats"]
+
+
+def test_study_size_limit_exits_2():
+    out = subprocess.run(
+        [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--set", "limits.max_simulations=10",
+         "--out", "/nonexistent/never"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert "limits.max_simulations" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_tmd_off_the_platform_exits_2(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--json", "--set",
+         "model.kind=rigid_body", "--set", "tmd.position=[0.2, 0]", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2 and out.stdout == ""
+    assert "tmd.position" in out.stderr and "outside the platform" in out.stderr
