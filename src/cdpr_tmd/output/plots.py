@@ -1097,30 +1097,27 @@ def plot_platform3dof(ds) -> dict[str, Figure]:
 def plot_rigidbody(ds) -> dict[str, Figure]:
     """The rigid-body study (``rigidbody_maps`` -> figure, unsaved): over the pose grid,
     the lowest out-of-plane frequency of the rigid platform and its ratio to the 3-DOF
-    model's, and the settling time of z1 without the TMD and with each placement.
-    Unsettled poses are hatched."""
+    model's, and the settling time of z1 without the TMD and with each placement
+    (:func:`~cdpr_tmd.studies.rigid_body.settling_or_last_reentry`).  Poses without a
+    value are hatched."""
     x, y = ds["x"].values, ds["y"].values
     panels = (
-        ("frequency_rigid_x1", None, "lowest out-of-plane mode,\nrigid body (rad/s)", "viridis"),
-        ("ratio", None, "rigid body / 3-DOF frequency", "viridis"),
-        ("settling_time_rigid_no_tmd", "status_rigid_no_tmd", "settling time, no TMD (s)",
-         "magma"),
-        ("settling_time_rigid_centre", "status_rigid_centre", "settling time,\nTMD at the centre (s)",
-         "magma"),
-        ("settling_time_rigid_offset", "status_rigid_offset",
-         "settling time,\nTMD at the +x edge (s)", "magma"),
-        ("settling_time_rigid_two", "status_rigid_two", "settling time,\ntwo TMDs at the x edges (s)",
-         "magma"),
+        ("frequency_rigid_x1", "lowest out-of-plane mode,\nrigid body (rad/s)", "viridis"),
+        ("ratio", "rigid body / 3-DOF frequency", "viridis"),
+        ("settling_time_rigid_no_tmd", "settling time, no TMD (s)", "magma"),
+        ("settling_time_rigid_centre", "settling time,\nTMD at the centre (s)", "magma"),
+        ("settling_time_rigid_offset", "settling time,\nTMD at the +x edge (s)", "magma"),
+        ("settling_time_rigid_two", "settling time,\ntwo TMDs at the x edges (s)", "magma"),
     )  # fmt: skip
     with _drawing("rigidbody_maps"):
         fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), squeeze=False)
-        for ax, (var, status, title, cmap) in zip(axes.flat, panels, strict=True):
+        for ax, (var, title, cmap) in zip(axes.flat, panels, strict=True):
             if var == "ratio":
                 values = ds["frequency_rigid_x1"].values / ds["frequency_3dof"].values
             else:
                 values = ds[var].values
             values = _finite_or_nan(values)
-            masks = status_masks(values, ds[status].values) if status else status_masks(values)
+            masks = status_masks(values)  # an uncertified time (status 1) is drawn too
             handles = _grid_map(fig, ax, x, y, values, masks, cmap=cmap, label=title.replace("\n", " "),
                                 empty="no pose settled")  # fmt: skip
             ax.set_aspect("equal")

@@ -1018,8 +1018,8 @@ def rigidbody_blocks(summary: dict) -> list[tuple]:
             "the grid (n/a if a pose did not settle), mean over the settled poses, at the "
             "centre and at the farthest corner. Where the rigid body's nearly undamped tilt "
             "keeps the energy above the band energy up to solver.t_max, the time is the "
-            "last re-entry into the band before t_max (not certified; hatched in the "
-            "figure).",
+            "last re-entry into the band before t_max (not certified; status 1 in the "
+            "results file).",
         ),
     ]
     rows = []
