@@ -62,7 +62,7 @@ from numba import njit
 
 from cdpr_tmd.model.case import MAX_TMDS
 from cdpr_tmd.model.rigid_platform import NO_BOUND, cable_row, pose_data
-from cdpr_tmd.model.systems.spec import Packed, Param, System
+from cdpr_tmd.model.systems.spec import Packed, Param, System, pad_field_major
 
 _PLATFORM = (
     Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
@@ -293,16 +293,7 @@ def pack(case) -> Packed:
 def pad_table(rows: list[np.ndarray]) -> np.ndarray:
     """Rows of different cable counts as one array (n, 8 c_max), padded with
     :data:`TABLE_PAD` cables."""
-    nf = len(TABLE_FIELDS)
-    c_max = max(1, max(r.size // nf for r in rows))
-    out = np.zeros((len(rows), nf * c_max))
-    for q, v in enumerate(TABLE_PAD):
-        out[:, q * c_max : (q + 1) * c_max] = v
-    for j, r in enumerate(rows):
-        c = r.size // nf
-        for q in range(nf):
-            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
-    return out
+    return pad_field_major(rows, TABLE_PAD)
 
 
 # -- independent NumPy versions ---------------------------------------------------------

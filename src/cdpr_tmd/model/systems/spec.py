@@ -80,6 +80,29 @@ class Packed:
     table: np.ndarray  # (nt,) float
 
 
+def pad_field_major(rows: list[np.ndarray], pad: tuple[float, ...]) -> np.ndarray:
+    """Field-major table rows of different entry counts as one array (n, nf c_max),
+    ``nf = len(pad)``, each row padded with entries of the field values ``pad``.
+
+    Parameters
+    ----------
+    rows : list of ndarray, each (nf c,)
+        ``[field 0 of each of the c entries, field 1 of each, ...]``.
+    pad : tuple of float
+        The inert entry's field values (:attr:`System.table_pad`).
+    """
+    nf = len(pad)
+    c_max = max(1, max(r.size // nf for r in rows))
+    out = np.zeros((len(rows), nf * c_max))
+    for q, v in enumerate(pad):
+        out[:, q * c_max : (q + 1) * c_max] = v
+    for j, r in enumerate(rows):
+        c = r.size // nf
+        for q in range(nf):
+            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
+    return out
+
+
 @dataclass(frozen=True)
 class System:
     """A model declaration.

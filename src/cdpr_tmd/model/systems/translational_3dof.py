@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from cdpr_tmd.model.systems.out_of_plane import tmd_values
-from cdpr_tmd.model.systems.spec import Packed, Param, System
+from cdpr_tmd.model.systems.spec import Packed, Param, System, pad_field_major
 from cdpr_tmd.model.tensions import equilibrium_tensions, pose_directions
 
 #: ``band_offset`` of a case for which the band bound is not proven (no early stop).
@@ -192,16 +192,7 @@ def pack(case) -> Packed:
 def pad_table(rows: list[np.ndarray]) -> np.ndarray:
     """Rows of different cable counts as one array (n, 6 c_max), padded with
     :data:`TABLE_PAD` cables."""
-    nf = len(TABLE_FIELDS)
-    c_max = max(1, max(r.size // nf for r in rows))
-    out = np.zeros((len(rows), nf * c_max))
-    for q, v in enumerate(TABLE_PAD):
-        out[:, q * c_max : (q + 1) * c_max] = v
-    for j, r in enumerate(rows):
-        c = r.size // nf
-        for q in range(nf):
-            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
-    return out
+    return pad_field_major(rows, TABLE_PAD)
 
 
 def _geometry_numpy(case):

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "b1e6cf2fec6de865fbc3de10fe5ecf4a72310cb5aea5b32607cd9b7ddd754c28"
+SOURCE_SHA256 = "59e9418f38339d3c3ca62d2144851aec8654b96aeac8ec9a14de857fb45cb0b5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "79b421fd3ff99dd8859cc96254a490320bdcacc4a302b1bdde732eacf7343063"
+SOURCE_SHA256 = "1db2fa86fbafd10cf7beff945bbe20c1963a78863cd6964f37625647ec10531f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
