@@ -36,8 +36,10 @@ def test_equals_the_3dof_model_at_the_centre():
     """At the centre of the symmetric robot nothing tilts: z1, x1, y1 and the TMD follow
     the 3-DOF model, and the settling time is the same."""
     t = np.linspace(0.0, 3.0, 301)
-    r_rb, tr_rb = simulate(rigid(solver=TIGHT), t_eval=t)
-    r_3, tr_3 = simulate(rigid(solver=TIGHT).replace(model="translational_3dof"), t_eval=t)
+    r_rb = simulate(rigid(solver=TIGHT), t_eval=t)
+    tr_rb = r_rb.trajectory
+    r_3 = simulate(rigid(solver=TIGHT).replace(model="translational_3dof"), t_eval=t)
+    tr_3 = r_3.trajectory
     peak = np.max(np.abs(tr_3.z1))
     for name in ("z1", "v1", "z2", "v2"):
         assert np.max(np.abs(getattr(tr_rb, name) - getattr(tr_3, name))) <= 1e-8 * np.max(
@@ -46,8 +48,8 @@ def test_equals_the_3dof_model_at_the_centre():
     assert np.max(np.abs(tr_rb.y[:, 8:14])) == 0.0  # no rotation at all
     assert peak > 1e-2
     long = Solver(t_max=60.0, rtol=1e-10, atol=1e-12)
-    a = simulate(rigid(solver=long))[0].settling_time
-    b = simulate(rigid(solver=long).replace(model="translational_3dof"))[0].settling_time
+    a = simulate(rigid(solver=long)).settling_time
+    b = simulate(rigid(solver=long).replace(model="translational_3dof")).settling_time
     assert math.isfinite(a) and a == pytest.approx(b, abs=1e-6)
 
 
@@ -57,18 +59,18 @@ def test_reduces_to_the_3dof_model_when_the_attitude_is_held():
     the translations are the 3-DOF model's (the difference shrinks with 1 / I)."""
     t = np.linspace(0.0, 1.0, 201)
     case = rigid(solver=Solver(t_max=1.0, rtol=1e-11, atol=1e-13)).at_pose(0.3, -0.3)
-    _, ref = simulate(case.replace(model="translational_3dof"), t_eval=t)
+    ref = simulate(case.replace(model="translational_3dof"), t_eval=t).trajectory
     errs = []
     for scale in (1e4, 1e5):
         held = case.replace(inertia=tuple(scale * case.platform_inertia))
-        _, tr = simulate(held, t_eval=t)
+        tr = simulate(held, t_eval=t).trajectory
         errs.append(
             max(
                 np.max(np.abs(getattr(tr, n) - getattr(ref, n))) / np.max(np.abs(getattr(ref, n)))
                 for n in ("z1", "x1", "y1", "z2")
             )
         )
-    _, free = simulate(case, t_eval=t)
+    free = simulate(case, t_eval=t).trajectory
     free_err = np.max(np.abs(free.z1 - ref.z1)) / np.max(np.abs(ref.z1))
     assert free_err > 1e-2  # the free platform does differ
     # Measured: 6.6e-3 and 7.4e-4 of the peaks (the tilt grows as M t^2 / (2 I)).
@@ -148,9 +150,9 @@ def test_an_off_centre_tmd_adds_a_moment():
     """At the centre a TMD at the centre leaves the platform level; the same TMD at the
     platform's edge tilts it about y (pitch) and not about x."""
     t = np.linspace(0.0, 1.0, 101)
-    _, centre = simulate(rigid(solver=Solver(t_max=1.0)), t_eval=t)
+    centre = simulate(rigid(solver=Solver(t_max=1.0)), t_eval=t).trajectory
     off = rigid(solver=Solver(t_max=1.0)).with_tmds([TMD(position=(0.05, 0.0))])
-    _, edge = simulate(off, t_eval=t)
+    edge = simulate(off, t_eval=t).trajectory
     assert np.max(np.abs(centre.wy)) == 0.0
     assert np.max(np.abs(edge.wy)) > 1e-3
     assert np.max(np.abs(edge.wx)) < 1e-12 * np.max(np.abs(edge.wy))
@@ -166,7 +168,7 @@ def test_two_tmds_off_centre_conserve_energy_without_damping():
         ]
     ).replace(solver=Solver(t_max=5.0, rtol=1e-11, atol=1e-13))
     t = np.linspace(0.0, 5.0, 1001)
-    _, tr = simulate(case, t_eval=t)
+    tr = simulate(case, t_eval=t).trajectory
     e = RIGID.energy_numpy(case)
     energies = np.array([e(y) for y in tr.y])
     assert np.max(np.abs(energies - energies[0])) <= 1e-8 * energies[0]
