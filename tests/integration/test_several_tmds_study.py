@@ -86,11 +86,11 @@ def test_robust_search_is_never_worse_than_a_seed_outside_its_box():
     lo = np.array([0.057, 1.0, 0.01])
     hi = np.array([0.057, 2.0, 0.02])  # far below Den Hartog's 16 N/m, 0.27 N s/m
     p = Problem(case, poses, "worst", "settling", lo, hi, 0.5)
-    worst_dh = max(simulate(design_case(case.at_pose(*q), dh))[0].settling_time for q in poses)
+    worst_dh = max(simulate(design_case(case.at_pose(*q), dh)).settling_time for q in poses)
     r = optimize_tmd(p, popsize=4, generations=1, polish_points=3, polish_rounds=1,
                      candidates=2, seeds=dh[None, :])  # fmt: skip
     assert r.objective <= worst_dh * (1 + 1e-12)
-    worst = max(simulate(design_case(case.at_pose(*q), r.tmd))[0].settling_time for q in poses)
+    worst = max(simulate(design_case(case.at_pose(*q), r.tmd)).settling_time for q in poses)
     assert worst == pytest.approx(r.objective, rel=1e-12)
 
 
