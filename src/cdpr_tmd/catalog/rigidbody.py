@@ -172,5 +172,5 @@ STUDY = Study(
     report=report,
     lines=lines,
     in_reproduce=False,
-    tiny=("workspace.nx=2", "workspace.ny=2"),
+    tiny=("workspace.nx=2", "workspace.ny=2", "solver.t_max=40"),
 )
