@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from cdpr_tmd.config import load_config
 from cdpr_tmd.catalog import RunContext
+from cdpr_tmd.config import load_config
 from cdpr_tmd.workflows.driver import run_study
 
 GRID = ["workspace.nx=2", "workspace.ny=2", "workspace.x_min=0", "workspace.x_max=0.3",

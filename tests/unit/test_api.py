@@ -271,6 +271,11 @@ def _load_toml(text: str, tmp_path) -> Case:
             tmd=TMD(0.03, 10.0, 0.1), extra_tmds=(TMD(0.027, 12.0, 0.2),)
         ),
         Case.paper().without_tmd().replace(model="linear", solver=Solver(t_max=50.0)),
+        Case.paper().replace(  # the rigid body: inertia, rotational damping, TMD positions
+            model="rigid_body", inertia=(0.001, 0.0012, 0.002), rotational_damping=0.001,
+            tmd=TMD(0.03, 10.0, 0.1, position=(0.02, -0.01)),
+            extra_tmds=(TMD(0.027, 12.0, 0.2, position=(-0.02, 0.0)),),
+        ),
     ],
 )  # fmt: skip
 def test_config_from_case_loads_back_to_the_same_case(case, tmp_path):

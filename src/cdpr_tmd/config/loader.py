@@ -666,7 +666,8 @@ def _law_config(law: LinearLaw, presets: dict[str, LinearLaw]) -> str | dict[str
 
 
 def _tmd_config(t: TMD) -> dict[str, Any]:
-    return {f.name: getattr(t, f.name) for f in dataclasses.fields(t) if f.compare}
+    out = {f.name: getattr(t, f.name) for f in dataclasses.fields(t) if f.compare}
+    return {k: [float(c) for c in v] if isinstance(v, tuple) else v for k, v in out.items()}
 
 
 def config_from_case(case: Case) -> dict[str, Any]:
@@ -697,6 +698,10 @@ def config_from_case(case: Case) -> dict[str, Any]:
             "air_damping": float(case.air_damping),
             "frame_anchors": [[float(c) for c in p] for p in case.robot.frame_anchors],
             "platform_anchors": [[float(c) for c in p] for p in case.robot.platform_anchors],
+            "inertia": [float(c) for c in case.inertia]
+            if isinstance(case.inertia, (tuple, list))
+            else float(case.inertia),
+            "rotational_damping": float(case.rotational_damping),
         },
         "pose": {"x": float(case.x), "y": float(case.y)},
         "cable": {
