@@ -74,7 +74,9 @@ def test_a_new_model_file_is_a_new_model(new_model):
     res_lin = simulate(lin, t_eval=t)
     traj_lin = res_lin.trajectory
     assert res_new.settled
-    fields = [f for f in res_lin.__dataclass_fields__ if f not in ("message", "final_state")]
+    assert (res_new.status, res_new.message) == (res_lin.status, res_lin.message)
+    skip = ("status", "message", "final_state", "trajectory")  # str, str, tuple, object
+    fields = [f for f in res_lin.__dataclass_fields__ if f not in skip]
     assert np.array_equal(
         [getattr(res_new, f) for f in fields],
         [getattr(res_lin, f) for f in fields],

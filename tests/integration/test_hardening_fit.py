@@ -221,7 +221,7 @@ def _assert_same_file(a, b):
 @pytest.mark.parametrize("study", ["calibrate", "optimize"])
 def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, study):
     from cdpr_tmd.config import load_config
-    from cdpr_tmd.studies import calibration, optimize
+    from cdpr_tmd.studies import calibration, runner
     from cdpr_tmd.workflows.calibration import calibrate_study
     from cdpr_tmd.workflows.optimize import optimize_study
 
@@ -231,7 +231,9 @@ def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, stud
         def run(out, hook=None):
             return calibrate_study(cfg, out, quiet=True, on_batch=hook)
     else:
-        cfg, module, name = load_config(overrides=OPT_SMALL), optimize, "optimize.nc"
+        # The optimiser's batches go through its backend (studies.runner.Backend), which
+        # runs them with the runner's simulate_batch.
+        cfg, module, name = load_config(overrides=OPT_SMALL), runner, "optimize.nc"
 
         def run(out, hook=None):
             return optimize_study(cfg, out, quiet=True, on_batch=hook)
