@@ -77,18 +77,6 @@ class Cluster:
     chunk_size: int = DEFAULT_CHUNK_SIZE
     executor: Any = None
 
-    def kwargs(self) -> dict:
-        """The keyword arguments of the studies not yet declared here
-        (``executor``, ``scheduler``, ``security``, ``scheduler_timeout``,
-        ``chunk_size``)."""
-        return {
-            "executor": self.executor,
-            "scheduler": self.scheduler,
-            "security": self.security,
-            "scheduler_timeout": self.timeout,
-            "chunk_size": self.chunk_size,
-        }
-
     @contextmanager
     def backend(self) -> Iterator[Backend]:
         """An :class:`~cdpr_tmd.studies.runner.Backend` for the block: connected to
