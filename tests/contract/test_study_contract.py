@@ -58,8 +58,9 @@ def test_study_contract(name, tmp_path, capsys):
     # reused: the same numbers, nothing computed
     code, again = _run(capsys, name, out)
     assert code == 0 and again["n_computed"] == 0
-    assert {k: v for k, v in again.items() if k not in ("n_computed", "elapsed_s")} == {
-        k: v for k, v in s.items() if k not in ("n_computed", "elapsed_s")
+    varies = ("n_computed", "n_reused", "elapsed_s")
+    assert {k: v for k, v in again.items() if k not in varies} == {
+        k: v for k, v in s.items() if k not in varies
     }
     # the figures again, from the file alone
     redrawn = tmp_path / "plot"

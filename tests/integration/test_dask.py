@@ -20,11 +20,11 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from cdpr_tmd.catalog import open_results  # noqa: E402
 from cdpr_tmd.cli.main import main  # noqa: E402  (after the importorskip)
 from cdpr_tmd.config import load_config  # noqa: E402
 from cdpr_tmd.errors import CdprTmdError  # noqa: E402
 from cdpr_tmd.studies import distributed as dist  # noqa: E402
-from cdpr_tmd.studies.store import open_results  # noqa: E402
 from cdpr_tmd.workflows.paper import sweep_study, workspace_study  # noqa: E402
 
 pytestmark = pytest.mark.dask
@@ -475,3 +475,47 @@ def test_executor_submits_with_retries_and_refuses_another_engine():
     assert dist.run_on_worker(len, dist.ENGINE_FINGERPRINT, "abc") == 3
     with pytest.raises(CdprTmdError, match="another version"):
         dist.run_on_worker(len, "0" * 64, "abc")
+
+
+#: A tiny optimisation (and its robust study) and a tiny calibration.
+TINY_OPTIMIZE = [
+    "optimize.mass=[0.05, 0.06]", "optimize.stiffness=[10.0, 30.0]",
+    "optimize.damping=[0.1, 1.0]", "optimize.popsize=4", "optimize.generations=2",
+    "optimize.polish_points=3", "optimize.polish_rounds=1", "optimize.candidates=2",
+    "workspace.nx=2", "workspace.ny=2", "optimize.nx=2", "optimize.ny=2",
+    "sweep.mass_step=0.02", "sweep.stiffness_step=4.0",
+]  # fmt: skip
+TINY_CALIBRATE = [
+    "calibrate.cable_laws=paper_two_point", "calibrate.band_modes=relative",
+    "calibrate.global_samples=8", "calibrate.population=4", "calibrate.generations=1",
+    "calibrate.refine_samples=2", "calibrate.profile_points=2", "calibrate.profile_samples=4",
+    "calibrate.profile_generations=1",
+]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_optimize_and_calibrate_on_the_cluster_equal_a_local_run(cluster, tmp_path):
+    """``optimize`` (with its robust study) and ``calibrate`` send their batches to the
+    scheduler: every simulation runs on a worker, and the results files equal a local
+    run's bit for bit (``created`` comes from each run's checkpoint log, so the
+    provenance is compared apart from it)."""
+    sets = lambda items: sum((["--set", s] for s in items), [])  # noqa: E731
+    for cmd, items, name in (("optimize", TINY_OPTIMIZE, "optimize.nc"),
+                             ("calibrate", TINY_CALIBRATE, "calibration.nc")):  # fmt: skip
+        for where, extra in (("l", []), ("d", ["--scheduler", cluster.scheduler_address])):
+            with distributed.Client(cluster, set_as_default=False) as client:
+                with distributed.get_task_stream(client) as ts:
+                    rc = main([cmd, "--out", str(tmp_path / cmd / where), "--quiet",
+                               *sets(items), *extra])  # fmt: skip
+                n_tasks = len([t for t in ts.data if t["key"].startswith("run_on_worker")])
+            assert rc == 0
+            assert (n_tasks > 0) == (where == "d"), (cmd, where, n_tasks)
+        _assert_same_results(tmp_path / cmd / "d" / name, tmp_path / cmd / "l" / name)
+
+
+def test_calibrate_measured_refuses_a_scheduler(tmp_path, capsys):
+    laser = Path(__file__).resolve().parents[2] / "examples" / "laser.csv"
+    rc = main(["calibrate", "--measured", str(laser), "--out", str(tmp_path),
+               "--scheduler", "local"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2 and "--scheduler" in err and "one" in err and "Traceback" not in err

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from cdpr_tmd.catalog import figures_of
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.errors import CdprTmdError
 from cdpr_tmd.output import plots
@@ -21,7 +22,6 @@ from cdpr_tmd.output.plots import (
     FigureError,
     cell_edges,
     color_norm,
-    figures_for,
     plot_response,
     save,
     save_figures,
@@ -165,7 +165,7 @@ SWEEP_CASES = {
 @pytest.mark.parametrize("name", list(SWEEP_CASES))
 def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
     ts = SWEEP_CASES[name]
-    paths = save_figures(figures_for(_sweep_ds(ts)), tmp_path)
+    paths = save_figures(figures_of(_sweep_ds(ts)), tmp_path)
     _written_ok(paths)
     assert {p.stem for p in paths} == {"fig10_sweep_surface", "fig10_sweep_heatmap"}
     n_bad = int(np.count_nonzero(~np.isfinite(ts)))
@@ -177,7 +177,7 @@ def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
 def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
     ts = np.array([[3.0, np.nan, np.nan], [4.0, 5.0, np.nan]])
     status = np.array([[0, 1, 2], [0, 0, 3]])
-    save_figures(figures_for(_sweep_ds(ts, status)), tmp_path, ("png",))
+    save_figures(figures_of(_sweep_ds(ts, status)), tmp_path, ("png",))
     heat = legends["fig10_sweep_heatmap"]
     assert "not settled (1)" in heat and "failed (2)" in heat
     assert any(t.startswith("optimum 0.050 kg") for t in heat)
@@ -185,7 +185,7 @@ def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
 
 def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legends):
     ds = _sweep_ds(np.array([[np.nan, 2.0], [3.0, np.nan]])).drop_vars("status")
-    _written_ok(save_figures(figures_for(ds), tmp_path, ("png",)))
+    _written_ok(save_figures(figures_of(ds), tmp_path, ("png",)))
     assert "not settled (2)" in legends["fig10_sweep_heatmap"]
 
 
@@ -207,7 +207,7 @@ def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legend
 )
 def test_workspace_figures_draw_with_holes(tmp_path, legends, t_no, t_tm):
     ds = _workspace_ds(t_no, t_tm)
-    paths = save_figures(figures_for(ds), tmp_path)
+    paths = save_figures(figures_of(ds), tmp_path)
     _written_ok(paths)
     stems = {p.stem for p in paths}
     for stem in ("fig13_workspace_no_tmd", "fig14_workspace_tmd", "fig15_workspace_reduction"):
@@ -224,7 +224,7 @@ def test_workspace_figures_draw_with_holes(tmp_path, legends, t_no, t_tm):
 
 def test_workspace_single_pose(tmp_path):
     ds = _workspace_ds(np.array([[np.nan]]), np.array([[3.0]]))
-    paths = save_figures(figures_for(ds), tmp_path, ("png",))
+    paths = save_figures(figures_of(ds), tmp_path, ("png",))
     _written_ok(paths)
     assert not any("_full" in p.stem for p in paths)  # one pose: nothing to mirror
 
@@ -259,7 +259,7 @@ def _responses_ds(z1, status=1) -> xr.Dataset:
     ],
 )
 def test_responses_draw_unsettled_and_non_finite(tmp_path, legends, z1, status, note):
-    paths = save_figures(figures_for(_responses_ds(z1, status)), tmp_path)
+    paths = save_figures(figures_of(_responses_ds(z1, status)), tmp_path)
     _written_ok(paths)
     if note:
         assert note in legends["fig12_response_tmd"]
@@ -292,14 +292,14 @@ def test_model_curves_with_nan_values_and_no_curves(tmp_path):
         attrs={"study": "model_curves", "rest_length": 0.6364, "pretension": 50.0,
                "cable_damping": 0.6},
     )  # fmt: skip
-    _written_ok(save_figures(figures_for(ds), tmp_path, ("png",)))
+    _written_ok(save_figures(figures_of(ds), tmp_path, ("png",)))
 
 
 # --- drawing writes nothing; the caller saves ----------------------------------------------
 
 
 def test_drawing_functions_return_figures_and_write_no_file(tmp_path, monkeypatch):
-    """figures_for and plot_response only draw: no file appears (not even in the working
+    """figures_of and plot_response only draw: no file appears (not even in the working
     folder), the figures come back by file stem; save_figures writes each in each format
     and closes them."""
     import matplotlib.pyplot as plt
@@ -309,7 +309,7 @@ def test_drawing_functions_return_figures_and_write_no_file(tmp_path, monkeypatc
     ws = _workspace_ds(np.full((3, 3), 160.0), np.full((3, 3), 4.0))
     figs = {}
     for ds in (_sweep_ds(np.array([[3.0, 4.0], [5.0, np.nan]])), ws, _responses_ds([0.0, 0.01])):
-        figs.update(figures_for(ds))
+        figs.update(figures_of(ds))
     single = plot_response(np.array([0.0, 1.0]), np.array([0.0, 0.01]), band=0.001)
     assert list(tmp_path.iterdir()) == []
     assert isinstance(single, Figure)
@@ -332,10 +332,10 @@ def test_drawing_functions_return_figures_and_write_no_file(tmp_path, monkeypatc
 
 def test_unknown_study_and_missing_variable_are_figure_errors(tmp_path):
     with pytest.raises(FigureError, match="no figures for study"):
-        figures_for(xr.Dataset(attrs={"study": "nope"}))
+        figures_of(xr.Dataset(attrs={"study": "nope"}))
     ds = _sweep_ds(np.ones((2, 2))).drop_vars("settling_time")
     with pytest.raises(CdprTmdError, match="cannot draw fig10_sweep_surface.*settling_time"):
-        figures_for(ds)
+        figures_of(ds)
     assert issubclass(FigureError, CdprTmdError)
 
 

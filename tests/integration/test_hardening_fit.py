@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from cdpr_tmd import Case
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_case
 from cdpr_tmd.numerics.engine import simulate
@@ -25,7 +26,6 @@ from cdpr_tmd.studies.measured import (
     read_measured_csv,
 )
 from cdpr_tmd.studies.optimize import Problem, _to_tmd
-from cdpr_tmd.studies.store import open_results
 
 
 def _write(path, t, z):

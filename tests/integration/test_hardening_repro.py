@@ -193,10 +193,10 @@ def test_log_colour_bars_label_their_ticks_as_plain_numbers():
 
     from test_figures_robust import _sweep_ds
 
-    from cdpr_tmd.output.plots import figures_for
+    from cdpr_tmd.catalog import figures_of
 
     ts = np.array([[5.0, 6.0, 8.0, 12.0], [14.0, 18.0, 22.0, 30.0], [9.0, 7.0, 6.5, 25.0]])
-    figs = figures_for(_sweep_ds(ts))
+    figs = figures_of(_sweep_ds(ts))
     try:
         (labels,) = _colorbar_labels(figs["fig10_sweep_heatmap"])
     finally:
@@ -346,14 +346,12 @@ def test_the_readme_commands_using_the_example_files_run(tmp_path, monkeypatch, 
 
 def test_the_readme_says_exactly_which_commands_take_the_scaling_out_options():
     text = " ".join(README.split())
-    m = re.search(r"Only ((?:`\w+`, )+`\w+` and `\w+`) take the scaling-out options", text)
-    takes = set(re.findall(r"`(\w+)`", m.group(1)))
-    m = re.search(r"; ((?:`\w+`, )+`\w+` and `\w+`) refuse them", text)
-    refuse = set(re.findall(r"`(\w+)`", m.group(1)))
+    m = re.search(r"All commands but `(\w+)` \([^)]*\) and `(\w+)` \([^)]*\) take the "
+                  r"scaling-out options", text)  # fmt: skip
+    but = set(m.groups())
     from cdpr_tmd.cli.main import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command").choices
     has = {name for name, p in sub.items()
            if any("--scheduler" in a.option_strings for a in p._actions)}  # fmt: skip
-    assert takes == has
-    assert refuse == set(sub) - has - {"plot"}  # plot takes only --out and --json
+    assert set(sub) - has == but == {"simulate", "plot"}  # plot takes only --out and --json

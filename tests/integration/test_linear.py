@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from cdpr_tmd import Case
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.tunings import closed_form_tunings, optimal_tuning, refined_max_decay_tuning
@@ -23,7 +24,6 @@ from cdpr_tmd.studies.linear import (
     study_size,
     tuning_search,
 )
-from cdpr_tmd.studies.store import open_results
 
 #: A reduced study: 2 mass ratios, one 3 x 3 grid each, a 3 x 3 pose grid.
 SMALL = [

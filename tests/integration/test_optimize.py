@@ -13,6 +13,7 @@ import pytest
 from scipy.linalg import expm
 
 from cdpr_tmd import Case
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.config.grids import optimize_study_size
@@ -25,7 +26,6 @@ from cdpr_tmd.studies.optimize import (
     linear_stroke,
     optimize_tmd,
 )
-from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.workflows.optimize import run_optimize, summary_from_dataset
 
 #: A reduced search around the useful region: 24 candidates x 9 batches, 2 polish grids.

@@ -17,6 +17,7 @@ import pytest
 import xarray as xr
 
 from cdpr_tmd import fileio
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.errors import ConfigError, ResultsFileError
@@ -26,7 +27,7 @@ from cdpr_tmd.studies import runner
 from cdpr_tmd.studies import sweep as sweep_mod
 from cdpr_tmd.studies.responses import run_responses
 from cdpr_tmd.studies.runner import IndexedCases, run_cases, study_key
-from cdpr_tmd.studies.store import content_sha256, open_results, write_dataset
+from cdpr_tmd.studies.store import content_sha256, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_cases
 from cdpr_tmd.studies.workspace import workspace_cases
 from cdpr_tmd.workflows.paper import sweep_study

@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.errors import ConfigError, ResultsFileError
 from cdpr_tmd.fileio import atomic_write, confined
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.studies.store import open_results
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
 from cdpr_tmd.studies.workspace import mirror_quadrant, run_workspace
 from cdpr_tmd.workflows.paper import sweep_study, workspace_study
@@ -395,9 +395,10 @@ def test_asymmetric_robot_is_not_mirrored(tmp_path):
     assert ds.attrs["mirror_symmetric"] == 0
     with pytest.raises(ValueError, match="symmetric"):
         mirror_quadrant(ds)
-    from cdpr_tmd.output.plots import figures_for, save_figures
+    from cdpr_tmd.catalog import figures_of
+    from cdpr_tmd.output.plots import save_figures
 
-    names = {p.name for p in save_figures(figures_for(ds), tmp_path, ("png",))}
+    names = {p.name for p in save_figures(figures_of(ds), tmp_path, ("png",))}
     assert "fig15_workspace_reduction.png" in names
     assert not any("_full" in n for n in names)
 

@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from cdpr_tmd.catalog import sweep as sweep_study
+from cdpr_tmd.catalog import workspace as workspace_study
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.model import validity
 from cdpr_tmd.model.case import Case
@@ -33,7 +35,7 @@ from cdpr_tmd.model.validity import (
     validity_warnings,
 )
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
+from cdpr_tmd.output.report import collect_warnings, response_warnings
 from small_grids import SMALL_SWEEP, SMALL_WS
 
 EXTREME = ["robot.platform_mass=1e-6", "excitation.impulse=1000"]
@@ -178,7 +180,7 @@ def test_domain_summary_of_synthetic_datasets():
         coords={"tmd_mass": [0.05, 0.06], "tmd_stiffness": [10.0, 12.0]},
         attrs={"study": "sweep"},
     )  # fmt: skip
-    d = domain_summary(sweep, case)
+    d = sweep_study.domain(sweep, case)
     assert d["n_outside_domain"] == 3
     assert d["warnings"] and d["warnings"][0].startswith("3 of 5 sweep simulations")
     xs, ys = np.array([0.0, 0.375]), np.array([-0.375, 0.0])
@@ -191,9 +193,9 @@ def test_domain_summary_of_synthetic_datasets():
         coords={"x": xs, "y": ys},
         attrs={"study": "workspace"},
     )
-    d = domain_summary(ws, case)
+    d = workspace_study.domain(ws, case)
     assert d["n_outside_domain"] == 1 and "1 of 8 workspace" in d["warnings"][0]
-    assert domain_summary(ws.assign(peak_tmd=0.9 * ws.peak_no_tmd), case)["warnings"] == []
+    assert workspace_study.domain(ws.assign(peak_tmd=0.9 * ws.peak_no_tmd), case)["warnings"] == []
 
 
 def test_response_warnings_and_collect():

@@ -58,6 +58,17 @@ def schema_for(name: str) -> Schema | None:
     return reg[name].schema if name in reg else legacy_schema(name)
 
 
+def figures_of(ds) -> dict:
+    """Every figure of a results dataset (stem -> figure, unsaved): its declared
+    study's (``Study.figures``), or :func:`~cdpr_tmd.output.plots.figures_for` for the
+    studies not yet declared."""
+    from cdpr_tmd.output.plots import figures_for
+
+    reg = _discover()
+    name = str(ds.attrs.get("study"))
+    return reg[name].figures(ds) if name in reg else figures_for(ds)
+
+
 def open_results(path, study: str | None = None):
     """:func:`cdpr_tmd.studies.store.open_results` knowing every study's schema: open,
     verify (checksum, provenance, the study's variables) and load a results file."""
@@ -72,6 +83,7 @@ __all__ = [
     "Resolved",
     "RunContext",
     "Study",
+    "figures_of",
     "get_study",
     "open_results",
     "schema_for",

@@ -78,13 +78,14 @@ class Cluster:
     executor: Any = None
 
     @contextmanager
-    def backend(self) -> Iterator[Backend]:
+    def backend(self, **kw: Any) -> Iterator[Backend]:
         """An :class:`~cdpr_tmd.studies.runner.Backend` for the block: connected to
-        the scheduler (once) if there is one."""
+        the scheduler (once) if there is one; ``kw``: its other fields
+        (``checkpoint_dir``, ``on_chunk_done``, ``note``)."""
         with study_executor(
             self.executor, self.scheduler, security=self.security, timeout=self.timeout
         ) as ex:
-            yield Backend(executor=ex, chunk_size=self.chunk_size)
+            yield Backend(executor=ex, chunk_size=self.chunk_size, **kw)
 
 
 @dataclass(frozen=True)
@@ -101,12 +102,20 @@ class RunContext:
         Where the simulations run.
     reuse : bool
         Reuse a results file made from the same inputs (False: compute anew).
+    on_chunk_done : callable, optional
+        ``on_chunk_done(chunk_index)`` after each chunk a checkpointing study writes.
+    figures : bool
+        Draw the study's figures (False: results file and Markdown only).
     """
 
     out_dir: Path
     quiet: bool = False
     cluster: Cluster = field(default_factory=Cluster)
     reuse: bool = True
+    #: ``on_chunk_done(chunk_index)`` after each checkpointed chunk (tests).
+    on_chunk_done: Callable[[int], None] | None = None
+    #: Draw and save the study's figures.
+    figures: bool = True
 
 
 def _always(case: Case) -> None:

@@ -1,6 +1,6 @@
-"""Study sub-commands of the CLI: sweep, workspace, figures, reproduce, linear,
-calibrate, amplitude, optimize, plot, and one command per declared study
-(:mod:`cdpr_tmd.catalog`: electromagnetic, platform3dof, pretension, tmds, ...).
+"""Study sub-commands of the CLI: figures, reproduce, linear, calibrate, optimize,
+plot, and one command per declared study (:mod:`cdpr_tmd.catalog`: sweep, workspace,
+amplitude, electromagnetic, platform3dof, pretension, tmds, rigidbody, ...).
 
 Each takes the same CONFIG and ``--set`` options as ``simulate``, ``--out DIR``
 for the files it writes and ``--json`` for its summary on stdout.
@@ -85,18 +85,6 @@ def cluster_options(args: argparse.Namespace) -> dict:
 
 def add_commands(sub, common) -> None:
     """Register the study sub-commands on the CLI's sub-parser collection."""
-    p = sub.add_parser("sweep", help="settling time over a TMD mass x stiffness grid (Fig. 8/10)")
-    common(p)
-    _out(p, "results/sweep")
-    _cluster(p)
-    p.add_argument("--extended", action="store_true",
-                   help="extend the stiffness axis to sweep.extended_stiffness_max")  # fmt: skip
-
-    p = sub.add_parser("workspace", help="settling-time maps without/with the TMD (Figs. 13-15)")
-    common(p)
-    _out(p, "results/workspace")
-    _cluster(p)
-
     p = sub.add_parser("figures", help="model figures (Figs. 6-7) and free responses (11-12)")
     common(p)
     _out(p, "results/figures")
@@ -136,8 +124,10 @@ def add_commands(sub, common) -> None:
     _out(p, "results/calibrate")
     p.add_argument(
         "--measured", default=None, metavar="FILE.csv",
-        help="fit b_r, the pretension and the TMD to a measured response (columns t_s, z1_m)",
+        help="fit b_r, the pretension and the TMD to a measured response (columns t_s, z1_m); "
+        "runs here (a least-squares fit of one simulation at a time)",
     )  # fmt: skip
+    _cluster(p)
 
     p = sub.add_parser(
         "optimize",
@@ -151,6 +141,7 @@ def add_commands(sub, common) -> None:
     )  # fmt: skip
     p.add_argument("--pareto", action="store_true",
                    help="also the Pareto front of the objective against the mass ratio (NSGA-II)")  # fmt: skip
+    _cluster(p)
 
     for name, study in studies().items():  # the declared studies (cdpr_tmd.catalog)
         p = sub.add_parser(name, help=study.help)
@@ -254,7 +245,14 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config, args.overrides)
     check_out(args.out)
+    cluster = cluster_of(args)
     if args.measured is not None:
+        if cluster.scheduler is not None:
+            raise ConfigError(
+                "--scheduler",
+                "calibrate --measured runs here: its least-squares fit simulates one "
+                "response at a time (nothing to spread over a cluster); drop --scheduler",
+            )
         try:
             s = measured_fit_study(cfg, args.measured, args.out, quiet=args.quiet)
         except KeyboardInterrupt:
@@ -278,7 +276,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         print(f"cdpr-tmd: the fit is not identifiable ({'; '.join(s['problems'])}); no "
               f"calibrated.toml written{kept}", file=sys.stderr)  # fmt: skip
         return 1
-    s = calibrate_study(cfg, args.out, quiet=args.quiet)
+    s = calibrate_study(cfg, args.out, quiet=args.quiet, cluster=cluster)
     lines = [f"calibrate: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
              f"{s['elapsed_s']:.1f} s; best variant {s['variant']}"]  # fmt: skip
     for k, v in s["parameters"].items():
@@ -316,8 +314,9 @@ def _optimize(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.overrides)
     if args.out is not None:
         check_out(args.out)
+    cluster = cluster_of(args)
     try:
-        s = optimize_study(cfg, args.out, pareto=args.pareto, quiet=args.quiet)
+        s = optimize_study(cfg, args.out, pareto=args.pareto, quiet=args.quiet, cluster=cluster)
     except KeyboardInterrupt:
         if args.out is not None:
             raise  # every finished batch is checkpointed in --out: a rerun resumes
@@ -345,13 +344,18 @@ def _optimize(args: argparse.Namespace) -> int:
     return 0
 
 
+def cluster_of(args: argparse.Namespace) -> Cluster:
+    """Where a command's simulations run, from its cluster options (checked: a
+    ConfigError names the option)."""
+    c = cluster_options(args)
+    return Cluster(scheduler=c["scheduler"], security=c["security"],
+                   timeout=c["scheduler_timeout"], chunk_size=c["chunk_size"])  # fmt: skip
+
+
 def run_context(args: argparse.Namespace) -> RunContext:
     """The run context of a study command: ``--out``, ``--quiet`` and the cluster
     options (checked: a ConfigError names the option)."""
-    c = cluster_options(args)
-    cluster = Cluster(scheduler=c["scheduler"], security=c["security"],
-                      timeout=c["scheduler_timeout"], chunk_size=c["chunk_size"])  # fmt: skip
-    return RunContext(out_dir=check_out(args.out), quiet=args.quiet, cluster=cluster)
+    return RunContext(out_dir=check_out(args.out), quiet=args.quiet, cluster=cluster_of(args))
 
 
 def _declared(study, args: argparse.Namespace) -> int:
@@ -371,13 +375,7 @@ def _eig_text(pairs: list) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdpr_tmd.workflows.paper import (
-        figures_study,
-        plot_file,
-        reproduce,
-        sweep_study,
-        workspace_study,
-    )
+    from cdpr_tmd.workflows.paper import figures_study, plot_file, reproduce
 
     declared = studies()
     if args.command in declared:
@@ -402,35 +400,18 @@ def run(args: argparse.Namespace) -> int:
         cfg = load_config(args.config, args.overrides)
     check_out(args.out)
     cluster = cluster_options(args)
-    if args.command == "sweep":
-        s = sweep_study(cfg, args.out, extended=args.extended, quiet=args.quiet, **cluster)
-        _emit(args, s, [
-            f"sweep: {s['n_simulations']} simulations ({s['n_computed']} computed) "
-            f"in {s['elapsed_s']:.2f} s -> {s['file']}",
-            f"no TMD        : {_fmt(s['no_tmd_settling_time'], ' s')}",
-            f"optimum       : m_a = {_fmt(s['optimum_mass'], ' kg')}, "
-            f"k_a = {_fmt(s['optimum_stiffness'], ' N/m')}",
-            f"settling time : {_fmt(s['optimum_settling_time'], ' s')}",
-            f"reduction     : {_fmt(s['reduction_percent'], ' %')}, mass ratio "
-            f"{_fmt(s['mass_ratio'])}",
-        ])  # fmt: skip
-    elif args.command == "workspace":
-        s = workspace_study(cfg, args.out, quiet=args.quiet, **cluster)
-        _emit(args, s, [
-            f"workspace: {s['n_simulations']} simulations ({s['n_computed']} computed) "
-            f"in {s['elapsed_s']:.2f} s -> {s['file']}",
-            f"reduction: centre {_fmt(s['reduction_centre_percent'], ' %')}, "
-            f"min {_fmt(s['reduction_min_percent'], ' %')} at {s['reduction_min_at']}, "
-            f"mean {_fmt(s['reduction_mean_percent'], ' %')}",
-            f"corner mean {_fmt(s['reduction_mean_corner_percent'], ' %')}, "
-            f"elsewhere {_fmt(s['reduction_mean_rest_percent'], ' %')}",
-        ])  # fmt: skip
-    elif args.command == "figures":
+    if args.command == "figures":
         cluster.pop("chunk_size")  # a few responses, one task each
         s = figures_study(cfg, args.out, **cluster)
         _emit(args, s, s["files"] + s["figures"])
     elif args.command == "reproduce":
         from cdpr_tmd.output.report import COMPILE_NOTED_S
+        from cdpr_tmd.reference import (
+            PAPER_NO_TMD,
+            PAPER_OPT_MASS,
+            PAPER_OPT_SETTLING,
+            PAPER_OPT_STIFFNESS,
+        )
 
         s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
         sw = s["sweep"]
@@ -439,9 +420,11 @@ def run(args: argparse.Namespace) -> int:
             + (f" ({s['compile_s']:.1f} s of it compiling numba kernels)"
                if s["compile_s"] >= COMPILE_NOTED_S else "")
             + f" -> {s['report'][0]}, {s['report'][1]}",
-            f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper 162.66 s); optimum "
-            f"m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a {_fmt(sw['optimum_stiffness'], ' N/m')}: "
-            f"{_fmt(sw['optimum_settling_time'], ' s')} (paper 0.057 kg, 22.6 N/m: 5.699 s)",
+            f"no TMD {_fmt(sw['no_tmd_settling_time'], ' s')} (paper {PAPER_NO_TMD:g} s); "
+            f"optimum m_a {_fmt(sw['optimum_mass'], ' kg')}, k_a "
+            f"{_fmt(sw['optimum_stiffness'], ' N/m')}: {_fmt(sw['optimum_settling_time'], ' s')} "
+            f"(paper {PAPER_OPT_MASS:g} kg, {PAPER_OPT_STIFFNESS:g} N/m: "
+            f"{PAPER_OPT_SETTLING:g} s)",
             *(_done(name, b) for name, b in (s["beyond"] or {}).items()),
         ])  # fmt: skip
     else:  # pragma: no cover - argparse guarantees one of the above

@@ -2,8 +2,9 @@
 
 Uses matplotlib's Agg backend (no screen needed).  The drawing functions write no
 file: :func:`plot_response` returns a :class:`~matplotlib.figure.Figure`, and the
-study figures (:func:`plot_sweep`, :func:`plot_workspace`, :func:`plot_responses`,
-:func:`plot_model_curves`, :func:`plot_linear`, :func:`plot_optimize`, :func:`plot_electromagnetic`, :func:`figures_for`) return a ``dict`` mapping each file
+study figures (:func:`plot_responses`, :func:`plot_model_curves`, :func:`plot_linear`,
+:func:`plot_optimize`, :func:`figures_for`; a declared study's are in its declaration,
+:mod:`cdpr_tmd.catalog`) return a ``dict`` mapping each file
 stem (e.g. ``"fig10_sweep_surface"``) to its figure.  The caller saves them:
 :func:`save` writes one figure atomically to each path given (PNG, SVG or PDF by
 suffix), :func:`save_figures` writes a dict of figures into a folder in each format;
@@ -271,7 +272,7 @@ def grid_map(
     return handles
 
 
-def _t_end_note(ds, var: str = "t_end") -> str:
+def t_end_note(ds, var: str = "t_end") -> str:
     """``" (simulations stopped by t = ... s; raise solver.t_max)"`` if known."""
     if var in ds.variables:
         t = finite_or_nan(ds[var].values)
@@ -437,131 +438,6 @@ def plot_responses(ds) -> dict[str, Figure]:
             note=_status_note(ds, label),
             name=f"{stem}.png",
         )
-    return figs
-
-
-def plot_sweep(ds, stem: str = "fig10_sweep") -> dict[str, Figure]:
-    """Fig. 10 (settling-time surface over m_a, k_a) and a heat map with the optimum
-    (``<stem>_surface`` and ``<stem>_heatmap`` -> figure, unsaved).
-
-    Points that did not settle (or failed) are marked on both: crosses on the floor of
-    the surface plot, hatched cells on the heat map.
-    """
-    from cdpr_tmd.studies.sweep import sweep_optimum
-
-    figs: dict[str, Figure] = {}
-    with drawing(f"{stem}_surface"):
-        m = np.asarray(ds["tmd_mass"].values, dtype=float)
-        k = np.asarray(ds["tmd_stiffness"].values, dtype=float)
-        ts = finite_or_nan(ds["settling_time"].values)
-        statuses = (ds["status"].values,) if "status" in ds.variables else ()
-        masks = status_masks(ts, *statuses)
-        opt = sweep_optimum(ds)
-        n_bad = sum(int(v.sum()) for v in masks.values())
-        empty = "no grid point settled" + _t_end_note(ds)
-
-        fig = plt.figure(figsize=(7, 5))
-        ax = fig.add_subplot(projection="3d")
-        K, M = np.meshgrid(k, m)
-        norm = color_norm(ts)
-        floor = 0.0 if norm is None else float(norm.vmin)
-        if norm is not None:
-            if ts.shape[0] > 1 and ts.shape[1] > 1 and np.isfinite(ts).sum() > 1:
-                ax.plot_surface(K, M, ts, cmap="viridis", norm=norm, linewidth=0,
-                                rasterized=True)  # fmt: skip
-                if not np.isfinite(ts).all():  # points without a full cell around them
-                    f = np.isfinite(ts)
-                    ax.scatter(K[f], M[f], ts[f], c=ts[f], cmap="viridis", norm=norm, s=8,
-                               depthshade=False)  # fmt: skip
-            else:  # a line or a single point of a grid: the points themselves
-                f = np.isfinite(ts)
-                ax.scatter(K[f], M[f], ts[f], c=ts[f], cmap="viridis", norm=norm, depthshade=False)
-        else:
-            ax.text2D(0.5, 0.92, empty, transform=ax.transAxes, ha="center", va="center", fontsize=8,
-                      bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.5"})  # fmt: skip
-            ax.set_zlim(0.0, 1.0)
-        for label, face, _ in (NOT_SETTLED_STYLE, FAILED_STYLE, NO_VALUE_STYLE):
-            mask = masks[label]
-            if mask.any():
-                color = "0.45" if face in ("0.80", "white") else face
-                ax.scatter(K[mask], M[mask], np.full(mask.sum(), floor), marker="x", color=color,
-                           depthshade=False, label=f"{label} ({mask.sum()})")  # fmt: skip
-        ax.set_xlabel("$k_a$ (N/m)")
-        ax.set_ylabel("$m_a$ (kg)")
-        ax.set_zlabel("settling time (s)")
-        ax.set_title("Fig. 10: settling time over the TMD sweep")
-        if n_bad:
-            ax.legend(fontsize=7, loc="upper right")
-        fig.tight_layout()
-    figs[f"{stem}_surface"] = fig
-
-    with drawing(f"{stem}_heatmap"):
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        handles = grid_map(fig, ax, k, m, ts, masks, cmap="viridis", log=True,
-                            label="settling time (s)", empty=empty)  # fmt: skip
-        if opt["optimum_mass"] is not None:
-            ax.plot(opt["optimum_stiffness"], opt["optimum_mass"], "r*", ms=12,
-                    label=f"optimum {opt['optimum_mass']:.3f} kg, "
-                    f"{opt['optimum_stiffness']:.1f} N/m: "
-                    f"{opt['optimum_settling_time']:.3f} s")  # fmt: skip
-        # white on the colour map, black where it falls on no coloured cell
-        ke, me = cell_edges(k), cell_edges(m)
-        on_map = (
-            norm is not None and ke.min() <= 22.6 <= ke.max() and me.min() <= 0.057 <= me.max()
-        )
-        ax.plot(22.6, 0.057, "x", ms=9, mew=2, color="w" if on_map else "k",
-                label="paper's optimum 0.057 kg, 22.6 N/m")  # fmt: skip
-        ax.set_xlabel("$k_a$ (N/m)")
-        ax.set_ylabel("$m_a$ (kg)")
-        ax.set_title(f"Settling time, $b_a$ = {ds.attrs['tmd_damping']:g} N s/m")
-        lines, _ = ax.get_legend_handles_labels()
-        ax.legend(handles=lines + handles, fontsize=7, loc="upper right")
-        fig.tight_layout()
-    figs[f"{stem}_heatmap"] = fig
-    return figs
-
-
-def plot_workspace(ds, full: bool = False) -> dict[str, Figure]:
-    """Figs. 13-15: settling time without and with the TMD, and the reduction (%)
-    (file stem -> figure, unsaved; the stems end in ``_full`` when ``full``).
-
-    Poses that did not settle (or failed) are hatched; the reduction is marked where
-    either simulation did not settle.
-    """
-    from cdpr_tmd.studies.workspace import mirror_quadrant
-
-    if full:
-        ds = mirror_quadrant(ds)
-    suffix = "_full" if full else ""
-    where = "whole workspace (mirrored)" if full else "quadrant IV"
-    has = ds.variables
-    st_no = (ds["status_no_tmd"].values,) if "status_no_tmd" in has else ()
-    st_tm = (ds["status_tmd"].values,) if "status_tmd" in has else ()
-    specs = [
-        ("settling_time_no_tmd", st_no, "fig13_workspace_no_tmd",
-         "Fig. 13: settling time without TMD (s)", "magma", "no pose settled without the TMD"),
-        ("settling_time_tmd", st_tm, "fig14_workspace_tmd",
-         "Fig. 14: settling time with TMD (s)", "magma", "no pose settled with the TMD"),
-        ("reduction_percent", st_no + st_tm, "fig15_workspace_reduction",
-         "Fig. 15: reduction of settling time (%)", "viridis",
-         "no pose settled both without and with the TMD: no reduction to show"),
-    ]  # fmt: skip
-    figs: dict[str, Figure] = {}
-    for var, statuses, stem, title, cmap, empty in specs:
-        with drawing(stem + suffix):
-            values = finite_or_nan(ds[var].values)
-            masks = status_masks(values, *statuses)
-            fig, ax = plt.subplots(figsize=(5.5, 4.5))
-            handles = grid_map(fig, ax, ds["x"].values, ds["y"].values, values, masks, cmap=cmap,
-                                empty=empty + " (raise solver.t_max)")  # fmt: skip
-            ax.set_aspect("equal")
-            ax.set_xlabel("platform $x$ (m)")
-            ax.set_ylabel("platform $y$ (m)")
-            ax.set_title(f"{title}\n{where}", fontsize=10)
-            if handles:
-                fig.legend(handles=handles, fontsize=7, loc="lower left")
-            fig.tight_layout()
-        figs[stem + suffix] = fig
     return figs
 
 
@@ -864,21 +740,8 @@ def figures_for(ds) -> dict[str, Figure]:
     """Every figure a results dataset of the studies not yet declared in
     :mod:`cdpr_tmd.catalog` supports, by its ``study`` attribute (file stem -> figure,
     unsaved: pass them to :func:`save_figures`); a declared study's are its
-    ``Study.figures`` (:func:`cdpr_tmd.workflows.paper.figures_of`)."""
+    ``Study.figures`` (:func:`cdpr_tmd.catalog.figures_of`)."""
     study = ds.attrs.get("study")
-    if study == "sweep":
-        return plot_sweep(ds)
-    if study == "workspace":
-        out = plot_workspace(ds)
-        x, y = ds["x"].values, ds["y"].values
-        quadrant = np.isclose(x[0], 0.0) and np.isclose(y[-1], 0.0) and x.size > 1 and y.size > 1
-        if quadrant and ds.attrs.get("mirror_symmetric", 0):
-            try:
-                out.update(plot_workspace(ds, full=True))
-            except BaseException:
-                _close(out)
-                raise
-        return out
     if study == "responses":
         return plot_responses(ds)
     if study == "model_curves":
@@ -894,6 +757,7 @@ def figures_for(ds) -> dict[str, Figure]:
     raise FigureError(f"no figures for study {study!r}")
 
 
-def _close(figs: dict[str, Figure]) -> None:
+def close_figures(figs: dict[str, Figure]) -> None:
+    """Close every figure of ``figs`` (after an error while drawing more)."""
     for fig in figs.values():
         plt.close(fig)

@@ -18,10 +18,6 @@ import numpy as np
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.model.validity import (
     PEAK_FRACTION_OF_REST_LENGTH,
-    count_outside,
-    outside_domain_warning,
-    peak_limit,
-    peak_limits_over_poses,
     validity_warnings,
 )
 from cdpr_tmd.reference import (
@@ -182,43 +178,6 @@ ERRATA_HANDLING = [
     "Fig. 10's caption says 'stiffness and damping'; the sweep is over mass and stiffness.",
     "'pt 50 N' is the pretension of each cable.",
 ]
-
-
-def domain_summary(ds, case) -> dict:
-    """How many simulations of a sweep or workspace dataset leave the model's domain.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A ``sweep`` results dataset (``peak`` over the grid and ``peak_no_tmd``, m, at
-        ``case``'s pose) or a ``workspace`` one (``peak_no_tmd`` and ``peak_tmd``, m,
-        over ``x``, ``y``).
-    case : Case
-        The study's case (its robot gives the rest lengths at each pose).
-
-    Returns
-    -------
-    dict
-        ``n_outside_domain`` (count of simulations whose peak exceeds
-        :data:`~cdpr_tmd.model.validity.PEAK_FRACTION_OF_REST_LENGTH` times the
-        shortest rest length at their pose) and ``warnings`` (a list, empty if none).
-    """
-    study = ds.attrs.get("study")
-    if study == "sweep":
-        limit = peak_limit(case)
-        peaks = [ds["peak"].values, ds["peak_no_tmd"].values]
-        n = sum(count_outside(p, limit) for p in peaks)
-        total = int(ds["peak"].size) + 1
-        what = "sweep simulations"
-    elif study == "workspace":
-        limits = peak_limits_over_poses(case, ds.x.values, ds.y.values)
-        peaks = [ds["peak_no_tmd"].values, ds["peak_tmd"].values]
-        n = sum(count_outside(p, limits) for p in peaks)
-        total = 2 * int(ds["peak_tmd"].size)
-        what = "workspace simulations"
-    else:
-        raise ValueError(f"domain_summary needs a sweep or workspace dataset, got {study!r}")
-    return {"n_outside_domain": n, "warnings": outside_domain_warning(n, total, what)}
 
 
 def response_warnings(ds, cases: dict) -> dict[str, list[str]]:

@@ -46,7 +46,7 @@ from cdpr_tmd.model.params import (
     Excitation,
     Settling,
 )
-from cdpr_tmd.numerics.engine import BatchResult, simulate_batch
+from cdpr_tmd.numerics.engine import BatchResult
 from cdpr_tmd.reference import (
     PAPER_NO_TMD,
     PAPER_OPT_MASS,
@@ -54,7 +54,7 @@ from cdpr_tmd.reference import (
     PAPER_OPT_STIFFNESS,
     PAPER_REDUCTION,
 )
-from cdpr_tmd.studies.runner import study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
 from cdpr_tmd.studies.store import provenance
 
@@ -277,6 +277,9 @@ class Evaluator:
         ``progress(n)`` after each batch of ``n`` simulations.
     log : SearchLog, optional
         Checkpoints each batch (a rerun takes the saved ones: it resumes).
+    backend : Backend
+        Where each batch runs (:class:`~cdpr_tmd.studies.runner.Backend`: here, or a
+        Dask cluster); the values are the same.
     """
 
     def __init__(
@@ -284,8 +287,10 @@ class Evaluator:
         base: Case,
         progress: Callable[[int], None] | None = None,
         log: SearchLog | None = None,
+        backend: Backend = LOCAL,
     ) -> None:
         self.base = base
+        self.backend = backend
         self.progress = progress
         self.log = log if log is not None else no_log()
         self.x: list[np.ndarray] = []
@@ -297,7 +302,7 @@ class Evaluator:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         if x.shape[0] == 0:
             return np.empty(0)
-        raw = self.log(x, lambda: simulate_batch(point_cases(self.base, x)).raw)
+        raw = self.log(x, lambda: self.backend(point_cases(self.base, x)).raw)
         n = x.shape[0] * SIMS_PER_POINT
         self.n_simulations += n
         if self.progress is not None:
@@ -333,11 +338,12 @@ def _refine_box(centre: np.ndarray, span: float, box: np.ndarray) -> np.ndarray:
 def fit_variant(
     base: Case, box: np.ndarray, budget: Budget, seed: int,
     progress: Callable[[int], None] | None = None, log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> tuple[np.ndarray, Evaluator]:  # fmt: skip
     """Global search (Sobol, then differential evolution), then refinement, for one
     variant.  Returns the best vector (ln-space, shape (4,)) and the evaluator (every
     point evaluated); ``log`` checkpoints every batch."""
-    ev = Evaluator(base, progress, log)
+    ev = Evaluator(base, progress, log, backend)
     xs = sobol(budget.global_samples, box, seed)
     f = ev(xs)
     best_x, best_f = (xs[int(np.argmin(f))], float(f.min())) if f.size else (box.mean(1), np.inf)
@@ -375,6 +381,7 @@ def fit_variant(
 def profile_over_impulse(
     base: Case, box: np.ndarray, impulses: np.ndarray, budget: Budget, seed: int,
     progress: Callable[[int], None] | None = None, log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
     """The best fit at each fixed impulse (the other three unknowns free).
 
@@ -392,7 +399,7 @@ def profile_over_impulse(
         Its model values (:func:`model_values`).
     n_simulations : int
     """
-    ev = Evaluator(base, progress, log)
+    ev = Evaluator(base, progress, log, backend)
     rng = np.random.default_rng(seed + 300)
     n_j = impulses.size
     free = [0, 1, 3]
@@ -485,6 +492,7 @@ def run_calibration(
     created: str = "",
     progress: Callable[[int], None] | None = None,
     log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
     """Fit every variant, profile the best one over J, and collect the results.
 
@@ -502,6 +510,8 @@ def run_calibration(
     log : SearchLog, optional
         Checkpoints every batch: a rerun after an interruption resumes where it
         stopped, bit-identical.
+    backend : Backend
+        Where every batch runs (here, or a Dask cluster); the results are the same.
 
     Returns
     -------
@@ -524,7 +534,7 @@ def run_calibration(
     for i, v in enumerate(vs):
         b = v.apply(base)
         box = bounds.log_box(v.band_mode)
-        x, ev = fit_variant(b, box, budget, seed, progress, log)
+        x, ev = fit_variant(b, box, budget, seed, progress, log, backend)
         n_sim += ev.n_simulations
         ax, av = ev.all()
         f = objective(av)
@@ -548,7 +558,8 @@ def run_calibration(
         else np.empty(0)
     )  # fmt: skip
     if impulses.size:
-        px, pv, n_p = profile_over_impulse(bbase, box, impulses, budget, seed, progress, log)
+        px, pv, n_p = profile_over_impulse(bbase, box, impulses, budget, seed, progress, log,
+                                           backend)  # fmt: skip
         n_sim += n_p
     else:
         px, pv = np.empty((0, 4)), np.empty((0, 4))

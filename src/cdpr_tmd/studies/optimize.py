@@ -608,6 +608,7 @@ def detuning(
     factors: Sequence[float] = DETUNING_FACTORS,
     progress: Callable[[int], None] | None = None,
     log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> dict[str, np.ndarray]:
     """Each design of ``tmds`` (n, 3 k) with its masses and stiffnesses off by every
     pair of relative errors of ``factors`` (every TMD of a design off alike; the
@@ -629,7 +630,7 @@ def detuning(
     )
     poses = ((problem.case.x, problem.case.y), *problem.poses)
     both = dataclasses.replace(problem, poses=poses, objective="pose")
-    ev = Evaluator(both, progress, log)
+    ev = Evaluator(both, progress, log, backend)
     e = ev(pert)
     metric = e.settling_time if problem.metric == "settling" else e.certified_time
     shape = (tmds.shape[0], f.size, f.size)
@@ -675,6 +676,7 @@ def pareto_front(
     start: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
     log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> dict[str, np.ndarray]:
     """The front of the objective against the mass ratio, by pymoo's NSGA-II.
 
@@ -704,7 +706,7 @@ def pareto_front(
     free = problem.free
     if not free[0]:
         raise ValueError("the Pareto front against the mass ratio needs a free mass")
-    ev = Evaluator(problem, progress, log)
+    ev = Evaluator(problem, progress, log, backend)
     m_e = problem.case.platform_mass
 
     class _TMDProblem(PymooProblem):

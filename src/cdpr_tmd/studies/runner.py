@@ -28,7 +28,7 @@ import shutil
 import tempfile
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -440,6 +440,40 @@ class Backend:
 
     executor: object | None = None
     chunk_size: int = DEFAULT_CHUNK_SIZE
+    #: Folder of the chunk checkpoints of a study that resumes (:func:`run_cases`); None:
+    #: no checkpoints.
+    checkpoint_dir: Path | None = None
+    #: ``on_chunk_done(chunk_index)`` after each chunk is checkpointed (tests, progress).
+    on_chunk_done: Callable[[int], None] | None = None
+    #: ``note(message)``: how a study tells the user about their files (e.g. checkpoint
+    #: chunks found corrupted and recomputed); None: say nothing.
+    note: Callable[[str], None] | None = None
+
+    def checkpointed(self) -> dict:
+        """The keyword arguments of a study function that checkpoints its chunks
+        (``run_sweep``, ``run_workspace``): executor, chunk size, checkpoint folder and
+        chunk callback."""
+        return {
+            "executor": self.executor,
+            "chunk_size": self.chunk_size,
+            "checkpoint_dir": self.checkpoint_dir,
+            "on_chunk_done": self.on_chunk_done,
+        }
+
+    #: Simulations taken from checkpoints so far (:meth:`account`), by the driver's
+    #: count of what a run computed.
+    resumed: list[int] = field(default_factory=list)
+
+    def account(self, stats: RunStats, study: str) -> None:
+        """Record the simulations a checkpointed run of ``study`` took from its
+        checkpoints (``resumed``), and say (through ``note``) how many checkpoint chunks
+        failed verification and were recomputed, if any."""
+        self.resumed.append(stats.n_reused)
+        if stats.n_rejected_chunks and self.note is not None:
+            self.note(
+                f"{stats.n_rejected_chunks} checkpoint chunk(s) of {study} in "
+                f"{self.checkpoint_dir} failed verification (corrupted) and were recomputed"
+            )
 
     def __call__(
         self, cases: Sequence[Case], progress: Callable[[int], None] | None = None

@@ -39,7 +39,7 @@ FORMAT = "cdpr-tmd-results/1"
 #: The studies whose schemas this module still holds (the others are declared in
 #: :mod:`cdpr_tmd.catalog`, each with its :class:`Schema`).
 STUDIES = (
-    "sweep", "workspace", "responses", "model_curves", "linear", "calibration",
+    "responses", "model_curves", "linear", "calibration",
     "measured_fit", "optimize",
 )  # fmt: skip
 ENGINE = "h5netcdf"
@@ -74,34 +74,8 @@ class Schema:
 #: ``schema_for(study) -> Schema or None``: how a caller says which schemas it knows.
 SchemaLookup = Callable[[str], "Schema | None"]
 
-_WORKSPACE_MAPS = (
-    "settling_time_no_tmd", "settling_time_tmd", "reduction_percent",
-    "status_no_tmd", "status_tmd", "peak_no_tmd", "peak_tmd",
-)  # fmt: skip
 #: What each study's file must hold: variables with their dimensions, and attributes.
 _SCHEMA: dict[str, tuple[dict[str, tuple[str, ...]], tuple[str, ...]]] = {
-    "sweep": (
-        {
-            "settling_time": ("tmd_mass", "tmd_stiffness"),
-            "status": ("tmd_mass", "tmd_stiffness"),
-            "peak": ("tmd_mass", "tmd_stiffness"),
-            "t_end": ("tmd_mass", "tmd_stiffness"),
-            "settling_time_no_tmd": (),
-            "status_no_tmd": (),
-            "peak_no_tmd": (),
-            "tmd_mass": ("tmd_mass",),
-            "tmd_stiffness": ("tmd_stiffness",),
-        },
-        ("pose_x", "pose_y", "tmd_damping", "platform_mass"),
-    ),
-    "workspace": (
-        {
-            **dict.fromkeys(_WORKSPACE_MAPS, ("y", "x")),
-            "x": ("x",),
-            "y": ("y",),
-        },
-        ("tmd_mass", "tmd_stiffness", "tmd_damping", "mirror_symmetric"),
-    ),
     "responses": ({}, ("labels",)),
     "model_curves": (
         {

@@ -19,9 +19,34 @@ from cdpr_tmd.studies.runner import (
     run_cases,
     study_key,
 )
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.store import Schema, provenance
 
-__all__ = ["STATUS_ATTRS", "case_toml", "run_sweep", "sweep_cases", "sweep_key", "sweep_optimum"]
+__all__ = [
+    "SCHEMA",
+    "STATUS_ATTRS",
+    "case_toml",
+    "run_sweep",
+    "sweep_cases",
+    "sweep_key",
+    "sweep_optimum",
+]
+
+
+#: What ``sweep.nc`` holds.
+SCHEMA = Schema(
+    variables={
+        "settling_time": ("tmd_mass", "tmd_stiffness"),
+        "status": ("tmd_mass", "tmd_stiffness"),
+        "peak": ("tmd_mass", "tmd_stiffness"),
+        "t_end": ("tmd_mass", "tmd_stiffness"),
+        "settling_time_no_tmd": (),
+        "status_no_tmd": (),
+        "peak_no_tmd": (),
+        "tmd_mass": ("tmd_mass",),
+        "tmd_stiffness": ("tmd_stiffness",),
+    },
+    attrs=("n_simulations", "pose_x", "pose_y", "tmd_damping", "platform_mass"),
+)
 
 
 def case_toml(case: Case) -> str:
@@ -142,6 +167,7 @@ def run_sweep(
         },
         attrs={
             **provenance("sweep", key, config_toml, stats.created),
+            "n_simulations": 1 + masses.size * stiffnesses.size,
             "pose_x": case.x,
             "pose_y": case.y,
             "tmd_damping": case.tmd.damping,

@@ -19,8 +19,18 @@ from cdpr_tmd.studies.runner import (
     run_cases,
     study_key,
 )
-from cdpr_tmd.studies.store import provenance
+from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS, case_toml
+
+_MAPS = (
+    "settling_time_no_tmd", "settling_time_tmd", "reduction_percent",
+    "status_no_tmd", "status_tmd", "peak_no_tmd", "peak_tmd",
+)  # fmt: skip
+#: What ``workspace.nc`` holds.
+SCHEMA = Schema(
+    variables={**dict.fromkeys(_MAPS, ("y", "x")), "x": ("x",), "y": ("y",)},
+    attrs=("n_simulations", "tmd_mass", "tmd_stiffness", "tmd_damping", "mirror_symmetric"),
+)
 
 
 def workspace_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:
@@ -134,6 +144,7 @@ def run_workspace(
         },
         attrs={
             **provenance("workspace", key, config_toml, stats.created),
+            "n_simulations": 2 * xs.size * ys.size,
             "tmd_mass": case.tmd.mass,
             "tmd_stiffness": case.tmd.stiffness,
             "tmd_damping": case.tmd.damping,

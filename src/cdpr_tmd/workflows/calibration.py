@@ -19,6 +19,7 @@ import xarray as xr
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
+from cdpr_tmd.catalog import Cluster
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
     calibrate_settings,
@@ -151,7 +152,8 @@ def calibrated_toml(cfg: dict, summary: dict) -> str:
     return "\n".join(head) + "\n\n" + config_to_toml(_config_with(cfg, summary["parameters"]))
 
 
-def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_batch=None) -> dict:
+def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_batch=None,
+                    cluster: Cluster | None = None) -> dict:  # fmt: skip
     """``cdpr-tmd calibrate``: fit the unreported parameters to the paper's numbers.
 
     Writes ``<out_dir>/calibration.nc`` (reused when made from the same inputs and
@@ -161,6 +163,8 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_b
     (:class:`~cdpr_tmd.studies.searchlog.SearchLog`, keyed by the inputs): an
     interrupted run resumes and gives the same file as an uninterrupted one.
     ``on_batch(i)`` is called after each batch (tests interrupt a run with it).
+    ``cluster``: where the simulations run (:class:`~cdpr_tmd.catalog.Cluster`; default
+    here); the results are the same.
 
     Returns
     -------
@@ -184,9 +188,10 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_b
 
     def run(update):
         logs.append(SearchLog(confined(out_dir, ".checkpoints"), key, on_batch))
-        return run_calibration(base, vs, bounds=bounds, budget=budget, seed=seed,
-                               tolerance=tol, config_toml=toml, created=logs[0].created,
-                               progress=update, log=logs[0])  # fmt: skip
+        with (cluster or Cluster()).backend() as backend:
+            return run_calibration(base, vs, bounds=bounds, budget=budget, seed=seed,
+                                   tolerance=tol, config_toml=toml, created=logs[0].created,
+                                   progress=update, log=logs[0], backend=backend)  # fmt: skip
 
     ds, computed = reuse_or_run(confined(out_dir, "calibration.nc"), key, "calibration",
                                 calibrate_study_size(cfg), quiet, run)  # fmt: skip

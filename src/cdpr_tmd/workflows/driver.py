@@ -124,21 +124,34 @@ def run_study(
     path = confined(Path(ctx.out_dir), study.file_name)
     key = study.key(s)
 
+    checkpoints = confined(Path(ctx.out_dir), ".checkpoints")
+
+    resumed: list[int] = []
+
     def compute(progress):
-        with ctx.cluster.backend() as backend:  # connect only when computing
+        with ctx.cluster.backend(  # connect only when computing
+            checkpoint_dir=checkpoints, on_chunk_done=ctx.on_chunk_done, note=note,
+            resumed=resumed,
+        ) as backend:  # fmt: skip
             return study.compute(s, backend, progress)
 
     ds, computed = reuse_or_run(path, key, study.name, study.size(s), ctx.quiet, compute,
-                                schema_for=schema_for, reuse=ctx.reuse)  # fmt: skip
+                                schema_for=schema_for, reuse=ctx.reuse,
+                                checkpoint_dir=checkpoints)  # fmt: skip
+    n = int(ds.attrs["n_simulations"])
+    computed -= sum(resumed)  # taken from the checkpoints of a killed run
+    own = study.summarise(s, ds)
     summary = {
         "file": str(path),
-        "n_simulations": int(ds.attrs["n_simulations"]),
+        "n_simulations": n,
         "n_computed": computed,
+        "n_reused": n - computed,
         "elapsed_s": time.perf_counter() - t0,
-        **study.summarise(s, ds),
-        "warnings": warnings,
+        **own,
+        "warnings": warnings + list(own.get("warnings", [])),
     }
-    summary["figures"] = [str(p) for p in save_figures(study.figures(ds), path.parent)]
+    figs = study.figures(ds) if ctx.figures else {}
+    summary["figures"] = [str(p) for p in save_figures(figs, path.parent)]
     md = confined(path.parent, f"{study.name}.md")
     atomic_write_text(md, study_markdown(study, summary))
     summary["report"] = str(md)

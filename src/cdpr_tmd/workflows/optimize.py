@@ -17,6 +17,7 @@ import xarray as xr
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
+from cdpr_tmd.catalog import Cluster
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
     DETUNING_FACTORS,
@@ -44,7 +45,7 @@ from cdpr_tmd.studies.optimize import (
     pareto_front,
     workspace_times,
 )
-from cdpr_tmd.studies.runner import clear_checkpoints, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, clear_checkpoints, study_key
 from cdpr_tmd.studies.searchlog import SearchLog
 from cdpr_tmd.studies.store import check_existing, provenance, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
@@ -82,19 +83,23 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
                    n_tmds=n, max_total_mass=cap)  # fmt: skip
 
 
-def _search(cfg: dict, problem: Problem, update, log: SearchLog | None = None) -> OptimizeResult:
+def _search(cfg: dict, problem: Problem, update, log: SearchLog | None = None,
+            backend: Backend = LOCAL) -> OptimizeResult:  # fmt: skip
     o = cfg["optimize"]
     return optimize_tmd(
         problem, popsize=o["popsize"], generations=o["generations"], seed=o["seed"],
         polish_points=o["polish_points"], polish_rounds=o["polish_rounds"],
         polish_span=o["polish_span"], candidates=o["candidates"], progress=update, log=log,
+        backend=backend,
     )  # fmt: skip
 
 
-def _sweep_optimum(cfg: dict, case: Case, update, checkpoint_dir=None) -> tuple[dict, int]:
+def _sweep_optimum(cfg: dict, case: Case, update, checkpoint_dir=None,
+                   backend: Backend = LOCAL) -> tuple[dict, int]:  # fmt: skip
     masses, stiff = sweep_axes(cfg, extended=True)
     ds, stats = run_sweep(case, masses, stiff, config_toml=config_to_toml(cfg), progress=update,
-                          checkpoint_dir=checkpoint_dir)  # fmt: skip
+                          checkpoint_dir=checkpoint_dir, executor=backend.executor,
+                          chunk_size=backend.chunk_size)  # fmt: skip
     clear_checkpoints(checkpoint_dir, str(ds.attrs["study_key"]))
     return sweep_optimum(ds), stats.n_total
 
@@ -157,6 +162,7 @@ def run_optimize(
     objective: str | None = None,
     progress=None,
     log: SearchLog | None = None,
+    backend: Backend = LOCAL,
 ) -> xr.Dataset:
     """Run the optimisation the ``[optimize]`` keys describe, as one results dataset
     (study ``"optimize"``, not written).
@@ -183,6 +189,9 @@ def run_optimize(
         Checkpoints every batch of every search and evaluation (and the sweep's
         chunks, in the same folder): a rerun resumes and gives the same dataset
         (``created`` included: the log's).
+    backend : Backend
+        Where every batch of simulations runs (:class:`~cdpr_tmd.studies.runner.Backend`:
+        here, or a Dask cluster); the results are the same.
 
     Returns
     -------
@@ -193,14 +202,15 @@ def run_optimize(
     case = problem.case
     toml = config_to_toml(cfg)
     created = utc_now() if log is None else log.created
-    result = _search(cfg, problem, progress, log)
+    result = _search(cfg, problem, progress, log, backend)
     n_sim = result.n_simulations
     if sweep is None:
-        sweep, n = _sweep_optimum(cfg, case, progress, None if log is None else log.checkpoint_dir)
+        sweep, n = _sweep_optimum(cfg, case, progress,
+                                  None if log is None else log.checkpoint_dir, backend)  # fmt: skip
         n_sim += n
     designs = compared_designs(case, result.tmd, sweep)
     names = list(designs)
-    ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress, log)
+    ev = evaluate_designs(problem, np.array([designs[n] for n in names]), progress, log, backend)
     n_sim += ev["n_simulations"]
     at_pose = simulate(design_case(case, result.tmd))
     data = {
@@ -246,16 +256,16 @@ def run_optimize(
         tmds = []
         for obj in ("pose", "worst"):  # the order of DESIGNS
             if obj not in found:
-                r = _search(cfg, problem_from_config(cfg, obj), progress, log)
+                r = _search(cfg, problem_from_config(cfg, obj), progress, log, backend)
                 n_sim += r.n_simulations
                 found[obj] = r
             tmds.append(found[obj].tmd)
         tmds = np.array(tmds)
         xs, ys = workspace_axes(cfg)
-        ws_t, ws_c = workspace_times(case, tmds, xs, ys, progress, log)
+        ws_t, ws_c = workspace_times(case, tmds, xs, ys, progress, log, backend)
         n_sim += ws_t.size
         worst = problem_from_config(cfg, "worst")
-        det = detuning(worst, tmds, DETUNING_FACTORS, progress, log)
+        det = detuning(worst, tmds, DETUNING_FACTORS, progress, log, backend)
         n_sim += det["n_simulations"]
         dims3 = ("design", "y", "x")
         dimd = ("design", "mass_error", "stiffness_error")
@@ -278,7 +288,7 @@ def run_optimize(
         o = cfg["optimize"]
         front = pareto_front(problem, population=o["pareto_population"],
                              generations=o["pareto_generations"], seed=o["seed"], start=result.tmd,
-                             progress=progress, log=log)  # fmt: skip
+                             progress=progress, log=log, backend=backend)  # fmt: skip
         n_sim += front["n_simulations"]
         data.update({
             "front_tmd": (("front", "parameter"), front["tmd"]),
@@ -411,6 +421,7 @@ def optimize_study(
     pareto: bool = False,
     quiet: bool = False,
     on_batch=None,
+    cluster: Cluster | None = None,
 ) -> dict:
     """``cdpr-tmd optimize``: the optimum and its comparison; with ``out_dir``, also the
     robust study, ``<out_dir>/optimize.nc`` (reused when made from the same inputs and
@@ -421,7 +432,8 @@ def optimize_study(
     (:class:`~cdpr_tmd.studies.searchlog.SearchLog`, keyed by the inputs): an
     interrupted run resumes where it stopped and gives the same file as an
     uninterrupted one.  Without it nothing is kept.  ``on_batch(i)`` is called after
-    each checkpointed batch (tests interrupt a run with it).
+    each checkpointed batch (tests interrupt a run with it).  ``cluster``: where the
+    simulations run (:class:`~cdpr_tmd.catalog.Cluster`; default here).
 
     Returns
     -------
@@ -463,8 +475,12 @@ def optimize_study(
     if ds is None:
         ckpt = None if out_dir is None else confined(out_dir, ".checkpoints")
         log = SearchLog(ckpt, optimize_key(cfg, robust=True, pareto=pareto), on_batch)
-        with progress_bar(total, "optimize", quiet) as update:
-            ds = run_optimize(cfg, robust=robust, pareto=pareto, progress=update, log=log)
+        with (
+            progress_bar(total, "optimize", quiet) as update,
+            (cluster or Cluster()).backend() as backend,
+        ):
+            ds = run_optimize(cfg, robust=robust, pareto=pareto, progress=update, log=log,
+                              backend=backend)  # fmt: skip
         computed = int(ds.attrs["n_simulations"])
         if path is not None:
             write_dataset(ds, path)
@@ -481,11 +497,12 @@ def optimize_study(
     return summary
 
 
-def reproduce_section(cfg: dict, sweep: dict) -> dict:
+def reproduce_section(cfg: dict, sweep: dict, backend: Backend = LOCAL) -> dict:
     """The optimisation section of the reproduce report: the ``"pose"`` objective at the
     configured pose with the ``[optimize]`` budget, compared with the paper's TMD, the
     given sweep optimum (``sweep_optimum``'s dict of the extended sweep, not rerun) and
-    the closed forms (:func:`summary_from_dataset`)."""
+    the closed forms (:func:`summary_from_dataset`); its simulations run on
+    ``backend`` (reproduce's cluster)."""
     check_optimize_limits(cfg, robust=False, pareto=False)
-    ds = run_optimize(cfg, sweep=sweep, objective="pose")
+    ds = run_optimize(cfg, sweep=sweep, objective="pose", backend=backend)
     return summary_from_dataset(ds)

@@ -11,6 +11,7 @@ files and checkpoint folders a killed run left behind are removed when a study s
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import time
 from collections.abc import Callable, Iterator
@@ -18,15 +19,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.catalog import Cluster, RunContext, get_study, schema_for, studies
+from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
 from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
-from cdpr_tmd.config.grids import sweep_axes, workspace_axes
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.plots import FORMATS, figures_for, save_figures
-from cdpr_tmd.output.report import collect_warnings, domain_summary, response_warnings
+from cdpr_tmd.output.plots import FORMATS, save_figures
+from cdpr_tmd.output.report import collect_warnings, response_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
     PAPER_NO_TMD,
@@ -39,57 +39,24 @@ from cdpr_tmd.studies.distributed import DEFAULT_TIMEOUT, study_executor
 from cdpr_tmd.studies.responses import model_curves, run_responses
 from cdpr_tmd.studies.runner import (
     DEFAULT_CHUNK_SIZE,
-    RunStats,
-    clean_checkpoint_leftovers,
-    clear_checkpoints,
+    Backend,
 )
-from cdpr_tmd.studies.store import ENGINE, FORMAT, check_existing, open_results, write_dataset
-from cdpr_tmd.studies.sweep import run_sweep, sweep_key, sweep_optimum
-from cdpr_tmd.studies.workspace import run_workspace, workspace_key, workspace_summary
+from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results, write_dataset
 from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond
 from cdpr_tmd.workflows.calibration import preset_residuals
 from cdpr_tmd.workflows.common import note, progress_bar  # noqa: F401  (re-exported)
-from cdpr_tmd.workflows.driver import run_study
+from cdpr_tmd.workflows.driver import resolve, run_study
 from cdpr_tmd.workflows.linear import tunings_comparison
 from cdpr_tmd.workflows.optimize import reproduce_section
 
 
-def _checkpoints(out_dir: Path) -> Path:
-    return confined(out_dir, ".checkpoints")
-
-
-def _clean_leftovers(out_dir: Path) -> None:
-    """Remove hidden ``.partial`` files and manifest-less checkpoint folders that a
-    killed run left in ``out_dir``."""
-    remove_stale_partials(out_dir)
-    clean_checkpoint_leftovers(_checkpoints(out_dir))
-
-
-def _run_or_reuse(out_dir: Path, name: str, key: str, total: int, quiet: bool, run):
-    """The finished ``<name>.nc`` if made from the same inputs and intact, else
-    ``run(...)`` with a progress bar and checkpoints, written atomically; returns
-    ``(ds, stats, path)`` (a reused file counts all ``total`` simulations as reused).
-    Why an existing file is not reused (corrupted, of a different configuration), and
-    checkpoint chunks found corrupted, are said on stderr."""
-    path = confined(out_dir, f"{name}.nc")
-    _clean_leftovers(out_dir)
-    ds, why = check_existing(path, key, study=name)
-    if ds is not None:
-        return ds, RunStats(total, 0, total, ds.attrs["created"]), path
-    if why is not None:
-        note(why)
-    writable_folder(out_dir)
-    ckpt = _checkpoints(out_dir)
-    with progress_bar(total, name, quiet) as update:
-        ds, stats = run(checkpoint_dir=ckpt, progress=update)
-    if stats.n_rejected_chunks:
-        note(
-            f"{stats.n_rejected_chunks} checkpoint chunk(s) of {name} in {ckpt} failed "
-            "verification (corrupted) and were recomputed"
-        )
-    write_dataset(ds, path)
-    clear_checkpoints(ckpt, key)
-    return ds, stats, path
+def _context(out_dir, quiet: bool, executor, chunk_size: int, scheduler, security,
+             scheduler_timeout: float, **kw) -> RunContext:  # fmt: skip
+    """The run context of the Python API's keyword arguments (``kw``: the context's
+    other fields, e.g. ``on_chunk_done``, ``figures``)."""
+    cluster = Cluster(scheduler=scheduler, security=security, timeout=scheduler_timeout,
+                      chunk_size=chunk_size, executor=executor)  # fmt: skip
+    return RunContext(out_dir=Path(out_dir), quiet=quiet, cluster=cluster, **kw)
 
 
 def sweep_study(
@@ -106,7 +73,9 @@ def sweep_study(
     security=None,
     scheduler_timeout: float = DEFAULT_TIMEOUT,
 ) -> dict:
-    """Run (or reuse) the TMD sweep at the configured pose; write ``sweep.nc`` and figures.
+    """Run (or reuse) the TMD sweep at the configured pose; write ``sweep.nc``,
+    ``sweep.md`` and the figures: the declared study ``sweep``
+    (:mod:`cdpr_tmd.catalog.sweep`) through :func:`~cdpr_tmd.workflows.driver.run_study`.
 
     Parameters
     ----------
@@ -136,36 +105,9 @@ def sweep_study(
     scheduler_timeout : float
         Bounded wait for the scheduler and its first worker, s.
     """
-    out_dir = Path(out_dir)
-    case = case_from_config(cfg)
-    masses, stiff = sweep_axes(cfg, extended=extended)
-    toml = config_to_toml(cfg)
-    key = sweep_key(case, masses, stiff, toml)
-    t0 = time.perf_counter()
-    with study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex:
-        ds, stats, path = _run_or_reuse(
-            out_dir, "sweep", key, 1 + masses.size * stiff.size, quiet,
-            lambda **kw: run_sweep(case, masses, stiff, config_toml=toml,
-                                   on_chunk_done=on_chunk_done, executor=ex,
-                                   chunk_size=chunk_size, **kw),
-        )  # fmt: skip
-    elapsed = time.perf_counter() - t0
-    summary = {
-        "file": str(path),
-        "pose": [case.x, case.y],
-        "tmd_damping": case.tmd.damping,
-        "n_simulations": stats.n_total,
-        "n_computed": stats.n_computed,
-        "n_reused": stats.n_reused,
-        "elapsed_s": elapsed,
-        **sweep_optimum(ds),
-        **domain_summary(ds, case),
-    }
-    if extended:
-        summary["stated_grid"] = sweep_optimum(ds, stiffness_max=cfg["sweep"]["stiffness_max"])
-    if figures:
-        summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    return summary
+    ctx = _context(out_dir, quiet, executor, chunk_size, scheduler, security,
+                   scheduler_timeout, on_chunk_done=on_chunk_done, figures=figures)  # fmt: skip
+    return run_study("sweep", cfg, ctx, options={"extended": extended})
 
 
 def workspace_study(
@@ -182,46 +124,19 @@ def workspace_study(
     security=None,
     scheduler_timeout: float = DEFAULT_TIMEOUT,
 ) -> dict:
-    """Run (or reuse) the workspace maps; write ``workspace.nc`` and Figs. 13-15.
+    """Run (or reuse) the workspace maps; write ``workspace.nc``, ``workspace.md`` and
+    Figs. 13-15 (the declared study ``workspace``, :mod:`cdpr_tmd.catalog.workspace`).
 
-    ``tmd=(m_a, k_a)`` overrides the configured TMD mass (kg) and stiffness (N/m); the
-    other parameters are those of :func:`sweep_study`.
+    ``tmd=(m_a, k_a)`` overrides the configured TMD mass (kg) and stiffness (N/m) (the
+    results file keeps the configuration's text as its provenance, and the TMD mapped
+    in its attributes); the other parameters are those of :func:`sweep_study`.
     """
-    out_dir = Path(out_dir)
-    case = case_from_config(cfg)
-    case = case.with_tmd(*(tmd if tmd is not None else (None, None)))
-    xs, ys = workspace_axes(cfg)
-    for x in (xs[0], xs[-1]):
-        for y in (ys[0], ys[-1]):
-            case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
-    toml = config_to_toml(cfg)
-    key = workspace_key(case, xs, ys, toml)
-    t0 = time.perf_counter()
-    with study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex:
-        ds, stats, path = _run_or_reuse(
-            out_dir, "workspace", key, 2 * xs.size * ys.size, quiet,
-            lambda **kw: run_workspace(case, xs, ys, config_toml=toml,
-                                       on_chunk_done=on_chunk_done, executor=ex,
-                                       chunk_size=chunk_size, **kw),
-        )  # fmt: skip
-    summary = {
-        "file": str(path),
-        "tmd": {
-            "mass": case.tmd.mass,
-            "stiffness": case.tmd.stiffness,
-            "damping": case.tmd.damping,
-        },
-        "extent": {"x": [float(xs[0]), float(xs[-1])], "y": [float(ys[0]), float(ys[-1])]},
-        "n_simulations": stats.n_total,
-        "n_computed": stats.n_computed,
-        "n_reused": stats.n_reused,
-        "elapsed_s": time.perf_counter() - t0,
-        **workspace_summary(ds),
-        **domain_summary(ds, case),
-    }
-    if figures:
-        summary["figures"] = [str(p) for p in save_figures(figures_for(ds), out_dir)]
-    return summary
+    r = resolve(cfg)
+    if tmd is not None:
+        r = dataclasses.replace(r, case=r.case.with_tmd(*tmd))
+    ctx = _context(out_dir, quiet, executor, chunk_size, scheduler, security,
+                   scheduler_timeout, on_chunk_done=on_chunk_done, figures=figures)  # fmt: skip
+    return run_study("workspace", r, ctx)
 
 
 def figures_study(
@@ -254,7 +169,7 @@ def figures_study(
         resp = run_responses(cases, config_toml=toml, created=utc_now(), executor=ex)
     p1 = write_dataset(curves, confined(out_dir, "model_curves.nc"))
     p2 = write_dataset(resp, confined(out_dir, "responses.nc"))
-    figs = save_figures(figures_for(curves), out_dir) + save_figures(figures_for(resp), out_dir)
+    figs = save_figures(figures_of(curves), out_dir) + save_figures(figures_of(resp), out_dir)
     return {
         "files": [str(p1), str(p2)],
         "responses": {
@@ -370,9 +285,9 @@ def reproduce(
 
     ``executor`` / ``scheduler`` (one connection for the whole study), ``security``,
     ``scheduler_timeout`` and ``chunk_size`` as in :func:`sweep_study`: the sweep, the
-    workspace maps, the time responses, the linear tunings, the amplitude section and
-    the studies beyond the paper run there; the optimisation section (a few thousand
-    simulations) runs here.
+    workspace maps, the time responses, the linear tunings, the amplitude section, the
+    optimisation section and the studies beyond the paper run there (the few single
+    simulations of the report's table run here).
     """
     out_dir = Path(out_dir)
     n_tmds = len(tmd_tables(cfg))
@@ -496,7 +411,7 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     amplitude = run_study("amplitude", cfg, ctx)
     amplitude_blocks = get_study("amplitude").report(amplitude)
     preset = preset_residuals()
-    optimum = reproduce_section(cfg, sweep)
+    optimum = reproduce_section(cfg, sweep, Backend(executor=executor, chunk_size=chunk_size))
     ts_paper_tmd = res_paper_tmd.settling_time if res_paper_tmd.settled else None
     t0 = sweep["no_tmd_settling_time"]
     summary = {
@@ -561,11 +476,3 @@ def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[str]:
     ds = open_results(path, schema_for=schema_for)
     out = Path(out_dir) if out_dir is not None else Path(path).resolve().parent
     return [str(p) for p in save_figures(figures_of(ds), out)]
-
-
-def figures_of(ds) -> dict:
-    """Every figure of a results dataset: its declared study's (``Study.figures``), or
-    :func:`~cdpr_tmd.output.plots.figures_for` for the studies not yet declared."""
-    name = str(ds.attrs.get("study"))
-    declared = studies()
-    return declared[name].figures(ds) if name in declared else figures_for(ds)
