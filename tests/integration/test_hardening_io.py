@@ -25,10 +25,12 @@ from pathlib import Path
 import pytest
 
 from cdpr_tmd import fileio
+from cdpr_tmd.catalog import get_study
 from cdpr_tmd.cli.main import build_parser, main
 from cdpr_tmd.config import grids, load_config
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import OutputPathError, atomic_write_text
+from cdpr_tmd.workflows.driver import prepare
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 FAST = ["--samples", "20", "--set", "solver.t_max=1"]
@@ -359,22 +361,24 @@ def test_a_sweep_that_cannot_fit_in_memory_is_refused_naming_the_grid_keys(capsy
     sets = ["sweep.mass_step=1e-6", "sweep.mass_max=0.149999", "sweep.stiffness_step=0.00025",
             "limits.max_simulations=100000000000"]  # fmt: skip
     with pytest.raises(ConfigError, match="sweep.mass_step/sweep.stiffness_step: .*memory"):
-        load_config(None, sets)
+        prepare(get_study("sweep"), load_config(None, sets))
     argv = ["sweep", "--quiet", "--out", "unused"]
     for s in sets:
         argv += ["--set", s]
     assert main(argv) == 2
-    _one_error_line(capsys, "100000 masses x 96001 stiffnesses", "GB")
+    # the stated grid: 1..15 N/m on 0.00025 N/m
+    _one_error_line(capsys, "100000 masses x 56001 stiffnesses", "GB")
 
 
 def test_the_memory_check_scales_with_the_machine(monkeypatch):
-    # Room for 2500 simulations (the built-in studies checked at load have at most 2074).
+    # Room for 2500 simulations.
+    ws = get_study("workspace")
     monkeypatch.setattr(grids, "memory_bytes", lambda: 2500 * grids.BYTES_PER_SIMULATION)
     with pytest.raises(ConfigError, match="workspace.nx/workspace.ny: .*memory"):
-        load_config(None, ["workspace.nx=40", "workspace.ny=40"])  # 3200 simulations
-    load_config(None, ["workspace.nx=30", "workspace.ny=30"])  # 1800: fits
+        prepare(ws, load_config(None, ["workspace.nx=40", "workspace.ny=40"]))  # 3200
+    prepare(ws, load_config(None, ["workspace.nx=30", "workspace.ny=30"]))  # 1800: fits
     monkeypatch.setattr(grids, "memory_bytes", lambda: None)  # unknown: not refused
-    load_config(None, ["workspace.nx=40", "workspace.ny=40"])
+    prepare(ws, load_config(None, ["workspace.nx=40", "workspace.ny=40"]))
 
 
 def test_bytes_per_simulation_covers_the_runner_table():

@@ -28,7 +28,7 @@ from cdpr_tmd import (
 )
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import override_warnings, parse_override
-from cdpr_tmd.config.grids import study_sizes
+from cdpr_tmd.config.grids import calibrate_study_size, linear_study_size
 from cdpr_tmd.config.keys import MAX_CONFIG_BYTES, MAX_OVERRIDE_CHARS
 
 NAN, INF = float("nan"), float("inf")
@@ -211,51 +211,79 @@ def test_platform_larger_than_the_frame_from_config(capsys):
 # --------------------------------------------------------------------------------------
 # Item 3: resource limits
 # --------------------------------------------------------------------------------------
-def test_huge_sweep_is_refused_at_load_quickly():
-    t0 = time.perf_counter()
+def _refused(study: str, items, options=None) -> ConfigError:
+    """The ConfigError with which ``study`` refuses the configuration of ``items``
+    before any work (the check its command and reproduce make)."""
+    from cdpr_tmd.catalog import get_study
+    from cdpr_tmd.workflows.driver import prepare
+
     with pytest.raises(ConfigError) as info:
-        load_config(overrides=["sweep.mass_step=1e-5", "sweep.stiffness_step=1e-3"])
+        prepare(get_study(study), load_config(overrides=items), options)
+    return info.value
+
+
+def _size(study: str, items, options=None) -> int:
+    from cdpr_tmd.catalog import get_study
+    from cdpr_tmd.workflows.driver import prepare
+
+    r, settings = prepare(get_study(study), load_config(overrides=items), options)
+    return get_study(study).size(settings)
+
+
+def test_huge_sweep_is_refused_before_any_work_quickly():
+    t0 = time.perf_counter()
+    err = _refused("sweep", ["sweep.mass_step=1e-5", "sweep.stiffness_step=1e-3"])
     assert time.perf_counter() - t0 < 5.0
-    msg = str(info.value)
-    assert "sweep.mass_step" in info.value.key and "sweep.stiffness_step" in info.value.key
-    assert "10001 masses x 24001 stiffnesses" in msg and "240034001 simulations" in msg
-    assert "limits.max_simulations = 1000000" in msg
+    assert "sweep.mass_step" in err.key and "sweep.stiffness_step" in err.key
+    # the stated grid: 10001 masses x 14001 stiffnesses (1..15 N/m) + 1 without the TMD
+    assert "10001 masses x 14001 stiffnesses + 1" in err.message
+    assert str(1 + 10001 * 14001) in err.message
+    assert "limits.max_simulations = 1000000" in err.message
+
+
+def test_a_large_study_grid_does_not_refuse_another_command():
+    items = ["sweep.mass_step=1e-5", "sweep.stiffness_step=1e-3", "workspace.nx=800",
+             "workspace.ny=800", "pretension.n=200", "pretension.search_points=101"]  # fmt: skip
+    cfg = load_config(overrides=items)  # simulate, linear, ... load it
+    assert cfg["workspace"]["nx"] == 800
 
 
 def test_the_limit_counts_the_extended_sweep_grid():
     # Stated grid 334 x 36 = 12024; extended to 1000 N/m: 334 x 2498 = 834332.
     items = ["sweep.mass_step=0.0003", "sweep.extended_stiffness_max=1000"]
-    cfg = load_config(overrides=items)
-    assert study_sizes(cfg)["sweep"] == 334 * 2498
-    with pytest.raises(ConfigError, match="extended"):
-        load_config(overrides=[*items, "limits.max_simulations=500000"])
+    assert _size("sweep", items) == 1 + 334 * 36
+    assert _size("sweep", items, {"extended": True}) == 1 + 334 * 2498
+    err = _refused("sweep", [*items, "limits.max_simulations=500000"], {"extended": True})
+    assert "extended" in err.message
+    assert _size("sweep", [*items, "limits.max_simulations=500000"]) == 1 + 334 * 36
 
 
 def test_the_limit_counts_the_workspace_twice():
-    assert study_sizes(load_config(overrides=["workspace.nx=700", "workspace.ny=700"])) == {
-        "sweep": 34 * 61,  # the extended grid: 1..25 N/m
-        "workspace": 2 * 700 * 700,
-        "linear": 1
-        + 8 * (4 + 3 * 9 * 9),  # the built-in [linear] section (3 closed forms + refined)
-        "pretension": 12 * (3 + 3 * 7 * 7),  # the built-in [pretension] section
-        # The built-in [calibrate]: 4 variants x (1024 + 32 x 31 + 5 x 32) points and the
-        # profile 16 x (128 + 32 x 15 + 5 x 32), 10 simulations per point.
-        "calibrate": 10 * (4 * (1024 + 32 * 31 + 5 * 32) + 16 * (128 + 32 * 15 + 5 * 32)),
-        # The built-in [amplitude]: 25 backbone points + 9 impulses x (1 + 101 x 8).
-        "amplitude": 25 + 9 * (1 + 101 * 8),
-    }
-    with pytest.raises(ConfigError) as info:
-        load_config(overrides=["workspace.nx=800", "workspace.ny=800"])
-    assert info.value.key == "workspace.nx/workspace.ny"
-    assert "800 x 800 poses x 2" in info.value.message and "1280000" in info.value.message
+    assert _size("workspace", ["workspace.nx=700", "workspace.ny=700"]) == 2 * 700 * 700
+    err = _refused("workspace", ["workspace.nx=800", "workspace.ny=800"])
+    assert err.key == "workspace.nx/workspace.ny"
+    assert "800 x 800 poses x 2" in err.message and "1280000" in err.message
+
+
+def test_the_built_in_study_sizes():
+    assert _size("sweep", [], {"extended": True}) == 1 + 34 * 61  # 1..25 N/m
+    assert _size("pretension", []) == 12 * (3 + 3 * 7 * 7)  # the built-in [pretension]
+    # The built-in [amplitude]: 25 backbone points + 9 impulses x (1 + 101 x 8).
+    assert _size("amplitude", []) == 25 + 9 * (1 + 101 * 8)
+    cfg = load_config()
+    assert linear_study_size(cfg) == 1 + 8 * (4 + 3 * 9 * 9)  # 3 closed forms + refined
+    # The built-in [calibrate]: 4 variants x (1024 + 32 x 31 + 5 x 32) points and the
+    # profile 16 x (128 + 32 x 15 + 5 x 32), 10 simulations per point.
+    assert calibrate_study_size(cfg) == 10 * (
+        4 * (1024 + 32 * 31 + 5 * 32) + 16 * (128 + 32 * 15 + 5 * 32)
+    )
 
 
 def test_the_limit_counts_the_pretension_study():
     items = ["pretension.n=200", "pretension.search_points=101", "pretension.search_rounds=20"]
-    with pytest.raises(ConfigError) as info:
-        load_config(overrides=items)
-    assert info.value.key == "pretension.n/pretension.search_points"
-    assert str(200 * (3 + 20 * 101 * 101)) in info.value.message
+    err = _refused("pretension", items)
+    assert err.key == "pretension.n/pretension.search_points"
+    assert str(200 * (3 + 20 * 101 * 101)) in err.message
 
 
 def test_the_limit_counts_the_linear_study():
@@ -280,6 +308,10 @@ def test_the_limit_can_be_raised(tmp_path):
     path.write_text("[limits]\nmax_simulations = 2000000\n", encoding="utf-8")
     cfg = load_config(path, ["workspace.nx=800", "workspace.ny=800"])
     assert cfg["limits"]["max_simulations"] == 2_000_000
+    from cdpr_tmd.catalog import get_study
+    from cdpr_tmd.workflows.driver import prepare
+
+    prepare(get_study("workspace"), cfg)  # 1 280 000 simulations allowed now
 
 
 def test_huge_sweep_on_the_command_line_is_exit_2(capsys):

@@ -204,6 +204,11 @@ STUDY = Study(
     settings=settings,
     size=lambda s: s.size,
     size_keys="amplitude.n_impulses/amplitude.stiffness_step",
+    size_detail=lambda s: (
+        f"{s.axes['backbone_impulses'].size} backbone points + {s.axes['impulses'].size} "
+        f"impulses x (1 + {s.axes['stiffness'].size} stiffnesses x "
+        f"({s.axes['damping'].size} dampings + 1))"
+    ),
     key=key,
     compute=compute,
     summarise=summarise,

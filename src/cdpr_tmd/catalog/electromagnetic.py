@@ -242,6 +242,9 @@ STUDY = Study(
     settings=settings,
     size=lambda s: s.size,
     size_keys="electromagnetic.n_load_resistances",
+    size_detail=lambda s: (
+        f"2 x {len(s.load_resistances)} load resistances (without and with friction) + 3"
+    ),
     key=key,
     compute=compute,
     summarise=summarise,

@@ -216,6 +216,10 @@ STUDY = Study(
     settings=settings,
     size=lambda s: s.size,
     size_keys="pretension.n/pretension.search_points",
+    size_detail=lambda s: (
+        f"{len(s.values)} pretensions x (3 + search_rounds x search_points^2 = "
+        f"{3 + s.rounds * s.points**2})"
+    ),
     key=key,
     compute=compute,
     summarise=summarise,

@@ -157,6 +157,9 @@ class Study(Generic[S]):
         ``limits.max_simulations``.
     size_keys : str
         The keys that set its size, named when the limit refuses it.
+    size_detail : callable
+        ``size_detail(settings) -> str``: how the size is counted (e.g. "34 masses x
+        61 stiffnesses + 1 without the TMD"), said when the limit refuses it.
     key : callable
         ``key(settings) -> str``: the study key (a hash of every input of its results;
         a results file with the same key is reused).
@@ -212,6 +215,7 @@ class Study(Generic[S]):
     options: tuple[Option, ...] = ()
     warnings: Callable[[S], list[str]] = lambda s: []
     tiny: tuple[str, ...] = ()
+    size_detail: Callable[[S], str] = lambda s: ""
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():

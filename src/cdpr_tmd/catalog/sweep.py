@@ -225,6 +225,10 @@ STUDY = Study(
     settings=settings,
     size=size,
     size_keys="sweep.mass_step/sweep.stiffness_step",
+    size_detail=lambda s: (
+        f"{s.masses.size} masses x {s.stiffnesses.size} stiffnesses + 1 without the TMD"
+        + (", the stiffness axis extended to sweep.extended_stiffness_max" if s.extended else "")
+    ),
     key=key,
     compute=compute,
     summarise=summarise,

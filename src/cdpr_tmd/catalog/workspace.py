@@ -199,6 +199,7 @@ STUDY = Study(
     settings=settings,
     size=size,
     size_keys="workspace.nx/workspace.ny",
+    size_detail=lambda s: f"{s.xs.size} x {s.ys.size} poses x 2, without and with the TMD",
     key=key,
     compute=compute,
     summarise=summarise,

@@ -512,31 +512,14 @@ def _grid_counts(cfg: dict) -> tuple[int, int, int, int]:
     return n_m, n_k, KEYS["workspace.nx"].check(w["nx"]), KEYS["workspace.ny"].check(w["ny"])
 
 
-def study_sizes(cfg: dict) -> dict[str, int]:
-    """Simulations each study of ``cfg`` needs: ``{"sweep": ..., "workspace": ...,
-    "linear": ..., "calibrate": ..., "amplitude": ...}`` (``calibrate``: at most), checked at load (:func:`check_limits`);
-    optimize is counted by :func:`optimize_study_size` and checked when it runs
-    (:func:`check_optimize_limits`).
-
-    The sweep counts its extended grid (masses x stiffnesses up to
-    ``max(stiffness_max, extended_stiffness_max)``, a superset of the stated one); the
-    workspace counts ``nx * ny`` poses twice (with and without the TMD); the linear
-    study :func:`linear_study_size`.
-    """
-    n_m, n_k, nx, ny = _grid_counts(cfg)
-    return {
-        "sweep": n_m * n_k,
-        "workspace": 2 * nx * ny,
-        "linear": linear_study_size(cfg),
-        "pretension": pretension_study_size(cfg),
-        "calibrate": calibrate_study_size(cfg),
-        "amplitude": amplitude_study_size(cfg),
-    }
-
-
 def check_limits(cfg: dict) -> None:
-    """Refuse study grids with more simulations than ``limits.max_simulations``, or
-    whose results would not fit in memory (:func:`check_memory`).
+    """Refuse, at load, a linear study (``cdpr-tmd linear --out``) of more simulations
+    than ``limits.max_simulations``, or whose results would not fit in memory
+    (:func:`check_memory`).  The declared studies (:mod:`cdpr_tmd.catalog`) are
+    counted by their declarations when they run (and by ``reproduce`` before its first
+    study); ``calibrate`` and ``optimize`` when they start
+    (:func:`check_calibrate_limits`, :func:`check_optimize_limits`): a large grid of
+    one study never refuses another command.
 
     Raises
     ------
@@ -547,67 +530,21 @@ def check_limits(cfg: dict) -> None:
     limit = KEYS["limits.max_simulations"].check(
         cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
     )
-    sizes = study_sizes(cfg)
-    n_m, n_k, nx, ny = _grid_counts(cfg)
-    hint = (
-        f"at most limits.max_simulations = {limit} are allowed (raise it with "
-        "--set limits.max_simulations=N or in [limits])"
-    )
-    if sizes["sweep"] > limit:
-        raise ConfigError(
-            "sweep.mass_step/sweep.stiffness_step",
-            f"the sweep grid has {n_m} masses x {n_k} stiffnesses (extended to "
-            f"max(sweep.stiffness_max, sweep.extended_stiffness_max)) = {sizes['sweep']} "
-            f"simulations; {hint}",
-        )
-    check_memory(
-        "sweep.mass_step/sweep.stiffness_step",
-        f"the sweep grid ({n_m} masses x {n_k} stiffnesses)",
-        sizes["sweep"],
-    )
-    if sizes["workspace"] > limit:
-        raise ConfigError(
-            "workspace.nx/workspace.ny",
-            f"the workspace grid has {nx} x {ny} poses x 2 (with and without TMD) = "
-            f"{sizes['workspace']} simulations; {hint}",
-        )
-    check_memory(
-        "workspace.nx/workspace.ny",
-        f"the workspace grid ({nx} x {ny} poses x 2, with and without TMD)",
-        sizes["workspace"],
-    )
-    if sizes["linear"] > limit:
+    n = linear_study_size(cfg)
+    if n > limit:
         raise ConfigError(
             "linear.n_mass_ratios/linear.search_points",
             f"the linear study has {linear_mass_ratios(cfg).size} mass ratios x (3 closed forms "
-            f"+ search_rounds x search_points^2) + 1 = {sizes['linear']} simulations; {hint}",
+            f"+ search_rounds x search_points^2) + 1 = {n} simulations; at most "
+            f"limits.max_simulations = {limit} are allowed (raise it with --set "
+            "limits.max_simulations=N or in [limits])",
         )
     check_memory(
         "linear.n_mass_ratios/linear.search_points",
         f"the linear study ({linear_mass_ratios(cfg).size} mass ratios x (3 closed forms "
         "+ search_rounds x search_points^2) + 1)",
-        sizes["linear"],
+        n,
     )
-    if sizes["pretension"] > limit:
-        raise ConfigError(
-            "pretension.n/pretension.search_points",
-            f"the pretension study has {pretension_values(cfg).size} pretensions x (3 + "
-            f"search_rounds x search_points^2) = {sizes['pretension']} simulations; {hint}",
-        )
-    check_memory(
-        "pretension.n/pretension.search_points",
-        f"the pretension study ({pretension_values(cfg).size} pretensions x (3 + "
-        "search_rounds x search_points^2))",
-        sizes["pretension"],
-    )
-    n_em = em_study_size(cfg) if "electromagnetic" in cfg else 0  # (not in study_sizes)
-    if n_em > limit:
-        raise ConfigError(
-            "electromagnetic.n_load_resistances",
-            f"the electromagnetic study has 2 x {em_load_resistances(cfg).size} load "
-            f"resistances + 3 = {n_em} simulations; {hint}",
-        )
-    check_memory("electromagnetic.n_load_resistances", "the study", n_em)
 
 
 def check_calibrate_limits(cfg: dict) -> int:

@@ -32,7 +32,6 @@ except ModuleNotFoundError:  # Python < 3.11
 
 from cdpr_tmd._util import shown
 from cdpr_tmd.config.grids import (
-    amplitude_axes,
     calibrate_settings,
     check_limits,
     linear_mass_ratios,
@@ -548,12 +547,13 @@ def load_config(
         for message in override_warnings(overrides):
             warn(message)
     validate_tree(cfg)
-    # The study grids are part of the configuration: refuse bad ones before any work.
+    # The grids of the studies not yet declared (linear, calibrate, optimize, which use
+    # the sweep and workspace grids too): refuse bad ones before any work.  A declared
+    # study (cdpr_tmd.catalog) checks its own keys and size when it runs.
     sweep_axes(cfg, extended=True)
     workspace_axes(cfg)
     linear_mass_ratios(cfg)
     calibrate_settings(cfg)
-    amplitude_axes(cfg)
     optimize_poses(cfg)  # the mass cap (optimize_bounds) is checked when optimize runs
     check_limits(cfg)
     return cfg

@@ -35,20 +35,22 @@ def resolve(
                     options=dict(options or {}))  # fmt: skip
 
 
-def check_size(study: Study, n: int, raw: Mapping[str, Any]) -> None:
+def check_size(study: Study, n: int, raw: Mapping[str, Any], detail: str = "") -> None:
     """Refuse a study of more than ``limits.max_simulations`` simulations, or whose
-    results would not fit in this machine's memory, naming the keys that set its size."""
+    results would not fit in this machine's memory, naming the keys that set its size
+    (and ``detail``: how its size is counted)."""
     limit = KEYS["limits.max_simulations"].check(
         raw.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
     )
+    how = f" ({detail})" if detail else ""
     if n > limit:
         raise ConfigError(
             study.size_keys,
-            f"the {study.name} study has up to {n} simulations; at most "
+            f"the {study.name} study has up to {n} simulations{how}; at most "
             f"limits.max_simulations = {limit} are allowed (raise it with --set "
             "limits.max_simulations=N or in [limits])",
         )
-    check_memory(study.size_keys, f"the {study.name} study", n)
+    check_memory(study.size_keys, f"the {study.name} study{how}", n)
 
 
 def prepare(study: Study, cfg, options: Mapping[str, Any] | None = None) -> tuple[Resolved, Any]:
@@ -59,7 +61,7 @@ def prepare(study: Study, cfg, options: Mapping[str, Any] | None = None) -> tupl
     if why is not None:
         raise ConfigError(why[0], f"the {study.name} study does not apply: {why[1]}")
     s = study.settings(r)
-    check_size(study, study.size(s), r.raw)
+    check_size(study, study.size(s), r.raw, study.size_detail(s))
     return r, s
 
 

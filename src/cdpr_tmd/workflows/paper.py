@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from cdpr_tmd._util import utc_now
+from cdpr_tmd._util import finite_or_none, utc_now
 from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
 from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
 from cdpr_tmd.errors import ConfigError
@@ -45,7 +45,7 @@ from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results, write_dataset
 from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond
 from cdpr_tmd.workflows.calibration import preset_residuals
 from cdpr_tmd.workflows.common import note, progress_bar  # noqa: F401  (re-exported)
-from cdpr_tmd.workflows.driver import resolve, run_study
+from cdpr_tmd.workflows.driver import prepare, resolve, run_study
 from cdpr_tmd.workflows.linear import tunings_comparison
 from cdpr_tmd.workflows.optimize import reproduce_section
 
@@ -174,8 +174,8 @@ def figures_study(
         "files": [str(p1), str(p2)],
         "responses": {
             label: {
-                "settling_time": _num(resp[f"settling_time_{label}"]),
-                "peak": _num(resp[f"peak_{label}"]),
+                "settling_time": finite_or_none(resp[f"settling_time_{label}"]),
+                "peak": finite_or_none(resp[f"peak_{label}"]),
                 "tmd_mass": resp.attrs[f"{label}_tmd_mass"]
                 if resp.attrs[f"{label}_tmd_enabled"]
                 else None,
@@ -243,11 +243,6 @@ def linear_analysis(case: Case, optimum: tuple[float | None, float | None]) -> d
     return out
 
 
-def _num(v) -> float | None:
-    f = float(v)
-    return None if f != f else f
-
-
 def reproduce(
     cfg: dict,
     out_dir: str | Path,
@@ -298,6 +293,7 @@ def reproduce(
             "([[tmd]]); several TMDs run in simulate, sweep (TMD 1 varied), workspace, "
             "optimize (optimize.tmd_count) and tmds (docs/several_tmds.md)",
         )
+    check_paper(cfg)
     if not paper_only:
         check_beyond(cfg)
     writable_folder(out_dir)
@@ -307,6 +303,18 @@ def reproduce(
     ):
         return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
                           chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+
+
+#: The declared studies of reproduce's paper part, with their options.
+PAPER_STUDIES = {"sweep": {"extended": True}, "workspace": {}, "amplitude": {}}
+
+
+def check_paper(cfg) -> None:
+    """Check the inputs and sizes of the declared studies of reproduce's paper part
+    (:data:`PAPER_STUDIES`) before the first runs: a ConfigError naming the key."""
+    r = resolve(cfg)
+    for name, options in PAPER_STUDIES.items():
+        prepare(get_study(name), r, options)
 
 
 @contextmanager
