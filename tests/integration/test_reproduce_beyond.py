@@ -35,12 +35,14 @@ SMALL = [
     "pretension.min=20", "pretension.max=200", "pretension.n=3",
     "pretension.search_points=3", "pretension.search_rounds=2",
     "platform3dof.n_samples=1501",
+    "rigidbody.nx=2", "rigidbody.ny=2", "rigidbody.t_max=40",
 ]  # fmt: skip
-STUDIES = ("electromagnetic", "platform3dof", "pretension", "tmds")
+STUDIES = ("electromagnetic", "platform3dof", "pretension", "rigidbody", "tmds")
 HEADINGS = {
     "electromagnetic": "### Electromagnetic TMD: settling time and harvested energy",
     "platform3dof": "### The 3-DOF translational platform against the 1-DOF model",
     "pretension": "### Cable pretension against a TMD",
+    "rigidbody": "### The platform as a rigid body against the 1-DOF model",
     "tmds": "### Several TMDs: one TMD against two of the same total mass",
 }
 
@@ -84,6 +86,7 @@ def test_the_report_has_one_subsection_per_study(run, first):
     for study, doc in (("electromagnetic", "docs/electromagnetic.md"),
                        ("platform3dof", "docs/platform_3dof.md"),
                        ("pretension", "docs/pretension.md"),
+                       ("rigidbody", "docs/rigid_body.md"),
                        ("tmds", "docs/several_tmds.md")):  # fmt: skip
         sec = _section(md, study)
         assert doc in sec
@@ -96,6 +99,10 @@ def test_the_report_has_one_subsection_per_study(run, first):
             assert f"]({name})" in sec
             assert (run / name).is_file()
     assert "Electromagnetic TMD: settling time and harvested energy" in html
+    # the rigid-body section says where the 1-DOF model holds, and counts what it cannot
+    # certify (status 1) rather than hiding it
+    rb = _section(md, "rigidbody")
+    assert "Where the paper's 1-DOF model holds" in rb and "not certified" in rb
     figures = s["figure_files"] + sum((b["figures"] for b in s["beyond"].values()), [])
     assert html.count("data:image/png;base64,") == sum(f.endswith(".png") for f in figures)
 
@@ -183,7 +190,7 @@ def test_a_study_that_does_not_apply_is_skipped_and_said_why():
 
     assert not_applicable(load_config()) == {}
     em = not_applicable(load_config(overrides=["tmd.kind=electromagnetic"]))
-    assert set(em) == {"platform3dof", "tmds"}
+    assert set(em) == {"platform3dof", "rigidbody", "tmds"}
     two = not_applicable(load_config(overrides=["tmd.2.mass=0.02"]))
     assert set(two) == {"electromagnetic", "platform3dof", "pretension"}
     check_beyond(load_config(overrides=["tmd.2.mass=0.02"]))  # the skipped ones unchecked

@@ -15,8 +15,8 @@ from cdpr_tmd.catalog import RunContext
 from cdpr_tmd.config import load_config
 from cdpr_tmd.workflows.driver import run_study
 
-GRID = ["workspace.nx=2", "workspace.ny=2", "workspace.x_min=0", "workspace.x_max=0.3",
-        "workspace.y_min=-0.3", "workspace.y_max=0", "solver.t_max=40"]  # fmt: skip
+GRID = ["rigidbody.nx=2", "rigidbody.ny=2", "workspace.x_min=0", "workspace.x_max=0.3",
+        "workspace.y_min=-0.3", "workspace.y_max=0", "rigidbody.t_max=40"]  # fmt: skip
 
 
 @pytest.mark.slow
@@ -48,9 +48,55 @@ def test_study_files_numbers_and_reuse(tmp_path):
         assert ds["settling_time_rigid_offset"].values[o] != pytest.approx(
             ds["settling_time_rigid_centre"].values[o], abs=1e-3
         )
+        # Every time is a certified settling or a last re-entry before rigidbody.t_max
+        # (status 1), never later than it; the counts say how many are which.
+        for run, st in s["stats"]["settling_time"].items():
+            t, status = ds[f"settling_time_{run}"].values, ds[f"status_{run}"].values
+            assert np.all(t[np.isfinite(t)] <= 40.0)
+            assert st["not_certified"] == np.count_nonzero(np.isfinite(t) & (status == 1))
+            assert st["not_settled"] == np.count_nonzero(~np.isfinite(t))
+        # The 1-DOF model holds exactly at the centre, so at least that pose is within.
+        h = s["stats"]["holds"]["tmd"]
+        assert h["n_within"] >= 1 and h["farthest_within"] >= 0.0
+        rel = abs(
+            ds["settling_time_rigid_centre"].values / ds["settling_time_1dof_tmd"].values - 1
+        )
+        assert h["largest"] == pytest.approx(np.nanmax(rel))
+        assert h["n_within"] == np.count_nonzero(rel <= 0.05)
+    assert s["t_max"] == 40.0 and s["grid"] == [2, 2]
+    md = (tmp_path / "rigidbody.md").read_text()
+    assert "Where the paper's 1-DOF model holds" in md and "not certified" in md
     again = run_study("rigidbody", cfg, RunContext(tmp_path, quiet=True))
     assert again["n_computed"] == 0
     assert again["stats"] == s["stats"]
+
+
+def test_its_pose_grid_and_t_max_are_its_own():
+    """The study's poses are rigidbody.nx x rigidbody.ny over the workspace extent (the
+    workspace study's nx, ny untouched), its simulations run to rigidbody.t_max, and
+    the grid is checked naming its key."""
+    from cdpr_tmd.catalog import get_study
+    from cdpr_tmd.errors import ConfigError
+    from cdpr_tmd.workflows.driver import prepare
+
+    cfg = load_config(None, ["rigidbody.nx=3", "rigidbody.ny=4", "rigidbody.t_max=123"])
+    _, s = prepare(get_study("rigidbody"), cfg)
+    w = cfg["workspace"]
+    assert s.xs == tuple(np.round(np.linspace(w["x_min"], w["x_max"], 3), 12))
+    assert s.ys == tuple(np.round(np.linspace(w["y_min"], w["y_max"], 4), 12))
+    assert s.case.solver.t_max == 123.0 and s.size == 8 * 12
+    assert cfg["workspace"]["nx"] == 25  # the workspace study's grid is not this one
+    with pytest.raises(ConfigError, match="rigidbody.nx"):
+        prepare(get_study("rigidbody"), load_config(None, ["rigidbody.nx=1"]))
+
+
+def test_it_is_one_of_reproduces_studies_and_skips_an_electromagnetic_tmd():
+    from cdpr_tmd.workflows.beyond import beyond
+    from cdpr_tmd.workflows.driver import not_applicable
+
+    assert "rigidbody" in beyond()
+    cfg = load_config(None, ["tmd.kind=electromagnetic"])
+    assert "mechanical" in not_applicable(cfg)["rigidbody"]
 
 
 def test_study_size_limit_exits_2():

@@ -119,12 +119,12 @@ def lines(s: dict) -> list[str]:
 
 
 def applies(case: Case) -> tuple[str, str] | None:
-    from cdpr_tmd.model.case import EM_SYSTEM_KINDS
+    from cdpr_tmd.model.systems import candidates
 
     if len(case.tmds) > 1:
         return "tmd", ("it makes the configured TMD electromagnetic, and several TMDs must "
                        "each be mechanical")  # fmt: skip
-    if case.model not in EM_SYSTEM_KINDS:
+    if not any(s.takes("electromagnetic", 1) for s in candidates(case.model)):
         return "model.kind", f'model.kind = "{case.model}" has no electromagnetic variant'
     return None
 

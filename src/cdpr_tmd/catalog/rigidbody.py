@@ -1,11 +1,14 @@
 """The platform as a rigid body (``cdpr-tmd rigidbody``, ``docs/rigid_body.md``): over
-the ``[workspace]`` pose grid, the rigid platform against the 1-DOF model without and
-with the TMD, its lowest out-of-plane frequency, the TMD's placement and the assumed
-inertia.  Not one of ``reproduce``'s studies (the built-in 25 x 25 grid takes about 20
+its own pose grid (``rigidbody.nx`` x ``rigidbody.ny`` over the ``[workspace]`` extent),
+the rigid platform against the 1-DOF model without and with the TMD, its lowest
+out-of-plane frequency, the TMD's placement and the assumed inertia.  One of
+``reproduce``'s studies beyond the paper: the built-in 5 x 5 grid with
+``rigidbody.t_max`` keeps its cost small (the 25 x 25 workspace grid took about 20
 minutes on a 2-core machine)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +17,8 @@ from matplotlib.figure import Figure
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
 from cdpr_tmd.config.grids import workspace_axes
+from cdpr_tmd.config.keys import KEYS
+from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.output.plots import drawing, finite_or_nan, grid_map, plt, status_masks
 from cdpr_tmd.output.report import fmt_num
@@ -30,7 +35,8 @@ from cdpr_tmd.studies.rigid_body import (
 
 @dataclass(frozen=True)
 class RigidBodySettings:
-    """The study's inputs: the case, the pose axes (m) and the configuration text."""
+    """The study's inputs: the case (its solver's ``t_max`` already
+    ``rigidbody.t_max``), the pose axes (m) and the configuration text."""
 
     case: Case
     xs: tuple[float, ...]
@@ -43,12 +49,41 @@ class RigidBodySettings:
         return PER_POSE * len(self.xs) * len(self.ys)
 
 
+def pose_axes(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The study's pose grid: ``rigidbody.nx`` x ``rigidbody.ny`` poses over the
+    ``[workspace]`` extent, ends included, as x (m, shape (nx,)) and y (m, shape (ny,));
+    a count of 1 over an extent that is not a point is refused naming its key."""
+    w, own = cfg["workspace"], cfg["rigidbody"]
+    counts = {}
+    for a in ("x", "y"):
+        n = KEYS[f"rigidbody.n{a}"].check(own[f"n{a}"])
+        if n == 1 and w[f"{a}_max"] != w[f"{a}_min"]:
+            raise ConfigError(f"rigidbody.n{a}", "must be >= 2 when the extent is not a point")
+        counts[f"n{a}"] = n
+    return workspace_axes({"workspace": {**w, **counts}})
+
+
 def settings(r: Resolved) -> RigidBodySettings:
-    """From ``[workspace]``; a TMD the rigid-body model cannot take is refused (naming
-    its key)."""
+    """From ``[rigidbody]`` and the ``[workspace]`` extent; a TMD the rigid-body model
+    cannot take is refused (naming its key)."""
     rigid_case(r.case)
-    xs, ys = workspace_axes(r.raw)
-    return RigidBodySettings(r.case, tuple(map(float, xs)), tuple(map(float, ys)), r.toml)
+    xs, ys = pose_axes(r.raw)
+    t_max = KEYS["rigidbody.t_max"].check(r.raw["rigidbody"]["t_max"])
+    case = r.case.replace(solver=dataclasses.replace(r.case.solver, t_max=t_max))
+    return RigidBodySettings(case, tuple(map(float, xs)), tuple(map(float, ys)), r.toml)
+
+
+def applies(case: Case) -> tuple[str, str] | None:
+    """Why the rigid-body model cannot run the configured case (the key and the reason:
+    an electromagnetic TMD, or a robot whose equilibrium tensions leave a moment on the
+    platform), or None."""
+    if case.tmd.electromagnetic:
+        return "tmd.kind", "the rigid-body model takes mechanical TMDs only"
+    try:
+        rigid_case(case)
+    except ConfigError as exc:
+        return str(exc.key), exc.message
+    return None
 
 
 def key(s: RigidBodySettings) -> str:
@@ -66,16 +101,56 @@ def summarise(s: RigidBodySettings, ds) -> dict:
     return {
         "x": [s.xs[0], s.xs[-1]],
         "y": [s.ys[0], s.ys[-1]],
+        "grid": [len(s.xs), len(s.ys)],
         "n_poses": len(s.xs) * len(s.ys),
+        "t_max": s.case.solver.t_max,
         "stats": rigid_body_summary(ds),
     }
 
 
 def lines(s: dict) -> list[str]:
-    out = [f"  {name}: worst {fmt(r['worst'], ' s', 4)}, mean {fmt(r['mean'], ' s', 4)}"
+    out = [f"  {name}: worst {fmt(r['worst'], ' s', 4)}, mean {fmt(r['mean'], ' s', 4)}, "
+           f"{r['not_settled']} not settled, {r['not_certified']} not certified of {s['n_poses']}"
            for name, r in s["stats"]["settling_time"].items()]  # fmt: skip
     out.append(f"  best placement: {s['stats']['best_placement']}")
     return out
+
+
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100.0 * v:.3g} %"
+
+
+def _dist(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.3g} m"
+
+
+def holds_text(st: dict) -> str:
+    """Where the paper's 1-DOF model holds and where it does not, in the study's numbers
+    (``stats``: :func:`~cdpr_tmd.studies.rigid_body.rigid_body_summary`)."""
+    no, tm = st["holds"]["no_tmd"], st["holds"]["tmd"]
+    fr = st["frequency_ratio_rigid_over_3dof"]
+    tol = _pct(tm["within"])
+    inside = (
+        f"at every grid pose within {_dist(tm['nearest_outside'])} of the frame centre (exclusive)"
+        if tm["nearest_outside"] is not None
+        else "at every grid pose"
+    )
+    where = tm["largest_at"]
+    every = no["n_within"] == no["n_poses"]
+    verdict = ("holds without a TMD" if every else
+               f"holds without a TMD at {no['n_within']} of {no['n_poses']} poses") + (
+        ", and with the TMD at every pose" if tm["n_within"] == tm["n_poses"]
+        else ", and with the TMD only near the centre: not for workspace-level TMD design")  # fmt: skip
+    return (
+        f"Where the paper's 1-DOF model holds (settling time within {tol} of the rigid "
+        f"body's): without a TMD at {no['n_within']} of {no['n_poses']} poses (largest "
+        f"difference {_pct(no['largest'])}); with the TMD at the centre at {tm['n_within']} "
+        f"of {tm['n_poses']} poses, {inside}. Where it does not: farther out, the heave "
+        f"tilts the platform and the TMD no longer sees the 1-DOF structure; the largest "
+        f"difference with the TMD is {_pct(tm['largest'])} at ({where[0]:g}, {where[1]:g}) m, "
+        f"and the lowest out-of-plane frequency is {fr['min']:.3g} to {fr['max']:.3g} times "
+        f"the 3-DOF model's. So on this grid the 1-DOF model {verdict}."
+    )
 
 
 # -- figures and report section ----------------------------------------
@@ -126,21 +201,24 @@ def report(summary: dict) -> list[tuple]:
         (
             "p",
             f"Pose grid x in [{summary['x'][0]:g}, {summary['x'][1]:g}] m, y in "
-            f"[{summary['y'][0]:g}, {summary['y'][1]:g}] m ({summary['n_poses']} poses); "
-            f"{summary['n_simulations']} simulations. Settling times of z1 (s): worst over "
-            "the grid (n/a if a pose did not settle), mean over the settled poses, at the "
-            "centre and at the farthest corner. Where the rigid body's nearly undamped tilt "
-            "keeps the energy above the band energy up to solver.t_max, the time is the "
-            "last re-entry into the band before t_max (not certified; status 1 in the "
-            "results file).",
+            f"[{summary['y'][0]:g}, {summary['y'][1]:g}] m ({summary['grid'][0]} x "
+            f"{summary['grid'][1]} = {summary['n_poses']} poses, rigidbody.nx x "
+            f"rigidbody.ny); {summary['n_simulations']} simulations of "
+            f"{summary['t_max']:g} s (rigidbody.t_max). Settling times of z1 (s): worst "
+            "over the grid (n/a if a pose did not settle), mean over the settled poses, at "
+            "the centre and at the farthest corner. Where the rigid body's nearly undamped "
+            "tilt (robot.rotational_damping = 0 by default) keeps the energy above the band "
+            "energy up to rigidbody.t_max, the time is the last re-entry into the band "
+            "before t_max: z1 stayed in the band from then to t_max, but the time is not "
+            "certified (status 1 in the results file; counted as not certified).",
         ),
     ]
     rows = []
     for name, r in ts.items():
         rows.append([name, fmt_num(r["worst"]), fmt_num(r["mean"]), fmt_num(r["at_pose"]),
-                     fmt_num(r["at_corner"]), str(r["not_settled"])])  # fmt: skip
-    blocks.append(("table", ["model / TMD", "worst", "mean", "centre", "corner", "not settled"],
-                   rows))  # fmt: skip
+                     fmt_num(r["at_corner"]), str(r["not_settled"]), str(r["not_certified"])])  # fmt: skip
+    blocks.append(("table", ["model / TMD", "worst", "mean", "centre", "corner", "not settled",
+                             "not certified"], rows))  # fmt: skip
     blocks.append(
         ("table", ["lowest out-of-plane frequency (rad/s)", "min", "max", "mean"],
          [[n, fmt_num(r["min"]), fmt_num(r["max"]), fmt_num(r["mean"])] for n, r in fr.items()])
@@ -151,19 +229,20 @@ def report(summary: dict) -> list[tuple]:
         text += (f" Settling time with the TMD at the centre, rigid body / 1-DOF model: "
                  f"{fmt_num(ratio['min'])} to {fmt_num(ratio['max'])} over the grid.")  # fmt: skip
     blocks.append(("p", text))
+    blocks.append(("p", holds_text(st)))
     return blocks
 
 
 STUDY = Study(
     name="rigidbody",
     title="cdpr-tmd: the platform as a rigid body",
-    help="over the workspace grid, the platform as a rigid body against the 1-DOF model: "
+    help="over its pose grid ([rigidbody]), the platform as a rigid body against the 1-DOF model: "
     "lowest out-of-plane frequency, settling times without and with the TMD, its "
     "placement and the assumed inertia",
     docs="docs/rigid_body.md",
     settings=settings,
     size=lambda s: s.size,
-    size_keys="workspace.nx/workspace.ny",
+    size_keys="rigidbody.nx/rigidbody.ny",
     key=key,
     compute=compute,
     summarise=summarise,
@@ -171,6 +250,6 @@ STUDY = Study(
     figures=figures,
     report=report,
     lines=lines,
-    in_reproduce=False,
-    tiny=("workspace.nx=2", "workspace.ny=2", "solver.t_max=40"),
+    applies=applies,
+    tiny=("rigidbody.nx=2", "rigidbody.ny=2", "rigidbody.t_max=40"),
 )

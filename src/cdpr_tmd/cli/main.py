@@ -141,15 +141,10 @@ def _simulate(args: argparse.Namespace) -> int:
     summary.update(
         {k: summary["parameters"][k] for k in ("rest_lengths", "cable_stiffness", "cable_damping")}
     )
-    from cdpr_tmd.model.validity import validity_warnings
+    from cdpr_tmd.model.validity import tmd_strokes, validity_warnings
 
-    stroke = None
-    if traj is not None and case.tmd.enabled:
-        import numpy as np
-
-        # Samples after a failed run's last step are NaN (not computed): leave them out.
-        d = np.abs(traj.z2 - traj.z1)
-        stroke = float(np.max(d[~np.isnan(d)], initial=0.0))
+    # Every TMD's stroke (samples after a failed run's last step are NaN: left out).
+    stroke = tmd_strokes(case, traj.y) if traj is not None and case.tmds else None
     summary["warnings"] = validity_warnings(case, result.peak, stroke)
     if case.system_kind == "nonlinear_em":
         from cdpr_tmd.model.electromagnetic import energy_accounts

@@ -85,6 +85,9 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="linear: points per axis of each (k_a, b_a) grid of the time-domain optimum search"),
     _k("linear", "search_rounds", INTEGER, "", 1, 20,
        doc="linear: grids per mass ratio (the coarse one, then refinements around the best)"),
+    _k("linear", "mode", INTEGER, "", 1, 3,
+       doc="linear: out-of-plane mode the TMD is tuned for (its modal mass and frequency), "
+       "1 = the lowest; model.kind = \"rigid_body\" has 3 (by frequency), the point models 1"),
     _k("pretension", "min", NUMBER, "N", 0.0, 1e6, lo_open=True,
        doc="pretension study: smallest cable pretension (every cable)"),
     _k("pretension", "max", NUMBER, "N", 0.0, 1e6, lo_open=True,
@@ -233,6 +236,16 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="3-DOF study: time from the impulse over which the in-plane motion is sampled"),
     _k("platform3dof", "n_samples", INTEGER, "", 2, 1_000_000,
        doc="3-DOF study: samples of each in-plane response over the window (ends included)"),
+    _k("rigidbody", "nx", INTEGER, "", 1, 200,
+       doc="rigid-body study: pose grid, number of x values over the workspace extent (ends "
+       "included; 1 only when workspace.x_min = workspace.x_max)"),
+    _k("rigidbody", "ny", INTEGER, "", 1, 200,
+       doc="rigid-body study: pose grid, number of y values over the workspace extent (ends "
+       "included; 1 only when workspace.y_min = workspace.y_max)"),
+    _k("rigidbody", "t_max", NUMBER, "s", 0.0, 1e7, lo_open=True,
+       doc="rigid-body study: simulated time of each of its simulations (in place of "
+       "solver.t_max; an undamped tilt keeps a run from certifying its settling, so it runs "
+       "to this time)"),
     _k("limits", "max_simulations", INTEGER, "", 1, 10**12,
        doc="most simulations a study may have: sweep masses x stiffnesses (extended grid), "
        "workspace nx x ny x 2 (with and without TMD), linear 1 + mass ratios x (3 + "

@@ -19,6 +19,7 @@ from cdpr_tmd.model.cables import CableSet
 from cdpr_tmd.model.geometry import PlanarCDPR
 from cdpr_tmd.model.params import (
     EM_FIELDS,
+    MODEL_KINDS,
     PAPER_DAMPING_LAW,
     PAPER_STIFFNESS_LAW,
     PARAMETERS,
@@ -40,21 +41,9 @@ DEFAULT_TMD_DAMPING = 0.25
 #: Smallest cable tension (N) of the 3-DOF model's static equilibrium; docs/platform_3dof.md.
 DEFAULT_TENSION_MIN = 5.0
 
-#: ``model.kind`` -> the model that runs it with an electromagnetic TMD
-#: (:attr:`Case.system_kind`); a model not listed has no electromagnetic variant.
-EM_SYSTEM_KINDS = {"nonlinear": "nonlinear_em", "nonlinear_em": "nonlinear_em"}
-#: Most TMDs one case may carry (``[[tmd]]``); the models with several TMDs are
-#: ``nonlinear_<n>tmd`` for n = 2 .. MAX_TMDS (``docs/several_tmds.md``).
+#: Most TMDs one case may carry (``[[tmd]]``); which model carries how many is each
+#: model's own declaration (``System.max_tmds``, ``docs/several_tmds.md``).
 MAX_TMDS = 3
-#: The models that run several TMDs, by capacity (:attr:`Case.system_kind`).
-MULTI_TMD_KINDS = {n: f"nonlinear_{n}tmd" for n in range(2, MAX_TMDS + 1)}
-#: The rigid-body platform model (``docs/rigid_body.md``): it alone takes a TMD off the
-#: platform centre (``tmd.position``) and carries up to :data:`MAX_TMDS` TMDs itself.
-RIGID_BODY_KIND = "rigid_body"
-#: Relative tolerance of the in-plane moment balance the rigid-body model needs at the
-#: pose (the moment about z of the equilibrium tensions, relative to the largest
-#: tension times the platform's size).
-MOMENT_TOL = 1e-9
 
 #: The configuration key (or section) each non-scalar field of a Case comes from.
 _FIELD_KEYS = {
@@ -143,7 +132,7 @@ class Case:
     excitation: Excitation = field(default_factory=lambda: Excitation("impulse", DEFAULT_IMPULSE))
     settling: Settling = field(default_factory=Settling)
     solver: Solver = field(default_factory=Solver)
-    model: str = "nonlinear"
+    model: str = MODEL_KINDS[0]  # the paper's model, model.kind's default
     tension_min: float = DEFAULT_TENSION_MIN
     extra_tmds: tuple[TMD, ...] = ()
     inertia: float | tuple[float, float, float] = 0.0
@@ -180,6 +169,7 @@ class Case:
                 )
             pts = tuple(P["robot.pretension"].check(v) for v in pt)
         object.__setattr__(self, "pretension", pts)
+        self._check_tmds()
         cables = self.cables()  # checks the pose
         for key, values in (
             ("cable.stiffness", cables.stiffness),
@@ -194,35 +184,10 @@ class Case:
                         f"{cables.rest_lengths[i]:.4g} m); the value must be in "
                         f"{decl.range_text()} at every cable",
                     )
-        self._check_tmds()
-        self._check_rigid_body()
-        if self.tmd.electromagnetic and self.model not in EM_SYSTEM_KINDS:
-            raise ConfigError(
-                "tmd.kind",
-                f'"electromagnetic" is not available with model.kind = "{self.model}" '
-                f"(available with {', '.join(sorted(EM_SYSTEM_KINDS))}); the linear analysis "
-                "takes an electromagnetic TMD with tmd.inductance = 0 and tmd.friction = 0 "
-                "as its equivalent viscous damper b_a + K^2 / (R_c + R_l) "
-                "(docs/electromagnetic.md)",
-            )
-        if self.model == "linear":
-            if cables.linear_stiffness() <= 0.0:
-                raise ConfigError(
-                    "robot.pretension",
-                    "the linear model's stiffness sum(pt/l0) is zero: pretension must be > 0",
-                )
-        elif self.model in ("translational_3dof", RIGID_BODY_KIND):
-            from cdpr_tmd.model.tensions import equilibrium_tensions
-
-            dist = equilibrium_tensions(self)  # raises naming tension.minimum and the pose
-            if self.model == RIGID_BODY_KIND:
-                self._check_moment_balance(dist)
-        elif np.all(cables.pretension == 0.0) and np.all(cables.stiffness == 0.0):
-            raise ConfigError(
-                "robot.pretension",
-                "zero pretension with zero cable stiffness gives no restoring force; "
-                "set robot.pretension > 0 or cable.stiffness > 0",
-            )
+        system = self.system  # the model that runs it (tmd.kind / model.kind named)
+        self._check_rigid_body(system)
+        if system.check_case is not None:
+            system.check_case(self)
 
     def _check_tmds(self) -> None:
         """The conditions on :attr:`extra_tmds` (each named by its ``[[tmd]]`` entry)."""
@@ -249,22 +214,11 @@ class Case:
             raise ConfigError("tmd[1].enabled", "with several TMDs the first must be enabled")
         if self.tmd.kind != "mechanical":
             raise ConfigError("tmd[1].kind", 'several TMDs must each be "mechanical"')
-        multi = ("nonlinear", RIGID_BODY_KIND, *MULTI_TMD_KINDS.values())
-        if self.model not in multi:
-            raise ConfigError(
-                "model.kind",
-                f'{n} TMDs need model.kind = "nonlinear" (the paper\'s cable model, run by '
-                f'"{MULTI_TMD_KINDS[n]}") or "{RIGID_BODY_KIND}", got "{self.model}"',
-            )
-        cap = tmd_capacity(self.model)
-        if cap is not None and cap < n:
-            raise ConfigError(
-                "model.kind", f'"{self.model}" carries at most {cap} TMDs, the case has {n}'
-            )
 
-    def _check_rigid_body(self) -> None:
+    def _check_rigid_body(self, system) -> None:
         """``robot.inertia`` (a real body) and each TMD's ``tmd.position`` (on the
-        platform for the rigid-body model, the centre for the point models)."""
+        platform for a model whose TMDs may sit off the centre, ``System.tmd_positions``;
+        the centre for the point models)."""
         I = self.inertia
         if np.ndim(I) == 0:
             if check_finite("robot.inertia", I) != 0.0:
@@ -300,11 +254,16 @@ class Case:
             if t.position == (0.0, 0.0):
                 continue
             key = f"tmd[{j}].position" if many else "tmd.position"
-            if self.model != RIGID_BODY_KIND:
+            if not system.tmd_positions:
+                from cdpr_tmd.model.systems import systems
+
+                off = " or ".join(
+                    f'"{k}"' for k, m in sorted(systems().items()) if m.tmd_positions
+                )
                 raise ConfigError(
                     key,
                     f'must be the centre [0, 0] with model.kind = "{self.model}" (a point '
-                    f'platform); a TMD off the centre needs model.kind = "{RIGID_BODY_KIND}", '
+                    f"platform); a TMD off the centre needs model.kind = {off}, "
                     f"got {list(t.position)}",
                 )
             if not self.robot.on_platform(t.position):
@@ -314,28 +273,11 @@ class Case:
                     f"{list(t.position)} m lies outside the platform (the hull of "
                     f"robot.platform_anchors, {ax:g} m x {ay:g} m)",
                 )
-        if self.model == RIGID_BODY_KIND and np.any(self.platform_inertia <= 0.0):
+        if "inertia" in system.case_fields and np.any(self.platform_inertia <= 0.0):
             raise ConfigError(
                 "robot.inertia",
                 "the platform anchors span no area, so the thin-plate default has a zero "
                 "moment of inertia: give robot.inertia = [I_x, I_y, I_z]",
-            )
-
-    def _check_moment_balance(self, dist) -> None:
-        """The rigid-body model needs the equilibrium tensions (a force balance) to
-        balance the moment about z too; robots whose platform is a scaled copy of the
-        frame (the built-in one) do at every pose."""
-        b = np.array(self.robot.platform_anchors)
-        u = dist.directions
-        moment = float(np.sum(dist.tensions * (b[:, 0] * u[:, 1] - b[:, 1] * u[:, 0])))
-        scale = float(np.max(np.abs(dist.tensions))) * max(max(self.robot.platform_size()), 1e-9)
-        if abs(moment) > MOMENT_TOL * scale:
-            raise ConfigError(
-                "robot.platform_anchors",
-                f"at (x={self.x:g} m, y={self.y:g} m) the equilibrium tensions (a force "
-                f"balance, docs/platform_3dof.md) leave a moment of {moment:.3g} N m about z "
-                f'on the platform: model.kind = "{RIGID_BODY_KIND}" needs a pose where they '
-                "balance it (docs/rigid_body.md)",
             )
 
     # -- derived quantities -------------------------------------------------------
@@ -359,16 +301,21 @@ class Case:
         return (self.tmd, *self.extra_tmds)
 
     @property
+    def system(self):
+        """The registered model (:class:`~cdpr_tmd.model.systems.spec.System`) that
+        simulates this case: the one :func:`cdpr_tmd.model.systems.select` picks from
+        ``model``, the TMD kind and the TMD count (e.g. an electromagnetic TMD runs the
+        model's electromagnetic variant, several TMDs a model that carries them), each
+        model declaring when it is selected."""
+        from cdpr_tmd.model.systems import select
+
+        return select(self.model, self.tmd.kind, len(self.tmds))
+
+    @property
     def system_kind(self) -> str:
-        """The registered model (:mod:`cdpr_tmd.model.systems`) that simulates this case:
-        ``model`` itself, except that an enabled electromagnetic TMD selects the
-        model's electromagnetic variant (:data:`EM_SYSTEM_KINDS`) and several TMDs
-        select ``"nonlinear_<n>tmd"`` (:data:`MULTI_TMD_KINDS`)."""
-        if self.tmd.electromagnetic:
-            return EM_SYSTEM_KINDS[self.model]
-        if self.extra_tmds and self.model == "nonlinear":
-            return MULTI_TMD_KINDS[len(self.tmds)]
-        return self.model
+        """``Case.system.kind``: the ``model.kind`` of the registered model that
+        simulates this case."""
+        return self.system.kind
 
     def rest_lengths(self) -> np.ndarray:
         """Cable rest lengths l0 at the pose (m), shape (n_cables,)."""
@@ -381,7 +328,7 @@ class Case:
         (:func:`~cdpr_tmd.model.tensions.equilibrium_tensions`)."""
         l0 = self.rest_lengths()
         pretension = np.asarray(self.pretension, dtype=float)
-        if self.model in ("translational_3dof", RIGID_BODY_KIND):
+        if "tension_min" in self.system.case_fields:
             from cdpr_tmd.model.tensions import equilibrium_tensions
 
             pretension = equilibrium_tensions(self).tensions
@@ -397,7 +344,7 @@ class Case:
         ``sqrt(sum(T_i / l0_i) / m_e)`` with the tensions of :meth:`cables`; for the
         ``rigid_body`` model its lowest out-of-plane mode
         (:func:`~cdpr_tmd.model.rigid_platform.out_of_plane_modes`)."""
-        if self.model == RIGID_BODY_KIND:
+        if self.system.n_modes > 1:
             from cdpr_tmd.model.rigid_platform import out_of_plane_modes
 
             return out_of_plane_modes(self)[0]["frequency_rad_s"]
@@ -494,7 +441,7 @@ class Case:
                         "inertia": self.platform_inertia.tolist(),
                         "rotational_damping": self.rotational_damping,
                     }
-                    if self.model == RIGID_BODY_KIND
+                    if "inertia" in self.system.case_fields
                     else {}
                 ),
             },
@@ -525,12 +472,3 @@ class Case:
             "model": self.model,
             "units": units,
         }
-
-
-def tmd_capacity(kind: str) -> int | None:
-    """How many TMDs the model ``kind`` carries when it is one of the several-TMD models
-    (:data:`MULTI_TMD_KINDS`); None for any other model."""
-    for n, k in MULTI_TMD_KINDS.items():
-        if k == kind:
-            return n
-    return None

@@ -98,11 +98,12 @@ class LinearTMDSystem:
         return np.abs(1.0 / zs)
 
 
-def linear_parameters(case: Case) -> LinearTMDSystem:
+def linear_parameters(case: Case, mode: int = 1) -> LinearTMDSystem:
     """Linearise a case about z = 0: ``k_e = sum(T_i/l0_i)`` (the tensions the model
     runs with, :meth:`~cdpr_tmd.model.case.Case.cables`: the pretensions, or the
     in-plane equilibrium's for ``translational_3dof``), ``b_e = b_r``; for
-    ``rigid_body``, the lowest out-of-plane mode as the TMD's point sees it
+    ``rigid_body``, the out-of-plane mode ``mode`` (``linear.mode``: 1 = the lowest,
+    up to 3) as the TMD's point sees it
     (:func:`~cdpr_tmd.model.rigid_platform.modal_structure`: modal mass, stiffness and
     damping).
 
@@ -115,8 +116,20 @@ def linear_parameters(case: Case) -> LinearTMDSystem:
     ConfigError
         Key ``tmd.inductance`` or ``tmd.friction`` if an electromagnetic TMD has one
         (the linear system has no current state and no friction); key ``tmd`` for a
-        case with several TMDs (:func:`linear_tmds` takes them).
+        case with several TMDs (:func:`linear_tmds` takes them); key ``linear.mode``
+        for a mode the model does not have.
     """
+    n_modes = case.system.n_modes  # the model's out-of-plane modes (System.n_modes)
+    if (
+        isinstance(mode, bool)
+        or not isinstance(mode, (int, np.integer))
+        or not (1 <= mode <= n_modes)
+    ):
+        raise ConfigError(
+            "linear.mode",
+            f'must be an integer in [1, {n_modes}] with model.kind = "{case.model}" (its '
+            f"out-of-plane modes, 1 = the lowest), got {mode!r}",
+        )
     if case.extra_tmds:
         raise ConfigError(
             "tmd",
@@ -134,10 +147,10 @@ def linear_parameters(case: Case) -> LinearTMDSystem:
                     "its equivalent viscous damper b_a + K^2 / (R_c + R_l))",
                 )
     m_e, k_e, b_e = case.platform_mass, cables.linear_stiffness(), case.air_damping
-    if case.model == "rigid_body":
+    if n_modes > 1:  # a rotating platform: the mode as the TMD's point sees it
         from cdpr_tmd.model.rigid_platform import modal_structure
 
-        m_e, k_e, b_e = modal_structure(case)
+        m_e, k_e, b_e = modal_structure(case, int(mode) - 1)
     return LinearTMDSystem(
         m_e=m_e,
         k_e=k_e,

@@ -28,8 +28,34 @@ BAND_SAFETY = 0.99
 #: numerical minimum of the potential.
 BAND_CHECKS = (1e-2, 1e-1)
 
+#: Relative tolerance of the in-plane moment balance the rigid-body model needs at the
+#: pose (the moment about z of the equilibrium tensions, relative to the largest
+#: tension times the platform's size).
+MOMENT_TOL = 1e-9
+
 #: The coordinates other than the heave (x, y, rx, ry, rz).
 _REST = [0, 1, 3, 4, 5]
+
+
+def check_rigid_case(case) -> None:
+    """The rigid-body model's conditions on a case: the in-plane equilibrium at the
+    pose (a ConfigError naming ``tension.minimum``), whose tensions (a force balance)
+    must balance the moment about z too (else a ConfigError naming
+    ``robot.platform_anchors``; robots whose platform is a scaled copy of the frame,
+    the built-in one, do at every pose)."""
+    dist = equilibrium_tensions(case)
+    b = np.array(case.robot.platform_anchors)
+    u = dist.directions
+    moment = float(np.sum(dist.tensions * (b[:, 0] * u[:, 1] - b[:, 1] * u[:, 0])))
+    scale = float(np.max(np.abs(dist.tensions))) * max(max(case.robot.platform_size()), 1e-9)
+    if abs(moment) > MOMENT_TOL * scale:
+        raise ConfigError(
+            "robot.platform_anchors",
+            f"at (x={case.x:g} m, y={case.y:g} m) the equilibrium tensions (a force "
+            f"balance, docs/platform_3dof.md) leave a moment of {moment:.3g} N m about z "
+            f'on the platform: model.kind = "{case.model}" needs a pose where they '
+            "balance it (docs/rigid_body.md)",
+        )
 
 
 def pose_data(case):

@@ -102,7 +102,36 @@ def linear_force_deviation(case: Case, z: float) -> float:
     return abs(nonlinear - linear) / linear
 
 
-def validity_warnings(case: Case, peak: float, stroke: float | None = None) -> list[str]:
+def tmd_strokes(case: Case, y) -> list[float]:
+    """The TMD stroke, one definition for every model and every TMD: the largest
+    ``|z_j - zP_j|`` of each TMD j of ``case.tmds`` (m), its mass's displacement relative
+    to its point on the platform (``System.strokes``: ``z_j - z1`` on a point platform,
+    the tilted platform's point on the rigid body), over the finite samples; NaN for a
+    TMD with no finite sample.
+
+    Parameters
+    ----------
+    case : Case
+    y : ndarray (n, n_states) or mapping
+        Samples of the model's states (``Trajectory.y``), or state name -> samples
+        (n,) (a state not given is NaN: a stroke that needs it is NaN).
+    """
+    system = case.system
+    if not isinstance(y, np.ndarray):
+        cols = {k: np.asarray(v, dtype=float) for k, v in y.items()}
+        n = len(next(iter(cols.values()))) if cols else 0
+        y = np.column_stack([cols.get(name, np.full(n, np.nan)) for name in system.states])
+    d = np.abs(system.strokes(case, y))
+    out = []
+    for col in d.T:
+        fin = col[np.isfinite(col)]
+        out.append(float(fin.max()) if fin.size else math.nan)
+    return out
+
+
+def validity_warnings(
+    case: Case, peak: float, stroke: float | list[float] | None = None
+) -> list[str]:
     """Warnings, one sentence each, for a response that leaves the model's domain.
 
     Parameters
@@ -111,8 +140,9 @@ def validity_warnings(case: Case, peak: float, stroke: float | None = None) -> l
         The simulated case (pose, robot, cables, TMD, model kind).
     peak : float
         Largest |z1| of the response, m.  A non-finite peak gives a warning.
-    stroke : float, optional
-        Largest TMD stroke |z2 - z1|, m, when known (it needs the trajectory).
+    stroke : float or list of float, optional
+        Largest stroke of each TMD (m, :func:`tmd_strokes`; a float: the first's),
+        when known (it needs the trajectory); one warning per TMD beyond the limit.
 
     Returns
     -------
@@ -136,12 +166,15 @@ def validity_warnings(case: Case, peak: float, stroke: float | None = None) -> l
             f"{l0:.4g} m{beyond_frame}; the model (straight massless cables, in-plane pose "
             f"held) holds up to {PEAK_FRACTION_OF_REST_LENGTH:g} x (docs/model_domain.md)"
         )
-    if stroke is not None and case.tmd.enabled:
-        stroke = float(stroke)
-        s_limit = STROKE_FRACTION_OF_FRAME * span
-        if not math.isfinite(stroke) or stroke > s_limit:
+    strokes = [] if stroke is None or not case.tmd.enabled else np.atleast_1d(stroke).tolist()
+    s_limit = STROKE_FRACTION_OF_FRAME * span
+    for j, st in enumerate(strokes, start=1):
+        st = float(st)
+        if not math.isfinite(st) or st > s_limit:
+            which = (f"TMD {j} stroke (its mass relative to its point on the platform)"
+                     if len(case.tmds) > 1 else "TMD stroke max |z2 - z1|")  # fmt: skip
             out.append(
-                f"TMD stroke max |z2 - z1| = {stroke:.4g} m exceeds "
+                f"{which} = {st:.4g} m exceeds "
                 f"{STROKE_FRACTION_OF_FRAME:g} x the frame span ({s_limit:.4g} m); the TMD is "
                 "modelled as a linear spring of unlimited stroke (docs/model_domain.md)"
             )

@@ -13,8 +13,6 @@ import base64
 import html
 from pathlib import Path
 
-import numpy as np
-
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.model.validity import (
     PEAK_FRACTION_OF_REST_LENGTH,
@@ -22,6 +20,7 @@ from cdpr_tmd.model.validity import (
     outside_domain_warning,
     peak_limit,
     peak_limits_over_poses,
+    tmd_strokes,
     validity_warnings,
 )
 from cdpr_tmd.reference import (
@@ -228,8 +227,7 @@ def response_warnings(ds, cases: dict) -> dict[str, list[str]]:
     for label, case in cases.items():
         stroke = None
         if case.tmd.enabled:
-            d = np.abs(ds[f"z2_{label}"].values - ds[f"z1_{label}"].values)
-            stroke = float(np.max(d, initial=0.0))
+            stroke = tmd_strokes(case, {z: ds[f"{z}_{label}"].values for z in ("z1", "z2")})
         out[label] = validity_warnings(case, float(ds[f"peak_{label}"].values), stroke)
     return out
 

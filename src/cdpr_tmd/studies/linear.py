@@ -230,9 +230,11 @@ def mass_ratio_study(
     progress: Callable[[int], None] | None = None,
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
+    mode: int = 1,
 ) -> dict:
     """Closed-form tunings (and the refined maximum-decay tuning) against the
-    time-domain optimum, at each mass ratio.
+    time-domain optimum, at each mass ratio, for the out-of-plane mode ``mode``
+    (``linear.mode``, 1 = the lowest; :func:`~cdpr_tmd.model.linear.linear_parameters`).
 
     The time-domain optimum is the best of :func:`tuning_search` (over a box around the
     closed forms) and the tunings of :data:`FORMULAS` themselves (so it is never slower
@@ -261,7 +263,7 @@ def mass_ratio_study(
         ratios: ``mass`` (kg), ``at_edge``; scalars ``settling_time_no_tmd`` (s),
         ``status_no_tmd``, ``n_simulations``.
     """
-    lp = linear_parameters(case)
+    lp = linear_parameters(case, mode)
     mus = np.asarray(mass_ratios, dtype=float)
     masses = mus * lp.m_e
     closed = [closed_form_tunings(lp.m_e, lp.k_e, float(m)) for m in masses]
@@ -326,10 +328,11 @@ def run_linear_study(
     progress: Callable[[int], None] | None = None,
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
+    mode: int = 1,
 ) -> xr.Dataset:
     """The frequency map over the pose grid and the mass-ratio study at ``case``'s pose,
-    as one results dataset (study ``"linear"``); ``executor`` and ``chunk_size`` as in
-    :func:`mass_ratio_study`.
+    as one results dataset (study ``"linear"``); ``executor``, ``chunk_size`` and
+    ``mode`` as in :func:`mass_ratio_study`.
 
     Returns
     -------
@@ -347,8 +350,8 @@ def run_linear_study(
     mus = np.asarray(mass_ratios, dtype=float)
     k_map, w_map = frequency_map(case, xs, ys)
     study = mass_ratio_study(case, mus, points=points, rounds=rounds, progress=progress,
-                             executor=executor, chunk_size=chunk_size)  # fmt: skip
-    lp = linear_parameters(case)
+                             executor=executor, chunk_size=chunk_size, mode=mode)  # fmt: skip
+    lp = linear_parameters(case, mode)
     key = linear_key(case, xs, ys, mus, (points, rounds), config_toml)
     dims = ("mass_ratio", "tuning")
     return xr.Dataset(

@@ -32,6 +32,7 @@ from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
+from cdpr_tmd.model.validity import tmd_strokes
 from cdpr_tmd.numerics.engine import BatchResult, simulate
 from cdpr_tmd.studies.runner import LOCAL, Backend
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
@@ -215,11 +216,7 @@ def exact_stroke(case: Case) -> float:
     horizon = max(1.0, 1.25 * ref)
     n = min(STROKE_MAX_SAMPLES, int(math.ceil(horizon / STROKE_SAMPLE_DT)) + 1)
     traj = simulate(case, t_eval=np.linspace(0.0, horizon, n)).trajectory
-    if len(case.tmds) == 1:
-        d = np.abs(traj.z2 - traj.z1)
-    else:  # nonlinear_<n>tmd: z2, z3, ... are the TMDs'
-        d = np.max([np.abs(getattr(traj, f"z{j + 2}") - traj.z1) for j in range(len(case.tmds))],
-                   axis=0)  # fmt: skip
+    d = np.array(tmd_strokes(case, traj.y))  # every TMD's, relative to its point
     d = d[np.isfinite(d)]
     return float(d.max()) if d.size else math.nan
 

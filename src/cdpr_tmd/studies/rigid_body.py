@@ -27,9 +27,10 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
-from cdpr_tmd.model.case import RIGID_BODY_KIND, Case
+from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import TMD
 from cdpr_tmd.model.rigid_platform import out_of_plane_modes
+from cdpr_tmd.model.systems.rigid_body import KIND as RIGID_BODY_KIND
 from cdpr_tmd.numerics.engine import NOT_SETTLED, SETTLED
 from cdpr_tmd.numerics.status import O_LAST_REENTRY, O_SETTLING, O_STATUS
 from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
@@ -85,6 +86,9 @@ INERTIA_SCALES = (1.0 / 3.0, 1.0, 3.0)
 SCALE_LABELS = ("third", "x1", "x3")
 #: Simulations per pose: rigid (no TMD, three placements, two other inertias), 1-DOF x 2.
 PER_POSE = 8
+#: Relative difference of the settling time (rigid body against the 1-DOF model, the
+#: same TMD) within which the study says the paper's 1-DOF model holds at a pose.
+HOLDS_WITHIN = 0.05
 
 
 def placement_tmds(case: Case, name: str) -> list[TMD]:
@@ -223,19 +227,52 @@ def run_rigid_body_study(
     )
 
 
+def holds(ds: xr.Dataset, rigid: str, one_dof: str, within: float = HOLDS_WITHIN) -> dict:
+    """Where the 1-DOF model's settling time (variable ``settling_time_<one_dof>``) is
+    within ``within`` (relative) of the rigid body's (``settling_time_<rigid>``), over
+    the pose grid, JSON-ready: ``within`` (the tolerance), ``n_within`` and ``n_poses``
+    (poses where both have a time), ``largest`` (the largest relative difference, and
+    ``largest_at`` [x, y] m), ``farthest_within`` (the largest distance from the frame
+    centre, m, of a pose within it) and ``nearest_outside`` (the smallest distance of a
+    pose beyond it, m; None if none is): inside ``nearest_outside`` it holds at every
+    grid pose."""
+    x, y = ds["x"].values, ds["y"].values
+    rel = np.abs(ds[f"settling_time_{rigid}"].values / ds[f"settling_time_{one_dof}"].values - 1)
+    r = np.hypot(x[None, :], y[:, None])
+    fin = np.isfinite(rel)
+    ok = fin & (rel <= within)
+    out_r = r[fin & ~ok]
+    iy, ix = np.unravel_index(np.nanargmax(np.where(fin, rel, np.nan)), rel.shape) if fin.any() else (0, 0)  # fmt: skip
+    return {
+        "within": within,
+        "n_within": int(np.count_nonzero(ok)),
+        "n_poses": int(np.count_nonzero(fin)),
+        "largest": float(rel[iy, ix]) if fin.any() else None,
+        "largest_at": [float(x[ix]), float(y[iy])],
+        "farthest_within": float(r[ok].max()) if ok.any() else None,
+        "nearest_outside": float(out_r.min()) if out_r.size else None,
+    }
+
+
 def rigid_body_summary(ds: xr.Dataset) -> dict:
     """The study's numbers (JSON-ready, NaN as None): per settling-time variable the
-    worst, mean, where and unsettled count (:func:`~cdpr_tmd.studies.workspace.map_statistics`);
-    (the values at the grid pose nearest the centre and at the corner farthest from it);
-    the frequency maps' range; the best placement (smallest worst settling time);
-    and the rigid body / 1-DOF ratios of the settling times with the TMD at the centre."""
+    worst, mean, where and unsettled count (:func:`~cdpr_tmd.studies.workspace.map_statistics`;
+    the values at the grid pose nearest the centre and at the corner farthest from it)
+    and ``not_certified`` (the poses whose time is a last re-entry before ``t_max``,
+    status 1: :func:`settling_or_last_reentry`); the frequency maps' range; the best
+    placement (smallest worst settling time); the rigid body / 1-DOF ratios of the
+    settling times with the TMD at the centre and of the lowest frequencies (rigid body
+    over the 3-DOF model); and ``holds`` (:func:`holds`, without the TMD and with it at
+    the centre)."""
     x, y = ds["x"].values, ds["y"].values
     out: dict = {"settling_time": {}, "frequency": {}}
     for name in ds.data_vars:
         if name.startswith("settling_time_"):
-            out["settling_time"][name[len("settling_time_") :]] = map_statistics(
-                ds[name].values, x, y, (0.0, 0.0), farthest_corner(x, y, 0.0, 0.0)
-            )
+            run = name[len("settling_time_") :]
+            st = map_statistics(ds[name].values, x, y, (0.0, 0.0), farthest_corner(x, y, 0.0, 0.0))
+            t, status = ds[name].values, ds[f"status_{run}"].values
+            st["not_certified"] = int(np.count_nonzero(np.isfinite(t) & (status == NOT_SETTLED)))
+            out["settling_time"][run] = st
         elif name.startswith("frequency_"):
             a = np.asarray(ds[name].values, dtype=float)
             out["frequency"][name[len("frequency_"):]] = {
@@ -249,8 +286,15 @@ def rigid_body_summary(ds: xr.Dataset) -> dict:
     out["ratio_rigid_over_1dof_tmd"] = (
         {"min": float(np.min(r[fin])), "max": float(np.max(r[fin]))} if fin.any() else None
     )
+    f = ds["frequency_rigid_x1"].values / ds["frequency_3dof"].values
+    out["frequency_ratio_rigid_over_3dof"] = {
+        "min": float(np.nanmin(f)),
+        "max": float(np.nanmax(f)),
+    }
+    out["holds"] = {"no_tmd": holds(ds, "rigid_no_tmd", "1dof_no_tmd"),
+                    "tmd": holds(ds, "rigid_centre", "1dof_tmd")}  # fmt: skip
     return out
 
 
-__all__ = ["INERTIA_SCALES", "PER_POSE", "PLACEMENTS", "placement_tmds", "rigid_body_key",
+__all__ = ["HOLDS_WITHIN", "INERTIA_SCALES", "PER_POSE", "holds", "PLACEMENTS", "placement_tmds", "rigid_body_key",
            "rigid_body_summary", "rigid_case", "run_rigid_body_study"]  # fmt: skip

@@ -16,9 +16,10 @@ from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import linear_mass_ratios, linear_search, workspace_axes
+from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
-from cdpr_tmd.model.case import RIGID_BODY_KIND, Case
+from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import LinearTMDSystem, linear_parameters
 from cdpr_tmd.model.rigid_platform import out_of_plane_modes
 from cdpr_tmd.model.tunings import (
@@ -89,8 +90,14 @@ def _damping_ratios(system: LinearTMDSystem) -> list[float | None]:
     return [None if m == 0.0 else float(-z.real / m) for z, m in zip(lam, mag, strict=True)]
 
 
-def linear_summary(case: Case) -> dict:
-    """The linearised platform at ``case``'s pose (no simulation), JSON-ready, SI.
+def linear_mode(cfg: dict) -> int:
+    """``linear.mode`` (1 = the lowest out-of-plane mode), checked."""
+    return KEYS["linear.mode"].check(cfg["linear"]["mode"])
+
+
+def linear_summary(case: Case, mode: int = 1) -> dict:
+    """The linearised platform at ``case``'s pose (no simulation), JSON-ready, SI, for
+    the out-of-plane mode ``mode`` (``linear.mode``, 1 = the lowest).
 
     Returns
     -------
@@ -118,8 +125,8 @@ def linear_summary(case: Case) -> dict:
         The structure is the model's
         (:func:`~cdpr_tmd.model.linear.linear_parameters`): with ``model.kind =
         "translational_3dof"`` its equilibrium tensions; with ``"rigid_body"`` the
-        lowest out-of-plane mode at the TMD's point (``platform_mass`` is then its
-        modal mass, kg), and ``out_of_plane_modes`` lists every out-of-plane mode of
+        out-of-plane mode ``mode`` at the TMD's point (``platform_mass`` is then its
+        modal mass, kg, ``natural_frequency`` its frequency; ``mode`` says which), and ``out_of_plane_modes`` lists every out-of-plane mode of
         the platform alone (:func:`~cdpr_tmd.model.rigid_platform.out_of_plane_modes`:
         ``frequency_rad_s``, ``heave`` m, ``roll``, ``pitch`` rad), lowest first.
 
@@ -131,7 +138,7 @@ def linear_summary(case: Case) -> dict:
     t = case.tmd
     if t.mass <= 0.0:
         raise ConfigError("tmd.mass", "must be > 0 kg for the linear analysis (its tunings)")
-    structure = linear_parameters(case).without_tmd()
+    structure = linear_parameters(case, mode).without_tmd()
     with_tmd = structure.with_tmd(t.mass, t.stiffness, t.damping)
     w = structure.natural_frequency()
     me, ke = structure.m_e, structure.k_e
@@ -146,6 +153,7 @@ def linear_summary(case: Case) -> dict:
     return {
         "pose": [case.x, case.y],
         "model": case.model,
+        "mode": mode,
         "platform_mass": me,
         "linear_stiffness": ke,
         "air_damping": structure.b_e,
@@ -164,11 +172,7 @@ def linear_summary(case: Case) -> dict:
         "numerical_optima": {c: _tuning_dict(o, structure) for c, o in optima.items()},
         "tunings_unavailable": None if ke > 0.0 else NO_STIFFNESS,
         "warnings": [w for w in (mass_ratio_warning("tmd.mass", t.mass, me),) if w],
-        **(
-            {"out_of_plane_modes": out_of_plane_modes(case)}
-            if case.model == RIGID_BODY_KIND
-            else {}
-        ),
+        **({"out_of_plane_modes": out_of_plane_modes(case)} if case.system.n_modes > 1 else {}),
     }
 
 
@@ -219,14 +223,15 @@ def tunings_comparison(
         :func:`~cdpr_tmd.studies.linear.mass_ratio_study`.
     """
     case = case_from_config(cfg) if case is None else case
-    out = linear_summary(case)
+    mode = linear_mode(cfg)
+    out = linear_summary(case, mode)
     if out["tunings_unavailable"] is not None:
         return None
     points, rounds = linear_search(cfg)
     study = mass_ratio_study(case, [out["mass_ratio"]], points=points, rounds=rounds,
-                             executor=executor, chunk_size=chunk_size)  # fmt: skip
+                             executor=executor, chunk_size=chunk_size, mode=mode)  # fmt: skip
     row = mass_ratio_rows(study)[0]
-    structure = linear_parameters(case).without_tmd()
+    structure = linear_parameters(case, mode).without_tmd()
     m_a = row["mass"]
     for t in row["tunings"].values():
         k, b = t["stiffness"], t["damping"]
@@ -291,7 +296,7 @@ def linear_study(
         and ``mass_ratio_study`` (:func:`mass_ratio_rows`).
     """
     case = case_from_config(cfg)
-    summary = linear_summary(case)
+    summary = linear_summary(case, linear_mode(cfg))
     if out_dir is None:
         if scheduler is not None:
             raise ConfigError("--scheduler", "linear simulates only with --out DIR")
@@ -326,7 +331,8 @@ def linear_study(
             with progress_bar(total, "linear", quiet) as update:
                 ds = run_linear_study(case, xs, ys, mus, points=points, rounds=rounds,
                                       config_toml=toml, created=utc_now(), progress=update,
-                                      executor=ex, chunk_size=chunk_size)  # fmt: skip
+                                      executor=ex, chunk_size=chunk_size,
+                                      mode=summary["mode"])  # fmt: skip
             write_dataset(ds, path)
             computed = int(ds.attrs["n_simulations"])
     summary.update(

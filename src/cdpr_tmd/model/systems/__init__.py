@@ -11,10 +11,13 @@ import pkgutil
 from cdpr_tmd.model.systems.spec import Packed, Param, System
 
 _REGISTRY: dict[str, System] = {}
+#: (registry, model.kind, tmd.kind, TMD count) -> the selected System (:func:`select`).
+_SELECTED: dict = {}
 
 
 def _discover() -> dict[str, System]:
     if not _REGISTRY:
+        _SELECTED.clear()
         for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
             if info.name == "spec" or info.name.startswith("_"):
                 continue
@@ -44,4 +47,56 @@ def get_system(kind: str) -> System:
     return reg[kind]
 
 
-__all__ = ["Packed", "Param", "System", "get_system", "systems"]
+def candidates(kind: str) -> list[System]:
+    """The models that may run a case of ``model.kind = kind``: that model first, then
+    the variants that declare ``variant_of = kind``, fewest TMDs first."""
+    reg = _discover()
+    own = [reg[kind]] if kind in reg else []
+    variants = sorted((s for s in reg.values() if s.variant_of == kind and s.kind != kind),
+                      key=lambda s: (s.max_tmds, s.kind))  # fmt: skip
+    return own + variants
+
+
+def select(kind: str, tmd_kind: str, n_tmds: int) -> System:
+    """The registered model that runs a case of ``model.kind = kind`` with ``n_tmds``
+    TMDs of ``tmd.kind = tmd_kind``: the model ``kind`` if it takes them
+    (:meth:`System.takes`), else the first of its variants that does
+    (:func:`candidates`).
+
+    Raises
+    ------
+    ConfigError
+        ``tmd.kind`` if no such model takes that TMD kind, else ``model.kind`` (too many
+        TMDs), naming what would.
+    """
+    from cdpr_tmd.errors import ConfigError
+
+    reg = _discover()
+    key = (id(reg), kind, tmd_kind, n_tmds)
+    hit = _SELECTED.get(key)
+    if hit is not None:
+        return hit
+    cands = candidates(kind)
+    for s in cands:
+        if s.takes(tmd_kind, n_tmds):
+            _SELECTED[key] = s
+            return s
+    if n_tmds and not any(tmd_kind in s.tmd_kinds for s in cands):
+        with_kind = sorted({k for s in reg.values() if tmd_kind in s.tmd_kinds
+                            for k in (s.kind, s.variant_of) if k})  # fmt: skip
+        raise ConfigError(
+            "tmd.kind",
+            f'"{tmd_kind}" is not available with model.kind = "{kind}" (available with '
+            f"{', '.join(with_kind)})",
+        )
+    most = max((s.max_tmds for s in cands if tmd_kind in s.tmd_kinds), default=0)
+    room = sorted({s.variant_of or s.kind for s in reg.values() if s.takes(tmd_kind, n_tmds)})
+    raise ConfigError(
+        "model.kind",
+        f'"{kind}" carries at most {most} TMD{"s" if most != 1 else ""}, the case has '
+        f"{n_tmds} (model.kind = {' or '.join(f'{chr(34)}{r}{chr(34)}' for r in room) or 'none'} takes "
+        f"{n_tmds})",
+    )
+
+
+__all__ = ["Packed", "Param", "System", "candidates", "get_system", "select", "systems"]

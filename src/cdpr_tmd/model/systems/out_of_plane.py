@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cdpr_tmd.model.systems.spec import Packed, Param, System
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, vector
 
 PARAMS = (
     Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
@@ -37,7 +38,9 @@ PARAMS = (
     Param("inv_m_e", "1/kg", 1e-9, 1e9, "1 / m_e (derived: multiplications, not divisions)"),
     Param("inv_m_a", "1/kg", 1e-9, 1e12, "1 / m_a (derived; 1 without a TMD)"),
 )
-ME, BR, TMD, MA, KA, BA, KLIN, INV_ME, INV_MA = range(len(PARAMS))
+ME, BR, TMD, MA, KA, BA, KLIN, INV_ME, INV_MA = indices(
+    PARAMS, "m_e", "b_r", "tmd", "m_a", "k_a", "b_a", "k_lin", "inv_m_e", "inv_m_a"
+)
 STATES = ("z1", "v1", "z2", "v2")
 UNITS = ("m", "m/s", "m", "m/s")
 
@@ -132,11 +135,29 @@ def tmd_values(case) -> tuple[float, ...]:
     return (1.0, float(t.mass), float(t.stiffness), float(t.damping), 1.0 / float(t.mass))
 
 
-def pack_params(case, k_lin: float) -> tuple[float, ...]:
-    """The parameter vector of a case (order of :data:`PARAMS`)."""
+def param_values(case, k_lin: float) -> dict[str, float]:
+    """The case's parameters by name (:data:`PARAMS`)."""
     on, m_a, k_a, b_a, inv_m_a = tmd_values(case)
     m_e = float(case.platform_mass)
-    return (m_e, float(case.air_damping), on, m_a, k_a, b_a, float(k_lin), 1.0 / m_e, inv_m_a)
+    return {"m_e": m_e, "b_r": float(case.air_damping), "tmd": on, "m_a": m_a, "k_a": k_a,
+            "b_a": b_a, "k_lin": float(k_lin), "inv_m_e": 1.0 / m_e, "inv_m_a": inv_m_a}  # fmt: skip
+
+
+def pack_params(case, k_lin: float) -> tuple[float, ...]:
+    """The parameter vector of a case, built from :data:`PARAMS` by name."""
+    return vector(PARAMS, param_values(case, k_lin))
+
+
+def check_restoring(case) -> None:
+    """The paper's cable model needs a restoring force: a ConfigError naming
+    ``robot.pretension`` if every cable has zero pretension and zero stiffness."""
+    cs = case.cables()
+    if np.all(cs.pretension == 0.0) and np.all(cs.stiffness == 0.0):
+        raise ConfigError(
+            "robot.pretension",
+            "zero pretension with zero cable stiffness gives no restoring force; "
+            "set robot.pretension > 0 or cable.stiffness > 0",
+        )
 
 
 def initial_state(case) -> tuple[float, ...]:
@@ -270,4 +291,5 @@ SYSTEM = System(
     rhs_numpy=rhs_numpy,
     energy_numpy=energy_numpy,
     module=__name__,
+    check_case=check_restoring,
 )

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from cdpr_tmd.model.systems import out_of_plane as nl
-from cdpr_tmd.model.systems.spec import Packed, Param, System
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, vector
 
 PARAMS = (
     *nl.PARAMS,
@@ -51,7 +51,9 @@ PARAMS = (
     Param("F_c", "N", 0.0, 1e4, "Coulomb friction force on the TMD guide"),
     Param("v_eps2", "m^2/s^2", 1e-18, 1e6, "friction regularisation velocity squared"),
 )
-K, RC, RL, G, ALG, INV_L, IND, FC, VEPS2 = range(len(nl.PARAMS), len(PARAMS))
+K, RC, RL, G, ALG, INV_L, IND, FC, VEPS2 = indices(
+    PARAMS, "K", "R_c", "R_l", "g", "alg", "inv_L", "L", "F_c", "v_eps2"
+)
 ME, BR, TMD, MA, KA, BA = nl.ME, nl.BR, nl.TMD, nl.MA, nl.KA, nl.BA
 INV_ME, INV_MA = nl.INV_ME, nl.INV_MA
 STATES = ("z1", "v1", "z2", "v2", "i", "e_harvested", "e_coil", "e_friction", "e_other")
@@ -116,23 +118,23 @@ def band_energy(b, p, sb):
 
 
 def pack_params(case, k_lin: float) -> tuple[float, ...]:
-    """The parameter vector of a case (order of :data:`PARAMS`)."""
+    """The parameter vector of a case, built from :data:`PARAMS` by name."""
     t = case.tmd
     em = t.electromagnetic
     r = float(t.coil_resistance) + float(t.load_resistance)
     ind = float(t.inductance) if em else 0.0
-    return (
-        *nl.pack_params(case, k_lin),
-        float(t.force_constant) if em else 0.0,
-        float(t.coil_resistance),
-        float(t.load_resistance),
-        1.0 / r,
-        1.0 if ind == 0.0 else 0.0,
-        1.0 / ind if ind > 0.0 else 0.0,
-        ind,
-        float(t.friction) if em else 0.0,
-        float(t.friction_velocity) ** 2,
-    )
+    return vector(PARAMS, {
+        **nl.param_values(case, k_lin),
+        "K": float(t.force_constant) if em else 0.0,
+        "R_c": float(t.coil_resistance),
+        "R_l": float(t.load_resistance),
+        "g": 1.0 / r,
+        "alg": 1.0 if ind == 0.0 else 0.0,
+        "inv_L": 1.0 / ind if ind > 0.0 else 0.0,
+        "L": ind,
+        "F_c": float(t.friction) if em else 0.0,
+        "v_eps2": float(t.friction_velocity) ** 2,
+    })  # fmt: skip
 
 
 def initial_state(case) -> tuple[float, ...]:
@@ -250,4 +252,7 @@ SYSTEM = System(
     energy_numpy=energy_numpy,
     module=__name__,
     sources=(nl.__name__,),
+    variant_of="nonlinear",
+    tmd_kinds=("mechanical", "electromagnetic"),
+    check_case=nl.check_restoring,
 )

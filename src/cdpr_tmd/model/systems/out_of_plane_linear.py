@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.systems import out_of_plane as nl
 from cdpr_tmd.model.systems.spec import System
 
@@ -28,6 +29,16 @@ def energy(y, p, se):
 @njit(cache=True, inline="always", error_model="numpy")
 def band_energy(b, p, sb):
     return 0.5 * p[nl.KLIN] * b * b
+
+
+def check_linear(case) -> None:
+    """The linear model needs a stiffness: a ConfigError naming ``robot.pretension`` if
+    ``k_e = sum(pt / l0)`` is zero."""
+    if case.cables().linear_stiffness() <= 0.0:
+        raise ConfigError(
+            "robot.pretension",
+            "the linear model's stiffness sum(pt/l0) is zero: pretension must be > 0",
+        )
 
 
 def rhs_numpy(case):
@@ -64,4 +75,5 @@ SYSTEM = System(
     energy_numpy=energy_numpy,
     module=__name__,
     sources=(nl.__name__,),
+    check_case=check_linear,
 )

@@ -25,16 +25,33 @@ import numpy as np
 from numba import njit
 from numba.cpython.unsafe.tuple import tuple_setitem
 
-from cdpr_tmd.model.case import MULTI_TMD_KINDS
 from cdpr_tmd.model.systems import out_of_plane as nl
-from cdpr_tmd.model.systems.spec import Packed, Param, System
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, vector
 
-#: Platform parameters, then :data:`TMD_STRIDE` per TMD slot.
-ME, BR, INV_ME = range(3)
-#: Offsets inside one TMD slot: mass, stiffness, damping, 1 / mass.
-M, K, B, INV_M = range(4)
-TMD_BASE = 3
-TMD_STRIDE = 4
+#: The TMD counts with a model of their own, ``nonlinear_<n>tmd`` (its ``kind``).
+TMD_COUNTS = (2, 3)
+#: The platform's parameters, then :data:`SLOT` per TMD slot.
+PLATFORM = (
+    Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
+    Param("b_r", "N s/m", 0.0, 1e12, "air damping on the platform"),
+    Param("inv_m_e", "1/kg", 1e-9, 1e9, "1 / m_e (derived)"),
+)
+ME, BR, INV_ME = indices(PLATFORM, "m_e", "b_r", "inv_m_e")
+
+
+def _slot(j: int) -> tuple[Param, ...]:
+    return (
+        Param(f"m_a{j}", "kg", 1e-12, 1e9, f"TMD {j} mass (1 in an empty slot)"),
+        Param(f"k_a{j}", "N/m", 0.0, 1e12, f"TMD {j} stiffness"),
+        Param(f"b_a{j}", "N s/m", 0.0, 1e12, f"TMD {j} damping"),
+        Param(f"inv_m_a{j}", "1/kg", 1e-9, 1e12, f"1 / m_a{j} (derived)"),
+    )
+
+
+#: Offsets inside one TMD slot (its parameters' order): mass, stiffness, damping, 1 / mass.
+M, K, B, INV_M = indices(_slot(1), "m_a1", "k_a1", "b_a1", "inv_m_a1")
+TMD_BASE = len(PLATFORM)
+TMD_STRIDE = len(_slot(1))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -69,19 +86,7 @@ def energy(y, p, se):
 
 
 def _params(n: int) -> tuple[Param, ...]:
-    out = [
-        Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
-        Param("b_r", "N s/m", 0.0, 1e12, "air damping on the platform"),
-        Param("inv_m_e", "1/kg", 1e-9, 1e9, "1 / m_e (derived)"),
-    ]
-    for j in range(1, n + 1):
-        out += [
-            Param(f"m_a{j}", "kg", 1e-12, 1e9, f"TMD {j} mass (1 in an empty slot)"),
-            Param(f"k_a{j}", "N/m", 0.0, 1e12, f"TMD {j} stiffness"),
-            Param(f"b_a{j}", "N s/m", 0.0, 1e12, f"TMD {j} damping"),
-            Param(f"inv_m_a{j}", "1/kg", 1e-9, 1e12, f"1 / m_a{j} (derived)"),
-        ]
-    return tuple(out)
+    return PLATFORM + tuple(p for j in range(1, n + 1) for p in _slot(j))
 
 
 def _slots(case, n: int) -> list[tuple[float, float, float, float]]:
@@ -92,16 +97,18 @@ def _slots(case, n: int) -> list[tuple[float, float, float, float]]:
 
 
 def _packer(n: int):
+    params = _params(n)
+
     def pack(case) -> Packed:
         """The case's initial state, parameter vector and table row (merged cables)."""
         row, _, _ = nl.cable_row(case)
         ex = case.excitation
         v0 = ex.impulse / case.platform_mass if ex.kind == "impulse" else 0.0
         m_e = float(case.platform_mass)
-        params = [m_e, float(case.air_damping), 1.0 / m_e]
-        for slot in _slots(case, n):
-            params.extend(slot)
-        return Packed((0.0, v0) + (0.0,) * (2 * n), tuple(params), row)
+        values = {"m_e": m_e, "b_r": float(case.air_damping), "inv_m_e": 1.0 / m_e}
+        for j, slot in enumerate(_slots(case, n), start=1):
+            values.update(zip((p.name for p in _slot(j)), slot, strict=True))
+        return Packed((0.0, v0) + (0.0,) * (2 * n), vector(params, values), row)
 
     return pack
 
@@ -151,7 +158,7 @@ def _system(n: int) -> System:
         states += [f"z{j}", f"v{j}"]
         units += ["m", "m/s"]
     return System(
-        kind=MULTI_TMD_KINDS[n],
+        kind=f"nonlinear_{n}tmd",
         doc=f"The paper's cable model with {n} TMD slots; " + __doc__.split("\n\n")[0],
         states=tuple(states),
         state_units=tuple(units),
@@ -172,9 +179,13 @@ def _system(n: int) -> System:
         module=__name__,
         sources=(nl.__name__,),
         attr=f"SYSTEM_{n}TMD",
+        variant_of="nonlinear",
+        max_tmds=n,
+        tmd_states=tuple(states[2::2]),
+        check_case=nl.check_restoring,
     )
 
 
 #: One registered model per TMD count (``nonlinear_2tmd``, ``nonlinear_3tmd``).
-SYSTEMS = tuple(_system(n) for n in MULTI_TMD_KINDS)
+SYSTEMS = tuple(_system(n) for n in TMD_COUNTS)
 globals().update({s.attr: s for s in SYSTEMS})

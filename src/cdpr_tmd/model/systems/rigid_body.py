@@ -60,9 +60,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cdpr_tmd.model.case import MAX_TMDS
-from cdpr_tmd.model.rigid_platform import NO_BOUND, cable_row, pose_data
-from cdpr_tmd.model.systems.spec import Packed, Param, System, pad_field_major
+from cdpr_tmd.model.rigid_platform import NO_BOUND, cable_row, check_rigid_case, pose_data
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, pad_field_major, vector
+
+#: The ``model.kind`` of this model.
+KIND = "rigid_body"
+#: TMD slots: the most TMDs it carries, each at its ``tmd.position``.
+MAX_TMDS = 3
 
 _PLATFORM = (
     Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
@@ -78,15 +82,25 @@ _PLATFORM = (
     Param("k_band", "N/m", 0.0, 1e15, "the band bound's factor: BAND_SAFETY k_heave / 2"),
     Param("band_offset", "J", 0.0, NO_BOUND, "0, or 1e300 without a band bound"),
 )
-ME, BR, CR, IX, IY, IZ, INV_ME, INV_IX, INV_IY, INV_IZ, KBAND, BOFF = range(len(_PLATFORM))
-#: Offsets inside one TMD slot: mass, stiffness, damping, 1 / mass, position x, y.
-M, K, B, INV_M, RX, RY = range(6)
-TMD_BASE = len(_PLATFORM)
-TMD_STRIDE = 6
-PARAMS = _PLATFORM + tuple(
-    p
-    for j in range(1, MAX_TMDS + 1)
-    for p in (
+ME, BR, CR, IX, IY, IZ, INV_ME, INV_IX, INV_IY, INV_IZ, KBAND, BOFF = indices(
+    _PLATFORM,
+    "m_e",
+    "b_r",
+    "c_r",
+    "i_x",
+    "i_y",
+    "i_z",
+    "inv_m_e",
+    "inv_i_x",
+    "inv_i_y",
+    "inv_i_z",
+    "k_band",
+    "band_offset",
+)
+
+
+def _slot(j: int) -> tuple[Param, ...]:
+    return (
         Param(f"m_a{j}", "kg", 1e-12, 1e9, f"TMD {j} mass (1 in an empty slot)"),
         Param(f"k_a{j}", "N/m", 0.0, 1e12, f"TMD {j} stiffness"),
         Param(f"b_a{j}", "N s/m", 0.0, 1e12, f"TMD {j} damping"),
@@ -94,7 +108,14 @@ PARAMS = _PLATFORM + tuple(
         Param(f"r_x{j}", "m", -1e3, 1e3, f"TMD {j} position x on the platform"),
         Param(f"r_y{j}", "m", -1e3, 1e3, f"TMD {j} position y on the platform"),
     )
-)
+
+
+#: Offsets inside one TMD slot (its parameters' order): mass, stiffness, damping,
+#: 1 / mass, position x, y.
+M, K, B, INV_M, RX, RY = indices(_slot(1), "m_a1", "k_a1", "b_a1", "inv_m_a1", "r_x1", "r_y1")
+TMD_BASE = len(_PLATFORM)
+TMD_STRIDE = len(_slot(1))
+PARAMS = _PLATFORM + tuple(p for j in range(1, MAX_TMDS + 1) for p in _slot(j))
 STATES = ("z1", "v1", "z2", "v2", "x1", "vx1", "y1", "vy1", "qx", "qy", "qz", "wx", "wy",
           "wz", "z3", "v3", "z4", "v4")  # fmt: skip
 UNITS = ("m", "m/s", "m", "m/s", "m", "m/s", "m", "m/s", "", "", "", "rad/s", "rad/s",
@@ -279,15 +300,33 @@ def pack(case) -> Packed:
     row, k_band, off = cable_row(case)
     m_e = float(case.platform_mass)
     ix, iy, iz = (float(v) for v in case.platform_inertia)
-    params = [m_e, float(case.air_damping), float(case.rotational_damping), ix, iy, iz,
-              1.0 / m_e, 1.0 / ix, 1.0 / iy, 1.0 / iz, float(k_band), float(off)]  # fmt: skip
-    for slot in tmd_slots(case):
-        params.extend(slot)
+    values = {"m_e": m_e, "b_r": case.air_damping, "c_r": case.rotational_damping,
+              "i_x": ix, "i_y": iy, "i_z": iz, "inv_m_e": 1.0 / m_e, "inv_i_x": 1.0 / ix,
+              "inv_i_y": 1.0 / iy, "inv_i_z": 1.0 / iz, "k_band": k_band, "band_offset": off}  # fmt: skip
+    for j, slot in enumerate(tmd_slots(case), start=1):
+        values.update(zip((p.name for p in _slot(j)), slot, strict=True))
+    params = vector(PARAMS, values)
     ex = case.excitation
     v0 = ex.impulse / m_e if ex.kind == "impulse" else 0.0
     y0 = [0.0] * len(STATES)
     y0[V1] = v0
-    return Packed(tuple(y0), tuple(params), row)
+    return Packed(tuple(y0), params, row)
+
+
+def tmd_strokes(case, y: np.ndarray) -> np.ndarray:
+    """Each TMD's stroke ``z_j - zP_j`` (m, shape (n, len(case.tmds))): its mass's
+    displacement relative to its point on the tilted platform, ``zP_j = z1 + (R r_j)_z``,
+    from the samples ``y`` (n, 18)."""
+    y = np.asarray(y, dtype=float)
+    qx, qy, qz = y[:, QX], y[:, QY], y[:, QZ]
+    qw = np.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
+    r31 = 2.0 * (qx * qz - qy * qw)
+    r32 = 2.0 * (qy * qz + qx * qw)
+    cols = []
+    for j, t in enumerate(case.tmds):
+        rx, ry = t.position
+        cols.append(y[:, TMD_STATES[j][0]] - (y[:, Z1] + r31 * rx + r32 * ry))
+    return np.stack(cols, axis=1) if cols else np.zeros((len(y), 0))
 
 
 def pad_table(rows: list[np.ndarray]) -> np.ndarray:
@@ -387,7 +426,7 @@ def energy_numpy(case):
 
 
 SYSTEM = System(
-    kind="rigid_body",
+    kind=KIND,
     doc=__doc__.split("\n\n")[0],
     states=STATES,
     state_units=UNITS,
@@ -407,4 +446,11 @@ SYSTEM = System(
     rhs_numpy=rhs_numpy,
     energy_numpy=energy_numpy,
     module=__name__,
+    max_tmds=MAX_TMDS,
+    tmd_positions=True,
+    tmd_states=tuple(STATES[iz] for iz, _ in TMD_STATES),
+    case_fields=("tension_min", "inertia", "rotational_damping"),
+    check_case=check_rigid_case,
+    tmd_strokes=tmd_strokes,
+    n_modes=3,
 )

@@ -71,6 +71,39 @@ class Param:
     doc: str
 
 
+def indices(params: tuple[Param, ...], *names: str) -> tuple[int, ...]:
+    """The positions of the parameters ``names`` in the layout ``params`` (the
+    compiled functions' constant indices, taken from the declaration by name so that
+    the order is written once, in ``params``); ``KeyError`` naming an unknown one."""
+    where = {p.name: i for i, p in enumerate(params)}
+    missing = [n for n in names if n not in where]
+    if missing:
+        raise KeyError(f"no parameter {missing} in {[p.name for p in params]}")
+    return tuple(where[n] for n in names)
+
+
+def vector(params: tuple[Param, ...], values: dict[str, float]) -> tuple[float, ...]:
+    """The parameter vector in the order of ``params`` from ``values`` (name -> value,
+    SI): every declared name once, no other (``KeyError`` naming them)."""
+    names = [p.name for p in params]
+    missing = [n for n in names if n not in values]
+    extra = [n for n in values if n not in names]
+    if missing or extra:
+        raise KeyError(f"parameter vector: missing {missing}, undeclared {extra}")
+    return tuple(float(values[n]) for n in names)
+
+
+def point_strokes(case, system: System, y: np.ndarray) -> np.ndarray:
+    """The default :attr:`System.tmd_strokes`: TMD j's displacement (state
+    ``system.tmd_states[j]``) minus the watched state's (the platform point the TMD
+    sits on, for a point platform), m, shape (n, len(case.tmds)) from the samples ``y``
+    (n, n_states)."""
+    y = np.asarray(y, dtype=float)
+    z1 = y[:, system.watched]
+    cols = [system.states.index(name) for name in system.tmd_states[: len(case.tmds)]]
+    return np.stack([y[:, c] - z1 for c in cols], axis=1) if cols else np.zeros((len(y), 0))
+
+
 @dataclass(frozen=True)
 class Packed:
     """One case as a system's numbers: initial state, parameters, table row."""
@@ -149,6 +182,35 @@ class System:
     attr : str
         The module attribute that holds it (``"SYSTEM"``; a module declaring several
         systems lists them in ``SYSTEMS`` and names each, e.g. ``"SYSTEM_2TMD"``).
+
+    When it is selected, and which ``Case`` fields it needs (read by
+    :func:`cdpr_tmd.model.systems.select`, so that ``Case`` knows no model by name):
+
+    variant_of : str or None
+        The ``model.kind`` whose cases it also runs when that model cannot take them
+        (e.g. ``"nonlinear"`` for the electromagnetic and the several-TMD variants of
+        the paper's model); None: selected by its own ``kind`` only.
+    tmd_kinds : tuple of str
+        The ``tmd.kind`` values it takes.
+    max_tmds : int
+        Most TMDs it carries (``[[tmd]]``).
+    tmd_positions : bool
+        True if its TMDs may sit off the platform centre (``tmd.position``).
+    tmd_states : tuple of str
+        The displacement state of each TMD slot, in ``[[tmd]]`` order.
+    case_fields : tuple of str
+        The ``Case`` fields it reads beyond the common ones: ``"tension_min"`` (it runs
+        at the in-plane equilibrium tensions, :meth:`~cdpr_tmd.model.case.Case.cables`),
+        ``"inertia"``, ``"rotational_damping"`` (a rotating platform).
+    check_case : callable or None
+        ``check_case(case)``: its own conditions on a case (a ``ConfigError`` naming the
+        key), run when the case is built.
+    tmd_strokes : callable or None
+        ``tmd_strokes(case, y) -> ndarray (n, n_tmds)``: each TMD's displacement
+        relative to its point on the platform (m) from the samples ``y`` (n,
+        n_states); None: :func:`point_strokes`.
+    n_modes : int
+        Its out-of-plane modes (``linear.mode`` takes 1 to n_modes).
     """
 
     kind: str
@@ -173,6 +235,25 @@ class System:
     n_sums: int = 1
     entry_force: Callable | None = None
     entry_energy: Callable | None = None
+    variant_of: str | None = None
+    tmd_kinds: tuple[str, ...] = ("mechanical",)
+    max_tmds: int = 1
+    tmd_positions: bool = False
+    tmd_states: tuple[str, ...] = ("z2",)
+    case_fields: tuple[str, ...] = ()
+    check_case: Callable | None = None
+    tmd_strokes: Callable | None = None
+    n_modes: int = 1
+
+    def takes(self, tmd_kind: str, n_tmds: int) -> bool:
+        """Whether it runs a case with ``n_tmds`` TMDs of kind ``tmd_kind``."""
+        return (n_tmds == 0 or tmd_kind in self.tmd_kinds) and n_tmds <= self.max_tmds
+
+    def strokes(self, case, y: np.ndarray) -> np.ndarray:
+        """Each TMD's stroke, signed (m, shape (n, len(case.tmds))), from the samples
+        ``y`` (n, n_states): :attr:`tmd_strokes` or :func:`point_strokes`."""
+        f = self.tmd_strokes or (lambda c, yy: point_strokes(c, self, yy))
+        return f(case, y)
 
     @property
     def n_states(self) -> int:
@@ -189,6 +270,8 @@ class System:
             raise ValueError(f"{self.kind}: entry_force and entry_energy go together")
         if self.entry_force is not None and not self.table_fields:
             raise ValueError(f"{self.kind}: a model with entry_force declares table_fields")
+        if len(self.tmd_states) < self.max_tmds or not set(self.tmd_states) <= set(self.states):
+            raise ValueError(f"{self.kind}: tmd_states must name a state per TMD slot")
 
     def param_index(self, name: str) -> int:
         """Position of parameter ``name`` in the parameter vector."""

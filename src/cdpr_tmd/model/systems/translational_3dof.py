@@ -39,8 +39,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cdpr_tmd.model.systems.out_of_plane import tmd_values
-from cdpr_tmd.model.systems.spec import Packed, Param, System, pad_field_major
+from cdpr_tmd.model.systems.out_of_plane import param_values
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, pad_field_major, vector
 from cdpr_tmd.model.tensions import equilibrium_tensions, pose_directions
 
 #: ``band_offset`` of a case for which the band bound is not proven (no early stop).
@@ -59,7 +59,19 @@ PARAMS = (
     Param("inv_m_e", "1/kg", 1e-9, 1e9, "1 / m_e (derived)"),
     Param("inv_m_a", "1/kg", 1e-9, 1e12, "1 / m_a (derived; 1 without a TMD)"),
 )  # fmt: skip
-ME, BR, TMD, MA, KA, BA, KHALF, BOFF, INV_ME, INV_MA = range(len(PARAMS))
+ME, BR, TMD, MA, KA, BA, KHALF, BOFF, INV_ME, INV_MA = indices(
+    PARAMS,
+    "m_e",
+    "b_r",
+    "tmd",
+    "m_a",
+    "k_a",
+    "b_a",
+    "k_half",
+    "band_offset",
+    "inv_m_e",
+    "inv_m_a",
+)
 STATES = ("z1", "v1", "z2", "v2", "x1", "vx1", "y1", "vy1")
 UNITS = ("m", "m/s", "m", "m/s", "m", "m/s", "m", "m/s")
 Z1, V1, Z2, V2, X, VX, Y, VY = range(len(STATES))
@@ -168,11 +180,17 @@ def _cable_row(case) -> tuple[np.ndarray, float, float]:
 
 
 def pack_params(case, k_half: float, band_offset: float) -> tuple[float, ...]:
-    """The parameter vector of a case (order of :data:`PARAMS`)."""
-    on, m_a, k_a, b_a, inv_m_a = tmd_values(case)
-    m_e = float(case.platform_mass)
-    return (m_e, float(case.air_damping), on, m_a, k_a, b_a, float(k_half), float(band_offset),
-            1.0 / m_e, inv_m_a)  # fmt: skip
+    """The parameter vector of a case, built from :data:`PARAMS` by name (the platform's
+    and the TMD's as the paper's model has them)."""
+    values = param_values(case, 0.0)
+    del values["k_lin"]
+    return vector(PARAMS, {**values, "k_half": k_half, "band_offset": band_offset})
+
+
+def check_equilibrium(case) -> None:
+    """The model needs the in-plane equilibrium at the pose (a ConfigError naming
+    ``tension.minimum`` and the pose where no distribution exists)."""
+    equilibrium_tensions(case)
 
 
 def initial_state(case) -> tuple[float, ...]:
@@ -272,4 +290,6 @@ SYSTEM = System(
     rhs_numpy=rhs_numpy,
     energy_numpy=energy_numpy,
     module=__name__,
+    case_fields=("tension_min",),
+    check_case=check_equilibrium,
 )

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields (none).
 """
 
-SOURCE_SHA256 = "5a263ab9d2460b45a511dc451cd2522599fd5742d30d885d095f219cb1384dce"
+SOURCE_SHA256 = "76419e158a08a449a1e51e6cd4e9a35993d6ee09a343fa5e7d72dfa2f3961462"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

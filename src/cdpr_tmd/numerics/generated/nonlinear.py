@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "30507c20cd1c11a386e4ddd141e07f7a00702c0ee570625676439279b6e07fae"
+SOURCE_SHA256 = "ea2ff80fbe251d9a9c7b8d49a4d8ff4f23412e9556c71596069ddc5c27be6d9c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "dd68f9e13f91c0588c047ea6b9e5904c0c36e3642564c959420b5e42695f8d9c"
+SOURCE_SHA256 = "8149abe204b4a9b9120235941203c1622ae086121422db326a725cd77058bc3a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

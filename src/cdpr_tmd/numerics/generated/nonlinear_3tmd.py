@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f0883da647dc35b44289a1ae1ea85371fdd0ca36a1a53fc8aba7ebfc434999c4"
+SOURCE_SHA256 = "65308a054e82df9a4d942ed769486256cb7d2b86c584028d97f5b39e40e50198"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "555286987a0c54ace253ea9f16430e58338a876d4ce799ed95c71e33e8c9046e"
+SOURCE_SHA256 = "76d4c88dd4f76c6a3f5c613bdc61088d9ae4b12d0fdfc2be8076f71b9854e962"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "cd8470a1465ada3a0dde806a1b5914db38164fb9c4ea64ea10a343fbe92a5cc7"
+SOURCE_SHA256 = "6fe49a3e0737d2913cece4073bca672870f54f29498896101525cd98379389b5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

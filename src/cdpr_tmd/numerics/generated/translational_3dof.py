@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "da05a3b9a089b34694272bbea1bd063c8a6337e1527eb601e3b280ac32cd5111"
+SOURCE_SHA256 = "4f88fd8160c7b0fdd84114575d8cb026e655c6469d3c83f1fe6b244326c69903"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
