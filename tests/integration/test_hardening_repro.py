@@ -38,7 +38,8 @@ def test_reproduce_help_names_every_study_beyond_the_paper():
 @pytest.mark.parametrize(
     ("item", "study"),
     [("pretension.n=0", "pretension"), ("electromagnetic.n_load_resistances=0", "electromagnetic"),
-     ("platform3dof.n_samples=1", "platform3dof"), ("tmds.total_mass=-1", "tmds")],
+     ("platform3dof.n_samples=1", "platform3dof"), ("tmds.total_mass=-1", "tmds"),
+     ("rigidbody.nx=0", "rigidbody"), ("rigidbody.t_max=0", "rigidbody")],
 )  # fmt: skip
 def test_a_bad_key_of_a_study_beyond_the_paper_says_paper_only_skips_it(tmp_path, capsys,
                                                                        item, study):  # fmt: skip
