@@ -198,6 +198,7 @@ _fmt = fmt
 
 
 def _linear(args: argparse.Namespace) -> int:
+    from cdpr_tmd.output.text import modes_lines
     from cdpr_tmd.workflows.linear import linear_study
 
     cfg = load_config(args.config, args.overrides)
@@ -224,6 +225,7 @@ def _linear(args: argparse.Namespace) -> int:
             f"  {name:17s} k_a = {t['stiffness']:.5g} N/m, b_a = {t['damping']:.5g} N s/m "
             f"(f = {t['frequency_ratio']:.5g}, zeta_a = {t['damping_ratio']:.5g}{decay})"
         )
+    lines += modes_lines(s.get("out_of_plane_modes", []), s["mode"])
     if "file" in s:
         lines.append(f"linear: {s['n_simulations']} simulations ({s['n_computed']} computed) in "
                      f"{s['elapsed_s']:.2f} s -> {s['file']}")  # fmt: skip
