@@ -448,6 +448,9 @@ class Backend:
     #: ``note(message)``: how a study tells the user about their files (e.g. checkpoint
     #: chunks found corrupted and recomputed); None: say nothing.
     note: Callable[[str], None] | None = None
+    #: Simulations taken from checkpoints (:meth:`account`), one entry per checkpointed
+    #: run: the driver's count of what a run computed leaves them out.
+    resumed: list[int] = field(default_factory=list)
 
     def checkpointed(self) -> dict:
         """The keyword arguments of a study function that checkpoints its chunks
@@ -459,10 +462,6 @@ class Backend:
             "checkpoint_dir": self.checkpoint_dir,
             "on_chunk_done": self.on_chunk_done,
         }
-
-    #: Simulations taken from checkpoints so far (:meth:`account`), by the driver's
-    #: count of what a run computed.
-    resumed: list[int] = field(default_factory=list)
 
     def account(self, stats: RunStats, study: str) -> None:
         """Record the simulations a checkpointed run of ``study`` took from its
