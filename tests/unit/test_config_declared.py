@@ -21,7 +21,7 @@ from cdpr_tmd.config.keys import (
     docs_with_key_table,
     key_table_markdown,
 )
-from cdpr_tmd.model.params import INTEGER, NUMBER, PARAMETERS, STRING
+from cdpr_tmd.model.params import FILE_KEYS, INTEGER, NUMBER, PARAMETERS, STRING
 
 try:
     import tomllib
@@ -67,7 +67,7 @@ def test_every_key_is_documented_with_a_range():
         if k.kind in (NUMBER, INTEGER):
             assert k.lo is not None and k.hi is not None, f"{k.path} needs a documented range"
         if k.kind == STRING:
-            assert k.choices, k.path
+            assert k.choices or k.path in FILE_KEYS, k.path
 
 
 def test_config_docstring_lists_every_key():

@@ -491,6 +491,16 @@ def _path_and_overrides(path: object, overrides: object) -> tuple[Path | None, l
     return (None if path is None else Path(path)), overrides
 
 
+def _file_beside(user: dict, path: Path) -> None:
+    """A relative ``excitation.file`` of a configuration file names a file beside it
+    (one given by ``--set`` is relative to the working folder)."""
+    ex = user.get("excitation")
+    if isinstance(ex, dict) and isinstance(ex.get("file"), str) and ex["file"]:
+        f = Path(ex["file"])
+        if not f.is_absolute():
+            ex["file"] = str(Path(path).parent / f)
+
+
 def load_config(
     path: str | Path | None = None,
     overrides: Iterable[str] = (),
@@ -527,6 +537,7 @@ def load_config(
         if ignore and isinstance(user, dict):
             user = {s: b for s, b in user.items() if s not in ignore}
         validate_tree(user)
+        _file_beside(user, path)
         cfg = merge(cfg, user)
     for item in overrides:
         section, key, value = parse_override(item)
@@ -620,7 +631,7 @@ def case_from_config(cfg: dict) -> Case:
         damping=_law("cable.damping", c["damping"], DAMPING_PRESETS),
         tmd=tmds[0],
         extra_tmds=tuple(tmds[1:]),
-        excitation=Excitation(e["kind"], e["impulse"], e["peak_force"], e["duration"]),
+        excitation=Excitation(**{f.name: e[f.name] for f in dataclasses.fields(Excitation)}),
         settling=Settling(s["mode"], s["band"]),
         solver=Solver(so["t_max"], so["rtol"], so["atol"], so["max_steps"]),
         model=cfg["model"]["kind"],
@@ -670,6 +681,15 @@ def _tmd_config(t: TMD) -> dict[str, Any]:
     return {k: [float(c) for c in v] if isinstance(v, tuple) else v for k, v in out.items()}
 
 
+def _excitation_config(ex: Excitation) -> dict[str, Any]:
+    """``[excitation]`` of an excitation; a record's file as an absolute path, so that
+    the configuration names the same file wherever it is written."""
+    d = dataclasses.asdict(ex)
+    if d["file"]:
+        d["file"] = os.path.abspath(d["file"])
+    return d
+
+
 def config_from_case(case: Case) -> dict[str, Any]:
     """The configuration sections that describe ``case`` (the inverse of
     :func:`case_from_config`): ``robot``, ``pose``, ``cable``, ``tmd`` (a ``[[tmd]]``
@@ -709,7 +729,7 @@ def config_from_case(case: Case) -> dict[str, Any]:
             "damping": _law_config(case.damping, DAMPING_PRESETS),
         },
         "tmd": tmds,
-        "excitation": dataclasses.asdict(case.excitation),
+        "excitation": _excitation_config(case.excitation),
         "settling": dataclasses.asdict(case.settling),
         "solver": dataclasses.asdict(case.solver),
         "model": {"kind": case.model},

@@ -17,6 +17,7 @@ import numpy as np
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.cables import CableSet
 from cdpr_tmd.model.geometry import PlanarCDPR
+from cdpr_tmd.model.loads import check_load
 from cdpr_tmd.model.params import (
     EM_FIELDS,
     PAPER_DAMPING_LAW,
@@ -196,6 +197,7 @@ class Case:
                     )
         self._check_tmds()
         self._check_rigid_body()
+        check_load(self.excitation, self.solver)  # the load against the solver (loads.py)
         if self.tmd.electromagnetic and self.model not in EM_SYSTEM_KINDS:
             raise ConfigError(
                 "tmd.kind",

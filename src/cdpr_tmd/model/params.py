@@ -158,6 +158,8 @@ class Key:
             return f"integer in {rng}"
         if self.kind == BOOL:
             return "true or false"
+        if self.kind == STRING and not self.options():
+            return "a string"
         if self.kind == STRING:
             return "one of " + ", ".join(f'"{c}"' for c in self.options())
         if self.kind == NUMBER_OR_LIST:
@@ -232,7 +234,16 @@ def model_kinds() -> tuple[str, ...]:
 
 MODEL_KINDS = ("nonlinear", "linear")  # the built-in ones; model_kinds() is the live list
 TMD_KINDS = ("mechanical", "electromagnetic")
-EXCITATION_KINDS = ("impulse", "half_sine", "rectangular")
+EXCITATION_KINDS = (
+    "impulse", "half_sine", "rectangular", "harmonic", "sweep", "random", "record", "none",
+)  # fmt: skip
+#: The excitation kinds that act for a while and then stop (``excitation.duration``; a
+#: record: its last time); ``harmonic`` stops too when ``duration > 0``.
+LOAD_KINDS = ("harmonic", "sweep", "random", "record")
+#: The string keys whose value is a file path (not one of a list of names).
+FILE_KEYS = ("excitation.file",)
+#: How a sweep's frequency moves from ``frequency_start`` to ``frequency_end``.
+CHIRP_KINDS = ("linear", "logarithmic")
 SETTLING_MODES = ("relative", "absolute")
 
 #: Every physical parameter of a case, in ``paper.toml`` order (ranges reasoned in
@@ -286,8 +297,36 @@ PARAMETER_KEYS: tuple[Key, ...] = (
        doc="impulse J at t = 0 (initial velocity J / m_e)", zero_ok="for the pulse kinds"),
     _k("excitation", "peak_force", NUMBER, "N", 1e-9, 1e6, doc="pulse peak force",
        zero_ok='for kind "impulse"'),
-    _k("excitation", "duration", NUMBER, "s", 1e-6, 1e4, doc="pulse duration",
-       zero_ok='for kind "impulse"'),
+    _k("excitation", "duration", NUMBER, "s", 1e-6, 1e4,
+       doc="pulse, sweep or random load duration; harmonic: how long it acts (0: until "
+       "solver.t_max)", zero_ok='for kinds "impulse", "harmonic", "record", "none"'),
+    _k("excitation", "amplitude", NUMBER, "N", 1e-9, 1e6,
+       doc="harmonic / sweep: force amplitude F", zero_ok="for the other kinds"),
+    _k("excitation", "frequency", NUMBER, "Hz", 1e-6, 1e4, doc="harmonic: frequency f",
+       zero_ok="for the other kinds"),
+    _k("excitation", "phase", NUMBER, "rad", -1e3, 1e3,
+       doc="harmonic / sweep: phase phi of F sin(phase(t) + phi)"),
+    _k("excitation", "frequency_start", NUMBER, "Hz", 1e-6, 1e4,
+       doc="sweep: frequency at t = 0", zero_ok="for the other kinds"),
+    _k("excitation", "frequency_end", NUMBER, "Hz", 1e-6, 1e4,
+       doc="sweep: frequency at t = duration", zero_ok="for the other kinds"),
+    _k("excitation", "chirp", STRING, doc="sweep: the frequency moves linearly or "
+       "logarithmically (exponentially) in time", choices=CHIRP_KINDS),
+    _k("excitation", "rms", NUMBER, "N", 1e-9, 1e6,
+       doc="random: root mean square of the band-limited Gaussian force",
+       zero_ok="for the other kinds"),
+    _k("excitation", "frequency_low", NUMBER, "Hz", 1e-6, 1e4,
+       doc="random: lower edge of the flat force spectrum", zero_ok="for the other kinds"),
+    _k("excitation", "frequency_high", NUMBER, "Hz", 1e-6, 1e4,
+       doc="random: upper edge of the flat force spectrum", zero_ok="for the other kinds"),
+    _k("excitation", "seed", INTEGER, "", 0, 2**63 - 1,
+       doc="random: seed of the record (numpy's default Generator)"),
+    _k("excitation", "file", STRING,
+       doc='record: CSV file of time (s) and force (N) rows ("" for the other kinds)'),
+    _k("excitation", "transient", NUMBER, "s", 0.0, 1e7,
+       doc="forced responses: the response metrics start after this time"),
+    _k("excitation", "measure_cycles", INTEGER, "", 1, 1_000_000,
+       doc="harmonic: the steady amplitude is measured over the last measure_cycles periods"),
     _k("settling", "mode", STRING, doc="settling band: relative (a fraction of the peak |z1|) "
        "or absolute (m)", choices=SETTLING_MODES),
     _k("settling", "band", NUMBER, "", 0.0, 1e3, lo_open=True,
@@ -565,32 +604,98 @@ EM_FIELDS = (
 
 @dataclass(frozen=True)
 class Excitation:
-    """What sets the platform in motion.
+    """What sets the platform in motion (``docs/loads.md``).
 
     ``kind="impulse"``: an ideal impulse ``impulse`` (N s) at t = 0, i.e. initial
     platform velocity ``impulse / platform_mass``.  ``kind="half_sine"``: a force
     ``peak_force * sin(pi t / duration)`` for ``0 <= t <= duration``.
     ``kind="rectangular"``: a constant force ``peak_force`` for ``0 <= t <= duration``.
-    The pulse kinds start from rest.  Every value is checked against its declared range
-    (:data:`PARAMETERS`); the values the kind does not use may also be 0.
+    ``kind="harmonic"``: ``amplitude * sin(2 pi frequency t + phase)`` (N) for
+    ``0 <= t <= duration``, or until ``solver.t_max`` when ``duration = 0``.
+    ``kind="sweep"``: ``amplitude * sin(phase(t) + phase)``, the frequency moving from
+    ``frequency_start`` to ``frequency_end`` (Hz) over ``duration`` (s), linearly or
+    logarithmically in time (``chirp``).  ``kind="random"``: a band-limited Gaussian
+    force of root mean square ``rms`` (N), flat spectrum between ``frequency_low`` and
+    ``frequency_high`` (Hz), over ``duration`` (s), from ``seed``
+    (:func:`cdpr_tmd.model.loads.random_record`).  ``kind="record"``: the force of the
+    CSV ``file`` (time s, force N), interpolated linearly.  ``kind="none"``: no force.
+    Every kind but the impulse starts from rest.  Every value is checked against its
+    declared range (:data:`PARAMETERS`); the values the kind does not use may also be
+    0.  What depends on the solver (a load past ``solver.t_max``, a frequency too high
+    for the step budget) and the record file are checked by
+    :func:`cdpr_tmd.model.loads.check_load` (``Case`` calls it).
+
+    ``transient`` (s) and ``measure_cycles`` only say how a forced response is measured
+    (:mod:`cdpr_tmd.model.loads`), not what acts.
     """
 
     kind: str = "impulse"
     impulse: float = 1.0
     peak_force: float = 0.0
     duration: float = 0.0
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+    frequency_start: float = 0.0
+    frequency_end: float = 0.0
+    chirp: str = "linear"
+    rms: float = 0.0
+    frequency_low: float = 0.0
+    frequency_high: float = 0.0
+    seed: int = 0
+    file: str = ""
+    transient: float = 0.0
+    measure_cycles: int = 10
 
     def __post_init__(self) -> None:
         check_choice("excitation.kind", self.kind)
-        pulse = self.kind != "impulse"
-        PARAMETERS["excitation.impulse"].check(self.impulse, allow_zero=pulse)
-        PARAMETERS["excitation.peak_force"].check(self.peak_force, allow_zero=not pulse)
-        PARAMETERS["excitation.duration"].check(self.duration, allow_zero=not pulse)
+        check_choice("excitation.chirp", self.chirp)
+        kind = self.kind
+        P = PARAMETERS
+        P["excitation.impulse"].check(self.impulse, allow_zero=kind != "impulse")
+        pulse = kind in ("half_sine", "rectangular")
+        P["excitation.peak_force"].check(self.peak_force, allow_zero=not pulse)
+        needs_duration = pulse or kind in ("sweep", "random")
+        P["excitation.duration"].check(self.duration, allow_zero=not needs_duration)
+        P["excitation.amplitude"].check(
+            self.amplitude, allow_zero=kind not in ("harmonic", "sweep")
+        )
+        P["excitation.frequency"].check(self.frequency, allow_zero=kind != "harmonic")
+        P["excitation.phase"].check(self.phase)
+        for name in ("frequency_start", "frequency_end"):
+            P[f"excitation.{name}"].check(getattr(self, name), allow_zero=kind != "sweep")
+        for name in ("rms", "frequency_low", "frequency_high"):
+            P[f"excitation.{name}"].check(getattr(self, name), allow_zero=kind != "random")
+        object.__setattr__(self, "seed", P["excitation.seed"].check(self.seed))
+        P["excitation.transient"].check(self.transient)
+        object.__setattr__(
+            self, "measure_cycles", P["excitation.measure_cycles"].check(self.measure_cycles)
+        )
+        if not isinstance(self.file, str):
+            raise ConfigError("excitation.file", f"must be a string, got {self.file!r}")
+        if kind == "random" and self.frequency_low >= self.frequency_high:
+            raise ConfigError(
+                "excitation.frequency_low",
+                f"must be below excitation.frequency_high ({self.frequency_high!r} Hz), got "
+                f"{self.frequency_low!r} Hz",
+            )
+        if kind == "record" and not self.file:
+            raise ConfigError(
+                "excitation.file", 'kind "record" needs a CSV file of time (s), force (N) rows'
+            )
 
     @property
     def force_end(self) -> float:
-        """Time (s) after which no external force acts."""
-        return 0.0 if self.kind == "impulse" else float(self.duration)
+        """Time (s) after which no external force acts (inf: a harmonic force with
+        ``duration = 0`` acts until ``solver.t_max``; NaN for a record, whose end is its
+        file's last time: :func:`cdpr_tmd.model.loads.load_end`)."""
+        if self.kind in ("impulse", "none"):
+            return 0.0
+        if self.kind == "harmonic" and self.duration == 0.0:
+            return math.inf
+        if self.kind == "record":
+            return math.nan
+        return float(self.duration)
 
 
 @dataclass(frozen=True)

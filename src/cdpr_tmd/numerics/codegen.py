@@ -259,7 +259,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     # Initial step.
     w("")
     w('@njit(cache=True, error_model="numpy")')
-    w(f"def _initial_step{sfx}(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):")
+    w(f"def _initial_step{sfx}(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, {_FARGS}):")
     w('    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""')
     w("    d0 = 0.0")
     w("    d1 = 0.0")
@@ -275,7 +275,8 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("        h0 = 0.01 * d0 / d1")
     w("    h0 = min(h0, t_end - t)")
     y1 = _tup(f"y[{j}] + h0 * f0[{j}]" for j in range(ns))
-    w(f"    f1 = _lane_rhs{sfx}(V, w, t + h0, {y1}, applied_force(t + h0, fk, fa, fd, on))")
+    w(f"    fe1 = applied_force(t + h0, fk, fa, fd, on, {_FARGS}, 0)[0]")
+    w(f"    f1 = _lane_rhs{sfx}(V, w, t + h0, {y1}, fe1)")
     w("    d2 = 0.0")
     for j in range(ns):
         w(f"    sc = atol + abs(y[{j}]) * rtol")
@@ -297,6 +298,12 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("    fk = FK[i]")
     w("    fa = FA[i]")
     w("    fd = FD[i]")
+    w("    fp0 = FP[i, 0]")
+    w("    fp1 = FP[i, 1]")
+    w("    fp2 = FP[i, 2]")
+    w("    frow = FI[i]")
+    w("    fn = FN[frow]")
+    w("    hmax = HMAX[i]")
     w("    tmax = TMAX[i]")
     w("    rtol = RTOL[i]")
     w("    atol = ATOL[i]")
@@ -304,9 +311,10 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("    fend = fd if fk != FORCE_NONE else 0.0")
     w("    on = fend > 0.0")
     w("    t = 0.0")
-    w(f"    f = _lane_rhs{sfx}(V, w, t, y, applied_force(t, fk, fa, fd, on))")
+    w(f"    fe, cur = applied_force(t, fk, fa, fd, on, {_FARGS}, 0)")
+    w(f"    f = _lane_rhs{sfx}(V, w, t, y, fe)")
     w("    t_target = min(fend, tmax) if on else tmax")
-    w(f"    h = _initial_step{sfx}(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)")
+    w(f"    h = _initial_step{sfx}(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, {_FARGS})")
     w(f"    peak = abs(y[{wj}])")
     w("    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak")
     w("    iev = 0")
@@ -315,7 +323,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     for j in range(ns):
         w(f"            YEV[i, iev, {j}] = y[{j}]")
     w("            iev += 1")
-    w("    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)")
+    w("    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)")
     for row, val in ((lay.T, "t"), (lay.H, "h"), (lay.RTOL, "rtol"), (lay.ATOL, "atol")):
         w(f"    {lay.at(row)} = {val}")
     for j in range(ns):
@@ -324,6 +332,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     for s_ in range(6):
         w(f"    {lay.at(lay.FE + s_)} = 0.0")
     for name, val in (("FEND", "fend"), ("FA", "fa"), ("FD", "fd"), ("TMAX", "tmax"),
+                      ("FP0", "fp0"), ("FP1", "fp1"), ("FP2", "fp2"), ("HMAX", "hmax"),
                       ("BVAL", "bval"), ("PEAK", "peak"), ("TPEAK", "0.0"), ("BAND", "band"),
                       ("UBAND", f"_lane_band_energy{sfx}(V, w, band)"), ("UPEAK", _UPEAK_LOAD.format(sfx=sfx)), ("RH", "0.0"), ("TCERT", "np.nan"),
                       ("E0", f"_lane_energy{sfx}(V, w, y)")):  # fmt: skip
@@ -332,7 +341,8 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
                       ("NST", "0"), ("NREJ", "0"), ("NFEV", "2"), ("REJLAST", "0"),
                       ("IEV", "iev"), ("STATUS", "status"), ("ON", "1 if on else 0"),
                       ("HIT", "1 if hit else 0"), ("OUTSIDE", f"1 if abs(y[{wj}]) > band else 0"),
-                      ("LIVE", "1 if sample else 0")):  # fmt: skip
+                      ("LIVE", "1 if sample else 0"), ("FROW", "frow"), ("FN", "fn"),
+                      ("FCUR", "cur")):  # fmt: skip
         w(f"    I[w, I_{name}] = {val}")
     w("")
     w("")
@@ -403,17 +413,25 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     # Stage forces.
     w("")
     w('@njit(cache=True, error_model="numpy")')
-    w(f"def _stage_forces{sfx}(w, V, S, I):")
-    w('    """The applied force at the trial step\'s six stage times (lane ``w``, pulse on)."""')
+    w(f"def _stage_forces{sfx}(w, V, S, I, FT, FV):")
+    w('    """The applied force at the trial step\'s six stage times (lane ``w``, load on)."""')
     w(f"    t = {lay.at(lay.T)}")
     w(f"    h = {lay.at(lay.H)}")
     w("    fk = I[w, I_FK]")
     w("    fa = S[w, S_FA]")
     w("    fd = S[w, S_FD]")
+    w("    fp0 = S[w, S_FP0]")
+    w("    fp1 = S[w, S_FP1]")
+    w("    fp2 = S[w, S_FP2]")
+    w("    frow = I[w, I_FROW]")
+    w("    fn = I[w, I_FN]")
+    w("    cur = I[w, I_FCUR]")
     for s_, (cc, _) in enumerate(_STAGES, start=2):
         ts = f"t + {cc} * h" if cc != "1.0" else "t + h"
-        w(f"    {lay.at(lay.FE + s_ - 2)} = applied_force({ts}, fk, fa, fd, True)")
-    w(f"    {lay.at(lay.FE + 5)} = applied_force(t + h, fk, fa, fd, True)")
+        w(f"    fe, cur = applied_force({ts}, fk, fa, fd, True, {_FARGS}, cur)")
+        w(f"    {lay.at(lay.FE + s_ - 2)} = fe")
+    w(f"    {lay.at(lay.FE + 5)} = fe  # the last two stages are both at t + h")
+    w("    I[w, I_FCUR] = cur")
     w("")
     # The rare parts of a step's acceptance, out of line (each is called on a small
     # fraction of the steps; the common path stays in the worker's loop).
@@ -557,7 +575,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w(f"                _take{sfx}(w, CNT, V, S, I, {_BATCH})")
     w("            n_live += I[w, I_LIVE]")
     w("            if I[w, I_ON] != 0:")
-    w(f"                _stage_forces{sfx}(w, V, S, I)")
+    w(f"                _stage_forces{sfx}(w, V, S, I, FT, FV)")
     w("        if n_live == 0:")
     w("            break")
     w(f"        _trial_step{sfx}(V, NW)")
@@ -577,7 +595,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("    I[w, I_REJLAST] = 1", ind)
     w(
         "    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, "
-        "S[w, S_FEND], S[w, S_TMAX])",
+        "S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])",
         ind,
     )
     w(f"    {H} = h", ind)
@@ -663,7 +681,7 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("if status < 0:", ind)
     w(
         "    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, "
-        "fend, tmax)",
+        "fend, tmax, S[w, S_HMAX])",
         ind,
     )
     w("    I[w, I_HIT] = 1 if hit else 0", ind)
@@ -708,7 +726,13 @@ def _variant(system: System, w: _Writer, nc: int) -> None:
     w("")
 
 
-_BATCH = "Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV"
+_BATCH = (
+    "Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, "
+    "BAND, TEV, YEV"
+)
+#: The applied force's arguments beside its kind, amplitude, duration and state
+#: (:func:`~cdpr_tmd.numerics.kernel_support.applied_force`).
+_FARGS = "fp0, fp1, fp2, FT, FV, frow, fn"
 
 
 def table_variants(system: System) -> tuple[int, ...]:
@@ -764,9 +788,10 @@ def generate(system: System) -> str:
     if system.entry_energy is not None:
         w("_entry_energy = SYSTEM.entry_energy")
     fl = ["FEND", "FA", "FD", "TMAX", "BVAL", "PEAK", "TPEAK", "BAND", "UBAND", "UPEAK", "E0",
-          "RT", "RH", "RY", "RYN", "RQ0", "RQ1", "RQ2", "RQ3", "RBAND", "TCERT"]  # fmt: skip
+          "RT", "RH", "RY", "RYN", "RQ0", "RQ1", "RQ2", "RQ3", "RBAND", "TCERT", "FP0", "FP1",
+          "FP2", "HMAX"]  # fmt: skip
     il = ["ROW", "FK", "MAXS", "BMODE", "NST", "NREJ", "NFEV", "REJLAST", "IEV", "STATUS",
-          "ON", "HIT", "OUTSIDE", "LIVE"]  # fmt: skip
+          "ON", "HIT", "OUTSIDE", "LIVE", "FROW", "FN", "FCUR"]  # fmt: skip
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")
     for q, name in enumerate(fl):

@@ -11,7 +11,15 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from cdpr_tmd.numerics.dopri5 import MAX_FACTOR, MIN_FACTOR, SAFETY
-from cdpr_tmd.numerics.status import FORCE_HALF_SINE, FORCE_RECTANGULAR, Status
+from cdpr_tmd.numerics.status import (
+    FORCE_HALF_SINE,
+    FORCE_HARMONIC,
+    FORCE_RECTANGULAR,
+    FORCE_SWEEP_LINEAR,
+    FORCE_SWEEP_LOG,
+    FORCE_TABLE,
+    Status,
+)
 
 EPS = 2.220446049250313e-16
 
@@ -35,24 +43,54 @@ def fetch_add(typingctx, arr, i, v):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def applied_force(t, kind, amp, dur, on):
-    """The applied force f(t) (N); zero once the pulse has ended (``on`` False)."""
+def applied_force(t, kind, amp, dur, on, p0, p1, p2, FT, FV, row, n, cur):
+    """The applied force f(t) (N) and the table cursor; zero once the load has ended
+    (``on`` False).
+
+    ``p0, p1, p2`` are the kind's parameters (``FORCE_*`` in
+    :mod:`cdpr_tmd.numerics.status`; ``docs/loads.md``).  A table (``FORCE_TABLE``) is
+    row ``row`` of the times ``FT`` and forces ``FV``, ``n`` entries; ``cur`` is where
+    the last look-up ended (the interval ``[FT[cur], FT[cur + 1]]``): the search walks
+    from there, so that a step costs a few comparisons, and finds the same interval
+    from any start (so the same force, whatever the lanes).  Returns ``(f, cur)``.
+    """
     if not on:
-        return 0.0
+        return 0.0, cur
     if kind == FORCE_HALF_SINE:
-        return amp * np.sin(np.pi * t / dur)
+        return amp * np.sin(np.pi * t / dur), cur
     if kind == FORCE_RECTANGULAR:
-        return amp
-    return 0.0
+        return amp, cur
+    if kind == FORCE_HARMONIC:
+        return amp * np.sin(p0 * t + p1), cur
+    if kind == FORCE_SWEEP_LINEAR:
+        return amp * np.sin(t * (p0 + p2 * t) + p1), cur
+    if kind == FORCE_SWEEP_LOG:
+        return amp * np.sin(p0 * np.expm1(p2 * t) + p1), cur
+    if kind == FORCE_TABLE:
+        if t < FT[row, 0]:
+            return 0.0, cur
+        c = min(max(cur, 0), n - 2)
+        while c < n - 2 and FT[row, c + 1] <= t:
+            c += 1
+        while c > 0 and FT[row, c] > t:
+            c -= 1
+        t0 = FT[row, c]
+        v0 = FV[row, c]
+        x = (t - t0) / (FT[row, c + 1] - t0)
+        return v0 + (FV[row, c + 1] - v0) * min(x, 1.0), c
+    return 0.0, cur
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def prepare(t, h, n_steps, n_rej, max_steps, on, fend, t_max):
-    """Clip the next trial step to the end of the stretch (pulse end or t_max) and
+def prepare(t, h, n_steps, n_rej, max_steps, on, fend, t_max, hmax):
+    """Clip the next trial step to the largest step ``hmax`` the load allows (inf for
+    the impulse and pulses) and to the end of the stretch (load end or t_max), and
     check the step budget and size.  Returns ``(h, hit, status)``; ``status`` is -1
     (running) or a failure code.  A NaN step size fails at once."""
     if n_steps + n_rej >= max_steps:
         return h, False, Status.FAILED_MAX_STEPS.value
+    if h > hmax:  # (a NaN step stays NaN)
+        h = hmax
     t_target = min(fend, t_max) if on else t_max
     hit = False
     if h >= t_target - t:

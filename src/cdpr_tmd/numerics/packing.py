@@ -14,21 +14,48 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from cdpr_tmd.model import loads
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.params import LOAD_KINDS, Excitation
 from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.numerics.status import (
     BAND_ABSOLUTE,
     BAND_RELATIVE,
     FORCE_HALF_SINE,
+    FORCE_HARMONIC,
     FORCE_NONE,
     FORCE_RECTANGULAR,
+    FORCE_SWEEP_LINEAR,
+    FORCE_SWEEP_LOG,
+    FORCE_TABLE,
+    N_FORCE_PAR,
 )
 
 FORCE_CODES = {
     "impulse": FORCE_NONE,
+    "none": FORCE_NONE,
     "half_sine": FORCE_HALF_SINE,
     "rectangular": FORCE_RECTANGULAR,
+    "harmonic": FORCE_HARMONIC,
+    "random": FORCE_TABLE,
+    "record": FORCE_TABLE,
 }
+
+
+def force_code(ex: Excitation) -> tuple[int, tuple[float, float, float]]:
+    """The kernel's force kind (``FORCE_*``) and its parameters ``(p0, p1, p2)`` for an
+    excitation (:func:`cdpr_tmd.numerics.kernel_support.applied_force`): harmonic
+    ``(2 pi f, phase, 0)``; linear sweep ``(2 pi f0, phase, pi (f1 - f0) / T)``;
+    logarithmic sweep ``(2 pi f0 / b, phase, b)``, ``b = ln(f1 / f0) / T``."""
+    if ex.kind == "sweep":
+        f0, f1, dur = ex.frequency_start, ex.frequency_end, ex.duration
+        if ex.chirp == "logarithmic" and f1 != f0:
+            b = math.log(f1 / f0) / dur
+            return FORCE_SWEEP_LOG, (2.0 * math.pi * f0 / b, ex.phase, b)
+        return FORCE_SWEEP_LINEAR, (2.0 * math.pi * f0, ex.phase, math.pi * (f1 - f0) / dur)
+    if ex.kind == "harmonic":
+        return FORCE_HARMONIC, (2.0 * math.pi * ex.frequency, ex.phase, 0.0)
+    return FORCE_CODES[ex.kind], (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -46,7 +73,13 @@ class PackedBatch:
     table: np.ndarray  # (n, n_table), e.g. the cables
     force_kind: np.ndarray  # (n,) int64, FORCE_*
     force_amp: np.ndarray  # (n,) N
-    force_dur: np.ndarray  # (n,) s
+    force_dur: np.ndarray  # (n,) s: when the load ends (inf: never)
+    force_par: np.ndarray  # (n, N_FORCE_PAR), the kind's parameters (force_code)
+    force_row: np.ndarray  # (n,) int64, row of force_t / force_v (tables only)
+    force_t: np.ndarray  # (r, m) s, the distinct force tables' times (shared, not sliced)
+    force_v: np.ndarray  # (r, m) N, their forces
+    force_n: np.ndarray  # (r,) int64, entries of each table
+    h_max: np.ndarray  # (n,) s, the largest step the load allows (inf: any)
     t_max: np.ndarray  # (n,) s
     rtol: np.ndarray  # (n,)
     atol: np.ndarray  # (n,) state units (already scaled by the reference velocity)
@@ -60,7 +93,13 @@ class PackedBatch:
     def take(self, index) -> PackedBatch:
         """The sub-batch ``index`` (a slice or an integer index array)."""
         return PackedBatch(
-            self.kind, *(np.ascontiguousarray(getattr(self, f)[index]) for f in ARRAY_FIELDS)
+            self.kind,
+            *(
+                getattr(self, f)
+                if f in SHARED_FIELDS
+                else np.ascontiguousarray(getattr(self, f)[index])
+                for f in ARRAY_FIELDS
+            ),
         )
 
     def arrays(self) -> tuple[np.ndarray, ...]:
@@ -69,6 +108,9 @@ class PackedBatch:
 
 
 ARRAY_FIELDS = tuple(f.name for f in fields(PackedBatch) if f.name != "kind")
+#: The fields every simulation of a batch shares (indexed by ``force_row``): a slice
+#: of the batch keeps them whole.
+SHARED_FIELDS = ("force_t", "force_v", "force_n")
 
 
 def reference_velocity(case: Case) -> float:
@@ -85,9 +127,27 @@ def reference_velocity(case: Case) -> float:
         j = ex.impulse
     elif ex.kind == "half_sine":
         j = 2.0 * ex.peak_force * ex.duration / math.pi
-    else:
+    elif ex.kind == "rectangular":
         j = ex.peak_force * ex.duration
+    elif ex.kind == "none":
+        j = case.platform_mass  # nothing moves: 1 m/s, atol as configured
+    else:
+        j = loads.force_scale(ex)
     return j / case.platform_mass
+
+
+def _force_tables(excitations: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct force tables (rows padded with their last entry), at least one row."""
+    recs = [loads.load_record(ex) for ex in excitations]
+    m = max([2, *(t.size for t, _ in recs)])
+    ft = np.zeros((max(1, len(recs)), m))
+    fv = np.zeros_like(ft)
+    fn = np.full(ft.shape[0], 2, dtype=np.int64)
+    ft[:, 1] = 1.0
+    for r, (t, v) in enumerate(recs):
+        ft[r, : t.size], fv[r, : t.size], fn[r] = t, v, t.size
+        ft[r, t.size :], fv[r, t.size :] = t[-1], v[-1]
+    return ft, fv, fn
 
 
 def pack(cases: Sequence[Case]) -> PackedBatch:
@@ -114,6 +174,10 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
     fk = np.empty(n, dtype=np.int64)
     fa = np.empty(n)
     fd = np.empty(n)
+    fp = np.zeros((n, N_FORCE_PAR))
+    frow = np.zeros(n, dtype=np.int64)
+    hmax = np.empty(n)
+    tables: dict[Excitation, int] = {}
     t_max = np.empty(n)
     rtol = np.empty(n)
     atol = np.empty(n)
@@ -131,9 +195,15 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         prm[i] = pk.params
         rows.append(pk.table)
         ex = c.excitation
-        fk[i] = FORCE_CODES[ex.kind]
-        fa[i] = ex.peak_force
-        fd[i] = ex.duration
+        fk[i], fp[i] = force_code(ex)
+        if ex.kind in ("half_sine", "rectangular"):
+            fa[i], fd[i] = ex.peak_force, ex.duration
+        else:  # the impulse and none: no force (fd = 0); the loads: until their end
+            fa[i] = ex.amplitude
+            fd[i] = loads.load_end(ex) if ex.kind in LOAD_KINDS else 0.0
+        if ex.kind in loads.TABLE_KINDS:
+            frow[i] = tables.setdefault(ex, len(tables))
+        hmax[i] = loads.max_step(ex)
         t_max[i] = c.solver.t_max
         rtol[i] = c.solver.rtol
         atol[i] = c.solver.atol * reference_velocity(c)
@@ -141,6 +211,8 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         band_mode[i] = BAND_ABSOLUTE if c.settling.mode == "absolute" else BAND_RELATIVE
         band[i] = c.settling.band
     table = system.pad_table(rows)
+    ft, fv, fn = _force_tables(tables)
     return PackedBatch(
-        kind, y0, prm, table, fk, fa, fd, t_max, rtol, atol, max_steps, band_mode, band
-    )
+        kind, y0, prm, table, fk, fa, fd, fp, frow, ft, fv, fn, hmax, t_max, rtol, atol,
+        max_steps, band_mode, band,
+    )  # fmt: skip

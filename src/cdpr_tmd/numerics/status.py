@@ -53,6 +53,12 @@ N_OUT = 13
 FORCE_NONE = 0
 FORCE_HALF_SINE = 1
 FORCE_RECTANGULAR = 2
+FORCE_HARMONIC = 3  #: amp sin(P0 t + P1)
+FORCE_SWEEP_LINEAR = 4  #: amp sin(t (P0 + P2 t) + P1)
+FORCE_SWEEP_LOG = 5  #: amp sin(P0 expm1(P2 t) + P1)
+FORCE_TABLE = 6  #: linear interpolation in a (time, force) table
+#: Force parameters per simulation (the ``P*`` above; ``PackedBatch.force_par``).
+N_FORCE_PAR = 3
 
 BAND_RELATIVE = 0
 BAND_ABSOLUTE = 1

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields (none).
 """
 
-SOURCE_SHA256 = "5a263ab9d2460b45a511dc451cd2522599fd5742d30d885d095f219cb1384dce"
+SOURCE_SHA256 = "ba51581ec898f7be99fd58b5c4e1e31bc6bde8382b2639029d99f7fec2e550e0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -51,7 +51,11 @@ S_RQ2 = 17
 S_RQ3 = 18
 S_RBAND = 19
 S_TCERT = 20
-N_SF = 21
+S_FP0 = 21
+S_FP1 = 22
+S_FP2 = 23
+S_HMAX = 24
+N_SF = 25
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -66,7 +70,10 @@ I_ON = 10
 I_HIT = 11
 I_OUTSIDE = 12
 I_LIVE = 13
-N_SI = 14
+I_FROW = 14
+I_FN = 15
+I_FCUR = 16
+N_SI = 17
 
 
 @njit(cache=True, error_model="numpy")
@@ -107,7 +114,7 @@ def _lane_band_energy_c0(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c0(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c0(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -130,7 +137,8 @@ def _initial_step_c0(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c0(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c0(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -149,7 +157,7 @@ def _initial_step_c0(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
     V[208 + w] = P[i, 1]
@@ -164,6 +172,12 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -171,9 +185,10 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c0(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c0(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c0(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c0(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -184,7 +199,7 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 2] = y[2]
             YEV[i, iev, 3] = y[3]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -207,6 +222,10 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -230,14 +249,17 @@ def _load_c0(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c0(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c0(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -306,19 +328,31 @@ def _trial_step_c0(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c0(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c0(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[336 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[352 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[368 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[384 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[400 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[416 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[336 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[352 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[368 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[384 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[400 + w] = fe
+    V[416 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -451,7 +485,7 @@ def _finish_c0(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c0 * 16)
     S_own = np.zeros((16, N_SF))
@@ -463,16 +497,16 @@ def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c0(w, V, S, I, OUT, YEND)
-                _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c0(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c0(w, V, S, I)
+                _stage_forces_c0(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c0(V, NW)
@@ -488,7 +522,7 @@ def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -568,19 +602,19 @@ def _worker_c0(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c0(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c0(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c0(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c0(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")

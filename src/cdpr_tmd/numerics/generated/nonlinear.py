@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "30507c20cd1c11a386e4ddd141e07f7a00702c0ee570625676439279b6e07fae"
+SOURCE_SHA256 = "1791d64dd91229fea610d07ecff42c6d12b8a86d6a93c0ca87b7e7143cf5d702"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -53,7 +53,11 @@ S_RQ2 = 17
 S_RQ3 = 18
 S_RBAND = 19
 S_TCERT = 20
-N_SF = 21
+S_FP0 = 21
+S_FP1 = 22
+S_FP2 = 23
+S_HMAX = 24
+N_SF = 25
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -68,7 +72,10 @@ I_ON = 10
 I_HIT = 11
 I_OUTSIDE = 12
 I_LIVE = 13
-N_SI = 14
+I_FROW = 14
+I_FN = 15
+I_FCUR = 16
+N_SI = 17
 
 
 @njit(cache=True, error_model="numpy")
@@ -119,7 +126,7 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -142,7 +149,8 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -161,7 +169,7 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
     V[208 + w] = P[i, 1]
@@ -182,6 +190,12 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -189,9 +203,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c1(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c1(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -202,7 +217,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 2] = y[2]
             YEV[i, iev, 3] = y[3]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -225,6 +240,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -248,14 +267,17 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -331,19 +353,31 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c1(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[400 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[416 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[432 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[448 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[464 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[480 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[400 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[416 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[432 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[448 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[464 + w] = fe
+    V[480 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -476,7 +510,7 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c1 * 16)
     S_own = np.zeros((16, N_SF))
@@ -488,16 +522,16 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I)
+                _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -513,7 +547,7 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -593,19 +627,19 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -687,7 +721,7 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -710,7 +744,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -729,7 +764,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
     V[208 + w] = P[i, 1]
@@ -750,6 +785,12 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -757,9 +798,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c4(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c4(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -770,7 +812,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 2] = y[2]
             YEV[i, iev, 3] = y[3]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -793,6 +835,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -816,14 +862,17 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -920,19 +969,31 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c4(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[592 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[608 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[624 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[640 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[656 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[672 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[592 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[608 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[624 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[640 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[656 + w] = fe
+    V[672 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1065,7 +1126,7 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1077,16 +1138,16 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I)
+                _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -1102,7 +1163,7 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1182,19 +1243,19 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1280,7 +1341,7 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -1303,7 +1364,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -1322,7 +1384,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
     V[208 + w] = P[i, 1]
@@ -1343,6 +1405,12 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -1350,9 +1418,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c8(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c8(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -1363,7 +1432,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 2] = y[2]
             YEV[i, iev, 3] = y[3]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -1386,6 +1455,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -1409,14 +1482,17 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1541,19 +1617,31 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c8(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[848 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[864 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[880 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[896 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[912 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[928 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[848 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[864 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[880 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[896 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[912 + w] = fe
+    V[928 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1686,7 +1774,7 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1698,16 +1786,16 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I)
+                _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -1723,7 +1811,7 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1803,19 +1891,19 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1909,7 +1997,7 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -1932,7 +2020,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -1951,7 +2040,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
     V[208 + w] = P[i, 1]
@@ -1972,6 +2061,12 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -1979,9 +2074,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c16(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c16(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -1992,7 +2088,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
             YEV[i, iev, 2] = y[2]
             YEV[i, iev, 3] = y[3]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -2015,6 +2111,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -2038,14 +2138,17 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2226,19 +2329,31 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c16(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1360 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1376 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1392 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1408 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1424 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1440 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1360 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1376 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1392 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1408 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1424 + w] = fe
+    V[1440 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2371,7 +2486,7 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
@@ -2383,16 +2498,16 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I)
+                _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2408,7 +2523,7 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -2488,19 +2603,19 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")

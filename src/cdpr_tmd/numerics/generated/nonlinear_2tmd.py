@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "dd68f9e13f91c0588c047ea6b9e5904c0c36e3642564c959420b5e42695f8d9c"
+SOURCE_SHA256 = "4f78f8ebf3a55a0ba5e3eee4c694e38a298fc0e75ec50378fdf4ffe316718452"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -53,7 +53,11 @@ S_RQ2 = 17
 S_RQ3 = 18
 S_RBAND = 19
 S_TCERT = 20
-N_SF = 21
+S_FP0 = 21
+S_FP1 = 22
+S_FP2 = 23
+S_HMAX = 24
+N_SF = 25
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -68,7 +72,10 @@ I_ON = 10
 I_HIT = 11
 I_OUTSIDE = 12
 I_LIVE = 13
-N_SI = 14
+I_FROW = 14
+I_FN = 15
+I_FCUR = 16
+N_SI = 17
 
 
 @njit(cache=True, error_model="numpy")
@@ -119,7 +126,7 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -148,7 +155,8 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -171,7 +179,7 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[256 + w] = P[i, 0]
     V[272 + w] = P[i, 1]
@@ -194,6 +202,12 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -201,9 +215,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c1(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c1(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -216,7 +231,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 4] = y[4]
             YEV[i, iev, 5] = y[5]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -243,6 +258,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -266,14 +285,17 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -363,19 +385,31 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c1(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[496 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[512 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[528 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[544 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[560 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[576 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[496 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[512 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[528 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[544 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[560 + w] = fe
+    V[576 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -522,7 +556,7 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c1 * 16)
     S_own = np.zeros((16, N_SF))
@@ -534,16 +568,16 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I)
+                _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -559,7 +593,7 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -643,19 +677,19 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -747,7 +781,7 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -776,7 +810,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -799,7 +834,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[256 + w] = P[i, 0]
     V[272 + w] = P[i, 1]
@@ -822,6 +857,12 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -829,9 +870,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c4(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c4(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -844,7 +886,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 4] = y[4]
             YEV[i, iev, 5] = y[5]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -871,6 +913,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -894,14 +940,17 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1012,19 +1061,31 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c4(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[688 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[704 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[720 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[736 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[752 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[768 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[688 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[704 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[720 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[736 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[752 + w] = fe
+    V[768 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1171,7 +1232,7 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1183,16 +1244,16 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I)
+                _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -1208,7 +1269,7 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1292,19 +1353,19 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1400,7 +1461,7 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -1429,7 +1490,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -1452,7 +1514,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[256 + w] = P[i, 0]
     V[272 + w] = P[i, 1]
@@ -1475,6 +1537,12 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -1482,9 +1550,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c8(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c8(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -1497,7 +1566,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 4] = y[4]
             YEV[i, iev, 5] = y[5]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -1524,6 +1593,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -1547,14 +1620,17 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1693,19 +1769,31 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c8(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[944 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[960 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[976 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[992 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1008 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1024 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[944 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[960 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[976 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[992 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1008 + w] = fe
+    V[1024 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1852,7 +1940,7 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1864,16 +1952,16 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I)
+                _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -1889,7 +1977,7 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1973,19 +2061,19 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2089,7 +2177,7 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -2118,7 +2206,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -2141,7 +2230,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[256 + w] = P[i, 0]
     V[272 + w] = P[i, 1]
@@ -2164,6 +2253,12 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -2171,9 +2266,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c16(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c16(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -2186,7 +2282,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
             YEV[i, iev, 4] = y[4]
             YEV[i, iev, 5] = y[5]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -2213,6 +2309,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -2236,14 +2336,17 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2438,19 +2541,31 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c16(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1456 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1472 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1488 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1504 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1520 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1536 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1456 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1472 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1488 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1504 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1520 + w] = fe
+    V[1536 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2597,7 +2712,7 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
@@ -2609,16 +2724,16 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I)
+                _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2634,7 +2749,7 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -2718,19 +2833,19 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")

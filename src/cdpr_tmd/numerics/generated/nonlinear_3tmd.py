@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f0883da647dc35b44289a1ae1ea85371fdd0ca36a1a53fc8aba7ebfc434999c4"
+SOURCE_SHA256 = "b4d87053604ba38b3c8766f56fc0537b824f69e03afff85b5b4a6c128d8b83ba"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -53,7 +53,11 @@ S_RQ2 = 17
 S_RQ3 = 18
 S_RBAND = 19
 S_TCERT = 20
-N_SF = 21
+S_FP0 = 21
+S_FP1 = 22
+S_FP2 = 23
+S_HMAX = 24
+N_SF = 25
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -68,7 +72,10 @@ I_ON = 10
 I_HIT = 11
 I_OUTSIDE = 12
 I_LIVE = 13
-N_SI = 14
+I_FROW = 14
+I_FN = 15
+I_FCUR = 16
+N_SI = 17
 
 
 @njit(cache=True, error_model="numpy")
@@ -119,7 +126,7 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -154,7 +161,8 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -181,7 +189,7 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[320 + w] = P[i, 0]
     V[336 + w] = P[i, 1]
@@ -208,6 +216,12 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -215,9 +229,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c1(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c1(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -232,7 +247,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 6] = y[6]
             YEV[i, iev, 7] = y[7]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -263,6 +278,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -286,14 +305,17 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -397,19 +419,31 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c1(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[624 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[640 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[656 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[672 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[688 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[704 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[624 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[640 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[656 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[672 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[688 + w] = fe
+    V[704 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -570,7 +604,7 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c1 * 16)
     S_own = np.zeros((16, N_SF))
@@ -582,16 +616,16 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I)
+                _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -607,7 +641,7 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -695,19 +729,19 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -811,7 +845,7 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -846,7 +880,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -873,7 +908,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[320 + w] = P[i, 0]
     V[336 + w] = P[i, 1]
@@ -900,6 +935,12 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -907,9 +948,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c4(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c4(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -924,7 +966,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 6] = y[6]
             YEV[i, iev, 7] = y[7]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -955,6 +997,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -978,14 +1024,17 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1110,19 +1159,31 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c4(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[816 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[832 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[848 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[864 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[880 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[896 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[816 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[832 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[848 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[864 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[880 + w] = fe
+    V[896 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1283,7 +1344,7 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1295,16 +1356,16 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I)
+                _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -1320,7 +1381,7 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1408,19 +1469,19 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1528,7 +1589,7 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -1563,7 +1624,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -1590,7 +1652,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[320 + w] = P[i, 0]
     V[336 + w] = P[i, 1]
@@ -1617,6 +1679,12 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -1624,9 +1692,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c8(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c8(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -1641,7 +1710,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 6] = y[6]
             YEV[i, iev, 7] = y[7]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -1672,6 +1741,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -1695,14 +1768,17 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1855,19 +1931,31 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c8(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1072 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1088 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1104 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1120 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1136 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1152 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1072 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1088 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1104 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1120 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1136 + w] = fe
+    V[1152 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2028,7 +2116,7 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
@@ -2040,16 +2128,16 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I)
+                _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -2065,7 +2153,7 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -2153,19 +2241,19 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2281,7 +2369,7 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -2316,7 +2404,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -2343,7 +2432,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[320 + w] = P[i, 0]
     V[336 + w] = P[i, 1]
@@ -2370,6 +2459,12 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -2377,9 +2472,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c16(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c16(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -2394,7 +2490,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
             YEV[i, iev, 6] = y[6]
             YEV[i, iev, 7] = y[7]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -2425,6 +2521,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -2448,14 +2548,17 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2664,19 +2767,31 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c16(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1584 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1600 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1616 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1632 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1648 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1664 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1584 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1600 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1616 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1632 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1648 + w] = fe
+    V[1664 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2837,7 +2952,7 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
@@ -2849,16 +2964,16 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I)
+                _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2874,7 +2989,7 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -2962,19 +3077,19 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")

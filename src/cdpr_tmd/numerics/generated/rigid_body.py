@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "cd8470a1465ada3a0dde806a1b5914db38164fb9c4ea64ea10a343fbe92a5cc7"
+SOURCE_SHA256 = "99032bd6deca505089cb22d75ef3527e028b61fc28dd42ccbedfade3c382fbdb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -53,7 +53,11 @@ S_RQ2 = 17
 S_RQ3 = 18
 S_RBAND = 19
 S_TCERT = 20
-N_SF = 21
+S_FP0 = 21
+S_FP1 = 22
+S_FP2 = 23
+S_HMAX = 24
+N_SF = 25
 I_ROW = 0
 I_FK = 1
 I_MAXS = 2
@@ -68,7 +72,10 @@ I_ON = 10
 I_HIT = 11
 I_OUTSIDE = 12
 I_LIVE = 13
-N_SI = 14
+I_FROW = 14
+I_FN = 15
+I_FCUR = 16
+N_SI = 17
 
 
 @njit(cache=True, error_model="numpy")
@@ -119,7 +126,7 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -184,7 +191,8 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -231,7 +239,7 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[640 + w] = P[i, 0]
     V[656 + w] = P[i, 1]
@@ -277,6 +285,12 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -284,9 +298,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c1(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c1(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -311,7 +326,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 16] = y[16]
             YEV[i, iev, 17] = y[17]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -362,6 +377,10 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -385,14 +404,17 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -566,19 +588,31 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c1(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1248 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1264 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1280 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1296 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1312 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1328 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1248 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1264 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1280 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1296 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1312 + w] = fe
+    V[1328 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -809,7 +843,7 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c1 * 16)
     S_own = np.zeros((16, N_SF))
@@ -821,16 +855,16 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I)
+                _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -846,7 +880,7 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -954,19 +988,19 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1129,7 +1163,7 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -1194,7 +1228,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -1241,7 +1276,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[640 + w] = P[i, 0]
     V[656 + w] = P[i, 1]
@@ -1287,6 +1322,12 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -1294,9 +1335,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c4(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c4(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -1321,7 +1363,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 16] = y[16]
             YEV[i, iev, 17] = y[17]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -1372,6 +1414,10 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -1395,14 +1441,17 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1597,19 +1646,31 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c4(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[1632 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[1648 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[1664 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[1680 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[1696 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[1712 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1632 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1648 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1664 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1680 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[1696 + w] = fe
+    V[1712 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1840,7 +1901,7 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
@@ -1852,16 +1913,16 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I)
+                _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -1877,7 +1938,7 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -1985,19 +2046,19 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2164,7 +2225,7 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -2229,7 +2290,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -2276,7 +2338,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[640 + w] = P[i, 0]
     V[656 + w] = P[i, 1]
@@ -2322,6 +2384,12 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -2329,9 +2397,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c8(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c8(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -2356,7 +2425,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
             YEV[i, iev, 16] = y[16]
             YEV[i, iev, 17] = y[17]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -2407,6 +2476,10 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -2430,14 +2503,17 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MA
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2660,19 +2736,31 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c8(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[2144 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[2160 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[2176 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[2192 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[2208 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[2224 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[2144 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[2160 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[2176 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[2192 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[2208 + w] = fe
+    V[2224 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2903,7 +2991,7 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
@@ -2915,16 +3003,16 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I)
+                _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -2940,7 +3028,7 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -3048,19 +3136,19 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BM
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -3235,7 +3323,7 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
+def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
     """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
     d0 = 0.0
     d1 = 0.0
@@ -3300,7 +3388,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, t_end - t)
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), applied_force(t + h0, fk, fa, fd, on))
+    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8], y[9] + h0 * f0[9], y[10] + h0 * f0[10], y[11] + h0 * f0[11], y[12] + h0 * f0[12], y[13] + h0 * f0[13], y[14] + h0 * f0[14], y[15] + h0 * f0[15], y[16] + h0 * f0[16], y[17] + h0 * f0[17]), fe1)
     d2 = 0.0
     sc = atol + abs(y[0]) * rtol
     d2 += ((f1[0] - f0[0]) / sc) ** 2
@@ -3347,7 +3436,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
-def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[640 + w] = P[i, 0]
     V[656 + w] = P[i, 1]
@@ -3393,6 +3482,12 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fk = FK[i]
     fa = FA[i]
     fd = FD[i]
+    fp0 = FP[i, 0]
+    fp1 = FP[i, 1]
+    fp2 = FP[i, 2]
+    frow = FI[i]
+    fn = FN[frow]
+    hmax = HMAX[i]
     tmax = TMAX[i]
     rtol = RTOL[i]
     atol = ATOL[i]
@@ -3400,9 +3495,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     fend = fd if fk != FORCE_NONE else 0.0
     on = fend > 0.0
     t = 0.0
-    f = _lane_rhs_c16(V, w, t, y, applied_force(t, fk, fa, fd, on))
+    fe, cur = applied_force(t, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)
+    f = _lane_rhs_c16(V, w, t, y, fe)
     t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol)
+    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
     peak = abs(y[0])
     band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
     iev = 0
@@ -3427,7 +3523,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
             YEV[i, iev, 16] = y[16]
             YEV[i, iev, 17] = y[17]
             iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax)
+    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
     V[0 + w] = t
     V[16 + w] = h
     V[32 + w] = rtol
@@ -3478,6 +3574,10 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     S[w, S_FA] = fa
     S[w, S_FD] = fd
     S[w, S_TMAX] = tmax
+    S[w, S_FP0] = fp0
+    S[w, S_FP1] = fp1
+    S[w, S_FP2] = fp2
+    S[w, S_HMAX] = hmax
     S[w, S_BVAL] = bval
     S[w, S_PEAK] = peak
     S[w, S_TPEAK] = 0.0
@@ -3501,14 +3601,17 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, M
     I[w, I_HIT] = 1 if hit else 0
     I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
     I[w, I_LIVE] = 1 if sample else 0
+    I[w, I_FROW] = frow
+    I[w, I_FN] = fn
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
+def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV):
     """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
     r = fetch_add(CNT, 0, 1)
     live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -3787,19 +3890,31 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I):
-    """The applied force at the trial step's six stage times (lane ``w``, pulse on)."""
+def _stage_forces_c16(w, V, S, I, FT, FV):
+    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
     t = V[0 + w]
     h = V[16 + w]
     fk = I[w, I_FK]
     fa = S[w, S_FA]
     fd = S[w, S_FD]
-    V[3168 + w] = applied_force(t + C2 * h, fk, fa, fd, True)
-    V[3184 + w] = applied_force(t + C3 * h, fk, fa, fd, True)
-    V[3200 + w] = applied_force(t + C4 * h, fk, fa, fd, True)
-    V[3216 + w] = applied_force(t + C5 * h, fk, fa, fd, True)
-    V[3232 + w] = applied_force(t + h, fk, fa, fd, True)
-    V[3248 + w] = applied_force(t + h, fk, fa, fd, True)
+    fp0 = S[w, S_FP0]
+    fp1 = S[w, S_FP1]
+    fp2 = S[w, S_FP2]
+    frow = I[w, I_FROW]
+    fn = I[w, I_FN]
+    cur = I[w, I_FCUR]
+    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[3168 + w] = fe
+    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[3184 + w] = fe
+    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[3200 + w] = fe
+    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[3216 + w] = fe
+    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
+    V[3232 + w] = fe
+    V[3248 + w] = fe  # the last two stages are both at t + h
+    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -4030,7 +4145,7 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """One thread: ``NW`` simulations in flight, the next taken from CNT."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
@@ -4042,16 +4157,16 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
+                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I)
+                _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -4067,7 +4182,7 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
                 h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX])
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
@@ -4175,19 +4290,19 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, B
             if status < 0 and t >= tmax:
                 status = Status.NOT_SETTLED.value
             if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax)
+                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
 
 
 @njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
+def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND):
     """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
     each (1..16)."""
     CNT = np.zeros(1, dtype=np.int64)
     for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
+        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
