@@ -50,7 +50,8 @@ def csv_columns(case, traj) -> tuple[list[str], list]:
     """The header and columns of ``simulate --csv``: the time (``t_s``) and every state
     the case's model declares, named ``<state>_<unit>`` (``z1_m``, ``v1_m_per_s``, the
     3-DOF model's ``x1_m``, a third TMD's ``z4_m``, the electromagnetic model's ``i_A``
-    and energy accounts ``e_harvested_J``, ...).  The electromagnetic model's current is
+    and energy accounts ``e_harvested_J``, ...), then, for every excitation but the
+    impulse, the applied force ``f_N`` (:func:`cdpr_tmd.model.loads.force`).  The electromagnetic model's current is
     the coil current (:func:`~cdpr_tmd.model.electromagnetic.coil_current`: the state
     with an inductance, ``K (v1 - v2) / (R_c + R_l)`` without one)."""
     from cdpr_tmd.model.systems import get_system
@@ -63,6 +64,11 @@ def csv_columns(case, traj) -> tuple[list[str], list]:
         from cdpr_tmd.model.electromagnetic import coil_current
 
         cols[1 + system.states.index("i")] = coil_current(case, traj.y)
+    if case.excitation.kind != "impulse":  # the applied force (an impulse has none)
+        from cdpr_tmd.model.loads import force
+
+        header.append("f_N")
+        cols.append(force(case.excitation, traj.t))
     return header, cols
 
 
@@ -158,11 +164,24 @@ def _simulate(args: argparse.Namespace) -> int:
         summary.update(
             energy_accounts(result.energy_initial, result.energy_final, result.final_state)
         )
+    metrics = None
+    if case.excitation.kind != "impulse":  # docs/loads.md
+        from cdpr_tmd._util import nan_to_none
+        from cdpr_tmd.numerics.forced import response_metrics
+
+        metrics = response_metrics(case, result)
+        if metrics["load_end"] == float("inf"):
+            summary["message"] = "forced until solver.t_max: no settling time"
+        summary.update(nan_to_none({k: v for k, v in metrics.items() if k != "notes"}))
+        summary["load_end"] = None if metrics["load_end"] == float("inf") else metrics["load_end"]
+        summary["metric_notes"] = metrics["notes"]
     if args.json:
         print(json.dumps(summary, allow_nan=False), file=out)
     else:
         ts = f"{result.settling_time:.4f} s" if result.settled else "not settled"
-        print(f"status        : {result.message}", file=out)
+        if metrics is not None and metrics["load_end"] == float("inf"):
+            ts = "not defined (the load acts until solver.t_max)"
+        print(f"status        : {summary['message']}", file=out)
         print(f"settling time : {ts}", file=out)
         print(
             f"peak |z1|     : {result.peak * 1e3:.4f} mm (band {result.band * 1e3:.4f} mm)",
@@ -190,9 +209,26 @@ def _simulate(args: argparse.Namespace) -> int:
                 f"{result.energy_initial:.6g} J",
                 file=out,
             )
+        if metrics is not None:
+            _print_metrics(metrics, out)
         for w in summary["warnings"]:
             print(f"cdpr-tmd: warning: {w}", file=sys.stderr)
     return 0 if not result.failed else 1
+
+
+def _print_metrics(m: dict, out) -> None:
+    """The forced-response metrics as ``simulate`` prints them (mm, mm/s^2... as SI)."""
+
+    def num(v: float, unit: str) -> str:
+        return "n/a" if v != v else f"{v:.6g} {unit}"
+
+    w0, w1 = m["window"]
+    print(f"rms z1        : {num(m['rms_z1'], 'm')} over [{w0:g}, {w1:g}] s", file=out)
+    print(f"rms accel.    : {num(m['rms_acceleration'], 'm/s^2')}", file=out)
+    if m["stroke"]:
+        print("stroke        : " + ", ".join(num(v, "m") for v in m["stroke"]), file=out)
+    print(f"steady ampl.  : {num(m['steady_amplitude'], 'm')}", file=out)
+    print(f"residual set. : {num(m['residual_settling_time'], 's')}", file=out)
 
 
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for `yes | head -1`
