@@ -137,7 +137,12 @@ def _simulate(args: argparse.Namespace) -> int:
             z2=traj.z2 if case.tmd.enabled else None,
             band=result.band,
             settling_time=result.settling_time if result.settled else None,
-            title="Free response " + ("with TMD" if case.tmd.enabled else "without TMD"),
+            title=(
+                "Free response "
+                if case.excitation.kind == "impulse"
+                else f"Response to the {case.excitation.kind.replace('_', '-')} load "
+            )
+            + ("with TMD" if case.tmd.enabled else "without TMD"),  # fmt: skip
             note=None if result.settled else result.message,
             name=Path(args.plot).name,
         )
