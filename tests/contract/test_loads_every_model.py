@@ -29,6 +29,12 @@ LOADS = {
 }  # fmt: skip
 
 
+#: max |engine - scipy| per state over its largest |value| (measured on every model:
+#: 1e-11 to 4e-11 for the smooth loads, 4e-9 to 1.3e-8 for the random record's table,
+#: whose kinks both integrators step across).
+REL = {"harmonic": 1e-9, "sweep_log": 1e-9, "random": 1e-7}
+
+
 @pytest.fixture(params=KINDS)
 def kind(request) -> str:
     return request.param
@@ -55,7 +61,7 @@ def test_forced_trajectory_agrees_with_scipy(kind, load):
     for j, name in enumerate(s.states):
         scale = float(np.max(np.abs(ref.y[j])))
         err = float(np.max(np.abs(y[:, j] - ref.y[j])))
-        assert err <= 5e-6 * scale + 1e-13, f"{kind}/{load}: {name}: {err:.3g} of {scale:.3g}"
+        assert err <= REL[load] * scale + 1e-13, f"{kind}/{load}: {name}: {err:.3g} of {scale:.3g}"
 
 
 @pytest.mark.slow

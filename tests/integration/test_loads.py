@@ -73,9 +73,11 @@ def test_linear_tmd_harmonic_amplitude_is_the_2dof_receptance(ratio):
     assert steady_z1(case, f) == pytest.approx(abs(z1), rel=1e-6)
 
 
-def against_scipy(case: Case, t_end: float, rel: float = 2e-6) -> None:
+def against_scipy(case: Case, t_end: float, rel: float = 1e-9) -> None:
     """The engine's sampled response against DOP853 at tight tolerance on the model's
-    NumPy right-hand side with :func:`loads.force` (relative to the largest |state|)."""
+    NumPy right-hand side with :func:`loads.force` (relative to the largest |state|;
+    measured: 1e-11 to 2e-11 for the smooth loads, 2e-9 to 4e-9 for the interpolated
+    tables, whose kinks both integrators step across)."""
     system = get_system(case.system_kind)
     rhs = system.rhs_numpy(case)
     ex = case.excitation
@@ -225,7 +227,7 @@ def test_random_force_in_the_engine_is_the_interpolated_record():
     """The engine against SciPy on the record's np.interp (the kernel's table look-up)."""
     ex = random_load(duration=1.5, frequency_high=15.0, frequency_low=1.0)
     against_scipy(NONLINEAR.replace(excitation=ex, solver=Solver(t_max=2.0, rtol=1e-11,
-                                                               atol=1e-13)), 2.0, 5e-6)  # fmt: skip
+                                                               atol=1e-13)), 2.0, 1e-7)  # fmt: skip
 
 
 def write_record(tmp_path, text: str):
@@ -248,7 +250,7 @@ def test_record_file_is_read_and_integrated(tmp_path):
     assert loads.force(ex, 0.5) == pytest.approx(np.interp(0.5, t, ff))
     assert loads.force(ex, 1.3) == 0.0
     against_scipy(NONLINEAR.replace(excitation=ex, solver=Solver(t_max=1.6, rtol=1e-11,
-                                                               atol=1e-13)), 1.6, 5e-6)  # fmt: skip
+                                                               atol=1e-13)), 1.6, 1e-7)  # fmt: skip
 
 
 @pytest.mark.parametrize(
