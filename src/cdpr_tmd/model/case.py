@@ -17,6 +17,7 @@ import numpy as np
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.cables import CableSet
 from cdpr_tmd.model.geometry import PlanarCDPR
+from cdpr_tmd.model.loads import check_load
 from cdpr_tmd.model.params import (
     EM_FIELDS,
     MODEL_KINDS,
@@ -186,6 +187,7 @@ class Case:
                     )
         system = self.system  # the model that runs it (tmd.kind / model.kind named)
         self._check_rigid_body(system)
+        check_load(self.excitation, self.solver)  # the load against the solver (loads.py)
         if system.check_case is not None:
             system.check_case(self)
 
