@@ -101,6 +101,12 @@ def add_commands(sub, common) -> None:
         help=f"only the paper's study: skip the studies {names}, and do not check their keys "
         "(the report says how to run each)",
     )  # fmt: skip
+    p.add_argument(
+        "--check", action="store_true",
+        help="self-check: compare the report's headline numbers with the stored references "
+        "(built-in configuration only); exit 1 naming each number that moved "
+        "(docs/self_check.md)",
+    )  # fmt: skip
 
     p = sub.add_parser(
         "linear",
@@ -372,6 +378,22 @@ def _declared(study, args: argparse.Namespace) -> int:
     return 0
 
 
+def _self_check(args: argparse.Namespace, s: dict, lines: list[str]) -> int:
+    """``reproduce --check``: the comparison of ``s`` with the references (one line
+    per number after reproduce's lines, or with ``--json`` the comparison and the
+    report's paths); 1 naming each number that moved, else 0."""
+    from cdpr_tmd.workflows.selfcheck import check_lines, check_result, check_summary
+
+    comparisons = check_summary(s)
+    result = {**check_result(comparisons), "report": s["report"], "elapsed_s": s["elapsed_s"]}
+    _emit(args, result, lines + check_lines(comparisons))
+    if result["moved"]:
+        print(f"cdpr-tmd: self-check: {len(result['moved'])} number(s) moved: "
+              + ", ".join(result["moved"]), file=sys.stderr)  # fmt: skip
+        return 1
+    return 0
+
+
 def _eig_text(pairs: list) -> str:
     return ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in pairs)
 
@@ -398,6 +420,10 @@ def run(args: argparse.Namespace) -> int:
         from cdpr_tmd.workflows.beyond import reproduce_config
 
         cfg = reproduce_config(args.config, args.overrides, paper_only=args.paper_only)
+        if args.check:
+            from cdpr_tmd.workflows.selfcheck import require_builtin
+
+            require_builtin(cfg, "CONFIG" if args.config is not None else "--set")
     else:
         cfg = load_config(args.config, args.overrides)
     check_out(args.out)
@@ -417,7 +443,7 @@ def run(args: argparse.Namespace) -> int:
 
         s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
         sw = s["sweep"]
-        _emit(args, s, [
+        lines = [
             f"reproduce: done in {s['elapsed_s']:.1f} s"
             + (f" ({s['compile_s']:.1f} s of it compiling numba kernels)"
                if s["compile_s"] >= COMPILE_NOTED_S else "")
@@ -428,7 +454,10 @@ def run(args: argparse.Namespace) -> int:
             f"(paper {PAPER_OPT_MASS:g} kg, {PAPER_OPT_STIFFNESS:g} N/m: "
             f"{PAPER_OPT_SETTLING:g} s)",
             *(_done(name, b) for name, b in (s["beyond"] or {}).items()),
-        ])  # fmt: skip
+        ]  # fmt: skip
+        if args.check:
+            return _self_check(args, s, lines)
+        _emit(args, s, lines)
     else:  # pragma: no cover - argparse guarantees one of the above
         raise ConfigError("command", f"unknown command {args.command}")
     return 0
