@@ -224,3 +224,30 @@ def test_cli_check_refuses_another_configuration(fake_reproduce, tmp_path, capsy
     assert main(["reproduce", "--check", "--set", "tmd.mass=0.06", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("cdpr-tmd: error: --set: ")
     assert calls == []  # refused before any work
+
+
+def test_the_module_compares_a_saved_summary_and_refuses_bad_input(tmp_path, capsys):
+    s = summary_of(load_references())
+    (tmp_path / "s.json").write_text(json.dumps(s))
+    assert selfcheck.main(["--summary", str(tmp_path / "s.json")]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("self-check: all ")
+    s["sweep"]["n_not_settled"] = 1
+    (tmp_path / "s.json").write_text(json.dumps(s))
+    assert selfcheck.main(["--summary", str(tmp_path / "s.json")]) == 1
+    assert "MOVED sweep.n_not_settled" in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text("{")
+    assert selfcheck.main(["--summary", str(tmp_path / "bad.json")]) == 2
+    assert capsys.readouterr().err.startswith("selfcheck: error: --summary: ")
+    (tmp_path / "refs.json").write_text(references_path().read_text())
+    del s["workspace"]
+    (tmp_path / "s.json").write_text(json.dumps(s))
+    args = [
+        "--write",
+        "--summary",
+        str(tmp_path / "s.json"),
+        "--file",
+        str(tmp_path / "refs.json"),
+    ]
+    assert selfcheck.main(args) == 2
+    assert "workspace.reduction_mean_rest_percent: is missing" in capsys.readouterr().err
+    assert (tmp_path / "refs.json").read_text() == references_path().read_text()  # untouched

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.errors import CdprTmdError, ConfigError
 
 #: The references, relative to the package (``src/cdpr_tmd/``).
 REFERENCES = "data/reference_results.json"
@@ -314,15 +314,28 @@ def write_references(summary: dict, path: str | Path | None = None) -> list[str]
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m cdpr_tmd.workflows.selfcheck --write [--summary FILE] [--file PATH]``:
     refresh the references (module docstring); without ``--write``, check a saved
-    summary (``--summary``) and print the comparison (exit 1 if a number moved)."""
+    summary (``--summary``) and print the comparison (exit 1 if a number moved); bad
+    input (a summary that is not JSON or lacks a number, an unwritable file) exits 2
+    with one line."""
     ap = argparse.ArgumentParser(prog="python -m cdpr_tmd.workflows.selfcheck")
     ap.add_argument("--write", action="store_true", help="refresh the references file")
     ap.add_argument("--summary", metavar="FILE", help="a saved `cdpr-tmd reproduce --json`")
     ap.add_argument("--file", metavar="PATH", default=None,
                     help=f"the references file (default: the package's {REFERENCES})")  # fmt: skip
     args = ap.parse_args(argv)
+    try:
+        return _main(args)
+    except (CdprTmdError, OSError, ValueError) as exc:  # one line, no traceback
+        print(f"selfcheck: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(args: argparse.Namespace) -> int:
     if args.summary is not None:
-        summary = json.loads(Path(args.summary).read_text(encoding="utf-8"))
+        try:
+            summary = json.loads(Path(args.summary).read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise ConfigError("--summary", f"{args.summary} is not JSON ({exc})") from None
     else:
         import tempfile
 
