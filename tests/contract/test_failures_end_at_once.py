@@ -16,7 +16,9 @@ def _poisoned(name: str, value: float):
     """A packed batch of the paper's case with one kernel parameter replaced (the
     configuration and the parameter objects refuse such values, so they can only
     reach the kernel through a hand-made batch)."""
-    batch = pack([Case.paper(), Case.paper().at_pose(0.1, -0.1)])
+    # Both at the centre, where the cables merge into one table entry: the default
+    # case's kernel (an off-centre pose would compile another table width).
+    batch = pack([Case.paper(), Case.paper().with_tmd(mass=0.08, stiffness=15.0)])
     system = get_system(batch.kind)
     batch.params[0, system.param_index(name)] = value
     return batch

@@ -93,6 +93,7 @@ def assert_same(out, ref):
     assert np.array_equal(out, ref, equal_nan=True)
 
 
+@pytest.mark.slow
 def test_batch_covers_the_cases(reference):
     status = reference[:, O_STATUS]
     assert np.sum(status == SETTLED) >= 20
@@ -100,11 +101,13 @@ def test_batch_covers_the_cases(reference):
     assert np.sum(status == FAILED_MAX_STEPS) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lanes", [w for w in LANE_WIDTHS if w != 1])
 def test_every_width_is_bit_identical(batch, reference, lanes):
     assert_same(run_packed(batch, lanes=lanes), reference)
 
 
+@pytest.mark.slow
 def test_one_thread_and_another_order(batch, reference):
     n_threads = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -118,6 +121,7 @@ def test_one_thread_and_another_order(batch, reference):
     assert_same(run_packed(batch.take(order), lanes=LANES), reference[order])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 2, LANES + 1])
 def test_fewer_simulations_than_lanes_and_threads(batch, reference, n):
     assert_same(run_packed(batch.take(slice(0, n)), lanes=LANES), reference[:n])
@@ -134,6 +138,7 @@ def test_batches_are_one_model():
         pack([Case.paper(), Case.paper().replace(model="linear")])
 
 
+@pytest.mark.slow
 def test_simulate_batch_groups_models(batch):
     """A list of cases of several models runs each model's kernel; the results come
     back in the caller's order."""

@@ -35,8 +35,23 @@ def tight(case: Case, t_max: float) -> Case:
     return case.replace(solver=Solver(t_max=t_max, max_steps=10_000_000, **TIGHT))
 
 
+#: The default case's model: its kernel is the one the fast tests share.  Every other
+#: model's kernel is an extra compilation (tens of seconds cold), so the tests that run
+#: a kernel are ``slow`` for the other models (``pytest -m "not slow"``).
+DEFAULT_KIND = Case.paper().system_kind
+
+
 @pytest.fixture(params=KINDS)
 def kind(request) -> str:
+    """Every registered model (tests that run no kernel)."""
+    return request.param
+
+
+@pytest.fixture(
+    params=[k if k == DEFAULT_KIND else pytest.param(k, marks=pytest.mark.slow) for k in KINDS]
+)
+def kernel_kind(request) -> str:
+    """Every registered model, for tests that run its kernel: ``slow`` but the default's."""
     return request.param
 
 
@@ -117,6 +132,7 @@ T_SCIPY = 3.0
 SCIPY_REL = 1e-8
 
 
+@pytest.mark.slow  # tight tolerances: seconds per case, the default model's too
 @pytest.mark.parametrize("label", list(SCIPY_CASES))
 def test_trajectory_agrees_with_scipy_dop853(kind, label):
     s = SYSTEMS[kind]
@@ -161,6 +177,7 @@ def energies(case: Case, t: np.ndarray) -> tuple[np.ndarray, object]:
     return np.array([e(y) for y in traj.y]), result
 
 
+@pytest.mark.slow  # tight tolerances: seconds per case, the default model's too
 @pytest.mark.parametrize("tmd", [True, False], ids=["tmd", "no_tmd"])
 def test_energy_never_increases_with_damping(kind, tmd):
     s = SYSTEMS[kind]
@@ -183,6 +200,7 @@ def test_energy_never_increases_with_damping(kind, tmd):
     assert e[-1] < 0.9 * e0  # damping does dissipate
 
 
+@pytest.mark.slow  # tight tolerances: seconds per case, the default model's too
 @pytest.mark.parametrize("tmd", [True, False], ids=["tmd", "no_tmd"])
 def test_energy_is_conserved_without_damping(kind, tmd):
     s = SYSTEMS[kind]
@@ -236,8 +254,10 @@ def reference(kind: str):
     return _REFERENCE[kind]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lanes", LANE_WIDTHS)
-def test_every_lane_width_is_bit_identical(kind, lanes):
+def test_every_lane_width_is_bit_identical(kernel_kind, lanes):
+    kind = kernel_kind
     batch, ref = reference(kind)
     assert np.sum(ref[:, O_STATUS] == SETTLED) >= len(batch) - 1
     out = run_packed(batch, lanes=lanes)
@@ -251,7 +271,8 @@ def test_every_lane_width_is_bit_identical(kind, lanes):
 # -- e. the kernel module in the tree -------------------------------------------------------
 
 
-def test_kernel_module_in_the_tree_is_current(kind):
+def test_kernel_module_in_the_tree_is_current(kernel_kind):
+    kind = kernel_kind
     mod = kernel_module(kind)
     assert mod.SOURCE_SHA256 == source_hash(SYSTEMS[kind]), (
         f"numerics/generated/ is stale for {kind!r}: run python -m cdpr_tmd.numerics"

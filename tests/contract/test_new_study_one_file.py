@@ -104,6 +104,7 @@ def new_study(tmp_path, monkeypatch):
                 del sys.modules[name]
 
 
+@pytest.mark.slow
 def test_a_new_study_file_is_a_new_command(new_study, capsys):
     out = new_study / "out"
     assert "impulse_scan" in catalog.studies()

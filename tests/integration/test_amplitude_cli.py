@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from cdpr_tmd.catalog import open_results
 from cdpr_tmd.cli.main import main
 
@@ -12,6 +14,7 @@ SMALL = ["amplitude.n_impulses=3", "amplitude.backbone_points=4", "amplitude.bac
          "amplitude.n_dampings=2"]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_amplitude_writes_its_file_figure_and_summary(tmp_path, capsys):
     args = [a for s in SMALL for a in ("--set", s)]
     assert main(["amplitude", "--out", str(tmp_path), "--json", "--quiet", *args]) == 0

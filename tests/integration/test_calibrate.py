@@ -55,6 +55,7 @@ def small_run(tmp_path_factory):
     return out, json.loads(buf.getvalue())
 
 
+@pytest.mark.slow
 def test_json_replays_with_set_and_counts_its_simulations(small_run, capsys):
     out, s = small_run
     assert {t["name"] for t in s["targets"]} >= {"settling_time_no_tmd", "settling_time_tmd"}
@@ -70,6 +71,7 @@ def test_json_replays_with_set_and_counts_its_simulations(small_run, capsys):
         assert got == pytest.approx(model[name], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_calibrated_toml_is_a_whole_case_the_loader_takes(small_run):
     out, s = small_run
     case = load_case(out / "calibrated.toml")
@@ -81,6 +83,7 @@ def test_calibrated_toml_is_a_whole_case_the_loader_takes(small_run):
         assert (out / name).is_file()
 
 
+@pytest.mark.slow
 def test_a_second_run_reuses_the_verified_file(small_run, capsys):
     out, s = small_run
     assert main(["calibrate", "--out", str(out), "--json", "--quiet", *_sets(SMALL)]) == 0
@@ -143,6 +146,7 @@ def _synthetic(tmp_path, noise=5e-4, seed=0):
     return p
 
 
+@pytest.mark.slow
 def test_measured_fit_recovers_known_parameters_with_covering_intervals(tmp_path, capsys):
     p = _synthetic(tmp_path)
     assert main(["calibrate", "--measured", str(p), "--out", str(tmp_path / "o"), "--json"]) == 0

@@ -28,6 +28,7 @@ def _cases():
     return out
 
 
+@pytest.mark.slow
 def test_certified_time_bounds_the_settling_time_and_ends_the_run():
     res = simulate_batch(_cases())
     assert np.all(res.settled)
@@ -39,6 +40,7 @@ def test_certified_time_bounds_the_settling_time_and_ends_the_run():
     assert np.all(t_end - tc < 0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [Case.paper(), Case.paper().at_pose(0.2, -0.25)])
 def test_energy_at_the_certified_time_is_the_band_energy(case):
     """At T_c the energy (NumPy, from the sampled state) equals the potential of the
@@ -72,6 +74,7 @@ def test_no_certified_time_without_settling():
     assert np.isnan(res.certified_time)
 
 
+@pytest.mark.slow
 def test_final_state_is_the_state_at_t_end():
     """``final_state`` is the state where the integration stopped: its energy is
     ``energy_final``; a trajectory sampled at t_end ends there too."""

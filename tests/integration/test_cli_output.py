@@ -62,6 +62,7 @@ def test_failed_simulation_with_trajectory_has_no_spurious_stroke_warning(tmp_pa
     assert not [w for w in json.loads(out)["warnings"] if "stroke" in w]
 
 
+@pytest.mark.slow
 def test_unsettled_simulation_exits_0_and_its_plot_is_marked(tmp_path, capsys, monkeypatch):
     import cdpr_tmd.output.plots as plots
 
@@ -105,6 +106,7 @@ def test_settled_simulation_plot_has_no_note(tmp_path, capsys, monkeypatch):
     assert seen["note"] is None
 
 
+@pytest.mark.slow
 def test_broken_pipe_is_quiet():
     """stdout closed before simulate writes: no "Broken pipe" error, no traceback."""
     proc = subprocess.Popen(
@@ -122,6 +124,7 @@ def test_broken_pipe_is_quiet():
     assert err == ""
 
 
+@pytest.mark.slow
 def test_broken_pipe_through_head():
     """The README's ``simulate --json | head -c 1``: head gets its byte, nothing on stderr."""
     sim = subprocess.Popen(

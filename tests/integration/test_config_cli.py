@@ -131,6 +131,7 @@ def test_bad_config_files(tmp_path, capsys):
     assert rc == 2 and "tmd.stiffness" in err
 
 
+@pytest.mark.slow
 def test_subprocess_bad_value_exit_2_without_traceback():
     proc = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "simulate", "--set", "tmd.mass=-1"],
@@ -144,6 +145,7 @@ def test_subprocess_bad_value_exit_2_without_traceback():
     assert proc.stdout == ""
 
 
+@pytest.mark.slow
 def test_toml_file_and_override_precedence(tmp_path, capsys):
     path = tmp_path / "case.toml"
     path.write_text(
@@ -215,6 +217,7 @@ def test_simulate_text_and_no_tmd(capsys):
     assert f"{ref.settling_time:.4f} s" in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("sets", "columns"),
     [(["model.kind=translational_3dof"],
@@ -239,6 +242,7 @@ def test_simulate_csv_writes_every_state_the_model_declares(tmp_path, capsys, se
     assert rows[0][0] == "t_s" and len(rows) == 12 and all(len(r) == len(rows[0]) for r in rows)
 
 
+@pytest.mark.slow
 def test_simulate_plot_and_csv(tmp_path, capsys):
     png = tmp_path / "response.png"
     table = tmp_path / "response.csv"

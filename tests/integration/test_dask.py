@@ -83,6 +83,7 @@ def local_sweep(tmp_path_factory):
     return out / "sweep.nc"
 
 
+@pytest.mark.slow
 def test_sweep_on_the_cluster_equals_the_local_file(cluster, local_sweep, tmp_path):
     cfg = load_config(overrides=SWEEP_8X8)
     with distributed.Client(cluster, set_as_default=False) as client:
@@ -117,6 +118,7 @@ def killable_cluster():
             yield c, client
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL")
 def test_a_worker_killed_midway_loses_nothing(killable_cluster, local_sweep, tmp_path):
     """After the third chunk, one worker is armed to SIGKILL itself when it starts its
@@ -172,6 +174,7 @@ def _gone(pid: int) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_exit_2_within_the_bound(tmp_path, capsys):
     with _refusing_port() as port:
         address = f"tcp://127.0.0.1:{port}"  # nothing listens there
@@ -224,6 +227,7 @@ def _listener(reply: bytes | None):
         srv.close()
 
 
+@pytest.mark.slow
 def test_a_listener_that_never_answers_is_exit_2_within_the_bound(tmp_path, capsys):
     """It accepts the connection and never writes: the Dask handshake that follows is
     bounded by --scheduler-timeout too (it hung for ever before)."""
@@ -309,6 +313,7 @@ def test_a_scheduler_without_workers_is_exit_2_within_the_bound(tmp_path, capsys
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_progress_is_reported_as_chunks_complete(cluster):
     """The progress callback (the tqdm bar's ``update``) gets each chunk's size as it
     completes on the cluster, and the array equals the local one."""
@@ -327,6 +332,7 @@ def test_progress_is_reported_as_chunks_complete(cluster):
     assert np.array_equal(raw, local, equal_nan=True)
 
 
+@pytest.mark.slow
 def test_scheduler_local_end_to_end_on_loopback(tmp_path, capsys, monkeypatch):
     """``--scheduler local`` through the CLI: a LocalCluster on 127.0.0.1 only, and the
     file of a local run."""
@@ -355,6 +361,7 @@ def test_scheduler_local_end_to_end_on_loopback(tmp_path, capsys, monkeypatch):
     _assert_same_results(tmp_path / "d" / "sweep.nc", tmp_path / "l" / "sweep.nc")
 
 
+@pytest.mark.slow
 def test_a_client_interrupt_resumes_from_checkpoints(cluster, local_sweep, tmp_path):
     """Interrupted on the client after 3 chunks, resumed on the cluster: only the
     missing chunks run; interrupted locally, resumed on the cluster: the same
@@ -380,6 +387,7 @@ def test_a_client_interrupt_resumes_from_checkpoints(cluster, local_sweep, tmp_p
         _assert_same_results(out / "sweep.nc", local_sweep)
 
 
+@pytest.mark.slow
 def test_workspace_linear_and_responses_on_the_cluster(cluster, tmp_path):
     """The other studies send their simulations too: the workspace file, the linear
     study and the free responses (``figures``) equal a local run's."""
@@ -447,12 +455,14 @@ def test_bad_cluster_options_are_exit_2(args, named, tmp_path, capsys, monkeypat
     assert "s3cret" not in err  # a password is never echoed
 
 
+@pytest.mark.slow
 def test_linear_without_out_refuses_a_scheduler(capsys):
     assert main(["linear", "--scheduler", "local"]) == 2  # nothing to simulate
     err = capsys.readouterr().err
     assert "--scheduler" in err and "--out" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_executor_submits_with_retries_and_refuses_another_engine():
     class FakeClient:
         def __init__(self):

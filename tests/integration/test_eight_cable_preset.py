@@ -30,6 +30,7 @@ def test_the_preset_is_an_eight_cable_robot_with_den_hartog_em_tmd():
     )
 
 
+@pytest.mark.slow
 def test_the_em_tmd_settles_the_platform_and_its_energy_balance_closes():
     case = load_case(PRESET)
     with_tmd = simulate(case)

@@ -112,6 +112,7 @@ def test_the_linear_analysis_takes_the_equivalent_damper():
 # -- L = 0 is the mechanical TMD of b = K^2 / R ------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pose", [(0.0, 0.0), (0.15, -0.2)], ids=["centre", "off_centre"])
 def test_no_inductance_equals_the_mechanical_tmd(pose):
     case = em_case(load_resistance=7.5).at_pose(*pose)
@@ -131,6 +132,7 @@ def test_no_inductance_equals_the_mechanical_tmd(pose):
     assert np.all(a.y[:, 4] == 0.0)  # with L = 0 the current state stays 0
 
 
+@pytest.mark.slow
 def test_the_em_model_with_a_mechanical_tmd_is_the_paper_model():
     """model.kind = "nonlinear_em" with a mechanical TMD: the coil is off."""
     case = Case.paper().replace(solver=TIGHT)
@@ -152,6 +154,7 @@ BALANCE_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label", list(BALANCE_CASES))
 def test_the_energy_balance_closes(label):
     case = em_case(**BALANCE_CASES[label]).at_pose(0.1, -0.05)
@@ -166,6 +169,7 @@ def test_the_energy_balance_closes(label):
     assert abs(acc["balance_residual"]) < 1e-6 * r.energy_initial, acc
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label", ["inductance_friction", "friction"])
 def test_energy_never_increases(label):
     case = em_case(**BALANCE_CASES[label])
@@ -181,6 +185,7 @@ def test_energy_never_increases(label):
     assert np.max(np.abs(total - e[0])) < 1e-7 * e[0]
 
 
+@pytest.mark.slow
 def test_the_engine_agrees_with_scipy_with_inductance_and_friction():
     """The contract tests run nonlinear_em on a mechanical TMD; this covers the coil.
     SciPy needs rtol 1e-13 here: at 1e-12 its own current is 2e-8 off (measured
@@ -200,6 +205,7 @@ def test_the_engine_agrees_with_scipy_with_inductance_and_friction():
         assert err <= 1e-8 * scale, f"{name}: {err / scale:.3g}"
 
 
+@pytest.mark.slow
 def test_the_response_tends_to_the_algebraic_current_as_the_inductance_vanishes():
     t = np.linspace(0.0, 3.0, 601)
     ref = simulate(em_case(), t_eval=t).trajectory
@@ -221,6 +227,7 @@ def test_the_response_tends_to_the_algebraic_current_as_the_inductance_vanishes(
     assert errs[2] < 2e-3, errs
 
 
+@pytest.mark.slow
 def test_friction_reduces_the_harvested_energy():
     cases = [em_case(friction=f, load_resistance=10.0) for f in (0.0, 0.005, 0.02)]
     res = simulate_batch(cases)
@@ -234,6 +241,7 @@ def test_friction_reduces_the_harvested_energy():
 # -- command line and study ---------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_simulate_json_reports_the_energies(capsys):
     rc = main(["simulate", "--json", "--set", "tmd.kind=electromagnetic", "--set",
                "tmd.damping=0.005", "--set", "tmd.friction=0.01"])  # fmt: skip
@@ -248,6 +256,7 @@ def test_simulate_json_reports_the_energies(capsys):
     assert "harvested_energy" not in json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_simulate_csv_has_the_current(tmp_path):
     p = tmp_path / "r.csv"
     rc = main(["simulate", "--quiet", "--csv", str(p), "--samples", "50", "--set",
@@ -258,6 +267,7 @@ def test_simulate_csv_has_the_current(tmp_path):
                     "e_coil_J", "e_friction_J", "e_other_J"]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_study_finds_an_interior_optimum(tmp_path, capsys):
     args = ["electromagnetic", "--json", "--quiet", "--out", str(tmp_path),
             "--set", "electromagnetic.n_load_resistances=7",

@@ -162,6 +162,7 @@ SWEEP_CASES = {
 }  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SWEEP_CASES))
 def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
     ts = SWEEP_CASES[name]
@@ -174,6 +175,7 @@ def test_sweep_figures_draw_with_holes(tmp_path, legends, name):
             assert f"not settled ({n_bad})" in legends[stem], (stem, legends[stem])
 
 
+@pytest.mark.slow
 def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
     ts = np.array([[3.0, np.nan, np.nan], [4.0, 5.0, np.nan]])
     status = np.array([[0, 1, 2], [0, 0, 3]])
@@ -183,6 +185,7 @@ def test_sweep_failed_points_are_marked_apart_from_unsettled(tmp_path, legends):
     assert any(t.startswith("optimum 0.050 kg") for t in heat)
 
 
+@pytest.mark.slow
 def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legends):
     ds = _sweep_ds(np.array([[np.nan, 2.0], [3.0, np.nan]])).drop_vars("status")
     _written_ok(save_figures(figures_for(ds), tmp_path, ("png",)))
@@ -192,6 +195,7 @@ def test_sweep_without_status_variable_marks_nan_as_not_settled(tmp_path, legend
 # --- workspace -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "t_no, t_tm",
     [
@@ -222,6 +226,7 @@ def test_workspace_figures_draw_with_holes(tmp_path, legends, t_no, t_tm):
         assert any(t.startswith("no value") for t in legends["fig15_workspace_reduction"])
 
 
+@pytest.mark.slow
 def test_workspace_single_pose(tmp_path):
     ds = _workspace_ds(np.array([[np.nan]]), np.array([[3.0]]))
     paths = save_figures(figures_for(ds), tmp_path, ("png",))
@@ -250,6 +255,7 @@ def _responses_ds(z1, status=1) -> xr.Dataset:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "z1, status, note",
     [
@@ -265,6 +271,7 @@ def test_responses_draw_unsettled_and_non_finite(tmp_path, legends, z1, status, 
         assert note in legends["fig12_response_tmd"]
 
 
+@pytest.mark.slow
 def test_plot_response_with_nan_band_and_empty_arrays(tmp_path):
     _written_ok(
         save(
@@ -281,6 +288,7 @@ def test_plot_response_with_nan_band_and_empty_arrays(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_model_curves_with_nan_values_and_no_curves(tmp_path):
     z = np.linspace(-0.1, 0.1, 5)
     ds = xr.Dataset(
@@ -298,6 +306,7 @@ def test_model_curves_with_nan_values_and_no_curves(tmp_path):
 # --- drawing writes nothing; the caller saves ----------------------------------------------
 
 
+@pytest.mark.slow
 def test_drawing_functions_return_figures_and_write_no_file(tmp_path, monkeypatch):
     """figures_for and plot_response only draw: no file appears (not even in the working
     folder), the figures come back by file stem; save_figures writes each in each format
@@ -342,6 +351,7 @@ def test_unknown_study_and_missing_variable_are_figure_errors(tmp_path):
 # --- real studies through the command line -----------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("t_max, n_settled", [(0.01, 0), (4.0, 1), (8.0, None)])
 def test_cli_sweep_with_unsettled_points_writes_its_figures(tmp_path, capsys, t_max, n_settled):
     """t_max = 0.01 s: nothing settles (the log heat map used to raise 'Invalid vmin or
@@ -367,6 +377,7 @@ def test_cli_sweep_with_unsettled_points_writes_its_figures(tmp_path, capsys, t_
     assert (out / "fig10_sweep_heatmap.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_cli_workspace_nothing_settled_writes_its_figures(tmp_path, capsys):
     out = tmp_path / "w"
     args = ["workspace", "--out", str(out), "--json", "--quiet", "--set", "solver.t_max=0.01"]
@@ -378,6 +389,7 @@ def test_cli_workspace_nothing_settled_writes_its_figures(tmp_path, capsys):
             assert (out / f"{stem}{suffix}.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_cli_figures_unsettled_responses(tmp_path, capsys):
     out = tmp_path / "f"
     assert main(["figures", "--out", str(out), "--json", "--set", "solver.t_max=0.01"]) == 0

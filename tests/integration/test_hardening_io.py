@@ -188,6 +188,7 @@ def test_a_symlink_loop_is_refused_not_replaced(tmp_path):
     assert a.is_symlink() and b.is_symlink()
 
 
+@pytest.mark.slow
 def test_dash_is_stdout(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["simulate", *FAST, "--csv", "-"]) == 0

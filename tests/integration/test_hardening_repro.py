@@ -189,6 +189,7 @@ def _close(figs):
         plt.close(f)
 
 
+@pytest.mark.slow
 def test_log_colour_bars_label_their_ticks_as_plain_numbers():
 
     from test_figures_robust import _sweep_ds
@@ -217,6 +218,7 @@ def _several_tmds_ds(ts) -> xr.Dataset:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_several_tmds_figure_shares_one_colour_scale_and_legends_only_where_they_apply():
     from cdpr_tmd.catalog.tmds import figures as plot_several_tmds
 
@@ -249,6 +251,7 @@ def test_the_several_tmds_figure_shares_one_colour_scale_and_legends_only_where_
     assert texts[3] == ["not settled (1)"]
 
 
+@pytest.mark.slow
 def test_the_electromagnetic_legends_give_their_units():
     from cdpr_tmd.catalog.electromagnetic import figures as plot_electromagnetic
 

@@ -179,6 +179,7 @@ def comparison_cases() -> list[Case]:
     return cases
 
 
+@pytest.mark.slow
 def test_settling_times_agree_with_scipy_dop853():
     cases = comparison_cases()
     assert len(cases) >= 20
@@ -209,6 +210,7 @@ def test_settling_times_agree_with_scipy_dop853():
 # --------------------------------------------------------------------------------------
 # 6. Convergence order of the fixed-step Dormand-Prince stepper
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_fixed_step_convergence_order_is_five():
     """Linear model with the paper TMD (4 states, two modes), integrated to t = 5 s
     (~13 periods) with n equal DP5 steps, against the matrix exponential.  n = 707 to
@@ -233,6 +235,7 @@ def test_fixed_step_convergence_order_is_five():
     assert np.all(np.abs(local - 5.0) < 0.3)
 
 
+@pytest.mark.slow
 def test_fixed_step_single_step_matches_taylor_on_linear_test_problem():
     """One DP5 step on x'' = -w^2 x: its local error is O(h^6), checked by halving h."""
     case = Case.paper().without_tmd().replace(model="linear", air_damping=0.0)

@@ -36,6 +36,7 @@ def _sets(items):
     return sum((["--set", s] for s in items), [])
 
 
+@pytest.mark.slow
 def test_linear_json_schema(capsys):
     assert main(["linear", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -70,6 +71,7 @@ def test_linear_json_schema(capsys):
     assert "file" not in d  # no --out: no study, no file
 
 
+@pytest.mark.slow
 def test_linear_text_output_and_pose_override(capsys):
     assert main(["linear", "--set", "pose.x=0.2", "--set", "pose.y=-0.1"]) == 0
     out = capsys.readouterr().out
@@ -78,6 +80,7 @@ def test_linear_text_output_and_pose_override(capsys):
     assert f"k_e = {k:.5g} N/m" in out
 
 
+@pytest.mark.slow
 def test_max_decay_is_refined_for_the_air_damping_beside_the_closed_form(capsys):
     """Issue 15, class 8: the closed form is exact for an undamped primary only; with
     b_e = b_r the refined tuning decays about 3 % faster (2.081 against 2.019 1/s at the
@@ -121,6 +124,7 @@ def test_zero_pretension_with_out_is_exit_2_naming_the_key(tmp_path, capsys):
     assert "robot.pretension" in err and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_heavy_tmd_gets_one_mass_ratio_warning(capsys):
     """Issue 15, class 5: a 10 t TMD on a 1 kg platform is outside the tunings' range."""
     assert main(["linear", "--json", "--set", "tmd.mass=1e4"]) == 0
@@ -162,6 +166,7 @@ def test_out_that_is_a_file_is_exit_2(tmp_path, capsys):
     assert "--out" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_linear_out_writes_the_results_file_and_figures(tmp_path, capsys):
     out = tmp_path / "lin"
     argv = ["linear", "--json", "--quiet", "--out", str(out), *_sets(SMALL)]

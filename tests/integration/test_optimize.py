@@ -52,6 +52,7 @@ def _run_json(capsys, argv):
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_optimize_beats_the_sweep_optimum_and_simulate_reproduces_it(capsys):
     d = _run_json(capsys, ["optimize", "--json", "--quiet", *_sets(SMALL)])
     for key in ("tmd", "objective", "metric", "settling_time", "stroke", "n_simulations",
@@ -85,6 +86,7 @@ def test_optimize_beats_the_sweep_optimum_and_simulate_reproduces_it(capsys):
     assert f"--set tmd.mass={t['mass']!r}" in out and f"tmd.damping={t['damping']!r}" in out
 
 
+@pytest.mark.slow
 def test_constraints_are_respected():
     cfg = load_config(overrides=[*SMALL, "optimize.mass=[0.01, 0.06]",
                                  "optimize.max_mass_ratio=0.03", "optimize.max_stroke=0.08"])  # fmt: skip
@@ -104,6 +106,7 @@ def test_constraints_are_respected():
     assert free["settling_time"] <= s["settling_time"]
 
 
+@pytest.mark.slow
 def test_seed_makes_runs_reproducible():
     case = Case.paper()
     p = Problem(case, ((0.0, 0.0),), "pose", "settling", np.array([0.05, 10.0, 0.1]),
@@ -121,6 +124,7 @@ def test_seed_makes_runs_reproducible():
     assert a.n_simulations == a.n_evaluations + 2
 
 
+@pytest.mark.slow
 def test_fixed_parameters_and_certified_metric():
     cfg = load_config(overrides=[*SMALL, "optimize.mass=0.055", "optimize.metric=certified"])
     ds = run_optimize(cfg, sweep={"optimum_mass": None})
@@ -160,6 +164,7 @@ def test_aggregate_and_front():
     assert _monotone_front(mass, obj).tolist() == [1, 3, 4]
 
 
+@pytest.mark.slow
 def test_out_writes_file_figures_report_and_reuses(tmp_path, capsys):
     out = tmp_path / "opt"
     argv = ["optimize", "--json", "--quiet", "--out", str(out), "--pareto",

@@ -43,6 +43,7 @@ def test_two_suites_of_the_risky_tests_at_once(tmp_path):
         log = open(tmp_path / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115
         procs.append((name, log, subprocess.Popen(
             [sys.executable, "-m", "pytest", "-p", "no:cacheprovider",  # -q from addopts
+             "-n", "0",  # each suite in one process, as a single run of these tests is
              "--basetemp", str(tmp_path / f"basetemp_{name}"), *RISKY],
             cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
         )))  # fmt: skip

@@ -103,6 +103,7 @@ def upward_zero_crossings(t, z):
     return t[i] - z[i] * (t[i + 1] - t[i]) / (z[i + 1] - z[i])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pose", [(0.0, 0.0), (0.25, -0.3)])
 def test_small_amplitude_frequency(pose):
     """Nonlinear model, all damping off, no TMD, impulse 1e-4 N s: the period measured
@@ -189,6 +190,7 @@ def test_energy_never_increases_with_damping(variant):
 # --------------------------------------------------------------------------------------
 # Linear model (eqs. 15-16)
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("tmd", [True, False])
 def test_linear_model_simulation_matches_matrix_exponential(tmd):
     case = Case.paper().replace(model="linear", solver=Solver(rtol=1e-10, atol=1e-13))
@@ -215,6 +217,7 @@ def test_linear_parameters_of_the_paper_case():
     assert lp1.slowest_decay_rate() == pytest.approx(sig, rel=1e-13)
 
 
+@pytest.mark.slow
 def test_eigenvalues_match_simulated_decay():
     """Linear model with the paper TMD: the late-time log envelope of the |z1| peaks
     decays at the slowest rate -max Re(lambda) of eqs. (15)-(16), and the peaks are
@@ -319,6 +322,7 @@ def test_den_hartog_rejects_bad_input():
 # --------------------------------------------------------------------------------------
 # 9. Workspace symmetry
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_workspace_symmetry_of_settling_time():
     """The square robot is symmetric under x -> -x, y -> -y (and x <-> y): the settling
     times of mirrored poses agree to rounding (the cable order only changes the order of

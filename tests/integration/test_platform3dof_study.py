@@ -26,6 +26,7 @@ def mirrored():
     return run_platform3dof_study(Case.paper(), xs, xs, window=2.0, n_samples=1001)
 
 
+@pytest.mark.slow
 def test_mirror_poses_give_the_same_settling_times_and_in_plane_motion(mirrored):
     ds = mirrored
     for tl in ("no_tmd", "tmd"):
@@ -42,6 +43,7 @@ def test_mirror_poses_give_the_same_settling_times_and_in_plane_motion(mirrored)
         assert np.allclose(ix, iy.T, rtol=1e-4)
 
 
+@pytest.mark.slow
 def test_centre_agrees_with_the_1dof_model(mirrored):
     ds = mirrored.sel(x=0.0, y=0.0)
     for tl in ("no_tmd", "tmd"):
@@ -53,6 +55,7 @@ def test_centre_agrees_with_the_1dof_model(mirrored):
         assert float(ds["tension_min"]) == float(ds["tension_max"]) == 50.0
 
 
+@pytest.mark.slow
 def test_off_centre_the_platform_moves_in_plane_and_settles_differently(mirrored):
     ds = mirrored.sel(x=0.3, y=-0.3)
     for tl in ("no_tmd", "tmd"):
@@ -63,6 +66,7 @@ def test_off_centre_the_platform_moves_in_plane_and_settles_differently(mirrored
         assert total == pytest.approx(float(ds[f"difference_{tl}"]), abs=1e-9)
 
 
+@pytest.mark.slow
 def test_study_writes_a_labelled_file_and_reuses_it(tmp_path):
     cfg = load_config(overrides=SMALL)
     s = run_study("platform3dof", cfg, RunContext(Path(tmp_path), quiet=True))
@@ -80,6 +84,7 @@ def test_study_writes_a_labelled_file_and_reuses_it(tmp_path):
     assert again["n_computed"] == 0
 
 
+@pytest.mark.slow
 def test_cli_json_and_bad_keys(tmp_path, capsys):
     out = tmp_path / "p3"
     args = ["platform3dof", "--out", str(out), "--json", "--quiet"]

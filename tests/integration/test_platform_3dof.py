@@ -18,6 +18,7 @@ BASE = Case.paper().replace(model=KIND)
 TIGHT = Solver(t_max=1000.0, rtol=1e-10, atol=1e-12, max_steps=50_000_000)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tmd", [True, False], ids=["tmd", "no_tmd"])
 def test_reduces_to_the_1dof_model_at_the_centre(tmd):
     c3 = BASE.replace(solver=TIGHT)
@@ -41,6 +42,7 @@ def test_reduces_to_the_1dof_model_at_the_centre(tmd):
     assert np.max(np.abs(tr3.x1)) <= 1e-14 and np.max(np.abs(tr3.y1)) <= 1e-14
 
 
+@pytest.mark.slow
 def test_off_centre_impulse_moves_the_platform_in_plane():
     c = BASE.at_pose(0.2, -0.15)
     tr = simulate(c, t_eval=np.linspace(0.0, 2.0, 2001)).trajectory
@@ -63,6 +65,7 @@ def _pose_energy_min(case: Case, z: float) -> float:
     return best
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pose", [(0.0, 0.0), (0.2, -0.15), (0.375, -0.375), (-0.3, 0.1)])
 def test_band_energy_is_a_lower_bound_with_in_plane_freedom(pose):
     case = BASE.at_pose(*pose)
@@ -87,6 +90,7 @@ def test_no_bound_is_claimed_when_a_cable_is_softer_than_its_tension():
     assert p[SYS.param_index("band_offset")] == NO_BOUND
 
 
+@pytest.mark.slow
 def test_mirror_poses_settle_alike():
     poses = [(0.2, -0.15), (-0.2, -0.15), (0.2, 0.15), (-0.2, 0.15), (0.15, -0.2)]
     for tmd in (True, False):
@@ -96,6 +100,7 @@ def test_mirror_poses_settle_alike():
         assert np.allclose(ts, ts[0], rtol=1e-6, atol=0), ts
 
 
+@pytest.mark.slow
 def test_energy_never_increases_off_centre():
     case = BASE.at_pose(0.3, -0.2).replace(
         solver=Solver(t_max=10.0, rtol=1e-11, atol=1e-13, max_steps=10_000_000)

@@ -29,6 +29,7 @@ def study(tmp_path_factory):
     return cfg, out, run_study("pretension", cfg, RunContext(Path(out), quiet=True))
 
 
+@pytest.mark.slow
 def test_files_and_counts(study):
     cfg, out, s = study
     assert s["n_simulations"] == s["n_computed"] == 3 * (3 + 2 * 3 * 3)
@@ -41,6 +42,7 @@ def test_files_and_counts(study):
     assert "Cable pretension against a TMD" in md and "| 110 |" in md
 
 
+@pytest.mark.slow
 def test_physics(study):
     """Without a TMD the decay rate is the air damping's, b_r / (2 m_e), whatever the
     stiffness: at the highest pretension (nearly linear cables at this impulse) the
@@ -64,6 +66,7 @@ def test_physics(study):
     assert np.all(np.diff(f) > 0)  # stiffer with pretension
 
 
+@pytest.mark.slow
 def test_reuse_and_cli_json(study, capsys):
     cfg, out, s = study
     sets = [a for kv in SMALL for a in ("--set", kv)]
@@ -85,6 +88,7 @@ def test_bad_input_exits_2_naming_the_key(tmp_path, capsys, bad, key):
     assert key in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_reoptimised_tmd_is_never_slower_than_the_configured_one():
     """Issue 15, class 5: at 1 uN the platform is nearly free (k_e ~ 1e-5 N/m), the box
     around the closed forms misses every useful design, and the configured TMD settled

@@ -76,6 +76,7 @@ def _section(md: str, study: str) -> str:
     return md[start : min(ends) if ends else len(md)]
 
 
+@pytest.mark.slow
 def test_the_report_has_one_subsection_per_study(run, first):
     md, html, s = first["md"], first["html"], first["summary"]
     assert md.count("## Models beyond the paper") == 1
@@ -100,6 +101,7 @@ def test_the_report_has_one_subsection_per_study(run, first):
     assert html.count("data:image/png;base64,") == sum(f.endswith(".png") for f in figures)
 
 
+@pytest.mark.slow
 def test_the_numbers_are_those_of_the_results_files(run, first):
     md = first["md"]
     # Electromagnetic: the optima per friction.
@@ -130,6 +132,7 @@ def test_the_numbers_are_those_of_the_results_files(run, first):
             assert f"| {v:.4g} |" in line, (r["pretension"], v)
 
 
+@pytest.mark.slow
 def test_the_several_tmds_numbers_are_those_of_its_file(run, first):
     from cdpr_tmd.studies.several_tmds import design_summary
 
@@ -141,6 +144,7 @@ def test_the_several_tmds_numbers_are_those_of_its_file(run, first):
         assert f"{r['worst']:.4g} at ({r['worst_at'][0]:g}, {r['worst_at'][1]:g})" in sec
 
 
+@pytest.mark.slow
 def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
     for study in STUDIES:
         own = (run / f"{study}.md").read_text(encoding="utf-8")
@@ -150,6 +154,7 @@ def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
         assert ("#" + body).strip() == _section(first["md"], study).strip(), study
 
 
+@pytest.mark.slow
 def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
     assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -72,6 +72,7 @@ def _rewrite(path: Path, edit) -> None:
 # -- 1. Corrupted results files -------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_flipped_data_bytes_are_refused_by_plot_and_recomputed_by_a_study(
     sweep_file, tmp_path, capsys
 ):
@@ -104,6 +105,7 @@ def test_flipped_data_bytes_are_refused_by_plot_and_recomputed_by_a_study(
     assert json.loads(cap.out)["n_computed"] == 0 and cap.err == ""
 
 
+@pytest.mark.slow
 def test_flipped_attribute_bytes_are_refused(sweep_file, tmp_path):
     path = _copy(sweep_file[0], tmp_path)
     raw = bytearray(path.read_bytes())
@@ -115,6 +117,7 @@ def test_flipped_attribute_bytes_are_refused(sweep_file, tmp_path):
         open_results(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "edit, match",
     [
@@ -154,6 +157,7 @@ def _refresh_checksum(ds: xr.Dataset) -> xr.Dataset:
     return ds
 
 
+@pytest.mark.slow
 def test_missing_content_with_a_valid_checksum_is_still_refused(sweep_file, tmp_path):
     """Even a file whose checksum was recomputed after an edit must hold what its study
     needs: a ResultsFileError, never a KeyError or AttributeError later."""
@@ -174,6 +178,7 @@ def test_missing_content_with_a_valid_checksum_is_still_refused(sweep_file, tmp_
         open_results(path)
 
 
+@pytest.mark.slow
 def test_a_study_over_an_edited_file_recomputes_it(sweep_file, tmp_path, capsys):
     path = _copy(sweep_file[0], tmp_path)
     _rewrite(path, lambda ds: _refresh_checksum(_drop_attr(ds, "platform_mass")))
@@ -184,6 +189,7 @@ def test_a_study_over_an_edited_file_recomputes_it(sweep_file, tmp_path, capsys)
     assert open_results(path).attrs["platform_mass"] == 1.0
 
 
+@pytest.mark.slow
 def test_responses_file_checksum_and_schema(tmp_path):
     case = Case().with_tmd(mass=0.06, stiffness=17.8)
     ds = run_responses({"tmd": case}, n_samples=101, created="now")
@@ -220,6 +226,7 @@ def _interrupted_sweep(out: Path, n_chunks: int) -> list[Path]:
     return sorted((out / ".checkpoints").glob("*/chunk_*.npy"))
 
 
+@pytest.mark.slow
 def test_corrupted_checkpoint_chunks_are_recomputed(sweep_file, tmp_path, capsys):
     out = tmp_path / "a"
     chunks = _interrupted_sweep(out, 3)
@@ -442,6 +449,7 @@ def _dead_pid() -> int:
     return proc.pid
 
 
+@pytest.mark.slow
 def test_leftovers_of_a_killed_run_are_cleaned(tmp_path):
     out = tmp_path
     dead = _dead_pid()
@@ -475,6 +483,7 @@ def test_leftovers_of_a_killed_run_are_cleaned(tmp_path):
     assert sorted(p.name for p in out.iterdir() if p.name.endswith(".partial")) == [live.name]
 
 
+@pytest.mark.slow
 def test_replacing_results_of_another_configuration_is_announced(sweep_file, tmp_path, capsys):
     path = _copy(sweep_file[0], tmp_path)
     old_key = open_results(path).attrs["study_key"]

@@ -126,6 +126,7 @@ def test_3dof_linear_uses_the_equilibrium_tensions():
     assert abs(paper.natural_frequency() - case.natural_frequency()) > 0.5
 
 
+@pytest.mark.slow
 def test_linear_json_lists_the_out_of_plane_modes():
     out = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "linear", "--json", "--set", "model.kind=rigid_body",
@@ -176,6 +177,7 @@ def test_two_tmds_off_centre_conserve_energy_without_damping():
     assert np.max(np.abs(tr.y[:, 8:11])) > 1e-3  # it tilts
 
 
+@pytest.mark.slow
 def test_rhs_numpy_agrees_with_the_compiled_functions_off_centre_with_two_tmds():
     """The kernel's right-hand side (the njit functions summed over the cables) at a
     random state equals the independent NumPy one."""
@@ -274,6 +276,7 @@ def test_point_models_refuse_an_off_centre_tmd(kind):
     assert err.value.key == "tmd.position"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("setting", "key"),
     [

@@ -53,6 +53,7 @@ def test_study_files_numbers_and_reuse(tmp_path):
     assert again["stats"] == s["stats"]
 
 
+@pytest.mark.slow
 def test_study_size_limit_exits_2():
     out = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--set", "limits.max_simulations=10",
@@ -63,6 +64,7 @@ def test_study_size_limit_exits_2():
     assert "limits.max_simulations" in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_a_tmd_off_the_platform_exits_2(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--json", "--set",

@@ -35,6 +35,7 @@ def split(t: TMD, n: int) -> list[TMD]:
     return [part] * n
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("pose", [(0.0, 0.0), (0.2, -0.15)], ids=["centre", "off_centre"])
 def test_identical_tmds_splitting_one_give_its_response(n, pose):
@@ -59,6 +60,7 @@ def test_identical_tmds_splitting_one_give_its_response(n, pose):
     assert rn.settling_time == pytest.approx(r1.settling_time, abs=1e-8)
 
 
+@pytest.mark.slow
 def test_one_tmd_on_a_two_slot_model_is_the_paper_model():
     one = tight(Case.paper(), 12.0)
     slot = one.replace(model="nonlinear_2tmd")
@@ -74,6 +76,7 @@ def different_tmds() -> list[TMD]:
     return [TMD(0.03, 9.0, 0.15), TMD(0.02, 7.5, 0.30), TMD(0.015, 4.0, 0.05)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 3])
 def test_different_tmds_agree_with_scipy_dop853(n):
     case = tight(Case.paper().at_pose(-0.1, 0.25).with_tmds(different_tmds()[:n]), 3.0)
@@ -93,6 +96,7 @@ def test_different_tmds_agree_with_scipy_dop853(n):
         assert err <= 1e-8 * scale, f"{name}: {err / scale:.3g}"
 
 
+@pytest.mark.slow
 def test_energy_with_different_tmds_never_rises_and_is_conserved_undamped():
     case = tight(Case.paper().with_tmds(different_tmds()), 10.0)
     s = get_system(case.system_kind)
@@ -196,6 +200,7 @@ def test_config_errors_name_the_entry(tmp_path, text, overrides, key):
         load_case(p, overrides)
 
 
+@pytest.mark.slow
 def test_cli_simulate_with_two_tmds_and_a_bad_entry(tmp_path):
     p = tmp_path / "two.toml"
     p.write_text(TWO)
@@ -216,6 +221,7 @@ def test_linear_tmds_with_one_tmd_is_the_two_dof_system():
     assert linear_tmds(case.without_tmd()).state_matrix().shape == (2, 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 3])
 def test_small_impulse_response_is_the_linear_closed_form(n):
     """At a small impulse the nonlinear cables are their linearisation: the engine's
@@ -248,6 +254,7 @@ def test_the_one_tmd_linear_analysis_refuses_several(capsys):
     assert "tmd: reproduce is the paper's study of one TMD" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_a_study_chunk_may_mix_models():
     """A study's chunk holds its no-TMD case beside TMD cases that run on another model
     (several TMDs, an electromagnetic TMD): each runs on its own kernel, in order."""
@@ -267,6 +274,7 @@ def test_a_study_chunk_may_mix_models():
     assert np.array_equal(raw, rows) and stats.n_computed == 4
 
 
+@pytest.mark.slow
 def test_sweep_cli_with_two_tmds_and_with_an_electromagnetic_tmd(tmp_path, capsys):
     import json
 

@@ -33,6 +33,7 @@ def study(tmp_path_factory):
     return cfg, out, run_study("tmds", cfg, RunContext(Path(out), quiet=True))
 
 
+@pytest.mark.slow
 def test_study_file_designs_and_reuse(study):
     cfg, out, s = study
     assert 0 < s["n_computed"] <= several_tmds_study_size(cfg)
@@ -63,6 +64,7 @@ def test_study_file_designs_and_reuse(study):
     assert again["n_computed"] == 0 and again["designs"] == s["designs"]
 
 
+@pytest.mark.slow
 def test_robust_two_tmds_not_worse_than_its_own_search_start():
     """The two-TMD search's worst case over its pose grid is what it reports."""
     case = Case.paper()
@@ -76,6 +78,7 @@ def test_robust_two_tmds_not_worse_than_its_own_search_start():
     assert worst == pytest.approx(r.objective, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_robust_search_is_never_worse_than_a_seed_outside_its_box():
     """Issue 15, class 5: the robust box does not scale with the TMD's mass, so it can
     miss Den Hartog's design entirely; given as a seed, that design competes (and the
@@ -112,6 +115,7 @@ def test_linear_stroke_of_split_tmds_equals_one_tmds():
     assert linear_stroke(case, padded) == pytest.approx(a, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_optimize_with_two_tmds_cli(tmp_path, capsys):
     args = ["optimize", "--json", "--quiet", "--set", "optimize.tmd_count=2",
             *sum((["--set", s] for s in SMALL[4:]), [])]  # fmt: skip
@@ -144,6 +148,7 @@ def test_study_limit():
         run_study("tmds", cfg, RunContext(Path("unused"), quiet=True))
 
 
+@pytest.mark.slow
 def test_study_where_nothing_settles(tmp_path):
     cfg = load_config(overrides=[*SMALL, "solver.t_max=0.5"])
     s = run_study("tmds", cfg, RunContext(Path(tmp_path), quiet=True))

@@ -53,6 +53,7 @@ def test_small_sweep_matches_one_by_one_simulation():
     assert sub["grid_stiffnesses"][1] == 18.0
 
 
+@pytest.mark.slow
 def test_extended_sweep_entirely_beyond_the_stated_grid(tmp_path, capsys):
     """--extended with every stiffness above sweep.stiffness_max: the stated sub-grid
     is empty, so it has no optimum (not a traceback)."""
@@ -71,6 +72,7 @@ def test_extended_sweep_entirely_beyond_the_stated_grid(tmp_path, capsys):
     assert st["optimum_mass"] is None and st["optimum_settling_time"] is None
 
 
+@pytest.mark.slow
 def test_small_workspace_matches_simulation_and_is_symmetric():
     case = Case().with_tmd(mass=0.06, stiffness=17.8)
     xs = np.array([-0.25, 0.0, 0.25])
@@ -91,6 +93,7 @@ def test_small_workspace_matches_simulation_and_is_symmetric():
     assert red[1, 1] > red[0, 2]
 
 
+@pytest.mark.slow
 def test_mirror_quadrant_equals_direct_full_grid():
     case = Case().with_tmd(mass=0.06, stiffness=17.8)
     q, _ = run_workspace(case, np.array([0.0, 0.2]), np.array([-0.2, 0.0]))
@@ -115,6 +118,7 @@ def _strip(ds: xr.Dataset) -> xr.Dataset:
     return ds
 
 
+@pytest.mark.slow
 def test_resume_after_interrupt_gives_identical_file_and_counts(tmp_path):
     cfg = load_config(overrides=SMALL_SWEEP)  # 1 + 3 x 4 = 13 simulations
     calls = []
@@ -145,6 +149,7 @@ def test_resume_after_interrupt_gives_identical_file_and_counts(tmp_path):
     assert open_results(tmp_path / "a" / "sweep.nc").attrs["tmd_damping"] == 0.3
 
 
+@pytest.mark.slow
 def test_killed_cli_study_resumes(tmp_path):
     """A real SIGKILL midway through `cdpr-tmd workspace`, then a rerun."""
     out = tmp_path / "ws"
@@ -233,6 +238,7 @@ def test_corrupted_and_foreign_files_give_clear_errors(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "missing.nc")]) == 2
 
 
+@pytest.mark.slow
 def test_results_file_is_self_describing(tmp_path):
     cfg = load_config(overrides=SMALL_WS)
     workspace_study(cfg, tmp_path, figures=False)
@@ -247,6 +253,7 @@ def test_results_file_is_self_describing(tmp_path):
         open_results(tmp_path / "workspace.nc", study="sweep")
 
 
+@pytest.mark.slow
 def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     sets = sum(
         (["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS, "sweep.extended_stiffness_max=26"]), []
@@ -334,6 +341,7 @@ def test_executor_chunks_give_the_same_results():
     assert stats.n_computed == len(cases)
 
 
+@pytest.mark.slow
 def test_sweep_workspace_figures_commands_json(tmp_path, capsys):
     sets = sum((["--set", s] for s in [*SMALL_SWEEP, *SMALL_WS]), [])
     assert main(["sweep", "--out", str(tmp_path / "s"), "--json", "--quiet", *sets]) == 0
@@ -357,6 +365,7 @@ def test_sweep_workspace_figures_commands_json(tmp_path, capsys):
         assert (tmp_path / "f" / f"{stem}.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_progress_bar_quiet_off_a_terminal(tmp_path, capsys):
     """Without --quiet, a study prints no progress bar when stderr is not a terminal."""
     sets = sum((["--set", s] for s in SMALL_SWEEP), [])
@@ -389,6 +398,7 @@ def test_progress_bar_counts_on_a_terminal(monkeypatch):
     assert quiet.getvalue() == ""
 
 
+@pytest.mark.slow
 def test_asymmetric_robot_is_not_mirrored(tmp_path):
     case = Case(pretension=(50.0, 60.0, 50.0, 50.0)).with_tmd(mass=0.06, stiffness=17.8)
     ds, _ = run_workspace(case, np.array([0.0, 0.2]), np.array([-0.2, 0.0]))

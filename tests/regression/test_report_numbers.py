@@ -52,6 +52,7 @@ def fmt(x: float, spec: str) -> str:
     return format(x, spec)
 
 
+@pytest.mark.slow
 def test_the_study_is_the_built_in_one(study):
     cfg = study["cfg"]
     assert cfg["sweep"]["stiffness_max"] == 15.0
@@ -62,11 +63,13 @@ def test_the_study_is_the_built_in_one(study):
     assert study["workspace"]["n_not_settled_no_tmd"] == 0
 
 
+@pytest.mark.slow
 def test_settling_time_without_tmd_at_the_centre(study):
     # README: 164.17 s (b_r calibrated to it)
     assert fmt(study["extended"]["no_tmd_settling_time"], ".2f") == "164.17"
 
 
+@pytest.mark.slow
 def test_optimum_on_the_stated_grid(study):
     # README: 0.050 kg, 15.0 N/m (grid edge): 2.861 s
     st = study["stated"]
@@ -77,6 +80,7 @@ def test_optimum_on_the_stated_grid(study):
     assert st["on_grid_edge"] is True
 
 
+@pytest.mark.slow
 def test_optimum_on_the_extended_grid(study):
     # README: 0.059 kg, 17.8 N/m: 2.670 s; reduction 98.37 %; mass ratio 0.059
     ex = study["extended"]
@@ -89,6 +93,7 @@ def test_optimum_on_the_extended_grid(study):
     assert ex["on_grid_edge"] is False
 
 
+@pytest.mark.slow
 def test_the_papers_tmd_in_our_model(study):
     # README: 9.530 s, 94.19 %
     r = study["paper_tmd"]
@@ -98,6 +103,7 @@ def test_the_papers_tmd_in_our_model(study):
     assert fmt(100.0 * (1.0 - r.settling_time / t0), ".2f") == "94.19"
 
 
+@pytest.mark.slow
 def test_workspace_reductions(study):
     # README: 97.96 % mean (std 0.44) away from the corner, 95.54 % in it,
     # minimum 93.10 % at the corner (0.375, -0.375)
@@ -113,6 +119,7 @@ def test_workspace_reductions(study):
     )
 
 
+@pytest.mark.slow
 def test_classic_tunings_against_the_time_domain_optimum():
     # README: at m_a = 0.057 kg, Den Hartog 16.03 N/m, 0.272 N s/m: 3.021 s; H2 3.456 s;
     # maximum decay 0.444 N s/m: 2.865 s (refined for b_r: 0.446 N s/m, 2.869 s);

@@ -173,6 +173,7 @@ def _batch() -> tuple[list[Case], BatchResult]:
     return cases, simulate_batch(cases)
 
 
+@pytest.mark.slow
 def test_batch_to_xarray_has_the_results_names_and_units():
     cases, batch = _batch()
     ds = batch.to_xarray()
@@ -282,6 +283,7 @@ def test_config_from_case_loads_back_to_the_same_case(case, tmp_path):
     assert _load_toml(config_to_toml(config_from_case(case)), tmp_path) == case
 
 
+@pytest.mark.slow
 def test_sweep_and_workspace_from_the_api_carry_their_configuration(tmp_path):
     from cdpr_tmd.studies.sweep import run_sweep
     from cdpr_tmd.studies.workspace import run_workspace

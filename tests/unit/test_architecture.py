@@ -20,6 +20,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2] / "src" / "cdpr_tmd"
 
 LAYERS = {
@@ -65,6 +67,7 @@ def _graph():
     return g
 
 
+@pytest.mark.slow
 def test_layers_import_downwards_only():
     bad = []
     for mod, deps in _graph().items():
@@ -78,6 +81,7 @@ def test_layers_import_downwards_only():
     assert not bad, "imports against the layer order:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_no_import_cycles_between_modules():
     g = _graph()
     known = set(g)

@@ -60,6 +60,7 @@ def test_no_kernel_module_without_its_model():
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(BUILT_IN))
 def test_generated_source_compiles_and_provides_every_width(kind):
     s = BUILT_IN[kind]

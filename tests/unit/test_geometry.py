@@ -96,6 +96,7 @@ def test_rest_lengths_symmetric_under_reflections():
         np.testing.assert_allclose(robot.rest_lengths(y, x), l0[[0, 3, 2, 1]], rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_eight_cable_layout_from_config(tmp_path):
     """An 8-cable robot (corners plus edge midpoints) read from a TOML file."""
     fa = [[0.5, 0.5], [0.0, 0.5], [-0.5, 0.5], [-0.5, 0.0]]

@@ -79,6 +79,7 @@ class Oscillator:
         )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("air_damping", [0.5, 1.0, 2.0])
 def test_linear_oscillator_settling_time_within_envelope_bounds(air_damping):
     case = Case.paper().without_tmd().replace(model="linear", air_damping=air_damping)
@@ -97,6 +98,7 @@ def test_linear_oscillator_settling_time_within_envelope_bounds(air_damping):
     assert result.t_peak == pytest.approx(osc.phi / osc.wd, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_settling_info_on_sampled_oscillator_matches_closed_form():
     """Sampled every dt = 1 ms, linear interpolation of the re-entry: errors come from
     the interpolation (~w dt^2 / (8 sqrt(2 margin)) ~ 1e-5 s) and from the sampled
@@ -166,6 +168,7 @@ def test_absolute_band():
     assert big.settled and big.settling_time == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["nonlinear", "linear"])
 def test_peak_is_the_true_maximum_whatever_the_absolute_band(model):
     """Issue 15, class 5: a band above every displacement (1000 m) settles at t = 0 and

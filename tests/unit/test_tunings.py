@@ -102,6 +102,7 @@ def test_peak_receptance_matches_a_dense_frequency_grid():
     assert math.isinf(peak_receptance(_structure(0.0).with_tmd(0.05, 15.0, 0.0))[0])
 
 
+@pytest.mark.slow
 def test_impulse_h2_matches_quadrature_and_the_oscillator_formula():
     o = LinearTMDSystem(1.0, 314.0, 0.5)
     assert impulse_h2(o) == pytest.approx(1.0 / (2 * 0.5 * 314.0), rel=1e-12)  # 1 / (2 b k)
@@ -161,6 +162,7 @@ def test_max_decay_closed_form_coalesces_the_eigenvalues(mu):
     np.testing.assert_allclose(np.abs(lam), w_e / math.sqrt(1 + mu), rtol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mu", MASS_RATIOS)
 def test_h2_closed_form_is_the_numerical_optimum(mu):
     s0 = _structure(0.0, mu)
@@ -183,6 +185,7 @@ def test_max_decay_closed_form_is_the_numerical_optimum(mu):
     assert opt.value == pytest.approx(exact_rate, rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mu", MASS_RATIOS)
 def test_den_hartog_is_close_to_the_numerical_h_infinity_optimum(mu):
     """Den Hartog's fixed-point tuning is not the exact H-infinity optimum: its peak is
@@ -202,6 +205,7 @@ def test_den_hartog_is_close_to_the_numerical_h_infinity_optimum(mu):
     assert opt.value == pytest.approx(peak_receptance(na.applied_to(s0))[0], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_numerical_optima_with_primary_damping_beat_the_closed_forms():
     """For b_e > 0 the closed forms are no longer optimal; the numerical optimum is at
     least as good, and differs."""
@@ -218,6 +222,7 @@ def test_numerical_optima_with_primary_damping_beat_the_closed_forms():
         assert abs(opt.frequency_ratio / cf.frequency_ratio - 1) > 1e-3
 
 
+@pytest.mark.slow
 def test_numerical_h2_optimum_against_an_independent_search():
     """Another optimiser (Powell) on the H2 integral from another start agrees."""
     s0 = _structure(0.02, 0.1)

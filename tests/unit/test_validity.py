@@ -96,6 +96,7 @@ def test_tmd_stroke_checked_only_with_a_tmd():
     assert validity_warnings(case, 0.01, stroke=math.nan)
 
 
+@pytest.mark.slow
 def test_linear_model_flagged_where_its_force_departs():
     lin = Case.paper().replace(model="linear")
     assert linear_force_deviation(lin, 0.0) == 0.0
@@ -218,6 +219,7 @@ def test_response_warnings_and_collect():
     assert lines[-1] == "s" and len(lines) == 3
 
 
+@pytest.mark.slow
 def test_default_studies_count_nothing_outside(tmp_path, capsys):
     sets = _sets([*SMALL_SWEEP, *SMALL_WS])
     assert main(["sweep", "--out", str(tmp_path / "s"), "--json", "--quiet", *sets]) == 0
@@ -228,6 +230,7 @@ def test_default_studies_count_nothing_outside(tmp_path, capsys):
     assert f["warnings"] == {"no_tmd": [], "tmd": []}
 
 
+@pytest.mark.slow
 def test_reproduce_report_flags_a_response_outside_the_domain(tmp_path, capsys):
     """An impulse of 20 N s drives the centre peak past half the shortest cable."""
     sets = _sets([*SMALL_SWEEP, *SMALL_WS, "excitation.impulse=20", "solver.t_max=20"])
