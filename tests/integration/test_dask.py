@@ -26,6 +26,7 @@ from cdpr_tmd.errors import CdprTmdError  # noqa: E402
 from cdpr_tmd.studies import distributed as dist  # noqa: E402
 from cdpr_tmd.studies.store import open_results  # noqa: E402
 from cdpr_tmd.workflows.paper import sweep_study, workspace_study  # noqa: E402
+from small_grids import SMALL_WS  # noqa: E402
 
 pytestmark = pytest.mark.dask
 
@@ -39,10 +40,7 @@ TINY_SWEEP = [
     "sweep.mass_min=0.05", "sweep.mass_max=0.07", "sweep.mass_step=0.01",
     "sweep.stiffness_min=12", "sweep.stiffness_max=16", "sweep.stiffness_step=2",
 ]  # fmt: skip
-TINY_WS = [
-    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
-    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
-]  # fmt: skip
+TINY_WS = SMALL_WS
 TINY_LINEAR = [
     *TINY_WS, "linear.n_mass_ratios=2", "linear.mass_ratio_min=0.04",
     "linear.mass_ratio_max=0.06", "linear.search_points=3", "linear.search_rounds=2",

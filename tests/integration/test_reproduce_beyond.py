@@ -17,15 +17,12 @@ from cdpr_tmd.catalog.pretension import rows as pretension_rows
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.studies.electromagnetic import em_optimum
 from cdpr_tmd.studies.platform3dof import platform3dof_summary
+from small_grids import SMALL_SWEEP, SMALL_WS
 
 #: The paper's part as in test_studies.py, the amplitude and optimiser sections shrunk,
 #: and the three studies on the grids their own tests use.
 SMALL = [
-    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
-    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
-    "sweep.extended_stiffness_max=26",
-    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
-    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
+    *SMALL_SWEEP, "sweep.extended_stiffness_max=26", *SMALL_WS,
     "amplitude.n_impulses=3", "amplitude.backbone_points=4", "amplitude.backbone_periods=4",
     "amplitude.stiffness_min=14", "amplitude.stiffness_max=22", "amplitude.stiffness_step=1",
     "amplitude.n_dampings=2",
