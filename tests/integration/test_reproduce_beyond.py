@@ -17,15 +17,12 @@ from cdpr_tmd.catalog.pretension import rows as pretension_rows
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.studies.electromagnetic import em_optimum
 from cdpr_tmd.studies.platform3dof import platform3dof_summary
+from small_grids import SMALL_SWEEP, SMALL_WS
 
 #: The paper's part as in test_studies.py, the amplitude and optimiser sections shrunk,
 #: and the three studies on the grids their own tests use.
 SMALL = [
-    "sweep.mass_min=0.05", "sweep.mass_max=0.11", "sweep.mass_step=0.03",
-    "sweep.stiffness_min=10", "sweep.stiffness_max=22", "sweep.stiffness_step=4",
-    "sweep.extended_stiffness_max=26",
-    "workspace.x_min=0", "workspace.x_max=0.3", "workspace.nx=3",
-    "workspace.y_min=-0.3", "workspace.y_max=0", "workspace.ny=3",
+    *SMALL_SWEEP, "sweep.extended_stiffness_max=26", *SMALL_WS,
     "amplitude.n_impulses=3", "amplitude.backbone_points=4", "amplitude.backbone_periods=4",
     "amplitude.stiffness_min=14", "amplitude.stiffness_max=22", "amplitude.stiffness_step=1",
     "amplitude.n_dampings=2",
@@ -78,6 +75,7 @@ def _section(md: str, study: str) -> str:
     return md[start : min(ends) if ends else len(md)]
 
 
+@pytest.mark.slow
 def test_the_report_has_one_subsection_per_study(run, first):
     md, html, s = first["md"], first["html"], first["summary"]
     assert md.count("## Models beyond the paper") == 1
@@ -107,6 +105,7 @@ def test_the_report_has_one_subsection_per_study(run, first):
     assert html.count("data:image/png;base64,") == sum(f.endswith(".png") for f in figures)
 
 
+@pytest.mark.slow
 def test_the_numbers_are_those_of_the_results_files(run, first):
     md = first["md"]
     # Electromagnetic: the optima per friction.
@@ -137,6 +136,7 @@ def test_the_numbers_are_those_of_the_results_files(run, first):
             assert f"| {v:.4g} |" in line, (r["pretension"], v)
 
 
+@pytest.mark.slow
 def test_the_several_tmds_numbers_are_those_of_its_file(run, first):
     from cdpr_tmd.studies.several_tmds import design_summary
 
@@ -148,6 +148,7 @@ def test_the_several_tmds_numbers_are_those_of_its_file(run, first):
         assert f"{r['worst']:.4g} at ({r['worst_at'][0]:g}, {r['worst_at'][1]:g})" in sec
 
 
+@pytest.mark.slow
 def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
     for study in STUDIES:
         own = (run / f"{study}.md").read_text(encoding="utf-8")
@@ -157,6 +158,7 @@ def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
         assert ("#" + body).strip() == _section(first["md"], study).strip(), study
 
 
+@pytest.mark.slow
 def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
     assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -99,6 +99,7 @@ def test_it_is_one_of_reproduces_studies_and_skips_an_electromagnetic_tmd():
     assert "mechanical" in not_applicable(cfg)["rigidbody"]
 
 
+@pytest.mark.slow
 def test_study_size_limit_exits_2():
     out = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--set", "limits.max_simulations=10",
@@ -109,6 +110,7 @@ def test_study_size_limit_exits_2():
     assert "limits.max_simulations" in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_a_tmd_off_the_platform_exits_2(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "cdpr_tmd", "rigidbody", "--json", "--set",

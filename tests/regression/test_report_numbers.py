@@ -81,6 +81,7 @@ def test_every_reference_is_checked_here():
     assert all(n.startswith(GROUPS) for n in REFERENCES)
 
 
+@pytest.mark.slow
 def test_the_study_is_the_built_in_one(study):
     cfg = study["cfg"]
     assert cfg["sweep"]["stiffness_max"] == 15.0
@@ -91,26 +92,31 @@ def test_the_study_is_the_built_in_one(study):
     assert sw["stated_grid"]["grid_stiffnesses"][1] == 15.0
 
 
+@pytest.mark.slow
 def test_settling_time_without_tmd_at_the_centre(study):
     # README: 164.17 s (b_r calibrated to it)
     check(study["summary"], "sweep.no_tmd")
 
 
+@pytest.mark.slow
 def test_optimum_on_the_stated_grid(study):
     # README: 0.050 kg, 15.0 N/m (grid edge): 2.861 s
     check(study["summary"], "sweep.stated_grid.")
 
 
+@pytest.mark.slow
 def test_optimum_on_the_extended_grid(study):
     # README: 0.059 kg, 17.8 N/m: 2.670 s; reduction 98.37 %; mass ratio 0.059
     check(study["summary"], "sweep.", exclude="sweep.stated_grid.")
 
 
+@pytest.mark.slow
 def test_the_papers_tmd_in_our_model(study):
     # README: 9.530 s, 94.19 %
     check(study["summary"], "paper_tmd_at_centre.")
 
 
+@pytest.mark.slow
 def test_workspace_reductions(study):
     # README: 97.96 % mean (std 0.44) away from the corner, 95.54 % in it,
     # minimum 93.10 % at the corner (0.375, -0.375)
@@ -122,6 +128,7 @@ def test_workspace_reductions(study):
     )
 
 
+@pytest.mark.slow
 def test_classic_tunings_against_the_time_domain_optimum():
     # README: at m_a = 0.057 kg, Den Hartog 16.03 N/m, 0.272 N s/m: 3.021 s; H2 3.456 s;
     # maximum decay 0.444 N s/m: 2.865 s (refined for b_r: 0.446 N s/m, 2.869 s);
