@@ -27,6 +27,7 @@ def harmonic_case(case: Case, ratio: float, amp: float, **kw) -> tuple[Case, flo
     return case.replace(excitation=ex), w
 
 
+@pytest.mark.slow  # the linear model's kernel
 def test_harmonic_metrics_are_the_closed_form_steady_state():
     case, w = harmonic_case(LINEAR.without_tmd(), 0.8, 0.5, transient=20.0)
     lp = linear_parameters(case)
@@ -45,6 +46,7 @@ def test_harmonic_metrics_are_the_closed_form_steady_state():
     assert m["peak"] >= amp and m["stroke"] == []
 
 
+@pytest.mark.slow  # the linear model's kernel
 def test_tmd_stroke_is_at_least_the_steady_relative_amplitude():
     case, w = harmonic_case(LINEAR.with_tmd(0.057, 22.6, 0.25), 1.0, 0.3, transient=20.0)
     lp = linear_parameters(case)
@@ -61,6 +63,7 @@ def test_tmd_stroke_is_at_least_the_steady_relative_amplitude():
     assert m["steady_amplitude"] == pytest.approx(abs(z1), rel=3e-4)
 
 
+@pytest.mark.slow  # the linear model's kernel
 def test_residual_settling_is_measured_from_the_end_of_the_load():
     case = LINEAR.replace(
         excitation=Excitation("rectangular", impulse=0.0, peak_force=3.0, duration=0.7),

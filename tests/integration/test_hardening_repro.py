@@ -154,16 +154,28 @@ GRID_SIZES = {
 
 @pytest.mark.parametrize("key", sorted(GRID_SIZES))
 def test_a_grid_size_of_one_is_allowed_only_with_min_equal_to_max(key):
-    """The key table documents it (docs/parameters.md, paper.toml) and the loader checks it."""
+    """The key table documents it (docs/parameters.md, paper.toml) and it is checked: by
+    the loader for the grids of the undeclared studies, by a declared study's settings
+    (before any work) for its own."""
+    from cdpr_tmd.catalog import studies
     from cdpr_tmd.config.keys import KEYS
     from cdpr_tmd.config.loader import load_config
+    from cdpr_tmd.workflows.driver import prepare
+
+    section = key.split(".")[0]
+    declared = studies().get(section)
+
+    def check(items):
+        cfg = load_config(None, items)
+        if declared is not None:
+            prepare(declared, cfg)
 
     lo_key, hi_key, lo, hi = GRID_SIZES[key]
     assert KEYS[key].lo == 1 and "1 only when" in KEYS[key].doc
     with pytest.raises(ConfigError) as exc:
-        load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={hi}"])
+        check([f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={hi}"])
     assert exc.value.key == key and "must be >= 2" in exc.value.message
-    load_config(None, [f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={lo}"])  # a point: allowed
+    check([f"{key}=1", f"{lo_key}={lo}", f"{hi_key}={lo}"])  # a point: allowed
 
 
 # --- figures ----------------------------------------------------------------------------

@@ -44,6 +44,7 @@ def harmonic(freq: float, amp: float = 0.5, phase: float = 0.3, duration: float 
 LINEAR = Case.paper().replace(model="linear", air_damping=3.0, solver=Solver(t_max=60.0))
 
 
+@pytest.mark.slow  # the linear model's kernel
 @pytest.mark.parametrize("ratio", [0.5, 1.0, 1.7])
 def test_linear_harmonic_amplitude_is_the_closed_form(ratio):
     case = LINEAR.without_tmd()
@@ -56,6 +57,7 @@ def test_linear_harmonic_amplitude_is_the_closed_form(ratio):
     assert steady_z1(case, f) == pytest.approx(expected, rel=1e-6)
 
 
+@pytest.mark.slow  # the linear model's kernel
 @pytest.mark.parametrize("ratio", [0.8, 0.97, 1.25])
 def test_linear_tmd_harmonic_amplitude_is_the_2dof_receptance(ratio):
     case = LINEAR.with_tmd(0.057, 22.6, 0.25)
