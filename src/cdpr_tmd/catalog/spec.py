@@ -81,7 +81,7 @@ class Cluster:
     def backend(self, **kw: Any) -> Iterator[Backend]:
         """An :class:`~cdpr_tmd.studies.runner.Backend` for the block: connected to
         the scheduler (once) if there is one; ``kw``: its other fields
-        (``checkpoint_dir``, ``on_chunk_done``, ``note``)."""
+        (``checkpoint_dir``, ``on_chunk_done``, ``note``, ``resumed``)."""
         with study_executor(
             self.executor, self.scheduler, security=self.security, timeout=self.timeout
         ) as ex:

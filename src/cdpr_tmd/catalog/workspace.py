@@ -50,7 +50,10 @@ def settings(r: Resolved) -> WorkspaceSettings:
     for x in (xs[0], xs[-1]):
         for y in (ys[0], ys[-1]):
             r.case.at_pose(x, y)
-    return WorkspaceSettings(r.case, xs, ys, r.toml)
+    # the maps are without and with the TMD: with tmd.enabled = false, the configured
+    # one switched on (as run_workspace runs it, so that its study key is this one's)
+    case = r.case if r.case.tmd.enabled else r.case.with_tmd()
+    return WorkspaceSettings(case, xs, ys, r.toml)
 
 
 def size(s: WorkspaceSettings) -> int:

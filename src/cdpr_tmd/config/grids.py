@@ -470,12 +470,6 @@ def em_load_resistances(cfg: dict) -> np.ndarray:
     return np.geomspace(lo, hi, n) if n > 1 else np.array([lo])
 
 
-def em_study_size(cfg: dict) -> int:
-    """Simulations of the electromagnetic study: 2 x n_load_resistances (without and
-    with friction) + 2 (at the Den Hartog R_l) + 1 (no TMD)."""
-    return 2 * em_load_resistances(cfg).size + 3
-
-
 #: Simulations of the 3-DOF study per pose: the 3-DOF model, the 1-DOF model and the
 #: 1-DOF model at the equilibrium tensions, each without and with the TMD, and the two
 #: sampled in-plane responses.
@@ -545,6 +539,22 @@ def check_limits(cfg: dict) -> None:
         "+ search_rounds x search_points^2) + 1)",
         n,
     )
+
+
+def check_pose_grid(cfg: dict, n: int, what: str) -> None:
+    """Refuse a pose grid of ``n`` poses (the ``[workspace]`` grid, for ``what``: e.g.
+    the linear study's frequency map, one linearisation per pose) above
+    ``limits.max_simulations`` (a pose costs about what a simulation does), naming
+    ``workspace.nx/workspace.ny``."""
+    limit = KEYS["limits.max_simulations"].check(
+        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
+    )
+    if n > limit:
+        raise ConfigError(
+            "workspace.nx/workspace.ny",
+            f"{what} has {n} poses; at most limits.max_simulations = {limit} are allowed "
+            "(raise it with --set limits.max_simulations=N or in [limits])",
+        )
 
 
 def check_calibrate_limits(cfg: dict) -> int:

@@ -18,6 +18,7 @@ from cdpr_tmd.model import loads
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import LOAD_KINDS
 from cdpr_tmd.model.systems import get_system
+from cdpr_tmd.model.validity import tmd_strokes
 from cdpr_tmd.numerics.engine import SimulationResult, simulate
 
 #: Samples per period of the highest frequency of the load (and of the platform's
@@ -60,15 +61,6 @@ def _watch_frequency(case: Case) -> float:
     if case.tmd.enabled and case.tmd.mass > 0.0:
         f = max(f, math.sqrt(case.tmd.stiffness / case.tmd.mass) / (2.0 * math.pi))
     return f
-
-
-def _tmd_positions(case: Case) -> list[int]:
-    """The state indices of each TMD's displacement (z2, z3, ...)."""
-    states = get_system(case.system_kind).states
-    if not case.tmd.enabled:
-        return []
-    names = [f"z{j}" for j in range(2, 2 + len(case.tmds))]
-    return [states.index(n) for n in names if n in states]
 
 
 def metric_window(case: Case) -> tuple[float, float]:
@@ -155,10 +147,7 @@ def response_metrics(case: Case, result: SimulationResult | None = None) -> dict
         rms_acc = math.sqrt(float(np.trapezoid(acc * acc, tw)) / (tw[-1] - tw[0]))
     else:
         notes.append(f"rms_z1, rms_acceleration: the response is not finite ({result.message})")
-    strokes = []
-    for j in _tmd_positions(case):
-        d = np.abs(y[:, j] - z1)
-        strokes.append(float(np.max(d[np.isfinite(d)], initial=0.0)))
+    strokes = tmd_strokes(case, y) if case.tmd.enabled else []  # the one definition
     steady = nan
     if steady_from == steady_from:
         zs = z1[(t >= steady_from) & (t <= steady_to)]

@@ -416,8 +416,3 @@ def check_existing(
             "replacing it"
         )
     return ds, None
-
-
-def reusable(path: str | Path, key: str) -> xr.Dataset | None:
-    """The finished, verified results at ``path`` if made from the same inputs (key)."""
-    return check_existing(path, key)[0]

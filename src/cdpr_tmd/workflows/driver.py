@@ -110,8 +110,9 @@ def run_study(
     Returns
     -------
     dict
-        ``file``, ``n_simulations``, ``n_computed`` (0 when the file was reused),
-        ``elapsed_s``, the study's own summary (``Study.summarise``), ``warnings``
+        ``file``, ``n_simulations``, ``n_computed`` (0 when the file was reused; a
+        resumed run leaves out what it took from its checkpoints), ``n_reused``
+        (``n_simulations - n_computed``), ``elapsed_s``, the study's own summary (``Study.summarise``), ``warnings``
         (``Study.warnings``, also printed on stderr), ``figures`` and ``report`` (the
         ``<name>.md`` path).
     """

@@ -15,7 +15,12 @@ import numpy as np
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.config import case_from_config, config_to_toml
-from cdpr_tmd.config.grids import linear_mass_ratios, linear_search, workspace_axes
+from cdpr_tmd.config.grids import (
+    check_pose_grid,
+    linear_mass_ratios,
+    linear_search,
+    workspace_axes,
+)
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
@@ -309,6 +314,7 @@ def linear_study(
         )
     out_dir = Path(out_dir)
     xs, ys = workspace_axes(cfg)
+    check_pose_grid(cfg, xs.size * ys.size, "the linear study's natural-frequency map")
     for x in (xs[0], xs[-1]):
         for y in (ys[0], ys[-1]):
             case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work

@@ -21,9 +21,11 @@ from pathlib import Path
 from cdpr_tmd._util import finite_or_none, utc_now
 from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
 from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
+from cdpr_tmd.config.grids import check_optimize_limits
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import confined, remove_stale_partials, writable_folder
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.plots import FORMATS, save_figures
 from cdpr_tmd.output.report import collect_warnings, response_warnings
@@ -46,8 +48,8 @@ from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyon
 from cdpr_tmd.workflows.calibration import preset_residuals
 from cdpr_tmd.workflows.common import note, progress_bar  # noqa: F401  (re-exported)
 from cdpr_tmd.workflows.driver import prepare, resolve, run_study
-from cdpr_tmd.workflows.linear import tunings_comparison
-from cdpr_tmd.workflows.optimize import reproduce_section
+from cdpr_tmd.workflows.linear import linear_mode, tunings_comparison
+from cdpr_tmd.workflows.optimize import problem_from_config, reproduce_section
 
 
 def _context(out_dir, quiet: bool, executor, chunk_size: int, scheduler, security,
@@ -310,11 +312,16 @@ PAPER_STUDIES = {"sweep": {"extended": True}, "workspace": {}, "amplitude": {}}
 
 
 def check_paper(cfg) -> None:
-    """Check the inputs and sizes of the declared studies of reproduce's paper part
-    (:data:`PAPER_STUDIES`) before the first runs: a ConfigError naming the key."""
+    """Check the inputs of reproduce's paper part before the first runs (a ConfigError
+    naming the key): the declared studies of :data:`PAPER_STUDIES` (inputs and sizes),
+    the linear tunings' mode (``linear.mode`` for this model) and the optimisation
+    section (its size and its search box)."""
     r = resolve(cfg)
     for name, options in PAPER_STUDIES.items():
         prepare(get_study(name), r, options)
+    linear_parameters(r.case, linear_mode(dict(cfg)))
+    check_optimize_limits(dict(cfg), robust=False, pareto=False)
+    problem_from_config(dict(cfg), "pose")
 
 
 @contextmanager
