@@ -4,6 +4,7 @@ of the linear model, and as ``simulate --json`` / ``--csv`` report them."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 
@@ -127,3 +128,19 @@ def test_bad_load_exits_2_naming_the_key(capsys, sets, key):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0], err
+
+
+def test_the_loads_step_bound_lifts_when_the_load_ends():
+    """While a 200 Hz force acts, no step exceeds 1/(8 f) = 0.625 ms; after its end (0.2
+    s) the free response's steps are the error control's alone, so the whole run takes
+    far fewer steps than the bound would impose to solver.t_max (8 f t_max), and it
+    still settles (counted on the default case: the paper's robot at the centre)."""
+    base = Case.paper()
+    f, end = 200.0, 0.2
+    ex = Excitation("harmonic", impulse=0.0, amplitude=2.0, frequency=f, duration=end)
+    case = base.replace(excitation=ex, solver=dataclasses.replace(base.solver, t_max=40.0))
+    r = simulate(case)
+    assert r.t_end > 1.0  # it ran on well past the load
+    during = 8.0 * f * end  # the least steps while the force acts
+    # with the bound kept to the end it would be at least during + 8 f (t_end - end)
+    assert during <= r.n_steps + r.n_rejected < during + 8.0 * f * (r.t_end - end) / 4.0

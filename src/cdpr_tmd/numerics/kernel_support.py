@@ -83,13 +83,14 @@ def applied_force(t, kind, amp, dur, on, p0, p1, p2, FT, FV, row, n, cur):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def prepare(t, h, n_steps, n_rej, max_steps, on, fend, t_max, hmax):
-    """Clip the next trial step to the largest step ``hmax`` the load allows (inf for
-    the impulse and pulses) and to the end of the stretch (load end or t_max), and
+    """Clip the next trial step to the largest step ``hmax`` the load allows while it
+    acts (``on``; inf for the impulse and pulses; after a load's end the step is the
+    error control's alone) and to the end of the stretch (load end or t_max), and
     check the step budget and size.  Returns ``(h, hit, status)``; ``status`` is -1
     (running) or a failure code.  A NaN step size fails at once."""
     if n_steps + n_rej >= max_steps:
         return h, False, Status.FAILED_MAX_STEPS.value
-    if h > hmax:  # (a NaN step stays NaN)
+    if on and h > hmax:  # (a NaN step stays NaN)
         h = hmax
     t_target = min(fend, t_max) if on else t_max
     hit = False

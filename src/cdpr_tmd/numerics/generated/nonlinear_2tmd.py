@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c28ff323169a5aef2508199638e67c8aaebdd1a1725ff8a2250c6b27462502bf"
+SOURCE_SHA256 = "ba3c878fe90a61e3189a3884048652dffef2b4f476b76ee3c630edb167057420"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

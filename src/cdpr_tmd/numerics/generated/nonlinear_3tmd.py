@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "2deea2552920b32d73541322b08846a33eb664276f0a5e7e6c743ca54b3e6dec"
+SOURCE_SHA256 = "6f4d93518af2d1840718daf9f6ab42af9b69a8cfb77e558027634612facde3ed"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

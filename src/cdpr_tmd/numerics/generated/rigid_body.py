@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "1966e079d44718e49ab131ccced7ffc80a429a8799b5eac6a7910ed88b1052ba"
+SOURCE_SHA256 = "058a01e9647491ee04932dc58366c32a1fdf5a076391e8d8220020d799bfe6a7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

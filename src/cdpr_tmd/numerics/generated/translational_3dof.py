@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "374da7c9f9492a5859fbf2a20b75149bd3edb5bcea5f9ffcd458d8095230909d"
+SOURCE_SHA256 = "445f004e46ab5d85c04dcd193a34446d8e6a4736cb560bb9054ed1dcca794f99"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
