@@ -340,3 +340,23 @@ def test_record_path_in_a_configuration_is_beside_it(tmp_path):
     toml.write_text('[excitation]\nkind = "record"\nimpulse = 0.0\nfile = "load.csv"\n')
     case = load_case(toml)
     assert case.excitation.file == str(tmp_path / "sub" / "load.csv")
+
+
+def test_an_edited_record_file_changes_the_study_key(tmp_path):
+    """A study key takes the record's content (``studies.runner.case_key``), not only its
+    path: results or checkpoints made from the old file are never reused for the new."""
+    import os
+
+    from cdpr_tmd.studies.runner import case_key
+    from cdpr_tmd.studies.sweep import sweep_key
+
+    p = write_record(tmp_path, "time_s,force_N\n0.0,0.0\n0.5,1.0\n1.0,0.0\n")
+    case = Case.paper().replace(excitation=Excitation("record", impulse=0.0, file=str(p)))
+    m, k = np.array([0.05]), np.array([15.0])
+    before, key_before = case_key(case), sweep_key(case, m, k, "")
+    assert before.startswith(repr(case)) and "record" in before
+    p.write_text("time_s,force_N\n0.0,0.0\n0.5,2.0\n1.0,0.0\n")  # same path, new force
+    os.utime(p, ns=(1, 10**18))  # a new modification time, whatever the clock's resolution
+    assert case_key(case) != before and sweep_key(case, m, k, "") != key_before
+    plain = Case.paper()
+    assert case_key(plain) == repr(plain)  # the other kinds: their keys as before

@@ -17,6 +17,7 @@ same numbers.
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 import os
 from pathlib import Path
@@ -192,6 +193,20 @@ def load_record(ex: Excitation) -> tuple[np.ndarray, np.ndarray]:
     if ex.kind == "record":
         return _file_record(ex.file)
     raise ValueError(f"excitation kind {ex.kind!r} has no force record")
+
+
+def record_digest(ex: Excitation) -> str:
+    """The SHA-256 of a ``record`` excitation's table (times s, forces N, as read), ""
+    for every other kind (their force is a function of their keys alone).  A study key
+    includes it (:func:`cdpr_tmd.studies.runner.case_key`), so that an edited record
+    file is never taken for the one a results file or checkpoint was made from."""
+    if ex.kind != "record":
+        return ""
+    t, f = load_record(ex)
+    h = hashlib.sha256()
+    for a in (t, f):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()
 
 
 def load_end(ex: Excitation) -> float:

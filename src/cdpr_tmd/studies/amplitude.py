@@ -27,7 +27,7 @@ from cdpr_tmd.model.linear import den_hartog
 from cdpr_tmd.model.params import Excitation, LinearLaw
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.reference import PAPER_OPT_STIFFNESS
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 
 #: What an amplitude results file holds (checked on every open).
@@ -208,7 +208,7 @@ def crossing(x: np.ndarray, y: np.ndarray, level: float) -> float:
 
 def amplitude_key(case: Case, axes: dict, config_toml: str) -> str:
     return study_key(
-        "amplitude", config_toml, repr(case), axes["impulses"], axes["backbone_impulses"],
+        "amplitude", config_toml, case_key(case), axes["impulses"], axes["backbone_impulses"],
         axes["stiffness"], axes["damping"], int(axes["periods"]),
     )  # fmt: skip
 

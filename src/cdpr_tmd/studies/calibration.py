@@ -54,7 +54,7 @@ from cdpr_tmd.reference import (
     PAPER_OPT_STIFFNESS,
     PAPER_REDUCTION,
 )
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
 from cdpr_tmd.studies.store import provenance
 
@@ -475,7 +475,7 @@ def calibration_key(
     tolerance: float, config_toml: str,
 ) -> str:  # fmt: skip
     return study_key(
-        "calibration", config_toml, repr(base), repr(list(vs)), repr(bounds), repr(budget),
+        "calibration", config_toml, case_key(base), repr(list(vs)), repr(bounds), repr(budget),
         seed, tolerance,
     )  # fmt: skip
 

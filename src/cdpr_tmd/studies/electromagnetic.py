@@ -26,7 +26,7 @@ from cdpr_tmd.model.systems.out_of_plane_em import ACCOUNTS
 from cdpr_tmd.model.tunings import closed_form_tunings
 from cdpr_tmd.numerics.engine import SETTLED
 from cdpr_tmd.numerics.status import O_E0, O_E_END
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -130,7 +130,7 @@ def em_cases(case: Case, load_resistances: Sequence[float], friction: float) -> 
 def em_key(case: Case, load_resistances, frictions, tuning: str, config_toml: str) -> str:
     """The study key of an electromagnetic study (its inputs and the engine's source)."""
     return study_key(
-        "electromagnetic", repr(case), np.asarray(load_resistances, dtype=float),
+        "electromagnetic", case_key(case), np.asarray(load_resistances, dtype=float),
         np.asarray(frictions, dtype=float), tuning, config_toml,
     )  # fmt: skip
 

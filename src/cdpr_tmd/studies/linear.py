@@ -22,7 +22,7 @@ import xarray as xr
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.tunings import CLOSED_FORMS, closed_form_tunings, refined_max_decay_tuning
-from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE, run_batch, study_key
+from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE, case_key, run_batch, study_key
 from cdpr_tmd.studies.store import provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -212,7 +212,9 @@ def linear_key(
     case: Case, xs: np.ndarray, ys: np.ndarray, mass_ratios: np.ndarray, search: tuple[int, int],
     config_toml: str,
 ) -> str:  # fmt: skip
-    return study_key("linear", config_toml, repr(case), xs, ys, mass_ratios, np.asarray(search))
+    return study_key(
+        "linear", config_toml, case_key(case), xs, ys, mass_ratios, np.asarray(search)
+    )
 
 
 def study_size(n_mass_ratios: int, points: int, rounds: int) -> int:

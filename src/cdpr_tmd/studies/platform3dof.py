@@ -29,7 +29,7 @@ import xarray as xr
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.tensions import equilibrium_tensions
 from cdpr_tmd.numerics.engine import O_PEAK, O_STATUS, simulate
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -87,7 +87,7 @@ def platform3dof_key(
     case: Case, xs: np.ndarray, ys: np.ndarray, sampling: tuple[float, int], config_toml: str
 ) -> str:
     """The study key of a 3-DOF study (hash of its inputs and the engine)."""
-    return study_key("platform3dof", config_toml, repr(case), xs, ys, np.asarray(sampling))
+    return study_key("platform3dof", config_toml, case_key(case), xs, ys, np.asarray(sampling))
 
 
 def inplane_peaks(case: Case, window: float, n_samples: int) -> tuple[float, float, float]:

@@ -26,7 +26,7 @@ from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.tunings import closed_form_tunings
 from cdpr_tmd.studies.linear import search_box, tuning_search
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -59,7 +59,7 @@ SCHEMA = Schema(
 
 def pretension_key(case: Case, values: np.ndarray, search: tuple[int, int], config_toml: str):
     """The study key of a pretension study (hash of its inputs and the engine)."""
-    return study_key("pretension", config_toml, repr(case), values, np.asarray(search))
+    return study_key("pretension", config_toml, case_key(case), values, np.asarray(search))
 
 
 def peak_tension(case: Case, z_peak: float) -> float:

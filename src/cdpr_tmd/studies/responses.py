@@ -7,7 +7,7 @@ import xarray as xr
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.numerics.engine import SimulationResult, simulate
-from cdpr_tmd.studies.runner import study_key
+from cdpr_tmd.studies.runner import case_key, study_key
 from cdpr_tmd.studies.store import provenance
 
 
@@ -58,7 +58,9 @@ def run_responses(
         attrs[f"{label}_tmd_mass"] = case.tmd.mass
         attrs[f"{label}_tmd_stiffness"] = case.tmd.stiffness
         attrs[f"{label}_tmd_damping"] = case.tmd.damping
-    key = study_key("responses", config_toml, repr(sorted((k, repr(v)) for k, v in cases.items())))
+    key = study_key(
+        "responses", config_toml, repr(sorted((k, case_key(v)) for k, v in cases.items()))
+    )
     ds = xr.Dataset(data)
     ds = ds.set_coords([f"time_{label}" for label in cases])
     ds.attrs.update(provenance("responses", key, config_toml, created))

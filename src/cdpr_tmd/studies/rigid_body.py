@@ -33,7 +33,7 @@ from cdpr_tmd.model.rigid_platform import out_of_plane_modes
 from cdpr_tmd.model.systems.rigid_body import KIND as RIGID_BODY_KIND
 from cdpr_tmd.numerics.engine import NOT_SETTLED, SETTLED
 from cdpr_tmd.numerics.status import O_LAST_REENTRY, O_SETTLING, O_STATUS
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
@@ -121,7 +121,7 @@ def settling_or_last_reentry(raw: np.ndarray) -> np.ndarray:
 
 def rigid_body_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:
     """The study key of a rigid-body study (hash of its inputs and the engine)."""
-    return study_key("rigidbody", config_toml, repr(case), xs, ys)
+    return study_key("rigidbody", config_toml, case_key(case), xs, ys)
 
 
 def rigid_case(case: Case) -> Case:

@@ -38,6 +38,7 @@ from cdpr_tmd import __version__
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.fileio import atomic_write, atomic_write_text, partial_prefix, remove_stale_partials
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.loads import record_digest
 from cdpr_tmd.numerics.engine import (
     N_OUT,
     BatchResult,
@@ -64,6 +65,14 @@ def _engine_fingerprint() -> str:
 
 
 ENGINE_FINGERPRINT = _engine_fingerprint()
+
+
+def case_key(case: Case) -> str:
+    """What a study key takes of a case: its ``repr`` (every field), and the content of
+    a record excitation's file (:func:`~cdpr_tmd.model.loads.record_digest`), which the
+    ``repr`` names only by its path."""
+    digest = record_digest(case.excitation)
+    return repr(case) if not digest else f"{case!r} record {digest}"
 
 
 def study_key(*parts) -> str:

@@ -32,7 +32,7 @@ from cdpr_tmd._util import finite_or_none
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import den_hartog, linear_parameters
 from cdpr_tmd.studies.optimize import Problem, optimize_tmd, workspace_times
-from cdpr_tmd.studies.runner import LOCAL, Backend, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.workspace import farthest_corner, map_statistics
 
@@ -65,7 +65,7 @@ def den_hartog_at(case: Case, mass: float) -> np.ndarray:
 def several_tmds_key(case: Case, total_mass: float, xs, ys, settings: dict, toml: str) -> str:
     """The study key: the configuration, the case, the mass, the grid and the search
     settings (the keyword arguments of :func:`run_several_tmds_study`)."""
-    return study_key("tmds", toml, repr(case), float(total_mass), np.asarray(xs),
+    return study_key("tmds", toml, case_key(case), float(total_mass), np.asarray(xs),
                      np.asarray(ys), repr(sorted(settings.items())))  # fmt: skip
 
 

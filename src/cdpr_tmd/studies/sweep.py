@@ -16,6 +16,7 @@ from cdpr_tmd.studies.runner import (
     DEFAULT_CHUNK_SIZE,
     IndexedCases,
     RunStats,
+    case_key,
     run_cases,
     study_key,
 )
@@ -56,7 +57,7 @@ def case_toml(case: Case) -> str:
 
 
 def sweep_key(case: Case, masses: np.ndarray, stiffnesses: np.ndarray, config_toml: str) -> str:
-    return study_key("sweep", config_toml, repr(case), masses, stiffnesses)
+    return study_key("sweep", config_toml, case_key(case), masses, stiffnesses)
 
 
 def sweep_cases(case: Case, masses: np.ndarray, stiffnesses: np.ndarray) -> IndexedCases:

@@ -16,6 +16,7 @@ from cdpr_tmd.studies.runner import (
     DEFAULT_CHUNK_SIZE,
     IndexedCases,
     RunStats,
+    case_key,
     run_cases,
     study_key,
 )
@@ -34,7 +35,7 @@ SCHEMA = Schema(
 
 
 def workspace_key(case: Case, xs: np.ndarray, ys: np.ndarray, config_toml: str) -> str:
-    return study_key("workspace", config_toml, repr(case), xs, ys)
+    return study_key("workspace", config_toml, case_key(case), xs, ys)
 
 
 def workspace_cases(case: Case, xs: np.ndarray, ys: np.ndarray) -> IndexedCases:

@@ -45,7 +45,7 @@ from cdpr_tmd.studies.optimize import (
     pareto_front,
     workspace_times,
 )
-from cdpr_tmd.studies.runner import LOCAL, Backend, clear_checkpoints, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, clear_checkpoints, study_key
 from cdpr_tmd.studies.searchlog import SearchLog
 from cdpr_tmd.studies.store import check_existing, provenance, write_dataset
 from cdpr_tmd.studies.sweep import run_sweep, sweep_optimum
@@ -308,7 +308,7 @@ def optimize_key(cfg: dict, *, robust: bool, pareto: bool, objective: str | None
     """The study key of an optimize run: the configuration, the case and the parts run."""
     case = case_from_config(cfg)
     obj = cfg["optimize"]["objective"] if objective is None else objective
-    return study_key("optimize", config_to_toml(cfg), repr(case), robust, pareto, obj)
+    return study_key("optimize", config_to_toml(cfg), case_key(case), robust, pareto, obj)
 
 
 def summary_from_dataset(ds: xr.Dataset) -> dict:
