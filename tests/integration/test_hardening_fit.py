@@ -221,19 +221,20 @@ def _assert_same_file(a, b):
 @pytest.mark.parametrize("study", ["calibrate", "optimize"])
 def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, study):
     from cdpr_tmd.config import load_config
-    from cdpr_tmd.studies import calibration, runner
+    from cdpr_tmd.studies import runner
     from cdpr_tmd.workflows.calibration import calibrate_study
     from cdpr_tmd.workflows.optimize import optimize_study
 
+    # Both searches' batches go through their backend (studies.runner.Backend), which
+    # runs them with the runner's simulate_batch.
+    module = runner
     if study == "calibrate":
-        cfg, module, name = load_config(overrides=CAL_SMALL), calibration, "calibration.nc"
+        cfg, name = load_config(overrides=CAL_SMALL), "calibration.nc"
 
         def run(out, hook=None):
             return calibrate_study(cfg, out, quiet=True, on_batch=hook)
     else:
-        # The optimiser's batches go through its backend (studies.runner.Backend), which
-        # runs them with the runner's simulate_batch.
-        cfg, module, name = load_config(overrides=OPT_SMALL), runner, "optimize.nc"
+        cfg, name = load_config(overrides=OPT_SMALL), "optimize.nc"
 
         def run(out, hook=None):
             return optimize_study(cfg, out, quiet=True, on_batch=hook)
