@@ -293,7 +293,10 @@ def test_the_electromagnetic_legends_give_their_units():
 # --- the README's example files ---------------------------------------------------------
 
 ROOT = Path(__file__).resolve().parents[2]
-README = (ROOT / "README.md").read_text(encoding="utf-8")
+#: What a user reads: the README and the user guide it points to (docs/guide.md).
+README = "\n".join(
+    (ROOT / name).read_text(encoding="utf-8") for name in ("README.md", "docs/guide.md")
+)
 
 
 def _readme_commands_using_examples() -> list[list[str]]:
@@ -302,7 +305,9 @@ def _readme_commands_using_examples() -> list[list[str]]:
     out = []
     for line in README.splitlines():
         if line.startswith("cdpr-tmd ") and "examples/" in line:
-            out.append(shlex.split(line, comments=True))
+            argv = shlex.split(line, comments=True)
+            if argv not in out:
+                out.append(argv)
     return out
 
 
