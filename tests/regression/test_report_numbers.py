@@ -1,4 +1,4 @@
-"""Every headline number of the built-in study (README, "What `reproduce` finds") is
+"""Every headline number of the built-in study (docs/guide.md, "What `reproduce` finds, in full") is
 unchanged: within its stated tolerance of the stored references
 (``cdpr_tmd/data/reference_results.json``, what ``cdpr-tmd reproduce --check`` compares
 with: one copy of each number, :mod:`cdpr_tmd.workflows.selfcheck`) and, on this

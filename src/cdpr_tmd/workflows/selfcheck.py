@@ -10,7 +10,7 @@ The file holds ``numbers``: one entry per number, ``name`` (its dotted path in t
 summary, e.g. ``sweep.optimum_settling_time``), ``value``, ``unit``, ``tolerance``
 (the name of one of the file's ``tolerances`` classes, each with ``rel`` and / or
 ``abs`` and ``why``; the class ``exact`` has neither: counts, flags and names must be
-equal) and ``format`` (the digits the README prints, a :func:`format` spec, or null).
+equal) and ``format`` (the digits the README and docs/guide.md print, a :func:`format` spec, or null).
 A number is within tolerance when ``|got - value| <= max(abs, rel |value|)``; a list
 is compared element by element.  All numbers are of reproduce's paper part, so the
 check gives the same answer with or without ``--paper-only``.
@@ -20,7 +20,7 @@ Refresh the file (after a deliberate change of a number, e.g. of the model) with
 the built-in configuration into a temporary folder, about a minute warm) or
 ``--write --summary FILE`` (from a saved ``cdpr-tmd reproduce --json`` summary): the
 values are replaced, names, units, tolerances and formats kept, and each number whose
-printed digits changed is listed (the README's lines to update).
+printed digits changed is listed (the lines of the README and docs/guide.md to update).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class Reference:
     """One stored number: ``name`` (dotted path in reproduce's summary), ``value``
     (float, int, bool, str or list of floats), ``unit`` (SI, "" if none),
     ``tolerance`` (its class's name), ``rel`` / ``abs`` (the class's relative and
-    absolute tolerances; both None: exact), ``format`` (the README's digits, or None)."""
+    absolute tolerances; both None: exact), ``format`` (the digits the README and docs/guide.md print, or None)."""
 
     name: str
     value: object
