@@ -24,18 +24,7 @@ from cdpr_tmd.studies.calibration import (
     point_cases,
     residuals,
 )
-
-SMALL = [
-    "calibrate.cable_laws=paper_two_point",
-    "calibrate.band_modes=relative",
-    "calibrate.global_samples=24",
-    "calibrate.population=6",
-    "calibrate.generations=2",
-    "calibrate.refine_samples=4",
-    "calibrate.profile_points=2",
-    "calibrate.profile_samples=6",
-    "calibrate.profile_generations=1",
-]
+from small_grids import SMALL_CALIBRATE
 
 
 def _sets(items):
@@ -50,7 +39,7 @@ def small_run(tmp_path_factory):
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["calibrate", "--out", str(out), "--json", "--quiet", *_sets(SMALL)])
+        rc = main(["calibrate", "--out", str(out), "--json", "--quiet", *_sets(SMALL_CALIBRATE)])
     assert rc == 0
     return out, json.loads(buf.getvalue())
 
@@ -59,7 +48,7 @@ def small_run(tmp_path_factory):
 def test_json_replays_with_set_and_counts_its_simulations(small_run, capsys):
     out, s = small_run
     assert {t["name"] for t in s["targets"]} >= {"settling_time_no_tmd", "settling_time_tmd"}
-    assert s["n_simulations"] <= calibrate_study_size(load_config(overrides=SMALL))
+    assert s["n_simulations"] <= calibrate_study_size(load_config(overrides=SMALL_CALIBRATE))
     assert s["n_simulations"] % SIMS_PER_POINT == 0
     items = [
         f"{k}={json.dumps(v) if isinstance(v, bool) else v}" for k, v in s["parameters"].items()
@@ -86,7 +75,9 @@ def test_calibrated_toml_is_a_whole_case_the_loader_takes(small_run):
 @pytest.mark.slow
 def test_a_second_run_reuses_the_verified_file(small_run, capsys):
     out, s = small_run
-    assert main(["calibrate", "--out", str(out), "--json", "--quiet", *_sets(SMALL)]) == 0
+    assert (
+        main(["calibrate", "--out", str(out), "--json", "--quiet", *_sets(SMALL_CALIBRATE)]) == 0
+    )
     again = json.loads(capsys.readouterr().out)
     assert again["n_computed"] == 0 and again["parameters"] == s["parameters"]
 
@@ -100,7 +91,7 @@ def test_the_residuals_are_the_model_against_the_paper():
 
 
 def test_budget_count_agrees_with_the_configuration_count():
-    cfg = load_config(overrides=SMALL)
+    cfg = load_config(overrides=SMALL_CALIBRATE)
     b = Budget(24, 6, 2, 4, 2, 6, 1)
     assert b.simulations(1) == calibrate_study_size(cfg)
     assert Budget().simulations(4) == calibrate_study_size(load_config())

@@ -26,7 +26,7 @@ from cdpr_tmd.config import load_config  # noqa: E402
 from cdpr_tmd.errors import CdprTmdError  # noqa: E402
 from cdpr_tmd.studies import distributed as dist  # noqa: E402
 from cdpr_tmd.workflows.paper import sweep_study, workspace_study  # noqa: E402
-from small_grids import SMALL_WS  # noqa: E402
+from small_grids import SMALL_CALIBRATE, SMALL_OPTIMIZE, SMALL_WS  # noqa: E402
 
 pytestmark = pytest.mark.dask
 
@@ -485,22 +485,6 @@ def test_executor_submits_with_retries_and_refuses_another_engine():
         dist.run_on_worker(len, "0" * 64, "abc")
 
 
-#: A tiny optimisation (and its robust study) and a tiny calibration.
-TINY_OPTIMIZE = [
-    "optimize.mass=[0.05, 0.06]", "optimize.stiffness=[10.0, 30.0]",
-    "optimize.damping=[0.1, 1.0]", "optimize.popsize=4", "optimize.generations=2",
-    "optimize.polish_points=3", "optimize.polish_rounds=1", "optimize.candidates=2",
-    "workspace.nx=2", "workspace.ny=2", "optimize.nx=2", "optimize.ny=2",
-    "sweep.mass_step=0.02", "sweep.stiffness_step=4.0",
-]  # fmt: skip
-TINY_CALIBRATE = [
-    "calibrate.cable_laws=paper_two_point", "calibrate.band_modes=relative",
-    "calibrate.global_samples=8", "calibrate.population=4", "calibrate.generations=1",
-    "calibrate.refine_samples=2", "calibrate.profile_points=2", "calibrate.profile_samples=4",
-    "calibrate.profile_generations=1",
-]  # fmt: skip
-
-
 @pytest.mark.slow
 def test_optimize_and_calibrate_on_the_cluster_equal_a_local_run(cluster, tmp_path):
     """``optimize`` (with its robust study) and ``calibrate`` send their batches to the
@@ -508,8 +492,8 @@ def test_optimize_and_calibrate_on_the_cluster_equal_a_local_run(cluster, tmp_pa
     run's bit for bit (``created`` comes from each run's checkpoint log, so the
     provenance is compared apart from it)."""
     sets = lambda items: sum((["--set", s] for s in items), [])  # noqa: E731
-    for cmd, items, name in (("optimize", TINY_OPTIMIZE, "optimize.nc"),
-                             ("calibrate", TINY_CALIBRATE, "calibration.nc")):  # fmt: skip
+    for cmd, items, name in (("optimize", SMALL_OPTIMIZE, "optimize.nc"),
+                             ("calibrate", SMALL_CALIBRATE, "calibration.nc")):  # fmt: skip
         for where, extra in (("l", []), ("d", ["--scheduler", cluster.scheduler_address])):
             with distributed.Client(cluster, set_as_default=False) as client:
                 with distributed.get_task_stream(client) as ts:

@@ -26,6 +26,7 @@ from cdpr_tmd.studies.measured import (
     read_measured_csv,
 )
 from cdpr_tmd.studies.optimize import Problem, _to_tmd
+from small_grids import SMALL_CALIBRATE, SMALL_OPTIMIZE
 
 
 def _write(path, t, z):
@@ -171,19 +172,6 @@ def test_designs_at_a_bound_stay_inside_the_box():
 
 
 # -- interrupted searches resume -------------------------------------------------------------
-CAL_SMALL = [
-    "calibrate.cable_laws=paper_two_point", "calibrate.band_modes=relative",
-    "calibrate.global_samples=24", "calibrate.population=6", "calibrate.generations=2",
-    "calibrate.refine_samples=4", "calibrate.profile_points=2", "calibrate.profile_samples=6",
-    "calibrate.profile_generations=1",
-]  # fmt: skip
-OPT_SMALL = [
-    "optimize.mass=[0.05, 0.06]", "optimize.stiffness=[10.0, 30.0]",
-    "optimize.damping=[0.1, 1.0]", "optimize.popsize=4", "optimize.generations=3",
-    "optimize.polish_points=3", "optimize.polish_rounds=1", "optimize.candidates=2",
-    "workspace.nx=3", "workspace.ny=3", "optimize.nx=2", "optimize.ny=2",
-    "sweep.mass_step=0.02", "sweep.stiffness_step=4.0",
-]  # fmt: skip
 
 
 def _stop_after(k: int):
@@ -229,12 +217,12 @@ def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, stud
     # runs them with the runner's simulate_batch.
     module = runner
     if study == "calibrate":
-        cfg, name = load_config(overrides=CAL_SMALL), "calibration.nc"
+        cfg, name = load_config(overrides=SMALL_CALIBRATE), "calibration.nc"
 
         def run(out, hook=None):
             return calibrate_study(cfg, out, quiet=True, on_batch=hook)
     else:
-        cfg, name = load_config(overrides=OPT_SMALL), "optimize.nc"
+        cfg, name = load_config(overrides=SMALL_OPTIMIZE), "optimize.nc"
 
         def run(out, hook=None):
             return optimize_study(cfg, out, quiet=True, on_batch=hook)
