@@ -605,6 +605,8 @@ class TMD:
         :class:`~cdpr_tmd.model.case.Case` sets at its pose; ``""``: none.  Not in
         the ``repr`` (a study key adds the table's digest).
 
+    Notes
+    -----
     The electromagnetic values are checked whatever the kind (they have defaults) but
     used only when ``kind = "electromagnetic"``; a mechanical TMD is exactly the paper's.
     """

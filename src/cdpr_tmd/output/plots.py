@@ -315,6 +315,8 @@ def plot_response(
         What the figure is called in the error if it cannot be drawn (e.g. the file
         name it is meant for).
 
+    Notes
+    -----
     Non-finite samples are left out of the lines; a response with none left says so.
     """
     with drawing(name):

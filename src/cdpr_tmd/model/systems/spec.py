@@ -140,6 +140,10 @@ def pad_field_major(rows: list[np.ndarray], pad: tuple[float, ...]) -> np.ndarra
 class System:
     """A model declaration.
 
+    The attributes from ``variant_of`` on say when it is selected, and which ``Case``
+    fields it needs (read by :func:`cdpr_tmd.model.systems.select`, so that ``Case``
+    knows no model by name).
+
     Attributes
     ----------
     kind : str
@@ -183,9 +187,6 @@ class System:
     attr : str
         The module attribute that holds it (``"SYSTEM"``; a module declaring several
         systems lists them in ``SYSTEMS`` and names each, e.g. ``"SYSTEM_2TMD"``).
-
-    When it is selected, and which ``Case`` fields it needs (read by
-    :func:`cdpr_tmd.model.systems.select`, so that ``Case`` knows no model by name):
 
     variant_of : str or None
         The ``model.kind`` whose cases it also runs when that model cannot take them
