@@ -32,7 +32,6 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.superfences
   - pymdownx.details
-  - pymdownx.arithmatex
 plugins:
   - search
   - gallery:

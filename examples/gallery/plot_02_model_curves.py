@@ -11,5 +11,7 @@ from cdpr_tmd.output.plots import plot_model_curves
 from cdpr_tmd.studies.responses import model_curves
 
 curves = model_curves(Case.paper())
-print(f"rest length {curves.attrs['rest_length']:.3f} m, pretension {curves.attrs['pretension']:.1f} N")
+print(
+    f"rest length {curves.attrs['rest_length']:.3f} m, pretension {curves.attrs['pretension']:.1f} N"
+)
 figs = plot_model_curves(curves)
