@@ -25,12 +25,19 @@ ROOT = Path(__file__).resolve().parents[2]
 GALLERY = ROOT / "examples" / "gallery"
 
 
-def _hooks():
-    pytest.importorskip("mkdocs")
-    spec = importlib.util.spec_from_file_location("docs_site_hooks", ROOT / "docs/_site/hooks.py")
+def _site_module(name: str, needs: str):
+    """A module of ``docs/_site/`` (the build's hooks and griffe extension)."""
+    pytest.importorskip(needs)
+    spec = importlib.util.spec_from_file_location(
+        f"docs_site_{name}", ROOT / f"docs/_site/{name}.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _hooks():
+    return _site_module("hooks", "mkdocs")
 
 
 def _copy_sources(dest: Path) -> None:
@@ -83,6 +90,36 @@ def test_readme_page_links_into_docs_lose_the_prefix():
 )  # fmt: skip
 def test_site_link(target, page, expected):
     assert _hooks().site_link(target, page) == expected
+
+
+def test_sphinx_roles_become_optional_autorefs():
+    """The docstrings' Sphinx roles, resolved from where they are written (the object,
+    its class, its module, the package), as optional cross-references."""
+    roles = _site_module("sphinx_roles", "griffe")
+    import griffe
+
+    modules = {
+        "__init__.py": "",
+        "engine.py": "def simulate():\n    pass\n\nclass Result:\n    def at(self):\n        pass\n",
+        "case.py": "class Case:\n    def paper(self):\n        pass\n",
+    }
+    with griffe.temporary_visited_package("pkg", modules) as pkg:
+        method = pkg["engine.Result.at"]
+        ref = '<autoref optional identifier="{}">`{}`</autoref>'
+        for text, expected in [
+            (":func:`simulate`", ref.format("pkg.engine.simulate", "simulate")),
+            (":meth:`at`", ref.format("pkg.engine.Result.at", "at")),
+            (":class:`~pkg.case.Case`", ref.format("pkg.case.Case", "Case")),
+            (":class:`~pkg.case.\n    Case`", ref.format("pkg.case.Case", "Case")),
+            (":meth:`case.Case.paper`", ref.format("pkg.case.Case.paper", "case.Case.paper")),
+            (":meth:`Case.paper() <pkg.case.Case.paper>`",
+             ref.format("pkg.case.Case.paper", "Case.paper()")),
+            (":func:`simulate()`", ref.format("pkg.engine.simulate", "simulate()")),
+            (":func:`numpy.sqrt`", ref.format("numpy.sqrt", "numpy.sqrt")),
+            (":data:`O_*`", ":data:`O_*`"),  # not a name: left as written
+            ("``name : type``", "``name : type``"),
+        ]:  # fmt: skip
+            assert roles.convert(text, method) == expected, text
 
 
 def test_config_is_offline_and_strict():
