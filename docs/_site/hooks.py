@@ -4,7 +4,9 @@ The README is the repository's front page and stays where GitHub shows it: the s
 renders it as the page ``readme.md`` at build time (no copy kept in ``docs/``), its
 links into ``docs/`` made relative to the site. A docs page's link to
 ``../README.md`` or to ``../examples/gallery/`` (right on GitHub) is pointed at the
-README page or the gallery (examples rendered by mkdocs-gallery).
+README page or the gallery (examples rendered by mkdocs-gallery). And the pages' way of
+naming one another, a code span such as `` `docs/loads.md` ``, becomes a link in the
+site (the page's text on GitHub is unchanged).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ README_PAGE = "readme.md"
 GALLERY_SRC = "examples/gallery"
 GALLERY_PAGES = "generated/gallery"
 _LINK = re.compile(r"(\]\()([^)\s]+)")
+_CODE_PATH = re.compile(r"(?<!\[)`docs/([\w/.-]+\.md)`(?!\]\()")
+_FENCE = re.compile(r"^\s*(```|~~~)")
 
 
 def readme_markdown(text: str) -> str:
@@ -52,6 +56,27 @@ def site_link(target: str, page_src: str) -> str | None:
     return new + ("#" + anchor if anchor else "")
 
 
+def code_links(markdown: str, page_src: str, pages: set[str]) -> str:
+    """Each code span `` `docs/X.md` `` outside fenced code, where ``X.md`` is one of
+    ``pages`` (paths in ``docs/``), as a link to it from the page ``page_src``."""
+    here = posixpath.dirname(page_src) or "."
+    out, fenced = [], False
+    for line in markdown.splitlines(keepends=True):
+        if _FENCE.match(line):
+            fenced = not fenced
+        elif not fenced:
+            line = _CODE_PATH.sub(
+                lambda m: (
+                    f"[`docs/{m.group(1)}`]({posixpath.relpath(m.group(1), here)})"
+                    if m.group(1) in pages
+                    else m.group(0)
+                ),
+                line,
+            )
+        out.append(line)
+    return "".join(out)
+
+
 def on_files(files, config):
     root = Path(config["config_file_path"]).parent
     text = (root / "README.md").read_text(encoding="utf-8")
@@ -66,4 +91,5 @@ def on_page_markdown(markdown, page, config, files):
         new = site_link(m.group(2), src)
         return m.group(0) if new is None else m.group(1) + new
 
-    return _LINK.sub(fix, markdown)
+    pages = {f.src_uri for f in files.documentation_pages()}
+    return code_links(_LINK.sub(fix, markdown), src, pages)

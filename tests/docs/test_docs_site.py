@@ -70,6 +70,24 @@ def test_readme_page_links_into_docs_lose_the_prefix():
     )
 
 
+def test_code_spans_naming_a_page_become_links():
+    h = _hooks()
+    pages = {"loads.md", "api/model.md", "index.md"}
+    text = (
+        "See `docs/loads.md`, `docs/none.md` and [`docs/loads.md`](loads.md).\n"
+        "```toml\n# `docs/loads.md`\n```\n"
+        "`docs/api/model.md`\n"
+    )
+    assert h.code_links(text, "guide.md", pages) == (
+        "See [`docs/loads.md`](loads.md), `docs/none.md` and [`docs/loads.md`](loads.md).\n"
+        "```toml\n# `docs/loads.md`\n```\n"
+        "[`docs/api/model.md`](api/model.md)\n"
+    )
+    assert (
+        h.code_links("`docs/loads.md`", "api/model.md", pages) == "[`docs/loads.md`](../loads.md)"
+    )
+
+
 @pytest.mark.parametrize(
     ("target", "page", "expected"),
     [
@@ -176,7 +194,12 @@ def site(tmp_path_factory):
     r = _mkdocs(src, "--strict", "-d", str(src / "site"))
     wall = time.perf_counter() - start
     assert r.returncode == 0, r.stderr[-6000:]
-    print(f"\nmkdocs build --strict: {wall:.1f} s")
+    gallery = sum(
+        map(float, re.findall(r"examples/gallery/plot_\w+\.py:\s+([0-9.]+) sec", r.stderr))
+    )
+    print(
+        f"\nmkdocs build --strict: {wall:.1f} s, of which the gallery's examples {gallery:.1f} s"
+    )
     return src / "site", r.stderr, wall
 
 
