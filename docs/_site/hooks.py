@@ -21,17 +21,26 @@ README_PAGE = "readme.md"
 GALLERY_SRC = "examples/gallery"
 GALLERY_PAGES = "generated/gallery"
 _LINK = re.compile(r"(\]\()([^)\s]+)")
+_MD_LINK = re.compile(r"(!?)\[([^\]]*)\]\(([^)\s]+)\)")
 _CODE_PATH = re.compile(r"(?<!\[)`docs/([\w/.-]+\.md)`(?!\]\()")
 _FENCE = re.compile(r"^\s*(```|~~~)")
 
 
 def readme_markdown(text: str) -> str:
     """The README as a page of the site: a link or image into ``docs/`` loses the
-    prefix (``docs/img/x.png`` -> ``img/x.png``); other links are left as written."""
-    return _LINK.sub(
-        lambda m: m.group(1) + (m.group(2)[5:] if m.group(2).startswith("docs/") else m.group(2)),
-        text,
-    )
+    prefix (``docs/img/x.png`` -> ``img/x.png``); a link to another file of the
+    repository (``[the licence](LICENSE)``), which the site does not hold, becomes its
+    text with the path as code; web links and anchors are left as written."""
+
+    def fix(m: re.Match) -> str:
+        bang, title, target = m.groups()
+        if target.startswith("docs/"):
+            return f"{bang}[{title}]({target[5:]})"
+        if "://" in target or target.startswith(("#", "mailto:")) or bang:
+            return m.group(0)
+        return f"{title} (`{target}`)"
+
+    return _MD_LINK.sub(fix, text)
 
 
 def site_link(target: str, page_src: str) -> str | None:

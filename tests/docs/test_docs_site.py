@@ -62,11 +62,15 @@ def _mkdocs(cwd: Path, *args: str, timeout: float = 1800) -> subprocess.Complete
 # --- the hooks ---------------------------------------------------------------------
 
 
-def test_readme_page_links_into_docs_lose_the_prefix():
+def test_readme_page_links():
     h = _hooks()
-    text = "![hero](docs/img/hero.png) see [the guide](docs/guide.md#python-api) and [x](LICENSE)"
+    text = (
+        "![hero](docs/img/hero.png) see [the guide](docs/guide.md#python-api), "
+        "[the licence](LICENSE), [Dask](https://dask.org) and [below](#commands)"
+    )
     assert h.readme_markdown(text) == (
-        "![hero](img/hero.png) see [the guide](guide.md#python-api) and [x](LICENSE)"
+        "![hero](img/hero.png) see [the guide](guide.md#python-api), "
+        "the licence (`LICENSE`), [Dask](https://dask.org) and [below](#commands)"
     )
 
 
