@@ -15,7 +15,10 @@ import copy
 import itertools
 import json
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -26,11 +29,11 @@ from cdpr_tmd.catalog.spec import Cluster, Option, Resolved, ResultsFile, RunCon
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
     calibrate_settings,
-    calibrate_study_size,
     check_calibrate_limits,
 )
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import atomic_write_text, confined, writable_folder
+from cdpr_tmd.model.case import Case
 from cdpr_tmd.output.plots import plot_calibration, plot_measured, save_figures
 from cdpr_tmd.output.report import calibration_markdown
 from cdpr_tmd.output.text import fmt
@@ -58,20 +61,83 @@ from cdpr_tmd.studies.searchlog import SearchLog
 from cdpr_tmd.studies.store import provenance, write_dataset
 
 
-def calibration_inputs(cfg: dict):
-    """``(base case, variants, Bounds, Budget, seed, tolerance)`` from a configuration."""
+@dataclass(frozen=True)
+class CalibrateSettings:
+    """The ``calibrate`` study's inputs, resolved and checked once
+    (:func:`calibrate_settings_of`).
+
+    Attributes
+    ----------
+    case : Case
+        The configured case (the fit's base case; its pose, robot and laws).
+    variants : tuple
+        The discrete model choices fitted in turn (cable law x band mode).
+    bounds : Bounds
+        The search box of the fitted parameters (SI).
+    budget : Budget
+        The search's sample, population and generation counts.
+    seed : int
+        The search's seed.
+    tolerance : float
+        The relative error within which a target counts as met.
+    size : int
+        Simulations at most (checked against ``limits.max_simulations``).
+    fit_tmd_mass, fit_impulse : bool
+        ``--measured``: also fit m_a (kg) / the impulse J (N s).
+    measured : str or None
+        ``--measured FILE.csv`` (read when the fit runs), or None: the paper's numbers.
+    toml : str
+        The configuration as TOML (provenance and study key).
+    config : mapping
+        The configuration tree, read by no computation: the text of
+        ``calibrated.toml`` is it with the fitted keys set.
+    """
+
+    case: Case
+    variants: tuple
+    bounds: Bounds
+    budget: Budget
+    seed: int
+    tolerance: float
+    size: int
+    fit_tmd_mass: bool
+    fit_impulse: bool
+    measured: str | None
+    toml: str
+    config: Mapping[str, Any]
+
+
+def calibrate_settings_of(r: Resolved) -> CalibrateSettings:
+    """:class:`CalibrateSettings` of a resolved configuration; the fit's settings and
+    (without ``--measured``) its size checked, a ConfigError naming the key."""
+    cfg = dict(r.raw)
+    measured = r.options.get("measured")
     s = calibrate_settings(cfg)
+    size = check_calibrate_limits(cfg) if measured is None else 0
     bounds = Bounds(s["air_damping"], s["tmd_damping"], s["impulse"], s["band"],
                     s["absolute_band"])  # fmt: skip
     budget = Budget(s["global_samples"], s["population"], s["generations"],
                     s["refine_samples"], s["profile_points"], s["profile_samples"],
                     s["profile_generations"])  # fmt: skip
-    return (case_from_config(cfg), variants(s["cable_laws"], s["band_modes"]), bounds, budget,
-            s["seed"], s["tolerance"])  # fmt: skip
+    c = cfg["calibrate"]
+    return CalibrateSettings(
+        r.case, variants(s["cable_laws"], s["band_modes"]), bounds, budget, s["seed"],
+        s["tolerance"], size, bool(c["fit_tmd_mass"]),
+        bool(c["fit_impulse"]),
+        None if measured is None else str(measured), r.toml, copy.deepcopy(cfg),
+    )  # fmt: skip
 
 
-def _config_with(cfg: dict, parameters: dict) -> dict:
-    out = copy.deepcopy(cfg)
+def _settings_of(cfg: dict | CalibrateSettings, measured=None) -> CalibrateSettings:
+    """``cfg`` as settings (a ``load_config`` tree is resolved and checked here)."""
+    if isinstance(cfg, CalibrateSettings):
+        return cfg
+    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg), {"measured": measured})
+    return calibrate_settings_of(r)
+
+
+def _config_with(cfg: Mapping[str, Any], parameters: dict) -> dict:
+    out = copy.deepcopy(dict(cfg))
     for key, v in parameters.items():
         section, name = key.split(".")
         out[section][name] = v
@@ -142,7 +208,7 @@ def calibration_summary(ds: xr.Dataset) -> dict:
     }
 
 
-def calibrated_toml(cfg: dict, summary: dict) -> str:
+def calibrated_toml(cfg: Mapping[str, Any], summary: dict) -> str:
     """The whole calibrated case as TOML (the configuration with the fitted keys set),
     with a header stating where it comes from and its residuals."""
     head = [
@@ -157,7 +223,7 @@ def calibrated_toml(cfg: dict, summary: dict) -> str:
     return "\n".join(head) + "\n\n" + config_to_toml(_config_with(cfg, summary["parameters"]))
 
 
-def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_batch=None,
+def calibrate_study(cfg: dict | CalibrateSettings, out_dir: str | Path, *, quiet: bool = False, on_batch=None,
                     cluster: Cluster | None = None) -> dict:  # fmt: skip
     """``cdpr-tmd calibrate``: fit the unreported parameters to the paper's numbers.
 
@@ -183,10 +249,11 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_b
         ``method``, ``seed``, ``elapsed_s``, ``file``, ``calibrated_toml``,
         ``report``, ``figures``.
     """
-    check_calibrate_limits(cfg)
+    st = _settings_of(cfg)
     out_dir = Path(out_dir)
-    base, vs, bounds, budget, seed, tol = calibration_inputs(cfg)
-    toml = config_to_toml(cfg)
+    base, vs, bounds, budget, seed, tol = (st.case, st.variants, st.bounds, st.budget, st.seed,
+                                           st.tolerance)  # fmt: skip
+    toml = st.toml
     key = calibration_key(base, vs, bounds, budget, seed, tol, toml)
     t0 = time.perf_counter()
     logs = []
@@ -199,7 +266,7 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_b
                                    progress=update, log=logs[0], backend=backend)  # fmt: skip
 
     ds, computed = reuse_or_run(confined(out_dir, "calibration.nc"), key, "calibration",
-                                calibrate_study_size(cfg), quiet, run,
+                                st.size, quiet, run,
                                 schema_for=_schemas)  # fmt: skip
     for log in logs:
         log.clear()
@@ -207,7 +274,9 @@ def calibrate_study(cfg: dict, out_dir: str | Path, *, quiet: bool = False, on_b
     summary["n_computed"] = computed
     summary["elapsed_s"] = time.perf_counter() - t0
     summary["file"] = str(confined(out_dir, "calibration.nc"))
-    p = atomic_write_text(confined(out_dir, "calibrated.toml"), calibrated_toml(cfg, summary))
+    p = atomic_write_text(
+        confined(out_dir, "calibrated.toml"), calibrated_toml(st.config, summary)
+    )
     summary["calibrated_toml"] = str(p)
     summary["figures"] = [str(f) for f in save_figures(plot_calibration(ds), out_dir)]
     md = atomic_write_text(confined(out_dir, "calibration.md"), calibration_markdown(summary))
@@ -252,7 +321,11 @@ def measured_dataset(
 
 
 def measured_fit_study(
-    cfg: dict, csv_path: str | Path, out_dir: str | Path | None = None, *, quiet: bool = False
+    cfg: dict | CalibrateSettings,
+    csv_path: str | Path,
+    out_dir: str | Path | None = None,
+    *,
+    quiet: bool = False,
 ) -> dict:
     """``cdpr-tmd calibrate --measured FILE.csv``: least-squares fit of b_r, the
     pretension, k_a, b_a (and m_a, J with ``calibrate.fit_tmd_mass`` /
@@ -275,13 +348,13 @@ def measured_fit_study(
         ``file`` (``measured_fit.nc``), ``figures`` and, if identifiable,
         ``calibrated_toml``.
     """
+    st = _settings_of(cfg, csv_path)
     t, z1 = read_measured_csv(csv_path)
-    case = case_from_config(cfg)
+    case = st.case
     check_measured(case, t, z1, str(csv_path))
-    c = cfg["calibrate"]
     if out_dir is not None:
         writable_folder(Path(out_dir))
-    fit = fit_measured(case, t, z1, fit_tmd_mass=c["fit_tmd_mass"], fit_impulse=c["fit_impulse"])
+    fit = fit_measured(case, t, z1, fit_tmd_mass=st.fit_tmd_mass, fit_impulse=st.fit_impulse)
     params = {MEASURED_KEYS[n]: float(v) for n, v in zip(fit.names, fit.estimate, strict=True)}
     params["tmd.enabled"] = bool(case.tmd.enabled)
     params["excitation.kind"] = "impulse"
@@ -303,14 +376,13 @@ def measured_fit_study(
     }  # fmt: skip
     if out_dir is not None:
         out = Path(out_dir)
-        toml = config_to_toml(cfg)
-        ds = measured_dataset(fit, t, z1, str(csv_path), toml)
+        ds = measured_dataset(fit, t, z1, str(csv_path), st.toml)
         summary["file"] = str(write_dataset(ds, confined(out, "measured_fit.nc")))
         if fit.identifiable:
             head = (f"# Fitted by `cdpr-tmd calibrate --measured {csv_path}` "
                     f"(rms residual {fit.rms_residual:.3e} m).\n\n")  # fmt: skip
             p = atomic_write_text(confined(out, "calibrated.toml"),
-                                  head + config_to_toml(_config_with(cfg, params)))  # fmt: skip
+                                  head + config_to_toml(_config_with(st.config, params)))  # fmt: skip
             summary["calibrated_toml"] = str(p)
         summary["figures"] = [str(f) for f in save_figures(plot_measured(ds), out)]
     return summary
@@ -379,31 +451,23 @@ def _schemas(name: str):
     return SCHEMA if name == "calibration" else None
 
 
-def _run(r: Resolved, ctx: RunContext) -> dict:
-    cfg = dict(r.raw)
-    measured = r.options.get("measured")
+def _run(st: CalibrateSettings, ctx: RunContext) -> dict:
+    measured = st.measured
     if measured is None:
-        return calibrate_study(cfg, ctx.out_dir, quiet=ctx.quiet, cluster=ctx.cluster)
+        return calibrate_study(st, ctx.out_dir, quiet=ctx.quiet, cluster=ctx.cluster)
     if ctx.cluster.scheduler is not None:
         raise ConfigError(
             "--scheduler",
             "calibrate --measured runs here: its least-squares fit simulates one "
             "response at a time (nothing to spread over a cluster); drop --scheduler",
         )
-    s = measured_fit_study(cfg, measured, ctx.out_dir, quiet=ctx.quiet)
+    s = measured_fit_study(st, measured, ctx.out_dir, quiet=ctx.quiet)
     if not s["identifiable"]:
         old = Path(ctx.out_dir) / "calibrated.toml"
         kept = f"; the {old} there is from an earlier run" if old.exists() else ""
         s["failure"] = (f"the fit is not identifiable ({'; '.join(s['problems'])}); no "
                         f"calibrated.toml written{kept}")  # fmt: skip
     return s
-
-
-def _check(r: Resolved) -> None:
-    """The fit's settings and size (``[calibrate]``), before any work (``--measured``:
-    its file is read when it runs)."""
-    if r.options.get("measured") is None:
-        check_calibrate_limits(dict(r.raw))
 
 
 def _lines(s: dict) -> list[str]:
@@ -504,8 +568,8 @@ def _study() -> Study:
         docs="docs/calibration.md",
         report=_report,
         lines=_lines,
+        settings=calibrate_settings_of,
         run=_run,
-        check=_check,
         files=(
             ResultsFile("calibration", CALIBRATION, _figures_calibration),
             ResultsFile("measured_fit", MEASURED, _figures_measured),

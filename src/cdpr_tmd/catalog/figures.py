@@ -6,6 +6,7 @@ curves need no simulation; the responses take a fraction of a second)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from cdpr_tmd._util import finite_or_none, utc_now
@@ -25,8 +26,22 @@ from cdpr_tmd.studies.responses import (
 from cdpr_tmd.studies.store import write_dataset
 
 
+@dataclass(frozen=True)
+class FiguresSettings:
+    """The ``figures`` study's inputs: the configured ``case`` and the configuration as
+    TOML (``toml``, the results files' provenance)."""
+
+    case: Case
+    toml: str
+
+
+def figures_settings(r: Resolved) -> FiguresSettings:
+    """:class:`FiguresSettings` of a resolved configuration (nothing more to check)."""
+    return FiguresSettings(r.case, r.toml)
+
+
 def figures_study(
-    cfg: dict,
+    cfg: dict | FiguresSettings,
     out_dir: str | Path,
     *,
     tmd: tuple[float, float] | None = None,
@@ -38,14 +53,17 @@ def figures_study(
 ) -> dict:
     """Model curves (Figs. 6-7) and free responses (Figs. 11-12); files and figures.
 
+    ``cfg``: :class:`FiguresSettings`, or a ``load_config`` tree (resolved here);
+    ``tmd``: (m_a kg, k_a N/m) instead of the configured TMD's.
+
     With ``executor`` or ``scheduler`` (as in :func:`sweep_study`), each free response
     is one task on the cluster (the model curves need no simulation).
     """
     out_dir = Path(out_dir)
-    case = case_from_config(cfg)
-    if tmd is not None:
-        case = case.with_tmd(*tmd)
-    toml = config_to_toml(cfg)
+    if not isinstance(cfg, FiguresSettings):
+        cfg = FiguresSettings(case_from_config(cfg), config_to_toml(cfg))
+    case = cfg.case if tmd is None else cfg.case.with_tmd(*tmd)
+    toml = cfg.toml
     writable_folder(out_dir)
     remove_stale_partials(out_dir)
     curves = model_curves(case, config_toml=toml, created=utc_now())
@@ -79,9 +97,9 @@ def figures_study(
 
 
 # -- the declaration -------------------------------------------------------------------
-def _run(r: Resolved, ctx: RunContext) -> dict:
+def _run(st: FiguresSettings, ctx: RunContext) -> dict:
     c = ctx.cluster
-    return figures_study(dict(r.raw), ctx.out_dir, executor=c.executor, scheduler=c.scheduler,
+    return figures_study(st, ctx.out_dir, executor=c.executor, scheduler=c.scheduler,
                          security=c.security, scheduler_timeout=c.timeout)  # fmt: skip
 
 
@@ -104,6 +122,7 @@ STUDY = Study(
     docs="docs/guide.md",
     report=_report,
     lines=lambda s: s["files"] + s["figures"],
+    settings=figures_settings,
     run=_run,
     files=(
         ResultsFile("model_curves", MODEL_CURVES_SCHEMA, plot_model_curves),

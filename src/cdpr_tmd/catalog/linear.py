@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from cdpr_tmd.config.grids import (
     check_pose_grid,
     linear_mass_ratios,
     linear_search,
+    max_simulations,
     workspace_axes,
 )
 from cdpr_tmd.config.keys import KEYS
@@ -103,6 +105,61 @@ def _damping_ratios(system: LinearTMDSystem) -> list[float | None]:
 def linear_mode(cfg: dict) -> int:
     """``linear.mode`` (1 = the lowest out-of-plane mode), checked."""
     return KEYS["linear.mode"].check(cfg["linear"]["mode"])
+
+
+@dataclass(frozen=True)
+class LinearSettings:
+    """The ``linear`` study's inputs, resolved and checked once (:func:`linear_settings`).
+
+    Attributes
+    ----------
+    case : Case
+        The configured case (its pose is where the platform is linearised).
+    mode : int
+        ``linear.mode``: the out-of-plane mode tuned for (1 = the lowest).
+    xs, ys : ndarray, shape (nx,), (ny,)
+        The ``[workspace]`` grid of the natural-frequency map (m).
+    mass_ratios : ndarray, shape (n,)
+        The mass ratios m_a / m_e of the mass-ratio study (``[linear]``).
+    search_points, search_rounds : int
+        The time-domain optimum's grid search per mass ratio (points per axis, rounds).
+    max_simulations : int
+        ``limits.max_simulations`` (the frequency map's poses are counted against it).
+    toml : str
+        The configuration as TOML (the results file's provenance and key).
+    """
+
+    case: Case
+    mode: int
+    xs: np.ndarray
+    ys: np.ndarray
+    mass_ratios: np.ndarray
+    search_points: int
+    search_rounds: int
+    max_simulations: int
+    toml: str
+
+
+def linear_settings(r: Resolved, *, check_size: bool = True) -> LinearSettings:
+    """The :class:`LinearSettings` of a resolved configuration: its grids, search and
+    (unless not ``check_size``) the mass-ratio study's size checked (``linear.*``,
+    ``[workspace]``, ``limits``; a ConfigError names the key), before any work."""
+    cfg = dict(r.raw)
+    xs, ys = workspace_axes(cfg)
+    mus = linear_mass_ratios(cfg)
+    points, rounds = linear_search(cfg)
+    if check_size:
+        check_limits(cfg)
+    return LinearSettings(r.case, linear_mode(cfg), xs, ys, mus, points, rounds,
+                          max_simulations(cfg), r.toml)  # fmt: skip
+
+
+def _settings_of(cfg: dict | LinearSettings, check_size: bool = True) -> LinearSettings:
+    """``cfg`` as settings (a ``load_config`` tree is resolved and checked here)."""
+    if isinstance(cfg, LinearSettings):
+        return cfg
+    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg))
+    return linear_settings(r, check_size=check_size)
 
 
 def linear_summary(case: Case, mode: int = 1, *, numerical_optima: bool = True) -> dict:
@@ -216,7 +273,11 @@ def mass_ratio_rows(study: dict) -> list[dict]:
 
 
 def tunings_comparison(
-    cfg: dict, case: Case | None = None, *, executor=None, chunk_size: int = DEFAULT_CHUNK_SIZE
+    cfg: dict | LinearSettings,
+    case: Case | None = None,
+    *,
+    executor=None,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
 ) -> dict | None:
     """The report's comparison: :func:`linear_summary` and the mass-ratio study at the
     configured TMD's mass ratio only (``1 + 4 + search_rounds x search_points^2``
@@ -235,12 +296,13 @@ def tunings_comparison(
         ``search_points`` and ``search_rounds``.  ``executor`` and ``chunk_size``: see
         :func:`~cdpr_tmd.studies.linear.mass_ratio_study`.
     """
-    case = case_from_config(cfg) if case is None else case
-    mode = linear_mode(cfg)
+    st = _settings_of(cfg, check_size=False)  # it runs one mass ratio, not the study
+    case = st.case if case is None else case
+    mode = st.mode
     out = linear_summary(case, mode)
     if out["tunings_unavailable"] is not None:
         return None
-    points, rounds = linear_search(cfg)
+    points, rounds = st.search_points, st.search_rounds
     study = mass_ratio_study(case, [out["mass_ratio"]], points=points, rounds=rounds,
                              executor=executor, chunk_size=chunk_size, mode=mode)  # fmt: skip
     row = mass_ratio_rows(study)[0]
@@ -281,7 +343,7 @@ def _study_from_dataset(ds) -> dict:
 
 
 def linear_study(
-    cfg: dict,
+    cfg: dict | LinearSettings,
     out_dir: str | Path | None = None,
     *,
     quiet: bool = False,
@@ -308,8 +370,9 @@ def linear_study(
         ``n_simulations``, ``n_computed``, ``elapsed_s``, ``settling_time_no_tmd`` (s)
         and ``mass_ratio_study`` (:func:`mass_ratio_rows`).
     """
-    case = case_from_config(cfg)
-    summary = linear_summary(case, linear_mode(cfg))
+    st = _settings_of(cfg)
+    case = st.case
+    summary = linear_summary(case, st.mode)
     if out_dir is None:
         if scheduler is not None:
             raise ConfigError("--scheduler", "linear simulates only with --out DIR")
@@ -321,15 +384,15 @@ def linear_study(
             "k_e = sum(pt/l0) > 0; without --out the linear analysis reports what exists)",
         )
     out_dir = Path(out_dir)
-    check_limits(cfg)  # its size, before any work
-    xs, ys = workspace_axes(cfg)
-    check_pose_grid(cfg, xs.size * ys.size, "the linear study's natural-frequency map")
+    xs, ys = st.xs, st.ys
+    check_pose_grid(st.max_simulations, xs.size * ys.size,
+                    "the linear study's natural-frequency map")  # fmt: skip
     for x in (xs[0], xs[-1]):
         for y in (ys[0], ys[-1]):
             case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
-    mus = linear_mass_ratios(cfg)
-    points, rounds = linear_search(cfg)
-    toml = config_to_toml(cfg)
+    mus = st.mass_ratios
+    points, rounds = st.search_points, st.search_rounds
+    toml = st.toml
     key = linear_key(case, xs, ys, mus, (points, rounds), toml)
     path = confined(out_dir, "linear.nc")
     t0 = time.perf_counter()
@@ -374,24 +437,14 @@ def _schemas(name: str):
     return SCHEMA if name == "linear" else None
 
 
-def _run(r: Resolved, ctx: RunContext) -> dict:
+def _run(st: LinearSettings, ctx: RunContext) -> dict:
     c = ctx.cluster
-    s = linear_study(dict(r.raw), ctx.out_dir, quiet=ctx.quiet, executor=c.executor,
+    s = linear_study(st, ctx.out_dir, quiet=ctx.quiet, executor=c.executor,
                      chunk_size=c.chunk_size, scheduler=c.scheduler, security=c.security,
                      scheduler_timeout=c.timeout)  # fmt: skip
     for w in s["warnings"]:
         note(f"warning: {w}")
     return s
-
-
-def _check(r: Resolved) -> None:
-    """Its grids and size (``linear.*``, ``[workspace]``, ``limits``), before any work."""
-    cfg = dict(r.raw)
-    workspace_axes(cfg)
-    linear_mass_ratios(cfg)
-    linear_search(cfg)
-    check_limits(cfg)
-    linear_mode(cfg)
 
 
 def _eig_text(pairs: list) -> str:
@@ -468,8 +521,8 @@ STUDY = Study(
     docs="docs/linear.md",
     report=_report,
     lines=_lines,
+    settings=linear_settings,
     run=_run,
-    check=_check,
     files=(ResultsFile("linear", SCHEMA, plot_linear),),
     out_optional=True,
     in_reproduce=False,

@@ -13,7 +13,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -634,17 +637,30 @@ def _schemas(name: str):
     return SCHEMA if name == "optimize" else None
 
 
-def _run(r: Resolved, ctx: RunContext) -> dict:
-    return optimize_study(dict(r.raw), ctx.out_dir, pareto=bool(r.options.get("pareto")),
-                          quiet=ctx.quiet, cluster=ctx.cluster)  # fmt: skip
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """The ``optimize`` command's inputs, checked once (:func:`optimize_settings`): its
+    ``problem`` (:class:`Problem`), ``pareto`` (``--pareto``) and the configuration tree
+    ``config``, which :func:`optimize_study` still reads (the search's own keys)."""
+
+    problem: Problem
+    pareto: bool
+    config: Mapping[str, Any]
 
 
-def _check(r: Resolved) -> None:
-    """Its problem, grids and size, before any work (the mass cap when it runs)."""
+def optimize_settings(r: Resolved) -> OptimizeSettings:
+    """Its problem, grids and size, checked before any work (the mass cap when it
+    runs)."""
     cfg = dict(r.raw)
-    problem_from_config(cfg)
+    problem = problem_from_config(cfg)
     sweep_axes(cfg, extended=True)
     optimize_poses(cfg)
+    return OptimizeSettings(problem, bool(r.options.get("pareto")), cfg)
+
+
+def _run(st: OptimizeSettings, ctx: RunContext) -> dict:
+    return optimize_study(dict(st.config), ctx.out_dir, pareto=st.pareto, quiet=ctx.quiet,
+                          cluster=ctx.cluster)  # fmt: skip
 
 
 def _values(v) -> str:
@@ -722,8 +738,8 @@ STUDY = Study(
     docs="docs/optimize.md",
     report=_report,
     lines=_lines,
+    settings=optimize_settings,
     run=_run,
-    check=_check,
     files=(ResultsFile("optimize", SCHEMA, _figures),),
     out_optional=True,
     in_reproduce=False,

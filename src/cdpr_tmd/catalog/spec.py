@@ -177,15 +177,12 @@ class Study(Generic[S]):
         ``size_detail(settings) -> str``: how the size is counted (e.g. "34 masses x
         61 stiffnesses + 1 without the TMD"), said when the limit refuses it.
     run : callable, optional
-        ``run(resolved, ctx) -> summary``: a study whose shape the one-file driver does
+        ``run(settings, ctx) -> summary``: a study whose shape the one-file driver does
         not fit (several results files, a file only with ``--out``, its own search
-        checkpoints) runs itself; the driver then only resolves the configuration and
-        checks applicability, and ``settings`` / ``size`` / ``key`` / ``compute`` /
-        ``schema`` may be left out (its files are ``files``).
-    check : callable, optional
-        ``check(resolved)``: with ``run``, every check of its inputs (grids, size)
-        before any work, a ConfigError naming the key (``reproduce`` and the driver
-        call it first).
+        checkpoints) runs itself, from its typed ``settings`` (which made every check of
+        its inputs, grids and size, before any work: ``reproduce`` and the driver build
+        them first); ``size`` / ``key`` / ``compute`` / ``schema`` may then be left out
+        (its files are ``files``).
     files : tuple of ResultsFile
         The results files it writes other than ``<name>.nc`` (with ``run``: all of
         them).
@@ -258,8 +255,7 @@ class Study(Generic[S]):
     warnings: Callable[[S], list[str]] = lambda s: []
     tiny: tuple[str, ...] = ()
     size_detail: Callable[[S], str] = lambda s: ""
-    run: Callable[[Resolved, RunContext], dict] | None = None
-    check: Callable[[Resolved], None] | None = None
+    run: Callable[[S, RunContext], dict] | None = None
     files: tuple[ResultsFile, ...] = ()
     out_optional: bool = False
     failure: Callable[[dict], str | None] = _never
@@ -269,7 +265,9 @@ class Study(Generic[S]):
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
             raise ValueError(f"a study name must be an identifier, got {self.name!r}")
-        one_file = ("settings", "size", "key", "compute", "summarise", "schema", "figures")
+        if self.settings is None:
+            raise ValueError(f"study {self.name!r} declares no settings")
+        one_file = ("size", "key", "compute", "summarise", "schema", "figures")
         if self.run is None:
             left = [f for f in one_file if getattr(self, f) is None]
             if left:

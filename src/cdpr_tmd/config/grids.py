@@ -519,6 +519,13 @@ def _grid_counts(cfg: dict) -> tuple[int, int, int, int]:
     return n_m, n_k, KEYS["workspace.nx"].check(w["nx"]), KEYS["workspace.ny"].check(w["ny"])
 
 
+def max_simulations(cfg: dict) -> int:
+    """``limits.max_simulations``, checked (the built-in default when absent)."""
+    return KEYS["limits.max_simulations"].check(
+        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
+    )
+
+
 def check_limits(cfg: dict) -> None:
     """Refuse, at load, a linear study (``cdpr-tmd linear --out``) of more simulations
     than ``limits.max_simulations``, or whose results would not fit in memory
@@ -534,9 +541,7 @@ def check_limits(cfg: dict) -> None:
         Naming the grid keys, the total and the limit (raise it with
         ``--set limits.max_simulations=N`` or in a ``[limits]`` table), or the memory.
     """
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
+    limit = max_simulations(cfg)
     n = linear_study_size(cfg)
     if n > limit:
         raise ConfigError(
@@ -554,14 +559,11 @@ def check_limits(cfg: dict) -> None:
     )
 
 
-def check_pose_grid(cfg: dict, n: int, what: str) -> None:
+def check_pose_grid(limit: int, n: int, what: str) -> None:
     """Refuse a pose grid of ``n`` poses (the ``[workspace]`` grid, for ``what``: e.g.
-    the linear study's frequency map, one linearisation per pose) above
-    ``limits.max_simulations`` (a pose costs about what a simulation does), naming
+    the linear study's frequency map, one linearisation per pose) above ``limit``
+    (``limits.max_simulations``: a pose costs about what a simulation does), naming
     ``workspace.nx/workspace.ny``."""
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
     if n > limit:
         raise ConfigError(
             "workspace.nx/workspace.ny",
@@ -581,9 +583,7 @@ def check_calibrate_limits(cfg: dict) -> int:
     ConfigError
         Naming ``calibrate.global_samples/calibrate.generations``, the count and the limit.
     """
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
+    limit = max_simulations(cfg)
     n = calibrate_study_size(cfg)
     if n > limit:
         raise ConfigError(
@@ -609,9 +609,7 @@ def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
     ConfigError
         Naming ``optimize.popsize/optimize.generations``, the parts and the limit.
     """
-    limit = KEYS["limits.max_simulations"].check(
-        cfg.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
+    limit = max_simulations(cfg)
     parts = optimize_study_size(cfg)
     n = parts["search"] + parts["comparison"]
     n += parts["robust"] if robust else 0

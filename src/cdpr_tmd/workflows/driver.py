@@ -14,8 +14,7 @@ from typing import Any
 from cdpr_tmd.catalog import get_study, schema_for, studies
 from cdpr_tmd.catalog.spec import Resolved, RunContext, Study
 from cdpr_tmd.config import case_from_config, config_to_toml
-from cdpr_tmd.config.grids import check_memory
-from cdpr_tmd.config.keys import DEFAULT_MAX_SIMULATIONS, KEYS
+from cdpr_tmd.config.grids import check_memory, max_simulations
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import save_figures
@@ -39,9 +38,7 @@ def check_size(study: Study, n: int, raw: Mapping[str, Any], detail: str = "") -
     """Refuse a study of more than ``limits.max_simulations`` simulations, or whose
     results would not fit in this machine's memory, naming the keys that set its size
     (and ``detail``: how its size is counted)."""
-    limit = KEYS["limits.max_simulations"].check(
-        raw.get("limits", {}).get("max_simulations", DEFAULT_MAX_SIMULATIONS)
-    )
+    limit = max_simulations(dict(raw))
     how = f" ({detail})" if detail else ""
     if n > limit:
         raise ConfigError(
@@ -60,11 +57,9 @@ def prepare(study: Study, cfg, options: Mapping[str, Any] | None = None) -> tupl
     why = study.applies(r.case)
     if why is not None:
         raise ConfigError(why[0], f"the {study.name} study does not apply: {why[1]}")
-    if study.run is not None:  # it runs itself: its own checks (Study.check)
-        if study.check is not None:
-            study.check(r)
-        return r, None
-    s = study.settings(r)
+    s = study.settings(r)  # every check of its inputs
+    if study.run is not None:  # it runs itself (and checked its own size)
+        return r, s
     check_size(study, study.size(s), r.raw, study.size_detail(s))
     return r, s
 
@@ -128,7 +123,7 @@ def run_study(
     t0 = time.perf_counter()
     r, s = prepare(study, cfg, options)
     if study.run is not None:
-        return study.run(r, ctx)
+        return study.run(s, ctx)
     if ctx.out_dir is None:
         raise ConfigError("--out", f"the {study.name} study writes its results into a folder")
     warnings = list(study.warnings(s))
