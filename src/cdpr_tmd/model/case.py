@@ -210,6 +210,11 @@ class Case:
         if system.check_case is not None:
             system.check_case(self)
 
+    def __getstate__(self) -> dict:
+        """Pickled without the per-case caches (:meth:`cables`, :attr:`system`): a case
+        sent to a worker recomputes them there."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("_cables", "_system")}
+
     def _check_tmds(self) -> None:
         """The conditions on :attr:`extra_tmds` (each named by its ``[[tmd]]`` entry)."""
         extra = self.extra_tmds
@@ -334,10 +339,14 @@ class Case:
         ``model``, the TMD kind and the TMD count (e.g. an electromagnetic TMD runs the
         model's electromagnetic variant, several TMDs a model that carries them), each
         model declaring when it is selected."""
-        from cdpr_tmd.model.systems import select
+        got = self.__dict__.get("_system")
+        if got is None:  # computed once per case (its fields are frozen)
+            from cdpr_tmd.model.systems import select
 
-        friction = bool(self.tmd.enabled) and self.tmd.friction > 0.0
-        return select(self.model, self.tmd.kind, len(self.tmds), friction)
+            friction = bool(self.tmd.enabled) and self.tmd.friction > 0.0
+            got = select(self.model, self.tmd.kind, len(self.tmds), friction)
+            object.__setattr__(self, "_system", got)
+        return got
 
     @property
     def system_kind(self) -> str:
@@ -354,18 +363,25 @@ class Case:
         model runs with: the pretensions, or for the models that solve the in-plane
         equilibrium (``translational_3dof``, ``rigid_body``) its tensions
         (:func:`~cdpr_tmd.model.tensions.equilibrium_tensions`)."""
+        got = self.__dict__.get("_cables")
+        if got is not None:  # computed once per case (its fields are frozen)
+            return got
         l0 = self.rest_lengths()
         pretension = np.asarray(self.pretension, dtype=float)
         if "tension_min" in self.system.case_fields:
             from cdpr_tmd.model.tensions import equilibrium_tensions
 
             pretension = equilibrium_tensions(self).tensions
-        return CableSet(
+        got = CableSet(
             rest_lengths=l0,
             stiffness=np.asarray(self.stiffness(l0), dtype=float),
             damping=np.asarray(self.damping(l0), dtype=float),
             pretension=pretension,
         )
+        for a in (got.rest_lengths, got.stiffness, got.damping, got.pretension):
+            a.flags.writeable = False  # shared by every caller of this case
+        object.__setattr__(self, "_cables", got)
+        return got
 
     def natural_frequency(self) -> float:
         """Small-amplitude angular frequency of the platform alone, rad/s:

@@ -220,7 +220,10 @@ class Key:
                     self.path, f"must be an integer in {self.range_text()}, got {shown(v)}"
                 )
             return v
-        v = check_finite(self.path, value)
+        if type(value) is float and math.isfinite(value):
+            v = value  # the common case, without check_finite's conversions
+        else:
+            v = check_finite(self.path, value)
         if allow_zero and v == 0.0:
             return v
         if self.out_of_range(v):
