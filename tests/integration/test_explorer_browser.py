@@ -183,3 +183,23 @@ def test_optimise_from_here_sets_the_controls(page):
     assert float(page.inner_text('[data-out="settling_time"]')) <= before
     assert "optimum at this mass" in page.inner_text('[data-map-note="optimize"]')
     assert page.console_errors == []
+
+
+def test_a_load_kind_shows_its_controls_and_simulates_metrics(page):
+    assert not page.is_visible('[name="excitation.amplitude"]')  # the impulse: hidden
+    n = int(page.get_attribute("body", "data-updates"))
+    page.select_option('[name="excitation.kind"]', "harmonic")
+    wait_for_update(page, n)
+    assert page.is_visible('[name="excitation.amplitude"]')
+    assert not page.is_visible('[name="excitation.impulse"]')
+    change(page, "excitation.duration", "5")
+    cmd = page.inner_text('[data-out="command"]').split()
+    sets = [w for w in cmd[2:] if w != "--set"]
+    assert "excitation.kind=harmonic" in sets
+    ref = json.loads(cli("simulate", "--json", *(a for s in sets for a in ("--set", s))).stdout)
+    shown = float(page.inner_text('[data-out="rms_z1"]'))
+    assert abs(shown - ref["rms_z1"]) <= 1e-9 * ref["rms_z1"]
+    assert float(page.inner_text('[data-out="steady_amplitude"]')) == pytest.approx(
+        ref["steady_amplitude"], rel=1e-9
+    )
+    assert page.console_errors == []

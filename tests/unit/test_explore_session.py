@@ -204,3 +204,35 @@ def test_settling_map_is_the_engine_over_the_sweep_ranges_and_is_cached(monkeypa
     assert again.finished.is_set() and again.result["cached"]
     with pytest.raises(ConfigError, match="kind: must be one of settling, workspace"):
         ex.start_map("sweep", values)
+
+
+def test_load_controls_apply_only_to_their_kind(ex):
+    from cdpr_tmd.config import load_case
+    from cdpr_tmd.numerics.engine import simulate
+    from cdpr_tmd.numerics.forced import response_metrics
+
+    values = ex.initial_values()
+    # Hidden for the base's impulse: a bad amplitude changes nothing and is no error.
+    assert ex.resolve(dict(values, **{"excitation.amplitude": "-1"}))[1:] == ({}, None)
+    # Chosen, the load's controls (their starting values) make the case of simulate.
+    harmonic = dict(values, **{"excitation.kind": "harmonic", "excitation.duration": "5"})
+    sets = ex.changed(harmonic)
+    assert "excitation.kind=harmonic" in sets
+    assert any(s.startswith("excitation.amplitude=") for s in sets)
+    assert any(s.startswith("excitation.frequency=") for s in sets)
+    assert not any(s.startswith("excitation.impulse=") for s in sets)
+    out = ex.evaluate(harmonic)
+    case = load_case(None, sets)
+    ref = response_metrics(case, simulate(case))
+    assert out["ok"] and out["loads"]["rms_z1"] == ref["rms_z1"]
+    assert out["loads"]["steady_amplitude"] == ref["steady_amplitude"]  # 10 periods in 5 s
+    assert out["loads"]["residual_settling_time"] == ref["residual_settling_time"]
+    bad = ex.evaluate(dict(harmonic, **{"excitation.amplitude": "-1"}))
+    assert not bad["ok"] and "excitation.amplitude" in bad["errors"]
+    assert ex.evaluate({})["loads"] is None  # the impulse: no load metrics
+
+
+def test_record_kinds_need_a_configured_file(ex):
+    ch = ex.choices()
+    assert "record" not in ch["excitation.kind"] and "record" not in ch["base.kind"]
+    assert "harmonic" in ch["base.kind"]

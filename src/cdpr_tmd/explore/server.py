@@ -28,7 +28,7 @@ from importlib import resources
 
 from cdpr_tmd._util import nan_to_none
 from cdpr_tmd.errors import CdprTmdError, ConfigError
-from cdpr_tmd.explore.session import CONTROLS, Explorer
+from cdpr_tmd.explore.session import CONTROLS, VISIBLE_WHEN, Explorer
 
 #: The files the page is made of (name -> content type); nothing else is served.
 STATIC = {
@@ -130,7 +130,13 @@ class Handler(BaseHTTPRequestHandler):
         ex: Explorer = self.server.explorer
         if path == "/api/init":
             controls = [
-                {"key": k, "label": label, "unit": unit, "kind": kind}
+                {
+                    "key": k,
+                    "label": label,
+                    "unit": unit,
+                    "kind": kind,
+                    "visible_when": VISIBLE_WHEN.get(k),
+                }
                 for k, (label, unit, kind) in CONTROLS.items()
             ]
             return self._json(

@@ -57,7 +57,79 @@ CONTROLS: dict[str, tuple[str, str, str]] = {
     "settling.band": ("settling band", "", "number"),
     "tmd.kind": ("TMD kind", "", "choice"),
     "excitation.kind": ("excitation kind", "", "choice"),
+    # the loads' own keys (docs/loads.md), shown for the kinds that use them (VISIBLE_WHEN)
+    "excitation.peak_force": ("peak force", "N", "number"),
+    "excitation.amplitude": ("force amplitude", "N", "number"),
+    "excitation.frequency": ("force frequency", "Hz", "number"),
+    "excitation.frequency_start": ("sweep from", "Hz", "number"),
+    "excitation.frequency_end": ("sweep to", "Hz", "number"),
+    "excitation.rms": ("force rms", "N", "number"),
+    "excitation.frequency_low": ("band from", "Hz", "number"),
+    "excitation.frequency_high": ("band to", "Hz", "number"),
+    "excitation.duration": ("load duration", "s", "number"),
+    "excitation.seed": ("random seed", "", "number"),
+    "base.kind": ("frame motion", "", "choice"),
+    "base.amplitude": ("frame amplitude", "m", "number"),
+    "base.frequency": ("frame frequency", "Hz", "number"),
+    "base.rms": ("frame rms", "m", "number"),
+    "base.frequency_low": ("frame band from", "Hz", "number"),
+    "base.frequency_high": ("frame band to", "Hz", "number"),
+    "base.duration": ("frame duration", "s", "number"),
+    "base.seed": ("frame seed", "", "number"),
 }
+
+#: The controls that only some kinds use: control -> (the choice control, its values
+#: that use it).  The page shows them only then and sends only what it shows, so a
+#: hidden control neither changes the case nor reports an error.
+VISIBLE_WHEN: dict[str, tuple[str, tuple[str, ...]]] = {
+    "excitation.impulse": ("excitation.kind", ("impulse",)),
+    "excitation.peak_force": ("excitation.kind", ("half_sine", "rectangular")),
+    "excitation.amplitude": ("excitation.kind", ("harmonic", "sweep")),
+    "excitation.frequency": ("excitation.kind", ("harmonic",)),
+    "excitation.frequency_start": ("excitation.kind", ("sweep",)),
+    "excitation.frequency_end": ("excitation.kind", ("sweep",)),
+    "excitation.rms": ("excitation.kind", ("random",)),
+    "excitation.frequency_low": ("excitation.kind", ("random",)),
+    "excitation.frequency_high": ("excitation.kind", ("random",)),
+    "excitation.duration": (
+        "excitation.kind",
+        ("half_sine", "rectangular", "harmonic", "sweep", "random"),
+    ),  # fmt: skip
+    "excitation.seed": ("excitation.kind", ("random",)),
+    "base.amplitude": ("base.kind", ("harmonic",)),
+    "base.frequency": ("base.kind", ("harmonic",)),
+    "base.rms": ("base.kind", ("random",)),
+    "base.frequency_low": ("base.kind", ("random",)),
+    "base.frequency_high": ("base.kind", ("random",)),
+    "base.duration": ("base.kind", ("harmonic", "random")),
+    "base.seed": ("base.kind", ("random",)),
+}
+
+#: Starting values of the loads' controls where the base configuration has 0 (the
+#: value of a load it does not apply); "natural_frequency": the platform's linear
+#: natural frequency at the pose (Hz, 3 digits).  A hidden control is not sent, so
+#: these change nothing until their kind is chosen.
+STARTING: dict[str, float | str] = {
+    "excitation.peak_force": 1.0,
+    "excitation.amplitude": 0.2,
+    "excitation.frequency": "natural_frequency",
+    "excitation.frequency_start": 0.5,
+    "excitation.frequency_end": 10.0,
+    "excitation.rms": 0.2,
+    "excitation.frequency_low": 0.5,
+    "excitation.frequency_high": 10.0,
+    "excitation.duration": 1.0,
+    "base.amplitude": 0.001,
+    "base.frequency": "natural_frequency",
+    "base.rms": 0.001,
+    "base.frequency_low": 0.5,
+    "base.frequency_high": 10.0,
+    "base.duration": 1.0,
+}
+
+#: The forced-response metrics the page shows for a load other than the impulse
+#: (:func:`~cdpr_tmd.numerics.forced.response_metrics`, as ``simulate --json``).
+LOAD_READOUTS = ("rms_z1", "rms_acceleration", "steady_amplitude", "residual_settling_time")
 
 #: Samples of the response (as ``simulate --plot/--csv``'s default ``--samples``: the
 #: stroke is the one ``simulate --csv`` gives) and the most sent to the page.
@@ -92,6 +164,20 @@ def choose_threading_layer() -> str:
     if numba.config.THREADING_LAYER == "default" and not parallel._is_initialized:
         numba.config.THREADING_LAYER = "workqueue"
     return numba.config.THREADING_LAYER
+
+
+def _load_metrics(case: Case, result) -> dict | None:
+    """The forced-response metrics of :data:`LOAD_READOUTS` (SI, None where undefined)
+    and their notes, for a load other than the impulse or a moving frame; else None."""
+    if case.excitation.kind == "impulse" and not case.base.active:
+        return None
+    from cdpr_tmd.numerics.forced import response_metrics
+
+    m = response_metrics(case, result)
+    out: dict[str, Any] = {k: _finite(m[k]) for k in LOAD_READOUTS}
+    out["load_end"] = _finite(m["load_end"])
+    out["notes"] = list(m["notes"])
+    return out
 
 
 def _finite(v: float) -> float | None:
@@ -168,22 +254,52 @@ class Explorer:
     def initial_values(self) -> dict[str, str]:
         """The controls' starting text (the base configuration's values)."""
         out = {}
+        hz = None
         for key in CONTROLS:
             section, name = key.split(".")
-            out[key] = _as_text(self.base[section][name])
+            value = self.base[section][name]
+            if key in STARTING and value == 0:  # a load the base does not apply: a start
+                start = STARTING[key]
+                if start == "natural_frequency":
+                    if hz is None:
+                        hz = case_from_config(self.base).natural_frequency() / (2 * math.pi)
+                    start = float(f"{hz:.3g}")
+                value = start
+            out[key] = _as_text(value)
         return out
 
     def choices(self) -> dict[str, list[str]]:
         """The allowed values of each choice control."""
         from cdpr_tmd.config.keys import KEYS
 
-        return {k: list(KEYS[k].options()) for k, v in CONTROLS.items() if v[2] == "choice"}
+        out = {k: list(KEYS[k].options()) for k, v in CONTROLS.items() if v[2] == "choice"}
+        for key in ("excitation.kind", "base.kind"):  # a record's file is the CONFIG's only
+            section = key.split(".")[0]
+            if not self.base[section].get("file"):
+                out[key] = [v for v in out[key] if v != "record"]
+        return out
 
     def _items(self, values: dict[str, Any]) -> list[str]:
         unknown = sorted(set(values) - set(CONTROLS))
         if unknown:
             raise ConfigError(unknown[0], f"not a control of the explorer ({', '.join(CONTROLS)})")
-        return [f"{k}={str(values[k]).strip()}" for k in CONTROLS if k in values]
+        shown = self.shown(values)
+        return [f"{k}={str(values[k]).strip()}" for k in CONTROLS if k in shown]
+
+    def shown(self, values: dict[str, Any]) -> dict[str, Any]:
+        """``values`` without the controls their kind does not use (:data:`VISIBLE_WHEN`,
+        the kind as ``values`` or else the base configuration sets it): as the page,
+        which neither shows nor sends them."""
+        out = {}
+        for k, v in values.items():
+            when = VISIBLE_WHEN.get(k)
+            if when is not None:
+                section, name = when[0].split(".")
+                kind = str(values.get(when[0], self.base[section][name])).strip()
+                if kind not in when[1]:
+                    continue
+            out[k] = v
+        return out
 
     def resolve(self, values: dict[str, Any]) -> tuple[dict | None, dict[str, str], str | None]:
         """The configuration for ``values``, validated as ``--set`` items are.
@@ -257,6 +373,7 @@ class Explorer:
         case = case_from_config(cfg)
         with KERNEL_LOCK:
             result = simulate(case, trajectory=True, n_samples=N_SAMPLES)
+            loads = _load_metrics(case, result)
         traj = result.trajectory
         stroke = tmd_strokes(case, traj.y) if case.tmds else None
         step = max(1, (len(traj.t) - 1) // (N_SENT - 1))
@@ -276,6 +393,7 @@ class Explorer:
             "z1": _clean(traj.z1[sel]),
             "z2": _clean(traj.z2[sel]) if case.tmd.enabled else None,
             "linear": _linear(case),
+            "loads": loads,
             "warnings": validity_warnings(case, result.peak, stroke),
             "command": self.command(values),
             "overrides": self.changed(values),

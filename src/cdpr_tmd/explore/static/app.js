@@ -16,9 +16,21 @@ async function api(path, body) {
 }
 
 function values() {
+  // only the controls shown: a hidden one (a load kind not chosen) changes nothing
   const out = {};
-  for (const el of document.querySelectorAll("#form [name]")) out[el.name] = el.value;
+  for (const el of document.querySelectorAll("#form [name]")) {
+    if (!el.closest(".control").hidden) out[el.name] = el.value;
+  }
   return out;
+}
+
+function showControls() {
+  // a load's own keys only for the kinds that use them (visible_when from /api/init)
+  for (const row of document.querySelectorAll("#form .control[data-when]")) {
+    const [key, kinds] = JSON.parse(row.dataset.when);
+    const sel = document.querySelector(`#form [name="${key}"]`);
+    row.hidden = !(sel && kinds.includes(sel.value));
+  }
 }
 
 function buildForm(init) {
@@ -54,11 +66,13 @@ function buildForm(init) {
     err.className = "error";
     err.setAttribute("data-error", c.key);
     err.setAttribute("role", "alert");
+    if (c.visible_when) row.dataset.when = JSON.stringify(c.visible_when);
     row.append(label, input, unit, err);
     form.appendChild(row);
     input.addEventListener("input", () => schedule(250));
-    input.addEventListener("change", () => schedule(0));
+    input.addEventListener("change", () => { showControls(); schedule(0); });
   }
+  showControls();
   form.addEventListener("submit", (e) => { e.preventDefault(); schedule(0); });
 }
 
@@ -113,8 +127,15 @@ function show(res) {
   $('[data-out="band"]').textContent = num(res.band);
   $('[data-out="status"]').textContent = res.status;
   $('[data-out="command"]').textContent = res.command;
+  const items = (list) => list.map((s) => { const li = document.createElement("li"); li.textContent = s; return li; });
   const w = $('[data-out="warnings"]');
-  w.replaceChildren(...res.warnings.map((s) => { const li = document.createElement("li"); li.textContent = s; return li; }));
+  w.replaceChildren(...items(res.warnings));
+  // a load other than the impulse: its metrics (as simulate --json gives them)
+  for (const row of document.querySelectorAll("[data-load-readout]")) row.hidden = !res.loads;
+  for (const k of ["rms_z1", "rms_acceleration", "steady_amplitude", "residual_settling_time"]) {
+    $(`[data-out="${k}"]`).textContent = res.loads ? num(res.loads[k]) : "";
+  }
+  $('[data-out="load_notes"]').replaceChildren(...items(res.loads ? res.loads.notes : []));
   drawResponse(res);
   drawLinear(res.linear);
   drawFrame(res, 0);
