@@ -192,7 +192,12 @@ def test_settling_map_is_the_engine_over_the_sweep_ranges_and_is_cached(monkeypa
 
     masses, stiff = sweep_axes(load_config(None, [], warn=None))  # the sweep's own ends
     assert r["axes"][0] == list(np.linspace(masses[0], masses[-1], 3))
-    assert r["axes"][1] == list(np.linspace(stiff[0], stiff[-1], 4))
+    # widened to take in the design's k_a = 22.6 N/m (above the stated sweep's end), so
+    # that its marker is on the map
+    assert stiff[-1] < 22.6
+    assert r["axes"][1] == list(np.linspace(stiff[0], 22.6, 4))
+    m, k = r["marker"]
+    assert r["axes"][0][0] <= m <= r["axes"][0][-1] and r["axes"][1][0] <= k <= r["axes"][1][-1]
     case = load_case(None, ["tmd.damping=0.3"])
     ref = simulate_batch([case.with_tmd(mass=m, stiffness=k) for m in r["axes"][0]
                           for k in r["axes"][1]])  # fmt: skip

@@ -455,7 +455,7 @@ class Explorer:
             raise ConfigError("kind", f"must be one of {', '.join(MAP_POINTS)}, got {kind!r}")
         cfg = self.config_for(values)
         case = case_from_config(cfg)
-        axes = _map_axes(kind, cfg)
+        axes = _map_axes(kind, cfg, (case.tmd.mass, case.tmd.stiffness))
         cache_key = (kind, config_to_toml(cfg))
         job_id, job = self._new_job(kind, axes[0].size * axes[1].size)
         with self._lock:
@@ -592,13 +592,22 @@ class Explorer:
         job.result = result
 
 
-def _map_axes(kind: str, cfg: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The map's two axes: (m_a kg, k_a N/m) over the ``[sweep]`` ranges, or (y, x) m
-    over the ``[workspace]`` extent, :data:`MAP_POINTS` each (1 for a point range)."""
+def _map_axes(
+    kind: str, cfg: dict, design: tuple[float, float] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The map's two axes: (m_a kg, k_a N/m) over the ``[sweep]`` ranges, widened to
+    take in ``design`` (m_a, k_a) when it lies outside them (so that its marker is on
+    the map: the paper's k_a = 22.6 N/m is above the stated sweep's 20 N/m), or (y, x) m
+    over the ``[workspace]`` extent; :data:`MAP_POINTS` each (1 for a point range)."""
     na, nb = MAP_POINTS[kind]
     lo, hi = sweep_axes(cfg) if kind == "settling" else workspace_axes(cfg)[::-1]
-    a = np.linspace(lo[0], lo[-1], na) if lo.size > 1 else lo
-    b = np.linspace(hi[0], hi[-1], nb) if hi.size > 1 else hi
+    spans = [[lo[0], lo[-1]], [hi[0], hi[-1]]]
+    if kind == "settling" and design is not None:
+        for span, v, size in zip(spans, design, (lo.size, hi.size), strict=True):
+            if size > 1:
+                span[0], span[1] = min(span[0], v), max(span[1], v)
+    a = np.linspace(*spans[0], na) if lo.size > 1 else lo
+    b = np.linspace(*spans[1], nb) if hi.size > 1 else hi
     return a, b
 
 
