@@ -179,6 +179,46 @@ def read_regular_file(path: str | Path, max_bytes: int) -> bytes:
     return data
 
 
+def read_csv_rows(
+    path: str | Path, max_bytes: int, fail: Callable[[str], Exception]
+) -> list[tuple[int, list[str]]]:
+    """The data lines of a small CSV text file, each as (its line number as the file
+    numbers it, counting comments and blank lines; its fields, stripped): the one
+    reading every CSV input shares (a measured response, a load's record, a TMD
+    schedule), each reader then checking the rows against its own format.
+
+    The file is read by :func:`read_regular_file` (a regular file of at most
+    ``max_bytes`` bytes), decoded as UTF-8 (a byte-order mark is dropped) and split by
+    the :mod:`csv` module (so a quoted field may hold a comma); blank lines and lines
+    whose first non-blank character is ``#`` are skipped.
+
+    Parameters
+    ----------
+    fail : callable
+        ``fail(problem) -> Exception``: the error to raise, from the problem worded to
+        follow the file's name (e.g. ``"is a directory, not a regular file"``,
+        ``": not UTF-8 text (...)"``); the caller names the file and its key.
+    """
+    import csv
+
+    try:
+        data = read_regular_file(path, max_bytes)
+    except InputFileError as exc:
+        raise fail(f" {exc}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise fail(f": not UTF-8 text ({exc.reason})") from None
+    rows = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = [c.strip() for c in next(csv.reader([line]), [])]
+        if any(fields):
+            rows.append((number, fields))
+    return rows
+
+
 def check_path_given(path: str | Path | None, key: str) -> None:
     """Refuse an empty path given for option ``key`` (``--plot ''``): a ConfigError
     naming it, instead of the option being silently ignored."""

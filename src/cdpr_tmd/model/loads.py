@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.fileio import InputFileError, read_regular_file
+from cdpr_tmd.fileio import read_csv_rows
 from cdpr_tmd.model.params import Base, Excitation, Solver, fmt_number
 
 #: The solver takes at least this many steps per period of a harmonic or swept force
@@ -115,22 +115,12 @@ def read_record(
         return ConfigError(key, f"{path}, line {line}: {what}")
 
     name = str(path)
-    try:
-        data = read_regular_file(path, MAX_RECORD_BYTES)
-    except InputFileError as exc:
-        raise ConfigError(key, f"{name} {exc}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(key, f"{name}: not UTF-8 text ({exc.reason})") from None
     times: list[float] = []
     forces: list[float] = []
     header_ok = True
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = [c.strip() for c in line.split(",")]
+    for number, fields in read_csv_rows(path, MAX_RECORD_BYTES,
+                                        lambda problem: ConfigError(key, name + problem)):  # fmt: skip
+        line = ",".join(fields)
         if len(fields) != 2:
             raise _line_error(
                 name, number, f"needs two fields, time (s), {quantity}; got {line!r}"

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_tmd.errors import ConfigError
-from cdpr_tmd.fileio import InputFileError, read_regular_file
+from cdpr_tmd.fileio import read_csv_rows
 from cdpr_tmd.model.loads import cached_read
 from cdpr_tmd.model.params import PARAMETERS, TMD
 
@@ -119,21 +119,11 @@ def read_schedule(path: str | Path) -> Schedule:
         Naming ``tmd.schedule``, the file and the line.
     """
     name = str(path)
-    try:
-        data = read_regular_file(path, MAX_SCHEDULE_BYTES)
-    except InputFileError as exc:
-        raise ConfigError(KEY, f"{name} {exc}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(KEY, f"{name}: not UTF-8 text ({exc.reason})") from None
     header: list[str] | None = None
     rows: list[tuple[int, list[float]]] = []
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = [c.strip() for c in line.split(",")]
+    for number, fields in read_csv_rows(path, MAX_SCHEDULE_BYTES,
+                                        lambda problem: ConfigError(KEY, name + problem)):  # fmt: skip
+        line = ",".join(fields)
         if header is None:
             header = fields
             _check_header(name, number, header)

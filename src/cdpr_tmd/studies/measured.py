@@ -22,7 +22,6 @@ identifiable is reported as such and its preset is not written.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -33,7 +32,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from cdpr_tmd.errors import CdprTmdError, ConfigError
-from cdpr_tmd.fileio import InputFileError, read_regular_file
+from cdpr_tmd.fileio import read_csv_rows
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import PARAMETERS, Excitation
 from cdpr_tmd.model.validity import peak_limit
@@ -100,21 +99,9 @@ def read_measured_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         column, a non-number, NaN or infinity, non-monotonic or negative time, fewer
         than 10 rows.
     """
-    try:  # a regular file only: a FIFO, a device or a directory is refused, never read
-        data = read_regular_file(path, MAX_CSV_BYTES)
-    except InputFileError as exc:
-        raise MeasuredFileError(f"--measured: {str(path)!r} {exc}") from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise MeasuredFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
-    rows: list[tuple[int, list[str]]] = []  # (the file's line number, its fields)
-    for number, ln in enumerate(text.splitlines(), start=1):
-        if ln.lstrip().startswith("#"):  # a comment
-            continue
-        r = next(csv.reader([ln]), [])
-        if r and any(c.strip() for c in r):
-            rows.append((number, r))
+    # a regular file only: a FIFO, a device or a directory is refused, never read
+    rows = read_csv_rows(path, MAX_CSV_BYTES,
+                         lambda problem: MeasuredFileError(f"--measured: {str(path)!r}{problem}"))  # fmt: skip
     if not rows:
         raise MeasuredFileError(f"{path}: empty file (expected a header with time and z1)")
     header = rows[0][1]
