@@ -20,15 +20,16 @@ from pathlib import Path
 
 from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
 from cdpr_tmd.catalog.calibrate import preset_residuals
-from cdpr_tmd.catalog.figures import figures_study
-from cdpr_tmd.catalog.linear import linear_mode, tunings_comparison
+from cdpr_tmd.catalog.figures import figures_settings, figures_study
+from cdpr_tmd.catalog.linear import linear_settings, tunings_comparison
 from cdpr_tmd.catalog.optimize import problem_from_config, reproduce_section
-from cdpr_tmd.config import case_from_config, config_to_toml, tmd_tables
+from cdpr_tmd.config import tmd_tables
 from cdpr_tmd.config.grids import check_optimize_limits
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
+from cdpr_tmd.model.params import TABLE_I_DAMPING, TABLE_I_STIFFNESS
 from cdpr_tmd.numerics.engine import simulate
 from cdpr_tmd.output.plots import FORMATS, save_figures
 from cdpr_tmd.output.report import collect_warnings
@@ -267,9 +268,9 @@ def check_paper(cfg) -> None:
     r = resolve(cfg)
     for name, options in PAPER_STUDIES.items():
         prepare(get_study(name), r, options)
-    linear_parameters(r.case, linear_mode(dict(cfg)))
-    check_optimize_limits(dict(cfg), robust=False, pareto=False)
-    problem_from_config(dict(cfg), "pose")
+    linear_parameters(r.case, linear_settings(r, check_size=False).mode)
+    check_optimize_limits(dict(r.raw), robust=False, pareto=False)
+    problem_from_config(dict(r.raw), "pose")
 
 
 @contextmanager
@@ -354,27 +355,31 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     from cdpr_tmd.output.report import write_report
 
     t_start = time.perf_counter()
-    sweep = sweep_study(cfg, out_dir, extended=True, quiet=quiet, executor=executor,
+    r = resolve(cfg)  # the configuration, resolved once for every section
+    case = r.case
+    sweep = sweep_study(r, out_dir, extended=True, quiet=quiet, executor=executor,
                         chunk_size=chunk_size)  # fmt: skip
     opt = (sweep["optimum_mass"], sweep["optimum_stiffness"])
     if opt[0] is None:
-        opt = (cfg["tmd"]["mass"], cfg["tmd"]["stiffness"])
-    case = case_from_config(cfg)
+        opt = (case.tmd.mass, case.tmd.stiffness)
     paper_tmd = case.with_tmd(PAPER_OPT_MASS, PAPER_OPT_STIFFNESS)
     res_paper_tmd = simulate(paper_tmd)
-    ws = workspace_study(cfg, out_dir, tmd=opt, quiet=quiet, executor=executor,
+    ws = workspace_study(r, out_dir, tmd=opt, quiet=quiet, executor=executor,
                          chunk_size=chunk_size)  # fmt: skip
-    figs = figures_study(cfg, out_dir, tmd=opt, extra={"paper_tmd": paper_tmd}, executor=executor)
-    t1_cfg = {**cfg, "cable": {"stiffness": "table_I", "damping": "table_I"}}
-    t1_case = case_from_config(t1_cfg).with_tmd(*opt)
+    figs = figures_study(figures_settings(r), out_dir, tmd=opt, extra={"paper_tmd": paper_tmd},
+                         executor=executor)  # fmt: skip
+    t1_case = case.replace(stiffness=TABLE_I_STIFFNESS, damping=TABLE_I_DAMPING).with_tmd(*opt)
     t1_no = simulate(t1_case.without_tmd())
     t1_tmd = simulate(t1_case)
-    tunings = tunings_comparison(cfg, case, executor=executor, chunk_size=chunk_size)
+    tunings = tunings_comparison(linear_settings(r, check_size=False), case, executor=executor,
+                                 chunk_size=chunk_size)  # fmt: skip
     ctx = RunContext(Path(out_dir), quiet, Cluster(executor=executor, chunk_size=chunk_size))
-    amplitude = run_study("amplitude", cfg, ctx)
+    amplitude = run_study("amplitude", r, ctx)
     amplitude_blocks = get_study("amplitude").report(amplitude)
     preset = preset_residuals()
-    optimum = reproduce_section(cfg, sweep, Backend(executor=executor, chunk_size=chunk_size))
+    optimum = reproduce_section(
+        dict(r.raw), sweep, Backend(executor=executor, chunk_size=chunk_size)
+    )
     ts_paper_tmd = res_paper_tmd.settling_time if res_paper_tmd.settled else None
     t0 = sweep["no_tmd_settling_time"]
     summary = {
@@ -408,11 +413,11 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
         + amplitude.get("figures", [])
     )  # fmt: skip
-    summary["beyond"] = None if paper_only else beyond_studies(cfg, ctx)
+    summary["beyond"] = None if paper_only else beyond_studies(r, ctx)
     summary["beyond_blocks"] = beyond_blocks(summary["beyond"])
     summary["elapsed_s"] = time.perf_counter() - t_start
     summary["compile_s"] = compiling()
-    toml = config_to_toml(cfg)
+    toml = r.toml
     summary["config_hash"] = config_hash(toml)
     summary["other_configuration"] = others = other_configuration_files(out_dir, toml)
     for o in others:
