@@ -284,6 +284,17 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="adaptive study: smallest load resistance R_l of the scheduled electromagnetic TMD"),
     _k("adaptive", "load_resistance_max", NUMBER, "ohm", 0.0, 1e9, lo_open=True,
        doc="adaptive study: largest load resistance R_l of the scheduled electromagnetic TMD"),
+    _k("friction", "forces", NUMBER_OR_LIST, "N", 0.0, 1e4,
+       doc="friction study: Coulomb friction forces F_c on the TMD guide (0: the frictionless "
+       "model)", list_doc="one number or a list of them"),
+    _k("friction", "impulses", NUMBER_OR_LIST, "N s", 0.0, 1e4, lo_open=True,
+       doc="friction study: impulses J", list_doc="one number or a list of them"),
+    _k("friction", "stick_stroke", NUMBER, "m", 0.0, 1.0, lo_open=True,
+       doc="friction study: the TMD sticks where the half range of z2 - z1 from 2.5 to 5 s "
+       "is below this"),
+    _k("friction", "friction_velocity", NUMBER, "m/s", 1e-9, 1000.0,
+       doc="friction study: regularisation velocity v_eps of the friction (in place of "
+       "tmd.friction_velocity; the time step falls as v_eps / F_c)"),
     _k("platform3dof", "window", NUMBER, "s", 0.0, 1e4, lo_open=True,
        doc="3-DOF study: time from the impulse over which the in-plane motion is sampled"),
     _k("platform3dof", "n_samples", INTEGER, "", 2, 1_000_000,
