@@ -17,7 +17,8 @@ from cdpr_tmd.model.schedule import read_schedule
 from cdpr_tmd.studies.adaptive import DESIGNS, rule_design
 from cdpr_tmd.workflows.driver import run_study
 
-SMALL = ["workspace.nx=3", "workspace.ny=2", "adaptive.points=3", "adaptive.rounds=2",
+SMALL = ["adaptive.nx=3", "adaptive.ny=2", "adaptive.global_points=3", "adaptive.starts=2",
+         "adaptive.points=3", "adaptive.rounds=2",
          "optimize.nx=2", "optimize.ny=2", "optimize.popsize=4", "optimize.generations=1",
          "optimize.polish_rounds=1", "optimize.polish_points=2", "optimize.candidates=1"]  # fmt: skip
 
@@ -150,5 +151,68 @@ def test_comparison_rows_replay_and_power(study):
         assert simulate(c).settling_time == want
         power = rows[kind]["power_W"]
         assert all(p is None or p > 0.0 for p in power)
+        # The power at the configured pose: its run's energy account over its settling time
+        # (run through the study's backend, the same numbers as simulate).
+        r = simulate(controlled_case(case, np.array(centre), kind))
+        assert power[0] == r.final_state[4] / r.settling_time
     for name in ("centre_tuned", "scheduled_optimum"):
         assert rows[name]["power_W"] == [0.0, 0.0]
+
+
+@pytest.mark.slow
+def test_scheduled_optimum_is_no_worse_than_any_design_at_its_pose(study):
+    """At every pose, the scheduled optimum's settling time is no longer than that of
+    any other design's values there, each simulated as a mechanical TMD at the pose
+    (the electromagnetic schedule as its equivalent viscous TMD)."""
+    from cdpr_tmd.config import case_from_config
+    from cdpr_tmd.numerics.engine import simulate_batch
+
+    cfg, _, ds = study
+    case = case_from_config(cfg)
+    m = float(ds.attrs["mass"])
+    opt = ds["settling_time"].sel(design="scheduled_optimum").values
+    others = [d for d in DESIGNS if d != "scheduled_optimum"]
+    cases = []
+    for d in others:
+        k, b = ds["stiffness"].sel(design=d).values, ds["damping"].sel(design=d).values
+        for j, y in enumerate(ds["y"].values):
+            for i, x in enumerate(ds["x"].values):
+                c = case.at_pose(float(x), float(y))
+                cases.append(c.with_tmd(m, float(k[j, i]), float(b[j, i])))
+    t = simulate_batch(cases).settling_time.reshape(len(others), *opt.shape)
+    assert np.isfinite(opt).all()
+    assert np.all(opt[None] <= np.where(np.isfinite(t), t, np.inf))
+    # The mechanical designs' own times are those values' times exactly.
+    for q, d in enumerate(others[:-1]):
+        np.testing.assert_array_equal(t[q], ds["settling_time"].sel(design=d).values)
+
+
+@pytest.mark.slow
+def test_power_runs_go_through_the_backend(study, monkeypatch):
+    """The comparison's power runs are batches of the study's backend (so the cluster
+    options reach them), not direct simulate calls."""
+    import cdpr_tmd.numerics.engine as engine
+    from cdpr_tmd.config import case_from_config
+    from cdpr_tmd.studies.adaptive import controlled_designs
+    from cdpr_tmd.studies.runner import LOCAL
+
+    cfg, _, ds = study
+    case = case_from_config(cfg)
+    centre = np.array([ds.attrs["mass"], ds["stiffness"].sel(design="centre_tuned").values.flat[0],
+                       ds["damping"].sel(design="centre_tuned").values.flat[0]])  # fmt: skip
+    grid = [case.at_pose(float(x), float(y)) for y in ds["y"].values for x in ds["x"].values]
+    sizes = []
+
+    def backend(cases, progress=None):
+        sizes.append(len(cases))
+        return LOCAL(cases, progress=progress)
+
+    def refuse(*a, **k):
+        raise AssertionError("simulate called around the backend")
+
+    monkeypatch.setattr(engine, "simulate", refuse)
+    t, power, n = controlled_designs(case, centre, grid, 1000.0, backend, None)
+    assert sizes == [2 * len(grid), 4] and n == sum(sizes)
+    np.testing.assert_array_equal(power, ds["controlled_power"].values)
+    np.testing.assert_array_equal(t.reshape(ds["controlled_settling_time"].shape),
+                                  ds["controlled_settling_time"].values)  # fmt: skip

@@ -1,5 +1,5 @@
 """``reproduce`` runs the studies beyond the paper (electromagnetic TMD, 3-DOF platform,
-pretension) into its folder on reduced grids: the report's section "Models beyond the
+pretension, ..., adaptive, friction) into its folder on reduced grids: the report's section "Models beyond the
 paper" carries their numbers as their results files hold them, and the same section
 as their own Markdown files; a second run reuses their files; bad input to them stops
 reproduce before any work (``--paper-only`` is in test_studies.py's reproduce test)."""
@@ -34,9 +34,15 @@ SMALL = [
     "platform3dof.n_samples=1501",
     "rigidbody.nx=2", "rigidbody.ny=2", "rigidbody.t_max=40",
     "uncertainty.samples=64",
+    "adaptive.nx=2", "adaptive.ny=2", "adaptive.global_points=0", "adaptive.points=2",
+    "adaptive.rounds=1",
+    "friction.forces=[0.0, 0.3]", "friction.impulses=[0.1]", "friction.friction_velocity=0.001",
 ]  # fmt: skip
-STUDIES = ("electromagnetic", "platform3dof", "pretension", "rigidbody", "tmds", "uncertainty")
+STUDIES = ("adaptive", "electromagnetic", "friction", "platform3dof", "pretension", "rigidbody",
+           "tmds", "uncertainty")  # fmt: skip
 HEADINGS = {
+    "adaptive": "### Pose-scheduled TMDs: retuned at every pose",
+    "friction": "### Friction in the TMD's guide",
     "electromagnetic": "### Electromagnetic TMD: settling time and harvested energy",
     "platform3dof": "### The 3-DOF translational platform against the 1-DOF model",
     "pretension": "### Cable pretension against a TMD",
@@ -83,7 +89,9 @@ def test_the_report_has_one_subsection_per_study(run, first):
     assert md.count("## Models beyond the paper") == 1
     assert md.index("## Models beyond the paper") > md.index("## Figures")
     assert set(s["beyond"]) == set(STUDIES)
-    for study, doc in (("electromagnetic", "docs/electromagnetic.md"),
+    for study, doc in (("adaptive", "docs/adaptive.md"),
+                       ("friction", "docs/friction.md"),
+                       ("electromagnetic", "docs/electromagnetic.md"),
                        ("platform3dof", "docs/platform_3dof.md"),
                        ("pretension", "docs/pretension.md"),
                        ("rigidbody", "docs/rigid_body.md"),
@@ -197,7 +205,7 @@ def test_a_study_that_does_not_apply_is_skipped_and_said_why():
     em = not_applicable(load_config(overrides=["tmd.kind=electromagnetic"]))
     assert set(em) == {"platform3dof", "rigidbody", "tmds"}
     two = not_applicable(load_config(overrides=["tmd.2.mass=0.02"]))
-    assert set(two) == {"electromagnetic", "platform3dof", "pretension"}
+    assert set(two) == {"adaptive", "electromagnetic", "friction", "platform3dof", "pretension"}
     check_beyond(load_config(overrides=["tmd.2.mass=0.02"]))  # the skipped ones unchecked
     md = markdown(beyond_blocks({name: {"skipped": why} for name, why in two.items()}))
     for name, why in two.items():

@@ -1,7 +1,7 @@
 """Pose-scheduled TMDs (``cdpr-tmd adaptive``, ``docs/adaptive.md``): the per-pose
 optimum, a controller's rule and the electromagnetic TMD with its load resistance
 scheduled, against the passive centre-tuned and workspace-robust designs, over the
-``[workspace]`` grid; the schedules as CSV lookup tables for ``tmd.schedule``."""
+study's pose grid (``adaptive.nx`` x ``adaptive.ny`` over the ``[workspace]`` extent); the schedules as CSV lookup tables for ``tmd.schedule``."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
 from cdpr_tmd.catalog.tmds import search_settings
-from cdpr_tmd.config.grids import robust_search_size, workspace_axes
+from cdpr_tmd.config.grids import robust_search_size, study_pose_axes
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import Case
@@ -92,15 +92,21 @@ def settings(r: Resolved) -> AdaptiveSettings:
     if lo > hi:
         raise ConfigError("adaptive.load_resistance_min", f"must be <= "
                           f"adaptive.load_resistance_max ({hi:g} ohm), got {lo:g} ohm")  # fmt: skip
+    g = KEYS["adaptive.global_points"].check(a["global_points"])
+    if g == 1:
+        raise ConfigError("adaptive.global_points", "must be 0 (no global grid) or in [2, 41], "
+                          "got 1")  # fmt: skip
     search = {
         "rule": rule,
+        "global_points": g,
+        "starts": KEYS["adaptive.starts"].check(a["starts"]),
         "points": KEYS["adaptive.points"].check(a["points"]),
         "rounds": KEYS["adaptive.rounds"].check(a["rounds"]),
         "stiffness_span": KEYS["adaptive.stiffness_span"].check(a["stiffness_span"]),
         "damping_span": KEYS["adaptive.damping_span"].check(a["damping_span"]),
         "load_resistance": (float(lo), float(hi)),
     }
-    xs, ys = workspace_axes(r.raw)
+    xs, ys = study_pose_axes(r.raw, "adaptive")
     # A configured schedule is the study's to make: dropped (its values at the pose kept).
     case = r.case.replace(tmd=dataclasses.replace(r.case.tmd, schedule=""))
     robust = search_settings(r.raw, case)
@@ -109,8 +115,9 @@ def settings(r: Resolved) -> AdaptiveSettings:
             case.at_pose(float(x), float(y))  # the grid's poses are in the frame
     em_base(case, case.tmd.stiffness)  # the electromagnetic values are a valid TMD
     ng = xs.size * ys.size
-    n_mech = (ng + 1) * (1 + search["rounds"] * search["points"] ** 2)
-    n_em = ng * (1 + search["rounds"] * search["points"])
+    polish = search["starts"] * search["rounds"]
+    n_mech = (ng + 1) * (1 + g**2 + polish * search["points"] ** 2)
+    n_em = ng * (1 + g + polish * search["points"])
     controlled_case(case, np.array([case.tmd.mass, 1.0, 0.1]), "semi_active")  # valid values
     size = n_mech + robust_search_size(r.raw) + n_em + 6 * ng + 4
     return AdaptiveSettings(case, tuple(map(float, xs)), tuple(map(float, ys)), search,
@@ -279,7 +286,7 @@ def report(summary: dict) -> list[tuple]:
     px, py = summary["pose"]
     text = (
         f"TMD mass {summary['mass']:g} kg in every design; settling times over the "
-        f"[workspace] grid ({nx} x {ny} poses); centre-tuned at the configured pose "
+        f"pose grid ({nx} x {ny} poses over the [workspace] extent); centre-tuned at the configured pose "
         f"({px:g}, {py:g}) m; the rule is the {summary['rule']} closed form at the local "
         f"natural frequency. {summary['n_simulations']} simulations."
     )
@@ -334,7 +341,8 @@ STUDY = Study(
     docs="docs/adaptive.md",
     settings=settings,
     size=lambda s: s.size,
-    size_keys="workspace.nx/workspace.ny/adaptive.points/adaptive.rounds",
+    size_keys="adaptive.nx/adaptive.ny/adaptive.global_points/adaptive.starts/adaptive.points/"
+    "adaptive.rounds",
     key=key,
     compute=compute,
     summarise=summarise,
@@ -344,10 +352,10 @@ STUDY = Study(
     lines=lines,
     applies=applies,
     text_files=text_files,
-    in_reproduce=False,
     tiny=(
-        "workspace.nx=2",
-        "workspace.ny=2",
+        "adaptive.nx=2",
+        "adaptive.ny=2",
+        "adaptive.global_points=0",
         "adaptive.points=2",
         "adaptive.rounds=1",
         "optimize.nx=2",

@@ -321,7 +321,6 @@ STUDY = Study(
     report=report,
     lines=lines,
     applies=applies,
-    in_reproduce=False,
     tiny=(
         "friction.forces=[0.0, 0.3]",
         "friction.impulses=[0.1]",

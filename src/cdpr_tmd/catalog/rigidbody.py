@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
-from cdpr_tmd.config.grids import workspace_axes
+from cdpr_tmd.config.grids import study_pose_axes
 from cdpr_tmd.config.keys import KEYS
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import Case
@@ -51,16 +51,8 @@ class RigidBodySettings:
 
 def pose_axes(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
     """The study's pose grid: ``rigidbody.nx`` x ``rigidbody.ny`` poses over the
-    ``[workspace]`` extent, ends included, as x (m, shape (nx,)) and y (m, shape (ny,));
-    a count of 1 over an extent that is not a point is refused naming its key."""
-    w, own = cfg["workspace"], cfg["rigidbody"]
-    counts = {}
-    for a in ("x", "y"):
-        n = KEYS[f"rigidbody.n{a}"].check(own[f"n{a}"])
-        if n == 1 and w[f"{a}_max"] != w[f"{a}_min"]:
-            raise ConfigError(f"rigidbody.n{a}", "must be >= 2 when the extent is not a point")
-        counts[f"n{a}"] = n
-    return workspace_axes({"workspace": {**w, **counts}})
+    ``[workspace]`` extent (:func:`~cdpr_tmd.config.grids.study_pose_axes`)."""
+    return study_pose_axes(cfg, "rigidbody")
 
 
 def settings(r: Resolved) -> RigidBodySettings:

@@ -144,6 +144,20 @@ def workspace_axes(cfg: dict) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
+def study_pose_axes(cfg: dict, section: str) -> tuple[np.ndarray, np.ndarray]:
+    """A study's own pose grid: ``<section>.nx`` x ``<section>.ny`` poses over the
+    ``[workspace]`` extent, ends included, as x (m, shape (nx,)) and y (m, shape (ny,));
+    a count of 1 over an extent that is not a point is refused naming its key."""
+    w, own = cfg["workspace"], cfg[section]
+    counts = {}
+    for a in ("x", "y"):
+        n = KEYS[f"{section}.n{a}"].check(own[f"n{a}"])
+        if n == 1 and w[f"{a}_max"] != w[f"{a}_min"]:
+            raise ConfigError(f"{section}.n{a}", "must be >= 2 when the extent is not a point")
+        counts[f"n{a}"] = n
+    return workspace_axes({"workspace": {**w, **counts}})
+
+
 def linear_mass_ratios(cfg: dict) -> np.ndarray:
     """The mass ratios m_a / m_e of the linear study (dimensionless, shape
     (linear.n_mass_ratios,)), evenly spaced, end points included."""

@@ -268,17 +268,29 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("adaptive", "rule", STRING, choices=ADAPTIVE_RULES,
        doc="adaptive study: the closed-form tuning a controller applies at the local "
        "natural frequency (model/tunings.py)"),
+    _k("adaptive", "nx", INTEGER, "", 1, 200,
+       doc="adaptive study: pose grid, number of x values over the workspace extent (ends "
+       "included; 1 only when workspace.x_min = workspace.x_max)"),
+    _k("adaptive", "ny", INTEGER, "", 1, 200,
+       doc="adaptive study: pose grid, number of y values over the workspace extent (ends "
+       "included; 1 only when workspace.y_min = workspace.y_max)"),
+    _k("adaptive", "global_points", INTEGER, "", 0, 41,
+       doc="adaptive study: points per value (stiffness, damping; load resistance) of the "
+       "per-pose search's first, global grid (0: none, the polish starts at the rule)"),
+    _k("adaptive", "starts", INTEGER, "", 1, 20,
+       doc="adaptive study: best points of the global grid (the rule's values among them) "
+       "each polished"),
     _k("adaptive", "points", INTEGER, "", 2, 21,
        doc="adaptive study: points per value (stiffness, damping; load resistance) of each "
-       "per-pose search grid"),
+       "per-pose polishing grid"),
     _k("adaptive", "rounds", INTEGER, "", 0, 20,
-       doc="adaptive study: per-pose search grids, each around the best point so far (0: the "
-       "rule only)"),
+       doc="adaptive study: polishing grids per start, each one step of the previous grid "
+       "around its best point (0: no polish)"),
     _k("adaptive", "stiffness_span", NUMBER, "", 0.0, 10.0, lo_open=True,
-       doc="adaptive study: the first grid spans the rule's stiffness times / divided by 1 + "
+       doc="adaptive study: the global grid spans the rule's stiffness times / divided by 1 + "
        "stiffness_span"),
     _k("adaptive", "damping_span", NUMBER, "", 0.0, 100.0, lo_open=True,
-       doc="adaptive study: the first grid spans the rule's damping (or load resistance) "
+       doc="adaptive study: the global grid spans the rule's damping (or load resistance) "
        "times / divided by 1 + damping_span"),
     _k("adaptive", "load_resistance_min", NUMBER, "ohm", 0.0, 1e9, lo_open=True,
        doc="adaptive study: smallest load resistance R_l of the scheduled electromagnetic TMD"),

@@ -3,13 +3,16 @@
 The platform's natural frequency changes over the workspace, so a TMD tuned at one
 pose is detuned at another; the robot knows its pose, so a TMD whose stiffness and
 damping (or an electromagnetic TMD's load resistance) follow it can stay tuned.  At a
-fixed TMD mass ``m_a`` (``tmd.mass``), over the ``[workspace]`` grid:
+fixed TMD mass ``m_a`` (``tmd.mass``), over the study's pose grid (``adaptive.nx`` x
+``adaptive.ny`` over the ``[workspace]`` extent):
 
 ``scheduled_optimum``
-    At each pose, the (k_a, b_a) of least settling time: a grid search in
-    ``(ln k_a, ln b_a)`` around the rule's values (``adaptive.points`` per value,
-    ``adaptive.rounds`` grids, each spanning one step of the previous one around the
-    best point so far), every pose's grid in one batch; the centre-tuned and robust
+    At each pose, the (k_a, b_a) of least settling time: a global grid in
+    ``(ln k_a, ln b_a)`` around the rule's values (``adaptive.global_points`` per
+    value), then its ``adaptive.starts`` best points polished (``adaptive.points`` per
+    value, ``adaptive.rounds`` grids, each spanning one step of the previous one around
+    the best point so far; :func:`pose_search`), every round of every pose in one
+    batch; the centre-tuned and robust
     designs compete at every pose (so the schedule is never worse than either, pose by
     pose).
 ``scheduled_rule``
@@ -28,8 +31,8 @@ fixed TMD mass ``m_a`` (``tmd.mass``), over the ``[workspace]`` grid:
     ``scheduled_optimum`` search there), everywhere.
 ``workspace_robust``
     The passive TMD of least worst settling time over the ``[optimize]`` pose grid
-    (:func:`~cdpr_tmd.studies.optimize.optimize_tmd`, mass fixed, the centre-tuned
-    design a seed), everywhere.
+    (:func:`~cdpr_tmd.studies.optimize.optimize_tmd`, mass fixed, seeded with the
+    centre-tuned design and every pose's optimum), everywhere.
 
 Every design and no TMD are then simulated at every pose of the grid (the values of a
 schedule at a pose are exactly those a schedule file gives there,
@@ -41,7 +44,8 @@ semi-active damper (the configured ``tmd.damping_min``, ``damping_max``, ``contr
 ``tmd.force_limit``), over the same grid; the average power each needs at the
 configured pose and at its worst pose: the active one ``int |F v| dt`` over the run
 divided by the settling time (W), the semi-active one the power its damper dissipates
-(it needs only its valve's control power, not modelled).
+(it needs only its valve's control power, not modelled); every simulation, these power
+runs too, is a batch of the study's backend.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.schedule import schedule_csv
 from cdpr_tmd.model.tunings import CLOSED_FORMS
+from cdpr_tmd.numerics.status import Status
 from cdpr_tmd.studies.optimize import Problem, optimize_tmd
 from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
@@ -71,6 +76,9 @@ SCHEDULE_FILES = {
 
 #: The controlled TMDs compared with the passive and scheduled ones (issue 18, part 4).
 CONTROLLED = ("semi_active", "active")
+#: The state of the controlled models holding their device's energy account (``e_device``,
+#: ``e_actuator``: the fifth, after z1, v1, z2, v2), J.
+ENERGY_STATE = 4
 
 #: What an adaptive results file holds (checked on every open).
 SCHEMA = Schema(
@@ -135,8 +143,20 @@ def pose_search(
     penalty: float,
     backend: Backend,
     progress: Callable[[int], None] | None = None,
+    *,
+    global_points: int = 0,
+    starts: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """At each of ``n`` poses independently, the values of least settling time.
+
+    The start is evaluated first; then (``global_points`` > 0) a global grid of
+    ``global_points`` per value over ``ln start +- half``; then ``rounds`` polishing
+    grids of ``points`` per value around each of the ``starts`` best points so far (the
+    global grid's best distinct points, the start among them), each spanning one step
+    of the previous grid on each side of that start's best point (the first: one step
+    of the global grid, or ``+- half`` without one). Every round of every pose is one
+    batch of ``backend``. With ``global_points = 0`` and ``starts = 1`` it is the plain
+    refinement of the start.
 
     Parameters
     ----------
@@ -149,10 +169,14 @@ def pose_search(
     log_bounds : (ndarray, ndarray), each shape (d,)
         The bounds of ``ln`` of each value (``-inf``, ``inf`` allowed).
     points, rounds : int
-        Grid points per value, grids.
+        Polishing grid points per value (>= 2), polishing grids.
     penalty : float
         The value of a response that does not settle (``solver.t_max``), s.
     backend : Backend
+    global_points : int
+        Points per value of the global grid (0: none).
+    starts : int
+        Polished points per pose (>= 1).
 
     Returns
     -------
@@ -165,34 +189,65 @@ def pose_search(
     n_simulations : int
     """
     n, d = start.shape
-    res = backend([make(p, start[p]) for p in range(n)], progress=progress)
-    start_time, best_f = _settling(res, penalty)
-    best, best_time = start.copy(), start_time.copy()
-    centre = np.log(start)
     lo_u, hi_u = log_bounds
+    res = backend([make(p, start[p]) for p in range(n)], progress=progress)
+    start_time, start_f = _settling(res, penalty)
+    n_sim = n
+    # The candidates of each pose: (n, S, d) in ln, their times and objective values.
+    cand_u, cand_v = np.log(start)[:, None, :], start[:, None, :].astype(float)
+    cand_t, cand_f = start_time[:, None], start_f[:, None]
     h = np.tile(np.asarray(half, dtype=float), (n, 1))
+    if global_points > 0:
+        c0 = np.log(start)
+        lo, hi = np.maximum(c0 - h, lo_u), np.minimum(c0 + h, hi_u)
+        u, v, t, f = _grid_round(make, lo, hi, global_points, penalty, backend, progress)
+        n_sim += u.shape[0] * u.shape[1]
+        cand_u = np.concatenate([cand_u, u], axis=1)
+        cand_v = np.concatenate([cand_v, v], axis=1)
+        cand_t = np.concatenate([cand_t, t], axis=1)
+        cand_f = np.concatenate([cand_f, f], axis=1)
+        h = (hi - lo) / (global_points - 1)
+    # The starts: the best candidates (a stable sort: the rule's values first on a tie).
+    order = np.argsort(cand_f, axis=1, kind="stable")[:, : max(1, min(starts, cand_f.shape[1]))]
+    rows = np.arange(n)[:, None]
+    centre = cand_u[rows, order]  # (n, S, d)
+    best_v = cand_v[rows, order]  # the values simulated (exactly)
+    best_f = cand_f[rows, order]  # (n, S)
+    best_t = cand_t[rows, order]
+    ns = centre.shape[1]
+    h = np.repeat(h[:, None, :], ns, axis=1)
+    for _ in range(rounds):
+        lo = np.maximum(centre - h, lo_u).reshape(n * ns, d)
+        hi = np.minimum(centre + h, hi_u).reshape(n * ns, d)
+        u, v, t, f = _grid_round(lambda q, x: make(q // ns, x), lo, hi, points, penalty,
+                                 backend, progress)  # fmt: skip
+        n_sim += u.shape[0] * u.shape[1]
+        j = np.argmin(f, axis=1)
+        k = np.arange(n * ns)
+        fj, tj = f[k, j].reshape(n, ns), t[k, j].reshape(n, ns)
+        uj, vj = u[k, j].reshape(n, ns, d), v[k, j].reshape(n, ns, d)
+        better = fj < best_f
+        centre[better], best_t[better], best_f[better] = uj[better], tj[better], fj[better]
+        best_v[better] = vj[better]
+        h = ((hi - lo) / (points - 1)).reshape(n, ns, d)
+    s = np.argmin(best_f, axis=1)  # the first start on a tie
+    return best_v[np.arange(n), s], best_t[np.arange(n), s], start_time, n_sim
+
+
+def _grid_round(make, lo, hi, points, penalty, backend, progress):
+    """One batch: a grid of ``points`` per value spanning ``[lo, hi]`` (m, d) in ``ln``
+    for each of ``m`` searches (``make(q, values)`` the case of search ``q``); returns
+    the grid ``u`` (m, G, d) in ``ln``, its values ``exp(u)`` as simulated, and their
+    times and objective values (m, G)."""
+    m, d = lo.shape
     axes = np.meshgrid(*([np.linspace(0.0, 1.0, points)] * d), indexing="ij")
     frac = np.stack([a.ravel() for a in axes], axis=1)  # (G, d)
-    n_sim = n
-    for _ in range(rounds):
-        lo = np.maximum(centre - h, lo_u)
-        hi = np.minimum(centre + h, hi_u)
-        u = lo[:, None, :] + (hi - lo)[:, None, :] * frac[None]  # (n, G, d)
-        v = np.exp(u)
-        res = backend([make(p, v[p, g]) for p in range(n) for g in range(frac.shape[0])],
-                      progress=progress)  # fmt: skip
-        n_sim += n * frac.shape[0]
-        t, f = _settling(res, penalty)
-        t, f = t.reshape(n, -1), f.reshape(n, -1)
-        j = np.argmin(f, axis=1)
-        fj = f[np.arange(n), j]
-        better = fj < best_f
-        best[better] = v[better, j[better]]
-        best_time[better] = t[better, j[better]]
-        best_f[better] = fj[better]
-        centre[better] = u[better, j[better]]
-        h = (hi - lo) / (points - 1)
-    return best, best_time, start_time, n_sim
+    u = lo[:, None, :] + (hi - lo)[:, None, :] * frac[None]
+    v = np.exp(u)
+    res = backend([make(q, v[q, g]) for q in range(m) for g in range(frac.shape[0])],
+                  progress=progress)  # fmt: skip
+    t, f = _settling(res, penalty)
+    return u, v, t.reshape(m, -1), f.reshape(m, -1)
 
 
 def run_adaptive_study(
@@ -203,6 +258,8 @@ def run_adaptive_study(
     rule: str,
     points: int,
     rounds: int,
+    global_points: int = 0,
+    starts: int = 1,
     stiffness_span: float,
     damping_span: float,
     load_resistance: tuple[float, float],
@@ -221,11 +278,13 @@ def run_adaptive_study(
     case : Case
         The configured case (its pose: the centre-tuned design's; its TMD mass, kg).
     xs, ys : ndarray
-        The workspace grid, m.
+        The pose grid, m.
     rule : str
         One of :data:`~cdpr_tmd.model.tunings.CLOSED_FORMS`.
     points, rounds : int
-        The per-pose search grids (:func:`pose_search`).
+        The per-pose search's polishing grids (:func:`pose_search`).
+    global_points, starts : int
+        Its global grid and polished starts (:func:`pose_search`).
     stiffness_span, damping_span : float
         The first grid spans each value times / divided by ``1 + span``.
     load_resistance : (lo, hi)
@@ -251,14 +310,19 @@ def run_adaptive_study(
     inf = np.full(2, np.inf)
     best, best_t, rule_t, n_sim = pose_search(
         lambda p, v: at[p].with_tmd(m, float(v[0]), float(v[1])), rules, half,
-        (-inf, inf), points, rounds, penalty, backend, progress)  # fmt: skip
+        (-inf, inf), points, rounds, penalty, backend, progress,
+        global_points=global_points, starts=starts)  # fmt: skip
     centre = np.array([m, *best[-1]])
     # The workspace-robust passive design (the centre-tuned one a seed).
     lo = np.array([m, robust["stiffness"][0], robust["damping"][0]])
     hi = np.array([m, robust["stiffness"][1], robust["damping"][1]])
     problem = Problem(mech, tuple(robust["poses"]), "worst", robust["metric"], lo, hi,
                       robust["max_stroke"])  # fmt: skip
-    r = optimize_tmd(problem, progress=progress, seeds=centre[None, :], backend=backend,
+    # Seeds: the centre-tuned design first, then every pose's optimum (the robust design
+    # is a compromise between them).
+    seeds = np.unique(np.column_stack([np.full(len(best), m), best]), axis=0)
+    seeds = np.concatenate([centre[None, :], seeds[~np.all(seeds == centre, axis=1)]])
+    r = optimize_tmd(problem, progress=progress, seeds=seeds, backend=backend,
                      **robust["budget"])  # fmt: skip
     n_sim += r.n_simulations
     grid = at[:-1]
@@ -278,7 +342,7 @@ def run_adaptive_study(
     rl, em_time, _, n_em = pose_search(
         lambda p, v: em_at[p].replace(tmd=dataclasses.replace(t_em, load_resistance=float(v[0]))),
         r_start, half[1:], (np.log([lo_r]), np.log([hi_r])), points, rounds, penalty,
-        backend, progress)  # fmt: skip
+        backend, progress, global_points=global_points, starts=starts)  # fmt: skip
     n_sim += n_em
     coil = t_em.force_constant**2 / (t_em.coil_resistance + rl[:, 0])
     # Its values as a passive mechanical TMD at each pose: one more candidate.
@@ -362,24 +426,21 @@ def controlled_case(case: Case, centre: np.ndarray, kind: str) -> Case:
 def controlled_designs(case, centre, grid, penalty, backend, progress):
     """The comparison's controlled TMDs (:data:`CONTROLLED`) over the grid's cases:
     settling times (2, n) s, average powers (2, 2) W at the configured pose and at each
-    one's worst pose (:func:`~cdpr_tmd.numerics.engine.simulate` of those four, for
-    the energy account at the end), and the simulation count."""
-    from cdpr_tmd.numerics.engine import simulate
-
+    one's worst pose (the energy account at the end of those four runs, one more batch
+    of ``backend``), and the simulation count."""
     bases = [controlled_case(case, centre, k) for k in CONTROLLED]
     res = backend([b.at_pose(c.x, c.y) for b in bases for c in grid], progress=progress)
     t, f = _settling(res, penalty)
     t, f = t.reshape(len(CONTROLLED), -1), f.reshape(len(CONTROLLED), -1)
-    power = np.full((len(CONTROLLED), 2), np.nan)
+    runs = []
     for q, b in enumerate(bases):
         worst = grid[int(np.argmax(f[q]))]
-        for w, c in enumerate((b, b.at_pose(worst.x, worst.y))):
-            r = simulate(c)
-            if r.settled and r.settling_time > 0.0:
-                power[q, w] = r.final_state[4] / r.settling_time
-    if progress is not None:
-        progress(4)
-    return t, power, t.size + 4
+        runs += [b, b.at_pose(worst.x, worst.y)]
+    r = backend(runs, progress=progress)
+    ok = (np.asarray(r.status) == Status.SETTLED.value) & (r.settling_time > 0.0)
+    energy = r.final_state[:, ENERGY_STATE]
+    power = np.where(ok, energy / np.where(ok, r.settling_time, 1.0), np.nan)
+    return t, power.reshape(len(CONTROLLED), 2), t.size + len(runs)
 
 
 def schedule_table(ds: xr.Dataset, design: str) -> str:
