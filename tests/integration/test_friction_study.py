@@ -123,6 +123,10 @@ def test_bad_key_is_refused_naming_it(item, key):
         load_config(None, overrides=[item])
 
 
-def test_a_tmd_without_friction_does_not_apply(case):
+def test_a_tmd_without_friction_or_a_load_does_not_apply(case):
     semi = case.replace(tmd=dataclasses.replace(case.tmd, kind="semi_active"))
     assert get_study("friction").applies(semi)[0] == "tmd.kind"
+    cfg = load_config(None, overrides=["excitation.kind=none", "excitation.impulse=0.0"])
+    from cdpr_tmd.config import case_from_config
+
+    assert get_study("friction").applies(case_from_config(cfg))[0] == "excitation.kind"

@@ -25,9 +25,9 @@ from cdpr_tmd.studies.friction import (
     STROKE_WINDOW,
     TMDS,
     corner_pose,
+    friction_cases,
     friction_key,
     run_friction_study,
-    study_tmds,
 )
 
 #: Labels of the TMDs and poses (figures, report).
@@ -68,12 +68,13 @@ def settings(r: Resolved) -> FrictionSettings:
     xs, ys = workspace_axes(r.raw)
     corner = corner_pose(r.case, (xs[0], xs[-1]), (ys[0], ys[-1]))
     v_eps = float(KEYS["friction.friction_velocity"].check(s["friction_velocity"]))
-    for base in study_tmds(r.case, v_eps):  # both TMDs valid at both poses
-        base.at_pose(*corner)
+    forces, impulses = _values(r.raw, "forces"), _values(r.raw, "impulses")
+    # Every TMD, pose and impulse at the largest force makes a valid case.
+    friction_cases(r.case, forces[-1:], impulses, [(r.case.x, r.case.y), corner], v_eps)
     return FrictionSettings(
         case=r.case,
-        forces=_values(r.raw, "forces"),
-        impulses=_values(r.raw, "impulses"),
+        forces=forces,
+        impulses=impulses,
         corner=corner,
         stick_stroke=float(KEYS["friction.stick_stroke"].check(s["stick_stroke"])),
         friction_velocity=v_eps,
@@ -180,6 +181,9 @@ def applies(case: Case) -> tuple[str, str] | None:
                             'study takes a "mechanical" or "electromagnetic" one')  # fmt: skip
     if not case.tmd.enabled:
         return "tmd.enabled", "the friction study takes the configured TMD's values; enable it"
+    if case.excitation.kind != "impulse":
+        return "excitation.kind", ('the friction study varies the impulse J: it needs '
+                                   f'excitation.kind = "impulse", not "{case.excitation.kind}"')  # fmt: skip
     return None
 
 
