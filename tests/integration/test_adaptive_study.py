@@ -119,6 +119,9 @@ def test_json_shape_and_em_schedule(study, tmp_path, capsys):
         ),
         (["adaptive.points=1"], "adaptive.points"),
         (["adaptive.rule=nope"], "adaptive.rule"),
+        (["adaptive.nx=1"], "adaptive.nx"),
+        (["adaptive.global_points=1"], "adaptive.global_points"),
+        (["adaptive.starts=0"], "adaptive.starts"),
         (["model.kind=linear"], "model.kind"),
     ],
 )
