@@ -87,6 +87,7 @@ nav:
       - Loads: loads.md
       - Uncertainty: uncertainty.md
       - Pose-scheduled TMDs: adaptive.md
+      - Friction in the TMD's guide: friction.md
   - Models:
       - Semi-active and active TMDs: semi_active.md
       - The 3-DOF platform: platform_3dof.md
