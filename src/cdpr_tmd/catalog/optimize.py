@@ -78,7 +78,7 @@ def check_metric(case: Case, metric: str) -> None:
             "optimize.metric",
             f'"{metric}" needs a response that settles, but the load acts until '
             "solver.t_max (excitation.duration = 0 with a harmonic force, or base.duration "
-            'with a harmonic frame motion): give it a duration, or use "rms"',
+            'with a harmonic frame motion): give it a duration, or use "rms" or "peak_frf"',
         )
     if metric == "rms":
         w0, w1 = metric_window(case)
@@ -88,6 +88,21 @@ def check_metric(case: Case, metric: str) -> None:
                 f'optimize.metric = "rms" needs a window: excitation.transient = {w0:g} s is '
                 f"not before the load's end, {w1:g} s",
             )
+
+
+def frf_fields(cfg: dict) -> dict:
+    """The :class:`~cdpr_tmd.studies.optimize.Problem` fields of ``optimize.metric =
+    "peak_frf"``: ``frf_level`` (``optimize.frf_level``, N) and ``frf_grid`` (the
+    ``[frequency]`` range, harmonics, step and point budget, checked: ConfigError naming
+    the key); empty for every other metric (whose problems, and study keys, it leaves
+    as they were)."""
+    if cfg["optimize"]["metric"] != "peak_frf":
+        return {}
+    from cdpr_tmd.catalog.frequency import grid_from_config
+    from cdpr_tmd.config.keys import KEYS
+
+    level = float(KEYS["optimize.frf_level"].check(cfg["optimize"]["frf_level"]))
+    return {"frf_level": level, "frf_grid": grid_from_config(cfg)}
 
 
 def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
@@ -125,6 +140,7 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
             raise ConfigError("optimize.tmd_count", "optimize.uncertainty takes designs of one "
                               f"TMD, got optimize.tmd_count = {n}")  # fmt: skip
         extra["scenarios"], extra["tmd_factors"] = uncertain_scenarios(cfg, case)
+    extra.update(frf_fields(cfg))
     return Problem(case, poses, objective, o["metric"], lo, hi, float(o["max_stroke"]),
                    n_tmds=n, max_total_mass=cap, **extra)  # fmt: skip
 
@@ -139,6 +155,22 @@ def uncertain_scenarios(cfg: dict, case: Case) -> tuple[tuple[Case, ...], np.nda
 
     dists, values, _ = draw(cfg, case)
     return design_scenarios(case, dists, values, "optimize.uncertainty")
+
+
+def peak_seeds(problem: Problem) -> np.ndarray | None:
+    """The seeds of a ``"peak_frf"`` search of one TMD: Den Hartog's tuning (the linear
+    H-infinity one, ``model/tunings.py``) at the box's largest mass, at the configured
+    pose's linearisation, clipped into the box (shape (1, 3)); so the search is never
+    worse than it (``optimize_tmd``'s seeds).  None for another metric or several
+    TMDs."""
+    if problem.metric != "peak_frf" or problem.n_tmds != 1:
+        return None
+    from cdpr_tmd.model.tunings import den_hartog_tuning
+
+    lp = linear_parameters(problem.case.with_tmds(problem.case.tmds[:1]))
+    m = float(problem.hi[0])
+    t = den_hartog_tuning(lp.m_e, lp.k_e, m)
+    return np.clip(np.array([[m, t.stiffness, t.damping]]), problem.lo, problem.hi)
 
 
 def _search(cfg: dict, problem: Problem, update, log: SearchLog | None = None,
@@ -283,11 +315,12 @@ def run_optimize(
     created = utc_now() if log is None else log.created
     nominal = None
     if problem.scenarios:  # robust design: the nominal optimum first, a seed of the search
-        nominal = _search(cfg, problem_from_config(cfg, "pose"), progress, log, backend)
+        p_nom = problem_from_config(cfg, "pose")
+        nominal = _search(cfg, p_nom, progress, log, backend, seeds=peak_seeds(p_nom))
         result = _search(cfg, problem, progress, log, backend, seeds=nominal.tmd[None, :])
         n_sim = nominal.n_simulations + result.n_simulations
     else:
-        result = _search(cfg, problem, progress, log, backend)
+        result = _search(cfg, problem, progress, log, backend, seeds=peak_seeds(problem))
         n_sim = result.n_simulations
     unit = problem.unit  # of the objective: s, or m for the rms
     from cdpr_tmd.output.report import excitation_text
@@ -361,7 +394,8 @@ def run_optimize(
         tmds = []
         for obj in ("pose", "worst"):  # the order of DESIGNS
             if obj not in found:
-                r = _search(cfg, problem_from_config(cfg, obj), progress, log, backend)
+                p_obj = problem_from_config(cfg, obj)
+                r = _search(cfg, p_obj, progress, log, backend, seeds=peak_seeds(p_obj))
                 n_sim += r.n_simulations
                 found[obj] = r
             tmds.append(found[obj].tmd)
@@ -665,18 +699,24 @@ def design_set(t: dict) -> str:
 
 def _lines(s: dict) -> list[str]:
     """What ``cdpr-tmd optimize`` prints."""
+    from cdpr_tmd.output.report import METRIC_WORDS
+
+    unit = " m" if s["metric"] in ("rms", "peak_frf") else " s"
     lines = [
-        f"optimize: objective {s['objective']} ({s['metric']} time), {s['n_simulations']} "
+        f"optimize: objective {s['objective']} "
+        f"({METRIC_WORDS.get(s['metric'], s['metric'] + ' time')}), {s['n_simulations']} "
         f"simulations in {s['elapsed_s']:.2f} s",
         f"optimum       : {design_set(s['tmd'])}",
         f"settling time : {fmt(s['settling_time'], ' s')} at the configured pose "
-        f"(objective {fmt(s['objective_value'], ' s')}); stroke {fmt(s['stroke'], ' m')}"
+        f"(objective {fmt(s['objective_value'], unit)}); stroke {fmt(s['stroke'], ' m')}"
         + ("" if s["stroke_ok"] else " (above optimize.max_stroke)"),
     ]
     for name, c in s["comparison"].items():
         lines.append(f"  {name:13s} m_a {_values(c['mass'])} kg, k_a {_values(c['stiffness'])} "
                      f"N/m, b_a {_values(c['damping'])} N s/m: "
-                     f"{fmt(c['settling_time'], ' s', 4)}")  # fmt: skip
+                     f"{fmt(c['settling_time'], ' s', 4)}"
+                     + ("" if s["metric"] == "settling" else
+                        f", objective {fmt(c['objective'], unit, 5)}"))  # fmt: skip
     if "uncertainty" in s:
         u = s["uncertainty"]
         for name, d in u["designs"].items():

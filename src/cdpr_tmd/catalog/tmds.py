@@ -72,7 +72,7 @@ def search_settings(raw, case: Case) -> dict:
     for x, y in poses:
         case.at_pose(x, y)
     lo, hi = optimize_bounds(raw)
-    return {
+    out = {
         "poses": poses,
         "stiffness": (float(lo[1]), float(hi[1])),
         "damping": (float(lo[2]), float(hi[2])),
@@ -80,6 +80,12 @@ def search_settings(raw, case: Case) -> dict:
         "metric": str(o["metric"]),
         "budget": {k: o[k] for k in BUDGET_KEYS},
     }
+    from cdpr_tmd.catalog.optimize import frf_fields
+
+    frf = frf_fields(raw)  # only for "peak_frf": the other metrics' keys stay as they were
+    if frf:
+        out["frf"] = frf
+    return out
 
 
 def settings(r: Resolved) -> TMDsSettings:

@@ -107,8 +107,10 @@ def _optimum(r: Resolved, dists) -> tuple[Problem, dict]:
     check_design_relative(dists, "uncertainty.compare_optimum")
     o = r.raw["optimize"]
     lo, hi = optimize_bounds(r.raw)
+    from cdpr_tmd.catalog.optimize import frf_fields
+
     problem = Problem(r.case, ((r.case.x, r.case.y),), "pose", o["metric"], lo, hi,
-                      float(o["max_stroke"]))  # fmt: skip
+                      float(o["max_stroke"]), **frf_fields(r.raw))  # fmt: skip
     names = ("popsize", "generations", "seed", "polish_points", "polish_rounds", "polish_span",
              "candidates")  # fmt: skip
     return problem, {n: o[n] for n in names}

@@ -59,8 +59,9 @@ DEFAULT_MAX_SIMULATIONS = 1_000_000
 OPTIMIZE_OBJECTIVES = ("pose", "mean", "worst", "p90", "mean_plus_std", "quantile", "chance")
 #: The metrics of ``optimize.metric``: the settling time, the certified time (an
 #: upper bound of it, continuous in the parameters), the settling time after the
-#: configured load ends, or the root mean square of z1 under it (docs/loads.md).
-OPTIMIZE_METRICS = ("settling", "certified", "residual_settling", "rms")
+#: configured load ends, the root mean square of z1 under it (docs/loads.md), or the
+#: peak of the nonlinear FRF at ``optimize.frf_level`` (docs/frequency.md).
+OPTIMIZE_METRICS = ("settling", "certified", "residual_settling", "rms", "peak_frf")
 
 
 def _k(section: str, name: str, kind: str, unit: str = "", lo=None, hi=None, **kw) -> Key:
@@ -215,8 +216,13 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize: chance objective, the smallest P(T <= uncertainty.settling_spec)"),
     _k("optimize", "metric", STRING, choices=OPTIMIZE_METRICS,
        doc="optimize: settling time (the paper's), certified time (its continuous upper "
-       "bound), residual_settling (the settling time after the configured load ends) or rms "
-       "(of z1 under the configured load, m; docs/loads.md)"),
+       "bound), residual_settling (the settling time after the configured load ends), rms "
+       "(of z1 under the configured load, m; docs/loads.md) or peak_frf (the largest "
+       "amplitude of z1 on the nonlinear FRF at optimize.frf_level, m; docs/frequency.md)"),
+    _k("optimize", "frf_level", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="optimize: peak_frf metric, the force amplitude F of the harmonic force whose "
+       "nonlinear FRF's peak is minimised (the curve over the [frequency] range, harmonics, "
+       "step and max_points)"),
     _k("optimize", "max_mass_ratio", NUMBER, "", 0.0, 1.0, lo_open=True,
        doc="optimize: largest TMD mass ratio m_a / m_e"),
     _k("optimize", "max_stroke", NUMBER, "m", 0.0, 1e3, lo_open=True,

@@ -402,7 +402,7 @@ def _tangent(RX: np.ndarray, Rw: np.ndarray, S: np.ndarray, wref: float, prev: n
 
 def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_end: float,
                        *, step: float = 0.02, max_points: int = 500, state: int = 0,
-                       stability_tol: float = 1e-6) -> FrequencyCurve:  # fmt: skip
+                       stability_tol: float = 1e-6, stability: bool = True) -> FrequencyCurve:  # fmt: skip
     """The frequency response of ``prob`` from ``frequency_start`` to ``frequency_end``
     (Hz, increasing) by pseudo-arclength continuation.
 
@@ -422,6 +422,10 @@ def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_
         A point is unstable when a Floquet exponent's real part exceeds
         ``stability_tol * omega`` (1/s; the margin absorbs the round-off of undamped
         modes).
+    stability : bool
+        Hill's method at every point (False: none, about a third less work per point;
+        ``stable`` is then False and ``floquet`` empty at every point, for a caller that
+        needs only the amplitudes, such as a peak).
 
     Returns
     -------
@@ -454,11 +458,11 @@ def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_
     pts = []
 
     def record(X, w, RX):
-        lam = prob.floquet_exponents(RX)
+        lam = prob.floquet_exponents(RX) if stability else np.zeros(0, dtype=complex)
         full = np.zeros((2 * H + 1, prob.n))
         full[:, prob.active] = X
         pts.append((w / (2 * np.pi), prob.amplitude(X, state),
-                    bool(np.all(lam.real <= stability_tol * w)), full, lam))  # fmt: skip
+                    stability and bool(np.all(lam.real <= stability_tol * w)), full, lam))  # fmt: skip
 
     record(X, w, RX)
     prev = np.zeros(X.size + 1)

@@ -410,12 +410,13 @@ METRIC_WORDS = {
     "certified": "certified time",
     "residual_settling": "settling time after the load ends",
     "rms": "rms of z1 under the load (m)",
+    "peak_frf": "peak of the nonlinear FRF's amplitude of z1 (m)",
 }
 
 
 def _optimize_head(opt: dict) -> list[tuple]:
     t = opt["tmd"]
-    unit = "m" if opt["metric"] == "rms" else "s"
+    unit = "m" if opt["metric"] in ("rms", "peak_frf") else "s"
     head = ["Design", "m_a (kg)", "k_a (N/m)", "b_a (N s/m)", "mass ratio",
             "settling time (s)", "certified time (s)", f"objective '{opt['objective']}' ({unit})",
             "stroke (m)"]  # fmt: skip

@@ -257,7 +257,7 @@ def run_adaptive_study(
     lo = np.array([m, robust["stiffness"][0], robust["damping"][0]])
     hi = np.array([m, robust["stiffness"][1], robust["damping"][1]])
     problem = Problem(mech, tuple(robust["poses"]), "worst", robust["metric"], lo, hi,
-                      robust["max_stroke"])  # fmt: skip
+                      robust["max_stroke"], **robust.get("frf", {}))  # fmt: skip
     r = optimize_tmd(problem, progress=progress, seeds=centre[None, :], backend=backend,
                      **robust["budget"])  # fmt: skip
     n_sim += r.n_simulations

@@ -16,6 +16,7 @@ does not distribute it); ``n_simulations`` counts its periodic solutions.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -174,10 +175,10 @@ def watched_state(case: Case) -> int:
     return case.system.states.index("z1")
 
 
-def nonlinear_curve(case: Case, level: float, grid: FrequencyGrid):
+def nonlinear_curve(case: Case, level: float, grid: FrequencyGrid, *, stability: bool = True):
     """The nonlinear FRF of ``case`` at force amplitude ``level`` (N), by harmonic
     balance (:func:`~cdpr_tmd.numerics.harmonic_balance.continue_frequency`) on the
-    model's ``rhs_numpy``.
+    model's ``rhs_numpy`` (``stability``: Hill's method at each point).
 
     Raises
     ------
@@ -189,7 +190,7 @@ def nonlinear_curve(case: Case, level: float, grid: FrequencyGrid):
     try:
         return continue_frequency(prob, grid.frequency_start, grid.frequency_end,
                                   step=grid.step, max_points=grid.max_points,
-                                  state=watched_state(case))  # fmt: skip
+                                  state=watched_state(case), stability=stability)  # fmt: skip
     except RuntimeError as e:
         raise ConfigError(
             "frequency.frequency_start",
@@ -198,15 +199,67 @@ def nonlinear_curve(case: Case, level: float, grid: FrequencyGrid):
         ) from None
 
 
+def curve_peak(frequency_hz: np.ndarray, amplitude: np.ndarray) -> tuple[float, float]:
+    """The largest amplitude of a continued curve and its frequency, refined between its
+    points: the vertex of the parabola in frequency through the largest point and its
+    two neighbours, where the frequency is monotone over them and the parabola opens
+    downwards with its vertex between them (a smooth peak); otherwise (an end of the
+    curve, a fold between the neighbours) the largest point as it is.
+
+    Parameters
+    ----------
+    frequency_hz, amplitude : ndarray, shape (p,)
+        The curve's points in order along it (Hz, and the amplitude's unit).
+
+    Returns
+    -------
+    (float, float)
+        The peak (the amplitude's unit) and its frequency (Hz).
+    """
+    f, a = np.asarray(frequency_hz, dtype=float), np.asarray(amplitude, dtype=float)
+    k = int(np.argmax(a))
+    if not 0 < k < a.size - 1:
+        return float(a[k]), float(f[k])
+    s, a3 = f[k - 1 : k + 2] - f[k], a[k - 1 : k + 2]
+    if not (s[0] < 0.0 < s[2] or s[0] > 0.0 > s[2]):
+        return float(a[k]), float(f[k])
+    ca = np.polyfit(s, a3, 2)
+    v = -ca[1] / (2.0 * ca[0]) if ca[0] < 0.0 else math.nan
+    if not min(s[0], s[2]) <= v <= max(s[0], s[2]):
+        return float(a[k]), float(f[k])
+    return max(float(np.polyval(ca, v)), float(a[k])), float(f[k] + v)
+
+
 def peak_frf(case: Case, level: float, grid: FrequencyGrid) -> tuple[float, float]:
     """The peak of the nonlinear FRF at force amplitude ``level`` (N): the largest |z1|
-    over a period (m) on the continued curve over the grid's range, and its frequency
-    (Hz) (at a fold the upper branch's end: H-infinity at an amplitude).  The building
-    block of an ``[optimize] metric = "peak_frf"`` (not wired there yet,
-    ``docs/frequency.md``)."""
-    cur = nonlinear_curve(case, level, grid)
-    k = int(np.argmax(cur.amplitude))
-    return float(cur.amplitude[k]), float(cur.frequency_hz[k])
+    over a period (m) on the continued curve over the grid's range, refined between the
+    curve's points (:func:`curve_peak`), and its frequency (Hz) (at a fold the upper
+    branch's top: H-infinity at an amplitude).  ``[optimize] metric = "peak_frf"``
+    (:func:`peak_frf_batch`).
+
+    Raises
+    ------
+    ConfigError
+        Key ``frequency.frequency_start`` when no periodic solution is found there.
+    """
+    cur = nonlinear_curve(case, level, grid, stability=False)
+    return curve_peak(cur.frequency_hz, cur.amplitude)
+
+
+def peak_frf_batch(cases: Sequence[Case], level: float, grid: FrequencyGrid) -> np.ndarray:
+    """:func:`peak_frf` of each case (m, shape (len(cases),)): NaN where no periodic
+    solution is found at the start frequency or the curve stops before
+    ``grid.frequency_end`` (its peak then unknown).  Each curve is continued in turn (the
+    continuation's steps are each curve's own); deterministic."""
+    out = np.full(len(cases), np.nan)
+    for i, c in enumerate(cases):
+        try:
+            cur = nonlinear_curve(c, level, grid, stability=False)
+        except ConfigError:
+            continue
+        if cur.complete:
+            out[i] = curve_peak(cur.frequency_hz, cur.amplitude)[0]
+    return out
 
 
 def run_frequency_study(

@@ -34,6 +34,7 @@ from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
 from cdpr_tmd.model.validity import tmd_strokes
 from cdpr_tmd.numerics.engine import BatchResult, simulate
+from cdpr_tmd.studies.frequency import FrequencyGrid
 from cdpr_tmd.studies.runner import LOCAL, Backend
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
 from cdpr_tmd.studies.store import Schema
@@ -66,9 +67,11 @@ class Problem:
         One of :data:`~cdpr_tmd.config.keys.OPTIMIZE_OBJECTIVES`.
     metric : str
         ``"settling"`` (the settling time, s), ``"certified"`` (the certified time, s),
-        ``"residual_settling"`` (the settling time after the configured load ends, s)
-        or ``"rms"`` (the root mean square of z1 under the configured load, m;
-        :func:`~cdpr_tmd.numerics.forced.rms_z1_batch`).
+        ``"residual_settling"`` (the settling time after the configured load ends, s),
+        ``"rms"`` (the root mean square of z1 under the configured load, m;
+        :func:`~cdpr_tmd.numerics.forced.rms_z1_batch`) or ``"peak_frf"`` (the peak of
+        the nonlinear FRF at ``frf_level`` over ``frf_grid``'s range, m;
+        :func:`~cdpr_tmd.studies.frequency.peak_frf_batch`).
     lo, hi : ndarray, shape (3,)
         Search box of (m_a kg, k_a N/m, b_a N s/m), all > 0; ``lo == hi`` fixes one.
     max_stroke : float
@@ -89,6 +92,12 @@ class Problem:
     risk, quantile, confidence, spec : float
         The ``mean_plus_std`` multiple, the ``quantile`` objective's quantile, and the
         ``chance`` objective's smallest P(T <= ``spec``) (``spec`` in s).
+    frf_level : float
+        ``"peak_frf"``: the harmonic force's amplitude F, N (> 0).
+    frf_grid : FrequencyGrid, optional
+        ``"peak_frf"``: the curve's frequency range (Hz), harmonics, step and point
+        budget (:class:`~cdpr_tmd.studies.frequency.FrequencyGrid`; its ``levels`` are
+        not used).
     """
 
     case: Case
@@ -106,6 +115,8 @@ class Problem:
     quantile: float = 0.9
     confidence: float = 0.9
     spec: float = math.inf
+    frf_level: float = 0.0
+    frf_grid: FrequencyGrid | None = None
 
     def __post_init__(self) -> None:
         if self.objective not in OPTIMIZE_OBJECTIVES:
@@ -121,6 +132,8 @@ class Problem:
             raise ValueError(f"n_tmds must be 1 to {MAX_TMDS}, got {self.n_tmds!r}")
         if not self.max_total_mass > 0.0:
             raise ValueError("max_total_mass must be > 0 kg")
+        if self.metric == "peak_frf" and not (self.frf_level > 0.0 and self.frf_grid is not None):
+            raise ValueError('metric "peak_frf" needs frf_level > 0 N and a frf_grid')
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
 
@@ -152,8 +165,8 @@ class Problem:
 
     @property
     def unit(self) -> str:
-        """The metric's unit: ``"m"`` for ``"rms"``, else ``"s"``."""
-        return "m" if self.metric == "rms" else "s"
+        """The metric's unit: ``"m"`` for ``"rms"`` and ``"peak_frf"``, else ``"s"``."""
+        return "m" if self.metric in AMPLITUDE_METRICS else "s"
 
     @property
     def mass_cap(self) -> float:
@@ -238,6 +251,8 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The metrics that are amplitudes (m), computed beside the engine's rows, not times.
+AMPLITUDE_METRICS = ("rms", "peak_frf")
 #: The excitations :func:`linear_stroke` takes as an impulse (a pulse: of its integral).
 PULSE_KINDS = ("impulse", "half_sine", "rectangular")
 #: Samples per period of the linear system's highest frequency (and of the load's) of
@@ -455,10 +470,10 @@ class Evaluator:
         tmd = np.atleast_2d(np.asarray(tmd, dtype=float))
         n, n_p = tmd.shape[0], len(self.cases)
         designs = self._designs(tmd)
-        if p.metric == "rms":  # the rms of each response beside the engine's rows
+        if p.metric in AMPLITUDE_METRICS:  # each one's amplitude beside the engine's rows
             got = self.log(tmd, lambda: np.column_stack(
-                [self.backend(designs).raw, _rms(self.backend, designs)]))  # fmt: skip
-            res, rms = BatchResult(got[:, :-1]), got[:, -1]
+                [self.backend(designs).raw, _amplitudes(p, self.backend, designs)]))  # fmt: skip
+            res, amp = BatchResult(got[:, :-1]), got[:, -1]
         else:
             res = BatchResult(self.log(tmd, lambda: self.backend(designs).raw))
         self.n_simulations += n * n_p
@@ -466,8 +481,8 @@ class Evaluator:
             self.progress(n * n_p)
         ts = res.settling_time.reshape(n, n_p)
         tc = res.certified_time.reshape(n, n_p)
-        if p.metric == "rms":
-            metric = rms.reshape(n, n_p)
+        if p.metric in AMPLITUDE_METRICS:
+            metric = amp.reshape(n, n_p)
         else:
             metric = metric_values(p, ts, tc)
         times = np.where(np.isfinite(metric), metric, p.penalty)
@@ -484,7 +499,8 @@ def metric_values(problem: Problem, ts: np.ndarray, tc: np.ndarray) -> np.ndarra
     """The problem's metric from the settling times ``ts`` and certified times ``tc``
     (s, any shape; NaN where not settled): ``ts``, ``tc``, or for ``"residual_settling"``
     the settling time after the load (and the frame's motion) ends, ``max(0, ts - end)``
-    (``docs/loads.md``).  ``"rms"`` is sampled, not derived (:func:`_rms`)."""
+    (``docs/loads.md``).  ``"rms"`` and ``"peak_frf"`` are computed, not derived
+    (:func:`_amplitudes`)."""
     if problem.metric == "certified":
         return tc
     if problem.metric == "residual_settling":
@@ -494,15 +510,25 @@ def metric_values(problem: Problem, ts: np.ndarray, tc: np.ndarray) -> np.ndarra
     return ts
 
 
-def _rms(backend: Backend, cases: list[Case]) -> np.ndarray:
-    """The rms of z1 of each case (m; :func:`~cdpr_tmd.numerics.forced.rms_z1_batch`),
-    on ``backend``'s executor in chunks of its chunk size when it has one."""
-    from cdpr_tmd.numerics.forced import rms_z1_batch
+def _amplitudes(problem: Problem, backend: Backend, cases: list[Case]) -> np.ndarray:
+    """The amplitude metric of each case (m, shape (len(cases),)): the rms of z1
+    (:func:`~cdpr_tmd.numerics.forced.rms_z1_batch`) or the nonlinear FRF's peak at
+    ``problem.frf_level`` (:func:`~cdpr_tmd.studies.frequency.peak_frf_batch`, NaN where
+    the curve fails), on ``backend``'s executor in chunks of its chunk size when it has
+    one (the whole population at once: a cluster continues its curves in parallel)."""
+    from functools import partial
 
+    from cdpr_tmd.numerics.forced import rms_z1_batch
+    from cdpr_tmd.studies.frequency import peak_frf_batch
+
+    if problem.metric == "peak_frf":
+        fn = partial(peak_frf_batch, level=problem.frf_level, grid=problem.frf_grid)
+    else:
+        fn = rms_z1_batch
     if backend.executor is None:
-        return rms_z1_batch(cases)
+        return fn(cases)
     size = max(1, int(backend.chunk_size))
-    futures = [backend.executor.submit(rms_z1_batch, cases[i : i + size])
+    futures = [backend.executor.submit(fn, cases[i : i + size])
                for i in range(0, len(cases), size)]  # fmt: skip
     return np.concatenate([np.asarray(f.result(), dtype=float) for f in futures])
 

@@ -81,6 +81,7 @@ def run_several_tmds_study(
     max_stroke: float,
     metric: str = "settling",
     budget: dict | None = None,
+    frf: dict | None = None,
     key: str = "",
     config_toml: str = "",
     created: str = "",
@@ -109,6 +110,8 @@ def run_several_tmds_study(
     budget : dict, optional
         Keyword arguments of :func:`~cdpr_tmd.studies.optimize.optimize_tmd`
         (``popsize``, ``generations``, ``seed``, ``polish_points``, ...).
+    frf : dict, optional
+        ``metric = "peak_frf"``: the problem's ``frf_level`` (N) and ``frf_grid``.
     key : str
         The study key (:func:`several_tmds_key`) written into the dataset.
     progress : callable, optional
@@ -132,7 +135,9 @@ def run_several_tmds_study(
                            ("two_robust", 2, half, designs["two_den_hartog"])):  # fmt: skip
         lo = np.array([m, stiffness[0], damping[0]])
         hi = np.array([m, stiffness[1], damping[1]])
-        problem = Problem(case, poses, "worst", metric, lo, hi, max_stroke, n_tmds=n)
+        problem = Problem(
+            case, poses, "worst", metric, lo, hi, max_stroke, n_tmds=n, **(frf or {})
+        )
         # The Den Hartog design of as many TMDs competes: never worse than it.
         r = optimize_tmd(problem, progress=progress, seeds=dh[None, :], backend=backend,
                          **budget)  # fmt: skip
