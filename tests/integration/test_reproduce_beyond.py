@@ -34,10 +34,14 @@ SMALL = [
     "platform3dof.n_samples=1501",
     "rigidbody.nx=2", "rigidbody.ny=2", "rigidbody.t_max=40",
     "uncertainty.samples=64",
+    "loads.random_duration=3", "loads.frf_levels=0.02", "frequency.harmonics=1",
+    "frequency.frequency_start=2.0", "frequency.frequency_end=3.5", "loads.frf_step=0.2",
 ]  # fmt: skip
-STUDIES = ("electromagnetic", "platform3dof", "pretension", "rigidbody", "tmds", "uncertainty")
+STUDIES = ("electromagnetic", "loads", "platform3dof", "pretension", "rigidbody", "tmds",
+           "uncertainty")  # fmt: skip
 HEADINGS = {
     "electromagnetic": "### Electromagnetic TMD: settling time and harvested energy",
+    "loads": "### Loads beyond the impulse",
     "platform3dof": "### The 3-DOF translational platform against the 1-DOF model",
     "pretension": "### Cable pretension against a TMD",
     "rigidbody": "### The platform as a rigid body against the 1-DOF model",
@@ -84,6 +88,7 @@ def test_the_report_has_one_subsection_per_study(run, first):
     assert md.index("## Models beyond the paper") > md.index("## Figures")
     assert set(s["beyond"]) == set(STUDIES)
     for study, doc in (("electromagnetic", "docs/electromagnetic.md"),
+                       ("loads", "docs/loads.md"),
                        ("platform3dof", "docs/platform_3dof.md"),
                        ("pretension", "docs/pretension.md"),
                        ("rigidbody", "docs/rigid_body.md"),
@@ -137,6 +142,17 @@ def test_the_numbers_are_those_of_the_results_files(run, first):
         line = next(li for li in sec.splitlines() if li.startswith(f"| {r['pretension']:.4g} |"))
         for v in cells:
             assert f"| {v:.4g} |" in line, (r["pretension"], v)
+    # Loads: every design's row of its file's numbers.
+    from cdpr_tmd.catalog.loads import DESIGN_NAMES, summary_from_dataset
+
+    lo = summary_from_dataset(open_results(run / "loads.nc", "loads"))
+    assert lo["designs"] == first["summary"]["beyond"]["loads"]["designs"]
+    sec = _section(md, "loads")
+    for name, d in lo["designs"].items():
+        line = next(li for li in sec.splitlines() if li.startswith(f"| {DESIGN_NAMES[name]} |"))
+        for v in (d["residual_settling_time"], 1e3 * d["rms_z1"], 1e3 * d["peak_frf"][0],
+                  d["transmissibility_peak"]):  # fmt: skip
+            assert f"| {v:.4g} |" in line, (name, v)
 
 
 @pytest.mark.slow
@@ -195,9 +211,9 @@ def test_a_study_that_does_not_apply_is_skipped_and_said_why():
 
     assert not_applicable(load_config()) == {}
     em = not_applicable(load_config(overrides=["tmd.kind=electromagnetic"]))
-    assert set(em) == {"platform3dof", "rigidbody", "tmds"}
+    assert set(em) == {"loads", "platform3dof", "rigidbody", "tmds"}
     two = not_applicable(load_config(overrides=["tmd.2.mass=0.02"]))
-    assert set(two) == {"electromagnetic", "platform3dof", "pretension"}
+    assert set(two) == {"electromagnetic", "loads", "platform3dof", "pretension"}
     check_beyond(load_config(overrides=["tmd.2.mass=0.02"]))  # the skipped ones unchecked
     md = markdown(beyond_blocks({name: {"skipped": why} for name, why in two.items()}))
     for name, why in two.items():

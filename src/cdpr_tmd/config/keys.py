@@ -320,6 +320,29 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="frequency study: point budget of each nonlinear curve"),
     _k("frequency", "linear_points", INTEGER, "", 10, 100000,
        doc="frequency study: frequencies of the linear FRF (evenly spaced, ends included)"),
+    _k("loads", "rectangular_force", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: force of the rectangular load (a push out of the plane)"),
+    _k("loads", "rectangular_duration", NUMBER, "s", 0.0, 1e4, lo_open=True,
+       doc="loads study: duration of the rectangular load (the residual settling time is "
+       "measured from its end)"),
+    _k("loads", "random_rms", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: root mean square of the band-limited random force"),
+    _k("loads", "random_frequency_low", NUMBER, "Hz", 0.0, 1e4, lo_open=True,
+       doc="loads study: lower edge of the random force's flat spectrum"),
+    _k("loads", "random_frequency_high", NUMBER, "Hz", 0.0, 1e4, lo_open=True,
+       doc="loads study: upper edge of the random force's flat spectrum (> "
+       "random_frequency_low)"),
+    _k("loads", "random_duration", NUMBER, "s", 0.0, 1e4, lo_open=True,
+       doc="loads study: length of the random force's record (the rms window; at most "
+       "solver.t_max)"),
+    _k("loads", "random_seed", INTEGER, "", 0, 2**63 - 1,
+       doc="loads study: seed of the random force's record"),
+    _k("loads", "frf_levels", NUMBER_OR_LIST, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: force amplitudes F of the nonlinear FRF peaks (over the [frequency] "
+       "range, with its harmonics and max_points)", list_doc="one number or a list of them"),
+    _k("loads", "frf_step", NUMBER, "", 0.0, 0.5, lo_open=True,
+       doc="loads study: largest continuation step of its FRF curves (in place of "
+       "frequency.step: half the points of the default 0.05, the peaks within 3e-4)"),
     _k("uncertainty", "samples", INTEGER, "", 2, 10**7,
        doc="uncertainty: Monte Carlo samples (each one simulation; sobol keeps its balance "
        "at a power of two)"),

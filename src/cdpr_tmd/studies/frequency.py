@@ -246,20 +246,22 @@ def peak_frf(case: Case, level: float, grid: FrequencyGrid) -> tuple[float, floa
     return curve_peak(cur.frequency_hz, cur.amplitude)
 
 
-def peak_frf_batch(cases: Sequence[Case], level: float, grid: FrequencyGrid) -> np.ndarray:
-    """:func:`peak_frf` of each case (m, shape (len(cases),)): NaN where no periodic
+def peak_frf_batch(cases: Sequence[Case], level: float, grid: FrequencyGrid, *,
+                   with_frequency: bool = False) -> np.ndarray:  # fmt: skip
+    """:func:`peak_frf` of each case (m, shape (len(cases),); with ``with_frequency``,
+    shape (len(cases), 2): the peak and its frequency, Hz): NaN where no periodic
     solution is found at the start frequency or the curve stops before
-    ``grid.frequency_end`` (its peak then unknown).  Each curve is continued in turn (the
-    continuation's steps are each curve's own); deterministic."""
-    out = np.full(len(cases), np.nan)
+    ``grid.frequency_end`` (its peak then unknown).  Each curve is continued in turn
+    (the continuation's steps are each curve's own); deterministic."""
+    out = np.full((len(cases), 2), np.nan)
     for i, c in enumerate(cases):
         try:
             cur = nonlinear_curve(c, level, grid, stability=False)
         except ConfigError:
             continue
         if cur.complete:
-            out[i] = curve_peak(cur.frequency_hz, cur.amplitude)[0]
-    return out
+            out[i] = curve_peak(cur.frequency_hz, cur.amplitude)
+    return out if with_frequency else out[:, 0].copy()
 
 
 def run_frequency_study(

@@ -515,7 +515,8 @@ def _amplitudes(problem: Problem, backend: Backend, cases: list[Case]) -> np.nda
     (:func:`~cdpr_tmd.numerics.forced.rms_z1_batch`) or the nonlinear FRF's peak at
     ``problem.frf_level`` (:func:`~cdpr_tmd.studies.frequency.peak_frf_batch`, NaN where
     the curve fails), on ``backend``'s executor in chunks of its chunk size when it has
-    one (the whole population at once: a cluster continues its curves in parallel)."""
+    one (:meth:`~cdpr_tmd.studies.runner.Backend.map`: the whole population at once, so
+    a cluster continues its curves in parallel)."""
     from functools import partial
 
     from cdpr_tmd.numerics.forced import rms_z1_batch
@@ -525,12 +526,7 @@ def _amplitudes(problem: Problem, backend: Backend, cases: list[Case]) -> np.nda
         fn = partial(peak_frf_batch, level=problem.frf_level, grid=problem.frf_grid)
     else:
         fn = rms_z1_batch
-    if backend.executor is None:
-        return fn(cases)
-    size = max(1, int(backend.chunk_size))
-    futures = [backend.executor.submit(fn, cases[i : i + size])
-               for i in range(0, len(cases), size)]  # fmt: skip
-    return np.concatenate([np.asarray(f.result(), dtype=float) for f in futures])
+    return backend.map(fn, cases)
 
 
 def _to_tmd(problem: Problem, u: np.ndarray) -> np.ndarray:

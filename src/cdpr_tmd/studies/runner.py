@@ -499,6 +499,21 @@ class Backend:
             cases, executor=self.executor, chunk_size=self.chunk_size, progress=progress
         )
 
+    def map(self, fn: Callable[[list[Case]], np.ndarray], cases: Sequence[Case]) -> np.ndarray:
+        """``fn(cases)`` (one value, or one row, per case: e.g. the rms of each
+        response), here, or on the executor in chunks of ``chunk_size`` (one task each,
+        submitted together; ``fn`` pickled by reference), concatenated in order along
+        the first axis: shape (len(cases), ...)."""
+        cases = list(cases)
+        if self.executor is None:
+            return np.asarray(fn(cases), dtype=float)
+        size = max(1, int(self.chunk_size))
+        futures = [self.executor.submit(fn, cases[i : i + size])
+                   for i in range(0, len(cases), size)]  # fmt: skip
+        if not futures:
+            return np.zeros(0)
+        return np.concatenate([np.asarray(f.result(), dtype=float) for f in futures])
+
 
 #: Run here, compiled over every core.
 LOCAL = Backend()
