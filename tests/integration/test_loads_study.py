@@ -114,7 +114,8 @@ def test_designer_text_is_written_from_the_numbers(ds):
         (["loads.frf_levels=[0.02, -1]"], "loads.frf_levels"),
         (["loads.rectangular_force=0"], "loads.rectangular_force"),
         (["loads.frf_step=0.9"], "loads.frf_step"),
-        (["loads.random_frequency_high=9000", "solver.max_steps=1000"],
+        (["loads.random_frequency_high=9000", "loads.random_duration=0.5",
+          "solver.max_steps=1000"],
          "loads.random_frequency_high"),
     ],
 )  # fmt: skip

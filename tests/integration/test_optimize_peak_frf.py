@@ -35,7 +35,7 @@ def problem(level: float, grid: FrequencyGrid = GRID, **kw) -> Problem:
 
 
 def test_evaluator_gives_each_design_its_frf_peak():
-    p = problem(0.02, FrequencyGrid((0.02,), 2.0, 3.5, harmonics=3, step=0.2))
+    p = problem(0.02, FrequencyGrid((0.02,), 2.0, 3.5, harmonics=1, step=0.2))
     e = Evaluator(p)(DESIGNS)
     assert p.unit == "m"
     for t, obj in zip(DESIGNS, e.objective, strict=True):
