@@ -191,7 +191,7 @@ def _every_model():
 
     slow = {"nonlinear_em", "translational_3dof"}  # their rhs_numpy loops over the samples
     for kind in sorted(systems()):
-        if kind == "rigid_body":  # docs/frequency.md: its continuation stalls (not done)
+        if kind == "rigid_body":  # 18 states, a scalar rhs: its own test below
             continue
         marks = (pytest.mark.slow,) if kind in slow else ()
         yield pytest.param(kind, marks=marks, id=kind)
@@ -211,5 +211,95 @@ def test_every_model_at_a_small_force_is_its_linear_frf(kind):
         assert cur.complete
         rec = linear_frf(case, cur.frequency_hz)[f"receptance_{name}"]
         np.testing.assert_allclose(cur.amplitude, 1e-4 * rec, rtol=1e-3)
-        if kind != "translational_3dof":  # its undamped in-plane modes lie above H omega
-            assert cur.stable.all()
+        # translational_3dof's in-plane modes (27 Hz) lie above H omega: Hill's verdict of
+        # "unstable" is re-checked by the monodromy there (docs/frequency.md)
+        assert cur.stable.all()
+
+
+def _two_modes(t, y, fe):
+    """A slow damped mode (1 rad/s) driven by ``fe`` and a fast one (40 rad/s) coupled
+    to it: linear, so its Floquet multipliers are ``exp(lambda T)`` of its matrix."""
+    return np.array([y[1], fe - 0.05 * y[1] - y[0] + 0.3 * y[2],
+                     y[3], -1600.0 * y[2] - 0.8 * y[3] + 0.3 * y[0]])  # fmt: skip
+
+
+TWO_MODES = np.array([[0, 1, 0, 0], [-1, -0.05, 0.3, 0], [0, 0, 0, 1], [0.3, 0, -1600, -0.8]])
+
+
+def test_monodromy_of_a_linear_system_is_exp_of_its_matrix():
+    from scipy.linalg import expm
+
+    prob = PeriodicProblem(_two_modes, 4, 0.1, 3)
+    cur = continue_frequency(prob, 0.1, 0.3, step=0.3)
+    assert prob.fastest_mode() == pytest.approx(40.0, rel=1e-3)  # above H omega here
+    for j in (0, len(cur.frequency_hz) - 1):
+        w = 2 * np.pi * cur.frequency_hz[j]
+        mu = prob.monodromy_multipliers(cur.coefficients[j], w)
+        want = np.linalg.eigvals(expm(TWO_MODES * 2 * np.pi / w))
+        np.testing.assert_allclose(np.sort_complex(mu), np.sort_complex(want), atol=1e-7)
+    assert cur.stable.all()
+
+
+@pytest.mark.slow  # a five-harmonic curve and SciPy (2 s)
+def test_monodromy_of_the_duffing_unstable_branch_is_scipys():
+    # The middle branch of the Duffing response (H = 5): the multipliers of the
+    # variational equation along the harmonic-balance orbit, against SciPy's DOP853 on
+    # the same equation (x'' Jacobian -K - 3 ALPHA x^2), and Hill's verdict confirmed.
+    prob = PeriodicProblem(duffing, 2, F, 5)
+    cur = continue_frequency(prob, F0, F1, step=0.05)
+    j = int(np.flatnonzero(~cur.stable)[len(np.flatnonzero(~cur.stable)) // 2])
+    w = 2 * np.pi * cur.frequency_hz[j]
+    X = cur.coefficients[j]
+    mu = prob.monodromy_multipliers(X, w, steps=2048)
+    H = 5
+
+    def x_of(t):
+        k = np.arange(1, H + 1)
+        return X[0, 0] + X[1 : H + 1, 0] @ np.cos(k * w * t) + X[H + 1 :, 0] @ np.sin(k * w * t)
+
+    def var(t, p):
+        P = p.reshape(2, 2)
+        J = np.array([[0.0, 1.0], [-K - 3 * ALPHA * x_of(t) ** 2, -C]])
+        return (J @ P).ravel()
+
+    r = solve_ivp(var, (0, 2 * np.pi / w), np.eye(2).ravel(), method="DOP853", rtol=1e-11,
+                  atol=1e-13)  # fmt: skip
+    want = np.linalg.eigvals(r.y[:, -1].reshape(2, 2))
+    np.testing.assert_allclose(np.sort(np.abs(mu)), np.sort(np.abs(want)), rtol=1e-5)
+    assert np.abs(mu).max() > 1.0  # unstable, as Hill says
+
+
+@pytest.mark.slow  # 18 states, a scalar right-hand side: about 20 s
+def test_the_rigid_body_with_its_tmd_is_continued_and_stable():
+    # Its in-plane and tilt states are at rest on the orbit at the centre; with their
+    # finite-difference step at round-off's scale the continuation stalled after the
+    # first point (docs/frequency.md). Now: the whole range, its linearised receptance.
+    from cdpr_tmd.studies.frequency import linear_frf
+
+    case = Case.paper().replace(model="rigid_body")
+    s = case.system
+    cur = continue_frequency(PeriodicProblem(s.rhs_numpy(case), s.n_states, 1e-4, 1),
+                             2.0, 3.5, step=0.3, state=s.states.index("z1"))  # fmt: skip
+    assert cur.complete and cur.stable.all()
+    rec = linear_frf(case, cur.frequency_hz)["receptance_tmd"]
+    np.testing.assert_allclose(cur.amplitude, 1e-4 * rec, rtol=1e-5)
+
+
+def test_a_state_at_rest_gets_a_finite_difference_step_above_round_off():
+    # A fast mode (40 rad/s) not driven, so at rest on the orbit, whose force is a small
+    # difference of large terms (as the cables' balanced in-plane tensions are): with a
+    # step at round-off's scale its Jacobian was noise (Hill's matrix then invents
+    # instabilities, docs/frequency.md); with the floor it is exact.
+    def rest(t, y, fe):
+        return np.array([y[1], fe - 0.05 * y[1] - y[0] + 0.3 * y[2],
+                         y[3], (100.0 - 1600.0 * y[2] - 0.8 * y[3]) - 100.0])  # fmt: skip
+
+    prob = PeriodicProblem(rest, 4, 1e-6, 2)
+    cur = continue_frequency(prob, 0.1, 0.3, step=0.3)
+    assert np.all(cur.coefficients[:, :, 2:] == 0.0) and cur.stable.all()
+    assert np.all(prob.scale[2:] == prob.scale_floor[2:])  # at rest: the scale's floor
+    X = cur.coefficients[-1][:, prob.active]
+    _, RX, _ = prob.jacobian(X, 2 * np.pi * cur.frequency_hz[-1])
+    # the zeroth harmonic's block is -mean(J): rows / columns (harmonic, state)
+    np.testing.assert_allclose(-RX[2:4, 2:4], [[0.0, 1.0], [-1600.0, -0.8]], rtol=1e-6,
+                               atol=1e-9)  # fmt: skip

@@ -17,14 +17,18 @@ dy/dt`` with ``y`` of shape (n,).  The method:
   (n, N) returning (n, N), checked once against a loop), one by one otherwise;
 * the Jacobian ``dR/dX = omega D - P J(t) E``, assembled from the time-domain Jacobians
   ``J(t_j) = df/dy`` (forward differences at every sample at once: ``n + 1`` evaluations of
-  the ``N`` samples per Newton iteration);
+  the ``N`` samples per Newton iteration; a state at rest on the orbit gets a step of at
+  least :data:`FD_FLOOR`, not one at round-off's scale);
 * pseudo-arclength continuation over ``omega`` in scaled unknowns (each state by its
   current amplitude, floored; ``omega`` by the range: the steps are relative), a
   tangent predictor and a Newton corrector with step-size control, so that the curve
   follows the folds of a hardening response;
 * stability by Hill's method: the Floquet exponents are eigenvalues of ``-dR/dX``; of
   its ``(2 H + 1) n`` eigenvalues the ``n`` whose eigenvectors are centred on the zeroth
-  harmonic are kept, and a point is stable when all have a negative real part;
+  harmonic are kept, and a point is stable when all have a negative real part; a point
+  it marks unstable while a state is at rest on the orbit or a mode lies above
+  ``H omega`` is re-checked on the monodromy of the variational equation (exponential
+  midpoint rule);
 * the folds: where the tangent's frequency component changes sign.
 
 States the others do not depend on (energy accounts, a disabled TMD's states: their
@@ -47,6 +51,11 @@ NEWTON_TOL = 1e-10
 NEWTON_MAX = 12
 #: Samples per period on which the amplitude (the largest |y| over a period) is read.
 AMPLITUDE_SAMPLES = 512
+#: Steps per period of the monodromy re-check (:meth:`PeriodicProblem.monodromy_multipliers`).
+MONODROMY_STEPS = 256
+#: Smallest finite-difference step (the states' SI units) of the Jacobian of a state at
+#: rest on the orbit (:meth:`PeriodicProblem.jacobian`) and of the monodromy's.
+FD_FLOOR = 1e-9
 
 
 @dataclass(frozen=True)
@@ -141,6 +150,10 @@ class PeriodicProblem:
         self.active = self._active_states()
         self.na = int(self.active.size)
         self.scale = np.ones(self.na)
+        #: The scales' floors (``continue_frequency`` sets them): a state whose scale is
+        #: at its floor is at rest on the orbit, and its finite-difference step is at
+        #: least :data:`FD_FLOOR` (None: no floor).
+        self.scale_floor: np.ndarray | None = None
         self.evaluations = 0  # time samples evaluated
         C, N = 2 * b.harmonics + 1, b.samples
         # dF[c, d] = sum_j P[c, j] J_j E[j, d]: one matrix product with J's samples
@@ -216,6 +229,8 @@ class PeriodicProblem:
         t = b.tau / omega
         Y = self._full(Xa)
         h = FD_STEP * np.maximum(np.abs(Y[:, self.active]).max(axis=0), self.scale)
+        if self.scale_floor is not None:  # a state at rest: no step at round-off's scale
+            h = np.where(self.scale <= self.scale_floor, np.maximum(h, FD_FLOOR), h)
         # every perturbed state in one evaluation of (na + 1) N samples
         Ys = np.repeat(Y[None], na + 1, axis=0)
         for q, i in enumerate(self.active):
@@ -269,10 +284,8 @@ class PeriodicProblem:
         order = np.lexsort((np.abs(lam.imag), np.round(centroid, 6)))
         return lam[order[: self.na]]
 
-    def linear_guess(self, omega: np.ndarray) -> np.ndarray:
-        """The linearised response about y = 0 (first harmonic only): complex amplitudes
-        of every active state per frequency, shape (len(omega), n_active) (state units
-        per the force's cosine)."""
+    def _linearisation(self) -> tuple[np.ndarray, np.ndarray]:
+        """``df/dy`` (n, n) and ``df/dfe`` (n,) about y = 0, fe = 0 (forward differences)."""
         y0 = np.zeros((1, self.n))
         f0 = self._loop(np.zeros(1), y0, np.zeros(1))[0]
         J = np.zeros((self.n, self.n))
@@ -280,7 +293,63 @@ class PeriodicProblem:
             yp = y0.copy()
             yp[0, i] = 1e-7
             J[:, i] = (self._loop(np.zeros(1), yp, np.zeros(1))[0] - f0) / 1e-7
-        B = (self._loop(np.zeros(1), y0, np.ones(1))[0] - f0) * self.level
+        return J, self._loop(np.zeros(1), y0, np.ones(1))[0] - f0
+
+    def fastest_mode(self) -> float:
+        """The largest imaginary part of the linearisation's eigenvalues about y = 0
+        (rad/s): the fastest mode's frequency, cached.  Where it exceeds ``H omega``
+        Hill's truncated method is not to be trusted (:func:`continue_frequency` then
+        re-checks the points it marks unstable)."""
+        if not hasattr(self, "_fastest"):
+            J, _ = self._linearisation()
+            a = self.active
+            self._fastest = float(np.max(np.abs(np.linalg.eigvals(J[np.ix_(a, a)]).imag)))
+        return self._fastest
+
+    def monodromy_multipliers(self, Xa: np.ndarray, omega: float,
+                              steps: int = MONODROMY_STEPS) -> np.ndarray:  # fmt: skip
+        """The Floquet multipliers of the periodic solution ``Xa`` at ``omega`` (rad/s):
+        the eigenvalues of the monodromy matrix of the variational equation ``Phi' =
+        J(t) Phi`` over one period, ``J`` the time-domain Jacobian along the orbit
+        (central differences, :meth:`_time_jacobians`), integrated by the second-order
+        Magnus (exponential midpoint) rule on ``steps`` equal steps: exact for a constant
+        ``J``, unconditionally stable, so a fast, stiff mode needs no small step (only the
+        orbit's own variation sets it).  Shape (n_active,), complex."""
+        h = 2.0 * np.pi / omega / steps
+        tau = 2.0 * np.pi * (np.arange(steps) + 0.5) / steps  # the midpoints
+        steps_exp = _expm(h * self._time_jacobians(Xa, omega, tau))  # all steps at once
+        phi = np.eye(self.na)
+        for e in steps_exp:
+            phi = e @ phi
+        return np.linalg.eigvals(phi)
+
+    def _time_jacobians(self, Xa: np.ndarray, omega: float, tau: np.ndarray) -> np.ndarray:
+        """``df/dy`` of the active states along the orbit ``Xa`` at ``tau`` (rad):
+        shape (len(tau), n_active, n_active)."""
+        b = self.basis
+        m, na = tau.size, self.na
+        Y = np.zeros((m, self.n))
+        Y[:, self.active] = synthesis(b.harmonics, tau) @ Xa
+        fe = self.level * np.cos(tau)
+        # central differences, each state's step relative to its largest value on the
+        # orbit with an absolute floor (SI units): a state at rest on the orbit (an
+        # in-plane one at a symmetric pose) must not get a step at round-off's scale
+        h = np.maximum(FD_STEP * np.abs(Y[:, self.active]).max(axis=0), FD_FLOOR)
+        Ys = np.repeat(Y[None], 2 * na, axis=0)
+        for q, i in enumerate(self.active):
+            Ys[q, :, i] += h[q]
+            Ys[na + q, :, i] -= h[q]
+        Fs = self.samples_rhs(np.tile(tau / omega, 2 * na), Ys.reshape(-1, self.n),
+                              np.tile(fe, 2 * na)).reshape(2 * na, m, self.n)  # fmt: skip
+        Fs = Fs[:, :, self.active]
+        return ((Fs[:na] - Fs[na:]) / (2.0 * h[:, None, None])).transpose(1, 2, 0)
+
+    def linear_guess(self, omega: np.ndarray) -> np.ndarray:
+        """The linearised response about y = 0 (first harmonic only): complex amplitudes
+        of every active state per frequency, shape (len(omega), n_active) (state units
+        per the force's cosine)."""
+        J, B = self._linearisation()
+        B = B * self.level
         a = self.active
         Ja, Ba = J[np.ix_(a, a)], B[a]
         eye = np.eye(self.na)
@@ -381,6 +450,24 @@ def _start(prob: PeriodicProblem, X: np.ndarray, w0: float, wref: float, scales:
     return sol
 
 
+def _expm(A: np.ndarray) -> np.ndarray:
+    """The matrix exponential of each matrix of ``A`` (shape (k, n, n)): the Taylor series
+    to degree 16 of ``A / 2^s``, ``s`` the smallest making every 1-norm at most 1/2 (its
+    remainder below 1e-19), then ``s`` squarings; NumPy products only (a LAPACK call per
+    tiny matrix, as SciPy's ``expm`` makes, is slow under a threaded BLAS)."""
+    norm = float(np.abs(A).sum(axis=1).max()) if A.size else 0.0
+    sq = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    X = A / 2.0**sq
+    E = np.eye(A.shape[-1]) + X
+    term = X
+    for k in range(2, 17):
+        term = term @ X / k
+        E = E + term
+    for _ in range(sq):
+        E = E @ E
+    return E
+
+
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A x = b``; the least-squares solution of least norm when ``A`` is singular (a
     neutral direction: e.g. an undamped free motion that any offset of solves)."""
@@ -423,7 +510,10 @@ def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_
         ``stability_tol * omega`` (1/s; the margin absorbs the round-off of undamped
         modes).
     stability : bool
-        Hill's method at every point (False: none, about a third less work per point;
+        Hill's method at every point; where it says unstable while a state is at rest
+        on the orbit or the linearisation has a mode above ``H omega``, the monodromy
+        (:meth:`PeriodicProblem.monodromy_multipliers`) decides (``floquet`` keeps Hill's
+        exponents).  False: none (about a third less work per point;
         ``stable`` is then False and ``floquet`` empty at every point, for a caller that
         needs only the amplitudes, such as a peak).
 
@@ -442,6 +532,7 @@ def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_
     # rest, e.g. an in-plane one at a symmetric pose, must not magnify round-off)
     floor = 1e-6 * np.abs(prob.linear_guess(np.linspace(w0, w1, 400))).max(axis=0)
     floor = np.maximum(floor, max(floor.max(), 1e-300))
+    prob.scale_floor = floor
     H, na = prob.basis.harmonics, prob.na
 
     def scales(X):  # each state by its own amplitude: steps are relative
@@ -461,8 +552,16 @@ def continue_frequency(prob: PeriodicProblem, frequency_start: float, frequency_
         lam = prob.floquet_exponents(RX) if stability else np.zeros(0, dtype=complex)
         full = np.zeros((2 * H + 1, prob.n))
         full[:, prob.active] = X
-        pts.append((w / (2 * np.pi), prob.amplitude(X, state),
-                    stability and bool(np.all(lam.real <= stability_tol * w)), full, lam))  # fmt: skip
+        stable = stability and bool(np.all(lam.real <= stability_tol * w))
+        at_rest = bool(np.any(np.sqrt((X**2).sum(axis=0)) <= floor))
+        if stability and not stable and (at_rest or prob.fastest_mode() > H * w):
+            # a state at rest on the orbit (its finite-difference step in Hill's matrix at
+            # round-off's scale) or a mode above H omega (beyond the truncation): Hill's
+            # verdict of "unstable" is suspect, the monodromy of the variational equation
+            # decides (docs/frequency.md)
+            mu = prob.monodromy_multipliers(X, w)
+            stable = bool(np.all(np.abs(mu) <= np.exp(stability_tol * 2.0 * np.pi)))
+        pts.append((w / (2 * np.pi), prob.amplitude(X, state), stable, full, lam))
 
     record(X, w, RX)
     prev = np.zeros(X.size + 1)
