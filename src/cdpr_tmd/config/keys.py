@@ -59,8 +59,9 @@ DEFAULT_MAX_SIMULATIONS = 1_000_000
 OPTIMIZE_OBJECTIVES = ("pose", "mean", "worst", "p90", "mean_plus_std", "quantile", "chance")
 #: The metrics of ``optimize.metric``: the settling time, the certified time (an
 #: upper bound of it, continuous in the parameters), the settling time after the
-#: configured load ends, or the root mean square of z1 under it (docs/loads.md).
-OPTIMIZE_METRICS = ("settling", "certified", "residual_settling", "rms")
+#: configured load ends, the root mean square of z1 under it (docs/loads.md), or the
+#: peak of the nonlinear FRF at ``optimize.frf_level`` (docs/frequency.md).
+OPTIMIZE_METRICS = ("settling", "certified", "residual_settling", "rms", "peak_frf")
 
 
 def _k(section: str, name: str, kind: str, unit: str = "", lo=None, hi=None, **kw) -> Key:
@@ -215,8 +216,13 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="optimize: chance objective, the smallest P(T <= uncertainty.settling_spec)"),
     _k("optimize", "metric", STRING, choices=OPTIMIZE_METRICS,
        doc="optimize: settling time (the paper's), certified time (its continuous upper "
-       "bound), residual_settling (the settling time after the configured load ends) or rms "
-       "(of z1 under the configured load, m; docs/loads.md)"),
+       "bound), residual_settling (the settling time after the configured load ends), rms "
+       "(of z1 under the configured load, m; docs/loads.md) or peak_frf (the largest "
+       "amplitude of z1 on the nonlinear FRF at optimize.frf_level, m; docs/frequency.md)"),
+    _k("optimize", "frf_level", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="optimize: peak_frf metric, the force amplitude F of the harmonic force whose "
+       "nonlinear FRF's peak is minimised (the curve over the [frequency] range, harmonics, "
+       "step and max_points)"),
     _k("optimize", "max_mass_ratio", NUMBER, "", 0.0, 1.0, lo_open=True,
        doc="optimize: largest TMD mass ratio m_a / m_e"),
     _k("optimize", "max_stroke", NUMBER, "m", 0.0, 1e3, lo_open=True,
@@ -337,6 +343,29 @@ STUDY_KEYS: tuple[Key, ...] = (
        doc="frequency study: point budget of each nonlinear curve"),
     _k("frequency", "linear_points", INTEGER, "", 10, 100000,
        doc="frequency study: frequencies of the linear FRF (evenly spaced, ends included)"),
+    _k("loads", "rectangular_force", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: force of the rectangular load (a push out of the plane)"),
+    _k("loads", "rectangular_duration", NUMBER, "s", 0.0, 1e4, lo_open=True,
+       doc="loads study: duration of the rectangular load (the residual settling time is "
+       "measured from its end)"),
+    _k("loads", "random_rms", NUMBER, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: root mean square of the band-limited random force"),
+    _k("loads", "random_frequency_low", NUMBER, "Hz", 0.0, 1e4, lo_open=True,
+       doc="loads study: lower edge of the random force's flat spectrum"),
+    _k("loads", "random_frequency_high", NUMBER, "Hz", 0.0, 1e4, lo_open=True,
+       doc="loads study: upper edge of the random force's flat spectrum (> "
+       "random_frequency_low)"),
+    _k("loads", "random_duration", NUMBER, "s", 0.0, 1e4, lo_open=True,
+       doc="loads study: length of the random force's record (the rms window; at most "
+       "solver.t_max)"),
+    _k("loads", "random_seed", INTEGER, "", 0, 2**63 - 1,
+       doc="loads study: seed of the random force's record"),
+    _k("loads", "frf_levels", NUMBER_OR_LIST, "N", 0.0, 1e6, lo_open=True,
+       doc="loads study: force amplitudes F of the nonlinear FRF peaks (over the [frequency] "
+       "range, with its harmonics and max_points)", list_doc="one number or a list of them"),
+    _k("loads", "frf_step", NUMBER, "", 0.0, 0.5, lo_open=True,
+       doc="loads study: largest continuation step of its FRF curves (in place of "
+       "frequency.step: half the points of the default 0.05, the peaks within 3e-4)"),
     _k("uncertainty", "samples", INTEGER, "", 2, 10**7,
        doc="uncertainty: Monte Carlo samples (each one simulation; sobol keeps its balance "
        "at a power of two)"),

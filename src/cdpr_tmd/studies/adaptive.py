@@ -317,7 +317,7 @@ def run_adaptive_study(
     lo = np.array([m, robust["stiffness"][0], robust["damping"][0]])
     hi = np.array([m, robust["stiffness"][1], robust["damping"][1]])
     problem = Problem(mech, tuple(robust["poses"]), "worst", robust["metric"], lo, hi,
-                      robust["max_stroke"])  # fmt: skip
+                      robust["max_stroke"], **robust.get("frf", {}))  # fmt: skip
     # Seeds: the centre-tuned design first, then every pose's optimum (the robust design
     # is a compromise between them).
     seeds = np.unique(np.column_stack([np.full(len(best), m), best]), axis=0)
