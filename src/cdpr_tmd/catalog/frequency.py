@@ -275,3 +275,15 @@ STUDY = Study(
         "frequency.linear_points=50",
     ),
 )
+
+
+def frf_fields(cfg: dict) -> dict:
+    """The :class:`~cdpr_tmd.studies.optimize.Problem` fields of ``optimize.metric =
+    "peak_frf"``: ``frf_level`` (``optimize.frf_level``, N) and ``frf_grid`` (the
+    ``[frequency]`` range, harmonics, step and point budget, checked: ConfigError naming
+    the key); empty for every other metric (whose problems, and study keys, it leaves
+    as they were)."""
+    if cfg["optimize"]["metric"] != "peak_frf":
+        return {}
+    level = float(KEYS["optimize.frf_level"].check(cfg["optimize"]["frf_level"]))
+    return {"frf_level": level, "frf_grid": grid_from_config(cfg)}

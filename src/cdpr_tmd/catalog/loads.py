@@ -117,8 +117,8 @@ def grid_from_config(raw, case: Case) -> LoadsGrid:
 def settings(r: Resolved) -> LoadsSettings:
     """From ``[loads]``, ``[frequency]`` and ``[optimize]`` (the settling-time search: its
     box, budget and stroke limit, the configured pose, metric ``settling``)."""
+    from cdpr_tmd.catalog.optimize import problem_from_config
     from cdpr_tmd.config.grids import search_size
-    from cdpr_tmd.workflows.optimize import problem_from_config
 
     grid = grid_from_config(r.raw, r.case)
     cfg = dict(r.raw)

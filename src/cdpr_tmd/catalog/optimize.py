@@ -93,21 +93,6 @@ def check_metric(case: Case, metric: str) -> None:
             )
 
 
-def frf_fields(cfg: dict) -> dict:
-    """The :class:`~cdpr_tmd.studies.optimize.Problem` fields of ``optimize.metric =
-    "peak_frf"``: ``frf_level`` (``optimize.frf_level``, N) and ``frf_grid`` (the
-    ``[frequency]`` range, harmonics, step and point budget, checked: ConfigError naming
-    the key); empty for every other metric (whose problems, and study keys, it leaves
-    as they were)."""
-    if cfg["optimize"]["metric"] != "peak_frf":
-        return {}
-    from cdpr_tmd.catalog.frequency import grid_from_config
-    from cdpr_tmd.config.keys import KEYS
-
-    level = float(KEYS["optimize.frf_level"].check(cfg["optimize"]["frf_level"]))
-    return {"frf_level": level, "frf_grid": grid_from_config(cfg)}
-
-
 def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
     """The :class:`~cdpr_tmd.studies.optimize.Problem` of the ``[optimize]`` keys
     (``objective`` overrides ``optimize.objective``, and then the scenarios are the
@@ -143,6 +128,8 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
             raise ConfigError("optimize.tmd_count", "optimize.uncertainty takes designs of one "
                               f"TMD, got optimize.tmd_count = {n}")  # fmt: skip
         extra["scenarios"], extra["tmd_factors"] = uncertain_scenarios(cfg, case)
+    from cdpr_tmd.catalog.frequency import frf_fields
+
     extra.update(frf_fields(cfg))
     return Problem(case, poses, objective, o["metric"], lo, hi, float(o["max_stroke"]),
                    n_tmds=n, max_total_mass=cap, **extra)  # fmt: skip

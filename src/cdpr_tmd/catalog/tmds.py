@@ -80,7 +80,7 @@ def search_settings(raw, case: Case) -> dict:
         "metric": str(o["metric"]),
         "budget": {k: o[k] for k in BUDGET_KEYS},
     }
-    from cdpr_tmd.catalog.optimize import frf_fields
+    from cdpr_tmd.catalog.frequency import frf_fields
 
     frf = frf_fields(raw)  # only for "peak_frf": the other metrics' keys stay as they were
     if frf:

@@ -107,7 +107,7 @@ def _optimum(r: Resolved, dists) -> tuple[Problem, dict]:
     check_design_relative(dists, "uncertainty.compare_optimum")
     o = r.raw["optimize"]
     lo, hi = optimize_bounds(r.raw)
-    from cdpr_tmd.catalog.optimize import frf_fields
+    from cdpr_tmd.catalog.frequency import frf_fields
 
     problem = Problem(r.case, ((r.case.x, r.case.y),), "pose", o["metric"], lo, hi,
                       float(o["max_stroke"]), **frf_fields(r.raw))  # fmt: skip
