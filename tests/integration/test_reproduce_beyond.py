@@ -220,8 +220,14 @@ def test_a_study_that_does_not_apply_is_skipped_and_said_why():
     em = not_applicable(load_config(overrides=["tmd.kind=electromagnetic"]))
     assert set(em) == {"loads", "platform3dof", "rigidbody", "tmds"}
     two = not_applicable(load_config(overrides=["tmd.2.mass=0.02"]))
-    assert set(two) == {"adaptive", "electromagnetic", "friction", "loads", "platform3dof",
-                        "pretension"}
+    assert set(two) == {
+        "adaptive",
+        "electromagnetic",
+        "friction",
+        "loads",
+        "platform3dof",
+        "pretension",
+    }
     check_beyond(load_config(overrides=["tmd.2.mass=0.02"]))  # the skipped ones unchecked
     md = markdown(beyond_blocks({name: {"skipped": why} for name, why in two.items()}))
     for name, why in two.items():

@@ -75,11 +75,10 @@ def test_json_has_the_issues_shape(tmp_path, capsys):
         assert d["p_twice_nominal"] == np.mean(t <= 2 * ds.attrs[nom])
         assert d["nominal"] == pytest.approx(ds.attrs[nom])
     # Our optimum is the design `cdpr-tmd optimize` (objective pose) finds, bit for bit.
-    from cdpr_tmd.catalog.optimize import _search, problem_from_config
+    from cdpr_tmd.catalog.optimize import _search, _settings_of
 
-    cfg = load_config(overrides=SMALL, warn=None)
-    assert np.array_equal(_search(cfg, problem_from_config(cfg, "pose"), None).tmd,
-                          ds["optimum_tmd"].values)  # fmt: skip
+    st = _settings_of(load_config(overrides=SMALL, warn=None), objective="pose")
+    assert np.array_equal(_search(st, st.pose, None).tmd, ds["optimum_tmd"].values)
     # Our optimum under the samples: its TMD times each sample's tolerance factor.
     opt = ds["optimum_tmd"].values
     cases = [

@@ -28,9 +28,11 @@ from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
     DETUNING_FACTORS,
     OPTIMIZE_PARAMETERS,
-    check_optimize_limits,
+    check_optimize_size,
+    max_simulations,
     optimize_bounds,
     optimize_poses,
+    optimize_study_size,
     sweep_axes,
     workspace_axes,
 )
@@ -147,6 +149,128 @@ def uncertain_scenarios(cfg: dict, case: Case) -> tuple[tuple[Case, ...], np.nda
     return design_scenarios(case, dists, values, "optimize.uncertainty")
 
 
+#: The search's budget keys (``[optimize]``), as :func:`optimize_tmd` takes them.
+BUDGET_KEYS = ("popsize", "generations", "seed", "polish_points", "polish_rounds",
+               "polish_span", "candidates")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """The ``optimize`` study's inputs, resolved and checked once (:func:`optimize_settings`).
+
+    Attributes
+    ----------
+    case : Case
+        The configured case (the configured pose's; the TMD count of ``optimize.tmd_count``).
+    problem : Problem
+        The configured objective's problem (its scenarios: the poses, or the
+        ``[uncertainty]`` samples with ``optimize.uncertainty``), or the one of the
+        objective the settings were made for (``reproduce``: ``"pose"``).
+    pose : Problem
+        The same search at the configured pose alone (the robust study's first design;
+        the nominal optimum of a design under uncertainty).
+    grid_poses : tuple of (x, y)
+        The ``optimize`` pose grid (m): the ``"worst"`` objective's poses
+        (:meth:`problem_for`).
+    budget : mapping
+        :data:`BUDGET_KEYS` -> value (``optimize_tmd``'s keywords).
+    sweep_masses, sweep_stiffnesses : ndarray
+        The extended sweep's axes (kg, N/m): the grid optimum it is compared with.
+    xs, ys : ndarray
+        The ``[workspace]`` grid (m) of the robust study's maps.
+    bounds : tuple of ndarray
+        The search box ``(lo, hi)`` (kg, N/m, N s/m).
+    max_mass_ratio : float
+        ``optimize.max_mass_ratio``.
+    pareto_population, pareto_generations : int
+        NSGA-II's budget (``--pareto``).
+    pareto : bool
+        ``--pareto``.
+    size_parts : mapping
+        Simulations by part (:func:`~cdpr_tmd.config.grids.optimize_study_size`).
+    max_simulations : int
+        ``limits.max_simulations``.
+    toml : str
+        The configuration as TOML (provenance and study key).
+    """
+
+    case: Case
+    problem: Problem
+    pose: Problem
+    grid_poses: tuple[tuple[float, float], ...]
+    budget: Mapping[str, Any]
+    sweep_masses: np.ndarray
+    sweep_stiffnesses: np.ndarray
+    xs: np.ndarray
+    ys: np.ndarray
+    bounds: tuple[np.ndarray, np.ndarray]
+    max_mass_ratio: float
+    pareto_population: int
+    pareto_generations: int
+    pareto: bool
+    size_parts: Mapping[str, int]
+    max_simulations: int
+    toml: str
+
+    def problem_for(self, objective: str | None) -> Problem:
+        """The problem of ``objective`` (None: the one the settings were made for):
+        ``"pose"``, or ``"worst"`` over :attr:`grid_poses` (each pose checked to be
+        in the workspace, a ConfigError naming it otherwise)."""
+        if objective is None or (objective == self.problem.objective
+                                 and not self.problem.scenarios):  # fmt: skip
+            return self.problem
+        if objective == "pose":
+            return self.pose
+        if objective != "worst":
+            raise ValueError(f"objective {objective!r}: the settings hold pose and worst")
+        for x, y in self.grid_poses:
+            self.case.at_pose(x, y)  # refuses a grid that leaves the workspace
+        return dataclasses.replace(self.pose, poses=self.grid_poses, objective="worst")
+
+    def check_size(self, *, robust: bool) -> int:
+        """Its simulations for a run with or without the robust study, against the
+        limit (a ConfigError naming the keys); returns the count."""
+        return check_optimize_size(dict(self.size_parts), self.max_simulations, robust=robust,
+                                   pareto=self.pareto)  # fmt: skip
+
+
+def optimize_settings(r: Resolved, objective: str | None = None) -> OptimizeSettings:
+    """:class:`OptimizeSettings` of a resolved configuration, for the configured
+    objective (or ``objective``): the problems, grids, budget and sizes checked (a
+    ConfigError names the key), before any work."""
+    from cdpr_tmd.config.keys import KEYS
+
+    cfg = dict(r.raw)
+    o = cfg["optimize"]
+    problem = problem_from_config(cfg, objective)
+    masses, stiff = sweep_axes(cfg, extended=True)
+    gx, gy = optimize_poses(cfg)
+    xs, ys = workspace_axes(cfg)
+    plain_pose = problem.objective == "pose" and not problem.scenarios
+    return OptimizeSettings(
+        case=problem.case, problem=problem,
+        pose=problem if plain_pose else problem_from_config(cfg, "pose"),
+        grid_poses=tuple((float(x), float(y)) for y in gy for x in gx),
+        budget={n: o[n] for n in BUDGET_KEYS}, sweep_masses=masses, sweep_stiffnesses=stiff,
+        xs=xs, ys=ys, bounds=optimize_bounds(cfg),
+        max_mass_ratio=float(o["max_mass_ratio"]),
+        pareto_population=KEYS["optimize.pareto_population"].check(o["pareto_population"]),
+        pareto_generations=KEYS["optimize.pareto_generations"].check(o["pareto_generations"]),
+        pareto=bool(r.options.get("pareto")), size_parts=optimize_study_size(cfg),
+        max_simulations=max_simulations(cfg), toml=r.toml,
+    )  # fmt: skip
+
+
+def _settings_of(cfg: dict | OptimizeSettings, pareto: bool = False,
+                 objective: str | None = None) -> OptimizeSettings:  # fmt: skip
+    """``cfg`` as settings (a ``load_config`` tree is resolved and checked here, for
+    ``objective``: None, the configured one)."""
+    if isinstance(cfg, OptimizeSettings):
+        return cfg if cfg.pareto == pareto else dataclasses.replace(cfg, pareto=pareto)
+    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg), {"pareto": pareto})
+    return optimize_settings(r, objective)
+
+
 def peak_seeds(problem: Problem) -> np.ndarray | None:
     """The seeds of a ``"peak_frf"`` search of one TMD: Den Hartog's tuning (the linear
     H-infinity one, ``model/tunings.py``) at the box's largest mass, at the configured
@@ -163,15 +287,10 @@ def peak_seeds(problem: Problem) -> np.ndarray | None:
     return np.clip(np.array([[m, t.stiffness, t.damping]]), problem.lo, problem.hi)
 
 
-def _search(cfg: dict, problem: Problem, update, log: SearchLog | None = None,
+def _search(st: OptimizeSettings, problem: Problem, update, log: SearchLog | None = None,
             backend: Backend = LOCAL, seeds: np.ndarray | None = None) -> OptimizeResult:  # fmt: skip
-    o = cfg["optimize"]
-    return optimize_tmd(
-        problem, popsize=o["popsize"], generations=o["generations"], seed=o["seed"],
-        polish_points=o["polish_points"], polish_rounds=o["polish_rounds"],
-        polish_span=o["polish_span"], candidates=o["candidates"], progress=update, log=log,
-        backend=backend, seeds=seeds,
-    )  # fmt: skip
+    return optimize_tmd(problem, **st.budget, progress=update, log=log, backend=backend,
+                        seeds=seeds)  # fmt: skip
 
 
 def uncertain_comparison(problem: Problem, designs: dict[str, np.ndarray], progress=None,
@@ -195,10 +314,10 @@ def uncertain_comparison(problem: Problem, designs: dict[str, np.ndarray], progr
     }
 
 
-def _sweep_optimum(cfg: dict, case: Case, update, checkpoint_dir=None,
+def _sweep_optimum(st: OptimizeSettings, case: Case, update, checkpoint_dir=None,
                    backend: Backend = LOCAL) -> tuple[dict, int]:  # fmt: skip
-    masses, stiff = sweep_axes(cfg, extended=True)
-    ds, stats = run_sweep(case, masses, stiff, config_toml=config_to_toml(cfg), progress=update,
+    masses, stiff = st.sweep_masses, st.sweep_stiffnesses
+    ds, stats = run_sweep(case, masses, stiff, config_toml=st.toml, progress=update,
                           checkpoint_dir=checkpoint_dir, executor=backend.executor,
                           chunk_size=backend.chunk_size)  # fmt: skip
     clear_checkpoints(checkpoint_dir, str(ds.attrs["study_key"]))
@@ -255,7 +374,7 @@ def parameter_labels(n_tmds: int) -> list[str]:
 
 
 def run_optimize(
-    cfg: dict,
+    cfg: dict | OptimizeSettings,
     *,
     robust: bool = False,
     pareto: bool = False,
@@ -270,8 +389,8 @@ def run_optimize(
 
     Parameters
     ----------
-    cfg : dict
-        A resolved configuration.
+    cfg : OptimizeSettings or dict
+        The settings (:func:`optimize_settings`), or a configuration (resolved here).
     robust : bool
         Also the robust study: the design optimal at the configured pose and the
         workspace-robust one (objective ``"worst"`` over the optimize pose grid), both
@@ -299,24 +418,25 @@ def run_optimize(
     xarray.Dataset
         See ``docs/optimize.md`` (the variables and attributes of ``optimize.nc``).
     """
-    problem = problem_from_config(cfg, objective)
+    st = _settings_of(cfg, pareto, objective)
+    problem = st.problem_for(objective)
     case = problem.case
-    toml = config_to_toml(cfg)
+    toml = st.toml
     created = utc_now() if log is None else log.created
     nominal = None
     if problem.scenarios:  # robust design: the nominal optimum first, a seed of the search
-        p_nom = problem_from_config(cfg, "pose")
-        nominal = _search(cfg, p_nom, progress, log, backend, seeds=peak_seeds(p_nom))
-        result = _search(cfg, problem, progress, log, backend, seeds=nominal.tmd[None, :])
+        p_nom = st.pose
+        nominal = _search(st, p_nom, progress, log, backend, seeds=peak_seeds(p_nom))
+        result = _search(st, problem, progress, log, backend, seeds=nominal.tmd[None, :])
         n_sim = nominal.n_simulations + result.n_simulations
     else:
-        result = _search(cfg, problem, progress, log, backend, seeds=peak_seeds(problem))
+        result = _search(st, problem, progress, log, backend, seeds=peak_seeds(problem))
         n_sim = result.n_simulations
     unit = problem.unit  # of the objective: s, or m for the rms
     from cdpr_tmd.output.report import excitation_text
 
     if sweep is None:
-        sweep, n = _sweep_optimum(cfg, case, progress,
+        sweep, n = _sweep_optimum(st, case, progress,
                                   None if log is None else log.checkpoint_dir, backend)  # fmt: skip
         n_sim += n
     designs = compared_designs(case, result.tmd, sweep)
@@ -358,9 +478,9 @@ def run_optimize(
         "pose_x": case.x,
         "pose_y": case.y,
         "platform_mass": case.platform_mass,
-        "max_mass_ratio": float(cfg["optimize"]["max_mass_ratio"]),
+        "max_mass_ratio": st.max_mass_ratio,
         "max_stroke": problem.max_stroke,
-        "seed": int(cfg["optimize"]["seed"]),
+        "seed": int(st.budget["seed"]),
         "tmd_count": problem.n_tmds,
         "n_evaluations": result.n_evaluations,
         "robust": int(robust),
@@ -384,17 +504,16 @@ def run_optimize(
         tmds = []
         for obj in ("pose", "worst"):  # the order of DESIGNS
             if obj not in found:
-                p_obj = problem_from_config(cfg, obj)
-                r = _search(cfg, p_obj, progress, log, backend, seeds=peak_seeds(p_obj))
+                p_obj = st.problem_for(obj)
+                r = _search(st, p_obj, progress, log, backend, seeds=peak_seeds(p_obj))
                 n_sim += r.n_simulations
                 found[obj] = r
             tmds.append(found[obj].tmd)
         tmds = np.array(tmds)
-        xs, ys = workspace_axes(cfg)
+        xs, ys = st.xs, st.ys
         ws_t, ws_c = workspace_times(case, tmds, xs, ys, progress, log, backend)
         n_sim += ws_t.size
-        worst = problem_from_config(cfg, "worst")
-        det = detuning(worst, tmds, DETUNING_FACTORS, progress, log, backend)
+        det = detuning(st.problem_for("worst"), tmds, DETUNING_FACTORS, progress, log, backend)
         n_sim += det["n_simulations"]
         dims3 = ("design", "y", "x")
         dimd = ("design", "mass_error", "stiffness_error")
@@ -414,9 +533,9 @@ def run_optimize(
             "stiffness_error": ("stiffness_error", np.asarray(DETUNING_FACTORS), {"units": "1"}),
         })  # fmt: skip
     if pareto:
-        o = cfg["optimize"]
-        front = pareto_front(problem, population=o["pareto_population"],
-                             generations=o["pareto_generations"], seed=o["seed"], start=result.tmd,
+        front = pareto_front(problem, population=st.pareto_population,
+                             generations=st.pareto_generations, seed=st.budget["seed"],
+                             start=result.tmd,
                              progress=progress, log=log, backend=backend)  # fmt: skip
         n_sim += front["n_simulations"]
         data.update({
@@ -426,18 +545,19 @@ def run_optimize(
             "front_stroke": ("front", front["stroke"], {"units": "m", "long_name": "exact stroke"}),
             "front_stroke_proxy": ("front", front["stroke_proxy"], {"units": "m"}),
         })  # fmt: skip
-    key = optimize_key(cfg, robust=robust, pareto=pareto, objective=problem.objective)
+    key = optimize_key(st, robust=robust, pareto=pareto, objective=problem.objective)
     attrs["n_simulations"] = int(n_sim)
     return xr.Dataset(
         data, coords=coords, attrs={**provenance("optimize", key, toml, created), **attrs}
     )
 
 
-def optimize_key(cfg: dict, *, robust: bool, pareto: bool, objective: str | None = None) -> str:
+def optimize_key(cfg: dict | OptimizeSettings, *, robust: bool, pareto: bool,
+                 objective: str | None = None) -> str:  # fmt: skip
     """The study key of an optimize run: the configuration, the case and the parts run."""
-    case = case_from_config(cfg)
-    obj = cfg["optimize"]["objective"] if objective is None else objective
-    return study_key("optimize", config_to_toml(cfg), case_key(case), robust, pareto, obj)
+    st = _settings_of(cfg, pareto, objective)
+    obj = st.problem.objective if objective is None else objective
+    return study_key("optimize", st.toml, case_key(st.case), robust, pareto, obj)
 
 
 def summary_from_dataset(ds: xr.Dataset) -> dict:
@@ -556,7 +676,7 @@ def robust_summary(ds: xr.Dataset) -> dict:
 
 
 def optimize_study(
-    cfg: dict,
+    cfg: dict | OptimizeSettings,
     out_dir: str | Path | None = None,
     *,
     pareto: bool = False,
@@ -588,19 +708,19 @@ def optimize_study(
 
     t0 = time.perf_counter()
     robust = out_dir is not None
-    problem = problem_from_config(cfg)  # refuse a bad problem before any work
-    sweep_axes(cfg, extended=True)  # the grid optimum it is compared with
+    st = _settings_of(cfg, pareto)  # refuse a bad problem before any work
+    problem = st.problem
     if pareto and problem.n_tmds > 1:
         raise ConfigError(
             "optimize.tmd_count",
             f"--pareto takes designs of one TMD, got optimize.tmd_count = {problem.n_tmds} "
             "(docs/several_tmds.md)",
         )
-    if pareto and not (optimize_bounds(cfg)[1][0] > optimize_bounds(cfg)[0][0]):
+    if pareto and not (st.bounds[1][0] > st.bounds[0][0]):
         raise ConfigError(
             "optimize.mass", "--pareto needs a mass interval [lo, hi], not one value"
         )
-    total = check_optimize_limits(cfg, robust=robust, pareto=pareto)
+    total = st.check_size(robust=robust)
     ds = None
     path = None
     if out_dir is not None:
@@ -609,7 +729,7 @@ def optimize_study(
         if out_dir.is_dir():
             remove_stale_partials(out_dir)
         ds, why = check_existing(
-            path, optimize_key(cfg, robust=True, pareto=pareto), "optimize", schema_for=_schemas
+            path, optimize_key(st, robust=True, pareto=pareto), "optimize", schema_for=_schemas
         )
         if why is not None:
             note(why)
@@ -618,12 +738,12 @@ def optimize_study(
     computed = 0
     if ds is None:
         ckpt = None if out_dir is None else confined(out_dir, ".checkpoints")
-        log = SearchLog(ckpt, optimize_key(cfg, robust=True, pareto=pareto), on_batch)
+        log = SearchLog(ckpt, optimize_key(st, robust=True, pareto=pareto), on_batch)
         with (
             progress_bar(total, "optimize", quiet) as update,
             (cluster or Cluster()).backend() as backend,
         ):
-            ds = run_optimize(cfg, robust=robust, pareto=pareto, progress=update, log=log,
+            ds = run_optimize(st, robust=robust, pareto=pareto, progress=update, log=log,
                               backend=backend)  # fmt: skip
         computed = int(ds.attrs["n_simulations"])
         if path is not None:
@@ -641,14 +761,15 @@ def optimize_study(
     return summary
 
 
-def reproduce_section(cfg: dict, sweep: dict, backend: Backend = LOCAL) -> dict:
+def reproduce_section(cfg: dict | OptimizeSettings, sweep: dict, backend: Backend = LOCAL) -> dict:
     """The optimisation section of the reproduce report: the ``"pose"`` objective at the
     configured pose with the ``[optimize]`` budget, compared with the paper's TMD, the
     given sweep optimum (``sweep_optimum``'s dict of the extended sweep, not rerun) and
     the closed forms (:func:`summary_from_dataset`); its simulations run on
     ``backend`` (reproduce's cluster)."""
-    check_optimize_limits(cfg, robust=False, pareto=False)
-    ds = run_optimize(cfg, sweep=sweep, objective="pose", backend=backend)
+    st = _settings_of(cfg, objective="pose")
+    st.check_size(robust=False)
+    ds = run_optimize(st, sweep=sweep, objective="pose", backend=backend)
     return summary_from_dataset(ds)
 
 
@@ -658,29 +779,8 @@ def _schemas(name: str):
     return SCHEMA if name == "optimize" else None
 
 
-@dataclass(frozen=True)
-class OptimizeSettings:
-    """The ``optimize`` command's inputs, checked once (:func:`optimize_settings`): its
-    ``problem`` (:class:`Problem`), ``pareto`` (``--pareto``) and the configuration tree
-    ``config``, which :func:`optimize_study` still reads (the search's own keys)."""
-
-    problem: Problem
-    pareto: bool
-    config: Mapping[str, Any]
-
-
-def optimize_settings(r: Resolved) -> OptimizeSettings:
-    """Its problem, grids and size, checked before any work (the mass cap when it
-    runs)."""
-    cfg = dict(r.raw)
-    problem = problem_from_config(cfg)
-    sweep_axes(cfg, extended=True)
-    optimize_poses(cfg)
-    return OptimizeSettings(problem, bool(r.options.get("pareto")), cfg)
-
-
 def _run(st: OptimizeSettings, ctx: RunContext) -> dict:
-    return optimize_study(dict(st.config), ctx.out_dir, pareto=st.pareto, quiet=ctx.quiet,
+    return optimize_study(st, ctx.out_dir, pareto=st.pareto, quiet=ctx.quiet,
                           cluster=ctx.cluster)  # fmt: skip
 
 

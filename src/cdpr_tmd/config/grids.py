@@ -623,8 +623,13 @@ def check_optimize_limits(cfg: dict, *, robust: bool, pareto: bool) -> int:
     ConfigError
         Naming ``optimize.popsize/optimize.generations``, the parts and the limit.
     """
-    limit = max_simulations(cfg)
-    parts = optimize_study_size(cfg)
+    return check_optimize_size(optimize_study_size(cfg), max_simulations(cfg), robust=robust,
+                               pareto=pareto)  # fmt: skip
+
+
+def check_optimize_size(parts: dict[str, int], limit: int, *, robust: bool, pareto: bool) -> int:
+    """:func:`check_optimize_limits` on the parts of :func:`optimize_study_size` and
+    the limit already read (an optimize run's typed settings hold them)."""
     n = parts["search"] + parts["comparison"]
     n += parts["robust"] if robust else 0
     n += parts["pareto"] if pareto else 0
