@@ -192,7 +192,26 @@ _POLY = tuple(
     float(c) for c in np.polynomial.polynomial.polyfit(_M - 1.5, _M**-0.1, 9)
 )  # fmt: skip
 _P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9 = _POLY
-_TWO_POW = np.array([2.0 ** (-r / 10.0) for r in range(10)])
+_TWO_POW = tuple(2.0 ** (-r / 10.0) for r in range(10))
+_T0, _T1, _T2, _T3, _T4, _T5, _T6, _T7, _T8, _T9 = _TWO_POW
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _two_pow_tenth(r):
+    """``2 ** (-r / 10)`` for the integer ``0 <= r < 10``: the constants chosen by
+    comparisons, not read from a table (a table look-up in the vectorised trial step
+    is a gather, which LLVM will not emit on CPUs without fast gathers, e.g. AVX2
+    Haswell or Zen: the whole lane loop then stays scalar)."""
+    v = _T0
+    v = _T1 if r == 1 else v
+    v = _T2 if r == 2 else v
+    v = _T3 if r == 3 else v
+    v = _T4 if r == 4 else v
+    v = _T5 if r == 5 else v
+    v = _T6 if r == 6 else v
+    v = _T7 if r == 7 else v
+    v = _T8 if r == 8 else v
+    return _T9 if r == 9 else v
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -211,7 +230,7 @@ def inv_tenth_root(x):
     )
     r = e % 10  # floor modulo: e = 10 q + r, 0 <= r < 10
     q = (e - r) // 10
-    return pm * _TWO_POW[r] * _bits_f64((1023 - q) << 52)
+    return pm * _two_pow_tenth(r) * _bits_f64((1023 - q) << 52)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

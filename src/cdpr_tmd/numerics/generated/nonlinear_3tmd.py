@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "cc907a0f4d2be9c1f1955f4d458c49dcb695c4125dc36123b3f6954626009b08"
+SOURCE_SHA256 = "ed5bf21db3c83765a27d9aacfd37ba02767d09889e29c695dd1119dcbfbc08b4"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "79b7f65ef1df9ed5328db83e80305db90e51aabfe8ae91aa20e2f56a03837763"
+SOURCE_SHA256 = "c310a89f5b36cba0482672b28e4f48aa776d54466133a11e0c91e50a56954fdb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "425f1c45ba894f7b419cd418103b514b8584504c618dfb75db748b4fd5c91ee6"
+SOURCE_SHA256 = "cc303e41d79de99626973e962a48fe9da2eaa7b1196155954b145fbbcdcb5472"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
