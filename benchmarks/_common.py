@@ -174,9 +174,24 @@ def cpu_flags() -> list[str]:
     return []
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; else :func:`platform.processor`)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
 def machine_info() -> dict:
     import numba
 
+    from cdpr_tmd.numerics.codegen import target_cpu
+    from cdpr_tmd.numerics.engine import DEFAULT_LANES
+
+    target = target_cpu()
     try:
         layer = numba.threading_layer()
     except ValueError:  # no parallel kernel has run yet
@@ -189,6 +204,11 @@ def machine_info() -> dict:
         "numpy": np.__version__,
         "python": platform.python_version(),
         "cpu_flags": cpu_flags(),
+        "cpu_model": cpu_model(),
+        "numba_cpu": target.name,
+        "instruction_set": target.isa,
+        "vector_doubles": target.doubles,
+        "lanes": DEFAULT_LANES,
     }
 
 
@@ -196,4 +216,7 @@ def machine_line(info: dict) -> str:
     return (f"machine: {info['numba_threads']} numba threads on {info['cpu_count']} CPUs "
             f"(threading layer {info['threading_layer']}), numba {info['numba']}, "
             f"numpy {info['numpy']}, Python {info['python']}, "
-            f"CPU flags {' '.join(info['cpu_flags']) or '-'}")  # fmt: skip
+            f"CPU flags {' '.join(info['cpu_flags']) or '-'}\n"
+            f"CPU {info['cpu_model']}; numba compiles for {info['numba_cpu']} "
+            f"({info['instruction_set']}, {info['vector_doubles']} doubles per vector); "
+            f"{info['lanes']} lanes per thread")  # fmt: skip

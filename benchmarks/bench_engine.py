@@ -219,6 +219,9 @@ def main(argv=None) -> int:
             "settled": int(res.settled.sum()),
             "engine_nfev": int(res.n_fev.sum()),
         }
+        # CPU time per right-hand-side evaluation: the wall time on all threads times
+        # their count (packing included), over the evaluations.
+        row["ns_per_eval_core"] = best * numba.get_num_threads() / row["engine_nfev"] * 1e9
         if args.single_thread:
             n_thr = numba.get_num_threads()
             numba.set_num_threads(1)
@@ -231,6 +234,7 @@ def main(argv=None) -> int:
                 return 1
             row["engine_1thread_s"] = best1
             row["engine_1thread_sims_per_s"] = len(cases) / best1
+            row["ns_per_eval_1thread"] = best1 / row["engine_nfev"] * 1e9
         rows[name] = row
         results[name] = res
         say(f"  {name}: engine best {best:.3f} s (pack {t_pack * 1e3:.1f} ms), "
@@ -265,19 +269,21 @@ def main(argv=None) -> int:
               f"batch by simulated time)")  # fmt: skip
         hdr = (f"{'batch':13s} {'n':>5s} {'cables':>6s} {'pack s':>7s} {'engine s':>9s} "
                f"{'sims/s':>8s} {'SciPy n':>7s} {'SciPy s':>8s} {'SciPy sims/s':>12s} "
-               f"{'ratio':>7s} {'max|dTs| s':>10s} {'max dpeak':>9s}")  # fmt: skip
+               f"{'ratio':>7s} {'ns/eval':>7s} {'max|dTs| s':>10s} {'max dpeak':>9s}")  # fmt: skip
         print(hdr)
         print("-" * len(hdr))
         for name, r in rows.items():
             print(f"{name:13s} {r['n']:5d} {r['cable_terms'] or '-':>6} {r['pack_s']:7.3f} "
                   f"{r['engine_s']:9.3f} {r['engine_sims_per_s']:8.0f} {r['scipy_cases']:7d} "
                   f"{r['scipy_solve_s']:8.2f} {r['scipy_sims_per_s']:12.2f} "
-                  f"{r['ratio']:6.0f}x {r['max_abs_dTs_s']:10.2e} {r['max_rel_dpeak']:9.1e}")  # fmt: skip
+                  f"{r['ratio']:6.0f}x {r['ns_per_eval_core']:7.1f} {r['max_abs_dTs_s']:10.2e} "
+                  f"{r['max_rel_dpeak']:9.1e}")  # fmt: skip
         if args.single_thread:
             for name, r in rows.items():
                 print(f"  {name}, 1 thread: {r['engine_1thread_s']:.3f} s, "
                       f"{r['engine_1thread_sims_per_s']:.0f} sims/s, ratio "
-                      f"{r['ratio_1thread']:.0f}x (parallel speed-up "
+                      f"{r['ratio_1thread']:.0f}x, {r['ns_per_eval_1thread']:.1f} ns per RHS "
+                      f"evaluation (parallel speed-up "
                       f"{r['engine_1thread_s'] / r['engine_s']:.2f}x)")  # fmt: skip
         print(
             "cables = cable terms per simulation in the kernel: at the centre the four "
@@ -288,7 +294,8 @@ def main(argv=None) -> int:
             "ratio = engine sims/s / SciPy sims/s; max|dTs| = largest settling-time "
             "difference on the SciPy cases (round-off level if both take the same steps, "
             f"tolerance level, ~1e-3 s, if not; limit {AGREEMENT_LIMIT:g} s); max dpeak "
-            "= largest relative peak difference."
+            "= largest relative peak difference; ns/eval = engine time x threads / RHS "
+            "evaluations (ns per right-hand-side evaluation per core, packing included)."
         )
         print("SciPy settling post-processing (not timed): "
               + ", ".join(f"{n} {r['scipy_post_s']:.2f} s" for n, r in rows.items())

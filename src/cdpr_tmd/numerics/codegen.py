@@ -10,7 +10,9 @@ table (the cables) is written out here, so that:
   call, reading and writing only the worker's lane array ``V`` at constant row
   offsets (row ``r`` of lane ``w`` is ``V[r * MAX_LANES + w]``): LLVM's loop vectoriser
   turns it into SIMD code in which several simulations share each instruction
-  (numba's SLP vectoriser is off, its loop vectoriser is on; no private flag is used);
+  (numba's SLP vectoriser is off, its loop vectoriser is on; no private flag is used),
+  on AVX2 as on AVX-512: it reads no table (a look-up there is a gather, which LLVM
+  emits only for CPUs with fast gathers; without one it leaves the whole loop scalar);
 * the table sum is unrolled for a fixed number of entries, one kernel variant per size
   in :data:`TABLE_VARIANTS` (a batch runs the smallest that holds its widest row,
   padded with inert entries), so that the lane loop has no inner loop;
@@ -40,6 +42,7 @@ import os
 import sys
 import tempfile
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 try:
@@ -59,6 +62,58 @@ LANE_WIDTHS = (1, 2, 4, 8, 16)
 TABLE_VARIANTS = (1, 4, 8, 16)
 
 GENERATED_DIR = Path(__file__).resolve().parent / "generated"
+
+
+@dataclass(frozen=True)
+class TargetCPU:
+    """The CPU the kernels are compiled for (what numba targets: the host's, unless
+    numba's ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES`` say otherwise).
+
+    Attributes
+    ----------
+    name : str
+        LLVM's name of the CPU (e.g. ``"haswell"``, ``"icelake-server"``, ``"znver3"``).
+    isa : str
+        Its widest vector instruction set: ``"AVX-512"``, ``"AVX2"``, ``"AVX"``,
+        ``"SSE2"``, or ``"NEON"`` / ``"none"`` elsewhere.
+    doubles : int
+        float64 values per vector register in the vectorised lane loops: 4 with AVX,
+        AVX2 and AVX-512 (LLVM keeps to 256-bit vectors on the AVX-512 CPUs measured,
+        Ice Lake), 2 with SSE2 or NEON, 1 without.
+    """
+
+    name: str
+    isa: str
+    doubles: int
+
+
+def target_cpu() -> TargetCPU:
+    """The CPU the kernels are compiled for (:class:`TargetCPU`), from numba's
+    configuration and llvmlite's host CPU name and features."""
+    import llvmlite.binding as ll
+    from numba.core import config
+
+    name = config.CPU_NAME or ll.get_host_cpu_name()
+    feats = config.CPU_FEATURES
+    if feats is None:
+        feats = ll.get_host_cpu_features().flatten()
+    on = {f[1:] for f in feats.split(",") if f.startswith("+")}
+    for isa, flag, doubles in (("AVX-512", "avx512f", 4), ("AVX2", "avx2", 4), ("AVX", "avx", 4),
+                               ("SSE2", "sse2", 2), ("NEON", "neon", 2)):  # fmt: skip
+        if flag in on:
+            return TargetCPU(name, isa, doubles)
+    return TargetCPU(name, "none", 1)
+
+
+def default_lanes(target: TargetCPU | None = None) -> int:
+    """Simulations a thread advances together by default on ``target`` (the CPU the
+    kernels are compiled for): two vectors' worth, so that the trial step's loop runs
+    at least two vector iterations (8 with AVX2 and AVX-512: measured as fast as 16
+    and faster than 4, ``docs/numerics.md``).  Results are bit-identical for
+    every lane count; only the speed depends on it."""
+    t = target or target_cpu()
+    return max(2, min(MAX_LANES, 2 * t.doubles))
+
 
 #: S_UPEAK at load: the band energy of the initial peak while an absolute band lies above
 #: it (the early stop then also waits until the peak is final), else inf (no wait).

@@ -33,6 +33,7 @@ from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.numerics.codegen import (
     LANE_WIDTHS,
     MAX_LANES,
+    default_lanes,
     ensure_compiled,
     kernel_module,
     table_variants,
@@ -82,8 +83,9 @@ STATUS_ATTRS = {
 }
 
 #: Simulations each thread advances together by default (fewer when the batch is
-#: smaller than lanes x threads, so that every thread gets a share).
-DEFAULT_LANES = 8
+#: smaller than lanes x threads, so that every thread gets a share): chosen for the CPU
+#: the kernels are compiled for (``codegen.default_lanes``: 8 with AVX2 and AVX-512).
+DEFAULT_LANES = default_lanes()
 
 _NO_T = np.empty(0)
 

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "f5d95873d81bcd798e7b9b6b9372cc9e3d727d475306b7b27277ed90d0ae8f30"
+SOURCE_SHA256 = "f183e35cc809a1ac61c8d8510024785b71eb978cf47b91ff510c16ab3264b276"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "fcc6c6f5b6f7fa1a3e549374c70fced40d21d2dfffc985379a8b3f44c5272700"
+SOURCE_SHA256 = "864c3729ebdd46357cc5e1e1bbe00facd79c3e086fdf9f377ec6c322b10ca765"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

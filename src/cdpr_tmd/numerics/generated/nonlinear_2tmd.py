@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "ed6ad76424aaf5832f1b46701fe1972b0b958badd7cd62286287a75e1a42d979"
+SOURCE_SHA256 = "768d16b2822618d4b4cdcd26d05fbbd7b413466cde2a7d7a2338ce0189903007"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "ed5bf21db3c83765a27d9aacfd37ba02767d09889e29c695dd1119dcbfbc08b4"
+SOURCE_SHA256 = "52c3899bb859d51bf16616b8bb290fdb8991b66961ae5572203c955763e43c82"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c310a89f5b36cba0482672b28e4f48aa776d54466133a11e0c91e50a56954fdb"
+SOURCE_SHA256 = "394e5744708ffcdc49534b2a1ba10e6ee4f0275d7e869e94048d46bab530ca2b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

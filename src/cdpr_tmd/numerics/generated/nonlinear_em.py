@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "64290e2e6441e8f412bfdfbfa01dac44f3fd8718784c1d44a2a768ade04ddd54"
+SOURCE_SHA256 = "4ce9b48e8fb45dad7cf2ecd998e2fbea919c7fa51f398060b73b7df42381d0f0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "491df4dd1861a4bd5937b3ae2fa4d8ead277378c93b128d319fed0be6f1c0ea6"
+SOURCE_SHA256 = "749990f0588eeb16d51958c0476f5efe5ad1c86a2d136d5ea9d9e88704e950e0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

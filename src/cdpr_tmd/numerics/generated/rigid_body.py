@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "cc303e41d79de99626973e962a48fe9da2eaa7b1196155954b145fbbcdcb5472"
+SOURCE_SHA256 = "ba8b0db78a504b6804342583a87191f86d68c515cd5fcba211a3aca0fe3a4adc"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "ba9a7794c577a8c1d4fe9551591f976c90621e7fe8dbdc563c75c5f118221bc8"
+SOURCE_SHA256 = "baf55f2b163096a7574e55711cc379d0e8057f2de12e4d8258fbd1fd677cf14f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
