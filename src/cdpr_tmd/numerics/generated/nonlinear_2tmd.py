@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "539121402cbff0ddb8d3cad0db7e3b255a2b548243b1bc1de37dcf3cd0c2c6bd"
+SOURCE_SHA256 = "768d16b2822618d4b4cdcd26d05fbbd7b413466cde2a7d7a2338ce0189903007"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

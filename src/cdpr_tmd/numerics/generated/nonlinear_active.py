@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "79b7f65ef1df9ed5328db83e80305db90e51aabfe8ae91aa20e2f56a03837763"
+SOURCE_SHA256 = "394e5744708ffcdc49534b2a1ba10e6ee4f0275d7e869e94048d46bab530ca2b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
