@@ -2,10 +2,10 @@
 
 Usage::
 
-    python benchmarks/cold_start.py [--quick] [--warm-runs R] [--json]
+    python benchmarks/cold_start.py [--quick | --full] [--breakdown] [--warm-runs R] [--json]
 
 Runs ``python -m cdpr_tmd reproduce --paper-only --out TMP --quiet`` (the paper's
-study; ``--quick``:
+study; ``--full``: the whole ``reproduce``, the studies beyond the paper too; ``--quick``:
 ``python -m cdpr_tmd simulate --json``, the nonlinear kernel only) in a subprocess with
 ``NUMBA_CACHE_DIR`` pointing at a new, empty temporary folder, so numba finds no cache
 and compiles everything; then runs the same command R times (default 1) with the same,
@@ -17,6 +17,12 @@ in the source tree's ``__pycache__`` folders (with ``NUMBA_CACHE_DIR`` set, numb
 only that folder), and the warm runs must not write new cache files.  A Python source
 file of the package changed during the benchmark (someone editing the tree) makes the
 warm run recompile; that is reported.  Exit status 1 if a check fails.
+
+``--breakdown`` runs ``benchmarks/reproduce_profile.py`` instead of the CLI (the same
+study, in one process) and prints, for the cold run and the last warm one, where the
+time went: the import, each section of the paper's study and each study beyond it, numba's
+compilation per compiled function (and the kernels loaded from the cache), and the
+figures' saving per format.
 """
 
 from __future__ import annotations
@@ -33,6 +39,10 @@ from pathlib import Path
 
 import cdpr_tmd
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reproduce_profile import print_report  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
 PKG = Path(cdpr_tmd.__file__).resolve().parent
 
 
@@ -65,6 +75,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="time `simulate` (one kernel) instead of the whole `reproduce`")  # fmt: skip
+    ap.add_argument("--full", action="store_true",
+                    help="the whole `reproduce` (also the studies beyond the paper)")  # fmt: skip
+    ap.add_argument("--breakdown", action="store_true",
+                    help="print where the time goes (benchmarks/reproduce_profile.py)")  # fmt: skip
     ap.add_argument("--warm-runs", type=int, default=1, help="warm runs (default 1)")
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     args = ap.parse_args(argv)
@@ -76,7 +90,8 @@ def main(argv=None) -> int:
         cmd = [sys.executable, "-m", "cdpr_tmd", "simulate", "--json"]
         what = "simulate --json"
     else:
-        what = "reproduce --paper-only --quiet"
+        what = "reproduce --quiet" + ("" if args.full else " --paper-only")
+    only = [] if args.full else ["--paper-only"]
     try:
         src_cache0 = numba_files(PKG)
         src0 = source_stamp()
@@ -85,17 +100,20 @@ def main(argv=None) -> int:
             if args.quick:
                 return cmd
             d = out / f"run{i}"
-            return [sys.executable, "-m", "cdpr_tmd", "reproduce", "--paper-only", "--out", str(d),
+            if args.breakdown:
+                return [sys.executable, str(HERE / "reproduce_profile.py"), "--out", str(d),
+                        "--json", *only]  # fmt: skip
+            return [sys.executable, "-m", "cdpr_tmd", "reproduce", *only, "--out", str(d),
                     "--quiet"]  # fmt: skip
 
-        cold, _ = run(command(0), env)
+        cold, cold_res = run(command(0), env)
         after_cold = numba_files(cache)
         src_cache1 = numba_files(PKG)
         warm = []
         warm_written = []
         for i in range(args.warm_runs):
             before = numba_files(cache)
-            w, _ = run(command(i + 1), env)
+            w, warm_res = run(command(i + 1), env)
             warm.append(w)
             now = numba_files(cache)
             warm_written.append(sum(1 for p, m in now.items() if before.get(p) != m))
@@ -123,6 +141,10 @@ def main(argv=None) -> int:
         "package_source_changed_during_run": src_changed,
         "checks": checks,
     }
+    if args.breakdown and not args.quick:
+        report["breakdown_cold"] = json.loads(cold_res.stdout)
+        if warm:
+            report["breakdown_warm"] = json.loads(warm_res.stdout)
     if args.json:
         print(json.dumps(report))
         return 0 if ok else 1
@@ -143,6 +165,10 @@ def main(argv=None) -> int:
         )
     if new_in_warm and not src_changed:
         print(f"  note: the warm runs wrote {new_in_warm} cache files")
+    for which in ("cold", "warm"):
+        if f"breakdown_{which}" in report:
+            print(f"\nbreakdown of the {which} run:")
+            print_report(report[f"breakdown_{which}"])
     return 0 if ok else 1
 
 

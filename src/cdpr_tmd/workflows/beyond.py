@@ -98,6 +98,13 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
     }
 
 
+def beyond_names(cfg) -> tuple[str, ...]:
+    """The studies beyond the paper that :func:`beyond_studies` runs for ``cfg`` (those
+    that apply), in its order."""
+    skip = not_applicable(resolve(cfg))
+    return tuple(n for n in beyond() if n not in skip)
+
+
 def beyond_blocks(results: dict | None) -> list[tuple]:
     """The report's section "Models beyond the paper": one subsection per study of
     ``results`` (study -> its summary), or, for ``None`` (``reproduce --paper-only``),

@@ -47,7 +47,8 @@ from cdpr_tmd.studies.runner import (
     Backend,
 )
 from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results
-from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond
+from cdpr_tmd.workflows import warmup
+from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_names, beyond_studies, check_beyond
 from cdpr_tmd.workflows.driver import prepare, resolve, run_study
 
 
@@ -218,8 +219,11 @@ def reproduce(
     platform, the pretension study, one TMD against two, each with its results file,
     figures and Markdown file in ``out_dir``) for the report's section "Models beyond
     the paper" (``summary["beyond"]``, None when skipped); their inputs are checked
-    first.  A configuration of several TMDs (``[[tmd]]``) is refused (ConfigError
-    naming ``tmd``): the paper's study has one.
+    first.  On a machine whose numba cache lacks the default case's kernel (a first run),
+    a second process compiles those studies' kernels meanwhile
+    (:mod:`cdpr_tmd.workflows.warmup`; not with ``executor`` / ``scheduler``, nor with
+    ``CDPR_TMD_WARMUP=0``); it is ended when this returns.  A configuration of several
+    TMDs (``[[tmd]]``) is refused (ConfigError naming ``tmd``): the paper's study has one.
 
     The summary also has ``elapsed_s`` (s, wall) and ``compile_s`` (s of it numba spent
     compiling kernels not in its cache, :func:`compile_timer`), ``config_hash``
@@ -247,12 +251,20 @@ def reproduce(
     if not paper_only:
         check_beyond(cfg)
     writable_folder(out_dir)
-    with (
-        compile_timer() as compiling,
-        study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex,
-    ):
-        return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
-                          chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+    local = executor is None and scheduler is None
+    ahead = warmup.start(list(beyond_names(cfg)), config_to_toml(cfg)) if (
+        local and not paper_only and warmup.wanted()) else None  # fmt: skip
+    try:
+        with (
+            compile_timer() as compiling,
+            study_executor(
+                executor, scheduler, security=security, timeout=scheduler_timeout
+            ) as ex,
+        ):
+            return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
+                              chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+    finally:
+        warmup.stop(ahead)
 
 
 #: The declared studies of reproduce's paper part, with their options.
