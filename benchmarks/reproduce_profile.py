@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/reproduce_profile.py --out DIR [--paper-only] [--json]
+    python benchmarks/reproduce_profile.py --out DIR [--paper-only] [--svg] [--json]
 
 Runs :func:`cdpr_tmd.workflows.paper.reproduce` on the built-in case into ``DIR`` (give
 a fresh folder: results files already there are reused) and prints
@@ -123,7 +123,7 @@ def cache_loads() -> int:
                if isinstance(d, CPUDispatcher))  # fmt: skip
 
 
-def profile(out: Path, paper_only: bool) -> dict:
+def profile(out: Path, paper_only: bool, svg: bool = False) -> dict:
     from cdpr_tmd.config import load_config
     from cdpr_tmd.workflows import beyond, paper, warmup
 
@@ -141,7 +141,9 @@ def profile(out: Path, paper_only: bool) -> dict:
     log = CompileLog()
     t0, c0 = time.perf_counter(), time.process_time()
     with log.installed(), timed_savefig(per_format, counts):
-        summary = paper.reproduce(load_config(None), out, quiet=True, paper_only=paper_only)
+        summary = paper.reproduce(
+            load_config(None), out, quiet=True, paper_only=paper_only, svg=svg
+        )
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {
         "import_s": T_IMPORT,
@@ -181,9 +183,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, type=Path, help="output folder (a fresh one)")
     ap.add_argument("--paper-only", action="store_true", help="skip the studies beyond the paper")
+    ap.add_argument("--svg", action="store_true", help="also write the figures as SVG")
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     args = ap.parse_args(argv)
-    r = profile(args.out, args.paper_only)
+    r = profile(args.out, args.paper_only, args.svg)
     if args.json:
         print(json.dumps(r))
     else:

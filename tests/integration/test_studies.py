@@ -312,7 +312,8 @@ def test_reproduce_on_reduced_grid_writes_report_and_figures(tmp_path, capsys):
     for stem in ("fig06_spring_force", "fig07_damper_force", "fig10_sweep_surface",
                  "fig10_sweep_heatmap", "fig11_response_no_tmd", "fig12_response_tmd",
                  "fig13_workspace_no_tmd", "fig14_workspace_tmd", "fig15_workspace_reduction"):  # fmt: skip
-        assert f"{stem}.png" in names and f"{stem}.svg" in names
+        # PNG only by default (`reproduce --svg` also writes SVG)
+        assert f"{stem}.png" in names and f"{stem}.svg" not in names
         png = (tmp_path / f"{stem}.png").read_bytes()
         assert png.startswith(b"\x89PNG") and len(png) > 5000
     # `plot FILE` redraws from the file alone.

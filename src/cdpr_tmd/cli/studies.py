@@ -97,6 +97,8 @@ def add_commands(sub, common) -> None:
         help=f"only the paper's study: skip the studies {names}, and do not check their keys "
         "(the report says how to run each)",
     )  # fmt: skip
+    p.add_argument("--svg", action="store_true",
+                   help="also write every figure as SVG (default: PNG only)")  # fmt: skip
     p.add_argument(
         "--check", action="store_true",
         help="self-check: compare the report's headline numbers with the stored references "
@@ -253,7 +255,8 @@ def run(args: argparse.Namespace) -> int:
         require_builtin(cfg, "CONFIG" if args.config is not None else "--set")
     check_out(args.out)
     cluster = cluster_options(args)
-    s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, **cluster)
+    s = reproduce(cfg, args.out, quiet=args.quiet, paper_only=args.paper_only, svg=args.svg,
+                  **cluster)  # fmt: skip
     sw = s["sweep"]
     lines = [
         f"reproduce: done in {s['elapsed_s']:.1f} s"

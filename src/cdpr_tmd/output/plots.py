@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
 import matplotlib
@@ -84,10 +85,11 @@ def save_figures(
     figs: dict[str, Figure], out_dir: str | Path, formats: Sequence[str] | None = None
 ) -> list[Path]:
     """Save each figure of ``figs`` (file stem -> figure) as ``<out_dir>/<stem>.<format>``
-    in each of ``formats`` (default PNG and SVG), atomically; close every figure (also
-    those not reached when a write fails) and return the paths written, figure by
-    figure in the order of ``figs``."""
-    formats = FORMATS if formats is None else formats
+    in each of ``formats`` (default PNG and SVG, or those of the enclosing
+    :func:`figure_formats`), atomically; close every figure (also those not reached when
+    a write fails) and return the paths written, figure by figure in the order of
+    ``figs``."""
+    formats = _FORMATS.get() if formats is None else formats
     written: list[Path] = []
     try:
         for stem, fig in figs.items():
@@ -355,6 +357,20 @@ def plot_response(
 # --- study figures: functions of results datasets ------------------------------------
 
 FORMATS = ("png", "svg")
+
+#: The formats :func:`save_figures` writes when given none (:func:`figure_formats`).
+_FORMATS: ContextVar[tuple[str, ...]] = ContextVar("figure_formats", default=FORMATS)
+
+
+@contextmanager
+def figure_formats(formats: Sequence[str]) -> Iterator[None]:
+    """While open, :func:`save_figures` called without ``formats`` writes ``formats``
+    (e.g. ``("png",)``: ``reproduce`` without ``--svg``) instead of :data:`FORMATS`."""
+    token = _FORMATS.set(tuple(formats))
+    try:
+        yield
+    finally:
+        _FORMATS.reset(token)
 
 
 def _paths(out_dir: str | Path, stem: str, formats: Sequence[str] = FORMATS) -> list[Path]:

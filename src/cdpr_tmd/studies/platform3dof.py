@@ -14,21 +14,24 @@ At every pose, without and with the TMD:
   dense output over the first ``window`` seconds (where it peaks: it follows z1^2).
 
 The settling times come from three :func:`~cdpr_tmd.numerics.engine.simulate_batch`
-calls over the grid, the in-plane motion from one sampled
-:func:`~cdpr_tmd.numerics.engine.simulate` per pose and TMD setting.
+calls over the grid, the in-plane motion from sampled
+:func:`~cdpr_tmd.numerics.engine.sample_batch` calls (:func:`inplane_peaks_batch`; the
+same samples as one sampled :func:`~cdpr_tmd.numerics.engine.simulate` per pose and
+TMD setting, :func:`inplane_peaks`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import xarray as xr
 
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.model.tensions import equilibrium_tensions
-from cdpr_tmd.numerics.engine import O_PEAK, O_STATUS, simulate
+from cdpr_tmd.numerics.engine import O_PEAK, O_STATUS, sample_batch, simulate
 from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
@@ -100,6 +103,27 @@ def inplane_peaks(case: Case, window: float, n_samples: int) -> tuple[float, flo
         float(np.max(np.abs(traj.y1))),
         float(np.max(np.abs(traj.z1))),
     )
+
+
+#: Cases per sampled batch of :func:`inplane_peaks_batch` (bounds the samples' memory).
+SAMPLE_CHUNK = 128
+
+
+def inplane_peaks_batch(cases: Sequence[Case], window: float, n_samples: int) -> np.ndarray:
+    """:func:`inplane_peaks` of each of ``cases`` (one model), shape (n, 3) (m): the same
+    samples (each simulation alone in the kernel, results identical for every lane count
+    and batch), from :func:`~cdpr_tmd.numerics.engine.sample_batch` calls of at most
+    :data:`SAMPLE_CHUNK` cases instead of one :func:`~cdpr_tmd.numerics.engine.simulate`
+    per case."""
+    t_eval = np.linspace(0.0, float(window), int(n_samples))
+    short = [c.replace(solver=dataclasses.replace(c.solver, t_max=float(window))) for c in cases]
+    out = np.empty((len(short), 3))
+    states = get_system(short[0].system_kind).states if short else ()
+    cols = [states.index(n) for n in ("x1", "y1", "z1")] if short else []
+    for i in range(0, len(short), SAMPLE_CHUNK):
+        y = sample_batch(short[i : i + SAMPLE_CHUNK], t_eval)
+        out[i : i + SAMPLE_CHUNK] = np.max(np.abs(y[:, :, cols]), axis=1)
+    return out
 
 
 def three_dof_case(case: Case) -> Case:
@@ -195,7 +219,7 @@ def run_platform3dof_study(
         ):
             data[f"{name}_{tl}"] = (dims, val, {"units": "s", "long_name": f"settling time {what}"
                                                 f" ({tl.replace('_', ' ')})"})  # fmt: skip
-        peaks = np.array([inplane_peaks(f(c), window, n_samples) for c in c3])
+        peaks = inplane_peaks_batch([f(c) for c in c3], window, n_samples)
         if progress is not None:
             progress(n)
         for k, axis in enumerate(("x", "y")):

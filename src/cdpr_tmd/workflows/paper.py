@@ -30,7 +30,7 @@ from cdpr_tmd.fileio import writable_folder
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.plots import FORMATS, save_figures
+from cdpr_tmd.output.plots import FORMATS, figure_formats, save_figures
 from cdpr_tmd.output.report import collect_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
@@ -200,6 +200,7 @@ def reproduce(
     *,
     quiet: bool = False,
     paper_only: bool = False,
+    svg: bool = False,
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     scheduler: str | None = None,
@@ -224,6 +225,8 @@ def reproduce(
     (:mod:`cdpr_tmd.workflows.warmup`; not with ``executor`` / ``scheduler``, nor with
     ``CDPR_TMD_WARMUP=0``); it is ended when this returns.  A configuration of several
     TMDs (``[[tmd]]``) is refused (ConfigError naming ``tmd``): the paper's study has one.
+
+    Every figure is written as PNG (the report shows those); ``svg``: also as SVG.
 
     The summary also has ``elapsed_s`` (s, wall) and ``compile_s`` (s of it numba spent
     compiling kernels not in its cache, :func:`compile_timer`), ``config_hash``
@@ -256,6 +259,7 @@ def reproduce(
         local and not paper_only and warmup.wanted()) else None  # fmt: skip
     try:
         with (
+            figure_formats(("png", "svg") if svg else ("png",)),
             compile_timer() as compiling,
             study_executor(
                 executor, scheduler, security=security, timeout=scheduler_timeout
