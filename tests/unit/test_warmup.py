@@ -31,9 +31,9 @@ def test_start_nothing_to_warm_up():
     warmup.stop(None)
 
 
-def test_stop_ends_a_running_process():
+def test_stop_ends_a_running_process(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    warmup.stop(proc)
+    warmup.stop(warmup.Warmup(proc, tmp_path / "w"))
     assert proc.returncode is not None and proc.returncode != 0
 
 
@@ -44,10 +44,9 @@ def test_main_runs_each_study_on_its_tiny_grid_without_figures(monkeypatch, tmp_
 
     def fake_run_study(study, cfg, ctx):
         calls.append((study.name, cfg, ctx.figures, ctx.quiet, ctx.out_dir))
-        assert ctx.out_dir.is_dir()
 
     monkeypatch.setattr(driver, "run_study", fake_run_study)
-    path = tmp_path / "c.toml"
+    path = tmp_path / "config.toml"
     path.write_text(config_to_toml(load_config(None)), encoding="utf-8")
     assert warmup.main([str(path), "electromagnetic", "pretension"]) == 0
     assert [c[0] for c in calls] == ["electromagnetic", "pretension"]
@@ -58,29 +57,35 @@ def test_main_runs_each_study_on_its_tiny_grid_without_figures(monkeypatch, tmp_
         == tiny["electromagnetic.n_load_resistances"]
     )
     assert all(not c[2] and c[3] for c in calls)
-    assert not any(c[4].exists() for c in calls)  # the temporary folders are removed
-    assert not path.exists()  # and the configuration file
+    # each study into a folder of its own beside the configuration
+    assert [c[4] for c in calls] == [tmp_path / "electromagnetic", tmp_path / "pretension"]
 
 
-def test_start_runs_the_studies_in_reverse_order(monkeypatch):
+def test_start_runs_the_studies_in_reverse_order_and_stop_cleans_up(monkeypatch):
     seen = {}
 
     class FakePopen:
         def __init__(self, cmd, **kw):
             seen["cmd"], seen["kw"] = cmd, kw
 
+        def poll(self):
+            return 0
+
     monkeypatch.setattr(warmup.subprocess, "Popen", FakePopen)
-    proc = warmup.start(["a", "b", "c"], "x = 1\n")
-    assert isinstance(proc, FakePopen)
+    warm = warmup.start(["a", "b", "c"], "x = 1\n")
+    assert isinstance(warm.proc, FakePopen)
     cmd = seen["cmd"]
     assert cmd[:3] == [sys.executable, "-m", "cdpr_tmd.workflows.warmup"]
     assert cmd[4:] == ["c", "b", "a"]
     from pathlib import Path
 
     cfg = Path(cmd[3])
+    assert cfg.parent == warm.folder
     assert cfg.read_text(encoding="utf-8") == "x = 1\n"
-    cfg.unlink()
     assert seen["kw"]["start_new_session"] and seen["kw"]["stdout"] == subprocess.DEVNULL
+    (warm.folder / "a").mkdir()  # what the studies wrote
+    warmup.stop(warm)
+    assert not warm.folder.exists()
 
 
 def test_beyond_names_are_the_applicable_studies_in_order():

@@ -19,10 +19,12 @@ not in numba's cache (a fresh machine), and not when ``CDPR_TMD_WARMUP=0``.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 #: Set to ``0`` to never start the warm-up process.
@@ -47,50 +49,61 @@ def wanted() -> bool:
     return os.environ.get(ENV, "1") != "0" and not kernel_cached()
 
 
-def start(names: Sequence[str], config_toml: str) -> subprocess.Popen | None:
+@dataclass(frozen=True)
+class Warmup:
+    """A started warm-up: its process and its folder (the configuration file and the
+    studies' outputs), which :func:`stop` removes."""
+
+    proc: subprocess.Popen
+    folder: Path
+
+
+def start(names: Sequence[str], config_toml: str) -> Warmup | None:
     """Start the warm-up process for the studies ``names`` (run in the reverse order)
-    with the configuration ``config_toml`` (each study's ``tiny`` settings applied);
-    None when there is nothing to warm up.  Its output is discarded; :func:`stop` ends
-    it."""
+    with the configuration ``config_toml`` (each study's ``tiny`` settings applied),
+    in a new temporary folder; None when there is nothing to warm up.  Its output is
+    discarded; :func:`stop` ends it and removes the folder."""
     if not names:
         return None
-    fd, path = tempfile.mkstemp(prefix="cdpr_tmd_warmup_", suffix=".toml")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(config_toml)
-    cmd = [sys.executable, "-m", "cdpr_tmd.workflows.warmup", path, *reversed(names)]
-    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+    folder = Path(tempfile.mkdtemp(prefix="cdpr_tmd_warmup_"))
+    config = folder / "config.toml"
+    config.write_text(config_toml, encoding="utf-8")
+    cmd = [sys.executable, "-m", "cdpr_tmd.workflows.warmup", str(config), *reversed(names)]
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    return Warmup(proc, folder)
 
 
-def stop(proc: subprocess.Popen | None) -> None:
-    """End the warm-up process (if still running) and wait for it."""
-    if proc is None:
+def stop(warm: Warmup | None) -> None:
+    """End the warm-up process (if still running), wait for it and remove its folder."""
+    if warm is None:
         return
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    proc = warm.proc
+    try:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    finally:
+        shutil.rmtree(warm.folder, ignore_errors=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m cdpr_tmd.workflows.warmup CONFIG.toml STUDY ...``: run each study on
-    its tiny grid into a temporary folder (removed, as is ``CONFIG.toml``)."""
+    its tiny grid into a folder of its own beside ``CONFIG.toml``."""
     from cdpr_tmd.catalog import RunContext, get_study
     from cdpr_tmd.config import load_config
     from cdpr_tmd.workflows.driver import run_study
 
     config, *names = sys.argv[1:] if argv is None else argv
-    try:
-        for name in names:
-            study = get_study(name)
-            cfg = load_config(config, list(study.tiny))
-            with tempfile.TemporaryDirectory(prefix="cdpr_tmd_warmup_") as d:
-                run_study(study, cfg, RunContext(Path(d), quiet=True, figures=False))
-    finally:
-        Path(config).unlink(missing_ok=True)
+    for name in names:
+        study = get_study(name)
+        cfg = load_config(config, list(study.tiny))
+        out = Path(config).parent / name
+        run_study(study, cfg, RunContext(out, quiet=True, figures=False))
     return 0
 
 
