@@ -31,7 +31,7 @@ from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.params import TABLE_I_DAMPING, TABLE_I_STIFFNESS
 from cdpr_tmd.numerics.engine import simulate
-from cdpr_tmd.output.plots import FORMATS, save_figures
+from cdpr_tmd.output.plots import FORMATS, figure_formats, save_figures
 from cdpr_tmd.output.report import collect_warnings
 from cdpr_tmd.reference import (  # noqa: F401  (re-exported for callers)
     PAPER_MASS_RATIO,
@@ -48,7 +48,8 @@ from cdpr_tmd.studies.runner import (
     Backend,
 )
 from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results
-from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond
+from cdpr_tmd.workflows import warmup
+from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_names, beyond_studies, check_beyond
 from cdpr_tmd.workflows.driver import prepare, resolve, run_study
 
 
@@ -200,6 +201,7 @@ def reproduce(
     *,
     quiet: bool = False,
     paper_only: bool = False,
+    svg: bool = False,
     executor=None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     scheduler: str | None = None,
@@ -219,8 +221,13 @@ def reproduce(
     platform, the pretension study, one TMD against two, each with its results file,
     figures and Markdown file in ``out_dir``) for the report's section "Models beyond
     the paper" (``summary["beyond"]``, None when skipped); their inputs are checked
-    first.  A configuration of several TMDs (``[[tmd]]``) is refused (ConfigError
-    naming ``tmd``): the paper's study has one.
+    first.  On a machine whose numba cache lacks the default case's kernel (a first run),
+    a second process compiles those studies' kernels meanwhile
+    (:mod:`cdpr_tmd.workflows.warmup`; not with ``executor`` / ``scheduler``, nor with
+    ``CDPR_TMD_WARMUP=0``); it is ended when this returns.  A configuration of several
+    TMDs (``[[tmd]]``) is refused (ConfigError naming ``tmd``): the paper's study has one.
+
+    Every figure is written as PNG (the report shows those); ``svg``: also as SVG.
 
     The summary also has ``elapsed_s`` (s, wall) and ``compile_s`` (s of it numba spent
     compiling kernels not in its cache, :func:`compile_timer`), ``config_hash``
@@ -248,12 +255,21 @@ def reproduce(
     if not paper_only:
         check_beyond(cfg)
     writable_folder(out_dir)
-    with (
-        compile_timer() as compiling,
-        study_executor(executor, scheduler, security=security, timeout=scheduler_timeout) as ex,
-    ):
-        return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
-                          chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+    local = executor is None and scheduler is None
+    ahead = warmup.start(list(beyond_names(cfg)), config_to_toml(cfg)) if (
+        local and not paper_only and warmup.wanted()) else None  # fmt: skip
+    try:
+        with (
+            figure_formats(("png", "svg") if svg else ("png",)),
+            compile_timer() as compiling,
+            study_executor(
+                executor, scheduler, security=security, timeout=scheduler_timeout
+            ) as ex,
+        ):
+            return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
+                              chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+    finally:
+        warmup.stop(ahead)
 
 
 #: The declared studies of reproduce's paper part, with their options.
