@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -140,6 +141,13 @@ def table_variant(kind: str, table: np.ndarray) -> int:
     )
 
 
+#: One compiled parallel call at a time in this process: numba's ``omp`` threading layer
+#: (its default where OpenMP is found) corrupted the heap when kernels were launched from
+#: several Python threads at once (seen with the explorer's request and map threads);
+#: a call already uses every numba thread, so callers in other threads only wait.
+PARALLEL_CALL = threading.Lock()
+
+
 def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -> tuple:
     lanes = _check_int("lanes", lanes, 1, MAX_LANES)
     n = len(batch)
@@ -159,7 +167,7 @@ def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -
     args = (n_workers, int(lanes), stop_early,
             *[np.ascontiguousarray(a) for a in batch.arrays()], t_eval, y_eval, out, y_end)  # fmt: skip
     ensure_compiled(kern, args)  # one process of the machine at a time on first use
-    with numba.parallel_chunksize(1):
+    with PARALLEL_CALL, numba.parallel_chunksize(1):
         kern(*args)
     return out, y_eval, y_end
 

@@ -23,7 +23,7 @@ from cdpr_tmd.catalog.calibrate import preset_residuals
 from cdpr_tmd.catalog.figures import figures_settings, figures_study
 from cdpr_tmd.catalog.linear import linear_settings, tunings_comparison
 from cdpr_tmd.catalog.optimize import problem_from_config, reproduce_section
-from cdpr_tmd.config import tmd_tables
+from cdpr_tmd.config import config_to_toml, tmd_tables
 from cdpr_tmd.config.grids import check_optimize_limits
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import writable_folder

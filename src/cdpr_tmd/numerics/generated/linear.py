@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "f183e35cc809a1ac61c8d8510024785b71eb978cf47b91ff510c16ab3264b276"
+SOURCE_SHA256 = "2d46f4728bfc8f864dcaabb824a55153a20e3701a30464262f0aea27e880b55e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -23,7 +23,10 @@ from cdpr_tmd.numerics.kernel_support import (
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
 )
-from cdpr_tmd.numerics.status import BAND_ABSOLUTE, FORCE_NONE, Status
+from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns
+    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,
+    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,
+)
 
 _rhs = SYSTEM.rhs
 _energy = SYSTEM.energy
@@ -502,19 +505,19 @@ def _finish_c1(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c1(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c1(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -1113,19 +1116,19 @@ def _finish_c4(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c4(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c4(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -1756,19 +1759,19 @@ def _finish_c8(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c8(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c8(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -2463,19 +2466,19 @@ def _finish_c16(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c16(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c16(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -3144,19 +3147,19 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c1b(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c1b(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -3802,19 +3805,19 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c4b(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c4b(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -4492,19 +4495,19 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c8b(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c8b(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
@@ -5246,19 +5249,19 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
         q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
         mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
         tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, 0] = status
-    OUT[i, 1] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, 2] = S[w, S_PEAK]
-    OUT[i, 3] = S[w, S_BAND]
-    OUT[i, 4] = V[0 + w]
-    OUT[i, 5] = I[w, I_NST]
-    OUT[i, 6] = I[w, I_NREJ]
-    OUT[i, 7] = I[w, I_NFEV]
-    OUT[i, 8] = S[w, S_E0]
-    OUT[i, 9] = _lane_energy_c16b(V, w, y)
-    OUT[i, 10] = S[w, S_TPEAK]
-    OUT[i, 11] = np.nan if outside else tsettle
-    OUT[i, 12] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
+    OUT[i, O_STATUS] = status
+    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
+    OUT[i, O_PEAK] = S[w, S_PEAK]
+    OUT[i, O_BAND] = S[w, S_BAND]
+    OUT[i, O_T_END] = V[0 + w]
+    OUT[i, O_STEPS] = I[w, I_NST]
+    OUT[i, O_REJECTED] = I[w, I_NREJ]
+    OUT[i, O_FEV] = I[w, I_NFEV]
+    OUT[i, O_E0] = S[w, S_E0]
+    OUT[i, O_E_END] = _lane_energy_c16b(V, w, y)
+    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
+    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
+    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, error_model="numpy")
