@@ -313,8 +313,8 @@ def _readme_commands_using_examples() -> list[list[str]]:
 def test_the_readme_names_only_example_files_that_exist():
     names = set(re.findall(r"examples/[\w.]+", README))
     assert {"examples/my_case.toml", "examples/laser.csv", "examples/make_laser_csv.py"} <= names
-    for name in names:
-        assert (ROOT / name).is_file(), name
+    for name in names:  # a file, or a folder of them (the gallery's examples)
+        assert (ROOT / name).is_file() or any((ROOT / name).glob("*.py")), name
     assert "my_case.toml" not in README.replace("examples/my_case.toml", "")
     assert "laser.csv" not in README.replace("examples/laser.csv", "")
     assert "synthetic" in README[README.index("examples/laser.csv") - 400 :].lower()[:1200]
