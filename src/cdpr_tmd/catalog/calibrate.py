@@ -25,7 +25,15 @@ import xarray as xr
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.catalog.spec import Cluster, Option, Resolved, ResultsFile, RunContext, Study
+from cdpr_tmd.catalog.spec import (
+    Cluster,
+    Option,
+    Resolved,
+    ResultsFile,
+    RunContext,
+    Study,
+    resolve,
+)
 from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.config.grids import (
     calibrate_settings,
@@ -132,8 +140,7 @@ def _settings_of(cfg: dict | CalibrateSettings, measured=None) -> CalibrateSetti
     """``cfg`` as settings (a ``load_config`` tree is resolved and checked here)."""
     if isinstance(cfg, CalibrateSettings):
         return cfg
-    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg), {"measured": measured})
-    return calibrate_settings_of(r)
+    return calibrate_settings_of(resolve(cfg, {"measured": measured}))
 
 
 def _config_with(cfg: Mapping[str, Any], parameters: dict) -> dict:
@@ -404,7 +411,7 @@ def preset_residuals(executor=None) -> dict:
     """
     from importlib import resources
 
-    from cdpr_tmd.config import case_from_config, load_config
+    from cdpr_tmd.config import load_config
     from cdpr_tmd.numerics.engine import simulate_batch
     from cdpr_tmd.studies.calibration import (
         PAPER_VALUES,

@@ -17,8 +17,7 @@ import numpy as np
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.catalog.spec import Resolved, ResultsFile, RunContext, Study
-from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.catalog.spec import Resolved, ResultsFile, RunContext, Study, resolve
 from cdpr_tmd.config.grids import (
     check_limits,
     check_pose_grid,
@@ -158,8 +157,7 @@ def _settings_of(cfg: dict | LinearSettings, check_size: bool = True) -> LinearS
     """``cfg`` as settings (a ``load_config`` tree is resolved and checked here)."""
     if isinstance(cfg, LinearSettings):
         return cfg
-    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg))
-    return linear_settings(r, check_size=check_size)
+    return linear_settings(resolve(cfg), check_size=check_size)
 
 
 def linear_summary(case: Case, mode: int = 1, *, numerical_optima: bool = True) -> dict:

@@ -23,8 +23,16 @@ import xarray as xr
 
 from cdpr_tmd._util import finite_or_none as _num
 from cdpr_tmd._util import utc_now
-from cdpr_tmd.catalog.spec import Cluster, Option, Resolved, ResultsFile, RunContext, Study
-from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.catalog.spec import (
+    Cluster,
+    Option,
+    Resolved,
+    ResultsFile,
+    RunContext,
+    Study,
+    resolve,
+)
+from cdpr_tmd.config import case_from_config
 from cdpr_tmd.config.grids import (
     DETUNING_FACTORS,
     OPTIMIZE_PARAMETERS,
@@ -267,8 +275,7 @@ def _settings_of(cfg: dict | OptimizeSettings, pareto: bool = False,
     ``objective``: None, the configured one)."""
     if isinstance(cfg, OptimizeSettings):
         return cfg if cfg.pareto == pareto else dataclasses.replace(cfg, pareto=pareto)
-    r = Resolved(cfg, case_from_config(cfg), config_to_toml(cfg), {"pareto": pareto})
-    return optimize_settings(r, objective)
+    return optimize_settings(resolve(cfg, {"pareto": pareto}), objective)
 
 
 def peak_seeds(problem: Problem) -> np.ndarray | None:

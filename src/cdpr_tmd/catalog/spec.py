@@ -10,12 +10,14 @@ all come from it (the generic driver is :func:`cdpr_tmd.workflows.driver.run_stu
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
+from cdpr_tmd.config import case_from_config, config_to_toml
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.studies.distributed import DEFAULT_TIMEOUT, study_executor
 from cdpr_tmd.studies.runner import DEFAULT_CHUNK_SIZE, Backend
@@ -49,6 +51,18 @@ class Resolved:
     case: Case
     toml: str
     options: Mapping[str, Any] = field(default_factory=dict)
+
+
+def resolve(
+    cfg: Mapping[str, Any] | Resolved, options: Mapping[str, Any] | None = None
+) -> Resolved:
+    """The configuration ``cfg`` (``load_config``'s tree) resolved once: its case and
+    TOML text, and the command's ``options`` (a :class:`Resolved` is returned as is,
+    with ``options`` if given)."""
+    if isinstance(cfg, Resolved):
+        return cfg if options is None else dataclasses.replace(cfg, options=dict(options))
+    return Resolved(raw=cfg, case=case_from_config(dict(cfg)), toml=config_to_toml(dict(cfg)),
+                    options=dict(options or {}))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -300,6 +314,7 @@ __all__ = [
     "Progress",
     "Resolved",
     "ResultsFile",
+    "resolve",
     "RunContext",
     "Schema",
     "Study",

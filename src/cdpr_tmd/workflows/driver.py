@@ -5,33 +5,19 @@ Markdown file.  It never knows which study it runs."""
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from cdpr_tmd.catalog import get_study, schema_for, studies
-from cdpr_tmd.catalog.spec import Resolved, RunContext, Study
-from cdpr_tmd.config import case_from_config, config_to_toml
+from cdpr_tmd.catalog.spec import Resolved, RunContext, Study, resolve
 from cdpr_tmd.config.grids import check_memory, max_simulations
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.fileio import atomic_write_text, confined
 from cdpr_tmd.output.plots import save_figures
 from cdpr_tmd.output.report import figure_blocks, markdown
 from cdpr_tmd.studies.common import note, reuse_or_run
-
-
-def resolve(
-    cfg: Mapping[str, Any] | Resolved, options: Mapping[str, Any] | None = None
-) -> Resolved:
-    """The configuration ``cfg`` (``load_config``'s tree) resolved once: its case and
-    TOML text, and the command's ``options`` (a :class:`Resolved` is returned as is,
-    with ``options`` if given)."""
-    if isinstance(cfg, Resolved):
-        return cfg if options is None else dataclasses.replace(cfg, options=dict(options))
-    return Resolved(raw=cfg, case=case_from_config(dict(cfg)), toml=config_to_toml(dict(cfg)),
-                    options=dict(options or {}))  # fmt: skip
 
 
 def check_size(study: Study, n: int, raw: Mapping[str, Any], detail: str = "") -> None:
