@@ -125,7 +125,7 @@ def cache_loads() -> int:
 
 def profile(out: Path, paper_only: bool, svg: bool = False) -> dict:
     from cdpr_tmd.config import load_config
-    from cdpr_tmd.workflows import beyond, paper, warmup
+    from cdpr_tmd.workflows import beyond, paper
 
     sections: dict[str, tuple[float, float]] = {}
     for name in ("sweep_study", "workspace_study", "figures_study", "tunings_comparison",
@@ -133,9 +133,6 @@ def profile(out: Path, paper_only: bool, svg: bool = False) -> dict:
         wrap(paper, name, sections, label=name)
     wrap(paper, "run_study", sections)  # the amplitude study
     wrap(beyond, "run_study", sections)  # each study beyond the paper
-    started = []
-    start = warmup.start
-    warmup.start = lambda *a: started.append(a[0]) or start(*a)
     per_format: dict[str, float] = defaultdict(float)
     counts: dict[str, int] = defaultdict(int)
     log = CompileLog()
@@ -158,7 +155,10 @@ def profile(out: Path, paper_only: bool, svg: bool = False) -> dict:
         "savefig_s": dict(per_format),
         "savefig_files": dict(counts),
         "summary_compile_s": summary["compile_s"],
-        "warmup_studies": started[0] if started else [],
+        "partner_studies": {
+            n: summary["beyond"][n].get("elapsed_s", float("nan"))
+            for n in summary.get("partner_studies", [])
+        },
     }
 
 
@@ -172,8 +172,12 @@ def print_report(r: dict, top: int = 25) -> None:
           f"(kernels loaded from the cache: {r['cache_loads']})")  # fmt: skip
     for k, v in list(r["compile_own_s"].items())[:top]:
         print(f"  {v:7.2f}  {k}")
-    ahead = ", ".join(r["warmup_studies"]) or "none"
-    print(f"compiled ahead by the warm-up process (cdpr_tmd.workflows.warmup): {ahead}")
+    theirs = r.get("partner_studies") or {}
+    print("studies run by the partner process (cdpr_tmd.workflows.partner; s wall, "
+          "their compilation included; not in the numba figures above):"
+          + ("" if theirs else " none"))  # fmt: skip
+    for k, v in theirs.items():
+        print(f"  {k:24s} {v:7.2f}")
     print("figures saved (Figure.savefig):")
     for fmt, v in r["savefig_s"].items():
         print(f"  {fmt:4s} {r['savefig_files'][fmt]:3d} files {v:7.2f} s")

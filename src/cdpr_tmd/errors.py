@@ -28,6 +28,11 @@ class ConfigError(CdprTmdError, ValueError):
         self.message = message
         super().__init__(f"{key}: {message}")
 
+    def __reduce__(self):
+        """Pickled by its key and message (``reproduce``'s partner process sends its
+        errors back: :mod:`cdpr_tmd.workflows.partner`)."""
+        return (type(self), (self.key, self.message))
+
 
 class ConfigTypeError(ConfigError, TypeError):
     """A value or an argument of the wrong type (e.g. ``simulate("paper")``): a

@@ -199,16 +199,20 @@ class Case:
         system = self.system  # the model that runs it (tmd.kind / model.kind named)
         self._check_rigid_body(system)
         check_load(self.excitation, self.solver)  # the load against the solver (loads.py)
+        self._check_base(system)
         if self.base.active:
-            if not system.base_states:
-                raise ConfigError(
-                    "base.kind",
-                    f"model {system.kind!r} does not take the frame's motion (its "
-                    'declaration names no base_states); use base.kind = "none"',
-                )
             check_load(self.base, self.solver)
         if system.check_case is not None:
             system.check_case(self)
+
+    def _check_base(self, system) -> None:
+        """A moving frame (``[base]``) needs a model that takes it."""
+        if self.base.active and not system.base_states:
+            raise ConfigError(
+                "base.kind",
+                f"model {system.kind!r} does not take the frame's motion (its "
+                'declaration names no base_states); use base.kind = "none"',
+            )
 
     def __getstate__(self) -> dict:
         """Pickled without the per-case caches (:meth:`cables`, :attr:`system`): a case
@@ -421,20 +425,21 @@ class Case:
         every pose)."""
         t = self.tmd
         given = mass is not None or stiffness is not None or damping is not None
-        return self.replace(
-            tmd=dataclasses.replace(
+        return self._with_tmd_fields(
+            dataclasses.replace(
                 t,
                 schedule="" if given else t.schedule,
                 mass=t.mass if mass is None else mass,
                 stiffness=t.stiffness if stiffness is None else stiffness,
                 damping=t.damping if damping is None else damping,
                 enabled=enabled,
-            )
+            ),
+            self.extra_tmds,
         )
 
     def without_tmd(self) -> Case:
         """The same case with no TMD (eq. 12; the extra TMDs go too)."""
-        return self.replace(tmd=dataclasses.replace(self.tmd, enabled=False), extra_tmds=())
+        return self._with_tmd_fields(dataclasses.replace(self.tmd, enabled=False), ())
 
     def with_tmds(self, tmds) -> Case:
         """The same case with the TMDs ``tmds`` (a sequence of
@@ -442,7 +447,32 @@ class Case:
         tmds = tuple(tmds)
         if not tmds:
             return self.without_tmd()
-        return self.replace(tmd=tmds[0], extra_tmds=tmds[1:])
+        return self._with_tmd_fields(tmds[0], tmds[1:])
+
+    def _with_tmd_fields(self, tmd: TMD, extra: tuple) -> Case:
+        """``replace(tmd=tmd, extra_tmds=extra)``, with every check of
+        :meth:`__post_init__` that the TMDs enter, but without redoing what they do not
+        change (the pose, the cables and their laws, the load): an optimiser builds a
+        case per candidate.  Falls back to :meth:`replace` (every check) when the cables
+        of the model that runs the case (:attr:`system`, before or after) depend on
+        more than the pose (the in-plane equilibrium tensions); the result is
+        equal to :meth:`replace`'s either way (``tests/unit/test_case_cache.py``)."""
+        if not isinstance(tmd, TMD) or not isinstance(extra, tuple):
+            return self.replace(tmd=tmd, extra_tmds=extra)
+        new = object.__new__(Case)
+        new.__dict__.update(self.__dict__)  # the fields and the cached cables
+        new.__dict__.pop("_system", None)
+        object.__setattr__(new, "tmd", scheduled_tmd(tmd, self.x, self.y))
+        object.__setattr__(new, "extra_tmds", extra)
+        new._check_tmds()
+        system = new.system
+        if "tension_min" in system.case_fields or "tension_min" in self.system.case_fields:
+            return self.replace(tmd=tmd, extra_tmds=extra)  # its cables follow its model
+        new._check_rigid_body(system)
+        new._check_base(system)
+        if system.check_case is not None:
+            system.check_case(new)
+        return new
 
     @classmethod
     def paper(cls) -> Case:

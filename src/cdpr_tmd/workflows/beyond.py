@@ -23,6 +23,7 @@ from cdpr_tmd.config.keys import SCHEMA
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.studies.common import note
 from cdpr_tmd.workflows.driver import not_applicable, prepare, resolve, run_study, section
+from cdpr_tmd.workflows.partner import Partner
 
 
 def beyond(cfg=None) -> dict[str, Study]:
@@ -85,17 +86,36 @@ def check_beyond(cfg) -> None:
             raise ConfigError(exc.key, f"{exc.message} ({_hint(name)})") from None
 
 
-def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False) -> dict:
+def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False,
+                   partner: Partner | None = None) -> dict:  # fmt: skip
     """Run (or reuse) each study beyond the paper that applies into ``out_dir`` (or the
     context's folder and cluster); returns study name -> its summary (``n_computed`` 0
-    when its file was reused), or ``{"skipped": why}`` for a study that does not apply."""
+    when its file was reused), or ``{"skipped": why}`` for a study that does not apply.
+
+    With ``partner`` (:mod:`cdpr_tmd.workflows.partner`), the studies it claimed come
+    from it: this process runs, in order, every study the partner has not claimed, then
+    collects the partner's summaries; the result is in the same order either way."""
     ctx = out_dir if isinstance(out_dir, RunContext) else RunContext(Path(out_dir), quiet)
     r = resolve(cfg)
     skip = not_applicable(r)
-    return {
-        name: {"skipped": skip[name]} if name in skip else run_study(study, r, ctx)
-        for name, study in beyond().items()
-    }
+    studies_ = beyond()
+    out: dict = {}
+    theirs = []
+    for name, study in studies_.items():
+        if name in skip:
+            out[name] = {"skipped": skip[name]}
+        elif partner is None or partner.claim(name):
+            out[name] = run_study(study, r, ctx)
+        else:
+            theirs.append(name)
+
+    def waiting(name: str) -> None:
+        if not ctx.quiet:
+            note(f"reproduce: waiting for the {name} study (run by a second process)")
+
+    for name in theirs:
+        out[name] = partner.collect(name, lambda n=name: run_study(studies_[n], r, ctx), waiting)
+    return {name: out[name] for name in studies_}
 
 
 def beyond_names(cfg) -> tuple[str, ...]:

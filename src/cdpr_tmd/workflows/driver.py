@@ -6,7 +6,8 @@ Markdown file.  It never knows which study it runs."""
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -178,3 +179,15 @@ __all__ = [
     "section",
     "study_markdown",
 ]
+
+
+@contextmanager
+def compile_timer() -> Iterator[Callable[[], float]]:
+    """Measure the time numba spends compiling in this process (kernels not found in
+    its on-disk cache) while the context is open: yields a function returning the
+    seconds of compilation so far (nested compilations counted once)."""
+    from numba.core import event
+
+    listener = event.TimingListener()
+    with event.install_listener("numba:compile", listener):
+        yield lambda: listener.duration if listener.done else 0.0

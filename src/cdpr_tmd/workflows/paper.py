@@ -14,8 +14,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
@@ -48,9 +47,9 @@ from cdpr_tmd.studies.runner import (
     Backend,
 )
 from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results
-from cdpr_tmd.workflows import warmup
+from cdpr_tmd.workflows import partner as partners
 from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_names, beyond_studies, check_beyond
-from cdpr_tmd.workflows.driver import prepare, resolve, run_study
+from cdpr_tmd.workflows.driver import compile_timer, prepare, resolve, run_study
 
 
 def _context(out_dir, quiet: bool, executor, chunk_size: int, scheduler, security,
@@ -221,16 +220,18 @@ def reproduce(
     platform, the pretension study, one TMD against two, each with its results file,
     figures and Markdown file in ``out_dir``) for the report's section "Models beyond
     the paper" (``summary["beyond"]``, None when skipped); their inputs are checked
-    first.  On a machine whose numba cache lacks the default case's kernel (a first run),
-    a second process compiles those studies' kernels meanwhile
-    (:mod:`cdpr_tmd.workflows.warmup`; not with ``executor`` / ``scheduler``, nor with
-    ``CDPR_TMD_WARMUP=0``); it is ended when this returns.  A configuration of several
+    first.  On a machine of two cores or more, a second process shares those studies
+    (:mod:`cdpr_tmd.workflows.partner`: it starts on them while the paper's study runs
+    here; not with ``executor`` / ``scheduler``, nor with ``CDPR_TMD_PROCESSES=1``);
+    it is ended when this returns.  A configuration of several
     TMDs (``[[tmd]]``) is refused (ConfigError naming ``tmd``): the paper's study has one.
 
     Every figure is written as PNG (the report shows those); ``svg``: also as SVG.
 
     The summary also has ``elapsed_s`` (s, wall) and ``compile_s`` (s of it numba spent
-    compiling kernels not in its cache, :func:`compile_timer`), ``config_hash``
+    compiling kernels not in its cache, :func:`compile_timer`; the partner process's
+    compilation added), ``partner_studies`` (the studies the partner process ran),
+    ``config_hash``
     (:func:`config_hash` of this configuration) and ``other_configuration``: the results
     files already in ``out_dir`` made from another configuration, with their Markdown
     files and figures (:func:`other_configuration_files`); the report lists them, takes
@@ -256,20 +257,22 @@ def reproduce(
         check_beyond(cfg)
     writable_folder(out_dir)
     local = executor is None and scheduler is None
-    ahead = warmup.start(list(beyond_names(cfg)), config_to_toml(cfg)) if (
-        local and not paper_only and warmup.wanted()) else None  # fmt: skip
+    formats = ("png", "svg") if svg else ("png",)
+    partner = partners.start(
+        list(beyond_names(cfg)), config_to_toml(cfg), resolve(cfg).toml, out_dir, formats
+    ) if local and not paper_only and partners.wanted() else None  # fmt: skip
     try:
         with (
-            figure_formats(("png", "svg") if svg else ("png",)),
+            figure_formats(formats),
             compile_timer() as compiling,
             study_executor(
                 executor, scheduler, security=security, timeout=scheduler_timeout
             ) as ex,
         ):
             return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
-                              chunk_size=chunk_size, compiling=compiling)  # fmt: skip
+                              chunk_size=chunk_size, compiling=compiling, partner=partner)  # fmt: skip
     finally:
-        warmup.stop(ahead)
+        partners.stop(partner)
 
 
 #: The declared studies of reproduce's paper part, with their options.
@@ -287,18 +290,6 @@ def check_paper(cfg) -> None:
     linear_parameters(r.case, linear_settings(r, check_size=False).mode)
     check_optimize_limits(dict(r.raw), robust=False, pareto=False)
     problem_from_config(dict(r.raw), "pose")
-
-
-@contextmanager
-def compile_timer() -> Iterator[Callable[[], float]]:
-    """Measure the time numba spends compiling in this process (kernels not found in
-    its on-disk cache) while the context is open: yields a function returning the
-    seconds of compilation so far (nested compilations counted once)."""
-    from numba.core import event
-
-    listener = event.TimingListener()
-    with event.install_listener("numba:compile", listener):
-        yield lambda: listener.duration if listener.done else 0.0
 
 
 def config_hash(config_toml: str) -> str:
@@ -367,7 +358,8 @@ def other_configuration_files(out_dir: str | Path, config_toml: str) -> list[dic
 
 
 def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, executor,
-               chunk_size: int, compiling: Callable[[], float]) -> dict:  # fmt: skip
+               chunk_size: int, compiling: Callable[[], float],
+               partner: partners.Partner | None = None) -> dict:  # fmt: skip
     from cdpr_tmd.output.report import write_report
 
     t_start = time.perf_counter()
@@ -429,10 +421,11 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
         + amplitude.get("figures", [])
     )  # fmt: skip
-    summary["beyond"] = None if paper_only else beyond_studies(r, ctx)
+    summary["beyond"] = None if paper_only else beyond_studies(r, ctx, partner=partner)
     summary["beyond_blocks"] = beyond_blocks(summary["beyond"])
     summary["elapsed_s"] = time.perf_counter() - t_start
-    summary["compile_s"] = compiling()
+    summary["compile_s"] = compiling() + (partner.compile_s if partner is not None else 0.0)
+    summary["partner_studies"] = list(partner.ran) if partner is not None else []
     toml = r.toml
     summary["config_hash"] = config_hash(toml)
     summary["other_configuration"] = others = other_configuration_files(out_dir, toml)

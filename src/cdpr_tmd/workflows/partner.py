@@ -1,0 +1,213 @@
+"""A second process that shares ``reproduce``'s studies beyond the paper.
+
+numba compiles in one thread and most studies beyond the paper run mostly in Python,
+so one process keeps one core of a machine busy.  On a machine of two cores or more,
+``reproduce`` (unless ``--paper-only``, and not on a Dask cluster) starts one partner
+process before its paper part.  The two processes share the list of studies beyond
+the paper (:func:`cdpr_tmd.workflows.beyond.beyond_names`, in its order):
+
+* the partner takes studies from the end of the list while the main process runs the
+  paper's study, and goes on until none is left;
+* the main process then takes the studies left from the start of the list, and last
+  collects the summaries of the partner's studies, in the list's order;
+* each study is claimed once, by an exclusive file creation in a private folder
+  (:meth:`Partner.claim`), so that a study never runs twice and never runs in both;
+* the partner runs a study exactly as the main process would: the same configuration
+  (written as TOML and read back; :func:`start` checks that it resolves to the same
+  text, or starts no partner), the same output folder, the same figure formats; its summary comes back as
+  a pickle written atomically into the private folder;
+* a kernel one process compiles goes into numba's on-disk cache, where the other
+  finds it (the processes of a machine take turns compiling one kernel module:
+  :func:`cdpr_tmd.numerics.codegen.ensure_compiled`).
+
+Results do not depend on which process ran a study: every simulation's result is
+bit-identical on any number of threads and lanes (``tests/contract/test_lane_widths.py``),
+and the partner runs with one numba thread (:data:`PARTNER_THREADS`).
+
+Failure is never silent: an exception in the partner is raised again in the main
+process (its type and message); a partner that ends without the summary of a study it
+claimed (killed, crashed) leaves that study to the main process, which runs it itself
+(a checkpointed study resumes from the partner's checkpoints).
+
+Decision: set ``CDPR_TMD_PROCESSES=1`` to run everything in one process (the partner
+is also not started on a one-core machine).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: ``CDPR_TMD_PROCESSES=1``: no partner process.
+ENV = "CDPR_TMD_PROCESSES"
+#: numba threads of the partner process (the main process keeps its own).
+PARTNER_THREADS = 1
+#: Seconds between two looks for a summary of the partner's.
+POLL_S = 0.05
+
+
+def wanted() -> bool:
+    """Start a partner: ``CDPR_TMD_PROCESSES`` is not ``1`` (nor ``0``) and the machine
+    has at least two cores."""
+    return os.environ.get(ENV, "2").strip() not in ("0", "1") and (os.cpu_count() or 1) >= 2
+
+
+class PartnerError(RuntimeError):
+    """An exception of the partner process, raised again in the main process."""
+
+
+def _claim(folder: Path, name: str) -> bool:
+    try:
+        fd = os.open(folder / f"claim-{name}", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return False
+    os.close(fd)
+    return True
+
+
+def _result_path(folder: Path, name: str) -> Path:
+    return folder / f"done-{name}.pickle"
+
+
+def _write_result(folder: Path, name: str, payload: tuple) -> None:
+    tmp = folder / f".done-{name}.tmp"
+    with open(tmp, "wb") as f:
+        pickle.dump(payload, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, _result_path(folder, name))
+
+
+@dataclass
+class Partner:
+    """A started partner process and its private folder (claims, summaries and the
+    configuration file), which :meth:`stop` removes."""
+
+    proc: subprocess.Popen
+    folder: Path
+    #: Seconds the partner spent compiling kernels, summed over the studies it ran.
+    compile_s: float = 0.0
+    #: The studies whose summaries came from the partner.
+    ran: list[str] = field(default_factory=list)
+
+    def claim(self, name: str) -> bool:
+        """Claim study ``name`` for the main process: False if the partner has it."""
+        return _claim(self.folder, name)
+
+    def collect(self, name: str, run_here: Callable[[], dict],
+                waiting: Callable[[str], None] | None = None) -> dict:  # fmt: skip
+        """The summary of study ``name``, which the partner claimed: waits for it; runs
+        ``run_here()`` instead when the partner ended without it; raises
+        :class:`PartnerError` (or the partner's own error class) when it failed."""
+        path = _result_path(self.folder, name)
+        told = False
+        while not path.exists():
+            if self.proc.poll() is not None and not path.exists():
+                return run_here()
+            if waiting is not None and not told:
+                waiting(name)
+                told = True
+            time.sleep(POLL_S)
+        with open(path, "rb") as f:
+            status, value, compile_s = pickle.load(f)
+        self.compile_s += compile_s
+        if status == "ok":
+            self.ran.append(name)
+            return value
+        if isinstance(value, BaseException):
+            raise value
+        raise PartnerError(f"the {name} study failed in the partner process: {value}")
+
+    def stop(self) -> None:
+        """End the partner process (if still running), wait for it and remove the
+        folder."""
+        proc = self.proc
+        try:
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+        finally:
+            shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def start(names: Sequence[str], config_toml: str, resolved_toml: str, out_dir: Path,
+          formats: Sequence[str]) -> Partner | None:  # fmt: skip
+    """Start a partner for the studies ``names`` (it takes them from the end) of the
+    configuration ``config_toml``, writing into ``out_dir`` with figures in ``formats``;
+    None when there is nothing to share, or when ``config_toml`` read back does not
+    resolve to ``resolved_toml`` (the main process's resolved configuration, from which
+    the results files' keys come): then the main process runs every study."""
+    from cdpr_tmd.config import load_config
+    from cdpr_tmd.workflows.driver import resolve
+
+    if len(names) < 2:
+        return None
+    folder = Path(tempfile.mkdtemp(prefix="cdpr_tmd_partner_"))
+    config = folder / "config.toml"
+    config.write_text(config_toml, encoding="utf-8")
+    if resolve(load_config(config)).toml != resolved_toml:
+        shutil.rmtree(folder, ignore_errors=True)
+        return None
+    cmd = [sys.executable, "-m", "cdpr_tmd.workflows.partner", str(folder), str(out_dir),
+           ",".join(formats), *names]  # fmt: skip
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(PARTNER_THREADS))
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True, env=env)  # fmt: skip
+    return Partner(proc, folder)
+
+
+def stop(partner: Partner | None) -> None:
+    """:meth:`Partner.stop` of ``partner`` (nothing for None)."""
+    if partner is not None:
+        partner.stop()
+
+
+def _picklable(exc: BaseException) -> object:
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:  # noqa: BLE001 - any failure to round-trip: send the text
+        return f"{type(exc).__name__}: {exc}"
+    return exc
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m cdpr_tmd.workflows.partner FOLDER OUT_DIR FORMATS STUDY ...``: take
+    the studies from the end of the list, run each claimed one into ``OUT_DIR`` and
+    write its summary into ``FOLDER``."""
+    from cdpr_tmd.catalog import RunContext, get_study
+    from cdpr_tmd.config import load_config
+    from cdpr_tmd.output.plots import figure_formats
+    from cdpr_tmd.workflows.driver import compile_timer, resolve, run_study
+
+    folder, out_dir, formats, *names = sys.argv[1:] if argv is None else argv
+    folder = Path(folder)
+    r = resolve(load_config(folder / "config.toml"))
+    ctx = RunContext(Path(out_dir), quiet=True)
+    with figure_formats(tuple(formats.split(","))):
+        for name in reversed(names):
+            if not _claim(folder, name):
+                continue
+            with compile_timer() as compiling:
+                try:
+                    payload = ("ok", run_study(get_study(name), r, ctx), 0.0)
+                except BaseException as exc:  # noqa: BLE001 - every failure goes back
+                    payload = ("error", _picklable(exc), 0.0)
+                payload = (payload[0], payload[1], compiling())
+            _write_result(folder, name, payload)
+            if payload[0] != "ok":
+                return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,142 @@
+"""reproduce's partner process (cdpr_tmd.workflows.partner): each study beyond the paper
+is claimed once, the partner's summaries come back as its own run would give them, its
+errors are raised again, and a partner that dies leaves its studies to the main process."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cdpr_tmd.catalog import get_study
+from cdpr_tmd.config import load_config
+from cdpr_tmd.config.loader import config_to_toml
+from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.workflows import beyond, partner
+from cdpr_tmd.workflows.driver import resolve
+
+
+class _Done:
+    """A stand-in for a finished partner process."""
+
+    def __init__(self, code=0):
+        self.code = code
+
+    def poll(self):
+        return self.code
+
+    def terminate(self):  # pragma: no cover - never running
+        raise AssertionError("a finished process is not terminated")
+
+
+def test_wanted_follows_the_environment_and_the_cores(monkeypatch):
+    monkeypatch.delenv(partner.ENV, raising=False)
+    monkeypatch.setattr(partner.os, "cpu_count", lambda: 2)
+    assert partner.wanted()
+    monkeypatch.setenv(partner.ENV, "1")
+    assert not partner.wanted()
+    monkeypatch.setenv(partner.ENV, "2")
+    monkeypatch.setattr(partner.os, "cpu_count", lambda: 1)
+    assert not partner.wanted()
+
+
+def test_a_study_is_claimed_once(tmp_path):
+    p = partner.Partner(_Done(), tmp_path)
+    assert p.claim("tmds")
+    assert not p.claim("tmds")  # the other process has it
+    assert partner._claim(tmp_path, "adaptive") and not p.claim("adaptive")
+
+
+def test_collect_returns_the_summary_or_raises_the_partners_error(tmp_path):
+    p = partner.Partner(_Done(), tmp_path)
+    partner._write_result(tmp_path, "a", ("ok", {"n": 3}, 1.5))
+    assert p.collect("a", lambda: pytest.fail("must not run here")) == {"n": 3}
+    assert p.compile_s == 1.5 and p.ran == ["a"]
+    partner._write_result(tmp_path, "b", ("error", ConfigError("b.key", "too big"), 0.0))
+    with pytest.raises(ConfigError, match="b.key"):
+        p.collect("b", lambda: {})
+    partner._write_result(tmp_path, "c", ("error", "OSError: disk full", 0.0))
+    with pytest.raises(partner.PartnerError, match="disk full"):
+        p.collect("c", lambda: {})
+
+
+def test_a_dead_partner_leaves_its_study_to_the_main_process(tmp_path):
+    p = partner.Partner(_Done(code=-9), tmp_path)  # killed before it wrote a summary
+    assert p.collect("tmds", lambda: {"ran": "here"}) == {"ran": "here"}
+    assert p.ran == []
+
+
+def test_an_unpicklable_error_goes_back_as_text():
+    class Local(Exception):  # a local class does not pickle
+        pass
+
+    assert partner._picklable(Local("x")) == "Local: x"
+    err = ConfigError("k", "m")
+    assert isinstance(partner._picklable(err), ConfigError)
+
+
+def test_the_partner_runs_what_the_main_process_would(tmp_path):
+    """Two studies beyond the paper shared with a partner give the summaries and files
+    one process gives (the partner's here run in this process, from its command line)."""
+    names = ["pretension", "uncertainty"]
+    sets = [s for n in names for s in get_study(n).tiny]
+    cfg = load_config(None, sets)
+    r = resolve(cfg)
+    alone = {n: beyond.run_study(get_study(n), r, tmp_path / "alone") for n in names}
+    folder = tmp_path / "shared"
+    folder.mkdir()
+    (folder / "config.toml").write_text(config_to_toml(cfg), encoding="utf-8")
+    partner._claim(folder, "pretension")  # the main process took the first one
+    out = tmp_path / "out"
+    assert partner.main([str(folder), str(out), "png", *names]) == 0
+    with open(folder / "done-uncertainty.pickle", "rb") as f:
+        status, summary, _ = pickle.load(f)
+    assert status == "ok" and not (folder / "done-pretension.pickle").exists()
+    want = alone["uncertainty"]
+    for k in ("n_simulations", "mean", "p90", "p_spec"):
+        if k in want:
+            assert summary[k] == want[k], k
+    a = (tmp_path / "alone" / "uncertainty.nc").read_bytes()
+    assert Path(summary["file"]).parent == out and Path(summary["file"]).is_file()
+    from cdpr_tmd.catalog import open_results
+
+    with (
+        open_results(tmp_path / "alone" / "uncertainty.nc") as x,
+        open_results(summary["file"]) as y,
+    ):
+        assert x.attrs["study_key"] == y.attrs["study_key"]
+        for v in x.data_vars:
+            assert x[v].equals(y[v]), v
+    assert a  # (the file exists and is not empty)
+
+
+def test_start_refuses_a_configuration_that_does_not_read_back(tmp_path, monkeypatch):
+    cfg = load_config(None)
+    calls = []
+    monkeypatch.setattr(partner.subprocess, "Popen", lambda *a, **k: calls.append(a))
+    assert (
+        partner.start(["a", "b"], config_to_toml(cfg), "not the same", tmp_path, ("png",)) is None
+    )
+    assert not calls
+    assert partner.start(["a"], config_to_toml(cfg), resolve(cfg).toml, tmp_path, ("png",)) is None
+
+
+def test_start_and_stop_a_real_process(tmp_path):
+    cfg = load_config(None)
+    p = partner.start(["no_such_a", "no_such_b"], config_to_toml(cfg), resolve(cfg).toml,
+                      tmp_path, ("png",))  # fmt: skip
+    assert p is not None and p.proc.args[:3] == [
+        sys.executable,
+        "-m",
+        "cdpr_tmd.workflows.partner",
+    ]
+    try:
+        p.proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:  # pragma: no cover
+        pass
+    folder = p.folder
+    p.stop()
+    assert not folder.exists()
