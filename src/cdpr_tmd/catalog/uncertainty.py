@@ -25,7 +25,9 @@ from cdpr_tmd.output.text import fmt
 from cdpr_tmd.studies.optimize import Problem
 from cdpr_tmd.studies.uncertainty import (
     SCHEMA,
+    STATISTICS,
     check_design_relative,
+    metric_names,
     run_uncertainty_study,
     saltelli_unit,
     settling_statistics,
@@ -178,6 +180,28 @@ def summary_of(ds) -> dict:
         }
         out["sensitivity_samples"] = int(ds.attrs["sensitivity_samples"])
         out["sensitivity_unsettled"] = int(ds.attrs.get("sensitivity_unsettled", 0))
+    if ds.attrs.get("metrics"):
+        out["metrics"] = metrics_summary(ds)
+    return out
+
+
+def metrics_summary(ds) -> dict:
+    """The response metrics of a results file under a load (its ``metrics``
+    attribute): name -> ``n`` (defined samples), ``n_undefined``, ``unit``, ``mean``,
+    ``std``, ``quantiles`` {p50, p90, p99} and ``ci`` (each [low, high]), SI units, from
+    the file's ``metric_statistics`` and ``metric_ci`` (None for NaN)."""
+    out = {}
+    st, ci = ds["metric_statistics"].values, ds["metric_ci"].values
+    n_all = int(ds.sizes["sample"])
+    for i, name in enumerate(str(ds.attrs["metrics"]).split()):
+        row = dict(zip(STATISTICS, st[i].tolist(), strict=True))
+        n = int(ds["metric_defined"].values[i])
+        out[name] = _json({
+            "n": n, "n_undefined": n_all - n, "unit": str(ds["metric_units"].values[i]),
+            "mean": row["mean"], "std": row["std"],
+            "quantiles": {q: row[q] for q in ("p50", "p90", "p99")},
+            "ci": {k: ci[i, j].tolist() for j, k in enumerate(STATISTICS)},
+        })  # fmt: skip
     return out
 
 
@@ -221,6 +245,11 @@ def lines(s: dict) -> list[str]:
             out.append(f"  {name:10s}: nominal {fmt(d['nominal'], ' s', 4)}, p90 "
                        f"{fmt(d['p90'], ' s', 4)}, P(T <= 2 x nominal) "
                        f"{d['p_twice_nominal']:.4f}")  # fmt: skip
+    for k, v in s.get("metrics", {}).items():
+        q, u = v["quantiles"], " " + v["unit"]
+        out.append(f"  {k}: mean {fmt(v['mean'], u, 4)}, std {fmt(v['std'], u, 4)}, p50 "
+                   f"{fmt(q['p50'], u, 4)}, p90 {fmt(q['p90'], u, 4)}, p99 {fmt(q['p99'], u, 4)}"
+                   + (f" ({v['n_undefined']} samples undefined)" if v["n_undefined"] else ""))  # fmt: skip
     for k, v in s.get("sensitivity", {}).items():
         out.append(f"  Sobol' {k}: S1 {v['S1']:.3f} +- {v['S1_conf']:.3f}, "
                    f"ST {v['ST']:.3f} +- {v['ST_conf']:.3f}")  # fmt: skip
@@ -295,7 +324,41 @@ def figures(ds) -> dict[str, Figure]:
             ax.grid(alpha=0.3, axis="y")
             fig.tight_layout()
         figs["uncertainty_sobol"] = fig
+    if ds.attrs.get("metrics"):
+        figs["uncertainty_metrics"] = _metrics_figure(ds)
     return figs
+
+
+def _metrics_figure(ds) -> Figure:
+    """``uncertainty_metrics``: a histogram of each response metric (one panel each,
+    the undefined samples counted in the axis label), the nominal design's value
+    marked, and the empirical CDF in the panel's second axis."""
+    names = str(ds.attrs["metrics"]).split()
+    units = [str(u) for u in ds["metric_units"].values]
+    cols = min(3, len(names))
+    rows = -(-len(names) // cols)
+    with drawing("uncertainty_metrics"):
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+        for ax, name, unit in zip(axes.flat, names, units, strict=False):
+            x = np.asarray(ds[f"metric_{name}"].values, dtype=float)
+            ok = x[np.isfinite(x)]
+            if ok.size:
+                ax.hist(ok, bins=min(60, max(5, int(math.sqrt(ok.size)))), color="C0", alpha=0.8)
+                cdf = ax.twinx()
+                xs = np.sort(ok)
+                cdf.step(xs, np.arange(1, xs.size + 1) / x.size, where="post", color="C1")
+                cdf.set_ylim(0, 1.02)
+                cdf.set_ylabel("empirical CDF", fontsize=8, color="C1")
+            n_bad = int(x.size - ok.size)
+            ax.set_xlabel(f"{name} ({unit})" + (f"; {n_bad} undefined" if n_bad else ""))
+            ax.set_ylabel("samples")
+            ax.grid(alpha=0.3)
+        for ax in list(axes.flat)[len(names) :]:
+            ax.set_visible(False)
+        fig.suptitle(f"Response metrics under the load, {ds.sizes['sample']} samples",
+                     fontsize=10)  # fmt: skip
+        fig.tight_layout()
+    return fig
 
 
 def report(summary: dict) -> list[tuple]:
@@ -326,6 +389,17 @@ def report(summary: dict) -> list[tuple]:
         ),  # fmt: skip
         ("table", ["settling time", "estimate", "95 % interval"], rows),
     ]
+    if "metrics" in s:
+        b.append(("p", "The response metrics under the configured load (docs/loads.md), over "
+                  "the samples where each is defined, with the settling time's estimators and "
+                  "95 % intervals; the robust objectives of cdpr-tmd optimize aggregate "
+                  "optimize.metric, the settling time by default."))  # fmt: skip
+        b.append(("table", ["metric", "unit", "defined", "mean", "std", "p50", "p90", "p99"], [
+            [k, v["unit"], f"{v['n']} of {v['n'] + v['n_undefined']}",
+             *(f"{fmt_num(x)} [{fmt_num(v['ci'][c][0])}, {fmt_num(v['ci'][c][1])}]"
+               for c, x in (("mean", v["mean"]), ("std", v["std"]),
+                            *((q, v["quantiles"][q]) for q in ("p50", "p90", "p99"))))]
+            for k, v in s["metrics"].items()]))  # fmt: skip
     if "optimum" in s["designs"]:
         t = s["designs"]["optimum"]["tmd"]
         b.append(("p", "The configured TMD and our optimum at the configured pose (m_a = "
@@ -350,6 +424,8 @@ def report(summary: dict) -> list[tuple]:
 
 def size(s: UncertaintySettings) -> int:
     n = 1 + s.values.shape[0] + s.sensitivity.shape[0]
+    if metric_names(s.case):  # under a load: each sample's response sampled once more
+        n += s.values.shape[0]
     if s.optimum is not None:  # the search (1 pose) and the optimum on the samples
         o = s.optimum[1]
         n_free = int(np.count_nonzero(s.optimum[0].free))

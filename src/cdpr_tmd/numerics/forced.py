@@ -19,7 +19,13 @@ from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import LOAD_KINDS
 from cdpr_tmd.model.systems import get_system
 from cdpr_tmd.model.validity import tmd_strokes
-from cdpr_tmd.numerics.engine import SimulationResult, sample_batch, simulate
+from cdpr_tmd.numerics.engine import (
+    DEFAULT_LANES,
+    SimulationResult,
+    sample_batch,
+    simulate,
+    simulate_batch,
+)
 
 #: Samples per period of the highest frequency of the load (and of the platform's
 #: highest natural frequency) on the grid of the root mean squares.
@@ -136,6 +142,215 @@ def rms_z1_batch(cases) -> np.ndarray:
     return out
 
 
+def grid_frequency(cases) -> float:
+    """The highest frequency (Hz) any of ``cases`` must have resolved (the load's, the
+    frame's, the platform's and the TMD's): the ``f_hi`` of :func:`sampled_metrics` for
+    a set of cases run in chunks."""
+    return max(_watch_frequency(c) for c in cases)
+
+
+def _metric_grid(case: Case, f_hi: float) -> tuple[np.ndarray, tuple, tuple, list[str]]:
+    """The sampling grid of :func:`response_metrics` for ``case`` at the highest
+    frequency ``f_hi`` (Hz): the times (s, sorted, unique), the rms window (s), the
+    steady window (from, to; s, NaN when there is none) and the notes on the steady
+    amplitude."""
+    ex = case.excitation
+    end = drive_end(case)
+    t_max = case.solver.t_max
+    notes: list[str] = []
+    nan = float("nan")
+    w0, w1 = metric_window(case)
+    parts = [_grid(w0, w1, f_hi, SAMPLES_PER_PERIOD), _grid(0.0, t_max, f_hi, SAMPLES_PER_PERIOD)]
+    steady_from = steady_to = nan
+    f_drive = _harmonic_drive(case)
+    if f_drive > 0.0:
+        steady_to = min(end, t_max)
+        steady_from = steady_to - ex.measure_cycles / f_drive
+        if steady_from < ex.transient:
+            notes.append(
+                f"steady_amplitude: the last {ex.measure_cycles} periods of the load start "
+                f"at {steady_from:g} s, before excitation.transient = {ex.transient:g} s "
+                "(lengthen the load or solver.t_max, or shorten the transient)"
+            )
+            steady_from = nan
+        else:
+            n = ex.measure_cycles * STEADY_SAMPLES_PER_PERIOD + 1
+            parts.append(np.linspace(steady_from, steady_to, min(n, MAX_SAMPLES)))
+    else:
+        notes.append(
+            f"steady_amplitude: only for a harmonic load or frame motion (kind {ex.kind!r})"
+        )
+    return np.unique(np.concatenate(parts)), (w0, w1), (steady_from, steady_to), notes
+
+
+def _from_samples(case: Case, t: np.ndarray, y: np.ndarray, window: tuple,
+                  steady_win: tuple) -> tuple[float, float, list[float], float, str]:  # fmt: skip
+    """The sampled metrics of one response ``y`` (len(t), n_states) at the times ``t``
+    (s): rms of z1 (m) and of the acceleration (m/s^2) over ``window``, the strokes (m,
+    one per TMD), the steady amplitude (m) over ``steady_win``, and why the rms are NaN
+    (``""``, ``"empty"``: no window, ``"not finite"``)."""
+    nan = float("nan")
+    w0, w1 = window
+    states = get_system(case.system_kind).states
+    iz, iv = states.index("z1"), states.index("v1")
+    z1 = y[:, iz]
+    rms = rms_acc = nan
+    note = ""
+    win = (t >= w0) & (t <= w1)
+    if w1 <= w0:
+        note = "empty"
+    elif np.all(np.isfinite(y[win])):
+        tw, zw = t[win], z1[win]
+        acc = np.gradient(y[win, iv], tw)
+        rms = math.sqrt(float(np.trapezoid(zw * zw, tw)) / (tw[-1] - tw[0]))
+        rms_acc = math.sqrt(float(np.trapezoid(acc * acc, tw)) / (tw[-1] - tw[0]))
+    else:
+        note = "not finite"
+    strokes = tmd_strokes(case, y) if case.tmd.enabled else []  # the one definition
+    steady = nan
+    steady_from, steady_to = steady_win
+    if steady_from == steady_from:
+        zs = z1[(t >= steady_from) & (t <= steady_to)]
+        if np.all(np.isfinite(zs)):
+            steady = 0.5 * float(np.max(zs) - np.min(zs))
+    return rms, rms_acc, strokes, steady, note
+
+
+def _residual(end: float, settled: bool, settling_time: float) -> float:
+    """The residual settling time (s): ``max(0, settling_time - end)``; NaN when the
+    load never ends or the response did not settle."""
+    if math.isfinite(end) and settled:
+        return max(0.0, settling_time - end)
+    return float("nan")
+
+
+def load_metrics(case: Case) -> tuple[str, ...]:
+    """The metrics of :data:`METRICS` defined for ``case``'s load, in that order; empty
+    for the paper's impulse with a fixed frame (the settling time says it all).
+    ``stroke`` only with a TMD, ``steady_amplitude`` only for a harmonic load or frame
+    motion, ``residual_settling_time`` only for a load that ends, the root mean squares
+    only for a window that is not empty (:func:`metric_window`)."""
+    if case.excitation.kind == "impulse" and not case.base.active:
+        return ()
+    w0, w1 = metric_window(case)
+    defined = {
+        "rms_z1": w1 > w0,
+        "peak": True,
+        "stroke": bool(case.tmd.enabled),
+        "rms_acceleration": w1 > w0,
+        "steady_amplitude": _harmonic_drive(case) > 0.0,
+        "residual_settling_time": math.isfinite(drive_end(case)),
+    }
+    return tuple(m for m in METRICS if defined[m])
+
+
+#: The columns of :func:`sampled_metrics` before the strokes.
+SAMPLED_COLUMNS = ("rms_z1", "rms_acceleration", "steady_amplitude")
+#: Sampled floats (cases x times x states) per compiled call of :func:`sampled_metrics`
+#: (bounds its memory to 64 MB).
+SAMPLED_FLOATS = 8_000_000
+
+
+def _grid_key(case: Case) -> tuple:
+    """What :func:`_metric_grid` depends on besides the frequency (cases with the same
+    key share a grid), and the model."""
+    ex = case.excitation
+    return (case.system_kind, metric_window(case), case.solver.t_max, drive_end(case),
+            _harmonic_drive(case), ex.measure_cycles, ex.transient)  # fmt: skip
+
+
+def sampled_metrics(cases, f_hi: float | None = None, lanes: int = DEFAULT_LANES) -> np.ndarray:
+    """The metrics of :func:`response_metrics` that come from the sampled response, for
+    many cases, sampled by the engine in batches (one compiled call per chunk of at
+    most :data:`SAMPLED_FLOATS` sampled floats; cases with the same windows share a grid).
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        Each with the same number of TMDs k.
+    f_hi : float, optional
+        The highest frequency (Hz) the grid resolves, for every case (at least
+        :data:`SAMPLES_PER_PERIOD` samples per period of it); default the largest of the
+        cases' (:func:`response_metrics` takes each case's own: a case with that
+        frequency gets its numbers bit for bit, the others a finer grid). Give it when
+        the cases are chunks of a larger set, so that the grid does not depend on the
+        chunking.
+    lanes : int
+        The engine's lanes (the results do not depend on it).
+
+    Returns
+    -------
+    ndarray, shape (n, 3 + k)
+        Columns :data:`SAMPLED_COLUMNS` (rms of z1, m; rms of the acceleration, m/s^2;
+        steady amplitude, m) and each TMD's stroke (m); NaN where not defined.
+    """
+    cases = list(cases)
+    if not cases:
+        return np.zeros((0, len(SAMPLED_COLUMNS)))
+    k = len(cases[0].tmds) if cases[0].tmd.enabled else 0
+    if f_hi is None:
+        f_hi = grid_frequency(cases)
+    out = np.full((len(cases), len(SAMPLED_COLUMNS) + k), np.nan)
+    groups: dict[tuple, list[int]] = {}
+    for i, c in enumerate(cases):
+        groups.setdefault(_grid_key(c), []).append(i)
+    for idx in groups.values():
+        t, window, steady_win, _ = _metric_grid(cases[idx[0]], float(f_hi))
+        n_states = get_system(cases[idx[0]].system_kind).n_states
+        size = max(1, min(RMS_CHUNK, SAMPLED_FLOATS // (t.size * n_states)))
+        for j in range(0, len(idx), size):
+            part = [cases[i] for i in idx[j : j + size]]
+            y = sample_batch(part, t, lanes)
+            for i, c, yi in zip(idx[j : j + size], part, y, strict=True):
+                rms, rms_acc, strokes, steady, _ = _from_samples(c, t, yi, window, steady_win)
+                if len(strokes) != k:
+                    raise ValueError(
+                        f"sampled_metrics: the cases have {k} and {len(strokes)} TMDs"
+                    )
+                out[i] = (rms, rms_acc, steady, *strokes)
+    return out
+
+
+def response_metrics_batch(cases, result=None, *, f_hi: float | None = None,
+                           sampled: np.ndarray | None = None) -> dict[str, np.ndarray]:  # fmt: skip
+    """:func:`response_metrics` of many cases as arrays: the engine's batches, not one
+    simulation per case.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        n cases, each with the same number of TMDs k.
+    result : BatchResult, optional
+        ``simulate_batch(cases)`` if already run (peaks, settling times, status).
+    f_hi : float, optional
+        The grid's frequency (Hz), as :func:`sampled_metrics`.
+    sampled : ndarray, shape (n, 3 + k), optional
+        ``sampled_metrics(cases, f_hi)`` if already computed (e.g. on a cluster).
+
+    Returns
+    -------
+    dict
+        ``rms_z1`` (m), ``peak`` (m), ``rms_acceleration`` (m/s^2), ``steady_amplitude``
+        (m), ``residual_settling_time`` (s), each shape (n,), and ``stroke`` (m, shape
+        (n, k)); NaN where not defined.  A case whose highest frequency is ``f_hi``
+        gets :func:`response_metrics`' numbers bit for bit.
+    """
+    cases = list(cases)
+    result = simulate_batch(cases) if result is None else result
+    sampled = sampled_metrics(cases, f_hi) if sampled is None else np.asarray(sampled)
+    settled, ts = result.settled, result.settling_time
+    out = {name: sampled[:, j] for j, name in enumerate(SAMPLED_COLUMNS)}
+    out["peak"] = result.peak
+    out["stroke"] = sampled[:, len(SAMPLED_COLUMNS) :]
+    out["residual_settling_time"] = np.array(
+        [
+            _residual(drive_end(c), bool(s), float(t))
+            for c, s, t in zip(cases, settled, ts, strict=True)
+        ]
+    )
+    return {m: out[m] for m in METRICS}
+
+
 def response_metrics(case: Case, result: SimulationResult | None = None) -> dict:
     """The forced-response metrics of ``case`` (:data:`METRICS`; SI units).
 
@@ -162,68 +377,25 @@ def response_metrics(case: Case, result: SimulationResult | None = None) -> dict
         load that acts until ``solver.t_max``) and ``notes`` (why a metric is NaN, and
         what the settling time means then).
     """
-    ex = case.excitation
     result = simulate(case) if result is None else result
     end = drive_end(case)
-    t_max = case.solver.t_max
-    notes: list[str] = []
-    nan = float("nan")
-    w0, w1 = metric_window(case)
-    f_hi = _watch_frequency(case)
-
-    parts = [_grid(w0, w1, f_hi, SAMPLES_PER_PERIOD), _grid(0.0, t_max, f_hi, SAMPLES_PER_PERIOD)]
-    steady_from = steady_to = nan
-    f_drive = _harmonic_drive(case)
-    if f_drive > 0.0:
-        steady_to = min(end, t_max)
-        steady_from = steady_to - ex.measure_cycles / f_drive
-        if steady_from < ex.transient:
-            notes.append(
-                f"steady_amplitude: the last {ex.measure_cycles} periods of the load start "
-                f"at {steady_from:g} s, before excitation.transient = {ex.transient:g} s "
-                "(lengthen the load or solver.t_max, or shorten the transient)"
-            )
-            steady_from = nan
-        else:
-            n = ex.measure_cycles * STEADY_SAMPLES_PER_PERIOD + 1
-            parts.append(np.linspace(steady_from, steady_to, min(n, MAX_SAMPLES)))
-    else:
-        notes.append(
-            f"steady_amplitude: only for a harmonic load or frame motion (kind {ex.kind!r})"
-        )
-    t = np.unique(np.concatenate(parts))
+    t, window, steady_win, notes = _metric_grid(case, _watch_frequency(case))
     y = simulate(case, t_eval=t).trajectory.y
-    states = get_system(case.system_kind).states
-    iz, iv = states.index("z1"), states.index("v1")
-    z1 = y[:, iz]
-    rms = rms_acc = nan
-    win = (t >= w0) & (t <= w1)
-    if w1 <= w0:
+    rms, rms_acc, strokes, steady, note = _from_samples(case, t, y, window, steady_win)
+    if note == "empty":
         notes.append("rms_z1, rms_acceleration: excitation.transient is past the window's end")
-    elif np.all(np.isfinite(y[win])):
-        tw, zw = t[win], z1[win]
-        acc = np.gradient(y[win, iv], tw)
-        rms = math.sqrt(float(np.trapezoid(zw * zw, tw)) / (tw[-1] - tw[0]))
-        rms_acc = math.sqrt(float(np.trapezoid(acc * acc, tw)) / (tw[-1] - tw[0]))
-    else:
+    elif note == "not finite":
         notes.append(f"rms_z1, rms_acceleration: the response is not finite ({result.message})")
-    strokes = tmd_strokes(case, y) if case.tmd.enabled else []  # the one definition
-    steady = nan
-    if steady_from == steady_from:
-        zs = z1[(t >= steady_from) & (t <= steady_to)]
-        if np.all(np.isfinite(zs)):
-            steady = 0.5 * float(np.max(zs) - np.min(zs))
-    residual = nan
+    residual = _residual(end, bool(result.settled), float(result.settling_time))
     if not math.isfinite(end):
         notes.append(
             "settling_time and residual_settling_time: not defined, the harmonic load (or "
             "frame motion) acts until solver.t_max (set excitation.duration > 0, or "
             "base.duration, for one that stops)"
         )
-    elif result.settled:
-        residual = max(0.0, result.settling_time - end)
-    else:
+    elif not result.settled:
         notes.append(f"residual_settling_time: not settled ({result.message})")
+    w0, w1 = window
     return {
         "rms_z1": rms,
         "peak": float(result.peak),

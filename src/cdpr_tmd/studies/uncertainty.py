@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 import xarray as xr
@@ -32,6 +33,14 @@ from scipy.stats import qmc
 from cdpr_tmd.config.uncertainty import Distribution, check_samples, sampled_case
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import Case
+from cdpr_tmd.numerics.engine import BatchResult
+from cdpr_tmd.numerics.forced import (
+    METRICS,
+    grid_frequency,
+    load_metrics,
+    response_metrics_batch,
+    sampled_metrics,
+)
 from cdpr_tmd.studies.optimize import Problem, design_case, optimize_tmd
 from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
 from cdpr_tmd.studies.store import Schema, provenance
@@ -66,10 +75,60 @@ SCHEMA = Schema(
                if int(ds.attrs.get("sensitivity_samples", 0)) > 0 else {}),
             **({"optimum_settling_time": ("sample",), "optimum_tmd": ("parameter",)}
                if int(ds.attrs.get("compare_optimum", 0)) else {}),
+            **_metric_schema(ds),
         },
         ["optimum_nominal_settling_time"] if int(ds.attrs.get("compare_optimum", 0)) else [],
     ),
 )  # fmt: skip
+
+
+#: The statistics of each response metric in the file (``metric_statistics``), with
+#: their intervals (``metric_ci``, bound low / high).
+STATISTICS = ("mean", "std", "p50", "p90", "p99")
+
+
+def _metric_schema(ds) -> dict:
+    """The response metrics' variables of a file with the attribute ``metrics`` (a load)."""
+    names = str(ds.attrs.get("metrics", "")).split()
+    if not names:
+        return {}
+    return {
+        **{f"metric_{m}": ("sample",) for m in names},
+        "metric": ("metric",), "statistic": ("statistic",), "bound": ("bound",),
+        "metric_statistics": ("metric", "statistic"), "metric_ci": ("metric", "statistic", "bound"),
+        "metric_defined": ("metric",), "metric_units": ("metric",),
+        "convergence_metric_mean": ("metric", "convergence"),
+        "convergence_metric_p90": ("metric", "convergence"),
+    }  # fmt: skip
+
+
+def _metric_data(values: dict[str, np.ndarray]) -> dict:
+    """The file's variables of the response metrics ``values`` (name -> (n,)): each
+    per sample (its unit), their statistics and intervals (:func:`metric_statistics`),
+    the count of defined samples and the convergence of the mean and p90."""
+    names = list(values)
+    st = [metric_statistics(values[m]) for m in names]
+    conv = [metric_convergence(values[m]) for m in names]
+    units = [metric_unit(m) for m in names]
+    each = "each metric's unit (metric_units)"
+    return {
+        **{f"metric_{m}": ("sample", values[m], {"units": u, "long_name": f"{m} of each sample"
+                                                 " (NaN: not defined)"})
+           for m, u in zip(names, units, strict=True)},
+        "metric_statistics": (("metric", "statistic"), np.array([[s["mean"], s["std"], *s["quantiles"].values()]
+                                                         for s in st]),
+                              {"units": each, "long_name": "over the defined samples"}),
+        "metric_ci": (("metric", "statistic", "bound"),
+                      np.array([[s["ci"][k] for k in STATISTICS] for s in st]),
+                      {"units": each, "long_name": f"{LEVEL:.0%} confidence intervals"}),
+        "metric_defined": ("metric", np.array([s["n"] for s in st], dtype=np.int64),
+                           {"long_name": "samples where the metric is defined"}),
+        "metric_units": ("metric", units),
+        "convergence_metric_mean": (("metric", "convergence"), np.array([c["mean"] for c in conv]),
+                                    {"units": each}),
+        "convergence_metric_p90": (("metric", "convergence"), np.array([c["p90"] for c in conv]),
+                                   {"units": each}),
+    }  # fmt: skip
 
 
 def unit_samples(sampler: str, n: int, d: int, seed: int) -> np.ndarray:
@@ -205,7 +264,7 @@ def convergence(t: np.ndarray, spec: float) -> dict[str, np.ndarray]:
     (half the Wilson interval's width)."""
     t = np.asarray(t, dtype=float)
     n = t.size
-    sizes = [m for m in (2 ** np.arange(4, 31)) if m < n] + [n]
+    sizes = _sizes(n)
     rows = []
     for m in sizes:
         part = t[:m]
@@ -217,18 +276,105 @@ def convergence(t: np.ndarray, spec: float) -> dict[str, np.ndarray]:
     return dict(zip(("n", "mean", "p90", "p_spec", "p_spec_halfwidth"), cols, strict=True))
 
 
+def _sizes(n: int) -> list[int]:
+    """The sample sizes of the convergence: 16, 32, ... (powers of two below ``n``), n."""
+    return [int(m) for m in (2 ** np.arange(4, 31)) if m < n] + [n]
+
+
+def metric_statistics(x: np.ndarray, level: float = LEVEL) -> dict:
+    """The statistics of a response metric's samples ``x`` (its unit, shape (n,); NaN:
+    not defined for that sample, counted out): ``n`` (the defined samples),
+    ``n_undefined``, ``mean``, ``std``, ``quantiles`` {p50, p90, p99} and ``ci`` (mean,
+    std, p50, p90, p99) over the defined samples, as :func:`settling_statistics` computes
+    them (the same estimators and intervals, no probability); NaN where there are too
+    few samples (no defined sample; one sample: no standard deviation)."""
+    x = np.asarray(x, dtype=float)
+    ok = x[np.isfinite(x)]
+    nan = math.nan
+    out: dict = {"n": int(ok.size), "n_undefined": int(x.size - ok.size)}
+    if ok.size < 2:
+        v = float(ok[0]) if ok.size else nan
+        out.update(mean=v, std=nan, quantiles={q: v for q in QUANTILES},
+                   ci={name: [nan, nan] for name in ("mean", "std", *QUANTILES)})  # fmt: skip
+        return out
+    st = settling_statistics(ok, math.inf, level)
+    st["ci"].pop("p_spec")
+    out.update(mean=st["mean"], std=st["std"], quantiles=st["quantiles"], ci=st["ci"])
+    return out
+
+
+def metric_convergence(x: np.ndarray) -> dict[str, np.ndarray]:
+    """A metric's mean and p90 on the first ``m`` samples (the sizes of
+    :func:`convergence`), over the defined ones among them (NaN: none defined)."""
+    x = np.asarray(x, dtype=float)
+    mean, p90 = [], []
+    for m in _sizes(x.size):
+        part = x[:m][np.isfinite(x[:m])]
+        mean.append(float(part.mean()) if part.size else math.nan)
+        p90.append(_quantile(part, 0.9) if part.size else math.nan)
+    return {"mean": np.array(mean), "p90": np.array(p90)}
+
+
+def metric_names(case: Case) -> tuple[str, ...]:
+    """The response metrics the study reports for ``case``'s load
+    (:func:`~cdpr_tmd.numerics.forced.load_metrics`), the stroke one name per TMD
+    (``stroke`` for one TMD, ``stroke_1``, ``stroke_2``, ... for several); empty under
+    the paper's impulse with a fixed frame."""
+    names: list[str] = []
+    for m in load_metrics(case):
+        if m == "stroke" and len(case.tmds) > 1:
+            names += [f"stroke_{j}" for j in range(1, len(case.tmds) + 1)]
+        else:
+            names.append(m)
+    return tuple(names)
+
+
+def metric_unit(name: str) -> str:
+    """The SI unit of a metric of :func:`metric_names`."""
+    return METRICS["stroke" if name.startswith("stroke") else name][0]
+
+
+def sample_metrics(cases: Sequence[Case], result, names: Sequence[str],
+                   backend: Backend = LOCAL) -> dict[str, np.ndarray]:  # fmt: skip
+    """The response metrics ``names`` (:func:`metric_names`) of ``cases`` (the samples),
+    each shape (n,), from their engine results ``result`` (a BatchResult: the peaks and
+    settling times) and one more batch of the engine that samples the responses
+    (:func:`~cdpr_tmd.numerics.forced.sampled_metrics`, on ``backend``'s executor in
+    chunks when it has one; the grid's frequency the largest of all the samples', so
+    the numbers do not depend on the chunks)."""
+    cases = list(cases)
+    fn = partial(sampled_metrics, f_hi=grid_frequency(cases))
+    mapper = getattr(backend, "map", None)
+    sampled = mapper(fn, cases) if mapper is not None else fn(cases)
+    m = response_metrics_batch(cases, result, sampled=sampled)
+    out = {}
+    for name in names:
+        if name.startswith("stroke"):
+            j = int(name.split("_")[1]) - 1 if "_" in name else 0
+            out[name] = m["stroke"][:, j]
+        else:
+            out[name] = m[name]
+    return out
+
+
 def simulate_samples(
     case: Case, dists: Sequence[Distribution], values: np.ndarray, backend: Backend = LOCAL,
     progress: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Settling times (s, +inf: not settled) and status codes of ``case`` at each row of
     ``values`` (n, d), one batch of ``backend``; every sample a :class:`Case`."""
+    t, status, _, _ = _simulate_samples(case, dists, values, backend, progress)
+    return t, status
+
+
+def _simulate_samples(case, dists, values, backend, progress) -> tuple:
+    """:func:`simulate_samples`, with the cases and the engine's BatchResult."""
     dists = tuple(dists)
     check_samples(dists, values)
     cases = [sampled_case(case, dists, row) for row in values]
     res = backend(cases, progress=progress)
     t = np.where(np.isfinite(res.settling_time), res.settling_time, np.inf)
-    return t, res.raw[:, 0].astype(np.int32)  # column O_STATUS
+    return t, res.raw[:, 0].astype(np.int32), cases, res  # column O_STATUS
 
 
 #: The TMD keys a design sets, and their column in a design (m_a, k_a, b_a).
@@ -272,8 +418,13 @@ def design_scenarios(
 
 def uncertainty_key(case: Case, values: np.ndarray, sens: np.ndarray, spec: float,
                     config_toml: str) -> str:  # fmt: skip
-    """The study key of an uncertainty study: the case, every sample and the spec."""
-    return study_key("uncertainty", config_toml, case_key(case), values, sens, float(spec))
+    """The study key of an uncertainty study: the case, every sample and the spec (and,
+    under a load, the response metrics computed: a file of an earlier version without
+    them is not reused)."""
+    names = metric_names(case)
+    extra = ("metrics", *names) if names else ()
+    return study_key("uncertainty", config_toml, case_key(case), values, sens, float(spec),
+                     *extra)  # fmt: skip
 
 
 def run_uncertainty_study(
@@ -330,9 +481,10 @@ def run_uncertainty_study(
     sensitivity_samples = sens.shape[0] // (d + 2)
     both = np.vstack([values, sens])
     nominal = float(backend([case]).settling_time[0])
-    t_all, status_all = simulate_samples(case, dists, both, backend, progress)
+    t_all, status_all, cases, res = _simulate_samples(case, dists, both, backend, progress)
     t, status = t_all[:n], status_all[:n]
     conv = convergence(t, spec)
+    names = metric_names(case)
     data = {
         "values": (("sample", "key"), values, {"long_name": "the uncertain keys' values "
                                                 "(each key's unit, attribute units)"}),
@@ -341,7 +493,17 @@ def run_uncertainty_study(
         **{f"convergence_{k}": ("convergence", v) for k, v in conv.items() if k != "n"},
     }  # fmt: skip
     attrs: dict = {}
+    coords: dict = {}
     n_opt = 0
+    if names:  # under a load: the response metrics of every Monte Carlo sample
+        data.update(_metric_data(sample_metrics(cases[:n], BatchResult(res.raw[:n]), names,
+                                                backend)))  # fmt: skip
+        if progress is not None:
+            progress(n)
+        coords = {"metric": ("metric", list(names)), "statistic": ("statistic", list(STATISTICS)),
+                  "bound": ("bound", ["low", "high"])}  # fmt: skip
+        attrs["metrics"] = " ".join(names)
+        n_opt += n
     if optimum is not None:
         problem, budget = optimum
         res = optimize_tmd(problem, **budget, progress=progress, backend=backend)
@@ -366,6 +528,7 @@ def run_uncertainty_study(
         coords={
             "key": ("key", [x.name for x in dists]),
             "convergence_n": ("convergence", conv["n"].astype(np.int64)),
+            **coords,
         },
         attrs={
             **provenance("uncertainty", key, config_toml, created),
