@@ -183,37 +183,38 @@ def _metric_grid(case: Case, f_hi: float) -> tuple[np.ndarray, tuple, tuple, lis
     return np.unique(np.concatenate(parts)), (w0, w1), (steady_from, steady_to), notes
 
 
-def _from_samples(case: Case, t: np.ndarray, y: np.ndarray, window: tuple,
-                  steady_win: tuple) -> tuple[float, float, list[float], float, str]:  # fmt: skip
-    """The sampled metrics of one response ``y`` (len(t), n_states) at the times ``t``
-    (s): rms of z1 (m) and of the acceleration (m/s^2) over ``window``, the strokes (m,
-    one per TMD), the steady amplitude (m) over ``steady_win``, and why the rms are NaN
-    (``""``, ``"empty"``: no window, ``"not finite"``)."""
-    nan = float("nan")
-    w0, w1 = window
-    states = get_system(case.system_kind).states
+def _from_samples(cases, t: np.ndarray, y: np.ndarray, window: tuple, steady_win: tuple) -> tuple:
+    """The sampled metrics of the responses ``y`` (m, len(t), n_states) of ``cases`` (m
+    cases of one model) at the times ``t`` (s, sorted): the rms of z1 (m) and of the
+    acceleration (m/s^2) over ``window``, the strokes (m, a list per case, one per TMD),
+    the steady amplitude (m) over ``steady_win`` (each array (m,), NaN where not
+    defined), and per case why its rms are NaN (``""``, ``"empty"``: no window, ``"not
+    finite"``).  The windows are slices of ``t`` (views: no copy of the samples)."""
+    m = len(cases)
+    rms, rms_acc, steady = (np.full(m, np.nan) for _ in range(3))
+    states = get_system(cases[0].system_kind).states
     iz, iv = states.index("z1"), states.index("v1")
-    z1 = y[:, iz]
-    rms = rms_acc = nan
-    note = ""
-    win = (t >= w0) & (t <= w1)
-    if w1 <= w0:
-        note = "empty"
-    elif np.all(np.isfinite(y[win])):
-        tw, zw = t[win], z1[win]
-        acc = np.gradient(y[win, iv], tw)
-        rms = math.sqrt(float(np.trapezoid(zw * zw, tw)) / (tw[-1] - tw[0]))
-        rms_acc = math.sqrt(float(np.trapezoid(acc * acc, tw)) / (tw[-1] - tw[0]))
-    else:
-        note = "not finite"
-    strokes = tmd_strokes(case, y) if case.tmd.enabled else []  # the one definition
-    steady = nan
+    w0, w1 = window
+    notes = ["empty"] * m
+    if w1 > w0:
+        a, b = np.searchsorted(t, w0, "left"), np.searchsorted(t, w1, "right")
+        tw, yw = t[a:b], y[:, a:b]
+        ok = np.all(np.isfinite(yw), axis=(1, 2))
+        notes = ["" if k else "not finite" for k in ok]
+        if ok.any():
+            zw, acc = yw[ok, :, iz], np.gradient(yw[ok, :, iv], tw, axis=1)
+            span = tw[-1] - tw[0]
+            rms[ok] = np.sqrt(np.trapezoid(zw * zw, tw, axis=1) / span)
+            rms_acc[ok] = np.sqrt(np.trapezoid(acc * acc, tw, axis=1) / span)
+    strokes = [tmd_strokes(c, yi) if c.tmd.enabled else [] for c, yi in zip(cases, y, strict=True)]
     steady_from, steady_to = steady_win
     if steady_from == steady_from:
-        zs = z1[(t >= steady_from) & (t <= steady_to)]
-        if np.all(np.isfinite(zs)):
-            steady = 0.5 * float(np.max(zs) - np.min(zs))
-    return rms, rms_acc, strokes, steady, note
+        a, b = np.searchsorted(t, steady_from, "left"), np.searchsorted(t, steady_to, "right")
+        zs = y[:, a:b, iz]
+        ok = np.all(np.isfinite(zs), axis=1)
+        if ok.any():
+            steady[ok] = 0.5 * (np.max(zs[ok], axis=1) - np.min(zs[ok], axis=1))
+    return rms, rms_acc, strokes, steady, notes
 
 
 def _residual(end: float, settled: bool, settling_time: float) -> float:
@@ -300,14 +301,14 @@ def sampled_metrics(cases, f_hi: float | None = None, lanes: int = DEFAULT_LANES
         size = max(1, min(RMS_CHUNK, SAMPLED_FLOATS // (t.size * n_states)))
         for j in range(0, len(idx), size):
             part = [cases[i] for i in idx[j : j + size]]
-            y = sample_batch(part, t, lanes)
-            for i, c, yi in zip(idx[j : j + size], part, y, strict=True):
-                rms, rms_acc, strokes, steady, _ = _from_samples(c, t, yi, window, steady_win)
-                if len(strokes) != k:
-                    raise ValueError(
-                        f"sampled_metrics: the cases have {k} and {len(strokes)} TMDs"
-                    )
-                out[i] = (rms, rms_acc, steady, *strokes)
+            rms, rms_acc, strokes, steady, _ = _from_samples(
+                part, t, sample_batch(part, t, lanes), window, steady_win
+            )
+            if any(len(st) != k for st in strokes):
+                raise ValueError(f"sampled_metrics: the cases do not all have {k} TMDs")
+            rows = idx[j : j + size]
+            out[rows, 0], out[rows, 1], out[rows, 2] = rms, rms_acc, steady
+            out[rows, 3:] = np.array(strokes).reshape(len(part), k)
     return out
 
 
@@ -381,7 +382,10 @@ def response_metrics(case: Case, result: SimulationResult | None = None) -> dict
     end = drive_end(case)
     t, window, steady_win, notes = _metric_grid(case, _watch_frequency(case))
     y = simulate(case, t_eval=t).trajectory.y
-    rms, rms_acc, strokes, steady, note = _from_samples(case, t, y, window, steady_win)
+    rms, rms_acc, strokes, steady, note = (
+        v[0] for v in _from_samples([case], t, y[None], window, steady_win)
+    )
+    rms, rms_acc, steady = float(rms), float(rms_acc), float(steady)
     if note == "empty":
         notes.append("rms_z1, rms_acceleration: excitation.transient is past the window's end")
     elif note == "not finite":
