@@ -209,3 +209,29 @@ def test_linear_steady_amplitude_mean_is_the_closed_form_receptance_mean(tmp_pat
     loop = [response_metrics(case.with_tmd(stiffness=float(k)))["rms_z1"]
             for k in ds["values"].sel(key="tmd.stiffness").values]  # fmt: skip
     assert np.allclose(ds["metric_rms_z1"].values, loop, rtol=1e-5, atol=0)
+
+
+@pytest.mark.slow
+@pytest.mark.dask
+def test_metrics_on_a_cluster_equal_a_local_run(tmp_path, capsys):
+    """The sampled batch in chunks of 4 on two Dask workers: the same file as here
+    (the grid's frequency is the whole set's, not a chunk's)."""
+    distributed = pytest.importorskip("distributed")
+    sets = [a for s in PUSH_SETS for a in ("--set", s)]
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+    ) as cluster:  # fmt: skip
+        rc = main(["uncertainty", "--out", str(tmp_path / "d"), "--quiet", *sets,
+                   "--scheduler", cluster.scheduler_address, "--chunk-size", "4"])  # fmt: skip
+    assert rc == 0
+    assert main(["uncertainty", "--out", str(tmp_path / "l"), "--quiet", *sets]) == 0
+    a, b = (open_results(tmp_path / w / "uncertainty.nc") for w in ("d", "l"))
+    assert "metric_stroke" in a and a.attrs["study_key"] == b.attrs["study_key"]
+    for name in a.variables:
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=a[name].dtype.kind == "f")
+    # The figures again from the file alone, the metrics' among them.
+    assert main(["plot", str(tmp_path / "l" / "uncertainty.nc"), "--out", str(tmp_path / "p"),
+                 "--json"]) == 0  # fmt: skip
+    figs = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["figures"]
+    assert any("uncertainty_metrics" in f for f in figs)
