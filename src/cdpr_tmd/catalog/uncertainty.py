@@ -445,7 +445,12 @@ STUDY = Study(
     size_keys="uncertainty.samples/uncertainty.sensitivity_samples",
     size_detail=lambda s: (
         f"1 nominal + {s.values.shape[0]} samples + {s.sensitivity.shape[0]} Saltelli samples"
-    ),
+        + (
+            f" + {s.values.shape[0]} sampled for the response metrics"
+            if metric_names(s.case)
+            else ""
+        )
+    ),  # fmt: skip
     key=key,
     compute=compute,
     summarise=summarise,
