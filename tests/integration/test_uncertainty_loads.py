@@ -200,7 +200,12 @@ def test_linear_steady_amplitude_mean_is_the_closed_form_receptance_mean(tmp_pat
     got = ds["metric_steady_amplitude"].values
     assert np.allclose(got, closed, rtol=3e-4, atol=0)
     m = s["metrics"]["steady_amplitude"]
+    assert set(m) == {"n", "n_undefined", "unit", "mean", "std", "quantiles", "ci"}
+    assert set(m["quantiles"]) == {"p50", "p90", "p99"}
+    assert set(m["ci"]) == {"mean", "std", "p50", "p90", "p99"}
     assert m["mean"] == pytest.approx(float(closed.mean()), rel=3e-4)
+    md = (tmp_path / "uncertainty.md").read_text(encoding="utf-8")
+    assert "| steady_amplitude | m | 16 of 16 |" in md and "uncertainty_metrics.png" in md
     assert m["n"] == 16 and m["unit"] == "m"
     assert m["ci"]["mean"][0] <= m["mean"] <= m["ci"]["mean"][1]
     # Forced until solver.t_max: no residual settling time, and no settling time either.
