@@ -98,6 +98,8 @@ def test_the_metrics_defined_for_each_load():
     assert load_metrics(harmonic) == ("rms_z1", "peak", "stroke", "rms_acceleration",
                                       "steady_amplitude")  # fmt: skip
     assert "stroke" not in load_metrics(PUSH.without_tmd())
+    two = PUSH.with_tmds([PUSH.tmd, PUSH.tmd])
+    assert metric_names(two)[1:4] == ("peak", "stroke_1", "stroke_2")
     assert sampled_metrics([]).shape == (0, 3)
 
 
