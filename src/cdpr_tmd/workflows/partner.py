@@ -193,8 +193,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     folder = Path(folder)
     r = resolve(load_config(folder / "config.toml"))
     ctx = RunContext(Path(out_dir), quiet=True)
+    parent = os.getppid()
     with figure_formats(tuple(formats.split(","))):
         for name in reversed(names):
+            if os.getppid() != parent or not folder.is_dir():
+                return 0  # the main process is gone (killed): nobody collects
             if not _claim(folder, name):
                 continue
             with compile_timer() as compiling:
