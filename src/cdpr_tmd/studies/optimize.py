@@ -33,7 +33,7 @@ from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
 from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
 from cdpr_tmd.model.validity import tmd_strokes
-from cdpr_tmd.numerics.engine import BatchResult, simulate
+from cdpr_tmd.numerics.engine import BatchResult, sample_batch, simulate_batch
 from cdpr_tmd.studies.frequency import FrequencyGrid
 from cdpr_tmd.studies.runner import LOCAL, Backend
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
@@ -181,20 +181,54 @@ class Problem:
         return [self.case.at_pose(float(x), float(y)) for x, y in self.poses]
 
 
+def design_tmds(case: Case, design) -> tuple:
+    """The TMDs of one design on ``case`` (:func:`design_case`), as the sequence
+    :meth:`Case.with_tmds <cdpr_tmd.model.case.Case.with_tmds>` takes: ``design`` is
+    ``(m_a kg, k_a N/m, b_a N s/m)`` per TMD, ``3 k`` values, a TMD whose mass is NaN
+    left out.  One TMD replaces ``case.tmd``'s values (its other fields, and
+    ``case``'s extra TMDs, kept); several replace every TMD (each a copy of
+    ``case.tmd`` with the values changed)."""
+    d = np.asarray(design, dtype=float).reshape(-1, 3)
+    d = d[np.isfinite(d[:, 0])]
+    if d.shape[0] == 1:
+        m, k, b = map(float, d[0])
+        one = dataclasses.replace(case.tmd, schedule="", mass=m, stiffness=k, damping=b,
+                                  enabled=True)  # fmt: skip
+        return (one, *case.extra_tmds)
+    base = dataclasses.replace(case.tmd, enabled=True, schedule="")
+    return tuple(
+        dataclasses.replace(base, mass=float(m), stiffness=float(k), damping=float(b))
+        for m, k, b in d
+    )
+
+
 def design_case(case: Case, design) -> Case:
     """``case`` with the TMDs of one design: ``(m_a kg, k_a N/m, b_a N s/m)`` per TMD,
     ``3 k`` values; a TMD whose mass is NaN is left out (a design with fewer TMDs in a
     wider table).  One TMD replaces ``case.tmd``'s values (its other fields kept);
     several replace every TMD (each a copy of ``case.tmd`` with the values changed)."""
-    d = np.asarray(design, dtype=float).reshape(-1, 3)
-    d = d[np.isfinite(d[:, 0])]
-    if d.shape[0] == 1:
-        return case.with_tmd(*map(float, d[0]))
-    base = dataclasses.replace(case.tmd, enabled=True, schedule="")
-    return case.with_tmds(
-        [dataclasses.replace(base, mass=float(m), stiffness=float(k), damping=float(b))
-         for m, k, b in d]
-    )  # fmt: skip
+    return case.with_tmds(design_tmds(case, design))
+
+
+def design_cases(cases: Sequence[Case], designs: np.ndarray, factors=None) -> list[Case]:
+    """Every design of ``designs`` (n, 3 k) on every case of ``cases``, design-major:
+    ``[design_case(c, t) for t in designs for c in cases]`` (with ``factors``, shape
+    (len(cases), 3 k): design ``t * factors[j]`` on case ``j``), equal to it, but the
+    TMDs of a design built once for the cases that share their TMD fields (the poses of
+    one case): an optimiser's population at many poses."""
+    designs = np.atleast_2d(np.asarray(designs, dtype=float))
+    out: list[Case] = []
+    for t in designs:
+        built: dict[tuple, tuple] = {}
+        for j, c in enumerate(cases):
+            if factors is not None:
+                out.append(c.with_tmds(design_tmds(c, t * factors[j])))
+                continue
+            key = (id(c.tmd), id(c.extra_tmds))
+            if key not in built:
+                built[key] = design_tmds(c, t)
+            out.append(c.with_tmds(built[key]))
+    return out
 
 
 def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
@@ -338,22 +372,42 @@ def exact_stroke(case: Case) -> float:
     """The TMD stroke max |z_j - z1| of ``case``'s response in its own model, m (the
     largest over its TMDs j).
 
-    The maximum over a sampled trajectory (:func:`~cdpr_tmd.numerics.engine.simulate`
-    with ``t_eval``) on ``[0, max(1 s, 1.25 x settling time)]`` (``t_end`` when not
-    settled) at most :data:`STROKE_SAMPLE_DT` apart (at most
+    The maximum over a sampled trajectory (as :func:`~cdpr_tmd.numerics.engine.simulate`
+    with ``t_eval`` samples it) on ``[0, max(1 s, 1.25 x settling time)]`` (``t_end``
+    when not settled) at most :data:`STROKE_SAMPLE_DT` apart (at most
     :data:`STROKE_MAX_SAMPLES`): a lower bound of the true maximum, within about 1e-5
     relative of it.  NaN without a TMD or when no sample is finite.
     """
-    if not case.tmd.enabled:
-        return math.nan
-    res = simulate(case)
-    ref = res.settling_time if res.settled else res.t_end
-    horizon = max(1.0, 1.25 * ref)
-    n = min(STROKE_MAX_SAMPLES, int(math.ceil(horizon / STROKE_SAMPLE_DT)) + 1)
-    traj = simulate(case, t_eval=np.linspace(0.0, horizon, n)).trajectory
-    d = np.array(tmd_strokes(case, traj.y))  # every TMD's, relative to its point
-    d = d[np.isfinite(d)]
-    return float(d.max()) if d.size else math.nan
+    return float(exact_strokes([case])[0])
+
+
+def exact_strokes(cases: Sequence[Case]) -> np.ndarray:
+    """:func:`exact_stroke` of each case, m, shape (len(cases),), equal to it: the
+    settling runs of every case as one :func:`~cdpr_tmd.numerics.engine.simulate_batch`
+    call (the results are the same for every lane count), then each case's trajectory
+    sampled on its own horizon (:func:`~cdpr_tmd.numerics.engine.sample_batch`, the
+    integration ending at the horizon, as :func:`~cdpr_tmd.numerics.engine.simulate`
+    samples it)."""
+    cases = list(cases)
+    out = np.full(len(cases), math.nan)
+    on = [i for i, c in enumerate(cases) if c.tmd.enabled]
+    if not on:
+        return out
+    rows = simulate_batch([cases[i] for i in on])
+    for i, r in zip(on, rows, strict=True):
+        case = cases[i]
+        ref = r.settling_time if r.settled else r.t_end
+        horizon = max(1.0, 1.25 * ref)
+        n = min(STROKE_MAX_SAMPLES, int(math.ceil(horizon / STROKE_SAMPLE_DT)) + 1)
+        t = np.linspace(0.0, horizon, n)
+        # simulate's sampling pass: no early stop, the integration ends at the last sample.
+        long = case.replace(
+            solver=dataclasses.replace(case.solver, t_max=max(float(t[-1]), 1e-12))
+        )
+        d = np.array(tmd_strokes(case, sample_batch([long], t)[0]))  # every TMD's
+        d = d[np.isfinite(d)]
+        out[i] = float(d.max()) if d.size else math.nan
+    return out
 
 
 def aggregate(values: np.ndarray, objective: str, *, risk: float = 1.0,
@@ -460,9 +514,10 @@ class Evaluator:
         scenario applied to the candidate's values."""
         f = self.problem.tmd_factors
         if f is None:
-            return [design_case(c, t) for t in tmd for c in self.cases]
-        return [design_case(c, t * np.tile(fs, self.problem.n_tmds))
-                for t in tmd for c, fs in zip(self.cases, f, strict=True)]  # fmt: skip
+            return design_cases(self.cases, tmd)
+        if len(f) != len(self.cases):
+            raise ValueError("tmd_factors needs one row per scenario")
+        return design_cases(self.cases, tmd, [np.tile(fs, self.problem.n_tmds) for fs in f])
 
     def __call__(self, tmd: np.ndarray) -> Evaluation:
         """Evaluate ``tmd`` (n, 3 k) at every pose: ``n x n_poses`` simulations, one batch."""
@@ -731,8 +786,11 @@ def optimize_tmd(
         if not any(np.array_equal(all_tmd[i], all_tmd[j]) for j in picked):
             picked.append(int(i))
     cand = all_tmd[picked]
-    strokes = np.array([max(exact_stroke(design_case(c, t)) for c in ev.stroke_cases)
-                        for t in cand])  # fmt: skip
+    strokes = exact_strokes(design_cases(ev.stroke_cases, cand))
+    # Python's max, as per candidate before: a NaN pose counts as it did.
+    strokes = np.array(
+        [max(row) for row in strokes.reshape(len(cand), len(ev.stroke_cases)).tolist()]
+    )
     n_traj = len(picked) * len(ev.stroke_cases)
     if progress is not None:
         progress(n_traj)
@@ -779,7 +837,7 @@ def evaluate_designs(
     ev_obj = Evaluator(problem, progress, log, backend)
     e0 = ev_pose(tmds)
     e1 = ev_obj(tmds)
-    strokes = np.array([exact_stroke(design_case(problem.case, t)) for t in tmds])
+    strokes = exact_strokes([design_case(problem.case, t) for t in tmds])
     if progress is not None:
         progress(len(tmds))
     return {
@@ -807,7 +865,7 @@ def workspace_times(
     poses = [case.at_pose(float(x), float(y)) for y in ys for x in xs]
     log = log if log is not None else no_log()
     res = BatchResult(log(tmds, lambda: backend(
-        [design_case(c, t) for t in tmds for c in poses]).raw))  # fmt: skip
+        design_cases(poses, tmds)).raw))  # fmt: skip
     if progress is not None:
         progress(len(tmds) * len(poses))
     shape = (tmds.shape[0], len(ys), len(xs))
@@ -979,9 +1037,12 @@ __all__ = [
     "Problem",
     "aggregate",
     "design_case",
+    "design_cases",
+    "design_tmds",
     "detuning",
     "evaluate_designs",
     "exact_stroke",
+    "exact_strokes",
     "linear_stroke",
     "optimize_tmd",
     "pareto_front",
