@@ -31,7 +31,7 @@ from scipy.optimize import differential_evolution
 from cdpr_tmd.config.grids import DETUNING_FACTORS, OPTIMIZE_PARAMETERS
 from cdpr_tmd.config.keys import OPTIMIZE_METRICS, OPTIMIZE_OBJECTIVES
 from cdpr_tmd.model.case import MAX_TMDS, Case
-from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
+from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.validity import tmd_strokes
 from cdpr_tmd.numerics.engine import BatchResult, sample_batch, simulate_batch
 from cdpr_tmd.studies.frequency import FrequencyGrid
@@ -276,7 +276,7 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     c = np.linalg.solve(vec, x0)[..., 0]
     t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
                     LINEAR_STROKE_SAMPLES)  # fmt: skip
-    modes = np.exp(lam[:, :, None] * t[None, None, :])
+    modes = _mode_exponentials(lam, t)
     out = np.zeros(n)
     for q in range(k):
         rel = (vec[:, 2 + 2 * q, :] - vec[:, 0, :]) * c  # (n, ns)
@@ -295,6 +295,28 @@ FORCED_STROKE_PER_PERIOD = 100
 FORCED_STROKE_MAX_SAMPLES = 100_000
 
 
+def _mode_exponentials(lam: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.exp(lam[:, :, None] * t)`` (lam: eigenvalues, 1/s, shape (n, m); t: s), the
+    exponential of an eigenvalue of negative imaginary part taken as the conjugate of
+    its partner's (NumPy's ``eig`` of a real matrix gives each complex pair adjacent,
+    positive imaginary part first, exact conjugates): half the exponentials.  Equal to
+    the direct one but for the sign of zero imaginary parts (at t = 0), which the
+    real part of a modal sum does not see (``tests/unit/test_optimize_batched.py``)."""
+    arg = lam[:, :, None] * t[None, None, :]
+    if not np.iscomplexobj(lam) or lam.shape[1] < 2:
+        return np.exp(arg)
+    neg = np.zeros(lam.shape, dtype=bool)
+    neg[:, 1:] = (lam.imag[:, 1:] < 0.0) & (lam[:, 1:] == np.conj(lam[:, :-1]))
+    lead = np.zeros(lam.shape, dtype=bool)
+    lead[:, :-1] = neg[:, 1:]
+    if not neg.any() or np.any(neg & lead):
+        return np.exp(arg)
+    modes = np.empty(arg.shape, dtype=complex)
+    modes[~neg] = np.exp(arg[~neg])
+    modes[neg] = np.conj(modes[lead])
+    return modes
+
+
 def _modes(lp, trip: np.ndarray):
     """Which TMD slots of the designs ``trip`` (n, k, 3: m_a, k_a, b_a; a NaN mass: no
     TMD) are present (n, k), and the eigenvalues (n, 2 + 2k) and eigenvectors of their
@@ -305,10 +327,21 @@ def _modes(lp, trip: np.ndarray):
     ba = np.where(on, trip[:, :, 2], 0.0)
     n, k = on.shape
     ns = 2 + 2 * k
-    a = np.stack([
-        LinearTMDs(lp.m_e, lp.k_e, lp.b_e, tuple(zip(ma[i], ka[i], ba[i], strict=True)))
-        .state_matrix() for i in range(n)
-    ]) if n else np.zeros((0, ns, ns))  # fmt: skip
+    # LinearTMDs(lp.m_e, lp.k_e, lp.b_e, tmds).state_matrix() of every design at once,
+    # the same operations in the same order (bit-identical).
+    a = np.zeros((n, ns, ns))
+    a[:, 0, 1] = 1.0
+    k_sum, b_sum = (ka[:, 0], ba[:, 0]) if k else (0.0, 0.0)
+    for q in range(1, k):
+        k_sum, b_sum = k_sum + ka[:, q], b_sum + ba[:, q]
+    a[:, 1, 0] = -(lp.k_e + k_sum) / lp.m_e
+    a[:, 1, 1] = -(lp.b_e + b_sum) / lp.m_e
+    for q in range(k):
+        z, v = 2 + 2 * q, 3 + 2 * q
+        a[:, 1, z], a[:, 1, v] = ka[:, q] / lp.m_e, ba[:, q] / lp.m_e
+        a[:, z, v] = 1.0
+        a[:, v, 0], a[:, v, 1] = ka[:, q] / ma[:, q], ba[:, q] / ma[:, q]
+        a[:, v, z], a[:, v, v] = -ka[:, q] / ma[:, q], -ba[:, q] / ma[:, q]
     lam, vec = np.linalg.eig(a)
     return on, lam, vec
 
