@@ -72,26 +72,6 @@ def test_exact_strokes_bit_identical_to_single_simulations():
     assert exact_strokes([]).shape == (0,)
 
 
-def test_mode_exponentials_equal_the_direct_exponentials():
-    from cdpr_tmd.studies.optimize import _mode_exponentials
-
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(200, 6, 6)) * rng.choice([0.1, 10.0, 300.0], (200, 1, 1))
-    lam = np.linalg.eig(a)[0]
-    lam = lam - (lam.real.max(axis=1, keepdims=True) + 0.1)  # decaying (pairs stay exact)
-    assert np.iscomplexobj(lam) and (lam.imag < 0).any() and (lam.imag == 0).any()
-    t = np.linspace(0.0, 3.0, 400)
-    want = np.exp(lam[:, :, None] * t)
-    got = _mode_exponentials(lam, t)
-    assert np.array_equal(got, want)  # equal values (+0 and -0 alike)
-    bits = got.real.view(np.uint64) == want.real.view(np.uint64)
-    assert bits.all()  # the real parts bit for bit
-    # no conjugate pairs (real eigenvalues; a lone complex value): the direct path
-    assert np.array_equal(_mode_exponentials(lam.real, t), np.exp(lam.real[:, :, None] * t))
-    lone = np.array([[1.0 - 2.0j, 0.5 + 1.0j]])
-    assert np.array_equal(_mode_exponentials(lone, t), np.exp(lone[:, :, None] * t))
-
-
 def test_linear_stroke_modes_equal_the_state_matrices():
     from cdpr_tmd.model.linear import LinearTMDs, linear_parameters
     from cdpr_tmd.studies.optimize import _modes

@@ -276,7 +276,7 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     c = np.linalg.solve(vec, x0)[..., 0]
     t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
                     LINEAR_STROKE_SAMPLES)  # fmt: skip
-    modes = _mode_exponentials(lam, t)
+    modes = np.exp(lam[:, :, None] * t[None, None, :])
     out = np.zeros(n)
     for q in range(k):
         rel = (vec[:, 2 + 2 * q, :] - vec[:, 0, :]) * c  # (n, ns)
@@ -293,28 +293,6 @@ PULSE_KINDS = ("impulse", "half_sine", "rectangular")
 #: the forced stroke proxy (:func:`_linear_forced_stroke`), and most samples.
 FORCED_STROKE_PER_PERIOD = 100
 FORCED_STROKE_MAX_SAMPLES = 100_000
-
-
-def _mode_exponentials(lam: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.exp(lam[:, :, None] * t)`` (lam: eigenvalues, 1/s, shape (n, m); t: s), the
-    exponential of an eigenvalue of negative imaginary part taken as the conjugate of
-    its partner's (NumPy's ``eig`` of a real matrix gives each complex pair adjacent,
-    positive imaginary part first, exact conjugates): half the exponentials.  Equal to
-    the direct one but for the sign of zero imaginary parts (at t = 0), which the
-    real part of a modal sum does not see (``tests/unit/test_optimize_batched.py``)."""
-    arg = lam[:, :, None] * t[None, None, :]
-    if not np.iscomplexobj(lam) or lam.shape[1] < 2:
-        return np.exp(arg)
-    neg = np.zeros(lam.shape, dtype=bool)
-    neg[:, 1:] = (lam.imag[:, 1:] < 0.0) & (lam[:, 1:] == np.conj(lam[:, :-1]))
-    lead = np.zeros(lam.shape, dtype=bool)
-    lead[:, :-1] = neg[:, 1:]
-    if not neg.any() or np.any(neg & lead):
-        return np.exp(arg)
-    modes = np.empty(arg.shape, dtype=complex)
-    modes[~neg] = np.exp(arg[~neg])
-    modes[neg] = np.conj(modes[lead])
-    return modes
 
 
 def _modes(lp, trip: np.ndarray):
