@@ -190,8 +190,14 @@ def run_platform3dof_study(
     settings = (("no_tmd", lambda c: c.without_tmd()), ("tmd", lambda c: c))
     data: dict = {}
     dims = ("y", "x")
+    # The 3-DOF cases of each setting, built once (the settling runs and the samples).
+    c3_of = {tl: [f(c) for c in c3] for tl, f in settings}
     for label, cases in (("3dof", c3), ("1dof", c1), ("1dof_eq", ceq)):
-        batch = backend([f(c) for _, f in settings for c in cases])
+        batch = backend(
+            [c for tl, _ in settings for c in c3_of[tl]]
+            if label == "3dof"
+            else [f(c) for _, f in settings for c in cases]
+        )
         if progress is not None:
             progress(2 * n)
         for j, (tl, _) in enumerate(settings):
@@ -208,7 +214,7 @@ def run_platform3dof_study(
                 data[f"peak_3dof_{tl}"] = (
                     dims, batch.raw[part, O_PEAK].reshape(shape), {"units": "m"},
                 )  # fmt: skip
-    for tl, f in settings:
+    for tl, _ in settings:
         t3 = data[f"settling_time_3dof_{tl}"][1]
         t1 = data[f"settling_time_1dof_{tl}"][1]
         te = data[f"settling_time_1dof_eq_{tl}"][1]
@@ -219,7 +225,7 @@ def run_platform3dof_study(
         ):
             data[f"{name}_{tl}"] = (dims, val, {"units": "s", "long_name": f"settling time {what}"
                                                 f" ({tl.replace('_', ' ')})"})  # fmt: skip
-        peaks = inplane_peaks_batch([f(c) for c in c3], window, n_samples)
+        peaks = inplane_peaks_batch(c3_of[tl], window, n_samples)
         if progress is not None:
             progress(n)
         for k, axis in enumerate(("x", "y")):
