@@ -16,7 +16,7 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.studies.platform3dof import platform3dof_summary, run_platform3dof_study
 from cdpr_tmd.workflows.driver import run_study
 
-SMALL = ["workspace.nx=3", "workspace.ny=3", "platform3dof.n_samples=1501"]
+SMALL = ["platform3dof.nx=3", "platform3dof.ny=3", "platform3dof.n_samples=1501"]
 
 
 @pytest.fixture(scope="module")
@@ -100,15 +100,17 @@ def test_cli_json_and_bad_keys(tmp_path, capsys):
         assert main([*args, "--set", bad]) == 2
         assert key in capsys.readouterr().err
     # A grid reaching the frame's edge, where no tension distribution exists.
-    edge = ["--set", "workspace.x_max=0.45", "--set", "workspace.nx=2", "--set", "workspace.ny=1",
-            "--set", "workspace.y_min=0"]  # fmt: skip
+    edge = ["--set", "workspace.x_max=0.45", "--set", "platform3dof.nx=2",
+            "--set", "platform3dof.ny=1", "--set", "workspace.y_min=0",
+            "--set", "workspace.y_max=0"]  # fmt: skip
     assert main([*args, *edge]) == 2
     err = capsys.readouterr().err
     assert "tension.minimum" in err and "x=0.45 m" in err
 
 
 def test_study_limit_names_the_grid_keys():
-    cfg = load_config(overrides=["workspace.nx=400", "workspace.ny=400"])
+    cfg = load_config(overrides=["platform3dof.nx=200", "platform3dof.ny=200",
+                                 "limits.max_simulations=100000"])  # fmt: skip
     with pytest.raises(ConfigError) as info:
         run_study("platform3dof", cfg, RunContext(Path("unused"), quiet=True))
-    assert info.value.key == "workspace.nx/workspace.ny"
+    assert info.value.key == "platform3dof.nx/platform3dof.ny"

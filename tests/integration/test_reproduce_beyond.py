@@ -31,7 +31,7 @@ SMALL = [
     "electromagnetic.n_load_resistances=5",
     "pretension.min=20", "pretension.max=200", "pretension.n=3",
     "pretension.search_points=3", "pretension.search_rounds=2",
-    "platform3dof.n_samples=1501",
+    "platform3dof.n_samples=1501", "platform3dof.nx=3", "platform3dof.ny=3",
     "rigidbody.nx=2", "rigidbody.ny=2", "rigidbody.t_max=40",
     "uncertainty.samples=64",
     "adaptive.nx=2", "adaptive.ny=2", "adaptive.global_points=0", "adaptive.points=2",
@@ -199,13 +199,14 @@ def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
 
 
 def test_bad_input_to_a_study_stops_reproduce_before_any_work(tmp_path, capsys):
-    # 400 x 400 poses: the workspace maps' 320000 simulations are allowed, the 3-DOF
-    # study's 8 per pose are above limits.max_simulations; refused before the sweep runs.
+    # 200 x 200 poses of the 3-DOF study: its 8 per pose are above limits.max_simulations
+    # (lowered here); refused before the sweep runs.
     out = tmp_path / "r"
     rc = main(["reproduce", "--out", str(out), "--quiet",
-               *_sets(["workspace.nx=400", "workspace.ny=400"])])  # fmt: skip
+               *_sets(["platform3dof.nx=200", "platform3dof.ny=200",
+                       "limits.max_simulations=200000"])])  # fmt: skip
     err = capsys.readouterr().err
-    assert rc == 2 and "workspace.nx/workspace.ny" in err and "platform3dof study" in err
+    assert rc == 2 and "platform3dof.nx/platform3dof.ny" in err and "platform3dof study" in err
     assert "--paper-only skips it" in err
     assert "Traceback" not in err
     assert not out.exists()

@@ -1,6 +1,7 @@
-"""The 3-DOF study (``cdpr-tmd platform3dof``, ``docs/platform_3dof.md``): over the
-``[workspace]`` pose grid, the 3-DOF platform's in-plane motion after an out-of-plane
-impulse and its settling time against the 1-DOF model, without and with the TMD."""
+"""The 3-DOF study (``cdpr-tmd platform3dof``, ``docs/platform_3dof.md``): over its own
+pose grid (``platform3dof.nx`` x ``platform3dof.ny`` over the ``[workspace]`` extent),
+the 3-DOF platform's in-plane motion after an out-of-plane impulse and its settling
+time against the 1-DOF model, without and with the TMD."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 
 from cdpr_tmd._util import utc_now
 from cdpr_tmd.catalog.spec import Resolved, Study
-from cdpr_tmd.config.grids import platform3dof_sampling, platform3dof_study_size, workspace_axes
+from cdpr_tmd.config.grids import platform3dof_sampling, platform3dof_study_size, study_pose_axes
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.output.plots import (  # pyplot, Agg backend
     drawing,
@@ -46,10 +47,11 @@ class Platform3DOFSettings:
 
 
 def settings(r: Resolved) -> Platform3DOFSettings:
-    """From ``[workspace]`` and ``[platform3dof]``; a TMD the 3-DOF model cannot take is
-    refused (ConfigError naming ``tmd.kind``)."""
+    """From ``[platform3dof]`` (its pose grid over the ``[workspace]`` extent, its
+    sampling); a TMD the 3-DOF model cannot take is refused (ConfigError naming
+    ``tmd.kind``)."""
     three_dof_case(r.case)
-    xs, ys = workspace_axes(r.raw)
+    xs, ys = study_pose_axes(r.raw, "platform3dof")
     window, n_samples = platform3dof_sampling(r.raw)
     return Platform3DOFSettings(r.case, tuple(map(float, xs)), tuple(map(float, ys)), window,
                                 n_samples, platform3dof_study_size(r.raw), r.toml)  # fmt: skip
@@ -235,12 +237,12 @@ def report(summary: dict) -> list[tuple]:
 STUDY = Study(
     name="platform3dof",
     title="cdpr-tmd: the 3-DOF translational platform against the 1-DOF model",
-    help="over the workspace grid, the 3-DOF platform (x, y, z) against the 1-DOF model: "
+    help="over its pose grid (platform3dof.nx x ny), the 3-DOF platform (x, y, z) against the 1-DOF model: "
     "in-plane motion and settling-time differences, without and with the TMD",
     docs="docs/platform_3dof.md",
     settings=settings,
     size=lambda s: s.size,
-    size_keys="workspace.nx/workspace.ny",
+    size_keys="platform3dof.nx/platform3dof.ny",
     key=key,
     compute=compute,
     summarise=summarise,
@@ -249,5 +251,5 @@ STUDY = Study(
     report=report,
     lines=lines,
     applies=applies,
-    tiny=("workspace.nx=2", "workspace.ny=2", "platform3dof.n_samples=501"),
+    tiny=("platform3dof.nx=2", "platform3dof.ny=2", "platform3dof.n_samples=501"),
 )

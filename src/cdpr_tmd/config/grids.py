@@ -513,13 +513,12 @@ def platform3dof_sampling(cfg: dict) -> tuple[float, int]:
 
 
 def platform3dof_study_size(cfg: dict) -> int:
-    """Simulations of the 3-DOF study: ``PLATFORM3DOF_PER_POSE`` per pose of the
-    ``[workspace]`` grid.
-
-    Checked when the study runs (its declaration's size), not at load: the
-    grid is the workspace study's, which a larger count must not refuse.
-    """
-    _, _, nx, ny = _grid_counts(cfg)
+    """Simulations of the 3-DOF study: ``PLATFORM3DOF_PER_POSE`` per pose of its grid
+    (``platform3dof.nx`` x ``platform3dof.ny``); checked when the study runs (its
+    declaration's size)."""
+    s = cfg["platform3dof"]
+    nx = KEYS["platform3dof.nx"].check(s["nx"])
+    ny = KEYS["platform3dof.ny"].check(s["ny"])
     return PLATFORM3DOF_PER_POSE * nx * ny
 
 

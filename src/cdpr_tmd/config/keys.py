@@ -313,6 +313,12 @@ STUDY_KEYS: tuple[Key, ...] = (
     _k("friction", "friction_velocity", NUMBER, "m/s", 1e-9, 1000.0,
        doc="friction study: regularisation velocity v_eps of the friction (in place of "
        "tmd.friction_velocity; the time step falls as v_eps / F_c)"),
+    _k("platform3dof", "nx", INTEGER, "", 1, 200,
+       doc="3-DOF study: pose grid, number of x values over the workspace extent (ends "
+       "included; 1 only when workspace.x_min = workspace.x_max)"),
+    _k("platform3dof", "ny", INTEGER, "", 1, 200,
+       doc="3-DOF study: pose grid, number of y values over the workspace extent (ends "
+       "included; 1 only when workspace.y_min = workspace.y_max)"),
     _k("platform3dof", "window", NUMBER, "s", 0.0, 1e4, lo_open=True,
        doc="3-DOF study: time from the impulse over which the in-plane motion is sampled"),
     _k("platform3dof", "n_samples", INTEGER, "", 2, 1_000_000,
