@@ -65,6 +65,11 @@ def check_figure_path(path: str | Path, key: str) -> Path:
     return p
 
 
+#: PNG files: zlib's fastest level (lossless like the others; the files are 5-20 % larger
+#: and ``savefig`` is 20-35 % faster, measured on reproduce's figures).
+PNG_OPTIONS = {"pil_kwargs": {"compress_level": 1}}
+
+
 def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Path]:
     """Save ``fig`` to each path atomically and close it (``key``, e.g. ``"--plot"``,
     is the option the paths came from, named if one cannot be written)."""
@@ -73,9 +78,10 @@ def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Pa
         for p in paths:
             p = Path(p)
             fmt = p.suffix.lstrip(".") or "png"
-            written.append(
-                atomic_write(p, lambda tmp, f=fmt: fig.savefig(tmp, format=f, dpi=130), key=key)
-            )
+            kw = PNG_OPTIONS if fmt == "png" else {}
+            written.append(atomic_write(
+                p, lambda tmp, f=fmt, kw=kw: fig.savefig(tmp, format=f, dpi=130, **kw), key=key
+            ))  # fmt: skip
     finally:
         plt.close(fig)
     return written
