@@ -14,8 +14,9 @@ table (the cables) is written out here, so that:
   on AVX2 as on AVX-512: it reads no table (a look-up there is a gather, which LLVM
   emits only for CPUs with fast gathers; without one it leaves the whole loop scalar);
 * the table sum is unrolled for a fixed number of entries, one kernel variant per size
-  in :data:`TABLE_VARIANTS` (a batch runs the smallest that holds its widest row,
-  padded with inert entries), so that the lane loop has no inner loop;
+  the model declares (:attr:`~cdpr_tmd.model.systems.spec.System.table_sizes`; a batch
+  runs the smallest that holds its widest row, padded with inert entries), so that the
+  lane loop has no inner loop;
 * each lane then accepts or rejects its step in scalar code, the common path inline and
   the rare parts (sampling, a new peak, the pulse end, the extremum root) out of line;
 * vector and scalar code run exactly the same floating-point operations in the same
@@ -57,9 +58,6 @@ from cdpr_tmd.numerics.dopri5 import P as DP_P
 MAX_LANES = 16
 #: Lane counts the tests check bit for bit (any count 1..MAX_LANES runs).
 LANE_WIDTHS = (1, 2, 4, 8, 16)
-#: Table sizes (entries per row, e.g. distinct cables) a kernel is written for; a
-#: batch runs the smallest that holds its widest row, padded with inert entries.
-TABLE_VARIANTS = (1, 4, 8, 16)
 
 GENERATED_DIR = Path(__file__).resolve().parent / "generated"
 
@@ -153,7 +151,8 @@ def source_hash(system: System) -> str:
     modules, of the numerics the kernels inline (:data:`KERNEL_DEPENDENCIES`) and of
     this generator (a module declaring several models gives each its own hash)."""
     h = hashlib.sha256()
-    h.update(repr((system.kind, system.attr, system.states, system.params)).encode())
+    h.update(repr((system.kind, system.attr, system.states, system.params,
+                   table_variants(system))).encode())  # fmt: skip
     for name in (system.module, *system.sources, *KERNEL_DEPENDENCIES):
         mod = importlib.import_module(name)
         h.update(name.encode())
@@ -290,6 +289,15 @@ def _write_lane_inputs(system: System, lay: _Layout, w: _Writer) -> None:
             )
 
 
+def _write_take(w: _Writer, sfx: str, ind: int) -> None:
+    """Lines of the worker where lane ``w`` takes the next simulation from the shared
+    counter (or goes idle); written in place, not a function of its own: each function
+    is a compilation whose LLVM step re-optimises every function it calls."""
+    w("r = fetch_add(CNT, 0, 1)", ind)
+    w("live = r < Y0.shape[0]", ind)
+    w(f"_load{sfx}(w, r if live else 0, live, V, S, I, {_BATCH})", ind)
+
+
 def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     """Every function of the kernel for tables of ``nc`` entries (suffix ``_c{nc}``;
     with ``base``, ``_c{nc}b``: the frame moves, ``[base]``, so the table entries see
@@ -344,8 +352,8 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
         w(f"    sc = atol + abs(y[{j}]) * rtol")
         w(f"    d0 += (y[{j}] / sc) ** 2")
         w(f"    d1 += (f0[{j}] / sc) ** 2")
-    w(f"    d0 = np.sqrt(d0 / {ns})")
-    w(f"    d1 = np.sqrt(d1 / {ns})")
+    w(f"    d0 = math.sqrt(d0 / {ns})")
+    w(f"    d1 = math.sqrt(d1 / {ns})")
     w("    if d0 < 1e-5 or d1 < 1e-5:")
     w("        h0 = 1e-6")
     w("    else:")
@@ -360,7 +368,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     for j in range(ns):
         w(f"    sc = atol + abs(y[{j}]) * rtol")
         w(f"    d2 += ((f1[{j}] - f0[{j}]) / sc) ** 2")
-    w(f"    d2 = np.sqrt(d2 / {ns}) / h0")
+    w(f"    d2 = math.sqrt(d2 / {ns}) / h0")
     w("    if d1 <= 1e-15 and d2 <= 1e-15:")
     w("        h1 = max(1e-6, h0 * 1e-3)")
     w("    else:")
@@ -455,14 +463,6 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
                       ("LIVE", "1 if sample else 0"), ("FROW", "frow"), ("FN", "fn"),
                       ("FCUR", "cur")):  # fmt: skip
         w(f"    I[w, I_{name}] = {val}")
-    w("")
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _take{sfx}(w, CNT, V, S, I, {_BATCH}):")
-    w('    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""')
-    w("    r = fetch_add(CNT, 0, 1)")
-    w("    live = r < Y0.shape[0]")
-    w(f"    _load{sfx}(w, r if live else 0, live, V, S, I, {_BATCH})")
     w("")
     # The vectorised trial step.
     w("")
@@ -671,13 +671,6 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("        else:")
     w("            lo = x")
     w("    S[w, S_TCERT] = t + hi * h")
-    w("")
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w("def _extremum(y_old, y_new, q, h):")
-    w('    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""')
-    w("    return step_max_abs(y_old, y_new, q, h)")
-    w("")
     # Finish.
     w("")
     w('@njit(cache=True, error_model="numpy")')
@@ -689,7 +682,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     for j in range(ns):
         w(f"    YEND[i, {j}] = y[{j}]")
     for j in range(ns):
-        w(f"    if not np.isfinite(y[{j}]):")
+        w(f"    if not math.isfinite(y[{j}]):")
         w("        status = Status.FAILED_NONFINITE.value")
     w("    outside = I[w, I_OUTSIDE] != 0")
     w("    tsettle = 0.0")
@@ -714,9 +707,12 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("")
     # Worker: trial step of every lane, then each lane's acceptance.
     w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _worker{sfx}(NW, CNT, STOP, {_BATCH}, OUT, YEND):")
-    w('    """One thread: ``NW`` simulations in flight, the next taken from CNT."""')
+    w('@njit(cache=True, nogil=True, error_model="numpy")')
+    w(f"def run{sfx}(NW, CNT, STOP, {_BATCH}, OUT, YEND):")
+    w('    """Run a packed batch\'s simulations on this thread: ``NW`` in flight (1..16), the')
+    w("    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when")
+    w("    one ends, until none is left; without the GIL, so several threads may run it at")
+    w('    once on the same batch and counter (one worker each)."""')
     # Views without a memory owner (kernel_support.raw): no reference counting each
     # time a called function binds them.
     w(f"    V_own = np.zeros(V_ROWS{sfx} * {MAX_LANES})")
@@ -729,13 +725,13 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    YEV = raw(YEV)")
     w("    n_ev = TEV.shape[0]")
     w("    for w in range(NW):")
-    w(f"        _take{sfx}(w, CNT, V, S, I, {_BATCH})")
+    _write_take(w, sfx, 2)
     w("    while True:")
     w("        n_live = 0")
     w("        for w in range(NW):")
     w("            while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:")
     w(f"                _finish{sfx}(w, V, S, I, OUT, YEND)")
-    w(f"                _take{sfx}(w, CNT, V, S, I, {_BATCH})")
+    _write_take(w, sfx, 4)
     w("            n_live += I[w, I_LIVE]")
     w("            if I[w, I_ON] != 0:")
     w(f"                _stage_forces{sfx}(w, V, S, I, FT, FV)")
@@ -853,15 +849,6 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w(f"{H} = h", ind)
     w("I[w, I_STATUS] = status", ind)
     w("")
-    w("")
-    w("@njit(cache=True, parallel=True)")
-    w(f"def run{sfx}(n_workers, lanes, STOP, {_BATCH}, OUT, YEND):")
-    w('    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight')
-    w(f'    each (1..{MAX_LANES})."""')
-    w("    CNT = np.zeros(1, dtype=np.int64)")
-    w("    for _ in prange(n_workers):")
-    w(f"        _worker{sfx}(lanes, CNT, STOP, {_BATCH}, OUT, YEND)")
-    w("")
     if base:
         return
     # Fixed steps (convergence-order tests): the same trial step, always accepted.
@@ -906,8 +893,10 @@ _ZARGS = "zp0, zp1, FT, FV, zrow, zn"
 
 
 def table_variants(system: System) -> tuple[int, ...]:
-    """The table sizes (entries per row) the kernel of ``system`` is written for."""
-    return TABLE_VARIANTS if system.entry_force is not None else (0,)
+    """The table sizes (entries per row) the kernel of ``system`` is written for: its
+    declared :attr:`~cdpr_tmd.model.systems.spec.System.table_sizes`, or ``(0,)`` for a
+    model without a table."""
+    return tuple(system.table_sizes) if system.entry_force is not None else (0,)
 
 
 def generate(system: System) -> str:
@@ -931,8 +920,10 @@ def generate(system: System) -> str:
     w(f"N_STATES = {ns}")
     w(f"TABLE_VARIANTS = {variants!r}")
     w("")
+    w("import math")
+    w("")
     w("import numpy as np")
-    w("from numba import njit, prange")
+    w("from numba import njit")
     w("")
     w(
         f"from {system.module} import {system.attr}"
@@ -1003,6 +994,15 @@ def generate(system: System) -> str:
         w("    return _energy(y, p, s)")
     else:
         w("    return _energy(y, p, 0.0)")
+    w("")
+    w("")
+    w("")
+    w('@njit(cache=True, error_model="numpy")')
+    w("def _extremum(y_old, y_new, q, h):")
+    w(
+        '    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant\'s)."""'
+    )
+    w("    return step_max_abs(y_old, y_new, q, h)")
     w("")
     for nc in variants:
         _variant(system, w, nc)

@@ -3,7 +3,7 @@
 
 Layers: a :class:`~cdpr_tmd.model.case.Case` is *packed* into plain arrays
 (:func:`~cdpr_tmd.numerics.packing.pack`); :func:`run_packed` runs any slice of such a
-batch in one compiled, parallel call of the model's generated kernel
+batch with the model's generated kernel on every numba thread at once
 (:mod:`cdpr_tmd.numerics.codegen`; a chunk that a Dask worker can run as well);
 results come back as arrays wrapped in :class:`BatchResult` / :class:`SimulationResult`.
 One simulation, with or without a sampled trajectory, is the same kernel at one lane.
@@ -126,7 +126,8 @@ def _check_case(v: object, name: str) -> Case:
 
 def table_variant(kind: str, table: np.ndarray) -> int:
     """The kernel variant (table entries per row) that runs a batch's ``table``: the
-    smallest of :data:`~cdpr_tmd.numerics.codegen.TABLE_VARIANTS` that holds it."""
+    smallest of the model's declared sizes that holds it
+    (:attr:`~cdpr_tmd.model.systems.spec.System.table_sizes`)."""
     system = get_system(kind)
     variants = table_variants(system)
     if variants == (0,):
@@ -141,10 +142,11 @@ def table_variant(kind: str, table: np.ndarray) -> int:
     )
 
 
-#: One compiled parallel call at a time in this process: numba's ``omp`` threading layer
-#: (its default where OpenMP is found) corrupted the heap when kernels were launched from
-#: several Python threads at once (seen with the explorer's request and map threads);
-#: a call already uses every numba thread, so callers in other threads only wait.
+#: One compiled batch call at a time in this process: a call already runs a worker on
+#: each of numba's threads (``numba.get_num_threads()``), so callers in other threads
+#: (the explorer's request and map threads) only wait.  (It was first needed when the
+#: kernels ran under numba's ``parallel=True``: its ``omp`` threading layer corrupted
+#: the heap when launched from several Python threads at once.)
 PARALLEL_CALL = threading.Lock()
 
 
@@ -164,12 +166,37 @@ def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -
     threads = numba.get_num_threads()
     lanes = min(int(lanes), -(-n // threads))
     n_workers = max(1, min(threads, -(-n // lanes)))
-    args = (n_workers, int(lanes), stop_early,
+    counter = np.zeros(1, dtype=np.int64)  # the next simulation to take, shared
+    args = (int(lanes), counter, stop_early,
             *[np.ascontiguousarray(a) for a in batch.arrays()], t_eval, y_eval, out, y_end)  # fmt: skip
     ensure_compiled(kern, args)  # one process of the machine at a time on first use
-    with PARALLEL_CALL, numba.parallel_chunksize(1):
-        kern(*args)
+    with PARALLEL_CALL:
+        _on_threads(kern, args, n_workers)
     return out, y_eval, y_end
+
+
+def _on_threads(kern, args: tuple, n_workers: int) -> None:
+    """Call ``kern(*args)`` on ``n_workers`` threads at once (this one and
+    ``n_workers - 1`` started here; the kernel releases the GIL), and wait for all: the
+    generated ``run_c<n>`` takes its simulations from the shared counter in ``args``, so
+    the threads share the batch (each result does not depend on which thread runs it).
+    A thread's exception is raised here once every thread has ended."""
+    errors: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            kern(*args)
+        except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+            errors.append(e)
+
+    others = [threading.Thread(target=work, daemon=True) for _ in range(n_workers - 1)]
+    for t in others:
+        t.start()
+    work()
+    for t in others:
+        t.join()
+    if errors:
+        raise errors[0]
 
 
 def sample_batch(cases: Sequence[Case], t_eval, lanes: int = DEFAULT_LANES) -> np.ndarray:

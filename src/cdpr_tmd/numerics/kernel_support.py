@@ -42,7 +42,7 @@ def fetch_add(typingctx, arr, i, v):
     return sig, codegen
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def applied_force(t, kind, amp, dur, on, p0, p1, p2, FT, FV, row, n, cur):
     """The applied force f(t) (N) and the table cursor; zero once the load has ended
     (``on`` False).
@@ -91,7 +91,7 @@ def table_interval(t, FT, row, n, cur):
     return c
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def base_motion(t, kind, amp, on, p0, p1, FT, FV, row, n, cur):
     """The frame's displacement z_b(t) (m), its velocity dz_b/dt (m/s) and the table
     cursor; zero while the frame is still (``on`` False).

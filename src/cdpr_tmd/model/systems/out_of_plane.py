@@ -21,6 +21,8 @@ term).  The table row of a simulation is ``[l0 (c), k (c), b (c), pt (c)]`` for 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -56,7 +58,7 @@ def cable_force(y, p, e):
     l0, k, b, pt = e
     z = y[0]
     z2 = z * z
-    L = np.sqrt(l0 * l0 + z2)
+    L = math.sqrt(l0 * l0 + z2)
     lp = L + l0
     # One division for both 1/L and 1/(L + l0): r = 1 / (L (L + l0)).
     r = 1.0 / (L * lp)
@@ -71,7 +73,7 @@ def cable_potential(y, p, e):
     ``k s^2 / 2 + pt s`` with the stretch ``s = L - l0``."""
     l0, k, b, pt = e
     z2 = y[0] * y[0]
-    s = z2 / (np.sqrt(l0 * l0 + z2) + l0)
+    s = z2 / (math.sqrt(l0 * l0 + z2) + l0)
     return 0.5 * k * s * s + pt * s
 
 
@@ -294,6 +296,9 @@ SYSTEM = System(
     table_pad=TABLE_PAD,
     entry_force=cable_force,
     entry_energy=cable_potential,
+    # The centred pose's one merged cable term (the paper's stated sweep) has a variant
+    # of its own: the fast path of the sweeps (benchmarks/bench_engine.py).
+    table_sizes=(1, 4, 8, 16),
     pack=pack,
     pad_table=pad_table,
     rhs_numpy=rhs_numpy,

@@ -35,6 +35,8 @@ the paper's TMD with its energy accounts and the friction in its guide
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -71,7 +73,7 @@ def cable_forces(y, p, e):
     l0, k, b, pt = e
     z = y[0]
     z2 = z * z
-    L = np.sqrt(l0 * l0 + z2)
+    L = math.sqrt(l0 * l0 + z2)
     lp = L + l0
     r = 1.0 / (L * lp)
     inv_l = r * lp
@@ -86,7 +88,7 @@ def rhs(t, y, p, fe, s):
     v = v1 - v2
     cur = p[K] * p[G] * v if p[ALG] != 0.0 else i
     di = (p[K] * v - (p[RC] + p[RL]) * cur) * p[INV_L]
-    ff = p[FC] * v / np.sqrt(v * v + p[VEPS2])
+    ff = p[FC] * v / math.sqrt(v * v + p[VEPS2])
     ft = p[KA] * (z1 - z2) + p[BA] * v + p[K] * cur + ff
     fa = s[0] + p[BR] * v1
     c2 = cur * cur

@@ -104,6 +104,7 @@ SYSTEM = System(
     table_pad=TABLE_PAD,
     entry_force=spring_force,
     entry_energy=spring_energy,
+    table_sizes=(1,),  # always one entry: the summed stiffness
     base_states=("z1", "v1"),
     pack=pack,
     pad_table=pad_table,

@@ -28,6 +28,8 @@ chosen directly) the damper is the constant ``b_a``: the paper's TMD.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -58,7 +60,7 @@ def damping(v1, v, p):
     """The controlled damper's coefficient b (N s/m) at platform velocity ``v1`` and
     relative velocity ``v`` (m/s): selects, no branch."""
     q = v1 * v
-    on_off = p[BMIN] + (p[BMAX] - p[BMIN]) * (0.5 + 0.5 * q / np.sqrt(q * q + p[VS4]))
+    on_off = p[BMIN] + (p[BMAX] - p[BMIN]) * (0.5 + 0.5 * q / math.sqrt(q * q + p[VS4]))
     cont = min(max(p[GAIN] * q / (v * v + p[VS2]), p[BMIN]), p[BMAX])
     b = cont if p[CONT] != 0.0 else on_off
     return b if p[SEMI] != 0.0 else p[BA]

@@ -57,6 +57,8 @@ Table row (field-major, one entry per cable): ``[bx, by, dx0, dy0, l0, k, b, T]`
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -133,7 +135,7 @@ TABLE_PAD = (0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 def rotation_minus_identity(qx, qy, qz):
     """``R - I`` (row-major, 9 floats) of the unit quaternion ``(qw, qx, qy, qz)`` with
     ``qw = sqrt(1 - qx^2 - qy^2 - qz^2)``."""
-    qw = np.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
+    qw = math.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
     return (
         -2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qz * qw), 2.0 * (qx * qz + qy * qw),
         2.0 * (qx * qy + qz * qw), -2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz - qx * qw),
@@ -152,7 +154,7 @@ def _cable_geometry(y, e):
     dx = dx0 - ux
     dy = dy0 - uy
     dz = -uz
-    L = np.sqrt(dx * dx + dy * dy + dz * dz)
+    L = math.sqrt(dx * dx + dy * dy + dz * dz)
     # L - l0 = (L^2 - l0^2) / (L + l0), L^2 - l0^2 = |u|^2 - 2 d0 . u: no cancellation.
     s = (ux * ux + uy * uy + uz * uz - 2.0 * (dx0 * ux + dy0 * uy)) / (L + l0)
     return m, dx, dy, dz, L, s
@@ -199,7 +201,7 @@ def _tmd_point(y, p, q):
     """``(zP, vP, R31, R32, R33)``: height and vertical velocity of TMD slot ``q``'s
     point on the platform (parameter offset ``q``), and the third row of ``R``."""
     qx, qy, qz = y[QX], y[QY], y[QZ]
-    qw = np.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
+    qw = math.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
     r31 = 2.0 * (qx * qz - qy * qw)
     r32 = 2.0 * (qy * qz + qx * qw)
     r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
@@ -241,7 +243,7 @@ def rhs(t, y, p, fe, s):
     my = s[4] + ay1 + ay2 + ay3 - cr * wy - (ix - iz) * wz * wx
     mz = s[5] + az1 + az2 + az3 - cr * wz - (iy - ix) * wx * wy
     qx, qy, qz = y[QX], y[QY], y[QZ]
-    qw = np.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
+    qw = math.sqrt(1.0 - (qx * qx + qy * qy + qz * qz))
     return (
         y[V1], fz * ime,
         y[V2], f1 * p[q1 + INV_M],

@@ -170,6 +170,15 @@ class System:
         Length of the tuple ``entry_force`` returns.
     entry_force, entry_energy : numba dispatchers or None
         See the module docstring.
+    table_sizes : tuple of int
+        The table sizes (entries per row) its kernel is written for, increasing: one
+        kernel variant each (``run_c<n>``), and a batch runs the smallest that holds its
+        widest row, padded with inert entries (bit-identical to the unpadded sums: an
+        inert entry adds exactly zero).  Each variant is a cold compile of its own (about
+        10-20 s of CPU, ``docs/numerics.md``), so a model lists only the sizes worth one:
+        the default ``(4, 8, 16)`` runs a merged one-entry table (a centred pose) on the
+        four-entry kernel; the paper's model keeps ``1`` as the stated sweep's fast path.
+        Ignored without a table (``entry_force`` None).
     pack : callable
         ``pack(case) -> Packed``.
     pad_table : callable
@@ -261,6 +270,7 @@ class System:
     n_sums: int = 1
     entry_force: Callable | None = None
     entry_energy: Callable | None = None
+    table_sizes: tuple[int, ...] = (4, 8, 16)
     variant_of: str | None = None
     tmd_kinds: tuple[str, ...] = ("mechanical",)
     tmd_friction: bool = False
@@ -303,6 +313,15 @@ class System:
             raise ValueError(f"{self.kind}: entry_force and entry_energy go together")
         if self.entry_force is not None and not self.table_fields:
             raise ValueError(f"{self.kind}: a model with entry_force declares table_fields")
+        sizes = self.table_sizes
+        if (
+            not sizes
+            or any(isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in sizes)
+            or any(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
+        ):
+            raise ValueError(
+                f"{self.kind}: table_sizes must be increasing integers >= 1, got {sizes!r}"
+            )
         if self.base_states and (
             len(self.base_states) != 2
             or not set(self.base_states) <= set(self.states)

@@ -36,6 +36,8 @@ differ): ``[dx0 (c), dy0 (c), l0 (c), k (c), b (c), T (c)]``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -91,7 +93,7 @@ def cable_force(y, p, e):
     yy = y[6]
     dx = dx0 - x
     dy = dy0 - yy
-    L = np.sqrt(dx * dx + dy * dy + z * z)
+    L = math.sqrt(dx * dx + dy * dy + z * z)
     inv_l = 1.0 / L
     # L - l0 = (L^2 - l0^2) / (L + l0), L^2 - l0^2 = x (x - 2 dx0) + y (y - 2 dy0) + z^2,
     # without cancellation at small displacements.
@@ -110,7 +112,7 @@ def cable_potential(y, p, e):
     yy = y[6]
     dx = dx0 - x
     dy = dy0 - yy
-    L = np.sqrt(dx * dx + dy * dy + z * z)
+    L = math.sqrt(dx * dx + dy * dy + z * z)
     s = (x * (x - 2.0 * dx0) + yy * (yy - 2.0 * dy0) + z * z) / (L + l0)
     return 0.5 * k * s * s + T * s
 

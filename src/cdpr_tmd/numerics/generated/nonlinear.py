@@ -3,14 +3,16 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "09e13bbfa8e8a5ab4420331bee6434af0693a804ccf98218200c73fecaf4aba6"
+SOURCE_SHA256 = "1b611bb505daee576bcdbfec0dbb6051f2288404edf0a6d306640199445c67a5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
 TABLE_VARIANTS = (1, 4, 8, 16)
 
+import math
+
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from cdpr_tmd.model.systems.out_of_plane import SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
@@ -113,6 +115,13 @@ def energy_row(y, p, row):
     return _energy(y, p, s)
 
 
+
+@njit(cache=True, error_model="numpy")
+def _extremum(y_old, y_new, q, h):
+    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
+    return step_max_abs(y_old, y_new, q, h)
+
+
 # ---- tables of 1 entry ------------------------------------------------------------
 V_ROWS_c1 = 67
 
@@ -155,8 +164,8 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -173,7 +182,7 @@ def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -284,14 +293,6 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -476,13 +477,6 @@ def _certify_c1(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c1(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -493,13 +487,13 @@ def _finish_c1(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -523,9 +517,12 @@ def _finish_c1(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -536,13 +533,17 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1(w, V, S, I, FT, FV)
@@ -647,15 +648,6 @@ def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 @njit(cache=True, error_model="numpy")
 def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
     """Integrate simulation ``i`` (no applied force) with ``n_steps`` equal
@@ -751,8 +743,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -769,7 +761,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -880,14 +872,6 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1093,13 +1077,6 @@ def _certify_c4(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c4(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -1110,13 +1087,13 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -1140,9 +1117,12 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -1153,13 +1133,17 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
@@ -1264,15 +1248,6 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 @njit(cache=True, error_model="numpy")
 def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     """Integrate simulation ``i`` (no applied force) with ``n_steps`` equal
@@ -1372,8 +1347,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -1390,7 +1365,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -1501,14 +1476,6 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1742,13 +1709,6 @@ def _certify_c8(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c8(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -1759,13 +1719,13 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -1789,9 +1749,12 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -1802,13 +1765,17 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
@@ -1911,15 +1878,6 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2029,8 +1987,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -2047,7 +2005,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -2158,14 +2116,6 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2455,13 +2405,6 @@ def _certify_c16(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c16(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -2472,13 +2415,13 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -2502,9 +2445,12 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -2515,13 +2461,17 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
@@ -2626,15 +2576,6 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 @njit(cache=True, error_model="numpy")
 def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     """Integrate simulation ``i`` (no applied force) with ``n_steps`` equal
@@ -2728,8 +2669,8 @@ def _initial_step_c1b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -2747,7 +2688,7 @@ def _initial_step_c1b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -2892,14 +2833,6 @@ def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -3142,13 +3075,6 @@ def _certify_c1b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c1b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -3159,13 +3085,13 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -3189,9 +3115,12 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -3202,13 +3131,17 @@ def _worker_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c1b(w, V, S, I, OUT, YEND)
-                _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1b(w, V, S, I, FT, FV)
@@ -3313,15 +3246,6 @@ def _worker_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c1b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c1b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 4 entries ------------------------------------------------------------
 V_ROWS_c4b = 91
 
@@ -3368,8 +3292,8 @@ def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -3387,7 +3311,7 @@ def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -3532,14 +3456,6 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -3803,13 +3719,6 @@ def _certify_c4b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c4b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -3820,13 +3729,13 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -3850,9 +3759,12 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -3863,13 +3775,17 @@ def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4b(w, V, S, I, OUT, YEND)
-                _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
@@ -3974,15 +3890,6 @@ def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c4b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c4b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 8 entries ------------------------------------------------------------
 V_ROWS_c8b = 107
 
@@ -4033,8 +3940,8 @@ def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -4052,7 +3959,7 @@ def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -4197,14 +4104,6 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -4496,13 +4395,6 @@ def _certify_c8b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c8b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -4513,13 +4405,13 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -4543,9 +4435,12 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -4556,13 +4451,17 @@ def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8b(w, V, S, I, OUT, YEND)
-                _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
@@ -4667,15 +4566,6 @@ def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c8b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c8b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 16 entries ------------------------------------------------------------
 V_ROWS_c16b = 139
 
@@ -4734,8 +4624,8 @@ def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, f
     sc = atol + abs(y[3]) * rtol
     d0 += (y[3] / sc) ** 2
     d1 += (f0[3] / sc) ** 2
-    d0 = np.sqrt(d0 / 4)
-    d1 = np.sqrt(d1 / 4)
+    d0 = math.sqrt(d0 / 4)
+    d1 = math.sqrt(d1 / 4)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -4753,7 +4643,7 @@ def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, f
     d2 += ((f1[2] - f0[2]) / sc) ** 2
     sc = atol + abs(y[3]) * rtol
     d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = np.sqrt(d2 / 4) / h0
+    d2 = math.sqrt(d2 / 4) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -4898,14 +4788,6 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -5253,13 +5135,6 @@ def _certify_c16b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c16b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -5270,13 +5145,13 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     YEND[i, 1] = y[1]
     YEND[i, 2] = y[2]
     YEND[i, 3] = y[3]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -5300,9 +5175,12 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -5313,13 +5191,17 @@ def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16b(w, V, S, I, OUT, YEND)
-                _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
@@ -5422,12 +5304,3 @@ def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c16b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c16b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)

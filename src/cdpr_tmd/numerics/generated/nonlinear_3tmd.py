@@ -3,14 +3,16 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6ffe7e520bd44babd2f16b0751334d5ba863b4f0d027b0a6f0ae198d59b707b6"
+SOURCE_SHA256 = "7990fd1413de11b1258be43ef3d5ea671b833fe168ac68579fce5a4e11a74afa"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
-TABLE_VARIANTS = (1, 4, 8, 16)
+TABLE_VARIANTS = (4, 8, 16)
+
+import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from cdpr_tmd.model.systems.out_of_plane_tmds import SYSTEM_3TMD as SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
@@ -113,721 +115,11 @@ def energy_row(y, p, row):
     return _energy(y, p, s)
 
 
-# ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 109
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_rhs_c1(V, w, t, y, fe):
-    """The right-hand side for lane ``w``'s parameters and table at state ``y``."""
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    e_0 = _entry_force(y, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w]))
-    return _rhs(t, y, p, fe, (e_0[0],))
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_energy_c1(V, w, y):
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    return _energy(y, p, _entry_energy(y, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_band_energy_c1(V, w, b):
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    yb = (b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    return _band_energy(b, p, _entry_energy(yb, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
-def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
-    n_tab = TAB.shape[1] // 4
-    for c in range(1):
-        V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
-        V[(36 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
-        V[(37 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
-        V[(38 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
-    rtol = RTOL[i]
-    atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c1(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[192 + w] = f[0]
-    V[80 + w] = y[1]
-    V[208 + w] = f[1]
-    V[96 + w] = y[2]
-    V[224 + w] = f[2]
-    V[112 + w] = y[3]
-    V[240 + w] = f[3]
-    V[128 + w] = y[4]
-    V[256 + w] = f[4]
-    V[144 + w] = y[5]
-    V[272 + w] = f[5]
-    V[160 + w] = y[6]
-    V[288 + w] = f[6]
-    V[176 + w] = y[7]
-    V[304 + w] = f[7]
-    V[624 + w] = 0.0
-    V[640 + w] = 0.0
-    V[656 + w] = 0.0
-    V[672 + w] = 0.0
-    V[688 + w] = 0.0
-    V[704 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
-    S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
-    S[w, S_E0] = _lane_energy_c1(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-
-
-@njit(cache=True, error_model="numpy")
-def _trial_step_c1(V, nw):
-    """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
-    error norm.  One loop over the lanes with no branch and no call, reading and
-    writing only ``V`` at constant row offsets, so LLVM vectorises it: several lanes
-    share each SIMD instruction."""
-    for w in range(nw):
-        t = V[0 + w]
-        h = V[16 + w]
-        rtol = V[32 + w]
-        atol = V[48 + w]
-        y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-        f = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w])
-        p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-        tab_0 = (V[560 + w], V[576 + w], V[592 + w], V[608 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
-        g2_0 = _entry_force(u, p, tab_0)
-        k2 = _rhs(t + C2 * h, u, p, V[624 + w], (g2_0[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
-        g3_0 = _entry_force(u, p, tab_0)
-        k3 = _rhs(t + C3 * h, u, p, V[640 + w], (g3_0[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
-        g4_0 = _entry_force(u, p, tab_0)
-        k4 = _rhs(t + C4 * h, u, p, V[656 + w], (g4_0[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
-        g5_0 = _entry_force(u, p, tab_0)
-        k5 = _rhs(t + C5 * h, u, p, V[672 + w], (g5_0[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
-        g6_0 = _entry_force(u, p, tab_0)
-        k6 = _rhs(t + h, u, p, V[688 + w], (g6_0[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
-        g7_0 = _entry_force(yn, p, tab_0)
-        k7 = _rhs(t + h, yn, p, V[704 + w], (g7_0[0],))
-        V[1616 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
-        V[720 + w] = yn[0]
-        V[736 + w] = yn[1]
-        V[752 + w] = yn[2]
-        V[768 + w] = yn[3]
-        V[784 + w] = yn[4]
-        V[800 + w] = yn[5]
-        V[816 + w] = yn[6]
-        V[832 + w] = yn[7]
-        V[848 + w] = k2[0]
-        V[864 + w] = k2[1]
-        V[880 + w] = k2[2]
-        V[896 + w] = k2[3]
-        V[912 + w] = k2[4]
-        V[928 + w] = k2[5]
-        V[944 + w] = k2[6]
-        V[960 + w] = k2[7]
-        V[976 + w] = k3[0]
-        V[992 + w] = k3[1]
-        V[1008 + w] = k3[2]
-        V[1024 + w] = k3[3]
-        V[1040 + w] = k3[4]
-        V[1056 + w] = k3[5]
-        V[1072 + w] = k3[6]
-        V[1088 + w] = k3[7]
-        V[1104 + w] = k4[0]
-        V[1120 + w] = k4[1]
-        V[1136 + w] = k4[2]
-        V[1152 + w] = k4[3]
-        V[1168 + w] = k4[4]
-        V[1184 + w] = k4[5]
-        V[1200 + w] = k4[6]
-        V[1216 + w] = k4[7]
-        V[1232 + w] = k5[0]
-        V[1248 + w] = k5[1]
-        V[1264 + w] = k5[2]
-        V[1280 + w] = k5[3]
-        V[1296 + w] = k5[4]
-        V[1312 + w] = k5[5]
-        V[1328 + w] = k5[6]
-        V[1344 + w] = k5[7]
-        V[1360 + w] = k6[0]
-        V[1376 + w] = k6[1]
-        V[1392 + w] = k6[2]
-        V[1408 + w] = k6[3]
-        V[1424 + w] = k6[4]
-        V[1440 + w] = k6[5]
-        V[1456 + w] = k6[6]
-        V[1472 + w] = k6[7]
-        V[1488 + w] = k7[0]
-        V[1504 + w] = k7[1]
-        V[1520 + w] = k7[2]
-        V[1536 + w] = k7[3]
-        V[1552 + w] = k7[4]
-        V[1568 + w] = k7[5]
-        V[1584 + w] = k7[6]
-        V[1600 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
-        V[1632 + w] = q[0]
-        V[1648 + w] = q[1]
-        V[1664 + w] = q[2]
-        V[1680 + w] = q[3]
-        V[1696 + w] = 1.0 if interior_extremum(q) else 0.0
-        V[1712 + w] = max_abs_bound(y[0], q, h)
-        V[1728 + w] = accept_factor(V[1616 + w])
-
-
-@njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[624 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[640 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[656 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[672 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[688 + w] = fe
-    V[704 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    q0 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1104 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1360 + w] + 1.3824689317781436 * V[1488 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1104 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1360 + w] + -3.764937863556287 * V[1488 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1104 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1360 + w] + 2.382468931778144 * V[1488 + w])
-    q1 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1120 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1376 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1120 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1376 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1120 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1376 + w] + 2.382468931778144 * V[1504 + w])
-    q2 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1008 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1264 + w] + -1.3744241142186024 * V[1392 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1008 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1264 + w] + 3.272657752246729 * V[1392 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1008 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1264 + w] + -1.7672812570757455 * V[1392 + w] + 2.382468931778144 * V[1520 + w])
-    q3 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1024 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1280 + w] + -1.3744241142186024 * V[1408 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1024 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1280 + w] + 3.272657752246729 * V[1408 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1024 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1280 + w] + -1.7672812570757455 * V[1408 + w] + 2.382468931778144 * V[1536 + w])
-    q4 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1040 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1296 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1040 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1296 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1040 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1296 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1552 + w])
-    q5 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1056 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1312 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1056 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1312 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1056 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1312 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1568 + w])
-    q6 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1200 + w] + 2.5548038301849423 * V[1328 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1584 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1200 + w] + -6.399112377351017 * V[1328 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1584 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1200 + w] + 3.5219323679207912 * V[1328 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1584 + w])
-    q7 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1216 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1600 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1216 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1600 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1216 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1600 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
-def _new_peak_c1(w, V, S, I, mx, t_peak):
-    """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
-    band grows with it, and so does the energy that certifies it."""
-    S[w, S_PEAK] = mx
-    S[w, S_TPEAK] = t_peak
-    if I[w, I_BMODE] != BAND_ABSOLUTE:
-        band = S[w, S_BVAL] * mx
-        S[w, S_BAND] = band
-        S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
-    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
-        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, mx)
-    else:
-        S[w, S_UPEAK] = np.inf
-
-
-@njit(cache=True, error_model="numpy")
-def _pulse_end_c1(w, V, S, I, t):
-    """Lane ``w``'s applied force has ended at ``t``: f(t, y) without it, and the
-    energy from which the early stop's bound starts."""
-    I[w, I_ON] = 0
-    V[624 + w] = 0.0
-    V[640 + w] = 0.0
-    V[656 + w] = 0.0
-    V[672 + w] = 0.0
-    V[688 + w] = 0.0
-    V[704 + w] = 0.0
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    f = _lane_rhs_c1(V, w, t, y, 0.0)
-    V[192 + w] = f[0]
-    V[208 + w] = f[1]
-    V[224 + w] = f[2]
-    V[240 + w] = f[3]
-    V[256 + w] = f[4]
-    V[272 + w] = f[5]
-    V[288 + w] = f[6]
-    V[304 + w] = f[7]
-    I[w, I_NFEV] += 1
-    S[w, S_E0] = _lane_energy_c1(V, w, y)
-
-
-@njit(cache=True, error_model="numpy")
-def _certify_c1(w, V, S, t, h):
-    """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
-    the time where it crosses it, on the dense output (bisection), is the certified
-    settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    q0 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1104 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1360 + w] + 1.3824689317781436 * V[1488 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1104 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1360 + w] + -3.764937863556287 * V[1488 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1104 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1360 + w] + 2.382468931778144 * V[1488 + w])
-    q1 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1120 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1376 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1120 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1376 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1120 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1376 + w] + 2.382468931778144 * V[1504 + w])
-    q2 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1008 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1264 + w] + -1.3744241142186024 * V[1392 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1008 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1264 + w] + 3.272657752246729 * V[1392 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1008 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1264 + w] + -1.7672812570757455 * V[1392 + w] + 2.382468931778144 * V[1520 + w])
-    q3 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1024 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1280 + w] + -1.3744241142186024 * V[1408 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1024 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1280 + w] + 3.272657752246729 * V[1408 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1024 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1280 + w] + -1.7672812570757455 * V[1408 + w] + 2.382468931778144 * V[1536 + w])
-    q4 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1040 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1296 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1040 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1296 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1040 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1296 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1552 + w])
-    q5 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1056 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1312 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1056 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1312 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1056 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1312 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1568 + w])
-    q6 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1200 + w] + 2.5548038301849423 * V[1328 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1584 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1200 + w] + -6.399112377351017 * V[1328 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1584 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1200 + w] + 3.5219323679207912 * V[1328 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1584 + w])
-    q7 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1216 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1600 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1216 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1600 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1216 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1600 + w])
-    u = S[w, S_UBAND]
-    lo = 0.0
-    hi = 1.0
-    if _lane_energy_c1(V, w, y) < u:
-        hi = 0.0
-    for _ in range(60):
-        if hi - lo < 1e-15:
-            break
-        x = 0.5 * (lo + hi)
-        if _lane_energy_c1(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x))) < u:
-            hi = x
-        else:
-            lo = x
-    S[w, S_TCERT] = t + hi * h
-
 
 @njit(cache=True, error_model="numpy")
 def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
+    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
     return step_max_abs(y_old, y_new, q, h)
-
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
-
-
-@njit(cache=True, error_model="numpy")
-def _worker_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
-    V_own = np.zeros(V_ROWS_c1 * 16)
-    S_own = np.zeros((16, N_SF))
-    I_own = np.zeros((16, N_SI), dtype=np.int64)
-    V = raw(V_own)
-    S = raw(S_own)
-    I = raw(I_own)
-    TEV = raw(TEV)
-    YEV = raw(YEV)
-    n_ev = TEV.shape[0]
-    for w in range(NW):
-        _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-    while True:
-        n_live = 0
-        for w in range(NW):
-            while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1(w, V, S, I, OUT, YEND)
-                _take_c1(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-            n_live += I[w, I_LIVE]
-            if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I, FT, FV)
-        if n_live == 0:
-            break
-        _trial_step_c1(V, NW)
-        for w in range(NW):
-            if I[w, I_LIVE] == 0:
-                continue
-            en = V[1616 + w]
-            h = V[16 + w]
-            t = V[0 + w]
-            on = I[w, I_ON] != 0
-            I[w, I_NFEV] += 6
-            if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
-                I[w, I_NREJ] += 1
-                I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
-                V[16 + w] = h
-                I[w, I_HIT] = 1 if hit else 0
-                I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[720 + w]
-            q = (V[1632 + w], V[1648 + w], V[1664 + w], V[1680 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1696 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1712 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1(w, V, S, I, mx, t + xm * h)
-                band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1728 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1(V, w, (V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w], V[800 + w], V[816 + w], V[832 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
-                    else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
-                            status = Status.SETTLED.value
-            V[64 + w] = V[720 + w]
-            V[192 + w] = V[1488 + w]
-            V[80 + w] = V[736 + w]
-            V[208 + w] = V[1504 + w]
-            V[96 + w] = V[752 + w]
-            V[224 + w] = V[1520 + w]
-            V[112 + w] = V[768 + w]
-            V[240 + w] = V[1536 + w]
-            V[128 + w] = V[784 + w]
-            V[256 + w] = V[1552 + w]
-            V[144 + w] = V[800 + w]
-            V[272 + w] = V[1568 + w]
-            V[160 + w] = V[816 + w]
-            V[288 + w] = V[1584 + w]
-            V[176 + w] = V[832 + w]
-            V[304 + w] = V[1600 + w]
-            if pulse_ended:
-                _pulse_end_c1(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c1(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c1(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
-@njit(cache=True, error_model="numpy")
-def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
-    """Integrate simulation ``i`` (no applied force) with ``n_steps`` equal
-    Dormand-Prince steps, no error control (for convergence-order tests).
-    Returns the state at t1, shape (8,)."""
-    V = np.zeros(V_ROWS_c1 * 16)
-    w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
-    n_tab = TAB.shape[1] // 4
-    for c in range(1):
-        V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
-        V[(36 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
-        V[(37 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
-        V[(38 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], y0[6], y0[7])
-    f = _lane_rhs_c1(V, w, t0, y, 0.0)
-    V[16 + w] = (t1 - t0) / n_steps
-    V[32 + w] = 1.0
-    V[48 + w] = 1.0
-    V[0 + w] = t0
-    V[64 + w] = y[0]
-    V[192 + w] = f[0]
-    V[80 + w] = y[1]
-    V[208 + w] = f[1]
-    V[96 + w] = y[2]
-    V[224 + w] = f[2]
-    V[112 + w] = y[3]
-    V[240 + w] = f[3]
-    V[128 + w] = y[4]
-    V[256 + w] = f[4]
-    V[144 + w] = y[5]
-    V[272 + w] = f[5]
-    V[160 + w] = y[6]
-    V[288 + w] = f[6]
-    V[176 + w] = y[7]
-    V[304 + w] = f[7]
-    for _ in range(n_steps):
-        _trial_step_c1(V, 1)
-        V[64 + w] = V[720 + w]
-        V[192 + w] = V[1488 + w]
-        V[80 + w] = V[736 + w]
-        V[208 + w] = V[1504 + w]
-        V[96 + w] = V[752 + w]
-        V[224 + w] = V[1520 + w]
-        V[112 + w] = V[768 + w]
-        V[240 + w] = V[1536 + w]
-        V[128 + w] = V[784 + w]
-        V[256 + w] = V[1552 + w]
-        V[144 + w] = V[800 + w]
-        V[272 + w] = V[1568 + w]
-        V[160 + w] = V[816 + w]
-        V[288 + w] = V[1584 + w]
-        V[176 + w] = V[832 + w]
-        V[304 + w] = V[1600 + w]
-        V[0 + w] = V[0 + w] + V[16 + w]
-    return np.array((V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w]))
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
@@ -887,8 +179,8 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -913,7 +205,7 @@ def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -1042,14 +334,6 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1299,13 +583,6 @@ def _certify_c4(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c4(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -1320,21 +597,21 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -1358,9 +635,12 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -1371,13 +651,17 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4(w, V, S, I, OUT, YEND)
-                _take_c4(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
@@ -1488,15 +772,6 @@ def _worker_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c4(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c4(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1632,8 +907,8 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -1658,7 +933,7 @@ def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -1787,14 +1062,6 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2072,13 +1339,6 @@ def _certify_c8(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c8(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -2093,21 +1353,21 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -2131,9 +1391,12 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -2144,13 +1407,17 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8(w, V, S, I, OUT, YEND)
-                _take_c8(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
@@ -2261,15 +1528,6 @@ def _worker_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, 
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c8(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c8(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2413,8 +1671,8 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -2439,7 +1697,7 @@ def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -2568,14 +1826,6 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2909,13 +2159,6 @@ def _certify_c16(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c16(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -2930,21 +2173,21 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -2968,9 +2211,12 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -2981,13 +2227,17 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16(w, V, S, I, OUT, YEND)
-                _take_c16(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
@@ -3100,15 +2350,6 @@ def _worker_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c16(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c16(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 @njit(cache=True, error_model="numpy")
 def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     """Integrate simulation ``i`` (no applied force) with ``n_steps`` equal
@@ -3181,749 +2422,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     return np.array((V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w]))
 
 
-# ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 121
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_rhs_c1b(V, w, t, y, fe, zb, vb):
-    """The right-hand side for lane ``w``'s parameters and table at state ``y``."""
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    yr = (y[0] - zb, y[1] - vb, y[2], y[3], y[4], y[5], y[6], y[7])
-    e_0 = _entry_force(yr, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w]))
-    return _rhs(t, y, p, fe, (e_0[0],))
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_energy_c1b(V, w, y):
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    return _energy(y, p, _entry_energy(y, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _lane_band_energy_c1b(V, w, b):
-    p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-    yb = (b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    return _band_energy(b, p, _entry_energy(yb, p, (V[560 + w], V[576 + w], V[592 + w], V[608 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _initial_step_c1b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c1b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
-def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
-    n_tab = TAB.shape[1] // 4
-    for c in range(1):
-        V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
-        V[(36 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
-        V[(37 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
-        V[(38 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
-    rtol = RTOL[i]
-    atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[192 + w] = f[0]
-    V[80 + w] = y[1]
-    V[208 + w] = f[1]
-    V[96 + w] = y[2]
-    V[224 + w] = f[2]
-    V[112 + w] = y[3]
-    V[240 + w] = f[3]
-    V[128 + w] = y[4]
-    V[256 + w] = f[4]
-    V[144 + w] = y[5]
-    V[272 + w] = f[5]
-    V[160 + w] = y[6]
-    V[288 + w] = f[6]
-    V[176 + w] = y[7]
-    V[304 + w] = f[7]
-    V[624 + w] = 0.0
-    V[1744 + w] = 0.0
-    V[1840 + w] = 0.0
-    V[640 + w] = 0.0
-    V[1760 + w] = 0.0
-    V[1856 + w] = 0.0
-    V[656 + w] = 0.0
-    V[1776 + w] = 0.0
-    V[1872 + w] = 0.0
-    V[672 + w] = 0.0
-    V[1792 + w] = 0.0
-    V[1888 + w] = 0.0
-    V[688 + w] = 0.0
-    V[1808 + w] = 0.0
-    V[1904 + w] = 0.0
-    V[704 + w] = 0.0
-    V[1824 + w] = 0.0
-    V[1920 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
-    S[w, S_UBAND] = _lane_band_energy_c1b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
-    S[w, S_E0] = _lane_energy_c1b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-
-
-@njit(cache=True, error_model="numpy")
-def _trial_step_c1b(V, nw):
-    """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
-    error norm.  One loop over the lanes with no branch and no call, reading and
-    writing only ``V`` at constant row offsets, so LLVM vectorises it: several lanes
-    share each SIMD instruction."""
-    for w in range(nw):
-        t = V[0 + w]
-        h = V[16 + w]
-        rtol = V[32 + w]
-        atol = V[48 + w]
-        y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-        f = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w])
-        p = (V[320 + w], V[336 + w], V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w])
-        tab_0 = (V[560 + w], V[576 + w], V[592 + w], V[608 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
-        ur = (u[0] - V[1744 + w], u[1] - V[1840 + w], u[2], u[3], u[4], u[5], u[6], u[7])
-        g2_0 = _entry_force(ur, p, tab_0)
-        k2 = _rhs(t + C2 * h, u, p, V[624 + w], (g2_0[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
-        ur = (u[0] - V[1760 + w], u[1] - V[1856 + w], u[2], u[3], u[4], u[5], u[6], u[7])
-        g3_0 = _entry_force(ur, p, tab_0)
-        k3 = _rhs(t + C3 * h, u, p, V[640 + w], (g3_0[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
-        ur = (u[0] - V[1776 + w], u[1] - V[1872 + w], u[2], u[3], u[4], u[5], u[6], u[7])
-        g4_0 = _entry_force(ur, p, tab_0)
-        k4 = _rhs(t + C4 * h, u, p, V[656 + w], (g4_0[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
-        ur = (u[0] - V[1792 + w], u[1] - V[1888 + w], u[2], u[3], u[4], u[5], u[6], u[7])
-        g5_0 = _entry_force(ur, p, tab_0)
-        k5 = _rhs(t + C5 * h, u, p, V[672 + w], (g5_0[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
-        ur = (u[0] - V[1808 + w], u[1] - V[1904 + w], u[2], u[3], u[4], u[5], u[6], u[7])
-        g6_0 = _entry_force(ur, p, tab_0)
-        k6 = _rhs(t + h, u, p, V[688 + w], (g6_0[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
-        ynr = (yn[0] - V[1824 + w], yn[1] - V[1920 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
-        g7_0 = _entry_force(ynr, p, tab_0)
-        k7 = _rhs(t + h, yn, p, V[704 + w], (g7_0[0],))
-        V[1616 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
-        V[720 + w] = yn[0]
-        V[736 + w] = yn[1]
-        V[752 + w] = yn[2]
-        V[768 + w] = yn[3]
-        V[784 + w] = yn[4]
-        V[800 + w] = yn[5]
-        V[816 + w] = yn[6]
-        V[832 + w] = yn[7]
-        V[848 + w] = k2[0]
-        V[864 + w] = k2[1]
-        V[880 + w] = k2[2]
-        V[896 + w] = k2[3]
-        V[912 + w] = k2[4]
-        V[928 + w] = k2[5]
-        V[944 + w] = k2[6]
-        V[960 + w] = k2[7]
-        V[976 + w] = k3[0]
-        V[992 + w] = k3[1]
-        V[1008 + w] = k3[2]
-        V[1024 + w] = k3[3]
-        V[1040 + w] = k3[4]
-        V[1056 + w] = k3[5]
-        V[1072 + w] = k3[6]
-        V[1088 + w] = k3[7]
-        V[1104 + w] = k4[0]
-        V[1120 + w] = k4[1]
-        V[1136 + w] = k4[2]
-        V[1152 + w] = k4[3]
-        V[1168 + w] = k4[4]
-        V[1184 + w] = k4[5]
-        V[1200 + w] = k4[6]
-        V[1216 + w] = k4[7]
-        V[1232 + w] = k5[0]
-        V[1248 + w] = k5[1]
-        V[1264 + w] = k5[2]
-        V[1280 + w] = k5[3]
-        V[1296 + w] = k5[4]
-        V[1312 + w] = k5[5]
-        V[1328 + w] = k5[6]
-        V[1344 + w] = k5[7]
-        V[1360 + w] = k6[0]
-        V[1376 + w] = k6[1]
-        V[1392 + w] = k6[2]
-        V[1408 + w] = k6[3]
-        V[1424 + w] = k6[4]
-        V[1440 + w] = k6[5]
-        V[1456 + w] = k6[6]
-        V[1472 + w] = k6[7]
-        V[1488 + w] = k7[0]
-        V[1504 + w] = k7[1]
-        V[1520 + w] = k7[2]
-        V[1536 + w] = k7[3]
-        V[1552 + w] = k7[4]
-        V[1568 + w] = k7[5]
-        V[1584 + w] = k7[6]
-        V[1600 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
-        V[1632 + w] = q[0]
-        V[1648 + w] = q[1]
-        V[1664 + w] = q[2]
-        V[1680 + w] = q[3]
-        V[1696 + w] = 1.0 if interior_extremum(q) else 0.0
-        V[1712 + w] = max_abs_bound(y[0], q, h)
-        V[1728 + w] = accept_factor(V[1616 + w])
-
-
-@njit(cache=True, error_model="numpy")
-def _stage_forces_c1b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[624 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1744 + w] = zb
-    V[1840 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[640 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1760 + w] = zb
-    V[1856 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[656 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1776 + w] = zb
-    V[1872 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[672 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1792 + w] = zb
-    V[1888 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[688 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1808 + w] = zb
-    V[1904 + w] = vb
-    V[704 + w] = fe  # the last two stages are both at t + h
-    V[1824 + w] = zb
-    V[1920 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    q0 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1104 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1360 + w] + 1.3824689317781436 * V[1488 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1104 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1360 + w] + -3.764937863556287 * V[1488 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1104 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1360 + w] + 2.382468931778144 * V[1488 + w])
-    q1 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1120 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1376 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1120 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1376 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1120 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1376 + w] + 2.382468931778144 * V[1504 + w])
-    q2 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1008 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1264 + w] + -1.3744241142186024 * V[1392 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1008 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1264 + w] + 3.272657752246729 * V[1392 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1008 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1264 + w] + -1.7672812570757455 * V[1392 + w] + 2.382468931778144 * V[1520 + w])
-    q3 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1024 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1280 + w] + -1.3744241142186024 * V[1408 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1024 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1280 + w] + 3.272657752246729 * V[1408 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1024 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1280 + w] + -1.7672812570757455 * V[1408 + w] + 2.382468931778144 * V[1536 + w])
-    q4 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1040 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1296 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1040 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1296 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1040 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1296 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1552 + w])
-    q5 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1056 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1312 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1056 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1312 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1056 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1312 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1568 + w])
-    q6 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1200 + w] + 2.5548038301849423 * V[1328 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1584 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1200 + w] + -6.399112377351017 * V[1328 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1584 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1200 + w] + 3.5219323679207912 * V[1328 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1584 + w])
-    q7 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1216 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1600 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1216 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1600 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1216 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1600 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
-def _new_peak_c1b(w, V, S, I, mx, t_peak):
-    """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
-    band grows with it, and so does the energy that certifies it."""
-    S[w, S_PEAK] = mx
-    S[w, S_TPEAK] = t_peak
-    if I[w, I_BMODE] != BAND_ABSOLUTE:
-        band = S[w, S_BVAL] * mx
-        S[w, S_BAND] = band
-        S[w, S_UBAND] = _lane_band_energy_c1b(V, w, band)
-    elif mx < S[w, S_BVAL]:  # an absolute band above the peak: see S_UPEAK
-        S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, mx)
-    else:
-        S[w, S_UPEAK] = np.inf
-
-
-@njit(cache=True, error_model="numpy")
-def _pulse_end_c1b(w, V, S, I, t, FT, FV):
-    """Lane ``w``'s applied force has ended at ``t``: f(t, y) without it, and the
-    energy from which the early stop's bound starts."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    if t < S[w, S_FLAST]:
-        # The force or the frame's motion has ended, the other acts on: the
-        # derivative at t with what still acts; the stretch now ends at the last.
-        S[w, S_FEND] = S[w, S_FLAST]
-        fe = applied_force(t, I[w, I_FK], S[w, S_FA], S[w, S_FD], t < S[w, S_FF], S[w, S_FP0], S[w, S_FP1], S[w, S_FP2], FT, FV, I[w, I_FROW], I[w, I_FN], I[w, I_FCUR])[0]
-        zb, vb, _ = base_motion(t, I[w, I_ZK], S[w, S_ZA], t < S[w, S_FB], S[w, S_ZP0], S[w, S_ZP1], FT, FV, I[w, I_ZROW], I[w, I_ZN], I[w, I_ZCUR])
-        f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
-        V[192 + w] = f[0]
-        V[208 + w] = f[1]
-        V[224 + w] = f[2]
-        V[240 + w] = f[3]
-        V[256 + w] = f[4]
-        V[272 + w] = f[5]
-        V[288 + w] = f[6]
-        V[304 + w] = f[7]
-        I[w, I_NFEV] += 1
-        return
-    I[w, I_ON] = 0
-    V[624 + w] = 0.0
-    V[1744 + w] = 0.0
-    V[1840 + w] = 0.0
-    V[640 + w] = 0.0
-    V[1760 + w] = 0.0
-    V[1856 + w] = 0.0
-    V[656 + w] = 0.0
-    V[1776 + w] = 0.0
-    V[1872 + w] = 0.0
-    V[672 + w] = 0.0
-    V[1792 + w] = 0.0
-    V[1888 + w] = 0.0
-    V[688 + w] = 0.0
-    V[1808 + w] = 0.0
-    V[1904 + w] = 0.0
-    V[704 + w] = 0.0
-    V[1824 + w] = 0.0
-    V[1920 + w] = 0.0
-    f = _lane_rhs_c1b(V, w, t, y, 0.0, 0.0, 0.0)
-    V[192 + w] = f[0]
-    V[208 + w] = f[1]
-    V[224 + w] = f[2]
-    V[240 + w] = f[3]
-    V[256 + w] = f[4]
-    V[272 + w] = f[5]
-    V[288 + w] = f[6]
-    V[304 + w] = f[7]
-    I[w, I_NFEV] += 1
-    S[w, S_E0] = _lane_energy_c1b(V, w, y)
-
-
-@njit(cache=True, error_model="numpy")
-def _certify_c1b(w, V, S, t, h):
-    """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
-    the time where it crosses it, on the dense output (bisection), is the certified
-    settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    q0 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1104 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1360 + w] + 1.3824689317781436 * V[1488 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1104 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1360 + w] + -3.764937863556287 * V[1488 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1104 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1360 + w] + 2.382468931778144 * V[1488 + w])
-    q1 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1120 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1376 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1120 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1376 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1120 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1376 + w] + 2.382468931778144 * V[1504 + w])
-    q2 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1008 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1264 + w] + -1.3744241142186024 * V[1392 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1008 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1264 + w] + 3.272657752246729 * V[1392 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1008 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1264 + w] + -1.7672812570757455 * V[1392 + w] + 2.382468931778144 * V[1520 + w])
-    q3 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1024 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1280 + w] + -1.3744241142186024 * V[1408 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1024 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1280 + w] + 3.272657752246729 * V[1408 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1024 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1280 + w] + -1.7672812570757455 * V[1408 + w] + 2.382468931778144 * V[1536 + w])
-    q4 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1040 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1296 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1040 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1296 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1040 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1296 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1552 + w])
-    q5 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1056 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1312 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1056 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1312 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1056 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1312 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1568 + w])
-    q6 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1200 + w] + 2.5548038301849423 * V[1328 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1584 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1200 + w] + -6.399112377351017 * V[1328 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1584 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1200 + w] + 3.5219323679207912 * V[1328 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1584 + w])
-    q7 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1216 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1600 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1216 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1600 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1216 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1600 + w])
-    u = S[w, S_UBAND]
-    lo = 0.0
-    hi = 1.0
-    if _lane_energy_c1b(V, w, y) < u:
-        hi = 0.0
-    for _ in range(60):
-        if hi - lo < 1e-15:
-            break
-        x = 0.5 * (lo + hi)
-        if _lane_energy_c1b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x))) < u:
-            hi = x
-        else:
-            lo = x
-    S[w, S_TCERT] = t + hi * h
-
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
-
-
-@njit(cache=True, error_model="numpy")
-def _worker_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
-    V_own = np.zeros(V_ROWS_c1b * 16)
-    S_own = np.zeros((16, N_SF))
-    I_own = np.zeros((16, N_SI), dtype=np.int64)
-    V = raw(V_own)
-    S = raw(S_own)
-    I = raw(I_own)
-    TEV = raw(TEV)
-    YEV = raw(YEV)
-    n_ev = TEV.shape[0]
-    for w in range(NW):
-        _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-    while True:
-        n_live = 0
-        for w in range(NW):
-            while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1b(w, V, S, I, OUT, YEND)
-                _take_c1b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-            n_live += I[w, I_LIVE]
-            if I[w, I_ON] != 0:
-                _stage_forces_c1b(w, V, S, I, FT, FV)
-        if n_live == 0:
-            break
-        _trial_step_c1b(V, NW)
-        for w in range(NW):
-            if I[w, I_LIVE] == 0:
-                continue
-            en = V[1616 + w]
-            h = V[16 + w]
-            t = V[0 + w]
-            on = I[w, I_ON] != 0
-            I[w, I_NFEV] += 6
-            if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
-                I[w, I_NREJ] += 1
-                I[w, I_REJLAST] = 1
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
-                V[16 + w] = h
-                I[w, I_HIT] = 1 if hit else 0
-                I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[720 + w]
-            q = (V[1632 + w], V[1648 + w], V[1664 + w], V[1680 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1696 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1712 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1b(w, V, S, I, mx, t + xm * h)
-                band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1728 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1b(V, w, (V[720 + w], V[736 + w], V[752 + w], V[768 + w], V[784 + w], V[800 + w], V[816 + w], V[832 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
-                    else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
-                            status = Status.SETTLED.value
-            V[64 + w] = V[720 + w]
-            V[192 + w] = V[1488 + w]
-            V[80 + w] = V[736 + w]
-            V[208 + w] = V[1504 + w]
-            V[96 + w] = V[752 + w]
-            V[224 + w] = V[1520 + w]
-            V[112 + w] = V[768 + w]
-            V[240 + w] = V[1536 + w]
-            V[128 + w] = V[784 + w]
-            V[256 + w] = V[1552 + w]
-            V[144 + w] = V[800 + w]
-            V[272 + w] = V[1568 + w]
-            V[160 + w] = V[816 + w]
-            V[288 + w] = V[1584 + w]
-            V[176 + w] = V[832 + w]
-            V[304 + w] = V[1600 + w]
-            if pulse_ended:
-                _pulse_end_c1b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c1b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c1b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 4 entries ------------------------------------------------------------
 V_ROWS_c4b = 133
 
@@ -3982,8 +2480,8 @@ def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -4009,7 +2507,7 @@ def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -4172,14 +2670,6 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -4491,13 +2981,6 @@ def _certify_c4b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c4b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -4512,21 +2995,21 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -4550,9 +3033,12 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -4563,13 +3049,17 @@ def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c4b(w, V, S, I, OUT, YEND)
-                _take_c4b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
@@ -4682,15 +3172,6 @@ def _worker_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c4b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c4b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 8 entries ------------------------------------------------------------
 V_ROWS_c8b = 149
 
@@ -4753,8 +3234,8 @@ def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -4780,7 +3261,7 @@ def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -4943,14 +3424,6 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -5290,13 +3763,6 @@ def _certify_c8b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c8b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -5311,21 +3777,21 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -5349,9 +3815,12 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -5362,13 +3831,17 @@ def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c8b(w, V, S, I, OUT, YEND)
-                _take_c8b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
@@ -5481,15 +3954,6 @@ def _worker_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX,
             I[w, I_STATUS] = status
 
 
-@njit(cache=True, parallel=True)
-def run_c8b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c8b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
-
-
 # ---- tables of 16 entries ------------------------------------------------------------
 V_ROWS_c16b = 181
 
@@ -5560,8 +4024,8 @@ def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, f
     sc = atol + abs(y[7]) * rtol
     d0 += (y[7] / sc) ** 2
     d1 += (f0[7] / sc) ** 2
-    d0 = np.sqrt(d0 / 8)
-    d1 = np.sqrt(d1 / 8)
+    d0 = math.sqrt(d0 / 8)
+    d1 = math.sqrt(d1 / 8)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
     else:
@@ -5587,7 +4051,7 @@ def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, f
     d2 += ((f1[6] - f0[6]) / sc) ** 2
     sc = atol + abs(y[7]) * rtol
     d2 += ((f1[7] - f0[7]) / sc) ** 2
-    d2 = np.sqrt(d2 / 8) / h0
+    d2 = math.sqrt(d2 / 8) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -5750,14 +4214,6 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     I[w, I_FROW] = frow
     I[w, I_FN] = fn
     I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
-    """Lane ``w`` takes the next simulation from the shared counter (or goes idle)."""
-    r = fetch_add(CNT, 0, 1)
-    live = r < Y0.shape[0]
-    _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
 
 
 @njit(cache=True, error_model="numpy")
@@ -6153,13 +4609,6 @@ def _certify_c16b(w, V, S, t, h):
             lo = x
     S[w, S_TCERT] = t + hi * h
 
-
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line."""
-    return step_max_abs(y_old, y_new, q, h)
-
-
 @njit(cache=True, error_model="numpy")
 def _finish_c16b(w, V, S, I, OUT, YEND):
     """Write lane ``w``'s simulation result row and its state at t_end."""
@@ -6174,21 +4623,21 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     YEND[i, 5] = y[5]
     YEND[i, 6] = y[6]
     YEND[i, 7] = y[7]
-    if not np.isfinite(y[0]):
+    if not math.isfinite(y[0]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[1]):
+    if not math.isfinite(y[1]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[2]):
+    if not math.isfinite(y[2]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[3]):
+    if not math.isfinite(y[3]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[4]):
+    if not math.isfinite(y[4]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[5]):
+    if not math.isfinite(y[5]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[6]):
+    if not math.isfinite(y[6]):
         status = Status.FAILED_NONFINITE.value
-    if not np.isfinite(y[7]):
+    if not math.isfinite(y[7]):
         status = Status.FAILED_NONFINITE.value
     outside = I[w, I_OUTSIDE] != 0
     tsettle = 0.0
@@ -6212,9 +4661,12 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
-@njit(cache=True, error_model="numpy")
-def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """One thread: ``NW`` simulations in flight, the next taken from CNT."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
+    """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
+    next one taken from the shared counter ``CNT`` (int64, shape (1,), from 0) when
+    one ends, until none is left; without the GIL, so several threads may run it at
+    once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
@@ -6225,13 +4677,17 @@ def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX
     YEV = raw(YEV)
     n_ev = TEV.shape[0]
     for w in range(NW):
-        _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        r = fetch_add(CNT, 0, 1)
+        live = r < Y0.shape[0]
+        _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
     while True:
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
                 _finish_c16b(w, V, S, I, OUT, YEND)
-                _take_c16b(w, CNT, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                r = fetch_add(CNT, 0, 1)
+                live = r < Y0.shape[0]
+                _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
@@ -6342,12 +4798,3 @@ def _worker_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
-
-
-@njit(cache=True, parallel=True)
-def run_c16b(n_workers, lanes, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
-    """Run a packed batch: ``n_workers`` threads, ``lanes`` simulations in flight
-    each (1..16)."""
-    CNT = np.zeros(1, dtype=np.int64)
-    for _ in prange(n_workers):
-        _worker_c16b(lanes, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND)
