@@ -9,10 +9,12 @@ Usage::
 
 The panel, per model kind (``model.kind``): the centre and a general pose, with and
 without the TMD, the impulse and a rectangular push, and the frame's harmonic motion
-where the model takes it (``System.base_states``); each batch run at 1 and 8 lanes
-(the output rows and the states at ``t_end``, ``run_packed(..., final_state=True)``),
-and the sampled trajectory of the centre and the pose case (``simulate(case,
-t_eval)``).  Exit status 1 naming every array that differs (or is missing); 0 when
+where the model takes it (``System.base_states``; ``--no-base``: not); each batch run
+at 1 and 8 lanes (the output rows and the states at ``t_end``, ``run_packed(...,
+final_state=True)``), to ``solver.t_max = 4`` s (still outside the band: the steps
+and the peak) and to the default ``t_max`` (settled: the early stop, the certified and
+the settling times), and the sampled trajectory of the centre and the pose case
+(``simulate(case, t_eval)``).  Exit status 1 naming every array that differs (or is missing); 0 when
 all are identical.  Run it before a change of ``numerics/codegen.py`` (``--write``)
 and after (``--check``): on a cold numba cache it compiles every variant of every
 model (minutes).
@@ -38,9 +40,12 @@ BASE = Base("harmonic", amplitude=2e-3, frequency=3.3, duration=0.5)
 T_EVAL = np.linspace(0.0, 2.0, 201)  # s
 
 
-def panel(kind: str) -> dict[str, list[Case]]:
-    """The batches of model ``kind``: name -> cases (one model and one frame each)."""
-    c = Case.paper().replace(model=kind, solver=Solver(t_max=4.0))
+def panel(kind: str, base: bool = True, t_max: float | None = 4.0) -> dict[str, list[Case]]:
+    """The batches of model ``kind``: name -> cases (one model and one frame each), to
+    ``t_max`` (s; None: the case's default, long enough to settle)."""
+    c = Case.paper().replace(model=kind)
+    if t_max is not None:
+        c = c.replace(solver=Solver(t_max=t_max))
     fixed = [
         c,
         c.without_tmd(),
@@ -53,18 +58,20 @@ def panel(kind: str) -> dict[str, list[Case]]:
         "centre": [fixed[0], fixed[1], fixed[4]],
         "mixed": fixed,
     }
-    if systems()[kind].base_states:
+    if base and systems()[kind].base_states:
         batches["base_centre"] = [c.replace(base=BASE), c.without_tmd().replace(base=BASE)]
         batches["base_mixed"] = [b.replace(base=BASE) for b in fixed[:4]]
     return batches
 
 
-def outputs(kinds: list[str]) -> dict[str, np.ndarray]:
+def outputs(kinds: list[str], base: bool = True) -> dict[str, np.ndarray]:
     """Every raw output of the panel, by name ``kind/batch/what``."""
     res: dict[str, np.ndarray] = {}
     for kind in kinds:
         t0 = time.perf_counter()
-        for name, cases in panel(kind).items():
+        batches = {**panel(kind, base), **{f"settled_{n}": c for n, c in
+                                           panel(kind, base, None).items()}}  # fmt: skip
+        for name, cases in batches.items():
             batch = pack(cases)
             assert batch.kind == kind, (kind, batch.kind)
             for lanes in (1, 8):
@@ -95,9 +102,10 @@ def main(argv=None) -> int:
     g.add_argument("--write", metavar="FILE")
     g.add_argument("--check", metavar="FILE")
     ap.add_argument("--kinds", default="", help="comma-separated model kinds (default: all)")
+    ap.add_argument("--no-base", action="store_true", help="no batch with the frame's motion")
     a = ap.parse_args(argv)
     kinds = [k for k in a.kinds.split(",") if k] or sorted(systems())
-    new = outputs(kinds)
+    new = outputs(kinds, base=not a.no_base)
     if a.write:
         np.savez_compressed(a.write, **{k.replace("/", "|"): v for k, v in new.items()})
         print(f"wrote {len(new)} arrays to {a.write}")
