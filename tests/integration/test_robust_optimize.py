@@ -74,6 +74,8 @@ def test_the_robust_optimum_beats_the_nominal_one_on_its_own_objective():
         (["optimize.tmd_count=2"], "optimize.tmd_count"),
         (['uncertainty.distributions={"tmd.stiffness" = {kind = "uniform", low = 20, '
           'high = 24}}'], 'uncertainty.distributions."tmd.stiffness"'),
+        # "chance" compares the metric with a time (uncertainty.settling_spec, s).
+        (["optimize.objective=chance", "optimize.metric=peak_frf"], "optimize.objective"),
     ],
 )  # fmt: skip
 def test_bad_robust_problems_are_refused_naming_the_key(sets, named, capsys):

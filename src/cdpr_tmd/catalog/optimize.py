@@ -55,6 +55,7 @@ from cdpr_tmd.output.text import fmt
 from cdpr_tmd.reference import PAPER_OPT_MASS, PAPER_OPT_STIFFNESS
 from cdpr_tmd.studies.common import note, progress_bar
 from cdpr_tmd.studies.optimize import (
+    AMPLITUDE_METRICS,
     SCHEMA,
     Evaluator,
     OptimizeResult,
@@ -123,6 +124,13 @@ def problem_from_config(cfg: dict, objective: str | None = None) -> Problem:
     for x, y in poses:
         case.at_pose(x, y)  # refuses a grid that leaves the workspace, before any work
     check_metric(case, o["metric"])
+    if objective == "chance" and o["metric"] in AMPLITUDE_METRICS:
+        raise ConfigError(
+            "optimize.objective",
+            f'"chance" compares the metric with uncertainty.settling_spec (s), but '
+            f'optimize.metric = "{o["metric"]}" is an amplitude (m); use a time metric '
+            '("settling", "certified" or "residual_settling") or another objective',
+        )
     n = int(o.get("tmd_count", 1))
     # One TMD: the mass-ratio cap is the box's mass bound; several: their total mass.
     cap = float(o["max_mass_ratio"]) * case.platform_mass if n > 1 else math.inf
