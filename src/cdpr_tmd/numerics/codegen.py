@@ -848,6 +848,10 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    I[w, I_HIT] = 1 if hit else 0", ind)
     w(f"{H} = h", ind)
     w("I[w, I_STATUS] = status", ind)
+    # numba frees an array after its last use: V, S, I are views without an owner
+    # (raw), so the owners must be used last, or their memory is handed out again
+    # (to this thread or another) while the lanes still use it.
+    w("    keep_alive(V_own, S_own, I_own)")
     w("")
     if base:
         return
@@ -934,7 +938,8 @@ def generate(system: System) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
-    w("    accept_factor, applied_force, base_motion, fetch_add, prepare, raw, reject_factor,")
+    w("    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,")
+    w("    reject_factor,")
     w(")")
     w("from cdpr_tmd.numerics.settling import (")
     w("    interior_extremum, max_abs_bound, reentry, step_max_abs,")

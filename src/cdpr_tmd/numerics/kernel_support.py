@@ -153,6 +153,14 @@ def _data_ptr(typingctx, arr):
     return sig, codegen
 
 
+@njit(cache=True)
+def keep_alive(a, b, c):
+    """Nothing: a last use of ``a``, ``b``, ``c``, so that numba, which frees an array
+    after its last use, keeps them allocated until here (the owners of :func:`raw`
+    views)."""
+    return None
+
+
 @njit(cache=True, inline="always")
 def raw(a):
     """A view of the C-contiguous array ``a`` without a memory owner, so without

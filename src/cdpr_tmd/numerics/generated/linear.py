@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "6194e018719e6db40f44a851b5f246ebee3396008270ee0d5db84a499ee52b16"
+SOURCE_SHA256 = "4c6df2686c4fa634b8a850a91aa278612a9b5ffc91e08013b40e133dcf534a4c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, prepare, raw, reject_factor,
+    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
+    reject_factor,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -643,6 +644,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1307,3 +1309,4 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "1b611bb505daee576bcdbfec0dbb6051f2288404edf0a6d306640199445c67a5"
+SOURCE_SHA256 = "00c9f95b06be694b7b0688d23fa7c14259057032db799d312ad05c48095e3ca9"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, prepare, raw, reject_factor,
+    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
+    reject_factor,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -646,6 +647,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1246,6 +1248,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1878,6 +1881,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2574,6 +2578,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -3244,6 +3249,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
@@ -3888,6 +3894,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
@@ -4564,6 +4571,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
@@ -5304,3 +5312,4 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "0f8f16f2948e9e73d759c93c721d6c9514d213cfbdc054f0569ff8050a333a24"
+SOURCE_SHA256 = "88c02c811ff11d10f03b479596ff50a8988e4ac057060d78b4a818bebc48b2ac"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, prepare, raw, reject_factor,
+    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
+    reject_factor,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -690,6 +691,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1349,6 +1351,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2072,6 +2075,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")

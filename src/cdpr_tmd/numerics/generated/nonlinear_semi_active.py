@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "94677dd567a4364668709a698cdf0263a04fd85323f5d095344aaaf307d56216"
+SOURCE_SHA256 = "2225ba8adc6dc398ab216050917737bfe2ab66671c21239ad5d965ee18d9bcf2"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, prepare, raw, reject_factor,
+    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
+    reject_factor,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -701,6 +702,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1375,6 +1377,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2113,6 +2116,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 I[w, I_HIT] = 1 if hit else 0
             V[16 + w] = h
             I[w, I_STATUS] = status
+    keep_alive(V_own, S_own, I_own)
 
 
 @njit(cache=True, error_model="numpy")
