@@ -29,6 +29,28 @@ ONE_FILE = [n for n in NAMES if get_study(n).run is None]
 RUN_HOOK = [n for n in NAMES if get_study(n).run is not None]
 
 
+@pytest.fixture
+def kinds(monkeypatch) -> set[str]:
+    """The model kinds whose kernels the engine is asked for while the test runs."""
+    from cdpr_tmd.numerics import engine
+
+    asked: set[str] = set()
+    real = engine.kernel_module
+
+    def recording(kind):
+        asked.add(kind)
+        return real(kind)
+
+    monkeypatch.setattr(engine, "kernel_module", recording)
+    return asked
+
+
+def _declared_kernels_are_true(name: str, asked: set[str]) -> None:
+    """``Study.kernels`` (what ``reproduce`` orders its processes by) is what the run
+    used besides the paper's model."""
+    assert asked - {"nonlinear"} == set(get_study(name).kernels), (name, sorted(asked))
+
+
 def _run(capsys, name: str, out: Path, *extra: str) -> tuple[int, dict]:
     study = get_study(name)
     sets = [a for s in study.tiny for a in ("--set", s)]
@@ -48,11 +70,12 @@ def test_the_registry_finds_the_studies():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ONE_FILE)
-def test_study_contract(name, tmp_path, capsys):
+def test_study_contract(name, tmp_path, capsys, kinds):
     study = get_study(name)
     out = tmp_path / "run"
     code, s = _run(capsys, name, out)
     assert code == 0, s
+    _declared_kernels_are_true(name, kinds)
     assert s["file"] == str(out / study.file_name)
     assert 0 < s["n_computed"] == s["n_simulations"]
     assert s["elapsed_s"] >= 0 and s["report"] == str(out / f"{name}.md")
@@ -81,14 +104,16 @@ def test_study_contract(name, tmp_path, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", RUN_HOOK)
-def test_self_running_study_contract(name, tmp_path, capsys):
+def test_self_running_study_contract(name, tmp_path, capsys, kinds):
     """A study that runs itself keeps the same contract for every file it writes: each
     verifies against its declared schema, a rerun reuses what it reuses (0 computed),
-    ``plot`` redraws each, ``--json`` is valid, its report section renders."""
+    ``plot`` redraws each, ``--json`` is valid, its report section renders, and it
+    declares the kernels it runs."""
     study = get_study(name)
     out = tmp_path / "run"
     code, s = _run(capsys, name, out)
     assert code == 0, s
+    _declared_kernels_are_true(name, kinds)
     written = [f for f in study.files if (out / f"{f.study}.nc").is_file()]
     assert written, f"{name} wrote none of {[f.study for f in study.files]}"
     for f in written:

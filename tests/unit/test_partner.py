@@ -140,3 +140,19 @@ def test_start_and_stop_a_real_process(tmp_path):
     folder = p.folder
     p.stop()
     assert not folder.exists()
+
+
+def test_the_run_orders_share_the_studies_and_put_own_kernels_first():
+    """Both processes' orders hold every applicable study once; the main process starts
+    with the studies that declare the most kernels of their own, the partner with the
+    others' end and the paper-model-only studies last (workflows.beyond.run_orders)."""
+    cfg = load_config(None)
+    main_order, partner_order = beyond.run_orders(cfg)
+    names = beyond.beyond_names(cfg)
+    assert sorted(main_order) == sorted(partner_order) == sorted(names)
+    kernels = [len(get_study(n).kernels) for n in main_order]
+    assert kernels == sorted(kernels, reverse=True) and kernels[0] > 0
+    own = [n for n in partner_order if get_study(n).kernels]
+    assert partner_order[: len(own)] == tuple(own)
+    assert own == [n for n in reversed(main_order) if get_study(n).kernels]
+    assert all(not get_study(n).kernels for n in partner_order[len(own) :])

@@ -334,6 +334,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="adaptive",
+    kernels=("nonlinear_em", "nonlinear_semi_active", "nonlinear_active"),
     title="cdpr-tmd: pose-scheduled TMDs",
     help="pose-scheduled TMDs (the optimum per pose, a rule, the electromagnetic TMD's "
     "load resistance) against the passive centre-tuned and workspace-robust designs, "

@@ -235,6 +235,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="electromagnetic",
+    kernels=("nonlinear_em",),
     title="cdpr-tmd: the electromagnetic TMD study",
     help="electromagnetic TMD: settling time and harvested energy against the load "
     "resistance, without and with friction",

@@ -305,6 +305,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="friction",
+    kernels=("nonlinear_em",),
     title="cdpr-tmd: friction in the TMD's guide",
     help="the settling-time reduction against the Coulomb friction in the TMD's guide and "
     "the impulse, at the configured pose and a corner, mechanical and electromagnetic TMD; "

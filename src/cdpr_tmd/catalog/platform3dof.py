@@ -236,6 +236,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="platform3dof",
+    kernels=("translational_3dof",),
     title="cdpr-tmd: the 3-DOF translational platform against the 1-DOF model",
     help="over its pose grid (platform3dof.nx x ny), the 3-DOF platform (x, y, z) against the 1-DOF model: "
     "in-plane motion and settling-time differences, without and with the TMD",

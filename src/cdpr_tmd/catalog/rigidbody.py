@@ -227,6 +227,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="rigidbody",
+    kernels=("rigid_body",),
     title="cdpr-tmd: the platform as a rigid body",
     help="over its pose grid ([rigidbody]), the platform as a rigid body against the 1-DOF model: "
     "lowest out-of-plane frequency, settling times without and with the TMD, its "

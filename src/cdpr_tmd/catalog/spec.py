@@ -234,6 +234,12 @@ class Study(Generic[S]):
         naming the key).
     in_reproduce : bool
         ``reproduce`` runs it after the paper's study (unless ``--paper-only``).
+    kernels : tuple of str
+        The model kinds (``model.kind`` values, e.g. ``"rigid_body"``) whose kernels it
+        runs besides the paper's model (``nonlinear``), with the built-in configuration:
+        what a cold run compiles for it.  ``reproduce`` orders its two processes' studies
+        by it (:func:`~cdpr_tmd.workflows.beyond.run_orders`); the contract test checks it
+        against the kernels a tiny run asks the engine for.
     options : tuple of Option
         Extra command-line options.
     warnings : callable
@@ -265,6 +271,7 @@ class Study(Generic[S]):
     figures: Callable[[Any], dict] | None = None
     applies: Callable[[Case], tuple[str, str] | None] = _always
     in_reproduce: bool = True
+    kernels: tuple[str, ...] = ()
     options: tuple[Option, ...] = ()
     warnings: Callable[[S], list[str]] = lambda s: []
     tiny: tuple[str, ...] = ()

@@ -250,6 +250,7 @@ def report(summary: dict) -> list[tuple]:
 
 STUDY = Study(
     name="tmds",
+    kernels=("nonlinear_2tmd",),
     title="cdpr-tmd: one TMD against two of the same total mass",
     help="one TMD against two of the same total mass (Den Hartog at two poses, and "
     "workspace-robust), over the workspace grid",

@@ -92,20 +92,23 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
     context's folder and cluster); returns study name -> its summary (``n_computed`` 0
     when its file was reused), or ``{"skipped": why}`` for a study that does not apply.
 
-    With ``partner`` (:mod:`cdpr_tmd.workflows.partner`), the studies it claimed come
-    from it: this process runs, in order, every study the partner has not claimed, then
-    collects the partner's summaries; the result is in the same order either way."""
+    This process runs them in :func:`run_orders`' first order. With ``partner``
+    (:mod:`cdpr_tmd.workflows.partner`, which takes them in the second order), the
+    studies it claimed come from it: this process runs every study the partner has not
+    claimed, then collects the partner's summaries; the result is in the name order
+    either way (the report's)."""
     ctx = out_dir if isinstance(out_dir, RunContext) else RunContext(Path(out_dir), quiet)
     r = resolve(cfg)
     skip = not_applicable(r)
     studies_ = beyond()
     out: dict = {}
     theirs = []
-    for name, study in studies_.items():
+    for name in studies_:
         if name in skip:
             out[name] = {"skipped": skip[name]}
-        elif partner is None or partner.claim(name):
-            out[name] = run_study(study, r, ctx)
+    for name in run_orders(r)[0]:
+        if partner is None or partner.claim(name):
+            out[name] = run_study(studies_[name], r, ctx)
         else:
             theirs.append(name)
 
@@ -120,9 +123,28 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
 
 def beyond_names(cfg) -> tuple[str, ...]:
     """The studies beyond the paper that :func:`beyond_studies` runs for ``cfg`` (those
-    that apply), in its order."""
+    that apply), in name order (the report's)."""
     skip = not_applicable(resolve(cfg))
     return tuple(n for n in beyond() if n not in skip)
+
+
+def run_orders(cfg) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The orders in which ``reproduce``'s main process and its partner process
+    (:mod:`cdpr_tmd.workflows.partner`) take the studies of :func:`beyond_names`.
+
+    Decision (what a cold start measured: each model's kernel costs 15-55 s of CPU to
+    compile, and a process that needs a kernel the other one is compiling waits for it,
+    :func:`~cdpr_tmd.numerics.codegen.ensure_compiled`): the main process, which has
+    compiled the paper's model, takes first the studies that declare the most kernels of
+    their own (``Study.kernels``), ties in name order; the partner takes the same list
+    from its end, but every study that declares none (it runs the paper's model only,
+    whose kernels the main process is compiling at the start) after those that declare
+    some.  Results do not depend on the order; only the time does."""
+    names = beyond_names(cfg)
+    studies_ = beyond()
+    main = tuple(sorted(names, key=lambda n: -len(studies_[n].kernels)))
+    own = [n for n in reversed(main) if studies_[n].kernels]
+    return main, tuple(own + [n for n in reversed(main) if not studies_[n].kernels])
 
 
 def beyond_blocks(results: dict | None) -> list[tuple]:

@@ -48,7 +48,7 @@ from cdpr_tmd.studies.runner import (
 )
 from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results
 from cdpr_tmd.workflows import partner as partners
-from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_names, beyond_studies, check_beyond
+from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond, run_orders
 from cdpr_tmd.workflows.driver import compile_timer, prepare, resolve, run_study
 
 
@@ -259,7 +259,7 @@ def reproduce(
     local = executor is None and scheduler is None
     formats = ("png", "svg") if svg else ("png",)
     partner = partners.start(
-        list(beyond_names(cfg)), config_to_toml(cfg), resolve(cfg).toml, out_dir, formats
+        list(run_orders(cfg)[1]), config_to_toml(cfg), resolve(cfg).toml, out_dir, formats
     ) if local and not paper_only and partners.wanted() else None  # fmt: skip
     try:
         with (

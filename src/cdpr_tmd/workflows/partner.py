@@ -4,12 +4,14 @@ numba compiles in one thread and most studies beyond the paper run mostly in Pyt
 so one process keeps one core of a machine busy.  On a machine of two cores or more,
 ``reproduce`` (unless ``--paper-only``, and not on a Dask cluster) starts one partner
 process before its paper part.  The two processes share the list of studies beyond
-the paper (:func:`cdpr_tmd.workflows.beyond.beyond_names`, in its order):
+the paper, each in its own order (:func:`cdpr_tmd.workflows.beyond.run_orders`: the
+main process first the studies with the most kernels of their own, the partner the
+same list from its end, those that only run the paper's model last):
 
-* the partner takes studies from the end of the list while the main process runs the
-  paper's study, and goes on until none is left;
-* the main process then takes the studies left from the start of the list, and last
-  collects the summaries of the partner's studies, in the list's order;
+* the partner takes studies in its order while the main process runs the paper's
+  study, and goes on until none is left;
+* the main process then takes the studies left, in its order, and last collects the
+  summaries of the partner's studies (the report keeps the name order);
 * each study is claimed once, by an exclusive file creation in a private folder
   (:meth:`Partner.claim`), so that a study never runs twice and never runs in both;
 * the partner runs a study exactly as the main process would: the same configuration
@@ -142,7 +144,7 @@ class Partner:
 
 def start(names: Sequence[str], config_toml: str, resolved_toml: str, out_dir: Path,
           formats: Sequence[str]) -> Partner | None:  # fmt: skip
-    """Start a partner for the studies ``names`` (it takes them from the end) of the
+    """Start a partner for the studies ``names`` (it takes them in that order) of the
     configuration ``config_toml``, writing into ``out_dir`` with figures in ``formats``;
     None when there is nothing to share, or when ``config_toml`` read back does not
     resolve to ``resolved_toml`` (the main process's resolved configuration, from which
@@ -182,7 +184,7 @@ def _picklable(exc: BaseException) -> object:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m cdpr_tmd.workflows.partner FOLDER OUT_DIR FORMATS STUDY ...``: take
-    the studies from the end of the list, run each claimed one into ``OUT_DIR`` and
+    the studies in the order given, run each claimed one into ``OUT_DIR`` and
     write its summary into ``FOLDER``."""
     from cdpr_tmd.catalog import RunContext, get_study
     from cdpr_tmd.config import load_config
@@ -195,7 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ctx = RunContext(Path(out_dir), quiet=True)
     parent = os.getppid()
     with figure_formats(tuple(formats.split(","))):
-        for name in reversed(names):
+        for name in names:
             if os.getppid() != parent or not folder.is_dir():
                 return 0  # the main process is gone (killed): nobody collects
             if not _claim(folder, name):
