@@ -254,6 +254,20 @@ def test_a_listener_that_never_answers_is_exit_2_within_the_bound(tmp_path, caps
 GARBAGE = b"HTTP/1.1 200 OK\r\nContent-Length: 5\r\n\r\nhello" * 64
 
 
+def _shutdown_seconds(env: dict) -> float:
+    """Seconds from a line on stderr to the end of a process that imported the CLI and
+    Dask's client and does nothing else: this machine's interpreter shutdown now."""
+    code = ("import sys, cdpr_tmd.cli.main, distributed; "
+            "sys.stderr.write('ready\\n'); sys.stderr.flush()")  # fmt: skip
+    with subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                          env=env) as proc:  # fmt: skip
+        proc.stderr.readline()
+        t0 = time.monotonic()
+        proc.stderr.read()
+        proc.wait(timeout=120)
+    return time.monotonic() - t0
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["silent", "garbage", "tls", "userinfo"])
 def test_a_failed_connection_leaves_nothing_behind(kind, tmp_path):
@@ -289,9 +303,13 @@ def test_a_failed_connection_leaves_nothing_behind(kind, tmp_path):
     assert rc == 2, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert "--scheduler" in err and "s3cret" not in err
-    # From the error line to the end of the process: interpreter shutdown only (about
-    # 2 s on a loaded 2-core machine); a generous bound.
-    assert t_exit - t_error < 6, f"lingered {t_exit - t_error:.1f} s after: {first}"
+    # From the error line to the end of the process: interpreter shutdown only, timed
+    # against a process that imports the same and ends at once (about 2 s on a loaded
+    # 2-core machine; the old code lingered 6-10 s more closing a half-made client).
+    shutdown = _shutdown_seconds(env)
+    assert t_exit - t_error < shutdown + 4, (
+        f"lingered {t_exit - t_error:.1f} s after (a bare shutdown: {shutdown:.1f} s): {first}"
+    )
     if kind in ("silent", "garbage"):
         assert t_error - t0 < 2 + 60  # start-up (imports) plus the bound
 

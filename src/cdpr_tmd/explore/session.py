@@ -17,10 +17,9 @@ key -> the text typed, as ``--set KEY=VALUE`` would take it):
   progress, cached per configuration.
 
 Every kernel call goes through one lock (:data:`KERNEL_LOCK`), so a live update waits
-at most one map chunk, and the explorer's process uses numba's ``workqueue`` threading
-layer (:func:`choose_threading_layer`): with the ``omp`` layer, kernels launched one
-after the other from different Python threads (the request threads, the map thread)
-crashed the process here (glibc heap corruption), with ``workqueue`` they do not.
+at most one map chunk (each call already uses all of numba's threads: the kernels run
+on Python threads of their own, :func:`cdpr_tmd.numerics.engine._on_threads`, not on
+numba's threading layer).
 """
 
 from __future__ import annotations
@@ -154,18 +153,6 @@ OPTIMIZE_SETTINGS = {"popsize": 8, "generations": 10, "polish_points": 5, "polis
 KERNEL_LOCK = threading.Lock()
 
 
-def choose_threading_layer() -> str:
-    """Use numba's ``workqueue`` layer in this process if no parallel kernel ran yet and
-    ``NUMBA_THREADING_LAYER`` does not say otherwise (see the module docstring); returns
-    the layer asked for."""
-    import numba
-    from numba.np.ufunc import parallel
-
-    if numba.config.THREADING_LAYER == "default" and not parallel._is_initialized:
-        numba.config.THREADING_LAYER = "workqueue"
-    return numba.config.THREADING_LAYER
-
-
 def _load_metrics(case: Case, result) -> dict | None:
     """The forced-response metrics of :data:`LOAD_READOUTS` (SI, None where undefined)
     and their notes, for a load other than the impulse or a moving frame; else None."""
@@ -239,7 +226,6 @@ class Explorer:
     def __init__(self, config: str | Path | None = None, overrides: tuple[str, ...] = ()):
         self.config = None if config is None else str(config)
         self.overrides = tuple(overrides)
-        choose_threading_layer()
         self.base = load_config(self.config, self.overrides, warn=None)
         if isinstance(self.base.get("tmd"), list):
             raise ConfigError("tmd", "the explorer takes one TMD ([tmd]), not a [[tmd]] array")

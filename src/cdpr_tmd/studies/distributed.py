@@ -67,9 +67,9 @@ ALLOWED_FORMS = "give 'local', tcp://HOST:PORT or tls://HOST:PORT"
 
 INSTALL_HINT = "pip install -e '.[dask]'"
 
-# A worker enters the compiled engine from one thread at a time: numba's parallel
-# kernels must not be entered concurrently under every threading layer (the workqueue
-# layer aborts the process), and a chunk already uses all of the worker's numba threads.
+# A worker enters the compiled engine from one thread at a time: a chunk already runs on
+# as many threads as the worker has numba threads (numerics.engine._on_threads), so a
+# second chunk at the same time would only share the same cores.
 _ENGINE_LOCK = threading.Lock()
 
 

@@ -222,7 +222,7 @@ def design_cases(cases: Sequence[Case], designs: np.ndarray, factors=None) -> li
         built: dict[tuple, tuple] = {}
         for j, c in enumerate(cases):
             if factors is not None:
-                out.append(c.with_tmds(design_tmds(c, t * factors[j])))
+                out.append(design_case(c, t * factors[j]))
                 continue
             key = (id(c.tmd), id(c.extra_tmds))
             if key not in built:
