@@ -143,3 +143,43 @@ def test_results_on_a_cluster_equal_a_local_run(tmp_path):
     assert a.attrs["study_key"] == b.attrs["study_key"]
     for name in a.variables:
         assert np.array_equal(a[name].values, b[name].values, equal_nan=a[name].dtype.kind == "f")
+
+
+class _Interrupt(Exception):
+    pass
+
+
+@pytest.mark.slow
+def test_an_interrupted_monte_carlo_resumes_from_its_checkpoints(tmp_path):
+    """The samples run in checkpointed chunks: a run stopped after its first chunk,
+    then run again, computes only the rest and writes the file a run in one go writes."""
+    from cdpr_tmd.catalog import RunContext, get_study
+    from cdpr_tmd.catalog.spec import Cluster
+    from cdpr_tmd.workflows.driver import run_study
+
+    r = resolve(load_config(None, ["uncertainty.samples=24", "uncertainty.sensitivity_samples=0",
+                                   "uncertainty.compare_optimum=false"]))  # fmt: skip
+    study = get_study("uncertainty")
+    chunks = []
+
+    def stop(i):
+        chunks.append(i)
+        raise _Interrupt
+
+    out = tmp_path / "a"
+    ctx = RunContext(out, quiet=True, cluster=Cluster(chunk_size=8), on_chunk_done=stop)
+    with pytest.raises(_Interrupt):
+        run_study(study, r, ctx)
+    assert chunks == [0] and not (out / "uncertainty.nc").exists()
+    assert list((out / ".checkpoints").glob("*/chunk_00000.*.npy"))
+    again = run_study(study, r, RunContext(out, quiet=True, cluster=Cluster(chunk_size=8)))
+    fresh = run_study(study, r, RunContext(tmp_path / "b", quiet=True))
+    assert again["n_computed"] == fresh["n_computed"] - 8
+    assert not any((out / ".checkpoints").iterdir())  # cleared once the file is written
+    with (
+        open_results(out / "uncertainty.nc") as x,
+        open_results(tmp_path / "b" / "uncertainty.nc") as y,
+    ):
+        assert x.attrs["study_key"] == y.attrs["study_key"]
+        for v in x.data_vars:
+            assert x[v].equals(y[v]), v

@@ -42,7 +42,7 @@ from cdpr_tmd.numerics.forced import (
     sampled_metrics,
 )
 from cdpr_tmd.studies.optimize import Problem, design_case, optimize_tmd
-from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, run_cases, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -367,12 +367,20 @@ def simulate_samples(
     return t, status
 
 
-def _simulate_samples(case, dists, values, backend, progress) -> tuple:
-    """:func:`simulate_samples`, with the cases and the engine's BatchResult."""
+def _simulate_samples(case, dists, values, backend, progress, key: str | None = None) -> tuple:
+    """:func:`simulate_samples`, with the cases and the engine's BatchResult; with the
+    study ``key`` and a backend that checkpoints (``backend.checkpoint_dir``), in
+    checkpointed chunks (:func:`~cdpr_tmd.studies.runner.run_cases`): a killed run
+    resumes from the chunks it finished."""
     dists = tuple(dists)
     check_samples(dists, values)
     cases = [sampled_case(case, dists, row) for row in values]
-    res = backend(cases, progress=progress)
+    if key is not None and getattr(backend, "checkpoint_dir", None) is not None:
+        raw, stats = run_cases(cases, key=key, progress=progress, **backend.checkpointed())
+        backend.account(stats, "uncertainty")
+        res = BatchResult(raw)
+    else:
+        res = backend(cases, progress=progress)
     t = np.where(np.isfinite(res.settling_time), res.settling_time, np.inf)
     return t, res.raw[:, 0].astype(np.int32), cases, res  # column O_STATUS
 
@@ -480,8 +488,10 @@ def run_uncertainty_study(
     sens = np.zeros((0, d)) if sensitivity is None else np.asarray(sensitivity, dtype=float)
     sensitivity_samples = sens.shape[0] // (d + 2)
     both = np.vstack([values, sens])
+    key = uncertainty_key(case, values, sens, spec, config_toml)
     nominal = float(backend([case]).settling_time[0])
-    t_all, status_all, cases, res = _simulate_samples(case, dists, both, backend, progress)
+    t_all, status_all, cases, res = _simulate_samples(case, dists, both, backend, progress,
+                                                      key)  # fmt: skip
     t, status = t_all[:n], status_all[:n]
     conv = convergence(t, spec)
     names = metric_names(case)
@@ -522,7 +532,6 @@ def run_uncertainty_study(
         for k, v in sobol_indices(y, d, seed).items():
             data[k] = ("key", v)
         attrs["sensitivity_unsettled"] = n_cens
-    key = uncertainty_key(case, values, sens, spec, config_toml)
     return xr.Dataset(
         data,
         coords={
