@@ -519,6 +519,16 @@ class Backend:
 LOCAL = Backend()
 
 
+def map_cases(
+    backend, fn: Callable[[list[Case]], np.ndarray], cases: Sequence[Case]
+) -> np.ndarray:
+    """``fn(cases)`` through ``backend``'s :meth:`Backend.map` (in chunks on its executor
+    when it has one), or here for a backend without one (a plain callable); one value
+    or row per case, in order."""
+    mapper = getattr(backend, "map", None)
+    return mapper(fn, cases) if mapper is not None else np.asarray(fn(list(cases)), dtype=float)
+
+
 def clear_checkpoints(checkpoint_dir: str | Path | None, key: str) -> None:
     """Remove a study's checkpoint folder once its final file is written."""
     if checkpoint_dir is None:

@@ -42,7 +42,7 @@ from cdpr_tmd.numerics.forced import (
     sampled_metrics,
 )
 from cdpr_tmd.studies.optimize import Problem, design_case, optimize_tmd
-from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, run_cases, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, map_cases, run_cases, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -344,8 +344,7 @@ def sample_metrics(cases: Sequence[Case], result, names: Sequence[str],
     the numbers do not depend on the chunks)."""
     cases = list(cases)
     fn = partial(sampled_metrics, f_hi=grid_frequency(cases))
-    mapper = getattr(backend, "map", None)
-    sampled = mapper(fn, cases) if mapper is not None else fn(cases)
+    sampled = map_cases(backend, fn, cases)
     m = response_metrics_batch(cases, result, sampled=sampled)
     out = {}
     for name in names:
