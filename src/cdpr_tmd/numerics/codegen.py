@@ -1,9 +1,12 @@
 """The kernel generator: from a model declaration (:class:`~cdpr_tmd.model.systems.spec.System`)
 to the source of its compiled Dormand-Prince driver, one module per model.
 
-Everything that depends on the width of the state (stage arithmetic, error norm,
-dense output, load and finish, sampled trajectories) and on the size of the model's
-table (the cables) is written out here, so that:
+Everything that depends on the model's equations or on the size of its table (the
+cables) is written out here (the stage arithmetic, the error norm, the watched
+component's interpolant, the model's calls on the rare paths); the rare paths' model-
+independent parts are :mod:`cdpr_tmd.numerics.lanes`, compiled once for every model
+(they take the number of states and the rows of the lane array as int64 arguments).
+So:
 
 * the **trial step** of all the lanes a thread advances together (simulations in
   flight, 1 to :data:`MAX_LANES`) is one loop over the lanes, with no branch and no
@@ -53,9 +56,8 @@ except ImportError:  # pragma: no cover - Windows: numba's own atomic writes onl
 
 from cdpr_tmd.model.systems import System, get_system, systems
 from cdpr_tmd.numerics.dopri5 import P as DP_P
+from cdpr_tmd.numerics.lanes import I_FIELDS, MAX_LANES, S_FIELDS
 
-#: Most simulations one thread advances together (the lane array's row stride).
-MAX_LANES = 16
 #: Lane counts the tests check bit for bit (any count 1..MAX_LANES runs).
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 
@@ -113,12 +115,6 @@ def default_lanes(target: TargetCPU | None = None) -> int:
     return max(2, min(MAX_LANES, 2 * t.doubles))
 
 
-#: S_UPEAK at load: the band energy of the initial peak while an absolute band lies above
-#: it (the early stop then also waits until the peak is final), else inf (no wait).
-_UPEAK_LOAD = (
-    "_lane_band_energy{sfx}(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf"
-)
-
 # Dormand-Prince 5(4): stage c_i, a_ij (nonzero), b_i, error e_i (as in
 # cdpr_tmd.numerics.dopri5, referenced by name in the generated code).
 _STAGES = (
@@ -141,6 +137,7 @@ _P_STAGES = (1, 3, 4, 5, 6, 7)
 KERNEL_DEPENDENCIES = (
     "cdpr_tmd.numerics.dopri5",
     "cdpr_tmd.numerics.kernel_support",
+    "cdpr_tmd.numerics.lanes",
     "cdpr_tmd.numerics.settling",
     "cdpr_tmd.numerics.status",
 )
@@ -172,6 +169,12 @@ def _rel(system: System, y: str, zb: str, vb: str) -> str:
     iz, iv = (system.states.index(n) for n in system.base_states)
     shift = {iz: f" - {zb}", iv: f" - {vb}"}
     return _tup(f"{y}[{j}]{shift.get(j, '')}" for j in range(system.n_states))
+
+
+def _i64(*values: int) -> str:
+    """Integer arguments of a :mod:`cdpr_tmd.numerics.lanes` function, typed int64 (a bare
+    constant is a literal type: numba would compile one specialisation per value)."""
+    return ", ".join(f"np.int64({v})" for v in values)
 
 
 class _Writer:
@@ -236,6 +239,8 @@ class _Layout:
             r += 6
             self.VB = r
             r += 6
+        self.D = r  # scratch: a dense state (the rare paths, numerics.lanes)
+        r += ns
         self.rows = r
 
     def at(self, row: int, lane: str = "w") -> str:
@@ -305,6 +310,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     the force's and the frame's ends)."""
     ns, wj = system.n_states, system.watched
     lay = _Layout(system, nc, base)
+    zrows = (lay.ZB, lay.VB) if base else (0, 0)  # the frame's motion rows (base only)
     sfx = f"_c{nc}" + ("b" if base else "")
     bargs = ", zb, vb" if base else ""
     ents = [lay.entry(c) for c in range(nc)]
@@ -338,131 +344,44 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w(f"    yb = {yb}")
     w(f"    return _band_energy(b, p, {_energy_sum(system, lay, 'yb', 'p', ents)})")
     w("")
-    # Initial step.
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    zargs = ", zk, za, bon, zp0, zp1, zrow, zn" if base else ""
-    w(
-        f"def _initial_step{sfx}(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, {_FARGS}{zargs}):"
-    )
-    w('    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""')
-    w("    d0 = 0.0")
-    w("    d1 = 0.0")
-    for j in range(ns):
-        w(f"    sc = atol + abs(y[{j}]) * rtol")
-        w(f"    d0 += (y[{j}] / sc) ** 2")
-        w(f"    d1 += (f0[{j}] / sc) ** 2")
-    w(f"    d0 = math.sqrt(d0 / {ns})")
-    w(f"    d1 = math.sqrt(d1 / {ns})")
-    w("    if d0 < 1e-5 or d1 < 1e-5:")
-    w("        h0 = 1e-6")
-    w("    else:")
-    w("        h0 = 0.01 * d0 / d1")
-    w("    h0 = min(h0, t_end - t)")
-    y1 = _tup(f"y[{j}] + h0 * f0[{j}]" for j in range(ns))
-    w(f"    fe1 = applied_force(t + h0, fk, fa, fd, on, {_FARGS}, 0)[0]")
-    if base:
-        w(f"    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, {_ZARGS}, 0)")
-    w(f"    f1 = _lane_rhs{sfx}(V, w, t + h0, {y1}, fe1{', zb1, vb1' if base else ''})")
-    w("    d2 = 0.0")
-    for j in range(ns):
-        w(f"    sc = atol + abs(y[{j}]) * rtol")
-        w(f"    d2 += ((f1[{j}] - f0[{j}]) / sc) ** 2")
-    w(f"    d2 = math.sqrt(d2 / {ns}) / h0")
-    w("    if d1 <= 1e-15 and d2 <= 1e-15:")
-    w("        h1 = max(1e-6, h0 * 1e-3)")
-    w("    else:")
-    w("        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)")
-    w("    return min(100.0 * h0, h1, t_end - t)")
-    w("")
-    # Load.
+    # Load (with the starting step): the model-independent parts in numerics.lanes.
+    base_i = 1 if base else 0
+    ly = _i64(ns, lay.Y)
     w("")
     w('@njit(cache=True, error_model="numpy")')
     w(f"def _load{sfx}(w, i, sample, V, S, I, {_BATCH}):")
     w('    """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""')
     _write_lane_inputs(system, lay, w)
-    w(f"    y = {_tup(f'Y0[i, {j}]' for j in range(ns))}")
-    w("    fk = FK[i]")
-    w("    fa = FA[i]")
-    w("    fd = FD[i]")
-    w("    fp0 = FP[i, 0]")
-    w("    fp1 = FP[i, 1]")
-    w("    fp2 = FP[i, 2]")
-    w("    frow = FI[i]")
-    w("    fn = FN[frow]")
-    w("    hmax = HMAX[i]")
-    w("    tmax = TMAX[i]")
+    w(
+        "    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, "
+        f"TMAX, MAXS, BMODE, BAND, ZC, ZF, {_i64(base_i)}, {ly})"
+    )
+    w(f"    y = {y_w}")
+    w("    t = 0.0")
+    w(f"    f = _lane_rhs{sfx}(V, w, t, y, fe{bargs})")
+    for j in range(ns):
+        w(f"    {lay.at(lay.F + j)} = f[{j}]")
     w("    rtol = RTOL[i]")
     w("    atol = ATOL[i]")
-    w("    bval = BAND[i]")
-    w("    fend = fd if fk != FORCE_NONE else 0.0")
-    if base:
-        # The force and the frame's motion each act until their end (ff, fb); the
-        # stretch the steps hit ends at the next of them (S_FEND), then at the last.
-        w("    zk = ZC[i, 0]")
-        w("    zrow = ZC[i, 1]")
-        w("    zn = FN[zrow]")
-        w("    za = ZF[i, 0]")
-        w("    zp0 = ZF[i, 2]")
-        w("    zp1 = ZF[i, 3]")
-        w("    ff = fend")
-        w("    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0")
-        w("    flast = max(ff, fb)")
-        w("    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast")
-        w("    fon = ff > 0.0")
-        w("    bon = fb > 0.0")
-        w("    on = flast > 0.0")
-    else:
-        w("    fon = fend > 0.0")
-        w("    on = fon")
-    w("    t = 0.0")
-    w(f"    fe, cur = applied_force(t, fk, fa, fd, fon, {_FARGS}, 0)")
-    if base:
-        w(f"    zb, vb, zcur = base_motion(t, zk, za, bon, {_ZARGS}, 0)")
-    w(f"    f = _lane_rhs{sfx}(V, w, t, y, fe{bargs})")
-    w("    t_target = min(fend, tmax) if on else tmax")
     w(
-        f"    h = _initial_step{sfx}(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, "
-        f"{_FARGS}{zargs})"
+        "    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, "
+        f"{_i64(ns, lay.Y, lay.F)})"
     )
-    w(f"    peak = abs(y[{wj}])")
-    w("    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak")
-    w("    iev = 0")
-    w("    if sample:")
-    w("        while iev < TEV.shape[0] and TEV[iev] <= 0.0:")
+    y1 = _tup(f"y[{j}] + h0 * f[{j}]" for j in range(ns))
+    w(f"    f1 = _lane_rhs{sfx}(V, w, t + h0, {y1}, fe1{', zb1, vb1' if base else ''})")
     for j in range(ns):
-        w(f"            YEV[i, iev, {j}] = y[{j}]")
-    w("            iev += 1")
-    w("    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)")
-    for row, val in ((lay.T, "t"), (lay.H, "h"), (lay.RTOL, "rtol"), (lay.ATOL, "atol")):
-        w(f"    {lay.at(row)} = {val}")
-    for j in range(ns):
-        w(f"    {lay.at(lay.Y + j)} = y[{j}]")
-        w(f"    {lay.at(lay.F + j)} = f[{j}]")
-    for s_ in range(6):
-        w(f"    {lay.at(lay.FE + s_)} = 0.0")
-        if base:  # (the lane's previous simulation may have left its frame motion)
-            w(f"    {lay.at(lay.ZB + s_)} = 0.0")
-            w(f"    {lay.at(lay.VB + s_)} = 0.0")
-    for name, val in (("FEND", "fend"), ("FA", "fa"), ("FD", "fd"), ("TMAX", "tmax"),
-                      ("FP0", "fp0"), ("FP1", "fp1"), ("FP2", "fp2"), ("HMAX", "hmax"),
-                      ("BVAL", "bval"), ("PEAK", "peak"), ("TPEAK", "0.0"), ("BAND", "band"),
-                      ("UBAND", f"_lane_band_energy{sfx}(V, w, band)"), ("UPEAK", _UPEAK_LOAD.format(sfx=sfx)), ("RH", "0.0"), ("TCERT", "np.nan"),
-                      ("E0", f"_lane_energy{sfx}(V, w, y)")):  # fmt: skip
-        w(f"    S[w, S_{name}] = {val}")
-    if base:
-        for name, val in (("FF", "ff"), ("FB", "fb"), ("FLAST", "flast"), ("ZA", "za"),
-                          ("ZP0", "zp0"), ("ZP1", "zp1")):  # fmt: skip
-            w(f"    S[w, S_{name}] = {val}")
-        for name, val in (("ZK", "zk"), ("ZROW", "zrow"), ("ZN", "zn"), ("ZCUR", "zcur")):
-            w(f"    I[w, I_{name}] = {val}")
-    for name, val in (("ROW", "i"), ("FK", "fk"), ("MAXS", "MAXS[i]"), ("BMODE", "BMODE[i]"),
-                      ("NST", "0"), ("NREJ", "0"), ("NFEV", "2"), ("REJLAST", "0"),
-                      ("IEV", "iev"), ("STATUS", "status"), ("ON", "1 if on else 0"),
-                      ("HIT", "1 if hit else 0"), ("OUTSIDE", f"1 if abs(y[{wj}]) > band else 0"),
-                      ("LIVE", "1 if sample else 0"), ("FROW", "frow"), ("FN", "fn"),
-                      ("FCUR", "cur")):  # fmt: skip
-        w(f"    I[w, I_{name}] = {val}")
+        w(f"    {lay.at(lay.YN + j)} = f1[{j}]  # (scratch until the first trial step)")
+    w(f"    h = initial_h(w, V, S, I, h0, d1, rtol, atol, {_i64(ns, lay.Y, lay.F, lay.YN)})")
+    w(
+        "    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, "
+        f"{_i64(base_i, ns, wj, lay.Y, lay.FE, *zrows)})"
+    )
+    w(f"    S[w, S_UBAND] = _lane_band_energy{sfx}(V, w, band)")
+    w("    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:")
+    w("        # an absolute band above the initial peak: the early stop also waits until")
+    w("        # the energy is below the peak's band energy (S_UPEAK; else inf)")
+    w(f"        S[w, S_UPEAK] = _lane_band_energy{sfx}(V, w, peak)")
+    w(f"    S[w, S_E0] = _lane_energy{sfx}(V, w, y)")
     w("")
     # The vectorised trial step.
     w("")
@@ -527,71 +446,9 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w(f"        {lay.at(lay.BOUND)} = max_abs_bound(y[{wj}], q, h)")
     w(f"        {lay.at(lay.FAC)} = accept_factor({lay.at(lay.EN)})")
     w("")
-    # Stage forces.
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _stage_forces{sfx}(w, V, S, I, FT, FV):")
-    w('    """The applied force at the trial step\'s six stage times (lane ``w``, load on)."""')
-    w(f"    t = {lay.at(lay.T)}")
-    w(f"    h = {lay.at(lay.H)}")
-    w("    fk = I[w, I_FK]")
-    w("    fa = S[w, S_FA]")
-    w("    fd = S[w, S_FD]")
-    w("    fp0 = S[w, S_FP0]")
-    w("    fp1 = S[w, S_FP1]")
-    w("    fp2 = S[w, S_FP2]")
-    w("    frow = I[w, I_FROW]")
-    w("    fn = I[w, I_FN]")
-    w("    cur = I[w, I_FCUR]")
-    fon = "True"
-    if base:
-        # A step never crosses an end (it hits the next one): what acts at its start
-        # acts over the whole step.
-        fon = "fon"
-        w("    fon = t < S[w, S_FF]")
-        w("    bon = t < S[w, S_FB]")
-        w("    zk = I[w, I_ZK]")
-        w("    za = S[w, S_ZA]")
-        w("    zp0 = S[w, S_ZP0]")
-        w("    zp1 = S[w, S_ZP1]")
-        w("    zrow = I[w, I_ZROW]")
-        w("    zn = I[w, I_ZN]")
-        w("    zcur = I[w, I_ZCUR]")
-    for s_, (cc, _) in enumerate(_STAGES, start=2):
-        ts = f"t + {cc} * h" if cc != "1.0" else "t + h"
-        w(f"    fe, cur = applied_force({ts}, fk, fa, fd, {fon}, {_FARGS}, cur)")
-        w(f"    {lay.at(lay.FE + s_ - 2)} = fe")
-        if base:
-            w(f"    zb, vb, zcur = base_motion({ts}, zk, za, bon, {_ZARGS}, zcur)")
-            w(f"    {lay.at(lay.ZB + s_ - 2)} = zb")
-            w(f"    {lay.at(lay.VB + s_ - 2)} = vb")
-    w(f"    {lay.at(lay.FE + 5)} = fe  # the last two stages are both at t + h")
-    if base:
-        w(f"    {lay.at(lay.ZB + 5)} = zb")
-        w(f"    {lay.at(lay.VB + 5)} = vb")
-        w("    I[w, I_ZCUR] = zcur")
-    w("    I[w, I_FCUR] = cur")
-    w("")
     # The rare parts of a step's acceptance, out of line (each is called on a small
     # fraction of the steps; the common path stays in the worker's loop).
-    ksv = {s_: (lambda j, s_=s_: lay.k(s_, j)) for s_ in range(1, 8)}
     yn_w = _tup(lay.at(lay.YN + j) for j in range(ns))
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _sample{sfx}(w, V, I, t, h, t_new, TEV, YEV):")
-    w('    """Lane ``w``\'s sampled trajectory at the sample times in (t, t_new]."""')
-    w("    i = I[w, I_ROW]")
-    w("    iev = I[w, I_IEV]")
-    w(f"    y = {y_w}")
-    for j in range(ns):
-        w(f"    q{j} = {_dense_row(j, ksv)}")
-    w("    while iev < TEV.shape[0] and TEV[iev] <= t_new:")
-    w("        x = (TEV[iev] - t) / h")
-    for j in range(ns):
-        w(f"        YEV[i, iev, {j}] = dense_value(y[{j}], q{j}, h, x)")
-    w("        iev += 1")
-    w("    I[w, I_IEV] = iev")
-    w("")
     w("")
     w('@njit(cache=True, error_model="numpy")')
     w(f"def _new_peak{sfx}(w, V, S, I, mx, t_peak):")
@@ -653,57 +510,22 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w('    """Lane ``w``\'s energy fell below the band energy during its step [t, t + h]:')
     w("    the time where it crosses it, on the dense output (bisection), is the certified")
     w('    settling time (from then on |watched| cannot leave the band)."""')
-    w(f"    y = {y_w}")
-    for j in range(ns):
-        w(f"    q{j} = {_dense_row(j, ksv)}")
     w("    u = S[w, S_UBAND]")
     w("    lo = 0.0")
     w("    hi = 1.0")
-    w(f"    if _lane_energy{sfx}(V, w, y) < u:")
+    w(f"    if _lane_energy{sfx}(V, w, {y_w}) < u:")
     w("        hi = 0.0")
     w("    for _ in range(60):")
     w("        if hi - lo < 1e-15:")
     w("            break")
     w("        x = 0.5 * (lo + hi)")
-    yx = _tup(f"dense_value(y[{j}], q{j}, h, x)" for j in range(ns))
-    w(f"        if _lane_energy{sfx}(V, w, {yx}) < u:")
+    w(f"        dense_state(V, w, h, x, {_i64(ns, lay.Y, lay.F, lay.K, lay.D)})")
+    yd = _tup(lay.at(lay.D + j) for j in range(ns))
+    w(f"        if _lane_energy{sfx}(V, w, {yd}) < u:")
     w("            hi = x")
     w("        else:")
     w("            lo = x")
     w("    S[w, S_TCERT] = t + hi * h")
-    # Finish.
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _finish{sfx}(w, V, S, I, OUT, YEND):")
-    w('    """Write lane ``w``\'s simulation result row and its state at t_end."""')
-    w("    i = I[w, I_ROW]")
-    w("    status = I[w, I_STATUS]")
-    w(f"    y = {y_w}")
-    for j in range(ns):
-        w(f"    YEND[i, {j}] = y[{j}]")
-    for j in range(ns):
-        w(f"    if not math.isfinite(y[{j}]):")
-        w("        status = Status.FAILED_NONFINITE.value")
-    w("    outside = I[w, I_OUTSIDE] != 0")
-    w("    tsettle = 0.0")
-    w("    h = S[w, S_RH]")
-    w("    if h > 0.0:")
-    w("        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])")
-    w("        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)")
-    w("        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h")
-    w("    OUT[i, O_STATUS] = status")
-    w("    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan")
-    w("    OUT[i, O_PEAK] = S[w, S_PEAK]")
-    w("    OUT[i, O_BAND] = S[w, S_BAND]")
-    w(f"    OUT[i, O_T_END] = {lay.at(lay.T)}")
-    w("    OUT[i, O_STEPS] = I[w, I_NST]")
-    w("    OUT[i, O_REJECTED] = I[w, I_NREJ]")
-    w("    OUT[i, O_FEV] = I[w, I_NFEV]")
-    w("    OUT[i, O_E0] = S[w, S_E0]")
-    w(f"    OUT[i, O_E_END] = _lane_energy{sfx}(V, w, y)")
-    w("    OUT[i, O_T_PEAK] = S[w, S_TPEAK]")
-    w("    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle")
-    w("    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan")
     w("")
     # Worker: trial step of every lane, then each lane's acceptance.
     w("")
@@ -730,11 +552,16 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("        n_live = 0")
     w("        for w in range(NW):")
     w("            while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:")
-    w(f"                _finish{sfx}(w, V, S, I, OUT, YEND)")
+    w(
+        f"                finish_lane(w, V, S, I, OUT, YEND, _lane_energy{sfx}(V, w, {y_w}), "
+        f"{_i64(ns, lay.Y, lay.T)})"
+    )
     _write_take(w, sfx, 4)
     w("            n_live += I[w, I_LIVE]")
     w("            if I[w, I_ON] != 0:")
-    w(f"                _stage_forces{sfx}(w, V, S, I, FT, FV)")
+    w(
+        f"                stage_forces(w, V, S, I, FT, FV, {_i64(1 if base else 0, lay.FE, *zrows)})"
+    )
     w("        if n_live == 0:")
     w("            break")
     w(f"        _trial_step{sfx}(V, NW)")
@@ -767,7 +594,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("tmax = S[w, S_TMAX]", ind)
     w("t_new = (min(fend, tmax) if on else tmax) if hit else t + h", ind)
     w("if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:", ind)
-    w(f"    _sample{sfx}(w, V, I, t, h, t_new, TEV, YEV)", ind)
+    w(f"    sample_lane(w, V, I, t, h, t_new, TEV, YEV, {_i64(ns, lay.Y, lay.F, lay.K)})", ind)
     # Settling tracking on the dense output (docs/settling.md).  The largest
     # |watched| over the step needs a root search only if the step has an interior
     # extremum that could matter: raise the peak, or leave the band while both ends
@@ -935,18 +762,20 @@ def generate(system: System) -> str:
     )
     w("from cdpr_tmd.numerics.dopri5 import (")
     w("    A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,")
-    w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,")
+    w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
     w("    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,")
     w("    reject_factor,")
     w(")")
-    w("from cdpr_tmd.numerics.settling import (")
-    w("    interior_extremum, max_abs_bound, reentry, step_max_abs,")
+    w("from cdpr_tmd.numerics.lanes import (")
+    w("    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,")
+    w("    stage_forces,")
     w(")")
+    w("from cdpr_tmd.numerics.lanes import extremum as _extremum")
+    w("from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound")
     w("from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns")
-    w("    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,")
-    w("    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,")
+    w("    BAND_ABSOLUTE, Status,")
     w(")")
     w("")
     w("_rhs = SYSTEM.rhs")
@@ -956,11 +785,7 @@ def generate(system: System) -> str:
         w("_entry_force = SYSTEM.entry_force")
     if system.entry_energy is not None:
         w("_entry_energy = SYSTEM.entry_energy")
-    fl = ["FEND", "FA", "FD", "TMAX", "BVAL", "PEAK", "TPEAK", "BAND", "UBAND", "UPEAK", "E0",
-          "RT", "RH", "RY", "RYN", "RQ0", "RQ1", "RQ2", "RQ3", "RBAND", "TCERT", "FP0", "FP1",
-          "FP2", "HMAX", "FF", "FB", "FLAST", "ZA", "ZP0", "ZP1"]  # fmt: skip
-    il = ["ROW", "FK", "MAXS", "BMODE", "NST", "NREJ", "NFEV", "REJLAST", "IEV", "STATUS",
-          "ON", "HIT", "OUTSIDE", "LIVE", "FROW", "FN", "FCUR", "ZK", "ZROW", "ZN", "ZCUR"]  # fmt: skip
+    fl, il = S_FIELDS, I_FIELDS
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")
     for q, name in enumerate(fl):
@@ -1001,13 +826,6 @@ def generate(system: System) -> str:
         w("    return _energy(y, p, 0.0)")
     w("")
     w("")
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w("def _extremum(y_old, y_new, q, h):")
-    w(
-        '    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant\'s)."""'
-    )
-    w("    return step_max_abs(y_old, y_new, q, h)")
     w("")
     for nc in variants:
         _variant(system, w, nc)

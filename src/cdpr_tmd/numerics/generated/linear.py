@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "4c6df2686c4fa634b8a850a91aa278612a9b5ffc91e08013b40e133dcf534a4c"
+SOURCE_SHA256 = "8cf587235d18cbf95950ded99561cc225d46867feafb54e6bd0bed8d3f3ee956"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -17,18 +17,20 @@ from numba import njit
 from cdpr_tmd.model.systems.out_of_plane_linear import SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
     A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,
-    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
+    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
     accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
     reject_factor,
 )
-from cdpr_tmd.numerics.settling import (
-    interior_extremum, max_abs_bound, reentry, step_max_abs,
+from cdpr_tmd.numerics.lanes import (
+    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
+    stage_forces,
 )
+from cdpr_tmd.numerics.lanes import extremum as _extremum
+from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
 from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns
-    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,
-    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,
+    BAND_ABSOLUTE, Status,
 )
 
 _rhs = SYSTEM.rhs
@@ -117,14 +119,9 @@ def energy_row(y, p, row):
 
 
 
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
-    return step_max_abs(y_old, y_new, q, h)
-
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 64
+V_ROWS_c1 = 68
 
 
 @njit(cache=True, error_model="numpy")
@@ -149,49 +146,6 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -206,91 +160,30 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     n_tab = TAB.shape[1] // 1
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c1(V, w, t, y, fe)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c1(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[352 + w] = 0.0
-    V[368 + w] = 0.0
-    V[384 + w] = 0.0
-    V[400 + w] = 0.0
-    V[416 + w] = 0.0
-    V[432 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1)
+    V[448 + w] = f1[0]  # (scratch until the first trial step)
+    V[464 + w] = f1[1]  # (scratch until the first trial step)
+    V[480 + w] = f1[2]  # (scratch until the first trial step)
+    V[496 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(28))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(4), np.int64(0), np.int64(4), np.int64(22), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak)
     S[w, S_E0] = _lane_energy_c1(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -366,54 +259,6 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[352 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[368 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[384 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[400 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[416 + w] = fe
-    V[432 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[576 + w] + -3.7324019615885042 * V[640 + w] + 2.5548038301849423 * V[704 + w] + -1.3744241142186024 * V[768 + w] + 1.3824689317781436 * V[832 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[576 + w] + 10.068970589843675 * V[640 + w] + -6.399112377351017 * V[704 + w] + 3.272657752246729 * V[768 + w] + -3.764937863556287 * V[832 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[576 + w] + -5.685526961588504 * V[640 + w] + 3.5219323679207912 * V[704 + w] + -1.7672812570757455 * V[768 + w] + 2.382468931778144 * V[832 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[592 + w] + -3.7324019615885042 * V[656 + w] + 2.5548038301849423 * V[720 + w] + -1.3744241142186024 * V[784 + w] + 1.3824689317781436 * V[848 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[592 + w] + 10.068970589843675 * V[656 + w] + -6.399112377351017 * V[720 + w] + 3.272657752246729 * V[784 + w] + -3.764937863556287 * V[848 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[592 + w] + -5.685526961588504 * V[656 + w] + 3.5219323679207912 * V[720 + w] + -1.7672812570757455 * V[784 + w] + 2.382468931778144 * V[848 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[608 + w] + -3.7324019615885042 * V[672 + w] + 2.5548038301849423 * V[736 + w] + -1.3744241142186024 * V[800 + w] + 1.3824689317781436 * V[864 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[608 + w] + 10.068970589843675 * V[672 + w] + -6.399112377351017 * V[736 + w] + 3.272657752246729 * V[800 + w] + -3.764937863556287 * V[864 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[608 + w] + -5.685526961588504 * V[672 + w] + 3.5219323679207912 * V[736 + w] + -1.7672812570757455 * V[800 + w] + 2.382468931778144 * V[864 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c1(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -455,64 +300,21 @@ def _certify_c1(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[576 + w] + -3.7324019615885042 * V[640 + w] + 2.5548038301849423 * V[704 + w] + -1.3744241142186024 * V[768 + w] + 1.3824689317781436 * V[832 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[576 + w] + 10.068970589843675 * V[640 + w] + -6.399112377351017 * V[704 + w] + 3.272657752246729 * V[768 + w] + -3.764937863556287 * V[832 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[576 + w] + -5.685526961588504 * V[640 + w] + 3.5219323679207912 * V[704 + w] + -1.7672812570757455 * V[768 + w] + 2.382468931778144 * V[832 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[592 + w] + -3.7324019615885042 * V[656 + w] + 2.5548038301849423 * V[720 + w] + -1.3744241142186024 * V[784 + w] + 1.3824689317781436 * V[848 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[592 + w] + 10.068970589843675 * V[656 + w] + -6.399112377351017 * V[720 + w] + 3.272657752246729 * V[784 + w] + -3.764937863556287 * V[848 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[592 + w] + -5.685526961588504 * V[656 + w] + 3.5219323679207912 * V[720 + w] + -1.7672812570757455 * V[784 + w] + 2.382468931778144 * V[848 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[608 + w] + -3.7324019615885042 * V[672 + w] + 2.5548038301849423 * V[736 + w] + -1.3744241142186024 * V[800 + w] + 1.3824689317781436 * V[864 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[608 + w] + 10.068970589843675 * V[672 + w] + -6.399112377351017 * V[736 + w] + 3.272657752246729 * V[800 + w] + -3.764937863556287 * V[864 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[608 + w] + -5.685526961588504 * V[672 + w] + 3.5219323679207912 * V[736 + w] + -1.7672812570757455 * V[800 + w] + 2.382468931778144 * V[864 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c1(V, w, y) < u:
+    if _lane_energy_c1(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c1(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(32), np.int64(64))
+        if _lane_energy_c1(V, w, (V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -538,13 +340,13 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c1(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(22), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -571,7 +373,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
             y_w = V[64 + w]
             yn_w = V[448 + w]
             q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
@@ -695,7 +497,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 76
+V_ROWS_c1b = 80
 
 
 @njit(cache=True, error_model="numpy")
@@ -721,50 +523,6 @@ def _lane_band_energy_c1b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c1b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -779,125 +537,30 @@ def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     n_tab = TAB.shape[1] // 1
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[352 + w] = 0.0
-    V[1024 + w] = 0.0
-    V[1120 + w] = 0.0
-    V[368 + w] = 0.0
-    V[1040 + w] = 0.0
-    V[1136 + w] = 0.0
-    V[384 + w] = 0.0
-    V[1056 + w] = 0.0
-    V[1152 + w] = 0.0
-    V[400 + w] = 0.0
-    V[1072 + w] = 0.0
-    V[1168 + w] = 0.0
-    V[416 + w] = 0.0
-    V[1088 + w] = 0.0
-    V[1184 + w] = 0.0
-    V[432 + w] = 0.0
-    V[1104 + w] = 0.0
-    V[1200 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c1b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1, zb1, vb1)
+    V[448 + w] = f1[0]  # (scratch until the first trial step)
+    V[464 + w] = f1[1]  # (scratch until the first trial step)
+    V[480 + w] = f1[2]  # (scratch until the first trial step)
+    V[496 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(28))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(4), np.int64(0), np.int64(4), np.int64(22), np.int64(64), np.int64(70))
     S[w, S_UBAND] = _lane_band_energy_c1b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, peak)
     S[w, S_E0] = _lane_energy_c1b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -979,81 +642,6 @@ def _trial_step_c1b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[352 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1024 + w] = zb
-    V[1120 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[368 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1040 + w] = zb
-    V[1136 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[384 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1056 + w] = zb
-    V[1152 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[400 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1072 + w] = zb
-    V[1168 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[416 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1088 + w] = zb
-    V[1184 + w] = vb
-    V[432 + w] = fe  # the last two stages are both at t + h
-    V[1104 + w] = zb
-    V[1200 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[576 + w] + -3.7324019615885042 * V[640 + w] + 2.5548038301849423 * V[704 + w] + -1.3744241142186024 * V[768 + w] + 1.3824689317781436 * V[832 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[576 + w] + 10.068970589843675 * V[640 + w] + -6.399112377351017 * V[704 + w] + 3.272657752246729 * V[768 + w] + -3.764937863556287 * V[832 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[576 + w] + -5.685526961588504 * V[640 + w] + 3.5219323679207912 * V[704 + w] + -1.7672812570757455 * V[768 + w] + 2.382468931778144 * V[832 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[592 + w] + -3.7324019615885042 * V[656 + w] + 2.5548038301849423 * V[720 + w] + -1.3744241142186024 * V[784 + w] + 1.3824689317781436 * V[848 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[592 + w] + 10.068970589843675 * V[656 + w] + -6.399112377351017 * V[720 + w] + 3.272657752246729 * V[784 + w] + -3.764937863556287 * V[848 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[592 + w] + -5.685526961588504 * V[656 + w] + 3.5219323679207912 * V[720 + w] + -1.7672812570757455 * V[784 + w] + 2.382468931778144 * V[848 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[608 + w] + -3.7324019615885042 * V[672 + w] + 2.5548038301849423 * V[736 + w] + -1.3744241142186024 * V[800 + w] + 1.3824689317781436 * V[864 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[608 + w] + 10.068970589843675 * V[672 + w] + -6.399112377351017 * V[736 + w] + 3.272657752246729 * V[800 + w] + -3.764937863556287 * V[864 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[608 + w] + -5.685526961588504 * V[672 + w] + 3.5219323679207912 * V[736 + w] + -1.7672812570757455 * V[800 + w] + 2.382468931778144 * V[864 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c1b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1120,64 +708,21 @@ def _certify_c1b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[576 + w] + -3.7324019615885042 * V[640 + w] + 2.5548038301849423 * V[704 + w] + -1.3744241142186024 * V[768 + w] + 1.3824689317781436 * V[832 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[576 + w] + 10.068970589843675 * V[640 + w] + -6.399112377351017 * V[704 + w] + 3.272657752246729 * V[768 + w] + -3.764937863556287 * V[832 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[576 + w] + -5.685526961588504 * V[640 + w] + 3.5219323679207912 * V[704 + w] + -1.7672812570757455 * V[768 + w] + 2.382468931778144 * V[832 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[592 + w] + -3.7324019615885042 * V[656 + w] + 2.5548038301849423 * V[720 + w] + -1.3744241142186024 * V[784 + w] + 1.3824689317781436 * V[848 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[592 + w] + 10.068970589843675 * V[656 + w] + -6.399112377351017 * V[720 + w] + 3.272657752246729 * V[784 + w] + -3.764937863556287 * V[848 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[592 + w] + -5.685526961588504 * V[656 + w] + 3.5219323679207912 * V[720 + w] + -1.7672812570757455 * V[784 + w] + 2.382468931778144 * V[848 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[608 + w] + -3.7324019615885042 * V[672 + w] + 2.5548038301849423 * V[736 + w] + -1.3744241142186024 * V[800 + w] + 1.3824689317781436 * V[864 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[608 + w] + 10.068970589843675 * V[672 + w] + -6.399112377351017 * V[736 + w] + 3.272657752246729 * V[800 + w] + -3.764937863556287 * V[864 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[608 + w] + -5.685526961588504 * V[672 + w] + 3.5219323679207912 * V[736 + w] + -1.7672812570757455 * V[800 + w] + 2.382468931778144 * V[864 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c1b(V, w, y) < u:
+    if _lane_energy_c1b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c1b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(32), np.int64(76))
+        if _lane_energy_c1b(V, w, (V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1203,13 +748,13 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c1b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(22), np.int64(64), np.int64(70))
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
@@ -1236,7 +781,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
             y_w = V[64 + w]
             yn_w = V[448 + w]
             q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])

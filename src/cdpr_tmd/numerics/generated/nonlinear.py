@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "00c9f95b06be694b7b0688d23fa7c14259057032db799d312ad05c48095e3ca9"
+SOURCE_SHA256 = "d170e22ed412a6f0c5ed756b0a664bb9e38367e1cef794deacda95696c19d823"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -17,18 +17,20 @@ from numba import njit
 from cdpr_tmd.model.systems.out_of_plane import SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
     A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,
-    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
+    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
     accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
     reject_factor,
 )
-from cdpr_tmd.numerics.settling import (
-    interior_extremum, max_abs_bound, reentry, step_max_abs,
+from cdpr_tmd.numerics.lanes import (
+    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
+    stage_forces,
 )
+from cdpr_tmd.numerics.lanes import extremum as _extremum
+from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
 from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns
-    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,
-    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,
+    BAND_ABSOLUTE, Status,
 )
 
 _rhs = SYSTEM.rhs
@@ -117,14 +119,9 @@ def energy_row(y, p, row):
 
 
 
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
-    return step_max_abs(y_old, y_new, q, h)
-
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 67
+V_ROWS_c1 = 71
 
 
 @njit(cache=True, error_model="numpy")
@@ -149,49 +146,6 @@ def _lane_band_energy_c1(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -209,91 +163,30 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(22 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(23 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(24 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c1(V, w, t, y, fe)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c1(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[400 + w] = 0.0
-    V[416 + w] = 0.0
-    V[432 + w] = 0.0
-    V[448 + w] = 0.0
-    V[464 + w] = 0.0
-    V[480 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c1(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1)
+    V[496 + w] = f1[0]  # (scratch until the first trial step)
+    V[512 + w] = f1[1]  # (scratch until the first trial step)
+    V[528 + w] = f1[2]  # (scratch until the first trial step)
+    V[544 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(31))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(4), np.int64(0), np.int64(4), np.int64(25), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c1(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c1(V, w, peak)
     S[w, S_E0] = _lane_energy_c1(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -369,54 +262,6 @@ def _trial_step_c1(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[400 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[416 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[432 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[448 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[464 + w] = fe
-    V[480 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[640 + w] + -3.7324019615885042 * V[704 + w] + 2.5548038301849423 * V[768 + w] + -1.3744241142186024 * V[832 + w] + 1.3824689317781436 * V[896 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[640 + w] + 10.068970589843675 * V[704 + w] + -6.399112377351017 * V[768 + w] + 3.272657752246729 * V[832 + w] + -3.764937863556287 * V[896 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[640 + w] + -5.685526961588504 * V[704 + w] + 3.5219323679207912 * V[768 + w] + -1.7672812570757455 * V[832 + w] + 2.382468931778144 * V[896 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[656 + w] + -3.7324019615885042 * V[720 + w] + 2.5548038301849423 * V[784 + w] + -1.3744241142186024 * V[848 + w] + 1.3824689317781436 * V[912 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[656 + w] + 10.068970589843675 * V[720 + w] + -6.399112377351017 * V[784 + w] + 3.272657752246729 * V[848 + w] + -3.764937863556287 * V[912 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[656 + w] + -5.685526961588504 * V[720 + w] + 3.5219323679207912 * V[784 + w] + -1.7672812570757455 * V[848 + w] + 2.382468931778144 * V[912 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[672 + w] + -3.7324019615885042 * V[736 + w] + 2.5548038301849423 * V[800 + w] + -1.3744241142186024 * V[864 + w] + 1.3824689317781436 * V[928 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[672 + w] + 10.068970589843675 * V[736 + w] + -6.399112377351017 * V[800 + w] + 3.272657752246729 * V[864 + w] + -3.764937863556287 * V[928 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[672 + w] + -5.685526961588504 * V[736 + w] + 3.5219323679207912 * V[800 + w] + -1.7672812570757455 * V[864 + w] + 2.382468931778144 * V[928 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c1(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -458,64 +303,21 @@ def _certify_c1(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[640 + w] + -3.7324019615885042 * V[704 + w] + 2.5548038301849423 * V[768 + w] + -1.3744241142186024 * V[832 + w] + 1.3824689317781436 * V[896 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[640 + w] + 10.068970589843675 * V[704 + w] + -6.399112377351017 * V[768 + w] + 3.272657752246729 * V[832 + w] + -3.764937863556287 * V[896 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[640 + w] + -5.685526961588504 * V[704 + w] + 3.5219323679207912 * V[768 + w] + -1.7672812570757455 * V[832 + w] + 2.382468931778144 * V[896 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[656 + w] + -3.7324019615885042 * V[720 + w] + 2.5548038301849423 * V[784 + w] + -1.3744241142186024 * V[848 + w] + 1.3824689317781436 * V[912 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[656 + w] + 10.068970589843675 * V[720 + w] + -6.399112377351017 * V[784 + w] + 3.272657752246729 * V[848 + w] + -3.764937863556287 * V[912 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[656 + w] + -5.685526961588504 * V[720 + w] + 3.5219323679207912 * V[784 + w] + -1.7672812570757455 * V[848 + w] + 2.382468931778144 * V[912 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[672 + w] + -3.7324019615885042 * V[736 + w] + 2.5548038301849423 * V[800 + w] + -1.3744241142186024 * V[864 + w] + 1.3824689317781436 * V[928 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[672 + w] + 10.068970589843675 * V[736 + w] + -6.399112377351017 * V[800 + w] + 3.272657752246729 * V[864 + w] + -3.764937863556287 * V[928 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[672 + w] + -5.685526961588504 * V[736 + w] + 3.5219323679207912 * V[800 + w] + -1.7672812570757455 * V[864 + w] + 2.382468931778144 * V[928 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c1(V, w, y) < u:
+    if _lane_energy_c1(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c1(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(35), np.int64(67))
+        if _lane_energy_c1(V, w, (V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -541,13 +343,13 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c1(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(25), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
@@ -574,7 +376,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
             y_w = V[64 + w]
             yn_w = V[496 + w]
             q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
@@ -701,7 +503,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 79
+V_ROWS_c4 = 83
 
 
 @njit(cache=True, error_model="numpy")
@@ -729,49 +531,6 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -789,91 +548,30 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(25 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(29 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(33 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c4(V, w, t, y, fe)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c4(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[592 + w] = 0.0
-    V[608 + w] = 0.0
-    V[624 + w] = 0.0
-    V[640 + w] = 0.0
-    V[656 + w] = 0.0
-    V[672 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1)
+    V[688 + w] = f1[0]  # (scratch until the first trial step)
+    V[704 + w] = f1[1]  # (scratch until the first trial step)
+    V[720 + w] = f1[2]  # (scratch until the first trial step)
+    V[736 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(43))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(4), np.int64(0), np.int64(4), np.int64(37), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak)
     S[w, S_E0] = _lane_energy_c4(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -970,54 +668,6 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[592 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[608 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[624 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[640 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[656 + w] = fe
-    V[672 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c4(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[816 + w] + -3.7324019615885042 * V[880 + w] + 2.5548038301849423 * V[944 + w] + -1.3744241142186024 * V[1008 + w] + 1.3824689317781436 * V[1072 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[816 + w] + 10.068970589843675 * V[880 + w] + -6.399112377351017 * V[944 + w] + 3.272657752246729 * V[1008 + w] + -3.764937863556287 * V[1072 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[816 + w] + -5.685526961588504 * V[880 + w] + 3.5219323679207912 * V[944 + w] + -1.7672812570757455 * V[1008 + w] + 2.382468931778144 * V[1072 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[832 + w] + -3.7324019615885042 * V[896 + w] + 2.5548038301849423 * V[960 + w] + -1.3744241142186024 * V[1024 + w] + 1.3824689317781436 * V[1088 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[832 + w] + 10.068970589843675 * V[896 + w] + -6.399112377351017 * V[960 + w] + 3.272657752246729 * V[1024 + w] + -3.764937863556287 * V[1088 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[832 + w] + -5.685526961588504 * V[896 + w] + 3.5219323679207912 * V[960 + w] + -1.7672812570757455 * V[1024 + w] + 2.382468931778144 * V[1088 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[848 + w] + -3.7324019615885042 * V[912 + w] + 2.5548038301849423 * V[976 + w] + -1.3744241142186024 * V[1040 + w] + 1.3824689317781436 * V[1104 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[848 + w] + 10.068970589843675 * V[912 + w] + -6.399112377351017 * V[976 + w] + 3.272657752246729 * V[1040 + w] + -3.764937863556287 * V[1104 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[848 + w] + -5.685526961588504 * V[912 + w] + 3.5219323679207912 * V[976 + w] + -1.7672812570757455 * V[1040 + w] + 2.382468931778144 * V[1104 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[864 + w] + -3.7324019615885042 * V[928 + w] + 2.5548038301849423 * V[992 + w] + -1.3744241142186024 * V[1056 + w] + 1.3824689317781436 * V[1120 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[864 + w] + 10.068970589843675 * V[928 + w] + -6.399112377351017 * V[992 + w] + 3.272657752246729 * V[1056 + w] + -3.764937863556287 * V[1120 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[864 + w] + -5.685526961588504 * V[928 + w] + 3.5219323679207912 * V[992 + w] + -1.7672812570757455 * V[1056 + w] + 2.382468931778144 * V[1120 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c4(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1059,64 +709,21 @@ def _certify_c4(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[816 + w] + -3.7324019615885042 * V[880 + w] + 2.5548038301849423 * V[944 + w] + -1.3744241142186024 * V[1008 + w] + 1.3824689317781436 * V[1072 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[816 + w] + 10.068970589843675 * V[880 + w] + -6.399112377351017 * V[944 + w] + 3.272657752246729 * V[1008 + w] + -3.764937863556287 * V[1072 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[816 + w] + -5.685526961588504 * V[880 + w] + 3.5219323679207912 * V[944 + w] + -1.7672812570757455 * V[1008 + w] + 2.382468931778144 * V[1072 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[832 + w] + -3.7324019615885042 * V[896 + w] + 2.5548038301849423 * V[960 + w] + -1.3744241142186024 * V[1024 + w] + 1.3824689317781436 * V[1088 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[832 + w] + 10.068970589843675 * V[896 + w] + -6.399112377351017 * V[960 + w] + 3.272657752246729 * V[1024 + w] + -3.764937863556287 * V[1088 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[832 + w] + -5.685526961588504 * V[896 + w] + 3.5219323679207912 * V[960 + w] + -1.7672812570757455 * V[1024 + w] + 2.382468931778144 * V[1088 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[848 + w] + -3.7324019615885042 * V[912 + w] + 2.5548038301849423 * V[976 + w] + -1.3744241142186024 * V[1040 + w] + 1.3824689317781436 * V[1104 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[848 + w] + 10.068970589843675 * V[912 + w] + -6.399112377351017 * V[976 + w] + 3.272657752246729 * V[1040 + w] + -3.764937863556287 * V[1104 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[848 + w] + -5.685526961588504 * V[912 + w] + 3.5219323679207912 * V[976 + w] + -1.7672812570757455 * V[1040 + w] + 2.382468931778144 * V[1104 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[864 + w] + -3.7324019615885042 * V[928 + w] + 2.5548038301849423 * V[992 + w] + -1.3744241142186024 * V[1056 + w] + 1.3824689317781436 * V[1120 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[864 + w] + 10.068970589843675 * V[928 + w] + -6.399112377351017 * V[992 + w] + 3.272657752246729 * V[1056 + w] + -3.764937863556287 * V[1120 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[864 + w] + -5.685526961588504 * V[928 + w] + 3.5219323679207912 * V[992 + w] + -1.7672812570757455 * V[1056 + w] + 2.382468931778144 * V[1120 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c4(V, w, y) < u:
+    if _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c4(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(47), np.int64(79))
+        if _lane_energy_c4(V, w, (V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c4(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c4(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1142,13 +749,13 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c4(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(37), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -1175,7 +782,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
             y_w = V[64 + w]
             yn_w = V[688 + w]
             q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
@@ -1302,7 +909,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 95
+V_ROWS_c8 = 99
 
 
 @njit(cache=True, error_model="numpy")
@@ -1334,49 +941,6 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -1394,91 +958,30 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(29 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(37 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(45 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c8(V, w, t, y, fe)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c8(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[848 + w] = 0.0
-    V[864 + w] = 0.0
-    V[880 + w] = 0.0
-    V[896 + w] = 0.0
-    V[912 + w] = 0.0
-    V[928 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1)
+    V[944 + w] = f1[0]  # (scratch until the first trial step)
+    V[960 + w] = f1[1]  # (scratch until the first trial step)
+    V[976 + w] = f1[2]  # (scratch until the first trial step)
+    V[992 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(59))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(4), np.int64(0), np.int64(4), np.int64(53), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak)
     S[w, S_E0] = _lane_energy_c8(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1603,54 +1106,6 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[848 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[864 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[880 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[896 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[912 + w] = fe
-    V[928 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c8(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1200 + w] + -1.3744241142186024 * V[1264 + w] + 1.3824689317781436 * V[1328 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1200 + w] + 3.272657752246729 * V[1264 + w] + -3.764937863556287 * V[1328 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1200 + w] + -1.7672812570757455 * V[1264 + w] + 2.382468931778144 * V[1328 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1216 + w] + -1.3744241142186024 * V[1280 + w] + 1.3824689317781436 * V[1344 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1216 + w] + 3.272657752246729 * V[1280 + w] + -3.764937863556287 * V[1344 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1216 + w] + -1.7672812570757455 * V[1280 + w] + 2.382468931778144 * V[1344 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1104 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1296 + w] + 1.3824689317781436 * V[1360 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1104 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1296 + w] + -3.764937863556287 * V[1360 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1104 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1296 + w] + 2.382468931778144 * V[1360 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1120 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1312 + w] + 1.3824689317781436 * V[1376 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1120 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1312 + w] + -3.764937863556287 * V[1376 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1120 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1312 + w] + 2.382468931778144 * V[1376 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c8(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1692,64 +1147,21 @@ def _certify_c8(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1200 + w] + -1.3744241142186024 * V[1264 + w] + 1.3824689317781436 * V[1328 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1200 + w] + 3.272657752246729 * V[1264 + w] + -3.764937863556287 * V[1328 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1200 + w] + -1.7672812570757455 * V[1264 + w] + 2.382468931778144 * V[1328 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1216 + w] + -1.3744241142186024 * V[1280 + w] + 1.3824689317781436 * V[1344 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1216 + w] + 3.272657752246729 * V[1280 + w] + -3.764937863556287 * V[1344 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1216 + w] + -1.7672812570757455 * V[1280 + w] + 2.382468931778144 * V[1344 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1104 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1296 + w] + 1.3824689317781436 * V[1360 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1104 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1296 + w] + -3.764937863556287 * V[1360 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1104 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1296 + w] + 2.382468931778144 * V[1360 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1120 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1312 + w] + 1.3824689317781436 * V[1376 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1120 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1312 + w] + -3.764937863556287 * V[1376 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1120 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1312 + w] + 2.382468931778144 * V[1376 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c8(V, w, y) < u:
+    if _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c8(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(63), np.int64(95))
+        if _lane_energy_c8(V, w, (V[1520 + w], V[1536 + w], V[1552 + w], V[1568 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c8(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c8(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1775,13 +1187,13 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c8(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(53), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -1808,7 +1220,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
             y_w = V[64 + w]
             yn_w = V[944 + w]
             q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
@@ -1935,7 +1347,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 127
+V_ROWS_c16 = 131
 
 
 @njit(cache=True, error_model="numpy")
@@ -1975,49 +1387,6 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -2035,91 +1404,30 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(37 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(53 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(69 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c16(V, w, t, y, fe)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c16(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[1360 + w] = 0.0
-    V[1376 + w] = 0.0
-    V[1392 + w] = 0.0
-    V[1408 + w] = 0.0
-    V[1424 + w] = 0.0
-    V[1440 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1)
+    V[1456 + w] = f1[0]  # (scratch until the first trial step)
+    V[1472 + w] = f1[1]  # (scratch until the first trial step)
+    V[1488 + w] = f1[2]  # (scratch until the first trial step)
+    V[1504 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(91))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(4), np.int64(0), np.int64(4), np.int64(85), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak)
     S[w, S_E0] = _lane_energy_c16(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2300,54 +1608,6 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1360 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1376 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1392 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1408 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1424 + w] = fe
-    V[1440 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c16(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1648 + w] + 2.5548038301849423 * V[1712 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1840 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1648 + w] + -6.399112377351017 * V[1712 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1840 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1648 + w] + 3.5219323679207912 * V[1712 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1840 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1664 + w] + 2.5548038301849423 * V[1728 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1664 + w] + -6.399112377351017 * V[1728 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1664 + w] + 3.5219323679207912 * V[1728 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1856 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1744 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1744 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1744 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1872 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1760 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1760 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1760 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1888 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c16(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -2389,64 +1649,21 @@ def _certify_c16(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1648 + w] + 2.5548038301849423 * V[1712 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1840 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1648 + w] + -6.399112377351017 * V[1712 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1840 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1648 + w] + 3.5219323679207912 * V[1712 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1840 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1664 + w] + 2.5548038301849423 * V[1728 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1664 + w] + -6.399112377351017 * V[1728 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1664 + w] + 3.5219323679207912 * V[1728 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1856 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1744 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1744 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1744 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1872 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1760 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1760 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1760 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1888 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c16(V, w, y) < u:
+    if _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c16(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(95), np.int64(127))
+        if _lane_energy_c16(V, w, (V[2032 + w], V[2048 + w], V[2064 + w], V[2080 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c16(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c16(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2472,13 +1689,13 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c16(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(85), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2505,7 +1722,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
             y_w = V[64 + w]
             yn_w = V[1456 + w]
             q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
@@ -2632,7 +1849,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 79
+V_ROWS_c1b = 83
 
 
 @njit(cache=True, error_model="numpy")
@@ -2658,50 +1875,6 @@ def _lane_band_energy_c1b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c1b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c1b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -2719,125 +1892,30 @@ def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(22 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(23 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(24 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c1b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c1b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[400 + w] = 0.0
-    V[1072 + w] = 0.0
-    V[1168 + w] = 0.0
-    V[416 + w] = 0.0
-    V[1088 + w] = 0.0
-    V[1184 + w] = 0.0
-    V[432 + w] = 0.0
-    V[1104 + w] = 0.0
-    V[1200 + w] = 0.0
-    V[448 + w] = 0.0
-    V[1120 + w] = 0.0
-    V[1216 + w] = 0.0
-    V[464 + w] = 0.0
-    V[1136 + w] = 0.0
-    V[1232 + w] = 0.0
-    V[480 + w] = 0.0
-    V[1152 + w] = 0.0
-    V[1248 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c1b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1, zb1, vb1)
+    V[496 + w] = f1[0]  # (scratch until the first trial step)
+    V[512 + w] = f1[1]  # (scratch until the first trial step)
+    V[528 + w] = f1[2]  # (scratch until the first trial step)
+    V[544 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(31))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(4), np.int64(0), np.int64(4), np.int64(25), np.int64(67), np.int64(73))
     S[w, S_UBAND] = _lane_band_energy_c1b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c1b(V, w, peak)
     S[w, S_E0] = _lane_energy_c1b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2919,81 +1997,6 @@ def _trial_step_c1b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c1b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[400 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1072 + w] = zb
-    V[1168 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[416 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1088 + w] = zb
-    V[1184 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[432 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1104 + w] = zb
-    V[1200 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[448 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1120 + w] = zb
-    V[1216 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[464 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1136 + w] = zb
-    V[1232 + w] = vb
-    V[480 + w] = fe  # the last two stages are both at t + h
-    V[1152 + w] = zb
-    V[1248 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c1b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[640 + w] + -3.7324019615885042 * V[704 + w] + 2.5548038301849423 * V[768 + w] + -1.3744241142186024 * V[832 + w] + 1.3824689317781436 * V[896 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[640 + w] + 10.068970589843675 * V[704 + w] + -6.399112377351017 * V[768 + w] + 3.272657752246729 * V[832 + w] + -3.764937863556287 * V[896 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[640 + w] + -5.685526961588504 * V[704 + w] + 3.5219323679207912 * V[768 + w] + -1.7672812570757455 * V[832 + w] + 2.382468931778144 * V[896 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[656 + w] + -3.7324019615885042 * V[720 + w] + 2.5548038301849423 * V[784 + w] + -1.3744241142186024 * V[848 + w] + 1.3824689317781436 * V[912 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[656 + w] + 10.068970589843675 * V[720 + w] + -6.399112377351017 * V[784 + w] + 3.272657752246729 * V[848 + w] + -3.764937863556287 * V[912 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[656 + w] + -5.685526961588504 * V[720 + w] + 3.5219323679207912 * V[784 + w] + -1.7672812570757455 * V[848 + w] + 2.382468931778144 * V[912 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[672 + w] + -3.7324019615885042 * V[736 + w] + 2.5548038301849423 * V[800 + w] + -1.3744241142186024 * V[864 + w] + 1.3824689317781436 * V[928 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[672 + w] + 10.068970589843675 * V[736 + w] + -6.399112377351017 * V[800 + w] + 3.272657752246729 * V[864 + w] + -3.764937863556287 * V[928 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[672 + w] + -5.685526961588504 * V[736 + w] + 3.5219323679207912 * V[800 + w] + -1.7672812570757455 * V[864 + w] + 2.382468931778144 * V[928 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c1b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -3060,64 +2063,21 @@ def _certify_c1b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[624 + w] + -3.7324019615885042 * V[688 + w] + 2.5548038301849423 * V[752 + w] + -1.3744241142186024 * V[816 + w] + 1.3824689317781436 * V[880 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[624 + w] + 10.068970589843675 * V[688 + w] + -6.399112377351017 * V[752 + w] + 3.272657752246729 * V[816 + w] + -3.764937863556287 * V[880 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[624 + w] + -5.685526961588504 * V[688 + w] + 3.5219323679207912 * V[752 + w] + -1.7672812570757455 * V[816 + w] + 2.382468931778144 * V[880 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[640 + w] + -3.7324019615885042 * V[704 + w] + 2.5548038301849423 * V[768 + w] + -1.3744241142186024 * V[832 + w] + 1.3824689317781436 * V[896 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[640 + w] + 10.068970589843675 * V[704 + w] + -6.399112377351017 * V[768 + w] + 3.272657752246729 * V[832 + w] + -3.764937863556287 * V[896 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[640 + w] + -5.685526961588504 * V[704 + w] + 3.5219323679207912 * V[768 + w] + -1.7672812570757455 * V[832 + w] + 2.382468931778144 * V[896 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[656 + w] + -3.7324019615885042 * V[720 + w] + 2.5548038301849423 * V[784 + w] + -1.3744241142186024 * V[848 + w] + 1.3824689317781436 * V[912 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[656 + w] + 10.068970589843675 * V[720 + w] + -6.399112377351017 * V[784 + w] + 3.272657752246729 * V[848 + w] + -3.764937863556287 * V[912 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[656 + w] + -5.685526961588504 * V[720 + w] + 3.5219323679207912 * V[784 + w] + -1.7672812570757455 * V[848 + w] + 2.382468931778144 * V[912 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[672 + w] + -3.7324019615885042 * V[736 + w] + 2.5548038301849423 * V[800 + w] + -1.3744241142186024 * V[864 + w] + 1.3824689317781436 * V[928 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[672 + w] + 10.068970589843675 * V[736 + w] + -6.399112377351017 * V[800 + w] + 3.272657752246729 * V[864 + w] + -3.764937863556287 * V[928 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[672 + w] + -5.685526961588504 * V[736 + w] + 3.5219323679207912 * V[800 + w] + -1.7672812570757455 * V[864 + w] + 2.382468931778144 * V[928 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c1b(V, w, y) < u:
+    if _lane_energy_c1b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c1b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(35), np.int64(79))
+        if _lane_energy_c1b(V, w, (V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c1b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c1b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3143,13 +2103,13 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c1b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c1b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c1b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(25), np.int64(67), np.int64(73))
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
@@ -3176,7 +2136,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
             y_w = V[64 + w]
             yn_w = V[496 + w]
             q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
@@ -3253,7 +2213,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 91
+V_ROWS_c4b = 95
 
 
 @njit(cache=True, error_model="numpy")
@@ -3282,50 +2242,6 @@ def _lane_band_energy_c4b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c4b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -3343,125 +2259,30 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(25 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(29 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(33 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c4b(V, w, t, y, fe, zb, vb)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c4b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[592 + w] = 0.0
-    V[1264 + w] = 0.0
-    V[1360 + w] = 0.0
-    V[608 + w] = 0.0
-    V[1280 + w] = 0.0
-    V[1376 + w] = 0.0
-    V[624 + w] = 0.0
-    V[1296 + w] = 0.0
-    V[1392 + w] = 0.0
-    V[640 + w] = 0.0
-    V[1312 + w] = 0.0
-    V[1408 + w] = 0.0
-    V[656 + w] = 0.0
-    V[1328 + w] = 0.0
-    V[1424 + w] = 0.0
-    V[672 + w] = 0.0
-    V[1344 + w] = 0.0
-    V[1440 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c4b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1, zb1, vb1)
+    V[688 + w] = f1[0]  # (scratch until the first trial step)
+    V[704 + w] = f1[1]  # (scratch until the first trial step)
+    V[720 + w] = f1[2]  # (scratch until the first trial step)
+    V[736 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(43))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(4), np.int64(0), np.int64(4), np.int64(37), np.int64(79), np.int64(85))
     S[w, S_UBAND] = _lane_band_energy_c4b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c4b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c4b(V, w, peak)
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -3564,81 +2385,6 @@ def _trial_step_c4b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[592 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1264 + w] = zb
-    V[1360 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[608 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1280 + w] = zb
-    V[1376 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[624 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1296 + w] = zb
-    V[1392 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[640 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1312 + w] = zb
-    V[1408 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[656 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1328 + w] = zb
-    V[1424 + w] = vb
-    V[672 + w] = fe  # the last two stages are both at t + h
-    V[1344 + w] = zb
-    V[1440 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c4b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[816 + w] + -3.7324019615885042 * V[880 + w] + 2.5548038301849423 * V[944 + w] + -1.3744241142186024 * V[1008 + w] + 1.3824689317781436 * V[1072 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[816 + w] + 10.068970589843675 * V[880 + w] + -6.399112377351017 * V[944 + w] + 3.272657752246729 * V[1008 + w] + -3.764937863556287 * V[1072 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[816 + w] + -5.685526961588504 * V[880 + w] + 3.5219323679207912 * V[944 + w] + -1.7672812570757455 * V[1008 + w] + 2.382468931778144 * V[1072 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[832 + w] + -3.7324019615885042 * V[896 + w] + 2.5548038301849423 * V[960 + w] + -1.3744241142186024 * V[1024 + w] + 1.3824689317781436 * V[1088 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[832 + w] + 10.068970589843675 * V[896 + w] + -6.399112377351017 * V[960 + w] + 3.272657752246729 * V[1024 + w] + -3.764937863556287 * V[1088 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[832 + w] + -5.685526961588504 * V[896 + w] + 3.5219323679207912 * V[960 + w] + -1.7672812570757455 * V[1024 + w] + 2.382468931778144 * V[1088 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[848 + w] + -3.7324019615885042 * V[912 + w] + 2.5548038301849423 * V[976 + w] + -1.3744241142186024 * V[1040 + w] + 1.3824689317781436 * V[1104 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[848 + w] + 10.068970589843675 * V[912 + w] + -6.399112377351017 * V[976 + w] + 3.272657752246729 * V[1040 + w] + -3.764937863556287 * V[1104 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[848 + w] + -5.685526961588504 * V[912 + w] + 3.5219323679207912 * V[976 + w] + -1.7672812570757455 * V[1040 + w] + 2.382468931778144 * V[1104 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[864 + w] + -3.7324019615885042 * V[928 + w] + 2.5548038301849423 * V[992 + w] + -1.3744241142186024 * V[1056 + w] + 1.3824689317781436 * V[1120 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[864 + w] + 10.068970589843675 * V[928 + w] + -6.399112377351017 * V[992 + w] + 3.272657752246729 * V[1056 + w] + -3.764937863556287 * V[1120 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[864 + w] + -5.685526961588504 * V[928 + w] + 3.5219323679207912 * V[992 + w] + -1.7672812570757455 * V[1056 + w] + 2.382468931778144 * V[1120 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c4b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -3705,64 +2451,21 @@ def _certify_c4b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[816 + w] + -3.7324019615885042 * V[880 + w] + 2.5548038301849423 * V[944 + w] + -1.3744241142186024 * V[1008 + w] + 1.3824689317781436 * V[1072 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[816 + w] + 10.068970589843675 * V[880 + w] + -6.399112377351017 * V[944 + w] + 3.272657752246729 * V[1008 + w] + -3.764937863556287 * V[1072 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[816 + w] + -5.685526961588504 * V[880 + w] + 3.5219323679207912 * V[944 + w] + -1.7672812570757455 * V[1008 + w] + 2.382468931778144 * V[1072 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[832 + w] + -3.7324019615885042 * V[896 + w] + 2.5548038301849423 * V[960 + w] + -1.3744241142186024 * V[1024 + w] + 1.3824689317781436 * V[1088 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[832 + w] + 10.068970589843675 * V[896 + w] + -6.399112377351017 * V[960 + w] + 3.272657752246729 * V[1024 + w] + -3.764937863556287 * V[1088 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[832 + w] + -5.685526961588504 * V[896 + w] + 3.5219323679207912 * V[960 + w] + -1.7672812570757455 * V[1024 + w] + 2.382468931778144 * V[1088 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[848 + w] + -3.7324019615885042 * V[912 + w] + 2.5548038301849423 * V[976 + w] + -1.3744241142186024 * V[1040 + w] + 1.3824689317781436 * V[1104 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[848 + w] + 10.068970589843675 * V[912 + w] + -6.399112377351017 * V[976 + w] + 3.272657752246729 * V[1040 + w] + -3.764937863556287 * V[1104 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[848 + w] + -5.685526961588504 * V[912 + w] + 3.5219323679207912 * V[976 + w] + -1.7672812570757455 * V[1040 + w] + 2.382468931778144 * V[1104 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[864 + w] + -3.7324019615885042 * V[928 + w] + 2.5548038301849423 * V[992 + w] + -1.3744241142186024 * V[1056 + w] + 1.3824689317781436 * V[1120 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[864 + w] + 10.068970589843675 * V[928 + w] + -6.399112377351017 * V[992 + w] + 3.272657752246729 * V[1056 + w] + -3.764937863556287 * V[1120 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[864 + w] + -5.685526961588504 * V[928 + w] + 3.5219323679207912 * V[992 + w] + -1.7672812570757455 * V[1056 + w] + 2.382468931778144 * V[1120 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c4b(V, w, y) < u:
+    if _lane_energy_c4b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c4b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(47), np.int64(91))
+        if _lane_energy_c4b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c4b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c4b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3788,13 +2491,13 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c4b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c4b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(37), np.int64(79), np.int64(85))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
@@ -3821,7 +2524,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
             y_w = V[64 + w]
             yn_w = V[688 + w]
             q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
@@ -3898,7 +2601,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 107
+V_ROWS_c8b = 111
 
 
 @njit(cache=True, error_model="numpy")
@@ -3931,50 +2634,6 @@ def _lane_band_energy_c8b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c8b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -3992,125 +2651,30 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(29 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(37 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(45 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c8b(V, w, t, y, fe, zb, vb)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c8b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[848 + w] = 0.0
-    V[1520 + w] = 0.0
-    V[1616 + w] = 0.0
-    V[864 + w] = 0.0
-    V[1536 + w] = 0.0
-    V[1632 + w] = 0.0
-    V[880 + w] = 0.0
-    V[1552 + w] = 0.0
-    V[1648 + w] = 0.0
-    V[896 + w] = 0.0
-    V[1568 + w] = 0.0
-    V[1664 + w] = 0.0
-    V[912 + w] = 0.0
-    V[1584 + w] = 0.0
-    V[1680 + w] = 0.0
-    V[928 + w] = 0.0
-    V[1600 + w] = 0.0
-    V[1696 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c8b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1, zb1, vb1)
+    V[944 + w] = f1[0]  # (scratch until the first trial step)
+    V[960 + w] = f1[1]  # (scratch until the first trial step)
+    V[976 + w] = f1[2]  # (scratch until the first trial step)
+    V[992 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(59))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(4), np.int64(0), np.int64(4), np.int64(53), np.int64(95), np.int64(101))
     S[w, S_UBAND] = _lane_band_energy_c8b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c8b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c8b(V, w, peak)
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -4241,81 +2805,6 @@ def _trial_step_c8b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[848 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1520 + w] = zb
-    V[1616 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[864 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1536 + w] = zb
-    V[1632 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[880 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1552 + w] = zb
-    V[1648 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[896 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1568 + w] = zb
-    V[1664 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[912 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[1584 + w] = zb
-    V[1680 + w] = vb
-    V[928 + w] = fe  # the last two stages are both at t + h
-    V[1600 + w] = zb
-    V[1696 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c8b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1200 + w] + -1.3744241142186024 * V[1264 + w] + 1.3824689317781436 * V[1328 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1200 + w] + 3.272657752246729 * V[1264 + w] + -3.764937863556287 * V[1328 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1200 + w] + -1.7672812570757455 * V[1264 + w] + 2.382468931778144 * V[1328 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1216 + w] + -1.3744241142186024 * V[1280 + w] + 1.3824689317781436 * V[1344 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1216 + w] + 3.272657752246729 * V[1280 + w] + -3.764937863556287 * V[1344 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1216 + w] + -1.7672812570757455 * V[1280 + w] + 2.382468931778144 * V[1344 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1104 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1296 + w] + 1.3824689317781436 * V[1360 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1104 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1296 + w] + -3.764937863556287 * V[1360 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1104 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1296 + w] + 2.382468931778144 * V[1360 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1120 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1312 + w] + 1.3824689317781436 * V[1376 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1120 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1312 + w] + -3.764937863556287 * V[1376 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1120 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1312 + w] + 2.382468931778144 * V[1376 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c8b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -4382,64 +2871,21 @@ def _certify_c8b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1072 + w] + -3.7324019615885042 * V[1136 + w] + 2.5548038301849423 * V[1200 + w] + -1.3744241142186024 * V[1264 + w] + 1.3824689317781436 * V[1328 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1072 + w] + 10.068970589843675 * V[1136 + w] + -6.399112377351017 * V[1200 + w] + 3.272657752246729 * V[1264 + w] + -3.764937863556287 * V[1328 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1072 + w] + -5.685526961588504 * V[1136 + w] + 3.5219323679207912 * V[1200 + w] + -1.7672812570757455 * V[1264 + w] + 2.382468931778144 * V[1328 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1088 + w] + -3.7324019615885042 * V[1152 + w] + 2.5548038301849423 * V[1216 + w] + -1.3744241142186024 * V[1280 + w] + 1.3824689317781436 * V[1344 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1088 + w] + 10.068970589843675 * V[1152 + w] + -6.399112377351017 * V[1216 + w] + 3.272657752246729 * V[1280 + w] + -3.764937863556287 * V[1344 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1088 + w] + -5.685526961588504 * V[1152 + w] + 3.5219323679207912 * V[1216 + w] + -1.7672812570757455 * V[1280 + w] + 2.382468931778144 * V[1344 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1104 + w] + -3.7324019615885042 * V[1168 + w] + 2.5548038301849423 * V[1232 + w] + -1.3744241142186024 * V[1296 + w] + 1.3824689317781436 * V[1360 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1104 + w] + 10.068970589843675 * V[1168 + w] + -6.399112377351017 * V[1232 + w] + 3.272657752246729 * V[1296 + w] + -3.764937863556287 * V[1360 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1104 + w] + -5.685526961588504 * V[1168 + w] + 3.5219323679207912 * V[1232 + w] + -1.7672812570757455 * V[1296 + w] + 2.382468931778144 * V[1360 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1120 + w] + -3.7324019615885042 * V[1184 + w] + 2.5548038301849423 * V[1248 + w] + -1.3744241142186024 * V[1312 + w] + 1.3824689317781436 * V[1376 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1120 + w] + 10.068970589843675 * V[1184 + w] + -6.399112377351017 * V[1248 + w] + 3.272657752246729 * V[1312 + w] + -3.764937863556287 * V[1376 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1120 + w] + -5.685526961588504 * V[1184 + w] + 3.5219323679207912 * V[1248 + w] + -1.7672812570757455 * V[1312 + w] + 2.382468931778144 * V[1376 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c8b(V, w, y) < u:
+    if _lane_energy_c8b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c8b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(63), np.int64(107))
+        if _lane_energy_c8b(V, w, (V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c8b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c8b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4465,13 +2911,13 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c8b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c8b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(53), np.int64(95), np.int64(101))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
@@ -4498,7 +2944,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
             y_w = V[64 + w]
             yn_w = V[944 + w]
             q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
@@ -4575,7 +3021,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 139
+V_ROWS_c16b = 143
 
 
 @njit(cache=True, error_model="numpy")
@@ -4616,50 +3062,6 @@ def _lane_band_energy_c16b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    d0 = math.sqrt(d0 / 4)
-    d1 = math.sqrt(d1 / 4)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c16b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    d2 = math.sqrt(d2 / 4) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[192 + w] = P[i, 0]
@@ -4677,125 +3079,30 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
         V[(37 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(53 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(69 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(4), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
+    t = 0.0
+    f = _lane_rhs_c16b(V, w, t, y, fe, zb, vb)
+    V[128 + w] = f[0]
+    V[144 + w] = f[1]
+    V[160 + w] = f[2]
+    V[176 + w] = f[3]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c16b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[128 + w] = f[0]
-    V[80 + w] = y[1]
-    V[144 + w] = f[1]
-    V[96 + w] = y[2]
-    V[160 + w] = f[2]
-    V[112 + w] = y[3]
-    V[176 + w] = f[3]
-    V[1360 + w] = 0.0
-    V[2032 + w] = 0.0
-    V[2128 + w] = 0.0
-    V[1376 + w] = 0.0
-    V[2048 + w] = 0.0
-    V[2144 + w] = 0.0
-    V[1392 + w] = 0.0
-    V[2064 + w] = 0.0
-    V[2160 + w] = 0.0
-    V[1408 + w] = 0.0
-    V[2080 + w] = 0.0
-    V[2176 + w] = 0.0
-    V[1424 + w] = 0.0
-    V[2096 + w] = 0.0
-    V[2192 + w] = 0.0
-    V[1440 + w] = 0.0
-    V[2112 + w] = 0.0
-    V[2208 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(4), np.int64(4), np.int64(8))
+    f1 = _lane_rhs_c16b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3]), fe1, zb1, vb1)
+    V[1456 + w] = f1[0]  # (scratch until the first trial step)
+    V[1472 + w] = f1[1]  # (scratch until the first trial step)
+    V[1488 + w] = f1[2]  # (scratch until the first trial step)
+    V[1504 + w] = f1[3]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(4), np.int64(4), np.int64(8), np.int64(91))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(4), np.int64(0), np.int64(4), np.int64(85), np.int64(127), np.int64(133))
     S[w, S_UBAND] = _lane_band_energy_c16b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c16b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c16b(V, w, peak)
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -4982,81 +3289,6 @@ def _trial_step_c16b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1360 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2032 + w] = zb
-    V[2128 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1376 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2048 + w] = zb
-    V[2144 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1392 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2064 + w] = zb
-    V[2160 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1408 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2080 + w] = zb
-    V[2176 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1424 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2096 + w] = zb
-    V[2192 + w] = vb
-    V[1440 + w] = fe  # the last two stages are both at t + h
-    V[2112 + w] = zb
-    V[2208 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c16b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1648 + w] + 2.5548038301849423 * V[1712 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1840 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1648 + w] + -6.399112377351017 * V[1712 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1840 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1648 + w] + 3.5219323679207912 * V[1712 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1840 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1664 + w] + 2.5548038301849423 * V[1728 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1664 + w] + -6.399112377351017 * V[1728 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1664 + w] + 3.5219323679207912 * V[1728 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1856 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1744 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1744 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1744 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1872 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1760 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1760 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1760 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1888 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c16b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -5123,64 +3355,21 @@ def _certify_c16b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    q0 = (1.0 * V[128 + w], -2.8535800653862835 * V[128 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1648 + w] + 2.5548038301849423 * V[1712 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1840 + w], 3.0717434641059005 * V[128 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1648 + w] + -6.399112377351017 * V[1712 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1840 + w], -1.1270175653862835 * V[128 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1648 + w] + 3.5219323679207912 * V[1712 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1840 + w])
-    q1 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1664 + w] + 2.5548038301849423 * V[1728 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1664 + w] + -6.399112377351017 * V[1728 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1664 + w] + 3.5219323679207912 * V[1728 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1856 + w])
-    q2 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1744 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1744 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1744 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1872 + w])
-    q3 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1760 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1760 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1760 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1888 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c16b(V, w, y) < u:
+    if _lane_energy_c16b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c16b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(4), np.int64(4), np.int64(8), np.int64(95), np.int64(139))
+        if _lane_energy_c16b(V, w, (V[2224 + w], V[2240 + w], V[2256 + w], V[2272 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c16b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c16b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5206,13 +3395,13 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c16b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c16b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w])), np.int64(4), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(85), np.int64(127), np.int64(133))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
@@ -5239,7 +3428,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
             y_w = V[64 + w]
             yn_w = V[1456 + w]
             q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])

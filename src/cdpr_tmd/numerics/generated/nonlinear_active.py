@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "88c02c811ff11d10f03b479596ff50a8988e4ac057060d78b4a818bebc48b2ac"
+SOURCE_SHA256 = "3ac66fa01218d2b76854a200534b89d2ce5fee9b8acf23b4ba9d92280d638452"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -17,18 +17,20 @@ from numba import njit
 from cdpr_tmd.model.systems.out_of_plane_active import SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
     A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,
-    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
+    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
     accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
     reject_factor,
 )
-from cdpr_tmd.numerics.settling import (
-    interior_extremum, max_abs_bound, reentry, step_max_abs,
+from cdpr_tmd.numerics.lanes import (
+    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
+    stage_forces,
 )
+from cdpr_tmd.numerics.lanes import extremum as _extremum
+from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
 from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns
-    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,
-    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,
+    BAND_ABSOLUTE, Status,
 )
 
 _rhs = SYSTEM.rhs
@@ -117,14 +119,9 @@ def energy_row(y, p, row):
 
 
 
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
-    return step_max_abs(y_old, y_new, q, h)
-
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 91
+V_ROWS_c4 = 96
 
 
 @njit(cache=True, error_model="numpy")
@@ -152,54 +149,6 @@ def _lane_band_energy_c4(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    d0 = math.sqrt(d0 / 5)
-    d1 = math.sqrt(d1 / 5)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    d2 = math.sqrt(d2 / 5) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[224 + w] = P[i, 0]
@@ -220,94 +169,32 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(30 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(34 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(38 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(5), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
+    t = 0.0
+    f = _lane_rhs_c4(V, w, t, y, fe)
+    V[144 + w] = f[0]
+    V[160 + w] = f[1]
+    V[176 + w] = f[2]
+    V[192 + w] = f[3]
+    V[208 + w] = f[4]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c4(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[144 + w] = f[0]
-    V[80 + w] = y[1]
-    V[160 + w] = f[1]
-    V[96 + w] = y[2]
-    V[176 + w] = f[2]
-    V[112 + w] = y[3]
-    V[192 + w] = f[3]
-    V[128 + w] = y[4]
-    V[208 + w] = f[4]
-    V[672 + w] = 0.0
-    V[688 + w] = 0.0
-    V[704 + w] = 0.0
-    V[720 + w] = 0.0
-    V[736 + w] = 0.0
-    V[752 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(5), np.int64(4), np.int64(9))
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4]), fe1)
+    V[768 + w] = f1[0]  # (scratch until the first trial step)
+    V[784 + w] = f1[1]  # (scratch until the first trial step)
+    V[800 + w] = f1[2]  # (scratch until the first trial step)
+    V[816 + w] = f1[3]  # (scratch until the first trial step)
+    V[832 + w] = f1[4]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(5), np.int64(4), np.int64(9), np.int64(48))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(5), np.int64(0), np.int64(4), np.int64(42), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak)
     S[w, S_E0] = _lane_energy_c4(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -411,56 +298,6 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[672 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[688 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[704 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[720 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[736 + w] = fe
-    V[752 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c4(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[928 + w] + -3.7324019615885042 * V[1008 + w] + 2.5548038301849423 * V[1088 + w] + -1.3744241142186024 * V[1168 + w] + 1.3824689317781436 * V[1248 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[928 + w] + 10.068970589843675 * V[1008 + w] + -6.399112377351017 * V[1088 + w] + 3.272657752246729 * V[1168 + w] + -3.764937863556287 * V[1248 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[928 + w] + -5.685526961588504 * V[1008 + w] + 3.5219323679207912 * V[1088 + w] + -1.7672812570757455 * V[1168 + w] + 2.382468931778144 * V[1248 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[944 + w] + -3.7324019615885042 * V[1024 + w] + 2.5548038301849423 * V[1104 + w] + -1.3744241142186024 * V[1184 + w] + 1.3824689317781436 * V[1264 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[944 + w] + 10.068970589843675 * V[1024 + w] + -6.399112377351017 * V[1104 + w] + 3.272657752246729 * V[1184 + w] + -3.764937863556287 * V[1264 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[944 + w] + -5.685526961588504 * V[1024 + w] + 3.5219323679207912 * V[1104 + w] + -1.7672812570757455 * V[1184 + w] + 2.382468931778144 * V[1264 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[960 + w] + -3.7324019615885042 * V[1040 + w] + 2.5548038301849423 * V[1120 + w] + -1.3744241142186024 * V[1200 + w] + 1.3824689317781436 * V[1280 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[960 + w] + 10.068970589843675 * V[1040 + w] + -6.399112377351017 * V[1120 + w] + 3.272657752246729 * V[1200 + w] + -3.764937863556287 * V[1280 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[960 + w] + -5.685526961588504 * V[1040 + w] + 3.5219323679207912 * V[1120 + w] + -1.7672812570757455 * V[1200 + w] + 2.382468931778144 * V[1280 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1056 + w] + 2.5548038301849423 * V[1136 + w] + -1.3744241142186024 * V[1216 + w] + 1.3824689317781436 * V[1296 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1056 + w] + -6.399112377351017 * V[1136 + w] + 3.272657752246729 * V[1216 + w] + -3.764937863556287 * V[1296 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1056 + w] + 3.5219323679207912 * V[1136 + w] + -1.7672812570757455 * V[1216 + w] + 2.382468931778144 * V[1296 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1072 + w] + 2.5548038301849423 * V[1152 + w] + -1.3744241142186024 * V[1232 + w] + 1.3824689317781436 * V[1312 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1072 + w] + -6.399112377351017 * V[1152 + w] + 3.272657752246729 * V[1232 + w] + -3.764937863556287 * V[1312 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1072 + w] + 3.5219323679207912 * V[1152 + w] + -1.7672812570757455 * V[1232 + w] + 2.382468931778144 * V[1312 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c4(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -503,68 +340,21 @@ def _certify_c4(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[928 + w] + -3.7324019615885042 * V[1008 + w] + 2.5548038301849423 * V[1088 + w] + -1.3744241142186024 * V[1168 + w] + 1.3824689317781436 * V[1248 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[928 + w] + 10.068970589843675 * V[1008 + w] + -6.399112377351017 * V[1088 + w] + 3.272657752246729 * V[1168 + w] + -3.764937863556287 * V[1248 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[928 + w] + -5.685526961588504 * V[1008 + w] + 3.5219323679207912 * V[1088 + w] + -1.7672812570757455 * V[1168 + w] + 2.382468931778144 * V[1248 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[944 + w] + -3.7324019615885042 * V[1024 + w] + 2.5548038301849423 * V[1104 + w] + -1.3744241142186024 * V[1184 + w] + 1.3824689317781436 * V[1264 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[944 + w] + 10.068970589843675 * V[1024 + w] + -6.399112377351017 * V[1104 + w] + 3.272657752246729 * V[1184 + w] + -3.764937863556287 * V[1264 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[944 + w] + -5.685526961588504 * V[1024 + w] + 3.5219323679207912 * V[1104 + w] + -1.7672812570757455 * V[1184 + w] + 2.382468931778144 * V[1264 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[960 + w] + -3.7324019615885042 * V[1040 + w] + 2.5548038301849423 * V[1120 + w] + -1.3744241142186024 * V[1200 + w] + 1.3824689317781436 * V[1280 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[960 + w] + 10.068970589843675 * V[1040 + w] + -6.399112377351017 * V[1120 + w] + 3.272657752246729 * V[1200 + w] + -3.764937863556287 * V[1280 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[960 + w] + -5.685526961588504 * V[1040 + w] + 3.5219323679207912 * V[1120 + w] + -1.7672812570757455 * V[1200 + w] + 2.382468931778144 * V[1280 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[976 + w] + -3.7324019615885042 * V[1056 + w] + 2.5548038301849423 * V[1136 + w] + -1.3744241142186024 * V[1216 + w] + 1.3824689317781436 * V[1296 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[976 + w] + 10.068970589843675 * V[1056 + w] + -6.399112377351017 * V[1136 + w] + 3.272657752246729 * V[1216 + w] + -3.764937863556287 * V[1296 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[976 + w] + -5.685526961588504 * V[1056 + w] + 3.5219323679207912 * V[1136 + w] + -1.7672812570757455 * V[1216 + w] + 2.382468931778144 * V[1296 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[992 + w] + -3.7324019615885042 * V[1072 + w] + 2.5548038301849423 * V[1152 + w] + -1.3744241142186024 * V[1232 + w] + 1.3824689317781436 * V[1312 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[992 + w] + 10.068970589843675 * V[1072 + w] + -6.399112377351017 * V[1152 + w] + 3.272657752246729 * V[1232 + w] + -3.764937863556287 * V[1312 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[992 + w] + -5.685526961588504 * V[1072 + w] + 3.5219323679207912 * V[1152 + w] + -1.7672812570757455 * V[1232 + w] + 2.382468931778144 * V[1312 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c4(V, w, y) < u:
+    if _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c4(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(5), np.int64(4), np.int64(9), np.int64(53), np.int64(91))
+        if _lane_energy_c4(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c4(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c4(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -590,13 +380,13 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c4(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])), np.int64(5), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(42), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -623,7 +413,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(53))
             y_w = V[64 + w]
             yn_w = V[768 + w]
             q = (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w])
@@ -752,7 +542,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 107
+V_ROWS_c8 = 112
 
 
 @njit(cache=True, error_model="numpy")
@@ -784,54 +574,6 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    d0 = math.sqrt(d0 / 5)
-    d1 = math.sqrt(d1 / 5)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    d2 = math.sqrt(d2 / 5) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[224 + w] = P[i, 0]
@@ -852,94 +594,32 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(34 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(42 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(50 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(5), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
+    t = 0.0
+    f = _lane_rhs_c8(V, w, t, y, fe)
+    V[144 + w] = f[0]
+    V[160 + w] = f[1]
+    V[176 + w] = f[2]
+    V[192 + w] = f[3]
+    V[208 + w] = f[4]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c8(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[144 + w] = f[0]
-    V[80 + w] = y[1]
-    V[160 + w] = f[1]
-    V[96 + w] = y[2]
-    V[176 + w] = f[2]
-    V[112 + w] = y[3]
-    V[192 + w] = f[3]
-    V[128 + w] = y[4]
-    V[208 + w] = f[4]
-    V[928 + w] = 0.0
-    V[944 + w] = 0.0
-    V[960 + w] = 0.0
-    V[976 + w] = 0.0
-    V[992 + w] = 0.0
-    V[1008 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(5), np.int64(4), np.int64(9))
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4]), fe1)
+    V[1024 + w] = f1[0]  # (scratch until the first trial step)
+    V[1040 + w] = f1[1]  # (scratch until the first trial step)
+    V[1056 + w] = f1[2]  # (scratch until the first trial step)
+    V[1072 + w] = f1[3]  # (scratch until the first trial step)
+    V[1088 + w] = f1[4]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(5), np.int64(4), np.int64(9), np.int64(64))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(5), np.int64(0), np.int64(4), np.int64(58), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak)
     S[w, S_E0] = _lane_energy_c8(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1071,56 +751,6 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[928 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[944 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[960 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[976 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[992 + w] = fe
-    V[1008 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c8(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1184 + w] + -3.7324019615885042 * V[1264 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1184 + w] + 10.068970589843675 * V[1264 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1184 + w] + -5.685526961588504 * V[1264 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1504 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1200 + w] + -3.7324019615885042 * V[1280 + w] + 2.5548038301849423 * V[1360 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1200 + w] + 10.068970589843675 * V[1280 + w] + -6.399112377351017 * V[1360 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1200 + w] + -5.685526961588504 * V[1280 + w] + 3.5219323679207912 * V[1360 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1520 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1216 + w] + -3.7324019615885042 * V[1296 + w] + 2.5548038301849423 * V[1376 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1216 + w] + 10.068970589843675 * V[1296 + w] + -6.399112377351017 * V[1376 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1216 + w] + -5.685526961588504 * V[1296 + w] + 3.5219323679207912 * V[1376 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1536 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[1232 + w] + -3.7324019615885042 * V[1312 + w] + 2.5548038301849423 * V[1392 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[1232 + w] + 10.068970589843675 * V[1312 + w] + -6.399112377351017 * V[1392 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[1232 + w] + -5.685526961588504 * V[1312 + w] + 3.5219323679207912 * V[1392 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1552 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1248 + w] + -3.7324019615885042 * V[1328 + w] + 2.5548038301849423 * V[1408 + w] + -1.3744241142186024 * V[1488 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1248 + w] + 10.068970589843675 * V[1328 + w] + -6.399112377351017 * V[1408 + w] + 3.272657752246729 * V[1488 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1248 + w] + -5.685526961588504 * V[1328 + w] + 3.5219323679207912 * V[1408 + w] + -1.7672812570757455 * V[1488 + w] + 2.382468931778144 * V[1568 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c8(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1163,68 +793,21 @@ def _certify_c8(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1184 + w] + -3.7324019615885042 * V[1264 + w] + 2.5548038301849423 * V[1344 + w] + -1.3744241142186024 * V[1424 + w] + 1.3824689317781436 * V[1504 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1184 + w] + 10.068970589843675 * V[1264 + w] + -6.399112377351017 * V[1344 + w] + 3.272657752246729 * V[1424 + w] + -3.764937863556287 * V[1504 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1184 + w] + -5.685526961588504 * V[1264 + w] + 3.5219323679207912 * V[1344 + w] + -1.7672812570757455 * V[1424 + w] + 2.382468931778144 * V[1504 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1200 + w] + -3.7324019615885042 * V[1280 + w] + 2.5548038301849423 * V[1360 + w] + -1.3744241142186024 * V[1440 + w] + 1.3824689317781436 * V[1520 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1200 + w] + 10.068970589843675 * V[1280 + w] + -6.399112377351017 * V[1360 + w] + 3.272657752246729 * V[1440 + w] + -3.764937863556287 * V[1520 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1200 + w] + -5.685526961588504 * V[1280 + w] + 3.5219323679207912 * V[1360 + w] + -1.7672812570757455 * V[1440 + w] + 2.382468931778144 * V[1520 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1216 + w] + -3.7324019615885042 * V[1296 + w] + 2.5548038301849423 * V[1376 + w] + -1.3744241142186024 * V[1456 + w] + 1.3824689317781436 * V[1536 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1216 + w] + 10.068970589843675 * V[1296 + w] + -6.399112377351017 * V[1376 + w] + 3.272657752246729 * V[1456 + w] + -3.764937863556287 * V[1536 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1216 + w] + -5.685526961588504 * V[1296 + w] + 3.5219323679207912 * V[1376 + w] + -1.7672812570757455 * V[1456 + w] + 2.382468931778144 * V[1536 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[1232 + w] + -3.7324019615885042 * V[1312 + w] + 2.5548038301849423 * V[1392 + w] + -1.3744241142186024 * V[1472 + w] + 1.3824689317781436 * V[1552 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[1232 + w] + 10.068970589843675 * V[1312 + w] + -6.399112377351017 * V[1392 + w] + 3.272657752246729 * V[1472 + w] + -3.764937863556287 * V[1552 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[1232 + w] + -5.685526961588504 * V[1312 + w] + 3.5219323679207912 * V[1392 + w] + -1.7672812570757455 * V[1472 + w] + 2.382468931778144 * V[1552 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1248 + w] + -3.7324019615885042 * V[1328 + w] + 2.5548038301849423 * V[1408 + w] + -1.3744241142186024 * V[1488 + w] + 1.3824689317781436 * V[1568 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1248 + w] + 10.068970589843675 * V[1328 + w] + -6.399112377351017 * V[1408 + w] + 3.272657752246729 * V[1488 + w] + -3.764937863556287 * V[1568 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1248 + w] + -5.685526961588504 * V[1328 + w] + 3.5219323679207912 * V[1408 + w] + -1.7672812570757455 * V[1488 + w] + 2.382468931778144 * V[1568 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c8(V, w, y) < u:
+    if _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c8(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(5), np.int64(4), np.int64(9), np.int64(69), np.int64(107))
+        if _lane_energy_c8(V, w, (V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c8(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c8(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1250,13 +833,13 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c8(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])), np.int64(5), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(58), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -1283,7 +866,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(69))
             y_w = V[64 + w]
             yn_w = V[1024 + w]
             q = (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w])
@@ -1412,7 +995,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 139
+V_ROWS_c16 = 144
 
 
 @njit(cache=True, error_model="numpy")
@@ -1452,54 +1035,6 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    d0 = math.sqrt(d0 / 5)
-    d1 = math.sqrt(d1 / 5)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    d2 = math.sqrt(d2 / 5) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[224 + w] = P[i, 0]
@@ -1520,94 +1055,32 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(42 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(58 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(74 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(5), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
+    t = 0.0
+    f = _lane_rhs_c16(V, w, t, y, fe)
+    V[144 + w] = f[0]
+    V[160 + w] = f[1]
+    V[176 + w] = f[2]
+    V[192 + w] = f[3]
+    V[208 + w] = f[4]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c16(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[144 + w] = f[0]
-    V[80 + w] = y[1]
-    V[160 + w] = f[1]
-    V[96 + w] = y[2]
-    V[176 + w] = f[2]
-    V[112 + w] = y[3]
-    V[192 + w] = f[3]
-    V[128 + w] = y[4]
-    V[208 + w] = f[4]
-    V[1440 + w] = 0.0
-    V[1456 + w] = 0.0
-    V[1472 + w] = 0.0
-    V[1488 + w] = 0.0
-    V[1504 + w] = 0.0
-    V[1520 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(5), np.int64(4), np.int64(9))
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4]), fe1)
+    V[1536 + w] = f1[0]  # (scratch until the first trial step)
+    V[1552 + w] = f1[1]  # (scratch until the first trial step)
+    V[1568 + w] = f1[2]  # (scratch until the first trial step)
+    V[1584 + w] = f1[3]  # (scratch until the first trial step)
+    V[1600 + w] = f1[4]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(5), np.int64(4), np.int64(9), np.int64(96))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(5), np.int64(0), np.int64(4), np.int64(90), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak)
     S[w, S_E0] = _lane_energy_c16(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1795,56 +1268,6 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1440 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1456 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1472 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1488 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1504 + w] = fe
-    V[1520 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c16(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1696 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[1936 + w] + 1.3824689317781436 * V[2016 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1696 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[1936 + w] + -3.764937863556287 * V[2016 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1696 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[1936 + w] + 2.382468931778144 * V[2016 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1712 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[1952 + w] + 1.3824689317781436 * V[2032 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1712 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[1952 + w] + -3.764937863556287 * V[2032 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1712 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[1952 + w] + 2.382468931778144 * V[2032 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1728 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2048 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1728 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2048 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1728 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2048 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[1744 + w] + -3.7324019615885042 * V[1824 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2064 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[1744 + w] + 10.068970589843675 * V[1824 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2064 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[1744 + w] + -5.685526961588504 * V[1824 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2064 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1760 + w] + -3.7324019615885042 * V[1840 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2080 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1760 + w] + 10.068970589843675 * V[1840 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2080 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1760 + w] + -5.685526961588504 * V[1840 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2080 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c16(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1887,68 +1310,21 @@ def _certify_c16(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    q0 = (1.0 * V[144 + w], -2.8535800653862835 * V[144 + w] + 4.023133379230305 * V[1696 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[1936 + w] + 1.3824689317781436 * V[2016 + w], 3.0717434641059005 * V[144 + w] + -6.249321565289 * V[1696 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[1936 + w] + -3.764937863556287 * V[2016 + w], -1.1270175653862835 * V[144 + w] + 2.675424484351598 * V[1696 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[1936 + w] + 2.382468931778144 * V[2016 + w])
-    q1 = (1.0 * V[160 + w], -2.8535800653862835 * V[160 + w] + 4.023133379230305 * V[1712 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[1952 + w] + 1.3824689317781436 * V[2032 + w], 3.0717434641059005 * V[160 + w] + -6.249321565289 * V[1712 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[1952 + w] + -3.764937863556287 * V[2032 + w], -1.1270175653862835 * V[160 + w] + 2.675424484351598 * V[1712 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[1952 + w] + 2.382468931778144 * V[2032 + w])
-    q2 = (1.0 * V[176 + w], -2.8535800653862835 * V[176 + w] + 4.023133379230305 * V[1728 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2048 + w], 3.0717434641059005 * V[176 + w] + -6.249321565289 * V[1728 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2048 + w], -1.1270175653862835 * V[176 + w] + 2.675424484351598 * V[1728 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2048 + w])
-    q3 = (1.0 * V[192 + w], -2.8535800653862835 * V[192 + w] + 4.023133379230305 * V[1744 + w] + -3.7324019615885042 * V[1824 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2064 + w], 3.0717434641059005 * V[192 + w] + -6.249321565289 * V[1744 + w] + 10.068970589843675 * V[1824 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2064 + w], -1.1270175653862835 * V[192 + w] + 2.675424484351598 * V[1744 + w] + -5.685526961588504 * V[1824 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2064 + w])
-    q4 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1760 + w] + -3.7324019615885042 * V[1840 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2080 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1760 + w] + 10.068970589843675 * V[1840 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2080 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1760 + w] + -5.685526961588504 * V[1840 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2080 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c16(V, w, y) < u:
+    if _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c16(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(5), np.int64(4), np.int64(9), np.int64(101), np.int64(139))
+        if _lane_energy_c16(V, w, (V[2224 + w], V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c16(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c16(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1974,13 +1350,13 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c16(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w])), np.int64(5), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(90), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2007,7 +1383,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(101))
             y_w = V[64 + w]
             yn_w = V[1536 + w]
             q = (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w])

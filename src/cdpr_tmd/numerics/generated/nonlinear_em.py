@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c09972b87033db66c5a25605f2e9d5d352c11122d59ee556ce514f95a8d0136f"
+SOURCE_SHA256 = "eaec9969aa51724c59b27b90c51fb59cd59b3dce9f8da04c4cb04b90ca895b8c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -17,18 +17,20 @@ from numba import njit
 from cdpr_tmd.model.systems.out_of_plane_em import SYSTEM
 from cdpr_tmd.numerics.dopri5 import (
     A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,
-    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
+    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
     accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
     reject_factor,
 )
-from cdpr_tmd.numerics.settling import (
-    interior_extremum, max_abs_bound, reentry, step_max_abs,
+from cdpr_tmd.numerics.lanes import (
+    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
+    stage_forces,
 )
+from cdpr_tmd.numerics.lanes import extremum as _extremum
+from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
 from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named columns
-    BAND_ABSOLUTE, FORCE_NONE, O_BAND, O_E0, O_E_END, O_FEV, O_LAST_REENTRY, O_PEAK,
-    O_REJECTED, O_SETTLING, O_STATUS, O_STEPS, O_T_CERTIFIED, O_T_END, O_T_PEAK, Status,
+    BAND_ABSOLUTE, Status,
 )
 
 _rhs = SYSTEM.rhs
@@ -117,14 +119,9 @@ def energy_row(y, p, row):
 
 
 
-@njit(cache=True, error_model="numpy")
-def _extremum(y_old, y_new, q, h):
-    """:func:`~cdpr_tmd.numerics.settling.step_max_abs`, out of line (every variant's)."""
-    return step_max_abs(y_old, y_new, q, h)
-
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 133
+V_ROWS_c4 = 142
 
 
 @njit(cache=True, error_model="numpy")
@@ -149,74 +146,6 @@ def _lane_band_energy_c4(V, w, b):
     p = (V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w], V[560 + w], V[576 + w], V[592 + w], V[608 + w], V[624 + w])
     yb = (b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     return _band_energy(b, p, _entry_energy(yb, p, (V[640 + w], V[704 + w], V[768 + w], V[832 + w])) + _entry_energy(yb, p, (V[656 + w], V[720 + w], V[784 + w], V[848 + w])) + _entry_energy(yb, p, (V[672 + w], V[736 + w], V[800 + w], V[864 + w])) + _entry_energy(yb, p, (V[688 + w], V[752 + w], V[816 + w], V[880 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _initial_step_c4(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
 
 
 @njit(cache=True, error_model="numpy")
@@ -246,106 +175,40 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(44 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(48 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(52 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c4(V, w, t, y, fe)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c4(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[896 + w] = 0.0
-    V[912 + w] = 0.0
-    V[928 + w] = 0.0
-    V[944 + w] = 0.0
-    V[960 + w] = 0.0
-    V[976 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c4(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1)
+    V[992 + w] = f1[0]  # (scratch until the first trial step)
+    V[1008 + w] = f1[1]  # (scratch until the first trial step)
+    V[1024 + w] = f1[2]  # (scratch until the first trial step)
+    V[1040 + w] = f1[3]  # (scratch until the first trial step)
+    V[1056 + w] = f1[4]  # (scratch until the first trial step)
+    V[1072 + w] = f1[5]  # (scratch until the first trial step)
+    V[1088 + w] = f1[6]  # (scratch until the first trial step)
+    V[1104 + w] = f1[7]  # (scratch until the first trial step)
+    V[1120 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(62))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(9), np.int64(0), np.int64(4), np.int64(56), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c4(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c4(V, w, peak)
     S[w, S_E0] = _lane_energy_c4(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -477,64 +340,6 @@ def _trial_step_c4(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[896 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[912 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[928 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[944 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[960 + w] = fe
-    V[976 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c4(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1280 + w] + -3.7324019615885042 * V[1424 + w] + 2.5548038301849423 * V[1568 + w] + -1.3744241142186024 * V[1712 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1280 + w] + 10.068970589843675 * V[1424 + w] + -6.399112377351017 * V[1568 + w] + 3.272657752246729 * V[1712 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1280 + w] + -5.685526961588504 * V[1424 + w] + 3.5219323679207912 * V[1568 + w] + -1.7672812570757455 * V[1712 + w] + 2.382468931778144 * V[1856 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1296 + w] + -3.7324019615885042 * V[1440 + w] + 2.5548038301849423 * V[1584 + w] + -1.3744241142186024 * V[1728 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1296 + w] + 10.068970589843675 * V[1440 + w] + -6.399112377351017 * V[1584 + w] + 3.272657752246729 * V[1728 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1296 + w] + -5.685526961588504 * V[1440 + w] + 3.5219323679207912 * V[1584 + w] + -1.7672812570757455 * V[1728 + w] + 2.382468931778144 * V[1872 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1312 + w] + -3.7324019615885042 * V[1456 + w] + 2.5548038301849423 * V[1600 + w] + -1.3744241142186024 * V[1744 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1312 + w] + 10.068970589843675 * V[1456 + w] + -6.399112377351017 * V[1600 + w] + 3.272657752246729 * V[1744 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1312 + w] + -5.685526961588504 * V[1456 + w] + 3.5219323679207912 * V[1600 + w] + -1.7672812570757455 * V[1744 + w] + 2.382468931778144 * V[1888 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1328 + w] + -3.7324019615885042 * V[1472 + w] + 2.5548038301849423 * V[1616 + w] + -1.3744241142186024 * V[1760 + w] + 1.3824689317781436 * V[1904 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1328 + w] + 10.068970589843675 * V[1472 + w] + -6.399112377351017 * V[1616 + w] + 3.272657752246729 * V[1760 + w] + -3.764937863556287 * V[1904 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1328 + w] + -5.685526961588504 * V[1472 + w] + 3.5219323679207912 * V[1616 + w] + -1.7672812570757455 * V[1760 + w] + 2.382468931778144 * V[1904 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1344 + w] + -3.7324019615885042 * V[1488 + w] + 2.5548038301849423 * V[1632 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1920 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1344 + w] + 10.068970589843675 * V[1488 + w] + -6.399112377351017 * V[1632 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1920 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1344 + w] + -5.685526961588504 * V[1488 + w] + 3.5219323679207912 * V[1632 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1920 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1360 + w] + -3.7324019615885042 * V[1504 + w] + 2.5548038301849423 * V[1648 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1936 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1360 + w] + 10.068970589843675 * V[1504 + w] + -6.399112377351017 * V[1648 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1936 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1360 + w] + -5.685526961588504 * V[1504 + w] + 3.5219323679207912 * V[1648 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1936 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1376 + w] + -3.7324019615885042 * V[1520 + w] + 2.5548038301849423 * V[1664 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1952 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1376 + w] + 10.068970589843675 * V[1520 + w] + -6.399112377351017 * V[1664 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1952 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1376 + w] + -5.685526961588504 * V[1520 + w] + 3.5219323679207912 * V[1664 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1952 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1392 + w] + -3.7324019615885042 * V[1536 + w] + 2.5548038301849423 * V[1680 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1968 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1392 + w] + 10.068970589843675 * V[1536 + w] + -6.399112377351017 * V[1680 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1968 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1392 + w] + -5.685526961588504 * V[1536 + w] + 3.5219323679207912 * V[1680 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1968 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1408 + w] + -3.7324019615885042 * V[1552 + w] + 2.5548038301849423 * V[1696 + w] + -1.3744241142186024 * V[1840 + w] + 1.3824689317781436 * V[1984 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1408 + w] + 10.068970589843675 * V[1552 + w] + -6.399112377351017 * V[1696 + w] + 3.272657752246729 * V[1840 + w] + -3.764937863556287 * V[1984 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1408 + w] + -5.685526961588504 * V[1552 + w] + 3.5219323679207912 * V[1696 + w] + -1.7672812570757455 * V[1840 + w] + 2.382468931778144 * V[1984 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c4(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -581,84 +386,21 @@ def _certify_c4(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1280 + w] + -3.7324019615885042 * V[1424 + w] + 2.5548038301849423 * V[1568 + w] + -1.3744241142186024 * V[1712 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1280 + w] + 10.068970589843675 * V[1424 + w] + -6.399112377351017 * V[1568 + w] + 3.272657752246729 * V[1712 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1280 + w] + -5.685526961588504 * V[1424 + w] + 3.5219323679207912 * V[1568 + w] + -1.7672812570757455 * V[1712 + w] + 2.382468931778144 * V[1856 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1296 + w] + -3.7324019615885042 * V[1440 + w] + 2.5548038301849423 * V[1584 + w] + -1.3744241142186024 * V[1728 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1296 + w] + 10.068970589843675 * V[1440 + w] + -6.399112377351017 * V[1584 + w] + 3.272657752246729 * V[1728 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1296 + w] + -5.685526961588504 * V[1440 + w] + 3.5219323679207912 * V[1584 + w] + -1.7672812570757455 * V[1728 + w] + 2.382468931778144 * V[1872 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1312 + w] + -3.7324019615885042 * V[1456 + w] + 2.5548038301849423 * V[1600 + w] + -1.3744241142186024 * V[1744 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1312 + w] + 10.068970589843675 * V[1456 + w] + -6.399112377351017 * V[1600 + w] + 3.272657752246729 * V[1744 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1312 + w] + -5.685526961588504 * V[1456 + w] + 3.5219323679207912 * V[1600 + w] + -1.7672812570757455 * V[1744 + w] + 2.382468931778144 * V[1888 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1328 + w] + -3.7324019615885042 * V[1472 + w] + 2.5548038301849423 * V[1616 + w] + -1.3744241142186024 * V[1760 + w] + 1.3824689317781436 * V[1904 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1328 + w] + 10.068970589843675 * V[1472 + w] + -6.399112377351017 * V[1616 + w] + 3.272657752246729 * V[1760 + w] + -3.764937863556287 * V[1904 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1328 + w] + -5.685526961588504 * V[1472 + w] + 3.5219323679207912 * V[1616 + w] + -1.7672812570757455 * V[1760 + w] + 2.382468931778144 * V[1904 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1344 + w] + -3.7324019615885042 * V[1488 + w] + 2.5548038301849423 * V[1632 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1920 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1344 + w] + 10.068970589843675 * V[1488 + w] + -6.399112377351017 * V[1632 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1920 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1344 + w] + -5.685526961588504 * V[1488 + w] + 3.5219323679207912 * V[1632 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1920 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1360 + w] + -3.7324019615885042 * V[1504 + w] + 2.5548038301849423 * V[1648 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1936 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1360 + w] + 10.068970589843675 * V[1504 + w] + -6.399112377351017 * V[1648 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1936 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1360 + w] + -5.685526961588504 * V[1504 + w] + 3.5219323679207912 * V[1648 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1936 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1376 + w] + -3.7324019615885042 * V[1520 + w] + 2.5548038301849423 * V[1664 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1952 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1376 + w] + 10.068970589843675 * V[1520 + w] + -6.399112377351017 * V[1664 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1952 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1376 + w] + -5.685526961588504 * V[1520 + w] + 3.5219323679207912 * V[1664 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1952 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1392 + w] + -3.7324019615885042 * V[1536 + w] + 2.5548038301849423 * V[1680 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1968 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1392 + w] + 10.068970589843675 * V[1536 + w] + -6.399112377351017 * V[1680 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1968 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1392 + w] + -5.685526961588504 * V[1536 + w] + 3.5219323679207912 * V[1680 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1968 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1408 + w] + -3.7324019615885042 * V[1552 + w] + 2.5548038301849423 * V[1696 + w] + -1.3744241142186024 * V[1840 + w] + 1.3824689317781436 * V[1984 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1408 + w] + 10.068970589843675 * V[1552 + w] + -6.399112377351017 * V[1696 + w] + 3.272657752246729 * V[1840 + w] + -3.764937863556287 * V[1984 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1408 + w] + -5.685526961588504 * V[1552 + w] + 3.5219323679207912 * V[1696 + w] + -1.7672812570757455 * V[1840 + w] + 2.382468931778144 * V[1984 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c4(V, w, y) < u:
+    if _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c4(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(71), np.int64(133))
+        if _lane_energy_c4(V, w, (V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w], V[2240 + w], V[2256 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c4(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c4(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -684,13 +426,13 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c4(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c4(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(56), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
@@ -717,7 +459,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
             y_w = V[64 + w]
             yn_w = V[992 + w]
             q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
@@ -883,7 +625,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 149
+V_ROWS_c8 = 158
 
 
 @njit(cache=True, error_model="numpy")
@@ -915,74 +657,6 @@ def _lane_band_energy_c8(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[352 + w] = P[i, 0]
@@ -1009,106 +683,40 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
         V[(48 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(56 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(64 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c8(V, w, t, y, fe)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c8(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[1152 + w] = 0.0
-    V[1168 + w] = 0.0
-    V[1184 + w] = 0.0
-    V[1200 + w] = 0.0
-    V[1216 + w] = 0.0
-    V[1232 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c8(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1)
+    V[1248 + w] = f1[0]  # (scratch until the first trial step)
+    V[1264 + w] = f1[1]  # (scratch until the first trial step)
+    V[1280 + w] = f1[2]  # (scratch until the first trial step)
+    V[1296 + w] = f1[3]  # (scratch until the first trial step)
+    V[1312 + w] = f1[4]  # (scratch until the first trial step)
+    V[1328 + w] = f1[5]  # (scratch until the first trial step)
+    V[1344 + w] = f1[6]  # (scratch until the first trial step)
+    V[1360 + w] = f1[7]  # (scratch until the first trial step)
+    V[1376 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(78))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(9), np.int64(0), np.int64(4), np.int64(72), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c8(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c8(V, w, peak)
     S[w, S_E0] = _lane_energy_c8(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -1268,64 +876,6 @@ def _trial_step_c8(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1152 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1168 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1184 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1200 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1216 + w] = fe
-    V[1232 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c8(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1536 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1824 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2112 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1536 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1824 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2112 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1536 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1824 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2112 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1552 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1840 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2128 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1552 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1840 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2128 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1552 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1840 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2128 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1568 + w] + -3.7324019615885042 * V[1712 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2144 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1568 + w] + 10.068970589843675 * V[1712 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2144 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1568 + w] + -5.685526961588504 * V[1712 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2144 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1728 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[2016 + w] + 1.3824689317781436 * V[2160 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1728 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[2016 + w] + -3.764937863556287 * V[2160 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1728 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[2016 + w] + 2.382468931778144 * V[2160 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1744 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[2032 + w] + 1.3824689317781436 * V[2176 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1744 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[2032 + w] + -3.764937863556287 * V[2176 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1744 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[2032 + w] + 2.382468931778144 * V[2176 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1760 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[2048 + w] + 1.3824689317781436 * V[2192 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1760 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[2048 + w] + -3.764937863556287 * V[2192 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1760 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[2048 + w] + 2.382468931778144 * V[2192 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2064 + w] + 1.3824689317781436 * V[2208 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2064 + w] + -3.764937863556287 * V[2208 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2064 + w] + 2.382468931778144 * V[2208 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1648 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1936 + w] + -1.3744241142186024 * V[2080 + w] + 1.3824689317781436 * V[2224 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1648 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1936 + w] + 3.272657752246729 * V[2080 + w] + -3.764937863556287 * V[2224 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1648 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1936 + w] + -1.7672812570757455 * V[2080 + w] + 2.382468931778144 * V[2224 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1664 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1952 + w] + -1.3744241142186024 * V[2096 + w] + 1.3824689317781436 * V[2240 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1664 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1952 + w] + 3.272657752246729 * V[2096 + w] + -3.764937863556287 * V[2240 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1664 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1952 + w] + -1.7672812570757455 * V[2096 + w] + 2.382468931778144 * V[2240 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c8(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -1372,84 +922,21 @@ def _certify_c8(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1536 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1824 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2112 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1536 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1824 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2112 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1536 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1824 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2112 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1552 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1840 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2128 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1552 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1840 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2128 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1552 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1840 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2128 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1568 + w] + -3.7324019615885042 * V[1712 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2144 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1568 + w] + 10.068970589843675 * V[1712 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2144 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1568 + w] + -5.685526961588504 * V[1712 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2144 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1728 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[2016 + w] + 1.3824689317781436 * V[2160 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1728 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[2016 + w] + -3.764937863556287 * V[2160 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1728 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[2016 + w] + 2.382468931778144 * V[2160 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1744 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[2032 + w] + 1.3824689317781436 * V[2176 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1744 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[2032 + w] + -3.764937863556287 * V[2176 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1744 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[2032 + w] + 2.382468931778144 * V[2176 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1760 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[2048 + w] + 1.3824689317781436 * V[2192 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1760 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[2048 + w] + -3.764937863556287 * V[2192 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1760 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[2048 + w] + 2.382468931778144 * V[2192 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2064 + w] + 1.3824689317781436 * V[2208 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2064 + w] + -3.764937863556287 * V[2208 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2064 + w] + 2.382468931778144 * V[2208 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1648 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1936 + w] + -1.3744241142186024 * V[2080 + w] + 1.3824689317781436 * V[2224 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1648 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1936 + w] + 3.272657752246729 * V[2080 + w] + -3.764937863556287 * V[2224 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1648 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1936 + w] + -1.7672812570757455 * V[2080 + w] + 2.382468931778144 * V[2224 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1664 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1952 + w] + -1.3744241142186024 * V[2096 + w] + 1.3824689317781436 * V[2240 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1664 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1952 + w] + 3.272657752246729 * V[2096 + w] + -3.764937863556287 * V[2240 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1664 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1952 + w] + -1.7672812570757455 * V[2096 + w] + 2.382468931778144 * V[2240 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c8(V, w, y) < u:
+    if _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c8(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(87), np.int64(149))
+        if _lane_energy_c8(V, w, (V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c8(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c8(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1475,13 +962,13 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c8(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c8(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(72), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
@@ -1508,7 +995,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
             y_w = V[64 + w]
             yn_w = V[1248 + w]
             q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
@@ -1674,7 +1161,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 181
+V_ROWS_c16 = 190
 
 
 @njit(cache=True, error_model="numpy")
@@ -1714,74 +1201,6 @@ def _lane_band_energy_c16(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[352 + w] = P[i, 0]
@@ -1808,106 +1227,40 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(56 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(72 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(88 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(0), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c16(V, w, t, y, fe)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    fon = fend > 0.0
-    on = fon
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    f = _lane_rhs_c16(V, w, t, y, fe)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[1664 + w] = 0.0
-    V[1680 + w] = 0.0
-    V[1696 + w] = 0.0
-    V[1712 + w] = 0.0
-    V[1728 + w] = 0.0
-    V[1744 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c16(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1)
+    V[1760 + w] = f1[0]  # (scratch until the first trial step)
+    V[1776 + w] = f1[1]  # (scratch until the first trial step)
+    V[1792 + w] = f1[2]  # (scratch until the first trial step)
+    V[1808 + w] = f1[3]  # (scratch until the first trial step)
+    V[1824 + w] = f1[4]  # (scratch until the first trial step)
+    V[1840 + w] = f1[5]  # (scratch until the first trial step)
+    V[1856 + w] = f1[6]  # (scratch until the first trial step)
+    V[1872 + w] = f1[7]  # (scratch until the first trial step)
+    V[1888 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(110))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(0), np.int64(9), np.int64(0), np.int64(4), np.int64(104), np.int64(0), np.int64(0))
     S[w, S_UBAND] = _lane_band_energy_c16(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c16(V, w, peak)
     S[w, S_E0] = _lane_energy_c16(V, w, y)
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2123,64 +1476,6 @@ def _trial_step_c16(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1664 + w] = fe
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1680 + w] = fe
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1696 + w] = fe
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1712 + w] = fe
-    fe, cur = applied_force(t + h, fk, fa, fd, True, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1728 + w] = fe
-    V[1744 + w] = fe  # the last two stages are both at t + h
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c16(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[2048 + w] + -3.7324019615885042 * V[2192 + w] + 2.5548038301849423 * V[2336 + w] + -1.3744241142186024 * V[2480 + w] + 1.3824689317781436 * V[2624 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[2048 + w] + 10.068970589843675 * V[2192 + w] + -6.399112377351017 * V[2336 + w] + 3.272657752246729 * V[2480 + w] + -3.764937863556287 * V[2624 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[2048 + w] + -5.685526961588504 * V[2192 + w] + 3.5219323679207912 * V[2336 + w] + -1.7672812570757455 * V[2480 + w] + 2.382468931778144 * V[2624 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[2064 + w] + -3.7324019615885042 * V[2208 + w] + 2.5548038301849423 * V[2352 + w] + -1.3744241142186024 * V[2496 + w] + 1.3824689317781436 * V[2640 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[2064 + w] + 10.068970589843675 * V[2208 + w] + -6.399112377351017 * V[2352 + w] + 3.272657752246729 * V[2496 + w] + -3.764937863556287 * V[2640 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[2064 + w] + -5.685526961588504 * V[2208 + w] + 3.5219323679207912 * V[2352 + w] + -1.7672812570757455 * V[2496 + w] + 2.382468931778144 * V[2640 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[2080 + w] + -3.7324019615885042 * V[2224 + w] + 2.5548038301849423 * V[2368 + w] + -1.3744241142186024 * V[2512 + w] + 1.3824689317781436 * V[2656 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[2080 + w] + 10.068970589843675 * V[2224 + w] + -6.399112377351017 * V[2368 + w] + 3.272657752246729 * V[2512 + w] + -3.764937863556287 * V[2656 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[2080 + w] + -5.685526961588504 * V[2224 + w] + 3.5219323679207912 * V[2368 + w] + -1.7672812570757455 * V[2512 + w] + 2.382468931778144 * V[2656 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[2096 + w] + -3.7324019615885042 * V[2240 + w] + 2.5548038301849423 * V[2384 + w] + -1.3744241142186024 * V[2528 + w] + 1.3824689317781436 * V[2672 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[2096 + w] + 10.068970589843675 * V[2240 + w] + -6.399112377351017 * V[2384 + w] + 3.272657752246729 * V[2528 + w] + -3.764937863556287 * V[2672 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[2096 + w] + -5.685526961588504 * V[2240 + w] + 3.5219323679207912 * V[2384 + w] + -1.7672812570757455 * V[2528 + w] + 2.382468931778144 * V[2672 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[2112 + w] + -3.7324019615885042 * V[2256 + w] + 2.5548038301849423 * V[2400 + w] + -1.3744241142186024 * V[2544 + w] + 1.3824689317781436 * V[2688 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[2112 + w] + 10.068970589843675 * V[2256 + w] + -6.399112377351017 * V[2400 + w] + 3.272657752246729 * V[2544 + w] + -3.764937863556287 * V[2688 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[2112 + w] + -5.685526961588504 * V[2256 + w] + 3.5219323679207912 * V[2400 + w] + -1.7672812570757455 * V[2544 + w] + 2.382468931778144 * V[2688 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[2128 + w] + -3.7324019615885042 * V[2272 + w] + 2.5548038301849423 * V[2416 + w] + -1.3744241142186024 * V[2560 + w] + 1.3824689317781436 * V[2704 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[2128 + w] + 10.068970589843675 * V[2272 + w] + -6.399112377351017 * V[2416 + w] + 3.272657752246729 * V[2560 + w] + -3.764937863556287 * V[2704 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[2128 + w] + -5.685526961588504 * V[2272 + w] + 3.5219323679207912 * V[2416 + w] + -1.7672812570757455 * V[2560 + w] + 2.382468931778144 * V[2704 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[2144 + w] + -3.7324019615885042 * V[2288 + w] + 2.5548038301849423 * V[2432 + w] + -1.3744241142186024 * V[2576 + w] + 1.3824689317781436 * V[2720 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[2144 + w] + 10.068970589843675 * V[2288 + w] + -6.399112377351017 * V[2432 + w] + 3.272657752246729 * V[2576 + w] + -3.764937863556287 * V[2720 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[2144 + w] + -5.685526961588504 * V[2288 + w] + 3.5219323679207912 * V[2432 + w] + -1.7672812570757455 * V[2576 + w] + 2.382468931778144 * V[2720 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[2160 + w] + -3.7324019615885042 * V[2304 + w] + 2.5548038301849423 * V[2448 + w] + -1.3744241142186024 * V[2592 + w] + 1.3824689317781436 * V[2736 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[2160 + w] + 10.068970589843675 * V[2304 + w] + -6.399112377351017 * V[2448 + w] + 3.272657752246729 * V[2592 + w] + -3.764937863556287 * V[2736 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[2160 + w] + -5.685526961588504 * V[2304 + w] + 3.5219323679207912 * V[2448 + w] + -1.7672812570757455 * V[2592 + w] + 2.382468931778144 * V[2736 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[2176 + w] + -3.7324019615885042 * V[2320 + w] + 2.5548038301849423 * V[2464 + w] + -1.3744241142186024 * V[2608 + w] + 1.3824689317781436 * V[2752 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[2176 + w] + 10.068970589843675 * V[2320 + w] + -6.399112377351017 * V[2464 + w] + 3.272657752246729 * V[2608 + w] + -3.764937863556287 * V[2752 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[2176 + w] + -5.685526961588504 * V[2320 + w] + 3.5219323679207912 * V[2464 + w] + -1.7672812570757455 * V[2608 + w] + 2.382468931778144 * V[2752 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c16(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -2227,84 +1522,21 @@ def _certify_c16(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[2048 + w] + -3.7324019615885042 * V[2192 + w] + 2.5548038301849423 * V[2336 + w] + -1.3744241142186024 * V[2480 + w] + 1.3824689317781436 * V[2624 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[2048 + w] + 10.068970589843675 * V[2192 + w] + -6.399112377351017 * V[2336 + w] + 3.272657752246729 * V[2480 + w] + -3.764937863556287 * V[2624 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[2048 + w] + -5.685526961588504 * V[2192 + w] + 3.5219323679207912 * V[2336 + w] + -1.7672812570757455 * V[2480 + w] + 2.382468931778144 * V[2624 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[2064 + w] + -3.7324019615885042 * V[2208 + w] + 2.5548038301849423 * V[2352 + w] + -1.3744241142186024 * V[2496 + w] + 1.3824689317781436 * V[2640 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[2064 + w] + 10.068970589843675 * V[2208 + w] + -6.399112377351017 * V[2352 + w] + 3.272657752246729 * V[2496 + w] + -3.764937863556287 * V[2640 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[2064 + w] + -5.685526961588504 * V[2208 + w] + 3.5219323679207912 * V[2352 + w] + -1.7672812570757455 * V[2496 + w] + 2.382468931778144 * V[2640 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[2080 + w] + -3.7324019615885042 * V[2224 + w] + 2.5548038301849423 * V[2368 + w] + -1.3744241142186024 * V[2512 + w] + 1.3824689317781436 * V[2656 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[2080 + w] + 10.068970589843675 * V[2224 + w] + -6.399112377351017 * V[2368 + w] + 3.272657752246729 * V[2512 + w] + -3.764937863556287 * V[2656 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[2080 + w] + -5.685526961588504 * V[2224 + w] + 3.5219323679207912 * V[2368 + w] + -1.7672812570757455 * V[2512 + w] + 2.382468931778144 * V[2656 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[2096 + w] + -3.7324019615885042 * V[2240 + w] + 2.5548038301849423 * V[2384 + w] + -1.3744241142186024 * V[2528 + w] + 1.3824689317781436 * V[2672 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[2096 + w] + 10.068970589843675 * V[2240 + w] + -6.399112377351017 * V[2384 + w] + 3.272657752246729 * V[2528 + w] + -3.764937863556287 * V[2672 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[2096 + w] + -5.685526961588504 * V[2240 + w] + 3.5219323679207912 * V[2384 + w] + -1.7672812570757455 * V[2528 + w] + 2.382468931778144 * V[2672 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[2112 + w] + -3.7324019615885042 * V[2256 + w] + 2.5548038301849423 * V[2400 + w] + -1.3744241142186024 * V[2544 + w] + 1.3824689317781436 * V[2688 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[2112 + w] + 10.068970589843675 * V[2256 + w] + -6.399112377351017 * V[2400 + w] + 3.272657752246729 * V[2544 + w] + -3.764937863556287 * V[2688 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[2112 + w] + -5.685526961588504 * V[2256 + w] + 3.5219323679207912 * V[2400 + w] + -1.7672812570757455 * V[2544 + w] + 2.382468931778144 * V[2688 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[2128 + w] + -3.7324019615885042 * V[2272 + w] + 2.5548038301849423 * V[2416 + w] + -1.3744241142186024 * V[2560 + w] + 1.3824689317781436 * V[2704 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[2128 + w] + 10.068970589843675 * V[2272 + w] + -6.399112377351017 * V[2416 + w] + 3.272657752246729 * V[2560 + w] + -3.764937863556287 * V[2704 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[2128 + w] + -5.685526961588504 * V[2272 + w] + 3.5219323679207912 * V[2416 + w] + -1.7672812570757455 * V[2560 + w] + 2.382468931778144 * V[2704 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[2144 + w] + -3.7324019615885042 * V[2288 + w] + 2.5548038301849423 * V[2432 + w] + -1.3744241142186024 * V[2576 + w] + 1.3824689317781436 * V[2720 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[2144 + w] + 10.068970589843675 * V[2288 + w] + -6.399112377351017 * V[2432 + w] + 3.272657752246729 * V[2576 + w] + -3.764937863556287 * V[2720 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[2144 + w] + -5.685526961588504 * V[2288 + w] + 3.5219323679207912 * V[2432 + w] + -1.7672812570757455 * V[2576 + w] + 2.382468931778144 * V[2720 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[2160 + w] + -3.7324019615885042 * V[2304 + w] + 2.5548038301849423 * V[2448 + w] + -1.3744241142186024 * V[2592 + w] + 1.3824689317781436 * V[2736 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[2160 + w] + 10.068970589843675 * V[2304 + w] + -6.399112377351017 * V[2448 + w] + 3.272657752246729 * V[2592 + w] + -3.764937863556287 * V[2736 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[2160 + w] + -5.685526961588504 * V[2304 + w] + 3.5219323679207912 * V[2448 + w] + -1.7672812570757455 * V[2592 + w] + 2.382468931778144 * V[2736 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[2176 + w] + -3.7324019615885042 * V[2320 + w] + 2.5548038301849423 * V[2464 + w] + -1.3744241142186024 * V[2608 + w] + 1.3824689317781436 * V[2752 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[2176 + w] + 10.068970589843675 * V[2320 + w] + -6.399112377351017 * V[2464 + w] + 3.272657752246729 * V[2608 + w] + -3.764937863556287 * V[2752 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[2176 + w] + -5.685526961588504 * V[2320 + w] + 3.5219323679207912 * V[2464 + w] + -1.7672812570757455 * V[2608 + w] + 2.382468931778144 * V[2752 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c16(V, w, y) < u:
+    if _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c16(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(119), np.int64(181))
+        if _lane_energy_c16(V, w, (V[2896 + w], V[2912 + w], V[2928 + w], V[2944 + w], V[2960 + w], V[2976 + w], V[2992 + w], V[3008 + w], V[3024 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c16(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c16(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2330,13 +1562,13 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c16(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c16(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(104), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
@@ -2363,7 +1595,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
             y_w = V[64 + w]
             yn_w = V[1760 + w]
             q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
@@ -2529,7 +1761,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 145
+V_ROWS_c4b = 154
 
 
 @njit(cache=True, error_model="numpy")
@@ -2555,75 +1787,6 @@ def _lane_band_energy_c4b(V, w, b):
     p = (V[352 + w], V[368 + w], V[384 + w], V[400 + w], V[416 + w], V[432 + w], V[448 + w], V[464 + w], V[480 + w], V[496 + w], V[512 + w], V[528 + w], V[544 + w], V[560 + w], V[576 + w], V[592 + w], V[608 + w], V[624 + w])
     yb = (b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     return _band_energy(b, p, _entry_energy(yb, p, (V[640 + w], V[704 + w], V[768 + w], V[832 + w])) + _entry_energy(yb, p, (V[656 + w], V[720 + w], V[784 + w], V[848 + w])) + _entry_energy(yb, p, (V[672 + w], V[736 + w], V[800 + w], V[864 + w])) + _entry_energy(yb, p, (V[688 + w], V[752 + w], V[816 + w], V[880 + w])))
-
-
-@njit(cache=True, error_model="numpy")
-def _initial_step_c4b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c4b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
 
 
 @njit(cache=True, error_model="numpy")
@@ -2653,140 +1816,40 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(44 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(48 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(52 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c4b(V, w, t, y, fe, zb, vb)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c4b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c4b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[896 + w] = 0.0
-    V[2128 + w] = 0.0
-    V[2224 + w] = 0.0
-    V[912 + w] = 0.0
-    V[2144 + w] = 0.0
-    V[2240 + w] = 0.0
-    V[928 + w] = 0.0
-    V[2160 + w] = 0.0
-    V[2256 + w] = 0.0
-    V[944 + w] = 0.0
-    V[2176 + w] = 0.0
-    V[2272 + w] = 0.0
-    V[960 + w] = 0.0
-    V[2192 + w] = 0.0
-    V[2288 + w] = 0.0
-    V[976 + w] = 0.0
-    V[2208 + w] = 0.0
-    V[2304 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c4b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1, zb1, vb1)
+    V[992 + w] = f1[0]  # (scratch until the first trial step)
+    V[1008 + w] = f1[1]  # (scratch until the first trial step)
+    V[1024 + w] = f1[2]  # (scratch until the first trial step)
+    V[1040 + w] = f1[3]  # (scratch until the first trial step)
+    V[1056 + w] = f1[4]  # (scratch until the first trial step)
+    V[1072 + w] = f1[5]  # (scratch until the first trial step)
+    V[1088 + w] = f1[6]  # (scratch until the first trial step)
+    V[1104 + w] = f1[7]  # (scratch until the first trial step)
+    V[1120 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(62))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(9), np.int64(0), np.int64(4), np.int64(56), np.int64(133), np.int64(139))
     S[w, S_UBAND] = _lane_band_energy_c4b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c4b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c4b(V, w, peak)
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -2924,91 +1987,6 @@ def _trial_step_c4b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c4b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[896 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2128 + w] = zb
-    V[2224 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[912 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2144 + w] = zb
-    V[2240 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[928 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2160 + w] = zb
-    V[2256 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[944 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2176 + w] = zb
-    V[2272 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[960 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2192 + w] = zb
-    V[2288 + w] = vb
-    V[976 + w] = fe  # the last two stages are both at t + h
-    V[2208 + w] = zb
-    V[2304 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c4b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1280 + w] + -3.7324019615885042 * V[1424 + w] + 2.5548038301849423 * V[1568 + w] + -1.3744241142186024 * V[1712 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1280 + w] + 10.068970589843675 * V[1424 + w] + -6.399112377351017 * V[1568 + w] + 3.272657752246729 * V[1712 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1280 + w] + -5.685526961588504 * V[1424 + w] + 3.5219323679207912 * V[1568 + w] + -1.7672812570757455 * V[1712 + w] + 2.382468931778144 * V[1856 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1296 + w] + -3.7324019615885042 * V[1440 + w] + 2.5548038301849423 * V[1584 + w] + -1.3744241142186024 * V[1728 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1296 + w] + 10.068970589843675 * V[1440 + w] + -6.399112377351017 * V[1584 + w] + 3.272657752246729 * V[1728 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1296 + w] + -5.685526961588504 * V[1440 + w] + 3.5219323679207912 * V[1584 + w] + -1.7672812570757455 * V[1728 + w] + 2.382468931778144 * V[1872 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1312 + w] + -3.7324019615885042 * V[1456 + w] + 2.5548038301849423 * V[1600 + w] + -1.3744241142186024 * V[1744 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1312 + w] + 10.068970589843675 * V[1456 + w] + -6.399112377351017 * V[1600 + w] + 3.272657752246729 * V[1744 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1312 + w] + -5.685526961588504 * V[1456 + w] + 3.5219323679207912 * V[1600 + w] + -1.7672812570757455 * V[1744 + w] + 2.382468931778144 * V[1888 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1328 + w] + -3.7324019615885042 * V[1472 + w] + 2.5548038301849423 * V[1616 + w] + -1.3744241142186024 * V[1760 + w] + 1.3824689317781436 * V[1904 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1328 + w] + 10.068970589843675 * V[1472 + w] + -6.399112377351017 * V[1616 + w] + 3.272657752246729 * V[1760 + w] + -3.764937863556287 * V[1904 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1328 + w] + -5.685526961588504 * V[1472 + w] + 3.5219323679207912 * V[1616 + w] + -1.7672812570757455 * V[1760 + w] + 2.382468931778144 * V[1904 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1344 + w] + -3.7324019615885042 * V[1488 + w] + 2.5548038301849423 * V[1632 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1920 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1344 + w] + 10.068970589843675 * V[1488 + w] + -6.399112377351017 * V[1632 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1920 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1344 + w] + -5.685526961588504 * V[1488 + w] + 3.5219323679207912 * V[1632 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1920 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1360 + w] + -3.7324019615885042 * V[1504 + w] + 2.5548038301849423 * V[1648 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1936 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1360 + w] + 10.068970589843675 * V[1504 + w] + -6.399112377351017 * V[1648 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1936 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1360 + w] + -5.685526961588504 * V[1504 + w] + 3.5219323679207912 * V[1648 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1936 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1376 + w] + -3.7324019615885042 * V[1520 + w] + 2.5548038301849423 * V[1664 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1952 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1376 + w] + 10.068970589843675 * V[1520 + w] + -6.399112377351017 * V[1664 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1952 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1376 + w] + -5.685526961588504 * V[1520 + w] + 3.5219323679207912 * V[1664 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1952 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1392 + w] + -3.7324019615885042 * V[1536 + w] + 2.5548038301849423 * V[1680 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1968 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1392 + w] + 10.068970589843675 * V[1536 + w] + -6.399112377351017 * V[1680 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1968 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1392 + w] + -5.685526961588504 * V[1536 + w] + 3.5219323679207912 * V[1680 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1968 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1408 + w] + -3.7324019615885042 * V[1552 + w] + 2.5548038301849423 * V[1696 + w] + -1.3744241142186024 * V[1840 + w] + 1.3824689317781436 * V[1984 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1408 + w] + 10.068970589843675 * V[1552 + w] + -6.399112377351017 * V[1696 + w] + 3.272657752246729 * V[1840 + w] + -3.764937863556287 * V[1984 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1408 + w] + -5.685526961588504 * V[1552 + w] + 3.5219323679207912 * V[1696 + w] + -1.7672812570757455 * V[1840 + w] + 2.382468931778144 * V[1984 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c4b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -3085,84 +2063,21 @@ def _certify_c4b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1280 + w] + -3.7324019615885042 * V[1424 + w] + 2.5548038301849423 * V[1568 + w] + -1.3744241142186024 * V[1712 + w] + 1.3824689317781436 * V[1856 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1280 + w] + 10.068970589843675 * V[1424 + w] + -6.399112377351017 * V[1568 + w] + 3.272657752246729 * V[1712 + w] + -3.764937863556287 * V[1856 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1280 + w] + -5.685526961588504 * V[1424 + w] + 3.5219323679207912 * V[1568 + w] + -1.7672812570757455 * V[1712 + w] + 2.382468931778144 * V[1856 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1296 + w] + -3.7324019615885042 * V[1440 + w] + 2.5548038301849423 * V[1584 + w] + -1.3744241142186024 * V[1728 + w] + 1.3824689317781436 * V[1872 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1296 + w] + 10.068970589843675 * V[1440 + w] + -6.399112377351017 * V[1584 + w] + 3.272657752246729 * V[1728 + w] + -3.764937863556287 * V[1872 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1296 + w] + -5.685526961588504 * V[1440 + w] + 3.5219323679207912 * V[1584 + w] + -1.7672812570757455 * V[1728 + w] + 2.382468931778144 * V[1872 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1312 + w] + -3.7324019615885042 * V[1456 + w] + 2.5548038301849423 * V[1600 + w] + -1.3744241142186024 * V[1744 + w] + 1.3824689317781436 * V[1888 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1312 + w] + 10.068970589843675 * V[1456 + w] + -6.399112377351017 * V[1600 + w] + 3.272657752246729 * V[1744 + w] + -3.764937863556287 * V[1888 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1312 + w] + -5.685526961588504 * V[1456 + w] + 3.5219323679207912 * V[1600 + w] + -1.7672812570757455 * V[1744 + w] + 2.382468931778144 * V[1888 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1328 + w] + -3.7324019615885042 * V[1472 + w] + 2.5548038301849423 * V[1616 + w] + -1.3744241142186024 * V[1760 + w] + 1.3824689317781436 * V[1904 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1328 + w] + 10.068970589843675 * V[1472 + w] + -6.399112377351017 * V[1616 + w] + 3.272657752246729 * V[1760 + w] + -3.764937863556287 * V[1904 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1328 + w] + -5.685526961588504 * V[1472 + w] + 3.5219323679207912 * V[1616 + w] + -1.7672812570757455 * V[1760 + w] + 2.382468931778144 * V[1904 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1344 + w] + -3.7324019615885042 * V[1488 + w] + 2.5548038301849423 * V[1632 + w] + -1.3744241142186024 * V[1776 + w] + 1.3824689317781436 * V[1920 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1344 + w] + 10.068970589843675 * V[1488 + w] + -6.399112377351017 * V[1632 + w] + 3.272657752246729 * V[1776 + w] + -3.764937863556287 * V[1920 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1344 + w] + -5.685526961588504 * V[1488 + w] + 3.5219323679207912 * V[1632 + w] + -1.7672812570757455 * V[1776 + w] + 2.382468931778144 * V[1920 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1360 + w] + -3.7324019615885042 * V[1504 + w] + 2.5548038301849423 * V[1648 + w] + -1.3744241142186024 * V[1792 + w] + 1.3824689317781436 * V[1936 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1360 + w] + 10.068970589843675 * V[1504 + w] + -6.399112377351017 * V[1648 + w] + 3.272657752246729 * V[1792 + w] + -3.764937863556287 * V[1936 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1360 + w] + -5.685526961588504 * V[1504 + w] + 3.5219323679207912 * V[1648 + w] + -1.7672812570757455 * V[1792 + w] + 2.382468931778144 * V[1936 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1376 + w] + -3.7324019615885042 * V[1520 + w] + 2.5548038301849423 * V[1664 + w] + -1.3744241142186024 * V[1808 + w] + 1.3824689317781436 * V[1952 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1376 + w] + 10.068970589843675 * V[1520 + w] + -6.399112377351017 * V[1664 + w] + 3.272657752246729 * V[1808 + w] + -3.764937863556287 * V[1952 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1376 + w] + -5.685526961588504 * V[1520 + w] + 3.5219323679207912 * V[1664 + w] + -1.7672812570757455 * V[1808 + w] + 2.382468931778144 * V[1952 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1392 + w] + -3.7324019615885042 * V[1536 + w] + 2.5548038301849423 * V[1680 + w] + -1.3744241142186024 * V[1824 + w] + 1.3824689317781436 * V[1968 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1392 + w] + 10.068970589843675 * V[1536 + w] + -6.399112377351017 * V[1680 + w] + 3.272657752246729 * V[1824 + w] + -3.764937863556287 * V[1968 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1392 + w] + -5.685526961588504 * V[1536 + w] + 3.5219323679207912 * V[1680 + w] + -1.7672812570757455 * V[1824 + w] + 2.382468931778144 * V[1968 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1408 + w] + -3.7324019615885042 * V[1552 + w] + 2.5548038301849423 * V[1696 + w] + -1.3744241142186024 * V[1840 + w] + 1.3824689317781436 * V[1984 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1408 + w] + 10.068970589843675 * V[1552 + w] + -6.399112377351017 * V[1696 + w] + 3.272657752246729 * V[1840 + w] + -3.764937863556287 * V[1984 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1408 + w] + -5.685526961588504 * V[1552 + w] + 3.5219323679207912 * V[1696 + w] + -1.7672812570757455 * V[1840 + w] + 2.382468931778144 * V[1984 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c4b(V, w, y) < u:
+    if _lane_energy_c4b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c4b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(71), np.int64(145))
+        if _lane_energy_c4b(V, w, (V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c4b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c4b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3188,13 +2103,13 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c4b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c4b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c4b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(56), np.int64(133), np.int64(139))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
@@ -3221,7 +2136,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
             y_w = V[64 + w]
             yn_w = V[992 + w]
             q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
@@ -3308,7 +2223,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 161
+V_ROWS_c8b = 170
 
 
 @njit(cache=True, error_model="numpy")
@@ -3341,75 +2256,6 @@ def _lane_band_energy_c8b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c8b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c8b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[352 + w] = P[i, 0]
@@ -3436,140 +2282,40 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
         V[(48 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(56 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(64 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c8b(V, w, t, y, fe, zb, vb)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c8b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c8b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[1152 + w] = 0.0
-    V[2384 + w] = 0.0
-    V[2480 + w] = 0.0
-    V[1168 + w] = 0.0
-    V[2400 + w] = 0.0
-    V[2496 + w] = 0.0
-    V[1184 + w] = 0.0
-    V[2416 + w] = 0.0
-    V[2512 + w] = 0.0
-    V[1200 + w] = 0.0
-    V[2432 + w] = 0.0
-    V[2528 + w] = 0.0
-    V[1216 + w] = 0.0
-    V[2448 + w] = 0.0
-    V[2544 + w] = 0.0
-    V[1232 + w] = 0.0
-    V[2464 + w] = 0.0
-    V[2560 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c8b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1, zb1, vb1)
+    V[1248 + w] = f1[0]  # (scratch until the first trial step)
+    V[1264 + w] = f1[1]  # (scratch until the first trial step)
+    V[1280 + w] = f1[2]  # (scratch until the first trial step)
+    V[1296 + w] = f1[3]  # (scratch until the first trial step)
+    V[1312 + w] = f1[4]  # (scratch until the first trial step)
+    V[1328 + w] = f1[5]  # (scratch until the first trial step)
+    V[1344 + w] = f1[6]  # (scratch until the first trial step)
+    V[1360 + w] = f1[7]  # (scratch until the first trial step)
+    V[1376 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(78))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(9), np.int64(0), np.int64(4), np.int64(72), np.int64(149), np.int64(155))
     S[w, S_UBAND] = _lane_band_energy_c8b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c8b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c8b(V, w, peak)
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -3735,91 +2481,6 @@ def _trial_step_c8b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c8b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1152 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2384 + w] = zb
-    V[2480 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1168 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2400 + w] = zb
-    V[2496 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1184 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2416 + w] = zb
-    V[2512 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1200 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2432 + w] = zb
-    V[2528 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1216 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2448 + w] = zb
-    V[2544 + w] = vb
-    V[1232 + w] = fe  # the last two stages are both at t + h
-    V[2464 + w] = zb
-    V[2560 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c8b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1536 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1824 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2112 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1536 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1824 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2112 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1536 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1824 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2112 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1552 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1840 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2128 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1552 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1840 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2128 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1552 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1840 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2128 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1568 + w] + -3.7324019615885042 * V[1712 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2144 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1568 + w] + 10.068970589843675 * V[1712 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2144 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1568 + w] + -5.685526961588504 * V[1712 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2144 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1728 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[2016 + w] + 1.3824689317781436 * V[2160 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1728 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[2016 + w] + -3.764937863556287 * V[2160 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1728 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[2016 + w] + 2.382468931778144 * V[2160 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1744 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[2032 + w] + 1.3824689317781436 * V[2176 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1744 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[2032 + w] + -3.764937863556287 * V[2176 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1744 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[2032 + w] + 2.382468931778144 * V[2176 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1760 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[2048 + w] + 1.3824689317781436 * V[2192 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1760 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[2048 + w] + -3.764937863556287 * V[2192 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1760 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[2048 + w] + 2.382468931778144 * V[2192 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2064 + w] + 1.3824689317781436 * V[2208 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2064 + w] + -3.764937863556287 * V[2208 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2064 + w] + 2.382468931778144 * V[2208 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1648 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1936 + w] + -1.3744241142186024 * V[2080 + w] + 1.3824689317781436 * V[2224 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1648 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1936 + w] + 3.272657752246729 * V[2080 + w] + -3.764937863556287 * V[2224 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1648 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1936 + w] + -1.7672812570757455 * V[2080 + w] + 2.382468931778144 * V[2224 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1664 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1952 + w] + -1.3744241142186024 * V[2096 + w] + 1.3824689317781436 * V[2240 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1664 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1952 + w] + 3.272657752246729 * V[2096 + w] + -3.764937863556287 * V[2240 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1664 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1952 + w] + -1.7672812570757455 * V[2096 + w] + 2.382468931778144 * V[2240 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c8b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -3896,84 +2557,21 @@ def _certify_c8b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[1536 + w] + -3.7324019615885042 * V[1680 + w] + 2.5548038301849423 * V[1824 + w] + -1.3744241142186024 * V[1968 + w] + 1.3824689317781436 * V[2112 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[1536 + w] + 10.068970589843675 * V[1680 + w] + -6.399112377351017 * V[1824 + w] + 3.272657752246729 * V[1968 + w] + -3.764937863556287 * V[2112 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[1536 + w] + -5.685526961588504 * V[1680 + w] + 3.5219323679207912 * V[1824 + w] + -1.7672812570757455 * V[1968 + w] + 2.382468931778144 * V[2112 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[1552 + w] + -3.7324019615885042 * V[1696 + w] + 2.5548038301849423 * V[1840 + w] + -1.3744241142186024 * V[1984 + w] + 1.3824689317781436 * V[2128 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[1552 + w] + 10.068970589843675 * V[1696 + w] + -6.399112377351017 * V[1840 + w] + 3.272657752246729 * V[1984 + w] + -3.764937863556287 * V[2128 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[1552 + w] + -5.685526961588504 * V[1696 + w] + 3.5219323679207912 * V[1840 + w] + -1.7672812570757455 * V[1984 + w] + 2.382468931778144 * V[2128 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[1568 + w] + -3.7324019615885042 * V[1712 + w] + 2.5548038301849423 * V[1856 + w] + -1.3744241142186024 * V[2000 + w] + 1.3824689317781436 * V[2144 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[1568 + w] + 10.068970589843675 * V[1712 + w] + -6.399112377351017 * V[1856 + w] + 3.272657752246729 * V[2000 + w] + -3.764937863556287 * V[2144 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[1568 + w] + -5.685526961588504 * V[1712 + w] + 3.5219323679207912 * V[1856 + w] + -1.7672812570757455 * V[2000 + w] + 2.382468931778144 * V[2144 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[1584 + w] + -3.7324019615885042 * V[1728 + w] + 2.5548038301849423 * V[1872 + w] + -1.3744241142186024 * V[2016 + w] + 1.3824689317781436 * V[2160 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[1584 + w] + 10.068970589843675 * V[1728 + w] + -6.399112377351017 * V[1872 + w] + 3.272657752246729 * V[2016 + w] + -3.764937863556287 * V[2160 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[1584 + w] + -5.685526961588504 * V[1728 + w] + 3.5219323679207912 * V[1872 + w] + -1.7672812570757455 * V[2016 + w] + 2.382468931778144 * V[2160 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[1600 + w] + -3.7324019615885042 * V[1744 + w] + 2.5548038301849423 * V[1888 + w] + -1.3744241142186024 * V[2032 + w] + 1.3824689317781436 * V[2176 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[1600 + w] + 10.068970589843675 * V[1744 + w] + -6.399112377351017 * V[1888 + w] + 3.272657752246729 * V[2032 + w] + -3.764937863556287 * V[2176 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[1600 + w] + -5.685526961588504 * V[1744 + w] + 3.5219323679207912 * V[1888 + w] + -1.7672812570757455 * V[2032 + w] + 2.382468931778144 * V[2176 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[1616 + w] + -3.7324019615885042 * V[1760 + w] + 2.5548038301849423 * V[1904 + w] + -1.3744241142186024 * V[2048 + w] + 1.3824689317781436 * V[2192 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[1616 + w] + 10.068970589843675 * V[1760 + w] + -6.399112377351017 * V[1904 + w] + 3.272657752246729 * V[2048 + w] + -3.764937863556287 * V[2192 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[1616 + w] + -5.685526961588504 * V[1760 + w] + 3.5219323679207912 * V[1904 + w] + -1.7672812570757455 * V[2048 + w] + 2.382468931778144 * V[2192 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[1632 + w] + -3.7324019615885042 * V[1776 + w] + 2.5548038301849423 * V[1920 + w] + -1.3744241142186024 * V[2064 + w] + 1.3824689317781436 * V[2208 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[1632 + w] + 10.068970589843675 * V[1776 + w] + -6.399112377351017 * V[1920 + w] + 3.272657752246729 * V[2064 + w] + -3.764937863556287 * V[2208 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[1632 + w] + -5.685526961588504 * V[1776 + w] + 3.5219323679207912 * V[1920 + w] + -1.7672812570757455 * V[2064 + w] + 2.382468931778144 * V[2208 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[1648 + w] + -3.7324019615885042 * V[1792 + w] + 2.5548038301849423 * V[1936 + w] + -1.3744241142186024 * V[2080 + w] + 1.3824689317781436 * V[2224 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[1648 + w] + 10.068970589843675 * V[1792 + w] + -6.399112377351017 * V[1936 + w] + 3.272657752246729 * V[2080 + w] + -3.764937863556287 * V[2224 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[1648 + w] + -5.685526961588504 * V[1792 + w] + 3.5219323679207912 * V[1936 + w] + -1.7672812570757455 * V[2080 + w] + 2.382468931778144 * V[2224 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[1664 + w] + -3.7324019615885042 * V[1808 + w] + 2.5548038301849423 * V[1952 + w] + -1.3744241142186024 * V[2096 + w] + 1.3824689317781436 * V[2240 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[1664 + w] + 10.068970589843675 * V[1808 + w] + -6.399112377351017 * V[1952 + w] + 3.272657752246729 * V[2096 + w] + -3.764937863556287 * V[2240 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[1664 + w] + -5.685526961588504 * V[1808 + w] + 3.5219323679207912 * V[1952 + w] + -1.7672812570757455 * V[2096 + w] + 2.382468931778144 * V[2240 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c8b(V, w, y) < u:
+    if _lane_energy_c8b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c8b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(87), np.int64(161))
+        if _lane_energy_c8b(V, w, (V[2576 + w], V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w], V[2656 + w], V[2672 + w], V[2688 + w], V[2704 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c8b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c8b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3999,13 +2597,13 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c8b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c8b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c8b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(72), np.int64(149), np.int64(155))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
@@ -4032,7 +2630,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
             y_w = V[64 + w]
             yn_w = V[1248 + w]
             q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
@@ -4119,7 +2717,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 193
+V_ROWS_c16b = 202
 
 
 @njit(cache=True, error_model="numpy")
@@ -4160,75 +2758,6 @@ def _lane_band_energy_c16b(V, w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step_c16b(V, w, t, y, f0, t_end, fk, fa, fd, on, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn):
-    """Starting step size, Hairer-Norsett-Wanner II.4 (as scipy.integrate)."""
-    d0 = 0.0
-    d1 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d0 += (y[0] / sc) ** 2
-    d1 += (f0[0] / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d0 += (y[1] / sc) ** 2
-    d1 += (f0[1] / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d0 += (y[2] / sc) ** 2
-    d1 += (f0[2] / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d0 += (y[3] / sc) ** 2
-    d1 += (f0[3] / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d0 += (y[4] / sc) ** 2
-    d1 += (f0[4] / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d0 += (y[5] / sc) ** 2
-    d1 += (f0[5] / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d0 += (y[6] / sc) ** 2
-    d1 += (f0[6] / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d0 += (y[7] / sc) ** 2
-    d1 += (f0[7] / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d0 += (y[8] / sc) ** 2
-    d1 += (f0[8] / sc) ** 2
-    d0 = math.sqrt(d0 / 9)
-    d1 = math.sqrt(d1 / 9)
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    fe1 = applied_force(t + h0, fk, fa, fd, on, fp0, fp1, fp2, FT, FV, frow, fn, 0)[0]
-    zb1, vb1, _ = base_motion(t + h0, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f1 = _lane_rhs_c16b(V, w, t + h0, (y[0] + h0 * f0[0], y[1] + h0 * f0[1], y[2] + h0 * f0[2], y[3] + h0 * f0[3], y[4] + h0 * f0[4], y[5] + h0 * f0[5], y[6] + h0 * f0[6], y[7] + h0 * f0[7], y[8] + h0 * f0[8]), fe1, zb1, vb1)
-    d2 = 0.0
-    sc = atol + abs(y[0]) * rtol
-    d2 += ((f1[0] - f0[0]) / sc) ** 2
-    sc = atol + abs(y[1]) * rtol
-    d2 += ((f1[1] - f0[1]) / sc) ** 2
-    sc = atol + abs(y[2]) * rtol
-    d2 += ((f1[2] - f0[2]) / sc) ** 2
-    sc = atol + abs(y[3]) * rtol
-    d2 += ((f1[3] - f0[3]) / sc) ** 2
-    sc = atol + abs(y[4]) * rtol
-    d2 += ((f1[4] - f0[4]) / sc) ** 2
-    sc = atol + abs(y[5]) * rtol
-    d2 += ((f1[5] - f0[5]) / sc) ** 2
-    sc = atol + abs(y[6]) * rtol
-    d2 += ((f1[6] - f0[6]) / sc) ** 2
-    sc = atol + abs(y[7]) * rtol
-    d2 += ((f1[7] - f0[7]) / sc) ** 2
-    sc = atol + abs(y[8]) * rtol
-    d2 += ((f1[8] - f0[8]) / sc) ** 2
-    d2 = math.sqrt(d2 / 9) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / ORDER)
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
     V[352 + w] = P[i, 0]
@@ -4255,140 +2784,40 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
         V[(56 + c) * 16 + w] = TAB[i, 1 * n_tab + c] if c < n_tab else 0.0
         V[(72 + c) * 16 + w] = TAB[i, 2 * n_tab + c] if c < n_tab else 0.0
         V[(88 + c) * 16 + w] = TAB[i, 3 * n_tab + c] if c < n_tab else 0.0
-    y = (Y0[i, 0], Y0[i, 1], Y0[i, 2], Y0[i, 3], Y0[i, 4], Y0[i, 5], Y0[i, 6], Y0[i, 7], Y0[i, 8])
-    fk = FK[i]
-    fa = FA[i]
-    fd = FD[i]
-    fp0 = FP[i, 0]
-    fp1 = FP[i, 1]
-    fp2 = FP[i, 2]
-    frow = FI[i]
-    fn = FN[frow]
-    hmax = HMAX[i]
-    tmax = TMAX[i]
+    fe, zb, vb = load_begin(w, i, V, S, I, Y0, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, MAXS, BMODE, BAND, ZC, ZF, np.int64(1), np.int64(9), np.int64(4))
+    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
+    t = 0.0
+    f = _lane_rhs_c16b(V, w, t, y, fe, zb, vb)
+    V[208 + w] = f[0]
+    V[224 + w] = f[1]
+    V[240 + w] = f[2]
+    V[256 + w] = f[3]
+    V[272 + w] = f[4]
+    V[288 + w] = f[5]
+    V[304 + w] = f[6]
+    V[320 + w] = f[7]
+    V[336 + w] = f[8]
     rtol = RTOL[i]
     atol = ATOL[i]
-    bval = BAND[i]
-    fend = fd if fk != FORCE_NONE else 0.0
-    zk = ZC[i, 0]
-    zrow = ZC[i, 1]
-    zn = FN[zrow]
-    za = ZF[i, 0]
-    zp0 = ZF[i, 2]
-    zp1 = ZF[i, 3]
-    ff = fend
-    fb = ZF[i, 1] if zk != FORCE_NONE else 0.0
-    flast = max(ff, fb)
-    fend = min(ff, fb) if ff > 0.0 and fb > 0.0 else flast
-    fon = ff > 0.0
-    bon = fb > 0.0
-    on = flast > 0.0
-    t = 0.0
-    fe, cur = applied_force(t, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, 0)
-    zb, vb, zcur = base_motion(t, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, 0)
-    f = _lane_rhs_c16b(V, w, t, y, fe, zb, vb)
-    t_target = min(fend, tmax) if on else tmax
-    h = _initial_step_c16b(V, w, t, y, f, t_target, fk, fa, fd, fon, rtol, atol, fp0, fp1, fp2, FT, FV, frow, fn, zk, za, bon, zp0, zp1, zrow, zn)
-    peak = abs(y[0])
-    band = bval if BMODE[i] == BAND_ABSOLUTE else bval * peak
-    iev = 0
-    if sample:
-        while iev < TEV.shape[0] and TEV[iev] <= 0.0:
-            YEV[i, iev, 0] = y[0]
-            YEV[i, iev, 1] = y[1]
-            YEV[i, iev, 2] = y[2]
-            YEV[i, iev, 3] = y[3]
-            YEV[i, iev, 4] = y[4]
-            YEV[i, iev, 5] = y[5]
-            YEV[i, iev, 6] = y[6]
-            YEV[i, iev, 7] = y[7]
-            YEV[i, iev, 8] = y[8]
-            iev += 1
-    h, hit, status = prepare(t, h, 0, 0, MAXS[i], on, fend, tmax, hmax)
-    V[0 + w] = t
-    V[16 + w] = h
-    V[32 + w] = rtol
-    V[48 + w] = atol
-    V[64 + w] = y[0]
-    V[208 + w] = f[0]
-    V[80 + w] = y[1]
-    V[224 + w] = f[1]
-    V[96 + w] = y[2]
-    V[240 + w] = f[2]
-    V[112 + w] = y[3]
-    V[256 + w] = f[3]
-    V[128 + w] = y[4]
-    V[272 + w] = f[4]
-    V[144 + w] = y[5]
-    V[288 + w] = f[5]
-    V[160 + w] = y[6]
-    V[304 + w] = f[6]
-    V[176 + w] = y[7]
-    V[320 + w] = f[7]
-    V[192 + w] = y[8]
-    V[336 + w] = f[8]
-    V[1664 + w] = 0.0
-    V[2896 + w] = 0.0
-    V[2992 + w] = 0.0
-    V[1680 + w] = 0.0
-    V[2912 + w] = 0.0
-    V[3008 + w] = 0.0
-    V[1696 + w] = 0.0
-    V[2928 + w] = 0.0
-    V[3024 + w] = 0.0
-    V[1712 + w] = 0.0
-    V[2944 + w] = 0.0
-    V[3040 + w] = 0.0
-    V[1728 + w] = 0.0
-    V[2960 + w] = 0.0
-    V[3056 + w] = 0.0
-    V[1744 + w] = 0.0
-    V[2976 + w] = 0.0
-    V[3072 + w] = 0.0
-    S[w, S_FEND] = fend
-    S[w, S_FA] = fa
-    S[w, S_FD] = fd
-    S[w, S_TMAX] = tmax
-    S[w, S_FP0] = fp0
-    S[w, S_FP1] = fp1
-    S[w, S_FP2] = fp2
-    S[w, S_HMAX] = hmax
-    S[w, S_BVAL] = bval
-    S[w, S_PEAK] = peak
-    S[w, S_TPEAK] = 0.0
-    S[w, S_BAND] = band
+    h0, d1, fe1, zb1, vb1 = initial_h0(w, V, S, I, FT, FV, rtol, atol, np.int64(9), np.int64(4), np.int64(13))
+    f1 = _lane_rhs_c16b(V, w, t + h0, (y[0] + h0 * f[0], y[1] + h0 * f[1], y[2] + h0 * f[2], y[3] + h0 * f[3], y[4] + h0 * f[4], y[5] + h0 * f[5], y[6] + h0 * f[6], y[7] + h0 * f[7], y[8] + h0 * f[8]), fe1, zb1, vb1)
+    V[1760 + w] = f1[0]  # (scratch until the first trial step)
+    V[1776 + w] = f1[1]  # (scratch until the first trial step)
+    V[1792 + w] = f1[2]  # (scratch until the first trial step)
+    V[1808 + w] = f1[3]  # (scratch until the first trial step)
+    V[1824 + w] = f1[4]  # (scratch until the first trial step)
+    V[1840 + w] = f1[5]  # (scratch until the first trial step)
+    V[1856 + w] = f1[6]  # (scratch until the first trial step)
+    V[1872 + w] = f1[7]  # (scratch until the first trial step)
+    V[1888 + w] = f1[8]  # (scratch until the first trial step)
+    h = initial_h(w, V, S, I, h0, d1, rtol, atol, np.int64(9), np.int64(4), np.int64(13), np.int64(110))
+    band, peak = load_end(w, sample, V, S, I, TEV, YEV, h, rtol, atol, np.int64(1), np.int64(9), np.int64(0), np.int64(4), np.int64(104), np.int64(181), np.int64(187))
     S[w, S_UBAND] = _lane_band_energy_c16b(V, w, band)
-    S[w, S_UPEAK] = _lane_band_energy_c16b(V, w, peak) if BMODE[i] == BAND_ABSOLUTE and peak < band else np.inf
-    S[w, S_RH] = 0.0
-    S[w, S_TCERT] = np.nan
+    if I[w, I_BMODE] == BAND_ABSOLUTE and peak < band:
+        # an absolute band above the initial peak: the early stop also waits until
+        # the energy is below the peak's band energy (S_UPEAK; else inf)
+        S[w, S_UPEAK] = _lane_band_energy_c16b(V, w, peak)
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
-    S[w, S_FF] = ff
-    S[w, S_FB] = fb
-    S[w, S_FLAST] = flast
-    S[w, S_ZA] = za
-    S[w, S_ZP0] = zp0
-    S[w, S_ZP1] = zp1
-    I[w, I_ZK] = zk
-    I[w, I_ZROW] = zrow
-    I[w, I_ZN] = zn
-    I[w, I_ZCUR] = zcur
-    I[w, I_ROW] = i
-    I[w, I_FK] = fk
-    I[w, I_MAXS] = MAXS[i]
-    I[w, I_BMODE] = BMODE[i]
-    I[w, I_NST] = 0
-    I[w, I_NREJ] = 0
-    I[w, I_NFEV] = 2
-    I[w, I_REJLAST] = 0
-    I[w, I_IEV] = iev
-    I[w, I_STATUS] = status
-    I[w, I_ON] = 1 if on else 0
-    I[w, I_HIT] = 1 if hit else 0
-    I[w, I_OUTSIDE] = 1 if abs(y[0]) > band else 0
-    I[w, I_LIVE] = 1 if sample else 0
-    I[w, I_FROW] = frow
-    I[w, I_FN] = fn
-    I[w, I_FCUR] = cur
 
 
 @njit(cache=True, error_model="numpy")
@@ -4610,91 +3039,6 @@ def _trial_step_c16b(V, nw):
 
 
 @njit(cache=True, error_model="numpy")
-def _stage_forces_c16b(w, V, S, I, FT, FV):
-    """The applied force at the trial step's six stage times (lane ``w``, load on)."""
-    t = V[0 + w]
-    h = V[16 + w]
-    fk = I[w, I_FK]
-    fa = S[w, S_FA]
-    fd = S[w, S_FD]
-    fp0 = S[w, S_FP0]
-    fp1 = S[w, S_FP1]
-    fp2 = S[w, S_FP2]
-    frow = I[w, I_FROW]
-    fn = I[w, I_FN]
-    cur = I[w, I_FCUR]
-    fon = t < S[w, S_FF]
-    bon = t < S[w, S_FB]
-    zk = I[w, I_ZK]
-    za = S[w, S_ZA]
-    zp0 = S[w, S_ZP0]
-    zp1 = S[w, S_ZP1]
-    zrow = I[w, I_ZROW]
-    zn = I[w, I_ZN]
-    zcur = I[w, I_ZCUR]
-    fe, cur = applied_force(t + C2 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1664 + w] = fe
-    zb, vb, zcur = base_motion(t + C2 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2896 + w] = zb
-    V[2992 + w] = vb
-    fe, cur = applied_force(t + C3 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1680 + w] = fe
-    zb, vb, zcur = base_motion(t + C3 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2912 + w] = zb
-    V[3008 + w] = vb
-    fe, cur = applied_force(t + C4 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1696 + w] = fe
-    zb, vb, zcur = base_motion(t + C4 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2928 + w] = zb
-    V[3024 + w] = vb
-    fe, cur = applied_force(t + C5 * h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1712 + w] = fe
-    zb, vb, zcur = base_motion(t + C5 * h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2944 + w] = zb
-    V[3040 + w] = vb
-    fe, cur = applied_force(t + h, fk, fa, fd, fon, fp0, fp1, fp2, FT, FV, frow, fn, cur)
-    V[1728 + w] = fe
-    zb, vb, zcur = base_motion(t + h, zk, za, bon, zp0, zp1, FT, FV, zrow, zn, zcur)
-    V[2960 + w] = zb
-    V[3056 + w] = vb
-    V[1744 + w] = fe  # the last two stages are both at t + h
-    V[2976 + w] = zb
-    V[3072 + w] = vb
-    I[w, I_ZCUR] = zcur
-    I[w, I_FCUR] = cur
-
-
-@njit(cache=True, error_model="numpy")
-def _sample_c16b(w, V, I, t, h, t_new, TEV, YEV):
-    """Lane ``w``'s sampled trajectory at the sample times in (t, t_new]."""
-    i = I[w, I_ROW]
-    iev = I[w, I_IEV]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[2048 + w] + -3.7324019615885042 * V[2192 + w] + 2.5548038301849423 * V[2336 + w] + -1.3744241142186024 * V[2480 + w] + 1.3824689317781436 * V[2624 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[2048 + w] + 10.068970589843675 * V[2192 + w] + -6.399112377351017 * V[2336 + w] + 3.272657752246729 * V[2480 + w] + -3.764937863556287 * V[2624 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[2048 + w] + -5.685526961588504 * V[2192 + w] + 3.5219323679207912 * V[2336 + w] + -1.7672812570757455 * V[2480 + w] + 2.382468931778144 * V[2624 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[2064 + w] + -3.7324019615885042 * V[2208 + w] + 2.5548038301849423 * V[2352 + w] + -1.3744241142186024 * V[2496 + w] + 1.3824689317781436 * V[2640 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[2064 + w] + 10.068970589843675 * V[2208 + w] + -6.399112377351017 * V[2352 + w] + 3.272657752246729 * V[2496 + w] + -3.764937863556287 * V[2640 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[2064 + w] + -5.685526961588504 * V[2208 + w] + 3.5219323679207912 * V[2352 + w] + -1.7672812570757455 * V[2496 + w] + 2.382468931778144 * V[2640 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[2080 + w] + -3.7324019615885042 * V[2224 + w] + 2.5548038301849423 * V[2368 + w] + -1.3744241142186024 * V[2512 + w] + 1.3824689317781436 * V[2656 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[2080 + w] + 10.068970589843675 * V[2224 + w] + -6.399112377351017 * V[2368 + w] + 3.272657752246729 * V[2512 + w] + -3.764937863556287 * V[2656 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[2080 + w] + -5.685526961588504 * V[2224 + w] + 3.5219323679207912 * V[2368 + w] + -1.7672812570757455 * V[2512 + w] + 2.382468931778144 * V[2656 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[2096 + w] + -3.7324019615885042 * V[2240 + w] + 2.5548038301849423 * V[2384 + w] + -1.3744241142186024 * V[2528 + w] + 1.3824689317781436 * V[2672 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[2096 + w] + 10.068970589843675 * V[2240 + w] + -6.399112377351017 * V[2384 + w] + 3.272657752246729 * V[2528 + w] + -3.764937863556287 * V[2672 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[2096 + w] + -5.685526961588504 * V[2240 + w] + 3.5219323679207912 * V[2384 + w] + -1.7672812570757455 * V[2528 + w] + 2.382468931778144 * V[2672 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[2112 + w] + -3.7324019615885042 * V[2256 + w] + 2.5548038301849423 * V[2400 + w] + -1.3744241142186024 * V[2544 + w] + 1.3824689317781436 * V[2688 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[2112 + w] + 10.068970589843675 * V[2256 + w] + -6.399112377351017 * V[2400 + w] + 3.272657752246729 * V[2544 + w] + -3.764937863556287 * V[2688 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[2112 + w] + -5.685526961588504 * V[2256 + w] + 3.5219323679207912 * V[2400 + w] + -1.7672812570757455 * V[2544 + w] + 2.382468931778144 * V[2688 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[2128 + w] + -3.7324019615885042 * V[2272 + w] + 2.5548038301849423 * V[2416 + w] + -1.3744241142186024 * V[2560 + w] + 1.3824689317781436 * V[2704 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[2128 + w] + 10.068970589843675 * V[2272 + w] + -6.399112377351017 * V[2416 + w] + 3.272657752246729 * V[2560 + w] + -3.764937863556287 * V[2704 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[2128 + w] + -5.685526961588504 * V[2272 + w] + 3.5219323679207912 * V[2416 + w] + -1.7672812570757455 * V[2560 + w] + 2.382468931778144 * V[2704 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[2144 + w] + -3.7324019615885042 * V[2288 + w] + 2.5548038301849423 * V[2432 + w] + -1.3744241142186024 * V[2576 + w] + 1.3824689317781436 * V[2720 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[2144 + w] + 10.068970589843675 * V[2288 + w] + -6.399112377351017 * V[2432 + w] + 3.272657752246729 * V[2576 + w] + -3.764937863556287 * V[2720 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[2144 + w] + -5.685526961588504 * V[2288 + w] + 3.5219323679207912 * V[2432 + w] + -1.7672812570757455 * V[2576 + w] + 2.382468931778144 * V[2720 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[2160 + w] + -3.7324019615885042 * V[2304 + w] + 2.5548038301849423 * V[2448 + w] + -1.3744241142186024 * V[2592 + w] + 1.3824689317781436 * V[2736 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[2160 + w] + 10.068970589843675 * V[2304 + w] + -6.399112377351017 * V[2448 + w] + 3.272657752246729 * V[2592 + w] + -3.764937863556287 * V[2736 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[2160 + w] + -5.685526961588504 * V[2304 + w] + 3.5219323679207912 * V[2448 + w] + -1.7672812570757455 * V[2592 + w] + 2.382468931778144 * V[2736 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[2176 + w] + -3.7324019615885042 * V[2320 + w] + 2.5548038301849423 * V[2464 + w] + -1.3744241142186024 * V[2608 + w] + 1.3824689317781436 * V[2752 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[2176 + w] + 10.068970589843675 * V[2320 + w] + -6.399112377351017 * V[2464 + w] + 3.272657752246729 * V[2608 + w] + -3.764937863556287 * V[2752 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[2176 + w] + -5.685526961588504 * V[2320 + w] + 3.5219323679207912 * V[2464 + w] + -1.7672812570757455 * V[2608 + w] + 2.382468931778144 * V[2752 + w])
-    while iev < TEV.shape[0] and TEV[iev] <= t_new:
-        x = (TEV[iev] - t) / h
-        YEV[i, iev, 0] = dense_value(y[0], q0, h, x)
-        YEV[i, iev, 1] = dense_value(y[1], q1, h, x)
-        YEV[i, iev, 2] = dense_value(y[2], q2, h, x)
-        YEV[i, iev, 3] = dense_value(y[3], q3, h, x)
-        YEV[i, iev, 4] = dense_value(y[4], q4, h, x)
-        YEV[i, iev, 5] = dense_value(y[5], q5, h, x)
-        YEV[i, iev, 6] = dense_value(y[6], q6, h, x)
-        YEV[i, iev, 7] = dense_value(y[7], q7, h, x)
-        YEV[i, iev, 8] = dense_value(y[8], q8, h, x)
-        iev += 1
-    I[w, I_IEV] = iev
-
-
-@njit(cache=True, error_model="numpy")
 def _new_peak_c16b(w, V, S, I, mx, t_peak):
     """Lane ``w``'s running peak grew to ``mx`` (m) at ``t_peak`` (s): a relative
     band grows with it, and so does the energy that certifies it."""
@@ -4771,84 +3115,21 @@ def _certify_c16b(w, V, S, t, h):
     """Lane ``w``'s energy fell below the band energy during its step [t, t + h]:
     the time where it crosses it, on the dense output (bisection), is the certified
     settling time (from then on |watched| cannot leave the band)."""
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    q0 = (1.0 * V[208 + w], -2.8535800653862835 * V[208 + w] + 4.023133379230305 * V[2048 + w] + -3.7324019615885042 * V[2192 + w] + 2.5548038301849423 * V[2336 + w] + -1.3744241142186024 * V[2480 + w] + 1.3824689317781436 * V[2624 + w], 3.0717434641059005 * V[208 + w] + -6.249321565289 * V[2048 + w] + 10.068970589843675 * V[2192 + w] + -6.399112377351017 * V[2336 + w] + 3.272657752246729 * V[2480 + w] + -3.764937863556287 * V[2624 + w], -1.1270175653862835 * V[208 + w] + 2.675424484351598 * V[2048 + w] + -5.685526961588504 * V[2192 + w] + 3.5219323679207912 * V[2336 + w] + -1.7672812570757455 * V[2480 + w] + 2.382468931778144 * V[2624 + w])
-    q1 = (1.0 * V[224 + w], -2.8535800653862835 * V[224 + w] + 4.023133379230305 * V[2064 + w] + -3.7324019615885042 * V[2208 + w] + 2.5548038301849423 * V[2352 + w] + -1.3744241142186024 * V[2496 + w] + 1.3824689317781436 * V[2640 + w], 3.0717434641059005 * V[224 + w] + -6.249321565289 * V[2064 + w] + 10.068970589843675 * V[2208 + w] + -6.399112377351017 * V[2352 + w] + 3.272657752246729 * V[2496 + w] + -3.764937863556287 * V[2640 + w], -1.1270175653862835 * V[224 + w] + 2.675424484351598 * V[2064 + w] + -5.685526961588504 * V[2208 + w] + 3.5219323679207912 * V[2352 + w] + -1.7672812570757455 * V[2496 + w] + 2.382468931778144 * V[2640 + w])
-    q2 = (1.0 * V[240 + w], -2.8535800653862835 * V[240 + w] + 4.023133379230305 * V[2080 + w] + -3.7324019615885042 * V[2224 + w] + 2.5548038301849423 * V[2368 + w] + -1.3744241142186024 * V[2512 + w] + 1.3824689317781436 * V[2656 + w], 3.0717434641059005 * V[240 + w] + -6.249321565289 * V[2080 + w] + 10.068970589843675 * V[2224 + w] + -6.399112377351017 * V[2368 + w] + 3.272657752246729 * V[2512 + w] + -3.764937863556287 * V[2656 + w], -1.1270175653862835 * V[240 + w] + 2.675424484351598 * V[2080 + w] + -5.685526961588504 * V[2224 + w] + 3.5219323679207912 * V[2368 + w] + -1.7672812570757455 * V[2512 + w] + 2.382468931778144 * V[2656 + w])
-    q3 = (1.0 * V[256 + w], -2.8535800653862835 * V[256 + w] + 4.023133379230305 * V[2096 + w] + -3.7324019615885042 * V[2240 + w] + 2.5548038301849423 * V[2384 + w] + -1.3744241142186024 * V[2528 + w] + 1.3824689317781436 * V[2672 + w], 3.0717434641059005 * V[256 + w] + -6.249321565289 * V[2096 + w] + 10.068970589843675 * V[2240 + w] + -6.399112377351017 * V[2384 + w] + 3.272657752246729 * V[2528 + w] + -3.764937863556287 * V[2672 + w], -1.1270175653862835 * V[256 + w] + 2.675424484351598 * V[2096 + w] + -5.685526961588504 * V[2240 + w] + 3.5219323679207912 * V[2384 + w] + -1.7672812570757455 * V[2528 + w] + 2.382468931778144 * V[2672 + w])
-    q4 = (1.0 * V[272 + w], -2.8535800653862835 * V[272 + w] + 4.023133379230305 * V[2112 + w] + -3.7324019615885042 * V[2256 + w] + 2.5548038301849423 * V[2400 + w] + -1.3744241142186024 * V[2544 + w] + 1.3824689317781436 * V[2688 + w], 3.0717434641059005 * V[272 + w] + -6.249321565289 * V[2112 + w] + 10.068970589843675 * V[2256 + w] + -6.399112377351017 * V[2400 + w] + 3.272657752246729 * V[2544 + w] + -3.764937863556287 * V[2688 + w], -1.1270175653862835 * V[272 + w] + 2.675424484351598 * V[2112 + w] + -5.685526961588504 * V[2256 + w] + 3.5219323679207912 * V[2400 + w] + -1.7672812570757455 * V[2544 + w] + 2.382468931778144 * V[2688 + w])
-    q5 = (1.0 * V[288 + w], -2.8535800653862835 * V[288 + w] + 4.023133379230305 * V[2128 + w] + -3.7324019615885042 * V[2272 + w] + 2.5548038301849423 * V[2416 + w] + -1.3744241142186024 * V[2560 + w] + 1.3824689317781436 * V[2704 + w], 3.0717434641059005 * V[288 + w] + -6.249321565289 * V[2128 + w] + 10.068970589843675 * V[2272 + w] + -6.399112377351017 * V[2416 + w] + 3.272657752246729 * V[2560 + w] + -3.764937863556287 * V[2704 + w], -1.1270175653862835 * V[288 + w] + 2.675424484351598 * V[2128 + w] + -5.685526961588504 * V[2272 + w] + 3.5219323679207912 * V[2416 + w] + -1.7672812570757455 * V[2560 + w] + 2.382468931778144 * V[2704 + w])
-    q6 = (1.0 * V[304 + w], -2.8535800653862835 * V[304 + w] + 4.023133379230305 * V[2144 + w] + -3.7324019615885042 * V[2288 + w] + 2.5548038301849423 * V[2432 + w] + -1.3744241142186024 * V[2576 + w] + 1.3824689317781436 * V[2720 + w], 3.0717434641059005 * V[304 + w] + -6.249321565289 * V[2144 + w] + 10.068970589843675 * V[2288 + w] + -6.399112377351017 * V[2432 + w] + 3.272657752246729 * V[2576 + w] + -3.764937863556287 * V[2720 + w], -1.1270175653862835 * V[304 + w] + 2.675424484351598 * V[2144 + w] + -5.685526961588504 * V[2288 + w] + 3.5219323679207912 * V[2432 + w] + -1.7672812570757455 * V[2576 + w] + 2.382468931778144 * V[2720 + w])
-    q7 = (1.0 * V[320 + w], -2.8535800653862835 * V[320 + w] + 4.023133379230305 * V[2160 + w] + -3.7324019615885042 * V[2304 + w] + 2.5548038301849423 * V[2448 + w] + -1.3744241142186024 * V[2592 + w] + 1.3824689317781436 * V[2736 + w], 3.0717434641059005 * V[320 + w] + -6.249321565289 * V[2160 + w] + 10.068970589843675 * V[2304 + w] + -6.399112377351017 * V[2448 + w] + 3.272657752246729 * V[2592 + w] + -3.764937863556287 * V[2736 + w], -1.1270175653862835 * V[320 + w] + 2.675424484351598 * V[2160 + w] + -5.685526961588504 * V[2304 + w] + 3.5219323679207912 * V[2448 + w] + -1.7672812570757455 * V[2592 + w] + 2.382468931778144 * V[2736 + w])
-    q8 = (1.0 * V[336 + w], -2.8535800653862835 * V[336 + w] + 4.023133379230305 * V[2176 + w] + -3.7324019615885042 * V[2320 + w] + 2.5548038301849423 * V[2464 + w] + -1.3744241142186024 * V[2608 + w] + 1.3824689317781436 * V[2752 + w], 3.0717434641059005 * V[336 + w] + -6.249321565289 * V[2176 + w] + 10.068970589843675 * V[2320 + w] + -6.399112377351017 * V[2464 + w] + 3.272657752246729 * V[2608 + w] + -3.764937863556287 * V[2752 + w], -1.1270175653862835 * V[336 + w] + 2.675424484351598 * V[2176 + w] + -5.685526961588504 * V[2320 + w] + 3.5219323679207912 * V[2464 + w] + -1.7672812570757455 * V[2608 + w] + 2.382468931778144 * V[2752 + w])
     u = S[w, S_UBAND]
     lo = 0.0
     hi = 1.0
-    if _lane_energy_c16b(V, w, y) < u:
+    if _lane_energy_c16b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])) < u:
         hi = 0.0
     for _ in range(60):
         if hi - lo < 1e-15:
             break
         x = 0.5 * (lo + hi)
-        if _lane_energy_c16b(V, w, (dense_value(y[0], q0, h, x), dense_value(y[1], q1, h, x), dense_value(y[2], q2, h, x), dense_value(y[3], q3, h, x), dense_value(y[4], q4, h, x), dense_value(y[5], q5, h, x), dense_value(y[6], q6, h, x), dense_value(y[7], q7, h, x), dense_value(y[8], q8, h, x))) < u:
+        dense_state(V, w, h, x, np.int64(9), np.int64(4), np.int64(13), np.int64(119), np.int64(193))
+        if _lane_energy_c16b(V, w, (V[3088 + w], V[3104 + w], V[3120 + w], V[3136 + w], V[3152 + w], V[3168 + w], V[3184 + w], V[3200 + w], V[3216 + w])) < u:
             hi = x
         else:
             lo = x
     S[w, S_TCERT] = t + hi * h
-
-@njit(cache=True, error_model="numpy")
-def _finish_c16b(w, V, S, I, OUT, YEND):
-    """Write lane ``w``'s simulation result row and its state at t_end."""
-    i = I[w, I_ROW]
-    status = I[w, I_STATUS]
-    y = (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])
-    YEND[i, 0] = y[0]
-    YEND[i, 1] = y[1]
-    YEND[i, 2] = y[2]
-    YEND[i, 3] = y[3]
-    YEND[i, 4] = y[4]
-    YEND[i, 5] = y[5]
-    YEND[i, 6] = y[6]
-    YEND[i, 7] = y[7]
-    YEND[i, 8] = y[8]
-    if not math.isfinite(y[0]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[1]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[2]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[3]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[4]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[5]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[6]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[7]):
-        status = Status.FAILED_NONFINITE.value
-    if not math.isfinite(y[8]):
-        status = Status.FAILED_NONFINITE.value
-    outside = I[w, I_OUTSIDE] != 0
-    tsettle = 0.0
-    h = S[w, S_RH]
-    if h > 0.0:
-        q = (S[w, S_RQ0], S[w, S_RQ1], S[w, S_RQ2], S[w, S_RQ3])
-        mx, xm = step_max_abs(S[w, S_RY], S[w, S_RYN], q, h)
-        tsettle = S[w, S_RT] + reentry(S[w, S_RY], q, h, S[w, S_RBAND], xm) * h
-    OUT[i, O_STATUS] = status
-    OUT[i, O_SETTLING] = tsettle if status == Status.SETTLED.value else np.nan
-    OUT[i, O_PEAK] = S[w, S_PEAK]
-    OUT[i, O_BAND] = S[w, S_BAND]
-    OUT[i, O_T_END] = V[0 + w]
-    OUT[i, O_STEPS] = I[w, I_NST]
-    OUT[i, O_REJECTED] = I[w, I_NREJ]
-    OUT[i, O_FEV] = I[w, I_NFEV]
-    OUT[i, O_E0] = S[w, S_E0]
-    OUT[i, O_E_END] = _lane_energy_c16b(V, w, y)
-    OUT[i, O_T_PEAK] = S[w, S_TPEAK]
-    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle
-    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4874,13 +3155,13 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         n_live = 0
         for w in range(NW):
             while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:
-                _finish_c16b(w, V, S, I, OUT, YEND)
+                finish_lane(w, V, S, I, OUT, YEND, _lane_energy_c16b(V, w, (V[64 + w], V[80 + w], V[96 + w], V[112 + w], V[128 + w], V[144 + w], V[160 + w], V[176 + w], V[192 + w])), np.int64(9), np.int64(4), np.int64(0))
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
-                _stage_forces_c16b(w, V, S, I, FT, FV)
+                stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(104), np.int64(181), np.int64(187))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
@@ -4907,7 +3188,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
             tmax = S[w, S_TMAX]
             t_new = (min(fend, tmax) if on else tmax) if hit else t + h
             if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
             y_w = V[64 + w]
             yn_w = V[1760 + w]
             q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
