@@ -191,8 +191,9 @@ def test_rhs_numpy_agrees_with_the_compiled_functions_off_centre_with_two_tmds()
     y[16:] = 0.0  # the empty slot at rest
     nc = pk.table.size // len(RIGID.table_fields)
     ents = [tuple(pk.table[q * nc + i] for q in range(len(RIGID.table_fields))) for i in range(nc)]
-    s = np.sum([RIGID.entry_force(tuple(y), pk.params, e) for e in ents], axis=0)
-    d = np.array(RIGID.rhs(0.0, tuple(y), pk.params, 0.3, tuple(s)))
+    x = RIGID.entry_context(tuple(y), pk.params)  # the rotation, once per state
+    s = np.sum([RIGID.entry_force(tuple(y), pk.params, e, x) for e in ents], axis=0)
+    d = np.array(RIGID.rhs(0.0, tuple(y), pk.params, 0.3, tuple(s), x))
     ref = RIGID.rhs_numpy(case)(0.0, y, 0.3)
     assert np.allclose(d, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
     se = sum(RIGID.entry_energy(tuple(y), pk.params, e) for e in ents)

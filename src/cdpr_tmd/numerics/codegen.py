@@ -263,13 +263,19 @@ class _Layout:
 
 def _sums(system: System, lay: _Layout, y: str, p: str, entries: list[str], w: _Writer,
           ind: int, name: str) -> str:  # fmt: skip
-    """Write the table sums of the entry forces at state ``y``; returns the tuple."""
+    """Write the table sums of the entry forces at state ``y``; returns the tuple, and
+    with the model's :attr:`~cdpr_tmd.model.systems.spec.System.entry_context` the
+    context after it (the right-hand side's last arguments)."""
     n = system.n_sums
+    ctx = ""
+    if system.entry_context is not None:
+        w(f"{name}_x = _entry_context({y}, {p})", ind)
+        ctx = f", {name}_x"
     if system.entry_force is None or lay.nc == 0:
-        return _tup("0.0" for _ in range(n))
+        return _tup("0.0" for _ in range(n)) + ctx
     for c, e in enumerate(entries):
-        w(f"{name}_{c} = _entry_force({y}, {p}, {e})", ind)
-    return _tup(" + ".join(f"{name}_{c}[{m}]" for c in range(lay.nc)) for m in range(n))
+        w(f"{name}_{c} = _entry_force({y}, {p}, {e}{ctx})", ind)
+    return _tup(" + ".join(f"{name}_{c}[{m}]" for c in range(lay.nc)) for m in range(n)) + ctx
 
 
 def _energy_sum(system: System, lay: _Layout, y: str, p: str, entries: list[str]) -> str:
@@ -785,6 +791,8 @@ def generate(system: System) -> str:
         w("_entry_force = SYSTEM.entry_force")
     if system.entry_energy is not None:
         w("_entry_energy = SYSTEM.entry_energy")
+    if system.entry_context is not None:
+        w("_entry_context = SYSTEM.entry_context")
     fl, il = S_FIELDS, I_FIELDS
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")
@@ -803,12 +811,15 @@ def generate(system: System) -> str:
     w('    """The model\'s right-hand side with the table row ``row`` (any number of')
     w('    entries; for tests and tools, not the kernels)."""')
     if system.entry_force is not None:
+        ctx = ", x" if system.entry_context is not None else ""
+        if ctx:
+            w("    x = _entry_context(y, p)")
         w(f"    n = row.shape[0] // {nf}")
         w(f"    s = {_tup('0.0' for _ in range(system.n_sums))}")
         w("    for c in range(n):")
-        w(f"        e = _entry_force(y, p, {_tup(f'row[{q} * n + c]' for q in range(nf))})")
+        w(f"        e = _entry_force(y, p, {_tup(f'row[{q} * n + c]' for q in range(nf))}{ctx})")
         w(f"        s = {_tup(f's[{m}] + e[{m}]' for m in range(system.n_sums))}")
-        w("    return _rhs(t, y, p, fe, s)")
+        w(f"    return _rhs(t, y, p, fe, s{ctx})")
     else:
         w(f"    return _rhs(t, y, p, fe, {_tup('0.0' for _ in range(system.n_sums))})")
     w("")

@@ -144,10 +144,22 @@ def rotation_minus_identity(qx, qy, qz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def entry_context(y, p):
+    """What every cable and the TMD slots share at state ``y``: ``R - I``
+    (:func:`rotation_minus_identity`, 9 floats), computed once per evaluation."""
+    return rotation_minus_identity(y[QX], y[QY], y[QZ])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _cable_geometry(y, e):
     """``(R - I, dx, dy, dz, L, s)`` of one cable at state ``y``."""
+    return _cable_geometry_m(y, e, rotation_minus_identity(y[QX], y[QY], y[QZ]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cable_geometry_m(y, e, m):
+    """:func:`_cable_geometry` given ``m = R - I`` (:func:`entry_context`)."""
     bx, by, dx0, dy0, l0 = e[0], e[1], e[2], e[3], e[4]
-    m = rotation_minus_identity(y[QX], y[QY], y[QZ])
     ux = y[X] + m[0] * bx + m[1] * by
     uy = y[Y] + m[3] * bx + m[4] * by
     uz = y[Z1] + m[6] * bx + m[7] * by
@@ -161,12 +173,13 @@ def _cable_geometry(y, e):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def cable_force(y, p, e):
+def cable_force(y, p, e, x):
     """Force (N, frame axes) and moment about the centre (N m, platform axes) of one
-    cable ``e = (bx, by, dx0, dy0, l0, k, b, T)`` on the platform."""
+    cable ``e = (bx, by, dx0, dy0, l0, k, b, T)`` on the platform; ``x`` is
+    :func:`entry_context` at ``y``."""
     bx, by = e[0], e[1]
     k, b, T = e[5], e[6], e[7]
-    m, dx, dy, dz, L, s = _cable_geometry(y, e)
+    m, dx, dy, dz, L, s = _cable_geometry_m(y, e, x)
     wx, wy, wz = y[WX], y[WY], y[WZ]
     # Velocity of the attachment point: v_c + R (omega x b), R = I + m.
     cx = -wz * by
@@ -205,6 +218,12 @@ def _tmd_point(y, p, q):
     r31 = 2.0 * (qx * qz - qy * qw)
     r32 = 2.0 * (qy * qz + qx * qw)
     r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return _tmd_point_r(y, p, q, r31, r32, r33)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tmd_point_r(y, p, q, r31, r32, r33):
+    """:func:`_tmd_point` given the third row of ``R``."""
     rx, ry = p[q + RX], p[q + RY]
     wx, wy, wz = y[WX], y[WY], y[WZ]
     zp = y[Z1] + r31 * rx + r32 * ry
@@ -213,11 +232,12 @@ def _tmd_point(y, p, q):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _tmd_slot(y, p, q, iz):
+def _tmd_slot(y, p, q, iz, m):
     """TMD slot at parameter offset ``q``, states ``iz``, ``iz + 1``: its force ``F``
     (N, on the TMD mass) and the moment (N m, platform axes) of ``-F e_z`` on the
-    platform."""
-    zp, vp, r31, r32, r33 = _tmd_point(y, p, q)
+    platform; ``m = R - I`` (:func:`entry_context`): ``R33 = 1 + m[8]``, the same
+    bits as ``1 - 2 (qx^2 + qy^2)``."""
+    zp, vp, r31, r32, r33 = _tmd_point_r(y, p, q, m[6], m[7], 1.0 + m[8])
     f = p[q + K] * (zp - y[iz]) + p[q + B] * (vp - y[iz + 1])
     rx, ry = p[q + RX], p[q + RY]
     gx = -f * r31
@@ -227,13 +247,13 @@ def _tmd_slot(y, p, q, iz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def rhs(t, y, p, fe, s):
+def rhs(t, y, p, fe, s, x):
     q1 = TMD_BASE
     q2 = TMD_BASE + TMD_STRIDE
     q3 = TMD_BASE + 2 * TMD_STRIDE
-    f1, ax1, ay1, az1 = _tmd_slot(y, p, q1, Z2)
-    f2, ax2, ay2, az2 = _tmd_slot(y, p, q2, Z3)
-    f3, ax3, ay3, az3 = _tmd_slot(y, p, q3, Z4)
+    f1, ax1, ay1, az1 = _tmd_slot(y, p, q1, Z2, x)
+    f2, ax2, ay2, az2 = _tmd_slot(y, p, q2, Z3, x)
+    f3, ax3, ay3, az3 = _tmd_slot(y, p, q3, Z4, x)
     br, cr = p[BR], p[CR]
     ime = p[INV_ME]
     fz = s[2] - br * y[V1] + fe - (f1 + f2 + f3)
@@ -444,6 +464,7 @@ SYSTEM = System(
     n_sums=6,
     entry_force=cable_force,
     entry_energy=cable_potential,
+    entry_context=entry_context,
     pack=pack,
     pad_table=pad_table,
     rhs_numpy=rhs_numpy,

@@ -23,6 +23,13 @@ cannot turn into selects, and must not call non-inlined functions):
 ``rhs(t, y, p, fe, s) -> tuple``
     d/dt of ``y`` at time ``t`` (s), given the applied force ``fe`` (N, on the body
     the excitation acts on) and the tuple ``s`` of the entries' summed forces.
+``entry_context(y, p) -> tuple`` (optional)
+    What every table entry and the right-hand side need at a state and would
+    otherwise each compute again (the rigid platform's rotation): computed once per
+    evaluation and passed on as a last argument, ``entry_force(y, p, e, x)`` and
+    ``rhs(t, y, p, fe, s, x)``.  It is computed at the state the entries see (with
+    ``[base]`` the frame-relative one), so it must not depend on the
+    :attr:`System.base_states`.  ``None`` (the default): neither takes it.
 ``entry_energy(y, p, e) -> float``
     The energy stored in one table entry (J); ``None`` without a table.
 ``energy(y, p, se) -> float``
@@ -170,6 +177,8 @@ class System:
         Length of the tuple ``entry_force`` returns.
     entry_force, entry_energy : numba dispatchers or None
         See the module docstring.
+    entry_context : numba dispatcher or None
+        See the module docstring (needs ``entry_force``).
     table_sizes : tuple of int
         The table sizes (entries per row) its kernel is written for, increasing: one
         kernel variant each (``run_c<n>``), and a batch runs the smallest that holds its
@@ -270,6 +279,7 @@ class System:
     n_sums: int = 1
     entry_force: Callable | None = None
     entry_energy: Callable | None = None
+    entry_context: Callable | None = None
     table_sizes: tuple[int, ...] = (4, 8, 16)
     variant_of: str | None = None
     tmd_kinds: tuple[str, ...] = ("mechanical",)
@@ -311,6 +321,8 @@ class System:
             raise ValueError(f"{self.kind}: table_pad must give one value per table field")
         if (self.entry_force is None) != (self.entry_energy is None):
             raise ValueError(f"{self.kind}: entry_force and entry_energy go together")
+        if self.entry_context is not None and self.entry_force is None:
+            raise ValueError(f"{self.kind}: entry_context needs entry_force (a table)")
         if self.entry_force is not None and not self.table_fields:
             raise ValueError(f"{self.kind}: a model with entry_force declares table_fields")
         sizes = self.table_sizes

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "8cf587235d18cbf95950ded99561cc225d46867feafb54e6bd0bed8d3f3ee956"
+SOURCE_SHA256 = "fa84d57f11b9dfc2c5678800c4fc6e4b7738afe23d4ead366d2c005c48345765"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "d170e22ed412a6f0c5ed756b0a664bb9e38367e1cef794deacda95696c19d823"
+SOURCE_SHA256 = "c8cb87e023ea15980dd4f3eed5421b7b93be539b0bc02c39cd6b740b2b52abfc"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

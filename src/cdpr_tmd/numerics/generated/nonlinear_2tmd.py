@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b5863f60585f7e96e8e7643555120292dc21db00a945eff28eb35b6b32b05450"
+SOURCE_SHA256 = "936c4ad72404bfa800ef1b15fc821a9dae03c24ff4a453f331ee70c9d042d5b7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

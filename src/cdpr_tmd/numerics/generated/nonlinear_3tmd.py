@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "d78dbc2ee76446a8882e897c357293adfac80bbec1dabe62050a1add69d86b6f"
+SOURCE_SHA256 = "87c61bb576df57dc76a34df153265d6b294853b4caffa9c4a5dc63a7c8ad3186"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

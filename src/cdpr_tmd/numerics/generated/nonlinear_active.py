@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "3ac66fa01218d2b76854a200534b89d2ce5fee9b8acf23b4ba9d92280d638452"
+SOURCE_SHA256 = "9976fe9dd4f5d9243d9e39b1c76ba547c18de43a7e6798cdefebb8870e2fd850"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

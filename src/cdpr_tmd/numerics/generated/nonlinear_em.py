@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "eaec9969aa51724c59b27b90c51fb59cd59b3dce9f8da04c4cb04b90ca895b8c"
+SOURCE_SHA256 = "bf6d51a7cb97448a0f81f68bae56a07f11124492ceca2e5e91fc9e179deb456f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f75531becc25ab6e0ba08c36bcdd710cd5e3abe0874bf86d201dd07cf5043515"
+SOURCE_SHA256 = "4c39c4407c880c0ad6bd1acf235954b72bbfaad23bbe2e12874ea383f937d203"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "58d680bf9d1326a1d212efd6cfb3998378d0fae3ef7c46e30ba85005f5b5e775"
+SOURCE_SHA256 = "06a0bc050bb5767f395ef98744ab04f6e1a6337b6941108d9fe8343bfc800a66"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
