@@ -113,6 +113,32 @@ def default_lanes(target: TargetCPU | None = None) -> int:
     return max(2, min(MAX_LANES, 2 * t.doubles))
 
 
+#: The per-lane scalars the vectorised acceptance (:func:`_write_accept`) reads, as lane
+#: rows of ``V`` (row name, the S or I cell it copies, who changes it): ``"sim"`` only a
+#: new simulation (``_load``), ``"scalar"`` also the scalar path of a step with a rare
+#: event (copied back into ``V`` after it), ``"lanes"`` also the vectorised acceptance
+#: (the row is then the current value: copied into I before the scalar path runs).
+_LANE_FIELDS = (
+    ("LIVE", "I[w, I_LIVE]", "sim"),
+    ("MAXS", "I[w, I_MAXS]", "sim"),
+    ("TMAX", "S[w, S_TMAX]", "sim"),
+    ("HMAX", "S[w, S_HMAX]", "sim"),
+    ("ON", "I[w, I_ON]", "scalar"),
+    ("HIT", "I[w, I_HIT]", "scalar"),
+    ("FEND", "S[w, S_FEND]", "scalar"),
+    ("BAND", "S[w, S_BAND]", "scalar"),
+    ("PEAK", "S[w, S_PEAK]", "scalar"),
+    # The next sample time (inf: none left); the scalar path samples up to t_new.
+    ("TNEXT", "TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf", "scalar"),
+    ("OUTSIDE", "I[w, I_OUTSIDE]", "lanes"),
+    ("REJLAST", "I[w, I_REJLAST]", "lanes"),
+    ("NST", "I[w, I_NST]", "lanes"),
+    ("NREJ", "I[w, I_NREJ]", "lanes"),
+    ("NFEV", "I[w, I_NFEV]", "lanes"),
+)
+#: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
+STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
+
 #: S_UPEAK at load: the band energy of the initial peak while an absolute band lies above
 #: it (the early stop then also waits until the peak is final), else inf (no wait).
 _UPEAK_LOAD = (
@@ -236,6 +262,17 @@ class _Layout:
             r += 6
             self.VB = r
             r += 6
+        # The acceptance's lane rows (:data:`_LANE_FIELDS`, :func:`_write_accept`): copies
+        # of the per-lane scalars of S and I its vectorised loops read, and what they
+        # hand on (the step's kind, the proposed t, h and outside flag).
+        self.LF = {}
+        for name, _, _ in _LANE_FIELDS:
+            self.LF[name] = r
+            r += 1
+        self.RARE, self.TP, self.HP, self.OUTP = r, r + 1, r + 2, r + 3
+        r += 4
+        self.RFAC = r  # step-size factor if the step is rejected (the trial step's)
+        r += 1
         self.rows = r
 
     def at(self, row: int, lane: str = "w") -> str:
@@ -289,13 +326,123 @@ def _write_lane_inputs(system: System, lay: _Layout, w: _Writer) -> None:
             )
 
 
-def _write_take(w: _Writer, sfx: str, ind: int) -> None:
+def _write_take(lay: _Layout, w: _Writer, sfx: str, ind: int) -> None:
     """Lines of the worker where lane ``w`` takes the next simulation from the shared
     counter (or goes idle); written in place, not a function of its own: each function
     is a compilation whose LLVM step re-optimises every function it calls."""
     w("r = fetch_add(CNT, 0, 1)", ind)
     w("live = r < Y0.shape[0]", ind)
     w(f"_load{sfx}(w, r if live else 0, live, V, S, I, {_BATCH})", ind)
+    _write_lanes_in(lay, w, ind, ("sim", "scalar", "lanes"))
+
+
+def _write_lanes_in(lay: _Layout, w: _Writer, ind: int, who: tuple[str, ...]) -> None:
+    """Lines copying lane ``w``'s S and I cells into its lane rows (those of
+    :data:`_LANE_FIELDS` changed by one of ``who``)."""
+    for name, cell, by in _LANE_FIELDS:
+        if by in who:
+            w(f"{lay.at(lay.LF[name])} = {cell}", ind)
+
+
+def _write_lanes_out(lay: _Layout, w: _Writer, ind: int) -> None:
+    """Lines copying the lane rows the vectorised acceptance changes into lane ``w``'s I
+    cells (before its scalar path, which reads and writes those)."""
+    for name, cell, by in _LANE_FIELDS:
+        if by == "lanes":
+            w(f"{cell} = int({lay.at(lay.LF[name])})", ind)
+
+
+def _write_accept(system: System, lay: _Layout, w: _Writer, sfx: str) -> None:
+    """The vectorised acceptance: ``_accept`` (every lane's step kind, and what a
+    common step commits) and ``_commit`` (the common steps committed), two loops over
+    the lanes with no branch and no call, on ``V`` only, as the trial step.
+
+    A step is common when nothing rare happens in it: a rejection, or an acceptance
+    with no sample time in it, no interior extremum to locate, no new peak, no band
+    re-entry, no end of the stretch (``hit``: the load's end or t_max), no failure
+    and, for a passive model, no early stop (``STEP_ENERGY``: the energy test is
+    pending; the worker evaluates it in scalar code, and a step whose energy is below
+    the band energy becomes ``STEP_SCALAR``).  A common step's arithmetic is the scalar
+    path's (the worker's loop in ``run_c<n>``): the same operations on the same values,
+    so the results are bit-identical; a ``STEP_SCALAR`` step is left as it was, for the
+    scalar path."""
+    wj = system.watched
+    L = {name: lay.at(row) for name, row in lay.LF.items()}
+    w("")
+    w("")
+    w('@njit(cache=True, error_model="numpy")')
+    w(f"def _accept{sfx}(V, nw, STOP):")
+    w('    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,')
+    w("    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows")
+    w('    TP, HP, OUTP)."""')
+    w("    for w in range(nw):")
+    # Every load first, unconditional: a load under a condition would be a masked one.
+    for name, row in (("en", lay.EN), ("t", lay.T), ("h", lay.H), ("y_w", lay.Y + wj),
+                      ("yn_w", lay.YN + wj), ("ext", lay.EXT), ("bound", lay.BOUND),
+                      ("factor", lay.FAC), ("fac_rej", lay.RFAC)):  # fmt: skip
+        w(f"        {name} = {lay.at(row)}")
+    for name in ("LIVE", "ON", "HIT", "NST", "NREJ", "MAXS", "REJLAST", "OUTSIDE", "FEND",
+                 "TMAX", "HMAX", "BAND", "PEAK", "TNEXT"):  # fmt: skip
+        w(f"        {name.lower()} = {L[name]}")
+    # Conditions combined with & and | (no short circuit: no branch to predicate).
+    w("        acc = en <= 1.0")
+    w("        t_new = t + h")
+    w("        a0 = abs(y_w)")
+    w("        a1 = abs(yn_w)")
+    w("        mx = max(a0, a1)")
+    w("        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))")
+    w("        out_new = 1.0 if mx > band else outside")
+    w("        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))")
+    w("                | (t_new >= tmax))")
+    w("        factor = min(1.0, factor) if rejlast != 0.0 else factor")
+    w("        h_p, hit_p, status = prepare(")
+    w("            t_new if acc else t, h * factor if acc else h * fac_rej,")
+    w("            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,")
+    w("            tmax, hmax)")
+    w("        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)")
+    if system.passive:
+        w("        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)")
+        w("        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)")
+    else:
+        w("        kind = STEP_SCALAR if rare else STEP_COMMON")
+    w(f"        {lay.at(lay.RARE)} = kind if live != 0.0 else STEP_COMMON")
+    w(f"        {lay.at(lay.TP)} = t_new")
+    w(f"        {lay.at(lay.HP)} = h_p")
+    w(f"        {lay.at(lay.OUTP)} = out_new")
+    w("")
+    w("")
+    w('@njit(cache=True, error_model="numpy")')
+    w(f"def _commit{sfx}(V, nw):")
+    w('    """Lanes 0..nw-1: a live lane\'s common step committed (rejected: the new h;')
+    w('    accepted: the new t, h, state and derivative), its counters advanced."""')
+    w("    for w in range(nw):")
+    w(f"        go = ({L['LIVE']} != 0.0) & ({lay.at(lay.RARE)} == STEP_COMMON)")
+    w(f"        en = {lay.at(lay.EN)}")
+    w("        acc = go & (en <= 1.0)")
+    w("        rej = go & (not (en <= 1.0))")
+    # Every load unconditional, the stores masked: a select between a row's old and new
+    # values would be folded by LLVM into a load from a selected address (a gather, which
+    # leaves the loop scalar).  Accepted: t, outside, y <- yn, f <- k7; any: h.
+    ns = system.n_states
+    moves = [(lay.T, lay.TP), (lay.LF["OUTSIDE"], lay.OUTP)]
+    moves += [(lay.Y + j, lay.YN + j) for j in range(ns)]
+    moves += [(lay.F + j, lay.K + 5 * ns + j) for j in range(ns)]
+    for k, (_, src) in enumerate(moves):
+        w(f"        b{k} = {lay.at(src)}")
+    w(f"        h_p = {lay.at(lay.HP)}")
+    for name in ("NST", "NREJ", "NFEV"):
+        w(f"        {name.lower()} = {L[name]}")
+    w("        if acc:")
+    for k, (dst, _) in enumerate(moves):
+        w(f"            {lay.at(dst)} = b{k}")
+    w(f"            {L['NST']} = nst + 1.0")
+    w("        if rej:")
+    w(f"            {L['NREJ']} = nrej + 1.0")
+    w("        if go:")
+    w(f"            {lay.at(lay.H)} = h_p")
+    w(f"            {L['NFEV']} = nfev + 6.0")
+    w(f"            {L['REJLAST']} = 0.0 if acc else 1.0")
+    w("")
 
 
 def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
@@ -525,7 +672,9 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
         w(f"        {lay.at(lay.Q + r_)} = q[{r_}]")
     w(f"        {lay.at(lay.EXT)} = 1.0 if interior_extremum(q) else 0.0")
     w(f"        {lay.at(lay.BOUND)} = max_abs_bound(y[{wj}], q, h)")
-    w(f"        {lay.at(lay.FAC)} = accept_factor({lay.at(lay.EN)})")
+    w(f"        fac_acc, fac_rej = step_factors({lay.at(lay.EN)})")
+    w(f"        {lay.at(lay.FAC)} = fac_acc")
+    w(f"        {lay.at(lay.RFAC)} = fac_rej")
     w("")
     # Stage forces.
     w("")
@@ -705,6 +854,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle")
     w("    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan")
     w("")
+    _write_accept(system, lay, w, sfx)
     # Worker: trial step of every lane, then each lane's acceptance.
     w("")
     w('@njit(cache=True, nogil=True, error_model="numpy")')
@@ -725,23 +875,37 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    YEV = raw(YEV)")
     w("    n_ev = TEV.shape[0]")
     w("    for w in range(NW):")
-    _write_take(w, sfx, 2)
+    _write_take(lay, w, sfx, 2)
     w("    while True:")
     w("        n_live = 0")
     w("        for w in range(NW):")
     w("            while I[w, I_LIVE] != 0 and I[w, I_STATUS] >= 0:")
     w(f"                _finish{sfx}(w, V, S, I, OUT, YEND)")
-    _write_take(w, sfx, 4)
+    _write_take(lay, w, sfx, 4)
     w("            n_live += I[w, I_LIVE]")
     w("            if I[w, I_ON] != 0:")
     w(f"                _stage_forces{sfx}(w, V, S, I, FT, FV)")
     w("        if n_live == 0:")
     w("            break")
     w(f"        _trial_step{sfx}(V, NW)")
+    w(f"        _accept{sfx}(V, NW, STOP)")
+    if system.passive:
+        # The early stop's energy test, in scalar code on the lanes that need it.
+        w("        for w in range(NW):")
+        w(f"            if {lay.at(lay.RARE)} == STEP_ENERGY:")
+        w(f"                e_new = _lane_energy{sfx}(V, w, {yn_w})")
+        w("                if e_new < S[w, S_UBAND]:")
+        w(f"                    {lay.at(lay.RARE)} = STEP_SCALAR")
+        w("                else:")
+        w(f"                    {lay.at(lay.RARE)} = STEP_COMMON")
+    w(f"        _commit{sfx}(V, NW)")
+    # The steps with a rare event, one lane at a time in scalar code: what every
+    # step did before the acceptance was vectorised (a dead lane is STEP_COMMON).
     w("        for w in range(NW):")
-    w("            if I[w, I_LIVE] == 0:")
+    w(f"            if {lay.at(lay.RARE)} != STEP_SCALAR:")
     w("                continue")
     ind = 3
+    _write_lanes_out(lay, w, ind)
     T, H = lay.at(lay.T), lay.at(lay.H)
     w(f"en = {lay.at(lay.EN)}", ind)
     w(f"h = {H}", ind)
@@ -749,7 +913,10 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("on = I[w, I_ON] != 0", ind)
     w("I[w, I_NFEV] += 6", ind)
     w("if not (en <= 1.0):", ind)
-    w("    h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)", ind)
+    w(
+        f"    h *= {lay.at(lay.RFAC)}  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)",
+        ind,
+    )
     w("    I[w, I_NREJ] += 1", ind)
     w("    I[w, I_REJLAST] = 1", ind)
     w(
@@ -760,7 +927,8 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w(f"    {H} = h", ind)
     w("    I[w, I_HIT] = 1 if hit else 0", ind)
     w("    I[w, I_STATUS] = status", ind)
-    w("    continue", ind)
+    w("else:", ind)
+    ind += 1
     w("I[w, I_NST] += 1", ind)
     w("hit = I[w, I_HIT] != 0", ind)
     w("fend = S[w, S_FEND]", ind)
@@ -848,6 +1016,8 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    I[w, I_HIT] = 1 if hit else 0", ind)
     w(f"{H} = h", ind)
     w("I[w, I_STATUS] = status", ind)
+    ind -= 1
+    _write_lanes_in(lay, w, ind, ("scalar", "lanes"))
     # numba frees an array after its last use: V, S, I are views without an owner
     # (raw), so the owners must be used last, or their memory is handed out again
     # (to this thread or another) while the lanes still use it.
@@ -938,8 +1108,7 @@ def generate(system: System) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
-    w("    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,")
-    w("    reject_factor,")
+    w("    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,")
     w(")")
     w("from cdpr_tmd.numerics.settling import (")
     w("    interior_extremum, max_abs_bound, reentry, step_max_abs,")
@@ -969,6 +1138,10 @@ def generate(system: System) -> str:
     for q, name in enumerate(il):
         w(f"I_{name} = {q}")
     w(f"N_SI = {len(il)}")
+    w("# A trial step's kind (lane row RARE), from the vectorised acceptance.")
+    for name, val in (("STEP_COMMON", STEP_COMMON), ("STEP_SCALAR", STEP_SCALAR),
+                      ("STEP_ENERGY", STEP_ENERGY)):  # fmt: skip
+        w(f"{name} = {val!r}")
     # Generic scalar functions of one table row (any number of entries).
     nf = len(system.table_fields)
     w("")

@@ -242,20 +242,40 @@ def inv_tenth_root(x):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _accept_from(en2, s):
+    """:func:`accept_factor` given ``s = SAFETY * inv_tenth_root(en2)``."""
+    if en2 <= 3.0e-11:  # 0.9 * en2^-0.1 >= 10 there
+        return MAX_FACTOR
+    return min(MAX_FACTOR, s)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _reject_from(en2, s):
+    """:func:`reject_factor` given ``s = SAFETY * inv_tenth_root(en2)``."""
+    if en2 > 1.0 and en2 < 1.0e7:  # 0.9 * en2^-0.1 < 0.2 from 3.4e6 on
+        return max(MIN_FACTOR, s)
+    return MIN_FACTOR
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def accept_factor(en2):
     """Step-size factor after an accepted step with squared error norm ``en2`` (the
     error norm squared, so that no square root is needed; SciPy's factor is
     ``SAFETY * err^(-1/5)``):
     ``min(MAX_FACTOR, SAFETY * en2 ** -0.1)`` (``MAX_FACTOR`` for ``en2 == 0``)."""
-    if en2 <= 3.0e-11:  # 0.9 * en2^-0.1 >= 10 there
-        return MAX_FACTOR
-    return min(MAX_FACTOR, SAFETY * inv_tenth_root(en2))
+    return _accept_from(en2, SAFETY * inv_tenth_root(en2))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def reject_factor(en2):
     """Step-size factor after a rejected step: ``max(MIN_FACTOR, SAFETY * en2 ** -0.1)``
     for finite ``en2 > 1``, ``MIN_FACTOR`` otherwise (a blow-up or NaN)."""
-    if en2 > 1.0 and en2 < 1.0e7:  # 0.9 * en2^-0.1 < 0.2 from 3.4e6 on
-        return max(MIN_FACTOR, SAFETY * inv_tenth_root(en2))
-    return MIN_FACTOR
+    return _reject_from(en2, SAFETY * inv_tenth_root(en2))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def step_factors(en2):
+    """``(accept_factor(en2), reject_factor(en2))`` with one root between them (the
+    vectorised trial step computes both for every lane: the same values, bit for bit)."""
+    s = SAFETY * inv_tenth_root(en2)
+    return _accept_from(en2, s), _reject_from(en2, s)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "4c6df2686c4fa634b8a850a91aa278612a9b5ffc91e08013b40e133dcf534a4c"
+SOURCE_SHA256 = "2348548e5083405de658ae334a10b15e85a5f3c26bf46da4cc0667079b7e5243"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 64
+V_ROWS_c1 = 84
 
 
 @njit(cache=True, error_model="numpy")
@@ -362,7 +365,9 @@ def _trial_step_c1(V, nw):
         V[960 + w] = q[3]
         V[976 + w] = 1.0 if interior_extremum(q) else 0.0
         V[992 + w] = max_abs_bound(y[0], q, h)
-        V[1008 + w] = accept_factor(V[896 + w])
+        fac_acc, fac_rej = step_factors(V[896 + w])
+        V[1008 + w] = fac_acc
+        V[1328 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -515,6 +520,102 @@ def _finish_c1(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[896 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[448 + w]
+        ext = V[976 + w]
+        bound = V[992 + w]
+        factor = V[1008 + w]
+        fac_rej = V[1328 + w]
+        live = V[1024 + w]
+        on = V[1088 + w]
+        hit = V[1104 + w]
+        nst = V[1216 + w]
+        nrej = V[1232 + w]
+        maxs = V[1040 + w]
+        rejlast = V[1200 + w]
+        outside = V[1184 + w]
+        fend = V[1120 + w]
+        tmax = V[1056 + w]
+        hmax = V[1072 + w]
+        band = V[1136 + w]
+        peak = V[1152 + w]
+        tnext = V[1168 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1264 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1280 + w] = t_new
+        V[1296 + w] = h_p
+        V[1312 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c1(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1024 + w] != 0.0) & (V[1264 + w] == STEP_COMMON)
+        en = V[896 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1280 + w]
+        b1 = V[1312 + w]
+        b2 = V[448 + w]
+        b3 = V[464 + w]
+        b4 = V[480 + w]
+        b5 = V[496 + w]
+        b6 = V[832 + w]
+        b7 = V[848 + w]
+        b8 = V[864 + w]
+        b9 = V[880 + w]
+        h_p = V[1296 + w]
+        nst = V[1216 + w]
+        nrej = V[1232 + w]
+        nfev = V[1248 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1184 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1216 + w] = nst + 1.0
+        if rej:
+            V[1232 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1248 + w] = nfev + 6.0
+            V[1200 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -534,6 +635,21 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1024 + w] = I[w, I_LIVE]
+        V[1040 + w] = I[w, I_MAXS]
+        V[1056 + w] = S[w, S_TMAX]
+        V[1072 + w] = S[w, S_HMAX]
+        V[1088 + w] = I[w, I_ON]
+        V[1104 + w] = I[w, I_HIT]
+        V[1120 + w] = S[w, S_FEND]
+        V[1136 + w] = S[w, S_BAND]
+        V[1152 + w] = S[w, S_PEAK]
+        V[1168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1184 + w] = I[w, I_OUTSIDE]
+        V[1200 + w] = I[w, I_REJLAST]
+        V[1216 + w] = I[w, I_NST]
+        V[1232 + w] = I[w, I_NREJ]
+        V[1248 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -542,108 +658,148 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1024 + w] = I[w, I_LIVE]
+                V[1040 + w] = I[w, I_MAXS]
+                V[1056 + w] = S[w, S_TMAX]
+                V[1072 + w] = S[w, S_HMAX]
+                V[1088 + w] = I[w, I_ON]
+                V[1104 + w] = I[w, I_HIT]
+                V[1120 + w] = S[w, S_FEND]
+                V[1136 + w] = S[w, S_BAND]
+                V[1152 + w] = S[w, S_PEAK]
+                V[1168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1184 + w] = I[w, I_OUTSIDE]
+                V[1200 + w] = I[w, I_REJLAST]
+                V[1216 + w] = I[w, I_NST]
+                V[1232 + w] = I[w, I_NREJ]
+                V[1248 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
+        _accept_c1(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1264 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1264 + w] = STEP_SCALAR
+                else:
+                    V[1264 + w] = STEP_COMMON
+        _commit_c1(V, NW)
+        for w in range(NW):
+            if V[1264 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1184 + w])
+            I[w, I_REJLAST] = int(V[1200 + w])
+            I[w, I_NST] = int(V[1216 + w])
+            I[w, I_NREJ] = int(V[1232 + w])
+            I[w, I_NFEV] = int(V[1248 + w])
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1328 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[448 + w]
-            q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[976 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[992 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[448 + w]
+                q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1008 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[976 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[992 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1008 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[448 + w]
-            V[128 + w] = V[832 + w]
-            V[80 + w] = V[464 + w]
-            V[144 + w] = V[848 + w]
-            V[96 + w] = V[480 + w]
-            V[160 + w] = V[864 + w]
-            V[112 + w] = V[496 + w]
-            V[176 + w] = V[880 + w]
-            if pulse_ended:
-                _pulse_end_c1(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[448 + w]
+                V[128 + w] = V[832 + w]
+                V[80 + w] = V[464 + w]
+                V[144 + w] = V[848 + w]
+                V[96 + w] = V[480 + w]
+                V[160 + w] = V[864 + w]
+                V[112 + w] = V[496 + w]
+                V[176 + w] = V[880 + w]
+                if pulse_ended:
+                    _pulse_end_c1(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1088 + w] = I[w, I_ON]
+            V[1104 + w] = I[w, I_HIT]
+            V[1120 + w] = S[w, S_FEND]
+            V[1136 + w] = S[w, S_BAND]
+            V[1152 + w] = S[w, S_PEAK]
+            V[1168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1184 + w] = I[w, I_OUTSIDE]
+            V[1200 + w] = I[w, I_REJLAST]
+            V[1216 + w] = I[w, I_NST]
+            V[1232 + w] = I[w, I_NREJ]
+            V[1248 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -695,7 +851,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 76
+V_ROWS_c1b = 96
 
 
 @njit(cache=True, error_model="numpy")
@@ -975,7 +1131,9 @@ def _trial_step_c1b(V, nw):
         V[960 + w] = q[3]
         V[976 + w] = 1.0 if interior_extremum(q) else 0.0
         V[992 + w] = max_abs_bound(y[0], q, h)
-        V[1008 + w] = accept_factor(V[896 + w])
+        fac_acc, fac_rej = step_factors(V[896 + w])
+        V[1008 + w] = fac_acc
+        V[1520 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1180,6 +1338,102 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[896 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[448 + w]
+        ext = V[976 + w]
+        bound = V[992 + w]
+        factor = V[1008 + w]
+        fac_rej = V[1520 + w]
+        live = V[1216 + w]
+        on = V[1280 + w]
+        hit = V[1296 + w]
+        nst = V[1408 + w]
+        nrej = V[1424 + w]
+        maxs = V[1232 + w]
+        rejlast = V[1392 + w]
+        outside = V[1376 + w]
+        fend = V[1312 + w]
+        tmax = V[1248 + w]
+        hmax = V[1264 + w]
+        band = V[1328 + w]
+        peak = V[1344 + w]
+        tnext = V[1360 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1456 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1472 + w] = t_new
+        V[1488 + w] = h_p
+        V[1504 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c1b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1216 + w] != 0.0) & (V[1456 + w] == STEP_COMMON)
+        en = V[896 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1472 + w]
+        b1 = V[1504 + w]
+        b2 = V[448 + w]
+        b3 = V[464 + w]
+        b4 = V[480 + w]
+        b5 = V[496 + w]
+        b6 = V[832 + w]
+        b7 = V[848 + w]
+        b8 = V[864 + w]
+        b9 = V[880 + w]
+        h_p = V[1488 + w]
+        nst = V[1408 + w]
+        nrej = V[1424 + w]
+        nfev = V[1440 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1376 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1408 + w] = nst + 1.0
+        if rej:
+            V[1424 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1440 + w] = nfev + 6.0
+            V[1392 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1199,6 +1453,21 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1216 + w] = I[w, I_LIVE]
+        V[1232 + w] = I[w, I_MAXS]
+        V[1248 + w] = S[w, S_TMAX]
+        V[1264 + w] = S[w, S_HMAX]
+        V[1280 + w] = I[w, I_ON]
+        V[1296 + w] = I[w, I_HIT]
+        V[1312 + w] = S[w, S_FEND]
+        V[1328 + w] = S[w, S_BAND]
+        V[1344 + w] = S[w, S_PEAK]
+        V[1360 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1376 + w] = I[w, I_OUTSIDE]
+        V[1392 + w] = I[w, I_REJLAST]
+        V[1408 + w] = I[w, I_NST]
+        V[1424 + w] = I[w, I_NREJ]
+        V[1440 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1207,106 +1476,146 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1216 + w] = I[w, I_LIVE]
+                V[1232 + w] = I[w, I_MAXS]
+                V[1248 + w] = S[w, S_TMAX]
+                V[1264 + w] = S[w, S_HMAX]
+                V[1280 + w] = I[w, I_ON]
+                V[1296 + w] = I[w, I_HIT]
+                V[1312 + w] = S[w, S_FEND]
+                V[1328 + w] = S[w, S_BAND]
+                V[1344 + w] = S[w, S_PEAK]
+                V[1360 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1376 + w] = I[w, I_OUTSIDE]
+                V[1392 + w] = I[w, I_REJLAST]
+                V[1408 + w] = I[w, I_NST]
+                V[1424 + w] = I[w, I_NREJ]
+                V[1440 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
+        _accept_c1b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1456 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1456 + w] = STEP_SCALAR
+                else:
+                    V[1456 + w] = STEP_COMMON
+        _commit_c1b(V, NW)
+        for w in range(NW):
+            if V[1456 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1376 + w])
+            I[w, I_REJLAST] = int(V[1392 + w])
+            I[w, I_NST] = int(V[1408 + w])
+            I[w, I_NREJ] = int(V[1424 + w])
+            I[w, I_NFEV] = int(V[1440 + w])
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1520 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[448 + w]
-            q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[976 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[992 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[448 + w]
+                q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1008 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[976 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[992 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1008 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[448 + w]
-            V[128 + w] = V[832 + w]
-            V[80 + w] = V[464 + w]
-            V[144 + w] = V[848 + w]
-            V[96 + w] = V[480 + w]
-            V[160 + w] = V[864 + w]
-            V[112 + w] = V[496 + w]
-            V[176 + w] = V[880 + w]
-            if pulse_ended:
-                _pulse_end_c1b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[448 + w]
+                V[128 + w] = V[832 + w]
+                V[80 + w] = V[464 + w]
+                V[144 + w] = V[848 + w]
+                V[96 + w] = V[480 + w]
+                V[160 + w] = V[864 + w]
+                V[112 + w] = V[496 + w]
+                V[176 + w] = V[880 + w]
+                if pulse_ended:
+                    _pulse_end_c1b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1280 + w] = I[w, I_ON]
+            V[1296 + w] = I[w, I_HIT]
+            V[1312 + w] = S[w, S_FEND]
+            V[1328 + w] = S[w, S_BAND]
+            V[1344 + w] = S[w, S_PEAK]
+            V[1360 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1376 + w] = I[w, I_OUTSIDE]
+            V[1392 + w] = I[w, I_REJLAST]
+            V[1408 + w] = I[w, I_NST]
+            V[1424 + w] = I[w, I_NREJ]
+            V[1440 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "00c9f95b06be694b7b0688d23fa7c14259057032db799d312ad05c48095e3ca9"
+SOURCE_SHA256 = "ec0c46aa27bd91779d76d6f237a96820cd7b28334f6784fdf1e4b3a509a167c6"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 67
+V_ROWS_c1 = 87
 
 
 @njit(cache=True, error_model="numpy")
@@ -365,7 +368,9 @@ def _trial_step_c1(V, nw):
         V[1008 + w] = q[3]
         V[1024 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1040 + w] = max_abs_bound(y[0], q, h)
-        V[1056 + w] = accept_factor(V[944 + w])
+        fac_acc, fac_rej = step_factors(V[944 + w])
+        V[1056 + w] = fac_acc
+        V[1376 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -518,6 +523,102 @@ def _finish_c1(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[944 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[496 + w]
+        ext = V[1024 + w]
+        bound = V[1040 + w]
+        factor = V[1056 + w]
+        fac_rej = V[1376 + w]
+        live = V[1072 + w]
+        on = V[1136 + w]
+        hit = V[1152 + w]
+        nst = V[1264 + w]
+        nrej = V[1280 + w]
+        maxs = V[1088 + w]
+        rejlast = V[1248 + w]
+        outside = V[1232 + w]
+        fend = V[1168 + w]
+        tmax = V[1104 + w]
+        hmax = V[1120 + w]
+        band = V[1184 + w]
+        peak = V[1200 + w]
+        tnext = V[1216 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1312 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1328 + w] = t_new
+        V[1344 + w] = h_p
+        V[1360 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c1(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1072 + w] != 0.0) & (V[1312 + w] == STEP_COMMON)
+        en = V[944 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1328 + w]
+        b1 = V[1360 + w]
+        b2 = V[496 + w]
+        b3 = V[512 + w]
+        b4 = V[528 + w]
+        b5 = V[544 + w]
+        b6 = V[880 + w]
+        b7 = V[896 + w]
+        b8 = V[912 + w]
+        b9 = V[928 + w]
+        h_p = V[1344 + w]
+        nst = V[1264 + w]
+        nrej = V[1280 + w]
+        nfev = V[1296 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1232 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1264 + w] = nst + 1.0
+        if rej:
+            V[1280 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1296 + w] = nfev + 6.0
+            V[1248 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -537,6 +638,21 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1072 + w] = I[w, I_LIVE]
+        V[1088 + w] = I[w, I_MAXS]
+        V[1104 + w] = S[w, S_TMAX]
+        V[1120 + w] = S[w, S_HMAX]
+        V[1136 + w] = I[w, I_ON]
+        V[1152 + w] = I[w, I_HIT]
+        V[1168 + w] = S[w, S_FEND]
+        V[1184 + w] = S[w, S_BAND]
+        V[1200 + w] = S[w, S_PEAK]
+        V[1216 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1232 + w] = I[w, I_OUTSIDE]
+        V[1248 + w] = I[w, I_REJLAST]
+        V[1264 + w] = I[w, I_NST]
+        V[1280 + w] = I[w, I_NREJ]
+        V[1296 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -545,108 +661,148 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1072 + w] = I[w, I_LIVE]
+                V[1088 + w] = I[w, I_MAXS]
+                V[1104 + w] = S[w, S_TMAX]
+                V[1120 + w] = S[w, S_HMAX]
+                V[1136 + w] = I[w, I_ON]
+                V[1152 + w] = I[w, I_HIT]
+                V[1168 + w] = S[w, S_FEND]
+                V[1184 + w] = S[w, S_BAND]
+                V[1200 + w] = S[w, S_PEAK]
+                V[1216 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1232 + w] = I[w, I_OUTSIDE]
+                V[1248 + w] = I[w, I_REJLAST]
+                V[1264 + w] = I[w, I_NST]
+                V[1280 + w] = I[w, I_NREJ]
+                V[1296 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
+        _accept_c1(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1312 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1312 + w] = STEP_SCALAR
+                else:
+                    V[1312 + w] = STEP_COMMON
+        _commit_c1(V, NW)
+        for w in range(NW):
+            if V[1312 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1232 + w])
+            I[w, I_REJLAST] = int(V[1248 + w])
+            I[w, I_NST] = int(V[1264 + w])
+            I[w, I_NREJ] = int(V[1280 + w])
+            I[w, I_NFEV] = int(V[1296 + w])
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1376 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[496 + w]
-            q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1024 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1040 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c1(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[496 + w]
+                q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1056 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1024 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1040 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1056 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[496 + w]
-            V[128 + w] = V[880 + w]
-            V[80 + w] = V[512 + w]
-            V[144 + w] = V[896 + w]
-            V[96 + w] = V[528 + w]
-            V[160 + w] = V[912 + w]
-            V[112 + w] = V[544 + w]
-            V[176 + w] = V[928 + w]
-            if pulse_ended:
-                _pulse_end_c1(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[496 + w]
+                V[128 + w] = V[880 + w]
+                V[80 + w] = V[512 + w]
+                V[144 + w] = V[896 + w]
+                V[96 + w] = V[528 + w]
+                V[160 + w] = V[912 + w]
+                V[112 + w] = V[544 + w]
+                V[176 + w] = V[928 + w]
+                if pulse_ended:
+                    _pulse_end_c1(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1136 + w] = I[w, I_ON]
+            V[1152 + w] = I[w, I_HIT]
+            V[1168 + w] = S[w, S_FEND]
+            V[1184 + w] = S[w, S_BAND]
+            V[1200 + w] = S[w, S_PEAK]
+            V[1216 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1232 + w] = I[w, I_OUTSIDE]
+            V[1248 + w] = I[w, I_REJLAST]
+            V[1264 + w] = I[w, I_NST]
+            V[1280 + w] = I[w, I_NREJ]
+            V[1296 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -701,7 +857,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 79
+V_ROWS_c4 = 99
 
 
 @njit(cache=True, error_model="numpy")
@@ -966,7 +1122,9 @@ def _trial_step_c4(V, nw):
         V[1200 + w] = q[3]
         V[1216 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1232 + w] = max_abs_bound(y[0], q, h)
-        V[1248 + w] = accept_factor(V[1136 + w])
+        fac_acc, fac_rej = step_factors(V[1136 + w])
+        V[1248 + w] = fac_acc
+        V[1568 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1119,6 +1277,102 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1136 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[688 + w]
+        ext = V[1216 + w]
+        bound = V[1232 + w]
+        factor = V[1248 + w]
+        fac_rej = V[1568 + w]
+        live = V[1264 + w]
+        on = V[1328 + w]
+        hit = V[1344 + w]
+        nst = V[1456 + w]
+        nrej = V[1472 + w]
+        maxs = V[1280 + w]
+        rejlast = V[1440 + w]
+        outside = V[1424 + w]
+        fend = V[1360 + w]
+        tmax = V[1296 + w]
+        hmax = V[1312 + w]
+        band = V[1376 + w]
+        peak = V[1392 + w]
+        tnext = V[1408 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1504 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1520 + w] = t_new
+        V[1536 + w] = h_p
+        V[1552 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1264 + w] != 0.0) & (V[1504 + w] == STEP_COMMON)
+        en = V[1136 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1520 + w]
+        b1 = V[1552 + w]
+        b2 = V[688 + w]
+        b3 = V[704 + w]
+        b4 = V[720 + w]
+        b5 = V[736 + w]
+        b6 = V[1072 + w]
+        b7 = V[1088 + w]
+        b8 = V[1104 + w]
+        b9 = V[1120 + w]
+        h_p = V[1536 + w]
+        nst = V[1456 + w]
+        nrej = V[1472 + w]
+        nfev = V[1488 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1424 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1456 + w] = nst + 1.0
+        if rej:
+            V[1472 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1488 + w] = nfev + 6.0
+            V[1440 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1138,6 +1392,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1264 + w] = I[w, I_LIVE]
+        V[1280 + w] = I[w, I_MAXS]
+        V[1296 + w] = S[w, S_TMAX]
+        V[1312 + w] = S[w, S_HMAX]
+        V[1328 + w] = I[w, I_ON]
+        V[1344 + w] = I[w, I_HIT]
+        V[1360 + w] = S[w, S_FEND]
+        V[1376 + w] = S[w, S_BAND]
+        V[1392 + w] = S[w, S_PEAK]
+        V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1424 + w] = I[w, I_OUTSIDE]
+        V[1440 + w] = I[w, I_REJLAST]
+        V[1456 + w] = I[w, I_NST]
+        V[1472 + w] = I[w, I_NREJ]
+        V[1488 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1146,108 +1415,148 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1264 + w] = I[w, I_LIVE]
+                V[1280 + w] = I[w, I_MAXS]
+                V[1296 + w] = S[w, S_TMAX]
+                V[1312 + w] = S[w, S_HMAX]
+                V[1328 + w] = I[w, I_ON]
+                V[1344 + w] = I[w, I_HIT]
+                V[1360 + w] = S[w, S_FEND]
+                V[1376 + w] = S[w, S_BAND]
+                V[1392 + w] = S[w, S_PEAK]
+                V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1424 + w] = I[w, I_OUTSIDE]
+                V[1440 + w] = I[w, I_REJLAST]
+                V[1456 + w] = I[w, I_NST]
+                V[1472 + w] = I[w, I_NREJ]
+                V[1488 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1504 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1504 + w] = STEP_SCALAR
+                else:
+                    V[1504 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[1504 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1424 + w])
+            I[w, I_REJLAST] = int(V[1440 + w])
+            I[w, I_NST] = int(V[1456 + w])
+            I[w, I_NREJ] = int(V[1472 + w])
+            I[w, I_NFEV] = int(V[1488 + w])
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1568 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[688 + w]
-            q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1216 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1232 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[688 + w]
+                q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1248 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1216 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1232 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1248 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[688 + w]
-            V[128 + w] = V[1072 + w]
-            V[80 + w] = V[704 + w]
-            V[144 + w] = V[1088 + w]
-            V[96 + w] = V[720 + w]
-            V[160 + w] = V[1104 + w]
-            V[112 + w] = V[736 + w]
-            V[176 + w] = V[1120 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[688 + w]
+                V[128 + w] = V[1072 + w]
+                V[80 + w] = V[704 + w]
+                V[144 + w] = V[1088 + w]
+                V[96 + w] = V[720 + w]
+                V[160 + w] = V[1104 + w]
+                V[112 + w] = V[736 + w]
+                V[176 + w] = V[1120 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1328 + w] = I[w, I_ON]
+            V[1344 + w] = I[w, I_HIT]
+            V[1360 + w] = S[w, S_FEND]
+            V[1376 + w] = S[w, S_BAND]
+            V[1392 + w] = S[w, S_PEAK]
+            V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1424 + w] = I[w, I_OUTSIDE]
+            V[1440 + w] = I[w, I_REJLAST]
+            V[1456 + w] = I[w, I_NST]
+            V[1472 + w] = I[w, I_NREJ]
+            V[1488 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1302,7 +1611,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 95
+V_ROWS_c8 = 115
 
 
 @njit(cache=True, error_model="numpy")
@@ -1599,7 +1908,9 @@ def _trial_step_c8(V, nw):
         V[1456 + w] = q[3]
         V[1472 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1488 + w] = max_abs_bound(y[0], q, h)
-        V[1504 + w] = accept_factor(V[1392 + w])
+        fac_acc, fac_rej = step_factors(V[1392 + w])
+        V[1504 + w] = fac_acc
+        V[1824 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1752,6 +2063,102 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1392 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[944 + w]
+        ext = V[1472 + w]
+        bound = V[1488 + w]
+        factor = V[1504 + w]
+        fac_rej = V[1824 + w]
+        live = V[1520 + w]
+        on = V[1584 + w]
+        hit = V[1600 + w]
+        nst = V[1712 + w]
+        nrej = V[1728 + w]
+        maxs = V[1536 + w]
+        rejlast = V[1696 + w]
+        outside = V[1680 + w]
+        fend = V[1616 + w]
+        tmax = V[1552 + w]
+        hmax = V[1568 + w]
+        band = V[1632 + w]
+        peak = V[1648 + w]
+        tnext = V[1664 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1760 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1776 + w] = t_new
+        V[1792 + w] = h_p
+        V[1808 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1520 + w] != 0.0) & (V[1760 + w] == STEP_COMMON)
+        en = V[1392 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1776 + w]
+        b1 = V[1808 + w]
+        b2 = V[944 + w]
+        b3 = V[960 + w]
+        b4 = V[976 + w]
+        b5 = V[992 + w]
+        b6 = V[1328 + w]
+        b7 = V[1344 + w]
+        b8 = V[1360 + w]
+        b9 = V[1376 + w]
+        h_p = V[1792 + w]
+        nst = V[1712 + w]
+        nrej = V[1728 + w]
+        nfev = V[1744 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1680 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1712 + w] = nst + 1.0
+        if rej:
+            V[1728 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1744 + w] = nfev + 6.0
+            V[1696 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1771,6 +2178,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1520 + w] = I[w, I_LIVE]
+        V[1536 + w] = I[w, I_MAXS]
+        V[1552 + w] = S[w, S_TMAX]
+        V[1568 + w] = S[w, S_HMAX]
+        V[1584 + w] = I[w, I_ON]
+        V[1600 + w] = I[w, I_HIT]
+        V[1616 + w] = S[w, S_FEND]
+        V[1632 + w] = S[w, S_BAND]
+        V[1648 + w] = S[w, S_PEAK]
+        V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1680 + w] = I[w, I_OUTSIDE]
+        V[1696 + w] = I[w, I_REJLAST]
+        V[1712 + w] = I[w, I_NST]
+        V[1728 + w] = I[w, I_NREJ]
+        V[1744 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1779,108 +2201,148 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1520 + w] = I[w, I_LIVE]
+                V[1536 + w] = I[w, I_MAXS]
+                V[1552 + w] = S[w, S_TMAX]
+                V[1568 + w] = S[w, S_HMAX]
+                V[1584 + w] = I[w, I_ON]
+                V[1600 + w] = I[w, I_HIT]
+                V[1616 + w] = S[w, S_FEND]
+                V[1632 + w] = S[w, S_BAND]
+                V[1648 + w] = S[w, S_PEAK]
+                V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1680 + w] = I[w, I_OUTSIDE]
+                V[1696 + w] = I[w, I_REJLAST]
+                V[1712 + w] = I[w, I_NST]
+                V[1728 + w] = I[w, I_NREJ]
+                V[1744 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1760 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1760 + w] = STEP_SCALAR
+                else:
+                    V[1760 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[1760 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1680 + w])
+            I[w, I_REJLAST] = int(V[1696 + w])
+            I[w, I_NST] = int(V[1712 + w])
+            I[w, I_NREJ] = int(V[1728 + w])
+            I[w, I_NFEV] = int(V[1744 + w])
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1824 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[944 + w]
-            q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1472 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1488 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[944 + w]
+                q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1504 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1472 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1488 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1504 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[944 + w]
-            V[128 + w] = V[1328 + w]
-            V[80 + w] = V[960 + w]
-            V[144 + w] = V[1344 + w]
-            V[96 + w] = V[976 + w]
-            V[160 + w] = V[1360 + w]
-            V[112 + w] = V[992 + w]
-            V[176 + w] = V[1376 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[944 + w]
+                V[128 + w] = V[1328 + w]
+                V[80 + w] = V[960 + w]
+                V[144 + w] = V[1344 + w]
+                V[96 + w] = V[976 + w]
+                V[160 + w] = V[1360 + w]
+                V[112 + w] = V[992 + w]
+                V[176 + w] = V[1376 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1584 + w] = I[w, I_ON]
+            V[1600 + w] = I[w, I_HIT]
+            V[1616 + w] = S[w, S_FEND]
+            V[1632 + w] = S[w, S_BAND]
+            V[1648 + w] = S[w, S_PEAK]
+            V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1680 + w] = I[w, I_OUTSIDE]
+            V[1696 + w] = I[w, I_REJLAST]
+            V[1712 + w] = I[w, I_NST]
+            V[1728 + w] = I[w, I_NREJ]
+            V[1744 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1935,7 +2397,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 127
+V_ROWS_c16 = 147
 
 
 @njit(cache=True, error_model="numpy")
@@ -2296,7 +2758,9 @@ def _trial_step_c16(V, nw):
         V[1968 + w] = q[3]
         V[1984 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2000 + w] = max_abs_bound(y[0], q, h)
-        V[2016 + w] = accept_factor(V[1904 + w])
+        fac_acc, fac_rej = step_factors(V[1904 + w])
+        V[2016 + w] = fac_acc
+        V[2336 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2449,6 +2913,102 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1904 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1456 + w]
+        ext = V[1984 + w]
+        bound = V[2000 + w]
+        factor = V[2016 + w]
+        fac_rej = V[2336 + w]
+        live = V[2032 + w]
+        on = V[2096 + w]
+        hit = V[2112 + w]
+        nst = V[2224 + w]
+        nrej = V[2240 + w]
+        maxs = V[2048 + w]
+        rejlast = V[2208 + w]
+        outside = V[2192 + w]
+        fend = V[2128 + w]
+        tmax = V[2064 + w]
+        hmax = V[2080 + w]
+        band = V[2144 + w]
+        peak = V[2160 + w]
+        tnext = V[2176 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2272 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2288 + w] = t_new
+        V[2304 + w] = h_p
+        V[2320 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2032 + w] != 0.0) & (V[2272 + w] == STEP_COMMON)
+        en = V[1904 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2288 + w]
+        b1 = V[2320 + w]
+        b2 = V[1456 + w]
+        b3 = V[1472 + w]
+        b4 = V[1488 + w]
+        b5 = V[1504 + w]
+        b6 = V[1840 + w]
+        b7 = V[1856 + w]
+        b8 = V[1872 + w]
+        b9 = V[1888 + w]
+        h_p = V[2304 + w]
+        nst = V[2224 + w]
+        nrej = V[2240 + w]
+        nfev = V[2256 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2192 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[2224 + w] = nst + 1.0
+        if rej:
+            V[2240 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2256 + w] = nfev + 6.0
+            V[2208 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2468,6 +3028,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2032 + w] = I[w, I_LIVE]
+        V[2048 + w] = I[w, I_MAXS]
+        V[2064 + w] = S[w, S_TMAX]
+        V[2080 + w] = S[w, S_HMAX]
+        V[2096 + w] = I[w, I_ON]
+        V[2112 + w] = I[w, I_HIT]
+        V[2128 + w] = S[w, S_FEND]
+        V[2144 + w] = S[w, S_BAND]
+        V[2160 + w] = S[w, S_PEAK]
+        V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2192 + w] = I[w, I_OUTSIDE]
+        V[2208 + w] = I[w, I_REJLAST]
+        V[2224 + w] = I[w, I_NST]
+        V[2240 + w] = I[w, I_NREJ]
+        V[2256 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2476,108 +3051,148 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2032 + w] = I[w, I_LIVE]
+                V[2048 + w] = I[w, I_MAXS]
+                V[2064 + w] = S[w, S_TMAX]
+                V[2080 + w] = S[w, S_HMAX]
+                V[2096 + w] = I[w, I_ON]
+                V[2112 + w] = I[w, I_HIT]
+                V[2128 + w] = S[w, S_FEND]
+                V[2144 + w] = S[w, S_BAND]
+                V[2160 + w] = S[w, S_PEAK]
+                V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2192 + w] = I[w, I_OUTSIDE]
+                V[2208 + w] = I[w, I_REJLAST]
+                V[2224 + w] = I[w, I_NST]
+                V[2240 + w] = I[w, I_NREJ]
+                V[2256 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2272 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2272 + w] = STEP_SCALAR
+                else:
+                    V[2272 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[2272 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2192 + w])
+            I[w, I_REJLAST] = int(V[2208 + w])
+            I[w, I_NST] = int(V[2224 + w])
+            I[w, I_NREJ] = int(V[2240 + w])
+            I[w, I_NFEV] = int(V[2256 + w])
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2336 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1456 + w]
-            q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1984 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2000 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1456 + w]
+                q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2016 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1984 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2000 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2016 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1456 + w]
-            V[128 + w] = V[1840 + w]
-            V[80 + w] = V[1472 + w]
-            V[144 + w] = V[1856 + w]
-            V[96 + w] = V[1488 + w]
-            V[160 + w] = V[1872 + w]
-            V[112 + w] = V[1504 + w]
-            V[176 + w] = V[1888 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1456 + w]
+                V[128 + w] = V[1840 + w]
+                V[80 + w] = V[1472 + w]
+                V[144 + w] = V[1856 + w]
+                V[96 + w] = V[1488 + w]
+                V[160 + w] = V[1872 + w]
+                V[112 + w] = V[1504 + w]
+                V[176 + w] = V[1888 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2096 + w] = I[w, I_ON]
+            V[2112 + w] = I[w, I_HIT]
+            V[2128 + w] = S[w, S_FEND]
+            V[2144 + w] = S[w, S_BAND]
+            V[2160 + w] = S[w, S_PEAK]
+            V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2192 + w] = I[w, I_OUTSIDE]
+            V[2208 + w] = I[w, I_REJLAST]
+            V[2224 + w] = I[w, I_NST]
+            V[2240 + w] = I[w, I_NREJ]
+            V[2256 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2632,7 +3247,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 79
+V_ROWS_c1b = 99
 
 
 @njit(cache=True, error_model="numpy")
@@ -2915,7 +3530,9 @@ def _trial_step_c1b(V, nw):
         V[1008 + w] = q[3]
         V[1024 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1040 + w] = max_abs_bound(y[0], q, h)
-        V[1056 + w] = accept_factor(V[944 + w])
+        fac_acc, fac_rej = step_factors(V[944 + w])
+        V[1056 + w] = fac_acc
+        V[1568 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3120,6 +3737,102 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[944 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[496 + w]
+        ext = V[1024 + w]
+        bound = V[1040 + w]
+        factor = V[1056 + w]
+        fac_rej = V[1568 + w]
+        live = V[1264 + w]
+        on = V[1328 + w]
+        hit = V[1344 + w]
+        nst = V[1456 + w]
+        nrej = V[1472 + w]
+        maxs = V[1280 + w]
+        rejlast = V[1440 + w]
+        outside = V[1424 + w]
+        fend = V[1360 + w]
+        tmax = V[1296 + w]
+        hmax = V[1312 + w]
+        band = V[1376 + w]
+        peak = V[1392 + w]
+        tnext = V[1408 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1504 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1520 + w] = t_new
+        V[1536 + w] = h_p
+        V[1552 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c1b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1264 + w] != 0.0) & (V[1504 + w] == STEP_COMMON)
+        en = V[944 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1520 + w]
+        b1 = V[1552 + w]
+        b2 = V[496 + w]
+        b3 = V[512 + w]
+        b4 = V[528 + w]
+        b5 = V[544 + w]
+        b6 = V[880 + w]
+        b7 = V[896 + w]
+        b8 = V[912 + w]
+        b9 = V[928 + w]
+        h_p = V[1536 + w]
+        nst = V[1456 + w]
+        nrej = V[1472 + w]
+        nfev = V[1488 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1424 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1456 + w] = nst + 1.0
+        if rej:
+            V[1472 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1488 + w] = nfev + 6.0
+            V[1440 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3139,6 +3852,21 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1264 + w] = I[w, I_LIVE]
+        V[1280 + w] = I[w, I_MAXS]
+        V[1296 + w] = S[w, S_TMAX]
+        V[1312 + w] = S[w, S_HMAX]
+        V[1328 + w] = I[w, I_ON]
+        V[1344 + w] = I[w, I_HIT]
+        V[1360 + w] = S[w, S_FEND]
+        V[1376 + w] = S[w, S_BAND]
+        V[1392 + w] = S[w, S_PEAK]
+        V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1424 + w] = I[w, I_OUTSIDE]
+        V[1440 + w] = I[w, I_REJLAST]
+        V[1456 + w] = I[w, I_NST]
+        V[1472 + w] = I[w, I_NREJ]
+        V[1488 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3147,113 +3875,153 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1264 + w] = I[w, I_LIVE]
+                V[1280 + w] = I[w, I_MAXS]
+                V[1296 + w] = S[w, S_TMAX]
+                V[1312 + w] = S[w, S_HMAX]
+                V[1328 + w] = I[w, I_ON]
+                V[1344 + w] = I[w, I_HIT]
+                V[1360 + w] = S[w, S_FEND]
+                V[1376 + w] = S[w, S_BAND]
+                V[1392 + w] = S[w, S_PEAK]
+                V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1424 + w] = I[w, I_OUTSIDE]
+                V[1440 + w] = I[w, I_REJLAST]
+                V[1456 + w] = I[w, I_NST]
+                V[1472 + w] = I[w, I_NREJ]
+                V[1488 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c1b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
+        _accept_c1b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1504 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1504 + w] = STEP_SCALAR
+                else:
+                    V[1504 + w] = STEP_COMMON
+        _commit_c1b(V, NW)
+        for w in range(NW):
+            if V[1504 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1424 + w])
+            I[w, I_REJLAST] = int(V[1440 + w])
+            I[w, I_NST] = int(V[1456 + w])
+            I[w, I_NREJ] = int(V[1472 + w])
+            I[w, I_NFEV] = int(V[1488 + w])
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1568 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[496 + w]
-            q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1024 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1040 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c1b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[496 + w]
+                q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1056 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1024 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1040 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1056 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[496 + w]
-            V[128 + w] = V[880 + w]
-            V[80 + w] = V[512 + w]
-            V[144 + w] = V[896 + w]
-            V[96 + w] = V[528 + w]
-            V[160 + w] = V[912 + w]
-            V[112 + w] = V[544 + w]
-            V[176 + w] = V[928 + w]
-            if pulse_ended:
-                _pulse_end_c1b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[496 + w]
+                V[128 + w] = V[880 + w]
+                V[80 + w] = V[512 + w]
+                V[144 + w] = V[896 + w]
+                V[96 + w] = V[528 + w]
+                V[160 + w] = V[912 + w]
+                V[112 + w] = V[544 + w]
+                V[176 + w] = V[928 + w]
+                if pulse_ended:
+                    _pulse_end_c1b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1328 + w] = I[w, I_ON]
+            V[1344 + w] = I[w, I_HIT]
+            V[1360 + w] = S[w, S_FEND]
+            V[1376 + w] = S[w, S_BAND]
+            V[1392 + w] = S[w, S_PEAK]
+            V[1408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1424 + w] = I[w, I_OUTSIDE]
+            V[1440 + w] = I[w, I_REJLAST]
+            V[1456 + w] = I[w, I_NST]
+            V[1472 + w] = I[w, I_NREJ]
+            V[1488 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 91
+V_ROWS_c4b = 111
 
 
 @njit(cache=True, error_model="numpy")
@@ -3560,7 +4328,9 @@ def _trial_step_c4b(V, nw):
         V[1200 + w] = q[3]
         V[1216 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1232 + w] = max_abs_bound(y[0], q, h)
-        V[1248 + w] = accept_factor(V[1136 + w])
+        fac_acc, fac_rej = step_factors(V[1136 + w])
+        V[1248 + w] = fac_acc
+        V[1760 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3765,6 +4535,102 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1136 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[688 + w]
+        ext = V[1216 + w]
+        bound = V[1232 + w]
+        factor = V[1248 + w]
+        fac_rej = V[1760 + w]
+        live = V[1456 + w]
+        on = V[1520 + w]
+        hit = V[1536 + w]
+        nst = V[1648 + w]
+        nrej = V[1664 + w]
+        maxs = V[1472 + w]
+        rejlast = V[1632 + w]
+        outside = V[1616 + w]
+        fend = V[1552 + w]
+        tmax = V[1488 + w]
+        hmax = V[1504 + w]
+        band = V[1568 + w]
+        peak = V[1584 + w]
+        tnext = V[1600 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1696 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1712 + w] = t_new
+        V[1728 + w] = h_p
+        V[1744 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1456 + w] != 0.0) & (V[1696 + w] == STEP_COMMON)
+        en = V[1136 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1712 + w]
+        b1 = V[1744 + w]
+        b2 = V[688 + w]
+        b3 = V[704 + w]
+        b4 = V[720 + w]
+        b5 = V[736 + w]
+        b6 = V[1072 + w]
+        b7 = V[1088 + w]
+        b8 = V[1104 + w]
+        b9 = V[1120 + w]
+        h_p = V[1728 + w]
+        nst = V[1648 + w]
+        nrej = V[1664 + w]
+        nfev = V[1680 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1616 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1648 + w] = nst + 1.0
+        if rej:
+            V[1664 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1680 + w] = nfev + 6.0
+            V[1632 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3784,6 +4650,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1456 + w] = I[w, I_LIVE]
+        V[1472 + w] = I[w, I_MAXS]
+        V[1488 + w] = S[w, S_TMAX]
+        V[1504 + w] = S[w, S_HMAX]
+        V[1520 + w] = I[w, I_ON]
+        V[1536 + w] = I[w, I_HIT]
+        V[1552 + w] = S[w, S_FEND]
+        V[1568 + w] = S[w, S_BAND]
+        V[1584 + w] = S[w, S_PEAK]
+        V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1616 + w] = I[w, I_OUTSIDE]
+        V[1632 + w] = I[w, I_REJLAST]
+        V[1648 + w] = I[w, I_NST]
+        V[1664 + w] = I[w, I_NREJ]
+        V[1680 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3792,113 +4673,153 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1456 + w] = I[w, I_LIVE]
+                V[1472 + w] = I[w, I_MAXS]
+                V[1488 + w] = S[w, S_TMAX]
+                V[1504 + w] = S[w, S_HMAX]
+                V[1520 + w] = I[w, I_ON]
+                V[1536 + w] = I[w, I_HIT]
+                V[1552 + w] = S[w, S_FEND]
+                V[1568 + w] = S[w, S_BAND]
+                V[1584 + w] = S[w, S_PEAK]
+                V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1616 + w] = I[w, I_OUTSIDE]
+                V[1632 + w] = I[w, I_REJLAST]
+                V[1648 + w] = I[w, I_NST]
+                V[1664 + w] = I[w, I_NREJ]
+                V[1680 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1696 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1696 + w] = STEP_SCALAR
+                else:
+                    V[1696 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[1696 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1616 + w])
+            I[w, I_REJLAST] = int(V[1632 + w])
+            I[w, I_NST] = int(V[1648 + w])
+            I[w, I_NREJ] = int(V[1664 + w])
+            I[w, I_NFEV] = int(V[1680 + w])
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1760 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[688 + w]
-            q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1216 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1232 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[688 + w]
+                q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1248 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1216 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1232 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1248 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[688 + w]
-            V[128 + w] = V[1072 + w]
-            V[80 + w] = V[704 + w]
-            V[144 + w] = V[1088 + w]
-            V[96 + w] = V[720 + w]
-            V[160 + w] = V[1104 + w]
-            V[112 + w] = V[736 + w]
-            V[176 + w] = V[1120 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[688 + w]
+                V[128 + w] = V[1072 + w]
+                V[80 + w] = V[704 + w]
+                V[144 + w] = V[1088 + w]
+                V[96 + w] = V[720 + w]
+                V[160 + w] = V[1104 + w]
+                V[112 + w] = V[736 + w]
+                V[176 + w] = V[1120 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1520 + w] = I[w, I_ON]
+            V[1536 + w] = I[w, I_HIT]
+            V[1552 + w] = S[w, S_FEND]
+            V[1568 + w] = S[w, S_BAND]
+            V[1584 + w] = S[w, S_PEAK]
+            V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1616 + w] = I[w, I_OUTSIDE]
+            V[1632 + w] = I[w, I_REJLAST]
+            V[1648 + w] = I[w, I_NST]
+            V[1664 + w] = I[w, I_NREJ]
+            V[1680 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 107
+V_ROWS_c8b = 127
 
 
 @njit(cache=True, error_model="numpy")
@@ -4237,7 +5158,9 @@ def _trial_step_c8b(V, nw):
         V[1456 + w] = q[3]
         V[1472 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1488 + w] = max_abs_bound(y[0], q, h)
-        V[1504 + w] = accept_factor(V[1392 + w])
+        fac_acc, fac_rej = step_factors(V[1392 + w])
+        V[1504 + w] = fac_acc
+        V[2016 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4442,6 +5365,102 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1392 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[944 + w]
+        ext = V[1472 + w]
+        bound = V[1488 + w]
+        factor = V[1504 + w]
+        fac_rej = V[2016 + w]
+        live = V[1712 + w]
+        on = V[1776 + w]
+        hit = V[1792 + w]
+        nst = V[1904 + w]
+        nrej = V[1920 + w]
+        maxs = V[1728 + w]
+        rejlast = V[1888 + w]
+        outside = V[1872 + w]
+        fend = V[1808 + w]
+        tmax = V[1744 + w]
+        hmax = V[1760 + w]
+        band = V[1824 + w]
+        peak = V[1840 + w]
+        tnext = V[1856 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1952 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1968 + w] = t_new
+        V[1984 + w] = h_p
+        V[2000 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1712 + w] != 0.0) & (V[1952 + w] == STEP_COMMON)
+        en = V[1392 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1968 + w]
+        b1 = V[2000 + w]
+        b2 = V[944 + w]
+        b3 = V[960 + w]
+        b4 = V[976 + w]
+        b5 = V[992 + w]
+        b6 = V[1328 + w]
+        b7 = V[1344 + w]
+        b8 = V[1360 + w]
+        b9 = V[1376 + w]
+        h_p = V[1984 + w]
+        nst = V[1904 + w]
+        nrej = V[1920 + w]
+        nfev = V[1936 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1872 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[1904 + w] = nst + 1.0
+        if rej:
+            V[1920 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1936 + w] = nfev + 6.0
+            V[1888 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4461,6 +5480,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1712 + w] = I[w, I_LIVE]
+        V[1728 + w] = I[w, I_MAXS]
+        V[1744 + w] = S[w, S_TMAX]
+        V[1760 + w] = S[w, S_HMAX]
+        V[1776 + w] = I[w, I_ON]
+        V[1792 + w] = I[w, I_HIT]
+        V[1808 + w] = S[w, S_FEND]
+        V[1824 + w] = S[w, S_BAND]
+        V[1840 + w] = S[w, S_PEAK]
+        V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1872 + w] = I[w, I_OUTSIDE]
+        V[1888 + w] = I[w, I_REJLAST]
+        V[1904 + w] = I[w, I_NST]
+        V[1920 + w] = I[w, I_NREJ]
+        V[1936 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4469,113 +5503,153 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1712 + w] = I[w, I_LIVE]
+                V[1728 + w] = I[w, I_MAXS]
+                V[1744 + w] = S[w, S_TMAX]
+                V[1760 + w] = S[w, S_HMAX]
+                V[1776 + w] = I[w, I_ON]
+                V[1792 + w] = I[w, I_HIT]
+                V[1808 + w] = S[w, S_FEND]
+                V[1824 + w] = S[w, S_BAND]
+                V[1840 + w] = S[w, S_PEAK]
+                V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1872 + w] = I[w, I_OUTSIDE]
+                V[1888 + w] = I[w, I_REJLAST]
+                V[1904 + w] = I[w, I_NST]
+                V[1920 + w] = I[w, I_NREJ]
+                V[1936 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1952 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1952 + w] = STEP_SCALAR
+                else:
+                    V[1952 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[1952 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1872 + w])
+            I[w, I_REJLAST] = int(V[1888 + w])
+            I[w, I_NST] = int(V[1904 + w])
+            I[w, I_NREJ] = int(V[1920 + w])
+            I[w, I_NFEV] = int(V[1936 + w])
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2016 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[944 + w]
-            q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1472 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1488 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[944 + w]
+                q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1504 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1472 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1488 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1504 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[944 + w]
-            V[128 + w] = V[1328 + w]
-            V[80 + w] = V[960 + w]
-            V[144 + w] = V[1344 + w]
-            V[96 + w] = V[976 + w]
-            V[160 + w] = V[1360 + w]
-            V[112 + w] = V[992 + w]
-            V[176 + w] = V[1376 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[944 + w]
+                V[128 + w] = V[1328 + w]
+                V[80 + w] = V[960 + w]
+                V[144 + w] = V[1344 + w]
+                V[96 + w] = V[976 + w]
+                V[160 + w] = V[1360 + w]
+                V[112 + w] = V[992 + w]
+                V[176 + w] = V[1376 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1776 + w] = I[w, I_ON]
+            V[1792 + w] = I[w, I_HIT]
+            V[1808 + w] = S[w, S_FEND]
+            V[1824 + w] = S[w, S_BAND]
+            V[1840 + w] = S[w, S_PEAK]
+            V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1872 + w] = I[w, I_OUTSIDE]
+            V[1888 + w] = I[w, I_REJLAST]
+            V[1904 + w] = I[w, I_NST]
+            V[1920 + w] = I[w, I_NREJ]
+            V[1936 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 139
+V_ROWS_c16b = 159
 
 
 @njit(cache=True, error_model="numpy")
@@ -4978,7 +6052,9 @@ def _trial_step_c16b(V, nw):
         V[1968 + w] = q[3]
         V[1984 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2000 + w] = max_abs_bound(y[0], q, h)
-        V[2016 + w] = accept_factor(V[1904 + w])
+        fac_acc, fac_rej = step_factors(V[1904 + w])
+        V[2016 + w] = fac_acc
+        V[2528 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -5183,6 +6259,102 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1904 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1456 + w]
+        ext = V[1984 + w]
+        bound = V[2000 + w]
+        factor = V[2016 + w]
+        fac_rej = V[2528 + w]
+        live = V[2224 + w]
+        on = V[2288 + w]
+        hit = V[2304 + w]
+        nst = V[2416 + w]
+        nrej = V[2432 + w]
+        maxs = V[2240 + w]
+        rejlast = V[2400 + w]
+        outside = V[2384 + w]
+        fend = V[2320 + w]
+        tmax = V[2256 + w]
+        hmax = V[2272 + w]
+        band = V[2336 + w]
+        peak = V[2352 + w]
+        tnext = V[2368 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2464 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2480 + w] = t_new
+        V[2496 + w] = h_p
+        V[2512 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2224 + w] != 0.0) & (V[2464 + w] == STEP_COMMON)
+        en = V[1904 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2480 + w]
+        b1 = V[2512 + w]
+        b2 = V[1456 + w]
+        b3 = V[1472 + w]
+        b4 = V[1488 + w]
+        b5 = V[1504 + w]
+        b6 = V[1840 + w]
+        b7 = V[1856 + w]
+        b8 = V[1872 + w]
+        b9 = V[1888 + w]
+        h_p = V[2496 + w]
+        nst = V[2416 + w]
+        nrej = V[2432 + w]
+        nfev = V[2448 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2384 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[2416 + w] = nst + 1.0
+        if rej:
+            V[2432 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2448 + w] = nfev + 6.0
+            V[2400 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -5202,6 +6374,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2224 + w] = I[w, I_LIVE]
+        V[2240 + w] = I[w, I_MAXS]
+        V[2256 + w] = S[w, S_TMAX]
+        V[2272 + w] = S[w, S_HMAX]
+        V[2288 + w] = I[w, I_ON]
+        V[2304 + w] = I[w, I_HIT]
+        V[2320 + w] = S[w, S_FEND]
+        V[2336 + w] = S[w, S_BAND]
+        V[2352 + w] = S[w, S_PEAK]
+        V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2384 + w] = I[w, I_OUTSIDE]
+        V[2400 + w] = I[w, I_REJLAST]
+        V[2416 + w] = I[w, I_NST]
+        V[2432 + w] = I[w, I_NREJ]
+        V[2448 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -5210,106 +6397,146 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2224 + w] = I[w, I_LIVE]
+                V[2240 + w] = I[w, I_MAXS]
+                V[2256 + w] = S[w, S_TMAX]
+                V[2272 + w] = S[w, S_HMAX]
+                V[2288 + w] = I[w, I_ON]
+                V[2304 + w] = I[w, I_HIT]
+                V[2320 + w] = S[w, S_FEND]
+                V[2336 + w] = S[w, S_BAND]
+                V[2352 + w] = S[w, S_PEAK]
+                V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2384 + w] = I[w, I_OUTSIDE]
+                V[2400 + w] = I[w, I_REJLAST]
+                V[2416 + w] = I[w, I_NST]
+                V[2432 + w] = I[w, I_NREJ]
+                V[2448 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2464 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2464 + w] = STEP_SCALAR
+                else:
+                    V[2464 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[2464 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2384 + w])
+            I[w, I_REJLAST] = int(V[2400 + w])
+            I[w, I_NST] = int(V[2416 + w])
+            I[w, I_NREJ] = int(V[2432 + w])
+            I[w, I_NFEV] = int(V[2448 + w])
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2528 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1456 + w]
-            q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1984 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2000 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1456 + w]
+                q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2016 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1984 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2000 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2016 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1456 + w]
-            V[128 + w] = V[1840 + w]
-            V[80 + w] = V[1472 + w]
-            V[144 + w] = V[1856 + w]
-            V[96 + w] = V[1488 + w]
-            V[160 + w] = V[1872 + w]
-            V[112 + w] = V[1504 + w]
-            V[176 + w] = V[1888 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1456 + w]
+                V[128 + w] = V[1840 + w]
+                V[80 + w] = V[1472 + w]
+                V[144 + w] = V[1856 + w]
+                V[96 + w] = V[1488 + w]
+                V[160 + w] = V[1872 + w]
+                V[112 + w] = V[1504 + w]
+                V[176 + w] = V[1888 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2288 + w] = I[w, I_ON]
+            V[2304 + w] = I[w, I_HIT]
+            V[2320 + w] = S[w, S_FEND]
+            V[2336 + w] = S[w, S_BAND]
+            V[2352 + w] = S[w, S_PEAK]
+            V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2384 + w] = I[w, I_OUTSIDE]
+            V[2400 + w] = I[w, I_REJLAST]
+            V[2416 + w] = I[w, I_NST]
+            V[2432 + w] = I[w, I_NREJ]
+            V[2448 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

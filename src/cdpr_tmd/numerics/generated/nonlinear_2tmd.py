@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c53fa19aa5d7628df4a44ae4ce0604b9ea66ad1c6c753db8fcb8b212d98be83b"
+SOURCE_SHA256 = "08d53831394f132806e69bd2293099c77be9db505b790bbf7e7c38895fd47ae8"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 99
+V_ROWS_c4 = 119
 
 
 @njit(cache=True, error_model="numpy")
@@ -421,7 +424,9 @@ def _trial_step_c4(V, nw):
         V[1520 + w] = q[3]
         V[1536 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1552 + w] = max_abs_bound(y[0], q, h)
-        V[1568 + w] = accept_factor(V[1456 + w])
+        fac_acc, fac_rej = step_factors(V[1456 + w])
+        V[1568 + w] = fac_acc
+        V[1888 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -588,6 +593,110 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1456 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[784 + w]
+        ext = V[1536 + w]
+        bound = V[1552 + w]
+        factor = V[1568 + w]
+        fac_rej = V[1888 + w]
+        live = V[1584 + w]
+        on = V[1648 + w]
+        hit = V[1664 + w]
+        nst = V[1776 + w]
+        nrej = V[1792 + w]
+        maxs = V[1600 + w]
+        rejlast = V[1760 + w]
+        outside = V[1744 + w]
+        fend = V[1680 + w]
+        tmax = V[1616 + w]
+        hmax = V[1632 + w]
+        band = V[1696 + w]
+        peak = V[1712 + w]
+        tnext = V[1728 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[1824 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1840 + w] = t_new
+        V[1856 + w] = h_p
+        V[1872 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1584 + w] != 0.0) & (V[1824 + w] == STEP_COMMON)
+        en = V[1456 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1840 + w]
+        b1 = V[1872 + w]
+        b2 = V[784 + w]
+        b3 = V[800 + w]
+        b4 = V[816 + w]
+        b5 = V[832 + w]
+        b6 = V[848 + w]
+        b7 = V[864 + w]
+        b8 = V[1360 + w]
+        b9 = V[1376 + w]
+        b10 = V[1392 + w]
+        b11 = V[1408 + w]
+        b12 = V[1424 + w]
+        b13 = V[1440 + w]
+        h_p = V[1856 + w]
+        nst = V[1776 + w]
+        nrej = V[1792 + w]
+        nfev = V[1808 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1744 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[1776 + w] = nst + 1.0
+        if rej:
+            V[1792 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1808 + w] = nfev + 6.0
+            V[1760 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -607,6 +716,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1584 + w] = I[w, I_LIVE]
+        V[1600 + w] = I[w, I_MAXS]
+        V[1616 + w] = S[w, S_TMAX]
+        V[1632 + w] = S[w, S_HMAX]
+        V[1648 + w] = I[w, I_ON]
+        V[1664 + w] = I[w, I_HIT]
+        V[1680 + w] = S[w, S_FEND]
+        V[1696 + w] = S[w, S_BAND]
+        V[1712 + w] = S[w, S_PEAK]
+        V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1744 + w] = I[w, I_OUTSIDE]
+        V[1760 + w] = I[w, I_REJLAST]
+        V[1776 + w] = I[w, I_NST]
+        V[1792 + w] = I[w, I_NREJ]
+        V[1808 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -615,112 +739,152 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1584 + w] = I[w, I_LIVE]
+                V[1600 + w] = I[w, I_MAXS]
+                V[1616 + w] = S[w, S_TMAX]
+                V[1632 + w] = S[w, S_HMAX]
+                V[1648 + w] = I[w, I_ON]
+                V[1664 + w] = I[w, I_HIT]
+                V[1680 + w] = S[w, S_FEND]
+                V[1696 + w] = S[w, S_BAND]
+                V[1712 + w] = S[w, S_PEAK]
+                V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1744 + w] = I[w, I_OUTSIDE]
+                V[1760 + w] = I[w, I_REJLAST]
+                V[1776 + w] = I[w, I_NST]
+                V[1792 + w] = I[w, I_NREJ]
+                V[1808 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1824 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[1824 + w] = STEP_SCALAR
+                else:
+                    V[1824 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[1824 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1744 + w])
+            I[w, I_REJLAST] = int(V[1760 + w])
+            I[w, I_NST] = int(V[1776 + w])
+            I[w, I_NREJ] = int(V[1792 + w])
+            I[w, I_NFEV] = int(V[1808 + w])
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1888 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[784 + w]
-            q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1536 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1552 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[784 + w]
+                q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1568 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1536 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1552 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1568 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[784 + w]
-            V[160 + w] = V[1360 + w]
-            V[80 + w] = V[800 + w]
-            V[176 + w] = V[1376 + w]
-            V[96 + w] = V[816 + w]
-            V[192 + w] = V[1392 + w]
-            V[112 + w] = V[832 + w]
-            V[208 + w] = V[1408 + w]
-            V[128 + w] = V[848 + w]
-            V[224 + w] = V[1424 + w]
-            V[144 + w] = V[864 + w]
-            V[240 + w] = V[1440 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[784 + w]
+                V[160 + w] = V[1360 + w]
+                V[80 + w] = V[800 + w]
+                V[176 + w] = V[1376 + w]
+                V[96 + w] = V[816 + w]
+                V[192 + w] = V[1392 + w]
+                V[112 + w] = V[832 + w]
+                V[208 + w] = V[1408 + w]
+                V[128 + w] = V[848 + w]
+                V[224 + w] = V[1424 + w]
+                V[144 + w] = V[864 + w]
+                V[240 + w] = V[1440 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1648 + w] = I[w, I_ON]
+            V[1664 + w] = I[w, I_HIT]
+            V[1680 + w] = S[w, S_FEND]
+            V[1696 + w] = S[w, S_BAND]
+            V[1712 + w] = S[w, S_PEAK]
+            V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1744 + w] = I[w, I_OUTSIDE]
+            V[1760 + w] = I[w, I_REJLAST]
+            V[1776 + w] = I[w, I_NST]
+            V[1792 + w] = I[w, I_NREJ]
+            V[1808 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -785,7 +949,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 115
+V_ROWS_c8 = 135
 
 
 @njit(cache=True, error_model="numpy")
@@ -1114,7 +1278,9 @@ def _trial_step_c8(V, nw):
         V[1776 + w] = q[3]
         V[1792 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1808 + w] = max_abs_bound(y[0], q, h)
-        V[1824 + w] = accept_factor(V[1712 + w])
+        fac_acc, fac_rej = step_factors(V[1712 + w])
+        V[1824 + w] = fac_acc
+        V[2144 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1281,6 +1447,110 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1712 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1040 + w]
+        ext = V[1792 + w]
+        bound = V[1808 + w]
+        factor = V[1824 + w]
+        fac_rej = V[2144 + w]
+        live = V[1840 + w]
+        on = V[1904 + w]
+        hit = V[1920 + w]
+        nst = V[2032 + w]
+        nrej = V[2048 + w]
+        maxs = V[1856 + w]
+        rejlast = V[2016 + w]
+        outside = V[2000 + w]
+        fend = V[1936 + w]
+        tmax = V[1872 + w]
+        hmax = V[1888 + w]
+        band = V[1952 + w]
+        peak = V[1968 + w]
+        tnext = V[1984 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2080 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2096 + w] = t_new
+        V[2112 + w] = h_p
+        V[2128 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1840 + w] != 0.0) & (V[2080 + w] == STEP_COMMON)
+        en = V[1712 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2096 + w]
+        b1 = V[2128 + w]
+        b2 = V[1040 + w]
+        b3 = V[1056 + w]
+        b4 = V[1072 + w]
+        b5 = V[1088 + w]
+        b6 = V[1104 + w]
+        b7 = V[1120 + w]
+        b8 = V[1616 + w]
+        b9 = V[1632 + w]
+        b10 = V[1648 + w]
+        b11 = V[1664 + w]
+        b12 = V[1680 + w]
+        b13 = V[1696 + w]
+        h_p = V[2112 + w]
+        nst = V[2032 + w]
+        nrej = V[2048 + w]
+        nfev = V[2064 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2000 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[2032 + w] = nst + 1.0
+        if rej:
+            V[2048 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2064 + w] = nfev + 6.0
+            V[2016 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1300,6 +1570,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1840 + w] = I[w, I_LIVE]
+        V[1856 + w] = I[w, I_MAXS]
+        V[1872 + w] = S[w, S_TMAX]
+        V[1888 + w] = S[w, S_HMAX]
+        V[1904 + w] = I[w, I_ON]
+        V[1920 + w] = I[w, I_HIT]
+        V[1936 + w] = S[w, S_FEND]
+        V[1952 + w] = S[w, S_BAND]
+        V[1968 + w] = S[w, S_PEAK]
+        V[1984 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2000 + w] = I[w, I_OUTSIDE]
+        V[2016 + w] = I[w, I_REJLAST]
+        V[2032 + w] = I[w, I_NST]
+        V[2048 + w] = I[w, I_NREJ]
+        V[2064 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1308,112 +1593,152 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1840 + w] = I[w, I_LIVE]
+                V[1856 + w] = I[w, I_MAXS]
+                V[1872 + w] = S[w, S_TMAX]
+                V[1888 + w] = S[w, S_HMAX]
+                V[1904 + w] = I[w, I_ON]
+                V[1920 + w] = I[w, I_HIT]
+                V[1936 + w] = S[w, S_FEND]
+                V[1952 + w] = S[w, S_BAND]
+                V[1968 + w] = S[w, S_PEAK]
+                V[1984 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2000 + w] = I[w, I_OUTSIDE]
+                V[2016 + w] = I[w, I_REJLAST]
+                V[2032 + w] = I[w, I_NST]
+                V[2048 + w] = I[w, I_NREJ]
+                V[2064 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2080 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2080 + w] = STEP_SCALAR
+                else:
+                    V[2080 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[2080 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2000 + w])
+            I[w, I_REJLAST] = int(V[2016 + w])
+            I[w, I_NST] = int(V[2032 + w])
+            I[w, I_NREJ] = int(V[2048 + w])
+            I[w, I_NFEV] = int(V[2064 + w])
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2144 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1040 + w]
-            q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1792 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1808 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1040 + w]
+                q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1824 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1792 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1808 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1824 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1040 + w]
-            V[160 + w] = V[1616 + w]
-            V[80 + w] = V[1056 + w]
-            V[176 + w] = V[1632 + w]
-            V[96 + w] = V[1072 + w]
-            V[192 + w] = V[1648 + w]
-            V[112 + w] = V[1088 + w]
-            V[208 + w] = V[1664 + w]
-            V[128 + w] = V[1104 + w]
-            V[224 + w] = V[1680 + w]
-            V[144 + w] = V[1120 + w]
-            V[240 + w] = V[1696 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1040 + w]
+                V[160 + w] = V[1616 + w]
+                V[80 + w] = V[1056 + w]
+                V[176 + w] = V[1632 + w]
+                V[96 + w] = V[1072 + w]
+                V[192 + w] = V[1648 + w]
+                V[112 + w] = V[1088 + w]
+                V[208 + w] = V[1664 + w]
+                V[128 + w] = V[1104 + w]
+                V[224 + w] = V[1680 + w]
+                V[144 + w] = V[1120 + w]
+                V[240 + w] = V[1696 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1904 + w] = I[w, I_ON]
+            V[1920 + w] = I[w, I_HIT]
+            V[1936 + w] = S[w, S_FEND]
+            V[1952 + w] = S[w, S_BAND]
+            V[1968 + w] = S[w, S_PEAK]
+            V[1984 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2000 + w] = I[w, I_OUTSIDE]
+            V[2016 + w] = I[w, I_REJLAST]
+            V[2032 + w] = I[w, I_NST]
+            V[2048 + w] = I[w, I_NREJ]
+            V[2064 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1478,7 +1803,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 147
+V_ROWS_c16 = 167
 
 
 @njit(cache=True, error_model="numpy")
@@ -1871,7 +2196,9 @@ def _trial_step_c16(V, nw):
         V[2288 + w] = q[3]
         V[2304 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2320 + w] = max_abs_bound(y[0], q, h)
-        V[2336 + w] = accept_factor(V[2224 + w])
+        fac_acc, fac_rej = step_factors(V[2224 + w])
+        V[2336 + w] = fac_acc
+        V[2656 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2038,6 +2365,110 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2224 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1552 + w]
+        ext = V[2304 + w]
+        bound = V[2320 + w]
+        factor = V[2336 + w]
+        fac_rej = V[2656 + w]
+        live = V[2352 + w]
+        on = V[2416 + w]
+        hit = V[2432 + w]
+        nst = V[2544 + w]
+        nrej = V[2560 + w]
+        maxs = V[2368 + w]
+        rejlast = V[2528 + w]
+        outside = V[2512 + w]
+        fend = V[2448 + w]
+        tmax = V[2384 + w]
+        hmax = V[2400 + w]
+        band = V[2464 + w]
+        peak = V[2480 + w]
+        tnext = V[2496 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2592 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2608 + w] = t_new
+        V[2624 + w] = h_p
+        V[2640 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2352 + w] != 0.0) & (V[2592 + w] == STEP_COMMON)
+        en = V[2224 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2608 + w]
+        b1 = V[2640 + w]
+        b2 = V[1552 + w]
+        b3 = V[1568 + w]
+        b4 = V[1584 + w]
+        b5 = V[1600 + w]
+        b6 = V[1616 + w]
+        b7 = V[1632 + w]
+        b8 = V[2128 + w]
+        b9 = V[2144 + w]
+        b10 = V[2160 + w]
+        b11 = V[2176 + w]
+        b12 = V[2192 + w]
+        b13 = V[2208 + w]
+        h_p = V[2624 + w]
+        nst = V[2544 + w]
+        nrej = V[2560 + w]
+        nfev = V[2576 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2512 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[2544 + w] = nst + 1.0
+        if rej:
+            V[2560 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2576 + w] = nfev + 6.0
+            V[2528 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2057,6 +2488,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2352 + w] = I[w, I_LIVE]
+        V[2368 + w] = I[w, I_MAXS]
+        V[2384 + w] = S[w, S_TMAX]
+        V[2400 + w] = S[w, S_HMAX]
+        V[2416 + w] = I[w, I_ON]
+        V[2432 + w] = I[w, I_HIT]
+        V[2448 + w] = S[w, S_FEND]
+        V[2464 + w] = S[w, S_BAND]
+        V[2480 + w] = S[w, S_PEAK]
+        V[2496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2512 + w] = I[w, I_OUTSIDE]
+        V[2528 + w] = I[w, I_REJLAST]
+        V[2544 + w] = I[w, I_NST]
+        V[2560 + w] = I[w, I_NREJ]
+        V[2576 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2065,112 +2511,152 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2352 + w] = I[w, I_LIVE]
+                V[2368 + w] = I[w, I_MAXS]
+                V[2384 + w] = S[w, S_TMAX]
+                V[2400 + w] = S[w, S_HMAX]
+                V[2416 + w] = I[w, I_ON]
+                V[2432 + w] = I[w, I_HIT]
+                V[2448 + w] = S[w, S_FEND]
+                V[2464 + w] = S[w, S_BAND]
+                V[2480 + w] = S[w, S_PEAK]
+                V[2496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2512 + w] = I[w, I_OUTSIDE]
+                V[2528 + w] = I[w, I_REJLAST]
+                V[2544 + w] = I[w, I_NST]
+                V[2560 + w] = I[w, I_NREJ]
+                V[2576 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2592 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2592 + w] = STEP_SCALAR
+                else:
+                    V[2592 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[2592 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2512 + w])
+            I[w, I_REJLAST] = int(V[2528 + w])
+            I[w, I_NST] = int(V[2544 + w])
+            I[w, I_NREJ] = int(V[2560 + w])
+            I[w, I_NFEV] = int(V[2576 + w])
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2656 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1552 + w]
-            q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2304 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2320 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1552 + w]
+                q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2336 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2304 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2320 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2336 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1552 + w]
-            V[160 + w] = V[2128 + w]
-            V[80 + w] = V[1568 + w]
-            V[176 + w] = V[2144 + w]
-            V[96 + w] = V[1584 + w]
-            V[192 + w] = V[2160 + w]
-            V[112 + w] = V[1600 + w]
-            V[208 + w] = V[2176 + w]
-            V[128 + w] = V[1616 + w]
-            V[224 + w] = V[2192 + w]
-            V[144 + w] = V[1632 + w]
-            V[240 + w] = V[2208 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1552 + w]
+                V[160 + w] = V[2128 + w]
+                V[80 + w] = V[1568 + w]
+                V[176 + w] = V[2144 + w]
+                V[96 + w] = V[1584 + w]
+                V[192 + w] = V[2160 + w]
+                V[112 + w] = V[1600 + w]
+                V[208 + w] = V[2176 + w]
+                V[128 + w] = V[1616 + w]
+                V[224 + w] = V[2192 + w]
+                V[144 + w] = V[1632 + w]
+                V[240 + w] = V[2208 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2416 + w] = I[w, I_ON]
+            V[2432 + w] = I[w, I_HIT]
+            V[2448 + w] = S[w, S_FEND]
+            V[2464 + w] = S[w, S_BAND]
+            V[2480 + w] = S[w, S_PEAK]
+            V[2496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2512 + w] = I[w, I_OUTSIDE]
+            V[2528 + w] = I[w, I_REJLAST]
+            V[2544 + w] = I[w, I_NST]
+            V[2560 + w] = I[w, I_NREJ]
+            V[2576 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2235,7 +2721,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 111
+V_ROWS_c4b = 131
 
 
 @njit(cache=True, error_model="numpy")
@@ -2574,7 +3060,9 @@ def _trial_step_c4b(V, nw):
         V[1520 + w] = q[3]
         V[1536 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1552 + w] = max_abs_bound(y[0], q, h)
-        V[1568 + w] = accept_factor(V[1456 + w])
+        fac_acc, fac_rej = step_factors(V[1456 + w])
+        V[1568 + w] = fac_acc
+        V[2080 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2795,6 +3283,110 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1456 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[784 + w]
+        ext = V[1536 + w]
+        bound = V[1552 + w]
+        factor = V[1568 + w]
+        fac_rej = V[2080 + w]
+        live = V[1776 + w]
+        on = V[1840 + w]
+        hit = V[1856 + w]
+        nst = V[1968 + w]
+        nrej = V[1984 + w]
+        maxs = V[1792 + w]
+        rejlast = V[1952 + w]
+        outside = V[1936 + w]
+        fend = V[1872 + w]
+        tmax = V[1808 + w]
+        hmax = V[1824 + w]
+        band = V[1888 + w]
+        peak = V[1904 + w]
+        tnext = V[1920 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2016 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2032 + w] = t_new
+        V[2048 + w] = h_p
+        V[2064 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1776 + w] != 0.0) & (V[2016 + w] == STEP_COMMON)
+        en = V[1456 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2032 + w]
+        b1 = V[2064 + w]
+        b2 = V[784 + w]
+        b3 = V[800 + w]
+        b4 = V[816 + w]
+        b5 = V[832 + w]
+        b6 = V[848 + w]
+        b7 = V[864 + w]
+        b8 = V[1360 + w]
+        b9 = V[1376 + w]
+        b10 = V[1392 + w]
+        b11 = V[1408 + w]
+        b12 = V[1424 + w]
+        b13 = V[1440 + w]
+        h_p = V[2048 + w]
+        nst = V[1968 + w]
+        nrej = V[1984 + w]
+        nfev = V[2000 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1936 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[1968 + w] = nst + 1.0
+        if rej:
+            V[1984 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2000 + w] = nfev + 6.0
+            V[1952 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2814,6 +3406,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1776 + w] = I[w, I_LIVE]
+        V[1792 + w] = I[w, I_MAXS]
+        V[1808 + w] = S[w, S_TMAX]
+        V[1824 + w] = S[w, S_HMAX]
+        V[1840 + w] = I[w, I_ON]
+        V[1856 + w] = I[w, I_HIT]
+        V[1872 + w] = S[w, S_FEND]
+        V[1888 + w] = S[w, S_BAND]
+        V[1904 + w] = S[w, S_PEAK]
+        V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1936 + w] = I[w, I_OUTSIDE]
+        V[1952 + w] = I[w, I_REJLAST]
+        V[1968 + w] = I[w, I_NST]
+        V[1984 + w] = I[w, I_NREJ]
+        V[2000 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2822,117 +3429,157 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1776 + w] = I[w, I_LIVE]
+                V[1792 + w] = I[w, I_MAXS]
+                V[1808 + w] = S[w, S_TMAX]
+                V[1824 + w] = S[w, S_HMAX]
+                V[1840 + w] = I[w, I_ON]
+                V[1856 + w] = I[w, I_HIT]
+                V[1872 + w] = S[w, S_FEND]
+                V[1888 + w] = S[w, S_BAND]
+                V[1904 + w] = S[w, S_PEAK]
+                V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1936 + w] = I[w, I_OUTSIDE]
+                V[1952 + w] = I[w, I_REJLAST]
+                V[1968 + w] = I[w, I_NST]
+                V[1984 + w] = I[w, I_NREJ]
+                V[2000 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2016 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2016 + w] = STEP_SCALAR
+                else:
+                    V[2016 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[2016 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1936 + w])
+            I[w, I_REJLAST] = int(V[1952 + w])
+            I[w, I_NST] = int(V[1968 + w])
+            I[w, I_NREJ] = int(V[1984 + w])
+            I[w, I_NFEV] = int(V[2000 + w])
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2080 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[784 + w]
-            q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1536 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1552 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[784 + w]
+                q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1568 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1536 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1552 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1568 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[784 + w]
-            V[160 + w] = V[1360 + w]
-            V[80 + w] = V[800 + w]
-            V[176 + w] = V[1376 + w]
-            V[96 + w] = V[816 + w]
-            V[192 + w] = V[1392 + w]
-            V[112 + w] = V[832 + w]
-            V[208 + w] = V[1408 + w]
-            V[128 + w] = V[848 + w]
-            V[224 + w] = V[1424 + w]
-            V[144 + w] = V[864 + w]
-            V[240 + w] = V[1440 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[784 + w]
+                V[160 + w] = V[1360 + w]
+                V[80 + w] = V[800 + w]
+                V[176 + w] = V[1376 + w]
+                V[96 + w] = V[816 + w]
+                V[192 + w] = V[1392 + w]
+                V[112 + w] = V[832 + w]
+                V[208 + w] = V[1408 + w]
+                V[128 + w] = V[848 + w]
+                V[224 + w] = V[1424 + w]
+                V[144 + w] = V[864 + w]
+                V[240 + w] = V[1440 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1840 + w] = I[w, I_ON]
+            V[1856 + w] = I[w, I_HIT]
+            V[1872 + w] = S[w, S_FEND]
+            V[1888 + w] = S[w, S_BAND]
+            V[1904 + w] = S[w, S_PEAK]
+            V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1936 + w] = I[w, I_OUTSIDE]
+            V[1952 + w] = I[w, I_REJLAST]
+            V[1968 + w] = I[w, I_NST]
+            V[1984 + w] = I[w, I_NREJ]
+            V[2000 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 127
+V_ROWS_c8b = 147
 
 
 @njit(cache=True, error_model="numpy")
@@ -3303,7 +3950,9 @@ def _trial_step_c8b(V, nw):
         V[1776 + w] = q[3]
         V[1792 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1808 + w] = max_abs_bound(y[0], q, h)
-        V[1824 + w] = accept_factor(V[1712 + w])
+        fac_acc, fac_rej = step_factors(V[1712 + w])
+        V[1824 + w] = fac_acc
+        V[2336 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3524,6 +4173,110 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1712 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1040 + w]
+        ext = V[1792 + w]
+        bound = V[1808 + w]
+        factor = V[1824 + w]
+        fac_rej = V[2336 + w]
+        live = V[2032 + w]
+        on = V[2096 + w]
+        hit = V[2112 + w]
+        nst = V[2224 + w]
+        nrej = V[2240 + w]
+        maxs = V[2048 + w]
+        rejlast = V[2208 + w]
+        outside = V[2192 + w]
+        fend = V[2128 + w]
+        tmax = V[2064 + w]
+        hmax = V[2080 + w]
+        band = V[2144 + w]
+        peak = V[2160 + w]
+        tnext = V[2176 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2272 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2288 + w] = t_new
+        V[2304 + w] = h_p
+        V[2320 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2032 + w] != 0.0) & (V[2272 + w] == STEP_COMMON)
+        en = V[1712 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2288 + w]
+        b1 = V[2320 + w]
+        b2 = V[1040 + w]
+        b3 = V[1056 + w]
+        b4 = V[1072 + w]
+        b5 = V[1088 + w]
+        b6 = V[1104 + w]
+        b7 = V[1120 + w]
+        b8 = V[1616 + w]
+        b9 = V[1632 + w]
+        b10 = V[1648 + w]
+        b11 = V[1664 + w]
+        b12 = V[1680 + w]
+        b13 = V[1696 + w]
+        h_p = V[2304 + w]
+        nst = V[2224 + w]
+        nrej = V[2240 + w]
+        nfev = V[2256 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2192 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[2224 + w] = nst + 1.0
+        if rej:
+            V[2240 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2256 + w] = nfev + 6.0
+            V[2208 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3543,6 +4296,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2032 + w] = I[w, I_LIVE]
+        V[2048 + w] = I[w, I_MAXS]
+        V[2064 + w] = S[w, S_TMAX]
+        V[2080 + w] = S[w, S_HMAX]
+        V[2096 + w] = I[w, I_ON]
+        V[2112 + w] = I[w, I_HIT]
+        V[2128 + w] = S[w, S_FEND]
+        V[2144 + w] = S[w, S_BAND]
+        V[2160 + w] = S[w, S_PEAK]
+        V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2192 + w] = I[w, I_OUTSIDE]
+        V[2208 + w] = I[w, I_REJLAST]
+        V[2224 + w] = I[w, I_NST]
+        V[2240 + w] = I[w, I_NREJ]
+        V[2256 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3551,117 +4319,157 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2032 + w] = I[w, I_LIVE]
+                V[2048 + w] = I[w, I_MAXS]
+                V[2064 + w] = S[w, S_TMAX]
+                V[2080 + w] = S[w, S_HMAX]
+                V[2096 + w] = I[w, I_ON]
+                V[2112 + w] = I[w, I_HIT]
+                V[2128 + w] = S[w, S_FEND]
+                V[2144 + w] = S[w, S_BAND]
+                V[2160 + w] = S[w, S_PEAK]
+                V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2192 + w] = I[w, I_OUTSIDE]
+                V[2208 + w] = I[w, I_REJLAST]
+                V[2224 + w] = I[w, I_NST]
+                V[2240 + w] = I[w, I_NREJ]
+                V[2256 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2272 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2272 + w] = STEP_SCALAR
+                else:
+                    V[2272 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[2272 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2192 + w])
+            I[w, I_REJLAST] = int(V[2208 + w])
+            I[w, I_NST] = int(V[2224 + w])
+            I[w, I_NREJ] = int(V[2240 + w])
+            I[w, I_NFEV] = int(V[2256 + w])
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2336 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1040 + w]
-            q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1792 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1808 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1040 + w]
+                q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1824 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1792 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1808 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1824 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1040 + w]
-            V[160 + w] = V[1616 + w]
-            V[80 + w] = V[1056 + w]
-            V[176 + w] = V[1632 + w]
-            V[96 + w] = V[1072 + w]
-            V[192 + w] = V[1648 + w]
-            V[112 + w] = V[1088 + w]
-            V[208 + w] = V[1664 + w]
-            V[128 + w] = V[1104 + w]
-            V[224 + w] = V[1680 + w]
-            V[144 + w] = V[1120 + w]
-            V[240 + w] = V[1696 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1040 + w]
+                V[160 + w] = V[1616 + w]
+                V[80 + w] = V[1056 + w]
+                V[176 + w] = V[1632 + w]
+                V[96 + w] = V[1072 + w]
+                V[192 + w] = V[1648 + w]
+                V[112 + w] = V[1088 + w]
+                V[208 + w] = V[1664 + w]
+                V[128 + w] = V[1104 + w]
+                V[224 + w] = V[1680 + w]
+                V[144 + w] = V[1120 + w]
+                V[240 + w] = V[1696 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2096 + w] = I[w, I_ON]
+            V[2112 + w] = I[w, I_HIT]
+            V[2128 + w] = S[w, S_FEND]
+            V[2144 + w] = S[w, S_BAND]
+            V[2160 + w] = S[w, S_PEAK]
+            V[2176 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2192 + w] = I[w, I_OUTSIDE]
+            V[2208 + w] = I[w, I_REJLAST]
+            V[2224 + w] = I[w, I_NST]
+            V[2240 + w] = I[w, I_NREJ]
+            V[2256 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 159
+V_ROWS_c16b = 179
 
 
 @njit(cache=True, error_model="numpy")
@@ -4096,7 +4904,9 @@ def _trial_step_c16b(V, nw):
         V[2288 + w] = q[3]
         V[2304 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2320 + w] = max_abs_bound(y[0], q, h)
-        V[2336 + w] = accept_factor(V[2224 + w])
+        fac_acc, fac_rej = step_factors(V[2224 + w])
+        V[2336 + w] = fac_acc
+        V[2848 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4317,6 +5127,110 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2224 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1552 + w]
+        ext = V[2304 + w]
+        bound = V[2320 + w]
+        factor = V[2336 + w]
+        fac_rej = V[2848 + w]
+        live = V[2544 + w]
+        on = V[2608 + w]
+        hit = V[2624 + w]
+        nst = V[2736 + w]
+        nrej = V[2752 + w]
+        maxs = V[2560 + w]
+        rejlast = V[2720 + w]
+        outside = V[2704 + w]
+        fend = V[2640 + w]
+        tmax = V[2576 + w]
+        hmax = V[2592 + w]
+        band = V[2656 + w]
+        peak = V[2672 + w]
+        tnext = V[2688 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2784 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2800 + w] = t_new
+        V[2816 + w] = h_p
+        V[2832 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2544 + w] != 0.0) & (V[2784 + w] == STEP_COMMON)
+        en = V[2224 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2800 + w]
+        b1 = V[2832 + w]
+        b2 = V[1552 + w]
+        b3 = V[1568 + w]
+        b4 = V[1584 + w]
+        b5 = V[1600 + w]
+        b6 = V[1616 + w]
+        b7 = V[1632 + w]
+        b8 = V[2128 + w]
+        b9 = V[2144 + w]
+        b10 = V[2160 + w]
+        b11 = V[2176 + w]
+        b12 = V[2192 + w]
+        b13 = V[2208 + w]
+        h_p = V[2816 + w]
+        nst = V[2736 + w]
+        nrej = V[2752 + w]
+        nfev = V[2768 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2704 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[2736 + w] = nst + 1.0
+        if rej:
+            V[2752 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2768 + w] = nfev + 6.0
+            V[2720 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4336,6 +5250,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2544 + w] = I[w, I_LIVE]
+        V[2560 + w] = I[w, I_MAXS]
+        V[2576 + w] = S[w, S_TMAX]
+        V[2592 + w] = S[w, S_HMAX]
+        V[2608 + w] = I[w, I_ON]
+        V[2624 + w] = I[w, I_HIT]
+        V[2640 + w] = S[w, S_FEND]
+        V[2656 + w] = S[w, S_BAND]
+        V[2672 + w] = S[w, S_PEAK]
+        V[2688 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2704 + w] = I[w, I_OUTSIDE]
+        V[2720 + w] = I[w, I_REJLAST]
+        V[2736 + w] = I[w, I_NST]
+        V[2752 + w] = I[w, I_NREJ]
+        V[2768 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4344,110 +5273,150 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2544 + w] = I[w, I_LIVE]
+                V[2560 + w] = I[w, I_MAXS]
+                V[2576 + w] = S[w, S_TMAX]
+                V[2592 + w] = S[w, S_HMAX]
+                V[2608 + w] = I[w, I_ON]
+                V[2624 + w] = I[w, I_HIT]
+                V[2640 + w] = S[w, S_FEND]
+                V[2656 + w] = S[w, S_BAND]
+                V[2672 + w] = S[w, S_PEAK]
+                V[2688 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2704 + w] = I[w, I_OUTSIDE]
+                V[2720 + w] = I[w, I_REJLAST]
+                V[2736 + w] = I[w, I_NST]
+                V[2752 + w] = I[w, I_NREJ]
+                V[2768 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2784 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2784 + w] = STEP_SCALAR
+                else:
+                    V[2784 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[2784 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2704 + w])
+            I[w, I_REJLAST] = int(V[2720 + w])
+            I[w, I_NST] = int(V[2736 + w])
+            I[w, I_NREJ] = int(V[2752 + w])
+            I[w, I_NFEV] = int(V[2768 + w])
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2848 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1552 + w]
-            q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2304 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2320 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1552 + w]
+                q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2336 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2304 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2320 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2336 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1552 + w]
-            V[160 + w] = V[2128 + w]
-            V[80 + w] = V[1568 + w]
-            V[176 + w] = V[2144 + w]
-            V[96 + w] = V[1584 + w]
-            V[192 + w] = V[2160 + w]
-            V[112 + w] = V[1600 + w]
-            V[208 + w] = V[2176 + w]
-            V[128 + w] = V[1616 + w]
-            V[224 + w] = V[2192 + w]
-            V[144 + w] = V[1632 + w]
-            V[240 + w] = V[2208 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1552 + w]
+                V[160 + w] = V[2128 + w]
+                V[80 + w] = V[1568 + w]
+                V[176 + w] = V[2144 + w]
+                V[96 + w] = V[1584 + w]
+                V[192 + w] = V[2160 + w]
+                V[112 + w] = V[1600 + w]
+                V[208 + w] = V[2176 + w]
+                V[128 + w] = V[1616 + w]
+                V[224 + w] = V[2192 + w]
+                V[144 + w] = V[1632 + w]
+                V[240 + w] = V[2208 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2608 + w] = I[w, I_ON]
+            V[2624 + w] = I[w, I_HIT]
+            V[2640 + w] = S[w, S_FEND]
+            V[2656 + w] = S[w, S_BAND]
+            V[2672 + w] = S[w, S_PEAK]
+            V[2688 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2704 + w] = I[w, I_OUTSIDE]
+            V[2720 + w] = I[w, I_REJLAST]
+            V[2736 + w] = I[w, I_NST]
+            V[2752 + w] = I[w, I_NREJ]
+            V[2768 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

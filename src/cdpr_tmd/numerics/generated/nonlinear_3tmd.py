@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6536e59183ca43a617ec7859a5e71453615783afaa9495057f9bf3ae435fde6a"
+SOURCE_SHA256 = "e8b2f979814bf932a6da75c1004278afb2bd0d012ca98c78ae0f2a3f6c48dc27"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 121
+V_ROWS_c4 = 141
 
 
 @njit(cache=True, error_model="numpy")
@@ -455,7 +458,9 @@ def _trial_step_c4(V, nw):
         V[1872 + w] = q[3]
         V[1888 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1904 + w] = max_abs_bound(y[0], q, h)
-        V[1920 + w] = accept_factor(V[1808 + w])
+        fac_acc, fac_rej = step_factors(V[1808 + w])
+        V[1920 + w] = fac_acc
+        V[2240 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -636,6 +641,118 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1808 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[912 + w]
+        ext = V[1888 + w]
+        bound = V[1904 + w]
+        factor = V[1920 + w]
+        fac_rej = V[2240 + w]
+        live = V[1936 + w]
+        on = V[2000 + w]
+        hit = V[2016 + w]
+        nst = V[2128 + w]
+        nrej = V[2144 + w]
+        maxs = V[1952 + w]
+        rejlast = V[2112 + w]
+        outside = V[2096 + w]
+        fend = V[2032 + w]
+        tmax = V[1968 + w]
+        hmax = V[1984 + w]
+        band = V[2048 + w]
+        peak = V[2064 + w]
+        tnext = V[2080 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2176 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2192 + w] = t_new
+        V[2208 + w] = h_p
+        V[2224 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1936 + w] != 0.0) & (V[2176 + w] == STEP_COMMON)
+        en = V[1808 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2192 + w]
+        b1 = V[2224 + w]
+        b2 = V[912 + w]
+        b3 = V[928 + w]
+        b4 = V[944 + w]
+        b5 = V[960 + w]
+        b6 = V[976 + w]
+        b7 = V[992 + w]
+        b8 = V[1008 + w]
+        b9 = V[1024 + w]
+        b10 = V[1680 + w]
+        b11 = V[1696 + w]
+        b12 = V[1712 + w]
+        b13 = V[1728 + w]
+        b14 = V[1744 + w]
+        b15 = V[1760 + w]
+        b16 = V[1776 + w]
+        b17 = V[1792 + w]
+        h_p = V[2208 + w]
+        nst = V[2128 + w]
+        nrej = V[2144 + w]
+        nfev = V[2160 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2096 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2128 + w] = nst + 1.0
+        if rej:
+            V[2144 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2160 + w] = nfev + 6.0
+            V[2112 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -655,6 +772,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1936 + w] = I[w, I_LIVE]
+        V[1952 + w] = I[w, I_MAXS]
+        V[1968 + w] = S[w, S_TMAX]
+        V[1984 + w] = S[w, S_HMAX]
+        V[2000 + w] = I[w, I_ON]
+        V[2016 + w] = I[w, I_HIT]
+        V[2032 + w] = S[w, S_FEND]
+        V[2048 + w] = S[w, S_BAND]
+        V[2064 + w] = S[w, S_PEAK]
+        V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2096 + w] = I[w, I_OUTSIDE]
+        V[2112 + w] = I[w, I_REJLAST]
+        V[2128 + w] = I[w, I_NST]
+        V[2144 + w] = I[w, I_NREJ]
+        V[2160 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -663,116 +795,156 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1936 + w] = I[w, I_LIVE]
+                V[1952 + w] = I[w, I_MAXS]
+                V[1968 + w] = S[w, S_TMAX]
+                V[1984 + w] = S[w, S_HMAX]
+                V[2000 + w] = I[w, I_ON]
+                V[2016 + w] = I[w, I_HIT]
+                V[2032 + w] = S[w, S_FEND]
+                V[2048 + w] = S[w, S_BAND]
+                V[2064 + w] = S[w, S_PEAK]
+                V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2096 + w] = I[w, I_OUTSIDE]
+                V[2112 + w] = I[w, I_REJLAST]
+                V[2128 + w] = I[w, I_NST]
+                V[2144 + w] = I[w, I_NREJ]
+                V[2160 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2176 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2176 + w] = STEP_SCALAR
+                else:
+                    V[2176 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[2176 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2096 + w])
+            I[w, I_REJLAST] = int(V[2112 + w])
+            I[w, I_NST] = int(V[2128 + w])
+            I[w, I_NREJ] = int(V[2144 + w])
+            I[w, I_NFEV] = int(V[2160 + w])
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2240 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[912 + w]
-            q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1888 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1904 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[912 + w]
+                q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1920 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1888 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1904 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1920 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[912 + w]
-            V[192 + w] = V[1680 + w]
-            V[80 + w] = V[928 + w]
-            V[208 + w] = V[1696 + w]
-            V[96 + w] = V[944 + w]
-            V[224 + w] = V[1712 + w]
-            V[112 + w] = V[960 + w]
-            V[240 + w] = V[1728 + w]
-            V[128 + w] = V[976 + w]
-            V[256 + w] = V[1744 + w]
-            V[144 + w] = V[992 + w]
-            V[272 + w] = V[1760 + w]
-            V[160 + w] = V[1008 + w]
-            V[288 + w] = V[1776 + w]
-            V[176 + w] = V[1024 + w]
-            V[304 + w] = V[1792 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[912 + w]
+                V[192 + w] = V[1680 + w]
+                V[80 + w] = V[928 + w]
+                V[208 + w] = V[1696 + w]
+                V[96 + w] = V[944 + w]
+                V[224 + w] = V[1712 + w]
+                V[112 + w] = V[960 + w]
+                V[240 + w] = V[1728 + w]
+                V[128 + w] = V[976 + w]
+                V[256 + w] = V[1744 + w]
+                V[144 + w] = V[992 + w]
+                V[272 + w] = V[1760 + w]
+                V[160 + w] = V[1008 + w]
+                V[288 + w] = V[1776 + w]
+                V[176 + w] = V[1024 + w]
+                V[304 + w] = V[1792 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2000 + w] = I[w, I_ON]
+            V[2016 + w] = I[w, I_HIT]
+            V[2032 + w] = S[w, S_FEND]
+            V[2048 + w] = S[w, S_BAND]
+            V[2064 + w] = S[w, S_PEAK]
+            V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2096 + w] = I[w, I_OUTSIDE]
+            V[2112 + w] = I[w, I_REJLAST]
+            V[2128 + w] = I[w, I_NST]
+            V[2144 + w] = I[w, I_NREJ]
+            V[2160 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -849,7 +1021,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 137
+V_ROWS_c8 = 157
 
 
 @njit(cache=True, error_model="numpy")
@@ -1212,7 +1384,9 @@ def _trial_step_c8(V, nw):
         V[2128 + w] = q[3]
         V[2144 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2160 + w] = max_abs_bound(y[0], q, h)
-        V[2176 + w] = accept_factor(V[2064 + w])
+        fac_acc, fac_rej = step_factors(V[2064 + w])
+        V[2176 + w] = fac_acc
+        V[2496 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1393,6 +1567,118 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2064 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1168 + w]
+        ext = V[2144 + w]
+        bound = V[2160 + w]
+        factor = V[2176 + w]
+        fac_rej = V[2496 + w]
+        live = V[2192 + w]
+        on = V[2256 + w]
+        hit = V[2272 + w]
+        nst = V[2384 + w]
+        nrej = V[2400 + w]
+        maxs = V[2208 + w]
+        rejlast = V[2368 + w]
+        outside = V[2352 + w]
+        fend = V[2288 + w]
+        tmax = V[2224 + w]
+        hmax = V[2240 + w]
+        band = V[2304 + w]
+        peak = V[2320 + w]
+        tnext = V[2336 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2432 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2448 + w] = t_new
+        V[2464 + w] = h_p
+        V[2480 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2192 + w] != 0.0) & (V[2432 + w] == STEP_COMMON)
+        en = V[2064 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2448 + w]
+        b1 = V[2480 + w]
+        b2 = V[1168 + w]
+        b3 = V[1184 + w]
+        b4 = V[1200 + w]
+        b5 = V[1216 + w]
+        b6 = V[1232 + w]
+        b7 = V[1248 + w]
+        b8 = V[1264 + w]
+        b9 = V[1280 + w]
+        b10 = V[1936 + w]
+        b11 = V[1952 + w]
+        b12 = V[1968 + w]
+        b13 = V[1984 + w]
+        b14 = V[2000 + w]
+        b15 = V[2016 + w]
+        b16 = V[2032 + w]
+        b17 = V[2048 + w]
+        h_p = V[2464 + w]
+        nst = V[2384 + w]
+        nrej = V[2400 + w]
+        nfev = V[2416 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2352 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2384 + w] = nst + 1.0
+        if rej:
+            V[2400 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2416 + w] = nfev + 6.0
+            V[2368 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1412,6 +1698,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2192 + w] = I[w, I_LIVE]
+        V[2208 + w] = I[w, I_MAXS]
+        V[2224 + w] = S[w, S_TMAX]
+        V[2240 + w] = S[w, S_HMAX]
+        V[2256 + w] = I[w, I_ON]
+        V[2272 + w] = I[w, I_HIT]
+        V[2288 + w] = S[w, S_FEND]
+        V[2304 + w] = S[w, S_BAND]
+        V[2320 + w] = S[w, S_PEAK]
+        V[2336 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2352 + w] = I[w, I_OUTSIDE]
+        V[2368 + w] = I[w, I_REJLAST]
+        V[2384 + w] = I[w, I_NST]
+        V[2400 + w] = I[w, I_NREJ]
+        V[2416 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1420,116 +1721,156 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2192 + w] = I[w, I_LIVE]
+                V[2208 + w] = I[w, I_MAXS]
+                V[2224 + w] = S[w, S_TMAX]
+                V[2240 + w] = S[w, S_HMAX]
+                V[2256 + w] = I[w, I_ON]
+                V[2272 + w] = I[w, I_HIT]
+                V[2288 + w] = S[w, S_FEND]
+                V[2304 + w] = S[w, S_BAND]
+                V[2320 + w] = S[w, S_PEAK]
+                V[2336 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2352 + w] = I[w, I_OUTSIDE]
+                V[2368 + w] = I[w, I_REJLAST]
+                V[2384 + w] = I[w, I_NST]
+                V[2400 + w] = I[w, I_NREJ]
+                V[2416 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2432 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2432 + w] = STEP_SCALAR
+                else:
+                    V[2432 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[2432 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2352 + w])
+            I[w, I_REJLAST] = int(V[2368 + w])
+            I[w, I_NST] = int(V[2384 + w])
+            I[w, I_NREJ] = int(V[2400 + w])
+            I[w, I_NFEV] = int(V[2416 + w])
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2496 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1168 + w]
-            q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2144 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2160 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1168 + w]
+                q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2176 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2144 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2160 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2176 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1168 + w]
-            V[192 + w] = V[1936 + w]
-            V[80 + w] = V[1184 + w]
-            V[208 + w] = V[1952 + w]
-            V[96 + w] = V[1200 + w]
-            V[224 + w] = V[1968 + w]
-            V[112 + w] = V[1216 + w]
-            V[240 + w] = V[1984 + w]
-            V[128 + w] = V[1232 + w]
-            V[256 + w] = V[2000 + w]
-            V[144 + w] = V[1248 + w]
-            V[272 + w] = V[2016 + w]
-            V[160 + w] = V[1264 + w]
-            V[288 + w] = V[2032 + w]
-            V[176 + w] = V[1280 + w]
-            V[304 + w] = V[2048 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1168 + w]
+                V[192 + w] = V[1936 + w]
+                V[80 + w] = V[1184 + w]
+                V[208 + w] = V[1952 + w]
+                V[96 + w] = V[1200 + w]
+                V[224 + w] = V[1968 + w]
+                V[112 + w] = V[1216 + w]
+                V[240 + w] = V[1984 + w]
+                V[128 + w] = V[1232 + w]
+                V[256 + w] = V[2000 + w]
+                V[144 + w] = V[1248 + w]
+                V[272 + w] = V[2016 + w]
+                V[160 + w] = V[1264 + w]
+                V[288 + w] = V[2032 + w]
+                V[176 + w] = V[1280 + w]
+                V[304 + w] = V[2048 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2256 + w] = I[w, I_ON]
+            V[2272 + w] = I[w, I_HIT]
+            V[2288 + w] = S[w, S_FEND]
+            V[2304 + w] = S[w, S_BAND]
+            V[2320 + w] = S[w, S_PEAK]
+            V[2336 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2352 + w] = I[w, I_OUTSIDE]
+            V[2368 + w] = I[w, I_REJLAST]
+            V[2384 + w] = I[w, I_NST]
+            V[2400 + w] = I[w, I_NREJ]
+            V[2416 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1606,7 +1947,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 169
+V_ROWS_c16 = 189
 
 
 @njit(cache=True, error_model="numpy")
@@ -2033,7 +2374,9 @@ def _trial_step_c16(V, nw):
         V[2640 + w] = q[3]
         V[2656 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2672 + w] = max_abs_bound(y[0], q, h)
-        V[2688 + w] = accept_factor(V[2576 + w])
+        fac_acc, fac_rej = step_factors(V[2576 + w])
+        V[2688 + w] = fac_acc
+        V[3008 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2214,6 +2557,118 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2576 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1680 + w]
+        ext = V[2656 + w]
+        bound = V[2672 + w]
+        factor = V[2688 + w]
+        fac_rej = V[3008 + w]
+        live = V[2704 + w]
+        on = V[2768 + w]
+        hit = V[2784 + w]
+        nst = V[2896 + w]
+        nrej = V[2912 + w]
+        maxs = V[2720 + w]
+        rejlast = V[2880 + w]
+        outside = V[2864 + w]
+        fend = V[2800 + w]
+        tmax = V[2736 + w]
+        hmax = V[2752 + w]
+        band = V[2816 + w]
+        peak = V[2832 + w]
+        tnext = V[2848 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2944 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2960 + w] = t_new
+        V[2976 + w] = h_p
+        V[2992 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2704 + w] != 0.0) & (V[2944 + w] == STEP_COMMON)
+        en = V[2576 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2960 + w]
+        b1 = V[2992 + w]
+        b2 = V[1680 + w]
+        b3 = V[1696 + w]
+        b4 = V[1712 + w]
+        b5 = V[1728 + w]
+        b6 = V[1744 + w]
+        b7 = V[1760 + w]
+        b8 = V[1776 + w]
+        b9 = V[1792 + w]
+        b10 = V[2448 + w]
+        b11 = V[2464 + w]
+        b12 = V[2480 + w]
+        b13 = V[2496 + w]
+        b14 = V[2512 + w]
+        b15 = V[2528 + w]
+        b16 = V[2544 + w]
+        b17 = V[2560 + w]
+        h_p = V[2976 + w]
+        nst = V[2896 + w]
+        nrej = V[2912 + w]
+        nfev = V[2928 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2864 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2896 + w] = nst + 1.0
+        if rej:
+            V[2912 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2928 + w] = nfev + 6.0
+            V[2880 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2233,6 +2688,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2704 + w] = I[w, I_LIVE]
+        V[2720 + w] = I[w, I_MAXS]
+        V[2736 + w] = S[w, S_TMAX]
+        V[2752 + w] = S[w, S_HMAX]
+        V[2768 + w] = I[w, I_ON]
+        V[2784 + w] = I[w, I_HIT]
+        V[2800 + w] = S[w, S_FEND]
+        V[2816 + w] = S[w, S_BAND]
+        V[2832 + w] = S[w, S_PEAK]
+        V[2848 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2864 + w] = I[w, I_OUTSIDE]
+        V[2880 + w] = I[w, I_REJLAST]
+        V[2896 + w] = I[w, I_NST]
+        V[2912 + w] = I[w, I_NREJ]
+        V[2928 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2241,116 +2711,156 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2704 + w] = I[w, I_LIVE]
+                V[2720 + w] = I[w, I_MAXS]
+                V[2736 + w] = S[w, S_TMAX]
+                V[2752 + w] = S[w, S_HMAX]
+                V[2768 + w] = I[w, I_ON]
+                V[2784 + w] = I[w, I_HIT]
+                V[2800 + w] = S[w, S_FEND]
+                V[2816 + w] = S[w, S_BAND]
+                V[2832 + w] = S[w, S_PEAK]
+                V[2848 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2864 + w] = I[w, I_OUTSIDE]
+                V[2880 + w] = I[w, I_REJLAST]
+                V[2896 + w] = I[w, I_NST]
+                V[2912 + w] = I[w, I_NREJ]
+                V[2928 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2944 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2944 + w] = STEP_SCALAR
+                else:
+                    V[2944 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[2944 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2864 + w])
+            I[w, I_REJLAST] = int(V[2880 + w])
+            I[w, I_NST] = int(V[2896 + w])
+            I[w, I_NREJ] = int(V[2912 + w])
+            I[w, I_NFEV] = int(V[2928 + w])
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3008 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1680 + w]
-            q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2656 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2672 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1680 + w]
+                q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2688 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2656 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2672 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2688 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1680 + w]
-            V[192 + w] = V[2448 + w]
-            V[80 + w] = V[1696 + w]
-            V[208 + w] = V[2464 + w]
-            V[96 + w] = V[1712 + w]
-            V[224 + w] = V[2480 + w]
-            V[112 + w] = V[1728 + w]
-            V[240 + w] = V[2496 + w]
-            V[128 + w] = V[1744 + w]
-            V[256 + w] = V[2512 + w]
-            V[144 + w] = V[1760 + w]
-            V[272 + w] = V[2528 + w]
-            V[160 + w] = V[1776 + w]
-            V[288 + w] = V[2544 + w]
-            V[176 + w] = V[1792 + w]
-            V[304 + w] = V[2560 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1680 + w]
+                V[192 + w] = V[2448 + w]
+                V[80 + w] = V[1696 + w]
+                V[208 + w] = V[2464 + w]
+                V[96 + w] = V[1712 + w]
+                V[224 + w] = V[2480 + w]
+                V[112 + w] = V[1728 + w]
+                V[240 + w] = V[2496 + w]
+                V[128 + w] = V[1744 + w]
+                V[256 + w] = V[2512 + w]
+                V[144 + w] = V[1760 + w]
+                V[272 + w] = V[2528 + w]
+                V[160 + w] = V[1776 + w]
+                V[288 + w] = V[2544 + w]
+                V[176 + w] = V[1792 + w]
+                V[304 + w] = V[2560 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2768 + w] = I[w, I_ON]
+            V[2784 + w] = I[w, I_HIT]
+            V[2800 + w] = S[w, S_FEND]
+            V[2816 + w] = S[w, S_BAND]
+            V[2832 + w] = S[w, S_PEAK]
+            V[2848 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2864 + w] = I[w, I_OUTSIDE]
+            V[2880 + w] = I[w, I_REJLAST]
+            V[2896 + w] = I[w, I_NST]
+            V[2912 + w] = I[w, I_NREJ]
+            V[2928 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2427,7 +2937,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 133
+V_ROWS_c4b = 153
 
 
 @njit(cache=True, error_model="numpy")
@@ -2800,7 +3310,9 @@ def _trial_step_c4b(V, nw):
         V[1872 + w] = q[3]
         V[1888 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1904 + w] = max_abs_bound(y[0], q, h)
-        V[1920 + w] = accept_factor(V[1808 + w])
+        fac_acc, fac_rej = step_factors(V[1808 + w])
+        V[1920 + w] = fac_acc
+        V[2432 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3037,6 +3549,118 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1808 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[912 + w]
+        ext = V[1888 + w]
+        bound = V[1904 + w]
+        factor = V[1920 + w]
+        fac_rej = V[2432 + w]
+        live = V[2128 + w]
+        on = V[2192 + w]
+        hit = V[2208 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        maxs = V[2144 + w]
+        rejlast = V[2304 + w]
+        outside = V[2288 + w]
+        fend = V[2224 + w]
+        tmax = V[2160 + w]
+        hmax = V[2176 + w]
+        band = V[2240 + w]
+        peak = V[2256 + w]
+        tnext = V[2272 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2368 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2384 + w] = t_new
+        V[2400 + w] = h_p
+        V[2416 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2128 + w] != 0.0) & (V[2368 + w] == STEP_COMMON)
+        en = V[1808 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2384 + w]
+        b1 = V[2416 + w]
+        b2 = V[912 + w]
+        b3 = V[928 + w]
+        b4 = V[944 + w]
+        b5 = V[960 + w]
+        b6 = V[976 + w]
+        b7 = V[992 + w]
+        b8 = V[1008 + w]
+        b9 = V[1024 + w]
+        b10 = V[1680 + w]
+        b11 = V[1696 + w]
+        b12 = V[1712 + w]
+        b13 = V[1728 + w]
+        b14 = V[1744 + w]
+        b15 = V[1760 + w]
+        b16 = V[1776 + w]
+        b17 = V[1792 + w]
+        h_p = V[2400 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        nfev = V[2352 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2288 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2320 + w] = nst + 1.0
+        if rej:
+            V[2336 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2352 + w] = nfev + 6.0
+            V[2304 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3056,6 +3680,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2128 + w] = I[w, I_LIVE]
+        V[2144 + w] = I[w, I_MAXS]
+        V[2160 + w] = S[w, S_TMAX]
+        V[2176 + w] = S[w, S_HMAX]
+        V[2192 + w] = I[w, I_ON]
+        V[2208 + w] = I[w, I_HIT]
+        V[2224 + w] = S[w, S_FEND]
+        V[2240 + w] = S[w, S_BAND]
+        V[2256 + w] = S[w, S_PEAK]
+        V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2288 + w] = I[w, I_OUTSIDE]
+        V[2304 + w] = I[w, I_REJLAST]
+        V[2320 + w] = I[w, I_NST]
+        V[2336 + w] = I[w, I_NREJ]
+        V[2352 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3064,121 +3703,161 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2128 + w] = I[w, I_LIVE]
+                V[2144 + w] = I[w, I_MAXS]
+                V[2160 + w] = S[w, S_TMAX]
+                V[2176 + w] = S[w, S_HMAX]
+                V[2192 + w] = I[w, I_ON]
+                V[2208 + w] = I[w, I_HIT]
+                V[2224 + w] = S[w, S_FEND]
+                V[2240 + w] = S[w, S_BAND]
+                V[2256 + w] = S[w, S_PEAK]
+                V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2288 + w] = I[w, I_OUTSIDE]
+                V[2304 + w] = I[w, I_REJLAST]
+                V[2320 + w] = I[w, I_NST]
+                V[2336 + w] = I[w, I_NREJ]
+                V[2352 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2368 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2368 + w] = STEP_SCALAR
+                else:
+                    V[2368 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[2368 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2288 + w])
+            I[w, I_REJLAST] = int(V[2304 + w])
+            I[w, I_NST] = int(V[2320 + w])
+            I[w, I_NREJ] = int(V[2336 + w])
+            I[w, I_NFEV] = int(V[2352 + w])
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2432 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[912 + w]
-            q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1888 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1904 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[912 + w]
+                q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1920 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1888 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1904 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1920 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[912 + w]
-            V[192 + w] = V[1680 + w]
-            V[80 + w] = V[928 + w]
-            V[208 + w] = V[1696 + w]
-            V[96 + w] = V[944 + w]
-            V[224 + w] = V[1712 + w]
-            V[112 + w] = V[960 + w]
-            V[240 + w] = V[1728 + w]
-            V[128 + w] = V[976 + w]
-            V[256 + w] = V[1744 + w]
-            V[144 + w] = V[992 + w]
-            V[272 + w] = V[1760 + w]
-            V[160 + w] = V[1008 + w]
-            V[288 + w] = V[1776 + w]
-            V[176 + w] = V[1024 + w]
-            V[304 + w] = V[1792 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[912 + w]
+                V[192 + w] = V[1680 + w]
+                V[80 + w] = V[928 + w]
+                V[208 + w] = V[1696 + w]
+                V[96 + w] = V[944 + w]
+                V[224 + w] = V[1712 + w]
+                V[112 + w] = V[960 + w]
+                V[240 + w] = V[1728 + w]
+                V[128 + w] = V[976 + w]
+                V[256 + w] = V[1744 + w]
+                V[144 + w] = V[992 + w]
+                V[272 + w] = V[1760 + w]
+                V[160 + w] = V[1008 + w]
+                V[288 + w] = V[1776 + w]
+                V[176 + w] = V[1024 + w]
+                V[304 + w] = V[1792 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2192 + w] = I[w, I_ON]
+            V[2208 + w] = I[w, I_HIT]
+            V[2224 + w] = S[w, S_FEND]
+            V[2240 + w] = S[w, S_BAND]
+            V[2256 + w] = S[w, S_PEAK]
+            V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2288 + w] = I[w, I_OUTSIDE]
+            V[2304 + w] = I[w, I_REJLAST]
+            V[2320 + w] = I[w, I_NST]
+            V[2336 + w] = I[w, I_NREJ]
+            V[2352 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 149
+V_ROWS_c8b = 169
 
 
 @njit(cache=True, error_model="numpy")
@@ -3583,7 +4262,9 @@ def _trial_step_c8b(V, nw):
         V[2128 + w] = q[3]
         V[2144 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2160 + w] = max_abs_bound(y[0], q, h)
-        V[2176 + w] = accept_factor(V[2064 + w])
+        fac_acc, fac_rej = step_factors(V[2064 + w])
+        V[2176 + w] = fac_acc
+        V[2688 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3820,6 +4501,118 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2064 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1168 + w]
+        ext = V[2144 + w]
+        bound = V[2160 + w]
+        factor = V[2176 + w]
+        fac_rej = V[2688 + w]
+        live = V[2384 + w]
+        on = V[2448 + w]
+        hit = V[2464 + w]
+        nst = V[2576 + w]
+        nrej = V[2592 + w]
+        maxs = V[2400 + w]
+        rejlast = V[2560 + w]
+        outside = V[2544 + w]
+        fend = V[2480 + w]
+        tmax = V[2416 + w]
+        hmax = V[2432 + w]
+        band = V[2496 + w]
+        peak = V[2512 + w]
+        tnext = V[2528 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2624 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2640 + w] = t_new
+        V[2656 + w] = h_p
+        V[2672 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2384 + w] != 0.0) & (V[2624 + w] == STEP_COMMON)
+        en = V[2064 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2640 + w]
+        b1 = V[2672 + w]
+        b2 = V[1168 + w]
+        b3 = V[1184 + w]
+        b4 = V[1200 + w]
+        b5 = V[1216 + w]
+        b6 = V[1232 + w]
+        b7 = V[1248 + w]
+        b8 = V[1264 + w]
+        b9 = V[1280 + w]
+        b10 = V[1936 + w]
+        b11 = V[1952 + w]
+        b12 = V[1968 + w]
+        b13 = V[1984 + w]
+        b14 = V[2000 + w]
+        b15 = V[2016 + w]
+        b16 = V[2032 + w]
+        b17 = V[2048 + w]
+        h_p = V[2656 + w]
+        nst = V[2576 + w]
+        nrej = V[2592 + w]
+        nfev = V[2608 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2544 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2576 + w] = nst + 1.0
+        if rej:
+            V[2592 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2608 + w] = nfev + 6.0
+            V[2560 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3839,6 +4632,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2384 + w] = I[w, I_LIVE]
+        V[2400 + w] = I[w, I_MAXS]
+        V[2416 + w] = S[w, S_TMAX]
+        V[2432 + w] = S[w, S_HMAX]
+        V[2448 + w] = I[w, I_ON]
+        V[2464 + w] = I[w, I_HIT]
+        V[2480 + w] = S[w, S_FEND]
+        V[2496 + w] = S[w, S_BAND]
+        V[2512 + w] = S[w, S_PEAK]
+        V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2544 + w] = I[w, I_OUTSIDE]
+        V[2560 + w] = I[w, I_REJLAST]
+        V[2576 + w] = I[w, I_NST]
+        V[2592 + w] = I[w, I_NREJ]
+        V[2608 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3847,121 +4655,161 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2384 + w] = I[w, I_LIVE]
+                V[2400 + w] = I[w, I_MAXS]
+                V[2416 + w] = S[w, S_TMAX]
+                V[2432 + w] = S[w, S_HMAX]
+                V[2448 + w] = I[w, I_ON]
+                V[2464 + w] = I[w, I_HIT]
+                V[2480 + w] = S[w, S_FEND]
+                V[2496 + w] = S[w, S_BAND]
+                V[2512 + w] = S[w, S_PEAK]
+                V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2544 + w] = I[w, I_OUTSIDE]
+                V[2560 + w] = I[w, I_REJLAST]
+                V[2576 + w] = I[w, I_NST]
+                V[2592 + w] = I[w, I_NREJ]
+                V[2608 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2624 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2624 + w] = STEP_SCALAR
+                else:
+                    V[2624 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[2624 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2544 + w])
+            I[w, I_REJLAST] = int(V[2560 + w])
+            I[w, I_NST] = int(V[2576 + w])
+            I[w, I_NREJ] = int(V[2592 + w])
+            I[w, I_NFEV] = int(V[2608 + w])
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2688 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1168 + w]
-            q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2144 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2160 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1168 + w]
+                q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2176 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2144 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2160 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2176 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1168 + w]
-            V[192 + w] = V[1936 + w]
-            V[80 + w] = V[1184 + w]
-            V[208 + w] = V[1952 + w]
-            V[96 + w] = V[1200 + w]
-            V[224 + w] = V[1968 + w]
-            V[112 + w] = V[1216 + w]
-            V[240 + w] = V[1984 + w]
-            V[128 + w] = V[1232 + w]
-            V[256 + w] = V[2000 + w]
-            V[144 + w] = V[1248 + w]
-            V[272 + w] = V[2016 + w]
-            V[160 + w] = V[1264 + w]
-            V[288 + w] = V[2032 + w]
-            V[176 + w] = V[1280 + w]
-            V[304 + w] = V[2048 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1168 + w]
+                V[192 + w] = V[1936 + w]
+                V[80 + w] = V[1184 + w]
+                V[208 + w] = V[1952 + w]
+                V[96 + w] = V[1200 + w]
+                V[224 + w] = V[1968 + w]
+                V[112 + w] = V[1216 + w]
+                V[240 + w] = V[1984 + w]
+                V[128 + w] = V[1232 + w]
+                V[256 + w] = V[2000 + w]
+                V[144 + w] = V[1248 + w]
+                V[272 + w] = V[2016 + w]
+                V[160 + w] = V[1264 + w]
+                V[288 + w] = V[2032 + w]
+                V[176 + w] = V[1280 + w]
+                V[304 + w] = V[2048 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2448 + w] = I[w, I_ON]
+            V[2464 + w] = I[w, I_HIT]
+            V[2480 + w] = S[w, S_FEND]
+            V[2496 + w] = S[w, S_BAND]
+            V[2512 + w] = S[w, S_PEAK]
+            V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2544 + w] = I[w, I_OUTSIDE]
+            V[2560 + w] = I[w, I_REJLAST]
+            V[2576 + w] = I[w, I_NST]
+            V[2592 + w] = I[w, I_NREJ]
+            V[2608 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 181
+V_ROWS_c16b = 201
 
 
 @njit(cache=True, error_model="numpy")
@@ -4430,7 +5278,9 @@ def _trial_step_c16b(V, nw):
         V[2640 + w] = q[3]
         V[2656 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2672 + w] = max_abs_bound(y[0], q, h)
-        V[2688 + w] = accept_factor(V[2576 + w])
+        fac_acc, fac_rej = step_factors(V[2576 + w])
+        V[2688 + w] = fac_acc
+        V[3200 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4667,6 +5517,118 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2576 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1680 + w]
+        ext = V[2656 + w]
+        bound = V[2672 + w]
+        factor = V[2688 + w]
+        fac_rej = V[3200 + w]
+        live = V[2896 + w]
+        on = V[2960 + w]
+        hit = V[2976 + w]
+        nst = V[3088 + w]
+        nrej = V[3104 + w]
+        maxs = V[2912 + w]
+        rejlast = V[3072 + w]
+        outside = V[3056 + w]
+        fend = V[2992 + w]
+        tmax = V[2928 + w]
+        hmax = V[2944 + w]
+        band = V[3008 + w]
+        peak = V[3024 + w]
+        tnext = V[3040 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[3136 + w] = kind if live != 0.0 else STEP_COMMON
+        V[3152 + w] = t_new
+        V[3168 + w] = h_p
+        V[3184 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2896 + w] != 0.0) & (V[3136 + w] == STEP_COMMON)
+        en = V[2576 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[3152 + w]
+        b1 = V[3184 + w]
+        b2 = V[1680 + w]
+        b3 = V[1696 + w]
+        b4 = V[1712 + w]
+        b5 = V[1728 + w]
+        b6 = V[1744 + w]
+        b7 = V[1760 + w]
+        b8 = V[1776 + w]
+        b9 = V[1792 + w]
+        b10 = V[2448 + w]
+        b11 = V[2464 + w]
+        b12 = V[2480 + w]
+        b13 = V[2496 + w]
+        b14 = V[2512 + w]
+        b15 = V[2528 + w]
+        b16 = V[2544 + w]
+        b17 = V[2560 + w]
+        h_p = V[3168 + w]
+        nst = V[3088 + w]
+        nrej = V[3104 + w]
+        nfev = V[3120 + w]
+        if acc:
+            V[0 + w] = b0
+            V[3056 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[3088 + w] = nst + 1.0
+        if rej:
+            V[3104 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[3120 + w] = nfev + 6.0
+            V[3072 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4686,6 +5648,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2896 + w] = I[w, I_LIVE]
+        V[2912 + w] = I[w, I_MAXS]
+        V[2928 + w] = S[w, S_TMAX]
+        V[2944 + w] = S[w, S_HMAX]
+        V[2960 + w] = I[w, I_ON]
+        V[2976 + w] = I[w, I_HIT]
+        V[2992 + w] = S[w, S_FEND]
+        V[3008 + w] = S[w, S_BAND]
+        V[3024 + w] = S[w, S_PEAK]
+        V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3056 + w] = I[w, I_OUTSIDE]
+        V[3072 + w] = I[w, I_REJLAST]
+        V[3088 + w] = I[w, I_NST]
+        V[3104 + w] = I[w, I_NREJ]
+        V[3120 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4694,114 +5671,154 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2896 + w] = I[w, I_LIVE]
+                V[2912 + w] = I[w, I_MAXS]
+                V[2928 + w] = S[w, S_TMAX]
+                V[2944 + w] = S[w, S_HMAX]
+                V[2960 + w] = I[w, I_ON]
+                V[2976 + w] = I[w, I_HIT]
+                V[2992 + w] = S[w, S_FEND]
+                V[3008 + w] = S[w, S_BAND]
+                V[3024 + w] = S[w, S_PEAK]
+                V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3056 + w] = I[w, I_OUTSIDE]
+                V[3072 + w] = I[w, I_REJLAST]
+                V[3088 + w] = I[w, I_NST]
+                V[3104 + w] = I[w, I_NREJ]
+                V[3120 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3136 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[3136 + w] = STEP_SCALAR
+                else:
+                    V[3136 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[3136 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3056 + w])
+            I[w, I_REJLAST] = int(V[3072 + w])
+            I[w, I_NST] = int(V[3088 + w])
+            I[w, I_NREJ] = int(V[3104 + w])
+            I[w, I_NFEV] = int(V[3120 + w])
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3200 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1680 + w]
-            q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2656 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2672 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1680 + w]
+                q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2688 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2656 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2672 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2688 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1680 + w]
-            V[192 + w] = V[2448 + w]
-            V[80 + w] = V[1696 + w]
-            V[208 + w] = V[2464 + w]
-            V[96 + w] = V[1712 + w]
-            V[224 + w] = V[2480 + w]
-            V[112 + w] = V[1728 + w]
-            V[240 + w] = V[2496 + w]
-            V[128 + w] = V[1744 + w]
-            V[256 + w] = V[2512 + w]
-            V[144 + w] = V[1760 + w]
-            V[272 + w] = V[2528 + w]
-            V[160 + w] = V[1776 + w]
-            V[288 + w] = V[2544 + w]
-            V[176 + w] = V[1792 + w]
-            V[304 + w] = V[2560 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1680 + w]
+                V[192 + w] = V[2448 + w]
+                V[80 + w] = V[1696 + w]
+                V[208 + w] = V[2464 + w]
+                V[96 + w] = V[1712 + w]
+                V[224 + w] = V[2480 + w]
+                V[112 + w] = V[1728 + w]
+                V[240 + w] = V[2496 + w]
+                V[128 + w] = V[1744 + w]
+                V[256 + w] = V[2512 + w]
+                V[144 + w] = V[1760 + w]
+                V[272 + w] = V[2528 + w]
+                V[160 + w] = V[1776 + w]
+                V[288 + w] = V[2544 + w]
+                V[176 + w] = V[1792 + w]
+                V[304 + w] = V[2560 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2960 + w] = I[w, I_ON]
+            V[2976 + w] = I[w, I_HIT]
+            V[2992 + w] = S[w, S_FEND]
+            V[3008 + w] = S[w, S_BAND]
+            V[3024 + w] = S[w, S_PEAK]
+            V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3056 + w] = I[w, I_OUTSIDE]
+            V[3072 + w] = I[w, I_REJLAST]
+            V[3088 + w] = I[w, I_NST]
+            V[3104 + w] = I[w, I_NREJ]
+            V[3120 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

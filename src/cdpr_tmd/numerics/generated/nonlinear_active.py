@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "88c02c811ff11d10f03b479596ff50a8988e4ac057060d78b4a818bebc48b2ac"
+SOURCE_SHA256 = "b62abbf139a73e737fc5bc190a85da8f40a8e5bfd46356b482f905dc9b47b0ca"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 91
+V_ROWS_c4 = 111
 
 
 @njit(cache=True, error_model="numpy")
@@ -407,7 +410,9 @@ def _trial_step_c4(V, nw):
         V[1392 + w] = q[3]
         V[1408 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1424 + w] = max_abs_bound(y[0], q, h)
-        V[1440 + w] = accept_factor(V[1328 + w])
+        fac_acc, fac_rej = step_factors(V[1328 + w])
+        V[1440 + w] = fac_acc
+        V[1760 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -567,6 +572,105 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1328 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[768 + w]
+        ext = V[1408 + w]
+        bound = V[1424 + w]
+        factor = V[1440 + w]
+        fac_rej = V[1760 + w]
+        live = V[1456 + w]
+        on = V[1520 + w]
+        hit = V[1536 + w]
+        nst = V[1648 + w]
+        nrej = V[1664 + w]
+        maxs = V[1472 + w]
+        rejlast = V[1632 + w]
+        outside = V[1616 + w]
+        fend = V[1552 + w]
+        tmax = V[1488 + w]
+        hmax = V[1504 + w]
+        band = V[1568 + w]
+        peak = V[1584 + w]
+        tnext = V[1600 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        V[1696 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1712 + w] = t_new
+        V[1728 + w] = h_p
+        V[1744 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1456 + w] != 0.0) & (V[1696 + w] == STEP_COMMON)
+        en = V[1328 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1712 + w]
+        b1 = V[1744 + w]
+        b2 = V[768 + w]
+        b3 = V[784 + w]
+        b4 = V[800 + w]
+        b5 = V[816 + w]
+        b6 = V[832 + w]
+        b7 = V[1248 + w]
+        b8 = V[1264 + w]
+        b9 = V[1280 + w]
+        b10 = V[1296 + w]
+        b11 = V[1312 + w]
+        h_p = V[1728 + w]
+        nst = V[1648 + w]
+        nrej = V[1664 + w]
+        nfev = V[1680 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1616 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[1648 + w] = nst + 1.0
+        if rej:
+            V[1664 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1680 + w] = nfev + 6.0
+            V[1632 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -586,6 +690,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1456 + w] = I[w, I_LIVE]
+        V[1472 + w] = I[w, I_MAXS]
+        V[1488 + w] = S[w, S_TMAX]
+        V[1504 + w] = S[w, S_HMAX]
+        V[1520 + w] = I[w, I_ON]
+        V[1536 + w] = I[w, I_HIT]
+        V[1552 + w] = S[w, S_FEND]
+        V[1568 + w] = S[w, S_BAND]
+        V[1584 + w] = S[w, S_PEAK]
+        V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1616 + w] = I[w, I_OUTSIDE]
+        V[1632 + w] = I[w, I_REJLAST]
+        V[1648 + w] = I[w, I_NST]
+        V[1664 + w] = I[w, I_NREJ]
+        V[1680 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -594,103 +713,136 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1456 + w] = I[w, I_LIVE]
+                V[1472 + w] = I[w, I_MAXS]
+                V[1488 + w] = S[w, S_TMAX]
+                V[1504 + w] = S[w, S_HMAX]
+                V[1520 + w] = I[w, I_ON]
+                V[1536 + w] = I[w, I_HIT]
+                V[1552 + w] = S[w, S_FEND]
+                V[1568 + w] = S[w, S_BAND]
+                V[1584 + w] = S[w, S_PEAK]
+                V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1616 + w] = I[w, I_OUTSIDE]
+                V[1632 + w] = I[w, I_REJLAST]
+                V[1648 + w] = I[w, I_NST]
+                V[1664 + w] = I[w, I_NREJ]
+                V[1680 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
+        _commit_c4(V, NW)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1696 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1616 + w])
+            I[w, I_REJLAST] = int(V[1632 + w])
+            I[w, I_NST] = int(V[1648 + w])
+            I[w, I_NREJ] = int(V[1664 + w])
+            I[w, I_NFEV] = int(V[1680 + w])
             en = V[1328 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1760 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[768 + w]
-            q = (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1408 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1424 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[768 + w]
+                q = (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1440 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[768 + w]
-            V[144 + w] = V[1248 + w]
-            V[80 + w] = V[784 + w]
-            V[160 + w] = V[1264 + w]
-            V[96 + w] = V[800 + w]
-            V[176 + w] = V[1280 + w]
-            V[112 + w] = V[816 + w]
-            V[192 + w] = V[1296 + w]
-            V[128 + w] = V[832 + w]
-            V[208 + w] = V[1312 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1408 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1424 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1440 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[768 + w]
+                V[144 + w] = V[1248 + w]
+                V[80 + w] = V[784 + w]
+                V[160 + w] = V[1264 + w]
+                V[96 + w] = V[800 + w]
+                V[176 + w] = V[1280 + w]
+                V[112 + w] = V[816 + w]
+                V[192 + w] = V[1296 + w]
+                V[128 + w] = V[832 + w]
+                V[208 + w] = V[1312 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1520 + w] = I[w, I_ON]
+            V[1536 + w] = I[w, I_HIT]
+            V[1552 + w] = S[w, S_FEND]
+            V[1568 + w] = S[w, S_BAND]
+            V[1584 + w] = S[w, S_PEAK]
+            V[1600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1616 + w] = I[w, I_OUTSIDE]
+            V[1632 + w] = I[w, I_REJLAST]
+            V[1648 + w] = I[w, I_NST]
+            V[1664 + w] = I[w, I_NREJ]
+            V[1680 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -752,7 +904,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 107
+V_ROWS_c8 = 127
 
 
 @njit(cache=True, error_model="numpy")
@@ -1067,7 +1219,9 @@ def _trial_step_c8(V, nw):
         V[1648 + w] = q[3]
         V[1664 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1680 + w] = max_abs_bound(y[0], q, h)
-        V[1696 + w] = accept_factor(V[1584 + w])
+        fac_acc, fac_rej = step_factors(V[1584 + w])
+        V[1696 + w] = fac_acc
+        V[2016 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1227,6 +1381,105 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1584 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1024 + w]
+        ext = V[1664 + w]
+        bound = V[1680 + w]
+        factor = V[1696 + w]
+        fac_rej = V[2016 + w]
+        live = V[1712 + w]
+        on = V[1776 + w]
+        hit = V[1792 + w]
+        nst = V[1904 + w]
+        nrej = V[1920 + w]
+        maxs = V[1728 + w]
+        rejlast = V[1888 + w]
+        outside = V[1872 + w]
+        fend = V[1808 + w]
+        tmax = V[1744 + w]
+        hmax = V[1760 + w]
+        band = V[1824 + w]
+        peak = V[1840 + w]
+        tnext = V[1856 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        V[1952 + w] = kind if live != 0.0 else STEP_COMMON
+        V[1968 + w] = t_new
+        V[1984 + w] = h_p
+        V[2000 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1712 + w] != 0.0) & (V[1952 + w] == STEP_COMMON)
+        en = V[1584 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[1968 + w]
+        b1 = V[2000 + w]
+        b2 = V[1024 + w]
+        b3 = V[1040 + w]
+        b4 = V[1056 + w]
+        b5 = V[1072 + w]
+        b6 = V[1088 + w]
+        b7 = V[1504 + w]
+        b8 = V[1520 + w]
+        b9 = V[1536 + w]
+        b10 = V[1552 + w]
+        b11 = V[1568 + w]
+        h_p = V[1984 + w]
+        nst = V[1904 + w]
+        nrej = V[1920 + w]
+        nfev = V[1936 + w]
+        if acc:
+            V[0 + w] = b0
+            V[1872 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[1904 + w] = nst + 1.0
+        if rej:
+            V[1920 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[1936 + w] = nfev + 6.0
+            V[1888 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1246,6 +1499,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1712 + w] = I[w, I_LIVE]
+        V[1728 + w] = I[w, I_MAXS]
+        V[1744 + w] = S[w, S_TMAX]
+        V[1760 + w] = S[w, S_HMAX]
+        V[1776 + w] = I[w, I_ON]
+        V[1792 + w] = I[w, I_HIT]
+        V[1808 + w] = S[w, S_FEND]
+        V[1824 + w] = S[w, S_BAND]
+        V[1840 + w] = S[w, S_PEAK]
+        V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1872 + w] = I[w, I_OUTSIDE]
+        V[1888 + w] = I[w, I_REJLAST]
+        V[1904 + w] = I[w, I_NST]
+        V[1920 + w] = I[w, I_NREJ]
+        V[1936 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1254,103 +1522,136 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1712 + w] = I[w, I_LIVE]
+                V[1728 + w] = I[w, I_MAXS]
+                V[1744 + w] = S[w, S_TMAX]
+                V[1760 + w] = S[w, S_HMAX]
+                V[1776 + w] = I[w, I_ON]
+                V[1792 + w] = I[w, I_HIT]
+                V[1808 + w] = S[w, S_FEND]
+                V[1824 + w] = S[w, S_BAND]
+                V[1840 + w] = S[w, S_PEAK]
+                V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1872 + w] = I[w, I_OUTSIDE]
+                V[1888 + w] = I[w, I_REJLAST]
+                V[1904 + w] = I[w, I_NST]
+                V[1920 + w] = I[w, I_NREJ]
+                V[1936 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
+        _commit_c8(V, NW)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1952 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1872 + w])
+            I[w, I_REJLAST] = int(V[1888 + w])
+            I[w, I_NST] = int(V[1904 + w])
+            I[w, I_NREJ] = int(V[1920 + w])
+            I[w, I_NFEV] = int(V[1936 + w])
             en = V[1584 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2016 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1024 + w]
-            q = (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1664 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1680 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1024 + w]
+                q = (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1696 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[1024 + w]
-            V[144 + w] = V[1504 + w]
-            V[80 + w] = V[1040 + w]
-            V[160 + w] = V[1520 + w]
-            V[96 + w] = V[1056 + w]
-            V[176 + w] = V[1536 + w]
-            V[112 + w] = V[1072 + w]
-            V[192 + w] = V[1552 + w]
-            V[128 + w] = V[1088 + w]
-            V[208 + w] = V[1568 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1664 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1680 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1696 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[1024 + w]
+                V[144 + w] = V[1504 + w]
+                V[80 + w] = V[1040 + w]
+                V[160 + w] = V[1520 + w]
+                V[96 + w] = V[1056 + w]
+                V[176 + w] = V[1536 + w]
+                V[112 + w] = V[1072 + w]
+                V[192 + w] = V[1552 + w]
+                V[128 + w] = V[1088 + w]
+                V[208 + w] = V[1568 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1776 + w] = I[w, I_ON]
+            V[1792 + w] = I[w, I_HIT]
+            V[1808 + w] = S[w, S_FEND]
+            V[1824 + w] = S[w, S_BAND]
+            V[1840 + w] = S[w, S_PEAK]
+            V[1856 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1872 + w] = I[w, I_OUTSIDE]
+            V[1888 + w] = I[w, I_REJLAST]
+            V[1904 + w] = I[w, I_NST]
+            V[1920 + w] = I[w, I_NREJ]
+            V[1936 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1412,7 +1713,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 139
+V_ROWS_c16 = 159
 
 
 @njit(cache=True, error_model="numpy")
@@ -1791,7 +2092,9 @@ def _trial_step_c16(V, nw):
         V[2160 + w] = q[3]
         V[2176 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2192 + w] = max_abs_bound(y[0], q, h)
-        V[2208 + w] = accept_factor(V[2096 + w])
+        fac_acc, fac_rej = step_factors(V[2096 + w])
+        V[2208 + w] = fac_acc
+        V[2528 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1951,6 +2254,105 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2096 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1536 + w]
+        ext = V[2176 + w]
+        bound = V[2192 + w]
+        factor = V[2208 + w]
+        fac_rej = V[2528 + w]
+        live = V[2224 + w]
+        on = V[2288 + w]
+        hit = V[2304 + w]
+        nst = V[2416 + w]
+        nrej = V[2432 + w]
+        maxs = V[2240 + w]
+        rejlast = V[2400 + w]
+        outside = V[2384 + w]
+        fend = V[2320 + w]
+        tmax = V[2256 + w]
+        hmax = V[2272 + w]
+        band = V[2336 + w]
+        peak = V[2352 + w]
+        tnext = V[2368 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        V[2464 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2480 + w] = t_new
+        V[2496 + w] = h_p
+        V[2512 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2224 + w] != 0.0) & (V[2464 + w] == STEP_COMMON)
+        en = V[2096 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2480 + w]
+        b1 = V[2512 + w]
+        b2 = V[1536 + w]
+        b3 = V[1552 + w]
+        b4 = V[1568 + w]
+        b5 = V[1584 + w]
+        b6 = V[1600 + w]
+        b7 = V[2016 + w]
+        b8 = V[2032 + w]
+        b9 = V[2048 + w]
+        b10 = V[2064 + w]
+        b11 = V[2080 + w]
+        h_p = V[2496 + w]
+        nst = V[2416 + w]
+        nrej = V[2432 + w]
+        nfev = V[2448 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2384 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[2416 + w] = nst + 1.0
+        if rej:
+            V[2432 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2448 + w] = nfev + 6.0
+            V[2400 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1970,6 +2372,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2224 + w] = I[w, I_LIVE]
+        V[2240 + w] = I[w, I_MAXS]
+        V[2256 + w] = S[w, S_TMAX]
+        V[2272 + w] = S[w, S_HMAX]
+        V[2288 + w] = I[w, I_ON]
+        V[2304 + w] = I[w, I_HIT]
+        V[2320 + w] = S[w, S_FEND]
+        V[2336 + w] = S[w, S_BAND]
+        V[2352 + w] = S[w, S_PEAK]
+        V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2384 + w] = I[w, I_OUTSIDE]
+        V[2400 + w] = I[w, I_REJLAST]
+        V[2416 + w] = I[w, I_NST]
+        V[2432 + w] = I[w, I_NREJ]
+        V[2448 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1978,103 +2395,136 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2224 + w] = I[w, I_LIVE]
+                V[2240 + w] = I[w, I_MAXS]
+                V[2256 + w] = S[w, S_TMAX]
+                V[2272 + w] = S[w, S_HMAX]
+                V[2288 + w] = I[w, I_ON]
+                V[2304 + w] = I[w, I_HIT]
+                V[2320 + w] = S[w, S_FEND]
+                V[2336 + w] = S[w, S_BAND]
+                V[2352 + w] = S[w, S_PEAK]
+                V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2384 + w] = I[w, I_OUTSIDE]
+                V[2400 + w] = I[w, I_REJLAST]
+                V[2416 + w] = I[w, I_NST]
+                V[2432 + w] = I[w, I_NREJ]
+                V[2448 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
+        _commit_c16(V, NW)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2464 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2384 + w])
+            I[w, I_REJLAST] = int(V[2400 + w])
+            I[w, I_NST] = int(V[2416 + w])
+            I[w, I_NREJ] = int(V[2432 + w])
+            I[w, I_NFEV] = int(V[2448 + w])
             en = V[2096 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2528 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1536 + w]
-            q = (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2176 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2192 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1536 + w]
+                q = (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2208 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[1536 + w]
-            V[144 + w] = V[2016 + w]
-            V[80 + w] = V[1552 + w]
-            V[160 + w] = V[2032 + w]
-            V[96 + w] = V[1568 + w]
-            V[176 + w] = V[2048 + w]
-            V[112 + w] = V[1584 + w]
-            V[192 + w] = V[2064 + w]
-            V[128 + w] = V[1600 + w]
-            V[208 + w] = V[2080 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2176 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2192 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2208 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[1536 + w]
+                V[144 + w] = V[2016 + w]
+                V[80 + w] = V[1552 + w]
+                V[160 + w] = V[2032 + w]
+                V[96 + w] = V[1568 + w]
+                V[176 + w] = V[2048 + w]
+                V[112 + w] = V[1584 + w]
+                V[192 + w] = V[2064 + w]
+                V[128 + w] = V[1600 + w]
+                V[208 + w] = V[2080 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2288 + w] = I[w, I_ON]
+            V[2304 + w] = I[w, I_HIT]
+            V[2320 + w] = S[w, S_FEND]
+            V[2336 + w] = S[w, S_BAND]
+            V[2352 + w] = S[w, S_PEAK]
+            V[2368 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2384 + w] = I[w, I_OUTSIDE]
+            V[2400 + w] = I[w, I_REJLAST]
+            V[2416 + w] = I[w, I_NST]
+            V[2432 + w] = I[w, I_NREJ]
+            V[2448 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 

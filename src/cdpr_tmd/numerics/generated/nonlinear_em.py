@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c09972b87033db66c5a25605f2e9d5d352c11122d59ee556ce514f95a8d0136f"
+SOURCE_SHA256 = "c8206b2bc9fd41e12b87530e79b984fe7ebbc059e8e07386d70527d615f1be27"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 133
+V_ROWS_c4 = 153
 
 
 @njit(cache=True, error_model="numpy")
@@ -473,7 +476,9 @@ def _trial_step_c4(V, nw):
         V[2064 + w] = q[3]
         V[2080 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2096 + w] = max_abs_bound(y[0], q, h)
-        V[2112 + w] = accept_factor(V[2000 + w])
+        fac_acc, fac_rej = step_factors(V[2000 + w])
+        V[2112 + w] = fac_acc
+        V[2432 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -661,6 +666,122 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2000 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[992 + w]
+        ext = V[2080 + w]
+        bound = V[2096 + w]
+        factor = V[2112 + w]
+        fac_rej = V[2432 + w]
+        live = V[2128 + w]
+        on = V[2192 + w]
+        hit = V[2208 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        maxs = V[2144 + w]
+        rejlast = V[2304 + w]
+        outside = V[2288 + w]
+        fend = V[2224 + w]
+        tmax = V[2160 + w]
+        hmax = V[2176 + w]
+        band = V[2240 + w]
+        peak = V[2256 + w]
+        tnext = V[2272 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2368 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2384 + w] = t_new
+        V[2400 + w] = h_p
+        V[2416 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2128 + w] != 0.0) & (V[2368 + w] == STEP_COMMON)
+        en = V[2000 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2384 + w]
+        b1 = V[2416 + w]
+        b2 = V[992 + w]
+        b3 = V[1008 + w]
+        b4 = V[1024 + w]
+        b5 = V[1040 + w]
+        b6 = V[1056 + w]
+        b7 = V[1072 + w]
+        b8 = V[1088 + w]
+        b9 = V[1104 + w]
+        b10 = V[1120 + w]
+        b11 = V[1856 + w]
+        b12 = V[1872 + w]
+        b13 = V[1888 + w]
+        b14 = V[1904 + w]
+        b15 = V[1920 + w]
+        b16 = V[1936 + w]
+        b17 = V[1952 + w]
+        b18 = V[1968 + w]
+        b19 = V[1984 + w]
+        h_p = V[2400 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        nfev = V[2352 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2288 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[2320 + w] = nst + 1.0
+        if rej:
+            V[2336 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2352 + w] = nfev + 6.0
+            V[2304 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -680,6 +801,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2128 + w] = I[w, I_LIVE]
+        V[2144 + w] = I[w, I_MAXS]
+        V[2160 + w] = S[w, S_TMAX]
+        V[2176 + w] = S[w, S_HMAX]
+        V[2192 + w] = I[w, I_ON]
+        V[2208 + w] = I[w, I_HIT]
+        V[2224 + w] = S[w, S_FEND]
+        V[2240 + w] = S[w, S_BAND]
+        V[2256 + w] = S[w, S_PEAK]
+        V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2288 + w] = I[w, I_OUTSIDE]
+        V[2304 + w] = I[w, I_REJLAST]
+        V[2320 + w] = I[w, I_NST]
+        V[2336 + w] = I[w, I_NREJ]
+        V[2352 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -688,118 +824,158 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2128 + w] = I[w, I_LIVE]
+                V[2144 + w] = I[w, I_MAXS]
+                V[2160 + w] = S[w, S_TMAX]
+                V[2176 + w] = S[w, S_HMAX]
+                V[2192 + w] = I[w, I_ON]
+                V[2208 + w] = I[w, I_HIT]
+                V[2224 + w] = S[w, S_FEND]
+                V[2240 + w] = S[w, S_BAND]
+                V[2256 + w] = S[w, S_PEAK]
+                V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2288 + w] = I[w, I_OUTSIDE]
+                V[2304 + w] = I[w, I_REJLAST]
+                V[2320 + w] = I[w, I_NST]
+                V[2336 + w] = I[w, I_NREJ]
+                V[2352 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2368 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2368 + w] = STEP_SCALAR
+                else:
+                    V[2368 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[2368 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2288 + w])
+            I[w, I_REJLAST] = int(V[2304 + w])
+            I[w, I_NST] = int(V[2320 + w])
+            I[w, I_NREJ] = int(V[2336 + w])
+            I[w, I_NFEV] = int(V[2352 + w])
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2432 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[992 + w]
-            q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2080 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2096 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[992 + w]
+                q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2112 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2080 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2096 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2112 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[992 + w]
-            V[208 + w] = V[1856 + w]
-            V[80 + w] = V[1008 + w]
-            V[224 + w] = V[1872 + w]
-            V[96 + w] = V[1024 + w]
-            V[240 + w] = V[1888 + w]
-            V[112 + w] = V[1040 + w]
-            V[256 + w] = V[1904 + w]
-            V[128 + w] = V[1056 + w]
-            V[272 + w] = V[1920 + w]
-            V[144 + w] = V[1072 + w]
-            V[288 + w] = V[1936 + w]
-            V[160 + w] = V[1088 + w]
-            V[304 + w] = V[1952 + w]
-            V[176 + w] = V[1104 + w]
-            V[320 + w] = V[1968 + w]
-            V[192 + w] = V[1120 + w]
-            V[336 + w] = V[1984 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[992 + w]
+                V[208 + w] = V[1856 + w]
+                V[80 + w] = V[1008 + w]
+                V[224 + w] = V[1872 + w]
+                V[96 + w] = V[1024 + w]
+                V[240 + w] = V[1888 + w]
+                V[112 + w] = V[1040 + w]
+                V[256 + w] = V[1904 + w]
+                V[128 + w] = V[1056 + w]
+                V[272 + w] = V[1920 + w]
+                V[144 + w] = V[1072 + w]
+                V[288 + w] = V[1936 + w]
+                V[160 + w] = V[1088 + w]
+                V[304 + w] = V[1952 + w]
+                V[176 + w] = V[1104 + w]
+                V[320 + w] = V[1968 + w]
+                V[192 + w] = V[1120 + w]
+                V[336 + w] = V[1984 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2192 + w] = I[w, I_ON]
+            V[2208 + w] = I[w, I_HIT]
+            V[2224 + w] = S[w, S_FEND]
+            V[2240 + w] = S[w, S_BAND]
+            V[2256 + w] = S[w, S_PEAK]
+            V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2288 + w] = I[w, I_OUTSIDE]
+            V[2304 + w] = I[w, I_REJLAST]
+            V[2320 + w] = I[w, I_NST]
+            V[2336 + w] = I[w, I_NREJ]
+            V[2352 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -883,7 +1059,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 149
+V_ROWS_c8 = 169
 
 
 @njit(cache=True, error_model="numpy")
@@ -1264,7 +1440,9 @@ def _trial_step_c8(V, nw):
         V[2320 + w] = q[3]
         V[2336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2352 + w] = max_abs_bound(y[0], q, h)
-        V[2368 + w] = accept_factor(V[2256 + w])
+        fac_acc, fac_rej = step_factors(V[2256 + w])
+        V[2368 + w] = fac_acc
+        V[2688 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1452,6 +1630,122 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1248 + w]
+        ext = V[2336 + w]
+        bound = V[2352 + w]
+        factor = V[2368 + w]
+        fac_rej = V[2688 + w]
+        live = V[2384 + w]
+        on = V[2448 + w]
+        hit = V[2464 + w]
+        nst = V[2576 + w]
+        nrej = V[2592 + w]
+        maxs = V[2400 + w]
+        rejlast = V[2560 + w]
+        outside = V[2544 + w]
+        fend = V[2480 + w]
+        tmax = V[2416 + w]
+        hmax = V[2432 + w]
+        band = V[2496 + w]
+        peak = V[2512 + w]
+        tnext = V[2528 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2624 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2640 + w] = t_new
+        V[2656 + w] = h_p
+        V[2672 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2384 + w] != 0.0) & (V[2624 + w] == STEP_COMMON)
+        en = V[2256 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2640 + w]
+        b1 = V[2672 + w]
+        b2 = V[1248 + w]
+        b3 = V[1264 + w]
+        b4 = V[1280 + w]
+        b5 = V[1296 + w]
+        b6 = V[1312 + w]
+        b7 = V[1328 + w]
+        b8 = V[1344 + w]
+        b9 = V[1360 + w]
+        b10 = V[1376 + w]
+        b11 = V[2112 + w]
+        b12 = V[2128 + w]
+        b13 = V[2144 + w]
+        b14 = V[2160 + w]
+        b15 = V[2176 + w]
+        b16 = V[2192 + w]
+        b17 = V[2208 + w]
+        b18 = V[2224 + w]
+        b19 = V[2240 + w]
+        h_p = V[2656 + w]
+        nst = V[2576 + w]
+        nrej = V[2592 + w]
+        nfev = V[2608 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2544 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[2576 + w] = nst + 1.0
+        if rej:
+            V[2592 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2608 + w] = nfev + 6.0
+            V[2560 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1471,6 +1765,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2384 + w] = I[w, I_LIVE]
+        V[2400 + w] = I[w, I_MAXS]
+        V[2416 + w] = S[w, S_TMAX]
+        V[2432 + w] = S[w, S_HMAX]
+        V[2448 + w] = I[w, I_ON]
+        V[2464 + w] = I[w, I_HIT]
+        V[2480 + w] = S[w, S_FEND]
+        V[2496 + w] = S[w, S_BAND]
+        V[2512 + w] = S[w, S_PEAK]
+        V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2544 + w] = I[w, I_OUTSIDE]
+        V[2560 + w] = I[w, I_REJLAST]
+        V[2576 + w] = I[w, I_NST]
+        V[2592 + w] = I[w, I_NREJ]
+        V[2608 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1479,118 +1788,158 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2384 + w] = I[w, I_LIVE]
+                V[2400 + w] = I[w, I_MAXS]
+                V[2416 + w] = S[w, S_TMAX]
+                V[2432 + w] = S[w, S_HMAX]
+                V[2448 + w] = I[w, I_ON]
+                V[2464 + w] = I[w, I_HIT]
+                V[2480 + w] = S[w, S_FEND]
+                V[2496 + w] = S[w, S_BAND]
+                V[2512 + w] = S[w, S_PEAK]
+                V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2544 + w] = I[w, I_OUTSIDE]
+                V[2560 + w] = I[w, I_REJLAST]
+                V[2576 + w] = I[w, I_NST]
+                V[2592 + w] = I[w, I_NREJ]
+                V[2608 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2624 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2624 + w] = STEP_SCALAR
+                else:
+                    V[2624 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[2624 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2544 + w])
+            I[w, I_REJLAST] = int(V[2560 + w])
+            I[w, I_NST] = int(V[2576 + w])
+            I[w, I_NREJ] = int(V[2592 + w])
+            I[w, I_NFEV] = int(V[2608 + w])
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2688 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1248 + w]
-            q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1248 + w]
+                q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1248 + w]
-            V[208 + w] = V[2112 + w]
-            V[80 + w] = V[1264 + w]
-            V[224 + w] = V[2128 + w]
-            V[96 + w] = V[1280 + w]
-            V[240 + w] = V[2144 + w]
-            V[112 + w] = V[1296 + w]
-            V[256 + w] = V[2160 + w]
-            V[128 + w] = V[1312 + w]
-            V[272 + w] = V[2176 + w]
-            V[144 + w] = V[1328 + w]
-            V[288 + w] = V[2192 + w]
-            V[160 + w] = V[1344 + w]
-            V[304 + w] = V[2208 + w]
-            V[176 + w] = V[1360 + w]
-            V[320 + w] = V[2224 + w]
-            V[192 + w] = V[1376 + w]
-            V[336 + w] = V[2240 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1248 + w]
+                V[208 + w] = V[2112 + w]
+                V[80 + w] = V[1264 + w]
+                V[224 + w] = V[2128 + w]
+                V[96 + w] = V[1280 + w]
+                V[240 + w] = V[2144 + w]
+                V[112 + w] = V[1296 + w]
+                V[256 + w] = V[2160 + w]
+                V[128 + w] = V[1312 + w]
+                V[272 + w] = V[2176 + w]
+                V[144 + w] = V[1328 + w]
+                V[288 + w] = V[2192 + w]
+                V[160 + w] = V[1344 + w]
+                V[304 + w] = V[2208 + w]
+                V[176 + w] = V[1360 + w]
+                V[320 + w] = V[2224 + w]
+                V[192 + w] = V[1376 + w]
+                V[336 + w] = V[2240 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2448 + w] = I[w, I_ON]
+            V[2464 + w] = I[w, I_HIT]
+            V[2480 + w] = S[w, S_FEND]
+            V[2496 + w] = S[w, S_BAND]
+            V[2512 + w] = S[w, S_PEAK]
+            V[2528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2544 + w] = I[w, I_OUTSIDE]
+            V[2560 + w] = I[w, I_REJLAST]
+            V[2576 + w] = I[w, I_NST]
+            V[2592 + w] = I[w, I_NREJ]
+            V[2608 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1674,7 +2023,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 181
+V_ROWS_c16 = 201
 
 
 @njit(cache=True, error_model="numpy")
@@ -2119,7 +2468,9 @@ def _trial_step_c16(V, nw):
         V[2832 + w] = q[3]
         V[2848 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2864 + w] = max_abs_bound(y[0], q, h)
-        V[2880 + w] = accept_factor(V[2768 + w])
+        fac_acc, fac_rej = step_factors(V[2768 + w])
+        V[2880 + w] = fac_acc
+        V[3200 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2307,6 +2658,122 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2768 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1760 + w]
+        ext = V[2848 + w]
+        bound = V[2864 + w]
+        factor = V[2880 + w]
+        fac_rej = V[3200 + w]
+        live = V[2896 + w]
+        on = V[2960 + w]
+        hit = V[2976 + w]
+        nst = V[3088 + w]
+        nrej = V[3104 + w]
+        maxs = V[2912 + w]
+        rejlast = V[3072 + w]
+        outside = V[3056 + w]
+        fend = V[2992 + w]
+        tmax = V[2928 + w]
+        hmax = V[2944 + w]
+        band = V[3008 + w]
+        peak = V[3024 + w]
+        tnext = V[3040 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[3136 + w] = kind if live != 0.0 else STEP_COMMON
+        V[3152 + w] = t_new
+        V[3168 + w] = h_p
+        V[3184 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2896 + w] != 0.0) & (V[3136 + w] == STEP_COMMON)
+        en = V[2768 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[3152 + w]
+        b1 = V[3184 + w]
+        b2 = V[1760 + w]
+        b3 = V[1776 + w]
+        b4 = V[1792 + w]
+        b5 = V[1808 + w]
+        b6 = V[1824 + w]
+        b7 = V[1840 + w]
+        b8 = V[1856 + w]
+        b9 = V[1872 + w]
+        b10 = V[1888 + w]
+        b11 = V[2624 + w]
+        b12 = V[2640 + w]
+        b13 = V[2656 + w]
+        b14 = V[2672 + w]
+        b15 = V[2688 + w]
+        b16 = V[2704 + w]
+        b17 = V[2720 + w]
+        b18 = V[2736 + w]
+        b19 = V[2752 + w]
+        h_p = V[3168 + w]
+        nst = V[3088 + w]
+        nrej = V[3104 + w]
+        nfev = V[3120 + w]
+        if acc:
+            V[0 + w] = b0
+            V[3056 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[3088 + w] = nst + 1.0
+        if rej:
+            V[3104 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[3120 + w] = nfev + 6.0
+            V[3072 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2326,6 +2793,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2896 + w] = I[w, I_LIVE]
+        V[2912 + w] = I[w, I_MAXS]
+        V[2928 + w] = S[w, S_TMAX]
+        V[2944 + w] = S[w, S_HMAX]
+        V[2960 + w] = I[w, I_ON]
+        V[2976 + w] = I[w, I_HIT]
+        V[2992 + w] = S[w, S_FEND]
+        V[3008 + w] = S[w, S_BAND]
+        V[3024 + w] = S[w, S_PEAK]
+        V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3056 + w] = I[w, I_OUTSIDE]
+        V[3072 + w] = I[w, I_REJLAST]
+        V[3088 + w] = I[w, I_NST]
+        V[3104 + w] = I[w, I_NREJ]
+        V[3120 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2334,118 +2816,158 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2896 + w] = I[w, I_LIVE]
+                V[2912 + w] = I[w, I_MAXS]
+                V[2928 + w] = S[w, S_TMAX]
+                V[2944 + w] = S[w, S_HMAX]
+                V[2960 + w] = I[w, I_ON]
+                V[2976 + w] = I[w, I_HIT]
+                V[2992 + w] = S[w, S_FEND]
+                V[3008 + w] = S[w, S_BAND]
+                V[3024 + w] = S[w, S_PEAK]
+                V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3056 + w] = I[w, I_OUTSIDE]
+                V[3072 + w] = I[w, I_REJLAST]
+                V[3088 + w] = I[w, I_NST]
+                V[3104 + w] = I[w, I_NREJ]
+                V[3120 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3136 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[3136 + w] = STEP_SCALAR
+                else:
+                    V[3136 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[3136 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3056 + w])
+            I[w, I_REJLAST] = int(V[3072 + w])
+            I[w, I_NST] = int(V[3088 + w])
+            I[w, I_NREJ] = int(V[3104 + w])
+            I[w, I_NFEV] = int(V[3120 + w])
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3200 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1760 + w]
-            q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2848 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2864 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1760 + w]
+                q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2880 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2848 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2864 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2880 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1760 + w]
-            V[208 + w] = V[2624 + w]
-            V[80 + w] = V[1776 + w]
-            V[224 + w] = V[2640 + w]
-            V[96 + w] = V[1792 + w]
-            V[240 + w] = V[2656 + w]
-            V[112 + w] = V[1808 + w]
-            V[256 + w] = V[2672 + w]
-            V[128 + w] = V[1824 + w]
-            V[272 + w] = V[2688 + w]
-            V[144 + w] = V[1840 + w]
-            V[288 + w] = V[2704 + w]
-            V[160 + w] = V[1856 + w]
-            V[304 + w] = V[2720 + w]
-            V[176 + w] = V[1872 + w]
-            V[320 + w] = V[2736 + w]
-            V[192 + w] = V[1888 + w]
-            V[336 + w] = V[2752 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1760 + w]
+                V[208 + w] = V[2624 + w]
+                V[80 + w] = V[1776 + w]
+                V[224 + w] = V[2640 + w]
+                V[96 + w] = V[1792 + w]
+                V[240 + w] = V[2656 + w]
+                V[112 + w] = V[1808 + w]
+                V[256 + w] = V[2672 + w]
+                V[128 + w] = V[1824 + w]
+                V[272 + w] = V[2688 + w]
+                V[144 + w] = V[1840 + w]
+                V[288 + w] = V[2704 + w]
+                V[160 + w] = V[1856 + w]
+                V[304 + w] = V[2720 + w]
+                V[176 + w] = V[1872 + w]
+                V[320 + w] = V[2736 + w]
+                V[192 + w] = V[1888 + w]
+                V[336 + w] = V[2752 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2960 + w] = I[w, I_ON]
+            V[2976 + w] = I[w, I_HIT]
+            V[2992 + w] = S[w, S_FEND]
+            V[3008 + w] = S[w, S_BAND]
+            V[3024 + w] = S[w, S_PEAK]
+            V[3040 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3056 + w] = I[w, I_OUTSIDE]
+            V[3072 + w] = I[w, I_REJLAST]
+            V[3088 + w] = I[w, I_NST]
+            V[3104 + w] = I[w, I_NREJ]
+            V[3120 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2529,7 +3051,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 145
+V_ROWS_c4b = 165
 
 
 @njit(cache=True, error_model="numpy")
@@ -2920,7 +3442,9 @@ def _trial_step_c4b(V, nw):
         V[2064 + w] = q[3]
         V[2080 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2096 + w] = max_abs_bound(y[0], q, h)
-        V[2112 + w] = accept_factor(V[2000 + w])
+        fac_acc, fac_rej = step_factors(V[2000 + w])
+        V[2112 + w] = fac_acc
+        V[2624 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3165,6 +3689,122 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2000 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[992 + w]
+        ext = V[2080 + w]
+        bound = V[2096 + w]
+        factor = V[2112 + w]
+        fac_rej = V[2624 + w]
+        live = V[2320 + w]
+        on = V[2384 + w]
+        hit = V[2400 + w]
+        nst = V[2512 + w]
+        nrej = V[2528 + w]
+        maxs = V[2336 + w]
+        rejlast = V[2496 + w]
+        outside = V[2480 + w]
+        fend = V[2416 + w]
+        tmax = V[2352 + w]
+        hmax = V[2368 + w]
+        band = V[2432 + w]
+        peak = V[2448 + w]
+        tnext = V[2464 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2560 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2576 + w] = t_new
+        V[2592 + w] = h_p
+        V[2608 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2320 + w] != 0.0) & (V[2560 + w] == STEP_COMMON)
+        en = V[2000 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2576 + w]
+        b1 = V[2608 + w]
+        b2 = V[992 + w]
+        b3 = V[1008 + w]
+        b4 = V[1024 + w]
+        b5 = V[1040 + w]
+        b6 = V[1056 + w]
+        b7 = V[1072 + w]
+        b8 = V[1088 + w]
+        b9 = V[1104 + w]
+        b10 = V[1120 + w]
+        b11 = V[1856 + w]
+        b12 = V[1872 + w]
+        b13 = V[1888 + w]
+        b14 = V[1904 + w]
+        b15 = V[1920 + w]
+        b16 = V[1936 + w]
+        b17 = V[1952 + w]
+        b18 = V[1968 + w]
+        b19 = V[1984 + w]
+        h_p = V[2592 + w]
+        nst = V[2512 + w]
+        nrej = V[2528 + w]
+        nfev = V[2544 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2480 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[2512 + w] = nst + 1.0
+        if rej:
+            V[2528 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2544 + w] = nfev + 6.0
+            V[2496 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3184,6 +3824,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2320 + w] = I[w, I_LIVE]
+        V[2336 + w] = I[w, I_MAXS]
+        V[2352 + w] = S[w, S_TMAX]
+        V[2368 + w] = S[w, S_HMAX]
+        V[2384 + w] = I[w, I_ON]
+        V[2400 + w] = I[w, I_HIT]
+        V[2416 + w] = S[w, S_FEND]
+        V[2432 + w] = S[w, S_BAND]
+        V[2448 + w] = S[w, S_PEAK]
+        V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2480 + w] = I[w, I_OUTSIDE]
+        V[2496 + w] = I[w, I_REJLAST]
+        V[2512 + w] = I[w, I_NST]
+        V[2528 + w] = I[w, I_NREJ]
+        V[2544 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3192,123 +3847,163 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2320 + w] = I[w, I_LIVE]
+                V[2336 + w] = I[w, I_MAXS]
+                V[2352 + w] = S[w, S_TMAX]
+                V[2368 + w] = S[w, S_HMAX]
+                V[2384 + w] = I[w, I_ON]
+                V[2400 + w] = I[w, I_HIT]
+                V[2416 + w] = S[w, S_FEND]
+                V[2432 + w] = S[w, S_BAND]
+                V[2448 + w] = S[w, S_PEAK]
+                V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2480 + w] = I[w, I_OUTSIDE]
+                V[2496 + w] = I[w, I_REJLAST]
+                V[2512 + w] = I[w, I_NST]
+                V[2528 + w] = I[w, I_NREJ]
+                V[2544 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2560 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2560 + w] = STEP_SCALAR
+                else:
+                    V[2560 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[2560 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2480 + w])
+            I[w, I_REJLAST] = int(V[2496 + w])
+            I[w, I_NST] = int(V[2512 + w])
+            I[w, I_NREJ] = int(V[2528 + w])
+            I[w, I_NFEV] = int(V[2544 + w])
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2624 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[992 + w]
-            q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2080 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2096 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[992 + w]
+                q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2112 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2080 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2096 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2112 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[992 + w]
-            V[208 + w] = V[1856 + w]
-            V[80 + w] = V[1008 + w]
-            V[224 + w] = V[1872 + w]
-            V[96 + w] = V[1024 + w]
-            V[240 + w] = V[1888 + w]
-            V[112 + w] = V[1040 + w]
-            V[256 + w] = V[1904 + w]
-            V[128 + w] = V[1056 + w]
-            V[272 + w] = V[1920 + w]
-            V[144 + w] = V[1072 + w]
-            V[288 + w] = V[1936 + w]
-            V[160 + w] = V[1088 + w]
-            V[304 + w] = V[1952 + w]
-            V[176 + w] = V[1104 + w]
-            V[320 + w] = V[1968 + w]
-            V[192 + w] = V[1120 + w]
-            V[336 + w] = V[1984 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[992 + w]
+                V[208 + w] = V[1856 + w]
+                V[80 + w] = V[1008 + w]
+                V[224 + w] = V[1872 + w]
+                V[96 + w] = V[1024 + w]
+                V[240 + w] = V[1888 + w]
+                V[112 + w] = V[1040 + w]
+                V[256 + w] = V[1904 + w]
+                V[128 + w] = V[1056 + w]
+                V[272 + w] = V[1920 + w]
+                V[144 + w] = V[1072 + w]
+                V[288 + w] = V[1936 + w]
+                V[160 + w] = V[1088 + w]
+                V[304 + w] = V[1952 + w]
+                V[176 + w] = V[1104 + w]
+                V[320 + w] = V[1968 + w]
+                V[192 + w] = V[1120 + w]
+                V[336 + w] = V[1984 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2384 + w] = I[w, I_ON]
+            V[2400 + w] = I[w, I_HIT]
+            V[2416 + w] = S[w, S_FEND]
+            V[2432 + w] = S[w, S_BAND]
+            V[2448 + w] = S[w, S_PEAK]
+            V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2480 + w] = I[w, I_OUTSIDE]
+            V[2496 + w] = I[w, I_REJLAST]
+            V[2512 + w] = I[w, I_NST]
+            V[2528 + w] = I[w, I_NREJ]
+            V[2544 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 161
+V_ROWS_c8b = 181
 
 
 @njit(cache=True, error_model="numpy")
@@ -3731,7 +4426,9 @@ def _trial_step_c8b(V, nw):
         V[2320 + w] = q[3]
         V[2336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2352 + w] = max_abs_bound(y[0], q, h)
-        V[2368 + w] = accept_factor(V[2256 + w])
+        fac_acc, fac_rej = step_factors(V[2256 + w])
+        V[2368 + w] = fac_acc
+        V[2880 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3976,6 +4673,122 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1248 + w]
+        ext = V[2336 + w]
+        bound = V[2352 + w]
+        factor = V[2368 + w]
+        fac_rej = V[2880 + w]
+        live = V[2576 + w]
+        on = V[2640 + w]
+        hit = V[2656 + w]
+        nst = V[2768 + w]
+        nrej = V[2784 + w]
+        maxs = V[2592 + w]
+        rejlast = V[2752 + w]
+        outside = V[2736 + w]
+        fend = V[2672 + w]
+        tmax = V[2608 + w]
+        hmax = V[2624 + w]
+        band = V[2688 + w]
+        peak = V[2704 + w]
+        tnext = V[2720 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2816 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2832 + w] = t_new
+        V[2848 + w] = h_p
+        V[2864 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2576 + w] != 0.0) & (V[2816 + w] == STEP_COMMON)
+        en = V[2256 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2832 + w]
+        b1 = V[2864 + w]
+        b2 = V[1248 + w]
+        b3 = V[1264 + w]
+        b4 = V[1280 + w]
+        b5 = V[1296 + w]
+        b6 = V[1312 + w]
+        b7 = V[1328 + w]
+        b8 = V[1344 + w]
+        b9 = V[1360 + w]
+        b10 = V[1376 + w]
+        b11 = V[2112 + w]
+        b12 = V[2128 + w]
+        b13 = V[2144 + w]
+        b14 = V[2160 + w]
+        b15 = V[2176 + w]
+        b16 = V[2192 + w]
+        b17 = V[2208 + w]
+        b18 = V[2224 + w]
+        b19 = V[2240 + w]
+        h_p = V[2848 + w]
+        nst = V[2768 + w]
+        nrej = V[2784 + w]
+        nfev = V[2800 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2736 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[2768 + w] = nst + 1.0
+        if rej:
+            V[2784 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2800 + w] = nfev + 6.0
+            V[2752 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3995,6 +4808,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2576 + w] = I[w, I_LIVE]
+        V[2592 + w] = I[w, I_MAXS]
+        V[2608 + w] = S[w, S_TMAX]
+        V[2624 + w] = S[w, S_HMAX]
+        V[2640 + w] = I[w, I_ON]
+        V[2656 + w] = I[w, I_HIT]
+        V[2672 + w] = S[w, S_FEND]
+        V[2688 + w] = S[w, S_BAND]
+        V[2704 + w] = S[w, S_PEAK]
+        V[2720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2736 + w] = I[w, I_OUTSIDE]
+        V[2752 + w] = I[w, I_REJLAST]
+        V[2768 + w] = I[w, I_NST]
+        V[2784 + w] = I[w, I_NREJ]
+        V[2800 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4003,123 +4831,163 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2576 + w] = I[w, I_LIVE]
+                V[2592 + w] = I[w, I_MAXS]
+                V[2608 + w] = S[w, S_TMAX]
+                V[2624 + w] = S[w, S_HMAX]
+                V[2640 + w] = I[w, I_ON]
+                V[2656 + w] = I[w, I_HIT]
+                V[2672 + w] = S[w, S_FEND]
+                V[2688 + w] = S[w, S_BAND]
+                V[2704 + w] = S[w, S_PEAK]
+                V[2720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2736 + w] = I[w, I_OUTSIDE]
+                V[2752 + w] = I[w, I_REJLAST]
+                V[2768 + w] = I[w, I_NST]
+                V[2784 + w] = I[w, I_NREJ]
+                V[2800 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2816 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2816 + w] = STEP_SCALAR
+                else:
+                    V[2816 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[2816 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2736 + w])
+            I[w, I_REJLAST] = int(V[2752 + w])
+            I[w, I_NST] = int(V[2768 + w])
+            I[w, I_NREJ] = int(V[2784 + w])
+            I[w, I_NFEV] = int(V[2800 + w])
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2880 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1248 + w]
-            q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1248 + w]
+                q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1248 + w]
-            V[208 + w] = V[2112 + w]
-            V[80 + w] = V[1264 + w]
-            V[224 + w] = V[2128 + w]
-            V[96 + w] = V[1280 + w]
-            V[240 + w] = V[2144 + w]
-            V[112 + w] = V[1296 + w]
-            V[256 + w] = V[2160 + w]
-            V[128 + w] = V[1312 + w]
-            V[272 + w] = V[2176 + w]
-            V[144 + w] = V[1328 + w]
-            V[288 + w] = V[2192 + w]
-            V[160 + w] = V[1344 + w]
-            V[304 + w] = V[2208 + w]
-            V[176 + w] = V[1360 + w]
-            V[320 + w] = V[2224 + w]
-            V[192 + w] = V[1376 + w]
-            V[336 + w] = V[2240 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1248 + w]
+                V[208 + w] = V[2112 + w]
+                V[80 + w] = V[1264 + w]
+                V[224 + w] = V[2128 + w]
+                V[96 + w] = V[1280 + w]
+                V[240 + w] = V[2144 + w]
+                V[112 + w] = V[1296 + w]
+                V[256 + w] = V[2160 + w]
+                V[128 + w] = V[1312 + w]
+                V[272 + w] = V[2176 + w]
+                V[144 + w] = V[1328 + w]
+                V[288 + w] = V[2192 + w]
+                V[160 + w] = V[1344 + w]
+                V[304 + w] = V[2208 + w]
+                V[176 + w] = V[1360 + w]
+                V[320 + w] = V[2224 + w]
+                V[192 + w] = V[1376 + w]
+                V[336 + w] = V[2240 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2640 + w] = I[w, I_ON]
+            V[2656 + w] = I[w, I_HIT]
+            V[2672 + w] = S[w, S_FEND]
+            V[2688 + w] = S[w, S_BAND]
+            V[2704 + w] = S[w, S_PEAK]
+            V[2720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2736 + w] = I[w, I_OUTSIDE]
+            V[2752 + w] = I[w, I_REJLAST]
+            V[2768 + w] = I[w, I_NST]
+            V[2784 + w] = I[w, I_NREJ]
+            V[2800 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 193
+V_ROWS_c16b = 213
 
 
 @njit(cache=True, error_model="numpy")
@@ -4606,7 +5474,9 @@ def _trial_step_c16b(V, nw):
         V[2832 + w] = q[3]
         V[2848 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2864 + w] = max_abs_bound(y[0], q, h)
-        V[2880 + w] = accept_factor(V[2768 + w])
+        fac_acc, fac_rej = step_factors(V[2768 + w])
+        V[2880 + w] = fac_acc
+        V[3392 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4851,6 +5721,122 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2768 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1760 + w]
+        ext = V[2848 + w]
+        bound = V[2864 + w]
+        factor = V[2880 + w]
+        fac_rej = V[3392 + w]
+        live = V[3088 + w]
+        on = V[3152 + w]
+        hit = V[3168 + w]
+        nst = V[3280 + w]
+        nrej = V[3296 + w]
+        maxs = V[3104 + w]
+        rejlast = V[3264 + w]
+        outside = V[3248 + w]
+        fend = V[3184 + w]
+        tmax = V[3120 + w]
+        hmax = V[3136 + w]
+        band = V[3200 + w]
+        peak = V[3216 + w]
+        tnext = V[3232 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[3328 + w] = kind if live != 0.0 else STEP_COMMON
+        V[3344 + w] = t_new
+        V[3360 + w] = h_p
+        V[3376 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[3088 + w] != 0.0) & (V[3328 + w] == STEP_COMMON)
+        en = V[2768 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[3344 + w]
+        b1 = V[3376 + w]
+        b2 = V[1760 + w]
+        b3 = V[1776 + w]
+        b4 = V[1792 + w]
+        b5 = V[1808 + w]
+        b6 = V[1824 + w]
+        b7 = V[1840 + w]
+        b8 = V[1856 + w]
+        b9 = V[1872 + w]
+        b10 = V[1888 + w]
+        b11 = V[2624 + w]
+        b12 = V[2640 + w]
+        b13 = V[2656 + w]
+        b14 = V[2672 + w]
+        b15 = V[2688 + w]
+        b16 = V[2704 + w]
+        b17 = V[2720 + w]
+        b18 = V[2736 + w]
+        b19 = V[2752 + w]
+        h_p = V[3360 + w]
+        nst = V[3280 + w]
+        nrej = V[3296 + w]
+        nfev = V[3312 + w]
+        if acc:
+            V[0 + w] = b0
+            V[3248 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[3280 + w] = nst + 1.0
+        if rej:
+            V[3296 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[3312 + w] = nfev + 6.0
+            V[3264 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4870,6 +5856,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3088 + w] = I[w, I_LIVE]
+        V[3104 + w] = I[w, I_MAXS]
+        V[3120 + w] = S[w, S_TMAX]
+        V[3136 + w] = S[w, S_HMAX]
+        V[3152 + w] = I[w, I_ON]
+        V[3168 + w] = I[w, I_HIT]
+        V[3184 + w] = S[w, S_FEND]
+        V[3200 + w] = S[w, S_BAND]
+        V[3216 + w] = S[w, S_PEAK]
+        V[3232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3248 + w] = I[w, I_OUTSIDE]
+        V[3264 + w] = I[w, I_REJLAST]
+        V[3280 + w] = I[w, I_NST]
+        V[3296 + w] = I[w, I_NREJ]
+        V[3312 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4878,116 +5879,156 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3088 + w] = I[w, I_LIVE]
+                V[3104 + w] = I[w, I_MAXS]
+                V[3120 + w] = S[w, S_TMAX]
+                V[3136 + w] = S[w, S_HMAX]
+                V[3152 + w] = I[w, I_ON]
+                V[3168 + w] = I[w, I_HIT]
+                V[3184 + w] = S[w, S_FEND]
+                V[3200 + w] = S[w, S_BAND]
+                V[3216 + w] = S[w, S_PEAK]
+                V[3232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3248 + w] = I[w, I_OUTSIDE]
+                V[3264 + w] = I[w, I_REJLAST]
+                V[3280 + w] = I[w, I_NST]
+                V[3296 + w] = I[w, I_NREJ]
+                V[3312 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3328 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[3328 + w] = STEP_SCALAR
+                else:
+                    V[3328 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[3328 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3248 + w])
+            I[w, I_REJLAST] = int(V[3264 + w])
+            I[w, I_NST] = int(V[3280 + w])
+            I[w, I_NREJ] = int(V[3296 + w])
+            I[w, I_NFEV] = int(V[3312 + w])
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3392 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1760 + w]
-            q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2848 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2864 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1760 + w]
+                q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2880 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2848 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2864 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2880 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1760 + w]
-            V[208 + w] = V[2624 + w]
-            V[80 + w] = V[1776 + w]
-            V[224 + w] = V[2640 + w]
-            V[96 + w] = V[1792 + w]
-            V[240 + w] = V[2656 + w]
-            V[112 + w] = V[1808 + w]
-            V[256 + w] = V[2672 + w]
-            V[128 + w] = V[1824 + w]
-            V[272 + w] = V[2688 + w]
-            V[144 + w] = V[1840 + w]
-            V[288 + w] = V[2704 + w]
-            V[160 + w] = V[1856 + w]
-            V[304 + w] = V[2720 + w]
-            V[176 + w] = V[1872 + w]
-            V[320 + w] = V[2736 + w]
-            V[192 + w] = V[1888 + w]
-            V[336 + w] = V[2752 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1760 + w]
+                V[208 + w] = V[2624 + w]
+                V[80 + w] = V[1776 + w]
+                V[224 + w] = V[2640 + w]
+                V[96 + w] = V[1792 + w]
+                V[240 + w] = V[2656 + w]
+                V[112 + w] = V[1808 + w]
+                V[256 + w] = V[2672 + w]
+                V[128 + w] = V[1824 + w]
+                V[272 + w] = V[2688 + w]
+                V[144 + w] = V[1840 + w]
+                V[288 + w] = V[2704 + w]
+                V[160 + w] = V[1856 + w]
+                V[304 + w] = V[2720 + w]
+                V[176 + w] = V[1872 + w]
+                V[320 + w] = V[2736 + w]
+                V[192 + w] = V[1888 + w]
+                V[336 + w] = V[2752 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3152 + w] = I[w, I_ON]
+            V[3168 + w] = I[w, I_HIT]
+            V[3184 + w] = S[w, S_FEND]
+            V[3200 + w] = S[w, S_BAND]
+            V[3216 + w] = S[w, S_PEAK]
+            V[3232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3248 + w] = I[w, I_OUTSIDE]
+            V[3264 + w] = I[w, I_REJLAST]
+            V[3280 + w] = I[w, I_NST]
+            V[3296 + w] = I[w, I_NREJ]
+            V[3312 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

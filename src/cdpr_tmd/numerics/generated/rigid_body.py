@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "90d70a97e652695cbf7191afb98d30ed336a0a8c445cbada4ae9e9a6b9ee974c"
+SOURCE_SHA256 = "561f261d2757330b92f49e9e5ad9236aad1ea35c5ce672dec26993639f904a40"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 242
+V_ROWS_c4 = 262
 
 
 @njit(cache=True, error_model="numpy")
@@ -624,7 +627,9 @@ def _trial_step_c4(V, nw):
         V[3808 + w] = q[3]
         V[3824 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3840 + w] = max_abs_bound(y[0], q, h)
-        V[3856 + w] = accept_factor(V[3744 + w])
+        fac_acc, fac_rej = step_factors(V[3744 + w])
+        V[3856 + w] = fac_acc
+        V[4176 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -875,6 +880,158 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[3744 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1728 + w]
+        ext = V[3824 + w]
+        bound = V[3840 + w]
+        factor = V[3856 + w]
+        fac_rej = V[4176 + w]
+        live = V[3872 + w]
+        on = V[3936 + w]
+        hit = V[3952 + w]
+        nst = V[4064 + w]
+        nrej = V[4080 + w]
+        maxs = V[3888 + w]
+        rejlast = V[4048 + w]
+        outside = V[4032 + w]
+        fend = V[3968 + w]
+        tmax = V[3904 + w]
+        hmax = V[3920 + w]
+        band = V[3984 + w]
+        peak = V[4000 + w]
+        tnext = V[4016 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[4112 + w] = kind if live != 0.0 else STEP_COMMON
+        V[4128 + w] = t_new
+        V[4144 + w] = h_p
+        V[4160 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[3872 + w] != 0.0) & (V[4112 + w] == STEP_COMMON)
+        en = V[3744 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[4128 + w]
+        b1 = V[4160 + w]
+        b2 = V[1728 + w]
+        b3 = V[1744 + w]
+        b4 = V[1760 + w]
+        b5 = V[1776 + w]
+        b6 = V[1792 + w]
+        b7 = V[1808 + w]
+        b8 = V[1824 + w]
+        b9 = V[1840 + w]
+        b10 = V[1856 + w]
+        b11 = V[1872 + w]
+        b12 = V[1888 + w]
+        b13 = V[1904 + w]
+        b14 = V[1920 + w]
+        b15 = V[1936 + w]
+        b16 = V[1952 + w]
+        b17 = V[1968 + w]
+        b18 = V[1984 + w]
+        b19 = V[2000 + w]
+        b20 = V[3456 + w]
+        b21 = V[3472 + w]
+        b22 = V[3488 + w]
+        b23 = V[3504 + w]
+        b24 = V[3520 + w]
+        b25 = V[3536 + w]
+        b26 = V[3552 + w]
+        b27 = V[3568 + w]
+        b28 = V[3584 + w]
+        b29 = V[3600 + w]
+        b30 = V[3616 + w]
+        b31 = V[3632 + w]
+        b32 = V[3648 + w]
+        b33 = V[3664 + w]
+        b34 = V[3680 + w]
+        b35 = V[3696 + w]
+        b36 = V[3712 + w]
+        b37 = V[3728 + w]
+        h_p = V[4144 + w]
+        nst = V[4064 + w]
+        nrej = V[4080 + w]
+        nfev = V[4096 + w]
+        if acc:
+            V[0 + w] = b0
+            V[4032 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[4064 + w] = nst + 1.0
+        if rej:
+            V[4080 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[4096 + w] = nfev + 6.0
+            V[4048 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -894,6 +1051,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3872 + w] = I[w, I_LIVE]
+        V[3888 + w] = I[w, I_MAXS]
+        V[3904 + w] = S[w, S_TMAX]
+        V[3920 + w] = S[w, S_HMAX]
+        V[3936 + w] = I[w, I_ON]
+        V[3952 + w] = I[w, I_HIT]
+        V[3968 + w] = S[w, S_FEND]
+        V[3984 + w] = S[w, S_BAND]
+        V[4000 + w] = S[w, S_PEAK]
+        V[4016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4032 + w] = I[w, I_OUTSIDE]
+        V[4048 + w] = I[w, I_REJLAST]
+        V[4064 + w] = I[w, I_NST]
+        V[4080 + w] = I[w, I_NREJ]
+        V[4096 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -902,136 +1074,176 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3872 + w] = I[w, I_LIVE]
+                V[3888 + w] = I[w, I_MAXS]
+                V[3904 + w] = S[w, S_TMAX]
+                V[3920 + w] = S[w, S_HMAX]
+                V[3936 + w] = I[w, I_ON]
+                V[3952 + w] = I[w, I_HIT]
+                V[3968 + w] = S[w, S_FEND]
+                V[3984 + w] = S[w, S_BAND]
+                V[4000 + w] = S[w, S_PEAK]
+                V[4016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4032 + w] = I[w, I_OUTSIDE]
+                V[4048 + w] = I[w, I_REJLAST]
+                V[4064 + w] = I[w, I_NST]
+                V[4080 + w] = I[w, I_NREJ]
+                V[4096 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4112 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[4112 + w] = STEP_SCALAR
+                else:
+                    V[4112 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[4112 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4032 + w])
+            I[w, I_REJLAST] = int(V[4048 + w])
+            I[w, I_NST] = int(V[4064 + w])
+            I[w, I_NREJ] = int(V[4080 + w])
+            I[w, I_NFEV] = int(V[4096 + w])
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4176 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1728 + w]
-            q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3824 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3840 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1728 + w]
+                q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[3856 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3824 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3840 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[3856 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1728 + w]
-            V[352 + w] = V[3456 + w]
-            V[80 + w] = V[1744 + w]
-            V[368 + w] = V[3472 + w]
-            V[96 + w] = V[1760 + w]
-            V[384 + w] = V[3488 + w]
-            V[112 + w] = V[1776 + w]
-            V[400 + w] = V[3504 + w]
-            V[128 + w] = V[1792 + w]
-            V[416 + w] = V[3520 + w]
-            V[144 + w] = V[1808 + w]
-            V[432 + w] = V[3536 + w]
-            V[160 + w] = V[1824 + w]
-            V[448 + w] = V[3552 + w]
-            V[176 + w] = V[1840 + w]
-            V[464 + w] = V[3568 + w]
-            V[192 + w] = V[1856 + w]
-            V[480 + w] = V[3584 + w]
-            V[208 + w] = V[1872 + w]
-            V[496 + w] = V[3600 + w]
-            V[224 + w] = V[1888 + w]
-            V[512 + w] = V[3616 + w]
-            V[240 + w] = V[1904 + w]
-            V[528 + w] = V[3632 + w]
-            V[256 + w] = V[1920 + w]
-            V[544 + w] = V[3648 + w]
-            V[272 + w] = V[1936 + w]
-            V[560 + w] = V[3664 + w]
-            V[288 + w] = V[1952 + w]
-            V[576 + w] = V[3680 + w]
-            V[304 + w] = V[1968 + w]
-            V[592 + w] = V[3696 + w]
-            V[320 + w] = V[1984 + w]
-            V[608 + w] = V[3712 + w]
-            V[336 + w] = V[2000 + w]
-            V[624 + w] = V[3728 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1728 + w]
+                V[352 + w] = V[3456 + w]
+                V[80 + w] = V[1744 + w]
+                V[368 + w] = V[3472 + w]
+                V[96 + w] = V[1760 + w]
+                V[384 + w] = V[3488 + w]
+                V[112 + w] = V[1776 + w]
+                V[400 + w] = V[3504 + w]
+                V[128 + w] = V[1792 + w]
+                V[416 + w] = V[3520 + w]
+                V[144 + w] = V[1808 + w]
+                V[432 + w] = V[3536 + w]
+                V[160 + w] = V[1824 + w]
+                V[448 + w] = V[3552 + w]
+                V[176 + w] = V[1840 + w]
+                V[464 + w] = V[3568 + w]
+                V[192 + w] = V[1856 + w]
+                V[480 + w] = V[3584 + w]
+                V[208 + w] = V[1872 + w]
+                V[496 + w] = V[3600 + w]
+                V[224 + w] = V[1888 + w]
+                V[512 + w] = V[3616 + w]
+                V[240 + w] = V[1904 + w]
+                V[528 + w] = V[3632 + w]
+                V[256 + w] = V[1920 + w]
+                V[544 + w] = V[3648 + w]
+                V[272 + w] = V[1936 + w]
+                V[560 + w] = V[3664 + w]
+                V[288 + w] = V[1952 + w]
+                V[576 + w] = V[3680 + w]
+                V[304 + w] = V[1968 + w]
+                V[592 + w] = V[3696 + w]
+                V[320 + w] = V[1984 + w]
+                V[608 + w] = V[3712 + w]
+                V[336 + w] = V[2000 + w]
+                V[624 + w] = V[3728 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3936 + w] = I[w, I_ON]
+            V[3952 + w] = I[w, I_HIT]
+            V[3968 + w] = S[w, S_FEND]
+            V[3984 + w] = S[w, S_BAND]
+            V[4000 + w] = S[w, S_PEAK]
+            V[4016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4032 + w] = I[w, I_OUTSIDE]
+            V[4048 + w] = I[w, I_REJLAST]
+            V[4064 + w] = I[w, I_NST]
+            V[4080 + w] = I[w, I_NREJ]
+            V[4096 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1167,7 +1379,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 274
+V_ROWS_c8 = 294
 
 
 @njit(cache=True, error_model="numpy")
@@ -1699,7 +1911,9 @@ def _trial_step_c8(V, nw):
         V[4320 + w] = q[3]
         V[4336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[4352 + w] = max_abs_bound(y[0], q, h)
-        V[4368 + w] = accept_factor(V[4256 + w])
+        fac_acc, fac_rej = step_factors(V[4256 + w])
+        V[4368 + w] = fac_acc
+        V[4688 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1950,6 +2164,158 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[4256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2240 + w]
+        ext = V[4336 + w]
+        bound = V[4352 + w]
+        factor = V[4368 + w]
+        fac_rej = V[4688 + w]
+        live = V[4384 + w]
+        on = V[4448 + w]
+        hit = V[4464 + w]
+        nst = V[4576 + w]
+        nrej = V[4592 + w]
+        maxs = V[4400 + w]
+        rejlast = V[4560 + w]
+        outside = V[4544 + w]
+        fend = V[4480 + w]
+        tmax = V[4416 + w]
+        hmax = V[4432 + w]
+        band = V[4496 + w]
+        peak = V[4512 + w]
+        tnext = V[4528 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[4624 + w] = kind if live != 0.0 else STEP_COMMON
+        V[4640 + w] = t_new
+        V[4656 + w] = h_p
+        V[4672 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[4384 + w] != 0.0) & (V[4624 + w] == STEP_COMMON)
+        en = V[4256 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[4640 + w]
+        b1 = V[4672 + w]
+        b2 = V[2240 + w]
+        b3 = V[2256 + w]
+        b4 = V[2272 + w]
+        b5 = V[2288 + w]
+        b6 = V[2304 + w]
+        b7 = V[2320 + w]
+        b8 = V[2336 + w]
+        b9 = V[2352 + w]
+        b10 = V[2368 + w]
+        b11 = V[2384 + w]
+        b12 = V[2400 + w]
+        b13 = V[2416 + w]
+        b14 = V[2432 + w]
+        b15 = V[2448 + w]
+        b16 = V[2464 + w]
+        b17 = V[2480 + w]
+        b18 = V[2496 + w]
+        b19 = V[2512 + w]
+        b20 = V[3968 + w]
+        b21 = V[3984 + w]
+        b22 = V[4000 + w]
+        b23 = V[4016 + w]
+        b24 = V[4032 + w]
+        b25 = V[4048 + w]
+        b26 = V[4064 + w]
+        b27 = V[4080 + w]
+        b28 = V[4096 + w]
+        b29 = V[4112 + w]
+        b30 = V[4128 + w]
+        b31 = V[4144 + w]
+        b32 = V[4160 + w]
+        b33 = V[4176 + w]
+        b34 = V[4192 + w]
+        b35 = V[4208 + w]
+        b36 = V[4224 + w]
+        b37 = V[4240 + w]
+        h_p = V[4656 + w]
+        nst = V[4576 + w]
+        nrej = V[4592 + w]
+        nfev = V[4608 + w]
+        if acc:
+            V[0 + w] = b0
+            V[4544 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[4576 + w] = nst + 1.0
+        if rej:
+            V[4592 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[4608 + w] = nfev + 6.0
+            V[4560 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1969,6 +2335,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4384 + w] = I[w, I_LIVE]
+        V[4400 + w] = I[w, I_MAXS]
+        V[4416 + w] = S[w, S_TMAX]
+        V[4432 + w] = S[w, S_HMAX]
+        V[4448 + w] = I[w, I_ON]
+        V[4464 + w] = I[w, I_HIT]
+        V[4480 + w] = S[w, S_FEND]
+        V[4496 + w] = S[w, S_BAND]
+        V[4512 + w] = S[w, S_PEAK]
+        V[4528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4544 + w] = I[w, I_OUTSIDE]
+        V[4560 + w] = I[w, I_REJLAST]
+        V[4576 + w] = I[w, I_NST]
+        V[4592 + w] = I[w, I_NREJ]
+        V[4608 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1977,136 +2358,176 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4384 + w] = I[w, I_LIVE]
+                V[4400 + w] = I[w, I_MAXS]
+                V[4416 + w] = S[w, S_TMAX]
+                V[4432 + w] = S[w, S_HMAX]
+                V[4448 + w] = I[w, I_ON]
+                V[4464 + w] = I[w, I_HIT]
+                V[4480 + w] = S[w, S_FEND]
+                V[4496 + w] = S[w, S_BAND]
+                V[4512 + w] = S[w, S_PEAK]
+                V[4528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4544 + w] = I[w, I_OUTSIDE]
+                V[4560 + w] = I[w, I_REJLAST]
+                V[4576 + w] = I[w, I_NST]
+                V[4592 + w] = I[w, I_NREJ]
+                V[4608 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4624 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[4624 + w] = STEP_SCALAR
+                else:
+                    V[4624 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[4624 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4544 + w])
+            I[w, I_REJLAST] = int(V[4560 + w])
+            I[w, I_NST] = int(V[4576 + w])
+            I[w, I_NREJ] = int(V[4592 + w])
+            I[w, I_NFEV] = int(V[4608 + w])
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4688 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[2240 + w]
-            q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[4336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[4352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[2240 + w]
+                q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[4368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[4336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[4352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[4368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2240 + w]
-            V[352 + w] = V[3968 + w]
-            V[80 + w] = V[2256 + w]
-            V[368 + w] = V[3984 + w]
-            V[96 + w] = V[2272 + w]
-            V[384 + w] = V[4000 + w]
-            V[112 + w] = V[2288 + w]
-            V[400 + w] = V[4016 + w]
-            V[128 + w] = V[2304 + w]
-            V[416 + w] = V[4032 + w]
-            V[144 + w] = V[2320 + w]
-            V[432 + w] = V[4048 + w]
-            V[160 + w] = V[2336 + w]
-            V[448 + w] = V[4064 + w]
-            V[176 + w] = V[2352 + w]
-            V[464 + w] = V[4080 + w]
-            V[192 + w] = V[2368 + w]
-            V[480 + w] = V[4096 + w]
-            V[208 + w] = V[2384 + w]
-            V[496 + w] = V[4112 + w]
-            V[224 + w] = V[2400 + w]
-            V[512 + w] = V[4128 + w]
-            V[240 + w] = V[2416 + w]
-            V[528 + w] = V[4144 + w]
-            V[256 + w] = V[2432 + w]
-            V[544 + w] = V[4160 + w]
-            V[272 + w] = V[2448 + w]
-            V[560 + w] = V[4176 + w]
-            V[288 + w] = V[2464 + w]
-            V[576 + w] = V[4192 + w]
-            V[304 + w] = V[2480 + w]
-            V[592 + w] = V[4208 + w]
-            V[320 + w] = V[2496 + w]
-            V[608 + w] = V[4224 + w]
-            V[336 + w] = V[2512 + w]
-            V[624 + w] = V[4240 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2240 + w]
+                V[352 + w] = V[3968 + w]
+                V[80 + w] = V[2256 + w]
+                V[368 + w] = V[3984 + w]
+                V[96 + w] = V[2272 + w]
+                V[384 + w] = V[4000 + w]
+                V[112 + w] = V[2288 + w]
+                V[400 + w] = V[4016 + w]
+                V[128 + w] = V[2304 + w]
+                V[416 + w] = V[4032 + w]
+                V[144 + w] = V[2320 + w]
+                V[432 + w] = V[4048 + w]
+                V[160 + w] = V[2336 + w]
+                V[448 + w] = V[4064 + w]
+                V[176 + w] = V[2352 + w]
+                V[464 + w] = V[4080 + w]
+                V[192 + w] = V[2368 + w]
+                V[480 + w] = V[4096 + w]
+                V[208 + w] = V[2384 + w]
+                V[496 + w] = V[4112 + w]
+                V[224 + w] = V[2400 + w]
+                V[512 + w] = V[4128 + w]
+                V[240 + w] = V[2416 + w]
+                V[528 + w] = V[4144 + w]
+                V[256 + w] = V[2432 + w]
+                V[544 + w] = V[4160 + w]
+                V[272 + w] = V[2448 + w]
+                V[560 + w] = V[4176 + w]
+                V[288 + w] = V[2464 + w]
+                V[576 + w] = V[4192 + w]
+                V[304 + w] = V[2480 + w]
+                V[592 + w] = V[4208 + w]
+                V[320 + w] = V[2496 + w]
+                V[608 + w] = V[4224 + w]
+                V[336 + w] = V[2512 + w]
+                V[624 + w] = V[4240 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4448 + w] = I[w, I_ON]
+            V[4464 + w] = I[w, I_HIT]
+            V[4480 + w] = S[w, S_FEND]
+            V[4496 + w] = S[w, S_BAND]
+            V[4512 + w] = S[w, S_PEAK]
+            V[4528 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4544 + w] = I[w, I_OUTSIDE]
+            V[4560 + w] = I[w, I_REJLAST]
+            V[4576 + w] = I[w, I_NST]
+            V[4592 + w] = I[w, I_NREJ]
+            V[4608 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2242,7 +2663,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 338
+V_ROWS_c16 = 358
 
 
 @njit(cache=True, error_model="numpy")
@@ -2838,7 +3259,9 @@ def _trial_step_c16(V, nw):
         V[5344 + w] = q[3]
         V[5360 + w] = 1.0 if interior_extremum(q) else 0.0
         V[5376 + w] = max_abs_bound(y[0], q, h)
-        V[5392 + w] = accept_factor(V[5280 + w])
+        fac_acc, fac_rej = step_factors(V[5280 + w])
+        V[5392 + w] = fac_acc
+        V[5712 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3089,6 +3512,158 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[5280 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[3264 + w]
+        ext = V[5360 + w]
+        bound = V[5376 + w]
+        factor = V[5392 + w]
+        fac_rej = V[5712 + w]
+        live = V[5408 + w]
+        on = V[5472 + w]
+        hit = V[5488 + w]
+        nst = V[5600 + w]
+        nrej = V[5616 + w]
+        maxs = V[5424 + w]
+        rejlast = V[5584 + w]
+        outside = V[5568 + w]
+        fend = V[5504 + w]
+        tmax = V[5440 + w]
+        hmax = V[5456 + w]
+        band = V[5520 + w]
+        peak = V[5536 + w]
+        tnext = V[5552 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[5648 + w] = kind if live != 0.0 else STEP_COMMON
+        V[5664 + w] = t_new
+        V[5680 + w] = h_p
+        V[5696 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[5408 + w] != 0.0) & (V[5648 + w] == STEP_COMMON)
+        en = V[5280 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[5664 + w]
+        b1 = V[5696 + w]
+        b2 = V[3264 + w]
+        b3 = V[3280 + w]
+        b4 = V[3296 + w]
+        b5 = V[3312 + w]
+        b6 = V[3328 + w]
+        b7 = V[3344 + w]
+        b8 = V[3360 + w]
+        b9 = V[3376 + w]
+        b10 = V[3392 + w]
+        b11 = V[3408 + w]
+        b12 = V[3424 + w]
+        b13 = V[3440 + w]
+        b14 = V[3456 + w]
+        b15 = V[3472 + w]
+        b16 = V[3488 + w]
+        b17 = V[3504 + w]
+        b18 = V[3520 + w]
+        b19 = V[3536 + w]
+        b20 = V[4992 + w]
+        b21 = V[5008 + w]
+        b22 = V[5024 + w]
+        b23 = V[5040 + w]
+        b24 = V[5056 + w]
+        b25 = V[5072 + w]
+        b26 = V[5088 + w]
+        b27 = V[5104 + w]
+        b28 = V[5120 + w]
+        b29 = V[5136 + w]
+        b30 = V[5152 + w]
+        b31 = V[5168 + w]
+        b32 = V[5184 + w]
+        b33 = V[5200 + w]
+        b34 = V[5216 + w]
+        b35 = V[5232 + w]
+        b36 = V[5248 + w]
+        b37 = V[5264 + w]
+        h_p = V[5680 + w]
+        nst = V[5600 + w]
+        nrej = V[5616 + w]
+        nfev = V[5632 + w]
+        if acc:
+            V[0 + w] = b0
+            V[5568 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[5600 + w] = nst + 1.0
+        if rej:
+            V[5616 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[5632 + w] = nfev + 6.0
+            V[5584 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3108,6 +3683,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[5408 + w] = I[w, I_LIVE]
+        V[5424 + w] = I[w, I_MAXS]
+        V[5440 + w] = S[w, S_TMAX]
+        V[5456 + w] = S[w, S_HMAX]
+        V[5472 + w] = I[w, I_ON]
+        V[5488 + w] = I[w, I_HIT]
+        V[5504 + w] = S[w, S_FEND]
+        V[5520 + w] = S[w, S_BAND]
+        V[5536 + w] = S[w, S_PEAK]
+        V[5552 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[5568 + w] = I[w, I_OUTSIDE]
+        V[5584 + w] = I[w, I_REJLAST]
+        V[5600 + w] = I[w, I_NST]
+        V[5616 + w] = I[w, I_NREJ]
+        V[5632 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3116,136 +3706,176 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[5408 + w] = I[w, I_LIVE]
+                V[5424 + w] = I[w, I_MAXS]
+                V[5440 + w] = S[w, S_TMAX]
+                V[5456 + w] = S[w, S_HMAX]
+                V[5472 + w] = I[w, I_ON]
+                V[5488 + w] = I[w, I_HIT]
+                V[5504 + w] = S[w, S_FEND]
+                V[5520 + w] = S[w, S_BAND]
+                V[5536 + w] = S[w, S_PEAK]
+                V[5552 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[5568 + w] = I[w, I_OUTSIDE]
+                V[5584 + w] = I[w, I_REJLAST]
+                V[5600 + w] = I[w, I_NST]
+                V[5616 + w] = I[w, I_NREJ]
+                V[5632 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[5648 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[5648 + w] = STEP_SCALAR
+                else:
+                    V[5648 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[5648 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[5568 + w])
+            I[w, I_REJLAST] = int(V[5584 + w])
+            I[w, I_NST] = int(V[5600 + w])
+            I[w, I_NREJ] = int(V[5616 + w])
+            I[w, I_NFEV] = int(V[5632 + w])
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[5712 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[3264 + w]
-            q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[5360 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[5376 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[3264 + w]
+                q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[5392 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[5360 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[5376 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[5392 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[3264 + w]
-            V[352 + w] = V[4992 + w]
-            V[80 + w] = V[3280 + w]
-            V[368 + w] = V[5008 + w]
-            V[96 + w] = V[3296 + w]
-            V[384 + w] = V[5024 + w]
-            V[112 + w] = V[3312 + w]
-            V[400 + w] = V[5040 + w]
-            V[128 + w] = V[3328 + w]
-            V[416 + w] = V[5056 + w]
-            V[144 + w] = V[3344 + w]
-            V[432 + w] = V[5072 + w]
-            V[160 + w] = V[3360 + w]
-            V[448 + w] = V[5088 + w]
-            V[176 + w] = V[3376 + w]
-            V[464 + w] = V[5104 + w]
-            V[192 + w] = V[3392 + w]
-            V[480 + w] = V[5120 + w]
-            V[208 + w] = V[3408 + w]
-            V[496 + w] = V[5136 + w]
-            V[224 + w] = V[3424 + w]
-            V[512 + w] = V[5152 + w]
-            V[240 + w] = V[3440 + w]
-            V[528 + w] = V[5168 + w]
-            V[256 + w] = V[3456 + w]
-            V[544 + w] = V[5184 + w]
-            V[272 + w] = V[3472 + w]
-            V[560 + w] = V[5200 + w]
-            V[288 + w] = V[3488 + w]
-            V[576 + w] = V[5216 + w]
-            V[304 + w] = V[3504 + w]
-            V[592 + w] = V[5232 + w]
-            V[320 + w] = V[3520 + w]
-            V[608 + w] = V[5248 + w]
-            V[336 + w] = V[3536 + w]
-            V[624 + w] = V[5264 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[3264 + w]
+                V[352 + w] = V[4992 + w]
+                V[80 + w] = V[3280 + w]
+                V[368 + w] = V[5008 + w]
+                V[96 + w] = V[3296 + w]
+                V[384 + w] = V[5024 + w]
+                V[112 + w] = V[3312 + w]
+                V[400 + w] = V[5040 + w]
+                V[128 + w] = V[3328 + w]
+                V[416 + w] = V[5056 + w]
+                V[144 + w] = V[3344 + w]
+                V[432 + w] = V[5072 + w]
+                V[160 + w] = V[3360 + w]
+                V[448 + w] = V[5088 + w]
+                V[176 + w] = V[3376 + w]
+                V[464 + w] = V[5104 + w]
+                V[192 + w] = V[3392 + w]
+                V[480 + w] = V[5120 + w]
+                V[208 + w] = V[3408 + w]
+                V[496 + w] = V[5136 + w]
+                V[224 + w] = V[3424 + w]
+                V[512 + w] = V[5152 + w]
+                V[240 + w] = V[3440 + w]
+                V[528 + w] = V[5168 + w]
+                V[256 + w] = V[3456 + w]
+                V[544 + w] = V[5184 + w]
+                V[272 + w] = V[3472 + w]
+                V[560 + w] = V[5200 + w]
+                V[288 + w] = V[3488 + w]
+                V[576 + w] = V[5216 + w]
+                V[304 + w] = V[3504 + w]
+                V[592 + w] = V[5232 + w]
+                V[320 + w] = V[3520 + w]
+                V[608 + w] = V[5248 + w]
+                V[336 + w] = V[3536 + w]
+                V[624 + w] = V[5264 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[5472 + w] = I[w, I_ON]
+            V[5488 + w] = I[w, I_HIT]
+            V[5504 + w] = S[w, S_FEND]
+            V[5520 + w] = S[w, S_BAND]
+            V[5536 + w] = S[w, S_PEAK]
+            V[5552 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[5568 + w] = I[w, I_OUTSIDE]
+            V[5584 + w] = I[w, I_REJLAST]
+            V[5600 + w] = I[w, I_NST]
+            V[5616 + w] = I[w, I_NREJ]
+            V[5632 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3381,7 +4011,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 254
+V_ROWS_c4b = 274
 
 
 @njit(cache=True, error_model="numpy")
@@ -3923,7 +4553,9 @@ def _trial_step_c4b(V, nw):
         V[3808 + w] = q[3]
         V[3824 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3840 + w] = max_abs_bound(y[0], q, h)
-        V[3856 + w] = accept_factor(V[3744 + w])
+        fac_acc, fac_rej = step_factors(V[3744 + w])
+        V[3856 + w] = fac_acc
+        V[4368 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4240,6 +4872,158 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[3744 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1728 + w]
+        ext = V[3824 + w]
+        bound = V[3840 + w]
+        factor = V[3856 + w]
+        fac_rej = V[4368 + w]
+        live = V[4064 + w]
+        on = V[4128 + w]
+        hit = V[4144 + w]
+        nst = V[4256 + w]
+        nrej = V[4272 + w]
+        maxs = V[4080 + w]
+        rejlast = V[4240 + w]
+        outside = V[4224 + w]
+        fend = V[4160 + w]
+        tmax = V[4096 + w]
+        hmax = V[4112 + w]
+        band = V[4176 + w]
+        peak = V[4192 + w]
+        tnext = V[4208 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[4304 + w] = kind if live != 0.0 else STEP_COMMON
+        V[4320 + w] = t_new
+        V[4336 + w] = h_p
+        V[4352 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[4064 + w] != 0.0) & (V[4304 + w] == STEP_COMMON)
+        en = V[3744 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[4320 + w]
+        b1 = V[4352 + w]
+        b2 = V[1728 + w]
+        b3 = V[1744 + w]
+        b4 = V[1760 + w]
+        b5 = V[1776 + w]
+        b6 = V[1792 + w]
+        b7 = V[1808 + w]
+        b8 = V[1824 + w]
+        b9 = V[1840 + w]
+        b10 = V[1856 + w]
+        b11 = V[1872 + w]
+        b12 = V[1888 + w]
+        b13 = V[1904 + w]
+        b14 = V[1920 + w]
+        b15 = V[1936 + w]
+        b16 = V[1952 + w]
+        b17 = V[1968 + w]
+        b18 = V[1984 + w]
+        b19 = V[2000 + w]
+        b20 = V[3456 + w]
+        b21 = V[3472 + w]
+        b22 = V[3488 + w]
+        b23 = V[3504 + w]
+        b24 = V[3520 + w]
+        b25 = V[3536 + w]
+        b26 = V[3552 + w]
+        b27 = V[3568 + w]
+        b28 = V[3584 + w]
+        b29 = V[3600 + w]
+        b30 = V[3616 + w]
+        b31 = V[3632 + w]
+        b32 = V[3648 + w]
+        b33 = V[3664 + w]
+        b34 = V[3680 + w]
+        b35 = V[3696 + w]
+        b36 = V[3712 + w]
+        b37 = V[3728 + w]
+        h_p = V[4336 + w]
+        nst = V[4256 + w]
+        nrej = V[4272 + w]
+        nfev = V[4288 + w]
+        if acc:
+            V[0 + w] = b0
+            V[4224 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[4256 + w] = nst + 1.0
+        if rej:
+            V[4272 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[4288 + w] = nfev + 6.0
+            V[4240 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4259,6 +5043,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4064 + w] = I[w, I_LIVE]
+        V[4080 + w] = I[w, I_MAXS]
+        V[4096 + w] = S[w, S_TMAX]
+        V[4112 + w] = S[w, S_HMAX]
+        V[4128 + w] = I[w, I_ON]
+        V[4144 + w] = I[w, I_HIT]
+        V[4160 + w] = S[w, S_FEND]
+        V[4176 + w] = S[w, S_BAND]
+        V[4192 + w] = S[w, S_PEAK]
+        V[4208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4224 + w] = I[w, I_OUTSIDE]
+        V[4240 + w] = I[w, I_REJLAST]
+        V[4256 + w] = I[w, I_NST]
+        V[4272 + w] = I[w, I_NREJ]
+        V[4288 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4267,141 +5066,181 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4064 + w] = I[w, I_LIVE]
+                V[4080 + w] = I[w, I_MAXS]
+                V[4096 + w] = S[w, S_TMAX]
+                V[4112 + w] = S[w, S_HMAX]
+                V[4128 + w] = I[w, I_ON]
+                V[4144 + w] = I[w, I_HIT]
+                V[4160 + w] = S[w, S_FEND]
+                V[4176 + w] = S[w, S_BAND]
+                V[4192 + w] = S[w, S_PEAK]
+                V[4208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4224 + w] = I[w, I_OUTSIDE]
+                V[4240 + w] = I[w, I_REJLAST]
+                V[4256 + w] = I[w, I_NST]
+                V[4272 + w] = I[w, I_NREJ]
+                V[4288 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4304 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[4304 + w] = STEP_SCALAR
+                else:
+                    V[4304 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[4304 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4224 + w])
+            I[w, I_REJLAST] = int(V[4240 + w])
+            I[w, I_NST] = int(V[4256 + w])
+            I[w, I_NREJ] = int(V[4272 + w])
+            I[w, I_NFEV] = int(V[4288 + w])
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4368 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1728 + w]
-            q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3824 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3840 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1728 + w]
+                q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[3856 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3824 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3840 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[3856 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1728 + w]
-            V[352 + w] = V[3456 + w]
-            V[80 + w] = V[1744 + w]
-            V[368 + w] = V[3472 + w]
-            V[96 + w] = V[1760 + w]
-            V[384 + w] = V[3488 + w]
-            V[112 + w] = V[1776 + w]
-            V[400 + w] = V[3504 + w]
-            V[128 + w] = V[1792 + w]
-            V[416 + w] = V[3520 + w]
-            V[144 + w] = V[1808 + w]
-            V[432 + w] = V[3536 + w]
-            V[160 + w] = V[1824 + w]
-            V[448 + w] = V[3552 + w]
-            V[176 + w] = V[1840 + w]
-            V[464 + w] = V[3568 + w]
-            V[192 + w] = V[1856 + w]
-            V[480 + w] = V[3584 + w]
-            V[208 + w] = V[1872 + w]
-            V[496 + w] = V[3600 + w]
-            V[224 + w] = V[1888 + w]
-            V[512 + w] = V[3616 + w]
-            V[240 + w] = V[1904 + w]
-            V[528 + w] = V[3632 + w]
-            V[256 + w] = V[1920 + w]
-            V[544 + w] = V[3648 + w]
-            V[272 + w] = V[1936 + w]
-            V[560 + w] = V[3664 + w]
-            V[288 + w] = V[1952 + w]
-            V[576 + w] = V[3680 + w]
-            V[304 + w] = V[1968 + w]
-            V[592 + w] = V[3696 + w]
-            V[320 + w] = V[1984 + w]
-            V[608 + w] = V[3712 + w]
-            V[336 + w] = V[2000 + w]
-            V[624 + w] = V[3728 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1728 + w]
+                V[352 + w] = V[3456 + w]
+                V[80 + w] = V[1744 + w]
+                V[368 + w] = V[3472 + w]
+                V[96 + w] = V[1760 + w]
+                V[384 + w] = V[3488 + w]
+                V[112 + w] = V[1776 + w]
+                V[400 + w] = V[3504 + w]
+                V[128 + w] = V[1792 + w]
+                V[416 + w] = V[3520 + w]
+                V[144 + w] = V[1808 + w]
+                V[432 + w] = V[3536 + w]
+                V[160 + w] = V[1824 + w]
+                V[448 + w] = V[3552 + w]
+                V[176 + w] = V[1840 + w]
+                V[464 + w] = V[3568 + w]
+                V[192 + w] = V[1856 + w]
+                V[480 + w] = V[3584 + w]
+                V[208 + w] = V[1872 + w]
+                V[496 + w] = V[3600 + w]
+                V[224 + w] = V[1888 + w]
+                V[512 + w] = V[3616 + w]
+                V[240 + w] = V[1904 + w]
+                V[528 + w] = V[3632 + w]
+                V[256 + w] = V[1920 + w]
+                V[544 + w] = V[3648 + w]
+                V[272 + w] = V[1936 + w]
+                V[560 + w] = V[3664 + w]
+                V[288 + w] = V[1952 + w]
+                V[576 + w] = V[3680 + w]
+                V[304 + w] = V[1968 + w]
+                V[592 + w] = V[3696 + w]
+                V[320 + w] = V[1984 + w]
+                V[608 + w] = V[3712 + w]
+                V[336 + w] = V[2000 + w]
+                V[624 + w] = V[3728 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4128 + w] = I[w, I_ON]
+            V[4144 + w] = I[w, I_HIT]
+            V[4160 + w] = S[w, S_FEND]
+            V[4176 + w] = S[w, S_BAND]
+            V[4192 + w] = S[w, S_PEAK]
+            V[4208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4224 + w] = I[w, I_OUTSIDE]
+            V[4240 + w] = I[w, I_REJLAST]
+            V[4256 + w] = I[w, I_NST]
+            V[4272 + w] = I[w, I_NREJ]
+            V[4288 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 286
+V_ROWS_c8b = 306
 
 
 @njit(cache=True, error_model="numpy")
@@ -4975,7 +5814,9 @@ def _trial_step_c8b(V, nw):
         V[4320 + w] = q[3]
         V[4336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[4352 + w] = max_abs_bound(y[0], q, h)
-        V[4368 + w] = accept_factor(V[4256 + w])
+        fac_acc, fac_rej = step_factors(V[4256 + w])
+        V[4368 + w] = fac_acc
+        V[4880 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -5292,6 +6133,158 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[4256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2240 + w]
+        ext = V[4336 + w]
+        bound = V[4352 + w]
+        factor = V[4368 + w]
+        fac_rej = V[4880 + w]
+        live = V[4576 + w]
+        on = V[4640 + w]
+        hit = V[4656 + w]
+        nst = V[4768 + w]
+        nrej = V[4784 + w]
+        maxs = V[4592 + w]
+        rejlast = V[4752 + w]
+        outside = V[4736 + w]
+        fend = V[4672 + w]
+        tmax = V[4608 + w]
+        hmax = V[4624 + w]
+        band = V[4688 + w]
+        peak = V[4704 + w]
+        tnext = V[4720 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[4816 + w] = kind if live != 0.0 else STEP_COMMON
+        V[4832 + w] = t_new
+        V[4848 + w] = h_p
+        V[4864 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[4576 + w] != 0.0) & (V[4816 + w] == STEP_COMMON)
+        en = V[4256 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[4832 + w]
+        b1 = V[4864 + w]
+        b2 = V[2240 + w]
+        b3 = V[2256 + w]
+        b4 = V[2272 + w]
+        b5 = V[2288 + w]
+        b6 = V[2304 + w]
+        b7 = V[2320 + w]
+        b8 = V[2336 + w]
+        b9 = V[2352 + w]
+        b10 = V[2368 + w]
+        b11 = V[2384 + w]
+        b12 = V[2400 + w]
+        b13 = V[2416 + w]
+        b14 = V[2432 + w]
+        b15 = V[2448 + w]
+        b16 = V[2464 + w]
+        b17 = V[2480 + w]
+        b18 = V[2496 + w]
+        b19 = V[2512 + w]
+        b20 = V[3968 + w]
+        b21 = V[3984 + w]
+        b22 = V[4000 + w]
+        b23 = V[4016 + w]
+        b24 = V[4032 + w]
+        b25 = V[4048 + w]
+        b26 = V[4064 + w]
+        b27 = V[4080 + w]
+        b28 = V[4096 + w]
+        b29 = V[4112 + w]
+        b30 = V[4128 + w]
+        b31 = V[4144 + w]
+        b32 = V[4160 + w]
+        b33 = V[4176 + w]
+        b34 = V[4192 + w]
+        b35 = V[4208 + w]
+        b36 = V[4224 + w]
+        b37 = V[4240 + w]
+        h_p = V[4848 + w]
+        nst = V[4768 + w]
+        nrej = V[4784 + w]
+        nfev = V[4800 + w]
+        if acc:
+            V[0 + w] = b0
+            V[4736 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[4768 + w] = nst + 1.0
+        if rej:
+            V[4784 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[4800 + w] = nfev + 6.0
+            V[4752 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -5311,6 +6304,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4576 + w] = I[w, I_LIVE]
+        V[4592 + w] = I[w, I_MAXS]
+        V[4608 + w] = S[w, S_TMAX]
+        V[4624 + w] = S[w, S_HMAX]
+        V[4640 + w] = I[w, I_ON]
+        V[4656 + w] = I[w, I_HIT]
+        V[4672 + w] = S[w, S_FEND]
+        V[4688 + w] = S[w, S_BAND]
+        V[4704 + w] = S[w, S_PEAK]
+        V[4720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4736 + w] = I[w, I_OUTSIDE]
+        V[4752 + w] = I[w, I_REJLAST]
+        V[4768 + w] = I[w, I_NST]
+        V[4784 + w] = I[w, I_NREJ]
+        V[4800 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -5319,141 +6327,181 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4576 + w] = I[w, I_LIVE]
+                V[4592 + w] = I[w, I_MAXS]
+                V[4608 + w] = S[w, S_TMAX]
+                V[4624 + w] = S[w, S_HMAX]
+                V[4640 + w] = I[w, I_ON]
+                V[4656 + w] = I[w, I_HIT]
+                V[4672 + w] = S[w, S_FEND]
+                V[4688 + w] = S[w, S_BAND]
+                V[4704 + w] = S[w, S_PEAK]
+                V[4720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4736 + w] = I[w, I_OUTSIDE]
+                V[4752 + w] = I[w, I_REJLAST]
+                V[4768 + w] = I[w, I_NST]
+                V[4784 + w] = I[w, I_NREJ]
+                V[4800 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4816 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[4816 + w] = STEP_SCALAR
+                else:
+                    V[4816 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[4816 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4736 + w])
+            I[w, I_REJLAST] = int(V[4752 + w])
+            I[w, I_NST] = int(V[4768 + w])
+            I[w, I_NREJ] = int(V[4784 + w])
+            I[w, I_NFEV] = int(V[4800 + w])
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4880 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[2240 + w]
-            q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[4336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[4352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[2240 + w]
+                q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[4368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[4336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[4352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[4368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2240 + w]
-            V[352 + w] = V[3968 + w]
-            V[80 + w] = V[2256 + w]
-            V[368 + w] = V[3984 + w]
-            V[96 + w] = V[2272 + w]
-            V[384 + w] = V[4000 + w]
-            V[112 + w] = V[2288 + w]
-            V[400 + w] = V[4016 + w]
-            V[128 + w] = V[2304 + w]
-            V[416 + w] = V[4032 + w]
-            V[144 + w] = V[2320 + w]
-            V[432 + w] = V[4048 + w]
-            V[160 + w] = V[2336 + w]
-            V[448 + w] = V[4064 + w]
-            V[176 + w] = V[2352 + w]
-            V[464 + w] = V[4080 + w]
-            V[192 + w] = V[2368 + w]
-            V[480 + w] = V[4096 + w]
-            V[208 + w] = V[2384 + w]
-            V[496 + w] = V[4112 + w]
-            V[224 + w] = V[2400 + w]
-            V[512 + w] = V[4128 + w]
-            V[240 + w] = V[2416 + w]
-            V[528 + w] = V[4144 + w]
-            V[256 + w] = V[2432 + w]
-            V[544 + w] = V[4160 + w]
-            V[272 + w] = V[2448 + w]
-            V[560 + w] = V[4176 + w]
-            V[288 + w] = V[2464 + w]
-            V[576 + w] = V[4192 + w]
-            V[304 + w] = V[2480 + w]
-            V[592 + w] = V[4208 + w]
-            V[320 + w] = V[2496 + w]
-            V[608 + w] = V[4224 + w]
-            V[336 + w] = V[2512 + w]
-            V[624 + w] = V[4240 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2240 + w]
+                V[352 + w] = V[3968 + w]
+                V[80 + w] = V[2256 + w]
+                V[368 + w] = V[3984 + w]
+                V[96 + w] = V[2272 + w]
+                V[384 + w] = V[4000 + w]
+                V[112 + w] = V[2288 + w]
+                V[400 + w] = V[4016 + w]
+                V[128 + w] = V[2304 + w]
+                V[416 + w] = V[4032 + w]
+                V[144 + w] = V[2320 + w]
+                V[432 + w] = V[4048 + w]
+                V[160 + w] = V[2336 + w]
+                V[448 + w] = V[4064 + w]
+                V[176 + w] = V[2352 + w]
+                V[464 + w] = V[4080 + w]
+                V[192 + w] = V[2368 + w]
+                V[480 + w] = V[4096 + w]
+                V[208 + w] = V[2384 + w]
+                V[496 + w] = V[4112 + w]
+                V[224 + w] = V[2400 + w]
+                V[512 + w] = V[4128 + w]
+                V[240 + w] = V[2416 + w]
+                V[528 + w] = V[4144 + w]
+                V[256 + w] = V[2432 + w]
+                V[544 + w] = V[4160 + w]
+                V[272 + w] = V[2448 + w]
+                V[560 + w] = V[4176 + w]
+                V[288 + w] = V[2464 + w]
+                V[576 + w] = V[4192 + w]
+                V[304 + w] = V[2480 + w]
+                V[592 + w] = V[4208 + w]
+                V[320 + w] = V[2496 + w]
+                V[608 + w] = V[4224 + w]
+                V[336 + w] = V[2512 + w]
+                V[624 + w] = V[4240 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4640 + w] = I[w, I_ON]
+            V[4656 + w] = I[w, I_HIT]
+            V[4672 + w] = S[w, S_FEND]
+            V[4688 + w] = S[w, S_BAND]
+            V[4704 + w] = S[w, S_PEAK]
+            V[4720 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4736 + w] = I[w, I_OUTSIDE]
+            V[4752 + w] = I[w, I_REJLAST]
+            V[4768 + w] = I[w, I_NST]
+            V[4784 + w] = I[w, I_NREJ]
+            V[4800 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 350
+V_ROWS_c16b = 370
 
 
 @njit(cache=True, error_model="numpy")
@@ -6091,7 +7139,9 @@ def _trial_step_c16b(V, nw):
         V[5344 + w] = q[3]
         V[5360 + w] = 1.0 if interior_extremum(q) else 0.0
         V[5376 + w] = max_abs_bound(y[0], q, h)
-        V[5392 + w] = accept_factor(V[5280 + w])
+        fac_acc, fac_rej = step_factors(V[5280 + w])
+        V[5392 + w] = fac_acc
+        V[5904 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -6408,6 +7458,158 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[5280 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[3264 + w]
+        ext = V[5360 + w]
+        bound = V[5376 + w]
+        factor = V[5392 + w]
+        fac_rej = V[5904 + w]
+        live = V[5600 + w]
+        on = V[5664 + w]
+        hit = V[5680 + w]
+        nst = V[5792 + w]
+        nrej = V[5808 + w]
+        maxs = V[5616 + w]
+        rejlast = V[5776 + w]
+        outside = V[5760 + w]
+        fend = V[5696 + w]
+        tmax = V[5632 + w]
+        hmax = V[5648 + w]
+        band = V[5712 + w]
+        peak = V[5728 + w]
+        tnext = V[5744 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[5840 + w] = kind if live != 0.0 else STEP_COMMON
+        V[5856 + w] = t_new
+        V[5872 + w] = h_p
+        V[5888 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[5600 + w] != 0.0) & (V[5840 + w] == STEP_COMMON)
+        en = V[5280 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[5856 + w]
+        b1 = V[5888 + w]
+        b2 = V[3264 + w]
+        b3 = V[3280 + w]
+        b4 = V[3296 + w]
+        b5 = V[3312 + w]
+        b6 = V[3328 + w]
+        b7 = V[3344 + w]
+        b8 = V[3360 + w]
+        b9 = V[3376 + w]
+        b10 = V[3392 + w]
+        b11 = V[3408 + w]
+        b12 = V[3424 + w]
+        b13 = V[3440 + w]
+        b14 = V[3456 + w]
+        b15 = V[3472 + w]
+        b16 = V[3488 + w]
+        b17 = V[3504 + w]
+        b18 = V[3520 + w]
+        b19 = V[3536 + w]
+        b20 = V[4992 + w]
+        b21 = V[5008 + w]
+        b22 = V[5024 + w]
+        b23 = V[5040 + w]
+        b24 = V[5056 + w]
+        b25 = V[5072 + w]
+        b26 = V[5088 + w]
+        b27 = V[5104 + w]
+        b28 = V[5120 + w]
+        b29 = V[5136 + w]
+        b30 = V[5152 + w]
+        b31 = V[5168 + w]
+        b32 = V[5184 + w]
+        b33 = V[5200 + w]
+        b34 = V[5216 + w]
+        b35 = V[5232 + w]
+        b36 = V[5248 + w]
+        b37 = V[5264 + w]
+        h_p = V[5872 + w]
+        nst = V[5792 + w]
+        nrej = V[5808 + w]
+        nfev = V[5824 + w]
+        if acc:
+            V[0 + w] = b0
+            V[5760 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[320 + w] = b18
+            V[336 + w] = b19
+            V[352 + w] = b20
+            V[368 + w] = b21
+            V[384 + w] = b22
+            V[400 + w] = b23
+            V[416 + w] = b24
+            V[432 + w] = b25
+            V[448 + w] = b26
+            V[464 + w] = b27
+            V[480 + w] = b28
+            V[496 + w] = b29
+            V[512 + w] = b30
+            V[528 + w] = b31
+            V[544 + w] = b32
+            V[560 + w] = b33
+            V[576 + w] = b34
+            V[592 + w] = b35
+            V[608 + w] = b36
+            V[624 + w] = b37
+            V[5792 + w] = nst + 1.0
+        if rej:
+            V[5808 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[5824 + w] = nfev + 6.0
+            V[5776 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -6427,6 +7629,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[5600 + w] = I[w, I_LIVE]
+        V[5616 + w] = I[w, I_MAXS]
+        V[5632 + w] = S[w, S_TMAX]
+        V[5648 + w] = S[w, S_HMAX]
+        V[5664 + w] = I[w, I_ON]
+        V[5680 + w] = I[w, I_HIT]
+        V[5696 + w] = S[w, S_FEND]
+        V[5712 + w] = S[w, S_BAND]
+        V[5728 + w] = S[w, S_PEAK]
+        V[5744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[5760 + w] = I[w, I_OUTSIDE]
+        V[5776 + w] = I[w, I_REJLAST]
+        V[5792 + w] = I[w, I_NST]
+        V[5808 + w] = I[w, I_NREJ]
+        V[5824 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -6435,134 +7652,174 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[5600 + w] = I[w, I_LIVE]
+                V[5616 + w] = I[w, I_MAXS]
+                V[5632 + w] = S[w, S_TMAX]
+                V[5648 + w] = S[w, S_HMAX]
+                V[5664 + w] = I[w, I_ON]
+                V[5680 + w] = I[w, I_HIT]
+                V[5696 + w] = S[w, S_FEND]
+                V[5712 + w] = S[w, S_BAND]
+                V[5728 + w] = S[w, S_PEAK]
+                V[5744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[5760 + w] = I[w, I_OUTSIDE]
+                V[5776 + w] = I[w, I_REJLAST]
+                V[5792 + w] = I[w, I_NST]
+                V[5808 + w] = I[w, I_NREJ]
+                V[5824 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[5840 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[5840 + w] = STEP_SCALAR
+                else:
+                    V[5840 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[5840 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[5760 + w])
+            I[w, I_REJLAST] = int(V[5776 + w])
+            I[w, I_NST] = int(V[5792 + w])
+            I[w, I_NREJ] = int(V[5808 + w])
+            I[w, I_NFEV] = int(V[5824 + w])
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[5904 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[3264 + w]
-            q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[5360 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[5376 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[3264 + w]
+                q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[5392 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[5360 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[5376 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[5392 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[3264 + w]
-            V[352 + w] = V[4992 + w]
-            V[80 + w] = V[3280 + w]
-            V[368 + w] = V[5008 + w]
-            V[96 + w] = V[3296 + w]
-            V[384 + w] = V[5024 + w]
-            V[112 + w] = V[3312 + w]
-            V[400 + w] = V[5040 + w]
-            V[128 + w] = V[3328 + w]
-            V[416 + w] = V[5056 + w]
-            V[144 + w] = V[3344 + w]
-            V[432 + w] = V[5072 + w]
-            V[160 + w] = V[3360 + w]
-            V[448 + w] = V[5088 + w]
-            V[176 + w] = V[3376 + w]
-            V[464 + w] = V[5104 + w]
-            V[192 + w] = V[3392 + w]
-            V[480 + w] = V[5120 + w]
-            V[208 + w] = V[3408 + w]
-            V[496 + w] = V[5136 + w]
-            V[224 + w] = V[3424 + w]
-            V[512 + w] = V[5152 + w]
-            V[240 + w] = V[3440 + w]
-            V[528 + w] = V[5168 + w]
-            V[256 + w] = V[3456 + w]
-            V[544 + w] = V[5184 + w]
-            V[272 + w] = V[3472 + w]
-            V[560 + w] = V[5200 + w]
-            V[288 + w] = V[3488 + w]
-            V[576 + w] = V[5216 + w]
-            V[304 + w] = V[3504 + w]
-            V[592 + w] = V[5232 + w]
-            V[320 + w] = V[3520 + w]
-            V[608 + w] = V[5248 + w]
-            V[336 + w] = V[3536 + w]
-            V[624 + w] = V[5264 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[3264 + w]
+                V[352 + w] = V[4992 + w]
+                V[80 + w] = V[3280 + w]
+                V[368 + w] = V[5008 + w]
+                V[96 + w] = V[3296 + w]
+                V[384 + w] = V[5024 + w]
+                V[112 + w] = V[3312 + w]
+                V[400 + w] = V[5040 + w]
+                V[128 + w] = V[3328 + w]
+                V[416 + w] = V[5056 + w]
+                V[144 + w] = V[3344 + w]
+                V[432 + w] = V[5072 + w]
+                V[160 + w] = V[3360 + w]
+                V[448 + w] = V[5088 + w]
+                V[176 + w] = V[3376 + w]
+                V[464 + w] = V[5104 + w]
+                V[192 + w] = V[3392 + w]
+                V[480 + w] = V[5120 + w]
+                V[208 + w] = V[3408 + w]
+                V[496 + w] = V[5136 + w]
+                V[224 + w] = V[3424 + w]
+                V[512 + w] = V[5152 + w]
+                V[240 + w] = V[3440 + w]
+                V[528 + w] = V[5168 + w]
+                V[256 + w] = V[3456 + w]
+                V[544 + w] = V[5184 + w]
+                V[272 + w] = V[3472 + w]
+                V[560 + w] = V[5200 + w]
+                V[288 + w] = V[3488 + w]
+                V[576 + w] = V[5216 + w]
+                V[304 + w] = V[3504 + w]
+                V[592 + w] = V[5232 + w]
+                V[320 + w] = V[3520 + w]
+                V[608 + w] = V[5248 + w]
+                V[336 + w] = V[3536 + w]
+                V[624 + w] = V[5264 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[5664 + w] = I[w, I_ON]
+            V[5680 + w] = I[w, I_HIT]
+            V[5696 + w] = S[w, S_FEND]
+            V[5712 + w] = S[w, S_BAND]
+            V[5728 + w] = S[w, S_PEAK]
+            V[5744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[5760 + w] = I[w, I_OUTSIDE]
+            V[5776 + w] = I[w, I_REJLAST]
+            V[5792 + w] = I[w, I_NST]
+            V[5808 + w] = I[w, I_NREJ]
+            V[5824 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "59998e8c780476aba2068751e9560e4b63c6201b7d5873e5b9c17da00c0c8ce9"
+SOURCE_SHA256 = "3ec8d4405071e62b370583af6a592989f88c0a922494a570dff0753556ea08b8"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,8 +20,7 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -92,6 +91,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +127,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 124
+V_ROWS_c4 = 144
 
 
 @njit(cache=True, error_model="numpy")
@@ -452,7 +455,9 @@ def _trial_step_c4(V, nw):
         V[1920 + w] = q[3]
         V[1936 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1952 + w] = max_abs_bound(y[0], q, h)
-        V[1968 + w] = accept_factor(V[1856 + w])
+        fac_acc, fac_rej = step_factors(V[1856 + w])
+        V[1968 + w] = fac_acc
+        V[2288 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -633,6 +638,118 @@ def _finish_c4(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1856 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[960 + w]
+        ext = V[1936 + w]
+        bound = V[1952 + w]
+        factor = V[1968 + w]
+        fac_rej = V[2288 + w]
+        live = V[1984 + w]
+        on = V[2048 + w]
+        hit = V[2064 + w]
+        nst = V[2176 + w]
+        nrej = V[2192 + w]
+        maxs = V[2000 + w]
+        rejlast = V[2160 + w]
+        outside = V[2144 + w]
+        fend = V[2080 + w]
+        tmax = V[2016 + w]
+        hmax = V[2032 + w]
+        band = V[2096 + w]
+        peak = V[2112 + w]
+        tnext = V[2128 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2224 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2240 + w] = t_new
+        V[2256 + w] = h_p
+        V[2272 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[1984 + w] != 0.0) & (V[2224 + w] == STEP_COMMON)
+        en = V[1856 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2240 + w]
+        b1 = V[2272 + w]
+        b2 = V[960 + w]
+        b3 = V[976 + w]
+        b4 = V[992 + w]
+        b5 = V[1008 + w]
+        b6 = V[1024 + w]
+        b7 = V[1040 + w]
+        b8 = V[1056 + w]
+        b9 = V[1072 + w]
+        b10 = V[1728 + w]
+        b11 = V[1744 + w]
+        b12 = V[1760 + w]
+        b13 = V[1776 + w]
+        b14 = V[1792 + w]
+        b15 = V[1808 + w]
+        b16 = V[1824 + w]
+        b17 = V[1840 + w]
+        h_p = V[2256 + w]
+        nst = V[2176 + w]
+        nrej = V[2192 + w]
+        nfev = V[2208 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2144 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2176 + w] = nst + 1.0
+        if rej:
+            V[2192 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2208 + w] = nfev + 6.0
+            V[2160 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -652,6 +769,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1984 + w] = I[w, I_LIVE]
+        V[2000 + w] = I[w, I_MAXS]
+        V[2016 + w] = S[w, S_TMAX]
+        V[2032 + w] = S[w, S_HMAX]
+        V[2048 + w] = I[w, I_ON]
+        V[2064 + w] = I[w, I_HIT]
+        V[2080 + w] = S[w, S_FEND]
+        V[2096 + w] = S[w, S_BAND]
+        V[2112 + w] = S[w, S_PEAK]
+        V[2128 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2144 + w] = I[w, I_OUTSIDE]
+        V[2160 + w] = I[w, I_REJLAST]
+        V[2176 + w] = I[w, I_NST]
+        V[2192 + w] = I[w, I_NREJ]
+        V[2208 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -660,116 +792,156 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1984 + w] = I[w, I_LIVE]
+                V[2000 + w] = I[w, I_MAXS]
+                V[2016 + w] = S[w, S_TMAX]
+                V[2032 + w] = S[w, S_HMAX]
+                V[2048 + w] = I[w, I_ON]
+                V[2064 + w] = I[w, I_HIT]
+                V[2080 + w] = S[w, S_FEND]
+                V[2096 + w] = S[w, S_BAND]
+                V[2112 + w] = S[w, S_PEAK]
+                V[2128 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2144 + w] = I[w, I_OUTSIDE]
+                V[2160 + w] = I[w, I_REJLAST]
+                V[2176 + w] = I[w, I_NST]
+                V[2192 + w] = I[w, I_NREJ]
+                V[2208 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2224 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2224 + w] = STEP_SCALAR
+                else:
+                    V[2224 + w] = STEP_COMMON
+        _commit_c4(V, NW)
+        for w in range(NW):
+            if V[2224 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2144 + w])
+            I[w, I_REJLAST] = int(V[2160 + w])
+            I[w, I_NST] = int(V[2176 + w])
+            I[w, I_NREJ] = int(V[2192 + w])
+            I[w, I_NFEV] = int(V[2208 + w])
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2288 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[960 + w]
-            q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1936 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1952 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[960 + w]
+                q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1968 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1936 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1952 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1968 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[960 + w]
-            V[192 + w] = V[1728 + w]
-            V[80 + w] = V[976 + w]
-            V[208 + w] = V[1744 + w]
-            V[96 + w] = V[992 + w]
-            V[224 + w] = V[1760 + w]
-            V[112 + w] = V[1008 + w]
-            V[240 + w] = V[1776 + w]
-            V[128 + w] = V[1024 + w]
-            V[256 + w] = V[1792 + w]
-            V[144 + w] = V[1040 + w]
-            V[272 + w] = V[1808 + w]
-            V[160 + w] = V[1056 + w]
-            V[288 + w] = V[1824 + w]
-            V[176 + w] = V[1072 + w]
-            V[304 + w] = V[1840 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[960 + w]
+                V[192 + w] = V[1728 + w]
+                V[80 + w] = V[976 + w]
+                V[208 + w] = V[1744 + w]
+                V[96 + w] = V[992 + w]
+                V[224 + w] = V[1760 + w]
+                V[112 + w] = V[1008 + w]
+                V[240 + w] = V[1776 + w]
+                V[128 + w] = V[1024 + w]
+                V[256 + w] = V[1792 + w]
+                V[144 + w] = V[1040 + w]
+                V[272 + w] = V[1808 + w]
+                V[160 + w] = V[1056 + w]
+                V[288 + w] = V[1824 + w]
+                V[176 + w] = V[1072 + w]
+                V[304 + w] = V[1840 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2048 + w] = I[w, I_ON]
+            V[2064 + w] = I[w, I_HIT]
+            V[2080 + w] = S[w, S_FEND]
+            V[2096 + w] = S[w, S_BAND]
+            V[2112 + w] = S[w, S_PEAK]
+            V[2128 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2144 + w] = I[w, I_OUTSIDE]
+            V[2160 + w] = I[w, I_REJLAST]
+            V[2176 + w] = I[w, I_NST]
+            V[2192 + w] = I[w, I_NREJ]
+            V[2208 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -843,7 +1015,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 148
+V_ROWS_c8 = 168
 
 
 @njit(cache=True, error_model="numpy")
@@ -1203,7 +1375,9 @@ def _trial_step_c8(V, nw):
         V[2304 + w] = q[3]
         V[2320 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2336 + w] = max_abs_bound(y[0], q, h)
-        V[2352 + w] = accept_factor(V[2240 + w])
+        fac_acc, fac_rej = step_factors(V[2240 + w])
+        V[2352 + w] = fac_acc
+        V[2672 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1384,6 +1558,118 @@ def _finish_c8(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2240 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1344 + w]
+        ext = V[2320 + w]
+        bound = V[2336 + w]
+        factor = V[2352 + w]
+        fac_rej = V[2672 + w]
+        live = V[2368 + w]
+        on = V[2432 + w]
+        hit = V[2448 + w]
+        nst = V[2560 + w]
+        nrej = V[2576 + w]
+        maxs = V[2384 + w]
+        rejlast = V[2544 + w]
+        outside = V[2528 + w]
+        fend = V[2464 + w]
+        tmax = V[2400 + w]
+        hmax = V[2416 + w]
+        band = V[2480 + w]
+        peak = V[2496 + w]
+        tnext = V[2512 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2608 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2624 + w] = t_new
+        V[2640 + w] = h_p
+        V[2656 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2368 + w] != 0.0) & (V[2608 + w] == STEP_COMMON)
+        en = V[2240 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2624 + w]
+        b1 = V[2656 + w]
+        b2 = V[1344 + w]
+        b3 = V[1360 + w]
+        b4 = V[1376 + w]
+        b5 = V[1392 + w]
+        b6 = V[1408 + w]
+        b7 = V[1424 + w]
+        b8 = V[1440 + w]
+        b9 = V[1456 + w]
+        b10 = V[2112 + w]
+        b11 = V[2128 + w]
+        b12 = V[2144 + w]
+        b13 = V[2160 + w]
+        b14 = V[2176 + w]
+        b15 = V[2192 + w]
+        b16 = V[2208 + w]
+        b17 = V[2224 + w]
+        h_p = V[2640 + w]
+        nst = V[2560 + w]
+        nrej = V[2576 + w]
+        nfev = V[2592 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2528 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2560 + w] = nst + 1.0
+        if rej:
+            V[2576 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2592 + w] = nfev + 6.0
+            V[2544 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1403,6 +1689,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2368 + w] = I[w, I_LIVE]
+        V[2384 + w] = I[w, I_MAXS]
+        V[2400 + w] = S[w, S_TMAX]
+        V[2416 + w] = S[w, S_HMAX]
+        V[2432 + w] = I[w, I_ON]
+        V[2448 + w] = I[w, I_HIT]
+        V[2464 + w] = S[w, S_FEND]
+        V[2480 + w] = S[w, S_BAND]
+        V[2496 + w] = S[w, S_PEAK]
+        V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2528 + w] = I[w, I_OUTSIDE]
+        V[2544 + w] = I[w, I_REJLAST]
+        V[2560 + w] = I[w, I_NST]
+        V[2576 + w] = I[w, I_NREJ]
+        V[2592 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1411,116 +1712,156 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2368 + w] = I[w, I_LIVE]
+                V[2384 + w] = I[w, I_MAXS]
+                V[2400 + w] = S[w, S_TMAX]
+                V[2416 + w] = S[w, S_HMAX]
+                V[2432 + w] = I[w, I_ON]
+                V[2448 + w] = I[w, I_HIT]
+                V[2464 + w] = S[w, S_FEND]
+                V[2480 + w] = S[w, S_BAND]
+                V[2496 + w] = S[w, S_PEAK]
+                V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2528 + w] = I[w, I_OUTSIDE]
+                V[2544 + w] = I[w, I_REJLAST]
+                V[2560 + w] = I[w, I_NST]
+                V[2576 + w] = I[w, I_NREJ]
+                V[2592 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2608 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2608 + w] = STEP_SCALAR
+                else:
+                    V[2608 + w] = STEP_COMMON
+        _commit_c8(V, NW)
+        for w in range(NW):
+            if V[2608 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2528 + w])
+            I[w, I_REJLAST] = int(V[2544 + w])
+            I[w, I_NST] = int(V[2560 + w])
+            I[w, I_NREJ] = int(V[2576 + w])
+            I[w, I_NFEV] = int(V[2592 + w])
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2672 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1344 + w]
-            q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2320 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2336 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1344 + w]
+                q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2352 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2320 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2336 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2352 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1344 + w]
-            V[192 + w] = V[2112 + w]
-            V[80 + w] = V[1360 + w]
-            V[208 + w] = V[2128 + w]
-            V[96 + w] = V[1376 + w]
-            V[224 + w] = V[2144 + w]
-            V[112 + w] = V[1392 + w]
-            V[240 + w] = V[2160 + w]
-            V[128 + w] = V[1408 + w]
-            V[256 + w] = V[2176 + w]
-            V[144 + w] = V[1424 + w]
-            V[272 + w] = V[2192 + w]
-            V[160 + w] = V[1440 + w]
-            V[288 + w] = V[2208 + w]
-            V[176 + w] = V[1456 + w]
-            V[304 + w] = V[2224 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1344 + w]
+                V[192 + w] = V[2112 + w]
+                V[80 + w] = V[1360 + w]
+                V[208 + w] = V[2128 + w]
+                V[96 + w] = V[1376 + w]
+                V[224 + w] = V[2144 + w]
+                V[112 + w] = V[1392 + w]
+                V[240 + w] = V[2160 + w]
+                V[128 + w] = V[1408 + w]
+                V[256 + w] = V[2176 + w]
+                V[144 + w] = V[1424 + w]
+                V[272 + w] = V[2192 + w]
+                V[160 + w] = V[1440 + w]
+                V[288 + w] = V[2208 + w]
+                V[176 + w] = V[1456 + w]
+                V[304 + w] = V[2224 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2432 + w] = I[w, I_ON]
+            V[2448 + w] = I[w, I_HIT]
+            V[2464 + w] = S[w, S_FEND]
+            V[2480 + w] = S[w, S_BAND]
+            V[2496 + w] = S[w, S_PEAK]
+            V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2528 + w] = I[w, I_OUTSIDE]
+            V[2544 + w] = I[w, I_REJLAST]
+            V[2560 + w] = I[w, I_NST]
+            V[2576 + w] = I[w, I_NREJ]
+            V[2592 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1594,7 +1935,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 196
+V_ROWS_c16 = 216
 
 
 @njit(cache=True, error_model="numpy")
@@ -2018,7 +2359,9 @@ def _trial_step_c16(V, nw):
         V[3072 + w] = q[3]
         V[3088 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3104 + w] = max_abs_bound(y[0], q, h)
-        V[3120 + w] = accept_factor(V[3008 + w])
+        fac_acc, fac_rej = step_factors(V[3008 + w])
+        V[3120 + w] = fac_acc
+        V[3440 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2199,6 +2542,118 @@ def _finish_c16(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[3008 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2112 + w]
+        ext = V[3088 + w]
+        bound = V[3104 + w]
+        factor = V[3120 + w]
+        fac_rej = V[3440 + w]
+        live = V[3136 + w]
+        on = V[3200 + w]
+        hit = V[3216 + w]
+        nst = V[3328 + w]
+        nrej = V[3344 + w]
+        maxs = V[3152 + w]
+        rejlast = V[3312 + w]
+        outside = V[3296 + w]
+        fend = V[3232 + w]
+        tmax = V[3168 + w]
+        hmax = V[3184 + w]
+        band = V[3248 + w]
+        peak = V[3264 + w]
+        tnext = V[3280 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[3376 + w] = kind if live != 0.0 else STEP_COMMON
+        V[3392 + w] = t_new
+        V[3408 + w] = h_p
+        V[3424 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[3136 + w] != 0.0) & (V[3376 + w] == STEP_COMMON)
+        en = V[3008 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[3392 + w]
+        b1 = V[3424 + w]
+        b2 = V[2112 + w]
+        b3 = V[2128 + w]
+        b4 = V[2144 + w]
+        b5 = V[2160 + w]
+        b6 = V[2176 + w]
+        b7 = V[2192 + w]
+        b8 = V[2208 + w]
+        b9 = V[2224 + w]
+        b10 = V[2880 + w]
+        b11 = V[2896 + w]
+        b12 = V[2912 + w]
+        b13 = V[2928 + w]
+        b14 = V[2944 + w]
+        b15 = V[2960 + w]
+        b16 = V[2976 + w]
+        b17 = V[2992 + w]
+        h_p = V[3408 + w]
+        nst = V[3328 + w]
+        nrej = V[3344 + w]
+        nfev = V[3360 + w]
+        if acc:
+            V[0 + w] = b0
+            V[3296 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[3328 + w] = nst + 1.0
+        if rej:
+            V[3344 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[3360 + w] = nfev + 6.0
+            V[3312 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2218,6 +2673,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3136 + w] = I[w, I_LIVE]
+        V[3152 + w] = I[w, I_MAXS]
+        V[3168 + w] = S[w, S_TMAX]
+        V[3184 + w] = S[w, S_HMAX]
+        V[3200 + w] = I[w, I_ON]
+        V[3216 + w] = I[w, I_HIT]
+        V[3232 + w] = S[w, S_FEND]
+        V[3248 + w] = S[w, S_BAND]
+        V[3264 + w] = S[w, S_PEAK]
+        V[3280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3296 + w] = I[w, I_OUTSIDE]
+        V[3312 + w] = I[w, I_REJLAST]
+        V[3328 + w] = I[w, I_NST]
+        V[3344 + w] = I[w, I_NREJ]
+        V[3360 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2226,116 +2696,156 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3136 + w] = I[w, I_LIVE]
+                V[3152 + w] = I[w, I_MAXS]
+                V[3168 + w] = S[w, S_TMAX]
+                V[3184 + w] = S[w, S_HMAX]
+                V[3200 + w] = I[w, I_ON]
+                V[3216 + w] = I[w, I_HIT]
+                V[3232 + w] = S[w, S_FEND]
+                V[3248 + w] = S[w, S_BAND]
+                V[3264 + w] = S[w, S_PEAK]
+                V[3280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3296 + w] = I[w, I_OUTSIDE]
+                V[3312 + w] = I[w, I_REJLAST]
+                V[3328 + w] = I[w, I_NST]
+                V[3344 + w] = I[w, I_NREJ]
+                V[3360 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3376 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[3376 + w] = STEP_SCALAR
+                else:
+                    V[3376 + w] = STEP_COMMON
+        _commit_c16(V, NW)
+        for w in range(NW):
+            if V[3376 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3296 + w])
+            I[w, I_REJLAST] = int(V[3312 + w])
+            I[w, I_NST] = int(V[3328 + w])
+            I[w, I_NREJ] = int(V[3344 + w])
+            I[w, I_NFEV] = int(V[3360 + w])
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3440 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[2112 + w]
-            q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3088 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3104 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[2112 + w]
+                q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[3120 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3088 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3104 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[3120 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2112 + w]
-            V[192 + w] = V[2880 + w]
-            V[80 + w] = V[2128 + w]
-            V[208 + w] = V[2896 + w]
-            V[96 + w] = V[2144 + w]
-            V[224 + w] = V[2912 + w]
-            V[112 + w] = V[2160 + w]
-            V[240 + w] = V[2928 + w]
-            V[128 + w] = V[2176 + w]
-            V[256 + w] = V[2944 + w]
-            V[144 + w] = V[2192 + w]
-            V[272 + w] = V[2960 + w]
-            V[160 + w] = V[2208 + w]
-            V[288 + w] = V[2976 + w]
-            V[176 + w] = V[2224 + w]
-            V[304 + w] = V[2992 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2112 + w]
+                V[192 + w] = V[2880 + w]
+                V[80 + w] = V[2128 + w]
+                V[208 + w] = V[2896 + w]
+                V[96 + w] = V[2144 + w]
+                V[224 + w] = V[2912 + w]
+                V[112 + w] = V[2160 + w]
+                V[240 + w] = V[2928 + w]
+                V[128 + w] = V[2176 + w]
+                V[256 + w] = V[2944 + w]
+                V[144 + w] = V[2192 + w]
+                V[272 + w] = V[2960 + w]
+                V[160 + w] = V[2208 + w]
+                V[288 + w] = V[2976 + w]
+                V[176 + w] = V[2224 + w]
+                V[304 + w] = V[2992 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3200 + w] = I[w, I_ON]
+            V[3216 + w] = I[w, I_HIT]
+            V[3232 + w] = S[w, S_FEND]
+            V[3248 + w] = S[w, S_BAND]
+            V[3264 + w] = S[w, S_PEAK]
+            V[3280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3296 + w] = I[w, I_OUTSIDE]
+            V[3312 + w] = I[w, I_REJLAST]
+            V[3328 + w] = I[w, I_NST]
+            V[3344 + w] = I[w, I_NREJ]
+            V[3360 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2409,7 +2919,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 136
+V_ROWS_c4b = 156
 
 
 @njit(cache=True, error_model="numpy")
@@ -2779,7 +3289,9 @@ def _trial_step_c4b(V, nw):
         V[1920 + w] = q[3]
         V[1936 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1952 + w] = max_abs_bound(y[0], q, h)
-        V[1968 + w] = accept_factor(V[1856 + w])
+        fac_acc, fac_rej = step_factors(V[1856 + w])
+        V[1968 + w] = fac_acc
+        V[2480 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3016,6 +3528,118 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[1856 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[960 + w]
+        ext = V[1936 + w]
+        bound = V[1952 + w]
+        factor = V[1968 + w]
+        fac_rej = V[2480 + w]
+        live = V[2176 + w]
+        on = V[2240 + w]
+        hit = V[2256 + w]
+        nst = V[2368 + w]
+        nrej = V[2384 + w]
+        maxs = V[2192 + w]
+        rejlast = V[2352 + w]
+        outside = V[2336 + w]
+        fend = V[2272 + w]
+        tmax = V[2208 + w]
+        hmax = V[2224 + w]
+        band = V[2288 + w]
+        peak = V[2304 + w]
+        tnext = V[2320 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2416 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2432 + w] = t_new
+        V[2448 + w] = h_p
+        V[2464 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c4b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2176 + w] != 0.0) & (V[2416 + w] == STEP_COMMON)
+        en = V[1856 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2432 + w]
+        b1 = V[2464 + w]
+        b2 = V[960 + w]
+        b3 = V[976 + w]
+        b4 = V[992 + w]
+        b5 = V[1008 + w]
+        b6 = V[1024 + w]
+        b7 = V[1040 + w]
+        b8 = V[1056 + w]
+        b9 = V[1072 + w]
+        b10 = V[1728 + w]
+        b11 = V[1744 + w]
+        b12 = V[1760 + w]
+        b13 = V[1776 + w]
+        b14 = V[1792 + w]
+        b15 = V[1808 + w]
+        b16 = V[1824 + w]
+        b17 = V[1840 + w]
+        h_p = V[2448 + w]
+        nst = V[2368 + w]
+        nrej = V[2384 + w]
+        nfev = V[2400 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2336 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2368 + w] = nst + 1.0
+        if rej:
+            V[2384 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2400 + w] = nfev + 6.0
+            V[2352 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3035,6 +3659,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2176 + w] = I[w, I_LIVE]
+        V[2192 + w] = I[w, I_MAXS]
+        V[2208 + w] = S[w, S_TMAX]
+        V[2224 + w] = S[w, S_HMAX]
+        V[2240 + w] = I[w, I_ON]
+        V[2256 + w] = I[w, I_HIT]
+        V[2272 + w] = S[w, S_FEND]
+        V[2288 + w] = S[w, S_BAND]
+        V[2304 + w] = S[w, S_PEAK]
+        V[2320 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2336 + w] = I[w, I_OUTSIDE]
+        V[2352 + w] = I[w, I_REJLAST]
+        V[2368 + w] = I[w, I_NST]
+        V[2384 + w] = I[w, I_NREJ]
+        V[2400 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3043,121 +3682,161 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2176 + w] = I[w, I_LIVE]
+                V[2192 + w] = I[w, I_MAXS]
+                V[2208 + w] = S[w, S_TMAX]
+                V[2224 + w] = S[w, S_HMAX]
+                V[2240 + w] = I[w, I_ON]
+                V[2256 + w] = I[w, I_HIT]
+                V[2272 + w] = S[w, S_FEND]
+                V[2288 + w] = S[w, S_BAND]
+                V[2304 + w] = S[w, S_PEAK]
+                V[2320 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2336 + w] = I[w, I_OUTSIDE]
+                V[2352 + w] = I[w, I_REJLAST]
+                V[2368 + w] = I[w, I_NST]
+                V[2384 + w] = I[w, I_NREJ]
+                V[2400 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c4b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2416 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2416 + w] = STEP_SCALAR
+                else:
+                    V[2416 + w] = STEP_COMMON
+        _commit_c4b(V, NW)
+        for w in range(NW):
+            if V[2416 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2336 + w])
+            I[w, I_REJLAST] = int(V[2352 + w])
+            I[w, I_NST] = int(V[2368 + w])
+            I[w, I_NREJ] = int(V[2384 + w])
+            I[w, I_NFEV] = int(V[2400 + w])
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2480 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[960 + w]
-            q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1936 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1952 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c4b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[960 + w]
+                q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1968 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1936 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1952 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1968 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[960 + w]
-            V[192 + w] = V[1728 + w]
-            V[80 + w] = V[976 + w]
-            V[208 + w] = V[1744 + w]
-            V[96 + w] = V[992 + w]
-            V[224 + w] = V[1760 + w]
-            V[112 + w] = V[1008 + w]
-            V[240 + w] = V[1776 + w]
-            V[128 + w] = V[1024 + w]
-            V[256 + w] = V[1792 + w]
-            V[144 + w] = V[1040 + w]
-            V[272 + w] = V[1808 + w]
-            V[160 + w] = V[1056 + w]
-            V[288 + w] = V[1824 + w]
-            V[176 + w] = V[1072 + w]
-            V[304 + w] = V[1840 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[960 + w]
+                V[192 + w] = V[1728 + w]
+                V[80 + w] = V[976 + w]
+                V[208 + w] = V[1744 + w]
+                V[96 + w] = V[992 + w]
+                V[224 + w] = V[1760 + w]
+                V[112 + w] = V[1008 + w]
+                V[240 + w] = V[1776 + w]
+                V[128 + w] = V[1024 + w]
+                V[256 + w] = V[1792 + w]
+                V[144 + w] = V[1040 + w]
+                V[272 + w] = V[1808 + w]
+                V[160 + w] = V[1056 + w]
+                V[288 + w] = V[1824 + w]
+                V[176 + w] = V[1072 + w]
+                V[304 + w] = V[1840 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2240 + w] = I[w, I_ON]
+            V[2256 + w] = I[w, I_HIT]
+            V[2272 + w] = S[w, S_FEND]
+            V[2288 + w] = S[w, S_BAND]
+            V[2304 + w] = S[w, S_PEAK]
+            V[2320 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2336 + w] = I[w, I_OUTSIDE]
+            V[2352 + w] = I[w, I_REJLAST]
+            V[2368 + w] = I[w, I_NST]
+            V[2384 + w] = I[w, I_NREJ]
+            V[2400 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 160
+V_ROWS_c8b = 180
 
 
 @njit(cache=True, error_model="numpy")
@@ -3559,7 +4238,9 @@ def _trial_step_c8b(V, nw):
         V[2304 + w] = q[3]
         V[2320 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2336 + w] = max_abs_bound(y[0], q, h)
-        V[2352 + w] = accept_factor(V[2240 + w])
+        fac_acc, fac_rej = step_factors(V[2240 + w])
+        V[2352 + w] = fac_acc
+        V[2864 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3796,6 +4477,118 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[2240 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1344 + w]
+        ext = V[2320 + w]
+        bound = V[2336 + w]
+        factor = V[2352 + w]
+        fac_rej = V[2864 + w]
+        live = V[2560 + w]
+        on = V[2624 + w]
+        hit = V[2640 + w]
+        nst = V[2752 + w]
+        nrej = V[2768 + w]
+        maxs = V[2576 + w]
+        rejlast = V[2736 + w]
+        outside = V[2720 + w]
+        fend = V[2656 + w]
+        tmax = V[2592 + w]
+        hmax = V[2608 + w]
+        band = V[2672 + w]
+        peak = V[2688 + w]
+        tnext = V[2704 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[2800 + w] = kind if live != 0.0 else STEP_COMMON
+        V[2816 + w] = t_new
+        V[2832 + w] = h_p
+        V[2848 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c8b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[2560 + w] != 0.0) & (V[2800 + w] == STEP_COMMON)
+        en = V[2240 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[2816 + w]
+        b1 = V[2848 + w]
+        b2 = V[1344 + w]
+        b3 = V[1360 + w]
+        b4 = V[1376 + w]
+        b5 = V[1392 + w]
+        b6 = V[1408 + w]
+        b7 = V[1424 + w]
+        b8 = V[1440 + w]
+        b9 = V[1456 + w]
+        b10 = V[2112 + w]
+        b11 = V[2128 + w]
+        b12 = V[2144 + w]
+        b13 = V[2160 + w]
+        b14 = V[2176 + w]
+        b15 = V[2192 + w]
+        b16 = V[2208 + w]
+        b17 = V[2224 + w]
+        h_p = V[2832 + w]
+        nst = V[2752 + w]
+        nrej = V[2768 + w]
+        nfev = V[2784 + w]
+        if acc:
+            V[0 + w] = b0
+            V[2720 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[2752 + w] = nst + 1.0
+        if rej:
+            V[2768 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[2784 + w] = nfev + 6.0
+            V[2736 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3815,6 +4608,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2560 + w] = I[w, I_LIVE]
+        V[2576 + w] = I[w, I_MAXS]
+        V[2592 + w] = S[w, S_TMAX]
+        V[2608 + w] = S[w, S_HMAX]
+        V[2624 + w] = I[w, I_ON]
+        V[2640 + w] = I[w, I_HIT]
+        V[2656 + w] = S[w, S_FEND]
+        V[2672 + w] = S[w, S_BAND]
+        V[2688 + w] = S[w, S_PEAK]
+        V[2704 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2720 + w] = I[w, I_OUTSIDE]
+        V[2736 + w] = I[w, I_REJLAST]
+        V[2752 + w] = I[w, I_NST]
+        V[2768 + w] = I[w, I_NREJ]
+        V[2784 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3823,121 +4631,161 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2560 + w] = I[w, I_LIVE]
+                V[2576 + w] = I[w, I_MAXS]
+                V[2592 + w] = S[w, S_TMAX]
+                V[2608 + w] = S[w, S_HMAX]
+                V[2624 + w] = I[w, I_ON]
+                V[2640 + w] = I[w, I_HIT]
+                V[2656 + w] = S[w, S_FEND]
+                V[2672 + w] = S[w, S_BAND]
+                V[2688 + w] = S[w, S_PEAK]
+                V[2704 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2720 + w] = I[w, I_OUTSIDE]
+                V[2736 + w] = I[w, I_REJLAST]
+                V[2752 + w] = I[w, I_NST]
+                V[2768 + w] = I[w, I_NREJ]
+                V[2784 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c8b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2800 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[2800 + w] = STEP_SCALAR
+                else:
+                    V[2800 + w] = STEP_COMMON
+        _commit_c8b(V, NW)
+        for w in range(NW):
+            if V[2800 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2720 + w])
+            I[w, I_REJLAST] = int(V[2736 + w])
+            I[w, I_NST] = int(V[2752 + w])
+            I[w, I_NREJ] = int(V[2768 + w])
+            I[w, I_NFEV] = int(V[2784 + w])
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2864 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[1344 + w]
-            q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2320 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2336 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c8b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[1344 + w]
+                q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2352 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2320 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2336 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2352 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1344 + w]
-            V[192 + w] = V[2112 + w]
-            V[80 + w] = V[1360 + w]
-            V[208 + w] = V[2128 + w]
-            V[96 + w] = V[1376 + w]
-            V[224 + w] = V[2144 + w]
-            V[112 + w] = V[1392 + w]
-            V[240 + w] = V[2160 + w]
-            V[128 + w] = V[1408 + w]
-            V[256 + w] = V[2176 + w]
-            V[144 + w] = V[1424 + w]
-            V[272 + w] = V[2192 + w]
-            V[160 + w] = V[1440 + w]
-            V[288 + w] = V[2208 + w]
-            V[176 + w] = V[1456 + w]
-            V[304 + w] = V[2224 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1344 + w]
+                V[192 + w] = V[2112 + w]
+                V[80 + w] = V[1360 + w]
+                V[208 + w] = V[2128 + w]
+                V[96 + w] = V[1376 + w]
+                V[224 + w] = V[2144 + w]
+                V[112 + w] = V[1392 + w]
+                V[240 + w] = V[2160 + w]
+                V[128 + w] = V[1408 + w]
+                V[256 + w] = V[2176 + w]
+                V[144 + w] = V[1424 + w]
+                V[272 + w] = V[2192 + w]
+                V[160 + w] = V[1440 + w]
+                V[288 + w] = V[2208 + w]
+                V[176 + w] = V[1456 + w]
+                V[304 + w] = V[2224 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2624 + w] = I[w, I_ON]
+            V[2640 + w] = I[w, I_HIT]
+            V[2656 + w] = S[w, S_FEND]
+            V[2672 + w] = S[w, S_BAND]
+            V[2688 + w] = S[w, S_PEAK]
+            V[2704 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2720 + w] = I[w, I_OUTSIDE]
+            V[2736 + w] = I[w, I_REJLAST]
+            V[2752 + w] = I[w, I_NST]
+            V[2768 + w] = I[w, I_NREJ]
+            V[2784 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 208
+V_ROWS_c16b = 228
 
 
 @njit(cache=True, error_model="numpy")
@@ -4403,7 +5251,9 @@ def _trial_step_c16b(V, nw):
         V[3072 + w] = q[3]
         V[3088 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3104 + w] = max_abs_bound(y[0], q, h)
-        V[3120 + w] = accept_factor(V[3008 + w])
+        fac_acc, fac_rej = step_factors(V[3008 + w])
+        V[3120 + w] = fac_acc
+        V[3632 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4640,6 +5490,118 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
     OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
+    TP, HP, OUTP)."""
+    for w in range(nw):
+        en = V[3008 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2112 + w]
+        ext = V[3088 + w]
+        bound = V[3104 + w]
+        factor = V[3120 + w]
+        fac_rej = V[3632 + w]
+        live = V[3328 + w]
+        on = V[3392 + w]
+        hit = V[3408 + w]
+        nst = V[3520 + w]
+        nrej = V[3536 + w]
+        maxs = V[3344 + w]
+        rejlast = V[3504 + w]
+        outside = V[3488 + w]
+        fend = V[3424 + w]
+        tmax = V[3360 + w]
+        hmax = V[3376 + w]
+        band = V[3440 + w]
+        peak = V[3456 + w]
+        tnext = V[3472 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        V[3568 + w] = kind if live != 0.0 else STEP_COMMON
+        V[3584 + w] = t_new
+        V[3600 + w] = h_p
+        V[3616 + w] = out_new
+
+
+@njit(cache=True, error_model="numpy")
+def _commit_c16b(V, nw):
+    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
+    accepted: the new t, h, state and derivative), its counters advanced."""
+    for w in range(nw):
+        go = (V[3328 + w] != 0.0) & (V[3568 + w] == STEP_COMMON)
+        en = V[3008 + w]
+        acc = go & (en <= 1.0)
+        rej = go & (not (en <= 1.0))
+        b0 = V[3584 + w]
+        b1 = V[3616 + w]
+        b2 = V[2112 + w]
+        b3 = V[2128 + w]
+        b4 = V[2144 + w]
+        b5 = V[2160 + w]
+        b6 = V[2176 + w]
+        b7 = V[2192 + w]
+        b8 = V[2208 + w]
+        b9 = V[2224 + w]
+        b10 = V[2880 + w]
+        b11 = V[2896 + w]
+        b12 = V[2912 + w]
+        b13 = V[2928 + w]
+        b14 = V[2944 + w]
+        b15 = V[2960 + w]
+        b16 = V[2976 + w]
+        b17 = V[2992 + w]
+        h_p = V[3600 + w]
+        nst = V[3520 + w]
+        nrej = V[3536 + w]
+        nfev = V[3552 + w]
+        if acc:
+            V[0 + w] = b0
+            V[3488 + w] = b1
+            V[64 + w] = b2
+            V[80 + w] = b3
+            V[96 + w] = b4
+            V[112 + w] = b5
+            V[128 + w] = b6
+            V[144 + w] = b7
+            V[160 + w] = b8
+            V[176 + w] = b9
+            V[192 + w] = b10
+            V[208 + w] = b11
+            V[224 + w] = b12
+            V[240 + w] = b13
+            V[256 + w] = b14
+            V[272 + w] = b15
+            V[288 + w] = b16
+            V[304 + w] = b17
+            V[3520 + w] = nst + 1.0
+        if rej:
+            V[3536 + w] = nrej + 1.0
+        if go:
+            V[16 + w] = h_p
+            V[3552 + w] = nfev + 6.0
+            V[3504 + w] = 0.0 if acc else 1.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4659,6 +5621,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3328 + w] = I[w, I_LIVE]
+        V[3344 + w] = I[w, I_MAXS]
+        V[3360 + w] = S[w, S_TMAX]
+        V[3376 + w] = S[w, S_HMAX]
+        V[3392 + w] = I[w, I_ON]
+        V[3408 + w] = I[w, I_HIT]
+        V[3424 + w] = S[w, S_FEND]
+        V[3440 + w] = S[w, S_BAND]
+        V[3456 + w] = S[w, S_PEAK]
+        V[3472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3488 + w] = I[w, I_OUTSIDE]
+        V[3504 + w] = I[w, I_REJLAST]
+        V[3520 + w] = I[w, I_NST]
+        V[3536 + w] = I[w, I_NREJ]
+        V[3552 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4667,114 +5644,154 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3328 + w] = I[w, I_LIVE]
+                V[3344 + w] = I[w, I_MAXS]
+                V[3360 + w] = S[w, S_TMAX]
+                V[3376 + w] = S[w, S_HMAX]
+                V[3392 + w] = I[w, I_ON]
+                V[3408 + w] = I[w, I_HIT]
+                V[3424 + w] = S[w, S_FEND]
+                V[3440 + w] = S[w, S_BAND]
+                V[3456 + w] = S[w, S_PEAK]
+                V[3472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3488 + w] = I[w, I_OUTSIDE]
+                V[3504 + w] = I[w, I_REJLAST]
+                V[3520 + w] = I[w, I_NST]
+                V[3536 + w] = I[w, I_NREJ]
+                V[3552 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 _stage_forces_c16b(w, V, S, I, FT, FV)
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3568 + w] == STEP_ENERGY:
+                e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                if e_new < S[w, S_UBAND]:
+                    V[3568 + w] = STEP_SCALAR
+                else:
+                    V[3568 + w] = STEP_COMMON
+        _commit_c16b(V, NW)
+        for w in range(NW):
+            if V[3568 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3488 + w])
+            I[w, I_REJLAST] = int(V[3504 + w])
+            I[w, I_NST] = int(V[3520 + w])
+            I[w, I_NREJ] = int(V[3536 + w])
+            I[w, I_NFEV] = int(V[3552 + w])
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3632 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
-            y_w = V[64 + w]
-            yn_w = V[2112 + w]
-            q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3088 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3104 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    _sample_c16b(w, V, I, t, h, t_new, TEV, YEV)
+                y_w = V[64 + w]
+                yn_w = V[2112 + w]
+                q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[3120 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3088 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3104 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[3120 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2112 + w]
-            V[192 + w] = V[2880 + w]
-            V[80 + w] = V[2128 + w]
-            V[208 + w] = V[2896 + w]
-            V[96 + w] = V[2144 + w]
-            V[224 + w] = V[2912 + w]
-            V[112 + w] = V[2160 + w]
-            V[240 + w] = V[2928 + w]
-            V[128 + w] = V[2176 + w]
-            V[256 + w] = V[2944 + w]
-            V[144 + w] = V[2192 + w]
-            V[272 + w] = V[2960 + w]
-            V[160 + w] = V[2208 + w]
-            V[288 + w] = V[2976 + w]
-            V[176 + w] = V[2224 + w]
-            V[304 + w] = V[2992 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2112 + w]
+                V[192 + w] = V[2880 + w]
+                V[80 + w] = V[2128 + w]
+                V[208 + w] = V[2896 + w]
+                V[96 + w] = V[2144 + w]
+                V[224 + w] = V[2912 + w]
+                V[112 + w] = V[2160 + w]
+                V[240 + w] = V[2928 + w]
+                V[128 + w] = V[2176 + w]
+                V[256 + w] = V[2944 + w]
+                V[144 + w] = V[2192 + w]
+                V[272 + w] = V[2960 + w]
+                V[160 + w] = V[2208 + w]
+                V[288 + w] = V[2976 + w]
+                V[176 + w] = V[2224 + w]
+                V[304 + w] = V[2992 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3392 + w] = I[w, I_ON]
+            V[3408 + w] = I[w, I_HIT]
+            V[3424 + w] = S[w, S_FEND]
+            V[3440 + w] = S[w, S_BAND]
+            V[3456 + w] = S[w, S_PEAK]
+            V[3472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3488 + w] = I[w, I_OUTSIDE]
+            V[3504 + w] = I[w, I_REJLAST]
+            V[3520 + w] = I[w, I_NST]
+            V[3536 + w] = I[w, I_NREJ]
+            V[3552 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
