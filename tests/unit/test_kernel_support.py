@@ -55,3 +55,50 @@ def test_reject_factor_shrinks_within_its_bounds(en2):
     expected = max(MIN_FACTOR, SAFETY * en2**-0.1) if np.isfinite(en2) else MIN_FACTOR
     assert MIN_FACTOR <= rej < 1.0
     assert rej == pytest.approx(expected, rel=1e-8)
+
+
+@njit(cache=False)
+def _step_factors(en2):
+    return ks.step_factors(en2)
+
+
+@pytest.mark.parametrize(
+    "en2",
+    [
+        0.0,
+        1e-300,
+        2.9e-11,
+        3.0e-11,
+        3.1e-11,
+        0.3,
+        1.0,
+        1.0000001,
+        9.99e6,
+        1e7,
+        1e8,
+        np.inf,
+        np.nan,
+    ],
+)
+def test_step_factors_are_the_accept_and_reject_factors_bit_for_bit(en2):
+    # The trial step computes both factors from one root; the steps (so every result)
+    # stay bit-identical only if each is exactly the factor computed alone.
+    acc, rej = _step_factors(en2)
+    acc1, rej1 = _factors(en2)
+    assert np.float64(acc).tobytes() == np.float64(acc1).tobytes()
+    assert np.float64(rej).tobytes() == np.float64(rej1).tobytes()
+
+
+@njit(cache=False)
+def _masked(flag, new, old):
+    return ks.masked(ks.lane_mask(flag), new, old)
+
+
+@pytest.mark.parametrize("new, old", [(1.5, -2.25), (-0.0, 0.0), (0.0, -0.0), (np.inf, np.nan),
+                                      (np.nan, -np.inf), (5e-324, -1e308)])  # fmt: skip
+def test_masked_picks_either_value_bit_for_bit(new, old):
+    # A lane's committed row is the new value or the old one, every bit (signed zeros,
+    # NaNs, subnormals): the vectorised commit must not round or canonicalise.
+    for flag, want in ((True, new), (False, old)):
+        got = _masked(flag, new, old)
+        assert np.float64(got).tobytes() == np.float64(want).tobytes()

@@ -273,6 +273,8 @@ class _Layout:
         r += 4
         self.RFAC = r  # step-size factor if the step is rejected (the trial step's)
         r += 1
+        self.MGO, self.MACC = r, r + 1  # masks (lane_mask): commit the step; it is accepted
+        r += 2
         self.rows = r
 
     def at(self, row: int, lane: str = "w") -> str:
@@ -352,29 +354,33 @@ def _write_lanes_out(lay: _Layout, w: _Writer, ind: int) -> None:
             w(f"{cell} = int({lay.at(lay.LF[name])})", ind)
 
 
-def _write_accept(system: System, lay: _Layout, w: _Writer, sfx: str) -> None:
-    """The vectorised acceptance: ``_accept`` (every lane's step kind, and what a
-    common step commits) and ``_commit`` (the common steps committed), two loops over
-    the lanes with no branch and no call, on ``V`` only, as the trial step.
+def _write_accept(
+    system: System, lay: _Layout, w: _Writer, sfx: str, scalar: bool = False
+) -> None:
+    """The vectorised acceptance, ``_accept``: a loop over the lanes with no branch and
+    no call, on ``V`` only (as the trial step), that gives each lane's step its kind
+    and computes what a common step commits; for a passive model the early stop's
+    energy test, in scalar code, on the lanes that need it; then a second such loop
+    that commits the common steps.
 
     A step is common when nothing rare happens in it: a rejection, or an acceptance
     with no sample time in it, no interior extremum to locate, no new peak, no band
     re-entry, no end of the stretch (``hit``: the load's end or t_max), no failure
-    and, for a passive model, no early stop (``STEP_ENERGY``: the energy test is
-    pending; the worker evaluates it in scalar code, and a step whose energy is below
-    the band energy becomes ``STEP_SCALAR``).  A common step's arithmetic is the scalar
-    path's (the worker's loop in ``run_c<n>``): the same operations on the same values,
-    so the results are bit-identical; a ``STEP_SCALAR`` step is left as it was, for the
-    scalar path."""
+    and no early stop (``STEP_ENERGY``: the energy test is pending; a step whose
+    energy is below the band energy becomes ``STEP_SCALAR``).  A common step's
+    arithmetic is the scalar path's (the worker's loop in ``run_c<n>``): the same
+    operations on the same values, so the results are bit-identical; a
+    ``STEP_SCALAR`` step is left as it was, for the scalar path.  With ``scalar`` every
+    live lane's step is ``STEP_SCALAR`` (a kernel for tests: the scalar path alone)."""
     wj = system.watched
     L = {name: lay.at(row) for name, row in lay.LF.items()}
     w("")
     w("")
     w('@njit(cache=True, error_model="numpy")')
-    w(f"def _accept{sfx}(V, nw, STOP):")
+    w(f"def _accept{sfx}(V, S, nw, STOP):")
     w('    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,')
-    w("    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows")
-    w('    TP, HP, OUTP)."""')
+    w("    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps")
+    w('    committed."""')
     w("    for w in range(nw):")
     # Every load first, unconditional: a load under a condition would be a masked one.
     for name, row in (("en", lay.EN), ("t", lay.T), ("h", lay.H), ("y_w", lay.Y + wj),
@@ -405,47 +411,54 @@ def _write_accept(system: System, lay: _Layout, w: _Writer, sfx: str) -> None:
         w("        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)")
     else:
         w("        kind = STEP_SCALAR if rare else STEP_COMMON")
-    w(f"        {lay.at(lay.RARE)} = kind if live != 0.0 else STEP_COMMON")
+    if scalar:
+        w("        kind = STEP_SCALAR")
+    w("        kind = kind if live != 0.0 else STEP_COMMON")
+    w(f"        {lay.at(lay.RARE)} = kind")
     w(f"        {lay.at(lay.TP)} = t_new")
     w(f"        {lay.at(lay.HP)} = h_p")
     w(f"        {lay.at(lay.OUTP)} = out_new")
-    w("")
-    w("")
-    w('@njit(cache=True, error_model="numpy")')
-    w(f"def _commit{sfx}(V, nw):")
-    w('    """Lanes 0..nw-1: a live lane\'s common step committed (rejected: the new h;')
-    w('    accepted: the new t, h, state and derivative), its counters advanced."""')
+    w("        go = (live != 0.0) & (kind == STEP_COMMON)")
+    w(f"        {lay.at(lay.MGO)} = lane_mask(go)")
+    w(f"        {lay.at(lay.MACC)} = lane_mask(go & acc)")
+    if system.passive:
+        # The early stop's energy test, in scalar code on the lanes that need it (an
+        # energy step is an accepted one).
+        yn = _tup(lay.at(lay.YN + j) for j in range(system.n_states))
+        w("    for w in range(nw):")
+        w(f"        if {lay.at(lay.RARE)} == STEP_ENERGY:")
+        w(f"            if _lane_energy{sfx}(V, w, {yn}) < S[w, S_UBAND]:")
+        w(f"                {lay.at(lay.RARE)} = STEP_SCALAR")
+        w("            else:")
+        w(f"                {lay.at(lay.RARE)} = STEP_COMMON")
+        w(f"                {lay.at(lay.MGO)} = lane_mask(True)")
+        w(f"                {lay.at(lay.MACC)} = lane_mask(True)")
+    # The common steps committed: rejected, the new h; accepted, also the new t, state,
+    # derivative and outside flag; the counters advanced (a count plus 0.0 is itself).
     w("    for w in range(nw):")
-    w(f"        go = ({L['LIVE']} != 0.0) & ({lay.at(lay.RARE)} == STEP_COMMON)")
-    w(f"        en = {lay.at(lay.EN)}")
-    w("        acc = go & (en <= 1.0)")
-    w("        rej = go & (not (en <= 1.0))")
-    # Every load unconditional, the stores masked: a select between a row's old and new
-    # values would be folded by LLVM into a load from a selected address (a gather, which
-    # leaves the loop scalar).  Accepted: t, outside, y <- yn, f <- k7; any: h.
+    w(f"        go = {lay.at(lay.MGO)}")
+    w(f"        acc = {lay.at(lay.MACC)}")
     ns = system.n_states
-    moves = [(lay.T, lay.TP), (lay.LF["OUTSIDE"], lay.OUTP)]
-    moves += [(lay.Y + j, lay.YN + j) for j in range(ns)]
-    moves += [(lay.F + j, lay.K + 5 * ns + j) for j in range(ns)]
-    for k, (_, src) in enumerate(moves):
+    moves = [(lay.T, lay.TP, "acc"), (lay.H, lay.HP, "go"), (lay.LF["OUTSIDE"], lay.OUTP, "acc")]
+    moves += [(lay.Y + j, lay.YN + j, "acc") for j in range(ns)]
+    moves += [(lay.F + j, lay.K + 5 * ns + j, "acc") for j in range(ns)]
+    for k, (dst, src, _) in enumerate(moves):
+        w(f"        a{k} = {lay.at(dst)}")
         w(f"        b{k} = {lay.at(src)}")
-    w(f"        h_p = {lay.at(lay.HP)}")
-    for name in ("NST", "NREJ", "NFEV"):
+    for name in ("NST", "NREJ", "NFEV", "REJLAST"):
         w(f"        {name.lower()} = {L[name]}")
-    w("        if acc:")
-    for k, (dst, _) in enumerate(moves):
-        w(f"            {lay.at(dst)} = b{k}")
-    w(f"            {L['NST']} = nst + 1.0")
-    w("        if rej:")
-    w(f"            {L['NREJ']} = nrej + 1.0")
-    w("        if go:")
-    w(f"            {lay.at(lay.H)} = h_p")
-    w(f"            {L['NFEV']} = nfev + 6.0")
-    w(f"            {L['REJLAST']} = 0.0 if acc else 1.0")
+    for k, (dst, _, mask) in enumerate(moves):
+        w(f"        {lay.at(dst)} = masked({mask}, b{k}, a{k})")
+    w(f"        {L['NST']} = nst + masked(acc, 1.0, 0.0)")
+    w(f"        {L['NREJ']} = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)")
+    w(f"        {L['NFEV']} = nfev + masked(go, 6.0, 0.0)")
+    w(f"        {L['REJLAST']} = masked(go, masked(acc, 0.0, 1.0), rejlast)")
     w("")
 
 
-def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
+def _variant(
+    system: System, w: _Writer, nc: int, base: bool = False, scalar: bool = False
+) -> None:
     """Every function of the kernel for tables of ``nc`` entries (suffix ``_c{nc}``;
     with ``base``, ``_c{nc}b``: the frame moves, ``[base]``, so the table entries see
     the state relative to it and the stretch the loads act over ends at the later of
@@ -854,7 +867,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("    OUT[i, O_LAST_REENTRY] = np.nan if outside else tsettle")
     w("    OUT[i, O_T_CERTIFIED] = S[w, S_TCERT] if status == Status.SETTLED.value else np.nan")
     w("")
-    _write_accept(system, lay, w, sfx)
+    _write_accept(system, lay, w, sfx, scalar)
     # Worker: trial step of every lane, then each lane's acceptance.
     w("")
     w('@njit(cache=True, nogil=True, error_model="numpy")')
@@ -888,17 +901,7 @@ def _variant(system: System, w: _Writer, nc: int, base: bool = False) -> None:
     w("        if n_live == 0:")
     w("            break")
     w(f"        _trial_step{sfx}(V, NW)")
-    w(f"        _accept{sfx}(V, NW, STOP)")
-    if system.passive:
-        # The early stop's energy test, in scalar code on the lanes that need it.
-        w("        for w in range(NW):")
-        w(f"            if {lay.at(lay.RARE)} == STEP_ENERGY:")
-        w(f"                e_new = _lane_energy{sfx}(V, w, {yn_w})")
-        w("                if e_new < S[w, S_UBAND]:")
-        w(f"                    {lay.at(lay.RARE)} = STEP_SCALAR")
-        w("                else:")
-        w(f"                    {lay.at(lay.RARE)} = STEP_COMMON")
-    w(f"        _commit{sfx}(V, NW)")
+    w(f"        _accept{sfx}(V, S, NW, STOP)")
     # The steps with a rare event, one lane at a time in scalar code: what every
     # step did before the acceptance was vectorised (a dead lane is STEP_COMMON).
     w("        for w in range(NW):")
@@ -1073,8 +1076,10 @@ def table_variants(system: System) -> tuple[int, ...]:
     return tuple(system.table_sizes) if system.entry_force is not None else (0,)
 
 
-def generate(system: System) -> str:
-    """The source of the kernel module of ``system``."""
+def generate(system: System, scalar: bool = False) -> str:
+    """The source of the kernel module of ``system`` (with ``scalar``, one whose steps
+    all take the scalar path: for tests, which compare it with the vectorised
+    acceptance bit for bit)."""
     ns = system.n_states
     wj = system.watched
     variants = table_variants(system)
@@ -1108,7 +1113,8 @@ def generate(system: System) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
-    w("    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,")
+    w("    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,")
+    w("    step_factors,")
     w(")")
     w("from cdpr_tmd.numerics.settling import (")
     w("    interior_extremum, max_abs_bound, reentry, step_max_abs,")
@@ -1183,10 +1189,10 @@ def generate(system: System) -> str:
     w("    return step_max_abs(y_old, y_new, q, h)")
     w("")
     for nc in variants:
-        _variant(system, w, nc)
+        _variant(system, w, nc, scalar=scalar)
     if system.base_states and system.entry_force is not None:
         for nc in variants:
-            _variant(system, w, nc, base=True)
+            _variant(system, w, nc, base=True, scalar=scalar)
     return w.text()
 
 

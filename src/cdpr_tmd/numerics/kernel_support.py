@@ -193,6 +193,25 @@ def _bits_f64(typingctx, b):
     return types.float64(types.int64), codegen
 
 
+@njit(cache=True, inline="always")
+def lane_mask(flag):
+    """A lane row's mask for :func:`masked`: the float64 whose bits are all ones if
+    ``flag``, else 0.0."""
+    return _bits_f64(-np.int64(flag))
+
+
+@njit(cache=True, inline="always")
+def masked(mask, new, old):
+    """``new`` where ``mask`` (a :func:`lane_mask` read back from a lane row) is set,
+    else ``old``, bit for bit, by integer ``and`` / ``or``: in a loop over the lanes
+    this stays vector code.  (A ``select`` of two values loaded from the lane rows is
+    folded by LLVM into a load from a selected address, which on AVX2 leaves the loop
+    scalar; a mask loaded from memory is not known to be one, so no ``select`` is
+    formed.)"""
+    m = _f64_bits(mask)
+    return _bits_f64((_f64_bits(new) & m) | (_f64_bits(old) & ~m))
+
+
 # x^(-1/10) for x = m 2^e: m^(-1/10) by a polynomial in (m - 1.5) on [1, 2) (least
 # squares, max relative error ~1e-9), 2^(-e/10) = 2^q 2^(-r/10) from a table.
 _M = np.linspace(1.0, 2.0, 4001)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "2348548e5083405de658ae334a10b15e85a5f3c26bf46da4cc0667079b7e5243"
+SOURCE_SHA256 = "3fdce134fb2e0443eb62df2fe64bf46a3c1c8ae76c96d763b8a864624ae13751"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 84
+V_ROWS_c1 = 86
 
 
 @njit(cache=True, error_model="numpy")
@@ -522,10 +523,10 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c1(V, nw, STOP):
+def _accept_c1(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[896 + w]
         t = V[0 + w]
@@ -567,53 +568,66 @@ def _accept_c1(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1264 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1264 + w] = kind
         V[1280 + w] = t_new
         V[1296 + w] = h_p
         V[1312 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c1(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1344 + w] = lane_mask(go)
+        V[1360 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1024 + w] != 0.0) & (V[1264 + w] == STEP_COMMON)
-        en = V[896 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1264 + w] == STEP_ENERGY:
+            if _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w])) < S[w, S_UBAND]:
+                V[1264 + w] = STEP_SCALAR
+            else:
+                V[1264 + w] = STEP_COMMON
+                V[1344 + w] = lane_mask(True)
+                V[1360 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1344 + w]
+        acc = V[1360 + w]
+        a0 = V[0 + w]
         b0 = V[1280 + w]
-        b1 = V[1312 + w]
-        b2 = V[448 + w]
-        b3 = V[464 + w]
-        b4 = V[480 + w]
-        b5 = V[496 + w]
-        b6 = V[832 + w]
-        b7 = V[848 + w]
-        b8 = V[864 + w]
-        b9 = V[880 + w]
-        h_p = V[1296 + w]
+        a1 = V[16 + w]
+        b1 = V[1296 + w]
+        a2 = V[1184 + w]
+        b2 = V[1312 + w]
+        a3 = V[64 + w]
+        b3 = V[448 + w]
+        a4 = V[80 + w]
+        b4 = V[464 + w]
+        a5 = V[96 + w]
+        b5 = V[480 + w]
+        a6 = V[112 + w]
+        b6 = V[496 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[848 + w]
+        a9 = V[160 + w]
+        b9 = V[864 + w]
+        a10 = V[176 + w]
+        b10 = V[880 + w]
         nst = V[1216 + w]
         nrej = V[1232 + w]
         nfev = V[1248 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1184 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1216 + w] = nst + 1.0
-        if rej:
-            V[1232 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1248 + w] = nfev + 6.0
-            V[1200 + w] = 0.0 if acc else 1.0
+        rejlast = V[1200 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1184 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1216 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1232 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1248 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1200 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -679,15 +693,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
-        _accept_c1(V, NW, STOP)
-        for w in range(NW):
-            if V[1264 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1264 + w] = STEP_SCALAR
-                else:
-                    V[1264 + w] = STEP_COMMON
-        _commit_c1(V, NW)
+        _accept_c1(V, S, NW, STOP)
         for w in range(NW):
             if V[1264 + w] != STEP_SCALAR:
                 continue
@@ -851,7 +857,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 96
+V_ROWS_c1b = 98
 
 
 @njit(cache=True, error_model="numpy")
@@ -1340,10 +1346,10 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c1b(V, nw, STOP):
+def _accept_c1b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[896 + w]
         t = V[0 + w]
@@ -1385,53 +1391,66 @@ def _accept_c1b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1456 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1456 + w] = kind
         V[1472 + w] = t_new
         V[1488 + w] = h_p
         V[1504 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c1b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1536 + w] = lane_mask(go)
+        V[1552 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1216 + w] != 0.0) & (V[1456 + w] == STEP_COMMON)
-        en = V[896 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1456 + w] == STEP_ENERGY:
+            if _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w])) < S[w, S_UBAND]:
+                V[1456 + w] = STEP_SCALAR
+            else:
+                V[1456 + w] = STEP_COMMON
+                V[1536 + w] = lane_mask(True)
+                V[1552 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1536 + w]
+        acc = V[1552 + w]
+        a0 = V[0 + w]
         b0 = V[1472 + w]
-        b1 = V[1504 + w]
-        b2 = V[448 + w]
-        b3 = V[464 + w]
-        b4 = V[480 + w]
-        b5 = V[496 + w]
-        b6 = V[832 + w]
-        b7 = V[848 + w]
-        b8 = V[864 + w]
-        b9 = V[880 + w]
-        h_p = V[1488 + w]
+        a1 = V[16 + w]
+        b1 = V[1488 + w]
+        a2 = V[1376 + w]
+        b2 = V[1504 + w]
+        a3 = V[64 + w]
+        b3 = V[448 + w]
+        a4 = V[80 + w]
+        b4 = V[464 + w]
+        a5 = V[96 + w]
+        b5 = V[480 + w]
+        a6 = V[112 + w]
+        b6 = V[496 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[848 + w]
+        a9 = V[160 + w]
+        b9 = V[864 + w]
+        a10 = V[176 + w]
+        b10 = V[880 + w]
         nst = V[1408 + w]
         nrej = V[1424 + w]
         nfev = V[1440 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1376 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1408 + w] = nst + 1.0
-        if rej:
-            V[1424 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1440 + w] = nfev + 6.0
-            V[1392 + w] = 0.0 if acc else 1.0
+        rejlast = V[1392 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1376 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1408 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1424 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1440 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1392 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1497,15 +1516,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
-        _accept_c1b(V, NW, STOP)
-        for w in range(NW):
-            if V[1456 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1456 + w] = STEP_SCALAR
-                else:
-                    V[1456 + w] = STEP_COMMON
-        _commit_c1b(V, NW)
+        _accept_c1b(V, S, NW, STOP)
         for w in range(NW):
             if V[1456 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "ec0c46aa27bd91779d76d6f237a96820cd7b28334f6784fdf1e4b3a509a167c6"
+SOURCE_SHA256 = "755ed2149369078ce685b066dadf8b0441b00fba7397aee9abf9d73e0832aebe"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 87
+V_ROWS_c1 = 89
 
 
 @njit(cache=True, error_model="numpy")
@@ -525,10 +526,10 @@ def _finish_c1(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c1(V, nw, STOP):
+def _accept_c1(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[944 + w]
         t = V[0 + w]
@@ -570,53 +571,66 @@ def _accept_c1(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1312 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1312 + w] = kind
         V[1328 + w] = t_new
         V[1344 + w] = h_p
         V[1360 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c1(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1392 + w] = lane_mask(go)
+        V[1408 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1072 + w] != 0.0) & (V[1312 + w] == STEP_COMMON)
-        en = V[944 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1312 + w] == STEP_ENERGY:
+            if _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w])) < S[w, S_UBAND]:
+                V[1312 + w] = STEP_SCALAR
+            else:
+                V[1312 + w] = STEP_COMMON
+                V[1392 + w] = lane_mask(True)
+                V[1408 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1392 + w]
+        acc = V[1408 + w]
+        a0 = V[0 + w]
         b0 = V[1328 + w]
-        b1 = V[1360 + w]
-        b2 = V[496 + w]
-        b3 = V[512 + w]
-        b4 = V[528 + w]
-        b5 = V[544 + w]
-        b6 = V[880 + w]
-        b7 = V[896 + w]
-        b8 = V[912 + w]
-        b9 = V[928 + w]
-        h_p = V[1344 + w]
+        a1 = V[16 + w]
+        b1 = V[1344 + w]
+        a2 = V[1232 + w]
+        b2 = V[1360 + w]
+        a3 = V[64 + w]
+        b3 = V[496 + w]
+        a4 = V[80 + w]
+        b4 = V[512 + w]
+        a5 = V[96 + w]
+        b5 = V[528 + w]
+        a6 = V[112 + w]
+        b6 = V[544 + w]
+        a7 = V[128 + w]
+        b7 = V[880 + w]
+        a8 = V[144 + w]
+        b8 = V[896 + w]
+        a9 = V[160 + w]
+        b9 = V[912 + w]
+        a10 = V[176 + w]
+        b10 = V[928 + w]
         nst = V[1264 + w]
         nrej = V[1280 + w]
         nfev = V[1296 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1232 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1264 + w] = nst + 1.0
-        if rej:
-            V[1280 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1296 + w] = nfev + 6.0
-            V[1248 + w] = 0.0 if acc else 1.0
+        rejlast = V[1248 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1232 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1264 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1280 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1296 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1248 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -682,15 +696,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
-        _accept_c1(V, NW, STOP)
-        for w in range(NW):
-            if V[1312 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1312 + w] = STEP_SCALAR
-                else:
-                    V[1312 + w] = STEP_COMMON
-        _commit_c1(V, NW)
+        _accept_c1(V, S, NW, STOP)
         for w in range(NW):
             if V[1312 + w] != STEP_SCALAR:
                 continue
@@ -857,7 +863,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 99
+V_ROWS_c4 = 101
 
 
 @njit(cache=True, error_model="numpy")
@@ -1279,10 +1285,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1136 + w]
         t = V[0 + w]
@@ -1324,53 +1330,66 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1504 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1504 + w] = kind
         V[1520 + w] = t_new
         V[1536 + w] = h_p
         V[1552 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1584 + w] = lane_mask(go)
+        V[1600 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1264 + w] != 0.0) & (V[1504 + w] == STEP_COMMON)
-        en = V[1136 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1504 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w])) < S[w, S_UBAND]:
+                V[1504 + w] = STEP_SCALAR
+            else:
+                V[1504 + w] = STEP_COMMON
+                V[1584 + w] = lane_mask(True)
+                V[1600 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1584 + w]
+        acc = V[1600 + w]
+        a0 = V[0 + w]
         b0 = V[1520 + w]
-        b1 = V[1552 + w]
-        b2 = V[688 + w]
-        b3 = V[704 + w]
-        b4 = V[720 + w]
-        b5 = V[736 + w]
-        b6 = V[1072 + w]
-        b7 = V[1088 + w]
-        b8 = V[1104 + w]
-        b9 = V[1120 + w]
-        h_p = V[1536 + w]
+        a1 = V[16 + w]
+        b1 = V[1536 + w]
+        a2 = V[1424 + w]
+        b2 = V[1552 + w]
+        a3 = V[64 + w]
+        b3 = V[688 + w]
+        a4 = V[80 + w]
+        b4 = V[704 + w]
+        a5 = V[96 + w]
+        b5 = V[720 + w]
+        a6 = V[112 + w]
+        b6 = V[736 + w]
+        a7 = V[128 + w]
+        b7 = V[1072 + w]
+        a8 = V[144 + w]
+        b8 = V[1088 + w]
+        a9 = V[160 + w]
+        b9 = V[1104 + w]
+        a10 = V[176 + w]
+        b10 = V[1120 + w]
         nst = V[1456 + w]
         nrej = V[1472 + w]
         nfev = V[1488 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1424 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1456 + w] = nst + 1.0
-        if rej:
-            V[1472 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1488 + w] = nfev + 6.0
-            V[1440 + w] = 0.0 if acc else 1.0
+        rejlast = V[1440 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1424 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1456 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1472 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1488 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1440 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1436,15 +1455,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[1504 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1504 + w] = STEP_SCALAR
-                else:
-                    V[1504 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[1504 + w] != STEP_SCALAR:
                 continue
@@ -1611,7 +1622,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 115
+V_ROWS_c8 = 117
 
 
 @njit(cache=True, error_model="numpy")
@@ -2065,10 +2076,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1392 + w]
         t = V[0 + w]
@@ -2110,53 +2121,66 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1760 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1760 + w] = kind
         V[1776 + w] = t_new
         V[1792 + w] = h_p
         V[1808 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1840 + w] = lane_mask(go)
+        V[1856 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1520 + w] != 0.0) & (V[1760 + w] == STEP_COMMON)
-        en = V[1392 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1760 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w])) < S[w, S_UBAND]:
+                V[1760 + w] = STEP_SCALAR
+            else:
+                V[1760 + w] = STEP_COMMON
+                V[1840 + w] = lane_mask(True)
+                V[1856 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1840 + w]
+        acc = V[1856 + w]
+        a0 = V[0 + w]
         b0 = V[1776 + w]
-        b1 = V[1808 + w]
-        b2 = V[944 + w]
-        b3 = V[960 + w]
-        b4 = V[976 + w]
-        b5 = V[992 + w]
-        b6 = V[1328 + w]
-        b7 = V[1344 + w]
-        b8 = V[1360 + w]
-        b9 = V[1376 + w]
-        h_p = V[1792 + w]
+        a1 = V[16 + w]
+        b1 = V[1792 + w]
+        a2 = V[1680 + w]
+        b2 = V[1808 + w]
+        a3 = V[64 + w]
+        b3 = V[944 + w]
+        a4 = V[80 + w]
+        b4 = V[960 + w]
+        a5 = V[96 + w]
+        b5 = V[976 + w]
+        a6 = V[112 + w]
+        b6 = V[992 + w]
+        a7 = V[128 + w]
+        b7 = V[1328 + w]
+        a8 = V[144 + w]
+        b8 = V[1344 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
         nst = V[1712 + w]
         nrej = V[1728 + w]
         nfev = V[1744 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1680 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1712 + w] = nst + 1.0
-        if rej:
-            V[1728 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1744 + w] = nfev + 6.0
-            V[1696 + w] = 0.0 if acc else 1.0
+        rejlast = V[1696 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1680 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1712 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1728 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1744 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1696 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2222,15 +2246,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[1760 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1760 + w] = STEP_SCALAR
-                else:
-                    V[1760 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[1760 + w] != STEP_SCALAR:
                 continue
@@ -2397,7 +2413,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 147
+V_ROWS_c16 = 149
 
 
 @njit(cache=True, error_model="numpy")
@@ -2915,10 +2931,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1904 + w]
         t = V[0 + w]
@@ -2960,53 +2976,66 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2272 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2272 + w] = kind
         V[2288 + w] = t_new
         V[2304 + w] = h_p
         V[2320 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2352 + w] = lane_mask(go)
+        V[2368 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2032 + w] != 0.0) & (V[2272 + w] == STEP_COMMON)
-        en = V[1904 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2272 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < S[w, S_UBAND]:
+                V[2272 + w] = STEP_SCALAR
+            else:
+                V[2272 + w] = STEP_COMMON
+                V[2352 + w] = lane_mask(True)
+                V[2368 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2352 + w]
+        acc = V[2368 + w]
+        a0 = V[0 + w]
         b0 = V[2288 + w]
-        b1 = V[2320 + w]
-        b2 = V[1456 + w]
-        b3 = V[1472 + w]
-        b4 = V[1488 + w]
-        b5 = V[1504 + w]
-        b6 = V[1840 + w]
-        b7 = V[1856 + w]
-        b8 = V[1872 + w]
-        b9 = V[1888 + w]
-        h_p = V[2304 + w]
+        a1 = V[16 + w]
+        b1 = V[2304 + w]
+        a2 = V[2192 + w]
+        b2 = V[2320 + w]
+        a3 = V[64 + w]
+        b3 = V[1456 + w]
+        a4 = V[80 + w]
+        b4 = V[1472 + w]
+        a5 = V[96 + w]
+        b5 = V[1488 + w]
+        a6 = V[112 + w]
+        b6 = V[1504 + w]
+        a7 = V[128 + w]
+        b7 = V[1840 + w]
+        a8 = V[144 + w]
+        b8 = V[1856 + w]
+        a9 = V[160 + w]
+        b9 = V[1872 + w]
+        a10 = V[176 + w]
+        b10 = V[1888 + w]
         nst = V[2224 + w]
         nrej = V[2240 + w]
         nfev = V[2256 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2192 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[2224 + w] = nst + 1.0
-        if rej:
-            V[2240 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2256 + w] = nfev + 6.0
-            V[2208 + w] = 0.0 if acc else 1.0
+        rejlast = V[2208 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2192 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[2224 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2240 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2256 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2208 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3072,15 +3101,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[2272 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2272 + w] = STEP_SCALAR
-                else:
-                    V[2272 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[2272 + w] != STEP_SCALAR:
                 continue
@@ -3247,7 +3268,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 99
+V_ROWS_c1b = 101
 
 
 @njit(cache=True, error_model="numpy")
@@ -3739,10 +3760,10 @@ def _finish_c1b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c1b(V, nw, STOP):
+def _accept_c1b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[944 + w]
         t = V[0 + w]
@@ -3784,53 +3805,66 @@ def _accept_c1b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1504 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1504 + w] = kind
         V[1520 + w] = t_new
         V[1536 + w] = h_p
         V[1552 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c1b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1584 + w] = lane_mask(go)
+        V[1600 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1264 + w] != 0.0) & (V[1504 + w] == STEP_COMMON)
-        en = V[944 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1504 + w] == STEP_ENERGY:
+            if _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w])) < S[w, S_UBAND]:
+                V[1504 + w] = STEP_SCALAR
+            else:
+                V[1504 + w] = STEP_COMMON
+                V[1584 + w] = lane_mask(True)
+                V[1600 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1584 + w]
+        acc = V[1600 + w]
+        a0 = V[0 + w]
         b0 = V[1520 + w]
-        b1 = V[1552 + w]
-        b2 = V[496 + w]
-        b3 = V[512 + w]
-        b4 = V[528 + w]
-        b5 = V[544 + w]
-        b6 = V[880 + w]
-        b7 = V[896 + w]
-        b8 = V[912 + w]
-        b9 = V[928 + w]
-        h_p = V[1536 + w]
+        a1 = V[16 + w]
+        b1 = V[1536 + w]
+        a2 = V[1424 + w]
+        b2 = V[1552 + w]
+        a3 = V[64 + w]
+        b3 = V[496 + w]
+        a4 = V[80 + w]
+        b4 = V[512 + w]
+        a5 = V[96 + w]
+        b5 = V[528 + w]
+        a6 = V[112 + w]
+        b6 = V[544 + w]
+        a7 = V[128 + w]
+        b7 = V[880 + w]
+        a8 = V[144 + w]
+        b8 = V[896 + w]
+        a9 = V[160 + w]
+        b9 = V[912 + w]
+        a10 = V[176 + w]
+        b10 = V[928 + w]
         nst = V[1456 + w]
         nrej = V[1472 + w]
         nfev = V[1488 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1424 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1456 + w] = nst + 1.0
-        if rej:
-            V[1472 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1488 + w] = nfev + 6.0
-            V[1440 + w] = 0.0 if acc else 1.0
+        rejlast = V[1440 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1424 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1456 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1472 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1488 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1440 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3896,15 +3930,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
-        _accept_c1b(V, NW, STOP)
-        for w in range(NW):
-            if V[1504 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1504 + w] = STEP_SCALAR
-                else:
-                    V[1504 + w] = STEP_COMMON
-        _commit_c1b(V, NW)
+        _accept_c1b(V, S, NW, STOP)
         for w in range(NW):
             if V[1504 + w] != STEP_SCALAR:
                 continue
@@ -4021,7 +4047,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 111
+V_ROWS_c4b = 113
 
 
 @njit(cache=True, error_model="numpy")
@@ -4537,10 +4563,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1136 + w]
         t = V[0 + w]
@@ -4582,53 +4608,66 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1696 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1696 + w] = kind
         V[1712 + w] = t_new
         V[1728 + w] = h_p
         V[1744 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1776 + w] = lane_mask(go)
+        V[1792 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1456 + w] != 0.0) & (V[1696 + w] == STEP_COMMON)
-        en = V[1136 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1696 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w])) < S[w, S_UBAND]:
+                V[1696 + w] = STEP_SCALAR
+            else:
+                V[1696 + w] = STEP_COMMON
+                V[1776 + w] = lane_mask(True)
+                V[1792 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1776 + w]
+        acc = V[1792 + w]
+        a0 = V[0 + w]
         b0 = V[1712 + w]
-        b1 = V[1744 + w]
-        b2 = V[688 + w]
-        b3 = V[704 + w]
-        b4 = V[720 + w]
-        b5 = V[736 + w]
-        b6 = V[1072 + w]
-        b7 = V[1088 + w]
-        b8 = V[1104 + w]
-        b9 = V[1120 + w]
-        h_p = V[1728 + w]
+        a1 = V[16 + w]
+        b1 = V[1728 + w]
+        a2 = V[1616 + w]
+        b2 = V[1744 + w]
+        a3 = V[64 + w]
+        b3 = V[688 + w]
+        a4 = V[80 + w]
+        b4 = V[704 + w]
+        a5 = V[96 + w]
+        b5 = V[720 + w]
+        a6 = V[112 + w]
+        b6 = V[736 + w]
+        a7 = V[128 + w]
+        b7 = V[1072 + w]
+        a8 = V[144 + w]
+        b8 = V[1088 + w]
+        a9 = V[160 + w]
+        b9 = V[1104 + w]
+        a10 = V[176 + w]
+        b10 = V[1120 + w]
         nst = V[1648 + w]
         nrej = V[1664 + w]
         nfev = V[1680 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1616 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1648 + w] = nst + 1.0
-        if rej:
-            V[1664 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1680 + w] = nfev + 6.0
-            V[1632 + w] = 0.0 if acc else 1.0
+        rejlast = V[1632 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1616 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1648 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1664 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1680 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1632 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4694,15 +4733,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[1696 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1696 + w] = STEP_SCALAR
-                else:
-                    V[1696 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[1696 + w] != STEP_SCALAR:
                 continue
@@ -4819,7 +4850,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 127
+V_ROWS_c8b = 129
 
 
 @njit(cache=True, error_model="numpy")
@@ -5367,10 +5398,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1392 + w]
         t = V[0 + w]
@@ -5412,53 +5443,66 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1952 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1952 + w] = kind
         V[1968 + w] = t_new
         V[1984 + w] = h_p
         V[2000 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2032 + w] = lane_mask(go)
+        V[2048 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1712 + w] != 0.0) & (V[1952 + w] == STEP_COMMON)
-        en = V[1392 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1952 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w])) < S[w, S_UBAND]:
+                V[1952 + w] = STEP_SCALAR
+            else:
+                V[1952 + w] = STEP_COMMON
+                V[2032 + w] = lane_mask(True)
+                V[2048 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2032 + w]
+        acc = V[2048 + w]
+        a0 = V[0 + w]
         b0 = V[1968 + w]
-        b1 = V[2000 + w]
-        b2 = V[944 + w]
-        b3 = V[960 + w]
-        b4 = V[976 + w]
-        b5 = V[992 + w]
-        b6 = V[1328 + w]
-        b7 = V[1344 + w]
-        b8 = V[1360 + w]
-        b9 = V[1376 + w]
-        h_p = V[1984 + w]
+        a1 = V[16 + w]
+        b1 = V[1984 + w]
+        a2 = V[1872 + w]
+        b2 = V[2000 + w]
+        a3 = V[64 + w]
+        b3 = V[944 + w]
+        a4 = V[80 + w]
+        b4 = V[960 + w]
+        a5 = V[96 + w]
+        b5 = V[976 + w]
+        a6 = V[112 + w]
+        b6 = V[992 + w]
+        a7 = V[128 + w]
+        b7 = V[1328 + w]
+        a8 = V[144 + w]
+        b8 = V[1344 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
         nst = V[1904 + w]
         nrej = V[1920 + w]
         nfev = V[1936 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1872 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[1904 + w] = nst + 1.0
-        if rej:
-            V[1920 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1936 + w] = nfev + 6.0
-            V[1888 + w] = 0.0 if acc else 1.0
+        rejlast = V[1888 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1872 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1904 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1920 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1936 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1888 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5524,15 +5568,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[1952 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1952 + w] = STEP_SCALAR
-                else:
-                    V[1952 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[1952 + w] != STEP_SCALAR:
                 continue
@@ -5649,7 +5685,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 159
+V_ROWS_c16b = 161
 
 
 @njit(cache=True, error_model="numpy")
@@ -6261,10 +6297,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1904 + w]
         t = V[0 + w]
@@ -6306,53 +6342,66 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2464 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2464 + w] = kind
         V[2480 + w] = t_new
         V[2496 + w] = h_p
         V[2512 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2544 + w] = lane_mask(go)
+        V[2560 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2224 + w] != 0.0) & (V[2464 + w] == STEP_COMMON)
-        en = V[1904 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2464 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < S[w, S_UBAND]:
+                V[2464 + w] = STEP_SCALAR
+            else:
+                V[2464 + w] = STEP_COMMON
+                V[2544 + w] = lane_mask(True)
+                V[2560 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2544 + w]
+        acc = V[2560 + w]
+        a0 = V[0 + w]
         b0 = V[2480 + w]
-        b1 = V[2512 + w]
-        b2 = V[1456 + w]
-        b3 = V[1472 + w]
-        b4 = V[1488 + w]
-        b5 = V[1504 + w]
-        b6 = V[1840 + w]
-        b7 = V[1856 + w]
-        b8 = V[1872 + w]
-        b9 = V[1888 + w]
-        h_p = V[2496 + w]
+        a1 = V[16 + w]
+        b1 = V[2496 + w]
+        a2 = V[2384 + w]
+        b2 = V[2512 + w]
+        a3 = V[64 + w]
+        b3 = V[1456 + w]
+        a4 = V[80 + w]
+        b4 = V[1472 + w]
+        a5 = V[96 + w]
+        b5 = V[1488 + w]
+        a6 = V[112 + w]
+        b6 = V[1504 + w]
+        a7 = V[128 + w]
+        b7 = V[1840 + w]
+        a8 = V[144 + w]
+        b8 = V[1856 + w]
+        a9 = V[160 + w]
+        b9 = V[1872 + w]
+        a10 = V[176 + w]
+        b10 = V[1888 + w]
         nst = V[2416 + w]
         nrej = V[2432 + w]
         nfev = V[2448 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2384 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[2416 + w] = nst + 1.0
-        if rej:
-            V[2432 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2448 + w] = nfev + 6.0
-            V[2400 + w] = 0.0 if acc else 1.0
+        rejlast = V[2400 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2384 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[2416 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2432 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2448 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2400 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -6418,15 +6467,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[2464 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2464 + w] = STEP_SCALAR
-                else:
-                    V[2464 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[2464 + w] != STEP_SCALAR:
                 continue

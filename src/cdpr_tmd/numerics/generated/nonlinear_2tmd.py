@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "08d53831394f132806e69bd2293099c77be9db505b790bbf7e7c38895fd47ae8"
+SOURCE_SHA256 = "823e8f6f87d18be0d8afd1222792493f5897a75ee0a9b8e5db9166873f9d993d"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 119
+V_ROWS_c4 = 121
 
 
 @njit(cache=True, error_model="numpy")
@@ -595,10 +596,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1456 + w]
         t = V[0 + w]
@@ -640,61 +641,78 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1824 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1824 + w] = kind
         V[1840 + w] = t_new
         V[1856 + w] = h_p
         V[1872 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1904 + w] = lane_mask(go)
+        V[1920 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1584 + w] != 0.0) & (V[1824 + w] == STEP_COMMON)
-        en = V[1456 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1824 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w])) < S[w, S_UBAND]:
+                V[1824 + w] = STEP_SCALAR
+            else:
+                V[1824 + w] = STEP_COMMON
+                V[1904 + w] = lane_mask(True)
+                V[1920 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1904 + w]
+        acc = V[1920 + w]
+        a0 = V[0 + w]
         b0 = V[1840 + w]
-        b1 = V[1872 + w]
-        b2 = V[784 + w]
-        b3 = V[800 + w]
-        b4 = V[816 + w]
-        b5 = V[832 + w]
-        b6 = V[848 + w]
-        b7 = V[864 + w]
-        b8 = V[1360 + w]
-        b9 = V[1376 + w]
-        b10 = V[1392 + w]
-        b11 = V[1408 + w]
-        b12 = V[1424 + w]
-        b13 = V[1440 + w]
-        h_p = V[1856 + w]
+        a1 = V[16 + w]
+        b1 = V[1856 + w]
+        a2 = V[1744 + w]
+        b2 = V[1872 + w]
+        a3 = V[64 + w]
+        b3 = V[784 + w]
+        a4 = V[80 + w]
+        b4 = V[800 + w]
+        a5 = V[96 + w]
+        b5 = V[816 + w]
+        a6 = V[112 + w]
+        b6 = V[832 + w]
+        a7 = V[128 + w]
+        b7 = V[848 + w]
+        a8 = V[144 + w]
+        b8 = V[864 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        a11 = V[192 + w]
+        b11 = V[1392 + w]
+        a12 = V[208 + w]
+        b12 = V[1408 + w]
+        a13 = V[224 + w]
+        b13 = V[1424 + w]
+        a14 = V[240 + w]
+        b14 = V[1440 + w]
         nst = V[1776 + w]
         nrej = V[1792 + w]
         nfev = V[1808 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1744 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[1776 + w] = nst + 1.0
-        if rej:
-            V[1792 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1808 + w] = nfev + 6.0
-            V[1760 + w] = 0.0 if acc else 1.0
+        rejlast = V[1760 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1744 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[1776 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1792 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1808 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1760 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -760,15 +778,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[1824 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1824 + w] = STEP_SCALAR
-                else:
-                    V[1824 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[1824 + w] != STEP_SCALAR:
                 continue
@@ -949,7 +959,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 135
+V_ROWS_c8 = 137
 
 
 @njit(cache=True, error_model="numpy")
@@ -1449,10 +1459,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1712 + w]
         t = V[0 + w]
@@ -1494,61 +1504,78 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2080 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2080 + w] = kind
         V[2096 + w] = t_new
         V[2112 + w] = h_p
         V[2128 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2160 + w] = lane_mask(go)
+        V[2176 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1840 + w] != 0.0) & (V[2080 + w] == STEP_COMMON)
-        en = V[1712 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2080 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2080 + w] = STEP_SCALAR
+            else:
+                V[2080 + w] = STEP_COMMON
+                V[2160 + w] = lane_mask(True)
+                V[2176 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2160 + w]
+        acc = V[2176 + w]
+        a0 = V[0 + w]
         b0 = V[2096 + w]
-        b1 = V[2128 + w]
-        b2 = V[1040 + w]
-        b3 = V[1056 + w]
-        b4 = V[1072 + w]
-        b5 = V[1088 + w]
-        b6 = V[1104 + w]
-        b7 = V[1120 + w]
-        b8 = V[1616 + w]
-        b9 = V[1632 + w]
-        b10 = V[1648 + w]
-        b11 = V[1664 + w]
-        b12 = V[1680 + w]
-        b13 = V[1696 + w]
-        h_p = V[2112 + w]
+        a1 = V[16 + w]
+        b1 = V[2112 + w]
+        a2 = V[2000 + w]
+        b2 = V[2128 + w]
+        a3 = V[64 + w]
+        b3 = V[1040 + w]
+        a4 = V[80 + w]
+        b4 = V[1056 + w]
+        a5 = V[96 + w]
+        b5 = V[1072 + w]
+        a6 = V[112 + w]
+        b6 = V[1088 + w]
+        a7 = V[128 + w]
+        b7 = V[1104 + w]
+        a8 = V[144 + w]
+        b8 = V[1120 + w]
+        a9 = V[160 + w]
+        b9 = V[1616 + w]
+        a10 = V[176 + w]
+        b10 = V[1632 + w]
+        a11 = V[192 + w]
+        b11 = V[1648 + w]
+        a12 = V[208 + w]
+        b12 = V[1664 + w]
+        a13 = V[224 + w]
+        b13 = V[1680 + w]
+        a14 = V[240 + w]
+        b14 = V[1696 + w]
         nst = V[2032 + w]
         nrej = V[2048 + w]
         nfev = V[2064 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2000 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[2032 + w] = nst + 1.0
-        if rej:
-            V[2048 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2064 + w] = nfev + 6.0
-            V[2016 + w] = 0.0 if acc else 1.0
+        rejlast = V[2016 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2000 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2032 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2048 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2064 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2016 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1614,15 +1641,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[2080 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2080 + w] = STEP_SCALAR
-                else:
-                    V[2080 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[2080 + w] != STEP_SCALAR:
                 continue
@@ -1803,7 +1822,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 167
+V_ROWS_c16 = 169
 
 
 @njit(cache=True, error_model="numpy")
@@ -2367,10 +2386,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2224 + w]
         t = V[0 + w]
@@ -2412,61 +2431,78 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2592 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2592 + w] = kind
         V[2608 + w] = t_new
         V[2624 + w] = h_p
         V[2640 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2672 + w] = lane_mask(go)
+        V[2688 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2352 + w] != 0.0) & (V[2592 + w] == STEP_COMMON)
-        en = V[2224 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2592 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w])) < S[w, S_UBAND]:
+                V[2592 + w] = STEP_SCALAR
+            else:
+                V[2592 + w] = STEP_COMMON
+                V[2672 + w] = lane_mask(True)
+                V[2688 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2672 + w]
+        acc = V[2688 + w]
+        a0 = V[0 + w]
         b0 = V[2608 + w]
-        b1 = V[2640 + w]
-        b2 = V[1552 + w]
-        b3 = V[1568 + w]
-        b4 = V[1584 + w]
-        b5 = V[1600 + w]
-        b6 = V[1616 + w]
-        b7 = V[1632 + w]
-        b8 = V[2128 + w]
-        b9 = V[2144 + w]
-        b10 = V[2160 + w]
-        b11 = V[2176 + w]
-        b12 = V[2192 + w]
-        b13 = V[2208 + w]
-        h_p = V[2624 + w]
+        a1 = V[16 + w]
+        b1 = V[2624 + w]
+        a2 = V[2512 + w]
+        b2 = V[2640 + w]
+        a3 = V[64 + w]
+        b3 = V[1552 + w]
+        a4 = V[80 + w]
+        b4 = V[1568 + w]
+        a5 = V[96 + w]
+        b5 = V[1584 + w]
+        a6 = V[112 + w]
+        b6 = V[1600 + w]
+        a7 = V[128 + w]
+        b7 = V[1616 + w]
+        a8 = V[144 + w]
+        b8 = V[1632 + w]
+        a9 = V[160 + w]
+        b9 = V[2128 + w]
+        a10 = V[176 + w]
+        b10 = V[2144 + w]
+        a11 = V[192 + w]
+        b11 = V[2160 + w]
+        a12 = V[208 + w]
+        b12 = V[2176 + w]
+        a13 = V[224 + w]
+        b13 = V[2192 + w]
+        a14 = V[240 + w]
+        b14 = V[2208 + w]
         nst = V[2544 + w]
         nrej = V[2560 + w]
         nfev = V[2576 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2512 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[2544 + w] = nst + 1.0
-        if rej:
-            V[2560 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2576 + w] = nfev + 6.0
-            V[2528 + w] = 0.0 if acc else 1.0
+        rejlast = V[2528 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2512 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2544 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2560 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2576 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2528 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2532,15 +2568,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[2592 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2592 + w] = STEP_SCALAR
-                else:
-                    V[2592 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[2592 + w] != STEP_SCALAR:
                 continue
@@ -2721,7 +2749,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 131
+V_ROWS_c4b = 133
 
 
 @njit(cache=True, error_model="numpy")
@@ -3285,10 +3313,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1456 + w]
         t = V[0 + w]
@@ -3330,61 +3358,78 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2016 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2016 + w] = kind
         V[2032 + w] = t_new
         V[2048 + w] = h_p
         V[2064 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2096 + w] = lane_mask(go)
+        V[2112 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1776 + w] != 0.0) & (V[2016 + w] == STEP_COMMON)
-        en = V[1456 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2016 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w])) < S[w, S_UBAND]:
+                V[2016 + w] = STEP_SCALAR
+            else:
+                V[2016 + w] = STEP_COMMON
+                V[2096 + w] = lane_mask(True)
+                V[2112 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2096 + w]
+        acc = V[2112 + w]
+        a0 = V[0 + w]
         b0 = V[2032 + w]
-        b1 = V[2064 + w]
-        b2 = V[784 + w]
-        b3 = V[800 + w]
-        b4 = V[816 + w]
-        b5 = V[832 + w]
-        b6 = V[848 + w]
-        b7 = V[864 + w]
-        b8 = V[1360 + w]
-        b9 = V[1376 + w]
-        b10 = V[1392 + w]
-        b11 = V[1408 + w]
-        b12 = V[1424 + w]
-        b13 = V[1440 + w]
-        h_p = V[2048 + w]
+        a1 = V[16 + w]
+        b1 = V[2048 + w]
+        a2 = V[1936 + w]
+        b2 = V[2064 + w]
+        a3 = V[64 + w]
+        b3 = V[784 + w]
+        a4 = V[80 + w]
+        b4 = V[800 + w]
+        a5 = V[96 + w]
+        b5 = V[816 + w]
+        a6 = V[112 + w]
+        b6 = V[832 + w]
+        a7 = V[128 + w]
+        b7 = V[848 + w]
+        a8 = V[144 + w]
+        b8 = V[864 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        a11 = V[192 + w]
+        b11 = V[1392 + w]
+        a12 = V[208 + w]
+        b12 = V[1408 + w]
+        a13 = V[224 + w]
+        b13 = V[1424 + w]
+        a14 = V[240 + w]
+        b14 = V[1440 + w]
         nst = V[1968 + w]
         nrej = V[1984 + w]
         nfev = V[2000 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1936 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[1968 + w] = nst + 1.0
-        if rej:
-            V[1984 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2000 + w] = nfev + 6.0
-            V[1952 + w] = 0.0 if acc else 1.0
+        rejlast = V[1952 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1936 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[1968 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1984 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2000 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1952 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3450,15 +3495,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[2016 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2016 + w] = STEP_SCALAR
-                else:
-                    V[2016 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[2016 + w] != STEP_SCALAR:
                 continue
@@ -3579,7 +3616,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 147
+V_ROWS_c8b = 149
 
 
 @njit(cache=True, error_model="numpy")
@@ -4175,10 +4212,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1712 + w]
         t = V[0 + w]
@@ -4220,61 +4257,78 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2272 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2272 + w] = kind
         V[2288 + w] = t_new
         V[2304 + w] = h_p
         V[2320 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2352 + w] = lane_mask(go)
+        V[2368 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2032 + w] != 0.0) & (V[2272 + w] == STEP_COMMON)
-        en = V[1712 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2272 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2272 + w] = STEP_SCALAR
+            else:
+                V[2272 + w] = STEP_COMMON
+                V[2352 + w] = lane_mask(True)
+                V[2368 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2352 + w]
+        acc = V[2368 + w]
+        a0 = V[0 + w]
         b0 = V[2288 + w]
-        b1 = V[2320 + w]
-        b2 = V[1040 + w]
-        b3 = V[1056 + w]
-        b4 = V[1072 + w]
-        b5 = V[1088 + w]
-        b6 = V[1104 + w]
-        b7 = V[1120 + w]
-        b8 = V[1616 + w]
-        b9 = V[1632 + w]
-        b10 = V[1648 + w]
-        b11 = V[1664 + w]
-        b12 = V[1680 + w]
-        b13 = V[1696 + w]
-        h_p = V[2304 + w]
+        a1 = V[16 + w]
+        b1 = V[2304 + w]
+        a2 = V[2192 + w]
+        b2 = V[2320 + w]
+        a3 = V[64 + w]
+        b3 = V[1040 + w]
+        a4 = V[80 + w]
+        b4 = V[1056 + w]
+        a5 = V[96 + w]
+        b5 = V[1072 + w]
+        a6 = V[112 + w]
+        b6 = V[1088 + w]
+        a7 = V[128 + w]
+        b7 = V[1104 + w]
+        a8 = V[144 + w]
+        b8 = V[1120 + w]
+        a9 = V[160 + w]
+        b9 = V[1616 + w]
+        a10 = V[176 + w]
+        b10 = V[1632 + w]
+        a11 = V[192 + w]
+        b11 = V[1648 + w]
+        a12 = V[208 + w]
+        b12 = V[1664 + w]
+        a13 = V[224 + w]
+        b13 = V[1680 + w]
+        a14 = V[240 + w]
+        b14 = V[1696 + w]
         nst = V[2224 + w]
         nrej = V[2240 + w]
         nfev = V[2256 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2192 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[2224 + w] = nst + 1.0
-        if rej:
-            V[2240 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2256 + w] = nfev + 6.0
-            V[2208 + w] = 0.0 if acc else 1.0
+        rejlast = V[2208 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2192 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2224 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2240 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2256 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2208 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4340,15 +4394,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[2272 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2272 + w] = STEP_SCALAR
-                else:
-                    V[2272 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[2272 + w] != STEP_SCALAR:
                 continue
@@ -4469,7 +4515,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 179
+V_ROWS_c16b = 181
 
 
 @njit(cache=True, error_model="numpy")
@@ -5129,10 +5175,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2224 + w]
         t = V[0 + w]
@@ -5174,61 +5220,78 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2784 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2784 + w] = kind
         V[2800 + w] = t_new
         V[2816 + w] = h_p
         V[2832 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2864 + w] = lane_mask(go)
+        V[2880 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2544 + w] != 0.0) & (V[2784 + w] == STEP_COMMON)
-        en = V[2224 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2784 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w])) < S[w, S_UBAND]:
+                V[2784 + w] = STEP_SCALAR
+            else:
+                V[2784 + w] = STEP_COMMON
+                V[2864 + w] = lane_mask(True)
+                V[2880 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2864 + w]
+        acc = V[2880 + w]
+        a0 = V[0 + w]
         b0 = V[2800 + w]
-        b1 = V[2832 + w]
-        b2 = V[1552 + w]
-        b3 = V[1568 + w]
-        b4 = V[1584 + w]
-        b5 = V[1600 + w]
-        b6 = V[1616 + w]
-        b7 = V[1632 + w]
-        b8 = V[2128 + w]
-        b9 = V[2144 + w]
-        b10 = V[2160 + w]
-        b11 = V[2176 + w]
-        b12 = V[2192 + w]
-        b13 = V[2208 + w]
-        h_p = V[2816 + w]
+        a1 = V[16 + w]
+        b1 = V[2816 + w]
+        a2 = V[2704 + w]
+        b2 = V[2832 + w]
+        a3 = V[64 + w]
+        b3 = V[1552 + w]
+        a4 = V[80 + w]
+        b4 = V[1568 + w]
+        a5 = V[96 + w]
+        b5 = V[1584 + w]
+        a6 = V[112 + w]
+        b6 = V[1600 + w]
+        a7 = V[128 + w]
+        b7 = V[1616 + w]
+        a8 = V[144 + w]
+        b8 = V[1632 + w]
+        a9 = V[160 + w]
+        b9 = V[2128 + w]
+        a10 = V[176 + w]
+        b10 = V[2144 + w]
+        a11 = V[192 + w]
+        b11 = V[2160 + w]
+        a12 = V[208 + w]
+        b12 = V[2176 + w]
+        a13 = V[224 + w]
+        b13 = V[2192 + w]
+        a14 = V[240 + w]
+        b14 = V[2208 + w]
         nst = V[2736 + w]
         nrej = V[2752 + w]
         nfev = V[2768 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2704 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[2736 + w] = nst + 1.0
-        if rej:
-            V[2752 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2768 + w] = nfev + 6.0
-            V[2720 + w] = 0.0 if acc else 1.0
+        rejlast = V[2720 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2704 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2736 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2752 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2768 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2720 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5294,15 +5357,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[2784 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2784 + w] = STEP_SCALAR
-                else:
-                    V[2784 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[2784 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "e8b2f979814bf932a6da75c1004278afb2bd0d012ca98c78ae0f2a3f6c48dc27"
+SOURCE_SHA256 = "4f6f52a21ea494cc31afabdd6cbc437266949bfb28101f2a816c5e567d6f34c2"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 141
+V_ROWS_c4 = 143
 
 
 @njit(cache=True, error_model="numpy")
@@ -643,10 +644,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1808 + w]
         t = V[0 + w]
@@ -688,69 +689,90 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2176 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2176 + w] = kind
         V[2192 + w] = t_new
         V[2208 + w] = h_p
         V[2224 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2256 + w] = lane_mask(go)
+        V[2272 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1936 + w] != 0.0) & (V[2176 + w] == STEP_COMMON)
-        en = V[1808 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2176 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w])) < S[w, S_UBAND]:
+                V[2176 + w] = STEP_SCALAR
+            else:
+                V[2176 + w] = STEP_COMMON
+                V[2256 + w] = lane_mask(True)
+                V[2272 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2256 + w]
+        acc = V[2272 + w]
+        a0 = V[0 + w]
         b0 = V[2192 + w]
-        b1 = V[2224 + w]
-        b2 = V[912 + w]
-        b3 = V[928 + w]
-        b4 = V[944 + w]
-        b5 = V[960 + w]
-        b6 = V[976 + w]
-        b7 = V[992 + w]
-        b8 = V[1008 + w]
-        b9 = V[1024 + w]
-        b10 = V[1680 + w]
-        b11 = V[1696 + w]
-        b12 = V[1712 + w]
-        b13 = V[1728 + w]
-        b14 = V[1744 + w]
-        b15 = V[1760 + w]
-        b16 = V[1776 + w]
-        b17 = V[1792 + w]
-        h_p = V[2208 + w]
+        a1 = V[16 + w]
+        b1 = V[2208 + w]
+        a2 = V[2096 + w]
+        b2 = V[2224 + w]
+        a3 = V[64 + w]
+        b3 = V[912 + w]
+        a4 = V[80 + w]
+        b4 = V[928 + w]
+        a5 = V[96 + w]
+        b5 = V[944 + w]
+        a6 = V[112 + w]
+        b6 = V[960 + w]
+        a7 = V[128 + w]
+        b7 = V[976 + w]
+        a8 = V[144 + w]
+        b8 = V[992 + w]
+        a9 = V[160 + w]
+        b9 = V[1008 + w]
+        a10 = V[176 + w]
+        b10 = V[1024 + w]
+        a11 = V[192 + w]
+        b11 = V[1680 + w]
+        a12 = V[208 + w]
+        b12 = V[1696 + w]
+        a13 = V[224 + w]
+        b13 = V[1712 + w]
+        a14 = V[240 + w]
+        b14 = V[1728 + w]
+        a15 = V[256 + w]
+        b15 = V[1744 + w]
+        a16 = V[272 + w]
+        b16 = V[1760 + w]
+        a17 = V[288 + w]
+        b17 = V[1776 + w]
+        a18 = V[304 + w]
+        b18 = V[1792 + w]
         nst = V[2128 + w]
         nrej = V[2144 + w]
         nfev = V[2160 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2096 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2128 + w] = nst + 1.0
-        if rej:
-            V[2144 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2160 + w] = nfev + 6.0
-            V[2112 + w] = 0.0 if acc else 1.0
+        rejlast = V[2112 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2096 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2128 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2144 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2160 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2112 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -816,15 +838,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[2176 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2176 + w] = STEP_SCALAR
-                else:
-                    V[2176 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[2176 + w] != STEP_SCALAR:
                 continue
@@ -1021,7 +1035,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 157
+V_ROWS_c8 = 159
 
 
 @njit(cache=True, error_model="numpy")
@@ -1569,10 +1583,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2064 + w]
         t = V[0 + w]
@@ -1614,69 +1628,90 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2432 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2432 + w] = kind
         V[2448 + w] = t_new
         V[2464 + w] = h_p
         V[2480 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2512 + w] = lane_mask(go)
+        V[2528 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2192 + w] != 0.0) & (V[2432 + w] == STEP_COMMON)
-        en = V[2064 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2432 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w])) < S[w, S_UBAND]:
+                V[2432 + w] = STEP_SCALAR
+            else:
+                V[2432 + w] = STEP_COMMON
+                V[2512 + w] = lane_mask(True)
+                V[2528 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2512 + w]
+        acc = V[2528 + w]
+        a0 = V[0 + w]
         b0 = V[2448 + w]
-        b1 = V[2480 + w]
-        b2 = V[1168 + w]
-        b3 = V[1184 + w]
-        b4 = V[1200 + w]
-        b5 = V[1216 + w]
-        b6 = V[1232 + w]
-        b7 = V[1248 + w]
-        b8 = V[1264 + w]
-        b9 = V[1280 + w]
-        b10 = V[1936 + w]
-        b11 = V[1952 + w]
-        b12 = V[1968 + w]
-        b13 = V[1984 + w]
-        b14 = V[2000 + w]
-        b15 = V[2016 + w]
-        b16 = V[2032 + w]
-        b17 = V[2048 + w]
-        h_p = V[2464 + w]
+        a1 = V[16 + w]
+        b1 = V[2464 + w]
+        a2 = V[2352 + w]
+        b2 = V[2480 + w]
+        a3 = V[64 + w]
+        b3 = V[1168 + w]
+        a4 = V[80 + w]
+        b4 = V[1184 + w]
+        a5 = V[96 + w]
+        b5 = V[1200 + w]
+        a6 = V[112 + w]
+        b6 = V[1216 + w]
+        a7 = V[128 + w]
+        b7 = V[1232 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1936 + w]
+        a12 = V[208 + w]
+        b12 = V[1952 + w]
+        a13 = V[224 + w]
+        b13 = V[1968 + w]
+        a14 = V[240 + w]
+        b14 = V[1984 + w]
+        a15 = V[256 + w]
+        b15 = V[2000 + w]
+        a16 = V[272 + w]
+        b16 = V[2016 + w]
+        a17 = V[288 + w]
+        b17 = V[2032 + w]
+        a18 = V[304 + w]
+        b18 = V[2048 + w]
         nst = V[2384 + w]
         nrej = V[2400 + w]
         nfev = V[2416 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2352 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2384 + w] = nst + 1.0
-        if rej:
-            V[2400 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2416 + w] = nfev + 6.0
-            V[2368 + w] = 0.0 if acc else 1.0
+        rejlast = V[2368 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2352 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2384 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2400 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2416 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2368 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1742,15 +1777,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[2432 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2432 + w] = STEP_SCALAR
-                else:
-                    V[2432 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[2432 + w] != STEP_SCALAR:
                 continue
@@ -1947,7 +1974,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 189
+V_ROWS_c16 = 191
 
 
 @njit(cache=True, error_model="numpy")
@@ -2559,10 +2586,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2576 + w]
         t = V[0 + w]
@@ -2604,69 +2631,90 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2944 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2944 + w] = kind
         V[2960 + w] = t_new
         V[2976 + w] = h_p
         V[2992 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3024 + w] = lane_mask(go)
+        V[3040 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2704 + w] != 0.0) & (V[2944 + w] == STEP_COMMON)
-        en = V[2576 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2944 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w])) < S[w, S_UBAND]:
+                V[2944 + w] = STEP_SCALAR
+            else:
+                V[2944 + w] = STEP_COMMON
+                V[3024 + w] = lane_mask(True)
+                V[3040 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3024 + w]
+        acc = V[3040 + w]
+        a0 = V[0 + w]
         b0 = V[2960 + w]
-        b1 = V[2992 + w]
-        b2 = V[1680 + w]
-        b3 = V[1696 + w]
-        b4 = V[1712 + w]
-        b5 = V[1728 + w]
-        b6 = V[1744 + w]
-        b7 = V[1760 + w]
-        b8 = V[1776 + w]
-        b9 = V[1792 + w]
-        b10 = V[2448 + w]
-        b11 = V[2464 + w]
-        b12 = V[2480 + w]
-        b13 = V[2496 + w]
-        b14 = V[2512 + w]
-        b15 = V[2528 + w]
-        b16 = V[2544 + w]
-        b17 = V[2560 + w]
-        h_p = V[2976 + w]
+        a1 = V[16 + w]
+        b1 = V[2976 + w]
+        a2 = V[2864 + w]
+        b2 = V[2992 + w]
+        a3 = V[64 + w]
+        b3 = V[1680 + w]
+        a4 = V[80 + w]
+        b4 = V[1696 + w]
+        a5 = V[96 + w]
+        b5 = V[1712 + w]
+        a6 = V[112 + w]
+        b6 = V[1728 + w]
+        a7 = V[128 + w]
+        b7 = V[1744 + w]
+        a8 = V[144 + w]
+        b8 = V[1760 + w]
+        a9 = V[160 + w]
+        b9 = V[1776 + w]
+        a10 = V[176 + w]
+        b10 = V[1792 + w]
+        a11 = V[192 + w]
+        b11 = V[2448 + w]
+        a12 = V[208 + w]
+        b12 = V[2464 + w]
+        a13 = V[224 + w]
+        b13 = V[2480 + w]
+        a14 = V[240 + w]
+        b14 = V[2496 + w]
+        a15 = V[256 + w]
+        b15 = V[2512 + w]
+        a16 = V[272 + w]
+        b16 = V[2528 + w]
+        a17 = V[288 + w]
+        b17 = V[2544 + w]
+        a18 = V[304 + w]
+        b18 = V[2560 + w]
         nst = V[2896 + w]
         nrej = V[2912 + w]
         nfev = V[2928 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2864 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2896 + w] = nst + 1.0
-        if rej:
-            V[2912 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2928 + w] = nfev + 6.0
-            V[2880 + w] = 0.0 if acc else 1.0
+        rejlast = V[2880 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2864 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2896 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2912 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2928 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2880 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2732,15 +2780,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[2944 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2944 + w] = STEP_SCALAR
-                else:
-                    V[2944 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[2944 + w] != STEP_SCALAR:
                 continue
@@ -2937,7 +2977,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 153
+V_ROWS_c4b = 155
 
 
 @njit(cache=True, error_model="numpy")
@@ -3551,10 +3591,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1808 + w]
         t = V[0 + w]
@@ -3596,69 +3636,90 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2368 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2368 + w] = kind
         V[2384 + w] = t_new
         V[2400 + w] = h_p
         V[2416 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2448 + w] = lane_mask(go)
+        V[2464 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2128 + w] != 0.0) & (V[2368 + w] == STEP_COMMON)
-        en = V[1808 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2368 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w])) < S[w, S_UBAND]:
+                V[2368 + w] = STEP_SCALAR
+            else:
+                V[2368 + w] = STEP_COMMON
+                V[2448 + w] = lane_mask(True)
+                V[2464 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2448 + w]
+        acc = V[2464 + w]
+        a0 = V[0 + w]
         b0 = V[2384 + w]
-        b1 = V[2416 + w]
-        b2 = V[912 + w]
-        b3 = V[928 + w]
-        b4 = V[944 + w]
-        b5 = V[960 + w]
-        b6 = V[976 + w]
-        b7 = V[992 + w]
-        b8 = V[1008 + w]
-        b9 = V[1024 + w]
-        b10 = V[1680 + w]
-        b11 = V[1696 + w]
-        b12 = V[1712 + w]
-        b13 = V[1728 + w]
-        b14 = V[1744 + w]
-        b15 = V[1760 + w]
-        b16 = V[1776 + w]
-        b17 = V[1792 + w]
-        h_p = V[2400 + w]
+        a1 = V[16 + w]
+        b1 = V[2400 + w]
+        a2 = V[2288 + w]
+        b2 = V[2416 + w]
+        a3 = V[64 + w]
+        b3 = V[912 + w]
+        a4 = V[80 + w]
+        b4 = V[928 + w]
+        a5 = V[96 + w]
+        b5 = V[944 + w]
+        a6 = V[112 + w]
+        b6 = V[960 + w]
+        a7 = V[128 + w]
+        b7 = V[976 + w]
+        a8 = V[144 + w]
+        b8 = V[992 + w]
+        a9 = V[160 + w]
+        b9 = V[1008 + w]
+        a10 = V[176 + w]
+        b10 = V[1024 + w]
+        a11 = V[192 + w]
+        b11 = V[1680 + w]
+        a12 = V[208 + w]
+        b12 = V[1696 + w]
+        a13 = V[224 + w]
+        b13 = V[1712 + w]
+        a14 = V[240 + w]
+        b14 = V[1728 + w]
+        a15 = V[256 + w]
+        b15 = V[1744 + w]
+        a16 = V[272 + w]
+        b16 = V[1760 + w]
+        a17 = V[288 + w]
+        b17 = V[1776 + w]
+        a18 = V[304 + w]
+        b18 = V[1792 + w]
         nst = V[2320 + w]
         nrej = V[2336 + w]
         nfev = V[2352 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2288 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2320 + w] = nst + 1.0
-        if rej:
-            V[2336 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2352 + w] = nfev + 6.0
-            V[2304 + w] = 0.0 if acc else 1.0
+        rejlast = V[2304 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2288 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2320 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2336 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2352 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2304 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3724,15 +3785,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[2368 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2368 + w] = STEP_SCALAR
-                else:
-                    V[2368 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[2368 + w] != STEP_SCALAR:
                 continue
@@ -3857,7 +3910,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 169
+V_ROWS_c8b = 171
 
 
 @njit(cache=True, error_model="numpy")
@@ -4503,10 +4556,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2064 + w]
         t = V[0 + w]
@@ -4548,69 +4601,90 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2624 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2624 + w] = kind
         V[2640 + w] = t_new
         V[2656 + w] = h_p
         V[2672 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2704 + w] = lane_mask(go)
+        V[2720 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2384 + w] != 0.0) & (V[2624 + w] == STEP_COMMON)
-        en = V[2064 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2624 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w])) < S[w, S_UBAND]:
+                V[2624 + w] = STEP_SCALAR
+            else:
+                V[2624 + w] = STEP_COMMON
+                V[2704 + w] = lane_mask(True)
+                V[2720 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2704 + w]
+        acc = V[2720 + w]
+        a0 = V[0 + w]
         b0 = V[2640 + w]
-        b1 = V[2672 + w]
-        b2 = V[1168 + w]
-        b3 = V[1184 + w]
-        b4 = V[1200 + w]
-        b5 = V[1216 + w]
-        b6 = V[1232 + w]
-        b7 = V[1248 + w]
-        b8 = V[1264 + w]
-        b9 = V[1280 + w]
-        b10 = V[1936 + w]
-        b11 = V[1952 + w]
-        b12 = V[1968 + w]
-        b13 = V[1984 + w]
-        b14 = V[2000 + w]
-        b15 = V[2016 + w]
-        b16 = V[2032 + w]
-        b17 = V[2048 + w]
-        h_p = V[2656 + w]
+        a1 = V[16 + w]
+        b1 = V[2656 + w]
+        a2 = V[2544 + w]
+        b2 = V[2672 + w]
+        a3 = V[64 + w]
+        b3 = V[1168 + w]
+        a4 = V[80 + w]
+        b4 = V[1184 + w]
+        a5 = V[96 + w]
+        b5 = V[1200 + w]
+        a6 = V[112 + w]
+        b6 = V[1216 + w]
+        a7 = V[128 + w]
+        b7 = V[1232 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1936 + w]
+        a12 = V[208 + w]
+        b12 = V[1952 + w]
+        a13 = V[224 + w]
+        b13 = V[1968 + w]
+        a14 = V[240 + w]
+        b14 = V[1984 + w]
+        a15 = V[256 + w]
+        b15 = V[2000 + w]
+        a16 = V[272 + w]
+        b16 = V[2016 + w]
+        a17 = V[288 + w]
+        b17 = V[2032 + w]
+        a18 = V[304 + w]
+        b18 = V[2048 + w]
         nst = V[2576 + w]
         nrej = V[2592 + w]
         nfev = V[2608 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2544 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2576 + w] = nst + 1.0
-        if rej:
-            V[2592 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2608 + w] = nfev + 6.0
-            V[2560 + w] = 0.0 if acc else 1.0
+        rejlast = V[2560 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2544 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2576 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2592 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2608 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2560 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4676,15 +4750,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[2624 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2624 + w] = STEP_SCALAR
-                else:
-                    V[2624 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[2624 + w] != STEP_SCALAR:
                 continue
@@ -4809,7 +4875,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 201
+V_ROWS_c16b = 203
 
 
 @njit(cache=True, error_model="numpy")
@@ -5519,10 +5585,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2576 + w]
         t = V[0 + w]
@@ -5564,69 +5630,90 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[3136 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3136 + w] = kind
         V[3152 + w] = t_new
         V[3168 + w] = h_p
         V[3184 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3216 + w] = lane_mask(go)
+        V[3232 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2896 + w] != 0.0) & (V[3136 + w] == STEP_COMMON)
-        en = V[2576 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[3136 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w])) < S[w, S_UBAND]:
+                V[3136 + w] = STEP_SCALAR
+            else:
+                V[3136 + w] = STEP_COMMON
+                V[3216 + w] = lane_mask(True)
+                V[3232 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3216 + w]
+        acc = V[3232 + w]
+        a0 = V[0 + w]
         b0 = V[3152 + w]
-        b1 = V[3184 + w]
-        b2 = V[1680 + w]
-        b3 = V[1696 + w]
-        b4 = V[1712 + w]
-        b5 = V[1728 + w]
-        b6 = V[1744 + w]
-        b7 = V[1760 + w]
-        b8 = V[1776 + w]
-        b9 = V[1792 + w]
-        b10 = V[2448 + w]
-        b11 = V[2464 + w]
-        b12 = V[2480 + w]
-        b13 = V[2496 + w]
-        b14 = V[2512 + w]
-        b15 = V[2528 + w]
-        b16 = V[2544 + w]
-        b17 = V[2560 + w]
-        h_p = V[3168 + w]
+        a1 = V[16 + w]
+        b1 = V[3168 + w]
+        a2 = V[3056 + w]
+        b2 = V[3184 + w]
+        a3 = V[64 + w]
+        b3 = V[1680 + w]
+        a4 = V[80 + w]
+        b4 = V[1696 + w]
+        a5 = V[96 + w]
+        b5 = V[1712 + w]
+        a6 = V[112 + w]
+        b6 = V[1728 + w]
+        a7 = V[128 + w]
+        b7 = V[1744 + w]
+        a8 = V[144 + w]
+        b8 = V[1760 + w]
+        a9 = V[160 + w]
+        b9 = V[1776 + w]
+        a10 = V[176 + w]
+        b10 = V[1792 + w]
+        a11 = V[192 + w]
+        b11 = V[2448 + w]
+        a12 = V[208 + w]
+        b12 = V[2464 + w]
+        a13 = V[224 + w]
+        b13 = V[2480 + w]
+        a14 = V[240 + w]
+        b14 = V[2496 + w]
+        a15 = V[256 + w]
+        b15 = V[2512 + w]
+        a16 = V[272 + w]
+        b16 = V[2528 + w]
+        a17 = V[288 + w]
+        b17 = V[2544 + w]
+        a18 = V[304 + w]
+        b18 = V[2560 + w]
         nst = V[3088 + w]
         nrej = V[3104 + w]
         nfev = V[3120 + w]
-        if acc:
-            V[0 + w] = b0
-            V[3056 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[3088 + w] = nst + 1.0
-        if rej:
-            V[3104 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[3120 + w] = nfev + 6.0
-            V[3072 + w] = 0.0 if acc else 1.0
+        rejlast = V[3072 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3056 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3088 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3104 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3120 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3072 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5692,15 +5779,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[3136 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[3136 + w] = STEP_SCALAR
-                else:
-                    V[3136 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[3136 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b62abbf139a73e737fc5bc190a85da8f40a8e5bfd46356b482f905dc9b47b0ca"
+SOURCE_SHA256 = "dedb3bc2c9c71e0cafe4f859cd1c2f754036ce0b2c9e8685f5a1d1f5a4ef3387"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 111
+V_ROWS_c4 = 113
 
 
 @njit(cache=True, error_model="numpy")
@@ -574,10 +575,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1328 + w]
         t = V[0 + w]
@@ -618,57 +619,64 @@ def _accept_c4(V, nw, STOP):
             tmax, hmax)
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         kind = STEP_SCALAR if rare else STEP_COMMON
-        V[1696 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1696 + w] = kind
         V[1712 + w] = t_new
         V[1728 + w] = h_p
         V[1744 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1776 + w] = lane_mask(go)
+        V[1792 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1456 + w] != 0.0) & (V[1696 + w] == STEP_COMMON)
-        en = V[1328 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        go = V[1776 + w]
+        acc = V[1792 + w]
+        a0 = V[0 + w]
         b0 = V[1712 + w]
-        b1 = V[1744 + w]
-        b2 = V[768 + w]
-        b3 = V[784 + w]
-        b4 = V[800 + w]
-        b5 = V[816 + w]
-        b6 = V[832 + w]
-        b7 = V[1248 + w]
-        b8 = V[1264 + w]
-        b9 = V[1280 + w]
-        b10 = V[1296 + w]
-        b11 = V[1312 + w]
-        h_p = V[1728 + w]
+        a1 = V[16 + w]
+        b1 = V[1728 + w]
+        a2 = V[1616 + w]
+        b2 = V[1744 + w]
+        a3 = V[64 + w]
+        b3 = V[768 + w]
+        a4 = V[80 + w]
+        b4 = V[784 + w]
+        a5 = V[96 + w]
+        b5 = V[800 + w]
+        a6 = V[112 + w]
+        b6 = V[816 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1296 + w]
+        a12 = V[208 + w]
+        b12 = V[1312 + w]
         nst = V[1648 + w]
         nrej = V[1664 + w]
         nfev = V[1680 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1616 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[1648 + w] = nst + 1.0
-        if rej:
-            V[1664 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1680 + w] = nfev + 6.0
-            V[1632 + w] = 0.0 if acc else 1.0
+        rejlast = V[1632 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1616 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1648 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1664 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1680 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1632 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -734,8 +742,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[1696 + w] != STEP_SCALAR:
                 continue
@@ -904,7 +911,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 127
+V_ROWS_c8 = 129
 
 
 @njit(cache=True, error_model="numpy")
@@ -1383,10 +1390,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1584 + w]
         t = V[0 + w]
@@ -1427,57 +1434,64 @@ def _accept_c8(V, nw, STOP):
             tmax, hmax)
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         kind = STEP_SCALAR if rare else STEP_COMMON
-        V[1952 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1952 + w] = kind
         V[1968 + w] = t_new
         V[1984 + w] = h_p
         V[2000 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2032 + w] = lane_mask(go)
+        V[2048 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1712 + w] != 0.0) & (V[1952 + w] == STEP_COMMON)
-        en = V[1584 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        go = V[2032 + w]
+        acc = V[2048 + w]
+        a0 = V[0 + w]
         b0 = V[1968 + w]
-        b1 = V[2000 + w]
-        b2 = V[1024 + w]
-        b3 = V[1040 + w]
-        b4 = V[1056 + w]
-        b5 = V[1072 + w]
-        b6 = V[1088 + w]
-        b7 = V[1504 + w]
-        b8 = V[1520 + w]
-        b9 = V[1536 + w]
-        b10 = V[1552 + w]
-        b11 = V[1568 + w]
-        h_p = V[1984 + w]
+        a1 = V[16 + w]
+        b1 = V[1984 + w]
+        a2 = V[1872 + w]
+        b2 = V[2000 + w]
+        a3 = V[64 + w]
+        b3 = V[1024 + w]
+        a4 = V[80 + w]
+        b4 = V[1040 + w]
+        a5 = V[96 + w]
+        b5 = V[1056 + w]
+        a6 = V[112 + w]
+        b6 = V[1072 + w]
+        a7 = V[128 + w]
+        b7 = V[1088 + w]
+        a8 = V[144 + w]
+        b8 = V[1504 + w]
+        a9 = V[160 + w]
+        b9 = V[1520 + w]
+        a10 = V[176 + w]
+        b10 = V[1536 + w]
+        a11 = V[192 + w]
+        b11 = V[1552 + w]
+        a12 = V[208 + w]
+        b12 = V[1568 + w]
         nst = V[1904 + w]
         nrej = V[1920 + w]
         nfev = V[1936 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1872 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[1904 + w] = nst + 1.0
-        if rej:
-            V[1920 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1936 + w] = nfev + 6.0
-            V[1888 + w] = 0.0 if acc else 1.0
+        rejlast = V[1888 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1872 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1904 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1920 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1936 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1888 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1543,8 +1557,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[1952 + w] != STEP_SCALAR:
                 continue
@@ -1713,7 +1726,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 159
+V_ROWS_c16 = 161
 
 
 @njit(cache=True, error_model="numpy")
@@ -2256,10 +2269,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2096 + w]
         t = V[0 + w]
@@ -2300,57 +2313,64 @@ def _accept_c16(V, nw, STOP):
             tmax, hmax)
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         kind = STEP_SCALAR if rare else STEP_COMMON
-        V[2464 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2464 + w] = kind
         V[2480 + w] = t_new
         V[2496 + w] = h_p
         V[2512 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2544 + w] = lane_mask(go)
+        V[2560 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2224 + w] != 0.0) & (V[2464 + w] == STEP_COMMON)
-        en = V[2096 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        go = V[2544 + w]
+        acc = V[2560 + w]
+        a0 = V[0 + w]
         b0 = V[2480 + w]
-        b1 = V[2512 + w]
-        b2 = V[1536 + w]
-        b3 = V[1552 + w]
-        b4 = V[1568 + w]
-        b5 = V[1584 + w]
-        b6 = V[1600 + w]
-        b7 = V[2016 + w]
-        b8 = V[2032 + w]
-        b9 = V[2048 + w]
-        b10 = V[2064 + w]
-        b11 = V[2080 + w]
-        h_p = V[2496 + w]
+        a1 = V[16 + w]
+        b1 = V[2496 + w]
+        a2 = V[2384 + w]
+        b2 = V[2512 + w]
+        a3 = V[64 + w]
+        b3 = V[1536 + w]
+        a4 = V[80 + w]
+        b4 = V[1552 + w]
+        a5 = V[96 + w]
+        b5 = V[1568 + w]
+        a6 = V[112 + w]
+        b6 = V[1584 + w]
+        a7 = V[128 + w]
+        b7 = V[1600 + w]
+        a8 = V[144 + w]
+        b8 = V[2016 + w]
+        a9 = V[160 + w]
+        b9 = V[2032 + w]
+        a10 = V[176 + w]
+        b10 = V[2048 + w]
+        a11 = V[192 + w]
+        b11 = V[2064 + w]
+        a12 = V[208 + w]
+        b12 = V[2080 + w]
         nst = V[2416 + w]
         nrej = V[2432 + w]
         nfev = V[2448 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2384 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[2416 + w] = nst + 1.0
-        if rej:
-            V[2432 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2448 + w] = nfev + 6.0
-            V[2400 + w] = 0.0 if acc else 1.0
+        rejlast = V[2400 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2384 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[2416 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2432 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2448 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2400 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2416,8 +2436,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[2464 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c8206b2bc9fd41e12b87530e79b984fe7ebbc059e8e07386d70527d615f1be27"
+SOURCE_SHA256 = "fa1b1e9ce75334a5ccdf059225b4bfcdb37600f128f49a85c35e29a5464310ec"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 153
+V_ROWS_c4 = 155
 
 
 @njit(cache=True, error_model="numpy")
@@ -668,10 +669,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2000 + w]
         t = V[0 + w]
@@ -713,73 +714,96 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2368 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2368 + w] = kind
         V[2384 + w] = t_new
         V[2400 + w] = h_p
         V[2416 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2448 + w] = lane_mask(go)
+        V[2464 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2128 + w] != 0.0) & (V[2368 + w] == STEP_COMMON)
-        en = V[2000 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2368 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2368 + w] = STEP_SCALAR
+            else:
+                V[2368 + w] = STEP_COMMON
+                V[2448 + w] = lane_mask(True)
+                V[2464 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2448 + w]
+        acc = V[2464 + w]
+        a0 = V[0 + w]
         b0 = V[2384 + w]
-        b1 = V[2416 + w]
-        b2 = V[992 + w]
-        b3 = V[1008 + w]
-        b4 = V[1024 + w]
-        b5 = V[1040 + w]
-        b6 = V[1056 + w]
-        b7 = V[1072 + w]
-        b8 = V[1088 + w]
-        b9 = V[1104 + w]
-        b10 = V[1120 + w]
-        b11 = V[1856 + w]
-        b12 = V[1872 + w]
-        b13 = V[1888 + w]
-        b14 = V[1904 + w]
-        b15 = V[1920 + w]
-        b16 = V[1936 + w]
-        b17 = V[1952 + w]
-        b18 = V[1968 + w]
-        b19 = V[1984 + w]
-        h_p = V[2400 + w]
+        a1 = V[16 + w]
+        b1 = V[2400 + w]
+        a2 = V[2288 + w]
+        b2 = V[2416 + w]
+        a3 = V[64 + w]
+        b3 = V[992 + w]
+        a4 = V[80 + w]
+        b4 = V[1008 + w]
+        a5 = V[96 + w]
+        b5 = V[1024 + w]
+        a6 = V[112 + w]
+        b6 = V[1040 + w]
+        a7 = V[128 + w]
+        b7 = V[1056 + w]
+        a8 = V[144 + w]
+        b8 = V[1072 + w]
+        a9 = V[160 + w]
+        b9 = V[1088 + w]
+        a10 = V[176 + w]
+        b10 = V[1104 + w]
+        a11 = V[192 + w]
+        b11 = V[1120 + w]
+        a12 = V[208 + w]
+        b12 = V[1856 + w]
+        a13 = V[224 + w]
+        b13 = V[1872 + w]
+        a14 = V[240 + w]
+        b14 = V[1888 + w]
+        a15 = V[256 + w]
+        b15 = V[1904 + w]
+        a16 = V[272 + w]
+        b16 = V[1920 + w]
+        a17 = V[288 + w]
+        b17 = V[1936 + w]
+        a18 = V[304 + w]
+        b18 = V[1952 + w]
+        a19 = V[320 + w]
+        b19 = V[1968 + w]
+        a20 = V[336 + w]
+        b20 = V[1984 + w]
         nst = V[2320 + w]
         nrej = V[2336 + w]
         nfev = V[2352 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2288 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[2320 + w] = nst + 1.0
-        if rej:
-            V[2336 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2352 + w] = nfev + 6.0
-            V[2304 + w] = 0.0 if acc else 1.0
+        rejlast = V[2304 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2288 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2320 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2336 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2352 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2304 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -845,15 +869,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[2368 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2368 + w] = STEP_SCALAR
-                else:
-                    V[2368 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[2368 + w] != STEP_SCALAR:
                 continue
@@ -1059,7 +1075,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 169
+V_ROWS_c8 = 171
 
 
 @njit(cache=True, error_model="numpy")
@@ -1632,10 +1648,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2256 + w]
         t = V[0 + w]
@@ -1677,73 +1693,96 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2624 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2624 + w] = kind
         V[2640 + w] = t_new
         V[2656 + w] = h_p
         V[2672 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2704 + w] = lane_mask(go)
+        V[2720 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2384 + w] != 0.0) & (V[2624 + w] == STEP_COMMON)
-        en = V[2256 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2624 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w])) < S[w, S_UBAND]:
+                V[2624 + w] = STEP_SCALAR
+            else:
+                V[2624 + w] = STEP_COMMON
+                V[2704 + w] = lane_mask(True)
+                V[2720 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2704 + w]
+        acc = V[2720 + w]
+        a0 = V[0 + w]
         b0 = V[2640 + w]
-        b1 = V[2672 + w]
-        b2 = V[1248 + w]
-        b3 = V[1264 + w]
-        b4 = V[1280 + w]
-        b5 = V[1296 + w]
-        b6 = V[1312 + w]
-        b7 = V[1328 + w]
-        b8 = V[1344 + w]
-        b9 = V[1360 + w]
-        b10 = V[1376 + w]
-        b11 = V[2112 + w]
-        b12 = V[2128 + w]
-        b13 = V[2144 + w]
-        b14 = V[2160 + w]
-        b15 = V[2176 + w]
-        b16 = V[2192 + w]
-        b17 = V[2208 + w]
-        b18 = V[2224 + w]
-        b19 = V[2240 + w]
-        h_p = V[2656 + w]
+        a1 = V[16 + w]
+        b1 = V[2656 + w]
+        a2 = V[2544 + w]
+        b2 = V[2672 + w]
+        a3 = V[64 + w]
+        b3 = V[1248 + w]
+        a4 = V[80 + w]
+        b4 = V[1264 + w]
+        a5 = V[96 + w]
+        b5 = V[1280 + w]
+        a6 = V[112 + w]
+        b6 = V[1296 + w]
+        a7 = V[128 + w]
+        b7 = V[1312 + w]
+        a8 = V[144 + w]
+        b8 = V[1328 + w]
+        a9 = V[160 + w]
+        b9 = V[1344 + w]
+        a10 = V[176 + w]
+        b10 = V[1360 + w]
+        a11 = V[192 + w]
+        b11 = V[1376 + w]
+        a12 = V[208 + w]
+        b12 = V[2112 + w]
+        a13 = V[224 + w]
+        b13 = V[2128 + w]
+        a14 = V[240 + w]
+        b14 = V[2144 + w]
+        a15 = V[256 + w]
+        b15 = V[2160 + w]
+        a16 = V[272 + w]
+        b16 = V[2176 + w]
+        a17 = V[288 + w]
+        b17 = V[2192 + w]
+        a18 = V[304 + w]
+        b18 = V[2208 + w]
+        a19 = V[320 + w]
+        b19 = V[2224 + w]
+        a20 = V[336 + w]
+        b20 = V[2240 + w]
         nst = V[2576 + w]
         nrej = V[2592 + w]
         nfev = V[2608 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2544 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[2576 + w] = nst + 1.0
-        if rej:
-            V[2592 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2608 + w] = nfev + 6.0
-            V[2560 + w] = 0.0 if acc else 1.0
+        rejlast = V[2560 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2544 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2576 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2592 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2608 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2560 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1809,15 +1848,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[2624 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2624 + w] = STEP_SCALAR
-                else:
-                    V[2624 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[2624 + w] != STEP_SCALAR:
                 continue
@@ -2023,7 +2054,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 201
+V_ROWS_c16 = 203
 
 
 @njit(cache=True, error_model="numpy")
@@ -2660,10 +2691,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2768 + w]
         t = V[0 + w]
@@ -2705,73 +2736,96 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[3136 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3136 + w] = kind
         V[3152 + w] = t_new
         V[3168 + w] = h_p
         V[3184 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3216 + w] = lane_mask(go)
+        V[3232 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2896 + w] != 0.0) & (V[3136 + w] == STEP_COMMON)
-        en = V[2768 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[3136 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w])) < S[w, S_UBAND]:
+                V[3136 + w] = STEP_SCALAR
+            else:
+                V[3136 + w] = STEP_COMMON
+                V[3216 + w] = lane_mask(True)
+                V[3232 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3216 + w]
+        acc = V[3232 + w]
+        a0 = V[0 + w]
         b0 = V[3152 + w]
-        b1 = V[3184 + w]
-        b2 = V[1760 + w]
-        b3 = V[1776 + w]
-        b4 = V[1792 + w]
-        b5 = V[1808 + w]
-        b6 = V[1824 + w]
-        b7 = V[1840 + w]
-        b8 = V[1856 + w]
-        b9 = V[1872 + w]
-        b10 = V[1888 + w]
-        b11 = V[2624 + w]
-        b12 = V[2640 + w]
-        b13 = V[2656 + w]
-        b14 = V[2672 + w]
-        b15 = V[2688 + w]
-        b16 = V[2704 + w]
-        b17 = V[2720 + w]
-        b18 = V[2736 + w]
-        b19 = V[2752 + w]
-        h_p = V[3168 + w]
+        a1 = V[16 + w]
+        b1 = V[3168 + w]
+        a2 = V[3056 + w]
+        b2 = V[3184 + w]
+        a3 = V[64 + w]
+        b3 = V[1760 + w]
+        a4 = V[80 + w]
+        b4 = V[1776 + w]
+        a5 = V[96 + w]
+        b5 = V[1792 + w]
+        a6 = V[112 + w]
+        b6 = V[1808 + w]
+        a7 = V[128 + w]
+        b7 = V[1824 + w]
+        a8 = V[144 + w]
+        b8 = V[1840 + w]
+        a9 = V[160 + w]
+        b9 = V[1856 + w]
+        a10 = V[176 + w]
+        b10 = V[1872 + w]
+        a11 = V[192 + w]
+        b11 = V[1888 + w]
+        a12 = V[208 + w]
+        b12 = V[2624 + w]
+        a13 = V[224 + w]
+        b13 = V[2640 + w]
+        a14 = V[240 + w]
+        b14 = V[2656 + w]
+        a15 = V[256 + w]
+        b15 = V[2672 + w]
+        a16 = V[272 + w]
+        b16 = V[2688 + w]
+        a17 = V[288 + w]
+        b17 = V[2704 + w]
+        a18 = V[304 + w]
+        b18 = V[2720 + w]
+        a19 = V[320 + w]
+        b19 = V[2736 + w]
+        a20 = V[336 + w]
+        b20 = V[2752 + w]
         nst = V[3088 + w]
         nrej = V[3104 + w]
         nfev = V[3120 + w]
-        if acc:
-            V[0 + w] = b0
-            V[3056 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[3088 + w] = nst + 1.0
-        if rej:
-            V[3104 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[3120 + w] = nfev + 6.0
-            V[3072 + w] = 0.0 if acc else 1.0
+        rejlast = V[3072 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3056 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[3088 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3104 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3120 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3072 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2837,15 +2891,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[3136 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[3136 + w] = STEP_SCALAR
-                else:
-                    V[3136 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[3136 + w] != STEP_SCALAR:
                 continue
@@ -3051,7 +3097,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 165
+V_ROWS_c4b = 167
 
 
 @njit(cache=True, error_model="numpy")
@@ -3691,10 +3737,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2000 + w]
         t = V[0 + w]
@@ -3736,73 +3782,96 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2560 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2560 + w] = kind
         V[2576 + w] = t_new
         V[2592 + w] = h_p
         V[2608 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2640 + w] = lane_mask(go)
+        V[2656 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2320 + w] != 0.0) & (V[2560 + w] == STEP_COMMON)
-        en = V[2000 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2560 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2560 + w] = STEP_SCALAR
+            else:
+                V[2560 + w] = STEP_COMMON
+                V[2640 + w] = lane_mask(True)
+                V[2656 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2640 + w]
+        acc = V[2656 + w]
+        a0 = V[0 + w]
         b0 = V[2576 + w]
-        b1 = V[2608 + w]
-        b2 = V[992 + w]
-        b3 = V[1008 + w]
-        b4 = V[1024 + w]
-        b5 = V[1040 + w]
-        b6 = V[1056 + w]
-        b7 = V[1072 + w]
-        b8 = V[1088 + w]
-        b9 = V[1104 + w]
-        b10 = V[1120 + w]
-        b11 = V[1856 + w]
-        b12 = V[1872 + w]
-        b13 = V[1888 + w]
-        b14 = V[1904 + w]
-        b15 = V[1920 + w]
-        b16 = V[1936 + w]
-        b17 = V[1952 + w]
-        b18 = V[1968 + w]
-        b19 = V[1984 + w]
-        h_p = V[2592 + w]
+        a1 = V[16 + w]
+        b1 = V[2592 + w]
+        a2 = V[2480 + w]
+        b2 = V[2608 + w]
+        a3 = V[64 + w]
+        b3 = V[992 + w]
+        a4 = V[80 + w]
+        b4 = V[1008 + w]
+        a5 = V[96 + w]
+        b5 = V[1024 + w]
+        a6 = V[112 + w]
+        b6 = V[1040 + w]
+        a7 = V[128 + w]
+        b7 = V[1056 + w]
+        a8 = V[144 + w]
+        b8 = V[1072 + w]
+        a9 = V[160 + w]
+        b9 = V[1088 + w]
+        a10 = V[176 + w]
+        b10 = V[1104 + w]
+        a11 = V[192 + w]
+        b11 = V[1120 + w]
+        a12 = V[208 + w]
+        b12 = V[1856 + w]
+        a13 = V[224 + w]
+        b13 = V[1872 + w]
+        a14 = V[240 + w]
+        b14 = V[1888 + w]
+        a15 = V[256 + w]
+        b15 = V[1904 + w]
+        a16 = V[272 + w]
+        b16 = V[1920 + w]
+        a17 = V[288 + w]
+        b17 = V[1936 + w]
+        a18 = V[304 + w]
+        b18 = V[1952 + w]
+        a19 = V[320 + w]
+        b19 = V[1968 + w]
+        a20 = V[336 + w]
+        b20 = V[1984 + w]
         nst = V[2512 + w]
         nrej = V[2528 + w]
         nfev = V[2544 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2480 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[2512 + w] = nst + 1.0
-        if rej:
-            V[2528 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2544 + w] = nfev + 6.0
-            V[2496 + w] = 0.0 if acc else 1.0
+        rejlast = V[2496 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2480 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2512 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2528 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2544 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2496 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3868,15 +3937,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[2560 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2560 + w] = STEP_SCALAR
-                else:
-                    V[2560 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[2560 + w] != STEP_SCALAR:
                 continue
@@ -4003,7 +4064,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 181
+V_ROWS_c8b = 183
 
 
 @njit(cache=True, error_model="numpy")
@@ -4675,10 +4736,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2256 + w]
         t = V[0 + w]
@@ -4720,73 +4781,96 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2816 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2816 + w] = kind
         V[2832 + w] = t_new
         V[2848 + w] = h_p
         V[2864 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2896 + w] = lane_mask(go)
+        V[2912 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2576 + w] != 0.0) & (V[2816 + w] == STEP_COMMON)
-        en = V[2256 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2816 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w])) < S[w, S_UBAND]:
+                V[2816 + w] = STEP_SCALAR
+            else:
+                V[2816 + w] = STEP_COMMON
+                V[2896 + w] = lane_mask(True)
+                V[2912 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2896 + w]
+        acc = V[2912 + w]
+        a0 = V[0 + w]
         b0 = V[2832 + w]
-        b1 = V[2864 + w]
-        b2 = V[1248 + w]
-        b3 = V[1264 + w]
-        b4 = V[1280 + w]
-        b5 = V[1296 + w]
-        b6 = V[1312 + w]
-        b7 = V[1328 + w]
-        b8 = V[1344 + w]
-        b9 = V[1360 + w]
-        b10 = V[1376 + w]
-        b11 = V[2112 + w]
-        b12 = V[2128 + w]
-        b13 = V[2144 + w]
-        b14 = V[2160 + w]
-        b15 = V[2176 + w]
-        b16 = V[2192 + w]
-        b17 = V[2208 + w]
-        b18 = V[2224 + w]
-        b19 = V[2240 + w]
-        h_p = V[2848 + w]
+        a1 = V[16 + w]
+        b1 = V[2848 + w]
+        a2 = V[2736 + w]
+        b2 = V[2864 + w]
+        a3 = V[64 + w]
+        b3 = V[1248 + w]
+        a4 = V[80 + w]
+        b4 = V[1264 + w]
+        a5 = V[96 + w]
+        b5 = V[1280 + w]
+        a6 = V[112 + w]
+        b6 = V[1296 + w]
+        a7 = V[128 + w]
+        b7 = V[1312 + w]
+        a8 = V[144 + w]
+        b8 = V[1328 + w]
+        a9 = V[160 + w]
+        b9 = V[1344 + w]
+        a10 = V[176 + w]
+        b10 = V[1360 + w]
+        a11 = V[192 + w]
+        b11 = V[1376 + w]
+        a12 = V[208 + w]
+        b12 = V[2112 + w]
+        a13 = V[224 + w]
+        b13 = V[2128 + w]
+        a14 = V[240 + w]
+        b14 = V[2144 + w]
+        a15 = V[256 + w]
+        b15 = V[2160 + w]
+        a16 = V[272 + w]
+        b16 = V[2176 + w]
+        a17 = V[288 + w]
+        b17 = V[2192 + w]
+        a18 = V[304 + w]
+        b18 = V[2208 + w]
+        a19 = V[320 + w]
+        b19 = V[2224 + w]
+        a20 = V[336 + w]
+        b20 = V[2240 + w]
         nst = V[2768 + w]
         nrej = V[2784 + w]
         nfev = V[2800 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2736 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[2768 + w] = nst + 1.0
-        if rej:
-            V[2784 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2800 + w] = nfev + 6.0
-            V[2752 + w] = 0.0 if acc else 1.0
+        rejlast = V[2752 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2736 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2768 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2784 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2800 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2752 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4852,15 +4936,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[2816 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2816 + w] = STEP_SCALAR
-                else:
-                    V[2816 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[2816 + w] != STEP_SCALAR:
                 continue
@@ -4987,7 +5063,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 213
+V_ROWS_c16b = 215
 
 
 @njit(cache=True, error_model="numpy")
@@ -5723,10 +5799,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2768 + w]
         t = V[0 + w]
@@ -5768,73 +5844,96 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[3328 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3328 + w] = kind
         V[3344 + w] = t_new
         V[3360 + w] = h_p
         V[3376 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3408 + w] = lane_mask(go)
+        V[3424 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[3088 + w] != 0.0) & (V[3328 + w] == STEP_COMMON)
-        en = V[2768 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[3328 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w])) < S[w, S_UBAND]:
+                V[3328 + w] = STEP_SCALAR
+            else:
+                V[3328 + w] = STEP_COMMON
+                V[3408 + w] = lane_mask(True)
+                V[3424 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3408 + w]
+        acc = V[3424 + w]
+        a0 = V[0 + w]
         b0 = V[3344 + w]
-        b1 = V[3376 + w]
-        b2 = V[1760 + w]
-        b3 = V[1776 + w]
-        b4 = V[1792 + w]
-        b5 = V[1808 + w]
-        b6 = V[1824 + w]
-        b7 = V[1840 + w]
-        b8 = V[1856 + w]
-        b9 = V[1872 + w]
-        b10 = V[1888 + w]
-        b11 = V[2624 + w]
-        b12 = V[2640 + w]
-        b13 = V[2656 + w]
-        b14 = V[2672 + w]
-        b15 = V[2688 + w]
-        b16 = V[2704 + w]
-        b17 = V[2720 + w]
-        b18 = V[2736 + w]
-        b19 = V[2752 + w]
-        h_p = V[3360 + w]
+        a1 = V[16 + w]
+        b1 = V[3360 + w]
+        a2 = V[3248 + w]
+        b2 = V[3376 + w]
+        a3 = V[64 + w]
+        b3 = V[1760 + w]
+        a4 = V[80 + w]
+        b4 = V[1776 + w]
+        a5 = V[96 + w]
+        b5 = V[1792 + w]
+        a6 = V[112 + w]
+        b6 = V[1808 + w]
+        a7 = V[128 + w]
+        b7 = V[1824 + w]
+        a8 = V[144 + w]
+        b8 = V[1840 + w]
+        a9 = V[160 + w]
+        b9 = V[1856 + w]
+        a10 = V[176 + w]
+        b10 = V[1872 + w]
+        a11 = V[192 + w]
+        b11 = V[1888 + w]
+        a12 = V[208 + w]
+        b12 = V[2624 + w]
+        a13 = V[224 + w]
+        b13 = V[2640 + w]
+        a14 = V[240 + w]
+        b14 = V[2656 + w]
+        a15 = V[256 + w]
+        b15 = V[2672 + w]
+        a16 = V[272 + w]
+        b16 = V[2688 + w]
+        a17 = V[288 + w]
+        b17 = V[2704 + w]
+        a18 = V[304 + w]
+        b18 = V[2720 + w]
+        a19 = V[320 + w]
+        b19 = V[2736 + w]
+        a20 = V[336 + w]
+        b20 = V[2752 + w]
         nst = V[3280 + w]
         nrej = V[3296 + w]
         nfev = V[3312 + w]
-        if acc:
-            V[0 + w] = b0
-            V[3248 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[3280 + w] = nst + 1.0
-        if rej:
-            V[3296 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[3312 + w] = nfev + 6.0
-            V[3264 + w] = 0.0 if acc else 1.0
+        rejlast = V[3264 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3248 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[3280 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3296 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3312 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3264 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5900,15 +5999,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[3328 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[3328 + w] = STEP_SCALAR
-                else:
-                    V[3328 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[3328 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "8302ad3d1818642a27a9a546cff2c9d114a15a84d21d3a0b21760227c7fc1baa"
+SOURCE_SHA256 = "57a139ea9f1efc22958d45d8bfd16e79a9581b499cec396c295649fff445d5a9"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 115
+V_ROWS_c4 = 117
 
 
 @njit(cache=True, error_model="numpy")
@@ -578,10 +579,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1392 + w]
         t = V[0 + w]
@@ -623,57 +624,72 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[1760 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1760 + w] = kind
         V[1776 + w] = t_new
         V[1792 + w] = h_p
         V[1808 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1840 + w] = lane_mask(go)
+        V[1856 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1520 + w] != 0.0) & (V[1760 + w] == STEP_COMMON)
-        en = V[1392 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[1760 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[832 + w], V[848 + w], V[864 + w], V[880 + w], V[896 + w])) < S[w, S_UBAND]:
+                V[1760 + w] = STEP_SCALAR
+            else:
+                V[1760 + w] = STEP_COMMON
+                V[1840 + w] = lane_mask(True)
+                V[1856 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1840 + w]
+        acc = V[1856 + w]
+        a0 = V[0 + w]
         b0 = V[1776 + w]
-        b1 = V[1808 + w]
-        b2 = V[832 + w]
-        b3 = V[848 + w]
-        b4 = V[864 + w]
-        b5 = V[880 + w]
-        b6 = V[896 + w]
-        b7 = V[1312 + w]
-        b8 = V[1328 + w]
-        b9 = V[1344 + w]
-        b10 = V[1360 + w]
-        b11 = V[1376 + w]
-        h_p = V[1792 + w]
+        a1 = V[16 + w]
+        b1 = V[1792 + w]
+        a2 = V[1680 + w]
+        b2 = V[1808 + w]
+        a3 = V[64 + w]
+        b3 = V[832 + w]
+        a4 = V[80 + w]
+        b4 = V[848 + w]
+        a5 = V[96 + w]
+        b5 = V[864 + w]
+        a6 = V[112 + w]
+        b6 = V[880 + w]
+        a7 = V[128 + w]
+        b7 = V[896 + w]
+        a8 = V[144 + w]
+        b8 = V[1312 + w]
+        a9 = V[160 + w]
+        b9 = V[1328 + w]
+        a10 = V[176 + w]
+        b10 = V[1344 + w]
+        a11 = V[192 + w]
+        b11 = V[1360 + w]
+        a12 = V[208 + w]
+        b12 = V[1376 + w]
         nst = V[1712 + w]
         nrej = V[1728 + w]
         nfev = V[1744 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1680 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[1712 + w] = nst + 1.0
-        if rej:
-            V[1728 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[1744 + w] = nfev + 6.0
-            V[1696 + w] = 0.0 if acc else 1.0
+        rejlast = V[1696 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1680 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1712 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1728 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1744 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1696 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -739,15 +755,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[1760 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[832 + w], V[848 + w], V[864 + w], V[880 + w], V[896 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[1760 + w] = STEP_SCALAR
-                else:
-                    V[1760 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[1760 + w] != STEP_SCALAR:
                 continue
@@ -927,7 +935,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 131
+V_ROWS_c8 = 133
 
 
 @njit(cache=True, error_model="numpy")
@@ -1410,10 +1418,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1648 + w]
         t = V[0 + w]
@@ -1455,57 +1463,72 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2016 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2016 + w] = kind
         V[2032 + w] = t_new
         V[2048 + w] = h_p
         V[2064 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2096 + w] = lane_mask(go)
+        V[2112 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1776 + w] != 0.0) & (V[2016 + w] == STEP_COMMON)
-        en = V[1648 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2016 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1088 + w], V[1104 + w], V[1120 + w], V[1136 + w], V[1152 + w])) < S[w, S_UBAND]:
+                V[2016 + w] = STEP_SCALAR
+            else:
+                V[2016 + w] = STEP_COMMON
+                V[2096 + w] = lane_mask(True)
+                V[2112 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2096 + w]
+        acc = V[2112 + w]
+        a0 = V[0 + w]
         b0 = V[2032 + w]
-        b1 = V[2064 + w]
-        b2 = V[1088 + w]
-        b3 = V[1104 + w]
-        b4 = V[1120 + w]
-        b5 = V[1136 + w]
-        b6 = V[1152 + w]
-        b7 = V[1568 + w]
-        b8 = V[1584 + w]
-        b9 = V[1600 + w]
-        b10 = V[1616 + w]
-        b11 = V[1632 + w]
-        h_p = V[2048 + w]
+        a1 = V[16 + w]
+        b1 = V[2048 + w]
+        a2 = V[1936 + w]
+        b2 = V[2064 + w]
+        a3 = V[64 + w]
+        b3 = V[1088 + w]
+        a4 = V[80 + w]
+        b4 = V[1104 + w]
+        a5 = V[96 + w]
+        b5 = V[1120 + w]
+        a6 = V[112 + w]
+        b6 = V[1136 + w]
+        a7 = V[128 + w]
+        b7 = V[1152 + w]
+        a8 = V[144 + w]
+        b8 = V[1568 + w]
+        a9 = V[160 + w]
+        b9 = V[1584 + w]
+        a10 = V[176 + w]
+        b10 = V[1600 + w]
+        a11 = V[192 + w]
+        b11 = V[1616 + w]
+        a12 = V[208 + w]
+        b12 = V[1632 + w]
         nst = V[1968 + w]
         nrej = V[1984 + w]
         nfev = V[2000 + w]
-        if acc:
-            V[0 + w] = b0
-            V[1936 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[1968 + w] = nst + 1.0
-        if rej:
-            V[1984 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2000 + w] = nfev + 6.0
-            V[1952 + w] = 0.0 if acc else 1.0
+        rejlast = V[1952 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1936 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1968 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1984 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2000 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1952 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1571,15 +1594,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[2016 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[1088 + w], V[1104 + w], V[1120 + w], V[1136 + w], V[1152 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2016 + w] = STEP_SCALAR
-                else:
-                    V[2016 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[2016 + w] != STEP_SCALAR:
                 continue
@@ -1759,7 +1774,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 163
+V_ROWS_c16 = 165
 
 
 @njit(cache=True, error_model="numpy")
@@ -2306,10 +2321,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2160 + w]
         t = V[0 + w]
@@ -2351,57 +2366,72 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2528 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2528 + w] = kind
         V[2544 + w] = t_new
         V[2560 + w] = h_p
         V[2576 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2608 + w] = lane_mask(go)
+        V[2624 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2288 + w] != 0.0) & (V[2528 + w] == STEP_COMMON)
-        en = V[2160 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2528 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w], V[1664 + w])) < S[w, S_UBAND]:
+                V[2528 + w] = STEP_SCALAR
+            else:
+                V[2528 + w] = STEP_COMMON
+                V[2608 + w] = lane_mask(True)
+                V[2624 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2608 + w]
+        acc = V[2624 + w]
+        a0 = V[0 + w]
         b0 = V[2544 + w]
-        b1 = V[2576 + w]
-        b2 = V[1600 + w]
-        b3 = V[1616 + w]
-        b4 = V[1632 + w]
-        b5 = V[1648 + w]
-        b6 = V[1664 + w]
-        b7 = V[2080 + w]
-        b8 = V[2096 + w]
-        b9 = V[2112 + w]
-        b10 = V[2128 + w]
-        b11 = V[2144 + w]
-        h_p = V[2560 + w]
+        a1 = V[16 + w]
+        b1 = V[2560 + w]
+        a2 = V[2448 + w]
+        b2 = V[2576 + w]
+        a3 = V[64 + w]
+        b3 = V[1600 + w]
+        a4 = V[80 + w]
+        b4 = V[1616 + w]
+        a5 = V[96 + w]
+        b5 = V[1632 + w]
+        a6 = V[112 + w]
+        b6 = V[1648 + w]
+        a7 = V[128 + w]
+        b7 = V[1664 + w]
+        a8 = V[144 + w]
+        b8 = V[2080 + w]
+        a9 = V[160 + w]
+        b9 = V[2096 + w]
+        a10 = V[176 + w]
+        b10 = V[2112 + w]
+        a11 = V[192 + w]
+        b11 = V[2128 + w]
+        a12 = V[208 + w]
+        b12 = V[2144 + w]
         nst = V[2480 + w]
         nrej = V[2496 + w]
         nfev = V[2512 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2448 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[2480 + w] = nst + 1.0
-        if rej:
-            V[2496 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2512 + w] = nfev + 6.0
-            V[2464 + w] = 0.0 if acc else 1.0
+        rejlast = V[2464 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2448 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[2480 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2496 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2512 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2464 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2467,15 +2497,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[2528 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w], V[1664 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2528 + w] = STEP_SCALAR
-                else:
-                    V[2528 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[2528 + w] != STEP_SCALAR:
                 continue

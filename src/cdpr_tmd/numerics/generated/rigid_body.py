@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "561f261d2757330b92f49e9e5ad9236aad1ea35c5ce672dec26993639f904a40"
+SOURCE_SHA256 = "f6b99f7473d9aba43a023d831de6cd0176e6c708596531302338bbd09320049b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 262
+V_ROWS_c4 = 264
 
 
 @njit(cache=True, error_model="numpy")
@@ -882,10 +883,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[3744 + w]
         t = V[0 + w]
@@ -927,109 +928,150 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[4112 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4112 + w] = kind
         V[4128 + w] = t_new
         V[4144 + w] = h_p
         V[4160 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4192 + w] = lane_mask(go)
+        V[4208 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[3872 + w] != 0.0) & (V[4112 + w] == STEP_COMMON)
-        en = V[3744 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[4112 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w])) < S[w, S_UBAND]:
+                V[4112 + w] = STEP_SCALAR
+            else:
+                V[4112 + w] = STEP_COMMON
+                V[4192 + w] = lane_mask(True)
+                V[4208 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4192 + w]
+        acc = V[4208 + w]
+        a0 = V[0 + w]
         b0 = V[4128 + w]
-        b1 = V[4160 + w]
-        b2 = V[1728 + w]
-        b3 = V[1744 + w]
-        b4 = V[1760 + w]
-        b5 = V[1776 + w]
-        b6 = V[1792 + w]
-        b7 = V[1808 + w]
-        b8 = V[1824 + w]
-        b9 = V[1840 + w]
-        b10 = V[1856 + w]
-        b11 = V[1872 + w]
-        b12 = V[1888 + w]
-        b13 = V[1904 + w]
-        b14 = V[1920 + w]
-        b15 = V[1936 + w]
-        b16 = V[1952 + w]
-        b17 = V[1968 + w]
-        b18 = V[1984 + w]
-        b19 = V[2000 + w]
-        b20 = V[3456 + w]
-        b21 = V[3472 + w]
-        b22 = V[3488 + w]
-        b23 = V[3504 + w]
-        b24 = V[3520 + w]
-        b25 = V[3536 + w]
-        b26 = V[3552 + w]
-        b27 = V[3568 + w]
-        b28 = V[3584 + w]
-        b29 = V[3600 + w]
-        b30 = V[3616 + w]
-        b31 = V[3632 + w]
-        b32 = V[3648 + w]
-        b33 = V[3664 + w]
-        b34 = V[3680 + w]
-        b35 = V[3696 + w]
-        b36 = V[3712 + w]
-        b37 = V[3728 + w]
-        h_p = V[4144 + w]
+        a1 = V[16 + w]
+        b1 = V[4144 + w]
+        a2 = V[4032 + w]
+        b2 = V[4160 + w]
+        a3 = V[64 + w]
+        b3 = V[1728 + w]
+        a4 = V[80 + w]
+        b4 = V[1744 + w]
+        a5 = V[96 + w]
+        b5 = V[1760 + w]
+        a6 = V[112 + w]
+        b6 = V[1776 + w]
+        a7 = V[128 + w]
+        b7 = V[1792 + w]
+        a8 = V[144 + w]
+        b8 = V[1808 + w]
+        a9 = V[160 + w]
+        b9 = V[1824 + w]
+        a10 = V[176 + w]
+        b10 = V[1840 + w]
+        a11 = V[192 + w]
+        b11 = V[1856 + w]
+        a12 = V[208 + w]
+        b12 = V[1872 + w]
+        a13 = V[224 + w]
+        b13 = V[1888 + w]
+        a14 = V[240 + w]
+        b14 = V[1904 + w]
+        a15 = V[256 + w]
+        b15 = V[1920 + w]
+        a16 = V[272 + w]
+        b16 = V[1936 + w]
+        a17 = V[288 + w]
+        b17 = V[1952 + w]
+        a18 = V[304 + w]
+        b18 = V[1968 + w]
+        a19 = V[320 + w]
+        b19 = V[1984 + w]
+        a20 = V[336 + w]
+        b20 = V[2000 + w]
+        a21 = V[352 + w]
+        b21 = V[3456 + w]
+        a22 = V[368 + w]
+        b22 = V[3472 + w]
+        a23 = V[384 + w]
+        b23 = V[3488 + w]
+        a24 = V[400 + w]
+        b24 = V[3504 + w]
+        a25 = V[416 + w]
+        b25 = V[3520 + w]
+        a26 = V[432 + w]
+        b26 = V[3536 + w]
+        a27 = V[448 + w]
+        b27 = V[3552 + w]
+        a28 = V[464 + w]
+        b28 = V[3568 + w]
+        a29 = V[480 + w]
+        b29 = V[3584 + w]
+        a30 = V[496 + w]
+        b30 = V[3600 + w]
+        a31 = V[512 + w]
+        b31 = V[3616 + w]
+        a32 = V[528 + w]
+        b32 = V[3632 + w]
+        a33 = V[544 + w]
+        b33 = V[3648 + w]
+        a34 = V[560 + w]
+        b34 = V[3664 + w]
+        a35 = V[576 + w]
+        b35 = V[3680 + w]
+        a36 = V[592 + w]
+        b36 = V[3696 + w]
+        a37 = V[608 + w]
+        b37 = V[3712 + w]
+        a38 = V[624 + w]
+        b38 = V[3728 + w]
         nst = V[4064 + w]
         nrej = V[4080 + w]
         nfev = V[4096 + w]
-        if acc:
-            V[0 + w] = b0
-            V[4032 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[4064 + w] = nst + 1.0
-        if rej:
-            V[4080 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[4096 + w] = nfev + 6.0
-            V[4048 + w] = 0.0 if acc else 1.0
+        rejlast = V[4048 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4032 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4064 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4080 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4096 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4048 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1095,15 +1137,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[4112 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[4112 + w] = STEP_SCALAR
-                else:
-                    V[4112 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[4112 + w] != STEP_SCALAR:
                 continue
@@ -1379,7 +1413,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 294
+V_ROWS_c8 = 296
 
 
 @njit(cache=True, error_model="numpy")
@@ -2166,10 +2200,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[4256 + w]
         t = V[0 + w]
@@ -2211,109 +2245,150 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[4624 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4624 + w] = kind
         V[4640 + w] = t_new
         V[4656 + w] = h_p
         V[4672 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4704 + w] = lane_mask(go)
+        V[4720 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[4384 + w] != 0.0) & (V[4624 + w] == STEP_COMMON)
-        en = V[4256 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[4624 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w])) < S[w, S_UBAND]:
+                V[4624 + w] = STEP_SCALAR
+            else:
+                V[4624 + w] = STEP_COMMON
+                V[4704 + w] = lane_mask(True)
+                V[4720 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4704 + w]
+        acc = V[4720 + w]
+        a0 = V[0 + w]
         b0 = V[4640 + w]
-        b1 = V[4672 + w]
-        b2 = V[2240 + w]
-        b3 = V[2256 + w]
-        b4 = V[2272 + w]
-        b5 = V[2288 + w]
-        b6 = V[2304 + w]
-        b7 = V[2320 + w]
-        b8 = V[2336 + w]
-        b9 = V[2352 + w]
-        b10 = V[2368 + w]
-        b11 = V[2384 + w]
-        b12 = V[2400 + w]
-        b13 = V[2416 + w]
-        b14 = V[2432 + w]
-        b15 = V[2448 + w]
-        b16 = V[2464 + w]
-        b17 = V[2480 + w]
-        b18 = V[2496 + w]
-        b19 = V[2512 + w]
-        b20 = V[3968 + w]
-        b21 = V[3984 + w]
-        b22 = V[4000 + w]
-        b23 = V[4016 + w]
-        b24 = V[4032 + w]
-        b25 = V[4048 + w]
-        b26 = V[4064 + w]
-        b27 = V[4080 + w]
-        b28 = V[4096 + w]
-        b29 = V[4112 + w]
-        b30 = V[4128 + w]
-        b31 = V[4144 + w]
-        b32 = V[4160 + w]
-        b33 = V[4176 + w]
-        b34 = V[4192 + w]
-        b35 = V[4208 + w]
-        b36 = V[4224 + w]
-        b37 = V[4240 + w]
-        h_p = V[4656 + w]
+        a1 = V[16 + w]
+        b1 = V[4656 + w]
+        a2 = V[4544 + w]
+        b2 = V[4672 + w]
+        a3 = V[64 + w]
+        b3 = V[2240 + w]
+        a4 = V[80 + w]
+        b4 = V[2256 + w]
+        a5 = V[96 + w]
+        b5 = V[2272 + w]
+        a6 = V[112 + w]
+        b6 = V[2288 + w]
+        a7 = V[128 + w]
+        b7 = V[2304 + w]
+        a8 = V[144 + w]
+        b8 = V[2320 + w]
+        a9 = V[160 + w]
+        b9 = V[2336 + w]
+        a10 = V[176 + w]
+        b10 = V[2352 + w]
+        a11 = V[192 + w]
+        b11 = V[2368 + w]
+        a12 = V[208 + w]
+        b12 = V[2384 + w]
+        a13 = V[224 + w]
+        b13 = V[2400 + w]
+        a14 = V[240 + w]
+        b14 = V[2416 + w]
+        a15 = V[256 + w]
+        b15 = V[2432 + w]
+        a16 = V[272 + w]
+        b16 = V[2448 + w]
+        a17 = V[288 + w]
+        b17 = V[2464 + w]
+        a18 = V[304 + w]
+        b18 = V[2480 + w]
+        a19 = V[320 + w]
+        b19 = V[2496 + w]
+        a20 = V[336 + w]
+        b20 = V[2512 + w]
+        a21 = V[352 + w]
+        b21 = V[3968 + w]
+        a22 = V[368 + w]
+        b22 = V[3984 + w]
+        a23 = V[384 + w]
+        b23 = V[4000 + w]
+        a24 = V[400 + w]
+        b24 = V[4016 + w]
+        a25 = V[416 + w]
+        b25 = V[4032 + w]
+        a26 = V[432 + w]
+        b26 = V[4048 + w]
+        a27 = V[448 + w]
+        b27 = V[4064 + w]
+        a28 = V[464 + w]
+        b28 = V[4080 + w]
+        a29 = V[480 + w]
+        b29 = V[4096 + w]
+        a30 = V[496 + w]
+        b30 = V[4112 + w]
+        a31 = V[512 + w]
+        b31 = V[4128 + w]
+        a32 = V[528 + w]
+        b32 = V[4144 + w]
+        a33 = V[544 + w]
+        b33 = V[4160 + w]
+        a34 = V[560 + w]
+        b34 = V[4176 + w]
+        a35 = V[576 + w]
+        b35 = V[4192 + w]
+        a36 = V[592 + w]
+        b36 = V[4208 + w]
+        a37 = V[608 + w]
+        b37 = V[4224 + w]
+        a38 = V[624 + w]
+        b38 = V[4240 + w]
         nst = V[4576 + w]
         nrej = V[4592 + w]
         nfev = V[4608 + w]
-        if acc:
-            V[0 + w] = b0
-            V[4544 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[4576 + w] = nst + 1.0
-        if rej:
-            V[4592 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[4608 + w] = nfev + 6.0
-            V[4560 + w] = 0.0 if acc else 1.0
+        rejlast = V[4560 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4544 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4576 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4592 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4608 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4560 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2379,15 +2454,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[4624 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[4624 + w] = STEP_SCALAR
-                else:
-                    V[4624 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[4624 + w] != STEP_SCALAR:
                 continue
@@ -2663,7 +2730,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 358
+V_ROWS_c16 = 360
 
 
 @njit(cache=True, error_model="numpy")
@@ -3514,10 +3581,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[5280 + w]
         t = V[0 + w]
@@ -3559,109 +3626,150 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[5648 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[5648 + w] = kind
         V[5664 + w] = t_new
         V[5680 + w] = h_p
         V[5696 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[5728 + w] = lane_mask(go)
+        V[5744 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[5408 + w] != 0.0) & (V[5648 + w] == STEP_COMMON)
-        en = V[5280 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[5648 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w])) < S[w, S_UBAND]:
+                V[5648 + w] = STEP_SCALAR
+            else:
+                V[5648 + w] = STEP_COMMON
+                V[5728 + w] = lane_mask(True)
+                V[5744 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[5728 + w]
+        acc = V[5744 + w]
+        a0 = V[0 + w]
         b0 = V[5664 + w]
-        b1 = V[5696 + w]
-        b2 = V[3264 + w]
-        b3 = V[3280 + w]
-        b4 = V[3296 + w]
-        b5 = V[3312 + w]
-        b6 = V[3328 + w]
-        b7 = V[3344 + w]
-        b8 = V[3360 + w]
-        b9 = V[3376 + w]
-        b10 = V[3392 + w]
-        b11 = V[3408 + w]
-        b12 = V[3424 + w]
-        b13 = V[3440 + w]
-        b14 = V[3456 + w]
-        b15 = V[3472 + w]
-        b16 = V[3488 + w]
-        b17 = V[3504 + w]
-        b18 = V[3520 + w]
-        b19 = V[3536 + w]
-        b20 = V[4992 + w]
-        b21 = V[5008 + w]
-        b22 = V[5024 + w]
-        b23 = V[5040 + w]
-        b24 = V[5056 + w]
-        b25 = V[5072 + w]
-        b26 = V[5088 + w]
-        b27 = V[5104 + w]
-        b28 = V[5120 + w]
-        b29 = V[5136 + w]
-        b30 = V[5152 + w]
-        b31 = V[5168 + w]
-        b32 = V[5184 + w]
-        b33 = V[5200 + w]
-        b34 = V[5216 + w]
-        b35 = V[5232 + w]
-        b36 = V[5248 + w]
-        b37 = V[5264 + w]
-        h_p = V[5680 + w]
+        a1 = V[16 + w]
+        b1 = V[5680 + w]
+        a2 = V[5568 + w]
+        b2 = V[5696 + w]
+        a3 = V[64 + w]
+        b3 = V[3264 + w]
+        a4 = V[80 + w]
+        b4 = V[3280 + w]
+        a5 = V[96 + w]
+        b5 = V[3296 + w]
+        a6 = V[112 + w]
+        b6 = V[3312 + w]
+        a7 = V[128 + w]
+        b7 = V[3328 + w]
+        a8 = V[144 + w]
+        b8 = V[3344 + w]
+        a9 = V[160 + w]
+        b9 = V[3360 + w]
+        a10 = V[176 + w]
+        b10 = V[3376 + w]
+        a11 = V[192 + w]
+        b11 = V[3392 + w]
+        a12 = V[208 + w]
+        b12 = V[3408 + w]
+        a13 = V[224 + w]
+        b13 = V[3424 + w]
+        a14 = V[240 + w]
+        b14 = V[3440 + w]
+        a15 = V[256 + w]
+        b15 = V[3456 + w]
+        a16 = V[272 + w]
+        b16 = V[3472 + w]
+        a17 = V[288 + w]
+        b17 = V[3488 + w]
+        a18 = V[304 + w]
+        b18 = V[3504 + w]
+        a19 = V[320 + w]
+        b19 = V[3520 + w]
+        a20 = V[336 + w]
+        b20 = V[3536 + w]
+        a21 = V[352 + w]
+        b21 = V[4992 + w]
+        a22 = V[368 + w]
+        b22 = V[5008 + w]
+        a23 = V[384 + w]
+        b23 = V[5024 + w]
+        a24 = V[400 + w]
+        b24 = V[5040 + w]
+        a25 = V[416 + w]
+        b25 = V[5056 + w]
+        a26 = V[432 + w]
+        b26 = V[5072 + w]
+        a27 = V[448 + w]
+        b27 = V[5088 + w]
+        a28 = V[464 + w]
+        b28 = V[5104 + w]
+        a29 = V[480 + w]
+        b29 = V[5120 + w]
+        a30 = V[496 + w]
+        b30 = V[5136 + w]
+        a31 = V[512 + w]
+        b31 = V[5152 + w]
+        a32 = V[528 + w]
+        b32 = V[5168 + w]
+        a33 = V[544 + w]
+        b33 = V[5184 + w]
+        a34 = V[560 + w]
+        b34 = V[5200 + w]
+        a35 = V[576 + w]
+        b35 = V[5216 + w]
+        a36 = V[592 + w]
+        b36 = V[5232 + w]
+        a37 = V[608 + w]
+        b37 = V[5248 + w]
+        a38 = V[624 + w]
+        b38 = V[5264 + w]
         nst = V[5600 + w]
         nrej = V[5616 + w]
         nfev = V[5632 + w]
-        if acc:
-            V[0 + w] = b0
-            V[5568 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[5600 + w] = nst + 1.0
-        if rej:
-            V[5616 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[5632 + w] = nfev + 6.0
-            V[5584 + w] = 0.0 if acc else 1.0
+        rejlast = V[5584 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[5568 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[5600 + w] = nst + masked(acc, 1.0, 0.0)
+        V[5616 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[5632 + w] = nfev + masked(go, 6.0, 0.0)
+        V[5584 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3727,15 +3835,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[5648 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[5648 + w] = STEP_SCALAR
-                else:
-                    V[5648 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[5648 + w] != STEP_SCALAR:
                 continue
@@ -4011,7 +4111,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 274
+V_ROWS_c4b = 276
 
 
 @njit(cache=True, error_model="numpy")
@@ -4874,10 +4974,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[3744 + w]
         t = V[0 + w]
@@ -4919,109 +5019,150 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[4304 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4304 + w] = kind
         V[4320 + w] = t_new
         V[4336 + w] = h_p
         V[4352 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4384 + w] = lane_mask(go)
+        V[4400 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[4064 + w] != 0.0) & (V[4304 + w] == STEP_COMMON)
-        en = V[3744 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[4304 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w])) < S[w, S_UBAND]:
+                V[4304 + w] = STEP_SCALAR
+            else:
+                V[4304 + w] = STEP_COMMON
+                V[4384 + w] = lane_mask(True)
+                V[4400 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4384 + w]
+        acc = V[4400 + w]
+        a0 = V[0 + w]
         b0 = V[4320 + w]
-        b1 = V[4352 + w]
-        b2 = V[1728 + w]
-        b3 = V[1744 + w]
-        b4 = V[1760 + w]
-        b5 = V[1776 + w]
-        b6 = V[1792 + w]
-        b7 = V[1808 + w]
-        b8 = V[1824 + w]
-        b9 = V[1840 + w]
-        b10 = V[1856 + w]
-        b11 = V[1872 + w]
-        b12 = V[1888 + w]
-        b13 = V[1904 + w]
-        b14 = V[1920 + w]
-        b15 = V[1936 + w]
-        b16 = V[1952 + w]
-        b17 = V[1968 + w]
-        b18 = V[1984 + w]
-        b19 = V[2000 + w]
-        b20 = V[3456 + w]
-        b21 = V[3472 + w]
-        b22 = V[3488 + w]
-        b23 = V[3504 + w]
-        b24 = V[3520 + w]
-        b25 = V[3536 + w]
-        b26 = V[3552 + w]
-        b27 = V[3568 + w]
-        b28 = V[3584 + w]
-        b29 = V[3600 + w]
-        b30 = V[3616 + w]
-        b31 = V[3632 + w]
-        b32 = V[3648 + w]
-        b33 = V[3664 + w]
-        b34 = V[3680 + w]
-        b35 = V[3696 + w]
-        b36 = V[3712 + w]
-        b37 = V[3728 + w]
-        h_p = V[4336 + w]
+        a1 = V[16 + w]
+        b1 = V[4336 + w]
+        a2 = V[4224 + w]
+        b2 = V[4352 + w]
+        a3 = V[64 + w]
+        b3 = V[1728 + w]
+        a4 = V[80 + w]
+        b4 = V[1744 + w]
+        a5 = V[96 + w]
+        b5 = V[1760 + w]
+        a6 = V[112 + w]
+        b6 = V[1776 + w]
+        a7 = V[128 + w]
+        b7 = V[1792 + w]
+        a8 = V[144 + w]
+        b8 = V[1808 + w]
+        a9 = V[160 + w]
+        b9 = V[1824 + w]
+        a10 = V[176 + w]
+        b10 = V[1840 + w]
+        a11 = V[192 + w]
+        b11 = V[1856 + w]
+        a12 = V[208 + w]
+        b12 = V[1872 + w]
+        a13 = V[224 + w]
+        b13 = V[1888 + w]
+        a14 = V[240 + w]
+        b14 = V[1904 + w]
+        a15 = V[256 + w]
+        b15 = V[1920 + w]
+        a16 = V[272 + w]
+        b16 = V[1936 + w]
+        a17 = V[288 + w]
+        b17 = V[1952 + w]
+        a18 = V[304 + w]
+        b18 = V[1968 + w]
+        a19 = V[320 + w]
+        b19 = V[1984 + w]
+        a20 = V[336 + w]
+        b20 = V[2000 + w]
+        a21 = V[352 + w]
+        b21 = V[3456 + w]
+        a22 = V[368 + w]
+        b22 = V[3472 + w]
+        a23 = V[384 + w]
+        b23 = V[3488 + w]
+        a24 = V[400 + w]
+        b24 = V[3504 + w]
+        a25 = V[416 + w]
+        b25 = V[3520 + w]
+        a26 = V[432 + w]
+        b26 = V[3536 + w]
+        a27 = V[448 + w]
+        b27 = V[3552 + w]
+        a28 = V[464 + w]
+        b28 = V[3568 + w]
+        a29 = V[480 + w]
+        b29 = V[3584 + w]
+        a30 = V[496 + w]
+        b30 = V[3600 + w]
+        a31 = V[512 + w]
+        b31 = V[3616 + w]
+        a32 = V[528 + w]
+        b32 = V[3632 + w]
+        a33 = V[544 + w]
+        b33 = V[3648 + w]
+        a34 = V[560 + w]
+        b34 = V[3664 + w]
+        a35 = V[576 + w]
+        b35 = V[3680 + w]
+        a36 = V[592 + w]
+        b36 = V[3696 + w]
+        a37 = V[608 + w]
+        b37 = V[3712 + w]
+        a38 = V[624 + w]
+        b38 = V[3728 + w]
         nst = V[4256 + w]
         nrej = V[4272 + w]
         nfev = V[4288 + w]
-        if acc:
-            V[0 + w] = b0
-            V[4224 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[4256 + w] = nst + 1.0
-        if rej:
-            V[4272 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[4288 + w] = nfev + 6.0
-            V[4240 + w] = 0.0 if acc else 1.0
+        rejlast = V[4240 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4224 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4256 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4272 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4288 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4240 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5087,15 +5228,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[4304 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[4304 + w] = STEP_SCALAR
-                else:
-                    V[4304 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[4304 + w] != STEP_SCALAR:
                 continue
@@ -5240,7 +5373,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 306
+V_ROWS_c8b = 308
 
 
 @njit(cache=True, error_model="numpy")
@@ -6135,10 +6268,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[4256 + w]
         t = V[0 + w]
@@ -6180,109 +6313,150 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[4816 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4816 + w] = kind
         V[4832 + w] = t_new
         V[4848 + w] = h_p
         V[4864 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4896 + w] = lane_mask(go)
+        V[4912 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[4576 + w] != 0.0) & (V[4816 + w] == STEP_COMMON)
-        en = V[4256 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[4816 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w])) < S[w, S_UBAND]:
+                V[4816 + w] = STEP_SCALAR
+            else:
+                V[4816 + w] = STEP_COMMON
+                V[4896 + w] = lane_mask(True)
+                V[4912 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4896 + w]
+        acc = V[4912 + w]
+        a0 = V[0 + w]
         b0 = V[4832 + w]
-        b1 = V[4864 + w]
-        b2 = V[2240 + w]
-        b3 = V[2256 + w]
-        b4 = V[2272 + w]
-        b5 = V[2288 + w]
-        b6 = V[2304 + w]
-        b7 = V[2320 + w]
-        b8 = V[2336 + w]
-        b9 = V[2352 + w]
-        b10 = V[2368 + w]
-        b11 = V[2384 + w]
-        b12 = V[2400 + w]
-        b13 = V[2416 + w]
-        b14 = V[2432 + w]
-        b15 = V[2448 + w]
-        b16 = V[2464 + w]
-        b17 = V[2480 + w]
-        b18 = V[2496 + w]
-        b19 = V[2512 + w]
-        b20 = V[3968 + w]
-        b21 = V[3984 + w]
-        b22 = V[4000 + w]
-        b23 = V[4016 + w]
-        b24 = V[4032 + w]
-        b25 = V[4048 + w]
-        b26 = V[4064 + w]
-        b27 = V[4080 + w]
-        b28 = V[4096 + w]
-        b29 = V[4112 + w]
-        b30 = V[4128 + w]
-        b31 = V[4144 + w]
-        b32 = V[4160 + w]
-        b33 = V[4176 + w]
-        b34 = V[4192 + w]
-        b35 = V[4208 + w]
-        b36 = V[4224 + w]
-        b37 = V[4240 + w]
-        h_p = V[4848 + w]
+        a1 = V[16 + w]
+        b1 = V[4848 + w]
+        a2 = V[4736 + w]
+        b2 = V[4864 + w]
+        a3 = V[64 + w]
+        b3 = V[2240 + w]
+        a4 = V[80 + w]
+        b4 = V[2256 + w]
+        a5 = V[96 + w]
+        b5 = V[2272 + w]
+        a6 = V[112 + w]
+        b6 = V[2288 + w]
+        a7 = V[128 + w]
+        b7 = V[2304 + w]
+        a8 = V[144 + w]
+        b8 = V[2320 + w]
+        a9 = V[160 + w]
+        b9 = V[2336 + w]
+        a10 = V[176 + w]
+        b10 = V[2352 + w]
+        a11 = V[192 + w]
+        b11 = V[2368 + w]
+        a12 = V[208 + w]
+        b12 = V[2384 + w]
+        a13 = V[224 + w]
+        b13 = V[2400 + w]
+        a14 = V[240 + w]
+        b14 = V[2416 + w]
+        a15 = V[256 + w]
+        b15 = V[2432 + w]
+        a16 = V[272 + w]
+        b16 = V[2448 + w]
+        a17 = V[288 + w]
+        b17 = V[2464 + w]
+        a18 = V[304 + w]
+        b18 = V[2480 + w]
+        a19 = V[320 + w]
+        b19 = V[2496 + w]
+        a20 = V[336 + w]
+        b20 = V[2512 + w]
+        a21 = V[352 + w]
+        b21 = V[3968 + w]
+        a22 = V[368 + w]
+        b22 = V[3984 + w]
+        a23 = V[384 + w]
+        b23 = V[4000 + w]
+        a24 = V[400 + w]
+        b24 = V[4016 + w]
+        a25 = V[416 + w]
+        b25 = V[4032 + w]
+        a26 = V[432 + w]
+        b26 = V[4048 + w]
+        a27 = V[448 + w]
+        b27 = V[4064 + w]
+        a28 = V[464 + w]
+        b28 = V[4080 + w]
+        a29 = V[480 + w]
+        b29 = V[4096 + w]
+        a30 = V[496 + w]
+        b30 = V[4112 + w]
+        a31 = V[512 + w]
+        b31 = V[4128 + w]
+        a32 = V[528 + w]
+        b32 = V[4144 + w]
+        a33 = V[544 + w]
+        b33 = V[4160 + w]
+        a34 = V[560 + w]
+        b34 = V[4176 + w]
+        a35 = V[576 + w]
+        b35 = V[4192 + w]
+        a36 = V[592 + w]
+        b36 = V[4208 + w]
+        a37 = V[608 + w]
+        b37 = V[4224 + w]
+        a38 = V[624 + w]
+        b38 = V[4240 + w]
         nst = V[4768 + w]
         nrej = V[4784 + w]
         nfev = V[4800 + w]
-        if acc:
-            V[0 + w] = b0
-            V[4736 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[4768 + w] = nst + 1.0
-        if rej:
-            V[4784 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[4800 + w] = nfev + 6.0
-            V[4752 + w] = 0.0 if acc else 1.0
+        rejlast = V[4752 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4736 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4768 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4784 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4800 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4752 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -6348,15 +6522,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[4816 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[4816 + w] = STEP_SCALAR
-                else:
-                    V[4816 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[4816 + w] != STEP_SCALAR:
                 continue
@@ -6501,7 +6667,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 370
+V_ROWS_c16b = 372
 
 
 @njit(cache=True, error_model="numpy")
@@ -7460,10 +7626,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[5280 + w]
         t = V[0 + w]
@@ -7505,109 +7671,150 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[5840 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[5840 + w] = kind
         V[5856 + w] = t_new
         V[5872 + w] = h_p
         V[5888 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[5920 + w] = lane_mask(go)
+        V[5936 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[5600 + w] != 0.0) & (V[5840 + w] == STEP_COMMON)
-        en = V[5280 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[5840 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w])) < S[w, S_UBAND]:
+                V[5840 + w] = STEP_SCALAR
+            else:
+                V[5840 + w] = STEP_COMMON
+                V[5920 + w] = lane_mask(True)
+                V[5936 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[5920 + w]
+        acc = V[5936 + w]
+        a0 = V[0 + w]
         b0 = V[5856 + w]
-        b1 = V[5888 + w]
-        b2 = V[3264 + w]
-        b3 = V[3280 + w]
-        b4 = V[3296 + w]
-        b5 = V[3312 + w]
-        b6 = V[3328 + w]
-        b7 = V[3344 + w]
-        b8 = V[3360 + w]
-        b9 = V[3376 + w]
-        b10 = V[3392 + w]
-        b11 = V[3408 + w]
-        b12 = V[3424 + w]
-        b13 = V[3440 + w]
-        b14 = V[3456 + w]
-        b15 = V[3472 + w]
-        b16 = V[3488 + w]
-        b17 = V[3504 + w]
-        b18 = V[3520 + w]
-        b19 = V[3536 + w]
-        b20 = V[4992 + w]
-        b21 = V[5008 + w]
-        b22 = V[5024 + w]
-        b23 = V[5040 + w]
-        b24 = V[5056 + w]
-        b25 = V[5072 + w]
-        b26 = V[5088 + w]
-        b27 = V[5104 + w]
-        b28 = V[5120 + w]
-        b29 = V[5136 + w]
-        b30 = V[5152 + w]
-        b31 = V[5168 + w]
-        b32 = V[5184 + w]
-        b33 = V[5200 + w]
-        b34 = V[5216 + w]
-        b35 = V[5232 + w]
-        b36 = V[5248 + w]
-        b37 = V[5264 + w]
-        h_p = V[5872 + w]
+        a1 = V[16 + w]
+        b1 = V[5872 + w]
+        a2 = V[5760 + w]
+        b2 = V[5888 + w]
+        a3 = V[64 + w]
+        b3 = V[3264 + w]
+        a4 = V[80 + w]
+        b4 = V[3280 + w]
+        a5 = V[96 + w]
+        b5 = V[3296 + w]
+        a6 = V[112 + w]
+        b6 = V[3312 + w]
+        a7 = V[128 + w]
+        b7 = V[3328 + w]
+        a8 = V[144 + w]
+        b8 = V[3344 + w]
+        a9 = V[160 + w]
+        b9 = V[3360 + w]
+        a10 = V[176 + w]
+        b10 = V[3376 + w]
+        a11 = V[192 + w]
+        b11 = V[3392 + w]
+        a12 = V[208 + w]
+        b12 = V[3408 + w]
+        a13 = V[224 + w]
+        b13 = V[3424 + w]
+        a14 = V[240 + w]
+        b14 = V[3440 + w]
+        a15 = V[256 + w]
+        b15 = V[3456 + w]
+        a16 = V[272 + w]
+        b16 = V[3472 + w]
+        a17 = V[288 + w]
+        b17 = V[3488 + w]
+        a18 = V[304 + w]
+        b18 = V[3504 + w]
+        a19 = V[320 + w]
+        b19 = V[3520 + w]
+        a20 = V[336 + w]
+        b20 = V[3536 + w]
+        a21 = V[352 + w]
+        b21 = V[4992 + w]
+        a22 = V[368 + w]
+        b22 = V[5008 + w]
+        a23 = V[384 + w]
+        b23 = V[5024 + w]
+        a24 = V[400 + w]
+        b24 = V[5040 + w]
+        a25 = V[416 + w]
+        b25 = V[5056 + w]
+        a26 = V[432 + w]
+        b26 = V[5072 + w]
+        a27 = V[448 + w]
+        b27 = V[5088 + w]
+        a28 = V[464 + w]
+        b28 = V[5104 + w]
+        a29 = V[480 + w]
+        b29 = V[5120 + w]
+        a30 = V[496 + w]
+        b30 = V[5136 + w]
+        a31 = V[512 + w]
+        b31 = V[5152 + w]
+        a32 = V[528 + w]
+        b32 = V[5168 + w]
+        a33 = V[544 + w]
+        b33 = V[5184 + w]
+        a34 = V[560 + w]
+        b34 = V[5200 + w]
+        a35 = V[576 + w]
+        b35 = V[5216 + w]
+        a36 = V[592 + w]
+        b36 = V[5232 + w]
+        a37 = V[608 + w]
+        b37 = V[5248 + w]
+        a38 = V[624 + w]
+        b38 = V[5264 + w]
         nst = V[5792 + w]
         nrej = V[5808 + w]
         nfev = V[5824 + w]
-        if acc:
-            V[0 + w] = b0
-            V[5760 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[320 + w] = b18
-            V[336 + w] = b19
-            V[352 + w] = b20
-            V[368 + w] = b21
-            V[384 + w] = b22
-            V[400 + w] = b23
-            V[416 + w] = b24
-            V[432 + w] = b25
-            V[448 + w] = b26
-            V[464 + w] = b27
-            V[480 + w] = b28
-            V[496 + w] = b29
-            V[512 + w] = b30
-            V[528 + w] = b31
-            V[544 + w] = b32
-            V[560 + w] = b33
-            V[576 + w] = b34
-            V[592 + w] = b35
-            V[608 + w] = b36
-            V[624 + w] = b37
-            V[5792 + w] = nst + 1.0
-        if rej:
-            V[5808 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[5824 + w] = nfev + 6.0
-            V[5776 + w] = 0.0 if acc else 1.0
+        rejlast = V[5776 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[5760 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[5792 + w] = nst + masked(acc, 1.0, 0.0)
+        V[5808 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[5824 + w] = nfev + masked(go, 6.0, 0.0)
+        V[5776 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -7673,15 +7880,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[5840 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[5840 + w] = STEP_SCALAR
-                else:
-                    V[5840 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[5840 + w] != STEP_SCALAR:
                 continue

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "3ec8d4405071e62b370583af6a592989f88c0a922494a570dff0753556ea08b8"
+SOURCE_SHA256 = "6644adfc75b409df70ec3d8e3942d05776224423daa09103f001c6bcc58f4bc0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,7 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7, ORDER, dense_value,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.settling import (
     interior_extremum, max_abs_bound, reentry, step_max_abs,
@@ -127,7 +128,7 @@ def _extremum(y_old, y_new, q, h):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 144
+V_ROWS_c4 = 146
 
 
 @njit(cache=True, error_model="numpy")
@@ -640,10 +641,10 @@ def _finish_c4(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4(V, nw, STOP):
+def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1856 + w]
         t = V[0 + w]
@@ -685,69 +686,90 @@ def _accept_c4(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2224 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2224 + w] = kind
         V[2240 + w] = t_new
         V[2256 + w] = h_p
         V[2272 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2304 + w] = lane_mask(go)
+        V[2320 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[1984 + w] != 0.0) & (V[2224 + w] == STEP_COMMON)
-        en = V[1856 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2224 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < S[w, S_UBAND]:
+                V[2224 + w] = STEP_SCALAR
+            else:
+                V[2224 + w] = STEP_COMMON
+                V[2304 + w] = lane_mask(True)
+                V[2320 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2304 + w]
+        acc = V[2320 + w]
+        a0 = V[0 + w]
         b0 = V[2240 + w]
-        b1 = V[2272 + w]
-        b2 = V[960 + w]
-        b3 = V[976 + w]
-        b4 = V[992 + w]
-        b5 = V[1008 + w]
-        b6 = V[1024 + w]
-        b7 = V[1040 + w]
-        b8 = V[1056 + w]
-        b9 = V[1072 + w]
-        b10 = V[1728 + w]
-        b11 = V[1744 + w]
-        b12 = V[1760 + w]
-        b13 = V[1776 + w]
-        b14 = V[1792 + w]
-        b15 = V[1808 + w]
-        b16 = V[1824 + w]
-        b17 = V[1840 + w]
-        h_p = V[2256 + w]
+        a1 = V[16 + w]
+        b1 = V[2256 + w]
+        a2 = V[2144 + w]
+        b2 = V[2272 + w]
+        a3 = V[64 + w]
+        b3 = V[960 + w]
+        a4 = V[80 + w]
+        b4 = V[976 + w]
+        a5 = V[96 + w]
+        b5 = V[992 + w]
+        a6 = V[112 + w]
+        b6 = V[1008 + w]
+        a7 = V[128 + w]
+        b7 = V[1024 + w]
+        a8 = V[144 + w]
+        b8 = V[1040 + w]
+        a9 = V[160 + w]
+        b9 = V[1056 + w]
+        a10 = V[176 + w]
+        b10 = V[1072 + w]
+        a11 = V[192 + w]
+        b11 = V[1728 + w]
+        a12 = V[208 + w]
+        b12 = V[1744 + w]
+        a13 = V[224 + w]
+        b13 = V[1760 + w]
+        a14 = V[240 + w]
+        b14 = V[1776 + w]
+        a15 = V[256 + w]
+        b15 = V[1792 + w]
+        a16 = V[272 + w]
+        b16 = V[1808 + w]
+        a17 = V[288 + w]
+        b17 = V[1824 + w]
+        a18 = V[304 + w]
+        b18 = V[1840 + w]
         nst = V[2176 + w]
         nrej = V[2192 + w]
         nfev = V[2208 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2144 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2176 + w] = nst + 1.0
-        if rej:
-            V[2192 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2208 + w] = nfev + 6.0
-            V[2160 + w] = 0.0 if acc else 1.0
+        rejlast = V[2160 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2144 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2176 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2192 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2208 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2160 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -813,15 +835,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
-        _accept_c4(V, NW, STOP)
-        for w in range(NW):
-            if V[2224 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2224 + w] = STEP_SCALAR
-                else:
-                    V[2224 + w] = STEP_COMMON
-        _commit_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
             if V[2224 + w] != STEP_SCALAR:
                 continue
@@ -1015,7 +1029,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 168
+V_ROWS_c8 = 170
 
 
 @njit(cache=True, error_model="numpy")
@@ -1560,10 +1574,10 @@ def _finish_c8(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8(V, nw, STOP):
+def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2240 + w]
         t = V[0 + w]
@@ -1605,69 +1619,90 @@ def _accept_c8(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2608 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2608 + w] = kind
         V[2624 + w] = t_new
         V[2640 + w] = h_p
         V[2656 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2688 + w] = lane_mask(go)
+        V[2704 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2368 + w] != 0.0) & (V[2608 + w] == STEP_COMMON)
-        en = V[2240 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2608 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])) < S[w, S_UBAND]:
+                V[2608 + w] = STEP_SCALAR
+            else:
+                V[2608 + w] = STEP_COMMON
+                V[2688 + w] = lane_mask(True)
+                V[2704 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2688 + w]
+        acc = V[2704 + w]
+        a0 = V[0 + w]
         b0 = V[2624 + w]
-        b1 = V[2656 + w]
-        b2 = V[1344 + w]
-        b3 = V[1360 + w]
-        b4 = V[1376 + w]
-        b5 = V[1392 + w]
-        b6 = V[1408 + w]
-        b7 = V[1424 + w]
-        b8 = V[1440 + w]
-        b9 = V[1456 + w]
-        b10 = V[2112 + w]
-        b11 = V[2128 + w]
-        b12 = V[2144 + w]
-        b13 = V[2160 + w]
-        b14 = V[2176 + w]
-        b15 = V[2192 + w]
-        b16 = V[2208 + w]
-        b17 = V[2224 + w]
-        h_p = V[2640 + w]
+        a1 = V[16 + w]
+        b1 = V[2640 + w]
+        a2 = V[2528 + w]
+        b2 = V[2656 + w]
+        a3 = V[64 + w]
+        b3 = V[1344 + w]
+        a4 = V[80 + w]
+        b4 = V[1360 + w]
+        a5 = V[96 + w]
+        b5 = V[1376 + w]
+        a6 = V[112 + w]
+        b6 = V[1392 + w]
+        a7 = V[128 + w]
+        b7 = V[1408 + w]
+        a8 = V[144 + w]
+        b8 = V[1424 + w]
+        a9 = V[160 + w]
+        b9 = V[1440 + w]
+        a10 = V[176 + w]
+        b10 = V[1456 + w]
+        a11 = V[192 + w]
+        b11 = V[2112 + w]
+        a12 = V[208 + w]
+        b12 = V[2128 + w]
+        a13 = V[224 + w]
+        b13 = V[2144 + w]
+        a14 = V[240 + w]
+        b14 = V[2160 + w]
+        a15 = V[256 + w]
+        b15 = V[2176 + w]
+        a16 = V[272 + w]
+        b16 = V[2192 + w]
+        a17 = V[288 + w]
+        b17 = V[2208 + w]
+        a18 = V[304 + w]
+        b18 = V[2224 + w]
         nst = V[2560 + w]
         nrej = V[2576 + w]
         nfev = V[2592 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2528 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2560 + w] = nst + 1.0
-        if rej:
-            V[2576 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2592 + w] = nfev + 6.0
-            V[2544 + w] = 0.0 if acc else 1.0
+        rejlast = V[2544 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2528 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2560 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2576 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2592 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2544 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1733,15 +1768,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
-        _accept_c8(V, NW, STOP)
-        for w in range(NW):
-            if V[2608 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2608 + w] = STEP_SCALAR
-                else:
-                    V[2608 + w] = STEP_COMMON
-        _commit_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
             if V[2608 + w] != STEP_SCALAR:
                 continue
@@ -1935,7 +1962,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 216
+V_ROWS_c16 = 218
 
 
 @njit(cache=True, error_model="numpy")
@@ -2544,10 +2571,10 @@ def _finish_c16(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16(V, nw, STOP):
+def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[3008 + w]
         t = V[0 + w]
@@ -2589,69 +2616,90 @@ def _accept_c16(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[3376 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3376 + w] = kind
         V[3392 + w] = t_new
         V[3408 + w] = h_p
         V[3424 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3456 + w] = lane_mask(go)
+        V[3472 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[3136 + w] != 0.0) & (V[3376 + w] == STEP_COMMON)
-        en = V[3008 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[3376 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w])) < S[w, S_UBAND]:
+                V[3376 + w] = STEP_SCALAR
+            else:
+                V[3376 + w] = STEP_COMMON
+                V[3456 + w] = lane_mask(True)
+                V[3472 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3456 + w]
+        acc = V[3472 + w]
+        a0 = V[0 + w]
         b0 = V[3392 + w]
-        b1 = V[3424 + w]
-        b2 = V[2112 + w]
-        b3 = V[2128 + w]
-        b4 = V[2144 + w]
-        b5 = V[2160 + w]
-        b6 = V[2176 + w]
-        b7 = V[2192 + w]
-        b8 = V[2208 + w]
-        b9 = V[2224 + w]
-        b10 = V[2880 + w]
-        b11 = V[2896 + w]
-        b12 = V[2912 + w]
-        b13 = V[2928 + w]
-        b14 = V[2944 + w]
-        b15 = V[2960 + w]
-        b16 = V[2976 + w]
-        b17 = V[2992 + w]
-        h_p = V[3408 + w]
+        a1 = V[16 + w]
+        b1 = V[3408 + w]
+        a2 = V[3296 + w]
+        b2 = V[3424 + w]
+        a3 = V[64 + w]
+        b3 = V[2112 + w]
+        a4 = V[80 + w]
+        b4 = V[2128 + w]
+        a5 = V[96 + w]
+        b5 = V[2144 + w]
+        a6 = V[112 + w]
+        b6 = V[2160 + w]
+        a7 = V[128 + w]
+        b7 = V[2176 + w]
+        a8 = V[144 + w]
+        b8 = V[2192 + w]
+        a9 = V[160 + w]
+        b9 = V[2208 + w]
+        a10 = V[176 + w]
+        b10 = V[2224 + w]
+        a11 = V[192 + w]
+        b11 = V[2880 + w]
+        a12 = V[208 + w]
+        b12 = V[2896 + w]
+        a13 = V[224 + w]
+        b13 = V[2912 + w]
+        a14 = V[240 + w]
+        b14 = V[2928 + w]
+        a15 = V[256 + w]
+        b15 = V[2944 + w]
+        a16 = V[272 + w]
+        b16 = V[2960 + w]
+        a17 = V[288 + w]
+        b17 = V[2976 + w]
+        a18 = V[304 + w]
+        b18 = V[2992 + w]
         nst = V[3328 + w]
         nrej = V[3344 + w]
         nfev = V[3360 + w]
-        if acc:
-            V[0 + w] = b0
-            V[3296 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[3328 + w] = nst + 1.0
-        if rej:
-            V[3344 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[3360 + w] = nfev + 6.0
-            V[3312 + w] = 0.0 if acc else 1.0
+        rejlast = V[3312 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3296 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3328 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3344 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3360 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3312 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -2717,15 +2765,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
-        _accept_c16(V, NW, STOP)
-        for w in range(NW):
-            if V[3376 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[3376 + w] = STEP_SCALAR
-                else:
-                    V[3376 + w] = STEP_COMMON
-        _commit_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
             if V[3376 + w] != STEP_SCALAR:
                 continue
@@ -2919,7 +2959,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 156
+V_ROWS_c4b = 158
 
 
 @njit(cache=True, error_model="numpy")
@@ -3530,10 +3570,10 @@ def _finish_c4b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c4b(V, nw, STOP):
+def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[1856 + w]
         t = V[0 + w]
@@ -3575,69 +3615,90 @@ def _accept_c4b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2416 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2416 + w] = kind
         V[2432 + w] = t_new
         V[2448 + w] = h_p
         V[2464 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c4b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2496 + w] = lane_mask(go)
+        V[2512 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2176 + w] != 0.0) & (V[2416 + w] == STEP_COMMON)
-        en = V[1856 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2416 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < S[w, S_UBAND]:
+                V[2416 + w] = STEP_SCALAR
+            else:
+                V[2416 + w] = STEP_COMMON
+                V[2496 + w] = lane_mask(True)
+                V[2512 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2496 + w]
+        acc = V[2512 + w]
+        a0 = V[0 + w]
         b0 = V[2432 + w]
-        b1 = V[2464 + w]
-        b2 = V[960 + w]
-        b3 = V[976 + w]
-        b4 = V[992 + w]
-        b5 = V[1008 + w]
-        b6 = V[1024 + w]
-        b7 = V[1040 + w]
-        b8 = V[1056 + w]
-        b9 = V[1072 + w]
-        b10 = V[1728 + w]
-        b11 = V[1744 + w]
-        b12 = V[1760 + w]
-        b13 = V[1776 + w]
-        b14 = V[1792 + w]
-        b15 = V[1808 + w]
-        b16 = V[1824 + w]
-        b17 = V[1840 + w]
-        h_p = V[2448 + w]
+        a1 = V[16 + w]
+        b1 = V[2448 + w]
+        a2 = V[2336 + w]
+        b2 = V[2464 + w]
+        a3 = V[64 + w]
+        b3 = V[960 + w]
+        a4 = V[80 + w]
+        b4 = V[976 + w]
+        a5 = V[96 + w]
+        b5 = V[992 + w]
+        a6 = V[112 + w]
+        b6 = V[1008 + w]
+        a7 = V[128 + w]
+        b7 = V[1024 + w]
+        a8 = V[144 + w]
+        b8 = V[1040 + w]
+        a9 = V[160 + w]
+        b9 = V[1056 + w]
+        a10 = V[176 + w]
+        b10 = V[1072 + w]
+        a11 = V[192 + w]
+        b11 = V[1728 + w]
+        a12 = V[208 + w]
+        b12 = V[1744 + w]
+        a13 = V[224 + w]
+        b13 = V[1760 + w]
+        a14 = V[240 + w]
+        b14 = V[1776 + w]
+        a15 = V[256 + w]
+        b15 = V[1792 + w]
+        a16 = V[272 + w]
+        b16 = V[1808 + w]
+        a17 = V[288 + w]
+        b17 = V[1824 + w]
+        a18 = V[304 + w]
+        b18 = V[1840 + w]
         nst = V[2368 + w]
         nrej = V[2384 + w]
         nfev = V[2400 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2336 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2368 + w] = nst + 1.0
-        if rej:
-            V[2384 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2400 + w] = nfev + 6.0
-            V[2352 + w] = 0.0 if acc else 1.0
+        rejlast = V[2352 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2336 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2368 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2384 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2400 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2352 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -3703,15 +3764,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
-        _accept_c4b(V, NW, STOP)
-        for w in range(NW):
-            if V[2416 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2416 + w] = STEP_SCALAR
-                else:
-                    V[2416 + w] = STEP_COMMON
-        _commit_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
             if V[2416 + w] != STEP_SCALAR:
                 continue
@@ -3836,7 +3889,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 180
+V_ROWS_c8b = 182
 
 
 @njit(cache=True, error_model="numpy")
@@ -4479,10 +4532,10 @@ def _finish_c8b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c8b(V, nw, STOP):
+def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[2240 + w]
         t = V[0 + w]
@@ -4524,69 +4577,90 @@ def _accept_c8b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[2800 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2800 + w] = kind
         V[2816 + w] = t_new
         V[2832 + w] = h_p
         V[2848 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c8b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2880 + w] = lane_mask(go)
+        V[2896 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[2560 + w] != 0.0) & (V[2800 + w] == STEP_COMMON)
-        en = V[2240 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[2800 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])) < S[w, S_UBAND]:
+                V[2800 + w] = STEP_SCALAR
+            else:
+                V[2800 + w] = STEP_COMMON
+                V[2880 + w] = lane_mask(True)
+                V[2896 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2880 + w]
+        acc = V[2896 + w]
+        a0 = V[0 + w]
         b0 = V[2816 + w]
-        b1 = V[2848 + w]
-        b2 = V[1344 + w]
-        b3 = V[1360 + w]
-        b4 = V[1376 + w]
-        b5 = V[1392 + w]
-        b6 = V[1408 + w]
-        b7 = V[1424 + w]
-        b8 = V[1440 + w]
-        b9 = V[1456 + w]
-        b10 = V[2112 + w]
-        b11 = V[2128 + w]
-        b12 = V[2144 + w]
-        b13 = V[2160 + w]
-        b14 = V[2176 + w]
-        b15 = V[2192 + w]
-        b16 = V[2208 + w]
-        b17 = V[2224 + w]
-        h_p = V[2832 + w]
+        a1 = V[16 + w]
+        b1 = V[2832 + w]
+        a2 = V[2720 + w]
+        b2 = V[2848 + w]
+        a3 = V[64 + w]
+        b3 = V[1344 + w]
+        a4 = V[80 + w]
+        b4 = V[1360 + w]
+        a5 = V[96 + w]
+        b5 = V[1376 + w]
+        a6 = V[112 + w]
+        b6 = V[1392 + w]
+        a7 = V[128 + w]
+        b7 = V[1408 + w]
+        a8 = V[144 + w]
+        b8 = V[1424 + w]
+        a9 = V[160 + w]
+        b9 = V[1440 + w]
+        a10 = V[176 + w]
+        b10 = V[1456 + w]
+        a11 = V[192 + w]
+        b11 = V[2112 + w]
+        a12 = V[208 + w]
+        b12 = V[2128 + w]
+        a13 = V[224 + w]
+        b13 = V[2144 + w]
+        a14 = V[240 + w]
+        b14 = V[2160 + w]
+        a15 = V[256 + w]
+        b15 = V[2176 + w]
+        a16 = V[272 + w]
+        b16 = V[2192 + w]
+        a17 = V[288 + w]
+        b17 = V[2208 + w]
+        a18 = V[304 + w]
+        b18 = V[2224 + w]
         nst = V[2752 + w]
         nrej = V[2768 + w]
         nfev = V[2784 + w]
-        if acc:
-            V[0 + w] = b0
-            V[2720 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[2752 + w] = nst + 1.0
-        if rej:
-            V[2768 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[2784 + w] = nfev + 6.0
-            V[2736 + w] = 0.0 if acc else 1.0
+        rejlast = V[2736 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2720 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2752 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2768 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2784 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2736 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -4652,15 +4726,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
-        _accept_c8b(V, NW, STOP)
-        for w in range(NW):
-            if V[2800 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[2800 + w] = STEP_SCALAR
-                else:
-                    V[2800 + w] = STEP_COMMON
-        _commit_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
             if V[2800 + w] != STEP_SCALAR:
                 continue
@@ -4785,7 +4851,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 228
+V_ROWS_c16b = 230
 
 
 @njit(cache=True, error_model="numpy")
@@ -5492,10 +5558,10 @@ def _finish_c16b(w, V, S, I, OUT, YEND):
 
 
 @njit(cache=True, error_model="numpy")
-def _accept_c16b(V, nw, STOP):
+def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
-    STEP_SCALAR, STEP_ENERGY) and a common step's new t, h and outside flag (rows
-    TP, HP, OUTP)."""
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
     for w in range(nw):
         en = V[3008 + w]
         t = V[0 + w]
@@ -5537,69 +5603,90 @@ def _accept_c16b(V, nw, STOP):
         rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
         energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
         kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
-        V[3568 + w] = kind if live != 0.0 else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3568 + w] = kind
         V[3584 + w] = t_new
         V[3600 + w] = h_p
         V[3616 + w] = out_new
-
-
-@njit(cache=True, error_model="numpy")
-def _commit_c16b(V, nw):
-    """Lanes 0..nw-1: a live lane's common step committed (rejected: the new h;
-    accepted: the new t, h, state and derivative), its counters advanced."""
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3648 + w] = lane_mask(go)
+        V[3664 + w] = lane_mask(go & acc)
     for w in range(nw):
-        go = (V[3328 + w] != 0.0) & (V[3568 + w] == STEP_COMMON)
-        en = V[3008 + w]
-        acc = go & (en <= 1.0)
-        rej = go & (not (en <= 1.0))
+        if V[3568 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w])) < S[w, S_UBAND]:
+                V[3568 + w] = STEP_SCALAR
+            else:
+                V[3568 + w] = STEP_COMMON
+                V[3648 + w] = lane_mask(True)
+                V[3664 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3648 + w]
+        acc = V[3664 + w]
+        a0 = V[0 + w]
         b0 = V[3584 + w]
-        b1 = V[3616 + w]
-        b2 = V[2112 + w]
-        b3 = V[2128 + w]
-        b4 = V[2144 + w]
-        b5 = V[2160 + w]
-        b6 = V[2176 + w]
-        b7 = V[2192 + w]
-        b8 = V[2208 + w]
-        b9 = V[2224 + w]
-        b10 = V[2880 + w]
-        b11 = V[2896 + w]
-        b12 = V[2912 + w]
-        b13 = V[2928 + w]
-        b14 = V[2944 + w]
-        b15 = V[2960 + w]
-        b16 = V[2976 + w]
-        b17 = V[2992 + w]
-        h_p = V[3600 + w]
+        a1 = V[16 + w]
+        b1 = V[3600 + w]
+        a2 = V[3488 + w]
+        b2 = V[3616 + w]
+        a3 = V[64 + w]
+        b3 = V[2112 + w]
+        a4 = V[80 + w]
+        b4 = V[2128 + w]
+        a5 = V[96 + w]
+        b5 = V[2144 + w]
+        a6 = V[112 + w]
+        b6 = V[2160 + w]
+        a7 = V[128 + w]
+        b7 = V[2176 + w]
+        a8 = V[144 + w]
+        b8 = V[2192 + w]
+        a9 = V[160 + w]
+        b9 = V[2208 + w]
+        a10 = V[176 + w]
+        b10 = V[2224 + w]
+        a11 = V[192 + w]
+        b11 = V[2880 + w]
+        a12 = V[208 + w]
+        b12 = V[2896 + w]
+        a13 = V[224 + w]
+        b13 = V[2912 + w]
+        a14 = V[240 + w]
+        b14 = V[2928 + w]
+        a15 = V[256 + w]
+        b15 = V[2944 + w]
+        a16 = V[272 + w]
+        b16 = V[2960 + w]
+        a17 = V[288 + w]
+        b17 = V[2976 + w]
+        a18 = V[304 + w]
+        b18 = V[2992 + w]
         nst = V[3520 + w]
         nrej = V[3536 + w]
         nfev = V[3552 + w]
-        if acc:
-            V[0 + w] = b0
-            V[3488 + w] = b1
-            V[64 + w] = b2
-            V[80 + w] = b3
-            V[96 + w] = b4
-            V[112 + w] = b5
-            V[128 + w] = b6
-            V[144 + w] = b7
-            V[160 + w] = b8
-            V[176 + w] = b9
-            V[192 + w] = b10
-            V[208 + w] = b11
-            V[224 + w] = b12
-            V[240 + w] = b13
-            V[256 + w] = b14
-            V[272 + w] = b15
-            V[288 + w] = b16
-            V[304 + w] = b17
-            V[3520 + w] = nst + 1.0
-        if rej:
-            V[3536 + w] = nrej + 1.0
-        if go:
-            V[16 + w] = h_p
-            V[3552 + w] = nfev + 6.0
-            V[3504 + w] = 0.0 if acc else 1.0
+        rejlast = V[3504 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3488 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3520 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3536 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3552 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3504 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -5665,15 +5752,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
-        _accept_c16b(V, NW, STOP)
-        for w in range(NW):
-            if V[3568 + w] == STEP_ENERGY:
-                e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    V[3568 + w] = STEP_SCALAR
-                else:
-                    V[3568 + w] = STEP_COMMON
-        _commit_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
             if V[3568 + w] != STEP_SCALAR:
                 continue
