@@ -17,8 +17,14 @@ table (the cables) is written out here, so that:
   the model declares (:attr:`~cdpr_tmd.model.systems.spec.System.table_sizes`; a batch
   runs the smallest that holds its widest row, padded with inert entries), so that the
   lane loop has no inner loop;
-* each lane then accepts or rejects its step in scalar code, the common path inline and
-  the rare parts (sampling, a new peak, the pulse end, the extremum root) out of line;
+* the **acceptance** of those trial steps is vectorised too (``_accept``): a second such
+  loop gives each lane's step its kind and a third commits the common ones (a rejection,
+  or an acceptance with no rare event: the same operations as the scalar path, on lane
+  rows of ``V`` that mirror the per-lane scalars of ``S`` and ``I``, by bit masks); the
+  steps with a rare event (a sample time inside the step, an extremum to locate, a new
+  peak, a band re-entry, the end of the load or of t_max, a failure, the early stop)
+  take the scalar path, one lane at a time, the rare parts (sampling, a new peak, the
+  pulse end, the extremum root) out of line;
 * vector and scalar code run exactly the same floating-point operations in the same
   order (strict IEEE arithmetic, no fast-math), so results are bit-identical for any
   lane count.

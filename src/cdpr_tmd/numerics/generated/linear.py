@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "3fdce134fb2e0443eb62df2fe64bf46a3c1c8ae76c96d763b8a864624ae13751"
+SOURCE_SHA256 = "78aafbcae297e28684bd42d1ba26972240610eca6cc14ee1ce15097813ee7a12"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "755ed2149369078ce685b066dadf8b0441b00fba7397aee9abf9d73e0832aebe"
+SOURCE_SHA256 = "15619c23ed603aa70760ea4844666286fb3a3196fdd424760333e0ed7d53722a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

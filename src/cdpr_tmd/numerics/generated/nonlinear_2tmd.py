@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "823e8f6f87d18be0d8afd1222792493f5897a75ee0a9b8e5db9166873f9d993d"
+SOURCE_SHA256 = "03b823ed2ba103b8fdb68f0b4e0aa9d6029cacd7ded2b8bca1a5ddf8714bc968"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

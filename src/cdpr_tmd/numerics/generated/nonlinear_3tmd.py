@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "4f6f52a21ea494cc31afabdd6cbc437266949bfb28101f2a816c5e567d6f34c2"
+SOURCE_SHA256 = "4df6cdb79c08d4c4edaeaf452b113654832a9e6904f1c20d72142868a9f17c7e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

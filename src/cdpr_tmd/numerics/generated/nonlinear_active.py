@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "dedb3bc2c9c71e0cafe4f859cd1c2f754036ce0b2c9e8685f5a1d1f5a4ef3387"
+SOURCE_SHA256 = "7f7b4f87351cf2f6d7c490a49e9bd7d8a9477f44e49b554b35918862e91786e1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "fa1b1e9ce75334a5ccdf059225b4bfcdb37600f128f49a85c35e29a5464310ec"
+SOURCE_SHA256 = "f4febc5e12975ff0a56f6485679ae4e374213def9324a76c0c5e77c8b91edf80"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "57a139ea9f1efc22958d45d8bfd16e79a9581b499cec396c295649fff445d5a9"
+SOURCE_SHA256 = "3cf536953a0e34b7294fe008730e0f800a4c03b5124c43d0291acae7bb787b9f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "f6b99f7473d9aba43a023d831de6cd0176e6c708596531302338bbd09320049b"
+SOURCE_SHA256 = "b41ba493855e175020cbb2c1a98947dc505d3e07b57f90b37c2bf4ba5d160d72"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "6644adfc75b409df70ec3d8e3942d05776224423daa09103f001c6bcc58f4bc0"
+SOURCE_SHA256 = "8add09aa479cbbc0861a6b10862b932d3d185e38d19f8c5eb238ace47dc32c17"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
