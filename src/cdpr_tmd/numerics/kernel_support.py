@@ -193,6 +193,25 @@ def _bits_f64(typingctx, b):
     return types.float64(types.int64), codegen
 
 
+@njit(cache=True, inline="always")
+def lane_mask(flag):
+    """A lane row's mask for :func:`masked`: the float64 whose bits are all ones if
+    ``flag``, else 0.0."""
+    return _bits_f64(-np.int64(flag))
+
+
+@njit(cache=True, inline="always")
+def masked(mask, new, old):
+    """``new`` where ``mask`` (a :func:`lane_mask` read back from a lane row) is set,
+    else ``old``, bit for bit, by integer ``and`` / ``or``: in a loop over the lanes
+    this stays vector code.  (A ``select`` of two values loaded from the lane rows is
+    folded by LLVM into a load from a selected address, which on AVX2 leaves the loop
+    scalar; a mask loaded from memory is not known to be one, so no ``select`` is
+    formed.)"""
+    m = _f64_bits(mask)
+    return _bits_f64((_f64_bits(new) & m) | (_f64_bits(old) & ~m))
+
+
 # x^(-1/10) for x = m 2^e: m^(-1/10) by a polynomial in (m - 1.5) on [1, 2) (least
 # squares, max relative error ~1e-9), 2^(-e/10) = 2^q 2^(-r/10) from a table.
 _M = np.linspace(1.0, 2.0, 4001)
@@ -242,20 +261,40 @@ def inv_tenth_root(x):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _accept_from(en2, s):
+    """:func:`accept_factor` given ``s = SAFETY * inv_tenth_root(en2)``."""
+    if en2 <= 3.0e-11:  # 0.9 * en2^-0.1 >= 10 there
+        return MAX_FACTOR
+    return min(MAX_FACTOR, s)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _reject_from(en2, s):
+    """:func:`reject_factor` given ``s = SAFETY * inv_tenth_root(en2)``."""
+    if en2 > 1.0 and en2 < 1.0e7:  # 0.9 * en2^-0.1 < 0.2 from 3.4e6 on
+        return max(MIN_FACTOR, s)
+    return MIN_FACTOR
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def accept_factor(en2):
     """Step-size factor after an accepted step with squared error norm ``en2`` (the
     error norm squared, so that no square root is needed; SciPy's factor is
     ``SAFETY * err^(-1/5)``):
     ``min(MAX_FACTOR, SAFETY * en2 ** -0.1)`` (``MAX_FACTOR`` for ``en2 == 0``)."""
-    if en2 <= 3.0e-11:  # 0.9 * en2^-0.1 >= 10 there
-        return MAX_FACTOR
-    return min(MAX_FACTOR, SAFETY * inv_tenth_root(en2))
+    return _accept_from(en2, SAFETY * inv_tenth_root(en2))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def reject_factor(en2):
     """Step-size factor after a rejected step: ``max(MIN_FACTOR, SAFETY * en2 ** -0.1)``
     for finite ``en2 > 1``, ``MIN_FACTOR`` otherwise (a blow-up or NaN)."""
-    if en2 > 1.0 and en2 < 1.0e7:  # 0.9 * en2^-0.1 < 0.2 from 3.4e6 on
-        return max(MIN_FACTOR, SAFETY * inv_tenth_root(en2))
-    return MIN_FACTOR
+    return _reject_from(en2, SAFETY * inv_tenth_root(en2))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def step_factors(en2):
+    """``(accept_factor(en2), reject_factor(en2))`` with one root between them (the
+    vectorised trial step computes both for every lane: the same values, bit for bit)."""
+    s = SAFETY * inv_tenth_root(en2)
+    return _accept_from(en2, s), _reject_from(en2, s)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "fa84d57f11b9dfc2c5678800c4fc6e4b7738afe23d4ead366d2c005c48345765"
+SOURCE_SHA256 = "e539caa0b1184aabf1aef57ab089ab524413c39c55f6e6b97d835c806af59368"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 68
+V_ROWS_c1 = 90
 
 
 @njit(cache=True, error_model="numpy")
@@ -255,7 +259,9 @@ def _trial_step_c1(V, nw):
         V[960 + w] = q[3]
         V[976 + w] = 1.0 if interior_extremum(q) else 0.0
         V[992 + w] = max_abs_bound(y[0], q, h)
-        V[1008 + w] = accept_factor(V[896 + w])
+        fac_acc, fac_rej = step_factors(V[896 + w])
+        V[1008 + w] = fac_acc
+        V[1392 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -317,6 +323,115 @@ def _certify_c1(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[896 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[448 + w]
+        ext = V[976 + w]
+        bound = V[992 + w]
+        factor = V[1008 + w]
+        fac_rej = V[1392 + w]
+        live = V[1088 + w]
+        on = V[1152 + w]
+        hit = V[1168 + w]
+        nst = V[1280 + w]
+        nrej = V[1296 + w]
+        maxs = V[1104 + w]
+        rejlast = V[1264 + w]
+        outside = V[1248 + w]
+        fend = V[1184 + w]
+        tmax = V[1120 + w]
+        hmax = V[1136 + w]
+        band = V[1200 + w]
+        peak = V[1216 + w]
+        tnext = V[1232 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1328 + w] = kind
+        V[1344 + w] = t_new
+        V[1360 + w] = h_p
+        V[1376 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1408 + w] = lane_mask(go)
+        V[1424 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1328 + w] == STEP_ENERGY:
+            if _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w])) < S[w, S_UBAND]:
+                V[1328 + w] = STEP_SCALAR
+            else:
+                V[1328 + w] = STEP_COMMON
+                V[1408 + w] = lane_mask(True)
+                V[1424 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1408 + w]
+        acc = V[1424 + w]
+        a0 = V[0 + w]
+        b0 = V[1344 + w]
+        a1 = V[16 + w]
+        b1 = V[1360 + w]
+        a2 = V[1248 + w]
+        b2 = V[1376 + w]
+        a3 = V[64 + w]
+        b3 = V[448 + w]
+        a4 = V[80 + w]
+        b4 = V[464 + w]
+        a5 = V[96 + w]
+        b5 = V[480 + w]
+        a6 = V[112 + w]
+        b6 = V[496 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[848 + w]
+        a9 = V[160 + w]
+        b9 = V[864 + w]
+        a10 = V[176 + w]
+        b10 = V[880 + w]
+        nst = V[1280 + w]
+        nrej = V[1296 + w]
+        nfev = V[1312 + w]
+        rejlast = V[1264 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1248 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1280 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1296 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1312 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1264 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -336,6 +451,21 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1088 + w] = I[w, I_LIVE]
+        V[1104 + w] = I[w, I_MAXS]
+        V[1120 + w] = S[w, S_TMAX]
+        V[1136 + w] = S[w, S_HMAX]
+        V[1152 + w] = I[w, I_ON]
+        V[1168 + w] = I[w, I_HIT]
+        V[1184 + w] = S[w, S_FEND]
+        V[1200 + w] = S[w, S_BAND]
+        V[1216 + w] = S[w, S_PEAK]
+        V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1248 + w] = I[w, I_OUTSIDE]
+        V[1264 + w] = I[w, I_REJLAST]
+        V[1280 + w] = I[w, I_NST]
+        V[1296 + w] = I[w, I_NREJ]
+        V[1312 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -344,108 +474,140 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1088 + w] = I[w, I_LIVE]
+                V[1104 + w] = I[w, I_MAXS]
+                V[1120 + w] = S[w, S_TMAX]
+                V[1136 + w] = S[w, S_HMAX]
+                V[1152 + w] = I[w, I_ON]
+                V[1168 + w] = I[w, I_HIT]
+                V[1184 + w] = S[w, S_FEND]
+                V[1200 + w] = S[w, S_BAND]
+                V[1216 + w] = S[w, S_PEAK]
+                V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1248 + w] = I[w, I_OUTSIDE]
+                V[1264 + w] = I[w, I_REJLAST]
+                V[1280 + w] = I[w, I_NST]
+                V[1296 + w] = I[w, I_NREJ]
+                V[1312 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(22), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
+        _accept_c1(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1328 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1248 + w])
+            I[w, I_REJLAST] = int(V[1264 + w])
+            I[w, I_NST] = int(V[1280 + w])
+            I[w, I_NREJ] = int(V[1296 + w])
+            I[w, I_NFEV] = int(V[1312 + w])
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1392 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
-            y_w = V[64 + w]
-            yn_w = V[448 + w]
-            q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[976 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[992 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
+                y_w = V[64 + w]
+                yn_w = V[448 + w]
+                q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1008 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[976 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[992 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1008 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[448 + w]
-            V[128 + w] = V[832 + w]
-            V[80 + w] = V[464 + w]
-            V[144 + w] = V[848 + w]
-            V[96 + w] = V[480 + w]
-            V[160 + w] = V[864 + w]
-            V[112 + w] = V[496 + w]
-            V[176 + w] = V[880 + w]
-            if pulse_ended:
-                _pulse_end_c1(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[448 + w]
+                V[128 + w] = V[832 + w]
+                V[80 + w] = V[464 + w]
+                V[144 + w] = V[848 + w]
+                V[96 + w] = V[480 + w]
+                V[160 + w] = V[864 + w]
+                V[112 + w] = V[496 + w]
+                V[176 + w] = V[880 + w]
+                if pulse_ended:
+                    _pulse_end_c1(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1152 + w] = I[w, I_ON]
+            V[1168 + w] = I[w, I_HIT]
+            V[1184 + w] = S[w, S_FEND]
+            V[1200 + w] = S[w, S_BAND]
+            V[1216 + w] = S[w, S_PEAK]
+            V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1248 + w] = I[w, I_OUTSIDE]
+            V[1264 + w] = I[w, I_REJLAST]
+            V[1280 + w] = I[w, I_NST]
+            V[1296 + w] = I[w, I_NREJ]
+            V[1312 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -497,7 +659,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 80
+V_ROWS_c1b = 102
 
 
 @njit(cache=True, error_model="numpy")
@@ -638,7 +800,9 @@ def _trial_step_c1b(V, nw):
         V[960 + w] = q[3]
         V[976 + w] = 1.0 if interior_extremum(q) else 0.0
         V[992 + w] = max_abs_bound(y[0], q, h)
-        V[1008 + w] = accept_factor(V[896 + w])
+        fac_acc, fac_rej = step_factors(V[896 + w])
+        V[1008 + w] = fac_acc
+        V[1584 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -725,6 +889,115 @@ def _certify_c1b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[896 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[448 + w]
+        ext = V[976 + w]
+        bound = V[992 + w]
+        factor = V[1008 + w]
+        fac_rej = V[1584 + w]
+        live = V[1280 + w]
+        on = V[1344 + w]
+        hit = V[1360 + w]
+        nst = V[1472 + w]
+        nrej = V[1488 + w]
+        maxs = V[1296 + w]
+        rejlast = V[1456 + w]
+        outside = V[1440 + w]
+        fend = V[1376 + w]
+        tmax = V[1312 + w]
+        hmax = V[1328 + w]
+        band = V[1392 + w]
+        peak = V[1408 + w]
+        tnext = V[1424 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1520 + w] = kind
+        V[1536 + w] = t_new
+        V[1552 + w] = h_p
+        V[1568 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1600 + w] = lane_mask(go)
+        V[1616 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1520 + w] == STEP_ENERGY:
+            if _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w])) < S[w, S_UBAND]:
+                V[1520 + w] = STEP_SCALAR
+            else:
+                V[1520 + w] = STEP_COMMON
+                V[1600 + w] = lane_mask(True)
+                V[1616 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1600 + w]
+        acc = V[1616 + w]
+        a0 = V[0 + w]
+        b0 = V[1536 + w]
+        a1 = V[16 + w]
+        b1 = V[1552 + w]
+        a2 = V[1440 + w]
+        b2 = V[1568 + w]
+        a3 = V[64 + w]
+        b3 = V[448 + w]
+        a4 = V[80 + w]
+        b4 = V[464 + w]
+        a5 = V[96 + w]
+        b5 = V[480 + w]
+        a6 = V[112 + w]
+        b6 = V[496 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[848 + w]
+        a9 = V[160 + w]
+        b9 = V[864 + w]
+        a10 = V[176 + w]
+        b10 = V[880 + w]
+        nst = V[1472 + w]
+        nrej = V[1488 + w]
+        nfev = V[1504 + w]
+        rejlast = V[1456 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1440 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1472 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1488 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1504 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1456 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -744,6 +1017,21 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1280 + w] = I[w, I_LIVE]
+        V[1296 + w] = I[w, I_MAXS]
+        V[1312 + w] = S[w, S_TMAX]
+        V[1328 + w] = S[w, S_HMAX]
+        V[1344 + w] = I[w, I_ON]
+        V[1360 + w] = I[w, I_HIT]
+        V[1376 + w] = S[w, S_FEND]
+        V[1392 + w] = S[w, S_BAND]
+        V[1408 + w] = S[w, S_PEAK]
+        V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1440 + w] = I[w, I_OUTSIDE]
+        V[1456 + w] = I[w, I_REJLAST]
+        V[1472 + w] = I[w, I_NST]
+        V[1488 + w] = I[w, I_NREJ]
+        V[1504 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -752,106 +1040,138 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1280 + w] = I[w, I_LIVE]
+                V[1296 + w] = I[w, I_MAXS]
+                V[1312 + w] = S[w, S_TMAX]
+                V[1328 + w] = S[w, S_HMAX]
+                V[1344 + w] = I[w, I_ON]
+                V[1360 + w] = I[w, I_HIT]
+                V[1376 + w] = S[w, S_FEND]
+                V[1392 + w] = S[w, S_BAND]
+                V[1408 + w] = S[w, S_PEAK]
+                V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1440 + w] = I[w, I_OUTSIDE]
+                V[1456 + w] = I[w, I_REJLAST]
+                V[1472 + w] = I[w, I_NST]
+                V[1488 + w] = I[w, I_NREJ]
+                V[1504 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(22), np.int64(64), np.int64(70))
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
+        _accept_c1b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1520 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1440 + w])
+            I[w, I_REJLAST] = int(V[1456 + w])
+            I[w, I_NST] = int(V[1472 + w])
+            I[w, I_NREJ] = int(V[1488 + w])
+            I[w, I_NFEV] = int(V[1504 + w])
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1584 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
-            y_w = V[64 + w]
-            yn_w = V[448 + w]
-            q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[976 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[992 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(32))
+                y_w = V[64 + w]
+                yn_w = V[448 + w]
+                q = (V[912 + w], V[928 + w], V[944 + w], V[960 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1008 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[976 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[992 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1008 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1b(V, w, (V[448 + w], V[464 + w], V[480 + w], V[496 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[448 + w]
-            V[128 + w] = V[832 + w]
-            V[80 + w] = V[464 + w]
-            V[144 + w] = V[848 + w]
-            V[96 + w] = V[480 + w]
-            V[160 + w] = V[864 + w]
-            V[112 + w] = V[496 + w]
-            V[176 + w] = V[880 + w]
-            if pulse_ended:
-                _pulse_end_c1b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[448 + w]
+                V[128 + w] = V[832 + w]
+                V[80 + w] = V[464 + w]
+                V[144 + w] = V[848 + w]
+                V[96 + w] = V[480 + w]
+                V[160 + w] = V[864 + w]
+                V[112 + w] = V[496 + w]
+                V[176 + w] = V[880 + w]
+                if pulse_ended:
+                    _pulse_end_c1b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1344 + w] = I[w, I_ON]
+            V[1360 + w] = I[w, I_HIT]
+            V[1376 + w] = S[w, S_FEND]
+            V[1392 + w] = S[w, S_BAND]
+            V[1408 + w] = S[w, S_PEAK]
+            V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1440 + w] = I[w, I_OUTSIDE]
+            V[1456 + w] = I[w, I_REJLAST]
+            V[1472 + w] = I[w, I_NST]
+            V[1488 + w] = I[w, I_NREJ]
+            V[1504 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c8cb87e023ea15980dd4f3eed5421b7b93be539b0bc02c39cd6b740b2b52abfc"
+SOURCE_SHA256 = "f31ffe6129de845bf64581f7e2884143e98a67ee5cf4d675308bf70ca5236923"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 71
+V_ROWS_c1 = 93
 
 
 @njit(cache=True, error_model="numpy")
@@ -258,7 +262,9 @@ def _trial_step_c1(V, nw):
         V[1008 + w] = q[3]
         V[1024 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1040 + w] = max_abs_bound(y[0], q, h)
-        V[1056 + w] = accept_factor(V[944 + w])
+        fac_acc, fac_rej = step_factors(V[944 + w])
+        V[1056 + w] = fac_acc
+        V[1440 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -320,6 +326,115 @@ def _certify_c1(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[944 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[496 + w]
+        ext = V[1024 + w]
+        bound = V[1040 + w]
+        factor = V[1056 + w]
+        fac_rej = V[1440 + w]
+        live = V[1136 + w]
+        on = V[1200 + w]
+        hit = V[1216 + w]
+        nst = V[1328 + w]
+        nrej = V[1344 + w]
+        maxs = V[1152 + w]
+        rejlast = V[1312 + w]
+        outside = V[1296 + w]
+        fend = V[1232 + w]
+        tmax = V[1168 + w]
+        hmax = V[1184 + w]
+        band = V[1248 + w]
+        peak = V[1264 + w]
+        tnext = V[1280 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1376 + w] = kind
+        V[1392 + w] = t_new
+        V[1408 + w] = h_p
+        V[1424 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1456 + w] = lane_mask(go)
+        V[1472 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1376 + w] == STEP_ENERGY:
+            if _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w])) < S[w, S_UBAND]:
+                V[1376 + w] = STEP_SCALAR
+            else:
+                V[1376 + w] = STEP_COMMON
+                V[1456 + w] = lane_mask(True)
+                V[1472 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1456 + w]
+        acc = V[1472 + w]
+        a0 = V[0 + w]
+        b0 = V[1392 + w]
+        a1 = V[16 + w]
+        b1 = V[1408 + w]
+        a2 = V[1296 + w]
+        b2 = V[1424 + w]
+        a3 = V[64 + w]
+        b3 = V[496 + w]
+        a4 = V[80 + w]
+        b4 = V[512 + w]
+        a5 = V[96 + w]
+        b5 = V[528 + w]
+        a6 = V[112 + w]
+        b6 = V[544 + w]
+        a7 = V[128 + w]
+        b7 = V[880 + w]
+        a8 = V[144 + w]
+        b8 = V[896 + w]
+        a9 = V[160 + w]
+        b9 = V[912 + w]
+        a10 = V[176 + w]
+        b10 = V[928 + w]
+        nst = V[1328 + w]
+        nrej = V[1344 + w]
+        nfev = V[1360 + w]
+        rejlast = V[1312 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1296 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1328 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1344 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1360 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1312 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -339,6 +454,21 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1136 + w] = I[w, I_LIVE]
+        V[1152 + w] = I[w, I_MAXS]
+        V[1168 + w] = S[w, S_TMAX]
+        V[1184 + w] = S[w, S_HMAX]
+        V[1200 + w] = I[w, I_ON]
+        V[1216 + w] = I[w, I_HIT]
+        V[1232 + w] = S[w, S_FEND]
+        V[1248 + w] = S[w, S_BAND]
+        V[1264 + w] = S[w, S_PEAK]
+        V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1296 + w] = I[w, I_OUTSIDE]
+        V[1312 + w] = I[w, I_REJLAST]
+        V[1328 + w] = I[w, I_NST]
+        V[1344 + w] = I[w, I_NREJ]
+        V[1360 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -347,108 +477,140 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1136 + w] = I[w, I_LIVE]
+                V[1152 + w] = I[w, I_MAXS]
+                V[1168 + w] = S[w, S_TMAX]
+                V[1184 + w] = S[w, S_HMAX]
+                V[1200 + w] = I[w, I_ON]
+                V[1216 + w] = I[w, I_HIT]
+                V[1232 + w] = S[w, S_FEND]
+                V[1248 + w] = S[w, S_BAND]
+                V[1264 + w] = S[w, S_PEAK]
+                V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1296 + w] = I[w, I_OUTSIDE]
+                V[1312 + w] = I[w, I_REJLAST]
+                V[1328 + w] = I[w, I_NST]
+                V[1344 + w] = I[w, I_NREJ]
+                V[1360 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(25), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c1(V, NW)
+        _accept_c1(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1376 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1296 + w])
+            I[w, I_REJLAST] = int(V[1312 + w])
+            I[w, I_NST] = int(V[1328 + w])
+            I[w, I_NREJ] = int(V[1344 + w])
+            I[w, I_NFEV] = int(V[1360 + w])
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1440 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
-            y_w = V[64 + w]
-            yn_w = V[496 + w]
-            q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1024 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1040 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
+                y_w = V[64 + w]
+                yn_w = V[496 + w]
+                q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1056 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1024 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1040 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1056 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[496 + w]
-            V[128 + w] = V[880 + w]
-            V[80 + w] = V[512 + w]
-            V[144 + w] = V[896 + w]
-            V[96 + w] = V[528 + w]
-            V[160 + w] = V[912 + w]
-            V[112 + w] = V[544 + w]
-            V[176 + w] = V[928 + w]
-            if pulse_ended:
-                _pulse_end_c1(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[496 + w]
+                V[128 + w] = V[880 + w]
+                V[80 + w] = V[512 + w]
+                V[144 + w] = V[896 + w]
+                V[96 + w] = V[528 + w]
+                V[160 + w] = V[912 + w]
+                V[112 + w] = V[544 + w]
+                V[176 + w] = V[928 + w]
+                if pulse_ended:
+                    _pulse_end_c1(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1200 + w] = I[w, I_ON]
+            V[1216 + w] = I[w, I_HIT]
+            V[1232 + w] = S[w, S_FEND]
+            V[1248 + w] = S[w, S_BAND]
+            V[1264 + w] = S[w, S_PEAK]
+            V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1296 + w] = I[w, I_OUTSIDE]
+            V[1312 + w] = I[w, I_REJLAST]
+            V[1328 + w] = I[w, I_NST]
+            V[1344 + w] = I[w, I_NREJ]
+            V[1360 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -503,7 +665,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 83
+V_ROWS_c4 = 105
 
 
 @njit(cache=True, error_model="numpy")
@@ -664,7 +826,9 @@ def _trial_step_c4(V, nw):
         V[1200 + w] = q[3]
         V[1216 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1232 + w] = max_abs_bound(y[0], q, h)
-        V[1248 + w] = accept_factor(V[1136 + w])
+        fac_acc, fac_rej = step_factors(V[1136 + w])
+        V[1248 + w] = fac_acc
+        V[1632 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -726,6 +890,115 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1136 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[688 + w]
+        ext = V[1216 + w]
+        bound = V[1232 + w]
+        factor = V[1248 + w]
+        fac_rej = V[1632 + w]
+        live = V[1328 + w]
+        on = V[1392 + w]
+        hit = V[1408 + w]
+        nst = V[1520 + w]
+        nrej = V[1536 + w]
+        maxs = V[1344 + w]
+        rejlast = V[1504 + w]
+        outside = V[1488 + w]
+        fend = V[1424 + w]
+        tmax = V[1360 + w]
+        hmax = V[1376 + w]
+        band = V[1440 + w]
+        peak = V[1456 + w]
+        tnext = V[1472 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1568 + w] = kind
+        V[1584 + w] = t_new
+        V[1600 + w] = h_p
+        V[1616 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1648 + w] = lane_mask(go)
+        V[1664 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1568 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w])) < S[w, S_UBAND]:
+                V[1568 + w] = STEP_SCALAR
+            else:
+                V[1568 + w] = STEP_COMMON
+                V[1648 + w] = lane_mask(True)
+                V[1664 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1648 + w]
+        acc = V[1664 + w]
+        a0 = V[0 + w]
+        b0 = V[1584 + w]
+        a1 = V[16 + w]
+        b1 = V[1600 + w]
+        a2 = V[1488 + w]
+        b2 = V[1616 + w]
+        a3 = V[64 + w]
+        b3 = V[688 + w]
+        a4 = V[80 + w]
+        b4 = V[704 + w]
+        a5 = V[96 + w]
+        b5 = V[720 + w]
+        a6 = V[112 + w]
+        b6 = V[736 + w]
+        a7 = V[128 + w]
+        b7 = V[1072 + w]
+        a8 = V[144 + w]
+        b8 = V[1088 + w]
+        a9 = V[160 + w]
+        b9 = V[1104 + w]
+        a10 = V[176 + w]
+        b10 = V[1120 + w]
+        nst = V[1520 + w]
+        nrej = V[1536 + w]
+        nfev = V[1552 + w]
+        rejlast = V[1504 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1488 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1520 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1536 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1552 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1504 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -745,6 +1018,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1328 + w] = I[w, I_LIVE]
+        V[1344 + w] = I[w, I_MAXS]
+        V[1360 + w] = S[w, S_TMAX]
+        V[1376 + w] = S[w, S_HMAX]
+        V[1392 + w] = I[w, I_ON]
+        V[1408 + w] = I[w, I_HIT]
+        V[1424 + w] = S[w, S_FEND]
+        V[1440 + w] = S[w, S_BAND]
+        V[1456 + w] = S[w, S_PEAK]
+        V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1488 + w] = I[w, I_OUTSIDE]
+        V[1504 + w] = I[w, I_REJLAST]
+        V[1520 + w] = I[w, I_NST]
+        V[1536 + w] = I[w, I_NREJ]
+        V[1552 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -753,108 +1041,140 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1328 + w] = I[w, I_LIVE]
+                V[1344 + w] = I[w, I_MAXS]
+                V[1360 + w] = S[w, S_TMAX]
+                V[1376 + w] = S[w, S_HMAX]
+                V[1392 + w] = I[w, I_ON]
+                V[1408 + w] = I[w, I_HIT]
+                V[1424 + w] = S[w, S_FEND]
+                V[1440 + w] = S[w, S_BAND]
+                V[1456 + w] = S[w, S_PEAK]
+                V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1488 + w] = I[w, I_OUTSIDE]
+                V[1504 + w] = I[w, I_REJLAST]
+                V[1520 + w] = I[w, I_NST]
+                V[1536 + w] = I[w, I_NREJ]
+                V[1552 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(37), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1568 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1488 + w])
+            I[w, I_REJLAST] = int(V[1504 + w])
+            I[w, I_NST] = int(V[1520 + w])
+            I[w, I_NREJ] = int(V[1536 + w])
+            I[w, I_NFEV] = int(V[1552 + w])
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1632 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
-            y_w = V[64 + w]
-            yn_w = V[688 + w]
-            q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1216 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1232 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
+                y_w = V[64 + w]
+                yn_w = V[688 + w]
+                q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1248 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1216 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1232 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1248 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[688 + w]
-            V[128 + w] = V[1072 + w]
-            V[80 + w] = V[704 + w]
-            V[144 + w] = V[1088 + w]
-            V[96 + w] = V[720 + w]
-            V[160 + w] = V[1104 + w]
-            V[112 + w] = V[736 + w]
-            V[176 + w] = V[1120 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[688 + w]
+                V[128 + w] = V[1072 + w]
+                V[80 + w] = V[704 + w]
+                V[144 + w] = V[1088 + w]
+                V[96 + w] = V[720 + w]
+                V[160 + w] = V[1104 + w]
+                V[112 + w] = V[736 + w]
+                V[176 + w] = V[1120 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1392 + w] = I[w, I_ON]
+            V[1408 + w] = I[w, I_HIT]
+            V[1424 + w] = S[w, S_FEND]
+            V[1440 + w] = S[w, S_BAND]
+            V[1456 + w] = S[w, S_PEAK]
+            V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1488 + w] = I[w, I_OUTSIDE]
+            V[1504 + w] = I[w, I_REJLAST]
+            V[1520 + w] = I[w, I_NST]
+            V[1536 + w] = I[w, I_NREJ]
+            V[1552 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -909,7 +1229,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 99
+V_ROWS_c8 = 121
 
 
 @njit(cache=True, error_model="numpy")
@@ -1102,7 +1422,9 @@ def _trial_step_c8(V, nw):
         V[1456 + w] = q[3]
         V[1472 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1488 + w] = max_abs_bound(y[0], q, h)
-        V[1504 + w] = accept_factor(V[1392 + w])
+        fac_acc, fac_rej = step_factors(V[1392 + w])
+        V[1504 + w] = fac_acc
+        V[1888 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1164,6 +1486,115 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1392 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[944 + w]
+        ext = V[1472 + w]
+        bound = V[1488 + w]
+        factor = V[1504 + w]
+        fac_rej = V[1888 + w]
+        live = V[1584 + w]
+        on = V[1648 + w]
+        hit = V[1664 + w]
+        nst = V[1776 + w]
+        nrej = V[1792 + w]
+        maxs = V[1600 + w]
+        rejlast = V[1760 + w]
+        outside = V[1744 + w]
+        fend = V[1680 + w]
+        tmax = V[1616 + w]
+        hmax = V[1632 + w]
+        band = V[1696 + w]
+        peak = V[1712 + w]
+        tnext = V[1728 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1824 + w] = kind
+        V[1840 + w] = t_new
+        V[1856 + w] = h_p
+        V[1872 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1904 + w] = lane_mask(go)
+        V[1920 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1824 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w])) < S[w, S_UBAND]:
+                V[1824 + w] = STEP_SCALAR
+            else:
+                V[1824 + w] = STEP_COMMON
+                V[1904 + w] = lane_mask(True)
+                V[1920 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1904 + w]
+        acc = V[1920 + w]
+        a0 = V[0 + w]
+        b0 = V[1840 + w]
+        a1 = V[16 + w]
+        b1 = V[1856 + w]
+        a2 = V[1744 + w]
+        b2 = V[1872 + w]
+        a3 = V[64 + w]
+        b3 = V[944 + w]
+        a4 = V[80 + w]
+        b4 = V[960 + w]
+        a5 = V[96 + w]
+        b5 = V[976 + w]
+        a6 = V[112 + w]
+        b6 = V[992 + w]
+        a7 = V[128 + w]
+        b7 = V[1328 + w]
+        a8 = V[144 + w]
+        b8 = V[1344 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        nst = V[1776 + w]
+        nrej = V[1792 + w]
+        nfev = V[1808 + w]
+        rejlast = V[1760 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1744 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1776 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1792 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1808 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1760 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1183,6 +1614,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1584 + w] = I[w, I_LIVE]
+        V[1600 + w] = I[w, I_MAXS]
+        V[1616 + w] = S[w, S_TMAX]
+        V[1632 + w] = S[w, S_HMAX]
+        V[1648 + w] = I[w, I_ON]
+        V[1664 + w] = I[w, I_HIT]
+        V[1680 + w] = S[w, S_FEND]
+        V[1696 + w] = S[w, S_BAND]
+        V[1712 + w] = S[w, S_PEAK]
+        V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1744 + w] = I[w, I_OUTSIDE]
+        V[1760 + w] = I[w, I_REJLAST]
+        V[1776 + w] = I[w, I_NST]
+        V[1792 + w] = I[w, I_NREJ]
+        V[1808 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1191,108 +1637,140 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1584 + w] = I[w, I_LIVE]
+                V[1600 + w] = I[w, I_MAXS]
+                V[1616 + w] = S[w, S_TMAX]
+                V[1632 + w] = S[w, S_HMAX]
+                V[1648 + w] = I[w, I_ON]
+                V[1664 + w] = I[w, I_HIT]
+                V[1680 + w] = S[w, S_FEND]
+                V[1696 + w] = S[w, S_BAND]
+                V[1712 + w] = S[w, S_PEAK]
+                V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1744 + w] = I[w, I_OUTSIDE]
+                V[1760 + w] = I[w, I_REJLAST]
+                V[1776 + w] = I[w, I_NST]
+                V[1792 + w] = I[w, I_NREJ]
+                V[1808 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(53), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1824 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1744 + w])
+            I[w, I_REJLAST] = int(V[1760 + w])
+            I[w, I_NST] = int(V[1776 + w])
+            I[w, I_NREJ] = int(V[1792 + w])
+            I[w, I_NFEV] = int(V[1808 + w])
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1888 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
-            y_w = V[64 + w]
-            yn_w = V[944 + w]
-            q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1472 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1488 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
+                y_w = V[64 + w]
+                yn_w = V[944 + w]
+                q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1504 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1472 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1488 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1504 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[944 + w]
-            V[128 + w] = V[1328 + w]
-            V[80 + w] = V[960 + w]
-            V[144 + w] = V[1344 + w]
-            V[96 + w] = V[976 + w]
-            V[160 + w] = V[1360 + w]
-            V[112 + w] = V[992 + w]
-            V[176 + w] = V[1376 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[944 + w]
+                V[128 + w] = V[1328 + w]
+                V[80 + w] = V[960 + w]
+                V[144 + w] = V[1344 + w]
+                V[96 + w] = V[976 + w]
+                V[160 + w] = V[1360 + w]
+                V[112 + w] = V[992 + w]
+                V[176 + w] = V[1376 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1648 + w] = I[w, I_ON]
+            V[1664 + w] = I[w, I_HIT]
+            V[1680 + w] = S[w, S_FEND]
+            V[1696 + w] = S[w, S_BAND]
+            V[1712 + w] = S[w, S_PEAK]
+            V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1744 + w] = I[w, I_OUTSIDE]
+            V[1760 + w] = I[w, I_REJLAST]
+            V[1776 + w] = I[w, I_NST]
+            V[1792 + w] = I[w, I_NREJ]
+            V[1808 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1347,7 +1825,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 131
+V_ROWS_c16 = 153
 
 
 @njit(cache=True, error_model="numpy")
@@ -1604,7 +2082,9 @@ def _trial_step_c16(V, nw):
         V[1968 + w] = q[3]
         V[1984 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2000 + w] = max_abs_bound(y[0], q, h)
-        V[2016 + w] = accept_factor(V[1904 + w])
+        fac_acc, fac_rej = step_factors(V[1904 + w])
+        V[2016 + w] = fac_acc
+        V[2400 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1666,6 +2146,115 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1904 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1456 + w]
+        ext = V[1984 + w]
+        bound = V[2000 + w]
+        factor = V[2016 + w]
+        fac_rej = V[2400 + w]
+        live = V[2096 + w]
+        on = V[2160 + w]
+        hit = V[2176 + w]
+        nst = V[2288 + w]
+        nrej = V[2304 + w]
+        maxs = V[2112 + w]
+        rejlast = V[2272 + w]
+        outside = V[2256 + w]
+        fend = V[2192 + w]
+        tmax = V[2128 + w]
+        hmax = V[2144 + w]
+        band = V[2208 + w]
+        peak = V[2224 + w]
+        tnext = V[2240 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2336 + w] = kind
+        V[2352 + w] = t_new
+        V[2368 + w] = h_p
+        V[2384 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2416 + w] = lane_mask(go)
+        V[2432 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2336 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < S[w, S_UBAND]:
+                V[2336 + w] = STEP_SCALAR
+            else:
+                V[2336 + w] = STEP_COMMON
+                V[2416 + w] = lane_mask(True)
+                V[2432 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2416 + w]
+        acc = V[2432 + w]
+        a0 = V[0 + w]
+        b0 = V[2352 + w]
+        a1 = V[16 + w]
+        b1 = V[2368 + w]
+        a2 = V[2256 + w]
+        b2 = V[2384 + w]
+        a3 = V[64 + w]
+        b3 = V[1456 + w]
+        a4 = V[80 + w]
+        b4 = V[1472 + w]
+        a5 = V[96 + w]
+        b5 = V[1488 + w]
+        a6 = V[112 + w]
+        b6 = V[1504 + w]
+        a7 = V[128 + w]
+        b7 = V[1840 + w]
+        a8 = V[144 + w]
+        b8 = V[1856 + w]
+        a9 = V[160 + w]
+        b9 = V[1872 + w]
+        a10 = V[176 + w]
+        b10 = V[1888 + w]
+        nst = V[2288 + w]
+        nrej = V[2304 + w]
+        nfev = V[2320 + w]
+        rejlast = V[2272 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2256 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[2288 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2304 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2320 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2272 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1685,6 +2274,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2096 + w] = I[w, I_LIVE]
+        V[2112 + w] = I[w, I_MAXS]
+        V[2128 + w] = S[w, S_TMAX]
+        V[2144 + w] = S[w, S_HMAX]
+        V[2160 + w] = I[w, I_ON]
+        V[2176 + w] = I[w, I_HIT]
+        V[2192 + w] = S[w, S_FEND]
+        V[2208 + w] = S[w, S_BAND]
+        V[2224 + w] = S[w, S_PEAK]
+        V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2256 + w] = I[w, I_OUTSIDE]
+        V[2272 + w] = I[w, I_REJLAST]
+        V[2288 + w] = I[w, I_NST]
+        V[2304 + w] = I[w, I_NREJ]
+        V[2320 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1693,108 +2297,140 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2096 + w] = I[w, I_LIVE]
+                V[2112 + w] = I[w, I_MAXS]
+                V[2128 + w] = S[w, S_TMAX]
+                V[2144 + w] = S[w, S_HMAX]
+                V[2160 + w] = I[w, I_ON]
+                V[2176 + w] = I[w, I_HIT]
+                V[2192 + w] = S[w, S_FEND]
+                V[2208 + w] = S[w, S_BAND]
+                V[2224 + w] = S[w, S_PEAK]
+                V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2256 + w] = I[w, I_OUTSIDE]
+                V[2272 + w] = I[w, I_REJLAST]
+                V[2288 + w] = I[w, I_NST]
+                V[2304 + w] = I[w, I_NREJ]
+                V[2320 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(85), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2336 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2256 + w])
+            I[w, I_REJLAST] = int(V[2272 + w])
+            I[w, I_NST] = int(V[2288 + w])
+            I[w, I_NREJ] = int(V[2304 + w])
+            I[w, I_NFEV] = int(V[2320 + w])
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2400 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
-            y_w = V[64 + w]
-            yn_w = V[1456 + w]
-            q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1984 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2000 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
+                y_w = V[64 + w]
+                yn_w = V[1456 + w]
+                q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2016 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1984 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2000 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2016 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1456 + w]
-            V[128 + w] = V[1840 + w]
-            V[80 + w] = V[1472 + w]
-            V[144 + w] = V[1856 + w]
-            V[96 + w] = V[1488 + w]
-            V[160 + w] = V[1872 + w]
-            V[112 + w] = V[1504 + w]
-            V[176 + w] = V[1888 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1456 + w]
+                V[128 + w] = V[1840 + w]
+                V[80 + w] = V[1472 + w]
+                V[144 + w] = V[1856 + w]
+                V[96 + w] = V[1488 + w]
+                V[160 + w] = V[1872 + w]
+                V[112 + w] = V[1504 + w]
+                V[176 + w] = V[1888 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2160 + w] = I[w, I_ON]
+            V[2176 + w] = I[w, I_HIT]
+            V[2192 + w] = S[w, S_FEND]
+            V[2208 + w] = S[w, S_BAND]
+            V[2224 + w] = S[w, S_PEAK]
+            V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2256 + w] = I[w, I_OUTSIDE]
+            V[2272 + w] = I[w, I_REJLAST]
+            V[2288 + w] = I[w, I_NST]
+            V[2304 + w] = I[w, I_NREJ]
+            V[2320 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1849,7 +2485,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 83
+V_ROWS_c1b = 105
 
 
 @njit(cache=True, error_model="numpy")
@@ -1993,7 +2629,9 @@ def _trial_step_c1b(V, nw):
         V[1008 + w] = q[3]
         V[1024 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1040 + w] = max_abs_bound(y[0], q, h)
-        V[1056 + w] = accept_factor(V[944 + w])
+        fac_acc, fac_rej = step_factors(V[944 + w])
+        V[1056 + w] = fac_acc
+        V[1632 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2080,6 +2718,115 @@ def _certify_c1b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c1b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[944 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[496 + w]
+        ext = V[1024 + w]
+        bound = V[1040 + w]
+        factor = V[1056 + w]
+        fac_rej = V[1632 + w]
+        live = V[1328 + w]
+        on = V[1392 + w]
+        hit = V[1408 + w]
+        nst = V[1520 + w]
+        nrej = V[1536 + w]
+        maxs = V[1344 + w]
+        rejlast = V[1504 + w]
+        outside = V[1488 + w]
+        fend = V[1424 + w]
+        tmax = V[1360 + w]
+        hmax = V[1376 + w]
+        band = V[1440 + w]
+        peak = V[1456 + w]
+        tnext = V[1472 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1568 + w] = kind
+        V[1584 + w] = t_new
+        V[1600 + w] = h_p
+        V[1616 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1648 + w] = lane_mask(go)
+        V[1664 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1568 + w] == STEP_ENERGY:
+            if _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w])) < S[w, S_UBAND]:
+                V[1568 + w] = STEP_SCALAR
+            else:
+                V[1568 + w] = STEP_COMMON
+                V[1648 + w] = lane_mask(True)
+                V[1664 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1648 + w]
+        acc = V[1664 + w]
+        a0 = V[0 + w]
+        b0 = V[1584 + w]
+        a1 = V[16 + w]
+        b1 = V[1600 + w]
+        a2 = V[1488 + w]
+        b2 = V[1616 + w]
+        a3 = V[64 + w]
+        b3 = V[496 + w]
+        a4 = V[80 + w]
+        b4 = V[512 + w]
+        a5 = V[96 + w]
+        b5 = V[528 + w]
+        a6 = V[112 + w]
+        b6 = V[544 + w]
+        a7 = V[128 + w]
+        b7 = V[880 + w]
+        a8 = V[144 + w]
+        b8 = V[896 + w]
+        a9 = V[160 + w]
+        b9 = V[912 + w]
+        a10 = V[176 + w]
+        b10 = V[928 + w]
+        nst = V[1520 + w]
+        nrej = V[1536 + w]
+        nfev = V[1552 + w]
+        rejlast = V[1504 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1488 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1520 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1536 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1552 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1504 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2099,6 +2846,21 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1328 + w] = I[w, I_LIVE]
+        V[1344 + w] = I[w, I_MAXS]
+        V[1360 + w] = S[w, S_TMAX]
+        V[1376 + w] = S[w, S_HMAX]
+        V[1392 + w] = I[w, I_ON]
+        V[1408 + w] = I[w, I_HIT]
+        V[1424 + w] = S[w, S_FEND]
+        V[1440 + w] = S[w, S_BAND]
+        V[1456 + w] = S[w, S_PEAK]
+        V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1488 + w] = I[w, I_OUTSIDE]
+        V[1504 + w] = I[w, I_REJLAST]
+        V[1520 + w] = I[w, I_NST]
+        V[1536 + w] = I[w, I_NREJ]
+        V[1552 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2107,113 +2869,145 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1328 + w] = I[w, I_LIVE]
+                V[1344 + w] = I[w, I_MAXS]
+                V[1360 + w] = S[w, S_TMAX]
+                V[1376 + w] = S[w, S_HMAX]
+                V[1392 + w] = I[w, I_ON]
+                V[1408 + w] = I[w, I_HIT]
+                V[1424 + w] = S[w, S_FEND]
+                V[1440 + w] = S[w, S_BAND]
+                V[1456 + w] = S[w, S_PEAK]
+                V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1488 + w] = I[w, I_OUTSIDE]
+                V[1504 + w] = I[w, I_REJLAST]
+                V[1520 + w] = I[w, I_NST]
+                V[1536 + w] = I[w, I_NREJ]
+                V[1552 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(25), np.int64(67), np.int64(73))
         if n_live == 0:
             break
         _trial_step_c1b(V, NW)
+        _accept_c1b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1568 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1488 + w])
+            I[w, I_REJLAST] = int(V[1504 + w])
+            I[w, I_NST] = int(V[1520 + w])
+            I[w, I_NREJ] = int(V[1536 + w])
+            I[w, I_NFEV] = int(V[1552 + w])
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1632 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
-            y_w = V[64 + w]
-            yn_w = V[496 + w]
-            q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1024 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1040 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(35))
+                y_w = V[64 + w]
+                yn_w = V[496 + w]
+                q = (V[960 + w], V[976 + w], V[992 + w], V[1008 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1056 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1024 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1040 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c1b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c1b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1056 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c1b(V, w, (V[496 + w], V[512 + w], V[528 + w], V[544 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[496 + w]
-            V[128 + w] = V[880 + w]
-            V[80 + w] = V[512 + w]
-            V[144 + w] = V[896 + w]
-            V[96 + w] = V[528 + w]
-            V[160 + w] = V[912 + w]
-            V[112 + w] = V[544 + w]
-            V[176 + w] = V[928 + w]
-            if pulse_ended:
-                _pulse_end_c1b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c1b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[496 + w]
+                V[128 + w] = V[880 + w]
+                V[80 + w] = V[512 + w]
+                V[144 + w] = V[896 + w]
+                V[96 + w] = V[528 + w]
+                V[160 + w] = V[912 + w]
+                V[112 + w] = V[544 + w]
+                V[176 + w] = V[928 + w]
+                if pulse_ended:
+                    _pulse_end_c1b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1392 + w] = I[w, I_ON]
+            V[1408 + w] = I[w, I_HIT]
+            V[1424 + w] = S[w, S_FEND]
+            V[1440 + w] = S[w, S_BAND]
+            V[1456 + w] = S[w, S_PEAK]
+            V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1488 + w] = I[w, I_OUTSIDE]
+            V[1504 + w] = I[w, I_REJLAST]
+            V[1520 + w] = I[w, I_NST]
+            V[1536 + w] = I[w, I_NREJ]
+            V[1552 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 95
+V_ROWS_c4b = 117
 
 
 @njit(cache=True, error_model="numpy")
@@ -2381,7 +3175,9 @@ def _trial_step_c4b(V, nw):
         V[1200 + w] = q[3]
         V[1216 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1232 + w] = max_abs_bound(y[0], q, h)
-        V[1248 + w] = accept_factor(V[1136 + w])
+        fac_acc, fac_rej = step_factors(V[1136 + w])
+        V[1248 + w] = fac_acc
+        V[1824 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2468,6 +3264,115 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1136 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[688 + w]
+        ext = V[1216 + w]
+        bound = V[1232 + w]
+        factor = V[1248 + w]
+        fac_rej = V[1824 + w]
+        live = V[1520 + w]
+        on = V[1584 + w]
+        hit = V[1600 + w]
+        nst = V[1712 + w]
+        nrej = V[1728 + w]
+        maxs = V[1536 + w]
+        rejlast = V[1696 + w]
+        outside = V[1680 + w]
+        fend = V[1616 + w]
+        tmax = V[1552 + w]
+        hmax = V[1568 + w]
+        band = V[1632 + w]
+        peak = V[1648 + w]
+        tnext = V[1664 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1760 + w] = kind
+        V[1776 + w] = t_new
+        V[1792 + w] = h_p
+        V[1808 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1840 + w] = lane_mask(go)
+        V[1856 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1760 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w])) < S[w, S_UBAND]:
+                V[1760 + w] = STEP_SCALAR
+            else:
+                V[1760 + w] = STEP_COMMON
+                V[1840 + w] = lane_mask(True)
+                V[1856 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[1840 + w]
+        acc = V[1856 + w]
+        a0 = V[0 + w]
+        b0 = V[1776 + w]
+        a1 = V[16 + w]
+        b1 = V[1792 + w]
+        a2 = V[1680 + w]
+        b2 = V[1808 + w]
+        a3 = V[64 + w]
+        b3 = V[688 + w]
+        a4 = V[80 + w]
+        b4 = V[704 + w]
+        a5 = V[96 + w]
+        b5 = V[720 + w]
+        a6 = V[112 + w]
+        b6 = V[736 + w]
+        a7 = V[128 + w]
+        b7 = V[1072 + w]
+        a8 = V[144 + w]
+        b8 = V[1088 + w]
+        a9 = V[160 + w]
+        b9 = V[1104 + w]
+        a10 = V[176 + w]
+        b10 = V[1120 + w]
+        nst = V[1712 + w]
+        nrej = V[1728 + w]
+        nfev = V[1744 + w]
+        rejlast = V[1696 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1680 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1712 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1728 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1744 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1696 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2487,6 +3392,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1520 + w] = I[w, I_LIVE]
+        V[1536 + w] = I[w, I_MAXS]
+        V[1552 + w] = S[w, S_TMAX]
+        V[1568 + w] = S[w, S_HMAX]
+        V[1584 + w] = I[w, I_ON]
+        V[1600 + w] = I[w, I_HIT]
+        V[1616 + w] = S[w, S_FEND]
+        V[1632 + w] = S[w, S_BAND]
+        V[1648 + w] = S[w, S_PEAK]
+        V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1680 + w] = I[w, I_OUTSIDE]
+        V[1696 + w] = I[w, I_REJLAST]
+        V[1712 + w] = I[w, I_NST]
+        V[1728 + w] = I[w, I_NREJ]
+        V[1744 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2495,113 +3415,145 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1520 + w] = I[w, I_LIVE]
+                V[1536 + w] = I[w, I_MAXS]
+                V[1552 + w] = S[w, S_TMAX]
+                V[1568 + w] = S[w, S_HMAX]
+                V[1584 + w] = I[w, I_ON]
+                V[1600 + w] = I[w, I_HIT]
+                V[1616 + w] = S[w, S_FEND]
+                V[1632 + w] = S[w, S_BAND]
+                V[1648 + w] = S[w, S_PEAK]
+                V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1680 + w] = I[w, I_OUTSIDE]
+                V[1696 + w] = I[w, I_REJLAST]
+                V[1712 + w] = I[w, I_NST]
+                V[1728 + w] = I[w, I_NREJ]
+                V[1744 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(37), np.int64(79), np.int64(85))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1760 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1680 + w])
+            I[w, I_REJLAST] = int(V[1696 + w])
+            I[w, I_NST] = int(V[1712 + w])
+            I[w, I_NREJ] = int(V[1728 + w])
+            I[w, I_NFEV] = int(V[1744 + w])
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1824 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
-            y_w = V[64 + w]
-            yn_w = V[688 + w]
-            q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1216 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1232 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(47))
+                y_w = V[64 + w]
+                yn_w = V[688 + w]
+                q = (V[1152 + w], V[1168 + w], V[1184 + w], V[1200 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1248 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1216 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1232 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1248 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[688 + w], V[704 + w], V[720 + w], V[736 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[688 + w]
-            V[128 + w] = V[1072 + w]
-            V[80 + w] = V[704 + w]
-            V[144 + w] = V[1088 + w]
-            V[96 + w] = V[720 + w]
-            V[160 + w] = V[1104 + w]
-            V[112 + w] = V[736 + w]
-            V[176 + w] = V[1120 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[688 + w]
+                V[128 + w] = V[1072 + w]
+                V[80 + w] = V[704 + w]
+                V[144 + w] = V[1088 + w]
+                V[96 + w] = V[720 + w]
+                V[160 + w] = V[1104 + w]
+                V[112 + w] = V[736 + w]
+                V[176 + w] = V[1120 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1584 + w] = I[w, I_ON]
+            V[1600 + w] = I[w, I_HIT]
+            V[1616 + w] = S[w, S_FEND]
+            V[1632 + w] = S[w, S_BAND]
+            V[1648 + w] = S[w, S_PEAK]
+            V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1680 + w] = I[w, I_OUTSIDE]
+            V[1696 + w] = I[w, I_REJLAST]
+            V[1712 + w] = I[w, I_NST]
+            V[1728 + w] = I[w, I_NREJ]
+            V[1744 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 111
+V_ROWS_c8b = 133
 
 
 @njit(cache=True, error_model="numpy")
@@ -2801,7 +3753,9 @@ def _trial_step_c8b(V, nw):
         V[1456 + w] = q[3]
         V[1472 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1488 + w] = max_abs_bound(y[0], q, h)
-        V[1504 + w] = accept_factor(V[1392 + w])
+        fac_acc, fac_rej = step_factors(V[1392 + w])
+        V[1504 + w] = fac_acc
+        V[2080 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2888,6 +3842,115 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1392 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[944 + w]
+        ext = V[1472 + w]
+        bound = V[1488 + w]
+        factor = V[1504 + w]
+        fac_rej = V[2080 + w]
+        live = V[1776 + w]
+        on = V[1840 + w]
+        hit = V[1856 + w]
+        nst = V[1968 + w]
+        nrej = V[1984 + w]
+        maxs = V[1792 + w]
+        rejlast = V[1952 + w]
+        outside = V[1936 + w]
+        fend = V[1872 + w]
+        tmax = V[1808 + w]
+        hmax = V[1824 + w]
+        band = V[1888 + w]
+        peak = V[1904 + w]
+        tnext = V[1920 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2016 + w] = kind
+        V[2032 + w] = t_new
+        V[2048 + w] = h_p
+        V[2064 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2096 + w] = lane_mask(go)
+        V[2112 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2016 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w])) < S[w, S_UBAND]:
+                V[2016 + w] = STEP_SCALAR
+            else:
+                V[2016 + w] = STEP_COMMON
+                V[2096 + w] = lane_mask(True)
+                V[2112 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2096 + w]
+        acc = V[2112 + w]
+        a0 = V[0 + w]
+        b0 = V[2032 + w]
+        a1 = V[16 + w]
+        b1 = V[2048 + w]
+        a2 = V[1936 + w]
+        b2 = V[2064 + w]
+        a3 = V[64 + w]
+        b3 = V[944 + w]
+        a4 = V[80 + w]
+        b4 = V[960 + w]
+        a5 = V[96 + w]
+        b5 = V[976 + w]
+        a6 = V[112 + w]
+        b6 = V[992 + w]
+        a7 = V[128 + w]
+        b7 = V[1328 + w]
+        a8 = V[144 + w]
+        b8 = V[1344 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        nst = V[1968 + w]
+        nrej = V[1984 + w]
+        nfev = V[2000 + w]
+        rejlast = V[1952 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1936 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[1968 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1984 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2000 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1952 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2907,6 +3970,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1776 + w] = I[w, I_LIVE]
+        V[1792 + w] = I[w, I_MAXS]
+        V[1808 + w] = S[w, S_TMAX]
+        V[1824 + w] = S[w, S_HMAX]
+        V[1840 + w] = I[w, I_ON]
+        V[1856 + w] = I[w, I_HIT]
+        V[1872 + w] = S[w, S_FEND]
+        V[1888 + w] = S[w, S_BAND]
+        V[1904 + w] = S[w, S_PEAK]
+        V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1936 + w] = I[w, I_OUTSIDE]
+        V[1952 + w] = I[w, I_REJLAST]
+        V[1968 + w] = I[w, I_NST]
+        V[1984 + w] = I[w, I_NREJ]
+        V[2000 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2915,113 +3993,145 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1776 + w] = I[w, I_LIVE]
+                V[1792 + w] = I[w, I_MAXS]
+                V[1808 + w] = S[w, S_TMAX]
+                V[1824 + w] = S[w, S_HMAX]
+                V[1840 + w] = I[w, I_ON]
+                V[1856 + w] = I[w, I_HIT]
+                V[1872 + w] = S[w, S_FEND]
+                V[1888 + w] = S[w, S_BAND]
+                V[1904 + w] = S[w, S_PEAK]
+                V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1936 + w] = I[w, I_OUTSIDE]
+                V[1952 + w] = I[w, I_REJLAST]
+                V[1968 + w] = I[w, I_NST]
+                V[1984 + w] = I[w, I_NREJ]
+                V[2000 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(53), np.int64(95), np.int64(101))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2016 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1936 + w])
+            I[w, I_REJLAST] = int(V[1952 + w])
+            I[w, I_NST] = int(V[1968 + w])
+            I[w, I_NREJ] = int(V[1984 + w])
+            I[w, I_NFEV] = int(V[2000 + w])
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2080 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
-            y_w = V[64 + w]
-            yn_w = V[944 + w]
-            q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1472 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1488 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(63))
+                y_w = V[64 + w]
+                yn_w = V[944 + w]
+                q = (V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1504 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1472 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1488 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1504 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[944 + w], V[960 + w], V[976 + w], V[992 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[944 + w]
-            V[128 + w] = V[1328 + w]
-            V[80 + w] = V[960 + w]
-            V[144 + w] = V[1344 + w]
-            V[96 + w] = V[976 + w]
-            V[160 + w] = V[1360 + w]
-            V[112 + w] = V[992 + w]
-            V[176 + w] = V[1376 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[944 + w]
+                V[128 + w] = V[1328 + w]
+                V[80 + w] = V[960 + w]
+                V[144 + w] = V[1344 + w]
+                V[96 + w] = V[976 + w]
+                V[160 + w] = V[1360 + w]
+                V[112 + w] = V[992 + w]
+                V[176 + w] = V[1376 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1840 + w] = I[w, I_ON]
+            V[1856 + w] = I[w, I_HIT]
+            V[1872 + w] = S[w, S_FEND]
+            V[1888 + w] = S[w, S_BAND]
+            V[1904 + w] = S[w, S_PEAK]
+            V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1936 + w] = I[w, I_OUTSIDE]
+            V[1952 + w] = I[w, I_REJLAST]
+            V[1968 + w] = I[w, I_NST]
+            V[1984 + w] = I[w, I_NREJ]
+            V[2000 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 143
+V_ROWS_c16b = 165
 
 
 @njit(cache=True, error_model="numpy")
@@ -3285,7 +4395,9 @@ def _trial_step_c16b(V, nw):
         V[1968 + w] = q[3]
         V[1984 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2000 + w] = max_abs_bound(y[0], q, h)
-        V[2016 + w] = accept_factor(V[1904 + w])
+        fac_acc, fac_rej = step_factors(V[1904 + w])
+        V[2016 + w] = fac_acc
+        V[2592 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3372,6 +4484,115 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1904 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1456 + w]
+        ext = V[1984 + w]
+        bound = V[2000 + w]
+        factor = V[2016 + w]
+        fac_rej = V[2592 + w]
+        live = V[2288 + w]
+        on = V[2352 + w]
+        hit = V[2368 + w]
+        nst = V[2480 + w]
+        nrej = V[2496 + w]
+        maxs = V[2304 + w]
+        rejlast = V[2464 + w]
+        outside = V[2448 + w]
+        fend = V[2384 + w]
+        tmax = V[2320 + w]
+        hmax = V[2336 + w]
+        band = V[2400 + w]
+        peak = V[2416 + w]
+        tnext = V[2432 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2528 + w] = kind
+        V[2544 + w] = t_new
+        V[2560 + w] = h_p
+        V[2576 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2608 + w] = lane_mask(go)
+        V[2624 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2528 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w])) < S[w, S_UBAND]:
+                V[2528 + w] = STEP_SCALAR
+            else:
+                V[2528 + w] = STEP_COMMON
+                V[2608 + w] = lane_mask(True)
+                V[2624 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2608 + w]
+        acc = V[2624 + w]
+        a0 = V[0 + w]
+        b0 = V[2544 + w]
+        a1 = V[16 + w]
+        b1 = V[2560 + w]
+        a2 = V[2448 + w]
+        b2 = V[2576 + w]
+        a3 = V[64 + w]
+        b3 = V[1456 + w]
+        a4 = V[80 + w]
+        b4 = V[1472 + w]
+        a5 = V[96 + w]
+        b5 = V[1488 + w]
+        a6 = V[112 + w]
+        b6 = V[1504 + w]
+        a7 = V[128 + w]
+        b7 = V[1840 + w]
+        a8 = V[144 + w]
+        b8 = V[1856 + w]
+        a9 = V[160 + w]
+        b9 = V[1872 + w]
+        a10 = V[176 + w]
+        b10 = V[1888 + w]
+        nst = V[2480 + w]
+        nrej = V[2496 + w]
+        nfev = V[2512 + w]
+        rejlast = V[2464 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2448 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[2480 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2496 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2512 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2464 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3391,6 +4612,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2288 + w] = I[w, I_LIVE]
+        V[2304 + w] = I[w, I_MAXS]
+        V[2320 + w] = S[w, S_TMAX]
+        V[2336 + w] = S[w, S_HMAX]
+        V[2352 + w] = I[w, I_ON]
+        V[2368 + w] = I[w, I_HIT]
+        V[2384 + w] = S[w, S_FEND]
+        V[2400 + w] = S[w, S_BAND]
+        V[2416 + w] = S[w, S_PEAK]
+        V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2448 + w] = I[w, I_OUTSIDE]
+        V[2464 + w] = I[w, I_REJLAST]
+        V[2480 + w] = I[w, I_NST]
+        V[2496 + w] = I[w, I_NREJ]
+        V[2512 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3399,106 +4635,138 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2288 + w] = I[w, I_LIVE]
+                V[2304 + w] = I[w, I_MAXS]
+                V[2320 + w] = S[w, S_TMAX]
+                V[2336 + w] = S[w, S_HMAX]
+                V[2352 + w] = I[w, I_ON]
+                V[2368 + w] = I[w, I_HIT]
+                V[2384 + w] = S[w, S_FEND]
+                V[2400 + w] = S[w, S_BAND]
+                V[2416 + w] = S[w, S_PEAK]
+                V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2448 + w] = I[w, I_OUTSIDE]
+                V[2464 + w] = I[w, I_REJLAST]
+                V[2480 + w] = I[w, I_NST]
+                V[2496 + w] = I[w, I_NREJ]
+                V[2512 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(85), np.int64(127), np.int64(133))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2528 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2448 + w])
+            I[w, I_REJLAST] = int(V[2464 + w])
+            I[w, I_NST] = int(V[2480 + w])
+            I[w, I_NREJ] = int(V[2496 + w])
+            I[w, I_NFEV] = int(V[2512 + w])
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2592 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
-            y_w = V[64 + w]
-            yn_w = V[1456 + w]
-            q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1984 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2000 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(4), np.int64(4), np.int64(8), np.int64(95))
+                y_w = V[64 + w]
+                yn_w = V[1456 + w]
+                q = (V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2016 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1984 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2000 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2016 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1456 + w], V[1472 + w], V[1488 + w], V[1504 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1456 + w]
-            V[128 + w] = V[1840 + w]
-            V[80 + w] = V[1472 + w]
-            V[144 + w] = V[1856 + w]
-            V[96 + w] = V[1488 + w]
-            V[160 + w] = V[1872 + w]
-            V[112 + w] = V[1504 + w]
-            V[176 + w] = V[1888 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1456 + w]
+                V[128 + w] = V[1840 + w]
+                V[80 + w] = V[1472 + w]
+                V[144 + w] = V[1856 + w]
+                V[96 + w] = V[1488 + w]
+                V[160 + w] = V[1872 + w]
+                V[112 + w] = V[1504 + w]
+                V[176 + w] = V[1888 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2352 + w] = I[w, I_ON]
+            V[2368 + w] = I[w, I_HIT]
+            V[2384 + w] = S[w, S_FEND]
+            V[2400 + w] = S[w, S_BAND]
+            V[2416 + w] = S[w, S_PEAK]
+            V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2448 + w] = I[w, I_OUTSIDE]
+            V[2464 + w] = I[w, I_REJLAST]
+            V[2480 + w] = I[w, I_NST]
+            V[2496 + w] = I[w, I_NREJ]
+            V[2512 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

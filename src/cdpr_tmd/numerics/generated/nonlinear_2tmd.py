@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "936c4ad72404bfa800ef1b15fc821a9dae03c24ff4a453f331ee70c9d042d5b7"
+SOURCE_SHA256 = "5163c812352b6e6cc19e599068e6eeedd90442e7e00a58399f8a02623833e5e0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 105
+V_ROWS_c4 = 127
 
 
 @njit(cache=True, error_model="numpy")
@@ -302,7 +306,9 @@ def _trial_step_c4(V, nw):
         V[1520 + w] = q[3]
         V[1536 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1552 + w] = max_abs_bound(y[0], q, h)
-        V[1568 + w] = accept_factor(V[1456 + w])
+        fac_acc, fac_rej = step_factors(V[1456 + w])
+        V[1568 + w] = fac_acc
+        V[1984 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -366,6 +372,127 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1456 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[784 + w]
+        ext = V[1536 + w]
+        bound = V[1552 + w]
+        factor = V[1568 + w]
+        fac_rej = V[1984 + w]
+        live = V[1680 + w]
+        on = V[1744 + w]
+        hit = V[1760 + w]
+        nst = V[1872 + w]
+        nrej = V[1888 + w]
+        maxs = V[1696 + w]
+        rejlast = V[1856 + w]
+        outside = V[1840 + w]
+        fend = V[1776 + w]
+        tmax = V[1712 + w]
+        hmax = V[1728 + w]
+        band = V[1792 + w]
+        peak = V[1808 + w]
+        tnext = V[1824 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1920 + w] = kind
+        V[1936 + w] = t_new
+        V[1952 + w] = h_p
+        V[1968 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2000 + w] = lane_mask(go)
+        V[2016 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[1920 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w])) < S[w, S_UBAND]:
+                V[1920 + w] = STEP_SCALAR
+            else:
+                V[1920 + w] = STEP_COMMON
+                V[2000 + w] = lane_mask(True)
+                V[2016 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2000 + w]
+        acc = V[2016 + w]
+        a0 = V[0 + w]
+        b0 = V[1936 + w]
+        a1 = V[16 + w]
+        b1 = V[1952 + w]
+        a2 = V[1840 + w]
+        b2 = V[1968 + w]
+        a3 = V[64 + w]
+        b3 = V[784 + w]
+        a4 = V[80 + w]
+        b4 = V[800 + w]
+        a5 = V[96 + w]
+        b5 = V[816 + w]
+        a6 = V[112 + w]
+        b6 = V[832 + w]
+        a7 = V[128 + w]
+        b7 = V[848 + w]
+        a8 = V[144 + w]
+        b8 = V[864 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        a11 = V[192 + w]
+        b11 = V[1392 + w]
+        a12 = V[208 + w]
+        b12 = V[1408 + w]
+        a13 = V[224 + w]
+        b13 = V[1424 + w]
+        a14 = V[240 + w]
+        b14 = V[1440 + w]
+        nst = V[1872 + w]
+        nrej = V[1888 + w]
+        nfev = V[1904 + w]
+        rejlast = V[1856 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1840 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[1872 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1888 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1904 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1856 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -385,6 +512,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1680 + w] = I[w, I_LIVE]
+        V[1696 + w] = I[w, I_MAXS]
+        V[1712 + w] = S[w, S_TMAX]
+        V[1728 + w] = S[w, S_HMAX]
+        V[1744 + w] = I[w, I_ON]
+        V[1760 + w] = I[w, I_HIT]
+        V[1776 + w] = S[w, S_FEND]
+        V[1792 + w] = S[w, S_BAND]
+        V[1808 + w] = S[w, S_PEAK]
+        V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1840 + w] = I[w, I_OUTSIDE]
+        V[1856 + w] = I[w, I_REJLAST]
+        V[1872 + w] = I[w, I_NST]
+        V[1888 + w] = I[w, I_NREJ]
+        V[1904 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -393,112 +535,144 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1680 + w] = I[w, I_LIVE]
+                V[1696 + w] = I[w, I_MAXS]
+                V[1712 + w] = S[w, S_TMAX]
+                V[1728 + w] = S[w, S_HMAX]
+                V[1744 + w] = I[w, I_ON]
+                V[1760 + w] = I[w, I_HIT]
+                V[1776 + w] = S[w, S_FEND]
+                V[1792 + w] = S[w, S_BAND]
+                V[1808 + w] = S[w, S_PEAK]
+                V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1840 + w] = I[w, I_OUTSIDE]
+                V[1856 + w] = I[w, I_REJLAST]
+                V[1872 + w] = I[w, I_NST]
+                V[1888 + w] = I[w, I_NREJ]
+                V[1904 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(43), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1920 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1840 + w])
+            I[w, I_REJLAST] = int(V[1856 + w])
+            I[w, I_NST] = int(V[1872 + w])
+            I[w, I_NREJ] = int(V[1888 + w])
+            I[w, I_NFEV] = int(V[1904 + w])
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1984 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(55))
-            y_w = V[64 + w]
-            yn_w = V[784 + w]
-            q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1536 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1552 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(55))
+                y_w = V[64 + w]
+                yn_w = V[784 + w]
+                q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1568 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1536 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1552 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1568 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[784 + w]
-            V[160 + w] = V[1360 + w]
-            V[80 + w] = V[800 + w]
-            V[176 + w] = V[1376 + w]
-            V[96 + w] = V[816 + w]
-            V[192 + w] = V[1392 + w]
-            V[112 + w] = V[832 + w]
-            V[208 + w] = V[1408 + w]
-            V[128 + w] = V[848 + w]
-            V[224 + w] = V[1424 + w]
-            V[144 + w] = V[864 + w]
-            V[240 + w] = V[1440 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[784 + w]
+                V[160 + w] = V[1360 + w]
+                V[80 + w] = V[800 + w]
+                V[176 + w] = V[1376 + w]
+                V[96 + w] = V[816 + w]
+                V[192 + w] = V[1392 + w]
+                V[112 + w] = V[832 + w]
+                V[208 + w] = V[1408 + w]
+                V[128 + w] = V[848 + w]
+                V[224 + w] = V[1424 + w]
+                V[144 + w] = V[864 + w]
+                V[240 + w] = V[1440 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1744 + w] = I[w, I_ON]
+            V[1760 + w] = I[w, I_HIT]
+            V[1776 + w] = S[w, S_FEND]
+            V[1792 + w] = S[w, S_BAND]
+            V[1808 + w] = S[w, S_PEAK]
+            V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1840 + w] = I[w, I_OUTSIDE]
+            V[1856 + w] = I[w, I_REJLAST]
+            V[1872 + w] = I[w, I_NST]
+            V[1888 + w] = I[w, I_NREJ]
+            V[1904 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -563,7 +737,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 121
+V_ROWS_c8 = 143
 
 
 @njit(cache=True, error_model="numpy")
@@ -776,7 +950,9 @@ def _trial_step_c8(V, nw):
         V[1776 + w] = q[3]
         V[1792 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1808 + w] = max_abs_bound(y[0], q, h)
-        V[1824 + w] = accept_factor(V[1712 + w])
+        fac_acc, fac_rej = step_factors(V[1712 + w])
+        V[1824 + w] = fac_acc
+        V[2240 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -840,6 +1016,127 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1712 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1040 + w]
+        ext = V[1792 + w]
+        bound = V[1808 + w]
+        factor = V[1824 + w]
+        fac_rej = V[2240 + w]
+        live = V[1936 + w]
+        on = V[2000 + w]
+        hit = V[2016 + w]
+        nst = V[2128 + w]
+        nrej = V[2144 + w]
+        maxs = V[1952 + w]
+        rejlast = V[2112 + w]
+        outside = V[2096 + w]
+        fend = V[2032 + w]
+        tmax = V[1968 + w]
+        hmax = V[1984 + w]
+        band = V[2048 + w]
+        peak = V[2064 + w]
+        tnext = V[2080 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2176 + w] = kind
+        V[2192 + w] = t_new
+        V[2208 + w] = h_p
+        V[2224 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2256 + w] = lane_mask(go)
+        V[2272 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2176 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2176 + w] = STEP_SCALAR
+            else:
+                V[2176 + w] = STEP_COMMON
+                V[2256 + w] = lane_mask(True)
+                V[2272 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2256 + w]
+        acc = V[2272 + w]
+        a0 = V[0 + w]
+        b0 = V[2192 + w]
+        a1 = V[16 + w]
+        b1 = V[2208 + w]
+        a2 = V[2096 + w]
+        b2 = V[2224 + w]
+        a3 = V[64 + w]
+        b3 = V[1040 + w]
+        a4 = V[80 + w]
+        b4 = V[1056 + w]
+        a5 = V[96 + w]
+        b5 = V[1072 + w]
+        a6 = V[112 + w]
+        b6 = V[1088 + w]
+        a7 = V[128 + w]
+        b7 = V[1104 + w]
+        a8 = V[144 + w]
+        b8 = V[1120 + w]
+        a9 = V[160 + w]
+        b9 = V[1616 + w]
+        a10 = V[176 + w]
+        b10 = V[1632 + w]
+        a11 = V[192 + w]
+        b11 = V[1648 + w]
+        a12 = V[208 + w]
+        b12 = V[1664 + w]
+        a13 = V[224 + w]
+        b13 = V[1680 + w]
+        a14 = V[240 + w]
+        b14 = V[1696 + w]
+        nst = V[2128 + w]
+        nrej = V[2144 + w]
+        nfev = V[2160 + w]
+        rejlast = V[2112 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2096 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2128 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2144 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2160 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2112 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -859,6 +1156,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1936 + w] = I[w, I_LIVE]
+        V[1952 + w] = I[w, I_MAXS]
+        V[1968 + w] = S[w, S_TMAX]
+        V[1984 + w] = S[w, S_HMAX]
+        V[2000 + w] = I[w, I_ON]
+        V[2016 + w] = I[w, I_HIT]
+        V[2032 + w] = S[w, S_FEND]
+        V[2048 + w] = S[w, S_BAND]
+        V[2064 + w] = S[w, S_PEAK]
+        V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2096 + w] = I[w, I_OUTSIDE]
+        V[2112 + w] = I[w, I_REJLAST]
+        V[2128 + w] = I[w, I_NST]
+        V[2144 + w] = I[w, I_NREJ]
+        V[2160 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -867,112 +1179,144 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1936 + w] = I[w, I_LIVE]
+                V[1952 + w] = I[w, I_MAXS]
+                V[1968 + w] = S[w, S_TMAX]
+                V[1984 + w] = S[w, S_HMAX]
+                V[2000 + w] = I[w, I_ON]
+                V[2016 + w] = I[w, I_HIT]
+                V[2032 + w] = S[w, S_FEND]
+                V[2048 + w] = S[w, S_BAND]
+                V[2064 + w] = S[w, S_PEAK]
+                V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2096 + w] = I[w, I_OUTSIDE]
+                V[2112 + w] = I[w, I_REJLAST]
+                V[2128 + w] = I[w, I_NST]
+                V[2144 + w] = I[w, I_NREJ]
+                V[2160 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(59), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2176 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2096 + w])
+            I[w, I_REJLAST] = int(V[2112 + w])
+            I[w, I_NST] = int(V[2128 + w])
+            I[w, I_NREJ] = int(V[2144 + w])
+            I[w, I_NFEV] = int(V[2160 + w])
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2240 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(71))
-            y_w = V[64 + w]
-            yn_w = V[1040 + w]
-            q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1792 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1808 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(71))
+                y_w = V[64 + w]
+                yn_w = V[1040 + w]
+                q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1824 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1792 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1808 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1824 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1040 + w]
-            V[160 + w] = V[1616 + w]
-            V[80 + w] = V[1056 + w]
-            V[176 + w] = V[1632 + w]
-            V[96 + w] = V[1072 + w]
-            V[192 + w] = V[1648 + w]
-            V[112 + w] = V[1088 + w]
-            V[208 + w] = V[1664 + w]
-            V[128 + w] = V[1104 + w]
-            V[224 + w] = V[1680 + w]
-            V[144 + w] = V[1120 + w]
-            V[240 + w] = V[1696 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1040 + w]
+                V[160 + w] = V[1616 + w]
+                V[80 + w] = V[1056 + w]
+                V[176 + w] = V[1632 + w]
+                V[96 + w] = V[1072 + w]
+                V[192 + w] = V[1648 + w]
+                V[112 + w] = V[1088 + w]
+                V[208 + w] = V[1664 + w]
+                V[128 + w] = V[1104 + w]
+                V[224 + w] = V[1680 + w]
+                V[144 + w] = V[1120 + w]
+                V[240 + w] = V[1696 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2000 + w] = I[w, I_ON]
+            V[2016 + w] = I[w, I_HIT]
+            V[2032 + w] = S[w, S_FEND]
+            V[2048 + w] = S[w, S_BAND]
+            V[2064 + w] = S[w, S_PEAK]
+            V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2096 + w] = I[w, I_OUTSIDE]
+            V[2112 + w] = I[w, I_REJLAST]
+            V[2128 + w] = I[w, I_NST]
+            V[2144 + w] = I[w, I_NREJ]
+            V[2160 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1037,7 +1381,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 153
+V_ROWS_c16 = 175
 
 
 @njit(cache=True, error_model="numpy")
@@ -1314,7 +1658,9 @@ def _trial_step_c16(V, nw):
         V[2288 + w] = q[3]
         V[2304 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2320 + w] = max_abs_bound(y[0], q, h)
-        V[2336 + w] = accept_factor(V[2224 + w])
+        fac_acc, fac_rej = step_factors(V[2224 + w])
+        V[2336 + w] = fac_acc
+        V[2752 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1378,6 +1724,127 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2224 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1552 + w]
+        ext = V[2304 + w]
+        bound = V[2320 + w]
+        factor = V[2336 + w]
+        fac_rej = V[2752 + w]
+        live = V[2448 + w]
+        on = V[2512 + w]
+        hit = V[2528 + w]
+        nst = V[2640 + w]
+        nrej = V[2656 + w]
+        maxs = V[2464 + w]
+        rejlast = V[2624 + w]
+        outside = V[2608 + w]
+        fend = V[2544 + w]
+        tmax = V[2480 + w]
+        hmax = V[2496 + w]
+        band = V[2560 + w]
+        peak = V[2576 + w]
+        tnext = V[2592 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2688 + w] = kind
+        V[2704 + w] = t_new
+        V[2720 + w] = h_p
+        V[2736 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2768 + w] = lane_mask(go)
+        V[2784 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2688 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w])) < S[w, S_UBAND]:
+                V[2688 + w] = STEP_SCALAR
+            else:
+                V[2688 + w] = STEP_COMMON
+                V[2768 + w] = lane_mask(True)
+                V[2784 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2768 + w]
+        acc = V[2784 + w]
+        a0 = V[0 + w]
+        b0 = V[2704 + w]
+        a1 = V[16 + w]
+        b1 = V[2720 + w]
+        a2 = V[2608 + w]
+        b2 = V[2736 + w]
+        a3 = V[64 + w]
+        b3 = V[1552 + w]
+        a4 = V[80 + w]
+        b4 = V[1568 + w]
+        a5 = V[96 + w]
+        b5 = V[1584 + w]
+        a6 = V[112 + w]
+        b6 = V[1600 + w]
+        a7 = V[128 + w]
+        b7 = V[1616 + w]
+        a8 = V[144 + w]
+        b8 = V[1632 + w]
+        a9 = V[160 + w]
+        b9 = V[2128 + w]
+        a10 = V[176 + w]
+        b10 = V[2144 + w]
+        a11 = V[192 + w]
+        b11 = V[2160 + w]
+        a12 = V[208 + w]
+        b12 = V[2176 + w]
+        a13 = V[224 + w]
+        b13 = V[2192 + w]
+        a14 = V[240 + w]
+        b14 = V[2208 + w]
+        nst = V[2640 + w]
+        nrej = V[2656 + w]
+        nfev = V[2672 + w]
+        rejlast = V[2624 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2608 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2640 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2656 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2672 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2624 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1397,6 +1864,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2448 + w] = I[w, I_LIVE]
+        V[2464 + w] = I[w, I_MAXS]
+        V[2480 + w] = S[w, S_TMAX]
+        V[2496 + w] = S[w, S_HMAX]
+        V[2512 + w] = I[w, I_ON]
+        V[2528 + w] = I[w, I_HIT]
+        V[2544 + w] = S[w, S_FEND]
+        V[2560 + w] = S[w, S_BAND]
+        V[2576 + w] = S[w, S_PEAK]
+        V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2608 + w] = I[w, I_OUTSIDE]
+        V[2624 + w] = I[w, I_REJLAST]
+        V[2640 + w] = I[w, I_NST]
+        V[2656 + w] = I[w, I_NREJ]
+        V[2672 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1405,112 +1887,144 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2448 + w] = I[w, I_LIVE]
+                V[2464 + w] = I[w, I_MAXS]
+                V[2480 + w] = S[w, S_TMAX]
+                V[2496 + w] = S[w, S_HMAX]
+                V[2512 + w] = I[w, I_ON]
+                V[2528 + w] = I[w, I_HIT]
+                V[2544 + w] = S[w, S_FEND]
+                V[2560 + w] = S[w, S_BAND]
+                V[2576 + w] = S[w, S_PEAK]
+                V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2608 + w] = I[w, I_OUTSIDE]
+                V[2624 + w] = I[w, I_REJLAST]
+                V[2640 + w] = I[w, I_NST]
+                V[2656 + w] = I[w, I_NREJ]
+                V[2672 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(91), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2688 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2608 + w])
+            I[w, I_REJLAST] = int(V[2624 + w])
+            I[w, I_NST] = int(V[2640 + w])
+            I[w, I_NREJ] = int(V[2656 + w])
+            I[w, I_NFEV] = int(V[2672 + w])
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2752 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(103))
-            y_w = V[64 + w]
-            yn_w = V[1552 + w]
-            q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2304 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2320 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(103))
+                y_w = V[64 + w]
+                yn_w = V[1552 + w]
+                q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2336 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2304 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2320 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2336 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1552 + w]
-            V[160 + w] = V[2128 + w]
-            V[80 + w] = V[1568 + w]
-            V[176 + w] = V[2144 + w]
-            V[96 + w] = V[1584 + w]
-            V[192 + w] = V[2160 + w]
-            V[112 + w] = V[1600 + w]
-            V[208 + w] = V[2176 + w]
-            V[128 + w] = V[1616 + w]
-            V[224 + w] = V[2192 + w]
-            V[144 + w] = V[1632 + w]
-            V[240 + w] = V[2208 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1552 + w]
+                V[160 + w] = V[2128 + w]
+                V[80 + w] = V[1568 + w]
+                V[176 + w] = V[2144 + w]
+                V[96 + w] = V[1584 + w]
+                V[192 + w] = V[2160 + w]
+                V[112 + w] = V[1600 + w]
+                V[208 + w] = V[2176 + w]
+                V[128 + w] = V[1616 + w]
+                V[224 + w] = V[2192 + w]
+                V[144 + w] = V[1632 + w]
+                V[240 + w] = V[2208 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2512 + w] = I[w, I_ON]
+            V[2528 + w] = I[w, I_HIT]
+            V[2544 + w] = S[w, S_FEND]
+            V[2560 + w] = S[w, S_BAND]
+            V[2576 + w] = S[w, S_PEAK]
+            V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2608 + w] = I[w, I_OUTSIDE]
+            V[2624 + w] = I[w, I_REJLAST]
+            V[2640 + w] = I[w, I_NST]
+            V[2656 + w] = I[w, I_NREJ]
+            V[2672 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1575,7 +2089,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 117
+V_ROWS_c4b = 139
 
 
 @njit(cache=True, error_model="numpy")
@@ -1763,7 +2277,9 @@ def _trial_step_c4b(V, nw):
         V[1520 + w] = q[3]
         V[1536 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1552 + w] = max_abs_bound(y[0], q, h)
-        V[1568 + w] = accept_factor(V[1456 + w])
+        fac_acc, fac_rej = step_factors(V[1456 + w])
+        V[1568 + w] = fac_acc
+        V[2176 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1854,6 +2370,127 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1456 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[784 + w]
+        ext = V[1536 + w]
+        bound = V[1552 + w]
+        factor = V[1568 + w]
+        fac_rej = V[2176 + w]
+        live = V[1872 + w]
+        on = V[1936 + w]
+        hit = V[1952 + w]
+        nst = V[2064 + w]
+        nrej = V[2080 + w]
+        maxs = V[1888 + w]
+        rejlast = V[2048 + w]
+        outside = V[2032 + w]
+        fend = V[1968 + w]
+        tmax = V[1904 + w]
+        hmax = V[1920 + w]
+        band = V[1984 + w]
+        peak = V[2000 + w]
+        tnext = V[2016 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2112 + w] = kind
+        V[2128 + w] = t_new
+        V[2144 + w] = h_p
+        V[2160 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2192 + w] = lane_mask(go)
+        V[2208 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2112 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w])) < S[w, S_UBAND]:
+                V[2112 + w] = STEP_SCALAR
+            else:
+                V[2112 + w] = STEP_COMMON
+                V[2192 + w] = lane_mask(True)
+                V[2208 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2192 + w]
+        acc = V[2208 + w]
+        a0 = V[0 + w]
+        b0 = V[2128 + w]
+        a1 = V[16 + w]
+        b1 = V[2144 + w]
+        a2 = V[2032 + w]
+        b2 = V[2160 + w]
+        a3 = V[64 + w]
+        b3 = V[784 + w]
+        a4 = V[80 + w]
+        b4 = V[800 + w]
+        a5 = V[96 + w]
+        b5 = V[816 + w]
+        a6 = V[112 + w]
+        b6 = V[832 + w]
+        a7 = V[128 + w]
+        b7 = V[848 + w]
+        a8 = V[144 + w]
+        b8 = V[864 + w]
+        a9 = V[160 + w]
+        b9 = V[1360 + w]
+        a10 = V[176 + w]
+        b10 = V[1376 + w]
+        a11 = V[192 + w]
+        b11 = V[1392 + w]
+        a12 = V[208 + w]
+        b12 = V[1408 + w]
+        a13 = V[224 + w]
+        b13 = V[1424 + w]
+        a14 = V[240 + w]
+        b14 = V[1440 + w]
+        nst = V[2064 + w]
+        nrej = V[2080 + w]
+        nfev = V[2096 + w]
+        rejlast = V[2048 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2032 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2064 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2080 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2096 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2048 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1873,6 +2510,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1872 + w] = I[w, I_LIVE]
+        V[1888 + w] = I[w, I_MAXS]
+        V[1904 + w] = S[w, S_TMAX]
+        V[1920 + w] = S[w, S_HMAX]
+        V[1936 + w] = I[w, I_ON]
+        V[1952 + w] = I[w, I_HIT]
+        V[1968 + w] = S[w, S_FEND]
+        V[1984 + w] = S[w, S_BAND]
+        V[2000 + w] = S[w, S_PEAK]
+        V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2032 + w] = I[w, I_OUTSIDE]
+        V[2048 + w] = I[w, I_REJLAST]
+        V[2064 + w] = I[w, I_NST]
+        V[2080 + w] = I[w, I_NREJ]
+        V[2096 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1881,117 +2533,149 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1872 + w] = I[w, I_LIVE]
+                V[1888 + w] = I[w, I_MAXS]
+                V[1904 + w] = S[w, S_TMAX]
+                V[1920 + w] = S[w, S_HMAX]
+                V[1936 + w] = I[w, I_ON]
+                V[1952 + w] = I[w, I_HIT]
+                V[1968 + w] = S[w, S_FEND]
+                V[1984 + w] = S[w, S_BAND]
+                V[2000 + w] = S[w, S_PEAK]
+                V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2032 + w] = I[w, I_OUTSIDE]
+                V[2048 + w] = I[w, I_REJLAST]
+                V[2064 + w] = I[w, I_NST]
+                V[2080 + w] = I[w, I_NREJ]
+                V[2096 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(43), np.int64(99), np.int64(105))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2112 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2032 + w])
+            I[w, I_REJLAST] = int(V[2048 + w])
+            I[w, I_NST] = int(V[2064 + w])
+            I[w, I_NREJ] = int(V[2080 + w])
+            I[w, I_NFEV] = int(V[2096 + w])
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2176 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(55))
-            y_w = V[64 + w]
-            yn_w = V[784 + w]
-            q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1536 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1552 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(55))
+                y_w = V[64 + w]
+                yn_w = V[784 + w]
+                q = (V[1472 + w], V[1488 + w], V[1504 + w], V[1520 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1568 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1536 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1552 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1568 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[784 + w], V[800 + w], V[816 + w], V[832 + w], V[848 + w], V[864 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[784 + w]
-            V[160 + w] = V[1360 + w]
-            V[80 + w] = V[800 + w]
-            V[176 + w] = V[1376 + w]
-            V[96 + w] = V[816 + w]
-            V[192 + w] = V[1392 + w]
-            V[112 + w] = V[832 + w]
-            V[208 + w] = V[1408 + w]
-            V[128 + w] = V[848 + w]
-            V[224 + w] = V[1424 + w]
-            V[144 + w] = V[864 + w]
-            V[240 + w] = V[1440 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[784 + w]
+                V[160 + w] = V[1360 + w]
+                V[80 + w] = V[800 + w]
+                V[176 + w] = V[1376 + w]
+                V[96 + w] = V[816 + w]
+                V[192 + w] = V[1392 + w]
+                V[112 + w] = V[832 + w]
+                V[208 + w] = V[1408 + w]
+                V[128 + w] = V[848 + w]
+                V[224 + w] = V[1424 + w]
+                V[144 + w] = V[864 + w]
+                V[240 + w] = V[1440 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1936 + w] = I[w, I_ON]
+            V[1952 + w] = I[w, I_HIT]
+            V[1968 + w] = S[w, S_FEND]
+            V[1984 + w] = S[w, S_BAND]
+            V[2000 + w] = S[w, S_PEAK]
+            V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2032 + w] = I[w, I_OUTSIDE]
+            V[2048 + w] = I[w, I_REJLAST]
+            V[2064 + w] = I[w, I_NST]
+            V[2080 + w] = I[w, I_NREJ]
+            V[2096 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 133
+V_ROWS_c8b = 155
 
 
 @njit(cache=True, error_model="numpy")
@@ -2211,7 +2895,9 @@ def _trial_step_c8b(V, nw):
         V[1776 + w] = q[3]
         V[1792 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1808 + w] = max_abs_bound(y[0], q, h)
-        V[1824 + w] = accept_factor(V[1712 + w])
+        fac_acc, fac_rej = step_factors(V[1712 + w])
+        V[1824 + w] = fac_acc
+        V[2432 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2302,6 +2988,127 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1712 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1040 + w]
+        ext = V[1792 + w]
+        bound = V[1808 + w]
+        factor = V[1824 + w]
+        fac_rej = V[2432 + w]
+        live = V[2128 + w]
+        on = V[2192 + w]
+        hit = V[2208 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        maxs = V[2144 + w]
+        rejlast = V[2304 + w]
+        outside = V[2288 + w]
+        fend = V[2224 + w]
+        tmax = V[2160 + w]
+        hmax = V[2176 + w]
+        band = V[2240 + w]
+        peak = V[2256 + w]
+        tnext = V[2272 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2368 + w] = kind
+        V[2384 + w] = t_new
+        V[2400 + w] = h_p
+        V[2416 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2448 + w] = lane_mask(go)
+        V[2464 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2368 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2368 + w] = STEP_SCALAR
+            else:
+                V[2368 + w] = STEP_COMMON
+                V[2448 + w] = lane_mask(True)
+                V[2464 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2448 + w]
+        acc = V[2464 + w]
+        a0 = V[0 + w]
+        b0 = V[2384 + w]
+        a1 = V[16 + w]
+        b1 = V[2400 + w]
+        a2 = V[2288 + w]
+        b2 = V[2416 + w]
+        a3 = V[64 + w]
+        b3 = V[1040 + w]
+        a4 = V[80 + w]
+        b4 = V[1056 + w]
+        a5 = V[96 + w]
+        b5 = V[1072 + w]
+        a6 = V[112 + w]
+        b6 = V[1088 + w]
+        a7 = V[128 + w]
+        b7 = V[1104 + w]
+        a8 = V[144 + w]
+        b8 = V[1120 + w]
+        a9 = V[160 + w]
+        b9 = V[1616 + w]
+        a10 = V[176 + w]
+        b10 = V[1632 + w]
+        a11 = V[192 + w]
+        b11 = V[1648 + w]
+        a12 = V[208 + w]
+        b12 = V[1664 + w]
+        a13 = V[224 + w]
+        b13 = V[1680 + w]
+        a14 = V[240 + w]
+        b14 = V[1696 + w]
+        nst = V[2320 + w]
+        nrej = V[2336 + w]
+        nfev = V[2352 + w]
+        rejlast = V[2304 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2288 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2320 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2336 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2352 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2304 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2321,6 +3128,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2128 + w] = I[w, I_LIVE]
+        V[2144 + w] = I[w, I_MAXS]
+        V[2160 + w] = S[w, S_TMAX]
+        V[2176 + w] = S[w, S_HMAX]
+        V[2192 + w] = I[w, I_ON]
+        V[2208 + w] = I[w, I_HIT]
+        V[2224 + w] = S[w, S_FEND]
+        V[2240 + w] = S[w, S_BAND]
+        V[2256 + w] = S[w, S_PEAK]
+        V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2288 + w] = I[w, I_OUTSIDE]
+        V[2304 + w] = I[w, I_REJLAST]
+        V[2320 + w] = I[w, I_NST]
+        V[2336 + w] = I[w, I_NREJ]
+        V[2352 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2329,117 +3151,149 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2128 + w] = I[w, I_LIVE]
+                V[2144 + w] = I[w, I_MAXS]
+                V[2160 + w] = S[w, S_TMAX]
+                V[2176 + w] = S[w, S_HMAX]
+                V[2192 + w] = I[w, I_ON]
+                V[2208 + w] = I[w, I_HIT]
+                V[2224 + w] = S[w, S_FEND]
+                V[2240 + w] = S[w, S_BAND]
+                V[2256 + w] = S[w, S_PEAK]
+                V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2288 + w] = I[w, I_OUTSIDE]
+                V[2304 + w] = I[w, I_REJLAST]
+                V[2320 + w] = I[w, I_NST]
+                V[2336 + w] = I[w, I_NREJ]
+                V[2352 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(59), np.int64(115), np.int64(121))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2368 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2288 + w])
+            I[w, I_REJLAST] = int(V[2304 + w])
+            I[w, I_NST] = int(V[2320 + w])
+            I[w, I_NREJ] = int(V[2336 + w])
+            I[w, I_NFEV] = int(V[2352 + w])
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2432 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(71))
-            y_w = V[64 + w]
-            yn_w = V[1040 + w]
-            q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1792 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1808 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(71))
+                y_w = V[64 + w]
+                yn_w = V[1040 + w]
+                q = (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1824 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1792 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1808 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1824 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1040 + w]
-            V[160 + w] = V[1616 + w]
-            V[80 + w] = V[1056 + w]
-            V[176 + w] = V[1632 + w]
-            V[96 + w] = V[1072 + w]
-            V[192 + w] = V[1648 + w]
-            V[112 + w] = V[1088 + w]
-            V[208 + w] = V[1664 + w]
-            V[128 + w] = V[1104 + w]
-            V[224 + w] = V[1680 + w]
-            V[144 + w] = V[1120 + w]
-            V[240 + w] = V[1696 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1040 + w]
+                V[160 + w] = V[1616 + w]
+                V[80 + w] = V[1056 + w]
+                V[176 + w] = V[1632 + w]
+                V[96 + w] = V[1072 + w]
+                V[192 + w] = V[1648 + w]
+                V[112 + w] = V[1088 + w]
+                V[208 + w] = V[1664 + w]
+                V[128 + w] = V[1104 + w]
+                V[224 + w] = V[1680 + w]
+                V[144 + w] = V[1120 + w]
+                V[240 + w] = V[1696 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2192 + w] = I[w, I_ON]
+            V[2208 + w] = I[w, I_HIT]
+            V[2224 + w] = S[w, S_FEND]
+            V[2240 + w] = S[w, S_BAND]
+            V[2256 + w] = S[w, S_PEAK]
+            V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2288 + w] = I[w, I_OUTSIDE]
+            V[2304 + w] = I[w, I_REJLAST]
+            V[2320 + w] = I[w, I_NST]
+            V[2336 + w] = I[w, I_NREJ]
+            V[2352 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 165
+V_ROWS_c16b = 187
 
 
 @njit(cache=True, error_model="numpy")
@@ -2723,7 +3577,9 @@ def _trial_step_c16b(V, nw):
         V[2288 + w] = q[3]
         V[2304 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2320 + w] = max_abs_bound(y[0], q, h)
-        V[2336 + w] = accept_factor(V[2224 + w])
+        fac_acc, fac_rej = step_factors(V[2224 + w])
+        V[2336 + w] = fac_acc
+        V[2944 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2814,6 +3670,127 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2224 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1552 + w]
+        ext = V[2304 + w]
+        bound = V[2320 + w]
+        factor = V[2336 + w]
+        fac_rej = V[2944 + w]
+        live = V[2640 + w]
+        on = V[2704 + w]
+        hit = V[2720 + w]
+        nst = V[2832 + w]
+        nrej = V[2848 + w]
+        maxs = V[2656 + w]
+        rejlast = V[2816 + w]
+        outside = V[2800 + w]
+        fend = V[2736 + w]
+        tmax = V[2672 + w]
+        hmax = V[2688 + w]
+        band = V[2752 + w]
+        peak = V[2768 + w]
+        tnext = V[2784 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2880 + w] = kind
+        V[2896 + w] = t_new
+        V[2912 + w] = h_p
+        V[2928 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2960 + w] = lane_mask(go)
+        V[2976 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2880 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w])) < S[w, S_UBAND]:
+                V[2880 + w] = STEP_SCALAR
+            else:
+                V[2880 + w] = STEP_COMMON
+                V[2960 + w] = lane_mask(True)
+                V[2976 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2960 + w]
+        acc = V[2976 + w]
+        a0 = V[0 + w]
+        b0 = V[2896 + w]
+        a1 = V[16 + w]
+        b1 = V[2912 + w]
+        a2 = V[2800 + w]
+        b2 = V[2928 + w]
+        a3 = V[64 + w]
+        b3 = V[1552 + w]
+        a4 = V[80 + w]
+        b4 = V[1568 + w]
+        a5 = V[96 + w]
+        b5 = V[1584 + w]
+        a6 = V[112 + w]
+        b6 = V[1600 + w]
+        a7 = V[128 + w]
+        b7 = V[1616 + w]
+        a8 = V[144 + w]
+        b8 = V[1632 + w]
+        a9 = V[160 + w]
+        b9 = V[2128 + w]
+        a10 = V[176 + w]
+        b10 = V[2144 + w]
+        a11 = V[192 + w]
+        b11 = V[2160 + w]
+        a12 = V[208 + w]
+        b12 = V[2176 + w]
+        a13 = V[224 + w]
+        b13 = V[2192 + w]
+        a14 = V[240 + w]
+        b14 = V[2208 + w]
+        nst = V[2832 + w]
+        nrej = V[2848 + w]
+        nfev = V[2864 + w]
+        rejlast = V[2816 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2800 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[2832 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2848 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2864 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2816 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2833,6 +3810,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2640 + w] = I[w, I_LIVE]
+        V[2656 + w] = I[w, I_MAXS]
+        V[2672 + w] = S[w, S_TMAX]
+        V[2688 + w] = S[w, S_HMAX]
+        V[2704 + w] = I[w, I_ON]
+        V[2720 + w] = I[w, I_HIT]
+        V[2736 + w] = S[w, S_FEND]
+        V[2752 + w] = S[w, S_BAND]
+        V[2768 + w] = S[w, S_PEAK]
+        V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2800 + w] = I[w, I_OUTSIDE]
+        V[2816 + w] = I[w, I_REJLAST]
+        V[2832 + w] = I[w, I_NST]
+        V[2848 + w] = I[w, I_NREJ]
+        V[2864 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2841,110 +3833,142 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2640 + w] = I[w, I_LIVE]
+                V[2656 + w] = I[w, I_MAXS]
+                V[2672 + w] = S[w, S_TMAX]
+                V[2688 + w] = S[w, S_HMAX]
+                V[2704 + w] = I[w, I_ON]
+                V[2720 + w] = I[w, I_HIT]
+                V[2736 + w] = S[w, S_FEND]
+                V[2752 + w] = S[w, S_BAND]
+                V[2768 + w] = S[w, S_PEAK]
+                V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2800 + w] = I[w, I_OUTSIDE]
+                V[2816 + w] = I[w, I_REJLAST]
+                V[2832 + w] = I[w, I_NST]
+                V[2848 + w] = I[w, I_NREJ]
+                V[2864 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(91), np.int64(147), np.int64(153))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2880 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2800 + w])
+            I[w, I_REJLAST] = int(V[2816 + w])
+            I[w, I_NST] = int(V[2832 + w])
+            I[w, I_NREJ] = int(V[2848 + w])
+            I[w, I_NFEV] = int(V[2864 + w])
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2944 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(103))
-            y_w = V[64 + w]
-            yn_w = V[1552 + w]
-            q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2304 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2320 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(6), np.int64(4), np.int64(10), np.int64(103))
+                y_w = V[64 + w]
+                yn_w = V[1552 + w]
+                q = (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2336 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2304 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2320 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2336 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1552 + w], V[1568 + w], V[1584 + w], V[1600 + w], V[1616 + w], V[1632 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1552 + w]
-            V[160 + w] = V[2128 + w]
-            V[80 + w] = V[1568 + w]
-            V[176 + w] = V[2144 + w]
-            V[96 + w] = V[1584 + w]
-            V[192 + w] = V[2160 + w]
-            V[112 + w] = V[1600 + w]
-            V[208 + w] = V[2176 + w]
-            V[128 + w] = V[1616 + w]
-            V[224 + w] = V[2192 + w]
-            V[144 + w] = V[1632 + w]
-            V[240 + w] = V[2208 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1552 + w]
+                V[160 + w] = V[2128 + w]
+                V[80 + w] = V[1568 + w]
+                V[176 + w] = V[2144 + w]
+                V[96 + w] = V[1584 + w]
+                V[192 + w] = V[2160 + w]
+                V[112 + w] = V[1600 + w]
+                V[208 + w] = V[2176 + w]
+                V[128 + w] = V[1616 + w]
+                V[224 + w] = V[2192 + w]
+                V[144 + w] = V[1632 + w]
+                V[240 + w] = V[2208 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2704 + w] = I[w, I_ON]
+            V[2720 + w] = I[w, I_HIT]
+            V[2736 + w] = S[w, S_FEND]
+            V[2752 + w] = S[w, S_BAND]
+            V[2768 + w] = S[w, S_PEAK]
+            V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2800 + w] = I[w, I_OUTSIDE]
+            V[2816 + w] = I[w, I_REJLAST]
+            V[2832 + w] = I[w, I_NST]
+            V[2848 + w] = I[w, I_NREJ]
+            V[2864 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "87c61bb576df57dc76a34df153265d6b294853b4caffa9c4a5dc63a7c8ad3186"
+SOURCE_SHA256 = "5d34d0a573ca9f86642abf9947671a9dbdbd1877405a248bca14ca18607205a3"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 129
+V_ROWS_c4 = 151
 
 
 @njit(cache=True, error_model="numpy")
@@ -324,7 +328,9 @@ def _trial_step_c4(V, nw):
         V[1872 + w] = q[3]
         V[1888 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1904 + w] = max_abs_bound(y[0], q, h)
-        V[1920 + w] = accept_factor(V[1808 + w])
+        fac_acc, fac_rej = step_factors(V[1808 + w])
+        V[1920 + w] = fac_acc
+        V[2368 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -390,6 +396,139 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1808 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[912 + w]
+        ext = V[1888 + w]
+        bound = V[1904 + w]
+        factor = V[1920 + w]
+        fac_rej = V[2368 + w]
+        live = V[2064 + w]
+        on = V[2128 + w]
+        hit = V[2144 + w]
+        nst = V[2256 + w]
+        nrej = V[2272 + w]
+        maxs = V[2080 + w]
+        rejlast = V[2240 + w]
+        outside = V[2224 + w]
+        fend = V[2160 + w]
+        tmax = V[2096 + w]
+        hmax = V[2112 + w]
+        band = V[2176 + w]
+        peak = V[2192 + w]
+        tnext = V[2208 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2304 + w] = kind
+        V[2320 + w] = t_new
+        V[2336 + w] = h_p
+        V[2352 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2384 + w] = lane_mask(go)
+        V[2400 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2304 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w])) < S[w, S_UBAND]:
+                V[2304 + w] = STEP_SCALAR
+            else:
+                V[2304 + w] = STEP_COMMON
+                V[2384 + w] = lane_mask(True)
+                V[2400 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2384 + w]
+        acc = V[2400 + w]
+        a0 = V[0 + w]
+        b0 = V[2320 + w]
+        a1 = V[16 + w]
+        b1 = V[2336 + w]
+        a2 = V[2224 + w]
+        b2 = V[2352 + w]
+        a3 = V[64 + w]
+        b3 = V[912 + w]
+        a4 = V[80 + w]
+        b4 = V[928 + w]
+        a5 = V[96 + w]
+        b5 = V[944 + w]
+        a6 = V[112 + w]
+        b6 = V[960 + w]
+        a7 = V[128 + w]
+        b7 = V[976 + w]
+        a8 = V[144 + w]
+        b8 = V[992 + w]
+        a9 = V[160 + w]
+        b9 = V[1008 + w]
+        a10 = V[176 + w]
+        b10 = V[1024 + w]
+        a11 = V[192 + w]
+        b11 = V[1680 + w]
+        a12 = V[208 + w]
+        b12 = V[1696 + w]
+        a13 = V[224 + w]
+        b13 = V[1712 + w]
+        a14 = V[240 + w]
+        b14 = V[1728 + w]
+        a15 = V[256 + w]
+        b15 = V[1744 + w]
+        a16 = V[272 + w]
+        b16 = V[1760 + w]
+        a17 = V[288 + w]
+        b17 = V[1776 + w]
+        a18 = V[304 + w]
+        b18 = V[1792 + w]
+        nst = V[2256 + w]
+        nrej = V[2272 + w]
+        nfev = V[2288 + w]
+        rejlast = V[2240 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2224 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2256 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2272 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2288 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2240 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -409,6 +548,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2064 + w] = I[w, I_LIVE]
+        V[2080 + w] = I[w, I_MAXS]
+        V[2096 + w] = S[w, S_TMAX]
+        V[2112 + w] = S[w, S_HMAX]
+        V[2128 + w] = I[w, I_ON]
+        V[2144 + w] = I[w, I_HIT]
+        V[2160 + w] = S[w, S_FEND]
+        V[2176 + w] = S[w, S_BAND]
+        V[2192 + w] = S[w, S_PEAK]
+        V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2224 + w] = I[w, I_OUTSIDE]
+        V[2240 + w] = I[w, I_REJLAST]
+        V[2256 + w] = I[w, I_NST]
+        V[2272 + w] = I[w, I_NREJ]
+        V[2288 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -417,116 +571,148 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2064 + w] = I[w, I_LIVE]
+                V[2080 + w] = I[w, I_MAXS]
+                V[2096 + w] = S[w, S_TMAX]
+                V[2112 + w] = S[w, S_HMAX]
+                V[2128 + w] = I[w, I_ON]
+                V[2144 + w] = I[w, I_HIT]
+                V[2160 + w] = S[w, S_FEND]
+                V[2176 + w] = S[w, S_BAND]
+                V[2192 + w] = S[w, S_PEAK]
+                V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2224 + w] = I[w, I_OUTSIDE]
+                V[2240 + w] = I[w, I_REJLAST]
+                V[2256 + w] = I[w, I_NST]
+                V[2272 + w] = I[w, I_NREJ]
+                V[2288 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(51), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2304 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2224 + w])
+            I[w, I_REJLAST] = int(V[2240 + w])
+            I[w, I_NST] = int(V[2256 + w])
+            I[w, I_NREJ] = int(V[2272 + w])
+            I[w, I_NFEV] = int(V[2288 + w])
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2368 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(65))
-            y_w = V[64 + w]
-            yn_w = V[912 + w]
-            q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1888 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1904 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(65))
+                y_w = V[64 + w]
+                yn_w = V[912 + w]
+                q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1920 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1888 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1904 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1920 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[912 + w]
-            V[192 + w] = V[1680 + w]
-            V[80 + w] = V[928 + w]
-            V[208 + w] = V[1696 + w]
-            V[96 + w] = V[944 + w]
-            V[224 + w] = V[1712 + w]
-            V[112 + w] = V[960 + w]
-            V[240 + w] = V[1728 + w]
-            V[128 + w] = V[976 + w]
-            V[256 + w] = V[1744 + w]
-            V[144 + w] = V[992 + w]
-            V[272 + w] = V[1760 + w]
-            V[160 + w] = V[1008 + w]
-            V[288 + w] = V[1776 + w]
-            V[176 + w] = V[1024 + w]
-            V[304 + w] = V[1792 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[912 + w]
+                V[192 + w] = V[1680 + w]
+                V[80 + w] = V[928 + w]
+                V[208 + w] = V[1696 + w]
+                V[96 + w] = V[944 + w]
+                V[224 + w] = V[1712 + w]
+                V[112 + w] = V[960 + w]
+                V[240 + w] = V[1728 + w]
+                V[128 + w] = V[976 + w]
+                V[256 + w] = V[1744 + w]
+                V[144 + w] = V[992 + w]
+                V[272 + w] = V[1760 + w]
+                V[160 + w] = V[1008 + w]
+                V[288 + w] = V[1776 + w]
+                V[176 + w] = V[1024 + w]
+                V[304 + w] = V[1792 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2128 + w] = I[w, I_ON]
+            V[2144 + w] = I[w, I_HIT]
+            V[2160 + w] = S[w, S_FEND]
+            V[2176 + w] = S[w, S_BAND]
+            V[2192 + w] = S[w, S_PEAK]
+            V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2224 + w] = I[w, I_OUTSIDE]
+            V[2240 + w] = I[w, I_REJLAST]
+            V[2256 + w] = I[w, I_NST]
+            V[2272 + w] = I[w, I_NREJ]
+            V[2288 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -603,7 +789,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 145
+V_ROWS_c8 = 167
 
 
 @njit(cache=True, error_model="numpy")
@@ -838,7 +1024,9 @@ def _trial_step_c8(V, nw):
         V[2128 + w] = q[3]
         V[2144 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2160 + w] = max_abs_bound(y[0], q, h)
-        V[2176 + w] = accept_factor(V[2064 + w])
+        fac_acc, fac_rej = step_factors(V[2064 + w])
+        V[2176 + w] = fac_acc
+        V[2624 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -904,6 +1092,139 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2064 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1168 + w]
+        ext = V[2144 + w]
+        bound = V[2160 + w]
+        factor = V[2176 + w]
+        fac_rej = V[2624 + w]
+        live = V[2320 + w]
+        on = V[2384 + w]
+        hit = V[2400 + w]
+        nst = V[2512 + w]
+        nrej = V[2528 + w]
+        maxs = V[2336 + w]
+        rejlast = V[2496 + w]
+        outside = V[2480 + w]
+        fend = V[2416 + w]
+        tmax = V[2352 + w]
+        hmax = V[2368 + w]
+        band = V[2432 + w]
+        peak = V[2448 + w]
+        tnext = V[2464 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2560 + w] = kind
+        V[2576 + w] = t_new
+        V[2592 + w] = h_p
+        V[2608 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2640 + w] = lane_mask(go)
+        V[2656 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2560 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w])) < S[w, S_UBAND]:
+                V[2560 + w] = STEP_SCALAR
+            else:
+                V[2560 + w] = STEP_COMMON
+                V[2640 + w] = lane_mask(True)
+                V[2656 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2640 + w]
+        acc = V[2656 + w]
+        a0 = V[0 + w]
+        b0 = V[2576 + w]
+        a1 = V[16 + w]
+        b1 = V[2592 + w]
+        a2 = V[2480 + w]
+        b2 = V[2608 + w]
+        a3 = V[64 + w]
+        b3 = V[1168 + w]
+        a4 = V[80 + w]
+        b4 = V[1184 + w]
+        a5 = V[96 + w]
+        b5 = V[1200 + w]
+        a6 = V[112 + w]
+        b6 = V[1216 + w]
+        a7 = V[128 + w]
+        b7 = V[1232 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1936 + w]
+        a12 = V[208 + w]
+        b12 = V[1952 + w]
+        a13 = V[224 + w]
+        b13 = V[1968 + w]
+        a14 = V[240 + w]
+        b14 = V[1984 + w]
+        a15 = V[256 + w]
+        b15 = V[2000 + w]
+        a16 = V[272 + w]
+        b16 = V[2016 + w]
+        a17 = V[288 + w]
+        b17 = V[2032 + w]
+        a18 = V[304 + w]
+        b18 = V[2048 + w]
+        nst = V[2512 + w]
+        nrej = V[2528 + w]
+        nfev = V[2544 + w]
+        rejlast = V[2496 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2480 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2512 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2528 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2544 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2496 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -923,6 +1244,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2320 + w] = I[w, I_LIVE]
+        V[2336 + w] = I[w, I_MAXS]
+        V[2352 + w] = S[w, S_TMAX]
+        V[2368 + w] = S[w, S_HMAX]
+        V[2384 + w] = I[w, I_ON]
+        V[2400 + w] = I[w, I_HIT]
+        V[2416 + w] = S[w, S_FEND]
+        V[2432 + w] = S[w, S_BAND]
+        V[2448 + w] = S[w, S_PEAK]
+        V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2480 + w] = I[w, I_OUTSIDE]
+        V[2496 + w] = I[w, I_REJLAST]
+        V[2512 + w] = I[w, I_NST]
+        V[2528 + w] = I[w, I_NREJ]
+        V[2544 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -931,116 +1267,148 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2320 + w] = I[w, I_LIVE]
+                V[2336 + w] = I[w, I_MAXS]
+                V[2352 + w] = S[w, S_TMAX]
+                V[2368 + w] = S[w, S_HMAX]
+                V[2384 + w] = I[w, I_ON]
+                V[2400 + w] = I[w, I_HIT]
+                V[2416 + w] = S[w, S_FEND]
+                V[2432 + w] = S[w, S_BAND]
+                V[2448 + w] = S[w, S_PEAK]
+                V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2480 + w] = I[w, I_OUTSIDE]
+                V[2496 + w] = I[w, I_REJLAST]
+                V[2512 + w] = I[w, I_NST]
+                V[2528 + w] = I[w, I_NREJ]
+                V[2544 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(67), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2560 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2480 + w])
+            I[w, I_REJLAST] = int(V[2496 + w])
+            I[w, I_NST] = int(V[2512 + w])
+            I[w, I_NREJ] = int(V[2528 + w])
+            I[w, I_NFEV] = int(V[2544 + w])
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2624 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(81))
-            y_w = V[64 + w]
-            yn_w = V[1168 + w]
-            q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2144 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2160 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(81))
+                y_w = V[64 + w]
+                yn_w = V[1168 + w]
+                q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2176 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2144 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2160 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2176 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1168 + w]
-            V[192 + w] = V[1936 + w]
-            V[80 + w] = V[1184 + w]
-            V[208 + w] = V[1952 + w]
-            V[96 + w] = V[1200 + w]
-            V[224 + w] = V[1968 + w]
-            V[112 + w] = V[1216 + w]
-            V[240 + w] = V[1984 + w]
-            V[128 + w] = V[1232 + w]
-            V[256 + w] = V[2000 + w]
-            V[144 + w] = V[1248 + w]
-            V[272 + w] = V[2016 + w]
-            V[160 + w] = V[1264 + w]
-            V[288 + w] = V[2032 + w]
-            V[176 + w] = V[1280 + w]
-            V[304 + w] = V[2048 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1168 + w]
+                V[192 + w] = V[1936 + w]
+                V[80 + w] = V[1184 + w]
+                V[208 + w] = V[1952 + w]
+                V[96 + w] = V[1200 + w]
+                V[224 + w] = V[1968 + w]
+                V[112 + w] = V[1216 + w]
+                V[240 + w] = V[1984 + w]
+                V[128 + w] = V[1232 + w]
+                V[256 + w] = V[2000 + w]
+                V[144 + w] = V[1248 + w]
+                V[272 + w] = V[2016 + w]
+                V[160 + w] = V[1264 + w]
+                V[288 + w] = V[2032 + w]
+                V[176 + w] = V[1280 + w]
+                V[304 + w] = V[2048 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2384 + w] = I[w, I_ON]
+            V[2400 + w] = I[w, I_HIT]
+            V[2416 + w] = S[w, S_FEND]
+            V[2432 + w] = S[w, S_BAND]
+            V[2448 + w] = S[w, S_PEAK]
+            V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2480 + w] = I[w, I_OUTSIDE]
+            V[2496 + w] = I[w, I_REJLAST]
+            V[2512 + w] = I[w, I_NST]
+            V[2528 + w] = I[w, I_NREJ]
+            V[2544 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1117,7 +1485,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 177
+V_ROWS_c16 = 199
 
 
 @njit(cache=True, error_model="numpy")
@@ -1416,7 +1784,9 @@ def _trial_step_c16(V, nw):
         V[2640 + w] = q[3]
         V[2656 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2672 + w] = max_abs_bound(y[0], q, h)
-        V[2688 + w] = accept_factor(V[2576 + w])
+        fac_acc, fac_rej = step_factors(V[2576 + w])
+        V[2688 + w] = fac_acc
+        V[3136 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1482,6 +1852,139 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2576 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1680 + w]
+        ext = V[2656 + w]
+        bound = V[2672 + w]
+        factor = V[2688 + w]
+        fac_rej = V[3136 + w]
+        live = V[2832 + w]
+        on = V[2896 + w]
+        hit = V[2912 + w]
+        nst = V[3024 + w]
+        nrej = V[3040 + w]
+        maxs = V[2848 + w]
+        rejlast = V[3008 + w]
+        outside = V[2992 + w]
+        fend = V[2928 + w]
+        tmax = V[2864 + w]
+        hmax = V[2880 + w]
+        band = V[2944 + w]
+        peak = V[2960 + w]
+        tnext = V[2976 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3072 + w] = kind
+        V[3088 + w] = t_new
+        V[3104 + w] = h_p
+        V[3120 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3152 + w] = lane_mask(go)
+        V[3168 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3072 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w])) < S[w, S_UBAND]:
+                V[3072 + w] = STEP_SCALAR
+            else:
+                V[3072 + w] = STEP_COMMON
+                V[3152 + w] = lane_mask(True)
+                V[3168 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3152 + w]
+        acc = V[3168 + w]
+        a0 = V[0 + w]
+        b0 = V[3088 + w]
+        a1 = V[16 + w]
+        b1 = V[3104 + w]
+        a2 = V[2992 + w]
+        b2 = V[3120 + w]
+        a3 = V[64 + w]
+        b3 = V[1680 + w]
+        a4 = V[80 + w]
+        b4 = V[1696 + w]
+        a5 = V[96 + w]
+        b5 = V[1712 + w]
+        a6 = V[112 + w]
+        b6 = V[1728 + w]
+        a7 = V[128 + w]
+        b7 = V[1744 + w]
+        a8 = V[144 + w]
+        b8 = V[1760 + w]
+        a9 = V[160 + w]
+        b9 = V[1776 + w]
+        a10 = V[176 + w]
+        b10 = V[1792 + w]
+        a11 = V[192 + w]
+        b11 = V[2448 + w]
+        a12 = V[208 + w]
+        b12 = V[2464 + w]
+        a13 = V[224 + w]
+        b13 = V[2480 + w]
+        a14 = V[240 + w]
+        b14 = V[2496 + w]
+        a15 = V[256 + w]
+        b15 = V[2512 + w]
+        a16 = V[272 + w]
+        b16 = V[2528 + w]
+        a17 = V[288 + w]
+        b17 = V[2544 + w]
+        a18 = V[304 + w]
+        b18 = V[2560 + w]
+        nst = V[3024 + w]
+        nrej = V[3040 + w]
+        nfev = V[3056 + w]
+        rejlast = V[3008 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2992 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3024 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3040 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3056 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3008 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1501,6 +2004,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2832 + w] = I[w, I_LIVE]
+        V[2848 + w] = I[w, I_MAXS]
+        V[2864 + w] = S[w, S_TMAX]
+        V[2880 + w] = S[w, S_HMAX]
+        V[2896 + w] = I[w, I_ON]
+        V[2912 + w] = I[w, I_HIT]
+        V[2928 + w] = S[w, S_FEND]
+        V[2944 + w] = S[w, S_BAND]
+        V[2960 + w] = S[w, S_PEAK]
+        V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2992 + w] = I[w, I_OUTSIDE]
+        V[3008 + w] = I[w, I_REJLAST]
+        V[3024 + w] = I[w, I_NST]
+        V[3040 + w] = I[w, I_NREJ]
+        V[3056 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1509,116 +2027,148 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2832 + w] = I[w, I_LIVE]
+                V[2848 + w] = I[w, I_MAXS]
+                V[2864 + w] = S[w, S_TMAX]
+                V[2880 + w] = S[w, S_HMAX]
+                V[2896 + w] = I[w, I_ON]
+                V[2912 + w] = I[w, I_HIT]
+                V[2928 + w] = S[w, S_FEND]
+                V[2944 + w] = S[w, S_BAND]
+                V[2960 + w] = S[w, S_PEAK]
+                V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2992 + w] = I[w, I_OUTSIDE]
+                V[3008 + w] = I[w, I_REJLAST]
+                V[3024 + w] = I[w, I_NST]
+                V[3040 + w] = I[w, I_NREJ]
+                V[3056 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(99), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3072 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2992 + w])
+            I[w, I_REJLAST] = int(V[3008 + w])
+            I[w, I_NST] = int(V[3024 + w])
+            I[w, I_NREJ] = int(V[3040 + w])
+            I[w, I_NFEV] = int(V[3056 + w])
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3136 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(113))
-            y_w = V[64 + w]
-            yn_w = V[1680 + w]
-            q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2656 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2672 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(113))
+                y_w = V[64 + w]
+                yn_w = V[1680 + w]
+                q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2688 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2656 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2672 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2688 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1680 + w]
-            V[192 + w] = V[2448 + w]
-            V[80 + w] = V[1696 + w]
-            V[208 + w] = V[2464 + w]
-            V[96 + w] = V[1712 + w]
-            V[224 + w] = V[2480 + w]
-            V[112 + w] = V[1728 + w]
-            V[240 + w] = V[2496 + w]
-            V[128 + w] = V[1744 + w]
-            V[256 + w] = V[2512 + w]
-            V[144 + w] = V[1760 + w]
-            V[272 + w] = V[2528 + w]
-            V[160 + w] = V[1776 + w]
-            V[288 + w] = V[2544 + w]
-            V[176 + w] = V[1792 + w]
-            V[304 + w] = V[2560 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1680 + w]
+                V[192 + w] = V[2448 + w]
+                V[80 + w] = V[1696 + w]
+                V[208 + w] = V[2464 + w]
+                V[96 + w] = V[1712 + w]
+                V[224 + w] = V[2480 + w]
+                V[112 + w] = V[1728 + w]
+                V[240 + w] = V[2496 + w]
+                V[128 + w] = V[1744 + w]
+                V[256 + w] = V[2512 + w]
+                V[144 + w] = V[1760 + w]
+                V[272 + w] = V[2528 + w]
+                V[160 + w] = V[1776 + w]
+                V[288 + w] = V[2544 + w]
+                V[176 + w] = V[1792 + w]
+                V[304 + w] = V[2560 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2896 + w] = I[w, I_ON]
+            V[2912 + w] = I[w, I_HIT]
+            V[2928 + w] = S[w, S_FEND]
+            V[2944 + w] = S[w, S_BAND]
+            V[2960 + w] = S[w, S_PEAK]
+            V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2992 + w] = I[w, I_OUTSIDE]
+            V[3008 + w] = I[w, I_REJLAST]
+            V[3024 + w] = I[w, I_NST]
+            V[3040 + w] = I[w, I_NREJ]
+            V[3056 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1695,7 +2245,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 141
+V_ROWS_c4b = 163
 
 
 @njit(cache=True, error_model="numpy")
@@ -1905,7 +2455,9 @@ def _trial_step_c4b(V, nw):
         V[1872 + w] = q[3]
         V[1888 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1904 + w] = max_abs_bound(y[0], q, h)
-        V[1920 + w] = accept_factor(V[1808 + w])
+        fac_acc, fac_rej = step_factors(V[1808 + w])
+        V[1920 + w] = fac_acc
+        V[2560 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2000,6 +2552,139 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1808 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[912 + w]
+        ext = V[1888 + w]
+        bound = V[1904 + w]
+        factor = V[1920 + w]
+        fac_rej = V[2560 + w]
+        live = V[2256 + w]
+        on = V[2320 + w]
+        hit = V[2336 + w]
+        nst = V[2448 + w]
+        nrej = V[2464 + w]
+        maxs = V[2272 + w]
+        rejlast = V[2432 + w]
+        outside = V[2416 + w]
+        fend = V[2352 + w]
+        tmax = V[2288 + w]
+        hmax = V[2304 + w]
+        band = V[2368 + w]
+        peak = V[2384 + w]
+        tnext = V[2400 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2496 + w] = kind
+        V[2512 + w] = t_new
+        V[2528 + w] = h_p
+        V[2544 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2576 + w] = lane_mask(go)
+        V[2592 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2496 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w])) < S[w, S_UBAND]:
+                V[2496 + w] = STEP_SCALAR
+            else:
+                V[2496 + w] = STEP_COMMON
+                V[2576 + w] = lane_mask(True)
+                V[2592 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2576 + w]
+        acc = V[2592 + w]
+        a0 = V[0 + w]
+        b0 = V[2512 + w]
+        a1 = V[16 + w]
+        b1 = V[2528 + w]
+        a2 = V[2416 + w]
+        b2 = V[2544 + w]
+        a3 = V[64 + w]
+        b3 = V[912 + w]
+        a4 = V[80 + w]
+        b4 = V[928 + w]
+        a5 = V[96 + w]
+        b5 = V[944 + w]
+        a6 = V[112 + w]
+        b6 = V[960 + w]
+        a7 = V[128 + w]
+        b7 = V[976 + w]
+        a8 = V[144 + w]
+        b8 = V[992 + w]
+        a9 = V[160 + w]
+        b9 = V[1008 + w]
+        a10 = V[176 + w]
+        b10 = V[1024 + w]
+        a11 = V[192 + w]
+        b11 = V[1680 + w]
+        a12 = V[208 + w]
+        b12 = V[1696 + w]
+        a13 = V[224 + w]
+        b13 = V[1712 + w]
+        a14 = V[240 + w]
+        b14 = V[1728 + w]
+        a15 = V[256 + w]
+        b15 = V[1744 + w]
+        a16 = V[272 + w]
+        b16 = V[1760 + w]
+        a17 = V[288 + w]
+        b17 = V[1776 + w]
+        a18 = V[304 + w]
+        b18 = V[1792 + w]
+        nst = V[2448 + w]
+        nrej = V[2464 + w]
+        nfev = V[2480 + w]
+        rejlast = V[2432 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2416 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2448 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2464 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2480 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2432 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2019,6 +2704,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2256 + w] = I[w, I_LIVE]
+        V[2272 + w] = I[w, I_MAXS]
+        V[2288 + w] = S[w, S_TMAX]
+        V[2304 + w] = S[w, S_HMAX]
+        V[2320 + w] = I[w, I_ON]
+        V[2336 + w] = I[w, I_HIT]
+        V[2352 + w] = S[w, S_FEND]
+        V[2368 + w] = S[w, S_BAND]
+        V[2384 + w] = S[w, S_PEAK]
+        V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2416 + w] = I[w, I_OUTSIDE]
+        V[2432 + w] = I[w, I_REJLAST]
+        V[2448 + w] = I[w, I_NST]
+        V[2464 + w] = I[w, I_NREJ]
+        V[2480 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2027,121 +2727,153 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2256 + w] = I[w, I_LIVE]
+                V[2272 + w] = I[w, I_MAXS]
+                V[2288 + w] = S[w, S_TMAX]
+                V[2304 + w] = S[w, S_HMAX]
+                V[2320 + w] = I[w, I_ON]
+                V[2336 + w] = I[w, I_HIT]
+                V[2352 + w] = S[w, S_FEND]
+                V[2368 + w] = S[w, S_BAND]
+                V[2384 + w] = S[w, S_PEAK]
+                V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2416 + w] = I[w, I_OUTSIDE]
+                V[2432 + w] = I[w, I_REJLAST]
+                V[2448 + w] = I[w, I_NST]
+                V[2464 + w] = I[w, I_NREJ]
+                V[2480 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(51), np.int64(121), np.int64(127))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2496 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2416 + w])
+            I[w, I_REJLAST] = int(V[2432 + w])
+            I[w, I_NST] = int(V[2448 + w])
+            I[w, I_NREJ] = int(V[2464 + w])
+            I[w, I_NFEV] = int(V[2480 + w])
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2560 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(65))
-            y_w = V[64 + w]
-            yn_w = V[912 + w]
-            q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1888 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1904 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(65))
+                y_w = V[64 + w]
+                yn_w = V[912 + w]
+                q = (V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1920 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1888 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1904 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1920 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[912 + w], V[928 + w], V[944 + w], V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[912 + w]
-            V[192 + w] = V[1680 + w]
-            V[80 + w] = V[928 + w]
-            V[208 + w] = V[1696 + w]
-            V[96 + w] = V[944 + w]
-            V[224 + w] = V[1712 + w]
-            V[112 + w] = V[960 + w]
-            V[240 + w] = V[1728 + w]
-            V[128 + w] = V[976 + w]
-            V[256 + w] = V[1744 + w]
-            V[144 + w] = V[992 + w]
-            V[272 + w] = V[1760 + w]
-            V[160 + w] = V[1008 + w]
-            V[288 + w] = V[1776 + w]
-            V[176 + w] = V[1024 + w]
-            V[304 + w] = V[1792 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[912 + w]
+                V[192 + w] = V[1680 + w]
+                V[80 + w] = V[928 + w]
+                V[208 + w] = V[1696 + w]
+                V[96 + w] = V[944 + w]
+                V[224 + w] = V[1712 + w]
+                V[112 + w] = V[960 + w]
+                V[240 + w] = V[1728 + w]
+                V[128 + w] = V[976 + w]
+                V[256 + w] = V[1744 + w]
+                V[144 + w] = V[992 + w]
+                V[272 + w] = V[1760 + w]
+                V[160 + w] = V[1008 + w]
+                V[288 + w] = V[1776 + w]
+                V[176 + w] = V[1024 + w]
+                V[304 + w] = V[1792 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2320 + w] = I[w, I_ON]
+            V[2336 + w] = I[w, I_HIT]
+            V[2352 + w] = S[w, S_FEND]
+            V[2368 + w] = S[w, S_BAND]
+            V[2384 + w] = S[w, S_PEAK]
+            V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2416 + w] = I[w, I_OUTSIDE]
+            V[2432 + w] = I[w, I_REJLAST]
+            V[2448 + w] = I[w, I_NST]
+            V[2464 + w] = I[w, I_NREJ]
+            V[2480 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 157
+V_ROWS_c8b = 179
 
 
 @njit(cache=True, error_model="numpy")
@@ -2383,7 +3115,9 @@ def _trial_step_c8b(V, nw):
         V[2128 + w] = q[3]
         V[2144 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2160 + w] = max_abs_bound(y[0], q, h)
-        V[2176 + w] = accept_factor(V[2064 + w])
+        fac_acc, fac_rej = step_factors(V[2064 + w])
+        V[2176 + w] = fac_acc
+        V[2816 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2478,6 +3212,139 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2064 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1168 + w]
+        ext = V[2144 + w]
+        bound = V[2160 + w]
+        factor = V[2176 + w]
+        fac_rej = V[2816 + w]
+        live = V[2512 + w]
+        on = V[2576 + w]
+        hit = V[2592 + w]
+        nst = V[2704 + w]
+        nrej = V[2720 + w]
+        maxs = V[2528 + w]
+        rejlast = V[2688 + w]
+        outside = V[2672 + w]
+        fend = V[2608 + w]
+        tmax = V[2544 + w]
+        hmax = V[2560 + w]
+        band = V[2624 + w]
+        peak = V[2640 + w]
+        tnext = V[2656 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2752 + w] = kind
+        V[2768 + w] = t_new
+        V[2784 + w] = h_p
+        V[2800 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2832 + w] = lane_mask(go)
+        V[2848 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2752 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w])) < S[w, S_UBAND]:
+                V[2752 + w] = STEP_SCALAR
+            else:
+                V[2752 + w] = STEP_COMMON
+                V[2832 + w] = lane_mask(True)
+                V[2848 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2832 + w]
+        acc = V[2848 + w]
+        a0 = V[0 + w]
+        b0 = V[2768 + w]
+        a1 = V[16 + w]
+        b1 = V[2784 + w]
+        a2 = V[2672 + w]
+        b2 = V[2800 + w]
+        a3 = V[64 + w]
+        b3 = V[1168 + w]
+        a4 = V[80 + w]
+        b4 = V[1184 + w]
+        a5 = V[96 + w]
+        b5 = V[1200 + w]
+        a6 = V[112 + w]
+        b6 = V[1216 + w]
+        a7 = V[128 + w]
+        b7 = V[1232 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1936 + w]
+        a12 = V[208 + w]
+        b12 = V[1952 + w]
+        a13 = V[224 + w]
+        b13 = V[1968 + w]
+        a14 = V[240 + w]
+        b14 = V[1984 + w]
+        a15 = V[256 + w]
+        b15 = V[2000 + w]
+        a16 = V[272 + w]
+        b16 = V[2016 + w]
+        a17 = V[288 + w]
+        b17 = V[2032 + w]
+        a18 = V[304 + w]
+        b18 = V[2048 + w]
+        nst = V[2704 + w]
+        nrej = V[2720 + w]
+        nfev = V[2736 + w]
+        rejlast = V[2688 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2672 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2704 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2720 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2736 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2688 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2497,6 +3364,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2512 + w] = I[w, I_LIVE]
+        V[2528 + w] = I[w, I_MAXS]
+        V[2544 + w] = S[w, S_TMAX]
+        V[2560 + w] = S[w, S_HMAX]
+        V[2576 + w] = I[w, I_ON]
+        V[2592 + w] = I[w, I_HIT]
+        V[2608 + w] = S[w, S_FEND]
+        V[2624 + w] = S[w, S_BAND]
+        V[2640 + w] = S[w, S_PEAK]
+        V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2672 + w] = I[w, I_OUTSIDE]
+        V[2688 + w] = I[w, I_REJLAST]
+        V[2704 + w] = I[w, I_NST]
+        V[2720 + w] = I[w, I_NREJ]
+        V[2736 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2505,121 +3387,153 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2512 + w] = I[w, I_LIVE]
+                V[2528 + w] = I[w, I_MAXS]
+                V[2544 + w] = S[w, S_TMAX]
+                V[2560 + w] = S[w, S_HMAX]
+                V[2576 + w] = I[w, I_ON]
+                V[2592 + w] = I[w, I_HIT]
+                V[2608 + w] = S[w, S_FEND]
+                V[2624 + w] = S[w, S_BAND]
+                V[2640 + w] = S[w, S_PEAK]
+                V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2672 + w] = I[w, I_OUTSIDE]
+                V[2688 + w] = I[w, I_REJLAST]
+                V[2704 + w] = I[w, I_NST]
+                V[2720 + w] = I[w, I_NREJ]
+                V[2736 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(67), np.int64(137), np.int64(143))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2752 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2672 + w])
+            I[w, I_REJLAST] = int(V[2688 + w])
+            I[w, I_NST] = int(V[2704 + w])
+            I[w, I_NREJ] = int(V[2720 + w])
+            I[w, I_NFEV] = int(V[2736 + w])
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2816 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(81))
-            y_w = V[64 + w]
-            yn_w = V[1168 + w]
-            q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2144 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2160 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(81))
+                y_w = V[64 + w]
+                yn_w = V[1168 + w]
+                q = (V[2080 + w], V[2096 + w], V[2112 + w], V[2128 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2176 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2144 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2160 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2176 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1168 + w], V[1184 + w], V[1200 + w], V[1216 + w], V[1232 + w], V[1248 + w], V[1264 + w], V[1280 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1168 + w]
-            V[192 + w] = V[1936 + w]
-            V[80 + w] = V[1184 + w]
-            V[208 + w] = V[1952 + w]
-            V[96 + w] = V[1200 + w]
-            V[224 + w] = V[1968 + w]
-            V[112 + w] = V[1216 + w]
-            V[240 + w] = V[1984 + w]
-            V[128 + w] = V[1232 + w]
-            V[256 + w] = V[2000 + w]
-            V[144 + w] = V[1248 + w]
-            V[272 + w] = V[2016 + w]
-            V[160 + w] = V[1264 + w]
-            V[288 + w] = V[2032 + w]
-            V[176 + w] = V[1280 + w]
-            V[304 + w] = V[2048 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1168 + w]
+                V[192 + w] = V[1936 + w]
+                V[80 + w] = V[1184 + w]
+                V[208 + w] = V[1952 + w]
+                V[96 + w] = V[1200 + w]
+                V[224 + w] = V[1968 + w]
+                V[112 + w] = V[1216 + w]
+                V[240 + w] = V[1984 + w]
+                V[128 + w] = V[1232 + w]
+                V[256 + w] = V[2000 + w]
+                V[144 + w] = V[1248 + w]
+                V[272 + w] = V[2016 + w]
+                V[160 + w] = V[1264 + w]
+                V[288 + w] = V[2032 + w]
+                V[176 + w] = V[1280 + w]
+                V[304 + w] = V[2048 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2576 + w] = I[w, I_ON]
+            V[2592 + w] = I[w, I_HIT]
+            V[2608 + w] = S[w, S_FEND]
+            V[2624 + w] = S[w, S_BAND]
+            V[2640 + w] = S[w, S_PEAK]
+            V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2672 + w] = I[w, I_OUTSIDE]
+            V[2688 + w] = I[w, I_REJLAST]
+            V[2704 + w] = I[w, I_NST]
+            V[2720 + w] = I[w, I_NREJ]
+            V[2736 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 189
+V_ROWS_c16b = 211
 
 
 @njit(cache=True, error_model="numpy")
@@ -2925,7 +3839,9 @@ def _trial_step_c16b(V, nw):
         V[2640 + w] = q[3]
         V[2656 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2672 + w] = max_abs_bound(y[0], q, h)
-        V[2688 + w] = accept_factor(V[2576 + w])
+        fac_acc, fac_rej = step_factors(V[2576 + w])
+        V[2688 + w] = fac_acc
+        V[3328 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3020,6 +3936,139 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2576 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1680 + w]
+        ext = V[2656 + w]
+        bound = V[2672 + w]
+        factor = V[2688 + w]
+        fac_rej = V[3328 + w]
+        live = V[3024 + w]
+        on = V[3088 + w]
+        hit = V[3104 + w]
+        nst = V[3216 + w]
+        nrej = V[3232 + w]
+        maxs = V[3040 + w]
+        rejlast = V[3200 + w]
+        outside = V[3184 + w]
+        fend = V[3120 + w]
+        tmax = V[3056 + w]
+        hmax = V[3072 + w]
+        band = V[3136 + w]
+        peak = V[3152 + w]
+        tnext = V[3168 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3264 + w] = kind
+        V[3280 + w] = t_new
+        V[3296 + w] = h_p
+        V[3312 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3344 + w] = lane_mask(go)
+        V[3360 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3264 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w])) < S[w, S_UBAND]:
+                V[3264 + w] = STEP_SCALAR
+            else:
+                V[3264 + w] = STEP_COMMON
+                V[3344 + w] = lane_mask(True)
+                V[3360 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3344 + w]
+        acc = V[3360 + w]
+        a0 = V[0 + w]
+        b0 = V[3280 + w]
+        a1 = V[16 + w]
+        b1 = V[3296 + w]
+        a2 = V[3184 + w]
+        b2 = V[3312 + w]
+        a3 = V[64 + w]
+        b3 = V[1680 + w]
+        a4 = V[80 + w]
+        b4 = V[1696 + w]
+        a5 = V[96 + w]
+        b5 = V[1712 + w]
+        a6 = V[112 + w]
+        b6 = V[1728 + w]
+        a7 = V[128 + w]
+        b7 = V[1744 + w]
+        a8 = V[144 + w]
+        b8 = V[1760 + w]
+        a9 = V[160 + w]
+        b9 = V[1776 + w]
+        a10 = V[176 + w]
+        b10 = V[1792 + w]
+        a11 = V[192 + w]
+        b11 = V[2448 + w]
+        a12 = V[208 + w]
+        b12 = V[2464 + w]
+        a13 = V[224 + w]
+        b13 = V[2480 + w]
+        a14 = V[240 + w]
+        b14 = V[2496 + w]
+        a15 = V[256 + w]
+        b15 = V[2512 + w]
+        a16 = V[272 + w]
+        b16 = V[2528 + w]
+        a17 = V[288 + w]
+        b17 = V[2544 + w]
+        a18 = V[304 + w]
+        b18 = V[2560 + w]
+        nst = V[3216 + w]
+        nrej = V[3232 + w]
+        nfev = V[3248 + w]
+        rejlast = V[3200 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3184 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3216 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3232 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3248 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3200 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3039,6 +4088,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3024 + w] = I[w, I_LIVE]
+        V[3040 + w] = I[w, I_MAXS]
+        V[3056 + w] = S[w, S_TMAX]
+        V[3072 + w] = S[w, S_HMAX]
+        V[3088 + w] = I[w, I_ON]
+        V[3104 + w] = I[w, I_HIT]
+        V[3120 + w] = S[w, S_FEND]
+        V[3136 + w] = S[w, S_BAND]
+        V[3152 + w] = S[w, S_PEAK]
+        V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3184 + w] = I[w, I_OUTSIDE]
+        V[3200 + w] = I[w, I_REJLAST]
+        V[3216 + w] = I[w, I_NST]
+        V[3232 + w] = I[w, I_NREJ]
+        V[3248 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3047,114 +4111,146 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3024 + w] = I[w, I_LIVE]
+                V[3040 + w] = I[w, I_MAXS]
+                V[3056 + w] = S[w, S_TMAX]
+                V[3072 + w] = S[w, S_HMAX]
+                V[3088 + w] = I[w, I_ON]
+                V[3104 + w] = I[w, I_HIT]
+                V[3120 + w] = S[w, S_FEND]
+                V[3136 + w] = S[w, S_BAND]
+                V[3152 + w] = S[w, S_PEAK]
+                V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3184 + w] = I[w, I_OUTSIDE]
+                V[3200 + w] = I[w, I_REJLAST]
+                V[3216 + w] = I[w, I_NST]
+                V[3232 + w] = I[w, I_NREJ]
+                V[3248 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(99), np.int64(169), np.int64(175))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3264 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3184 + w])
+            I[w, I_REJLAST] = int(V[3200 + w])
+            I[w, I_NST] = int(V[3216 + w])
+            I[w, I_NREJ] = int(V[3232 + w])
+            I[w, I_NFEV] = int(V[3248 + w])
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3328 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(113))
-            y_w = V[64 + w]
-            yn_w = V[1680 + w]
-            q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2656 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2672 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(113))
+                y_w = V[64 + w]
+                yn_w = V[1680 + w]
+                q = (V[2592 + w], V[2608 + w], V[2624 + w], V[2640 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2688 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2656 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2672 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2688 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1680 + w], V[1696 + w], V[1712 + w], V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1680 + w]
-            V[192 + w] = V[2448 + w]
-            V[80 + w] = V[1696 + w]
-            V[208 + w] = V[2464 + w]
-            V[96 + w] = V[1712 + w]
-            V[224 + w] = V[2480 + w]
-            V[112 + w] = V[1728 + w]
-            V[240 + w] = V[2496 + w]
-            V[128 + w] = V[1744 + w]
-            V[256 + w] = V[2512 + w]
-            V[144 + w] = V[1760 + w]
-            V[272 + w] = V[2528 + w]
-            V[160 + w] = V[1776 + w]
-            V[288 + w] = V[2544 + w]
-            V[176 + w] = V[1792 + w]
-            V[304 + w] = V[2560 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1680 + w]
+                V[192 + w] = V[2448 + w]
+                V[80 + w] = V[1696 + w]
+                V[208 + w] = V[2464 + w]
+                V[96 + w] = V[1712 + w]
+                V[224 + w] = V[2480 + w]
+                V[112 + w] = V[1728 + w]
+                V[240 + w] = V[2496 + w]
+                V[128 + w] = V[1744 + w]
+                V[256 + w] = V[2512 + w]
+                V[144 + w] = V[1760 + w]
+                V[272 + w] = V[2528 + w]
+                V[160 + w] = V[1776 + w]
+                V[288 + w] = V[2544 + w]
+                V[176 + w] = V[1792 + w]
+                V[304 + w] = V[2560 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3088 + w] = I[w, I_ON]
+            V[3104 + w] = I[w, I_HIT]
+            V[3120 + w] = S[w, S_FEND]
+            V[3136 + w] = S[w, S_BAND]
+            V[3152 + w] = S[w, S_PEAK]
+            V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3184 + w] = I[w, I_OUTSIDE]
+            V[3200 + w] = I[w, I_REJLAST]
+            V[3216 + w] = I[w, I_NST]
+            V[3232 + w] = I[w, I_NREJ]
+            V[3248 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

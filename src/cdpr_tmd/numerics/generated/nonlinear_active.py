@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "9976fe9dd4f5d9243d9e39b1c76ba547c18de43a7e6798cdefebb8870e2fd850"
+SOURCE_SHA256 = "3b1cce90dbd9db083f7b139364f3fa94233398248594b61c64aaab5d18401bfb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 96
+V_ROWS_c4 = 118
 
 
 @njit(cache=True, error_model="numpy")
@@ -294,7 +298,9 @@ def _trial_step_c4(V, nw):
         V[1392 + w] = q[3]
         V[1408 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1424 + w] = max_abs_bound(y[0], q, h)
-        V[1440 + w] = accept_factor(V[1328 + w])
+        fac_acc, fac_rej = step_factors(V[1328 + w])
+        V[1440 + w] = fac_acc
+        V[1840 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -357,6 +363,112 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1328 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[768 + w]
+        ext = V[1408 + w]
+        bound = V[1424 + w]
+        factor = V[1440 + w]
+        fac_rej = V[1840 + w]
+        live = V[1536 + w]
+        on = V[1600 + w]
+        hit = V[1616 + w]
+        nst = V[1728 + w]
+        nrej = V[1744 + w]
+        maxs = V[1552 + w]
+        rejlast = V[1712 + w]
+        outside = V[1696 + w]
+        fend = V[1632 + w]
+        tmax = V[1568 + w]
+        hmax = V[1584 + w]
+        band = V[1648 + w]
+        peak = V[1664 + w]
+        tnext = V[1680 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[1776 + w] = kind
+        V[1792 + w] = t_new
+        V[1808 + w] = h_p
+        V[1824 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[1856 + w] = lane_mask(go)
+        V[1872 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        go = V[1856 + w]
+        acc = V[1872 + w]
+        a0 = V[0 + w]
+        b0 = V[1792 + w]
+        a1 = V[16 + w]
+        b1 = V[1808 + w]
+        a2 = V[1696 + w]
+        b2 = V[1824 + w]
+        a3 = V[64 + w]
+        b3 = V[768 + w]
+        a4 = V[80 + w]
+        b4 = V[784 + w]
+        a5 = V[96 + w]
+        b5 = V[800 + w]
+        a6 = V[112 + w]
+        b6 = V[816 + w]
+        a7 = V[128 + w]
+        b7 = V[832 + w]
+        a8 = V[144 + w]
+        b8 = V[1248 + w]
+        a9 = V[160 + w]
+        b9 = V[1264 + w]
+        a10 = V[176 + w]
+        b10 = V[1280 + w]
+        a11 = V[192 + w]
+        b11 = V[1296 + w]
+        a12 = V[208 + w]
+        b12 = V[1312 + w]
+        nst = V[1728 + w]
+        nrej = V[1744 + w]
+        nfev = V[1760 + w]
+        rejlast = V[1712 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1696 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1728 + w] = nst + masked(acc, 1.0, 0.0)
+        V[1744 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[1760 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1712 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -376,6 +488,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1536 + w] = I[w, I_LIVE]
+        V[1552 + w] = I[w, I_MAXS]
+        V[1568 + w] = S[w, S_TMAX]
+        V[1584 + w] = S[w, S_HMAX]
+        V[1600 + w] = I[w, I_ON]
+        V[1616 + w] = I[w, I_HIT]
+        V[1632 + w] = S[w, S_FEND]
+        V[1648 + w] = S[w, S_BAND]
+        V[1664 + w] = S[w, S_PEAK]
+        V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1696 + w] = I[w, I_OUTSIDE]
+        V[1712 + w] = I[w, I_REJLAST]
+        V[1728 + w] = I[w, I_NST]
+        V[1744 + w] = I[w, I_NREJ]
+        V[1760 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -384,103 +511,135 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1536 + w] = I[w, I_LIVE]
+                V[1552 + w] = I[w, I_MAXS]
+                V[1568 + w] = S[w, S_TMAX]
+                V[1584 + w] = S[w, S_HMAX]
+                V[1600 + w] = I[w, I_ON]
+                V[1616 + w] = I[w, I_HIT]
+                V[1632 + w] = S[w, S_FEND]
+                V[1648 + w] = S[w, S_BAND]
+                V[1664 + w] = S[w, S_PEAK]
+                V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1696 + w] = I[w, I_OUTSIDE]
+                V[1712 + w] = I[w, I_REJLAST]
+                V[1728 + w] = I[w, I_NST]
+                V[1744 + w] = I[w, I_NREJ]
+                V[1760 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(42), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[1776 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1696 + w])
+            I[w, I_REJLAST] = int(V[1712 + w])
+            I[w, I_NST] = int(V[1728 + w])
+            I[w, I_NREJ] = int(V[1744 + w])
+            I[w, I_NFEV] = int(V[1760 + w])
             en = V[1328 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[1840 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(53))
-            y_w = V[64 + w]
-            yn_w = V[768 + w]
-            q = (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1408 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1424 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(53))
+                y_w = V[64 + w]
+                yn_w = V[768 + w]
+                q = (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1440 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[768 + w]
-            V[144 + w] = V[1248 + w]
-            V[80 + w] = V[784 + w]
-            V[160 + w] = V[1264 + w]
-            V[96 + w] = V[800 + w]
-            V[176 + w] = V[1280 + w]
-            V[112 + w] = V[816 + w]
-            V[192 + w] = V[1296 + w]
-            V[128 + w] = V[832 + w]
-            V[208 + w] = V[1312 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1408 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1424 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1440 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[768 + w]
+                V[144 + w] = V[1248 + w]
+                V[80 + w] = V[784 + w]
+                V[160 + w] = V[1264 + w]
+                V[96 + w] = V[800 + w]
+                V[176 + w] = V[1280 + w]
+                V[112 + w] = V[816 + w]
+                V[192 + w] = V[1296 + w]
+                V[128 + w] = V[832 + w]
+                V[208 + w] = V[1312 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1600 + w] = I[w, I_ON]
+            V[1616 + w] = I[w, I_HIT]
+            V[1632 + w] = S[w, S_FEND]
+            V[1648 + w] = S[w, S_BAND]
+            V[1664 + w] = S[w, S_PEAK]
+            V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1696 + w] = I[w, I_OUTSIDE]
+            V[1712 + w] = I[w, I_REJLAST]
+            V[1728 + w] = I[w, I_NST]
+            V[1744 + w] = I[w, I_NREJ]
+            V[1760 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -542,7 +701,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 112
+V_ROWS_c8 = 134
 
 
 @njit(cache=True, error_model="numpy")
@@ -747,7 +906,9 @@ def _trial_step_c8(V, nw):
         V[1648 + w] = q[3]
         V[1664 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1680 + w] = max_abs_bound(y[0], q, h)
-        V[1696 + w] = accept_factor(V[1584 + w])
+        fac_acc, fac_rej = step_factors(V[1584 + w])
+        V[1696 + w] = fac_acc
+        V[2096 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -810,6 +971,112 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1584 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1024 + w]
+        ext = V[1664 + w]
+        bound = V[1680 + w]
+        factor = V[1696 + w]
+        fac_rej = V[2096 + w]
+        live = V[1792 + w]
+        on = V[1856 + w]
+        hit = V[1872 + w]
+        nst = V[1984 + w]
+        nrej = V[2000 + w]
+        maxs = V[1808 + w]
+        rejlast = V[1968 + w]
+        outside = V[1952 + w]
+        fend = V[1888 + w]
+        tmax = V[1824 + w]
+        hmax = V[1840 + w]
+        band = V[1904 + w]
+        peak = V[1920 + w]
+        tnext = V[1936 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2032 + w] = kind
+        V[2048 + w] = t_new
+        V[2064 + w] = h_p
+        V[2080 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2112 + w] = lane_mask(go)
+        V[2128 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        go = V[2112 + w]
+        acc = V[2128 + w]
+        a0 = V[0 + w]
+        b0 = V[2048 + w]
+        a1 = V[16 + w]
+        b1 = V[2064 + w]
+        a2 = V[1952 + w]
+        b2 = V[2080 + w]
+        a3 = V[64 + w]
+        b3 = V[1024 + w]
+        a4 = V[80 + w]
+        b4 = V[1040 + w]
+        a5 = V[96 + w]
+        b5 = V[1056 + w]
+        a6 = V[112 + w]
+        b6 = V[1072 + w]
+        a7 = V[128 + w]
+        b7 = V[1088 + w]
+        a8 = V[144 + w]
+        b8 = V[1504 + w]
+        a9 = V[160 + w]
+        b9 = V[1520 + w]
+        a10 = V[176 + w]
+        b10 = V[1536 + w]
+        a11 = V[192 + w]
+        b11 = V[1552 + w]
+        a12 = V[208 + w]
+        b12 = V[1568 + w]
+        nst = V[1984 + w]
+        nrej = V[2000 + w]
+        nfev = V[2016 + w]
+        rejlast = V[1968 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[1952 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[1984 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2000 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2016 + w] = nfev + masked(go, 6.0, 0.0)
+        V[1968 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -829,6 +1096,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[1792 + w] = I[w, I_LIVE]
+        V[1808 + w] = I[w, I_MAXS]
+        V[1824 + w] = S[w, S_TMAX]
+        V[1840 + w] = S[w, S_HMAX]
+        V[1856 + w] = I[w, I_ON]
+        V[1872 + w] = I[w, I_HIT]
+        V[1888 + w] = S[w, S_FEND]
+        V[1904 + w] = S[w, S_BAND]
+        V[1920 + w] = S[w, S_PEAK]
+        V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[1952 + w] = I[w, I_OUTSIDE]
+        V[1968 + w] = I[w, I_REJLAST]
+        V[1984 + w] = I[w, I_NST]
+        V[2000 + w] = I[w, I_NREJ]
+        V[2016 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -837,103 +1119,135 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[1792 + w] = I[w, I_LIVE]
+                V[1808 + w] = I[w, I_MAXS]
+                V[1824 + w] = S[w, S_TMAX]
+                V[1840 + w] = S[w, S_HMAX]
+                V[1856 + w] = I[w, I_ON]
+                V[1872 + w] = I[w, I_HIT]
+                V[1888 + w] = S[w, S_FEND]
+                V[1904 + w] = S[w, S_BAND]
+                V[1920 + w] = S[w, S_PEAK]
+                V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[1952 + w] = I[w, I_OUTSIDE]
+                V[1968 + w] = I[w, I_REJLAST]
+                V[1984 + w] = I[w, I_NST]
+                V[2000 + w] = I[w, I_NREJ]
+                V[2016 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(58), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2032 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[1952 + w])
+            I[w, I_REJLAST] = int(V[1968 + w])
+            I[w, I_NST] = int(V[1984 + w])
+            I[w, I_NREJ] = int(V[2000 + w])
+            I[w, I_NFEV] = int(V[2016 + w])
             en = V[1584 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2096 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(69))
-            y_w = V[64 + w]
-            yn_w = V[1024 + w]
-            q = (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1664 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1680 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(69))
+                y_w = V[64 + w]
+                yn_w = V[1024 + w]
+                q = (V[1600 + w], V[1616 + w], V[1632 + w], V[1648 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1696 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[1024 + w]
-            V[144 + w] = V[1504 + w]
-            V[80 + w] = V[1040 + w]
-            V[160 + w] = V[1520 + w]
-            V[96 + w] = V[1056 + w]
-            V[176 + w] = V[1536 + w]
-            V[112 + w] = V[1072 + w]
-            V[192 + w] = V[1552 + w]
-            V[128 + w] = V[1088 + w]
-            V[208 + w] = V[1568 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1664 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1680 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1696 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[1024 + w]
+                V[144 + w] = V[1504 + w]
+                V[80 + w] = V[1040 + w]
+                V[160 + w] = V[1520 + w]
+                V[96 + w] = V[1056 + w]
+                V[176 + w] = V[1536 + w]
+                V[112 + w] = V[1072 + w]
+                V[192 + w] = V[1552 + w]
+                V[128 + w] = V[1088 + w]
+                V[208 + w] = V[1568 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[1856 + w] = I[w, I_ON]
+            V[1872 + w] = I[w, I_HIT]
+            V[1888 + w] = S[w, S_FEND]
+            V[1904 + w] = S[w, S_BAND]
+            V[1920 + w] = S[w, S_PEAK]
+            V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[1952 + w] = I[w, I_OUTSIDE]
+            V[1968 + w] = I[w, I_REJLAST]
+            V[1984 + w] = I[w, I_NST]
+            V[2000 + w] = I[w, I_NREJ]
+            V[2016 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -995,7 +1309,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 144
+V_ROWS_c16 = 166
 
 
 @njit(cache=True, error_model="numpy")
@@ -1264,7 +1578,9 @@ def _trial_step_c16(V, nw):
         V[2160 + w] = q[3]
         V[2176 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2192 + w] = max_abs_bound(y[0], q, h)
-        V[2208 + w] = accept_factor(V[2096 + w])
+        fac_acc, fac_rej = step_factors(V[2096 + w])
+        V[2208 + w] = fac_acc
+        V[2608 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1327,6 +1643,112 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2096 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1536 + w]
+        ext = V[2176 + w]
+        bound = V[2192 + w]
+        factor = V[2208 + w]
+        fac_rej = V[2608 + w]
+        live = V[2304 + w]
+        on = V[2368 + w]
+        hit = V[2384 + w]
+        nst = V[2496 + w]
+        nrej = V[2512 + w]
+        maxs = V[2320 + w]
+        rejlast = V[2480 + w]
+        outside = V[2464 + w]
+        fend = V[2400 + w]
+        tmax = V[2336 + w]
+        hmax = V[2352 + w]
+        band = V[2416 + w]
+        peak = V[2432 + w]
+        tnext = V[2448 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        kind = STEP_SCALAR if rare else STEP_COMMON
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2544 + w] = kind
+        V[2560 + w] = t_new
+        V[2576 + w] = h_p
+        V[2592 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2624 + w] = lane_mask(go)
+        V[2640 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        go = V[2624 + w]
+        acc = V[2640 + w]
+        a0 = V[0 + w]
+        b0 = V[2560 + w]
+        a1 = V[16 + w]
+        b1 = V[2576 + w]
+        a2 = V[2464 + w]
+        b2 = V[2592 + w]
+        a3 = V[64 + w]
+        b3 = V[1536 + w]
+        a4 = V[80 + w]
+        b4 = V[1552 + w]
+        a5 = V[96 + w]
+        b5 = V[1568 + w]
+        a6 = V[112 + w]
+        b6 = V[1584 + w]
+        a7 = V[128 + w]
+        b7 = V[1600 + w]
+        a8 = V[144 + w]
+        b8 = V[2016 + w]
+        a9 = V[160 + w]
+        b9 = V[2032 + w]
+        a10 = V[176 + w]
+        b10 = V[2048 + w]
+        a11 = V[192 + w]
+        b11 = V[2064 + w]
+        a12 = V[208 + w]
+        b12 = V[2080 + w]
+        nst = V[2496 + w]
+        nrej = V[2512 + w]
+        nfev = V[2528 + w]
+        rejlast = V[2480 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2464 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[2496 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2512 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2528 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2480 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1346,6 +1768,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2304 + w] = I[w, I_LIVE]
+        V[2320 + w] = I[w, I_MAXS]
+        V[2336 + w] = S[w, S_TMAX]
+        V[2352 + w] = S[w, S_HMAX]
+        V[2368 + w] = I[w, I_ON]
+        V[2384 + w] = I[w, I_HIT]
+        V[2400 + w] = S[w, S_FEND]
+        V[2416 + w] = S[w, S_BAND]
+        V[2432 + w] = S[w, S_PEAK]
+        V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2464 + w] = I[w, I_OUTSIDE]
+        V[2480 + w] = I[w, I_REJLAST]
+        V[2496 + w] = I[w, I_NST]
+        V[2512 + w] = I[w, I_NREJ]
+        V[2528 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1354,103 +1791,135 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2304 + w] = I[w, I_LIVE]
+                V[2320 + w] = I[w, I_MAXS]
+                V[2336 + w] = S[w, S_TMAX]
+                V[2352 + w] = S[w, S_HMAX]
+                V[2368 + w] = I[w, I_ON]
+                V[2384 + w] = I[w, I_HIT]
+                V[2400 + w] = S[w, S_FEND]
+                V[2416 + w] = S[w, S_BAND]
+                V[2432 + w] = S[w, S_PEAK]
+                V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2464 + w] = I[w, I_OUTSIDE]
+                V[2480 + w] = I[w, I_REJLAST]
+                V[2496 + w] = I[w, I_NST]
+                V[2512 + w] = I[w, I_NREJ]
+                V[2528 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(90), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2544 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2464 + w])
+            I[w, I_REJLAST] = int(V[2480 + w])
+            I[w, I_NST] = int(V[2496 + w])
+            I[w, I_NREJ] = int(V[2512 + w])
+            I[w, I_NFEV] = int(V[2528 + w])
             en = V[2096 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2608 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(101))
-            y_w = V[64 + w]
-            yn_w = V[1536 + w]
-            q = (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2176 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2192 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(5), np.int64(4), np.int64(9), np.int64(101))
+                y_w = V[64 + w]
+                yn_w = V[1536 + w]
+                q = (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2208 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            # Not passive: no certified early stop; settled if inside at t_max.
-            if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
-                status = Status.SETTLED.value
-            V[64 + w] = V[1536 + w]
-            V[144 + w] = V[2016 + w]
-            V[80 + w] = V[1552 + w]
-            V[160 + w] = V[2032 + w]
-            V[96 + w] = V[1568 + w]
-            V[176 + w] = V[2048 + w]
-            V[112 + w] = V[1584 + w]
-            V[192 + w] = V[2064 + w]
-            V[128 + w] = V[1600 + w]
-            V[208 + w] = V[2080 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2176 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2192 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
+                    else:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2208 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                # Not passive: no certified early stop; settled if inside at t_max.
+                if not on and I[w, I_OUTSIDE] == 0 and t >= tmax:
+                    status = Status.SETTLED.value
+                V[64 + w] = V[1536 + w]
+                V[144 + w] = V[2016 + w]
+                V[80 + w] = V[1552 + w]
+                V[160 + w] = V[2032 + w]
+                V[96 + w] = V[1568 + w]
+                V[176 + w] = V[2048 + w]
+                V[112 + w] = V[1584 + w]
+                V[192 + w] = V[2064 + w]
+                V[128 + w] = V[1600 + w]
+                V[208 + w] = V[2080 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2368 + w] = I[w, I_ON]
+            V[2384 + w] = I[w, I_HIT]
+            V[2400 + w] = S[w, S_FEND]
+            V[2416 + w] = S[w, S_BAND]
+            V[2432 + w] = S[w, S_PEAK]
+            V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2464 + w] = I[w, I_OUTSIDE]
+            V[2480 + w] = I[w, I_REJLAST]
+            V[2496 + w] = I[w, I_NST]
+            V[2512 + w] = I[w, I_NREJ]
+            V[2528 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 

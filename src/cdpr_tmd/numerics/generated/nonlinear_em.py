@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "bf6d51a7cb97448a0f81f68bae56a07f11124492ceca2e5e91fc9e179deb456f"
+SOURCE_SHA256 = "de8718ce94b1b39af832b818c6b924d8e32fd359b7e2aff292518e173bce9c99"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 142
+V_ROWS_c4 = 164
 
 
 @njit(cache=True, error_model="numpy")
@@ -336,7 +340,9 @@ def _trial_step_c4(V, nw):
         V[2064 + w] = q[3]
         V[2080 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2096 + w] = max_abs_bound(y[0], q, h)
-        V[2112 + w] = accept_factor(V[2000 + w])
+        fac_acc, fac_rej = step_factors(V[2000 + w])
+        V[2112 + w] = fac_acc
+        V[2576 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -403,6 +409,145 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2000 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[992 + w]
+        ext = V[2080 + w]
+        bound = V[2096 + w]
+        factor = V[2112 + w]
+        fac_rej = V[2576 + w]
+        live = V[2272 + w]
+        on = V[2336 + w]
+        hit = V[2352 + w]
+        nst = V[2464 + w]
+        nrej = V[2480 + w]
+        maxs = V[2288 + w]
+        rejlast = V[2448 + w]
+        outside = V[2432 + w]
+        fend = V[2368 + w]
+        tmax = V[2304 + w]
+        hmax = V[2320 + w]
+        band = V[2384 + w]
+        peak = V[2400 + w]
+        tnext = V[2416 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2512 + w] = kind
+        V[2528 + w] = t_new
+        V[2544 + w] = h_p
+        V[2560 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2592 + w] = lane_mask(go)
+        V[2608 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2512 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2512 + w] = STEP_SCALAR
+            else:
+                V[2512 + w] = STEP_COMMON
+                V[2592 + w] = lane_mask(True)
+                V[2608 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2592 + w]
+        acc = V[2608 + w]
+        a0 = V[0 + w]
+        b0 = V[2528 + w]
+        a1 = V[16 + w]
+        b1 = V[2544 + w]
+        a2 = V[2432 + w]
+        b2 = V[2560 + w]
+        a3 = V[64 + w]
+        b3 = V[992 + w]
+        a4 = V[80 + w]
+        b4 = V[1008 + w]
+        a5 = V[96 + w]
+        b5 = V[1024 + w]
+        a6 = V[112 + w]
+        b6 = V[1040 + w]
+        a7 = V[128 + w]
+        b7 = V[1056 + w]
+        a8 = V[144 + w]
+        b8 = V[1072 + w]
+        a9 = V[160 + w]
+        b9 = V[1088 + w]
+        a10 = V[176 + w]
+        b10 = V[1104 + w]
+        a11 = V[192 + w]
+        b11 = V[1120 + w]
+        a12 = V[208 + w]
+        b12 = V[1856 + w]
+        a13 = V[224 + w]
+        b13 = V[1872 + w]
+        a14 = V[240 + w]
+        b14 = V[1888 + w]
+        a15 = V[256 + w]
+        b15 = V[1904 + w]
+        a16 = V[272 + w]
+        b16 = V[1920 + w]
+        a17 = V[288 + w]
+        b17 = V[1936 + w]
+        a18 = V[304 + w]
+        b18 = V[1952 + w]
+        a19 = V[320 + w]
+        b19 = V[1968 + w]
+        a20 = V[336 + w]
+        b20 = V[1984 + w]
+        nst = V[2464 + w]
+        nrej = V[2480 + w]
+        nfev = V[2496 + w]
+        rejlast = V[2448 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2432 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2464 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2480 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2496 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2448 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -422,6 +567,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2272 + w] = I[w, I_LIVE]
+        V[2288 + w] = I[w, I_MAXS]
+        V[2304 + w] = S[w, S_TMAX]
+        V[2320 + w] = S[w, S_HMAX]
+        V[2336 + w] = I[w, I_ON]
+        V[2352 + w] = I[w, I_HIT]
+        V[2368 + w] = S[w, S_FEND]
+        V[2384 + w] = S[w, S_BAND]
+        V[2400 + w] = S[w, S_PEAK]
+        V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2432 + w] = I[w, I_OUTSIDE]
+        V[2448 + w] = I[w, I_REJLAST]
+        V[2464 + w] = I[w, I_NST]
+        V[2480 + w] = I[w, I_NREJ]
+        V[2496 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -430,118 +590,150 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2272 + w] = I[w, I_LIVE]
+                V[2288 + w] = I[w, I_MAXS]
+                V[2304 + w] = S[w, S_TMAX]
+                V[2320 + w] = S[w, S_HMAX]
+                V[2336 + w] = I[w, I_ON]
+                V[2352 + w] = I[w, I_HIT]
+                V[2368 + w] = S[w, S_FEND]
+                V[2384 + w] = S[w, S_BAND]
+                V[2400 + w] = S[w, S_PEAK]
+                V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2432 + w] = I[w, I_OUTSIDE]
+                V[2448 + w] = I[w, I_REJLAST]
+                V[2464 + w] = I[w, I_NST]
+                V[2480 + w] = I[w, I_NREJ]
+                V[2496 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(56), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2512 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2432 + w])
+            I[w, I_REJLAST] = int(V[2448 + w])
+            I[w, I_NST] = int(V[2464 + w])
+            I[w, I_NREJ] = int(V[2480 + w])
+            I[w, I_NFEV] = int(V[2496 + w])
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2576 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
-            y_w = V[64 + w]
-            yn_w = V[992 + w]
-            q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2080 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2096 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
+                y_w = V[64 + w]
+                yn_w = V[992 + w]
+                q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2112 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2080 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2096 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2112 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[992 + w]
-            V[208 + w] = V[1856 + w]
-            V[80 + w] = V[1008 + w]
-            V[224 + w] = V[1872 + w]
-            V[96 + w] = V[1024 + w]
-            V[240 + w] = V[1888 + w]
-            V[112 + w] = V[1040 + w]
-            V[256 + w] = V[1904 + w]
-            V[128 + w] = V[1056 + w]
-            V[272 + w] = V[1920 + w]
-            V[144 + w] = V[1072 + w]
-            V[288 + w] = V[1936 + w]
-            V[160 + w] = V[1088 + w]
-            V[304 + w] = V[1952 + w]
-            V[176 + w] = V[1104 + w]
-            V[320 + w] = V[1968 + w]
-            V[192 + w] = V[1120 + w]
-            V[336 + w] = V[1984 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[992 + w]
+                V[208 + w] = V[1856 + w]
+                V[80 + w] = V[1008 + w]
+                V[224 + w] = V[1872 + w]
+                V[96 + w] = V[1024 + w]
+                V[240 + w] = V[1888 + w]
+                V[112 + w] = V[1040 + w]
+                V[256 + w] = V[1904 + w]
+                V[128 + w] = V[1056 + w]
+                V[272 + w] = V[1920 + w]
+                V[144 + w] = V[1072 + w]
+                V[288 + w] = V[1936 + w]
+                V[160 + w] = V[1088 + w]
+                V[304 + w] = V[1952 + w]
+                V[176 + w] = V[1104 + w]
+                V[320 + w] = V[1968 + w]
+                V[192 + w] = V[1120 + w]
+                V[336 + w] = V[1984 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2336 + w] = I[w, I_ON]
+            V[2352 + w] = I[w, I_HIT]
+            V[2368 + w] = S[w, S_FEND]
+            V[2384 + w] = S[w, S_BAND]
+            V[2400 + w] = S[w, S_PEAK]
+            V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2432 + w] = I[w, I_OUTSIDE]
+            V[2448 + w] = I[w, I_REJLAST]
+            V[2464 + w] = I[w, I_NST]
+            V[2480 + w] = I[w, I_NREJ]
+            V[2496 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -625,7 +817,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 158
+V_ROWS_c8 = 180
 
 
 @njit(cache=True, error_model="numpy")
@@ -872,7 +1064,9 @@ def _trial_step_c8(V, nw):
         V[2320 + w] = q[3]
         V[2336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2352 + w] = max_abs_bound(y[0], q, h)
-        V[2368 + w] = accept_factor(V[2256 + w])
+        fac_acc, fac_rej = step_factors(V[2256 + w])
+        V[2368 + w] = fac_acc
+        V[2832 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -939,6 +1133,145 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1248 + w]
+        ext = V[2336 + w]
+        bound = V[2352 + w]
+        factor = V[2368 + w]
+        fac_rej = V[2832 + w]
+        live = V[2528 + w]
+        on = V[2592 + w]
+        hit = V[2608 + w]
+        nst = V[2720 + w]
+        nrej = V[2736 + w]
+        maxs = V[2544 + w]
+        rejlast = V[2704 + w]
+        outside = V[2688 + w]
+        fend = V[2624 + w]
+        tmax = V[2560 + w]
+        hmax = V[2576 + w]
+        band = V[2640 + w]
+        peak = V[2656 + w]
+        tnext = V[2672 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2768 + w] = kind
+        V[2784 + w] = t_new
+        V[2800 + w] = h_p
+        V[2816 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2848 + w] = lane_mask(go)
+        V[2864 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2768 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w])) < S[w, S_UBAND]:
+                V[2768 + w] = STEP_SCALAR
+            else:
+                V[2768 + w] = STEP_COMMON
+                V[2848 + w] = lane_mask(True)
+                V[2864 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2848 + w]
+        acc = V[2864 + w]
+        a0 = V[0 + w]
+        b0 = V[2784 + w]
+        a1 = V[16 + w]
+        b1 = V[2800 + w]
+        a2 = V[2688 + w]
+        b2 = V[2816 + w]
+        a3 = V[64 + w]
+        b3 = V[1248 + w]
+        a4 = V[80 + w]
+        b4 = V[1264 + w]
+        a5 = V[96 + w]
+        b5 = V[1280 + w]
+        a6 = V[112 + w]
+        b6 = V[1296 + w]
+        a7 = V[128 + w]
+        b7 = V[1312 + w]
+        a8 = V[144 + w]
+        b8 = V[1328 + w]
+        a9 = V[160 + w]
+        b9 = V[1344 + w]
+        a10 = V[176 + w]
+        b10 = V[1360 + w]
+        a11 = V[192 + w]
+        b11 = V[1376 + w]
+        a12 = V[208 + w]
+        b12 = V[2112 + w]
+        a13 = V[224 + w]
+        b13 = V[2128 + w]
+        a14 = V[240 + w]
+        b14 = V[2144 + w]
+        a15 = V[256 + w]
+        b15 = V[2160 + w]
+        a16 = V[272 + w]
+        b16 = V[2176 + w]
+        a17 = V[288 + w]
+        b17 = V[2192 + w]
+        a18 = V[304 + w]
+        b18 = V[2208 + w]
+        a19 = V[320 + w]
+        b19 = V[2224 + w]
+        a20 = V[336 + w]
+        b20 = V[2240 + w]
+        nst = V[2720 + w]
+        nrej = V[2736 + w]
+        nfev = V[2752 + w]
+        rejlast = V[2704 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2688 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2720 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2736 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2752 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2704 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -958,6 +1291,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2528 + w] = I[w, I_LIVE]
+        V[2544 + w] = I[w, I_MAXS]
+        V[2560 + w] = S[w, S_TMAX]
+        V[2576 + w] = S[w, S_HMAX]
+        V[2592 + w] = I[w, I_ON]
+        V[2608 + w] = I[w, I_HIT]
+        V[2624 + w] = S[w, S_FEND]
+        V[2640 + w] = S[w, S_BAND]
+        V[2656 + w] = S[w, S_PEAK]
+        V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2688 + w] = I[w, I_OUTSIDE]
+        V[2704 + w] = I[w, I_REJLAST]
+        V[2720 + w] = I[w, I_NST]
+        V[2736 + w] = I[w, I_NREJ]
+        V[2752 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -966,118 +1314,150 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2528 + w] = I[w, I_LIVE]
+                V[2544 + w] = I[w, I_MAXS]
+                V[2560 + w] = S[w, S_TMAX]
+                V[2576 + w] = S[w, S_HMAX]
+                V[2592 + w] = I[w, I_ON]
+                V[2608 + w] = I[w, I_HIT]
+                V[2624 + w] = S[w, S_FEND]
+                V[2640 + w] = S[w, S_BAND]
+                V[2656 + w] = S[w, S_PEAK]
+                V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2688 + w] = I[w, I_OUTSIDE]
+                V[2704 + w] = I[w, I_REJLAST]
+                V[2720 + w] = I[w, I_NST]
+                V[2736 + w] = I[w, I_NREJ]
+                V[2752 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(72), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2768 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2688 + w])
+            I[w, I_REJLAST] = int(V[2704 + w])
+            I[w, I_NST] = int(V[2720 + w])
+            I[w, I_NREJ] = int(V[2736 + w])
+            I[w, I_NFEV] = int(V[2752 + w])
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2832 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
-            y_w = V[64 + w]
-            yn_w = V[1248 + w]
-            q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
+                y_w = V[64 + w]
+                yn_w = V[1248 + w]
+                q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1248 + w]
-            V[208 + w] = V[2112 + w]
-            V[80 + w] = V[1264 + w]
-            V[224 + w] = V[2128 + w]
-            V[96 + w] = V[1280 + w]
-            V[240 + w] = V[2144 + w]
-            V[112 + w] = V[1296 + w]
-            V[256 + w] = V[2160 + w]
-            V[128 + w] = V[1312 + w]
-            V[272 + w] = V[2176 + w]
-            V[144 + w] = V[1328 + w]
-            V[288 + w] = V[2192 + w]
-            V[160 + w] = V[1344 + w]
-            V[304 + w] = V[2208 + w]
-            V[176 + w] = V[1360 + w]
-            V[320 + w] = V[2224 + w]
-            V[192 + w] = V[1376 + w]
-            V[336 + w] = V[2240 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1248 + w]
+                V[208 + w] = V[2112 + w]
+                V[80 + w] = V[1264 + w]
+                V[224 + w] = V[2128 + w]
+                V[96 + w] = V[1280 + w]
+                V[240 + w] = V[2144 + w]
+                V[112 + w] = V[1296 + w]
+                V[256 + w] = V[2160 + w]
+                V[128 + w] = V[1312 + w]
+                V[272 + w] = V[2176 + w]
+                V[144 + w] = V[1328 + w]
+                V[288 + w] = V[2192 + w]
+                V[160 + w] = V[1344 + w]
+                V[304 + w] = V[2208 + w]
+                V[176 + w] = V[1360 + w]
+                V[320 + w] = V[2224 + w]
+                V[192 + w] = V[1376 + w]
+                V[336 + w] = V[2240 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2592 + w] = I[w, I_ON]
+            V[2608 + w] = I[w, I_HIT]
+            V[2624 + w] = S[w, S_FEND]
+            V[2640 + w] = S[w, S_BAND]
+            V[2656 + w] = S[w, S_PEAK]
+            V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2688 + w] = I[w, I_OUTSIDE]
+            V[2704 + w] = I[w, I_REJLAST]
+            V[2720 + w] = I[w, I_NST]
+            V[2736 + w] = I[w, I_NREJ]
+            V[2752 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1161,7 +1541,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 190
+V_ROWS_c16 = 212
 
 
 @njit(cache=True, error_model="numpy")
@@ -1472,7 +1852,9 @@ def _trial_step_c16(V, nw):
         V[2832 + w] = q[3]
         V[2848 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2864 + w] = max_abs_bound(y[0], q, h)
-        V[2880 + w] = accept_factor(V[2768 + w])
+        fac_acc, fac_rej = step_factors(V[2768 + w])
+        V[2880 + w] = fac_acc
+        V[3344 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1539,6 +1921,145 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2768 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1760 + w]
+        ext = V[2848 + w]
+        bound = V[2864 + w]
+        factor = V[2880 + w]
+        fac_rej = V[3344 + w]
+        live = V[3040 + w]
+        on = V[3104 + w]
+        hit = V[3120 + w]
+        nst = V[3232 + w]
+        nrej = V[3248 + w]
+        maxs = V[3056 + w]
+        rejlast = V[3216 + w]
+        outside = V[3200 + w]
+        fend = V[3136 + w]
+        tmax = V[3072 + w]
+        hmax = V[3088 + w]
+        band = V[3152 + w]
+        peak = V[3168 + w]
+        tnext = V[3184 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3280 + w] = kind
+        V[3296 + w] = t_new
+        V[3312 + w] = h_p
+        V[3328 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3360 + w] = lane_mask(go)
+        V[3376 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3280 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w])) < S[w, S_UBAND]:
+                V[3280 + w] = STEP_SCALAR
+            else:
+                V[3280 + w] = STEP_COMMON
+                V[3360 + w] = lane_mask(True)
+                V[3376 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3360 + w]
+        acc = V[3376 + w]
+        a0 = V[0 + w]
+        b0 = V[3296 + w]
+        a1 = V[16 + w]
+        b1 = V[3312 + w]
+        a2 = V[3200 + w]
+        b2 = V[3328 + w]
+        a3 = V[64 + w]
+        b3 = V[1760 + w]
+        a4 = V[80 + w]
+        b4 = V[1776 + w]
+        a5 = V[96 + w]
+        b5 = V[1792 + w]
+        a6 = V[112 + w]
+        b6 = V[1808 + w]
+        a7 = V[128 + w]
+        b7 = V[1824 + w]
+        a8 = V[144 + w]
+        b8 = V[1840 + w]
+        a9 = V[160 + w]
+        b9 = V[1856 + w]
+        a10 = V[176 + w]
+        b10 = V[1872 + w]
+        a11 = V[192 + w]
+        b11 = V[1888 + w]
+        a12 = V[208 + w]
+        b12 = V[2624 + w]
+        a13 = V[224 + w]
+        b13 = V[2640 + w]
+        a14 = V[240 + w]
+        b14 = V[2656 + w]
+        a15 = V[256 + w]
+        b15 = V[2672 + w]
+        a16 = V[272 + w]
+        b16 = V[2688 + w]
+        a17 = V[288 + w]
+        b17 = V[2704 + w]
+        a18 = V[304 + w]
+        b18 = V[2720 + w]
+        a19 = V[320 + w]
+        b19 = V[2736 + w]
+        a20 = V[336 + w]
+        b20 = V[2752 + w]
+        nst = V[3232 + w]
+        nrej = V[3248 + w]
+        nfev = V[3264 + w]
+        rejlast = V[3216 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3200 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[3232 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3248 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3264 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3216 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1558,6 +2079,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3040 + w] = I[w, I_LIVE]
+        V[3056 + w] = I[w, I_MAXS]
+        V[3072 + w] = S[w, S_TMAX]
+        V[3088 + w] = S[w, S_HMAX]
+        V[3104 + w] = I[w, I_ON]
+        V[3120 + w] = I[w, I_HIT]
+        V[3136 + w] = S[w, S_FEND]
+        V[3152 + w] = S[w, S_BAND]
+        V[3168 + w] = S[w, S_PEAK]
+        V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3200 + w] = I[w, I_OUTSIDE]
+        V[3216 + w] = I[w, I_REJLAST]
+        V[3232 + w] = I[w, I_NST]
+        V[3248 + w] = I[w, I_NREJ]
+        V[3264 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1566,118 +2102,150 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3040 + w] = I[w, I_LIVE]
+                V[3056 + w] = I[w, I_MAXS]
+                V[3072 + w] = S[w, S_TMAX]
+                V[3088 + w] = S[w, S_HMAX]
+                V[3104 + w] = I[w, I_ON]
+                V[3120 + w] = I[w, I_HIT]
+                V[3136 + w] = S[w, S_FEND]
+                V[3152 + w] = S[w, S_BAND]
+                V[3168 + w] = S[w, S_PEAK]
+                V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3200 + w] = I[w, I_OUTSIDE]
+                V[3216 + w] = I[w, I_REJLAST]
+                V[3232 + w] = I[w, I_NST]
+                V[3248 + w] = I[w, I_NREJ]
+                V[3264 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(104), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3280 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3200 + w])
+            I[w, I_REJLAST] = int(V[3216 + w])
+            I[w, I_NST] = int(V[3232 + w])
+            I[w, I_NREJ] = int(V[3248 + w])
+            I[w, I_NFEV] = int(V[3264 + w])
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3344 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
-            y_w = V[64 + w]
-            yn_w = V[1760 + w]
-            q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2848 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2864 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
+                y_w = V[64 + w]
+                yn_w = V[1760 + w]
+                q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2880 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2848 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2864 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2880 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1760 + w]
-            V[208 + w] = V[2624 + w]
-            V[80 + w] = V[1776 + w]
-            V[224 + w] = V[2640 + w]
-            V[96 + w] = V[1792 + w]
-            V[240 + w] = V[2656 + w]
-            V[112 + w] = V[1808 + w]
-            V[256 + w] = V[2672 + w]
-            V[128 + w] = V[1824 + w]
-            V[272 + w] = V[2688 + w]
-            V[144 + w] = V[1840 + w]
-            V[288 + w] = V[2704 + w]
-            V[160 + w] = V[1856 + w]
-            V[304 + w] = V[2720 + w]
-            V[176 + w] = V[1872 + w]
-            V[320 + w] = V[2736 + w]
-            V[192 + w] = V[1888 + w]
-            V[336 + w] = V[2752 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1760 + w]
+                V[208 + w] = V[2624 + w]
+                V[80 + w] = V[1776 + w]
+                V[224 + w] = V[2640 + w]
+                V[96 + w] = V[1792 + w]
+                V[240 + w] = V[2656 + w]
+                V[112 + w] = V[1808 + w]
+                V[256 + w] = V[2672 + w]
+                V[128 + w] = V[1824 + w]
+                V[272 + w] = V[2688 + w]
+                V[144 + w] = V[1840 + w]
+                V[288 + w] = V[2704 + w]
+                V[160 + w] = V[1856 + w]
+                V[304 + w] = V[2720 + w]
+                V[176 + w] = V[1872 + w]
+                V[320 + w] = V[2736 + w]
+                V[192 + w] = V[1888 + w]
+                V[336 + w] = V[2752 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3104 + w] = I[w, I_ON]
+            V[3120 + w] = I[w, I_HIT]
+            V[3136 + w] = S[w, S_FEND]
+            V[3152 + w] = S[w, S_BAND]
+            V[3168 + w] = S[w, S_PEAK]
+            V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3200 + w] = I[w, I_OUTSIDE]
+            V[3216 + w] = I[w, I_REJLAST]
+            V[3232 + w] = I[w, I_NST]
+            V[3248 + w] = I[w, I_NREJ]
+            V[3264 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1761,7 +2329,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 154
+V_ROWS_c4b = 176
 
 
 @njit(cache=True, error_model="numpy")
@@ -1983,7 +2551,9 @@ def _trial_step_c4b(V, nw):
         V[2064 + w] = q[3]
         V[2080 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2096 + w] = max_abs_bound(y[0], q, h)
-        V[2112 + w] = accept_factor(V[2000 + w])
+        fac_acc, fac_rej = step_factors(V[2000 + w])
+        V[2112 + w] = fac_acc
+        V[2768 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2080,6 +2650,145 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2000 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[992 + w]
+        ext = V[2080 + w]
+        bound = V[2096 + w]
+        factor = V[2112 + w]
+        fac_rej = V[2768 + w]
+        live = V[2464 + w]
+        on = V[2528 + w]
+        hit = V[2544 + w]
+        nst = V[2656 + w]
+        nrej = V[2672 + w]
+        maxs = V[2480 + w]
+        rejlast = V[2640 + w]
+        outside = V[2624 + w]
+        fend = V[2560 + w]
+        tmax = V[2496 + w]
+        hmax = V[2512 + w]
+        band = V[2576 + w]
+        peak = V[2592 + w]
+        tnext = V[2608 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2704 + w] = kind
+        V[2720 + w] = t_new
+        V[2736 + w] = h_p
+        V[2752 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2784 + w] = lane_mask(go)
+        V[2800 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2704 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w])) < S[w, S_UBAND]:
+                V[2704 + w] = STEP_SCALAR
+            else:
+                V[2704 + w] = STEP_COMMON
+                V[2784 + w] = lane_mask(True)
+                V[2800 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2784 + w]
+        acc = V[2800 + w]
+        a0 = V[0 + w]
+        b0 = V[2720 + w]
+        a1 = V[16 + w]
+        b1 = V[2736 + w]
+        a2 = V[2624 + w]
+        b2 = V[2752 + w]
+        a3 = V[64 + w]
+        b3 = V[992 + w]
+        a4 = V[80 + w]
+        b4 = V[1008 + w]
+        a5 = V[96 + w]
+        b5 = V[1024 + w]
+        a6 = V[112 + w]
+        b6 = V[1040 + w]
+        a7 = V[128 + w]
+        b7 = V[1056 + w]
+        a8 = V[144 + w]
+        b8 = V[1072 + w]
+        a9 = V[160 + w]
+        b9 = V[1088 + w]
+        a10 = V[176 + w]
+        b10 = V[1104 + w]
+        a11 = V[192 + w]
+        b11 = V[1120 + w]
+        a12 = V[208 + w]
+        b12 = V[1856 + w]
+        a13 = V[224 + w]
+        b13 = V[1872 + w]
+        a14 = V[240 + w]
+        b14 = V[1888 + w]
+        a15 = V[256 + w]
+        b15 = V[1904 + w]
+        a16 = V[272 + w]
+        b16 = V[1920 + w]
+        a17 = V[288 + w]
+        b17 = V[1936 + w]
+        a18 = V[304 + w]
+        b18 = V[1952 + w]
+        a19 = V[320 + w]
+        b19 = V[1968 + w]
+        a20 = V[336 + w]
+        b20 = V[1984 + w]
+        nst = V[2656 + w]
+        nrej = V[2672 + w]
+        nfev = V[2688 + w]
+        rejlast = V[2640 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2624 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2656 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2672 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2688 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2640 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2099,6 +2808,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2464 + w] = I[w, I_LIVE]
+        V[2480 + w] = I[w, I_MAXS]
+        V[2496 + w] = S[w, S_TMAX]
+        V[2512 + w] = S[w, S_HMAX]
+        V[2528 + w] = I[w, I_ON]
+        V[2544 + w] = I[w, I_HIT]
+        V[2560 + w] = S[w, S_FEND]
+        V[2576 + w] = S[w, S_BAND]
+        V[2592 + w] = S[w, S_PEAK]
+        V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2624 + w] = I[w, I_OUTSIDE]
+        V[2640 + w] = I[w, I_REJLAST]
+        V[2656 + w] = I[w, I_NST]
+        V[2672 + w] = I[w, I_NREJ]
+        V[2688 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2107,123 +2831,155 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2464 + w] = I[w, I_LIVE]
+                V[2480 + w] = I[w, I_MAXS]
+                V[2496 + w] = S[w, S_TMAX]
+                V[2512 + w] = S[w, S_HMAX]
+                V[2528 + w] = I[w, I_ON]
+                V[2544 + w] = I[w, I_HIT]
+                V[2560 + w] = S[w, S_FEND]
+                V[2576 + w] = S[w, S_BAND]
+                V[2592 + w] = S[w, S_PEAK]
+                V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2624 + w] = I[w, I_OUTSIDE]
+                V[2640 + w] = I[w, I_REJLAST]
+                V[2656 + w] = I[w, I_NST]
+                V[2672 + w] = I[w, I_NREJ]
+                V[2688 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(56), np.int64(133), np.int64(139))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2704 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2624 + w])
+            I[w, I_REJLAST] = int(V[2640 + w])
+            I[w, I_NST] = int(V[2656 + w])
+            I[w, I_NREJ] = int(V[2672 + w])
+            I[w, I_NFEV] = int(V[2688 + w])
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2768 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
-            y_w = V[64 + w]
-            yn_w = V[992 + w]
-            q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2080 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2096 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(71))
+                y_w = V[64 + w]
+                yn_w = V[992 + w]
+                q = (V[2016 + w], V[2032 + w], V[2048 + w], V[2064 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2112 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2080 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2096 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2112 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w], V[1088 + w], V[1104 + w], V[1120 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[992 + w]
-            V[208 + w] = V[1856 + w]
-            V[80 + w] = V[1008 + w]
-            V[224 + w] = V[1872 + w]
-            V[96 + w] = V[1024 + w]
-            V[240 + w] = V[1888 + w]
-            V[112 + w] = V[1040 + w]
-            V[256 + w] = V[1904 + w]
-            V[128 + w] = V[1056 + w]
-            V[272 + w] = V[1920 + w]
-            V[144 + w] = V[1072 + w]
-            V[288 + w] = V[1936 + w]
-            V[160 + w] = V[1088 + w]
-            V[304 + w] = V[1952 + w]
-            V[176 + w] = V[1104 + w]
-            V[320 + w] = V[1968 + w]
-            V[192 + w] = V[1120 + w]
-            V[336 + w] = V[1984 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[992 + w]
+                V[208 + w] = V[1856 + w]
+                V[80 + w] = V[1008 + w]
+                V[224 + w] = V[1872 + w]
+                V[96 + w] = V[1024 + w]
+                V[240 + w] = V[1888 + w]
+                V[112 + w] = V[1040 + w]
+                V[256 + w] = V[1904 + w]
+                V[128 + w] = V[1056 + w]
+                V[272 + w] = V[1920 + w]
+                V[144 + w] = V[1072 + w]
+                V[288 + w] = V[1936 + w]
+                V[160 + w] = V[1088 + w]
+                V[304 + w] = V[1952 + w]
+                V[176 + w] = V[1104 + w]
+                V[320 + w] = V[1968 + w]
+                V[192 + w] = V[1120 + w]
+                V[336 + w] = V[1984 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2528 + w] = I[w, I_ON]
+            V[2544 + w] = I[w, I_HIT]
+            V[2560 + w] = S[w, S_FEND]
+            V[2576 + w] = S[w, S_BAND]
+            V[2592 + w] = S[w, S_PEAK]
+            V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2624 + w] = I[w, I_OUTSIDE]
+            V[2640 + w] = I[w, I_REJLAST]
+            V[2656 + w] = I[w, I_NST]
+            V[2672 + w] = I[w, I_NREJ]
+            V[2688 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 170
+V_ROWS_c8b = 192
 
 
 @njit(cache=True, error_model="numpy")
@@ -2477,7 +3233,9 @@ def _trial_step_c8b(V, nw):
         V[2320 + w] = q[3]
         V[2336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2352 + w] = max_abs_bound(y[0], q, h)
-        V[2368 + w] = accept_factor(V[2256 + w])
+        fac_acc, fac_rej = step_factors(V[2256 + w])
+        V[2368 + w] = fac_acc
+        V[3024 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2574,6 +3332,145 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1248 + w]
+        ext = V[2336 + w]
+        bound = V[2352 + w]
+        factor = V[2368 + w]
+        fac_rej = V[3024 + w]
+        live = V[2720 + w]
+        on = V[2784 + w]
+        hit = V[2800 + w]
+        nst = V[2912 + w]
+        nrej = V[2928 + w]
+        maxs = V[2736 + w]
+        rejlast = V[2896 + w]
+        outside = V[2880 + w]
+        fend = V[2816 + w]
+        tmax = V[2752 + w]
+        hmax = V[2768 + w]
+        band = V[2832 + w]
+        peak = V[2848 + w]
+        tnext = V[2864 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2960 + w] = kind
+        V[2976 + w] = t_new
+        V[2992 + w] = h_p
+        V[3008 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3040 + w] = lane_mask(go)
+        V[3056 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2960 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w])) < S[w, S_UBAND]:
+                V[2960 + w] = STEP_SCALAR
+            else:
+                V[2960 + w] = STEP_COMMON
+                V[3040 + w] = lane_mask(True)
+                V[3056 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3040 + w]
+        acc = V[3056 + w]
+        a0 = V[0 + w]
+        b0 = V[2976 + w]
+        a1 = V[16 + w]
+        b1 = V[2992 + w]
+        a2 = V[2880 + w]
+        b2 = V[3008 + w]
+        a3 = V[64 + w]
+        b3 = V[1248 + w]
+        a4 = V[80 + w]
+        b4 = V[1264 + w]
+        a5 = V[96 + w]
+        b5 = V[1280 + w]
+        a6 = V[112 + w]
+        b6 = V[1296 + w]
+        a7 = V[128 + w]
+        b7 = V[1312 + w]
+        a8 = V[144 + w]
+        b8 = V[1328 + w]
+        a9 = V[160 + w]
+        b9 = V[1344 + w]
+        a10 = V[176 + w]
+        b10 = V[1360 + w]
+        a11 = V[192 + w]
+        b11 = V[1376 + w]
+        a12 = V[208 + w]
+        b12 = V[2112 + w]
+        a13 = V[224 + w]
+        b13 = V[2128 + w]
+        a14 = V[240 + w]
+        b14 = V[2144 + w]
+        a15 = V[256 + w]
+        b15 = V[2160 + w]
+        a16 = V[272 + w]
+        b16 = V[2176 + w]
+        a17 = V[288 + w]
+        b17 = V[2192 + w]
+        a18 = V[304 + w]
+        b18 = V[2208 + w]
+        a19 = V[320 + w]
+        b19 = V[2224 + w]
+        a20 = V[336 + w]
+        b20 = V[2240 + w]
+        nst = V[2912 + w]
+        nrej = V[2928 + w]
+        nfev = V[2944 + w]
+        rejlast = V[2896 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2880 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[2912 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2928 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2944 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2896 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2593,6 +3490,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2720 + w] = I[w, I_LIVE]
+        V[2736 + w] = I[w, I_MAXS]
+        V[2752 + w] = S[w, S_TMAX]
+        V[2768 + w] = S[w, S_HMAX]
+        V[2784 + w] = I[w, I_ON]
+        V[2800 + w] = I[w, I_HIT]
+        V[2816 + w] = S[w, S_FEND]
+        V[2832 + w] = S[w, S_BAND]
+        V[2848 + w] = S[w, S_PEAK]
+        V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2880 + w] = I[w, I_OUTSIDE]
+        V[2896 + w] = I[w, I_REJLAST]
+        V[2912 + w] = I[w, I_NST]
+        V[2928 + w] = I[w, I_NREJ]
+        V[2944 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2601,123 +3513,155 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2720 + w] = I[w, I_LIVE]
+                V[2736 + w] = I[w, I_MAXS]
+                V[2752 + w] = S[w, S_TMAX]
+                V[2768 + w] = S[w, S_HMAX]
+                V[2784 + w] = I[w, I_ON]
+                V[2800 + w] = I[w, I_HIT]
+                V[2816 + w] = S[w, S_FEND]
+                V[2832 + w] = S[w, S_BAND]
+                V[2848 + w] = S[w, S_PEAK]
+                V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2880 + w] = I[w, I_OUTSIDE]
+                V[2896 + w] = I[w, I_REJLAST]
+                V[2912 + w] = I[w, I_NST]
+                V[2928 + w] = I[w, I_NREJ]
+                V[2944 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(72), np.int64(149), np.int64(155))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2960 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2880 + w])
+            I[w, I_REJLAST] = int(V[2896 + w])
+            I[w, I_NST] = int(V[2912 + w])
+            I[w, I_NREJ] = int(V[2928 + w])
+            I[w, I_NFEV] = int(V[2944 + w])
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3024 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
-            y_w = V[64 + w]
-            yn_w = V[1248 + w]
-            q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(87))
+                y_w = V[64 + w]
+                yn_w = V[1248 + w]
+                q = (V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1248 + w], V[1264 + w], V[1280 + w], V[1296 + w], V[1312 + w], V[1328 + w], V[1344 + w], V[1360 + w], V[1376 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1248 + w]
-            V[208 + w] = V[2112 + w]
-            V[80 + w] = V[1264 + w]
-            V[224 + w] = V[2128 + w]
-            V[96 + w] = V[1280 + w]
-            V[240 + w] = V[2144 + w]
-            V[112 + w] = V[1296 + w]
-            V[256 + w] = V[2160 + w]
-            V[128 + w] = V[1312 + w]
-            V[272 + w] = V[2176 + w]
-            V[144 + w] = V[1328 + w]
-            V[288 + w] = V[2192 + w]
-            V[160 + w] = V[1344 + w]
-            V[304 + w] = V[2208 + w]
-            V[176 + w] = V[1360 + w]
-            V[320 + w] = V[2224 + w]
-            V[192 + w] = V[1376 + w]
-            V[336 + w] = V[2240 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1248 + w]
+                V[208 + w] = V[2112 + w]
+                V[80 + w] = V[1264 + w]
+                V[224 + w] = V[2128 + w]
+                V[96 + w] = V[1280 + w]
+                V[240 + w] = V[2144 + w]
+                V[112 + w] = V[1296 + w]
+                V[256 + w] = V[2160 + w]
+                V[128 + w] = V[1312 + w]
+                V[272 + w] = V[2176 + w]
+                V[144 + w] = V[1328 + w]
+                V[288 + w] = V[2192 + w]
+                V[160 + w] = V[1344 + w]
+                V[304 + w] = V[2208 + w]
+                V[176 + w] = V[1360 + w]
+                V[320 + w] = V[2224 + w]
+                V[192 + w] = V[1376 + w]
+                V[336 + w] = V[2240 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2784 + w] = I[w, I_ON]
+            V[2800 + w] = I[w, I_HIT]
+            V[2816 + w] = S[w, S_FEND]
+            V[2832 + w] = S[w, S_BAND]
+            V[2848 + w] = S[w, S_PEAK]
+            V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2880 + w] = I[w, I_OUTSIDE]
+            V[2896 + w] = I[w, I_REJLAST]
+            V[2912 + w] = I[w, I_NST]
+            V[2928 + w] = I[w, I_NREJ]
+            V[2944 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 202
+V_ROWS_c16b = 224
 
 
 @njit(cache=True, error_model="numpy")
@@ -3035,7 +3979,9 @@ def _trial_step_c16b(V, nw):
         V[2832 + w] = q[3]
         V[2848 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2864 + w] = max_abs_bound(y[0], q, h)
-        V[2880 + w] = accept_factor(V[2768 + w])
+        fac_acc, fac_rej = step_factors(V[2768 + w])
+        V[2880 + w] = fac_acc
+        V[3536 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3132,6 +4078,145 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2768 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1760 + w]
+        ext = V[2848 + w]
+        bound = V[2864 + w]
+        factor = V[2880 + w]
+        fac_rej = V[3536 + w]
+        live = V[3232 + w]
+        on = V[3296 + w]
+        hit = V[3312 + w]
+        nst = V[3424 + w]
+        nrej = V[3440 + w]
+        maxs = V[3248 + w]
+        rejlast = V[3408 + w]
+        outside = V[3392 + w]
+        fend = V[3328 + w]
+        tmax = V[3264 + w]
+        hmax = V[3280 + w]
+        band = V[3344 + w]
+        peak = V[3360 + w]
+        tnext = V[3376 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3472 + w] = kind
+        V[3488 + w] = t_new
+        V[3504 + w] = h_p
+        V[3520 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3552 + w] = lane_mask(go)
+        V[3568 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3472 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w])) < S[w, S_UBAND]:
+                V[3472 + w] = STEP_SCALAR
+            else:
+                V[3472 + w] = STEP_COMMON
+                V[3552 + w] = lane_mask(True)
+                V[3568 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3552 + w]
+        acc = V[3568 + w]
+        a0 = V[0 + w]
+        b0 = V[3488 + w]
+        a1 = V[16 + w]
+        b1 = V[3504 + w]
+        a2 = V[3392 + w]
+        b2 = V[3520 + w]
+        a3 = V[64 + w]
+        b3 = V[1760 + w]
+        a4 = V[80 + w]
+        b4 = V[1776 + w]
+        a5 = V[96 + w]
+        b5 = V[1792 + w]
+        a6 = V[112 + w]
+        b6 = V[1808 + w]
+        a7 = V[128 + w]
+        b7 = V[1824 + w]
+        a8 = V[144 + w]
+        b8 = V[1840 + w]
+        a9 = V[160 + w]
+        b9 = V[1856 + w]
+        a10 = V[176 + w]
+        b10 = V[1872 + w]
+        a11 = V[192 + w]
+        b11 = V[1888 + w]
+        a12 = V[208 + w]
+        b12 = V[2624 + w]
+        a13 = V[224 + w]
+        b13 = V[2640 + w]
+        a14 = V[240 + w]
+        b14 = V[2656 + w]
+        a15 = V[256 + w]
+        b15 = V[2672 + w]
+        a16 = V[272 + w]
+        b16 = V[2688 + w]
+        a17 = V[288 + w]
+        b17 = V[2704 + w]
+        a18 = V[304 + w]
+        b18 = V[2720 + w]
+        a19 = V[320 + w]
+        b19 = V[2736 + w]
+        a20 = V[336 + w]
+        b20 = V[2752 + w]
+        nst = V[3424 + w]
+        nrej = V[3440 + w]
+        nfev = V[3456 + w]
+        rejlast = V[3408 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3392 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[3424 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3440 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3456 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3408 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3151,6 +4236,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3232 + w] = I[w, I_LIVE]
+        V[3248 + w] = I[w, I_MAXS]
+        V[3264 + w] = S[w, S_TMAX]
+        V[3280 + w] = S[w, S_HMAX]
+        V[3296 + w] = I[w, I_ON]
+        V[3312 + w] = I[w, I_HIT]
+        V[3328 + w] = S[w, S_FEND]
+        V[3344 + w] = S[w, S_BAND]
+        V[3360 + w] = S[w, S_PEAK]
+        V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3392 + w] = I[w, I_OUTSIDE]
+        V[3408 + w] = I[w, I_REJLAST]
+        V[3424 + w] = I[w, I_NST]
+        V[3440 + w] = I[w, I_NREJ]
+        V[3456 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3159,116 +4259,148 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3232 + w] = I[w, I_LIVE]
+                V[3248 + w] = I[w, I_MAXS]
+                V[3264 + w] = S[w, S_TMAX]
+                V[3280 + w] = S[w, S_HMAX]
+                V[3296 + w] = I[w, I_ON]
+                V[3312 + w] = I[w, I_HIT]
+                V[3328 + w] = S[w, S_FEND]
+                V[3344 + w] = S[w, S_BAND]
+                V[3360 + w] = S[w, S_PEAK]
+                V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3392 + w] = I[w, I_OUTSIDE]
+                V[3408 + w] = I[w, I_REJLAST]
+                V[3424 + w] = I[w, I_NST]
+                V[3440 + w] = I[w, I_NREJ]
+                V[3456 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(104), np.int64(181), np.int64(187))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3472 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3392 + w])
+            I[w, I_REJLAST] = int(V[3408 + w])
+            I[w, I_NST] = int(V[3424 + w])
+            I[w, I_NREJ] = int(V[3440 + w])
+            I[w, I_NFEV] = int(V[3456 + w])
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3536 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
-            y_w = V[64 + w]
-            yn_w = V[1760 + w]
-            q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2848 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2864 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(9), np.int64(4), np.int64(13), np.int64(119))
+                y_w = V[64 + w]
+                yn_w = V[1760 + w]
+                q = (V[2784 + w], V[2800 + w], V[2816 + w], V[2832 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2880 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2848 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2864 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2880 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1760 + w]
-            V[208 + w] = V[2624 + w]
-            V[80 + w] = V[1776 + w]
-            V[224 + w] = V[2640 + w]
-            V[96 + w] = V[1792 + w]
-            V[240 + w] = V[2656 + w]
-            V[112 + w] = V[1808 + w]
-            V[256 + w] = V[2672 + w]
-            V[128 + w] = V[1824 + w]
-            V[272 + w] = V[2688 + w]
-            V[144 + w] = V[1840 + w]
-            V[288 + w] = V[2704 + w]
-            V[160 + w] = V[1856 + w]
-            V[304 + w] = V[2720 + w]
-            V[176 + w] = V[1872 + w]
-            V[320 + w] = V[2736 + w]
-            V[192 + w] = V[1888 + w]
-            V[336 + w] = V[2752 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1760 + w]
+                V[208 + w] = V[2624 + w]
+                V[80 + w] = V[1776 + w]
+                V[224 + w] = V[2640 + w]
+                V[96 + w] = V[1792 + w]
+                V[240 + w] = V[2656 + w]
+                V[112 + w] = V[1808 + w]
+                V[256 + w] = V[2672 + w]
+                V[128 + w] = V[1824 + w]
+                V[272 + w] = V[2688 + w]
+                V[144 + w] = V[1840 + w]
+                V[288 + w] = V[2704 + w]
+                V[160 + w] = V[1856 + w]
+                V[304 + w] = V[2720 + w]
+                V[176 + w] = V[1872 + w]
+                V[320 + w] = V[2736 + w]
+                V[192 + w] = V[1888 + w]
+                V[336 + w] = V[2752 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3296 + w] = I[w, I_ON]
+            V[3312 + w] = I[w, I_HIT]
+            V[3328 + w] = S[w, S_FEND]
+            V[3344 + w] = S[w, S_BAND]
+            V[3360 + w] = S[w, S_PEAK]
+            V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3392 + w] = I[w, I_OUTSIDE]
+            V[3408 + w] = I[w, I_REJLAST]
+            V[3424 + w] = I[w, I_NST]
+            V[3440 + w] = I[w, I_NREJ]
+            V[3456 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "14802413c8fc628f89272bc7569472d02bc50183d6a3ca69cf4fa41d28b78c05"
+SOURCE_SHA256 = "db7f4be0900fb4a0da5812287b2618a9b5e3d69012cd627a46c13069ad3e7cd6"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -95,6 +95,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -123,7 +127,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 260
+V_ROWS_c4 = 282
 
 
 @njit(cache=True, error_model="numpy")
@@ -442,7 +446,9 @@ def _trial_step_c4(V, nw):
         V[3808 + w] = q[3]
         V[3824 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3840 + w] = max_abs_bound(y[0], q, h)
-        V[3856 + w] = accept_factor(V[3744 + w])
+        fac_acc, fac_rej = step_factors(V[3744 + w])
+        V[3856 + w] = fac_acc
+        V[4464 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -518,6 +524,199 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[3744 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1728 + w]
+        ext = V[3824 + w]
+        bound = V[3840 + w]
+        factor = V[3856 + w]
+        fac_rej = V[4464 + w]
+        live = V[4160 + w]
+        on = V[4224 + w]
+        hit = V[4240 + w]
+        nst = V[4352 + w]
+        nrej = V[4368 + w]
+        maxs = V[4176 + w]
+        rejlast = V[4336 + w]
+        outside = V[4320 + w]
+        fend = V[4256 + w]
+        tmax = V[4192 + w]
+        hmax = V[4208 + w]
+        band = V[4272 + w]
+        peak = V[4288 + w]
+        tnext = V[4304 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4400 + w] = kind
+        V[4416 + w] = t_new
+        V[4432 + w] = h_p
+        V[4448 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4480 + w] = lane_mask(go)
+        V[4496 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[4400 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w])) < S[w, S_UBAND]:
+                V[4400 + w] = STEP_SCALAR
+            else:
+                V[4400 + w] = STEP_COMMON
+                V[4480 + w] = lane_mask(True)
+                V[4496 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4480 + w]
+        acc = V[4496 + w]
+        a0 = V[0 + w]
+        b0 = V[4416 + w]
+        a1 = V[16 + w]
+        b1 = V[4432 + w]
+        a2 = V[4320 + w]
+        b2 = V[4448 + w]
+        a3 = V[64 + w]
+        b3 = V[1728 + w]
+        a4 = V[80 + w]
+        b4 = V[1744 + w]
+        a5 = V[96 + w]
+        b5 = V[1760 + w]
+        a6 = V[112 + w]
+        b6 = V[1776 + w]
+        a7 = V[128 + w]
+        b7 = V[1792 + w]
+        a8 = V[144 + w]
+        b8 = V[1808 + w]
+        a9 = V[160 + w]
+        b9 = V[1824 + w]
+        a10 = V[176 + w]
+        b10 = V[1840 + w]
+        a11 = V[192 + w]
+        b11 = V[1856 + w]
+        a12 = V[208 + w]
+        b12 = V[1872 + w]
+        a13 = V[224 + w]
+        b13 = V[1888 + w]
+        a14 = V[240 + w]
+        b14 = V[1904 + w]
+        a15 = V[256 + w]
+        b15 = V[1920 + w]
+        a16 = V[272 + w]
+        b16 = V[1936 + w]
+        a17 = V[288 + w]
+        b17 = V[1952 + w]
+        a18 = V[304 + w]
+        b18 = V[1968 + w]
+        a19 = V[320 + w]
+        b19 = V[1984 + w]
+        a20 = V[336 + w]
+        b20 = V[2000 + w]
+        a21 = V[352 + w]
+        b21 = V[3456 + w]
+        a22 = V[368 + w]
+        b22 = V[3472 + w]
+        a23 = V[384 + w]
+        b23 = V[3488 + w]
+        a24 = V[400 + w]
+        b24 = V[3504 + w]
+        a25 = V[416 + w]
+        b25 = V[3520 + w]
+        a26 = V[432 + w]
+        b26 = V[3536 + w]
+        a27 = V[448 + w]
+        b27 = V[3552 + w]
+        a28 = V[464 + w]
+        b28 = V[3568 + w]
+        a29 = V[480 + w]
+        b29 = V[3584 + w]
+        a30 = V[496 + w]
+        b30 = V[3600 + w]
+        a31 = V[512 + w]
+        b31 = V[3616 + w]
+        a32 = V[528 + w]
+        b32 = V[3632 + w]
+        a33 = V[544 + w]
+        b33 = V[3648 + w]
+        a34 = V[560 + w]
+        b34 = V[3664 + w]
+        a35 = V[576 + w]
+        b35 = V[3680 + w]
+        a36 = V[592 + w]
+        b36 = V[3696 + w]
+        a37 = V[608 + w]
+        b37 = V[3712 + w]
+        a38 = V[624 + w]
+        b38 = V[3728 + w]
+        nst = V[4352 + w]
+        nrej = V[4368 + w]
+        nfev = V[4384 + w]
+        rejlast = V[4336 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4320 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4352 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4368 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4384 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4336 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -537,6 +736,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4160 + w] = I[w, I_LIVE]
+        V[4176 + w] = I[w, I_MAXS]
+        V[4192 + w] = S[w, S_TMAX]
+        V[4208 + w] = S[w, S_HMAX]
+        V[4224 + w] = I[w, I_ON]
+        V[4240 + w] = I[w, I_HIT]
+        V[4256 + w] = S[w, S_FEND]
+        V[4272 + w] = S[w, S_BAND]
+        V[4288 + w] = S[w, S_PEAK]
+        V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4320 + w] = I[w, I_OUTSIDE]
+        V[4336 + w] = I[w, I_REJLAST]
+        V[4352 + w] = I[w, I_NST]
+        V[4368 + w] = I[w, I_NREJ]
+        V[4384 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -545,136 +759,168 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4160 + w] = I[w, I_LIVE]
+                V[4176 + w] = I[w, I_MAXS]
+                V[4192 + w] = S[w, S_TMAX]
+                V[4208 + w] = S[w, S_HMAX]
+                V[4224 + w] = I[w, I_ON]
+                V[4240 + w] = I[w, I_HIT]
+                V[4256 + w] = S[w, S_FEND]
+                V[4272 + w] = S[w, S_BAND]
+                V[4288 + w] = S[w, S_PEAK]
+                V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4320 + w] = I[w, I_OUTSIDE]
+                V[4336 + w] = I[w, I_REJLAST]
+                V[4352 + w] = I[w, I_NST]
+                V[4368 + w] = I[w, I_NREJ]
+                V[4384 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(102), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4400 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4320 + w])
+            I[w, I_REJLAST] = int(V[4336 + w])
+            I[w, I_NST] = int(V[4352 + w])
+            I[w, I_NREJ] = int(V[4368 + w])
+            I[w, I_NFEV] = int(V[4384 + w])
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4464 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(126))
-            y_w = V[64 + w]
-            yn_w = V[1728 + w]
-            q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3824 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3840 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(126))
+                y_w = V[64 + w]
+                yn_w = V[1728 + w]
+                q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[3856 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3824 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3840 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[3856 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1728 + w]
-            V[352 + w] = V[3456 + w]
-            V[80 + w] = V[1744 + w]
-            V[368 + w] = V[3472 + w]
-            V[96 + w] = V[1760 + w]
-            V[384 + w] = V[3488 + w]
-            V[112 + w] = V[1776 + w]
-            V[400 + w] = V[3504 + w]
-            V[128 + w] = V[1792 + w]
-            V[416 + w] = V[3520 + w]
-            V[144 + w] = V[1808 + w]
-            V[432 + w] = V[3536 + w]
-            V[160 + w] = V[1824 + w]
-            V[448 + w] = V[3552 + w]
-            V[176 + w] = V[1840 + w]
-            V[464 + w] = V[3568 + w]
-            V[192 + w] = V[1856 + w]
-            V[480 + w] = V[3584 + w]
-            V[208 + w] = V[1872 + w]
-            V[496 + w] = V[3600 + w]
-            V[224 + w] = V[1888 + w]
-            V[512 + w] = V[3616 + w]
-            V[240 + w] = V[1904 + w]
-            V[528 + w] = V[3632 + w]
-            V[256 + w] = V[1920 + w]
-            V[544 + w] = V[3648 + w]
-            V[272 + w] = V[1936 + w]
-            V[560 + w] = V[3664 + w]
-            V[288 + w] = V[1952 + w]
-            V[576 + w] = V[3680 + w]
-            V[304 + w] = V[1968 + w]
-            V[592 + w] = V[3696 + w]
-            V[320 + w] = V[1984 + w]
-            V[608 + w] = V[3712 + w]
-            V[336 + w] = V[2000 + w]
-            V[624 + w] = V[3728 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1728 + w]
+                V[352 + w] = V[3456 + w]
+                V[80 + w] = V[1744 + w]
+                V[368 + w] = V[3472 + w]
+                V[96 + w] = V[1760 + w]
+                V[384 + w] = V[3488 + w]
+                V[112 + w] = V[1776 + w]
+                V[400 + w] = V[3504 + w]
+                V[128 + w] = V[1792 + w]
+                V[416 + w] = V[3520 + w]
+                V[144 + w] = V[1808 + w]
+                V[432 + w] = V[3536 + w]
+                V[160 + w] = V[1824 + w]
+                V[448 + w] = V[3552 + w]
+                V[176 + w] = V[1840 + w]
+                V[464 + w] = V[3568 + w]
+                V[192 + w] = V[1856 + w]
+                V[480 + w] = V[3584 + w]
+                V[208 + w] = V[1872 + w]
+                V[496 + w] = V[3600 + w]
+                V[224 + w] = V[1888 + w]
+                V[512 + w] = V[3616 + w]
+                V[240 + w] = V[1904 + w]
+                V[528 + w] = V[3632 + w]
+                V[256 + w] = V[1920 + w]
+                V[544 + w] = V[3648 + w]
+                V[272 + w] = V[1936 + w]
+                V[560 + w] = V[3664 + w]
+                V[288 + w] = V[1952 + w]
+                V[576 + w] = V[3680 + w]
+                V[304 + w] = V[1968 + w]
+                V[592 + w] = V[3696 + w]
+                V[320 + w] = V[1984 + w]
+                V[608 + w] = V[3712 + w]
+                V[336 + w] = V[2000 + w]
+                V[624 + w] = V[3728 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4224 + w] = I[w, I_ON]
+            V[4240 + w] = I[w, I_HIT]
+            V[4256 + w] = S[w, S_FEND]
+            V[4272 + w] = S[w, S_BAND]
+            V[4288 + w] = S[w, S_PEAK]
+            V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4320 + w] = I[w, I_OUTSIDE]
+            V[4336 + w] = I[w, I_REJLAST]
+            V[4352 + w] = I[w, I_NST]
+            V[4368 + w] = I[w, I_NREJ]
+            V[4384 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -810,7 +1056,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 292
+V_ROWS_c8 = 314
 
 
 @njit(cache=True, error_model="numpy")
@@ -1161,7 +1407,9 @@ def _trial_step_c8(V, nw):
         V[4320 + w] = q[3]
         V[4336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[4352 + w] = max_abs_bound(y[0], q, h)
-        V[4368 + w] = accept_factor(V[4256 + w])
+        fac_acc, fac_rej = step_factors(V[4256 + w])
+        V[4368 + w] = fac_acc
+        V[4976 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1237,6 +1485,199 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[4256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2240 + w]
+        ext = V[4336 + w]
+        bound = V[4352 + w]
+        factor = V[4368 + w]
+        fac_rej = V[4976 + w]
+        live = V[4672 + w]
+        on = V[4736 + w]
+        hit = V[4752 + w]
+        nst = V[4864 + w]
+        nrej = V[4880 + w]
+        maxs = V[4688 + w]
+        rejlast = V[4848 + w]
+        outside = V[4832 + w]
+        fend = V[4768 + w]
+        tmax = V[4704 + w]
+        hmax = V[4720 + w]
+        band = V[4784 + w]
+        peak = V[4800 + w]
+        tnext = V[4816 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4912 + w] = kind
+        V[4928 + w] = t_new
+        V[4944 + w] = h_p
+        V[4960 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4992 + w] = lane_mask(go)
+        V[5008 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[4912 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w])) < S[w, S_UBAND]:
+                V[4912 + w] = STEP_SCALAR
+            else:
+                V[4912 + w] = STEP_COMMON
+                V[4992 + w] = lane_mask(True)
+                V[5008 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4992 + w]
+        acc = V[5008 + w]
+        a0 = V[0 + w]
+        b0 = V[4928 + w]
+        a1 = V[16 + w]
+        b1 = V[4944 + w]
+        a2 = V[4832 + w]
+        b2 = V[4960 + w]
+        a3 = V[64 + w]
+        b3 = V[2240 + w]
+        a4 = V[80 + w]
+        b4 = V[2256 + w]
+        a5 = V[96 + w]
+        b5 = V[2272 + w]
+        a6 = V[112 + w]
+        b6 = V[2288 + w]
+        a7 = V[128 + w]
+        b7 = V[2304 + w]
+        a8 = V[144 + w]
+        b8 = V[2320 + w]
+        a9 = V[160 + w]
+        b9 = V[2336 + w]
+        a10 = V[176 + w]
+        b10 = V[2352 + w]
+        a11 = V[192 + w]
+        b11 = V[2368 + w]
+        a12 = V[208 + w]
+        b12 = V[2384 + w]
+        a13 = V[224 + w]
+        b13 = V[2400 + w]
+        a14 = V[240 + w]
+        b14 = V[2416 + w]
+        a15 = V[256 + w]
+        b15 = V[2432 + w]
+        a16 = V[272 + w]
+        b16 = V[2448 + w]
+        a17 = V[288 + w]
+        b17 = V[2464 + w]
+        a18 = V[304 + w]
+        b18 = V[2480 + w]
+        a19 = V[320 + w]
+        b19 = V[2496 + w]
+        a20 = V[336 + w]
+        b20 = V[2512 + w]
+        a21 = V[352 + w]
+        b21 = V[3968 + w]
+        a22 = V[368 + w]
+        b22 = V[3984 + w]
+        a23 = V[384 + w]
+        b23 = V[4000 + w]
+        a24 = V[400 + w]
+        b24 = V[4016 + w]
+        a25 = V[416 + w]
+        b25 = V[4032 + w]
+        a26 = V[432 + w]
+        b26 = V[4048 + w]
+        a27 = V[448 + w]
+        b27 = V[4064 + w]
+        a28 = V[464 + w]
+        b28 = V[4080 + w]
+        a29 = V[480 + w]
+        b29 = V[4096 + w]
+        a30 = V[496 + w]
+        b30 = V[4112 + w]
+        a31 = V[512 + w]
+        b31 = V[4128 + w]
+        a32 = V[528 + w]
+        b32 = V[4144 + w]
+        a33 = V[544 + w]
+        b33 = V[4160 + w]
+        a34 = V[560 + w]
+        b34 = V[4176 + w]
+        a35 = V[576 + w]
+        b35 = V[4192 + w]
+        a36 = V[592 + w]
+        b36 = V[4208 + w]
+        a37 = V[608 + w]
+        b37 = V[4224 + w]
+        a38 = V[624 + w]
+        b38 = V[4240 + w]
+        nst = V[4864 + w]
+        nrej = V[4880 + w]
+        nfev = V[4896 + w]
+        rejlast = V[4848 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4832 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4864 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4880 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4896 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4848 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1256,6 +1697,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4672 + w] = I[w, I_LIVE]
+        V[4688 + w] = I[w, I_MAXS]
+        V[4704 + w] = S[w, S_TMAX]
+        V[4720 + w] = S[w, S_HMAX]
+        V[4736 + w] = I[w, I_ON]
+        V[4752 + w] = I[w, I_HIT]
+        V[4768 + w] = S[w, S_FEND]
+        V[4784 + w] = S[w, S_BAND]
+        V[4800 + w] = S[w, S_PEAK]
+        V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4832 + w] = I[w, I_OUTSIDE]
+        V[4848 + w] = I[w, I_REJLAST]
+        V[4864 + w] = I[w, I_NST]
+        V[4880 + w] = I[w, I_NREJ]
+        V[4896 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1264,136 +1720,168 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4672 + w] = I[w, I_LIVE]
+                V[4688 + w] = I[w, I_MAXS]
+                V[4704 + w] = S[w, S_TMAX]
+                V[4720 + w] = S[w, S_HMAX]
+                V[4736 + w] = I[w, I_ON]
+                V[4752 + w] = I[w, I_HIT]
+                V[4768 + w] = S[w, S_FEND]
+                V[4784 + w] = S[w, S_BAND]
+                V[4800 + w] = S[w, S_PEAK]
+                V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4832 + w] = I[w, I_OUTSIDE]
+                V[4848 + w] = I[w, I_REJLAST]
+                V[4864 + w] = I[w, I_NST]
+                V[4880 + w] = I[w, I_NREJ]
+                V[4896 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(134), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4912 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4832 + w])
+            I[w, I_REJLAST] = int(V[4848 + w])
+            I[w, I_NST] = int(V[4864 + w])
+            I[w, I_NREJ] = int(V[4880 + w])
+            I[w, I_NFEV] = int(V[4896 + w])
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4976 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(158))
-            y_w = V[64 + w]
-            yn_w = V[2240 + w]
-            q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[4336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[4352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(158))
+                y_w = V[64 + w]
+                yn_w = V[2240 + w]
+                q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[4368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[4336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[4352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[4368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2240 + w]
-            V[352 + w] = V[3968 + w]
-            V[80 + w] = V[2256 + w]
-            V[368 + w] = V[3984 + w]
-            V[96 + w] = V[2272 + w]
-            V[384 + w] = V[4000 + w]
-            V[112 + w] = V[2288 + w]
-            V[400 + w] = V[4016 + w]
-            V[128 + w] = V[2304 + w]
-            V[416 + w] = V[4032 + w]
-            V[144 + w] = V[2320 + w]
-            V[432 + w] = V[4048 + w]
-            V[160 + w] = V[2336 + w]
-            V[448 + w] = V[4064 + w]
-            V[176 + w] = V[2352 + w]
-            V[464 + w] = V[4080 + w]
-            V[192 + w] = V[2368 + w]
-            V[480 + w] = V[4096 + w]
-            V[208 + w] = V[2384 + w]
-            V[496 + w] = V[4112 + w]
-            V[224 + w] = V[2400 + w]
-            V[512 + w] = V[4128 + w]
-            V[240 + w] = V[2416 + w]
-            V[528 + w] = V[4144 + w]
-            V[256 + w] = V[2432 + w]
-            V[544 + w] = V[4160 + w]
-            V[272 + w] = V[2448 + w]
-            V[560 + w] = V[4176 + w]
-            V[288 + w] = V[2464 + w]
-            V[576 + w] = V[4192 + w]
-            V[304 + w] = V[2480 + w]
-            V[592 + w] = V[4208 + w]
-            V[320 + w] = V[2496 + w]
-            V[608 + w] = V[4224 + w]
-            V[336 + w] = V[2512 + w]
-            V[624 + w] = V[4240 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2240 + w]
+                V[352 + w] = V[3968 + w]
+                V[80 + w] = V[2256 + w]
+                V[368 + w] = V[3984 + w]
+                V[96 + w] = V[2272 + w]
+                V[384 + w] = V[4000 + w]
+                V[112 + w] = V[2288 + w]
+                V[400 + w] = V[4016 + w]
+                V[128 + w] = V[2304 + w]
+                V[416 + w] = V[4032 + w]
+                V[144 + w] = V[2320 + w]
+                V[432 + w] = V[4048 + w]
+                V[160 + w] = V[2336 + w]
+                V[448 + w] = V[4064 + w]
+                V[176 + w] = V[2352 + w]
+                V[464 + w] = V[4080 + w]
+                V[192 + w] = V[2368 + w]
+                V[480 + w] = V[4096 + w]
+                V[208 + w] = V[2384 + w]
+                V[496 + w] = V[4112 + w]
+                V[224 + w] = V[2400 + w]
+                V[512 + w] = V[4128 + w]
+                V[240 + w] = V[2416 + w]
+                V[528 + w] = V[4144 + w]
+                V[256 + w] = V[2432 + w]
+                V[544 + w] = V[4160 + w]
+                V[272 + w] = V[2448 + w]
+                V[560 + w] = V[4176 + w]
+                V[288 + w] = V[2464 + w]
+                V[576 + w] = V[4192 + w]
+                V[304 + w] = V[2480 + w]
+                V[592 + w] = V[4208 + w]
+                V[320 + w] = V[2496 + w]
+                V[608 + w] = V[4224 + w]
+                V[336 + w] = V[2512 + w]
+                V[624 + w] = V[4240 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4736 + w] = I[w, I_ON]
+            V[4752 + w] = I[w, I_HIT]
+            V[4768 + w] = S[w, S_FEND]
+            V[4784 + w] = S[w, S_BAND]
+            V[4800 + w] = S[w, S_PEAK]
+            V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4832 + w] = I[w, I_OUTSIDE]
+            V[4848 + w] = I[w, I_REJLAST]
+            V[4864 + w] = I[w, I_NST]
+            V[4880 + w] = I[w, I_NREJ]
+            V[4896 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1529,7 +2017,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 356
+V_ROWS_c16 = 378
 
 
 @njit(cache=True, error_model="numpy")
@@ -1944,7 +2432,9 @@ def _trial_step_c16(V, nw):
         V[5344 + w] = q[3]
         V[5360 + w] = 1.0 if interior_extremum(q) else 0.0
         V[5376 + w] = max_abs_bound(y[0], q, h)
-        V[5392 + w] = accept_factor(V[5280 + w])
+        fac_acc, fac_rej = step_factors(V[5280 + w])
+        V[5392 + w] = fac_acc
+        V[6000 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2020,6 +2510,199 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[5280 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[3264 + w]
+        ext = V[5360 + w]
+        bound = V[5376 + w]
+        factor = V[5392 + w]
+        fac_rej = V[6000 + w]
+        live = V[5696 + w]
+        on = V[5760 + w]
+        hit = V[5776 + w]
+        nst = V[5888 + w]
+        nrej = V[5904 + w]
+        maxs = V[5712 + w]
+        rejlast = V[5872 + w]
+        outside = V[5856 + w]
+        fend = V[5792 + w]
+        tmax = V[5728 + w]
+        hmax = V[5744 + w]
+        band = V[5808 + w]
+        peak = V[5824 + w]
+        tnext = V[5840 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[5936 + w] = kind
+        V[5952 + w] = t_new
+        V[5968 + w] = h_p
+        V[5984 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[6016 + w] = lane_mask(go)
+        V[6032 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[5936 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w])) < S[w, S_UBAND]:
+                V[5936 + w] = STEP_SCALAR
+            else:
+                V[5936 + w] = STEP_COMMON
+                V[6016 + w] = lane_mask(True)
+                V[6032 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[6016 + w]
+        acc = V[6032 + w]
+        a0 = V[0 + w]
+        b0 = V[5952 + w]
+        a1 = V[16 + w]
+        b1 = V[5968 + w]
+        a2 = V[5856 + w]
+        b2 = V[5984 + w]
+        a3 = V[64 + w]
+        b3 = V[3264 + w]
+        a4 = V[80 + w]
+        b4 = V[3280 + w]
+        a5 = V[96 + w]
+        b5 = V[3296 + w]
+        a6 = V[112 + w]
+        b6 = V[3312 + w]
+        a7 = V[128 + w]
+        b7 = V[3328 + w]
+        a8 = V[144 + w]
+        b8 = V[3344 + w]
+        a9 = V[160 + w]
+        b9 = V[3360 + w]
+        a10 = V[176 + w]
+        b10 = V[3376 + w]
+        a11 = V[192 + w]
+        b11 = V[3392 + w]
+        a12 = V[208 + w]
+        b12 = V[3408 + w]
+        a13 = V[224 + w]
+        b13 = V[3424 + w]
+        a14 = V[240 + w]
+        b14 = V[3440 + w]
+        a15 = V[256 + w]
+        b15 = V[3456 + w]
+        a16 = V[272 + w]
+        b16 = V[3472 + w]
+        a17 = V[288 + w]
+        b17 = V[3488 + w]
+        a18 = V[304 + w]
+        b18 = V[3504 + w]
+        a19 = V[320 + w]
+        b19 = V[3520 + w]
+        a20 = V[336 + w]
+        b20 = V[3536 + w]
+        a21 = V[352 + w]
+        b21 = V[4992 + w]
+        a22 = V[368 + w]
+        b22 = V[5008 + w]
+        a23 = V[384 + w]
+        b23 = V[5024 + w]
+        a24 = V[400 + w]
+        b24 = V[5040 + w]
+        a25 = V[416 + w]
+        b25 = V[5056 + w]
+        a26 = V[432 + w]
+        b26 = V[5072 + w]
+        a27 = V[448 + w]
+        b27 = V[5088 + w]
+        a28 = V[464 + w]
+        b28 = V[5104 + w]
+        a29 = V[480 + w]
+        b29 = V[5120 + w]
+        a30 = V[496 + w]
+        b30 = V[5136 + w]
+        a31 = V[512 + w]
+        b31 = V[5152 + w]
+        a32 = V[528 + w]
+        b32 = V[5168 + w]
+        a33 = V[544 + w]
+        b33 = V[5184 + w]
+        a34 = V[560 + w]
+        b34 = V[5200 + w]
+        a35 = V[576 + w]
+        b35 = V[5216 + w]
+        a36 = V[592 + w]
+        b36 = V[5232 + w]
+        a37 = V[608 + w]
+        b37 = V[5248 + w]
+        a38 = V[624 + w]
+        b38 = V[5264 + w]
+        nst = V[5888 + w]
+        nrej = V[5904 + w]
+        nfev = V[5920 + w]
+        rejlast = V[5872 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[5856 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[5888 + w] = nst + masked(acc, 1.0, 0.0)
+        V[5904 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[5920 + w] = nfev + masked(go, 6.0, 0.0)
+        V[5872 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2039,6 +2722,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[5696 + w] = I[w, I_LIVE]
+        V[5712 + w] = I[w, I_MAXS]
+        V[5728 + w] = S[w, S_TMAX]
+        V[5744 + w] = S[w, S_HMAX]
+        V[5760 + w] = I[w, I_ON]
+        V[5776 + w] = I[w, I_HIT]
+        V[5792 + w] = S[w, S_FEND]
+        V[5808 + w] = S[w, S_BAND]
+        V[5824 + w] = S[w, S_PEAK]
+        V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[5856 + w] = I[w, I_OUTSIDE]
+        V[5872 + w] = I[w, I_REJLAST]
+        V[5888 + w] = I[w, I_NST]
+        V[5904 + w] = I[w, I_NREJ]
+        V[5920 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2047,136 +2745,168 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[5696 + w] = I[w, I_LIVE]
+                V[5712 + w] = I[w, I_MAXS]
+                V[5728 + w] = S[w, S_TMAX]
+                V[5744 + w] = S[w, S_HMAX]
+                V[5760 + w] = I[w, I_ON]
+                V[5776 + w] = I[w, I_HIT]
+                V[5792 + w] = S[w, S_FEND]
+                V[5808 + w] = S[w, S_BAND]
+                V[5824 + w] = S[w, S_PEAK]
+                V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[5856 + w] = I[w, I_OUTSIDE]
+                V[5872 + w] = I[w, I_REJLAST]
+                V[5888 + w] = I[w, I_NST]
+                V[5904 + w] = I[w, I_NREJ]
+                V[5920 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(198), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[5936 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[5856 + w])
+            I[w, I_REJLAST] = int(V[5872 + w])
+            I[w, I_NST] = int(V[5888 + w])
+            I[w, I_NREJ] = int(V[5904 + w])
+            I[w, I_NFEV] = int(V[5920 + w])
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[6000 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(222))
-            y_w = V[64 + w]
-            yn_w = V[3264 + w]
-            q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[5360 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[5376 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(222))
+                y_w = V[64 + w]
+                yn_w = V[3264 + w]
+                q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[5392 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[5360 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[5376 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[5392 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[3264 + w]
-            V[352 + w] = V[4992 + w]
-            V[80 + w] = V[3280 + w]
-            V[368 + w] = V[5008 + w]
-            V[96 + w] = V[3296 + w]
-            V[384 + w] = V[5024 + w]
-            V[112 + w] = V[3312 + w]
-            V[400 + w] = V[5040 + w]
-            V[128 + w] = V[3328 + w]
-            V[416 + w] = V[5056 + w]
-            V[144 + w] = V[3344 + w]
-            V[432 + w] = V[5072 + w]
-            V[160 + w] = V[3360 + w]
-            V[448 + w] = V[5088 + w]
-            V[176 + w] = V[3376 + w]
-            V[464 + w] = V[5104 + w]
-            V[192 + w] = V[3392 + w]
-            V[480 + w] = V[5120 + w]
-            V[208 + w] = V[3408 + w]
-            V[496 + w] = V[5136 + w]
-            V[224 + w] = V[3424 + w]
-            V[512 + w] = V[5152 + w]
-            V[240 + w] = V[3440 + w]
-            V[528 + w] = V[5168 + w]
-            V[256 + w] = V[3456 + w]
-            V[544 + w] = V[5184 + w]
-            V[272 + w] = V[3472 + w]
-            V[560 + w] = V[5200 + w]
-            V[288 + w] = V[3488 + w]
-            V[576 + w] = V[5216 + w]
-            V[304 + w] = V[3504 + w]
-            V[592 + w] = V[5232 + w]
-            V[320 + w] = V[3520 + w]
-            V[608 + w] = V[5248 + w]
-            V[336 + w] = V[3536 + w]
-            V[624 + w] = V[5264 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[3264 + w]
+                V[352 + w] = V[4992 + w]
+                V[80 + w] = V[3280 + w]
+                V[368 + w] = V[5008 + w]
+                V[96 + w] = V[3296 + w]
+                V[384 + w] = V[5024 + w]
+                V[112 + w] = V[3312 + w]
+                V[400 + w] = V[5040 + w]
+                V[128 + w] = V[3328 + w]
+                V[416 + w] = V[5056 + w]
+                V[144 + w] = V[3344 + w]
+                V[432 + w] = V[5072 + w]
+                V[160 + w] = V[3360 + w]
+                V[448 + w] = V[5088 + w]
+                V[176 + w] = V[3376 + w]
+                V[464 + w] = V[5104 + w]
+                V[192 + w] = V[3392 + w]
+                V[480 + w] = V[5120 + w]
+                V[208 + w] = V[3408 + w]
+                V[496 + w] = V[5136 + w]
+                V[224 + w] = V[3424 + w]
+                V[512 + w] = V[5152 + w]
+                V[240 + w] = V[3440 + w]
+                V[528 + w] = V[5168 + w]
+                V[256 + w] = V[3456 + w]
+                V[544 + w] = V[5184 + w]
+                V[272 + w] = V[3472 + w]
+                V[560 + w] = V[5200 + w]
+                V[288 + w] = V[3488 + w]
+                V[576 + w] = V[5216 + w]
+                V[304 + w] = V[3504 + w]
+                V[592 + w] = V[5232 + w]
+                V[320 + w] = V[3520 + w]
+                V[608 + w] = V[5248 + w]
+                V[336 + w] = V[3536 + w]
+                V[624 + w] = V[5264 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[5760 + w] = I[w, I_ON]
+            V[5776 + w] = I[w, I_HIT]
+            V[5792 + w] = S[w, S_FEND]
+            V[5808 + w] = S[w, S_BAND]
+            V[5824 + w] = S[w, S_PEAK]
+            V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[5856 + w] = I[w, I_OUTSIDE]
+            V[5872 + w] = I[w, I_REJLAST]
+            V[5888 + w] = I[w, I_NST]
+            V[5904 + w] = I[w, I_NREJ]
+            V[5920 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2312,7 +3042,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 272
+V_ROWS_c4b = 294
 
 
 @njit(cache=True, error_model="numpy")
@@ -2638,7 +3368,9 @@ def _trial_step_c4b(V, nw):
         V[3808 + w] = q[3]
         V[3824 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3840 + w] = max_abs_bound(y[0], q, h)
-        V[3856 + w] = accept_factor(V[3744 + w])
+        fac_acc, fac_rej = step_factors(V[3744 + w])
+        V[3856 + w] = fac_acc
+        V[4656 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2753,6 +3485,199 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[3744 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1728 + w]
+        ext = V[3824 + w]
+        bound = V[3840 + w]
+        factor = V[3856 + w]
+        fac_rej = V[4656 + w]
+        live = V[4352 + w]
+        on = V[4416 + w]
+        hit = V[4432 + w]
+        nst = V[4544 + w]
+        nrej = V[4560 + w]
+        maxs = V[4368 + w]
+        rejlast = V[4528 + w]
+        outside = V[4512 + w]
+        fend = V[4448 + w]
+        tmax = V[4384 + w]
+        hmax = V[4400 + w]
+        band = V[4464 + w]
+        peak = V[4480 + w]
+        tnext = V[4496 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[4592 + w] = kind
+        V[4608 + w] = t_new
+        V[4624 + w] = h_p
+        V[4640 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[4672 + w] = lane_mask(go)
+        V[4688 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[4592 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w])) < S[w, S_UBAND]:
+                V[4592 + w] = STEP_SCALAR
+            else:
+                V[4592 + w] = STEP_COMMON
+                V[4672 + w] = lane_mask(True)
+                V[4688 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[4672 + w]
+        acc = V[4688 + w]
+        a0 = V[0 + w]
+        b0 = V[4608 + w]
+        a1 = V[16 + w]
+        b1 = V[4624 + w]
+        a2 = V[4512 + w]
+        b2 = V[4640 + w]
+        a3 = V[64 + w]
+        b3 = V[1728 + w]
+        a4 = V[80 + w]
+        b4 = V[1744 + w]
+        a5 = V[96 + w]
+        b5 = V[1760 + w]
+        a6 = V[112 + w]
+        b6 = V[1776 + w]
+        a7 = V[128 + w]
+        b7 = V[1792 + w]
+        a8 = V[144 + w]
+        b8 = V[1808 + w]
+        a9 = V[160 + w]
+        b9 = V[1824 + w]
+        a10 = V[176 + w]
+        b10 = V[1840 + w]
+        a11 = V[192 + w]
+        b11 = V[1856 + w]
+        a12 = V[208 + w]
+        b12 = V[1872 + w]
+        a13 = V[224 + w]
+        b13 = V[1888 + w]
+        a14 = V[240 + w]
+        b14 = V[1904 + w]
+        a15 = V[256 + w]
+        b15 = V[1920 + w]
+        a16 = V[272 + w]
+        b16 = V[1936 + w]
+        a17 = V[288 + w]
+        b17 = V[1952 + w]
+        a18 = V[304 + w]
+        b18 = V[1968 + w]
+        a19 = V[320 + w]
+        b19 = V[1984 + w]
+        a20 = V[336 + w]
+        b20 = V[2000 + w]
+        a21 = V[352 + w]
+        b21 = V[3456 + w]
+        a22 = V[368 + w]
+        b22 = V[3472 + w]
+        a23 = V[384 + w]
+        b23 = V[3488 + w]
+        a24 = V[400 + w]
+        b24 = V[3504 + w]
+        a25 = V[416 + w]
+        b25 = V[3520 + w]
+        a26 = V[432 + w]
+        b26 = V[3536 + w]
+        a27 = V[448 + w]
+        b27 = V[3552 + w]
+        a28 = V[464 + w]
+        b28 = V[3568 + w]
+        a29 = V[480 + w]
+        b29 = V[3584 + w]
+        a30 = V[496 + w]
+        b30 = V[3600 + w]
+        a31 = V[512 + w]
+        b31 = V[3616 + w]
+        a32 = V[528 + w]
+        b32 = V[3632 + w]
+        a33 = V[544 + w]
+        b33 = V[3648 + w]
+        a34 = V[560 + w]
+        b34 = V[3664 + w]
+        a35 = V[576 + w]
+        b35 = V[3680 + w]
+        a36 = V[592 + w]
+        b36 = V[3696 + w]
+        a37 = V[608 + w]
+        b37 = V[3712 + w]
+        a38 = V[624 + w]
+        b38 = V[3728 + w]
+        nst = V[4544 + w]
+        nrej = V[4560 + w]
+        nfev = V[4576 + w]
+        rejlast = V[4528 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[4512 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[4544 + w] = nst + masked(acc, 1.0, 0.0)
+        V[4560 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[4576 + w] = nfev + masked(go, 6.0, 0.0)
+        V[4528 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2772,6 +3697,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4352 + w] = I[w, I_LIVE]
+        V[4368 + w] = I[w, I_MAXS]
+        V[4384 + w] = S[w, S_TMAX]
+        V[4400 + w] = S[w, S_HMAX]
+        V[4416 + w] = I[w, I_ON]
+        V[4432 + w] = I[w, I_HIT]
+        V[4448 + w] = S[w, S_FEND]
+        V[4464 + w] = S[w, S_BAND]
+        V[4480 + w] = S[w, S_PEAK]
+        V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[4512 + w] = I[w, I_OUTSIDE]
+        V[4528 + w] = I[w, I_REJLAST]
+        V[4544 + w] = I[w, I_NST]
+        V[4560 + w] = I[w, I_NREJ]
+        V[4576 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2780,141 +3720,173 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4352 + w] = I[w, I_LIVE]
+                V[4368 + w] = I[w, I_MAXS]
+                V[4384 + w] = S[w, S_TMAX]
+                V[4400 + w] = S[w, S_HMAX]
+                V[4416 + w] = I[w, I_ON]
+                V[4432 + w] = I[w, I_HIT]
+                V[4448 + w] = S[w, S_FEND]
+                V[4464 + w] = S[w, S_BAND]
+                V[4480 + w] = S[w, S_PEAK]
+                V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[4512 + w] = I[w, I_OUTSIDE]
+                V[4528 + w] = I[w, I_REJLAST]
+                V[4544 + w] = I[w, I_NST]
+                V[4560 + w] = I[w, I_NREJ]
+                V[4576 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(102), np.int64(242), np.int64(248))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[4592 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[4512 + w])
+            I[w, I_REJLAST] = int(V[4528 + w])
+            I[w, I_NST] = int(V[4544 + w])
+            I[w, I_NREJ] = int(V[4560 + w])
+            I[w, I_NFEV] = int(V[4576 + w])
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[4656 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(126))
-            y_w = V[64 + w]
-            yn_w = V[1728 + w]
-            q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3824 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3840 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(126))
+                y_w = V[64 + w]
+                yn_w = V[1728 + w]
+                q = (V[3760 + w], V[3776 + w], V[3792 + w], V[3808 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[3856 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3824 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3840 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[3856 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[1728 + w], V[1744 + w], V[1760 + w], V[1776 + w], V[1792 + w], V[1808 + w], V[1824 + w], V[1840 + w], V[1856 + w], V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w], V[1936 + w], V[1952 + w], V[1968 + w], V[1984 + w], V[2000 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1728 + w]
-            V[352 + w] = V[3456 + w]
-            V[80 + w] = V[1744 + w]
-            V[368 + w] = V[3472 + w]
-            V[96 + w] = V[1760 + w]
-            V[384 + w] = V[3488 + w]
-            V[112 + w] = V[1776 + w]
-            V[400 + w] = V[3504 + w]
-            V[128 + w] = V[1792 + w]
-            V[416 + w] = V[3520 + w]
-            V[144 + w] = V[1808 + w]
-            V[432 + w] = V[3536 + w]
-            V[160 + w] = V[1824 + w]
-            V[448 + w] = V[3552 + w]
-            V[176 + w] = V[1840 + w]
-            V[464 + w] = V[3568 + w]
-            V[192 + w] = V[1856 + w]
-            V[480 + w] = V[3584 + w]
-            V[208 + w] = V[1872 + w]
-            V[496 + w] = V[3600 + w]
-            V[224 + w] = V[1888 + w]
-            V[512 + w] = V[3616 + w]
-            V[240 + w] = V[1904 + w]
-            V[528 + w] = V[3632 + w]
-            V[256 + w] = V[1920 + w]
-            V[544 + w] = V[3648 + w]
-            V[272 + w] = V[1936 + w]
-            V[560 + w] = V[3664 + w]
-            V[288 + w] = V[1952 + w]
-            V[576 + w] = V[3680 + w]
-            V[304 + w] = V[1968 + w]
-            V[592 + w] = V[3696 + w]
-            V[320 + w] = V[1984 + w]
-            V[608 + w] = V[3712 + w]
-            V[336 + w] = V[2000 + w]
-            V[624 + w] = V[3728 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1728 + w]
+                V[352 + w] = V[3456 + w]
+                V[80 + w] = V[1744 + w]
+                V[368 + w] = V[3472 + w]
+                V[96 + w] = V[1760 + w]
+                V[384 + w] = V[3488 + w]
+                V[112 + w] = V[1776 + w]
+                V[400 + w] = V[3504 + w]
+                V[128 + w] = V[1792 + w]
+                V[416 + w] = V[3520 + w]
+                V[144 + w] = V[1808 + w]
+                V[432 + w] = V[3536 + w]
+                V[160 + w] = V[1824 + w]
+                V[448 + w] = V[3552 + w]
+                V[176 + w] = V[1840 + w]
+                V[464 + w] = V[3568 + w]
+                V[192 + w] = V[1856 + w]
+                V[480 + w] = V[3584 + w]
+                V[208 + w] = V[1872 + w]
+                V[496 + w] = V[3600 + w]
+                V[224 + w] = V[1888 + w]
+                V[512 + w] = V[3616 + w]
+                V[240 + w] = V[1904 + w]
+                V[528 + w] = V[3632 + w]
+                V[256 + w] = V[1920 + w]
+                V[544 + w] = V[3648 + w]
+                V[272 + w] = V[1936 + w]
+                V[560 + w] = V[3664 + w]
+                V[288 + w] = V[1952 + w]
+                V[576 + w] = V[3680 + w]
+                V[304 + w] = V[1968 + w]
+                V[592 + w] = V[3696 + w]
+                V[320 + w] = V[1984 + w]
+                V[608 + w] = V[3712 + w]
+                V[336 + w] = V[2000 + w]
+                V[624 + w] = V[3728 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4416 + w] = I[w, I_ON]
+            V[4432 + w] = I[w, I_HIT]
+            V[4448 + w] = S[w, S_FEND]
+            V[4464 + w] = S[w, S_BAND]
+            V[4480 + w] = S[w, S_PEAK]
+            V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[4512 + w] = I[w, I_OUTSIDE]
+            V[4528 + w] = I[w, I_REJLAST]
+            V[4544 + w] = I[w, I_NST]
+            V[4560 + w] = I[w, I_NREJ]
+            V[4576 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 304
+V_ROWS_c8b = 326
 
 
 @njit(cache=True, error_model="numpy")
@@ -3272,7 +4244,9 @@ def _trial_step_c8b(V, nw):
         V[4320 + w] = q[3]
         V[4336 + w] = 1.0 if interior_extremum(q) else 0.0
         V[4352 + w] = max_abs_bound(y[0], q, h)
-        V[4368 + w] = accept_factor(V[4256 + w])
+        fac_acc, fac_rej = step_factors(V[4256 + w])
+        V[4368 + w] = fac_acc
+        V[5168 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -3387,6 +4361,199 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[4256 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2240 + w]
+        ext = V[4336 + w]
+        bound = V[4352 + w]
+        factor = V[4368 + w]
+        fac_rej = V[5168 + w]
+        live = V[4864 + w]
+        on = V[4928 + w]
+        hit = V[4944 + w]
+        nst = V[5056 + w]
+        nrej = V[5072 + w]
+        maxs = V[4880 + w]
+        rejlast = V[5040 + w]
+        outside = V[5024 + w]
+        fend = V[4960 + w]
+        tmax = V[4896 + w]
+        hmax = V[4912 + w]
+        band = V[4976 + w]
+        peak = V[4992 + w]
+        tnext = V[5008 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[5104 + w] = kind
+        V[5120 + w] = t_new
+        V[5136 + w] = h_p
+        V[5152 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[5184 + w] = lane_mask(go)
+        V[5200 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[5104 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w])) < S[w, S_UBAND]:
+                V[5104 + w] = STEP_SCALAR
+            else:
+                V[5104 + w] = STEP_COMMON
+                V[5184 + w] = lane_mask(True)
+                V[5200 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[5184 + w]
+        acc = V[5200 + w]
+        a0 = V[0 + w]
+        b0 = V[5120 + w]
+        a1 = V[16 + w]
+        b1 = V[5136 + w]
+        a2 = V[5024 + w]
+        b2 = V[5152 + w]
+        a3 = V[64 + w]
+        b3 = V[2240 + w]
+        a4 = V[80 + w]
+        b4 = V[2256 + w]
+        a5 = V[96 + w]
+        b5 = V[2272 + w]
+        a6 = V[112 + w]
+        b6 = V[2288 + w]
+        a7 = V[128 + w]
+        b7 = V[2304 + w]
+        a8 = V[144 + w]
+        b8 = V[2320 + w]
+        a9 = V[160 + w]
+        b9 = V[2336 + w]
+        a10 = V[176 + w]
+        b10 = V[2352 + w]
+        a11 = V[192 + w]
+        b11 = V[2368 + w]
+        a12 = V[208 + w]
+        b12 = V[2384 + w]
+        a13 = V[224 + w]
+        b13 = V[2400 + w]
+        a14 = V[240 + w]
+        b14 = V[2416 + w]
+        a15 = V[256 + w]
+        b15 = V[2432 + w]
+        a16 = V[272 + w]
+        b16 = V[2448 + w]
+        a17 = V[288 + w]
+        b17 = V[2464 + w]
+        a18 = V[304 + w]
+        b18 = V[2480 + w]
+        a19 = V[320 + w]
+        b19 = V[2496 + w]
+        a20 = V[336 + w]
+        b20 = V[2512 + w]
+        a21 = V[352 + w]
+        b21 = V[3968 + w]
+        a22 = V[368 + w]
+        b22 = V[3984 + w]
+        a23 = V[384 + w]
+        b23 = V[4000 + w]
+        a24 = V[400 + w]
+        b24 = V[4016 + w]
+        a25 = V[416 + w]
+        b25 = V[4032 + w]
+        a26 = V[432 + w]
+        b26 = V[4048 + w]
+        a27 = V[448 + w]
+        b27 = V[4064 + w]
+        a28 = V[464 + w]
+        b28 = V[4080 + w]
+        a29 = V[480 + w]
+        b29 = V[4096 + w]
+        a30 = V[496 + w]
+        b30 = V[4112 + w]
+        a31 = V[512 + w]
+        b31 = V[4128 + w]
+        a32 = V[528 + w]
+        b32 = V[4144 + w]
+        a33 = V[544 + w]
+        b33 = V[4160 + w]
+        a34 = V[560 + w]
+        b34 = V[4176 + w]
+        a35 = V[576 + w]
+        b35 = V[4192 + w]
+        a36 = V[592 + w]
+        b36 = V[4208 + w]
+        a37 = V[608 + w]
+        b37 = V[4224 + w]
+        a38 = V[624 + w]
+        b38 = V[4240 + w]
+        nst = V[5056 + w]
+        nrej = V[5072 + w]
+        nfev = V[5088 + w]
+        rejlast = V[5040 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[5024 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[5056 + w] = nst + masked(acc, 1.0, 0.0)
+        V[5072 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[5088 + w] = nfev + masked(go, 6.0, 0.0)
+        V[5040 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3406,6 +4573,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[4864 + w] = I[w, I_LIVE]
+        V[4880 + w] = I[w, I_MAXS]
+        V[4896 + w] = S[w, S_TMAX]
+        V[4912 + w] = S[w, S_HMAX]
+        V[4928 + w] = I[w, I_ON]
+        V[4944 + w] = I[w, I_HIT]
+        V[4960 + w] = S[w, S_FEND]
+        V[4976 + w] = S[w, S_BAND]
+        V[4992 + w] = S[w, S_PEAK]
+        V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[5024 + w] = I[w, I_OUTSIDE]
+        V[5040 + w] = I[w, I_REJLAST]
+        V[5056 + w] = I[w, I_NST]
+        V[5072 + w] = I[w, I_NREJ]
+        V[5088 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3414,141 +4596,173 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[4864 + w] = I[w, I_LIVE]
+                V[4880 + w] = I[w, I_MAXS]
+                V[4896 + w] = S[w, S_TMAX]
+                V[4912 + w] = S[w, S_HMAX]
+                V[4928 + w] = I[w, I_ON]
+                V[4944 + w] = I[w, I_HIT]
+                V[4960 + w] = S[w, S_FEND]
+                V[4976 + w] = S[w, S_BAND]
+                V[4992 + w] = S[w, S_PEAK]
+                V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[5024 + w] = I[w, I_OUTSIDE]
+                V[5040 + w] = I[w, I_REJLAST]
+                V[5056 + w] = I[w, I_NST]
+                V[5072 + w] = I[w, I_NREJ]
+                V[5088 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(134), np.int64(274), np.int64(280))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[5104 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[5024 + w])
+            I[w, I_REJLAST] = int(V[5040 + w])
+            I[w, I_NST] = int(V[5056 + w])
+            I[w, I_NREJ] = int(V[5072 + w])
+            I[w, I_NFEV] = int(V[5088 + w])
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[5168 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(158))
-            y_w = V[64 + w]
-            yn_w = V[2240 + w]
-            q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[4336 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[4352 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(158))
+                y_w = V[64 + w]
+                yn_w = V[2240 + w]
+                q = (V[4272 + w], V[4288 + w], V[4304 + w], V[4320 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[4368 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[4336 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[4352 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[4368 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[2240 + w], V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w], V[2320 + w], V[2336 + w], V[2352 + w], V[2368 + w], V[2384 + w], V[2400 + w], V[2416 + w], V[2432 + w], V[2448 + w], V[2464 + w], V[2480 + w], V[2496 + w], V[2512 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2240 + w]
-            V[352 + w] = V[3968 + w]
-            V[80 + w] = V[2256 + w]
-            V[368 + w] = V[3984 + w]
-            V[96 + w] = V[2272 + w]
-            V[384 + w] = V[4000 + w]
-            V[112 + w] = V[2288 + w]
-            V[400 + w] = V[4016 + w]
-            V[128 + w] = V[2304 + w]
-            V[416 + w] = V[4032 + w]
-            V[144 + w] = V[2320 + w]
-            V[432 + w] = V[4048 + w]
-            V[160 + w] = V[2336 + w]
-            V[448 + w] = V[4064 + w]
-            V[176 + w] = V[2352 + w]
-            V[464 + w] = V[4080 + w]
-            V[192 + w] = V[2368 + w]
-            V[480 + w] = V[4096 + w]
-            V[208 + w] = V[2384 + w]
-            V[496 + w] = V[4112 + w]
-            V[224 + w] = V[2400 + w]
-            V[512 + w] = V[4128 + w]
-            V[240 + w] = V[2416 + w]
-            V[528 + w] = V[4144 + w]
-            V[256 + w] = V[2432 + w]
-            V[544 + w] = V[4160 + w]
-            V[272 + w] = V[2448 + w]
-            V[560 + w] = V[4176 + w]
-            V[288 + w] = V[2464 + w]
-            V[576 + w] = V[4192 + w]
-            V[304 + w] = V[2480 + w]
-            V[592 + w] = V[4208 + w]
-            V[320 + w] = V[2496 + w]
-            V[608 + w] = V[4224 + w]
-            V[336 + w] = V[2512 + w]
-            V[624 + w] = V[4240 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2240 + w]
+                V[352 + w] = V[3968 + w]
+                V[80 + w] = V[2256 + w]
+                V[368 + w] = V[3984 + w]
+                V[96 + w] = V[2272 + w]
+                V[384 + w] = V[4000 + w]
+                V[112 + w] = V[2288 + w]
+                V[400 + w] = V[4016 + w]
+                V[128 + w] = V[2304 + w]
+                V[416 + w] = V[4032 + w]
+                V[144 + w] = V[2320 + w]
+                V[432 + w] = V[4048 + w]
+                V[160 + w] = V[2336 + w]
+                V[448 + w] = V[4064 + w]
+                V[176 + w] = V[2352 + w]
+                V[464 + w] = V[4080 + w]
+                V[192 + w] = V[2368 + w]
+                V[480 + w] = V[4096 + w]
+                V[208 + w] = V[2384 + w]
+                V[496 + w] = V[4112 + w]
+                V[224 + w] = V[2400 + w]
+                V[512 + w] = V[4128 + w]
+                V[240 + w] = V[2416 + w]
+                V[528 + w] = V[4144 + w]
+                V[256 + w] = V[2432 + w]
+                V[544 + w] = V[4160 + w]
+                V[272 + w] = V[2448 + w]
+                V[560 + w] = V[4176 + w]
+                V[288 + w] = V[2464 + w]
+                V[576 + w] = V[4192 + w]
+                V[304 + w] = V[2480 + w]
+                V[592 + w] = V[4208 + w]
+                V[320 + w] = V[2496 + w]
+                V[608 + w] = V[4224 + w]
+                V[336 + w] = V[2512 + w]
+                V[624 + w] = V[4240 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[4928 + w] = I[w, I_ON]
+            V[4944 + w] = I[w, I_HIT]
+            V[4960 + w] = S[w, S_FEND]
+            V[4976 + w] = S[w, S_BAND]
+            V[4992 + w] = S[w, S_PEAK]
+            V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[5024 + w] = I[w, I_OUTSIDE]
+            V[5040 + w] = I[w, I_REJLAST]
+            V[5056 + w] = I[w, I_NST]
+            V[5072 + w] = I[w, I_NREJ]
+            V[5088 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 368
+V_ROWS_c16b = 390
 
 
 @njit(cache=True, error_model="numpy")
@@ -3970,7 +5184,9 @@ def _trial_step_c16b(V, nw):
         V[5344 + w] = q[3]
         V[5360 + w] = 1.0 if interior_extremum(q) else 0.0
         V[5376 + w] = max_abs_bound(y[0], q, h)
-        V[5392 + w] = accept_factor(V[5280 + w])
+        fac_acc, fac_rej = step_factors(V[5280 + w])
+        V[5392 + w] = fac_acc
+        V[6192 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -4085,6 +5301,199 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[5280 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[3264 + w]
+        ext = V[5360 + w]
+        bound = V[5376 + w]
+        factor = V[5392 + w]
+        fac_rej = V[6192 + w]
+        live = V[5888 + w]
+        on = V[5952 + w]
+        hit = V[5968 + w]
+        nst = V[6080 + w]
+        nrej = V[6096 + w]
+        maxs = V[5904 + w]
+        rejlast = V[6064 + w]
+        outside = V[6048 + w]
+        fend = V[5984 + w]
+        tmax = V[5920 + w]
+        hmax = V[5936 + w]
+        band = V[6000 + w]
+        peak = V[6016 + w]
+        tnext = V[6032 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[6128 + w] = kind
+        V[6144 + w] = t_new
+        V[6160 + w] = h_p
+        V[6176 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[6208 + w] = lane_mask(go)
+        V[6224 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[6128 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w])) < S[w, S_UBAND]:
+                V[6128 + w] = STEP_SCALAR
+            else:
+                V[6128 + w] = STEP_COMMON
+                V[6208 + w] = lane_mask(True)
+                V[6224 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[6208 + w]
+        acc = V[6224 + w]
+        a0 = V[0 + w]
+        b0 = V[6144 + w]
+        a1 = V[16 + w]
+        b1 = V[6160 + w]
+        a2 = V[6048 + w]
+        b2 = V[6176 + w]
+        a3 = V[64 + w]
+        b3 = V[3264 + w]
+        a4 = V[80 + w]
+        b4 = V[3280 + w]
+        a5 = V[96 + w]
+        b5 = V[3296 + w]
+        a6 = V[112 + w]
+        b6 = V[3312 + w]
+        a7 = V[128 + w]
+        b7 = V[3328 + w]
+        a8 = V[144 + w]
+        b8 = V[3344 + w]
+        a9 = V[160 + w]
+        b9 = V[3360 + w]
+        a10 = V[176 + w]
+        b10 = V[3376 + w]
+        a11 = V[192 + w]
+        b11 = V[3392 + w]
+        a12 = V[208 + w]
+        b12 = V[3408 + w]
+        a13 = V[224 + w]
+        b13 = V[3424 + w]
+        a14 = V[240 + w]
+        b14 = V[3440 + w]
+        a15 = V[256 + w]
+        b15 = V[3456 + w]
+        a16 = V[272 + w]
+        b16 = V[3472 + w]
+        a17 = V[288 + w]
+        b17 = V[3488 + w]
+        a18 = V[304 + w]
+        b18 = V[3504 + w]
+        a19 = V[320 + w]
+        b19 = V[3520 + w]
+        a20 = V[336 + w]
+        b20 = V[3536 + w]
+        a21 = V[352 + w]
+        b21 = V[4992 + w]
+        a22 = V[368 + w]
+        b22 = V[5008 + w]
+        a23 = V[384 + w]
+        b23 = V[5024 + w]
+        a24 = V[400 + w]
+        b24 = V[5040 + w]
+        a25 = V[416 + w]
+        b25 = V[5056 + w]
+        a26 = V[432 + w]
+        b26 = V[5072 + w]
+        a27 = V[448 + w]
+        b27 = V[5088 + w]
+        a28 = V[464 + w]
+        b28 = V[5104 + w]
+        a29 = V[480 + w]
+        b29 = V[5120 + w]
+        a30 = V[496 + w]
+        b30 = V[5136 + w]
+        a31 = V[512 + w]
+        b31 = V[5152 + w]
+        a32 = V[528 + w]
+        b32 = V[5168 + w]
+        a33 = V[544 + w]
+        b33 = V[5184 + w]
+        a34 = V[560 + w]
+        b34 = V[5200 + w]
+        a35 = V[576 + w]
+        b35 = V[5216 + w]
+        a36 = V[592 + w]
+        b36 = V[5232 + w]
+        a37 = V[608 + w]
+        b37 = V[5248 + w]
+        a38 = V[624 + w]
+        b38 = V[5264 + w]
+        nst = V[6080 + w]
+        nrej = V[6096 + w]
+        nfev = V[6112 + w]
+        rejlast = V[6064 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[6048 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[320 + w] = masked(acc, b19, a19)
+        V[336 + w] = masked(acc, b20, a20)
+        V[352 + w] = masked(acc, b21, a21)
+        V[368 + w] = masked(acc, b22, a22)
+        V[384 + w] = masked(acc, b23, a23)
+        V[400 + w] = masked(acc, b24, a24)
+        V[416 + w] = masked(acc, b25, a25)
+        V[432 + w] = masked(acc, b26, a26)
+        V[448 + w] = masked(acc, b27, a27)
+        V[464 + w] = masked(acc, b28, a28)
+        V[480 + w] = masked(acc, b29, a29)
+        V[496 + w] = masked(acc, b30, a30)
+        V[512 + w] = masked(acc, b31, a31)
+        V[528 + w] = masked(acc, b32, a32)
+        V[544 + w] = masked(acc, b33, a33)
+        V[560 + w] = masked(acc, b34, a34)
+        V[576 + w] = masked(acc, b35, a35)
+        V[592 + w] = masked(acc, b36, a36)
+        V[608 + w] = masked(acc, b37, a37)
+        V[624 + w] = masked(acc, b38, a38)
+        V[6080 + w] = nst + masked(acc, 1.0, 0.0)
+        V[6096 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[6112 + w] = nfev + masked(go, 6.0, 0.0)
+        V[6064 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -4104,6 +5513,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[5888 + w] = I[w, I_LIVE]
+        V[5904 + w] = I[w, I_MAXS]
+        V[5920 + w] = S[w, S_TMAX]
+        V[5936 + w] = S[w, S_HMAX]
+        V[5952 + w] = I[w, I_ON]
+        V[5968 + w] = I[w, I_HIT]
+        V[5984 + w] = S[w, S_FEND]
+        V[6000 + w] = S[w, S_BAND]
+        V[6016 + w] = S[w, S_PEAK]
+        V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[6048 + w] = I[w, I_OUTSIDE]
+        V[6064 + w] = I[w, I_REJLAST]
+        V[6080 + w] = I[w, I_NST]
+        V[6096 + w] = I[w, I_NREJ]
+        V[6112 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -4112,134 +5536,166 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[5888 + w] = I[w, I_LIVE]
+                V[5904 + w] = I[w, I_MAXS]
+                V[5920 + w] = S[w, S_TMAX]
+                V[5936 + w] = S[w, S_HMAX]
+                V[5952 + w] = I[w, I_ON]
+                V[5968 + w] = I[w, I_HIT]
+                V[5984 + w] = S[w, S_FEND]
+                V[6000 + w] = S[w, S_BAND]
+                V[6016 + w] = S[w, S_PEAK]
+                V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[6048 + w] = I[w, I_OUTSIDE]
+                V[6064 + w] = I[w, I_REJLAST]
+                V[6080 + w] = I[w, I_NST]
+                V[6096 + w] = I[w, I_NREJ]
+                V[6112 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(198), np.int64(338), np.int64(344))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[6128 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[6048 + w])
+            I[w, I_REJLAST] = int(V[6064 + w])
+            I[w, I_NST] = int(V[6080 + w])
+            I[w, I_NREJ] = int(V[6096 + w])
+            I[w, I_NFEV] = int(V[6112 + w])
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[6192 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(222))
-            y_w = V[64 + w]
-            yn_w = V[3264 + w]
-            q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[5360 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[5376 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(18), np.int64(4), np.int64(22), np.int64(222))
+                y_w = V[64 + w]
+                yn_w = V[3264 + w]
+                q = (V[5296 + w], V[5312 + w], V[5328 + w], V[5344 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[5392 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[5360 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[5376 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[5392 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[3264 + w], V[3280 + w], V[3296 + w], V[3312 + w], V[3328 + w], V[3344 + w], V[3360 + w], V[3376 + w], V[3392 + w], V[3408 + w], V[3424 + w], V[3440 + w], V[3456 + w], V[3472 + w], V[3488 + w], V[3504 + w], V[3520 + w], V[3536 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[3264 + w]
-            V[352 + w] = V[4992 + w]
-            V[80 + w] = V[3280 + w]
-            V[368 + w] = V[5008 + w]
-            V[96 + w] = V[3296 + w]
-            V[384 + w] = V[5024 + w]
-            V[112 + w] = V[3312 + w]
-            V[400 + w] = V[5040 + w]
-            V[128 + w] = V[3328 + w]
-            V[416 + w] = V[5056 + w]
-            V[144 + w] = V[3344 + w]
-            V[432 + w] = V[5072 + w]
-            V[160 + w] = V[3360 + w]
-            V[448 + w] = V[5088 + w]
-            V[176 + w] = V[3376 + w]
-            V[464 + w] = V[5104 + w]
-            V[192 + w] = V[3392 + w]
-            V[480 + w] = V[5120 + w]
-            V[208 + w] = V[3408 + w]
-            V[496 + w] = V[5136 + w]
-            V[224 + w] = V[3424 + w]
-            V[512 + w] = V[5152 + w]
-            V[240 + w] = V[3440 + w]
-            V[528 + w] = V[5168 + w]
-            V[256 + w] = V[3456 + w]
-            V[544 + w] = V[5184 + w]
-            V[272 + w] = V[3472 + w]
-            V[560 + w] = V[5200 + w]
-            V[288 + w] = V[3488 + w]
-            V[576 + w] = V[5216 + w]
-            V[304 + w] = V[3504 + w]
-            V[592 + w] = V[5232 + w]
-            V[320 + w] = V[3520 + w]
-            V[608 + w] = V[5248 + w]
-            V[336 + w] = V[3536 + w]
-            V[624 + w] = V[5264 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[3264 + w]
+                V[352 + w] = V[4992 + w]
+                V[80 + w] = V[3280 + w]
+                V[368 + w] = V[5008 + w]
+                V[96 + w] = V[3296 + w]
+                V[384 + w] = V[5024 + w]
+                V[112 + w] = V[3312 + w]
+                V[400 + w] = V[5040 + w]
+                V[128 + w] = V[3328 + w]
+                V[416 + w] = V[5056 + w]
+                V[144 + w] = V[3344 + w]
+                V[432 + w] = V[5072 + w]
+                V[160 + w] = V[3360 + w]
+                V[448 + w] = V[5088 + w]
+                V[176 + w] = V[3376 + w]
+                V[464 + w] = V[5104 + w]
+                V[192 + w] = V[3392 + w]
+                V[480 + w] = V[5120 + w]
+                V[208 + w] = V[3408 + w]
+                V[496 + w] = V[5136 + w]
+                V[224 + w] = V[3424 + w]
+                V[512 + w] = V[5152 + w]
+                V[240 + w] = V[3440 + w]
+                V[528 + w] = V[5168 + w]
+                V[256 + w] = V[3456 + w]
+                V[544 + w] = V[5184 + w]
+                V[272 + w] = V[3472 + w]
+                V[560 + w] = V[5200 + w]
+                V[288 + w] = V[3488 + w]
+                V[576 + w] = V[5216 + w]
+                V[304 + w] = V[3504 + w]
+                V[592 + w] = V[5232 + w]
+                V[320 + w] = V[3520 + w]
+                V[608 + w] = V[5248 + w]
+                V[336 + w] = V[3536 + w]
+                V[624 + w] = V[5264 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[5952 + w] = I[w, I_ON]
+            V[5968 + w] = I[w, I_HIT]
+            V[5984 + w] = S[w, S_FEND]
+            V[6000 + w] = S[w, S_BAND]
+            V[6016 + w] = S[w, S_PEAK]
+            V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[6048 + w] = I[w, I_OUTSIDE]
+            V[6064 + w] = I[w, I_REJLAST]
+            V[6080 + w] = I[w, I_NST]
+            V[6096 + w] = I[w, I_NREJ]
+            V[6112 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)

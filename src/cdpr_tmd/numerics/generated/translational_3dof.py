@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "06a0bc050bb5767f395ef98744ab04f6e1a6337b6941108d9fe8343bfc800a66"
+SOURCE_SHA256 = "8c2dc5f31e514b3f07190d3b83a5a55dea4c05a88a51147a639f2853ff94790b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    accept_factor, applied_force, base_motion, fetch_add, keep_alive, prepare, raw,
-    reject_factor,
+    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
+    step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -94,6 +94,10 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
+# A trial step's kind (lane row RARE), from the vectorised acceptance.
+STEP_COMMON = 0.0
+STEP_SCALAR = 1.0
+STEP_ENERGY = 2.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,7 +125,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 132
+V_ROWS_c4 = 154
 
 
 @njit(cache=True, error_model="numpy")
@@ -321,7 +325,9 @@ def _trial_step_c4(V, nw):
         V[1920 + w] = q[3]
         V[1936 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1952 + w] = max_abs_bound(y[0], q, h)
-        V[1968 + w] = accept_factor(V[1856 + w])
+        fac_acc, fac_rej = step_factors(V[1856 + w])
+        V[1968 + w] = fac_acc
+        V[2416 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -387,6 +393,139 @@ def _certify_c4(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1856 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[960 + w]
+        ext = V[1936 + w]
+        bound = V[1952 + w]
+        factor = V[1968 + w]
+        fac_rej = V[2416 + w]
+        live = V[2112 + w]
+        on = V[2176 + w]
+        hit = V[2192 + w]
+        nst = V[2304 + w]
+        nrej = V[2320 + w]
+        maxs = V[2128 + w]
+        rejlast = V[2288 + w]
+        outside = V[2272 + w]
+        fend = V[2208 + w]
+        tmax = V[2144 + w]
+        hmax = V[2160 + w]
+        band = V[2224 + w]
+        peak = V[2240 + w]
+        tnext = V[2256 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2352 + w] = kind
+        V[2368 + w] = t_new
+        V[2384 + w] = h_p
+        V[2400 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2432 + w] = lane_mask(go)
+        V[2448 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2352 + w] == STEP_ENERGY:
+            if _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < S[w, S_UBAND]:
+                V[2352 + w] = STEP_SCALAR
+            else:
+                V[2352 + w] = STEP_COMMON
+                V[2432 + w] = lane_mask(True)
+                V[2448 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2432 + w]
+        acc = V[2448 + w]
+        a0 = V[0 + w]
+        b0 = V[2368 + w]
+        a1 = V[16 + w]
+        b1 = V[2384 + w]
+        a2 = V[2272 + w]
+        b2 = V[2400 + w]
+        a3 = V[64 + w]
+        b3 = V[960 + w]
+        a4 = V[80 + w]
+        b4 = V[976 + w]
+        a5 = V[96 + w]
+        b5 = V[992 + w]
+        a6 = V[112 + w]
+        b6 = V[1008 + w]
+        a7 = V[128 + w]
+        b7 = V[1024 + w]
+        a8 = V[144 + w]
+        b8 = V[1040 + w]
+        a9 = V[160 + w]
+        b9 = V[1056 + w]
+        a10 = V[176 + w]
+        b10 = V[1072 + w]
+        a11 = V[192 + w]
+        b11 = V[1728 + w]
+        a12 = V[208 + w]
+        b12 = V[1744 + w]
+        a13 = V[224 + w]
+        b13 = V[1760 + w]
+        a14 = V[240 + w]
+        b14 = V[1776 + w]
+        a15 = V[256 + w]
+        b15 = V[1792 + w]
+        a16 = V[272 + w]
+        b16 = V[1808 + w]
+        a17 = V[288 + w]
+        b17 = V[1824 + w]
+        a18 = V[304 + w]
+        b18 = V[1840 + w]
+        nst = V[2304 + w]
+        nrej = V[2320 + w]
+        nfev = V[2336 + w]
+        rejlast = V[2288 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2272 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2304 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2320 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2336 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2288 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -406,6 +545,21 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2112 + w] = I[w, I_LIVE]
+        V[2128 + w] = I[w, I_MAXS]
+        V[2144 + w] = S[w, S_TMAX]
+        V[2160 + w] = S[w, S_HMAX]
+        V[2176 + w] = I[w, I_ON]
+        V[2192 + w] = I[w, I_HIT]
+        V[2208 + w] = S[w, S_FEND]
+        V[2224 + w] = S[w, S_BAND]
+        V[2240 + w] = S[w, S_PEAK]
+        V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2272 + w] = I[w, I_OUTSIDE]
+        V[2288 + w] = I[w, I_REJLAST]
+        V[2304 + w] = I[w, I_NST]
+        V[2320 + w] = I[w, I_NREJ]
+        V[2336 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -414,116 +568,148 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2112 + w] = I[w, I_LIVE]
+                V[2128 + w] = I[w, I_MAXS]
+                V[2144 + w] = S[w, S_TMAX]
+                V[2160 + w] = S[w, S_HMAX]
+                V[2176 + w] = I[w, I_ON]
+                V[2192 + w] = I[w, I_HIT]
+                V[2208 + w] = S[w, S_FEND]
+                V[2224 + w] = S[w, S_BAND]
+                V[2240 + w] = S[w, S_PEAK]
+                V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2272 + w] = I[w, I_OUTSIDE]
+                V[2288 + w] = I[w, I_REJLAST]
+                V[2304 + w] = I[w, I_NST]
+                V[2320 + w] = I[w, I_NREJ]
+                V[2336 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(54), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c4(V, NW)
+        _accept_c4(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2352 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2272 + w])
+            I[w, I_REJLAST] = int(V[2288 + w])
+            I[w, I_NST] = int(V[2304 + w])
+            I[w, I_NREJ] = int(V[2320 + w])
+            I[w, I_NFEV] = int(V[2336 + w])
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2416 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(68))
-            y_w = V[64 + w]
-            yn_w = V[960 + w]
-            q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1936 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1952 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(68))
+                y_w = V[64 + w]
+                yn_w = V[960 + w]
+                q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[1968 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1936 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1952 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[1968 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[960 + w]
-            V[192 + w] = V[1728 + w]
-            V[80 + w] = V[976 + w]
-            V[208 + w] = V[1744 + w]
-            V[96 + w] = V[992 + w]
-            V[224 + w] = V[1760 + w]
-            V[112 + w] = V[1008 + w]
-            V[240 + w] = V[1776 + w]
-            V[128 + w] = V[1024 + w]
-            V[256 + w] = V[1792 + w]
-            V[144 + w] = V[1040 + w]
-            V[272 + w] = V[1808 + w]
-            V[160 + w] = V[1056 + w]
-            V[288 + w] = V[1824 + w]
-            V[176 + w] = V[1072 + w]
-            V[304 + w] = V[1840 + w]
-            if pulse_ended:
-                _pulse_end_c4(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[960 + w]
+                V[192 + w] = V[1728 + w]
+                V[80 + w] = V[976 + w]
+                V[208 + w] = V[1744 + w]
+                V[96 + w] = V[992 + w]
+                V[224 + w] = V[1760 + w]
+                V[112 + w] = V[1008 + w]
+                V[240 + w] = V[1776 + w]
+                V[128 + w] = V[1024 + w]
+                V[256 + w] = V[1792 + w]
+                V[144 + w] = V[1040 + w]
+                V[272 + w] = V[1808 + w]
+                V[160 + w] = V[1056 + w]
+                V[288 + w] = V[1824 + w]
+                V[176 + w] = V[1072 + w]
+                V[304 + w] = V[1840 + w]
+                if pulse_ended:
+                    _pulse_end_c4(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2176 + w] = I[w, I_ON]
+            V[2192 + w] = I[w, I_HIT]
+            V[2208 + w] = S[w, S_FEND]
+            V[2224 + w] = S[w, S_BAND]
+            V[2240 + w] = S[w, S_PEAK]
+            V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2272 + w] = I[w, I_OUTSIDE]
+            V[2288 + w] = I[w, I_REJLAST]
+            V[2304 + w] = I[w, I_NST]
+            V[2320 + w] = I[w, I_NREJ]
+            V[2336 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -597,7 +783,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 156
+V_ROWS_c8 = 178
 
 
 @njit(cache=True, error_model="numpy")
@@ -829,7 +1015,9 @@ def _trial_step_c8(V, nw):
         V[2304 + w] = q[3]
         V[2320 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2336 + w] = max_abs_bound(y[0], q, h)
-        V[2352 + w] = accept_factor(V[2240 + w])
+        fac_acc, fac_rej = step_factors(V[2240 + w])
+        V[2352 + w] = fac_acc
+        V[2800 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -895,6 +1083,139 @@ def _certify_c8(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2240 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1344 + w]
+        ext = V[2320 + w]
+        bound = V[2336 + w]
+        factor = V[2352 + w]
+        fac_rej = V[2800 + w]
+        live = V[2496 + w]
+        on = V[2560 + w]
+        hit = V[2576 + w]
+        nst = V[2688 + w]
+        nrej = V[2704 + w]
+        maxs = V[2512 + w]
+        rejlast = V[2672 + w]
+        outside = V[2656 + w]
+        fend = V[2592 + w]
+        tmax = V[2528 + w]
+        hmax = V[2544 + w]
+        band = V[2608 + w]
+        peak = V[2624 + w]
+        tnext = V[2640 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2736 + w] = kind
+        V[2752 + w] = t_new
+        V[2768 + w] = h_p
+        V[2784 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2816 + w] = lane_mask(go)
+        V[2832 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2736 + w] == STEP_ENERGY:
+            if _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])) < S[w, S_UBAND]:
+                V[2736 + w] = STEP_SCALAR
+            else:
+                V[2736 + w] = STEP_COMMON
+                V[2816 + w] = lane_mask(True)
+                V[2832 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2816 + w]
+        acc = V[2832 + w]
+        a0 = V[0 + w]
+        b0 = V[2752 + w]
+        a1 = V[16 + w]
+        b1 = V[2768 + w]
+        a2 = V[2656 + w]
+        b2 = V[2784 + w]
+        a3 = V[64 + w]
+        b3 = V[1344 + w]
+        a4 = V[80 + w]
+        b4 = V[1360 + w]
+        a5 = V[96 + w]
+        b5 = V[1376 + w]
+        a6 = V[112 + w]
+        b6 = V[1392 + w]
+        a7 = V[128 + w]
+        b7 = V[1408 + w]
+        a8 = V[144 + w]
+        b8 = V[1424 + w]
+        a9 = V[160 + w]
+        b9 = V[1440 + w]
+        a10 = V[176 + w]
+        b10 = V[1456 + w]
+        a11 = V[192 + w]
+        b11 = V[2112 + w]
+        a12 = V[208 + w]
+        b12 = V[2128 + w]
+        a13 = V[224 + w]
+        b13 = V[2144 + w]
+        a14 = V[240 + w]
+        b14 = V[2160 + w]
+        a15 = V[256 + w]
+        b15 = V[2176 + w]
+        a16 = V[272 + w]
+        b16 = V[2192 + w]
+        a17 = V[288 + w]
+        b17 = V[2208 + w]
+        a18 = V[304 + w]
+        b18 = V[2224 + w]
+        nst = V[2688 + w]
+        nrej = V[2704 + w]
+        nfev = V[2720 + w]
+        rejlast = V[2672 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2656 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2688 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2704 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2720 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2672 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -914,6 +1235,21 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2496 + w] = I[w, I_LIVE]
+        V[2512 + w] = I[w, I_MAXS]
+        V[2528 + w] = S[w, S_TMAX]
+        V[2544 + w] = S[w, S_HMAX]
+        V[2560 + w] = I[w, I_ON]
+        V[2576 + w] = I[w, I_HIT]
+        V[2592 + w] = S[w, S_FEND]
+        V[2608 + w] = S[w, S_BAND]
+        V[2624 + w] = S[w, S_PEAK]
+        V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2656 + w] = I[w, I_OUTSIDE]
+        V[2672 + w] = I[w, I_REJLAST]
+        V[2688 + w] = I[w, I_NST]
+        V[2704 + w] = I[w, I_NREJ]
+        V[2720 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -922,116 +1258,148 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2496 + w] = I[w, I_LIVE]
+                V[2512 + w] = I[w, I_MAXS]
+                V[2528 + w] = S[w, S_TMAX]
+                V[2544 + w] = S[w, S_HMAX]
+                V[2560 + w] = I[w, I_ON]
+                V[2576 + w] = I[w, I_HIT]
+                V[2592 + w] = S[w, S_FEND]
+                V[2608 + w] = S[w, S_BAND]
+                V[2624 + w] = S[w, S_PEAK]
+                V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2656 + w] = I[w, I_OUTSIDE]
+                V[2672 + w] = I[w, I_REJLAST]
+                V[2688 + w] = I[w, I_NST]
+                V[2704 + w] = I[w, I_NREJ]
+                V[2720 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(78), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c8(V, NW)
+        _accept_c8(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2736 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2656 + w])
+            I[w, I_REJLAST] = int(V[2672 + w])
+            I[w, I_NST] = int(V[2688 + w])
+            I[w, I_NREJ] = int(V[2704 + w])
+            I[w, I_NFEV] = int(V[2720 + w])
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2800 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(92))
-            y_w = V[64 + w]
-            yn_w = V[1344 + w]
-            q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2320 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2336 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(92))
+                y_w = V[64 + w]
+                yn_w = V[1344 + w]
+                q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[2352 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2320 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2336 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[2352 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1344 + w]
-            V[192 + w] = V[2112 + w]
-            V[80 + w] = V[1360 + w]
-            V[208 + w] = V[2128 + w]
-            V[96 + w] = V[1376 + w]
-            V[224 + w] = V[2144 + w]
-            V[112 + w] = V[1392 + w]
-            V[240 + w] = V[2160 + w]
-            V[128 + w] = V[1408 + w]
-            V[256 + w] = V[2176 + w]
-            V[144 + w] = V[1424 + w]
-            V[272 + w] = V[2192 + w]
-            V[160 + w] = V[1440 + w]
-            V[288 + w] = V[2208 + w]
-            V[176 + w] = V[1456 + w]
-            V[304 + w] = V[2224 + w]
-            if pulse_ended:
-                _pulse_end_c8(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1344 + w]
+                V[192 + w] = V[2112 + w]
+                V[80 + w] = V[1360 + w]
+                V[208 + w] = V[2128 + w]
+                V[96 + w] = V[1376 + w]
+                V[224 + w] = V[2144 + w]
+                V[112 + w] = V[1392 + w]
+                V[240 + w] = V[2160 + w]
+                V[128 + w] = V[1408 + w]
+                V[256 + w] = V[2176 + w]
+                V[144 + w] = V[1424 + w]
+                V[272 + w] = V[2192 + w]
+                V[160 + w] = V[1440 + w]
+                V[288 + w] = V[2208 + w]
+                V[176 + w] = V[1456 + w]
+                V[304 + w] = V[2224 + w]
+                if pulse_ended:
+                    _pulse_end_c8(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2560 + w] = I[w, I_ON]
+            V[2576 + w] = I[w, I_HIT]
+            V[2592 + w] = S[w, S_FEND]
+            V[2608 + w] = S[w, S_BAND]
+            V[2624 + w] = S[w, S_PEAK]
+            V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2656 + w] = I[w, I_OUTSIDE]
+            V[2672 + w] = I[w, I_REJLAST]
+            V[2688 + w] = I[w, I_NST]
+            V[2704 + w] = I[w, I_NREJ]
+            V[2720 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1105,7 +1473,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 204
+V_ROWS_c16 = 226
 
 
 @njit(cache=True, error_model="numpy")
@@ -1401,7 +1769,9 @@ def _trial_step_c16(V, nw):
         V[3072 + w] = q[3]
         V[3088 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3104 + w] = max_abs_bound(y[0], q, h)
-        V[3120 + w] = accept_factor(V[3008 + w])
+        fac_acc, fac_rej = step_factors(V[3008 + w])
+        V[3120 + w] = fac_acc
+        V[3568 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1467,6 +1837,139 @@ def _certify_c16(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[3008 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2112 + w]
+        ext = V[3088 + w]
+        bound = V[3104 + w]
+        factor = V[3120 + w]
+        fac_rej = V[3568 + w]
+        live = V[3264 + w]
+        on = V[3328 + w]
+        hit = V[3344 + w]
+        nst = V[3456 + w]
+        nrej = V[3472 + w]
+        maxs = V[3280 + w]
+        rejlast = V[3440 + w]
+        outside = V[3424 + w]
+        fend = V[3360 + w]
+        tmax = V[3296 + w]
+        hmax = V[3312 + w]
+        band = V[3376 + w]
+        peak = V[3392 + w]
+        tnext = V[3408 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3504 + w] = kind
+        V[3520 + w] = t_new
+        V[3536 + w] = h_p
+        V[3552 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3584 + w] = lane_mask(go)
+        V[3600 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3504 + w] == STEP_ENERGY:
+            if _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w])) < S[w, S_UBAND]:
+                V[3504 + w] = STEP_SCALAR
+            else:
+                V[3504 + w] = STEP_COMMON
+                V[3584 + w] = lane_mask(True)
+                V[3600 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3584 + w]
+        acc = V[3600 + w]
+        a0 = V[0 + w]
+        b0 = V[3520 + w]
+        a1 = V[16 + w]
+        b1 = V[3536 + w]
+        a2 = V[3424 + w]
+        b2 = V[3552 + w]
+        a3 = V[64 + w]
+        b3 = V[2112 + w]
+        a4 = V[80 + w]
+        b4 = V[2128 + w]
+        a5 = V[96 + w]
+        b5 = V[2144 + w]
+        a6 = V[112 + w]
+        b6 = V[2160 + w]
+        a7 = V[128 + w]
+        b7 = V[2176 + w]
+        a8 = V[144 + w]
+        b8 = V[2192 + w]
+        a9 = V[160 + w]
+        b9 = V[2208 + w]
+        a10 = V[176 + w]
+        b10 = V[2224 + w]
+        a11 = V[192 + w]
+        b11 = V[2880 + w]
+        a12 = V[208 + w]
+        b12 = V[2896 + w]
+        a13 = V[224 + w]
+        b13 = V[2912 + w]
+        a14 = V[240 + w]
+        b14 = V[2928 + w]
+        a15 = V[256 + w]
+        b15 = V[2944 + w]
+        a16 = V[272 + w]
+        b16 = V[2960 + w]
+        a17 = V[288 + w]
+        b17 = V[2976 + w]
+        a18 = V[304 + w]
+        b18 = V[2992 + w]
+        nst = V[3456 + w]
+        nrej = V[3472 + w]
+        nfev = V[3488 + w]
+        rejlast = V[3440 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3424 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3456 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3472 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3488 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3440 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1486,6 +1989,21 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3264 + w] = I[w, I_LIVE]
+        V[3280 + w] = I[w, I_MAXS]
+        V[3296 + w] = S[w, S_TMAX]
+        V[3312 + w] = S[w, S_HMAX]
+        V[3328 + w] = I[w, I_ON]
+        V[3344 + w] = I[w, I_HIT]
+        V[3360 + w] = S[w, S_FEND]
+        V[3376 + w] = S[w, S_BAND]
+        V[3392 + w] = S[w, S_PEAK]
+        V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3424 + w] = I[w, I_OUTSIDE]
+        V[3440 + w] = I[w, I_REJLAST]
+        V[3456 + w] = I[w, I_NST]
+        V[3472 + w] = I[w, I_NREJ]
+        V[3488 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -1494,116 +2012,148 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3264 + w] = I[w, I_LIVE]
+                V[3280 + w] = I[w, I_MAXS]
+                V[3296 + w] = S[w, S_TMAX]
+                V[3312 + w] = S[w, S_HMAX]
+                V[3328 + w] = I[w, I_ON]
+                V[3344 + w] = I[w, I_HIT]
+                V[3360 + w] = S[w, S_FEND]
+                V[3376 + w] = S[w, S_BAND]
+                V[3392 + w] = S[w, S_PEAK]
+                V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3424 + w] = I[w, I_OUTSIDE]
+                V[3440 + w] = I[w, I_REJLAST]
+                V[3456 + w] = I[w, I_NST]
+                V[3472 + w] = I[w, I_NREJ]
+                V[3488 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(126), np.int64(0), np.int64(0))
         if n_live == 0:
             break
         _trial_step_c16(V, NW)
+        _accept_c16(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3504 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3424 + w])
+            I[w, I_REJLAST] = int(V[3440 + w])
+            I[w, I_NST] = int(V[3456 + w])
+            I[w, I_NREJ] = int(V[3472 + w])
+            I[w, I_NFEV] = int(V[3488 + w])
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3568 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(140))
-            y_w = V[64 + w]
-            yn_w = V[2112 + w]
-            q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3088 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3104 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(140))
+                y_w = V[64 + w]
+                yn_w = V[2112 + w]
+                q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = False
-            factor = V[3120 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3088 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3104 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = False
+                factor = V[3120 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2112 + w]
-            V[192 + w] = V[2880 + w]
-            V[80 + w] = V[2128 + w]
-            V[208 + w] = V[2896 + w]
-            V[96 + w] = V[2144 + w]
-            V[224 + w] = V[2912 + w]
-            V[112 + w] = V[2160 + w]
-            V[240 + w] = V[2928 + w]
-            V[128 + w] = V[2176 + w]
-            V[256 + w] = V[2944 + w]
-            V[144 + w] = V[2192 + w]
-            V[272 + w] = V[2960 + w]
-            V[160 + w] = V[2208 + w]
-            V[288 + w] = V[2976 + w]
-            V[176 + w] = V[2224 + w]
-            V[304 + w] = V[2992 + w]
-            if pulse_ended:
-                _pulse_end_c16(w, V, S, I, t)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2112 + w]
+                V[192 + w] = V[2880 + w]
+                V[80 + w] = V[2128 + w]
+                V[208 + w] = V[2896 + w]
+                V[96 + w] = V[2144 + w]
+                V[224 + w] = V[2912 + w]
+                V[112 + w] = V[2160 + w]
+                V[240 + w] = V[2928 + w]
+                V[128 + w] = V[2176 + w]
+                V[256 + w] = V[2944 + w]
+                V[144 + w] = V[2192 + w]
+                V[272 + w] = V[2960 + w]
+                V[160 + w] = V[2208 + w]
+                V[288 + w] = V[2976 + w]
+                V[176 + w] = V[2224 + w]
+                V[304 + w] = V[2992 + w]
+                if pulse_ended:
+                    _pulse_end_c16(w, V, S, I, t)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, fend, tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3328 + w] = I[w, I_ON]
+            V[3344 + w] = I[w, I_HIT]
+            V[3360 + w] = S[w, S_FEND]
+            V[3376 + w] = S[w, S_BAND]
+            V[3392 + w] = S[w, S_PEAK]
+            V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3424 + w] = I[w, I_OUTSIDE]
+            V[3440 + w] = I[w, I_REJLAST]
+            V[3456 + w] = I[w, I_NST]
+            V[3472 + w] = I[w, I_NREJ]
+            V[3488 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1677,7 +2227,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 144
+V_ROWS_c4b = 166
 
 
 @njit(cache=True, error_model="numpy")
@@ -1884,7 +2434,9 @@ def _trial_step_c4b(V, nw):
         V[1920 + w] = q[3]
         V[1936 + w] = 1.0 if interior_extremum(q) else 0.0
         V[1952 + w] = max_abs_bound(y[0], q, h)
-        V[1968 + w] = accept_factor(V[1856 + w])
+        fac_acc, fac_rej = step_factors(V[1856 + w])
+        V[1968 + w] = fac_acc
+        V[2608 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -1979,6 +2531,139 @@ def _certify_c4b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c4b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[1856 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[960 + w]
+        ext = V[1936 + w]
+        bound = V[1952 + w]
+        factor = V[1968 + w]
+        fac_rej = V[2608 + w]
+        live = V[2304 + w]
+        on = V[2368 + w]
+        hit = V[2384 + w]
+        nst = V[2496 + w]
+        nrej = V[2512 + w]
+        maxs = V[2320 + w]
+        rejlast = V[2480 + w]
+        outside = V[2464 + w]
+        fend = V[2400 + w]
+        tmax = V[2336 + w]
+        hmax = V[2352 + w]
+        band = V[2416 + w]
+        peak = V[2432 + w]
+        tnext = V[2448 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2544 + w] = kind
+        V[2560 + w] = t_new
+        V[2576 + w] = h_p
+        V[2592 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[2624 + w] = lane_mask(go)
+        V[2640 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2544 + w] == STEP_ENERGY:
+            if _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w])) < S[w, S_UBAND]:
+                V[2544 + w] = STEP_SCALAR
+            else:
+                V[2544 + w] = STEP_COMMON
+                V[2624 + w] = lane_mask(True)
+                V[2640 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[2624 + w]
+        acc = V[2640 + w]
+        a0 = V[0 + w]
+        b0 = V[2560 + w]
+        a1 = V[16 + w]
+        b1 = V[2576 + w]
+        a2 = V[2464 + w]
+        b2 = V[2592 + w]
+        a3 = V[64 + w]
+        b3 = V[960 + w]
+        a4 = V[80 + w]
+        b4 = V[976 + w]
+        a5 = V[96 + w]
+        b5 = V[992 + w]
+        a6 = V[112 + w]
+        b6 = V[1008 + w]
+        a7 = V[128 + w]
+        b7 = V[1024 + w]
+        a8 = V[144 + w]
+        b8 = V[1040 + w]
+        a9 = V[160 + w]
+        b9 = V[1056 + w]
+        a10 = V[176 + w]
+        b10 = V[1072 + w]
+        a11 = V[192 + w]
+        b11 = V[1728 + w]
+        a12 = V[208 + w]
+        b12 = V[1744 + w]
+        a13 = V[224 + w]
+        b13 = V[1760 + w]
+        a14 = V[240 + w]
+        b14 = V[1776 + w]
+        a15 = V[256 + w]
+        b15 = V[1792 + w]
+        a16 = V[272 + w]
+        b16 = V[1808 + w]
+        a17 = V[288 + w]
+        b17 = V[1824 + w]
+        a18 = V[304 + w]
+        b18 = V[1840 + w]
+        nst = V[2496 + w]
+        nrej = V[2512 + w]
+        nfev = V[2528 + w]
+        rejlast = V[2480 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2464 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2496 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2512 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2528 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2480 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -1998,6 +2683,21 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2304 + w] = I[w, I_LIVE]
+        V[2320 + w] = I[w, I_MAXS]
+        V[2336 + w] = S[w, S_TMAX]
+        V[2352 + w] = S[w, S_HMAX]
+        V[2368 + w] = I[w, I_ON]
+        V[2384 + w] = I[w, I_HIT]
+        V[2400 + w] = S[w, S_FEND]
+        V[2416 + w] = S[w, S_BAND]
+        V[2432 + w] = S[w, S_PEAK]
+        V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2464 + w] = I[w, I_OUTSIDE]
+        V[2480 + w] = I[w, I_REJLAST]
+        V[2496 + w] = I[w, I_NST]
+        V[2512 + w] = I[w, I_NREJ]
+        V[2528 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2006,121 +2706,153 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2304 + w] = I[w, I_LIVE]
+                V[2320 + w] = I[w, I_MAXS]
+                V[2336 + w] = S[w, S_TMAX]
+                V[2352 + w] = S[w, S_HMAX]
+                V[2368 + w] = I[w, I_ON]
+                V[2384 + w] = I[w, I_HIT]
+                V[2400 + w] = S[w, S_FEND]
+                V[2416 + w] = S[w, S_BAND]
+                V[2432 + w] = S[w, S_PEAK]
+                V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2464 + w] = I[w, I_OUTSIDE]
+                V[2480 + w] = I[w, I_REJLAST]
+                V[2496 + w] = I[w, I_NST]
+                V[2512 + w] = I[w, I_NREJ]
+                V[2528 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(54), np.int64(124), np.int64(130))
         if n_live == 0:
             break
         _trial_step_c4b(V, NW)
+        _accept_c4b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2544 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2464 + w])
+            I[w, I_REJLAST] = int(V[2480 + w])
+            I[w, I_NST] = int(V[2496 + w])
+            I[w, I_NREJ] = int(V[2512 + w])
+            I[w, I_NFEV] = int(V[2528 + w])
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2608 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(68))
-            y_w = V[64 + w]
-            yn_w = V[960 + w]
-            q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[1936 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[1952 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(68))
+                y_w = V[64 + w]
+                yn_w = V[960 + w]
+                q = (V[1872 + w], V[1888 + w], V[1904 + w], V[1920 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[1968 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[1936 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[1952 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c4b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c4b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[1968 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c4b(V, w, (V[960 + w], V[976 + w], V[992 + w], V[1008 + w], V[1024 + w], V[1040 + w], V[1056 + w], V[1072 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[960 + w]
-            V[192 + w] = V[1728 + w]
-            V[80 + w] = V[976 + w]
-            V[208 + w] = V[1744 + w]
-            V[96 + w] = V[992 + w]
-            V[224 + w] = V[1760 + w]
-            V[112 + w] = V[1008 + w]
-            V[240 + w] = V[1776 + w]
-            V[128 + w] = V[1024 + w]
-            V[256 + w] = V[1792 + w]
-            V[144 + w] = V[1040 + w]
-            V[272 + w] = V[1808 + w]
-            V[160 + w] = V[1056 + w]
-            V[288 + w] = V[1824 + w]
-            V[176 + w] = V[1072 + w]
-            V[304 + w] = V[1840 + w]
-            if pulse_ended:
-                _pulse_end_c4b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c4b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[960 + w]
+                V[192 + w] = V[1728 + w]
+                V[80 + w] = V[976 + w]
+                V[208 + w] = V[1744 + w]
+                V[96 + w] = V[992 + w]
+                V[224 + w] = V[1760 + w]
+                V[112 + w] = V[1008 + w]
+                V[240 + w] = V[1776 + w]
+                V[128 + w] = V[1024 + w]
+                V[256 + w] = V[1792 + w]
+                V[144 + w] = V[1040 + w]
+                V[272 + w] = V[1808 + w]
+                V[160 + w] = V[1056 + w]
+                V[288 + w] = V[1824 + w]
+                V[176 + w] = V[1072 + w]
+                V[304 + w] = V[1840 + w]
+                if pulse_ended:
+                    _pulse_end_c4b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2368 + w] = I[w, I_ON]
+            V[2384 + w] = I[w, I_HIT]
+            V[2400 + w] = S[w, S_FEND]
+            V[2416 + w] = S[w, S_BAND]
+            V[2432 + w] = S[w, S_PEAK]
+            V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2464 + w] = I[w, I_OUTSIDE]
+            V[2480 + w] = I[w, I_REJLAST]
+            V[2496 + w] = I[w, I_NST]
+            V[2512 + w] = I[w, I_NREJ]
+            V[2528 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 168
+V_ROWS_c8b = 190
 
 
 @njit(cache=True, error_model="numpy")
@@ -2359,7 +3091,9 @@ def _trial_step_c8b(V, nw):
         V[2304 + w] = q[3]
         V[2320 + w] = 1.0 if interior_extremum(q) else 0.0
         V[2336 + w] = max_abs_bound(y[0], q, h)
-        V[2352 + w] = accept_factor(V[2240 + w])
+        fac_acc, fac_rej = step_factors(V[2240 + w])
+        V[2352 + w] = fac_acc
+        V[2992 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2454,6 +3188,139 @@ def _certify_c8b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c8b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[2240 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[1344 + w]
+        ext = V[2320 + w]
+        bound = V[2336 + w]
+        factor = V[2352 + w]
+        fac_rej = V[2992 + w]
+        live = V[2688 + w]
+        on = V[2752 + w]
+        hit = V[2768 + w]
+        nst = V[2880 + w]
+        nrej = V[2896 + w]
+        maxs = V[2704 + w]
+        rejlast = V[2864 + w]
+        outside = V[2848 + w]
+        fend = V[2784 + w]
+        tmax = V[2720 + w]
+        hmax = V[2736 + w]
+        band = V[2800 + w]
+        peak = V[2816 + w]
+        tnext = V[2832 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[2928 + w] = kind
+        V[2944 + w] = t_new
+        V[2960 + w] = h_p
+        V[2976 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3008 + w] = lane_mask(go)
+        V[3024 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[2928 + w] == STEP_ENERGY:
+            if _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w])) < S[w, S_UBAND]:
+                V[2928 + w] = STEP_SCALAR
+            else:
+                V[2928 + w] = STEP_COMMON
+                V[3008 + w] = lane_mask(True)
+                V[3024 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3008 + w]
+        acc = V[3024 + w]
+        a0 = V[0 + w]
+        b0 = V[2944 + w]
+        a1 = V[16 + w]
+        b1 = V[2960 + w]
+        a2 = V[2848 + w]
+        b2 = V[2976 + w]
+        a3 = V[64 + w]
+        b3 = V[1344 + w]
+        a4 = V[80 + w]
+        b4 = V[1360 + w]
+        a5 = V[96 + w]
+        b5 = V[1376 + w]
+        a6 = V[112 + w]
+        b6 = V[1392 + w]
+        a7 = V[128 + w]
+        b7 = V[1408 + w]
+        a8 = V[144 + w]
+        b8 = V[1424 + w]
+        a9 = V[160 + w]
+        b9 = V[1440 + w]
+        a10 = V[176 + w]
+        b10 = V[1456 + w]
+        a11 = V[192 + w]
+        b11 = V[2112 + w]
+        a12 = V[208 + w]
+        b12 = V[2128 + w]
+        a13 = V[224 + w]
+        b13 = V[2144 + w]
+        a14 = V[240 + w]
+        b14 = V[2160 + w]
+        a15 = V[256 + w]
+        b15 = V[2176 + w]
+        a16 = V[272 + w]
+        b16 = V[2192 + w]
+        a17 = V[288 + w]
+        b17 = V[2208 + w]
+        a18 = V[304 + w]
+        b18 = V[2224 + w]
+        nst = V[2880 + w]
+        nrej = V[2896 + w]
+        nfev = V[2912 + w]
+        rejlast = V[2864 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[2848 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[2880 + w] = nst + masked(acc, 1.0, 0.0)
+        V[2896 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[2912 + w] = nfev + masked(go, 6.0, 0.0)
+        V[2864 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -2473,6 +3340,21 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[2688 + w] = I[w, I_LIVE]
+        V[2704 + w] = I[w, I_MAXS]
+        V[2720 + w] = S[w, S_TMAX]
+        V[2736 + w] = S[w, S_HMAX]
+        V[2752 + w] = I[w, I_ON]
+        V[2768 + w] = I[w, I_HIT]
+        V[2784 + w] = S[w, S_FEND]
+        V[2800 + w] = S[w, S_BAND]
+        V[2816 + w] = S[w, S_PEAK]
+        V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[2848 + w] = I[w, I_OUTSIDE]
+        V[2864 + w] = I[w, I_REJLAST]
+        V[2880 + w] = I[w, I_NST]
+        V[2896 + w] = I[w, I_NREJ]
+        V[2912 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -2481,121 +3363,153 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[2688 + w] = I[w, I_LIVE]
+                V[2704 + w] = I[w, I_MAXS]
+                V[2720 + w] = S[w, S_TMAX]
+                V[2736 + w] = S[w, S_HMAX]
+                V[2752 + w] = I[w, I_ON]
+                V[2768 + w] = I[w, I_HIT]
+                V[2784 + w] = S[w, S_FEND]
+                V[2800 + w] = S[w, S_BAND]
+                V[2816 + w] = S[w, S_PEAK]
+                V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[2848 + w] = I[w, I_OUTSIDE]
+                V[2864 + w] = I[w, I_REJLAST]
+                V[2880 + w] = I[w, I_NST]
+                V[2896 + w] = I[w, I_NREJ]
+                V[2912 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(78), np.int64(148), np.int64(154))
         if n_live == 0:
             break
         _trial_step_c8b(V, NW)
+        _accept_c8b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[2928 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[2848 + w])
+            I[w, I_REJLAST] = int(V[2864 + w])
+            I[w, I_NST] = int(V[2880 + w])
+            I[w, I_NREJ] = int(V[2896 + w])
+            I[w, I_NFEV] = int(V[2912 + w])
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[2992 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(92))
-            y_w = V[64 + w]
-            yn_w = V[1344 + w]
-            q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[2320 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[2336 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(92))
+                y_w = V[64 + w]
+                yn_w = V[1344 + w]
+                q = (V[2256 + w], V[2272 + w], V[2288 + w], V[2304 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[2352 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[2320 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[2336 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c8b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c8b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[2352 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c8b(V, w, (V[1344 + w], V[1360 + w], V[1376 + w], V[1392 + w], V[1408 + w], V[1424 + w], V[1440 + w], V[1456 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[1344 + w]
-            V[192 + w] = V[2112 + w]
-            V[80 + w] = V[1360 + w]
-            V[208 + w] = V[2128 + w]
-            V[96 + w] = V[1376 + w]
-            V[224 + w] = V[2144 + w]
-            V[112 + w] = V[1392 + w]
-            V[240 + w] = V[2160 + w]
-            V[128 + w] = V[1408 + w]
-            V[256 + w] = V[2176 + w]
-            V[144 + w] = V[1424 + w]
-            V[272 + w] = V[2192 + w]
-            V[160 + w] = V[1440 + w]
-            V[288 + w] = V[2208 + w]
-            V[176 + w] = V[1456 + w]
-            V[304 + w] = V[2224 + w]
-            if pulse_ended:
-                _pulse_end_c8b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c8b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[1344 + w]
+                V[192 + w] = V[2112 + w]
+                V[80 + w] = V[1360 + w]
+                V[208 + w] = V[2128 + w]
+                V[96 + w] = V[1376 + w]
+                V[224 + w] = V[2144 + w]
+                V[112 + w] = V[1392 + w]
+                V[240 + w] = V[2160 + w]
+                V[128 + w] = V[1408 + w]
+                V[256 + w] = V[2176 + w]
+                V[144 + w] = V[1424 + w]
+                V[272 + w] = V[2192 + w]
+                V[160 + w] = V[1440 + w]
+                V[288 + w] = V[2208 + w]
+                V[176 + w] = V[1456 + w]
+                V[304 + w] = V[2224 + w]
+                if pulse_ended:
+                    _pulse_end_c8b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[2752 + w] = I[w, I_ON]
+            V[2768 + w] = I[w, I_HIT]
+            V[2784 + w] = S[w, S_FEND]
+            V[2800 + w] = S[w, S_BAND]
+            V[2816 + w] = S[w, S_PEAK]
+            V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[2848 + w] = I[w, I_OUTSIDE]
+            V[2864 + w] = I[w, I_REJLAST]
+            V[2880 + w] = I[w, I_NST]
+            V[2896 + w] = I[w, I_NREJ]
+            V[2912 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 216
+V_ROWS_c16b = 238
 
 
 @njit(cache=True, error_model="numpy")
@@ -2898,7 +3812,9 @@ def _trial_step_c16b(V, nw):
         V[3072 + w] = q[3]
         V[3088 + w] = 1.0 if interior_extremum(q) else 0.0
         V[3104 + w] = max_abs_bound(y[0], q, h)
-        V[3120 + w] = accept_factor(V[3008 + w])
+        fac_acc, fac_rej = step_factors(V[3008 + w])
+        V[3120 + w] = fac_acc
+        V[3760 + w] = fac_rej
 
 
 @njit(cache=True, error_model="numpy")
@@ -2993,6 +3909,139 @@ def _certify_c16b(w, V, S, t, h):
     S[w, S_TCERT] = t + hi * h
 
 
+
+@njit(cache=True, error_model="numpy")
+def _accept_c16b(V, S, nw, STOP):
+    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
+    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
+    committed."""
+    for w in range(nw):
+        en = V[3008 + w]
+        t = V[0 + w]
+        h = V[16 + w]
+        y_w = V[64 + w]
+        yn_w = V[2112 + w]
+        ext = V[3088 + w]
+        bound = V[3104 + w]
+        factor = V[3120 + w]
+        fac_rej = V[3760 + w]
+        live = V[3456 + w]
+        on = V[3520 + w]
+        hit = V[3536 + w]
+        nst = V[3648 + w]
+        nrej = V[3664 + w]
+        maxs = V[3472 + w]
+        rejlast = V[3632 + w]
+        outside = V[3616 + w]
+        fend = V[3552 + w]
+        tmax = V[3488 + w]
+        hmax = V[3504 + w]
+        band = V[3568 + w]
+        peak = V[3584 + w]
+        tnext = V[3600 + w]
+        acc = en <= 1.0
+        t_new = t + h
+        a0 = abs(y_w)
+        a1 = abs(yn_w)
+        mx = max(a0, a1)
+        locate = (ext != 0.0) & (((a0 <= band) & (a1 <= band)) | (bound > peak))
+        out_new = 1.0 if mx > band else outside
+        rare = ((tnext <= t_new) | locate | (mx > peak) | ((mx > band) & (a1 <= band))
+                | (t_new >= tmax))
+        factor = min(1.0, factor) if rejlast != 0.0 else factor
+        h_p, hit_p, status = prepare(
+            t_new if acc else t, h * factor if acc else h * fac_rej,
+            nst + 1.0 if acc else nst, nrej if acc else nrej + 1.0, maxs, on != 0.0, fend,
+            tmax, hmax)
+        rare = (hit != 0.0) | hit_p | (status != Status.RUNNING.value) | (acc & rare)
+        energy = acc & STOP & (on == 0.0) & (out_new == 0.0)
+        kind = STEP_SCALAR if rare else (STEP_ENERGY if energy else STEP_COMMON)
+        kind = kind if live != 0.0 else STEP_COMMON
+        V[3696 + w] = kind
+        V[3712 + w] = t_new
+        V[3728 + w] = h_p
+        V[3744 + w] = out_new
+        go = (live != 0.0) & (kind == STEP_COMMON)
+        V[3776 + w] = lane_mask(go)
+        V[3792 + w] = lane_mask(go & acc)
+    for w in range(nw):
+        if V[3696 + w] == STEP_ENERGY:
+            if _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w])) < S[w, S_UBAND]:
+                V[3696 + w] = STEP_SCALAR
+            else:
+                V[3696 + w] = STEP_COMMON
+                V[3776 + w] = lane_mask(True)
+                V[3792 + w] = lane_mask(True)
+    for w in range(nw):
+        go = V[3776 + w]
+        acc = V[3792 + w]
+        a0 = V[0 + w]
+        b0 = V[3712 + w]
+        a1 = V[16 + w]
+        b1 = V[3728 + w]
+        a2 = V[3616 + w]
+        b2 = V[3744 + w]
+        a3 = V[64 + w]
+        b3 = V[2112 + w]
+        a4 = V[80 + w]
+        b4 = V[2128 + w]
+        a5 = V[96 + w]
+        b5 = V[2144 + w]
+        a6 = V[112 + w]
+        b6 = V[2160 + w]
+        a7 = V[128 + w]
+        b7 = V[2176 + w]
+        a8 = V[144 + w]
+        b8 = V[2192 + w]
+        a9 = V[160 + w]
+        b9 = V[2208 + w]
+        a10 = V[176 + w]
+        b10 = V[2224 + w]
+        a11 = V[192 + w]
+        b11 = V[2880 + w]
+        a12 = V[208 + w]
+        b12 = V[2896 + w]
+        a13 = V[224 + w]
+        b13 = V[2912 + w]
+        a14 = V[240 + w]
+        b14 = V[2928 + w]
+        a15 = V[256 + w]
+        b15 = V[2944 + w]
+        a16 = V[272 + w]
+        b16 = V[2960 + w]
+        a17 = V[288 + w]
+        b17 = V[2976 + w]
+        a18 = V[304 + w]
+        b18 = V[2992 + w]
+        nst = V[3648 + w]
+        nrej = V[3664 + w]
+        nfev = V[3680 + w]
+        rejlast = V[3632 + w]
+        V[0 + w] = masked(acc, b0, a0)
+        V[16 + w] = masked(go, b1, a1)
+        V[3616 + w] = masked(acc, b2, a2)
+        V[64 + w] = masked(acc, b3, a3)
+        V[80 + w] = masked(acc, b4, a4)
+        V[96 + w] = masked(acc, b5, a5)
+        V[112 + w] = masked(acc, b6, a6)
+        V[128 + w] = masked(acc, b7, a7)
+        V[144 + w] = masked(acc, b8, a8)
+        V[160 + w] = masked(acc, b9, a9)
+        V[176 + w] = masked(acc, b10, a10)
+        V[192 + w] = masked(acc, b11, a11)
+        V[208 + w] = masked(acc, b12, a12)
+        V[224 + w] = masked(acc, b13, a13)
+        V[240 + w] = masked(acc, b14, a14)
+        V[256 + w] = masked(acc, b15, a15)
+        V[272 + w] = masked(acc, b16, a16)
+        V[288 + w] = masked(acc, b17, a17)
+        V[304 + w] = masked(acc, b18, a18)
+        V[3648 + w] = nst + masked(acc, 1.0, 0.0)
+        V[3664 + w] = nrej + masked(go, masked(acc, 0.0, 1.0), 0.0)
+        V[3680 + w] = nfev + masked(go, 6.0, 0.0)
+        V[3632 + w] = masked(go, masked(acc, 0.0, 1.0), rejlast)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV, OUT, YEND):
     """Run a packed batch's simulations on this thread: ``NW`` in flight (1..16), the
@@ -3012,6 +4061,21 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+        V[3456 + w] = I[w, I_LIVE]
+        V[3472 + w] = I[w, I_MAXS]
+        V[3488 + w] = S[w, S_TMAX]
+        V[3504 + w] = S[w, S_HMAX]
+        V[3520 + w] = I[w, I_ON]
+        V[3536 + w] = I[w, I_HIT]
+        V[3552 + w] = S[w, S_FEND]
+        V[3568 + w] = S[w, S_BAND]
+        V[3584 + w] = S[w, S_PEAK]
+        V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+        V[3616 + w] = I[w, I_OUTSIDE]
+        V[3632 + w] = I[w, I_REJLAST]
+        V[3648 + w] = I[w, I_NST]
+        V[3664 + w] = I[w, I_NREJ]
+        V[3680 + w] = I[w, I_NFEV]
     while True:
         n_live = 0
         for w in range(NW):
@@ -3020,114 +4084,146 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
+                V[3456 + w] = I[w, I_LIVE]
+                V[3472 + w] = I[w, I_MAXS]
+                V[3488 + w] = S[w, S_TMAX]
+                V[3504 + w] = S[w, S_HMAX]
+                V[3520 + w] = I[w, I_ON]
+                V[3536 + w] = I[w, I_HIT]
+                V[3552 + w] = S[w, S_FEND]
+                V[3568 + w] = S[w, S_BAND]
+                V[3584 + w] = S[w, S_PEAK]
+                V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+                V[3616 + w] = I[w, I_OUTSIDE]
+                V[3632 + w] = I[w, I_REJLAST]
+                V[3648 + w] = I[w, I_NST]
+                V[3664 + w] = I[w, I_NREJ]
+                V[3680 + w] = I[w, I_NFEV]
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(126), np.int64(196), np.int64(202))
         if n_live == 0:
             break
         _trial_step_c16b(V, NW)
+        _accept_c16b(V, S, NW, STOP)
         for w in range(NW):
-            if I[w, I_LIVE] == 0:
+            if V[3696 + w] != STEP_SCALAR:
                 continue
+            I[w, I_OUTSIDE] = int(V[3616 + w])
+            I[w, I_REJLAST] = int(V[3632 + w])
+            I[w, I_NST] = int(V[3648 + w])
+            I[w, I_NREJ] = int(V[3664 + w])
+            I[w, I_NFEV] = int(V[3680 + w])
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
             on = I[w, I_ON] != 0
             I[w, I_NFEV] += 6
             if not (en <= 1.0):
-                h *= reject_factor(en)  # MIN_FACTOR after a blow-up inside the step (or NaN)
+                h *= V[3760 + w]  # reject_factor(en): MIN_FACTOR after a blow-up (or NaN)
                 I[w, I_NREJ] += 1
                 I[w, I_REJLAST] = 1
                 h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], S[w, S_TMAX], S[w, S_HMAX])
                 V[16 + w] = h
                 I[w, I_HIT] = 1 if hit else 0
                 I[w, I_STATUS] = status
-                continue
-            I[w, I_NST] += 1
-            hit = I[w, I_HIT] != 0
-            fend = S[w, S_FEND]
-            tmax = S[w, S_TMAX]
-            t_new = (min(fend, tmax) if on else tmax) if hit else t + h
-            if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
-                sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(140))
-            y_w = V[64 + w]
-            yn_w = V[2112 + w]
-            q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
-            a0 = abs(y_w)
-            a1 = abs(yn_w)
-            band = S[w, S_BAND]
-            peak = S[w, S_PEAK]
-            mx = max(a0, a1)
-            xm = 1.0 if a1 > a0 else 0.0
-            if V[3088 + w] != 0.0 and (
-                (a0 <= band and a1 <= band) or V[3104 + w] > peak
-            ):
-                mx, xm = _extremum(y_w, yn_w, q, h)
-            if mx > peak:
-                _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+            else:
+                I[w, I_NST] += 1
+                hit = I[w, I_HIT] != 0
+                fend = S[w, S_FEND]
+                tmax = S[w, S_TMAX]
+                t_new = (min(fend, tmax) if on else tmax) if hit else t + h
+                if n_ev != 0 and I[w, I_IEV] < n_ev and TEV[I[w, I_IEV]] <= t_new:
+                    sample_lane(w, V, I, t, h, t_new, TEV, YEV, np.int64(8), np.int64(4), np.int64(12), np.int64(140))
+                y_w = V[64 + w]
+                yn_w = V[2112 + w]
+                q = (V[3024 + w], V[3040 + w], V[3056 + w], V[3072 + w])
+                a0 = abs(y_w)
+                a1 = abs(yn_w)
                 band = S[w, S_BAND]
-            if mx > band:
-                if a1 <= band:
-                    # A re-entry: only the last one is the settling time, so its root is found
-                    # when the simulation ends (_finish), from this step's data.
-                    S[w, S_RT] = t
-                    S[w, S_RH] = h
-                    S[w, S_RY] = y_w
-                    S[w, S_RYN] = yn_w
-                    S[w, S_RQ0] = q[0]
-                    S[w, S_RQ1] = q[1]
-                    S[w, S_RQ2] = q[2]
-                    S[w, S_RQ3] = q[3]
-                    S[w, S_RBAND] = band
-                    I[w, I_OUTSIDE] = 0
-                else:
-                    I[w, I_OUTSIDE] = 1
-            t_old = t
-            t = t_new
-            V[0 + w] = t
-            pulse_ended = hit and on and t >= fend
-            if pulse_ended:
-                on = t < S[w, S_FLAST]
-            factor = V[3120 + w]
-            if I[w, I_REJLAST] != 0:
-                factor = min(1.0, factor)
-            I[w, I_REJLAST] = 0
-            h_step = h
-            h *= factor
-            status = -1
-            if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
-                e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
-                if e_new < S[w, S_UBAND]:
-                    if not STOP:
-                        status = Status.SETTLED.value
+                peak = S[w, S_PEAK]
+                mx = max(a0, a1)
+                xm = 1.0 if a1 > a0 else 0.0
+                if V[3088 + w] != 0.0 and (
+                    (a0 <= band and a1 <= band) or V[3104 + w] > peak
+                ):
+                    mx, xm = _extremum(y_w, yn_w, q, h)
+                if mx > peak:
+                    _new_peak_c16b(w, V, S, I, mx, t + xm * h)
+                    band = S[w, S_BAND]
+                if mx > band:
+                    if a1 <= band:
+                        # A re-entry: only the last one is the settling time, so its root is found
+                        # when the simulation ends (_finish), from this step's data.
+                        S[w, S_RT] = t
+                        S[w, S_RH] = h
+                        S[w, S_RY] = y_w
+                        S[w, S_RYN] = yn_w
+                        S[w, S_RQ0] = q[0]
+                        S[w, S_RQ1] = q[1]
+                        S[w, S_RQ2] = q[2]
+                        S[w, S_RQ3] = q[3]
+                        S[w, S_RBAND] = band
+                        I[w, I_OUTSIDE] = 0
                     else:
-                        if S[w, S_TCERT] != S[w, S_TCERT]:
-                            _certify_c16b(w, V, S, t_old, h_step)
-                        if e_new < S[w, S_UPEAK] or t >= tmax:
+                        I[w, I_OUTSIDE] = 1
+                t_old = t
+                t = t_new
+                V[0 + w] = t
+                pulse_ended = hit and on and t >= fend
+                if pulse_ended:
+                    on = t < S[w, S_FLAST]
+                factor = V[3120 + w]
+                if I[w, I_REJLAST] != 0:
+                    factor = min(1.0, factor)
+                I[w, I_REJLAST] = 0
+                h_step = h
+                h *= factor
+                status = -1
+                if not on and I[w, I_OUTSIDE] == 0 and (STOP or t >= tmax):
+                    e_new = _lane_energy_c16b(V, w, (V[2112 + w], V[2128 + w], V[2144 + w], V[2160 + w], V[2176 + w], V[2192 + w], V[2208 + w], V[2224 + w]))
+                    if e_new < S[w, S_UBAND]:
+                        if not STOP:
                             status = Status.SETTLED.value
-            V[64 + w] = V[2112 + w]
-            V[192 + w] = V[2880 + w]
-            V[80 + w] = V[2128 + w]
-            V[208 + w] = V[2896 + w]
-            V[96 + w] = V[2144 + w]
-            V[224 + w] = V[2912 + w]
-            V[112 + w] = V[2160 + w]
-            V[240 + w] = V[2928 + w]
-            V[128 + w] = V[2176 + w]
-            V[256 + w] = V[2944 + w]
-            V[144 + w] = V[2192 + w]
-            V[272 + w] = V[2960 + w]
-            V[160 + w] = V[2208 + w]
-            V[288 + w] = V[2976 + w]
-            V[176 + w] = V[2224 + w]
-            V[304 + w] = V[2992 + w]
-            if pulse_ended:
-                _pulse_end_c16b(w, V, S, I, t, FT, FV)
-            if status < 0 and t >= tmax:
-                status = Status.NOT_SETTLED.value
-            if status < 0:
-                h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
-                I[w, I_HIT] = 1 if hit else 0
-            V[16 + w] = h
-            I[w, I_STATUS] = status
+                        else:
+                            if S[w, S_TCERT] != S[w, S_TCERT]:
+                                _certify_c16b(w, V, S, t_old, h_step)
+                            if e_new < S[w, S_UPEAK] or t >= tmax:
+                                status = Status.SETTLED.value
+                V[64 + w] = V[2112 + w]
+                V[192 + w] = V[2880 + w]
+                V[80 + w] = V[2128 + w]
+                V[208 + w] = V[2896 + w]
+                V[96 + w] = V[2144 + w]
+                V[224 + w] = V[2912 + w]
+                V[112 + w] = V[2160 + w]
+                V[240 + w] = V[2928 + w]
+                V[128 + w] = V[2176 + w]
+                V[256 + w] = V[2944 + w]
+                V[144 + w] = V[2192 + w]
+                V[272 + w] = V[2960 + w]
+                V[160 + w] = V[2208 + w]
+                V[288 + w] = V[2976 + w]
+                V[176 + w] = V[2224 + w]
+                V[304 + w] = V[2992 + w]
+                if pulse_ended:
+                    _pulse_end_c16b(w, V, S, I, t, FT, FV)
+                if status < 0 and t >= tmax:
+                    status = Status.NOT_SETTLED.value
+                if status < 0:
+                    h, hit, status = prepare(t, h, I[w, I_NST], I[w, I_NREJ], I[w, I_MAXS], on, S[w, S_FEND], tmax, S[w, S_HMAX])
+                    I[w, I_HIT] = 1 if hit else 0
+                V[16 + w] = h
+                I[w, I_STATUS] = status
+            V[3520 + w] = I[w, I_ON]
+            V[3536 + w] = I[w, I_HIT]
+            V[3552 + w] = S[w, S_FEND]
+            V[3568 + w] = S[w, S_BAND]
+            V[3584 + w] = S[w, S_PEAK]
+            V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
+            V[3616 + w] = I[w, I_OUTSIDE]
+            V[3632 + w] = I[w, I_REJLAST]
+            V[3648 + w] = I[w, I_NST]
+            V[3664 + w] = I[w, I_NREJ]
+            V[3680 + w] = I[w, I_NFEV]
     keep_alive(V_own, S_own, I_own)
