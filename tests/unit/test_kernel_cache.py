@@ -118,6 +118,15 @@ def test_the_compile_lock_sits_beside_the_kernels_cache():
     assert path.parent.name == "__pycache__" or "cdpr_tmd" in path.parts
 
 
+def test_each_kernel_function_has_its_own_compile_lock():
+    """Two variants of one model compile at once in two processes (one lock per kernel
+    function); the same function always takes the same lock."""
+    mod = codegen.kernel_module("nonlinear")  # imported, nothing compiled
+    one, four = codegen._lock_file(mod.run_c1), codegen._lock_file(mod.run_c4)
+    assert one != four and one.parent == four.parent
+    assert codegen._lock_file(mod.run_c1) == one
+
+
 GENERATE_IN_CACHE = """
 import sys, time
 from cdpr_tmd.numerics import codegen

@@ -1120,15 +1120,26 @@ def kernel_module(kind: str):
 
 
 def _lock_file(dispatcher) -> Path | None:
-    """Where the processes of this machine take turns compiling ``dispatcher``'s
-    module: beside numba's cache of it (``__pycache__`` next to the source), else in
-    the user cache folder; None if neither can be written."""
+    """Where the processes of this machine take turns compiling ``dispatcher`` (one
+    kernel function, e.g. ``run_c4`` of a model's module): beside numba's cache of it
+    (``__pycache__`` next to the source), else in the user cache folder; None if
+    neither can be written.
+
+    Decision: one lock per kernel function, not per module, so that two processes
+    compile two variants of one model at once (``reproduce``'s partner the 4-entry
+    kernel while the main process compiles the 1-entry one: the main process waited 13
+    s for it with a lock per module).  What a lock guards is numba's cache index of a
+    function compiled for two signatures at once; each variant's own functions carry
+    its suffix (``_c4``), and the functions variants share (``numerics.lanes``,
+    ``numerics.kernel_support``, the model's equations) have one signature each, so
+    two processes compiling them at once write the same index entry."""
     source = Path(dispatcher.py_func.__code__.co_filename)
     tag = hashlib.sha256(str(source.resolve()).encode()).hexdigest()[:16]
+    name = dispatcher.py_func.__name__
     for folder in (source.parent / "__pycache__", _user_cache_dir().parent / "locks"):
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            path = folder / f"{source.stem}.{tag}.cdpr_tmd.lock"
+            path = folder / f"{source.stem}.{name}.{tag}.cdpr_tmd.lock"
             path.touch(exist_ok=True)
             return path
         except OSError:
@@ -1153,7 +1164,8 @@ def _machine_lock(path: Path | None):
 
 def ensure_compiled(dispatcher, args: tuple) -> None:
     """Compile ``dispatcher`` (a generated kernel) for ``args``, or load it from numba's
-    on-disk cache, one process of this machine at a time.
+    on-disk cache, one process of this machine at a time per kernel function
+    (:func:`_lock_file`).
 
     numba writes each cache file atomically, but its index and data files are two
     files: two processes compiling the same function at once (two Dask workers, two

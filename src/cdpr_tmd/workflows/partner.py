@@ -19,7 +19,7 @@ same list from its end, those that only run the paper's model last):
   text, or starts no partner), the same output folder, the same figure formats; its summary comes back as
   a pickle written atomically into the private folder;
 * a kernel one process compiles goes into numba's on-disk cache, where the other
-  finds it (the processes of a machine take turns compiling one kernel module:
+  finds it (the processes of a machine take turns compiling one kernel function:
   :func:`cdpr_tmd.numerics.codegen.ensure_compiled`).
 
 Results do not depend on which process ran a study: every simulation's result is
