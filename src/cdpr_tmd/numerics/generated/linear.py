@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "e539caa0b1184aabf1aef57ab089ab524413c39c55f6e6b97d835c806af59368"
+SOURCE_SHA256 = "8b847cefb73f1fa3bccb88afb01647290fe783d353a11a509df36d0bda2b0d72"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f31ffe6129de845bf64581f7e2884143e98a67ee5cf4d675308bf70ca5236923"
+SOURCE_SHA256 = "a1b2598ef07e21df7e8e60793aba11a73ec84eb31d68bf5871222cbac924d7ab"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "5163c812352b6e6cc19e599068e6eeedd90442e7e00a58399f8a02623833e5e0"
+SOURCE_SHA256 = "7a90b0a2426df4de046826258b24f6de89bad81818ac5613f448baae7db059e4"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "5d34d0a573ca9f86642abf9947671a9dbdbd1877405a248bca14ca18607205a3"
+SOURCE_SHA256 = "52ea031187e91f9f914759e6a77c2f1d6ae5eacc0da6777be06f1e14eb396484"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "3b1cce90dbd9db083f7b139364f3fa94233398248594b61c64aaab5d18401bfb"
+SOURCE_SHA256 = "b59f7ed9a1f12fc512960a2debfc568be2d991a922fe601b3123f370842c0118"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "de8718ce94b1b39af832b818c6b924d8e32fd359b7e2aff292518e173bce9c99"
+SOURCE_SHA256 = "4c0aa7b0b2710c85efcb5bdcd22011836df61b06807cdc971b0619be19bd1181"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "76e6c9a7e7609b563e8f7db6857e5ecd6d2f32667bd89b04486f08609bc7b911"
+SOURCE_SHA256 = "323577f052899b50e5dc5e0cbb79c48f7581f24fe7fa40b05786a2c462f22d62"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

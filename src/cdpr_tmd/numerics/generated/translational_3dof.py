@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "8c2dc5f31e514b3f07190d3b83a5a55dea4c05a88a51147a639f2853ff94790b"
+SOURCE_SHA256 = "c24c4d03a6d659aa54f18fcd494e02a5c2610fc2935c2c6858968bc5b2b406a3"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
