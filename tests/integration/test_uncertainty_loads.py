@@ -19,7 +19,6 @@ from cdpr_tmd.catalog.uncertainty import settings, summary_of
 from cdpr_tmd.cli.main import main
 from cdpr_tmd.config import load_config
 from cdpr_tmd.model.linear import linear_parameters
-from cdpr_tmd.numerics.engine import simulate_batch
 from cdpr_tmd.numerics.forced import (
     METRICS,
     grid_frequency,
@@ -36,6 +35,7 @@ from cdpr_tmd.studies.uncertainty import (
     uncertainty_key,
 )
 from cdpr_tmd.workflows.driver import resolve
+from lane_backends import Lanes
 
 #: The paper's case under a 10 N push of 0.5 s, 40 s simulated.
 PUSH = Case.paper().replace(
@@ -119,23 +119,10 @@ def test_metric_statistics_count_the_undefined_samples_out():
     assert math.isnan(metric_statistics(np.full(4, np.nan))["mean"])
 
 
-class Lanes:
-    """A backend running every batch (the sampled one too) on ``lanes`` lanes."""
-
-    def __init__(self, lanes: int):
-        self.lanes = lanes
-
-    def __call__(self, cases, progress=None):
-        return simulate_batch(cases, lanes=self.lanes)
-
-    def map(self, fn, cases):
-        return fn(cases, lanes=self.lanes)
-
-
 def test_the_same_seed_gives_the_same_metrics_on_1_and_4_lanes():
     st = settings(resolve(load_config(overrides=PUSH_SETS, warn=None)))
     runs = [run_uncertainty_study(st.case, st.dists, st.values, spec=10.0, sampler="sobol",
-                                  seed=1, backend=Lanes(lanes)) for lanes in (1, 4)]  # fmt: skip
+                                  seed=1, backend=Lanes(lanes=lanes)) for lanes in (1, 4)]  # fmt: skip
     a, b = runs
     assert a.attrs["metrics"] == "rms_z1 peak stroke rms_acceleration residual_settling_time"
     assert a.attrs["n_simulations"] == 1 + 2 * 16

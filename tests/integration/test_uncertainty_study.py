@@ -16,6 +16,7 @@ from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.numerics.engine import simulate_batch
 from cdpr_tmd.studies.uncertainty import run_uncertainty_study
 from cdpr_tmd.workflows.driver import resolve
+from lane_backends import Lanes
 
 U = "uncertainty.distributions"
 #: A small study: 64 Monte Carlo samples, Saltelli's N = 8 (8 x 6 simulations) and our
@@ -110,13 +111,9 @@ def test_results_are_identical_on_every_lane_count():
     assert st.optimum is not None
     runs = []
     for lanes in (1, 3, 16):
-
-        def backend(cases, progress=None, lanes=lanes):
-            return simulate_batch(cases, lanes=lanes)
-
         ds = run_uncertainty_study(st.case, st.dists, st.values, spec=10.0, sampler="sobol",
                                    seed=1, sensitivity=st.sensitivity, optimum=st.optimum,
-                                   backend=backend)  # fmt: skip
+                                   backend=Lanes(lanes=lanes))  # fmt: skip
         runs.append(ds)
     for ds in runs[1:]:
         for name in runs[0].data_vars:

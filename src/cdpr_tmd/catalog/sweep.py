@@ -65,10 +65,8 @@ def key(s: SweepSettings) -> str:
 
 
 def compute(s: SweepSettings, backend, progress):
-    ds, stats = run_sweep(s.case, s.masses, s.stiffnesses, config_toml=s.toml,
-                          progress=progress, **backend.checkpointed())  # fmt: skip
-    backend.account(stats, "sweep")
-    return ds
+    return backend.checkpointed_run("sweep", run_sweep, s.case, s.masses, s.stiffnesses,
+                                    config_toml=s.toml, progress=progress)  # fmt: skip
 
 
 def domain(ds, case: Case) -> dict:

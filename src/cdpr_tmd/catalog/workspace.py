@@ -65,10 +65,8 @@ def key(s: WorkspaceSettings) -> str:
 
 
 def compute(s: WorkspaceSettings, backend, progress):
-    ds, stats = run_workspace(s.case, s.xs, s.ys, config_toml=s.toml, progress=progress,
-                              **backend.checkpointed())  # fmt: skip
-    backend.account(stats, "workspace")
-    return ds
+    return backend.checkpointed_run("workspace", run_workspace, s.case, s.xs, s.ys,
+                                    config_toml=s.toml, progress=progress)  # fmt: skip
 
 
 def domain(ds, case: Case) -> dict:

@@ -35,7 +35,7 @@ from cdpr_tmd.model.linear import linear_parameters
 from cdpr_tmd.model.validity import tmd_strokes
 from cdpr_tmd.numerics.engine import BatchResult, sample_batch, simulate_batch
 from cdpr_tmd.studies.frequency import FrequencyGrid
-from cdpr_tmd.studies.runner import LOCAL, Backend, map_cases
+from cdpr_tmd.studies.runner import LOCAL, Backend
 from cdpr_tmd.studies.searchlog import SearchLog, no_log
 from cdpr_tmd.studies.store import Schema
 
@@ -797,7 +797,7 @@ def optimize_tmd(
         if not any(np.array_equal(all_tmd[i], all_tmd[j]) for j in picked):
             picked.append(int(i))
     cand = all_tmd[picked]
-    strokes = map_cases(ev.backend, exact_strokes, design_cases(ev.stroke_cases, cand))
+    strokes = ev.backend.map(exact_strokes, design_cases(ev.stroke_cases, cand))
     # Python's max, as per candidate before: a NaN pose counts as it did.
     strokes = np.array(
         [max(row) for row in strokes.reshape(len(cand), len(ev.stroke_cases)).tolist()]
@@ -848,7 +848,7 @@ def evaluate_designs(
     ev_obj = Evaluator(problem, progress, log, backend)
     e0 = ev_pose(tmds)
     e1 = ev_obj(tmds)
-    strokes = map_cases(backend, exact_strokes, [design_case(problem.case, t) for t in tmds])
+    strokes = backend.map(exact_strokes, [design_case(problem.case, t) for t in tmds])
     if progress is not None:
         progress(len(tmds))
     return {

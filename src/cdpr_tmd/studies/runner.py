@@ -480,6 +480,15 @@ class Backend:
             "on_chunk_done": self.on_chunk_done,
         }
 
+    def checkpointed_run(self, study: str, fn: Callable[..., tuple], *args, **kwargs):
+        """``fn(*args, **kwargs)`` with this backend's :meth:`checkpointed` keywords, for a
+        function that runs its simulations in checkpointed chunks and returns
+        ``(result, RunStats)`` (``run_sweep``, ``run_workspace``, :func:`run_cases`);
+        its stats are accounted to ``study`` (:meth:`account`) and its result returned."""
+        result, stats = fn(*args, **kwargs, **self.checkpointed())
+        self.account(stats, study)
+        return result
+
     def account(self, stats: RunStats, study: str) -> None:
         """Record the simulations a checkpointed run of ``study`` took from its
         checkpoints (``resumed``), and say (through ``note``) how many checkpoint chunks
@@ -517,16 +526,6 @@ class Backend:
 
 #: Run here, compiled over every core.
 LOCAL = Backend()
-
-
-def map_cases(
-    backend, fn: Callable[[list[Case]], np.ndarray], cases: Sequence[Case]
-) -> np.ndarray:
-    """``fn(cases)`` through ``backend``'s :meth:`Backend.map` (in chunks on its executor
-    when it has one), or here for a backend without one (a plain callable); one value
-    or row per case, in order."""
-    mapper = getattr(backend, "map", None)
-    return mapper(fn, cases) if mapper is not None else np.asarray(fn(list(cases)), dtype=float)
 
 
 def clear_checkpoints(checkpoint_dir: str | Path | None, key: str) -> None:

@@ -42,7 +42,7 @@ from cdpr_tmd.numerics.forced import (
     sampled_metrics,
 )
 from cdpr_tmd.studies.optimize import Problem, design_case, optimize_tmd
-from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, map_cases, run_cases, study_key
+from cdpr_tmd.studies.runner import LOCAL, Backend, case_key, run_cases, study_key
 from cdpr_tmd.studies.store import Schema, provenance
 from cdpr_tmd.studies.sweep import STATUS_ATTRS
 
@@ -344,7 +344,7 @@ def sample_metrics(cases: Sequence[Case], result, names: Sequence[str],
     the numbers do not depend on the chunks)."""
     cases = list(cases)
     fn = partial(sampled_metrics, f_hi=grid_frequency(cases))
-    sampled = map_cases(backend, fn, cases)
+    sampled = backend.map(fn, cases)
     m = response_metrics_batch(cases, result, sampled=sampled)
     out = {}
     for name in names:
@@ -374,10 +374,9 @@ def _simulate_samples(case, dists, values, backend, progress, key: str | None = 
     dists = tuple(dists)
     check_samples(dists, values)
     cases = [sampled_case(case, dists, row) for row in values]
-    if key is not None and getattr(backend, "checkpoint_dir", None) is not None:
-        raw, stats = run_cases(cases, key=key, progress=progress, **backend.checkpointed())
-        backend.account(stats, "uncertainty")
-        res = BatchResult(raw)
+    if key is not None and backend.checkpoint_dir is not None:
+        res = BatchResult(backend.checkpointed_run("uncertainty", run_cases, cases, key=key,
+                                                   progress=progress))  # fmt: skip
     else:
         res = backend(cases, progress=progress)
     t = np.where(np.isfinite(res.settling_time), res.settling_time, np.inf)

@@ -106,7 +106,7 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
     for name in studies_:
         if name in skip:
             out[name] = {"skipped": skip[name]}
-    for name in run_orders(r)[0]:
+    for name in _orders(tuple(n for n in studies_ if n not in skip))[0]:
         if partner is None or partner.claim(name):
             out[name] = run_study(studies_[name], r, ctx)
         else:
@@ -140,7 +140,11 @@ def run_orders(cfg) -> tuple[tuple[str, ...], tuple[str, ...]]:
     from its end, but every study that declares none (it runs the paper's model only,
     whose kernels the main process is compiling at the start) after those that declare
     some.  Results do not depend on the order; only the time does."""
-    names = beyond_names(cfg)
+    return _orders(beyond_names(cfg))
+
+
+def _orders(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """:func:`run_orders` of the studies ``names`` (those that apply, in name order)."""
     studies_ = beyond()
     main = tuple(sorted(names, key=lambda n: -len(studies_[n].kernels)))
     own = [n for n in reversed(main) if studies_[n].kernels]
