@@ -276,7 +276,7 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     c = np.linalg.solve(vec, x0)[..., 0]
     t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
                     LINEAR_STROKE_SAMPLES)  # fmt: skip
-    modes = np.exp(lam[:, :, None] * t[None, None, :])
+    modes = mode_exponentials(lam, t)
     out = np.zeros(n)
     for q in range(k):
         rel = (vec[:, 2 + 2 * q, :] - vec[:, 0, :]) * c  # (n, ns)
@@ -293,6 +293,39 @@ PULSE_KINDS = ("impulse", "half_sine", "rectangular")
 #: the forced stroke proxy (:func:`_linear_forced_stroke`), and most samples.
 FORCED_STROKE_PER_PERIOD = 100
 FORCED_STROKE_MAX_SAMPLES = 100_000
+
+
+def mode_exponentials(lam: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.exp(lam[:, :, None] * t[None, None, :])``, bit for bit, with one complex
+    exponential per conjugate pair of eigenvalues.
+
+    Each row of ``lam`` (n, ns; 1/s) holds the eigenvalues of a real matrix, which
+    come in conjugate pairs.  For real ``t`` (s), ``conj(l) * t`` is ``conj(l * t)``
+    up to the sign of a zero, and ``exp(conj(z))`` is ``conj(exp(z))`` bit for bit
+    (``exp(x) (cos y + i sin y)``, with ``cos`` even and ``sin`` odd), so an eigenvalue
+    that is exactly the conjugate of the one before it (LAPACK's order: the one of
+    positive imaginary part first) takes the conjugate of its partner's row; every
+    other eigenvalue is computed directly.  Tested against the direct formula bit for
+    bit (``tests/unit/test_mode_exponentials.py``).
+
+    Returns
+    -------
+    ndarray, shape (n, ns, len(t)), complex
+    """
+    lam = np.asarray(lam)
+    t = np.asarray(t, dtype=float)
+    partner = np.zeros(lam.shape, dtype=bool)  # the second of a conjugate pair
+    partner[:, 1:] = (lam[:, :-1].imag > 0.0) & (lam[:, 1:] == np.conj(lam[:, :-1]))
+    out = np.empty(lam.shape + t.shape, dtype=complex)
+    own = ~partner
+    out[own] = np.exp(lam[own][:, None] * t[None, :])
+    rows, cols = np.nonzero(partner)
+    out[rows, cols] = np.conj(out[rows, cols - 1])
+    # Where Im(l t) is zero (t = 0) the two differ in the sign of a zero imaginary part:
+    # those few values are computed directly.
+    zr, zc = np.nonzero(lam[rows, cols].imag[:, None] * t[None, :] == 0.0)
+    out[rows[zr], cols[zr], zc] = np.exp(lam[rows[zr], cols[zr]] * t[zc])
+    return out
 
 
 def _modes(lp, trip: np.ndarray):
