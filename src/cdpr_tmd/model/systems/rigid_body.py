@@ -360,6 +360,17 @@ def pad_table(rows: list[np.ndarray]) -> np.ndarray:
 # -- independent NumPy versions ---------------------------------------------------------
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.cross(a, b)`` of 3-vectors (shape (3,) or (n, 3)), the same products and
+    differences in the same order (bit-identical), without its axis handling: the
+    reference right-hand side takes about ten per evaluation, and SciPy's integrator
+    many evaluations (``np.cross`` was half of a rigid-body comparison's time)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    parts = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+    return np.array(parts) if np.ndim(a0) == 0 and np.ndim(b0) == 0 else np.stack(parts, -1)
+
+
 def _numpy_parts(case):
     from scipy.spatial.transform import Rotation
 
@@ -398,24 +409,24 @@ def rhs_numpy(case):
         d = A + frame - (qc + rb)
         L = np.linalg.norm(d, axis=1)
         u = d / L[:, None]
-        vp = vc - np.array([0.0, 0.0, vb]) + np.cross(wf, rb)
+        vp = vc - np.array([0.0, 0.0, vb]) + _cross(wf, rb)
         tension = T + k * (L - l0) + bl * (-np.sum(u * vp, axis=1))
         F = tension[:, None] * u
         force = F.sum(axis=0) - br * vc
         force[2] += fe
-        moment = np.cross(rb, F).sum(axis=0)  # frame axes
+        moment = _cross(rb, F).sum(axis=0)  # frame axes
         out = np.zeros_like(y)
         for j, tm in enumerate(tmds):
             iz, iv = TMD_STATES[j]
             r = R @ np.array([tm.position[0], tm.position[1], 0.0])
             zp = qc[2] + r[2]
-            vpz = vc[2] + np.cross(wf, r)[2]
+            vpz = vc[2] + _cross(wf, r)[2]
             fj = tm.stiffness * (zp - y[iz]) + tm.damping * (vpz - y[iv])
             force[2] -= fj
-            moment += np.cross(r, np.array([0.0, 0.0, -fj]))
+            moment += _cross(r, np.array([0.0, 0.0, -fj]))
             out[iz], out[iv] = y[iv], fj / tm.mass
-        mb = R.T @ moment - cr * w - np.cross(w, inertia * w)
-        dq = 0.5 * (qw * w + np.cross(qv, w))
+        mb = R.T @ moment - cr * w - _cross(w, inertia * w)
+        dq = 0.5 * (qw * w + _cross(qv, w))
         a = force / me
         out[Z1], out[V1] = y[V1], a[2]
         out[X], out[VX], out[Y], out[VY] = y[VX], a[0], y[VY], a[1]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "820b3762b1515a2718b793ca86f798a1264ad50dd92e520c383b54122d676fbe"
+SOURCE_SHA256 = "11cdecec49dc9920a426a2263cb21b77aa0274f9dbd2cd3ab8e32549efc739e0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
