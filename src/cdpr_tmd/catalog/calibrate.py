@@ -596,6 +596,19 @@ def _study() -> Study:
         ),  # fmt: skip
         failure=lambda s: s.get("failure"),
         interrupted=_interrupted,
+        # One cable law and band mode, a few points per phase, a two-point profile: every
+        # file, figure and report line of the study, in seconds (the defaults take minutes).
+        tiny=(
+            "calibrate.cable_laws=paper_two_point",
+            "calibrate.band_modes=relative",
+            "calibrate.global_samples=8",
+            "calibrate.population=4",
+            "calibrate.generations=1",
+            "calibrate.refine_samples=2",
+            "calibrate.profile_points=2",
+            "calibrate.profile_samples=4",
+            "calibrate.profile_generations=1",
+        ),  # fmt: skip
     )
 
 
