@@ -899,7 +899,12 @@ STUDY = Study(
     # A small population and budget on a 2 x 2 pose grid: every file, figure and report
     # line of the study, in seconds.
     tiny=(
-        "optimize.popsize=4", "optimize.generations=1", "optimize.polish_rounds=1",
-        "optimize.polish_points=2", "optimize.candidates=1", "optimize.nx=2", "optimize.ny=2",
+        "optimize.popsize=4",
+        "optimize.generations=1",
+        "optimize.polish_rounds=1",
+        "optimize.polish_points=2",
+        "optimize.candidates=1",
+        "optimize.nx=2",
+        "optimize.ny=2",
     ),  # fmt: skip
 )
