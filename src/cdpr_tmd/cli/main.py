@@ -76,12 +76,16 @@ def csv_columns(case, traj) -> tuple[list[str], list]:
     return header, cols
 
 
+#: What ``cdpr-tmd --version`` prints.
+VERSION_TEXT = f"cdpr-tmd {__version__}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cdpr-tmd",
         description="Tuned mass dampers for out-of-plane vibration of planar cable robots.",
     )
-    parser.add_argument("--version", action="version", version=f"cdpr-tmd {__version__}")
+    parser.add_argument("--version", action="version", version=VERSION_TEXT)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="free response of one case and its settling time")
@@ -268,6 +272,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ``BrokenPipeError`` is swallowed, nothing is printed and the status is 141
     (128 + SIGPIPE), as for a program killed by SIGPIPE.
     """
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
+        # Answered before the parser is built: building it imports every study's
+        # declaration (matplotlib included), about 1.5 s.
+        print(VERSION_TEXT)
+        return 0
     parser = build_parser()
     args = parser.parse_args(argv)
     if sys.stdout is None:  # started with stdout closed (`cdpr-tmd simulate >&-`)

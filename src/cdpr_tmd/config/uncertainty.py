@@ -38,7 +38,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.case import MAX_TMDS, Case
@@ -115,6 +114,8 @@ class Distribution:
 
     def frozen(self) -> Any:
         """The ``scipy.stats`` frozen distribution."""
+        from scipy import stats  # here: importing it costs about 0.6 s, and few runs need it
+
         p = self.params
         if self.kind == "normal":
             return stats.norm(loc=p["mean"], scale=p["std"])
