@@ -9,16 +9,10 @@
   seconds in a fresh checkout, so such a test fails here, naming the kernel, until it
   is marked ``@pytest.mark.slow``.  Kernels run in other processes (Dask workers,
   subprocesses) are not seen; those tests take seconds and are ``slow`` anyway.
-* ``whole_machine``: a fixture for a test that runs several busy processes of its own
-  (two suites at once, a wheel's fresh venv and ``reproduce``): such tests take turns
-  across the xdist workers, so that two of them do not share the cores (when the two
-  met in one CI run each took about 3x its time: 252 and 217 s against 72-82 and
-  60-66 s).
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -75,20 +69,3 @@ def _slow_if_it_runs_an_extra_kernel(request):
             f"{', '.join(extra)}; mark the test @pytest.mark.slow (docs/architecture.md, Tests)",
             pytrace=False,
         )
-
-
-@pytest.fixture
-def whole_machine(tmp_path_factory):
-    """Hold an exclusive lock shared by every xdist worker of this run (a file in the
-    run's base temporary folder) while the test runs: one such test at a time."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no turns taken
-        yield
-        return
-    root = tmp_path_factory.getbasetemp()
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        root = root.parent  # the workers' folders share this parent
-    with open(root / "whole_machine.lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        yield

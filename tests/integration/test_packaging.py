@@ -62,7 +62,7 @@ def test_the_wheel_and_sdist_carry_the_kernels_data_and_licence(dist):
     assert all(f"src/cdpr_tmd/numerics/generated/{k}.py" in snames for k in kinds)
 
 
-def test_the_installed_wheel_runs_simulate_and_reproduce(dist, tmp_path, whole_machine):
+def test_the_installed_wheel_runs_simulate_and_reproduce(dist, tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
                    check=True, timeout=300)  # fmt: skip

@@ -32,7 +32,7 @@ RISKY = [
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL")
-def test_two_suites_of_the_risky_tests_at_once(tmp_path, whole_machine):
+def test_two_suites_of_the_risky_tests_at_once(tmp_path):
     cache = tmp_path / "cache"  # deliberately one cache folder for both
     procs = []
     for name in ("a", "b"):
