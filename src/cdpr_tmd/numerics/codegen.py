@@ -952,8 +952,8 @@ def generate(system: System, scalar: bool = False) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
-    w("    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,")
-    w("    step_factors,")
+    w("    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,")
+    w("    prepare, raw, step_factors,")
     w(")")
     w("from cdpr_tmd.numerics.lanes import (")
     w("    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,")
@@ -965,15 +965,16 @@ def generate(system: System, scalar: bool = False) -> str:
     w("    BAND_ABSOLUTE, Status,")
     w(")")
     w("")
-    w("_rhs = SYSTEM.rhs")
-    w("_energy = SYSTEM.energy")
-    w("_band_energy = SYSTEM.band_energy")
+    # The model's functions, compiled once and inlined by LLVM (kernel_function).
+    w("_rhs = kernel_function(SYSTEM.rhs)")
+    w("_energy = kernel_function(SYSTEM.energy)")
+    w("_band_energy = kernel_function(SYSTEM.band_energy)")
     if system.entry_force is not None:
-        w("_entry_force = SYSTEM.entry_force")
+        w("_entry_force = kernel_function(SYSTEM.entry_force)")
     if system.entry_energy is not None:
-        w("_entry_energy = SYSTEM.entry_energy")
+        w("_entry_energy = kernel_function(SYSTEM.entry_energy)")
     if system.entry_context is not None:
-        w("_entry_context = SYSTEM.entry_context")
+        w("_entry_context = kernel_function(SYSTEM.entry_context)")
     fl, il = S_FIELDS, I_FIELDS
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")

@@ -23,6 +23,37 @@ from cdpr_tmd.numerics.status import (
 
 EPS = 2.220446049250313e-16
 
+_KERNEL_FUNCTIONS: dict = {}
+
+
+def kernel_function(dispatcher):
+    """The compiled function ``dispatcher`` (a model's right-hand side, energy or
+    table-entry force, usually declared ``njit(inline="always")``) as the generated
+    kernels call it: a dispatcher of the same Python function and error model that
+    numba compiles once per process and signature and LLVM inlines into each caller
+    (``forceinline``: LLVM's ``alwaysinline``), instead of numba inlining its IR at
+    every call site.  One per Python function (models sharing a function, such as the
+    cable force of the nonlinear family, share it).
+
+    Decision (``docs/numerics.md``, "Compile time"): inlined at numba's IR level, a
+    model's functions were typed and lowered again at each of their call sites (the
+    trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
+    once and inlined by LLVM, the machine code is the same (the same instructions, the
+    lane loop still vectorised; results bit-identical) and a variant compiles in less
+    time (the rigid body's trial step 20.7 to 7.3 CPU s).  The dispatcher is not cached
+    on disk: a cached kernel carries its callees' code, so a warm process never compiles
+    it, and with no on-disk index of its own, two processes compiling it at once for
+    different signatures cannot mix up each other's cache files
+    (:func:`cdpr_tmd.numerics.codegen.ensure_compiled`)."""
+    fn = dispatcher.py_func
+    found = _KERNEL_FUNCTIONS.get(fn)
+    if found is None:
+        error_model = dispatcher.targetoptions.get("error_model", "python")
+        found = _KERNEL_FUNCTIONS.setdefault(
+            fn, njit(forceinline=True, error_model=error_model)(fn)
+        )
+    return found
+
 
 @intrinsic
 def fetch_add(typingctx, arr, i, v):

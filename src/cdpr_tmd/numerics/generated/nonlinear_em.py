@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "4c0aa7b0b2710c85efcb5bdcd22011836df61b06807cdc971b0619be19bd1181"
+SOURCE_SHA256 = "a517835c14a1bb0d5ba78940ee9b205400db52ae082c6a2728b6a90f0d5c3b2d"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
-    step_factors,
+    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
+    prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -33,11 +33,11 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
-_rhs = SYSTEM.rhs
-_energy = SYSTEM.energy
-_band_energy = SYSTEM.band_energy
-_entry_force = SYSTEM.entry_force
-_entry_energy = SYSTEM.entry_energy
+_rhs = kernel_function(SYSTEM.rhs)
+_energy = kernel_function(SYSTEM.energy)
+_band_energy = kernel_function(SYSTEM.band_energy)
+_entry_force = kernel_function(SYSTEM.entry_force)
+_entry_energy = kernel_function(SYSTEM.entry_energy)
 
 # Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].
 S_FEND = 0

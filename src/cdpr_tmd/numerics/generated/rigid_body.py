@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "11cdecec49dc9920a426a2263cb21b77aa0274f9dbd2cd3ab8e32549efc739e0"
+SOURCE_SHA256 = "e1f8552724fcde16a696857a52d080ece9a5f137e6f9f4d68e68447528f0025f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, keep_alive, lane_mask, masked, prepare, raw,
-    step_factors,
+    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
+    prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
@@ -33,12 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
-_rhs = SYSTEM.rhs
-_energy = SYSTEM.energy
-_band_energy = SYSTEM.band_energy
-_entry_force = SYSTEM.entry_force
-_entry_energy = SYSTEM.entry_energy
-_entry_context = SYSTEM.entry_context
+_rhs = kernel_function(SYSTEM.rhs)
+_energy = kernel_function(SYSTEM.energy)
+_band_energy = kernel_function(SYSTEM.band_energy)
+_entry_force = kernel_function(SYSTEM.entry_force)
+_entry_energy = kernel_function(SYSTEM.entry_energy)
+_entry_context = kernel_function(SYSTEM.entry_context)
 
 # Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].
 S_FEND = 0
