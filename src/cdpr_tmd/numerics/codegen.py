@@ -965,7 +965,11 @@ def generate(system: System, scalar: bool = False) -> str:
     w("    BAND_ABSOLUTE, Status,")
     w(")")
     w("")
-    # The model's functions, compiled once and inlined by LLVM (kernel_function).
+    # The model's functions and the small numerics the kernels call at many sites,
+    # compiled once and inlined by LLVM (kernel_function).
+    for name in ("prepare", "lane_mask", "masked", "step_factors", "interior_extremum",
+                 "max_abs_bound"):  # fmt: skip
+        w(f"{name} = kernel_function({name})")
     w("_rhs = kernel_function(SYSTEM.rhs)")
     w("_energy = kernel_function(SYSTEM.energy)")
     w("_band_energy = kernel_function(SYSTEM.band_energy)")
@@ -1132,8 +1136,9 @@ def _lock_file(dispatcher) -> Path | None:
     s for it with a lock per module).  What a lock guards is numba's cache index of a
     function compiled for two signatures at once; each variant's own functions carry
     its suffix (``_c4``), and the functions variants share (``numerics.lanes``,
-    ``numerics.kernel_support``, the model's equations) have one signature each, so
-    two processes compiling them at once write the same index entry."""
+    ``numerics.kernel_support``) have one signature each, so two processes compiling
+    them at once write the same index entry; the model's equations are not cached on
+    their own (:func:`~cdpr_tmd.numerics.kernel_support.kernel_function`)."""
     source = Path(dispatcher.py_func.__code__.co_filename)
     tag = hashlib.sha256(str(source.resolve()).encode()).hexdigest()[:16]
     name = dispatcher.py_func.__name__

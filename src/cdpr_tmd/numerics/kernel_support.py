@@ -28,8 +28,10 @@ _KERNEL_FUNCTIONS: dict = {}
 
 def kernel_function(dispatcher):
     """The compiled function ``dispatcher`` (a model's right-hand side, energy or
-    table-entry force, usually declared ``njit(inline="always")``) as the generated
-    kernels call it: a dispatcher of the same Python function and error model that
+    table-entry force, usually declared ``njit(inline="always")``; or one of the small
+    numerics here the kernels call at many sites, ``prepare``, ``lane_mask``,
+    ``masked``, ``step_factors``, and the settling helpers) as the generated kernels
+    call it: a dispatcher of the same Python function and error model that
     numba compiles once per process and signature and LLVM inlines into each caller
     (``forceinline``: LLVM's ``alwaysinline``), instead of numba inlining its IR at
     every call site.  One per Python function (models sharing a function, such as the
@@ -40,7 +42,7 @@ def kernel_function(dispatcher):
     trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
     once and inlined by LLVM, the machine code is the same (the same instructions, the
     lane loop still vectorised; results bit-identical) and a variant compiles in less
-    time (the rigid body's trial step 20.7 to 7.3 CPU s).  The dispatcher is not cached
+    time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).  The dispatcher is not cached
     on disk: a cached kernel carries its callees' code, so a warm process never compiles
     it, and with no on-disk index of its own, two processes compiling it at once for
     different signatures cannot mix up each other's cache files

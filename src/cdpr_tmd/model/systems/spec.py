@@ -9,9 +9,12 @@ calls :attr:`System.pack`.  Adding a model is one new module in this folder that
 defines a module-level ``SYSTEM`` (see ``docs/architecture.md``), or a family of
 models, ``SYSTEMS``, each held in the module attribute its :attr:`System.attr` names.
 
-The compiled functions' signatures (numba ``njit(inline="always")``; they are inlined
-into the generated kernel's lane loop, so they must not branch on data in ways LLVM
-cannot turn into selects, and must not call non-inlined functions):
+The compiled functions' signatures (numba ``njit``, usually ``inline="always"`` for the
+helpers they call; the generated kernels call them through
+:func:`cdpr_tmd.numerics.kernel_support.kernel_function`, which compiles each once and
+lets LLVM inline it into the lane loop, so they must not branch on data in ways LLVM
+cannot turn into selects, and should not call library functions such as ``np.sin``,
+which keep the lanes from vectorising):
 
 ``entry_force(y, p, e) -> tuple``
     The contribution of one *table entry* (e.g. one cable) to the ``n_sums`` summed

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "a128f3de40babbd2a336ee2cafec1190a87bdde44a210a2bee77161b82897465"
+SOURCE_SHA256 = "937a342547e08ba35357564a052c711b09ed3f9a84518c3172d6443cb8efbbde"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -33,6 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
+prepare = kernel_function(prepare)
+lane_mask = kernel_function(lane_mask)
+masked = kernel_function(masked)
+step_factors = kernel_function(step_factors)
+interior_extremum = kernel_function(interior_extremum)
+max_abs_bound = kernel_function(max_abs_bound)
 _rhs = kernel_function(SYSTEM.rhs)
 _energy = kernel_function(SYSTEM.energy)
 _band_energy = kernel_function(SYSTEM.band_energy)

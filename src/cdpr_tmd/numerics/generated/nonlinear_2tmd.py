@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "9526502fe02480608368a53c88c0c7664b920e51e187b61f10495197a941ca24"
+SOURCE_SHA256 = "bbfd4427a0fe4ac0975b7243d317064d72bfc5be06e021fb44d07cd77b280782"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -33,6 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
+prepare = kernel_function(prepare)
+lane_mask = kernel_function(lane_mask)
+masked = kernel_function(masked)
+step_factors = kernel_function(step_factors)
+interior_extremum = kernel_function(interior_extremum)
+max_abs_bound = kernel_function(max_abs_bound)
 _rhs = kernel_function(SYSTEM.rhs)
 _energy = kernel_function(SYSTEM.energy)
 _band_energy = kernel_function(SYSTEM.band_energy)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "a517835c14a1bb0d5ba78940ee9b205400db52ae082c6a2728b6a90f0d5c3b2d"
+SOURCE_SHA256 = "28a392d59adfe83e47490c3be12e1ef3de88fed6511b5161e955c1457986e48c"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -33,6 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
+prepare = kernel_function(prepare)
+lane_mask = kernel_function(lane_mask)
+masked = kernel_function(masked)
+step_factors = kernel_function(step_factors)
+interior_extremum = kernel_function(interior_extremum)
+max_abs_bound = kernel_function(max_abs_bound)
 _rhs = kernel_function(SYSTEM.rhs)
 _energy = kernel_function(SYSTEM.energy)
 _band_energy = kernel_function(SYSTEM.band_energy)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "e1f8552724fcde16a696857a52d080ece9a5f137e6f9f4d68e68447528f0025f"
+SOURCE_SHA256 = "25f668c8f7489d8f32953c07346891bf0bb89920db7ad683c30a65c5dd27d820"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -33,6 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
+prepare = kernel_function(prepare)
+lane_mask = kernel_function(lane_mask)
+masked = kernel_function(masked)
+step_factors = kernel_function(step_factors)
+interior_extremum = kernel_function(interior_extremum)
+max_abs_bound = kernel_function(max_abs_bound)
 _rhs = kernel_function(SYSTEM.rhs)
 _energy = kernel_function(SYSTEM.energy)
 _band_energy = kernel_function(SYSTEM.band_energy)

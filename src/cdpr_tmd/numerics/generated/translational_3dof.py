@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "6c8258a5a70722f76b7bfdc59c8edbbceaca1ab69c5a3b208cf3be935583dbca"
+SOURCE_SHA256 = "6bb196fa6d76dd02563abcdec5ea18e0d76b9dc531b163ebd91d99c760402b46"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -33,6 +33,12 @@ from cdpr_tmd.numerics.status import (  # noqa: F401 - the output row's named co
     BAND_ABSOLUTE, Status,
 )
 
+prepare = kernel_function(prepare)
+lane_mask = kernel_function(lane_mask)
+masked = kernel_function(masked)
+step_factors = kernel_function(step_factors)
+interior_extremum = kernel_function(interior_extremum)
+max_abs_bound = kernel_function(max_abs_bound)
 _rhs = kernel_function(SYSTEM.rhs)
 _energy = kernel_function(SYSTEM.energy)
 _band_energy = kernel_function(SYSTEM.band_energy)
