@@ -238,10 +238,55 @@ def test_stage_forces_are_the_load_at_the_six_stage_times(base):
         assert np.isnan(V[rzb * ML :]).all()
 
 
+def _cells(S, I, TEV, w) -> list[float]:
+    """The lane rows' values as the generated code wrote them, field by field."""
+    iev = I[w, lanes.I_IEV]
+    return [I[w, lanes.I_LIVE], I[w, lanes.I_MAXS], S[w, lanes.S_TMAX], S[w, lanes.S_HMAX],
+            I[w, lanes.I_ON], I[w, lanes.I_HIT], S[w, lanes.S_FEND], S[w, lanes.S_BAND],
+            S[w, lanes.S_PEAK], TEV[iev] if iev < TEV.shape[0] else np.inf,
+            I[w, lanes.I_OUTSIDE], I[w, lanes.I_REJLAST], I[w, lanes.I_NST],
+            I[w, lanes.I_NREJ], I[w, lanes.I_NFEV]]  # fmt: skip
+
+
+@pytest.mark.parametrize("iev", [1, 3])  # a sample time left, none left
+def test_lane_rows_copy_the_cells_in_their_order_and_back(iev):
+    rng = np.random.default_rng(5)
+    S = rng.normal(size=(ML, lanes.N_SF))
+    I = rng.integers(0, 1000, size=(ML, lanes.N_SI)).astype(np.int64)
+    I[W, lanes.I_IEV] = iev
+    TEV = np.array([0.1, 0.2, 0.3])
+    row = 6
+    n = len(lanes.LANE_ROWS)
+    V = _lane_array(1)
+    before = V.copy()
+    lanes.lane_rows_in(W, V, S, I, TEV, np.int64(row), np.int64(0))
+    got = [V[(row + k) * ML + W] for k in range(n)]
+    assert got == [float(c) for c in _cells(S, I, TEV, W)]
+    changed = np.flatnonzero(V != before)
+    assert set(changed) <= {(row + k) * ML + W for k in range(n)}
+    # After the scalar path: the cells a new simulation sets are left as they were.
+    V2 = before.copy()
+    lanes.lane_rows_in(W, V2, S, I, TEV, np.int64(row), np.int64(lanes.FIRST_SCALAR))
+    for k in range(n):
+        want = before[(row + k) * ML + W] if k < lanes.FIRST_SCALAR else got[k]
+        assert V2[(row + k) * ML + W] == want
+    # Back: the acceptance's counters and flags into I, as integers.
+    for k in range(lanes.FIRST_LANES, n):
+        V[(row + k) * ML + W] = 7.0 + k
+    I2 = I.copy()
+    lanes.lane_rows_out(W, V, I2, np.int64(row))
+    slots = (lanes.I_OUTSIDE, lanes.I_REJLAST, lanes.I_NST, lanes.I_NREJ, lanes.I_NFEV)
+    assert [I2[W, q] for q in slots] == [7 + k for k in range(lanes.FIRST_LANES, n)]
+    others = np.ones_like(I, dtype=bool)
+    others[W, list(slots)] = False
+    assert np.array_equal(I2[others], I[others])
+
+
 def _shared_signatures() -> dict[str, tuple]:
     out = {}
     for name in ("extremum", "sample_lane", "dense_state", "finish_lane", "load_begin",
-                 "initial_h0", "initial_h", "load_end", "stage_forces"):  # fmt: skip
+                 "initial_h0", "initial_h", "load_end", "stage_forces", "lane_rows_in",
+                 "lane_rows_out"):  # fmt: skip
         d = getattr(lanes, name)
         out[name] = (tuple(d.signatures), sum(d.stats.cache_hits.values()),
                      sum(d.stats.cache_misses.values()))  # fmt: skip

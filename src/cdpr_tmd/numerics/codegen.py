@@ -62,7 +62,14 @@ except ImportError:  # pragma: no cover - Windows: numba's own atomic writes onl
 
 from cdpr_tmd.model.systems import System, get_system, systems
 from cdpr_tmd.numerics.dopri5 import P as DP_P
-from cdpr_tmd.numerics.lanes import I_FIELDS, MAX_LANES, S_FIELDS
+from cdpr_tmd.numerics.lanes import (
+    FIRST_LANES,
+    FIRST_SCALAR,
+    I_FIELDS,
+    LANE_ROWS,
+    MAX_LANES,
+    S_FIELDS,
+)
 
 #: Lane counts the tests check bit for bit (any count 1..MAX_LANES runs).
 LANE_WIDTHS = (1, 2, 4, 8, 16)
@@ -144,6 +151,12 @@ _LANE_FIELDS = (
     ("NREJ", "I[w, I_NREJ]", "lanes"),
     ("NFEV", "I[w, I_NFEV]", "lanes"),
 )
+# numerics.lanes.lane_rows_in / lane_rows_out copy these cells, in this order.
+assert tuple(name for name, _, _ in _LANE_FIELDS) == LANE_ROWS
+assert [by for _, _, by in _LANE_FIELDS] == (
+    ["sim"] * FIRST_SCALAR + ["scalar"] * (FIRST_LANES - FIRST_SCALAR)
+    + ["lanes"] * (len(LANE_ROWS) - FIRST_LANES)
+)  # fmt: skip
 #: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
 STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
 
@@ -332,8 +345,8 @@ def _energy_sum(system: System, lay: _Layout, y: str, p: str, entries: list[str]
 def _write_lane_inputs(system: System, lay: _Layout, w: _Writer) -> None:
     """Lines copying simulation ``i``'s parameters and table row into lane ``w`` of
     ``V`` (the row padded with inert entries up to the variant's size)."""
-    for q in range(system.n_params):
-        w(f"    {lay.at(lay.P + q)} = P[i, {q}]")
+    w(f"    for q in range({system.n_params}):")  # one statement to compile, not one each
+    w(f"        V[({lay.P} + q) * {MAX_LANES} + w] = P[i, q]")
     if lay.nc and lay.nf:
         w(f"    n_tab = TAB.shape[1] // {lay.nf}")
         w(f"    for c in range({lay.nc}):")
@@ -356,19 +369,17 @@ def _write_take(lay: _Layout, w: _Writer, sfx: str, ind: int) -> None:
 
 
 def _write_lanes_in(lay: _Layout, w: _Writer, ind: int, who: tuple[str, ...]) -> None:
-    """Lines copying lane ``w``'s S and I cells into its lane rows (those of
-    :data:`_LANE_FIELDS` changed by one of ``who``)."""
-    for name, cell, by in _LANE_FIELDS:
-        if by in who:
-            w(f"{lay.at(lay.LF[name])} = {cell}", ind)
+    """The line copying lane ``w``'s S and I cells into its lane rows (those of
+    :data:`_LANE_FIELDS` changed by one of ``who``: ``numerics.lanes.lane_rows_in``)."""
+    first = min(q for q, (_, _, by) in enumerate(_LANE_FIELDS) if by in who)
+    w(f"lane_rows_in(w, V, S, I, TEV, np.int64({lay.LF['LIVE']}), np.int64({first}))", ind)
 
 
 def _write_lanes_out(lay: _Layout, w: _Writer, ind: int) -> None:
-    """Lines copying the lane rows the vectorised acceptance changes into lane ``w``'s I
-    cells (before its scalar path, which reads and writes those)."""
-    for name, cell, by in _LANE_FIELDS:
-        if by == "lanes":
-            w(f"{cell} = int({lay.at(lay.LF[name])})", ind)
+    """The line copying the lane rows the vectorised acceptance changes into lane
+    ``w``'s I cells (before its scalar path, which reads and writes those:
+    ``numerics.lanes.lane_rows_out``)."""
+    w(f"lane_rows_out(w, V, I, np.int64({lay.LF['LIVE']}))", ind)
 
 
 def _write_accept(
@@ -956,8 +967,8 @@ def generate(system: System, scalar: bool = False) -> str:
     w("    prepare, raw, step_factors,")
     w(")")
     w("from cdpr_tmd.numerics.lanes import (")
-    w("    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,")
-    w("    stage_forces,")
+    w("    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,")
+    w("    load_begin, load_end, sample_lane, stage_forces,")
     w(")")
     w("from cdpr_tmd.numerics.lanes import extremum as _extremum")
     w("from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound")

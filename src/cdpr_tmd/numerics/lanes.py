@@ -82,6 +82,57 @@ _P61, _P62, _P63 = (float(v) for v in _DP[5, 1:])
 _P71, _P72, _P73 = (float(v) for v in _DP[6, 1:])
 
 
+#: The acceptance's lane rows of ``V``, in their order from row ``row`` of
+#: :func:`lane_rows_in` (``numerics.codegen._LANE_FIELDS``): the cells only a new
+#: simulation changes, then those the scalar path also changes (from
+#: :data:`FIRST_SCALAR`), then those the vectorised acceptance also changes (from
+#: :data:`FIRST_LANES`, copied back by :func:`lane_rows_out`).
+LANE_ROWS = ("LIVE", "MAXS", "TMAX", "HMAX", "ON", "HIT", "FEND", "BAND", "PEAK", "TNEXT",
+             "OUTSIDE", "REJLAST", "NST", "NREJ", "NFEV")  # fmt: skip
+FIRST_SCALAR = 4
+FIRST_LANES = 10
+
+
+@njit(cache=True, error_model="numpy")
+def lane_rows_in(w, V, S, I, TEV, row, first):
+    """Copy lane ``w``'s cells of ``S`` and ``I`` into its lane rows ``row ..`` of ``V``
+    (:data:`LANE_ROWS`, from number ``first``: 0 after a new simulation,
+    :data:`FIRST_SCALAR` after the scalar path).  ``TNEXT`` is the next sample time
+    (``TEV``, s), inf when none is left.  One function for every model and variant,
+    instead of its 15 stores written out at each of the worker's three places (each
+    generated statement costs numba milliseconds to compile)."""
+    L = MAX_LANES
+    if first == 0:
+        V[row * L + w] = I[w, I_LIVE]
+        V[(row + 1) * L + w] = I[w, I_MAXS]
+        V[(row + 2) * L + w] = S[w, S_TMAX]
+        V[(row + 3) * L + w] = S[w, S_HMAX]
+    V[(row + 4) * L + w] = I[w, I_ON]
+    V[(row + 5) * L + w] = I[w, I_HIT]
+    V[(row + 6) * L + w] = S[w, S_FEND]
+    V[(row + 7) * L + w] = S[w, S_BAND]
+    V[(row + 8) * L + w] = S[w, S_PEAK]
+    V[(row + 9) * L + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < TEV.shape[0] else np.inf
+    V[(row + 10) * L + w] = I[w, I_OUTSIDE]
+    V[(row + 11) * L + w] = I[w, I_REJLAST]
+    V[(row + 12) * L + w] = I[w, I_NST]
+    V[(row + 13) * L + w] = I[w, I_NREJ]
+    V[(row + 14) * L + w] = I[w, I_NFEV]
+
+
+@njit(cache=True, error_model="numpy")
+def lane_rows_out(w, V, I, row):
+    """Copy lane ``w``'s lane rows that the vectorised acceptance changes (from
+    :data:`FIRST_LANES` of :data:`LANE_ROWS` on, rows from ``row``) back into its cells
+    of ``I``, before its scalar path (which reads and writes those)."""
+    L = MAX_LANES
+    I[w, I_OUTSIDE] = int(V[(row + 10) * L + w])
+    I[w, I_REJLAST] = int(V[(row + 11) * L + w])
+    I[w, I_NST] = int(V[(row + 12) * L + w])
+    I[w, I_NREJ] = int(V[(row + 13) * L + w])
+    I[w, I_NFEV] = int(V[(row + 14) * L + w])
+
+
 @njit(cache=True, error_model="numpy")
 def extremum(y_old, y_new, q, h):
     """:func:`~cdpr_tmd.numerics.settling.step_max_abs` out of line (every model's and

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "937a342547e08ba35357564a052c711b09ed3f9a84518c3172d6443cb8efbbde"
+SOURCE_SHA256 = "85008b5e095b162ad562575339d851e4f72036aba8914bce5ae8d0ccef44112a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -158,15 +158,8 @@ def _lane_band_energy_c1(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 1
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -457,21 +450,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1088 + w] = I[w, I_LIVE]
-        V[1104 + w] = I[w, I_MAXS]
-        V[1120 + w] = S[w, S_TMAX]
-        V[1136 + w] = S[w, S_HMAX]
-        V[1152 + w] = I[w, I_ON]
-        V[1168 + w] = I[w, I_HIT]
-        V[1184 + w] = S[w, S_FEND]
-        V[1200 + w] = S[w, S_BAND]
-        V[1216 + w] = S[w, S_PEAK]
-        V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1248 + w] = I[w, I_OUTSIDE]
-        V[1264 + w] = I[w, I_REJLAST]
-        V[1280 + w] = I[w, I_NST]
-        V[1296 + w] = I[w, I_NREJ]
-        V[1312 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(68), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -480,21 +459,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1088 + w] = I[w, I_LIVE]
-                V[1104 + w] = I[w, I_MAXS]
-                V[1120 + w] = S[w, S_TMAX]
-                V[1136 + w] = S[w, S_HMAX]
-                V[1152 + w] = I[w, I_ON]
-                V[1168 + w] = I[w, I_HIT]
-                V[1184 + w] = S[w, S_FEND]
-                V[1200 + w] = S[w, S_BAND]
-                V[1216 + w] = S[w, S_PEAK]
-                V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1248 + w] = I[w, I_OUTSIDE]
-                V[1264 + w] = I[w, I_REJLAST]
-                V[1280 + w] = I[w, I_NST]
-                V[1296 + w] = I[w, I_NREJ]
-                V[1312 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(68), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(22), np.int64(0), np.int64(0))
@@ -505,11 +470,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1328 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1248 + w])
-            I[w, I_REJLAST] = int(V[1264 + w])
-            I[w, I_NST] = int(V[1280 + w])
-            I[w, I_NREJ] = int(V[1296 + w])
-            I[w, I_NFEV] = int(V[1312 + w])
+            lane_rows_out(w, V, I, np.int64(68))
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -603,17 +564,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1152 + w] = I[w, I_ON]
-            V[1168 + w] = I[w, I_HIT]
-            V[1184 + w] = S[w, S_FEND]
-            V[1200 + w] = S[w, S_BAND]
-            V[1216 + w] = S[w, S_PEAK]
-            V[1232 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1248 + w] = I[w, I_OUTSIDE]
-            V[1264 + w] = I[w, I_REJLAST]
-            V[1280 + w] = I[w, I_NST]
-            V[1296 + w] = I[w, I_NREJ]
-            V[1312 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(68), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -624,15 +575,8 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c1 * 16)
     w = 0
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 1
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -693,15 +637,8 @@ def _lane_band_energy_c1b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 1
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -1023,21 +960,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1280 + w] = I[w, I_LIVE]
-        V[1296 + w] = I[w, I_MAXS]
-        V[1312 + w] = S[w, S_TMAX]
-        V[1328 + w] = S[w, S_HMAX]
-        V[1344 + w] = I[w, I_ON]
-        V[1360 + w] = I[w, I_HIT]
-        V[1376 + w] = S[w, S_FEND]
-        V[1392 + w] = S[w, S_BAND]
-        V[1408 + w] = S[w, S_PEAK]
-        V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1440 + w] = I[w, I_OUTSIDE]
-        V[1456 + w] = I[w, I_REJLAST]
-        V[1472 + w] = I[w, I_NST]
-        V[1488 + w] = I[w, I_NREJ]
-        V[1504 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(80), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1046,21 +969,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1280 + w] = I[w, I_LIVE]
-                V[1296 + w] = I[w, I_MAXS]
-                V[1312 + w] = S[w, S_TMAX]
-                V[1328 + w] = S[w, S_HMAX]
-                V[1344 + w] = I[w, I_ON]
-                V[1360 + w] = I[w, I_HIT]
-                V[1376 + w] = S[w, S_FEND]
-                V[1392 + w] = S[w, S_BAND]
-                V[1408 + w] = S[w, S_PEAK]
-                V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1440 + w] = I[w, I_OUTSIDE]
-                V[1456 + w] = I[w, I_REJLAST]
-                V[1472 + w] = I[w, I_NST]
-                V[1488 + w] = I[w, I_NREJ]
-                V[1504 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(80), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(22), np.int64(64), np.int64(70))
@@ -1071,11 +980,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[1520 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1440 + w])
-            I[w, I_REJLAST] = int(V[1456 + w])
-            I[w, I_NST] = int(V[1472 + w])
-            I[w, I_NREJ] = int(V[1488 + w])
-            I[w, I_NFEV] = int(V[1504 + w])
+            lane_rows_out(w, V, I, np.int64(80))
             en = V[896 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1169,15 +1074,5 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1344 + w] = I[w, I_ON]
-            V[1360 + w] = I[w, I_HIT]
-            V[1376 + w] = S[w, S_FEND]
-            V[1392 + w] = S[w, S_BAND]
-            V[1408 + w] = S[w, S_PEAK]
-            V[1424 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1440 + w] = I[w, I_OUTSIDE]
-            V[1456 + w] = I[w, I_REJLAST]
-            V[1472 + w] = I[w, I_NST]
-            V[1488 + w] = I[w, I_NREJ]
-            V[1504 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(80), np.int64(4))
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "73b9be028254c0b59b6b274d517eae5c2043e9476f5e68c2ebf247152f3e730a"
+SOURCE_SHA256 = "decbdab31e700a1293b4b648e2dd02565937e3edcec12789b88ad18086fb63fe"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -158,15 +158,8 @@ def _lane_band_energy_c1(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -460,21 +453,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1136 + w] = I[w, I_LIVE]
-        V[1152 + w] = I[w, I_MAXS]
-        V[1168 + w] = S[w, S_TMAX]
-        V[1184 + w] = S[w, S_HMAX]
-        V[1200 + w] = I[w, I_ON]
-        V[1216 + w] = I[w, I_HIT]
-        V[1232 + w] = S[w, S_FEND]
-        V[1248 + w] = S[w, S_BAND]
-        V[1264 + w] = S[w, S_PEAK]
-        V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1296 + w] = I[w, I_OUTSIDE]
-        V[1312 + w] = I[w, I_REJLAST]
-        V[1328 + w] = I[w, I_NST]
-        V[1344 + w] = I[w, I_NREJ]
-        V[1360 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(71), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -483,21 +462,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1136 + w] = I[w, I_LIVE]
-                V[1152 + w] = I[w, I_MAXS]
-                V[1168 + w] = S[w, S_TMAX]
-                V[1184 + w] = S[w, S_HMAX]
-                V[1200 + w] = I[w, I_ON]
-                V[1216 + w] = I[w, I_HIT]
-                V[1232 + w] = S[w, S_FEND]
-                V[1248 + w] = S[w, S_BAND]
-                V[1264 + w] = S[w, S_PEAK]
-                V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1296 + w] = I[w, I_OUTSIDE]
-                V[1312 + w] = I[w, I_REJLAST]
-                V[1328 + w] = I[w, I_NST]
-                V[1344 + w] = I[w, I_NREJ]
-                V[1360 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(71), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(25), np.int64(0), np.int64(0))
@@ -508,11 +473,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1376 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1296 + w])
-            I[w, I_REJLAST] = int(V[1312 + w])
-            I[w, I_NST] = int(V[1328 + w])
-            I[w, I_NREJ] = int(V[1344 + w])
-            I[w, I_NFEV] = int(V[1360 + w])
+            lane_rows_out(w, V, I, np.int64(71))
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -606,17 +567,7 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1200 + w] = I[w, I_ON]
-            V[1216 + w] = I[w, I_HIT]
-            V[1232 + w] = S[w, S_FEND]
-            V[1248 + w] = S[w, S_BAND]
-            V[1264 + w] = S[w, S_PEAK]
-            V[1280 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1296 + w] = I[w, I_OUTSIDE]
-            V[1312 + w] = I[w, I_REJLAST]
-            V[1328 + w] = I[w, I_NST]
-            V[1344 + w] = I[w, I_NREJ]
-            V[1360 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(71), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -627,15 +578,8 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c1 * 16)
     w = 0
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -701,15 +645,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1024,21 +961,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1328 + w] = I[w, I_LIVE]
-        V[1344 + w] = I[w, I_MAXS]
-        V[1360 + w] = S[w, S_TMAX]
-        V[1376 + w] = S[w, S_HMAX]
-        V[1392 + w] = I[w, I_ON]
-        V[1408 + w] = I[w, I_HIT]
-        V[1424 + w] = S[w, S_FEND]
-        V[1440 + w] = S[w, S_BAND]
-        V[1456 + w] = S[w, S_PEAK]
-        V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1488 + w] = I[w, I_OUTSIDE]
-        V[1504 + w] = I[w, I_REJLAST]
-        V[1520 + w] = I[w, I_NST]
-        V[1536 + w] = I[w, I_NREJ]
-        V[1552 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1047,21 +970,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1328 + w] = I[w, I_LIVE]
-                V[1344 + w] = I[w, I_MAXS]
-                V[1360 + w] = S[w, S_TMAX]
-                V[1376 + w] = S[w, S_HMAX]
-                V[1392 + w] = I[w, I_ON]
-                V[1408 + w] = I[w, I_HIT]
-                V[1424 + w] = S[w, S_FEND]
-                V[1440 + w] = S[w, S_BAND]
-                V[1456 + w] = S[w, S_PEAK]
-                V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1488 + w] = I[w, I_OUTSIDE]
-                V[1504 + w] = I[w, I_REJLAST]
-                V[1520 + w] = I[w, I_NST]
-                V[1536 + w] = I[w, I_NREJ]
-                V[1552 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(37), np.int64(0), np.int64(0))
@@ -1072,11 +981,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1568 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1488 + w])
-            I[w, I_REJLAST] = int(V[1504 + w])
-            I[w, I_NST] = int(V[1520 + w])
-            I[w, I_NREJ] = int(V[1536 + w])
-            I[w, I_NFEV] = int(V[1552 + w])
+            lane_rows_out(w, V, I, np.int64(83))
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1170,17 +1075,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1392 + w] = I[w, I_ON]
-            V[1408 + w] = I[w, I_HIT]
-            V[1424 + w] = S[w, S_FEND]
-            V[1440 + w] = S[w, S_BAND]
-            V[1456 + w] = S[w, S_PEAK]
-            V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1488 + w] = I[w, I_OUTSIDE]
-            V[1504 + w] = I[w, I_REJLAST]
-            V[1520 + w] = I[w, I_NST]
-            V[1536 + w] = I[w, I_NREJ]
-            V[1552 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1191,15 +1086,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1269,15 +1157,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1620,21 +1501,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1584 + w] = I[w, I_LIVE]
-        V[1600 + w] = I[w, I_MAXS]
-        V[1616 + w] = S[w, S_TMAX]
-        V[1632 + w] = S[w, S_HMAX]
-        V[1648 + w] = I[w, I_ON]
-        V[1664 + w] = I[w, I_HIT]
-        V[1680 + w] = S[w, S_FEND]
-        V[1696 + w] = S[w, S_BAND]
-        V[1712 + w] = S[w, S_PEAK]
-        V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1744 + w] = I[w, I_OUTSIDE]
-        V[1760 + w] = I[w, I_REJLAST]
-        V[1776 + w] = I[w, I_NST]
-        V[1792 + w] = I[w, I_NREJ]
-        V[1808 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(99), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1643,21 +1510,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1584 + w] = I[w, I_LIVE]
-                V[1600 + w] = I[w, I_MAXS]
-                V[1616 + w] = S[w, S_TMAX]
-                V[1632 + w] = S[w, S_HMAX]
-                V[1648 + w] = I[w, I_ON]
-                V[1664 + w] = I[w, I_HIT]
-                V[1680 + w] = S[w, S_FEND]
-                V[1696 + w] = S[w, S_BAND]
-                V[1712 + w] = S[w, S_PEAK]
-                V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1744 + w] = I[w, I_OUTSIDE]
-                V[1760 + w] = I[w, I_REJLAST]
-                V[1776 + w] = I[w, I_NST]
-                V[1792 + w] = I[w, I_NREJ]
-                V[1808 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(99), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(53), np.int64(0), np.int64(0))
@@ -1668,11 +1521,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1824 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1744 + w])
-            I[w, I_REJLAST] = int(V[1760 + w])
-            I[w, I_NST] = int(V[1776 + w])
-            I[w, I_NREJ] = int(V[1792 + w])
-            I[w, I_NFEV] = int(V[1808 + w])
+            lane_rows_out(w, V, I, np.int64(99))
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1766,17 +1615,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1648 + w] = I[w, I_ON]
-            V[1664 + w] = I[w, I_HIT]
-            V[1680 + w] = S[w, S_FEND]
-            V[1696 + w] = S[w, S_BAND]
-            V[1712 + w] = S[w, S_PEAK]
-            V[1728 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1744 + w] = I[w, I_OUTSIDE]
-            V[1760 + w] = I[w, I_REJLAST]
-            V[1776 + w] = I[w, I_NST]
-            V[1792 + w] = I[w, I_NREJ]
-            V[1808 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(99), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1787,15 +1626,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1873,15 +1705,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2280,21 +2105,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2096 + w] = I[w, I_LIVE]
-        V[2112 + w] = I[w, I_MAXS]
-        V[2128 + w] = S[w, S_TMAX]
-        V[2144 + w] = S[w, S_HMAX]
-        V[2160 + w] = I[w, I_ON]
-        V[2176 + w] = I[w, I_HIT]
-        V[2192 + w] = S[w, S_FEND]
-        V[2208 + w] = S[w, S_BAND]
-        V[2224 + w] = S[w, S_PEAK]
-        V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2256 + w] = I[w, I_OUTSIDE]
-        V[2272 + w] = I[w, I_REJLAST]
-        V[2288 + w] = I[w, I_NST]
-        V[2304 + w] = I[w, I_NREJ]
-        V[2320 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(131), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2303,21 +2114,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2096 + w] = I[w, I_LIVE]
-                V[2112 + w] = I[w, I_MAXS]
-                V[2128 + w] = S[w, S_TMAX]
-                V[2144 + w] = S[w, S_HMAX]
-                V[2160 + w] = I[w, I_ON]
-                V[2176 + w] = I[w, I_HIT]
-                V[2192 + w] = S[w, S_FEND]
-                V[2208 + w] = S[w, S_BAND]
-                V[2224 + w] = S[w, S_PEAK]
-                V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2256 + w] = I[w, I_OUTSIDE]
-                V[2272 + w] = I[w, I_REJLAST]
-                V[2288 + w] = I[w, I_NST]
-                V[2304 + w] = I[w, I_NREJ]
-                V[2320 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(131), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(85), np.int64(0), np.int64(0))
@@ -2328,11 +2125,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2336 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2256 + w])
-            I[w, I_REJLAST] = int(V[2272 + w])
-            I[w, I_NST] = int(V[2288 + w])
-            I[w, I_NREJ] = int(V[2304 + w])
-            I[w, I_NFEV] = int(V[2320 + w])
+            lane_rows_out(w, V, I, np.int64(131))
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2426,17 +2219,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2160 + w] = I[w, I_ON]
-            V[2176 + w] = I[w, I_HIT]
-            V[2192 + w] = S[w, S_FEND]
-            V[2208 + w] = S[w, S_BAND]
-            V[2224 + w] = S[w, S_PEAK]
-            V[2240 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2256 + w] = I[w, I_OUTSIDE]
-            V[2272 + w] = I[w, I_REJLAST]
-            V[2288 + w] = I[w, I_NST]
-            V[2304 + w] = I[w, I_NREJ]
-            V[2320 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(131), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2447,15 +2230,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2519,15 +2295,8 @@ def _lane_band_energy_c1b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(1):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2852,21 +2621,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1328 + w] = I[w, I_LIVE]
-        V[1344 + w] = I[w, I_MAXS]
-        V[1360 + w] = S[w, S_TMAX]
-        V[1376 + w] = S[w, S_HMAX]
-        V[1392 + w] = I[w, I_ON]
-        V[1408 + w] = I[w, I_HIT]
-        V[1424 + w] = S[w, S_FEND]
-        V[1440 + w] = S[w, S_BAND]
-        V[1456 + w] = S[w, S_PEAK]
-        V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1488 + w] = I[w, I_OUTSIDE]
-        V[1504 + w] = I[w, I_REJLAST]
-        V[1520 + w] = I[w, I_NST]
-        V[1536 + w] = I[w, I_NREJ]
-        V[1552 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2875,21 +2630,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c1b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1328 + w] = I[w, I_LIVE]
-                V[1344 + w] = I[w, I_MAXS]
-                V[1360 + w] = S[w, S_TMAX]
-                V[1376 + w] = S[w, S_HMAX]
-                V[1392 + w] = I[w, I_ON]
-                V[1408 + w] = I[w, I_HIT]
-                V[1424 + w] = S[w, S_FEND]
-                V[1440 + w] = S[w, S_BAND]
-                V[1456 + w] = S[w, S_PEAK]
-                V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1488 + w] = I[w, I_OUTSIDE]
-                V[1504 + w] = I[w, I_REJLAST]
-                V[1520 + w] = I[w, I_NST]
-                V[1536 + w] = I[w, I_NREJ]
-                V[1552 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(25), np.int64(67), np.int64(73))
@@ -2900,11 +2641,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[1568 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1488 + w])
-            I[w, I_REJLAST] = int(V[1504 + w])
-            I[w, I_NST] = int(V[1520 + w])
-            I[w, I_NREJ] = int(V[1536 + w])
-            I[w, I_NFEV] = int(V[1552 + w])
+            lane_rows_out(w, V, I, np.int64(83))
             en = V[944 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2998,17 +2735,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1392 + w] = I[w, I_ON]
-            V[1408 + w] = I[w, I_HIT]
-            V[1424 + w] = S[w, S_FEND]
-            V[1440 + w] = S[w, S_BAND]
-            V[1456 + w] = S[w, S_PEAK]
-            V[1472 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1488 + w] = I[w, I_OUTSIDE]
-            V[1504 + w] = I[w, I_REJLAST]
-            V[1520 + w] = I[w, I_NST]
-            V[1536 + w] = I[w, I_NREJ]
-            V[1552 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(83), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3044,15 +2771,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3398,21 +3118,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1520 + w] = I[w, I_LIVE]
-        V[1536 + w] = I[w, I_MAXS]
-        V[1552 + w] = S[w, S_TMAX]
-        V[1568 + w] = S[w, S_HMAX]
-        V[1584 + w] = I[w, I_ON]
-        V[1600 + w] = I[w, I_HIT]
-        V[1616 + w] = S[w, S_FEND]
-        V[1632 + w] = S[w, S_BAND]
-        V[1648 + w] = S[w, S_PEAK]
-        V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1680 + w] = I[w, I_OUTSIDE]
-        V[1696 + w] = I[w, I_REJLAST]
-        V[1712 + w] = I[w, I_NST]
-        V[1728 + w] = I[w, I_NREJ]
-        V[1744 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(95), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3421,21 +3127,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1520 + w] = I[w, I_LIVE]
-                V[1536 + w] = I[w, I_MAXS]
-                V[1552 + w] = S[w, S_TMAX]
-                V[1568 + w] = S[w, S_HMAX]
-                V[1584 + w] = I[w, I_ON]
-                V[1600 + w] = I[w, I_HIT]
-                V[1616 + w] = S[w, S_FEND]
-                V[1632 + w] = S[w, S_BAND]
-                V[1648 + w] = S[w, S_PEAK]
-                V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1680 + w] = I[w, I_OUTSIDE]
-                V[1696 + w] = I[w, I_REJLAST]
-                V[1712 + w] = I[w, I_NST]
-                V[1728 + w] = I[w, I_NREJ]
-                V[1744 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(95), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(37), np.int64(79), np.int64(85))
@@ -3446,11 +3138,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[1760 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1680 + w])
-            I[w, I_REJLAST] = int(V[1696 + w])
-            I[w, I_NST] = int(V[1712 + w])
-            I[w, I_NREJ] = int(V[1728 + w])
-            I[w, I_NFEV] = int(V[1744 + w])
+            lane_rows_out(w, V, I, np.int64(95))
             en = V[1136 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3544,17 +3232,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1584 + w] = I[w, I_ON]
-            V[1600 + w] = I[w, I_HIT]
-            V[1616 + w] = S[w, S_FEND]
-            V[1632 + w] = S[w, S_BAND]
-            V[1648 + w] = S[w, S_PEAK]
-            V[1664 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1680 + w] = I[w, I_OUTSIDE]
-            V[1696 + w] = I[w, I_REJLAST]
-            V[1712 + w] = I[w, I_NST]
-            V[1728 + w] = I[w, I_NREJ]
-            V[1744 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(95), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3594,15 +3272,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3976,21 +3647,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1776 + w] = I[w, I_LIVE]
-        V[1792 + w] = I[w, I_MAXS]
-        V[1808 + w] = S[w, S_TMAX]
-        V[1824 + w] = S[w, S_HMAX]
-        V[1840 + w] = I[w, I_ON]
-        V[1856 + w] = I[w, I_HIT]
-        V[1872 + w] = S[w, S_FEND]
-        V[1888 + w] = S[w, S_BAND]
-        V[1904 + w] = S[w, S_PEAK]
-        V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1936 + w] = I[w, I_OUTSIDE]
-        V[1952 + w] = I[w, I_REJLAST]
-        V[1968 + w] = I[w, I_NST]
-        V[1984 + w] = I[w, I_NREJ]
-        V[2000 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(111), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3999,21 +3656,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1776 + w] = I[w, I_LIVE]
-                V[1792 + w] = I[w, I_MAXS]
-                V[1808 + w] = S[w, S_TMAX]
-                V[1824 + w] = S[w, S_HMAX]
-                V[1840 + w] = I[w, I_ON]
-                V[1856 + w] = I[w, I_HIT]
-                V[1872 + w] = S[w, S_FEND]
-                V[1888 + w] = S[w, S_BAND]
-                V[1904 + w] = S[w, S_PEAK]
-                V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1936 + w] = I[w, I_OUTSIDE]
-                V[1952 + w] = I[w, I_REJLAST]
-                V[1968 + w] = I[w, I_NST]
-                V[1984 + w] = I[w, I_NREJ]
-                V[2000 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(111), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(53), np.int64(95), np.int64(101))
@@ -4024,11 +3667,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2016 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1936 + w])
-            I[w, I_REJLAST] = int(V[1952 + w])
-            I[w, I_NST] = int(V[1968 + w])
-            I[w, I_NREJ] = int(V[1984 + w])
-            I[w, I_NFEV] = int(V[2000 + w])
+            lane_rows_out(w, V, I, np.int64(111))
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4122,17 +3761,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1840 + w] = I[w, I_ON]
-            V[1856 + w] = I[w, I_HIT]
-            V[1872 + w] = S[w, S_FEND]
-            V[1888 + w] = S[w, S_BAND]
-            V[1904 + w] = S[w, S_PEAK]
-            V[1920 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1936 + w] = I[w, I_OUTSIDE]
-            V[1952 + w] = I[w, I_REJLAST]
-            V[1968 + w] = I[w, I_NST]
-            V[1984 + w] = I[w, I_NREJ]
-            V[2000 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(111), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -4180,15 +3809,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[192 + w] = P[i, 0]
-    V[208 + w] = P[i, 1]
-    V[224 + w] = P[i, 2]
-    V[240 + w] = P[i, 3]
-    V[256 + w] = P[i, 4]
-    V[272 + w] = P[i, 5]
-    V[288 + w] = P[i, 6]
-    V[304 + w] = P[i, 7]
-    V[320 + w] = P[i, 8]
+    for q in range(9):
+        V[(12 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(21 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -4618,21 +4240,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2288 + w] = I[w, I_LIVE]
-        V[2304 + w] = I[w, I_MAXS]
-        V[2320 + w] = S[w, S_TMAX]
-        V[2336 + w] = S[w, S_HMAX]
-        V[2352 + w] = I[w, I_ON]
-        V[2368 + w] = I[w, I_HIT]
-        V[2384 + w] = S[w, S_FEND]
-        V[2400 + w] = S[w, S_BAND]
-        V[2416 + w] = S[w, S_PEAK]
-        V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2448 + w] = I[w, I_OUTSIDE]
-        V[2464 + w] = I[w, I_REJLAST]
-        V[2480 + w] = I[w, I_NST]
-        V[2496 + w] = I[w, I_NREJ]
-        V[2512 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(143), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -4641,21 +4249,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2288 + w] = I[w, I_LIVE]
-                V[2304 + w] = I[w, I_MAXS]
-                V[2320 + w] = S[w, S_TMAX]
-                V[2336 + w] = S[w, S_HMAX]
-                V[2352 + w] = I[w, I_ON]
-                V[2368 + w] = I[w, I_HIT]
-                V[2384 + w] = S[w, S_FEND]
-                V[2400 + w] = S[w, S_BAND]
-                V[2416 + w] = S[w, S_PEAK]
-                V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2448 + w] = I[w, I_OUTSIDE]
-                V[2464 + w] = I[w, I_REJLAST]
-                V[2480 + w] = I[w, I_NST]
-                V[2496 + w] = I[w, I_NREJ]
-                V[2512 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(143), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(85), np.int64(127), np.int64(133))
@@ -4666,11 +4260,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[2528 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2448 + w])
-            I[w, I_REJLAST] = int(V[2464 + w])
-            I[w, I_NST] = int(V[2480 + w])
-            I[w, I_NREJ] = int(V[2496 + w])
-            I[w, I_NFEV] = int(V[2512 + w])
+            lane_rows_out(w, V, I, np.int64(143))
             en = V[1904 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4764,15 +4354,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2352 + w] = I[w, I_ON]
-            V[2368 + w] = I[w, I_HIT]
-            V[2384 + w] = S[w, S_FEND]
-            V[2400 + w] = S[w, S_BAND]
-            V[2416 + w] = S[w, S_PEAK]
-            V[2432 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2448 + w] = I[w, I_OUTSIDE]
-            V[2464 + w] = I[w, I_REJLAST]
-            V[2480 + w] = I[w, I_NST]
-            V[2496 + w] = I[w, I_NREJ]
-            V[2512 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(143), np.int64(4))
     keep_alive(V_own, S_own, I_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "bbfd4427a0fe4ac0975b7243d317064d72bfc5be06e021fb44d07cd77b280782"
+SOURCE_SHA256 = "61bdb8ff7bdef8720ca316abfcb468beb9e5b597318d2a220b2793762c0549e9"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,17 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -518,21 +509,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1680 + w] = I[w, I_LIVE]
-        V[1696 + w] = I[w, I_MAXS]
-        V[1712 + w] = S[w, S_TMAX]
-        V[1728 + w] = S[w, S_HMAX]
-        V[1744 + w] = I[w, I_ON]
-        V[1760 + w] = I[w, I_HIT]
-        V[1776 + w] = S[w, S_FEND]
-        V[1792 + w] = S[w, S_BAND]
-        V[1808 + w] = S[w, S_PEAK]
-        V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1840 + w] = I[w, I_OUTSIDE]
-        V[1856 + w] = I[w, I_REJLAST]
-        V[1872 + w] = I[w, I_NST]
-        V[1888 + w] = I[w, I_NREJ]
-        V[1904 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(105), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -541,21 +518,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1680 + w] = I[w, I_LIVE]
-                V[1696 + w] = I[w, I_MAXS]
-                V[1712 + w] = S[w, S_TMAX]
-                V[1728 + w] = S[w, S_HMAX]
-                V[1744 + w] = I[w, I_ON]
-                V[1760 + w] = I[w, I_HIT]
-                V[1776 + w] = S[w, S_FEND]
-                V[1792 + w] = S[w, S_BAND]
-                V[1808 + w] = S[w, S_PEAK]
-                V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1840 + w] = I[w, I_OUTSIDE]
-                V[1856 + w] = I[w, I_REJLAST]
-                V[1872 + w] = I[w, I_NST]
-                V[1888 + w] = I[w, I_NREJ]
-                V[1904 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(105), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(43), np.int64(0), np.int64(0))
@@ -566,11 +529,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1920 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1840 + w])
-            I[w, I_REJLAST] = int(V[1856 + w])
-            I[w, I_NST] = int(V[1872 + w])
-            I[w, I_NREJ] = int(V[1888 + w])
-            I[w, I_NFEV] = int(V[1904 + w])
+            lane_rows_out(w, V, I, np.int64(105))
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -668,17 +627,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1744 + w] = I[w, I_ON]
-            V[1760 + w] = I[w, I_HIT]
-            V[1776 + w] = S[w, S_FEND]
-            V[1792 + w] = S[w, S_BAND]
-            V[1808 + w] = S[w, S_PEAK]
-            V[1824 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1840 + w] = I[w, I_OUTSIDE]
-            V[1856 + w] = I[w, I_REJLAST]
-            V[1872 + w] = I[w, I_NST]
-            V[1888 + w] = I[w, I_NREJ]
-            V[1904 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(105), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -689,17 +638,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -777,17 +717,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1162,21 +1093,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1936 + w] = I[w, I_LIVE]
-        V[1952 + w] = I[w, I_MAXS]
-        V[1968 + w] = S[w, S_TMAX]
-        V[1984 + w] = S[w, S_HMAX]
-        V[2000 + w] = I[w, I_ON]
-        V[2016 + w] = I[w, I_HIT]
-        V[2032 + w] = S[w, S_FEND]
-        V[2048 + w] = S[w, S_BAND]
-        V[2064 + w] = S[w, S_PEAK]
-        V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2096 + w] = I[w, I_OUTSIDE]
-        V[2112 + w] = I[w, I_REJLAST]
-        V[2128 + w] = I[w, I_NST]
-        V[2144 + w] = I[w, I_NREJ]
-        V[2160 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(121), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1185,21 +1102,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1936 + w] = I[w, I_LIVE]
-                V[1952 + w] = I[w, I_MAXS]
-                V[1968 + w] = S[w, S_TMAX]
-                V[1984 + w] = S[w, S_HMAX]
-                V[2000 + w] = I[w, I_ON]
-                V[2016 + w] = I[w, I_HIT]
-                V[2032 + w] = S[w, S_FEND]
-                V[2048 + w] = S[w, S_BAND]
-                V[2064 + w] = S[w, S_PEAK]
-                V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2096 + w] = I[w, I_OUTSIDE]
-                V[2112 + w] = I[w, I_REJLAST]
-                V[2128 + w] = I[w, I_NST]
-                V[2144 + w] = I[w, I_NREJ]
-                V[2160 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(121), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(59), np.int64(0), np.int64(0))
@@ -1210,11 +1113,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2176 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2096 + w])
-            I[w, I_REJLAST] = int(V[2112 + w])
-            I[w, I_NST] = int(V[2128 + w])
-            I[w, I_NREJ] = int(V[2144 + w])
-            I[w, I_NFEV] = int(V[2160 + w])
+            lane_rows_out(w, V, I, np.int64(121))
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1312,17 +1211,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2000 + w] = I[w, I_ON]
-            V[2016 + w] = I[w, I_HIT]
-            V[2032 + w] = S[w, S_FEND]
-            V[2048 + w] = S[w, S_BAND]
-            V[2064 + w] = S[w, S_PEAK]
-            V[2080 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2096 + w] = I[w, I_OUTSIDE]
-            V[2112 + w] = I[w, I_REJLAST]
-            V[2128 + w] = I[w, I_NST]
-            V[2144 + w] = I[w, I_NREJ]
-            V[2160 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(121), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1333,17 +1222,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1429,17 +1309,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1870,21 +1741,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2448 + w] = I[w, I_LIVE]
-        V[2464 + w] = I[w, I_MAXS]
-        V[2480 + w] = S[w, S_TMAX]
-        V[2496 + w] = S[w, S_HMAX]
-        V[2512 + w] = I[w, I_ON]
-        V[2528 + w] = I[w, I_HIT]
-        V[2544 + w] = S[w, S_FEND]
-        V[2560 + w] = S[w, S_BAND]
-        V[2576 + w] = S[w, S_PEAK]
-        V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2608 + w] = I[w, I_OUTSIDE]
-        V[2624 + w] = I[w, I_REJLAST]
-        V[2640 + w] = I[w, I_NST]
-        V[2656 + w] = I[w, I_NREJ]
-        V[2672 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(153), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1893,21 +1750,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2448 + w] = I[w, I_LIVE]
-                V[2464 + w] = I[w, I_MAXS]
-                V[2480 + w] = S[w, S_TMAX]
-                V[2496 + w] = S[w, S_HMAX]
-                V[2512 + w] = I[w, I_ON]
-                V[2528 + w] = I[w, I_HIT]
-                V[2544 + w] = S[w, S_FEND]
-                V[2560 + w] = S[w, S_BAND]
-                V[2576 + w] = S[w, S_PEAK]
-                V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2608 + w] = I[w, I_OUTSIDE]
-                V[2624 + w] = I[w, I_REJLAST]
-                V[2640 + w] = I[w, I_NST]
-                V[2656 + w] = I[w, I_NREJ]
-                V[2672 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(153), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(91), np.int64(0), np.int64(0))
@@ -1918,11 +1761,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2688 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2608 + w])
-            I[w, I_REJLAST] = int(V[2624 + w])
-            I[w, I_NST] = int(V[2640 + w])
-            I[w, I_NREJ] = int(V[2656 + w])
-            I[w, I_NFEV] = int(V[2672 + w])
+            lane_rows_out(w, V, I, np.int64(153))
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2020,17 +1859,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2512 + w] = I[w, I_ON]
-            V[2528 + w] = I[w, I_HIT]
-            V[2544 + w] = S[w, S_FEND]
-            V[2560 + w] = S[w, S_BAND]
-            V[2576 + w] = S[w, S_PEAK]
-            V[2592 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2608 + w] = I[w, I_OUTSIDE]
-            V[2624 + w] = I[w, I_REJLAST]
-            V[2640 + w] = I[w, I_NST]
-            V[2656 + w] = I[w, I_NREJ]
-            V[2672 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(153), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2041,17 +1870,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2126,17 +1946,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2516,21 +2327,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1872 + w] = I[w, I_LIVE]
-        V[1888 + w] = I[w, I_MAXS]
-        V[1904 + w] = S[w, S_TMAX]
-        V[1920 + w] = S[w, S_HMAX]
-        V[1936 + w] = I[w, I_ON]
-        V[1952 + w] = I[w, I_HIT]
-        V[1968 + w] = S[w, S_FEND]
-        V[1984 + w] = S[w, S_BAND]
-        V[2000 + w] = S[w, S_PEAK]
-        V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2032 + w] = I[w, I_OUTSIDE]
-        V[2048 + w] = I[w, I_REJLAST]
-        V[2064 + w] = I[w, I_NST]
-        V[2080 + w] = I[w, I_NREJ]
-        V[2096 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(117), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2539,21 +2336,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1872 + w] = I[w, I_LIVE]
-                V[1888 + w] = I[w, I_MAXS]
-                V[1904 + w] = S[w, S_TMAX]
-                V[1920 + w] = S[w, S_HMAX]
-                V[1936 + w] = I[w, I_ON]
-                V[1952 + w] = I[w, I_HIT]
-                V[1968 + w] = S[w, S_FEND]
-                V[1984 + w] = S[w, S_BAND]
-                V[2000 + w] = S[w, S_PEAK]
-                V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2032 + w] = I[w, I_OUTSIDE]
-                V[2048 + w] = I[w, I_REJLAST]
-                V[2064 + w] = I[w, I_NST]
-                V[2080 + w] = I[w, I_NREJ]
-                V[2096 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(117), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(43), np.int64(99), np.int64(105))
@@ -2564,11 +2347,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2112 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2032 + w])
-            I[w, I_REJLAST] = int(V[2048 + w])
-            I[w, I_NST] = int(V[2064 + w])
-            I[w, I_NREJ] = int(V[2080 + w])
-            I[w, I_NFEV] = int(V[2096 + w])
+            lane_rows_out(w, V, I, np.int64(117))
             en = V[1456 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2666,17 +2445,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1936 + w] = I[w, I_ON]
-            V[1952 + w] = I[w, I_HIT]
-            V[1968 + w] = S[w, S_FEND]
-            V[1984 + w] = S[w, S_BAND]
-            V[2000 + w] = S[w, S_PEAK]
-            V[2016 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2032 + w] = I[w, I_OUTSIDE]
-            V[2048 + w] = I[w, I_REJLAST]
-            V[2064 + w] = I[w, I_NST]
-            V[2080 + w] = I[w, I_NREJ]
-            V[2096 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(117), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2716,17 +2485,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3134,21 +2894,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2128 + w] = I[w, I_LIVE]
-        V[2144 + w] = I[w, I_MAXS]
-        V[2160 + w] = S[w, S_TMAX]
-        V[2176 + w] = S[w, S_HMAX]
-        V[2192 + w] = I[w, I_ON]
-        V[2208 + w] = I[w, I_HIT]
-        V[2224 + w] = S[w, S_FEND]
-        V[2240 + w] = S[w, S_BAND]
-        V[2256 + w] = S[w, S_PEAK]
-        V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2288 + w] = I[w, I_OUTSIDE]
-        V[2304 + w] = I[w, I_REJLAST]
-        V[2320 + w] = I[w, I_NST]
-        V[2336 + w] = I[w, I_NREJ]
-        V[2352 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(133), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3157,21 +2903,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2128 + w] = I[w, I_LIVE]
-                V[2144 + w] = I[w, I_MAXS]
-                V[2160 + w] = S[w, S_TMAX]
-                V[2176 + w] = S[w, S_HMAX]
-                V[2192 + w] = I[w, I_ON]
-                V[2208 + w] = I[w, I_HIT]
-                V[2224 + w] = S[w, S_FEND]
-                V[2240 + w] = S[w, S_BAND]
-                V[2256 + w] = S[w, S_PEAK]
-                V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2288 + w] = I[w, I_OUTSIDE]
-                V[2304 + w] = I[w, I_REJLAST]
-                V[2320 + w] = I[w, I_NST]
-                V[2336 + w] = I[w, I_NREJ]
-                V[2352 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(133), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(59), np.int64(115), np.int64(121))
@@ -3182,11 +2914,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2368 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2288 + w])
-            I[w, I_REJLAST] = int(V[2304 + w])
-            I[w, I_NST] = int(V[2320 + w])
-            I[w, I_NREJ] = int(V[2336 + w])
-            I[w, I_NFEV] = int(V[2352 + w])
+            lane_rows_out(w, V, I, np.int64(133))
             en = V[1712 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3284,17 +3012,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2192 + w] = I[w, I_ON]
-            V[2208 + w] = I[w, I_HIT]
-            V[2224 + w] = S[w, S_FEND]
-            V[2240 + w] = S[w, S_BAND]
-            V[2256 + w] = S[w, S_PEAK]
-            V[2272 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2288 + w] = I[w, I_OUTSIDE]
-            V[2304 + w] = I[w, I_REJLAST]
-            V[2320 + w] = I[w, I_NST]
-            V[2336 + w] = I[w, I_NREJ]
-            V[2352 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(133), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3342,17 +3060,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[256 + w] = P[i, 0]
-    V[272 + w] = P[i, 1]
-    V[288 + w] = P[i, 2]
-    V[304 + w] = P[i, 3]
-    V[320 + w] = P[i, 4]
-    V[336 + w] = P[i, 5]
-    V[352 + w] = P[i, 6]
-    V[368 + w] = P[i, 7]
-    V[384 + w] = P[i, 8]
-    V[400 + w] = P[i, 9]
-    V[416 + w] = P[i, 10]
+    for q in range(11):
+        V[(16 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(27 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3816,21 +3525,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2640 + w] = I[w, I_LIVE]
-        V[2656 + w] = I[w, I_MAXS]
-        V[2672 + w] = S[w, S_TMAX]
-        V[2688 + w] = S[w, S_HMAX]
-        V[2704 + w] = I[w, I_ON]
-        V[2720 + w] = I[w, I_HIT]
-        V[2736 + w] = S[w, S_FEND]
-        V[2752 + w] = S[w, S_BAND]
-        V[2768 + w] = S[w, S_PEAK]
-        V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2800 + w] = I[w, I_OUTSIDE]
-        V[2816 + w] = I[w, I_REJLAST]
-        V[2832 + w] = I[w, I_NST]
-        V[2848 + w] = I[w, I_NREJ]
-        V[2864 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(165), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3839,21 +3534,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2640 + w] = I[w, I_LIVE]
-                V[2656 + w] = I[w, I_MAXS]
-                V[2672 + w] = S[w, S_TMAX]
-                V[2688 + w] = S[w, S_HMAX]
-                V[2704 + w] = I[w, I_ON]
-                V[2720 + w] = I[w, I_HIT]
-                V[2736 + w] = S[w, S_FEND]
-                V[2752 + w] = S[w, S_BAND]
-                V[2768 + w] = S[w, S_PEAK]
-                V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2800 + w] = I[w, I_OUTSIDE]
-                V[2816 + w] = I[w, I_REJLAST]
-                V[2832 + w] = I[w, I_NST]
-                V[2848 + w] = I[w, I_NREJ]
-                V[2864 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(165), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(91), np.int64(147), np.int64(153))
@@ -3864,11 +3545,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[2880 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2800 + w])
-            I[w, I_REJLAST] = int(V[2816 + w])
-            I[w, I_NST] = int(V[2832 + w])
-            I[w, I_NREJ] = int(V[2848 + w])
-            I[w, I_NFEV] = int(V[2864 + w])
+            lane_rows_out(w, V, I, np.int64(165))
             en = V[2224 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3966,15 +3643,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2704 + w] = I[w, I_ON]
-            V[2720 + w] = I[w, I_HIT]
-            V[2736 + w] = S[w, S_FEND]
-            V[2752 + w] = S[w, S_BAND]
-            V[2768 + w] = S[w, S_PEAK]
-            V[2784 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2800 + w] = I[w, I_OUTSIDE]
-            V[2816 + w] = I[w, I_REJLAST]
-            V[2832 + w] = I[w, I_NST]
-            V[2848 + w] = I[w, I_NREJ]
-            V[2864 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(165), np.int64(4))
     keep_alive(V_own, S_own, I_own)

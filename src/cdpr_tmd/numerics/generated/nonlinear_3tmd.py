@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "8de2d04d711d87d8976b37833b798edbd11856ff29ba18d43dcab4d7f5dd8c24"
+SOURCE_SHA256 = "bbb2722204709dec3e3f932fc6d5a60b6d22a12258276df8b7a6ff0506315530"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,21 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -554,21 +541,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2064 + w] = I[w, I_LIVE]
-        V[2080 + w] = I[w, I_MAXS]
-        V[2096 + w] = S[w, S_TMAX]
-        V[2112 + w] = S[w, S_HMAX]
-        V[2128 + w] = I[w, I_ON]
-        V[2144 + w] = I[w, I_HIT]
-        V[2160 + w] = S[w, S_FEND]
-        V[2176 + w] = S[w, S_BAND]
-        V[2192 + w] = S[w, S_PEAK]
-        V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2224 + w] = I[w, I_OUTSIDE]
-        V[2240 + w] = I[w, I_REJLAST]
-        V[2256 + w] = I[w, I_NST]
-        V[2272 + w] = I[w, I_NREJ]
-        V[2288 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(129), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -577,21 +550,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2064 + w] = I[w, I_LIVE]
-                V[2080 + w] = I[w, I_MAXS]
-                V[2096 + w] = S[w, S_TMAX]
-                V[2112 + w] = S[w, S_HMAX]
-                V[2128 + w] = I[w, I_ON]
-                V[2144 + w] = I[w, I_HIT]
-                V[2160 + w] = S[w, S_FEND]
-                V[2176 + w] = S[w, S_BAND]
-                V[2192 + w] = S[w, S_PEAK]
-                V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2224 + w] = I[w, I_OUTSIDE]
-                V[2240 + w] = I[w, I_REJLAST]
-                V[2256 + w] = I[w, I_NST]
-                V[2272 + w] = I[w, I_NREJ]
-                V[2288 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(129), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(51), np.int64(0), np.int64(0))
@@ -602,11 +561,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2304 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2224 + w])
-            I[w, I_REJLAST] = int(V[2240 + w])
-            I[w, I_NST] = int(V[2256 + w])
-            I[w, I_NREJ] = int(V[2272 + w])
-            I[w, I_NFEV] = int(V[2288 + w])
+            lane_rows_out(w, V, I, np.int64(129))
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -708,17 +663,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2128 + w] = I[w, I_ON]
-            V[2144 + w] = I[w, I_HIT]
-            V[2160 + w] = S[w, S_FEND]
-            V[2176 + w] = S[w, S_BAND]
-            V[2192 + w] = S[w, S_PEAK]
-            V[2208 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2224 + w] = I[w, I_OUTSIDE]
-            V[2240 + w] = I[w, I_REJLAST]
-            V[2256 + w] = I[w, I_NST]
-            V[2272 + w] = I[w, I_NREJ]
-            V[2288 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(129), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -729,21 +674,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -829,21 +761,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1250,21 +1169,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2320 + w] = I[w, I_LIVE]
-        V[2336 + w] = I[w, I_MAXS]
-        V[2352 + w] = S[w, S_TMAX]
-        V[2368 + w] = S[w, S_HMAX]
-        V[2384 + w] = I[w, I_ON]
-        V[2400 + w] = I[w, I_HIT]
-        V[2416 + w] = S[w, S_FEND]
-        V[2432 + w] = S[w, S_BAND]
-        V[2448 + w] = S[w, S_PEAK]
-        V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2480 + w] = I[w, I_OUTSIDE]
-        V[2496 + w] = I[w, I_REJLAST]
-        V[2512 + w] = I[w, I_NST]
-        V[2528 + w] = I[w, I_NREJ]
-        V[2544 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(145), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1273,21 +1178,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2320 + w] = I[w, I_LIVE]
-                V[2336 + w] = I[w, I_MAXS]
-                V[2352 + w] = S[w, S_TMAX]
-                V[2368 + w] = S[w, S_HMAX]
-                V[2384 + w] = I[w, I_ON]
-                V[2400 + w] = I[w, I_HIT]
-                V[2416 + w] = S[w, S_FEND]
-                V[2432 + w] = S[w, S_BAND]
-                V[2448 + w] = S[w, S_PEAK]
-                V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2480 + w] = I[w, I_OUTSIDE]
-                V[2496 + w] = I[w, I_REJLAST]
-                V[2512 + w] = I[w, I_NST]
-                V[2528 + w] = I[w, I_NREJ]
-                V[2544 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(145), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(67), np.int64(0), np.int64(0))
@@ -1298,11 +1189,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2560 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2480 + w])
-            I[w, I_REJLAST] = int(V[2496 + w])
-            I[w, I_NST] = int(V[2512 + w])
-            I[w, I_NREJ] = int(V[2528 + w])
-            I[w, I_NFEV] = int(V[2544 + w])
+            lane_rows_out(w, V, I, np.int64(145))
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1404,17 +1291,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2384 + w] = I[w, I_ON]
-            V[2400 + w] = I[w, I_HIT]
-            V[2416 + w] = S[w, S_FEND]
-            V[2432 + w] = S[w, S_BAND]
-            V[2448 + w] = S[w, S_PEAK]
-            V[2464 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2480 + w] = I[w, I_OUTSIDE]
-            V[2496 + w] = I[w, I_REJLAST]
-            V[2512 + w] = I[w, I_NST]
-            V[2528 + w] = I[w, I_NREJ]
-            V[2544 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(145), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1425,21 +1302,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1533,21 +1397,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2010,21 +1861,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2832 + w] = I[w, I_LIVE]
-        V[2848 + w] = I[w, I_MAXS]
-        V[2864 + w] = S[w, S_TMAX]
-        V[2880 + w] = S[w, S_HMAX]
-        V[2896 + w] = I[w, I_ON]
-        V[2912 + w] = I[w, I_HIT]
-        V[2928 + w] = S[w, S_FEND]
-        V[2944 + w] = S[w, S_BAND]
-        V[2960 + w] = S[w, S_PEAK]
-        V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2992 + w] = I[w, I_OUTSIDE]
-        V[3008 + w] = I[w, I_REJLAST]
-        V[3024 + w] = I[w, I_NST]
-        V[3040 + w] = I[w, I_NREJ]
-        V[3056 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(177), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2033,21 +1870,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2832 + w] = I[w, I_LIVE]
-                V[2848 + w] = I[w, I_MAXS]
-                V[2864 + w] = S[w, S_TMAX]
-                V[2880 + w] = S[w, S_HMAX]
-                V[2896 + w] = I[w, I_ON]
-                V[2912 + w] = I[w, I_HIT]
-                V[2928 + w] = S[w, S_FEND]
-                V[2944 + w] = S[w, S_BAND]
-                V[2960 + w] = S[w, S_PEAK]
-                V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2992 + w] = I[w, I_OUTSIDE]
-                V[3008 + w] = I[w, I_REJLAST]
-                V[3024 + w] = I[w, I_NST]
-                V[3040 + w] = I[w, I_NREJ]
-                V[3056 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(177), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(99), np.int64(0), np.int64(0))
@@ -2058,11 +1881,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[3072 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2992 + w])
-            I[w, I_REJLAST] = int(V[3008 + w])
-            I[w, I_NST] = int(V[3024 + w])
-            I[w, I_NREJ] = int(V[3040 + w])
-            I[w, I_NFEV] = int(V[3056 + w])
+            lane_rows_out(w, V, I, np.int64(177))
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2164,17 +1983,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2896 + w] = I[w, I_ON]
-            V[2912 + w] = I[w, I_HIT]
-            V[2928 + w] = S[w, S_FEND]
-            V[2944 + w] = S[w, S_BAND]
-            V[2960 + w] = S[w, S_PEAK]
-            V[2976 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2992 + w] = I[w, I_OUTSIDE]
-            V[3008 + w] = I[w, I_REJLAST]
-            V[3024 + w] = I[w, I_NST]
-            V[3040 + w] = I[w, I_NREJ]
-            V[3056 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(177), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2185,21 +1994,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2282,21 +2078,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2710,21 +2493,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2256 + w] = I[w, I_LIVE]
-        V[2272 + w] = I[w, I_MAXS]
-        V[2288 + w] = S[w, S_TMAX]
-        V[2304 + w] = S[w, S_HMAX]
-        V[2320 + w] = I[w, I_ON]
-        V[2336 + w] = I[w, I_HIT]
-        V[2352 + w] = S[w, S_FEND]
-        V[2368 + w] = S[w, S_BAND]
-        V[2384 + w] = S[w, S_PEAK]
-        V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2416 + w] = I[w, I_OUTSIDE]
-        V[2432 + w] = I[w, I_REJLAST]
-        V[2448 + w] = I[w, I_NST]
-        V[2464 + w] = I[w, I_NREJ]
-        V[2480 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(141), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2733,21 +2502,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2256 + w] = I[w, I_LIVE]
-                V[2272 + w] = I[w, I_MAXS]
-                V[2288 + w] = S[w, S_TMAX]
-                V[2304 + w] = S[w, S_HMAX]
-                V[2320 + w] = I[w, I_ON]
-                V[2336 + w] = I[w, I_HIT]
-                V[2352 + w] = S[w, S_FEND]
-                V[2368 + w] = S[w, S_BAND]
-                V[2384 + w] = S[w, S_PEAK]
-                V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2416 + w] = I[w, I_OUTSIDE]
-                V[2432 + w] = I[w, I_REJLAST]
-                V[2448 + w] = I[w, I_NST]
-                V[2464 + w] = I[w, I_NREJ]
-                V[2480 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(141), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(51), np.int64(121), np.int64(127))
@@ -2758,11 +2513,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2496 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2416 + w])
-            I[w, I_REJLAST] = int(V[2432 + w])
-            I[w, I_NST] = int(V[2448 + w])
-            I[w, I_NREJ] = int(V[2464 + w])
-            I[w, I_NFEV] = int(V[2480 + w])
+            lane_rows_out(w, V, I, np.int64(141))
             en = V[1808 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2864,17 +2615,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2320 + w] = I[w, I_ON]
-            V[2336 + w] = I[w, I_HIT]
-            V[2352 + w] = S[w, S_FEND]
-            V[2368 + w] = S[w, S_BAND]
-            V[2384 + w] = S[w, S_PEAK]
-            V[2400 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2416 + w] = I[w, I_OUTSIDE]
-            V[2432 + w] = I[w, I_REJLAST]
-            V[2448 + w] = I[w, I_NST]
-            V[2464 + w] = I[w, I_NREJ]
-            V[2480 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(141), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2914,21 +2655,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3370,21 +3098,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2512 + w] = I[w, I_LIVE]
-        V[2528 + w] = I[w, I_MAXS]
-        V[2544 + w] = S[w, S_TMAX]
-        V[2560 + w] = S[w, S_HMAX]
-        V[2576 + w] = I[w, I_ON]
-        V[2592 + w] = I[w, I_HIT]
-        V[2608 + w] = S[w, S_FEND]
-        V[2624 + w] = S[w, S_BAND]
-        V[2640 + w] = S[w, S_PEAK]
-        V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2672 + w] = I[w, I_OUTSIDE]
-        V[2688 + w] = I[w, I_REJLAST]
-        V[2704 + w] = I[w, I_NST]
-        V[2720 + w] = I[w, I_NREJ]
-        V[2736 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(157), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3393,21 +3107,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2512 + w] = I[w, I_LIVE]
-                V[2528 + w] = I[w, I_MAXS]
-                V[2544 + w] = S[w, S_TMAX]
-                V[2560 + w] = S[w, S_HMAX]
-                V[2576 + w] = I[w, I_ON]
-                V[2592 + w] = I[w, I_HIT]
-                V[2608 + w] = S[w, S_FEND]
-                V[2624 + w] = S[w, S_BAND]
-                V[2640 + w] = S[w, S_PEAK]
-                V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2672 + w] = I[w, I_OUTSIDE]
-                V[2688 + w] = I[w, I_REJLAST]
-                V[2704 + w] = I[w, I_NST]
-                V[2720 + w] = I[w, I_NREJ]
-                V[2736 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(157), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(67), np.int64(137), np.int64(143))
@@ -3418,11 +3118,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2752 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2672 + w])
-            I[w, I_REJLAST] = int(V[2688 + w])
-            I[w, I_NST] = int(V[2704 + w])
-            I[w, I_NREJ] = int(V[2720 + w])
-            I[w, I_NFEV] = int(V[2736 + w])
+            lane_rows_out(w, V, I, np.int64(157))
             en = V[2064 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3524,17 +3220,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2576 + w] = I[w, I_ON]
-            V[2592 + w] = I[w, I_HIT]
-            V[2608 + w] = S[w, S_FEND]
-            V[2624 + w] = S[w, S_BAND]
-            V[2640 + w] = S[w, S_PEAK]
-            V[2656 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2672 + w] = I[w, I_OUTSIDE]
-            V[2688 + w] = I[w, I_REJLAST]
-            V[2704 + w] = I[w, I_NST]
-            V[2720 + w] = I[w, I_NREJ]
-            V[2736 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(157), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3582,21 +3268,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
-    V[480 + w] = P[i, 10]
-    V[496 + w] = P[i, 11]
-    V[512 + w] = P[i, 12]
-    V[528 + w] = P[i, 13]
-    V[544 + w] = P[i, 14]
+    for q in range(15):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(35 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -4094,21 +3767,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[3024 + w] = I[w, I_LIVE]
-        V[3040 + w] = I[w, I_MAXS]
-        V[3056 + w] = S[w, S_TMAX]
-        V[3072 + w] = S[w, S_HMAX]
-        V[3088 + w] = I[w, I_ON]
-        V[3104 + w] = I[w, I_HIT]
-        V[3120 + w] = S[w, S_FEND]
-        V[3136 + w] = S[w, S_BAND]
-        V[3152 + w] = S[w, S_PEAK]
-        V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[3184 + w] = I[w, I_OUTSIDE]
-        V[3200 + w] = I[w, I_REJLAST]
-        V[3216 + w] = I[w, I_NST]
-        V[3232 + w] = I[w, I_NREJ]
-        V[3248 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(189), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -4117,21 +3776,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[3024 + w] = I[w, I_LIVE]
-                V[3040 + w] = I[w, I_MAXS]
-                V[3056 + w] = S[w, S_TMAX]
-                V[3072 + w] = S[w, S_HMAX]
-                V[3088 + w] = I[w, I_ON]
-                V[3104 + w] = I[w, I_HIT]
-                V[3120 + w] = S[w, S_FEND]
-                V[3136 + w] = S[w, S_BAND]
-                V[3152 + w] = S[w, S_PEAK]
-                V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[3184 + w] = I[w, I_OUTSIDE]
-                V[3200 + w] = I[w, I_REJLAST]
-                V[3216 + w] = I[w, I_NST]
-                V[3232 + w] = I[w, I_NREJ]
-                V[3248 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(189), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(99), np.int64(169), np.int64(175))
@@ -4142,11 +3787,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[3264 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[3184 + w])
-            I[w, I_REJLAST] = int(V[3200 + w])
-            I[w, I_NST] = int(V[3216 + w])
-            I[w, I_NREJ] = int(V[3232 + w])
-            I[w, I_NFEV] = int(V[3248 + w])
+            lane_rows_out(w, V, I, np.int64(189))
             en = V[2576 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4248,15 +3889,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[3088 + w] = I[w, I_ON]
-            V[3104 + w] = I[w, I_HIT]
-            V[3120 + w] = S[w, S_FEND]
-            V[3136 + w] = S[w, S_BAND]
-            V[3152 + w] = S[w, S_PEAK]
-            V[3168 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[3184 + w] = I[w, I_OUTSIDE]
-            V[3200 + w] = I[w, I_REJLAST]
-            V[3216 + w] = I[w, I_NST]
-            V[3232 + w] = I[w, I_NREJ]
-            V[3248 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(189), np.int64(4))
     keep_alive(V_own, S_own, I_own)

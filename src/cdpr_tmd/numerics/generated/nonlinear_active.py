@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "88d7857ed04fdf56ba2be8ca01db8eabfbcaf924bf350ad032981f760be18797"
+SOURCE_SHA256 = "b8965798fdde4c4ff4645fc65b7acb4be974739e63d1ad775c5ef8553a0f0d2e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,18 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -494,21 +484,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1536 + w] = I[w, I_LIVE]
-        V[1552 + w] = I[w, I_MAXS]
-        V[1568 + w] = S[w, S_TMAX]
-        V[1584 + w] = S[w, S_HMAX]
-        V[1600 + w] = I[w, I_ON]
-        V[1616 + w] = I[w, I_HIT]
-        V[1632 + w] = S[w, S_FEND]
-        V[1648 + w] = S[w, S_BAND]
-        V[1664 + w] = S[w, S_PEAK]
-        V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1696 + w] = I[w, I_OUTSIDE]
-        V[1712 + w] = I[w, I_REJLAST]
-        V[1728 + w] = I[w, I_NST]
-        V[1744 + w] = I[w, I_NREJ]
-        V[1760 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(96), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -517,21 +493,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1536 + w] = I[w, I_LIVE]
-                V[1552 + w] = I[w, I_MAXS]
-                V[1568 + w] = S[w, S_TMAX]
-                V[1584 + w] = S[w, S_HMAX]
-                V[1600 + w] = I[w, I_ON]
-                V[1616 + w] = I[w, I_HIT]
-                V[1632 + w] = S[w, S_FEND]
-                V[1648 + w] = S[w, S_BAND]
-                V[1664 + w] = S[w, S_PEAK]
-                V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1696 + w] = I[w, I_OUTSIDE]
-                V[1712 + w] = I[w, I_REJLAST]
-                V[1728 + w] = I[w, I_NST]
-                V[1744 + w] = I[w, I_NREJ]
-                V[1760 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(96), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(42), np.int64(0), np.int64(0))
@@ -542,11 +504,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1776 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1696 + w])
-            I[w, I_REJLAST] = int(V[1712 + w])
-            I[w, I_NST] = int(V[1728 + w])
-            I[w, I_NREJ] = int(V[1744 + w])
-            I[w, I_NFEV] = int(V[1760 + w])
+            lane_rows_out(w, V, I, np.int64(96))
             en = V[1328 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -635,17 +593,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1600 + w] = I[w, I_ON]
-            V[1616 + w] = I[w, I_HIT]
-            V[1632 + w] = S[w, S_FEND]
-            V[1648 + w] = S[w, S_BAND]
-            V[1664 + w] = S[w, S_PEAK]
-            V[1680 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1696 + w] = I[w, I_OUTSIDE]
-            V[1712 + w] = I[w, I_REJLAST]
-            V[1728 + w] = I[w, I_NST]
-            V[1744 + w] = I[w, I_NREJ]
-            V[1760 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(96), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -656,18 +604,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -741,18 +679,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1102,21 +1030,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1792 + w] = I[w, I_LIVE]
-        V[1808 + w] = I[w, I_MAXS]
-        V[1824 + w] = S[w, S_TMAX]
-        V[1840 + w] = S[w, S_HMAX]
-        V[1856 + w] = I[w, I_ON]
-        V[1872 + w] = I[w, I_HIT]
-        V[1888 + w] = S[w, S_FEND]
-        V[1904 + w] = S[w, S_BAND]
-        V[1920 + w] = S[w, S_PEAK]
-        V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1952 + w] = I[w, I_OUTSIDE]
-        V[1968 + w] = I[w, I_REJLAST]
-        V[1984 + w] = I[w, I_NST]
-        V[2000 + w] = I[w, I_NREJ]
-        V[2016 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(112), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1125,21 +1039,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1792 + w] = I[w, I_LIVE]
-                V[1808 + w] = I[w, I_MAXS]
-                V[1824 + w] = S[w, S_TMAX]
-                V[1840 + w] = S[w, S_HMAX]
-                V[1856 + w] = I[w, I_ON]
-                V[1872 + w] = I[w, I_HIT]
-                V[1888 + w] = S[w, S_FEND]
-                V[1904 + w] = S[w, S_BAND]
-                V[1920 + w] = S[w, S_PEAK]
-                V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1952 + w] = I[w, I_OUTSIDE]
-                V[1968 + w] = I[w, I_REJLAST]
-                V[1984 + w] = I[w, I_NST]
-                V[2000 + w] = I[w, I_NREJ]
-                V[2016 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(112), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(58), np.int64(0), np.int64(0))
@@ -1150,11 +1050,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2032 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1952 + w])
-            I[w, I_REJLAST] = int(V[1968 + w])
-            I[w, I_NST] = int(V[1984 + w])
-            I[w, I_NREJ] = int(V[2000 + w])
-            I[w, I_NFEV] = int(V[2016 + w])
+            lane_rows_out(w, V, I, np.int64(112))
             en = V[1584 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1243,17 +1139,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1856 + w] = I[w, I_ON]
-            V[1872 + w] = I[w, I_HIT]
-            V[1888 + w] = S[w, S_FEND]
-            V[1904 + w] = S[w, S_BAND]
-            V[1920 + w] = S[w, S_PEAK]
-            V[1936 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1952 + w] = I[w, I_OUTSIDE]
-            V[1968 + w] = I[w, I_REJLAST]
-            V[1984 + w] = I[w, I_NST]
-            V[2000 + w] = I[w, I_NREJ]
-            V[2016 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(112), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1264,18 +1150,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1357,18 +1233,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1774,21 +1640,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2304 + w] = I[w, I_LIVE]
-        V[2320 + w] = I[w, I_MAXS]
-        V[2336 + w] = S[w, S_TMAX]
-        V[2352 + w] = S[w, S_HMAX]
-        V[2368 + w] = I[w, I_ON]
-        V[2384 + w] = I[w, I_HIT]
-        V[2400 + w] = S[w, S_FEND]
-        V[2416 + w] = S[w, S_BAND]
-        V[2432 + w] = S[w, S_PEAK]
-        V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2464 + w] = I[w, I_OUTSIDE]
-        V[2480 + w] = I[w, I_REJLAST]
-        V[2496 + w] = I[w, I_NST]
-        V[2512 + w] = I[w, I_NREJ]
-        V[2528 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1797,21 +1649,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2304 + w] = I[w, I_LIVE]
-                V[2320 + w] = I[w, I_MAXS]
-                V[2336 + w] = S[w, S_TMAX]
-                V[2352 + w] = S[w, S_HMAX]
-                V[2368 + w] = I[w, I_ON]
-                V[2384 + w] = I[w, I_HIT]
-                V[2400 + w] = S[w, S_FEND]
-                V[2416 + w] = S[w, S_BAND]
-                V[2432 + w] = S[w, S_PEAK]
-                V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2464 + w] = I[w, I_OUTSIDE]
-                V[2480 + w] = I[w, I_REJLAST]
-                V[2496 + w] = I[w, I_NST]
-                V[2512 + w] = I[w, I_NREJ]
-                V[2528 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(90), np.int64(0), np.int64(0))
@@ -1822,11 +1660,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2544 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2464 + w])
-            I[w, I_REJLAST] = int(V[2480 + w])
-            I[w, I_NST] = int(V[2496 + w])
-            I[w, I_NREJ] = int(V[2512 + w])
-            I[w, I_NFEV] = int(V[2528 + w])
+            lane_rows_out(w, V, I, np.int64(144))
             en = V[2096 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1915,17 +1749,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2368 + w] = I[w, I_ON]
-            V[2384 + w] = I[w, I_HIT]
-            V[2400 + w] = S[w, S_FEND]
-            V[2416 + w] = S[w, S_BAND]
-            V[2432 + w] = S[w, S_PEAK]
-            V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2464 + w] = I[w, I_OUTSIDE]
-            V[2480 + w] = I[w, I_REJLAST]
-            V[2496 + w] = I[w, I_NST]
-            V[2512 + w] = I[w, I_NREJ]
-            V[2528 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1936,18 +1760,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
+    for q in range(12):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(26 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0

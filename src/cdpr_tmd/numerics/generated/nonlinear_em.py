@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "28a392d59adfe83e47490c3be12e1ef3de88fed6511b5161e955c1457986e48c"
+SOURCE_SHA256 = "c55ecc5c066b31263e1abf4038ad3bf50718bcb1cdee33fc96da2d132fbd571e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,24 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -573,21 +557,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2272 + w] = I[w, I_LIVE]
-        V[2288 + w] = I[w, I_MAXS]
-        V[2304 + w] = S[w, S_TMAX]
-        V[2320 + w] = S[w, S_HMAX]
-        V[2336 + w] = I[w, I_ON]
-        V[2352 + w] = I[w, I_HIT]
-        V[2368 + w] = S[w, S_FEND]
-        V[2384 + w] = S[w, S_BAND]
-        V[2400 + w] = S[w, S_PEAK]
-        V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2432 + w] = I[w, I_OUTSIDE]
-        V[2448 + w] = I[w, I_REJLAST]
-        V[2464 + w] = I[w, I_NST]
-        V[2480 + w] = I[w, I_NREJ]
-        V[2496 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(142), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -596,21 +566,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2272 + w] = I[w, I_LIVE]
-                V[2288 + w] = I[w, I_MAXS]
-                V[2304 + w] = S[w, S_TMAX]
-                V[2320 + w] = S[w, S_HMAX]
-                V[2336 + w] = I[w, I_ON]
-                V[2352 + w] = I[w, I_HIT]
-                V[2368 + w] = S[w, S_FEND]
-                V[2384 + w] = S[w, S_BAND]
-                V[2400 + w] = S[w, S_PEAK]
-                V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2432 + w] = I[w, I_OUTSIDE]
-                V[2448 + w] = I[w, I_REJLAST]
-                V[2464 + w] = I[w, I_NST]
-                V[2480 + w] = I[w, I_NREJ]
-                V[2496 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(142), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(56), np.int64(0), np.int64(0))
@@ -621,11 +577,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2512 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2432 + w])
-            I[w, I_REJLAST] = int(V[2448 + w])
-            I[w, I_NST] = int(V[2464 + w])
-            I[w, I_NREJ] = int(V[2480 + w])
-            I[w, I_NFEV] = int(V[2496 + w])
+            lane_rows_out(w, V, I, np.int64(142))
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -729,17 +681,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2336 + w] = I[w, I_ON]
-            V[2352 + w] = I[w, I_HIT]
-            V[2368 + w] = S[w, S_FEND]
-            V[2384 + w] = S[w, S_BAND]
-            V[2400 + w] = S[w, S_PEAK]
-            V[2416 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2432 + w] = I[w, I_OUTSIDE]
-            V[2448 + w] = I[w, I_REJLAST]
-            V[2464 + w] = I[w, I_NST]
-            V[2480 + w] = I[w, I_NREJ]
-            V[2496 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(142), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -750,24 +692,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -857,24 +783,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1297,21 +1207,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2528 + w] = I[w, I_LIVE]
-        V[2544 + w] = I[w, I_MAXS]
-        V[2560 + w] = S[w, S_TMAX]
-        V[2576 + w] = S[w, S_HMAX]
-        V[2592 + w] = I[w, I_ON]
-        V[2608 + w] = I[w, I_HIT]
-        V[2624 + w] = S[w, S_FEND]
-        V[2640 + w] = S[w, S_BAND]
-        V[2656 + w] = S[w, S_PEAK]
-        V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2688 + w] = I[w, I_OUTSIDE]
-        V[2704 + w] = I[w, I_REJLAST]
-        V[2720 + w] = I[w, I_NST]
-        V[2736 + w] = I[w, I_NREJ]
-        V[2752 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(158), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1320,21 +1216,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2528 + w] = I[w, I_LIVE]
-                V[2544 + w] = I[w, I_MAXS]
-                V[2560 + w] = S[w, S_TMAX]
-                V[2576 + w] = S[w, S_HMAX]
-                V[2592 + w] = I[w, I_ON]
-                V[2608 + w] = I[w, I_HIT]
-                V[2624 + w] = S[w, S_FEND]
-                V[2640 + w] = S[w, S_BAND]
-                V[2656 + w] = S[w, S_PEAK]
-                V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2688 + w] = I[w, I_OUTSIDE]
-                V[2704 + w] = I[w, I_REJLAST]
-                V[2720 + w] = I[w, I_NST]
-                V[2736 + w] = I[w, I_NREJ]
-                V[2752 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(158), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(72), np.int64(0), np.int64(0))
@@ -1345,11 +1227,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2768 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2688 + w])
-            I[w, I_REJLAST] = int(V[2704 + w])
-            I[w, I_NST] = int(V[2720 + w])
-            I[w, I_NREJ] = int(V[2736 + w])
-            I[w, I_NFEV] = int(V[2752 + w])
+            lane_rows_out(w, V, I, np.int64(158))
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1453,17 +1331,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2592 + w] = I[w, I_ON]
-            V[2608 + w] = I[w, I_HIT]
-            V[2624 + w] = S[w, S_FEND]
-            V[2640 + w] = S[w, S_BAND]
-            V[2656 + w] = S[w, S_PEAK]
-            V[2672 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2688 + w] = I[w, I_OUTSIDE]
-            V[2704 + w] = I[w, I_REJLAST]
-            V[2720 + w] = I[w, I_NST]
-            V[2736 + w] = I[w, I_NREJ]
-            V[2752 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(158), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1474,24 +1342,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1589,24 +1441,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2085,21 +1921,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[3040 + w] = I[w, I_LIVE]
-        V[3056 + w] = I[w, I_MAXS]
-        V[3072 + w] = S[w, S_TMAX]
-        V[3088 + w] = S[w, S_HMAX]
-        V[3104 + w] = I[w, I_ON]
-        V[3120 + w] = I[w, I_HIT]
-        V[3136 + w] = S[w, S_FEND]
-        V[3152 + w] = S[w, S_BAND]
-        V[3168 + w] = S[w, S_PEAK]
-        V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[3200 + w] = I[w, I_OUTSIDE]
-        V[3216 + w] = I[w, I_REJLAST]
-        V[3232 + w] = I[w, I_NST]
-        V[3248 + w] = I[w, I_NREJ]
-        V[3264 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(190), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2108,21 +1930,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[3040 + w] = I[w, I_LIVE]
-                V[3056 + w] = I[w, I_MAXS]
-                V[3072 + w] = S[w, S_TMAX]
-                V[3088 + w] = S[w, S_HMAX]
-                V[3104 + w] = I[w, I_ON]
-                V[3120 + w] = I[w, I_HIT]
-                V[3136 + w] = S[w, S_FEND]
-                V[3152 + w] = S[w, S_BAND]
-                V[3168 + w] = S[w, S_PEAK]
-                V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[3200 + w] = I[w, I_OUTSIDE]
-                V[3216 + w] = I[w, I_REJLAST]
-                V[3232 + w] = I[w, I_NST]
-                V[3248 + w] = I[w, I_NREJ]
-                V[3264 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(190), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(104), np.int64(0), np.int64(0))
@@ -2133,11 +1941,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[3280 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[3200 + w])
-            I[w, I_REJLAST] = int(V[3216 + w])
-            I[w, I_NST] = int(V[3232 + w])
-            I[w, I_NREJ] = int(V[3248 + w])
-            I[w, I_NFEV] = int(V[3264 + w])
+            lane_rows_out(w, V, I, np.int64(190))
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2241,17 +2045,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[3104 + w] = I[w, I_ON]
-            V[3120 + w] = I[w, I_HIT]
-            V[3136 + w] = S[w, S_FEND]
-            V[3152 + w] = S[w, S_BAND]
-            V[3168 + w] = S[w, S_PEAK]
-            V[3184 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[3200 + w] = I[w, I_OUTSIDE]
-            V[3216 + w] = I[w, I_REJLAST]
-            V[3232 + w] = I[w, I_NST]
-            V[3248 + w] = I[w, I_NREJ]
-            V[3264 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(190), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2262,24 +2056,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2366,24 +2144,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2814,21 +2576,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2464 + w] = I[w, I_LIVE]
-        V[2480 + w] = I[w, I_MAXS]
-        V[2496 + w] = S[w, S_TMAX]
-        V[2512 + w] = S[w, S_HMAX]
-        V[2528 + w] = I[w, I_ON]
-        V[2544 + w] = I[w, I_HIT]
-        V[2560 + w] = S[w, S_FEND]
-        V[2576 + w] = S[w, S_BAND]
-        V[2592 + w] = S[w, S_PEAK]
-        V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2624 + w] = I[w, I_OUTSIDE]
-        V[2640 + w] = I[w, I_REJLAST]
-        V[2656 + w] = I[w, I_NST]
-        V[2672 + w] = I[w, I_NREJ]
-        V[2688 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(154), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2837,21 +2585,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2464 + w] = I[w, I_LIVE]
-                V[2480 + w] = I[w, I_MAXS]
-                V[2496 + w] = S[w, S_TMAX]
-                V[2512 + w] = S[w, S_HMAX]
-                V[2528 + w] = I[w, I_ON]
-                V[2544 + w] = I[w, I_HIT]
-                V[2560 + w] = S[w, S_FEND]
-                V[2576 + w] = S[w, S_BAND]
-                V[2592 + w] = S[w, S_PEAK]
-                V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2624 + w] = I[w, I_OUTSIDE]
-                V[2640 + w] = I[w, I_REJLAST]
-                V[2656 + w] = I[w, I_NST]
-                V[2672 + w] = I[w, I_NREJ]
-                V[2688 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(154), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(56), np.int64(133), np.int64(139))
@@ -2862,11 +2596,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2704 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2624 + w])
-            I[w, I_REJLAST] = int(V[2640 + w])
-            I[w, I_NST] = int(V[2656 + w])
-            I[w, I_NREJ] = int(V[2672 + w])
-            I[w, I_NFEV] = int(V[2688 + w])
+            lane_rows_out(w, V, I, np.int64(154))
             en = V[2000 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2970,17 +2700,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2528 + w] = I[w, I_ON]
-            V[2544 + w] = I[w, I_HIT]
-            V[2560 + w] = S[w, S_FEND]
-            V[2576 + w] = S[w, S_BAND]
-            V[2592 + w] = S[w, S_PEAK]
-            V[2608 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2624 + w] = I[w, I_OUTSIDE]
-            V[2640 + w] = I[w, I_REJLAST]
-            V[2656 + w] = I[w, I_NST]
-            V[2672 + w] = I[w, I_NREJ]
-            V[2688 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(154), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3020,24 +2740,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3496,21 +3200,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2720 + w] = I[w, I_LIVE]
-        V[2736 + w] = I[w, I_MAXS]
-        V[2752 + w] = S[w, S_TMAX]
-        V[2768 + w] = S[w, S_HMAX]
-        V[2784 + w] = I[w, I_ON]
-        V[2800 + w] = I[w, I_HIT]
-        V[2816 + w] = S[w, S_FEND]
-        V[2832 + w] = S[w, S_BAND]
-        V[2848 + w] = S[w, S_PEAK]
-        V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2880 + w] = I[w, I_OUTSIDE]
-        V[2896 + w] = I[w, I_REJLAST]
-        V[2912 + w] = I[w, I_NST]
-        V[2928 + w] = I[w, I_NREJ]
-        V[2944 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(170), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3519,21 +3209,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2720 + w] = I[w, I_LIVE]
-                V[2736 + w] = I[w, I_MAXS]
-                V[2752 + w] = S[w, S_TMAX]
-                V[2768 + w] = S[w, S_HMAX]
-                V[2784 + w] = I[w, I_ON]
-                V[2800 + w] = I[w, I_HIT]
-                V[2816 + w] = S[w, S_FEND]
-                V[2832 + w] = S[w, S_BAND]
-                V[2848 + w] = S[w, S_PEAK]
-                V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2880 + w] = I[w, I_OUTSIDE]
-                V[2896 + w] = I[w, I_REJLAST]
-                V[2912 + w] = I[w, I_NST]
-                V[2928 + w] = I[w, I_NREJ]
-                V[2944 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(170), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(72), np.int64(149), np.int64(155))
@@ -3544,11 +3220,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2960 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2880 + w])
-            I[w, I_REJLAST] = int(V[2896 + w])
-            I[w, I_NST] = int(V[2912 + w])
-            I[w, I_NREJ] = int(V[2928 + w])
-            I[w, I_NFEV] = int(V[2944 + w])
+            lane_rows_out(w, V, I, np.int64(170))
             en = V[2256 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3652,17 +3324,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2784 + w] = I[w, I_ON]
-            V[2800 + w] = I[w, I_HIT]
-            V[2816 + w] = S[w, S_FEND]
-            V[2832 + w] = S[w, S_BAND]
-            V[2848 + w] = S[w, S_PEAK]
-            V[2864 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2880 + w] = I[w, I_OUTSIDE]
-            V[2896 + w] = I[w, I_REJLAST]
-            V[2912 + w] = I[w, I_NST]
-            V[2928 + w] = I[w, I_NREJ]
-            V[2944 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(170), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3710,24 +3372,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[352 + w] = P[i, 0]
-    V[368 + w] = P[i, 1]
-    V[384 + w] = P[i, 2]
-    V[400 + w] = P[i, 3]
-    V[416 + w] = P[i, 4]
-    V[432 + w] = P[i, 5]
-    V[448 + w] = P[i, 6]
-    V[464 + w] = P[i, 7]
-    V[480 + w] = P[i, 8]
-    V[496 + w] = P[i, 9]
-    V[512 + w] = P[i, 10]
-    V[528 + w] = P[i, 11]
-    V[544 + w] = P[i, 12]
-    V[560 + w] = P[i, 13]
-    V[576 + w] = P[i, 14]
-    V[592 + w] = P[i, 15]
-    V[608 + w] = P[i, 16]
-    V[624 + w] = P[i, 17]
+    for q in range(18):
+        V[(22 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(40 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -4242,21 +3888,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[3232 + w] = I[w, I_LIVE]
-        V[3248 + w] = I[w, I_MAXS]
-        V[3264 + w] = S[w, S_TMAX]
-        V[3280 + w] = S[w, S_HMAX]
-        V[3296 + w] = I[w, I_ON]
-        V[3312 + w] = I[w, I_HIT]
-        V[3328 + w] = S[w, S_FEND]
-        V[3344 + w] = S[w, S_BAND]
-        V[3360 + w] = S[w, S_PEAK]
-        V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[3392 + w] = I[w, I_OUTSIDE]
-        V[3408 + w] = I[w, I_REJLAST]
-        V[3424 + w] = I[w, I_NST]
-        V[3440 + w] = I[w, I_NREJ]
-        V[3456 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(202), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -4265,21 +3897,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[3232 + w] = I[w, I_LIVE]
-                V[3248 + w] = I[w, I_MAXS]
-                V[3264 + w] = S[w, S_TMAX]
-                V[3280 + w] = S[w, S_HMAX]
-                V[3296 + w] = I[w, I_ON]
-                V[3312 + w] = I[w, I_HIT]
-                V[3328 + w] = S[w, S_FEND]
-                V[3344 + w] = S[w, S_BAND]
-                V[3360 + w] = S[w, S_PEAK]
-                V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[3392 + w] = I[w, I_OUTSIDE]
-                V[3408 + w] = I[w, I_REJLAST]
-                V[3424 + w] = I[w, I_NST]
-                V[3440 + w] = I[w, I_NREJ]
-                V[3456 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(202), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(104), np.int64(181), np.int64(187))
@@ -4290,11 +3908,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[3472 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[3392 + w])
-            I[w, I_REJLAST] = int(V[3408 + w])
-            I[w, I_NST] = int(V[3424 + w])
-            I[w, I_NREJ] = int(V[3440 + w])
-            I[w, I_NFEV] = int(V[3456 + w])
+            lane_rows_out(w, V, I, np.int64(202))
             en = V[2768 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4398,15 +4012,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[3296 + w] = I[w, I_ON]
-            V[3312 + w] = I[w, I_HIT]
-            V[3328 + w] = S[w, S_FEND]
-            V[3344 + w] = S[w, S_BAND]
-            V[3360 + w] = S[w, S_PEAK]
-            V[3376 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[3392 + w] = I[w, I_OUTSIDE]
-            V[3408 + w] = I[w, I_REJLAST]
-            V[3424 + w] = I[w, I_NST]
-            V[3440 + w] = I[w, I_NREJ]
-            V[3456 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(202), np.int64(4))
     keep_alive(V_own, S_own, I_own)

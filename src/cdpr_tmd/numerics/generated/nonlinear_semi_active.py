@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "634118d62c12f7e7a477aab3009721e45de5bc8c4ec9359180a96d06aecccc46"
+SOURCE_SHA256 = "bdccdb0ee4199c67f49ed6ac3643fcab9417d27a8d068dcc5c5122c4e26502ce"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,22 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -507,21 +493,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1600 + w] = I[w, I_LIVE]
-        V[1616 + w] = I[w, I_MAXS]
-        V[1632 + w] = S[w, S_TMAX]
-        V[1648 + w] = S[w, S_HMAX]
-        V[1664 + w] = I[w, I_ON]
-        V[1680 + w] = I[w, I_HIT]
-        V[1696 + w] = S[w, S_FEND]
-        V[1712 + w] = S[w, S_BAND]
-        V[1728 + w] = S[w, S_PEAK]
-        V[1744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[1760 + w] = I[w, I_OUTSIDE]
-        V[1776 + w] = I[w, I_REJLAST]
-        V[1792 + w] = I[w, I_NST]
-        V[1808 + w] = I[w, I_NREJ]
-        V[1824 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(100), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -530,21 +502,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1600 + w] = I[w, I_LIVE]
-                V[1616 + w] = I[w, I_MAXS]
-                V[1632 + w] = S[w, S_TMAX]
-                V[1648 + w] = S[w, S_HMAX]
-                V[1664 + w] = I[w, I_ON]
-                V[1680 + w] = I[w, I_HIT]
-                V[1696 + w] = S[w, S_FEND]
-                V[1712 + w] = S[w, S_BAND]
-                V[1728 + w] = S[w, S_PEAK]
-                V[1744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[1760 + w] = I[w, I_OUTSIDE]
-                V[1776 + w] = I[w, I_REJLAST]
-                V[1792 + w] = I[w, I_NST]
-                V[1808 + w] = I[w, I_NREJ]
-                V[1824 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(100), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(46), np.int64(0), np.int64(0))
@@ -555,11 +513,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[1840 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[1760 + w])
-            I[w, I_REJLAST] = int(V[1776 + w])
-            I[w, I_NST] = int(V[1792 + w])
-            I[w, I_NREJ] = int(V[1808 + w])
-            I[w, I_NFEV] = int(V[1824 + w])
+            lane_rows_out(w, V, I, np.int64(100))
             en = V[1392 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -655,17 +609,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1664 + w] = I[w, I_ON]
-            V[1680 + w] = I[w, I_HIT]
-            V[1696 + w] = S[w, S_FEND]
-            V[1712 + w] = S[w, S_BAND]
-            V[1728 + w] = S[w, S_PEAK]
-            V[1744 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[1760 + w] = I[w, I_OUTSIDE]
-            V[1776 + w] = I[w, I_REJLAST]
-            V[1792 + w] = I[w, I_NST]
-            V[1808 + w] = I[w, I_NREJ]
-            V[1824 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(100), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -676,22 +620,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(4):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -765,22 +695,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1139,21 +1055,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[1856 + w] = I[w, I_LIVE]
-        V[1872 + w] = I[w, I_MAXS]
-        V[1888 + w] = S[w, S_TMAX]
-        V[1904 + w] = S[w, S_HMAX]
-        V[1920 + w] = I[w, I_ON]
-        V[1936 + w] = I[w, I_HIT]
-        V[1952 + w] = S[w, S_FEND]
-        V[1968 + w] = S[w, S_BAND]
-        V[1984 + w] = S[w, S_PEAK]
-        V[2000 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2016 + w] = I[w, I_OUTSIDE]
-        V[2032 + w] = I[w, I_REJLAST]
-        V[2048 + w] = I[w, I_NST]
-        V[2064 + w] = I[w, I_NREJ]
-        V[2080 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(116), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1162,21 +1064,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[1856 + w] = I[w, I_LIVE]
-                V[1872 + w] = I[w, I_MAXS]
-                V[1888 + w] = S[w, S_TMAX]
-                V[1904 + w] = S[w, S_HMAX]
-                V[1920 + w] = I[w, I_ON]
-                V[1936 + w] = I[w, I_HIT]
-                V[1952 + w] = S[w, S_FEND]
-                V[1968 + w] = S[w, S_BAND]
-                V[1984 + w] = S[w, S_PEAK]
-                V[2000 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2016 + w] = I[w, I_OUTSIDE]
-                V[2032 + w] = I[w, I_REJLAST]
-                V[2048 + w] = I[w, I_NST]
-                V[2064 + w] = I[w, I_NREJ]
-                V[2080 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(116), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(62), np.int64(0), np.int64(0))
@@ -1187,11 +1075,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2096 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2016 + w])
-            I[w, I_REJLAST] = int(V[2032 + w])
-            I[w, I_NST] = int(V[2048 + w])
-            I[w, I_NREJ] = int(V[2064 + w])
-            I[w, I_NFEV] = int(V[2080 + w])
+            lane_rows_out(w, V, I, np.int64(116))
             en = V[1648 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1287,17 +1171,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[1920 + w] = I[w, I_ON]
-            V[1936 + w] = I[w, I_HIT]
-            V[1952 + w] = S[w, S_FEND]
-            V[1968 + w] = S[w, S_BAND]
-            V[1984 + w] = S[w, S_PEAK]
-            V[2000 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2016 + w] = I[w, I_OUTSIDE]
-            V[2032 + w] = I[w, I_REJLAST]
-            V[2048 + w] = I[w, I_NST]
-            V[2064 + w] = I[w, I_NREJ]
-            V[2080 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(116), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1308,22 +1182,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(8):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1405,22 +1265,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1835,21 +1681,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2368 + w] = I[w, I_LIVE]
-        V[2384 + w] = I[w, I_MAXS]
-        V[2400 + w] = S[w, S_TMAX]
-        V[2416 + w] = S[w, S_HMAX]
-        V[2432 + w] = I[w, I_ON]
-        V[2448 + w] = I[w, I_HIT]
-        V[2464 + w] = S[w, S_FEND]
-        V[2480 + w] = S[w, S_BAND]
-        V[2496 + w] = S[w, S_PEAK]
-        V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2528 + w] = I[w, I_OUTSIDE]
-        V[2544 + w] = I[w, I_REJLAST]
-        V[2560 + w] = I[w, I_NST]
-        V[2576 + w] = I[w, I_NREJ]
-        V[2592 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(148), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1858,21 +1690,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2368 + w] = I[w, I_LIVE]
-                V[2384 + w] = I[w, I_MAXS]
-                V[2400 + w] = S[w, S_TMAX]
-                V[2416 + w] = S[w, S_HMAX]
-                V[2432 + w] = I[w, I_ON]
-                V[2448 + w] = I[w, I_HIT]
-                V[2464 + w] = S[w, S_FEND]
-                V[2480 + w] = S[w, S_BAND]
-                V[2496 + w] = S[w, S_PEAK]
-                V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2528 + w] = I[w, I_OUTSIDE]
-                V[2544 + w] = I[w, I_REJLAST]
-                V[2560 + w] = I[w, I_NST]
-                V[2576 + w] = I[w, I_NREJ]
-                V[2592 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(148), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(94), np.int64(0), np.int64(0))
@@ -1883,11 +1701,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2608 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2528 + w])
-            I[w, I_REJLAST] = int(V[2544 + w])
-            I[w, I_NST] = int(V[2560 + w])
-            I[w, I_NREJ] = int(V[2576 + w])
-            I[w, I_NFEV] = int(V[2592 + w])
+            lane_rows_out(w, V, I, np.int64(148))
             en = V[2160 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1983,17 +1797,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2432 + w] = I[w, I_ON]
-            V[2448 + w] = I[w, I_HIT]
-            V[2464 + w] = S[w, S_FEND]
-            V[2480 + w] = S[w, S_BAND]
-            V[2496 + w] = S[w, S_PEAK]
-            V[2512 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2528 + w] = I[w, I_OUTSIDE]
-            V[2544 + w] = I[w, I_REJLAST]
-            V[2560 + w] = I[w, I_NST]
-            V[2576 + w] = I[w, I_NREJ]
-            V[2592 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(148), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2004,22 +1808,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[224 + w] = P[i, 0]
-    V[240 + w] = P[i, 1]
-    V[256 + w] = P[i, 2]
-    V[272 + w] = P[i, 3]
-    V[288 + w] = P[i, 4]
-    V[304 + w] = P[i, 5]
-    V[320 + w] = P[i, 6]
-    V[336 + w] = P[i, 7]
-    V[352 + w] = P[i, 8]
-    V[368 + w] = P[i, 9]
-    V[384 + w] = P[i, 10]
-    V[400 + w] = P[i, 11]
-    V[416 + w] = P[i, 12]
-    V[432 + w] = P[i, 13]
-    V[448 + w] = P[i, 14]
-    V[464 + w] = P[i, 15]
+    for q in range(16):
+        V[(14 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 4
     for c in range(16):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "25f668c8f7489d8f32953c07346891bf0bb89920db7ad683c30a65c5dd27d820"
+SOURCE_SHA256 = "9211acc54262ca962129d994609e6692aee878125d8674ea5255e09374026a26"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -164,36 +164,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(4):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -742,21 +714,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[4160 + w] = I[w, I_LIVE]
-        V[4176 + w] = I[w, I_MAXS]
-        V[4192 + w] = S[w, S_TMAX]
-        V[4208 + w] = S[w, S_HMAX]
-        V[4224 + w] = I[w, I_ON]
-        V[4240 + w] = I[w, I_HIT]
-        V[4256 + w] = S[w, S_FEND]
-        V[4272 + w] = S[w, S_BAND]
-        V[4288 + w] = S[w, S_PEAK]
-        V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[4320 + w] = I[w, I_OUTSIDE]
-        V[4336 + w] = I[w, I_REJLAST]
-        V[4352 + w] = I[w, I_NST]
-        V[4368 + w] = I[w, I_NREJ]
-        V[4384 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(260), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -765,21 +723,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[4160 + w] = I[w, I_LIVE]
-                V[4176 + w] = I[w, I_MAXS]
-                V[4192 + w] = S[w, S_TMAX]
-                V[4208 + w] = S[w, S_HMAX]
-                V[4224 + w] = I[w, I_ON]
-                V[4240 + w] = I[w, I_HIT]
-                V[4256 + w] = S[w, S_FEND]
-                V[4272 + w] = S[w, S_BAND]
-                V[4288 + w] = S[w, S_PEAK]
-                V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[4320 + w] = I[w, I_OUTSIDE]
-                V[4336 + w] = I[w, I_REJLAST]
-                V[4352 + w] = I[w, I_NST]
-                V[4368 + w] = I[w, I_NREJ]
-                V[4384 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(260), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(102), np.int64(0), np.int64(0))
@@ -790,11 +734,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[4400 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[4320 + w])
-            I[w, I_REJLAST] = int(V[4336 + w])
-            I[w, I_NST] = int(V[4352 + w])
-            I[w, I_NREJ] = int(V[4368 + w])
-            I[w, I_NFEV] = int(V[4384 + w])
+            lane_rows_out(w, V, I, np.int64(260))
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -916,17 +856,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[4224 + w] = I[w, I_ON]
-            V[4240 + w] = I[w, I_HIT]
-            V[4256 + w] = S[w, S_FEND]
-            V[4272 + w] = S[w, S_BAND]
-            V[4288 + w] = S[w, S_PEAK]
-            V[4304 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[4320 + w] = I[w, I_OUTSIDE]
-            V[4336 + w] = I[w, I_REJLAST]
-            V[4352 + w] = I[w, I_NST]
-            V[4368 + w] = I[w, I_NREJ]
-            V[4384 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(260), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -937,36 +867,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (18,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(4):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -1097,36 +999,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(8):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -1703,21 +1577,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[4672 + w] = I[w, I_LIVE]
-        V[4688 + w] = I[w, I_MAXS]
-        V[4704 + w] = S[w, S_TMAX]
-        V[4720 + w] = S[w, S_HMAX]
-        V[4736 + w] = I[w, I_ON]
-        V[4752 + w] = I[w, I_HIT]
-        V[4768 + w] = S[w, S_FEND]
-        V[4784 + w] = S[w, S_BAND]
-        V[4800 + w] = S[w, S_PEAK]
-        V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[4832 + w] = I[w, I_OUTSIDE]
-        V[4848 + w] = I[w, I_REJLAST]
-        V[4864 + w] = I[w, I_NST]
-        V[4880 + w] = I[w, I_NREJ]
-        V[4896 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(292), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1726,21 +1586,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[4672 + w] = I[w, I_LIVE]
-                V[4688 + w] = I[w, I_MAXS]
-                V[4704 + w] = S[w, S_TMAX]
-                V[4720 + w] = S[w, S_HMAX]
-                V[4736 + w] = I[w, I_ON]
-                V[4752 + w] = I[w, I_HIT]
-                V[4768 + w] = S[w, S_FEND]
-                V[4784 + w] = S[w, S_BAND]
-                V[4800 + w] = S[w, S_PEAK]
-                V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[4832 + w] = I[w, I_OUTSIDE]
-                V[4848 + w] = I[w, I_REJLAST]
-                V[4864 + w] = I[w, I_NST]
-                V[4880 + w] = I[w, I_NREJ]
-                V[4896 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(292), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(134), np.int64(0), np.int64(0))
@@ -1751,11 +1597,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[4912 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[4832 + w])
-            I[w, I_REJLAST] = int(V[4848 + w])
-            I[w, I_NST] = int(V[4864 + w])
-            I[w, I_NREJ] = int(V[4880 + w])
-            I[w, I_NFEV] = int(V[4896 + w])
+            lane_rows_out(w, V, I, np.int64(292))
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1877,17 +1719,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[4736 + w] = I[w, I_ON]
-            V[4752 + w] = I[w, I_HIT]
-            V[4768 + w] = S[w, S_FEND]
-            V[4784 + w] = S[w, S_BAND]
-            V[4800 + w] = S[w, S_PEAK]
-            V[4816 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[4832 + w] = I[w, I_OUTSIDE]
-            V[4848 + w] = I[w, I_REJLAST]
-            V[4864 + w] = I[w, I_NST]
-            V[4880 + w] = I[w, I_NREJ]
-            V[4896 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(292), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1898,36 +1730,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (18,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(8):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -2066,36 +1870,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(16):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -2728,21 +2504,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[5696 + w] = I[w, I_LIVE]
-        V[5712 + w] = I[w, I_MAXS]
-        V[5728 + w] = S[w, S_TMAX]
-        V[5744 + w] = S[w, S_HMAX]
-        V[5760 + w] = I[w, I_ON]
-        V[5776 + w] = I[w, I_HIT]
-        V[5792 + w] = S[w, S_FEND]
-        V[5808 + w] = S[w, S_BAND]
-        V[5824 + w] = S[w, S_PEAK]
-        V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[5856 + w] = I[w, I_OUTSIDE]
-        V[5872 + w] = I[w, I_REJLAST]
-        V[5888 + w] = I[w, I_NST]
-        V[5904 + w] = I[w, I_NREJ]
-        V[5920 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(356), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2751,21 +2513,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[5696 + w] = I[w, I_LIVE]
-                V[5712 + w] = I[w, I_MAXS]
-                V[5728 + w] = S[w, S_TMAX]
-                V[5744 + w] = S[w, S_HMAX]
-                V[5760 + w] = I[w, I_ON]
-                V[5776 + w] = I[w, I_HIT]
-                V[5792 + w] = S[w, S_FEND]
-                V[5808 + w] = S[w, S_BAND]
-                V[5824 + w] = S[w, S_PEAK]
-                V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[5856 + w] = I[w, I_OUTSIDE]
-                V[5872 + w] = I[w, I_REJLAST]
-                V[5888 + w] = I[w, I_NST]
-                V[5904 + w] = I[w, I_NREJ]
-                V[5920 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(356), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(198), np.int64(0), np.int64(0))
@@ -2776,11 +2524,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[5936 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[5856 + w])
-            I[w, I_REJLAST] = int(V[5872 + w])
-            I[w, I_NST] = int(V[5888 + w])
-            I[w, I_NREJ] = int(V[5904 + w])
-            I[w, I_NFEV] = int(V[5920 + w])
+            lane_rows_out(w, V, I, np.int64(356))
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2902,17 +2646,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[5760 + w] = I[w, I_ON]
-            V[5776 + w] = I[w, I_HIT]
-            V[5792 + w] = S[w, S_FEND]
-            V[5808 + w] = S[w, S_BAND]
-            V[5824 + w] = S[w, S_PEAK]
-            V[5840 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[5856 + w] = I[w, I_OUTSIDE]
-            V[5872 + w] = I[w, I_REJLAST]
-            V[5888 + w] = I[w, I_NST]
-            V[5904 + w] = I[w, I_NREJ]
-            V[5920 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(356), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2923,36 +2657,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (18,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(16):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -3080,36 +2786,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(4):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -3703,21 +3381,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[4352 + w] = I[w, I_LIVE]
-        V[4368 + w] = I[w, I_MAXS]
-        V[4384 + w] = S[w, S_TMAX]
-        V[4400 + w] = S[w, S_HMAX]
-        V[4416 + w] = I[w, I_ON]
-        V[4432 + w] = I[w, I_HIT]
-        V[4448 + w] = S[w, S_FEND]
-        V[4464 + w] = S[w, S_BAND]
-        V[4480 + w] = S[w, S_PEAK]
-        V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[4512 + w] = I[w, I_OUTSIDE]
-        V[4528 + w] = I[w, I_REJLAST]
-        V[4544 + w] = I[w, I_NST]
-        V[4560 + w] = I[w, I_NREJ]
-        V[4576 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(272), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3726,21 +3390,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[4352 + w] = I[w, I_LIVE]
-                V[4368 + w] = I[w, I_MAXS]
-                V[4384 + w] = S[w, S_TMAX]
-                V[4400 + w] = S[w, S_HMAX]
-                V[4416 + w] = I[w, I_ON]
-                V[4432 + w] = I[w, I_HIT]
-                V[4448 + w] = S[w, S_FEND]
-                V[4464 + w] = S[w, S_BAND]
-                V[4480 + w] = S[w, S_PEAK]
-                V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[4512 + w] = I[w, I_OUTSIDE]
-                V[4528 + w] = I[w, I_REJLAST]
-                V[4544 + w] = I[w, I_NST]
-                V[4560 + w] = I[w, I_NREJ]
-                V[4576 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(272), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(102), np.int64(242), np.int64(248))
@@ -3751,11 +3401,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[4592 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[4512 + w])
-            I[w, I_REJLAST] = int(V[4528 + w])
-            I[w, I_NST] = int(V[4544 + w])
-            I[w, I_NREJ] = int(V[4560 + w])
-            I[w, I_NFEV] = int(V[4576 + w])
+            lane_rows_out(w, V, I, np.int64(272))
             en = V[3744 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3877,17 +3523,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[4416 + w] = I[w, I_ON]
-            V[4432 + w] = I[w, I_HIT]
-            V[4448 + w] = S[w, S_FEND]
-            V[4464 + w] = S[w, S_BAND]
-            V[4480 + w] = S[w, S_PEAK]
-            V[4496 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[4512 + w] = I[w, I_OUTSIDE]
-            V[4528 + w] = I[w, I_REJLAST]
-            V[4544 + w] = I[w, I_NST]
-            V[4560 + w] = I[w, I_NREJ]
-            V[4576 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(272), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3928,36 +3564,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(8):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -4579,21 +4187,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[4864 + w] = I[w, I_LIVE]
-        V[4880 + w] = I[w, I_MAXS]
-        V[4896 + w] = S[w, S_TMAX]
-        V[4912 + w] = S[w, S_HMAX]
-        V[4928 + w] = I[w, I_ON]
-        V[4944 + w] = I[w, I_HIT]
-        V[4960 + w] = S[w, S_FEND]
-        V[4976 + w] = S[w, S_BAND]
-        V[4992 + w] = S[w, S_PEAK]
-        V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[5024 + w] = I[w, I_OUTSIDE]
-        V[5040 + w] = I[w, I_REJLAST]
-        V[5056 + w] = I[w, I_NST]
-        V[5072 + w] = I[w, I_NREJ]
-        V[5088 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(304), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -4602,21 +4196,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[4864 + w] = I[w, I_LIVE]
-                V[4880 + w] = I[w, I_MAXS]
-                V[4896 + w] = S[w, S_TMAX]
-                V[4912 + w] = S[w, S_HMAX]
-                V[4928 + w] = I[w, I_ON]
-                V[4944 + w] = I[w, I_HIT]
-                V[4960 + w] = S[w, S_FEND]
-                V[4976 + w] = S[w, S_BAND]
-                V[4992 + w] = S[w, S_PEAK]
-                V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[5024 + w] = I[w, I_OUTSIDE]
-                V[5040 + w] = I[w, I_REJLAST]
-                V[5056 + w] = I[w, I_NST]
-                V[5072 + w] = I[w, I_NREJ]
-                V[5088 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(304), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(134), np.int64(274), np.int64(280))
@@ -4627,11 +4207,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[5104 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[5024 + w])
-            I[w, I_REJLAST] = int(V[5040 + w])
-            I[w, I_NST] = int(V[5056 + w])
-            I[w, I_NREJ] = int(V[5072 + w])
-            I[w, I_NFEV] = int(V[5088 + w])
+            lane_rows_out(w, V, I, np.int64(304))
             en = V[4256 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4753,17 +4329,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[4928 + w] = I[w, I_ON]
-            V[4944 + w] = I[w, I_HIT]
-            V[4960 + w] = S[w, S_FEND]
-            V[4976 + w] = S[w, S_BAND]
-            V[4992 + w] = S[w, S_PEAK]
-            V[5008 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[5024 + w] = I[w, I_OUTSIDE]
-            V[5040 + w] = I[w, I_REJLAST]
-            V[5056 + w] = I[w, I_NST]
-            V[5072 + w] = I[w, I_NREJ]
-            V[5088 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(304), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -4812,36 +4378,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[640 + w] = P[i, 0]
-    V[656 + w] = P[i, 1]
-    V[672 + w] = P[i, 2]
-    V[688 + w] = P[i, 3]
-    V[704 + w] = P[i, 4]
-    V[720 + w] = P[i, 5]
-    V[736 + w] = P[i, 6]
-    V[752 + w] = P[i, 7]
-    V[768 + w] = P[i, 8]
-    V[784 + w] = P[i, 9]
-    V[800 + w] = P[i, 10]
-    V[816 + w] = P[i, 11]
-    V[832 + w] = P[i, 12]
-    V[848 + w] = P[i, 13]
-    V[864 + w] = P[i, 14]
-    V[880 + w] = P[i, 15]
-    V[896 + w] = P[i, 16]
-    V[912 + w] = P[i, 17]
-    V[928 + w] = P[i, 18]
-    V[944 + w] = P[i, 19]
-    V[960 + w] = P[i, 20]
-    V[976 + w] = P[i, 21]
-    V[992 + w] = P[i, 22]
-    V[1008 + w] = P[i, 23]
-    V[1024 + w] = P[i, 24]
-    V[1040 + w] = P[i, 25]
-    V[1056 + w] = P[i, 26]
-    V[1072 + w] = P[i, 27]
-    V[1088 + w] = P[i, 28]
-    V[1104 + w] = P[i, 29]
+    for q in range(30):
+        V[(40 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 8
     for c in range(16):
         V[(70 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 0.0
@@ -5519,21 +5057,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[5888 + w] = I[w, I_LIVE]
-        V[5904 + w] = I[w, I_MAXS]
-        V[5920 + w] = S[w, S_TMAX]
-        V[5936 + w] = S[w, S_HMAX]
-        V[5952 + w] = I[w, I_ON]
-        V[5968 + w] = I[w, I_HIT]
-        V[5984 + w] = S[w, S_FEND]
-        V[6000 + w] = S[w, S_BAND]
-        V[6016 + w] = S[w, S_PEAK]
-        V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[6048 + w] = I[w, I_OUTSIDE]
-        V[6064 + w] = I[w, I_REJLAST]
-        V[6080 + w] = I[w, I_NST]
-        V[6096 + w] = I[w, I_NREJ]
-        V[6112 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(368), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -5542,21 +5066,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[5888 + w] = I[w, I_LIVE]
-                V[5904 + w] = I[w, I_MAXS]
-                V[5920 + w] = S[w, S_TMAX]
-                V[5936 + w] = S[w, S_HMAX]
-                V[5952 + w] = I[w, I_ON]
-                V[5968 + w] = I[w, I_HIT]
-                V[5984 + w] = S[w, S_FEND]
-                V[6000 + w] = S[w, S_BAND]
-                V[6016 + w] = S[w, S_PEAK]
-                V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[6048 + w] = I[w, I_OUTSIDE]
-                V[6064 + w] = I[w, I_REJLAST]
-                V[6080 + w] = I[w, I_NST]
-                V[6096 + w] = I[w, I_NREJ]
-                V[6112 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(368), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(198), np.int64(338), np.int64(344))
@@ -5567,11 +5077,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[6128 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[6048 + w])
-            I[w, I_REJLAST] = int(V[6064 + w])
-            I[w, I_NST] = int(V[6080 + w])
-            I[w, I_NREJ] = int(V[6096 + w])
-            I[w, I_NFEV] = int(V[6112 + w])
+            lane_rows_out(w, V, I, np.int64(368))
             en = V[5280 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -5693,15 +5199,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[5952 + w] = I[w, I_ON]
-            V[5968 + w] = I[w, I_HIT]
-            V[5984 + w] = S[w, S_FEND]
-            V[6000 + w] = S[w, S_BAND]
-            V[6016 + w] = S[w, S_PEAK]
-            V[6032 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[6048 + w] = I[w, I_OUTSIDE]
-            V[6064 + w] = I[w, I_REJLAST]
-            V[6080 + w] = I[w, I_NST]
-            V[6096 + w] = I[w, I_NREJ]
-            V[6112 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(368), np.int64(4))
     keep_alive(V_own, S_own, I_own)

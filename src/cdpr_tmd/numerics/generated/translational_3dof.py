@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "6bb196fa6d76dd02563abcdec5ea18e0d76b9dc531b163ebd91d99c760402b46"
+SOURCE_SHA256 = "0e5afa8f7dc77340490bafca0e7b97fd685fc96d5402b55f3ce50cefdc22811e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -24,8 +24,8 @@ from cdpr_tmd.numerics.kernel_support import (
     prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
-    dense_state, finish_lane, initial_h, initial_h0, load_begin, load_end, sample_lane,
-    stage_forces,
+    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
+    load_begin, load_end, sample_lane, stage_forces,
 )
 from cdpr_tmd.numerics.lanes import extremum as _extremum
 from cdpr_tmd.numerics.settling import interior_extremum, max_abs_bound
@@ -161,16 +161,8 @@ def _lane_band_energy_c4(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(4):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -551,21 +543,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2112 + w] = I[w, I_LIVE]
-        V[2128 + w] = I[w, I_MAXS]
-        V[2144 + w] = S[w, S_TMAX]
-        V[2160 + w] = S[w, S_HMAX]
-        V[2176 + w] = I[w, I_ON]
-        V[2192 + w] = I[w, I_HIT]
-        V[2208 + w] = S[w, S_FEND]
-        V[2224 + w] = S[w, S_BAND]
-        V[2240 + w] = S[w, S_PEAK]
-        V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2272 + w] = I[w, I_OUTSIDE]
-        V[2288 + w] = I[w, I_REJLAST]
-        V[2304 + w] = I[w, I_NST]
-        V[2320 + w] = I[w, I_NREJ]
-        V[2336 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(132), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -574,21 +552,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2112 + w] = I[w, I_LIVE]
-                V[2128 + w] = I[w, I_MAXS]
-                V[2144 + w] = S[w, S_TMAX]
-                V[2160 + w] = S[w, S_HMAX]
-                V[2176 + w] = I[w, I_ON]
-                V[2192 + w] = I[w, I_HIT]
-                V[2208 + w] = S[w, S_FEND]
-                V[2224 + w] = S[w, S_BAND]
-                V[2240 + w] = S[w, S_PEAK]
-                V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2272 + w] = I[w, I_OUTSIDE]
-                V[2288 + w] = I[w, I_REJLAST]
-                V[2304 + w] = I[w, I_NST]
-                V[2320 + w] = I[w, I_NREJ]
-                V[2336 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(132), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(54), np.int64(0), np.int64(0))
@@ -599,11 +563,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2352 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2272 + w])
-            I[w, I_REJLAST] = int(V[2288 + w])
-            I[w, I_NST] = int(V[2304 + w])
-            I[w, I_NREJ] = int(V[2320 + w])
-            I[w, I_NFEV] = int(V[2336 + w])
+            lane_rows_out(w, V, I, np.int64(132))
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -705,17 +665,7 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2176 + w] = I[w, I_ON]
-            V[2192 + w] = I[w, I_HIT]
-            V[2208 + w] = S[w, S_FEND]
-            V[2224 + w] = S[w, S_BAND]
-            V[2240 + w] = S[w, S_PEAK]
-            V[2256 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2272 + w] = I[w, I_OUTSIDE]
-            V[2288 + w] = I[w, I_REJLAST]
-            V[2304 + w] = I[w, I_NST]
-            V[2320 + w] = I[w, I_NREJ]
-            V[2336 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(132), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -726,16 +676,8 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c4 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(4):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -823,16 +765,8 @@ def _lane_band_energy_c8(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(8):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1241,21 +1175,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2496 + w] = I[w, I_LIVE]
-        V[2512 + w] = I[w, I_MAXS]
-        V[2528 + w] = S[w, S_TMAX]
-        V[2544 + w] = S[w, S_HMAX]
-        V[2560 + w] = I[w, I_ON]
-        V[2576 + w] = I[w, I_HIT]
-        V[2592 + w] = S[w, S_FEND]
-        V[2608 + w] = S[w, S_BAND]
-        V[2624 + w] = S[w, S_PEAK]
-        V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2656 + w] = I[w, I_OUTSIDE]
-        V[2672 + w] = I[w, I_REJLAST]
-        V[2688 + w] = I[w, I_NST]
-        V[2704 + w] = I[w, I_NREJ]
-        V[2720 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(156), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -1264,21 +1184,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2496 + w] = I[w, I_LIVE]
-                V[2512 + w] = I[w, I_MAXS]
-                V[2528 + w] = S[w, S_TMAX]
-                V[2544 + w] = S[w, S_HMAX]
-                V[2560 + w] = I[w, I_ON]
-                V[2576 + w] = I[w, I_HIT]
-                V[2592 + w] = S[w, S_FEND]
-                V[2608 + w] = S[w, S_BAND]
-                V[2624 + w] = S[w, S_PEAK]
-                V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2656 + w] = I[w, I_OUTSIDE]
-                V[2672 + w] = I[w, I_REJLAST]
-                V[2688 + w] = I[w, I_NST]
-                V[2704 + w] = I[w, I_NREJ]
-                V[2720 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(156), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(78), np.int64(0), np.int64(0))
@@ -1289,11 +1195,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
         for w in range(NW):
             if V[2736 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2656 + w])
-            I[w, I_REJLAST] = int(V[2672 + w])
-            I[w, I_NST] = int(V[2688 + w])
-            I[w, I_NREJ] = int(V[2704 + w])
-            I[w, I_NFEV] = int(V[2720 + w])
+            lane_rows_out(w, V, I, np.int64(156))
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -1395,17 +1297,7 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2560 + w] = I[w, I_ON]
-            V[2576 + w] = I[w, I_HIT]
-            V[2592 + w] = S[w, S_FEND]
-            V[2608 + w] = S[w, S_BAND]
-            V[2624 + w] = S[w, S_PEAK]
-            V[2640 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2656 + w] = I[w, I_OUTSIDE]
-            V[2672 + w] = I[w, I_REJLAST]
-            V[2688 + w] = I[w, I_NST]
-            V[2704 + w] = I[w, I_NREJ]
-            V[2720 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(156), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -1416,16 +1308,8 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c8 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(8):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1521,16 +1405,8 @@ def _lane_band_energy_c16(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(16):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -1995,21 +1871,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[3264 + w] = I[w, I_LIVE]
-        V[3280 + w] = I[w, I_MAXS]
-        V[3296 + w] = S[w, S_TMAX]
-        V[3312 + w] = S[w, S_HMAX]
-        V[3328 + w] = I[w, I_ON]
-        V[3344 + w] = I[w, I_HIT]
-        V[3360 + w] = S[w, S_FEND]
-        V[3376 + w] = S[w, S_BAND]
-        V[3392 + w] = S[w, S_PEAK]
-        V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[3424 + w] = I[w, I_OUTSIDE]
-        V[3440 + w] = I[w, I_REJLAST]
-        V[3456 + w] = I[w, I_NST]
-        V[3472 + w] = I[w, I_NREJ]
-        V[3488 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(204), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2018,21 +1880,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[3264 + w] = I[w, I_LIVE]
-                V[3280 + w] = I[w, I_MAXS]
-                V[3296 + w] = S[w, S_TMAX]
-                V[3312 + w] = S[w, S_HMAX]
-                V[3328 + w] = I[w, I_ON]
-                V[3344 + w] = I[w, I_HIT]
-                V[3360 + w] = S[w, S_FEND]
-                V[3376 + w] = S[w, S_BAND]
-                V[3392 + w] = S[w, S_PEAK]
-                V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[3424 + w] = I[w, I_OUTSIDE]
-                V[3440 + w] = I[w, I_REJLAST]
-                V[3456 + w] = I[w, I_NST]
-                V[3472 + w] = I[w, I_NREJ]
-                V[3488 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(204), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(0), np.int64(126), np.int64(0), np.int64(0))
@@ -2043,11 +1891,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[3504 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[3424 + w])
-            I[w, I_REJLAST] = int(V[3440 + w])
-            I[w, I_NST] = int(V[3456 + w])
-            I[w, I_NREJ] = int(V[3472 + w])
-            I[w, I_NFEV] = int(V[3488 + w])
+            lane_rows_out(w, V, I, np.int64(204))
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2149,17 +1993,7 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[3328 + w] = I[w, I_ON]
-            V[3344 + w] = I[w, I_HIT]
-            V[3360 + w] = S[w, S_FEND]
-            V[3376 + w] = S[w, S_BAND]
-            V[3392 + w] = S[w, S_PEAK]
-            V[3408 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[3424 + w] = I[w, I_OUTSIDE]
-            V[3440 + w] = I[w, I_REJLAST]
-            V[3456 + w] = I[w, I_NST]
-            V[3472 + w] = I[w, I_NREJ]
-            V[3488 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(204), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2170,16 +2004,8 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c16 * 16)
     w = 0
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(16):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2264,16 +2090,8 @@ def _lane_band_energy_c4b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(4):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -2689,21 +2507,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2304 + w] = I[w, I_LIVE]
-        V[2320 + w] = I[w, I_MAXS]
-        V[2336 + w] = S[w, S_TMAX]
-        V[2352 + w] = S[w, S_HMAX]
-        V[2368 + w] = I[w, I_ON]
-        V[2384 + w] = I[w, I_HIT]
-        V[2400 + w] = S[w, S_FEND]
-        V[2416 + w] = S[w, S_BAND]
-        V[2432 + w] = S[w, S_PEAK]
-        V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2464 + w] = I[w, I_OUTSIDE]
-        V[2480 + w] = I[w, I_REJLAST]
-        V[2496 + w] = I[w, I_NST]
-        V[2512 + w] = I[w, I_NREJ]
-        V[2528 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -2712,21 +2516,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c4b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2304 + w] = I[w, I_LIVE]
-                V[2320 + w] = I[w, I_MAXS]
-                V[2336 + w] = S[w, S_TMAX]
-                V[2352 + w] = S[w, S_HMAX]
-                V[2368 + w] = I[w, I_ON]
-                V[2384 + w] = I[w, I_HIT]
-                V[2400 + w] = S[w, S_FEND]
-                V[2416 + w] = S[w, S_BAND]
-                V[2432 + w] = S[w, S_PEAK]
-                V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2464 + w] = I[w, I_OUTSIDE]
-                V[2480 + w] = I[w, I_REJLAST]
-                V[2496 + w] = I[w, I_NST]
-                V[2512 + w] = I[w, I_NREJ]
-                V[2528 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(54), np.int64(124), np.int64(130))
@@ -2737,11 +2527,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2544 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2464 + w])
-            I[w, I_REJLAST] = int(V[2480 + w])
-            I[w, I_NST] = int(V[2496 + w])
-            I[w, I_NREJ] = int(V[2512 + w])
-            I[w, I_NFEV] = int(V[2528 + w])
+            lane_rows_out(w, V, I, np.int64(144))
             en = V[1856 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -2843,17 +2629,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2368 + w] = I[w, I_ON]
-            V[2384 + w] = I[w, I_HIT]
-            V[2400 + w] = S[w, S_FEND]
-            V[2416 + w] = S[w, S_BAND]
-            V[2432 + w] = S[w, S_PEAK]
-            V[2448 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2464 + w] = I[w, I_OUTSIDE]
-            V[2480 + w] = I[w, I_REJLAST]
-            V[2496 + w] = I[w, I_NST]
-            V[2512 + w] = I[w, I_NREJ]
-            V[2528 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(144), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -2893,16 +2669,8 @@ def _lane_band_energy_c8b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(8):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -3346,21 +3114,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[2688 + w] = I[w, I_LIVE]
-        V[2704 + w] = I[w, I_MAXS]
-        V[2720 + w] = S[w, S_TMAX]
-        V[2736 + w] = S[w, S_HMAX]
-        V[2752 + w] = I[w, I_ON]
-        V[2768 + w] = I[w, I_HIT]
-        V[2784 + w] = S[w, S_FEND]
-        V[2800 + w] = S[w, S_BAND]
-        V[2816 + w] = S[w, S_PEAK]
-        V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[2848 + w] = I[w, I_OUTSIDE]
-        V[2864 + w] = I[w, I_REJLAST]
-        V[2880 + w] = I[w, I_NST]
-        V[2896 + w] = I[w, I_NREJ]
-        V[2912 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(168), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -3369,21 +3123,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c8b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[2688 + w] = I[w, I_LIVE]
-                V[2704 + w] = I[w, I_MAXS]
-                V[2720 + w] = S[w, S_TMAX]
-                V[2736 + w] = S[w, S_HMAX]
-                V[2752 + w] = I[w, I_ON]
-                V[2768 + w] = I[w, I_HIT]
-                V[2784 + w] = S[w, S_FEND]
-                V[2800 + w] = S[w, S_BAND]
-                V[2816 + w] = S[w, S_PEAK]
-                V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[2848 + w] = I[w, I_OUTSIDE]
-                V[2864 + w] = I[w, I_REJLAST]
-                V[2880 + w] = I[w, I_NST]
-                V[2896 + w] = I[w, I_NREJ]
-                V[2912 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(168), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(78), np.int64(148), np.int64(154))
@@ -3394,11 +3134,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
         for w in range(NW):
             if V[2928 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[2848 + w])
-            I[w, I_REJLAST] = int(V[2864 + w])
-            I[w, I_NST] = int(V[2880 + w])
-            I[w, I_NREJ] = int(V[2896 + w])
-            I[w, I_NFEV] = int(V[2912 + w])
+            lane_rows_out(w, V, I, np.int64(168))
             en = V[2240 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -3500,17 +3236,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[2752 + w] = I[w, I_ON]
-            V[2768 + w] = I[w, I_HIT]
-            V[2784 + w] = S[w, S_FEND]
-            V[2800 + w] = S[w, S_BAND]
-            V[2816 + w] = S[w, S_PEAK]
-            V[2832 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[2848 + w] = I[w, I_OUTSIDE]
-            V[2864 + w] = I[w, I_REJLAST]
-            V[2880 + w] = I[w, I_NST]
-            V[2896 + w] = I[w, I_NREJ]
-            V[2912 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(168), np.int64(4))
     keep_alive(V_own, S_own, I_own)
 
 
@@ -3558,16 +3284,8 @@ def _lane_band_energy_c16b(V, w, b):
 @njit(cache=True, error_model="numpy")
 def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV):
     """Lane ``w`` takes simulation ``i`` at t = 0 (its first trial step prepared)."""
-    V[320 + w] = P[i, 0]
-    V[336 + w] = P[i, 1]
-    V[352 + w] = P[i, 2]
-    V[368 + w] = P[i, 3]
-    V[384 + w] = P[i, 4]
-    V[400 + w] = P[i, 5]
-    V[416 + w] = P[i, 6]
-    V[432 + w] = P[i, 7]
-    V[448 + w] = P[i, 8]
-    V[464 + w] = P[i, 9]
+    for q in range(10):
+        V[(20 + q) * 16 + w] = P[i, q]
     n_tab = TAB.shape[1] // 6
     for c in range(16):
         V[(30 + c) * 16 + w] = TAB[i, 0 * n_tab + c] if c < n_tab else 1.0
@@ -4067,21 +3785,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         r = fetch_add(CNT, 0, 1)
         live = r < Y0.shape[0]
         _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-        V[3456 + w] = I[w, I_LIVE]
-        V[3472 + w] = I[w, I_MAXS]
-        V[3488 + w] = S[w, S_TMAX]
-        V[3504 + w] = S[w, S_HMAX]
-        V[3520 + w] = I[w, I_ON]
-        V[3536 + w] = I[w, I_HIT]
-        V[3552 + w] = S[w, S_FEND]
-        V[3568 + w] = S[w, S_BAND]
-        V[3584 + w] = S[w, S_PEAK]
-        V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-        V[3616 + w] = I[w, I_OUTSIDE]
-        V[3632 + w] = I[w, I_REJLAST]
-        V[3648 + w] = I[w, I_NST]
-        V[3664 + w] = I[w, I_NREJ]
-        V[3680 + w] = I[w, I_NFEV]
+        lane_rows_in(w, V, S, I, TEV, np.int64(216), np.int64(0))
     while True:
         n_live = 0
         for w in range(NW):
@@ -4090,21 +3794,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                 r = fetch_add(CNT, 0, 1)
                 live = r < Y0.shape[0]
                 _load_c16b(w, r if live else 0, live, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX, RTOL, ATOL, MAXS, BMODE, BAND, ZC, ZF, TEV, YEV)
-                V[3456 + w] = I[w, I_LIVE]
-                V[3472 + w] = I[w, I_MAXS]
-                V[3488 + w] = S[w, S_TMAX]
-                V[3504 + w] = S[w, S_HMAX]
-                V[3520 + w] = I[w, I_ON]
-                V[3536 + w] = I[w, I_HIT]
-                V[3552 + w] = S[w, S_FEND]
-                V[3568 + w] = S[w, S_BAND]
-                V[3584 + w] = S[w, S_PEAK]
-                V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-                V[3616 + w] = I[w, I_OUTSIDE]
-                V[3632 + w] = I[w, I_REJLAST]
-                V[3648 + w] = I[w, I_NST]
-                V[3664 + w] = I[w, I_NREJ]
-                V[3680 + w] = I[w, I_NFEV]
+                lane_rows_in(w, V, S, I, TEV, np.int64(216), np.int64(0))
             n_live += I[w, I_LIVE]
             if I[w, I_ON] != 0:
                 stage_forces(w, V, S, I, FT, FV, np.int64(1), np.int64(126), np.int64(196), np.int64(202))
@@ -4115,11 +3805,7 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
         for w in range(NW):
             if V[3696 + w] != STEP_SCALAR:
                 continue
-            I[w, I_OUTSIDE] = int(V[3616 + w])
-            I[w, I_REJLAST] = int(V[3632 + w])
-            I[w, I_NST] = int(V[3648 + w])
-            I[w, I_NREJ] = int(V[3664 + w])
-            I[w, I_NFEV] = int(V[3680 + w])
+            lane_rows_out(w, V, I, np.int64(216))
             en = V[3008 + w]
             h = V[16 + w]
             t = V[0 + w]
@@ -4221,15 +3907,5 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
                     I[w, I_HIT] = 1 if hit else 0
                 V[16 + w] = h
                 I[w, I_STATUS] = status
-            V[3520 + w] = I[w, I_ON]
-            V[3536 + w] = I[w, I_HIT]
-            V[3552 + w] = S[w, S_FEND]
-            V[3568 + w] = S[w, S_BAND]
-            V[3584 + w] = S[w, S_PEAK]
-            V[3600 + w] = TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf
-            V[3616 + w] = I[w, I_OUTSIDE]
-            V[3632 + w] = I[w, I_REJLAST]
-            V[3648 + w] = I[w, I_NST]
-            V[3664 + w] = I[w, I_NREJ]
-            V[3680 + w] = I[w, I_NFEV]
+            lane_rows_in(w, V, S, I, TEV, np.int64(216), np.int64(4))
     keep_alive(V_own, S_own, I_own)
