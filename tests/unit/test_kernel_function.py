@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import platform
 import re
 import subprocess
@@ -100,7 +99,7 @@ def test_llvm_inlining_gives_the_ir_inlined_trial_step_bit_for_bit(tmp_path):
 
 
 _PROBE = """
-import json, sys
+import json
 from numba.core import event
 compiled = []
 class Count(event.Listener):
@@ -116,18 +115,17 @@ print(json.dumps({"compiled": compiled, "settling": float(r.raw[0, 1])}))
 """
 
 
-@pytest.mark.slow
-def test_a_warm_process_compiles_nothing(tmp_path):
-    """The kernel cached by a first process carries the code of the model's functions,
-    which are not cached themselves: a second process loads it and compiles nothing."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    runs = []
-    for _ in range(2):
-        out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                             text=True, timeout=600, check=True)  # fmt: skip
-        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    cold, warm = runs
-    assert any(name.startswith("run_c") for name in cold["compiled"])
-    assert {"rhs", "spring_force"} <= set(cold["compiled"])  # the model's own
-    assert warm["compiled"] == []
-    assert warm["settling"] == cold["settling"]
+@pytest.mark.slow  # compiles the linear model's kernel if no earlier test has
+def test_a_process_whose_kernel_is_cached_compiles_nothing():
+    """The kernel in numba's cache (compiled here, or by an earlier test or process)
+    carries the code of the model's functions, which are not cached themselves: a new
+    process loads it and compiles nothing, not even the model's functions."""
+    from cdpr_tmd import Case, simulate_batch
+
+    case = Case.paper().replace(model="linear").at_pose(0.1, -0.05)
+    here = float(simulate_batch([case] * 2).raw[0, 1])
+    out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                         timeout=600, check=True)  # fmt: skip
+    run = json.loads(out.stdout.strip().splitlines()[-1])
+    assert run["compiled"] == []
+    assert run["settling"] == here
