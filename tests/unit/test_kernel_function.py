@@ -33,7 +33,7 @@ def test_one_llvm_inlined_uncached_dispatcher_per_python_function():
     assert kernel_function(two.entry_force) is d
     assert d.py_func is nl.entry_force.py_func
     assert d.targetoptions["forceinline"] is True
-    assert d.targetoptions["error_model"] == nl.entry_force.targetoptions["error_model"]
+    assert d.targetoptions["error_model"] == "numpy"  # the kernels' (no exception)
     assert d.targetoptions.get("inline", "never") == "never"
     assert isinstance(d._cache, NullCache)
     assert kernel_function(nl.rhs) is not d

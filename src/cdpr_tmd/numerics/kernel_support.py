@@ -31,8 +31,8 @@ def kernel_function(dispatcher):
     table-entry force, usually declared ``njit(inline="always")``; or one of the small
     numerics here the kernels call at many sites, ``prepare``, ``lane_mask``,
     ``masked``, ``step_factors``, and the settling helpers) as the generated kernels
-    call it: a dispatcher of the same Python function and error model that
-    numba compiles once per process and signature and LLVM inlines into each caller
+    call it: a dispatcher of the same Python function, with the kernels' error model,
+    that numba compiles once per process and signature and LLVM inlines into each caller
     (``forceinline``: LLVM's ``alwaysinline``), instead of numba inlining its IR at
     every call site.  One per Python function (models sharing a function, such as the
     cable force of the nonlinear family, share it).
@@ -50,10 +50,9 @@ def kernel_function(dispatcher):
     fn = dispatcher.py_func
     found = _KERNEL_FUNCTIONS.get(fn)
     if found is None:
-        error_model = dispatcher.targetoptions.get("error_model", "python")
-        found = _KERNEL_FUNCTIONS.setdefault(
-            fn, njit(forceinline=True, error_model=error_model)(fn)
-        )
+        # The kernels' error model (a division by zero gives inf or NaN, no exception),
+        # which the function's code also had when numba inlined it into a kernel.
+        found = _KERNEL_FUNCTIONS.setdefault(fn, njit(forceinline=True, error_model="numpy")(fn))
     return found
 
 

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "61bdb8ff7bdef8720ca316abfcb468beb9e5b597318d2a220b2793762c0549e9"
+SOURCE_SHA256 = "4fb6445df31c63821125a444fa456b77c292fa2f5ae6ddc64ca9d5dbae82f051"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "bbb2722204709dec3e3f932fc6d5a60b6d22a12258276df8b7a6ff0506315530"
+SOURCE_SHA256 = "c72bef11e5ecaad72fd3c50ce0fd4fea8ae849678991d78883e754459a915ae5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

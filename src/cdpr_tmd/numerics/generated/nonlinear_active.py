@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b8965798fdde4c4ff4645fc65b7acb4be974739e63d1ad775c5ef8553a0f0d2e"
+SOURCE_SHA256 = "09afdb88275fd5cb2f440eb1596380a84591434b4e0d680ddcb5af6fb62f3da7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
