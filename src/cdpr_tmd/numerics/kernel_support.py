@@ -42,11 +42,11 @@ def kernel_function(dispatcher):
     trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
     once and inlined by LLVM, the machine code is the same (the same instructions, the
     lane loop still vectorised; results bit-identical) and a variant compiles in less
-    time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).  The dispatcher is not cached
-    on disk: a cached kernel carries its callees' code, so a warm process never compiles
-    it, and with no on-disk index of its own, two processes compiling it at once for
-    different signatures cannot mix up each other's cache files
-    (:func:`cdpr_tmd.numerics.codegen.ensure_compiled`)."""
+    time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).
+    The dispatcher is not cached on disk: a cached kernel carries its callees' code, so
+    a warm process never compiles it, and with no on-disk index of its own, two
+    processes compiling it at once for different signatures cannot mix up each other's
+    cache files (:func:`cdpr_tmd.numerics.codegen.ensure_compiled`)."""
     fn = dispatcher.py_func
     found = _KERNEL_FUNCTIONS.get(fn)
     if found is None:

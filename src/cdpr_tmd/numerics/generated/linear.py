@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "481b00fe8be6c9211da7665055f803848e32ee68ce93224bc69aeb70f4a3f5fb"
+SOURCE_SHA256 = "864faf2ee006d15e4ac809382adaec3394f34fd898205dfa9977e66604880fc0"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

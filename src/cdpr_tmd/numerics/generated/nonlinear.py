@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "82acbc1ab95070fe1fb73eeedefca728e9f9a25cba563eb5476181fd61959e7f"
+SOURCE_SHA256 = "a8ce093f38377319b686781092dc931d1375a401836f63087d14500cf8f8f2fb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "09afdb88275fd5cb2f440eb1596380a84591434b4e0d680ddcb5af6fb62f3da7"
+SOURCE_SHA256 = "6d0d5d69cccf93dabeca164d7fc03f5666b9c8772502103036af826d58aa5c2f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "76e8b7ebb6338aa7ff54c4acdb0f37161be6192b693e7bb78aa1667babf43be3"
+SOURCE_SHA256 = "70722531750a08ac925451a5ec6a67b709d56f4aeee069cdced066af670524da"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
