@@ -40,8 +40,8 @@ def kernel_function(dispatcher):
     Decision (``docs/numerics.md``, "Compile time"): inlined at numba's IR level, a
     model's functions were typed and lowered again at each of their call sites (the
     trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
-    once and inlined by LLVM, the machine code is the same (the same instructions, the
-    lane loop still vectorised; results bit-identical) and a variant compiles in less
+    once and inlined by LLVM, the machine code does the same arithmetic (the lane loop
+    still vectorised; results bit-identical) and a variant compiles in less
     time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).
     The dispatcher is not cached on disk: a cached kernel carries its callees' code, so
     a warm process never compiles it, and with no on-disk index of its own, two

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "8a190cb5ff2e8678a9a4fd008901a6b3cac3fbe5cc82873e146eb547b26b031b"
+SOURCE_SHA256 = "778fe27d5d333b8f8d6257f17494830c644f6db9777ae1607e9d7e9b310effe3"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

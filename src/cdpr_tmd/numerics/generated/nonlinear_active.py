@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6d0d5d69cccf93dabeca164d7fc03f5666b9c8772502103036af826d58aa5c2f"
+SOURCE_SHA256 = "0d3c465890cc57353697db1c20573353d3caec41b2a7bdafd57913f60445e7f7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
