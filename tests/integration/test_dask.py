@@ -146,7 +146,11 @@ def test_a_worker_killed_midway_loses_nothing(killable_cluster, local_sweep, tmp
     def on_chunk(i: int) -> None:
         seen["done"] += 1
         if seen["done"] == 3:
-            client.run(arm, workers=[victim])
+            # The victim may start a chunk, and so die, before its answer to the arming
+            # is back (seen once, with two suites at once): armed all the same, and the
+            # assertions below check that it died and that nothing was lost.
+            with suppress(distributed.comm.CommClosedError):
+                client.run(arm, workers=[victim])
         elif seen["done"] > 3 and _gone(pids[victim]):
             seen["after_kill"] += 1
 
