@@ -62,14 +62,7 @@ except ImportError:  # pragma: no cover - Windows: numba's own atomic writes onl
 
 from cdpr_tmd.model.systems import System, get_system, systems
 from cdpr_tmd.numerics.dopri5 import P as DP_P
-from cdpr_tmd.numerics.lanes import (
-    FIRST_LANES,
-    FIRST_SCALAR,
-    I_FIELDS,
-    LANE_ROWS,
-    MAX_LANES,
-    S_FIELDS,
-)
+from cdpr_tmd.numerics.lanes import FIRST_SCALAR, I_FIELDS, LANE_ROWS, MAX_LANES, S_FIELDS
 
 #: Lane counts the tests check bit for bit (any count 1..MAX_LANES runs).
 LANE_WIDTHS = (1, 2, 4, 8, 16)
@@ -128,35 +121,6 @@ def default_lanes(target: TargetCPU | None = None) -> int:
     return max(2, min(MAX_LANES, 2 * t.doubles))
 
 
-#: The per-lane scalars the vectorised acceptance (:func:`_write_accept`) reads, as lane
-#: rows of ``V`` (row name, the S or I cell it copies, who changes it): ``"sim"`` only a
-#: new simulation (``_load``), ``"scalar"`` also the scalar path of a step with a rare
-#: event (copied back into ``V`` after it), ``"lanes"`` also the vectorised acceptance
-#: (the row is then the current value: copied into I before the scalar path runs).
-_LANE_FIELDS = (
-    ("LIVE", "I[w, I_LIVE]", "sim"),
-    ("MAXS", "I[w, I_MAXS]", "sim"),
-    ("TMAX", "S[w, S_TMAX]", "sim"),
-    ("HMAX", "S[w, S_HMAX]", "sim"),
-    ("ON", "I[w, I_ON]", "scalar"),
-    ("HIT", "I[w, I_HIT]", "scalar"),
-    ("FEND", "S[w, S_FEND]", "scalar"),
-    ("BAND", "S[w, S_BAND]", "scalar"),
-    ("PEAK", "S[w, S_PEAK]", "scalar"),
-    # The next sample time (inf: none left); the scalar path samples up to t_new.
-    ("TNEXT", "TEV[I[w, I_IEV]] if I[w, I_IEV] < n_ev else np.inf", "scalar"),
-    ("OUTSIDE", "I[w, I_OUTSIDE]", "lanes"),
-    ("REJLAST", "I[w, I_REJLAST]", "lanes"),
-    ("NST", "I[w, I_NST]", "lanes"),
-    ("NREJ", "I[w, I_NREJ]", "lanes"),
-    ("NFEV", "I[w, I_NFEV]", "lanes"),
-)
-# numerics.lanes.lane_rows_in / lane_rows_out copy these cells, in this order.
-assert tuple(name for name, _, _ in _LANE_FIELDS) == LANE_ROWS
-assert [by for _, _, by in _LANE_FIELDS] == (
-    ["sim"] * FIRST_SCALAR + ["scalar"] * (FIRST_LANES - FIRST_SCALAR)
-    + ["lanes"] * (len(LANE_ROWS) - FIRST_LANES)
-)  # fmt: skip
 #: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
 STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
 
@@ -286,11 +250,11 @@ class _Layout:
             r += 6
         self.D = r  # scratch: a dense state (the rare paths, numerics.lanes)
         r += ns
-        # The acceptance's lane rows (:data:`_LANE_FIELDS`, :func:`_write_accept`): copies
-        # of the per-lane scalars of S and I its vectorised loops read, and what they
-        # hand on (the step's kind, the proposed t, h and outside flag).
+        # The acceptance's lane rows (numerics.lanes.LANE_ROWS, :func:`_write_accept`):
+        # copies of the per-lane scalars of S and I its vectorised loops read, and what
+        # they hand on (the step's kind, the proposed t, h and outside flag).
         self.LF = {}
-        for name, _, _ in _LANE_FIELDS:
+        for name in LANE_ROWS:
             self.LF[name] = r
             r += 1
         self.RARE, self.TP, self.HP, self.OUTP = r, r + 1, r + 2, r + 3
@@ -365,21 +329,20 @@ def _write_take(lay: _Layout, w: _Writer, sfx: str, ind: int) -> None:
     w("r = fetch_add(CNT, 0, 1)", ind)
     w("live = r < Y0.shape[0]", ind)
     w(f"_load{sfx}(w, r if live else 0, live, V, S, I, {_BATCH})", ind)
-    _write_lanes_in(lay, w, ind, ("sim", "scalar", "lanes"))
+    _write_lanes_in(lay, w, ind, 0)  # a new simulation: every row
 
 
-def _write_lanes_in(lay: _Layout, w: _Writer, ind: int, who: tuple[str, ...]) -> None:
-    """The line copying lane ``w``'s S and I cells into its lane rows (those of
-    :data:`_LANE_FIELDS` changed by one of ``who``: ``numerics.lanes.lane_rows_in``)."""
-    first = min(q for q, (_, _, by) in enumerate(_LANE_FIELDS) if by in who)
-    w(f"lane_rows_in(w, V, S, I, TEV, np.int64({lay.LF['LIVE']}), np.int64({first}))", ind)
+def _write_lanes_in(lay: _Layout, w: _Writer, ind: int, first: int) -> None:
+    """The line copying lane ``w``'s S and I cells into its lane rows, from number
+    ``first`` of ``numerics.lanes.LANE_ROWS`` on (``numerics.lanes.lane_rows_in``)."""
+    w(f"lane_rows_in(w, V, S, I, TEV, np.int64({lay.LF[LANE_ROWS[0]]}), np.int64({first}))", ind)
 
 
 def _write_lanes_out(lay: _Layout, w: _Writer, ind: int) -> None:
     """The line copying the lane rows the vectorised acceptance changes into lane
     ``w``'s I cells (before its scalar path, which reads and writes those:
     ``numerics.lanes.lane_rows_out``)."""
-    w(f"lane_rows_out(w, V, I, np.int64({lay.LF['LIVE']}))", ind)
+    w(f"lane_rows_out(w, V, I, np.int64({lay.LF[LANE_ROWS[0]]}))", ind)
 
 
 def _write_accept(
@@ -870,7 +833,7 @@ def _variant(
     w(f"{H} = h", ind)
     w("I[w, I_STATUS] = status", ind)
     ind -= 1
-    _write_lanes_in(lay, w, ind, ("scalar", "lanes"))
+    _write_lanes_in(lay, w, ind, FIRST_SCALAR)  # what the scalar path changes
     # numba frees an array after its last use: V, S, I are views without an owner
     # (raw), so the owners must be used last, or their memory is handed out again
     # (to this thread or another) while the lanes still use it.

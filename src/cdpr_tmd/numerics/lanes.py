@@ -82,11 +82,14 @@ _P61, _P62, _P63 = (float(v) for v in _DP[5, 1:])
 _P71, _P72, _P73 = (float(v) for v in _DP[6, 1:])
 
 
-#: The acceptance's lane rows of ``V``, in their order from row ``row`` of
-#: :func:`lane_rows_in` (``numerics.codegen._LANE_FIELDS``): the cells only a new
-#: simulation changes, then those the scalar path also changes (from
-#: :data:`FIRST_SCALAR`), then those the vectorised acceptance also changes (from
-#: :data:`FIRST_LANES`, copied back by :func:`lane_rows_out`).
+#: The per-lane cells of ``S`` and ``I`` the vectorised acceptance reads, as lane rows of
+#: ``V`` in this order from row ``row`` of :func:`lane_rows_in` (the generated layout's
+#: ``LF`` rows): the cells only a new simulation changes (``_load``), then those the
+#: scalar path of a step with a rare event also changes (from :data:`FIRST_SCALAR`:
+#: copied into ``V`` again after it; ``TNEXT``, the next sample time, inf when none is
+#: left: the scalar path samples up to the step's end), then those the vectorised
+#: acceptance also changes (from :data:`FIRST_LANES`: the row is then the current value,
+#: copied back by :func:`lane_rows_out` before the scalar path runs).
 LANE_ROWS = ("LIVE", "MAXS", "TMAX", "HMAX", "ON", "HIT", "FEND", "BAND", "PEAK", "TNEXT",
              "OUTSIDE", "REJLAST", "NST", "NREJ", "NFEV")  # fmt: skip
 FIRST_SCALAR = 4

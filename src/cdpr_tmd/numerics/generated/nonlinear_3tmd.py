@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "778fe27d5d333b8f8d6257f17494830c644f6db9777ae1607e9d7e9b310effe3"
+SOURCE_SHA256 = "a658f38b3e7dad0ff11c058410eae5b47e4d3eb809bf67c22d69fc768437b803"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "ddd0e5645f828e3e3c41e1bfdf359d50f007d1f0d111b6fb62a2bbecf0c3a126"
+SOURCE_SHA256 = "bc2c805b67abbde94ff9c64fac5f185d39c18cd1d4c8374cf6e84f5bdcbe8047"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
