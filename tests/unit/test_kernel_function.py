@@ -19,11 +19,8 @@ import pytest
 from numba.core.caching import NullCache
 
 from cdpr_tmd.model.systems import get_system, systems
-from cdpr_tmd.numerics.codegen import generate, kernel_module
+from cdpr_tmd.numerics.codegen import MODEL_FUNCTIONS, generate, kernel_module
 from cdpr_tmd.numerics.kernel_support import kernel_function
-
-MODEL_FUNCTIONS = ("rhs", "energy", "band_energy", "entry_force", "entry_energy",
-                   "entry_context")  # fmt: skip
 
 
 def test_one_llvm_inlined_uncached_dispatcher_per_python_function():

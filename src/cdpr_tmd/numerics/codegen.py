@@ -121,6 +121,11 @@ def default_lanes(target: TargetCPU | None = None) -> int:
     return max(2, min(MAX_LANES, 2 * t.doubles))
 
 
+#: The model's compiled functions (:class:`System` fields) a kernel module binds, each as
+#: ``_<name>`` through ``kernel_support.kernel_function``; those a model leaves None are
+#: not bound.
+MODEL_FUNCTIONS = ("rhs", "energy", "band_energy", "entry_force", "entry_energy",
+                   "entry_context")  # fmt: skip
 #: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
 STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
 
@@ -944,15 +949,9 @@ def generate(system: System, scalar: bool = False) -> str:
     for name in ("prepare", "lane_mask", "masked", "step_factors", "interior_extremum",
                  "max_abs_bound"):  # fmt: skip
         w(f"{name} = kernel_function({name})")
-    w("_rhs = kernel_function(SYSTEM.rhs)")
-    w("_energy = kernel_function(SYSTEM.energy)")
-    w("_band_energy = kernel_function(SYSTEM.band_energy)")
-    if system.entry_force is not None:
-        w("_entry_force = kernel_function(SYSTEM.entry_force)")
-    if system.entry_energy is not None:
-        w("_entry_energy = kernel_function(SYSTEM.entry_energy)")
-    if system.entry_context is not None:
-        w("_entry_context = kernel_function(SYSTEM.entry_context)")
+    for name in MODEL_FUNCTIONS:
+        if getattr(system, name) is not None:
+            w(f"_{name} = kernel_function(SYSTEM.{name})")
     fl, il = S_FIELDS, I_FIELDS
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")

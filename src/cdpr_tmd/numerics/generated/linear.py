@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "fd2a5b99e79e03bb4768b8a952cf9f2600376b19bb532f9b8194d885823e7448"
+SOURCE_SHA256 = "b5cb6497871cc6b34daeae58cac40e717607a0437e0468500274ef9c47986ec2"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f8c65d57cb14d61cb12d64590c6cb19445c755094822e59f153ea5bd6424d67c"
+SOURCE_SHA256 = "322a589ea2cb1dae44a0b90460beebf5dbb83c69964a7df2b57d04374e5b5350"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "d1cb68b9760e4527e820b222b8f051a7669688bf7e62f8f323ff713ffe2216b6"
+SOURCE_SHA256 = "9a08c944c7c0fa0bbab741d846b6ab30571ada9d5ba48e28e7c4e0174e89704b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "a658f38b3e7dad0ff11c058410eae5b47e4d3eb809bf67c22d69fc768437b803"
+SOURCE_SHA256 = "c18c6806d2f6a3cb8452828c9a54b4bd6f366346f7d12f9a6eed213cb35fd1fb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6915e4e082640c5d1f1026337e4fd97517d82ad69cbca8f163bd4b6149ca9c80"
+SOURCE_SHA256 = "d726d189aa2e8c520399fa8427bd2960c2ca239ea1fdb8e50294db3ab7c21750"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "81f777e065d6a544150c5b616166007ef3abc211dccf18192ac91cea76064ac2"
+SOURCE_SHA256 = "46e7f55ce87fab7a23bd458d923bdb52d627dce78c09190cd5008fdfc0e95612"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "08ce71896095101160d286725ec354ca87aba6fbd24f89f80bcabdab9bbcc785"
+SOURCE_SHA256 = "2e5aa95f05f51f7d44a4f8b633f9c8dbe052ab4bffa7ef8a2a72f745cfce27f9"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

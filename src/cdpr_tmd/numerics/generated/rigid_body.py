@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "bc2c805b67abbde94ff9c64fac5f185d39c18cd1d4c8374cf6e84f5bdcbe8047"
+SOURCE_SHA256 = "0593024634da4e747b6b36a6b2ee92c5531b1a1714b541278366b678950b5849"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

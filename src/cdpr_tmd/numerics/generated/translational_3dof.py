@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "530cb1cc335c9088fdc0a55ae62cd3e9d685dc365c1298349b69f0ecc5b609ad"
+SOURCE_SHA256 = "ab1e2154fe6e4c5e42aba1614de507f37a824a369e2ab11417846e19a204c951"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
