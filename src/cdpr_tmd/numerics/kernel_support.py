@@ -40,9 +40,13 @@ def kernel_function(dispatcher):
     Decision (``docs/numerics.md``, "Compile time"): inlined at numba's IR level, a
     model's functions were typed and lowered again at each of their call sites (the
     trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
-    once and inlined by LLVM, the machine code does the same arithmetic (the lane loop
-    still vectorised; results bit-identical) and a variant compiles in less
-    time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).
+    once and inlined by LLVM, the machine code does the same arithmetic (results
+    bit-identical) and a variant compiles in less time (the rigid body's trial step
+    20.7 to 7.3 CPU s, its pose variant 43 to 30).  But LLVM then left the vectorised
+    trial step's lane loop scalar for four of the models (measured on AVX2 code), so the
+    trial step inlines the model's functions at numba's IR level wherever they vectorise
+    (:attr:`~cdpr_tmd.model.systems.spec.System.vector_lanes`,
+    :data:`~cdpr_tmd.numerics.codegen.TRIAL_FUNCTIONS`).
     The dispatcher is not cached on disk: a cached kernel carries its callees' code, so
     a warm process never compiles it, and with no on-disk index of its own, two
     processes compiling it at once for different signatures cannot mix up each other's
@@ -255,22 +259,37 @@ _TWO_POW = tuple(2.0 ** (-r / 10.0) for r in range(10))
 _T0, _T1, _T2, _T3, _T4, _T5, _T6, _T7, _T8, _T9 = _TWO_POW
 
 
+# The same constants as int64 bit patterns, for the branch-free choice below.
+_B0, _B1, _B2, _B3, _B4, _B5, _B6, _B7, _B8, _B9 = (
+    int(np.float64(t).view(np.int64)) for t in _TWO_POW
+)  # fmt: skip
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _two_pow_tenth(r):
-    """``2 ** (-r / 10)`` for the integer ``0 <= r < 10``: the constants chosen by
-    comparisons, not read from a table (a table look-up in the vectorised trial step
-    is a gather, which LLVM will not emit on CPUs without fast gathers, e.g. AVX2
-    Haswell or Zen: the whole lane loop then stays scalar)."""
-    v = _T0
-    v = _T1 if r == 1 else v
-    v = _T2 if r == 2 else v
-    v = _T3 if r == 3 else v
-    v = _T4 if r == 4 else v
-    v = _T5 if r == 5 else v
-    v = _T6 if r == 6 else v
-    v = _T7 if r == 7 else v
-    v = _T8 if r == 8 else v
-    return _T9 if r == 9 else v
+    """``2 ** (-r / 10)`` for the integer ``0 <= r < 10`` (what :func:`inv_tenth_root`
+    passes for every float64: its exponent is -1023..1024), bit for bit the constant.
+
+    Chosen by integer masks (``bits & -(r == k)``, or-ed), with no branch and no table:
+    a table look-up in the vectorised trial step is a gather, which LLVM emits only for
+    CPUs with fast gathers (Intel from Skylake on), and without it leaves the whole lane
+    loop scalar (AVX2 Haswell, AMD Zen).  Comparisons written as ``a if c else b`` are
+    branches in numba's IR; compiled as a function of its own (``kernel_function``),
+    LLVM turned that chain into a switch and then into a table look-up, and the trial
+    step was scalar code on Zen 3 (``docs/numerics.md``)."""
+    b = (
+        (_B0 & -np.int64(r == 0))
+        | (_B1 & -np.int64(r == 1))
+        | (_B2 & -np.int64(r == 2))
+        | (_B3 & -np.int64(r == 3))
+        | (_B4 & -np.int64(r == 4))
+        | (_B5 & -np.int64(r == 5))
+        | (_B6 & -np.int64(r == 6))
+        | (_B7 & -np.int64(r == 7))
+        | (_B8 & -np.int64(r == 8))
+        | (_B9 & -np.int64(r == 9))
+    )
+    return _bits_f64(b)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
