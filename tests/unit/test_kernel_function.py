@@ -74,9 +74,6 @@ def _trial_inputs(mod, rng) -> np.ndarray:
 @pytest.mark.slow
 def test_llvm_inlining_gives_the_ir_inlined_trial_step_bit_for_bit(tmp_path):
     src = generate(get_system("nonlinear")).replace("cache=True", "cache=False")
-    # The trial step's own bindings (System.vector_lanes: IR-inlined) as LLVM-inlined.
-    src = re.sub(r"^_(\w+)_v = SYSTEM\.\1$", r"_\1_v = _\1", src, flags=re.M)
-    assert "_rhs_v = _rhs\n" in src
     ir_inlined = re.sub(r"kernel_function\((SYSTEM\.\w+)\)", r"\1", src)
     ir_inlined = re.sub(r"^(\w+) = kernel_function\(\1\)\n", "", ir_inlined, flags=re.M)
     assert "= kernel_function(" not in ir_inlined

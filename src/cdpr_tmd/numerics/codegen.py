@@ -126,13 +126,6 @@ def default_lanes(target: TargetCPU | None = None) -> int:
 #: not bound.
 MODEL_FUNCTIONS = ("rhs", "energy", "band_energy", "entry_force", "entry_energy",
                    "entry_context")  # fmt: skip
-#: The model's functions the vectorised trial step calls, bound as ``_<name>_v``: the
-#: model's own dispatchers (``inline="always"``: inlined at numba's IR level) where
-#: :attr:`~cdpr_tmd.model.systems.spec.System.vector_lanes`, else the
-#: ``kernel_function`` copies.  Measured (``docs/numerics.md``, "Vectorised on every
-#: CPU"): with the LLVM-inlined copies, LLVM left the lane loop scalar on AVX2 code for
-#: four of the models (and on AVX-512 code too, for some), one lane at a time.
-TRIAL_FUNCTIONS = ("rhs", "entry_force", "entry_context")
 #: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
 STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
 
@@ -296,20 +289,19 @@ class _Layout:
 
 
 def _sums(system: System, lay: _Layout, y: str, p: str, entries: list[str], w: _Writer,
-          ind: int, name: str, fn: str = "") -> str:  # fmt: skip
+          ind: int, name: str) -> str:  # fmt: skip
     """Write the table sums of the entry forces at state ``y``; returns the tuple, and
     with the model's :attr:`~cdpr_tmd.model.systems.spec.System.entry_context` the
-    context after it (the right-hand side's last arguments).  ``fn``: the suffix of
-    the bound functions' names (``"_v"``: the trial step's, :data:`TRIAL_FUNCTIONS`)."""
+    context after it (the right-hand side's last arguments)."""
     n = system.n_sums
     ctx = ""
     if system.entry_context is not None:
-        w(f"{name}_x = _entry_context{fn}({y}, {p})", ind)
+        w(f"{name}_x = _entry_context({y}, {p})", ind)
         ctx = f", {name}_x"
     if system.entry_force is None or lay.nc == 0:
         return _tup("0.0" for _ in range(n)) + ctx
     for c, e in enumerate(entries):
-        w(f"{name}_{c} = _entry_force{fn}({y}, {p}, {e}{ctx})", ind)
+        w(f"{name}_{c} = _entry_force({y}, {p}, {e}{ctx})", ind)
     return _tup(" + ".join(f"{name}_{c}[{m}]" for c in range(lay.nc)) for m in range(n)) + ctx
 
 
@@ -572,8 +564,8 @@ def _variant(
         if base:
             zb_s, vb_s = lay.at(lay.ZB + s_ - 2), lay.at(lay.VB + s_ - 2)
             w(f"        ur = {_rel(system, 'u', zb_s, vb_s)}")
-        sm = _sums(system, lay, "ur" if base else "u", "p", tabs, w, 2, f"g{s_}", "_v")
-        w(f"        k{s_} = _rhs_v({ts}, u, p, {lay.at(lay.FE + s_ - 2)}, {sm})")
+        sm = _sums(system, lay, "ur" if base else "u", "p", tabs, w, 2, f"g{s_}")
+        w(f"        k{s_} = _rhs({ts}, u, p, {lay.at(lay.FE + s_ - 2)}, {sm})")
         ks[s_] = lambda j, s_=s_: f"k{s_}[{j}]"
     comps = []
     for j in range(ns):
@@ -583,8 +575,8 @@ def _variant(
     if base:
         zb_s, vb_s = lay.at(lay.ZB + 5), lay.at(lay.VB + 5)
         w(f"        ynr = {_rel(system, 'yn', zb_s, vb_s)}")
-    sm = _sums(system, lay, "ynr" if base else "yn", "p", tabs, w, 2, "g7", "_v")
-    w(f"        k7 = _rhs_v(t + h, yn, p, {lay.at(lay.FE + 5)}, {sm})")
+    sm = _sums(system, lay, "ynr" if base else "yn", "p", tabs, w, 2, "g7")
+    w(f"        k7 = _rhs(t + h, yn, p, {lay.at(lay.FE + 5)}, {sm})")
     ks[7] = lambda j: f"k7[{j}]"
     err = []
     for j in range(ns):
@@ -960,11 +952,6 @@ def generate(system: System, scalar: bool = False) -> str:
     for name in MODEL_FUNCTIONS:
         if getattr(system, name) is not None:
             w(f"_{name} = kernel_function(SYSTEM.{name})")
-    # The trial step's: inlined at numba's IR level where the model's functions
-    # vectorise (System.vector_lanes), so that LLVM vectorises the lane loop.
-    for name in TRIAL_FUNCTIONS:
-        if getattr(system, name) is not None:
-            w(f"_{name}_v = SYSTEM.{name}" if system.vector_lanes else f"_{name}_v = _{name}")
     fl, il = S_FIELDS, I_FIELDS
     w("")
     w("# Per-lane scalars the acceptance logic keeps: floats S[w] and integers I[w].")

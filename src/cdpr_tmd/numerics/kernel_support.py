@@ -40,13 +40,12 @@ def kernel_function(dispatcher):
     Decision (``docs/numerics.md``, "Compile time"): inlined at numba's IR level, a
     model's functions were typed and lowered again at each of their call sites (the
     trial step of a pose variant has 24 cable forces and 6 right-hand sides); compiled
-    once and inlined by LLVM, the machine code does the same arithmetic (results
-    bit-identical) and a variant compiles in less time (the rigid body's trial step
-    20.7 to 7.3 CPU s, its pose variant 43 to 30).  But LLVM then left the vectorised
-    trial step's lane loop scalar for four of the models (measured on AVX2 code), so the
-    trial step inlines the model's functions at numba's IR level wherever they vectorise
-    (:attr:`~cdpr_tmd.model.systems.spec.System.vector_lanes`,
-    :data:`~cdpr_tmd.numerics.codegen.TRIAL_FUNCTIONS`).
+    once and inlined by LLVM, the machine code does the same arithmetic (the lane loop
+    still vectorised; results bit-identical) and a variant compiles in less
+    time (the rigid body's trial step 20.7 to 7.3 CPU s, its pose variant 43 to 30).
+    A function compiled on its own is optimised on its own first: a chain of
+    comparisons in it may become a table look-up, a gather once inlined into the lane
+    loop (:func:`_two_pow_tenth`; ``tests/unit/test_vector_lanes.py``).
     The dispatcher is not cached on disk: a cached kernel carries its callees' code, so
     a warm process never compiles it, and with no on-disk index of its own, two
     processes compiling it at once for different signatures cannot mix up each other's

@@ -184,7 +184,6 @@ def _system(n: int) -> System:
         tmd_states=tuple(states[2::2]),
         check_case=nl.check_restoring,
         base_states=("z1", "v1"),
-        vector_lanes=False,  # rhs indexes its tuple in a loop (a switch in LLVM's IR)
     )
 
 

@@ -489,5 +489,4 @@ SYSTEM = System(
     tmd_strokes=tmd_strokes,
     n_modes=3,
     base_states=("z1", "v1"),
-    vector_lanes=False,  # the rotation's sin and cos are library calls
 )

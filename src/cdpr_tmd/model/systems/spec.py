@@ -191,18 +191,6 @@ class System:
         the default ``(4, 8, 16)`` runs a merged one-entry table (a centred pose) on the
         four-entry kernel; the paper's model keeps ``1`` as the stated sweep's fast path.
         Ignored without a table (``entry_force`` None).
-    vector_lanes : bool
-        True (the default) if its compiled functions vectorise: straight-line
-        arithmetic, with no library call (the rigid body's ``sin`` and ``cos``) and no
-        tuple index known only at run time (the several-TMD models' loop over their
-        slots).  The generated trial step then inlines ``rhs``, ``entry_force`` and
-        ``entry_context`` at numba's IR level, which is what lets LLVM vectorise its
-        loop over the lanes on every x86 CPU; False: it calls them through
-        :func:`~cdpr_tmd.numerics.kernel_support.kernel_function` (inlined by LLVM),
-        which compiles in less time and gives the same bits, and the loop runs one
-        lane at a time.  Tested both ways for every model on AVX2 code
-        (``tests/unit/test_vector_lanes.py``; ``docs/numerics.md``, "Vectorised on
-        every CPU").
     pack : callable
         ``pack(case) -> Packed``.
     pad_table : callable
@@ -296,7 +284,6 @@ class System:
     entry_energy: Callable | None = None
     entry_context: Callable | None = None
     table_sizes: tuple[int, ...] = (4, 8, 16)
-    vector_lanes: bool = True
     variant_of: str | None = None
     tmd_kinds: tuple[str, ...] = ("mechanical",)
     tmd_friction: bool = False
