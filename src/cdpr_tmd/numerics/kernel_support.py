@@ -255,7 +255,6 @@ _POLY = tuple(
 )  # fmt: skip
 _P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9 = _POLY
 _TWO_POW = tuple(2.0 ** (-r / 10.0) for r in range(10))
-_T0, _T1, _T2, _T3, _T4, _T5, _T6, _T7, _T8, _T9 = _TWO_POW
 
 
 # The same constants as int64 bit patterns, for the branch-free choice below.

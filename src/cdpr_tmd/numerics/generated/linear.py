@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "fab9be5bf8cf647b956eb7536a192d4fb0b39314615efa13b0209d5de741c26d"
+SOURCE_SHA256 = "4307f5a838ff8e17c30dfd56fcb9f80bb1644d0bda02b7670bc3fb21316bdd45"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b1d233206ba0ed251ded70ab4a46007a2e3dc225a00bab0e8924f83165f3368e"
+SOURCE_SHA256 = "dfbc2b9be0158958cad825bc52ca9b9ab2beb1b3da74d48e984abcbce907e285"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "a53b5cdc6f39465984cc262908bfeda3edfe45c6c90cfba0d19b1a287e63e1cb"
+SOURCE_SHA256 = "43d87f5a749ff06bf0142f116f202eff63a108a777cc889c8436a736273a0fd8"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "5454b5767a163f7b91d052d84b12d9ab12b79305f3b480597f6abb186d75baa2"
+SOURCE_SHA256 = "b47d4dfc3c6ad7aee261b1f071f5c86073592529e49de62f096aabc812988fd5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "4df40deee07c1fb9a2d978ea207d895b81c8590b23c66da365e7b0e2163887c8"
+SOURCE_SHA256 = "f3f1a287f1e074ac31b17c7cdee382064bb78e2de4c1f7a8bebdb02bafb33e19"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "94248cbc3a5a5bdcd2dc2843dc90c4ea65e2774546c0b62d7f3b9f1c5e3ae08b"
+SOURCE_SHA256 = "d29c38f0cce5fa8d757bd834c9f7de91a2991f99665c462af5313acaefbe1989"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

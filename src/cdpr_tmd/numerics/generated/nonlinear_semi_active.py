@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "1382bff196e3cc8a6afea59266718c901128d8d56736ba6e89d9fa03bc37e4d9"
+SOURCE_SHA256 = "1643f4e8bd4b501b8830830b42a1442e669afe2a83f098fad7b41403bfe69331"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "0f9db08091c76f9971c4f7ad975b362da9497a3a287ccdd3a5310cc1bbba0108"
+SOURCE_SHA256 = "70b57d798875e6985b3de5cb7407b71e8a0058e1e71652699995ddcde22c6834"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "f9d3e0694000d32fcae7ef8613dbcfc97cbc444316f2dd31e7e905ffefc72b04"
+SOURCE_SHA256 = "32b219741315fc2f36d4e1d86262a84f47bc33b05fc798a324e54a1e1ec91419"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
