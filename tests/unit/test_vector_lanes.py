@@ -8,7 +8,12 @@ of comparisons, which LLVM, optimising ``step_factors`` on its own
 (``kernel_support.kernel_function``), turned into a table look-up; inlined into the lane
 loop that is a gather, which LLVM emits only for CPUs with fast gathers (Intel from
 Skylake on), and without it the whole loop stayed scalar, one lane at a time: the engine
-2.6-2.9x slower on AVX2 CPUs (``docs/numerics.md``, "Vectorised on every CPU")."""
+2.6-2.9x slower on AVX2 CPUs (``docs/numerics.md``, "Vectorised on every CPU").
+
+And the worker inlines its vector loops (``codegen.VECTOR_LOOP_OPTIONS``): called, they
+were weak symbols in its module, and the process that compiled the kernels ran the
+loops' stand-alone copies, scalar code for seven of the nine models, 3x slower than a
+process that loads the same kernels from numba's cache."""
 
 from __future__ import annotations
 
@@ -46,7 +51,11 @@ def counts(dispatcher):
     asm = "\\n".join(dispatcher.inspect_asm().values())
     return {"packed": len(re.findall(r"\\bv(mul|add|fmadd\\w*)pd\\b[^\\n]*%ymm", asm)),
             "scalar": len(re.findall(r"\\bv(mul|add|fmadd\\w*)sd\\b", asm)),
-            "gathers": len(re.findall(r"\\bvgather", asm))}
+            "gathers": len(re.findall(r"\\bvgather", asm)),
+            # A vector loop left as a function of its own in the worker's module: a weak
+            # symbol, which the process that compiled the kernels resolves to the loop's
+            # stand-alone copy (numba compiled it first), not this one.
+            "weak_loops": len(re.findall(r"\\.weak\\s+\\S*(_trial_step_c|_accept_c)", asm))}
 
 sf = kernel_function(step_factors)
 
@@ -78,6 +87,7 @@ def test_the_lane_loop_is_vector_code_on_avx2(tmp_path):
         assert c["scalar"] > 0, name  # the probe read the code
         assert c["gathers"] == 0, name
         assert c["packed"] > 0, f"{name}: the lane loop is scalar on AVX2 code"
+        assert c["weak_loops"] == 0, f"{name}: the worker calls its vector loops"
     # The trial step's arithmetic is vector code: at a pose (four cable terms) 482
     # multiplications per lane and step, in packed and scalar (the remainder) copies.
     assert got["c4"]["packed"] >= 400

@@ -126,6 +126,15 @@ def default_lanes(target: TargetCPU | None = None) -> int:
 #: not bound.
 MODEL_FUNCTIONS = ("rhs", "energy", "band_energy", "entry_force", "entry_energy",
                    "entry_context")  # fmt: skip
+#: numba's options of the two vectorised loops over the lanes, ``_trial_step`` and
+#: ``_accept``: LLVM inlines them into their callers (``forceinline``).  Decision
+#: (``docs/numerics.md``, "Vectorised on every CPU"): numba compiles a called function
+#: on its own first, and in the process that compiles the kernels the worker's call went
+#: to that stand-alone copy, which LLVM had left scalar for seven of the nine models,
+#: while the worker's own copy (what a process loading the kernels from numba's cache
+#: runs) was vector code: the compiling process ran 3x slower.  Inlined, the worker
+#: runs its own copy in every process.
+VECTOR_LOOP_OPTIONS = 'cache=True, error_model="numpy", forceinline=True'
 #: The step kinds the vectorised acceptance writes into each lane's row ``RARE``.
 STEP_COMMON, STEP_SCALAR, STEP_ENERGY = 0.0, 1.0, 2.0
 
@@ -372,7 +381,7 @@ def _write_accept(
     L = {name: lay.at(row) for name, row in lay.LF.items()}
     w("")
     w("")
-    w('@njit(cache=True, error_model="numpy")')
+    w(f"@njit({VECTOR_LOOP_OPTIONS})")
     w(f"def _accept{sfx}(V, S, nw, STOP):")
     w('    """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,')
     w("    STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps")
@@ -536,7 +545,7 @@ def _variant(
     w("")
     # The vectorised trial step.
     w("")
-    w('@njit(cache=True, error_model="numpy")')
+    w(f"@njit({VECTOR_LOOP_OPTIONS})")
     w(f"def _trial_step{sfx}(V, nw):")
     w('    """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared')
     w("    error norm.  One loop over the lanes with no branch and no call, reading and")

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "4307f5a838ff8e17c30dfd56fcb9f80bb1644d0bda02b7670bc3fb21316bdd45"
+SOURCE_SHA256 = "a9523310df9d7f01e08001e6084abc20f7796c8d0b8323f4d55a95d915a8a186"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -189,7 +189,7 @@ def _load_c1(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c1(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c1(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -323,7 +323,7 @@ def _certify_c1(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c1(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -668,7 +668,7 @@ def _load_c1b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c1b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c1b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -833,7 +833,7 @@ def _certify_c1b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c1b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "43d87f5a749ff06bf0142f116f202eff63a108a777cc889c8436a736273a0fd8"
+SOURCE_SHA256 = "25ef2a708c555580baf433f9e106284e3330b4638735ca4bc09d97b29468fccf"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -199,7 +199,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c4(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -370,7 +370,7 @@ def _certify_c4(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -755,7 +755,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c8(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -954,7 +954,7 @@ def _certify_c8(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1347,7 +1347,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c16(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1602,7 +1602,7 @@ def _certify_c16(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1984,7 +1984,7 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2188,7 +2188,7 @@ def _certify_c4b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2523,7 +2523,7 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2755,7 +2755,7 @@ def _certify_c8b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -3098,7 +3098,7 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -3386,7 +3386,7 @@ def _certify_c16b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps

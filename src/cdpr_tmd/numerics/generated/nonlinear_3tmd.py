@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b47d4dfc3c6ad7aee261b1f071f5c86073592529e49de62f096aabc812988fd5"
+SOURCE_SHA256 = "86ab4b9ea7d9190e864fad5ffe3845e9a93562471e01011b1ca3a69cf2cbfd92"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -203,7 +203,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c4(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -390,7 +390,7 @@ def _certify_c4(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -803,7 +803,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c8(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1018,7 +1018,7 @@ def _certify_c8(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1439,7 +1439,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c16(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1710,7 +1710,7 @@ def _certify_c16(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2120,7 +2120,7 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2342,7 +2342,7 @@ def _certify_c4b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2697,7 +2697,7 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2947,7 +2947,7 @@ def _certify_c8b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -3310,7 +3310,7 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -3616,7 +3616,7 @@ def _certify_c16b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps

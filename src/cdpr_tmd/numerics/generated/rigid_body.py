@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "70b57d798875e6985b3de5cb7407b71e8a0058e1e71652699995ddcde22c6834"
+SOURCE_SHA256 = "5178da41e89a9ae64c1222ca91a1e1810e4618f0cc500756734f53828609ac90"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18
@@ -230,7 +230,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c4(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -503,7 +503,7 @@ def _certify_c4(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1065,7 +1065,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c8(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1366,7 +1366,7 @@ def _certify_c8(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1936,7 +1936,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c16(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2293,7 +2293,7 @@ def _certify_c16(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2852,7 +2852,7 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -3170,7 +3170,7 @@ def _certify_c4b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -3630,7 +3630,7 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -3976,7 +3976,7 @@ def _certify_c8b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -4444,7 +4444,7 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -4846,7 +4846,7 @@ def _certify_c16b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "32b219741315fc2f36d4e1d86262a84f47bc33b05fc798a324e54a1e1ec91419"
+SOURCE_SHA256 = "58be72d85fa9ec60407ecd3d6232336c93308bbdb30df83d1bdaf2f34e4bd9fc"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -205,7 +205,7 @@ def _load_c4(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c4(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -392,7 +392,7 @@ def _certify_c4(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -809,7 +809,7 @@ def _load_c8(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, 
     S[w, S_E0] = _lane_energy_c8(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1024,7 +1024,7 @@ def _certify_c8(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -1449,7 +1449,7 @@ def _load_c16(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c16(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -1720,7 +1720,7 @@ def _certify_c16(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2134,7 +2134,7 @@ def _load_c4b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c4b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c4b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2356,7 +2356,7 @@ def _certify_c4b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c4b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -2713,7 +2713,7 @@ def _load_c8b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN,
     S[w, S_E0] = _lane_energy_c8b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c8b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -2963,7 +2963,7 @@ def _certify_c8b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c8b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
@@ -3328,7 +3328,7 @@ def _load_c16b(w, i, sample, V, S, I, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN
     S[w, S_E0] = _lane_energy_c16b(V, w, y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _trial_step_c16b(V, nw):
     """The Dormand-Prince trial step of lanes 0..nw-1: stages, new state, squared
     error norm.  One loop over the lanes with no branch and no call, reading and
@@ -3634,7 +3634,7 @@ def _certify_c16b(w, V, S, t, h):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _accept_c16b(V, S, nw, STOP):
     """Lanes 0..nw-1: the kind of their trial step (row RARE: STEP_COMMON,
     STEP_SCALAR, STEP_ENERGY, then STEP_COMMON or STEP_SCALAR), the common steps
