@@ -25,9 +25,20 @@ import sys
 
 import pytest
 
+
+def _host_runs_haswell_code() -> bool:
+    """The probe runs the Haswell code it compiles: the host needs AVX2 and FMA."""
+    if platform.machine() not in ("x86_64", "AMD64"):
+        return False
+    import llvmlite.binding as ll
+
+    feats = ll.get_host_cpu_features()
+    return bool(feats.get("avx2")) and bool(feats.get("fma"))
+
+
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86 code"),
+    pytest.mark.skipif(not _host_runs_haswell_code(), reason="needs an x86 CPU with AVX2"),
 ]
 
 #: LLVM's features of a Haswell CPU: AVX2 and FMA, no AVX-512 (numba's
