@@ -257,7 +257,8 @@ _P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9 = _POLY
 _TWO_POW = tuple(2.0 ** (-r / 10.0) for r in range(10))
 
 
-# The same constants as int64 bit patterns, for the branch-free choice below.
+# The same constants as int64 bit patterns, for the branch-free choice below (written
+# out, not a loop over a tuple: a tuple indexed by the loop's counter is a table again).
 _B0, _B1, _B2, _B3, _B4, _B5, _B6, _B7, _B8, _B9 = (
     int(np.float64(t).view(np.int64)) for t in _TWO_POW
 )  # fmt: skip

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "a9523310df9d7f01e08001e6084abc20f7796c8d0b8323f4d55a95d915a8a186"
+SOURCE_SHA256 = "73d3c086b58e15fef980e270df660679ba1e5eaad790e5ad0797d95a59cf7aca"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

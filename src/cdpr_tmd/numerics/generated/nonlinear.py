@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "f1e57b979c3cfb918e0fc98bff3c51a1cd983842c30740ac5ba0c043f7edc66e"
+SOURCE_SHA256 = "a0cf03ebf47eac805debc4dfd61ad9d40c0a7dad2558defe28c285cf03d2a1b7"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

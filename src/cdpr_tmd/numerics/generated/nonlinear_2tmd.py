@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "25ef2a708c555580baf433f9e106284e3330b4638735ca4bc09d97b29468fccf"
+SOURCE_SHA256 = "685e3cb4bb1f75befac1e552286a078dbd87eeb64d369a79641d0a39956f6ccf"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "2d1d87757d4c75beffeb984213c2d1521ccee2fa964ac92a21ad73c5037bf9a1"
+SOURCE_SHA256 = "c633b8056d77849328d9a0aa06c79f3699ebd4c3a277e12add1680aecc37b2f5"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "6dfdbeffb175640ad8d3f8dc138bf06d1ef6d63a4dc5075d38e9422284693375"
+SOURCE_SHA256 = "7e0b05a15c22da3f982059a7c17adce92b490fb76a007953ac2ab2e7d7e339b6"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

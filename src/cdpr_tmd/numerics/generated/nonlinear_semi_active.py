@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "217c42028fbbd88c49c77f4324d5f6fece3806701aa368700ccfabd0b1caed9d"
+SOURCE_SHA256 = "fb72bc784fbfd5fd69a2c4c83837f6575ed8e24bacb0b2565e997bea7dd93e47"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "5178da41e89a9ae64c1222ca91a1e1810e4618f0cc500756734f53828609ac90"
+SOURCE_SHA256 = "f9976f9063f99acfd4c746d1df85afb88b363cc675f5d0207bc3884a1143c3a2"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "58be72d85fa9ec60407ecd3d6232336c93308bbdb30df83d1bdaf2f34e4bd9fc"
+SOURCE_SHA256 = "2e11809141690d68d7bec98c90e15ed7fd47e0e73efaaee772b48eb638acd3a9"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
