@@ -30,6 +30,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+#: Resolution of every figure written (dots per inch).  Figures are also created at it
+#: (``figure.dpi``), so that a layout computed while a figure is built
+#: (``tight_layout``) measures its texts with the renderer that then draws the file:
+#: matplotlib reuses the canvas's renderer and its text metrics when the size and the
+#: resolution are unchanged (reproduce's figures: 5-8 % less time in all).
+DPI = 130
+matplotlib.rcParams["figure.dpi"] = DPI
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import ticker  # noqa: E402
@@ -70,17 +77,45 @@ def check_figure_path(path: str | Path, key: str) -> Path:
 PNG_OPTIONS = {"pil_kwargs": {"compress_level": 1}}
 
 
+#: The minor ticks of a logarithmic axis: at 2 and 5 times each power of the base (as
+#: a written figure has them, :func:`thin_log_minor_ticks`).
+LOG_MINOR_SUBS = (2.0, 5.0)
+
+
+def thin_log_minor_ticks(fig) -> None:
+    """Put the minor ticks (and minor grid lines) of every logarithmic axis of ``fig``
+    (colour bars included) at 2 and 5 times each power of the base
+    (:data:`LOG_MINOR_SUBS`), not at all eight of 2 to 9.
+
+    Decision: a matplotlib tick costs about a millisecond to lay out and draw whether
+    it is labelled or not; the eight minor ticks per decade were a third of the time to
+    write reproduce's figures with log axes (``friction_stroke``: 64 minor ticks per
+    panel), and 2 and 5 are the values read off a log axis.  Which ticks are labelled
+    stays matplotlib's choice.  An axis that spans less than one power of the base keeps
+    all its minor ticks: there they are the labelled ones."""
+    for ax in fig.axes:
+        for axis, limits in ((ax.xaxis, ax.get_xlim), (ax.yaxis, ax.get_ylim)):
+            loc = axis.get_minor_locator()
+            if axis.get_scale() != "log" or type(loc) is not ticker.LogLocator:
+                continue
+            lo, hi = sorted(limits())
+            if lo > 0.0 and hi >= lo * loc._base:
+                axis.set_minor_locator(ticker.LogLocator(base=loc._base, subs=LOG_MINOR_SUBS))
+
+
 def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Path]:
-    """Save ``fig`` to each path atomically and close it (``key``, e.g. ``"--plot"``,
+    """Save ``fig`` to each path atomically (at :data:`DPI`, its log axes' minor ticks
+    thinned by :func:`thin_log_minor_ticks`) and close it (``key``, e.g. ``"--plot"``,
     is the option the paths came from, named if one cannot be written)."""
     written = []
     try:
+        thin_log_minor_ticks(fig)
         for p in paths:
             p = Path(p)
             fmt = p.suffix.lstrip(".") or "png"
             kw = PNG_OPTIONS if fmt == "png" else {}
             written.append(atomic_write(
-                p, lambda tmp, f=fmt, kw=kw: fig.savefig(tmp, format=f, dpi=130, **kw), key=key
+                p, lambda tmp, f=fmt, kw=kw: fig.savefig(tmp, format=f, dpi=DPI, **kw), key=key
             ))  # fmt: skip
     finally:
         plt.close(fig)

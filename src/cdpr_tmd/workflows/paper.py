@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 
 from cdpr_tmd.catalog import Cluster, RunContext, figures_of, get_study, schema_for
@@ -329,10 +329,13 @@ def _figure_files(path: Path, out_dir: Path) -> list[str]:
             if (out_dir / f"{stem}.{fmt}").is_file()]  # fmt: skip
 
 
-def other_configuration_files(out_dir: str | Path, config_toml: str) -> list[dict]:
+def other_configuration_files(out_dir: str | Path, config_toml: str,
+                              ours: Collection[str] = ()) -> list[dict]:  # fmt: skip
     """The results files in ``out_dir`` made from another configuration than
     ``config_toml`` (their provenance's ``config_toml`` differs), each with the files
     drawn or written from it: a study's Markdown file (``<stem>.md``) and its figures.
+    ``ours``: names of files known to be of ``config_toml`` (those this run wrote or
+    reused: a reused file's key holds the configuration), not opened.
 
     Returns
     -------
@@ -344,6 +347,8 @@ def other_configuration_files(out_dir: str | Path, config_toml: str) -> list[dic
     out_dir = Path(out_dir)
     found = []
     for path in sorted(out_dir.glob("*.nc")):
+        if path.name in ours:
+            continue
         attrs = _results_attrs(path)
         if attrs is None or attrs["config_toml"] == config_toml:
             continue
@@ -354,6 +359,23 @@ def other_configuration_files(out_dir: str | Path, config_toml: str) -> list[dic
             "config_hash": config_hash(attrs["config_toml"]),
             "companions": md + _figure_files(path, out_dir),
         })  # fmt: skip
+    return found
+
+
+def _results_files(summary, out_dir: Path) -> set[str]:
+    """The names of the results files in ``out_dir`` that ``summary`` (reproduce's, its
+    sections' and studies' summaries nested) names under the key ``file``."""
+    found: set[str] = set()
+    stack = [summary]
+    while stack:
+        d = stack.pop()
+        if isinstance(d, dict):
+            f = d.get("file")
+            if isinstance(f, str) and Path(f).parent == out_dir:
+                found.add(Path(f).name)
+            stack += d.values()
+        elif isinstance(d, (list, tuple)):
+            stack += d
     return found
 
 
@@ -428,7 +450,9 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
     summary["partner_studies"] = list(partner.ran) if partner is not None else []
     toml = r.toml
     summary["config_hash"] = config_hash(toml)
-    summary["other_configuration"] = others = other_configuration_files(out_dir, toml)
+    summary["other_configuration"] = others = other_configuration_files(
+        out_dir, toml, ours=_results_files(summary, out_dir)
+    )
     for o in others:
         note(f"{out_dir / o['file']} ({o['study']} study) and its "
              f"{len(o['companions'])} file(s) are of another configuration (config hash "

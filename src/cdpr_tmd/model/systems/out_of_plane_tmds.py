@@ -98,6 +98,7 @@ def _slots(case, n: int) -> list[tuple[float, float, float, float]]:
 
 def _packer(n: int):
     params = _params(n)
+    slot_names = [tuple(p.name for p in _slot(j)) for j in range(1, n + 1)]
 
     def pack(case) -> Packed:
         """The case's initial state, parameter vector and table row (merged cables)."""
@@ -106,8 +107,8 @@ def _packer(n: int):
         v0 = ex.impulse / case.platform_mass if ex.kind == "impulse" else 0.0
         m_e = float(case.platform_mass)
         values = {"m_e": m_e, "b_r": float(case.air_damping), "inv_m_e": 1.0 / m_e}
-        for j, slot in enumerate(_slots(case, n), start=1):
-            values.update(zip((p.name for p in _slot(j)), slot, strict=True))
+        for names, slot in zip(slot_names, _slots(case, n), strict=True):
+            values.update(zip(names, slot, strict=True))
         return Packed((0.0, v0) + (0.0,) * (2 * n), vector(params, values), row)
 
     return pack

@@ -94,13 +94,19 @@ def indices(params: tuple[Param, ...], *names: str) -> tuple[int, ...]:
 
 def vector(params: tuple[Param, ...], values: dict[str, float]) -> tuple[float, ...]:
     """The parameter vector in the order of ``params`` from ``values`` (name -> value,
-    SI): every declared name once, no other (``KeyError`` naming them)."""
+    SI): every declared name once, no other (``KeyError`` naming them, and a name
+    declared twice)."""
     names = [p.name for p in params]
+    if len(values) == len(names) == len(set(names)):
+        try:  # as many values as distinct names, each found: every name once, no other
+            return tuple(float(values[n]) for n in names)
+        except KeyError:
+            pass
     missing = [n for n in names if n not in values]
-    extra = [n for n in values if n not in names]
-    if missing or extra:
-        raise KeyError(f"parameter vector: missing {missing}, undeclared {extra}")
-    return tuple(float(values[n]) for n in names)
+    extra = [n for n in values if n not in set(names)]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    raise KeyError(f"parameter vector: missing {missing}, undeclared {extra}, declared "
+                   f"twice {twice}")  # fmt: skip
 
 
 def point_strokes(case, system: System, y: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "685e3cb4bb1f75befac1e552286a078dbd87eeb64d369a79641d0a39956f6ccf"
+SOURCE_SHA256 = "1f5f76332ac9bf7d69d95ef6e425d42833110418223bb82f6bd8e7805d90dd26"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "92442a280fdc1bed29ccb1b87d6a8c5914ddfd3b8f1357095fceae7dd2b39bcf"
+SOURCE_SHA256 = "49bdb5dacf555b5f411bc134cd00084a3000a4e3974fb55cec9e01adf7d451bf"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
