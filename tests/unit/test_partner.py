@@ -124,10 +124,14 @@ def test_start_refuses_a_configuration_that_does_not_read_back(tmp_path, monkeyp
     assert partner.start(["a"], config_to_toml(cfg), resolve(cfg).toml, tmp_path, ("png",)) is None
 
 
-def test_start_and_stop_a_real_process(tmp_path):
+def test_start_and_stop_a_real_process(tmp_path, monkeypatch):
+    """A spawned partner (where this process cannot fork: not Linux, or threads
+    running)."""
+    monkeypatch.setattr(partner, "can_fork", lambda: False)
     cfg = load_config(None)
     p = partner.start(["no_such_a", "no_such_b"], config_to_toml(cfg), resolve(cfg).toml,
                       tmp_path, ("png",))  # fmt: skip
+    assert isinstance(p.proc, subprocess.Popen)
     assert p is not None and p.proc.args[:3] == [
         sys.executable,
         "-m",
@@ -156,3 +160,54 @@ def test_the_run_orders_share_the_studies_and_put_own_kernels_first():
     assert partner_order[: len(own)] == tuple(own)
     assert own == [n for n in reversed(main_order) if get_study(n).kernels]
     assert all(not get_study(n).kernels for n in partner_order[len(own) :])
+
+
+FORK_SCRIPT = """
+import pickle, sys, threading
+from pathlib import Path
+from cdpr_tmd.config import load_config
+from cdpr_tmd.config.loader import config_to_toml
+from cdpr_tmd.workflows import partner
+from cdpr_tmd.workflows.driver import resolve
+
+assert threading.active_count() == 1 and partner.can_fork()
+cfg = load_config(None)
+p = partner.start(["no_such_a", "no_such_b"], config_to_toml(cfg), resolve(cfg).toml,
+                  Path(sys.argv[1]), ("png",))
+assert isinstance(p.proc, partner.ForkedProcess), p.proc
+assert p.proc.wait(timeout=120) == 1  # the study does not exist: an error, exit 1
+status, value, _ = pickle.loads((p.folder / "done-no_such_a.pickle").read_bytes())
+assert status == "error" and "no_such_a" in str(value), (status, value)
+assert not (p.folder / "claim-no_such_b").exists()  # it stopped at the first failure
+folder = p.folder
+p.stop()
+assert not folder.exists()
+print("forked ok")
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the partner forks on Linux")
+def test_a_forked_partner_runs_main_and_reports_back(tmp_path):
+    """Started from a process of one thread (a fresh interpreter here: pytest's workers
+    run threads), the partner is a fork that runs :func:`partner.main` and ends with its
+    status; its summary (here the error of a study that does not exist) comes back."""
+    r = subprocess.run([sys.executable, "-c", FORK_SCRIPT, str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0 and "forked ok" in r.stdout, r.stderr[-2000:]
+
+
+def test_a_forked_process_is_polled_waited_and_ended(tmp_path):
+    """:class:`partner.ForkedProcess` on a real child (any process id works the same)."""
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        proc = partner.ForkedProcess(child.pid, ["sleep"])
+        assert proc.poll() is None
+        with pytest.raises(subprocess.TimeoutExpired):
+            proc.wait(timeout=0.05)
+        proc.terminate()
+        assert proc.wait(timeout=30) == -15
+        proc.kill()  # already ended: nothing happens
+        assert proc.poll() == -15
+    finally:
+        if child.poll() is None:
+            child.kill()

@@ -33,6 +33,12 @@ claimed (killed, crashed) leaves that study to the main process, which runs it i
 
 Decision: set ``CDPR_TMD_PROCESSES=1`` to run everything in one process (the partner
 is also not started on a one-core machine).
+
+Decision: on Linux the partner is a fork of the main process (:func:`can_fork`: while
+the main process runs one thread, as it does before its first simulation), so it starts
+with every module imported and takes its first study about 2 s sooner than a spawned
+``python -m cdpr_tmd.workflows.partner`` (which imported the package again).  It runs the
+same :func:`main`; elsewhere, or with threads running, the partner is spawned.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ from __future__ import annotations
 import os
 import pickle
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -160,12 +167,95 @@ def start(names: Sequence[str], config_toml: str, resolved_toml: str, out_dir: P
     if resolve(load_config(config)).toml != resolved_toml:
         shutil.rmtree(folder, ignore_errors=True)
         return None
-    cmd = [sys.executable, "-m", "cdpr_tmd.workflows.partner", str(folder), str(out_dir),
-           ",".join(formats), *names]  # fmt: skip
+    argv = [str(folder), str(out_dir), ",".join(formats), *names]
+    cmd = [sys.executable, "-m", "cdpr_tmd.workflows.partner", *argv]
+    if can_fork():
+        return Partner(_fork(argv, cmd), folder)
     env = dict(os.environ, NUMBA_NUM_THREADS=str(PARTNER_THREADS))
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True, env=env)  # fmt: skip
     return Partner(proc, folder)
+
+
+def can_fork() -> bool:
+    """Start the partner by forking this process: on Linux, while this process runs
+    one thread (no numba thread pool, no worker thread started yet: a fork copies
+    only the calling thread, and the locks other threads held stay locked)."""
+    import threading
+
+    return (
+        sys.platform.startswith("linux")
+        and hasattr(os, "fork")
+        and (threading.active_count() == 1)
+    )
+
+
+class ForkedProcess:
+    """The partner as a forked child of this process, with the part of
+    :class:`subprocess.Popen`'s interface :class:`Partner` uses (``poll``, ``wait``,
+    ``terminate``, ``kill``, ``returncode``; ``args``: the command the child stands
+    for, which a spawned partner would run)."""
+
+    def __init__(self, pid: int, args: list[str]):
+        self.pid = pid
+        self.args = args
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid == self.pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(self.args, timeout)
+            time.sleep(0.01)
+        return self.returncode
+
+    def _signal(self, sig: int) -> None:
+        if self.poll() is None:
+            try:
+                os.kill(self.pid, sig)
+            except ProcessLookupError:  # ended between the poll and the signal
+                pass
+
+    def terminate(self) -> None:
+        self._signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self._signal(signal.SIGKILL)
+
+
+def _fork(argv: list[str], cmd: list[str]) -> ForkedProcess:
+    """Fork a partner running :func:`main` on ``argv``: it has this process's modules
+    and loaded kernels already (a spawned one imports them again, about 2 s), runs in a
+    session of its own with its standard streams on ``/dev/null`` and
+    :data:`PARTNER_THREADS` numba threads, and ends with :func:`os._exit` (never
+    returning into the caller's code, nor running its exit handlers)."""
+    for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
+        if stream is not None:
+            stream.flush()
+    pid = os.fork()
+    if pid:
+        return ForkedProcess(pid, cmd)
+    code = 1
+    try:
+        os.setsid()
+        null = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):
+            os.dup2(null, fd)
+        import numba
+
+        numba.set_num_threads(min(PARTNER_THREADS, numba.config.NUMBA_NUM_THREADS))
+        code = main(argv)
+    except BaseException:  # noqa: BLE001 - the child never returns into the caller
+        code = 1
+    finally:
+        os._exit(code)
 
 
 def stop(partner: Partner | None) -> None:
