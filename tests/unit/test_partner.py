@@ -4,6 +4,7 @@ errors are raised again, and a partner that dies leaves its studies to the main 
 
 from __future__ import annotations
 
+import os
 import pickle
 import subprocess
 import sys
@@ -191,8 +192,9 @@ def test_a_forked_partner_runs_main_and_reports_back(tmp_path):
     """Started from a process of one thread (a fresh interpreter here: pytest's workers
     run threads), the partner is a fork that runs :func:`partner.main` and ends with its
     status; its summary (here the error of a study that does not exist) comes back."""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2] / "src"))
     r = subprocess.run([sys.executable, "-c", FORK_SCRIPT, str(tmp_path)],
-                       capture_output=True, text=True, timeout=300)  # fmt: skip
+                       capture_output=True, text=True, timeout=300, env=env)  # fmt: skip
     assert r.returncode == 0 and "forked ok" in r.stdout, r.stderr[-2000:]
 
 

@@ -265,6 +265,34 @@ def _silence_stdout() -> None:
         pass
 
 
+#: The youngest generation's threshold of the garbage collector in a command (CPython's
+#: default is 700 container allocations between two collections of it).
+GC_THRESHOLD_0 = 10_000
+
+
+def settle_garbage_collector() -> None:
+    """Once the command line is parsed (every module a command needs imported):
+    :func:`gc.freeze` the objects alive then, and collect the youngest generation every
+    :data:`GC_THRESHOLD_0` allocations instead of 700.
+
+    Decision: the imported modules (numpy, scipy, matplotlib, xarray, numba and ours)
+    are a large heap that lives until the command ends; without the freeze, each full
+    collection walked all of it again (about a quarter of a second each, 18 of them in
+    a warm ``reproduce``: 4.7 s of its time in the collector, 5.8 s with the younger
+    generations; frozen and with this threshold 0.9 s).  Nothing of it is garbage, so
+    nothing is kept that would have been freed; cycles made later are collected as
+    before.  A forked partner (:mod:`cdpr_tmd.workflows.partner`) inherits the frozen
+    heap and shares its pages with the main process.  Results do not depend on when
+    the collector runs.  A program that calls the library keeps its own collector
+    settings: only the command line does this (:func:`main` called without ``argv``, as
+    ``cdpr-tmd`` and ``python -m cdpr_tmd`` call it)."""
+    import gc
+
+    gc.freeze()
+    _, g1, g2 = gc.get_threshold()
+    gc.set_threshold(GC_THRESHOLD_0, g1, g2)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the module docstring).
 
@@ -279,6 +307,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is None:  # this process is the command (not a caller passing its arguments)
+        settle_garbage_collector()
     if sys.stdout is None:  # started with stdout closed (`cdpr-tmd simulate >&-`)
         if sys.stderr is not None:
             print(

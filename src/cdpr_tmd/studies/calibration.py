@@ -37,7 +37,6 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 from scipy.optimize import differential_evolution
-from scipy.stats import qmc
 
 from cdpr_tmd.model.case import Case
 from cdpr_tmd.model.params import (
@@ -323,6 +322,8 @@ def sobol(n: int, box: np.ndarray, seed: int) -> np.ndarray:
     """``n`` scrambled Sobol points in ``box`` (shape (d, 2)), shape (n, d)."""
     if n <= 0:
         return np.empty((0, box.shape[0]))
+    from scipy.stats import qmc  # here: importing scipy.stats costs about 0.45 s a process
+
     with warnings.catch_warnings():  # n need not be a power of 2 (balance is not needed)
         warnings.simplefilter("ignore", UserWarning)
         u = qmc.Sobol(d=box.shape[0], scramble=True, seed=seed).random(n)

@@ -27,8 +27,6 @@ from functools import partial
 
 import numpy as np
 import xarray as xr
-from scipy import stats
-from scipy.stats import qmc
 
 from cdpr_tmd.config.uncertainty import Distribution, check_samples, sampled_case
 from cdpr_tmd.errors import ConfigError
@@ -138,6 +136,8 @@ def unit_samples(sampler: str, n: int, d: int, seed: int) -> np.ndarray:
     the next power of two (a power of two keeps the sequence's balance); ``"lhs"``:
     Latin hypercube (``qmc.LatinHypercube``); ``"random"``: ``numpy.random.default_rng``.
     The same ``seed`` gives the same points."""
+    from scipy.stats import qmc  # here: importing scipy.stats costs about 0.45 s a process
+
     rng = np.random.default_rng(seed)
     if sampler == "sobol":
         m = max(0, math.ceil(math.log2(n)))
@@ -193,6 +193,8 @@ def quantile_interval(t_sorted: np.ndarray, q: float, level: float = LEVEL) -> l
     """Distribution-free interval of the ``q`` quantile: order statistics ``(l, u)``
     with ``P(X_(l) <= xi_q <= X_(u)) >= level`` from the binomial(n, q) distribution of
     the count below ``xi_q`` (equal tails), ``[t_(l), t_(u)]``."""
+    from scipy import stats
+
     n = t_sorted.size
     a = (1 - level) / 2
     lo = int(stats.binom.ppf(a, n, q))  # P(B < lo) <= a  ->  X_(lo) (1-based) below
@@ -203,6 +205,8 @@ def quantile_interval(t_sorted: np.ndarray, q: float, level: float = LEVEL) -> l
 
 def wilson_interval(k: int, n: int, level: float = LEVEL) -> list[float]:
     """Wilson's score interval of a probability from ``k`` successes in ``n`` trials."""
+    from scipy import stats
+
     z = float(stats.norm.ppf(0.5 + level / 2))
     p = k / n
     den = 1 + z * z / n
@@ -229,6 +233,8 @@ def settling_statistics(t: np.ndarray, spec: float, level: float = LEVEL) -> dic
         independent: for Sobol' and Latin-hypercube samples, whose errors are smaller,
         they are conservative.
     """
+    from scipy import stats
+
     t = np.asarray(t, dtype=float)
     n = t.size
     settled = np.isfinite(t)
