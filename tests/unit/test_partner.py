@@ -183,6 +183,11 @@ assert not (p.folder / "claim-no_such_b").exists()  # it stopped at the first fa
 folder = p.folder
 p.stop()
 assert not folder.exists()
+from cdpr_tmd import Case
+from cdpr_tmd.numerics.engine import simulate
+
+simulate(Case.paper())  # starts numba's threading layer: no fork after it
+assert not partner.can_fork()
 print("forked ok")
 """
 
@@ -213,3 +218,25 @@ def test_a_forked_process_is_polled_waited_and_ended(tmp_path):
     finally:
         if child.poll() is None:
             child.kill()
+
+
+def test_a_forked_process_reaped_elsewhere_polls_as_ended():
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()  # reaped here: waitpid on it fails with ECHILD, as with SIGCHLD ignored
+    proc = partner.ForkedProcess(child.pid, ["pass"])
+    assert proc.poll() == 0 and proc.wait(timeout=1) == 0
+
+
+def test_a_fork_that_fails_falls_back_to_spawning(tmp_path, monkeypatch):
+    def no_memory(argv, cmd):
+        raise OSError(12, "Cannot allocate memory")
+
+    monkeypatch.setattr(partner, "can_fork", lambda: True)
+    monkeypatch.setattr(partner, "_fork", no_memory)
+    cfg = load_config(None)
+    p = partner.start(["no_such_a", "no_such_b"], config_to_toml(cfg), resolve(cfg).toml,
+                      tmp_path, ("png",))  # fmt: skip
+    try:
+        assert isinstance(p.proc, subprocess.Popen)
+    finally:
+        p.stop()

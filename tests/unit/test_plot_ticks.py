@@ -1,5 +1,6 @@
-"""The written figures: made at the resolution they are written at, and log axes'
-minor ticks at 2 and 5 per decade (``cdpr_tmd.output.plots``)."""
+"""The written figures: the study figures made at the resolution they are written at,
+and log axes' minor ticks at 2 and 5 per decade where matplotlib labels none of them
+(``cdpr_tmd.output.plots``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,14 @@ import pytest
 from PIL import Image
 
 from cdpr_tmd.output import plots
-from cdpr_tmd.output.plots import DPI, LOG_MINOR_SUBS, colorbar, save, thin_log_minor_ticks
+from cdpr_tmd.output.plots import (
+    DPI,
+    LOG_MINOR_SUBS,
+    colorbar,
+    drawing,
+    save,
+    thin_log_minor_ticks,
+)
 
 
 def _minor(axis) -> np.ndarray:
@@ -18,8 +26,11 @@ def _minor(axis) -> np.ndarray:
 
 
 def test_a_figure_is_made_and_written_at_the_written_resolution(tmp_path):
-    fig = plots.plt.figure(figsize=(3.0, 2.0))
+    before = plots.matplotlib.rcParams["figure.dpi"]
+    with drawing("test"):
+        fig = plots.plt.figure(figsize=(3.0, 2.0))
     assert fig.dpi == DPI
+    assert plots.matplotlib.rcParams["figure.dpi"] == before  # the caller's setting kept
     fig.add_subplot().plot([0, 1], [0, 1])
     (p,) = save(fig, [tmp_path / "f.png"])
     with Image.open(p) as im:
@@ -41,8 +52,9 @@ def test_log_minor_ticks_at_two_and_five_per_decade():
     plots.plt.close(fig)
 
 
-@pytest.mark.parametrize("lims", [(2.0, 8.0), (0.3, 0.9)])
-def test_a_log_axis_of_less_than_a_decade_keeps_its_minor_ticks(lims):
+@pytest.mark.parametrize("lims", [(2.0, 8.0), (0.3, 0.9), (0.3, 4.0), (1.5, 15.0)])
+def test_a_log_axis_with_fewer_than_two_powers_in_view_keeps_its_minor_ticks(lims):
+    """There matplotlib labels the minor ticks: none is removed."""
     fig = plots.plt.figure()
     ax = fig.add_subplot()
     ax.semilogy([0, 1], lims)
@@ -67,4 +79,18 @@ def test_linear_axes_and_a_log_colour_bar():
     assert ax.xaxis.get_minor_locator() is linear  # a linear axis is left alone
     t = _minor(cb.ax.yaxis)
     assert t.size and set(np.round(t / 10.0 ** np.floor(np.log10(t)), 9)) == set(LOG_MINOR_SUBS)
+    plots.plt.close(fig)
+
+
+def test_a_short_log_colour_bar_keeps_its_labelled_minor_ticks():
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import LogNorm
+
+    fig = plots.plt.figure()
+    ax = fig.add_subplot()
+    cb = colorbar(fig, ScalarMappable(norm=LogNorm(2.0, 50.0)), ax=ax)
+    fig.canvas.draw()
+    before = _minor(cb.ax.yaxis)
+    thin_log_minor_ticks(fig)
+    np.testing.assert_array_equal(_minor(cb.ax.yaxis), before)
     plots.plt.close(fig)

@@ -271,7 +271,7 @@ GC_THRESHOLD_0 = 10_000
 
 
 def settle_garbage_collector() -> None:
-    """Once the command line is parsed (every module a command needs imported):
+    """Once the command line is parsed (the package and its libraries imported):
     :func:`gc.freeze` the objects alive then, and collect the youngest generation every
     :data:`GC_THRESHOLD_0` allocations instead of 700.
 
@@ -279,9 +279,10 @@ def settle_garbage_collector() -> None:
     are a large heap that lives until the command ends; without the freeze, each full
     collection walked all of it again (about a quarter of a second each, 18 of them in
     a warm ``reproduce``: 4.7 s of its time in the collector, 5.8 s with the younger
-    generations; frozen and with this threshold 0.9 s).  Nothing of it is garbage, so
-    nothing is kept that would have been freed; cycles made later are collected as
-    before.  A forked partner (:mod:`cdpr_tmd.workflows.partner`) inherits the frozen
+    generations; frozen and with this threshold 0.9 s).  Almost none of it is garbage
+    (a few dozen unreachable objects at that point, kept); a frozen object that becomes
+    part of a garbage cycle later is kept too, and cycles of objects made later are
+    collected as before.  A forked partner (:mod:`cdpr_tmd.workflows.partner`) inherits the frozen
     heap and shares its pages with the main process.  Results do not depend on when
     the collector runs.  A program that calls the library keeps its own collector
     settings: only the command line does this (:func:`main` called without ``argv``, as

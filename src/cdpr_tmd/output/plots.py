@@ -22,6 +22,7 @@ reason, which the command line reports with exit status 2.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -30,13 +31,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-#: Resolution of every figure written (dots per inch).  Figures are also created at it
-#: (``figure.dpi``), so that a layout computed while a figure is built
-#: (``tight_layout``) measures its texts with the renderer that then draws the file:
-#: matplotlib reuses the canvas's renderer and its text metrics when the size and the
-#: resolution are unchanged (reproduce's figures: 5-8 % less time in all).
+#: Resolution of every figure written (dots per inch).  The study figures are also
+#: created at it (``figure.dpi`` inside :func:`drawing`), so that a layout computed while
+#: a figure is built (``tight_layout``) measures its texts with the renderer that then
+#: draws the file: matplotlib reuses the canvas's renderer and its text metrics when the
+#: size and the resolution are unchanged (reproduce's figures: 5-8 % less time in all).
 DPI = 130
-matplotlib.rcParams["figure.dpi"] = DPI
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import ticker  # noqa: E402
@@ -85,22 +85,31 @@ LOG_MINOR_SUBS = (2.0, 5.0)
 def thin_log_minor_ticks(fig) -> None:
     """Put the minor ticks (and minor grid lines) of every logarithmic axis of ``fig``
     (colour bars included) at 2 and 5 times each power of the base
-    (:data:`LOG_MINOR_SUBS`), not at all eight of 2 to 9.
+    (:data:`LOG_MINOR_SUBS`), not at all eight of 2 to 9, where at least two powers of
+    the base lie within the axis's limits.
 
     Decision: a matplotlib tick costs about a millisecond to lay out and draw whether
     it is labelled or not; the eight minor ticks per decade were a third of the time to
     write reproduce's figures with log axes (``friction_stroke``: 64 minor ticks per
-    panel), and 2 and 5 are the values read off a log axis.  Which ticks are labelled
-    stays matplotlib's choice.  An axis that spans less than one power of the base keeps
-    all its minor ticks: there they are the labelled ones."""
+    panel), and 2 and 5 are the values read off a log axis.  With two or more major
+    ticks in view matplotlib labels none of the minor ones, so no label is lost; an
+    axis with fewer (e.g. 0.3 to 4, or a colour bar from 2 to 50) has its minor ticks
+    labelled, and keeps all of them."""
     for ax in fig.axes:
         for axis, limits in ((ax.xaxis, ax.get_xlim), (ax.yaxis, ax.get_ylim)):
-            loc = axis.get_minor_locator()
-            if axis.get_scale() != "log" or type(loc) is not ticker.LogLocator:
+            if (
+                axis.get_scale() != "log"
+                or type(axis.get_minor_locator()) is not ticker.LogLocator
+            ):
                 continue
+            base = float(axis.get_transform().base)
             lo, hi = sorted(limits())
-            if lo > 0.0 and hi >= lo * loc._base:
-                axis.set_minor_locator(ticker.LogLocator(base=loc._base, subs=LOG_MINOR_SUBS))
+            if not (lo > 0.0 and np.isfinite(hi) and base > 1.0):
+                continue
+            eps = 1e-10  # a limit on a power of the base counts as inside
+            powers = math.floor(math.log(hi, base) + eps) - math.ceil(math.log(lo, base) - eps) + 1
+            if powers >= 2:
+                axis.set_minor_locator(ticker.LogLocator(base=base, subs=LOG_MINOR_SUBS))
 
 
 def save(fig, paths: Sequence[str | Path], *, key: str | None = None) -> list[Path]:
@@ -147,10 +156,13 @@ def drawing(name: str) -> Iterator[None]:
 
     A missing dataset variable or attribute (``KeyError``) and matplotlib's own
     refusals (``ValueError``, ``TypeError``) are reported as such; errors of the
-    file system and of cdpr-tmd itself pass through unchanged.
+    file system and of cdpr-tmd itself pass through unchanged.  Figures created inside
+    are made at :data:`DPI` (``matplotlib.rc_context``: the caller's settings are
+    restored on leaving).
     """
     try:
-        yield
+        with matplotlib.rc_context({"figure.dpi": DPI}):
+            yield
     except CdprTmdError:
         raise
     except KeyError as exc:

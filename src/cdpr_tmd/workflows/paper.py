@@ -366,12 +366,13 @@ def _results_files(summary, out_dir: Path) -> set[str]:
     """The names of the results files in ``out_dir`` that ``summary`` (reproduce's, its
     sections' and studies' summaries nested) names under the key ``file``."""
     found: set[str] = set()
+    folder = Path(out_dir).resolve()  # the summaries' paths are resolved, --out may not be
     stack = [summary]
     while stack:
         d = stack.pop()
         if isinstance(d, dict):
             f = d.get("file")
-            if isinstance(f, str) and Path(f).parent == out_dir:
+            if isinstance(f, str) and Path(f).resolve().parent == folder:
                 found.add(Path(f).name)
             stack += d.values()
         elif isinstance(d, (list, tuple)):

@@ -35,7 +35,8 @@ Decision: set ``CDPR_TMD_PROCESSES=1`` to run everything in one process (the par
 is also not started on a one-core machine).
 
 Decision: on Linux the partner is a fork of the main process (:func:`can_fork`: while
-the main process runs one thread, as it does before its first simulation), so it starts
+the main process runs one Python thread and has not started numba's threading layer,
+as before its first simulation), so it starts
 with every module imported and takes its first study about 2 s sooner than a spawned
 ``python -m cdpr_tmd.workflows.partner`` (which imported the package again).  It runs the
 same :func:`main`; elsewhere, or with threads running, the partner is spawned.
@@ -98,7 +99,7 @@ class Partner:
     """A started partner process and its private folder (claims, summaries and the
     configuration file), which :meth:`stop` removes."""
 
-    proc: subprocess.Popen
+    proc: subprocess.Popen | ForkedProcess
     folder: Path
     #: Seconds the partner spent compiling kernels, summed over the studies it ran.
     compile_s: float = 0.0
@@ -170,7 +171,10 @@ def start(names: Sequence[str], config_toml: str, resolved_toml: str, out_dir: P
     argv = [str(folder), str(out_dir), ",".join(formats), *names]
     cmd = [sys.executable, "-m", "cdpr_tmd.workflows.partner", *argv]
     if can_fork():
-        return Partner(_fork(argv, cmd), folder)
+        try:
+            return Partner(_fork(argv, cmd), folder)
+        except OSError:  # e.g. no memory for a copy of this process: spawn one instead
+            pass
     env = dict(os.environ, NUMBA_NUM_THREADS=str(PARTNER_THREADS))
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True, env=env)  # fmt: skip
@@ -178,16 +182,20 @@ def start(names: Sequence[str], config_toml: str, resolved_toml: str, out_dir: P
 
 
 def can_fork() -> bool:
-    """Start the partner by forking this process: on Linux, while this process runs
-    one thread (no numba thread pool, no worker thread started yet: a fork copies
-    only the calling thread, and the locks other threads held stay locked)."""
+    """Start the partner by forking this process: on Linux, while this process runs one
+    Python thread and numba's threading layer has not been started (its OpenMP pool is
+    not safe across a fork; the command line forks before its first simulation).  The
+    BLAS libraries' own threads, which numpy and scipy start on import, handle a fork
+    themselves (as for :mod:`multiprocessing`'s default start method on Linux).  When
+    numba's flag cannot be read, no fork."""
     import threading
 
-    return (
-        sys.platform.startswith("linux")
-        and hasattr(os, "fork")
-        and (threading.active_count() == 1)
-    )
+    if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
+        return False
+    if threading.active_count() != 1:
+        return False
+    parallel = sys.modules.get("numba.np.ufunc.parallel")
+    return parallel is None or getattr(parallel, "_is_initialized", True) is False
 
 
 class ForkedProcess:
@@ -203,7 +211,11 @@ class ForkedProcess:
 
     def poll(self) -> int | None:
         if self.returncode is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped elsewhere (SIGCHLD ignored): as Popen, 0
+                self.returncode = 0
+                return 0
             if pid == self.pid:
                 self.returncode = os.waitstatus_to_exitcode(status)
         return self.returncode
@@ -234,20 +246,32 @@ def _fork(argv: list[str], cmd: list[str]) -> ForkedProcess:
     """Fork a partner running :func:`main` on ``argv``: it has this process's modules
     and loaded kernels already (a spawned one imports them again, about 2 s), runs in a
     session of its own with its standard streams on ``/dev/null`` and
-    :data:`PARTNER_THREADS` numba threads, and ends with :func:`os._exit` (never
-    returning into the caller's code, nor running its exit handlers)."""
+    :data:`PARTNER_THREADS` numba threads (its main thread runs the kernels), with the
+    default handlers of SIGTERM, SIGINT and SIGCHLD, and ends with :func:`os._exit`
+    (never returning into the caller's code, nor running its exit handlers).  Files the
+    caller has open stay open in the child, unused."""
     for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
-        if stream is not None:
-            stream.flush()
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a closed stream: nothing to write
+            pass
     pid = os.fork()
     if pid:
         return ForkedProcess(pid, cmd)
     code = 1
     try:
+        # The signal dispositions a spawned interpreter starts with, not the caller's
+        # handlers (a SIGTERM handler would keep Partner.stop from ending the child).
+        signal.set_wakeup_fd(-1)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGCHLD, signal.SIG_DFL)
         os.setsid()
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
+        os.close(null)
         import numba
 
         numba.set_num_threads(min(PARTNER_THREADS, numba.config.NUMBA_NUM_THREADS))
