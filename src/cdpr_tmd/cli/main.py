@@ -277,13 +277,14 @@ def settle_garbage_collector() -> None:
 
     Decision: the imported modules (numpy, scipy, matplotlib, xarray, numba and ours)
     are a large heap that lives until the command ends; without the freeze, each full
-    collection walked all of it again (about a quarter of a second each, 18 of them in
-    a warm ``reproduce``: 4.7 s of its time in the collector, 5.8 s with the younger
-    generations; frozen and with this threshold 0.9 s).  Almost none of it is garbage
-    (a few dozen unreachable objects at that point, kept); a frozen object that becomes
-    part of a garbage cycle later is kept too, and cycles of objects made later are
-    collected as before.  A forked partner (:mod:`cdpr_tmd.workflows.partner`) inherits the frozen
-    heap and shares its pages with the main process.  Results do not depend on when
+    collection walked all of it again (a one-process warm ``reproduce``, measured with
+    the test suite running beside it: 4.7 s in 18 full collections, 5.8 s in all, of a
+    132 s run; frozen and with this threshold 0.9 s of a 58 s run; whole warm runs,
+    alternated: 0.969x the time).  Almost none of it is garbage (a few dozen unreachable
+    objects at that point, kept); a frozen object that becomes part of a garbage cycle
+    later is kept too, and cycles of objects made later are collected as before.  A
+    forked partner (:mod:`cdpr_tmd.workflows.partner`) inherits the frozen heap and
+    shares its pages with the main process.  Results do not depend on when
     the collector runs.  A program that calls the library keeps its own collector
     settings: only the command line does this (:func:`main` called without ``argv``, as
     ``cdpr-tmd`` and ``python -m cdpr_tmd`` call it)."""
