@@ -271,7 +271,8 @@ def _fork(argv: list[str], cmd: list[str]) -> ForkedProcess:
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
-        os.close(null)
+        if null > 2:  # (it is one of them when the caller had that one closed)
+            os.close(null)
         import numba
 
         numba.set_num_threads(min(PARTNER_THREADS, numba.config.NUMBA_NUM_THREADS))

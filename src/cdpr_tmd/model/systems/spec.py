@@ -97,13 +97,14 @@ def vector(params: tuple[Param, ...], values: dict[str, float]) -> tuple[float, 
     SI): every declared name once, no other (``KeyError`` naming them, and a name
     declared twice)."""
     names = [p.name for p in params]
-    if len(values) == len(names) == len(set(names)):
+    distinct = set(names)
+    if len(values) == len(names) == len(distinct):
         try:  # as many values as distinct names, each found: every name once, no other
             return tuple(float(values[n]) for n in names)
         except KeyError:
             pass
     missing = [n for n in names if n not in values]
-    extra = [n for n in values if n not in set(names)]
+    extra = [n for n in values if n not in distinct]
     twice = sorted({n for n in names if names.count(n) > 1})
     raise KeyError(f"parameter vector: missing {missing}, undeclared {extra}, declared "
                    f"twice {twice}")  # fmt: skip
