@@ -49,6 +49,10 @@ STROKE_MAX_SAMPLES = 400_001
 #: ``LINEAR_STROKE_PERIODS`` periods of the platform alone.
 LINEAR_STROKE_SAMPLES = 800
 LINEAR_STROKE_PERIODS = 12.0
+#: Samples per block of :func:`linear_stroke`'s product form: ``exp(lam t)`` at the
+#: ``LINEAR_STROKE_SAMPLES`` times is the product of its values at the block starts and
+#: within one block (within a few ulp of the direct exponential).
+STROKE_BLOCK = 32
 
 
 @dataclass(frozen=True)
@@ -239,8 +243,9 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     Exact for the linear model (eigen-decomposition of its state matrix,
     :meth:`~cdpr_tmd.model.linear.LinearTMDs.state_matrix`), sampled
     at :data:`LINEAR_STROKE_SAMPLES` times over :data:`LINEAR_STROKE_PERIODS` periods of
-    the platform alone.  A pulse excitation is replaced by an impulse of its integral;
-    any other load (and a moving frame) is simulated as configured
+    the platform alone (each ``exp(lam t)`` the product of two, :data:`STROKE_BLOCK`:
+    within about 1e-14 relative of the direct formula, tested).  A pulse excitation is
+    replaced by an impulse of its integral; any other load (and a moving frame) is simulated as configured
     (:func:`_linear_forced_stroke`).
     The nonlinear model's stroke differs from it by up to about 25 % (docs/optimize.md);
     :func:`exact_stroke` checks the final candidates.
@@ -274,15 +279,22 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     x0 = np.zeros((n, ns, 1), dtype=complex)
     x0[:, 1, 0] = j / lp.m_e
     c = np.linalg.solve(vec, x0)[..., 0]
-    t = np.linspace(0.0, LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency(),
-                    LINEAR_STROKE_SAMPLES)  # fmt: skip
-    modes = mode_exponentials(lam, t)
-    out = np.zeros(n)
-    for q in range(k):
-        rel = (vec[:, 2 + 2 * q, :] - vec[:, 0, :]) * c  # (n, ns)
-        z = np.einsum("nk,nkt->nt", rel, modes).real
-        out = np.maximum(out, np.where(on[:, q], np.abs(z).max(axis=1), 0.0))
-    return out
+    stop = LINEAR_STROKE_PERIODS * 2.0 * math.pi / lp.natural_frequency()
+    m = LINEAR_STROKE_SAMPLES
+    # z_q(t) = Re sum_r rel_qr exp(lam_r t), the TMD q's stroke, at t = (b B + i) dt:
+    # exp(lam (b B + i) dt) = exp(lam b B dt) exp(lam i dt), so the sum is, per design,
+    # one real product of (k nb, 2 ns) by (2 ns, B): exponentials of (nb + B) times
+    # per mode instead of m, and no (n, ns, m) complex array.
+    dt = stop / (m - 1)
+    nb = -(-m // STROKE_BLOCK)
+    p = np.exp(lam[:, :, None] * (np.arange(STROKE_BLOCK) * dt))  # (n, ns, B)
+    q = np.exp(lam[:, :, None] * (np.arange(nb) * (STROKE_BLOCK * dt)))  # (n, ns, nb)
+    rel = (vec[:, 2::2, :] - vec[:, :1, :]) * c[:, None, :]  # (n, k, ns)
+    r = (rel[:, :, None, :] * q.transpose(0, 2, 1)[:, None, :, :]).reshape(n, k * nb, ns)
+    lhs = np.concatenate([r.real, -r.imag], axis=2)  # (n, k nb, 2 ns)
+    rhs = np.concatenate([p.real, p.imag], axis=1)  # (n, 2 ns, B)
+    z = np.matmul(lhs, rhs).reshape(n, k, nb * STROKE_BLOCK)[:, :, :m]
+    return np.where(on, np.abs(z).max(axis=2, initial=0.0), 0.0).max(axis=1, initial=0.0)
 
 
 #: The metrics that are amplitudes (m), computed beside the engine's rows, not times.
@@ -293,41 +305,6 @@ PULSE_KINDS = ("impulse", "half_sine", "rectangular")
 #: the forced stroke proxy (:func:`_linear_forced_stroke`), and most samples.
 FORCED_STROKE_PER_PERIOD = 100
 FORCED_STROKE_MAX_SAMPLES = 100_000
-
-
-def mode_exponentials(lam: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.exp(lam[:, :, None] * t[None, None, :])``, bit for bit, with one complex
-    exponential per conjugate pair of eigenvalues.
-
-    Each row of ``lam`` (n, ns; 1/s) holds the eigenvalues of a real matrix, which
-    come in conjugate pairs.  For real ``t`` (s), ``conj(l) * t`` is ``conj(l * t)``
-    up to the sign of a zero, and ``exp(conj(z))`` is ``conj(exp(z))`` bit for bit
-    (``exp(x) (cos y + i sin y)``, with ``cos`` even and ``sin`` odd), so an eigenvalue
-    that is exactly the conjugate of the one before it (LAPACK's order: the one of
-    positive imaginary part first) takes the conjugate of its partner's row, except
-    where ``Im(l t)`` is zero (t = 0: there the sign of a zero may differ, so those
-    values are computed directly); every other eigenvalue is computed directly.
-    Tested against the direct formula bit for bit
-    (``tests/unit/test_mode_exponentials.py``); about 40 % off the stroke proxy.
-
-    Returns
-    -------
-    ndarray, shape (n, ns, len(t)), complex
-    """
-    lam = np.asarray(lam)
-    t = np.asarray(t, dtype=float)
-    partner = np.zeros(lam.shape, dtype=bool)  # the second of a conjugate pair
-    partner[:, 1:] = (lam[:, :-1].imag > 0.0) & (lam[:, 1:] == np.conj(lam[:, :-1]))
-    out = np.empty(lam.shape + t.shape, dtype=complex)
-    own = ~partner
-    out[own] = np.exp(lam[own][:, None] * t[None, :])
-    rows, cols = np.nonzero(partner)
-    out[rows, cols] = np.conj(out[rows, cols - 1])
-    # Where Im(l t) is zero (t = 0) the two differ in the sign of a zero imaginary part:
-    # those few values are computed directly.
-    zr, zc = np.nonzero(lam[rows, cols].imag[:, None] * t[None, :] == 0.0)
-    out[rows[zr], cols[zr], zc] = np.exp(lam[rows[zr], cols[zr]] * t[zc])
-    return out
 
 
 def _modes(lp, trip: np.ndarray):
