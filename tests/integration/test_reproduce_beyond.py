@@ -61,8 +61,11 @@ def _sets(items: list[str]) -> list[str]:
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """The output folder of the first reproduce."""
-    return tmp_path_factory.mktemp("reproduce")
+    """The output folder of the first reproduce (the study times of
+    workflows.history go to a cache folder of this module's own)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("user_cache")))
+        yield tmp_path_factory.mktemp("reproduce")
 
 
 @pytest.fixture(scope="module")
@@ -184,6 +187,24 @@ def test_each_study_writes_the_same_section_to_its_own_markdown(run, first):
         assert ("#" + body).strip() == _section(first["md"], study).strip(), study
 
 
+def _recorded(summary: dict) -> dict | None:
+    from cdpr_tmd.workflows import history
+
+    return history.load_times(history.history_key(summary["config_hash"]))
+
+
+@pytest.mark.slow
+def test_a_warm_run_records_its_study_times_and_a_cold_one_does_not(run, first):
+    from cdpr_tmd.workflows.history import WARM_COMPILE_S
+
+    s = first["summary"]
+    got = _recorded(s)
+    if s["compile_s"] <= WARM_COMPILE_S:
+        assert got == {n: s["beyond"][n]["elapsed_s"] for n in STUDIES}
+    else:  # this run compiled kernels: its times would mislead the next run's order
+        assert got is None
+
+
 @pytest.mark.slow
 def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
     assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
@@ -191,6 +212,7 @@ def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
     for study in STUDIES:
         assert s["beyond"][study]["n_computed"] == 0
         assert (run / f"{study}.nc").stat().st_mtime_ns == first["mtimes"][study]
+    assert _recorded(s) == _recorded(first["summary"])  # reused studies: nothing measured
     md = (run / "report.md").read_text(encoding="utf-8")
     assert "| electromagnetic | electromagnetic.nc | 13 | 0 |" in md
     # The numbers are unchanged.

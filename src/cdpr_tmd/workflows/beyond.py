@@ -13,7 +13,7 @@ in an applicable study's keys is refused before the paper's study runs.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from cdpr_tmd.catalog import studies
@@ -87,12 +87,14 @@ def check_beyond(cfg) -> None:
 
 
 def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False,
-                   partner: Partner | None = None) -> dict:  # fmt: skip
+                   partner: Partner | None = None,
+                   times: Mapping[str, float] | None = None) -> dict:  # fmt: skip
     """Run (or reuse) each study beyond the paper that applies into ``out_dir`` (or the
     context's folder and cluster); returns study name -> its summary (``n_computed`` 0
     when its file was reused), or ``{"skipped": why}`` for a study that does not apply.
 
-    This process runs them in :func:`run_orders`' first order. With ``partner``
+    This process runs them in :func:`run_orders`' first order (of ``times``, as
+    there). With ``partner``
     (:mod:`cdpr_tmd.workflows.partner`, which takes them in the second order), the
     studies it claimed come from it: this process runs every study the partner has not
     claimed, then collects the partner's summaries; the result is in the name order
@@ -106,7 +108,7 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
     for name in studies_:
         if name in skip:
             out[name] = {"skipped": skip[name]}
-    for name in _orders(tuple(n for n in studies_ if n not in skip))[0]:
+    for name in _orders(tuple(n for n in studies_ if n not in skip), times)[0]:
         if partner is None or partner.claim(name):
             out[name] = run_study(studies_[name], r, ctx)
         else:
@@ -128,7 +130,9 @@ def beyond_names(cfg) -> tuple[str, ...]:
     return tuple(n for n in beyond() if n not in skip)
 
 
-def run_orders(cfg) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def run_orders(
+    cfg, times: Mapping[str, float] | None = None
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The orders in which ``reproduce``'s main process and its partner process
     (:mod:`cdpr_tmd.workflows.partner`) take the studies of :func:`beyond_names`.
 
@@ -139,12 +143,24 @@ def run_orders(cfg) -> tuple[tuple[str, ...], tuple[str, ...]]:
     their own (``Study.kernels``), ties in name order; the partner takes the same list
     from its end, but every study that declares none (it runs the paper's model only,
     whose kernels the main process is compiling at the start) after those that declare
-    some.  Results do not depend on the order; only the time does."""
-    return _orders(beyond_names(cfg))
+    some.
+
+    With ``times`` (study -> s, what each took in an earlier warm run of this
+    configuration on this machine, :mod:`cdpr_tmd.workflows.history`) that name every
+    one of them, both take them longest first (ties in name order): whichever process
+    is free takes the longest study left, so that the last to start is a short one and
+    the two end close together.  Results do not depend on the order; only the time
+    does."""
+    return _orders(beyond_names(cfg), times)
 
 
-def _orders(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def _orders(
+    names: tuple[str, ...], times: Mapping[str, float] | None = None
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """:func:`run_orders` of the studies ``names`` (those that apply, in name order)."""
+    if times is not None and all(n in times for n in names):
+        longest = tuple(sorted(names, key=lambda n: -times[n]))
+        return longest, longest
     studies_ = beyond()
     main = tuple(sorted(names, key=lambda n: -len(studies_[n].kernels)))
     own = [n for n in reversed(main) if studies_[n].kernels]

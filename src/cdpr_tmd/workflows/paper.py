@@ -47,6 +47,7 @@ from cdpr_tmd.studies.runner import (
     Backend,
 )
 from cdpr_tmd.studies.store import ENGINE, FORMAT, open_results
+from cdpr_tmd.workflows import history
 from cdpr_tmd.workflows import partner as partners
 from cdpr_tmd.workflows.beyond import beyond_blocks, beyond_studies, check_beyond, run_orders
 from cdpr_tmd.workflows.driver import compile_timer, prepare, resolve, run_study
@@ -223,7 +224,11 @@ def reproduce(
     first.  On a machine of two cores or more, a second process shares those studies
     (:mod:`cdpr_tmd.workflows.partner`: it starts on them while the paper's study runs
     here; not with ``executor`` / ``scheduler``, nor with ``CDPR_TMD_PROCESSES=1``);
-    it is ended when this returns.  A configuration of several
+    it is ended when this returns.  The order in which the two take the studies comes
+    from their times in an earlier warm run of this configuration on this machine
+    (:mod:`cdpr_tmd.workflows.history`; a run that compiled next to nothing records
+    them), else from their kernels (:func:`~cdpr_tmd.workflows.beyond.run_orders`).
+    A configuration of several
     TMDs (``[[tmd]]``) is refused (ConfigError naming ``tmd``): the paper's study has one.
 
     Every figure is written as PNG (the report shows those); ``svg``: also as SVG.
@@ -258,8 +263,11 @@ def reproduce(
     writable_folder(out_dir)
     local = executor is None and scheduler is None
     formats = ("png", "svg") if svg else ("png",)
+    resolved_toml = resolve(cfg).toml
+    key = history.history_key(config_hash(resolved_toml))
+    times = None if paper_only else history.load_times(key)
     partner = partners.start(
-        list(run_orders(cfg)[1]), config_to_toml(cfg), resolve(cfg).toml, out_dir, formats
+        list(run_orders(cfg, times)[1]), config_to_toml(cfg), resolved_toml, out_dir, formats
     ) if local and not paper_only and partners.wanted() else None  # fmt: skip
     try:
         with (
@@ -269,10 +277,16 @@ def reproduce(
                 executor, scheduler, security=security, timeout=scheduler_timeout
             ) as ex,
         ):
-            return _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only, executor=ex,
-                              chunk_size=chunk_size, compiling=compiling, partner=partner)  # fmt: skip
+            summary = _reproduce(cfg, out_dir, quiet=quiet, paper_only=paper_only,
+                                 executor=ex, chunk_size=chunk_size, compiling=compiling,
+                                 partner=partner, times=times)  # fmt: skip
     finally:
         partners.stop(partner)
+    if local and summary["beyond"] is not None and summary["compile_s"] <= history.WARM_COMPILE_S:
+        ran = {n: b["elapsed_s"] for n, b in summary["beyond"].items()
+               if b.get("n_computed") and isinstance(b.get("elapsed_s"), float)}  # fmt: skip
+        history.record_times(key, {**(times or {}), **ran})
+    return summary
 
 
 #: The declared studies of reproduce's paper part, with their options.
@@ -382,7 +396,8 @@ def _results_files(summary, out_dir: Path) -> set[str]:
 
 def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, executor,
                chunk_size: int, compiling: Callable[[], float],
-               partner: partners.Partner | None = None) -> dict:  # fmt: skip
+               partner: partners.Partner | None = None,
+               times: dict[str, float] | None = None) -> dict:  # fmt: skip
     from cdpr_tmd.output.report import write_report
 
     t_start = time.perf_counter()
@@ -444,7 +459,9 @@ def _reproduce(cfg: dict, out_dir: Path, *, quiet: bool, paper_only: bool, execu
         sweep.get("figures", []) + ws.get("figures", []) + figs["figures"]
         + amplitude.get("figures", [])
     )  # fmt: skip
-    summary["beyond"] = None if paper_only else beyond_studies(r, ctx, partner=partner)
+    summary["beyond"] = (
+        None if paper_only else beyond_studies(r, ctx, partner=partner, times=times)
+    )
     summary["beyond_blocks"] = beyond_blocks(summary["beyond"])
     summary["elapsed_s"] = time.perf_counter() - t_start
     summary["compile_s"] = compiling() + (partner.compile_s if partner is not None else 0.0)

@@ -1,0 +1,96 @@
+"""workflows.history: the study times of an earlier warm reproduce, and the order
+(workflows.beyond.run_orders) they give the two processes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cdpr_tmd.config import load_config
+from cdpr_tmd.workflows import beyond, history
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    return tmp_path / "cdpr_tmd" / "study_times.json"
+
+
+def test_times_are_recorded_and_read_back_under_their_key(cache):
+    assert history.history_file() == cache
+    assert history.load_times("k") is None  # no file
+    history.record_times("k", {"tmds": 8.5, "loads": 2})
+    assert history.load_times("k") == {"tmds": 8.5, "loads": 2.0}
+    assert history.load_times("other") is None
+    history.record_times("k", {"tmds": 7.0})  # replaced, not merged
+    assert history.load_times("k") == {"tmds": 7.0}
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["not json", "[1, 2]", '{"k": 3}', '{"k": {"times": {"tmds": "fast"}}}',
+     '{"k": {"times": {"tmds": -1.0}}}', '{"k": {"times": {"tmds": NaN}}}',
+     '{"k": {"times": {"tmds": true}}}', '{"k": {"n": "x", "times": [1]}}'],
+)  # fmt: skip
+def test_a_file_not_of_the_form_is_ignored_and_then_replaced(cache, text):
+    cache.parent.mkdir(parents=True)
+    cache.write_text(text)
+    assert history.load_times("k") is None
+    history.record_times("j", {"tmds": 1.0})
+    assert history.load_times("j") == {"tmds": 1.0}
+
+
+def test_bad_times_are_not_recorded(cache):
+    history.record_times("k", {"tmds": float("nan")})
+    history.record_times("k", {})
+    assert not cache.exists()
+
+
+def test_only_the_newest_entries_are_kept(cache):
+    for i in range(history.MAX_ENTRIES + 3):
+        history.record_times(f"k{i}", {"tmds": float(i)})
+    data = json.loads(cache.read_text())
+    assert len(data) == history.MAX_ENTRIES
+    assert history.load_times("k0") is None and history.load_times("k2") is None
+    last = history.MAX_ENTRIES + 2
+    assert history.load_times(f"k{last}") == {"tmds": float(last)}
+    history.record_times("k3", {"tmds": 0.5})  # the oldest kept, made the newest
+    history.record_times("new", {"tmds": 0.5})
+    assert history.load_times("k3") == {"tmds": 0.5} and history.load_times("k4") is None
+
+
+def test_an_unwritable_cache_is_ignored(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))  # a file, not a folder
+    history.record_times("k", {"tmds": 1.0})
+    assert history.load_times("k") is None
+
+
+def test_the_key_changes_with_the_configuration_and_the_numba_cache(monkeypatch):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    a = history.history_key("abc")
+    assert a == history.history_key("abc")
+    assert a != history.history_key("abd")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "/tmp/an-empty-numba-cache")  # a cold start
+    assert history.history_key("abc") != a
+
+
+def test_with_every_studys_time_both_take_them_longest_first():
+    cfg = load_config(None)
+    names = beyond.beyond_names(cfg)
+    times = {n: float(len(n)) for n in names}  # ties: name order
+    main_order, partner_order = beyond.run_orders(cfg, times)
+    want = tuple(sorted(sorted(names), key=lambda n: -len(n)))
+    assert main_order == partner_order == want
+    assert sorted(main_order) == sorted(names)
+
+
+def test_without_every_studys_time_the_kernel_order_is_kept():
+    cfg = load_config(None)
+    names = beyond.beyond_names(cfg)
+    cold = beyond.run_orders(cfg)
+    assert beyond.run_orders(cfg, None) == cold
+    assert beyond.run_orders(cfg, {n: 1.0 for n in names[1:]}) == cold
+    assert beyond.run_orders(cfg, {n: 1.0 for n in names} | {"unknown": 9.0})[0] == names
