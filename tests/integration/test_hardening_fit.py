@@ -184,13 +184,13 @@ def _stop_after(k: int):
 
 def _counting(monkeypatch, module) -> list:
     calls = []
-    real = module.simulate_batch
+    real = module.run_batch
 
     def counted(cases, **kw):
         calls.append(len(cases))
         return real(cases, **kw)
 
-    monkeypatch.setattr(module, "simulate_batch", counted)
+    monkeypatch.setattr(module, "run_batch", counted)
     return calls
 
 
@@ -214,7 +214,7 @@ def test_an_interrupted_search_resumes_bit_identical(tmp_path, monkeypatch, stud
     from cdpr_tmd.workflows.optimize import optimize_study
 
     # Both searches' batches go through their backend (studies.runner.Backend), which
-    # runs them with the runner's simulate_batch.
+    # runs them with the runner's run_batch.
     module = runner
     if study == "calibrate":
         cfg, name = load_config(overrides=SMALL_CALIBRATE), "calibration.nc"

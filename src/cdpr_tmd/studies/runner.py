@@ -47,6 +47,8 @@ from cdpr_tmd.numerics.engine import (
     run_batch_rows,
     simulate_batch,
 )
+from cdpr_tmd.studies.memo import MEMO
+from cdpr_tmd.studies.memo import enabled as memo_enabled
 
 #: Bumped whenever the meaning of stored results changes.
 ENGINE_FORMAT = 1
@@ -401,8 +403,9 @@ def run_cases(
             on_chunk_done(i)
 
     if executor is None:
+        rows = MEMO.rows if memo_enabled() else run_batch_rows
         for i in todo:
-            finish(i, run_batch_rows(packed(i)))
+            finish(i, rows(packed(i)))
     else:
         if max_pending is None:
             max_pending = int(getattr(executor, "max_pending", DEFAULT_MAX_PENDING))
@@ -436,8 +439,12 @@ def run_batch(
 ) -> BatchResult:  # fmt: skip
     """Simulate ``cases`` (one model) like :func:`~cdpr_tmd.numerics.engine.simulate_batch`,
     in chunks submitted to ``executor`` when given (no checkpoints); the results are
-    the same array.  ``progress(n)`` after each chunk."""
+    the same array.  ``progress(n)`` after each chunk.  Here, the simulations this
+    process has already run come from memory (:mod:`cdpr_tmd.studies.memo`; the same
+    results bit for bit)."""
     if executor is None:
+        if memo_enabled():
+            return MEMO.simulate(cases, progress)
         return simulate_batch(cases, progress=progress)
     raw, _ = run_cases(cases, key="batch", chunk_size=chunk_size, progress=progress,
                        executor=executor)  # fmt: skip
