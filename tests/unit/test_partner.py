@@ -240,3 +240,26 @@ def test_a_fork_that_fails_falls_back_to_spawning(tmp_path, monkeypatch):
         assert isinstance(p.proc, subprocess.Popen)
     finally:
         p.stop()
+
+
+def test_an_entry_of_two_studies_is_claimed_whole_before_either_runs(tmp_path, monkeypatch):
+    """``a+b`` (a study and the one that follows it, run_orders): the partner claims
+    both before running the first, skips what the main process claimed, and runs the
+    rest in order."""
+    folder = tmp_path / "partner"
+    folder.mkdir()
+    (folder / "config.toml").write_text(config_to_toml(load_config(None)), encoding="utf-8")
+    ran = []
+
+    def run_one(f, name, r, ctx):
+        ran.append((name, sorted(p.name for p in f.glob("claim-*"))))
+        return 0
+
+    monkeypatch.setattr(partner, "_run_one", run_one)
+    assert partner._claim(folder, "loads")  # the main process took loads
+    argv = [str(folder), str(tmp_path / "out"), "png", "tmds+adaptive", "loads",
+            "pretension+loads"]  # fmt: skip
+    assert partner.main(argv) == 0
+    both = ["claim-adaptive", "claim-loads", "claim-tmds"]
+    assert ran == [("tmds", both), ("adaptive", both),
+                   ("pretension", sorted([*both, "claim-pretension"]))]  # fmt: skip

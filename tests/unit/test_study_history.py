@@ -82,15 +82,39 @@ def test_with_every_studys_time_both_take_them_longest_first():
     names = beyond.beyond_names(cfg)
     times = {n: float(len(n)) for n in names}  # ties: name order
     main_order, partner_order = beyond.run_orders(cfg, times)
-    want = tuple(sorted(sorted(names), key=lambda n: -len(n)))
-    assert main_order == partner_order == want
-    assert sorted(main_order) == sorted(names)
+    assert main_order == partner_order
+    got = [n for token in main_order for n in beyond.units(token)]
+    assert sorted(got) == sorted(names)  # each study once
+    # adaptive follows tmds (it repeats their simulations): one entry of their time
+    assert "tmds+adaptive" in main_order and "adaptive" not in main_order
+    cost = {t: sum(times[n] for n in beyond.units(t)) for t in main_order}
+    assert [cost[t] for t in main_order] == sorted(cost.values(), reverse=True)
+    solo = [t for t in main_order if "+" not in t]
+    assert solo == sorted(solo, key=lambda n: (-times[n], n))
+
+
+def test_a_follower_without_its_study_is_an_entry_of_its_own():
+    names = tuple(n for n in beyond.beyond_names(load_config(None)) if n != "tmds")
+    order = beyond._orders(names, {n: 1.0 for n in names})[0]
+    assert "adaptive" in order and not any("+" in t for t in order)
+
+
+def test_no_study_follows_one_that_follows_another_or_is_not_declared():
+    from cdpr_tmd.catalog import studies
+
+    declared = studies()
+    for name, s in declared.items():
+        if s.follows:
+            assert s.follows in declared, name
+            assert not declared[s.follows].follows, (name, s.follows)
 
 
 def test_without_every_studys_time_the_kernel_order_is_kept():
     cfg = load_config(None)
     names = beyond.beyond_names(cfg)
     cold = beyond.run_orders(cfg)
+    assert not any("+" in t for t in cold[0] + cold[1])
     assert beyond.run_orders(cfg, None) == cold
     assert beyond.run_orders(cfg, {n: 1.0 for n in names[1:]}) == cold
-    assert beyond.run_orders(cfg, {n: 1.0 for n in names} | {"unknown": 9.0})[0] == names
+    extra = beyond.run_orders(cfg, {n: 1.0 for n in names} | {"unknown": 9.0})[0]
+    assert sorted(n for t in extra for n in beyond.units(t)) == sorted(names)

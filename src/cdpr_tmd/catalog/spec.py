@@ -240,6 +240,12 @@ class Study(Generic[S]):
         what a cold run compiles for it.  ``reproduce`` orders its two processes' studies
         by it (:func:`~cdpr_tmd.workflows.beyond.run_orders`); the contract test checks it
         against the kernels a tiny run asks the engine for.
+    follows : str
+        The study whose simulations this one repeats with the built-in configuration
+        (``""``: none): run in the same process right after it, the repeats come from
+        memory (:mod:`cdpr_tmd.studies.memo`), so ``reproduce``'s two processes take
+        the two together when they know their times
+        (:func:`~cdpr_tmd.workflows.beyond.run_orders`).  Only the time depends on it.
     options : tuple of Option
         Extra command-line options.
     warnings : callable
@@ -272,6 +278,7 @@ class Study(Generic[S]):
     applies: Callable[[Case], tuple[str, str] | None] = _always
     in_reproduce: bool = True
     kernels: tuple[str, ...] = ()
+    follows: str = ""
     options: tuple[Option, ...] = ()
     warnings: Callable[[S], list[str]] = lambda s: []
     tiny: tuple[str, ...] = ()
@@ -286,6 +293,8 @@ class Study(Generic[S]):
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
             raise ValueError(f"a study name must be an identifier, got {self.name!r}")
+        if self.follows == self.name:
+            raise ValueError(f"study {self.name!r} cannot follow itself")
         if self.settings is None:
             raise ValueError(f"study {self.name!r} declares no settings")
         one_file = ("size", "key", "compute", "summarise", "schema", "figures")

@@ -108,11 +108,11 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
     for name in studies_:
         if name in skip:
             out[name] = {"skipped": skip[name]}
-    for name in _orders(tuple(n for n in studies_ if n not in skip), times)[0]:
-        if partner is None or partner.claim(name):
+    for token in _orders(tuple(n for n in studies_ if n not in skip), times)[0]:
+        mine = [n for n in units(token) if partner is None or partner.claim(n)]
+        for name in mine:
             out[name] = run_study(studies_[name], r, ctx)
-        else:
-            theirs.append(name)
+        theirs += [n for n in units(token) if n not in mine]
 
     def waiting(name: str) -> None:
         if not ctx.quiet:
@@ -149,19 +149,31 @@ def run_orders(
     configuration on this machine, :mod:`cdpr_tmd.workflows.history`) that name every
     one of them, both take them longest first (ties in name order): whichever process
     is free takes the longest study left, so that the last to start is a short one and
-    the two end close together.  Results do not depend on the order; only the time
+    the two end close together; a study that follows another (``Study.follows``:
+    it repeats its simulations, which then come from memory) is one entry with it,
+    ``"tmds+adaptive"``, of their summed time, which the process that claims the first
+    claims whole (:func:`units`).  Results do not depend on the order; only the time
     does."""
     return _orders(beyond_names(cfg), times)
+
+
+def units(token: str) -> list[str]:
+    """The studies of one entry of :func:`run_orders` (``"a+b"``: a, then b, claimed
+    together by one process)."""
+    return token.split("+")
 
 
 def _orders(
     names: tuple[str, ...], times: Mapping[str, float] | None = None
 ) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """:func:`run_orders` of the studies ``names`` (those that apply, in name order)."""
-    if times is not None and all(n in times for n in names):
-        longest = tuple(sorted(names, key=lambda n: -times[n]))
-        return longest, longest
     studies_ = beyond()
+    if times is not None and all(n in times for n in names):
+        groups = [[n, *(f for f in names if studies_[f].follows == n)]
+                  for n in names if studies_[n].follows not in names]  # fmt: skip
+        groups.sort(key=lambda g: -sum(times[n] for n in g))
+        longest = tuple("+".join(g) for g in groups)
+        return longest, longest
     main = tuple(sorted(names, key=lambda n: -len(studies_[n].kernels)))
     own = [n for n in reversed(main) if studies_[n].kernels]
     return main, tuple(own + [n for n in reversed(main) if not studies_[n].kernels])

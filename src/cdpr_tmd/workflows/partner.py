@@ -300,11 +300,12 @@ def _picklable(exc: BaseException) -> object:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m cdpr_tmd.workflows.partner FOLDER OUT_DIR FORMATS STUDY ...``: take
     the studies in the order given, run each claimed one into ``OUT_DIR`` and
-    write its summary into ``FOLDER``."""
-    from cdpr_tmd.catalog import RunContext, get_study
+    write its summary into ``FOLDER``; an entry ``a+b`` is claimed together (each of
+    its studies not claimed yet), then run in that order."""
+    from cdpr_tmd.catalog import RunContext
     from cdpr_tmd.config import load_config
     from cdpr_tmd.output.plots import figure_formats
-    from cdpr_tmd.workflows.driver import compile_timer, resolve, run_study
+    from cdpr_tmd.workflows.driver import resolve
 
     folder, out_dir, formats, *names = sys.argv[1:] if argv is None else argv
     folder = Path(folder)
@@ -312,21 +313,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     ctx = RunContext(Path(out_dir), quiet=True)
     parent = os.getppid()
     with figure_formats(tuple(formats.split(","))):
-        for name in names:
-            if os.getppid() != parent or not folder.is_dir():
-                return 0  # the main process is gone (killed): nobody collects
-            if not _claim(folder, name):
-                continue
-            with compile_timer() as compiling:
-                try:
-                    payload = ("ok", run_study(get_study(name), r, ctx), 0.0)
-                except BaseException as exc:  # noqa: BLE001 - every failure goes back
-                    payload = ("error", _picklable(exc), 0.0)
-                payload = (payload[0], payload[1], compiling())
-            _write_result(folder, name, payload)
-            if payload[0] != "ok":
-                return 1
+        for token in names:  # a study, or "a+b": studies claimed together (run_orders)
+            mine = [n for n in token.split("+") if _claim(folder, n)]
+            for name in mine:
+                if os.getppid() != parent or not folder.is_dir():
+                    return 0  # the main process is gone (killed): nobody collects
+                status = _run_one(folder, name, r, ctx)
+                if status:
+                    return status
     return 0
+
+
+def _run_one(folder: Path, name: str, r, ctx) -> int:
+    """Run the claimed study ``name`` and write its summary (or error) into
+    ``folder``: 0, or 1 when it failed."""
+    from cdpr_tmd.catalog import get_study
+    from cdpr_tmd.workflows.driver import compile_timer, run_study
+
+    with compile_timer() as compiling:
+        try:
+            payload = ("ok", run_study(get_study(name), r, ctx), 0.0)
+        except BaseException as exc:  # noqa: BLE001 - every failure goes back
+            payload = ("error", _picklable(exc), 0.0)
+        payload = (payload[0], payload[1], compiling())
+    _write_result(folder, name, payload)
+    return 0 if payload[0] == "ok" else 1
 
 
 if __name__ == "__main__":
