@@ -9,6 +9,11 @@
   seconds in a fresh checkout, so such a test fails here, naming the kernel, until it
   is marked ``@pytest.mark.slow``.  Kernels run in other processes (Dask workers,
   subprocesses) are not seen; those tests take seconds and are ``slow`` anyway.
+* Each test starts with an empty memo of simulations (``studies/memo.py``), so that
+  what it runs (and the kernels the rule above sees) does not depend on the tests
+  before it in the same process; and ``reproduce``'s study times
+  (``workflows/history.py``) go to a file of the session's (``CDPR_TMD_STUDY_TIMES``,
+  which subprocesses inherit), not the user's cache.
 """
 
 from __future__ import annotations
@@ -54,6 +59,16 @@ def _recording_solve_fixed(batch, *args, **kwargs):
 
 engine.ensure_compiled = _recording_ensure_compiled
 engine.solve_fixed = _recording_solve_fixed
+
+
+@pytest.fixture(autouse=True)
+def _fresh_memo_and_history(tmp_path_factory, monkeypatch):
+    from cdpr_tmd.studies.memo import MEMO
+
+    MEMO.clear()
+    where = tmp_path_factory.getbasetemp() / "study_times.json"
+    monkeypatch.setenv("CDPR_TMD_STUDY_TIMES", str(where))
+    yield
 
 
 @pytest.fixture(autouse=True)

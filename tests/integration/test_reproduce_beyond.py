@@ -60,11 +60,16 @@ def _sets(items: list[str]) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """The output folder of the first reproduce (the study times of
-    workflows.history go to a cache folder of this module's own)."""
+def times_file(tmp_path_factory):
+    """This module's file of study times (workflows.history)."""
+    return tmp_path_factory.mktemp("user_cache") / "study_times.json"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, times_file):
+    """The output folder of the first reproduce (its study times in ``times_file``)."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("user_cache")))
+        mp.setenv("CDPR_TMD_STUDY_TIMES", str(times_file))
         yield tmp_path_factory.mktemp("reproduce")
 
 
@@ -194,9 +199,12 @@ def _recorded(summary: dict) -> dict | None:
 
 
 @pytest.mark.slow
-def test_a_warm_run_records_its_study_times_and_a_cold_one_does_not(run, first):
+def test_a_warm_run_records_its_study_times_and_a_cold_one_does_not(
+    run, first, times_file, monkeypatch
+):
     from cdpr_tmd.workflows.history import WARM_COMPILE_S
 
+    monkeypatch.setenv("CDPR_TMD_STUDY_TIMES", str(times_file))
     s = first["summary"]
     got = _recorded(s)
     if s["compile_s"] <= WARM_COMPILE_S:
@@ -206,7 +214,8 @@ def test_a_warm_run_records_its_study_times_and_a_cold_one_does_not(run, first):
 
 
 @pytest.mark.slow
-def test_a_second_reproduce_reuses_the_study_files(run, first, capsys):
+def test_a_second_reproduce_reuses_the_study_files(run, first, capsys, times_file, monkeypatch):
+    monkeypatch.setenv("CDPR_TMD_STUDY_TIMES", str(times_file))
     assert main(["reproduce", "--out", str(run), "--json", "--quiet", *_sets(SMALL)]) == 0
     s = json.loads(capsys.readouterr().out)
     for study in STUDIES:

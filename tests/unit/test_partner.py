@@ -258,8 +258,15 @@ def test_an_entry_of_two_studies_is_claimed_whole_before_either_runs(tmp_path, m
     monkeypatch.setattr(partner, "_run_one", run_one)
     assert partner._claim(folder, "loads")  # the main process took loads
     argv = [str(folder), str(tmp_path / "out"), "png", "tmds+adaptive", "loads",
-            "pretension+loads"]  # fmt: skip
+            "pretension+loads", "loads+uncertainty"]  # fmt: skip
     assert partner.main(argv) == 0
     both = ["claim-adaptive", "claim-loads", "claim-tmds"]
     assert ran == [("tmds", both), ("adaptive", both),
                    ("pretension", sorted([*both, "claim-pretension"]))]  # fmt: skip
+    # The first study of an entry decides: loads is the main process's, so uncertainty
+    # (after it) is left to that process too.
+    assert not (folder / "claim-uncertainty").exists()
+
+
+def test_a_claim_in_a_folder_that_is_gone_is_refused(tmp_path):
+    assert partner._claim(tmp_path / "gone", "tmds") is False

@@ -13,6 +13,7 @@ from cdpr_tmd.workflows import beyond, history
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    monkeypatch.delenv("CDPR_TMD_STUDY_TIMES", raising=False)  # (conftest's)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     return tmp_path / "cdpr_tmd" / "study_times.json"
 
@@ -31,7 +32,9 @@ def test_times_are_recorded_and_read_back_under_their_key(cache):
     "text",
     ["not json", "[1, 2]", '{"k": 3}', '{"k": {"times": {"tmds": "fast"}}}',
      '{"k": {"times": {"tmds": -1.0}}}', '{"k": {"times": {"tmds": NaN}}}',
-     '{"k": {"times": {"tmds": true}}}', '{"k": {"n": "x", "times": [1]}}'],
+     '{"k": {"times": {"tmds": true}}}', '{"k": {"n": "x", "times": [1]}}',
+     '{"k": {"times": {"tmds": 1' + "0" * 400 + "}}}",  # no float holds it
+     "[" * 100000 + "]" * 100000],  # deeper than json's recursion
 )  # fmt: skip
 def test_a_file_not_of_the_form_is_ignored_and_then_replaced(cache, text):
     cache.parent.mkdir(parents=True)
@@ -60,7 +63,13 @@ def test_only_the_newest_entries_are_kept(cache):
     assert history.load_times("k3") == {"tmds": 0.5} and history.load_times("k4") is None
 
 
+def test_cdpr_tmd_study_times_names_the_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("CDPR_TMD_STUDY_TIMES", str(tmp_path / "t.json"))
+    assert history.history_file() == tmp_path / "t.json"
+
+
 def test_an_unwritable_cache_is_ignored(tmp_path, monkeypatch):
+    monkeypatch.delenv("CDPR_TMD_STUDY_TIMES", raising=False)
     blocker = tmp_path / "file"
     blocker.write_text("")
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))  # a file, not a folder
@@ -97,6 +106,18 @@ def test_a_follower_without_its_study_is_an_entry_of_its_own():
     names = tuple(n for n in beyond.beyond_names(load_config(None)) if n != "tmds")
     order = beyond._orders(names, {n: 1.0 for n in names})[0]
     assert "adaptive" in order and not any("+" in t for t in order)
+
+
+def test_a_chain_of_follows_falls_back_to_the_kernel_order(monkeypatch):
+    import dataclasses
+
+    cfg = load_config(None)
+    names = beyond.beyond_names(cfg)
+    declared = dict(beyond.beyond())
+    declared["tmds"] = dataclasses.replace(declared["tmds"], follows="loads")  # a chain
+    monkeypatch.setattr(beyond, "beyond", lambda: declared)
+    order = beyond._orders(names, {n: 1.0 for n in names})
+    assert order == beyond._orders(names, None)  # every study still runs once
 
 
 def test_no_study_follows_one_that_follows_another_or_is_not_declared():

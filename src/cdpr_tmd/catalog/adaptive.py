@@ -335,8 +335,9 @@ def report(summary: dict) -> list[tuple]:
 STUDY = Study(
     name="adaptive",
     kernels=("nonlinear_em", "nonlinear_semi_active", "nonlinear_active"),
-    # Its per-pose optimum repeats 9 214 of its 14 960 simulations from the optimisation
-    # of one TMD in tmds at the same 5 x 5 poses (reproduce, built-in configuration).
+    # Its per-pose optimum repeats 9 214 of the 14 960 simulations it gives the engine
+    # from the optimisation of one TMD in tmds at the same 5 x 5 poses (reproduce,
+    # built-in configuration, one process).
     follows="tmds",
     title="cdpr-tmd: pose-scheduled TMDs",
     help="pose-scheduled TMDs (the optimum per pose, a rule, the electromagnetic TMD's "

@@ -615,7 +615,7 @@ class BatchResult:
         return df
 
 
-def _check_cases(cases: object) -> list[Case]:
+def check_cases(cases: object) -> list[Case]:
     """``cases`` as a list of Case, or a ConfigError naming ``cases``."""
     if isinstance(cases, Case):
         raise ConfigTypeError(
@@ -673,7 +673,7 @@ def simulate_batch(
     if progress is not None and not callable(progress):
         raise ConfigTypeError("progress", f"must be callable or None, got {_type_name(progress)}")
     if not isinstance(cases, PackedBatch):
-        cases = _check_cases(cases)
+        cases = check_cases(cases)
         groups = model_groups(cases)
         if len(groups) > 1:
             # One kernel per model: run each model's cases, put results back in order.

@@ -10,14 +10,15 @@ the thread (``tests/contract/test_lane_widths.py``, ``tests/unit/test_memo.py``)
 simulation is the SHA-256 of its model's kind, of the batch's shared force tables and
 of the bytes of its row; a hit returns the stored row of results and final state.
 
-Why it pays (measured on the built-in ``reproduce``, one process): 27 165 of its 67 453
-simulations repeated one run before them: an optimiser's population revisiting a
+Why it pays (measured on the built-in ``reproduce``, one process): 26 785 of the 66 489
+simulations its studies' batches ask for repeat one run before them: an optimiser's population revisiting a
 design, the polish around the best one, ``adaptive`` retuning at the poses ``tmds``
 tuned at, ``loads`` and ``uncertainty`` comparing against the optimisation of the
 paper's section.
 
-Memory: at most :data:`MAX_ENTRIES` simulations (about 250 bytes each); when full it
-starts again empty.  ``CDPR_TMD_MEMO=0`` in the environment turns it off (each batch
+Memory: at most :data:`MAX_ENTRIES` simulations (about 340 bytes each for the paper's
+model, measured with ``tracemalloc``: about 70 MB when full); when full it starts
+again empty (the built-in ``reproduce`` holds about 40 000).  ``CDPR_TMD_MEMO=0`` in the environment turns it off (each batch
 then runs whole, as :func:`~cdpr_tmd.numerics.engine.simulate_batch` does).  The
 engine's own functions (``simulate_batch``, ``run_packed``, which the benchmarks time)
 never use it.
@@ -39,6 +40,7 @@ from cdpr_tmd.numerics.engine import (
     BatchResult,
     PackedBatch,
     SplitBatch,
+    check_cases,
     model_groups,
     pack,
     run_packed,
@@ -47,7 +49,7 @@ from cdpr_tmd.numerics.engine import (
 from cdpr_tmd.numerics.packing import ARRAY_FIELDS, SHARED_FIELDS
 
 #: Most simulations held; past it the memo starts again empty.
-MAX_ENTRIES = 400_000
+MAX_ENTRIES = 200_000
 #: Simulations per compiled call of the ones not held (as ``simulate_batch``'s default).
 CHUNK = 4096
 
@@ -137,8 +139,9 @@ class SimulationMemo:
             o, y, j = f
             out[i] = o[j]
             y_end[i] = y[j]
-        self.runs += int(todo.size)
-        self.hits += n - int(todo.size)
+        with self._lock:
+            self.runs += int(todo.size)
+            self.hits += n - int(todo.size)
         if progress is not None and n > todo.size:
             progress(n - int(todo.size))
         return out, y_end
@@ -153,16 +156,23 @@ class SimulationMemo:
         return out
 
     def simulate(
-        self, cases: Sequence[Case], progress: Callable[[int], None] | None = None
+        self, cases: Sequence[Case] | PackedBatch, progress: Callable[[int], None] | None = None
     ) -> BatchResult:
         """:func:`~cdpr_tmd.numerics.engine.simulate_batch` of ``cases`` through the
-        memo (the same results and final states, bit for bit)."""
-        cases = list(cases)
-        if not cases or not all(isinstance(c, Case) for c in cases):
-            return simulate_batch(cases, progress=progress)  # its checks and its errors
+        memo: the same results, final states and state names, bit for bit, and the same
+        errors for bad input (naming ``cases`` or ``progress``)."""
+        if isinstance(cases, PackedBatch):  # packed by the caller: run whole
+            return simulate_batch(cases, progress=progress)
+        if progress is not None and not callable(progress):
+            return simulate_batch(cases, progress=progress)  # its error, naming progress
+        cases = check_cases(cases)
+        if not cases:
+            return simulate_batch(cases, progress=progress)
         groups = model_groups(cases)
         if len(groups) == 1:
-            return BatchResult(*self.run(pack(cases), progress))
+            system = get_system(groups[0][0])
+            out, y_end = self.run(pack(cases), progress)
+            return BatchResult(out, y_end, tuple(system.states), tuple(system.state_units))
         out = np.empty((len(cases), N_OUT))
         width = max(get_system(k).n_states for k, _ in groups)
         y_end = np.full((len(cases), width), np.nan)

@@ -244,7 +244,9 @@ def linear_stroke(case: Case, tmd: np.ndarray) -> np.ndarray:
     :meth:`~cdpr_tmd.model.linear.LinearTMDs.state_matrix`), sampled
     at :data:`LINEAR_STROKE_SAMPLES` times over :data:`LINEAR_STROKE_PERIODS` periods of
     the platform alone (each ``exp(lam t)`` the product of two, :data:`STROKE_BLOCK`:
-    within about 1e-14 relative of the direct formula, tested).  A pulse excitation is
+    within 6e-15 relative of the direct formula on a ``reproduce``'s 1076 calls, tested
+    to 1e-12; the sum over modes is a NumPy matrix product, so another BLAS may round
+    its last bits differently).  A pulse excitation is
     replaced by an impulse of its integral; any other load (and a moving frame) is simulated as configured
     (:func:`_linear_forced_stroke`).
     The nonlinear model's stroke differs from it by up to about 25 % (docs/optimize.md);

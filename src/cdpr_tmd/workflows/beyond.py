@@ -23,7 +23,7 @@ from cdpr_tmd.config.keys import SCHEMA
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.studies.common import note
 from cdpr_tmd.workflows.driver import not_applicable, prepare, resolve, run_study, section
-from cdpr_tmd.workflows.partner import Partner
+from cdpr_tmd.workflows.partner import Partner, claim_entry
 
 
 def beyond(cfg=None) -> dict[str, Study]:
@@ -109,7 +109,7 @@ def beyond_studies(cfg, out_dir: str | Path | RunContext, *, quiet: bool = False
         if name in skip:
             out[name] = {"skipped": skip[name]}
     for token in _orders(tuple(n for n in studies_ if n not in skip), times)[0]:
-        mine = [n for n in units(token) if partner is None or partner.claim(n)]
+        mine = units(token) if partner is None else claim_entry(partner.claim, token)
         for name in mine:
             out[name] = run_study(studies_[name], r, ctx)
         theirs += [n for n in units(token) if n not in mine]
@@ -172,8 +172,9 @@ def _orders(
         groups = [[n, *(f for f in names if studies_[f].follows == n)]
                   for n in names if studies_[n].follows not in names]  # fmt: skip
         groups.sort(key=lambda g: -sum(times[n] for n in g))
-        longest = tuple("+".join(g) for g in groups)
-        return longest, longest
+        if sorted(n for g in groups for n in g) == sorted(names):  # (no chain of follows)
+            longest = tuple("+".join(g) for g in groups)
+            return longest, longest
     main = tuple(sorted(names, key=lambda n: -len(studies_[n].kernels)))
     own = [n for n in reversed(main) if studies_[n].kernels]
     return main, tuple(own + [n for n in reversed(main) if not studies_[n].kernels])

@@ -14,9 +14,11 @@ machine uses the cold-start order, and a run records its times only when it comp
 The file is ``study_times.json`` in the user cache folder (``XDG_CACHE_HOME`` or
 ``~/.cache``, then ``cdpr_tmd``): at most :data:`MAX_ENTRIES` entries, each keyed by
 :func:`history_key` (the configuration's hash, the package and numba versions, numba's
-cache folder and target CPU, and the generated kernels' files), so that another
-install, a regenerated kernel or another numba cache folder (an empty one: a cold
-start) finds no entry.  A file that cannot be read or written is ignored.
+cache folder and target CPU, and the generated kernels' files, the process count and
+the memo switch), so that another install, a regenerated kernel or another numba cache
+folder (an empty one: a cold start) finds no entry.  A file that cannot be read or
+written is ignored.  Two runs writing at once: the last one's file stays (each write
+is atomic).
 """
 
 from __future__ import annotations
@@ -36,7 +38,10 @@ WARM_COMPILE_S = 1.0
 
 
 def history_file() -> Path:
-    """``study_times.json`` in the user cache folder."""
+    """``study_times.json`` in the user cache folder, or the file
+    ``CDPR_TMD_STUDY_TIMES`` names (the tests' own)."""
+    if os.environ.get("CDPR_TMD_STUDY_TIMES"):
+        return Path(os.environ["CDPR_TMD_STUDY_TIMES"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "cdpr_tmd" / "study_times.json"
 
@@ -44,8 +49,9 @@ def history_file() -> Path:
 def history_key(config_hash: str) -> str:
     """The entry of a configuration (``config_hash``, :func:`~cdpr_tmd.workflows.paper.
     config_hash`) for this install and numba cache: SHA-256 of the hash, the versions
-    of the package and of numba, ``NUMBA_CACHE_DIR``, the CPU the kernels target, and
-    the name, size and modification time of every generated kernel file."""
+    of the package and of numba, ``NUMBA_CACHE_DIR``, the CPU the kernels target, the
+    name, size and modification time of every generated kernel file, and
+    ``CDPR_TMD_PROCESSES`` and ``CDPR_TMD_MEMO`` (which change the times)."""
     import numba
 
     import cdpr_tmd
@@ -57,14 +63,15 @@ def history_key(config_hash: str) -> str:
             st = p.stat()
             files.append((p.name, st.st_size, st.st_mtime_ns))
     parts = (config_hash, cdpr_tmd.__version__, numba.__version__,
-             os.environ.get("NUMBA_CACHE_DIR", ""), target_cpu().name, files)  # fmt: skip
+             os.environ.get("NUMBA_CACHE_DIR", ""), target_cpu().name, files,
+             os.environ.get("CDPR_TMD_PROCESSES", ""), os.environ.get("CDPR_TMD_MEMO", ""))  # fmt: skip
     return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
 
 
 def _read(path: Path) -> dict:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError):
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         return {}
     return data if isinstance(data, dict) else {}
 
@@ -76,9 +83,13 @@ def _valid(times) -> dict[str, float] | None:
     for name, t in times.items():
         if not isinstance(name, str) or not isinstance(t, (int, float)) or isinstance(t, bool):
             return None
+        try:
+            t = float(t)
+        except OverflowError:  # an integer of hundreds of digits
+            return None
         if not math.isfinite(t) or t < 0.0:
             return None
-        out[name] = float(t)
+        out[name] = t
     return out
 
 
@@ -90,9 +101,12 @@ def _stamp(entry) -> int:
 
 def load_times(key: str) -> dict[str, float] | None:
     """Study name -> wall time (s) recorded under ``key``, or None (no entry, or a file
-    that is missing, unreadable or not of this form)."""
-    entry = _read(history_file()).get(key)
-    return _valid(entry.get("times")) if isinstance(entry, dict) else None
+    that is missing, unreadable or not of this form: never an error)."""
+    try:
+        entry = _read(history_file()).get(key)
+        return _valid(entry.get("times")) if isinstance(entry, dict) else None
+    except Exception:  # noqa: BLE001 - the order is only a matter of time
+        return None
 
 
 def record_times(key: str, times: Mapping[str, float]) -> None:
@@ -109,6 +123,6 @@ def record_times(key: str, times: Mapping[str, float]) -> None:
     data[key] = {"n": max(map(_stamp, data.values()), default=0) + 1, "times": times}
     keep = sorted(data, key=lambda k: _stamp(data[k]))[-MAX_ENTRIES:]
     data = {k: data[k] for k in keep}
-    with contextlib.suppress(OSError):  # (OutputPathError is one)
+    with contextlib.suppress(Exception):  # (OSError, OutputPathError: never an error)
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, json.dumps(data, indent=1, sort_keys=True))

@@ -6,7 +6,9 @@ so one process keeps one core of a machine busy.  On a machine of two cores or m
 process before its paper part.  The two processes share the list of studies beyond
 the paper, each in its own order (:func:`cdpr_tmd.workflows.beyond.run_orders`: the
 main process first the studies with the most kernels of their own, the partner the
-same list from its end, those that only run the paper's model last):
+same list from its end, those that only run the paper's model last; or, with the
+study times of an earlier warm run, both the same list, longest first, a study that
+follows another (``Study.follows``) in one entry with it, ``"tmds+adaptive"``):
 
 * the partner takes studies in its order while the main process runs the paper's
   study, and goes on until none is left;
@@ -14,6 +16,8 @@ same list from its end, those that only run the paper's model last):
   summaries of the partner's studies (the report keeps the name order);
 * each study is claimed once, by an exclusive file creation in a private folder
   (:meth:`Partner.claim`), so that a study never runs twice and never runs in both;
+  the process that claims the first study of an entry claims the rest of it at once
+  (:func:`claim_entry`);
 * the partner runs a study exactly as the main process would: the same configuration
   (written as TOML and read back; :func:`start` checks that it resolves to the same
   text, or starts no partner), the same output folder, the same figure formats; its summary comes back as
@@ -77,10 +81,21 @@ class PartnerError(RuntimeError):
 def _claim(folder: Path, name: str) -> bool:
     try:
         fd = os.open(folder / f"claim-{name}", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
+    except (FileExistsError, FileNotFoundError):  # claimed, or the folder is gone
         return False
     os.close(fd)
     return True
+
+
+def claim_entry(claim: Callable[[str], bool], token: str) -> list[str]:
+    """The studies of one entry of the orders (``"a"`` or ``"a+b"``,
+    :func:`~cdpr_tmd.workflows.beyond.run_orders`) that this process claims with
+    ``claim``: the first decides; if it is this process's, so are the others not
+    claimed yet (claimed at once, before any runs), else none is."""
+    first, *rest = token.split("+")
+    if not claim(first):
+        return []
+    return [first, *(n for n in rest if claim(n))]
 
 
 def _result_path(folder: Path, name: str) -> Path:
@@ -314,10 +329,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parent = os.getppid()
     with figure_formats(tuple(formats.split(","))):
         for token in names:  # a study, or "a+b": studies claimed together (run_orders)
-            mine = [n for n in token.split("+") if _claim(folder, n)]
-            for name in mine:
+            if os.getppid() != parent or not folder.is_dir():
+                return 0  # the main process is gone (killed): nobody collects
+            for name in claim_entry(lambda n: _claim(folder, n), token):
                 if os.getppid() != parent or not folder.is_dir():
-                    return 0  # the main process is gone (killed): nobody collects
+                    return 0
                 status = _run_one(folder, name, r, ctx)
                 if status:
                     return status
