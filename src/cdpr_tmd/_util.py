@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
 from datetime import datetime, timezone
+from pathlib import Path
 
 
 def nan_to_none(obj):
@@ -22,6 +24,15 @@ def finite_or_none(v) -> float | None:
     """``float(v)``, or None when it is NaN or infinite (for JSON-ready summaries)."""
     f = float(v)
     return f if math.isfinite(f) else None
+
+
+def user_cache_dir() -> Path:
+    """cdpr-tmd's folder in the user cache (``XDG_CACHE_HOME`` or ``~/.cache``, then
+    ``cdpr_tmd``): ``reproduce``'s study times.  (``numerics.codegen._user_cache_dir``
+    spells the same folder itself: an edit of codegen.py changes every kernel's source
+    hash, so every user would recompile them.)"""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "cdpr_tmd"
 
 
 def utc_now() -> str:

@@ -672,35 +672,55 @@ def simulate_batch(
     lanes = _check_int("lanes", lanes, 1, MAX_LANES)
     if progress is not None and not callable(progress):
         raise ConfigTypeError("progress", f"must be callable or None, got {_type_name(progress)}")
-    if not isinstance(cases, PackedBatch):
-        cases = check_cases(cases)
-        groups = model_groups(cases)
-        if len(groups) > 1:
-            # One kernel per model: run each model's cases, put results back in order.
-            out = np.empty((len(cases), N_OUT))
-            width = max(get_system(k).n_states for k, _ in groups)
-            y_end = np.full((len(cases), width), np.nan)
-            for _, idx in groups:
-                sub = simulate_batch([cases[i] for i in idx], chunk_size=chunk_size, lanes=lanes)
-                out[idx] = sub.raw
-                y_end[idx, : sub.final_state.shape[1]] = sub.final_state
-                if progress is not None:
-                    progress(len(idx))
-            return BatchResult(out, y_end)
-        if not cases:
-            return BatchResult(np.empty((0, N_OUT)), np.empty((0, 0)))
-    batch = cases if isinstance(cases, PackedBatch) else pack(cases)
-    system = get_system(batch.kind)
-    n = len(batch)
-    out = np.empty((n, N_OUT))
-    y_end = np.empty((n, system.n_states))
-    for lo in range(0, n, chunk_size):
-        hi = min(n, lo + chunk_size)
-        part = batch if (lo == 0 and hi == n) else batch.take(slice(lo, hi))
-        out[lo:hi], y_end[lo:hi] = run_packed(part, lanes, final_state=True)
+
+    def run(batch: PackedBatch, prog) -> tuple[np.ndarray, np.ndarray]:
+        n = len(batch)
+        out = np.empty((n, N_OUT))
+        y_end = np.empty((n, get_system(batch.kind).n_states))
+        for lo in range(0, n, chunk_size):
+            hi = min(n, lo + chunk_size)
+            part = batch if (lo == 0 and hi == n) else batch.take(slice(lo, hi))
+            out[lo:hi], y_end[lo:hi] = run_packed(part, lanes, final_state=True)
+            if prog is not None:
+                prog(hi - lo)
+        return out, y_end
+
+    if isinstance(cases, PackedBatch):
+        system = get_system(cases.kind)
+        return BatchResult(*run(cases, progress), tuple(system.states), tuple(system.state_units))
+    return simulate_cases(cases, run, progress)
+
+
+def simulate_cases(
+    cases: object,
+    run: Callable[[PackedBatch, Callable[[int], None] | None], tuple[np.ndarray, np.ndarray]],
+    progress: Callable[[int], None] | None = None,
+) -> BatchResult:
+    """``cases`` (checked, :func:`check_cases`) packed one model at a time, each model's
+    batch run by ``run(batch, progress)`` (its results (n, N_OUT) and final states (n,
+    n_states)), and put back in order: how :func:`simulate_batch` assembles a batch,
+    whatever runs it (:mod:`cdpr_tmd.studies.memo` too).  One model: ``progress`` goes
+    to ``run`` and the result names its states; several: ``progress(k)`` after each
+    model's k cases, the final states padded with NaN to the widest model."""
+    cases = check_cases(cases)
+    if not cases:
+        return BatchResult(np.empty((0, N_OUT)), np.empty((0, 0)))
+    groups = model_groups(cases)
+    if len(groups) == 1:
+        system = get_system(groups[0][0])
+        return BatchResult(*run(pack(cases), progress), tuple(system.states),
+                           tuple(system.state_units))  # fmt: skip
+    # One kernel per model: run each model's cases, put results back in order.
+    out = np.empty((len(cases), N_OUT))
+    width = max(get_system(k).n_states for k, _ in groups)
+    y_end = np.full((len(cases), width), np.nan)
+    for _, idx in groups:
+        o, y = run(pack([cases[i] for i in idx]), None)
+        out[idx] = o
+        y_end[idx, : y.shape[1]] = y
         if progress is not None:
-            progress(hi - lo)
-    return BatchResult(out, y_end, tuple(system.states), tuple(system.state_units))
+            progress(len(idx))
+    return BatchResult(out, y_end)
 
 
 def _check_t_eval(t_eval: object) -> np.ndarray:

@@ -40,11 +40,9 @@ from cdpr_tmd.numerics.engine import (
     BatchResult,
     PackedBatch,
     SplitBatch,
-    check_cases,
-    model_groups,
-    pack,
     run_packed,
     simulate_batch,
+    simulate_cases,
 )
 from cdpr_tmd.numerics.packing import ARRAY_FIELDS, SHARED_FIELDS
 
@@ -161,28 +159,9 @@ class SimulationMemo:
         """:func:`~cdpr_tmd.numerics.engine.simulate_batch` of ``cases`` through the
         memo: the same results, final states and state names, bit for bit, and the same
         errors for bad input (naming ``cases`` or ``progress``)."""
-        if isinstance(cases, PackedBatch):  # packed by the caller: run whole
-            return simulate_batch(cases, progress=progress)
-        if progress is not None and not callable(progress):
-            return simulate_batch(cases, progress=progress)  # its error, naming progress
-        cases = check_cases(cases)
-        if not cases:
-            return simulate_batch(cases, progress=progress)
-        groups = model_groups(cases)
-        if len(groups) == 1:
-            system = get_system(groups[0][0])
-            out, y_end = self.run(pack(cases), progress)
-            return BatchResult(out, y_end, tuple(system.states), tuple(system.state_units))
-        out = np.empty((len(cases), N_OUT))
-        width = max(get_system(k).n_states for k, _ in groups)
-        y_end = np.full((len(cases), width), np.nan)
-        for _, idx in groups:
-            o, y = self.run(pack([cases[i] for i in idx]))
-            out[idx] = o
-            y_end[idx, : y.shape[1]] = y
-            if progress is not None:
-                progress(len(idx))
-        return BatchResult(out, y_end)
+        if isinstance(cases, PackedBatch) or (progress is not None and not callable(progress)):
+            return simulate_batch(cases, progress=progress)  # run whole / its error
+        return simulate_cases(cases, self.run, progress)
 
 
 #: The process's memo.

@@ -23,7 +23,7 @@ from cdpr_tmd.config.keys import SCHEMA
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.studies.common import note
 from cdpr_tmd.workflows.driver import not_applicable, prepare, resolve, run_study, section
-from cdpr_tmd.workflows.partner import Partner, claim_entry
+from cdpr_tmd.workflows.partner import Partner, claim_entry, units
 
 
 def beyond(cfg=None) -> dict[str, Study]:
@@ -152,15 +152,9 @@ def run_orders(
     the two end close together; a study that follows another (``Study.follows``:
     it repeats its simulations, which then come from memory) is one entry with it,
     ``"tmds+adaptive"``, of their summed time, which the process that claims the first
-    claims whole (:func:`units`).  Results do not depend on the order; only the time
+    claims whole (:func:`~cdpr_tmd.workflows.partner.units`).  Results do not depend on the order; only the time
     does."""
     return _orders(beyond_names(cfg), times)
-
-
-def units(token: str) -> list[str]:
-    """The studies of one entry of :func:`run_orders` (``"a+b"``: a, then b, claimed
-    together by one process)."""
-    return token.split("+")
 
 
 def _orders(

@@ -31,6 +31,8 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
+from cdpr_tmd._util import user_cache_dir
+
 #: Times recorded per file (the newest kept).
 MAX_ENTRIES = 16
 #: A run records its times only if numba compiled at most this long in it (s).
@@ -42,8 +44,7 @@ def history_file() -> Path:
     ``CDPR_TMD_STUDY_TIMES`` names (the tests' own)."""
     if os.environ.get("CDPR_TMD_STUDY_TIMES"):
         return Path(os.environ["CDPR_TMD_STUDY_TIMES"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "cdpr_tmd" / "study_times.json"
+    return user_cache_dir() / "study_times.json"
 
 
 def history_key(config_hash: str) -> str:

@@ -87,12 +87,18 @@ def _claim(folder: Path, name: str) -> bool:
     return True
 
 
+def units(token: str) -> list[str]:
+    """The studies of one entry of the orders (``"a+b"``: a, then b, claimed together
+    by one process, :func:`claim_entry`)."""
+    return token.split("+")
+
+
 def claim_entry(claim: Callable[[str], bool], token: str) -> list[str]:
     """The studies of one entry of the orders (``"a"`` or ``"a+b"``,
     :func:`~cdpr_tmd.workflows.beyond.run_orders`) that this process claims with
     ``claim``: the first decides; if it is this process's, so are the others not
     claimed yet (claimed at once, before any runs), else none is."""
-    first, *rest = token.split("+")
+    first, *rest = units(token)
     if not claim(first):
         return []
     return [first, *(n for n in rest if claim(n))]
