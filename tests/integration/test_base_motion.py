@@ -152,7 +152,11 @@ def test_rigid_translation_gives_no_cable_force(kind, tmp_path):
     t = np.linspace(0.0, t_end, 51)
     r = simulate(case, t_eval=t)
     z1 = r.trajectory.z1
-    assert np.max(np.abs(z1 - v * t)) <= 1e-12 * v * t_end
+    # Round-off only: the cables see the platform's position less the frame's, each
+    # rounded (~1e-18 m here), and their stiffness makes a force of that; measured
+    # 7.1e-15 m before the kernels' fused multiply-adds, 1.9e-14 m after (the same
+    # order, other roundings), against ~1e-3 m with the frame still (below).
+    assert np.max(np.abs(z1 - v * t)) <= 1e-11 * v * t_end
     # Against the frame standing still, the same impulse makes the platform oscillate.
     still = simulate(case.replace(base=Base()), t_eval=t).trajectory.z1
     assert np.max(np.abs(still - v * t)) > 0.1 * v * t_end

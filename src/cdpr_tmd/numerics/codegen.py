@@ -158,6 +158,7 @@ _P_STAGES = (1, 3, 4, 5, 6, 7)
 #: editing one of them changes the generated files (after regeneration, which the
 #: tests enforce) and so invalidates the cached kernels.
 KERNEL_DEPENDENCIES = (
+    "cdpr_tmd.model.systems.arith",
     "cdpr_tmd.numerics.dopri5",
     "cdpr_tmd.numerics.kernel_support",
     "cdpr_tmd.numerics.lanes",
@@ -212,14 +213,25 @@ class _Writer:
         return "\n".join(self.lines).rstrip() + "\n"
 
 
+def _lin(terms) -> str:
+    """``c1 * x1 + c2 * x2 + ...`` for ``terms = ((c1, x1), (c2, x2), ...)`` (expressions),
+    as a chain of fused multiply-adds: ``fma(c2, x2, c1 * x1)``, ... (one rounding per
+    term, and the latest stage's term is the last one added)."""
+    (c0, x0), *rest = terms
+    acc = f"{c0} * {x0}"
+    for c, x in rest:
+        acc = f"fma({c}, {x}, {acc})"
+    return acc
+
+
 def _dense_row(j: int, ks: dict[int, str]) -> str:
     """Interpolant coefficients of component j from stage expressions ks[s](j)."""
     rows = []
     for r in range(4):
         terms = [
-            f"{float(DP_P[s - 1, r])!r} * {ks[s](j)}" for s in _P_STAGES if not (r == 0 and s != 1)
+            (repr(float(DP_P[s - 1, r])), ks[s](j)) for s in _P_STAGES if not (r == 0 and s != 1)
         ]
-        rows.append(" + ".join(terms))
+        rows.append(_lin(terms))
     return _tup(rows)
 
 
@@ -566,8 +578,7 @@ def _variant(
     for s_, (cc, terms) in enumerate(_STAGES, start=2):
         comps = []
         for j in range(ns):
-            acc = " + ".join(f"{a} * {ks[src](j)}" for a, src in terms)
-            comps.append(f"y[{j}] + h * ({acc})")
+            comps.append(f"fma(h, {_lin((a, ks[src](j)) for a, src in terms)}, y[{j}])")
         ts = f"t + {cc} * h" if cc != "1.0" else "t + h"
         w(f"        u = {_tup(comps)}", 0)
         if base:
@@ -578,8 +589,7 @@ def _variant(
         ks[s_] = lambda j, s_=s_: f"k{s_}[{j}]"
     comps = []
     for j in range(ns):
-        acc = " + ".join(f"{b} * {ks[src](j)}" for b, src in _B)
-        comps.append(f"y[{j}] + h * ({acc})")
+        comps.append(f"fma(h, {_lin((b, ks[src](j)) for b, src in _B)}, y[{j}])")
     w(f"        yn = {_tup(comps)}")
     if base:
         zb_s, vb_s = lay.at(lay.ZB + 5), lay.at(lay.VB + 5)
@@ -589,8 +599,8 @@ def _variant(
     ks[7] = lambda j: f"k7[{j}]"
     err = []
     for j in range(ns):
-        acc = " + ".join(f"{e} * {ks[src](j)}" for e, src in _E)
-        err.append(f"(((h * ({acc})) / (atol + rtol * max(abs(y[{j}]), abs(yn[{j}])))) ** 2)")
+        acc = _lin((e, ks[src](j)) for e, src in _E)
+        err.append(f"(((h * {acc}) / fma(rtol, max(abs(y[{j}]), abs(yn[{j}])), atol)) ** 2)")
     # The squared RMS norm: accepting en2 <= 1 and scaling by en2^(-1/10) needs no root.
     w(f"        {lay.at(lay.EN)} = ({' + '.join(err)}) / {float(ns)!r}")
     for j in range(ns):
@@ -940,8 +950,8 @@ def generate(system: System, scalar: bool = False) -> str:
     w("    B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,")
     w(")")
     w("from cdpr_tmd.numerics.kernel_support import (")
-    w("    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,")
-    w("    prepare, raw, step_factors,")
+    w("    applied_force, base_motion, fetch_add, fma, kernel_function, keep_alive, lane_mask,")
+    w("    masked, prepare, raw, step_factors,")
     w(")")
     w("from cdpr_tmd.numerics.lanes import (")
     w("    dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,")

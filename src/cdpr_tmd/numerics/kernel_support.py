@@ -10,6 +10,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from cdpr_tmd.model.systems.arith import fma  # noqa: F401 - the generated kernels import it here
 from cdpr_tmd.numerics.dopri5 import MAX_FACTOR, MIN_FACTOR, SAFETY
 from cdpr_tmd.numerics.status import (
     FORCE_HALF_SINE,

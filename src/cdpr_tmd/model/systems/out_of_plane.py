@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from cdpr_tmd.errors import ConfigError
+from cdpr_tmd.model.systems.arith import fma
 from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, vector
 
 PARAMS = (
@@ -58,13 +59,14 @@ def cable_force(y, p, e):
     l0, k, b, pt = e
     z = y[0]
     z2 = z * z
-    L = math.sqrt(l0 * l0 + z2)
+    L = math.sqrt(fma(l0, l0, z2))
     lp = L + l0
     # One division for both 1/L and 1/(L + l0): r = 1 / (L (L + l0)).
     r = 1.0 / (L * lp)
     inv_l = r * lp
     s = z2 * (r * L)  # L - l0 = z^2 / (L + l0), without cancellation
-    return ((k * s + pt) * z * inv_l + b * z2 * inv_l * inv_l * y[1],)
+    # fused multiply-adds (arith.fma): fewer instructions, one rounding each
+    return (fma(fma(k, s, pt) * z, inv_l, b * z2 * inv_l * inv_l * y[1]),)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -81,7 +83,7 @@ def cable_potential(y, p, e):
 def tmd_rhs(z1, v1, z2, v2, f, p, fe):
     """The state derivative given the platform's structure force ``f`` (N)."""
     if p[TMD] != 0.0:
-        ft = p[KA] * (z1 - z2) + p[BA] * (v1 - v2)
+        ft = fma(p[KA], z1 - z2, p[BA] * (v1 - v2))
         return (v1, (fe - f - ft) * p[INV_ME], v2, ft * p[INV_MA])
     return (v1, (fe - f) * p[INV_ME], 0.0, 0.0)
 
@@ -99,7 +101,7 @@ def tmd_energy(y, p):
 @njit(cache=True, inline="always", error_model="numpy")
 def rhs(t, y, p, fe, s):
     z1, v1, z2, v2 = y
-    return tmd_rhs(z1, v1, z2, v2, s[0] + p[BR] * v1, p, fe)
+    return tmd_rhs(z1, v1, z2, v2, fma(p[BR], v1, s[0]), p, fe)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

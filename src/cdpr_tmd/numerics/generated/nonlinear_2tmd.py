@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "1f5f76332ac9bf7d69d95ef6e425d42833110418223bb82f6bd8e7805d90dd26"
+SOURCE_SHA256 = "436c5b467e8966e60fcc8b075424bb909812389bf3886b64cc24c653b17effff"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
-    prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, fma, kernel_function, keep_alive, lane_mask,
+    masked, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
@@ -217,43 +217,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[448 + w], V[512 + w], V[576 + w], V[640 + w])
         tab_2 = (V[464 + w], V[528 + w], V[592 + w], V[656 + w])
         tab_3 = (V[480 + w], V[544 + w], V[608 + w], V[672 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[752 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[768 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1456 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[1456 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[784 + w] = yn[0]
         V[800 + w] = yn[1]
         V[816 + w] = yn[2]
@@ -296,7 +296,7 @@ def _trial_step_c4(V, nw):
         V[1408 + w] = k7[3]
         V[1424 + w] = k7[4]
         V[1440 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1472 + w] = q[0]
         V[1488 + w] = q[1]
         V[1504 + w] = q[2]
@@ -777,7 +777,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[512 + w], V[640 + w], V[768 + w], V[896 + w])
         tab_6 = (V[528 + w], V[656 + w], V[784 + w], V[912 + w])
         tab_7 = (V[544 + w], V[672 + w], V[800 + w], V[928 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -787,7 +787,7 @@ def _trial_step_c8(V, nw):
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -797,7 +797,7 @@ def _trial_step_c8(V, nw):
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -807,7 +807,7 @@ def _trial_step_c8(V, nw):
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -817,7 +817,7 @@ def _trial_step_c8(V, nw):
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -827,7 +827,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1008 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -837,7 +837,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1024 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1712 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[1712 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1040 + w] = yn[0]
         V[1056 + w] = yn[1]
         V[1072 + w] = yn[2]
@@ -880,7 +880,7 @@ def _trial_step_c8(V, nw):
         V[1664 + w] = k7[3]
         V[1680 + w] = k7[4]
         V[1696 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1728 + w] = q[0]
         V[1744 + w] = q[1]
         V[1760 + w] = q[2]
@@ -1377,7 +1377,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[640 + w], V[896 + w], V[1152 + w], V[1408 + w])
         tab_14 = (V[656 + w], V[912 + w], V[1168 + w], V[1424 + w])
         tab_15 = (V[672 + w], V[928 + w], V[1184 + w], V[1440 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1395,7 +1395,7 @@ def _trial_step_c16(V, nw):
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1413,7 +1413,7 @@ def _trial_step_c16(V, nw):
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1431,7 +1431,7 @@ def _trial_step_c16(V, nw):
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1449,7 +1449,7 @@ def _trial_step_c16(V, nw):
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1467,7 +1467,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1520 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1485,7 +1485,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1536 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2224 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[2224 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1552 + w] = yn[0]
         V[1568 + w] = yn[1]
         V[1584 + w] = yn[2]
@@ -1528,7 +1528,7 @@ def _trial_step_c16(V, nw):
         V[2176 + w] = k7[3]
         V[2192 + w] = k7[4]
         V[2208 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2240 + w] = q[0]
         V[2256 + w] = q[1]
         V[2272 + w] = q[2]
@@ -2002,49 +2002,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[448 + w], V[512 + w], V[576 + w], V[640 + w])
         tab_2 = (V[464 + w], V[528 + w], V[592 + w], V[656 + w])
         tab_3 = (V[480 + w], V[544 + w], V[608 + w], V[672 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[1584 + w], u[1] - V[1680 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[1600 + w], u[1] - V[1696 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[1616 + w], u[1] - V[1712 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[1632 + w], u[1] - V[1728 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[1648 + w], u[1] - V[1744 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[752 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[1664 + w], yn[1] - V[1760 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[768 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1456 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[1456 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[784 + w] = yn[0]
         V[800 + w] = yn[1]
         V[816 + w] = yn[2]
@@ -2087,7 +2087,7 @@ def _trial_step_c4b(V, nw):
         V[1408 + w] = k7[3]
         V[1424 + w] = k7[4]
         V[1440 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1472 + w] = q[0]
         V[1488 + w] = q[1]
         V[1504 + w] = q[2]
@@ -2545,7 +2545,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[512 + w], V[640 + w], V[768 + w], V[896 + w])
         tab_6 = (V[528 + w], V[656 + w], V[784 + w], V[912 + w])
         tab_7 = (V[544 + w], V[672 + w], V[800 + w], V[928 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[1840 + w], u[1] - V[1936 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2556,7 +2556,7 @@ def _trial_step_c8b(V, nw):
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[1856 + w], u[1] - V[1952 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2567,7 +2567,7 @@ def _trial_step_c8b(V, nw):
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[1872 + w], u[1] - V[1968 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2578,7 +2578,7 @@ def _trial_step_c8b(V, nw):
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[1888 + w], u[1] - V[1984 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2589,7 +2589,7 @@ def _trial_step_c8b(V, nw):
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[1904 + w], u[1] - V[2000 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2600,7 +2600,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1008 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[1920 + w], yn[1] - V[2016 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2611,7 +2611,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1024 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1712 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[1712 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1040 + w] = yn[0]
         V[1056 + w] = yn[1]
         V[1072 + w] = yn[2]
@@ -2654,7 +2654,7 @@ def _trial_step_c8b(V, nw):
         V[1664 + w] = k7[3]
         V[1680 + w] = k7[4]
         V[1696 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1728 + w] = q[0]
         V[1744 + w] = q[1]
         V[1760 + w] = q[2]
@@ -3128,7 +3128,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[640 + w], V[896 + w], V[1152 + w], V[1408 + w])
         tab_14 = (V[656 + w], V[912 + w], V[1168 + w], V[1424 + w])
         tab_15 = (V[672 + w], V[928 + w], V[1184 + w], V[1440 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[2352 + w], u[1] - V[2448 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3147,7 +3147,7 @@ def _trial_step_c16b(V, nw):
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[2368 + w], u[1] - V[2464 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3166,7 +3166,7 @@ def _trial_step_c16b(V, nw):
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[2384 + w], u[1] - V[2480 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3185,7 +3185,7 @@ def _trial_step_c16b(V, nw):
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[2400 + w], u[1] - V[2496 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3204,7 +3204,7 @@ def _trial_step_c16b(V, nw):
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[2416 + w], u[1] - V[2512 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3223,7 +3223,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1520 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[2432 + w], yn[1] - V[2528 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3242,7 +3242,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1536 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2224 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2)) / 6.0
+        V[2224 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1552 + w] = yn[0]
         V[1568 + w] = yn[1]
         V[1584 + w] = yn[2]
@@ -3285,7 +3285,7 @@ def _trial_step_c16b(V, nw):
         V[2176 + w] = k7[3]
         V[2192 + w] = k7[4]
         V[2208 + w] = k7[5]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2240 + w] = q[0]
         V[2256 + w] = q[1]
         V[2272 + w] = q[2]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "49bdb5dacf555b5f411bc134cd00084a3000a4e3974fb55cec9e01adf7d451bf"
+SOURCE_SHA256 = "36c149e523ad62a7592b25e4c9aaa465d7034506cba92ae1b09d91dfca5929af"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
-    prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, fma, kernel_function, keep_alive, lane_mask,
+    masked, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
@@ -221,43 +221,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[576 + w], V[640 + w], V[704 + w], V[768 + w])
         tab_2 = (V[592 + w], V[656 + w], V[720 + w], V[784 + w])
         tab_3 = (V[608 + w], V[672 + w], V[736 + w], V[800 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[880 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[896 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1808 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[1808 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[912 + w] = yn[0]
         V[928 + w] = yn[1]
         V[944 + w] = yn[2]
@@ -314,7 +314,7 @@ def _trial_step_c4(V, nw):
         V[1760 + w] = k7[5]
         V[1776 + w] = k7[6]
         V[1792 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1824 + w] = q[0]
         V[1840 + w] = q[1]
         V[1856 + w] = q[2]
@@ -825,7 +825,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[640 + w], V[768 + w], V[896 + w], V[1024 + w])
         tab_6 = (V[656 + w], V[784 + w], V[912 + w], V[1040 + w])
         tab_7 = (V[672 + w], V[800 + w], V[928 + w], V[1056 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -835,7 +835,7 @@ def _trial_step_c8(V, nw):
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -845,7 +845,7 @@ def _trial_step_c8(V, nw):
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -855,7 +855,7 @@ def _trial_step_c8(V, nw):
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -865,7 +865,7 @@ def _trial_step_c8(V, nw):
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -875,7 +875,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1136 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -885,7 +885,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1152 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[2064 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[2064 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1168 + w] = yn[0]
         V[1184 + w] = yn[1]
         V[1200 + w] = yn[2]
@@ -942,7 +942,7 @@ def _trial_step_c8(V, nw):
         V[2016 + w] = k7[5]
         V[2032 + w] = k7[6]
         V[2048 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2080 + w] = q[0]
         V[2096 + w] = q[1]
         V[2112 + w] = q[2]
@@ -1469,7 +1469,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[768 + w], V[1024 + w], V[1280 + w], V[1536 + w])
         tab_14 = (V[784 + w], V[1040 + w], V[1296 + w], V[1552 + w])
         tab_15 = (V[800 + w], V[1056 + w], V[1312 + w], V[1568 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1487,7 +1487,7 @@ def _trial_step_c16(V, nw):
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1505,7 +1505,7 @@ def _trial_step_c16(V, nw):
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1523,7 +1523,7 @@ def _trial_step_c16(V, nw):
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1541,7 +1541,7 @@ def _trial_step_c16(V, nw):
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1559,7 +1559,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1648 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1577,7 +1577,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1664 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2576 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[2576 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1680 + w] = yn[0]
         V[1696 + w] = yn[1]
         V[1712 + w] = yn[2]
@@ -1634,7 +1634,7 @@ def _trial_step_c16(V, nw):
         V[2528 + w] = k7[5]
         V[2544 + w] = k7[6]
         V[2560 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2592 + w] = q[0]
         V[2608 + w] = q[1]
         V[2624 + w] = q[2]
@@ -2138,49 +2138,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[576 + w], V[640 + w], V[704 + w], V[768 + w])
         tab_2 = (V[592 + w], V[656 + w], V[720 + w], V[784 + w])
         tab_3 = (V[608 + w], V[672 + w], V[736 + w], V[800 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[1936 + w], u[1] - V[2032 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[1952 + w], u[1] - V[2048 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[1968 + w], u[1] - V[2064 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[1984 + w], u[1] - V[2080 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2000 + w], u[1] - V[2096 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[880 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2016 + w], yn[1] - V[2112 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[896 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1808 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[1808 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[912 + w] = yn[0]
         V[928 + w] = yn[1]
         V[944 + w] = yn[2]
@@ -2237,7 +2237,7 @@ def _trial_step_c4b(V, nw):
         V[1760 + w] = k7[5]
         V[1776 + w] = k7[6]
         V[1792 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1824 + w] = q[0]
         V[1840 + w] = q[1]
         V[1856 + w] = q[2]
@@ -2719,7 +2719,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[640 + w], V[768 + w], V[896 + w], V[1024 + w])
         tab_6 = (V[656 + w], V[784 + w], V[912 + w], V[1040 + w])
         tab_7 = (V[672 + w], V[800 + w], V[928 + w], V[1056 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[2192 + w], u[1] - V[2288 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2730,7 +2730,7 @@ def _trial_step_c8b(V, nw):
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2208 + w], u[1] - V[2304 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2741,7 +2741,7 @@ def _trial_step_c8b(V, nw):
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2224 + w], u[1] - V[2320 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2752,7 +2752,7 @@ def _trial_step_c8b(V, nw):
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2240 + w], u[1] - V[2336 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2763,7 +2763,7 @@ def _trial_step_c8b(V, nw):
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2256 + w], u[1] - V[2352 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2774,7 +2774,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1136 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2272 + w], yn[1] - V[2368 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2785,7 +2785,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1152 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[2064 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[2064 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1168 + w] = yn[0]
         V[1184 + w] = yn[1]
         V[1200 + w] = yn[2]
@@ -2842,7 +2842,7 @@ def _trial_step_c8b(V, nw):
         V[2016 + w] = k7[5]
         V[2032 + w] = k7[6]
         V[2048 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2080 + w] = q[0]
         V[2096 + w] = q[1]
         V[2112 + w] = q[2]
@@ -3340,7 +3340,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[768 + w], V[1024 + w], V[1280 + w], V[1536 + w])
         tab_14 = (V[784 + w], V[1040 + w], V[1296 + w], V[1552 + w])
         tab_15 = (V[800 + w], V[1056 + w], V[1312 + w], V[1568 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[2704 + w], u[1] - V[2800 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3359,7 +3359,7 @@ def _trial_step_c16b(V, nw):
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2720 + w], u[1] - V[2816 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3378,7 +3378,7 @@ def _trial_step_c16b(V, nw):
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2736 + w], u[1] - V[2832 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3397,7 +3397,7 @@ def _trial_step_c16b(V, nw):
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2752 + w], u[1] - V[2848 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3416,7 +3416,7 @@ def _trial_step_c16b(V, nw):
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2768 + w], u[1] - V[2864 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3435,7 +3435,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1648 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2784 + w], yn[1] - V[2880 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3454,7 +3454,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1664 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2576 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2)) / 8.0
+        V[2576 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1680 + w] = yn[0]
         V[1696 + w] = yn[1]
         V[1712 + w] = yn[2]
@@ -3511,7 +3511,7 @@ def _trial_step_c16b(V, nw):
         V[2528 + w] = k7[5]
         V[2544 + w] = k7[6]
         V[2560 + w] = k7[7]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2592 + w] = q[0]
         V[2608 + w] = q[1]
         V[2624 + w] = q[2]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c633b8056d77849328d9a0aa06c79f3699ebd4c3a277e12add1680aecc37b2f5"
+SOURCE_SHA256 = "b84ae6a31d3f0400eb2ff3d8c39ab36b136a0065ec40ed7ad24e64ce0e122c3b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
-    prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, fma, kernel_function, keep_alive, lane_mask,
+    masked, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
@@ -215,43 +215,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[432 + w], V[496 + w], V[560 + w], V[624 + w])
         tab_2 = (V[448 + w], V[512 + w], V[576 + w], V[640 + w])
         tab_3 = (V[464 + w], V[528 + w], V[592 + w], V[656 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[672 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[688 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[704 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[720 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[736 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[752 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1328 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2)) / 5.0
+        V[1328 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[768 + w] = yn[0]
         V[784 + w] = yn[1]
         V[800 + w] = yn[2]
@@ -287,7 +287,7 @@ def _trial_step_c4(V, nw):
         V[1280 + w] = k7[2]
         V[1296 + w] = k7[3]
         V[1312 + w] = k7[4]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1344 + w] = q[0]
         V[1360 + w] = q[1]
         V[1376 + w] = q[2]
@@ -737,7 +737,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[496 + w], V[624 + w], V[752 + w], V[880 + w])
         tab_6 = (V[512 + w], V[640 + w], V[768 + w], V[896 + w])
         tab_7 = (V[528 + w], V[656 + w], V[784 + w], V[912 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -747,7 +747,7 @@ def _trial_step_c8(V, nw):
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[928 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -757,7 +757,7 @@ def _trial_step_c8(V, nw):
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[944 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -767,7 +767,7 @@ def _trial_step_c8(V, nw):
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[960 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -777,7 +777,7 @@ def _trial_step_c8(V, nw):
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[976 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -787,7 +787,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[992 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -797,7 +797,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1008 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1584 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2)) / 5.0
+        V[1584 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[1024 + w] = yn[0]
         V[1040 + w] = yn[1]
         V[1056 + w] = yn[2]
@@ -833,7 +833,7 @@ def _trial_step_c8(V, nw):
         V[1536 + w] = k7[2]
         V[1552 + w] = k7[3]
         V[1568 + w] = k7[4]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1600 + w] = q[0]
         V[1616 + w] = q[1]
         V[1632 + w] = q[2]
@@ -1299,7 +1299,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[624 + w], V[880 + w], V[1136 + w], V[1392 + w])
         tab_14 = (V[640 + w], V[896 + w], V[1152 + w], V[1408 + w])
         tab_15 = (V[656 + w], V[912 + w], V[1168 + w], V[1424 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1317,7 +1317,7 @@ def _trial_step_c16(V, nw):
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1440 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1335,7 +1335,7 @@ def _trial_step_c16(V, nw):
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1456 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1353,7 +1353,7 @@ def _trial_step_c16(V, nw):
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1472 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1371,7 +1371,7 @@ def _trial_step_c16(V, nw):
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1488 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1389,7 +1389,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1504 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1407,7 +1407,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1520 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2096 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2)) / 5.0
+        V[2096 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[1536 + w] = yn[0]
         V[1552 + w] = yn[1]
         V[1568 + w] = yn[2]
@@ -1443,7 +1443,7 @@ def _trial_step_c16(V, nw):
         V[2048 + w] = k7[2]
         V[2064 + w] = k7[3]
         V[2080 + w] = k7[4]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2112 + w] = q[0]
         V[2128 + w] = q[1]
         V[2144 + w] = q[2]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "7e0b05a15c22da3f982059a7c17adce92b490fb76a007953ac2ab2e7d7e339b6"
+SOURCE_SHA256 = "4b632beb7a2d21e0eb74ab0f2f8bed1f5bf87cab29206a66b8438c16ced45ad2"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -20,8 +20,8 @@ from cdpr_tmd.numerics.dopri5 import (
     B1, B3, B4, B5, B6, C2, C3, C4, C5, E1, E3, E4, E5, E6, E7,
 )
 from cdpr_tmd.numerics.kernel_support import (
-    applied_force, base_motion, fetch_add, kernel_function, keep_alive, lane_mask, masked,
-    prepare, raw, step_factors,
+    applied_force, base_motion, fetch_add, fma, kernel_function, keep_alive, lane_mask,
+    masked, prepare, raw, step_factors,
 )
 from cdpr_tmd.numerics.lanes import (
     dense_state, finish_lane, initial_h, initial_h0, lane_rows_in, lane_rows_out,
@@ -223,43 +223,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[656 + w], V[720 + w], V[784 + w], V[848 + w])
         tab_2 = (V[672 + w], V[736 + w], V[800 + w], V[864 + w])
         tab_3 = (V[688 + w], V[752 + w], V[816 + w], V[880 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[960 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[976 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1]))
-        V[2000 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2000 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[992 + w] = yn[0]
         V[1008 + w] = yn[1]
         V[1024 + w] = yn[2]
@@ -323,7 +323,7 @@ def _trial_step_c4(V, nw):
         V[1952 + w] = k7[6]
         V[1968 + w] = k7[7]
         V[1984 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2016 + w] = q[0]
         V[2032 + w] = q[1]
         V[2048 + w] = q[2]
@@ -849,7 +849,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[720 + w], V[848 + w], V[976 + w], V[1104 + w])
         tab_6 = (V[736 + w], V[864 + w], V[992 + w], V[1120 + w])
         tab_7 = (V[752 + w], V[880 + w], V[1008 + w], V[1136 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -859,7 +859,7 @@ def _trial_step_c8(V, nw):
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -869,7 +869,7 @@ def _trial_step_c8(V, nw):
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -879,7 +879,7 @@ def _trial_step_c8(V, nw):
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -889,7 +889,7 @@ def _trial_step_c8(V, nw):
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -899,7 +899,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1216 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -909,7 +909,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1232 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1]))
-        V[2256 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2256 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1248 + w] = yn[0]
         V[1264 + w] = yn[1]
         V[1280 + w] = yn[2]
@@ -973,7 +973,7 @@ def _trial_step_c8(V, nw):
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
         V[2240 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2272 + w] = q[0]
         V[2288 + w] = q[1]
         V[2304 + w] = q[2]
@@ -1515,7 +1515,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[848 + w], V[1104 + w], V[1360 + w], V[1616 + w])
         tab_14 = (V[864 + w], V[1120 + w], V[1376 + w], V[1632 + w])
         tab_15 = (V[880 + w], V[1136 + w], V[1392 + w], V[1648 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1533,7 +1533,7 @@ def _trial_step_c16(V, nw):
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1551,7 +1551,7 @@ def _trial_step_c16(V, nw):
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1569,7 +1569,7 @@ def _trial_step_c16(V, nw):
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1587,7 +1587,7 @@ def _trial_step_c16(V, nw):
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1605,7 +1605,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1728 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1623,7 +1623,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1744 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1]))
-        V[2768 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2768 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1760 + w] = yn[0]
         V[1776 + w] = yn[1]
         V[1792 + w] = yn[2]
@@ -1687,7 +1687,7 @@ def _trial_step_c16(V, nw):
         V[2720 + w] = k7[6]
         V[2736 + w] = k7[7]
         V[2752 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2784 + w] = q[0]
         V[2800 + w] = q[1]
         V[2816 + w] = q[2]
@@ -2206,49 +2206,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[656 + w], V[720 + w], V[784 + w], V[848 + w])
         tab_2 = (V[672 + w], V[736 + w], V[800 + w], V[864 + w])
         tab_3 = (V[688 + w], V[752 + w], V[816 + w], V[880 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2128 + w], u[1] - V[2224 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
         k2 = _rhs(t + C2 * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2144 + w], u[1] - V[2240 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
         k3 = _rhs(t + C3 * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2160 + w], u[1] - V[2256 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
         k4 = _rhs(t + C4 * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2176 + w], u[1] - V[2272 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
         k5 = _rhs(t + C5 * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2192 + w], u[1] - V[2288 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[960 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2208 + w], yn[1] - V[2304 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[976 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1]))
-        V[2000 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2000 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[992 + w] = yn[0]
         V[1008 + w] = yn[1]
         V[1024 + w] = yn[2]
@@ -2312,7 +2312,7 @@ def _trial_step_c4b(V, nw):
         V[1952 + w] = k7[6]
         V[1968 + w] = k7[7]
         V[1984 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2016 + w] = q[0]
         V[2032 + w] = q[1]
         V[2048 + w] = q[2]
@@ -2806,7 +2806,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[720 + w], V[848 + w], V[976 + w], V[1104 + w])
         tab_6 = (V[736 + w], V[864 + w], V[992 + w], V[1120 + w])
         tab_7 = (V[752 + w], V[880 + w], V[1008 + w], V[1136 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2384 + w], u[1] - V[2480 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2817,7 +2817,7 @@ def _trial_step_c8b(V, nw):
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
         k2 = _rhs(t + C2 * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2400 + w], u[1] - V[2496 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2828,7 +2828,7 @@ def _trial_step_c8b(V, nw):
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
         k3 = _rhs(t + C3 * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2416 + w], u[1] - V[2512 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2839,7 +2839,7 @@ def _trial_step_c8b(V, nw):
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
         k4 = _rhs(t + C4 * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2432 + w], u[1] - V[2528 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2850,7 +2850,7 @@ def _trial_step_c8b(V, nw):
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
         k5 = _rhs(t + C5 * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2448 + w], u[1] - V[2544 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2861,7 +2861,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1216 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2464 + w], yn[1] - V[2560 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2872,7 +2872,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1232 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1]))
-        V[2256 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2256 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1248 + w] = yn[0]
         V[1264 + w] = yn[1]
         V[1280 + w] = yn[2]
@@ -2936,7 +2936,7 @@ def _trial_step_c8b(V, nw):
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
         V[2240 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2272 + w] = q[0]
         V[2288 + w] = q[1]
         V[2304 + w] = q[2]
@@ -3446,7 +3446,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[848 + w], V[1104 + w], V[1360 + w], V[1616 + w])
         tab_14 = (V[864 + w], V[1120 + w], V[1376 + w], V[1632 + w])
         tab_15 = (V[880 + w], V[1136 + w], V[1392 + w], V[1648 + w])
-        u = (y[0] + h * (A21 * f[0]), y[1] + h * (A21 * f[1]), y[2] + h * (A21 * f[2]), y[3] + h * (A21 * f[3]), y[4] + h * (A21 * f[4]), y[5] + h * (A21 * f[5]), y[6] + h * (A21 * f[6]), y[7] + h * (A21 * f[7]), y[8] + h * (A21 * f[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2896 + w], u[1] - V[2992 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3465,7 +3465,7 @@ def _trial_step_c16b(V, nw):
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
         k2 = _rhs(t + C2 * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
-        u = (y[0] + h * (A31 * f[0] + A32 * k2[0]), y[1] + h * (A31 * f[1] + A32 * k2[1]), y[2] + h * (A31 * f[2] + A32 * k2[2]), y[3] + h * (A31 * f[3] + A32 * k2[3]), y[4] + h * (A31 * f[4] + A32 * k2[4]), y[5] + h * (A31 * f[5] + A32 * k2[5]), y[6] + h * (A31 * f[6] + A32 * k2[6]), y[7] + h * (A31 * f[7] + A32 * k2[7]), y[8] + h * (A31 * f[8] + A32 * k2[8]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2912 + w], u[1] - V[3008 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3484,7 +3484,7 @@ def _trial_step_c16b(V, nw):
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
         k3 = _rhs(t + C3 * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
-        u = (y[0] + h * (A41 * f[0] + A42 * k2[0] + A43 * k3[0]), y[1] + h * (A41 * f[1] + A42 * k2[1] + A43 * k3[1]), y[2] + h * (A41 * f[2] + A42 * k2[2] + A43 * k3[2]), y[3] + h * (A41 * f[3] + A42 * k2[3] + A43 * k3[3]), y[4] + h * (A41 * f[4] + A42 * k2[4] + A43 * k3[4]), y[5] + h * (A41 * f[5] + A42 * k2[5] + A43 * k3[5]), y[6] + h * (A41 * f[6] + A42 * k2[6] + A43 * k3[6]), y[7] + h * (A41 * f[7] + A42 * k2[7] + A43 * k3[7]), y[8] + h * (A41 * f[8] + A42 * k2[8] + A43 * k3[8]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2928 + w], u[1] - V[3024 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3503,7 +3503,7 @@ def _trial_step_c16b(V, nw):
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
         k4 = _rhs(t + C4 * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
-        u = (y[0] + h * (A51 * f[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]), y[1] + h * (A51 * f[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]), y[2] + h * (A51 * f[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]), y[3] + h * (A51 * f[3] + A52 * k2[3] + A53 * k3[3] + A54 * k4[3]), y[4] + h * (A51 * f[4] + A52 * k2[4] + A53 * k3[4] + A54 * k4[4]), y[5] + h * (A51 * f[5] + A52 * k2[5] + A53 * k3[5] + A54 * k4[5]), y[6] + h * (A51 * f[6] + A52 * k2[6] + A53 * k3[6] + A54 * k4[6]), y[7] + h * (A51 * f[7] + A52 * k2[7] + A53 * k3[7] + A54 * k4[7]), y[8] + h * (A51 * f[8] + A52 * k2[8] + A53 * k3[8] + A54 * k4[8]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2944 + w], u[1] - V[3040 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3522,7 +3522,7 @@ def _trial_step_c16b(V, nw):
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
         k5 = _rhs(t + C5 * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
-        u = (y[0] + h * (A61 * f[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]), y[1] + h * (A61 * f[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]), y[2] + h * (A61 * f[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]), y[3] + h * (A61 * f[3] + A62 * k2[3] + A63 * k3[3] + A64 * k4[3] + A65 * k5[3]), y[4] + h * (A61 * f[4] + A62 * k2[4] + A63 * k3[4] + A64 * k4[4] + A65 * k5[4]), y[5] + h * (A61 * f[5] + A62 * k2[5] + A63 * k3[5] + A64 * k4[5] + A65 * k5[5]), y[6] + h * (A61 * f[6] + A62 * k2[6] + A63 * k3[6] + A64 * k4[6] + A65 * k5[6]), y[7] + h * (A61 * f[7] + A62 * k2[7] + A63 * k3[7] + A64 * k4[7] + A65 * k5[7]), y[8] + h * (A61 * f[8] + A62 * k2[8] + A63 * k3[8] + A64 * k4[8] + A65 * k5[8]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2960 + w], u[1] - V[3056 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3541,7 +3541,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1728 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1]))
-        yn = (y[0] + h * (B1 * f[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0]), y[1] + h * (B1 * f[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1]), y[2] + h * (B1 * f[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2]), y[3] + h * (B1 * f[3] + B3 * k3[3] + B4 * k4[3] + B5 * k5[3] + B6 * k6[3]), y[4] + h * (B1 * f[4] + B3 * k3[4] + B4 * k4[4] + B5 * k5[4] + B6 * k6[4]), y[5] + h * (B1 * f[5] + B3 * k3[5] + B4 * k4[5] + B5 * k5[5] + B6 * k6[5]), y[6] + h * (B1 * f[6] + B3 * k3[6] + B4 * k4[6] + B5 * k5[6] + B6 * k6[6]), y[7] + h * (B1 * f[7] + B3 * k3[7] + B4 * k4[7] + B5 * k5[7] + B6 * k6[7]), y[8] + h * (B1 * f[8] + B3 * k3[8] + B4 * k4[8] + B5 * k5[8] + B6 * k6[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2976 + w], yn[1] - V[3072 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3560,7 +3560,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1744 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1]))
-        V[2768 + w] = ((((h * (E1 * f[0] + E3 * k3[0] + E4 * k4[0] + E5 * k5[0] + E6 * k6[0] + E7 * k7[0])) / (atol + rtol * max(abs(y[0]), abs(yn[0])))) ** 2) + (((h * (E1 * f[1] + E3 * k3[1] + E4 * k4[1] + E5 * k5[1] + E6 * k6[1] + E7 * k7[1])) / (atol + rtol * max(abs(y[1]), abs(yn[1])))) ** 2) + (((h * (E1 * f[2] + E3 * k3[2] + E4 * k4[2] + E5 * k5[2] + E6 * k6[2] + E7 * k7[2])) / (atol + rtol * max(abs(y[2]), abs(yn[2])))) ** 2) + (((h * (E1 * f[3] + E3 * k3[3] + E4 * k4[3] + E5 * k5[3] + E6 * k6[3] + E7 * k7[3])) / (atol + rtol * max(abs(y[3]), abs(yn[3])))) ** 2) + (((h * (E1 * f[4] + E3 * k3[4] + E4 * k4[4] + E5 * k5[4] + E6 * k6[4] + E7 * k7[4])) / (atol + rtol * max(abs(y[4]), abs(yn[4])))) ** 2) + (((h * (E1 * f[5] + E3 * k3[5] + E4 * k4[5] + E5 * k5[5] + E6 * k6[5] + E7 * k7[5])) / (atol + rtol * max(abs(y[5]), abs(yn[5])))) ** 2) + (((h * (E1 * f[6] + E3 * k3[6] + E4 * k4[6] + E5 * k5[6] + E6 * k6[6] + E7 * k7[6])) / (atol + rtol * max(abs(y[6]), abs(yn[6])))) ** 2) + (((h * (E1 * f[7] + E3 * k3[7] + E4 * k4[7] + E5 * k5[7] + E6 * k6[7] + E7 * k7[7])) / (atol + rtol * max(abs(y[7]), abs(yn[7])))) ** 2) + (((h * (E1 * f[8] + E3 * k3[8] + E4 * k4[8] + E5 * k5[8] + E6 * k6[8] + E7 * k7[8])) / (atol + rtol * max(abs(y[8]), abs(yn[8])))) ** 2)) / 9.0
+        V[2768 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1760 + w] = yn[0]
         V[1776 + w] = yn[1]
         V[1792 + w] = yn[2]
@@ -3624,7 +3624,7 @@ def _trial_step_c16b(V, nw):
         V[2720 + w] = k7[6]
         V[2736 + w] = k7[7]
         V[2752 + w] = k7[8]
-        q = (1.0 * f[0], -2.8535800653862835 * f[0] + 4.023133379230305 * k3[0] + -3.7324019615885042 * k4[0] + 2.5548038301849423 * k5[0] + -1.3744241142186024 * k6[0] + 1.3824689317781436 * k7[0], 3.0717434641059005 * f[0] + -6.249321565289 * k3[0] + 10.068970589843675 * k4[0] + -6.399112377351017 * k5[0] + 3.272657752246729 * k6[0] + -3.764937863556287 * k7[0], -1.1270175653862835 * f[0] + 2.675424484351598 * k3[0] + -5.685526961588504 * k4[0] + 3.5219323679207912 * k5[0] + -1.7672812570757455 * k6[0] + 2.382468931778144 * k7[0])
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2784 + w] = q[0]
         V[2800 + w] = q[1]
         V[2816 + w] = q[2]
