@@ -166,13 +166,35 @@ def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -
     threads = numba.get_num_threads()
     lanes = min(int(lanes), -(-n // threads))
     n_workers = max(1, min(threads, -(-n // lanes)))
+    order = work_order(batch, lanes * n_workers)
+    if order is not None:
+        batch = batch.take(order)
     counter = np.zeros(1, dtype=np.int64)  # the next simulation to take, shared
     args = (int(lanes), counter, stop_early,
             *[np.ascontiguousarray(a) for a in batch.arrays()], t_eval, y_eval, out, y_end)  # fmt: skip
     ensure_compiled(kern, args)  # one process of the machine at a time on first use
     with PARALLEL_CALL:
         _on_threads(kern, args, n_workers)
-    return out, y_eval, y_end
+    if order is None:
+        return out, y_eval, y_end
+    back = np.empty_like(order)
+    back[order] = np.arange(n)
+    return out[back], y_eval[back], y_end[back]
+
+
+def work_order(batch: PackedBatch, slots: int) -> np.ndarray | None:
+    """The order in which the kernels take a batch's simulations: decreasing
+    :attr:`System.work_estimate <cdpr_tmd.model.systems.spec.System.work_estimate>` (the
+    longest first, so that the lanes and threads end together), or None for the order
+    given: a model without an estimate, a batch no larger than the ``slots`` (lanes x
+    workers) that start at once, or one already in that order.  Each result does not
+    depend on the order (``docs/numerics.md``, "The order of a batch")."""
+    estimate = get_system(batch.kind).work_estimate
+    if estimate is None or len(batch) <= slots:
+        return None
+    order = np.argsort(-np.asarray(estimate(batch.params, batch.table), dtype=float),
+                       kind="stable")  # fmt: skip
+    return None if np.all(order[1:] > order[:-1]) else order
 
 
 def _on_threads(kern, args: tuple, n_workers: int) -> None:

@@ -170,12 +170,37 @@ def _force_tables(excitations: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return ft, fv, fn
 
 
+def _excitation_row(ex: Excitation, tables: dict) -> tuple:
+    """``(force kind, its 3 parameters, amplitude, duration or end, table row, largest
+    step)`` of an excitation; a tabulated load takes (or shares) a row of ``tables``."""
+    fk, fp = force_code(ex)
+    if ex.kind in ("half_sine", "rectangular"):
+        fa, fd = ex.peak_force, ex.duration
+    else:  # the impulse and none: no force (fd = 0); the loads: until their end
+        fa = ex.amplitude
+        fd = loads.load_end(ex) if ex.kind in LOAD_KINDS else 0.0
+    frow = tables.setdefault(ex, len(tables)) if ex.kind in loads.TABLE_KINDS else 0
+    return fk, fp, fa, fd, frow, loads.max_step(ex)
+
+
+def _base_row(b: Base, tables: dict) -> tuple:
+    """``(motion kind, table row, (amplitude, end, p0, p1), largest step)`` of the
+    frame's motion, or None when the frame does not move."""
+    if not b.active:
+        return None
+    code, (p0, p1, _) = force_code(b)
+    row = tables.setdefault(b, len(tables)) if b.kind in loads.TABLE_KINDS else 0
+    return code, row, (b.amplitude, loads.load_end(b), p0, p1), loads.max_step(b)
+
+
 def pack(cases: Sequence[Case]) -> PackedBatch:
     """Pack cases (all of one :attr:`Case.system_kind <cdpr_tmd.model.case.Case.system_kind>`,
     the model that ``model.kind`` and ``tmd.kind`` select) into arrays for the compiled kernels.
 
     The model part of a case is packed once per distinct (robot, pose, cable laws,
-    model) and reused, so a TMD sweep at one pose costs one inverse kinematics.
+    model) and reused, so a TMD sweep at one pose costs one inverse kinematics; an
+    excitation, a frame motion, a solver and a settling object shared by several cases
+    are read once.
 
     Raises
     ------
@@ -188,60 +213,61 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         raise ValueError("pack needs at least one case")
     kind = cases[0].system_kind
     system = get_system(kind)
-    y0 = np.empty((n, system.n_states))
-    prm = np.empty((n, system.n_params))
-    rows: list[np.ndarray] = []
-    fk = np.empty(n, dtype=np.int64)
-    fa = np.empty(n)
-    fd = np.empty(n)
-    fp = np.zeros((n, N_FORCE_PAR))
-    frow = np.zeros(n, dtype=np.int64)
-    hmax = np.empty(n)
+    y0, prm, rows, exs, bases, ctl = [], [], [], [], [], []
     tables: dict[Excitation | Base, int] = {}
-    t_max = np.empty(n)
-    rtol = np.empty(n)
-    atol = np.empty(n)
-    max_steps = np.empty(n, dtype=np.int64)
-    band_mode = np.empty(n, dtype=np.int64)
-    band = np.empty(n)
-    zcode = np.zeros((n, 2), dtype=np.int64)
-    zpar = np.zeros((n, 4))
-    for i, c in enumerate(cases):
+    # Per object (by identity: every object is held by a case until the end): the
+    # rows they give, computed once.
+    seen_ex: dict[int, tuple] = {}
+    seen_base: dict[int, tuple | None] = {}
+    seen_ctl: dict[tuple[int, int], tuple] = {}
+    for c in cases:
         if c.system_kind != kind:
             raise ValueError(
                 "all cases of a batch must run one model (model.kind and tmd.kind: "
                 f"Case.system_kind), got {kind!r} and {c.system_kind!r}"
             )
         pk = system.pack(c)
-        y0[i] = pk.y0
-        prm[i] = pk.params
+        y0.append(pk.y0)
+        prm.append(pk.params)
         rows.append(pk.table)
-        ex = c.excitation
-        fk[i], fp[i] = force_code(ex)
-        if ex.kind in ("half_sine", "rectangular"):
-            fa[i], fd[i] = ex.peak_force, ex.duration
-        else:  # the impulse and none: no force (fd = 0); the loads: until their end
-            fa[i] = ex.amplitude
-            fd[i] = loads.load_end(ex) if ex.kind in LOAD_KINDS else 0.0
-        if ex.kind in loads.TABLE_KINDS:
-            frow[i] = tables.setdefault(ex, len(tables))
-        hmax[i] = loads.max_step(ex)
-        b = c.base
-        if b.active:  # the frame's motion: its table beside the forces' (shared rows)
-            zcode[i, 0], (p0, p1, _) = force_code(b)
-            zpar[i] = (b.amplitude, loads.load_end(b), p0, p1)
-            if b.kind in loads.TABLE_KINDS:
-                zcode[i, 1] = tables.setdefault(b, len(tables))
-            hmax[i] = min(hmax[i], loads.max_step(b))
-        t_max[i] = c.solver.t_max
-        rtol[i] = c.solver.rtol
-        atol[i] = c.solver.atol * reference_velocity(c)
-        max_steps[i] = c.solver.max_steps
-        band_mode[i] = BAND_ABSOLUTE if c.settling.mode == "absolute" else BAND_RELATIVE
-        band[i] = c.settling.band
+        ex, b, sv, st = c.excitation, c.base, c.solver, c.settling
+        e = seen_ex.get(id(ex))
+        if e is None:
+            e = seen_ex[id(ex)] = _excitation_row(ex, tables)
+        exs.append(e)
+        z = seen_base.get(id(b), False)
+        if z is False:
+            z = seen_base[id(b)] = _base_row(b, tables)
+        bases.append(z)
+        k = (id(sv), id(st))
+        s = seen_ctl.get(k)
+        if s is None:
+            mode = BAND_ABSOLUTE if st.mode == "absolute" else BAND_RELATIVE
+            s = seen_ctl[k] = (sv.t_max, sv.rtol, sv.atol, sv.max_steps, mode, st.band)
+        ctl.append((*s, reference_velocity(c)))
+    fk = np.array([e[0] for e in exs], dtype=np.int64)
+    fp = np.array([e[1] for e in exs], dtype=float).reshape(n, N_FORCE_PAR)
+    fa = np.array([e[2] for e in exs], dtype=float)
+    fd = np.array([e[3] for e in exs], dtype=float)
+    frow = np.array([e[4] for e in exs], dtype=np.int64)
+    hmax = np.array([e[5] for e in exs], dtype=float)
+    zcode = np.zeros((n, 2), dtype=np.int64)
+    zpar = np.zeros((n, 4))
+    for i, z in enumerate(bases):
+        if z is not None:  # the frame's motion: its table beside the forces' (shared rows)
+            zcode[i] = z[0], z[1]
+            zpar[i] = z[2]
+            hmax[i] = min(hmax[i], z[3])
+    cols = np.array(ctl, dtype=float).reshape(n, 7)
+    t_max, rtol = cols[:, 0].copy(), cols[:, 1].copy()
+    atol = cols[:, 2] * cols[:, 6]
+    max_steps = np.array([s[3] for s in ctl], dtype=np.int64)
+    band_mode = np.array([s[4] for s in ctl], dtype=np.int64)
+    band = cols[:, 5].copy()
     table = system.pad_table(rows)
     ft, fv, fn = _force_tables(tables)
     return PackedBatch(
-        kind, y0, prm, table, fk, fa, fd, fp, frow, ft, fv, fn, hmax, t_max, rtol, atol,
-        max_steps, band_mode, band, zcode, zpar,
+        kind, np.array(y0, dtype=float).reshape(n, system.n_states),
+        np.array(prm, dtype=float).reshape(n, system.n_params), table, fk, fa, fd, fp,
+        frow, ft, fv, fn, hmax, t_max, rtol, atol, max_steps, band_mode, band, zcode, zpar,
     )  # fmt: skip

@@ -28,7 +28,7 @@ from numba import njit
 
 from cdpr_tmd.errors import ConfigError
 from cdpr_tmd.model.systems.arith import fma
-from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, vector
+from cdpr_tmd.model.systems.spec import Packed, Param, System, indices, pad_field_major, vector
 
 PARAMS = (
     Param("m_e", "kg", 1e-9, 1e9, "platform mass"),
@@ -200,15 +200,7 @@ def pack(case) -> Packed:
 def pad_table(rows: list[np.ndarray]) -> np.ndarray:
     """Rows ``[l0, k, b, pt]`` of different cable counts as one array (n, 4 c_max);
     padding cables are :data:`TABLE_PAD` (zero force and energy)."""
-    c_max = max(1, max(r.size // 4 for r in rows))
-    out = np.zeros((len(rows), 4 * c_max))
-    for q, v in enumerate(TABLE_PAD):
-        out[:, q * c_max : (q + 1) * c_max] = v
-    for j, r in enumerate(rows):
-        c = r.size // 4
-        for q in range(4):
-            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
-    return out
+    return pad_field_major(rows, TABLE_PAD)
 
 
 def _tmd_numpy(case, y, f_struct, fe):
@@ -283,6 +275,43 @@ def energy_numpy(case):
     return e
 
 
+def work_estimate(params: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """A relative estimate of each simulation's step count (:attr:`System.work_estimate`:
+    the engine runs the largest first): the linearisation's natural frequency
+    ``sqrt(k_lin / m_e)`` (rad/s; the steps per second of time) over its mean modal decay
+    rate (1/s; the time to settle), a quarter of minus the trace of the 2-DOF state
+    matrix (:meth:`cdpr_tmd.model.linear.LinearTMDSystem.state_matrix`),
+    ``((b_r + b_a) / m_e + b_a / m_a) / 4``, and without a TMD the platform pair's
+    ``b_r / (2 m_e)`` (the cables' damping vanishes at z = 0).  Undamped: inf.
+
+    On ``benchmarks/bench_engine.py``'s 600 general poses (three seeds), the order it
+    gives keeps 16 lanes 99.0-99.3 % busy, against 90.8-93.9 % in the given order and
+    99.9 % in the order of the measured step counts (a schedule of the counts).
+
+    Parameters
+    ----------
+    params : ndarray, shape (n, len(PARAMS))
+        Packed parameter vectors (:data:`PARAMS` order, SI).
+    table : ndarray, shape (n, 4 c)
+        The cable rows (unused).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Dimensionless, larger for more steps.
+    """
+    p = np.asarray(params, dtype=float)
+    on = p[:, TMD] != 0.0
+    decay = np.where(
+        on,
+        ((p[:, BR] + p[:, BA]) * p[:, INV_ME] + p[:, BA] * p[:, INV_MA]) / 4.0,
+        p[:, BR] * p[:, INV_ME] / 2.0,
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        est = np.sqrt(p[:, KLIN] * p[:, INV_ME]) / decay
+    return np.where(np.isnan(est), np.inf, est)
+
+
 SYSTEM = System(
     kind="nonlinear",
     doc=__doc__.split("\n\n")[0],
@@ -297,6 +326,7 @@ SYSTEM = System(
     table_fields=TABLE_FIELDS,
     table_pad=TABLE_PAD,
     entry_force=cable_force,
+    work_estimate=work_estimate,
     entry_energy=cable_potential,
     # The centred pose's one merged cable term (the paper's stated sweep) has a variant
     # of its own: the fast path of the sweeps (benchmarks/bench_engine.py).

@@ -95,6 +95,7 @@ SYSTEM = System(
     states=nl.STATES,
     state_units=nl.UNITS,
     params=nl.PARAMS,
+    work_estimate=nl.work_estimate,
     watched=0,
     passive=True,
     rhs=rhs,

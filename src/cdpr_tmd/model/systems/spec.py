@@ -92,17 +92,29 @@ def indices(params: tuple[Param, ...], *names: str) -> tuple[int, ...]:
     return tuple(where[n] for n in names)
 
 
+#: A parameter layout's names and whether they are distinct, by the layout's identity
+#: (:func:`vector` is called once per packed simulation).
+_LAYOUTS: dict[int, tuple] = {}
+
+
 def vector(params: tuple[Param, ...], values: dict[str, float]) -> tuple[float, ...]:
     """The parameter vector in the order of ``params`` from ``values`` (name -> value,
     SI): every declared name once, no other (``KeyError`` naming them, and a name
     declared twice)."""
-    names = [p.name for p in params]
-    distinct = set(names)
-    if len(values) == len(names) == len(distinct):
+    got = _LAYOUTS.get(id(params))
+    if got is None or got[0] is not params:  # (the layout is held: its id stays its own)
+        names = tuple(p.name for p in params)
+        got = (params, names, len(set(names)) == len(names))
+        if len(_LAYOUTS) >= 1024:
+            _LAYOUTS.clear()
+        _LAYOUTS[id(params)] = got
+    _, names, distinct = got
+    if distinct and len(values) == len(names):
         try:  # as many values as distinct names, each found: every name once, no other
-            return tuple(float(values[n]) for n in names)
+            return tuple([float(values[n]) for n in names])
         except KeyError:
             pass
+    distinct = set(names)
     missing = [n for n in names if n not in values]
     extra = [n for n in values if n not in distinct]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -142,15 +154,16 @@ def pad_field_major(rows: list[np.ndarray], pad: tuple[float, ...]) -> np.ndarra
         The inert entry's field values (:attr:`System.table_pad`).
     """
     nf = len(pad)
-    c_max = max(1, max(r.size // nf for r in rows))
-    out = np.zeros((len(rows), nf * c_max))
-    for q, v in enumerate(pad):
-        out[:, q * c_max : (q + 1) * c_max] = v
-    for j, r in enumerate(rows):
-        c = r.size // nf
-        for q in range(nf):
-            out[j, q * c_max : q * c_max + c] = r[q * c : (q + 1) * c]
-    return out
+    sizes = np.fromiter((r.size for r in rows), dtype=np.int64, count=len(rows))
+    c_max = max(1, int(sizes.max()) // nf)
+    out = np.empty((len(rows), nf, c_max))
+    out[:] = np.asarray(pad, dtype=float)[None, :, None]
+    for size in np.unique(sizes):  # the rows of each entry count at once
+        c = int(size) // nf
+        if c:
+            at = np.flatnonzero(sizes == size)
+            out[at, :, :c] = np.stack([rows[j] for j in at]).reshape(at.size, nf, c)
+    return out.reshape(len(rows), nf * c_max)
 
 
 @dataclass(frozen=True)
@@ -265,6 +278,13 @@ class System:
         all in its table entries takes base motion with no code of its own.  ``()``:
         the model does not take base motion (a case with one is refused naming
         ``base.kind``).  Its ``rhs_numpy`` then takes ``f(t, y, fe, zb, vb)``.
+    work_estimate : callable or None
+        ``work_estimate(params, table) -> ndarray (n,)``: a relative estimate of each
+        simulation's work (its step count) from a packed batch's ``params`` (n,
+        n_params) and ``table`` (n, table width), NumPy.  The engine gives the lanes the
+        simulations in decreasing estimate, so that the longest start first and the
+        lanes and threads end together (``docs/numerics.md``, "The order of a batch");
+        results do not depend on the order.  ``None``: the order given.
     """
 
     kind: str
@@ -305,6 +325,7 @@ class System:
     sampled: Callable | None = None
     accounts: Callable | None = None
     base_states: tuple[str, ...] = ()
+    work_estimate: Callable | None = None
 
     def takes(self, tmd_kind: str, n_tmds: int, friction: bool = False) -> bool:
         """Whether it runs a case with ``n_tmds`` TMDs of kind ``tmd_kind`` (with

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "0ccb930e3264149324095ac4842eae923b8f9a9dfcc5ffb1f19e981faa37eb8f"
+SOURCE_SHA256 = "0a139edb6d33bc138c28aafb6272e53946122c03e7a6d1c3608b9227951de01a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "436c5b467e8966e60fcc8b075424bb909812389bf3886b64cc24c653b17effff"
+SOURCE_SHA256 = "11c8e758ebc084cc0d5364012bea2488677bf06e8ef1518e0245d0ea13c439e4"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "36c149e523ad62a7592b25e4c9aaa465d7034506cba92ae1b09d91dfca5929af"
+SOURCE_SHA256 = "1a4f53d29da1b8b43223c0e17b3ca35b5c755d93b2a70ae4b7ee0632e4b9654e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

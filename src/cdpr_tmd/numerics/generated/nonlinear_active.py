@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "b84ae6a31d3f0400eb2ff3d8c39ab36b136a0065ec40ed7ad24e64ce0e122c3b"
+SOURCE_SHA256 = "d9ee14d266b529db4644345de01c5a7cce73835726b4cc9e4d6ad0b09cb4caae"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

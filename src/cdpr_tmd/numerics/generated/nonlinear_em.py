@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "4b632beb7a2d21e0eb74ab0f2f8bed1f5bf87cab29206a66b8438c16ced45ad2"
+SOURCE_SHA256 = "e1111297d12abf6aea7fd99533d02c97790f835039f15d94a27973049c898107"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
