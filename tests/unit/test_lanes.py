@@ -5,6 +5,7 @@ model."""
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -39,8 +40,14 @@ def _lane_array(seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).normal(size=(RD + NS + 2) * ML)
 
 
+def _fma(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once (exact rational arithmetic, then one rounding)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
 def _q_formula(V: np.ndarray, j: int) -> tuple[float, ...]:
-    """q_r = sum_s P[s, r] k_s, term by term in stage order (the generated code's)."""
+    """q_r = sum_s P[s, r] k_s, term by term in stage order, each term added by a fused
+    multiply-add (the generated trial step's chain, ``codegen._lin``)."""
     k = {1: V[(RF + j) * ML + W]}
     for s in range(2, 8):
         k[s] = V[(RK + (s - 2) * NS + j) * ML + W]
@@ -48,7 +55,7 @@ def _q_formula(V: np.ndarray, j: int) -> tuple[float, ...]:
     for r in range(1, 4):
         acc = float(DP[0, r]) * k[1]
         for s in (3, 4, 5, 6, 7):
-            acc = acc + float(DP[s - 1, r]) * k[s]
+            acc = _fma(float(DP[s - 1, r]), float(k[s]), acc)
         q.append(acc)
     return tuple(q)
 
@@ -302,3 +309,34 @@ def test_a_second_model_compiles_no_shared_function_again():
     assert _shared_signatures() == first  # no new signature, compiled or loaded
     kernel_sigs = {name: s for name, (s, _, _) in first.items()}
     assert all(len(s) >= 1 for s in kernel_sigs.values())
+
+
+@pytest.mark.slow  # compiles the paper model's trial step on its own
+def test_the_trial_steps_interpolant_is_dense_row_bit_for_bit():
+    """The interpolant the trial step stores for the watched state (the peak, the
+    extremum, the re-entry) and the one ``dense_row`` forms from the stored stages (the
+    samples, the certified time's bisection) are the same chains of fused
+    multiply-adds: the same bits."""
+    from cdpr_tmd.model.systems import get_system
+    from cdpr_tmd.numerics.codegen import _Layout
+    from cdpr_tmd.numerics.generated import nonlinear as g
+
+    system = get_system("nonlinear")
+    lay = _Layout(system, 1)
+    batch = pack([Case.paper()])
+    V = np.zeros(g.V_ROWS_c1 * ML)
+    rng = np.random.default_rng(5)
+    for w in range(4):
+        V[lay.H * ML + w] = 10.0 ** rng.uniform(-4, -2)
+        V[lay.RTOL * ML + w], V[lay.ATOL * ML + w] = 1e-6, 1e-9
+        for j in range(system.n_states):
+            V[(lay.Y + j) * ML + w] = rng.normal(scale=1e-3)
+            V[(lay.F + j) * ML + w] = rng.normal(scale=1e-2)
+        for q in range(system.n_params):
+            V[(lay.P + q) * ML + w] = batch.params[0, q]
+        for q in range(batch.table.shape[1]):
+            V[(lay.TAB + q) * ML + w] = batch.table[0, q]
+    g._trial_step_c1(V, 4)
+    for w in range(4):
+        stored = tuple(float(V[(lay.Q + r) * ML + w]) for r in range(4))
+        assert stored == lanes.dense_row(V, w, system.n_states, lay.F, lay.K, system.watched)

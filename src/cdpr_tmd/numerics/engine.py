@@ -166,7 +166,9 @@ def _run(batch: PackedBatch, lanes: int, stop_early: bool, t_eval: np.ndarray) -
     threads = numba.get_num_threads()
     lanes = min(int(lanes), -(-n // threads))
     n_workers = max(1, min(threads, -(-n // lanes)))
-    order = work_order(batch, lanes * n_workers)
+    # (A sampled run has no early stop: its simulations all run to t_max, so keep
+    # the order, and the samples are not copied back.)
+    order = work_order(batch, lanes * n_workers) if stop_early else None
     if order is not None:
         batch = batch.take(order)
     counter = np.zeros(1, dtype=np.int64)  # the next simulation to take, shared

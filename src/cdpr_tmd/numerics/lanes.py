@@ -30,7 +30,7 @@ from numba import njit
 
 from cdpr_tmd.numerics.dopri5 import C2, C3, C4, C5, ORDER, dense_value
 from cdpr_tmd.numerics.dopri5 import P as _DP
-from cdpr_tmd.numerics.kernel_support import applied_force, base_motion, prepare
+from cdpr_tmd.numerics.kernel_support import applied_force, base_motion, fma, prepare
 from cdpr_tmd.numerics.settling import reentry, step_max_abs
 from cdpr_tmd.numerics.status import (
     BAND_ABSOLUTE,
@@ -154,11 +154,13 @@ def dense_row(V, w, ns, rf, rk, j):
     k5 = V[(rk + 3 * ns + j) * MAX_LANES + w]
     k6 = V[(rk + 4 * ns + j) * MAX_LANES + w]
     k7 = V[(rk + 5 * ns + j) * MAX_LANES + w]
+    # The trial step's own chains of fused multiply-adds (codegen._lin): the same bits
+    # as the coefficients it stored for the peak, the extremum and the re-entry.
     return (
         _P10 * k1,
-        _P11 * k1 + _P31 * k3 + _P41 * k4 + _P51 * k5 + _P61 * k6 + _P71 * k7,
-        _P12 * k1 + _P32 * k3 + _P42 * k4 + _P52 * k5 + _P62 * k6 + _P72 * k7,
-        _P13 * k1 + _P33 * k3 + _P43 * k4 + _P53 * k5 + _P63 * k6 + _P73 * k7,
+        fma(_P71, k7, fma(_P61, k6, fma(_P51, k5, fma(_P41, k4, fma(_P31, k3, _P11 * k1))))),
+        fma(_P72, k7, fma(_P62, k6, fma(_P52, k5, fma(_P42, k4, fma(_P32, k3, _P12 * k1))))),
+        fma(_P73, k7, fma(_P63, k6, fma(_P53, k5, fma(_P43, k4, fma(_P33, k3, _P13 * k1))))),
     )
 
 

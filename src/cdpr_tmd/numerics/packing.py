@@ -215,10 +215,11 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
     system = get_system(kind)
     y0, prm, rows, exs, bases, ctl = [], [], [], [], [], []
     tables: dict[Excitation | Base, int] = {}
-    # Per object (by identity: every object is held by a case until the end): the
-    # rows they give, computed once.
+    # Per object, by identity, the rows it gives, computed once; each entry holds its
+    # object(s) and is used only for the same one (``is``), so an id that a freed object
+    # left to a new one cannot give the new one the old one's rows.
     seen_ex: dict[int, tuple] = {}
-    seen_base: dict[int, tuple | None] = {}
+    seen_base: dict[int, tuple] = {}
     seen_ctl: dict[tuple[int, int], tuple] = {}
     for c in cases:
         if c.system_kind != kind:
@@ -232,19 +233,19 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         rows.append(pk.table)
         ex, b, sv, st = c.excitation, c.base, c.solver, c.settling
         e = seen_ex.get(id(ex))
-        if e is None:
-            e = seen_ex[id(ex)] = _excitation_row(ex, tables)
-        exs.append(e)
-        z = seen_base.get(id(b), False)
-        if z is False:
-            z = seen_base[id(b)] = _base_row(b, tables)
-        bases.append(z)
+        if e is None or e[0] is not ex:
+            e = seen_ex[id(ex)] = (ex, _excitation_row(ex, tables))
+        exs.append(e[1])
+        z = seen_base.get(id(b))
+        if z is None or z[0] is not b:
+            z = seen_base[id(b)] = (b, _base_row(b, tables))
+        bases.append(z[1])
         k = (id(sv), id(st))
         s = seen_ctl.get(k)
-        if s is None:
+        if s is None or s[0] is not sv or s[1] is not st:
             mode = BAND_ABSOLUTE if st.mode == "absolute" else BAND_RELATIVE
-            s = seen_ctl[k] = (sv.t_max, sv.rtol, sv.atol, sv.max_steps, mode, st.band)
-        ctl.append((*s, reference_velocity(c)))
+            s = seen_ctl[k] = (sv, st, (sv.t_max, sv.rtol, sv.atol, sv.max_steps, mode, st.band))
+        ctl.append((*s[2], reference_velocity(c)))
     fk = np.array([e[0] for e in exs], dtype=np.int64)
     fp = np.array([e[1] for e in exs], dtype=float).reshape(n, N_FORCE_PAR)
     fa = np.array([e[2] for e in exs], dtype=float)

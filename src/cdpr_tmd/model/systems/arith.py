@@ -17,17 +17,22 @@ from numba.extending import intrinsic
 @intrinsic
 def fma(typingctx, a, b, c):
     """``a * b + c`` with one rounding: the IEEE-754 fused multiply-add (``llvm.fma``),
-    for float64 ``a``, ``b``, ``c`` in compiled code.
+    in float64, in compiled code (integer, boolean and float32 arguments are converted
+    to float64 first).
 
     IEEE-754 defines its result bit for bit, so it is the same in a vector lane and in
     scalar code, and on every CPU: results stay bit-identical across lane counts and
     machines.  It is one instruction on x86-64 CPUs with FMA3 (Intel from Haswell, AMD
     from Piledriver) and on ARMv8; elsewhere LLVM calls the C library's ``fma``, with the
     same bits, slower."""
-    if not (a == types.float64 and b == types.float64 and c == types.float64):
+    real = (types.Float, types.Integer, types.Boolean)
+    if not all(isinstance(v, real) for v in (a, b, c)):
         return None
+    sig = types.float64(a, b, c)
 
     def codegen(context, builder, signature, args):
-        return builder.fma(*args)
+        x, y, z = (context.cast(builder, v, t, types.float64)
+                   for v, t in zip(args, signature.args, strict=True))  # fmt: skip
+        return builder.fma(x, y, z)
 
-    return types.float64(types.float64, types.float64, types.float64), codegen
+    return sig, codegen

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "0a139edb6d33bc138c28aafb6272e53946122c03e7a6d1c3608b9227951de01a"
+SOURCE_SHA256 = "4dbb94000913f0cdddba95a689b8ace73f3be7b8fa9294a88539ba61cf6501bb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

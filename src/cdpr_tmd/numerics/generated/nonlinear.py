@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "66d6ac77410438a0e8a6f21acff5927236433789252f906b516d29184921d7c8"
+SOURCE_SHA256 = "84f30b05e8e537b98c16c9c6ef57b381cdf9fdb2f4be769382a45dc274b48f1e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4

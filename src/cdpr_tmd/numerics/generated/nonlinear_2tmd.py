@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "11c8e758ebc084cc0d5364012bea2488677bf06e8ef1518e0245d0ea13c439e4"
+SOURCE_SHA256 = "3e3562c2bfa343d31e0c9f5b26e2fa477541245ba53b481d9391cc945d63c74a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "1a4f53d29da1b8b43223c0e17b3ca35b5c755d93b2a70ae4b7ee0632e4b9654e"
+SOURCE_SHA256 = "cc88ca5c48a68739fa826465fae1c8210f3a7cd8ca923f73450ce9b958d4f34b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_active; states z1, v1, z2, v2, e_actuator (watched: z1); passive: False; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "d9ee14d266b529db4644345de01c5a7cce73835726b4cc9e4d6ad0b09cb4caae"
+SOURCE_SHA256 = "4fca66e7c2e02ab1cd54e0d685728dfaf64a17cdd2ad91646d768b90a23ee07d"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "e1111297d12abf6aea7fd99533d02c97790f835039f15d94a27973049c898107"
+SOURCE_SHA256 = "8f2863cd232fa6689a0d6bf388bc9df8b431918d885bc76f26f36b4c4204046b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "1678c781b71a0f98cda9561a5146e3fbc6de0f790d0874cbf3e4cdad43f67e59"
+SOURCE_SHA256 = "7f7bbd255dc1375199d228df4f80197bdf1031ce34b3bc5c4e9d6f8d5fb4c4b1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5

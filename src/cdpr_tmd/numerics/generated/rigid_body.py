@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.rigid_body; states z1, v1, z2, v2, x1, vx1, y1, vy1, qx, qy, qz, wx, wy, wz, z3, v3, z4, v4 (watched: z1); passive: True; table fields bx, by, dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "8154c1bfc5f4e801b17fb9e649441f6910b44682267b65585e82543dd36e293d"
+SOURCE_SHA256 = "0e68e734f488066bf603eabe6103bacc0e42cfa46ac91c93b2ff08a1bb99a38f"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 18

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "1a84fee0c63a2e961ff1d106f2a9e8f7ed0a925d5e39c7f837a3dc72792ed2a7"
+SOURCE_SHA256 = "fbb3b9e6d21c4eaa2dff452b95ee58457606d8b014b3cdfbc1806826701432a1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
