@@ -68,6 +68,10 @@ def _trial_inputs(mod, rng) -> np.ndarray:
     v[16:32] = rng.uniform(1e-4, 1e-2, 16)  # h, s
     v[32:48] = 1e-6  # rtol
     v[48:64] = 1e-9  # atol
+    rows = v.reshape(-1, 16)  # the Dormand-Prince constants, as the worker writes them
+    rows[mod.CONST_ROW_c4 : mod.CONST_ROW_c4 + len(mod.LANE_CONSTANTS)] = np.array(
+        mod.LANE_CONSTANTS
+    )[:, None]
     return v
 
 
