@@ -18,12 +18,9 @@ import numpy as np
 import pytest
 from numba.core.caching import NullCache
 
-from cdpr_tmd import Case
 from cdpr_tmd.model.systems import get_system, systems
 from cdpr_tmd.numerics.codegen import MODEL_FUNCTIONS, generate, kernel_module
-from cdpr_tmd.numerics.engine import pack
 from cdpr_tmd.numerics.kernel_support import kernel_function
-from cdpr_tmd.numerics.status import N_OUT
 
 
 def test_one_llvm_inlined_uncached_dispatcher_per_python_function():
@@ -71,10 +68,6 @@ def _trial_inputs(mod, rng) -> np.ndarray:
     v[16:32] = rng.uniform(1e-4, 1e-2, 16)  # h, s
     v[32:48] = 1e-6  # rtol
     v[48:64] = 1e-9  # atol
-    rows = v.reshape(-1, 16)  # the Dormand-Prince constants, as the worker writes them
-    rows[mod.CONST_ROW_c4 : mod.CONST_ROW_c4 + len(mod.LANE_CONSTANTS)] = np.array(
-        mod.LANE_CONSTANTS
-    )[:, None]
     return v
 
 
@@ -96,15 +89,7 @@ def test_llvm_inlining_gives_the_ir_inlined_trial_step_bit_for_bit(tmp_path):
         assert np.isfinite(a).all()
         assert np.array_equal(a, b)
     if platform.machine() in ("x86_64", "AMD64"):
-        # What runs is the worker's copy, inlined (codegen.VECTOR_LOOP_OPTIONS): it is
-        # the lane loop that must be vector code and call nothing of the model's.  (The
-        # stand-alone copy, compiled on its own for a call from Python, is scalar since
-        # its constants are lane rows of V; nothing runs it.)
-        batch = pack([Case.paper().replace(x=0.1, y=-0.05)] * 3)
-        n, ns = len(batch), get_system("nonlinear").n_states
-        new.run_c4(8, np.zeros(1, dtype=np.int64), True, *batch.arrays(), np.zeros(0),
-                   np.zeros((n, 0, ns)), np.empty((n, N_OUT)), np.empty((n, ns)))  # fmt: skip
-        asm = "\n".join(new.run_c4.inspect_asm().values())
+        asm = "\n".join(new._trial_step_c4.inspect_asm().values())
         assert re.search(r"\bv?sqrtpd\b", asm), "the lane loop is not vectorised"
         calls = [ln for ln in asm.splitlines() if ln.strip().startswith("call")]
         assert not [c for c in calls if "cable_force" in c or "rhs" in c], calls

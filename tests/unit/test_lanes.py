@@ -325,9 +325,6 @@ def test_the_trial_steps_interpolant_is_dense_row_bit_for_bit():
     lay = _Layout(system, 1)
     batch = pack([Case.paper()])
     V = np.zeros(g.V_ROWS_c1 * ML)
-    V.reshape(-1, ML)[g.CONST_ROW_c1 : g.CONST_ROW_c1 + len(g.LANE_CONSTANTS)] = np.array(
-        g.LANE_CONSTANTS
-    )[:, None]  # the trial step's constants, as the worker writes them
     rng = np.random.default_rng(5)
     for w in range(4):
         V[lay.H * ML + w] = 10.0 ** rng.uniform(-4, -2)

@@ -151,22 +151,6 @@ _B = (("B1", 1), ("B3", 3), ("B4", 4), ("B5", 5), ("B6", 6))
 _E = (("E1", 1), ("E3", 3), ("E4", 4), ("E5", 5), ("E6", 6), ("E7", 7))
 # Interpolant: q_r = sum_s P[s, r] k_s (rows of P; the second stage's row is zero).
 _P_STAGES = (1, 3, 4, 5, 6, 7)
-#: The trial step's constants, as the generated code spells them: the tableau's names
-#: (``cdpr_tmd.numerics.dopri5``) and the interpolant's coefficients.  The worker
-#: writes each into a lane row of ``V`` (the same value in every lane) and the trial
-#: step reads them from there: a packed load or a memory operand per use, where a
-#: constant was a 64-bit address load and a broadcast (numba's code addresses its
-#: constants absolutely), 8 % fewer ns per evaluation on the stated sweep and 3 % on the
-#: general poses, the same bits (``docs/numerics.md``, "Constants in lane rows").
-LANE_CONSTANTS = (
-    *(a for _, terms in _STAGES for a, _ in terms),
-    *(c for c, _ in _STAGES if c != "1.0"),
-    *(b for b, _ in _B),
-    *(e for e, _ in _E),
-    *dict.fromkeys(
-        repr(float(DP_P[s - 1, r])) for r in range(4) for s in _P_STAGES if not (r == 0 and s != 1)
-    ),
-)
 
 
 #: Modules whose compiled code the generated kernels inline.  numba's cache keys a
@@ -240,15 +224,12 @@ def _lin(terms) -> str:
     return acc
 
 
-def _dense_row(j: int, ks: dict[int, str], cst=str) -> str:
-    """Interpolant coefficients of component j from stage expressions ks[s](j) (each
-    coefficient spelt by ``cst``: :meth:`_Layout.const` in the trial step)."""
+def _dense_row(j: int, ks: dict[int, str]) -> str:
+    """Interpolant coefficients of component j from stage expressions ks[s](j)."""
     rows = []
     for r in range(4):
         terms = [
-            (cst(repr(float(DP_P[s - 1, r]))), ks[s](j))
-            for s in _P_STAGES
-            if not (r == 0 and s != 1)
+            (repr(float(DP_P[s - 1, r])), ks[s](j)) for s in _P_STAGES if not (r == 0 and s != 1)
         ]
         rows.append(_lin(terms))
     return _tup(rows)
@@ -308,8 +289,6 @@ class _Layout:
         r += 1
         self.MGO, self.MACC = r, r + 1  # masks (lane_mask): commit the step; it is accepted
         r += 2
-        self.CONST = r  # the trial step's constants (LANE_CONSTANTS), each in every lane
-        r += len(LANE_CONSTANTS)
         self.rows = r
 
     def at(self, row: int, lane: str = "w") -> str:
@@ -328,17 +307,6 @@ class _Layout:
 
     def entry(self, c: int, lane: str = "w") -> str:
         return _tup(self.at(self.TAB + q * self.nc + c, lane) for q in range(self.nf))
-
-    def const(self, expr: str, lane: str = "w") -> str:
-        """The lane row holding the constant ``expr`` (an entry of :data:`LANE_CONSTANTS`)."""
-        return self.at(self.CONST + LANE_CONSTANTS.index(expr), lane)
-
-
-def _write_constants(lay: _Layout, w: _Writer, V: str) -> None:
-    """Fill the lane rows of the trial step's constants of the lane array ``V``."""
-    w(f"    for c in range({len(LANE_CONSTANTS)}):")
-    w(f"        for lane in range({MAX_LANES}):")
-    w(f"            {V}[({lay.CONST} + c) * {MAX_LANES} + lane] = LANE_CONSTANTS[c]")
 
 
 def _sums(system: System, lay: _Layout, y: str, p: str, entries: list[str], w: _Writer,
@@ -522,7 +490,6 @@ def _variant(
     w("")
     w(f"# ---- tables of {nc} entr{'y' if nc == 1 else 'ies'} " + "-" * 60)
     w(f"V_ROWS{sfx} = {lay.rows}")
-    w(f"CONST_ROW{sfx} = {lay.CONST}  # LANE_CONSTANTS[c] in row CONST_ROW + c")
     w("")
     w("")
     # Lane right-hand side and energies (scalar; load, pulse end, initial step).
@@ -611,8 +578,8 @@ def _variant(
     for s_, (cc, terms) in enumerate(_STAGES, start=2):
         comps = []
         for j in range(ns):
-            comps.append(f"fma(h, {_lin((lay.const(a), ks[src](j)) for a, src in terms)}, y[{j}])")
-        ts = f"t + {lay.const(cc)} * h" if cc != "1.0" else "t + h"
+            comps.append(f"fma(h, {_lin((a, ks[src](j)) for a, src in terms)}, y[{j}])")
+        ts = f"t + {cc} * h" if cc != "1.0" else "t + h"
         w(f"        u = {_tup(comps)}", 0)
         if base:
             zb_s, vb_s = lay.at(lay.ZB + s_ - 2), lay.at(lay.VB + s_ - 2)
@@ -622,7 +589,7 @@ def _variant(
         ks[s_] = lambda j, s_=s_: f"k{s_}[{j}]"
     comps = []
     for j in range(ns):
-        comps.append(f"fma(h, {_lin((lay.const(b), ks[src](j)) for b, src in _B)}, y[{j}])")
+        comps.append(f"fma(h, {_lin((b, ks[src](j)) for b, src in _B)}, y[{j}])")
     w(f"        yn = {_tup(comps)}")
     if base:
         zb_s, vb_s = lay.at(lay.ZB + 5), lay.at(lay.VB + 5)
@@ -632,7 +599,7 @@ def _variant(
     ks[7] = lambda j: f"k7[{j}]"
     err = []
     for j in range(ns):
-        acc = _lin((lay.const(e), ks[src](j)) for e, src in _E)
+        acc = _lin((e, ks[src](j)) for e, src in _E)
         err.append(f"(((h * {acc}) / fma(rtol, max(abs(y[{j}]), abs(yn[{j}])), atol)) ** 2)")
     # The squared RMS norm: accepting en2 <= 1 and scaling by en2^(-1/10) needs no root.
     w(f"        {lay.at(lay.EN)} = ({' + '.join(err)}) / {float(ns)!r}")
@@ -642,7 +609,7 @@ def _variant(
         for j in range(ns):
             w(f"        {lay.k(s_, j)} = k{s_}[{j}]")
     # What the acceptance of every step needs, computed here where it is vectorised.
-    w(f"        q = {_dense_row(wj, ks, lay.const)}")
+    w(f"        q = {_dense_row(wj, ks)}")
     for r_ in range(4):
         w(f"        {lay.at(lay.Q + r_)} = q[{r_}]")
     w(f"        {lay.at(lay.EXT)} = 1.0 if interior_extremum(q) else 0.0")
@@ -744,7 +711,6 @@ def _variant(
     # Views without a memory owner (kernel_support.raw): no reference counting each
     # time a called function binds them.
     w(f"    V_own = np.zeros(V_ROWS{sfx} * {MAX_LANES})")
-    _write_constants(lay, w, "V_own")
     w(f"    S_own = np.zeros(({MAX_LANES}, N_SF))")
     w(f"    I_own = np.zeros(({MAX_LANES}, N_SI), dtype=np.int64)")
     w("    V = raw(V_own)")
@@ -907,7 +873,6 @@ def _variant(
     w("    Dormand-Prince steps, no error control (for convergence-order tests).")
     w(f'    Returns the state at t1, shape ({ns},)."""')
     w(f"    V = np.zeros(V_ROWS{sfx} * {MAX_LANES})")
-    _write_constants(lay, w, "V")
     w("    w = 0")
     _write_lane_inputs(system, lay, w)
     w(f"    y = {_tup(f'y0[{j}]' for j in range(ns))}")
@@ -1015,8 +980,6 @@ def generate(system: System, scalar: bool = False) -> str:
     for q, name in enumerate(il):
         w(f"I_{name} = {q}")
     w(f"N_SI = {len(il)}")
-    w("# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.")
-    w(f"LANE_CONSTANTS = {_tup(LANE_CONSTANTS)}")
     w("# A trial step's kind (lane row RARE), from the vectorised acceptance.")
     for name, val in (("STEP_COMMON", STEP_COMMON), ("STEP_SCALAR", STEP_SCALAR),
                       ("STEP_ENERGY", STEP_ENERGY)):  # fmt: skip

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_linear; states z1, v1, z2, v2 (watched: z1); passive: True; table fields k_e.
 """
 
-SOURCE_SHA256 = "d2c71ab24075d1e2701e2289573440d6b1ed29114724a2b990f02dcbec2b02f8"
+SOURCE_SHA256 = "4dbb94000913f0cdddba95a689b8ace73f3be7b8fa9294a88539ba61cf6501bb"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 139
-CONST_ROW_c1 = 90  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c1 = 90
 
 
 @njit(cache=True, error_model="numpy")
@@ -207,25 +204,25 @@ def _trial_step_c1(V, nw):
         f = (V[128 + w], V[144 + w], V[160 + w], V[176 + w])
         p = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w], V[320 + w])
         tab_0 = (V[336 + w],)
-        u = (fma(h, V[1440 + w] * f[0], y[0]), fma(h, V[1440 + w] * f[1], y[1]), fma(h, V[1440 + w] * f[2], y[2]), fma(h, V[1440 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         g2_0 = _entry_force(u, p, tab_0)
-        k2 = _rhs(t + V[1680 + w] * h, u, p, V[352 + w], (g2_0[0],))
-        u = (fma(h, fma(V[1472 + w], k2[0], V[1456 + w] * f[0]), y[0]), fma(h, fma(V[1472 + w], k2[1], V[1456 + w] * f[1]), y[1]), fma(h, fma(V[1472 + w], k2[2], V[1456 + w] * f[2]), y[2]), fma(h, fma(V[1472 + w], k2[3], V[1456 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[352 + w], (g2_0[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         g3_0 = _entry_force(u, p, tab_0)
-        k3 = _rhs(t + V[1696 + w] * h, u, p, V[368 + w], (g3_0[0],))
-        u = (fma(h, fma(V[1520 + w], k3[0], fma(V[1504 + w], k2[0], V[1488 + w] * f[0])), y[0]), fma(h, fma(V[1520 + w], k3[1], fma(V[1504 + w], k2[1], V[1488 + w] * f[1])), y[1]), fma(h, fma(V[1520 + w], k3[2], fma(V[1504 + w], k2[2], V[1488 + w] * f[2])), y[2]), fma(h, fma(V[1520 + w], k3[3], fma(V[1504 + w], k2[3], V[1488 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[368 + w], (g3_0[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         g4_0 = _entry_force(u, p, tab_0)
-        k4 = _rhs(t + V[1712 + w] * h, u, p, V[384 + w], (g4_0[0],))
-        u = (fma(h, fma(V[1584 + w], k4[0], fma(V[1568 + w], k3[0], fma(V[1552 + w], k2[0], V[1536 + w] * f[0]))), y[0]), fma(h, fma(V[1584 + w], k4[1], fma(V[1568 + w], k3[1], fma(V[1552 + w], k2[1], V[1536 + w] * f[1]))), y[1]), fma(h, fma(V[1584 + w], k4[2], fma(V[1568 + w], k3[2], fma(V[1552 + w], k2[2], V[1536 + w] * f[2]))), y[2]), fma(h, fma(V[1584 + w], k4[3], fma(V[1568 + w], k3[3], fma(V[1552 + w], k2[3], V[1536 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[384 + w], (g4_0[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         g5_0 = _entry_force(u, p, tab_0)
-        k5 = _rhs(t + V[1728 + w] * h, u, p, V[400 + w], (g5_0[0],))
-        u = (fma(h, fma(V[1664 + w], k5[0], fma(V[1648 + w], k4[0], fma(V[1632 + w], k3[0], fma(V[1616 + w], k2[0], V[1600 + w] * f[0])))), y[0]), fma(h, fma(V[1664 + w], k5[1], fma(V[1648 + w], k4[1], fma(V[1632 + w], k3[1], fma(V[1616 + w], k2[1], V[1600 + w] * f[1])))), y[1]), fma(h, fma(V[1664 + w], k5[2], fma(V[1648 + w], k4[2], fma(V[1632 + w], k3[2], fma(V[1616 + w], k2[2], V[1600 + w] * f[2])))), y[2]), fma(h, fma(V[1664 + w], k5[3], fma(V[1648 + w], k4[3], fma(V[1632 + w], k3[3], fma(V[1616 + w], k2[3], V[1600 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[400 + w], (g5_0[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         g6_0 = _entry_force(u, p, tab_0)
         k6 = _rhs(t + h, u, p, V[416 + w], (g6_0[0],))
-        yn = (fma(h, fma(V[1808 + w], k6[0], fma(V[1792 + w], k5[0], fma(V[1776 + w], k4[0], fma(V[1760 + w], k3[0], V[1744 + w] * f[0])))), y[0]), fma(h, fma(V[1808 + w], k6[1], fma(V[1792 + w], k5[1], fma(V[1776 + w], k4[1], fma(V[1760 + w], k3[1], V[1744 + w] * f[1])))), y[1]), fma(h, fma(V[1808 + w], k6[2], fma(V[1792 + w], k5[2], fma(V[1776 + w], k4[2], fma(V[1760 + w], k3[2], V[1744 + w] * f[2])))), y[2]), fma(h, fma(V[1808 + w], k6[3], fma(V[1792 + w], k5[3], fma(V[1776 + w], k4[3], fma(V[1760 + w], k3[3], V[1744 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         g7_0 = _entry_force(yn, p, tab_0)
         k7 = _rhs(t + h, yn, p, V[432 + w], (g7_0[0],))
-        V[896 + w] = ((((h * fma(V[1904 + w], k7[0], fma(V[1888 + w], k6[0], fma(V[1872 + w], k5[0], fma(V[1856 + w], k4[0], fma(V[1840 + w], k3[0], V[1824 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[1904 + w], k7[1], fma(V[1888 + w], k6[1], fma(V[1872 + w], k5[1], fma(V[1856 + w], k4[1], fma(V[1840 + w], k3[1], V[1824 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[1904 + w], k7[2], fma(V[1888 + w], k6[2], fma(V[1872 + w], k5[2], fma(V[1856 + w], k4[2], fma(V[1840 + w], k3[2], V[1824 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[1904 + w], k7[3], fma(V[1888 + w], k6[3], fma(V[1872 + w], k5[3], fma(V[1856 + w], k4[3], fma(V[1840 + w], k3[3], V[1824 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[896 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[448 + w] = yn[0]
         V[464 + w] = yn[1]
         V[480 + w] = yn[2]
@@ -254,7 +251,7 @@ def _trial_step_c1(V, nw):
         V[848 + w] = k7[1]
         V[864 + w] = k7[2]
         V[880 + w] = k7[3]
-        q = (V[1920 + w] * f[0], fma(V[2016 + w], k7[0], fma(V[2000 + w], k6[0], fma(V[1984 + w], k5[0], fma(V[1968 + w], k4[0], fma(V[1952 + w], k3[0], V[1936 + w] * f[0]))))), fma(V[2112 + w], k7[0], fma(V[2096 + w], k6[0], fma(V[2080 + w], k5[0], fma(V[2064 + w], k4[0], fma(V[2048 + w], k3[0], V[2032 + w] * f[0]))))), fma(V[2208 + w], k7[0], fma(V[2192 + w], k6[0], fma(V[2176 + w], k5[0], fma(V[2160 + w], k4[0], fma(V[2144 + w], k3[0], V[2128 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[912 + w] = q[0]
         V[928 + w] = q[1]
         V[944 + w] = q[2]
@@ -441,9 +438,6 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(90 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -580,9 +574,6 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c1 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(90 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(9):
         V[(12 + q) * 16 + w] = P[i, q]
@@ -618,8 +609,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 151
-CONST_ROW_c1b = 102  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c1b = 102
 
 
 @njit(cache=True, error_model="numpy")
@@ -693,31 +683,31 @@ def _trial_step_c1b(V, nw):
         f = (V[128 + w], V[144 + w], V[160 + w], V[176 + w])
         p = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w], V[320 + w])
         tab_0 = (V[336 + w],)
-        u = (fma(h, V[1632 + w] * f[0], y[0]), fma(h, V[1632 + w] * f[1], y[1]), fma(h, V[1632 + w] * f[2], y[2]), fma(h, V[1632 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         ur = (u[0] - V[1024 + w], u[1] - V[1120 + w], u[2], u[3])
         g2_0 = _entry_force(ur, p, tab_0)
-        k2 = _rhs(t + V[1872 + w] * h, u, p, V[352 + w], (g2_0[0],))
-        u = (fma(h, fma(V[1664 + w], k2[0], V[1648 + w] * f[0]), y[0]), fma(h, fma(V[1664 + w], k2[1], V[1648 + w] * f[1]), y[1]), fma(h, fma(V[1664 + w], k2[2], V[1648 + w] * f[2]), y[2]), fma(h, fma(V[1664 + w], k2[3], V[1648 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[352 + w], (g2_0[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         ur = (u[0] - V[1040 + w], u[1] - V[1136 + w], u[2], u[3])
         g3_0 = _entry_force(ur, p, tab_0)
-        k3 = _rhs(t + V[1888 + w] * h, u, p, V[368 + w], (g3_0[0],))
-        u = (fma(h, fma(V[1712 + w], k3[0], fma(V[1696 + w], k2[0], V[1680 + w] * f[0])), y[0]), fma(h, fma(V[1712 + w], k3[1], fma(V[1696 + w], k2[1], V[1680 + w] * f[1])), y[1]), fma(h, fma(V[1712 + w], k3[2], fma(V[1696 + w], k2[2], V[1680 + w] * f[2])), y[2]), fma(h, fma(V[1712 + w], k3[3], fma(V[1696 + w], k2[3], V[1680 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[368 + w], (g3_0[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         ur = (u[0] - V[1056 + w], u[1] - V[1152 + w], u[2], u[3])
         g4_0 = _entry_force(ur, p, tab_0)
-        k4 = _rhs(t + V[1904 + w] * h, u, p, V[384 + w], (g4_0[0],))
-        u = (fma(h, fma(V[1776 + w], k4[0], fma(V[1760 + w], k3[0], fma(V[1744 + w], k2[0], V[1728 + w] * f[0]))), y[0]), fma(h, fma(V[1776 + w], k4[1], fma(V[1760 + w], k3[1], fma(V[1744 + w], k2[1], V[1728 + w] * f[1]))), y[1]), fma(h, fma(V[1776 + w], k4[2], fma(V[1760 + w], k3[2], fma(V[1744 + w], k2[2], V[1728 + w] * f[2]))), y[2]), fma(h, fma(V[1776 + w], k4[3], fma(V[1760 + w], k3[3], fma(V[1744 + w], k2[3], V[1728 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[384 + w], (g4_0[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         ur = (u[0] - V[1072 + w], u[1] - V[1168 + w], u[2], u[3])
         g5_0 = _entry_force(ur, p, tab_0)
-        k5 = _rhs(t + V[1920 + w] * h, u, p, V[400 + w], (g5_0[0],))
-        u = (fma(h, fma(V[1856 + w], k5[0], fma(V[1840 + w], k4[0], fma(V[1824 + w], k3[0], fma(V[1808 + w], k2[0], V[1792 + w] * f[0])))), y[0]), fma(h, fma(V[1856 + w], k5[1], fma(V[1840 + w], k4[1], fma(V[1824 + w], k3[1], fma(V[1808 + w], k2[1], V[1792 + w] * f[1])))), y[1]), fma(h, fma(V[1856 + w], k5[2], fma(V[1840 + w], k4[2], fma(V[1824 + w], k3[2], fma(V[1808 + w], k2[2], V[1792 + w] * f[2])))), y[2]), fma(h, fma(V[1856 + w], k5[3], fma(V[1840 + w], k4[3], fma(V[1824 + w], k3[3], fma(V[1808 + w], k2[3], V[1792 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[400 + w], (g5_0[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         ur = (u[0] - V[1088 + w], u[1] - V[1184 + w], u[2], u[3])
         g6_0 = _entry_force(ur, p, tab_0)
         k6 = _rhs(t + h, u, p, V[416 + w], (g6_0[0],))
-        yn = (fma(h, fma(V[2000 + w], k6[0], fma(V[1984 + w], k5[0], fma(V[1968 + w], k4[0], fma(V[1952 + w], k3[0], V[1936 + w] * f[0])))), y[0]), fma(h, fma(V[2000 + w], k6[1], fma(V[1984 + w], k5[1], fma(V[1968 + w], k4[1], fma(V[1952 + w], k3[1], V[1936 + w] * f[1])))), y[1]), fma(h, fma(V[2000 + w], k6[2], fma(V[1984 + w], k5[2], fma(V[1968 + w], k4[2], fma(V[1952 + w], k3[2], V[1936 + w] * f[2])))), y[2]), fma(h, fma(V[2000 + w], k6[3], fma(V[1984 + w], k5[3], fma(V[1968 + w], k4[3], fma(V[1952 + w], k3[3], V[1936 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         ynr = (yn[0] - V[1104 + w], yn[1] - V[1200 + w], yn[2], yn[3])
         g7_0 = _entry_force(ynr, p, tab_0)
         k7 = _rhs(t + h, yn, p, V[432 + w], (g7_0[0],))
-        V[896 + w] = ((((h * fma(V[2096 + w], k7[0], fma(V[2080 + w], k6[0], fma(V[2064 + w], k5[0], fma(V[2048 + w], k4[0], fma(V[2032 + w], k3[0], V[2016 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2096 + w], k7[1], fma(V[2080 + w], k6[1], fma(V[2064 + w], k5[1], fma(V[2048 + w], k4[1], fma(V[2032 + w], k3[1], V[2016 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2096 + w], k7[2], fma(V[2080 + w], k6[2], fma(V[2064 + w], k5[2], fma(V[2048 + w], k4[2], fma(V[2032 + w], k3[2], V[2016 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2096 + w], k7[3], fma(V[2080 + w], k6[3], fma(V[2064 + w], k5[3], fma(V[2048 + w], k4[3], fma(V[2032 + w], k3[3], V[2016 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[896 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[448 + w] = yn[0]
         V[464 + w] = yn[1]
         V[480 + w] = yn[2]
@@ -746,7 +736,7 @@ def _trial_step_c1b(V, nw):
         V[848 + w] = k7[1]
         V[864 + w] = k7[2]
         V[880 + w] = k7[3]
-        q = (V[2112 + w] * f[0], fma(V[2208 + w], k7[0], fma(V[2192 + w], k6[0], fma(V[2176 + w], k5[0], fma(V[2160 + w], k4[0], fma(V[2144 + w], k3[0], V[2128 + w] * f[0]))))), fma(V[2304 + w], k7[0], fma(V[2288 + w], k6[0], fma(V[2272 + w], k5[0], fma(V[2256 + w], k4[0], fma(V[2240 + w], k3[0], V[2224 + w] * f[0]))))), fma(V[2400 + w], k7[0], fma(V[2384 + w], k6[0], fma(V[2368 + w], k5[0], fma(V[2352 + w], k4[0], fma(V[2336 + w], k3[0], V[2320 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[912 + w] = q[0]
         V[928 + w] = q[1]
         V[944 + w] = q[2]
@@ -958,9 +948,6 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(102 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)

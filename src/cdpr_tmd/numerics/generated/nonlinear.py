@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane; states z1, v1, z2, v2 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "21e155e9e740187ea122928b768e09ceef835a61162fb1ef8101ad42fe3020ed"
+SOURCE_SHA256 = "84f30b05e8e537b98c16c9c6ef57b381cdf9fdb2f4be769382a45dc274b48f1e"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 4
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1 = 142
-CONST_ROW_c1 = 93  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c1 = 93
 
 
 @njit(cache=True, error_model="numpy")
@@ -210,25 +207,25 @@ def _trial_step_c1(V, nw):
         f = (V[128 + w], V[144 + w], V[160 + w], V[176 + w])
         p = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w], V[320 + w])
         tab_0 = (V[336 + w], V[352 + w], V[368 + w], V[384 + w])
-        u = (fma(h, V[1488 + w] * f[0], y[0]), fma(h, V[1488 + w] * f[1], y[1]), fma(h, V[1488 + w] * f[2], y[2]), fma(h, V[1488 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         g2_0 = _entry_force(u, p, tab_0)
-        k2 = _rhs(t + V[1728 + w] * h, u, p, V[400 + w], (g2_0[0],))
-        u = (fma(h, fma(V[1520 + w], k2[0], V[1504 + w] * f[0]), y[0]), fma(h, fma(V[1520 + w], k2[1], V[1504 + w] * f[1]), y[1]), fma(h, fma(V[1520 + w], k2[2], V[1504 + w] * f[2]), y[2]), fma(h, fma(V[1520 + w], k2[3], V[1504 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[400 + w], (g2_0[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         g3_0 = _entry_force(u, p, tab_0)
-        k3 = _rhs(t + V[1744 + w] * h, u, p, V[416 + w], (g3_0[0],))
-        u = (fma(h, fma(V[1568 + w], k3[0], fma(V[1552 + w], k2[0], V[1536 + w] * f[0])), y[0]), fma(h, fma(V[1568 + w], k3[1], fma(V[1552 + w], k2[1], V[1536 + w] * f[1])), y[1]), fma(h, fma(V[1568 + w], k3[2], fma(V[1552 + w], k2[2], V[1536 + w] * f[2])), y[2]), fma(h, fma(V[1568 + w], k3[3], fma(V[1552 + w], k2[3], V[1536 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[416 + w], (g3_0[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         g4_0 = _entry_force(u, p, tab_0)
-        k4 = _rhs(t + V[1760 + w] * h, u, p, V[432 + w], (g4_0[0],))
-        u = (fma(h, fma(V[1632 + w], k4[0], fma(V[1616 + w], k3[0], fma(V[1600 + w], k2[0], V[1584 + w] * f[0]))), y[0]), fma(h, fma(V[1632 + w], k4[1], fma(V[1616 + w], k3[1], fma(V[1600 + w], k2[1], V[1584 + w] * f[1]))), y[1]), fma(h, fma(V[1632 + w], k4[2], fma(V[1616 + w], k3[2], fma(V[1600 + w], k2[2], V[1584 + w] * f[2]))), y[2]), fma(h, fma(V[1632 + w], k4[3], fma(V[1616 + w], k3[3], fma(V[1600 + w], k2[3], V[1584 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[432 + w], (g4_0[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         g5_0 = _entry_force(u, p, tab_0)
-        k5 = _rhs(t + V[1776 + w] * h, u, p, V[448 + w], (g5_0[0],))
-        u = (fma(h, fma(V[1712 + w], k5[0], fma(V[1696 + w], k4[0], fma(V[1680 + w], k3[0], fma(V[1664 + w], k2[0], V[1648 + w] * f[0])))), y[0]), fma(h, fma(V[1712 + w], k5[1], fma(V[1696 + w], k4[1], fma(V[1680 + w], k3[1], fma(V[1664 + w], k2[1], V[1648 + w] * f[1])))), y[1]), fma(h, fma(V[1712 + w], k5[2], fma(V[1696 + w], k4[2], fma(V[1680 + w], k3[2], fma(V[1664 + w], k2[2], V[1648 + w] * f[2])))), y[2]), fma(h, fma(V[1712 + w], k5[3], fma(V[1696 + w], k4[3], fma(V[1680 + w], k3[3], fma(V[1664 + w], k2[3], V[1648 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[448 + w], (g5_0[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         g6_0 = _entry_force(u, p, tab_0)
         k6 = _rhs(t + h, u, p, V[464 + w], (g6_0[0],))
-        yn = (fma(h, fma(V[1856 + w], k6[0], fma(V[1840 + w], k5[0], fma(V[1824 + w], k4[0], fma(V[1808 + w], k3[0], V[1792 + w] * f[0])))), y[0]), fma(h, fma(V[1856 + w], k6[1], fma(V[1840 + w], k5[1], fma(V[1824 + w], k4[1], fma(V[1808 + w], k3[1], V[1792 + w] * f[1])))), y[1]), fma(h, fma(V[1856 + w], k6[2], fma(V[1840 + w], k5[2], fma(V[1824 + w], k4[2], fma(V[1808 + w], k3[2], V[1792 + w] * f[2])))), y[2]), fma(h, fma(V[1856 + w], k6[3], fma(V[1840 + w], k5[3], fma(V[1824 + w], k4[3], fma(V[1808 + w], k3[3], V[1792 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         g7_0 = _entry_force(yn, p, tab_0)
         k7 = _rhs(t + h, yn, p, V[480 + w], (g7_0[0],))
-        V[944 + w] = ((((h * fma(V[1952 + w], k7[0], fma(V[1936 + w], k6[0], fma(V[1920 + w], k5[0], fma(V[1904 + w], k4[0], fma(V[1888 + w], k3[0], V[1872 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[1952 + w], k7[1], fma(V[1936 + w], k6[1], fma(V[1920 + w], k5[1], fma(V[1904 + w], k4[1], fma(V[1888 + w], k3[1], V[1872 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[1952 + w], k7[2], fma(V[1936 + w], k6[2], fma(V[1920 + w], k5[2], fma(V[1904 + w], k4[2], fma(V[1888 + w], k3[2], V[1872 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[1952 + w], k7[3], fma(V[1936 + w], k6[3], fma(V[1920 + w], k5[3], fma(V[1904 + w], k4[3], fma(V[1888 + w], k3[3], V[1872 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[944 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[496 + w] = yn[0]
         V[512 + w] = yn[1]
         V[528 + w] = yn[2]
@@ -257,7 +254,7 @@ def _trial_step_c1(V, nw):
         V[896 + w] = k7[1]
         V[912 + w] = k7[2]
         V[928 + w] = k7[3]
-        q = (V[1968 + w] * f[0], fma(V[2064 + w], k7[0], fma(V[2048 + w], k6[0], fma(V[2032 + w], k5[0], fma(V[2016 + w], k4[0], fma(V[2000 + w], k3[0], V[1984 + w] * f[0]))))), fma(V[2160 + w], k7[0], fma(V[2144 + w], k6[0], fma(V[2128 + w], k5[0], fma(V[2112 + w], k4[0], fma(V[2096 + w], k3[0], V[2080 + w] * f[0]))))), fma(V[2256 + w], k7[0], fma(V[2240 + w], k6[0], fma(V[2224 + w], k5[0], fma(V[2208 + w], k4[0], fma(V[2192 + w], k3[0], V[2176 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[960 + w] = q[0]
         V[976 + w] = q[1]
         V[992 + w] = q[2]
@@ -444,9 +441,6 @@ def run_c1(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(93 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -583,9 +577,6 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c1 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(93 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(9):
         V[(12 + q) * 16 + w] = P[i, q]
@@ -624,8 +615,7 @@ def solve_fixed_c1(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 154
-CONST_ROW_c4 = 105  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 105
 
 
 @njit(cache=True, error_model="numpy")
@@ -707,43 +697,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[352 + w], V[416 + w], V[480 + w], V[544 + w])
         tab_2 = (V[368 + w], V[432 + w], V[496 + w], V[560 + w])
         tab_3 = (V[384 + w], V[448 + w], V[512 + w], V[576 + w])
-        u = (fma(h, V[1680 + w] * f[0], y[0]), fma(h, V[1680 + w] * f[1], y[1]), fma(h, V[1680 + w] * f[2], y[2]), fma(h, V[1680 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[1920 + w] * h, u, p, V[592 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[1712 + w], k2[0], V[1696 + w] * f[0]), y[0]), fma(h, fma(V[1712 + w], k2[1], V[1696 + w] * f[1]), y[1]), fma(h, fma(V[1712 + w], k2[2], V[1696 + w] * f[2]), y[2]), fma(h, fma(V[1712 + w], k2[3], V[1696 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[592 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[1936 + w] * h, u, p, V[608 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[1760 + w], k3[0], fma(V[1744 + w], k2[0], V[1728 + w] * f[0])), y[0]), fma(h, fma(V[1760 + w], k3[1], fma(V[1744 + w], k2[1], V[1728 + w] * f[1])), y[1]), fma(h, fma(V[1760 + w], k3[2], fma(V[1744 + w], k2[2], V[1728 + w] * f[2])), y[2]), fma(h, fma(V[1760 + w], k3[3], fma(V[1744 + w], k2[3], V[1728 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[608 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[1952 + w] * h, u, p, V[624 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[1824 + w], k4[0], fma(V[1808 + w], k3[0], fma(V[1792 + w], k2[0], V[1776 + w] * f[0]))), y[0]), fma(h, fma(V[1824 + w], k4[1], fma(V[1808 + w], k3[1], fma(V[1792 + w], k2[1], V[1776 + w] * f[1]))), y[1]), fma(h, fma(V[1824 + w], k4[2], fma(V[1808 + w], k3[2], fma(V[1792 + w], k2[2], V[1776 + w] * f[2]))), y[2]), fma(h, fma(V[1824 + w], k4[3], fma(V[1808 + w], k3[3], fma(V[1792 + w], k2[3], V[1776 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[624 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[1968 + w] * h, u, p, V[640 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[1904 + w], k5[0], fma(V[1888 + w], k4[0], fma(V[1872 + w], k3[0], fma(V[1856 + w], k2[0], V[1840 + w] * f[0])))), y[0]), fma(h, fma(V[1904 + w], k5[1], fma(V[1888 + w], k4[1], fma(V[1872 + w], k3[1], fma(V[1856 + w], k2[1], V[1840 + w] * f[1])))), y[1]), fma(h, fma(V[1904 + w], k5[2], fma(V[1888 + w], k4[2], fma(V[1872 + w], k3[2], fma(V[1856 + w], k2[2], V[1840 + w] * f[2])))), y[2]), fma(h, fma(V[1904 + w], k5[3], fma(V[1888 + w], k4[3], fma(V[1872 + w], k3[3], fma(V[1856 + w], k2[3], V[1840 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[640 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[656 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2048 + w], k6[0], fma(V[2032 + w], k5[0], fma(V[2016 + w], k4[0], fma(V[2000 + w], k3[0], V[1984 + w] * f[0])))), y[0]), fma(h, fma(V[2048 + w], k6[1], fma(V[2032 + w], k5[1], fma(V[2016 + w], k4[1], fma(V[2000 + w], k3[1], V[1984 + w] * f[1])))), y[1]), fma(h, fma(V[2048 + w], k6[2], fma(V[2032 + w], k5[2], fma(V[2016 + w], k4[2], fma(V[2000 + w], k3[2], V[1984 + w] * f[2])))), y[2]), fma(h, fma(V[2048 + w], k6[3], fma(V[2032 + w], k5[3], fma(V[2016 + w], k4[3], fma(V[2000 + w], k3[3], V[1984 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[672 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1136 + w] = ((((h * fma(V[2144 + w], k7[0], fma(V[2128 + w], k6[0], fma(V[2112 + w], k5[0], fma(V[2096 + w], k4[0], fma(V[2080 + w], k3[0], V[2064 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[1], fma(V[2128 + w], k6[1], fma(V[2112 + w], k5[1], fma(V[2096 + w], k4[1], fma(V[2080 + w], k3[1], V[2064 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[2], fma(V[2128 + w], k6[2], fma(V[2112 + w], k5[2], fma(V[2096 + w], k4[2], fma(V[2080 + w], k3[2], V[2064 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[3], fma(V[2128 + w], k6[3], fma(V[2112 + w], k5[3], fma(V[2096 + w], k4[3], fma(V[2080 + w], k3[3], V[2064 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1136 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[688 + w] = yn[0]
         V[704 + w] = yn[1]
         V[720 + w] = yn[2]
@@ -772,7 +762,7 @@ def _trial_step_c4(V, nw):
         V[1088 + w] = k7[1]
         V[1104 + w] = k7[2]
         V[1120 + w] = k7[3]
-        q = (V[2160 + w] * f[0], fma(V[2256 + w], k7[0], fma(V[2240 + w], k6[0], fma(V[2224 + w], k5[0], fma(V[2208 + w], k4[0], fma(V[2192 + w], k3[0], V[2176 + w] * f[0]))))), fma(V[2352 + w], k7[0], fma(V[2336 + w], k6[0], fma(V[2320 + w], k5[0], fma(V[2304 + w], k4[0], fma(V[2288 + w], k3[0], V[2272 + w] * f[0]))))), fma(V[2448 + w], k7[0], fma(V[2432 + w], k6[0], fma(V[2416 + w], k5[0], fma(V[2400 + w], k4[0], fma(V[2384 + w], k3[0], V[2368 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1152 + w] = q[0]
         V[1168 + w] = q[1]
         V[1184 + w] = q[2]
@@ -959,9 +949,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(105 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1098,9 +1085,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(105 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(9):
         V[(12 + q) * 16 + w] = P[i, q]
@@ -1139,8 +1123,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 170
-CONST_ROW_c8 = 121  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 121
 
 
 @njit(cache=True, error_model="numpy")
@@ -1230,7 +1213,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[416 + w], V[544 + w], V[672 + w], V[800 + w])
         tab_6 = (V[432 + w], V[560 + w], V[688 + w], V[816 + w])
         tab_7 = (V[448 + w], V[576 + w], V[704 + w], V[832 + w])
-        u = (fma(h, V[1936 + w] * f[0], y[0]), fma(h, V[1936 + w] * f[1], y[1]), fma(h, V[1936 + w] * f[2], y[2]), fma(h, V[1936 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1239,8 +1222,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[2176 + w] * h, u, p, V[848 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[1968 + w], k2[0], V[1952 + w] * f[0]), y[0]), fma(h, fma(V[1968 + w], k2[1], V[1952 + w] * f[1]), y[1]), fma(h, fma(V[1968 + w], k2[2], V[1952 + w] * f[2]), y[2]), fma(h, fma(V[1968 + w], k2[3], V[1952 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[848 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1249,8 +1232,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[2192 + w] * h, u, p, V[864 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2016 + w], k3[0], fma(V[2000 + w], k2[0], V[1984 + w] * f[0])), y[0]), fma(h, fma(V[2016 + w], k3[1], fma(V[2000 + w], k2[1], V[1984 + w] * f[1])), y[1]), fma(h, fma(V[2016 + w], k3[2], fma(V[2000 + w], k2[2], V[1984 + w] * f[2])), y[2]), fma(h, fma(V[2016 + w], k3[3], fma(V[2000 + w], k2[3], V[1984 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[864 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1259,8 +1242,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[2208 + w] * h, u, p, V[880 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2080 + w], k4[0], fma(V[2064 + w], k3[0], fma(V[2048 + w], k2[0], V[2032 + w] * f[0]))), y[0]), fma(h, fma(V[2080 + w], k4[1], fma(V[2064 + w], k3[1], fma(V[2048 + w], k2[1], V[2032 + w] * f[1]))), y[1]), fma(h, fma(V[2080 + w], k4[2], fma(V[2064 + w], k3[2], fma(V[2048 + w], k2[2], V[2032 + w] * f[2]))), y[2]), fma(h, fma(V[2080 + w], k4[3], fma(V[2064 + w], k3[3], fma(V[2048 + w], k2[3], V[2032 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[880 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1269,8 +1252,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[2224 + w] * h, u, p, V[896 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2160 + w], k5[0], fma(V[2144 + w], k4[0], fma(V[2128 + w], k3[0], fma(V[2112 + w], k2[0], V[2096 + w] * f[0])))), y[0]), fma(h, fma(V[2160 + w], k5[1], fma(V[2144 + w], k4[1], fma(V[2128 + w], k3[1], fma(V[2112 + w], k2[1], V[2096 + w] * f[1])))), y[1]), fma(h, fma(V[2160 + w], k5[2], fma(V[2144 + w], k4[2], fma(V[2128 + w], k3[2], fma(V[2112 + w], k2[2], V[2096 + w] * f[2])))), y[2]), fma(h, fma(V[2160 + w], k5[3], fma(V[2144 + w], k4[3], fma(V[2128 + w], k3[3], fma(V[2112 + w], k2[3], V[2096 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[896 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1280,7 +1263,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[912 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[2304 + w], k6[0], fma(V[2288 + w], k5[0], fma(V[2272 + w], k4[0], fma(V[2256 + w], k3[0], V[2240 + w] * f[0])))), y[0]), fma(h, fma(V[2304 + w], k6[1], fma(V[2288 + w], k5[1], fma(V[2272 + w], k4[1], fma(V[2256 + w], k3[1], V[2240 + w] * f[1])))), y[1]), fma(h, fma(V[2304 + w], k6[2], fma(V[2288 + w], k5[2], fma(V[2272 + w], k4[2], fma(V[2256 + w], k3[2], V[2240 + w] * f[2])))), y[2]), fma(h, fma(V[2304 + w], k6[3], fma(V[2288 + w], k5[3], fma(V[2272 + w], k4[3], fma(V[2256 + w], k3[3], V[2240 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1290,7 +1273,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[928 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1392 + w] = ((((h * fma(V[2400 + w], k7[0], fma(V[2384 + w], k6[0], fma(V[2368 + w], k5[0], fma(V[2352 + w], k4[0], fma(V[2336 + w], k3[0], V[2320 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2400 + w], k7[1], fma(V[2384 + w], k6[1], fma(V[2368 + w], k5[1], fma(V[2352 + w], k4[1], fma(V[2336 + w], k3[1], V[2320 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2400 + w], k7[2], fma(V[2384 + w], k6[2], fma(V[2368 + w], k5[2], fma(V[2352 + w], k4[2], fma(V[2336 + w], k3[2], V[2320 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2400 + w], k7[3], fma(V[2384 + w], k6[3], fma(V[2368 + w], k5[3], fma(V[2352 + w], k4[3], fma(V[2336 + w], k3[3], V[2320 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1392 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[944 + w] = yn[0]
         V[960 + w] = yn[1]
         V[976 + w] = yn[2]
@@ -1319,7 +1302,7 @@ def _trial_step_c8(V, nw):
         V[1344 + w] = k7[1]
         V[1360 + w] = k7[2]
         V[1376 + w] = k7[3]
-        q = (V[2416 + w] * f[0], fma(V[2512 + w], k7[0], fma(V[2496 + w], k6[0], fma(V[2480 + w], k5[0], fma(V[2464 + w], k4[0], fma(V[2448 + w], k3[0], V[2432 + w] * f[0]))))), fma(V[2608 + w], k7[0], fma(V[2592 + w], k6[0], fma(V[2576 + w], k5[0], fma(V[2560 + w], k4[0], fma(V[2544 + w], k3[0], V[2528 + w] * f[0]))))), fma(V[2704 + w], k7[0], fma(V[2688 + w], k6[0], fma(V[2672 + w], k5[0], fma(V[2656 + w], k4[0], fma(V[2640 + w], k3[0], V[2624 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1408 + w] = q[0]
         V[1424 + w] = q[1]
         V[1440 + w] = q[2]
@@ -1506,9 +1489,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(121 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1645,9 +1625,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(121 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(9):
         V[(12 + q) * 16 + w] = P[i, q]
@@ -1686,8 +1663,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 202
-CONST_ROW_c16 = 153  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 153
 
 
 @njit(cache=True, error_model="numpy")
@@ -1793,7 +1769,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[544 + w], V[800 + w], V[1056 + w], V[1312 + w])
         tab_14 = (V[560 + w], V[816 + w], V[1072 + w], V[1328 + w])
         tab_15 = (V[576 + w], V[832 + w], V[1088 + w], V[1344 + w])
-        u = (fma(h, V[2448 + w] * f[0], y[0]), fma(h, V[2448 + w] * f[1], y[1]), fma(h, V[2448 + w] * f[2], y[2]), fma(h, V[2448 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1810,8 +1786,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[2688 + w] * h, u, p, V[1360 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[2480 + w], k2[0], V[2464 + w] * f[0]), y[0]), fma(h, fma(V[2480 + w], k2[1], V[2464 + w] * f[1]), y[1]), fma(h, fma(V[2480 + w], k2[2], V[2464 + w] * f[2]), y[2]), fma(h, fma(V[2480 + w], k2[3], V[2464 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[1360 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1828,8 +1804,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[2704 + w] * h, u, p, V[1376 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[2528 + w], k3[0], fma(V[2512 + w], k2[0], V[2496 + w] * f[0])), y[0]), fma(h, fma(V[2528 + w], k3[1], fma(V[2512 + w], k2[1], V[2496 + w] * f[1])), y[1]), fma(h, fma(V[2528 + w], k3[2], fma(V[2512 + w], k2[2], V[2496 + w] * f[2])), y[2]), fma(h, fma(V[2528 + w], k3[3], fma(V[2512 + w], k2[3], V[2496 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[1376 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1846,8 +1822,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[2720 + w] * h, u, p, V[1392 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[2592 + w], k4[0], fma(V[2576 + w], k3[0], fma(V[2560 + w], k2[0], V[2544 + w] * f[0]))), y[0]), fma(h, fma(V[2592 + w], k4[1], fma(V[2576 + w], k3[1], fma(V[2560 + w], k2[1], V[2544 + w] * f[1]))), y[1]), fma(h, fma(V[2592 + w], k4[2], fma(V[2576 + w], k3[2], fma(V[2560 + w], k2[2], V[2544 + w] * f[2]))), y[2]), fma(h, fma(V[2592 + w], k4[3], fma(V[2576 + w], k3[3], fma(V[2560 + w], k2[3], V[2544 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[1392 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1864,8 +1840,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[2736 + w] * h, u, p, V[1408 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[2672 + w], k5[0], fma(V[2656 + w], k4[0], fma(V[2640 + w], k3[0], fma(V[2624 + w], k2[0], V[2608 + w] * f[0])))), y[0]), fma(h, fma(V[2672 + w], k5[1], fma(V[2656 + w], k4[1], fma(V[2640 + w], k3[1], fma(V[2624 + w], k2[1], V[2608 + w] * f[1])))), y[1]), fma(h, fma(V[2672 + w], k5[2], fma(V[2656 + w], k4[2], fma(V[2640 + w], k3[2], fma(V[2624 + w], k2[2], V[2608 + w] * f[2])))), y[2]), fma(h, fma(V[2672 + w], k5[3], fma(V[2656 + w], k4[3], fma(V[2640 + w], k3[3], fma(V[2624 + w], k2[3], V[2608 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[1408 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1883,7 +1859,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1424 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[2816 + w], k6[0], fma(V[2800 + w], k5[0], fma(V[2784 + w], k4[0], fma(V[2768 + w], k3[0], V[2752 + w] * f[0])))), y[0]), fma(h, fma(V[2816 + w], k6[1], fma(V[2800 + w], k5[1], fma(V[2784 + w], k4[1], fma(V[2768 + w], k3[1], V[2752 + w] * f[1])))), y[1]), fma(h, fma(V[2816 + w], k6[2], fma(V[2800 + w], k5[2], fma(V[2784 + w], k4[2], fma(V[2768 + w], k3[2], V[2752 + w] * f[2])))), y[2]), fma(h, fma(V[2816 + w], k6[3], fma(V[2800 + w], k5[3], fma(V[2784 + w], k4[3], fma(V[2768 + w], k3[3], V[2752 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1901,7 +1877,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1440 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[1904 + w] = ((((h * fma(V[2912 + w], k7[0], fma(V[2896 + w], k6[0], fma(V[2880 + w], k5[0], fma(V[2864 + w], k4[0], fma(V[2848 + w], k3[0], V[2832 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2912 + w], k7[1], fma(V[2896 + w], k6[1], fma(V[2880 + w], k5[1], fma(V[2864 + w], k4[1], fma(V[2848 + w], k3[1], V[2832 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2912 + w], k7[2], fma(V[2896 + w], k6[2], fma(V[2880 + w], k5[2], fma(V[2864 + w], k4[2], fma(V[2848 + w], k3[2], V[2832 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2912 + w], k7[3], fma(V[2896 + w], k6[3], fma(V[2880 + w], k5[3], fma(V[2864 + w], k4[3], fma(V[2848 + w], k3[3], V[2832 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1904 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[1456 + w] = yn[0]
         V[1472 + w] = yn[1]
         V[1488 + w] = yn[2]
@@ -1930,7 +1906,7 @@ def _trial_step_c16(V, nw):
         V[1856 + w] = k7[1]
         V[1872 + w] = k7[2]
         V[1888 + w] = k7[3]
-        q = (V[2928 + w] * f[0], fma(V[3024 + w], k7[0], fma(V[3008 + w], k6[0], fma(V[2992 + w], k5[0], fma(V[2976 + w], k4[0], fma(V[2960 + w], k3[0], V[2944 + w] * f[0]))))), fma(V[3120 + w], k7[0], fma(V[3104 + w], k6[0], fma(V[3088 + w], k5[0], fma(V[3072 + w], k4[0], fma(V[3056 + w], k3[0], V[3040 + w] * f[0]))))), fma(V[3216 + w], k7[0], fma(V[3200 + w], k6[0], fma(V[3184 + w], k5[0], fma(V[3168 + w], k4[0], fma(V[3152 + w], k3[0], V[3136 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1920 + w] = q[0]
         V[1936 + w] = q[1]
         V[1952 + w] = q[2]
@@ -2117,9 +2093,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(153 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2256,9 +2229,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (4,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(153 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(9):
         V[(12 + q) * 16 + w] = P[i, q]
@@ -2297,8 +2267,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 1 entry ------------------------------------------------------------
-V_ROWS_c1b = 154
-CONST_ROW_c1b = 105  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c1b = 105
 
 
 @njit(cache=True, error_model="numpy")
@@ -2375,31 +2344,31 @@ def _trial_step_c1b(V, nw):
         f = (V[128 + w], V[144 + w], V[160 + w], V[176 + w])
         p = (V[192 + w], V[208 + w], V[224 + w], V[240 + w], V[256 + w], V[272 + w], V[288 + w], V[304 + w], V[320 + w])
         tab_0 = (V[336 + w], V[352 + w], V[368 + w], V[384 + w])
-        u = (fma(h, V[1680 + w] * f[0], y[0]), fma(h, V[1680 + w] * f[1], y[1]), fma(h, V[1680 + w] * f[2], y[2]), fma(h, V[1680 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         ur = (u[0] - V[1072 + w], u[1] - V[1168 + w], u[2], u[3])
         g2_0 = _entry_force(ur, p, tab_0)
-        k2 = _rhs(t + V[1920 + w] * h, u, p, V[400 + w], (g2_0[0],))
-        u = (fma(h, fma(V[1712 + w], k2[0], V[1696 + w] * f[0]), y[0]), fma(h, fma(V[1712 + w], k2[1], V[1696 + w] * f[1]), y[1]), fma(h, fma(V[1712 + w], k2[2], V[1696 + w] * f[2]), y[2]), fma(h, fma(V[1712 + w], k2[3], V[1696 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[400 + w], (g2_0[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         ur = (u[0] - V[1088 + w], u[1] - V[1184 + w], u[2], u[3])
         g3_0 = _entry_force(ur, p, tab_0)
-        k3 = _rhs(t + V[1936 + w] * h, u, p, V[416 + w], (g3_0[0],))
-        u = (fma(h, fma(V[1760 + w], k3[0], fma(V[1744 + w], k2[0], V[1728 + w] * f[0])), y[0]), fma(h, fma(V[1760 + w], k3[1], fma(V[1744 + w], k2[1], V[1728 + w] * f[1])), y[1]), fma(h, fma(V[1760 + w], k3[2], fma(V[1744 + w], k2[2], V[1728 + w] * f[2])), y[2]), fma(h, fma(V[1760 + w], k3[3], fma(V[1744 + w], k2[3], V[1728 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[416 + w], (g3_0[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         ur = (u[0] - V[1104 + w], u[1] - V[1200 + w], u[2], u[3])
         g4_0 = _entry_force(ur, p, tab_0)
-        k4 = _rhs(t + V[1952 + w] * h, u, p, V[432 + w], (g4_0[0],))
-        u = (fma(h, fma(V[1824 + w], k4[0], fma(V[1808 + w], k3[0], fma(V[1792 + w], k2[0], V[1776 + w] * f[0]))), y[0]), fma(h, fma(V[1824 + w], k4[1], fma(V[1808 + w], k3[1], fma(V[1792 + w], k2[1], V[1776 + w] * f[1]))), y[1]), fma(h, fma(V[1824 + w], k4[2], fma(V[1808 + w], k3[2], fma(V[1792 + w], k2[2], V[1776 + w] * f[2]))), y[2]), fma(h, fma(V[1824 + w], k4[3], fma(V[1808 + w], k3[3], fma(V[1792 + w], k2[3], V[1776 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[432 + w], (g4_0[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         ur = (u[0] - V[1120 + w], u[1] - V[1216 + w], u[2], u[3])
         g5_0 = _entry_force(ur, p, tab_0)
-        k5 = _rhs(t + V[1968 + w] * h, u, p, V[448 + w], (g5_0[0],))
-        u = (fma(h, fma(V[1904 + w], k5[0], fma(V[1888 + w], k4[0], fma(V[1872 + w], k3[0], fma(V[1856 + w], k2[0], V[1840 + w] * f[0])))), y[0]), fma(h, fma(V[1904 + w], k5[1], fma(V[1888 + w], k4[1], fma(V[1872 + w], k3[1], fma(V[1856 + w], k2[1], V[1840 + w] * f[1])))), y[1]), fma(h, fma(V[1904 + w], k5[2], fma(V[1888 + w], k4[2], fma(V[1872 + w], k3[2], fma(V[1856 + w], k2[2], V[1840 + w] * f[2])))), y[2]), fma(h, fma(V[1904 + w], k5[3], fma(V[1888 + w], k4[3], fma(V[1872 + w], k3[3], fma(V[1856 + w], k2[3], V[1840 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[448 + w], (g5_0[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         ur = (u[0] - V[1136 + w], u[1] - V[1232 + w], u[2], u[3])
         g6_0 = _entry_force(ur, p, tab_0)
         k6 = _rhs(t + h, u, p, V[464 + w], (g6_0[0],))
-        yn = (fma(h, fma(V[2048 + w], k6[0], fma(V[2032 + w], k5[0], fma(V[2016 + w], k4[0], fma(V[2000 + w], k3[0], V[1984 + w] * f[0])))), y[0]), fma(h, fma(V[2048 + w], k6[1], fma(V[2032 + w], k5[1], fma(V[2016 + w], k4[1], fma(V[2000 + w], k3[1], V[1984 + w] * f[1])))), y[1]), fma(h, fma(V[2048 + w], k6[2], fma(V[2032 + w], k5[2], fma(V[2016 + w], k4[2], fma(V[2000 + w], k3[2], V[1984 + w] * f[2])))), y[2]), fma(h, fma(V[2048 + w], k6[3], fma(V[2032 + w], k5[3], fma(V[2016 + w], k4[3], fma(V[2000 + w], k3[3], V[1984 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         ynr = (yn[0] - V[1152 + w], yn[1] - V[1248 + w], yn[2], yn[3])
         g7_0 = _entry_force(ynr, p, tab_0)
         k7 = _rhs(t + h, yn, p, V[480 + w], (g7_0[0],))
-        V[944 + w] = ((((h * fma(V[2144 + w], k7[0], fma(V[2128 + w], k6[0], fma(V[2112 + w], k5[0], fma(V[2096 + w], k4[0], fma(V[2080 + w], k3[0], V[2064 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[1], fma(V[2128 + w], k6[1], fma(V[2112 + w], k5[1], fma(V[2096 + w], k4[1], fma(V[2080 + w], k3[1], V[2064 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[2], fma(V[2128 + w], k6[2], fma(V[2112 + w], k5[2], fma(V[2096 + w], k4[2], fma(V[2080 + w], k3[2], V[2064 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2144 + w], k7[3], fma(V[2128 + w], k6[3], fma(V[2112 + w], k5[3], fma(V[2096 + w], k4[3], fma(V[2080 + w], k3[3], V[2064 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[944 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[496 + w] = yn[0]
         V[512 + w] = yn[1]
         V[528 + w] = yn[2]
@@ -2428,7 +2397,7 @@ def _trial_step_c1b(V, nw):
         V[896 + w] = k7[1]
         V[912 + w] = k7[2]
         V[928 + w] = k7[3]
-        q = (V[2160 + w] * f[0], fma(V[2256 + w], k7[0], fma(V[2240 + w], k6[0], fma(V[2224 + w], k5[0], fma(V[2208 + w], k4[0], fma(V[2192 + w], k3[0], V[2176 + w] * f[0]))))), fma(V[2352 + w], k7[0], fma(V[2336 + w], k6[0], fma(V[2320 + w], k5[0], fma(V[2304 + w], k4[0], fma(V[2288 + w], k3[0], V[2272 + w] * f[0]))))), fma(V[2448 + w], k7[0], fma(V[2432 + w], k6[0], fma(V[2416 + w], k5[0], fma(V[2400 + w], k4[0], fma(V[2384 + w], k3[0], V[2368 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[960 + w] = q[0]
         V[976 + w] = q[1]
         V[992 + w] = q[2]
@@ -2640,9 +2609,6 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c1b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(105 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2774,8 +2740,7 @@ def run_c1b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 166
-CONST_ROW_c4b = 117  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4b = 117
 
 
 @njit(cache=True, error_model="numpy")
@@ -2858,49 +2823,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[352 + w], V[416 + w], V[480 + w], V[544 + w])
         tab_2 = (V[368 + w], V[432 + w], V[496 + w], V[560 + w])
         tab_3 = (V[384 + w], V[448 + w], V[512 + w], V[576 + w])
-        u = (fma(h, V[1872 + w] * f[0], y[0]), fma(h, V[1872 + w] * f[1], y[1]), fma(h, V[1872 + w] * f[2], y[2]), fma(h, V[1872 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         ur = (u[0] - V[1264 + w], u[1] - V[1360 + w], u[2], u[3])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
-        k2 = _rhs(t + V[2112 + w] * h, u, p, V[592 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[1904 + w], k2[0], V[1888 + w] * f[0]), y[0]), fma(h, fma(V[1904 + w], k2[1], V[1888 + w] * f[1]), y[1]), fma(h, fma(V[1904 + w], k2[2], V[1888 + w] * f[2]), y[2]), fma(h, fma(V[1904 + w], k2[3], V[1888 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[592 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         ur = (u[0] - V[1280 + w], u[1] - V[1376 + w], u[2], u[3])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
-        k3 = _rhs(t + V[2128 + w] * h, u, p, V[608 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[1952 + w], k3[0], fma(V[1936 + w], k2[0], V[1920 + w] * f[0])), y[0]), fma(h, fma(V[1952 + w], k3[1], fma(V[1936 + w], k2[1], V[1920 + w] * f[1])), y[1]), fma(h, fma(V[1952 + w], k3[2], fma(V[1936 + w], k2[2], V[1920 + w] * f[2])), y[2]), fma(h, fma(V[1952 + w], k3[3], fma(V[1936 + w], k2[3], V[1920 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[608 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         ur = (u[0] - V[1296 + w], u[1] - V[1392 + w], u[2], u[3])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
-        k4 = _rhs(t + V[2144 + w] * h, u, p, V[624 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2016 + w], k4[0], fma(V[2000 + w], k3[0], fma(V[1984 + w], k2[0], V[1968 + w] * f[0]))), y[0]), fma(h, fma(V[2016 + w], k4[1], fma(V[2000 + w], k3[1], fma(V[1984 + w], k2[1], V[1968 + w] * f[1]))), y[1]), fma(h, fma(V[2016 + w], k4[2], fma(V[2000 + w], k3[2], fma(V[1984 + w], k2[2], V[1968 + w] * f[2]))), y[2]), fma(h, fma(V[2016 + w], k4[3], fma(V[2000 + w], k3[3], fma(V[1984 + w], k2[3], V[1968 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[624 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         ur = (u[0] - V[1312 + w], u[1] - V[1408 + w], u[2], u[3])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
-        k5 = _rhs(t + V[2160 + w] * h, u, p, V[640 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2096 + w], k5[0], fma(V[2080 + w], k4[0], fma(V[2064 + w], k3[0], fma(V[2048 + w], k2[0], V[2032 + w] * f[0])))), y[0]), fma(h, fma(V[2096 + w], k5[1], fma(V[2080 + w], k4[1], fma(V[2064 + w], k3[1], fma(V[2048 + w], k2[1], V[2032 + w] * f[1])))), y[1]), fma(h, fma(V[2096 + w], k5[2], fma(V[2080 + w], k4[2], fma(V[2064 + w], k3[2], fma(V[2048 + w], k2[2], V[2032 + w] * f[2])))), y[2]), fma(h, fma(V[2096 + w], k5[3], fma(V[2080 + w], k4[3], fma(V[2064 + w], k3[3], fma(V[2048 + w], k2[3], V[2032 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[640 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         ur = (u[0] - V[1328 + w], u[1] - V[1424 + w], u[2], u[3])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[656 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2240 + w], k6[0], fma(V[2224 + w], k5[0], fma(V[2208 + w], k4[0], fma(V[2192 + w], k3[0], V[2176 + w] * f[0])))), y[0]), fma(h, fma(V[2240 + w], k6[1], fma(V[2224 + w], k5[1], fma(V[2208 + w], k4[1], fma(V[2192 + w], k3[1], V[2176 + w] * f[1])))), y[1]), fma(h, fma(V[2240 + w], k6[2], fma(V[2224 + w], k5[2], fma(V[2208 + w], k4[2], fma(V[2192 + w], k3[2], V[2176 + w] * f[2])))), y[2]), fma(h, fma(V[2240 + w], k6[3], fma(V[2224 + w], k5[3], fma(V[2208 + w], k4[3], fma(V[2192 + w], k3[3], V[2176 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         ynr = (yn[0] - V[1344 + w], yn[1] - V[1440 + w], yn[2], yn[3])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[672 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1136 + w] = ((((h * fma(V[2336 + w], k7[0], fma(V[2320 + w], k6[0], fma(V[2304 + w], k5[0], fma(V[2288 + w], k4[0], fma(V[2272 + w], k3[0], V[2256 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2336 + w], k7[1], fma(V[2320 + w], k6[1], fma(V[2304 + w], k5[1], fma(V[2288 + w], k4[1], fma(V[2272 + w], k3[1], V[2256 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2336 + w], k7[2], fma(V[2320 + w], k6[2], fma(V[2304 + w], k5[2], fma(V[2288 + w], k4[2], fma(V[2272 + w], k3[2], V[2256 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2336 + w], k7[3], fma(V[2320 + w], k6[3], fma(V[2304 + w], k5[3], fma(V[2288 + w], k4[3], fma(V[2272 + w], k3[3], V[2256 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1136 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[688 + w] = yn[0]
         V[704 + w] = yn[1]
         V[720 + w] = yn[2]
@@ -2929,7 +2894,7 @@ def _trial_step_c4b(V, nw):
         V[1088 + w] = k7[1]
         V[1104 + w] = k7[2]
         V[1120 + w] = k7[3]
-        q = (V[2352 + w] * f[0], fma(V[2448 + w], k7[0], fma(V[2432 + w], k6[0], fma(V[2416 + w], k5[0], fma(V[2400 + w], k4[0], fma(V[2384 + w], k3[0], V[2368 + w] * f[0]))))), fma(V[2544 + w], k7[0], fma(V[2528 + w], k6[0], fma(V[2512 + w], k5[0], fma(V[2496 + w], k4[0], fma(V[2480 + w], k3[0], V[2464 + w] * f[0]))))), fma(V[2640 + w], k7[0], fma(V[2624 + w], k6[0], fma(V[2608 + w], k5[0], fma(V[2592 + w], k4[0], fma(V[2576 + w], k3[0], V[2560 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1152 + w] = q[0]
         V[1168 + w] = q[1]
         V[1184 + w] = q[2]
@@ -3141,9 +3106,6 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(117 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3275,8 +3237,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 182
-CONST_ROW_c8b = 133  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8b = 133
 
 
 @njit(cache=True, error_model="numpy")
@@ -3367,7 +3328,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[416 + w], V[544 + w], V[672 + w], V[800 + w])
         tab_6 = (V[432 + w], V[560 + w], V[688 + w], V[816 + w])
         tab_7 = (V[448 + w], V[576 + w], V[704 + w], V[832 + w])
-        u = (fma(h, V[2128 + w] * f[0], y[0]), fma(h, V[2128 + w] * f[1], y[1]), fma(h, V[2128 + w] * f[2], y[2]), fma(h, V[2128 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         ur = (u[0] - V[1520 + w], u[1] - V[1616 + w], u[2], u[3])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3377,8 +3338,8 @@ def _trial_step_c8b(V, nw):
         g2_5 = _entry_force(ur, p, tab_5)
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
-        k2 = _rhs(t + V[2368 + w] * h, u, p, V[848 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2160 + w], k2[0], V[2144 + w] * f[0]), y[0]), fma(h, fma(V[2160 + w], k2[1], V[2144 + w] * f[1]), y[1]), fma(h, fma(V[2160 + w], k2[2], V[2144 + w] * f[2]), y[2]), fma(h, fma(V[2160 + w], k2[3], V[2144 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[848 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         ur = (u[0] - V[1536 + w], u[1] - V[1632 + w], u[2], u[3])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3388,8 +3349,8 @@ def _trial_step_c8b(V, nw):
         g3_5 = _entry_force(ur, p, tab_5)
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
-        k3 = _rhs(t + V[2384 + w] * h, u, p, V[864 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2208 + w], k3[0], fma(V[2192 + w], k2[0], V[2176 + w] * f[0])), y[0]), fma(h, fma(V[2208 + w], k3[1], fma(V[2192 + w], k2[1], V[2176 + w] * f[1])), y[1]), fma(h, fma(V[2208 + w], k3[2], fma(V[2192 + w], k2[2], V[2176 + w] * f[2])), y[2]), fma(h, fma(V[2208 + w], k3[3], fma(V[2192 + w], k2[3], V[2176 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[864 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         ur = (u[0] - V[1552 + w], u[1] - V[1648 + w], u[2], u[3])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3399,8 +3360,8 @@ def _trial_step_c8b(V, nw):
         g4_5 = _entry_force(ur, p, tab_5)
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
-        k4 = _rhs(t + V[2400 + w] * h, u, p, V[880 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2272 + w], k4[0], fma(V[2256 + w], k3[0], fma(V[2240 + w], k2[0], V[2224 + w] * f[0]))), y[0]), fma(h, fma(V[2272 + w], k4[1], fma(V[2256 + w], k3[1], fma(V[2240 + w], k2[1], V[2224 + w] * f[1]))), y[1]), fma(h, fma(V[2272 + w], k4[2], fma(V[2256 + w], k3[2], fma(V[2240 + w], k2[2], V[2224 + w] * f[2]))), y[2]), fma(h, fma(V[2272 + w], k4[3], fma(V[2256 + w], k3[3], fma(V[2240 + w], k2[3], V[2224 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[880 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         ur = (u[0] - V[1568 + w], u[1] - V[1664 + w], u[2], u[3])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3410,8 +3371,8 @@ def _trial_step_c8b(V, nw):
         g5_5 = _entry_force(ur, p, tab_5)
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
-        k5 = _rhs(t + V[2416 + w] * h, u, p, V[896 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2352 + w], k5[0], fma(V[2336 + w], k4[0], fma(V[2320 + w], k3[0], fma(V[2304 + w], k2[0], V[2288 + w] * f[0])))), y[0]), fma(h, fma(V[2352 + w], k5[1], fma(V[2336 + w], k4[1], fma(V[2320 + w], k3[1], fma(V[2304 + w], k2[1], V[2288 + w] * f[1])))), y[1]), fma(h, fma(V[2352 + w], k5[2], fma(V[2336 + w], k4[2], fma(V[2320 + w], k3[2], fma(V[2304 + w], k2[2], V[2288 + w] * f[2])))), y[2]), fma(h, fma(V[2352 + w], k5[3], fma(V[2336 + w], k4[3], fma(V[2320 + w], k3[3], fma(V[2304 + w], k2[3], V[2288 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[896 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         ur = (u[0] - V[1584 + w], u[1] - V[1680 + w], u[2], u[3])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3422,7 +3383,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[912 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[2496 + w], k6[0], fma(V[2480 + w], k5[0], fma(V[2464 + w], k4[0], fma(V[2448 + w], k3[0], V[2432 + w] * f[0])))), y[0]), fma(h, fma(V[2496 + w], k6[1], fma(V[2480 + w], k5[1], fma(V[2464 + w], k4[1], fma(V[2448 + w], k3[1], V[2432 + w] * f[1])))), y[1]), fma(h, fma(V[2496 + w], k6[2], fma(V[2480 + w], k5[2], fma(V[2464 + w], k4[2], fma(V[2448 + w], k3[2], V[2432 + w] * f[2])))), y[2]), fma(h, fma(V[2496 + w], k6[3], fma(V[2480 + w], k5[3], fma(V[2464 + w], k4[3], fma(V[2448 + w], k3[3], V[2432 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         ynr = (yn[0] - V[1600 + w], yn[1] - V[1696 + w], yn[2], yn[3])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3433,7 +3394,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[928 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1392 + w] = ((((h * fma(V[2592 + w], k7[0], fma(V[2576 + w], k6[0], fma(V[2560 + w], k5[0], fma(V[2544 + w], k4[0], fma(V[2528 + w], k3[0], V[2512 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2592 + w], k7[1], fma(V[2576 + w], k6[1], fma(V[2560 + w], k5[1], fma(V[2544 + w], k4[1], fma(V[2528 + w], k3[1], V[2512 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2592 + w], k7[2], fma(V[2576 + w], k6[2], fma(V[2560 + w], k5[2], fma(V[2544 + w], k4[2], fma(V[2528 + w], k3[2], V[2512 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2592 + w], k7[3], fma(V[2576 + w], k6[3], fma(V[2560 + w], k5[3], fma(V[2544 + w], k4[3], fma(V[2528 + w], k3[3], V[2512 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1392 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[944 + w] = yn[0]
         V[960 + w] = yn[1]
         V[976 + w] = yn[2]
@@ -3462,7 +3423,7 @@ def _trial_step_c8b(V, nw):
         V[1344 + w] = k7[1]
         V[1360 + w] = k7[2]
         V[1376 + w] = k7[3]
-        q = (V[2608 + w] * f[0], fma(V[2704 + w], k7[0], fma(V[2688 + w], k6[0], fma(V[2672 + w], k5[0], fma(V[2656 + w], k4[0], fma(V[2640 + w], k3[0], V[2624 + w] * f[0]))))), fma(V[2800 + w], k7[0], fma(V[2784 + w], k6[0], fma(V[2768 + w], k5[0], fma(V[2752 + w], k4[0], fma(V[2736 + w], k3[0], V[2720 + w] * f[0]))))), fma(V[2896 + w], k7[0], fma(V[2880 + w], k6[0], fma(V[2864 + w], k5[0], fma(V[2848 + w], k4[0], fma(V[2832 + w], k3[0], V[2816 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1408 + w] = q[0]
         V[1424 + w] = q[1]
         V[1440 + w] = q[2]
@@ -3674,9 +3635,6 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(133 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3808,8 +3766,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 214
-CONST_ROW_c16b = 165  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16b = 165
 
 
 @njit(cache=True, error_model="numpy")
@@ -3916,7 +3873,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[544 + w], V[800 + w], V[1056 + w], V[1312 + w])
         tab_14 = (V[560 + w], V[816 + w], V[1072 + w], V[1328 + w])
         tab_15 = (V[576 + w], V[832 + w], V[1088 + w], V[1344 + w])
-        u = (fma(h, V[2640 + w] * f[0], y[0]), fma(h, V[2640 + w] * f[1], y[1]), fma(h, V[2640 + w] * f[2], y[2]), fma(h, V[2640 + w] * f[3], y[3]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]))
         ur = (u[0] - V[2032 + w], u[1] - V[2128 + w], u[2], u[3])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3934,8 +3891,8 @@ def _trial_step_c16b(V, nw):
         g2_13 = _entry_force(ur, p, tab_13)
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
-        k2 = _rhs(t + V[2880 + w] * h, u, p, V[1360 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[2672 + w], k2[0], V[2656 + w] * f[0]), y[0]), fma(h, fma(V[2672 + w], k2[1], V[2656 + w] * f[1]), y[1]), fma(h, fma(V[2672 + w], k2[2], V[2656 + w] * f[2]), y[2]), fma(h, fma(V[2672 + w], k2[3], V[2656 + w] * f[3]), y[3]))
+        k2 = _rhs(t + C2 * h, u, p, V[1360 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]))
         ur = (u[0] - V[2048 + w], u[1] - V[2144 + w], u[2], u[3])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3953,8 +3910,8 @@ def _trial_step_c16b(V, nw):
         g3_13 = _entry_force(ur, p, tab_13)
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
-        k3 = _rhs(t + V[2896 + w] * h, u, p, V[1376 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[2720 + w], k3[0], fma(V[2704 + w], k2[0], V[2688 + w] * f[0])), y[0]), fma(h, fma(V[2720 + w], k3[1], fma(V[2704 + w], k2[1], V[2688 + w] * f[1])), y[1]), fma(h, fma(V[2720 + w], k3[2], fma(V[2704 + w], k2[2], V[2688 + w] * f[2])), y[2]), fma(h, fma(V[2720 + w], k3[3], fma(V[2704 + w], k2[3], V[2688 + w] * f[3])), y[3]))
+        k3 = _rhs(t + C3 * h, u, p, V[1376 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]))
         ur = (u[0] - V[2064 + w], u[1] - V[2160 + w], u[2], u[3])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3972,8 +3929,8 @@ def _trial_step_c16b(V, nw):
         g4_13 = _entry_force(ur, p, tab_13)
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
-        k4 = _rhs(t + V[2912 + w] * h, u, p, V[1392 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[2784 + w], k4[0], fma(V[2768 + w], k3[0], fma(V[2752 + w], k2[0], V[2736 + w] * f[0]))), y[0]), fma(h, fma(V[2784 + w], k4[1], fma(V[2768 + w], k3[1], fma(V[2752 + w], k2[1], V[2736 + w] * f[1]))), y[1]), fma(h, fma(V[2784 + w], k4[2], fma(V[2768 + w], k3[2], fma(V[2752 + w], k2[2], V[2736 + w] * f[2]))), y[2]), fma(h, fma(V[2784 + w], k4[3], fma(V[2768 + w], k3[3], fma(V[2752 + w], k2[3], V[2736 + w] * f[3]))), y[3]))
+        k4 = _rhs(t + C4 * h, u, p, V[1392 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]))
         ur = (u[0] - V[2080 + w], u[1] - V[2176 + w], u[2], u[3])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3991,8 +3948,8 @@ def _trial_step_c16b(V, nw):
         g5_13 = _entry_force(ur, p, tab_13)
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
-        k5 = _rhs(t + V[2928 + w] * h, u, p, V[1408 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[2864 + w], k5[0], fma(V[2848 + w], k4[0], fma(V[2832 + w], k3[0], fma(V[2816 + w], k2[0], V[2800 + w] * f[0])))), y[0]), fma(h, fma(V[2864 + w], k5[1], fma(V[2848 + w], k4[1], fma(V[2832 + w], k3[1], fma(V[2816 + w], k2[1], V[2800 + w] * f[1])))), y[1]), fma(h, fma(V[2864 + w], k5[2], fma(V[2848 + w], k4[2], fma(V[2832 + w], k3[2], fma(V[2816 + w], k2[2], V[2800 + w] * f[2])))), y[2]), fma(h, fma(V[2864 + w], k5[3], fma(V[2848 + w], k4[3], fma(V[2832 + w], k3[3], fma(V[2816 + w], k2[3], V[2800 + w] * f[3])))), y[3]))
+        k5 = _rhs(t + C5 * h, u, p, V[1408 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]))
         ur = (u[0] - V[2096 + w], u[1] - V[2192 + w], u[2], u[3])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -4011,7 +3968,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1424 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3008 + w], k6[0], fma(V[2992 + w], k5[0], fma(V[2976 + w], k4[0], fma(V[2960 + w], k3[0], V[2944 + w] * f[0])))), y[0]), fma(h, fma(V[3008 + w], k6[1], fma(V[2992 + w], k5[1], fma(V[2976 + w], k4[1], fma(V[2960 + w], k3[1], V[2944 + w] * f[1])))), y[1]), fma(h, fma(V[3008 + w], k6[2], fma(V[2992 + w], k5[2], fma(V[2976 + w], k4[2], fma(V[2960 + w], k3[2], V[2944 + w] * f[2])))), y[2]), fma(h, fma(V[3008 + w], k6[3], fma(V[2992 + w], k5[3], fma(V[2976 + w], k4[3], fma(V[2960 + w], k3[3], V[2944 + w] * f[3])))), y[3]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]))
         ynr = (yn[0] - V[2112 + w], yn[1] - V[2208 + w], yn[2], yn[3])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -4030,7 +3987,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1440 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[1904 + w] = ((((h * fma(V[3104 + w], k7[0], fma(V[3088 + w], k6[0], fma(V[3072 + w], k5[0], fma(V[3056 + w], k4[0], fma(V[3040 + w], k3[0], V[3024 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3104 + w], k7[1], fma(V[3088 + w], k6[1], fma(V[3072 + w], k5[1], fma(V[3056 + w], k4[1], fma(V[3040 + w], k3[1], V[3024 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3104 + w], k7[2], fma(V[3088 + w], k6[2], fma(V[3072 + w], k5[2], fma(V[3056 + w], k4[2], fma(V[3040 + w], k3[2], V[3024 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3104 + w], k7[3], fma(V[3088 + w], k6[3], fma(V[3072 + w], k5[3], fma(V[3056 + w], k4[3], fma(V[3040 + w], k3[3], V[3024 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
+        V[1904 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2)) / 4.0
         V[1456 + w] = yn[0]
         V[1472 + w] = yn[1]
         V[1488 + w] = yn[2]
@@ -4059,7 +4016,7 @@ def _trial_step_c16b(V, nw):
         V[1856 + w] = k7[1]
         V[1872 + w] = k7[2]
         V[1888 + w] = k7[3]
-        q = (V[3120 + w] * f[0], fma(V[3216 + w], k7[0], fma(V[3200 + w], k6[0], fma(V[3184 + w], k5[0], fma(V[3168 + w], k4[0], fma(V[3152 + w], k3[0], V[3136 + w] * f[0]))))), fma(V[3312 + w], k7[0], fma(V[3296 + w], k6[0], fma(V[3280 + w], k5[0], fma(V[3264 + w], k4[0], fma(V[3248 + w], k3[0], V[3232 + w] * f[0]))))), fma(V[3408 + w], k7[0], fma(V[3392 + w], k6[0], fma(V[3376 + w], k5[0], fma(V[3360 + w], k4[0], fma(V[3344 + w], k3[0], V[3328 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1920 + w] = q[0]
         V[1936 + w] = q[1]
         V[1952 + w] = q[2]
@@ -4271,9 +4228,6 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(165 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "c7ee1fe42c371cb6c26056181b9534e96982d25c9bd8e4de8dd50ec71018f869"
+SOURCE_SHA256 = "3e3562c2bfa343d31e0c9f5b26e2fa477541245ba53b481d9391cc945d63c74a"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 6
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 176
-CONST_ROW_c4 = 127  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 127
 
 
 @njit(cache=True, error_model="numpy")
@@ -220,43 +217,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[448 + w], V[512 + w], V[576 + w], V[640 + w])
         tab_2 = (V[464 + w], V[528 + w], V[592 + w], V[656 + w])
         tab_3 = (V[480 + w], V[544 + w], V[608 + w], V[672 + w])
-        u = (fma(h, V[2032 + w] * f[0], y[0]), fma(h, V[2032 + w] * f[1], y[1]), fma(h, V[2032 + w] * f[2], y[2]), fma(h, V[2032 + w] * f[3], y[3]), fma(h, V[2032 + w] * f[4], y[4]), fma(h, V[2032 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[2272 + w] * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[2064 + w], k2[0], V[2048 + w] * f[0]), y[0]), fma(h, fma(V[2064 + w], k2[1], V[2048 + w] * f[1]), y[1]), fma(h, fma(V[2064 + w], k2[2], V[2048 + w] * f[2]), y[2]), fma(h, fma(V[2064 + w], k2[3], V[2048 + w] * f[3]), y[3]), fma(h, fma(V[2064 + w], k2[4], V[2048 + w] * f[4]), y[4]), fma(h, fma(V[2064 + w], k2[5], V[2048 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[2288 + w] * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[2112 + w], k3[0], fma(V[2096 + w], k2[0], V[2080 + w] * f[0])), y[0]), fma(h, fma(V[2112 + w], k3[1], fma(V[2096 + w], k2[1], V[2080 + w] * f[1])), y[1]), fma(h, fma(V[2112 + w], k3[2], fma(V[2096 + w], k2[2], V[2080 + w] * f[2])), y[2]), fma(h, fma(V[2112 + w], k3[3], fma(V[2096 + w], k2[3], V[2080 + w] * f[3])), y[3]), fma(h, fma(V[2112 + w], k3[4], fma(V[2096 + w], k2[4], V[2080 + w] * f[4])), y[4]), fma(h, fma(V[2112 + w], k3[5], fma(V[2096 + w], k2[5], V[2080 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[2304 + w] * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2176 + w], k4[0], fma(V[2160 + w], k3[0], fma(V[2144 + w], k2[0], V[2128 + w] * f[0]))), y[0]), fma(h, fma(V[2176 + w], k4[1], fma(V[2160 + w], k3[1], fma(V[2144 + w], k2[1], V[2128 + w] * f[1]))), y[1]), fma(h, fma(V[2176 + w], k4[2], fma(V[2160 + w], k3[2], fma(V[2144 + w], k2[2], V[2128 + w] * f[2]))), y[2]), fma(h, fma(V[2176 + w], k4[3], fma(V[2160 + w], k3[3], fma(V[2144 + w], k2[3], V[2128 + w] * f[3]))), y[3]), fma(h, fma(V[2176 + w], k4[4], fma(V[2160 + w], k3[4], fma(V[2144 + w], k2[4], V[2128 + w] * f[4]))), y[4]), fma(h, fma(V[2176 + w], k4[5], fma(V[2160 + w], k3[5], fma(V[2144 + w], k2[5], V[2128 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[2320 + w] * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2256 + w], k5[0], fma(V[2240 + w], k4[0], fma(V[2224 + w], k3[0], fma(V[2208 + w], k2[0], V[2192 + w] * f[0])))), y[0]), fma(h, fma(V[2256 + w], k5[1], fma(V[2240 + w], k4[1], fma(V[2224 + w], k3[1], fma(V[2208 + w], k2[1], V[2192 + w] * f[1])))), y[1]), fma(h, fma(V[2256 + w], k5[2], fma(V[2240 + w], k4[2], fma(V[2224 + w], k3[2], fma(V[2208 + w], k2[2], V[2192 + w] * f[2])))), y[2]), fma(h, fma(V[2256 + w], k5[3], fma(V[2240 + w], k4[3], fma(V[2224 + w], k3[3], fma(V[2208 + w], k2[3], V[2192 + w] * f[3])))), y[3]), fma(h, fma(V[2256 + w], k5[4], fma(V[2240 + w], k4[4], fma(V[2224 + w], k3[4], fma(V[2208 + w], k2[4], V[2192 + w] * f[4])))), y[4]), fma(h, fma(V[2256 + w], k5[5], fma(V[2240 + w], k4[5], fma(V[2224 + w], k3[5], fma(V[2208 + w], k2[5], V[2192 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[752 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2400 + w], k6[0], fma(V[2384 + w], k5[0], fma(V[2368 + w], k4[0], fma(V[2352 + w], k3[0], V[2336 + w] * f[0])))), y[0]), fma(h, fma(V[2400 + w], k6[1], fma(V[2384 + w], k5[1], fma(V[2368 + w], k4[1], fma(V[2352 + w], k3[1], V[2336 + w] * f[1])))), y[1]), fma(h, fma(V[2400 + w], k6[2], fma(V[2384 + w], k5[2], fma(V[2368 + w], k4[2], fma(V[2352 + w], k3[2], V[2336 + w] * f[2])))), y[2]), fma(h, fma(V[2400 + w], k6[3], fma(V[2384 + w], k5[3], fma(V[2368 + w], k4[3], fma(V[2352 + w], k3[3], V[2336 + w] * f[3])))), y[3]), fma(h, fma(V[2400 + w], k6[4], fma(V[2384 + w], k5[4], fma(V[2368 + w], k4[4], fma(V[2352 + w], k3[4], V[2336 + w] * f[4])))), y[4]), fma(h, fma(V[2400 + w], k6[5], fma(V[2384 + w], k5[5], fma(V[2368 + w], k4[5], fma(V[2352 + w], k3[5], V[2336 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[768 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1456 + w] = ((((h * fma(V[2496 + w], k7[0], fma(V[2480 + w], k6[0], fma(V[2464 + w], k5[0], fma(V[2448 + w], k4[0], fma(V[2432 + w], k3[0], V[2416 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2496 + w], k7[1], fma(V[2480 + w], k6[1], fma(V[2464 + w], k5[1], fma(V[2448 + w], k4[1], fma(V[2432 + w], k3[1], V[2416 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2496 + w], k7[2], fma(V[2480 + w], k6[2], fma(V[2464 + w], k5[2], fma(V[2448 + w], k4[2], fma(V[2432 + w], k3[2], V[2416 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2496 + w], k7[3], fma(V[2480 + w], k6[3], fma(V[2464 + w], k5[3], fma(V[2448 + w], k4[3], fma(V[2432 + w], k3[3], V[2416 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2496 + w], k7[4], fma(V[2480 + w], k6[4], fma(V[2464 + w], k5[4], fma(V[2448 + w], k4[4], fma(V[2432 + w], k3[4], V[2416 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2496 + w], k7[5], fma(V[2480 + w], k6[5], fma(V[2464 + w], k5[5], fma(V[2448 + w], k4[5], fma(V[2432 + w], k3[5], V[2416 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[1456 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[784 + w] = yn[0]
         V[800 + w] = yn[1]
         V[816 + w] = yn[2]
@@ -299,7 +296,7 @@ def _trial_step_c4(V, nw):
         V[1408 + w] = k7[3]
         V[1424 + w] = k7[4]
         V[1440 + w] = k7[5]
-        q = (V[2512 + w] * f[0], fma(V[2608 + w], k7[0], fma(V[2592 + w], k6[0], fma(V[2576 + w], k5[0], fma(V[2560 + w], k4[0], fma(V[2544 + w], k3[0], V[2528 + w] * f[0]))))), fma(V[2704 + w], k7[0], fma(V[2688 + w], k6[0], fma(V[2672 + w], k5[0], fma(V[2656 + w], k4[0], fma(V[2640 + w], k3[0], V[2624 + w] * f[0]))))), fma(V[2800 + w], k7[0], fma(V[2784 + w], k6[0], fma(V[2768 + w], k5[0], fma(V[2752 + w], k4[0], fma(V[2736 + w], k3[0], V[2720 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1472 + w] = q[0]
         V[1488 + w] = q[1]
         V[1504 + w] = q[2]
@@ -500,9 +497,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(127 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -643,9 +637,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(127 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(11):
         V[(16 + q) * 16 + w] = P[i, q]
@@ -692,8 +683,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 192
-CONST_ROW_c8 = 143  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 143
 
 
 @njit(cache=True, error_model="numpy")
@@ -787,7 +777,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[512 + w], V[640 + w], V[768 + w], V[896 + w])
         tab_6 = (V[528 + w], V[656 + w], V[784 + w], V[912 + w])
         tab_7 = (V[544 + w], V[672 + w], V[800 + w], V[928 + w])
-        u = (fma(h, V[2288 + w] * f[0], y[0]), fma(h, V[2288 + w] * f[1], y[1]), fma(h, V[2288 + w] * f[2], y[2]), fma(h, V[2288 + w] * f[3], y[3]), fma(h, V[2288 + w] * f[4], y[4]), fma(h, V[2288 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -796,8 +786,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[2528 + w] * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2320 + w], k2[0], V[2304 + w] * f[0]), y[0]), fma(h, fma(V[2320 + w], k2[1], V[2304 + w] * f[1]), y[1]), fma(h, fma(V[2320 + w], k2[2], V[2304 + w] * f[2]), y[2]), fma(h, fma(V[2320 + w], k2[3], V[2304 + w] * f[3]), y[3]), fma(h, fma(V[2320 + w], k2[4], V[2304 + w] * f[4]), y[4]), fma(h, fma(V[2320 + w], k2[5], V[2304 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -806,8 +796,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[2544 + w] * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2368 + w], k3[0], fma(V[2352 + w], k2[0], V[2336 + w] * f[0])), y[0]), fma(h, fma(V[2368 + w], k3[1], fma(V[2352 + w], k2[1], V[2336 + w] * f[1])), y[1]), fma(h, fma(V[2368 + w], k3[2], fma(V[2352 + w], k2[2], V[2336 + w] * f[2])), y[2]), fma(h, fma(V[2368 + w], k3[3], fma(V[2352 + w], k2[3], V[2336 + w] * f[3])), y[3]), fma(h, fma(V[2368 + w], k3[4], fma(V[2352 + w], k2[4], V[2336 + w] * f[4])), y[4]), fma(h, fma(V[2368 + w], k3[5], fma(V[2352 + w], k2[5], V[2336 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -816,8 +806,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[2560 + w] * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2432 + w], k4[0], fma(V[2416 + w], k3[0], fma(V[2400 + w], k2[0], V[2384 + w] * f[0]))), y[0]), fma(h, fma(V[2432 + w], k4[1], fma(V[2416 + w], k3[1], fma(V[2400 + w], k2[1], V[2384 + w] * f[1]))), y[1]), fma(h, fma(V[2432 + w], k4[2], fma(V[2416 + w], k3[2], fma(V[2400 + w], k2[2], V[2384 + w] * f[2]))), y[2]), fma(h, fma(V[2432 + w], k4[3], fma(V[2416 + w], k3[3], fma(V[2400 + w], k2[3], V[2384 + w] * f[3]))), y[3]), fma(h, fma(V[2432 + w], k4[4], fma(V[2416 + w], k3[4], fma(V[2400 + w], k2[4], V[2384 + w] * f[4]))), y[4]), fma(h, fma(V[2432 + w], k4[5], fma(V[2416 + w], k3[5], fma(V[2400 + w], k2[5], V[2384 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -826,8 +816,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[2576 + w] * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2512 + w], k5[0], fma(V[2496 + w], k4[0], fma(V[2480 + w], k3[0], fma(V[2464 + w], k2[0], V[2448 + w] * f[0])))), y[0]), fma(h, fma(V[2512 + w], k5[1], fma(V[2496 + w], k4[1], fma(V[2480 + w], k3[1], fma(V[2464 + w], k2[1], V[2448 + w] * f[1])))), y[1]), fma(h, fma(V[2512 + w], k5[2], fma(V[2496 + w], k4[2], fma(V[2480 + w], k3[2], fma(V[2464 + w], k2[2], V[2448 + w] * f[2])))), y[2]), fma(h, fma(V[2512 + w], k5[3], fma(V[2496 + w], k4[3], fma(V[2480 + w], k3[3], fma(V[2464 + w], k2[3], V[2448 + w] * f[3])))), y[3]), fma(h, fma(V[2512 + w], k5[4], fma(V[2496 + w], k4[4], fma(V[2480 + w], k3[4], fma(V[2464 + w], k2[4], V[2448 + w] * f[4])))), y[4]), fma(h, fma(V[2512 + w], k5[5], fma(V[2496 + w], k4[5], fma(V[2480 + w], k3[5], fma(V[2464 + w], k2[5], V[2448 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -837,7 +827,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1008 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[2656 + w], k6[0], fma(V[2640 + w], k5[0], fma(V[2624 + w], k4[0], fma(V[2608 + w], k3[0], V[2592 + w] * f[0])))), y[0]), fma(h, fma(V[2656 + w], k6[1], fma(V[2640 + w], k5[1], fma(V[2624 + w], k4[1], fma(V[2608 + w], k3[1], V[2592 + w] * f[1])))), y[1]), fma(h, fma(V[2656 + w], k6[2], fma(V[2640 + w], k5[2], fma(V[2624 + w], k4[2], fma(V[2608 + w], k3[2], V[2592 + w] * f[2])))), y[2]), fma(h, fma(V[2656 + w], k6[3], fma(V[2640 + w], k5[3], fma(V[2624 + w], k4[3], fma(V[2608 + w], k3[3], V[2592 + w] * f[3])))), y[3]), fma(h, fma(V[2656 + w], k6[4], fma(V[2640 + w], k5[4], fma(V[2624 + w], k4[4], fma(V[2608 + w], k3[4], V[2592 + w] * f[4])))), y[4]), fma(h, fma(V[2656 + w], k6[5], fma(V[2640 + w], k5[5], fma(V[2624 + w], k4[5], fma(V[2608 + w], k3[5], V[2592 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -847,7 +837,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1024 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1712 + w] = ((((h * fma(V[2752 + w], k7[0], fma(V[2736 + w], k6[0], fma(V[2720 + w], k5[0], fma(V[2704 + w], k4[0], fma(V[2688 + w], k3[0], V[2672 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2752 + w], k7[1], fma(V[2736 + w], k6[1], fma(V[2720 + w], k5[1], fma(V[2704 + w], k4[1], fma(V[2688 + w], k3[1], V[2672 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2752 + w], k7[2], fma(V[2736 + w], k6[2], fma(V[2720 + w], k5[2], fma(V[2704 + w], k4[2], fma(V[2688 + w], k3[2], V[2672 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2752 + w], k7[3], fma(V[2736 + w], k6[3], fma(V[2720 + w], k5[3], fma(V[2704 + w], k4[3], fma(V[2688 + w], k3[3], V[2672 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2752 + w], k7[4], fma(V[2736 + w], k6[4], fma(V[2720 + w], k5[4], fma(V[2704 + w], k4[4], fma(V[2688 + w], k3[4], V[2672 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2752 + w], k7[5], fma(V[2736 + w], k6[5], fma(V[2720 + w], k5[5], fma(V[2704 + w], k4[5], fma(V[2688 + w], k3[5], V[2672 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[1712 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1040 + w] = yn[0]
         V[1056 + w] = yn[1]
         V[1072 + w] = yn[2]
@@ -890,7 +880,7 @@ def _trial_step_c8(V, nw):
         V[1664 + w] = k7[3]
         V[1680 + w] = k7[4]
         V[1696 + w] = k7[5]
-        q = (V[2768 + w] * f[0], fma(V[2864 + w], k7[0], fma(V[2848 + w], k6[0], fma(V[2832 + w], k5[0], fma(V[2816 + w], k4[0], fma(V[2800 + w], k3[0], V[2784 + w] * f[0]))))), fma(V[2960 + w], k7[0], fma(V[2944 + w], k6[0], fma(V[2928 + w], k5[0], fma(V[2912 + w], k4[0], fma(V[2896 + w], k3[0], V[2880 + w] * f[0]))))), fma(V[3056 + w], k7[0], fma(V[3040 + w], k6[0], fma(V[3024 + w], k5[0], fma(V[3008 + w], k4[0], fma(V[2992 + w], k3[0], V[2976 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1728 + w] = q[0]
         V[1744 + w] = q[1]
         V[1760 + w] = q[2]
@@ -1091,9 +1081,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(143 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1234,9 +1221,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(143 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(11):
         V[(16 + q) * 16 + w] = P[i, q]
@@ -1283,8 +1267,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 224
-CONST_ROW_c16 = 175  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 175
 
 
 @njit(cache=True, error_model="numpy")
@@ -1394,7 +1377,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[640 + w], V[896 + w], V[1152 + w], V[1408 + w])
         tab_14 = (V[656 + w], V[912 + w], V[1168 + w], V[1424 + w])
         tab_15 = (V[672 + w], V[928 + w], V[1184 + w], V[1440 + w])
-        u = (fma(h, V[2800 + w] * f[0], y[0]), fma(h, V[2800 + w] * f[1], y[1]), fma(h, V[2800 + w] * f[2], y[2]), fma(h, V[2800 + w] * f[3], y[3]), fma(h, V[2800 + w] * f[4], y[4]), fma(h, V[2800 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1411,8 +1394,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[3040 + w] * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[2832 + w], k2[0], V[2816 + w] * f[0]), y[0]), fma(h, fma(V[2832 + w], k2[1], V[2816 + w] * f[1]), y[1]), fma(h, fma(V[2832 + w], k2[2], V[2816 + w] * f[2]), y[2]), fma(h, fma(V[2832 + w], k2[3], V[2816 + w] * f[3]), y[3]), fma(h, fma(V[2832 + w], k2[4], V[2816 + w] * f[4]), y[4]), fma(h, fma(V[2832 + w], k2[5], V[2816 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1429,8 +1412,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[3056 + w] * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[2880 + w], k3[0], fma(V[2864 + w], k2[0], V[2848 + w] * f[0])), y[0]), fma(h, fma(V[2880 + w], k3[1], fma(V[2864 + w], k2[1], V[2848 + w] * f[1])), y[1]), fma(h, fma(V[2880 + w], k3[2], fma(V[2864 + w], k2[2], V[2848 + w] * f[2])), y[2]), fma(h, fma(V[2880 + w], k3[3], fma(V[2864 + w], k2[3], V[2848 + w] * f[3])), y[3]), fma(h, fma(V[2880 + w], k3[4], fma(V[2864 + w], k2[4], V[2848 + w] * f[4])), y[4]), fma(h, fma(V[2880 + w], k3[5], fma(V[2864 + w], k2[5], V[2848 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1447,8 +1430,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[3072 + w] * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[2944 + w], k4[0], fma(V[2928 + w], k3[0], fma(V[2912 + w], k2[0], V[2896 + w] * f[0]))), y[0]), fma(h, fma(V[2944 + w], k4[1], fma(V[2928 + w], k3[1], fma(V[2912 + w], k2[1], V[2896 + w] * f[1]))), y[1]), fma(h, fma(V[2944 + w], k4[2], fma(V[2928 + w], k3[2], fma(V[2912 + w], k2[2], V[2896 + w] * f[2]))), y[2]), fma(h, fma(V[2944 + w], k4[3], fma(V[2928 + w], k3[3], fma(V[2912 + w], k2[3], V[2896 + w] * f[3]))), y[3]), fma(h, fma(V[2944 + w], k4[4], fma(V[2928 + w], k3[4], fma(V[2912 + w], k2[4], V[2896 + w] * f[4]))), y[4]), fma(h, fma(V[2944 + w], k4[5], fma(V[2928 + w], k3[5], fma(V[2912 + w], k2[5], V[2896 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1465,8 +1448,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[3088 + w] * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[3024 + w], k5[0], fma(V[3008 + w], k4[0], fma(V[2992 + w], k3[0], fma(V[2976 + w], k2[0], V[2960 + w] * f[0])))), y[0]), fma(h, fma(V[3024 + w], k5[1], fma(V[3008 + w], k4[1], fma(V[2992 + w], k3[1], fma(V[2976 + w], k2[1], V[2960 + w] * f[1])))), y[1]), fma(h, fma(V[3024 + w], k5[2], fma(V[3008 + w], k4[2], fma(V[2992 + w], k3[2], fma(V[2976 + w], k2[2], V[2960 + w] * f[2])))), y[2]), fma(h, fma(V[3024 + w], k5[3], fma(V[3008 + w], k4[3], fma(V[2992 + w], k3[3], fma(V[2976 + w], k2[3], V[2960 + w] * f[3])))), y[3]), fma(h, fma(V[3024 + w], k5[4], fma(V[3008 + w], k4[4], fma(V[2992 + w], k3[4], fma(V[2976 + w], k2[4], V[2960 + w] * f[4])))), y[4]), fma(h, fma(V[3024 + w], k5[5], fma(V[3008 + w], k4[5], fma(V[2992 + w], k3[5], fma(V[2976 + w], k2[5], V[2960 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1484,7 +1467,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1520 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3168 + w], k6[0], fma(V[3152 + w], k5[0], fma(V[3136 + w], k4[0], fma(V[3120 + w], k3[0], V[3104 + w] * f[0])))), y[0]), fma(h, fma(V[3168 + w], k6[1], fma(V[3152 + w], k5[1], fma(V[3136 + w], k4[1], fma(V[3120 + w], k3[1], V[3104 + w] * f[1])))), y[1]), fma(h, fma(V[3168 + w], k6[2], fma(V[3152 + w], k5[2], fma(V[3136 + w], k4[2], fma(V[3120 + w], k3[2], V[3104 + w] * f[2])))), y[2]), fma(h, fma(V[3168 + w], k6[3], fma(V[3152 + w], k5[3], fma(V[3136 + w], k4[3], fma(V[3120 + w], k3[3], V[3104 + w] * f[3])))), y[3]), fma(h, fma(V[3168 + w], k6[4], fma(V[3152 + w], k5[4], fma(V[3136 + w], k4[4], fma(V[3120 + w], k3[4], V[3104 + w] * f[4])))), y[4]), fma(h, fma(V[3168 + w], k6[5], fma(V[3152 + w], k5[5], fma(V[3136 + w], k4[5], fma(V[3120 + w], k3[5], V[3104 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1502,7 +1485,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1536 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2224 + w] = ((((h * fma(V[3264 + w], k7[0], fma(V[3248 + w], k6[0], fma(V[3232 + w], k5[0], fma(V[3216 + w], k4[0], fma(V[3200 + w], k3[0], V[3184 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3264 + w], k7[1], fma(V[3248 + w], k6[1], fma(V[3232 + w], k5[1], fma(V[3216 + w], k4[1], fma(V[3200 + w], k3[1], V[3184 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3264 + w], k7[2], fma(V[3248 + w], k6[2], fma(V[3232 + w], k5[2], fma(V[3216 + w], k4[2], fma(V[3200 + w], k3[2], V[3184 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3264 + w], k7[3], fma(V[3248 + w], k6[3], fma(V[3232 + w], k5[3], fma(V[3216 + w], k4[3], fma(V[3200 + w], k3[3], V[3184 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3264 + w], k7[4], fma(V[3248 + w], k6[4], fma(V[3232 + w], k5[4], fma(V[3216 + w], k4[4], fma(V[3200 + w], k3[4], V[3184 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3264 + w], k7[5], fma(V[3248 + w], k6[5], fma(V[3232 + w], k5[5], fma(V[3216 + w], k4[5], fma(V[3200 + w], k3[5], V[3184 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[2224 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1552 + w] = yn[0]
         V[1568 + w] = yn[1]
         V[1584 + w] = yn[2]
@@ -1545,7 +1528,7 @@ def _trial_step_c16(V, nw):
         V[2176 + w] = k7[3]
         V[2192 + w] = k7[4]
         V[2208 + w] = k7[5]
-        q = (V[3280 + w] * f[0], fma(V[3376 + w], k7[0], fma(V[3360 + w], k6[0], fma(V[3344 + w], k5[0], fma(V[3328 + w], k4[0], fma(V[3312 + w], k3[0], V[3296 + w] * f[0]))))), fma(V[3472 + w], k7[0], fma(V[3456 + w], k6[0], fma(V[3440 + w], k5[0], fma(V[3424 + w], k4[0], fma(V[3408 + w], k3[0], V[3392 + w] * f[0]))))), fma(V[3568 + w], k7[0], fma(V[3552 + w], k6[0], fma(V[3536 + w], k5[0], fma(V[3520 + w], k4[0], fma(V[3504 + w], k3[0], V[3488 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2240 + w] = q[0]
         V[2256 + w] = q[1]
         V[2272 + w] = q[2]
@@ -1746,9 +1729,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(175 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1889,9 +1869,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (6,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(175 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(11):
         V[(16 + q) * 16 + w] = P[i, q]
@@ -1938,8 +1915,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 188
-CONST_ROW_c4b = 139  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4b = 139
 
 
 @njit(cache=True, error_model="numpy")
@@ -2026,49 +2002,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[448 + w], V[512 + w], V[576 + w], V[640 + w])
         tab_2 = (V[464 + w], V[528 + w], V[592 + w], V[656 + w])
         tab_3 = (V[480 + w], V[544 + w], V[608 + w], V[672 + w])
-        u = (fma(h, V[2224 + w] * f[0], y[0]), fma(h, V[2224 + w] * f[1], y[1]), fma(h, V[2224 + w] * f[2], y[2]), fma(h, V[2224 + w] * f[3], y[3]), fma(h, V[2224 + w] * f[4], y[4]), fma(h, V[2224 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[1584 + w], u[1] - V[1680 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
-        k2 = _rhs(t + V[2464 + w] * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[2256 + w], k2[0], V[2240 + w] * f[0]), y[0]), fma(h, fma(V[2256 + w], k2[1], V[2240 + w] * f[1]), y[1]), fma(h, fma(V[2256 + w], k2[2], V[2240 + w] * f[2]), y[2]), fma(h, fma(V[2256 + w], k2[3], V[2240 + w] * f[3]), y[3]), fma(h, fma(V[2256 + w], k2[4], V[2240 + w] * f[4]), y[4]), fma(h, fma(V[2256 + w], k2[5], V[2240 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[688 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[1600 + w], u[1] - V[1696 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
-        k3 = _rhs(t + V[2480 + w] * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[2304 + w], k3[0], fma(V[2288 + w], k2[0], V[2272 + w] * f[0])), y[0]), fma(h, fma(V[2304 + w], k3[1], fma(V[2288 + w], k2[1], V[2272 + w] * f[1])), y[1]), fma(h, fma(V[2304 + w], k3[2], fma(V[2288 + w], k2[2], V[2272 + w] * f[2])), y[2]), fma(h, fma(V[2304 + w], k3[3], fma(V[2288 + w], k2[3], V[2272 + w] * f[3])), y[3]), fma(h, fma(V[2304 + w], k3[4], fma(V[2288 + w], k2[4], V[2272 + w] * f[4])), y[4]), fma(h, fma(V[2304 + w], k3[5], fma(V[2288 + w], k2[5], V[2272 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[704 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[1616 + w], u[1] - V[1712 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
-        k4 = _rhs(t + V[2496 + w] * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2368 + w], k4[0], fma(V[2352 + w], k3[0], fma(V[2336 + w], k2[0], V[2320 + w] * f[0]))), y[0]), fma(h, fma(V[2368 + w], k4[1], fma(V[2352 + w], k3[1], fma(V[2336 + w], k2[1], V[2320 + w] * f[1]))), y[1]), fma(h, fma(V[2368 + w], k4[2], fma(V[2352 + w], k3[2], fma(V[2336 + w], k2[2], V[2320 + w] * f[2]))), y[2]), fma(h, fma(V[2368 + w], k4[3], fma(V[2352 + w], k3[3], fma(V[2336 + w], k2[3], V[2320 + w] * f[3]))), y[3]), fma(h, fma(V[2368 + w], k4[4], fma(V[2352 + w], k3[4], fma(V[2336 + w], k2[4], V[2320 + w] * f[4]))), y[4]), fma(h, fma(V[2368 + w], k4[5], fma(V[2352 + w], k3[5], fma(V[2336 + w], k2[5], V[2320 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[720 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[1632 + w], u[1] - V[1728 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
-        k5 = _rhs(t + V[2512 + w] * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2448 + w], k5[0], fma(V[2432 + w], k4[0], fma(V[2416 + w], k3[0], fma(V[2400 + w], k2[0], V[2384 + w] * f[0])))), y[0]), fma(h, fma(V[2448 + w], k5[1], fma(V[2432 + w], k4[1], fma(V[2416 + w], k3[1], fma(V[2400 + w], k2[1], V[2384 + w] * f[1])))), y[1]), fma(h, fma(V[2448 + w], k5[2], fma(V[2432 + w], k4[2], fma(V[2416 + w], k3[2], fma(V[2400 + w], k2[2], V[2384 + w] * f[2])))), y[2]), fma(h, fma(V[2448 + w], k5[3], fma(V[2432 + w], k4[3], fma(V[2416 + w], k3[3], fma(V[2400 + w], k2[3], V[2384 + w] * f[3])))), y[3]), fma(h, fma(V[2448 + w], k5[4], fma(V[2432 + w], k4[4], fma(V[2416 + w], k3[4], fma(V[2400 + w], k2[4], V[2384 + w] * f[4])))), y[4]), fma(h, fma(V[2448 + w], k5[5], fma(V[2432 + w], k4[5], fma(V[2416 + w], k3[5], fma(V[2400 + w], k2[5], V[2384 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[736 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[1648 + w], u[1] - V[1744 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[752 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2592 + w], k6[0], fma(V[2576 + w], k5[0], fma(V[2560 + w], k4[0], fma(V[2544 + w], k3[0], V[2528 + w] * f[0])))), y[0]), fma(h, fma(V[2592 + w], k6[1], fma(V[2576 + w], k5[1], fma(V[2560 + w], k4[1], fma(V[2544 + w], k3[1], V[2528 + w] * f[1])))), y[1]), fma(h, fma(V[2592 + w], k6[2], fma(V[2576 + w], k5[2], fma(V[2560 + w], k4[2], fma(V[2544 + w], k3[2], V[2528 + w] * f[2])))), y[2]), fma(h, fma(V[2592 + w], k6[3], fma(V[2576 + w], k5[3], fma(V[2560 + w], k4[3], fma(V[2544 + w], k3[3], V[2528 + w] * f[3])))), y[3]), fma(h, fma(V[2592 + w], k6[4], fma(V[2576 + w], k5[4], fma(V[2560 + w], k4[4], fma(V[2544 + w], k3[4], V[2528 + w] * f[4])))), y[4]), fma(h, fma(V[2592 + w], k6[5], fma(V[2576 + w], k5[5], fma(V[2560 + w], k4[5], fma(V[2544 + w], k3[5], V[2528 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[1664 + w], yn[1] - V[1760 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[768 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1456 + w] = ((((h * fma(V[2688 + w], k7[0], fma(V[2672 + w], k6[0], fma(V[2656 + w], k5[0], fma(V[2640 + w], k4[0], fma(V[2624 + w], k3[0], V[2608 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2688 + w], k7[1], fma(V[2672 + w], k6[1], fma(V[2656 + w], k5[1], fma(V[2640 + w], k4[1], fma(V[2624 + w], k3[1], V[2608 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2688 + w], k7[2], fma(V[2672 + w], k6[2], fma(V[2656 + w], k5[2], fma(V[2640 + w], k4[2], fma(V[2624 + w], k3[2], V[2608 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2688 + w], k7[3], fma(V[2672 + w], k6[3], fma(V[2656 + w], k5[3], fma(V[2640 + w], k4[3], fma(V[2624 + w], k3[3], V[2608 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2688 + w], k7[4], fma(V[2672 + w], k6[4], fma(V[2656 + w], k5[4], fma(V[2640 + w], k4[4], fma(V[2624 + w], k3[4], V[2608 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2688 + w], k7[5], fma(V[2672 + w], k6[5], fma(V[2656 + w], k5[5], fma(V[2640 + w], k4[5], fma(V[2624 + w], k3[5], V[2608 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[1456 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[784 + w] = yn[0]
         V[800 + w] = yn[1]
         V[816 + w] = yn[2]
@@ -2111,7 +2087,7 @@ def _trial_step_c4b(V, nw):
         V[1408 + w] = k7[3]
         V[1424 + w] = k7[4]
         V[1440 + w] = k7[5]
-        q = (V[2704 + w] * f[0], fma(V[2800 + w], k7[0], fma(V[2784 + w], k6[0], fma(V[2768 + w], k5[0], fma(V[2752 + w], k4[0], fma(V[2736 + w], k3[0], V[2720 + w] * f[0]))))), fma(V[2896 + w], k7[0], fma(V[2880 + w], k6[0], fma(V[2864 + w], k5[0], fma(V[2848 + w], k4[0], fma(V[2832 + w], k3[0], V[2816 + w] * f[0]))))), fma(V[2992 + w], k7[0], fma(V[2976 + w], k6[0], fma(V[2960 + w], k5[0], fma(V[2944 + w], k4[0], fma(V[2928 + w], k3[0], V[2912 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1472 + w] = q[0]
         V[1488 + w] = q[1]
         V[1504 + w] = q[2]
@@ -2339,9 +2315,6 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(139 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2477,8 +2450,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 204
-CONST_ROW_c8b = 155  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8b = 155
 
 
 @njit(cache=True, error_model="numpy")
@@ -2573,7 +2545,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[512 + w], V[640 + w], V[768 + w], V[896 + w])
         tab_6 = (V[528 + w], V[656 + w], V[784 + w], V[912 + w])
         tab_7 = (V[544 + w], V[672 + w], V[800 + w], V[928 + w])
-        u = (fma(h, V[2480 + w] * f[0], y[0]), fma(h, V[2480 + w] * f[1], y[1]), fma(h, V[2480 + w] * f[2], y[2]), fma(h, V[2480 + w] * f[3], y[3]), fma(h, V[2480 + w] * f[4], y[4]), fma(h, V[2480 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[1840 + w], u[1] - V[1936 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2583,8 +2555,8 @@ def _trial_step_c8b(V, nw):
         g2_5 = _entry_force(ur, p, tab_5)
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
-        k2 = _rhs(t + V[2720 + w] * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2512 + w], k2[0], V[2496 + w] * f[0]), y[0]), fma(h, fma(V[2512 + w], k2[1], V[2496 + w] * f[1]), y[1]), fma(h, fma(V[2512 + w], k2[2], V[2496 + w] * f[2]), y[2]), fma(h, fma(V[2512 + w], k2[3], V[2496 + w] * f[3]), y[3]), fma(h, fma(V[2512 + w], k2[4], V[2496 + w] * f[4]), y[4]), fma(h, fma(V[2512 + w], k2[5], V[2496 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[944 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[1856 + w], u[1] - V[1952 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2594,8 +2566,8 @@ def _trial_step_c8b(V, nw):
         g3_5 = _entry_force(ur, p, tab_5)
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
-        k3 = _rhs(t + V[2736 + w] * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2560 + w], k3[0], fma(V[2544 + w], k2[0], V[2528 + w] * f[0])), y[0]), fma(h, fma(V[2560 + w], k3[1], fma(V[2544 + w], k2[1], V[2528 + w] * f[1])), y[1]), fma(h, fma(V[2560 + w], k3[2], fma(V[2544 + w], k2[2], V[2528 + w] * f[2])), y[2]), fma(h, fma(V[2560 + w], k3[3], fma(V[2544 + w], k2[3], V[2528 + w] * f[3])), y[3]), fma(h, fma(V[2560 + w], k3[4], fma(V[2544 + w], k2[4], V[2528 + w] * f[4])), y[4]), fma(h, fma(V[2560 + w], k3[5], fma(V[2544 + w], k2[5], V[2528 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[960 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[1872 + w], u[1] - V[1968 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2605,8 +2577,8 @@ def _trial_step_c8b(V, nw):
         g4_5 = _entry_force(ur, p, tab_5)
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
-        k4 = _rhs(t + V[2752 + w] * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2624 + w], k4[0], fma(V[2608 + w], k3[0], fma(V[2592 + w], k2[0], V[2576 + w] * f[0]))), y[0]), fma(h, fma(V[2624 + w], k4[1], fma(V[2608 + w], k3[1], fma(V[2592 + w], k2[1], V[2576 + w] * f[1]))), y[1]), fma(h, fma(V[2624 + w], k4[2], fma(V[2608 + w], k3[2], fma(V[2592 + w], k2[2], V[2576 + w] * f[2]))), y[2]), fma(h, fma(V[2624 + w], k4[3], fma(V[2608 + w], k3[3], fma(V[2592 + w], k2[3], V[2576 + w] * f[3]))), y[3]), fma(h, fma(V[2624 + w], k4[4], fma(V[2608 + w], k3[4], fma(V[2592 + w], k2[4], V[2576 + w] * f[4]))), y[4]), fma(h, fma(V[2624 + w], k4[5], fma(V[2608 + w], k3[5], fma(V[2592 + w], k2[5], V[2576 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[976 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[1888 + w], u[1] - V[1984 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2616,8 +2588,8 @@ def _trial_step_c8b(V, nw):
         g5_5 = _entry_force(ur, p, tab_5)
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
-        k5 = _rhs(t + V[2768 + w] * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2704 + w], k5[0], fma(V[2688 + w], k4[0], fma(V[2672 + w], k3[0], fma(V[2656 + w], k2[0], V[2640 + w] * f[0])))), y[0]), fma(h, fma(V[2704 + w], k5[1], fma(V[2688 + w], k4[1], fma(V[2672 + w], k3[1], fma(V[2656 + w], k2[1], V[2640 + w] * f[1])))), y[1]), fma(h, fma(V[2704 + w], k5[2], fma(V[2688 + w], k4[2], fma(V[2672 + w], k3[2], fma(V[2656 + w], k2[2], V[2640 + w] * f[2])))), y[2]), fma(h, fma(V[2704 + w], k5[3], fma(V[2688 + w], k4[3], fma(V[2672 + w], k3[3], fma(V[2656 + w], k2[3], V[2640 + w] * f[3])))), y[3]), fma(h, fma(V[2704 + w], k5[4], fma(V[2688 + w], k4[4], fma(V[2672 + w], k3[4], fma(V[2656 + w], k2[4], V[2640 + w] * f[4])))), y[4]), fma(h, fma(V[2704 + w], k5[5], fma(V[2688 + w], k4[5], fma(V[2672 + w], k3[5], fma(V[2656 + w], k2[5], V[2640 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[992 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[1904 + w], u[1] - V[2000 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2628,7 +2600,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1008 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[2848 + w], k6[0], fma(V[2832 + w], k5[0], fma(V[2816 + w], k4[0], fma(V[2800 + w], k3[0], V[2784 + w] * f[0])))), y[0]), fma(h, fma(V[2848 + w], k6[1], fma(V[2832 + w], k5[1], fma(V[2816 + w], k4[1], fma(V[2800 + w], k3[1], V[2784 + w] * f[1])))), y[1]), fma(h, fma(V[2848 + w], k6[2], fma(V[2832 + w], k5[2], fma(V[2816 + w], k4[2], fma(V[2800 + w], k3[2], V[2784 + w] * f[2])))), y[2]), fma(h, fma(V[2848 + w], k6[3], fma(V[2832 + w], k5[3], fma(V[2816 + w], k4[3], fma(V[2800 + w], k3[3], V[2784 + w] * f[3])))), y[3]), fma(h, fma(V[2848 + w], k6[4], fma(V[2832 + w], k5[4], fma(V[2816 + w], k4[4], fma(V[2800 + w], k3[4], V[2784 + w] * f[4])))), y[4]), fma(h, fma(V[2848 + w], k6[5], fma(V[2832 + w], k5[5], fma(V[2816 + w], k4[5], fma(V[2800 + w], k3[5], V[2784 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[1920 + w], yn[1] - V[2016 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2639,7 +2611,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1024 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1712 + w] = ((((h * fma(V[2944 + w], k7[0], fma(V[2928 + w], k6[0], fma(V[2912 + w], k5[0], fma(V[2896 + w], k4[0], fma(V[2880 + w], k3[0], V[2864 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2944 + w], k7[1], fma(V[2928 + w], k6[1], fma(V[2912 + w], k5[1], fma(V[2896 + w], k4[1], fma(V[2880 + w], k3[1], V[2864 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2944 + w], k7[2], fma(V[2928 + w], k6[2], fma(V[2912 + w], k5[2], fma(V[2896 + w], k4[2], fma(V[2880 + w], k3[2], V[2864 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2944 + w], k7[3], fma(V[2928 + w], k6[3], fma(V[2912 + w], k5[3], fma(V[2896 + w], k4[3], fma(V[2880 + w], k3[3], V[2864 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2944 + w], k7[4], fma(V[2928 + w], k6[4], fma(V[2912 + w], k5[4], fma(V[2896 + w], k4[4], fma(V[2880 + w], k3[4], V[2864 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2944 + w], k7[5], fma(V[2928 + w], k6[5], fma(V[2912 + w], k5[5], fma(V[2896 + w], k4[5], fma(V[2880 + w], k3[5], V[2864 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[1712 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1040 + w] = yn[0]
         V[1056 + w] = yn[1]
         V[1072 + w] = yn[2]
@@ -2682,7 +2654,7 @@ def _trial_step_c8b(V, nw):
         V[1664 + w] = k7[3]
         V[1680 + w] = k7[4]
         V[1696 + w] = k7[5]
-        q = (V[2960 + w] * f[0], fma(V[3056 + w], k7[0], fma(V[3040 + w], k6[0], fma(V[3024 + w], k5[0], fma(V[3008 + w], k4[0], fma(V[2992 + w], k3[0], V[2976 + w] * f[0]))))), fma(V[3152 + w], k7[0], fma(V[3136 + w], k6[0], fma(V[3120 + w], k5[0], fma(V[3104 + w], k4[0], fma(V[3088 + w], k3[0], V[3072 + w] * f[0]))))), fma(V[3248 + w], k7[0], fma(V[3232 + w], k6[0], fma(V[3216 + w], k5[0], fma(V[3200 + w], k4[0], fma(V[3184 + w], k3[0], V[3168 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1728 + w] = q[0]
         V[1744 + w] = q[1]
         V[1760 + w] = q[2]
@@ -2910,9 +2882,6 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(155 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3048,8 +3017,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 236
-CONST_ROW_c16b = 187  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16b = 187
 
 
 @njit(cache=True, error_model="numpy")
@@ -3160,7 +3128,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[640 + w], V[896 + w], V[1152 + w], V[1408 + w])
         tab_14 = (V[656 + w], V[912 + w], V[1168 + w], V[1424 + w])
         tab_15 = (V[672 + w], V[928 + w], V[1184 + w], V[1440 + w])
-        u = (fma(h, V[2992 + w] * f[0], y[0]), fma(h, V[2992 + w] * f[1], y[1]), fma(h, V[2992 + w] * f[2], y[2]), fma(h, V[2992 + w] * f[3], y[3]), fma(h, V[2992 + w] * f[4], y[4]), fma(h, V[2992 + w] * f[5], y[5]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]))
         ur = (u[0] - V[2352 + w], u[1] - V[2448 + w], u[2], u[3], u[4], u[5])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3178,8 +3146,8 @@ def _trial_step_c16b(V, nw):
         g2_13 = _entry_force(ur, p, tab_13)
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
-        k2 = _rhs(t + V[3232 + w] * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[3024 + w], k2[0], V[3008 + w] * f[0]), y[0]), fma(h, fma(V[3024 + w], k2[1], V[3008 + w] * f[1]), y[1]), fma(h, fma(V[3024 + w], k2[2], V[3008 + w] * f[2]), y[2]), fma(h, fma(V[3024 + w], k2[3], V[3008 + w] * f[3]), y[3]), fma(h, fma(V[3024 + w], k2[4], V[3008 + w] * f[4]), y[4]), fma(h, fma(V[3024 + w], k2[5], V[3008 + w] * f[5]), y[5]))
+        k2 = _rhs(t + C2 * h, u, p, V[1456 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]))
         ur = (u[0] - V[2368 + w], u[1] - V[2464 + w], u[2], u[3], u[4], u[5])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3197,8 +3165,8 @@ def _trial_step_c16b(V, nw):
         g3_13 = _entry_force(ur, p, tab_13)
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
-        k3 = _rhs(t + V[3248 + w] * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[3072 + w], k3[0], fma(V[3056 + w], k2[0], V[3040 + w] * f[0])), y[0]), fma(h, fma(V[3072 + w], k3[1], fma(V[3056 + w], k2[1], V[3040 + w] * f[1])), y[1]), fma(h, fma(V[3072 + w], k3[2], fma(V[3056 + w], k2[2], V[3040 + w] * f[2])), y[2]), fma(h, fma(V[3072 + w], k3[3], fma(V[3056 + w], k2[3], V[3040 + w] * f[3])), y[3]), fma(h, fma(V[3072 + w], k3[4], fma(V[3056 + w], k2[4], V[3040 + w] * f[4])), y[4]), fma(h, fma(V[3072 + w], k3[5], fma(V[3056 + w], k2[5], V[3040 + w] * f[5])), y[5]))
+        k3 = _rhs(t + C3 * h, u, p, V[1472 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]))
         ur = (u[0] - V[2384 + w], u[1] - V[2480 + w], u[2], u[3], u[4], u[5])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3216,8 +3184,8 @@ def _trial_step_c16b(V, nw):
         g4_13 = _entry_force(ur, p, tab_13)
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
-        k4 = _rhs(t + V[3264 + w] * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[3136 + w], k4[0], fma(V[3120 + w], k3[0], fma(V[3104 + w], k2[0], V[3088 + w] * f[0]))), y[0]), fma(h, fma(V[3136 + w], k4[1], fma(V[3120 + w], k3[1], fma(V[3104 + w], k2[1], V[3088 + w] * f[1]))), y[1]), fma(h, fma(V[3136 + w], k4[2], fma(V[3120 + w], k3[2], fma(V[3104 + w], k2[2], V[3088 + w] * f[2]))), y[2]), fma(h, fma(V[3136 + w], k4[3], fma(V[3120 + w], k3[3], fma(V[3104 + w], k2[3], V[3088 + w] * f[3]))), y[3]), fma(h, fma(V[3136 + w], k4[4], fma(V[3120 + w], k3[4], fma(V[3104 + w], k2[4], V[3088 + w] * f[4]))), y[4]), fma(h, fma(V[3136 + w], k4[5], fma(V[3120 + w], k3[5], fma(V[3104 + w], k2[5], V[3088 + w] * f[5]))), y[5]))
+        k4 = _rhs(t + C4 * h, u, p, V[1488 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]))
         ur = (u[0] - V[2400 + w], u[1] - V[2496 + w], u[2], u[3], u[4], u[5])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3235,8 +3203,8 @@ def _trial_step_c16b(V, nw):
         g5_13 = _entry_force(ur, p, tab_13)
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
-        k5 = _rhs(t + V[3280 + w] * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[3216 + w], k5[0], fma(V[3200 + w], k4[0], fma(V[3184 + w], k3[0], fma(V[3168 + w], k2[0], V[3152 + w] * f[0])))), y[0]), fma(h, fma(V[3216 + w], k5[1], fma(V[3200 + w], k4[1], fma(V[3184 + w], k3[1], fma(V[3168 + w], k2[1], V[3152 + w] * f[1])))), y[1]), fma(h, fma(V[3216 + w], k5[2], fma(V[3200 + w], k4[2], fma(V[3184 + w], k3[2], fma(V[3168 + w], k2[2], V[3152 + w] * f[2])))), y[2]), fma(h, fma(V[3216 + w], k5[3], fma(V[3200 + w], k4[3], fma(V[3184 + w], k3[3], fma(V[3168 + w], k2[3], V[3152 + w] * f[3])))), y[3]), fma(h, fma(V[3216 + w], k5[4], fma(V[3200 + w], k4[4], fma(V[3184 + w], k3[4], fma(V[3168 + w], k2[4], V[3152 + w] * f[4])))), y[4]), fma(h, fma(V[3216 + w], k5[5], fma(V[3200 + w], k4[5], fma(V[3184 + w], k3[5], fma(V[3168 + w], k2[5], V[3152 + w] * f[5])))), y[5]))
+        k5 = _rhs(t + C5 * h, u, p, V[1504 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]))
         ur = (u[0] - V[2416 + w], u[1] - V[2512 + w], u[2], u[3], u[4], u[5])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3255,7 +3223,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1520 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3360 + w], k6[0], fma(V[3344 + w], k5[0], fma(V[3328 + w], k4[0], fma(V[3312 + w], k3[0], V[3296 + w] * f[0])))), y[0]), fma(h, fma(V[3360 + w], k6[1], fma(V[3344 + w], k5[1], fma(V[3328 + w], k4[1], fma(V[3312 + w], k3[1], V[3296 + w] * f[1])))), y[1]), fma(h, fma(V[3360 + w], k6[2], fma(V[3344 + w], k5[2], fma(V[3328 + w], k4[2], fma(V[3312 + w], k3[2], V[3296 + w] * f[2])))), y[2]), fma(h, fma(V[3360 + w], k6[3], fma(V[3344 + w], k5[3], fma(V[3328 + w], k4[3], fma(V[3312 + w], k3[3], V[3296 + w] * f[3])))), y[3]), fma(h, fma(V[3360 + w], k6[4], fma(V[3344 + w], k5[4], fma(V[3328 + w], k4[4], fma(V[3312 + w], k3[4], V[3296 + w] * f[4])))), y[4]), fma(h, fma(V[3360 + w], k6[5], fma(V[3344 + w], k5[5], fma(V[3328 + w], k4[5], fma(V[3312 + w], k3[5], V[3296 + w] * f[5])))), y[5]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]))
         ynr = (yn[0] - V[2432 + w], yn[1] - V[2528 + w], yn[2], yn[3], yn[4], yn[5])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3274,7 +3242,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1536 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2224 + w] = ((((h * fma(V[3456 + w], k7[0], fma(V[3440 + w], k6[0], fma(V[3424 + w], k5[0], fma(V[3408 + w], k4[0], fma(V[3392 + w], k3[0], V[3376 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3456 + w], k7[1], fma(V[3440 + w], k6[1], fma(V[3424 + w], k5[1], fma(V[3408 + w], k4[1], fma(V[3392 + w], k3[1], V[3376 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3456 + w], k7[2], fma(V[3440 + w], k6[2], fma(V[3424 + w], k5[2], fma(V[3408 + w], k4[2], fma(V[3392 + w], k3[2], V[3376 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3456 + w], k7[3], fma(V[3440 + w], k6[3], fma(V[3424 + w], k5[3], fma(V[3408 + w], k4[3], fma(V[3392 + w], k3[3], V[3376 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3456 + w], k7[4], fma(V[3440 + w], k6[4], fma(V[3424 + w], k5[4], fma(V[3408 + w], k4[4], fma(V[3392 + w], k3[4], V[3376 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3456 + w], k7[5], fma(V[3440 + w], k6[5], fma(V[3424 + w], k5[5], fma(V[3408 + w], k4[5], fma(V[3392 + w], k3[5], V[3376 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
+        V[2224 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2)) / 6.0
         V[1552 + w] = yn[0]
         V[1568 + w] = yn[1]
         V[1584 + w] = yn[2]
@@ -3317,7 +3285,7 @@ def _trial_step_c16b(V, nw):
         V[2176 + w] = k7[3]
         V[2192 + w] = k7[4]
         V[2208 + w] = k7[5]
-        q = (V[3472 + w] * f[0], fma(V[3568 + w], k7[0], fma(V[3552 + w], k6[0], fma(V[3536 + w], k5[0], fma(V[3520 + w], k4[0], fma(V[3504 + w], k3[0], V[3488 + w] * f[0]))))), fma(V[3664 + w], k7[0], fma(V[3648 + w], k6[0], fma(V[3632 + w], k5[0], fma(V[3616 + w], k4[0], fma(V[3600 + w], k3[0], V[3584 + w] * f[0]))))), fma(V[3760 + w], k7[0], fma(V[3744 + w], k6[0], fma(V[3728 + w], k5[0], fma(V[3712 + w], k4[0], fma(V[3696 + w], k3[0], V[3680 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2240 + w] = q[0]
         V[2256 + w] = q[1]
         V[2272 + w] = q[2]
@@ -3545,9 +3513,6 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(187 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_tmds; states z1, v1, z2, v2, z3, v3, z4, v4 (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "8cc4a0a2670d0a7427b78aec1864534fe131e361b565f9ab1e988bb20d72bd29"
+SOURCE_SHA256 = "cc88ca5c48a68739fa826465fae1c8210f3a7cd8ca923f73450ce9b958d4f34b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 200
-CONST_ROW_c4 = 151  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 151
 
 
 @njit(cache=True, error_model="numpy")
@@ -224,43 +221,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[576 + w], V[640 + w], V[704 + w], V[768 + w])
         tab_2 = (V[592 + w], V[656 + w], V[720 + w], V[784 + w])
         tab_3 = (V[608 + w], V[672 + w], V[736 + w], V[800 + w])
-        u = (fma(h, V[2416 + w] * f[0], y[0]), fma(h, V[2416 + w] * f[1], y[1]), fma(h, V[2416 + w] * f[2], y[2]), fma(h, V[2416 + w] * f[3], y[3]), fma(h, V[2416 + w] * f[4], y[4]), fma(h, V[2416 + w] * f[5], y[5]), fma(h, V[2416 + w] * f[6], y[6]), fma(h, V[2416 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[2656 + w] * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[2448 + w], k2[0], V[2432 + w] * f[0]), y[0]), fma(h, fma(V[2448 + w], k2[1], V[2432 + w] * f[1]), y[1]), fma(h, fma(V[2448 + w], k2[2], V[2432 + w] * f[2]), y[2]), fma(h, fma(V[2448 + w], k2[3], V[2432 + w] * f[3]), y[3]), fma(h, fma(V[2448 + w], k2[4], V[2432 + w] * f[4]), y[4]), fma(h, fma(V[2448 + w], k2[5], V[2432 + w] * f[5]), y[5]), fma(h, fma(V[2448 + w], k2[6], V[2432 + w] * f[6]), y[6]), fma(h, fma(V[2448 + w], k2[7], V[2432 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[2672 + w] * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[2496 + w], k3[0], fma(V[2480 + w], k2[0], V[2464 + w] * f[0])), y[0]), fma(h, fma(V[2496 + w], k3[1], fma(V[2480 + w], k2[1], V[2464 + w] * f[1])), y[1]), fma(h, fma(V[2496 + w], k3[2], fma(V[2480 + w], k2[2], V[2464 + w] * f[2])), y[2]), fma(h, fma(V[2496 + w], k3[3], fma(V[2480 + w], k2[3], V[2464 + w] * f[3])), y[3]), fma(h, fma(V[2496 + w], k3[4], fma(V[2480 + w], k2[4], V[2464 + w] * f[4])), y[4]), fma(h, fma(V[2496 + w], k3[5], fma(V[2480 + w], k2[5], V[2464 + w] * f[5])), y[5]), fma(h, fma(V[2496 + w], k3[6], fma(V[2480 + w], k2[6], V[2464 + w] * f[6])), y[6]), fma(h, fma(V[2496 + w], k3[7], fma(V[2480 + w], k2[7], V[2464 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[2688 + w] * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2560 + w], k4[0], fma(V[2544 + w], k3[0], fma(V[2528 + w], k2[0], V[2512 + w] * f[0]))), y[0]), fma(h, fma(V[2560 + w], k4[1], fma(V[2544 + w], k3[1], fma(V[2528 + w], k2[1], V[2512 + w] * f[1]))), y[1]), fma(h, fma(V[2560 + w], k4[2], fma(V[2544 + w], k3[2], fma(V[2528 + w], k2[2], V[2512 + w] * f[2]))), y[2]), fma(h, fma(V[2560 + w], k4[3], fma(V[2544 + w], k3[3], fma(V[2528 + w], k2[3], V[2512 + w] * f[3]))), y[3]), fma(h, fma(V[2560 + w], k4[4], fma(V[2544 + w], k3[4], fma(V[2528 + w], k2[4], V[2512 + w] * f[4]))), y[4]), fma(h, fma(V[2560 + w], k4[5], fma(V[2544 + w], k3[5], fma(V[2528 + w], k2[5], V[2512 + w] * f[5]))), y[5]), fma(h, fma(V[2560 + w], k4[6], fma(V[2544 + w], k3[6], fma(V[2528 + w], k2[6], V[2512 + w] * f[6]))), y[6]), fma(h, fma(V[2560 + w], k4[7], fma(V[2544 + w], k3[7], fma(V[2528 + w], k2[7], V[2512 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[2704 + w] * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2640 + w], k5[0], fma(V[2624 + w], k4[0], fma(V[2608 + w], k3[0], fma(V[2592 + w], k2[0], V[2576 + w] * f[0])))), y[0]), fma(h, fma(V[2640 + w], k5[1], fma(V[2624 + w], k4[1], fma(V[2608 + w], k3[1], fma(V[2592 + w], k2[1], V[2576 + w] * f[1])))), y[1]), fma(h, fma(V[2640 + w], k5[2], fma(V[2624 + w], k4[2], fma(V[2608 + w], k3[2], fma(V[2592 + w], k2[2], V[2576 + w] * f[2])))), y[2]), fma(h, fma(V[2640 + w], k5[3], fma(V[2624 + w], k4[3], fma(V[2608 + w], k3[3], fma(V[2592 + w], k2[3], V[2576 + w] * f[3])))), y[3]), fma(h, fma(V[2640 + w], k5[4], fma(V[2624 + w], k4[4], fma(V[2608 + w], k3[4], fma(V[2592 + w], k2[4], V[2576 + w] * f[4])))), y[4]), fma(h, fma(V[2640 + w], k5[5], fma(V[2624 + w], k4[5], fma(V[2608 + w], k3[5], fma(V[2592 + w], k2[5], V[2576 + w] * f[5])))), y[5]), fma(h, fma(V[2640 + w], k5[6], fma(V[2624 + w], k4[6], fma(V[2608 + w], k3[6], fma(V[2592 + w], k2[6], V[2576 + w] * f[6])))), y[6]), fma(h, fma(V[2640 + w], k5[7], fma(V[2624 + w], k4[7], fma(V[2608 + w], k3[7], fma(V[2592 + w], k2[7], V[2576 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[880 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2784 + w], k6[0], fma(V[2768 + w], k5[0], fma(V[2752 + w], k4[0], fma(V[2736 + w], k3[0], V[2720 + w] * f[0])))), y[0]), fma(h, fma(V[2784 + w], k6[1], fma(V[2768 + w], k5[1], fma(V[2752 + w], k4[1], fma(V[2736 + w], k3[1], V[2720 + w] * f[1])))), y[1]), fma(h, fma(V[2784 + w], k6[2], fma(V[2768 + w], k5[2], fma(V[2752 + w], k4[2], fma(V[2736 + w], k3[2], V[2720 + w] * f[2])))), y[2]), fma(h, fma(V[2784 + w], k6[3], fma(V[2768 + w], k5[3], fma(V[2752 + w], k4[3], fma(V[2736 + w], k3[3], V[2720 + w] * f[3])))), y[3]), fma(h, fma(V[2784 + w], k6[4], fma(V[2768 + w], k5[4], fma(V[2752 + w], k4[4], fma(V[2736 + w], k3[4], V[2720 + w] * f[4])))), y[4]), fma(h, fma(V[2784 + w], k6[5], fma(V[2768 + w], k5[5], fma(V[2752 + w], k4[5], fma(V[2736 + w], k3[5], V[2720 + w] * f[5])))), y[5]), fma(h, fma(V[2784 + w], k6[6], fma(V[2768 + w], k5[6], fma(V[2752 + w], k4[6], fma(V[2736 + w], k3[6], V[2720 + w] * f[6])))), y[6]), fma(h, fma(V[2784 + w], k6[7], fma(V[2768 + w], k5[7], fma(V[2752 + w], k4[7], fma(V[2736 + w], k3[7], V[2720 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[896 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1808 + w] = ((((h * fma(V[2880 + w], k7[0], fma(V[2864 + w], k6[0], fma(V[2848 + w], k5[0], fma(V[2832 + w], k4[0], fma(V[2816 + w], k3[0], V[2800 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[1], fma(V[2864 + w], k6[1], fma(V[2848 + w], k5[1], fma(V[2832 + w], k4[1], fma(V[2816 + w], k3[1], V[2800 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[2], fma(V[2864 + w], k6[2], fma(V[2848 + w], k5[2], fma(V[2832 + w], k4[2], fma(V[2816 + w], k3[2], V[2800 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[3], fma(V[2864 + w], k6[3], fma(V[2848 + w], k5[3], fma(V[2832 + w], k4[3], fma(V[2816 + w], k3[3], V[2800 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[4], fma(V[2864 + w], k6[4], fma(V[2848 + w], k5[4], fma(V[2832 + w], k4[4], fma(V[2816 + w], k3[4], V[2800 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[5], fma(V[2864 + w], k6[5], fma(V[2848 + w], k5[5], fma(V[2832 + w], k4[5], fma(V[2816 + w], k3[5], V[2800 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[6], fma(V[2864 + w], k6[6], fma(V[2848 + w], k5[6], fma(V[2832 + w], k4[6], fma(V[2816 + w], k3[6], V[2800 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[2880 + w], k7[7], fma(V[2864 + w], k6[7], fma(V[2848 + w], k5[7], fma(V[2832 + w], k4[7], fma(V[2816 + w], k3[7], V[2800 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[1808 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[912 + w] = yn[0]
         V[928 + w] = yn[1]
         V[944 + w] = yn[2]
@@ -317,7 +314,7 @@ def _trial_step_c4(V, nw):
         V[1760 + w] = k7[5]
         V[1776 + w] = k7[6]
         V[1792 + w] = k7[7]
-        q = (V[2896 + w] * f[0], fma(V[2992 + w], k7[0], fma(V[2976 + w], k6[0], fma(V[2960 + w], k5[0], fma(V[2944 + w], k4[0], fma(V[2928 + w], k3[0], V[2912 + w] * f[0]))))), fma(V[3088 + w], k7[0], fma(V[3072 + w], k6[0], fma(V[3056 + w], k5[0], fma(V[3040 + w], k4[0], fma(V[3024 + w], k3[0], V[3008 + w] * f[0]))))), fma(V[3184 + w], k7[0], fma(V[3168 + w], k6[0], fma(V[3152 + w], k5[0], fma(V[3136 + w], k4[0], fma(V[3120 + w], k3[0], V[3104 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1824 + w] = q[0]
         V[1840 + w] = q[1]
         V[1856 + w] = q[2]
@@ -532,9 +529,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(151 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -679,9 +673,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(151 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(15):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -736,8 +727,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 216
-CONST_ROW_c8 = 167  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 167
 
 
 @njit(cache=True, error_model="numpy")
@@ -835,7 +825,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[640 + w], V[768 + w], V[896 + w], V[1024 + w])
         tab_6 = (V[656 + w], V[784 + w], V[912 + w], V[1040 + w])
         tab_7 = (V[672 + w], V[800 + w], V[928 + w], V[1056 + w])
-        u = (fma(h, V[2672 + w] * f[0], y[0]), fma(h, V[2672 + w] * f[1], y[1]), fma(h, V[2672 + w] * f[2], y[2]), fma(h, V[2672 + w] * f[3], y[3]), fma(h, V[2672 + w] * f[4], y[4]), fma(h, V[2672 + w] * f[5], y[5]), fma(h, V[2672 + w] * f[6], y[6]), fma(h, V[2672 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -844,8 +834,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[2912 + w] * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2704 + w], k2[0], V[2688 + w] * f[0]), y[0]), fma(h, fma(V[2704 + w], k2[1], V[2688 + w] * f[1]), y[1]), fma(h, fma(V[2704 + w], k2[2], V[2688 + w] * f[2]), y[2]), fma(h, fma(V[2704 + w], k2[3], V[2688 + w] * f[3]), y[3]), fma(h, fma(V[2704 + w], k2[4], V[2688 + w] * f[4]), y[4]), fma(h, fma(V[2704 + w], k2[5], V[2688 + w] * f[5]), y[5]), fma(h, fma(V[2704 + w], k2[6], V[2688 + w] * f[6]), y[6]), fma(h, fma(V[2704 + w], k2[7], V[2688 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -854,8 +844,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[2928 + w] * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2752 + w], k3[0], fma(V[2736 + w], k2[0], V[2720 + w] * f[0])), y[0]), fma(h, fma(V[2752 + w], k3[1], fma(V[2736 + w], k2[1], V[2720 + w] * f[1])), y[1]), fma(h, fma(V[2752 + w], k3[2], fma(V[2736 + w], k2[2], V[2720 + w] * f[2])), y[2]), fma(h, fma(V[2752 + w], k3[3], fma(V[2736 + w], k2[3], V[2720 + w] * f[3])), y[3]), fma(h, fma(V[2752 + w], k3[4], fma(V[2736 + w], k2[4], V[2720 + w] * f[4])), y[4]), fma(h, fma(V[2752 + w], k3[5], fma(V[2736 + w], k2[5], V[2720 + w] * f[5])), y[5]), fma(h, fma(V[2752 + w], k3[6], fma(V[2736 + w], k2[6], V[2720 + w] * f[6])), y[6]), fma(h, fma(V[2752 + w], k3[7], fma(V[2736 + w], k2[7], V[2720 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -864,8 +854,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[2944 + w] * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2816 + w], k4[0], fma(V[2800 + w], k3[0], fma(V[2784 + w], k2[0], V[2768 + w] * f[0]))), y[0]), fma(h, fma(V[2816 + w], k4[1], fma(V[2800 + w], k3[1], fma(V[2784 + w], k2[1], V[2768 + w] * f[1]))), y[1]), fma(h, fma(V[2816 + w], k4[2], fma(V[2800 + w], k3[2], fma(V[2784 + w], k2[2], V[2768 + w] * f[2]))), y[2]), fma(h, fma(V[2816 + w], k4[3], fma(V[2800 + w], k3[3], fma(V[2784 + w], k2[3], V[2768 + w] * f[3]))), y[3]), fma(h, fma(V[2816 + w], k4[4], fma(V[2800 + w], k3[4], fma(V[2784 + w], k2[4], V[2768 + w] * f[4]))), y[4]), fma(h, fma(V[2816 + w], k4[5], fma(V[2800 + w], k3[5], fma(V[2784 + w], k2[5], V[2768 + w] * f[5]))), y[5]), fma(h, fma(V[2816 + w], k4[6], fma(V[2800 + w], k3[6], fma(V[2784 + w], k2[6], V[2768 + w] * f[6]))), y[6]), fma(h, fma(V[2816 + w], k4[7], fma(V[2800 + w], k3[7], fma(V[2784 + w], k2[7], V[2768 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -874,8 +864,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[2960 + w] * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2896 + w], k5[0], fma(V[2880 + w], k4[0], fma(V[2864 + w], k3[0], fma(V[2848 + w], k2[0], V[2832 + w] * f[0])))), y[0]), fma(h, fma(V[2896 + w], k5[1], fma(V[2880 + w], k4[1], fma(V[2864 + w], k3[1], fma(V[2848 + w], k2[1], V[2832 + w] * f[1])))), y[1]), fma(h, fma(V[2896 + w], k5[2], fma(V[2880 + w], k4[2], fma(V[2864 + w], k3[2], fma(V[2848 + w], k2[2], V[2832 + w] * f[2])))), y[2]), fma(h, fma(V[2896 + w], k5[3], fma(V[2880 + w], k4[3], fma(V[2864 + w], k3[3], fma(V[2848 + w], k2[3], V[2832 + w] * f[3])))), y[3]), fma(h, fma(V[2896 + w], k5[4], fma(V[2880 + w], k4[4], fma(V[2864 + w], k3[4], fma(V[2848 + w], k2[4], V[2832 + w] * f[4])))), y[4]), fma(h, fma(V[2896 + w], k5[5], fma(V[2880 + w], k4[5], fma(V[2864 + w], k3[5], fma(V[2848 + w], k2[5], V[2832 + w] * f[5])))), y[5]), fma(h, fma(V[2896 + w], k5[6], fma(V[2880 + w], k4[6], fma(V[2864 + w], k3[6], fma(V[2848 + w], k2[6], V[2832 + w] * f[6])))), y[6]), fma(h, fma(V[2896 + w], k5[7], fma(V[2880 + w], k4[7], fma(V[2864 + w], k3[7], fma(V[2848 + w], k2[7], V[2832 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -885,7 +875,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1136 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[3040 + w], k6[0], fma(V[3024 + w], k5[0], fma(V[3008 + w], k4[0], fma(V[2992 + w], k3[0], V[2976 + w] * f[0])))), y[0]), fma(h, fma(V[3040 + w], k6[1], fma(V[3024 + w], k5[1], fma(V[3008 + w], k4[1], fma(V[2992 + w], k3[1], V[2976 + w] * f[1])))), y[1]), fma(h, fma(V[3040 + w], k6[2], fma(V[3024 + w], k5[2], fma(V[3008 + w], k4[2], fma(V[2992 + w], k3[2], V[2976 + w] * f[2])))), y[2]), fma(h, fma(V[3040 + w], k6[3], fma(V[3024 + w], k5[3], fma(V[3008 + w], k4[3], fma(V[2992 + w], k3[3], V[2976 + w] * f[3])))), y[3]), fma(h, fma(V[3040 + w], k6[4], fma(V[3024 + w], k5[4], fma(V[3008 + w], k4[4], fma(V[2992 + w], k3[4], V[2976 + w] * f[4])))), y[4]), fma(h, fma(V[3040 + w], k6[5], fma(V[3024 + w], k5[5], fma(V[3008 + w], k4[5], fma(V[2992 + w], k3[5], V[2976 + w] * f[5])))), y[5]), fma(h, fma(V[3040 + w], k6[6], fma(V[3024 + w], k5[6], fma(V[3008 + w], k4[6], fma(V[2992 + w], k3[6], V[2976 + w] * f[6])))), y[6]), fma(h, fma(V[3040 + w], k6[7], fma(V[3024 + w], k5[7], fma(V[3008 + w], k4[7], fma(V[2992 + w], k3[7], V[2976 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -895,7 +885,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1152 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[2064 + w] = ((((h * fma(V[3136 + w], k7[0], fma(V[3120 + w], k6[0], fma(V[3104 + w], k5[0], fma(V[3088 + w], k4[0], fma(V[3072 + w], k3[0], V[3056 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[1], fma(V[3120 + w], k6[1], fma(V[3104 + w], k5[1], fma(V[3088 + w], k4[1], fma(V[3072 + w], k3[1], V[3056 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[2], fma(V[3120 + w], k6[2], fma(V[3104 + w], k5[2], fma(V[3088 + w], k4[2], fma(V[3072 + w], k3[2], V[3056 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[3], fma(V[3120 + w], k6[3], fma(V[3104 + w], k5[3], fma(V[3088 + w], k4[3], fma(V[3072 + w], k3[3], V[3056 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[4], fma(V[3120 + w], k6[4], fma(V[3104 + w], k5[4], fma(V[3088 + w], k4[4], fma(V[3072 + w], k3[4], V[3056 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[5], fma(V[3120 + w], k6[5], fma(V[3104 + w], k5[5], fma(V[3088 + w], k4[5], fma(V[3072 + w], k3[5], V[3056 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[6], fma(V[3120 + w], k6[6], fma(V[3104 + w], k5[6], fma(V[3088 + w], k4[6], fma(V[3072 + w], k3[6], V[3056 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3136 + w], k7[7], fma(V[3120 + w], k6[7], fma(V[3104 + w], k5[7], fma(V[3088 + w], k4[7], fma(V[3072 + w], k3[7], V[3056 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2064 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1168 + w] = yn[0]
         V[1184 + w] = yn[1]
         V[1200 + w] = yn[2]
@@ -952,7 +942,7 @@ def _trial_step_c8(V, nw):
         V[2016 + w] = k7[5]
         V[2032 + w] = k7[6]
         V[2048 + w] = k7[7]
-        q = (V[3152 + w] * f[0], fma(V[3248 + w], k7[0], fma(V[3232 + w], k6[0], fma(V[3216 + w], k5[0], fma(V[3200 + w], k4[0], fma(V[3184 + w], k3[0], V[3168 + w] * f[0]))))), fma(V[3344 + w], k7[0], fma(V[3328 + w], k6[0], fma(V[3312 + w], k5[0], fma(V[3296 + w], k4[0], fma(V[3280 + w], k3[0], V[3264 + w] * f[0]))))), fma(V[3440 + w], k7[0], fma(V[3424 + w], k6[0], fma(V[3408 + w], k5[0], fma(V[3392 + w], k4[0], fma(V[3376 + w], k3[0], V[3360 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2080 + w] = q[0]
         V[2096 + w] = q[1]
         V[2112 + w] = q[2]
@@ -1167,9 +1157,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(167 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1314,9 +1301,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(167 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(15):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -1371,8 +1355,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 248
-CONST_ROW_c16 = 199  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 199
 
 
 @njit(cache=True, error_model="numpy")
@@ -1486,7 +1469,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[768 + w], V[1024 + w], V[1280 + w], V[1536 + w])
         tab_14 = (V[784 + w], V[1040 + w], V[1296 + w], V[1552 + w])
         tab_15 = (V[800 + w], V[1056 + w], V[1312 + w], V[1568 + w])
-        u = (fma(h, V[3184 + w] * f[0], y[0]), fma(h, V[3184 + w] * f[1], y[1]), fma(h, V[3184 + w] * f[2], y[2]), fma(h, V[3184 + w] * f[3], y[3]), fma(h, V[3184 + w] * f[4], y[4]), fma(h, V[3184 + w] * f[5], y[5]), fma(h, V[3184 + w] * f[6], y[6]), fma(h, V[3184 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1503,8 +1486,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[3424 + w] * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[3216 + w], k2[0], V[3200 + w] * f[0]), y[0]), fma(h, fma(V[3216 + w], k2[1], V[3200 + w] * f[1]), y[1]), fma(h, fma(V[3216 + w], k2[2], V[3200 + w] * f[2]), y[2]), fma(h, fma(V[3216 + w], k2[3], V[3200 + w] * f[3]), y[3]), fma(h, fma(V[3216 + w], k2[4], V[3200 + w] * f[4]), y[4]), fma(h, fma(V[3216 + w], k2[5], V[3200 + w] * f[5]), y[5]), fma(h, fma(V[3216 + w], k2[6], V[3200 + w] * f[6]), y[6]), fma(h, fma(V[3216 + w], k2[7], V[3200 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1521,8 +1504,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[3440 + w] * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[3264 + w], k3[0], fma(V[3248 + w], k2[0], V[3232 + w] * f[0])), y[0]), fma(h, fma(V[3264 + w], k3[1], fma(V[3248 + w], k2[1], V[3232 + w] * f[1])), y[1]), fma(h, fma(V[3264 + w], k3[2], fma(V[3248 + w], k2[2], V[3232 + w] * f[2])), y[2]), fma(h, fma(V[3264 + w], k3[3], fma(V[3248 + w], k2[3], V[3232 + w] * f[3])), y[3]), fma(h, fma(V[3264 + w], k3[4], fma(V[3248 + w], k2[4], V[3232 + w] * f[4])), y[4]), fma(h, fma(V[3264 + w], k3[5], fma(V[3248 + w], k2[5], V[3232 + w] * f[5])), y[5]), fma(h, fma(V[3264 + w], k3[6], fma(V[3248 + w], k2[6], V[3232 + w] * f[6])), y[6]), fma(h, fma(V[3264 + w], k3[7], fma(V[3248 + w], k2[7], V[3232 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1539,8 +1522,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[3456 + w] * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[3328 + w], k4[0], fma(V[3312 + w], k3[0], fma(V[3296 + w], k2[0], V[3280 + w] * f[0]))), y[0]), fma(h, fma(V[3328 + w], k4[1], fma(V[3312 + w], k3[1], fma(V[3296 + w], k2[1], V[3280 + w] * f[1]))), y[1]), fma(h, fma(V[3328 + w], k4[2], fma(V[3312 + w], k3[2], fma(V[3296 + w], k2[2], V[3280 + w] * f[2]))), y[2]), fma(h, fma(V[3328 + w], k4[3], fma(V[3312 + w], k3[3], fma(V[3296 + w], k2[3], V[3280 + w] * f[3]))), y[3]), fma(h, fma(V[3328 + w], k4[4], fma(V[3312 + w], k3[4], fma(V[3296 + w], k2[4], V[3280 + w] * f[4]))), y[4]), fma(h, fma(V[3328 + w], k4[5], fma(V[3312 + w], k3[5], fma(V[3296 + w], k2[5], V[3280 + w] * f[5]))), y[5]), fma(h, fma(V[3328 + w], k4[6], fma(V[3312 + w], k3[6], fma(V[3296 + w], k2[6], V[3280 + w] * f[6]))), y[6]), fma(h, fma(V[3328 + w], k4[7], fma(V[3312 + w], k3[7], fma(V[3296 + w], k2[7], V[3280 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1557,8 +1540,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[3472 + w] * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[3408 + w], k5[0], fma(V[3392 + w], k4[0], fma(V[3376 + w], k3[0], fma(V[3360 + w], k2[0], V[3344 + w] * f[0])))), y[0]), fma(h, fma(V[3408 + w], k5[1], fma(V[3392 + w], k4[1], fma(V[3376 + w], k3[1], fma(V[3360 + w], k2[1], V[3344 + w] * f[1])))), y[1]), fma(h, fma(V[3408 + w], k5[2], fma(V[3392 + w], k4[2], fma(V[3376 + w], k3[2], fma(V[3360 + w], k2[2], V[3344 + w] * f[2])))), y[2]), fma(h, fma(V[3408 + w], k5[3], fma(V[3392 + w], k4[3], fma(V[3376 + w], k3[3], fma(V[3360 + w], k2[3], V[3344 + w] * f[3])))), y[3]), fma(h, fma(V[3408 + w], k5[4], fma(V[3392 + w], k4[4], fma(V[3376 + w], k3[4], fma(V[3360 + w], k2[4], V[3344 + w] * f[4])))), y[4]), fma(h, fma(V[3408 + w], k5[5], fma(V[3392 + w], k4[5], fma(V[3376 + w], k3[5], fma(V[3360 + w], k2[5], V[3344 + w] * f[5])))), y[5]), fma(h, fma(V[3408 + w], k5[6], fma(V[3392 + w], k4[6], fma(V[3376 + w], k3[6], fma(V[3360 + w], k2[6], V[3344 + w] * f[6])))), y[6]), fma(h, fma(V[3408 + w], k5[7], fma(V[3392 + w], k4[7], fma(V[3376 + w], k3[7], fma(V[3360 + w], k2[7], V[3344 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1576,7 +1559,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1648 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3552 + w], k6[0], fma(V[3536 + w], k5[0], fma(V[3520 + w], k4[0], fma(V[3504 + w], k3[0], V[3488 + w] * f[0])))), y[0]), fma(h, fma(V[3552 + w], k6[1], fma(V[3536 + w], k5[1], fma(V[3520 + w], k4[1], fma(V[3504 + w], k3[1], V[3488 + w] * f[1])))), y[1]), fma(h, fma(V[3552 + w], k6[2], fma(V[3536 + w], k5[2], fma(V[3520 + w], k4[2], fma(V[3504 + w], k3[2], V[3488 + w] * f[2])))), y[2]), fma(h, fma(V[3552 + w], k6[3], fma(V[3536 + w], k5[3], fma(V[3520 + w], k4[3], fma(V[3504 + w], k3[3], V[3488 + w] * f[3])))), y[3]), fma(h, fma(V[3552 + w], k6[4], fma(V[3536 + w], k5[4], fma(V[3520 + w], k4[4], fma(V[3504 + w], k3[4], V[3488 + w] * f[4])))), y[4]), fma(h, fma(V[3552 + w], k6[5], fma(V[3536 + w], k5[5], fma(V[3520 + w], k4[5], fma(V[3504 + w], k3[5], V[3488 + w] * f[5])))), y[5]), fma(h, fma(V[3552 + w], k6[6], fma(V[3536 + w], k5[6], fma(V[3520 + w], k4[6], fma(V[3504 + w], k3[6], V[3488 + w] * f[6])))), y[6]), fma(h, fma(V[3552 + w], k6[7], fma(V[3536 + w], k5[7], fma(V[3520 + w], k4[7], fma(V[3504 + w], k3[7], V[3488 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1594,7 +1577,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1664 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2576 + w] = ((((h * fma(V[3648 + w], k7[0], fma(V[3632 + w], k6[0], fma(V[3616 + w], k5[0], fma(V[3600 + w], k4[0], fma(V[3584 + w], k3[0], V[3568 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[1], fma(V[3632 + w], k6[1], fma(V[3616 + w], k5[1], fma(V[3600 + w], k4[1], fma(V[3584 + w], k3[1], V[3568 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[2], fma(V[3632 + w], k6[2], fma(V[3616 + w], k5[2], fma(V[3600 + w], k4[2], fma(V[3584 + w], k3[2], V[3568 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[3], fma(V[3632 + w], k6[3], fma(V[3616 + w], k5[3], fma(V[3600 + w], k4[3], fma(V[3584 + w], k3[3], V[3568 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[4], fma(V[3632 + w], k6[4], fma(V[3616 + w], k5[4], fma(V[3600 + w], k4[4], fma(V[3584 + w], k3[4], V[3568 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[5], fma(V[3632 + w], k6[5], fma(V[3616 + w], k5[5], fma(V[3600 + w], k4[5], fma(V[3584 + w], k3[5], V[3568 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[6], fma(V[3632 + w], k6[6], fma(V[3616 + w], k5[6], fma(V[3600 + w], k4[6], fma(V[3584 + w], k3[6], V[3568 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3648 + w], k7[7], fma(V[3632 + w], k6[7], fma(V[3616 + w], k5[7], fma(V[3600 + w], k4[7], fma(V[3584 + w], k3[7], V[3568 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2576 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1680 + w] = yn[0]
         V[1696 + w] = yn[1]
         V[1712 + w] = yn[2]
@@ -1651,7 +1634,7 @@ def _trial_step_c16(V, nw):
         V[2528 + w] = k7[5]
         V[2544 + w] = k7[6]
         V[2560 + w] = k7[7]
-        q = (V[3664 + w] * f[0], fma(V[3760 + w], k7[0], fma(V[3744 + w], k6[0], fma(V[3728 + w], k5[0], fma(V[3712 + w], k4[0], fma(V[3696 + w], k3[0], V[3680 + w] * f[0]))))), fma(V[3856 + w], k7[0], fma(V[3840 + w], k6[0], fma(V[3824 + w], k5[0], fma(V[3808 + w], k4[0], fma(V[3792 + w], k3[0], V[3776 + w] * f[0]))))), fma(V[3952 + w], k7[0], fma(V[3936 + w], k6[0], fma(V[3920 + w], k5[0], fma(V[3904 + w], k4[0], fma(V[3888 + w], k3[0], V[3872 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2592 + w] = q[0]
         V[2608 + w] = q[1]
         V[2624 + w] = q[2]
@@ -1866,9 +1849,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(199 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2013,9 +1993,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(199 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(15):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -2070,8 +2047,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 212
-CONST_ROW_c4b = 163  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4b = 163
 
 
 @njit(cache=True, error_model="numpy")
@@ -2162,49 +2138,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[576 + w], V[640 + w], V[704 + w], V[768 + w])
         tab_2 = (V[592 + w], V[656 + w], V[720 + w], V[784 + w])
         tab_3 = (V[608 + w], V[672 + w], V[736 + w], V[800 + w])
-        u = (fma(h, V[2608 + w] * f[0], y[0]), fma(h, V[2608 + w] * f[1], y[1]), fma(h, V[2608 + w] * f[2], y[2]), fma(h, V[2608 + w] * f[3], y[3]), fma(h, V[2608 + w] * f[4], y[4]), fma(h, V[2608 + w] * f[5], y[5]), fma(h, V[2608 + w] * f[6], y[6]), fma(h, V[2608 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[1936 + w], u[1] - V[2032 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
-        k2 = _rhs(t + V[2848 + w] * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[2640 + w], k2[0], V[2624 + w] * f[0]), y[0]), fma(h, fma(V[2640 + w], k2[1], V[2624 + w] * f[1]), y[1]), fma(h, fma(V[2640 + w], k2[2], V[2624 + w] * f[2]), y[2]), fma(h, fma(V[2640 + w], k2[3], V[2624 + w] * f[3]), y[3]), fma(h, fma(V[2640 + w], k2[4], V[2624 + w] * f[4]), y[4]), fma(h, fma(V[2640 + w], k2[5], V[2624 + w] * f[5]), y[5]), fma(h, fma(V[2640 + w], k2[6], V[2624 + w] * f[6]), y[6]), fma(h, fma(V[2640 + w], k2[7], V[2624 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[816 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[1952 + w], u[1] - V[2048 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
-        k3 = _rhs(t + V[2864 + w] * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[2688 + w], k3[0], fma(V[2672 + w], k2[0], V[2656 + w] * f[0])), y[0]), fma(h, fma(V[2688 + w], k3[1], fma(V[2672 + w], k2[1], V[2656 + w] * f[1])), y[1]), fma(h, fma(V[2688 + w], k3[2], fma(V[2672 + w], k2[2], V[2656 + w] * f[2])), y[2]), fma(h, fma(V[2688 + w], k3[3], fma(V[2672 + w], k2[3], V[2656 + w] * f[3])), y[3]), fma(h, fma(V[2688 + w], k3[4], fma(V[2672 + w], k2[4], V[2656 + w] * f[4])), y[4]), fma(h, fma(V[2688 + w], k3[5], fma(V[2672 + w], k2[5], V[2656 + w] * f[5])), y[5]), fma(h, fma(V[2688 + w], k3[6], fma(V[2672 + w], k2[6], V[2656 + w] * f[6])), y[6]), fma(h, fma(V[2688 + w], k3[7], fma(V[2672 + w], k2[7], V[2656 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[832 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[1968 + w], u[1] - V[2064 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
-        k4 = _rhs(t + V[2880 + w] * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2752 + w], k4[0], fma(V[2736 + w], k3[0], fma(V[2720 + w], k2[0], V[2704 + w] * f[0]))), y[0]), fma(h, fma(V[2752 + w], k4[1], fma(V[2736 + w], k3[1], fma(V[2720 + w], k2[1], V[2704 + w] * f[1]))), y[1]), fma(h, fma(V[2752 + w], k4[2], fma(V[2736 + w], k3[2], fma(V[2720 + w], k2[2], V[2704 + w] * f[2]))), y[2]), fma(h, fma(V[2752 + w], k4[3], fma(V[2736 + w], k3[3], fma(V[2720 + w], k2[3], V[2704 + w] * f[3]))), y[3]), fma(h, fma(V[2752 + w], k4[4], fma(V[2736 + w], k3[4], fma(V[2720 + w], k2[4], V[2704 + w] * f[4]))), y[4]), fma(h, fma(V[2752 + w], k4[5], fma(V[2736 + w], k3[5], fma(V[2720 + w], k2[5], V[2704 + w] * f[5]))), y[5]), fma(h, fma(V[2752 + w], k4[6], fma(V[2736 + w], k3[6], fma(V[2720 + w], k2[6], V[2704 + w] * f[6]))), y[6]), fma(h, fma(V[2752 + w], k4[7], fma(V[2736 + w], k3[7], fma(V[2720 + w], k2[7], V[2704 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[848 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[1984 + w], u[1] - V[2080 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
-        k5 = _rhs(t + V[2896 + w] * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2832 + w], k5[0], fma(V[2816 + w], k4[0], fma(V[2800 + w], k3[0], fma(V[2784 + w], k2[0], V[2768 + w] * f[0])))), y[0]), fma(h, fma(V[2832 + w], k5[1], fma(V[2816 + w], k4[1], fma(V[2800 + w], k3[1], fma(V[2784 + w], k2[1], V[2768 + w] * f[1])))), y[1]), fma(h, fma(V[2832 + w], k5[2], fma(V[2816 + w], k4[2], fma(V[2800 + w], k3[2], fma(V[2784 + w], k2[2], V[2768 + w] * f[2])))), y[2]), fma(h, fma(V[2832 + w], k5[3], fma(V[2816 + w], k4[3], fma(V[2800 + w], k3[3], fma(V[2784 + w], k2[3], V[2768 + w] * f[3])))), y[3]), fma(h, fma(V[2832 + w], k5[4], fma(V[2816 + w], k4[4], fma(V[2800 + w], k3[4], fma(V[2784 + w], k2[4], V[2768 + w] * f[4])))), y[4]), fma(h, fma(V[2832 + w], k5[5], fma(V[2816 + w], k4[5], fma(V[2800 + w], k3[5], fma(V[2784 + w], k2[5], V[2768 + w] * f[5])))), y[5]), fma(h, fma(V[2832 + w], k5[6], fma(V[2816 + w], k4[6], fma(V[2800 + w], k3[6], fma(V[2784 + w], k2[6], V[2768 + w] * f[6])))), y[6]), fma(h, fma(V[2832 + w], k5[7], fma(V[2816 + w], k4[7], fma(V[2800 + w], k3[7], fma(V[2784 + w], k2[7], V[2768 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[864 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2000 + w], u[1] - V[2096 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[880 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2976 + w], k6[0], fma(V[2960 + w], k5[0], fma(V[2944 + w], k4[0], fma(V[2928 + w], k3[0], V[2912 + w] * f[0])))), y[0]), fma(h, fma(V[2976 + w], k6[1], fma(V[2960 + w], k5[1], fma(V[2944 + w], k4[1], fma(V[2928 + w], k3[1], V[2912 + w] * f[1])))), y[1]), fma(h, fma(V[2976 + w], k6[2], fma(V[2960 + w], k5[2], fma(V[2944 + w], k4[2], fma(V[2928 + w], k3[2], V[2912 + w] * f[2])))), y[2]), fma(h, fma(V[2976 + w], k6[3], fma(V[2960 + w], k5[3], fma(V[2944 + w], k4[3], fma(V[2928 + w], k3[3], V[2912 + w] * f[3])))), y[3]), fma(h, fma(V[2976 + w], k6[4], fma(V[2960 + w], k5[4], fma(V[2944 + w], k4[4], fma(V[2928 + w], k3[4], V[2912 + w] * f[4])))), y[4]), fma(h, fma(V[2976 + w], k6[5], fma(V[2960 + w], k5[5], fma(V[2944 + w], k4[5], fma(V[2928 + w], k3[5], V[2912 + w] * f[5])))), y[5]), fma(h, fma(V[2976 + w], k6[6], fma(V[2960 + w], k5[6], fma(V[2944 + w], k4[6], fma(V[2928 + w], k3[6], V[2912 + w] * f[6])))), y[6]), fma(h, fma(V[2976 + w], k6[7], fma(V[2960 + w], k5[7], fma(V[2944 + w], k4[7], fma(V[2928 + w], k3[7], V[2912 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2016 + w], yn[1] - V[2112 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[896 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1808 + w] = ((((h * fma(V[3072 + w], k7[0], fma(V[3056 + w], k6[0], fma(V[3040 + w], k5[0], fma(V[3024 + w], k4[0], fma(V[3008 + w], k3[0], V[2992 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[1], fma(V[3056 + w], k6[1], fma(V[3040 + w], k5[1], fma(V[3024 + w], k4[1], fma(V[3008 + w], k3[1], V[2992 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[2], fma(V[3056 + w], k6[2], fma(V[3040 + w], k5[2], fma(V[3024 + w], k4[2], fma(V[3008 + w], k3[2], V[2992 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[3], fma(V[3056 + w], k6[3], fma(V[3040 + w], k5[3], fma(V[3024 + w], k4[3], fma(V[3008 + w], k3[3], V[2992 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[4], fma(V[3056 + w], k6[4], fma(V[3040 + w], k5[4], fma(V[3024 + w], k4[4], fma(V[3008 + w], k3[4], V[2992 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[5], fma(V[3056 + w], k6[5], fma(V[3040 + w], k5[5], fma(V[3024 + w], k4[5], fma(V[3008 + w], k3[5], V[2992 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[6], fma(V[3056 + w], k6[6], fma(V[3040 + w], k5[6], fma(V[3024 + w], k4[6], fma(V[3008 + w], k3[6], V[2992 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3072 + w], k7[7], fma(V[3056 + w], k6[7], fma(V[3040 + w], k5[7], fma(V[3024 + w], k4[7], fma(V[3008 + w], k3[7], V[2992 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[1808 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[912 + w] = yn[0]
         V[928 + w] = yn[1]
         V[944 + w] = yn[2]
@@ -2261,7 +2237,7 @@ def _trial_step_c4b(V, nw):
         V[1760 + w] = k7[5]
         V[1776 + w] = k7[6]
         V[1792 + w] = k7[7]
-        q = (V[3088 + w] * f[0], fma(V[3184 + w], k7[0], fma(V[3168 + w], k6[0], fma(V[3152 + w], k5[0], fma(V[3136 + w], k4[0], fma(V[3120 + w], k3[0], V[3104 + w] * f[0]))))), fma(V[3280 + w], k7[0], fma(V[3264 + w], k6[0], fma(V[3248 + w], k5[0], fma(V[3232 + w], k4[0], fma(V[3216 + w], k3[0], V[3200 + w] * f[0]))))), fma(V[3376 + w], k7[0], fma(V[3360 + w], k6[0], fma(V[3344 + w], k5[0], fma(V[3328 + w], k4[0], fma(V[3312 + w], k3[0], V[3296 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1824 + w] = q[0]
         V[1840 + w] = q[1]
         V[1856 + w] = q[2]
@@ -2505,9 +2481,6 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(163 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2647,8 +2620,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 228
-CONST_ROW_c8b = 179  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8b = 179
 
 
 @njit(cache=True, error_model="numpy")
@@ -2747,7 +2719,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[640 + w], V[768 + w], V[896 + w], V[1024 + w])
         tab_6 = (V[656 + w], V[784 + w], V[912 + w], V[1040 + w])
         tab_7 = (V[672 + w], V[800 + w], V[928 + w], V[1056 + w])
-        u = (fma(h, V[2864 + w] * f[0], y[0]), fma(h, V[2864 + w] * f[1], y[1]), fma(h, V[2864 + w] * f[2], y[2]), fma(h, V[2864 + w] * f[3], y[3]), fma(h, V[2864 + w] * f[4], y[4]), fma(h, V[2864 + w] * f[5], y[5]), fma(h, V[2864 + w] * f[6], y[6]), fma(h, V[2864 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[2192 + w], u[1] - V[2288 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2757,8 +2729,8 @@ def _trial_step_c8b(V, nw):
         g2_5 = _entry_force(ur, p, tab_5)
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
-        k2 = _rhs(t + V[3104 + w] * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2896 + w], k2[0], V[2880 + w] * f[0]), y[0]), fma(h, fma(V[2896 + w], k2[1], V[2880 + w] * f[1]), y[1]), fma(h, fma(V[2896 + w], k2[2], V[2880 + w] * f[2]), y[2]), fma(h, fma(V[2896 + w], k2[3], V[2880 + w] * f[3]), y[3]), fma(h, fma(V[2896 + w], k2[4], V[2880 + w] * f[4]), y[4]), fma(h, fma(V[2896 + w], k2[5], V[2880 + w] * f[5]), y[5]), fma(h, fma(V[2896 + w], k2[6], V[2880 + w] * f[6]), y[6]), fma(h, fma(V[2896 + w], k2[7], V[2880 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1072 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2208 + w], u[1] - V[2304 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2768,8 +2740,8 @@ def _trial_step_c8b(V, nw):
         g3_5 = _entry_force(ur, p, tab_5)
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
-        k3 = _rhs(t + V[3120 + w] * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2944 + w], k3[0], fma(V[2928 + w], k2[0], V[2912 + w] * f[0])), y[0]), fma(h, fma(V[2944 + w], k3[1], fma(V[2928 + w], k2[1], V[2912 + w] * f[1])), y[1]), fma(h, fma(V[2944 + w], k3[2], fma(V[2928 + w], k2[2], V[2912 + w] * f[2])), y[2]), fma(h, fma(V[2944 + w], k3[3], fma(V[2928 + w], k2[3], V[2912 + w] * f[3])), y[3]), fma(h, fma(V[2944 + w], k3[4], fma(V[2928 + w], k2[4], V[2912 + w] * f[4])), y[4]), fma(h, fma(V[2944 + w], k3[5], fma(V[2928 + w], k2[5], V[2912 + w] * f[5])), y[5]), fma(h, fma(V[2944 + w], k3[6], fma(V[2928 + w], k2[6], V[2912 + w] * f[6])), y[6]), fma(h, fma(V[2944 + w], k3[7], fma(V[2928 + w], k2[7], V[2912 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1088 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2224 + w], u[1] - V[2320 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2779,8 +2751,8 @@ def _trial_step_c8b(V, nw):
         g4_5 = _entry_force(ur, p, tab_5)
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
-        k4 = _rhs(t + V[3136 + w] * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[3008 + w], k4[0], fma(V[2992 + w], k3[0], fma(V[2976 + w], k2[0], V[2960 + w] * f[0]))), y[0]), fma(h, fma(V[3008 + w], k4[1], fma(V[2992 + w], k3[1], fma(V[2976 + w], k2[1], V[2960 + w] * f[1]))), y[1]), fma(h, fma(V[3008 + w], k4[2], fma(V[2992 + w], k3[2], fma(V[2976 + w], k2[2], V[2960 + w] * f[2]))), y[2]), fma(h, fma(V[3008 + w], k4[3], fma(V[2992 + w], k3[3], fma(V[2976 + w], k2[3], V[2960 + w] * f[3]))), y[3]), fma(h, fma(V[3008 + w], k4[4], fma(V[2992 + w], k3[4], fma(V[2976 + w], k2[4], V[2960 + w] * f[4]))), y[4]), fma(h, fma(V[3008 + w], k4[5], fma(V[2992 + w], k3[5], fma(V[2976 + w], k2[5], V[2960 + w] * f[5]))), y[5]), fma(h, fma(V[3008 + w], k4[6], fma(V[2992 + w], k3[6], fma(V[2976 + w], k2[6], V[2960 + w] * f[6]))), y[6]), fma(h, fma(V[3008 + w], k4[7], fma(V[2992 + w], k3[7], fma(V[2976 + w], k2[7], V[2960 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1104 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2240 + w], u[1] - V[2336 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2790,8 +2762,8 @@ def _trial_step_c8b(V, nw):
         g5_5 = _entry_force(ur, p, tab_5)
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
-        k5 = _rhs(t + V[3152 + w] * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[3088 + w], k5[0], fma(V[3072 + w], k4[0], fma(V[3056 + w], k3[0], fma(V[3040 + w], k2[0], V[3024 + w] * f[0])))), y[0]), fma(h, fma(V[3088 + w], k5[1], fma(V[3072 + w], k4[1], fma(V[3056 + w], k3[1], fma(V[3040 + w], k2[1], V[3024 + w] * f[1])))), y[1]), fma(h, fma(V[3088 + w], k5[2], fma(V[3072 + w], k4[2], fma(V[3056 + w], k3[2], fma(V[3040 + w], k2[2], V[3024 + w] * f[2])))), y[2]), fma(h, fma(V[3088 + w], k5[3], fma(V[3072 + w], k4[3], fma(V[3056 + w], k3[3], fma(V[3040 + w], k2[3], V[3024 + w] * f[3])))), y[3]), fma(h, fma(V[3088 + w], k5[4], fma(V[3072 + w], k4[4], fma(V[3056 + w], k3[4], fma(V[3040 + w], k2[4], V[3024 + w] * f[4])))), y[4]), fma(h, fma(V[3088 + w], k5[5], fma(V[3072 + w], k4[5], fma(V[3056 + w], k3[5], fma(V[3040 + w], k2[5], V[3024 + w] * f[5])))), y[5]), fma(h, fma(V[3088 + w], k5[6], fma(V[3072 + w], k4[6], fma(V[3056 + w], k3[6], fma(V[3040 + w], k2[6], V[3024 + w] * f[6])))), y[6]), fma(h, fma(V[3088 + w], k5[7], fma(V[3072 + w], k4[7], fma(V[3056 + w], k3[7], fma(V[3040 + w], k2[7], V[3024 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1120 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2256 + w], u[1] - V[2352 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2802,7 +2774,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1136 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[3232 + w], k6[0], fma(V[3216 + w], k5[0], fma(V[3200 + w], k4[0], fma(V[3184 + w], k3[0], V[3168 + w] * f[0])))), y[0]), fma(h, fma(V[3232 + w], k6[1], fma(V[3216 + w], k5[1], fma(V[3200 + w], k4[1], fma(V[3184 + w], k3[1], V[3168 + w] * f[1])))), y[1]), fma(h, fma(V[3232 + w], k6[2], fma(V[3216 + w], k5[2], fma(V[3200 + w], k4[2], fma(V[3184 + w], k3[2], V[3168 + w] * f[2])))), y[2]), fma(h, fma(V[3232 + w], k6[3], fma(V[3216 + w], k5[3], fma(V[3200 + w], k4[3], fma(V[3184 + w], k3[3], V[3168 + w] * f[3])))), y[3]), fma(h, fma(V[3232 + w], k6[4], fma(V[3216 + w], k5[4], fma(V[3200 + w], k4[4], fma(V[3184 + w], k3[4], V[3168 + w] * f[4])))), y[4]), fma(h, fma(V[3232 + w], k6[5], fma(V[3216 + w], k5[5], fma(V[3200 + w], k4[5], fma(V[3184 + w], k3[5], V[3168 + w] * f[5])))), y[5]), fma(h, fma(V[3232 + w], k6[6], fma(V[3216 + w], k5[6], fma(V[3200 + w], k4[6], fma(V[3184 + w], k3[6], V[3168 + w] * f[6])))), y[6]), fma(h, fma(V[3232 + w], k6[7], fma(V[3216 + w], k5[7], fma(V[3200 + w], k4[7], fma(V[3184 + w], k3[7], V[3168 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2272 + w], yn[1] - V[2368 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2813,7 +2785,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1152 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[2064 + w] = ((((h * fma(V[3328 + w], k7[0], fma(V[3312 + w], k6[0], fma(V[3296 + w], k5[0], fma(V[3280 + w], k4[0], fma(V[3264 + w], k3[0], V[3248 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[1], fma(V[3312 + w], k6[1], fma(V[3296 + w], k5[1], fma(V[3280 + w], k4[1], fma(V[3264 + w], k3[1], V[3248 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[2], fma(V[3312 + w], k6[2], fma(V[3296 + w], k5[2], fma(V[3280 + w], k4[2], fma(V[3264 + w], k3[2], V[3248 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[3], fma(V[3312 + w], k6[3], fma(V[3296 + w], k5[3], fma(V[3280 + w], k4[3], fma(V[3264 + w], k3[3], V[3248 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[4], fma(V[3312 + w], k6[4], fma(V[3296 + w], k5[4], fma(V[3280 + w], k4[4], fma(V[3264 + w], k3[4], V[3248 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[5], fma(V[3312 + w], k6[5], fma(V[3296 + w], k5[5], fma(V[3280 + w], k4[5], fma(V[3264 + w], k3[5], V[3248 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[6], fma(V[3312 + w], k6[6], fma(V[3296 + w], k5[6], fma(V[3280 + w], k4[6], fma(V[3264 + w], k3[6], V[3248 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3328 + w], k7[7], fma(V[3312 + w], k6[7], fma(V[3296 + w], k5[7], fma(V[3280 + w], k4[7], fma(V[3264 + w], k3[7], V[3248 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2064 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1168 + w] = yn[0]
         V[1184 + w] = yn[1]
         V[1200 + w] = yn[2]
@@ -2870,7 +2842,7 @@ def _trial_step_c8b(V, nw):
         V[2016 + w] = k7[5]
         V[2032 + w] = k7[6]
         V[2048 + w] = k7[7]
-        q = (V[3344 + w] * f[0], fma(V[3440 + w], k7[0], fma(V[3424 + w], k6[0], fma(V[3408 + w], k5[0], fma(V[3392 + w], k4[0], fma(V[3376 + w], k3[0], V[3360 + w] * f[0]))))), fma(V[3536 + w], k7[0], fma(V[3520 + w], k6[0], fma(V[3504 + w], k5[0], fma(V[3488 + w], k4[0], fma(V[3472 + w], k3[0], V[3456 + w] * f[0]))))), fma(V[3632 + w], k7[0], fma(V[3616 + w], k6[0], fma(V[3600 + w], k5[0], fma(V[3584 + w], k4[0], fma(V[3568 + w], k3[0], V[3552 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2080 + w] = q[0]
         V[2096 + w] = q[1]
         V[2112 + w] = q[2]
@@ -3114,9 +3086,6 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(179 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3256,8 +3225,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 260
-CONST_ROW_c16b = 211  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16b = 211
 
 
 @njit(cache=True, error_model="numpy")
@@ -3372,7 +3340,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[768 + w], V[1024 + w], V[1280 + w], V[1536 + w])
         tab_14 = (V[784 + w], V[1040 + w], V[1296 + w], V[1552 + w])
         tab_15 = (V[800 + w], V[1056 + w], V[1312 + w], V[1568 + w])
-        u = (fma(h, V[3376 + w] * f[0], y[0]), fma(h, V[3376 + w] * f[1], y[1]), fma(h, V[3376 + w] * f[2], y[2]), fma(h, V[3376 + w] * f[3], y[3]), fma(h, V[3376 + w] * f[4], y[4]), fma(h, V[3376 + w] * f[5], y[5]), fma(h, V[3376 + w] * f[6], y[6]), fma(h, V[3376 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[2704 + w], u[1] - V[2800 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3390,8 +3358,8 @@ def _trial_step_c16b(V, nw):
         g2_13 = _entry_force(ur, p, tab_13)
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
-        k2 = _rhs(t + V[3616 + w] * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[3408 + w], k2[0], V[3392 + w] * f[0]), y[0]), fma(h, fma(V[3408 + w], k2[1], V[3392 + w] * f[1]), y[1]), fma(h, fma(V[3408 + w], k2[2], V[3392 + w] * f[2]), y[2]), fma(h, fma(V[3408 + w], k2[3], V[3392 + w] * f[3]), y[3]), fma(h, fma(V[3408 + w], k2[4], V[3392 + w] * f[4]), y[4]), fma(h, fma(V[3408 + w], k2[5], V[3392 + w] * f[5]), y[5]), fma(h, fma(V[3408 + w], k2[6], V[3392 + w] * f[6]), y[6]), fma(h, fma(V[3408 + w], k2[7], V[3392 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1584 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2720 + w], u[1] - V[2816 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3409,8 +3377,8 @@ def _trial_step_c16b(V, nw):
         g3_13 = _entry_force(ur, p, tab_13)
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
-        k3 = _rhs(t + V[3632 + w] * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[3456 + w], k3[0], fma(V[3440 + w], k2[0], V[3424 + w] * f[0])), y[0]), fma(h, fma(V[3456 + w], k3[1], fma(V[3440 + w], k2[1], V[3424 + w] * f[1])), y[1]), fma(h, fma(V[3456 + w], k3[2], fma(V[3440 + w], k2[2], V[3424 + w] * f[2])), y[2]), fma(h, fma(V[3456 + w], k3[3], fma(V[3440 + w], k2[3], V[3424 + w] * f[3])), y[3]), fma(h, fma(V[3456 + w], k3[4], fma(V[3440 + w], k2[4], V[3424 + w] * f[4])), y[4]), fma(h, fma(V[3456 + w], k3[5], fma(V[3440 + w], k2[5], V[3424 + w] * f[5])), y[5]), fma(h, fma(V[3456 + w], k3[6], fma(V[3440 + w], k2[6], V[3424 + w] * f[6])), y[6]), fma(h, fma(V[3456 + w], k3[7], fma(V[3440 + w], k2[7], V[3424 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1600 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2736 + w], u[1] - V[2832 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3428,8 +3396,8 @@ def _trial_step_c16b(V, nw):
         g4_13 = _entry_force(ur, p, tab_13)
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
-        k4 = _rhs(t + V[3648 + w] * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[3520 + w], k4[0], fma(V[3504 + w], k3[0], fma(V[3488 + w], k2[0], V[3472 + w] * f[0]))), y[0]), fma(h, fma(V[3520 + w], k4[1], fma(V[3504 + w], k3[1], fma(V[3488 + w], k2[1], V[3472 + w] * f[1]))), y[1]), fma(h, fma(V[3520 + w], k4[2], fma(V[3504 + w], k3[2], fma(V[3488 + w], k2[2], V[3472 + w] * f[2]))), y[2]), fma(h, fma(V[3520 + w], k4[3], fma(V[3504 + w], k3[3], fma(V[3488 + w], k2[3], V[3472 + w] * f[3]))), y[3]), fma(h, fma(V[3520 + w], k4[4], fma(V[3504 + w], k3[4], fma(V[3488 + w], k2[4], V[3472 + w] * f[4]))), y[4]), fma(h, fma(V[3520 + w], k4[5], fma(V[3504 + w], k3[5], fma(V[3488 + w], k2[5], V[3472 + w] * f[5]))), y[5]), fma(h, fma(V[3520 + w], k4[6], fma(V[3504 + w], k3[6], fma(V[3488 + w], k2[6], V[3472 + w] * f[6]))), y[6]), fma(h, fma(V[3520 + w], k4[7], fma(V[3504 + w], k3[7], fma(V[3488 + w], k2[7], V[3472 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1616 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2752 + w], u[1] - V[2848 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3447,8 +3415,8 @@ def _trial_step_c16b(V, nw):
         g5_13 = _entry_force(ur, p, tab_13)
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
-        k5 = _rhs(t + V[3664 + w] * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[3600 + w], k5[0], fma(V[3584 + w], k4[0], fma(V[3568 + w], k3[0], fma(V[3552 + w], k2[0], V[3536 + w] * f[0])))), y[0]), fma(h, fma(V[3600 + w], k5[1], fma(V[3584 + w], k4[1], fma(V[3568 + w], k3[1], fma(V[3552 + w], k2[1], V[3536 + w] * f[1])))), y[1]), fma(h, fma(V[3600 + w], k5[2], fma(V[3584 + w], k4[2], fma(V[3568 + w], k3[2], fma(V[3552 + w], k2[2], V[3536 + w] * f[2])))), y[2]), fma(h, fma(V[3600 + w], k5[3], fma(V[3584 + w], k4[3], fma(V[3568 + w], k3[3], fma(V[3552 + w], k2[3], V[3536 + w] * f[3])))), y[3]), fma(h, fma(V[3600 + w], k5[4], fma(V[3584 + w], k4[4], fma(V[3568 + w], k3[4], fma(V[3552 + w], k2[4], V[3536 + w] * f[4])))), y[4]), fma(h, fma(V[3600 + w], k5[5], fma(V[3584 + w], k4[5], fma(V[3568 + w], k3[5], fma(V[3552 + w], k2[5], V[3536 + w] * f[5])))), y[5]), fma(h, fma(V[3600 + w], k5[6], fma(V[3584 + w], k4[6], fma(V[3568 + w], k3[6], fma(V[3552 + w], k2[6], V[3536 + w] * f[6])))), y[6]), fma(h, fma(V[3600 + w], k5[7], fma(V[3584 + w], k4[7], fma(V[3568 + w], k3[7], fma(V[3552 + w], k2[7], V[3536 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1632 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2768 + w], u[1] - V[2864 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3467,7 +3435,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1648 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3744 + w], k6[0], fma(V[3728 + w], k5[0], fma(V[3712 + w], k4[0], fma(V[3696 + w], k3[0], V[3680 + w] * f[0])))), y[0]), fma(h, fma(V[3744 + w], k6[1], fma(V[3728 + w], k5[1], fma(V[3712 + w], k4[1], fma(V[3696 + w], k3[1], V[3680 + w] * f[1])))), y[1]), fma(h, fma(V[3744 + w], k6[2], fma(V[3728 + w], k5[2], fma(V[3712 + w], k4[2], fma(V[3696 + w], k3[2], V[3680 + w] * f[2])))), y[2]), fma(h, fma(V[3744 + w], k6[3], fma(V[3728 + w], k5[3], fma(V[3712 + w], k4[3], fma(V[3696 + w], k3[3], V[3680 + w] * f[3])))), y[3]), fma(h, fma(V[3744 + w], k6[4], fma(V[3728 + w], k5[4], fma(V[3712 + w], k4[4], fma(V[3696 + w], k3[4], V[3680 + w] * f[4])))), y[4]), fma(h, fma(V[3744 + w], k6[5], fma(V[3728 + w], k5[5], fma(V[3712 + w], k4[5], fma(V[3696 + w], k3[5], V[3680 + w] * f[5])))), y[5]), fma(h, fma(V[3744 + w], k6[6], fma(V[3728 + w], k5[6], fma(V[3712 + w], k4[6], fma(V[3696 + w], k3[6], V[3680 + w] * f[6])))), y[6]), fma(h, fma(V[3744 + w], k6[7], fma(V[3728 + w], k5[7], fma(V[3712 + w], k4[7], fma(V[3696 + w], k3[7], V[3680 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2784 + w], yn[1] - V[2880 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3486,7 +3454,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1664 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2576 + w] = ((((h * fma(V[3840 + w], k7[0], fma(V[3824 + w], k6[0], fma(V[3808 + w], k5[0], fma(V[3792 + w], k4[0], fma(V[3776 + w], k3[0], V[3760 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[1], fma(V[3824 + w], k6[1], fma(V[3808 + w], k5[1], fma(V[3792 + w], k4[1], fma(V[3776 + w], k3[1], V[3760 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[2], fma(V[3824 + w], k6[2], fma(V[3808 + w], k5[2], fma(V[3792 + w], k4[2], fma(V[3776 + w], k3[2], V[3760 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[3], fma(V[3824 + w], k6[3], fma(V[3808 + w], k5[3], fma(V[3792 + w], k4[3], fma(V[3776 + w], k3[3], V[3760 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[4], fma(V[3824 + w], k6[4], fma(V[3808 + w], k5[4], fma(V[3792 + w], k4[4], fma(V[3776 + w], k3[4], V[3760 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[5], fma(V[3824 + w], k6[5], fma(V[3808 + w], k5[5], fma(V[3792 + w], k4[5], fma(V[3776 + w], k3[5], V[3760 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[6], fma(V[3824 + w], k6[6], fma(V[3808 + w], k5[6], fma(V[3792 + w], k4[6], fma(V[3776 + w], k3[6], V[3760 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3840 + w], k7[7], fma(V[3824 + w], k6[7], fma(V[3808 + w], k5[7], fma(V[3792 + w], k4[7], fma(V[3776 + w], k3[7], V[3760 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2576 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1680 + w] = yn[0]
         V[1696 + w] = yn[1]
         V[1712 + w] = yn[2]
@@ -3543,7 +3511,7 @@ def _trial_step_c16b(V, nw):
         V[2528 + w] = k7[5]
         V[2544 + w] = k7[6]
         V[2560 + w] = k7[7]
-        q = (V[3856 + w] * f[0], fma(V[3952 + w], k7[0], fma(V[3936 + w], k6[0], fma(V[3920 + w], k5[0], fma(V[3904 + w], k4[0], fma(V[3888 + w], k3[0], V[3872 + w] * f[0]))))), fma(V[4048 + w], k7[0], fma(V[4032 + w], k6[0], fma(V[4016 + w], k5[0], fma(V[4000 + w], k4[0], fma(V[3984 + w], k3[0], V[3968 + w] * f[0]))))), fma(V[4144 + w], k7[0], fma(V[4128 + w], k6[0], fma(V[4112 + w], k5[0], fma(V[4096 + w], k4[0], fma(V[4080 + w], k3[0], V[4064 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2592 + w] = q[0]
         V[2608 + w] = q[1]
         V[2624 + w] = q[2]
@@ -3787,9 +3755,6 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(211 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)

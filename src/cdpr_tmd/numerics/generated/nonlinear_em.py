@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_em; states z1, v1, z2, v2, i, e_harvested, e_coil, e_friction, e_other (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "e6dc89b77c0c85981f2d4f9d7a70248a42e05e6e7c4f2d3ff948641f6efb8a81"
+SOURCE_SHA256 = "8f2863cd232fa6689a0d6bf388bc9df8b431918d885bc76f26f36b4c4204046b"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 9
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 213
-CONST_ROW_c4 = 164  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 164
 
 
 @njit(cache=True, error_model="numpy")
@@ -226,43 +223,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[656 + w], V[720 + w], V[784 + w], V[848 + w])
         tab_2 = (V[672 + w], V[736 + w], V[800 + w], V[864 + w])
         tab_3 = (V[688 + w], V[752 + w], V[816 + w], V[880 + w])
-        u = (fma(h, V[2624 + w] * f[0], y[0]), fma(h, V[2624 + w] * f[1], y[1]), fma(h, V[2624 + w] * f[2], y[2]), fma(h, V[2624 + w] * f[3], y[3]), fma(h, V[2624 + w] * f[4], y[4]), fma(h, V[2624 + w] * f[5], y[5]), fma(h, V[2624 + w] * f[6], y[6]), fma(h, V[2624 + w] * f[7], y[7]), fma(h, V[2624 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[2864 + w] * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
-        u = (fma(h, fma(V[2656 + w], k2[0], V[2640 + w] * f[0]), y[0]), fma(h, fma(V[2656 + w], k2[1], V[2640 + w] * f[1]), y[1]), fma(h, fma(V[2656 + w], k2[2], V[2640 + w] * f[2]), y[2]), fma(h, fma(V[2656 + w], k2[3], V[2640 + w] * f[3]), y[3]), fma(h, fma(V[2656 + w], k2[4], V[2640 + w] * f[4]), y[4]), fma(h, fma(V[2656 + w], k2[5], V[2640 + w] * f[5]), y[5]), fma(h, fma(V[2656 + w], k2[6], V[2640 + w] * f[6]), y[6]), fma(h, fma(V[2656 + w], k2[7], V[2640 + w] * f[7]), y[7]), fma(h, fma(V[2656 + w], k2[8], V[2640 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[2880 + w] * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
-        u = (fma(h, fma(V[2704 + w], k3[0], fma(V[2688 + w], k2[0], V[2672 + w] * f[0])), y[0]), fma(h, fma(V[2704 + w], k3[1], fma(V[2688 + w], k2[1], V[2672 + w] * f[1])), y[1]), fma(h, fma(V[2704 + w], k3[2], fma(V[2688 + w], k2[2], V[2672 + w] * f[2])), y[2]), fma(h, fma(V[2704 + w], k3[3], fma(V[2688 + w], k2[3], V[2672 + w] * f[3])), y[3]), fma(h, fma(V[2704 + w], k3[4], fma(V[2688 + w], k2[4], V[2672 + w] * f[4])), y[4]), fma(h, fma(V[2704 + w], k3[5], fma(V[2688 + w], k2[5], V[2672 + w] * f[5])), y[5]), fma(h, fma(V[2704 + w], k3[6], fma(V[2688 + w], k2[6], V[2672 + w] * f[6])), y[6]), fma(h, fma(V[2704 + w], k3[7], fma(V[2688 + w], k2[7], V[2672 + w] * f[7])), y[7]), fma(h, fma(V[2704 + w], k3[8], fma(V[2688 + w], k2[8], V[2672 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[2896 + w] * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
-        u = (fma(h, fma(V[2768 + w], k4[0], fma(V[2752 + w], k3[0], fma(V[2736 + w], k2[0], V[2720 + w] * f[0]))), y[0]), fma(h, fma(V[2768 + w], k4[1], fma(V[2752 + w], k3[1], fma(V[2736 + w], k2[1], V[2720 + w] * f[1]))), y[1]), fma(h, fma(V[2768 + w], k4[2], fma(V[2752 + w], k3[2], fma(V[2736 + w], k2[2], V[2720 + w] * f[2]))), y[2]), fma(h, fma(V[2768 + w], k4[3], fma(V[2752 + w], k3[3], fma(V[2736 + w], k2[3], V[2720 + w] * f[3]))), y[3]), fma(h, fma(V[2768 + w], k4[4], fma(V[2752 + w], k3[4], fma(V[2736 + w], k2[4], V[2720 + w] * f[4]))), y[4]), fma(h, fma(V[2768 + w], k4[5], fma(V[2752 + w], k3[5], fma(V[2736 + w], k2[5], V[2720 + w] * f[5]))), y[5]), fma(h, fma(V[2768 + w], k4[6], fma(V[2752 + w], k3[6], fma(V[2736 + w], k2[6], V[2720 + w] * f[6]))), y[6]), fma(h, fma(V[2768 + w], k4[7], fma(V[2752 + w], k3[7], fma(V[2736 + w], k2[7], V[2720 + w] * f[7]))), y[7]), fma(h, fma(V[2768 + w], k4[8], fma(V[2752 + w], k3[8], fma(V[2736 + w], k2[8], V[2720 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[2912 + w] * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
-        u = (fma(h, fma(V[2848 + w], k5[0], fma(V[2832 + w], k4[0], fma(V[2816 + w], k3[0], fma(V[2800 + w], k2[0], V[2784 + w] * f[0])))), y[0]), fma(h, fma(V[2848 + w], k5[1], fma(V[2832 + w], k4[1], fma(V[2816 + w], k3[1], fma(V[2800 + w], k2[1], V[2784 + w] * f[1])))), y[1]), fma(h, fma(V[2848 + w], k5[2], fma(V[2832 + w], k4[2], fma(V[2816 + w], k3[2], fma(V[2800 + w], k2[2], V[2784 + w] * f[2])))), y[2]), fma(h, fma(V[2848 + w], k5[3], fma(V[2832 + w], k4[3], fma(V[2816 + w], k3[3], fma(V[2800 + w], k2[3], V[2784 + w] * f[3])))), y[3]), fma(h, fma(V[2848 + w], k5[4], fma(V[2832 + w], k4[4], fma(V[2816 + w], k3[4], fma(V[2800 + w], k2[4], V[2784 + w] * f[4])))), y[4]), fma(h, fma(V[2848 + w], k5[5], fma(V[2832 + w], k4[5], fma(V[2816 + w], k3[5], fma(V[2800 + w], k2[5], V[2784 + w] * f[5])))), y[5]), fma(h, fma(V[2848 + w], k5[6], fma(V[2832 + w], k4[6], fma(V[2816 + w], k3[6], fma(V[2800 + w], k2[6], V[2784 + w] * f[6])))), y[6]), fma(h, fma(V[2848 + w], k5[7], fma(V[2832 + w], k4[7], fma(V[2816 + w], k3[7], fma(V[2800 + w], k2[7], V[2784 + w] * f[7])))), y[7]), fma(h, fma(V[2848 + w], k5[8], fma(V[2832 + w], k4[8], fma(V[2816 + w], k3[8], fma(V[2800 + w], k2[8], V[2784 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[960 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1]))
-        yn = (fma(h, fma(V[2992 + w], k6[0], fma(V[2976 + w], k5[0], fma(V[2960 + w], k4[0], fma(V[2944 + w], k3[0], V[2928 + w] * f[0])))), y[0]), fma(h, fma(V[2992 + w], k6[1], fma(V[2976 + w], k5[1], fma(V[2960 + w], k4[1], fma(V[2944 + w], k3[1], V[2928 + w] * f[1])))), y[1]), fma(h, fma(V[2992 + w], k6[2], fma(V[2976 + w], k5[2], fma(V[2960 + w], k4[2], fma(V[2944 + w], k3[2], V[2928 + w] * f[2])))), y[2]), fma(h, fma(V[2992 + w], k6[3], fma(V[2976 + w], k5[3], fma(V[2960 + w], k4[3], fma(V[2944 + w], k3[3], V[2928 + w] * f[3])))), y[3]), fma(h, fma(V[2992 + w], k6[4], fma(V[2976 + w], k5[4], fma(V[2960 + w], k4[4], fma(V[2944 + w], k3[4], V[2928 + w] * f[4])))), y[4]), fma(h, fma(V[2992 + w], k6[5], fma(V[2976 + w], k5[5], fma(V[2960 + w], k4[5], fma(V[2944 + w], k3[5], V[2928 + w] * f[5])))), y[5]), fma(h, fma(V[2992 + w], k6[6], fma(V[2976 + w], k5[6], fma(V[2960 + w], k4[6], fma(V[2944 + w], k3[6], V[2928 + w] * f[6])))), y[6]), fma(h, fma(V[2992 + w], k6[7], fma(V[2976 + w], k5[7], fma(V[2960 + w], k4[7], fma(V[2944 + w], k3[7], V[2928 + w] * f[7])))), y[7]), fma(h, fma(V[2992 + w], k6[8], fma(V[2976 + w], k5[8], fma(V[2960 + w], k4[8], fma(V[2944 + w], k3[8], V[2928 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[976 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1]))
-        V[2000 + w] = ((((h * fma(V[3088 + w], k7[0], fma(V[3072 + w], k6[0], fma(V[3056 + w], k5[0], fma(V[3040 + w], k4[0], fma(V[3024 + w], k3[0], V[3008 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[1], fma(V[3072 + w], k6[1], fma(V[3056 + w], k5[1], fma(V[3040 + w], k4[1], fma(V[3024 + w], k3[1], V[3008 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[2], fma(V[3072 + w], k6[2], fma(V[3056 + w], k5[2], fma(V[3040 + w], k4[2], fma(V[3024 + w], k3[2], V[3008 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[3], fma(V[3072 + w], k6[3], fma(V[3056 + w], k5[3], fma(V[3040 + w], k4[3], fma(V[3024 + w], k3[3], V[3008 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[4], fma(V[3072 + w], k6[4], fma(V[3056 + w], k5[4], fma(V[3040 + w], k4[4], fma(V[3024 + w], k3[4], V[3008 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[5], fma(V[3072 + w], k6[5], fma(V[3056 + w], k5[5], fma(V[3040 + w], k4[5], fma(V[3024 + w], k3[5], V[3008 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[6], fma(V[3072 + w], k6[6], fma(V[3056 + w], k5[6], fma(V[3040 + w], k4[6], fma(V[3024 + w], k3[6], V[3008 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[7], fma(V[3072 + w], k6[7], fma(V[3056 + w], k5[7], fma(V[3040 + w], k4[7], fma(V[3024 + w], k3[7], V[3008 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[3088 + w], k7[8], fma(V[3072 + w], k6[8], fma(V[3056 + w], k5[8], fma(V[3040 + w], k4[8], fma(V[3024 + w], k3[8], V[3008 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2000 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[992 + w] = yn[0]
         V[1008 + w] = yn[1]
         V[1024 + w] = yn[2]
@@ -326,7 +323,7 @@ def _trial_step_c4(V, nw):
         V[1952 + w] = k7[6]
         V[1968 + w] = k7[7]
         V[1984 + w] = k7[8]
-        q = (V[3104 + w] * f[0], fma(V[3200 + w], k7[0], fma(V[3184 + w], k6[0], fma(V[3168 + w], k5[0], fma(V[3152 + w], k4[0], fma(V[3136 + w], k3[0], V[3120 + w] * f[0]))))), fma(V[3296 + w], k7[0], fma(V[3280 + w], k6[0], fma(V[3264 + w], k5[0], fma(V[3248 + w], k4[0], fma(V[3232 + w], k3[0], V[3216 + w] * f[0]))))), fma(V[3392 + w], k7[0], fma(V[3376 + w], k6[0], fma(V[3360 + w], k5[0], fma(V[3344 + w], k4[0], fma(V[3328 + w], k3[0], V[3312 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2016 + w] = q[0]
         V[2032 + w] = q[1]
         V[2048 + w] = q[2]
@@ -548,9 +545,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(164 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -697,9 +691,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(164 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(18):
         V[(22 + q) * 16 + w] = P[i, q]
@@ -758,8 +749,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 229
-CONST_ROW_c8 = 180  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 180
 
 
 @njit(cache=True, error_model="numpy")
@@ -859,7 +849,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[720 + w], V[848 + w], V[976 + w], V[1104 + w])
         tab_6 = (V[736 + w], V[864 + w], V[992 + w], V[1120 + w])
         tab_7 = (V[752 + w], V[880 + w], V[1008 + w], V[1136 + w])
-        u = (fma(h, V[2880 + w] * f[0], y[0]), fma(h, V[2880 + w] * f[1], y[1]), fma(h, V[2880 + w] * f[2], y[2]), fma(h, V[2880 + w] * f[3], y[3]), fma(h, V[2880 + w] * f[4], y[4]), fma(h, V[2880 + w] * f[5], y[5]), fma(h, V[2880 + w] * f[6], y[6]), fma(h, V[2880 + w] * f[7], y[7]), fma(h, V[2880 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -868,8 +858,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[3120 + w] * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
-        u = (fma(h, fma(V[2912 + w], k2[0], V[2896 + w] * f[0]), y[0]), fma(h, fma(V[2912 + w], k2[1], V[2896 + w] * f[1]), y[1]), fma(h, fma(V[2912 + w], k2[2], V[2896 + w] * f[2]), y[2]), fma(h, fma(V[2912 + w], k2[3], V[2896 + w] * f[3]), y[3]), fma(h, fma(V[2912 + w], k2[4], V[2896 + w] * f[4]), y[4]), fma(h, fma(V[2912 + w], k2[5], V[2896 + w] * f[5]), y[5]), fma(h, fma(V[2912 + w], k2[6], V[2896 + w] * f[6]), y[6]), fma(h, fma(V[2912 + w], k2[7], V[2896 + w] * f[7]), y[7]), fma(h, fma(V[2912 + w], k2[8], V[2896 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -878,8 +868,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[3136 + w] * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
-        u = (fma(h, fma(V[2960 + w], k3[0], fma(V[2944 + w], k2[0], V[2928 + w] * f[0])), y[0]), fma(h, fma(V[2960 + w], k3[1], fma(V[2944 + w], k2[1], V[2928 + w] * f[1])), y[1]), fma(h, fma(V[2960 + w], k3[2], fma(V[2944 + w], k2[2], V[2928 + w] * f[2])), y[2]), fma(h, fma(V[2960 + w], k3[3], fma(V[2944 + w], k2[3], V[2928 + w] * f[3])), y[3]), fma(h, fma(V[2960 + w], k3[4], fma(V[2944 + w], k2[4], V[2928 + w] * f[4])), y[4]), fma(h, fma(V[2960 + w], k3[5], fma(V[2944 + w], k2[5], V[2928 + w] * f[5])), y[5]), fma(h, fma(V[2960 + w], k3[6], fma(V[2944 + w], k2[6], V[2928 + w] * f[6])), y[6]), fma(h, fma(V[2960 + w], k3[7], fma(V[2944 + w], k2[7], V[2928 + w] * f[7])), y[7]), fma(h, fma(V[2960 + w], k3[8], fma(V[2944 + w], k2[8], V[2928 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -888,8 +878,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[3152 + w] * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
-        u = (fma(h, fma(V[3024 + w], k4[0], fma(V[3008 + w], k3[0], fma(V[2992 + w], k2[0], V[2976 + w] * f[0]))), y[0]), fma(h, fma(V[3024 + w], k4[1], fma(V[3008 + w], k3[1], fma(V[2992 + w], k2[1], V[2976 + w] * f[1]))), y[1]), fma(h, fma(V[3024 + w], k4[2], fma(V[3008 + w], k3[2], fma(V[2992 + w], k2[2], V[2976 + w] * f[2]))), y[2]), fma(h, fma(V[3024 + w], k4[3], fma(V[3008 + w], k3[3], fma(V[2992 + w], k2[3], V[2976 + w] * f[3]))), y[3]), fma(h, fma(V[3024 + w], k4[4], fma(V[3008 + w], k3[4], fma(V[2992 + w], k2[4], V[2976 + w] * f[4]))), y[4]), fma(h, fma(V[3024 + w], k4[5], fma(V[3008 + w], k3[5], fma(V[2992 + w], k2[5], V[2976 + w] * f[5]))), y[5]), fma(h, fma(V[3024 + w], k4[6], fma(V[3008 + w], k3[6], fma(V[2992 + w], k2[6], V[2976 + w] * f[6]))), y[6]), fma(h, fma(V[3024 + w], k4[7], fma(V[3008 + w], k3[7], fma(V[2992 + w], k2[7], V[2976 + w] * f[7]))), y[7]), fma(h, fma(V[3024 + w], k4[8], fma(V[3008 + w], k3[8], fma(V[2992 + w], k2[8], V[2976 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -898,8 +888,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[3168 + w] * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
-        u = (fma(h, fma(V[3104 + w], k5[0], fma(V[3088 + w], k4[0], fma(V[3072 + w], k3[0], fma(V[3056 + w], k2[0], V[3040 + w] * f[0])))), y[0]), fma(h, fma(V[3104 + w], k5[1], fma(V[3088 + w], k4[1], fma(V[3072 + w], k3[1], fma(V[3056 + w], k2[1], V[3040 + w] * f[1])))), y[1]), fma(h, fma(V[3104 + w], k5[2], fma(V[3088 + w], k4[2], fma(V[3072 + w], k3[2], fma(V[3056 + w], k2[2], V[3040 + w] * f[2])))), y[2]), fma(h, fma(V[3104 + w], k5[3], fma(V[3088 + w], k4[3], fma(V[3072 + w], k3[3], fma(V[3056 + w], k2[3], V[3040 + w] * f[3])))), y[3]), fma(h, fma(V[3104 + w], k5[4], fma(V[3088 + w], k4[4], fma(V[3072 + w], k3[4], fma(V[3056 + w], k2[4], V[3040 + w] * f[4])))), y[4]), fma(h, fma(V[3104 + w], k5[5], fma(V[3088 + w], k4[5], fma(V[3072 + w], k3[5], fma(V[3056 + w], k2[5], V[3040 + w] * f[5])))), y[5]), fma(h, fma(V[3104 + w], k5[6], fma(V[3088 + w], k4[6], fma(V[3072 + w], k3[6], fma(V[3056 + w], k2[6], V[3040 + w] * f[6])))), y[6]), fma(h, fma(V[3104 + w], k5[7], fma(V[3088 + w], k4[7], fma(V[3072 + w], k3[7], fma(V[3056 + w], k2[7], V[3040 + w] * f[7])))), y[7]), fma(h, fma(V[3104 + w], k5[8], fma(V[3088 + w], k4[8], fma(V[3072 + w], k3[8], fma(V[3056 + w], k2[8], V[3040 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -909,7 +899,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1216 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1]))
-        yn = (fma(h, fma(V[3248 + w], k6[0], fma(V[3232 + w], k5[0], fma(V[3216 + w], k4[0], fma(V[3200 + w], k3[0], V[3184 + w] * f[0])))), y[0]), fma(h, fma(V[3248 + w], k6[1], fma(V[3232 + w], k5[1], fma(V[3216 + w], k4[1], fma(V[3200 + w], k3[1], V[3184 + w] * f[1])))), y[1]), fma(h, fma(V[3248 + w], k6[2], fma(V[3232 + w], k5[2], fma(V[3216 + w], k4[2], fma(V[3200 + w], k3[2], V[3184 + w] * f[2])))), y[2]), fma(h, fma(V[3248 + w], k6[3], fma(V[3232 + w], k5[3], fma(V[3216 + w], k4[3], fma(V[3200 + w], k3[3], V[3184 + w] * f[3])))), y[3]), fma(h, fma(V[3248 + w], k6[4], fma(V[3232 + w], k5[4], fma(V[3216 + w], k4[4], fma(V[3200 + w], k3[4], V[3184 + w] * f[4])))), y[4]), fma(h, fma(V[3248 + w], k6[5], fma(V[3232 + w], k5[5], fma(V[3216 + w], k4[5], fma(V[3200 + w], k3[5], V[3184 + w] * f[5])))), y[5]), fma(h, fma(V[3248 + w], k6[6], fma(V[3232 + w], k5[6], fma(V[3216 + w], k4[6], fma(V[3200 + w], k3[6], V[3184 + w] * f[6])))), y[6]), fma(h, fma(V[3248 + w], k6[7], fma(V[3232 + w], k5[7], fma(V[3216 + w], k4[7], fma(V[3200 + w], k3[7], V[3184 + w] * f[7])))), y[7]), fma(h, fma(V[3248 + w], k6[8], fma(V[3232 + w], k5[8], fma(V[3216 + w], k4[8], fma(V[3200 + w], k3[8], V[3184 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -919,7 +909,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1232 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1]))
-        V[2256 + w] = ((((h * fma(V[3344 + w], k7[0], fma(V[3328 + w], k6[0], fma(V[3312 + w], k5[0], fma(V[3296 + w], k4[0], fma(V[3280 + w], k3[0], V[3264 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[1], fma(V[3328 + w], k6[1], fma(V[3312 + w], k5[1], fma(V[3296 + w], k4[1], fma(V[3280 + w], k3[1], V[3264 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[2], fma(V[3328 + w], k6[2], fma(V[3312 + w], k5[2], fma(V[3296 + w], k4[2], fma(V[3280 + w], k3[2], V[3264 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[3], fma(V[3328 + w], k6[3], fma(V[3312 + w], k5[3], fma(V[3296 + w], k4[3], fma(V[3280 + w], k3[3], V[3264 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[4], fma(V[3328 + w], k6[4], fma(V[3312 + w], k5[4], fma(V[3296 + w], k4[4], fma(V[3280 + w], k3[4], V[3264 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[5], fma(V[3328 + w], k6[5], fma(V[3312 + w], k5[5], fma(V[3296 + w], k4[5], fma(V[3280 + w], k3[5], V[3264 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[6], fma(V[3328 + w], k6[6], fma(V[3312 + w], k5[6], fma(V[3296 + w], k4[6], fma(V[3280 + w], k3[6], V[3264 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[7], fma(V[3328 + w], k6[7], fma(V[3312 + w], k5[7], fma(V[3296 + w], k4[7], fma(V[3280 + w], k3[7], V[3264 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[3344 + w], k7[8], fma(V[3328 + w], k6[8], fma(V[3312 + w], k5[8], fma(V[3296 + w], k4[8], fma(V[3280 + w], k3[8], V[3264 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2256 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1248 + w] = yn[0]
         V[1264 + w] = yn[1]
         V[1280 + w] = yn[2]
@@ -983,7 +973,7 @@ def _trial_step_c8(V, nw):
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
         V[2240 + w] = k7[8]
-        q = (V[3360 + w] * f[0], fma(V[3456 + w], k7[0], fma(V[3440 + w], k6[0], fma(V[3424 + w], k5[0], fma(V[3408 + w], k4[0], fma(V[3392 + w], k3[0], V[3376 + w] * f[0]))))), fma(V[3552 + w], k7[0], fma(V[3536 + w], k6[0], fma(V[3520 + w], k5[0], fma(V[3504 + w], k4[0], fma(V[3488 + w], k3[0], V[3472 + w] * f[0]))))), fma(V[3648 + w], k7[0], fma(V[3632 + w], k6[0], fma(V[3616 + w], k5[0], fma(V[3600 + w], k4[0], fma(V[3584 + w], k3[0], V[3568 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2272 + w] = q[0]
         V[2288 + w] = q[1]
         V[2304 + w] = q[2]
@@ -1205,9 +1195,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(180 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1354,9 +1341,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(180 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(18):
         V[(22 + q) * 16 + w] = P[i, q]
@@ -1415,8 +1399,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 261
-CONST_ROW_c16 = 212  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 212
 
 
 @njit(cache=True, error_model="numpy")
@@ -1532,7 +1515,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[848 + w], V[1104 + w], V[1360 + w], V[1616 + w])
         tab_14 = (V[864 + w], V[1120 + w], V[1376 + w], V[1632 + w])
         tab_15 = (V[880 + w], V[1136 + w], V[1392 + w], V[1648 + w])
-        u = (fma(h, V[3392 + w] * f[0], y[0]), fma(h, V[3392 + w] * f[1], y[1]), fma(h, V[3392 + w] * f[2], y[2]), fma(h, V[3392 + w] * f[3], y[3]), fma(h, V[3392 + w] * f[4], y[4]), fma(h, V[3392 + w] * f[5], y[5]), fma(h, V[3392 + w] * f[6], y[6]), fma(h, V[3392 + w] * f[7], y[7]), fma(h, V[3392 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1549,8 +1532,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[3632 + w] * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
-        u = (fma(h, fma(V[3424 + w], k2[0], V[3408 + w] * f[0]), y[0]), fma(h, fma(V[3424 + w], k2[1], V[3408 + w] * f[1]), y[1]), fma(h, fma(V[3424 + w], k2[2], V[3408 + w] * f[2]), y[2]), fma(h, fma(V[3424 + w], k2[3], V[3408 + w] * f[3]), y[3]), fma(h, fma(V[3424 + w], k2[4], V[3408 + w] * f[4]), y[4]), fma(h, fma(V[3424 + w], k2[5], V[3408 + w] * f[5]), y[5]), fma(h, fma(V[3424 + w], k2[6], V[3408 + w] * f[6]), y[6]), fma(h, fma(V[3424 + w], k2[7], V[3408 + w] * f[7]), y[7]), fma(h, fma(V[3424 + w], k2[8], V[3408 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1567,8 +1550,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[3648 + w] * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
-        u = (fma(h, fma(V[3472 + w], k3[0], fma(V[3456 + w], k2[0], V[3440 + w] * f[0])), y[0]), fma(h, fma(V[3472 + w], k3[1], fma(V[3456 + w], k2[1], V[3440 + w] * f[1])), y[1]), fma(h, fma(V[3472 + w], k3[2], fma(V[3456 + w], k2[2], V[3440 + w] * f[2])), y[2]), fma(h, fma(V[3472 + w], k3[3], fma(V[3456 + w], k2[3], V[3440 + w] * f[3])), y[3]), fma(h, fma(V[3472 + w], k3[4], fma(V[3456 + w], k2[4], V[3440 + w] * f[4])), y[4]), fma(h, fma(V[3472 + w], k3[5], fma(V[3456 + w], k2[5], V[3440 + w] * f[5])), y[5]), fma(h, fma(V[3472 + w], k3[6], fma(V[3456 + w], k2[6], V[3440 + w] * f[6])), y[6]), fma(h, fma(V[3472 + w], k3[7], fma(V[3456 + w], k2[7], V[3440 + w] * f[7])), y[7]), fma(h, fma(V[3472 + w], k3[8], fma(V[3456 + w], k2[8], V[3440 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1585,8 +1568,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[3664 + w] * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
-        u = (fma(h, fma(V[3536 + w], k4[0], fma(V[3520 + w], k3[0], fma(V[3504 + w], k2[0], V[3488 + w] * f[0]))), y[0]), fma(h, fma(V[3536 + w], k4[1], fma(V[3520 + w], k3[1], fma(V[3504 + w], k2[1], V[3488 + w] * f[1]))), y[1]), fma(h, fma(V[3536 + w], k4[2], fma(V[3520 + w], k3[2], fma(V[3504 + w], k2[2], V[3488 + w] * f[2]))), y[2]), fma(h, fma(V[3536 + w], k4[3], fma(V[3520 + w], k3[3], fma(V[3504 + w], k2[3], V[3488 + w] * f[3]))), y[3]), fma(h, fma(V[3536 + w], k4[4], fma(V[3520 + w], k3[4], fma(V[3504 + w], k2[4], V[3488 + w] * f[4]))), y[4]), fma(h, fma(V[3536 + w], k4[5], fma(V[3520 + w], k3[5], fma(V[3504 + w], k2[5], V[3488 + w] * f[5]))), y[5]), fma(h, fma(V[3536 + w], k4[6], fma(V[3520 + w], k3[6], fma(V[3504 + w], k2[6], V[3488 + w] * f[6]))), y[6]), fma(h, fma(V[3536 + w], k4[7], fma(V[3520 + w], k3[7], fma(V[3504 + w], k2[7], V[3488 + w] * f[7]))), y[7]), fma(h, fma(V[3536 + w], k4[8], fma(V[3520 + w], k3[8], fma(V[3504 + w], k2[8], V[3488 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1603,8 +1586,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[3680 + w] * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
-        u = (fma(h, fma(V[3616 + w], k5[0], fma(V[3600 + w], k4[0], fma(V[3584 + w], k3[0], fma(V[3568 + w], k2[0], V[3552 + w] * f[0])))), y[0]), fma(h, fma(V[3616 + w], k5[1], fma(V[3600 + w], k4[1], fma(V[3584 + w], k3[1], fma(V[3568 + w], k2[1], V[3552 + w] * f[1])))), y[1]), fma(h, fma(V[3616 + w], k5[2], fma(V[3600 + w], k4[2], fma(V[3584 + w], k3[2], fma(V[3568 + w], k2[2], V[3552 + w] * f[2])))), y[2]), fma(h, fma(V[3616 + w], k5[3], fma(V[3600 + w], k4[3], fma(V[3584 + w], k3[3], fma(V[3568 + w], k2[3], V[3552 + w] * f[3])))), y[3]), fma(h, fma(V[3616 + w], k5[4], fma(V[3600 + w], k4[4], fma(V[3584 + w], k3[4], fma(V[3568 + w], k2[4], V[3552 + w] * f[4])))), y[4]), fma(h, fma(V[3616 + w], k5[5], fma(V[3600 + w], k4[5], fma(V[3584 + w], k3[5], fma(V[3568 + w], k2[5], V[3552 + w] * f[5])))), y[5]), fma(h, fma(V[3616 + w], k5[6], fma(V[3600 + w], k4[6], fma(V[3584 + w], k3[6], fma(V[3568 + w], k2[6], V[3552 + w] * f[6])))), y[6]), fma(h, fma(V[3616 + w], k5[7], fma(V[3600 + w], k4[7], fma(V[3584 + w], k3[7], fma(V[3568 + w], k2[7], V[3552 + w] * f[7])))), y[7]), fma(h, fma(V[3616 + w], k5[8], fma(V[3600 + w], k4[8], fma(V[3584 + w], k3[8], fma(V[3568 + w], k2[8], V[3552 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1622,7 +1605,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1728 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1]))
-        yn = (fma(h, fma(V[3760 + w], k6[0], fma(V[3744 + w], k5[0], fma(V[3728 + w], k4[0], fma(V[3712 + w], k3[0], V[3696 + w] * f[0])))), y[0]), fma(h, fma(V[3760 + w], k6[1], fma(V[3744 + w], k5[1], fma(V[3728 + w], k4[1], fma(V[3712 + w], k3[1], V[3696 + w] * f[1])))), y[1]), fma(h, fma(V[3760 + w], k6[2], fma(V[3744 + w], k5[2], fma(V[3728 + w], k4[2], fma(V[3712 + w], k3[2], V[3696 + w] * f[2])))), y[2]), fma(h, fma(V[3760 + w], k6[3], fma(V[3744 + w], k5[3], fma(V[3728 + w], k4[3], fma(V[3712 + w], k3[3], V[3696 + w] * f[3])))), y[3]), fma(h, fma(V[3760 + w], k6[4], fma(V[3744 + w], k5[4], fma(V[3728 + w], k4[4], fma(V[3712 + w], k3[4], V[3696 + w] * f[4])))), y[4]), fma(h, fma(V[3760 + w], k6[5], fma(V[3744 + w], k5[5], fma(V[3728 + w], k4[5], fma(V[3712 + w], k3[5], V[3696 + w] * f[5])))), y[5]), fma(h, fma(V[3760 + w], k6[6], fma(V[3744 + w], k5[6], fma(V[3728 + w], k4[6], fma(V[3712 + w], k3[6], V[3696 + w] * f[6])))), y[6]), fma(h, fma(V[3760 + w], k6[7], fma(V[3744 + w], k5[7], fma(V[3728 + w], k4[7], fma(V[3712 + w], k3[7], V[3696 + w] * f[7])))), y[7]), fma(h, fma(V[3760 + w], k6[8], fma(V[3744 + w], k5[8], fma(V[3728 + w], k4[8], fma(V[3712 + w], k3[8], V[3696 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1640,7 +1623,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1744 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1]))
-        V[2768 + w] = ((((h * fma(V[3856 + w], k7[0], fma(V[3840 + w], k6[0], fma(V[3824 + w], k5[0], fma(V[3808 + w], k4[0], fma(V[3792 + w], k3[0], V[3776 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[1], fma(V[3840 + w], k6[1], fma(V[3824 + w], k5[1], fma(V[3808 + w], k4[1], fma(V[3792 + w], k3[1], V[3776 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[2], fma(V[3840 + w], k6[2], fma(V[3824 + w], k5[2], fma(V[3808 + w], k4[2], fma(V[3792 + w], k3[2], V[3776 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[3], fma(V[3840 + w], k6[3], fma(V[3824 + w], k5[3], fma(V[3808 + w], k4[3], fma(V[3792 + w], k3[3], V[3776 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[4], fma(V[3840 + w], k6[4], fma(V[3824 + w], k5[4], fma(V[3808 + w], k4[4], fma(V[3792 + w], k3[4], V[3776 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[5], fma(V[3840 + w], k6[5], fma(V[3824 + w], k5[5], fma(V[3808 + w], k4[5], fma(V[3792 + w], k3[5], V[3776 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[6], fma(V[3840 + w], k6[6], fma(V[3824 + w], k5[6], fma(V[3808 + w], k4[6], fma(V[3792 + w], k3[6], V[3776 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[7], fma(V[3840 + w], k6[7], fma(V[3824 + w], k5[7], fma(V[3808 + w], k4[7], fma(V[3792 + w], k3[7], V[3776 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[3856 + w], k7[8], fma(V[3840 + w], k6[8], fma(V[3824 + w], k5[8], fma(V[3808 + w], k4[8], fma(V[3792 + w], k3[8], V[3776 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2768 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1760 + w] = yn[0]
         V[1776 + w] = yn[1]
         V[1792 + w] = yn[2]
@@ -1704,7 +1687,7 @@ def _trial_step_c16(V, nw):
         V[2720 + w] = k7[6]
         V[2736 + w] = k7[7]
         V[2752 + w] = k7[8]
-        q = (V[3872 + w] * f[0], fma(V[3968 + w], k7[0], fma(V[3952 + w], k6[0], fma(V[3936 + w], k5[0], fma(V[3920 + w], k4[0], fma(V[3904 + w], k3[0], V[3888 + w] * f[0]))))), fma(V[4064 + w], k7[0], fma(V[4048 + w], k6[0], fma(V[4032 + w], k5[0], fma(V[4016 + w], k4[0], fma(V[4000 + w], k3[0], V[3984 + w] * f[0]))))), fma(V[4160 + w], k7[0], fma(V[4144 + w], k6[0], fma(V[4128 + w], k5[0], fma(V[4112 + w], k4[0], fma(V[4096 + w], k3[0], V[4080 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2784 + w] = q[0]
         V[2800 + w] = q[1]
         V[2816 + w] = q[2]
@@ -1926,9 +1909,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(212 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2075,9 +2055,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (9,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(212 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(18):
         V[(22 + q) * 16 + w] = P[i, q]
@@ -2136,8 +2113,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 225
-CONST_ROW_c4b = 176  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4b = 176
 
 
 @njit(cache=True, error_model="numpy")
@@ -2230,49 +2206,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[656 + w], V[720 + w], V[784 + w], V[848 + w])
         tab_2 = (V[672 + w], V[736 + w], V[800 + w], V[864 + w])
         tab_3 = (V[688 + w], V[752 + w], V[816 + w], V[880 + w])
-        u = (fma(h, V[2816 + w] * f[0], y[0]), fma(h, V[2816 + w] * f[1], y[1]), fma(h, V[2816 + w] * f[2], y[2]), fma(h, V[2816 + w] * f[3], y[3]), fma(h, V[2816 + w] * f[4], y[4]), fma(h, V[2816 + w] * f[5], y[5]), fma(h, V[2816 + w] * f[6], y[6]), fma(h, V[2816 + w] * f[7], y[7]), fma(h, V[2816 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2128 + w], u[1] - V[2224 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
-        k2 = _rhs(t + V[3056 + w] * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
-        u = (fma(h, fma(V[2848 + w], k2[0], V[2832 + w] * f[0]), y[0]), fma(h, fma(V[2848 + w], k2[1], V[2832 + w] * f[1]), y[1]), fma(h, fma(V[2848 + w], k2[2], V[2832 + w] * f[2]), y[2]), fma(h, fma(V[2848 + w], k2[3], V[2832 + w] * f[3]), y[3]), fma(h, fma(V[2848 + w], k2[4], V[2832 + w] * f[4]), y[4]), fma(h, fma(V[2848 + w], k2[5], V[2832 + w] * f[5]), y[5]), fma(h, fma(V[2848 + w], k2[6], V[2832 + w] * f[6]), y[6]), fma(h, fma(V[2848 + w], k2[7], V[2832 + w] * f[7]), y[7]), fma(h, fma(V[2848 + w], k2[8], V[2832 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[896 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2144 + w], u[1] - V[2240 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
-        k3 = _rhs(t + V[3072 + w] * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
-        u = (fma(h, fma(V[2896 + w], k3[0], fma(V[2880 + w], k2[0], V[2864 + w] * f[0])), y[0]), fma(h, fma(V[2896 + w], k3[1], fma(V[2880 + w], k2[1], V[2864 + w] * f[1])), y[1]), fma(h, fma(V[2896 + w], k3[2], fma(V[2880 + w], k2[2], V[2864 + w] * f[2])), y[2]), fma(h, fma(V[2896 + w], k3[3], fma(V[2880 + w], k2[3], V[2864 + w] * f[3])), y[3]), fma(h, fma(V[2896 + w], k3[4], fma(V[2880 + w], k2[4], V[2864 + w] * f[4])), y[4]), fma(h, fma(V[2896 + w], k3[5], fma(V[2880 + w], k2[5], V[2864 + w] * f[5])), y[5]), fma(h, fma(V[2896 + w], k3[6], fma(V[2880 + w], k2[6], V[2864 + w] * f[6])), y[6]), fma(h, fma(V[2896 + w], k3[7], fma(V[2880 + w], k2[7], V[2864 + w] * f[7])), y[7]), fma(h, fma(V[2896 + w], k3[8], fma(V[2880 + w], k2[8], V[2864 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[912 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2160 + w], u[1] - V[2256 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
-        k4 = _rhs(t + V[3088 + w] * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
-        u = (fma(h, fma(V[2960 + w], k4[0], fma(V[2944 + w], k3[0], fma(V[2928 + w], k2[0], V[2912 + w] * f[0]))), y[0]), fma(h, fma(V[2960 + w], k4[1], fma(V[2944 + w], k3[1], fma(V[2928 + w], k2[1], V[2912 + w] * f[1]))), y[1]), fma(h, fma(V[2960 + w], k4[2], fma(V[2944 + w], k3[2], fma(V[2928 + w], k2[2], V[2912 + w] * f[2]))), y[2]), fma(h, fma(V[2960 + w], k4[3], fma(V[2944 + w], k3[3], fma(V[2928 + w], k2[3], V[2912 + w] * f[3]))), y[3]), fma(h, fma(V[2960 + w], k4[4], fma(V[2944 + w], k3[4], fma(V[2928 + w], k2[4], V[2912 + w] * f[4]))), y[4]), fma(h, fma(V[2960 + w], k4[5], fma(V[2944 + w], k3[5], fma(V[2928 + w], k2[5], V[2912 + w] * f[5]))), y[5]), fma(h, fma(V[2960 + w], k4[6], fma(V[2944 + w], k3[6], fma(V[2928 + w], k2[6], V[2912 + w] * f[6]))), y[6]), fma(h, fma(V[2960 + w], k4[7], fma(V[2944 + w], k3[7], fma(V[2928 + w], k2[7], V[2912 + w] * f[7]))), y[7]), fma(h, fma(V[2960 + w], k4[8], fma(V[2944 + w], k3[8], fma(V[2928 + w], k2[8], V[2912 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[928 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2176 + w], u[1] - V[2272 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
-        k5 = _rhs(t + V[3104 + w] * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
-        u = (fma(h, fma(V[3040 + w], k5[0], fma(V[3024 + w], k4[0], fma(V[3008 + w], k3[0], fma(V[2992 + w], k2[0], V[2976 + w] * f[0])))), y[0]), fma(h, fma(V[3040 + w], k5[1], fma(V[3024 + w], k4[1], fma(V[3008 + w], k3[1], fma(V[2992 + w], k2[1], V[2976 + w] * f[1])))), y[1]), fma(h, fma(V[3040 + w], k5[2], fma(V[3024 + w], k4[2], fma(V[3008 + w], k3[2], fma(V[2992 + w], k2[2], V[2976 + w] * f[2])))), y[2]), fma(h, fma(V[3040 + w], k5[3], fma(V[3024 + w], k4[3], fma(V[3008 + w], k3[3], fma(V[2992 + w], k2[3], V[2976 + w] * f[3])))), y[3]), fma(h, fma(V[3040 + w], k5[4], fma(V[3024 + w], k4[4], fma(V[3008 + w], k3[4], fma(V[2992 + w], k2[4], V[2976 + w] * f[4])))), y[4]), fma(h, fma(V[3040 + w], k5[5], fma(V[3024 + w], k4[5], fma(V[3008 + w], k3[5], fma(V[2992 + w], k2[5], V[2976 + w] * f[5])))), y[5]), fma(h, fma(V[3040 + w], k5[6], fma(V[3024 + w], k4[6], fma(V[3008 + w], k3[6], fma(V[2992 + w], k2[6], V[2976 + w] * f[6])))), y[6]), fma(h, fma(V[3040 + w], k5[7], fma(V[3024 + w], k4[7], fma(V[3008 + w], k3[7], fma(V[2992 + w], k2[7], V[2976 + w] * f[7])))), y[7]), fma(h, fma(V[3040 + w], k5[8], fma(V[3024 + w], k4[8], fma(V[3008 + w], k3[8], fma(V[2992 + w], k2[8], V[2976 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[944 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2192 + w], u[1] - V[2288 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[960 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1]))
-        yn = (fma(h, fma(V[3184 + w], k6[0], fma(V[3168 + w], k5[0], fma(V[3152 + w], k4[0], fma(V[3136 + w], k3[0], V[3120 + w] * f[0])))), y[0]), fma(h, fma(V[3184 + w], k6[1], fma(V[3168 + w], k5[1], fma(V[3152 + w], k4[1], fma(V[3136 + w], k3[1], V[3120 + w] * f[1])))), y[1]), fma(h, fma(V[3184 + w], k6[2], fma(V[3168 + w], k5[2], fma(V[3152 + w], k4[2], fma(V[3136 + w], k3[2], V[3120 + w] * f[2])))), y[2]), fma(h, fma(V[3184 + w], k6[3], fma(V[3168 + w], k5[3], fma(V[3152 + w], k4[3], fma(V[3136 + w], k3[3], V[3120 + w] * f[3])))), y[3]), fma(h, fma(V[3184 + w], k6[4], fma(V[3168 + w], k5[4], fma(V[3152 + w], k4[4], fma(V[3136 + w], k3[4], V[3120 + w] * f[4])))), y[4]), fma(h, fma(V[3184 + w], k6[5], fma(V[3168 + w], k5[5], fma(V[3152 + w], k4[5], fma(V[3136 + w], k3[5], V[3120 + w] * f[5])))), y[5]), fma(h, fma(V[3184 + w], k6[6], fma(V[3168 + w], k5[6], fma(V[3152 + w], k4[6], fma(V[3136 + w], k3[6], V[3120 + w] * f[6])))), y[6]), fma(h, fma(V[3184 + w], k6[7], fma(V[3168 + w], k5[7], fma(V[3152 + w], k4[7], fma(V[3136 + w], k3[7], V[3120 + w] * f[7])))), y[7]), fma(h, fma(V[3184 + w], k6[8], fma(V[3168 + w], k5[8], fma(V[3152 + w], k4[8], fma(V[3136 + w], k3[8], V[3120 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2208 + w], yn[1] - V[2304 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[976 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1]))
-        V[2000 + w] = ((((h * fma(V[3280 + w], k7[0], fma(V[3264 + w], k6[0], fma(V[3248 + w], k5[0], fma(V[3232 + w], k4[0], fma(V[3216 + w], k3[0], V[3200 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[1], fma(V[3264 + w], k6[1], fma(V[3248 + w], k5[1], fma(V[3232 + w], k4[1], fma(V[3216 + w], k3[1], V[3200 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[2], fma(V[3264 + w], k6[2], fma(V[3248 + w], k5[2], fma(V[3232 + w], k4[2], fma(V[3216 + w], k3[2], V[3200 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[3], fma(V[3264 + w], k6[3], fma(V[3248 + w], k5[3], fma(V[3232 + w], k4[3], fma(V[3216 + w], k3[3], V[3200 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[4], fma(V[3264 + w], k6[4], fma(V[3248 + w], k5[4], fma(V[3232 + w], k4[4], fma(V[3216 + w], k3[4], V[3200 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[5], fma(V[3264 + w], k6[5], fma(V[3248 + w], k5[5], fma(V[3232 + w], k4[5], fma(V[3216 + w], k3[5], V[3200 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[6], fma(V[3264 + w], k6[6], fma(V[3248 + w], k5[6], fma(V[3232 + w], k4[6], fma(V[3216 + w], k3[6], V[3200 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[7], fma(V[3264 + w], k6[7], fma(V[3248 + w], k5[7], fma(V[3232 + w], k4[7], fma(V[3216 + w], k3[7], V[3200 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[3280 + w], k7[8], fma(V[3264 + w], k6[8], fma(V[3248 + w], k5[8], fma(V[3232 + w], k4[8], fma(V[3216 + w], k3[8], V[3200 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2000 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[992 + w] = yn[0]
         V[1008 + w] = yn[1]
         V[1024 + w] = yn[2]
@@ -2336,7 +2312,7 @@ def _trial_step_c4b(V, nw):
         V[1952 + w] = k7[6]
         V[1968 + w] = k7[7]
         V[1984 + w] = k7[8]
-        q = (V[3296 + w] * f[0], fma(V[3392 + w], k7[0], fma(V[3376 + w], k6[0], fma(V[3360 + w], k5[0], fma(V[3344 + w], k4[0], fma(V[3328 + w], k3[0], V[3312 + w] * f[0]))))), fma(V[3488 + w], k7[0], fma(V[3472 + w], k6[0], fma(V[3456 + w], k5[0], fma(V[3440 + w], k4[0], fma(V[3424 + w], k3[0], V[3408 + w] * f[0]))))), fma(V[3584 + w], k7[0], fma(V[3568 + w], k6[0], fma(V[3552 + w], k5[0], fma(V[3536 + w], k4[0], fma(V[3520 + w], k3[0], V[3504 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2016 + w] = q[0]
         V[2032 + w] = q[1]
         V[2048 + w] = q[2]
@@ -2588,9 +2564,6 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(176 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2732,8 +2705,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 241
-CONST_ROW_c8b = 192  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8b = 192
 
 
 @njit(cache=True, error_model="numpy")
@@ -2834,7 +2806,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[720 + w], V[848 + w], V[976 + w], V[1104 + w])
         tab_6 = (V[736 + w], V[864 + w], V[992 + w], V[1120 + w])
         tab_7 = (V[752 + w], V[880 + w], V[1008 + w], V[1136 + w])
-        u = (fma(h, V[3072 + w] * f[0], y[0]), fma(h, V[3072 + w] * f[1], y[1]), fma(h, V[3072 + w] * f[2], y[2]), fma(h, V[3072 + w] * f[3], y[3]), fma(h, V[3072 + w] * f[4], y[4]), fma(h, V[3072 + w] * f[5], y[5]), fma(h, V[3072 + w] * f[6], y[6]), fma(h, V[3072 + w] * f[7], y[7]), fma(h, V[3072 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2384 + w], u[1] - V[2480 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2844,8 +2816,8 @@ def _trial_step_c8b(V, nw):
         g2_5 = _entry_force(ur, p, tab_5)
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
-        k2 = _rhs(t + V[3312 + w] * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
-        u = (fma(h, fma(V[3104 + w], k2[0], V[3088 + w] * f[0]), y[0]), fma(h, fma(V[3104 + w], k2[1], V[3088 + w] * f[1]), y[1]), fma(h, fma(V[3104 + w], k2[2], V[3088 + w] * f[2]), y[2]), fma(h, fma(V[3104 + w], k2[3], V[3088 + w] * f[3]), y[3]), fma(h, fma(V[3104 + w], k2[4], V[3088 + w] * f[4]), y[4]), fma(h, fma(V[3104 + w], k2[5], V[3088 + w] * f[5]), y[5]), fma(h, fma(V[3104 + w], k2[6], V[3088 + w] * f[6]), y[6]), fma(h, fma(V[3104 + w], k2[7], V[3088 + w] * f[7]), y[7]), fma(h, fma(V[3104 + w], k2[8], V[3088 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[1152 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2400 + w], u[1] - V[2496 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2855,8 +2827,8 @@ def _trial_step_c8b(V, nw):
         g3_5 = _entry_force(ur, p, tab_5)
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
-        k3 = _rhs(t + V[3328 + w] * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
-        u = (fma(h, fma(V[3152 + w], k3[0], fma(V[3136 + w], k2[0], V[3120 + w] * f[0])), y[0]), fma(h, fma(V[3152 + w], k3[1], fma(V[3136 + w], k2[1], V[3120 + w] * f[1])), y[1]), fma(h, fma(V[3152 + w], k3[2], fma(V[3136 + w], k2[2], V[3120 + w] * f[2])), y[2]), fma(h, fma(V[3152 + w], k3[3], fma(V[3136 + w], k2[3], V[3120 + w] * f[3])), y[3]), fma(h, fma(V[3152 + w], k3[4], fma(V[3136 + w], k2[4], V[3120 + w] * f[4])), y[4]), fma(h, fma(V[3152 + w], k3[5], fma(V[3136 + w], k2[5], V[3120 + w] * f[5])), y[5]), fma(h, fma(V[3152 + w], k3[6], fma(V[3136 + w], k2[6], V[3120 + w] * f[6])), y[6]), fma(h, fma(V[3152 + w], k3[7], fma(V[3136 + w], k2[7], V[3120 + w] * f[7])), y[7]), fma(h, fma(V[3152 + w], k3[8], fma(V[3136 + w], k2[8], V[3120 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[1168 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2416 + w], u[1] - V[2512 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2866,8 +2838,8 @@ def _trial_step_c8b(V, nw):
         g4_5 = _entry_force(ur, p, tab_5)
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
-        k4 = _rhs(t + V[3344 + w] * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
-        u = (fma(h, fma(V[3216 + w], k4[0], fma(V[3200 + w], k3[0], fma(V[3184 + w], k2[0], V[3168 + w] * f[0]))), y[0]), fma(h, fma(V[3216 + w], k4[1], fma(V[3200 + w], k3[1], fma(V[3184 + w], k2[1], V[3168 + w] * f[1]))), y[1]), fma(h, fma(V[3216 + w], k4[2], fma(V[3200 + w], k3[2], fma(V[3184 + w], k2[2], V[3168 + w] * f[2]))), y[2]), fma(h, fma(V[3216 + w], k4[3], fma(V[3200 + w], k3[3], fma(V[3184 + w], k2[3], V[3168 + w] * f[3]))), y[3]), fma(h, fma(V[3216 + w], k4[4], fma(V[3200 + w], k3[4], fma(V[3184 + w], k2[4], V[3168 + w] * f[4]))), y[4]), fma(h, fma(V[3216 + w], k4[5], fma(V[3200 + w], k3[5], fma(V[3184 + w], k2[5], V[3168 + w] * f[5]))), y[5]), fma(h, fma(V[3216 + w], k4[6], fma(V[3200 + w], k3[6], fma(V[3184 + w], k2[6], V[3168 + w] * f[6]))), y[6]), fma(h, fma(V[3216 + w], k4[7], fma(V[3200 + w], k3[7], fma(V[3184 + w], k2[7], V[3168 + w] * f[7]))), y[7]), fma(h, fma(V[3216 + w], k4[8], fma(V[3200 + w], k3[8], fma(V[3184 + w], k2[8], V[3168 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[1184 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2432 + w], u[1] - V[2528 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2877,8 +2849,8 @@ def _trial_step_c8b(V, nw):
         g5_5 = _entry_force(ur, p, tab_5)
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
-        k5 = _rhs(t + V[3360 + w] * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
-        u = (fma(h, fma(V[3296 + w], k5[0], fma(V[3280 + w], k4[0], fma(V[3264 + w], k3[0], fma(V[3248 + w], k2[0], V[3232 + w] * f[0])))), y[0]), fma(h, fma(V[3296 + w], k5[1], fma(V[3280 + w], k4[1], fma(V[3264 + w], k3[1], fma(V[3248 + w], k2[1], V[3232 + w] * f[1])))), y[1]), fma(h, fma(V[3296 + w], k5[2], fma(V[3280 + w], k4[2], fma(V[3264 + w], k3[2], fma(V[3248 + w], k2[2], V[3232 + w] * f[2])))), y[2]), fma(h, fma(V[3296 + w], k5[3], fma(V[3280 + w], k4[3], fma(V[3264 + w], k3[3], fma(V[3248 + w], k2[3], V[3232 + w] * f[3])))), y[3]), fma(h, fma(V[3296 + w], k5[4], fma(V[3280 + w], k4[4], fma(V[3264 + w], k3[4], fma(V[3248 + w], k2[4], V[3232 + w] * f[4])))), y[4]), fma(h, fma(V[3296 + w], k5[5], fma(V[3280 + w], k4[5], fma(V[3264 + w], k3[5], fma(V[3248 + w], k2[5], V[3232 + w] * f[5])))), y[5]), fma(h, fma(V[3296 + w], k5[6], fma(V[3280 + w], k4[6], fma(V[3264 + w], k3[6], fma(V[3248 + w], k2[6], V[3232 + w] * f[6])))), y[6]), fma(h, fma(V[3296 + w], k5[7], fma(V[3280 + w], k4[7], fma(V[3264 + w], k3[7], fma(V[3248 + w], k2[7], V[3232 + w] * f[7])))), y[7]), fma(h, fma(V[3296 + w], k5[8], fma(V[3280 + w], k4[8], fma(V[3264 + w], k3[8], fma(V[3248 + w], k2[8], V[3232 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[1200 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2448 + w], u[1] - V[2544 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2889,7 +2861,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1216 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1]))
-        yn = (fma(h, fma(V[3440 + w], k6[0], fma(V[3424 + w], k5[0], fma(V[3408 + w], k4[0], fma(V[3392 + w], k3[0], V[3376 + w] * f[0])))), y[0]), fma(h, fma(V[3440 + w], k6[1], fma(V[3424 + w], k5[1], fma(V[3408 + w], k4[1], fma(V[3392 + w], k3[1], V[3376 + w] * f[1])))), y[1]), fma(h, fma(V[3440 + w], k6[2], fma(V[3424 + w], k5[2], fma(V[3408 + w], k4[2], fma(V[3392 + w], k3[2], V[3376 + w] * f[2])))), y[2]), fma(h, fma(V[3440 + w], k6[3], fma(V[3424 + w], k5[3], fma(V[3408 + w], k4[3], fma(V[3392 + w], k3[3], V[3376 + w] * f[3])))), y[3]), fma(h, fma(V[3440 + w], k6[4], fma(V[3424 + w], k5[4], fma(V[3408 + w], k4[4], fma(V[3392 + w], k3[4], V[3376 + w] * f[4])))), y[4]), fma(h, fma(V[3440 + w], k6[5], fma(V[3424 + w], k5[5], fma(V[3408 + w], k4[5], fma(V[3392 + w], k3[5], V[3376 + w] * f[5])))), y[5]), fma(h, fma(V[3440 + w], k6[6], fma(V[3424 + w], k5[6], fma(V[3408 + w], k4[6], fma(V[3392 + w], k3[6], V[3376 + w] * f[6])))), y[6]), fma(h, fma(V[3440 + w], k6[7], fma(V[3424 + w], k5[7], fma(V[3408 + w], k4[7], fma(V[3392 + w], k3[7], V[3376 + w] * f[7])))), y[7]), fma(h, fma(V[3440 + w], k6[8], fma(V[3424 + w], k5[8], fma(V[3408 + w], k4[8], fma(V[3392 + w], k3[8], V[3376 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2464 + w], yn[1] - V[2560 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2900,7 +2872,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1232 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1]))
-        V[2256 + w] = ((((h * fma(V[3536 + w], k7[0], fma(V[3520 + w], k6[0], fma(V[3504 + w], k5[0], fma(V[3488 + w], k4[0], fma(V[3472 + w], k3[0], V[3456 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[1], fma(V[3520 + w], k6[1], fma(V[3504 + w], k5[1], fma(V[3488 + w], k4[1], fma(V[3472 + w], k3[1], V[3456 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[2], fma(V[3520 + w], k6[2], fma(V[3504 + w], k5[2], fma(V[3488 + w], k4[2], fma(V[3472 + w], k3[2], V[3456 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[3], fma(V[3520 + w], k6[3], fma(V[3504 + w], k5[3], fma(V[3488 + w], k4[3], fma(V[3472 + w], k3[3], V[3456 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[4], fma(V[3520 + w], k6[4], fma(V[3504 + w], k5[4], fma(V[3488 + w], k4[4], fma(V[3472 + w], k3[4], V[3456 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[5], fma(V[3520 + w], k6[5], fma(V[3504 + w], k5[5], fma(V[3488 + w], k4[5], fma(V[3472 + w], k3[5], V[3456 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[6], fma(V[3520 + w], k6[6], fma(V[3504 + w], k5[6], fma(V[3488 + w], k4[6], fma(V[3472 + w], k3[6], V[3456 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[7], fma(V[3520 + w], k6[7], fma(V[3504 + w], k5[7], fma(V[3488 + w], k4[7], fma(V[3472 + w], k3[7], V[3456 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[3536 + w], k7[8], fma(V[3520 + w], k6[8], fma(V[3504 + w], k5[8], fma(V[3488 + w], k4[8], fma(V[3472 + w], k3[8], V[3456 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2256 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1248 + w] = yn[0]
         V[1264 + w] = yn[1]
         V[1280 + w] = yn[2]
@@ -2964,7 +2936,7 @@ def _trial_step_c8b(V, nw):
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
         V[2240 + w] = k7[8]
-        q = (V[3552 + w] * f[0], fma(V[3648 + w], k7[0], fma(V[3632 + w], k6[0], fma(V[3616 + w], k5[0], fma(V[3600 + w], k4[0], fma(V[3584 + w], k3[0], V[3568 + w] * f[0]))))), fma(V[3744 + w], k7[0], fma(V[3728 + w], k6[0], fma(V[3712 + w], k5[0], fma(V[3696 + w], k4[0], fma(V[3680 + w], k3[0], V[3664 + w] * f[0]))))), fma(V[3840 + w], k7[0], fma(V[3824 + w], k6[0], fma(V[3808 + w], k5[0], fma(V[3792 + w], k4[0], fma(V[3776 + w], k3[0], V[3760 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2272 + w] = q[0]
         V[2288 + w] = q[1]
         V[2304 + w] = q[2]
@@ -3216,9 +3188,6 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(192 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3360,8 +3329,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 273
-CONST_ROW_c16b = 224  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16b = 224
 
 
 @njit(cache=True, error_model="numpy")
@@ -3478,7 +3446,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[848 + w], V[1104 + w], V[1360 + w], V[1616 + w])
         tab_14 = (V[864 + w], V[1120 + w], V[1376 + w], V[1632 + w])
         tab_15 = (V[880 + w], V[1136 + w], V[1392 + w], V[1648 + w])
-        u = (fma(h, V[3584 + w] * f[0], y[0]), fma(h, V[3584 + w] * f[1], y[1]), fma(h, V[3584 + w] * f[2], y[2]), fma(h, V[3584 + w] * f[3], y[3]), fma(h, V[3584 + w] * f[4], y[4]), fma(h, V[3584 + w] * f[5], y[5]), fma(h, V[3584 + w] * f[6], y[6]), fma(h, V[3584 + w] * f[7], y[7]), fma(h, V[3584 + w] * f[8], y[8]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]), fma(h, A21 * f[8], y[8]))
         ur = (u[0] - V[2896 + w], u[1] - V[2992 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3496,8 +3464,8 @@ def _trial_step_c16b(V, nw):
         g2_13 = _entry_force(ur, p, tab_13)
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
-        k2 = _rhs(t + V[3824 + w] * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
-        u = (fma(h, fma(V[3616 + w], k2[0], V[3600 + w] * f[0]), y[0]), fma(h, fma(V[3616 + w], k2[1], V[3600 + w] * f[1]), y[1]), fma(h, fma(V[3616 + w], k2[2], V[3600 + w] * f[2]), y[2]), fma(h, fma(V[3616 + w], k2[3], V[3600 + w] * f[3]), y[3]), fma(h, fma(V[3616 + w], k2[4], V[3600 + w] * f[4]), y[4]), fma(h, fma(V[3616 + w], k2[5], V[3600 + w] * f[5]), y[5]), fma(h, fma(V[3616 + w], k2[6], V[3600 + w] * f[6]), y[6]), fma(h, fma(V[3616 + w], k2[7], V[3600 + w] * f[7]), y[7]), fma(h, fma(V[3616 + w], k2[8], V[3600 + w] * f[8]), y[8]))
+        k2 = _rhs(t + C2 * h, u, p, V[1664 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]), fma(h, fma(A32, k2[8], A31 * f[8]), y[8]))
         ur = (u[0] - V[2912 + w], u[1] - V[3008 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3515,8 +3483,8 @@ def _trial_step_c16b(V, nw):
         g3_13 = _entry_force(ur, p, tab_13)
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
-        k3 = _rhs(t + V[3840 + w] * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
-        u = (fma(h, fma(V[3664 + w], k3[0], fma(V[3648 + w], k2[0], V[3632 + w] * f[0])), y[0]), fma(h, fma(V[3664 + w], k3[1], fma(V[3648 + w], k2[1], V[3632 + w] * f[1])), y[1]), fma(h, fma(V[3664 + w], k3[2], fma(V[3648 + w], k2[2], V[3632 + w] * f[2])), y[2]), fma(h, fma(V[3664 + w], k3[3], fma(V[3648 + w], k2[3], V[3632 + w] * f[3])), y[3]), fma(h, fma(V[3664 + w], k3[4], fma(V[3648 + w], k2[4], V[3632 + w] * f[4])), y[4]), fma(h, fma(V[3664 + w], k3[5], fma(V[3648 + w], k2[5], V[3632 + w] * f[5])), y[5]), fma(h, fma(V[3664 + w], k3[6], fma(V[3648 + w], k2[6], V[3632 + w] * f[6])), y[6]), fma(h, fma(V[3664 + w], k3[7], fma(V[3648 + w], k2[7], V[3632 + w] * f[7])), y[7]), fma(h, fma(V[3664 + w], k3[8], fma(V[3648 + w], k2[8], V[3632 + w] * f[8])), y[8]))
+        k3 = _rhs(t + C3 * h, u, p, V[1680 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]), fma(h, fma(A43, k3[8], fma(A42, k2[8], A41 * f[8])), y[8]))
         ur = (u[0] - V[2928 + w], u[1] - V[3024 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3534,8 +3502,8 @@ def _trial_step_c16b(V, nw):
         g4_13 = _entry_force(ur, p, tab_13)
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
-        k4 = _rhs(t + V[3856 + w] * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
-        u = (fma(h, fma(V[3728 + w], k4[0], fma(V[3712 + w], k3[0], fma(V[3696 + w], k2[0], V[3680 + w] * f[0]))), y[0]), fma(h, fma(V[3728 + w], k4[1], fma(V[3712 + w], k3[1], fma(V[3696 + w], k2[1], V[3680 + w] * f[1]))), y[1]), fma(h, fma(V[3728 + w], k4[2], fma(V[3712 + w], k3[2], fma(V[3696 + w], k2[2], V[3680 + w] * f[2]))), y[2]), fma(h, fma(V[3728 + w], k4[3], fma(V[3712 + w], k3[3], fma(V[3696 + w], k2[3], V[3680 + w] * f[3]))), y[3]), fma(h, fma(V[3728 + w], k4[4], fma(V[3712 + w], k3[4], fma(V[3696 + w], k2[4], V[3680 + w] * f[4]))), y[4]), fma(h, fma(V[3728 + w], k4[5], fma(V[3712 + w], k3[5], fma(V[3696 + w], k2[5], V[3680 + w] * f[5]))), y[5]), fma(h, fma(V[3728 + w], k4[6], fma(V[3712 + w], k3[6], fma(V[3696 + w], k2[6], V[3680 + w] * f[6]))), y[6]), fma(h, fma(V[3728 + w], k4[7], fma(V[3712 + w], k3[7], fma(V[3696 + w], k2[7], V[3680 + w] * f[7]))), y[7]), fma(h, fma(V[3728 + w], k4[8], fma(V[3712 + w], k3[8], fma(V[3696 + w], k2[8], V[3680 + w] * f[8]))), y[8]))
+        k4 = _rhs(t + C4 * h, u, p, V[1696 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]), fma(h, fma(A54, k4[8], fma(A53, k3[8], fma(A52, k2[8], A51 * f[8]))), y[8]))
         ur = (u[0] - V[2944 + w], u[1] - V[3040 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3553,8 +3521,8 @@ def _trial_step_c16b(V, nw):
         g5_13 = _entry_force(ur, p, tab_13)
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
-        k5 = _rhs(t + V[3872 + w] * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
-        u = (fma(h, fma(V[3808 + w], k5[0], fma(V[3792 + w], k4[0], fma(V[3776 + w], k3[0], fma(V[3760 + w], k2[0], V[3744 + w] * f[0])))), y[0]), fma(h, fma(V[3808 + w], k5[1], fma(V[3792 + w], k4[1], fma(V[3776 + w], k3[1], fma(V[3760 + w], k2[1], V[3744 + w] * f[1])))), y[1]), fma(h, fma(V[3808 + w], k5[2], fma(V[3792 + w], k4[2], fma(V[3776 + w], k3[2], fma(V[3760 + w], k2[2], V[3744 + w] * f[2])))), y[2]), fma(h, fma(V[3808 + w], k5[3], fma(V[3792 + w], k4[3], fma(V[3776 + w], k3[3], fma(V[3760 + w], k2[3], V[3744 + w] * f[3])))), y[3]), fma(h, fma(V[3808 + w], k5[4], fma(V[3792 + w], k4[4], fma(V[3776 + w], k3[4], fma(V[3760 + w], k2[4], V[3744 + w] * f[4])))), y[4]), fma(h, fma(V[3808 + w], k5[5], fma(V[3792 + w], k4[5], fma(V[3776 + w], k3[5], fma(V[3760 + w], k2[5], V[3744 + w] * f[5])))), y[5]), fma(h, fma(V[3808 + w], k5[6], fma(V[3792 + w], k4[6], fma(V[3776 + w], k3[6], fma(V[3760 + w], k2[6], V[3744 + w] * f[6])))), y[6]), fma(h, fma(V[3808 + w], k5[7], fma(V[3792 + w], k4[7], fma(V[3776 + w], k3[7], fma(V[3760 + w], k2[7], V[3744 + w] * f[7])))), y[7]), fma(h, fma(V[3808 + w], k5[8], fma(V[3792 + w], k4[8], fma(V[3776 + w], k3[8], fma(V[3760 + w], k2[8], V[3744 + w] * f[8])))), y[8]))
+        k5 = _rhs(t + C5 * h, u, p, V[1712 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]), fma(h, fma(A65, k5[8], fma(A64, k4[8], fma(A63, k3[8], fma(A62, k2[8], A61 * f[8])))), y[8]))
         ur = (u[0] - V[2960 + w], u[1] - V[3056 + w], u[2], u[3], u[4], u[5], u[6], u[7], u[8])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3573,7 +3541,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1728 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1]))
-        yn = (fma(h, fma(V[3952 + w], k6[0], fma(V[3936 + w], k5[0], fma(V[3920 + w], k4[0], fma(V[3904 + w], k3[0], V[3888 + w] * f[0])))), y[0]), fma(h, fma(V[3952 + w], k6[1], fma(V[3936 + w], k5[1], fma(V[3920 + w], k4[1], fma(V[3904 + w], k3[1], V[3888 + w] * f[1])))), y[1]), fma(h, fma(V[3952 + w], k6[2], fma(V[3936 + w], k5[2], fma(V[3920 + w], k4[2], fma(V[3904 + w], k3[2], V[3888 + w] * f[2])))), y[2]), fma(h, fma(V[3952 + w], k6[3], fma(V[3936 + w], k5[3], fma(V[3920 + w], k4[3], fma(V[3904 + w], k3[3], V[3888 + w] * f[3])))), y[3]), fma(h, fma(V[3952 + w], k6[4], fma(V[3936 + w], k5[4], fma(V[3920 + w], k4[4], fma(V[3904 + w], k3[4], V[3888 + w] * f[4])))), y[4]), fma(h, fma(V[3952 + w], k6[5], fma(V[3936 + w], k5[5], fma(V[3920 + w], k4[5], fma(V[3904 + w], k3[5], V[3888 + w] * f[5])))), y[5]), fma(h, fma(V[3952 + w], k6[6], fma(V[3936 + w], k5[6], fma(V[3920 + w], k4[6], fma(V[3904 + w], k3[6], V[3888 + w] * f[6])))), y[6]), fma(h, fma(V[3952 + w], k6[7], fma(V[3936 + w], k5[7], fma(V[3920 + w], k4[7], fma(V[3904 + w], k3[7], V[3888 + w] * f[7])))), y[7]), fma(h, fma(V[3952 + w], k6[8], fma(V[3936 + w], k5[8], fma(V[3920 + w], k4[8], fma(V[3904 + w], k3[8], V[3888 + w] * f[8])))), y[8]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]), fma(h, fma(B6, k6[8], fma(B5, k5[8], fma(B4, k4[8], fma(B3, k3[8], B1 * f[8])))), y[8]))
         ynr = (yn[0] - V[2976 + w], yn[1] - V[3072 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7], yn[8])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3592,7 +3560,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1744 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1]))
-        V[2768 + w] = ((((h * fma(V[4048 + w], k7[0], fma(V[4032 + w], k6[0], fma(V[4016 + w], k5[0], fma(V[4000 + w], k4[0], fma(V[3984 + w], k3[0], V[3968 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[1], fma(V[4032 + w], k6[1], fma(V[4016 + w], k5[1], fma(V[4000 + w], k4[1], fma(V[3984 + w], k3[1], V[3968 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[2], fma(V[4032 + w], k6[2], fma(V[4016 + w], k5[2], fma(V[4000 + w], k4[2], fma(V[3984 + w], k3[2], V[3968 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[3], fma(V[4032 + w], k6[3], fma(V[4016 + w], k5[3], fma(V[4000 + w], k4[3], fma(V[3984 + w], k3[3], V[3968 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[4], fma(V[4032 + w], k6[4], fma(V[4016 + w], k5[4], fma(V[4000 + w], k4[4], fma(V[3984 + w], k3[4], V[3968 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[5], fma(V[4032 + w], k6[5], fma(V[4016 + w], k5[5], fma(V[4000 + w], k4[5], fma(V[3984 + w], k3[5], V[3968 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[6], fma(V[4032 + w], k6[6], fma(V[4016 + w], k5[6], fma(V[4000 + w], k4[6], fma(V[3984 + w], k3[6], V[3968 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[7], fma(V[4032 + w], k6[7], fma(V[4016 + w], k5[7], fma(V[4000 + w], k4[7], fma(V[3984 + w], k3[7], V[3968 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(V[4048 + w], k7[8], fma(V[4032 + w], k6[8], fma(V[4016 + w], k5[8], fma(V[4000 + w], k4[8], fma(V[3984 + w], k3[8], V[3968 + w] * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
+        V[2768 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2) + (((h * fma(E7, k7[8], fma(E6, k6[8], fma(E5, k5[8], fma(E4, k4[8], fma(E3, k3[8], E1 * f[8])))))) / fma(rtol, max(abs(y[8]), abs(yn[8])), atol)) ** 2)) / 9.0
         V[1760 + w] = yn[0]
         V[1776 + w] = yn[1]
         V[1792 + w] = yn[2]
@@ -3656,7 +3624,7 @@ def _trial_step_c16b(V, nw):
         V[2720 + w] = k7[6]
         V[2736 + w] = k7[7]
         V[2752 + w] = k7[8]
-        q = (V[4064 + w] * f[0], fma(V[4160 + w], k7[0], fma(V[4144 + w], k6[0], fma(V[4128 + w], k5[0], fma(V[4112 + w], k4[0], fma(V[4096 + w], k3[0], V[4080 + w] * f[0]))))), fma(V[4256 + w], k7[0], fma(V[4240 + w], k6[0], fma(V[4224 + w], k5[0], fma(V[4208 + w], k4[0], fma(V[4192 + w], k3[0], V[4176 + w] * f[0]))))), fma(V[4352 + w], k7[0], fma(V[4336 + w], k6[0], fma(V[4320 + w], k5[0], fma(V[4304 + w], k4[0], fma(V[4288 + w], k3[0], V[4272 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2784 + w] = q[0]
         V[2800 + w] = q[1]
         V[2816 + w] = q[2]
@@ -3908,9 +3876,6 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(224 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.out_of_plane_semi_active; states z1, v1, z2, v2, e_device (watched: z1); passive: True; table fields l0, k, b, pt.
 """
 
-SOURCE_SHA256 = "aba2ad0577d1ba6c7396554f7a1462d4ae10bde8973c878a2d1abeafe41b43a8"
+SOURCE_SHA256 = "7f7bbd255dc1375199d228df4f80197bdf1031ce34b3bc5c4e9d6f8d5fb4c4b1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 5
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 171
-CONST_ROW_c4 = 122  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 122
 
 
 @njit(cache=True, error_model="numpy")
@@ -218,43 +215,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[496 + w], V[560 + w], V[624 + w], V[688 + w])
         tab_2 = (V[512 + w], V[576 + w], V[640 + w], V[704 + w])
         tab_3 = (V[528 + w], V[592 + w], V[656 + w], V[720 + w])
-        u = (fma(h, V[1952 + w] * f[0], y[0]), fma(h, V[1952 + w] * f[1], y[1]), fma(h, V[1952 + w] * f[2], y[2]), fma(h, V[1952 + w] * f[3], y[3]), fma(h, V[1952 + w] * f[4], y[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[2192 + w] * h, u, p, V[736 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
-        u = (fma(h, fma(V[1984 + w], k2[0], V[1968 + w] * f[0]), y[0]), fma(h, fma(V[1984 + w], k2[1], V[1968 + w] * f[1]), y[1]), fma(h, fma(V[1984 + w], k2[2], V[1968 + w] * f[2]), y[2]), fma(h, fma(V[1984 + w], k2[3], V[1968 + w] * f[3]), y[3]), fma(h, fma(V[1984 + w], k2[4], V[1968 + w] * f[4]), y[4]))
+        k2 = _rhs(t + C2 * h, u, p, V[736 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[2208 + w] * h, u, p, V[752 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
-        u = (fma(h, fma(V[2032 + w], k3[0], fma(V[2016 + w], k2[0], V[2000 + w] * f[0])), y[0]), fma(h, fma(V[2032 + w], k3[1], fma(V[2016 + w], k2[1], V[2000 + w] * f[1])), y[1]), fma(h, fma(V[2032 + w], k3[2], fma(V[2016 + w], k2[2], V[2000 + w] * f[2])), y[2]), fma(h, fma(V[2032 + w], k3[3], fma(V[2016 + w], k2[3], V[2000 + w] * f[3])), y[3]), fma(h, fma(V[2032 + w], k3[4], fma(V[2016 + w], k2[4], V[2000 + w] * f[4])), y[4]))
+        k3 = _rhs(t + C3 * h, u, p, V[752 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[2224 + w] * h, u, p, V[768 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
-        u = (fma(h, fma(V[2096 + w], k4[0], fma(V[2080 + w], k3[0], fma(V[2064 + w], k2[0], V[2048 + w] * f[0]))), y[0]), fma(h, fma(V[2096 + w], k4[1], fma(V[2080 + w], k3[1], fma(V[2064 + w], k2[1], V[2048 + w] * f[1]))), y[1]), fma(h, fma(V[2096 + w], k4[2], fma(V[2080 + w], k3[2], fma(V[2064 + w], k2[2], V[2048 + w] * f[2]))), y[2]), fma(h, fma(V[2096 + w], k4[3], fma(V[2080 + w], k3[3], fma(V[2064 + w], k2[3], V[2048 + w] * f[3]))), y[3]), fma(h, fma(V[2096 + w], k4[4], fma(V[2080 + w], k3[4], fma(V[2064 + w], k2[4], V[2048 + w] * f[4]))), y[4]))
+        k4 = _rhs(t + C4 * h, u, p, V[768 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[2240 + w] * h, u, p, V[784 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
-        u = (fma(h, fma(V[2176 + w], k5[0], fma(V[2160 + w], k4[0], fma(V[2144 + w], k3[0], fma(V[2128 + w], k2[0], V[2112 + w] * f[0])))), y[0]), fma(h, fma(V[2176 + w], k5[1], fma(V[2160 + w], k4[1], fma(V[2144 + w], k3[1], fma(V[2128 + w], k2[1], V[2112 + w] * f[1])))), y[1]), fma(h, fma(V[2176 + w], k5[2], fma(V[2160 + w], k4[2], fma(V[2144 + w], k3[2], fma(V[2128 + w], k2[2], V[2112 + w] * f[2])))), y[2]), fma(h, fma(V[2176 + w], k5[3], fma(V[2160 + w], k4[3], fma(V[2144 + w], k3[3], fma(V[2128 + w], k2[3], V[2112 + w] * f[3])))), y[3]), fma(h, fma(V[2176 + w], k5[4], fma(V[2160 + w], k4[4], fma(V[2144 + w], k3[4], fma(V[2128 + w], k2[4], V[2112 + w] * f[4])))), y[4]))
+        k5 = _rhs(t + C5 * h, u, p, V[784 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[800 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0],))
-        yn = (fma(h, fma(V[2320 + w], k6[0], fma(V[2304 + w], k5[0], fma(V[2288 + w], k4[0], fma(V[2272 + w], k3[0], V[2256 + w] * f[0])))), y[0]), fma(h, fma(V[2320 + w], k6[1], fma(V[2304 + w], k5[1], fma(V[2288 + w], k4[1], fma(V[2272 + w], k3[1], V[2256 + w] * f[1])))), y[1]), fma(h, fma(V[2320 + w], k6[2], fma(V[2304 + w], k5[2], fma(V[2288 + w], k4[2], fma(V[2272 + w], k3[2], V[2256 + w] * f[2])))), y[2]), fma(h, fma(V[2320 + w], k6[3], fma(V[2304 + w], k5[3], fma(V[2288 + w], k4[3], fma(V[2272 + w], k3[3], V[2256 + w] * f[3])))), y[3]), fma(h, fma(V[2320 + w], k6[4], fma(V[2304 + w], k5[4], fma(V[2288 + w], k4[4], fma(V[2272 + w], k3[4], V[2256 + w] * f[4])))), y[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[816 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0],))
-        V[1392 + w] = ((((h * fma(V[2416 + w], k7[0], fma(V[2400 + w], k6[0], fma(V[2384 + w], k5[0], fma(V[2368 + w], k4[0], fma(V[2352 + w], k3[0], V[2336 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2416 + w], k7[1], fma(V[2400 + w], k6[1], fma(V[2384 + w], k5[1], fma(V[2368 + w], k4[1], fma(V[2352 + w], k3[1], V[2336 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2416 + w], k7[2], fma(V[2400 + w], k6[2], fma(V[2384 + w], k5[2], fma(V[2368 + w], k4[2], fma(V[2352 + w], k3[2], V[2336 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2416 + w], k7[3], fma(V[2400 + w], k6[3], fma(V[2384 + w], k5[3], fma(V[2368 + w], k4[3], fma(V[2352 + w], k3[3], V[2336 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2416 + w], k7[4], fma(V[2400 + w], k6[4], fma(V[2384 + w], k5[4], fma(V[2368 + w], k4[4], fma(V[2352 + w], k3[4], V[2336 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
+        V[1392 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[832 + w] = yn[0]
         V[848 + w] = yn[1]
         V[864 + w] = yn[2]
@@ -290,7 +287,7 @@ def _trial_step_c4(V, nw):
         V[1344 + w] = k7[2]
         V[1360 + w] = k7[3]
         V[1376 + w] = k7[4]
-        q = (V[2432 + w] * f[0], fma(V[2528 + w], k7[0], fma(V[2512 + w], k6[0], fma(V[2496 + w], k5[0], fma(V[2480 + w], k4[0], fma(V[2464 + w], k3[0], V[2448 + w] * f[0]))))), fma(V[2624 + w], k7[0], fma(V[2608 + w], k6[0], fma(V[2592 + w], k5[0], fma(V[2576 + w], k4[0], fma(V[2560 + w], k3[0], V[2544 + w] * f[0]))))), fma(V[2720 + w], k7[0], fma(V[2704 + w], k6[0], fma(V[2688 + w], k5[0], fma(V[2672 + w], k4[0], fma(V[2656 + w], k3[0], V[2640 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1408 + w] = q[0]
         V[1424 + w] = q[1]
         V[1440 + w] = q[2]
@@ -484,9 +481,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(122 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -625,9 +619,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(122 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(16):
         V[(14 + q) * 16 + w] = P[i, q]
@@ -670,8 +661,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 187
-CONST_ROW_c8 = 138  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 138
 
 
 @njit(cache=True, error_model="numpy")
@@ -763,7 +753,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[560 + w], V[688 + w], V[816 + w], V[944 + w])
         tab_6 = (V[576 + w], V[704 + w], V[832 + w], V[960 + w])
         tab_7 = (V[592 + w], V[720 + w], V[848 + w], V[976 + w])
-        u = (fma(h, V[2208 + w] * f[0], y[0]), fma(h, V[2208 + w] * f[1], y[1]), fma(h, V[2208 + w] * f[2], y[2]), fma(h, V[2208 + w] * f[3], y[3]), fma(h, V[2208 + w] * f[4], y[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -772,8 +762,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[2448 + w] * h, u, p, V[992 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
-        u = (fma(h, fma(V[2240 + w], k2[0], V[2224 + w] * f[0]), y[0]), fma(h, fma(V[2240 + w], k2[1], V[2224 + w] * f[1]), y[1]), fma(h, fma(V[2240 + w], k2[2], V[2224 + w] * f[2]), y[2]), fma(h, fma(V[2240 + w], k2[3], V[2224 + w] * f[3]), y[3]), fma(h, fma(V[2240 + w], k2[4], V[2224 + w] * f[4]), y[4]))
+        k2 = _rhs(t + C2 * h, u, p, V[992 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -782,8 +772,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[2464 + w] * h, u, p, V[1008 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
-        u = (fma(h, fma(V[2288 + w], k3[0], fma(V[2272 + w], k2[0], V[2256 + w] * f[0])), y[0]), fma(h, fma(V[2288 + w], k3[1], fma(V[2272 + w], k2[1], V[2256 + w] * f[1])), y[1]), fma(h, fma(V[2288 + w], k3[2], fma(V[2272 + w], k2[2], V[2256 + w] * f[2])), y[2]), fma(h, fma(V[2288 + w], k3[3], fma(V[2272 + w], k2[3], V[2256 + w] * f[3])), y[3]), fma(h, fma(V[2288 + w], k3[4], fma(V[2272 + w], k2[4], V[2256 + w] * f[4])), y[4]))
+        k3 = _rhs(t + C3 * h, u, p, V[1008 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -792,8 +782,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[2480 + w] * h, u, p, V[1024 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
-        u = (fma(h, fma(V[2352 + w], k4[0], fma(V[2336 + w], k3[0], fma(V[2320 + w], k2[0], V[2304 + w] * f[0]))), y[0]), fma(h, fma(V[2352 + w], k4[1], fma(V[2336 + w], k3[1], fma(V[2320 + w], k2[1], V[2304 + w] * f[1]))), y[1]), fma(h, fma(V[2352 + w], k4[2], fma(V[2336 + w], k3[2], fma(V[2320 + w], k2[2], V[2304 + w] * f[2]))), y[2]), fma(h, fma(V[2352 + w], k4[3], fma(V[2336 + w], k3[3], fma(V[2320 + w], k2[3], V[2304 + w] * f[3]))), y[3]), fma(h, fma(V[2352 + w], k4[4], fma(V[2336 + w], k3[4], fma(V[2320 + w], k2[4], V[2304 + w] * f[4]))), y[4]))
+        k4 = _rhs(t + C4 * h, u, p, V[1024 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -802,8 +792,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[2496 + w] * h, u, p, V[1040 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
-        u = (fma(h, fma(V[2432 + w], k5[0], fma(V[2416 + w], k4[0], fma(V[2400 + w], k3[0], fma(V[2384 + w], k2[0], V[2368 + w] * f[0])))), y[0]), fma(h, fma(V[2432 + w], k5[1], fma(V[2416 + w], k4[1], fma(V[2400 + w], k3[1], fma(V[2384 + w], k2[1], V[2368 + w] * f[1])))), y[1]), fma(h, fma(V[2432 + w], k5[2], fma(V[2416 + w], k4[2], fma(V[2400 + w], k3[2], fma(V[2384 + w], k2[2], V[2368 + w] * f[2])))), y[2]), fma(h, fma(V[2432 + w], k5[3], fma(V[2416 + w], k4[3], fma(V[2400 + w], k3[3], fma(V[2384 + w], k2[3], V[2368 + w] * f[3])))), y[3]), fma(h, fma(V[2432 + w], k5[4], fma(V[2416 + w], k4[4], fma(V[2400 + w], k3[4], fma(V[2384 + w], k2[4], V[2368 + w] * f[4])))), y[4]))
+        k5 = _rhs(t + C5 * h, u, p, V[1040 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -813,7 +803,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1056 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0],))
-        yn = (fma(h, fma(V[2576 + w], k6[0], fma(V[2560 + w], k5[0], fma(V[2544 + w], k4[0], fma(V[2528 + w], k3[0], V[2512 + w] * f[0])))), y[0]), fma(h, fma(V[2576 + w], k6[1], fma(V[2560 + w], k5[1], fma(V[2544 + w], k4[1], fma(V[2528 + w], k3[1], V[2512 + w] * f[1])))), y[1]), fma(h, fma(V[2576 + w], k6[2], fma(V[2560 + w], k5[2], fma(V[2544 + w], k4[2], fma(V[2528 + w], k3[2], V[2512 + w] * f[2])))), y[2]), fma(h, fma(V[2576 + w], k6[3], fma(V[2560 + w], k5[3], fma(V[2544 + w], k4[3], fma(V[2528 + w], k3[3], V[2512 + w] * f[3])))), y[3]), fma(h, fma(V[2576 + w], k6[4], fma(V[2560 + w], k5[4], fma(V[2544 + w], k4[4], fma(V[2528 + w], k3[4], V[2512 + w] * f[4])))), y[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -823,7 +813,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1072 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0],))
-        V[1648 + w] = ((((h * fma(V[2672 + w], k7[0], fma(V[2656 + w], k6[0], fma(V[2640 + w], k5[0], fma(V[2624 + w], k4[0], fma(V[2608 + w], k3[0], V[2592 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2672 + w], k7[1], fma(V[2656 + w], k6[1], fma(V[2640 + w], k5[1], fma(V[2624 + w], k4[1], fma(V[2608 + w], k3[1], V[2592 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2672 + w], k7[2], fma(V[2656 + w], k6[2], fma(V[2640 + w], k5[2], fma(V[2624 + w], k4[2], fma(V[2608 + w], k3[2], V[2592 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2672 + w], k7[3], fma(V[2656 + w], k6[3], fma(V[2640 + w], k5[3], fma(V[2624 + w], k4[3], fma(V[2608 + w], k3[3], V[2592 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2672 + w], k7[4], fma(V[2656 + w], k6[4], fma(V[2640 + w], k5[4], fma(V[2624 + w], k4[4], fma(V[2608 + w], k3[4], V[2592 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
+        V[1648 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[1088 + w] = yn[0]
         V[1104 + w] = yn[1]
         V[1120 + w] = yn[2]
@@ -859,7 +849,7 @@ def _trial_step_c8(V, nw):
         V[1600 + w] = k7[2]
         V[1616 + w] = k7[3]
         V[1632 + w] = k7[4]
-        q = (V[2688 + w] * f[0], fma(V[2784 + w], k7[0], fma(V[2768 + w], k6[0], fma(V[2752 + w], k5[0], fma(V[2736 + w], k4[0], fma(V[2720 + w], k3[0], V[2704 + w] * f[0]))))), fma(V[2880 + w], k7[0], fma(V[2864 + w], k6[0], fma(V[2848 + w], k5[0], fma(V[2832 + w], k4[0], fma(V[2816 + w], k3[0], V[2800 + w] * f[0]))))), fma(V[2976 + w], k7[0], fma(V[2960 + w], k6[0], fma(V[2944 + w], k5[0], fma(V[2928 + w], k4[0], fma(V[2912 + w], k3[0], V[2896 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1664 + w] = q[0]
         V[1680 + w] = q[1]
         V[1696 + w] = q[2]
@@ -1053,9 +1043,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(138 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1194,9 +1181,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(138 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(16):
         V[(14 + q) * 16 + w] = P[i, q]
@@ -1239,8 +1223,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 219
-CONST_ROW_c16 = 170  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 170
 
 
 @njit(cache=True, error_model="numpy")
@@ -1348,7 +1331,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[688 + w], V[944 + w], V[1200 + w], V[1456 + w])
         tab_14 = (V[704 + w], V[960 + w], V[1216 + w], V[1472 + w])
         tab_15 = (V[720 + w], V[976 + w], V[1232 + w], V[1488 + w])
-        u = (fma(h, V[2720 + w] * f[0], y[0]), fma(h, V[2720 + w] * f[1], y[1]), fma(h, V[2720 + w] * f[2], y[2]), fma(h, V[2720 + w] * f[3], y[3]), fma(h, V[2720 + w] * f[4], y[4]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1365,8 +1348,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[2960 + w] * h, u, p, V[1504 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
-        u = (fma(h, fma(V[2752 + w], k2[0], V[2736 + w] * f[0]), y[0]), fma(h, fma(V[2752 + w], k2[1], V[2736 + w] * f[1]), y[1]), fma(h, fma(V[2752 + w], k2[2], V[2736 + w] * f[2]), y[2]), fma(h, fma(V[2752 + w], k2[3], V[2736 + w] * f[3]), y[3]), fma(h, fma(V[2752 + w], k2[4], V[2736 + w] * f[4]), y[4]))
+        k2 = _rhs(t + C2 * h, u, p, V[1504 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0],))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1383,8 +1366,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[2976 + w] * h, u, p, V[1520 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
-        u = (fma(h, fma(V[2800 + w], k3[0], fma(V[2784 + w], k2[0], V[2768 + w] * f[0])), y[0]), fma(h, fma(V[2800 + w], k3[1], fma(V[2784 + w], k2[1], V[2768 + w] * f[1])), y[1]), fma(h, fma(V[2800 + w], k3[2], fma(V[2784 + w], k2[2], V[2768 + w] * f[2])), y[2]), fma(h, fma(V[2800 + w], k3[3], fma(V[2784 + w], k2[3], V[2768 + w] * f[3])), y[3]), fma(h, fma(V[2800 + w], k3[4], fma(V[2784 + w], k2[4], V[2768 + w] * f[4])), y[4]))
+        k3 = _rhs(t + C3 * h, u, p, V[1520 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0],))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1401,8 +1384,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[2992 + w] * h, u, p, V[1536 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
-        u = (fma(h, fma(V[2864 + w], k4[0], fma(V[2848 + w], k3[0], fma(V[2832 + w], k2[0], V[2816 + w] * f[0]))), y[0]), fma(h, fma(V[2864 + w], k4[1], fma(V[2848 + w], k3[1], fma(V[2832 + w], k2[1], V[2816 + w] * f[1]))), y[1]), fma(h, fma(V[2864 + w], k4[2], fma(V[2848 + w], k3[2], fma(V[2832 + w], k2[2], V[2816 + w] * f[2]))), y[2]), fma(h, fma(V[2864 + w], k4[3], fma(V[2848 + w], k3[3], fma(V[2832 + w], k2[3], V[2816 + w] * f[3]))), y[3]), fma(h, fma(V[2864 + w], k4[4], fma(V[2848 + w], k3[4], fma(V[2832 + w], k2[4], V[2816 + w] * f[4]))), y[4]))
+        k4 = _rhs(t + C4 * h, u, p, V[1536 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0],))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1419,8 +1402,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[3008 + w] * h, u, p, V[1552 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
-        u = (fma(h, fma(V[2944 + w], k5[0], fma(V[2928 + w], k4[0], fma(V[2912 + w], k3[0], fma(V[2896 + w], k2[0], V[2880 + w] * f[0])))), y[0]), fma(h, fma(V[2944 + w], k5[1], fma(V[2928 + w], k4[1], fma(V[2912 + w], k3[1], fma(V[2896 + w], k2[1], V[2880 + w] * f[1])))), y[1]), fma(h, fma(V[2944 + w], k5[2], fma(V[2928 + w], k4[2], fma(V[2912 + w], k3[2], fma(V[2896 + w], k2[2], V[2880 + w] * f[2])))), y[2]), fma(h, fma(V[2944 + w], k5[3], fma(V[2928 + w], k4[3], fma(V[2912 + w], k3[3], fma(V[2896 + w], k2[3], V[2880 + w] * f[3])))), y[3]), fma(h, fma(V[2944 + w], k5[4], fma(V[2928 + w], k4[4], fma(V[2912 + w], k3[4], fma(V[2896 + w], k2[4], V[2880 + w] * f[4])))), y[4]))
+        k5 = _rhs(t + C5 * h, u, p, V[1552 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0],))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1438,7 +1421,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[1568 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0],))
-        yn = (fma(h, fma(V[3088 + w], k6[0], fma(V[3072 + w], k5[0], fma(V[3056 + w], k4[0], fma(V[3040 + w], k3[0], V[3024 + w] * f[0])))), y[0]), fma(h, fma(V[3088 + w], k6[1], fma(V[3072 + w], k5[1], fma(V[3056 + w], k4[1], fma(V[3040 + w], k3[1], V[3024 + w] * f[1])))), y[1]), fma(h, fma(V[3088 + w], k6[2], fma(V[3072 + w], k5[2], fma(V[3056 + w], k4[2], fma(V[3040 + w], k3[2], V[3024 + w] * f[2])))), y[2]), fma(h, fma(V[3088 + w], k6[3], fma(V[3072 + w], k5[3], fma(V[3056 + w], k4[3], fma(V[3040 + w], k3[3], V[3024 + w] * f[3])))), y[3]), fma(h, fma(V[3088 + w], k6[4], fma(V[3072 + w], k5[4], fma(V[3056 + w], k4[4], fma(V[3040 + w], k3[4], V[3024 + w] * f[4])))), y[4]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1456,7 +1439,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[1584 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0],))
-        V[2160 + w] = ((((h * fma(V[3184 + w], k7[0], fma(V[3168 + w], k6[0], fma(V[3152 + w], k5[0], fma(V[3136 + w], k4[0], fma(V[3120 + w], k3[0], V[3104 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3184 + w], k7[1], fma(V[3168 + w], k6[1], fma(V[3152 + w], k5[1], fma(V[3136 + w], k4[1], fma(V[3120 + w], k3[1], V[3104 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3184 + w], k7[2], fma(V[3168 + w], k6[2], fma(V[3152 + w], k5[2], fma(V[3136 + w], k4[2], fma(V[3120 + w], k3[2], V[3104 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3184 + w], k7[3], fma(V[3168 + w], k6[3], fma(V[3152 + w], k5[3], fma(V[3136 + w], k4[3], fma(V[3120 + w], k3[3], V[3104 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3184 + w], k7[4], fma(V[3168 + w], k6[4], fma(V[3152 + w], k5[4], fma(V[3136 + w], k4[4], fma(V[3120 + w], k3[4], V[3104 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
+        V[2160 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2)) / 5.0
         V[1600 + w] = yn[0]
         V[1616 + w] = yn[1]
         V[1632 + w] = yn[2]
@@ -1492,7 +1475,7 @@ def _trial_step_c16(V, nw):
         V[2112 + w] = k7[2]
         V[2128 + w] = k7[3]
         V[2144 + w] = k7[4]
-        q = (V[3200 + w] * f[0], fma(V[3296 + w], k7[0], fma(V[3280 + w], k6[0], fma(V[3264 + w], k5[0], fma(V[3248 + w], k4[0], fma(V[3232 + w], k3[0], V[3216 + w] * f[0]))))), fma(V[3392 + w], k7[0], fma(V[3376 + w], k6[0], fma(V[3360 + w], k5[0], fma(V[3344 + w], k4[0], fma(V[3328 + w], k3[0], V[3312 + w] * f[0]))))), fma(V[3488 + w], k7[0], fma(V[3472 + w], k6[0], fma(V[3456 + w], k5[0], fma(V[3440 + w], k4[0], fma(V[3424 + w], k3[0], V[3408 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2176 + w] = q[0]
         V[2192 + w] = q[1]
         V[2208 + w] = q[2]
@@ -1686,9 +1669,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(170 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1827,9 +1807,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (5,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(170 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(16):
         V[(14 + q) * 16 + w] = P[i, q]

@@ -3,7 +3,7 @@
 Model module: cdpr_tmd.model.systems.translational_3dof; states z1, v1, z2, v2, x1, vx1, y1, vy1 (watched: z1); passive: True; table fields dx0, dy0, l0, k, b, T.
 """
 
-SOURCE_SHA256 = "af6ff6f94e2c2fd899e54026b04c5d6bbdb96b2584a77e3bbcfdd5a2075ac174"
+SOURCE_SHA256 = "fbb3b9e6d21c4eaa2dff452b95ee58457606d8b014b3cdfbc1806826701432a1"
 LANE_WIDTHS = (1, 2, 4, 8, 16)
 MAX_LANES = 16
 N_STATES = 8
@@ -100,8 +100,6 @@ I_ZROW = 18
 I_ZN = 19
 I_ZCUR = 20
 N_SI = 21
-# The trial step's constants (codegen.LANE_CONSTANTS), in lane rows of V.
-LANE_CONSTANTS = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, C2, C3, C4, C5, B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7, 1.0, -2.8535800653862835, 4.023133379230305, -3.7324019615885042, 2.5548038301849423, -1.3744241142186024, 1.3824689317781436, 3.0717434641059005, -6.249321565289, 10.068970589843675, -6.399112377351017, 3.272657752246729, -3.764937863556287, -1.1270175653862835, 2.675424484351598, -5.685526961588504, 3.5219323679207912, -1.7672812570757455, 2.382468931778144)
 # A trial step's kind (lane row RARE), from the vectorised acceptance.
 STEP_COMMON = 0.0
 STEP_SCALAR = 1.0
@@ -133,8 +131,7 @@ def energy_row(y, p, row):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4 = 203
-CONST_ROW_c4 = 154  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4 = 154
 
 
 @njit(cache=True, error_model="numpy")
@@ -226,43 +223,43 @@ def _trial_step_c4(V, nw):
         tab_1 = (V[496 + w], V[560 + w], V[624 + w], V[688 + w], V[752 + w], V[816 + w])
         tab_2 = (V[512 + w], V[576 + w], V[640 + w], V[704 + w], V[768 + w], V[832 + w])
         tab_3 = (V[528 + w], V[592 + w], V[656 + w], V[720 + w], V[784 + w], V[848 + w])
-        u = (fma(h, V[2464 + w] * f[0], y[0]), fma(h, V[2464 + w] * f[1], y[1]), fma(h, V[2464 + w] * f[2], y[2]), fma(h, V[2464 + w] * f[3], y[3]), fma(h, V[2464 + w] * f[4], y[4]), fma(h, V[2464 + w] * f[5], y[5]), fma(h, V[2464 + w] * f[6], y[6]), fma(h, V[2464 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
         g2_3 = _entry_force(u, p, tab_3)
-        k2 = _rhs(t + V[2704 + w] * h, u, p, V[864 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2]))
-        u = (fma(h, fma(V[2496 + w], k2[0], V[2480 + w] * f[0]), y[0]), fma(h, fma(V[2496 + w], k2[1], V[2480 + w] * f[1]), y[1]), fma(h, fma(V[2496 + w], k2[2], V[2480 + w] * f[2]), y[2]), fma(h, fma(V[2496 + w], k2[3], V[2480 + w] * f[3]), y[3]), fma(h, fma(V[2496 + w], k2[4], V[2480 + w] * f[4]), y[4]), fma(h, fma(V[2496 + w], k2[5], V[2480 + w] * f[5]), y[5]), fma(h, fma(V[2496 + w], k2[6], V[2480 + w] * f[6]), y[6]), fma(h, fma(V[2496 + w], k2[7], V[2480 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[864 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
         g3_3 = _entry_force(u, p, tab_3)
-        k3 = _rhs(t + V[2720 + w] * h, u, p, V[880 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2]))
-        u = (fma(h, fma(V[2544 + w], k3[0], fma(V[2528 + w], k2[0], V[2512 + w] * f[0])), y[0]), fma(h, fma(V[2544 + w], k3[1], fma(V[2528 + w], k2[1], V[2512 + w] * f[1])), y[1]), fma(h, fma(V[2544 + w], k3[2], fma(V[2528 + w], k2[2], V[2512 + w] * f[2])), y[2]), fma(h, fma(V[2544 + w], k3[3], fma(V[2528 + w], k2[3], V[2512 + w] * f[3])), y[3]), fma(h, fma(V[2544 + w], k3[4], fma(V[2528 + w], k2[4], V[2512 + w] * f[4])), y[4]), fma(h, fma(V[2544 + w], k3[5], fma(V[2528 + w], k2[5], V[2512 + w] * f[5])), y[5]), fma(h, fma(V[2544 + w], k3[6], fma(V[2528 + w], k2[6], V[2512 + w] * f[6])), y[6]), fma(h, fma(V[2544 + w], k3[7], fma(V[2528 + w], k2[7], V[2512 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[880 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
         g4_3 = _entry_force(u, p, tab_3)
-        k4 = _rhs(t + V[2736 + w] * h, u, p, V[896 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2]))
-        u = (fma(h, fma(V[2608 + w], k4[0], fma(V[2592 + w], k3[0], fma(V[2576 + w], k2[0], V[2560 + w] * f[0]))), y[0]), fma(h, fma(V[2608 + w], k4[1], fma(V[2592 + w], k3[1], fma(V[2576 + w], k2[1], V[2560 + w] * f[1]))), y[1]), fma(h, fma(V[2608 + w], k4[2], fma(V[2592 + w], k3[2], fma(V[2576 + w], k2[2], V[2560 + w] * f[2]))), y[2]), fma(h, fma(V[2608 + w], k4[3], fma(V[2592 + w], k3[3], fma(V[2576 + w], k2[3], V[2560 + w] * f[3]))), y[3]), fma(h, fma(V[2608 + w], k4[4], fma(V[2592 + w], k3[4], fma(V[2576 + w], k2[4], V[2560 + w] * f[4]))), y[4]), fma(h, fma(V[2608 + w], k4[5], fma(V[2592 + w], k3[5], fma(V[2576 + w], k2[5], V[2560 + w] * f[5]))), y[5]), fma(h, fma(V[2608 + w], k4[6], fma(V[2592 + w], k3[6], fma(V[2576 + w], k2[6], V[2560 + w] * f[6]))), y[6]), fma(h, fma(V[2608 + w], k4[7], fma(V[2592 + w], k3[7], fma(V[2576 + w], k2[7], V[2560 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[896 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
         g5_3 = _entry_force(u, p, tab_3)
-        k5 = _rhs(t + V[2752 + w] * h, u, p, V[912 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2]))
-        u = (fma(h, fma(V[2688 + w], k5[0], fma(V[2672 + w], k4[0], fma(V[2656 + w], k3[0], fma(V[2640 + w], k2[0], V[2624 + w] * f[0])))), y[0]), fma(h, fma(V[2688 + w], k5[1], fma(V[2672 + w], k4[1], fma(V[2656 + w], k3[1], fma(V[2640 + w], k2[1], V[2624 + w] * f[1])))), y[1]), fma(h, fma(V[2688 + w], k5[2], fma(V[2672 + w], k4[2], fma(V[2656 + w], k3[2], fma(V[2640 + w], k2[2], V[2624 + w] * f[2])))), y[2]), fma(h, fma(V[2688 + w], k5[3], fma(V[2672 + w], k4[3], fma(V[2656 + w], k3[3], fma(V[2640 + w], k2[3], V[2624 + w] * f[3])))), y[3]), fma(h, fma(V[2688 + w], k5[4], fma(V[2672 + w], k4[4], fma(V[2656 + w], k3[4], fma(V[2640 + w], k2[4], V[2624 + w] * f[4])))), y[4]), fma(h, fma(V[2688 + w], k5[5], fma(V[2672 + w], k4[5], fma(V[2656 + w], k3[5], fma(V[2640 + w], k2[5], V[2624 + w] * f[5])))), y[5]), fma(h, fma(V[2688 + w], k5[6], fma(V[2672 + w], k4[6], fma(V[2656 + w], k3[6], fma(V[2640 + w], k2[6], V[2624 + w] * f[6])))), y[6]), fma(h, fma(V[2688 + w], k5[7], fma(V[2672 + w], k4[7], fma(V[2656 + w], k3[7], fma(V[2640 + w], k2[7], V[2624 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[912 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
         g6_3 = _entry_force(u, p, tab_3)
         k6 = _rhs(t + h, u, p, V[928 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2]))
-        yn = (fma(h, fma(V[2832 + w], k6[0], fma(V[2816 + w], k5[0], fma(V[2800 + w], k4[0], fma(V[2784 + w], k3[0], V[2768 + w] * f[0])))), y[0]), fma(h, fma(V[2832 + w], k6[1], fma(V[2816 + w], k5[1], fma(V[2800 + w], k4[1], fma(V[2784 + w], k3[1], V[2768 + w] * f[1])))), y[1]), fma(h, fma(V[2832 + w], k6[2], fma(V[2816 + w], k5[2], fma(V[2800 + w], k4[2], fma(V[2784 + w], k3[2], V[2768 + w] * f[2])))), y[2]), fma(h, fma(V[2832 + w], k6[3], fma(V[2816 + w], k5[3], fma(V[2800 + w], k4[3], fma(V[2784 + w], k3[3], V[2768 + w] * f[3])))), y[3]), fma(h, fma(V[2832 + w], k6[4], fma(V[2816 + w], k5[4], fma(V[2800 + w], k4[4], fma(V[2784 + w], k3[4], V[2768 + w] * f[4])))), y[4]), fma(h, fma(V[2832 + w], k6[5], fma(V[2816 + w], k5[5], fma(V[2800 + w], k4[5], fma(V[2784 + w], k3[5], V[2768 + w] * f[5])))), y[5]), fma(h, fma(V[2832 + w], k6[6], fma(V[2816 + w], k5[6], fma(V[2800 + w], k4[6], fma(V[2784 + w], k3[6], V[2768 + w] * f[6])))), y[6]), fma(h, fma(V[2832 + w], k6[7], fma(V[2816 + w], k5[7], fma(V[2800 + w], k4[7], fma(V[2784 + w], k3[7], V[2768 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
         g7_3 = _entry_force(yn, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[944 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2]))
-        V[1856 + w] = ((((h * fma(V[2928 + w], k7[0], fma(V[2912 + w], k6[0], fma(V[2896 + w], k5[0], fma(V[2880 + w], k4[0], fma(V[2864 + w], k3[0], V[2848 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[1], fma(V[2912 + w], k6[1], fma(V[2896 + w], k5[1], fma(V[2880 + w], k4[1], fma(V[2864 + w], k3[1], V[2848 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[2], fma(V[2912 + w], k6[2], fma(V[2896 + w], k5[2], fma(V[2880 + w], k4[2], fma(V[2864 + w], k3[2], V[2848 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[3], fma(V[2912 + w], k6[3], fma(V[2896 + w], k5[3], fma(V[2880 + w], k4[3], fma(V[2864 + w], k3[3], V[2848 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[4], fma(V[2912 + w], k6[4], fma(V[2896 + w], k5[4], fma(V[2880 + w], k4[4], fma(V[2864 + w], k3[4], V[2848 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[5], fma(V[2912 + w], k6[5], fma(V[2896 + w], k5[5], fma(V[2880 + w], k4[5], fma(V[2864 + w], k3[5], V[2848 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[6], fma(V[2912 + w], k6[6], fma(V[2896 + w], k5[6], fma(V[2880 + w], k4[6], fma(V[2864 + w], k3[6], V[2848 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[2928 + w], k7[7], fma(V[2912 + w], k6[7], fma(V[2896 + w], k5[7], fma(V[2880 + w], k4[7], fma(V[2864 + w], k3[7], V[2848 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[1856 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[960 + w] = yn[0]
         V[976 + w] = yn[1]
         V[992 + w] = yn[2]
@@ -319,7 +316,7 @@ def _trial_step_c4(V, nw):
         V[1808 + w] = k7[5]
         V[1824 + w] = k7[6]
         V[1840 + w] = k7[7]
-        q = (V[2944 + w] * f[0], fma(V[3040 + w], k7[0], fma(V[3024 + w], k6[0], fma(V[3008 + w], k5[0], fma(V[2992 + w], k4[0], fma(V[2976 + w], k3[0], V[2960 + w] * f[0]))))), fma(V[3136 + w], k7[0], fma(V[3120 + w], k6[0], fma(V[3104 + w], k5[0], fma(V[3088 + w], k4[0], fma(V[3072 + w], k3[0], V[3056 + w] * f[0]))))), fma(V[3232 + w], k7[0], fma(V[3216 + w], k6[0], fma(V[3200 + w], k5[0], fma(V[3184 + w], k4[0], fma(V[3168 + w], k3[0], V[3152 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1872 + w] = q[0]
         V[1888 + w] = q[1]
         V[1904 + w] = q[2]
@@ -534,9 +531,6 @@ def run_c4(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(154 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -681,9 +675,6 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c4 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(154 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(10):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -740,8 +731,7 @@ def solve_fixed_c4(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8 = 227
-CONST_ROW_c8 = 178  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8 = 178
 
 
 @njit(cache=True, error_model="numpy")
@@ -841,7 +831,7 @@ def _trial_step_c8(V, nw):
         tab_5 = (V[560 + w], V[688 + w], V[816 + w], V[944 + w], V[1072 + w], V[1200 + w])
         tab_6 = (V[576 + w], V[704 + w], V[832 + w], V[960 + w], V[1088 + w], V[1216 + w])
         tab_7 = (V[592 + w], V[720 + w], V[848 + w], V[976 + w], V[1104 + w], V[1232 + w])
-        u = (fma(h, V[2848 + w] * f[0], y[0]), fma(h, V[2848 + w] * f[1], y[1]), fma(h, V[2848 + w] * f[2], y[2]), fma(h, V[2848 + w] * f[3], y[3]), fma(h, V[2848 + w] * f[4], y[4]), fma(h, V[2848 + w] * f[5], y[5]), fma(h, V[2848 + w] * f[6], y[6]), fma(h, V[2848 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -850,8 +840,8 @@ def _trial_step_c8(V, nw):
         g2_5 = _entry_force(u, p, tab_5)
         g2_6 = _entry_force(u, p, tab_6)
         g2_7 = _entry_force(u, p, tab_7)
-        k2 = _rhs(t + V[3088 + w] * h, u, p, V[1248 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2]))
-        u = (fma(h, fma(V[2880 + w], k2[0], V[2864 + w] * f[0]), y[0]), fma(h, fma(V[2880 + w], k2[1], V[2864 + w] * f[1]), y[1]), fma(h, fma(V[2880 + w], k2[2], V[2864 + w] * f[2]), y[2]), fma(h, fma(V[2880 + w], k2[3], V[2864 + w] * f[3]), y[3]), fma(h, fma(V[2880 + w], k2[4], V[2864 + w] * f[4]), y[4]), fma(h, fma(V[2880 + w], k2[5], V[2864 + w] * f[5]), y[5]), fma(h, fma(V[2880 + w], k2[6], V[2864 + w] * f[6]), y[6]), fma(h, fma(V[2880 + w], k2[7], V[2864 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1248 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -860,8 +850,8 @@ def _trial_step_c8(V, nw):
         g3_5 = _entry_force(u, p, tab_5)
         g3_6 = _entry_force(u, p, tab_6)
         g3_7 = _entry_force(u, p, tab_7)
-        k3 = _rhs(t + V[3104 + w] * h, u, p, V[1264 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2]))
-        u = (fma(h, fma(V[2928 + w], k3[0], fma(V[2912 + w], k2[0], V[2896 + w] * f[0])), y[0]), fma(h, fma(V[2928 + w], k3[1], fma(V[2912 + w], k2[1], V[2896 + w] * f[1])), y[1]), fma(h, fma(V[2928 + w], k3[2], fma(V[2912 + w], k2[2], V[2896 + w] * f[2])), y[2]), fma(h, fma(V[2928 + w], k3[3], fma(V[2912 + w], k2[3], V[2896 + w] * f[3])), y[3]), fma(h, fma(V[2928 + w], k3[4], fma(V[2912 + w], k2[4], V[2896 + w] * f[4])), y[4]), fma(h, fma(V[2928 + w], k3[5], fma(V[2912 + w], k2[5], V[2896 + w] * f[5])), y[5]), fma(h, fma(V[2928 + w], k3[6], fma(V[2912 + w], k2[6], V[2896 + w] * f[6])), y[6]), fma(h, fma(V[2928 + w], k3[7], fma(V[2912 + w], k2[7], V[2896 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1264 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -870,8 +860,8 @@ def _trial_step_c8(V, nw):
         g4_5 = _entry_force(u, p, tab_5)
         g4_6 = _entry_force(u, p, tab_6)
         g4_7 = _entry_force(u, p, tab_7)
-        k4 = _rhs(t + V[3120 + w] * h, u, p, V[1280 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2]))
-        u = (fma(h, fma(V[2992 + w], k4[0], fma(V[2976 + w], k3[0], fma(V[2960 + w], k2[0], V[2944 + w] * f[0]))), y[0]), fma(h, fma(V[2992 + w], k4[1], fma(V[2976 + w], k3[1], fma(V[2960 + w], k2[1], V[2944 + w] * f[1]))), y[1]), fma(h, fma(V[2992 + w], k4[2], fma(V[2976 + w], k3[2], fma(V[2960 + w], k2[2], V[2944 + w] * f[2]))), y[2]), fma(h, fma(V[2992 + w], k4[3], fma(V[2976 + w], k3[3], fma(V[2960 + w], k2[3], V[2944 + w] * f[3]))), y[3]), fma(h, fma(V[2992 + w], k4[4], fma(V[2976 + w], k3[4], fma(V[2960 + w], k2[4], V[2944 + w] * f[4]))), y[4]), fma(h, fma(V[2992 + w], k4[5], fma(V[2976 + w], k3[5], fma(V[2960 + w], k2[5], V[2944 + w] * f[5]))), y[5]), fma(h, fma(V[2992 + w], k4[6], fma(V[2976 + w], k3[6], fma(V[2960 + w], k2[6], V[2944 + w] * f[6]))), y[6]), fma(h, fma(V[2992 + w], k4[7], fma(V[2976 + w], k3[7], fma(V[2960 + w], k2[7], V[2944 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1280 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -880,8 +870,8 @@ def _trial_step_c8(V, nw):
         g5_5 = _entry_force(u, p, tab_5)
         g5_6 = _entry_force(u, p, tab_6)
         g5_7 = _entry_force(u, p, tab_7)
-        k5 = _rhs(t + V[3136 + w] * h, u, p, V[1296 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2]))
-        u = (fma(h, fma(V[3072 + w], k5[0], fma(V[3056 + w], k4[0], fma(V[3040 + w], k3[0], fma(V[3024 + w], k2[0], V[3008 + w] * f[0])))), y[0]), fma(h, fma(V[3072 + w], k5[1], fma(V[3056 + w], k4[1], fma(V[3040 + w], k3[1], fma(V[3024 + w], k2[1], V[3008 + w] * f[1])))), y[1]), fma(h, fma(V[3072 + w], k5[2], fma(V[3056 + w], k4[2], fma(V[3040 + w], k3[2], fma(V[3024 + w], k2[2], V[3008 + w] * f[2])))), y[2]), fma(h, fma(V[3072 + w], k5[3], fma(V[3056 + w], k4[3], fma(V[3040 + w], k3[3], fma(V[3024 + w], k2[3], V[3008 + w] * f[3])))), y[3]), fma(h, fma(V[3072 + w], k5[4], fma(V[3056 + w], k4[4], fma(V[3040 + w], k3[4], fma(V[3024 + w], k2[4], V[3008 + w] * f[4])))), y[4]), fma(h, fma(V[3072 + w], k5[5], fma(V[3056 + w], k4[5], fma(V[3040 + w], k3[5], fma(V[3024 + w], k2[5], V[3008 + w] * f[5])))), y[5]), fma(h, fma(V[3072 + w], k5[6], fma(V[3056 + w], k4[6], fma(V[3040 + w], k3[6], fma(V[3024 + w], k2[6], V[3008 + w] * f[6])))), y[6]), fma(h, fma(V[3072 + w], k5[7], fma(V[3056 + w], k4[7], fma(V[3040 + w], k3[7], fma(V[3024 + w], k2[7], V[3008 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1296 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -891,7 +881,7 @@ def _trial_step_c8(V, nw):
         g6_6 = _entry_force(u, p, tab_6)
         g6_7 = _entry_force(u, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1312 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2] + g6_4[2] + g6_5[2] + g6_6[2] + g6_7[2]))
-        yn = (fma(h, fma(V[3216 + w], k6[0], fma(V[3200 + w], k5[0], fma(V[3184 + w], k4[0], fma(V[3168 + w], k3[0], V[3152 + w] * f[0])))), y[0]), fma(h, fma(V[3216 + w], k6[1], fma(V[3200 + w], k5[1], fma(V[3184 + w], k4[1], fma(V[3168 + w], k3[1], V[3152 + w] * f[1])))), y[1]), fma(h, fma(V[3216 + w], k6[2], fma(V[3200 + w], k5[2], fma(V[3184 + w], k4[2], fma(V[3168 + w], k3[2], V[3152 + w] * f[2])))), y[2]), fma(h, fma(V[3216 + w], k6[3], fma(V[3200 + w], k5[3], fma(V[3184 + w], k4[3], fma(V[3168 + w], k3[3], V[3152 + w] * f[3])))), y[3]), fma(h, fma(V[3216 + w], k6[4], fma(V[3200 + w], k5[4], fma(V[3184 + w], k4[4], fma(V[3168 + w], k3[4], V[3152 + w] * f[4])))), y[4]), fma(h, fma(V[3216 + w], k6[5], fma(V[3200 + w], k5[5], fma(V[3184 + w], k4[5], fma(V[3168 + w], k3[5], V[3152 + w] * f[5])))), y[5]), fma(h, fma(V[3216 + w], k6[6], fma(V[3200 + w], k5[6], fma(V[3184 + w], k4[6], fma(V[3168 + w], k3[6], V[3152 + w] * f[6])))), y[6]), fma(h, fma(V[3216 + w], k6[7], fma(V[3200 + w], k5[7], fma(V[3184 + w], k4[7], fma(V[3168 + w], k3[7], V[3152 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -901,7 +891,7 @@ def _trial_step_c8(V, nw):
         g7_6 = _entry_force(yn, p, tab_6)
         g7_7 = _entry_force(yn, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1328 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2] + g7_4[2] + g7_5[2] + g7_6[2] + g7_7[2]))
-        V[2240 + w] = ((((h * fma(V[3312 + w], k7[0], fma(V[3296 + w], k6[0], fma(V[3280 + w], k5[0], fma(V[3264 + w], k4[0], fma(V[3248 + w], k3[0], V[3232 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[1], fma(V[3296 + w], k6[1], fma(V[3280 + w], k5[1], fma(V[3264 + w], k4[1], fma(V[3248 + w], k3[1], V[3232 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[2], fma(V[3296 + w], k6[2], fma(V[3280 + w], k5[2], fma(V[3264 + w], k4[2], fma(V[3248 + w], k3[2], V[3232 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[3], fma(V[3296 + w], k6[3], fma(V[3280 + w], k5[3], fma(V[3264 + w], k4[3], fma(V[3248 + w], k3[3], V[3232 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[4], fma(V[3296 + w], k6[4], fma(V[3280 + w], k5[4], fma(V[3264 + w], k4[4], fma(V[3248 + w], k3[4], V[3232 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[5], fma(V[3296 + w], k6[5], fma(V[3280 + w], k5[5], fma(V[3264 + w], k4[5], fma(V[3248 + w], k3[5], V[3232 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[6], fma(V[3296 + w], k6[6], fma(V[3280 + w], k5[6], fma(V[3264 + w], k4[6], fma(V[3248 + w], k3[6], V[3232 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3312 + w], k7[7], fma(V[3296 + w], k6[7], fma(V[3280 + w], k5[7], fma(V[3264 + w], k4[7], fma(V[3248 + w], k3[7], V[3232 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2240 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1344 + w] = yn[0]
         V[1360 + w] = yn[1]
         V[1376 + w] = yn[2]
@@ -958,7 +948,7 @@ def _trial_step_c8(V, nw):
         V[2192 + w] = k7[5]
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
-        q = (V[3328 + w] * f[0], fma(V[3424 + w], k7[0], fma(V[3408 + w], k6[0], fma(V[3392 + w], k5[0], fma(V[3376 + w], k4[0], fma(V[3360 + w], k3[0], V[3344 + w] * f[0]))))), fma(V[3520 + w], k7[0], fma(V[3504 + w], k6[0], fma(V[3488 + w], k5[0], fma(V[3472 + w], k4[0], fma(V[3456 + w], k3[0], V[3440 + w] * f[0]))))), fma(V[3616 + w], k7[0], fma(V[3600 + w], k6[0], fma(V[3584 + w], k5[0], fma(V[3568 + w], k4[0], fma(V[3552 + w], k3[0], V[3536 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2256 + w] = q[0]
         V[2272 + w] = q[1]
         V[2288 + w] = q[2]
@@ -1173,9 +1163,6 @@ def run_c8(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMAX
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(178 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -1320,9 +1307,6 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c8 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(178 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(10):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -1379,8 +1363,7 @@ def solve_fixed_c8(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16 = 275
-CONST_ROW_c16 = 226  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16 = 226
 
 
 @njit(cache=True, error_model="numpy")
@@ -1496,7 +1479,7 @@ def _trial_step_c16(V, nw):
         tab_13 = (V[688 + w], V[944 + w], V[1200 + w], V[1456 + w], V[1712 + w], V[1968 + w])
         tab_14 = (V[704 + w], V[960 + w], V[1216 + w], V[1472 + w], V[1728 + w], V[1984 + w])
         tab_15 = (V[720 + w], V[976 + w], V[1232 + w], V[1488 + w], V[1744 + w], V[2000 + w])
-        u = (fma(h, V[3616 + w] * f[0], y[0]), fma(h, V[3616 + w] * f[1], y[1]), fma(h, V[3616 + w] * f[2], y[2]), fma(h, V[3616 + w] * f[3], y[3]), fma(h, V[3616 + w] * f[4], y[4]), fma(h, V[3616 + w] * f[5], y[5]), fma(h, V[3616 + w] * f[6], y[6]), fma(h, V[3616 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         g2_0 = _entry_force(u, p, tab_0)
         g2_1 = _entry_force(u, p, tab_1)
         g2_2 = _entry_force(u, p, tab_2)
@@ -1513,8 +1496,8 @@ def _trial_step_c16(V, nw):
         g2_13 = _entry_force(u, p, tab_13)
         g2_14 = _entry_force(u, p, tab_14)
         g2_15 = _entry_force(u, p, tab_15)
-        k2 = _rhs(t + V[3856 + w] * h, u, p, V[2016 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2] + g2_8[2] + g2_9[2] + g2_10[2] + g2_11[2] + g2_12[2] + g2_13[2] + g2_14[2] + g2_15[2]))
-        u = (fma(h, fma(V[3648 + w], k2[0], V[3632 + w] * f[0]), y[0]), fma(h, fma(V[3648 + w], k2[1], V[3632 + w] * f[1]), y[1]), fma(h, fma(V[3648 + w], k2[2], V[3632 + w] * f[2]), y[2]), fma(h, fma(V[3648 + w], k2[3], V[3632 + w] * f[3]), y[3]), fma(h, fma(V[3648 + w], k2[4], V[3632 + w] * f[4]), y[4]), fma(h, fma(V[3648 + w], k2[5], V[3632 + w] * f[5]), y[5]), fma(h, fma(V[3648 + w], k2[6], V[3632 + w] * f[6]), y[6]), fma(h, fma(V[3648 + w], k2[7], V[3632 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[2016 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2] + g2_8[2] + g2_9[2] + g2_10[2] + g2_11[2] + g2_12[2] + g2_13[2] + g2_14[2] + g2_15[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         g3_0 = _entry_force(u, p, tab_0)
         g3_1 = _entry_force(u, p, tab_1)
         g3_2 = _entry_force(u, p, tab_2)
@@ -1531,8 +1514,8 @@ def _trial_step_c16(V, nw):
         g3_13 = _entry_force(u, p, tab_13)
         g3_14 = _entry_force(u, p, tab_14)
         g3_15 = _entry_force(u, p, tab_15)
-        k3 = _rhs(t + V[3872 + w] * h, u, p, V[2032 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2] + g3_8[2] + g3_9[2] + g3_10[2] + g3_11[2] + g3_12[2] + g3_13[2] + g3_14[2] + g3_15[2]))
-        u = (fma(h, fma(V[3696 + w], k3[0], fma(V[3680 + w], k2[0], V[3664 + w] * f[0])), y[0]), fma(h, fma(V[3696 + w], k3[1], fma(V[3680 + w], k2[1], V[3664 + w] * f[1])), y[1]), fma(h, fma(V[3696 + w], k3[2], fma(V[3680 + w], k2[2], V[3664 + w] * f[2])), y[2]), fma(h, fma(V[3696 + w], k3[3], fma(V[3680 + w], k2[3], V[3664 + w] * f[3])), y[3]), fma(h, fma(V[3696 + w], k3[4], fma(V[3680 + w], k2[4], V[3664 + w] * f[4])), y[4]), fma(h, fma(V[3696 + w], k3[5], fma(V[3680 + w], k2[5], V[3664 + w] * f[5])), y[5]), fma(h, fma(V[3696 + w], k3[6], fma(V[3680 + w], k2[6], V[3664 + w] * f[6])), y[6]), fma(h, fma(V[3696 + w], k3[7], fma(V[3680 + w], k2[7], V[3664 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[2032 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2] + g3_8[2] + g3_9[2] + g3_10[2] + g3_11[2] + g3_12[2] + g3_13[2] + g3_14[2] + g3_15[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         g4_0 = _entry_force(u, p, tab_0)
         g4_1 = _entry_force(u, p, tab_1)
         g4_2 = _entry_force(u, p, tab_2)
@@ -1549,8 +1532,8 @@ def _trial_step_c16(V, nw):
         g4_13 = _entry_force(u, p, tab_13)
         g4_14 = _entry_force(u, p, tab_14)
         g4_15 = _entry_force(u, p, tab_15)
-        k4 = _rhs(t + V[3888 + w] * h, u, p, V[2048 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2] + g4_8[2] + g4_9[2] + g4_10[2] + g4_11[2] + g4_12[2] + g4_13[2] + g4_14[2] + g4_15[2]))
-        u = (fma(h, fma(V[3760 + w], k4[0], fma(V[3744 + w], k3[0], fma(V[3728 + w], k2[0], V[3712 + w] * f[0]))), y[0]), fma(h, fma(V[3760 + w], k4[1], fma(V[3744 + w], k3[1], fma(V[3728 + w], k2[1], V[3712 + w] * f[1]))), y[1]), fma(h, fma(V[3760 + w], k4[2], fma(V[3744 + w], k3[2], fma(V[3728 + w], k2[2], V[3712 + w] * f[2]))), y[2]), fma(h, fma(V[3760 + w], k4[3], fma(V[3744 + w], k3[3], fma(V[3728 + w], k2[3], V[3712 + w] * f[3]))), y[3]), fma(h, fma(V[3760 + w], k4[4], fma(V[3744 + w], k3[4], fma(V[3728 + w], k2[4], V[3712 + w] * f[4]))), y[4]), fma(h, fma(V[3760 + w], k4[5], fma(V[3744 + w], k3[5], fma(V[3728 + w], k2[5], V[3712 + w] * f[5]))), y[5]), fma(h, fma(V[3760 + w], k4[6], fma(V[3744 + w], k3[6], fma(V[3728 + w], k2[6], V[3712 + w] * f[6]))), y[6]), fma(h, fma(V[3760 + w], k4[7], fma(V[3744 + w], k3[7], fma(V[3728 + w], k2[7], V[3712 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[2048 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2] + g4_8[2] + g4_9[2] + g4_10[2] + g4_11[2] + g4_12[2] + g4_13[2] + g4_14[2] + g4_15[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         g5_0 = _entry_force(u, p, tab_0)
         g5_1 = _entry_force(u, p, tab_1)
         g5_2 = _entry_force(u, p, tab_2)
@@ -1567,8 +1550,8 @@ def _trial_step_c16(V, nw):
         g5_13 = _entry_force(u, p, tab_13)
         g5_14 = _entry_force(u, p, tab_14)
         g5_15 = _entry_force(u, p, tab_15)
-        k5 = _rhs(t + V[3904 + w] * h, u, p, V[2064 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2] + g5_8[2] + g5_9[2] + g5_10[2] + g5_11[2] + g5_12[2] + g5_13[2] + g5_14[2] + g5_15[2]))
-        u = (fma(h, fma(V[3840 + w], k5[0], fma(V[3824 + w], k4[0], fma(V[3808 + w], k3[0], fma(V[3792 + w], k2[0], V[3776 + w] * f[0])))), y[0]), fma(h, fma(V[3840 + w], k5[1], fma(V[3824 + w], k4[1], fma(V[3808 + w], k3[1], fma(V[3792 + w], k2[1], V[3776 + w] * f[1])))), y[1]), fma(h, fma(V[3840 + w], k5[2], fma(V[3824 + w], k4[2], fma(V[3808 + w], k3[2], fma(V[3792 + w], k2[2], V[3776 + w] * f[2])))), y[2]), fma(h, fma(V[3840 + w], k5[3], fma(V[3824 + w], k4[3], fma(V[3808 + w], k3[3], fma(V[3792 + w], k2[3], V[3776 + w] * f[3])))), y[3]), fma(h, fma(V[3840 + w], k5[4], fma(V[3824 + w], k4[4], fma(V[3808 + w], k3[4], fma(V[3792 + w], k2[4], V[3776 + w] * f[4])))), y[4]), fma(h, fma(V[3840 + w], k5[5], fma(V[3824 + w], k4[5], fma(V[3808 + w], k3[5], fma(V[3792 + w], k2[5], V[3776 + w] * f[5])))), y[5]), fma(h, fma(V[3840 + w], k5[6], fma(V[3824 + w], k4[6], fma(V[3808 + w], k3[6], fma(V[3792 + w], k2[6], V[3776 + w] * f[6])))), y[6]), fma(h, fma(V[3840 + w], k5[7], fma(V[3824 + w], k4[7], fma(V[3808 + w], k3[7], fma(V[3792 + w], k2[7], V[3776 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[2064 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2] + g5_8[2] + g5_9[2] + g5_10[2] + g5_11[2] + g5_12[2] + g5_13[2] + g5_14[2] + g5_15[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         g6_0 = _entry_force(u, p, tab_0)
         g6_1 = _entry_force(u, p, tab_1)
         g6_2 = _entry_force(u, p, tab_2)
@@ -1586,7 +1569,7 @@ def _trial_step_c16(V, nw):
         g6_14 = _entry_force(u, p, tab_14)
         g6_15 = _entry_force(u, p, tab_15)
         k6 = _rhs(t + h, u, p, V[2080 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2] + g6_4[2] + g6_5[2] + g6_6[2] + g6_7[2] + g6_8[2] + g6_9[2] + g6_10[2] + g6_11[2] + g6_12[2] + g6_13[2] + g6_14[2] + g6_15[2]))
-        yn = (fma(h, fma(V[3984 + w], k6[0], fma(V[3968 + w], k5[0], fma(V[3952 + w], k4[0], fma(V[3936 + w], k3[0], V[3920 + w] * f[0])))), y[0]), fma(h, fma(V[3984 + w], k6[1], fma(V[3968 + w], k5[1], fma(V[3952 + w], k4[1], fma(V[3936 + w], k3[1], V[3920 + w] * f[1])))), y[1]), fma(h, fma(V[3984 + w], k6[2], fma(V[3968 + w], k5[2], fma(V[3952 + w], k4[2], fma(V[3936 + w], k3[2], V[3920 + w] * f[2])))), y[2]), fma(h, fma(V[3984 + w], k6[3], fma(V[3968 + w], k5[3], fma(V[3952 + w], k4[3], fma(V[3936 + w], k3[3], V[3920 + w] * f[3])))), y[3]), fma(h, fma(V[3984 + w], k6[4], fma(V[3968 + w], k5[4], fma(V[3952 + w], k4[4], fma(V[3936 + w], k3[4], V[3920 + w] * f[4])))), y[4]), fma(h, fma(V[3984 + w], k6[5], fma(V[3968 + w], k5[5], fma(V[3952 + w], k4[5], fma(V[3936 + w], k3[5], V[3920 + w] * f[5])))), y[5]), fma(h, fma(V[3984 + w], k6[6], fma(V[3968 + w], k5[6], fma(V[3952 + w], k4[6], fma(V[3936 + w], k3[6], V[3920 + w] * f[6])))), y[6]), fma(h, fma(V[3984 + w], k6[7], fma(V[3968 + w], k5[7], fma(V[3952 + w], k4[7], fma(V[3936 + w], k3[7], V[3920 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         g7_0 = _entry_force(yn, p, tab_0)
         g7_1 = _entry_force(yn, p, tab_1)
         g7_2 = _entry_force(yn, p, tab_2)
@@ -1604,7 +1587,7 @@ def _trial_step_c16(V, nw):
         g7_14 = _entry_force(yn, p, tab_14)
         g7_15 = _entry_force(yn, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[2096 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2] + g7_4[2] + g7_5[2] + g7_6[2] + g7_7[2] + g7_8[2] + g7_9[2] + g7_10[2] + g7_11[2] + g7_12[2] + g7_13[2] + g7_14[2] + g7_15[2]))
-        V[3008 + w] = ((((h * fma(V[4080 + w], k7[0], fma(V[4064 + w], k6[0], fma(V[4048 + w], k5[0], fma(V[4032 + w], k4[0], fma(V[4016 + w], k3[0], V[4000 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[1], fma(V[4064 + w], k6[1], fma(V[4048 + w], k5[1], fma(V[4032 + w], k4[1], fma(V[4016 + w], k3[1], V[4000 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[2], fma(V[4064 + w], k6[2], fma(V[4048 + w], k5[2], fma(V[4032 + w], k4[2], fma(V[4016 + w], k3[2], V[4000 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[3], fma(V[4064 + w], k6[3], fma(V[4048 + w], k5[3], fma(V[4032 + w], k4[3], fma(V[4016 + w], k3[3], V[4000 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[4], fma(V[4064 + w], k6[4], fma(V[4048 + w], k5[4], fma(V[4032 + w], k4[4], fma(V[4016 + w], k3[4], V[4000 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[5], fma(V[4064 + w], k6[5], fma(V[4048 + w], k5[5], fma(V[4032 + w], k4[5], fma(V[4016 + w], k3[5], V[4000 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[6], fma(V[4064 + w], k6[6], fma(V[4048 + w], k5[6], fma(V[4032 + w], k4[6], fma(V[4016 + w], k3[6], V[4000 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[4080 + w], k7[7], fma(V[4064 + w], k6[7], fma(V[4048 + w], k5[7], fma(V[4032 + w], k4[7], fma(V[4016 + w], k3[7], V[4000 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[3008 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[2112 + w] = yn[0]
         V[2128 + w] = yn[1]
         V[2144 + w] = yn[2]
@@ -1661,7 +1644,7 @@ def _trial_step_c16(V, nw):
         V[2960 + w] = k7[5]
         V[2976 + w] = k7[6]
         V[2992 + w] = k7[7]
-        q = (V[4096 + w] * f[0], fma(V[4192 + w], k7[0], fma(V[4176 + w], k6[0], fma(V[4160 + w], k5[0], fma(V[4144 + w], k4[0], fma(V[4128 + w], k3[0], V[4112 + w] * f[0]))))), fma(V[4288 + w], k7[0], fma(V[4272 + w], k6[0], fma(V[4256 + w], k5[0], fma(V[4240 + w], k4[0], fma(V[4224 + w], k3[0], V[4208 + w] * f[0]))))), fma(V[4384 + w], k7[0], fma(V[4368 + w], k6[0], fma(V[4352 + w], k5[0], fma(V[4336 + w], k4[0], fma(V[4320 + w], k3[0], V[4304 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[3024 + w] = q[0]
         V[3040 + w] = q[1]
         V[3056 + w] = q[2]
@@ -1876,9 +1859,6 @@ def run_c16(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(226 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2023,9 +2003,6 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
     Dormand-Prince steps, no error control (for convergence-order tests).
     Returns the state at t1, shape (8,)."""
     V = np.zeros(V_ROWS_c16 * 16)
-    for c in range(49):
-        for lane in range(16):
-            V[(226 + c) * 16 + lane] = LANE_CONSTANTS[c]
     w = 0
     for q in range(10):
         V[(20 + q) * 16 + w] = P[i, q]
@@ -2082,8 +2059,7 @@ def solve_fixed_c16(y0, t0, t1, n_steps, P, TAB, i):
 
 
 # ---- tables of 4 entries ------------------------------------------------------------
-V_ROWS_c4b = 215
-CONST_ROW_c4b = 166  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c4b = 166
 
 
 @njit(cache=True, error_model="numpy")
@@ -2176,49 +2152,49 @@ def _trial_step_c4b(V, nw):
         tab_1 = (V[496 + w], V[560 + w], V[624 + w], V[688 + w], V[752 + w], V[816 + w])
         tab_2 = (V[512 + w], V[576 + w], V[640 + w], V[704 + w], V[768 + w], V[832 + w])
         tab_3 = (V[528 + w], V[592 + w], V[656 + w], V[720 + w], V[784 + w], V[848 + w])
-        u = (fma(h, V[2656 + w] * f[0], y[0]), fma(h, V[2656 + w] * f[1], y[1]), fma(h, V[2656 + w] * f[2], y[2]), fma(h, V[2656 + w] * f[3], y[3]), fma(h, V[2656 + w] * f[4], y[4]), fma(h, V[2656 + w] * f[5], y[5]), fma(h, V[2656 + w] * f[6], y[6]), fma(h, V[2656 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[1984 + w], u[1] - V[2080 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
         g2_2 = _entry_force(ur, p, tab_2)
         g2_3 = _entry_force(ur, p, tab_3)
-        k2 = _rhs(t + V[2896 + w] * h, u, p, V[864 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2]))
-        u = (fma(h, fma(V[2688 + w], k2[0], V[2672 + w] * f[0]), y[0]), fma(h, fma(V[2688 + w], k2[1], V[2672 + w] * f[1]), y[1]), fma(h, fma(V[2688 + w], k2[2], V[2672 + w] * f[2]), y[2]), fma(h, fma(V[2688 + w], k2[3], V[2672 + w] * f[3]), y[3]), fma(h, fma(V[2688 + w], k2[4], V[2672 + w] * f[4]), y[4]), fma(h, fma(V[2688 + w], k2[5], V[2672 + w] * f[5]), y[5]), fma(h, fma(V[2688 + w], k2[6], V[2672 + w] * f[6]), y[6]), fma(h, fma(V[2688 + w], k2[7], V[2672 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[864 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2000 + w], u[1] - V[2096 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
         g3_2 = _entry_force(ur, p, tab_2)
         g3_3 = _entry_force(ur, p, tab_3)
-        k3 = _rhs(t + V[2912 + w] * h, u, p, V[880 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2]))
-        u = (fma(h, fma(V[2736 + w], k3[0], fma(V[2720 + w], k2[0], V[2704 + w] * f[0])), y[0]), fma(h, fma(V[2736 + w], k3[1], fma(V[2720 + w], k2[1], V[2704 + w] * f[1])), y[1]), fma(h, fma(V[2736 + w], k3[2], fma(V[2720 + w], k2[2], V[2704 + w] * f[2])), y[2]), fma(h, fma(V[2736 + w], k3[3], fma(V[2720 + w], k2[3], V[2704 + w] * f[3])), y[3]), fma(h, fma(V[2736 + w], k3[4], fma(V[2720 + w], k2[4], V[2704 + w] * f[4])), y[4]), fma(h, fma(V[2736 + w], k3[5], fma(V[2720 + w], k2[5], V[2704 + w] * f[5])), y[5]), fma(h, fma(V[2736 + w], k3[6], fma(V[2720 + w], k2[6], V[2704 + w] * f[6])), y[6]), fma(h, fma(V[2736 + w], k3[7], fma(V[2720 + w], k2[7], V[2704 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[880 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2016 + w], u[1] - V[2112 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
         g4_2 = _entry_force(ur, p, tab_2)
         g4_3 = _entry_force(ur, p, tab_3)
-        k4 = _rhs(t + V[2928 + w] * h, u, p, V[896 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2]))
-        u = (fma(h, fma(V[2800 + w], k4[0], fma(V[2784 + w], k3[0], fma(V[2768 + w], k2[0], V[2752 + w] * f[0]))), y[0]), fma(h, fma(V[2800 + w], k4[1], fma(V[2784 + w], k3[1], fma(V[2768 + w], k2[1], V[2752 + w] * f[1]))), y[1]), fma(h, fma(V[2800 + w], k4[2], fma(V[2784 + w], k3[2], fma(V[2768 + w], k2[2], V[2752 + w] * f[2]))), y[2]), fma(h, fma(V[2800 + w], k4[3], fma(V[2784 + w], k3[3], fma(V[2768 + w], k2[3], V[2752 + w] * f[3]))), y[3]), fma(h, fma(V[2800 + w], k4[4], fma(V[2784 + w], k3[4], fma(V[2768 + w], k2[4], V[2752 + w] * f[4]))), y[4]), fma(h, fma(V[2800 + w], k4[5], fma(V[2784 + w], k3[5], fma(V[2768 + w], k2[5], V[2752 + w] * f[5]))), y[5]), fma(h, fma(V[2800 + w], k4[6], fma(V[2784 + w], k3[6], fma(V[2768 + w], k2[6], V[2752 + w] * f[6]))), y[6]), fma(h, fma(V[2800 + w], k4[7], fma(V[2784 + w], k3[7], fma(V[2768 + w], k2[7], V[2752 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[896 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2032 + w], u[1] - V[2128 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
         g5_2 = _entry_force(ur, p, tab_2)
         g5_3 = _entry_force(ur, p, tab_3)
-        k5 = _rhs(t + V[2944 + w] * h, u, p, V[912 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2]))
-        u = (fma(h, fma(V[2880 + w], k5[0], fma(V[2864 + w], k4[0], fma(V[2848 + w], k3[0], fma(V[2832 + w], k2[0], V[2816 + w] * f[0])))), y[0]), fma(h, fma(V[2880 + w], k5[1], fma(V[2864 + w], k4[1], fma(V[2848 + w], k3[1], fma(V[2832 + w], k2[1], V[2816 + w] * f[1])))), y[1]), fma(h, fma(V[2880 + w], k5[2], fma(V[2864 + w], k4[2], fma(V[2848 + w], k3[2], fma(V[2832 + w], k2[2], V[2816 + w] * f[2])))), y[2]), fma(h, fma(V[2880 + w], k5[3], fma(V[2864 + w], k4[3], fma(V[2848 + w], k3[3], fma(V[2832 + w], k2[3], V[2816 + w] * f[3])))), y[3]), fma(h, fma(V[2880 + w], k5[4], fma(V[2864 + w], k4[4], fma(V[2848 + w], k3[4], fma(V[2832 + w], k2[4], V[2816 + w] * f[4])))), y[4]), fma(h, fma(V[2880 + w], k5[5], fma(V[2864 + w], k4[5], fma(V[2848 + w], k3[5], fma(V[2832 + w], k2[5], V[2816 + w] * f[5])))), y[5]), fma(h, fma(V[2880 + w], k5[6], fma(V[2864 + w], k4[6], fma(V[2848 + w], k3[6], fma(V[2832 + w], k2[6], V[2816 + w] * f[6])))), y[6]), fma(h, fma(V[2880 + w], k5[7], fma(V[2864 + w], k4[7], fma(V[2848 + w], k3[7], fma(V[2832 + w], k2[7], V[2816 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[912 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2048 + w], u[1] - V[2144 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
         g6_2 = _entry_force(ur, p, tab_2)
         g6_3 = _entry_force(ur, p, tab_3)
         k6 = _rhs(t + h, u, p, V[928 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2]))
-        yn = (fma(h, fma(V[3024 + w], k6[0], fma(V[3008 + w], k5[0], fma(V[2992 + w], k4[0], fma(V[2976 + w], k3[0], V[2960 + w] * f[0])))), y[0]), fma(h, fma(V[3024 + w], k6[1], fma(V[3008 + w], k5[1], fma(V[2992 + w], k4[1], fma(V[2976 + w], k3[1], V[2960 + w] * f[1])))), y[1]), fma(h, fma(V[3024 + w], k6[2], fma(V[3008 + w], k5[2], fma(V[2992 + w], k4[2], fma(V[2976 + w], k3[2], V[2960 + w] * f[2])))), y[2]), fma(h, fma(V[3024 + w], k6[3], fma(V[3008 + w], k5[3], fma(V[2992 + w], k4[3], fma(V[2976 + w], k3[3], V[2960 + w] * f[3])))), y[3]), fma(h, fma(V[3024 + w], k6[4], fma(V[3008 + w], k5[4], fma(V[2992 + w], k4[4], fma(V[2976 + w], k3[4], V[2960 + w] * f[4])))), y[4]), fma(h, fma(V[3024 + w], k6[5], fma(V[3008 + w], k5[5], fma(V[2992 + w], k4[5], fma(V[2976 + w], k3[5], V[2960 + w] * f[5])))), y[5]), fma(h, fma(V[3024 + w], k6[6], fma(V[3008 + w], k5[6], fma(V[2992 + w], k4[6], fma(V[2976 + w], k3[6], V[2960 + w] * f[6])))), y[6]), fma(h, fma(V[3024 + w], k6[7], fma(V[3008 + w], k5[7], fma(V[2992 + w], k4[7], fma(V[2976 + w], k3[7], V[2960 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2064 + w], yn[1] - V[2160 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
         g7_2 = _entry_force(ynr, p, tab_2)
         g7_3 = _entry_force(ynr, p, tab_3)
         k7 = _rhs(t + h, yn, p, V[944 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2]))
-        V[1856 + w] = ((((h * fma(V[3120 + w], k7[0], fma(V[3104 + w], k6[0], fma(V[3088 + w], k5[0], fma(V[3072 + w], k4[0], fma(V[3056 + w], k3[0], V[3040 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[1], fma(V[3104 + w], k6[1], fma(V[3088 + w], k5[1], fma(V[3072 + w], k4[1], fma(V[3056 + w], k3[1], V[3040 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[2], fma(V[3104 + w], k6[2], fma(V[3088 + w], k5[2], fma(V[3072 + w], k4[2], fma(V[3056 + w], k3[2], V[3040 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[3], fma(V[3104 + w], k6[3], fma(V[3088 + w], k5[3], fma(V[3072 + w], k4[3], fma(V[3056 + w], k3[3], V[3040 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[4], fma(V[3104 + w], k6[4], fma(V[3088 + w], k5[4], fma(V[3072 + w], k4[4], fma(V[3056 + w], k3[4], V[3040 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[5], fma(V[3104 + w], k6[5], fma(V[3088 + w], k5[5], fma(V[3072 + w], k4[5], fma(V[3056 + w], k3[5], V[3040 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[6], fma(V[3104 + w], k6[6], fma(V[3088 + w], k5[6], fma(V[3072 + w], k4[6], fma(V[3056 + w], k3[6], V[3040 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3120 + w], k7[7], fma(V[3104 + w], k6[7], fma(V[3088 + w], k5[7], fma(V[3072 + w], k4[7], fma(V[3056 + w], k3[7], V[3040 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[1856 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[960 + w] = yn[0]
         V[976 + w] = yn[1]
         V[992 + w] = yn[2]
@@ -2275,7 +2251,7 @@ def _trial_step_c4b(V, nw):
         V[1808 + w] = k7[5]
         V[1824 + w] = k7[6]
         V[1840 + w] = k7[7]
-        q = (V[3136 + w] * f[0], fma(V[3232 + w], k7[0], fma(V[3216 + w], k6[0], fma(V[3200 + w], k5[0], fma(V[3184 + w], k4[0], fma(V[3168 + w], k3[0], V[3152 + w] * f[0]))))), fma(V[3328 + w], k7[0], fma(V[3312 + w], k6[0], fma(V[3296 + w], k5[0], fma(V[3280 + w], k4[0], fma(V[3264 + w], k3[0], V[3248 + w] * f[0]))))), fma(V[3424 + w], k7[0], fma(V[3408 + w], k6[0], fma(V[3392 + w], k5[0], fma(V[3376 + w], k4[0], fma(V[3360 + w], k3[0], V[3344 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[1872 + w] = q[0]
         V[1888 + w] = q[1]
         V[1904 + w] = q[2]
@@ -2519,9 +2495,6 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c4b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(166 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -2661,8 +2634,7 @@ def run_c4b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 8 entries ------------------------------------------------------------
-V_ROWS_c8b = 239
-CONST_ROW_c8b = 190  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c8b = 190
 
 
 @njit(cache=True, error_model="numpy")
@@ -2763,7 +2735,7 @@ def _trial_step_c8b(V, nw):
         tab_5 = (V[560 + w], V[688 + w], V[816 + w], V[944 + w], V[1072 + w], V[1200 + w])
         tab_6 = (V[576 + w], V[704 + w], V[832 + w], V[960 + w], V[1088 + w], V[1216 + w])
         tab_7 = (V[592 + w], V[720 + w], V[848 + w], V[976 + w], V[1104 + w], V[1232 + w])
-        u = (fma(h, V[3040 + w] * f[0], y[0]), fma(h, V[3040 + w] * f[1], y[1]), fma(h, V[3040 + w] * f[2], y[2]), fma(h, V[3040 + w] * f[3], y[3]), fma(h, V[3040 + w] * f[4], y[4]), fma(h, V[3040 + w] * f[5], y[5]), fma(h, V[3040 + w] * f[6], y[6]), fma(h, V[3040 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[2368 + w], u[1] - V[2464 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -2773,8 +2745,8 @@ def _trial_step_c8b(V, nw):
         g2_5 = _entry_force(ur, p, tab_5)
         g2_6 = _entry_force(ur, p, tab_6)
         g2_7 = _entry_force(ur, p, tab_7)
-        k2 = _rhs(t + V[3280 + w] * h, u, p, V[1248 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2]))
-        u = (fma(h, fma(V[3072 + w], k2[0], V[3056 + w] * f[0]), y[0]), fma(h, fma(V[3072 + w], k2[1], V[3056 + w] * f[1]), y[1]), fma(h, fma(V[3072 + w], k2[2], V[3056 + w] * f[2]), y[2]), fma(h, fma(V[3072 + w], k2[3], V[3056 + w] * f[3]), y[3]), fma(h, fma(V[3072 + w], k2[4], V[3056 + w] * f[4]), y[4]), fma(h, fma(V[3072 + w], k2[5], V[3056 + w] * f[5]), y[5]), fma(h, fma(V[3072 + w], k2[6], V[3056 + w] * f[6]), y[6]), fma(h, fma(V[3072 + w], k2[7], V[3056 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[1248 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[2384 + w], u[1] - V[2480 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -2784,8 +2756,8 @@ def _trial_step_c8b(V, nw):
         g3_5 = _entry_force(ur, p, tab_5)
         g3_6 = _entry_force(ur, p, tab_6)
         g3_7 = _entry_force(ur, p, tab_7)
-        k3 = _rhs(t + V[3296 + w] * h, u, p, V[1264 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2]))
-        u = (fma(h, fma(V[3120 + w], k3[0], fma(V[3104 + w], k2[0], V[3088 + w] * f[0])), y[0]), fma(h, fma(V[3120 + w], k3[1], fma(V[3104 + w], k2[1], V[3088 + w] * f[1])), y[1]), fma(h, fma(V[3120 + w], k3[2], fma(V[3104 + w], k2[2], V[3088 + w] * f[2])), y[2]), fma(h, fma(V[3120 + w], k3[3], fma(V[3104 + w], k2[3], V[3088 + w] * f[3])), y[3]), fma(h, fma(V[3120 + w], k3[4], fma(V[3104 + w], k2[4], V[3088 + w] * f[4])), y[4]), fma(h, fma(V[3120 + w], k3[5], fma(V[3104 + w], k2[5], V[3088 + w] * f[5])), y[5]), fma(h, fma(V[3120 + w], k3[6], fma(V[3104 + w], k2[6], V[3088 + w] * f[6])), y[6]), fma(h, fma(V[3120 + w], k3[7], fma(V[3104 + w], k2[7], V[3088 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[1264 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[2400 + w], u[1] - V[2496 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -2795,8 +2767,8 @@ def _trial_step_c8b(V, nw):
         g4_5 = _entry_force(ur, p, tab_5)
         g4_6 = _entry_force(ur, p, tab_6)
         g4_7 = _entry_force(ur, p, tab_7)
-        k4 = _rhs(t + V[3312 + w] * h, u, p, V[1280 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2]))
-        u = (fma(h, fma(V[3184 + w], k4[0], fma(V[3168 + w], k3[0], fma(V[3152 + w], k2[0], V[3136 + w] * f[0]))), y[0]), fma(h, fma(V[3184 + w], k4[1], fma(V[3168 + w], k3[1], fma(V[3152 + w], k2[1], V[3136 + w] * f[1]))), y[1]), fma(h, fma(V[3184 + w], k4[2], fma(V[3168 + w], k3[2], fma(V[3152 + w], k2[2], V[3136 + w] * f[2]))), y[2]), fma(h, fma(V[3184 + w], k4[3], fma(V[3168 + w], k3[3], fma(V[3152 + w], k2[3], V[3136 + w] * f[3]))), y[3]), fma(h, fma(V[3184 + w], k4[4], fma(V[3168 + w], k3[4], fma(V[3152 + w], k2[4], V[3136 + w] * f[4]))), y[4]), fma(h, fma(V[3184 + w], k4[5], fma(V[3168 + w], k3[5], fma(V[3152 + w], k2[5], V[3136 + w] * f[5]))), y[5]), fma(h, fma(V[3184 + w], k4[6], fma(V[3168 + w], k3[6], fma(V[3152 + w], k2[6], V[3136 + w] * f[6]))), y[6]), fma(h, fma(V[3184 + w], k4[7], fma(V[3168 + w], k3[7], fma(V[3152 + w], k2[7], V[3136 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[1280 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[2416 + w], u[1] - V[2512 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -2806,8 +2778,8 @@ def _trial_step_c8b(V, nw):
         g5_5 = _entry_force(ur, p, tab_5)
         g5_6 = _entry_force(ur, p, tab_6)
         g5_7 = _entry_force(ur, p, tab_7)
-        k5 = _rhs(t + V[3328 + w] * h, u, p, V[1296 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2]))
-        u = (fma(h, fma(V[3264 + w], k5[0], fma(V[3248 + w], k4[0], fma(V[3232 + w], k3[0], fma(V[3216 + w], k2[0], V[3200 + w] * f[0])))), y[0]), fma(h, fma(V[3264 + w], k5[1], fma(V[3248 + w], k4[1], fma(V[3232 + w], k3[1], fma(V[3216 + w], k2[1], V[3200 + w] * f[1])))), y[1]), fma(h, fma(V[3264 + w], k5[2], fma(V[3248 + w], k4[2], fma(V[3232 + w], k3[2], fma(V[3216 + w], k2[2], V[3200 + w] * f[2])))), y[2]), fma(h, fma(V[3264 + w], k5[3], fma(V[3248 + w], k4[3], fma(V[3232 + w], k3[3], fma(V[3216 + w], k2[3], V[3200 + w] * f[3])))), y[3]), fma(h, fma(V[3264 + w], k5[4], fma(V[3248 + w], k4[4], fma(V[3232 + w], k3[4], fma(V[3216 + w], k2[4], V[3200 + w] * f[4])))), y[4]), fma(h, fma(V[3264 + w], k5[5], fma(V[3248 + w], k4[5], fma(V[3232 + w], k3[5], fma(V[3216 + w], k2[5], V[3200 + w] * f[5])))), y[5]), fma(h, fma(V[3264 + w], k5[6], fma(V[3248 + w], k4[6], fma(V[3232 + w], k3[6], fma(V[3216 + w], k2[6], V[3200 + w] * f[6])))), y[6]), fma(h, fma(V[3264 + w], k5[7], fma(V[3248 + w], k4[7], fma(V[3232 + w], k3[7], fma(V[3216 + w], k2[7], V[3200 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[1296 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[2432 + w], u[1] - V[2528 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -2818,7 +2790,7 @@ def _trial_step_c8b(V, nw):
         g6_6 = _entry_force(ur, p, tab_6)
         g6_7 = _entry_force(ur, p, tab_7)
         k6 = _rhs(t + h, u, p, V[1312 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2] + g6_4[2] + g6_5[2] + g6_6[2] + g6_7[2]))
-        yn = (fma(h, fma(V[3408 + w], k6[0], fma(V[3392 + w], k5[0], fma(V[3376 + w], k4[0], fma(V[3360 + w], k3[0], V[3344 + w] * f[0])))), y[0]), fma(h, fma(V[3408 + w], k6[1], fma(V[3392 + w], k5[1], fma(V[3376 + w], k4[1], fma(V[3360 + w], k3[1], V[3344 + w] * f[1])))), y[1]), fma(h, fma(V[3408 + w], k6[2], fma(V[3392 + w], k5[2], fma(V[3376 + w], k4[2], fma(V[3360 + w], k3[2], V[3344 + w] * f[2])))), y[2]), fma(h, fma(V[3408 + w], k6[3], fma(V[3392 + w], k5[3], fma(V[3376 + w], k4[3], fma(V[3360 + w], k3[3], V[3344 + w] * f[3])))), y[3]), fma(h, fma(V[3408 + w], k6[4], fma(V[3392 + w], k5[4], fma(V[3376 + w], k4[4], fma(V[3360 + w], k3[4], V[3344 + w] * f[4])))), y[4]), fma(h, fma(V[3408 + w], k6[5], fma(V[3392 + w], k5[5], fma(V[3376 + w], k4[5], fma(V[3360 + w], k3[5], V[3344 + w] * f[5])))), y[5]), fma(h, fma(V[3408 + w], k6[6], fma(V[3392 + w], k5[6], fma(V[3376 + w], k4[6], fma(V[3360 + w], k3[6], V[3344 + w] * f[6])))), y[6]), fma(h, fma(V[3408 + w], k6[7], fma(V[3392 + w], k5[7], fma(V[3376 + w], k4[7], fma(V[3360 + w], k3[7], V[3344 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[2448 + w], yn[1] - V[2544 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -2829,7 +2801,7 @@ def _trial_step_c8b(V, nw):
         g7_6 = _entry_force(ynr, p, tab_6)
         g7_7 = _entry_force(ynr, p, tab_7)
         k7 = _rhs(t + h, yn, p, V[1328 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2] + g7_4[2] + g7_5[2] + g7_6[2] + g7_7[2]))
-        V[2240 + w] = ((((h * fma(V[3504 + w], k7[0], fma(V[3488 + w], k6[0], fma(V[3472 + w], k5[0], fma(V[3456 + w], k4[0], fma(V[3440 + w], k3[0], V[3424 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[1], fma(V[3488 + w], k6[1], fma(V[3472 + w], k5[1], fma(V[3456 + w], k4[1], fma(V[3440 + w], k3[1], V[3424 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[2], fma(V[3488 + w], k6[2], fma(V[3472 + w], k5[2], fma(V[3456 + w], k4[2], fma(V[3440 + w], k3[2], V[3424 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[3], fma(V[3488 + w], k6[3], fma(V[3472 + w], k5[3], fma(V[3456 + w], k4[3], fma(V[3440 + w], k3[3], V[3424 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[4], fma(V[3488 + w], k6[4], fma(V[3472 + w], k5[4], fma(V[3456 + w], k4[4], fma(V[3440 + w], k3[4], V[3424 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[5], fma(V[3488 + w], k6[5], fma(V[3472 + w], k5[5], fma(V[3456 + w], k4[5], fma(V[3440 + w], k3[5], V[3424 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[6], fma(V[3488 + w], k6[6], fma(V[3472 + w], k5[6], fma(V[3456 + w], k4[6], fma(V[3440 + w], k3[6], V[3424 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[3504 + w], k7[7], fma(V[3488 + w], k6[7], fma(V[3472 + w], k5[7], fma(V[3456 + w], k4[7], fma(V[3440 + w], k3[7], V[3424 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[2240 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[1344 + w] = yn[0]
         V[1360 + w] = yn[1]
         V[1376 + w] = yn[2]
@@ -2886,7 +2858,7 @@ def _trial_step_c8b(V, nw):
         V[2192 + w] = k7[5]
         V[2208 + w] = k7[6]
         V[2224 + w] = k7[7]
-        q = (V[3520 + w] * f[0], fma(V[3616 + w], k7[0], fma(V[3600 + w], k6[0], fma(V[3584 + w], k5[0], fma(V[3568 + w], k4[0], fma(V[3552 + w], k3[0], V[3536 + w] * f[0]))))), fma(V[3712 + w], k7[0], fma(V[3696 + w], k6[0], fma(V[3680 + w], k5[0], fma(V[3664 + w], k4[0], fma(V[3648 + w], k3[0], V[3632 + w] * f[0]))))), fma(V[3808 + w], k7[0], fma(V[3792 + w], k6[0], fma(V[3776 + w], k5[0], fma(V[3760 + w], k4[0], fma(V[3744 + w], k3[0], V[3728 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[2256 + w] = q[0]
         V[2272 + w] = q[1]
         V[2288 + w] = q[2]
@@ -3130,9 +3102,6 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c8b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(190 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
@@ -3272,8 +3241,7 @@ def run_c8b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TMA
 
 
 # ---- tables of 16 entries ------------------------------------------------------------
-V_ROWS_c16b = 287
-CONST_ROW_c16b = 238  # LANE_CONSTANTS[c] in row CONST_ROW + c
+V_ROWS_c16b = 238
 
 
 @njit(cache=True, error_model="numpy")
@@ -3390,7 +3358,7 @@ def _trial_step_c16b(V, nw):
         tab_13 = (V[688 + w], V[944 + w], V[1200 + w], V[1456 + w], V[1712 + w], V[1968 + w])
         tab_14 = (V[704 + w], V[960 + w], V[1216 + w], V[1472 + w], V[1728 + w], V[1984 + w])
         tab_15 = (V[720 + w], V[976 + w], V[1232 + w], V[1488 + w], V[1744 + w], V[2000 + w])
-        u = (fma(h, V[3808 + w] * f[0], y[0]), fma(h, V[3808 + w] * f[1], y[1]), fma(h, V[3808 + w] * f[2], y[2]), fma(h, V[3808 + w] * f[3], y[3]), fma(h, V[3808 + w] * f[4], y[4]), fma(h, V[3808 + w] * f[5], y[5]), fma(h, V[3808 + w] * f[6], y[6]), fma(h, V[3808 + w] * f[7], y[7]))
+        u = (fma(h, A21 * f[0], y[0]), fma(h, A21 * f[1], y[1]), fma(h, A21 * f[2], y[2]), fma(h, A21 * f[3], y[3]), fma(h, A21 * f[4], y[4]), fma(h, A21 * f[5], y[5]), fma(h, A21 * f[6], y[6]), fma(h, A21 * f[7], y[7]))
         ur = (u[0] - V[3136 + w], u[1] - V[3232 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g2_0 = _entry_force(ur, p, tab_0)
         g2_1 = _entry_force(ur, p, tab_1)
@@ -3408,8 +3376,8 @@ def _trial_step_c16b(V, nw):
         g2_13 = _entry_force(ur, p, tab_13)
         g2_14 = _entry_force(ur, p, tab_14)
         g2_15 = _entry_force(ur, p, tab_15)
-        k2 = _rhs(t + V[4048 + w] * h, u, p, V[2016 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2] + g2_8[2] + g2_9[2] + g2_10[2] + g2_11[2] + g2_12[2] + g2_13[2] + g2_14[2] + g2_15[2]))
-        u = (fma(h, fma(V[3840 + w], k2[0], V[3824 + w] * f[0]), y[0]), fma(h, fma(V[3840 + w], k2[1], V[3824 + w] * f[1]), y[1]), fma(h, fma(V[3840 + w], k2[2], V[3824 + w] * f[2]), y[2]), fma(h, fma(V[3840 + w], k2[3], V[3824 + w] * f[3]), y[3]), fma(h, fma(V[3840 + w], k2[4], V[3824 + w] * f[4]), y[4]), fma(h, fma(V[3840 + w], k2[5], V[3824 + w] * f[5]), y[5]), fma(h, fma(V[3840 + w], k2[6], V[3824 + w] * f[6]), y[6]), fma(h, fma(V[3840 + w], k2[7], V[3824 + w] * f[7]), y[7]))
+        k2 = _rhs(t + C2 * h, u, p, V[2016 + w], (g2_0[0] + g2_1[0] + g2_2[0] + g2_3[0] + g2_4[0] + g2_5[0] + g2_6[0] + g2_7[0] + g2_8[0] + g2_9[0] + g2_10[0] + g2_11[0] + g2_12[0] + g2_13[0] + g2_14[0] + g2_15[0], g2_0[1] + g2_1[1] + g2_2[1] + g2_3[1] + g2_4[1] + g2_5[1] + g2_6[1] + g2_7[1] + g2_8[1] + g2_9[1] + g2_10[1] + g2_11[1] + g2_12[1] + g2_13[1] + g2_14[1] + g2_15[1], g2_0[2] + g2_1[2] + g2_2[2] + g2_3[2] + g2_4[2] + g2_5[2] + g2_6[2] + g2_7[2] + g2_8[2] + g2_9[2] + g2_10[2] + g2_11[2] + g2_12[2] + g2_13[2] + g2_14[2] + g2_15[2]))
+        u = (fma(h, fma(A32, k2[0], A31 * f[0]), y[0]), fma(h, fma(A32, k2[1], A31 * f[1]), y[1]), fma(h, fma(A32, k2[2], A31 * f[2]), y[2]), fma(h, fma(A32, k2[3], A31 * f[3]), y[3]), fma(h, fma(A32, k2[4], A31 * f[4]), y[4]), fma(h, fma(A32, k2[5], A31 * f[5]), y[5]), fma(h, fma(A32, k2[6], A31 * f[6]), y[6]), fma(h, fma(A32, k2[7], A31 * f[7]), y[7]))
         ur = (u[0] - V[3152 + w], u[1] - V[3248 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g3_0 = _entry_force(ur, p, tab_0)
         g3_1 = _entry_force(ur, p, tab_1)
@@ -3427,8 +3395,8 @@ def _trial_step_c16b(V, nw):
         g3_13 = _entry_force(ur, p, tab_13)
         g3_14 = _entry_force(ur, p, tab_14)
         g3_15 = _entry_force(ur, p, tab_15)
-        k3 = _rhs(t + V[4064 + w] * h, u, p, V[2032 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2] + g3_8[2] + g3_9[2] + g3_10[2] + g3_11[2] + g3_12[2] + g3_13[2] + g3_14[2] + g3_15[2]))
-        u = (fma(h, fma(V[3888 + w], k3[0], fma(V[3872 + w], k2[0], V[3856 + w] * f[0])), y[0]), fma(h, fma(V[3888 + w], k3[1], fma(V[3872 + w], k2[1], V[3856 + w] * f[1])), y[1]), fma(h, fma(V[3888 + w], k3[2], fma(V[3872 + w], k2[2], V[3856 + w] * f[2])), y[2]), fma(h, fma(V[3888 + w], k3[3], fma(V[3872 + w], k2[3], V[3856 + w] * f[3])), y[3]), fma(h, fma(V[3888 + w], k3[4], fma(V[3872 + w], k2[4], V[3856 + w] * f[4])), y[4]), fma(h, fma(V[3888 + w], k3[5], fma(V[3872 + w], k2[5], V[3856 + w] * f[5])), y[5]), fma(h, fma(V[3888 + w], k3[6], fma(V[3872 + w], k2[6], V[3856 + w] * f[6])), y[6]), fma(h, fma(V[3888 + w], k3[7], fma(V[3872 + w], k2[7], V[3856 + w] * f[7])), y[7]))
+        k3 = _rhs(t + C3 * h, u, p, V[2032 + w], (g3_0[0] + g3_1[0] + g3_2[0] + g3_3[0] + g3_4[0] + g3_5[0] + g3_6[0] + g3_7[0] + g3_8[0] + g3_9[0] + g3_10[0] + g3_11[0] + g3_12[0] + g3_13[0] + g3_14[0] + g3_15[0], g3_0[1] + g3_1[1] + g3_2[1] + g3_3[1] + g3_4[1] + g3_5[1] + g3_6[1] + g3_7[1] + g3_8[1] + g3_9[1] + g3_10[1] + g3_11[1] + g3_12[1] + g3_13[1] + g3_14[1] + g3_15[1], g3_0[2] + g3_1[2] + g3_2[2] + g3_3[2] + g3_4[2] + g3_5[2] + g3_6[2] + g3_7[2] + g3_8[2] + g3_9[2] + g3_10[2] + g3_11[2] + g3_12[2] + g3_13[2] + g3_14[2] + g3_15[2]))
+        u = (fma(h, fma(A43, k3[0], fma(A42, k2[0], A41 * f[0])), y[0]), fma(h, fma(A43, k3[1], fma(A42, k2[1], A41 * f[1])), y[1]), fma(h, fma(A43, k3[2], fma(A42, k2[2], A41 * f[2])), y[2]), fma(h, fma(A43, k3[3], fma(A42, k2[3], A41 * f[3])), y[3]), fma(h, fma(A43, k3[4], fma(A42, k2[4], A41 * f[4])), y[4]), fma(h, fma(A43, k3[5], fma(A42, k2[5], A41 * f[5])), y[5]), fma(h, fma(A43, k3[6], fma(A42, k2[6], A41 * f[6])), y[6]), fma(h, fma(A43, k3[7], fma(A42, k2[7], A41 * f[7])), y[7]))
         ur = (u[0] - V[3168 + w], u[1] - V[3264 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g4_0 = _entry_force(ur, p, tab_0)
         g4_1 = _entry_force(ur, p, tab_1)
@@ -3446,8 +3414,8 @@ def _trial_step_c16b(V, nw):
         g4_13 = _entry_force(ur, p, tab_13)
         g4_14 = _entry_force(ur, p, tab_14)
         g4_15 = _entry_force(ur, p, tab_15)
-        k4 = _rhs(t + V[4080 + w] * h, u, p, V[2048 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2] + g4_8[2] + g4_9[2] + g4_10[2] + g4_11[2] + g4_12[2] + g4_13[2] + g4_14[2] + g4_15[2]))
-        u = (fma(h, fma(V[3952 + w], k4[0], fma(V[3936 + w], k3[0], fma(V[3920 + w], k2[0], V[3904 + w] * f[0]))), y[0]), fma(h, fma(V[3952 + w], k4[1], fma(V[3936 + w], k3[1], fma(V[3920 + w], k2[1], V[3904 + w] * f[1]))), y[1]), fma(h, fma(V[3952 + w], k4[2], fma(V[3936 + w], k3[2], fma(V[3920 + w], k2[2], V[3904 + w] * f[2]))), y[2]), fma(h, fma(V[3952 + w], k4[3], fma(V[3936 + w], k3[3], fma(V[3920 + w], k2[3], V[3904 + w] * f[3]))), y[3]), fma(h, fma(V[3952 + w], k4[4], fma(V[3936 + w], k3[4], fma(V[3920 + w], k2[4], V[3904 + w] * f[4]))), y[4]), fma(h, fma(V[3952 + w], k4[5], fma(V[3936 + w], k3[5], fma(V[3920 + w], k2[5], V[3904 + w] * f[5]))), y[5]), fma(h, fma(V[3952 + w], k4[6], fma(V[3936 + w], k3[6], fma(V[3920 + w], k2[6], V[3904 + w] * f[6]))), y[6]), fma(h, fma(V[3952 + w], k4[7], fma(V[3936 + w], k3[7], fma(V[3920 + w], k2[7], V[3904 + w] * f[7]))), y[7]))
+        k4 = _rhs(t + C4 * h, u, p, V[2048 + w], (g4_0[0] + g4_1[0] + g4_2[0] + g4_3[0] + g4_4[0] + g4_5[0] + g4_6[0] + g4_7[0] + g4_8[0] + g4_9[0] + g4_10[0] + g4_11[0] + g4_12[0] + g4_13[0] + g4_14[0] + g4_15[0], g4_0[1] + g4_1[1] + g4_2[1] + g4_3[1] + g4_4[1] + g4_5[1] + g4_6[1] + g4_7[1] + g4_8[1] + g4_9[1] + g4_10[1] + g4_11[1] + g4_12[1] + g4_13[1] + g4_14[1] + g4_15[1], g4_0[2] + g4_1[2] + g4_2[2] + g4_3[2] + g4_4[2] + g4_5[2] + g4_6[2] + g4_7[2] + g4_8[2] + g4_9[2] + g4_10[2] + g4_11[2] + g4_12[2] + g4_13[2] + g4_14[2] + g4_15[2]))
+        u = (fma(h, fma(A54, k4[0], fma(A53, k3[0], fma(A52, k2[0], A51 * f[0]))), y[0]), fma(h, fma(A54, k4[1], fma(A53, k3[1], fma(A52, k2[1], A51 * f[1]))), y[1]), fma(h, fma(A54, k4[2], fma(A53, k3[2], fma(A52, k2[2], A51 * f[2]))), y[2]), fma(h, fma(A54, k4[3], fma(A53, k3[3], fma(A52, k2[3], A51 * f[3]))), y[3]), fma(h, fma(A54, k4[4], fma(A53, k3[4], fma(A52, k2[4], A51 * f[4]))), y[4]), fma(h, fma(A54, k4[5], fma(A53, k3[5], fma(A52, k2[5], A51 * f[5]))), y[5]), fma(h, fma(A54, k4[6], fma(A53, k3[6], fma(A52, k2[6], A51 * f[6]))), y[6]), fma(h, fma(A54, k4[7], fma(A53, k3[7], fma(A52, k2[7], A51 * f[7]))), y[7]))
         ur = (u[0] - V[3184 + w], u[1] - V[3280 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g5_0 = _entry_force(ur, p, tab_0)
         g5_1 = _entry_force(ur, p, tab_1)
@@ -3465,8 +3433,8 @@ def _trial_step_c16b(V, nw):
         g5_13 = _entry_force(ur, p, tab_13)
         g5_14 = _entry_force(ur, p, tab_14)
         g5_15 = _entry_force(ur, p, tab_15)
-        k5 = _rhs(t + V[4096 + w] * h, u, p, V[2064 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2] + g5_8[2] + g5_9[2] + g5_10[2] + g5_11[2] + g5_12[2] + g5_13[2] + g5_14[2] + g5_15[2]))
-        u = (fma(h, fma(V[4032 + w], k5[0], fma(V[4016 + w], k4[0], fma(V[4000 + w], k3[0], fma(V[3984 + w], k2[0], V[3968 + w] * f[0])))), y[0]), fma(h, fma(V[4032 + w], k5[1], fma(V[4016 + w], k4[1], fma(V[4000 + w], k3[1], fma(V[3984 + w], k2[1], V[3968 + w] * f[1])))), y[1]), fma(h, fma(V[4032 + w], k5[2], fma(V[4016 + w], k4[2], fma(V[4000 + w], k3[2], fma(V[3984 + w], k2[2], V[3968 + w] * f[2])))), y[2]), fma(h, fma(V[4032 + w], k5[3], fma(V[4016 + w], k4[3], fma(V[4000 + w], k3[3], fma(V[3984 + w], k2[3], V[3968 + w] * f[3])))), y[3]), fma(h, fma(V[4032 + w], k5[4], fma(V[4016 + w], k4[4], fma(V[4000 + w], k3[4], fma(V[3984 + w], k2[4], V[3968 + w] * f[4])))), y[4]), fma(h, fma(V[4032 + w], k5[5], fma(V[4016 + w], k4[5], fma(V[4000 + w], k3[5], fma(V[3984 + w], k2[5], V[3968 + w] * f[5])))), y[5]), fma(h, fma(V[4032 + w], k5[6], fma(V[4016 + w], k4[6], fma(V[4000 + w], k3[6], fma(V[3984 + w], k2[6], V[3968 + w] * f[6])))), y[6]), fma(h, fma(V[4032 + w], k5[7], fma(V[4016 + w], k4[7], fma(V[4000 + w], k3[7], fma(V[3984 + w], k2[7], V[3968 + w] * f[7])))), y[7]))
+        k5 = _rhs(t + C5 * h, u, p, V[2064 + w], (g5_0[0] + g5_1[0] + g5_2[0] + g5_3[0] + g5_4[0] + g5_5[0] + g5_6[0] + g5_7[0] + g5_8[0] + g5_9[0] + g5_10[0] + g5_11[0] + g5_12[0] + g5_13[0] + g5_14[0] + g5_15[0], g5_0[1] + g5_1[1] + g5_2[1] + g5_3[1] + g5_4[1] + g5_5[1] + g5_6[1] + g5_7[1] + g5_8[1] + g5_9[1] + g5_10[1] + g5_11[1] + g5_12[1] + g5_13[1] + g5_14[1] + g5_15[1], g5_0[2] + g5_1[2] + g5_2[2] + g5_3[2] + g5_4[2] + g5_5[2] + g5_6[2] + g5_7[2] + g5_8[2] + g5_9[2] + g5_10[2] + g5_11[2] + g5_12[2] + g5_13[2] + g5_14[2] + g5_15[2]))
+        u = (fma(h, fma(A65, k5[0], fma(A64, k4[0], fma(A63, k3[0], fma(A62, k2[0], A61 * f[0])))), y[0]), fma(h, fma(A65, k5[1], fma(A64, k4[1], fma(A63, k3[1], fma(A62, k2[1], A61 * f[1])))), y[1]), fma(h, fma(A65, k5[2], fma(A64, k4[2], fma(A63, k3[2], fma(A62, k2[2], A61 * f[2])))), y[2]), fma(h, fma(A65, k5[3], fma(A64, k4[3], fma(A63, k3[3], fma(A62, k2[3], A61 * f[3])))), y[3]), fma(h, fma(A65, k5[4], fma(A64, k4[4], fma(A63, k3[4], fma(A62, k2[4], A61 * f[4])))), y[4]), fma(h, fma(A65, k5[5], fma(A64, k4[5], fma(A63, k3[5], fma(A62, k2[5], A61 * f[5])))), y[5]), fma(h, fma(A65, k5[6], fma(A64, k4[6], fma(A63, k3[6], fma(A62, k2[6], A61 * f[6])))), y[6]), fma(h, fma(A65, k5[7], fma(A64, k4[7], fma(A63, k3[7], fma(A62, k2[7], A61 * f[7])))), y[7]))
         ur = (u[0] - V[3200 + w], u[1] - V[3296 + w], u[2], u[3], u[4], u[5], u[6], u[7])
         g6_0 = _entry_force(ur, p, tab_0)
         g6_1 = _entry_force(ur, p, tab_1)
@@ -3485,7 +3453,7 @@ def _trial_step_c16b(V, nw):
         g6_14 = _entry_force(ur, p, tab_14)
         g6_15 = _entry_force(ur, p, tab_15)
         k6 = _rhs(t + h, u, p, V[2080 + w], (g6_0[0] + g6_1[0] + g6_2[0] + g6_3[0] + g6_4[0] + g6_5[0] + g6_6[0] + g6_7[0] + g6_8[0] + g6_9[0] + g6_10[0] + g6_11[0] + g6_12[0] + g6_13[0] + g6_14[0] + g6_15[0], g6_0[1] + g6_1[1] + g6_2[1] + g6_3[1] + g6_4[1] + g6_5[1] + g6_6[1] + g6_7[1] + g6_8[1] + g6_9[1] + g6_10[1] + g6_11[1] + g6_12[1] + g6_13[1] + g6_14[1] + g6_15[1], g6_0[2] + g6_1[2] + g6_2[2] + g6_3[2] + g6_4[2] + g6_5[2] + g6_6[2] + g6_7[2] + g6_8[2] + g6_9[2] + g6_10[2] + g6_11[2] + g6_12[2] + g6_13[2] + g6_14[2] + g6_15[2]))
-        yn = (fma(h, fma(V[4176 + w], k6[0], fma(V[4160 + w], k5[0], fma(V[4144 + w], k4[0], fma(V[4128 + w], k3[0], V[4112 + w] * f[0])))), y[0]), fma(h, fma(V[4176 + w], k6[1], fma(V[4160 + w], k5[1], fma(V[4144 + w], k4[1], fma(V[4128 + w], k3[1], V[4112 + w] * f[1])))), y[1]), fma(h, fma(V[4176 + w], k6[2], fma(V[4160 + w], k5[2], fma(V[4144 + w], k4[2], fma(V[4128 + w], k3[2], V[4112 + w] * f[2])))), y[2]), fma(h, fma(V[4176 + w], k6[3], fma(V[4160 + w], k5[3], fma(V[4144 + w], k4[3], fma(V[4128 + w], k3[3], V[4112 + w] * f[3])))), y[3]), fma(h, fma(V[4176 + w], k6[4], fma(V[4160 + w], k5[4], fma(V[4144 + w], k4[4], fma(V[4128 + w], k3[4], V[4112 + w] * f[4])))), y[4]), fma(h, fma(V[4176 + w], k6[5], fma(V[4160 + w], k5[5], fma(V[4144 + w], k4[5], fma(V[4128 + w], k3[5], V[4112 + w] * f[5])))), y[5]), fma(h, fma(V[4176 + w], k6[6], fma(V[4160 + w], k5[6], fma(V[4144 + w], k4[6], fma(V[4128 + w], k3[6], V[4112 + w] * f[6])))), y[6]), fma(h, fma(V[4176 + w], k6[7], fma(V[4160 + w], k5[7], fma(V[4144 + w], k4[7], fma(V[4128 + w], k3[7], V[4112 + w] * f[7])))), y[7]))
+        yn = (fma(h, fma(B6, k6[0], fma(B5, k5[0], fma(B4, k4[0], fma(B3, k3[0], B1 * f[0])))), y[0]), fma(h, fma(B6, k6[1], fma(B5, k5[1], fma(B4, k4[1], fma(B3, k3[1], B1 * f[1])))), y[1]), fma(h, fma(B6, k6[2], fma(B5, k5[2], fma(B4, k4[2], fma(B3, k3[2], B1 * f[2])))), y[2]), fma(h, fma(B6, k6[3], fma(B5, k5[3], fma(B4, k4[3], fma(B3, k3[3], B1 * f[3])))), y[3]), fma(h, fma(B6, k6[4], fma(B5, k5[4], fma(B4, k4[4], fma(B3, k3[4], B1 * f[4])))), y[4]), fma(h, fma(B6, k6[5], fma(B5, k5[5], fma(B4, k4[5], fma(B3, k3[5], B1 * f[5])))), y[5]), fma(h, fma(B6, k6[6], fma(B5, k5[6], fma(B4, k4[6], fma(B3, k3[6], B1 * f[6])))), y[6]), fma(h, fma(B6, k6[7], fma(B5, k5[7], fma(B4, k4[7], fma(B3, k3[7], B1 * f[7])))), y[7]))
         ynr = (yn[0] - V[3216 + w], yn[1] - V[3312 + w], yn[2], yn[3], yn[4], yn[5], yn[6], yn[7])
         g7_0 = _entry_force(ynr, p, tab_0)
         g7_1 = _entry_force(ynr, p, tab_1)
@@ -3504,7 +3472,7 @@ def _trial_step_c16b(V, nw):
         g7_14 = _entry_force(ynr, p, tab_14)
         g7_15 = _entry_force(ynr, p, tab_15)
         k7 = _rhs(t + h, yn, p, V[2096 + w], (g7_0[0] + g7_1[0] + g7_2[0] + g7_3[0] + g7_4[0] + g7_5[0] + g7_6[0] + g7_7[0] + g7_8[0] + g7_9[0] + g7_10[0] + g7_11[0] + g7_12[0] + g7_13[0] + g7_14[0] + g7_15[0], g7_0[1] + g7_1[1] + g7_2[1] + g7_3[1] + g7_4[1] + g7_5[1] + g7_6[1] + g7_7[1] + g7_8[1] + g7_9[1] + g7_10[1] + g7_11[1] + g7_12[1] + g7_13[1] + g7_14[1] + g7_15[1], g7_0[2] + g7_1[2] + g7_2[2] + g7_3[2] + g7_4[2] + g7_5[2] + g7_6[2] + g7_7[2] + g7_8[2] + g7_9[2] + g7_10[2] + g7_11[2] + g7_12[2] + g7_13[2] + g7_14[2] + g7_15[2]))
-        V[3008 + w] = ((((h * fma(V[4272 + w], k7[0], fma(V[4256 + w], k6[0], fma(V[4240 + w], k5[0], fma(V[4224 + w], k4[0], fma(V[4208 + w], k3[0], V[4192 + w] * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[1], fma(V[4256 + w], k6[1], fma(V[4240 + w], k5[1], fma(V[4224 + w], k4[1], fma(V[4208 + w], k3[1], V[4192 + w] * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[2], fma(V[4256 + w], k6[2], fma(V[4240 + w], k5[2], fma(V[4224 + w], k4[2], fma(V[4208 + w], k3[2], V[4192 + w] * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[3], fma(V[4256 + w], k6[3], fma(V[4240 + w], k5[3], fma(V[4224 + w], k4[3], fma(V[4208 + w], k3[3], V[4192 + w] * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[4], fma(V[4256 + w], k6[4], fma(V[4240 + w], k5[4], fma(V[4224 + w], k4[4], fma(V[4208 + w], k3[4], V[4192 + w] * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[5], fma(V[4256 + w], k6[5], fma(V[4240 + w], k5[5], fma(V[4224 + w], k4[5], fma(V[4208 + w], k3[5], V[4192 + w] * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[6], fma(V[4256 + w], k6[6], fma(V[4240 + w], k5[6], fma(V[4224 + w], k4[6], fma(V[4208 + w], k3[6], V[4192 + w] * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(V[4272 + w], k7[7], fma(V[4256 + w], k6[7], fma(V[4240 + w], k5[7], fma(V[4224 + w], k4[7], fma(V[4208 + w], k3[7], V[4192 + w] * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
+        V[3008 + w] = ((((h * fma(E7, k7[0], fma(E6, k6[0], fma(E5, k5[0], fma(E4, k4[0], fma(E3, k3[0], E1 * f[0])))))) / fma(rtol, max(abs(y[0]), abs(yn[0])), atol)) ** 2) + (((h * fma(E7, k7[1], fma(E6, k6[1], fma(E5, k5[1], fma(E4, k4[1], fma(E3, k3[1], E1 * f[1])))))) / fma(rtol, max(abs(y[1]), abs(yn[1])), atol)) ** 2) + (((h * fma(E7, k7[2], fma(E6, k6[2], fma(E5, k5[2], fma(E4, k4[2], fma(E3, k3[2], E1 * f[2])))))) / fma(rtol, max(abs(y[2]), abs(yn[2])), atol)) ** 2) + (((h * fma(E7, k7[3], fma(E6, k6[3], fma(E5, k5[3], fma(E4, k4[3], fma(E3, k3[3], E1 * f[3])))))) / fma(rtol, max(abs(y[3]), abs(yn[3])), atol)) ** 2) + (((h * fma(E7, k7[4], fma(E6, k6[4], fma(E5, k5[4], fma(E4, k4[4], fma(E3, k3[4], E1 * f[4])))))) / fma(rtol, max(abs(y[4]), abs(yn[4])), atol)) ** 2) + (((h * fma(E7, k7[5], fma(E6, k6[5], fma(E5, k5[5], fma(E4, k4[5], fma(E3, k3[5], E1 * f[5])))))) / fma(rtol, max(abs(y[5]), abs(yn[5])), atol)) ** 2) + (((h * fma(E7, k7[6], fma(E6, k6[6], fma(E5, k5[6], fma(E4, k4[6], fma(E3, k3[6], E1 * f[6])))))) / fma(rtol, max(abs(y[6]), abs(yn[6])), atol)) ** 2) + (((h * fma(E7, k7[7], fma(E6, k6[7], fma(E5, k5[7], fma(E4, k4[7], fma(E3, k3[7], E1 * f[7])))))) / fma(rtol, max(abs(y[7]), abs(yn[7])), atol)) ** 2)) / 8.0
         V[2112 + w] = yn[0]
         V[2128 + w] = yn[1]
         V[2144 + w] = yn[2]
@@ -3561,7 +3529,7 @@ def _trial_step_c16b(V, nw):
         V[2960 + w] = k7[5]
         V[2976 + w] = k7[6]
         V[2992 + w] = k7[7]
-        q = (V[4288 + w] * f[0], fma(V[4384 + w], k7[0], fma(V[4368 + w], k6[0], fma(V[4352 + w], k5[0], fma(V[4336 + w], k4[0], fma(V[4320 + w], k3[0], V[4304 + w] * f[0]))))), fma(V[4480 + w], k7[0], fma(V[4464 + w], k6[0], fma(V[4448 + w], k5[0], fma(V[4432 + w], k4[0], fma(V[4416 + w], k3[0], V[4400 + w] * f[0]))))), fma(V[4576 + w], k7[0], fma(V[4560 + w], k6[0], fma(V[4544 + w], k5[0], fma(V[4528 + w], k4[0], fma(V[4512 + w], k3[0], V[4496 + w] * f[0]))))))
+        q = (1.0 * f[0], fma(1.3824689317781436, k7[0], fma(-1.3744241142186024, k6[0], fma(2.5548038301849423, k5[0], fma(-3.7324019615885042, k4[0], fma(4.023133379230305, k3[0], -2.8535800653862835 * f[0]))))), fma(-3.764937863556287, k7[0], fma(3.272657752246729, k6[0], fma(-6.399112377351017, k5[0], fma(10.068970589843675, k4[0], fma(-6.249321565289, k3[0], 3.0717434641059005 * f[0]))))), fma(2.382468931778144, k7[0], fma(-1.7672812570757455, k6[0], fma(3.5219323679207912, k5[0], fma(-5.685526961588504, k4[0], fma(2.675424484351598, k3[0], -1.1270175653862835 * f[0]))))))
         V[3024 + w] = q[0]
         V[3040 + w] = q[1]
         V[3056 + w] = q[2]
@@ -3805,9 +3773,6 @@ def run_c16b(NW, CNT, STOP, Y0, P, TAB, FK, FA, FD, FP, FI, FT, FV, FN, HMAX, TM
     one ends, until none is left; without the GIL, so several threads may run it at
     once on the same batch and counter (one worker each)."""
     V_own = np.zeros(V_ROWS_c16b * 16)
-    for c in range(49):
-        for lane in range(16):
-            V_own[(238 + c) * 16 + lane] = LANE_CONSTANTS[c]
     S_own = np.zeros((16, N_SF))
     I_own = np.zeros((16, N_SI), dtype=np.int64)
     V = raw(V_own)
