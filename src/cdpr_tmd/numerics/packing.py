@@ -193,6 +193,16 @@ def _base_row(b: Base, tables: dict) -> tuple:
     return code, row, (b.amplitude, loads.load_end(b), p0, p1), loads.max_step(b)
 
 
+def _once(seen: dict, obj, make):
+    """``make(obj)``, computed once per object of a batch: ``seen`` keys it by identity,
+    and an entry holds its object and is used only for that one (``is``), so an id a
+    freed object left to a new one cannot give the new one the old one's value."""
+    got = seen.get(id(obj))
+    if got is None or got[0] is not obj:
+        got = seen[id(obj)] = (obj, make(obj))
+    return got[1]
+
+
 def pack(cases: Sequence[Case]) -> PackedBatch:
     """Pack cases (all of one :attr:`Case.system_kind <cdpr_tmd.model.case.Case.system_kind>`,
     the model that ``model.kind`` and ``tmd.kind`` select) into arrays for the compiled kernels.
@@ -215,12 +225,10 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
     system = get_system(kind)
     y0, prm, rows, exs, bases, ctl = [], [], [], [], [], []
     tables: dict[Excitation | Base, int] = {}
-    # Per object, by identity, the rows it gives, computed once; each entry holds its
-    # object(s) and is used only for the same one (``is``), so an id that a freed object
-    # left to a new one cannot give the new one the old one's rows.
-    seen_ex: dict[int, tuple] = {}
-    seen_base: dict[int, tuple] = {}
-    seen_ctl: dict[tuple[int, int], tuple] = {}
+    seen_ex: dict = {}
+    seen_base: dict = {}
+    seen_solver: dict = {}
+    seen_settling: dict = {}
     for c in cases:
         if c.system_kind != kind:
             raise ValueError(
@@ -231,21 +239,15 @@ def pack(cases: Sequence[Case]) -> PackedBatch:
         y0.append(pk.y0)
         prm.append(pk.params)
         rows.append(pk.table)
-        ex, b, sv, st = c.excitation, c.base, c.solver, c.settling
-        e = seen_ex.get(id(ex))
-        if e is None or e[0] is not ex:
-            e = seen_ex[id(ex)] = (ex, _excitation_row(ex, tables))
-        exs.append(e[1])
-        z = seen_base.get(id(b))
-        if z is None or z[0] is not b:
-            z = seen_base[id(b)] = (b, _base_row(b, tables))
-        bases.append(z[1])
-        k = (id(sv), id(st))
-        s = seen_ctl.get(k)
-        if s is None or s[0] is not sv or s[1] is not st:
-            mode = BAND_ABSOLUTE if st.mode == "absolute" else BAND_RELATIVE
-            s = seen_ctl[k] = (sv, st, (sv.t_max, sv.rtol, sv.atol, sv.max_steps, mode, st.band))
-        ctl.append((*s[2], reference_velocity(c)))
+        exs.append(_once(seen_ex, c.excitation, lambda ex: _excitation_row(ex, tables)))
+        bases.append(_once(seen_base, c.base, lambda b: _base_row(b, tables)))
+        sv = _once(seen_solver, c.solver, lambda v: (v.t_max, v.rtol, v.atol, v.max_steps))
+        st = _once(
+            seen_settling,
+            c.settling,
+            lambda v: (BAND_ABSOLUTE if v.mode == "absolute" else BAND_RELATIVE, v.band),
+        )
+        ctl.append((*sv, *st, reference_velocity(c)))
     fk = np.array([e[0] for e in exs], dtype=np.int64)
     fp = np.array([e[1] for e in exs], dtype=float).reshape(n, N_FORCE_PAR)
     fa = np.array([e[2] for e in exs], dtype=float)
